@@ -1,0 +1,303 @@
+"""Raw quaternion and dual-quaternion arithmetic on numpy arrays.
+
+Everything here works on plain arrays whose last axis holds the components, so one
+function serves one value (shape ``(4,)`` or ``(8,)``) and stacks (``(..., 4)``,
+``(..., 8)``) alike. Nothing here validates: ``Transform`` does that once, at the
+boundary. Conventions (see the package README):
+
+* quaternions are Hamilton, scalar first: ``(w, x, y, z)``; i² = j² = k² = ijk = −1;
+* rotations are active: ``v' = r v r*``;
+* a dual quaternion is ``σ = r + ε d`` stored as ``(r_w, r_x, r_y, r_z, d_w, d_x, d_y, d_z)``
+  with ``d = ½ t r`` and ``t = 2 d r*``.
+
+The Hamilton product is written down once, as a table of ``(out, left, right, sign)``
+terms; the dual-quaternion product is derived from it, and both are evaluated either as
+one small matrix product (single values, where numpy's per-call overhead dominates) or
+component-wise over contiguous rows (stacks, where arithmetic dominates).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# Hamilton product a*b: out[i] += sign * a[j] * b[k].
+_HAMILTON = (
+    (0, 0, 0, 1), (0, 1, 1, -1), (0, 2, 2, -1), (0, 3, 3, -1),
+    (1, 0, 1, 1), (1, 1, 0, 1), (1, 2, 3, 1), (1, 3, 2, -1),
+    (2, 0, 2, 1), (2, 1, 3, -1), (2, 2, 0, 1), (2, 3, 1, 1),
+    (3, 0, 3, 1), (3, 1, 2, 1), (3, 2, 1, -1), (3, 3, 0, 1),
+)
+# (a_r + ε a_d)(b_r + ε b_d) = a_r b_r + ε (a_r b_d + a_d b_r), since ε² = 0.
+_DUAL = (
+    _HAMILTON
+    + tuple((i + 4, j, k + 4, s) for i, j, k, s in _HAMILTON)
+    + tuple((i + 4, j + 4, k, s) for i, j, k, s in _HAMILTON)
+)
+
+
+def _left_matrix_map(terms: tuple[tuple[int, int, int, int], ...], n: int) -> np.ndarray:
+    """``M`` with ``(a @ M).reshape(n, n) @ b == a * b``: a's left-multiplication matrix."""
+    m = np.zeros((n, n * n))
+    for i, j, k, s in terms:
+        m[j, i * n + k] += s
+    return m
+
+
+_Q_LEFT = _left_matrix_map(_HAMILTON, 4)
+_DQ_LEFT = _left_matrix_map(_DUAL, 8)
+_Q_CONJ = np.array([1.0, -1.0, -1.0, -1.0])
+_DQ_CONJ = np.array([1.0, -1.0, -1.0, -1.0, 1.0, -1.0, -1.0, -1.0])
+
+
+def _product(terms, left: np.ndarray, a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
+    if a.ndim == 1 and b.ndim == 1:
+        return (a @ left).reshape(n, n) @ b
+    a, b = np.broadcast_arrays(a, b)
+    rows_a = np.ascontiguousarray(np.moveaxis(a, -1, 0))
+    rows_b = np.ascontiguousarray(np.moveaxis(b, -1, 0))
+    out = np.zeros((n,) + a.shape[:-1])
+    scratch = np.empty(a.shape[:-1])
+    for i, j, k, s in terms:
+        np.multiply(rows_a[j], rows_b[k], out=scratch)
+        if s > 0:
+            out[i] += scratch
+        else:
+            out[i] -= scratch
+    return np.moveaxis(out, 0, -1)
+
+
+def qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product ``a * b`` of quaternions (..., 4)."""
+    return _product(_HAMILTON, _Q_LEFT, a, b, 4)
+
+
+def qconj(q: np.ndarray) -> np.ndarray:
+    """Quaternion conjugate ``q*`` (the inverse of a unit quaternion)."""
+    return q * _Q_CONJ
+
+
+def dqmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Dual-quaternion product ``a * b`` of (..., 8) arrays."""
+    return _product(_DUAL, _DQ_LEFT, a, b, 8)
+
+
+def dqconj(dq: np.ndarray) -> np.ndarray:
+    """Quaternion conjugate ``σ* = r* + ε d*``: the inverse of a unit dual quaternion."""
+    return dq * _DQ_CONJ
+
+
+def dq_from_rt(r: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``σ = r + ε ½ (0, t) r`` for unit quaternions ``r`` (..., 4) and translations (..., 3)."""
+    r, t = np.broadcast_arrays(r, np.concatenate([np.zeros(t.shape[:-1] + (1,)), t], axis=-1))
+    return np.concatenate([r, 0.5 * qmul(t, r)], axis=-1)
+
+
+def dq_translation(dq: np.ndarray) -> np.ndarray:
+    """Translation ``t = 2 d r*`` (vector part) of unit dual quaternions (..., 8)."""
+    return 2.0 * qmul(dq[..., 4:], qconj(dq[..., :4]))[..., 1:]
+
+
+def dq_normalize(dq: np.ndarray) -> np.ndarray:
+    """Nearest unit dual quaternion: ``r = a/‖a‖``, ``d = b/‖a‖ − r (r·b)/‖a‖``.
+
+    This keeps the translation ``2 d r*`` and restores ``r · d = 0``. The caller
+    guarantees ``‖a‖ > 0``.
+    """
+    a, b = dq[..., :4], dq[..., 4:]
+    norm = np.linalg.norm(a, axis=-1, keepdims=True)
+    r = a / norm
+    d = b / norm - r * (np.sum(r * b, axis=-1, keepdims=True) / norm)
+    return np.concatenate([r, d], axis=-1)
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) of unit quaternions (..., 4)."""
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    xx, yy, zz = x * x, y * y, z * z
+    xy, xz, yz, wx, wy, wz = x * y, x * z, y * z, w * x, w * y, w * z
+    m = np.stack(
+        [
+            1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy),
+            2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx),
+            2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy),
+        ],
+        axis=-1,
+    )
+    return m.reshape(q.shape[:-1] + (3, 3))
+
+
+def quat_from_matrix(m: np.ndarray) -> np.ndarray:
+    """Unit quaternions (..., 4) of rotation matrices (..., 3, 3), w >= 0.
+
+    Picks the largest of ``w, x, y, z`` to divide by, which keeps the result accurate
+    near 180° turns (Shepperd's method).
+    """
+    m = np.asarray(m, dtype=float)
+    shape = m.shape[:-2]
+    m = m.reshape(-1, 3, 3)
+    diag = np.stack([m[:, 0, 0], m[:, 1, 1], m[:, 2, 2], np.trace(m, axis1=1, axis2=2)], axis=-1)
+    choice = np.argmax(diag, axis=-1)
+    q = np.empty((m.shape[0], 4))  # x, y, z, w here; reordered at the end
+    is_w = choice == 3
+    if np.any(is_w):
+        mw = m[is_w]
+        q[is_w, 0] = mw[:, 2, 1] - mw[:, 1, 2]
+        q[is_w, 1] = mw[:, 0, 2] - mw[:, 2, 0]
+        q[is_w, 2] = mw[:, 1, 0] - mw[:, 0, 1]
+        q[is_w, 3] = 1 + diag[is_w, 3]
+    for i in range(3):
+        sel = choice == i
+        if not np.any(sel):
+            continue
+        j, k = (i + 1) % 3, (i + 2) % 3
+        ms = m[sel]
+        q[sel, i] = 1 - diag[sel, 3] + 2 * ms[:, i, i]
+        q[sel, j] = ms[:, j, i] + ms[:, i, j]
+        q[sel, k] = ms[:, k, i] + ms[:, i, k]
+        q[sel, 3] = ms[:, k, j] - ms[:, j, k]
+    q /= np.linalg.norm(q, axis=-1, keepdims=True)
+    wxyz = canonical_sign(q[:, [3, 0, 1, 2]])
+    return wxyz.reshape(shape + (4,))
+
+
+def canonical_sign(q: np.ndarray) -> np.ndarray:
+    """``q`` or ``−q``, whichever has w > 0 (or, when w = 0, the first non-zero of x, y, z > 0)."""
+    q = np.asarray(q, dtype=float)
+    flat = q.reshape(-1, 4)
+    lead = np.where(flat[:, 0] != 0, flat[:, 0],
+                    np.where(flat[:, 1] != 0, flat[:, 1],
+                             np.where(flat[:, 2] != 0, flat[:, 2], flat[:, 3])))
+    return (flat * np.where(lead < 0, -1.0, 1.0)[:, None]).reshape(q.shape)
+
+
+def quat_from_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Unit quaternions for turns of ``angle`` radians about unit ``axis`` (..., 3)."""
+    half = 0.5 * np.asarray(angle, dtype=float)[..., None]
+    return np.concatenate([np.cos(half), np.sin(half) * axis], axis=-1)
+
+
+def quat_to_rotvec(q: np.ndarray) -> np.ndarray:
+    """Rotation vectors ``θ l`` (θ in [0, π]) of unit quaternions (..., 4)."""
+    q = np.where(q[..., :1] < 0, -q, q)
+    v = q[..., 1:]
+    s = np.linalg.norm(v, axis=-1)
+    angle = 2.0 * np.arctan2(s, q[..., 0])
+    # θ / sin(θ/2), with its limit 2 + θ²/12 near zero
+    small = s < 1e-8
+    scale = np.where(small, 2.0 + angle**2 / 12.0, angle / np.where(small, 1.0, s))
+    return v * scale[..., None]
+
+
+def quat_from_rotvec(rotvec: np.ndarray) -> np.ndarray:
+    """Unit quaternions of rotation vectors ``θ l`` (..., 3)."""
+    angle = np.linalg.norm(rotvec, axis=-1)
+    small = angle < 1e-8
+    # sin(θ/2) / θ, with its limit 1/2 − θ²/48 near zero
+    scale = np.where(small, 0.5 - angle**2 / 48.0, np.sin(0.5 * angle) / np.where(small, 1.0, angle))
+    return np.concatenate([np.cos(0.5 * angle)[..., None], rotvec * scale[..., None]], axis=-1)
+
+
+_AXES = {"x": 0, "y": 1, "z": 2}
+
+
+def quat_from_euler(seq: str, angles: np.ndarray) -> np.ndarray:
+    """Unit quaternions of Euler angles (..., 3) in radians, scipy's letter convention.
+
+    Lowercase ``seq`` (e.g. ``"xyz"``) turns about fixed axes in the order written,
+    so the result is ``q3 q2 q1``; uppercase (``"XYZ"``) turns about the moving axes,
+    so it is ``q1 q2 q3``.
+    """
+    extrinsic = seq.islower()
+    basis = np.eye(3)
+    turns = [quat_from_axis_angle(basis[_AXES[c.lower()]], angles[..., n]) for n, c in enumerate(seq)]
+    if extrinsic:
+        turns = turns[::-1]
+    q = turns[0]
+    for turn in turns[1:]:
+        q = qmul(q, turn)
+    return q
+
+
+def quat_to_euler(seq: str, q: np.ndarray) -> np.ndarray:
+    """Euler angles (..., 3) in radians of unit quaternions, scipy's letter convention.
+
+    Bernardes & Viollet (2022), "Quaternion to Euler angles conversion: a direct,
+    general and computationally efficient method", which is written for extrinsic
+    sequences; an intrinsic sequence is the extrinsic one reversed, with its angles
+    reversed. In gimbal lock the last extrinsic angle is set to zero.
+    """
+    extrinsic = seq.islower()
+    axes = [_AXES[c.lower()] for c in seq]
+    if not extrinsic:
+        axes = axes[::-1]
+    i, j, k = axes
+    symmetric = i == k
+    if symmetric:
+        k = 3 - i - j
+    sign = (i - j) * (j - k) * (k - i) // 2
+    w = q[..., 0]
+    qi, qj, qk = q[..., 1 + i], q[..., 1 + j], q[..., 1 + k]
+    if symmetric:
+        a, b, c, d = w, qi, qj, qk * sign
+    else:
+        a, b, c, d = w - qj, qi + qk * sign, qj + w, qk * sign - qi
+    second = 2.0 * np.arctan2(np.hypot(c, d), np.hypot(a, b))
+    half_sum = np.arctan2(b, a)
+    half_diff = np.arctan2(d, c)
+    eps = 1e-7
+    lock_zero = np.abs(second) <= eps
+    lock_pi = np.abs(second - np.pi) <= eps
+    locked = lock_zero | lock_pi
+    first = np.where(lock_zero, 2.0 * half_sum,
+                     np.where(lock_pi, -2.0 * half_diff, half_sum - half_diff))
+    third = np.where(locked, 0.0, half_sum + half_diff)
+    if not symmetric:
+        third = third * sign
+        second = second - np.pi / 2
+    angles = np.stack([first, second, third], axis=-1)
+    if not extrinsic:
+        angles = angles[..., ::-1]
+    return (angles + np.pi) % (2 * np.pi) - np.pi
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.stack(
+        [
+            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
+        ],
+        axis=-1,
+    )
+
+
+def se3_exp(twist: np.ndarray) -> np.ndarray:
+    """Unit dual quaternions (..., 8) of twists ``(ω, v)`` (..., 6), the matrix exponential's."""
+    omega, v = twist[..., :3], twist[..., 3:]
+    theta2 = np.sum(omega * omega, axis=-1)
+    theta = np.sqrt(theta2)
+    small = theta < 1e-6
+    safe = np.where(small, 1.0, theta)
+    b = np.where(small, 0.5 - theta2 / 24.0, (1.0 - np.cos(safe)) / safe**2)
+    c = np.where(small, 1.0 / 6.0 - theta2 / 120.0, (safe - np.sin(safe)) / safe**3)
+    wv = _cross(omega, v)
+    t = v + b[..., None] * wv + c[..., None] * _cross(omega, wv)
+    return dq_from_rt(quat_from_rotvec(omega), t)
+
+
+def se3_log(dq: np.ndarray) -> np.ndarray:
+    """Twists ``(ω, v)`` (..., 6) of unit dual quaternions (..., 8); ‖ω‖ ≤ π."""
+    omega = quat_to_rotvec(dq[..., :4])
+    t = dq_translation(dq)
+    theta2 = np.sum(omega * omega, axis=-1)
+    theta = np.sqrt(theta2)
+    small = theta < 1e-6
+    safe = np.where(small, 1.0, theta)
+    coef = np.where(
+        small,
+        1.0 / 12.0 + theta2 / 720.0,
+        (1.0 - safe * np.sin(safe) / (2.0 * (1.0 - np.cos(safe)))) / safe**2,
+    )
+    wt = _cross(omega, t)
+    v = t - 0.5 * wt + coef[..., None] * _cross(omega, wt)
+    return np.concatenate([omega, v], axis=-1)

@@ -1,0 +1,420 @@
+"""Rigid transforms as unit dual quaternions: ``Transform``.
+
+Conventions (the README repeats them for users):
+
+* quaternions are Hamilton, stored scalar first ``(w, x, y, z)``; rotations are active
+  (``v' = r v r*``) about right-handed axes;
+* a transform "rotate by r, then translate by t" is ``σ = r + ε ½ t r``, stored as 8
+  numbers, real ``(w, x, y, z)`` then dual ``(w, x, y, z)``; ``t = 2 d r*``;
+* composition is parent-first: ``tf_c_a = tf_c_b * tf_b_a`` maps points written in
+  ``a`` to ``b`` and then to ``c``;
+* ``σ`` and ``−σ`` are the same transform. Values a user wrote keep their sign; values
+  the library generates from angles or matrices are canonical (w > 0).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence
+from typing import Any
+
+import numpy as np
+
+from . import _quaternion as q
+from ._errors import TransformError
+
+__all__ = ["Transform"]
+
+_ORTHONORMAL_TOL = 1e-6
+_ZERO_NORM = 1e-12
+
+
+def _array(value: Any, what: str, tail: tuple[int, ...]) -> np.ndarray:
+    """``value`` as a finite float array of shape ``tail`` or ``(N, *tail)``."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise TransformError(f"{what}: expected numbers, got {value!r}") from None
+    if arr.shape[-len(tail):] != tail or arr.ndim not in (len(tail), len(tail) + 1):
+        want = "x".join(map(str, tail))
+        raise TransformError(f"{what}: expected shape ({want}) or (N, {want}), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise TransformError(f"{what}: expected finite numbers, got {arr.tolist()}")
+    return arr
+
+
+def _scalars(value: Any, what: str) -> np.ndarray:
+    """``value`` as a finite float scalar or 1-D array."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise TransformError(f"{what}: expected a number, got {value!r}") from None
+    if arr.ndim > 1 or not np.all(np.isfinite(arr)):
+        raise TransformError(f"{what}: expected a finite number (or 1-D array), got {value!r}")
+    return arr
+
+
+def _unit_quaternion(value: Any, what: str = "rotation", *, order: str = "wxyz") -> np.ndarray:
+    if order not in ("wxyz", "xyzw"):
+        raise TransformError(f"quaternion order: expected 'wxyz' or 'xyzw', got {order!r}")
+    arr = _array(value, f"{what} quaternion ({order})", (4,))
+    if order == "xyzw":
+        arr = arr[..., [3, 0, 1, 2]]
+    norm = np.linalg.norm(arr, axis=-1, keepdims=True)
+    if np.any(norm < _ZERO_NORM):
+        raise TransformError(f"{what}: expected a non-zero quaternion, got {np.asarray(value).tolist()}")
+    return arr / norm
+
+
+def _rotation_matrix(value: Any, what: str = "rotation matrix") -> np.ndarray:
+    m = _array(value, what, (3, 3))
+    gram = np.swapaxes(m, -1, -2) @ m
+    err = np.max(np.abs(gram - np.eye(3)), axis=(-2, -1))
+    det = np.linalg.det(m)
+    if np.any(err > _ORTHONORMAL_TOL) or np.any(det <= 0):
+        bad = int(np.argmax((err > _ORTHONORMAL_TOL) | (det <= 0))) if m.ndim == 3 else None
+        mb, db = (m[bad], det[bad]) if bad is not None else (m, det)
+        norms = np.linalg.norm(mb, axis=0)
+        if np.all(np.abs(norms - 1) < _ORTHONORMAL_TOL) and db < 0:
+            why = f"a reflection (determinant {float(db):.6g})"
+        elif not np.allclose(norms, norms[0], atol=_ORTHONORMAL_TOL) or abs(norms[0] - 1) > _ORTHONORMAL_TOL:
+            why = f"columns of length {np.round(norms, 6).tolist()} (scale or shear)"
+        else:
+            why = f"columns that are not orthogonal (determinant {float(db):.6g})"
+        where = f" (item {bad})" if bad is not None else ""
+        raise TransformError(f"{what}{where}: expected a rotation (orthonormal, determinant +1), got {why}")
+    return m
+
+
+class Transform:
+    """A rigid transform, or a stack of them, stored as unit dual quaternions.
+
+    Invariant, enforced by every public constructor: ``‖real‖ = 1`` and
+    ``real · dual = 0``. A single transform holds shape ``(8,)``; a stack holds
+    ``(N, 8)`` and supports ``len``, indexing and iteration. Products, inverses and
+    ``apply`` broadcast a single transform against a stack.
+
+    ``Transform(dq)`` is ``Transform.from_dual_quaternion(dq)``.
+
+    Examples
+    --------
+    >>> from frametree import Transform
+    >>> tf_scene_container = Transform.from_axis_angle([0, 1, 0], 30, degrees=True)
+    >>> tf_container_prop = Transform.from_translation([0, 0, 100])
+    >>> tf_scene_prop = tf_scene_container * tf_container_prop
+    >>> tf_scene_prop.translation.round(3)
+    array([50.   ,  0.   , 86.603])
+    """
+
+    __slots__ = ("_dq",)
+    _dq: np.ndarray
+
+    def __init__(self, dual_quaternion: Any) -> None:
+        self._dq = Transform.from_dual_quaternion(dual_quaternion)._dq
+
+    @classmethod
+    def _wrap(cls, dq: np.ndarray) -> Transform:
+        """Wrap an array already known to satisfy the invariant (no checks)."""
+        out = object.__new__(cls)
+        out._dq = dq
+        return out
+
+    # ------------------------------------------------------------------ constructors
+    @classmethod
+    def identity(cls, n: int | None = None) -> Transform:
+        """The identity, or a stack of ``n`` identities."""
+        dq = np.zeros(8 if n is None else (n, 8))
+        dq[..., 0] = 1.0
+        return cls._wrap(dq)
+
+    @classmethod
+    def from_dual_quaternion(cls, dq: Any) -> Transform:
+        """From 8 numbers (or ``(N, 8)``): real ``(w, x, y, z)``, then dual ``(w, x, y, z)``.
+
+        The value is normalised with ``r = a/‖a‖``, ``d = b/‖a‖ − r (r·b)/‖a‖``, which
+        keeps the translation and restores ``r · d = 0``. Its sign is kept.
+        """
+        arr = _array(dq, "dual quaternion (real w,x,y,z, dual w,x,y,z)", (8,))
+        if np.any(np.linalg.norm(arr[..., :4], axis=-1) < _ZERO_NORM):
+            raise TransformError(
+                f"dual quaternion: expected a non-zero real part, got {np.asarray(dq).tolist()}"
+            )
+        return cls._wrap(q.dq_normalize(arr))
+
+    @classmethod
+    def from_components(cls, translation: Any = None, rotation: Any = None) -> Transform:
+        """Rotate by ``rotation`` (a quaternion ``(w, x, y, z)``), then translate by ``translation``.
+
+        Either may be omitted (zero translation, identity rotation); shapes ``(3,)`` and
+        ``(4,)`` give one transform, ``(N, 3)`` and ``(N, 4)`` a stack.
+        """
+        r = np.array([1.0, 0.0, 0.0, 0.0]) if rotation is None else _unit_quaternion(rotation)
+        return cls._from_rt(r, translation)
+
+    @classmethod
+    def _from_rt(cls, r: np.ndarray, translation: Any) -> Transform:
+        t = np.zeros(3) if translation is None else _array(translation, "translation", (3,))
+        if r.ndim == 2 and t.ndim == 2 and len(r) != len(t):
+            raise TransformError(
+                f"expected as many translations as rotations, got {len(t)} and {len(r)}"
+            )
+        return cls._wrap(q.dq_from_rt(r, t))
+
+    @classmethod
+    def from_translation(cls, translation: Any) -> Transform:
+        """A pure translation (or a stack of them)."""
+        return cls.from_components(translation=translation)
+
+    @classmethod
+    def from_quaternion(cls, quaternion: Any, *, order: str = "wxyz", translation: Any = None) -> Transform:
+        """From a rotation quaternion in ``order`` ``"wxyz"`` (default) or ``"xyzw"``.
+
+        ``"xyzw"`` is the order of ROS messages, glTF, Eigen's storage and scipy's default.
+        """
+        return cls._from_rt(_unit_quaternion(quaternion, order=order), translation)
+
+    @classmethod
+    def from_axis_angle(cls, axis: Any, angle: Any, *, degrees: bool = False,
+                        translation: Any = None) -> Transform:
+        """A turn of ``angle`` about ``axis`` (any non-zero length), then ``translation``."""
+        ax = _array(axis, "axis", (3,))
+        norm = np.linalg.norm(ax, axis=-1, keepdims=True)
+        if np.any(norm < _ZERO_NORM):
+            raise TransformError(f"axis: expected a non-zero vector, got {ax.tolist()}")
+        ang = _scalars(angle, "angle")
+        if degrees:
+            ang = np.deg2rad(ang)
+        return cls._from_rt(q.canonical_sign(q.quat_from_axis_angle(ax / norm, ang)), translation)
+
+    @classmethod
+    def from_rotvec(cls, rotvec: Any, *, degrees: bool = False, translation: Any = None) -> Transform:
+        """From a rotation vector (axis times angle)."""
+        rv = _array(rotvec, "rotation vector", (3,))
+        if degrees:
+            rv = np.deg2rad(rv)
+        return cls._from_rt(q.canonical_sign(q.quat_from_rotvec(rv)), translation)
+
+    @classmethod
+    def from_euler(cls, seq: str, angles: Any, *, degrees: bool = False, translation: Any = None) -> Transform:
+        """From Euler angles with scipy's letters.
+
+        Lowercase ``seq`` (``"xyz"``) turns about fixed (extrinsic) axes in the order
+        written; uppercase (``"XYZ"``) about the moving (intrinsic) axes.
+        """
+        if (not isinstance(seq, str) or len(seq) != 3 or not (seq.islower() or seq.isupper())
+                or any(c not in "xyz" for c in seq.lower()) or seq[0] == seq[1] or seq[1] == seq[2]):
+            raise TransformError(
+                "euler sequence: expected three axis letters from x, y, z, all lowercase "
+                f"(extrinsic) or all uppercase (intrinsic), no letter twice in a row, got {seq!r}"
+            )
+        ang = _array(angles, "euler angles", (3,))
+        if degrees:
+            ang = np.deg2rad(ang)
+        return cls._from_rt(q.canonical_sign(q.quat_from_euler(seq, ang)), translation)
+
+    @classmethod
+    def from_rpy(cls, rpy: Any, *, degrees: bool = False, translation: Any = None) -> Transform:
+        """Roll, pitch, yaw about fixed x, y, z: ``R = Rz(yaw) Ry(pitch) Rx(roll)`` (URDF, ROS)."""
+        return cls.from_euler("xyz", rpy, degrees=degrees, translation=translation)
+
+    @classmethod
+    def from_rotation_matrix(cls, matrix: Any, *, translation: Any = None) -> Transform:
+        """From a 3×3 rotation matrix; refuses reflections, scale and shear."""
+        return cls._from_rt(q.quat_from_matrix(_rotation_matrix(matrix)), translation)
+
+    @classmethod
+    def from_matrix(cls, matrix: Any) -> Transform:
+        """From a 4×4 homogeneous matrix ``[[R, t], [0, 0, 0, 1]]`` (or ``(N, 4, 4)``)."""
+        m = _array(matrix, "4x4 matrix", (4, 4))
+        bottom = m[..., 3, :]
+        if not np.allclose(bottom, [0.0, 0.0, 0.0, 1.0], atol=_ORTHONORMAL_TOL):
+            raise TransformError(
+                f"4x4 matrix: expected a bottom row of [0, 0, 0, 1], got {np.round(bottom, 9).tolist()}"
+            )
+        r = q.quat_from_matrix(_rotation_matrix(m[..., :3, :3], "4x4 matrix's rotation block"))
+        return cls._from_rt(r, m[..., :3, 3])
+
+    @classmethod
+    def exp(cls, twist: Any) -> Transform:
+        """The transform of a twist ``(ω, v)`` (6 numbers): the inverse of ``log``."""
+        return cls._wrap(q.se3_exp(_array(twist, "twist (wx, wy, wz, vx, vy, vz)", (6,))))
+
+    @classmethod
+    def concatenate(cls, transforms: Sequence[Transform]) -> Transform:
+        """One stack of all ``transforms`` (singles and stacks alike), in order."""
+        if not transforms:
+            raise TransformError("concatenate: expected at least one transform, got none")
+        return cls._wrap(np.concatenate([np.atleast_2d(t._dq) for t in transforms]))
+
+    @classmethod
+    def blend(cls, transforms: Transform, weights: Any = None) -> Transform:
+        """Dual-quaternion linear blending (Kavan et al. 2008) of a stack.
+
+        ``Σ wᵢ σᵢ / ‖Σ wᵢ σᵢ‖``, each ``σᵢ`` first given the sign of the first.
+        """
+        dq = np.atleast_2d(transforms._dq)
+        w = np.full(len(dq), 1.0 / len(dq)) if weights is None else _scalars(weights, "weights")
+        if w.shape != (len(dq),):
+            raise TransformError(f"weights: expected {len(dq)} weights, got shape {w.shape}")
+        signs = np.where(dq[:, :4] @ dq[0, :4] < 0, -1.0, 1.0)
+        total = (w * signs) @ dq
+        if np.linalg.norm(total[:4]) < _ZERO_NORM:
+            raise TransformError("blend: the weighted sum has a zero real part (weights cancel)")
+        return cls._wrap(q.dq_normalize(total))
+
+    # ------------------------------------------------------------------ exporters
+    @property
+    def dual_quaternion(self) -> np.ndarray:
+        """The 8 numbers (or ``(N, 8)``): real ``(w, x, y, z)``, then dual ``(w, x, y, z)``."""
+        return self._dq.copy()
+
+    @property
+    def real(self) -> np.ndarray:
+        """The real part: the rotation quaternion ``(w, x, y, z)``."""
+        return self._dq[..., :4].copy()
+
+    @property
+    def dual(self) -> np.ndarray:
+        """The dual part ``d = ½ t r``."""
+        return self._dq[..., 4:].copy()
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """The rotation quaternion ``(w, x, y, z)``, as stored (its sign is kept)."""
+        return self._dq[..., :4].copy()
+
+    @property
+    def translation(self) -> np.ndarray:
+        """The translation ``t = 2 d r*``: where the origin goes."""
+        return q.dq_translation(self._dq)
+
+    def as_dual_quaternion(self) -> np.ndarray:
+        """Same as ``dual_quaternion``."""
+        return self.dual_quaternion
+
+    def as_quaternion(self, *, order: str = "wxyz", canonical: bool = False) -> np.ndarray:
+        """The rotation quaternion in ``order`` ``"wxyz"`` or ``"xyzw"``; ``canonical`` gives w ≥ 0."""
+        r = self._dq[..., :4]
+        if canonical:
+            r = q.canonical_sign(r)
+        if order == "wxyz":
+            return r.copy()
+        if order == "xyzw":
+            return r[..., [1, 2, 3, 0]]
+        raise TransformError(f"quaternion order: expected 'wxyz' or 'xyzw', got {order!r}")
+
+    def as_rotation_matrix(self) -> np.ndarray:
+        """The 3×3 rotation matrix (or ``(N, 3, 3)``)."""
+        return q.quat_to_matrix(self._dq[..., :4])
+
+    def as_matrix(self) -> np.ndarray:
+        """The 4×4 homogeneous matrix ``[[R, t], [0, 0, 0, 1]]`` (or ``(N, 4, 4)``)."""
+        m = np.zeros(self._dq.shape[:-1] + (4, 4))
+        m[..., :3, :3] = self.as_rotation_matrix()
+        m[..., :3, 3] = self.translation
+        m[..., 3, 3] = 1.0
+        return m
+
+    def as_rotvec(self, *, degrees: bool = False) -> np.ndarray:
+        """Rotation vector (axis times angle, angle in [0, π])."""
+        rv = q.quat_to_rotvec(self._dq[..., :4])
+        return np.rad2deg(rv) if degrees else rv
+
+    def as_axis_angle(self, *, degrees: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """``(axis, angle)`` with angle in [0, π]; the axis is ``(1, 0, 0)`` for no turn."""
+        rv = q.quat_to_rotvec(self._dq[..., :4])
+        angle = np.linalg.norm(rv, axis=-1)
+        safe = np.where(angle > 0, angle, 1.0)[..., None]
+        axis = np.where(angle[..., None] > 0, rv / safe, np.array([1.0, 0.0, 0.0]))
+        return axis, (np.rad2deg(angle) if degrees else angle)
+
+    def as_euler(self, seq: str, *, degrees: bool = False) -> np.ndarray:
+        """Euler angles in scipy's letter convention (see ``from_euler``)."""
+        Transform.from_euler(seq, np.zeros(3))  # validates seq
+        angles = q.quat_to_euler(seq, self._dq[..., :4])
+        return np.rad2deg(angles) if degrees else angles
+
+    def as_rpy(self, *, degrees: bool = False) -> np.ndarray:
+        """Roll, pitch, yaw about fixed x, y, z (see ``from_rpy``)."""
+        return self.as_euler("xyz", degrees=degrees)
+
+    def log(self) -> np.ndarray:
+        """The twist ``(ω, v)``: ``Transform.exp(t.log())`` is ``t``, and ``exp(s·log)`` its s-th power."""
+        return q.se3_log(self._dq)
+
+    # ------------------------------------------------------------------ the group
+    def __mul__(self, other: Transform) -> Transform:
+        """``tf_c_b * tf_b_a = tf_c_a``: apply ``other`` first, then ``self``."""
+        if not isinstance(other, Transform):
+            return NotImplemented
+        a, b = self._dq, other._dq
+        if a.ndim == 2 and b.ndim == 2 and len(a) != len(b):
+            raise TransformError(f"expected stacks of equal length (or a single transform), got {len(a)} and {len(b)}")
+        return Transform._wrap(q.dqmul(a, b))
+
+    def inv(self) -> Transform:
+        """The inverse: ``t.inv() * t`` is the identity."""
+        return Transform._wrap(q.dqconj(self._dq))
+
+    def apply(self, points: Any) -> np.ndarray:
+        """Map points ``(3,)`` or ``(N, 3)``: ``p' = R p + t``.
+
+        A single transform maps every point; a stack of ``N`` maps one point through
+        each, or ``N`` points pairwise.
+        """
+        p = _array(points, "points", (3,))
+        rot = self.as_rotation_matrix()
+        if self._dq.ndim == 1:
+            return p @ rot.T + self.translation
+        if p.ndim == 2 and len(p) != len(self._dq):
+            raise TransformError(f"expected {len(self._dq)} points (one per transform) or one, got {len(p)}")
+        return np.einsum("nij,nj->ni", rot, np.broadcast_to(p, (len(self._dq), 3))) + self.translation
+
+    def interpolate(self, other: Transform, s: Any) -> Transform:
+        """ScLERP: the screw motion from ``self`` (s = 0) to ``other`` (s = 1).
+
+        ``σ(s) = σ₀ (σ₀* σ₁)^s`` along the shorter way round. ``s`` may be an array,
+        which gives a stack.
+        """
+        tf_0_1 = self.inv() * other
+        twist = tf_0_1.log()
+        s_arr = np.asarray(s, dtype=float)
+        return self * Transform._wrap(q.se3_exp(s_arr[..., None] * twist))
+
+    def approx_equal(self, other: Transform, *, atol: float = 1e-9) -> bool | np.ndarray:
+        """Whether translations agree within ``atol`` and rotations within ``atol`` up to sign.
+
+        ``σ`` and ``−σ`` are equal. For stacks, one answer per pair.
+        """
+        ra, rb = self._dq[..., :4], other._dq[..., :4]
+        same = np.minimum(np.max(np.abs(ra - rb), axis=-1), np.max(np.abs(ra + rb), axis=-1)) <= atol
+        close = np.max(np.abs(self.translation - other.translation), axis=-1) <= atol
+        out = same & close
+        return bool(out) if out.ndim == 0 else out
+
+    # ------------------------------------------------------------------ stacks
+    @property
+    def single(self) -> bool:
+        """True for one transform, False for a stack."""
+        return self._dq.ndim == 1
+
+    def __len__(self) -> int:
+        if self._dq.ndim == 1:
+            raise TypeError("a single Transform has no len(); only stacks do")
+        return len(self._dq)
+
+    def __getitem__(self, index: Any) -> Transform:
+        if self._dq.ndim == 1:
+            raise TypeError("a single Transform cannot be indexed; only stacks can")
+        return Transform._wrap(self._dq[index])
+
+    def __iter__(self) -> Iterator[Transform]:
+        if self._dq.ndim == 1:
+            raise TypeError("a single Transform is not iterable; only stacks are")
+        return (Transform._wrap(row) for row in self._dq)
+
+    def __repr__(self) -> str:
+        if self._dq.ndim == 1:
+            t = np.round(self.translation, 6).tolist()
+            r = np.round(self._dq[:4], 6).tolist()
+            return f"Transform(translation={t}, rotation_wxyz={r})"
+        return f"Transform(<stack of {len(self._dq)}>)"

@@ -1,0 +1,531 @@
+"""The frame graph: ``FrameTree``.
+
+Frames are named nodes of a networkx ``DiGraph`` with an edge from each parent to each
+child; networkx is the graph of record for structure. Each edge's transform,
+``tf_parent_child``, lives in one row of a numpy array beside an integer index of
+parent pointers and depths, which is what queries walk.
+
+Queries cost O(depth), not O(frames): every frame caches its pose in its root's
+frame, stamped with the tree version it was computed at. A cached pose is valid while
+no frame on its path to the root changed after that stamp, so an edit costs O(1) and
+invalidates exactly the edited subtree, lazily. ``pose(a, relative_to=b)`` is then
+``inv(tf_root_b) * tf_root_a``. ``poses`` refreshes stale caches level by level with
+vectorised numpy.
+"""
+
+from __future__ import annotations
+
+import bisect
+import copy
+from array import array
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from typing import Any
+
+import networkx as nx
+import numpy as np
+
+from . import _quaternion as q
+from ._errors import (
+    CycleError,
+    DuplicateFrameError,
+    FrameHasChildrenError,
+    FrameTreeError,
+    NoPathError,
+    TransformError,
+    UnknownFrameError,
+)
+from ._transform import Transform
+
+__all__ = ["FrameTree"]
+
+_ROOT = -1  # parent pointer of a root
+_DEAD = -2  # parent pointer of a freed slot
+_IDENTITY = np.array([1.0, 0, 0, 0, 0, 0, 0, 0])
+
+
+def _single(transform: Transform | None, frame: str) -> np.ndarray:
+    if transform is None:
+        return _IDENTITY
+    if not isinstance(transform, Transform):
+        raise TransformError(f"frame {frame!r}: expected a Transform, got {type(transform).__name__}")
+    if not transform.single:
+        raise TransformError(f"frame {frame!r}: expected a single Transform, got a stack of {len(transform)}")
+    return transform._dq
+
+
+def _check_name(name: Any) -> str:
+    if not isinstance(name, str) or not name:
+        raise FrameTreeError(f"frame name: expected a non-empty string, got {name!r}")
+    return name
+
+
+class FrameTree:
+    """Named frames joined by rigid transforms.
+
+    Each frame but a root has one parent; its edge stores ``tf_parent_child``, the
+    child's pose in its parent. ``pose(a, relative_to=b)`` is ``tf_b_a``: where ``a``
+    is, and how it is turned, in ``b``'s coordinates. Several roots may exist; frames
+    under different roots have no pose relative to each other.
+
+    Parameters
+    ----------
+    length_unit : str
+        A label for the unit of every translation (``"m"`` by default). frametree does
+        not convert lengths; scene files record the label.
+
+    Examples
+    --------
+    >>> from frametree import FrameTree, Transform
+    >>> tree = FrameTree()
+    >>> tree.add_frame("scene")
+    >>> tree.add_frame("container", "scene", Transform.from_axis_angle([0, 1, 0], 30, degrees=True))
+    >>> tree.add_frame("prop", "container", Transform.from_translation([0, 0, 100]))
+    >>> tree.pose("prop", relative_to="scene").translation.round(3)
+    array([50.   ,  0.   , 86.603])
+    """
+
+    def __init__(self, *, length_unit: str = "m") -> None:
+        self.length_unit = length_unit
+        self._graph = nx.DiGraph()
+        self._index: dict[str, int] = {}
+        self._names: list[str | None] = []
+        self._parent = array("q")
+        self._depth = array("q")
+        self._root = array("q")
+        self._stamp = array("q")  # version at which the frame's own record last changed
+        self._wstamp = array("q")  # version at which its cached root pose was known good
+        self._local = np.zeros((0, 8))
+        self._world = np.zeros((0, 8))
+        self._free: list[int] = []
+        self._version = 0
+        self._removed: list[tuple[int, str]] = []
+        self._levels: list[np.ndarray] | None = None
+
+    # ------------------------------------------------------------------ storage
+    def _bump(self) -> int:
+        self._version += 1
+        return self._version
+
+    def _slot(self) -> int:
+        if self._free:
+            return self._free.pop()
+        i = len(self._names)
+        if i == len(self._local):
+            grow = max(16, i)
+            self._local = np.concatenate([self._local, np.zeros((grow, 8))])
+            self._world = np.concatenate([self._world, np.zeros((grow, 8))])
+        self._names.append(None)
+        for arr in (self._parent, self._depth, self._root, self._stamp, self._wstamp):
+            arr.append(0)
+        return i
+
+    def _id(self, name: str) -> int:
+        try:
+            return self._index[name]
+        except (KeyError, TypeError):
+            raise UnknownFrameError(name) from None
+
+    def _ids(self, names: Iterable[str]) -> np.ndarray:
+        index = self._index
+        try:
+            return np.fromiter((index[n] for n in names), dtype=np.int64)
+        except (KeyError, TypeError):
+            missing = next(n for n in names if not isinstance(n, str) or n not in index)
+            raise UnknownFrameError(missing) from None
+
+    def _view(self, arr: array) -> np.ndarray:
+        return np.frombuffer(arr, dtype=np.int64) if len(arr) else np.zeros(0, dtype=np.int64)
+
+    # ------------------------------------------------------------------ building
+    def add_frame(self, name: str, parent: str | None = None, transform: Transform | None = None,
+                  *, metadata: Mapping[str, Any] | None = None) -> None:
+        """Add ``name`` under ``parent`` (a root when ``None``) with edge ``tf_parent_name``.
+
+        Raises
+        ------
+        DuplicateFrameError
+            ``name`` exists already.
+        UnknownFrameError
+            ``parent`` does not exist.
+        """
+        _check_name(name)
+        if name in self._index:
+            raise DuplicateFrameError(name)
+        pid = _ROOT if parent is None else self._id(parent)
+        dq = _single(transform, name)
+        if pid == _ROOT and transform is not None and not np.array_equal(dq, _IDENTITY):
+            raise FrameTreeError(f"frame {name!r}: a root (no parent) has no pose; give it a parent")
+        i = self._slot()
+        version = self._bump()
+        self._names[i] = name
+        self._index[name] = i
+        self._parent[i] = pid
+        self._depth[i] = 0 if pid == _ROOT else self._depth[pid] + 1
+        self._root[i] = i if pid == _ROOT else self._root[pid]
+        self._stamp[i] = version
+        self._wstamp[i] = -1
+        self._local[i] = dq
+        self._graph.add_node(name, metadata=dict(metadata) if metadata else {})
+        if parent is not None:
+            self._graph.add_edge(parent, name)
+        self._levels = None
+
+    @classmethod
+    def from_frames(cls, names: Sequence[str], parents: Sequence[str | None],
+                    transforms: Transform | Sequence[Transform | None] | None = None, *,
+                    metadata: Sequence[Mapping[str, Any] | None] | None = None,
+                    length_unit: str = "m") -> FrameTree:
+        """Build a tree from parallel lists in one go, in any order (parents may come later).
+
+        ``transforms`` is a stack of ``len(names)`` transforms, a list of
+        transforms (``None`` for identity), or ``None`` for all identities. Roots have
+        parent ``None``. Costs O(N) and checks duplicates, unknown parents and cycles.
+        """
+        n = len(names)
+        if len(parents) != n:
+            raise FrameTreeError(f"from_frames: expected {n} parents, got {len(parents)}")
+        tree = cls(length_unit=length_unit)
+        index: dict[str, int] = {}
+        for i, name in enumerate(names):
+            _check_name(name)
+            if name in index:
+                raise DuplicateFrameError(name)
+            index[name] = i
+        try:
+            pids = [_ROOT if p is None else index[p] for p in parents]
+        except KeyError:
+            bad = next(i for i, p in enumerate(parents) if p is not None and p not in index)
+            raise UnknownFrameError(parents[bad], f"frame {names[bad]!r}: unknown parent {parents[bad]!r}") from None
+        if transforms is None:
+            local = np.tile(_IDENTITY, (n, 1))
+        elif isinstance(transforms, Transform):
+            local = np.atleast_2d(transforms._dq)
+            if local.shape != (n, 8):
+                raise TransformError(f"from_frames: expected a stack of {n} transforms, got shape {transforms._dq.shape}")
+            local = local.copy()
+        else:
+            if len(transforms) != n:
+                raise TransformError(f"from_frames: expected {n} transforms, got {len(transforms)}")
+            local = np.array([_single(t, names[i]) for i, t in enumerate(transforms)]).reshape(n, 8)
+        roots = [i for i, p in enumerate(pids) if p == _ROOT]
+        moved = [i for i in roots if not np.array_equal(local[i], _IDENTITY)]
+        if moved:
+            raise FrameTreeError(f"frame {names[moved[0]]!r}: a root (no parent) has no pose; give it a parent")
+        depth = [-1] * n
+        root = [-1] * n
+        for i in roots:
+            depth[i] = 0
+            root[i] = i
+        for i in range(n):
+            if depth[i] >= 0:
+                continue
+            chain = []
+            j = i
+            while depth[j] < 0:
+                if depth[j] == -2:  # met this walk again: a cycle
+                    loop = chain[chain.index(j):]
+                    raise CycleError(names[loop[0]], names[pids[loop[0]]])
+                depth[j] = -2
+                chain.append(j)
+                j = pids[j]
+            for k in reversed(chain):
+                depth[k] = depth[pids[k]] + 1
+                root[k] = root[pids[k]]
+        tree._index = index
+        tree._names = list(names)
+        tree._parent = array("q", pids)
+        tree._depth = array("q", depth)
+        tree._root = array("q", root)
+        tree._version = 1
+        tree._stamp = array("q", [1]) * n
+        tree._wstamp = array("q", [-1]) * n
+        tree._local = local
+        tree._world = np.zeros((n, 8))
+        meta = metadata if metadata is not None else [None] * n
+        tree._graph.add_nodes_from((name, {"metadata": dict(m) if m else {}}) for name, m in zip(names, meta))
+        tree._graph.add_edges_from((p, c) for c, p in zip(names, parents) if p is not None)
+        return tree
+
+    def set_transform(self, name: str, transform: Transform) -> None:
+        """Replace the edge ``tf_parent_name``: where ``name`` sits in its parent."""
+        i = self._id(name)
+        dq = _single(transform, name)
+        if self._parent[i] == _ROOT and not np.array_equal(dq, _IDENTITY):
+            raise FrameTreeError(f"frame {name!r}: a root (no parent) has no pose; give it a parent")
+        self._local[i] = dq
+        self._stamp[i] = self._bump()
+
+    def set_metadata(self, name: str, metadata: Mapping[str, Any] | None) -> None:
+        """Replace ``name``'s free-form metadata."""
+        i = self._id(name)
+        self._graph.nodes[name]["metadata"] = dict(metadata) if metadata else {}
+        self._stamp[i] = self._bump()
+
+    def reparent(self, name: str, new_parent: str | None, *, keep: str = "pose") -> None:
+        """Move ``name`` (and its subtree) under ``new_parent``.
+
+        ``keep="pose"`` (default) keeps the frame where it is: its new edge is its pose
+        in ``new_parent`` (both must hang from the same root). ``keep="transform"``
+        keeps the edge's numbers instead. With ``new_parent=None`` the frame becomes
+        the root of a tree of its own, which drops its relation to the old tree.
+
+        Raises
+        ------
+        CycleError
+            ``new_parent`` is ``name`` or one of its descendants.
+        NoPathError
+            ``keep="pose"`` across roots.
+        """
+        if keep not in ("pose", "transform"):
+            raise FrameTreeError(f"reparent: keep expected 'pose' or 'transform', got {keep!r}")
+        i = self._id(name)
+        old = self._parent[i]
+        if new_parent is None:
+            if old == _ROOT:
+                return
+            new_dq = _IDENTITY
+        else:
+            p = self._id(new_parent)
+            j = p
+            while j != _ROOT:
+                if j == i:
+                    raise CycleError(name, new_parent)
+                j = self._parent[j]
+            if keep == "pose":
+                new_dq = self.pose(name, relative_to=new_parent)._dq
+            elif old == _ROOT:
+                new_dq = _IDENTITY
+            else:
+                new_dq = self._local[i].copy()
+        if old != _ROOT:
+            self._graph.remove_edge(self._names[old], name)
+        if new_parent is not None:
+            self._graph.add_edge(new_parent, name)
+        pid = _ROOT if new_parent is None else self._index[new_parent]
+        self._parent[i] = pid
+        self._local[i] = new_dq
+        self._stamp[i] = self._bump()
+        depth = 0 if pid == _ROOT else self._depth[pid] + 1
+        root = i if pid == _ROOT else self._root[pid]
+        stack = [(i, depth)]
+        while stack:  # depths and roots of the moved subtree
+            k, d = stack.pop()
+            self._depth[k] = d
+            self._root[k] = root
+            stack.extend((self._index[c], d + 1) for c in self._graph.successors(self._names[k]))
+        self._levels = None
+
+    def remove_frame(self, name: str, *, children: str = "refuse") -> None:
+        """Remove ``name``.
+
+        Parameters
+        ----------
+        children : {"refuse", "delete", "reparent"}
+            What to do with its children: refuse (``FrameHasChildrenError``), delete the
+            whole subtree, or hand them to ``name``'s parent keeping their poses (they
+            become roots if ``name`` was one).
+        """
+        if children not in ("refuse", "delete", "reparent"):
+            raise FrameTreeError(
+                f"remove_frame: children expected 'refuse', 'delete' or 'reparent', got {children!r}")
+        i = self._id(name)
+        kids = list(self._graph.successors(name))
+        if kids and children == "refuse":
+            raise FrameHasChildrenError(name, kids)
+        if children == "reparent":
+            parent = self._names[self._parent[i]] if self._parent[i] != _ROOT else None
+            for kid in kids:
+                self.reparent(kid, parent)
+            doomed = [name]
+        else:
+            doomed = [name, *nx.descendants(self._graph, name)]
+        version = self._bump()
+        for frame in doomed:
+            k = self._index.pop(frame)
+            self._names[k] = None
+            self._parent[k] = _DEAD
+            self._depth[k] = -1
+            self._free.append(k)
+            self._removed.append((version, frame))
+        self._graph.remove_nodes_from(doomed)
+        self._levels = None
+
+    # ------------------------------------------------------------------ structure
+    def __len__(self) -> int:
+        return len(self._index)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._index
+
+    def __iter__(self) -> Iterator[str]:
+        """Frame names in the order they were added."""
+        return iter(list(self._index))
+
+    def __repr__(self) -> str:
+        return f"FrameTree(<{len(self)} frames, {len(self.roots())} root(s)>)"
+
+    def parent(self, name: str) -> str | None:
+        """``name``'s parent, ``None`` for a root."""
+        p = self._parent[self._id(name)]
+        return None if p == _ROOT else self._names[p]
+
+    def children(self, name: str) -> list[str]:
+        """``name``'s children, in the order they were attached."""
+        self._id(name)
+        return list(self._graph.successors(name))
+
+    def roots(self) -> list[str]:
+        """Frames without a parent."""
+        return [n for n, i in self._index.items() if self._parent[i] == _ROOT]
+
+    def transform(self, name: str) -> Transform:
+        """The edge ``tf_parent_name`` as stored (identity for a root)."""
+        return Transform._wrap(self._local[self._id(name)].copy())
+
+    def metadata(self, name: str) -> dict[str, Any]:
+        """A copy of ``name``'s free-form metadata."""
+        self._id(name)
+        return copy.deepcopy(self._graph.nodes[name]["metadata"])
+
+    @property
+    def graph(self) -> nx.DiGraph:
+        """A read-only networkx view of the structure (edges parent → child)."""
+        return self._graph.copy(as_view=True)
+
+    @property
+    def version(self) -> int:
+        """A counter that grows with every change to the tree."""
+        return self._version
+
+    def changed_since(self, version: int) -> tuple[set[str], set[str]]:
+        """Frames added or changed, and frames removed, after ``version``."""
+        stamps = self._view(self._stamp)
+        live = self._view(self._parent) != _DEAD
+        changed = {self._names[i] for i in np.flatnonzero(live & (stamps > version))}
+        start = bisect.bisect_right(self._removed, (version, "\U0010ffff"))
+        removed = {name for _, name in self._removed[start:] if name not in self._index}
+        return changed, removed
+
+    # ------------------------------------------------------------------ queries
+    def _world_of(self, i: int) -> np.ndarray:
+        """tf_root_i, refreshing stale caches on i's path (O(depth))."""
+        wstamp = self._wstamp
+        if wstamp[i] >= self._version:
+            return self._world[i]
+        parent, stamp = self._parent, self._stamp
+        chain = []
+        j = i
+        while j != _ROOT:
+            chain.append(j)
+            j = parent[j]
+        newest = -1
+        start = len(chain)  # chain[start:] have valid caches (start == len: compose from the root)
+        for pos in range(len(chain) - 1, -1, -1):
+            k = chain[pos]
+            if stamp[k] > newest:
+                newest = stamp[k]
+            if wstamp[k] >= newest:
+                start = pos
+        world, local, version = self._world, self._local, self._version
+        if start == len(chain):
+            start -= 1
+            world[chain[start]] = _IDENTITY  # a root's pose in itself
+            wstamp[chain[start]] = version
+        for pos in range(start - 1, -1, -1):
+            k = chain[pos]
+            world[k] = q.dqmul(world[parent[k]], local[k])
+            wstamp[k] = version
+        for k in chain[start:]:
+            wstamp[k] = version
+        return world[i]
+
+    def pose(self, frame: str, *, relative_to: str) -> Transform:
+        """``tf_ref_frame``: the pose of ``frame`` expressed in ``relative_to``.
+
+        Its translation is where ``frame``'s origin is in ``relative_to``'s
+        coordinates; ``pose(f, relative_to=f)`` is the identity.
+
+        Raises
+        ------
+        UnknownFrameError
+            Either name is not in the tree.
+        NoPathError
+            They hang from different roots.
+        """
+        i, r = self._id(frame), self._id(relative_to)
+        if i == r:
+            return Transform.identity()
+        if self._root[i] != self._root[r]:
+            raise NoPathError(frame, relative_to, (self._names[self._root[i]], self._names[self._root[r]]))
+        tf_root_frame = self._world_of(i)
+        tf_root_ref = self._world_of(r)
+        return Transform._wrap(q.dqmul(q.dqconj(tf_root_ref), tf_root_frame))
+
+    def path(self, frame: str, *, relative_to: str) -> list[str]:
+        """The frames from ``relative_to`` to ``frame`` through their lowest common ancestor."""
+        i, r = self._id(frame), self._id(relative_to)
+        if self._root[i] != self._root[r]:
+            raise NoPathError(frame, relative_to, (self._names[self._root[i]], self._names[self._root[r]]))
+        up, down = [i], [r]
+        depth, parent = self._depth, self._parent
+        while depth[up[-1]] > depth[down[-1]]:
+            up.append(parent[up[-1]])
+        while depth[down[-1]] > depth[up[-1]]:
+            down.append(parent[down[-1]])
+        while up[-1] != down[-1]:
+            up.append(parent[up[-1]])
+            down.append(parent[down[-1]])
+        ids = down + up[-2::-1]
+        return [self._names[k] for k in ids]
+
+    def _level_order(self) -> list[np.ndarray]:
+        if self._levels is None:
+            depth = self._view(self._depth)
+            live = np.flatnonzero(depth >= 0)
+            order = live[np.argsort(depth[live], kind="stable")]
+            counts = np.bincount(depth[live])
+            self._levels = np.split(order, np.cumsum(counts)[:-1])
+        return self._levels
+
+    def _refresh_all(self) -> None:
+        """Recompute every stale cached root pose, level by level (vectorised)."""
+        levels = self._level_order()
+        parent = self._view(self._parent)
+        world, local = self._world, self._local
+        if levels:
+            world[levels[0]] = _IDENTITY
+        for ids in levels[1:]:
+            world[ids] = q.dqmul(world[parent[ids]], local[ids])
+        self._view(self._wstamp)[:] = self._version
+
+    def poses(self, frames: Iterable[str] | None = None, *, relative_to: str) -> Transform:
+        """``tf_ref_frame`` for many frames at once, as one stacked ``Transform``.
+
+        ``frames=None`` means every frame, in the order of ``iter(tree)``.
+        """
+        if frames is None:
+            names = list(self._index)
+            ids = np.fromiter(self._index.values(), dtype=np.int64, count=len(names))
+        else:
+            names = list(frames)
+            ids = self._ids(names)
+        r = self._id(relative_to)
+        if len(ids) == 0:
+            return Transform._wrap(np.zeros((0, 8)))
+        roots = self._view(self._root)[ids]
+        if np.any(roots != self._root[r]):
+            bad = int(np.flatnonzero(roots != self._root[r])[0])
+            raise NoPathError(names[bad], relative_to,
+                              (self._names[roots[bad]], self._names[self._root[r]]))
+        if 16 * len(ids) < len(self._index):  # few frames: walk their paths alone
+            world = np.array([self._world_of(int(i)) for i in ids])
+        else:
+            if np.any(self._view(self._wstamp)[ids] < self._version):
+                self._refresh_all()
+            world = self._world[ids]
+        tf_ref_root = q.dqconj(self._world_of(r))
+        return Transform._wrap(q.dqmul(tf_ref_root, world))
+
+    def transform_points(self, points: Any, from_frame: str, to_frame: str) -> np.ndarray:
+        """Points written in ``from_frame`` ``(3,)`` or ``(N, 3)``, expressed in ``to_frame``."""
+        return self.pose(from_frame, relative_to=to_frame).apply(points)
