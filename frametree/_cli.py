@@ -1,0 +1,290 @@
+"""The ``frametree`` command: a thin shell over the public API.
+
+Exit codes (mapped in ``main``, and only there):
+
+==  ========================================================================
+0   success
+1   ``check`` found problems in a scene file
+2   usage error (unknown option, missing argument)
+3   a scene file is missing, unreadable or invalid
+4   a frame problem: unknown frame, no path between frames, cycle, children
+==  ========================================================================
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+import frametree as ft
+
+EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, EXIT_SCENE, EXIT_FRAME = 0, 1, 2, 3, 4
+
+
+# --------------------------------------------------------------------------- formatting
+def _num(x: float, digits: int = 6) -> str:
+    """A number rounded for reading: 6 significant digits, no ``-0``, no ``1e-16`` noise."""
+    if abs(x) < 5e-13:
+        x = 0.0
+    text = f"{x:.{digits}g}"
+    return "0" if text in ("-0", "0") else text
+
+
+def _vec(values: Sequence[float]) -> str:
+    return "(" + ", ".join(_num(v) for v in values) + ")"
+
+
+def _pose_lines(tf: ft.Transform, unit: str) -> list[str]:
+    axis, angle = tf.as_axis_angle(degrees=True)
+    roll, pitch, yaw = tf.as_rpy(degrees=True)
+    w, x, y, z = tf.rotation
+    m = tf.as_matrix()
+    width = max(len(_num(v)) for v in m.ravel())
+    rows = ["[" + "  ".join(_num(v).rjust(width) for v in row) + "]" for row in m]
+    return [
+        f"translation   {_vec(tf.translation)} {unit}",
+        f"rotation      w={_num(w)} x={_num(x)} y={_num(y)} z={_num(z)}  (quaternion w, x, y, z)",
+        f"axis-angle    {_num(float(angle))} deg about {_vec(axis)}",
+        f"roll/pitch/yaw {_num(roll)}, {_num(pitch)}, {_num(yaw)} deg  (fixed axes x, y, z)",
+        "matrix        " + rows[0],
+        *("              " + row for row in rows[1:]),
+    ]
+
+
+def _short_pose(tf: ft.Transform) -> str:
+    axis, angle = tf.as_axis_angle(degrees=True)
+    turn = "" if float(angle) < 5e-10 else f"  {_num(float(angle))} deg about {_vec(axis)}"
+    return f"t={_vec(tf.translation)}{turn}"
+
+
+# --------------------------------------------------------------------------- commands
+def _cmd_where(args: argparse.Namespace) -> int:
+    tree = ft.load_scene(args.scene)
+    report = ft.pose_report(tree, args.frame, relative_to=args.ref)
+    if args.format == "json":
+        print(json.dumps(report, indent=2))
+        return EXIT_OK
+    tf = tree.pose(args.frame, relative_to=args.ref)
+    print(f"{args.frame} in {args.ref}    (path: {' -> '.join(report['path'])})")
+    for line in _pose_lines(tf, tree.length_unit):
+        print(line)
+    return EXIT_OK
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    failed = 0
+    for path in args.files:
+        try:
+            tree = ft.load_scene(path)
+        except ft.SceneError as exc:
+            failed += 1
+            for problem in exc.problems:
+                print(problem, file=sys.stderr)
+        else:
+            print(f"{path}: ok, {len(tree)} frames, {len(tree.roots())} root(s)")
+    return EXIT_PROBLEMS if failed else EXIT_OK
+
+
+def _cmd_tree(args: argparse.Namespace) -> int:
+    tree = ft.load_scene(args.file)
+    if args.ref is not None:
+        tree.pose(args.ref, relative_to=args.ref)  # unknown frame: fail before printing
+
+    def show(name: str, depth: int) -> None:
+        line = "  " * depth + name
+        if tree.parent(name) is not None:
+            line += "  " + _short_pose(tree.transform(name))
+        if args.ref is not None and name != args.ref:
+            try:
+                line += f"  | in {args.ref}: " + _short_pose(tree.pose(name, relative_to=args.ref))
+            except ft.NoPathError:
+                line += f"  | no path to {args.ref}"
+        print(line)
+        for child in tree.children(name):
+            show(child, depth + 1)
+
+    sys.setrecursionlimit(max(sys.getrecursionlimit(), 4 * len(tree) + 100))
+    for root in tree.roots():
+        show(root, 0)
+    return EXIT_OK
+
+
+def _cmd_graph(args: argparse.Namespace) -> int:
+    tree = ft.load_scene(args.file)
+    names = list(tree)
+    if args.format == "dot":
+        print("digraph frames {")
+        print("  rankdir=TB;")
+        for name in names:
+            print(f"  {json.dumps(name)};")
+        for name in names:
+            parent = tree.parent(name)
+            if parent is not None:
+                print(f"  {json.dumps(parent)} -> {json.dumps(name)};")
+        print("}")
+    else:
+        ids = {name: f"f{i}" for i, name in enumerate(names)}
+        print("graph TD")
+        for name in names:
+            label = name.replace('"', "#quot;")
+            print(f'  {ids[name]}["{label}"]')
+        for name in names:
+            parent = tree.parent(name)
+            if parent is not None:
+                print(f"  {ids[parent]} --> {ids[name]}")
+    return EXIT_OK
+
+
+def _cmd_schema(args: argparse.Namespace) -> int:
+    print(json.dumps(ft.scene_json_schema(), indent=2))
+    return EXIT_OK
+
+
+def _cmd_set(args: argparse.Namespace) -> int:
+    scene = ft.SceneFile.open(args.file)
+    tree = scene.tree
+    body: dict[str, Any] = {}
+    if args.parent is not None:
+        body["parent"] = None if args.parent == "" else args.parent
+    if args.translation is not None:
+        body["translation"] = args.translation
+    for key in ("rotation", "matrix", "dual_quaternion", "metadata"):
+        text = getattr(args, key)
+        if text is not None:
+            body[key] = ft.parse_yaml_value(text, what=f"--{key.replace('_', '-')}")
+    exists = args.frame in tree
+    pose_given = any(k in body for k in ("translation", "rotation", "matrix", "dual_quaternion"))
+    if exists and not pose_given:
+        parent = body.get("parent", tree.parent(args.frame)) if "parent" in body else tree.parent(args.frame)
+        if parent != tree.parent(args.frame):
+            tree.reparent(args.frame, parent, keep="transform" if args.keep_transform else "pose")
+        if "metadata" in body:
+            tree.set_metadata(args.frame, body["metadata"])
+    else:
+        if exists and "parent" not in body:
+            body["parent"] = tree.parent(args.frame)
+        if exists and args.translation is None and "rotation" in body:
+            body["translation"] = tree.transform(args.frame).translation.tolist()
+        if exists and "rotation" not in body and "translation" in body and not args.replace:
+            body["rotation"] = {"wxyz": tree.transform(args.frame).rotation.tolist()}
+        spec = ft.parse_frame(body, angle_unit=args.units or scene.angle_unit)
+        if not exists:
+            tree.add_frame(args.frame, spec.parent, spec.transform, metadata=spec.metadata)
+        else:
+            if spec.parent != tree.parent(args.frame):
+                tree.reparent(args.frame, spec.parent, keep="transform")
+            tree.set_transform(args.frame, spec.transform)
+            if "metadata" in body:
+                tree.set_metadata(args.frame, spec.metadata)
+    scene.save()
+    verb = "updated" if exists else "added"
+    print(f"{args.file}: {verb} {args.frame!r}")
+    return EXIT_OK
+
+
+def _cmd_rm(args: argparse.Namespace) -> int:
+    scene = ft.SceneFile.open(args.file)
+    scene.tree.remove_frame(args.frame, children=args.children)
+    scene.save()
+    print(f"{args.file}: removed {args.frame!r}")
+    return EXIT_OK
+
+
+def _cmd_serve(args: argparse.Namespace) -> int:
+    token = args.token if args.token is not None else os.environ.get("FRAMETREE_TOKEN") or None
+    ft.serve(args.scene, host=args.host, port=args.port, token=token, token_reads=args.token_reads)
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------- parser
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="frametree",
+        description="Where is a frame relative to another? Query, check and edit frametree scene files.",
+    )
+    parser.add_argument("--version", action="version", version=f"frametree {ft.__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("where", help="pose of FRAME relative to another frame")
+    p.add_argument("frame", metavar="FRAME")
+    p.add_argument("--in", dest="ref", required=True, metavar="REF", help="the frame to express it in")
+    p.add_argument("--scene", required=True, metavar="FILE", help="scene file (YAML)")
+    p.add_argument("--format", choices=("text", "json"), default="text")
+    p.set_defaults(run=_cmd_where)
+
+    p = sub.add_parser("check", help="validate scene files; print every problem")
+    p.add_argument("files", nargs="+", metavar="FILE")
+    p.set_defaults(run=_cmd_check)
+
+    p = sub.add_parser("tree", help="print the hierarchy with each frame's pose in its parent")
+    p.add_argument("file", metavar="FILE")
+    p.add_argument("--in", dest="ref", metavar="REF", help="also show each pose in REF")
+    p.set_defaults(run=_cmd_tree)
+
+    p = sub.add_parser("graph", help="the frame graph for Graphviz (dot) or Markdown (mermaid)")
+    p.add_argument("file", metavar="FILE")
+    p.add_argument("--format", choices=("dot", "mermaid"), default="dot")
+    p.set_defaults(run=_cmd_graph)
+
+    p = sub.add_parser("schema", help="the JSON Schema of scene files (for yaml-language-server)")
+    p.set_defaults(run=_cmd_schema)
+
+    p = sub.add_parser("set", help="add or change a frame in a scene file, keeping everything else")
+    p.add_argument("file", metavar="FILE")
+    p.add_argument("frame", metavar="FRAME")
+    p.add_argument("--parent", metavar="P", help="parent frame ('' for a root)")
+    p.add_argument("--translation", nargs=3, type=float, metavar=("X", "Y", "Z"))
+    p.add_argument("--rotation", metavar="YAML",
+                   help="a rotation as in scene files, e.g. '{axis: [0, 1, 0], angle: 30}' or '{rpy: [0, 0, 90]}'")
+    p.add_argument("--matrix", metavar="YAML", help="a 4x4 matrix as rows, e.g. '[[1,0,0,0],...]'")
+    p.add_argument("--dual-quaternion", dest="dual_quaternion", metavar="YAML",
+                   help="'{real: [w, x, y, z], dual: [w, x, y, z]}'")
+    p.add_argument("--metadata", metavar="YAML", help="free-form metadata, e.g. '{mesh: arm.obj}'")
+    p.add_argument("--units", choices=("deg", "rad"), help="angle unit of --rotation (default: the file's)")
+    p.add_argument("--replace", action="store_true",
+                   help="with --translation alone, reset the rotation instead of keeping it")
+    p.add_argument("--keep-transform", action="store_true",
+                   help="with --parent alone, keep the edge's numbers instead of the frame's pose")
+    p.set_defaults(run=_cmd_set)
+
+    p = sub.add_parser("rm", help="remove a frame from a scene file")
+    p.add_argument("file", metavar="FILE")
+    p.add_argument("frame", metavar="FRAME")
+    p.add_argument("--children", choices=("refuse", "delete", "reparent"), default="refuse",
+                   help="what to do with its children (default: refuse)")
+    p.set_defaults(run=_cmd_rm)
+
+    p = sub.add_parser("serve", help="serve a scene file over HTTP")
+    p.add_argument("--scene", required=True, metavar="FILE")
+    p.add_argument("--host", default="127.0.0.1")
+    p.add_argument("--port", type=int, default=8000)
+    p.add_argument("--token", help="bearer token required for writes (default: $FRAMETREE_TOKEN)")
+    p.add_argument("--token-reads", action="store_true", help="require the token for reads too")
+    p.set_defaults(run=_cmd_serve)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; every error becomes one line on stderr and an exit code, here only."""
+    args = _parser().parse_args(argv)
+    try:
+        return args.run(args)
+    except ft.SceneError as exc:
+        for problem in exc.problems:
+            print(f"frametree: {problem}", file=sys.stderr)
+        return EXIT_SCENE
+    except ft.FrameTreeError as exc:
+        print(f"frametree: {exc}", file=sys.stderr)
+        return EXIT_FRAME
+    except BrokenPipeError:
+        return EXIT_OK
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
