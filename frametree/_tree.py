@@ -350,6 +350,23 @@ class FrameTree:
         self._graph.remove_nodes_from(doomed)
         self._levels = None
 
+    def copy(self) -> FrameTree:
+        """An independent copy (frames, transforms, metadata and version)."""
+        other = object.__new__(FrameTree)
+        other.__dict__.update(self.__dict__)
+        other._graph = self._graph.copy()
+        for node, data in other._graph.nodes(data=True):
+            data["metadata"] = copy.deepcopy(data["metadata"])
+        other._index = dict(self._index)
+        other._names = list(self._names)
+        for name in ("_parent", "_depth", "_root", "_stamp", "_wstamp"):
+            setattr(other, name, array("q", getattr(self, name)))
+        other._local = self._local.copy()
+        other._world = self._world.copy()
+        other._free = list(self._free)
+        other._removed = list(self._removed)
+        return other
+
     # ------------------------------------------------------------------ structure
     def __len__(self) -> int:
         return len(self._index)
