@@ -276,10 +276,11 @@ def se3_exp(twist: np.ndarray) -> np.ndarray:
     omega, v = twist[..., :3], twist[..., 3:]
     theta2 = np.sum(omega * omega, axis=-1)
     theta = np.sqrt(theta2)
-    small = theta < 1e-6
+    small = theta < 1e-3
     safe = np.where(small, 1.0, theta)
-    b = np.where(small, 0.5 - theta2 / 24.0, (1.0 - np.cos(safe)) / safe**2)
-    c = np.where(small, 1.0 / 6.0 - theta2 / 120.0, (safe - np.sin(safe)) / safe**3)
+    # (1 − cos θ)/θ² = 2 sin²(θ/2)/θ² and (θ − sin θ)/θ³, by their series when θ is small
+    b = np.where(small, 0.5 - theta2 / 24.0 + theta2**2 / 720.0, 2.0 * np.sin(0.5 * safe) ** 2 / safe**2)
+    c = np.where(small, 1.0 / 6.0 - theta2 / 120.0 + theta2**2 / 5040.0, (safe - np.sin(safe)) / safe**3)
     wv = _cross(omega, v)
     t = v + b[..., None] * wv + c[..., None] * _cross(omega, wv)
     return dq_from_rt(quat_from_rotvec(omega), t)
@@ -291,12 +292,14 @@ def se3_log(dq: np.ndarray) -> np.ndarray:
     t = dq_translation(dq)
     theta2 = np.sum(omega * omega, axis=-1)
     theta = np.sqrt(theta2)
-    small = theta < 1e-6
-    safe = np.where(small, 1.0, theta)
+    small = theta < 1e-3
+    half = 0.5 * np.where(small, 1.0, theta)
+    # (1 − (θ/2) cot(θ/2))/θ², by its series when θ is small; the half-angle form
+    # avoids the cancellation in 1 − cos θ
     coef = np.where(
         small,
-        1.0 / 12.0 + theta2 / 720.0,
-        (1.0 - safe * np.sin(safe) / (2.0 * (1.0 - np.cos(safe)))) / safe**2,
+        1.0 / 12.0 + theta2 / 720.0 + theta2**2 / 30240.0,
+        (1.0 - half * np.cos(half) / np.sin(half)) / (4.0 * half**2),
     )
     wt = _cross(omega, t)
     v = t - 0.5 * wt + coef[..., None] * _cross(omega, wt)

@@ -24,7 +24,7 @@ from ._errors import TransformError
 
 __all__ = ["Transform"]
 
-_ORTHONORMAL_TOL = 1e-6
+_ORTHONORMAL_TOL = 5e-4  # admits matrices rounded to 4 decimals; refuses real scale
 _ZERO_NORM = 1e-12
 
 
@@ -83,6 +83,17 @@ def _rotation_matrix(value: Any, what: str = "rotation matrix") -> np.ndarray:
         where = f" (item {bad})" if bad is not None else ""
         raise TransformError(f"{what}{where}: expected a rotation (orthonormal, determinant +1), got {why}")
     return m
+
+
+def _check_sequence(seq: Any, lengths: tuple[int, ...]) -> None:
+    if (not isinstance(seq, str) or len(seq) not in lengths or not (seq.islower() or seq.isupper())
+            or any(c not in "xyz" for c in seq.lower())
+            or any(a == b for a, b in zip(seq, seq[1:]))):
+        count = " or ".join(map(str, lengths))
+        raise TransformError(
+            f"euler sequence: expected {count} axis letters from x, y, z, all lowercase "
+            f"(extrinsic) or all uppercase (intrinsic), no letter twice in a row, got {seq!r}"
+        )
 
 
 class Transform:
@@ -200,13 +211,8 @@ class Transform:
         Lowercase ``seq`` (``"xyz"``) turns about fixed (extrinsic) axes in the order
         written; uppercase (``"XYZ"``) about the moving (intrinsic) axes.
         """
-        if (not isinstance(seq, str) or len(seq) != 3 or not (seq.islower() or seq.isupper())
-                or any(c not in "xyz" for c in seq.lower()) or seq[0] == seq[1] or seq[1] == seq[2]):
-            raise TransformError(
-                "euler sequence: expected three axis letters from x, y, z, all lowercase "
-                f"(extrinsic) or all uppercase (intrinsic), no letter twice in a row, got {seq!r}"
-            )
-        ang = _array(angles, "euler angles", (3,))
+        _check_sequence(seq, (1, 2, 3))
+        ang = _array([angles] if np.ndim(angles) == 0 else angles, "euler angles", (len(seq),))
         if degrees:
             ang = np.deg2rad(ang)
         return cls._from_rt(q.canonical_sign(q.quat_from_euler(seq, ang)), translation)
@@ -329,7 +335,7 @@ class Transform:
 
     def as_euler(self, seq: str, *, degrees: bool = False) -> np.ndarray:
         """Euler angles in scipy's letter convention (see ``from_euler``)."""
-        Transform.from_euler(seq, np.zeros(3))  # validates seq
+        _check_sequence(seq, (3,))
         angles = q.quat_to_euler(seq, self._dq[..., :4])
         return np.rad2deg(angles) if degrees else angles
 
@@ -385,11 +391,22 @@ class Transform:
 
         ``σ`` and ``−σ`` are equal. For stacks, one answer per pair.
         """
+        if self._dq.ndim == 2 and other._dq.ndim == 2 and len(self._dq) != len(other._dq):
+            raise TransformError(f"expected stacks of equal length (or a single transform), "
+                                 f"got {len(self._dq)} and {len(other._dq)}")
         ra, rb = self._dq[..., :4], other._dq[..., :4]
         same = np.minimum(np.max(np.abs(ra - rb), axis=-1), np.max(np.abs(ra + rb), axis=-1)) <= atol
         close = np.max(np.abs(self.translation - other.translation), axis=-1) <= atol
         out = same & close
         return bool(out) if out.ndim == 0 else out
+
+    def __eq__(self, other: object) -> bool:
+        """Exactly the same 8 numbers (so ``σ != −σ``; use ``approx_equal`` for that)."""
+        if not isinstance(other, Transform):
+            return NotImplemented
+        return self._dq.shape == other._dq.shape and bool(np.array_equal(self._dq, other._dq))
+
+    __hash__ = None  # type: ignore[assignment]
 
     # ------------------------------------------------------------------ stacks
     @property
