@@ -16,10 +16,36 @@ from ._errors import (
     TransformError,
     UnknownFrameError,
 )
+from ._scene import (
+    SCENE_VERSION,
+    SceneFile,
+    dumps_scene,
+    load_scene,
+    loads_scene,
+    parse_frame,
+    save_scene,
+    scene_json_schema,
+)
+from ._report import pose_report, transform_report
 from ._transform import Transform
 from ._tree import FrameTree
 
 __version__ = "0.1.0"
+
+# The service and the client pull in FastAPI, uvicorn and httpx; import them on first use
+# so that ``import frametree`` and every CLI command stay quick.
+_LAZY = {"serve": "._service", "create_app": "._service", "Client": "._client"}
+
+
+def __getattr__(name: str) -> object:
+    if name in _LAZY:
+        from importlib import import_module
+
+        value = getattr(import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'frametree' has no attribute {name!r}")
+
 
 __all__ = [
     "Transform",
@@ -33,5 +59,18 @@ __all__ = [
     "FrameHasChildrenError",
     "SceneError",
     "Problem",
+    "load_scene",
+    "loads_scene",
+    "save_scene",
+    "dumps_scene",
+    "SceneFile",
+    "parse_frame",
+    "scene_json_schema",
+    "SCENE_VERSION",
+    "pose_report",
+    "transform_report",
+    "serve",
+    "create_app",
+    "Client",
     "__version__",
 ]

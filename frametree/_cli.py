@@ -45,14 +45,29 @@ def _pose_lines(tf: ft.Transform, unit: str) -> list[str]:
     m = tf.as_matrix()
     width = max(len(_num(v)) for v in m.ravel())
     rows = ["[" + "  ".join(_num(v).rjust(width) for v in row) + "]" for row in m]
+    labels = ["translation", "rotation", "axis-angle", "roll/pitch/yaw", "matrix"]
+    pad = max(map(len, labels)) + 2
     return [
-        f"translation   {_vec(tf.translation)} {unit}",
-        f"rotation      w={_num(w)} x={_num(x)} y={_num(y)} z={_num(z)}  (quaternion w, x, y, z)",
-        f"axis-angle    {_num(float(angle))} deg about {_vec(axis)}",
-        f"roll/pitch/yaw {_num(roll)}, {_num(pitch)}, {_num(yaw)} deg  (fixed axes x, y, z)",
-        "matrix        " + rows[0],
-        *("              " + row for row in rows[1:]),
+        f"{'translation':<{pad}}{_vec(tf.translation)} {unit}",
+        f"{'rotation':<{pad}}w={_num(w)} x={_num(x)} y={_num(y)} z={_num(z)}  (quaternion w, x, y, z)",
+        f"{'axis-angle':<{pad}}{_num(float(angle))} deg about {_vec(axis)}",
+        f"{'roll/pitch/yaw':<{pad}}{_num(roll)}, {_num(pitch)}, {_num(yaw)} deg  (fixed axes x, y, z)",
+        f"{'matrix':<{pad}}" + rows[0],
+        *(" " * pad + row for row in rows[1:]),
     ]
+
+
+def _json_lines(report: dict[str, Any]) -> str:
+    """JSON with one key a line and the matrix one row a line: full precision, easy to read."""
+    lines = []
+    for key, value in report.items():
+        if key == "matrix":
+            rows = ",\n    ".join(json.dumps(row) for row in value)
+            text = f"[\n    {rows}\n  ]"
+        else:
+            text = json.dumps(value)
+        lines.append(f"  {json.dumps(key)}: {text}")
+    return "{\n" + ",\n".join(lines) + "\n}"
 
 
 def _short_pose(tf: ft.Transform) -> str:
@@ -66,7 +81,7 @@ def _cmd_where(args: argparse.Namespace) -> int:
     tree = ft.load_scene(args.scene)
     report = ft.pose_report(tree, args.frame, relative_to=args.ref)
     if args.format == "json":
-        print(json.dumps(report, indent=2))
+        print(_json_lines(report))
         return EXIT_OK
     tf = tree.pose(args.frame, relative_to=args.ref)
     print(f"{args.frame} in {args.ref}    (path: {' -> '.join(report['path'])})")
@@ -147,42 +162,42 @@ def _cmd_schema(args: argparse.Namespace) -> int:
 def _cmd_set(args: argparse.Namespace) -> int:
     scene = ft.SceneFile.open(args.file)
     tree = scene.tree
-    body: dict[str, Any] = {}
-    if args.parent is not None:
-        body["parent"] = None if args.parent == "" else args.parent
-    if args.translation is not None:
-        body["translation"] = args.translation
-    for key in ("rotation", "matrix", "dual_quaternion", "metadata"):
-        text = getattr(args, key)
-        if text is not None:
-            body[key] = ft.parse_yaml_value(text, what=f"--{key.replace('_', '-')}")
     exists = args.frame in tree
-    pose_given = any(k in body for k in ("translation", "rotation", "matrix", "dual_quaternion"))
-    if exists and not pose_given:
-        parent = body.get("parent", tree.parent(args.frame)) if "parent" in body else tree.parent(args.frame)
-        if parent != tree.parent(args.frame):
-            tree.reparent(args.frame, parent, keep="transform" if args.keep_transform else "pose")
-        if "metadata" in body:
-            tree.set_metadata(args.frame, body["metadata"])
+    # The body is a scene-file frame entry in YAML, so --rotation and friends take
+    # exactly what a scene file takes and the scene layer validates it.
+    body: dict[str, str] = {}
+    if args.parent is not None:
+        body["parent"] = json.dumps(args.parent) if args.parent else "null"
+    elif exists:
+        body["parent"] = json.dumps(tree.parent(args.frame))
+    if args.translation is not None:
+        body["translation"] = json.dumps(args.translation)
+    for key in ("rotation", "matrix", "dual_quaternion", "metadata"):
+        if getattr(args, key) is not None:
+            body[key] = getattr(args, key)
+    pose_keys = {"translation", "rotation", "matrix", "dual_quaternion"} & body.keys()
+    if exists:
+        edge = tree.transform(args.frame)
+        if pose_keys == {"rotation"}:  # keep where it is, change how it is turned
+            body["translation"] = json.dumps(edge.translation.tolist())
+        elif pose_keys == {"translation"} and not args.replace:  # keep how it is turned
+            body["rotation"] = json.dumps({"wxyz": edge.rotation.tolist()})
+        if "metadata" not in body:
+            body["metadata"] = json.dumps(tree.metadata(args.frame))
+    parent, tf_parent_frame, metadata = ft.parse_frame(
+        "\n".join(f"{key}: {value}" for key, value in body.items()), angle_unit=args.units or scene.angle_unit)
+    if not exists:
+        tree.add_frame(args.frame, parent, tf_parent_frame, metadata=metadata)
     else:
-        if exists and "parent" not in body:
-            body["parent"] = tree.parent(args.frame)
-        if exists and args.translation is None and "rotation" in body:
-            body["translation"] = tree.transform(args.frame).translation.tolist()
-        if exists and "rotation" not in body and "translation" in body and not args.replace:
-            body["rotation"] = {"wxyz": tree.transform(args.frame).rotation.tolist()}
-        spec = ft.parse_frame(body, angle_unit=args.units or scene.angle_unit)
-        if not exists:
-            tree.add_frame(args.frame, spec.parent, spec.transform, metadata=spec.metadata)
-        else:
-            if spec.parent != tree.parent(args.frame):
-                tree.reparent(args.frame, spec.parent, keep="transform")
-            tree.set_transform(args.frame, spec.transform)
-            if "metadata" in body:
-                tree.set_metadata(args.frame, spec.metadata)
+        if parent != tree.parent(args.frame):
+            keep = "transform" if pose_keys or args.keep_transform else "pose"
+            tree.reparent(args.frame, parent, keep=keep)
+        if pose_keys:
+            tree.set_transform(args.frame, tf_parent_frame)
+        if metadata != tree.metadata(args.frame):
+            tree.set_metadata(args.frame, metadata)
     scene.save()
-    verb = "updated" if exists else "added"
-    print(f"{args.file}: {verb} {args.frame!r}")
+    print(f"{args.file}: {'updated' if exists else 'added'} {args.frame!r}")
     return EXIT_OK
 
 

@@ -1,0 +1,21 @@
+"""The frametree benchmark: ``python -m bench`` (``--quick`` for a smoke run).
+
+In one run, on one machine, it times frametree against pytransform3d's
+``TransformManager(check=False)`` and against the numpy floor (4×4 matmuls), and
+prints a Markdown table of absolute times and ratios against the goals of the
+speed-and-scale issue. Modules, one per thing measured:
+
+``build``   building trees (vs pytransform3d; ``add_frame`` vs ``from_frames``)
+``query``   single ``pose`` queries on random pairs, also right after edits
+``batch``   ``poses`` of every frame vs N batched matmuls
+``scene``   ``load_scene`` vs the YAML parse alone
+``memory``  bytes per frame of a large tree and what holds them
+
+and the shared parts: ``trees`` (random trees for both libraries), ``timing``,
+``report``, ``machine``, ``sizes``, ``profiling``, ``run``.
+"""
+
+from .run import Results, run
+from .sizes import FULL, QUICK, TINY, Sizes
+
+__all__ = ["run", "Results", "Sizes", "FULL", "QUICK", "TINY"]

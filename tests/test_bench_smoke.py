@@ -1,0 +1,33 @@
+"""The benchmark runs end to end at tiny sizes (no timing assertions: only that it reports)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:  # bench/ is a folder of the repository, not an installed package
+    sys.path.insert(0, str(ROOT))
+
+import bench  # noqa: E402
+from bench.__main__ import main  # noqa: E402
+
+
+def test_tiny_run_produces_every_row(tmp_path):
+    results = bench.run(bench.TINY, strict=True, profile=True)
+    whats = [row.what for row in results.rows]
+    assert len(whats) >= 10
+    for expected in ("build a random", "one query in the", "`poses` of all", "scene file", "memory of a"):
+        assert any(expected in w for w in whats), expected
+    for row in results.rows:
+        assert row.ours, row.what  # a time, a size or a "skipped: ..." reason
+    text = results.markdown()
+    assert text.count("\n| ") >= len(results.rows) + 2
+    assert "Memory breakdown" in text
+
+
+def test_main_writes_markdown(tmp_path, monkeypatch):
+    monkeypatch.setattr(bench.__main__, "QUICK", bench.TINY)
+    out = tmp_path / "bench.md"
+    assert main(["--quick", "--markdown", str(out)]) == 0
+    assert out.read_text().startswith("**")

@@ -1,0 +1,237 @@
+"""The ``frametree`` command, run as a subprocess, errors included.
+
+Oracles: the seed numbers (a +30° turn about y applied to (0, 0, 100)) computed here
+with trigonometry, and 4x4 matrices written in the test.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SEED = ROOT / "scenes" / "prop_in_container.yaml"
+
+C30, S30 = math.cos(math.radians(30)), math.sin(math.radians(30))
+# tf_scene_container: a +30° turn about y; tf_container_prop: a move to (0, 0, 100).
+M_SCENE_CONTAINER = np.array([[C30, 0, S30, 0], [0, 1, 0, 0], [-S30, 0, C30, 0], [0, 0, 0, 1]])
+M_CONTAINER_PROP = np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 100], [0, 0, 0, 1.0]])
+
+
+def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "frametree", *args], capture_output=True, text=True,
+                          cwd=cwd, timeout=120)
+
+
+def assert_clean_failure(proc: subprocess.CompletedProcess[str], code: int, *needles: str) -> None:
+    assert proc.returncode == code, (proc.returncode, proc.stdout, proc.stderr)
+    assert "Traceback" not in proc.stderr
+    assert proc.stdout == ""
+    for needle in needles:
+        assert needle in proc.stderr, proc.stderr
+
+
+def test_where_text_prints_the_seed_answer() -> None:
+    proc = run("where", "prop", "--in", "scene", "--scene", str(SEED))
+    assert proc.returncode == 0, proc.stderr
+    out = proc.stdout
+    assert "(50, 0, 86.6025)" in out
+    assert "scene -> container -> prop" in out
+    assert "30 deg about (0, 1, 0)" in out
+    assert "w=0.965926 x=0 y=0.258819 z=0" in out
+    assert "0, 30, 0 deg" in out  # roll, pitch, yaw
+
+
+def test_where_json_matches_the_matrix_oracle() -> None:
+    proc = run("where", "prop", "--in", "scene", "--scene", str(SEED), "--format", "json")
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout)
+    m_scene_prop = M_SCENE_CONTAINER @ M_CONTAINER_PROP
+    assert report["frame"] == "prop" and report["relative_to"] == "scene"
+    assert report["path"] == ["scene", "container", "prop"]
+    np.testing.assert_allclose(report["translation"], [100 * S30, 0, 100 * C30], atol=1e-12)
+    np.testing.assert_allclose(report["matrix"], m_scene_prop, atol=1e-12)
+    rot = report["rotation"]
+    np.testing.assert_allclose([rot["w"], rot["x"], rot["y"], rot["z"]],
+                               [math.cos(math.radians(15)), 0, math.sin(math.radians(15)), 0], atol=1e-12)
+    dq = report["dual_quaternion"]
+    np.testing.assert_allclose(dq["real"], [rot["w"], rot["x"], rot["y"], rot["z"]])
+    # d = ½ t r, written out by hand for t = (0, tx, 0, tz) and r = (c, 0, s, 0)
+    c, s = math.cos(math.radians(15)), math.sin(math.radians(15))
+    tx, tz = 100 * S30, 100 * C30
+    np.testing.assert_allclose(dq["dual"], [0, 0.5 * (tx * c - tz * s), 0, 0.5 * (tz * c + tx * s)], atol=1e-12)
+    np.testing.assert_allclose(dq["dual"], [0, 12.940952255126, 0, 48.296291314453], atol=1e-9)
+
+
+def test_where_walks_edges_backwards_as_inverses() -> None:
+    proc = run("where", "scene", "--in", "prop", "--scene", str(SEED), "--format", "json")
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout)
+    np.testing.assert_allclose(report["matrix"], np.linalg.inv(M_SCENE_CONTAINER @ M_CONTAINER_PROP), atol=1e-12)
+    assert report["path"] == ["prop", "container", "scene"]
+
+
+def test_where_frame_in_itself_is_identity() -> None:
+    proc = run("where", "prop", "--in", "prop", "--scene", str(SEED), "--format", "json")
+    assert proc.returncode == 0
+    np.testing.assert_allclose(json.loads(proc.stdout)["matrix"], np.eye(4))
+
+
+def test_unknown_frame_is_one_line_and_exit_4() -> None:
+    proc = run("where", "propp", "--in", "scene", "--scene", str(SEED))
+    assert_clean_failure(proc, 4, "'propp'")
+    assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_missing_file_is_one_line_and_exit_3(tmp_path: Path) -> None:
+    missing = tmp_path / "nope.yaml"
+    proc = run("where", "prop", "--in", "scene", "--scene", str(missing))
+    assert_clean_failure(proc, 3, "nope.yaml")
+    assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_broken_file_names_the_line(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("frametree: 1\nframes:\n  scene: {}\n  prop:\n    parent: scene\n    translaton: [0, 0, 1]\n")
+    proc = run("where", "prop", "--in", "scene", "--scene", str(bad))
+    assert_clean_failure(proc, 3, "bad.yaml:6:", "translaton")
+
+
+def test_no_path_between_roots_exit_4(tmp_path: Path) -> None:
+    scene = tmp_path / "two.yaml"
+    scene.write_text("frametree: 1\nframes:\n  a: {}\n  b: {}\n")
+    proc = run("where", "a", "--in", "b", "--scene", str(scene))
+    assert_clean_failure(proc, 4, "'a'", "'b'", "no path")
+
+
+def test_usage_error_exit_2() -> None:
+    proc = run("where", "prop", "--scene", str(SEED))
+    assert proc.returncode == 2
+    assert "--in" in proc.stderr
+
+
+def test_check_reports_every_problem(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(
+        "frametree: 1\n"
+        "frames:\n"
+        "  scene: {}\n"
+        "  a:\n"
+        "    parent: nowhere\n"
+        "  b:\n"
+        "    parent: scene\n"
+        "    rotation: {wxyz: [0, 0, 0, 0]}\n"
+    )
+    proc = run("check", str(SEED), str(bad))
+    assert proc.returncode == 1
+    assert "prop_in_container.yaml: ok, 3 frames" in proc.stdout
+    lines = proc.stderr.strip().splitlines()
+    assert any(line.startswith(f"{bad}:5:") and "nowhere" in line for line in lines), lines
+    assert any(line.startswith(f"{bad}:8:") and "'b'" in line for line in lines), lines
+    assert "Traceback" not in proc.stderr
+
+
+def test_check_ok_exit_0() -> None:
+    proc = run("check", *map(str, sorted((ROOT / "scenes").glob("*.yaml"))))
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ""
+
+
+def test_tree_prints_the_hierarchy() -> None:
+    proc = run("tree", str(SEED), "--in", "scene")
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert lines[0] == "scene"
+    assert lines[1].startswith("  container  t=(0, 0, 0)  30 deg about (0, 1, 0)")
+    assert lines[2].startswith("    prop  t=(0, 0, 100)")
+    assert "in scene: t=(50, 0, 86.6025)" in lines[2]
+
+
+def test_graph_dot_and_mermaid() -> None:
+    dot = run("graph", str(SEED), "--format", "dot")
+    assert dot.returncode == 0
+    assert '"scene" -> "container";' in dot.stdout and '"container" -> "prop";' in dot.stdout
+    mermaid = run("graph", str(SEED), "--format", "mermaid")
+    assert mermaid.returncode == 0
+    assert mermaid.stdout.startswith("graph TD")
+    assert 'f0["scene"]' in mermaid.stdout and "f0 --> f1" in mermaid.stdout
+
+
+def test_schema_is_json_schema() -> None:
+    proc = run("schema")
+    assert proc.returncode == 0
+    schema = json.loads(proc.stdout)
+    assert "frames" in schema["properties"]
+    assert "frametree" in schema["required"]
+
+
+@pytest.fixture
+def seed_copy(tmp_path: Path) -> Path:
+    path = tmp_path / "scene.yaml"
+    shutil.copyfile(SEED, path)
+    return path
+
+
+def test_set_translation_keeps_rotation_and_the_rest_of_the_file(seed_copy: Path) -> None:
+    before = seed_copy.read_text()
+    proc = run("set", str(seed_copy), "container", "--translation", "1", "2", "3")
+    assert proc.returncode == 0, proc.stderr
+    after = seed_copy.read_text()
+    # the prop's entry and every comment are untouched
+    prop_block = before[before.index("  prop:"):]
+    assert prop_block in after
+    for line in before.splitlines():
+        if line.strip().startswith("#"):
+            assert line in after
+    report = json.loads(run("where", "container", "--in", "scene", "--scene", str(seed_copy),
+                            "--format", "json").stdout)
+    expected = M_SCENE_CONTAINER.copy()
+    expected[:3, 3] = [1, 2, 3]
+    np.testing.assert_allclose(report["matrix"], expected, atol=1e-12)
+
+
+def test_set_rotation_in_file_units_and_add_frame(seed_copy: Path) -> None:
+    proc = run("set", str(seed_copy), "lid", "--parent", "container", "--translation", "0", "0", "10",
+               "--rotation", "{axis: [1, 0, 0], angle: 90}", "--metadata", "{mesh: lid.obj}")
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(run("where", "lid", "--in", "container", "--scene", str(seed_copy),
+                            "--format", "json").stdout)
+    rx90 = np.array([[1, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 10], [0, 0, 0, 1.0]])
+    np.testing.assert_allclose(report["matrix"], rx90, atol=1e-12)
+    assert "lid.obj" in seed_copy.read_text()
+
+
+def test_set_bad_rotation_changes_nothing(seed_copy: Path) -> None:
+    before = seed_copy.read_bytes()
+    proc = run("set", str(seed_copy), "prop", "--rotation", "{wxyz: [0, 0, 0, 0]}")
+    assert_clean_failure(proc, 3)
+    assert seed_copy.read_bytes() == before
+
+
+def test_rm_refuses_with_children_then_deletes(seed_copy: Path) -> None:
+    before = seed_copy.read_bytes()
+    proc = run("rm", str(seed_copy), "container")
+    assert_clean_failure(proc, 4, "'container'", "children")
+    assert seed_copy.read_bytes() == before
+    proc = run("rm", str(seed_copy), "container", "--children", "reparent")
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(run("where", "prop", "--in", "scene", "--scene", str(seed_copy),
+                            "--format", "json").stdout)
+    np.testing.assert_allclose(report["translation"], [100 * S30, 0, 100 * C30], atol=1e-9)
+    assert report["path"] == ["scene", "prop"]
+
+
+def test_console_script_is_installed() -> None:
+    exe = shutil.which("frametree", path=str(Path(sys.executable).parent))
+    if exe is None:
+        pytest.skip("frametree console script not installed next to this Python")
+    proc = subprocess.run([exe, "where", "prop", "--in", "scene", "--scene", str(SEED)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and "(50, 0, 86.6025)" in proc.stdout

@@ -1,0 +1,123 @@
+"""Every example in the README runs as written.
+
+* ```` ```pycon ```` blocks are doctests, run in order with shared names, so later
+  blocks can use what earlier ones built;
+* ```` ```console ```` blocks are shell sessions: each ``$ command`` runs in bash and
+  must print exactly the lines that follow it (a line ``...`` matches any lines).
+  A command ending in ``&`` starts in the background (a server, say); the block waits
+  for the ``--port`` it names and stops it at the end.
+
+Each test runs in a fresh scratch folder holding a copy of ``scenes/`` (and
+``tests/data/``), so examples that edit a scene leave the repository and each other alone.
+"""
+
+from __future__ import annotations
+
+import doctest
+import os
+import re
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+README = (ROOT / "README.md").read_text()
+BLOCK = re.compile(r"^```(pycon|console)\n(.*?)^```", re.S | re.M)
+
+
+def blocks(kind: str) -> list[tuple[int, str]]:
+    return [(README[: m.start()].count("\n") + 1, m.group(2)) for m in BLOCK.finditer(README) if m.group(1) == kind]
+
+
+@pytest.fixture
+def scratch(tmp_path: Path) -> Path:
+    where = tmp_path
+    shutil.copytree(ROOT / "scenes", where / "scenes")
+    shutil.copytree(ROOT / "tests" / "data", where / "tests" / "data")
+    return where
+
+
+def test_readme_has_examples() -> None:
+    assert len(blocks("pycon")) >= 3 and len(blocks("console")) >= 3
+
+
+def test_pycon_blocks(scratch: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(scratch)
+    parser = doctest.DocTestParser()
+    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    globs: dict[str, object] = {}
+    for line, text in blocks("pycon"):
+        test = parser.get_doctest(text, globs, f"README.md:{line}", "README.md", line)
+        runner.run(test, clear_globs=False)
+        globs = test.globs
+    failed, attempted = runner.summarize(verbose=False)
+    assert attempted > 0
+    assert failed == 0, f"{failed} README doctest example(s) failed; see the output above"
+
+
+def _wait_for_port(port: int, timeout: float = 30.0) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        with socket.socket() as sock:
+            if sock.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        time.sleep(0.1)
+    raise AssertionError(f"nothing listened on port {port} within {timeout} s")
+
+
+def _matches(expected: list[str], actual: list[str]) -> bool:
+    if not expected:
+        return not actual
+    if expected[0] == "...":
+        return any(_matches(expected[1:], actual[i:]) for i in range(len(actual) + 1))
+    return bool(actual) and expected[0] == actual[0] and _matches(expected[1:], actual[1:])
+
+
+def _session(text: str) -> list[tuple[str, list[str]]]:
+    steps: list[tuple[str, list[str]]] = []
+    for line in text.splitlines():
+        if line.startswith("$ "):
+            steps.append((line[2:], []))
+        elif steps:
+            steps[-1][1].append(line.rstrip())
+    return steps
+
+
+@pytest.mark.parametrize("line,text", blocks("console"), ids=lambda v: f"line{v}" if isinstance(v, int) else "")
+def test_console_block(line: int, text: str, scratch: Path) -> None:
+    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}",
+               COLUMNS="100")
+    background: list[subprocess.Popen[bytes]] = []
+    try:
+        for command, expected in _session(text):
+            if command.endswith("&"):
+                proc = subprocess.Popen(["bash", "-c", f"exec {command[:-1]}"], cwd=scratch, env=env,
+                                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                        start_new_session=True)
+                background.append(proc)
+                port = re.search(r"--port\s+(\d+)", command)
+                if port:
+                    _wait_for_port(int(port.group(1)))
+                continue
+            done = subprocess.run(["bash", "-c", command], cwd=scratch, env=env, stdout=subprocess.PIPE,
+                                  stderr=subprocess.STDOUT, text=True, timeout=120)
+            actual = [row.rstrip() for row in done.stdout.splitlines()]
+            while expected and expected[-1] == "":
+                expected.pop()
+            assert _matches(expected, actual), (
+                f"README.md:{line}: `{command}` printed:\n" + "\n".join(actual)
+                + "\n\nexpected:\n" + "\n".join(expected)
+            )
+    finally:
+        for proc in background:
+            os.killpg(proc.pid, signal.SIGTERM)
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
