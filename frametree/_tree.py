@@ -165,7 +165,10 @@ class FrameTree:
         self._stamp[i] = version
         self._wstamp[i] = -1
         self._local[i] = dq
-        self._graph.add_node(name, metadata=dict(metadata) if metadata else {})
+        if metadata:
+            self._graph.add_node(name, metadata=dict(metadata))
+        else:
+            self._graph.add_node(name)
         if parent is not None:
             self._graph.add_edge(parent, name)
         self._levels = None
@@ -242,7 +245,10 @@ class FrameTree:
         tree._local = local
         tree._world = np.zeros((n, 8))
         meta = metadata if metadata is not None else [None] * n
-        tree._graph.add_nodes_from((name, {"metadata": dict(m) if m else {}}) for name, m in zip(names, meta))
+        tree._graph.add_nodes_from(names)
+        for name, m in zip(names, meta):
+            if m:
+                tree._graph.nodes[name]["metadata"] = dict(m)
         tree._graph.add_edges_from((p, c) for c, p in zip(names, parents) if p is not None)
         return tree
 
@@ -258,7 +264,11 @@ class FrameTree:
     def set_metadata(self, name: str, metadata: Mapping[str, Any] | None) -> None:
         """Replace ``name``'s free-form metadata."""
         i = self._id(name)
-        self._graph.nodes[name]["metadata"] = dict(metadata) if metadata else {}
+        data = self._graph.nodes[name]
+        if metadata:
+            data["metadata"] = dict(metadata)
+        else:
+            data.pop("metadata", None)
         self._stamp[i] = self._bump()
 
     def reparent(self, name: str, new_parent: str | None, *, keep: str = "pose") -> None:
@@ -356,7 +366,8 @@ class FrameTree:
         other.__dict__.update(self.__dict__)
         other._graph = self._graph.copy()
         for node, data in other._graph.nodes(data=True):
-            data["metadata"] = copy.deepcopy(data["metadata"])
+            if "metadata" in data:
+                data["metadata"] = copy.deepcopy(data["metadata"])
         other._index = dict(self._index)
         other._names = list(self._names)
         for name in ("_parent", "_depth", "_root", "_stamp", "_wstamp"):
@@ -402,7 +413,7 @@ class FrameTree:
     def metadata(self, name: str) -> dict[str, Any]:
         """A copy of ``name``'s free-form metadata."""
         self._id(name)
-        return copy.deepcopy(self._graph.nodes[name]["metadata"])
+        return copy.deepcopy(self._graph.nodes[name].get("metadata", {}))
 
     @property
     def graph(self) -> nx.DiGraph:

@@ -1,0 +1,357 @@
+"""``Client``: talk to a ``frametree serve`` service as if it were a local tree.
+
+The client answers with the library's own types (``Transform``, numpy arrays) and
+raises the library's own exceptions, so code reads the same against a file or a
+server::
+
+    client = frametree.Client("http://127.0.0.1:8000")
+    tf = client.pose("prop", relative_to="scene")        # a frametree.Transform
+    client.set_frame("tool", parent="flange", transform=tf)
+    for event in client.events():                         # follow the tree live
+        print(event.kind, event.frame, event.transform)
+
+Errors are mapped in one place (``_raise_for``): 404 ``UnknownFrameError``, 409
+``CycleError``, ``FrameHasChildrenError`` or ``NoPathError``, 422 ``SceneError`` (a
+frame body) or ``TransformError`` (points), anything else ``FrameTreeError``. Each
+carries ``status`` and ``error`` (the service's code) and says what the service said.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+from urllib.parse import quote
+
+import httpx
+import numpy as np
+
+import frametree as ft
+
+__all__ = ["Client", "FrameInfo", "Event", "EventStream"]
+
+
+def _transform(report: Mapping[str, Any]) -> ft.Transform:
+    dq = report["dual_quaternion"]
+    return ft.Transform.from_dual_quaternion([*dq["real"], *dq["dual"]])
+
+
+@dataclass(frozen=True)
+class FrameInfo:
+    """One frame as the service holds it.
+
+    ``transform`` is the edge ``tf_parent_frame`` (identity for a root); ``created``
+    is set on the reply to ``set_frame`` (``None`` elsewhere).
+    """
+
+    name: str
+    parent: str | None
+    transform: ft.Transform
+    children: list[str]
+    metadata: dict[str, Any]
+    created: bool | None = None
+
+    @classmethod
+    def _from_json(cls, data: Mapping[str, Any]) -> FrameInfo:
+        return cls(data["name"], data["parent"], _transform(data["transform"]), list(data["children"]),
+                   dict(data.get("metadata") or {}), data.get("created"))
+
+
+@dataclass(frozen=True)
+class Event:
+    """One committed change, as streamed by ``GET /events``.
+
+    ``kind`` is ``created``, ``replaced``, ``deleted`` or ``reloaded`` (the file was
+    edited outside the service); ``transform`` is the frame's new pose in its parent
+    (``None`` for ``deleted`` and ``reloaded``); ``source`` is ``api`` or ``file``.
+    """
+
+    seq: int
+    kind: str
+    frame: str | None
+    parent: str | None
+    transform: ft.Transform | None
+    source: str
+    data: dict[str, Any] = field(repr=False)
+
+    @classmethod
+    def _from_json(cls, data: dict[str, Any]) -> Event:
+        tf = _transform(data["transform"]) if data.get("transform") else None
+        return cls(int(data.get("seq", 0)), data["kind"], data.get("frame"), data.get("parent"), tf,
+                   data.get("source", "api"), data)
+
+
+# --------------------------------------------------------------------------- errors
+def _rebuild(cls: type[ft.FrameTreeError], detail: str, **attrs: Any) -> ft.FrameTreeError:
+    """An instance of ``cls`` whose message is the service's ``detail``."""
+    exc = cls.__new__(cls)
+    Exception.__init__(exc, detail)
+    for key, value in attrs.items():
+        setattr(exc, key, value)
+    return exc
+
+
+def _problems(body: Mapping[str, Any], detail: str) -> list[ft.Problem]:
+    out = []
+    for p in body.get("problems") or []:
+        out.append(ft.Problem(str(p.get("message", "")), frame=p.get("frame"),
+                              location=tuple(p.get("location") or ())))
+    return out or [ft.Problem(detail)]
+
+
+def _error_for(status: int, body: Mapping[str, Any]) -> ft.FrameTreeError:
+    """The library exception for an error reply (the one place errors are mapped)."""
+    code = str(body.get("error", "")) if isinstance(body, Mapping) else ""
+    detail = str(body.get("detail", "")) if isinstance(body, Mapping) else ""
+    detail = detail or f"HTTP {status}"
+    frame = body.get("frame") if isinstance(body, Mapping) else None
+    if code == "unknown_frame":
+        exc: ft.FrameTreeError = _rebuild(ft.UnknownFrameError, detail, frame=frame)
+    elif code == "cycle":
+        exc = _rebuild(ft.CycleError, detail, frame=frame, parent=body.get("parent"))
+    elif code == "has_children":
+        exc = _rebuild(ft.FrameHasChildrenError, detail, frame=frame, children=list(body.get("children") or []))
+    elif code == "no_path":
+        exc = _rebuild(ft.NoPathError, detail, frame=frame, relative_to=body.get("relative_to"))
+    elif code == "duplicate_frame":
+        exc = _rebuild(ft.DuplicateFrameError, detail, frame=frame)
+    elif code == "invalid_transform":
+        exc = ft.TransformError(detail)
+    elif code in ("invalid_frame", "invalid_name", "malformed_json", "invalid_request", "invalid"):
+        exc = ft.SceneError(_problems(body, detail))
+    elif status == 404:
+        exc = _rebuild(ft.UnknownFrameError, detail, frame=frame)
+    else:
+        exc = ft.FrameTreeError(f"{detail} (HTTP {status})" if code in ("", "internal") else detail)
+    exc.status = status  # type: ignore[attr-defined]
+    exc.error = code  # type: ignore[attr-defined]
+    return exc
+
+
+def _raise_for(response: httpx.Response) -> None:
+    if response.is_success:
+        return
+    try:
+        body = response.json()
+    except ValueError:
+        body = {"detail": response.text[:200]}
+    raise _error_for(response.status_code, body if isinstance(body, dict) else {"detail": str(body)})
+
+
+# --------------------------------------------------------------------------- the client
+class Client:
+    """A frametree service at ``url``.
+
+    Parameters
+    ----------
+    url : str
+        Where the service listens, e.g. ``"http://127.0.0.1:8000"``.
+    token : str, optional
+        Bearer token, sent with every request.
+    timeout : float
+        Seconds to wait for a reply (writes wait for their fsync).
+
+    Examples
+    --------
+    >>> with frametree.Client("http://127.0.0.1:8000") as c:  # doctest: +SKIP
+    ...     c.pose("prop", relative_to="scene").translation
+    array([50.  ,  0.  , 86.60254038])
+    """
+
+    def __init__(self, url: str, token: str | None = None, *, timeout: float = 30.0) -> None:
+        self.url = url.rstrip("/")
+        headers = {"Authorization": f"Bearer {token}"} if token else {}
+        self._headers = headers
+        self._timeout = timeout
+        self._http = httpx.Client(base_url=self.url, headers=headers, timeout=timeout)
+
+    # ------------------------------------------------------------------ plumbing
+    def close(self) -> None:
+        """Close the connection pool."""
+        self._http.close()
+
+    def __enter__(self) -> Client:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        return f"Client({self.url!r})"
+
+    def _request(self, method: str, path: str, **kwargs: Any) -> httpx.Response:
+        try:
+            response = self._http.request(method, path, **kwargs)
+        except httpx.HTTPError as exc:
+            err = ft.FrameTreeError(f"frametree service at {self.url}: {type(exc).__name__}: {exc}")
+            err.status = None  # type: ignore[attr-defined]
+            err.error = "unreachable"  # type: ignore[attr-defined]
+            raise err from exc
+        _raise_for(response)
+        return response
+
+    def _json(self, method: str, path: str, **kwargs: Any) -> Any:
+        return self._request(method, path, **kwargs).json()
+
+    # ------------------------------------------------------------------ reads
+    def health(self) -> dict[str, Any]:
+        """``GET /health``: status, frame count, commits."""
+        return self._json("GET", "/health")
+
+    def frames(self) -> dict[str, str | None]:
+        """Every frame name mapped to its parent (``None`` for a root), in file order."""
+        return {f["name"]: f["parent"] for f in self._json("GET", "/frames")["frames"]}
+
+    def frame(self, name: str) -> FrameInfo:
+        """One frame: parent, ``tf_parent_frame``, children, metadata."""
+        return FrameInfo._from_json(self._json("GET", _frame_path(name)))
+
+    def __contains__(self, name: object) -> bool:
+        if not isinstance(name, str):
+            return False
+        try:
+            self.frame(name)
+        except ft.UnknownFrameError:
+            return False
+        return True
+
+    def pose_report(self, frame: str, relative_to: str) -> dict[str, Any]:
+        """``GET /pose``: the JSON of ``frametree where --format json``."""
+        return self._json("GET", "/pose", params={"frame": frame, "relative_to": relative_to})
+
+    def pose(self, frame: str, relative_to: str) -> ft.Transform:
+        """``tf_ref_frame``: the pose of ``frame`` in ``relative_to``, as a ``Transform``."""
+        return _transform(self.pose_report(frame, relative_to))
+
+    def transform_points(self, points: Any, from_frame: str, to_frame: str) -> np.ndarray:
+        """Points written in ``from_frame`` ((3,) or (N, 3)), expressed in ``to_frame``."""
+        arr = np.asarray(points, dtype=float)
+        if arr.shape != (3,) and (arr.ndim != 2 or arr.shape[1:] != (3,)):
+            raise ft.TransformError(f"points: expected shape (3,) or (N, 3), got shape {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ft.TransformError("points: expected finite numbers, got NaN or infinity")
+        reply = self._json("POST", "/transform", json={
+            "points": np.atleast_2d(arr).tolist(), "from_frame": from_frame, "to_frame": to_frame})
+        out = np.asarray(reply["points"], dtype=float).reshape(-1, 3)
+        return out[0] if arr.ndim == 1 else out
+
+    def scene_text(self) -> str:
+        """``GET /scene``: the scene file as saved (YAML text)."""
+        return self._request("GET", "/scene").text
+
+    # ------------------------------------------------------------------ writes
+    def set_frame(self, name: str, parent: str | None = None, transform: ft.Transform | None = None,
+                  metadata: Mapping[str, Any] | None = None, **pose_form: Any) -> FrameInfo:
+        """Create or replace ``name`` (a PUT: the frame becomes exactly what is given).
+
+        Give the pose as a ``Transform`` (sent as its exact dual quaternion), or as
+        the scene schema's keywords: ``translation=[x, y, z]``, ``rotation={...}``
+        (any form, angles in the file's unit unless ``units={"angle": "rad"}``),
+        ``dual_quaternion={...}`` or ``matrix=[[...]]``. Returns the frame as stored,
+        with ``created`` telling whether it is new.
+        """
+        body: dict[str, Any] = dict(pose_form)
+        if transform is not None:
+            if pose_form.keys() & {"translation", "rotation", "dual_quaternion", "matrix"}:
+                raise TypeError("set_frame: give the pose as transform= or as pose keywords, not both")
+            dq = np.asarray(transform.dual_quaternion, dtype=float)
+            if parent is not None or not np.array_equal(dq, [1, 0, 0, 0, 0, 0, 0, 0]):
+                body["dual_quaternion"] = {"real": dq[:4].tolist(), "dual": dq[4:].tolist()}
+        if parent is not None:
+            body["parent"] = parent
+        if metadata is not None:
+            body["metadata"] = dict(metadata)
+        return FrameInfo._from_json(self._json("PUT", _frame_path(name), json=body))
+
+    def remove_frame(self, name: str, *, children: str = "refuse") -> None:
+        """Remove ``name``; ``children`` is ``refuse``, ``delete`` or ``reparent``."""
+        params = {} if children == "refuse" else {"children": children}
+        self._request("DELETE", _frame_path(name), params=params)
+
+    # ------------------------------------------------------------------ events
+    def events(self, *, timeout: float | None = None) -> EventStream:
+        """Follow the tree live: an iterator of ``Event``, one per committed change.
+
+        The subscription is live when this returns (changes made after it are all
+        seen). ``timeout`` bounds the wait for the next event (``None``: forever);
+        when it passes, ``TimeoutError`` is raised and the stream is closed. Close it
+        (or use ``with``) when done. A client too slow to keep up (10 000 events
+        behind) is dropped by the service: the iteration then ends.
+        """
+        return EventStream(self.url, self._headers, timeout)
+
+
+def _frame_path(name: str) -> str:
+    return "/frames/" + quote(name, safe="")
+
+
+class EventStream:
+    """The events of one ``GET /events`` subscription; iterate, then ``close()``."""
+
+    def __init__(self, url: str, headers: Mapping[str, str], timeout: float | None) -> None:
+        self._closed = False
+        self._http = httpx.Client(base_url=url, headers=dict(headers),
+                                  timeout=httpx.Timeout(10.0, read=timeout))
+        try:
+            self._response = self._http.send(self._http.build_request("GET", "/events"), stream=True)
+        except httpx.HTTPError as exc:
+            self._closed = True
+            self._http.close()
+            raise ft.FrameTreeError(f"frametree service at {url}: {type(exc).__name__}: {exc}") from exc
+        if not self._response.is_success:
+            self._response.read()
+            self.close()
+            _raise_for(self._response)
+        self._lines = self._response.iter_lines()
+
+    def __iter__(self) -> Iterator[Event]:
+        return self
+
+    def __next__(self) -> Event:
+        fields: dict[str, str] = {}
+        data: list[str] = []
+        while True:
+            try:
+                line = next(self._lines)
+            except StopIteration:
+                self.close()
+                raise
+            except httpx.ReadTimeout:
+                self.close()  # the stream's position is lost: subscribe again to go on
+                raise TimeoutError("no event from the frametree service in time (stream closed)") from None
+            except httpx.HTTPError as exc:
+                self.close()
+                raise ft.FrameTreeError(f"event stream broke: {type(exc).__name__}: {exc}") from exc
+            if line == "":
+                if data:
+                    return Event._from_json(json.loads("\n".join(data)))
+                fields.clear()
+                continue
+            if line.startswith(":"):
+                continue
+            key, _, value = line.partition(":")
+            value = value[1:] if value.startswith(" ") else value
+            if key == "data":
+                data.append(value)
+            else:
+                fields[key] = value
+
+    def close(self) -> None:
+        """End the subscription."""
+        if not self._closed:
+            self._closed = True
+            try:
+                self._response.close()
+            finally:
+                self._http.close()
+
+    def __enter__(self) -> EventStream:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def take(self, n: int) -> list[Event]:
+        """The next ``n`` events (blocking, bounded by the stream's timeout)."""
+        return [next(self) for _ in range(n)]

@@ -1,0 +1,20 @@
+"""The frametree HTTP service: one scene file served live over FastAPI and uvicorn.
+
+Modules, each holding one thing:
+
+* ``app``      ``create_app``: the FastAPI application and its lifespan
+* ``routes``   the endpoints, request bodies, name checks
+* ``store``    the live scene: committed tree for readers, one writer, group commit
+* ``auth``     the bearer-token guard and the non-loopback warning
+* ``errors``   every error reply, mapped to a status in one table
+* ``events``   the event broker and the server-sent events stream
+* ``watcher``  polling the file for outside edits
+* ``server``   ``serve``: uvicorn, blocking
+
+Edges import only public ``frametree`` names.
+"""
+
+from .app import create_app
+from .server import serve
+
+__all__ = ["create_app", "serve"]

@@ -1,0 +1,113 @@
+"""``create_app``: the FastAPI application serving one scene file.
+
+Startup opens nothing (the caller hands in an open ``frametree.SceneFile`` or a path);
+the lifespan starts the single writer task and the file watcher, and on shutdown
+commits what is queued, then stops them.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from typing import Any
+
+from fastapi import FastAPI
+
+import frametree as ft
+
+from . import watcher
+from .auth import Guard
+from .errors import install_error_handlers
+from .events import Broker
+from .routes import MAX_BODY_BYTES, Context, make_router
+from .store import LiveScene
+
+__all__ = ["create_app"]
+
+_DESCRIPTION = """\
+A live frametree scene file over HTTP. Every 2xx reply to a write means the change is in
+the file on disk (atomic write, fsynced; comments and untouched frames kept). Errors are
+JSON `{"error", "detail"}`. With a token, writes need `Authorization: Bearer TOKEN`.
+"""
+
+
+def _inline_refs(schema: dict[str, Any]) -> dict[str, Any]:
+    """``schema`` with its ``$defs`` references inlined (for embedding in OpenAPI)."""
+    defs = schema.get("$defs", {})
+
+    def walk(node: Any, depth: int = 0) -> Any:
+        if isinstance(node, dict):
+            ref = node.get("$ref")
+            if isinstance(ref, str) and ref.startswith("#/$defs/") and depth < 20:
+                return walk(copy.deepcopy(defs[ref.split("/")[-1]]), depth + 1)
+            return {k: walk(v, depth) for k, v in node.items() if k != "$defs"}
+        if isinstance(node, list):
+            return [walk(v, depth) for v in node]
+        return node
+
+    return walk(schema)
+
+
+def _frame_body_schema() -> dict[str, Any] | None:
+    """The JSON Schema of a PUT body: a scene-file frame plus optional ``units``."""
+    try:
+        scene = ft.scene_json_schema()
+        defs = scene["$defs"]
+        frame_key = next(k for k in defs if k.lower().startswith("frame"))
+        units_key = next(k for k in defs if k.lower().startswith("units"))
+        frame = _inline_refs({**defs[frame_key], "$defs": defs})
+        frame.setdefault("properties", {})["units"] = _inline_refs({**defs[units_key], "$defs": defs})
+        return frame
+    except Exception:  # documentation only: never stop the service for it
+        return None
+
+
+def create_app(scene: Any, *, token: str | None = None, token_reads: bool = False,
+               max_body_bytes: int = MAX_BODY_BYTES, poll_seconds: float = watcher.POLL_SECONDS) -> FastAPI:
+    """The ASGI application serving ``scene``.
+
+    Parameters
+    ----------
+    scene : frametree.SceneFile or path
+        The scene file to serve (a path is opened with ``SceneFile.open``).
+    token : str, optional
+        Bearer token required for every request that changes state.
+    token_reads : bool
+        Require the token for reads too.
+    max_body_bytes : int
+        Largest request body accepted (413 beyond).
+    poll_seconds : float
+        How often the file is checked for outside edits.
+
+    Returns
+    -------
+    fastapi.FastAPI
+        Serve it with uvicorn (``frametree.serve`` does).
+    """
+    if isinstance(scene, (str, os.PathLike)):
+        scene = ft.SceneFile.open(scene)
+    if token_reads and not token:
+        raise ft.FrameTreeError("token_reads: expected a token to require, got none")
+    broker = Broker()
+    ctx = Context(guard=Guard(token, token_reads=token_reads), broker=broker, max_body_bytes=max_body_bytes)
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        store = LiveScene(scene, broker.publish)
+        store.start()
+        ctx.store = store
+        watch = watcher.start(store, poll_seconds)
+        try:
+            yield
+        finally:
+            await watcher.stop(watch)
+            broker.close()
+            await store.stop()
+
+    app = FastAPI(title="frametree", version=ft.__version__, description=_DESCRIPTION, lifespan=lifespan)
+    app.state.frametree = ctx
+    install_error_handlers(app)
+    app.include_router(make_router(ctx, _frame_body_schema()))
+    return app

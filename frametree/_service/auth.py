@@ -1,0 +1,78 @@
+"""Bearer-token guard: who may change (and, optionally, read) the scene.
+
+With a token configured, every request that changes state needs
+``Authorization: Bearer TOKEN``; the comparison runs in constant time
+(``hmac.compare_digest``). Reads stay open unless ``token_reads`` is set. Without a
+token nothing is guarded, which is why the service listens on 127.0.0.1 by default and
+warns when told to bind anywhere else without one.
+"""
+
+from __future__ import annotations
+
+import hmac
+import ipaddress
+from collections.abc import Awaitable, Callable
+
+from fastapi import Depends, Request
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+
+from .errors import HTTPProblem
+
+__all__ = ["Guard", "is_loopback", "bind_warning"]
+
+_bearer = HTTPBearer(auto_error=False, description="The token given to `frametree serve --token`.")
+
+
+class Guard:
+    """The token policy of one app, as FastAPI dependencies ``read`` and ``write``.
+
+    Parameters
+    ----------
+    token : str or None
+        The bearer token; ``None`` or empty guards nothing.
+    token_reads : bool
+        Require the token for reads as well as writes.
+    """
+
+    def __init__(self, token: str | None, *, token_reads: bool = False) -> None:
+        self._token = token.encode() if token else None
+        self.token_reads = bool(token_reads and token)
+        self.read = self._dependency(self.token_reads)
+        self.write = self._dependency(self._token is not None)
+
+    def _dependency(self, required: bool) -> Callable[..., Awaitable[None]]:
+        # async, so FastAPI runs it on the event loop instead of a worker thread
+        async def check(request: Request,
+                        credentials: HTTPAuthorizationCredentials | None = Depends(_bearer)) -> None:
+            if required:
+                self.check(request.headers.get("authorization"))
+        return check
+
+    def check(self, header: str | None) -> None:
+        """Raise a 401 unless ``header`` is ``Bearer <the token>``."""
+        assert self._token is not None
+        scheme, _, given = (header or "").partition(" ")
+        if scheme.lower() != "bearer" or not given.strip():
+            raise HTTPProblem(401, "unauthorized", "this request needs 'Authorization: Bearer <token>'",
+                              headers={"WWW-Authenticate": "Bearer"})
+        if not hmac.compare_digest(given.strip().encode(), self._token):
+            raise HTTPProblem(401, "unauthorized", "wrong bearer token",
+                              headers={"WWW-Authenticate": 'Bearer error="invalid_token"'})
+
+
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` names only this machine (127.0.0.0/8, ::1, localhost)."""
+    if host.lower().rstrip(".") == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False
+
+
+def bind_warning(host: str, token: str | None) -> str | None:
+    """The warning to print before binding ``host`` without a token, or ``None``."""
+    if token or is_loopback(host):
+        return None
+    return (f"frametree: warning: serving on {host} without a token: anyone who can reach this "
+            "address can change the scene; pass --token (or set FRAMETREE_TOKEN)")

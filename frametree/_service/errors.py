@@ -1,0 +1,148 @@
+"""Every error the service answers with, mapped to an HTTP status here and only here.
+
+Every error reply is JSON ``{"error": CODE, "detail": TEXT, ...}`` where ``CODE`` is a
+stable machine-readable word and ``TEXT`` says what is wrong; some carry more fields
+(``frame``, ``parent``, ``children``, ``problems``) so a client can rebuild the
+library's exception. No traceback ever reaches a client: anything unexpected is logged
+on the server and answered ``500 {"error": "internal", ...}``.
+
+======  =====================  =============================================
+status  error                  raised for
+======  =====================  =============================================
+400     malformed_json         a body that is not JSON (or not an object)
+401     unauthorized           a missing or wrong bearer token
+404     unknown_frame          a frame name the tree does not hold
+404     not_found              a path the service does not serve
+405     method_not_allowed     a method the path does not take
+409     cycle                  a parent that would make a cycle
+409     has_children           deleting a frame that has children
+409     no_path                two frames under different roots
+409     duplicate_frame        a name that exists already
+413     too_large              a body over the size limit
+422     invalid_frame          a frame body that does not validate (SceneError)
+422     invalid_transform      points or numbers that are not valid (TransformError)
+422     invalid_name           an empty, too long or unprintable frame name
+422     invalid_request        a missing or malformed query parameter
+422     invalid                any other FrameTreeError
+500     internal               a bug: logged on the server
+503     scene_unavailable      the file on disk is broken or could not be saved
+======  =====================  =============================================
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+import frametree as ft
+
+__all__ = ["HTTPProblem", "install_error_handlers", "problem_body", "ERROR_SCHEMA"]
+
+log = logging.getLogger("frametree.service")
+
+
+class HTTPProblem(Exception):
+    """An error the service answers on purpose: a status, a code and a message."""
+
+    def __init__(self, status: int, error: str, detail: str, *,
+                 headers: dict[str, str] | None = None, **extra: Any) -> None:
+        super().__init__(detail)
+        self.status = status
+        self.error = error
+        self.detail = detail
+        self.headers = headers
+        self.extra = extra
+
+
+#: (exception class, status, error code), most specific first.
+_LIBRARY_ERRORS: list[tuple[type[ft.FrameTreeError], int, str]] = [
+    (ft.UnknownFrameError, 404, "unknown_frame"),
+    (ft.CycleError, 409, "cycle"),
+    (ft.FrameHasChildrenError, 409, "has_children"),
+    (ft.NoPathError, 409, "no_path"),
+    (ft.DuplicateFrameError, 409, "duplicate_frame"),
+    (ft.SceneError, 422, "invalid_frame"),
+    (ft.TransformError, 422, "invalid_transform"),
+    (ft.FrameTreeError, 422, "invalid"),
+]
+
+_HTTP_CODES = {400: "bad_request", 401: "unauthorized", 404: "not_found", 405: "method_not_allowed",
+               413: "too_large", 415: "unsupported_media_type", 422: "invalid_request"}
+
+#: JSON Schema of an error reply, for the OpenAPI page.
+ERROR_SCHEMA: dict[str, Any] = {
+    "type": "object",
+    "required": ["error", "detail"],
+    "properties": {
+        "error": {"type": "string", "description": "A stable code, e.g. unknown_frame, cycle."},
+        "detail": {"type": "string", "description": "What is wrong, for a person."},
+    },
+}
+
+
+def problem_body(exc: ft.FrameTreeError) -> tuple[int, dict[str, Any]]:
+    """The status and JSON body for a library error."""
+    status, code = next((s, c) for cls, s, c in _LIBRARY_ERRORS if isinstance(exc, cls))
+    body: dict[str, Any] = {"error": code, "detail": str(exc)}
+    for attr in ("frame", "parent", "relative_to", "children"):
+        if hasattr(exc, attr):
+            body[attr] = getattr(exc, attr)
+    if isinstance(exc, ft.SceneError):
+        body["problems"] = [
+            {"message": p.message, "frame": p.frame, "location": [*p.location]}
+            for p in exc.problems
+        ]
+    return status, body
+
+
+def _reply(status: int, body: dict[str, Any], headers: dict[str, str] | None = None) -> JSONResponse:
+    return JSONResponse(body, status_code=status, headers=headers)
+
+
+async def _on_problem(request: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, HTTPProblem)
+    return _reply(exc.status, {"error": exc.error, "detail": exc.detail, **exc.extra}, exc.headers)
+
+
+async def _on_library(request: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, ft.FrameTreeError)
+    return _reply(*problem_body(exc))
+
+
+async def _on_validation(request: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, RequestValidationError)
+    parts = []
+    for err in exc.errors():
+        where = ".".join(str(p) for p in err.get("loc", ()))
+        parts.append(f"{where}: {err.get('msg', 'invalid')}")
+    return _reply(422, {"error": "invalid_request", "detail": "; ".join(parts) or "invalid request"})
+
+
+async def _on_http(request: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, StarletteHTTPException)
+    code = _HTTP_CODES.get(exc.status_code, "http_error")
+    detail = exc.detail if isinstance(exc.detail, str) else str(exc.detail)
+    if exc.status_code == 404 and detail == "Not Found":
+        detail = f"no such path: {request.method} {request.url.path}"
+    return _reply(exc.status_code, {"error": code, "detail": detail}, getattr(exc, "headers", None))
+
+
+async def _on_anything(request: Request, exc: Exception) -> JSONResponse:
+    # Starlette re-raises after replying, so the server log gets the traceback too.
+    log.error("internal error on %s %s: %r", request.method, request.url.path, exc)
+    return _reply(500, {"error": "internal",
+                        "detail": f"internal error ({type(exc).__name__}); see the server log"})
+
+
+def install_error_handlers(app: FastAPI) -> None:
+    """Register every handler above on ``app``."""
+    app.add_exception_handler(HTTPProblem, _on_problem)
+    app.add_exception_handler(ft.FrameTreeError, _on_library)
+    app.add_exception_handler(RequestValidationError, _on_validation)
+    app.add_exception_handler(StarletteHTTPException, _on_http)
+    app.add_exception_handler(Exception, _on_anything)

@@ -1,0 +1,267 @@
+"""The HTTP endpoints, thin: read the request, call the store or the tree, reply JSON.
+
+Readers run as ``async`` functions on the event loop and never await while they use
+the committed tree, so each one sees a single consistent tree. Writers hand their
+change to the store and reply only once it is on disk. Request bodies are read here,
+bounded in size, and frame bodies are validated by ``frametree.parse_frame``, the
+same code that checks scene files.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from typing import Any, Literal
+
+from fastapi import APIRouter, Depends, Query, Request
+from fastapi.responses import JSONResponse, Response, StreamingResponse
+
+import frametree as ft
+
+from .auth import Guard
+from .errors import ERROR_SCHEMA, HTTPProblem
+from .events import Broker, sse_stream
+from .store import LiveScene, frame_view
+
+__all__ = ["Context", "make_router", "MAX_NAME_LENGTH", "MAX_BODY_BYTES"]
+
+#: Longest frame name a PUT accepts.
+MAX_NAME_LENGTH = 256
+#: Largest request body accepted (413 beyond).
+MAX_BODY_BYTES = 4 * 1024 * 1024
+
+
+@dataclass
+class Context:
+    """What the endpoints share: set up by ``create_app``, the store filled in at startup."""
+
+    guard: Guard
+    broker: Broker
+    max_body_bytes: int = MAX_BODY_BYTES
+    store: LiveScene | None = None
+
+    def live(self) -> LiveScene:
+        if self.store is None:
+            raise HTTPProblem(503, "scene_unavailable", "the service is not ready")
+        return self.store
+
+
+class JSON(JSONResponse):
+    """JSON replies; values JSON cannot hold (dates in metadata) are written as strings."""
+
+    def render(self, content: Any) -> bytes:
+        try:
+            text = json.dumps(content, ensure_ascii=False, allow_nan=False, separators=(",", ":"), default=str)
+        except ValueError:  # (rendered in the endpoint, so this becomes a 422)
+            raise ft.TransformError("the result is not finite: a value overflowed (expected finite numbers)") from None
+        return text.encode("utf-8")
+
+
+def _errors(*statuses: int) -> dict[int | str, dict[str, Any]]:
+    return {s: {"description": "error", "content": {"application/json": {"schema": ERROR_SCHEMA}}}
+            for s in statuses}
+
+
+def check_name(name: str, *, creating: bool = False) -> str:
+    """Refuse empty names (always) and, for a new frame, overlong or unprintable ones."""
+    if not name:
+        raise HTTPProblem(422, "invalid_name", "frame name: expected a non-empty name, got ''")
+    if creating:
+        if len(name) > MAX_NAME_LENGTH:
+            raise HTTPProblem(422, "invalid_name", f"frame name: expected at most {MAX_NAME_LENGTH} "
+                              f"characters, got {len(name)} ({name[:40]!r}...)")
+        if not name.isprintable() or name != name.strip():
+            raise HTTPProblem(422, "invalid_name", "frame name: expected printable characters without "
+                              f"leading or trailing spaces, got {name[:80]!r}")
+    return name
+
+
+# --------------------------------------------------------------------------- bodies
+def _reject_constant(value: str) -> Any:
+    raise ValueError(f"{value} is not a JSON number")
+
+
+def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise ValueError(f"duplicate key {key!r}")
+        out[key] = value
+    return out
+
+
+async def read_json(request: Request, limit: int) -> Any:
+    """The request body as JSON, refusing bodies over ``limit`` bytes (413) and bad JSON (400)."""
+    declared = request.headers.get("content-length")
+    if declared is not None and declared.isdigit() and int(declared) > limit:
+        raise HTTPProblem(413, "too_large", f"request body: expected at most {limit} bytes, got {declared}")
+    chunks = []
+    size = 0
+    async for chunk in request.stream():
+        size += len(chunk)
+        if size > limit:
+            raise HTTPProblem(413, "too_large", f"request body: expected at most {limit} bytes, got more")
+        chunks.append(chunk)
+    raw = b"".join(chunks)
+    if not raw.strip():
+        raise HTTPProblem(400, "malformed_json", "request body: expected a JSON object, got an empty body")
+    try:
+        return json.loads(raw, parse_constant=_reject_constant, object_pairs_hook=_no_duplicates)
+    except (ValueError, RecursionError) as exc:  # JSONDecodeError and UnicodeDecodeError are ValueErrors
+        raise HTTPProblem(400, "malformed_json", f"request body: expected JSON, got a body that is not ({exc})") from None
+
+
+def _object(body: Any, what: str) -> dict[str, Any]:
+    if not isinstance(body, dict):
+        raise HTTPProblem(400, "malformed_json", f"{what}: expected a JSON object, got {type(body).__name__}")
+    return body
+
+
+def _angle_unit(units: Any, store: LiveScene) -> str:
+    """The angle unit of a PUT body: its own ``units.angle``, else the file's.
+
+    ``parse_frame`` checks the angle unit itself; lengths are not converted, so a body
+    may only name the scene's own length unit.
+    """
+    if units is None:
+        return store.angle_unit
+    if not isinstance(units, dict) or set(units) - {"angle", "length"}:
+        raise ft.SceneError(ft.Problem(
+            f"expected units {{angle: deg|rad, length: LABEL}}, got {json.dumps(units)[:80]}", location=("units",)))
+    length = units.get("length")
+    if length is not None and length != store.tree.length_unit:
+        raise ft.SceneError(ft.Problem(
+            f"expected the scene's length unit {store.tree.length_unit!r} (frametree does not convert "
+            f"lengths), got {json.dumps(length)[:40]}", location=("units", "length")))
+    return units.get("angle", store.angle_unit)
+
+
+def _points(value: Any) -> tuple[list[list[float]], bool]:
+    """``points`` as a list of [x, y, z] (and whether one bare point was given)."""
+    def number(v: Any) -> bool:
+        if not isinstance(v, (int, float)) or isinstance(v, bool):
+            return False
+        try:
+            return math.isfinite(v)
+        except OverflowError:  # an integer too large for a float
+            return False
+
+    if isinstance(value, list) and len(value) == 3 and all(number(v) for v in value):
+        return [value], True
+    if not isinstance(value, list):
+        raise ft.TransformError(f"points: expected a list of [x, y, z], got {type(value).__name__}")
+    for i, p in enumerate(value):
+        if not (isinstance(p, list) and len(p) == 3 and all(number(v) for v in p)):
+            raise ft.TransformError(f"points[{i}]: expected 3 finite numbers [x, y, z], got {json.dumps(p)[:80]}")
+    return value, False
+
+
+def _string(body: dict[str, Any], key: str) -> str:
+    value = body.get(key)
+    if not isinstance(value, str) or not value:
+        raise HTTPProblem(422, "invalid_request", f"{key}: expected a frame name, got {json.dumps(value)[:80]}")
+    return value
+
+
+# --------------------------------------------------------------------------- the router
+def make_router(ctx: Context, frame_schema: dict[str, Any] | None = None) -> APIRouter:
+    """All endpoints, bound to ``ctx``."""
+    router = APIRouter()
+    # Open reads carry no dependency at all (cheaper per request, and no lock in the docs).
+    reads = [Depends(ctx.guard.read)] if ctx.guard.token_reads else []
+    writes = [Depends(ctx.guard.write)]
+
+    @router.get("/health", summary="200 when the scene is loaded and the service ready")
+    async def health() -> JSON:
+        store = ctx.live()
+        return JSON({"status": "ok", "frames": len(store.tree), "commits": store.commits,
+                     "events": ctx.broker.seq, "file_ok": store.broken is None,
+                     **({"file_problem": store.broken} if store.broken else {})})
+
+    @router.get("/frames", dependencies=reads, responses=_errors(401),
+                summary="every frame with its parent, in file order")
+    async def list_frames() -> JSON:
+        tree = ctx.live().tree
+        parent = tree.parent
+        return JSON({"frames": [{"name": n, "parent": parent(n)} for n in tree]})
+
+    @router.get("/frames/{name:path}", dependencies=reads, responses=_errors(401, 404, 422),
+                summary="one frame: its parent, its pose in its parent, its children, its metadata")
+    async def get_frame(name: str) -> JSON:
+        check_name(name)
+        return JSON(frame_view(ctx.live().tree, name))
+
+    put_extra = None
+    if frame_schema is not None:
+        put_extra = {"requestBody": {"required": True, "content": {"application/json": {"schema": frame_schema}}}}
+
+    @router.put("/frames/{name:path}", dependencies=writes, status_code=201,
+                responses={201: {"description": "created: the frame as stored, with created=true"},
+                           200: {"description": "replaced: the frame as stored, with created=false"},
+                           **_errors(400, 401, 404, 409, 413, 422, 503)},
+                openapi_extra=put_extra,
+                summary="create (201) or replace (200) a frame; the body is a scene-file frame")
+    async def put_frame(name: str, request: Request) -> JSON:
+        check_name(name, creating=True)
+        store = ctx.live()
+        body = dict(_object(await read_json(request, ctx.max_body_bytes), "frame body"))
+        angle_unit = _angle_unit(body.pop("units", None), store)
+        parent, transform, metadata = ft.parse_frame(body, angle_unit=angle_unit)
+        reply = await store.put_frame(name, parent, transform, metadata)
+        return JSON(reply, status_code=201 if reply["created"] else 200)
+
+    @router.delete("/frames/{name:path}", dependencies=writes, status_code=204,
+                   responses=_errors(401, 404, 409, 503),
+                   summary="remove a frame; 409 while it has children unless ?children=delete|reparent")
+    async def delete_frame(name: str,
+                           children: Literal["refuse", "delete", "reparent"] = Query(
+                               "refuse", description="what to do with its children")) -> Response:
+        check_name(name)
+        await ctx.live().delete_frame(name, children)
+        return Response(status_code=204)
+
+    @router.get("/pose", dependencies=reads, responses=_errors(401, 404, 409, 422),
+                summary="the pose of frame in relative_to, as `frametree where --format json`")
+    async def pose(frame: str = Query(..., description="the frame whose pose is asked"),
+                   relative_to: str = Query(..., description="the frame it is expressed in")) -> JSON:
+        check_name(frame)
+        check_name(relative_to)
+        return JSON(ft.pose_report(ctx.live().tree, frame, relative_to=relative_to))
+
+    @router.post("/transform", dependencies=reads, responses=_errors(400, 401, 404, 409, 413, 422),
+                 openapi_extra={"requestBody": {"required": True, "content": {"application/json": {"schema": {
+                     "type": "object", "required": ["points", "from_frame", "to_frame"],
+                     "properties": {"points": {"type": "array", "items": {
+                         "type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3}},
+                         "from_frame": {"type": "string"}, "to_frame": {"type": "string"}}}}}}},
+                 summary="points written in from_frame, expressed in to_frame")
+    async def transform(request: Request) -> JSON:
+        body = _object(await read_json(request, ctx.max_body_bytes), "transform body")
+        extra = set(body) - {"points", "from_frame", "to_frame"}
+        if extra:
+            raise HTTPProblem(422, "invalid_request", f"unknown key(s) {sorted(extra)} (expected points, "
+                              "from_frame, to_frame)")
+        points, single = _points(body.get("points"))
+        src, dst = _string(body, "from_frame"), _string(body, "to_frame")
+        tf = ctx.live().tree.pose(src, relative_to=dst)  # (checks both frames, even for no points)
+        out = tf.apply(points) if points else []
+        result = [float(v) for v in out[0]] if single else [[float(v) for v in p] for p in out]
+        return JSON({"points": result, "from_frame": src, "to_frame": dst})
+
+    @router.get("/scene", dependencies=reads, responses={
+        200: {"content": {"application/yaml": {}}, "description": "the scene file"}, **_errors(401)},
+        summary="the scene file as YAML, exactly as saved")
+    async def scene() -> Response:
+        return Response(ctx.live().text.encode("utf-8"), media_type="application/yaml; charset=utf-8")
+
+    @router.get("/events", dependencies=reads, responses={
+        200: {"content": {"text/event-stream": {}}, "description": "one server-sent event per change"},
+        **_errors(401)}, summary="server-sent events: one per committed change (frame, kind, new pose)")
+    async def events() -> StreamingResponse:
+        ctx.live()
+        queue = ctx.broker.subscribe()
+        return StreamingResponse(sse_stream(ctx.broker, queue), media_type="text/event-stream",
+                                 headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"})
+
+    return router

@@ -1,0 +1,383 @@
+"""The live scene: one file on disk, one writer, readers that only see what is saved.
+
+Two trees are kept:
+
+* the **working** tree, inside a ``frametree.SceneFile``, touched only by the writer
+  task. A write is checked and applied to it, then the file is saved (atomic, fsynced,
+  only changed frames spliced into the text so comments survive);
+* the **committed** tree, which every reader uses. After a save succeeds, the writer
+  replays the same changes on it, synchronously on the event loop, so a reader never
+  sees a half-applied change nor one that is not yet on disk.
+
+Writes queue up for the single writer task. It takes everything queued (up to
+``MAX_BATCH``) as one batch, applies each change in order (a change that is refused
+gets its error at once and changes nothing), saves once for the whole batch (group
+commit) and only then replies to each writer and publishes the events. A batch that
+cannot be saved is answered 503 and both trees go back to what is on disk.
+
+A reload (someone else edited the file) also goes through the writer, so it never
+races a save.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import frametree as ft
+
+from .errors import HTTPProblem
+
+__all__ = ["LiveScene", "frame_view", "MAX_BATCH"]
+
+log = logging.getLogger("frametree.service")
+
+#: Most writes committed by one save.
+MAX_BATCH = 1000
+
+Events = list[dict[str, Any]]
+
+
+def frame_view(tree: ft.FrameTree, name: str) -> dict[str, Any]:
+    """``GET /frames/{name}``: the frame, its parent, its pose in its parent, its children."""
+    return {
+        "name": name,
+        "parent": tree.parent(name),
+        "transform": ft.transform_report(tree.transform(name)),
+        "children": tree.children(name),
+        "metadata": tree.metadata(name),
+    }
+
+
+def _frame_event(tree: ft.FrameTree, name: str, kind: str, source: str = "api") -> dict[str, Any]:
+    return {"kind": kind, "frame": name, "parent": tree.parent(name),
+            "transform": ft.transform_report(tree.transform(name)), "source": source}
+
+
+# --------------------------------------------------------------------------- changes
+@dataclass
+class _Put:
+    """Create or replace one frame (``PUT /frames/{name}``)."""
+
+    name: str
+    parent: str | None
+    transform: ft.Transform
+    metadata: dict[str, Any]
+
+    def check(self, tree: ft.FrameTree) -> None:
+        name, parent = self.name, self.parent
+        if parent is None:
+            return
+        if parent not in tree:
+            raise ft.UnknownFrameError(parent, f"frame {name!r}: unknown parent {parent!r}")
+        if name in tree:
+            p: str | None = parent
+            while p is not None:  # the new parent must not hang below the frame
+                if p == name:
+                    raise ft.CycleError(name, parent)
+                p = tree.parent(p)
+
+    def apply(self, tree: ft.FrameTree) -> Events:
+        name = self.name
+        if name not in tree:
+            tree.add_frame(name, self.parent, self.transform, metadata=self.metadata)
+            return [_frame_event(tree, name, "created")]
+        if tree.parent(name) != self.parent:
+            tree.reparent(name, self.parent, keep="transform")
+        if tree.transform(name) != self.transform:  # equal values leave the file alone
+            tree.set_transform(name, self.transform)
+        if tree.metadata(name) != self.metadata:
+            tree.set_metadata(name, self.metadata)
+        return [_frame_event(tree, name, "replaced")]
+
+    def reply(self, tree: ft.FrameTree, events: Events) -> dict[str, Any]:
+        return {**frame_view(tree, self.name), "created": events[0]["kind"] == "created"}
+
+
+@dataclass
+class _Delete:
+    """Remove one frame (``DELETE /frames/{name}``)."""
+
+    name: str
+    children: str = "refuse"
+
+    def check(self, tree: ft.FrameTree) -> None:
+        if self.name not in tree:
+            raise ft.UnknownFrameError(self.name)
+        kids = tree.children(self.name)
+        if kids and self.children == "refuse":
+            raise ft.FrameHasChildrenError(self.name, kids)
+
+    def apply(self, tree: ft.FrameTree) -> Events:
+        name = self.name
+        kids = tree.children(name)
+        doomed = [name]
+        if self.children == "delete":
+            stack = list(kids)
+            while stack:
+                frame = stack.pop()
+                doomed.append(frame)
+                stack.extend(tree.children(frame))
+        tree.remove_frame(name, children=self.children)
+        events = []
+        if self.children == "reparent":
+            events = [_frame_event(tree, kid, "replaced") for kid in kids]
+        return events + [{"kind": "deleted", "frame": f, "parent": None, "source": "api"} for f in doomed]
+
+    def reply(self, tree: ft.FrameTree, events: Events) -> dict[str, Any]:
+        return {"removed": [e["frame"] for e in events if e["kind"] == "deleted"]}
+
+
+@dataclass
+class _Job:
+    change: Any  # _Put | _Delete | None for a reload
+    future: asyncio.Future[Any] = field(repr=False)
+    events: Events = field(default_factory=list)
+
+
+def _stat(path: str) -> tuple[int, int, int] | None:
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return (st.st_mtime_ns, st.st_size, st.st_ino)
+
+
+def _diff_events(old: ft.FrameTree, new: ft.FrameTree) -> Events:
+    """Events that turn ``old`` into ``new`` (for a reload), in ``new``'s frame order."""
+    events = []
+    for name in new:
+        if name not in old:
+            events.append(_frame_event(new, name, "created", "file"))
+        elif (old.parent(name) != new.parent(name) or old.transform(name) != new.transform(name)
+              or old.metadata(name) != new.metadata(name)):
+            events.append(_frame_event(new, name, "replaced", "file"))
+    events += [{"kind": "deleted", "frame": n, "parent": None, "source": "file"} for n in old if n not in new]
+    return events
+
+
+class LiveScene:
+    """A scene file served live: the committed tree for readers, one writer task.
+
+    Parameters
+    ----------
+    scene : frametree.SceneFile
+        The open scene file; from now on only this object's writer task touches it.
+    publish : callable
+        Called on the event loop with each committed batch's events.
+    """
+
+    def __init__(self, scene: Any, publish: Callable[[Events], None]) -> None:
+        self.path: str = os.fspath(scene.path)
+        self._scene = scene
+        self._publish = publish
+        self.tree: ft.FrameTree = scene.tree.copy()
+        self.text: str = scene.text
+        self.angle_unit: str = scene.angle_unit
+        self.commits = 0
+        self.broken: str | None = None  # why the file on disk does not load, while it does not
+        self._known_stat = _stat(self.path)
+        self._queue: asyncio.Queue[_Job | None] = asyncio.Queue()
+        self._writer: asyncio.Task[None] | None = None
+        self._saving = False
+
+    # ------------------------------------------------------------------ lifecycle
+    def start(self) -> None:
+        """Start the writer task (on the running loop)."""
+        self._writer = asyncio.get_running_loop().create_task(self._write_loop(), name="frametree-writer")
+
+    async def stop(self) -> None:
+        """Commit what is queued, then stop the writer."""
+        if self._writer is None:
+            return
+        await self._queue.put(None)
+        await self._writer
+        self._writer = None
+
+    # ------------------------------------------------------------------ writes
+    async def put_frame(self, name: str, parent: str | None, transform: ft.Transform,
+                        metadata: dict[str, Any] | None) -> dict[str, Any]:
+        """Create or replace ``name``; returns its view plus ``created``, once on disk."""
+        return await self._submit(_Put(name, parent, transform, dict(metadata or {})))
+
+    async def delete_frame(self, name: str, children: str = "refuse") -> dict[str, Any]:
+        """Remove ``name``; returns ``{"removed": [...]}``, once on disk."""
+        return await self._submit(_Delete(name, children))
+
+    async def reload(self) -> None:
+        """Reload the file if it changed on disk (queued behind pending writes)."""
+        await self._submit(None)
+
+    async def _submit(self, change: Any) -> Any:
+        if self._writer is None or self._writer.done():
+            raise HTTPProblem(503, "scene_unavailable", "the service is shutting down")
+        future: asyncio.Future[Any] = asyncio.get_running_loop().create_future()
+        await self._queue.put(_Job(change, future))
+        return await asyncio.shield(future)
+
+    def file_changed(self) -> bool:
+        """Whether the file on disk differs (by mtime, size or inode) from what we saw last."""
+        return not self._saving and _stat(self.path) != self._known_stat
+
+    # ------------------------------------------------------------------ the writer
+    async def _write_loop(self) -> None:
+        stopping = False
+        while not stopping:
+            first = await self._queue.get()
+            batch: list[_Job] = []
+            if first is None:
+                stopping = True
+            else:
+                batch.append(first)
+            while len(batch) < MAX_BATCH and not self._queue.empty():
+                job = self._queue.get_nowait()
+                if job is None:
+                    stopping = True
+                    break
+                batch.append(job)
+            if batch:
+                try:
+                    await self._commit(batch)
+                except Exception as exc:  # a bug: answer, and go back to what is on disk
+                    log.exception("writer failed")
+                    _fail(batch, HTTPProblem(500, "internal", f"internal error ({type(exc).__name__}); "
+                                             "see the server log"))
+                    try:
+                        await self._restore()
+                    except Exception:  # the writer must outlive anything
+                        log.exception("could not restore the trees from disk")
+
+    async def _commit(self, batch: list[_Job]) -> None:
+        if self.file_changed() or any(job.change is None for job in batch):
+            await self._reload_from_disk()
+        writes = [job for job in batch if job.change is not None]
+        for job in batch:
+            if job.change is None and not job.future.done():
+                job.future.set_result(None)
+        if not writes:
+            return
+        if self.broken is not None:
+            _fail(writes, HTTPProblem(503, "scene_unavailable",
+                                      f"the scene file on disk does not load, so writes wait until it is "
+                                      f"fixed: {self.broken}"))
+            return
+        work = self._scene.tree
+        applied: list[_Job] = []
+        for job in writes:
+            try:
+                job.change.check(work)
+            except ft.FrameTreeError as exc:
+                _fail([job], exc)
+                continue
+            before = work.version
+            try:
+                job.events = job.change.apply(work)
+            except ft.FrameTreeError as exc:  # a check missed something: nothing may be half-done
+                if work.version != before:
+                    raise
+                _fail([job], exc)
+                continue
+            applied.append(job)
+        if not applied:
+            return
+        self._saving = True
+        try:
+            await asyncio.to_thread(self._scene.save)
+        except Exception as exc:
+            log.error("could not save %s: %s", self.path, exc)
+            _fail(applied, HTTPProblem(503, "scene_unavailable", f"could not save the scene file: {exc}"))
+            await self._restore()
+            return
+        finally:
+            self._known_stat = _stat(self.path)
+            self._saving = False
+        # On disk: make it visible, in one go on the event loop.
+        events: Events = []
+        replies = []
+        for job in applied:
+            job.events = job.change.apply(self.tree)
+            events += job.events
+            replies.append(job.change.reply(self.tree, job.events))
+        self.text = self._scene.text
+        self.commits += 1
+        self._publish(events)
+        for job, reply in zip(applied, replies):
+            if not job.future.done():
+                job.future.set_result(reply)
+
+    async def _reload_from_disk(self) -> None:
+        """Take the file from disk when someone else changed it and it is valid."""
+        stat = _stat(self.path)
+        try:
+            with open(self.path, encoding="utf-8") as fh:
+                text = fh.read()
+        except (OSError, UnicodeDecodeError) as exc:
+            self._known_stat = stat
+            self._mark_broken(f"cannot read {self.path}: {exc}")
+            return
+        self._known_stat = stat
+        if text == self.text:  # our own write, or a save that changed nothing
+            self._mark_fixed()
+            return
+        try:
+            scene = await asyncio.to_thread(type(self._scene).open, self.path)
+        except ft.FrameTreeError as exc:
+            self._mark_broken(str(exc).replace("\n", "; "))
+            return
+        except OSError as exc:
+            self._mark_broken(f"cannot read {self.path}: {exc}")
+            return
+        self._mark_fixed()
+        self._adopt(scene)
+        log.warning("reloaded %s after an outside edit (%d frames)", self.path, len(self.tree))
+
+    def _adopt(self, scene: Any) -> None:
+        """Serve ``scene`` (just opened from disk) from now on, with events for what changed."""
+        old, old_text = self.tree, self.text
+        self._scene = scene
+        self._known_stat = _stat(self.path)
+        if scene.text == old_text:
+            return
+        self.tree = scene.tree.copy()
+        self.text = scene.text
+        self.angle_unit = scene.angle_unit
+        self.commits += 1
+        events = _diff_events(old, self.tree)
+        events.append({"kind": "reloaded", "frame": None, "parent": None, "source": "file",
+                       "frames": len(self.tree)})
+        self._publish(events)
+
+    def _mark_broken(self, why: str) -> None:
+        if self.broken != why:
+            log.warning("%s changed on disk but does not load; keeping the last good tree (%d frames): %s",
+                        self.path, len(self.tree), why)
+        self.broken = why
+
+    def _mark_fixed(self) -> None:
+        if self.broken is not None:
+            log.warning("%s loads again", self.path)
+        self.broken = None
+
+    async def _restore(self) -> None:
+        """After a failed save: the working tree back to what is on disk.
+
+        Readers keep the committed tree unless the file on disk says otherwise (a save
+        that failed after its rename), in which case they get the file and its events.
+        """
+        try:
+            scene = await asyncio.to_thread(type(self._scene).open, self.path)
+        except Exception as exc:
+            log.error("cannot reopen %s after a failed save (%s); serving the last committed tree", self.path, exc)
+            self._scene.tree = self.tree.copy()  # the next save compares every frame
+            return
+        self._adopt(scene)
+
+
+def _fail(jobs: list[_Job], exc: Exception) -> None:
+    for job in jobs:
+        if not job.future.done():
+            job.future.set_exception(exc)

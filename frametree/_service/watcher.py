@@ -1,0 +1,49 @@
+"""Notice when someone else edits the scene file, and have the writer reload it.
+
+The watcher polls the file's mtime, size and inode every ``POLL_SECONDS`` (no extra
+dependency, works on every filesystem). The service's own saves update the stamp it
+compares against, and a reload whose text equals what the service last wrote does
+nothing, so the service never reloads its own writes. The reload itself runs in the
+writer task (``LiveScene.reload``): valid files replace the tree and emit events;
+invalid ones are logged and the last good tree stays.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+
+from .store import LiveScene
+
+__all__ = ["watch", "POLL_SECONDS"]
+
+log = logging.getLogger("frametree.service")
+
+#: Seconds between two looks at the file.
+POLL_SECONDS = 0.25
+
+
+async def watch(store: LiveScene, poll_seconds: float = POLL_SECONDS) -> None:
+    """Poll forever (until cancelled), asking ``store`` to reload after outside edits."""
+    while True:
+        await asyncio.sleep(poll_seconds)
+        try:
+            if store.file_changed():
+                await store.reload()
+        except asyncio.CancelledError:
+            raise
+        except Exception:  # never let the watcher die silently
+            log.exception("file watcher: reload failed")
+
+
+def start(store: LiveScene, poll_seconds: float = POLL_SECONDS) -> asyncio.Task[None]:
+    """Start :func:`watch` as a task on the running loop."""
+    return asyncio.get_running_loop().create_task(watch(store, poll_seconds), name="frametree-watcher")
+
+
+async def stop(task: asyncio.Task[None]) -> None:
+    """Cancel and await a watcher task."""
+    task.cancel()
+    with contextlib.suppress(asyncio.CancelledError):
+        await task
