@@ -5,7 +5,10 @@
 * ```` ```console ```` blocks are shell sessions: each ``$ command`` runs in bash and
   must print exactly the lines that follow it (a line ``...`` matches any lines).
   A command ending in ``&`` starts in the background (a server, say); the block waits
-  for the ``--port`` it names and stops it at the end.
+  for the ``--port`` it names and stops it at the end;
+* ```` ```python ```` blocks are scripts for the service: each runs against a real
+  ``frametree serve`` of ``scenes/prop_in_container.yaml`` on port 8765, and must
+  print what its ``# ...`` comments after ``print(...)`` calls say.
 
 Each test runs in a fresh scratch folder holding a copy of ``scenes/`` (and
 ``tests/data/``), so examples that edit a scene leave the repository and each other alone.
@@ -28,7 +31,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
-BLOCK = re.compile(r"^```(pycon|console)\n(.*?)^```", re.S | re.M)
+BLOCK = re.compile(r"^```(pycon|console|python)\n(.*?)^```", re.S | re.M)
 
 
 def blocks(kind: str) -> list[tuple[int, str]]:
@@ -121,3 +124,23 @@ def test_console_block(line: int, text: str, scratch: Path) -> None:
                 proc.wait(timeout=10)
             except subprocess.TimeoutExpired:
                 os.killpg(proc.pid, signal.SIGKILL)
+
+
+@pytest.mark.parametrize("line,text", blocks("python"), ids=lambda v: f"line{v}" if isinstance(v, int) else "")
+def test_python_block_against_a_live_service(line: int, text: str, scratch: Path) -> None:
+    expected = [m.group(1).strip() for m in re.finditer(r"^\s*print\(.*\)\s*# (.*)$", text, re.M)]
+    script = scratch / "example.py"
+    script.write_text(text)
+    server = subprocess.Popen([sys.executable, "-m", "frametree", "serve", "--scene",
+                               "scenes/prop_in_container.yaml", "--port", "8765"], cwd=scratch,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        _wait_for_port(8765)
+        done = subprocess.run([sys.executable, str(script)], cwd=scratch, capture_output=True, text=True,
+                              timeout=120)
+    finally:
+        server.terminate()
+        server.wait(timeout=10)
+    assert done.returncode == 0, done.stderr
+    actual = [row.strip() for row in done.stdout.splitlines()]
+    assert actual[: len(expected)] == expected, f"README.md:{line}: printed {actual}, expected {expected}"
