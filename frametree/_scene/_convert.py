@@ -1,0 +1,111 @@
+"""Validated frame models to transforms, in bulk.
+
+Frames are grouped by how their pose is written (``FrameModel.pose_form``, plus the
+Euler sequence), and each group becomes one stacked ``Transform`` built by one numpy
+call to the matching constructor; the stacks are then put back in file order. So a
+scene of 100 000 frames costs a handful of numpy calls, not 100 000 constructions.
+
+The ``Transform`` constructors do all the checking (zero, NaN or infinite quaternions,
+matrices with scale or reflection). When a group fails, its frames are retried one by
+one to say which frames are wrong: that path runs only for bad files.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from .._errors import TransformError
+from .._transform import Transform
+from ._models import FrameModel
+
+__all__ = ["ConversionProblem", "convert_frames"]
+
+#: (index of the frame in the input, loc inside the frame, message)
+ConversionProblem = tuple[int, tuple[Any, ...], str]
+
+_ZERO3 = (0.0, 0.0, 0.0)
+
+# form -> (the constructor arguments one frame gives, how to build from them (stacked or single), loc)
+_Form = tuple[Callable[[FrameModel], tuple[Any, ...]], Callable[..., Transform], tuple[Any, ...]]
+T = Transform
+
+_FORMS: dict[str, _Form] = {
+    "identity": (lambda m: (), lambda t, deg: T.from_translation(t), ()),
+    "translation": (lambda m: (), lambda t, deg: T.from_translation(t), ("translation",)),
+    "dual_quaternion": (lambda m: (m.dual_quaternion.real + m.dual_quaternion.dual,),
+                        lambda t, deg, dq: T.from_dual_quaternion(dq), ("dual_quaternion",)),
+    "matrix": (lambda m: (m.matrix,), lambda t, deg, mat: T.from_matrix(mat), ("matrix",)),
+    "rotation:wxyz": (lambda m: (m.rotation.wxyz,),
+                      lambda t, deg, q: T.from_quaternion(q, translation=t), ("rotation", "wxyz")),
+    "rotation:xyzw": (lambda m: (m.rotation.xyzw,),
+                      lambda t, deg, q: T.from_quaternion(q, order="xyzw", translation=t), ("rotation", "xyzw")),
+    "rotation:components": (lambda m: ((m.rotation.w, m.rotation.x, m.rotation.y, m.rotation.z),),
+                            lambda t, deg, q: T.from_quaternion(q, translation=t), ("rotation",)),
+    "rotation:axis_angle": (lambda m: (m.rotation.axis, m.rotation.angle),
+                            lambda t, deg, axis, angle: T.from_axis_angle(axis, angle, degrees=deg, translation=t),
+                            ("rotation", "axis")),
+    "rotation:rpy": (lambda m: (m.rotation.rpy,),
+                     lambda t, deg, rpy: T.from_rpy(rpy, degrees=deg, translation=t), ("rotation", "rpy")),
+    "rotation:euler": (lambda m: (m.rotation.sequence, m.rotation.euler),
+                       lambda t, deg, seq, angles: T.from_euler(seq if isinstance(seq, str) else seq[0], angles,
+                                                                degrees=deg, translation=t),
+                       ("rotation", "euler")),
+    "rotation:matrix": (lambda m: (m.rotation.matrix,),
+                        lambda t, deg, mat: T.from_rotation_matrix(mat, translation=t), ("rotation", "matrix")),
+}
+
+
+def _group_key(m: FrameModel) -> str:
+    form = m.pose_form
+    if form == "rotation:euler":
+        return form + ":" + m.rotation.sequence
+    return form
+
+
+def _short(exc: TransformError) -> str:
+    """A Transform message without its leading "what:" (the loc says what)."""
+    text = str(exc)
+    cut = text.find(": expected")
+    return text[cut + 2:] if cut >= 0 else text
+
+
+def convert_frames(models: Sequence[FrameModel], angle_unit: str = "deg"
+                   ) -> tuple[Transform | None, list[ConversionProblem]]:
+    """One stacked ``Transform`` for ``models`` (in order), or ``None`` and the problems.
+
+    ``angle_unit`` (``"deg"`` or ``"rad"``) applies to axis-angle, rpy and Euler angles.
+    """
+    degrees = angle_unit == "deg"
+    groups: dict[str, list[int]] = {}
+    for i, m in enumerate(models):
+        groups.setdefault(_group_key(m), []).append(i)
+    stacks: list[Transform] = []
+    order: list[int] = []
+    problems: list[ConversionProblem] = []
+    for key, idx in groups.items():
+        read, build, loc = _FORMS[key.rsplit(":", 1)[0] if key.startswith("rotation:euler:") else key]
+        members = [models[i] for i in idx]
+        per_frame = [read(m) for m in members]
+        t = np.array([m.translation if m.translation is not None else _ZERO3 for m in members], dtype=float)
+        try:
+            stacks.append(build(t, degrees, *(list(col) for col in zip(*per_frame))))
+            order.extend(idx)
+        except TransformError:
+            for i, args, ti in zip(idx, per_frame, t):
+                try:
+                    build(ti, degrees, *args)
+                except TransformError as exc:
+                    problems.append((i, loc, _short(exc)))
+    if problems:
+        return None, sorted(problems)
+    if not models:
+        return Transform.identity(0), []
+    stack = Transform.concatenate(stacks) if len(stacks) > 1 else stacks[0]
+    if len(stacks) > 1:
+        inverse = np.empty(len(order), dtype=np.int64)
+        inverse[np.asarray(order)] = np.arange(len(order))
+        stack = stack[inverse]
+    return stack, []

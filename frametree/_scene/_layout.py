@@ -1,0 +1,360 @@
+"""Where each frame sits in a scene file's text, so saves can splice instead of rewrite.
+
+``FramesLayout`` is built once from the composed nodes of a file (no extra parse) and
+holds, for every frame of the block-style ``frames:`` mapping, three offsets into the
+text:
+
+* ``head``: the first of the comment lines directly above the frame's key (no blank
+  line between, indented no deeper than the key). They belong to the frame: removing
+  the frame removes them; rewriting the frame keeps them;
+* ``key``: the start of the key's line;
+* ``end``: the end of the frame's last line (its body, including deeper-indented
+  comments inside it).
+
+A save turns changes into edits ``(start, end, new text)``: rewrite ``[key, end)``,
+delete ``[head, end)`` plus one run of blank lines, insert after the last frame. The
+edits are applied in one pass and the offsets of every other frame are shifted with
+numpy (``apply``), so saving one edited frame of a 10 000-frame file touches no parser
+and costs about a copy of the text.
+
+Layouts that cannot be spliced raise ``NoLayout``; the caller then writes the whole file
+in the canonical form. They are: a root that is not a block mapping (flow style
+``{frametree: 1, ...}``), a ``frames`` value in flow style with entries
+(``frames: {a: {}, b: {}}``), frame keys not on lines of their own at one indentation,
+duplicate frame names, and text with line breaks other than ``\\n`` and ``\\r\\n``.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+from ruamel.yaml.nodes import MappingNode, ScalarNode
+
+__all__ = ["Edit", "FramesLayout", "NoLayout"]
+
+Edit = tuple[int, int, str]
+
+
+class NoLayout(Exception):
+    """The text's layout cannot be spliced; write it whole."""
+
+
+def _is_comment(line: str, max_indent: int) -> bool:
+    stripped = line.lstrip(" ")
+    return stripped.startswith("#") and len(line) - len(stripped) <= max_indent
+
+
+def _blank(line: str) -> bool:
+    return not line.strip()
+
+
+@dataclass
+class FramesLayout:
+    """Offsets of every frame of a scene file's ``frames:`` block (see the module doc)."""
+
+    names: list[str]
+    row: dict[str, int]
+    head: np.ndarray
+    key: np.ndarray
+    end: np.ndarray
+    append_at: int  # where new frames go (after the last frame)
+    indent: int  # column of frame keys
+    step: int  # how much deeper a frame's body is indented
+    newline: str
+    blank_between: bool  # frames separated by blank lines: new ones get one too
+    empty_fix: Edit | None = None  # turns "frames: {}" into "frames:" before the first insert
+    length_span: tuple[int, int] | None = None  # the units.length scalar
+    units_insert_at: int | None = None  # where a units line goes when the file has none
+
+    # ------------------------------------------------------------------ building
+    @classmethod
+    def build(cls, text: str, root: Any) -> FramesLayout:
+        """The layout of ``text``, whose composed root node is ``root``; ``NoLayout`` if none."""
+        if "\r" in text.replace("\r\n", "") or any(c in text for c in "\x85\u2028\u2029"):
+            raise NoLayout("line breaks other than \\n and \\r\\n")
+        if not isinstance(root, MappingNode) or root.flow_style:
+            raise NoLayout("the top level is not a block mapping")
+        newline = "\r\n" if "\r\n" in text else "\n"
+        line_starts = [0] + [m.end() for m in re.finditer("\n", text)]
+        n_lines = len(line_starts)
+
+        def line(i: int) -> str:
+            end = line_starts[i + 1] if i + 1 < n_lines else len(text)
+            return text[line_starts[i]:end].rstrip("\r\n")
+
+        def line_end(i: int) -> int:  # offset just past line i's line break
+            return line_starts[i + 1] if i + 1 < n_lines else len(text)
+
+        pairs = root.value
+        keys = [k.value if isinstance(k, ScalarNode) else None for k, _ in pairs]
+        if keys.count("frames") != 1:
+            raise NoLayout("no single frames key")
+        fi = keys.index("frames")
+        frames_key, frames = pairs[fi]
+        if fi + 1 < len(pairs):  # frames ends where the next top-level key starts ...
+            limit_line = pairs[fi + 1][0].start_mark.line
+        else:  # ... or where the document does (before a "..." line, say)
+            limit_line = root.end_mark.line + (1 if root.end_mark.column else 0)
+            limit_line = min(limit_line, n_lines)
+        length_span, units_insert_at = cls._units(pairs, keys, line_starts)
+        common = {"newline": newline, "length_span": length_span, "units_insert_at": units_insert_at}
+
+        empty = np.zeros(0, dtype=np.int64)
+        if isinstance(frames, ScalarNode) and frames.tag == "tag:yaml.org,2002:null":
+            at = line_end(frames_key.start_mark.line)
+            return cls([], {}, empty, empty.copy(), empty.copy(), at, 2, 2, blank_between=False, **common)
+        if not isinstance(frames, MappingNode):
+            raise NoLayout("frames is not a mapping")
+        if not frames.value:
+            if frames.start_mark.line != frames_key.start_mark.line:
+                raise NoLayout("an empty frames mapping on a line of its own")
+            start, end = frames.start_mark.index, frames.end_mark.index
+            while start > 0 and text[start - 1] == " ":
+                start -= 1
+            at = line_end(frames.end_mark.line)
+            return cls([], {}, empty, empty.copy(), empty.copy(), at, 2, 2, blank_between=False,
+                       empty_fix=(start, end, ""), **common)
+        if frames.flow_style:
+            raise NoLayout("frames is a flow mapping")
+
+        names: list[str] = []
+        key_lines: list[int] = []
+        indent = frames.value[0][0].start_mark.column
+        step = None
+        for key_node, value_node in frames.value:
+            mark = key_node.start_mark
+            name = key_node.value
+            if not isinstance(key_node, ScalarNode) or not isinstance(name, str) or mark.column != indent:
+                raise NoLayout("a frame key that is not a scalar at the frames indentation")
+            if key_lines and mark.line <= key_lines[-1]:
+                raise NoLayout("two frames on one line")
+            if line(mark.line)[:indent].strip():
+                raise NoLayout("a frame key that does not start its line")
+            first = text[line_starts[mark.line] + indent]
+            if first not in "\"'" and not text.startswith(name, line_starts[mark.line] + indent):
+                raise NoLayout("frame key positions do not match the text")
+            if step is None and isinstance(value_node, MappingNode) and not value_node.flow_style \
+                    and value_node.value:
+                step = value_node.value[0][0].start_mark.column - indent
+            names.append(name)
+            key_lines.append(mark.line)
+        if len(set(names)) != len(names):
+            raise NoLayout("duplicate frame names")
+
+        frames_line = frames_key.start_mark.line
+        heads, ends = [], []
+        for i, kl in enumerate(key_lines):
+            h = kl
+            floor = key_lines[i - 1] if i else frames_line
+            while h - 1 > floor and _is_comment(line(h - 1), indent):
+                h -= 1
+            heads.append(h)
+        for i, kl in enumerate(key_lines):
+            last = (heads[i + 1] if i + 1 < len(heads) else limit_line) - 1
+            while last > kl and (_blank(line(last)) or _is_comment(line(last), indent)):
+                last -= 1
+            ends.append(line_end(last))
+        gaps = [text[ends[i]:line_starts[heads[i + 1]]] for i in range(len(names) - 1)]
+        blank_between = bool(gaps) and sum(1 for g in gaps if g.strip() == "" and g) * 2 >= len(gaps)
+        head = np.array([line_starts[h] for h in heads], dtype=np.int64)
+        key = np.array([line_starts[k] for k in key_lines], dtype=np.int64)
+        end = np.array(ends, dtype=np.int64)
+        return cls(names, {n: i for i, n in enumerate(names)}, head, key, end, int(end[-1]), indent,
+                   step if step and step > 0 else 2, blank_between=blank_between, **common)
+
+    @staticmethod
+    def _units(pairs: list[Any], keys: list[Any], line_starts: list[int]) -> tuple[Any, Any]:
+        if "units" not in keys:
+            fi = keys.index("frames")
+            return None, line_starts[pairs[fi][0].start_mark.line]
+        units = pairs[keys.index("units")][1]
+        if isinstance(units, MappingNode):
+            for k, v in units.value:
+                if isinstance(k, ScalarNode) and k.value == "length" and isinstance(v, ScalarNode):
+                    return (v.start_mark.index, v.end_mark.index), None
+        return None, None
+
+    # ------------------------------------------------------------------ edits
+    def replace_range(self, name: str) -> tuple[int, int]:
+        """The text a rewrite of ``name`` replaces (its comments above stay)."""
+        i = self.row[name]
+        return int(self.key[i]), int(self.end[i])
+
+    def removal_range(self, name: str) -> tuple[int, int]:
+        """The text removing ``name`` deletes: its comment lines above, and itself."""
+        i = self.row[name]
+        return int(self.head[i]), int(self.end[i])
+
+    @staticmethod
+    def _blank_run_after(text: str, at: int) -> int:
+        """End of the run of blank lines starting at offset ``at`` (a line start)."""
+        while at < len(text):
+            nl = text.find("\n", at)
+            stop = len(text) if nl < 0 else nl + 1
+            if text[at:stop].strip():
+                break
+            at = stop
+        return at
+
+    @staticmethod
+    def _blank_run_before(text: str, at: int, floor: int) -> int:
+        """Start of the run of blank lines ending at offset ``at`` (a line start), not before ``floor``."""
+        while at > floor:
+            prev = text.rfind("\n", 0, at - 1) + 1
+            if prev < floor or text[prev:at].strip():
+                break
+            at = prev
+        return at
+
+    def _removals(self, text: str, names: set[str]) -> list[tuple[int, int]]:
+        """Merged deletion spans for removing ``names``, with blank lines tidied.
+
+        Frames separated only by blank lines are removed as one run. A run keeps the
+        blank lines around it, except that with blank lines on both sides one side
+        goes, and a run that ends the frames (or the text) takes the blank lines before it.
+        """
+        spans = sorted(self.removal_range(n) for n in names)
+        merged: list[list[int]] = []
+        for s, e in spans:
+            if merged and self._blank_run_after(text, merged[-1][1]) >= s:
+                merged[-1][1] = e
+            else:
+                merged.append([s, e])
+        out = []
+        floor = 0
+        for s, e in merged:
+            after = self._blank_run_after(text, e)
+            before = self._blank_run_before(text, s, floor)
+            if after > e and before < s:
+                e = after
+            elif (after >= len(text) or e == int(self.end[-1])) and before < s:
+                s = before  # the run ends the frames: take the blank lines before it
+            out.append((s, e))
+            floor = e
+        return out
+
+    def apply(self, text: str, *, rewrites: dict[str, str], removals: set[str],
+              appended: list[tuple[str, str]], length: str | None = None, angle_unit: str = "deg"
+              ) -> tuple[str, FramesLayout]:
+        """Rewrite, remove and append frames (and change ``units.length``) in one pass.
+
+        ``rewrites`` maps frames to their new text, ``appended`` lists new frames (name,
+        text) in order, ``length`` is the new length label as YAML text. Returns the new
+        text and the layout that describes it. Raises ``NoLayout`` when the length label
+        cannot be changed in place.
+        """
+        edits: list[Edit] = []
+        removal_spans = self._removals(text, removals) if removals else []
+        for name, rendered in rewrites.items():
+            s, e = self.replace_range(name)
+            edits.append((s, e, rendered))
+        edits.extend((s, e, "") for s, e in removal_spans)
+        length_at = None
+        if length is not None:
+            if self.length_span is not None:
+                edits.append((*self.length_span, length))
+                length_at = (self.length_span[0], 0)
+            elif self.units_insert_at is not None:
+                line = f"units: {{angle: {angle_unit}, length: {length}}}{self.newline}"
+                edits.append((self.units_insert_at, self.units_insert_at, line))
+                length_at = (self.units_insert_at, line.index("length: ") + len("length: "))
+            else:
+                raise NoLayout("units.length cannot be changed in place")
+        insert_at = self.append_at
+        for s, e in removal_spans:
+            if s < insert_at < e:
+                insert_at = s
+        insert_text = ""
+        placed: list[tuple[str, int, int]] = []  # (name, offset in insert_text, length)
+        if appended:
+            if self.empty_fix is not None:
+                edits.append(self.empty_fix)
+            survivors = len(self.names) - len(removals)
+            before = insert_at  # what will precede the new frames once removals are done
+            for s, e in reversed(removal_spans):
+                if e == before:
+                    before = s
+            if before > 0 and text[before - 1] != "\n":
+                insert_text = self.newline
+            blank_before = text.endswith(self.newline * 2, 0, before)
+            for name, rendered in appended:
+                sep = self.newline if self.blank_between and (survivors or placed) and \
+                    not (blank_before and not placed) else ""
+                placed.append((name, len(insert_text) + len(sep), len(rendered)))
+                insert_text += sep + rendered
+            edits.append((insert_at, insert_at, insert_text))
+        edits.sort(key=lambda x: (x[0], x[1]))
+        clean: list[Edit] = []
+        for s, e, r in edits:  # neighbouring removals may share blank lines: merge them
+            if clean and s < clean[-1][1]:
+                ps, pe, pr = clean[-1]
+                if r or pr:
+                    raise AssertionError("overlapping rewrites")
+                clean[-1] = (ps, max(pe, e), "")
+            else:
+                clean.append((s, e, r))
+        pieces, pos = [], 0
+        for s, e, r in clean:
+            pieces.append(text[pos:s])
+            pieces.append(r)
+            pos = e
+        pieces.append(text[pos:])
+        new_text = "".join(pieces)
+
+        starts = np.array([s for s, _, _ in clean], dtype=np.int64)
+        deltas = np.cumsum([len(r) - (e - s) for s, e, r in clean], dtype=np.int64)
+
+        def shift(offsets: Any) -> Any:
+            """New offsets of old ones that lie outside every edit (edits *at* them come after)."""
+            arr = np.asarray(offsets, dtype=np.int64)
+            if not len(clean):
+                return arr.copy()
+            k = np.searchsorted(starts, arr, side="left")
+            return arr + np.where(k > 0, deltas[np.maximum(k - 1, 0)], 0)
+
+        keep = np.array([n not in removals for n in self.names], dtype=bool) if removals else \
+            np.ones(len(self.names), dtype=bool)
+        head, key, end = shift(self.head), shift(self.key), shift(self.end)
+        for name, rendered in rewrites.items():
+            i = self.row[name]
+            end[i] = key[i] + len(rendered)
+        names = [n for n, k in zip(self.names, keep) if k] if removals else list(self.names)
+        if removals:
+            head, key, end = head[keep], key[keep], end[keep]
+        if placed:
+            base = int(shift(insert_at))
+            extra = np.array([base + off for _, off, _ in placed], dtype=np.int64)
+            head = np.concatenate([head, extra])
+            key = np.concatenate([key, extra])
+            end = np.concatenate([end, extra + np.array([n for _, _, n in placed], dtype=np.int64)])
+            names += [n for n, _, _ in placed]
+            append_at = base + len(insert_text)
+        elif names:
+            append_at = int(end[-1])
+        elif removal_spans:
+            append_at = int(shift(min(s for s, e, r in clean if not r and e > s)))
+        else:
+            append_at = int(shift(self.append_at))
+        length_span = self.length_span
+        if length_at is not None:
+            s0 = int(shift(length_at[0])) + length_at[1]
+            length_span = (s0, s0 + len(length))  # type: ignore[arg-type]
+        elif length_span is not None:
+            a, b = shift(list(length_span))
+            length_span = (int(a), int(b))
+        units_insert_at = None if length_at is not None or self.units_insert_at is None else \
+            int(shift(self.units_insert_at))
+        empty_fix = self.empty_fix
+        if empty_fix is not None and not placed:
+            a, b = shift([empty_fix[0], empty_fix[1]])
+            empty_fix = (int(a), int(b), "")
+        else:
+            empty_fix = None
+        row = self.row if not removals and not placed else {n: i for i, n in enumerate(names)}
+        layout = replace(self, names=names, row=row, head=head, key=key,
+                         end=end, append_at=append_at, length_span=length_span,
+                         units_insert_at=units_insert_at, empty_fix=empty_fix)
+        return new_text, layout

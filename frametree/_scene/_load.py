@@ -1,0 +1,290 @@
+"""Loading scene files: ``load_scene``, ``loads_scene`` and ``parse_frame``.
+
+Two paths share the models (``_models``) and the bulk conversion (``_convert``):
+
+* the fast path parses with ruamel's C loader, validates the whole document with one
+  pydantic call, converts rotations in bulk and builds the tree with
+  ``FrameTree.from_frames``. Anything at all that goes wrong sends the text down
+* the slow path, which re-parses keeping the position of every key and value
+  (``_yaml.load_located``) and collects *every* problem: YAML syntax, duplicate keys,
+  the version, each schema error, each bad rotation or matrix, unknown parents and
+  cycles, each as ``FILE:LINE:COLUMN: frame 'b': what is wrong``.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import gc
+import os
+from dataclasses import dataclass
+from typing import Any
+
+from pydantic import ValidationError
+
+from .._errors import FrameTreeError, Problem, SceneError
+from .._transform import Transform
+from .._tree import FrameTree
+from ._convert import convert_frames
+from ._models import SCENE_VERSION, FrameModel, SceneModel
+from ._problems import loc_text, problems_from_validation, show
+from ._yaml import (
+    DEFAULT_MAX_ALIAS_NODES,
+    DEFAULT_MAX_BYTES,
+    AliasLimitError,
+    Located,
+    alias_excess,
+    compose_fast,
+    construct,
+    load_located,
+    read_text,
+)
+
+__all__ = ["Loaded", "load_scene", "load_text", "loads_scene", "parse_frame"]
+
+_EMPTY_FRAME = FrameModel()
+
+
+@dataclass
+class Loaded:
+    """A loaded scene: the tree, plus what saving needs to know about the file."""
+
+    tree: FrameTree
+    angle_unit: str
+    names: list[str]
+    parents: list[str | None]
+    transforms: Transform
+    metadata: list[dict[str, Any] | None]
+    node: Any = None  # the composed root node (kept when asked, for the text layout)
+
+
+class _Slow(Exception):
+    """The fast path met something it does not handle: take the slow path."""
+
+
+def load_scene(path: str | os.PathLike[str], *, max_bytes: int = DEFAULT_MAX_BYTES,
+               max_alias_nodes: int = DEFAULT_MAX_ALIAS_NODES) -> FrameTree:
+    """Load the scene file at ``path`` into a ``FrameTree``.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        A scene file (YAML, schema version 1; see ``scene_json_schema``).
+    max_bytes : int
+        Refuse files larger than this (64 MiB by default).
+    max_alias_nodes : int
+        How many values YAML aliases may add when expanded (10 000 by default).
+
+    Raises
+    ------
+    SceneError
+        With every problem in the file, each ``FILE:LINE:COLUMN: frame 'b': ...``.
+    """
+    source = os.fspath(path)
+    text = read_text(source, max_bytes)
+    return load_text(text, source, max_alias_nodes=max_alias_nodes).tree
+
+
+def loads_scene(text: str, *, source: str = "<string>",
+                max_alias_nodes: int = DEFAULT_MAX_ALIAS_NODES) -> FrameTree:
+    """Load a scene from a string; ``source`` names it in error messages."""
+    return load_text(text, source, max_alias_nodes=max_alias_nodes).tree
+
+
+def load_text(text: str, source: str, *, max_alias_nodes: int = DEFAULT_MAX_ALIAS_NODES,
+              keep_node: bool = False) -> Loaded:
+    """Load ``text``: fast path first, the slow path for any problem (raises ``SceneError``).
+
+    The cyclic garbage collector is paused while the fast path builds its millions of
+    small objects (none of them cyclic); that alone makes big scenes load about a
+    third faster.
+    """
+    text = text.removeprefix("\ufeff")  # a UTF-8 byte order mark is not part of the YAML
+    was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        try:
+            return _fast(text, max_alias_nodes, keep_node)
+        except (KeyboardInterrupt, MemoryError):
+            raise
+        except Exception as exc:  # noqa: BLE001 - any trouble: find and report it properly
+            fast_error = exc
+        gc.collect(0)  # what the failed attempt left behind
+        return _slow(text, source, max_alias_nodes, fast_error)
+    finally:
+        if was_enabled:
+            gc.enable()
+
+
+def _build(scene: SceneModel, names: list[str], models: list[FrameModel], copy_metadata: bool) -> Loaded:
+    transforms, problems = convert_frames(models, scene.units.angle)
+    if problems or transforms is None:
+        raise _Slow("conversion")
+    parents = [m.parent for m in models]
+    metadata = [m.metadata for m in models]
+    if copy_metadata:
+        metadata = [copy.deepcopy(m) for m in metadata]
+    tree = FrameTree.from_frames(names, parents, transforms, metadata=metadata,
+                                 length_unit=scene.units.length)
+    return Loaded(tree, scene.units.angle, names, parents, transforms, metadata)
+
+
+def _fast(text: str, max_alias_nodes: int, keep_node: bool) -> Loaded:
+    yaml, node = compose_fast(text)
+    data = construct(yaml, node)
+    shared = "&" in text and alias_excess(data, max_alias_nodes) > 0
+    if not isinstance(data, dict) or type(data.get("frametree")) is not int:
+        raise _Slow("not a scene")
+    scene = SceneModel.model_validate(data)
+    frames = scene.frames or {}
+    names = list(frames)
+    models = [m if m is not None else _EMPTY_FRAME for m in frames.values()]
+    loaded = _build(scene, names, models, shared)
+    if keep_node:
+        loaded.node = node
+    return loaded
+
+
+# ---------------------------------------------------------------- the slow path
+def _version_problem(data: Any, located: Located, source: str) -> Problem | None:
+    if not isinstance(data, dict):
+        line, column = located.locate(()) or (None, None)
+        got = "an empty file" if data is None else show(data)
+        return Problem(f"expected a mapping with frametree: {SCENE_VERSION}, units and frames, got {got}",
+                       file=source, line=line or 1, column=column or 1)
+    if "frametree" not in data:
+        line, column = located.locate(()) or (1, 1)
+        return Problem(f"missing key 'frametree': expected 'frametree: {SCENE_VERSION}' (the scene format "
+                       "version) at the top of a scene file", file=source, line=line, column=column)
+    version = data["frametree"]
+    if type(version) is not int or version != SCENE_VERSION:
+        line, column = located.locate(("frametree",)) or (None, None)
+        return Problem(f"unsupported scene format version frametree: {show(version)} (this frametree reads "
+                       f"version {SCENE_VERSION})", file=source, line=line, column=column)
+    return None
+
+
+def _graph_problems(frames: dict[Any, Any], located: Located, source: str) -> list[Problem]:
+    """Unknown parents and parent cycles, every one of them."""
+    parents: dict[str, str] = {}
+    for name, body in frames.items():
+        if isinstance(name, str) and isinstance(body, dict) and isinstance(body.get("parent"), str):
+            parents[name] = body["parent"]
+    problems = []
+
+    def at(name: str, message: str) -> Problem:
+        line, column = located.locate(("frames", name, "parent")) or (None, None)
+        return Problem(message, file=source, line=line, column=column, frame=name,
+                       location=("frames", name, "parent"))
+
+    names = [n for n in frames if isinstance(n, str)]
+    unknown = [(n, p) for n, p in parents.items() if p not in frames]
+    for n, p in unknown:
+        msg = f"parent: unknown frame {p!r}"
+        if len(unknown) <= 50 and len(names) <= 20_000:  # suggestions cost O(frames) each
+            close = difflib.get_close_matches(p, names, n=1, cutoff=0.7)
+            if close:
+                msg += f" (did you mean {close[0]!r}?)"
+        problems.append(at(n, msg + "; expected the name of a frame in this file"))
+    state: dict[str, int] = {}  # 1 = on the current walk, 2 = done
+    for start in parents:
+        walk = []
+        n: str | None = start
+        while n is not None and n in parents and state.get(n) is None:
+            state[n] = 1
+            walk.append(n)
+            n = parents[n]
+        if n is not None and state.get(n) == 1:
+            cycle = walk[walk.index(n):]
+            shown = " -> ".join(cycle + [cycle[0]])
+            for member in cycle:
+                what = "is its own parent" if len(cycle) == 1 else f"is in a parent cycle: {shown}"
+                problems.append(at(member, f"parent: {what} (expected a chain of parents that ends at a root)"))
+        for w in walk:
+            state[w] = 2
+    return problems
+
+
+def _sorted(problems: list[Problem]) -> list[Problem]:
+    return sorted(problems, key=lambda p: (p.line is None, p.line or 0, p.column or 0))
+
+
+def _slow(text: str, source: str, max_alias_nodes: int, fast_error: Exception) -> Loaded:
+    located = load_located(text, source, max_alias_nodes)
+    problems = list(located.problems)
+    if located.data is None and problems:
+        raise SceneError(_sorted(problems), file=source)
+    data = located.data
+    version = _version_problem(data, located, source)
+    if version is not None:
+        raise SceneError(_sorted(problems + [version]), file=source)
+    # Validate the top level (frame names included, bodies left out), then each frame
+    # once: the same models as the fast path, one frame at a time so every frame that
+    # validates can go on to the conversion checks.
+    frames = data.get("frames") if isinstance(data.get("frames"), dict) else {}
+    header = {**data, "frames": dict.fromkeys(frames)} if frames else data
+    header_problems: list[Problem] = []
+    try:
+        SceneModel.model_validate(header)
+    except ValidationError as exc:
+        header_problems = problems_from_validation(exc, file=source, locate=located.locate)
+    problems += header_problems
+    units = data.get("units")
+    angle_unit = units.get("angle", "deg") if isinstance(units, dict) else "deg"
+    angle_unit = angle_unit if angle_unit in ("deg", "rad") else "deg"
+    bad = {p.location[1] for p in header_problems if len(p.location) >= 2 and p.location[0] == "frames"}
+    good: list[tuple[str, FrameModel]] = []
+    for name, body in frames.items():
+        if not isinstance(name, str) or not name or name in bad:
+            continue
+        try:
+            good.append((name, FrameModel.model_validate(body if body is not None else {})))
+        except ValidationError as exc:
+            problems += problems_from_validation(
+                [{**e, "loc": ("frames", name, *e["loc"])} for e in exc.errors()],
+                file=source, locate=located.locate)
+    _, conversion = convert_frames([m for _, m in good], angle_unit)
+    for i, rel, message in conversion:
+        name = good[i][0]
+        loc = ("frames", name, *rel)
+        line, column = located.locate(loc, "key") or (None, None)
+        problems.append(Problem(f"{loc_text(rel)}: {message}" if rel else message, file=source, line=line,
+                                column=column, frame=name, location=loc))
+    problems += _graph_problems(frames, located, source)
+    if problems:
+        raise SceneError(_sorted(problems), file=source)
+    # Nothing wrong found: build from what the slow path read.
+    scene = SceneModel.model_validate(header)
+    try:
+        return _build(scene, [n for n, _ in good], [m for _, m in good], located.has_aliases)
+    except FrameTreeError as exc:
+        raise SceneError(Problem(str(exc), file=source), file=source) from exc
+    except (_Slow, AliasLimitError) as exc:
+        raise SceneError(Problem(f"cannot load: {fast_error or exc}", file=source), file=source) from exc
+
+
+# ---------------------------------------------------------------- one frame body
+def parse_frame(body: Any, *, angle_unit: str = "deg") -> tuple[str | None, Transform, dict[str, Any]]:
+    """Validate one frame body (a scene file's frame, e.g. a service's PUT body).
+
+    ``body`` is a mapping (parsed JSON or YAML) or YAML text of one. Same schema and
+    conversions as a file, in ``angle_unit``. Returns ``(parent, tf_parent_frame,
+    metadata)``. Raises ``SceneError`` whose problems carry JSON-path ``location``s such
+    as ``("rotation", "wxyz", 2)``.
+    """
+    if angle_unit not in ("deg", "rad"):
+        raise SceneError(Problem(f"expected 'deg' or 'rad', got {show(angle_unit)}", location=("units", "angle")))
+    if isinstance(body, str):  # a frame body written as YAML text (the CLI's flags)
+        located = load_located(body, "<frame>", DEFAULT_MAX_ALIAS_NODES)
+        if located.problems:
+            raise SceneError([Problem(p.message, line=p.line, column=p.column, location=p.location)
+                              for p in located.problems])
+        body = located.data
+    try:
+        model = FrameModel.model_validate(body if body is not None else {})
+    except ValidationError as exc:
+        raise SceneError(problems_from_validation(exc, frame_relative=True, paths_in_message=False)) from None
+    transforms, problems = convert_frames([model], angle_unit)
+    if problems or transforms is None:
+        raise SceneError([Problem(message, location=rel) for _, rel, message in problems])
+    return model.parent, transforms[0], dict(model.metadata or {})

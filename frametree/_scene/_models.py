@@ -1,0 +1,262 @@
+"""The scene file schema, version 1, as pydantic models, and its JSON Schema.
+
+These models are the one definition of what a scene file may hold. Loading (fast and
+slow paths alike), ``parse_frame`` and the published JSON Schema all use them.
+
+A file::
+
+    frametree: 1                      # required
+    units: {angle: deg, length: m}    # optional
+    frames:
+      scene: {}                       # a root
+      container:
+        parent: scene
+        rotation: {axis: [0, 1, 0], angle: 30}
+      prop:
+        parent: container
+        translation: [0, 0, 100]
+        metadata: {mesh: prop.obj}    # free-form
+
+Unknown keys are refused everywhere except inside ``metadata``. A frame holds at most
+one pose form: ``rotation`` (with or without ``translation``), ``dual_quaternion`` or
+``matrix``; the last two carry their own translation. A ``rotation`` holds exactly one
+of the forms in ``ROTATION_FORMS``.
+
+Exclusivity and completeness of forms are checked by wrap validators that report every
+problem of a value at once (as one ``frametree_problems`` error carrying a list), so a
+frame with two pose forms *and* a typo gets both reported.
+"""
+
+from __future__ import annotations
+
+from itertools import product
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic_core import PydanticCustomError
+
+__all__ = [
+    "EULER_SEQUENCES",
+    "MULTI_ERROR",
+    "POSE_KEYS",
+    "ROTATION_FORMS",
+    "SCENE_VERSION",
+    "DualQuaternionModel",
+    "FrameModel",
+    "RotationModel",
+    "SceneModel",
+    "UnitsModel",
+    "scene_json_schema",
+]
+
+SCENE_VERSION = 1
+MULTI_ERROR = "frametree_problems"
+
+#: Rotation forms: name -> the keys it uses (all of them required).
+ROTATION_FORMS: dict[str, tuple[str, ...]] = {
+    "wxyz": ("wxyz",),
+    "xyzw": ("xyzw",),
+    "components": ("w", "x", "y", "z"),
+    "axis_angle": ("axis", "angle"),
+    "rpy": ("rpy",),
+    "euler": ("euler", "sequence"),
+    "matrix": ("matrix",),
+}
+_KEY_FORM = {key: form for form, keys in ROTATION_FORMS.items() for key in keys}
+
+#: The frame keys that give a pose; at most one may appear (translation rides with rotation).
+POSE_KEYS = ("rotation", "dual_quaternion", "matrix")
+
+#: scipy's Euler sequences: lowercase extrinsic (fixed axes), uppercase intrinsic.
+EULER_SEQUENCES: tuple[str, ...] = tuple(
+    s for case in (str.lower, str.upper)
+    for s in (case("".join(p)) for p in product("xyz", repeat=3))
+    if s[0] != s[1] and s[1] != s[2]
+)
+
+# ---------------------------------------------------------------- field types
+Number = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+Vec3 = Annotated[list[Number], Field(min_length=3, max_length=3)]
+Vec4 = Annotated[list[Number], Field(min_length=4, max_length=4)]
+Matrix3 = Annotated[list[Vec3], Field(min_length=3, max_length=3)]
+Matrix4 = Annotated[list[Vec4], Field(min_length=4, max_length=4)]
+Name = Annotated[str, Field(strict=True, min_length=1)]
+
+
+def _problem(loc: tuple[Any, ...], kind: str, message: str) -> dict[str, Any]:
+    return {"loc": loc, "type": kind, "msg": message}
+
+
+def _collect(data: Any, handler: Any, problems: list[dict[str, Any]]) -> Any:
+    """Run ``handler`` and raise one error holding ``problems`` plus the handler's own."""
+    if not problems:
+        return handler(data)
+    try:
+        handler(data)
+    except ValidationError as exc:
+        problems = problems + [
+            {"loc": e["loc"], "type": e["type"], "msg": e["msg"], "input": e.get("input"),
+             "ctx": e.get("ctx")} for e in exc.errors()
+        ]
+    raise PydanticCustomError(MULTI_ERROR, "{count} problems", {"count": len(problems), "problems": problems})
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class UnitsModel(_Strict):
+    """``units:``: the angle unit of the file and a label for its lengths."""
+
+    angle: Literal["deg", "rad"] = Field(
+        "deg", description="Unit of every angle in the file (axis-angle, rpy, euler).")
+    length: Name = Field(
+        "m", description="A label for the unit of translations; kept on the tree, not converted.")
+
+
+def _rotation_forms_schema(schema: dict[str, Any]) -> None:
+    schema["oneOf"] = [
+        {"title": form, "required": list(keys), "properties": {k: {} for k in keys},
+         "additionalProperties": False}
+        for form, keys in ROTATION_FORMS.items()
+    ]
+
+
+class RotationModel(_Strict):
+    """``rotation:``: exactly one of the forms in ``ROTATION_FORMS``.
+
+    Angles (``angle``, ``rpy``, ``euler``) are in the file's ``units.angle``.
+    Quaternions need not be unit length; they are normalised, and their sign is kept.
+    """
+
+    model_config = ConfigDict(json_schema_extra=_rotation_forms_schema)
+
+    wxyz: Vec4 = Field(None, description="Quaternion, scalar first: [w, x, y, z].")  # type: ignore[assignment]
+    xyzw: Vec4 = Field(None, description="Quaternion, scalar last (ROS, glTF, scipy): [x, y, z, w].")  # type: ignore[assignment]
+    w: Number = Field(None, description="Quaternion scalar part (with x, y, z).")  # type: ignore[assignment]
+    x: Number = Field(None, description="Quaternion i part (with w, y, z).")  # type: ignore[assignment]
+    y: Number = Field(None, description="Quaternion j part (with w, x, z).")  # type: ignore[assignment]
+    z: Number = Field(None, description="Quaternion k part (with w, x, y).")  # type: ignore[assignment]
+    axis: Vec3 = Field(None, description="Rotation axis (any non-zero length), with angle.")  # type: ignore[assignment]
+    angle: Number = Field(None, description="Rotation angle about axis, in units.angle.")  # type: ignore[assignment]
+    rpy: Vec3 = Field(None, description="Roll, pitch, yaw about fixed x, y, z: R = Rz(y) Ry(p) Rx(r).")  # type: ignore[assignment]
+    euler: Vec3 = Field(None, description="Three Euler angles, with sequence.")  # type: ignore[assignment]
+    sequence: Literal[EULER_SEQUENCES] = Field(  # type: ignore[valid-type]
+        None, description="scipy letters: lowercase extrinsic (fixed axes), uppercase intrinsic.")
+    matrix: Matrix3 = Field(None, description="3x3 rotation matrix, rows.")  # type: ignore[assignment]
+
+    @model_validator(mode="wrap")
+    @classmethod
+    def _one_form(cls, data: Any, handler: Any) -> Any:
+        problems: list[dict[str, Any]] = []
+        if isinstance(data, dict):
+            forms = list(dict.fromkeys(_KEY_FORM[k] for k in data if k in _KEY_FORM))
+            if not forms:
+                problems.append(_problem((), "rotation_form", _forms_expected(data)))
+            elif len(forms) > 1:
+                shown = " and ".join(
+                    "{" + ", ".join(k for k in ROTATION_FORMS[f] if k in data) + "}" for f in forms)
+                problems.append(_problem((), "rotation_forms", f"two rotation forms, {shown} (expected exactly one)"))
+            else:
+                for key in ROTATION_FORMS[forms[0]]:
+                    if key not in data:
+                        together = ", ".join(ROTATION_FORMS[forms[0]])
+                        problems.append(_problem((), "missing",
+                                                 f"missing key {key!r} (the {forms[0]} form needs {together})"))
+        return _collect(data, handler, problems)
+
+    @property
+    def form(self) -> str:
+        """The name of the form this rotation is written in."""
+        for form, keys in ROTATION_FORMS.items():
+            if getattr(self, keys[0]) is not None:
+                return form
+        raise AssertionError("validated rotation without a form")
+
+
+def _forms_expected(data: dict[str, Any]) -> str:
+    forms = "; ".join("{" + ", ".join(keys) + "}" for keys in ROTATION_FORMS.values())
+    got = "{}" if not data else "keys " + ", ".join(repr(k) for k in data)
+    return f"expected one rotation form ({forms}), got {got}"
+
+
+class DualQuaternionModel(_Strict):
+    """``dual_quaternion:``: real part (the rotation) and dual part ``d = ½ t r``, each w, x, y, z."""
+
+    real: Vec4 = Field(description="Real part [w, x, y, z] (the rotation quaternion).")
+    dual: Vec4 = Field(description="Dual part [w, x, y, z], d = 1/2 t r.")
+
+
+def _frame_forms_schema(schema: dict[str, Any]) -> None:
+    pairs = [("rotation", "dual_quaternion"), ("rotation", "matrix"), ("dual_quaternion", "matrix"),
+             ("translation", "dual_quaternion"), ("translation", "matrix")]
+    schema["allOf"] = [{"not": {"required": list(p)}} for p in pairs]
+
+
+class FrameModel(_Strict):
+    """One frame: its parent and its pose in the parent (``tf_parent_frame``)."""
+
+    model_config = ConfigDict(json_schema_extra=_frame_forms_schema)
+
+    parent: Name | None = Field(None, description="Parent frame; absent (or null) for a root.")
+    translation: Vec3 = Field(None, description="[x, y, z] in units.length; goes with rotation.")  # type: ignore[assignment]
+    rotation: RotationModel = Field(None, description="The rotation, in exactly one form.")  # type: ignore[assignment]
+    dual_quaternion: DualQuaternionModel = Field(  # type: ignore[assignment]
+        None, description="The whole pose as a unit dual quaternion (excludes translation and rotation).")
+    matrix: Matrix4 = Field(  # type: ignore[assignment]
+        None, description="The whole pose as a 4x4 homogeneous matrix, rows (excludes translation and rotation).")
+    metadata: dict[Any, Any] | None = Field(None, description="Free-form data, kept as written.")
+
+    @model_validator(mode="wrap")
+    @classmethod
+    def _one_pose(cls, data: Any, handler: Any) -> Any:
+        problems: list[dict[str, Any]] = []
+        if isinstance(data, dict):
+            forms = [k for k in POSE_KEYS if k in data]
+            if len(forms) > 1:
+                problems.append(_problem((), "pose_forms", "two pose forms, " + " and ".join(map(repr, forms))
+                                         + " (expected at most one of rotation, dual_quaternion, matrix)"))
+            if "translation" in data and any(k in data for k in POSE_KEYS[1:]):
+                other = next(k for k in POSE_KEYS[1:] if k in data)
+                problems.append(_problem(("translation",), "pose_forms",
+                                         f"cannot go with {other!r}, which carries its own translation "
+                                         "(expected translation only beside rotation)"))
+            if data.get("parent") is None and any(k in data for k in ("translation", *POSE_KEYS)):
+                problems.append(_problem((), "root_pose", "a root (no parent) has no pose; give it a "
+                                         "parent or drop its translation/rotation"))
+        return _collect(data, handler, problems)
+
+    @property
+    def pose_form(self) -> str:
+        """``"rotation:<form>"``, ``"translation"``, ``"dual_quaternion"``, ``"matrix"`` or ``"identity"``."""
+        if self.rotation is not None:
+            return "rotation:" + self.rotation.form
+        if self.dual_quaternion is not None:
+            return "dual_quaternion"
+        if self.matrix is not None:
+            return "matrix"
+        return "translation" if self.translation is not None else "identity"
+
+
+class SceneModel(_Strict):
+    """A frametree scene file, version 1."""
+
+    model_config = ConfigDict(
+        title="frametree scene",
+        json_schema_extra={"description": "A frametree scene file: named frames, each posed in its parent."},
+    )
+
+    frametree: Literal[1] = Field(description="Scene format version; this frametree reads version 1.")
+    units: UnitsModel = Field(default_factory=UnitsModel, description="Units of the numbers in the file.")
+    frames: dict[Name, FrameModel | None] | None = Field(
+        description="Frames by name; an empty body ({} or nothing) is a root at identity.")
+
+
+def scene_json_schema() -> dict[str, Any]:
+    """The JSON Schema (draft 2020-12) of scene files, for editors and yaml-language-server.
+
+    Point an editor at it with a first line ``# yaml-language-server: $schema=<file>``
+    after ``frametree schema > <file>``.
+    """
+    schema = SceneModel.model_json_schema()
+    return {"$schema": "https://json-schema.org/draft/2020-12/schema", **schema}

@@ -1,0 +1,122 @@
+"""The canonical form: how frametree writes a frame it has to write.
+
+A frame that was edited (or added, or a whole tree built in code) is written as::
+
+    name:
+      parent: container                      # omitted for a root
+      translation: [0.0, 0.0, 100.0]         # always, for a frame with a parent
+      rotation: {wxyz: [1.0, 0.0, 0.0, 0.0]} # always, for a frame with a parent
+      metadata:                              # only when there is some, block style
+        mesh: prop.obj
+
+and a root without metadata as ``name: {}``. Numbers are written with ``repr`` (the
+shortest text that reads back as the same float). The quaternion is the stored one,
+sign included, so it reads back exactly. The translation is ``t = 2 d r*``, worked out
+from the stored dual quaternion, and carries rounding noise of about 1e-16 (0.1 can come
+out as 0.09999999999999998). So each component is rounded to 15 significant digits of
+the largest one, when that moves it by at most 1e-13 (well inside the 1e-12 that load ->
+save -> load promises); otherwise it is written unrounded.
+
+Names are written plain when YAML 1.2 reads them back as the same string (letters,
+digits, ``_ . - /``, starting with a letter or ``_``, and not a word such as ``true``
+or ``null``), double-quoted otherwise.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import re
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from ruamel.yaml import YAML
+from ruamel.yaml.representer import RepresenterError
+
+from .._errors import Problem, SceneError
+from .._transform import Transform
+from .._tree import FrameTree
+from ._models import SCENE_VERSION
+
+__all__ = ["format_float", "format_name", "render_frame", "render_scene", "translation_text"]
+
+_PLAIN = re.compile(r"[A-Za-z_][A-Za-z0-9_./\-]*")
+_RESERVED = {"true", "false", "null", "yes", "no", "on", "off", "y", "n", "nan", "inf", "infinity"}
+_IDENTITY = np.array([1.0, 0, 0, 0, 0, 0, 0, 0])
+
+
+def format_float(value: float) -> str:
+    """``repr`` of a finite float, with ``-0.0`` written ``0.0``."""
+    v = float(value) + 0.0
+    return repr(v)
+
+
+def format_name(name: str) -> str:
+    """A frame name (or other string) as a YAML 1.2 scalar that reads back as ``name``."""
+    if _PLAIN.fullmatch(name) and name.lower() not in _RESERVED:
+        return name
+    return json.dumps(name)
+
+
+def translation_text(t: np.ndarray) -> str:
+    """``[x, y, z]``, each rounded to 15 significant digits of the largest component when
+    that moves it by at most 1e-13 (so rounding noise goes, information does not)."""
+    scale = float(np.max(np.abs(t)))
+    if scale > 0:
+        decimals = 14 - math.floor(math.log10(scale))
+        rounded = np.round(t, decimals)
+        t = np.where(np.abs(rounded - t) <= 1e-13, rounded, t)
+    return "[" + ", ".join(format_float(v) for v in t) + "]"
+
+
+def _metadata_lines(metadata: Mapping[Any, Any], indent: str) -> list[str]:
+    yaml = YAML(typ="safe", pure=True)
+    yaml.default_flow_style = False
+    yaml.width = 1 << 16
+    yaml.allow_unicode = True
+    yaml.sort_base_mapping_type_on_output = False  # keep the user's key order
+    yaml.indent(mapping=2, sequence=4, offset=2)
+    buf = io.StringIO()
+    try:
+        yaml.dump(dict(metadata), buf)
+    except RepresenterError as exc:
+        raise SceneError(Problem("metadata: expected plain data (mappings, lists, strings, numbers, "
+                                 f"booleans, null), got {exc}", location=("metadata",))) from None
+    return [indent + line if line else line for line in buf.getvalue().splitlines()]
+
+
+def render_frame(name: str, parent: str | None, transform: Transform, metadata: Mapping[Any, Any] | None,
+                 *, indent: int = 2, step: int = 2, newline: str = "\n") -> str:
+    """One frame in the canonical form, every line ending in ``newline``."""
+    pad = " " * indent
+    inner = " " * (indent + step)
+    key = format_name(name) + ":"
+    lines: list[str] = []
+    if parent is not None:
+        dq = transform.dual_quaternion
+        lines.append(f"{inner}parent: {format_name(parent)}")
+        lines.append(f"{inner}translation: {translation_text(transform.translation)}")
+        lines.append(f"{inner}rotation: {{wxyz: [{', '.join(format_float(v) for v in dq[:4])}]}}")
+    if metadata:
+        lines.append(f"{inner}metadata:")
+        try:
+            lines.extend(_metadata_lines(metadata, inner + " " * step))
+        except SceneError as exc:
+            raise SceneError([Problem(p.message, frame=name, location=p.location) for p in exc.problems]) from None
+    if not lines:
+        return f"{pad}{key} {{}}{newline}"
+    return newline.join([pad + key, *lines]) + newline
+
+
+def render_scene(tree: FrameTree, *, angle_unit: str = "deg", newline: str = "\n") -> str:
+    """A whole scene file for ``tree`` in the canonical form."""
+    head = [f"frametree: {SCENE_VERSION}",
+            f"units: {{angle: {angle_unit}, length: {format_name(tree.length_unit)}}}"]
+    names = list(tree)
+    if not names:
+        return newline.join([*head, "frames: {}"]) + newline
+    body = "".join(render_frame(n, tree.parent(n), tree.transform(n), tree.metadata(n), newline=newline)
+                   for n in names)
+    return newline.join([*head, "frames:"]) + newline + body

@@ -1,0 +1,301 @@
+"""Saving scenes: ``save_scene``, ``dumps_scene`` and ``SceneFile``.
+
+Saving keeps what people wrote. A file loaded and saved with no change is written back
+byte for byte. After edits, only the frames that changed are rewritten, in the
+canonical form (``_render``). Every other frame keeps its text, comments, key order and
+authored form (``{axis: [0, 1, 0], angle: 30}`` stays so), and so does everything
+outside ``frames:``. New frames go at the end of ``frames:``; a removed frame goes with
+the comment lines directly above it. Layouts that cannot be spliced (``_layout``: a
+flow-style ``frames: {...}`` with entries, say) are written whole in the canonical
+form instead.
+
+What changed is read from ``tree.changed_since(version)``. Each frame it names is then
+compared with what the file holds (parent, dual quaternion, metadata), so a value set
+back to what it was is not rewritten. Writes are atomic (``_atomic``).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .._errors import SceneError
+from .._tree import FrameTree
+from ._atomic import atomic_write
+from ._layout import FramesLayout, NoLayout
+from ._load import Loaded, load_text
+from ._render import format_name, render_frame, render_scene
+from ._yaml import DEFAULT_MAX_ALIAS_NODES, DEFAULT_MAX_BYTES, compose_fast, read_text
+
+__all__ = ["SceneFile", "dumps_scene", "save_scene"]
+
+_BOM = "\ufeff"
+
+
+def dumps_scene(tree: FrameTree, *, angle_unit: str = "deg") -> str:
+    """``tree`` as a clean scene file in the canonical form, with ``frametree: 1`` and explicit units.
+
+    Rotations are written as quaternions, so ``angle_unit`` only sets what the file
+    declares for angles a person adds later.
+    """
+    return render_scene(tree, angle_unit=angle_unit)
+
+
+def save_scene(tree: FrameTree, path: str | os.PathLike[str], *, angle_unit: str | None = None) -> None:
+    """Save ``tree`` to ``path``, keeping whatever the file there says about unchanged frames.
+
+    If ``path`` holds a valid scene, the frames whose parent, pose or metadata differ
+    from the tree's are rewritten in the canonical form, frames the tree lacks are
+    removed, new ones appended, and the rest of the text is kept byte for byte. If it
+    holds nothing (or no valid scene) the tree is written in the canonical form.
+    The write is atomic.
+    """
+    try:
+        scene_file = SceneFile.open(path)
+    except SceneError:
+        text = render_scene(tree, angle_unit=angle_unit or "deg")
+        atomic_write(path, text.encode("utf-8"))
+        return
+    scene_file.tree = tree
+    scene_file.save()
+
+
+@dataclass
+class _State:
+    """What the file says about each frame: parent, dual quaternion (8,), metadata."""
+
+    row: dict[str, int]
+    parents: list[str | None]
+    dq: np.ndarray
+    meta: list[Any]
+
+    @classmethod
+    def of_loaded(cls, loaded: Loaded) -> _State:
+        return cls({n: i for i, n in enumerate(loaded.names)}, list(loaded.parents),
+                   np.atleast_2d(loaded.transforms.dual_quaternion).reshape(-1, 8), list(loaded.metadata))
+
+    @classmethod
+    def of_tree(cls, tree: FrameTree) -> _State:
+        names = list(tree)
+        dq = np.array([tree.transform(n).dual_quaternion for n in names]).reshape(-1, 8)
+        return cls({n: i for i, n in enumerate(names)}, [tree.parent(n) for n in names], dq,
+                   [tree.metadata(n) or None for n in names])
+
+    def same(self, tree: FrameTree, name: str) -> bool:
+        i = self.row.get(name)
+        if i is None:
+            return False
+        return (tree.parent(name) == self.parents[i]
+                and np.array_equal(tree.transform(name).dual_quaternion, self.dq[i])
+                and tree.metadata(name) == (self.meta[i] or {}))
+
+    def update(self, tree: FrameTree, names: list[str], removed: set[str]) -> None:
+        for name in removed:
+            self.row.pop(name, None)
+        fresh = [n for n in names if n not in self.row]
+        if fresh:
+            start = len(self.parents)
+            self.parents.extend([None] * len(fresh))
+            self.meta.extend([None] * len(fresh))
+            self.dq = np.concatenate([self.dq, np.zeros((len(fresh), 8))])
+            for k, name in enumerate(fresh):
+                self.row[name] = start + k
+        for name in names:
+            i = self.row[name]
+            self.parents[i] = tree.parent(name)
+            self.dq[i] = tree.transform(name).dual_quaternion
+            self.meta[i] = tree.metadata(name) or None
+
+
+def _stat_key(path: str) -> tuple[int, int, int] | None:
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return st.st_mtime_ns, st.st_size, st.st_ino
+
+
+def _layout_of(text: str, node: Any = None) -> FramesLayout | None:
+    try:
+        if node is None:
+            _, node = compose_fast(text)
+        return FramesLayout.build(text, node)
+    except NoLayout:
+        return None
+
+
+class SceneFile:
+    """A scene file kept open in memory for repeated, incremental, atomic saves.
+
+    ``sf = SceneFile.open(path)`` loads the file; edit ``sf.tree`` with the
+    ``FrameTree`` API; ``sf.save()`` writes only the frames that changed (see the module
+    doc). Saving one edited frame of a 10 000-frame file re-parses nothing and costs
+    about one copy of the text plus the write.
+
+    Attributes
+    ----------
+    path : str
+        The file.
+    tree : FrameTree
+        The frames. Assigning another tree is allowed: the next save then compares
+        every frame with the file.
+    angle_unit : str
+        The file's ``units.angle`` (``"deg"`` or ``"rad"``), for callers that parse
+        frame bodies (``parse_frame(body, angle_unit=sf.angle_unit)``).
+    text : str
+        The file's text as last loaded or saved.
+    reload_error : SceneError or None
+        Why the last ``reload()`` refused the file on disk, if it did.
+    """
+
+    def __init__(self, path: str | os.PathLike[str], tree: FrameTree, *, angle_unit: str = "deg",
+                 text: str | None = None, loaded: Loaded | None = None, node: Any = None,
+                 max_bytes: int = DEFAULT_MAX_BYTES, max_alias_nodes: int = DEFAULT_MAX_ALIAS_NODES) -> None:
+        self.path = os.fspath(path)
+        self._tree = tree
+        self.angle_unit = angle_unit
+        self.max_bytes = max_bytes
+        self.max_alias_nodes = max_alias_nodes
+        self.reload_error: SceneError | None = None
+        self._full = loaded is None  # compare every frame at the next save
+        self._version = tree.version
+        self._length = tree.length_unit
+        if text is None:  # a new file: nothing on disk that we know of
+            self.text = ""
+            self._layout: FramesLayout | None = None
+            self._state = _State({}, [], np.zeros((0, 8)), [])
+            self._stat = None
+        else:
+            self.text = text
+            self._layout = _layout_of(text.removeprefix(_BOM), node)
+            self._state = _State.of_loaded(loaded) if loaded is not None else _State.of_tree(tree)
+            self._stat = _stat_key(self.path)
+
+    # ------------------------------------------------------------------ opening
+    @classmethod
+    def open(cls, path: str | os.PathLike[str], *, max_bytes: int = DEFAULT_MAX_BYTES,
+             max_alias_nodes: int = DEFAULT_MAX_ALIAS_NODES) -> SceneFile:
+        """Load the scene file at ``path`` (``SceneError`` with every problem if it is bad)."""
+        source = os.fspath(path)
+        text = read_text(source, max_bytes)
+        loaded = load_text(text, source, max_alias_nodes=max_alias_nodes, keep_node=True)
+        return cls(source, loaded.tree, angle_unit=loaded.angle_unit, text=text, loaded=loaded,
+                   node=loaded.node, max_bytes=max_bytes, max_alias_nodes=max_alias_nodes)
+
+    @classmethod
+    def new(cls, path: str | os.PathLike[str], tree: FrameTree | None = None, *,
+            angle_unit: str = "deg") -> SceneFile:
+        """A scene file for ``tree`` (an empty tree by default); nothing is written before ``save()``."""
+        return cls(path, tree if tree is not None else FrameTree(), angle_unit=angle_unit)
+
+    @property
+    def tree(self) -> FrameTree:
+        """The frames (see the class doc)."""
+        return self._tree
+
+    @tree.setter
+    def tree(self, tree: FrameTree) -> None:
+        self._tree = tree
+        self._full = True
+
+    # ------------------------------------------------------------------ saving
+    def _plan(self) -> tuple[str, FramesLayout | None, list[str], set[str], bool]:
+        """The text to write, its layout, frames to record and to forget, and whether all changed."""
+        tree = self._tree
+        newline = self._layout.newline if self._layout is not None else (
+            "\r\n" if "\r\n" in self.text else "\n")
+        layout = self._layout
+        if layout is None:
+            return render_scene(tree, angle_unit=self.angle_unit, newline=newline), None, [], set(), True
+        if self._full:
+            candidates = set(tree) | set(layout.names)
+        else:
+            changed, removed = tree.changed_since(self._version)
+            candidates = changed | removed
+        rewrites: dict[str, str] = {}
+        removals: set[str] = set()
+        fresh: list[str] = []
+        render = {"indent": layout.indent, "step": layout.step, "newline": newline}
+        for name in candidates:
+            if name in tree:
+                if name in layout.row:
+                    if not self._state.same(tree, name):
+                        rewrites[name] = render_frame(name, tree.parent(name), tree.transform(name),
+                                                      tree.metadata(name), **render)
+                else:
+                    fresh.append(name)
+            elif name in layout.row:
+                removals.add(name)
+        if len(fresh) > 1:
+            wanted = set(fresh)
+            fresh = [n for n in tree if n in wanted]
+        appended = [(n, render_frame(n, tree.parent(n), tree.transform(n), tree.metadata(n), **render))
+                    for n in fresh]
+        length = format_name(tree.length_unit) if tree.length_unit != self._length else None
+        if not (rewrites or removals or appended or length):
+            return self.text, layout, [], set(), False
+        bom = _BOM if self.text.startswith(_BOM) else ""
+        try:
+            text, new_layout = layout.apply(self.text[len(bom):], rewrites=rewrites, removals=removals,
+                                            appended=appended, length=length, angle_unit=self.angle_unit)
+        except NoLayout:
+            return render_scene(tree, angle_unit=self.angle_unit, newline=newline), None, [], set(), True
+        return bom + text, new_layout, [*rewrites, *fresh], removals, False
+
+    def dumps(self) -> str:
+        """The text ``save()`` would write now (nothing is written or recorded)."""
+        return self._plan()[0]
+
+    def save(self) -> None:
+        """Write the changes since the last load or save to ``path``, atomically.
+
+        Nothing is written when nothing changed and the file on disk is still the one
+        last read or written.
+        """
+        text, layout, touched, removed, whole = self._plan()
+        if text != self.text or _stat_key(self.path) != self._stat or self._stat is None:
+            atomic_write(self.path, text.encode("utf-8"))
+        self.text = text
+        if whole:
+            self._layout = _layout_of(text)
+            self._state = _State.of_tree(self._tree)
+        else:
+            self._layout = layout
+            self._state.update(self._tree, touched, removed)
+        self._version = self._tree.version
+        self._length = self._tree.length_unit
+        self._full = False
+        self._stat = _stat_key(self.path)
+
+    # ------------------------------------------------------------------ reloading
+    def reload(self) -> bool:
+        """Reload from disk if the file changed there and is valid.
+
+        Returns ``True`` when ``tree`` (a new object), ``text`` and the rest were
+        replaced. Returns ``False`` when the file is unchanged, and also when it changed
+        but does not load; ``reload_error`` then holds the ``SceneError`` and the old
+        state is kept.
+        """
+        key = _stat_key(self.path)
+        if key is not None and key == self._stat:
+            return False
+        try:
+            text = read_text(self.path, self.max_bytes)
+            if text == self.text:
+                self._stat = key
+                return False
+            loaded = load_text(text, self.path, max_alias_nodes=self.max_alias_nodes, keep_node=True)
+        except SceneError as exc:
+            self.reload_error = exc
+            return False
+        self.reload_error = None
+        fresh = SceneFile(self.path, loaded.tree, angle_unit=loaded.angle_unit, text=text, loaded=loaded,
+                          node=loaded.node, max_bytes=self.max_bytes, max_alias_nodes=self.max_alias_nodes)
+        self.__dict__.update(fresh.__dict__)
+        return True
+
+    def __repr__(self) -> str:
+        return f"SceneFile({self.path!r}, {len(self._tree)} frames)"

@@ -1,0 +1,334 @@
+"""Reading YAML: the file itself, the fast C parse, and the position-aware parse.
+
+YAML 1.2 semantics throughout (ruamel.yaml's default): ``on``, ``no`` and ``yes`` are
+strings, ``1e3`` is a float.
+
+* ``read_text`` reads a file (refusing it past ``max_bytes``) and decodes UTF-8.
+* ``compose_fast`` / ``construct`` are the happy path: ruamel's C parser
+  (``YAML(typ="safe", pure=False)``) composes nodes, its safe constructor builds data.
+* ``load_located`` is the error path: it composes the same nodes and converts them
+  itself, recording the line and column of every key and value, reporting every
+  duplicate key (not just the first) and refusing alias expansion past a limit
+  ("billion laughs"): each aliased node is converted once and its expanded size is
+  counted, so such a file fails after a few hundred steps without eating memory.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from typing import Any
+
+from ruamel.yaml import YAML
+from ruamel.yaml.error import MarkedYAMLError, YAMLError
+from ruamel.yaml.nodes import MappingNode, ScalarNode, SequenceNode
+from ruamel.yaml.resolver import VersionedResolver
+
+from .._errors import Problem, SceneError
+from ._problems import show
+
+__all__ = [
+    "DEFAULT_MAX_ALIAS_NODES",
+    "DEFAULT_MAX_BYTES",
+    "AliasLimitError",
+    "Located",
+    "alias_excess",
+    "compose_fast",
+    "construct",
+    "load_located",
+    "new_yaml",
+    "read_text",
+    "yaml_error_problem",
+]
+
+#: Files larger than this are refused unless ``max_bytes`` says otherwise (64 MiB; a
+#: 100 000-frame scene is about 11 MB).
+DEFAULT_MAX_BYTES = 64 * 1024 * 1024
+#: How many values alias references (``*name``) may add to a document when expanded.
+DEFAULT_MAX_ALIAS_NODES = 10_000
+
+_MAP_TAG = "tag:yaml.org,2002:map"
+_SEQ_TAG = "tag:yaml.org,2002:seq"
+_MERGE_TAG = "tag:yaml.org,2002:merge"
+
+
+class AliasLimitError(Exception):
+    """Alias expansion went past the limit (raised internally, reported as a Problem)."""
+
+    def __init__(self, message: str, line: int | None = None, column: int | None = None) -> None:
+        super().__init__(message)
+        self.line = line
+        self.column = column
+
+
+def read_text(path: str | os.PathLike[str], max_bytes: int = DEFAULT_MAX_BYTES) -> str:
+    """The text of the scene file at ``path``; ``SceneError`` if it is missing, unreadable,
+    too large or not UTF-8."""
+    source = os.fspath(path)
+
+    def fail(message: str, line: int | None = None, column: int | None = None) -> SceneError:
+        return SceneError(Problem(message, file=source, line=line, column=column))
+
+    try:
+        with open(source, "rb") as f:
+            size = os.fstat(f.fileno()).st_size
+            if size > max_bytes:
+                raise fail(f"file too large: expected at most {max_bytes} bytes, got {size} "
+                           "(pass max_bytes= to allow more)")
+            raw = f.read(max_bytes + 1)
+    except FileNotFoundError:
+        raise fail("no such file") from None
+    except IsADirectoryError:
+        raise fail("is a directory, not a scene file") from None
+    except PermissionError:
+        raise fail("cannot read the file: permission denied") from None
+    except OSError as exc:
+        raise fail(f"cannot read the file: {exc.strerror or exc}") from None
+    if len(raw) > max_bytes:
+        raise fail(f"file too large: expected at most {max_bytes} bytes, got more")
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw.count(b"\n", 0, exc.start) + 1
+        column = exc.start - (raw.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise fail(f"not UTF-8 text: expected UTF-8, got byte 0x{raw[exc.start]:02x}", line, column) from None
+
+
+class _Resolver(VersionedResolver):
+    """ruamel's resolver, with the YAML version looked up once per document.
+
+    ``VersionedResolver.processing_version`` is recomputed (through a caught
+    ``AttributeError``) twice for every scalar, which is a third of the time ruamel takes
+    on a large scene. With the C parser the answer cannot change within a load, and every
+    loader here is used for one load only.
+    """
+
+    @property
+    def processing_version(self) -> Any:
+        try:
+            return self.__dict__["_frametree_version"]
+        except KeyError:
+            version = VersionedResolver.processing_version.fget(self)  # type: ignore[attr-defined]
+            self.__dict__["_frametree_version"] = version
+            return version
+
+
+def new_yaml() -> YAML:
+    """A fresh YAML 1.2 safe loader on ruamel's C parser (one per load: not thread-safe)."""
+    yaml = YAML(typ="safe", pure=False)
+    yaml.Resolver = _Resolver
+    return yaml
+
+
+def compose_fast(text: str) -> tuple[YAML, Any]:
+    """Compose ``text`` into nodes with the C parser (raises ruamel's errors as they come)."""
+    yaml = new_yaml()
+    return yaml, yaml.compose(text)
+
+
+def construct(yaml: YAML, node: Any) -> Any:
+    """Build Python data from composed nodes with ruamel's safe constructor."""
+    if node is None:
+        return None
+    return yaml.constructor.construct_document(node)
+
+
+def alias_excess(data: Any, limit: int) -> int:
+    """How many values shared references add when ``data`` is expanded; raises
+    ``AliasLimitError`` once that passes ``limit``. Each container is walked once."""
+    sizes: dict[int, int] = {}
+    active: set[int] = set()
+    excess = 0
+
+    def size(value: Any) -> int:
+        nonlocal excess
+        if isinstance(value, dict):
+            items: Any = [x for kv in value.items() for x in kv]
+        elif isinstance(value, list):
+            items = value
+        else:
+            return 1
+        key = id(value)
+        if key in active:
+            raise AliasLimitError("a recursive alias (an anchor used inside itself): expected a tree of values")
+        if key in sizes:
+            excess += sizes[key]
+            if excess > limit:
+                raise AliasLimitError(f"aliases expand past the limit: expected at most {limit} values "
+                                      "added by aliases, got more (pass max_alias_nodes= to allow more)")
+            return sizes[key]
+        active.add(key)
+        total = 1 + sum(size(v) for v in items)
+        active.discard(key)
+        sizes[key] = total
+        return total
+
+    size(data)
+    return excess
+
+
+def yaml_error_problem(exc: Exception, source: str) -> Problem:
+    """A ``Problem`` for a ruamel parse error, placed at its mark."""
+    if isinstance(exc, MarkedYAMLError):
+        mark = exc.problem_mark or exc.context_mark
+        what = " ".join(x for x in (exc.context, exc.problem) if x)
+        what = " ".join(what.split())
+        line = mark.line + 1 if mark is not None else None
+        column = mark.column + 1 if mark is not None else None
+        return Problem(f"YAML syntax: {what}", file=source, line=line, column=column)
+    return Problem(f"YAML syntax: {' '.join(str(exc).split())}", file=source)
+
+
+@dataclass
+class Located:
+    """Data converted from nodes, with where each key and value was written."""
+
+    data: Any = None
+    values: dict[tuple[Any, ...], tuple[int, int]] = field(default_factory=dict)
+    keys: dict[tuple[Any, ...], tuple[int, int]] = field(default_factory=dict)
+    problems: list[Problem] = field(default_factory=list)
+    has_aliases: bool = False
+
+    def locate(self, loc: tuple[Any, ...], kind: str = "value") -> tuple[int, int] | None:
+        """Line and column (1-based) of the key or value at ``loc``, or its nearest parent."""
+        loc = tuple(loc)
+        if kind == "key" and loc in self.keys:
+            return self.keys[loc]
+        while loc:
+            if loc in self.values:
+                return self.values[loc]
+            loc = loc[:-1]
+        return self.values.get(())
+
+
+def _pos(node: Any) -> tuple[int, int]:
+    return node.start_mark.line + 1, node.start_mark.column + 1
+
+
+class _Converter:
+    """Nodes to data, recording positions, duplicates and alias expansion."""
+
+    def __init__(self, yaml: YAML, source: str, limit: int, out: Located) -> None:
+        self.constructor = yaml.constructor
+        self.source = source
+        self.limit = limit
+        self.out = out
+        self.done: dict[int, tuple[Any, int]] = {}
+        self.active: set[int] = set()
+        self.excess = 0
+
+    def problem(self, node: Any, message: str, path: tuple[Any, ...]) -> None:
+        line, column = _pos(node)
+        frame = path[1] if len(path) >= 2 and path[0] == "frames" and isinstance(path[1], str) else None
+        self.out.problems.append(Problem(message, file=self.source, line=line, column=column, frame=frame,
+                                         location=path))
+
+    def convert(self, node: Any, path: tuple[Any, ...]) -> tuple[Any, int]:
+        key = id(node)
+        if key in self.done:  # an alias: reuse, count what it expands to
+            value, size = self.done[key]
+            self.out.has_aliases = True
+            if not isinstance(node, ScalarNode):
+                self.excess += size
+                if self.excess > self.limit:
+                    line, column = _pos(node)
+                    raise AliasLimitError(
+                        f"aliases expand past the limit: expected at most {self.limit} values added by "
+                        f"aliases, got more (the anchor at line {line} is reused too often; "
+                        "pass max_alias_nodes= to allow more)", line, column)
+            return value, size
+        if key in self.active:
+            raise AliasLimitError("a recursive alias (an anchor used inside itself): expected a tree of values",
+                                  *_pos(node))
+        self.out.values[path] = _pos(node)
+        self.active.add(key)
+        try:
+            if isinstance(node, MappingNode) and node.tag == _MAP_TAG:
+                result = self.mapping(node, path)
+            elif isinstance(node, SequenceNode) and node.tag == _SEQ_TAG:
+                items = [self.convert(child, path + (i,)) for i, child in enumerate(node.value)]
+                result = [v for v, _ in items], 1 + sum(s for _, s in items)
+            else:
+                result = self.constructor.construct_object(node, deep=True), 1
+        finally:
+            self.active.discard(key)
+        self.done[key] = result
+        return result
+
+    def mapping(self, node: Any, path: tuple[Any, ...]) -> tuple[dict[Any, Any], int]:
+        out: dict[Any, Any] = {}
+        first: dict[Any, Any] = {}
+        merged: list[tuple[Any, Any]] = []
+        size = 1
+        for key_node, value_node in node.value:
+            if key_node.tag == _MERGE_TAG:
+                value, s = self.convert(value_node, path + ("<<",))
+                size += s
+                sources = value if isinstance(value, list) else [value]
+                for src in sources:
+                    if isinstance(src, dict):
+                        merged.extend(src.items())
+                    else:
+                        self.problem(value_node, f"merge key '<<': expected a mapping (or a list of them), "
+                                     f"got {show(src)}", path)
+                continue
+            if not isinstance(key_node, ScalarNode):
+                self.problem(key_node, "expected a plain key (a name or number), got a "
+                             + ("mapping" if isinstance(key_node, MappingNode) else "list"), path)
+                continue
+            key, _ = self.convert(key_node, path + ("<key>",))
+            try:
+                hash(key)
+            except TypeError:
+                self.problem(key_node, f"expected a hashable key, got {show(key)}", path)
+                continue
+            if key in first:
+                line = first[key].start_mark.line + 1
+                if path == ("frames",):
+                    msg = f"duplicate frame name {key!r} (first defined at line {line})"
+                    self.problem(key_node, msg, path + (key,))
+                else:
+                    self.problem(key_node, f"duplicate key {key!r} (first at line {line})", path + (key,))
+                continue
+            first[key] = key_node
+            self.out.keys[path + (key,)] = _pos(key_node)
+            value, s = self.convert(value_node, path + (key,))
+            out[key] = value
+            size += 1 + s
+        for k, v in merged:
+            if k not in out:
+                out[k] = v
+        self.out.values.pop(path + ("<key>",), None)
+        return out, size
+
+
+def load_located(text: str, source: str, max_alias_nodes: int = DEFAULT_MAX_ALIAS_NODES) -> Located:
+    """Parse ``text`` keeping positions; problems found on the way are in ``.problems``.
+
+    ``.data`` is ``None`` when the text could not be read as YAML at all (syntax,
+    alias limit); it is then accompanied by a problem.
+    """
+    out = Located()
+    try:
+        yaml, node = compose_fast(text)
+    except YAMLError as exc:
+        out.problems.append(yaml_error_problem(exc, source))
+        return out
+    except Exception as exc:  # noqa: BLE001 - anything the parser throws is a syntax problem here
+        out.problems.append(Problem(f"YAML syntax: {exc}", file=source))
+        return out
+    if node is None:
+        out.data = None
+        return out
+    try:
+        out.data, _ = _Converter(yaml, source, max_alias_nodes, out).convert(node, ())
+    except AliasLimitError as exc:
+        out.data = None
+        out.problems.append(Problem(str(exc), file=source, line=exc.line, column=exc.column))
+    except RecursionError:
+        out.data = None
+        out.problems.append(Problem("nested too deeply: expected a scene of a few levels", file=source))
+    except YAMLError as exc:
+        out.data = None
+        out.problems.append(yaml_error_problem(exc, source))
+    return out

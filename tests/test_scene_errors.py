@@ -1,0 +1,346 @@
+"""Every kind of bad scene file is refused with every problem, each at its line."""
+
+from __future__ import annotations
+
+import os
+import time
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import frametree
+from frametree._scene import _load, load_scene, loads_scene
+
+
+def problems(text: str, **kwargs) -> list[frametree.Problem]:
+    with pytest.raises(frametree.SceneError) as err:
+        loads_scene(text, source="bad.yaml", **kwargs)
+    found = err.value.problems
+    assert found, "a SceneError with no problems"
+    for p in found:
+        assert p.file == "bad.yaml"
+        assert str(p).startswith("bad.yaml:")
+    return found
+
+
+def lines(found) -> list[int | None]:
+    return [p.line for p in found]
+
+
+def test_yaml_syntax_error_points_at_its_line():
+    found = problems("frametree: 1\nframes:\n  a: {}\n  b: {parent: a, translation: [1, 2}\n")
+    assert len(found) == 1 and found[0].line == 4 and "YAML syntax" in found[0].message
+    found = problems("frametree: 1\nframes:\n  a: {}\n   b: {}\n")
+    assert found[0].line == 4
+
+
+def test_not_a_mapping_and_empty_file():
+    assert "got [1, 2]" in problems("[1, 2]\n")[0].message
+    assert "empty file" in problems("")[0].message
+    assert "got 'hello'" in problems("hello\n")[0].message
+
+
+def test_missing_and_unknown_version_refused_by_name():
+    found = problems("frames:\n  a: {}\n")
+    assert len(found) == 1 and "missing key 'frametree'" in found[0].message
+    found = problems("# a comment\nframetree: 2\nframes:\n  a: {bogus: 1}\n")
+    assert len(found) == 1 and found[0].line == 2
+    assert "frametree: 2" in found[0].message and "version 1" in found[0].message
+    assert "'1'" in problems("frametree: '1'\nframes: {}\n")[0].message
+
+
+def test_unknown_keys_with_did_you_mean():
+    found = problems("frametree: 1\nframes:\n  a: {}\n  b:\n    parent: a\n    translaton: [1, 2, 3]\n"
+                     "    rotation: {axis: [0, 0, 1], angel: 3}\nunit: {angle: deg}\n")
+    by_line = {p.line: p for p in found}
+    assert "unknown key 'translaton' (did you mean 'translation'?)" in by_line[6].message
+    assert by_line[6].frame == "b" and by_line[6].column == 5
+    assert "unknown key 'angel' (did you mean 'angle'?)" in str(by_line[7])
+    assert "missing key 'angle'" in str(found)  or any("missing key 'angle'" in p.message for p in found)
+    assert "unknown key 'unit' (did you mean 'units'?)" in by_line[8].message
+
+
+def test_unknown_parent_and_cycles_every_one():
+    text = """frametree: 1
+frames:
+  root: {}
+  a: {parent: rooot}
+  b: {parent: c}
+  c: {parent: d}
+  d: {parent: b}
+  e: {parent: e}
+  f: {parent: nowhere}
+"""
+    found = problems(text)
+    assert lines(found) == [4, 5, 6, 7, 8, 9]
+    assert "unknown frame 'rooot' (did you mean 'root'?)" in found[0].message
+    assert all("cycle" in p.message for p in found[1:4])
+    assert "b -> c -> d -> b" in found[1].message
+    assert "own parent" in found[4].message
+    assert "unknown frame 'nowhere'" in found[5].message
+    assert [p.frame for p in found] == ["a", "b", "c", "d", "e", "f"]
+
+
+def test_two_pose_forms_and_two_rotation_forms():
+    text = """frametree: 1
+frames:
+  root: {}
+  a:
+    parent: root
+    rotation: {wxyz: [1, 0, 0, 0]}
+    matrix: [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
+  b:
+    parent: root
+    translation: [1, 2, 3]
+    dual_quaternion: {real: [1, 0, 0, 0], dual: [0, 0, 0, 0]}
+  c:
+    parent: root
+    rotation: {rpy: [0, 0, 1], axis: [0, 0, 1], angle: 2}
+  d:
+    parent: root
+    rotation: {}
+"""
+    found = problems(text)
+    assert lines(found) == [4, 10, 14, 17]
+    assert "two pose forms, 'rotation' and 'matrix'" in found[0].message
+    assert "translation: cannot go with 'dual_quaternion'" in found[1].message
+    assert "two rotation forms" in found[2].message and "{rpy}" in found[2].message
+    assert "expected one rotation form" in found[3].message
+
+
+def test_wrong_lengths_and_non_numbers_each_at_its_place():
+    text = """frametree: 1
+frames:
+  root: {}
+  a:
+    parent: root
+    translation: [1, 2]
+  b:
+    parent: root
+    translation: [1, two, 3]
+  c:
+    parent: root
+    rotation: {wxyz: [1, 0, 0, 0, 0]}
+  d:
+    parent: root
+    rotation: {axis: [0, 0, 1], angle: true}
+  e:
+    parent: root
+    translation: 5
+  f:
+    parent: root
+    matrix: [[1, 0, 0, 0], [0, 1, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
+  g:
+    parent: 7
+"""
+    found = problems(text)
+    assert lines(found) == [6, 9, 12, 15, 18, 21, 23]
+    assert "expected 3 numbers [x, y, z], got 2 items" in found[0].message
+    assert found[1].column == 22 and "translation[1]: expected a finite number, got 'two'" in found[1].message
+    assert "expected 4 numbers [w, x, y, z], got 5 items" in found[2].message
+    assert "got true" in found[3].message
+    assert "got 5" in found[4].message
+    assert "matrix[1]: expected a row of 4 numbers" in found[5].message
+    assert "expected a frame name, got 7" in found[6].message
+
+
+def test_zero_nan_and_infinite_quaternions():
+    text = """frametree: 1
+frames:
+  root: {}
+  zero: {parent: root, rotation: {wxyz: [0, 0, 0, 0]}}
+  nan: {parent: root, rotation: {xyzw: [0, 0, .nan, 1]}}
+  inf: {parent: root, rotation: {w: .inf, x: 0, y: 0, z: 0}}
+  axis: {parent: root, rotation: {axis: [0, 0, 0], angle: 10}}
+  dq: {parent: root, dual_quaternion: {real: [0, 0, 0, 0], dual: [0, 0, 0, 0]}}
+"""
+    found = problems(text)
+    assert lines(found) == [4, 5, 6, 7, 8]
+    assert "non-zero quaternion" in found[0].message
+    assert "finite number" in found[1].message and "finite number" in found[2].message
+    assert "non-zero vector" in found[3].message
+    assert "non-zero real part" in found[4].message
+
+
+def test_matrices_that_are_not_rotations():
+    text = """frametree: 1
+frames:
+  root: {}
+  mirror:
+    parent: root
+    rotation:
+      matrix: [[1, 0, 0], [0, 1, 0], [0, 0, -1]]
+  scaled:
+    parent: root
+    matrix:
+      - [2, 0, 0, 1]
+      - [0, 2, 0, 0]
+      - [0, 0, 2, 0]
+      - [0, 0, 0, 1]
+  skewed:
+    parent: root
+    matrix: [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 1, 1]]
+"""
+    found = problems(text)
+    assert lines(found) == [7, 10, 17]
+    assert "reflection" in found[0].message
+    assert "scale" in found[1].message
+    assert "bottom row" in found[2].message
+
+
+def test_duplicate_frame_names_all_reported():
+    text = """frametree: 1
+frames:
+  root: {}
+  a: {parent: root}
+  b: {parent: root}
+  a: {parent: b}
+  b: {parent: root}
+  a: {parent: root}
+"""
+    found = problems(text)
+    assert lines(found) == [6, 7, 8]
+    assert "duplicate frame name 'a' (first defined at line 4)" in found[0].message
+    assert "duplicate frame name 'b' (first defined at line 5)" in found[1].message
+    assert [p.frame for p in found] == ["a", "b", "a"]
+    found = problems("frametree: 1\nframes:\n  a:\n    parent: x\n    parent: y\n")
+    assert any(p.line == 5 and "duplicate key 'parent'" in p.message for p in found)
+
+
+def test_many_problems_at_once_sorted_by_line():
+    text = """frametree: 1
+units: {angle: degrees}
+frames:
+  root: {}
+  a: {parent: root, translaton: [1, 2, 3]}
+  b: {parent: ghost}
+  c: {parent: root, rotation: {wxyz: [0, 0, 0, 0]}}
+  a: {}
+  1: {}
+"""
+    found = problems(text)
+    assert lines(found) == [2, 5, 6, 7, 8, 9]
+    assert "expected 'deg' or 'rad', got 'degrees'" in found[0].message
+    assert "quote it" in found[5].message
+
+
+def test_root_with_a_pose_is_refused():
+    found = problems("frametree: 1\nframes:\n  a:\n    translation: [1, 2, 3]\n")
+    assert found[0].line == 4 or found[0].line == 3
+    assert "root" in found[0].message
+
+
+def test_missing_unreadable_and_too_large_files(tmp_path):
+    with pytest.raises(frametree.SceneError, match="no such file") as err:
+        load_scene(tmp_path / "nope.yaml")
+    assert str(tmp_path / "nope.yaml") in str(err.value)
+    with pytest.raises(frametree.SceneError, match="directory"):
+        load_scene(tmp_path)
+    big = tmp_path / "big.yaml"
+    big.write_text("frametree: 1\nframes:\n" + "".join(f"  f{i}: {{}}\n" for i in range(200)))
+    with pytest.raises(frametree.SceneError, match="too large"):
+        load_scene(big, max_bytes=1000)
+    assert len(load_scene(big)) == 200
+    binary = tmp_path / "bin.yaml"
+    binary.write_bytes(b"frametree: 1\nframes:\n  a: {}\n  \xff\xfe: {}\n")
+    with pytest.raises(frametree.SceneError) as err:
+        load_scene(binary)
+    assert err.value.problems[0].line == 4 and "UTF-8" in str(err.value)
+    if os.geteuid() != 0:  # root reads anything
+        locked = tmp_path / "locked.yaml"
+        locked.write_text("frametree: 1\nframes: {}\n")
+        locked.chmod(0)
+        with pytest.raises(frametree.SceneError, match="permission"):
+            load_scene(locked)
+
+
+def billion_laughs(levels: int = 9) -> str:
+    lines = ["frametree: 1", "frames:", "  root: {}", "  a:", "    parent: root", "    metadata:",
+             "      l0: &l0 [lol, lol, lol, lol, lol, lol, lol, lol, lol]"]
+    for i in range(1, levels + 1):
+        lines.append(f"      l{i}: &l{i} [" + ", ".join([f"*l{i - 1}"] * 9) + "]")
+    return "\n".join(lines) + "\n"
+
+
+def test_billion_laughs_fails_fast():
+    start = time.perf_counter()
+    found = problems(billion_laughs())
+    assert time.perf_counter() - start < 0.5
+    assert "aliases expand past the limit" in found[0].message
+    assert found[0].line is not None
+    # a few levels is fine, and the limit is adjustable
+    assert len(loads_scene(billion_laughs(2))) == 2
+    problems(billion_laughs(4), max_alias_nodes=100)
+
+
+def test_recursive_alias_is_refused():
+    found = problems("frametree: 1\nframes:\n  a:\n    metadata: &m {self: *m}\n")
+    assert any("alias" in p.message for p in found)
+
+
+def test_a_file_with_one_error_among_many_frames_still_points_at_it():
+    body = "".join(f"  f{i}: {{parent: root, translation: [{i}, 0, 0]}}\n" for i in range(2000))
+    text = "frametree: 1\nframes:\n  root: {}\n" + body.replace("[1234, 0, 0]", "[1234, 0]")
+    found = problems(text)
+    assert lines(found) == [4 + 1234] and found[0].frame == "f1234"
+
+
+# ------------------------------------------------------------------ fast and slow paths agree
+
+PIECES = [
+    "translation: [1, 2, 3]", "translation: [1, 2]", "translation: [1, x, 3]", "translation: [1e3, .5, -0]",
+    "rotation: {wxyz: [1, 0, 0, 0]}", "rotation: {wxyz: [0, 0, 0, 0]}", "rotation: {xyzw: [0, 0, 1, 1]}",
+    "rotation: {axis: [0, 1, 0], angle: 30}", "rotation: {axis: [0, 1, 0]}", "rotation: {rpy: [1, 2, 3]}",
+    "rotation: {euler: [1, 2, 3], sequence: ZYX}", "rotation: {euler: [1, 2, 3], sequence: xx}",
+    "rotation: {w: 1, x: 0, y: 0, z: 0}", "rotation: {matrix: [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}",
+    "rotation: {matrix: [[1, 0, 0], [0, 1, 0], [0, 0, -1]]}", "rotation: {rpy: [0, 0, 0], wxyz: [1, 0, 0, 0]}",
+    "dual_quaternion: {real: [1, 0, 0, 0], dual: [0, 1, 0, 0]}",
+    "matrix: [[1, 0, 0, 1], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]",
+    "metadata: {k: v}", "metadata: [1, 2]", "translaton: [1, 2, 3]", "parent: 3",
+]
+
+
+def _document(draw_names, bodies):
+    lines = ["frametree: 1", "frames:", "  root: {}"]
+    for name, (parent, pieces) in zip(draw_names, bodies):
+        inner = ", ".join(([f"parent: {parent}"] if parent else []) + pieces)
+        lines.append(f"  {name}: {{{inner}}}")
+    return "\n".join(lines) + "\n"
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.data())
+def test_fast_path_accepts_exactly_what_the_slow_path_accepts(data):
+    n = data.draw(st.integers(1, 5))
+    names = data.draw(st.lists(st.sampled_from(["a", "b", "c", "d", "e", "f"]), min_size=n, max_size=n))
+    bodies = []
+    for _ in range(n):
+        parent = data.draw(st.sampled_from(["root", "root", "a", "b", "ghost", None]))
+        bodies.append((parent, data.draw(st.lists(st.sampled_from(PIECES), max_size=3))))
+    text = _document(names, bodies)
+
+    def run(force_slow: bool):
+        original = _load._fast
+        if force_slow:
+            def always_slow(*args, **kwargs):
+                raise _load._Slow("forced")
+            _load._fast = always_slow
+        try:
+            return _load.load_text(text, "doc.yaml").tree, None
+        except frametree.SceneError as exc:
+            return None, [str(p) for p in exc.problems]
+        finally:
+            _load._fast = original
+
+    fast, fast_problems = run(False)
+    slow, slow_problems = run(True)
+    assert (fast is None) == (slow is None), (text, fast_problems, slow_problems)
+    if fast is None:
+        assert fast_problems == slow_problems
+    else:
+        assert list(fast) == list(slow)
+        for name in fast:
+            assert fast.parent(name) == slow.parent(name)
+            assert fast.transform(name).approx_equal(slow.transform(name), atol=1e-15)
+            assert fast.metadata(name) == slow.metadata(name)

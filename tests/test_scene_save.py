@@ -1,0 +1,505 @@
+"""Saving keeps what people wrote: byte-for-byte checks on real files edited through the API."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, Phase, given, settings
+from hypothesis import strategies as st
+
+import frametree
+from frametree import FrameTree, Transform
+from frametree._scene import SceneFile, dumps_scene, load_scene, loads_scene, save_scene
+
+SCENES = Path(__file__).resolve().parent.parent / "scenes"
+
+ROOM = """\
+# My room.   (a comment at the top, with odd   spacing)
+frametree: 1
+units: {angle: deg, length: m}   # metres
+
+frames:
+  # The floor is the root.
+  room: {}
+
+  # A table, turned a quarter.
+  table:
+    parent: room
+    translation: [2, 1.5, 0]   # by the window
+    rotation: {axis: [0, 0, 1], angle: 90}
+
+  cup: {parent: table, translation: [0.3, 0.1, 0.75], metadata: {mesh: cup.obj}}
+
+  # The lamp
+  # hangs from the ceiling.
+  lamp:
+    parent: room
+    rotation: {rpy: [180, 0, 0]}
+    translation: [1, 1, 2.5]
+# end of file
+"""
+
+
+def write(tmp_path: Path, text: str, name: str = "scene.yaml") -> Path:
+    path = tmp_path / name
+    path.write_bytes(text.encode("utf-8"))
+    return path
+
+
+def same_poses(a: FrameTree, b: FrameTree, atol: float = 1e-12) -> None:
+    assert set(a) == set(b)
+    for name in a:
+        assert a.parent(name) == b.parent(name), name
+        assert a.transform(name).approx_equal(b.transform(name), atol=atol), name
+        assert a.metadata(name) == b.metadata(name), name
+    assert a.length_unit == b.length_unit
+
+
+@pytest.mark.parametrize("scene", sorted(p.name for p in SCENES.glob("*.yaml")))
+def test_loaded_and_saved_unchanged_is_byte_for_byte(tmp_path, scene):
+    original = (SCENES / scene).read_bytes()
+    path = write(tmp_path, original.decode())
+    tree = load_scene(path)
+    save_scene(tree, path)
+    assert path.read_bytes() == original
+    sf = SceneFile.open(path)
+    sf.save()
+    assert path.read_bytes() == original
+    same_poses(load_scene(path), tree)
+
+
+def test_set_transform_rewrites_only_that_frame(tmp_path):
+    path = write(tmp_path, ROOM)
+    sf = SceneFile.open(path)
+    sf.tree.set_transform("cup", Transform.from_translation([0.5, 0.0, 0.75]))
+    sf.save()
+    expected = ROOM.replace(
+        "  cup: {parent: table, translation: [0.3, 0.1, 0.75], metadata: {mesh: cup.obj}}\n",
+        "  cup:\n    parent: table\n    translation: [0.5, 0.0, 0.75]\n    rotation: {wxyz: [1.0, 0.0, 0.0, 0.0]}\n"
+        "    metadata:\n      mesh: cup.obj\n")
+    assert path.read_text() == expected
+    assert "{axis: [0, 0, 1], angle: 90}" in path.read_text()  # the authored form survives
+    same_poses(load_scene(path), sf.tree)
+
+
+def test_add_remove_reparent_and_metadata(tmp_path):
+    path = write(tmp_path, ROOM)
+    tree = load_scene(path)
+    tree.add_frame("book", "table", Transform.from_translation([0.1, 0.2, 0.8]), metadata={"title": "Dune"})
+    tree.remove_frame("lamp")
+    tree.set_metadata("room", {"owner": "me"})
+    save_scene(tree, path)
+    expected = ROOM.replace("  room: {}\n", "  room:\n    metadata:\n      owner: me\n")
+    expected = expected.replace("""
+  # The lamp
+  # hangs from the ceiling.
+  lamp:
+    parent: room
+    rotation: {rpy: [180, 0, 0]}
+    translation: [1, 1, 2.5]
+""", """
+  book:
+    parent: table
+    translation: [0.1, 0.2, 0.8]
+    rotation: {wxyz: [1.0, 0.0, 0.0, 0.0]}
+    metadata:
+      title: Dune
+""")
+    assert path.read_text() == expected
+    same_poses(load_scene(path), tree)
+
+    tree = load_scene(path)
+    tree.reparent("cup", "room")  # keeps the cup where it is, so its edge changes
+    save_scene(tree, path)
+    text = path.read_text()
+    assert "  cup:\n    parent: room\n    translation: [1.9, 1.8, 0.75]\n" in text
+    assert "rotation: {wxyz: [0.7071067811865476, 0.0, 0.0, 0.7071067811865475]}" in text
+    same_poses(load_scene(path), tree)
+
+
+def test_removed_frames_go_with_their_comments_and_blank_lines_stay_tidy(tmp_path):
+    path = write(tmp_path, ROOM)
+    sf = SceneFile.open(path)
+    sf.tree.remove_frame("table", children="delete")
+    sf.save()
+    assert path.read_text() == ROOM.replace("""  # A table, turned a quarter.
+  table:
+    parent: room
+    translation: [2, 1.5, 0]   # by the window
+    rotation: {axis: [0, 0, 1], angle: 90}
+
+  cup: {parent: table, translation: [0.3, 0.1, 0.75], metadata: {mesh: cup.obj}}
+
+""", "")
+    sf.tree.remove_frame("lamp")
+    sf.save()
+    assert path.read_text() == """\
+# My room.   (a comment at the top, with odd   spacing)
+frametree: 1
+units: {angle: deg, length: m}   # metres
+
+frames:
+  # The floor is the root.
+  room: {}
+# end of file
+"""
+
+
+def test_value_set_back_is_not_rewritten(tmp_path):
+    path = write(tmp_path, ROOM)
+    sf = SceneFile.open(path)
+    old = sf.tree.transform("table")
+    sf.tree.set_transform("table", Transform.identity())
+    sf.tree.set_transform("table", old)
+    sf.tree.set_metadata("cup", {"mesh": "cup.obj"})
+    sf.save()
+    assert path.read_text() == ROOM
+
+
+def test_repeated_saves_keep_splicing(tmp_path):
+    path = write(tmp_path, ROOM)
+    sf = SceneFile.open(path)
+    for k in range(5):
+        sf.tree.set_transform("cup", Transform.from_translation([k, 0, 0]))
+        sf.tree.add_frame(f"extra{k}", "room")
+        sf.save()
+        assert sf.text == path.read_text()
+        assert path.read_text().startswith(ROOM.split("  cup:")[0])
+        same_poses(load_scene(path), sf.tree)
+    text = path.read_text()
+    assert text.index("extra0") < text.index("extra4")
+    assert "    rotation: {rpy: [180, 0, 0]}\n    translation: [1, 1, 2.5]\n" in text
+
+
+def test_new_frames_in_a_compact_file_follow_its_style(tmp_path):
+    text = "frametree: 1\nframes:\n  a: {}\n  b: {parent: a}\n"
+    path = write(tmp_path, text)
+    tree = load_scene(path)
+    tree.add_frame("c", "b", Transform.from_translation([1, 2, 3]))
+    save_scene(tree, path)
+    assert path.read_text() == text + ("  c:\n    parent: b\n    translation: [1.0, 2.0, 3.0]\n"
+                                       "    rotation: {wxyz: [1.0, 0.0, 0.0, 0.0]}\n")
+
+
+def test_crlf_and_missing_final_newline_are_kept(tmp_path):
+    text = "frametree: 1\r\nframes:\r\n  a: {}  # root\r\n  b: {parent: a}"
+    path = write(tmp_path, text)
+    sf = SceneFile.open(path)
+    sf.save()
+    assert path.read_bytes() == text.encode()
+    sf.tree.add_frame("c", "a")
+    sf.save()
+    assert path.read_bytes() == (text + "\r\n  c:\r\n    parent: a\r\n    translation: [0.0, 0.0, 0.0]\r\n"
+                                 "    rotation: {wxyz: [1.0, 0.0, 0.0, 0.0]}\r\n").encode()
+
+
+def test_flow_style_frames_fall_back_to_the_canonical_form(tmp_path):
+    path = write(tmp_path, "frametree: 1\nframes: {a: {}, b: {parent: a, translation: [1, 2, 3]}}\n")
+    tree = load_scene(path)
+    tree.add_frame("c", "a")
+    save_scene(tree, path)
+    assert path.read_text() == dumps_scene(tree)
+    same_poses(load_scene(path), tree)
+
+
+def test_empty_frames_and_length_unit_edits(tmp_path):
+    path = write(tmp_path, "frametree: 1\nunits: {angle: rad, length: m}\nframes: {}   # nothing yet\n")
+    sf = SceneFile.open(path)
+    assert sf.angle_unit == "rad"
+    sf.tree.add_frame("world")
+    sf.tree.length_unit = "mm"
+    sf.save()
+    assert path.read_text() == "frametree: 1\nunits: {angle: rad, length: mm}\nframes:   # nothing yet\n  world: {}\n"
+    assert load_scene(path).length_unit == "mm"
+
+
+def test_tree_built_in_code_saves_a_clean_file(tmp_path):
+    tree = FrameTree(length_unit="cm")
+    tree.add_frame("scene")
+    tree.add_frame("container", "scene", Transform.from_axis_angle([0, 1, 0], 30, degrees=True))
+    tree.add_frame("prop", "container", Transform.from_translation([0, 0, 100]), metadata={"mesh": "prop.obj"})
+    tree.add_frame("odd name: 1", "scene")
+    expected = """\
+frametree: 1
+units: {angle: deg, length: cm}
+frames:
+  scene: {}
+  container:
+    parent: scene
+    translation: [0.0, 0.0, 0.0]
+    rotation: {wxyz: [0.9659258262890683, 0.0, 0.25881904510252074, 0.0]}
+  prop:
+    parent: container
+    translation: [0.0, 0.0, 100.0]
+    rotation: {wxyz: [1.0, 0.0, 0.0, 0.0]}
+    metadata:
+      mesh: prop.obj
+  "odd name: 1":
+    parent: scene
+    translation: [0.0, 0.0, 0.0]
+    rotation: {wxyz: [1.0, 0.0, 0.0, 0.0]}
+"""
+    assert dumps_scene(tree) == expected
+    path = tmp_path / "new.yaml"
+    save_scene(tree, path)
+    assert path.read_text() == expected
+    sf = SceneFile.new(tmp_path / "other.yaml", tree)
+    sf.save()
+    assert (tmp_path / "other.yaml").read_text() == expected
+    assert dumps_scene(FrameTree()) == "frametree: 1\nunits: {angle: deg, length: m}\nframes: {}\n"
+    same_poses(loads_scene(expected), tree)
+
+
+def test_canonical_translation_has_no_rounding_noise():
+    tree = FrameTree()
+    tree.add_frame("a")
+    tree.add_frame("b", "a", Transform.from_axis_angle([1, 2, 3], 77, degrees=True, translation=[0.1, 0.2, 0.3]))
+    text = dumps_scene(tree)
+    assert "translation: [0.1, 0.2, 0.3]" in text
+    same_poses(loads_scene(text), tree, atol=1e-14)
+
+
+# ------------------------------------------------------------------ atomic writes
+def test_a_failure_before_the_rename_leaves_the_old_file(tmp_path, monkeypatch):
+    path = write(tmp_path, ROOM)
+    sf = SceneFile.open(path)
+    sf.tree.set_transform("cup", Transform.from_translation([9, 9, 9]))
+
+    def boom(src, dst):
+        raise OSError("disk on fire")
+
+    monkeypatch.setattr(os, "replace", boom)
+    with pytest.raises(OSError, match="disk on fire"):
+        sf.save()
+    assert path.read_text() == ROOM
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.yaml"]  # no temp file left
+    monkeypatch.undo()
+    sf.save()  # the change was not lost and is written now
+    assert "translation: [9.0, 9.0, 9.0]" in path.read_text()
+
+
+def test_a_failure_while_writing_leaves_the_old_file(tmp_path, monkeypatch):
+    path = write(tmp_path, ROOM)
+    tree = load_scene(path)
+    tree.remove_frame("lamp")
+    real_fsync = os.fsync
+    calls = []
+
+    def failing_fsync(fd):
+        calls.append(fd)
+        raise OSError("fsync failed")
+
+    monkeypatch.setattr(os, "fsync", failing_fsync)
+    with pytest.raises(OSError):
+        save_scene(tree, path)
+    monkeypatch.setattr(os, "fsync", real_fsync)
+    assert calls and path.read_text() == ROOM
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.yaml"]
+
+
+def test_writes_keep_permissions_and_follow_symlinks(tmp_path):
+    path = write(tmp_path, ROOM)
+    path.chmod(0o640)
+    link = tmp_path / "link.yaml"
+    link.symlink_to(path)
+    tree = load_scene(link)
+    tree.add_frame("x", "room")
+    save_scene(tree, link)
+    assert link.is_symlink() and "  x:\n" in path.read_text()
+    assert (path.stat().st_mode & 0o777) == 0o640
+
+
+# ------------------------------------------------------------------ reload
+def test_reload_picks_up_valid_changes_only(tmp_path):
+    path = write(tmp_path, ROOM)
+    sf = SceneFile.open(path)
+    assert sf.reload() is False
+    path.write_text(ROOM.replace("angle: 90", "angle: 45"))
+    os.utime(path, ns=(1, 1))
+    assert sf.reload() is True
+    np.testing.assert_allclose(sf.tree.transform("table").as_rotation_matrix()[0, 0], np.cos(np.pi / 4))
+    old_tree = sf.tree
+    path.write_text(ROOM.replace("parent: room", "parent: nowhere", 1))
+    os.utime(path, ns=(2, 2))
+    assert sf.reload() is False
+    assert sf.tree is old_tree and "nowhere" in str(sf.reload_error)
+    sf.tree.add_frame("y", "room")
+    sf.save()  # saving writes our state over the broken file
+    assert load_scene(path).parent("y") == "room"
+
+
+# ------------------------------------------------------------------ the round-trip promise
+names = st.text(alphabet="abcxyz_-/0 :.é", min_size=1, max_size=6)
+numbers = st.floats(min_value=-100, max_value=100, allow_nan=False)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow],
+          phases=[Phase.explicit, Phase.reuse, Phase.generate])
+@given(data=st.data())
+def test_load_save_load_keeps_poses(tmp_path_factory, data):
+    n = data.draw(st.integers(1, 12))
+    frame_names = data.draw(st.lists(names, min_size=n, max_size=n, unique=True))
+    tree = FrameTree()
+    for i, name in enumerate(frame_names):
+        parent = None if i == 0 or data.draw(st.booleans()) and i < 2 else frame_names[data.draw(st.integers(0, i - 1))]
+        tf = None
+        if parent is not None:
+            q = data.draw(st.lists(st.floats(-1, 1, allow_nan=False), min_size=4, max_size=4).filter(
+                lambda v: np.linalg.norm(v) > 1e-3))
+            t = data.draw(st.lists(numbers, min_size=3, max_size=3))
+            tf = Transform.from_quaternion(q, translation=t)
+        tree.add_frame(name, parent, tf, metadata=data.draw(st.sampled_from([None, {"k": 1}, {"on": "yes"}])))
+    text = dumps_scene(tree)
+    loaded = loads_scene(text)
+    same_poses(loaded, tree)
+    path = tmp_path_factory.mktemp("rt") / "s.yaml"
+    path.write_text(text)
+    sf = SceneFile.open(path)
+    victim = data.draw(st.sampled_from(frame_names))
+    if sf.tree.parent(victim) is not None:
+        sf.tree.set_transform(victim, Transform.from_rpy(data.draw(st.lists(numbers, min_size=3, max_size=3)),
+                                                         degrees=True))
+    sf.save()
+    same_poses(load_scene(path), sf.tree)
+
+
+def test_large_translations_round_trip_to_full_precision():
+    tree = FrameTree()
+    tree.add_frame("a")
+    t = [12345.678901234567, -9876.54321, 1e-7]
+    tree.add_frame("b", "a", Transform.from_axis_angle([1, 1, 0], 33, degrees=True, translation=t))
+    back = loads_scene(dumps_scene(tree)).transform("b")
+    # 1e-15 of the scale (1e4): the float resolution of t = 2 d r* at that size
+    np.testing.assert_allclose(back.translation, tree.transform("b").translation, rtol=1e-15, atol=1e-11)
+
+
+def test_one_edit_in_a_big_file_is_cheap(tmp_path):
+    body = "".join(f"  f{i}: {{parent: root, translation: [{i}, 0, 0]}}  # frame {i}\n" for i in range(3000))
+    path = write(tmp_path, "frametree: 1\nframes:\n  root: {}\n" + body)
+    sf = SceneFile.open(path)
+    import time
+    sf.tree.set_transform("f1500", Transform.from_translation([1, 2, 3]))
+    start = time.perf_counter()
+    sf.save()
+    assert time.perf_counter() - start < 0.25  # a few milliseconds; no re-parse
+    text = path.read_text()
+    assert "  f1499: {parent: root, translation: [1499, 0, 0]}  # frame 1499\n  f1500:\n    parent: root\n" in text
+    assert text.endswith("  f2999: {parent: root, translation: [2999, 0, 0]}  # frame 2999\n")
+
+
+# ------------------------------------------------------------------ random edit sequences
+MIXED = """\
+# header comment
+frametree: 1
+units: {angle: deg, length: m}
+frames:
+  world: {}
+  # a block frame
+  base:
+    parent: world
+    translation: [1, 0, 0]
+    # a comment inside
+    rotation: {rpy: [0, 0, 90]}
+
+  arm: {parent: base, translation: [0, 0, 1]}   # trailing comment
+  hand: {parent: arm, rotation: {axis: [1, 0, 0], angle: 45}}
+
+  # two comment lines
+  # above the camera
+  camera:
+    parent: hand
+    metadata:
+      model: x
+      notes: |
+        a block scalar
+        over two lines
+  lamp: {parent: world, translation: [0, 0, 3]}
+# trailer
+"""
+
+
+def frame_blocks(text: str, layout) -> dict[str, str]:
+    return {n: text[int(layout.key[i]):int(layout.end[i])] for i, n in enumerate(layout.names)}
+
+
+@settings(max_examples=30, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+          phases=[Phase.explicit, Phase.reuse, Phase.generate])
+@given(ops=st.lists(st.tuples(st.sampled_from(["move", "add", "remove", "meta", "reparent", "units", "none"]),
+                              st.integers(0, 1000)), min_size=1, max_size=8))
+def test_random_edit_sequences_keep_untouched_text_and_offsets(tmp_path, ops):
+    from frametree._scene._layout import FramesLayout
+    from frametree._scene._yaml import compose_fast
+
+    for text in (MIXED, COMPACT, MIXED.replace("\n", "\r\n")):
+        check_edit_sequence(tmp_path, text, ops, FramesLayout, compose_fast)
+
+
+COMPACT = """# header comment
+frametree: 1
+frames:
+  world:  {}
+  base:   {parent: world, translation: [1, 0, 0], rotation: {rpy: [0, 0, 90]}}
+  arm:    {parent: base, translation: [0, 0, 1]}
+  hand:   {parent: arm, rotation: {axis: [1, 0, 0], angle: 45}}
+  camera: {parent: hand, metadata: {model: x}}
+  lamp:   {parent: world, translation: [0, 0, 3]}
+units: {length: m}  # at the end, and no final newline"""
+
+
+def check_edit_sequence(tmp_path, text, ops, FramesLayout, compose_fast):
+    path = tmp_path / "mixed.yaml"
+    path.write_bytes(text.encode())
+    first_line, last_line = text.splitlines()[0], text.splitlines()[-1]
+    sf = SceneFile.open(path)
+    original = frame_blocks(text, sf._layout)
+    touched: set[str] = set()
+    counter = 0
+    for op, k in ops:
+        names = list(sf.tree)
+        name = names[k % len(names)]
+        if op == "move" and sf.tree.parent(name) is not None:
+            sf.tree.set_transform(name, Transform.from_translation([k, 0.5, -1]))
+            touched.add(name)
+        elif op == "add":
+            counter += 1
+            sf.tree.add_frame(f"new{counter}", name, Transform.from_rpy([k, 0, 0], degrees=True))
+        elif op == "remove" and not sf.tree.children(name) and len(names) > 1:
+            sf.tree.remove_frame(name)
+            touched.add(name)
+        elif op == "meta":
+            sf.tree.set_metadata(name, {"k": k})
+            touched.add(name)
+        elif op == "reparent" and sf.tree.parent(name) is not None and name != "base":
+            sf.tree.reparent(name, "world")
+            touched.add(name)
+        elif op == "units":
+            sf.tree.length_unit = f"u{k}"
+        sf.save()
+        text = path.read_bytes().decode()
+        assert text == sf.text
+        assert text.splitlines()[0] == first_line
+        if not last_line.startswith("units"):
+            assert text.splitlines()[-1] == last_line
+        same_poses(load_scene(path), sf.tree)
+        fresh = FramesLayout.build(text, compose_fast(text)[1])
+        assert fresh.names == sf._layout.names
+        np.testing.assert_array_equal(fresh.key, sf._layout.key)
+        np.testing.assert_array_equal(fresh.end, sf._layout.end)
+        np.testing.assert_array_equal(fresh.head, sf._layout.head)
+        blocks = frame_blocks(text, fresh)
+        for frame, block in original.items():
+            if frame not in touched and frame in blocks:
+                assert blocks[frame] == block, frame
+
+
+def test_metadata_that_is_not_plain_data_is_refused_before_writing(tmp_path):
+    path = write(tmp_path, ROOM)
+    sf = SceneFile.open(path)
+    sf.tree.set_metadata("cup", {"thing": object()})
+    with pytest.raises(frametree.SceneError, match="frame 'cup': metadata: expected plain data"):
+        sf.save()
+    assert path.read_text() == ROOM
