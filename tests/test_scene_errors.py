@@ -10,7 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import frametree
-from frametree._scene import _load, load_scene, loads_scene
+from frametree import load_scene, loads_scene
+from frametree._scene import _load  # the fast and the careful parse must agree: white-box
 
 
 def problems(text: str, **kwargs) -> list[frametree.Problem]:

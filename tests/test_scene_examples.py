@@ -14,25 +14,12 @@ import numpy as np
 import pytest
 from ruamel.yaml import YAML
 
-from frametree._scene import load_scene
+from oracles import rx, ry, rz
+
+from frametree import load_scene
 
 SCENES = Path(__file__).resolve().parent.parent / "scenes"
 ALL = sorted(p.name for p in SCENES.glob("*.yaml"))
-
-
-def rx(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
-
-
-def ry(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
-
-
-def rz(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
 
 
 def quat_matrix(w, x, y, z):

@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 import frametree
-from frametree._scene import loads_scene, parse_frame, scene_json_schema
+from frametree import loads_scene, parse_frame, scene_json_schema
 
 finite = st.floats(min_value=-1e3, max_value=1e3, allow_nan=False, allow_infinity=False)
 angle_deg = st.floats(min_value=-720, max_value=720, allow_nan=False)

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 import frametree
 from frametree import FrameTree, Transform
-from frametree._scene import SceneFile, dumps_scene, load_scene, loads_scene, save_scene
+from frametree import SceneFile, dumps_scene, load_scene, loads_scene, save_scene
 
 SCENES = Path(__file__).resolve().parent.parent / "scenes"
 

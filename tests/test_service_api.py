@@ -10,25 +10,11 @@ from __future__ import annotations
 import httpx
 import numpy as np
 import pytest
-from service_helpers import SEED_SCENE, ServiceProcess
+from service_helpers import SEED_SCENE, ServiceProcess, server, http  # noqa: F401 (fixtures)
 
 import frametree as ft
 
 SQRT3_2 = np.sqrt(3) / 2
-
-
-@pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    scene = tmp_path_factory.mktemp("api") / "scene.yaml"
-    scene.write_text(SEED_SCENE)
-    with ServiceProcess(scene) as proc:
-        yield proc
-
-
-@pytest.fixture(scope="module")
-def http(server):
-    with httpx.Client(base_url=server.url, timeout=30) as c:
-        yield c
 
 
 @pytest.fixture(scope="module")

@@ -5,21 +5,7 @@ from __future__ import annotations
 
 import httpx
 import pytest
-from service_helpers import SEED_SCENE, ServiceProcess
-
-
-@pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    scene = tmp_path_factory.mktemp("bad") / "scene.yaml"
-    scene.write_text(SEED_SCENE)
-    with ServiceProcess(scene) as proc:
-        yield proc
-
-
-@pytest.fixture(scope="module")
-def http(server):
-    with httpx.Client(base_url=server.url, timeout=30) as c:
-        yield c
+from service_helpers import SEED_SCENE, ServiceProcess, server, http  # noqa: F401 (fixtures)
 
 
 def _send(http: httpx.Client, method: str, path: str, **kw) -> httpx.Response:

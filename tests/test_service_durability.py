@@ -13,16 +13,9 @@ import time
 import httpx
 import numpy as np
 import pytest
-from service_helpers import SEED_SCENE, ServiceProcess
+from service_helpers import SEED_SCENE, ServiceProcess, scene  # noqa: F401 (fixtures)
 
 import frametree as ft
-
-
-@pytest.fixture
-def scene(tmp_path):
-    path = tmp_path / "scene.yaml"
-    path.write_text(SEED_SCENE)
-    return path
 
 
 def test_every_2xx_is_on_disk_at_reply_time(scene):

@@ -7,19 +7,12 @@ import subprocess
 
 import httpx
 import pytest
-from service_helpers import SEED_SCENE, ServiceProcess
+from service_helpers import SEED_SCENE, ServiceProcess, scene  # noqa: F401 (fixtures)
 
 import frametree as ft
 
 TOKEN = "s3cret-token"
 WRITE = {"parent": "scene", "translation": [1, 2, 3]}
-
-
-@pytest.fixture
-def scene(tmp_path):
-    path = tmp_path / "scene.yaml"
-    path.write_text(SEED_SCENE)
-    return path
 
 
 def test_token_guards_writes_and_leaves_reads_open(scene):

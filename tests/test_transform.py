@@ -13,6 +13,11 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import RigidTransform, Rotation
 
+from oracles import homogeneous
+from oracles import rx as Rx
+from oracles import ry as Ry
+from oracles import rz as Rz
+
 import frametree
 from frametree import Transform, TransformError
 
@@ -22,29 +27,7 @@ RNG = np.random.default_rng(20240501)
 # --- oracles written here -------------------------------------------------------------
 
 
-def Rx(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
-
-
-def Ry(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
-
-
-def Rz(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-
-
 AXIS_MATRIX = {"x": Rx, "y": Ry, "z": Rz}
-
-
-def homogeneous(R, t):
-    m = np.eye(4)
-    m[:3, :3] = R
-    m[:3, 3] = t
-    return m
 
 
 def matrix_of(tf: Transform) -> np.ndarray:

@@ -13,6 +13,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from oracles import homogeneous
+
 import frametree
 from frametree import (
     CycleError,
@@ -24,13 +26,6 @@ from frametree import (
     Transform,
     UnknownFrameError,
 )
-
-
-def homogeneous(R, t):
-    m = np.eye(4)
-    m[:3, :3] = R
-    m[:3, 3] = t
-    return m
 
 
 def matrix_of(tf: Transform) -> np.ndarray:

@@ -15,6 +15,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from oracles import homogeneous
+
 from frametree import (
     CycleError,
     FrameTree,
@@ -29,13 +31,6 @@ ATOL = 1e-9
 
 
 # --- the oracle --------------------------------------------------------------------------
-
-
-def homogeneous(R, t):
-    m = np.eye(4)
-    m[:3, :3] = R
-    m[:3, 3] = t
-    return m
 
 
 def matrices_of(tf: Transform) -> np.ndarray:
