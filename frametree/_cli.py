@@ -79,12 +79,12 @@ def _short_pose(tf: ft.Transform) -> str:
 # --------------------------------------------------------------------------- commands
 def _cmd_where(args: argparse.Namespace) -> int:
     tree = ft.load_scene(args.scene)
-    report = ft.pose_report(tree, args.frame, relative_to=args.ref)
     if args.format == "json":
-        print(_json_lines(report))
+        print(_json_lines(ft.pose_report(tree, args.frame, relative_to=args.ref)))
         return EXIT_OK
     tf = tree.pose(args.frame, relative_to=args.ref)
-    print(f"{args.frame} in {args.ref}    (path: {' -> '.join(report['path'])})")
+    path = tree.path(args.frame, relative_to=args.ref)
+    print(f"{args.frame} in {args.ref}    (path: {' -> '.join(path)})")
     for line in _pose_lines(tf, tree.length_unit):
         print(line)
     return EXIT_OK
@@ -216,6 +216,17 @@ def _cmd_serve(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------- parser
+def _port(text: str) -> int:
+    try:
+        port = int(text)
+    except ValueError:
+        port = -1
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"expected a port number from 0 to 65535, got {text!r}")
+    return port
+
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="frametree",
@@ -276,7 +287,7 @@ def _parser() -> argparse.ArgumentParser:
     p = sub.add_parser("serve", help="serve a scene file over HTTP")
     p.add_argument("--scene", required=True, metavar="FILE")
     p.add_argument("--host", default="127.0.0.1")
-    p.add_argument("--port", type=int, default=8000)
+    p.add_argument("--port", type=_port, default=8000)
     p.add_argument("--token", help="bearer token required for writes (default: $FRAMETREE_TOKEN)")
     p.add_argument("--token-reads", action="store_true", help="require the token for reads too")
     p.set_defaults(run=_cmd_serve)
@@ -297,6 +308,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_FRAME
     except BrokenPipeError:
         return EXIT_OK
+    except OSError as exc:  # a save that could not be written: the old file is still there
+        print(f"frametree: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
+        return EXIT_SCENE
+    except RecursionError:
+        print("frametree: input nested too deeply", file=sys.stderr)
+        return EXIT_SCENE
     except KeyboardInterrupt:
         return 130
 

@@ -93,8 +93,8 @@ class FrameHasChildrenError(FrameTreeError):
         self.children = children
         shown = ", ".join(repr(c) for c in children[:5]) + (", ..." if len(children) > 5 else "")
         super().__init__(
-            f"frame {frame!r} has {len(children)} child frame(s) ({shown}); "
-            "pass children='delete' or children='reparent'"
+            f"frame {frame!r} has {len(children)} child frame(s) ({shown}); say whether to "
+            "delete them with it or hand them to its parent (children: delete or reparent)"
         )
 
 

@@ -26,14 +26,32 @@ __all__ = ["Transform"]
 
 _ORTHONORMAL_TOL = 5e-4  # admits matrices rounded to 4 decimals; refuses real scale
 _ZERO_NORM = 1e-12
+_MAX_LENGTH = 1e150  # far beyond any scene; keeps every product of translations finite
+
+
+def _numbers(value: Any, what: str) -> np.ndarray:
+    """``value`` as a float array, refusing strings, booleans and other non-numbers."""
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError):  # ragged nesting
+        raise TransformError(f"{what}: expected numbers, got {value!r}") from None
+    if raw.dtype.kind not in "iuf":
+        raise TransformError(f"{what}: expected numbers, got {value!r}")
+    return raw.astype(float, copy=False)
+
+
+def _unit_rows(arr: np.ndarray, what: str, value: Any) -> np.ndarray:
+    """``arr`` (..., 4) divided by its norm; scaled by its largest entry first so no norm overflows."""
+    scale = np.max(np.abs(arr), axis=-1, keepdims=True)
+    if np.any(scale < _ZERO_NORM):
+        raise TransformError(f"{what}: expected a non-zero quaternion, got {np.asarray(value).tolist()}")
+    arr = arr / scale
+    return arr / np.linalg.norm(arr, axis=-1, keepdims=True)
 
 
 def _array(value: Any, what: str, tail: tuple[int, ...]) -> np.ndarray:
     """``value`` as a finite float array of shape ``tail`` or ``(N, *tail)``."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise TransformError(f"{what}: expected numbers, got {value!r}") from None
+    arr = _numbers(value, what)
     if arr.shape[-len(tail):] != tail or arr.ndim not in (len(tail), len(tail) + 1):
         want = "x".join(map(str, tail))
         raise TransformError(f"{what}: expected shape ({want}) or (N, {want}), got shape {arr.shape}")
@@ -44,10 +62,7 @@ def _array(value: Any, what: str, tail: tuple[int, ...]) -> np.ndarray:
 
 def _scalars(value: Any, what: str) -> np.ndarray:
     """``value`` as a finite float scalar or 1-D array."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise TransformError(f"{what}: expected a number, got {value!r}") from None
+    arr = _numbers(value, what)
     if arr.ndim > 1 or not np.all(np.isfinite(arr)):
         raise TransformError(f"{what}: expected a finite number (or 1-D array), got {value!r}")
     return arr
@@ -59,10 +74,7 @@ def _unit_quaternion(value: Any, what: str = "rotation", *, order: str = "wxyz")
     arr = _array(value, f"{what} quaternion ({order})", (4,))
     if order == "xyzw":
         arr = arr[..., [3, 0, 1, 2]]
-    norm = np.linalg.norm(arr, axis=-1, keepdims=True)
-    if np.any(norm < _ZERO_NORM):
-        raise TransformError(f"{what}: expected a non-zero quaternion, got {np.asarray(value).tolist()}")
-    return arr / norm
+    return _unit_rows(arr, what, value)
 
 
 def _rotation_matrix(value: Any, what: str = "rotation matrix") -> np.ndarray:
@@ -74,10 +86,10 @@ def _rotation_matrix(value: Any, what: str = "rotation matrix") -> np.ndarray:
         bad = int(np.argmax((err > _ORTHONORMAL_TOL) | (det <= 0))) if m.ndim == 3 else None
         mb, db = (m[bad], det[bad]) if bad is not None else (m, det)
         norms = np.linalg.norm(mb, axis=0)
-        if np.all(np.abs(norms - 1) < _ORTHONORMAL_TOL) and db < 0:
+        if db < 0:
             why = f"a reflection (determinant {float(db):.6g})"
-        elif not np.allclose(norms, norms[0], atol=_ORTHONORMAL_TOL) or abs(norms[0] - 1) > _ORTHONORMAL_TOL:
-            why = f"columns of length {np.round(norms, 6).tolist()} (scale or shear)"
+        elif np.any(np.abs(norms - 1) > _ORTHONORMAL_TOL / 4):
+            why = f"columns of length {np.round(norms, 6).tolist()} (scale)"
         else:
             why = f"columns that are not orthogonal (determinant {float(db):.6g})"
         where = f" (item {bad})" if bad is not None else ""
@@ -94,6 +106,12 @@ def _check_sequence(seq: Any, lengths: tuple[int, ...]) -> None:
             f"euler sequence: expected {count} axis letters from x, y, z, all lowercase "
             f"(extrinsic) or all uppercase (intrinsic), no letter twice in a row, got {seq!r}"
         )
+
+
+def _expect_transforms(values: Sequence[Any], what: str) -> None:
+    for value in values:
+        if not isinstance(value, Transform):
+            raise TransformError(f"{what}: expected a Transform, got {type(value).__name__}")
 
 
 class Transform:
@@ -145,11 +163,19 @@ class Transform:
         keeps the translation and restores ``r · d = 0``. Its sign is kept.
         """
         arr = _array(dq, "dual quaternion (real w,x,y,z, dual w,x,y,z)", (8,))
-        if np.any(np.linalg.norm(arr[..., :4], axis=-1) < _ZERO_NORM):
+        scale = np.max(np.abs(arr[..., :4]), axis=-1, keepdims=True)
+        if np.any(scale < _ZERO_NORM):
             raise TransformError(
                 f"dual quaternion: expected a non-zero real part, got {np.asarray(dq).tolist()}"
             )
-        return cls._wrap(q.dq_normalize(arr))
+        return cls._checked(q.dq_normalize(arr / scale), dq)
+
+    @classmethod
+    def _checked(cls, dq: np.ndarray, given: Any) -> Transform:
+        if not np.all(np.isfinite(dq)):
+            raise TransformError(f"expected a transform whose numbers fit in a double, got {given!r} "
+                                 "(the translation overflows)")
+        return cls._wrap(dq)
 
     @classmethod
     def from_components(cls, translation: Any = None, rotation: Any = None) -> Transform:
@@ -164,11 +190,13 @@ class Transform:
     @classmethod
     def _from_rt(cls, r: np.ndarray, translation: Any) -> Transform:
         t = np.zeros(3) if translation is None else _array(translation, "translation", (3,))
+        if np.any(np.abs(t) > _MAX_LENGTH):
+            raise TransformError(f"translation: expected components within ±{_MAX_LENGTH:g}, got {t.tolist()}")
         if r.ndim == 2 and t.ndim == 2 and len(r) != len(t):
             raise TransformError(
                 f"expected as many translations as rotations, got {len(t)} and {len(r)}"
             )
-        return cls._wrap(q.dq_from_rt(r, t))
+        return cls._checked(q.dq_from_rt(r, t), translation)
 
     @classmethod
     def from_translation(cls, translation: Any) -> Transform:
@@ -188,13 +216,21 @@ class Transform:
                         translation: Any = None) -> Transform:
         """A turn of ``angle`` about ``axis`` (any non-zero length), then ``translation``."""
         ax = _array(axis, "axis", (3,))
-        norm = np.linalg.norm(ax, axis=-1, keepdims=True)
-        if np.any(norm < _ZERO_NORM):
+        scale = np.max(np.abs(ax), axis=-1, keepdims=True)
+        if np.any(scale < _ZERO_NORM):
             raise TransformError(f"axis: expected a non-zero vector, got {ax.tolist()}")
+        ax = ax / scale
+        ax = ax / np.linalg.norm(ax, axis=-1, keepdims=True)
         ang = _scalars(angle, "angle")
         if degrees:
             ang = np.deg2rad(ang)
-        return cls._from_rt(q.canonical_sign(q.quat_from_axis_angle(ax / norm, ang)), translation)
+        if ax.ndim == 2 and ang.ndim == 1 and len(ax) != len(ang):
+            raise TransformError(f"expected as many angles as axes, got {len(ang)} and {len(ax)}")
+        if ang.ndim == 1 and ax.ndim == 1:
+            ax = np.broadcast_to(ax, (len(ang), 3))
+        elif ang.ndim == 0 and ax.ndim == 2:
+            ang = np.full(len(ax), float(ang))
+        return cls._from_rt(q.canonical_sign(q.quat_from_axis_angle(ax, ang)), translation)
 
     @classmethod
     def from_rotvec(cls, rotvec: Any, *, degrees: bool = False, translation: Any = None) -> Transform:
@@ -249,6 +285,7 @@ class Transform:
         """One stack of all ``transforms`` (singles and stacks alike), in order."""
         if not transforms:
             raise TransformError("concatenate: expected at least one transform, got none")
+        _expect_transforms(transforms, "concatenate")
         return cls._wrap(np.concatenate([np.atleast_2d(t._dq) for t in transforms]))
 
     @classmethod
@@ -257,7 +294,10 @@ class Transform:
 
         ``Σ wᵢ σᵢ / ‖Σ wᵢ σᵢ‖``, each ``σᵢ`` first given the sign of the first.
         """
-        dq = np.atleast_2d(transforms._dq)
+        _expect_transforms([transforms], "blend")
+        if transforms.single or len(transforms) == 0:
+            raise TransformError("blend: expected a non-empty stack of transforms")
+        dq = transforms._dq
         w = np.full(len(dq), 1.0 / len(dq)) if weights is None else _scalars(weights, "weights")
         if w.shape != (len(dq),):
             raise TransformError(f"weights: expected {len(dq)} weights, got shape {w.shape}")
@@ -283,19 +323,13 @@ class Transform:
         """The dual part ``d = ½ t r``."""
         return self._dq[..., 4:].copy()
 
-    @property
-    def rotation(self) -> np.ndarray:
-        """The rotation quaternion ``(w, x, y, z)``, as stored (its sign is kept)."""
-        return self._dq[..., :4].copy()
+    rotation = real
+    """The rotation quaternion ``(w, x, y, z)``, as stored (its sign is kept): the real part."""
 
     @property
     def translation(self) -> np.ndarray:
         """The translation ``t = 2 d r*``: where the origin goes."""
         return q.dq_translation(self._dq)
-
-    def as_dual_quaternion(self) -> np.ndarray:
-        """Same as ``dual_quaternion``."""
-        return self.dual_quaternion
 
     def as_quaternion(self, *, order: str = "wxyz", canonical: bool = False) -> np.ndarray:
         """The rotation quaternion in ``order`` ``"wxyz"`` or ``"xyzw"``; ``canonical`` gives w ≥ 0."""
@@ -383,7 +417,9 @@ class Transform:
         """
         tf_0_1 = self.inv() * other
         twist = tf_0_1.log()
-        s_arr = np.asarray(s, dtype=float)
+        s_arr = _scalars(s, "interpolation parameter s")
+        if twist.ndim == 2 and s_arr.ndim == 1 and len(s_arr) != len(twist):
+            raise TransformError(f"expected one s per transform (or one s), got {len(s_arr)} and {len(twist)}")
         return self * Transform._wrap(q.se3_exp(s_arr[..., None] * twist))
 
     def approx_equal(self, other: Transform, *, atol: float = 1e-9) -> bool | np.ndarray:
@@ -391,6 +427,7 @@ class Transform:
 
         ``σ`` and ``−σ`` are equal. For stacks, one answer per pair.
         """
+        _expect_transforms([other], "approx_equal")
         if self._dq.ndim == 2 and other._dq.ndim == 2 and len(self._dq) != len(other._dq):
             raise TransformError(f"expected stacks of equal length (or a single transform), "
                                  f"got {len(self._dq)} and {len(other._dq)}")

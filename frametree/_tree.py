@@ -54,9 +54,14 @@ def _single(transform: Transform | None, frame: str) -> np.ndarray:
 
 
 def _check_name(name: Any) -> str:
-    if not isinstance(name, str) or not name:
-        raise FrameTreeError(f"frame name: expected a non-empty string, got {name!r}")
+    if not isinstance(name, str) or not name or not name.isprintable():
+        raise FrameTreeError(f"frame name: expected a non-empty string of printable characters, got {name!r}")
     return name
+
+
+def _is_identity(dq: np.ndarray) -> bool:
+    """σ is the identity, up to sign (σ and −σ are the same transform)."""
+    return bool(np.array_equal(dq, _IDENTITY) or np.array_equal(dq, -_IDENTITY))
 
 
 class FrameTree:
@@ -151,9 +156,11 @@ class FrameTree:
         _check_name(name)
         if name in self._index:
             raise DuplicateFrameError(name)
+        if metadata is not None and not isinstance(metadata, Mapping):
+            raise FrameTreeError(f"frame {name!r}: metadata expected a mapping, got {type(metadata).__name__}")
         pid = _ROOT if parent is None else self._id(parent)
         dq = _single(transform, name)
-        if pid == _ROOT and transform is not None and not np.array_equal(dq, _IDENTITY):
+        if pid == _ROOT and not _is_identity(dq):
             raise FrameTreeError(f"frame {name!r}: a root (no parent) has no pose; give it a parent")
         i = self._slot()
         version = self._bump()
@@ -211,7 +218,7 @@ class FrameTree:
                 raise TransformError(f"from_frames: expected {n} transforms, got {len(transforms)}")
             local = np.array([_single(t, names[i]) for i, t in enumerate(transforms)]).reshape(n, 8)
         roots = [i for i, p in enumerate(pids) if p == _ROOT]
-        moved = [i for i in roots if not np.array_equal(local[i], _IDENTITY)]
+        moved = [i for i in roots if not _is_identity(local[i])]
         if moved:
             raise FrameTreeError(f"frame {names[moved[0]]!r}: a root (no parent) has no pose; give it a parent")
         depth = [-1] * n
@@ -245,6 +252,8 @@ class FrameTree:
         tree._local = local
         tree._world = np.zeros((n, 8))
         meta = metadata if metadata is not None else [None] * n
+        if len(meta) != n:
+            raise FrameTreeError(f"from_frames: expected {n} metadata entries, got {len(meta)}")
         tree._graph.add_nodes_from(names)
         for name, m in zip(names, meta):
             if m:
@@ -256,7 +265,7 @@ class FrameTree:
         """Replace the edge ``tf_parent_name``: where ``name`` sits in its parent."""
         i = self._id(name)
         dq = _single(transform, name)
-        if self._parent[i] == _ROOT and not np.array_equal(dq, _IDENTITY):
+        if self._parent[i] == _ROOT and not _is_identity(dq):
             raise FrameTreeError(f"frame {name!r}: a root (no parent) has no pose; give it a parent")
         self._local[i] = dq
         self._stamp[i] = self._bump()
@@ -264,6 +273,8 @@ class FrameTree:
     def set_metadata(self, name: str, metadata: Mapping[str, Any] | None) -> None:
         """Replace ``name``'s free-form metadata."""
         i = self._id(name)
+        if metadata is not None and not isinstance(metadata, Mapping):
+            raise FrameTreeError(f"frame {name!r}: metadata expected a mapping, got {type(metadata).__name__}")
         data = self._graph.nodes[name]
         if metadata:
             data["metadata"] = dict(metadata)

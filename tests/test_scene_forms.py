@@ -243,3 +243,13 @@ def test_parse_frame_takes_yaml_text_too():
                        ("translaton: [1, 2, 3]", "did you mean 'translation'")]:
         with pytest.raises(frametree.SceneError, match=what):
             parse_frame(text)
+
+
+def test_metadata_nested_too_deep_is_refused_with_its_location():
+    deep: list = []
+    for _ in range(150):
+        deep = [deep]
+    with pytest.raises(frametree.SceneError) as info:
+        parse_frame({"parent": "a", "metadata": {"a": deep}})
+    assert info.value.problems[0].location[0] == "metadata"
+    assert "at most 100 levels" in str(info.value)

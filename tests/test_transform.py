@@ -482,7 +482,7 @@ def test_dual_quaternion_exporters():
     tf = Transform.from_components(t, rot.as_quat(scalar_first=True))
     dq = RigidTransform.from_components(t, rot).as_dual_quat(scalar_first=True)
     np.testing.assert_allclose(tf.dual_quaternion, dq, atol=1e-12)
-    np.testing.assert_allclose(tf.as_dual_quaternion(), dq, atol=1e-12)
+    np.testing.assert_allclose(tf.dual_quaternion, dq, atol=1e-12)
     np.testing.assert_allclose(tf.real, dq[:4], atol=1e-12)
     np.testing.assert_allclose(tf.dual, dq[4:], atol=1e-12)
     np.testing.assert_allclose(tf.rotation, dq[:4], atol=1e-12)
@@ -853,3 +853,28 @@ def test_blend_edge_cases():
 def test_blend_pure_translations_is_weighted_mean():
     stack = Transform.concatenate([Transform.from_translation([0, 0, 0]), Transform.from_translation([4, 8, -2])])
     np.testing.assert_allclose(Transform.blend(stack, [0.75, 0.25]).translation, [1, 2, -0.5], atol=1e-12)
+
+
+@pytest.mark.parametrize("make", [
+    lambda: Transform.from_quaternion([1e200, 0, 0, 0]),
+    lambda: Transform.from_axis_angle([1e200, 0, 0], 30, degrees=True),
+    lambda: Transform.from_dual_quaternion([1e300, 0, 0, 0, 0, 1e300, 0, 0]),
+])
+def test_huge_finite_input_still_gives_a_unit_transform(make):
+    tf = make()
+    assert np.linalg.norm(tf.rotation) == pytest.approx(1.0)
+    assert np.all(np.isfinite(tf.dual_quaternion))
+
+
+@pytest.mark.parametrize("bad", [["1", "2", "3"], [True, False, True], [1e200, 0, 0]])
+def test_non_numbers_and_absurd_translations_are_refused(bad):
+    with pytest.raises(TransformError, match="translation"):
+        Transform.from_translation(bad)
+
+
+def test_stacked_axes_with_one_angle_and_mismatched_lengths():
+    tf = Transform.from_axis_angle([[0, 0, 1], [0, 1, 0]], np.pi / 2)
+    assert len(tf) == 2
+    np.testing.assert_allclose(tf.as_rotation_matrix()[1], Ry(np.pi / 2), atol=1e-12)
+    with pytest.raises(TransformError, match="as many angles as axes"):
+        Transform.from_axis_angle([[0, 0, 1], [0, 1, 0]], [0.1, 0.2, 0.3])

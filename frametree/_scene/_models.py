@@ -32,7 +32,7 @@ from __future__ import annotations
 from itertools import product
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 from pydantic_core import PydanticCustomError
 
 __all__ = [
@@ -193,6 +193,9 @@ def _frame_forms_schema(schema: dict[str, Any]) -> None:
     schema["allOf"] = [{"not": {"required": list(p)}} for p in pairs]
 
 
+MAX_METADATA_DEPTH = 100
+
+
 class FrameModel(_Strict):
     """One frame: its parent and its pose in the parent (``tf_parent_frame``)."""
 
@@ -206,6 +209,21 @@ class FrameModel(_Strict):
     matrix: Matrix4 = Field(  # type: ignore[assignment]
         None, description="The whole pose as a 4x4 homogeneous matrix, rows (excludes translation and rotation).")
     metadata: dict[Any, Any] | None = Field(None, description="Free-form data, kept as written.")
+
+    @field_validator("metadata", mode="before")
+    @classmethod
+    def _shallow_enough(cls, value: Any) -> Any:
+        """Refuse metadata nested deeper than ``MAX_METADATA_DEPTH`` (it would overflow the stack on save)."""
+        stack = [(value, 1)]
+        while stack:
+            item, depth = stack.pop()
+            if depth > MAX_METADATA_DEPTH:
+                raise PydanticCustomError("too_deep", f"expected at most {MAX_METADATA_DEPTH} levels of nesting")
+            if isinstance(item, dict):
+                stack.extend((v, depth + 1) for v in item.values())
+            elif isinstance(item, list):
+                stack.extend((v, depth + 1) for v in item)
+        return value
 
     @model_validator(mode="wrap")
     @classmethod
