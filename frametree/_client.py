@@ -163,7 +163,6 @@ class Client:
         self.url = url.rstrip("/")
         headers = {"Authorization": f"Bearer {token}"} if token else {}
         self._headers = headers
-        self._timeout = timeout
         self._http = httpx.Client(base_url=self.url, headers=headers, timeout=timeout)
 
     # ------------------------------------------------------------------ plumbing
@@ -309,8 +308,7 @@ class EventStream:
         return self
 
     def __next__(self) -> Event:
-        fields: dict[str, str] = {}
-        data: list[str] = []
+        data: list[str] = []  # an event's data lines; other SSE fields (id, event) are not needed
         while True:
             try:
                 line = next(self._lines)
@@ -326,16 +324,12 @@ class EventStream:
             if line == "":
                 if data:
                     return Event._from_json(json.loads("\n".join(data)))
-                fields.clear()
                 continue
             if line.startswith(":"):
                 continue
             key, _, value = line.partition(":")
-            value = value[1:] if value.startswith(" ") else value
             if key == "data":
-                data.append(value)
-            else:
-                fields[key] = value
+                data.append(value[1:] if value.startswith(" ") else value)
 
     def close(self) -> None:
         """End the subscription."""

@@ -15,7 +15,6 @@ vectorised numpy.
 
 from __future__ import annotations
 
-import bisect
 import copy
 from array import array
 from collections.abc import Iterable, Iterator, Mapping, Sequence
@@ -103,7 +102,7 @@ class FrameTree:
         self._world = np.zeros((0, 8))
         self._free: list[int] = []
         self._version = 0
-        self._removed: list[tuple[int, str]] = []
+        self._removed: dict[str, int] = {}  # name -> version it was removed at, until re-added
         self._levels: list[np.ndarray] | None = None
 
     # ------------------------------------------------------------------ storage
@@ -172,6 +171,7 @@ class FrameTree:
         self._stamp[i] = version
         self._wstamp[i] = -1
         self._local[i] = dq
+        self._removed.pop(name, None)
         if metadata:
             self._graph.add_node(name, metadata=dict(metadata))
         else:
@@ -367,7 +367,7 @@ class FrameTree:
             self._parent[k] = _DEAD
             self._depth[k] = -1
             self._free.append(k)
-            self._removed.append((version, frame))
+            self._removed[frame] = version
         self._graph.remove_nodes_from(doomed)
         self._levels = None
 
@@ -386,7 +386,7 @@ class FrameTree:
         other._local = self._local.copy()
         other._world = self._world.copy()
         other._free = list(self._free)
-        other._removed = list(self._removed)
+        other._removed = dict(self._removed)
         return other
 
     # ------------------------------------------------------------------ structure
@@ -441,8 +441,7 @@ class FrameTree:
         stamps = self._view(self._stamp)
         live = self._view(self._parent) != _DEAD
         changed = {self._names[i] for i in np.flatnonzero(live & (stamps > version))}
-        start = bisect.bisect_right(self._removed, (version, "\U0010ffff"))
-        removed = {name for _, name in self._removed[start:] if name not in self._index}
+        removed = {name for name, when in self._removed.items() if when > version}
         return changed, removed
 
     # ------------------------------------------------------------------ queries

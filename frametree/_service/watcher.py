@@ -16,7 +16,7 @@ import logging
 
 from .store import LiveScene
 
-__all__ = ["watch", "POLL_SECONDS"]
+__all__ = ["POLL_SECONDS", "start", "stop", "watch"]
 
 log = logging.getLogger("frametree.service")
 
