@@ -98,6 +98,14 @@ class Model:
             up = up @ np.linalg.inv(self.edge[x])
         return up @ down
 
+    def remove_handing_children_up(self, name):
+        """What remove_frame(name, children="reparent") must do: children keep their poses."""
+        for c in self.children(name):
+            self.edge[c] = self.edge[name] @ self.edge[c]
+            self.parent[c] = self.parent[name]
+        del self.parent[name], self.edge[name]
+        self.order.remove(name)
+
     def world(self, name):
         """tf_root_name."""
         m = np.eye(4)
@@ -274,12 +282,8 @@ def test_random_edits_keep_the_tree_and_the_oracle_in_agreement():
             model.edge[x] = np.eye(4)
         elif kind == "remove_reparent":
             x = non_roots[rng.integers(len(non_roots))]
-            for c in model.children(x):
-                model.edge[c] = model.edge[x] @ model.edge[c]
-                model.parent[c] = model.parent[x]
             tree.remove_frame(x, children="reparent")
-            del model.parent[x], model.edge[x]
-            model.order.remove(x)
+            model.remove_handing_children_up(x)
             removed.append(x)
         elif kind == "remove_leaf":
             leaves = [n for n in non_roots if not model.children(n)]
@@ -358,12 +362,8 @@ def test_edits_deep_in_a_cached_subtree():
             tree.reparent(x, p)
             model.edge[x], model.parent[x] = new_edge, p
         else:
-            for c in model.children(x):
-                model.edge[c] = model.edge[x] @ model.edge[c]
-                model.parent[c] = model.parent[x]
             tree.remove_frame(x, children="reparent")
-            del model.parent[x], model.edge[x]
-            model.order.remove(x)
+            model.remove_handing_children_up(x)
             names = model.order
         check_structure(tree, model)
         for n in names:
