@@ -8,6 +8,7 @@ Exit codes (mapped in ``main``, and only there):
 2   usage error (unknown option, missing argument)
 3   a scene file is missing, unreadable or invalid
 4   a frame problem: unknown frame, no path between frames, cycle, children
+5   ``serve`` could not start listening (address in use, unknown host)
 ==  ========================================================================
 """
 
@@ -22,7 +23,7 @@ from typing import Any
 
 import frametree as ft
 
-EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, EXIT_SCENE, EXIT_FRAME = 0, 1, 2, 3, 4
+EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, EXIT_SCENE, EXIT_FRAME, EXIT_SERVE = 0, 1, 2, 3, 4, 5
 
 
 # --------------------------------------------------------------------------- formatting
@@ -211,7 +212,10 @@ def _cmd_rm(args: argparse.Namespace) -> int:
 
 def _cmd_serve(args: argparse.Namespace) -> int:
     token = args.token if args.token is not None else os.environ.get("FRAMETREE_TOKEN") or None
-    ft.serve(args.scene, host=args.host, port=args.port, token=token, token_reads=args.token_reads)
+    try:
+        ft.serve(args.scene, host=args.host, port=args.port, token=token, token_reads=args.token_reads)
+    except SystemExit as exc:  # uvicorn exits when it cannot bind; it has said why on stderr
+        return EXIT_OK if exc.code in (None, 0) else EXIT_SERVE
     return EXIT_OK
 
 
