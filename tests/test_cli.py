@@ -235,3 +235,22 @@ def test_console_script_is_installed() -> None:
     proc = subprocess.run([exe, "where", "prop", "--in", "scene", "--scene", str(SEED)],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0 and "(50, 0, 86.6025)" in proc.stdout
+
+
+def test_serve_on_a_busy_port_exits_5_without_a_traceback() -> None:
+    import socket
+
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        proc = run("serve", "--scene", str(SEED), "--port", str(port))
+    assert proc.returncode == 5, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert "address already in use" in proc.stderr
+
+
+def test_serve_refuses_an_impossible_port() -> None:
+    proc = run("serve", "--scene", str(SEED), "--port", "99999")
+    assert proc.returncode == 2
+    assert "expected a port number from 0 to 65535" in proc.stderr
