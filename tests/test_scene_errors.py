@@ -345,3 +345,13 @@ def test_fast_path_accepts_exactly_what_the_slow_path_accepts(data):
             assert fast.parent(name) == slow.parent(name)
             assert fast.transform(name).approx_equal(slow.transform(name), atol=1e-15)
             assert fast.metadata(name) == slow.metadata(name)
+
+
+def test_an_integer_too_long_for_python_is_a_located_problem(tmp_path):
+    path = tmp_path / "long.yaml"
+    path.write_text("frametree: 1\nframes:\n  a: {}\n  b: {parent: a, translation: [1" + "0" * 5000 + ", 0, 0]}\n")
+    with pytest.raises(frametree.SceneError) as info:
+        load_scene(path)
+    problem = info.value.problems[0]
+    assert (problem.line, problem.frame) == (4, "b")
+    assert "4300 digits" in problem.message

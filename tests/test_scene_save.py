@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 import frametree
-from frametree import FrameTree, Transform
+from frametree import FrameTree, SceneError, Transform
 from frametree import SceneFile, dumps_scene, load_scene, loads_scene, save_scene
 
 SCENES = Path(__file__).resolve().parent.parent / "scenes"
@@ -327,7 +327,9 @@ def test_reload_picks_up_valid_changes_only(tmp_path):
     assert sf.reload() is False
     assert sf.tree is old_tree and "nowhere" in str(sf.reload_error)
     sf.tree.add_frame("y", "room")
-    sf.save()  # saving writes our state over the broken file
+    with pytest.raises(frametree.SceneError, match="changed on disk"):
+        sf.save()  # the broken file is someone's edit: not overwritten by accident
+    sf.save(overwrite=True)  # ... only on purpose
     assert load_scene(path).parent("y") == "room"
 
 
@@ -503,3 +505,64 @@ def test_metadata_that_is_not_plain_data_is_refused_before_writing(tmp_path):
     with pytest.raises(frametree.SceneError, match="frame 'cup': metadata: expected plain data"):
         sf.save()
     assert path.read_text() == ROOM
+
+
+# --------------------------------------------------------------------------- review findings
+def test_editing_a_frame_that_holds_an_anchor_spells_the_alias_out(tmp_path):
+    path = tmp_path / "alias.yaml"
+    path.write_text("frametree: 1\nframes:\n  a: {}\n  c: {parent: a, translation: &t [1, 2, 3]}\n"
+                    "  d: {parent: a, translation: *t}\n  e: {parent: a}  # untouched\n")
+    tree = load_scene(path)
+    tree.set_transform("c", Transform.from_translation([5, 5, 5]))
+    save_scene(tree, path)
+    again = load_scene(path)
+    np.testing.assert_allclose(again.pose("d", relative_to="a").translation, [1, 2, 3])
+    np.testing.assert_allclose(again.pose("c", relative_to="a").translation, [5, 5, 5])
+    assert "  e: {parent: a}  # untouched\n" in path.read_text()
+
+
+def test_shared_values_in_metadata_of_two_edited_frames_do_not_clash(tmp_path):
+    path = tmp_path / "meta.yaml"
+    path.write_text("frametree: 1\nframes:\n  w: {}\n")
+    tree = load_scene(path)
+    shared = [1, 2]
+    tree.add_frame("one", "w", metadata={"a": shared, "b": shared})
+    tree.add_frame("two", "w", metadata={"a": shared, "b": shared})
+    save_scene(tree, path)
+    assert "&" not in path.read_text()
+    assert load_scene(path).metadata("two") == {"a": [1, 2], "b": [1, 2]}
+
+
+def test_save_refuses_to_overwrite_a_file_that_does_not_validate(tmp_path):
+    path = tmp_path / "half_edited.yaml"
+    text = "frametree: 1\n# a person is typing\nframes:\n  a: {}\n  b: {parent: a, translaton: [1, 0, 0]}\n"
+    path.write_text(text)
+    tree = FrameTree()
+    tree.add_frame("a")
+    with pytest.raises(SceneError, match="translaton"):
+        save_scene(tree, path)
+    assert path.read_text() == text
+
+
+def test_unchanged_save_of_a_layout_it_cannot_splice_is_byte_identical(tmp_path):
+    path = tmp_path / "flow.yaml"
+    text = "frametree: 1  # v\nframes: {a: {}, b: {parent: a}}\n"
+    path.write_text(text)
+    SceneFile.open(path).save()
+    save_scene(load_scene(path), path)
+    assert path.read_text() == text
+
+
+def test_scene_file_does_not_overwrite_an_edit_made_on_disk_meanwhile(tmp_path):
+    path = tmp_path / "shared.yaml"
+    path.write_text("frametree: 1\nframes:\n  a: {}\n  b: {parent: a}\n")
+    scene = SceneFile.open(path)
+    by_hand = "frametree: 1\nframes:\n  a: {}\n  b: {parent: a}\n  c: {parent: a}  # typed in an editor\n"
+    path.write_text(by_hand)
+    os.utime(path, ns=(1, 1))  # a different stat even on coarse clocks
+    scene.tree.set_transform("b", Transform.from_translation([1, 0, 0]))
+    with pytest.raises(SceneError, match="changed on disk"):
+        scene.save()
+    assert path.read_text() == by_hand
+    assert scene.reload()
+    assert "c" in scene.tree

@@ -78,10 +78,11 @@ def _metadata_lines(metadata: Mapping[Any, Any], indent: str) -> list[str]:
     yaml.allow_unicode = True
     yaml.sort_base_mapping_type_on_output = False  # keep the user's key order
     yaml.indent(mapping=2, sequence=4, offset=2)
+    yaml.representer.ignore_aliases = lambda data: True  # spell shared values out: no anchors to clash
     buf = io.StringIO()
     try:
         yaml.dump(dict(metadata), buf)
-    except RepresenterError as exc:
+    except (RepresenterError, ValueError) as exc:  # ValueError: an int too long to write
         raise SceneError(Problem("metadata: expected plain data (mappings, lists, strings, numbers, "
                                  f"booleans, null), got {exc}", location=("metadata",))) from None
     return [indent + line if line else line for line in buf.getvalue().splitlines()]

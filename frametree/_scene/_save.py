@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .._errors import SceneError
+from .._errors import Problem, SceneError
 from .._tree import FrameTree
 from ._atomic import atomic_write
 from ._layout import FramesLayout, NoLayout
@@ -49,18 +49,26 @@ def save_scene(tree: FrameTree, path: str | os.PathLike[str], *, angle_unit: str
 
     If ``path`` holds a valid scene, the frames whose parent, pose or metadata differ
     from the tree's are rewritten in the canonical form, frames the tree lacks are
-    removed, new ones appended, and the rest of the text is kept byte for byte. If it
-    holds nothing (or no valid scene) the tree is written in the canonical form.
-    The write is atomic.
+    removed, new ones appended, and the rest of the text is kept byte for byte. If
+    there is no file yet, the tree is written in the canonical form. A file that is
+    there but does not validate is left alone: its ``SceneError`` is raised, so a
+    half-finished hand edit is never overwritten. The write is atomic.
     """
-    try:
-        scene_file = SceneFile.open(path)
-    except SceneError:
-        text = render_scene(tree, angle_unit=angle_unit or "deg")
-        atomic_write(path, text.encode("utf-8"))
+    if not os.path.lexists(path):
+        atomic_write(path, render_scene(tree, angle_unit=angle_unit or "deg").encode("utf-8"))
         return
+    scene_file = SceneFile.open(path)
     scene_file.tree = tree
     scene_file.save()
+
+
+def _loads(text: str) -> bool:
+    """Whether ``text`` still reads as YAML (a check for saves that touch anchors)."""
+    try:
+        compose_fast(text)
+    except Exception:  # noqa: BLE001 - any parser complaint means no
+        return False
+    return True
 
 
 @dataclass
@@ -204,59 +212,68 @@ class SceneFile:
     # ------------------------------------------------------------------ saving
     def _plan(self) -> tuple[str, FramesLayout | None, list[str], set[str], bool]:
         """The text to write, its layout, frames to record and to forget, and whether all changed."""
-        tree = self._tree
-        newline = self._layout.newline if self._layout is not None else (
-            "\r\n" if "\r\n" in self.text else "\n")
-        layout = self._layout
-        if layout is None:
-            return render_scene(tree, angle_unit=self.angle_unit, newline=newline), None, [], set(), True
+        tree, state, layout = self._tree, self._state, self._layout
+        newline = layout.newline if layout is not None else ("\r\n" if "\r\n" in self.text else "\n")
         if self._full:
-            candidates = set(tree) | set(layout.names)
+            candidates = set(tree) | set(state.row)
         else:
             changed, removed = tree.changed_since(self._version)
             candidates = changed | removed
-        rewrites: dict[str, str] = {}
-        removals: set[str] = set()
-        fresh: list[str] = []
-        render = {"indent": layout.indent, "step": layout.step, "newline": newline}
-        for name in candidates:
-            if name in tree:
-                if name in layout.row:
-                    if not self._state.same(tree, name):
-                        rewrites[name] = render_frame(name, tree.parent(name), tree.transform(name),
-                                                      tree.metadata(name), **render)
-                else:
-                    fresh.append(name)
-            elif name in layout.row:
-                removals.add(name)
-        if len(fresh) > 1:
-            wanted = set(fresh)
-            fresh = [n for n in tree if n in wanted]
-        appended = [(n, render_frame(n, tree.parent(n), tree.transform(n), tree.metadata(n), **render))
-                    for n in fresh]
+        edited = {n for n in candidates if n in tree and n in state.row and not state.same(tree, n)}
+        removals = {n for n in candidates if n not in tree and n in state.row}
+        fresh = [n for n in tree if n in candidates and n not in state.row] if candidates else []
         length = format_name(tree.length_unit) if tree.length_unit != self._length else None
-        if not (rewrites or removals or appended or length):
+        if not (edited or removals or fresh or length):
             return self.text, layout, [], set(), False
+        if layout is None:
+            return render_scene(tree, angle_unit=self.angle_unit, newline=newline), None, [], set(), True
+        render = {"indent": layout.indent, "step": layout.step, "newline": newline}
+
+        def canonical(name: str) -> str:
+            return render_frame(name, tree.parent(name), tree.transform(name), tree.metadata(name), **render)
+
+        appended = [(n, canonical(n)) for n in fresh]
         bom = _BOM if self.text.startswith(_BOM) else ""
+        body = self.text[len(bom):]
         try:
-            text, new_layout = layout.apply(self.text[len(bom):], rewrites=rewrites, removals=removals,
-                                            appended=appended, length=length, angle_unit=self.angle_unit)
+            text, new_layout = layout.apply(body, rewrites={n: canonical(n) for n in edited},
+                                            removals=removals, appended=appended, length=length,
+                                            angle_unit=self.angle_unit)
+            if "*" in body and not _loads(text):
+                # An edited or removed frame held an anchor that others use: write every
+                # frame that uses an alias with its values spelled out.
+                users = {n for n in layout.names if n in tree and n not in removals
+                         and "*" in body[slice(*layout.replace_range(n))]}
+                edited |= users
+                text, new_layout = layout.apply(body, rewrites={n: canonical(n) for n in edited},
+                                                removals=removals, appended=appended, length=length,
+                                                angle_unit=self.angle_unit)
+                if not _loads(text):
+                    raise SceneError(Problem("cannot save without breaking the file's YAML aliases; "
+                                             "expected anchors that no edited frame defines", file=self.path))
         except NoLayout:
             return render_scene(tree, angle_unit=self.angle_unit, newline=newline), None, [], set(), True
-        return bom + text, new_layout, [*rewrites, *fresh], removals, False
+        return bom + text, new_layout, [*edited, *fresh], removals, False
 
     def dumps(self) -> str:
         """The text ``save()`` would write now (nothing is written or recorded)."""
         return self._plan()[0]
 
-    def save(self) -> None:
+    def save(self, *, overwrite: bool = False) -> None:
         """Write the changes since the last load or save to ``path``, atomically.
 
         Nothing is written when nothing changed and the file on disk is still the one
-        last read or written.
+        last read or written. If someone else changed the file since then, nothing is
+        written and ``SceneError`` says so, so their edit is never lost by accident;
+        ``overwrite=True`` writes this state over it on purpose.
         """
+        on_disk = _stat_key(self.path)
+        if not overwrite and on_disk is not None and self._stat is not None and on_disk != self._stat:
+            raise SceneError(Problem("the file changed on disk since it was read (someone else saved it); "
+                                     "expected to save over the version read: reload() first, then edit "
+                                     "again", file=self.path))
         text, layout, touched, removed, whole = self._plan()
-        if text != self.text or _stat_key(self.path) != self._stat or self._stat is None:
+        if text != self.text or on_disk != self._stat or self._stat is None:
             atomic_write(self.path, text.encode("utf-8"))
         self.text = text
         if whole:

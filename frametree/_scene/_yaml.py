@@ -249,7 +249,11 @@ class _Converter:
                 items = [self.convert(child, path + (i,)) for i, child in enumerate(node.value)]
                 result = [v for v, _ in items], 1 + sum(s for _, s in items)
             else:
-                result = self.constructor.construct_object(node, deep=True), 1
+                try:
+                    result = self.constructor.construct_object(node, deep=True), 1
+                except ValueError as exc:  # e.g. an integer past Python's 4300-digit limit
+                    self.problem(node, f"cannot read this value ({str(exc).split(':')[0]})", path)
+                    result = None, 1
         finally:
             self.active.discard(key)
         self.done[key] = result

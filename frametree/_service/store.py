@@ -321,6 +321,7 @@ class LiveScene:
             return
         self._known_stat = stat
         if text == self.text:  # our own write, or a save that changed nothing
+            self._scene.reload()  # the scene file takes this version as the one it saves over
             self._mark_fixed()
             return
         try:
