@@ -26,6 +26,7 @@ __all__ = ["Transform"]
 
 _ORTHONORMAL_TOL = 5e-4  # admits matrices rounded to 4 decimals; refuses real scale
 _ZERO_NORM = 1e-12
+_UNIT_TOL = 4 * np.finfo(float).eps  # a norm this close to 1 is 1 (rounding only)
 _MAX_LENGTH = 1e150  # far beyond any scene; keeps every product of translations finite
 
 
@@ -41,12 +42,20 @@ def _numbers(value: Any, what: str) -> np.ndarray:
 
 
 def _unit_rows(arr: np.ndarray, what: str, value: Any) -> np.ndarray:
-    """``arr`` (..., 4) divided by its norm; scaled by its largest entry first so no norm overflows."""
-    scale = np.max(np.abs(arr), axis=-1, keepdims=True)
-    if np.any(scale < _ZERO_NORM):
+    """``arr`` (..., 4) divided by its norm.
+
+    Rows already unit to rounding are kept bit for bit, so a quaternion written out at
+    full precision reads back as the same numbers; huge rows are scaled by their largest
+    entry first, so no norm overflows.
+    """
+    with np.errstate(over="ignore"):
+        norm = np.linalg.norm(arr, axis=-1, keepdims=True)
+    if not np.all(np.isfinite(norm)):
+        arr = arr / np.max(np.abs(arr), axis=-1, keepdims=True)
+        norm = np.linalg.norm(arr, axis=-1, keepdims=True)
+    if np.any(norm < _ZERO_NORM):
         raise TransformError(f"{what}: expected a non-zero quaternion, got {np.asarray(value).tolist()}")
-    arr = arr / scale
-    return arr / np.linalg.norm(arr, axis=-1, keepdims=True)
+    return np.where(np.abs(norm - 1.0) <= _UNIT_TOL, arr, arr / norm)
 
 
 def _array(value: Any, what: str, tail: tuple[int, ...]) -> np.ndarray:
@@ -168,6 +177,12 @@ class Transform:
             raise TransformError(
                 f"dual quaternion: expected a non-zero real part, got {np.asarray(dq).tolist()}"
             )
+        r, d = arr[..., :4], arr[..., 4:]
+        with np.errstate(over="ignore", invalid="ignore"):
+            unit = (np.abs(np.linalg.norm(r, axis=-1) - 1.0) <= _UNIT_TOL) & (
+                np.abs(np.sum(r * d, axis=-1)) <= _UNIT_TOL * (1.0 + np.max(np.abs(d), axis=-1)))
+        if np.all(unit):  # already a unit dual quaternion: keep its numbers exactly
+            return cls._checked(arr.copy(), dq)
         return cls._checked(q.dq_normalize(arr / scale), dq)
 
     @classmethod

@@ -566,3 +566,11 @@ def test_scene_file_does_not_overwrite_an_edit_made_on_disk_meanwhile(tmp_path):
     assert path.read_text() == by_hand
     assert scene.reload()
     assert "c" in scene.tree
+
+
+@pytest.mark.parametrize("scene", sorted((Path(__file__).resolve().parents[1] / "scenes").glob("*.yaml")),
+                         ids=lambda p: p.stem)
+def test_the_canonical_form_is_a_fixed_point(scene):
+    # Rewriting a frame twice must not change its digits (no noise in git diffs).
+    once = dumps_scene(load_scene(scene))
+    assert dumps_scene(loads_scene(once)) == once
