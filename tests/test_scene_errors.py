@@ -355,3 +355,14 @@ def test_an_integer_too_long_for_python_is_a_located_problem(tmp_path):
     problem = info.value.problems[0]
     assert (problem.line, problem.frame) == (4, "b")
     assert "4300 digits" in problem.message
+
+
+def test_names_that_are_not_strings_are_reported_at_their_own_lines(tmp_path):
+    path = tmp_path / "names.yaml"
+    path.write_text("frametree: 1\nframes:\n  a: {}\n  ~: {}\n  b: {}\n  2.5: {}\n  1: {}\n  true: {}\n")
+    with pytest.raises(frametree.SceneError) as info:
+        load_scene(path)
+    found = info.value.problems
+    assert [p.line for p in found] == [4, 6, 7, 8]
+    assert all("frame names must be non-empty strings" in p.message for p in found)
+    assert "quote it: 'true'" in found[3].message and "duplicate" not in str(info.value)

@@ -574,3 +574,14 @@ def test_the_canonical_form_is_a_fixed_point(scene):
     # Rewriting a frame twice must not change its digits (no noise in git diffs).
     once = dumps_scene(load_scene(scene))
     assert dumps_scene(loads_scene(once)) == once
+
+
+def test_names_that_need_quotes_keep_their_letters():
+    tree = FrameTree(length_unit="µm")
+    tree.add_frame("naïve ☃")
+    tree.add_frame("c: d", "naïve ☃")
+    tree.add_frame("yes", "naïve ☃")
+    text = dumps_scene(tree)
+    assert '"naïve ☃":' in text and '"c: d":' in text and '"yes":' in text
+    again = loads_scene(text)
+    assert list(again) == ["naïve ☃", "c: d", "yes"] and again.length_unit == "µm"

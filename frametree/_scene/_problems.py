@@ -24,7 +24,7 @@ from ._models import (
     UnitsModel,
 )
 
-__all__ = ["flatten_errors", "loc_text", "problems_from_validation", "show"]
+__all__ = ["bad_name", "flatten_errors", "loc_text", "problems_from_validation", "show"]
 
 Loc = tuple[Any, ...]
 #: ``locate(loc, kind)`` -> ``(line, column)`` (1-based) or ``None``; kind is "key" or "value".
@@ -73,6 +73,12 @@ def loc_text(loc: Iterable[Any]) -> str:
         else:
             out += ("." if out else "") + str(part)
     return out
+
+
+def bad_name(got: Any) -> str:
+    """The message for a frame name that is not a non-empty string."""
+    hint = f" (quote it: '{show(got)}')" if isinstance(got, (int, float, bool)) else ""
+    return f"frame names must be non-empty strings, got {show(got)}{hint}"
 
 
 def flatten_errors(errors: Iterable[dict[str, Any]], prefix: Loc = ()) -> list[dict[str, Any]]:
@@ -152,8 +158,7 @@ def _describe(err: dict[str, Any], rel: Loc, frame_relative: bool) -> tuple[str,
         return here, f"expected a mapping, got {show(got)}"
     if kind in ("string_type", "string_too_short"):
         if rel and rel[-1] == "[key]":
-            hint = f" (quote it: '{got}')" if isinstance(got, (int, float, bool)) else ""
-            return "", f"frame names must be non-empty strings, got {show(got)}{hint}"
+            return "", bad_name(got)
         what = "a frame name" if rel and rel[-1] == "parent" else "a non-empty string"
         return here, f"expected {what}, got {show(got)}"
     if kind == "literal_error":

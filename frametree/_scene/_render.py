@@ -57,7 +57,12 @@ def format_name(name: str) -> str:
     """A frame name (or other string) as a YAML 1.2 scalar that reads back as ``name``."""
     if _PLAIN.fullmatch(name) and name.lower() not in _RESERVED:
         return name
-    return json.dumps(name)
+    # Double-quoted, keeping printable non-ASCII as written; characters some YAML readers
+    # take for line breaks are escaped.
+    quoted = json.dumps(name, ensure_ascii=False)
+    for char in ("\x85", "\u2028", "\u2029"):
+        quoted = quoted.replace(char, f"\\u{ord(char):04x}")
+    return quoted
 
 
 def translation_text(t: np.ndarray) -> str:

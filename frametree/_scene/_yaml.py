@@ -25,7 +25,7 @@ from ruamel.yaml.nodes import MappingNode, ScalarNode, SequenceNode
 from ruamel.yaml.resolver import VersionedResolver
 
 from .._errors import Problem, SceneError
-from ._problems import show
+from ._problems import bad_name, show
 
 __all__ = [
     "DEFAULT_MAX_ALIAS_NODES",
@@ -285,6 +285,9 @@ class _Converter:
                 hash(key)
             except TypeError:
                 self.problem(key_node, f"expected a hashable key, got {show(key)}", path)
+                continue
+            if path == ("frames",) and not (isinstance(key, str) and key):
+                self.problem(key_node, bad_name(key), path)  # here, at its own line
                 continue
             if key in first:
                 line = first[key].start_mark.line + 1
