@@ -585,3 +585,19 @@ def test_names_that_need_quotes_keep_their_letters():
     assert '"naïve ☃":' in text and '"c: d":' in text and '"yes":' in text
     again = loads_scene(text)
     assert list(again) == ["naïve ☃", "c: d", "yes"] and again.length_unit == "µm"
+
+
+def test_blank_lines_kept_by_a_block_scalar_are_data_and_survive_neighbour_edits(tmp_path):
+    path = tmp_path / "keep.yaml"
+    path.write_text("frametree: 1\nframes:\n  a: {}\n  b:\n    parent: a\n    metadata:\n      note: |+\n"
+                    "        text\n        # hash line\n\n  c:\n    parent: a\n")
+    tree = load_scene(path)
+    note = tree.metadata("b")["note"]
+    assert note == "text\n# hash line\n\n"
+    tree.remove_frame("c")
+    save_scene(tree, path)
+    assert load_scene(path).metadata("b")["note"] == note
+    tree = load_scene(path)
+    tree.add_frame("z", "a")
+    save_scene(tree, path)
+    assert load_scene(path).metadata("b")["note"] == note

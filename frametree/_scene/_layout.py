@@ -31,7 +31,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
-from ruamel.yaml.nodes import MappingNode, ScalarNode
+from ruamel.yaml.nodes import MappingNode, ScalarNode, SequenceNode
 
 __all__ = ["Edit", "FramesLayout", "NoLayout"]
 
@@ -49,6 +49,18 @@ def _is_comment(line: str, max_indent: int) -> bool:
 
 def _blank(line: str) -> bool:
     return not line.strip()
+
+
+def _last_value_line(node: Any, floor: int) -> int:
+    """The last line holding part of ``node``'s value: blank lines a ``|+`` scalar keeps are data.
+
+    Collection nodes' end marks run on past trailing comments, so this follows the last
+    child down to a scalar, whose end mark is exact.
+    """
+    while isinstance(node, (MappingNode, SequenceNode)) and node.value:
+        node = node.value[-1][1] if isinstance(node, MappingNode) else node.value[-1]
+    end = node.end_mark
+    return max(floor, end.line - (1 if end.column == 0 else 0))
 
 
 @dataclass
@@ -122,6 +134,7 @@ class FramesLayout:
 
         names: list[str] = []
         key_lines: list[int] = []
+        value_ends: list[int] = []
         indent = frames.value[0][0].start_mark.column
         step = None
         for key_node, value_node in frames.value:
@@ -141,6 +154,7 @@ class FramesLayout:
                 step = value_node.value[0][0].start_mark.column - indent
             names.append(name)
             key_lines.append(mark.line)
+            value_ends.append(_last_value_line(value_node, mark.line))
         if len(set(names)) != len(names):
             raise NoLayout("duplicate frame names")
 
@@ -154,7 +168,7 @@ class FramesLayout:
             heads.append(h)
         for i, kl in enumerate(key_lines):
             last = (heads[i + 1] if i + 1 < len(heads) else limit_line) - 1
-            while last > kl and (_blank(line(last)) or _is_comment(line(last), indent)):
+            while last > max(kl, value_ends[i]) and (_blank(line(last)) or _is_comment(line(last), indent)):
                 last -= 1
             ends.append(line_end(last))
         gaps = [text[ends[i]:line_starts[heads[i + 1]]] for i in range(len(names) - 1)]
@@ -226,6 +240,8 @@ class FramesLayout:
         out = []
         floor = 0
         for s, e in merged:
+            kept_ends = self.end[self.end <= s]  # a kept frame's text (blank lines of a |+ value too)
+            floor = max(floor, int(kept_ends.max()) if len(kept_ends) else 0)
             after = self._blank_run_after(text, e)
             before = self._blank_run_before(text, s, floor)
             if after > e and before < s:
