@@ -601,3 +601,18 @@ def test_blank_lines_kept_by_a_block_scalar_are_data_and_survive_neighbour_edits
     tree.add_frame("z", "a")
     save_scene(tree, path)
     assert load_scene(path).metadata("b")["note"] == note
+
+
+@pytest.mark.parametrize("units, expected", [
+    ("units:\n  angle: rad   # radians!\n", "units:\n  angle: rad   # radians!\n  length: mm\n"),
+    ("units: {angle: rad}  # r\n", "units: {angle: rad, length: mm}  # r\n"),
+])
+def test_a_new_length_label_goes_into_units_without_rewriting_the_file(tmp_path, units, expected):
+    path = tmp_path / "units.yaml"
+    frames = "frames:\n  a: {}  # root\n  b: {parent: a, rotation: {rpy: [0, 0, 1.5]}}\n"
+    path.write_text("frametree: 1\n" + units + frames)
+    scene = SceneFile.open(path)
+    scene.tree.length_unit = "mm"
+    scene.save()
+    assert path.read_text() == "frametree: 1\n" + expected + frames
+    assert load_scene(path).length_unit == "mm"

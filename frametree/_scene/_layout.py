@@ -80,6 +80,7 @@ class FramesLayout:
     empty_fix: Edit | None = None  # turns "frames: {}" into "frames:" before the first insert
     length_span: tuple[int, int] | None = None  # the units.length scalar
     units_insert_at: int | None = None  # where a units line goes when the file has none
+    length_insert: tuple[int, str, str] | None = None  # where a length key goes in a units without one
 
     # ------------------------------------------------------------------ building
     @classmethod
@@ -111,8 +112,9 @@ class FramesLayout:
         else:  # ... or where the document does (before a "..." line, say)
             limit_line = root.end_mark.line + (1 if root.end_mark.column else 0)
             limit_line = min(limit_line, n_lines)
-        length_span, units_insert_at = cls._units(pairs, keys, line_starts)
-        common = {"newline": newline, "length_span": length_span, "units_insert_at": units_insert_at}
+        length_span, units_insert_at, length_insert = cls._units(pairs, keys, line_starts, newline)
+        common = {"newline": newline, "length_span": length_span, "units_insert_at": units_insert_at,
+                  "length_insert": length_insert}
 
         empty = np.zeros(0, dtype=np.int64)
         if isinstance(frames, ScalarNode) and frames.tag == "tag:yaml.org,2002:null":
@@ -180,16 +182,26 @@ class FramesLayout:
                    step if step and step > 0 else 2, blank_between=blank_between, **common)
 
     @staticmethod
-    def _units(pairs: list[Any], keys: list[Any], line_starts: list[int]) -> tuple[Any, Any]:
+    def _units(pairs: list[Any], keys: list[Any], line_starts: list[int], newline: str) -> tuple[Any, Any, Any]:
+        """Where ``units.length`` is, or where it (or a whole ``units`` line) can go."""
         if "units" not in keys:
             fi = keys.index("frames")
-            return None, line_starts[pairs[fi][0].start_mark.line]
+            return None, line_starts[pairs[fi][0].start_mark.line], None
         units = pairs[keys.index("units")][1]
-        if isinstance(units, MappingNode):
-            for k, v in units.value:
-                if isinstance(k, ScalarNode) and k.value == "length" and isinstance(v, ScalarNode):
-                    return (v.start_mark.index, v.end_mark.index), None
-        return None, None
+        if not isinstance(units, MappingNode) or not units.value:
+            return None, None, None
+        for k, v in units.value:
+            if isinstance(k, ScalarNode) and k.value == "length" and isinstance(v, ScalarNode):
+                return (v.start_mark.index, v.end_mark.index), None, None
+        if units.flow_style:  # {angle: rad} -> {angle: rad, length: mm}
+            return None, None, (units.end_mark.index - 1, ", length: ", "")
+        last_key, last_value = units.value[-1]
+        if not isinstance(last_value, ScalarNode):
+            return None, None, None
+        line = last_value.end_mark.line + (0 if last_value.end_mark.column == 0 else 1)
+        if line >= len(line_starts):
+            return None, None, None
+        return None, None, (line_starts[line], " " * last_key.start_mark.column + "length: ", newline)
 
     # ------------------------------------------------------------------ edits
     def replace_range(self, name: str) -> tuple[int, int]:
@@ -273,6 +285,10 @@ class FramesLayout:
             if self.length_span is not None:
                 edits.append((*self.length_span, length))
                 length_at = (self.length_span[0], 0)
+            elif self.length_insert is not None:
+                at, before, after = self.length_insert
+                edits.append((at, at, before + length + after))
+                length_at = (at, len(before))
             elif self.units_insert_at is not None:
                 line = f"units: {{angle: {angle_unit}, length: {length}}}{self.newline}"
                 edits.append((self.units_insert_at, self.units_insert_at, line))
@@ -363,6 +379,8 @@ class FramesLayout:
             length_span = (int(a), int(b))
         units_insert_at = None if length_at is not None or self.units_insert_at is None else \
             int(shift(self.units_insert_at))
+        length_insert = None if length_at is not None or self.length_insert is None else \
+            (int(shift(self.length_insert[0])), *self.length_insert[1:])
         empty_fix = self.empty_fix
         if empty_fix is not None and not placed:
             a, b = shift([empty_fix[0], empty_fix[1]])
@@ -372,5 +390,5 @@ class FramesLayout:
         row = self.row if not removals and not placed else {n: i for i, n in enumerate(names)}
         layout = replace(self, names=names, row=row, head=head, key=key,
                          end=end, append_at=append_at, length_span=length_span,
-                         units_insert_at=units_insert_at, empty_fix=empty_fix)
+                         units_insert_at=units_insert_at, length_insert=length_insert, empty_fix=empty_fix)
         return new_text, layout
