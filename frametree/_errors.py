@@ -123,7 +123,7 @@ class Problem:
                     where += f":{self.column}"
             where += ": "
         elif self.location:
-            where = ".".join(str(p) for p in self.location) + ": "
+            where = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in self.location).lstrip(".") + ": "
         frame = f"frame {self.frame!r}: " if self.frame is not None else ""
         return f"{where}{frame}{self.message}"
 
