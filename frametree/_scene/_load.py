@@ -71,7 +71,7 @@ def load_scene(path: str | os.PathLike[str], *, max_bytes: int = DEFAULT_MAX_BYT
     path : str or PathLike
         A scene file (YAML, schema version 1; see ``scene_json_schema``).
     max_bytes : int
-        Refuse files larger than this (64 MiB by default).
+        Refuse files larger than this (256 MiB by default: room for a million frames).
     max_alias_nodes : int
         How many values YAML aliases may add when expanded (10 000 by default).
 

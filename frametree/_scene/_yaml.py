@@ -41,9 +41,9 @@ __all__ = [
     "yaml_error_problem",
 ]
 
-#: Files larger than this are refused unless ``max_bytes`` says otherwise (64 MiB; a
+#: Files larger than this are refused unless ``max_bytes`` says otherwise (256 MiB; a
 #: 100 000-frame scene is about 11 MB).
-DEFAULT_MAX_BYTES = 64 * 1024 * 1024
+DEFAULT_MAX_BYTES = 256 * 1024 * 1024
 #: How many values alias references (``*name``) may add to a document when expanded.
 DEFAULT_MAX_ALIAS_NODES = 10_000
 
