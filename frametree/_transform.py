@@ -330,7 +330,10 @@ class Transform:
 
     @property
     def real(self) -> np.ndarray:
-        """The real part: the rotation quaternion ``(w, x, y, z)``."""
+        """The real part: the rotation quaternion ``(w, x, y, z)``, as stored (sign kept).
+
+        ``rotation`` is the same property under the name the rest of the API uses.
+        """
         return self._dq[..., :4].copy()
 
     @property
@@ -339,7 +342,6 @@ class Transform:
         return self._dq[..., 4:].copy()
 
     rotation = real
-    """The rotation quaternion ``(w, x, y, z)``, as stored (its sign is kept): the real part."""
 
     @property
     def translation(self) -> np.ndarray:
