@@ -164,6 +164,9 @@ def _cmd_set(args: argparse.Namespace) -> int:
     scene = ft.SceneFile.open(args.file)
     tree = scene.tree
     exists = args.frame in tree
+    if not exists and args.parent is None:
+        raise ft.FrameTreeError(f"frame {args.frame!r} is new: say where it hangs with --parent P "
+                                "(or --parent '' for a root, which has no pose)")
     # The body is a scene-file frame entry in YAML, so --rotation and friends take
     # exactly what a scene file takes and the scene layer validates it.
     body: dict[str, str] = {}
@@ -204,9 +207,11 @@ def _cmd_set(args: argparse.Namespace) -> int:
 
 def _cmd_rm(args: argparse.Namespace) -> int:
     scene = ft.SceneFile.open(args.file)
+    before = len(scene.tree)
     scene.tree.remove_frame(args.frame, children=args.children)
     scene.save()
-    print(f"{args.file}: removed {args.frame!r}")
+    others = before - len(scene.tree) - 1
+    print(f"{args.file}: removed {args.frame!r}" + (f" and {others} frame(s) below it" if others else ""))
     return EXIT_OK
 
 

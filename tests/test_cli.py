@@ -254,3 +254,16 @@ def test_serve_refuses_an_impossible_port() -> None:
     proc = run("serve", "--scene", str(SEED), "--port", "99999")
     assert proc.returncode == 2
     assert "expected a port number from 0 to 65535" in proc.stderr
+
+
+def test_set_a_new_frame_needs_a_parent(seed_copy: Path) -> None:
+    before = seed_copy.read_bytes()
+    proc = run("set", str(seed_copy), "lamp", "--translation", "1", "2", "3")
+    assert_clean_failure(proc, 4, "'lamp'", "--parent")
+    assert seed_copy.read_bytes() == before
+
+
+def test_rm_with_children_delete_says_how_many_went(seed_copy: Path) -> None:
+    proc = run("rm", str(seed_copy), "container", "--children", "delete")
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip().endswith("removed 'container' and 1 frame(s) below it")
