@@ -16,6 +16,7 @@ vectorised numpy.
 from __future__ import annotations
 
 import copy
+import difflib
 from array import array
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from typing import Any
@@ -127,7 +128,16 @@ class FrameTree:
         try:
             return self._index[name]
         except (KeyError, TypeError):
-            raise UnknownFrameError(name) from None
+            raise self._unknown(name) from None
+
+    def _unknown(self, name: Any) -> UnknownFrameError:
+        """The error for a name the tree lacks, with the nearest name when there is one."""
+        hint = ""
+        if isinstance(name, str) and len(self._index) <= 10_000:  # difflib is O(frames)
+            close = difflib.get_close_matches(name, self._index, n=1, cutoff=0.75)
+            if close:
+                hint = f" (did you mean {close[0]!r}?)"
+        return UnknownFrameError(name, f"unknown frame {name!r}{hint}")
 
     def _ids(self, names: Iterable[str]) -> np.ndarray:
         index = self._index
@@ -135,7 +145,7 @@ class FrameTree:
             return np.fromiter((index[n] for n in names), dtype=np.int64)
         except (KeyError, TypeError):
             missing = next(n for n in names if not isinstance(n, str) or n not in index)
-            raise UnknownFrameError(missing) from None
+            raise self._unknown(missing) from None
 
     def _view(self, arr: array) -> np.ndarray:
         return np.frombuffer(arr, dtype=np.int64) if len(arr) else np.zeros(0, dtype=np.int64)
