@@ -47,6 +47,7 @@ _Q_LEFT = _left_matrix_map(_HAMILTON, 4)
 _DQ_LEFT = _left_matrix_map(_DUAL, 8)
 _Q_CONJ = np.array([1.0, -1.0, -1.0, -1.0])
 _DQ_CONJ = np.array([1.0, -1.0, -1.0, -1.0, 1.0, -1.0, -1.0, -1.0])
+_DQ_CONJ_LEFT = _DQ_CONJ[:, None] * _DQ_LEFT  # (a* @ M) == (a @ this): conjugate folded in
 
 
 def _product(terms, left: np.ndarray, a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
@@ -79,6 +80,13 @@ def qconj(q: np.ndarray) -> np.ndarray:
 def dqmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Dual-quaternion product ``a * b`` of (..., 8) arrays."""
     return _product(_DUAL, _DQ_LEFT, a, b, 8)
+
+
+def dqmul_conj_first(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a* b``: ``inv(a) * b`` for unit dual quaternions, in one step for single values."""
+    if a.ndim == 1 and b.ndim == 1:
+        return (a @ _DQ_CONJ_LEFT).reshape(8, 8) @ b
+    return dqmul(dqconj(a), b)
 
 
 def dqconj(dq: np.ndarray) -> np.ndarray:

@@ -500,14 +500,19 @@ class FrameTree:
         NoPathError
             They hang from different roots.
         """
-        i, r = self._id(frame), self._id(relative_to)
+        try:  # the hot path: a few µs, so no helper calls when caches are fresh
+            i, r = self._index[frame], self._index[relative_to]
+        except (KeyError, TypeError):
+            i, r = self._id(frame), self._id(relative_to)  # raises, naming the one missing
         if i == r:
             return Transform.identity()
-        if self._root[i] != self._root[r]:
-            raise NoPathError(frame, relative_to, (self._names[self._root[i]], self._names[self._root[r]]))
-        tf_root_frame = self._world_of(i)
-        tf_root_ref = self._world_of(r)
-        return Transform._wrap(q.dqmul(q.dqconj(tf_root_ref), tf_root_frame))
+        root = self._root
+        if root[i] != root[r]:
+            raise NoPathError(frame, relative_to, (self._names[root[i]], self._names[root[r]]))
+        fresh, version, world = self._wstamp, self._version, self._world
+        tf_root_frame = world[i] if fresh[i] >= version else self._world_of(i)
+        tf_root_ref = world[r] if fresh[r] >= version else self._world_of(r)
+        return Transform._wrap(q.dqmul_conj_first(tf_root_ref, tf_root_frame))
 
     def path(self, frame: str, *, relative_to: str) -> list[str]:
         """The frames from ``relative_to`` to ``frame`` through their lowest common ancestor."""
@@ -571,8 +576,7 @@ class FrameTree:
             if np.any(self._view(self._wstamp)[ids] < self._version):
                 self._refresh_all()
             world = self._world[ids]
-        tf_ref_root = q.dqconj(self._world_of(r))
-        return Transform._wrap(q.dqmul(tf_ref_root, world))
+        return Transform._wrap(q.dqmul_conj_first(self._world_of(r), world))
 
     def transform_points(self, points: Any, from_frame: str, to_frame: str) -> np.ndarray:
         """Points written in ``from_frame`` ``(3,)`` or ``(N, 3)``, expressed in ``to_frame``."""
