@@ -21,10 +21,8 @@ import argparse
 import asyncio
 import json
 import os
-import platform
 import random
 import socket
-import statistics
 import subprocess
 import sys
 import tempfile
@@ -34,6 +32,8 @@ from pathlib import Path
 from urllib.parse import quote, urlencode
 
 import httpx
+
+from .machine import header_lines
 
 SIZES = (10, 10_000)
 CLIENTS = (1, 8, 32)
@@ -218,20 +218,6 @@ def bench_size(n: int, clients_list: tuple[int, ...], seconds: float, max_ops: i
     return rows
 
 
-def machine_line() -> str:
-    cpu = platform.processor() or "unknown CPU"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
-    return (f"{time.strftime('%Y-%m-%d %H:%M %Z')} · {platform.machine()} · {cpu} · {os.cpu_count()} cores · "
-            f"Python {platform.python_version()} · load average at start {load} · temp folder {tempfile.gettempdir()}")
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench.service_load", description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="short phases (a smoke run)")
@@ -243,7 +229,7 @@ def main(argv: list[str] | None = None) -> int:
     for n in SIZES:
         rows += bench_size(n, CLIENTS, seconds, max_ops)
     print("## frametree service under load (loopback)\n")
-    print(machine_line() + "\n")
+    print("  \n".join(header_lines()) + f"  \nTemp folder: {tempfile.gettempdir()}\n")
     head = ["frames", "clients", "pose q/s", "pose p50 ms", "pose p99 ms", "server CPU ms/pose", "writes/s", "write p50 ms",
             "write p99 ms", "writes per save"]
     print("| " + " | ".join(head) + " |")

@@ -18,7 +18,6 @@ from pathlib import Path
 from typing import Any
 
 import httpx
-import pytest
 
 SEED_SCENE = """\
 # The seed example: a prop inside a container tilted about y.
@@ -145,29 +144,3 @@ class ServiceProcess:
 
     def __exit__(self, *exc: object) -> None:
         self.stop()
-
-
-# --------------------------------------------------------------------------- fixtures
-# Imported by the test modules that use them (pytest finds imported fixtures).
-@pytest.fixture
-def scene(tmp_path: Path) -> Path:
-    """A fresh copy of the seed scene in a temporary folder."""
-    path = tmp_path / "scene.yaml"
-    path.write_text(SEED_SCENE)
-    return path
-
-
-@pytest.fixture(scope="module")
-def server(tmp_path_factory: pytest.TempPathFactory):
-    """One service for the whole module, over its own copy of the seed scene."""
-    path = tmp_path_factory.mktemp("service") / "scene.yaml"
-    path.write_text(SEED_SCENE)
-    with ServiceProcess(path) as proc:
-        yield proc
-
-
-@pytest.fixture(scope="module")
-def http(server: ServiceProcess):
-    """An httpx client of the module's service."""
-    with httpx.Client(base_url=server.url, timeout=30) as client:
-        yield client

@@ -7,10 +7,8 @@ back with ``frametree.load_scene``.
 
 from __future__ import annotations
 
-import httpx
 import numpy as np
 import pytest
-from service_helpers import SEED_SCENE, ServiceProcess, server, http  # noqa: F401 (fixtures)
 
 import frametree as ft
 

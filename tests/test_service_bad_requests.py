@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import httpx
 import pytest
-from service_helpers import SEED_SCENE, ServiceProcess, server, http  # noqa: F401 (fixtures)
 
 
 def _send(http: httpx.Client, method: str, path: str, **kw) -> httpx.Response:

@@ -13,7 +13,7 @@ import time
 import httpx
 import numpy as np
 import pytest
-from service_helpers import SEED_SCENE, ServiceProcess, scene  # noqa: F401 (fixtures)
+from service_helpers import ServiceProcess
 
 import frametree as ft
 

@@ -7,7 +7,7 @@ import subprocess
 
 import httpx
 import pytest
-from service_helpers import SEED_SCENE, ServiceProcess, scene  # noqa: F401 (fixtures)
+from service_helpers import ServiceProcess
 
 import frametree as ft
 
