@@ -1,0 +1,90 @@
+"""Interpolation between stacked rigid-transform samples, at many times at once.
+
+numpy only; knows nothing of frames. Samples are unit dual quaternions ``(N, 8)`` at
+sorted, distinct stamps ``(N,)``. Three ways to go from one sample to the next, with
+``s`` in ``[0, 1]`` the fraction of the way:
+
+* ``"linear"``: the translation moves on the straight line (lerp) and the rotation
+  turns at a constant rate the shorter way round (SLERP), each on its own. This is
+  tf2's, so tf2's numbers come out.
+* ``"sclerp"``: screw linear interpolation of the dual quaternion,
+  ``σ(s) = σ₀ (σ₀* σ₁)^s`` (``Transform.interpolate``): the body screws about one
+  fixed axis, so a point turning about an offset axis stays on its arc.
+* ``"step"``: the earlier sample holds until the next one.
+
+At ``s = 0`` and ``s = 1`` every method gives the end sample's own numbers exactly.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import _quaternion as q
+from ._transform import Transform
+
+__all__ = ["METHODS", "bracket", "interpolate", "sample"]
+
+METHODS = ("linear", "sclerp", "step")
+
+
+def _lerp_slerp(dq0: np.ndarray, dq1: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Lerp of translations and SLERP of rotations: ``r(s) = r₀ (r₀* r₁)^s``."""
+    r0 = dq0[..., :4]
+    turn = q.quat_to_rotvec(q.qmul(q.qconj(r0), dq1[..., :4]))  # angle in [0, π]: the shorter way
+    r = q.qmul(r0, q.quat_from_rotvec(s[..., None] * turn))
+    t0 = q.dq_translation(dq0)
+    t = t0 + s[..., None] * (q.dq_translation(dq1) - t0)
+    return q.dq_from_rt(r, t)
+
+
+def interpolate(dq0: np.ndarray, dq1: np.ndarray, s: np.ndarray, method: str) -> np.ndarray:
+    """The pose ``s`` of the way from ``dq0`` to ``dq1``, pairwise over stacks.
+
+    Parameters
+    ----------
+    dq0, dq1 : ndarray, shape (N, 8)
+        Unit dual quaternions: the earlier and the later sample of each pair.
+    s : ndarray, shape (N,)
+        Fractions in ``[0, 1]``.
+    method : {"linear", "sclerp", "step"}
+
+    Returns
+    -------
+    ndarray, shape (N, 8)
+    """
+    if method == "step":
+        return np.where((s >= 1.0)[..., None], dq1, dq0)
+    if method == "linear":
+        out = _lerp_slerp(dq0, dq1, s)
+    elif method == "sclerp":
+        out = Transform._wrap(dq0).interpolate(Transform._wrap(dq1), s)._dq
+    else:
+        raise ValueError(f"interpolation: expected one of {', '.join(METHODS)}, got {method!r}")
+    out = np.where((s <= 0.0)[..., None], dq0, out)
+    return np.where((s >= 1.0)[..., None], dq1, out)
+
+
+def bracket(stamps: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The samples around each time: indices ``lo``, ``hi`` and the fraction ``s``.
+
+    ``stamps`` is sorted and non-empty; ``times`` outside its range get ``s`` clipped to
+    0 or 1 (the end sample holds). A time equal to a stamp gets that sample with
+    ``s = 0`` (or ``s = 1`` at the last stamp).
+    """
+    n = len(stamps)
+    if n == 1:
+        zero = np.zeros(len(times), dtype=np.int64)
+        return zero, zero, np.zeros(len(times))
+    hi = np.searchsorted(stamps, times, side="right")
+    np.clip(hi, 1, n - 1, out=hi)
+    lo = hi - 1
+    t0 = stamps[lo]
+    s = (times - t0) / (stamps[hi] - t0)
+    np.clip(s, 0.0, 1.0, out=s)
+    return lo, hi, s
+
+
+def sample(stamps: np.ndarray, samples: np.ndarray, times: np.ndarray, method: str) -> np.ndarray:
+    """The poses ``(len(times), 8)`` that ``samples`` at ``stamps`` give at ``times``."""
+    lo, hi, s = bracket(stamps, times)
+    return interpolate(samples[lo], samples[hi], s, method)
