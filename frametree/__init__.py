@@ -8,6 +8,7 @@ parent-first composition ``tf_c_a = tf_c_b * tf_b_a``.
 from ._errors import (
     CycleError,
     DuplicateFrameError,
+    ExtrapolationError,
     FrameHasChildrenError,
     FrameTreeError,
     NoPathError,
@@ -28,7 +29,7 @@ from ._scene import (
 )
 from ._report import pose_report, transform_report
 from ._transform import Transform
-from ._tree import FrameTree
+from ._graph import FrameTree
 
 __version__ = "0.1.0"
 
@@ -57,6 +58,7 @@ __all__ = [
     "NoPathError",
     "CycleError",
     "FrameHasChildrenError",
+    "ExtrapolationError",
     "SceneError",
     "Problem",
     "load_scene",

@@ -11,6 +11,8 @@ The hierarchy::
     ├── NoPathError                     two frames in different trees (no common root)
     ├── CycleError                      a parent change that would close a loop
     ├── FrameHasChildrenError           removing a frame that still has children
+    ├── ExtrapolationError              a query at a time a moving frame holds no data
+    │                                   for: ``kind`` is "past", "future" or "no data"
     └── SceneError                      a scene file (or a frame body) that does not
                                         validate; carries every ``Problem`` found
 
@@ -31,6 +33,7 @@ __all__ = [
     "NoPathError",
     "CycleError",
     "FrameHasChildrenError",
+    "ExtrapolationError",
     "SceneError",
     "Problem",
 ]
@@ -96,6 +99,42 @@ class FrameHasChildrenError(FrameTreeError):
             f"frame {frame!r} has {len(children)} child frame(s) ({shown}); say whether to "
             "delete them with it or hand them to its parent (children: delete or reparent)"
         )
+
+
+class ExtrapolationError(FrameTreeError):
+    """A query at a time for which a dynamic frame's edge has no sample to interpolate.
+
+    ``kind`` tells the cases apart: ``"past"`` (before the first sample), ``"future"``
+    (after the last) or ``"no data"`` (the frame holds no samples). ``frame`` and
+    ``parent`` name the edge, ``time`` is the requested time (the first offending one
+    of an array; ``None`` when asking for the latest time), ``data_range`` the
+    ``(first, last)`` stamps held, ``None`` with no data.
+    """
+
+    PAST = "past"
+    FUTURE = "future"
+    NO_DATA = "no data"
+
+    def __init__(self, kind: str, frame: str, parent: str | None, time: float | None,
+                 data_range: tuple[float, float] | None, *, count: int = 1) -> None:
+        self.kind = kind
+        self.frame = frame
+        self.parent = parent
+        self.time = time
+        self.data_range = data_range
+        edge = f"frame {frame!r} (its pose in {parent!r})"
+        when = "at the latest time" if time is None else f"at t={time!r}"
+        many = f" (and {count - 1} more requested time(s))" if count > 1 else ""
+        if kind == self.NO_DATA:
+            why = "it holds no samples yet (add one with set_transform(name, tf, stamp=t))"
+        else:
+            first, last = data_range
+            span = f"its data runs from t={first!r} to t={last!r}"
+            if kind == self.PAST:
+                why = f"that is {first - time:.6g} s before its first sample: {span}; extrapolation into the past"
+            else:
+                why = f"that is {time - last:.6g} s after its last sample: {span}; extrapolation into the future"
+        super().__init__(f"cannot look up {edge} {when}{many}: {why}")
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # pragma: no cover
     from ._transform import Transform
-    from ._tree import FrameTree
+    from ._graph import FrameTree
 
 __all__ = ["pose_report", "transform_report"]
 

@@ -24,7 +24,7 @@ from pydantic import ValidationError
 
 from .._errors import FrameTreeError, Problem, SceneError
 from .._transform import Transform
-from .._tree import FrameTree
+from .._graph import FrameTree
 from ._convert import convert_frames
 from ._models import SCENE_VERSION, FrameModel, SceneModel
 from ._problems import loc_text, problems_from_validation, show

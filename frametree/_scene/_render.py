@@ -37,7 +37,7 @@ from ruamel.yaml.representer import RepresenterError
 
 from .._errors import Problem, SceneError
 from .._transform import Transform
-from .._tree import FrameTree
+from .._graph import FrameTree
 from ._models import SCENE_VERSION
 
 __all__ = ["format_float", "format_name", "render_frame", "render_scene", "translation_text"]

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from .._errors import Problem, SceneError
-from .._tree import FrameTree
+from .._graph import FrameTree
 from ._atomic import atomic_write
 from ._layout import FramesLayout, NoLayout
 from ._load import Loaded, load_text

@@ -11,6 +11,13 @@ no frame on its path to the root changed after that stamp, so an edit costs O(1)
 invalidates exactly the edited subtree, lazily. ``pose(a, relative_to=b)`` is then
 ``inv(tf_root_b) * tf_root_a``. ``poses`` refreshes stale caches level by level with
 vectorised numpy.
+
+A dynamic frame's edge is an ``EdgeHistory`` of stamped samples instead of one
+transform. Every frame belongs to an *anchor*: the nearest frame at or above it that is
+a root or dynamic. Cached poses are kept in the anchor's frame, so a path whose two ends
+share an anchor holds no dynamic edge and is answered from the caches as above; any
+other path goes through ``timed``, which interpolates the dynamic edges between the
+anchors at the requested times.
 """
 
 from __future__ import annotations
@@ -24,8 +31,8 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from . import _quaternion as q
-from ._errors import (
+from .. import _quaternion as q
+from .._errors import (
     CycleError,
     DuplicateFrameError,
     FrameHasChildrenError,
@@ -34,13 +41,16 @@ from ._errors import (
     TransformError,
     UnknownFrameError,
 )
-from ._transform import Transform
+from .._transform import Transform
+from . import timed
+from .history import EdgeHistory, check_method, stamps_array
 
 __all__ = ["FrameTree"]
 
 _ROOT = -1  # parent pointer of a root
 _DEAD = -2  # parent pointer of a freed slot
 _IDENTITY = np.array([1.0, 0, 0, 0, 0, 0, 0, 0])
+_ALWAYS = 2**62  # cache stamp of an anchor: its pose in itself is always the identity
 
 
 def _single(transform: Transform | None, frame: str) -> np.ndarray:
@@ -57,6 +67,12 @@ def _check_name(name: Any) -> str:
     if not isinstance(name, str) or not name or not name.isprintable():
         raise FrameTreeError(f"frame name: expected a non-empty string of printable characters, got {name!r}")
     return name
+
+
+def _seconds(value: Any, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0 or value == np.inf:
+        raise FrameTreeError(f"{what}: expected a non-negative number of seconds, got {value!r}")
+    return float(value)
 
 
 def _is_identity(dq: np.ndarray) -> bool:
@@ -77,6 +93,12 @@ class FrameTree:
     length_unit : str
         A label for the unit of every translation (``"m"`` by default). frametree does
         not convert lengths; scene files record the label.
+    history : float, optional
+        Seconds of samples each dynamic frame keeps, counted back from its newest sample
+        (tf2's cache time); ``None`` (default) keeps them all.
+    extrapolation : float
+        Seconds beyond either end of a dynamic frame's data for which its end sample
+        holds; further out a query raises ``ExtrapolationError``. 0 by default.
 
     Examples
     --------
@@ -89,14 +111,19 @@ class FrameTree:
     array([50.   ,  0.   , 86.603])
     """
 
-    def __init__(self, *, length_unit: str = "m") -> None:
+    def __init__(self, *, length_unit: str = "m", history: float | None = None,
+                 extrapolation: float = 0.0) -> None:
         self.length_unit = length_unit
+        self.history = None if history is None else _seconds(history, "history")
+        self.extrapolation = _seconds(extrapolation, "extrapolation")
         self._graph = nx.DiGraph()
         self._index: dict[str, int] = {}
         self._names: list[str | None] = []
         self._parent = array("q")
         self._depth = array("q")
         self._root = array("q")
+        self._anchor = array("q")  # the nearest root or dynamic frame at or above each frame
+        self._dynamic: dict[int, EdgeHistory] = {}  # slot -> history, for dynamic frames
         self._stamp = array("q")  # version at which the frame's own record last changed
         self._wstamp = array("q")  # version at which its cached root pose was known good
         self._local = np.zeros((0, 8))
@@ -120,7 +147,7 @@ class FrameTree:
             self._local = np.concatenate([self._local, np.zeros((grow, 8))])
             self._world = np.concatenate([self._world, np.zeros((grow, 8))])
         self._names.append(None)
-        for arr in (self._parent, self._depth, self._root, self._stamp, self._wstamp):
+        for arr in (self._parent, self._depth, self._root, self._anchor, self._stamp, self._wstamp):
             arr.append(0)
         return i
 
@@ -150,10 +177,54 @@ class FrameTree:
     def _view(self, arr: array) -> np.ndarray:
         return np.frombuffer(arr, dtype=np.int64) if len(arr) else np.zeros(0, dtype=np.int64)
 
+    def _set_anchor(self, i: int) -> None:
+        """Set ``i``'s anchor from its parent's; an anchor's cached pose is the identity."""
+        p = self._parent[i]
+        if p == _ROOT or i in self._dynamic:
+            self._anchor[i] = i
+            self._world[i] = _IDENTITY
+            self._wstamp[i] = _ALWAYS
+        else:
+            self._anchor[i] = self._anchor[p]
+            self._wstamp[i] = -1
+
+    def _reanchor(self, i: int) -> None:
+        """Anchors (and stale caches) of ``i``'s whole subtree, after ``i`` moved or changed kind."""
+        stack = [i]
+        while stack:
+            k = stack.pop()
+            self._set_anchor(k)
+            stack.extend(self._index[c] for c in self._graph.successors(self._names[k]))
+
+    def _new_history(self, name: str, pid: int, interpolation: str | None) -> EdgeHistory:
+        if pid == _ROOT:
+            raise FrameTreeError(f"frame {name!r}: a root (no parent) cannot move; give it a parent")
+        return EdgeHistory(check_method("linear" if interpolation is None else interpolation, name))
+
+    def _samples(self, name: str, transform: Any, stamp: Any) -> tuple[np.ndarray, np.ndarray]:
+        """``(stamps, dqs)``: one transform at one stamp, or a stack at as many stamps."""
+        stamps = stamps_array(stamp, name)
+        if not isinstance(transform, Transform):
+            raise TransformError(f"frame {name!r}: expected a Transform, got {type(transform).__name__}")
+        if transform.single != (stamps.ndim == 0):
+            raise TransformError(f"frame {name!r}: expected one transform per stamp, got "
+                                 f"{'one transform' if transform.single else f'a stack of {len(transform)}'}"
+                                 f" and {'one stamp' if stamps.ndim == 0 else f'{len(stamps)} stamps'}")
+        return stamps, transform._dq
+
+    def _history_of(self, name: str) -> EdgeHistory | None:
+        return self._dynamic.get(self._id(name))
+
     # ------------------------------------------------------------------ building
     def add_frame(self, name: str, parent: str | None = None, transform: Transform | None = None,
-                  *, metadata: Mapping[str, Any] | None = None) -> None:
+                  *, metadata: Mapping[str, Any] | None = None, stamp: Any = None,
+                  interpolation: str | None = None) -> None:
         """Add ``name`` under ``parent`` (a root when ``None``) with edge ``tf_parent_name``.
+
+        With ``stamp`` (seconds) or ``interpolation`` the frame is dynamic: its edge is a
+        history of stamped samples, ``transform`` at ``stamp`` the first (a stack of
+        transforms with an array of stamps gives many; no ``transform`` and no ``stamp``,
+        none yet). ``interpolation`` is ``"linear"`` (default), ``"sclerp"`` or ``"step"``.
 
         Raises
         ------
@@ -168,7 +239,17 @@ class FrameTree:
         if metadata is not None and not isinstance(metadata, Mapping):
             raise FrameTreeError(f"frame {name!r}: metadata expected a mapping, got {type(metadata).__name__}")
         pid = _ROOT if parent is None else self._id(parent)
-        dq = _single(transform, name)
+        dynamic = stamp is not None or interpolation is not None
+        if dynamic:
+            history = self._new_history(name, pid, interpolation)
+            if stamp is not None:
+                history.insert(*self._samples(name, transform, stamp), self.history, name)
+            elif transform is not None:
+                raise FrameTreeError(f"frame {name!r}: a dynamic frame's transform needs its time; "
+                                     "give stamp=t")
+            dq = _IDENTITY if history.latest() is None else history.latest().copy()
+        else:
+            dq = _single(transform, name)
         if pid == _ROOT and not _is_identity(dq):
             raise FrameTreeError(f"frame {name!r}: a root (no parent) has no pose; give it a parent")
         i = self._slot()
@@ -179,8 +260,10 @@ class FrameTree:
         self._depth[i] = 0 if pid == _ROOT else self._depth[pid] + 1
         self._root[i] = i if pid == _ROOT else self._root[pid]
         self._stamp[i] = version
-        self._wstamp[i] = -1
         self._local[i] = dq
+        if dynamic:
+            self._dynamic[i] = history
+        self._set_anchor(i)
         self._removed.pop(name, None)
         if metadata:
             self._graph.add_node(name, metadata=dict(metadata))
@@ -256,11 +339,14 @@ class FrameTree:
         tree._parent = array("q", pids)
         tree._depth = array("q", depth)
         tree._root = array("q", root)
+        tree._anchor = array("q", root)
         tree._version = 1
         tree._stamp = array("q", [1]) * n
         tree._wstamp = array("q", [-1]) * n
         tree._local = local
         tree._world = np.zeros((n, 8))
+        tree._world[roots] = _IDENTITY
+        tree._view(tree._wstamp)[roots] = _ALWAYS
         meta = metadata if metadata is not None else [None] * n
         if len(meta) != n:
             raise FrameTreeError(f"from_frames: expected {n} metadata entries, got {len(meta)}")
@@ -271,14 +357,64 @@ class FrameTree:
         tree._graph.add_edges_from((p, c) for c, p in zip(names, parents) if p is not None)
         return tree
 
-    def set_transform(self, name: str, transform: Transform) -> None:
-        """Replace the edge ``tf_parent_name``: where ``name`` sits in its parent."""
+    def set_transform(self, name: str, transform: Transform, *, stamp: Any = None) -> None:
+        """Replace the edge ``tf_parent_name``: where ``name`` sits in its parent.
+
+        A dynamic frame takes samples instead: ``transform`` at ``stamp`` seconds (or a
+        stack at an array of stamps), in any order; a sample at a stamp already held
+        replaces it. A stamp on a static frame, or none on a dynamic one, is refused.
+        """
         i = self._id(name)
+        history = self._dynamic.get(i)
+        if (stamp is None) != (history is None):
+            raise FrameTreeError(
+                f"frame {name!r} is static: a stamped sample needs a dynamic frame; make it one on purpose "
+                f"with tree.make_dynamic({name!r})" if history is None else
+                f"frame {name!r} is dynamic: give the sample's time with stamp=t, or make it static on "
+                f"purpose with tree.make_static({name!r})")
+        if history is not None:
+            history.insert(*self._samples(name, transform, stamp), self.history, name)
+            self._local[i] = history.latest()
+            self._stamp[i] = self._bump()
+            return
         dq = _single(transform, name)
         if self._parent[i] == _ROOT and not _is_identity(dq):
             raise FrameTreeError(f"frame {name!r}: a root (no parent) has no pose; give it a parent")
         self._local[i] = dq
         self._stamp[i] = self._bump()
+
+    def make_dynamic(self, name: str, *, interpolation: str = "linear", stamp: Any = None) -> None:
+        """Turn static frame ``name`` dynamic: its edge becomes a history of samples.
+
+        With ``stamp``, the edge it holds now becomes the first sample, at ``stamp``;
+        without, the history starts empty (queries raise ``ExtrapolationError`` until a
+        sample arrives).
+        """
+        i = self._id(name)
+        if i in self._dynamic:
+            raise FrameTreeError(f"frame {name!r} is dynamic already")
+        history = self._new_history(name, self._parent[i], interpolation)
+        if stamp is not None:
+            history.insert(stamps_array(stamp, name), self._local[i].copy(), self.history, name)
+        self._dynamic[i] = history
+        self._stamp[i] = self._bump()
+        self._reanchor(i)
+
+    def make_static(self, name: str, transform: Transform | None = None) -> None:
+        """Turn dynamic frame ``name`` static, dropping its samples.
+
+        Its edge becomes ``transform``, or by default its newest sample.
+        """
+        i = self._id(name)
+        history = self._dynamic.get(i)
+        if history is None:
+            raise FrameTreeError(f"frame {name!r} is static already")
+        if transform is None and history.latest() is None:
+            raise FrameTreeError(f"frame {name!r} holds no samples: give the transform it should keep")
+        self._local[i] = history.latest() if transform is None else _single(transform, name)
+        del self._dynamic[i]
+        self._stamp[i] = self._bump()
+        self._reanchor(i)
 
     def set_metadata(self, name: str, metadata: Mapping[str, Any] | None) -> None:
         """Replace ``name``'s free-form metadata."""
@@ -311,6 +447,11 @@ class FrameTree:
             raise FrameTreeError(f"reparent: keep expected 'pose' or 'transform', got {keep!r}")
         i = self._id(name)
         old = self._parent[i]
+        if i in self._dynamic and (new_parent is None or keep == "pose"):
+            raise FrameTreeError(
+                f"frame {name!r} is dynamic: a root cannot move, and its samples are poses in its parent; "
+                "reparent it under a frame with keep='transform' to keep them as they are, or make it "
+                f"static first with tree.make_static({name!r})")
         if new_parent is None:
             if old == _ROOT:
                 return
@@ -343,6 +484,7 @@ class FrameTree:
             k, d = stack.pop()
             self._depth[k] = d
             self._root[k] = root
+            self._set_anchor(k)
             stack.extend((self._index[c], d + 1) for c in self._graph.successors(self._names[k]))
         self._levels = None
 
@@ -377,6 +519,7 @@ class FrameTree:
             self._parent[k] = _DEAD
             self._depth[k] = -1
             self._free.append(k)
+            self._dynamic.pop(k, None)
             self._removed[frame] = version
         self._graph.remove_nodes_from(doomed)
         self._levels = None
@@ -391,8 +534,9 @@ class FrameTree:
                 data["metadata"] = copy.deepcopy(data["metadata"])
         other._index = dict(self._index)
         other._names = list(self._names)
-        for name in ("_parent", "_depth", "_root", "_stamp", "_wstamp"):
+        for name in ("_parent", "_depth", "_root", "_anchor", "_stamp", "_wstamp"):
             setattr(other, name, array("q", getattr(self, name)))
+        other._dynamic = {k: history.copy() for k, history in self._dynamic.items()}
         other._local = self._local.copy()
         other._world = self._world.copy()
         other._free = list(self._free)
@@ -456,18 +600,18 @@ class FrameTree:
 
     # ------------------------------------------------------------------ queries
     def _world_of(self, i: int) -> np.ndarray:
-        """tf_root_i, refreshing stale caches on i's path (O(depth))."""
+        """tf_anchor_i, refreshing stale caches on i's path to its anchor (O(depth))."""
         wstamp = self._wstamp
         if wstamp[i] >= self._version:
             return self._world[i]
-        parent, stamp = self._parent, self._stamp
-        chain = []
+        parent, stamp, anchor = self._parent, self._stamp, self._anchor
+        chain = []  # i up to, not including, its anchor (whose cached pose is the identity)
         j = i
-        while j != _ROOT:
+        while anchor[j] != j:
             chain.append(j)
             j = parent[j]
         newest = -1
-        start = len(chain)  # chain[start:] have valid caches (start == len: compose from the root)
+        start = len(chain)  # chain[start:] have valid caches (start == len: compose from the anchor)
         for pos in range(len(chain) - 1, -1, -1):
             k = chain[pos]
             if stamp[k] > newest:
@@ -475,10 +619,6 @@ class FrameTree:
             if wstamp[k] >= newest:
                 start = pos
         world, local, version = self._world, self._local, self._version
-        if start == len(chain):
-            start -= 1
-            world[chain[start]] = _IDENTITY  # a root's pose in itself
-            wstamp[chain[start]] = version
         for pos in range(start - 1, -1, -1):
             k = chain[pos]
             world[k] = q.dqmul(world[parent[k]], local[k])
@@ -487,11 +627,23 @@ class FrameTree:
             wstamp[k] = version
         return world[i]
 
-    def pose(self, frame: str, *, relative_to: str) -> Transform:
+    def pose(self, frame: str, *, relative_to: str, at: Any = None, source_at: Any = None,
+             fixed: str | None = None) -> Transform:
         """``tf_ref_frame``: the pose of ``frame`` expressed in ``relative_to``.
 
         Its translation is where ``frame``'s origin is in ``relative_to``'s
         coordinates; ``pose(f, relative_to=f)`` is the identity.
+
+        Parameters
+        ----------
+        at : float or array of float, optional
+            The time, in seconds: every dynamic edge on the path is interpolated there
+            (static edges hold at every time). An array of N times gives a stack of N
+            poses. ``None`` means the latest time for which every dynamic edge on the
+            path has data (tf2's latest common time); on a static path, the one pose.
+        source_at, fixed : optional
+            tf2's time travel: where ``frame`` was at ``source_at``, carried through
+            frame ``fixed`` (taken as not moving) into ``relative_to`` at ``at``.
 
         Raises
         ------
@@ -499,16 +651,19 @@ class FrameTree:
             Either name is not in the tree.
         NoPathError
             They hang from different roots.
+        ExtrapolationError
+            A dynamic edge on the path has no data at the time asked for.
         """
         try:  # the hot path: a few µs, so no helper calls when caches are fresh
             i, r = self._index[frame], self._index[relative_to]
         except (KeyError, TypeError):
             i, r = self._id(frame), self._id(relative_to)  # raises, naming the one missing
+        if at is not None or source_at is not None or fixed is not None:
+            return timed.pose(self, i, r, at, source_at, fixed)
         if i == r:
             return Transform.identity()
-        root = self._root
-        if root[i] != root[r]:
-            raise NoPathError(frame, relative_to, (self._names[root[i]], self._names[root[r]]))
+        if self._anchor[i] != self._anchor[r]:  # a dynamic edge on the path, or no path
+            return timed.pose(self, i, r, None, None, None)
         fresh, version, world = self._wstamp, self._version, self._world
         tf_root_frame = world[i] if fresh[i] >= version else self._world_of(i)
         tf_root_ref = world[r] if fresh[r] >= version else self._world_of(r)
@@ -545,16 +700,20 @@ class FrameTree:
         levels = self._level_order()
         parent = self._view(self._parent)
         world, local = self._world, self._local
+        anchor = self._view(self._anchor)
         if levels:
             world[levels[0]] = _IDENTITY
         for ids in levels[1:]:
             world[ids] = q.dqmul(world[parent[ids]], local[ids])
+            world[ids[anchor[ids] == ids]] = _IDENTITY  # dynamic frames anchor their subtrees
         self._view(self._wstamp)[:] = self._version
 
-    def poses(self, frames: Iterable[str] | None = None, *, relative_to: str) -> Transform:
+    def poses(self, frames: Iterable[str] | None = None, *, relative_to: str, at: Any = None) -> Transform:
         """``tf_ref_frame`` for many frames at once, as one stacked ``Transform``.
 
-        ``frames=None`` means every frame, in the order of ``iter(tree)``.
+        ``frames=None`` means every frame, in the order of ``iter(tree)``. ``at`` is one
+        time, as in ``pose``; ``None`` on paths with dynamic edges means the latest
+        time all of them have data for.
         """
         if frames is None:
             names = list(self._index)
@@ -570,6 +729,9 @@ class FrameTree:
             bad = int(np.flatnonzero(roots != self._root[r])[0])
             raise NoPathError(names[bad], relative_to,
                               (self._names[roots[bad]], self._names[self._root[r]]))
+        anchors = self._view(self._anchor)[ids]
+        if at is not None or np.any(anchors != self._anchor[r]):
+            return timed.poses(self, ids.tolist(), names, r, relative_to, at)
         if 16 * len(ids) < len(self._index):  # few frames: walk their paths alone
             world = np.array([self._world_of(int(i)) for i in ids])
         else:
@@ -578,6 +740,36 @@ class FrameTree:
             world = self._world[ids]
         return Transform._wrap(q.dqmul_conj_first(self._world_of(r), world))
 
-    def transform_points(self, points: Any, from_frame: str, to_frame: str) -> np.ndarray:
-        """Points written in ``from_frame`` ``(3,)`` or ``(N, 3)``, expressed in ``to_frame``."""
-        return self.pose(from_frame, relative_to=to_frame).apply(points)
+    def transform_points(self, points: Any, from_frame: str, to_frame: str, *, at: Any = None) -> np.ndarray:
+        """Points written in ``from_frame`` ``(3,)`` or ``(N, 3)``, expressed in ``to_frame``.
+
+        ``at`` as in ``pose``; with N times, one point maps to N, or N points pairwise.
+        """
+        return self.pose(from_frame, relative_to=to_frame, at=at).apply(points)
+
+    # ------------------------------------------------------------------ time
+    def is_dynamic(self, name: str) -> bool:
+        """Whether ``name``'s edge is a history of stamped samples."""
+        return self._history_of(name) is not None
+
+    def interpolation(self, name: str) -> str | None:
+        """How ``name``'s samples are interpolated; ``None`` for a static frame."""
+        history = self._history_of(name)
+        return None if history is None else history.interpolation
+
+    def time_range(self, name: str) -> tuple[float, float] | None:
+        """``(first, last)`` stamp of ``name``'s samples; ``None`` for a static frame or no samples."""
+        history = self._history_of(name)
+        return None if history is None else history.time_range()
+
+    def samples(self, name: str) -> tuple[np.ndarray, Transform]:
+        """A dynamic frame's stamps ``(N,)`` and samples (a stack of N), in time order (copies)."""
+        history = self._history_of(name)
+        if history is None:
+            raise FrameTreeError(f"frame {name!r} is static: it holds one transform, not samples")
+        return history.stamps.copy(), Transform._wrap(history.samples.copy())
+
+    def latest_time(self, frame: str, *, relative_to: str) -> float | None:
+        """The time ``pose(frame, relative_to=...)`` uses by default: the latest for which
+        every dynamic edge on the path has data; ``None`` on a static path."""
+        return timed.latest_time(self, self._id(frame), self._id(relative_to))

@@ -1,0 +1,9 @@
+"""The frame graph: ``FrameTree`` and what it holds per frame.
+
+``tree`` is the graph and its cached static queries; ``history`` the stamped samples of
+a dynamic frame's edge; ``timed`` the queries at a time over paths with dynamic edges.
+"""
+
+from .tree import FrameTree
+
+__all__ = ["FrameTree"]

@@ -1,0 +1,188 @@
+"""Queries at a time over paths with dynamic edges.
+
+A frame's cached pose is kept in its anchor's frame (its nearest dynamic ancestor, or
+its root). Between two frames, the dynamic edges that matter are those of the anchors
+on either side below their common top; each is interpolated at the requested times
+(all edges of one interpolation method in one vectorised call), then composed with the
+cached static stretches between them::
+
+    tf_top_x = W(p_k) E_k(t) ... W(p_1) E_1(t) W(x)
+
+where ``E_j`` is dynamic edge ``j`` at time ``t``, ``p_j`` its parent and ``W`` a cached
+pose in its anchor. ``pose(a, relative_to=b)`` is then ``inv(tf_top_b) * tf_top_a``.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .. import _quaternion as q
+from .._errors import ExtrapolationError, FrameTreeError, NoPathError
+from .._interpolate import interpolate
+from .._transform import Transform
+
+if TYPE_CHECKING:
+    from .tree import FrameTree
+
+__all__ = ["latest_time", "pose", "poses", "times_of"]
+
+
+def times_of(at: Any, what: str = "at") -> tuple[np.ndarray, bool]:
+    """``at`` (seconds: a number or a 1-D array) as a 1-D float array, and whether it was one number."""
+    try:
+        arr = np.asarray(at)
+    except (TypeError, ValueError):
+        arr = np.asarray(None)
+    if arr.dtype.kind not in "iuf" or arr.ndim > 1 or not np.all(np.isfinite(arr)):
+        raise FrameTreeError(f"{what}: expected a finite time in seconds (a number or a 1-D array), got {at!r}")
+    return np.atleast_1d(arr.astype(float, copy=False)), arr.ndim == 0
+
+
+def _chain(tree: FrameTree, i: int) -> list[int]:
+    """The dynamic frames whose edges lie between ``i`` and its root, nearest first."""
+    anchor, parent, dynamic = tree._anchor, tree._parent, tree._dynamic
+    chain = []
+    a = anchor[i]
+    while a in dynamic:
+        chain.append(a)
+        a = anchor[parent[a]]
+    return chain
+
+
+def _edges(tree: FrameTree, ids: list[int], r: int, names: list[str], ref: str) -> tuple[list[list[int]], list[int]]:
+    """Each frame's chain (``r``'s last) cut at the common top, and the dynamic edges they hold."""
+    root = tree._root
+    for i, name in zip(ids, names):
+        if root[i] != root[r]:
+            raise NoPathError(name, ref, (tree._names[root[i]], tree._names[root[r]]))
+    chains = [_chain(tree, i) for i in (*ids, r)]
+    common, shortest = 0, min(map(len, chains))
+    while common < shortest and len({c[-1 - common] for c in chains}) == 1:
+        common += 1
+    chains = [c[:len(c) - common] for c in chains]
+    return chains, list(dict.fromkeys(d for c in chains for d in c))
+
+
+def _label(tree: FrameTree, d: int) -> tuple[str, str]:
+    return tree._names[d], tree._names[tree._parent[d]]
+
+
+def _latest(tree: FrameTree, edges: list[int]) -> float | None:
+    """tf2's latest common time: the newest time every edge has data for (``None``: no edges)."""
+    latest = None
+    for d in edges:
+        span = tree._dynamic[d].time_range()
+        if span is None:
+            raise ExtrapolationError(ExtrapolationError.NO_DATA, *_label(tree, d), None, None)
+        latest = span[1] if latest is None else min(latest, span[1])
+    return latest
+
+
+def _evaluate(tree: FrameTree, edges: list[int], times: np.ndarray) -> dict[int, np.ndarray]:
+    """Each dynamic edge at ``times``, ``(N, 8)``, one vectorised call per interpolation method."""
+    groups: dict[str, list[tuple[int, tuple[np.ndarray, np.ndarray, np.ndarray]]]] = {}
+    tolerance = tree.extrapolation
+    for d in edges:
+        history = tree._dynamic[d]
+        groups.setdefault(history.interpolation, []).append(
+            (d, history.bracket(times, tolerance, *_label(tree, d))))
+    out = {}
+    n = len(times)
+    for method, items in groups.items():
+        if len(items) == 1:
+            d, (dq0, dq1, s) = items[0]
+            out[d] = interpolate(dq0, dq1, s, method)
+            continue
+        dq0, dq1, s = (np.concatenate(parts) for parts in zip(*(b for _, b in items)))
+        values = interpolate(dq0, dq1, s, method)
+        for k, (d, _) in enumerate(items):
+            out[d] = values[k * n:(k + 1) * n]
+    return out
+
+
+def _left(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a * b`` for a single ``a`` (8,) and a stack ``b`` (N, 8): one small matrix product."""
+    return b @ (a @ q._DQ_LEFT).reshape(8, 8).T
+
+
+def _in_top(tree: FrameTree, chains: list[list[int]], ids: list[int],
+            values: dict[int, np.ndarray]) -> list[np.ndarray]:
+    """``tf_top_x`` for every frame of ``ids``: (8,) when ``values`` are single, else (N, 8)."""
+    world_of = tree._world_of
+    parent, anchor = tree._parent, tree._anchor
+    top: dict[int, np.ndarray] = {}  # dynamic frame -> its pose in the common top
+    for chain in chains:
+        for d in reversed(chain):  # top down, so a frame's upper neighbour comes first
+            if d in top:
+                continue
+            p = parent[d]
+            w, e = world_of(p), values[d]
+            step = q.dqmul(w, e) if e.ndim == 1 else _left(w, e)
+            above = top.get(anchor[p])
+            top[d] = step if above is None else q.dqmul(above, step)
+    out = []
+    for x in ids:
+        above = top.get(anchor[x])
+        out.append(world_of(x) if above is None else q.dqmul(above, world_of(x)))
+    return out
+
+
+def _at(tree: FrameTree, edges: list[int], at: Any, what: str = "at") -> tuple[dict[int, np.ndarray], np.ndarray | None, bool]:
+    """The edges' values at ``at`` (``None``: the latest common time), the times, and single-ness."""
+    if at is None:
+        latest = _latest(tree, edges)
+        times, single = (None, True) if latest is None else (np.array([latest]), True)
+    else:
+        times, single = times_of(at, what)
+    if not edges:
+        return {}, times, single
+    values = _evaluate(tree, edges, times)
+    if single:
+        values = {d: v[0] for d, v in values.items()}
+    return values, times, single
+
+
+def _leg(tree: FrameTree, i: int, r: int, at: Any, what: str = "at") -> np.ndarray:
+    """``tf_r_i`` at ``at``: (8,) for one time, (N, 8) for N."""
+    names = tree._names
+    chains, edges = _edges(tree, [i], r, [names[i]], names[r])
+    values, times, single = _at(tree, edges, at, what)
+    tf_top_i, tf_top_r = _in_top(tree, chains, [i, r], values)
+    out = q.dqmul_conj_first(tf_top_r, tf_top_i)
+    if not single and out.ndim == 1:  # a static path queried at many times
+        out = np.broadcast_to(out, (len(times), 8)).copy()
+    return out
+
+
+def pose(tree: FrameTree, i: int, r: int, at: Any, source_at: Any, fixed: str | None) -> Transform:
+    """``tf_r_i`` at ``at``; with ``fixed``, tf2's time travel (``i`` at ``source_at`` through ``fixed``)."""
+    if fixed is None:
+        if source_at is not None:
+            raise FrameTreeError("source_at: a second time needs the frame taken as not moving; give fixed=")
+        return Transform._wrap(_leg(tree, i, r, at))
+    f = tree._id(fixed)
+    tf_r_f = _leg(tree, f, r, at)
+    tf_f_i = _leg(tree, i, f, at if source_at is None else source_at, "source_at")
+    if tf_r_f.ndim == 2 and tf_f_i.ndim == 2 and len(tf_r_f) != len(tf_f_i):
+        raise FrameTreeError(f"at and source_at: expected as many times in each (or one), "
+                             f"got {len(tf_r_f)} and {len(tf_f_i)}")
+    return Transform._wrap(q.dqmul(tf_r_f, tf_f_i))
+
+
+def poses(tree: FrameTree, ids: list[int], names: list[str], r: int, ref: str, at: Any) -> Transform:
+    """``tf_r_x`` for every frame of ``ids`` at one time ``at`` (``None``: their latest common time)."""
+    chains, edges = _edges(tree, ids, r, names, ref)
+    values, times, single = _at(tree, edges, at)
+    if not single:
+        raise FrameTreeError("poses: expected one time for many frames, got an array; "
+                             "query pose(frame, relative_to=..., at=times) frame by frame")
+    *tf_top_x, tf_top_r = _in_top(tree, chains, [*ids, r], values)
+    return Transform._wrap(q.dqmul_conj_first(tf_top_r, np.array(tf_top_x).reshape(-1, 8)))
+
+
+def latest_time(tree: FrameTree, i: int, r: int) -> float | None:
+    """tf2's latest common time on the path from ``r`` to ``i``; ``None`` on a static path."""
+    names = tree._names
+    return _latest(tree, _edges(tree, [i], r, [names[i]], names[r])[1])
