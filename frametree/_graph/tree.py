@@ -38,30 +38,15 @@ from .._errors import (
     FrameHasChildrenError,
     FrameTreeError,
     NoPathError,
-    TransformError,
     UnknownFrameError,
 )
 from .._transform import Transform
-from . import timed
-from .history import EdgeHistory, check_method, stamps_array
+from . import build, timed
+from .common import _DEAD, _IDENTITY, _ROOT, _is_identity, _seconds, _single
+from .history import EdgeHistory
+from .moving import MovingFrames
 
 __all__ = ["FrameTree"]
-
-_ROOT = -1  # parent pointer of a root
-_DEAD = -2  # parent pointer of a freed slot
-_IDENTITY = np.array([1.0, 0, 0, 0, 0, 0, 0, 0])
-_ALWAYS = 2**62  # cache stamp of an anchor: its pose in itself is always the identity
-
-
-def _single(transform: Transform | None, frame: str) -> np.ndarray:
-    if transform is None:
-        return _IDENTITY
-    if not isinstance(transform, Transform):
-        raise TransformError(f"frame {frame!r}: expected a Transform, got {type(transform).__name__}")
-    if not transform.single:
-        raise TransformError(f"frame {frame!r}: expected a single Transform, got a stack of {len(transform)}")
-    return transform._dq
-
 
 def _check_name(name: Any) -> str:
     if not isinstance(name, str) or not name or not name.isprintable():
@@ -69,18 +54,7 @@ def _check_name(name: Any) -> str:
     return name
 
 
-def _seconds(value: Any, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0 or value == np.inf:
-        raise FrameTreeError(f"{what}: expected a non-negative number of seconds, got {value!r}")
-    return float(value)
-
-
-def _is_identity(dq: np.ndarray) -> bool:
-    """σ is the identity, up to sign (σ and −σ are the same transform)."""
-    return bool(np.array_equal(dq, _IDENTITY) or np.array_equal(dq, -_IDENTITY))
-
-
-class FrameTree:
+class FrameTree(MovingFrames):
     """Named frames joined by rigid transforms.
 
     Each frame but a root has one parent; its edge stores ``tf_parent_child``, the
@@ -177,44 +151,6 @@ class FrameTree:
     def _view(self, arr: array) -> np.ndarray:
         return np.frombuffer(arr, dtype=np.int64) if len(arr) else np.zeros(0, dtype=np.int64)
 
-    def _set_anchor(self, i: int) -> None:
-        """Set ``i``'s anchor from its parent's; an anchor's cached pose is the identity."""
-        p = self._parent[i]
-        if p == _ROOT or i in self._dynamic:
-            self._anchor[i] = i
-            self._world[i] = _IDENTITY
-            self._wstamp[i] = _ALWAYS
-        else:
-            self._anchor[i] = self._anchor[p]
-            self._wstamp[i] = -1
-
-    def _reanchor(self, i: int) -> None:
-        """Anchors (and stale caches) of ``i``'s whole subtree, after ``i`` moved or changed kind."""
-        stack = [i]
-        while stack:
-            k = stack.pop()
-            self._set_anchor(k)
-            stack.extend(self._index[c] for c in self._graph.successors(self._names[k]))
-
-    def _new_history(self, name: str, pid: int, interpolation: str | None) -> EdgeHistory:
-        if pid == _ROOT:
-            raise FrameTreeError(f"frame {name!r}: a root (no parent) cannot move; give it a parent")
-        return EdgeHistory(check_method("linear" if interpolation is None else interpolation, name))
-
-    def _samples(self, name: str, transform: Any, stamp: Any) -> tuple[np.ndarray, np.ndarray]:
-        """``(stamps, dqs)``: one transform at one stamp, or a stack at as many stamps."""
-        stamps = stamps_array(stamp, name)
-        if not isinstance(transform, Transform):
-            raise TransformError(f"frame {name!r}: expected a Transform, got {type(transform).__name__}")
-        if transform.single != (stamps.ndim == 0):
-            raise TransformError(f"frame {name!r}: expected one transform per stamp, got "
-                                 f"{'one transform' if transform.single else f'a stack of {len(transform)}'}"
-                                 f" and {'one stamp' if stamps.ndim == 0 else f'{len(stamps)} stamps'}")
-        return stamps, transform._dq
-
-    def _history_of(self, name: str) -> EdgeHistory | None:
-        return self._dynamic.get(self._id(name))
-
     # ------------------------------------------------------------------ building
     def add_frame(self, name: str, parent: str | None = None, transform: Transform | None = None,
                   *, metadata: Mapping[str, Any] | None = None, stamp: Any = None,
@@ -284,78 +220,9 @@ class FrameTree:
         transforms (``None`` for identity), or ``None`` for all identities. Roots have
         parent ``None``. Costs O(N) and checks duplicates, unknown parents and cycles.
         """
-        n = len(names)
-        if len(parents) != n:
-            raise FrameTreeError(f"from_frames: expected {n} parents, got {len(parents)}")
-        tree = cls(length_unit=length_unit)
-        index: dict[str, int] = {}
-        for i, name in enumerate(names):
+        for name in names:
             _check_name(name)
-            if name in index:
-                raise DuplicateFrameError(name)
-            index[name] = i
-        try:
-            pids = [_ROOT if p is None else index[p] for p in parents]
-        except KeyError:
-            bad = next(i for i, p in enumerate(parents) if p is not None and p not in index)
-            raise UnknownFrameError(parents[bad], f"frame {names[bad]!r}: unknown parent {parents[bad]!r}") from None
-        if transforms is None:
-            local = np.tile(_IDENTITY, (n, 1))
-        elif isinstance(transforms, Transform):
-            local = np.atleast_2d(transforms._dq)
-            if local.shape != (n, 8):
-                raise TransformError(f"from_frames: expected a stack of {n} transforms, got shape {transforms._dq.shape}")
-            local = local.copy()
-        else:
-            if len(transforms) != n:
-                raise TransformError(f"from_frames: expected {n} transforms, got {len(transforms)}")
-            local = np.array([_single(t, names[i]) for i, t in enumerate(transforms)]).reshape(n, 8)
-        roots = [i for i, p in enumerate(pids) if p == _ROOT]
-        moved = [i for i in roots if not _is_identity(local[i])]
-        if moved:
-            raise FrameTreeError(f"frame {names[moved[0]]!r}: a root (no parent) has no pose; give it a parent")
-        depth = [-1] * n
-        root = [-1] * n
-        for i in roots:
-            depth[i] = 0
-            root[i] = i
-        for i in range(n):
-            if depth[i] >= 0:
-                continue
-            chain = []
-            j = i
-            while depth[j] < 0:
-                if depth[j] == -2:  # met this walk again: a cycle
-                    loop = chain[chain.index(j):]
-                    raise CycleError(names[loop[0]], names[pids[loop[0]]])
-                depth[j] = -2
-                chain.append(j)
-                j = pids[j]
-            for k in reversed(chain):
-                depth[k] = depth[pids[k]] + 1
-                root[k] = root[pids[k]]
-        tree._index = index
-        tree._names = list(names)
-        tree._parent = array("q", pids)
-        tree._depth = array("q", depth)
-        tree._root = array("q", root)
-        tree._anchor = array("q", root)
-        tree._version = 1
-        tree._stamp = array("q", [1]) * n
-        tree._wstamp = array("q", [-1]) * n
-        tree._local = local
-        tree._world = np.zeros((n, 8))
-        tree._world[roots] = _IDENTITY
-        tree._view(tree._wstamp)[roots] = _ALWAYS
-        meta = metadata if metadata is not None else [None] * n
-        if len(meta) != n:
-            raise FrameTreeError(f"from_frames: expected {n} metadata entries, got {len(meta)}")
-        tree._graph.add_nodes_from(names)
-        for name, m in zip(names, meta):
-            if m:
-                tree._graph.nodes[name]["metadata"] = dict(m)
-        tree._graph.add_edges_from((p, c) for c, p in zip(names, parents) if p is not None)
-        return tree
+        return build.from_frames(cls, names, parents, transforms, metadata, length_unit)
 
     def set_transform(self, name: str, transform: Transform, *, stamp: Any = None) -> None:
         """Replace the edge ``tf_parent_name``: where ``name`` sits in its parent.
@@ -382,39 +249,6 @@ class FrameTree:
             raise FrameTreeError(f"frame {name!r}: a root (no parent) has no pose; give it a parent")
         self._local[i] = dq
         self._stamp[i] = self._bump()
-
-    def make_dynamic(self, name: str, *, interpolation: str = "linear", stamp: Any = None) -> None:
-        """Turn static frame ``name`` dynamic: its edge becomes a history of samples.
-
-        With ``stamp``, the edge it holds now becomes the first sample, at ``stamp``;
-        without, the history starts empty (queries raise ``ExtrapolationError`` until a
-        sample arrives).
-        """
-        i = self._id(name)
-        if i in self._dynamic:
-            raise FrameTreeError(f"frame {name!r} is dynamic already")
-        history = self._new_history(name, self._parent[i], interpolation)
-        if stamp is not None:
-            history.insert(stamps_array(stamp, name), self._local[i].copy(), self.history, name)
-        self._dynamic[i] = history
-        self._stamp[i] = self._bump()
-        self._reanchor(i)
-
-    def make_static(self, name: str, transform: Transform | None = None) -> None:
-        """Turn dynamic frame ``name`` static, dropping its samples.
-
-        Its edge becomes ``transform``, or by default its newest sample.
-        """
-        i = self._id(name)
-        history = self._dynamic.get(i)
-        if history is None:
-            raise FrameTreeError(f"frame {name!r} is static already")
-        if transform is None and history.latest() is None:
-            raise FrameTreeError(f"frame {name!r} holds no samples: give the transform it should keep")
-        self._local[i] = history.latest() if transform is None else _single(transform, name)
-        del self._dynamic[i]
-        self._stamp[i] = self._bump()
-        self._reanchor(i)
 
     def set_metadata(self, name: str, metadata: Mapping[str, Any] | None) -> None:
         """Replace ``name``'s free-form metadata."""
@@ -746,30 +580,3 @@ class FrameTree:
         ``at`` as in ``pose``; with N times, one point maps to N, or N points pairwise.
         """
         return self.pose(from_frame, relative_to=to_frame, at=at).apply(points)
-
-    # ------------------------------------------------------------------ time
-    def is_dynamic(self, name: str) -> bool:
-        """Whether ``name``'s edge is a history of stamped samples."""
-        return self._history_of(name) is not None
-
-    def interpolation(self, name: str) -> str | None:
-        """How ``name``'s samples are interpolated; ``None`` for a static frame."""
-        history = self._history_of(name)
-        return None if history is None else history.interpolation
-
-    def time_range(self, name: str) -> tuple[float, float] | None:
-        """``(first, last)`` stamp of ``name``'s samples; ``None`` for a static frame or no samples."""
-        history = self._history_of(name)
-        return None if history is None else history.time_range()
-
-    def samples(self, name: str) -> tuple[np.ndarray, Transform]:
-        """A dynamic frame's stamps ``(N,)`` and samples (a stack of N), in time order (copies)."""
-        history = self._history_of(name)
-        if history is None:
-            raise FrameTreeError(f"frame {name!r} is static: it holds one transform, not samples")
-        return history.stamps.copy(), Transform._wrap(history.samples.copy())
-
-    def latest_time(self, frame: str, *, relative_to: str) -> float | None:
-        """The time ``pose(frame, relative_to=...)`` uses by default: the latest for which
-        every dynamic edge on the path has data; ``None`` on a static path."""
-        return timed.latest_time(self, self._id(frame), self._id(relative_to))

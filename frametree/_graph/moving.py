@@ -1,0 +1,124 @@
+"""What ``FrameTree`` does with dynamic frames: anchors, kinds, and questions about time.
+
+``MovingFrames`` is the part of ``FrameTree`` that knows frames move; it works on the
+tree's own storage (see ``tree``) and keeps one ``EdgeHistory`` per dynamic frame in
+``_dynamic``. Every frame has an *anchor*, the nearest frame at or above it that is a
+root or dynamic; cached poses are kept in the anchor's frame.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .._errors import FrameTreeError, TransformError
+from .._transform import Transform
+from . import timed
+from .common import _ALWAYS, _IDENTITY, _ROOT, _single
+from .history import EdgeHistory, check_method, stamps_array
+
+__all__ = ["MovingFrames"]
+
+
+class MovingFrames:
+    """Dynamic frames: the mixin half of ``FrameTree`` that holds edge histories."""
+
+    _dynamic: dict[int, EdgeHistory]
+
+    def _set_anchor(self, i: int) -> None:
+        """Set ``i``'s anchor from its parent's; an anchor's cached pose is the identity."""
+        p = self._parent[i]
+        if p == _ROOT or i in self._dynamic:
+            self._anchor[i] = i
+            self._world[i] = _IDENTITY
+            self._wstamp[i] = _ALWAYS
+        else:
+            self._anchor[i] = self._anchor[p]
+            self._wstamp[i] = -1
+
+    def _reanchor(self, i: int) -> None:
+        """Anchors (and stale caches) of ``i``'s whole subtree, after ``i`` moved or changed kind."""
+        stack = [i]
+        while stack:
+            k = stack.pop()
+            self._set_anchor(k)
+            stack.extend(self._index[c] for c in self._graph.successors(self._names[k]))
+
+    def _new_history(self, name: str, pid: int, interpolation: str | None) -> EdgeHistory:
+        if pid == _ROOT:
+            raise FrameTreeError(f"frame {name!r}: a root (no parent) cannot move; give it a parent")
+        return EdgeHistory(check_method("linear" if interpolation is None else interpolation, name))
+
+    def _samples(self, name: str, transform: Any, stamp: Any) -> tuple[np.ndarray, np.ndarray]:
+        """``(stamps, dqs)``: one transform at one stamp, or a stack at as many stamps."""
+        stamps = stamps_array(stamp, name)
+        if not isinstance(transform, Transform):
+            raise TransformError(f"frame {name!r}: expected a Transform, got {type(transform).__name__}")
+        if transform.single != (stamps.ndim == 0):
+            raise TransformError(f"frame {name!r}: expected one transform per stamp, got "
+                                 f"{'one transform' if transform.single else f'a stack of {len(transform)}'}"
+                                 f" and {'one stamp' if stamps.ndim == 0 else f'{len(stamps)} stamps'}")
+        return stamps, transform._dq
+
+    def _history_of(self, name: str) -> EdgeHistory | None:
+        return self._dynamic.get(self._id(name))
+
+    def make_dynamic(self, name: str, *, interpolation: str = "linear", stamp: Any = None) -> None:
+        """Turn static frame ``name`` dynamic: its edge becomes a history of samples.
+
+        With ``stamp``, the edge it holds now becomes the first sample, at ``stamp``;
+        without, the history starts empty (queries raise ``ExtrapolationError`` until a
+        sample arrives).
+        """
+        i = self._id(name)
+        if i in self._dynamic:
+            raise FrameTreeError(f"frame {name!r} is dynamic already")
+        history = self._new_history(name, self._parent[i], interpolation)
+        if stamp is not None:
+            history.insert(stamps_array(stamp, name), self._local[i].copy(), self.history, name)
+        self._dynamic[i] = history
+        self._stamp[i] = self._bump()
+        self._reanchor(i)
+
+    def make_static(self, name: str, transform: Transform | None = None) -> None:
+        """Turn dynamic frame ``name`` static, dropping its samples.
+
+        Its edge becomes ``transform``, or by default its newest sample.
+        """
+        i = self._id(name)
+        history = self._dynamic.get(i)
+        if history is None:
+            raise FrameTreeError(f"frame {name!r} is static already")
+        if transform is None and history.latest() is None:
+            raise FrameTreeError(f"frame {name!r} holds no samples: give the transform it should keep")
+        self._local[i] = history.latest() if transform is None else _single(transform, name)
+        del self._dynamic[i]
+        self._stamp[i] = self._bump()
+        self._reanchor(i)
+
+    def is_dynamic(self, name: str) -> bool:
+        """Whether ``name``'s edge is a history of stamped samples."""
+        return self._history_of(name) is not None
+
+    def interpolation(self, name: str) -> str | None:
+        """How ``name``'s samples are interpolated; ``None`` for a static frame."""
+        history = self._history_of(name)
+        return None if history is None else history.interpolation
+
+    def time_range(self, name: str) -> tuple[float, float] | None:
+        """``(first, last)`` stamp of ``name``'s samples; ``None`` for a static frame or no samples."""
+        history = self._history_of(name)
+        return None if history is None else history.time_range()
+
+    def samples(self, name: str) -> tuple[np.ndarray, Transform]:
+        """A dynamic frame's stamps ``(N,)`` and samples (a stack of N), in time order (copies)."""
+        history = self._history_of(name)
+        if history is None:
+            raise FrameTreeError(f"frame {name!r} is static: it holds one transform, not samples")
+        return history.stamps.copy(), Transform._wrap(history.samples.copy())
+
+    def latest_time(self, frame: str, *, relative_to: str) -> float | None:
+        """The time ``pose(frame, relative_to=...)`` uses by default: the latest for which
+        every dynamic edge on the path has data; ``None`` on a static path."""
+        return timed.latest_time(self, self._id(frame), self._id(relative_to))
