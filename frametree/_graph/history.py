@@ -17,7 +17,7 @@ import numpy as np
 from .._errors import ExtrapolationError, FrameTreeError
 from .._interpolate import METHODS, bracket
 
-__all__ = ["EdgeHistory", "check_method", "stamps_array"]
+__all__ = ["EdgeHistory", "check_method", "seconds"]
 
 
 def check_method(method: Any, frame: str) -> str:
@@ -28,15 +28,15 @@ def check_method(method: Any, frame: str) -> str:
     return method
 
 
-def stamps_array(stamp: Any, frame: str) -> np.ndarray:
-    """``stamp`` (seconds: a number or a 1-D array of them) as finite floats."""
+def seconds(value: Any, what: str) -> np.ndarray:
+    """``value``, a time in seconds (a number or a 1-D array of them), as finite floats."""
     try:
-        arr = np.asarray(stamp)
+        arr = np.asarray(value)
     except (TypeError, ValueError):
         arr = np.asarray(None)
     if arr.dtype.kind not in "iuf" or arr.ndim > 1 or not np.all(np.isfinite(arr)):
-        raise FrameTreeError(f"frame {frame!r}: stamp expected a finite time in seconds "
-                             f"(a number or a 1-D array), got {stamp!r}")
+        raise FrameTreeError(f"{what}: expected a finite time in seconds (a number or a 1-D array), "
+                             f"got {value!r}")
     return arr.astype(float, copy=False)
 
 

@@ -16,7 +16,7 @@ from .._errors import FrameTreeError, TransformError
 from .._transform import Transform
 from . import timed
 from .common import _ALWAYS, _IDENTITY, _ROOT, _single
-from .history import EdgeHistory, check_method, stamps_array
+from .history import EdgeHistory, check_method, seconds
 
 __all__ = ["MovingFrames"]
 
@@ -52,7 +52,7 @@ class MovingFrames:
 
     def _samples(self, name: str, transform: Any, stamp: Any) -> tuple[np.ndarray, np.ndarray]:
         """``(stamps, dqs)``: one transform at one stamp, or a stack at as many stamps."""
-        stamps = stamps_array(stamp, name)
+        stamps = seconds(stamp, f"frame {name!r}: stamp")
         if not isinstance(transform, Transform):
             raise TransformError(f"frame {name!r}: expected a Transform, got {type(transform).__name__}")
         if transform.single != (stamps.ndim == 0):
@@ -76,7 +76,7 @@ class MovingFrames:
             raise FrameTreeError(f"frame {name!r} is dynamic already")
         history = self._new_history(name, self._parent[i], interpolation)
         if stamp is not None:
-            history.insert(stamps_array(stamp, name), self._local[i].copy(), self.history, name)
+            history.insert(seconds(stamp, f"frame {name!r}: stamp"), self._local[i].copy(), self.history, name)
         self._dynamic[i] = history
         self._stamp[i] = self._bump()
         self._reanchor(i)

@@ -4,12 +4,15 @@ A frame's cached pose is kept in its anchor's frame (its nearest dynamic ancesto
 its root). Between two frames, the dynamic edges that matter are those of the anchors
 on either side below their common top; each is interpolated at the requested times
 (all edges of one interpolation method in one vectorised call), then composed with the
-cached static stretches between them::
+cached static stretches between them, up each side::
 
-    tf_top_x = W(p_k) E_k(t) ... W(p_1) E_1(t) W(x)
+    tf_p_x = E_k(t) W(p_{k-1}) ... W(p_1) E_1(t) W(x)
 
-where ``E_j`` is dynamic edge ``j`` at time ``t``, ``p_j`` its parent and ``W`` a cached
-pose in its anchor. ``pose(a, relative_to=b)`` is then ``inv(tf_top_b) * tf_top_a``.
+where ``E_j`` is dynamic edge ``j`` at time ``t``, ``p_j`` its parent, ``W`` a cached
+pose in its anchor and ``p = p_k`` the parent of the side's top dynamic frame. The two
+tops share an anchor, so ``tf_r_x = inv(tf_q_r) * tf_q_p * tf_p_x`` with ``tf_q_p``
+a cached static query (skipped when ``p = q``, so a frame's pose in its own parent at
+a sample's stamp is that sample, to the bit).
 """
 
 from __future__ import annotations
@@ -22,6 +25,8 @@ from .. import _quaternion as q
 from .._errors import ExtrapolationError, FrameTreeError, NoPathError
 from .._interpolate import interpolate
 from .._transform import Transform
+from .common import _IDENTITY
+from .history import seconds
 
 if TYPE_CHECKING:
     from .tree import FrameTree
@@ -31,13 +36,8 @@ __all__ = ["latest_time", "pose", "poses", "times_of"]
 
 def times_of(at: Any, what: str = "at") -> tuple[np.ndarray, bool]:
     """``at`` (seconds: a number or a 1-D array) as a 1-D float array, and whether it was one number."""
-    try:
-        arr = np.asarray(at)
-    except (TypeError, ValueError):
-        arr = np.asarray(None)
-    if arr.dtype.kind not in "iuf" or arr.ndim > 1 or not np.all(np.isfinite(arr)):
-        raise FrameTreeError(f"{what}: expected a finite time in seconds (a number or a 1-D array), got {at!r}")
-    return np.atleast_1d(arr.astype(float, copy=False)), arr.ndim == 0
+    arr = seconds(at, what)
+    return np.atleast_1d(arr), arr.ndim == 0
 
 
 def _chain(tree: FrameTree, i: int) -> list[int]:
@@ -107,26 +107,36 @@ def _left(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return b @ (a @ q._DQ_LEFT).reshape(8, 8).T
 
 
-def _in_top(tree: FrameTree, chains: list[list[int]], ids: list[int],
-            values: dict[int, np.ndarray]) -> list[np.ndarray]:
-    """``tf_top_x`` for every frame of ``ids``: (8,) when ``values`` are single, else (N, 8)."""
-    world_of = tree._world_of
-    parent, anchor = tree._parent, tree._anchor
-    top: dict[int, np.ndarray] = {}  # dynamic frame -> its pose in the common top
-    for chain in chains:
-        for d in reversed(chain):  # top down, so a frame's upper neighbour comes first
-            if d in top:
-                continue
-            p = parent[d]
-            w, e = world_of(p), values[d]
-            step = q.dqmul(w, e) if e.ndim == 1 else _left(w, e)
-            above = top.get(anchor[p])
-            top[d] = step if above is None else q.dqmul(above, step)
-    out = []
-    for x in ids:
-        above = top.get(anchor[x])
-        out.append(world_of(x) if above is None else q.dqmul(above, world_of(x)))
-    return out
+def _along(tree: FrameTree, chain: list[int], x: int, values: dict[int, np.ndarray]) -> tuple[int, Any]:
+    """``(p, tf_p_x)``: ``p`` the parent of the chain's top dynamic frame, ``x`` and ``None`` for no chain.
+
+    ``tf_p_x`` is (8,) when ``values`` are single, else (N, 8).
+    """
+    if not chain:
+        return x, None
+    world_of, parent = tree._world_of, tree._parent
+    acc = world_of(x)  # in x's anchor: chain[0]
+    for k, d in enumerate(chain):
+        acc = q.dqmul(values[d], acc)  # in d's parent
+        if k + 1 < len(chain):  # on to the next anchor up
+            w = world_of(parent[d])
+            acc = q.dqmul(w, acc) if acc.ndim == 1 else _left(w, acc)
+    return parent[chain[-1]], acc
+
+
+def _between(tree: FrameTree, i: int, r: int, chain_i: list[int], chain_r: list[int],
+             values: dict[int, np.ndarray]) -> np.ndarray:
+    """``tf_r_i``: both sides up their chains, joined by the static stretch between their tops."""
+    p_i, tf_pi_i = _along(tree, chain_i, i, values)
+    p_r, tf_pr_r = _along(tree, chain_r, r, values)
+    out = tf_pi_i
+    if p_i != p_r:  # the tops share an anchor: a cached static pose joins them
+        world_of = tree._world_of
+        static = q.dqmul_conj_first(world_of(p_r), world_of(p_i))
+        out = static if out is None else (q.dqmul(static, out) if out.ndim == 1 else _left(static, out))
+    if tf_pr_r is not None:
+        out = q.dqconj(tf_pr_r) if out is None else q.dqmul_conj_first(tf_pr_r, out)
+    return _IDENTITY.copy() if out is None else out
 
 
 def _at(tree: FrameTree, edges: list[int], at: Any, what: str = "at") -> tuple[dict[int, np.ndarray], np.ndarray | None, bool]:
@@ -149,8 +159,7 @@ def _leg(tree: FrameTree, i: int, r: int, at: Any, what: str = "at") -> np.ndarr
     names = tree._names
     chains, edges = _edges(tree, [i], r, [names[i]], names[r])
     values, times, single = _at(tree, edges, at, what)
-    tf_top_i, tf_top_r = _in_top(tree, chains, [i, r], values)
-    out = q.dqmul_conj_first(tf_top_r, tf_top_i)
+    out = _between(tree, i, r, chains[0], chains[1], values)
     if not single and out.ndim == 1:  # a static path queried at many times
         out = np.broadcast_to(out, (len(times), 8)).copy()
     return out
@@ -178,8 +187,8 @@ def poses(tree: FrameTree, ids: list[int], names: list[str], r: int, ref: str, a
     if not single:
         raise FrameTreeError("poses: expected one time for many frames, got an array; "
                              "query pose(frame, relative_to=..., at=times) frame by frame")
-    *tf_top_x, tf_top_r = _in_top(tree, chains, [*ids, r], values)
-    return Transform._wrap(q.dqmul_conj_first(tf_top_r, np.array(tf_top_x).reshape(-1, 8)))
+    return Transform._wrap(np.array([_between(tree, i, r, chain, chains[-1], values)
+                                     for i, chain in zip(ids, chains)]).reshape(-1, 8))
 
 
 def latest_time(tree: FrameTree, i: int, r: int) -> float | None:
