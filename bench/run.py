@@ -12,7 +12,7 @@ import traceback
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from . import batch, build, memory, query, scene
+from . import batch, build, memory, query, scene, temporal
 from .machine import header_lines
 from .profiling import profile_text
 from .report import Row, render, skipped
@@ -27,6 +27,7 @@ _SECTIONS: tuple[tuple[str, Callable[[Sizes], object]], ...] = (
     ("query", query.rows),
     ("poses", batch.rows),
     ("scene load", scene.rows),
+    ("moving frames", temporal.rows),
     ("memory", memory.rows),
 )
 

@@ -76,11 +76,11 @@ def bracket(stamps: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarr
         zero = np.zeros(len(times), dtype=np.int64)
         return zero, zero, np.zeros(len(times))
     hi = np.searchsorted(stamps, times, side="right")
-    np.clip(hi, 1, n - 1, out=hi)
+    np.minimum(np.maximum(hi, 1, out=hi), n - 1, out=hi)  # (np.clip costs µs more per call)
     lo = hi - 1
     t0 = stamps[lo]
     s = (times - t0) / (stamps[hi] - t0)
-    np.clip(s, 0.0, 1.0, out=s)
+    np.minimum(np.maximum(s, 0.0, out=s), 1.0, out=s)
     return lo, hi, s
 
 

@@ -162,24 +162,17 @@ class EdgeHistory:
             raise ExtrapolationError(ExtrapolationError.NO_DATA, frame, parent,
                                      float(times[0]) if len(times) else None, None)
         stamps = self.stamps
-        first, last = stamps[0], stamps[-1]
-        if len(times) == 1:
-            t = times[0]
-            early, late = t < first - tolerance, t > last + tolerance
-            if early or late:
-                self._extrapolation(times, early, late, tolerance, frame, parent)
-        else:
-            early, late = times < first - tolerance, times > last + tolerance
-            if early.any() or late.any():
-                self._extrapolation(times, early, late, tolerance, frame, parent)
+        early, late = times < stamps[0] - tolerance, times > stamps[-1] + tolerance
+        if early.any() or late.any():
+            self._extrapolation(times, early, late, frame, parent)
         lo, hi, s = bracket(stamps, times)
         samples = self.samples
         return samples[lo], samples[hi], s
 
-    def _extrapolation(self, times: np.ndarray, early: Any, late: Any, tolerance: float,
+    def _extrapolation(self, times: np.ndarray, early: np.ndarray, late: np.ndarray,
                        frame: str, parent: str | None) -> None:
-        bad = np.atleast_1d(early | late)
+        bad = early | late
         k = int(np.argmax(bad))
-        kind = ExtrapolationError.PAST if np.atleast_1d(early)[k] else ExtrapolationError.FUTURE
+        kind = ExtrapolationError.PAST if early[k] else ExtrapolationError.FUTURE
         raise ExtrapolationError(kind, frame, parent, float(times[k]), self.time_range(),
                                  count=int(np.count_nonzero(bad)))

@@ -33,6 +33,8 @@ if TYPE_CHECKING:
 
 __all__ = ["latest_time", "pose", "poses", "times_of"]
 
+_TOGETHER = 4096  # edges x times up to which all edges are interpolated in one call
+
 
 def times_of(at: Any, what: str = "at") -> tuple[np.ndarray, bool]:
     """``at`` (seconds: a number or a 1-D array) as a 1-D float array, and whether it was one number."""
@@ -81,23 +83,24 @@ def _latest(tree: FrameTree, edges: list[int]) -> float | None:
 
 
 def _evaluate(tree: FrameTree, edges: list[int], times: np.ndarray) -> dict[int, np.ndarray]:
-    """Each dynamic edge at ``times``, ``(N, 8)``, one vectorised call per interpolation method."""
-    groups: dict[str, list[tuple[int, tuple[np.ndarray, np.ndarray, np.ndarray]]]] = {}
+    """Each dynamic edge at ``times``, ``(N, 8)``.
+
+    Few times: one vectorised call per interpolation method for all edges together (numpy's
+    per-call cost dominates); many: one call per edge, whose arrays stay in cache.
+    """
     tolerance = tree.extrapolation
+    brackets = {d: tree._dynamic[d].bracket(times, tolerance, *_label(tree, d)) for d in edges}
+    if len(times) * len(edges) > _TOGETHER:
+        return {d: interpolate(*brackets[d], tree._dynamic[d].interpolation) for d in edges}
+    groups: dict[str, list[int]] = {}
     for d in edges:
-        history = tree._dynamic[d]
-        groups.setdefault(history.interpolation, []).append(
-            (d, history.bracket(times, tolerance, *_label(tree, d))))
+        groups.setdefault(tree._dynamic[d].interpolation, []).append(d)
     out = {}
     n = len(times)
-    for method, items in groups.items():
-        if len(items) == 1:
-            d, (dq0, dq1, s) = items[0]
-            out[d] = interpolate(dq0, dq1, s, method)
-            continue
-        dq0, dq1, s = (np.concatenate(parts) for parts in zip(*(b for _, b in items)))
+    for method, group in groups.items():
+        dq0, dq1, s = (np.concatenate(parts) for parts in zip(*(brackets[d] for d in group)))
         values = interpolate(dq0, dq1, s, method)
-        for k, (d, _) in enumerate(items):
+        for k, d in enumerate(group):
             out[d] = values[k * n:(k + 1) * n]
     return out
 
@@ -139,29 +142,42 @@ def _between(tree: FrameTree, i: int, r: int, chain_i: list[int], chain_r: list[
     return _IDENTITY.copy() if out is None else out
 
 
-def _at(tree: FrameTree, edges: list[int], at: Any, what: str = "at") -> tuple[dict[int, np.ndarray], np.ndarray | None, bool]:
-    """The edges' values at ``at`` (``None``: the latest common time), the times, and single-ness."""
+def _at(tree: FrameTree, edges: list[int], at: Any,
+        what: str = "at") -> tuple[dict[int, np.ndarray], np.ndarray | None, np.ndarray | None, bool]:
+    """The edges' values at ``at`` (``None``: the latest common time).
+
+    Returns the values, the times, the order that sorts them (``None`` if sorted: the
+    values are at the sorted times, which keeps the samples' look-ups in cache) and
+    whether ``at`` was one time.
+    """
     if at is None:
         latest = _latest(tree, edges)
         times, single = (None, True) if latest is None else (np.array([latest]), True)
     else:
         times, single = times_of(at, what)
+    order = None
     if not edges:
-        return {}, times, single
-    values = _evaluate(tree, edges, times)
+        return {}, times, order, single
+    if len(times) > 1 and np.any(times[1:] < times[:-1]):
+        order = np.argsort(times, kind="stable")
+    values = _evaluate(tree, edges, times if order is None else times[order])
     if single:
         values = {d: v[0] for d, v in values.items()}
-    return values, times, single
+    return values, times, order, single
 
 
 def _leg(tree: FrameTree, i: int, r: int, at: Any, what: str = "at") -> np.ndarray:
     """``tf_r_i`` at ``at``: (8,) for one time, (N, 8) for N."""
     names = tree._names
     chains, edges = _edges(tree, [i], r, [names[i]], names[r])
-    values, times, single = _at(tree, edges, at, what)
+    values, times, order, single = _at(tree, edges, at, what)
     out = _between(tree, i, r, chains[0], chains[1], values)
     if not single and out.ndim == 1:  # a static path queried at many times
         out = np.broadcast_to(out, (len(times), 8)).copy()
+    if order is not None:
+        unsorted = np.empty_like(out)
+        unsorted[order] = out
+        out = unsorted
     return out
 
 
@@ -183,7 +199,7 @@ def pose(tree: FrameTree, i: int, r: int, at: Any, source_at: Any, fixed: str | 
 def poses(tree: FrameTree, ids: list[int], names: list[str], r: int, ref: str, at: Any) -> Transform:
     """``tf_r_x`` for every frame of ``ids`` at one time ``at`` (``None``: their latest common time)."""
     chains, edges = _edges(tree, ids, r, names, ref)
-    values, times, single = _at(tree, edges, at)
+    values, _, _, single = _at(tree, edges, at)
     if not single:
         raise FrameTreeError("poses: expected one time for many frames, got an array; "
                              "query pose(frame, relative_to=..., at=times) frame by frame")

@@ -1,0 +1,155 @@
+"""Moving frames: queries at a time along a chain of dynamic edges, and the static path.
+
+The chain is ``f0 → f1 → … → fE``, every edge dynamic with ``sizes.samples`` samples
+(a smooth random walk of rotations and translations, one sample a millisecond).
+``pose(fE, relative_to=f0, at=t)`` interpolates all E edges at ``t``. The peer is
+pytransform3d's ``TemporalTransformManager`` with one ``NumpyTimeseriesTransform``
+per edge, which interpolates by ScLERP, so frametree's frames use ``"sclerp"`` in the
+compared rows (a ``"linear"`` row, tf2's interpolation, is given beside them).
+
+The static-path row queries random pairs of static frames in a random tree in which
+other frames are dynamic, against the same queries in the same tree with every frame
+static (today's path): a tree that holds moving frames must not slow its static
+queries down.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+import frametree
+
+from .report import Row, compare, skipped
+from .sizes import Sizes
+from .timing import measure
+from .trees import build_with_from_frames, pytransform3d_available, random_pairs, random_tree
+
+__all__ = ["rows", "ONE_TIME_GOAL", "MANY_TIMES_GOAL", "STATIC_GOAL"]
+
+ONE_TIME_GOAL = 10.0  # times faster than pytransform3d
+MANY_TIMES_GOAL = 10.0  # times faster than pytransform3d
+STATIC_GOAL = 1.1  # times the static query in a tree without dynamic frames
+_EDGES = 20
+_DT = 1e-3  # seconds between samples
+
+
+def _motion(edges: int, samples: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Stamps ``(S,)``, rotations ``(E, S, 4)`` (w, x, y, z) and translations ``(E, S, 3)``."""
+    rng = np.random.default_rng(seed)
+    stamps = np.arange(samples) * _DT
+    rotvecs = np.cumsum(rng.normal(scale=0.01, size=(edges, samples, 3)), axis=1)
+    angle = np.linalg.norm(rotvecs, axis=-1, keepdims=True)
+    axis = rotvecs / np.where(angle > 0, angle, 1.0)
+    quats = np.concatenate([np.cos(angle / 2), np.sin(angle / 2) * axis], axis=-1)
+    translations = np.cumsum(rng.normal(scale=0.01, size=(edges, samples, 3)), axis=1) + [0.0, 0.0, 0.1]
+    return stamps, quats, translations
+
+
+def _frametree_chain(stamps, quats, translations, interpolation: str) -> frametree.FrameTree:
+    tree = frametree.FrameTree()
+    tree.add_frame("f0")
+    for k in range(len(quats)):
+        edge = frametree.Transform.from_components(translation=translations[k], rotation=quats[k])
+        tree.add_frame(f"f{k + 1}", f"f{k}", edge, stamp=stamps, interpolation=interpolation)
+    return tree
+
+
+def _pytransform3d_chain(stamps, quats, translations):
+    from pytransform3d.transform_manager import NumpyTimeseriesTransform, TemporalTransformManager
+
+    tm = TemporalTransformManager()
+    for k in range(len(quats)):
+        pqs = np.concatenate([translations[k], quats[k]], axis=-1)  # (x, y, z, qw, qx, qy, qz)
+        tm.add_transform(f"f{k + 1}", f"f{k}", NumpyTimeseriesTransform(stamps, pqs))
+    return tm
+
+
+def _temporal(sizes: Sizes) -> list[Row]:
+    edges, samples, count = _EDGES, sizes.samples, sizes.times
+    one = f"one query at a time, chain of {edges} dynamic edges × {samples:,} samples (sclerp)"
+    many = f"one query at {count:,} times at once, same chain (sclerp)"
+    if not pytransform3d_available():
+        why = "pytransform3d not installed"
+        return [skipped(one, why, f"≥ {ONE_TIME_GOAL:g}× faster"), skipped(many, why, f"≥ {MANY_TIMES_GOAL:g}× faster")]
+    stamps, quats, translations = _motion(edges, samples, seed=60)
+    ft = _frametree_chain(stamps, quats, translations, "sclerp")
+    tm = _pytransform3d_chain(stamps, quats, translations)
+    rng = np.random.default_rng(61)
+    end = f"f{edges}"
+    singles = rng.uniform(stamps[0], stamps[-1], size=max(1, sizes.pairs // 16)).tolist()
+    batch = rng.uniform(stamps[0], stamps[-1], size=count)
+    got, want = ft.pose(end, relative_to="f0", at=batch[:50]).as_matrix(), tm.get_transform_at_time(end, "f0", batch[:50])
+    if not np.allclose(got, want, atol=1e-8):
+        raise AssertionError("frametree and pytransform3d disagree along the chain")
+    pose, get = ft.pose, tm.get_transform_at_time
+
+    def ours_one() -> None:
+        for t in singles:
+            pose(end, relative_to="f0", at=t)
+
+    def theirs_one() -> None:
+        for t in singles:
+            get(end, "f0", t)
+
+    def ours_many() -> None:
+        pose(end, relative_to="f0", at=batch)
+
+    def theirs_many() -> None:
+        get(end, "f0", batch)
+
+    slow = dict(repeat=sizes.slow_repeat, min_time=sizes.min_time)
+    rows = [
+        compare(one, measure(ours_one, repeat=sizes.repeat, min_time=sizes.min_time, per=len(singles)),
+                "pytransform3d `TemporalTransformManager.get_transform_at_time`",
+                measure(theirs_one, **slow, per=len(singles)),
+                kind="faster", goal=ONE_TIME_GOAL, profile=ours_one),
+        compare(many, measure(ours_many, repeat=sizes.repeat, min_time=sizes.min_time),
+                "pytransform3d `get_transform_at_time` with an array of times",
+                measure(theirs_many, **slow), kind="faster", goal=MANY_TIMES_GOAL, profile=ours_many),
+    ]
+    linear = _frametree_chain(stamps, quats, translations, "linear")
+
+    def linear_many() -> None:
+        linear.pose(end, relative_to="f0", at=batch)
+
+    rows.append(compare(f"the same {count:,} times with `interpolation=\"linear\"` (tf2's)",
+                        measure(linear_many, repeat=sizes.repeat, min_time=sizes.min_time),
+                        "frametree with sclerp (row above)", measure(ours_many, repeat=sizes.repeat,
+                                                                     min_time=sizes.min_time),
+                        kind="info", profile=linear_many))
+    return rows
+
+
+def _static(sizes: Sizes) -> Row:
+    n = sizes.small
+    tree = random_tree(n, seed=62)
+    plain = build_with_from_frames(tree)
+    mixed = build_with_from_frames(tree)
+    leaves = sorted(set(range(1, n)) - set(tree.parents.tolist()))
+    moving = leaves[::2]  # every other leaf moves; no queried path crosses one
+    for k in moving:
+        mixed.make_dynamic(tree.names[k], stamp=0.0)
+    skip = set(moving)
+    still = {name for k, name in enumerate(tree.names) if k not in skip}
+    pairs = [(a, b) for a, b in random_pairs(tree, 4 * sizes.pairs, seed=63) if a in still and b in still]
+    pairs = pairs[:sizes.pairs]
+
+    def queries(ft: frametree.FrameTree):
+        pose = ft.pose
+
+        def run() -> None:
+            for a, b in pairs:
+                pose(a, relative_to=b)
+        return run
+
+    ours, base = queries(mixed), queries(plain)
+    return compare(f"a static-path query in a {n:,}-frame tree with {len(moving)} dynamic leaves",
+                   measure(ours, repeat=sizes.repeat, min_time=sizes.min_time, per=len(pairs)),
+                   "the same queries with every frame static",
+                   measure(base, repeat=sizes.repeat, min_time=sizes.min_time, per=len(pairs)),
+                   kind="floor", goal=STATIC_GOAL, profile=ours)
+
+
+def rows(sizes: Sizes) -> list[Row]:
+    """The moving-frame rows."""
+    return [*_temporal(sizes), _static(sizes)]
