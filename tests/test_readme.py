@@ -1,22 +1,23 @@
-"""Every example in the README runs as written.
+"""Every example in the README runs as written, on its own, and leaves the repository alone.
 
-* ```` ```pycon ```` blocks are doctests, run in order with shared names, so later
-  blocks can use what earlier ones built;
+* ```` ```pycon ```` blocks are doctests. Each runs in a fresh interpreter, unless the
+  paragraph just before it says it is continuing from the block above (the word
+  "continuing"): then it runs in the same session as that block;
 * ```` ```console ```` blocks are shell sessions: each ``$ command`` runs in bash and
   must print exactly the lines that follow it (a line ``...`` matches any lines).
   A command ending in ``&`` starts in the background (a server, say); the block waits
   for the ``--port`` it names and stops it at the end;
 * ```` ```python ```` blocks are scripts for the service: each runs against a real
-  ``frametree serve`` of ``scenes/prop_in_container.yaml`` on port 8765, and must
+  ``frametree serve`` of a copy of ``scenes/prop_in_container.yaml`` on port 8765, and must
   print what its ``# ...`` comments after ``print(...)`` calls say.
 
 Each test runs in a fresh scratch folder holding a copy of ``scenes/`` (and
-``tests/data/``), so examples that edit a scene leave the repository and each other alone.
+``tests/data/``), and checks afterwards that the copy of ``scenes/`` is byte for byte
+what the repository holds: an example that edits the repository's own files fails.
 """
 
 from __future__ import annotations
 
-import doctest
 import os
 import re
 import shutil
@@ -25,6 +26,7 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -39,29 +41,56 @@ def blocks(kind: str) -> list[tuple[int, str]]:
 
 
 @pytest.fixture
-def scratch(tmp_path: Path) -> Path:
-    where = tmp_path
+def scratch(tmp_path: Path) -> Iterator[Path]:
+    where = tmp_path / "repo"
     shutil.copytree(ROOT / "scenes", where / "scenes")
     shutil.copytree(ROOT / "tests" / "data", where / "tests" / "data")
-    return where
+    yield where
+    changed = sorted(path.name for path in (ROOT / "scenes").iterdir()
+                     if (where / "scenes" / path.name).read_bytes() != path.read_bytes())
+    assert not changed, f"a README example changed the repository's own scene files: {changed}"
 
 
 def test_readme_has_examples() -> None:
     assert len(blocks("pycon")) >= 3 and len(blocks("console")) >= 3
 
 
-def test_pycon_blocks(scratch: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.chdir(scratch)
-    parser = doctest.DocTestParser()
-    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
-    globs: dict[str, object] = {}
+def pycon_sessions() -> list[tuple[int, str]]:
+    """The pycon blocks grouped into sessions: a block joins the one before it only when
+    the paragraph introducing it says it is continuing from it."""
+    sessions: list[tuple[int, str]] = []
     for line, text in blocks("pycon"):
-        test = parser.get_doctest(text, globs, f"README.md:{line}", "README.md", line)
-        runner.run(test, clear_globs=False)
-        globs = test.globs
-    failed, attempted = runner.summarize(verbose=False)
-    assert attempted > 0
-    assert failed == 0, f"{failed} README doctest example(s) failed; see the output above"
+        before = README.splitlines()[: line - 1]
+        while before and not before[-1].strip():
+            before.pop()
+        paragraph: list[str] = []
+        while before and before[-1].strip() and not before[-1].startswith("```"):
+            paragraph.insert(0, before.pop())
+        if sessions and "continuing" in " ".join(paragraph).lower():
+            sessions[-1] = (sessions[-1][0], sessions[-1][1] + text)
+        else:
+            sessions.append((line, text))
+    return sessions
+
+
+RUN_DOCTEST = """
+import doctest, sys
+text = open(sys.argv[1]).read()
+test = doctest.DocTestParser().get_doctest(text, {}, sys.argv[2], "README.md", int(sys.argv[3]))
+runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+runner.run(test)
+failed, attempted = runner.summarize(verbose=False)
+sys.exit(1 if failed or not attempted else 0)
+"""
+
+
+@pytest.mark.parametrize("line,text", pycon_sessions(), ids=lambda v: f"line{v}" if isinstance(v, int) else "")
+def test_pycon_session_in_a_fresh_interpreter(line: int, text: str, scratch: Path) -> None:
+    source = scratch.parent / "session.txt"
+    source.write_text(text)
+    done = subprocess.run([sys.executable, "-c", RUN_DOCTEST, str(source), f"README.md:{line}", str(line)],
+                          cwd=scratch, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, f"README.md:{line}: doctest failed\n{done.stdout}{done.stderr}"
 
 
 def _wait_for_port(port: int, timeout: float = 30.0) -> None:
@@ -131,8 +160,9 @@ def test_python_block_against_a_live_service(line: int, text: str, scratch: Path
     expected = [m.group(1).strip() for m in re.finditer(r"^\s*print\(.*\)\s*# (.*)$", text, re.M)]
     script = scratch / "example.py"
     script.write_text(text)
-    server = subprocess.Popen([sys.executable, "-m", "frametree", "serve", "--scene",
-                               "scenes/prop_in_container.yaml", "--port", "8765"], cwd=scratch,
+    served = shutil.copy(scratch / "scenes" / "prop_in_container.yaml", scratch.parent / "served.yaml")
+    server = subprocess.Popen([sys.executable, "-m", "frametree", "serve", "--scene", served,
+                               "--port", "8765"], cwd=scratch,
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         _wait_for_port(8765)
