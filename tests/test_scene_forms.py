@@ -199,7 +199,8 @@ def test_json_schema_describes_the_format():
     assert ("wxyz",) in forms and ("axis", "angle") in forms and ("euler", "sequence") in forms
     frame = schema["$defs"]["FrameModel"]
     assert frame["additionalProperties"] is False
-    assert set(frame["properties"]) == {"parent", "translation", "rotation", "dual_quaternion", "matrix", "metadata"}
+    assert set(frame["properties"]) == {"parent", "translation", "rotation", "dual_quaternion", "matrix", "metadata",
+                                        "interpolation", "keyframes"}
     assert "XYZ" in str(rotation["properties"]["sequence"])
 
 

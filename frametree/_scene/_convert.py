@@ -19,9 +19,9 @@ import numpy as np
 
 from .._errors import TransformError
 from .._transform import Transform
-from ._models import FrameModel
+from ._models import FrameModel, KeyframeModel
 
-__all__ = ["ConversionProblem", "convert_frames"]
+__all__ = ["ConversionProblem", "Motion", "convert_frames", "convert_keyframes"]
 
 #: (index of the frame in the input, loc inside the frame, message)
 ConversionProblem = tuple[int, tuple[Any, ...], str]
@@ -72,7 +72,7 @@ def _short(exc: TransformError) -> str:
     return text[cut + 2:] if cut >= 0 else text
 
 
-def convert_frames(models: Sequence[FrameModel], angle_unit: str = "deg"
+def convert_frames(models: Sequence[FrameModel | KeyframeModel], angle_unit: str = "deg"
                    ) -> tuple[Transform | None, list[ConversionProblem]]:
     """One stacked ``Transform`` for ``models`` (in order), or ``None`` and the problems.
 
@@ -109,3 +109,28 @@ def convert_frames(models: Sequence[FrameModel], angle_unit: str = "deg"
         inverse[np.asarray(order)] = np.arange(len(order))
         stack = stack[inverse]
     return stack, []
+
+
+#: A moving frame as the file gives it: (index of the frame, interpolation, stamps, samples)
+Motion = tuple[int, str, np.ndarray, Transform]
+
+
+def convert_keyframes(models: Sequence[FrameModel], angle_unit: str = "deg"
+                      ) -> tuple[list[Motion], list[ConversionProblem]]:
+    """The keyframes of every frame of ``models`` that has them, converted in one bulk call.
+
+    Problems carry the frame's index and a loc inside it (``("keyframes", 2, "rotation")``).
+    """
+    owners = [(i, k) for i, m in enumerate(models) if m.keyframes for k in range(len(m.keyframes))]
+    stack, problems = convert_frames([models[i].keyframes[k] for i, k in owners], angle_unit)
+    if stack is None:
+        return [], [(owners[j][0], ("keyframes", owners[j][1], *loc), msg) for j, loc, msg in problems]
+    motions: list[Motion] = []
+    start = 0
+    for i, m in enumerate(models):
+        if m.keyframes is not None:
+            end = start + len(m.keyframes)
+            motions.append((i, m.interpolation or "linear", np.array([f.t for f in m.keyframes]),
+                            stack[start:end]))
+            start = end
+    return motions, []

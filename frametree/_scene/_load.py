@@ -17,7 +17,7 @@ import copy
 import difflib
 import gc
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from pydantic import ValidationError
@@ -25,7 +25,7 @@ from pydantic import ValidationError
 from .._errors import FrameTreeError, Problem, SceneError
 from .._transform import Transform
 from .._graph import FrameTree
-from ._convert import convert_frames
+from ._convert import Motion, convert_frames, convert_keyframes
 from ._models import SCENE_VERSION, FrameModel, SceneModel
 from ._problems import loc_text, problems_from_validation, show
 from ._yaml import (
@@ -56,6 +56,7 @@ class Loaded:
     transforms: Transform
     metadata: list[dict[str, Any] | None]
     node: Any = None  # the composed root node (kept when asked, for the text layout)
+    motions: list[Motion] = field(default_factory=list)  # the moving frames' keyframes
 
 
 class _Slow(Exception):
@@ -118,7 +119,8 @@ def load_text(text: str, source: str, *, max_alias_nodes: int = DEFAULT_MAX_ALIA
 
 def _build(scene: SceneModel, names: list[str], models: list[FrameModel], copy_metadata: bool) -> Loaded:
     transforms, problems = convert_frames(models, scene.units.angle)
-    if problems or transforms is None:
+    motions, moving_problems = convert_keyframes(models, scene.units.angle)
+    if problems or moving_problems or transforms is None:
         raise _Slow("conversion")
     parents = [m.parent for m in models]
     metadata = [m.metadata for m in models]
@@ -126,7 +128,10 @@ def _build(scene: SceneModel, names: list[str], models: list[FrameModel], copy_m
         metadata = [copy.deepcopy(m) for m in metadata]
     tree = FrameTree.from_frames(names, parents, transforms, metadata=metadata,
                                  length_unit=scene.units.length)
-    return Loaded(tree, scene.units.angle, names, parents, transforms, metadata)
+    for i, interpolation, stamps, samples in motions:
+        tree.make_dynamic(names[i], interpolation=interpolation)
+        tree.set_transform(names[i], samples, stamp=stamps)
+    return Loaded(tree, scene.units.angle, names, parents, transforms, metadata, motions=motions)
 
 
 def _fast(text: str, max_alias_nodes: int, keep_node: bool) -> Loaded:
@@ -244,6 +249,7 @@ def _slow(text: str, source: str, max_alias_nodes: int, fast_error: Exception) -
                 [{**e, "loc": ("frames", name, *e["loc"])} for e in exc.errors()],
                 file=source, locate=located.locate)
     _, conversion = convert_frames([m for _, m in good], angle_unit)
+    conversion += convert_keyframes([m for _, m in good], angle_unit)[1]
     for i, rel, message in conversion:
         name = good[i][0]
         loc = ("frames", name, *rel)
@@ -284,6 +290,9 @@ def parse_frame(body: Any, *, angle_unit: str = "deg") -> tuple[str | None, Tran
         model = FrameModel.model_validate(body if body is not None else {})
     except ValidationError as exc:
         raise SceneError(problems_from_validation(exc, frame_relative=True, paths_in_message=False)) from None
+    if model.keyframes is not None:
+        raise SceneError(Problem("expected one pose here, got keyframes (a moving frame's keyframes are "
+                                 "read from scene files)", location=("keyframes",)))
     transforms, problems = convert_frames([model], angle_unit)
     if problems or transforms is None:
         raise SceneError([Problem(message, location=rel) for _, rel, message in problems])

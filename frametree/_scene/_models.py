@@ -17,6 +17,17 @@ A file::
         translation: [0, 0, 100]
         metadata: {mesh: prop.obj}    # free-form
 
+A moving frame carries ``keyframes`` instead of a pose (each keyframe a time ``t`` in
+seconds and a pose in any of the forms above, in increasing ``t``) and may say how to
+go between them with ``interpolation`` (``linear``, the default; ``sclerp``; ``step``)::
+
+      turntable:
+        parent: scene
+        interpolation: sclerp
+        keyframes:
+          - {t: 0, rotation: {axis: [0, 0, 1], angle: 0}}
+          - {t: 2, rotation: {axis: [0, 0, 1], angle: 90}, translation: [0, 0, 1]}
+
 Unknown keys are refused everywhere except inside ``metadata``. A frame holds at most
 one pose form: ``rotation`` (with or without ``translation``), ``dual_quaternion`` or
 ``matrix``; the last two carry their own translation. A ``rotation`` holds exactly one
@@ -43,6 +54,8 @@ __all__ = [
     "SCENE_VERSION",
     "DualQuaternionModel",
     "FrameModel",
+    "INTERPOLATIONS",
+    "KeyframeModel",
     "RotationModel",
     "SceneModel",
     "UnitsModel",
@@ -66,6 +79,9 @@ _KEY_FORM = {key: form for form, keys in ROTATION_FORMS.items() for key in keys}
 
 #: The frame keys that give a pose; at most one may appear (translation rides with rotation).
 POSE_KEYS = ("rotation", "dual_quaternion", "matrix")
+
+#: How a moving frame goes from one keyframe to the next.
+INTERPOLATIONS = ("linear", "sclerp", "step")
 
 #: scipy's Euler sequences: lowercase extrinsic (fixed axes), uppercase intrinsic.
 EULER_SEQUENCES: tuple[str, ...] = tuple(
@@ -196,18 +212,93 @@ def _frame_forms_schema(schema: dict[str, Any]) -> None:
 MAX_METADATA_DEPTH = 100
 
 
-class FrameModel(_Strict):
-    """One frame: its parent and its pose in the parent (``tf_parent_frame``)."""
+def _pose_problems(data: dict[str, Any]) -> list[dict[str, Any]]:
+    """A frame's or a keyframe's pose forms: at most one, translation only beside rotation."""
+    problems: list[dict[str, Any]] = []
+    forms = [k for k in POSE_KEYS if k in data]
+    if len(forms) > 1:
+        problems.append(_problem((), "pose_forms", "two pose forms, " + " and ".join(map(repr, forms))
+                                 + " (expected at most one of rotation, dual_quaternion, matrix)"))
+    if "translation" in data and any(k in data for k in POSE_KEYS[1:]):
+        other = next(k for k in POSE_KEYS[1:] if k in data)
+        problems.append(_problem(("translation",), "pose_forms",
+                                 f"cannot go with {other!r}, which carries its own translation "
+                                 "(expected translation only beside rotation)"))
+    return problems
+
+
+class _Pose(_Strict):
+    """The pose keys a frame and a keyframe share."""
 
     model_config = ConfigDict(json_schema_extra=_frame_forms_schema)
 
-    parent: Name | None = Field(None, description="Parent frame; absent (or null) for a root.")
     translation: Vec3 = Field(None, description="[x, y, z] in units.length; goes with rotation.")  # type: ignore[assignment]
     rotation: RotationModel = Field(None, description="The rotation, in exactly one form.")  # type: ignore[assignment]
     dual_quaternion: DualQuaternionModel = Field(  # type: ignore[assignment]
         None, description="The whole pose as a unit dual quaternion (excludes translation and rotation).")
     matrix: Matrix4 = Field(  # type: ignore[assignment]
         None, description="The whole pose as a 4x4 homogeneous matrix, rows (excludes translation and rotation).")
+
+    @property
+    def pose_form(self) -> str:
+        """``"rotation:<form>"``, ``"translation"``, ``"dual_quaternion"``, ``"matrix"`` or ``"identity"``."""
+        if self.rotation is not None:
+            return "rotation:" + self.rotation.form
+        if self.dual_quaternion is not None:
+            return "dual_quaternion"
+        if self.matrix is not None:
+            return "matrix"
+        return "translation" if self.translation is not None else "identity"
+
+
+class KeyframeModel(_Pose):
+    """One keyframe of a moving frame: a time and the frame's pose in its parent then."""
+
+    t: Number = Field(description="The keyframe's time, in seconds (any epoch).")
+
+    @model_validator(mode="wrap")
+    @classmethod
+    def _one_pose(cls, data: Any, handler: Any) -> Any:
+        return _collect(data, handler, _pose_problems(data) if isinstance(data, dict) else [])
+
+
+def _keyframe_problems(keyframes: Any) -> list[dict[str, Any]]:
+    """Keyframes out of order or at a time already used, each at its ``t``."""
+    if not isinstance(keyframes, list):
+        return []
+    problems = []
+    before = None
+    for k, frame in enumerate(keyframes):
+        t = frame.get("t") if isinstance(frame, dict) else None
+        if isinstance(t, bool) or not isinstance(t, (int, float)):
+            continue
+        if before is not None and t <= before:
+            what = "repeats the time of the keyframe before" if t == before else \
+                f"comes before the keyframe before it (t: {before!r})"
+            problems.append(_problem(("keyframes", k, "t"), "keyframe_order",
+                                     f"{t!r} {what}; expected keyframes in increasing t"))
+        before = t if before is None else max(before, t)
+    return problems
+
+
+def _moving_frame_schema(schema: dict[str, Any]) -> None:
+    _frame_forms_schema(schema)
+    schema["allOf"] += [{"not": {"required": ["keyframes", k]}} for k in ("translation", *POSE_KEYS)]
+    schema["dependentRequired"] = {"interpolation": ["keyframes"]}
+
+
+class FrameModel(_Pose):
+    """One frame: its parent and its pose in the parent (``tf_parent_frame``), or its keyframes."""
+
+    model_config = ConfigDict(json_schema_extra=_moving_frame_schema)
+
+    parent: Name | None = Field(None, description="Parent frame; absent (or null) for a root.")
+    interpolation: Literal[INTERPOLATIONS] = Field(  # type: ignore[valid-type]
+        None, description="With keyframes: linear (lerp and SLERP, tf2's; the default), sclerp (screw "
+        "motion, stays on the arc) or step (hold each keyframe until the next).")
+    keyframes: list[KeyframeModel] = Field(  # type: ignore[assignment]
+        None, description="A moving frame's poses in its parent over time, in increasing t "
+        "(instead of translation, rotation, dual_quaternion or matrix); [] for none yet.")
     metadata: dict[Any, Any] | None = Field(None, description="Free-form data, kept as written.")
 
     @field_validator("metadata", mode="before")
@@ -230,30 +321,22 @@ class FrameModel(_Strict):
     def _one_pose(cls, data: Any, handler: Any) -> Any:
         problems: list[dict[str, Any]] = []
         if isinstance(data, dict):
-            forms = [k for k in POSE_KEYS if k in data]
-            if len(forms) > 1:
-                problems.append(_problem((), "pose_forms", "two pose forms, " + " and ".join(map(repr, forms))
-                                         + " (expected at most one of rotation, dual_quaternion, matrix)"))
-            if "translation" in data and any(k in data for k in POSE_KEYS[1:]):
-                other = next(k for k in POSE_KEYS[1:] if k in data)
-                problems.append(_problem(("translation",), "pose_forms",
-                                         f"cannot go with {other!r}, which carries its own translation "
-                                         "(expected translation only beside rotation)"))
-            if data.get("parent") is None and any(k in data for k in ("translation", *POSE_KEYS)):
+            problems = _pose_problems(data)
+            if data.get("parent") is None and any(k in data for k in ("translation", *POSE_KEYS, "keyframes")):
                 problems.append(_problem((), "root_pose", "a root (no parent) has no pose; give it a "
-                                         "parent or drop its translation/rotation"))
+                                         "parent or drop its translation/rotation/keyframes"))
+            if "keyframes" in data:
+                beside = [k for k in ("translation", *POSE_KEYS) if k in data]
+                if beside:
+                    problems.append(_problem(("keyframes",), "pose_forms",
+                                             f"cannot go with {beside[0]!r}: a moving frame takes its poses "
+                                             "from its keyframes (expected keyframes or a pose, not both)"))
+                problems += _keyframe_problems(data["keyframes"])
+            elif "interpolation" in data:
+                problems.append(_problem(("interpolation",), "interpolation_alone",
+                                         "goes with keyframes (expected keyframes beside it, or no "
+                                         "interpolation)"))
         return _collect(data, handler, problems)
-
-    @property
-    def pose_form(self) -> str:
-        """``"rotation:<form>"``, ``"translation"``, ``"dual_quaternion"``, ``"matrix"`` or ``"identity"``."""
-        if self.rotation is not None:
-            return "rotation:" + self.rotation.form
-        if self.dual_quaternion is not None:
-            return "dual_quaternion"
-        if self.matrix is not None:
-            return "matrix"
-        return "translation" if self.translation is not None else "identity"
 
 
 class SceneModel(_Strict):

@@ -166,7 +166,8 @@ def _describe(err: dict[str, Any], rel: Loc, frame_relative: bool) -> tuple[str,
             return here, ("expected three axis letters, all lowercase (extrinsic, fixed axes) or all "
                           f"uppercase (intrinsic), no letter twice in a row, such as xyz or ZYX, got {show(got)}")
         return here, f"expected {ctx.get('expected', '?')}, got {show(got)}"
-    if kind in ("rotation_form", "rotation_forms", "pose_forms", "root_pose"):
+    if kind in ("rotation_form", "rotation_forms", "pose_forms", "root_pose", "keyframe_order",
+                "interpolation_alone"):
         return here, err["msg"]
     return here, f"{err.get('msg', kind)}, got {show(got)}"
 

@@ -9,7 +9,16 @@ A frame that was edited (or added, or a whole tree built in code) is written as:
       metadata:                              # only when there is some, block style
         mesh: prop.obj
 
-and a root without metadata as ``name: {}``. Numbers are written with ``repr`` (the
+and a root without metadata as ``name: {}``. A moving frame is written with its
+keyframes, one a line, in place of ``translation`` and ``rotation``::
+
+    turntable:
+      parent: scene
+      interpolation: sclerp
+      keyframes:
+        - {t: 0.0, translation: [0.0, 0.0, 0.0], rotation: {wxyz: [1.0, 0.0, 0.0, 0.0]}}
+
+ Numbers are written with ``repr`` (the
 shortest text that reads back as the same float). The quaternion is the stored one,
 sign included, so it reads back exactly. The translation is ``t = 2 d r*``, worked out
 from the stored dual quaternion, and carries rounding noise of about 1e-16 (0.1 can come
@@ -40,7 +49,11 @@ from .._transform import Transform
 from .._graph import FrameTree
 from ._models import SCENE_VERSION
 
-__all__ = ["format_float", "format_name", "render_frame", "render_scene", "translation_text"]
+__all__ = ["format_float", "format_name", "keyframes_of", "render_frame", "render_scene", "render_tree_frame",
+           "translation_text"]
+
+#: A moving frame's keyframes: (interpolation, stamps (N,), samples (a stack of N))
+Keyframes = tuple[str, np.ndarray, Transform]
 
 _PLAIN = re.compile(r"[A-Za-z_][A-Za-z0-9_./\-]*")
 _RESERVED = {"true", "false", "null", "yes", "no", "on", "off", "y", "n", "nan", "inf", "infinity"}
@@ -93,18 +106,35 @@ def _metadata_lines(metadata: Mapping[Any, Any], indent: str) -> list[str]:
     return [indent + line if line else line for line in buf.getvalue().splitlines()]
 
 
+def _pose_text(transform: Transform) -> tuple[str, str]:
+    dq = transform.dual_quaternion
+    return translation_text(transform.translation), f"{{wxyz: [{', '.join(format_float(v) for v in dq[:4])}]}}"
+
+
 def render_frame(name: str, parent: str | None, transform: Transform, metadata: Mapping[Any, Any] | None,
-                 *, indent: int = 2, step: int = 2, newline: str = "\n") -> str:
-    """One frame in the canonical form, every line ending in ``newline``."""
+                 *, indent: int = 2, step: int = 2, newline: str = "\n", keyframes: Keyframes | None = None) -> str:
+    """One frame in the canonical form, every line ending in ``newline``.
+
+    With ``keyframes`` the frame is a moving one, written with them instead of ``transform``.
+    """
     pad = " " * indent
     inner = " " * (indent + step)
     key = format_name(name) + ":"
     lines: list[str] = []
     if parent is not None:
-        dq = transform.dual_quaternion
         lines.append(f"{inner}parent: {format_name(parent)}")
-        lines.append(f"{inner}translation: {translation_text(transform.translation)}")
-        lines.append(f"{inner}rotation: {{wxyz: [{', '.join(format_float(v) for v in dq[:4])}]}}")
+    if keyframes is not None:
+        interpolation, stamps, samples = keyframes
+        lines.append(f"{inner}interpolation: {interpolation}")
+        lines.append(f"{inner}keyframes:" + ("" if len(stamps) else " []"))
+        for t, sample in zip(stamps, samples):
+            translation, rotation = _pose_text(sample)
+            lines.append(f"{inner}{' ' * step}- {{t: {format_float(t)}, translation: {translation}, "
+                         f"rotation: {rotation}}}")
+    elif parent is not None:
+        translation, rotation = _pose_text(transform)
+        lines.append(f"{inner}translation: {translation}")
+        lines.append(f"{inner}rotation: {rotation}")
     if metadata:
         lines.append(f"{inner}metadata:")
         try:
@@ -116,6 +146,19 @@ def render_frame(name: str, parent: str | None, transform: Transform, metadata: 
     return newline.join([pad + key, *lines]) + newline
 
 
+def keyframes_of(tree: FrameTree, name: str) -> Keyframes | None:
+    """``name``'s keyframes as the tree holds them, ``None`` for a static frame."""
+    if not tree.is_dynamic(name):
+        return None
+    return (tree.interpolation(name), *tree.samples(name))
+
+
+def render_tree_frame(tree: FrameTree, name: str, **layout: Any) -> str:
+    """Frame ``name`` of ``tree`` in the canonical form (``layout``: ``render_frame``'s keywords)."""
+    return render_frame(name, tree.parent(name), tree.transform(name), tree.metadata(name),
+                        keyframes=keyframes_of(tree, name), **layout)
+
+
 def render_scene(tree: FrameTree, *, angle_unit: str = "deg", newline: str = "\n") -> str:
     """A whole scene file for ``tree`` in the canonical form."""
     head = [f"frametree: {SCENE_VERSION}",
@@ -123,6 +166,5 @@ def render_scene(tree: FrameTree, *, angle_unit: str = "deg", newline: str = "\n
     names = list(tree)
     if not names:
         return newline.join([*head, "frames: {}"]) + newline
-    body = "".join(render_frame(n, tree.parent(n), tree.transform(n), tree.metadata(n), newline=newline)
-                   for n in names)
+    body = "".join(render_tree_frame(tree, n, newline=newline) for n in names)
     return newline.join([*head, "frames:"]) + newline + body

@@ -17,7 +17,7 @@ back to what it was is not rewritten. Writes are atomic (``_atomic``).
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -27,7 +27,7 @@ from .._graph import FrameTree
 from ._atomic import atomic_write
 from ._layout import FramesLayout, NoLayout
 from ._load import Loaded, load_text
-from ._render import format_name, render_frame, render_scene
+from ._render import Keyframes, format_name, keyframes_of, render_scene, render_tree_frame
 from ._yaml import DEFAULT_MAX_ALIAS_NODES, DEFAULT_MAX_BYTES, compose_fast, read_text
 
 __all__ = ["SceneFile", "dumps_scene", "save_scene"]
@@ -71,33 +71,47 @@ def _loads(text: str) -> bool:
     return True
 
 
+def _same_keyframes(a: Keyframes | None, b: Keyframes | None) -> bool:
+    if a is None or b is None:
+        return a is b
+    return (a[0] == b[0] and np.array_equal(a[1], b[1])
+            and np.array_equal(a[2].dual_quaternion, b[2].dual_quaternion))
+
+
 @dataclass
 class _State:
-    """What the file says about each frame: parent, dual quaternion (8,), metadata."""
+    """What the file says about each frame: parent, dual quaternion (8,), metadata, keyframes."""
 
     row: dict[str, int]
     parents: list[str | None]
     dq: np.ndarray
     meta: list[Any]
+    moving: list[Keyframes | None] = field(default_factory=list)
 
     @classmethod
     def of_loaded(cls, loaded: Loaded) -> _State:
+        moving: list[Keyframes | None] = [None] * len(loaded.names)
+        for i, interpolation, stamps, samples in loaded.motions:
+            moving[i] = (interpolation, stamps, samples)
         return cls({n: i for i, n in enumerate(loaded.names)}, list(loaded.parents),
-                   np.atleast_2d(loaded.transforms.dual_quaternion).reshape(-1, 8), list(loaded.metadata))
+                   np.atleast_2d(loaded.transforms.dual_quaternion).reshape(-1, 8), list(loaded.metadata),
+                   moving)
 
     @classmethod
     def of_tree(cls, tree: FrameTree) -> _State:
         names = list(tree)
         dq = np.array([tree.transform(n).dual_quaternion for n in names]).reshape(-1, 8)
         return cls({n: i for i, n in enumerate(names)}, [tree.parent(n) for n in names], dq,
-                   [tree.metadata(n) or None for n in names])
+                   [tree.metadata(n) or None for n in names], [keyframes_of(tree, n) for n in names])
 
     def same(self, tree: FrameTree, name: str) -> bool:
         i = self.row.get(name)
         if i is None:
             return False
+        keyframes = keyframes_of(tree, name)
         return (tree.parent(name) == self.parents[i]
-                and np.array_equal(tree.transform(name).dual_quaternion, self.dq[i])
+                and _same_keyframes(keyframes, self.moving[i])
+                and (keyframes is not None or np.array_equal(tree.transform(name).dual_quaternion, self.dq[i]))
                 and tree.metadata(name) == (self.meta[i] or {}))
 
     def update(self, tree: FrameTree, names: list[str], removed: set[str]) -> None:
@@ -108,6 +122,7 @@ class _State:
             start = len(self.parents)
             self.parents.extend([None] * len(fresh))
             self.meta.extend([None] * len(fresh))
+            self.moving.extend([None] * len(fresh))
             self.dq = np.concatenate([self.dq, np.zeros((len(fresh), 8))])
             for k, name in enumerate(fresh):
                 self.row[name] = start + k
@@ -116,6 +131,7 @@ class _State:
             self.parents[i] = tree.parent(name)
             self.dq[i] = tree.transform(name).dual_quaternion
             self.meta[i] = tree.metadata(name) or None
+            self.moving[i] = keyframes_of(tree, name)
 
 
 def _stat_key(path: str) -> tuple[int, int, int] | None:
@@ -230,7 +246,7 @@ class SceneFile:
         render = {"indent": layout.indent, "step": layout.step, "newline": newline}
 
         def canonical(name: str) -> str:
-            return render_frame(name, tree.parent(name), tree.transform(name), tree.metadata(name), **render)
+            return render_tree_frame(tree, name, **render)
 
         appended = [(n, canonical(n)) for n in fresh]
         bom = _BOM if self.text.startswith(_BOM) else ""
