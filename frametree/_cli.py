@@ -7,7 +7,8 @@ Exit codes (mapped in ``main``, and only there):
 1   ``check`` found problems in a scene file
 2   usage error (unknown option, missing argument)
 3   a scene file is missing, unreadable or invalid
-4   a frame problem: unknown frame, no path between frames, cycle, children
+4   a frame problem: unknown frame, no path between frames, cycle, children,
+    no data at the time asked for (a moving frame)
 5   ``serve`` could not start listening (address in use, unknown host)
 ==  ========================================================================
 """
@@ -20,6 +21,8 @@ import os
 import sys
 from collections.abc import Sequence
 from typing import Any
+
+import numpy as np
 
 import frametree as ft
 
@@ -81,11 +84,13 @@ def _short_pose(tf: ft.Transform) -> str:
 def _cmd_where(args: argparse.Namespace) -> int:
     tree = ft.load_scene(args.scene)
     if args.format == "json":
-        print(_json_lines(ft.pose_report(tree, args.frame, relative_to=args.ref)))
+        print(_json_lines(ft.pose_report(tree, args.frame, relative_to=args.ref, at=args.at)))
         return EXIT_OK
-    tf = tree.pose(args.frame, relative_to=args.ref)
+    tf = tree.pose(args.frame, relative_to=args.ref, at=args.at)
     path = tree.path(args.frame, relative_to=args.ref)
-    print(f"{args.frame} in {args.ref}    (path: {' -> '.join(path)})")
+    stamp = args.at if args.at is not None else tree.latest_time(args.frame, relative_to=args.ref)
+    when = "" if stamp is None else f" at t={_num(stamp, 15)} s"
+    print(f"{args.frame} in {args.ref}{when}    (path: {' -> '.join(path)})")
     for line in _pose_lines(tf, tree.length_unit):
         print(line)
     return EXIT_OK
@@ -112,13 +117,20 @@ def _cmd_tree(args: argparse.Namespace) -> int:
 
     def show(name: str, depth: int) -> None:
         line = "  " * depth + name
-        if tree.parent(name) is not None:
-            line += "  " + _short_pose(tree.transform(name))
+        span = tree.time_range(name)
+        if tree.is_dynamic(name):
+            count = len(tree.samples(name)[0])
+            line += f"  [moving, {tree.interpolation(name)}, {count} keyframe{'s' if count != 1 else ''}"
+            line += "]" if span is None else f", t {_num(span[0], 15)} to {_num(span[1], 15)}]"
+        if tree.parent(name) is not None and not (tree.is_dynamic(name) and span is None):
+            line += "  " + _short_pose(tree.transform(name)) + ("" if span is None else " (last)")
         if args.ref is not None and name != args.ref:
             try:
                 line += f"  | in {args.ref}: " + _short_pose(tree.pose(name, relative_to=args.ref))
             except ft.NoPathError:
                 line += f"  | no path to {args.ref}"
+            except ft.ExtrapolationError:
+                line += f"  | in {args.ref}: no common time"
         print(line)
         for child in tree.children(name):
             show(child, depth + 1)
@@ -126,6 +138,36 @@ def _cmd_tree(args: argparse.Namespace) -> int:
     sys.setrecursionlimit(max(sys.getrecursionlimit(), 4 * len(tree) + 100))
     for root in tree.roots():
         show(root, 0)
+    return EXIT_OK
+
+
+def _cmd_sample(args: argparse.Namespace) -> int:
+    if not args.step > 0 or args.end < args.start:
+        print(f"frametree: expected --step > 0 and --to >= --from, got --from {args.start:g} --to {args.end:g} "
+              f"--step {args.step:g}", file=sys.stderr)
+        return EXIT_USAGE
+    tree = ft.load_scene(args.file)
+    count = int((args.end - args.start) / args.step * (1 + 1e-12)) + 1
+    times = args.start + args.step * np.arange(count)
+    poses = tree.pose(args.frame, relative_to=args.ref, at=times)
+    if args.format == "json":
+        rows = []
+        for t, tf in zip(times, poses):  # one sample a line
+            report = {"stamp": float(t), **ft.transform_report(tf)}
+            del report["matrix"]
+            rows.append("    " + json.dumps(report))
+        print("{\n" + f'  "frame": {json.dumps(args.frame)},\n  "relative_to": {json.dumps(args.ref)},\n'
+              + '  "samples": [\n' + ",\n".join(rows) + "\n  ]\n}")
+    elif args.format == "csv":
+        print("t,x,y,z,qw,qx,qy,qz")
+        for t, xyz, wxyz in zip(times, poses.translation, poses.rotation):
+            print(",".join(repr(float(v)) for v in (t, *xyz, *wxyz)))
+    else:
+        print(f"{args.frame} in {args.ref}, t from {_num(args.start, 15)} to {_num(times[-1], 15)} s "
+              f"every {_num(args.step, 15)} s ({tree.length_unit})")
+        width = max(len(_num(t, 15)) for t in times)
+        for t, tf in zip(times, poses):
+            print(f"t={_num(t, 15):<{width}}  {_short_pose(tf)}")
     return EXIT_OK
 
 
@@ -249,6 +291,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--in", dest="ref", required=True, metavar="REF", help="the frame to express it in")
     p.add_argument("--scene", required=True, metavar="FILE", help="scene file (YAML)")
     p.add_argument("--format", choices=("text", "json"), default="text")
+    p.add_argument("--at", type=float, metavar="T",
+                   help="the time in seconds, for moving frames (default: the latest time all have data for)")
     p.set_defaults(run=_cmd_where)
 
     p = sub.add_parser("check", help="validate scene files; print every problem")
@@ -259,6 +303,16 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("file", metavar="FILE")
     p.add_argument("--in", dest="ref", metavar="REF", help="also show each pose in REF")
     p.set_defaults(run=_cmd_tree)
+
+    p = sub.add_parser("sample", help="poses of FRAME relative to another frame over a span of time")
+    p.add_argument("file", metavar="FILE")
+    p.add_argument("frame", metavar="FRAME")
+    p.add_argument("--in", dest="ref", required=True, metavar="REF", help="the frame to express it in")
+    p.add_argument("--from", dest="start", type=float, required=True, metavar="T0", help="first time, seconds")
+    p.add_argument("--to", dest="end", type=float, required=True, metavar="T1", help="last time, seconds")
+    p.add_argument("--step", type=float, required=True, metavar="DT", help="seconds between samples")
+    p.add_argument("--format", choices=("text", "csv", "json"), default="text")
+    p.set_defaults(run=_cmd_sample)
 
     p = sub.add_parser("graph", help="the frame graph for Graphviz (dot) or Markdown (mermaid)")
     p.add_argument("file", metavar="FILE")

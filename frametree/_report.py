@@ -14,7 +14,9 @@ so the shape is the same everywhere::
       "path": ["scene", "container", "prop"]
     }
 
-Numbers are Python floats at full precision (``json.dumps`` writes them so that they
+On a path through moving frames the report also holds ``"stamp"``: the time, in
+seconds, the pose is for (the one asked for, or the latest time every moving frame on
+the path has data for). Numbers are Python floats at full precision (``json.dumps`` writes them so that they
 read back to the same double). ``path`` runs from ``relative_to`` to ``frame``.
 """
 
@@ -52,7 +54,7 @@ def transform_report(transform: Transform) -> dict[str, Any]:
     }
 
 
-def pose_report(tree: FrameTree, frame: str, *, relative_to: str) -> dict[str, Any]:
+def pose_report(tree: FrameTree, frame: str, *, relative_to: str, at: float | None = None) -> dict[str, Any]:
     """The pose of ``frame`` in ``relative_to`` (``tf_ref_frame``) as JSON-ready data.
 
     Parameters
@@ -61,6 +63,8 @@ def pose_report(tree: FrameTree, frame: str, *, relative_to: str) -> dict[str, A
         The tree holding both frames.
     frame, relative_to : str
         The frame whose pose is reported and the frame it is expressed in.
+    at : float, optional
+        The time, in seconds, as in ``FrameTree.pose``.
 
     Returns
     -------
@@ -84,10 +88,14 @@ def pose_report(tree: FrameTree, frame: str, *, relative_to: str) -> dict[str, A
     >>> pose_report(tree, "prop", relative_to="scene")["translation"]
     [0.0, 0.0, 100.0]
     """
-    tf = tree.pose(frame, relative_to=relative_to)
-    return {
+    tf = tree.pose(frame, relative_to=relative_to, at=at)
+    stamp = at if at is not None else tree.latest_time(frame, relative_to=relative_to)
+    report = {
         "frame": frame,
         "relative_to": relative_to,
         **transform_report(tf),
         "path": tree.path(frame, relative_to=relative_to),
     }
+    if stamp is not None:
+        report["stamp"] = float(stamp)
+    return report
