@@ -180,3 +180,15 @@ def test_a_tree_built_in_code_round_trips_with_its_moving_frames():
     for t in (1.5, 2.0, 2.5):
         assert back.pose("arm", relative_to="w", at=t).approx_equal(tree.pose("arm", relative_to="w", at=t),
                                                                      atol=1e-12)
+
+
+def test_the_turntable_scene_by_hand():
+    tree = load_scene(Path(__file__).resolve().parents[1] / "scenes" / "turntable.yaml")
+    c = math.sqrt(2) / 2
+    want = homogeneous(rz(math.pi / 4), [0.3 * c, 0.3 * c, 0.8])
+    np.testing.assert_allclose(tree.pose("cup", relative_to="room", at=1.0).as_matrix(), want, atol=1e-12)
+    chord = tree.pose("marker_linear", relative_to="stand", at=1.0).translation
+    arc = tree.pose("marker_sclerp", relative_to="stand", at=1.0).translation
+    np.testing.assert_allclose(chord, [0.15, 0.15, 0], atol=1e-12)
+    np.testing.assert_allclose(arc, [0.3 * c, 0.3 * c, 0], atol=1e-12)
+    np.testing.assert_allclose(arc, tree.pose("cup", relative_to="stand", at=1.0).translation, atol=1e-12)

@@ -37,6 +37,8 @@ def edge_matrix(body: dict, degrees: bool) -> np.ndarray:
     m = np.eye(4)
     if not body:
         return m
+    if "keyframes" in body:  # a moving frame, queried at its last keyframe (all end together)
+        return edge_matrix(body["keyframes"][-1], degrees)
     if "matrix" in body:
         return np.array(body["matrix"], dtype=float)
     if "dual_quaternion" in body:
