@@ -19,6 +19,7 @@ from ._models import (
     MULTI_ERROR,
     DualQuaternionModel,
     FrameModel,
+    KeyframeModel,
     RotationModel,
     SceneModel,
     UnitsModel,
@@ -103,8 +104,13 @@ def _allowed_keys(parent: Loc, frame_relative: bool) -> list[str] | None:
         if len(parent) < 2 or parent[0] != "frames":
             return None
         parent = parent[2:]
-    model = {(): FrameModel, ("rotation",): RotationModel,
-             ("dual_quaternion",): DualQuaternionModel}.get(tuple(parent))
+    if parent == ():  # the parent first, then the pose keys, the keyframes and metadata
+        return ["parent", *(k for k in FrameModel.model_fields if k != "parent")]
+    if len(parent) >= 2 and parent[0] == "keyframes" and isinstance(parent[1], int):
+        parent = ("keyframe", *parent[2:])
+    model = {("keyframe",): KeyframeModel, ("rotation",): RotationModel, ("keyframe", "rotation"): RotationModel,
+             ("dual_quaternion",): DualQuaternionModel,
+             ("keyframe", "dual_quaternion"): DualQuaternionModel}.get(tuple(parent))
     return list(model.model_fields) if model else None
 
 
