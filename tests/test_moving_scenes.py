@@ -71,14 +71,11 @@ def located(text: str) -> list[tuple[int | None, str]]:
     return [(p.line, p.message) for p in err.value.problems]
 
 
+MOVING = "frametree: 1\nframes:\n  w: {}\n  m:\n    parent: w\n    keyframes:\n"  # keyframes from line 7
+
+
 def test_unsorted_and_repeated_times_are_located_at_their_t():
-    problems = located("""\
-frametree: 1
-frames:
-  w: {}
-  m:
-    parent: w
-    keyframes:
+    problems = located(MOVING + """\
       - {t: 1, translation: [0, 0, 0]}
       - {t: 1, translation: [1, 0, 0]}
       - {t: 0.5, translation: [2, 0, 0]}
@@ -114,13 +111,7 @@ frames:
 
 
 def test_a_bad_rotation_in_a_keyframe_is_located():
-    problems = located("""\
-frametree: 1
-frames:
-  w: {}
-  m:
-    parent: w
-    keyframes:
+    problems = located(MOVING + """\
       - {t: 0, rotation: {wxyz: [1, 0, 0, 0]}}
       - {t: 1, rotation: {wxyz: [0, 0, 0, 0]}}
 """)
