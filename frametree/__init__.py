@@ -32,9 +32,9 @@ from ._tree import FrameTree
 
 __version__ = "0.1.0"
 
-# The service and the client pull in FastAPI, uvicorn and httpx; import them on first use
-# so that ``import frametree`` and every CLI command stay quick.
-_LAZY = {"serve": "._service", "create_app": "._service", "Client": "._client"}
+# The service and the client pull in FastAPI, uvicorn and httpx, and plotting matplotlib;
+# import them on first use so that ``import frametree`` and every CLI command stay quick.
+_LAZY = {"serve": "._service", "create_app": "._service", "Client": "._client", "plot_frames": "._plot"}
 
 
 def __getattr__(name: str) -> object:
@@ -72,5 +72,6 @@ __all__ = [
     "serve",
     "create_app",
     "Client",
+    "plot_frames",
     "__version__",
 ]

@@ -9,6 +9,7 @@ Exit codes (mapped in ``main``, and only there):
 3   a scene file is missing, unreadable or invalid
 4   a frame problem: unknown frame, no path between frames, cycle, children
 5   ``serve`` could not start listening (address in use, unknown host)
+6   an optional part is not installed (``plot`` needs ``pip install 'frametree[plot]'``)
 ==  ========================================================================
 """
 
@@ -24,6 +25,7 @@ from typing import Any
 import frametree as ft
 
 EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, EXIT_SCENE, EXIT_FRAME, EXIT_SERVE = 0, 1, 2, 3, 4, 5
+EXIT_MISSING = 6
 
 
 # --------------------------------------------------------------------------- formatting
@@ -224,6 +226,25 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_plot(args: argparse.Namespace) -> int:
+    tree = ft.load_scene(args.file)
+    # --at T (moving frames) belongs here: sample the tree at T, then plot that snapshot.
+    fig = ft.plot_frames(tree, relative_to=args.ref, frames=args.frames)
+    out = args.output or os.path.splitext(os.path.basename(args.file))[0] + ".png"
+    kind = os.path.splitext(out)[1].lower().lstrip(".")
+    # No date or version in the file, so the same scene gives the same bytes.
+    fig.savefig(out, dpi=args.dpi, metadata={"png": {"Software": None}, "svg": {"Date": None},
+                                              "pdf": {"CreationDate": None}}[kind])
+    print(f"{out}: {fig.axes[0].get_title()}")
+    return EXIT_OK
+
+
+def _picture(text: str) -> str:
+    if os.path.splitext(text)[1].lower() not in (".png", ".svg", ".pdf"):
+        raise argparse.ArgumentTypeError(f"expected a file name ending in .png, .svg or .pdf, got {text!r}")
+    return text
+
+
 # --------------------------------------------------------------------------- parser
 def _port(text: str) -> int:
     try:
@@ -293,6 +314,15 @@ def _parser() -> argparse.ArgumentParser:
                    help="what to do with its children (default: refuse)")
     p.set_defaults(run=_cmd_rm)
 
+    p = sub.add_parser("plot", help="draw the frames as axis triads in 3-D (PNG, SVG or PDF)")
+    p.add_argument("file", metavar="FILE")
+    p.add_argument("--in", dest="ref", metavar="REF", help="the frame whose axes are the plot's (default: the first root)")
+    p.add_argument("-o", "--output", type=_picture, metavar="PICTURE",
+                   help="where to write it, .png, .svg or .pdf (default: FILE's name with .png, here)")
+    p.add_argument("--frames", nargs="+", metavar="FRAME", help="draw only these frames")
+    p.add_argument("--dpi", type=float, default=130, help="resolution of a PNG (default: 130)")
+    p.set_defaults(run=_cmd_plot)
+
     p = sub.add_parser("serve", help="serve a scene file over HTTP")
     p.add_argument("--scene", required=True, metavar="FILE")
     p.add_argument("--host", default="127.0.0.1")
@@ -317,6 +347,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_FRAME
     except BrokenPipeError:
         return EXIT_OK
+    except ModuleNotFoundError as exc:  # an extra that is not installed: the message says which
+        print(f"frametree: {exc}", file=sys.stderr)
+        return EXIT_MISSING
     except OSError as exc:  # a save that could not be written: the old file is still there
         print(f"frametree: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
         return EXIT_SCENE

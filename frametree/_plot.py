@@ -1,0 +1,226 @@
+"""``plot_frames``: a 3-D picture of a frame tree with matplotlib (the ``plot`` extra).
+
+Each frame is an axis triad (x red, y green, z blue) at its origin, labelled with its
+name; a thin grey line joins each frame to its parent. The axes have equal scales, so a
+unit cube looks like a cube, and the triad length follows the scene's extent. Triads and
+links are three line collections and one more, whatever the number of frames, so a
+10 000-frame scene draws in seconds; labels are thinned to one per region of space.
+
+matplotlib is imported here, so ``import frametree`` stays light; ``frametree.plot_frames``
+loads this module on first use.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from typing import Any
+
+import numpy as np
+
+from ._errors import FrameTreeError
+from ._tree import FrameTree
+
+try:
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+    from mpl_toolkits.mplot3d.art3d import Line3DCollection
+except ModuleNotFoundError as exc:  # the CLI maps this to one line and exit code 6
+    raise ModuleNotFoundError(
+        f"plotting needs matplotlib, which is not installed ({exc}): pip install 'frametree[plot]'",
+        name="matplotlib") from exc
+
+__all__ = ["plot_frames", "AXIS_COLORS", "MAX_LABELS"]
+
+#: Colours of the x, y and z axes of every triad (the de-facto RGB convention).
+AXIS_COLORS = ("#d62728", "#2ca02c", "#1f5fd6")
+#: Labels drawn at most; beyond that, one label per region of space.
+MAX_LABELS = 60
+_LINK_COLOR = "#7f7f7f"
+
+
+def _extent(origins: np.ndarray) -> tuple[np.ndarray, float]:
+    """Centre and side of the smallest cube holding ``origins`` (side 1 for a single point)."""
+    low, high = origins.min(axis=0), origins.max(axis=0)
+    side = float((high - low).max())
+    return (low + high) / 2, side if side > 0 else 1.0
+
+
+def _label_groups(names: list[str], origins: np.ndarray, side: float, max_labels: int) -> list[tuple[str, int]]:
+    """The labels to draw, as ``(text, index of the frame it sits at)``.
+
+    Frames sharing an origin share one label ("a, b"). When there are more than
+    ``max_labels`` places, space is cut into cells and only the first frame (in tree
+    order, so roots and frames near the top come first) of each cell gets a label, with
+    cells made coarser until at most ``max_labels`` remain.
+    """
+    places: dict[tuple[int, ...], list[int]] = {}
+    for i, key in enumerate(map(tuple, np.round(origins / (side * 1e-6)).astype(np.int64))):
+        places.setdefault(key, []).append(i)
+    groups = list(places.values())
+    if len(groups) > max_labels:
+        firsts = np.array([g[0] for g in groups])
+        cells = 2 * int(np.ceil(max_labels ** (1 / 3)))
+        while True:
+            low = origins.min(axis=0)
+            cell = np.floor((origins[firsts] - low) / side * cells).astype(np.int64)
+            _, keep = np.unique(cell, axis=0, return_index=True)
+            if len(keep) <= max_labels or cells <= 1:
+                break
+            cells -= 1
+        groups = [groups[k] for k in sorted(keep)[:max_labels]]
+    return [(", ".join(names[i] for i in g), g[0]) for g in groups]
+
+
+def plot_frames(tree: FrameTree, *, relative_to: str | None = None, frames: Iterable[str] | None = None,
+                axis_length: float | None = None, max_labels: int = MAX_LABELS, ax: Any = None,
+                title: str | None = None) -> Figure:
+    """Draw the frames of ``tree`` as axis triads in 3-D.
+
+    Parameters
+    ----------
+    tree : FrameTree
+        The frames to draw (a static snapshot: poses as they are now).
+    relative_to : str, optional
+        The frame whose axes are the plot's axes; by default the first root.
+    frames : iterable of str, optional
+        The frames to draw; by default every frame that hangs from the same root as
+        ``relative_to``. A link is drawn to a frame's parent when both are drawn.
+    axis_length : float, optional
+        Length of each triad's axes in the scene's length unit; by default 8 % of the
+        side of the cube holding every drawn origin.
+    max_labels : int
+        Names drawn at most (frames at one origin share a label); 0 draws none.
+    ax : mpl_toolkits.mplot3d.axes3d.Axes3D, optional
+        Axes to draw into; by default a new figure with one 3-D axes.
+    title : str, optional
+        The axes' title; by default "N frames in REF".
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (``fig.savefig("scene.png")`` writes it).
+
+    Raises
+    ------
+    FrameTreeError
+        The tree is empty.
+    UnknownFrameError
+        ``relative_to`` or a name in ``frames`` is not in the tree.
+    NoPathError
+        A frame in ``frames`` hangs from another root than ``relative_to``.
+    """
+    roots = tree.roots()
+    if relative_to is None:
+        if not roots:
+            raise FrameTreeError("plot_frames: expected a tree with at least one frame, got an empty tree")
+        relative_to = roots[0]
+    if frames is None:
+        names = list(tree) if len(roots) == 1 else _same_tree(tree, relative_to)
+    else:
+        names = list(dict.fromkeys(frames))
+    poses = tree.poses(names, relative_to=relative_to)
+    origins = np.asarray(poses.translation, dtype=float).reshape(-1, 3)
+    axes = np.asarray(poses.as_rotation_matrix(), dtype=float).reshape(-1, 3, 3)
+    center, side = _extent(origins) if len(names) else (np.zeros(3), 1.0)
+    length = float(axis_length) if axis_length is not None else _axis_length(tree, names, origins, side)
+
+    if ax is None:
+        fig = Figure(figsize=(7.5, 6.5), layout="constrained")
+        ax = fig.add_subplot(projection="3d")
+    else:
+        fig = ax.figure
+    for k, color in enumerate(AXIS_COLORS):
+        tips = origins + length * axes[:, :, k]  # column k of R: the frame's axis k in REF
+        ax.add_collection3d(Line3DCollection(np.stack([origins, tips], axis=1), colors=color,
+                                             linewidths=1.8, label=f"_triad_{'xyz'[k]}"))
+    where = {name: i for i, name in enumerate(names)}
+    links = [(where[p], i) for i, n in enumerate(names) if (p := tree.parent(n)) is not None and p in where]
+    if links:
+        pairs = np.array(links)
+        ax.add_collection3d(Line3DCollection(np.stack([origins[pairs[:, 0]], origins[pairs[:, 1]]], axis=1),
+                                             colors=_LINK_COLOR, linewidths=0.8, linestyles="--",
+                                             label="_links"))
+    half = 0.55 * side + length
+    ax.set_xlim(center[0] - half, center[0] + half)
+    ax.set_ylim(center[1] - half, center[1] + half)
+    ax.set_zlim(center[2] - half, center[2] + half)
+    ax.set_box_aspect((1, 1, 1))
+    ax.view_init(elev=22, azim=-58)
+    unit = tree.length_unit
+    ax.set_xlabel(f"x ({unit})")
+    ax.set_ylabel(f"y ({unit})")
+    ax.set_zlabel(f"z ({unit})")
+    ax.set_title(title if title is not None else f"{len(names)} frames in {relative_to}")
+    handles = [Line2D([], [], color=c, lw=1.8, label=f"{a} axis") for a, c in zip("xyz", AXIS_COLORS)]
+    handles.append(Line2D([], [], color=_LINK_COLOR, lw=0.8, ls="--", label="parent - child"))
+    ax.legend(handles=handles, loc="upper left", fontsize=8,
+              title=f"lengths in {unit}; axes {length:.3g} {unit}", title_fontsize=8)
+    if max_labels > 0 and names:
+        _draw_labels(ax, _label_groups(names, origins, side, max_labels), origins, 0.15 * length)
+    return fig
+
+
+def _axis_length(tree: FrameTree, names: list[str], origins: np.ndarray, side: float) -> float:
+    """8 % of the scene's side, or less where frames sit closer: 60 % of the median link."""
+    where = {name: i for i, name in enumerate(names)}
+    links = [np.linalg.norm(origins[i] - origins[where[p]]) for i, n in enumerate(names)
+             if (p := tree.parent(n)) is not None and p in where]
+    links = [d for d in links if d > 1e-9 * side]
+    return min(0.08 * side, 0.6 * float(np.median(links))) if links else 0.08 * side
+
+
+def _draw_labels(ax: Any, labels: list[tuple[str, int]], origins: np.ndarray, offset: float) -> None:
+    """Name labels beside their origins, nudged up or down (with a leader line) so they do not overlap.
+
+    The nudge is worked out once, for the default view, in screen space; labels and
+    leaders are 3-D artists, so they stay attached when the view is turned.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.transforms import Bbox
+    from mpl_toolkits.mplot3d import proj3d
+
+    texts = [ax.text(*(origins[i] + offset), text, fontsize=7.5, color="#222222", gid="frame-label")
+             for text, i in labels]
+    fig = ax.figure
+    if not hasattr(fig.canvas, "get_renderer"):
+        FigureCanvasAgg(fig)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+
+    def screen(point: np.ndarray) -> np.ndarray:
+        x, y, _ = proj3d.proj_transform(*point, ax.get_proj())
+        return ax.transData.transform((x, y))
+
+    placed: list[Any] = []
+    leaders = []
+    for text, (_, i) in zip(texts, labels):
+        anchor = origins[i] + offset
+        size = text.get_window_extent(renderer)  # (its size; Text3D's own position is not on screen)
+        box = Bbox.from_bounds(*screen(anchor), size.width, size.height).padded(1.5)
+        step = box.height * 1.15
+        per_unit = abs(screen(anchor + [0, 0, 1])[1] - screen(anchor)[1]) or 1.0
+        for k in (0, 1, -1, 2, -2, 3, -3, 4, -4, 5, -5, 6, -6):
+            moved = box.translated(0, k * step)
+            if not any(moved.overlaps(other) for other in placed):
+                break
+        placed.append(moved)
+        if k:
+            anchor = anchor + [0, 0, k * step / per_unit]
+            text.set_position_3d(anchor)
+            leaders.append((origins[i], anchor))
+    if leaders:
+        ax.add_collection3d(Line3DCollection(np.array(leaders), colors="#b0b0b0", linewidths=0.5,
+                                             label="_leaders"))
+
+
+def _same_tree(tree: FrameTree, name: str) -> list[str]:
+    """Every frame hanging from the same root as ``name``, in tree order."""
+    root = name
+    while (parent := tree.parent(root)) is not None:
+        root = parent
+    seen, todo = {root}, [root]
+    while todo:
+        for child in tree.children(todo.pop()):
+            seen.add(child)
+            todo.append(child)
+    return [n for n in tree if n in seen]
