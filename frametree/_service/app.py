@@ -23,6 +23,7 @@ from .errors import install_error_handlers
 from .events import Broker
 from .routes import MAX_BODY_BYTES, Context, make_router
 from .store import LiveScene
+from .viewer import make_viewer_router
 
 __all__ = ["create_app"]
 
@@ -110,4 +111,5 @@ def create_app(scene: Any, *, token: str | None = None, token_reads: bool = Fals
     app.state.frametree = ctx
     install_error_handlers(app)
     app.include_router(make_router(ctx, _frame_body_schema()))
+    app.include_router(make_viewer_router(ctx))
     return app

@@ -1,0 +1,81 @@
+"""The web viewer: the page at ``/``, its script, the vendored three.js, and its snapshot.
+
+The page and its files hold no scene data, so they are served without a token; the
+scene reaches the page only through guarded reads: ``GET /viewer/snapshot`` (every
+frame with its pose in its parent, and the ``seq`` of the last event, so the page can
+join the ``GET /events`` stream without missing or repeating a change) and ``GET /pose``
+for the numbers of a clicked frame. With ``--token-reads`` the page sends the token the
+user gives it (a field, or ``#token=...`` in the address, which never leaves the
+browser) as ``Authorization: Bearer``; it reads ``/events`` with ``fetch``, because
+``EventSource`` cannot send that header.
+"""
+
+from __future__ import annotations
+
+import base64
+import hashlib
+import re
+from pathlib import Path
+
+from fastapi import APIRouter, Depends
+from fastapi.responses import Response
+
+from .errors import HTTPProblem
+from .routes import JSON, Context
+
+__all__ = ["make_viewer_router", "STATIC"]
+
+#: The page, its script and style, and ``vendor/three`` (see the README there).
+STATIC = Path(__file__).with_name("static")
+_TYPES = {".html": "text/html; charset=utf-8", ".js": "text/javascript; charset=utf-8",
+          ".css": "text/css; charset=utf-8", ".md": "text/plain; charset=utf-8", "": "text/plain; charset=utf-8"}
+
+
+def _csp(page: str) -> str:
+    """A Content-Security-Policy allowing only this origin, plus the page's inline import map."""
+    match = re.search(r'<script type="importmap">(.*?)</script>', page, re.S)
+    hashes = ""
+    if match:
+        digest = base64.b64encode(hashlib.sha256(match.group(1).encode()).digest()).decode()
+        hashes = f" 'sha256-{digest}'"
+    return ("default-src 'none'; script-src 'self'" + hashes + "; style-src 'self'; connect-src 'self'; "
+            "img-src 'self' data:; base-uri 'none'; form-action 'none'; frame-ancestors 'none'")
+
+
+def make_viewer_router(ctx: Context) -> APIRouter:
+    """The viewer's endpoints, bound to ``ctx`` (its token policy and live scene)."""
+    router = APIRouter()
+    reads = [Depends(ctx.guard.read)] if ctx.guard.token_reads else []
+    files = {p.relative_to(STATIC).as_posix(): p for p in STATIC.rglob("*") if p.is_file()}
+    cache: dict[str, bytes] = {}
+    page = (STATIC / "index.html").read_text(encoding="utf-8")
+    page_headers = {"Content-Security-Policy": _csp(page), "Cache-Control": "no-cache",
+                    "Referrer-Policy": "no-referrer", "X-Content-Type-Options": "nosniff"}
+
+    @router.get("/", include_in_schema=False)
+    async def index() -> Response:
+        return Response(page.encode("utf-8"), media_type=_TYPES[".html"], headers=page_headers)
+
+    @router.get("/viewer/snapshot", dependencies=reads,
+                summary="every frame with its pose in its parent, and the seq of the last event (the viewer's start)")
+    async def snapshot() -> JSON:
+        tree = ctx.live().tree
+        frames = []
+        for name in tree:
+            edge = tree.transform(name)
+            frames.append({"name": name, "parent": tree.parent(name),
+                           "translation": [float(v) for v in edge.translation],
+                           "rotation": [float(v) for v in edge.rotation]})
+        return JSON({"seq": ctx.broker.seq, "length_unit": tree.length_unit, "frames": frames})
+
+    @router.get("/viewer/{path:path}", include_in_schema=False)
+    async def asset(path: str) -> Response:
+        file = files.get(path)
+        if file is None:
+            raise HTTPProblem(404, "not_found", f"no viewer file {path!r}")
+        if path not in cache:
+            cache[path] = file.read_bytes()
+        return Response(cache[path], media_type=_TYPES.get(file.suffix, "application/octet-stream"),
+                        headers={"Cache-Control": "no-cache", "X-Content-Type-Options": "nosniff"})
+
+    return router

@@ -1,0 +1,291 @@
+"""The web viewer at ``/``, in a real browser: headless Chromium driven by selenium.
+
+Chromium renders WebGL in software (SwiftShader). Install the browser with
+``.ci/install-browser`` (Debian's ``chromium`` and ``chromium-driver``); without it
+these tests skip and say why. The file-serving tests at the top need no browser.
+
+One browser and one service serve the whole module (a few seconds to start); the page
+exposes its state on ``window.frametreeViewer`` for the checks.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import httpx
+import pytest
+from service_helpers import SEED_SCENE, ServiceProcess, wait_until
+
+ROOT = Path(__file__).resolve().parents[1]
+ARM = ROOT / "scenes" / "robot_arm.yaml"
+
+CHROMIUM = next((p for p in map(shutil.which, ("chromium", "chromium-browser", "google-chrome")) if p), None)
+CHROMEDRIVER = shutil.which("chromedriver")
+try:
+    import selenium  # noqa: F401
+    SELENIUM = True
+except ImportError:
+    SELENIUM = False
+BROWSER_MISSING = (
+    "selenium is not installed (pip install -e '.[test]')" if not SELENIUM else
+    "chromium is not installed (run .ci/install-browser, or apt-get install chromium chromium-driver)"
+    if CHROMIUM is None else
+    "chromedriver is not installed (run .ci/install-browser, or apt-get install chromium-driver)"
+    if CHROMEDRIVER is None else None)
+needs_browser = pytest.mark.skipif(BROWSER_MISSING is not None, reason=str(BROWSER_MISSING))
+
+CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                  "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                  "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+                  "--disable-dev-shm-usage", "--window-size=1280,800", "--hide-scrollbars",
+                  "--force-device-scale-factor=1"]
+
+
+# --------------------------------------------------------------------------- without a browser
+@pytest.fixture(scope="module")
+def arm_server(tmp_path_factory: pytest.TempPathFactory):
+    path = tmp_path_factory.mktemp("viewer") / "robot_arm.yaml"
+    path.write_text(ARM.read_text())
+    with ServiceProcess(path) as proc:
+        yield proc
+
+
+@pytest.fixture(scope="module")
+def token_server(tmp_path_factory: pytest.TempPathFactory):
+    path = tmp_path_factory.mktemp("viewer-token") / "scene.yaml"
+    path.write_text(SEED_SCENE)
+    with ServiceProcess(path, token="s3cret", token_reads=True) as proc:
+        yield proc
+
+
+def test_page_and_vendored_three_are_served(arm_server: ServiceProcess) -> None:
+    with httpx.Client(base_url=arm_server.url) as http:
+        page = http.get("/")
+        assert page.status_code == 200 and page.headers["content-type"].startswith("text/html")
+        assert '<script type="importmap">' in page.text
+        csp = page.headers["content-security-policy"]
+        assert "connect-src 'self'" in csp and "'sha256-" in csp and "unsafe-inline" not in csp
+        for path in ("viewer/app.js", "viewer/vendor/three/build/three.module.js",
+                     "viewer/vendor/three/build/three.core.js",
+                     "viewer/vendor/three/examples/jsm/controls/OrbitControls.js"):
+            r = http.get("/" + path)
+            assert r.status_code == 200, path
+            assert r.headers["content-type"].startswith("text/javascript"), path
+        assert "three" in http.get("/viewer/vendor/three/README.md").text
+        assert http.get("/viewer/vendor/three/LICENSE").text.startswith("The MIT License")
+        missing = http.get("/viewer/../app.py")
+        assert missing.status_code == 404
+
+
+def test_snapshot_is_every_frame_with_its_edge(arm_server: ServiceProcess) -> None:
+    import frametree as ft
+
+    tree = ft.load_scene(ARM)
+    with httpx.Client(base_url=arm_server.url) as http:
+        snap = http.get("/viewer/snapshot").json()
+        names = [f["name"] for f in http.get("/frames").json()["frames"]]
+    assert [f["name"] for f in snap["frames"]] == names
+    assert snap["length_unit"] == "m" and isinstance(snap["seq"], int)
+    by_name = {f["name"]: f for f in snap["frames"]}
+    for name in tree:
+        assert by_name[name]["parent"] == tree.parent(name)
+        # the edge, rebuilt from the snapshot's numbers, is the scene's edge
+        edge = ft.Transform.from_quaternion(by_name[name]["rotation"], translation=by_name[name]["translation"])
+        assert edge.approx_equal(tree.transform(name))
+
+
+def test_token_guards_the_snapshot_not_the_page(token_server: ServiceProcess) -> None:
+    with httpx.Client(base_url=token_server.url) as http:
+        assert http.get("/").status_code == 200  # the page holds no scene data
+        assert http.get("/viewer/app.js").status_code == 200
+        assert http.get("/viewer/snapshot").status_code == 401
+        assert "prop" not in http.get("/viewer/snapshot").text
+        ok = http.get("/viewer/snapshot", headers={"Authorization": "Bearer s3cret"})
+        assert ok.status_code == 200 and [f["name"] for f in ok.json()["frames"]] == ["scene", "container", "prop"]
+
+
+# --------------------------------------------------------------------------- in the browser
+@pytest.fixture(scope="module")
+def browser():
+    if BROWSER_MISSING is not None:
+        pytest.skip(BROWSER_MISSING)
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    profile = tempfile.mkdtemp(prefix="frametree-chromium-")
+    options = webdriver.ChromeOptions()
+    options.binary_location = CHROMIUM
+    for flag in CHROMIUM_FLAGS:
+        options.add_argument(flag)
+    options.add_argument(f"--user-data-dir={profile}")
+    options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    driver = webdriver.Chrome(service=Service(executable_path=CHROMEDRIVER), options=options)
+    driver.set_page_load_timeout(30)
+    driver.set_script_timeout(30)
+    try:
+        yield driver
+    finally:
+        driver.quit()
+        shutil.rmtree(profile, ignore_errors=True)
+
+
+def open_viewer(driver, url: str, *, status: str = "live") -> None:
+    driver.get(url)
+    wait_until(lambda: driver.execute_script("return window.frametreeViewer && window.frametreeViewer.state.status")
+               == status, timeout=15)
+
+
+def viewer_frames(driver) -> dict:
+    return driver.execute_script("return window.frametreeViewer.frames()")
+
+
+def errors_in_log(driver) -> list[str]:
+    return [e["message"] for e in driver.get_log("browser") if e["level"] == "SEVERE"]
+
+
+def canvas_pixels(driver):
+    from PIL import Image
+    from selenium.webdriver.common.by import By
+
+    png = driver.find_element(By.ID, "scene").screenshot_as_png
+    return Image.open(io.BytesIO(png)).convert("RGB")
+
+
+@needs_browser
+def test_page_loads_draws_and_lists_every_frame(browser, arm_server: ServiceProcess) -> None:
+    browser.get_log("browser")  # (start from an empty log)
+    open_viewer(browser, arm_server.url + "/")
+    names = [f["name"] for f in httpx.get(arm_server.url + "/frames").json()["frames"]]
+    assert browser.execute_script("return window.frametreeViewer.state.names") == names
+    listed = browser.execute_script("return [...document.querySelectorAll('#tree li')].map(li => li.dataset.frame)")
+    assert sorted(listed) == sorted(names)
+    wait_until(lambda: browser.execute_script("return window.frametreeViewer.state.axisLength") < 1, timeout=5)
+    time.sleep(0.3)  # (a frame or two for the canvas to be drawn)
+    image = canvas_pixels(browser)
+    colors = image.getcolors(maxcolors=1 << 20)
+    assert colors is not None and len(colors) > 20  # not one flat colour
+
+    def count(test) -> int:
+        return sum(n for n, rgb in colors if test(*rgb))
+
+    assert count(lambda r, g, b: r > 170 and g < 110 and b < 110) > 30  # x axes, red
+    assert count(lambda r, g, b: g > 120 and r < 110 and b < 110) > 30  # y axes, green
+    assert count(lambda r, g, b: b > 170 and r < 110 and g < 150) > 30  # z axes, blue
+    assert errors_in_log(browser) == []
+
+
+@needs_browser
+def test_the_page_places_frames_where_the_worked_example_says(browser, arm_server: ServiceProcess) -> None:
+    open_viewer(browser, arm_server.url + "/")
+    tip = viewer_frames(browser)["gripper_tip"]["origin"]
+    assert tip == pytest.approx([-0.11, 0.195, 1.532], abs=1e-5)
+
+
+@needs_browser
+def test_clicking_a_frame_shows_its_pose(browser, arm_server: ServiceProcess) -> None:
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.common.by import By
+
+    open_viewer(browser, arm_server.url + "/")
+    canvas = browser.find_element(By.ID, "scene")
+    rect = browser.execute_script("return document.getElementById('scene').getBoundingClientRect().toJSON()")
+    where = browser.execute_script("return window.frametreeViewer.screenOf('forearm_link')")
+    # selenium offsets are from the element's centre
+    dx, dy = where["x"] - (rect["x"] + rect["width"] / 2), where["y"] - (rect["y"] + rect["height"] / 2)
+    ActionChains(browser).move_to_element_with_offset(canvas, int(dx), int(dy)).click().perform()
+    wait_until(lambda: browser.execute_script("return window.frametreeViewer.state.pose"), timeout=5)
+    state = browser.execute_script("return window.frametreeViewer.state")
+    assert state["selected"] == "forearm_link" and state["ref"] == "world"
+    want = httpx.get(arm_server.url + "/pose", params={"frame": "forearm_link", "relative_to": "world"}).json()
+    assert state["pose"] == want
+    shown = browser.find_element(By.ID, "pose").text
+    assert "forearm_link" in shown and "translation" in shown and "world" in shown
+
+    # another reference frame, picked in the panel: the numbers of GET /pose again
+    browser.execute_script("const s = document.getElementById('pose-ref'); s.value = 'tool0';"
+                           "s.dispatchEvent(new Event('change'));")
+    wait_until(lambda: (browser.execute_script("return window.frametreeViewer.state.pose") or {})
+               .get("relative_to") == "tool0", timeout=5)
+    want = httpx.get(arm_server.url + "/pose", params={"frame": "forearm_link", "relative_to": "tool0"}).json()
+    assert browser.execute_script("return window.frametreeViewer.state.pose") == want
+
+
+@needs_browser
+def test_find_a_frame_by_name(browser, arm_server: ServiceProcess) -> None:
+    from selenium.webdriver.common.by import By
+
+    open_viewer(browser, arm_server.url + "/")
+    browser.find_element(By.ID, "search").send_keys("camera")
+    listed = [li.text for li in browser.find_elements(By.CSS_SELECTOR, "#tree li")]
+    assert listed == ["camera_link", "camera_optical_frame"]
+    browser.find_elements(By.CSS_SELECTOR, "#tree li")[1].click()
+    wait_until(lambda: browser.execute_script("return window.frametreeViewer.state.selected")
+               == "camera_optical_frame", timeout=5)
+
+
+@needs_browser
+def test_a_put_moves_the_frame_in_the_open_page(browser, arm_server: ServiceProcess) -> None:
+    open_viewer(browser, arm_server.url + "/")
+    r = httpx.put(arm_server.url + "/frames/gripper_tip", json={"parent": "tool0", "translation": [0, 0, 0.25]})
+    assert r.status_code == 200, r.text
+    wait_until(lambda: viewer_frames(browser)["gripper_tip"]["translation"] == [0, 0, 0.25], timeout=1.0,
+               interval=0.02)
+    # a new frame appears, in the order GET /frames gives
+    r = httpx.put(arm_server.url + "/frames/marker", json={"parent": "world", "translation": [0.5, 0, 0]})
+    assert r.status_code == 201, r.text
+    names = [f["name"] for f in httpx.get(arm_server.url + "/frames").json()["frames"]]
+    wait_until(lambda: browser.execute_script("return window.frametreeViewer.state.names") == names, timeout=1.0,
+               interval=0.02)
+    assert viewer_frames(browser)["marker"]["origin"] == pytest.approx([0.5, 0, 0])
+    assert httpx.delete(arm_server.url + "/frames/marker").status_code == 204
+    wait_until(lambda: "marker" not in viewer_frames(browser), timeout=1.0, interval=0.02)
+
+
+@needs_browser
+def test_an_edit_of_the_file_moves_the_frame(browser, arm_server: ServiceProcess) -> None:
+    open_viewer(browser, arm_server.url + "/")
+    text = arm_server.scene.read_text()
+    edited = text.replace("  base_link:\n    parent: world\n    translation: [0, 0, 0.8]",
+                          "  base_link:\n    parent: world\n    translation: [0, 0, 0.9]")
+    assert edited != text
+    arm_server.scene.write_text(edited)
+    wait_until(lambda: viewer_frames(browser)["base_link"]["translation"] == [0, 0, 0.9], timeout=5,
+               interval=0.02)
+    assert errors_in_log(browser) == []
+
+
+@needs_browser
+def test_reads_that_need_a_token_show_nothing_without_it(browser, token_server: ServiceProcess) -> None:
+    open_viewer(browser, token_server.url + "/", status="needs-token")
+    assert browser.execute_script("return window.frametreeViewer.state.names") == []
+    body = browser.execute_script("return document.body.innerText")
+    assert "container" not in body and "prop" not in body
+    # the token in the address's fragment (never sent to the server) opens it
+    open_viewer(browser, token_server.url + "/#token=s3cret")
+    assert browser.execute_script("return window.frametreeViewer.state.names") == ["scene", "container", "prop"]
+    # a wrong one typed in the field closes it again
+    from selenium.webdriver.common.by import By
+
+    browser.find_element(By.ID, "token").send_keys("wrong\n")
+    wait_until(lambda: browser.execute_script("return window.frametreeViewer.state.status") == "needs-token",
+               timeout=5)
+    assert browser.execute_script("return window.frametreeViewer.state.names") == []
+
+
+@needs_browser
+@pytest.mark.skipif(not os.environ.get("FRAMETREE_SCREENSHOT"), reason="set FRAMETREE_SCREENSHOT=path.png to write one")
+def test_write_the_readme_screenshot(browser, tmp_path: Path) -> None:
+    """``FRAMETREE_SCREENSHOT=viewer.png pytest tests/test_viewer.py -k screenshot`` remakes viewer.png."""
+    scene = tmp_path / "robot_arm.yaml"
+    scene.write_text(ARM.read_text())
+    with ServiceProcess(scene) as proc:
+        open_viewer(browser, proc.url + "/")
+        browser.execute_script("window.frametreeViewer.select('gripper_tip')")
+        wait_until(lambda: browser.execute_script("return window.frametreeViewer.state.pose"), timeout=5)
+        time.sleep(0.5)
+        browser.save_screenshot(os.environ["FRAMETREE_SCREENSHOT"])
