@@ -70,16 +70,40 @@ def test_page_and_vendored_three_are_served(arm_server: ServiceProcess) -> None:
         assert '<script type="importmap">' in page.text
         csp = page.headers["content-security-policy"]
         assert "connect-src 'self'" in csp and "'sha256-" in csp and "unsafe-inline" not in csp
-        for path in ("viewer/app.js", "viewer/vendor/three/build/three.module.js",
-                     "viewer/vendor/three/build/three.core.js",
-                     "viewer/vendor/three/examples/jsm/controls/OrbitControls.js"):
+        for path in ("viewer/app.js", "viewer/vendor/three/three.module.js", "viewer/vendor/three/three.core.js",
+                     "viewer/vendor/three/addons/controls/OrbitControls.js"):
             r = http.get("/" + path)
             assert r.status_code == 200, path
             assert r.headers["content-type"].startswith("text/javascript"), path
         assert "three" in http.get("/viewer/vendor/three/README.md").text
         assert http.get("/viewer/vendor/three/LICENSE").text.startswith("The MIT License")
-        missing = http.get("/viewer/../app.py")
-        assert missing.status_code == 404
+        for outside in ("/viewer/..%2Fviewer.py", "/viewer/%2E%2E/%2E%2E/app.py", "/viewer/"):
+            assert http.get(outside).status_code == 404, outside
+
+
+def test_every_file_the_page_loads_is_in_the_repository() -> None:
+    """The page's files are package data; a file git ignores would be missing from a checkout."""
+    import json
+    import re
+    import subprocess
+
+    from frametree._service.viewer import STATIC
+
+    page = (STATIC / "index.html").read_text()
+    imports = json.loads(re.search(r'<script type="importmap">(.*?)</script>', page, re.S).group(1))["imports"]
+    needed = {"index.html", "app.js", "viewer.css", "vendor/three/LICENSE", "vendor/three/README.md",
+              "vendor/three/addons/controls/OrbitControls.js"}
+    needed |= {url.removeprefix("./viewer/") for url in imports.values() if url.endswith(".js")}
+    assert needed == {"index.html", "app.js", "viewer.css", "vendor/three/LICENSE", "vendor/three/README.md",
+                      "vendor/three/addons/controls/OrbitControls.js", "vendor/three/three.module.js"}
+    needed.add("vendor/three/three.core.js")  # imported by three.module.js
+    assert all((STATIC / f).is_file() for f in needed)
+    if shutil.which("git") is None or not (ROOT / ".git").exists():
+        pytest.skip("not a git checkout")
+    tracked = subprocess.run(["git", "ls-files", "--", str(STATIC)], cwd=ROOT, capture_output=True, text=True,
+                             check=True).stdout.split()
+    shipped = {Path(ROOT / t).relative_to(STATIC).as_posix() for t in tracked}
+    assert needed <= shipped, sorted(needed - shipped)
 
 
 def test_snapshot_is_every_frame_with_its_edge(arm_server: ServiceProcess) -> None:

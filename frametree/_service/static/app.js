@@ -170,7 +170,7 @@ function fit(box, side) {
   const dir = new THREE.Vector3(Math.cos(elev) * Math.cos(azim), Math.cos(elev) * Math.sin(azim), Math.sin(elev));
   camera.near = side / 1000;
   camera.far = side * 100;
-  camera.position.copy(center).addScaledVector(dir, side * 1.55);
+  camera.position.copy(center).addScaledVector(dir, side * 1.85);
   camera.updateProjectionMatrix();
   controls.target.copy(center);
   controls.update();
@@ -366,7 +366,9 @@ async function showPose() {
     const q = body.rotation;
     rows.push(["translation", `(${body.translation.map(fmt).join(", ")}) ${state.unit}`]);
     rows.push(["rotation", `w=${fmt(q.w)}  x=${fmt(q.x)}\ny=${fmt(q.y)}  z=${fmt(q.z)}`]);
-    rows.push(["matrix", body.matrix.map((r) => r.map(fmt).join("  ")).join("\n")]);
+    const cells = body.matrix.map((r) => r.map(fmt));
+    const widths = [0, 1, 2, 3].map((j) => Math.max(...cells.map((r) => r[j].length)));
+    rows.push(["matrix", cells.map((r) => r.map((c, j) => c.padStart(widths[j])).join(" ")).join("\n")]);
     $("pose-path").textContent = `path: ${body.path.join(" → ")}`;
   }
   $("pose-table").replaceChildren(...rows.map(([k, v]) => {
