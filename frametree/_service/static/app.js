@@ -366,7 +366,8 @@ async function showPose() {
     const q = body.rotation;
     rows.push(["translation", `(${body.translation.map(fmt).join(", ")}) ${state.unit}`]);
     rows.push(["rotation", `w=${fmt(q.w)}  x=${fmt(q.x)}\ny=${fmt(q.y)}  z=${fmt(q.z)}`]);
-    const cells = body.matrix.map((r) => r.map(fmt));
+    const fixed = (v) => (Math.abs(v) < 5e-5 ? 0 : v).toFixed(4);  // a matrix to read; state.pose has it all
+    const cells = body.matrix.map((r) => r.map(fixed));
     const widths = [0, 1, 2, 3].map((j) => Math.max(...cells.map((r) => r[j].length)));
     rows.push(["matrix", cells.map((r) => r.map((c, j) => c.padStart(widths[j])).join(" ")).join("\n")]);
     $("pose-path").textContent = `path: ${body.path.join(" → ")}`;
