@@ -132,14 +132,14 @@ def plot_frames(tree: FrameTree, *, relative_to: str | None = None, frames: Iter
     for k, color in enumerate(AXIS_COLORS):
         tips = origins + length * axes[:, :, k]  # column k of R: the frame's axis k in REF
         ax.add_collection3d(Line3DCollection(np.stack([origins, tips], axis=1), colors=color,
-                                             linewidths=1.8, label=f"_triad_{'xyz'[k]}"))
+                                             linewidths=1.8, label=f"_triad_{'xyz'[k]}", zorder=2))
     where = {name: i for i, name in enumerate(names)}
     links = [(where[p], i) for i, n in enumerate(names) if (p := tree.parent(n)) is not None and p in where]
     if links:
         pairs = np.array(links)
         ax.add_collection3d(Line3DCollection(np.stack([origins[pairs[:, 0]], origins[pairs[:, 1]]], axis=1),
                                              colors=_LINK_COLOR, linewidths=0.8, linestyles="--",
-                                             label="_links"))
+                                             label="_links", zorder=1))
     half = 0.55 * side + length
     ax.set_xlim(center[0] - half, center[0] + half)
     ax.set_ylim(center[1] - half, center[1] + half)
@@ -179,8 +179,10 @@ def _draw_labels(ax: Any, labels: list[tuple[str, int]], origins: np.ndarray, of
     from matplotlib.transforms import Bbox
     from mpl_toolkits.mplot3d import proj3d
 
-    texts = [ax.text(*(origins[i] + offset), text, fontsize=7.5, color="#222222", gid="frame-label")
-             for text, i in labels]
+    ax.computed_zorder = False  # names over the triads, not sorted in among them by depth
+    box = {"boxstyle": "square,pad=0.1", "facecolor": "white", "edgecolor": "none", "alpha": 0.7}
+    texts = [ax.text(*(origins[i] + offset), text, fontsize=7.5, color="#222222", gid="frame-label",
+                     zorder=10, bbox=box) for text, i in labels]
     fig = ax.figure
     if not hasattr(fig.canvas, "get_renderer"):
         FigureCanvasAgg(fig)
@@ -210,7 +212,7 @@ def _draw_labels(ax: Any, labels: list[tuple[str, int]], origins: np.ndarray, of
             leaders.append((origins[i], anchor))
     if leaders:
         ax.add_collection3d(Line3DCollection(np.array(leaders), colors="#b0b0b0", linewidths=0.5,
-                                             label="_leaders"))
+                                             label="_leaders", zorder=1))
 
 
 def _same_tree(tree: FrameTree, name: str) -> list[str]:
