@@ -316,7 +316,7 @@ def _parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("plot", help="draw the frames as axis triads in 3-D (PNG, SVG or PDF)")
     p.add_argument("file", metavar="FILE")
-    p.add_argument("--in", dest="ref", metavar="REF", help="the frame whose axes are the plot's (default: the first root)")
+    p.add_argument("--in", dest="ref", metavar="REF", help="the frame whose axes are the plot's (default: the root of the first --frames, or the first root)")
     p.add_argument("-o", "--output", type=_picture, metavar="PICTURE",
                    help="where to write it, .png, .svg or .pdf (default: FILE's name with .png, here)")
     p.add_argument("--frames", nargs="+", metavar="FRAME", help="draw only these frames")

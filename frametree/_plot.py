@@ -81,7 +81,8 @@ def plot_frames(tree: FrameTree, *, relative_to: str | None = None, frames: Iter
     tree : FrameTree
         The frames to draw (a static snapshot: poses as they are now).
     relative_to : str, optional
-        The frame whose axes are the plot's axes; by default the first root.
+        The frame whose axes are the plot's axes; by default the root of the first of
+        ``frames``, or the first root.
     frames : iterable of str, optional
         The frames to draw; by default every frame that hangs from the same root as
         ``relative_to``. A link is drawn to a frame's parent when both are drawn.
@@ -110,14 +111,13 @@ def plot_frames(tree: FrameTree, *, relative_to: str | None = None, frames: Iter
         A frame in ``frames`` hangs from another root than ``relative_to``.
     """
     roots = tree.roots()
+    names = None if frames is None else list(dict.fromkeys(frames))
     if relative_to is None:
         if not roots:
             raise FrameTreeError("plot_frames: expected a tree with at least one frame, got an empty tree")
-        relative_to = roots[0]
-    if frames is None:
+        relative_to = _root(tree, names[0]) if names else roots[0]
+    if names is None:
         names = list(tree) if len(roots) == 1 else _same_tree(tree, relative_to)
-    else:
-        names = list(dict.fromkeys(frames))
     poses = tree.poses(names, relative_to=relative_to)
     origins = np.asarray(poses.translation, dtype=float).reshape(-1, 3)
     axes = np.asarray(poses.as_rotation_matrix(), dtype=float).reshape(-1, 3, 3)
@@ -215,11 +215,15 @@ def _draw_labels(ax: Any, labels: list[tuple[str, int]], origins: np.ndarray, of
                                              label="_leaders", zorder=1))
 
 
+def _root(tree: FrameTree, name: str) -> str:
+    while (parent := tree.parent(name)) is not None:
+        name = parent
+    return name
+
+
 def _same_tree(tree: FrameTree, name: str) -> list[str]:
     """Every frame hanging from the same root as ``name``, in tree order."""
-    root = name
-    while (parent := tree.parent(root)) is not None:
-        root = parent
+    root = _root(tree, name)
     seen, todo = {root}, [root]
     while todo:
         for child in tree.children(todo.pop()):

@@ -118,6 +118,7 @@ def test_frames_under_another_root_are_left_out() -> None:
     tree.add_frame("b1", "b", ft.Transform.from_translation([0, 1, 0]))
     assert sorted(labels(ft.plot_frames(tree))) == ["a", "a1"]
     assert sorted(labels(ft.plot_frames(tree, relative_to="b1"))) == ["b", "b1"]
+    assert sorted(labels(ft.plot_frames(tree, frames=["b1"]))) == ["b1"]  # drawn in its own root, b
     with pytest.raises(ft.NoPathError):
         ft.plot_frames(tree, frames=["a1", "b1"])
 
