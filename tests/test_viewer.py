@@ -91,12 +91,10 @@ def test_every_file_the_page_loads_is_in_the_repository() -> None:
 
     page = (STATIC / "index.html").read_text()
     imports = json.loads(re.search(r'<script type="importmap">(.*?)</script>', page, re.S).group(1))["imports"]
+    assert imports == {"three": "./viewer/vendor/three/three.module.js", "three/addons/": "./viewer/vendor/three/addons/"}
     needed = {"index.html", "app.js", "viewer.css", "vendor/three/LICENSE", "vendor/three/README.md",
+              "vendor/three/three.module.js", "vendor/three/three.core.js",  # (the module imports the core)
               "vendor/three/addons/controls/OrbitControls.js"}
-    needed |= {url.removeprefix("./viewer/") for url in imports.values() if url.endswith(".js")}
-    assert needed == {"index.html", "app.js", "viewer.css", "vendor/three/LICENSE", "vendor/three/README.md",
-                      "vendor/three/addons/controls/OrbitControls.js", "vendor/three/three.module.js"}
-    needed.add("vendor/three/three.core.js")  # imported by three.module.js
     assert all((STATIC / f).is_file() for f in needed)
     if shutil.which("git") is None or not (ROOT / ".git").exists():
         pytest.skip("not a git checkout")
