@@ -232,9 +232,12 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     fig = ft.plot_frames(tree, relative_to=args.ref, frames=args.frames)
     out = args.output or os.path.splitext(os.path.basename(args.file))[0] + ".png"
     kind = os.path.splitext(out)[1].lower().lstrip(".")
-    # No date or version in the file, so the same scene gives the same bytes.
-    fig.savefig(out, dpi=args.dpi, metadata={"png": {"Software": None}, "svg": {"Date": None},
-                                              "pdf": {"CreationDate": None}}[kind])
+    # No date, version or random ids in the file, so the same scene gives the same bytes.
+    from matplotlib import rc_context  # (loaded already by plot_frames)
+
+    with rc_context({"svg.hashsalt": "frametree"}):
+        fig.savefig(out, dpi=args.dpi, metadata={"png": {"Software": None}, "svg": {"Date": None},
+                                                  "pdf": {"CreationDate": None}}[kind])
     print(f"{out}: {fig.axes[0].get_title()}")
     return EXIT_OK
 

@@ -151,6 +151,14 @@ def test_cli_writes_png_and_svg(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert red.sum() > 50 and blue.sum() > 50  # triads are drawn, in their colours
 
 
+@pytest.mark.parametrize("suffix", [".png", ".svg"])
+def test_cli_gives_the_same_bytes_for_the_same_scene(tmp_path: Path, suffix: str) -> None:
+    one, two = tmp_path / f"one{suffix}", tmp_path / f"two{suffix}"
+    assert main(["plot", str(ARM), "-o", str(one)]) == 0
+    assert main(["plot", str(ARM), "-o", str(two)]) == 0
+    assert one.read_bytes() == two.read_bytes()
+
+
 def test_cli_default_output_is_the_scene_name(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.chdir(tmp_path)
     assert main(["plot", str(ARM)]) == 0

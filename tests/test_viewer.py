@@ -121,6 +121,19 @@ def test_snapshot_is_every_frame_with_its_edge(arm_server: ServiceProcess) -> No
         assert edge.approx_equal(tree.transform(name))
 
 
+def test_snapshot_seq_is_the_last_event_it_holds(tmp_path: Path) -> None:
+    """A page that joined /events before fetching the snapshot skips exactly the events it holds."""
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(SEED_SCENE)
+    with ServiceProcess(scene) as proc, httpx.Client(base_url=proc.url) as http:
+        assert http.get("/viewer/snapshot").json()["seq"] == 0
+        assert http.put("/frames/cam", json={"parent": "prop", "translation": [1, 2, 3]}).status_code == 201
+        snap = http.get("/viewer/snapshot").json()
+        assert snap["seq"] == http.get("/health").json()["events"] == 1
+        assert snap["frames"][-1] == {"name": "cam", "parent": "prop", "translation": [1.0, 2.0, 3.0],
+                                      "rotation": [1.0, 0.0, 0.0, 0.0]}
+
+
 def test_token_guards_the_snapshot_not_the_page(token_server: ServiceProcess) -> None:
     with httpx.Client(base_url=token_server.url) as http:
         assert http.get("/").status_code == 200  # the page holds no scene data
