@@ -60,8 +60,8 @@ def _label_groups(names: list[str], origins: np.ndarray, side: float, max_labels
     if len(groups) > max_labels:
         firsts = np.array([g[0] for g in groups])
         cells = 2 * int(np.ceil(max_labels ** (1 / 3)))
+        low = origins.min(axis=0)
         while True:
-            low = origins.min(axis=0)
             cell = np.floor((origins[firsts] - low) / side * cells).astype(np.int64)
             _, keep = np.unique(cell, axis=0, return_index=True)
             if len(keep) <= max_labels or cells <= 1:
@@ -88,7 +88,8 @@ def plot_frames(tree: FrameTree, *, relative_to: str | None = None, frames: Iter
         ``relative_to``. A link is drawn to a frame's parent when both are drawn.
     axis_length : float, optional
         Length of each triad's axes in the scene's length unit; by default 8 % of the
-        side of the cube holding every drawn origin.
+        side of the cube holding every drawn origin, or 60 % of the median distance
+        from a frame to its parent when that is shorter.
     max_labels : int
         Names drawn at most (frames at one origin share a label); 0 draws none.
     ax : mpl_toolkits.mplot3d.axes3d.Axes3D, optional
@@ -122,7 +123,10 @@ def plot_frames(tree: FrameTree, *, relative_to: str | None = None, frames: Iter
     origins = np.asarray(poses.translation, dtype=float).reshape(-1, 3)
     axes = np.asarray(poses.as_rotation_matrix(), dtype=float).reshape(-1, 3, 3)
     center, side = _extent(origins) if len(names) else (np.zeros(3), 1.0)
-    length = float(axis_length) if axis_length is not None else _axis_length(tree, names, origins, side)
+    where = {name: i for i, name in enumerate(names)}
+    pairs = np.array([(where[p], i) for i, n in enumerate(names) if (p := tree.parent(n)) is not None and p in where],
+                     dtype=np.int64).reshape(-1, 2)  # (parent, child) rows
+    length = float(axis_length) if axis_length is not None else _axis_length(origins, pairs, side)
 
     if ax is None:
         fig = Figure(figsize=(7.5, 6.5), layout="constrained")
@@ -133,10 +137,7 @@ def plot_frames(tree: FrameTree, *, relative_to: str | None = None, frames: Iter
         tips = origins + length * axes[:, :, k]  # column k of R: the frame's axis k in REF
         ax.add_collection3d(Line3DCollection(np.stack([origins, tips], axis=1), colors=color,
                                              linewidths=1.8, label=f"_triad_{'xyz'[k]}", zorder=2))
-    where = {name: i for i, name in enumerate(names)}
-    links = [(where[p], i) for i, n in enumerate(names) if (p := tree.parent(n)) is not None and p in where]
-    if links:
-        pairs = np.array(links)
+    if len(pairs):
         ax.add_collection3d(Line3DCollection(np.stack([origins[pairs[:, 0]], origins[pairs[:, 1]]], axis=1),
                                              colors=_LINK_COLOR, linewidths=0.8, linestyles="--",
                                              label="_links", zorder=1))
@@ -160,13 +161,11 @@ def plot_frames(tree: FrameTree, *, relative_to: str | None = None, frames: Iter
     return fig
 
 
-def _axis_length(tree: FrameTree, names: list[str], origins: np.ndarray, side: float) -> float:
+def _axis_length(origins: np.ndarray, pairs: np.ndarray, side: float) -> float:
     """8 % of the scene's side, or less where frames sit closer: 60 % of the median link."""
-    where = {name: i for i, name in enumerate(names)}
-    links = [np.linalg.norm(origins[i] - origins[where[p]]) for i, n in enumerate(names)
-             if (p := tree.parent(n)) is not None and p in where]
-    links = [d for d in links if d > 1e-9 * side]
-    return min(0.08 * side, 0.6 * float(np.median(links))) if links else 0.08 * side
+    links = np.linalg.norm(origins[pairs[:, 1]] - origins[pairs[:, 0]], axis=1)
+    links = links[links > 1e-9 * side]
+    return min(0.08 * side, 0.6 * float(np.median(links))) if len(links) else 0.08 * side
 
 
 def _draw_labels(ax: Any, labels: list[tuple[str, int]], origins: np.ndarray, offset: float) -> None:
