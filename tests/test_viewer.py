@@ -121,17 +121,18 @@ def test_snapshot_is_every_frame_with_its_edge(arm_server: ServiceProcess) -> No
         assert edge.approx_equal(tree.transform(name))
 
 
-def test_snapshot_seq_is_the_last_event_it_holds(tmp_path: Path) -> None:
+def test_snapshot_seq_is_the_last_event_it_holds(arm_server: ServiceProcess) -> None:
     """A page that joined /events before fetching the snapshot skips exactly the events it holds."""
-    scene = tmp_path / "scene.yaml"
-    scene.write_text(SEED_SCENE)
-    with ServiceProcess(scene) as proc, httpx.Client(base_url=proc.url) as http:
-        assert http.get("/viewer/snapshot").json()["seq"] == 0
-        assert http.put("/frames/cam", json={"parent": "prop", "translation": [1, 2, 3]}).status_code == 201
+    with httpx.Client(base_url=arm_server.url) as http:
+        before = http.get("/viewer/snapshot").json()["seq"]
+        assert before == http.get("/health").json()["events"]
+        assert http.put("/frames/probe", json={"parent": "tool0", "translation": [1, 2, 3]}).status_code == 201
         snap = http.get("/viewer/snapshot").json()
-        assert snap["seq"] == http.get("/health").json()["events"] == 1
-        assert snap["frames"][-1] == {"name": "cam", "parent": "prop", "translation": [1.0, 2.0, 3.0],
+        assert snap["seq"] == http.get("/health").json()["events"] == before + 1
+        assert snap["frames"][-1] == {"name": "probe", "parent": "tool0", "translation": [1.0, 2.0, 3.0],
                                       "rotation": [1.0, 0.0, 0.0, 0.0]}
+        assert http.delete("/frames/probe").status_code == 204
+        assert http.get("/viewer/snapshot").json()["seq"] == before + 2
 
 
 def test_token_guards_the_snapshot_not_the_page(token_server: ServiceProcess) -> None:
@@ -199,8 +200,8 @@ def test_page_loads_draws_and_lists_every_frame(browser, arm_server: ServiceProc
     assert browser.execute_script("return window.frametreeViewer.state.names") == names
     listed = browser.execute_script("return [...document.querySelectorAll('#tree li')].map(li => li.dataset.frame)")
     assert sorted(listed) == sorted(names)
-    wait_until(lambda: browser.execute_script("return window.frametreeViewer.state.axisLength") < 1, timeout=5)
-    time.sleep(0.3)  # (a frame or two for the canvas to be drawn)
+    wait_until(lambda: browser.execute_script("const s = window.frametreeViewer.state; return s.drawn === s.seq"),
+               timeout=5)
     image = canvas_pixels(browser)
     colors = image.getcolors(maxcolors=1 << 20)
     assert colors is not None and len(colors) > 20  # not one flat colour
@@ -322,5 +323,5 @@ def test_write_the_readme_screenshot(browser, tmp_path: Path) -> None:
         open_viewer(browser, proc.url + "/")
         browser.execute_script("window.frametreeViewer.select('gripper_tip')")
         wait_until(lambda: browser.execute_script("return window.frametreeViewer.state.pose"), timeout=5)
-        time.sleep(0.5)
+        time.sleep(0.3)  # (the pose panel's text and the marker drawn)
         browser.save_screenshot(os.environ["FRAMETREE_SCREENSHOT"])

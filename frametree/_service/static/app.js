@@ -32,6 +32,7 @@ const state = {
   pose: null,          // the last GET /pose reply shown
   axisLength: 1,
   loads: 0,            // snapshots loaded
+  drawn: -1,           // seq of the scene last drawn (-1 before the first drawing)
 };
 const tokenInAddress = () => new URLSearchParams(location.hash.slice(1)).get("token") || "";
 let token = tokenInAddress();
@@ -218,6 +219,7 @@ function render() {
   resize();
   renderer.render(scene, camera);
   drawLabels();
+  if (!rebuildQueued && state.loads) state.drawn = state.seq;
 }
 
 function drawLabels() {
