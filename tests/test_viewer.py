@@ -97,7 +97,7 @@ def test_every_file_the_page_loads_is_in_the_repository() -> None:
               "vendor/three/addons/controls/OrbitControls.js"}
     assert all((STATIC / f).is_file() for f in needed)
     if shutil.which("git") is None or not (ROOT / ".git").exists():
-        pytest.skip("not a git checkout")
+        pytest.skip("git is not installed, or this is not a git checkout")
     tracked = subprocess.run(["git", "ls-files", "--", str(STATIC)], cwd=ROOT, capture_output=True, text=True,
                              check=True).stdout.split()
     shipped = {Path(ROOT / t).relative_to(STATIC).as_posix() for t in tracked}
