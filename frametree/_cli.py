@@ -15,10 +15,11 @@ Exit codes (mapped in ``main``, and only there):
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import frametree as ft
@@ -160,6 +161,27 @@ def _cmd_schema(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+#: How often ``set`` and ``rm`` read, edit and save again when the file changed meanwhile.
+_EDIT_TRIES = 5
+
+
+def _retried(command: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
+    """``command`` (it opens ``args.file``, edits, saves) under the file's lock, run again on the
+    new text when a program that ignores the lock saved the file between the read and the save."""
+    @functools.wraps(command)
+    def run(args: argparse.Namespace) -> int:
+        for _ in range(_EDIT_TRIES):
+            try:
+                with ft.SceneFile.lock(args.file):
+                    return command(args)
+            except ft.SceneChangedError:
+                continue
+        raise ft.SceneError(ft.Problem(f"the file kept changing on disk while saving ({_EDIT_TRIES} tries); "
+                                       "nothing was written, run the command again", file=args.file))
+    return run
+
+
+@_retried
 def _cmd_set(args: argparse.Namespace) -> int:
     scene = ft.SceneFile.open(args.file)
     tree = scene.tree
@@ -205,6 +227,7 @@ def _cmd_set(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+@_retried
 def _cmd_rm(args: argparse.Namespace) -> int:
     scene = ft.SceneFile.open(args.file)
     before = len(scene.tree)

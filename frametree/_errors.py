@@ -11,6 +11,8 @@ The hierarchy::
     ├── NoPathError                     two frames in different trees (no common root)
     ├── CycleError                      a parent change that would close a loop
     ├── FrameHasChildrenError           removing a frame that still has children
+    ├── SceneChangedError               saving over a scene file whose content changed
+    │                                   since it was read (someone else saved it)
     └── SceneError                      a scene file (or a frame body) that does not
                                         validate; carries every ``Problem`` found
 
@@ -31,6 +33,7 @@ __all__ = [
     "NoPathError",
     "CycleError",
     "FrameHasChildrenError",
+    "SceneChangedError",
     "SceneError",
     "Problem",
 ]
@@ -96,6 +99,18 @@ class FrameHasChildrenError(FrameTreeError):
             f"frame {frame!r} has {len(children)} child frame(s) ({shown}); say whether to "
             "delete them with it or hand them to its parent (children: delete or reparent)"
         )
+
+
+class SceneChangedError(FrameTreeError):
+    """A save refused because the file's content is no longer the one that was read.
+
+    Nothing was written. ``file`` is the scene file's path.
+    """
+
+    def __init__(self, file: str, message: str | None = None) -> None:
+        self.file = file
+        super().__init__(message or f"{file}: the file changed on disk since it was read (someone else "
+                         "saved it); expected to save over the version read, so nothing was written")
 
 
 @dataclass(frozen=True)

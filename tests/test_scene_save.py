@@ -275,7 +275,7 @@ def test_a_failure_before_the_rename_leaves_the_old_file(tmp_path, monkeypatch):
     with pytest.raises(OSError, match="disk on fire"):
         sf.save()
     assert path.read_text() == ROOM
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.yaml"]  # no temp file left
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".scene.yaml.lock", "scene.yaml"]  # no temp file left
     monkeypatch.undo()
     sf.save()  # the change was not lost and is written now
     assert "translation: [9.0, 9.0, 9.0]" in path.read_text()
@@ -297,7 +297,7 @@ def test_a_failure_while_writing_leaves_the_old_file(tmp_path, monkeypatch):
         save_scene(tree, path)
     monkeypatch.setattr(os, "fsync", real_fsync)
     assert calls and path.read_text() == ROOM
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.yaml"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".scene.yaml.lock", "scene.yaml"]
 
 
 def test_writes_keep_permissions_and_follow_symlinks(tmp_path):
@@ -327,7 +327,7 @@ def test_reload_picks_up_valid_changes_only(tmp_path):
     assert sf.reload() is False
     assert sf.tree is old_tree and "nowhere" in str(sf.reload_error)
     sf.tree.add_frame("y", "room")
-    with pytest.raises(frametree.SceneError, match="changed on disk"):
+    with pytest.raises(frametree.SceneChangedError, match="changed on disk"):
         sf.save()  # the broken file is someone's edit: not overwritten by accident
     sf.save(overwrite=True)  # ... only on purpose
     assert load_scene(path).parent("y") == "room"
@@ -561,7 +561,7 @@ def test_scene_file_does_not_overwrite_an_edit_made_on_disk_meanwhile(tmp_path):
     path.write_text(by_hand)
     os.utime(path, ns=(1, 1))  # a different stat even on coarse clocks
     scene.tree.set_transform("b", Transform.from_translation([1, 0, 0]))
-    with pytest.raises(SceneError, match="changed on disk"):
+    with pytest.raises(frametree.SceneChangedError, match="changed on disk"):
         scene.save()
     assert path.read_text() == by_hand
     assert scene.reload()

@@ -12,20 +12,30 @@ form instead.
 What changed is read from ``tree.changed_since(version)``. Each frame it names is then
 compared with what the file holds (parent, dual quaternion, metadata), so a value set
 back to what it was is not rewritten. Writes are atomic (``_atomic``).
+
+Writers take the file's lock (``_lock``: ``.NAME.lock`` beside it) and, holding it,
+compare the hash of the file's bytes with the hash of the bytes last read or written
+just before the rename: a file someone else changed is never written over
+(``SceneChangedError``). ``SceneFile.edit`` and ``save_scene`` hold the lock from the
+read to the rename. A save that would make the file larger than the load limit
+(``max_bytes``) is refused, as is text that is not UTF-8, so what is written loads back.
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
+from contextlib import AbstractContextManager, contextmanager
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from .._errors import Problem, SceneError
+from .._errors import Problem, SceneChangedError, SceneError
 from .._tree import FrameTree
 from ._atomic import atomic_write
 from ._layout import FramesLayout, NoLayout
+from ._lock import file_digest, file_lock, text_digest
 from ._load import Loaded, load_text
 from ._render import format_name, render_frame, render_scene
 from ._yaml import DEFAULT_MAX_ALIAS_NODES, DEFAULT_MAX_BYTES, compose_fast, read_text
@@ -52,14 +62,32 @@ def save_scene(tree: FrameTree, path: str | os.PathLike[str], *, angle_unit: str
     removed, new ones appended, and the rest of the text is kept byte for byte. If
     there is no file yet, the tree is written in the canonical form. A file that is
     there but does not validate is left alone: its ``SceneError`` is raised, so a
-    half-finished hand edit is never overwritten. The write is atomic.
+    half-finished hand edit is never overwritten. The write is atomic, under the file's
+    lock from the read to the rename.
     """
-    if not os.path.lexists(path):
-        atomic_write(path, render_scene(tree, angle_unit=angle_unit or "deg").encode("utf-8"))
-        return
-    scene_file = SceneFile.open(path)
-    scene_file.tree = tree
-    scene_file.save()
+    with file_lock(path):
+        if not os.path.lexists(path):
+            text = render_scene(tree, angle_unit=angle_unit or "deg")
+            atomic_write(path, _encoded(text, os.fspath(path), DEFAULT_MAX_BYTES))
+            return
+        scene_file = SceneFile.open(path)
+        scene_file.tree = tree
+        scene_file.save()
+
+
+def _encoded(text: str, path: str, max_bytes: int) -> bytes:
+    """``text`` as the bytes to write, or ``SceneError`` if it could not be loaded back."""
+    try:
+        data = text.encode("utf-8")
+    except UnicodeEncodeError as exc:
+        raise SceneError(Problem(f"cannot save: expected text that is valid UTF-8, got "
+                                 f"{text[exc.start:exc.end]!r} (a lone surrogate); nothing was written",
+                                 file=path)) from None
+    if len(data) > max_bytes:
+        raise SceneError(Problem(f"cannot save: the file would be {len(data)} bytes, over the load limit "
+                                 f"(expected at most {max_bytes} bytes, max_bytes=), so it could not be "
+                                 "read back; nothing was written", file=path))
+    return data
 
 
 def _loads(text: str) -> bool:
@@ -118,14 +146,6 @@ class _State:
             self.meta[i] = tree.metadata(name) or None
 
 
-def _stat_key(path: str) -> tuple[int, int, int] | None:
-    try:
-        st = os.stat(path)
-    except OSError:
-        return None
-    return st.st_mtime_ns, st.st_size, st.st_ino
-
-
 def _layout_of(text: str, node: Any = None) -> FramesLayout | None:
     try:
         if node is None:
@@ -155,6 +175,9 @@ class SceneFile:
         frame bodies (``parse_frame(body, angle_unit=sf.angle_unit)``).
     text : str
         The file's text as last loaded or saved.
+    digest : str or None
+        The hash of exactly the bytes ``text`` was read from or written as (``None``
+        for a new file); a save goes ahead only if the file still holds them.
     reload_error : SceneError or None
         Why the last ``reload()`` refused the file on disk, if it did.
     """
@@ -175,12 +198,13 @@ class SceneFile:
             self.text = ""
             self._layout: FramesLayout | None = None
             self._state = _State({}, [], np.zeros((0, 8)), [])
-            self._stat = None
+            self.digest: str | None = None
         else:
             self.text = text
             self._layout = _layout_of(text.removeprefix(_BOM), node)
             self._state = _State.of_loaded(loaded) if loaded is not None else _State.of_tree(tree)
-            self._stat = _stat_key(self.path)
+            # read_text decodes the bytes it read once, strictly, so this is their hash
+            self.digest = text_digest(text.encode("utf-8", "surrogatepass"))
 
     # ------------------------------------------------------------------ opening
     @classmethod
@@ -192,6 +216,33 @@ class SceneFile:
         loaded = load_text(text, source, max_alias_nodes=max_alias_nodes, keep_node=True)
         return cls(source, loaded.tree, angle_unit=loaded.angle_unit, text=text, loaded=loaded,
                    node=loaded.node, max_bytes=max_bytes, max_alias_nodes=max_alias_nodes)
+
+    @staticmethod
+    def lock(path: str | os.PathLike[str]) -> AbstractContextManager[None]:
+        """``with SceneFile.lock(path):`` holds the writers' lock of ``path``.
+
+        The lock is ``fcntl.flock`` on ``.NAME.lock`` beside the file; every frametree
+        writer takes it for its check and rename, and a thread holding it may take it
+        again (so ``open``, edit and ``save`` inside run with no other frametree writer
+        in between). ``TimeoutError`` after 30 s of waiting.
+        """
+        return file_lock(path)
+
+    @classmethod
+    @contextmanager
+    def edit(cls, path: str | os.PathLike[str], *, max_bytes: int = DEFAULT_MAX_BYTES,
+             max_alias_nodes: int = DEFAULT_MAX_ALIAS_NODES) -> Iterator[SceneFile]:
+        """Open ``path``, let the ``with`` body edit it, and save it, under the file's lock.
+
+        ``with SceneFile.edit(path) as sf: sf.tree.add_frame(...)`` reads, edits and
+        saves with no other frametree writer in between; an exception in the body saves
+        nothing. A program that ignores the lock (an editor) can still save in between:
+        then ``SceneChangedError`` is raised and nothing is written.
+        """
+        with cls.lock(path):
+            scene_file = cls.open(path, max_bytes=max_bytes, max_alias_nodes=max_alias_nodes)
+            yield scene_file
+            scene_file.save()
 
     @classmethod
     def new(cls, path: str | os.PathLike[str], tree: FrameTree | None = None, *,
@@ -263,18 +314,22 @@ class SceneFile:
         """Write the changes since the last load or save to ``path``, atomically.
 
         Nothing is written when nothing changed and the file on disk is still the one
-        last read or written. If someone else changed the file since then, nothing is
-        written and ``SceneError`` says so, so their edit is never lost by accident;
-        ``overwrite=True`` writes this state over it on purpose.
+        last read or written. If someone else changed the file since then (its bytes
+        differ from ``digest``, checked under the file's lock just before the rename),
+        or created it since ``new()``, nothing is written and ``SceneChangedError`` says
+        so, so their edit is never lost by accident: ``reload()``, edit again, save.
+        ``overwrite=True`` writes this state over it on purpose. ``SceneError`` if the
+        text would be larger than ``max_bytes`` (it could not be loaded back).
         """
-        on_disk = _stat_key(self.path)
-        if not overwrite and on_disk is not None and self._stat is not None and on_disk != self._stat:
-            raise SceneError(Problem("the file changed on disk since it was read (someone else saved it); "
-                                     "expected to save over the version read: reload() first, then edit "
-                                     "again", file=self.path))
         text, layout, touched, removed, whole = self._plan()
-        if text != self.text or on_disk != self._stat or self._stat is None:
-            atomic_write(self.path, text.encode("utf-8"))
+        data = _encoded(text, self.path, self.max_bytes)
+        with file_lock(self.path):
+            on_disk = file_digest(self.path)
+            if not overwrite and on_disk is not None and on_disk != self.digest:
+                raise SceneChangedError(self.path)
+            if text != self.text or on_disk != self.digest:
+                atomic_write(self.path, data)
+        self.digest = text_digest(data)
         self.text = text
         if whole:
             self._layout = _layout_of(text)
@@ -285,7 +340,6 @@ class SceneFile:
         self._version = self._tree.version
         self._length = self._tree.length_unit
         self._full = False
-        self._stat = _stat_key(self.path)
 
     # ------------------------------------------------------------------ reloading
     def reload(self) -> bool:
@@ -296,13 +350,10 @@ class SceneFile:
         but does not load; ``reload_error`` then holds the ``SceneError`` and the old
         state is kept.
         """
-        key = _stat_key(self.path)
-        if key is not None and key == self._stat:
-            return False
         try:
             text = read_text(self.path, self.max_bytes)
             if text == self.text:
-                self._stat = key
+                self.digest = text_digest(text.encode("utf-8", "surrogatepass"))
                 return False
             loaded = load_text(text, self.path, max_alias_nodes=self.max_alias_nodes, keep_node=True)
         except SceneError as exc:
