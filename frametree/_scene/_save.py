@@ -33,7 +33,7 @@ import numpy as np
 
 from .._errors import Problem, SceneChangedError, SceneError
 from .._tree import FrameTree
-from ._atomic import atomic_write
+from ._atomic import atomic_write, remove_stale_temps
 from ._layout import FramesLayout, NoLayout
 from ._lock import file_digest, file_lock, text_digest
 from ._load import Loaded, load_text
@@ -227,6 +227,21 @@ class SceneFile:
         in between). ``TimeoutError`` after 30 s of waiting.
         """
         return file_lock(path)
+
+    @staticmethod
+    def file_digest(path: str | os.PathLike[str]) -> str | None:
+        """The hash of the bytes in the file at ``path`` now (``None`` if there is none), as ``digest``."""
+        return file_digest(path)
+
+    def remove_stale_temps(self) -> list[str]:
+        """Delete what killed writers left beside the file (``.NAME.XXXXXXXX.tmp``), under its lock.
+
+        Only files named exactly as frametree's atomic write names its temporary files
+        are touched; every frametree writer makes them while holding the lock, so none
+        of a live writer can match. Returns the paths removed.
+        """
+        with file_lock(self.path):
+            return remove_stale_temps(self.path)
 
     @classmethod
     @contextmanager

@@ -15,15 +15,32 @@ gets its error at once and changes nothing), saves once for the whole batch (gro
 commit) and only then replies to each writer and publishes the events. A batch that
 cannot be saved is answered 503 and both trees go back to what is on disk.
 
-A reload (someone else edited the file) also goes through the writer, so it never
-races a save.
+Someone else's edits (an editor, ``frametree set``, a script) are never written over:
+
+* every save runs under the file's writers' lock (``SceneFile.lock``) and goes ahead
+  only if the file still holds exactly the bytes the working tree was built from
+  (content hash, checked at the rename). If not, the writer reloads the file, applies
+  the batch again on the new tree and saves that (up to ``SAVE_TRIES`` times, then 503),
+  so an acknowledged write is never lost and neither is the person's edit;
+* the file is reloaded only once it has stopped changing: the same bytes twice,
+  ``SETTLE_SECONDS`` apart (an editor writing in place, in pieces, is not read
+  half-way). The watcher's reload reads and parses in a thread, outside the writer
+  task and outside the lock; the writer then only checks that the file still holds
+  what was parsed and swaps the trees.
+
+Every write is checked before it is saved: its frame must come back from the scene
+format as it went in (so what is acknowledged can be loaded back), and a save that
+would push the file past its load limit is refused (422); the batch then changes
+nothing.
 """
 
 from __future__ import annotations
 
 import asyncio
+import json
 import logging
 import os
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -32,12 +49,18 @@ import frametree as ft
 
 from .errors import HTTPProblem
 
-__all__ = ["LiveScene", "frame_view", "MAX_BATCH"]
+__all__ = ["LiveScene", "frame_view", "MAX_BATCH", "SAVE_TRIES", "SETTLE_SECONDS", "SETTLE_TIMEOUT"]
 
 log = logging.getLogger("frametree.service")
 
 #: Most writes committed by one save.
 MAX_BATCH = 1000
+#: An outside edit is taken once the file holds the same bytes this many seconds apart.
+SETTLE_SECONDS = 0.2
+#: Longest wait for an outside edit to settle before a write gives up (503).
+SETTLE_TIMEOUT = 5.0
+#: How often one batch is applied again on a file someone else changed at the moment of saving.
+SAVE_TRIES = 3
 
 Events = list[dict[str, Any]]
 
@@ -81,6 +104,30 @@ class _Put:
                     raise ft.CycleError(name, parent)
                 p = tree.parent(p)
 
+    def validate(self) -> None:
+        """``SceneError`` unless the frame comes back from the scene format (and JSON) as it is."""
+        try:
+            json.dumps(self.metadata, allow_nan=False)
+        except ValueError:
+            raise ft.SceneError(ft.Problem("metadata: expected finite numbers (JSON has no inf or nan)",
+                                           frame=self.name)) from None
+        if self.parent == self.name:
+            return  # a cycle: check() refuses it
+        probe = ft.FrameTree()
+        if self.parent is not None:
+            probe.add_frame(self.parent, None)
+        probe.add_frame(self.name, self.parent, self.transform, metadata=self.metadata)
+        try:
+            back = ft.loads_scene(ft.dumps_scene(probe))
+            same = (back.parent(self.name) == self.parent and back.metadata(self.name) == self.metadata
+                    and back.transform(self.name).approx_equal(probe.transform(self.name), atol=1e-9))
+        except (ft.FrameTreeError, UnicodeError, ValueError):
+            same = False
+        if not same:
+            raise ft.SceneError(ft.Problem("expected a frame the scene file can hold and load back as it is, "
+                                           "got one that would not (text that is not valid UTF-8?)",
+                                           frame=self.name))
+
     def apply(self, tree: ft.FrameTree) -> Events:
         name = self.name
         if name not in tree:
@@ -104,6 +151,9 @@ class _Delete:
 
     name: str
     children: str = "refuse"
+
+    def validate(self) -> None:
+        """Nothing to check outside the tree."""
 
     def check(self, tree: ft.FrameTree) -> None:
         if self.name not in tree:
@@ -133,8 +183,22 @@ class _Delete:
 
 
 @dataclass
+class _Found:
+    """The file on disk once it stopped changing: opened, or why it does not load."""
+
+    digest: str | None
+    stat: tuple[int, int, int] | None
+    scene: Any = None  # frametree.SceneFile
+    problem: str | None = None
+
+
+class _Unsettled(Exception):
+    """The file kept changing for longer than ``SETTLE_TIMEOUT``."""
+
+
+@dataclass
 class _Job:
-    change: Any  # _Put | _Delete | None for a reload
+    change: Any  # _Put | _Delete | _Found (a reload)
     future: asyncio.Future[Any] = field(repr=False)
     events: Events = field(default_factory=list)
 
@@ -180,14 +244,16 @@ class LiveScene:
         self.angle_unit: str = scene.angle_unit
         self.commits = 0
         self.broken: str | None = None  # why the file on disk does not load, while it does not
-        self._known_stat = _stat(self.path)
+        self._known_stat: tuple[int, int, int] | None = None  # the watcher's first look checks the bytes
         self._queue: asyncio.Queue[_Job | None] = asyncio.Queue()
         self._writer: asyncio.Task[None] | None = None
         self._saving = False
 
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> None:
-        """Start the writer task (on the running loop)."""
+        """Start the writer task (on the running loop), after removing what killed writers left."""
+        for leftover in self._scene.remove_stale_temps():
+            log.warning("removed %s, left by a writer that was killed mid-save", leftover)
         self._writer = asyncio.get_running_loop().create_task(self._write_loop(), name="frametree-writer")
 
     async def stop(self) -> None:
@@ -209,8 +275,16 @@ class LiveScene:
         return await self._submit(_Delete(name, children))
 
     async def reload(self) -> None:
-        """Reload the file if it changed on disk (queued behind pending writes)."""
-        await self._submit(None)
+        """Take the file from disk once it stopped changing, if someone else changed it.
+
+        The waiting, reading and parsing happen here, in a thread; only the swap goes
+        through the writer (queued behind pending writes).
+        """
+        try:
+            found = await asyncio.to_thread(self._settled)
+        except _Unsettled:
+            return  # still being written: the watcher looks again
+        await self._submit(found)
 
     async def _submit(self, change: Any) -> Any:
         if self._writer is None or self._writer.done():
@@ -222,6 +296,35 @@ class LiveScene:
     def file_changed(self) -> bool:
         """Whether the file on disk differs (by mtime, size or inode) from what we saw last."""
         return not self._saving and _stat(self.path) != self._known_stat
+
+    # ------------------------------------------------------------------ reading the file (in threads)
+    def _settled(self) -> _Found:
+        """The file once it holds the same bytes ``SETTLE_SECONDS`` apart, opened (or its problem)."""
+        deadline = time.monotonic() + SETTLE_TIMEOUT
+        stat, digest = _stat(self.path), ft.SceneFile.file_digest(self.path)
+        while True:
+            time.sleep(SETTLE_SECONDS)
+            stat_now, now = _stat(self.path), ft.SceneFile.file_digest(self.path)
+            if now == digest and stat_now == stat:
+                if digest == self._scene.digest:
+                    return _Found(digest, stat, self._scene)  # what we hold already
+                try:
+                    scene = type(self._scene).open(self.path)
+                except ft.FrameTreeError as exc:
+                    return _Found(digest, stat, problem=str(exc).replace("\n", "; "))
+                except OSError as exc:
+                    return _Found(digest, stat, problem=f"cannot read {self.path}: {exc}")
+                if scene.digest == digest:  # the bytes parsed are the settled ones
+                    return _Found(digest, stat, scene)
+                stat_now, now = None, scene.digest
+            if time.monotonic() > deadline:
+                raise _Unsettled
+            stat, digest = stat_now, now
+
+    def _note_saved(self) -> None:
+        """Remember the file's stat if it holds what we saved (else the watcher looks again)."""
+        stat = _stat(self.path)
+        self._known_stat = stat if ft.SceneFile.file_digest(self.path) == self._scene.digest else None
 
     # ------------------------------------------------------------------ the writer
     async def _write_loop(self) -> None:
@@ -252,19 +355,71 @@ class LiveScene:
                         log.exception("could not restore the trees from disk")
 
     async def _commit(self, batch: list[_Job]) -> None:
-        if self.file_changed() or any(job.change is None for job in batch):
-            await self._reload_from_disk()
-        writes = [job for job in batch if job.change is not None]
+        writes = []
         for job in batch:
-            if job.change is None and not job.future.done():
+            if isinstance(job.change, _Found):
+                self._take(job.change, check=True)
                 job.future.set_result(None)
+            else:
+                writes.append(job)
         if not writes:
             return
-        if self.broken is not None:
-            _fail(writes, HTTPProblem(503, "scene_unavailable",
-                                      f"the scene file on disk does not load, so writes wait until it is "
-                                      f"fixed: {self.broken}"))
+        for bad, exc in await asyncio.to_thread(_invalid, writes):
+            _fail([bad], exc)
+        writes = [job for job in writes if not job.future.done()]
+        apply = True
+        for _ in range(SAVE_TRIES):
+            if self.broken is not None:
+                _fail(writes, HTTPProblem(503, "scene_unavailable",
+                                          f"the scene file on disk does not load, so writes wait until it is "
+                                          f"fixed: {self.broken}"))
+                if not apply:
+                    self._discard()
+                return
+            if apply:
+                writes = self._apply(writes)
+                if not writes:
+                    return
+            self._saving = True
+            try:
+                await asyncio.to_thread(self._save)
+            except ft.SceneChangedError:  # someone else saved: take their file, then ours on top
+                try:
+                    found = await asyncio.to_thread(self._settled)
+                except _Unsettled:
+                    break
+                apply = found.scene is not self._scene  # else the file is back to what we built on
+                if apply:
+                    self._discard()
+                    self._take(found, check=False)
+                continue
+            except ft.SceneError as exc:  # it would not load back: refused, nothing changed
+                _fail(writes, exc)
+                self._discard()
+                return
+            except Exception as exc:
+                log.error("could not save %s: %s", self.path, exc)
+                _fail(writes, HTTPProblem(503, "scene_unavailable", f"could not save the scene file: {exc}"))
+                await self._restore()
+                return
+            finally:
+                self._saving = False
+            self._publish_saved(writes)
             return
+        _fail(writes, HTTPProblem(503, "scene_unavailable", "the scene file kept changing on disk while "
+                                  "saving; nothing was written, try again"))
+        self._discard()
+
+    def _discard(self) -> None:
+        """The working tree back to the committed one (the next save compares every frame)."""
+        self._scene.tree = self.tree.copy()
+
+    def _save(self) -> None:
+        self._scene.save()
+        self._note_saved()
+
+    def _apply(self, writes: list[_Job]) -> list[_Job]:
+        """Apply each write to the working tree; answer the refused ones; the applied ones."""
         work = self._scene.tree
         applied: list[_Job] = []
         for job in writes:
@@ -282,20 +437,10 @@ class LiveScene:
                 _fail([job], exc)
                 continue
             applied.append(job)
-        if not applied:
-            return
-        self._saving = True
-        try:
-            await asyncio.to_thread(self._scene.save)
-        except Exception as exc:
-            log.error("could not save %s: %s", self.path, exc)
-            _fail(applied, HTTPProblem(503, "scene_unavailable", f"could not save the scene file: {exc}"))
-            await self._restore()
-            return
-        finally:
-            self._known_stat = _stat(self.path)
-            self._saving = False
-        # On disk: make it visible, in one go on the event loop.
+        return applied
+
+    def _publish_saved(self, applied: list[_Job]) -> None:
+        """On disk: make it visible, in one go on the event loop."""
         events: Events = []
         replies = []
         for job in applied:
@@ -309,38 +454,27 @@ class LiveScene:
             if not job.future.done():
                 job.future.set_result(reply)
 
-    async def _reload_from_disk(self) -> None:
-        """Take the file from disk when someone else changed it and it is valid."""
-        stat = _stat(self.path)
-        try:
-            with open(self.path, encoding="utf-8") as fh:
-                text = fh.read()
-        except (OSError, UnicodeDecodeError) as exc:
-            self._known_stat = stat
-            self._mark_broken(f"cannot read {self.path}: {exc}")
-            return
-        self._known_stat = stat
-        if text == self.text:  # our own write, or a save that changed nothing
-            self._scene.reload()  # the scene file takes this version as the one it saves over
-            self._mark_fixed()
-            return
-        try:
-            scene = await asyncio.to_thread(type(self._scene).open, self.path)
-        except ft.FrameTreeError as exc:
-            self._mark_broken(str(exc).replace("\n", "; "))
-            return
-        except OSError as exc:
-            self._mark_broken(f"cannot read {self.path}: {exc}")
+    def _take(self, found: _Found, *, check: bool) -> None:
+        """Serve what ``found`` read from disk; with ``check``, only if the file still holds it."""
+        if check and found.digest != self._scene.digest and ft.SceneFile.file_digest(self.path) != found.digest:
+            return  # changed again since it was read: the watcher looks again
+        if found.problem is not None:
+            self._known_stat = found.stat
+            self._mark_broken(found.problem)
             return
         self._mark_fixed()
-        self._adopt(scene)
+        if found.scene is self._scene:
+            self._known_stat = found.stat
+            return
+        self._adopt(found.scene)
+        self._known_stat = found.stat
         log.warning("reloaded %s after an outside edit (%d frames)", self.path, len(self.tree))
 
     def _adopt(self, scene: Any) -> None:
         """Serve ``scene`` (just opened from disk) from now on, with events for what changed."""
         old, old_text = self.tree, self.text
         self._scene = scene
-        self._known_stat = _stat(self.path)
+        self._known_stat = None  # the caller knows better, or the watcher looks again
         if scene.text == old_text:
             return
         self.tree = scene.tree.copy()
@@ -376,6 +510,17 @@ class LiveScene:
             self._scene.tree = self.tree.copy()  # the next save compares every frame
             return
         self._adopt(scene)
+
+
+def _invalid(writes: list[_Job]) -> list[tuple[_Job, Exception]]:
+    """The writes that could not be saved so that they load back, with why (run in a thread)."""
+    bad: list[tuple[_Job, Exception]] = []
+    for job in writes:
+        try:
+            job.change.validate()
+        except ft.FrameTreeError as exc:
+            bad.append((job, exc))
+    return bad
 
 
 def _fail(jobs: list[_Job], exc: Exception) -> None:

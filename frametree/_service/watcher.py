@@ -1,11 +1,15 @@
-"""Notice when someone else edits the scene file, and have the writer reload it.
+"""Notice when someone else edits the scene file, and have the store reload it.
 
 The watcher polls the file's mtime, size and inode every ``POLL_SECONDS`` (no extra
-dependency, works on every filesystem). The service's own saves update the stamp it
-compares against, and a reload whose text equals what the service last wrote does
-nothing, so the service never reloads its own writes. The reload itself runs in the
-writer task (``LiveScene.reload``): valid files replace the tree and emit events;
-invalid ones are logged and the last good tree stays.
+dependency, works on every filesystem). When they differ from what the store last saw,
+it asks the store to reload (``LiveScene.reload``), which waits until the file has
+stopped changing (the same bytes ``SETTLE_SECONDS`` apart: an editor saving in place,
+in pieces, is not read half-way), reads and parses it in a thread, and has the writer
+task swap the trees only if the file still holds those bytes. A file that holds what the
+service itself last wrote (compared by content hash) is not reloaded. Valid files
+replace the tree and emit events; invalid ones are logged and the last good tree stays.
+A stamp change the watcher misses (an edit that keeps mtime and size) is still caught
+by the content check at the next save, which takes the edit first.
 """
 
 from __future__ import annotations
