@@ -103,7 +103,8 @@ class FrameTree:
         self._world = np.zeros((0, 8))
         self._free: list[int] = []
         self._version = 0
-        self._removed: dict[str, int] = {}  # name -> version it was removed at, until re-added
+        self._removed: dict[str, int] = {}  # name -> version it was removed at, until re-added; in that order
+        self._forgotten = 0  # removals at or before this version are no longer recorded
         self._levels: list[np.ndarray] | None = None
 
     # ------------------------------------------------------------------ storage
@@ -377,6 +378,7 @@ class FrameTree:
             self._parent[k] = _DEAD
             self._depth[k] = -1
             self._free.append(k)
+            self._removed.pop(frame, None)  # keep the record in version order
             self._removed[frame] = version
         self._graph.remove_nodes_from(doomed)
         self._levels = None
@@ -447,12 +449,31 @@ class FrameTree:
         return self._version
 
     def changed_since(self, version: int) -> tuple[set[str], set[str]]:
-        """Frames added or changed, and frames removed, after ``version``."""
+        """Frames added or changed, and frames removed, after ``version``.
+
+        ``ValueError`` if removals after ``version`` were forgotten (``forget_removed``).
+        """
+        if version < self._forgotten:
+            raise ValueError(f"expected a version of at least {self._forgotten} (removals before it were "
+                             f"forgotten), got {version}")
         stamps = self._view(self._stamp)
         live = self._view(self._parent) != _DEAD
         changed = {self._names[i] for i in np.flatnonzero(live & (stamps > version))}
-        removed = {name for name, when in self._removed.items() if when > version}
+        removed = set()
+        for name, when in reversed(self._removed.items()):  # newest first: stop at the first old one
+            if when <= version:
+                break
+            removed.add(name)
         return changed, removed
+
+    def forget_removed(self, through: int) -> None:
+        """Stop recording the frames removed at or before version ``through`` (keeps the record small).
+
+        ``changed_since`` then refuses versions before ``through``.
+        """
+        if through > self._forgotten:
+            self._removed = {name: when for name, when in self._removed.items() if when > through}
+            self._forgotten = through
 
     # ------------------------------------------------------------------ queries
     def _world_of(self, i: int) -> np.ndarray:

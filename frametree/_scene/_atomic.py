@@ -18,6 +18,7 @@ import os
 import re
 import stat
 import tempfile
+from collections.abc import Callable
 
 __all__ = ["atomic_write", "remove_stale_temps"]
 
@@ -31,8 +32,14 @@ def _default_mode() -> int:
 _NEW_FILE_MODE = _default_mode()
 
 
-def atomic_write(path: str | os.PathLike[str], data: bytes) -> None:
-    """Replace the file at ``path`` with ``data`` atomically and durably."""
+def atomic_write(path: str | os.PathLike[str], data: bytes, *,
+                 before_rename: Callable[[], None] | None = None) -> None:
+    """Replace the file at ``path`` with ``data`` atomically and durably.
+
+    ``before_rename`` runs once the new text is written and synced, just before the
+    rename (so as little time as possible passes between them); if it raises, nothing
+    is replaced and the temporary file is removed.
+    """
     target = os.path.realpath(os.fspath(path))
     folder = os.path.dirname(target) or "."
     try:
@@ -46,6 +53,8 @@ def atomic_write(path: str | os.PathLike[str], data: bytes) -> None:
             f.flush()
             os.fsync(f.fileno())
         os.chmod(tmp, mode)
+        if before_rename is not None:
+            before_rename()
         os.replace(tmp, target)
     except BaseException:
         try:

@@ -12,7 +12,10 @@ The lock is re-entrant within a process: a thread already holding it may take it
 threads of the same process wait for it like other processes do.
 
 A file's identity is the hash of its bytes (``file_digest``), not its size and mtime,
-which ``cp -p`` and an edit of the same length keep.
+which ``cp -p`` and an edit of the same length keep. After each save, still holding the
+lock, a writer notes the hash of what it wrote in the lock file (``note_saved``); a file
+whose bytes have that hash (``last_saved``) is a whole frametree save, not a file some
+other program is still writing.
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 
-__all__ = ["LOCK_TIMEOUT", "file_digest", "file_lock", "lock_path", "text_digest"]
+__all__ = ["LOCK_TIMEOUT", "file_digest", "file_lock", "last_saved", "lock_path", "note_saved", "text_digest"]
 
 #: Seconds a writer waits for the lock before giving up with ``TimeoutError``.
 LOCK_TIMEOUT = 30.0
@@ -110,3 +113,22 @@ def file_lock(path: str | os.PathLike[str], timeout: float = LOCK_TIMEOUT) -> It
                 held.fd = -1
     finally:
         held.guard.release()
+
+
+def note_saved(path: str | os.PathLike[str], digest: str) -> None:
+    """Record, in the lock file this thread holds, that ``digest`` is what was just saved to ``path``."""
+    held = _HELD.get(lock_path(path))
+    if held is None or held.fd < 0:
+        return
+    data = digest.encode("ascii")
+    os.pwrite(held.fd, data, 0)
+    os.ftruncate(held.fd, len(data))
+
+
+def last_saved(path: str | os.PathLike[str]) -> str | None:
+    """The digest a frametree writer last recorded for ``path`` (``note_saved``), if any."""
+    try:
+        with open(lock_path(path), "rb") as f:
+            return f.read(64).decode("ascii", "replace") or None
+    except OSError:
+        return None

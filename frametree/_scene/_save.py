@@ -35,7 +35,7 @@ from .._errors import Problem, SceneChangedError, SceneError
 from .._tree import FrameTree
 from ._atomic import atomic_write, remove_stale_temps
 from ._layout import FramesLayout, NoLayout
-from ._lock import file_digest, file_lock, text_digest
+from ._lock import file_digest, file_lock, last_saved, note_saved, text_digest
 from ._load import Loaded, load_text
 from ._render import format_name, render_frame, render_scene
 from ._yaml import DEFAULT_MAX_ALIAS_NODES, DEFAULT_MAX_BYTES, compose_fast, read_text
@@ -67,8 +67,9 @@ def save_scene(tree: FrameTree, path: str | os.PathLike[str], *, angle_unit: str
     """
     with file_lock(path):
         if not os.path.lexists(path):
-            text = render_scene(tree, angle_unit=angle_unit or "deg")
-            atomic_write(path, _encoded(text, os.fspath(path), DEFAULT_MAX_BYTES))
+            data = _encoded(render_scene(tree, angle_unit=angle_unit or "deg"), os.fspath(path), DEFAULT_MAX_BYTES)
+            atomic_write(path, data)
+            note_saved(path, text_digest(data))
             return
         scene_file = SceneFile.open(path)
         scene_file.tree = tree
@@ -233,6 +234,15 @@ class SceneFile:
         """The hash of the bytes in the file at ``path`` now (``None`` if there is none), as ``digest``."""
         return file_digest(path)
 
+    @staticmethod
+    def last_saved_digest(path: str | os.PathLike[str]) -> str | None:
+        """The ``digest`` of what a frametree writer last saved to ``path`` (noted in its lock file).
+
+        A file whose bytes have this hash is a whole save, not one some other program
+        is still writing.
+        """
+        return last_saved(path)
+
     def remove_stale_temps(self) -> list[str]:
         """Delete what killed writers left beside the file (``.NAME.XXXXXXXX.tmp``), under its lock.
 
@@ -276,15 +286,21 @@ class SceneFile:
         self._full = True
 
     # ------------------------------------------------------------------ saving
+    def _candidates(self) -> set[str]:
+        """The frames that may differ from the file: changed since the last save, or all."""
+        if not self._full:
+            try:
+                changed, removed = self._tree.changed_since(self._version)
+                return changed | removed
+            except ValueError:  # another SceneFile on this tree pruned the record: compare all
+                pass
+        return set(self._tree) | set(self._state.row)
+
     def _plan(self) -> tuple[str, FramesLayout | None, list[str], set[str], bool]:
         """The text to write, its layout, frames to record and to forget, and whether all changed."""
         tree, state, layout = self._tree, self._state, self._layout
         newline = layout.newline if layout is not None else ("\r\n" if "\r\n" in self.text else "\n")
-        if self._full:
-            candidates = set(tree) | set(state.row)
-        else:
-            changed, removed = tree.changed_since(self._version)
-            candidates = changed | removed
+        candidates = self._candidates()
         edited = {n for n in candidates if n in tree and n in state.row and not state.same(tree, n)}
         removals = {n for n in candidates if n not in tree and n in state.row}
         fresh = [n for n in tree if n in candidates and n not in state.row] if candidates else []
@@ -338,12 +354,17 @@ class SceneFile:
         """
         text, layout, touched, removed, whole = self._plan()
         data = _encoded(text, self.path, self.max_bytes)
-        with file_lock(self.path):
+        expected = self.digest
+
+        def unchanged() -> None:
             on_disk = file_digest(self.path)
-            if not overwrite and on_disk is not None and on_disk != self.digest:
+            if not overwrite and on_disk is not None and on_disk != expected:
                 raise SceneChangedError(self.path)
-            if text != self.text or on_disk != self.digest:
-                atomic_write(self.path, data)
+
+        with file_lock(self.path):
+            if text != self.text or file_digest(self.path) != expected:
+                atomic_write(self.path, data, before_rename=unchanged)
+                note_saved(self.path, text_digest(data))
         self.digest = text_digest(data)
         self.text = text
         if whole:
@@ -353,6 +374,7 @@ class SceneFile:
             self._layout = layout
             self._state.update(self._tree, touched, removed)
         self._version = self._tree.version
+        self._tree.forget_removed(self._version)  # the file has them: no need to remember them
         self._length = self._tree.length_unit
         self._full = False
 

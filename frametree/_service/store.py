@@ -24,7 +24,8 @@ Someone else's edits (an editor, ``frametree set``, a script) are never written 
   so an acknowledged write is never lost and neither is the person's edit;
 * the file is reloaded only once it has stopped changing: the same bytes twice,
   ``SETTLE_SECONDS`` apart (an editor writing in place, in pieces, is not read
-  half-way). The watcher's reload reads and parses in a thread, outside the writer
+  half-way), or at once if it holds what a frametree writer (the CLI, another
+  ``SceneFile``) last saved there, which is always whole. The watcher's reload reads and parses in a thread, outside the writer
   task and outside the lock; the writer then only checks that the file still holds
   what was parsed and swaps the trees.
 
@@ -303,7 +304,8 @@ class LiveScene:
         deadline = time.monotonic() + SETTLE_TIMEOUT
         stat, digest = _stat(self.path), ft.SceneFile.file_digest(self.path)
         while True:
-            time.sleep(SETTLE_SECONDS)
+            if digest is None or digest != ft.SceneFile.last_saved_digest(self.path):
+                time.sleep(SETTLE_SECONDS)  # not a whole frametree save: wait until it stops changing
             stat_now, now = _stat(self.path), ft.SceneFile.file_digest(self.path)
             if now == digest and stat_now == stat:
                 if digest == self._scene.digest:
