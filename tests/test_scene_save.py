@@ -616,3 +616,123 @@ def test_a_new_length_label_goes_into_units_without_rewriting_the_file(tmp_path,
     scene.save()
     assert path.read_text() == "frametree: 1\n" + expected + frames
     assert load_scene(path).length_unit == "mm"
+
+
+# ------------------------------------------------------------------ several writers, one file
+def test_a_save_landing_during_the_parse_is_not_overwritten(tmp_path, monkeypatch):
+    import frametree._scene._save as save_module
+
+    path = write(tmp_path, ROOM)
+    theirs = ROOM.replace("# end of file", "  chair: {parent: room}   # saved while we parsed\n# end of file")
+    real_load_text = save_module.load_text
+
+    def someone_saves_meanwhile(*args, **kwargs):
+        os.replace(write(tmp_path, theirs, "their.yaml"), path)  # lands after our read, before our parse ends
+        return real_load_text(*args, **kwargs)
+
+    monkeypatch.setattr(save_module, "load_text", someone_saves_meanwhile)
+    sf = SceneFile.open(path)
+    monkeypatch.undo()
+    assert "chair" not in sf.tree  # it parsed the bytes it read...
+    sf.tree.add_frame("stool", "room")
+    with pytest.raises(frametree.SceneChangedError, match="changed on disk"):
+        sf.save()  # ... and knows the file now holds others
+    assert path.read_text() == theirs
+
+
+def test_an_edit_that_keeps_size_and_mtime_is_still_noticed(tmp_path):
+    path = write(tmp_path, ROOM)
+    sf = SceneFile.open(path)
+    st = os.stat(path)
+    edited = ROOM.replace("[2, 1.5, 0]", "[3, 1.5, 0]")  # same length, as `cp -p` of a same-size file
+    path.write_text(edited)
+    os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
+    assert os.stat(path).st_size == st.st_size and os.stat(path).st_mtime_ns == st.st_mtime_ns
+    sf.tree.add_frame("stool", "room")
+    with pytest.raises(frametree.SceneChangedError):
+        sf.save()
+    assert path.read_text() == edited
+
+
+def test_edit_holds_the_lock_from_read_to_rename(tmp_path):
+    import fcntl
+
+    path = write(tmp_path, ROOM)
+    with SceneFile.edit(path) as sf:
+        sf.tree.add_frame("stool", "room")
+        with open(tmp_path / ".scene.yaml.lock", "rb") as other:  # another writer's try
+            with pytest.raises(BlockingIOError):
+                fcntl.flock(other, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    assert "stool" in load_scene(path)
+    with open(tmp_path / ".scene.yaml.lock", "rb") as other:
+        fcntl.flock(other, fcntl.LOCK_EX | fcntl.LOCK_NB)  # released after the save
+    assert SceneFile.last_saved_digest(path) == SceneFile.file_digest(path)
+
+
+def test_a_new_scene_file_does_not_replace_one_that_appeared_meanwhile(tmp_path):
+    path = tmp_path / "new.yaml"
+    sf = SceneFile.new(path)
+    sf.tree.add_frame("a", None)
+    path.write_text(ROOM)
+    with pytest.raises(frametree.SceneChangedError):
+        sf.save()
+    assert path.read_text() == ROOM
+
+
+def test_a_save_past_the_load_limit_is_refused(tmp_path):
+    path = write(tmp_path, ROOM)
+    sf = SceneFile.open(path, max_bytes=len(ROOM) + 100)
+    for i in range(10):
+        sf.tree.add_frame(f"box{i}", "room", Transform.from_translation([i, 0, 0]))
+    with pytest.raises(SceneError, match="load limit"):
+        sf.save()
+    assert path.read_text() == ROOM  # nothing written: what is there still loads
+    SceneFile.open(path, max_bytes=len(ROOM) + 100)
+
+
+def test_text_that_is_not_utf8_is_never_written(tmp_path):
+    path = write(tmp_path, ROOM)
+    sf = SceneFile.open(path)
+    try:
+        sf.tree.set_metadata("cup", {"mesh": "\ud800"})  # refused here, or at the save, or saved readably
+        sf.save()
+    except frametree.FrameTreeError:
+        assert path.read_text() == ROOM
+    else:  # saved in a form that reads back
+        assert load_scene(path).metadata("cup") == {"mesh": "\ud800"}
+    load_scene(path)
+
+
+def test_leftover_temp_files_are_removed_and_nothing_else(tmp_path):
+    path = write(tmp_path, ROOM)
+    leftovers = [tmp_path / ".scene.yaml.k3j_x9a2.tmp", tmp_path / ".scene.yaml.00000000.tmp"]
+    kept = [tmp_path / ".scene.yaml.short.tmp", tmp_path / ".other.yaml.k3j_x9a2.tmp",
+            tmp_path / "scene.yaml.k3j_x9a2.tmp", tmp_path / ".scene.yaml.k3j_x9a2.tmp.bak"]
+    for p in leftovers + kept:
+        p.write_text(ROOM)
+    (tmp_path / ".scene.yaml.abcdefgh.tmp").mkdir()  # not a file: not ours
+    removed = SceneFile.open(path).remove_stale_temps()
+    assert sorted(removed) == sorted(map(str, leftovers))
+    assert not any(p.exists() for p in leftovers) and all(p.exists() for p in kept)
+
+
+def test_removed_names_are_forgotten_once_saved(tmp_path):
+    path = write(tmp_path, "frametree: 1\nframes:\n  root: {}\n"
+                 + "".join(f"  f{i}: {{parent: root}}\n" for i in range(300)))
+    sf = SceneFile.open(path)
+    start = sf.tree.version
+    for i in range(200):
+        sf.tree.remove_frame(f"f{i}")
+    assert len(sf.tree.changed_since(start)[1]) == 200
+    sf.save()
+    assert set(load_scene(path)) == {"root", *(f"f{i}" for i in range(200, 300))}
+    with pytest.raises(ValueError, match="forgotten"):
+        sf.tree.changed_since(start)  # the record is gone, and saying so beats a wrong answer
+    assert sf.tree.changed_since(sf.tree.version) == (set(), set())
+    # a SceneFile that still needed those records compares every frame instead
+    other = write(tmp_path, path.read_text(), "other.yaml")
+    sf2 = SceneFile.open(other)
+    sf2.tree.remove_frame("f250")
+    sf2.tree.forget_removed(sf2.tree.version)
+    sf2.save()
+    assert "f250" not in load_scene(other)

@@ -91,6 +91,19 @@ def _encoded(text: str, path: str, max_bytes: int) -> bytes:
     return data
 
 
+def _readable(pieces: list[tuple[str | None, str]], path: str) -> None:
+    """``SceneError`` unless the freshly rendered ``(frame, text)`` pieces read back as YAML.
+
+    They are parsed together (one parser for the lot); only when that fails is each
+    parsed alone, to name the frame. A string YAML cannot hold (a lone surrogate) fails.
+    """
+    if not pieces or _loads("".join(text for _, text in pieces)):
+        return
+    frame = next((name for name, text in pieces if not _loads(text)), None)
+    raise SceneError(Problem("cannot save: expected text that YAML reads back, got some it would refuse "
+                             "(a lone surrogate in a string?); nothing was written", file=path, frame=frame))
+
+
 def _loads(text: str) -> bool:
     """Whether ``text`` still reads as YAML (a check for saves that touch anchors)."""
     try:
@@ -308,19 +321,20 @@ class SceneFile:
         if not (edited or removals or fresh or length):
             return self.text, layout, [], set(), False
         if layout is None:
-            return render_scene(tree, angle_unit=self.angle_unit, newline=newline), None, [], set(), True
+            return self._whole(newline), None, [], set(), True
         render = {"indent": layout.indent, "step": layout.step, "newline": newline}
 
         def canonical(name: str) -> str:
             return render_frame(name, tree.parent(name), tree.transform(name), tree.metadata(name), **render)
 
+        rewritten = {n: canonical(n) for n in edited}
         appended = [(n, canonical(n)) for n in fresh]
+        _readable([*rewritten.items(), *appended], self.path)
         bom = _BOM if self.text.startswith(_BOM) else ""
         body = self.text[len(bom):]
         try:
-            text, new_layout = layout.apply(body, rewrites={n: canonical(n) for n in edited},
-                                            removals=removals, appended=appended, length=length,
-                                            angle_unit=self.angle_unit)
+            text, new_layout = layout.apply(body, rewrites=rewritten, removals=removals, appended=appended,
+                                            length=length, angle_unit=self.angle_unit)
             if "*" in body and not _loads(text):
                 # An edited or removed frame held an anchor that others use: write every
                 # frame that uses an alias with its values spelled out.
@@ -334,8 +348,13 @@ class SceneFile:
                     raise SceneError(Problem("cannot save without breaking the file's YAML aliases; "
                                              "expected anchors that no edited frame defines", file=self.path))
         except NoLayout:
-            return render_scene(tree, angle_unit=self.angle_unit, newline=newline), None, [], set(), True
+            return self._whole(newline), None, [], set(), True
         return bom + text, new_layout, [*edited, *fresh], removals, False
+
+    def _whole(self, newline: str) -> str:
+        text = render_scene(self._tree, angle_unit=self.angle_unit, newline=newline)
+        _readable([(None, text)], self.path)
+        return text
 
     def dumps(self) -> str:
         """The text ``save()`` would write now (nothing is written or recorded)."""
