@@ -6,14 +6,17 @@ Each test runs its own server on a loopback port and checks the file on disk wit
 
 from __future__ import annotations
 
+import os
 import subprocess
 import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import httpx
 import numpy as np
 import pytest
-from service_helpers import ServiceProcess
+from service_helpers import SEED_SCENE, ServiceProcess, free_port, wait_until
 
 import frametree as ft
 
@@ -203,3 +206,79 @@ def test_a_save_that_fails_is_not_acknowledged_and_changes_nothing(scene):
         assert http.put("/frames/yes", json={"parent": "scene"}).status_code == 201
         assert "yes" in ft.load_scene(scene) and "nope" not in ft.load_scene(scene)
         assert http.get("/frames/nope").status_code == 404
+
+
+# ------------------------------------------------------------------ outside writers, unloadable writes
+def test_start_removes_what_killed_writers_left_and_nothing_else(scene):
+    leftovers = [scene.with_name(".scene.yaml.ab12cd_4.tmp"), scene.with_name(".scene.yaml.zzzzzzzz.tmp")]
+    others = [scene.with_name(".scene.yaml.notours.tmp"), scene.with_name(".notes.yaml.ab12cd_4.tmp"),
+              scene.with_name("scene.yaml.ab12cd_4.tmp")]
+    for path in leftovers + others:
+        path.write_text(SEED_SCENE)
+    with ServiceProcess(scene) as srv:
+        assert [p.name for p in leftovers if p.exists()] == []
+        assert all(p.exists() for p in others)
+        assert srv.log().count("left by a writer that was killed") == 2
+
+
+def test_an_edit_keeping_size_and_mtime_is_not_written_over(scene):
+    with ServiceProcess(scene) as srv, httpx.Client(base_url=srv.url, timeout=30) as http:
+        assert http.put("/frames/before", json={"parent": "scene"}).status_code == 201
+        st = os.stat(scene)
+        edited = scene.read_text().replace("translation: [0, 0, 100]", "translation: [0, 0, 300]")
+        scene.write_text(edited)  # in place, same length; then the old mtime back, as `cp -p` would
+        os.utime(scene, ns=(st.st_atime_ns, st.st_mtime_ns))
+        assert http.put("/frames/after", json={"parent": "scene"}).status_code == 201
+        final = ft.load_scene(scene)
+        assert {"before", "after"} <= set(final)
+        assert np.allclose(final.transform("prop").translation, [0, 0, 300])  # the person's edit stays
+        assert http.get("/frames/prop").json()["transform"]["translation"] == [0, 0, 300]
+
+
+@pytest.mark.parametrize("body", [b'{"parent": "scene", "metadata": {"m": "\\ud800"}}',
+                                  b'{"parent": "scene", "metadata": {"m": 1e400}}'],
+                         ids=["lone surrogate", "1e400"])
+def test_a_write_that_would_not_load_back_is_refused_and_not_saved(scene, body):
+    with ServiceProcess(scene) as srv, httpx.Client(base_url=srv.url, timeout=30) as http:
+        before = scene.read_bytes()
+        r = http.put("/frames/bad", content=body, headers={"content-type": "application/json"})
+        assert 400 <= r.status_code < 500, r.text
+        assert scene.read_bytes() == before
+        assert http.get("/frames/bad").status_code == 404
+        assert http.put("/frames/good", json={"parent": "scene"}).status_code == 201
+    assert "good" in ft.SceneFile.open(scene).tree  # what a restart opens
+
+
+@contextmanager
+def _served_in_process(scene_file: ft.SceneFile) -> Iterator[str]:
+    """``create_app`` on a real uvicorn server on loopback, in a thread (for a SceneFile made here)."""
+    import uvicorn
+
+    port = free_port()
+    server = uvicorn.Server(uvicorn.Config(ft.create_app(scene_file), host="127.0.0.1", port=port,
+                                           log_level="warning", lifespan="on"))
+    thread = threading.Thread(target=server.run)
+    thread.start()
+    try:
+        wait_until(lambda: server.started, timeout=20)
+        yield f"http://127.0.0.1:{port}"
+    finally:
+        server.should_exit = True
+        thread.join(20)
+
+
+def test_a_write_past_the_load_limit_is_refused_and_not_saved(scene):
+    limit = len(SEED_SCENE) + 1500
+    with _served_in_process(ft.SceneFile.open(scene, max_bytes=limit)) as url, \
+            httpx.Client(base_url=url, timeout=30) as http:
+        statuses = []
+        for i in range(20):
+            before = scene.read_bytes()
+            r = http.put(f"/frames/box{i}", json={"parent": "scene", "metadata": {"note": "x" * 200}})
+            statuses.append(r.status_code)
+            if r.status_code != 201:
+                assert r.status_code == 422 and "load limit" in r.json()["detail"], r.text
+                assert scene.read_bytes() == before
+                assert http.get(f"/frames/box{i}").status_code == 404
+        assert 201 in statuses and 422 in statuses
+        ft.SceneFile.open(scene, max_bytes=limit)  # what is there loads under the same limit
