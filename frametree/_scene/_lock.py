@@ -69,7 +69,11 @@ _HELD_GUARD = threading.Lock()
 
 
 def _flock(name: str, timeout: float) -> int:
-    fd = os.open(name, os.O_RDWR | os.O_CREAT | getattr(os, "O_CLOEXEC", 0), 0o666)
+    cloexec = getattr(os, "O_CLOEXEC", 0)
+    try:
+        fd = os.open(name, os.O_RDWR | os.O_CREAT | cloexec, 0o666)
+    except PermissionError:  # someone else's lock file: flock works on a read-only descriptor too
+        fd = os.open(name, os.O_RDONLY | cloexec)
     deadline = time.monotonic() + timeout
     pause = 0.001
     try:
@@ -121,8 +125,11 @@ def note_saved(path: str | os.PathLike[str], digest: str) -> None:
     if held is None or held.fd < 0:
         return
     data = digest.encode("ascii")
-    os.pwrite(held.fd, data, 0)
-    os.ftruncate(held.fd, len(data))
+    try:
+        os.pwrite(held.fd, data, 0)
+        os.ftruncate(held.fd, len(data))
+    except OSError:  # a read-only lock file: readers of the file just wait for it to settle
+        pass
 
 
 def last_saved(path: str | os.PathLike[str]) -> str | None:

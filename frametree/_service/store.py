@@ -29,10 +29,9 @@ Someone else's edits (an editor, ``frametree set``, a script) are never written 
   task and outside the lock; the writer then only checks that the file still holds
   what was parsed and swaps the trees.
 
-Every write is checked before it is saved: its frame must come back from the scene
-format as it went in (so what is acknowledged can be loaded back), and a save that
-would push the file past its load limit is refused (422); the batch then changes
-nothing.
+Every write is checked before it is saved (finite metadata, valid Unicode), and a
+save that would not load back (past the file's load limit, text YAML would refuse) is
+refused with 422; the batch then changes nothing.
 """
 
 from __future__ import annotations
@@ -106,28 +105,18 @@ class _Put:
                 p = tree.parent(p)
 
     def validate(self) -> None:
-        """``SceneError`` unless the frame comes back from the scene format (and JSON) as it is."""
+        """``SceneError`` unless the scene file can hold the frame and ``GET`` can answer it.
+
+        Metadata must be finite (JSON has no inf or nan) and every string valid Unicode
+        (no lone surrogates, which YAML cannot hold). The save checks again that what it
+        writes reads back, but that would refuse the whole batch; this refuses one write.
+        """
         try:
-            json.dumps(self.metadata, allow_nan=False)
-        except ValueError:
-            raise ft.SceneError(ft.Problem("metadata: expected finite numbers (JSON has no inf or nan)",
-                                           frame=self.name)) from None
-        if self.parent == self.name:
-            return  # a cycle: check() refuses it
-        probe = ft.FrameTree()
-        if self.parent is not None:
-            probe.add_frame(self.parent, None)
-        probe.add_frame(self.name, self.parent, self.transform, metadata=self.metadata)
-        try:
-            back = ft.loads_scene(ft.dumps_scene(probe))
-            same = (back.parent(self.name) == self.parent and back.metadata(self.name) == self.metadata
-                    and back.transform(self.name).approx_equal(probe.transform(self.name), atol=1e-9))
-        except (ft.FrameTreeError, UnicodeError, ValueError):
-            same = False
-        if not same:
-            raise ft.SceneError(ft.Problem("expected a frame the scene file can hold and load back as it is, "
-                                           "got one that would not (text that is not valid UTF-8?)",
-                                           frame=self.name))
+            json.dumps([self.name, self.metadata], allow_nan=False, ensure_ascii=False).encode("utf-8")
+        except ValueError as exc:  # UnicodeEncodeError is one
+            what = ("name and metadata: expected valid Unicode text, got a lone surrogate"
+                    if isinstance(exc, UnicodeError) else "metadata: expected finite numbers (JSON has no inf or nan)")
+            raise ft.SceneError(ft.Problem(what, frame=self.name)) from None
 
     def apply(self, tree: ft.FrameTree) -> Events:
         name = self.name
@@ -366,8 +355,11 @@ class LiveScene:
                 writes.append(job)
         if not writes:
             return
-        for bad, exc in await asyncio.to_thread(_invalid, writes):
-            _fail([bad], exc)
+        for job in writes:
+            try:
+                job.change.validate()
+            except ft.FrameTreeError as exc:
+                _fail([job], exc)
         writes = [job for job in writes if not job.future.done()]
         apply = True
         for _ in range(SAVE_TRIES):
@@ -512,17 +504,6 @@ class LiveScene:
             self._scene.tree = self.tree.copy()  # the next save compares every frame
             return
         self._adopt(scene)
-
-
-def _invalid(writes: list[_Job]) -> list[tuple[_Job, Exception]]:
-    """The writes that could not be saved so that they load back, with why (run in a thread)."""
-    bad: list[tuple[_Job, Exception]] = []
-    for job in writes:
-        try:
-            job.change.validate()
-        except ft.FrameTreeError as exc:
-            bad.append((job, exc))
-    return bad
 
 
 def _fail(jobs: list[_Job], exc: Exception) -> None:
