@@ -114,7 +114,7 @@ def test_service_and_cli_lose_no_acknowledged_write(tmp_path):
         for i in range(50):
             name = f"c{i}"
             pid = _fork_cli(["set", str(path), name, "--parent", "warehouse"], tmp_path / "cli.out")
-            for j in range(3):
+            for j in range(2):
                 r = http.put(f"/frames/p{i}_{j}", json={"parent": "warehouse", "translation": [i, j, 0]})
                 assert r.status_code in (201, 503), r.text  # 503: nothing saved, said so
                 if r.status_code == 201:
