@@ -736,3 +736,27 @@ def test_removed_names_are_forgotten_once_saved(tmp_path):
     sf2.tree.forget_removed(sf2.tree.version)
     sf2.save()
     assert "f250" not in load_scene(other)
+
+
+def test_the_digest_is_of_the_bytes_on_disk(tmp_path):
+    path = tmp_path / "odd.yaml"
+    path.write_bytes("\ufeff# ünïcödé\r\nframetree: 1\r\nframes:\r\n  a: {}\r\n".encode("utf-8"))
+    assert SceneFile.open(path).digest == SceneFile.file_digest(path)  # else every save would refuse
+
+
+def test_threads_editing_one_file_take_turns(tmp_path):
+    import threading
+
+    path = write(tmp_path, "frametree: 1\nframes:\n  root: {}\n")
+
+    def work(k: int) -> None:
+        for i in range(25):
+            with SceneFile.edit(path) as sf:
+                sf.tree.add_frame(f"t{k}_{i}", "root")
+
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(3)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(60)
+    assert set(load_scene(path)) == {"root", *(f"t{k}_{i}" for k in range(3) for i in range(25))}
