@@ -13,6 +13,8 @@ The hierarchy::
     ├── FrameHasChildrenError           removing a frame that still has children
     ├── ExtrapolationError              a query at a time a moving frame holds no data
     │                                   for: ``kind`` is "past", "future" or "no data"
+    ├── SceneChangedError               saving over a scene file whose content changed
+    │                                   since it was read (someone else saved it)
     └── SceneError                      a scene file (or a frame body) that does not
                                         validate; carries every ``Problem`` found
 
@@ -34,6 +36,7 @@ __all__ = [
     "CycleError",
     "FrameHasChildrenError",
     "ExtrapolationError",
+    "SceneChangedError",
     "SceneError",
     "Problem",
 ]
@@ -135,6 +138,16 @@ class ExtrapolationError(FrameTreeError):
             else:
                 why = f"that is {time - last:.6g} s after its last sample: {span}; extrapolation into the future"
         super().__init__(f"cannot look up {edge} {when}{many}: {why}")
+class SceneChangedError(FrameTreeError):
+    """A save refused because the file's content is no longer the one that was read.
+
+    Nothing was written. ``file`` is the scene file's path.
+    """
+
+    def __init__(self, file: str, message: str | None = None) -> None:
+        self.file = file
+        super().__init__(message or f"{file}: the file changed on disk since it was read (someone else "
+                         "saved it); expected to save over the version read, so nothing was written")
 
 
 @dataclass(frozen=True)
