@@ -180,7 +180,8 @@ class FrameTree(MovingFrames):
         if dynamic:
             history = self._new_history(name, pid, interpolation)
             if stamp is not None:
-                history.insert(*self._samples(name, transform, stamp), self.history, name)
+                first = Transform.identity() if transform is None else transform
+                history.insert(*self._samples(name, first, stamp), self.history, name)
             elif transform is not None:
                 raise FrameTreeError(f"frame {name!r}: a dynamic frame's transform needs its time; "
                                      "give stamp=t")
@@ -408,7 +409,7 @@ class FrameTree(MovingFrames):
         return [n for n, i in self._index.items() if self._parent[i] == _ROOT]
 
     def transform(self, name: str) -> Transform:
-        """The edge ``tf_parent_name`` as stored (identity for a root)."""
+        """The edge ``tf_parent_name`` as stored (identity for a root; a dynamic frame's newest sample)."""
         return Transform._wrap(self._local[self._id(name)].copy())
 
     def metadata(self, name: str) -> dict[str, Any]:
