@@ -218,7 +218,8 @@ def _cmd_rm(args: argparse.Namespace) -> int:
 def _cmd_serve(args: argparse.Namespace) -> int:
     token = args.token if args.token is not None else os.environ.get("FRAMETREE_TOKEN") or None
     try:
-        ft.serve(args.scene, host=args.host, port=args.port, token=token, token_reads=args.token_reads)
+        ft.serve(args.scene, host=args.host, port=args.port, token=token, token_reads=args.token_reads,
+                 allow_hosts=args.allow_host)
     except SystemExit as exc:  # uvicorn exits when it cannot bind; it has said why on stderr
         return EXIT_OK if exc.code in (None, 0) else EXIT_SERVE
     return EXIT_OK
@@ -234,6 +235,12 @@ def _port(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected a port number from 0 to 65535, got {text!r}")
     return port
 
+
+
+def _token(text: str) -> str:
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"expected a non-empty token, got {text!r}")
+    return text
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -297,8 +304,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--scene", required=True, metavar="FILE")
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=_port, default=8000)
-    p.add_argument("--token", help="bearer token required for writes (default: $FRAMETREE_TOKEN)")
+    p.add_argument("--token", type=_token, help="bearer token required for writes (default: $FRAMETREE_TOKEN)")
     p.add_argument("--token-reads", action="store_true", help="require the token for reads too")
+    p.add_argument("--allow-host", action="append", default=[], metavar="NAME",
+                   help="also answer requests whose Host is NAME (repeatable; '*' for any); "
+                        "by default only loopback names and --host")
     p.set_defaults(run=_cmd_serve)
     return parser
 

@@ -65,6 +65,11 @@ class Event:
     ``kind`` is ``created``, ``replaced``, ``deleted`` or ``reloaded`` (the file was
     edited outside the service); ``transform`` is the frame's new pose in its parent
     (``None`` for ``deleted`` and ``reloaded``); ``source`` is ``api`` or ``file``.
+
+    Two kinds stand for changes not described one by one, and ask you to read the
+    tree again (``needs_resync`` is true): ``bulk``, one commit that changed many
+    frames (``data["changes"]``, ``data["counts"]``), and ``resync``, sent when this
+    stream fell too far behind and events were dropped for it.
     """
 
     seq: int
@@ -74,6 +79,11 @@ class Event:
     transform: ft.Transform | None
     source: str
     data: dict[str, Any] = field(repr=False)
+
+    @property
+    def needs_resync(self) -> bool:
+        """Whether this event stands for changes it does not list (``bulk``, ``resync``)."""
+        return self.kind in ("bulk", "resync")
 
     @classmethod
     def _from_json(cls, data: dict[str, Any]) -> Event:
@@ -275,14 +285,19 @@ class Client:
         The subscription is live when this returns (changes made after it are all
         seen). ``timeout`` bounds the wait for the next event (``None``: forever);
         when it passes, ``TimeoutError`` is raised and the stream is closed. Close it
-        (or use ``with``) when done. A client too slow to keep up (10 000 events
-        behind) is dropped by the service: the iteration then ends.
+        (or use ``with``) when done. A commit that changed many frames arrives as one
+        ``bulk`` event, and a client that fell too far behind (10 000 events) gets one
+        ``resync`` event in place of those it missed; after either
+        (``event.needs_resync``), read the tree again with ``frames()``.
         """
         return EventStream(self.url, self._headers, timeout)
 
 
 def _frame_path(name: str) -> str:
-    return "/frames/" + quote(name, safe="")
+    segment = quote(name, safe="")
+    if segment in (".", ".."):  # a URL would drop these as dot segments; %2E is the same name
+        segment = segment.replace(".", "%2E")
+    return "/frames/" + segment
 
 
 class EventStream:

@@ -79,8 +79,10 @@ def test_scene_is_the_file_exactly(http, server):
     assert r.content == server.scene.read_bytes()
 
 
-def test_openapi_docs(http):
-    assert http.get("/docs").status_code == 200
+def test_openapi_spec_is_served_and_no_page_loads_a_cdn(http):
+    # the HTML pages (/docs, /redoc) would load their JavaScript from a CDN: they are off
+    for page in ("/docs", "/redoc"):
+        assert http.get(page).status_code == 404, page
     spec = http.get("/openapi.json").json()
     for path in ("/health", "/frames", "/frames/{name}", "/pose", "/transform", "/scene", "/events"):
         assert path in spec["paths"], path

@@ -8,6 +8,8 @@ import pytest
 
 
 def _send(http: httpx.Client, method: str, path: str, **kw) -> httpx.Response:
+    if "content" in kw:  # raw bytes are sent as JSON unless the case says otherwise
+        kw["headers"] = {"Content-Type": "application/json", **kw.get("headers", {})}
     return http.request(method, path, **kw)
 
 
@@ -84,6 +86,38 @@ CASES = [
      "unknown_frame", ["ghost"]),
     ("transform missing frame", "POST", "/transform", {"json": {"points": [[1, 2, 3]], "from_frame": "scene"}},
      422, "invalid_request", ["to_frame"]),
+    ("lone surrogate in metadata", "PUT", "/frames/n", {"content": b'{"parent": "scene", "metadata": '
+                                                                   b'{"note": "\\ud800"}}'},
+     422, "invalid_frame", ["surrogate"]),
+    ("lone surrogate in a metadata key", "PUT", "/frames/n", {"content": b'{"parent": "scene", "metadata": '
+                                                                        b'{"a\\udfff": 1}}'},
+     422, "invalid_frame", ["surrogate"]),
+    ("1e400 in metadata", "PUT", "/frames/n", {"content": b'{"parent": "scene", "metadata": {"x": [1, -1e400]}}'},
+     422, "invalid_frame", ["finite", "1e400"]),
+    ("lone surrogate in a transform body", "POST", "/transform", {"content": b'{"points": [], "from_frame": '
+                                                                            b'"\\ud800", "to_frame": "prop"}'},
+     422, "invalid_request", ["surrogate"]),
+    ("text/plain body", "PUT", "/frames/n", {"content": b'{"parent": "scene"}', "headers": {"Content-Type": "text/plain"}},
+     415, "unsupported_media_type", ["application/json", "text/plain"]),
+    ("form body", "POST", "/transform", {"content": b'{"points": [], "from_frame": "scene", "to_frame": "prop"}',
+                                         "headers": {"Content-Type": "application/x-www-form-urlencoded"}},
+     415, "unsupported_media_type", ["application/json"]),
+    ("no content type", "PUT", "/frames/n", {"content": b'{"parent": "scene"}', "headers": {"Content-Type": ""}},
+     415, "unsupported_media_type", ["none"]),
+    ("too many points", "POST", "/transform", {"json": {"points": [[0, 0, 0]] * 100_001, "from_frame": "scene",
+                                                        "to_frame": "prop"}}, 413, "too_large", ["100000"]),
+    ("metadata too big", "PUT", "/frames/n", {"json": {"parent": "scene", "metadata": {"samples": list(range(20_000))}}},
+     413, "too_large", ["metadata", "10000"]),
+    ("foreign Host", "PUT", "/frames/n", {"json": GOOD, "headers": {"Host": "attacker.example"}},
+     400, "invalid_host", ["attacker.example", "--allow-host"]),
+    ("foreign Host on delete", "DELETE", "/frames/prop", {"params": {"children": "delete"},
+                                                          "headers": {"Host": "attacker.example:8000"}},
+     400, "invalid_host", ["attacker.example"]),
+    ("foreign Host on a read", "GET", "/scene", {"headers": {"Host": "127.0.0.1.attacker.example"}},
+     400, "invalid_host", []),
+    ("invalid UTF-8 in a path", "PUT", "/frames/a%FFb", {"json": GOOD}, 400, "invalid_path", ["UTF-8"]),
+    ("invalid UTF-8 in a read path", "GET", "/frames/%C3", {}, 400, "invalid_path", ["UTF-8"]),
+    ("invalid UTF-8 in a query", "GET", "/pose?frame=%FF&relative_to=scene", {}, 400, "invalid_path", ["UTF-8"]),
     ("unknown path", "GET", "/nope", {}, 404, "not_found", ["/nope"]),
     ("wrong method", "POST", "/frames", {"json": GOOD}, 405, "method_not_allowed", []),
 ]

@@ -2,18 +2,21 @@
 
 Startup opens nothing (the caller hands in an open ``frametree.SceneFile`` or a path);
 the lifespan starts the single writer task and the file watcher, and on shutdown
-commits what is queued, then stops them.
+commits what is queued, then stops them. The API is described at ``/openapi.json``
+(guarded like every read); the HTML pages FastAPI would add at ``/docs`` and ``/redoc``
+are off, because they load their JavaScript from a CDN.
 """
 
 from __future__ import annotations
 
 import copy
 import os
-from collections.abc import AsyncIterator
+from collections.abc import AsyncIterator, Iterable
 from contextlib import asynccontextmanager
 from typing import Any
 
-from fastapi import FastAPI
+from fastapi import Depends, FastAPI
+from fastapi.responses import JSONResponse
 
 import frametree as ft
 
@@ -21,6 +24,7 @@ from . import watcher
 from .auth import Guard
 from .errors import install_error_handlers
 from .events import Broker
+from .gate import LOOPBACK_HOSTS, Gate
 from .routes import MAX_BODY_BYTES, Context, make_router
 from .store import LiveScene
 
@@ -65,7 +69,8 @@ def _frame_body_schema() -> dict[str, Any] | None:
 
 
 def create_app(scene: Any, *, token: str | None = None, token_reads: bool = False,
-               max_body_bytes: int = MAX_BODY_BYTES, poll_seconds: float = watcher.POLL_SECONDS) -> FastAPI:
+               allow_hosts: Iterable[str] = (), max_body_bytes: int = MAX_BODY_BYTES,
+               poll_seconds: float = watcher.POLL_SECONDS) -> FastAPI:
     """The ASGI application serving ``scene``.
 
     Parameters
@@ -75,7 +80,12 @@ def create_app(scene: Any, *, token: str | None = None, token_reads: bool = Fals
     token : str, optional
         Bearer token required for every request that changes state.
     token_reads : bool
-        Require the token for reads too.
+        Require the token for reads too (and for ``/openapi.json``; ``/health`` then
+        says only whether the service is ready).
+    allow_hosts : iterable of str
+        Host names served besides the loopback ones (``127.0.0.1``, ``localhost``,
+        ``[::1]``), any port; ``"*"`` serves any ``Host`` (then DNS rebinding is open:
+        use a token). Other ``Host`` headers get 400.
     max_body_bytes : int
         Largest request body accepted (413 beyond).
     poll_seconds : float
@@ -85,13 +95,17 @@ def create_app(scene: Any, *, token: str | None = None, token_reads: bool = Fals
     -------
     fastapi.FastAPI
         Serve it with uvicorn (``frametree.serve`` does).
+
+    Raises
+    ------
+    FrameTreeError
+        An empty token, or ``token_reads`` without a token.
     """
+    guard = Guard(token, token_reads=token_reads)
     if isinstance(scene, (str, os.PathLike)):
         scene = ft.SceneFile.open(scene)
-    if token_reads and not token:
-        raise ft.FrameTreeError("token_reads: expected a token to require, got none")
     broker = Broker()
-    ctx = Context(guard=Guard(token, token_reads=token_reads), broker=broker, max_body_bytes=max_body_bytes)
+    ctx = Context(guard=guard, broker=broker, max_body_bytes=max_body_bytes)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -106,8 +120,16 @@ def create_app(scene: Any, *, token: str | None = None, token_reads: bool = Fals
             broker.close()
             await store.stop()
 
-    app = FastAPI(title="frametree", version=ft.__version__, description=_DESCRIPTION, lifespan=lifespan)
+    app = FastAPI(title="frametree", version=ft.__version__, description=_DESCRIPTION, lifespan=lifespan,
+                  docs_url=None, redoc_url=None, openapi_url=None)
     app.state.frametree = ctx
     install_error_handlers(app)
     app.include_router(make_router(ctx, _frame_body_schema()))
+
+    @app.get("/openapi.json", include_in_schema=False,
+             dependencies=[Depends(guard.read)] if guard.token_reads else [])
+    async def openapi() -> JSONResponse:
+        return JSONResponse(app.openapi())
+
+    app.add_middleware(Gate, allowed_hosts=(*LOOPBACK_HOSTS, *allow_hosts))
     return app

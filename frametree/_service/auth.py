@@ -16,6 +16,8 @@ from collections.abc import Awaitable, Callable
 from fastapi import Depends, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
+import frametree as ft
+
 from .errors import HTTPProblem
 
 __all__ = ["Guard", "is_loopback", "bind_warning"]
@@ -29,12 +31,22 @@ class Guard:
     Parameters
     ----------
     token : str or None
-        The bearer token; ``None`` or empty guards nothing.
+        The bearer token; ``None`` guards nothing. An empty token is refused: it would
+        silently guard nothing too.
     token_reads : bool
         Require the token for reads as well as writes.
+
+    Raises
+    ------
+    FrameTreeError
+        An empty token, or ``token_reads`` without a token.
     """
 
     def __init__(self, token: str | None, *, token_reads: bool = False) -> None:
+        if token is not None and not token.strip():
+            raise ft.FrameTreeError(f"token: expected a non-empty token, got {token!r}")
+        if token_reads and token is None:
+            raise ft.FrameTreeError("token_reads: expected a token to require, got none")
         self._token = token.encode() if token else None
         self.token_reads = bool(token_reads and token)
         self.read = self._dependency(self.token_reads)
@@ -47,6 +59,16 @@ class Guard:
             if required:
                 self.check(request.headers.get("authorization"))
         return check
+
+    def grants(self, header: str | None) -> bool:
+        """Whether a request with this ``Authorization`` header may read."""
+        if not self.token_reads:
+            return True
+        try:
+            self.check(header)
+        except HTTPProblem:
+            return False
+        return True
 
     def check(self, header: str | None) -> None:
         """Raise a 401 unless ``header`` is ``Bearer <the token>``."""

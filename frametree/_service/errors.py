@@ -10,16 +10,21 @@ on the server and answered ``500 {"error": "internal", ...}``.
 status  error                  raised for
 ======  =====================  =============================================
 400     malformed_json         a body that is not JSON (or not an object)
+400     invalid_host           a Host header that is not an allowed name
+400     invalid_path           a path or query whose escapes are not UTF-8
 401     unauthorized           a missing or wrong bearer token
 404     unknown_frame          a frame name the tree does not hold
 404     not_found              a path the service does not serve
 405     method_not_allowed     a method the path does not take
+408     timeout                a request body that did not arrive in time
 409     cycle                  a parent that would make a cycle
 409     has_children           deleting a frame that has children
 409     no_path                two frames under different roots
 409     duplicate_frame        a name that exists already
-413     too_large              a body over the size limit
-422     invalid_frame          a frame body that does not validate (SceneError)
+413     too_large              a body, metadata or point list over its limit
+415     unsupported_media_type a PUT or POST body that is not JSON
+422     invalid_frame          a frame body that does not validate (SceneError),
+                               a number beyond the float range, a lone surrogate
 422     invalid_transform      points or numbers that are not valid (TransformError)
 422     invalid_name           an empty, too long or unprintable frame name
 422     invalid_request        a missing or malformed query parameter
@@ -31,6 +36,7 @@ status  error                  raised for
 
 from __future__ import annotations
 
+import json
 import logging
 from typing import Any
 
@@ -41,7 +47,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 import frametree as ft
 
-__all__ = ["HTTPProblem", "install_error_handlers", "problem_body", "ERROR_SCHEMA"]
+__all__ = ["HTTPProblem", "install_error_handlers", "problem_body", "problem_response", "ERROR_SCHEMA"]
 
 log = logging.getLogger("frametree.service")
 
@@ -100,13 +106,26 @@ def problem_body(exc: ft.FrameTreeError) -> tuple[int, dict[str, Any]]:
     return status, body
 
 
+class _ProblemJSON(JSONResponse):
+    """An error reply; text that is not UTF-8 (a lone surrogate) is escaped, never a 500."""
+
+    def render(self, content: Any) -> bytes:
+        return json.dumps(content, ensure_ascii=False, separators=(",", ":"), default=str).encode(
+            "utf-8", "backslashreplace")
+
+
 def _reply(status: int, body: dict[str, Any], headers: dict[str, str] | None = None) -> JSONResponse:
-    return JSONResponse(body, status_code=status, headers=headers)
+    return _ProblemJSON(body, status_code=status, headers=headers)
+
+
+def problem_response(exc: HTTPProblem) -> JSONResponse:
+    """The reply for ``exc`` (also used by the gate, which runs before the handlers)."""
+    return _reply(exc.status, {"error": exc.error, "detail": exc.detail, **exc.extra}, exc.headers)
 
 
 async def _on_problem(request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, HTTPProblem)
-    return _reply(exc.status, {"error": exc.error, "detail": exc.detail, **exc.extra}, exc.headers)
+    return problem_response(exc)
 
 
 async def _on_library(request: Request, exc: Exception) -> JSONResponse:

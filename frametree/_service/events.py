@@ -12,10 +12,21 @@ frame's new pose in its parent, absent for ``deleted``), or ``reloaded`` once af
 file was reloaded because someone else edited it (``source`` is then ``"file"`` for the
 frame events of that reload too). ``seq`` grows by one per event.
 
-Events are published only after the change is on disk, in commit order. Each stream
-has a bounded queue; a client too slow to keep up is dropped (its stream ends) rather
-than slowing the writer down. On the wire they are server-sent events
-(``text/event-stream``): ``id: <seq>``, ``event: <kind>``, ``data: <json>``.
+Events are published only after the change is on disk, in commit order. Two events
+say "read the tree again" instead of describing each frame:
+
+* ``bulk``: one commit that changed more than ``BULK_EVENTS`` frames (deleting a big
+  subtree, reloading a rewritten file) is sent as this one event, with ``changes``
+  (how many frame events it stands for) and ``counts`` (per kind) instead of a flood;
+* ``resync``: sent to one stream whose queue overflowed (a client too slow to keep up
+  with ``QUEUE_LIMIT`` events). What was queued for it is dropped; its ``seq`` is the
+  last event it stands for. The stream then goes on from there: nothing is missed
+  silently, and the writer never waits for a slow client.
+
+After either, a client re-reads the tree (``GET /frames``); events after it describe
+changes from that state on (a few may repeat what the re-read already showed). On the
+wire they are server-sent events (``text/event-stream``): ``id: <seq>``,
+``event: <kind>``, ``data: <json>``.
 """
 
 from __future__ import annotations
@@ -25,22 +36,34 @@ import json
 from collections.abc import AsyncIterator
 from typing import Any
 
-__all__ = ["Broker", "sse_stream", "PING_SECONDS"]
+__all__ = ["Broker", "sse_stream", "PING_SECONDS", "QUEUE_LIMIT", "BULK_EVENTS"]
 
 #: Seconds between keep-alive comments on an idle stream.
 PING_SECONDS = 15.0
-#: Events a stream may fall behind by before it is dropped.
+#: Events a stream may fall behind by before it is told to resync.
 QUEUE_LIMIT = 10_000
+#: Most frame events one commit sends one by one; a bigger commit is one ``bulk`` event.
+BULK_EVENTS = 1000
 
 _CLOSED = object()
 
 
 class Broker:
-    """Fan out events to every subscribed stream, in the order they were published."""
+    """Fan out events to every subscribed stream, in the order they were published.
 
-    def __init__(self) -> None:
+    Parameters
+    ----------
+    queue_limit : int
+        Events a stream may fall behind by before it gets ``resync``.
+    bulk_events : int
+        Most events one ``publish`` sends one by one (more become one ``bulk``).
+    """
+
+    def __init__(self, queue_limit: int = QUEUE_LIMIT, bulk_events: int = BULK_EVENTS) -> None:
         self._subscribers: set[asyncio.Queue[Any]] = set()
         self._seq = 0
+        self.queue_limit = queue_limit
+        self.bulk_events = bulk_events
 
     @property
     def seq(self) -> int:
@@ -49,7 +72,7 @@ class Broker:
 
     def subscribe(self) -> asyncio.Queue[Any]:
         """A new queue that receives every event published from now on."""
-        queue: asyncio.Queue[Any] = asyncio.Queue(QUEUE_LIMIT)
+        queue: asyncio.Queue[Any] = asyncio.Queue(self.queue_limit)
         self._subscribers.add(queue)
         return queue
 
@@ -58,25 +81,49 @@ class Broker:
         self._subscribers.discard(queue)
 
     def publish(self, events: list[dict[str, Any]]) -> None:
-        """Number ``events`` and hand them to every subscriber (call on the event loop)."""
+        """Number ``events`` and hand them to every subscriber (call on the event loop).
+
+        ``events`` are one commit's; more than ``bulk_events`` of them go out as one
+        ``bulk`` event.
+        """
+        if not events:
+            return
+        if len(events) > self.bulk_events:
+            events = [_bulk(events)]
         for event in events:
             self._seq += 1
             event["seq"] = self._seq
-        if not events:
-            return
         for queue in list(self._subscribers):
             try:
                 for event in events:
                     queue.put_nowait(event)
-            except asyncio.QueueFull:  # too slow: drop it, its stream ends
-                self._subscribers.discard(queue)
-                _force_close(queue)
+            except asyncio.QueueFull:  # too slow: what it has not read is replaced by one resync
+                _drain(queue)
+                queue.put_nowait({"kind": "resync", "frame": None, "parent": None, "source": "service",
+                                  "seq": self._seq, "reason": f"this stream fell {self.queue_limit} events "
+                                  "behind; read the tree again"})
 
     def close(self) -> None:
         """End every stream (server shutdown)."""
         for queue in list(self._subscribers):
             _force_close(queue)
         self._subscribers.clear()
+
+
+def _bulk(events: list[dict[str, Any]]) -> dict[str, Any]:
+    """One event standing for a commit's many."""
+    counts: dict[str, int] = {}
+    for event in events:
+        counts[event["kind"]] = counts.get(event["kind"], 0) + 1
+    sources = {event.get("source", "api") for event in events}
+    return {"kind": "bulk", "frame": None, "parent": None,
+            "source": sources.pop() if len(sources) == 1 else "mixed",
+            "changes": len(events), "counts": counts}
+
+
+def _drain(queue: asyncio.Queue[Any]) -> None:
+    while not queue.empty():
+        queue.get_nowait()
 
 
 def _force_close(queue: asyncio.Queue[Any]) -> None:

@@ -3,19 +3,25 @@
 Readers run as ``async`` functions on the event loop and never await while they use
 the committed tree, so each one sees a single consistent tree. Writers hand their
 change to the store and reply only once it is on disk. Request bodies are read here,
-bounded in size, and frame bodies are validated by ``frametree.parse_frame``, the
-same code that checks scene files.
+bounded in size and time, and checked in full before the store sees them: frame bodies
+by ``frametree.parse_frame``, the same code that checks scene files. Work that grows
+with the body (parsing, validation, transforming points) runs in a worker thread, so
+one big request does not stall the others.
 """
 
 from __future__ import annotations
 
+import asyncio
+import itertools
 import json
 import math
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any, Literal
 
 from fastapi import APIRouter, Depends, Query, Request
 from fastapi.responses import JSONResponse, Response, StreamingResponse
+from starlette.concurrency import run_in_threadpool
 
 import frametree as ft
 
@@ -24,12 +30,19 @@ from .errors import ERROR_SCHEMA, HTTPProblem
 from .events import Broker, sse_stream
 from .store import LiveScene, frame_view
 
-__all__ = ["Context", "make_router", "MAX_NAME_LENGTH", "MAX_BODY_BYTES"]
+__all__ = ["Context", "make_router", "MAX_NAME_LENGTH", "MAX_BODY_BYTES", "MAX_POINTS",
+           "MAX_METADATA_VALUES", "BODY_SECONDS"]
 
 #: Longest frame name a PUT accepts.
 MAX_NAME_LENGTH = 256
 #: Largest request body accepted (413 beyond).
 MAX_BODY_BYTES = 4 * 1024 * 1024
+#: Most points one ``POST /transform`` takes (413 beyond).
+MAX_POINTS = 100_000
+#: Most keys and values (counted at every level) in one frame's metadata (413 beyond).
+MAX_METADATA_VALUES = 10_000
+#: Seconds a request body may take to arrive (408 beyond).
+BODY_SECONDS = 30.0
 
 
 @dataclass
@@ -78,6 +91,17 @@ def check_name(name: str, *, creating: bool = False) -> str:
 
 
 # --------------------------------------------------------------------------- bodies
+class _NotFinite(ValueError):
+    """A JSON number beyond the float range (``1e400``), which JSON parses as infinity."""
+
+
+def _finite_float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):
+        raise _NotFinite(f"expected finite numbers, got {text[:40]} (beyond the float range)")
+    return value
+
+
 def _reject_constant(value: str) -> Any:
     raise ValueError(f"{value} is not a JSON number")
 
@@ -91,25 +115,83 @@ def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     return out
 
 
-async def read_json(request: Request, limit: int) -> Any:
-    """The request body as JSON, refusing bodies over ``limit`` bytes (413) and bad JSON (400)."""
+def _nodes(value: Any) -> Iterator[tuple[tuple[str | int, ...], Any]]:
+    """Every node of parsed JSON with its path, keys included (iterative: any depth)."""
+    stack: list[tuple[tuple[str | int, ...], Any]] = [((), value)]
+    while stack:
+        path, node = stack.pop()
+        yield path, node
+        if isinstance(node, dict):
+            for key, item in node.items():
+                yield (*path, key), key
+                stack.append(((*path, key), item))
+        elif isinstance(node, list):
+            stack.extend(((*path, i), item) for i, item in enumerate(node))
+
+
+def _is_utf8(text: str) -> bool:
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return True
+
+
+async def read_body(request: Request, limit: int) -> bytes:
+    """The raw body of a JSON request: 415 unless JSON, 413 over ``limit`` bytes, 408 if slow."""
+    ctype = request.headers.get("content-type", "")
+    media = ctype.partition(";")[0].strip().lower()
+    if media != "application/json" and not (media.startswith("application/") and media.endswith("+json")):
+        raise HTTPProblem(415, "unsupported_media_type",
+                          f"Content-Type: expected application/json, got {repr(ctype[:80]) if ctype else 'none'}")
     declared = request.headers.get("content-length")
     if declared is not None and declared.isdigit() and int(declared) > limit:
         raise HTTPProblem(413, "too_large", f"request body: expected at most {limit} bytes, got {declared}")
     chunks = []
     size = 0
-    async for chunk in request.stream():
-        size += len(chunk)
-        if size > limit:
-            raise HTTPProblem(413, "too_large", f"request body: expected at most {limit} bytes, got more")
-        chunks.append(chunk)
-    raw = b"".join(chunks)
+    try:
+        async with asyncio.timeout(BODY_SECONDS):
+            async for chunk in request.stream():
+                size += len(chunk)
+                if size > limit:
+                    raise HTTPProblem(413, "too_large", f"request body: expected at most {limit} bytes, got more")
+                chunks.append(chunk)
+    except TimeoutError:
+        raise HTTPProblem(408, "timeout", f"request body: expected all of it within {BODY_SECONDS:g} s, "
+                          f"got {size} bytes") from None
+    return b"".join(chunks)
+
+
+def parse_json(raw: bytes, refuse: Callable[[str, tuple[str | int, ...]], Exception]) -> Any:
+    """``raw`` as JSON (CPU-bound: call in a worker thread).
+
+    Bad JSON is 400. Values JSON can spell but a scene file cannot hold are refused
+    with ``refuse(message, location)``: numbers beyond the float range (JSON reads
+    ``1e400`` as infinity) and strings with a lone surrogate (``"\\ud800"``).
+    """
     if not raw.strip():
         raise HTTPProblem(400, "malformed_json", "request body: expected a JSON object, got an empty body")
     try:
-        return json.loads(raw, parse_constant=_reject_constant, object_pairs_hook=_no_duplicates)
+        body = json.loads(raw, parse_constant=_reject_constant, parse_float=_finite_float,
+                          object_pairs_hook=_no_duplicates)
+    except _NotFinite as exc:
+        raise refuse(str(exc), ()) from None
     except (ValueError, RecursionError) as exc:  # JSONDecodeError and UnicodeDecodeError are ValueErrors
         raise HTTPProblem(400, "malformed_json", f"request body: expected JSON, got a body that is not ({exc})") from None
+    for path, node in _nodes(body):
+        if isinstance(node, str) and not _is_utf8(node):
+            where = tuple(p if isinstance(p, int) or _is_utf8(p) else ascii(p) for p in path)
+            raise refuse(f"expected text (UTF-8), got a string with a lone surrogate: {node[:40]!r}", where)
+    return body
+
+
+def _frame_problem(message: str, location: tuple[str | int, ...]) -> Exception:
+    return ft.SceneError(ft.Problem(message, location=location))
+
+
+def _request_problem(message: str, location: tuple[str | int, ...]) -> Exception:
+    where = ".".join(map(str, location))
+    return HTTPProblem(422, "invalid_request", f"{where + ': ' if where else ''}{message}")
 
 
 def _object(body: Any, what: str) -> dict[str, Any]:
@@ -118,23 +200,23 @@ def _object(body: Any, what: str) -> dict[str, Any]:
     return body
 
 
-def _angle_unit(units: Any, store: LiveScene) -> str:
+def _angle_unit(units: Any, angle_unit: str, length_unit: str | None) -> str:
     """The angle unit of a PUT body: its own ``units.angle``, else the file's.
 
     ``parse_frame`` checks the angle unit itself; lengths are not converted, so a body
     may only name the scene's own length unit.
     """
     if units is None:
-        return store.angle_unit
+        return angle_unit
     if not isinstance(units, dict) or set(units) - {"angle", "length"}:
         raise ft.SceneError(ft.Problem(
             f"expected units {{angle: deg|rad, length: LABEL}}, got {json.dumps(units)[:80]}", location=("units",)))
     length = units.get("length")
-    if length is not None and length != store.tree.length_unit:
+    if length is not None and length != length_unit:
         raise ft.SceneError(ft.Problem(
-            f"expected the scene's length unit {store.tree.length_unit!r} (frametree does not convert "
+            f"expected the scene's length unit {length_unit!r} (frametree does not convert "
             f"lengths), got {json.dumps(length)[:40]}", location=("units", "length")))
-    return units.get("angle", store.angle_unit)
+    return units.get("angle", angle_unit)
 
 
 def _points(value: Any) -> tuple[list[list[float]], bool]:
@@ -151,10 +233,42 @@ def _points(value: Any) -> tuple[list[list[float]], bool]:
         return [value], True
     if not isinstance(value, list):
         raise ft.TransformError(f"points: expected a list of [x, y, z], got {type(value).__name__}")
+    if len(value) > MAX_POINTS:
+        raise HTTPProblem(413, "too_large", f"points: expected at most {MAX_POINTS} points a request, "
+                          f"got {len(value)} (send them in parts)")
     for i, p in enumerate(value):
         if not (isinstance(p, list) and len(p) == 3 and all(number(v) for v in p)):
             raise ft.TransformError(f"points[{i}]: expected 3 finite numbers [x, y, z], got {json.dumps(p)[:80]}")
     return value, False
+
+
+def _frame_request(raw: bytes, angle_unit: str, length_unit: str | None,
+                   ) -> tuple[str | None, ft.Transform, dict[str, Any]]:
+    """A PUT body checked in full (a worker thread): parent, pose, metadata."""
+    body = dict(_object(parse_json(raw, _frame_problem), "frame body"))
+    angle_unit = _angle_unit(body.pop("units", None), angle_unit, length_unit)
+    values = sum(1 for _ in itertools.islice(_nodes(body.get("metadata")), MAX_METADATA_VALUES + 1))
+    if values > MAX_METADATA_VALUES:
+        raise HTTPProblem(413, "too_large", f"metadata: expected at most {MAX_METADATA_VALUES} keys and values, "
+                          "got more (keep bulk data in a file the metadata names)")
+    return ft.parse_frame(body, angle_unit=angle_unit)
+
+
+def _transform_request(raw: bytes) -> tuple[list[list[float]], bool, str, str]:
+    """A POST /transform body checked in full (a worker thread): points, single, from, to."""
+    body = _object(parse_json(raw, _request_problem), "transform body")
+    extra = set(body) - {"points", "from_frame", "to_frame"}
+    if extra:
+        raise HTTPProblem(422, "invalid_request", f"unknown key(s) {sorted(extra)} (expected points, "
+                          "from_frame, to_frame)")
+    points, single = _points(body.get("points"))
+    return points, single, _string(body, "from_frame"), _string(body, "to_frame")
+
+
+def _transform_reply(tf: ft.Transform, points: list[list[float]], single: bool, src: str, dst: str) -> JSON:
+    """The reply to POST /transform, computed and rendered in a worker thread."""
+    out = tf.apply(points).tolist() if points else []
+    return JSON({"points": out[0] if single else out, "from_frame": src, "to_frame": dst})
 
 
 def _string(body: dict[str, Any], key: str) -> str:
@@ -172,9 +286,12 @@ def make_router(ctx: Context, frame_schema: dict[str, Any] | None = None) -> API
     reads = [Depends(ctx.guard.read)] if ctx.guard.token_reads else []
     writes = [Depends(ctx.guard.write)]
 
-    @router.get("/health", summary="200 when the scene is loaded and the service ready")
-    async def health() -> JSON:
+    @router.get("/health", summary="200 when the scene is loaded and the service ready; "
+                "under --token-reads, only that without the token")
+    async def health(request: Request) -> JSON:
         store = ctx.live()
+        if not ctx.guard.grants(request.headers.get("authorization")):
+            return JSON({"status": "ok"})
         return JSON({"status": "ok", "frames": len(store.tree), "commits": store.commits,
                      "events": ctx.broker.seq, "file_ok": store.broken is None,
                      **({"file_problem": store.broken} if store.broken else {})})
@@ -205,9 +322,9 @@ def make_router(ctx: Context, frame_schema: dict[str, Any] | None = None) -> API
     async def put_frame(name: str, request: Request) -> JSON:
         check_name(name, creating=True)
         store = ctx.live()
-        body = dict(_object(await read_json(request, ctx.max_body_bytes), "frame body"))
-        angle_unit = _angle_unit(body.pop("units", None), store)
-        parent, transform, metadata = ft.parse_frame(body, angle_unit=angle_unit)
+        raw = await read_body(request, ctx.max_body_bytes)
+        parent, transform, metadata = await run_in_threadpool(
+            _frame_request, raw, store.angle_unit, store.tree.length_unit)
         reply = await store.put_frame(name, parent, transform, metadata)
         return JSON(reply, status_code=201 if reply["created"] else 200)
 
@@ -237,17 +354,10 @@ def make_router(ctx: Context, frame_schema: dict[str, Any] | None = None) -> API
                          "from_frame": {"type": "string"}, "to_frame": {"type": "string"}}}}}}},
                  summary="points written in from_frame, expressed in to_frame")
     async def transform(request: Request) -> JSON:
-        body = _object(await read_json(request, ctx.max_body_bytes), "transform body")
-        extra = set(body) - {"points", "from_frame", "to_frame"}
-        if extra:
-            raise HTTPProblem(422, "invalid_request", f"unknown key(s) {sorted(extra)} (expected points, "
-                              "from_frame, to_frame)")
-        points, single = _points(body.get("points"))
-        src, dst = _string(body, "from_frame"), _string(body, "to_frame")
+        raw = await read_body(request, ctx.max_body_bytes)
+        points, single, src, dst = await run_in_threadpool(_transform_request, raw)
         tf = ctx.live().tree.pose(src, relative_to=dst)  # (checks both frames, even for no points)
-        out = tf.apply(points) if points else []
-        result = [float(v) for v in out[0]] if single else [[float(v) for v in p] for p in out]
-        return JSON({"points": result, "from_frame": src, "to_frame": dst})
+        return await run_in_threadpool(_transform_reply, tf, points, single, src, dst)
 
     @router.get("/scene", dependencies=reads, responses={
         200: {"content": {"application/yaml": {}}, "description": "the scene file"}, **_errors(401)},

@@ -1,16 +1,23 @@
-"""``serve``: run the service with uvicorn until interrupted."""
+"""``serve``: run the service with uvicorn until interrupted.
+
+uvicorn runs with the bounds of ``limits``: a deadline and a size for request headers,
+a short keep-alive, a cap on open connections below the open-files limit, and a log
+that says a flood of the same problem once.
+"""
 
 from __future__ import annotations
 
 import logging
 import os
 import sys
+from collections.abc import Iterable
 from typing import Any
 
 import uvicorn
 
 import frametree as ft
 
+from . import limits
 from .app import create_app
 from .auth import bind_warning
 
@@ -37,8 +44,24 @@ def _log_to_stderr() -> None:
         logger.propagate = False
 
 
+def _quiet_floods() -> None:
+    """One ``FloodFilter`` on every logger a flood of bad clients would fill (after uvicorn's setup)."""
+    flood = limits.FloodFilter()
+    for name in ("frametree.service", "uvicorn.error", "asyncio"):
+        logger = logging.getLogger(name)
+        if not any(isinstance(f, limits.FloodFilter) for f in logger.filters):
+            logger.addFilter(flood)
+
+
+def _served_hosts(host: str, allow_hosts: Iterable[str]) -> list[str]:
+    """``allow_hosts`` plus the address bound, when it is one address (not 0.0.0.0 or ::)."""
+    extra = [host] if host not in ("", "0.0.0.0", "::") else []
+    return [*extra, *allow_hosts]
+
+
 def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: int = 8000,
-          token: str | None = None, token_reads: bool = False, log_level: str = "info") -> None:
+          token: str | None = None, token_reads: bool = False, allow_hosts: Iterable[str] = (),
+          log_level: str = "info") -> None:
     """Serve ``scene_path`` over HTTP until interrupted (blocking).
 
     The scene is loaded first, so a broken file fails here with ``SceneError`` before
@@ -56,6 +79,9 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
         it from ``FRAMETREE_TOKEN``).
     token_reads : bool
         Require the token for reads as well.
+    allow_hosts : iterable of str
+        ``Host`` names served besides the loopback ones and ``host`` itself (any port);
+        ``"*"`` serves any. Others get 400, which closes DNS rebinding.
     log_level : str
         uvicorn's log level.
 
@@ -64,8 +90,10 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
     SceneError
         The scene file does not load.
     FrameTreeError
-        ``token_reads`` without a token.
+        An empty token, or ``token_reads`` without a token.
     """
+    if token is not None and not token.strip():
+        raise ft.FrameTreeError(f"--token: expected a non-empty token, got {token!r}")
     if token_reads and not token:
         raise ft.FrameTreeError("--token-reads: expected a token (--token or FRAMETREE_TOKEN), got none")
     scene = ft.SceneFile.open(scene_path)
@@ -73,7 +101,11 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
     if warning:
         print(warning, file=sys.stderr, flush=True)
     _log_to_stderr()
-    app = create_app(scene, token=token, token_reads=token_reads)
+    app = create_app(scene, token=token, token_reads=token_reads, allow_hosts=_served_hosts(host, allow_hosts))
+    cap = limits.connection_cap(limits.raise_open_files())
     config = uvicorn.Config(app, host=host, port=port, log_level=log_level, access_log=False,
-                            lifespan="on", timeout_graceful_shutdown=5)
+                            lifespan="on", timeout_graceful_shutdown=5, http=limits.bounded_protocol(cap),
+                            h11_max_incomplete_event_size=limits.MAX_HEADER_BYTES,
+                            timeout_keep_alive=limits.KEEP_ALIVE_SECONDS)
+    _quiet_floods()
     _Server(config).run()

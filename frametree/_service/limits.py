@@ -1,0 +1,151 @@
+"""What one client may hold of the server: time for its headers, a connection slot, log lines.
+
+uvicorn bounds the size of a request's headers (``h11_max_incomplete_event_size``) and
+the idle time between requests (``timeout_keep_alive``), but not the time a client may
+take to send its headers, nor the number of connections: a few hundred sockets that
+send half a request line each used to hold every file descriptor, and the server
+stopped answering anyone. So:
+
+* ``bounded_protocol`` is uvicorn's h11 protocol with a header deadline (a connection
+  that has not sent complete headers within ``header_seconds`` of its first byte, or
+  of connecting, is closed) and a cap on open connections: past it, the connection
+  that has waited longest for its headers is closed to make room, and if none is
+  waiting the new one is closed at once. Requests already being answered are never
+  cut off for a newcomer.
+* ``raise_open_files`` raises the soft limit on open files to the hard one, and the
+  connection cap is set below it.
+* ``FloodFilter`` logs the first record of a kind, then at most one a window with a
+  count of those it held back, so a flood of the same bad request is a few lines, not
+  megabytes.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from typing import Any
+
+import h11
+from uvicorn.protocols.http.h11_impl import H11Protocol
+
+__all__ = ["HEADER_SECONDS", "MAX_HEADER_BYTES", "KEEP_ALIVE_SECONDS", "FloodFilter", "bounded_protocol",
+           "raise_open_files", "connection_cap"]
+
+log = logging.getLogger("frametree.service")
+
+#: Seconds a client may take to send a request's headers.
+HEADER_SECONDS = 10.0
+#: Largest request line plus headers (uvicorn answers 400 beyond).
+MAX_HEADER_BYTES = 16 * 1024
+#: Seconds an idle keep-alive connection stays open.
+KEEP_ALIVE_SECONDS = 5
+#: Open files kept free of connections (the scene file, its lock and temporary copy, logs).
+_SPARE_FILES = 64
+
+
+def raise_open_files() -> int:
+    """Raise the soft limit on open files as far as the hard limit allows; the new soft limit."""
+    try:
+        import resource
+    except ImportError:  # not POSIX
+        return 1024
+    soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
+    target = hard if hard != resource.RLIM_INFINITY else max(soft, 65536)
+    if soft != resource.RLIM_INFINITY and soft < target:
+        try:
+            resource.setrlimit(resource.RLIMIT_NOFILE, (target, hard))
+            soft = target
+        except (ValueError, OSError):
+            pass
+    return soft if soft != resource.RLIM_INFINITY else 65536
+
+
+def connection_cap(open_files: int) -> int:
+    """Most connections to keep open with ``open_files`` file descriptors."""
+    return max(8, open_files - _SPARE_FILES)
+
+
+def bounded_protocol(max_connections: int, header_seconds: float = HEADER_SECONDS) -> type[H11Protocol]:
+    """uvicorn's h11 protocol with a header deadline and a connection cap (one class per server)."""
+    waiting: dict[_Bounded, None] = {}  # connections waiting for headers, oldest first
+
+    class _Bounded(H11Protocol):
+        _deadline: Any = None
+
+        def connection_made(self, transport: Any) -> None:  # type: ignore[override]
+            super().connection_made(transport)
+            if len(self.connections) > max_connections:
+                oldest = next(iter(waiting), None)
+                if oldest is None:  # every slot is answering a request: turn the newcomer away
+                    log.warning("%d connections open, all busy: closing a new one", len(self.connections) - 1)
+                    transport.close()
+                    return
+                log.warning("%d connections open: closing the one waiting longest for its headers",
+                            len(self.connections) - 1)
+                oldest._drop()
+            self._arm()
+
+        def data_received(self, data: bytes) -> None:
+            if self._deadline is None and self.conn.their_state is h11.IDLE:
+                self._arm()  # the next request on a kept-alive connection
+            super().data_received(data)
+
+        def handle_events(self) -> None:
+            super().handle_events()
+            if self._deadline is not None and self.conn.their_state is not h11.IDLE:
+                self._disarm()  # headers complete: the request is being answered
+
+        def connection_lost(self, exc: Exception | None) -> None:
+            self._disarm()
+            super().connection_lost(exc)
+
+        def _arm(self) -> None:
+            waiting[self] = None
+            self._deadline = self.loop.call_later(header_seconds, self._too_slow)
+
+        def _disarm(self) -> None:
+            waiting.pop(self, None)
+            if self._deadline is not None:
+                self._deadline.cancel()
+                self._deadline = None
+
+        def _too_slow(self) -> None:
+            self._deadline = None
+            if self.conn.their_state is h11.IDLE:
+                log.warning("closed a connection that sent no complete request headers in %g s", header_seconds)
+                self._drop()
+
+        def _drop(self) -> None:
+            self._disarm()
+            if not self.transport.is_closing():
+                self.transport.close()
+
+    return _Bounded
+
+
+class FloodFilter(logging.Filter):
+    """Pass the first record of each kind, then one a ``window`` with a count of the rest.
+
+    A kind is the logger, level and message template (``record.msg``), so the same
+    problem with different details counts as one kind.
+    """
+
+    def __init__(self, window: float = 10.0, max_kinds: int = 1000) -> None:
+        super().__init__()
+        self.window = window
+        self.max_kinds = max_kinds
+        self._seen: dict[tuple[str, int, str], tuple[float, int]] = {}
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        key = (record.name, record.levelno, str(record.msg))
+        now = time.monotonic()
+        last, held = self._seen.get(key, (-float("inf"), 0))
+        if now - last < self.window:
+            self._seen[key] = (last, held + 1)
+            return False
+        if len(self._seen) >= self.max_kinds:
+            self._seen.clear()
+        self._seen[key] = (now, 0)
+        if held:
+            record.msg = f"{record.msg} (and {held} more like it in the last {self.window:g} s)"
+        return True
