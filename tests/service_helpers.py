@@ -67,11 +67,14 @@ class ServiceProcess:
     token, token_reads, host : as for ``frametree serve``.
     env : dict, optional
         Extra environment variables.
+    open_files : int, optional
+        The server's limit on open files (soft and hard), to run out of them quickly.
     """
 
     def __init__(self, scene: Path, *, token: str | None = None, token_reads: bool = False,
                  host: str | None = None, env: dict[str, str] | None = None,
-                 extra: Sequence[str] = ()) -> None:
+                 extra: Sequence[str] = (), open_files: int | None = None) -> None:
+        self.open_files = open_files
         self.scene = Path(scene)
         self.port = free_port()
         self.host = host
@@ -95,10 +98,15 @@ class ServiceProcess:
     def start(self, *, wait: bool = True, timeout: float = 30.0) -> ServiceProcess:
         self._log = open(self.log_path, "ab")
         self.proc = subprocess.Popen(self.args, stdout=self._log, stderr=subprocess.STDOUT, env=self.env,
-                                     stdin=subprocess.DEVNULL)
+                                     stdin=subprocess.DEVNULL, preexec_fn=self._limit_files)
         if wait:
             self.wait_ready(timeout)
         return self
+
+    def _limit_files(self) -> None:
+        if self.open_files is not None:
+            import resource
+            resource.setrlimit(resource.RLIMIT_NOFILE, (self.open_files, self.open_files))
 
     def wait_ready(self, timeout: float = 30.0) -> None:
         deadline = time.monotonic() + timeout

@@ -3,11 +3,12 @@ when binding elsewhere without a token."""
 
 from __future__ import annotations
 
+import socket
 import subprocess
 
 import httpx
 import pytest
-from service_helpers import ServiceProcess
+from service_helpers import ServiceProcess, wait_until
 
 import frametree as ft
 
@@ -119,3 +120,106 @@ def test_a_broken_scene_fails_fast_with_its_line(tmp_path):
     out = subprocess.run(proc.args, capture_output=True, text=True, timeout=60, env=proc.env)
     assert out.returncode != 0 and "ghost" in out.stderr and "bad.yaml:3" in out.stderr
     assert "Traceback" not in out.stderr
+
+
+# --------------------------------------------------------------------------- Host names
+def test_only_loopback_host_names_are_served_by_default(server, http):
+    port = server.port
+    for host in (f"127.0.0.1:{port}", "localhost", f"LOCALHOST:{port}", f"[::1]:{port}", "127.0.0.1"):
+        r = http.get("/frames", headers={"Host": host})
+        assert r.status_code == 200, (host, r.text)
+    before = server.scene.read_bytes()
+    for host in ("attacker.example", f"attacker.example:{port}", "localhost.attacker.example", "[::2]"):
+        for method, path, kw in (("PUT", "/frames/rebound", {"json": WRITE}),
+                                 ("DELETE", "/frames/container", {"params": {"children": "delete"}}),
+                                 ("GET", "/frames", {})):
+            r = http.request(method, path, headers={"Host": host}, **kw)
+            assert r.status_code == 400 and r.json()["error"] == "invalid_host", (host, r.text)
+    assert server.scene.read_bytes() == before
+
+
+def test_allow_host_adds_names_and_star_allows_any(scene):
+    with ServiceProcess(scene, extra=["--allow-host", "cell-7.lan", "--allow-host", "Twin.Example."]) as srv, \
+            httpx.Client(base_url=srv.url, timeout=30) as http:
+        for host in ("cell-7.lan", "cell-7.lan:8000", "twin.example", "127.0.0.1"):
+            assert http.get("/health", headers={"Host": host}).status_code == 200, host
+        assert http.get("/health", headers={"Host": "other.lan"}).status_code == 400
+    with ServiceProcess(scene, extra=["--allow-host", "*"]) as srv, httpx.Client(base_url=srv.url, timeout=30) as http:
+        assert http.get("/health", headers={"Host": "anything.example"}).status_code == 200
+
+
+def test_create_app_takes_allow_hosts_and_refuses_an_empty_token(scene):
+    from frametree._service import create_app
+
+    with pytest.raises(ft.FrameTreeError, match="non-empty token"):
+        create_app(scene, token="")
+    with pytest.raises(ft.FrameTreeError, match="token"):
+        create_app(scene, token_reads=True)
+    create_app(scene, allow_hosts=["cell-7.lan"])  # builds; served by the tests above through the CLI
+
+
+def test_an_empty_token_is_a_usage_error(scene):
+    for flags in (["--token", ""], ["--token", "  "], ["--token=", "--token-reads"]):
+        proc = ServiceProcess(scene, extra=flags)
+        out = subprocess.run(proc.args, capture_output=True, text=True, timeout=60, env=proc.env)
+        assert out.returncode == 2, (flags, out.stderr)
+        assert "--token" in out.stderr and "non-empty" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_token_reads_hides_health_details_and_guards_the_spec(tmp_path):
+    bad_name = "secret_frame_name"
+    path = tmp_path / "private-scene.yaml"
+    path.write_text("frametree: 1\nframes:\n  scene: {}\n")
+    with ServiceProcess(path, token=TOKEN, token_reads=True) as srv, \
+            httpx.Client(base_url=srv.url, timeout=30) as http:
+        path.write_text(f"frametree: 1\nframes:\n  {bad_name}: {{parent: ghost}}\n")  # broken on disk
+        auth = {"Authorization": f"Bearer {TOKEN}"}
+        wait_until(lambda: not http.get("/health", headers=auth).json()["file_ok"], timeout=10)
+        anonymous = http.get("/health")
+        assert anonymous.status_code == 200 and anonymous.json() == {"status": "ok"}
+        assert bad_name not in anonymous.text and "private-scene" not in anonymous.text
+        assert bad_name in http.get("/health", headers=auth).json()["file_problem"]
+        assert http.get("/openapi.json").status_code == 401
+        assert "/frames" in http.get("/openapi.json", headers=auth).json()["paths"]
+        for page in ("/docs", "/redoc"):  # off: they would load JavaScript from a CDN
+            assert http.get(page, headers=auth).status_code == 404
+
+
+# --------------------------------------------------------------------------- one client cannot stall everyone
+def test_connections_holding_partial_headers_do_not_stall_the_service(scene):
+    # The server gets 384 open files, so 400 half-sent requests would exhaust them: the
+    # oldest waiting connection makes room, and each is closed after its header deadline.
+    with ServiceProcess(scene, open_files=384) as srv:
+        socks = []
+        try:
+            for _ in range(400):
+                s = socket.create_connection(("127.0.0.1", srv.port), timeout=60)
+                s.sendall(b"GET /health HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: ")
+                socks.append(s)
+            r = httpx.get(srv.url + "/health", timeout=30)
+            assert r.status_code == 200
+            r = httpx.put(srv.url + "/frames/still_writable", json=WRITE, timeout=30)
+            assert r.status_code == 201
+            assert socks[-1].recv(10) == b""  # closed by the server (header deadline), not by us
+        finally:
+            for s in socks:
+                s.close()
+        assert "Too many open files" not in srv.log()
+        assert srv.log().count("waiting longest for its headers") <= 3  # said once, not 200 times
+
+
+def test_oversized_headers_are_refused(server):
+    with socket.create_connection(("127.0.0.1", server.port), timeout=30) as s:
+        s.sendall(b"GET /health HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Big: " + b"a" * (1 << 20))
+        assert s.recv(100).startswith(b"HTTP/1.1 400")
+    assert httpx.get(server.url + "/health", timeout=30).status_code == 200
+
+
+def test_a_flood_of_the_same_bad_request_is_logged_once(scene):
+    with ServiceProcess(scene) as srv:
+        for _ in range(200):
+            with socket.create_connection(("127.0.0.1", srv.port), timeout=30) as s:
+                s.sendall(b"NOT HTTP AT ALL\r\n\r\n")
+                assert s.recv(100).startswith(b"HTTP/1.1 400")
+        assert httpx.get(srv.url + "/health", timeout=30).status_code == 200
+        assert 1 <= srv.log().count("Invalid HTTP request") <= 3

@@ -13,7 +13,7 @@ stopped answering anyone. So:
   waiting the new one is closed at once. Requests already being answered are never
   cut off for a newcomer.
 * ``raise_open_files`` raises the soft limit on open files to the hard one, and the
-  connection cap is set below it.
+  connection cap is set below it, with room for one burst of ``BACKLOG`` accepts.
 * ``FloodFilter`` logs the first record of a kind, then at most one a window with a
   count of those it held back, so a flood of the same bad request is a few lines, not
   megabytes.
@@ -28,7 +28,7 @@ from typing import Any
 import h11
 from uvicorn.protocols.http.h11_impl import H11Protocol
 
-__all__ = ["HEADER_SECONDS", "MAX_HEADER_BYTES", "KEEP_ALIVE_SECONDS", "FloodFilter", "bounded_protocol",
+__all__ = ["HEADER_SECONDS", "MAX_HEADER_BYTES", "KEEP_ALIVE_SECONDS", "BACKLOG", "FloodFilter", "bounded_protocol",
            "raise_open_files", "connection_cap"]
 
 log = logging.getLogger("frametree.service")
@@ -39,8 +39,11 @@ HEADER_SECONDS = 10.0
 MAX_HEADER_BYTES = 16 * 1024
 #: Seconds an idle keep-alive connection stays open.
 KEEP_ALIVE_SECONDS = 5
-#: Open files kept free of connections (the scene file, its lock and temporary copy, logs).
-_SPARE_FILES = 64
+#: Connections the kernel queues for accepting, and so the most accepted in one go.
+BACKLOG = 64
+#: Open files kept free of connections: bursts of accepts (they are counted only
+#: after), the scene file, its lock and temporary copy, the logs.
+_SPARE_FILES = 2 * BACKLOG + 64
 
 
 def raise_open_files() -> int:

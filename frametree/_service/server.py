@@ -106,6 +106,6 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
     config = uvicorn.Config(app, host=host, port=port, log_level=log_level, access_log=False,
                             lifespan="on", timeout_graceful_shutdown=5, http=limits.bounded_protocol(cap),
                             h11_max_incomplete_event_size=limits.MAX_HEADER_BYTES,
-                            timeout_keep_alive=limits.KEEP_ALIVE_SECONDS)
+                            timeout_keep_alive=limits.KEEP_ALIVE_SECONDS, backlog=limits.BACKLOG)
     _quiet_floods()
     _Server(config).run()
