@@ -227,3 +227,31 @@ def test_client_raises_the_library_exceptions(client):
     with pytest.raises(ft.FrameTreeError) as err:
         ft.Client("http://127.0.0.1:9", timeout=2).frames()  # nothing listens on the discard port
     assert err.value.status is None
+
+
+# --------------------------------------------------------------------------- HEAD, odd names
+def test_head_answers_like_get_without_a_body(http):
+    for path in ("/health", "/frames", "/frames/prop", "/scene", "/openapi.json",
+                 "/pose?frame=prop&relative_to=scene", "/frames/ghost"):
+        got, head = http.get(path), http.head(path)
+        assert head.status_code == got.status_code, (path, head.status_code)
+        assert head.headers["content-type"] == got.headers["content-type"], path
+        assert int(head.headers["content-length"]) == len(got.content), path
+        assert head.content == b"", path
+    events = http.head("/events")  # a stream: its headers, then the reply ends
+    assert events.status_code == 200 and events.headers["content-type"].startswith("text/event-stream")
+    assert events.content == b""
+    assert http.head("/transform").status_code == 405  # POST only
+
+
+def test_client_addresses_frames_named_dot_and_dot_dot(client, server, http):
+    assert client.set_frame(".", parent="scene", translation=[1, 0, 0]).created is True
+    assert client.set_frame("..", parent=".", translation=[0, 2, 0]).created is True
+    assert client.frame(".").children == [".."]
+    assert client.frame("..").parent == "."
+    assert np.allclose(client.pose("..", "scene").translation, [1, 2, 0])
+    disk = on_disk(server)
+    assert disk.parent("..") == "." and disk.parent(".") == "scene"
+    assert http.get("/frames/%2E%2E").json()["name"] == ".."  # the escape the client sends
+    client.remove_frame(".", children="delete")
+    assert "." not in client.frames() and ".." not in on_disk(server)

@@ -3,6 +3,7 @@ edits someone else makes to the file while it is served."""
 
 from __future__ import annotations
 
+import asyncio
 import os
 import threading
 
@@ -140,3 +141,48 @@ def test_own_writes_are_not_taken_for_outside_edits(shared):
         with pytest.raises(TimeoutError):
             next(stream)  # no "reloaded" after our own saves
     assert all(e.source == "api" for e in got)
+
+
+# --------------------------------------------------------------------------- big changes, slow readers
+def test_a_big_change_is_one_bulk_event_and_the_stream_goes_on(tmp_path):
+    path = tmp_path / "big.yaml"
+    path.write_text("frametree: 1\nframes:\n  scene: {}\n  big: {parent: scene}\n"
+                    + "".join(f"  f{i}: {{parent: big}}\n" for i in range(10_500)))
+    with ServiceProcess(path) as srv, ft.Client(srv.url) as client, client.events(timeout=60) as stream:
+        assert client.remove_frame("big", children="delete") is None
+        client.set_frame("after", parent="scene")
+        bulk, after = stream.take(2)
+    assert bulk.kind == "bulk" and bulk.needs_resync and bulk.frame is None
+    assert bulk.data["changes"] == 10_501 and bulk.data["counts"] == {"deleted": 10_501}
+    assert (after.kind, after.frame, after.needs_resync) == ("created", "after", False)
+    assert after.seq == bulk.seq + 1
+    assert set(ft.load_scene(path)) == {"scene", "after"}
+
+
+def test_a_stream_that_falls_behind_is_told_to_resync_then_goes_on():
+    from frametree._service.events import Broker
+
+    def frame_events(n: int, start: int) -> list[dict]:
+        return [{"kind": "created", "frame": f"f{start + i}", "parent": "scene", "source": "api"} for i in range(n)]
+
+    async def run() -> tuple[list[dict], list[dict]]:
+        broker = Broker(queue_limit=5, bulk_events=100)
+        slow, prompt = broker.subscribe(), broker.subscribe()
+        got_prompt = []
+        for k in range(4):  # 12 events: the slow stream overflows, the prompt one reads them all
+            broker.publish(frame_events(3, 3 * k))
+            while not prompt.empty():
+                got_prompt.append(prompt.get_nowait())
+        broker.publish(frame_events(2, 12))
+        got_slow = [slow.get_nowait() for _ in range(slow.qsize())]
+        got_prompt += [prompt.get_nowait() for _ in range(prompt.qsize())]
+        return got_slow, got_prompt
+
+    slow, prompt = asyncio.run(run())
+    assert [e["seq"] for e in prompt] == list(range(1, 15))  # nothing dropped for a reader that keeps up
+    # the slow one: a resync standing for everything up to its seq, then the stream goes on
+    resync = [e for e in slow if e["kind"] == "resync"]
+    assert len(resync) >= 1 and "read the tree again" in resync[-1]["reason"]
+    last = slow.index(resync[-1])
+    assert [e["seq"] for e in slow[last + 1:]] == list(range(resync[-1]["seq"] + 1, 15))
+    assert slow[-1]["frame"] == "f13"
