@@ -172,12 +172,15 @@ def parse_json(raw: bytes, refuse: Callable[[str, tuple[str | int, ...]], Except
     if not raw.strip():
         raise HTTPProblem(400, "malformed_json", "request body: expected a JSON object, got an empty body")
     try:
-        body = json.loads(raw, parse_constant=_reject_constant, parse_float=_finite_float,
+        text = raw.decode("utf-8")  # strictly: JSON is UTF-8, and encoded surrogates are not
+        body = json.loads(text, parse_constant=_reject_constant, parse_float=_finite_float,
                           object_pairs_hook=_no_duplicates)
     except _NotFinite as exc:
         raise refuse(str(exc), ()) from None
     except (ValueError, RecursionError) as exc:  # JSONDecodeError and UnicodeDecodeError are ValueErrors
         raise HTTPProblem(400, "malformed_json", f"request body: expected JSON, got a body that is not ({exc})") from None
+    if "\\u" not in text:  # a lone surrogate can only come from a \uXXXX escape
+        return body
     for path, node in _nodes(body):
         if isinstance(node, str) and not _is_utf8(node):
             where = tuple(p if isinstance(p, int) or _is_utf8(p) else ascii(p) for p in path)
@@ -256,6 +259,9 @@ def _frame_request(raw: bytes, angle_unit: str, length_unit: str | None,
 
 def _transform_request(raw: bytes) -> tuple[list[list[float]], bool, str, str]:
     """A POST /transform body checked in full (a worker thread): points, single, from, to."""
+    if raw.count(b"[") > MAX_POINTS + 1:  # each point opens one: refuse before parsing them all
+        raise HTTPProblem(413, "too_large", f"points: expected at most {MAX_POINTS} points a request, "
+                          "got more (send them in parts)")
     body = _object(parse_json(raw, _request_problem), "transform body")
     extra = set(body) - {"points", "from_frame", "to_frame"}
     if extra:
