@@ -1,5 +1,6 @@
-"""Guarded: a token for writes (and optionally reads), loopback by default, a warning
-when binding elsewhere without a token."""
+"""Guarded: a token for writes (and optionally reads), loopback addresses and Host names
+by default, a warning when binding elsewhere without a token, and bounds on what one
+client can hold (header time and size, connections, log lines)."""
 
 from __future__ import annotations
 
@@ -146,6 +147,14 @@ def test_allow_host_adds_names_and_star_allows_any(scene):
         assert http.get("/health", headers={"Host": "other.lan"}).status_code == 400
     with ServiceProcess(scene, extra=["--allow-host", "*"]) as srv, httpx.Client(base_url=srv.url, timeout=30) as http:
         assert http.get("/health", headers={"Host": "anything.example"}).status_code == 200
+    assert "any Host name without a token" in srv.log()  # DNS rebinding is open again: say so
+
+
+def test_a_request_without_a_host_header_is_refused(server):
+    with socket.create_connection(("127.0.0.1", server.port), timeout=30) as s:
+        s.sendall(b"GET /frames HTTP/1.0\r\n\r\n")  # HTTP/1.0 may omit Host
+        reply = s.recv(4096)
+    assert reply.startswith(b"HTTP/1.1 400") and b"invalid_host" in reply and b"no Host header" in reply
 
 
 def test_create_app_takes_allow_hosts_and_refuses_an_empty_token(scene):

@@ -92,9 +92,16 @@ def is_loopback(host: str) -> bool:
         return False
 
 
-def bind_warning(host: str, token: str | None) -> str | None:
-    """The warning to print before binding ``host`` without a token, or ``None``."""
-    if token or is_loopback(host):
+def bind_warning(host: str, token: str | None, *, any_host: bool = False) -> str | None:
+    """The warning to print before serving ``host`` without a token, or ``None``.
+
+    ``any_host``: every ``Host`` name is served (``--allow-host '*'``), so a web page
+    can reach even a loopback service by rebinding its own domain name.
+    """
+    if token or (is_loopback(host) and not any_host):
         return None
+    if is_loopback(host):
+        return ("frametree: warning: serving any Host name without a token: a web page can reach this "
+                "service by DNS rebinding; pass --token (or set FRAMETREE_TOKEN) or name the hosts")
     return (f"frametree: warning: serving on {host} without a token: anyone who can reach this "
             "address can change the scene; pass --token (or set FRAMETREE_TOKEN)")

@@ -97,7 +97,8 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
     if token_reads and not token:
         raise ft.FrameTreeError("--token-reads: expected a token (--token or FRAMETREE_TOKEN), got none")
     scene = ft.SceneFile.open(scene_path)
-    warning = bind_warning(host, token)
+    allow_hosts = list(allow_hosts)
+    warning = bind_warning(host, token, any_host="*" in allow_hosts)
     if warning:
         print(warning, file=sys.stderr, flush=True)
     _log_to_stderr()
