@@ -153,7 +153,9 @@ def test_allow_host_adds_names_and_star_allows_any(scene):
 def test_a_request_without_a_host_header_is_refused(server):
     with socket.create_connection(("127.0.0.1", server.port), timeout=30) as s:
         s.sendall(b"GET /frames HTTP/1.0\r\n\r\n")  # HTTP/1.0 may omit Host
-        reply = s.recv(4096)
+        reply = b""
+        while chunk := s.recv(4096):  # until the server closes (HTTP/1.0)
+            reply += chunk
     assert reply.startswith(b"HTTP/1.1 400") and b"invalid_host" in reply and b"no Host header" in reply
 
 

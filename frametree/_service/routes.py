@@ -259,7 +259,7 @@ def _frame_request(raw: bytes, angle_unit: str, length_unit: str | None,
 
 def _transform_request(raw: bytes) -> tuple[list[list[float]], bool, str, str]:
     """A POST /transform body checked in full (a worker thread): points, single, from, to."""
-    if raw.count(b"[") > MAX_POINTS + 1:  # each point opens one: refuse before parsing them all
+    if raw.count(b"[") > MAX_POINTS + 64:  # each point opens one: refuse before parsing them all
         raise HTTPProblem(413, "too_large", f"points: expected at most {MAX_POINTS} points a request, "
                           "got more (send them in parts)")
     body = _object(parse_json(raw, _request_problem), "transform body")
