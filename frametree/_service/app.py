@@ -27,6 +27,7 @@ from .events import Broker
 from .gate import LOOPBACK_HOSTS, Gate
 from .routes import MAX_BODY_BYTES, Context, make_router
 from .store import LiveScene
+from .viewer import make_viewer_router
 
 __all__ = ["create_app"]
 
@@ -125,6 +126,7 @@ def create_app(scene: Any, *, token: str | None = None, token_reads: bool = Fals
     app.state.frametree = ctx
     install_error_handlers(app)
     app.include_router(make_router(ctx, _frame_body_schema()))
+    app.include_router(make_viewer_router(ctx))
 
     @app.get("/openapi.json", include_in_schema=False,
              dependencies=[Depends(guard.read)] if guard.token_reads else [])
