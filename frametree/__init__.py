@@ -9,7 +9,9 @@ from ._errors import (
     CycleError,
     DuplicateFrameError,
     FrameHasChildrenError,
+    FormatError,
     FrameTreeError,
+    MissingExtraError,
     NoPathError,
     Problem,
     SceneError,
@@ -32,9 +34,12 @@ from ._tree import FrameTree
 
 __version__ = "0.1.0"
 
-# The service and the client pull in FastAPI, uvicorn and httpx; import them on first use
-# so that ``import frametree`` and every CLI command stay quick.
-_LAZY = {"serve": "._service", "create_app": "._service", "Client": "._client"}
+# The service and the client pull in FastAPI, uvicorn and httpx, the formats their parsers
+# (rosbags, an install extra); import them on first use so that ``import frametree`` and
+# every CLI command stay quick, and a missing extra errors only when it is used.
+_FORMATS = ("load_gltf", "save_gltf", "dumps_gltf")
+_LAZY = {"serve": "._service", "create_app": "._service", "Client": "._client",
+         **dict.fromkeys(_FORMATS, "._formats")}
 
 
 def __getattr__(name: str) -> object:
@@ -58,6 +63,8 @@ __all__ = [
     "CycleError",
     "FrameHasChildrenError",
     "SceneError",
+    "FormatError",
+    "MissingExtraError",
     "Problem",
     "load_scene",
     "loads_scene",
@@ -72,5 +79,6 @@ __all__ = [
     "serve",
     "create_app",
     "Client",
+    *_FORMATS,
     "__version__",
 ]

@@ -12,7 +12,10 @@ The hierarchy::
     ├── CycleError                      a parent change that would close a loop
     ├── FrameHasChildrenError           removing a frame that still has children
     └── SceneError                      a scene file (or a frame body) that does not
-                                        validate; carries every ``Problem`` found
+        │                               validate; carries every ``Problem`` found
+        └── FormatError                 a foreign file (glTF, ROS transforms, a bag) that
+            │                           cannot be read faithfully: malformed, a cycle, a scale
+            └── MissingExtraError       (also ImportError) the format needs an install extra
 
 Messages say what was expected and what was given, and name the frames involved.
 The CLI maps these to exit codes and the service to HTTP statuses, each in one
@@ -32,6 +35,8 @@ __all__ = [
     "CycleError",
     "FrameHasChildrenError",
     "SceneError",
+    "FormatError",
+    "MissingExtraError",
     "Problem",
 ]
 
@@ -143,3 +148,19 @@ class SceneError(FrameTreeError):
         self.problems: list[Problem] = list(problems)
         self.file = file if file is not None else (self.problems[0].file if self.problems else None)
         super().__init__("\n".join(str(p) for p in self.problems))
+
+
+class FormatError(SceneError):
+    """A foreign file (glTF, ROS transforms, a bag) that cannot be read faithfully.
+
+    Like ``SceneError`` it carries every ``Problem`` found; each names the place in the
+    file (``nodes[3] 'wheel': rotation: ...``).
+    """
+
+
+class MissingExtraError(FormatError, ImportError):
+    """A format whose parser is an install extra that is not installed."""
+
+    def __init__(self, package: str, what: str) -> None:
+        self.package = package
+        super().__init__(f"{what} needs the {package!r} package: pip install 'frametree[formats]'")

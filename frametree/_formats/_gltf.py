@@ -1,0 +1,368 @@
+"""glTF 2.0 node hierarchies: read (``.gltf`` and ``.glb``) and write (``.gltf`` and ``.glb``).
+
+Only the node graph is read: names, ``children``, ``translation`` / ``rotation`` /
+``matrix``, and the references to meshes, cameras and skins (kept in each frame's
+metadata; meshes are not a frame tree's business). The container is parsed here, with
+no dependency: a ``.glb`` is a 12-byte header and a JSON chunk (its binary chunk is not
+read), a ``.gltf`` is the JSON itself.
+
+Mapping (see also the README's Formats section):
+
+* glTF stores rotations as ``(x, y, z, w)``; they become frametree's ``(w, x, y, z)``.
+  ``matrix`` is 16 numbers column by column.
+* Every node is a frame. Its name is the node's ``name``; an unnamed node (or one whose
+  name is empty or not printable) is ``node_<index>``. A name already taken (the root's,
+  or an earlier node's) becomes ``<name>_<index>`` (then ``<name>_<index>_2``, ...); the
+  original name is kept in the metadata as ``gltf.name``.
+* Every node without a parent (the scenes' root nodes, and nodes no scene lists) hangs
+  under one root frame: the name of the file's only scene when it has exactly one named
+  scene, else ``"scene"``, unless the caller names it (``root=``).
+* A frame's metadata is the node's ``extras`` (when it is an object) plus a ``gltf`` key
+  holding ``node`` (its index) and whichever of ``mesh``, ``camera``, ``skin``,
+  ``scale``, ``extensions``, ``name`` the node has. The root's ``gltf`` key lists the ``scenes``.
+* A frame tree holds rigid transforms. A ``scale`` (or a matrix's) on a node without
+  children only scales its mesh: the frame's pose is exact and the scale is kept as
+  ``gltf.scale`` in its metadata. On a node with children it would move them, so it is
+  refused, every such node named, never dropped silently. So are cycles, a node listed as
+  the child of two parents, indices out of range and anything malformed on the way.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import struct
+from typing import Any
+
+import numpy as np
+
+from .._errors import FormatError, FrameTreeError, Problem, TransformError
+from .._scene._atomic import atomic_write
+from .._transform import Transform
+from .._tree import FrameTree
+from ._json import Checker, parse_json, read_bytes, type_name
+
+__all__ = ["dumps_gltf", "load_gltf", "save_gltf"]
+
+_GLB_MAGIC = b"glTF"
+_JSON_CHUNK = 0x4E4F534A
+_SCALE_TOL = 1e-6  # float32 rounding of 1.0 and of a unit column stays far inside this
+_UNIT_TOL = 1e-3  # |‖q‖ − 1| beyond this is not a float32-rounded unit quaternion
+_REFERENCES = (("mesh", "meshes"), ("camera", "cameras"), ("skin", "skins"))
+_DEFAULT_ROOT = "scene"
+
+
+def load_gltf(path: str | os.PathLike[str], *, root: str | None = None) -> FrameTree:
+    """Read a glTF 2.0 file's node hierarchy into a new ``FrameTree``.
+
+    Parameters
+    ----------
+    path : path-like
+        A ``.gltf`` (JSON) or ``.glb`` (binary) file; which one is told by its first
+        bytes, not its suffix.
+    root : str, optional
+        The name of the root frame every parentless node hangs from (default: the name
+        of the file's only scene, else ``"scene"``).
+
+    Raises
+    ------
+    FormatError
+        The file is not glTF 2.0, or its nodes or scenes are malformed, form a cycle, or
+        scale; one ``Problem`` per place, each naming it (``nodes[3] 'wheel': ...``).
+    """
+    file = os.fspath(path)
+    data = read_bytes(file)
+    text = _glb_json(data, file) if data[:4] == _GLB_MAGIC else data
+    return _tree_of(parse_json(text, file), file, root)
+
+
+def _glb_json(data: bytes, file: str) -> bytes:
+    """The JSON chunk of a GLB container."""
+    def bad(message: str) -> FormatError:
+        return FormatError(Problem(f"GLB container: {message}", file=file))
+
+    if len(data) < 20:
+        raise bad(f"expected a 12-byte header and an 8-byte chunk header, got {len(data)} bytes")
+    _, version, length = struct.unpack_from("<4sII", data)
+    if version != 2:
+        raise bad(f"expected version 2, got {version}")
+    if length != len(data):
+        raise bad(f"the header gives a length of {length} bytes, the file has {len(data)}")
+    size, kind = struct.unpack_from("<II", data, 12)
+    if kind != _JSON_CHUNK:
+        raise bad(f"expected the JSON chunk first (type {_JSON_CHUNK:#010x}), got type {kind:#010x}")
+    if 20 + size > len(data):
+        raise bad(f"the JSON chunk claims {size} bytes, only {len(data) - 20} follow")
+    return data[20:20 + size]
+
+
+def _place(i: int, node: Any) -> str:
+    name = node.get("name") if isinstance(node, dict) else None
+    return f"nodes[{i}]" + (f" {name!r}" if isinstance(name, str) and name else "")
+
+
+def _tree_of(doc: Any, file: str, root: str | None) -> FrameTree:
+    if not isinstance(doc, dict):
+        raise FormatError(Problem(f"expected a glTF object at the top, got {type_name(doc)}", file=file))
+    asset = doc.get("asset")
+    version = asset.get("version") if isinstance(asset, dict) else None
+    if not isinstance(version, str):
+        raise FormatError(Problem('asset: expected an object with a version string ("2.0"), got '
+                                  + (type_name(version) if isinstance(asset, dict) else type_name(asset)), file=file))
+    if not version.startswith("2."):
+        raise FormatError(Problem(f"asset.version: expected glTF 2.x, got {version!r}", file=file))
+    c = Checker(file)
+    nodes = c.array(doc.get("nodes", []), "nodes", "node objects")
+    counts = {plural: len(doc[plural]) if isinstance(doc.get(plural), list) else 0 for _, plural in _REFERENCES}
+    parents: list[int | None] = [None] * len(nodes)
+    transforms: list[Transform | None] = []
+    scales: list[list[float] | None] = []
+    for i, node in enumerate(nodes):
+        place = _place(i, node)
+        if not isinstance(node, dict):
+            c.add(place, f"expected a node object, got {type_name(node)}")
+            transforms.append(None)
+            scales.append(None)
+            continue
+        if "name" in node and not isinstance(node["name"], str):
+            c.add(place, f"name: expected a string, got {type_name(node['name'])}")
+        for k, child in enumerate(c.array(node.get("children", []), f"{place}.children", "node indices")):
+            j = c.index(child, len(nodes), f"{place}.children[{k}]", "nodes")
+            if j is None:
+                continue
+            if j == i:
+                c.add(f"{place}.children[{k}]", "a node cannot be its own child")
+            elif parents[j] is not None:
+                again = "lists it twice" if parents[j] == i else f"and {_place(parents[j], nodes[parents[j]])} both list it"
+                c.add(_place(j, nodes[j]), f"expected one parent, but {place} {again} as a child")
+            else:
+                parents[j] = i
+        for key, plural in _REFERENCES:
+            if key in node:
+                c.index(node[key], counts[plural], f"{place}.{key}", plural)
+        tf, scale = _node_transform(node, place, c)
+        transforms.append(tf)
+        scales.append(scale)
+    _check_cycles(nodes, parents, c)
+    scenes = _scenes(doc, nodes, parents, c)
+    c.raise_if_any()
+    return _build(doc, nodes, parents, transforms, scales, scenes, root)
+
+
+def _node_transform(node: dict[str, Any], place: str, c: Checker) -> tuple[Transform | None, list[float] | None]:
+    """The node's ``tf_parent_node`` (``None`` after recording why it has none) and its
+    scale when it is not 1 (allowed on a node without children: it only scales a mesh)."""
+    leaf = not node.get("children")
+    if "matrix" in node:
+        both = [key for key in ("translation", "rotation", "scale") if key in node]
+        if both:
+            c.add(place, f"expected either matrix or translation/rotation/scale, got matrix and {', '.join(both)}")
+        values = c.numbers(node["matrix"], 16, f"{place}.matrix", "(a 4x4 matrix, column by column)")
+        if values is None:
+            return None, None
+        m = np.array(values).reshape(4, 4).T  # column-major: the file's first 4 numbers are column 0
+        if not np.allclose(m[3], [0.0, 0.0, 0.0, 1.0], rtol=0.0, atol=1e-9):
+            c.add(f"{place}.matrix", f"expected a last row of [0, 0, 0, 1], got {m[3].tolist()}")
+            return None, None
+        if np.linalg.det(m[:3, :3]) <= 0:
+            c.add(f"{place}.matrix", "expected a rotation, got a reflection or a collapse (determinant <= 0)")
+            return None, None
+        scale = _scale(np.linalg.norm(m[:3, :3], axis=0), f"{place}.matrix", c, leaf)
+        if scale is not None:
+            m[:3, :3] /= scale
+        try:
+            return Transform.from_matrix(m), scale
+        except TransformError as exc:
+            c.add(f"{place}.matrix", str(exc))
+            return None, None
+    t = c.numbers(node.get("translation", [0, 0, 0]), 3, f"{place}.translation", "(x, y, z)")
+    r = c.numbers(node.get("rotation", [0, 0, 0, 1]), 4, f"{place}.rotation", "(x, y, z, w, glTF's order)")
+    scale = None
+    if "scale" in node:
+        s = c.numbers(node["scale"], 3, f"{place}.scale", "(x, y, z)")
+        if s is not None:
+            scale = _scale(np.array(s), f"{place}.scale", c, leaf)
+    if t is None or r is None:
+        return None, None
+    norm = float(np.linalg.norm(r))
+    if abs(norm - 1.0) > _UNIT_TOL:
+        c.add(f"{place}.rotation", f"expected a unit quaternion (x, y, z, w), got {r} (norm {norm:.6g})")
+        return None, None
+    return Transform.from_quaternion(r, order="xyzw", translation=t), scale
+
+
+def _scale(scale: np.ndarray, place: str, c: Checker, leaf: bool) -> list[float] | None:
+    """``None`` for a scale of 1; the scale of a leaf; a recorded problem for anything else."""
+    if np.all(np.abs(scale - 1.0) <= _SCALE_TOL):
+        return None
+    shown = [float(f"{v:.9g}") for v in scale]
+    if leaf and np.all(scale > 0):
+        return scale.tolist()
+    c.add(place, f"expected no scale on a node with children (a frame tree holds rigid transforms, and the "
+          f"scale would move them), got a scale of {shown}; bake it into the children's translations and meshes")
+    return None
+
+
+def _check_cycles(nodes: list[Any], parents: list[int | None], c: Checker) -> None:
+    """Report each loop of ``children`` once (every node has at most one parent by now)."""
+    state = [0] * len(nodes)  # 0 unseen, 1 on the current walk, 2 done
+    for start in range(len(nodes)):
+        walk = []
+        i: int | None = start
+        while i is not None and state[i] == 0:
+            state[i] = 1
+            walk.append(i)
+            i = parents[i]
+        if i is not None and state[i] == 1:  # came back to this walk: a loop
+            loop = walk[walk.index(i):][::-1]
+            shown = " -> ".join(_place(j, nodes[j]) for j in [*loop, loop[0]])
+            c.add(_place(loop[0], nodes[loop[0]]), f"the children lists make a cycle: {shown}")
+        for j in walk:
+            state[j] = 2
+
+
+def _scenes(doc: dict[str, Any], nodes: list[Any], parents: list[int | None], c: Checker) -> list[dict[str, Any]]:
+    scenes = c.array(doc.get("scenes", []), "scenes", "scene objects")
+    out = []
+    for s, scene in enumerate(scenes):
+        if not isinstance(scene, dict):
+            c.add(f"scenes[{s}]", f"expected a scene object, got {type_name(scene)}")
+            continue
+        entry: dict[str, Any] = {"nodes": []}
+        if "name" in scene:
+            if isinstance(scene["name"], str):
+                entry["name"] = scene["name"]
+            else:
+                c.add(f"scenes[{s}].name", f"expected a string, got {type_name(scene['name'])}")
+        for k, value in enumerate(c.array(scene.get("nodes", []), f"scenes[{s}].nodes", "node indices")):
+            j = c.index(value, len(nodes), f"scenes[{s}].nodes[{k}]", "nodes")
+            if j is not None and parents[j] is not None:
+                c.add(f"scenes[{s}].nodes[{k}]", f"expected a root node, got {_place(j, nodes[j])}, "
+                      f"a child of {_place(parents[j], nodes[parents[j]])}")
+            elif j is not None:
+                entry["nodes"].append(j)
+        out.append(entry)
+    if "scene" in doc:
+        c.index(doc["scene"], len(out), "scene", "scenes")
+    return out
+
+
+def _usable(name: Any) -> bool:
+    return isinstance(name, str) and bool(name) and name.isprintable()
+
+
+def _build(doc: dict[str, Any], nodes: list[dict[str, Any]], parents: list[int | None],
+           transforms: list[Transform | None], scales: list[list[float] | None],
+           scenes: list[dict[str, Any]], root: str | None) -> FrameTree:
+    if root is None:
+        only = scenes[0].get("name") if len(scenes) == 1 else None
+        root = only if _usable(only) else _DEFAULT_ROOT
+    taken = {root}
+    names: list[str] = []
+    metadata: list[dict[str, Any]] = []
+    for i, node in enumerate(nodes):
+        base = node["name"] if _usable(node.get("name")) else f"node_{i}"
+        name, k = base, 1
+        while name in taken:
+            name = f"{base}_{i}" + (f"_{k}" if k > 1 else "")
+            k += 1
+        taken.add(name)
+        names.append(name)
+        refs: dict[str, Any] = {"node": i}
+        refs.update({key: node[key] for key, _ in _REFERENCES if key in node})
+        if scales[i] is not None:
+            refs["scale"] = scales[i]
+        if "extensions" in node:
+            refs["extensions"] = node["extensions"]
+        if "name" in node and node["name"] != name:
+            refs["name"] = node["name"]
+        extras = node.get("extras")
+        if isinstance(extras, dict) and "gltf" not in extras:
+            metadata.append({**extras, "gltf": refs})
+        else:
+            if "extras" in node:
+                refs["extras"] = extras
+            metadata.append({"gltf": refs})
+    root_meta: dict[str, Any] = {}
+    if scenes:
+        listed = [{**s, "nodes": [names[j] for j in s["nodes"]]} for s in scenes]
+        root_meta["gltf"] = {"scenes": listed, **({"scene": doc["scene"]} if "scene" in doc else {})}
+    unit = _length_unit(doc)
+    return FrameTree.from_frames(
+        [root, *names], [None, *(root if p is None else names[p] for p in parents)],
+        [None, *transforms], metadata=[root_meta, *metadata], length_unit=unit)
+
+
+def _length_unit(doc: dict[str, Any]) -> str:
+    """Metres, as glTF says, unless a frametree export recorded another label."""
+    extras = doc["asset"].get("extras")
+    mine = extras.get("frametree") if isinstance(extras, dict) else None
+    unit = mine.get("length_unit") if isinstance(mine, dict) else None
+    return unit if _usable(unit) else "m"
+
+
+# --------------------------------------------------------------------------- writing
+def _document(tree: FrameTree) -> dict[str, Any]:
+    frames = [name for name in tree if tree.parent(name) is not None]
+    index = {name: i for i, name in enumerate(frames)}
+    nodes = []
+    for name in frames:
+        tf = tree.transform(name)
+        node: dict[str, Any] = {"name": name}
+        translation = tf.translation.tolist()
+        if any(translation):
+            node["translation"] = translation
+        rotation = tf.as_quaternion(order="xyzw").tolist()
+        if rotation != [0.0, 0.0, 0.0, 1.0]:
+            node["rotation"] = rotation
+        children = [index[child] for child in tree.children(name)]
+        if children:
+            node["children"] = children
+        extras = {key: value for key, value in tree.metadata(name).items() if key != "gltf"}
+        if extras:
+            node["extras"] = _json_value(extras, name)
+        nodes.append(node)
+    scenes = []
+    for root in tree.roots():
+        scene: dict[str, Any] = {"name": root}
+        if tree.children(root):
+            scene["nodes"] = [index[child] for child in tree.children(root)]
+        scenes.append(scene)
+    asset: dict[str, Any] = {"version": "2.0", "generator": "frametree"}
+    if tree.length_unit != "m":
+        asset["extras"] = {"frametree": {"length_unit": tree.length_unit}}
+    doc: dict[str, Any] = {"asset": asset}
+    if scenes:
+        doc.update(scene=0, scenes=scenes)
+    if nodes:
+        doc["nodes"] = nodes
+    return doc
+
+
+def _json_value(value: dict[str, Any], frame: str) -> dict[str, Any]:
+    try:
+        json.dumps(value, allow_nan=False)
+    except (TypeError, ValueError) as exc:
+        raise FrameTreeError(f"frame {frame!r}: metadata: expected values JSON can hold, got {exc}") from None
+    return value
+
+
+def dumps_gltf(tree: FrameTree) -> str:
+    """``tree`` as glTF 2.0 JSON: one node per frame, each root a scene of its children.
+
+    Each node has its frame's name, ``translation`` and ``rotation`` (``x, y, z, w``) and
+    ``children``; its frame's metadata, less the ``gltf`` key an import added, goes to
+    ``extras``. A tree whose length unit is not metres records its label in
+    ``asset.extras.frametree.length_unit`` (``load_gltf`` reads it back).
+    """
+    return json.dumps(_document(tree), indent=2) + "\n"
+
+
+def save_gltf(tree: FrameTree, path: str | os.PathLike[str]) -> None:
+    """Write ``tree`` (see ``dumps_gltf``) to ``path`` atomically: a ``.glb`` container
+    when the name ends in ``.glb``, glTF JSON otherwise."""
+    text = dumps_gltf(tree).encode("utf-8")
+    if os.fspath(path).lower().endswith(".glb"):
+        text += b" " * (-len(text) % 4)  # chunks are 4-byte aligned, JSON padded with spaces
+        text = struct.pack("<4sII", _GLB_MAGIC, 2, 20 + len(text)) + struct.pack("<II", len(text), _JSON_CHUNK) + text
+    atomic_write(path, text)

@@ -1,0 +1,122 @@
+"""Strict JSON for foreign formats: located parse errors, no duplicate keys, no NaN.
+
+Both glTF and the ROS message files are JSON. ``parse_json`` reads one document and
+refuses what Python's ``json`` lets through silently (a key given twice, ``NaN``,
+``Infinity``); ``Checker`` collects every problem found while a reader walks the document,
+each naming its place (``nodes[3] 'wheel': rotation: ...``), and raises them together.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Sequence
+from typing import Any
+
+from .._errors import FormatError, Problem
+
+__all__ = ["Checker", "parse_json", "read_bytes", "type_name"]
+
+
+def type_name(value: Any) -> str:
+    """The JSON name of ``value``'s type, for "expected X, got Y" messages."""
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "a boolean"
+    if isinstance(value, (int, float)):
+        return "a number"
+    if isinstance(value, str):
+        return "a string"
+    if isinstance(value, list):
+        return "an array"
+    return "an object" if isinstance(value, dict) else type(value).__name__
+
+
+def read_bytes(path: str | os.PathLike[str]) -> bytes:
+    """The bytes of ``path``; a folder or a missing file is a ``FormatError`` naming it."""
+    name = os.fspath(path)
+    try:
+        with open(name, "rb") as f:
+            return f.read()
+    except IsADirectoryError:
+        raise FormatError(f"{name}: expected a file, got a folder") from None
+    except FileNotFoundError:
+        raise FormatError(f"{name}: no such file") from None
+
+
+def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise ValueError(f"key {key!r} given twice in one object")
+        out[key] = value
+    return out
+
+
+def _no_constant(name: str) -> float:
+    raise ValueError(f"expected a finite number, got {name}")
+
+
+def parse_json(data: bytes | str, file: str) -> Any:
+    """One JSON document from ``data``; any problem is a ``FormatError`` with line and column."""
+    if isinstance(data, bytes):
+        try:
+            data = data.decode("utf-8-sig")
+        except UnicodeDecodeError as exc:
+            raise FormatError(Problem(f"expected UTF-8 JSON text, got a byte {data[exc.start]:#04x} "
+                                      f"at offset {exc.start} that is not UTF-8", file=file)) from None
+    try:
+        return json.loads(data, object_pairs_hook=_no_duplicates, parse_constant=_no_constant)
+    except json.JSONDecodeError as exc:
+        raise FormatError(Problem(f"not valid JSON: {exc.msg}", file=file, line=exc.lineno,
+                                  column=exc.colno)) from None
+    except ValueError as exc:  # from the hooks above; json gives no position for them
+        raise FormatError(Problem(f"not valid JSON: {exc}", file=file)) from None
+
+
+class Checker:
+    """Collects the problems of one file; ``raise_if_any`` raises them as one ``FormatError``."""
+
+    def __init__(self, file: str) -> None:
+        self.file = file
+        self.problems: list[Problem] = []
+
+    def add(self, place: str, message: str, frame: str | None = None) -> None:
+        self.problems.append(Problem(f"{place}: {message}" if place else message, file=self.file, frame=frame))
+
+    def raise_if_any(self) -> None:
+        if self.problems:
+            raise FormatError(self.problems, file=self.file)
+
+    def numbers(self, value: Any, count: int, place: str, what: str) -> list[float] | None:
+        """``value`` as ``count`` finite numbers, or ``None`` after recording why not."""
+        if (not isinstance(value, list) or len(value) != count
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
+            shown = json.dumps(value) if isinstance(value, list) and len(value) <= 20 else type_name(value)
+            self.add(place, f"expected {count} numbers {what}, got {shown}")
+            return None
+        out = [float(v) for v in value]
+        if not all(math.isfinite(v) for v in out):
+            self.add(place, f"expected {count} finite numbers {what}, got {json.dumps(value)}")
+            return None
+        return out
+
+    def index(self, value: Any, size: int, place: str, what: str) -> int | None:
+        """``value`` as an index into ``size`` items, or ``None`` after recording why not."""
+        if not isinstance(value, int) or isinstance(value, bool):
+            self.add(place, f"expected an index into {what}, got {type_name(value)}")
+            return None
+        if not 0 <= value < size:
+            self.add(place, f"expected an index into {what} (0 to {size - 1}), got {value}"
+                     if size else f"expected an index into {what}, got {value}, but the file has none")
+            return None
+        return value
+
+    def array(self, value: Any, place: str, what: str) -> Sequence[Any]:
+        """``value`` if it is a JSON array, else ``[]`` after recording why not."""
+        if isinstance(value, list):
+            return value
+        self.add(place, f"expected an array of {what}, got {type_name(value)}")
+        return []
