@@ -37,7 +37,8 @@ __version__ = "0.1.0"
 # The service and the client pull in FastAPI, uvicorn and httpx, the formats their parsers
 # (rosbags, an install extra); import them on first use so that ``import frametree`` and
 # every CLI command stay quick, and a missing extra errors only when it is used.
-_FORMATS = ("load_gltf", "save_gltf", "dumps_gltf")
+_FORMATS = ("load_gltf", "save_gltf", "dumps_gltf", "TfSample", "read_tf_json", "load_tf_json",
+            "dumps_tf_json", "save_tf_json", "load_tf_frames", "tree_from_tf", "read_rosbag", "load_rosbag")
 _LAZY = {"serve": "._service", "create_app": "._service", "Client": "._client",
          **dict.fromkeys(_FORMATS, "._formats")}
 

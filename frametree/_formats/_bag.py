@@ -1,0 +1,91 @@
+"""``/tf`` and ``/tf_static`` from ROS 1 and ROS 2 bags, read with ``rosbags`` (no ROS needed).
+
+``rosbags`` is the ``formats`` install extra; without it these functions raise
+``MissingExtraError`` naming ``pip install 'frametree[formats]'``. A ROS 1 bag is a
+``.bag`` file; a ROS 2 bag is its folder (with ``metadata.yaml``) or one ``.db3`` or
+``.mcap`` storage file. Bags without message definitions are read with ROS 2 Humble's
+(``tf2_msgs/msg/TFMessage`` is the same in every distribution).
+"""
+
+from __future__ import annotations
+
+import os
+import sqlite3
+import struct
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+from .._errors import FormatError, MissingExtraError, Problem
+from .._tree import FrameTree
+from ._json import Checker
+from ._ros import TfSample, make_sample, tree_from_tf
+
+__all__ = ["load_rosbag", "read_rosbag"]
+
+_TF_TYPE = "tf2_msgs/msg/TFMessage"
+_TF_TOPICS = ("/tf", "/tf_static")
+
+
+def _rosbags() -> tuple[Any, Any, tuple[type[BaseException], ...]]:
+    """``AnyReader``, the default typestore and the errors a broken bag raises."""
+    try:
+        from rosbags.highlevel import AnyReader, AnyReaderError
+        from rosbags.rosbag1 import ReaderError as ReaderError1
+        from rosbags.rosbag2 import ReaderError as ReaderError2
+        from rosbags.typesys import Stores, get_typestore
+    except ImportError:
+        raise MissingExtraError("rosbags", "reading ROS bags") from None
+    errors = (AnyReaderError, ReaderError1, ReaderError2, sqlite3.Error, struct.error, UnicodeDecodeError)
+    return AnyReader, get_typestore(Stores.ROS2_HUMBLE), errors
+
+
+def read_rosbag(path: str | os.PathLike[str], *, topics: Sequence[str] = _TF_TOPICS) -> Iterator[TfSample]:
+    """Every transform on ``topics`` in the bag at ``path``, in the bag's (log-time) order.
+
+    Each is a ``TfSample(stamp_ns, parent, child, transform, static)``: the header stamp in
+    nanoseconds, ``static`` when its topic ends in ``tf_static``.
+
+    Raises
+    ------
+    MissingExtraError
+        ``rosbags`` is not installed.
+    FormatError
+        Not a bag, none of ``topics`` in it, a topic of another message type, or a
+        transform that is not one (a zero quaternion, an empty frame id).
+    """
+    reader_class, typestore, errors = _rosbags()
+    file = os.fspath(path)
+    if not os.path.exists(file):
+        raise FormatError(f"{file}: no such file or folder")
+    try:
+        with reader_class([Path(file)], default_typestore=typestore) as reader:
+            connections = [conn for conn in reader.connections if conn.topic in topics]
+            if not connections:
+                found = sorted({conn.topic for conn in reader.connections})
+                raise FormatError(Problem(f"expected a topic {' or '.join(topics)}, got "
+                                          + (", ".join(found) if found else "no topics"), file=file))
+            for conn in connections:
+                if conn.msgtype != _TF_TYPE:
+                    raise FormatError(Problem(f"topic {conn.topic}: expected {_TF_TYPE}, got {conn.msgtype}", file=file))
+            for conn, _, raw in reader.messages(connections=connections):
+                yield from _samples(reader.deserialize(raw, conn.msgtype), conn.topic, file)
+    except errors as exc:
+        raise FormatError(Problem(f"expected a readable ROS bag, got {type(exc).__name__}: {exc}", file=file)) from None
+
+
+def _samples(msg: Any, topic: str, file: str) -> Iterator[TfSample]:
+    c = Checker(file)
+    static = topic.endswith("tf_static")
+    for k, ts in enumerate(msg.transforms):
+        t, r = ts.transform.translation, ts.transform.rotation
+        sample = make_sample(c, f"{topic} transforms[{k}]", ts.header.stamp.sec * 1_000_000_000 + ts.header.stamp.nanosec,
+                             ts.header.frame_id, ts.child_frame_id, [t.x, t.y, t.z], [r.x, r.y, r.z, r.w], static)
+        if sample is not None:
+            yield sample
+    c.raise_if_any()
+
+
+def load_rosbag(path: str | os.PathLike[str], *, topics: Sequence[str] = _TF_TOPICS) -> FrameTree:
+    """A tree of the last transform of each edge on ``topics`` in a bag (see ``read_rosbag``)."""
+    return tree_from_tf(read_rosbag(path, topics=topics), source=os.fspath(path))

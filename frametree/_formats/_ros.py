@@ -1,0 +1,298 @@
+"""ROS transforms: ``TransformStamped`` / ``TFMessage`` as JSON, and tf2's frame listing.
+
+A ``geometry_msgs/TransformStamped`` is ``tf_parent_child`` with ``header.frame_id`` the
+parent and ``child_frame_id`` the child (the same edge frametree stores), its rotation
+``(x, y, z, w)``. The JSON keeps ROS's field layout::
+
+    {"transforms": [{"header": {"stamp": {"sec": 12, "nanosec": 500000000}, "frame_id": "map"},
+                     "child_frame_id": "odom",
+                     "transform": {"translation": {"x": 1.0, "y": 0.0, "z": 0.0},
+                                   "rotation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}}]}
+
+Stamps are ROS 2's ``sec``/``nanosec`` or ROS 1's ``secs``/``nsecs`` (a missing stamp is
+0). One leading ``/`` in a frame id is dropped, as tf2 does (``/base_link`` is
+``base_link``). A rotation whose squared norm is more than 0.01 from 1 is refused (tf2's
+rule); others are normalised. Every reader yields ``TfSample`` s in the order read;
+``tree_from_tf`` keeps the last value of each child's edge (its parent may change on the
+way, as tf2 allows).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+from collections.abc import Iterable
+from typing import Any, NamedTuple
+
+from .._errors import CycleError, FormatError, FrameTreeError, Problem
+from .._scene._atomic import atomic_write
+from .._transform import Transform
+from .._tree import FrameTree
+from ._json import Checker, parse_json, read_bytes, type_name
+
+__all__ = ["TfSample", "dumps_tf_json", "load_tf_frames", "load_tf_json", "read_tf_json",
+           "save_tf_json", "tree_from_tf"]
+
+_NS = 1_000_000_000
+_QUATERNION_TOL = 0.01  # tf2: |‖q‖² − 1| above this is an invalid quaternion
+_STAMP_KEYS = {2: ("sec", "nanosec"), 1: ("secs", "nsecs")}
+
+
+class TfSample(NamedTuple):
+    """One transform as ROS sends it: ``tf_parent_child`` at ``stamp_ns``.
+
+    ``static`` says it came from ``/tf_static`` (``False`` when the source cannot tell).
+    """
+
+    stamp_ns: int
+    parent: str
+    child: str
+    transform: Transform
+    static: bool = False
+
+
+def frame_id(value: Any, place: str, c: Checker) -> str | None:
+    """A ROS frame id as a frame name: one leading ``/`` dropped, as tf2 does."""
+    if not isinstance(value, str):
+        c.add(place, f"expected a frame id string, got {type_name(value)}")
+        return None
+    name = value[1:] if value.startswith("/") else value
+    if not name or not name.isprintable():
+        c.add(place, f"expected a non-empty frame id of printable characters, got {value!r}")
+        return None
+    return name
+
+
+def make_sample(c: Checker, place: str, stamp_ns: int, parent: Any, child: Any, translation: Any,
+                rotation_xyzw: Any, static: bool = False) -> TfSample | None:
+    """A checked ``TfSample``, or ``None`` after recording what is wrong at ``place``."""
+    p = frame_id(parent, f"{place}.header.frame_id", c)
+    k = frame_id(child, f"{place}.child_frame_id", c)
+    t = c.numbers(translation, 3, f"{place}.transform.translation", "(x, y, z)")
+    r = c.numbers(rotation_xyzw, 4, f"{place}.transform.rotation", "(x, y, z, w)")
+    if p is not None and p == k:
+        c.add(place, f"expected a child frame other than its parent, got {p!r} for both")
+        return None
+    if r is not None and abs(sum(v * v for v in r) - 1.0) > _QUATERNION_TOL:
+        c.add(f"{place}.transform.rotation", f"expected a unit quaternion (x, y, z, w), got {r}")
+        return None
+    if p is None or k is None or t is None or r is None:
+        return None
+    return TfSample(stamp_ns, p, k, Transform.from_quaternion(r, order="xyzw", translation=t), static)
+
+
+# --------------------------------------------------------------------------- JSON
+def _fields(value: Any, keys: str, place: str, c: Checker) -> list[Any] | None:
+    if not isinstance(value, dict) or not all(key in value for key in keys):
+        c.add(place, f"expected an object with {', '.join(keys)}, got "
+              + (json.dumps(sorted(value)) + " keys" if isinstance(value, dict) else type_name(value)))
+        return None
+    return [value[key] for key in keys]
+
+
+def _stamp(header: dict[str, Any], place: str, c: Checker) -> int | None:
+    stamp = header.get("stamp", {})
+    forms = [keys for keys in _STAMP_KEYS.values() if isinstance(stamp, dict) and any(k in stamp for k in keys)]
+    if not isinstance(stamp, dict) or len(forms) > 1 or (stamp and not forms):
+        c.add(f"{place}.header.stamp", "expected {sec, nanosec} (ROS 2) or {secs, nsecs} (ROS 1), got "
+              + (json.dumps(stamp) if isinstance(stamp, dict) else type_name(stamp)))
+        return None
+    sec_key, ns_key = forms[0] if forms else ("sec", "nanosec")
+    sec, ns = stamp.get(sec_key, 0), stamp.get(ns_key, 0)
+    if not all(isinstance(v, int) and not isinstance(v, bool) for v in (sec, ns)) or not 0 <= ns < _NS:
+        c.add(f"{place}.header.stamp", f"expected whole {sec_key} and {ns_key} from 0 to 999999999, "
+              f"got {json.dumps(stamp)}")
+        return None
+    return sec * _NS + ns
+
+
+def _transform_stamped(msg: Any, place: str, c: Checker) -> TfSample | None:
+    if not isinstance(msg, dict) or "header" not in msg or "transform" not in msg:
+        c.add(place, "expected a TransformStamped object (header, child_frame_id, transform), got "
+              + (json.dumps(sorted(msg)) + " keys" if isinstance(msg, dict) else type_name(msg)))
+        return None
+    header = msg["header"]
+    if not isinstance(header, dict) or "frame_id" not in header:
+        c.add(f"{place}.header", f"expected an object with frame_id and stamp, got {type_name(header)}")
+        return None
+    stamp = _stamp(header, place, c)
+    transform = msg["transform"]
+    parts = _fields(transform, ("translation", "rotation"), f"{place}.transform", c) or [None, None]
+    t = _fields(parts[0], "xyz", f"{place}.transform.translation", c) if parts[0] is not None else None
+    r = _fields(parts[1], "xyzw", f"{place}.transform.rotation", c) if parts[1] is not None else None
+    if stamp is None or t is None or r is None:
+        return None
+    return make_sample(c, place, stamp, header["frame_id"], msg.get("child_frame_id"), t, r)
+
+
+def read_tf_json(path: str | os.PathLike[str]) -> list[TfSample]:
+    """Every transform in a JSON file of ROS messages, in file order.
+
+    The file holds a ``tf2_msgs/TFMessage`` (``{"transforms": [...]}``), a
+    ``geometry_msgs/TransformStamped``, or an array of either.
+
+    Raises
+    ------
+    FormatError
+        Not JSON, or a message that is not one of those; every problem, each named by
+        its place (``transforms[2].transform.rotation: ...``).
+    """
+    file = os.fspath(path)
+    doc = parse_json(read_bytes(file), file)
+    c = Checker(file)
+    samples: list[TfSample] = []
+    messages = doc if isinstance(doc, list) else [doc]
+    for m, msg in enumerate(messages):
+        where = f"[{m}]" if isinstance(doc, list) else ""
+        if isinstance(msg, dict) and "transforms" in msg:
+            stamped = [(f"{where}.transforms[{k}]".lstrip("."), ts)
+                       for k, ts in enumerate(c.array(msg["transforms"], f"{where}.transforms".lstrip("."),
+                                                      "TransformStamped objects"))]
+        else:
+            stamped = [(where or "message", msg)]
+        for place, ts in stamped:
+            sample = _transform_stamped(ts, place, c)
+            if sample is not None:
+                samples.append(sample)
+    c.raise_if_any()
+    return samples
+
+
+def load_tf_json(path: str | os.PathLike[str]) -> FrameTree:
+    """A tree of the last transform of each edge in a JSON file of ROS messages (see ``read_tf_json``)."""
+    return tree_from_tf(read_tf_json(path), source=os.fspath(path))
+
+
+def tree_from_tf(samples: Iterable[TfSample], *, source: str | None = None) -> FrameTree:
+    """A tree holding the last value of each child's edge in ``samples``.
+
+    Frames come in the order they are first named; a frame that is only ever a parent is
+    a root. ``source`` names the file in errors.
+
+    Raises
+    ------
+    FormatError
+        The last edges make a cycle.
+    """
+    order: dict[str, None] = {}
+    last: dict[str, TfSample] = {}
+    for sample in samples:
+        order.setdefault(sample.parent)
+        order.setdefault(sample.child)
+        last[sample.child] = sample
+    names = list(order)
+    try:
+        return FrameTree.from_frames(names, [last[n].parent if n in last else None for n in names],
+                                     [last[n].transform if n in last else None for n in names])
+    except CycleError as exc:
+        raise FormatError(Problem(f"the last transform of each edge makes a cycle: {exc}", file=source)) from None
+
+
+def _message(parent: str, child: str, tf: Transform, stamp_ns: int, ros: int) -> dict[str, Any]:
+    sec_key, ns_key = _STAMP_KEYS[ros]
+    sec, ns = divmod(stamp_ns, _NS)
+    header: dict[str, Any] = {"stamp": {sec_key: sec, ns_key: ns}, "frame_id": parent}
+    if ros == 1:
+        header = {"seq": 0, **header}
+    x, y, z = tf.translation.tolist()
+    qx, qy, qz, qw = tf.as_quaternion(order="xyzw").tolist()
+    return {"header": header, "child_frame_id": child,
+            "transform": {"translation": {"x": x, "y": y, "z": z},
+                          "rotation": {"x": qx, "y": qy, "z": qz, "w": qw}}}
+
+
+def dumps_tf_json(tree: FrameTree, *, stamp_ns: int = 0, ros: int = 2) -> str:
+    """Every edge of ``tree`` as one ``tf2_msgs/TFMessage`` in JSON, stamped ``stamp_ns``.
+
+    ``ros=2`` writes ``sec``/``nanosec`` stamps, ``ros=1`` ROS 1's ``seq`` and
+    ``secs``/``nsecs``. Frame metadata has no place in the message and is not written.
+    """
+    if ros not in _STAMP_KEYS:
+        raise FrameTreeError(f"ros: expected 1 or 2, got {ros!r}")
+    if not isinstance(stamp_ns, int) or isinstance(stamp_ns, bool) or stamp_ns < 0:
+        raise FrameTreeError(f"stamp_ns: expected a whole number of nanoseconds >= 0, got {stamp_ns!r}")
+    transforms = [_message(parent, name, tree.transform(name), stamp_ns, ros)
+                  for name in tree if (parent := tree.parent(name)) is not None]
+    return json.dumps({"transforms": transforms}, indent=2) + "\n"
+
+
+def save_tf_json(tree: FrameTree, path: str | os.PathLike[str], *, stamp_ns: int = 0, ros: int = 2) -> None:
+    """Write ``dumps_tf_json(tree, ...)`` to ``path`` atomically."""
+    atomic_write(path, dumps_tf_json(tree, stamp_ns=stamp_ns, ros=ros).encode("utf-8"))
+
+
+# --------------------------------------------------------------------------- tf2 listing
+_FRAME_LINE = re.compile(r"(?P<name>\S.*?):\s*$")
+_FIELD_LINE = re.compile(r"  (?P<key>[a-z_]+): (?P<value>.*?)\s*$")
+_TEXT_FIELDS = ("parent", "broadcaster")
+_NUMBER_FIELDS = ("rate", "most_recent_transform", "oldest_transform", "transform_delay", "buffer_length")
+
+
+def load_tf_frames(path: str | os.PathLike[str]) -> FrameTree:
+    """The frame hierarchy of tf2's ``allFramesAsYAML`` listing (``Buffer.all_frames_as_yaml()``).
+
+    The listing names each frame's parent and, about its transforms, only
+    ``broadcaster``, ``rate``, ``most_recent_transform``, ``oldest_transform``,
+    ``buffer_length`` (and ``transform_delay``); it holds **no poses**. So every edge of
+    the tree is the identity, and each frame's metadata holds those fields under
+    ``tf2``, with ``pose: unknown``. A frame only named as a parent is a root.
+
+    Raises
+    ------
+    FormatError
+        A line that is not part of such a listing, named by its line number.
+    """
+    file = os.fspath(path)
+    try:
+        text = read_bytes(file).decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise FormatError(Problem("expected UTF-8 text, got bytes that are not", file=file)) from None
+    problems: list[Problem] = []
+    frames: dict[str, dict[str, Any]] = {}
+    current: dict[str, Any] | None = None
+    for number, line in enumerate(text.splitlines(), 1):
+        field = _FIELD_LINE.match(line)
+        frame = _FRAME_LINE.match(line)
+        if not line.strip() or (line.strip() == "[]" and not frames):  # tf2 prints [] for no frames
+            continue
+        if field and current is not None:
+            key, value = field["key"], field["value"]
+            if key in _TEXT_FIELDS and len(value) >= 2 and value[0] == value[-1] == "'":
+                current[key] = value[1:-1]
+            elif key in _NUMBER_FIELDS:
+                try:
+                    current[key] = float(value)
+                except ValueError:
+                    problems.append(Problem(f"{key}: expected a number, got {value!r}", file=file, line=number))
+            else:
+                problems.append(Problem(f"expected one of {', '.join(_TEXT_FIELDS + _NUMBER_FIELDS)} "
+                                        f"('parent' and 'broadcaster' quoted), got {line.strip()!r}",
+                                        file=file, line=number))
+        elif frame and not line.startswith(" "):
+            name = frame["name"].removeprefix("/")
+            if name in frames:
+                problems.append(Problem(f"frame {name!r} listed twice", file=file, line=number))
+            current = frames.setdefault(name, {"line": number})
+        else:
+            problems.append(Problem(f"expected 'FRAME:' or an indented '  key: value', got {line!r}",
+                                    file=file, line=number))
+    for name, fields in frames.items():
+        if "parent" not in fields:
+            problems.append(Problem(f"frame {name!r}: expected a parent line", file=file, line=fields["line"]))
+    if problems:
+        raise FormatError(problems, file=file)
+    c = Checker(file)
+    samples = []
+    for name, fields in frames.items():
+        line = fields.pop("line")
+        parent = frame_id(fields.pop("parent"), f"line {line}: parent", c)
+        if parent is not None:
+            samples.append(TfSample(0, parent, name, Transform.identity()))
+        fields.update(pose="unknown")
+        frames[name] = {"tf2": fields}
+    c.raise_if_any()
+    tree = tree_from_tf(samples, source=file)
+    for name, metadata in frames.items():
+        tree.set_metadata(name, metadata)
+    return tree
