@@ -22,6 +22,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import frametree as ft
+from frametree._cli_formats import add_commands as _add_format_commands
 
 EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, EXIT_SCENE, EXIT_FRAME, EXIT_SERVE = 0, 1, 2, 3, 4, 5
 
@@ -300,6 +301,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--token", help="bearer token required for writes (default: $FRAMETREE_TOKEN)")
     p.add_argument("--token-reads", action="store_true", help="require the token for reads too")
     p.set_defaults(run=_cmd_serve)
+
+    _add_format_commands(sub)  # import, export
     return parser
 
 
