@@ -214,7 +214,9 @@ def _check_cycles(nodes: list[Any], parents: list[int | None], c: Checker) -> No
             walk.append(i)
             i = parents[i]
         if i is not None and state[i] == 1:  # came back to this walk: a loop
-            loop = walk[walk.index(i):][::-1]
+            loop = walk[walk.index(i):][::-1]  # parent first
+            first = loop.index(min(loop))
+            loop = loop[first:] + loop[:first]
             shown = " -> ".join(_place(j, nodes[j]) for j in [*loop, loop[0]])
             c.add(_place(loop[0], nodes[loop[0]]), f"the children lists make a cycle: {shown}")
         for j in walk:
