@@ -1,0 +1,298 @@
+"""ROS transforms: TFMessage / TransformStamped JSON, tf2's frame listing, and bags.
+
+Oracles: numbers worked out by hand, and bags written here with rosbags' own ROS 1 and
+ROS 2 writers (sqlite3 and MCAP storage).
+"""
+
+from __future__ import annotations
+
+import builtins
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+import frametree as ft
+from frametree._cli import main
+from oracles import rz
+
+S = math.sqrt(0.5)
+
+
+def stamped(parent: str, child: str, t: list[float], q_xyzw: list[float], sec: int = 0, nanosec: int = 0,
+            ros: int = 2) -> dict[str, Any]:
+    stamp = {"sec": sec, "nanosec": nanosec} if ros == 2 else {"secs": sec, "nsecs": nanosec}
+    return {"header": {"stamp": stamp, "frame_id": parent}, "child_frame_id": child,
+            "transform": {"translation": dict(zip("xyz", t)), "rotation": dict(zip("xyzw", q_xyzw))}}
+
+
+def write(tmp_path: Path, doc: Any, name: str = "tf.json") -> Path:
+    path = tmp_path / name
+    path.write_text(json.dumps(doc) if not isinstance(doc, str) else doc)
+    return path
+
+
+# --------------------------------------------------------------------------- JSON
+def test_tf_message_reads_into_the_hand_computed_tree(tmp_path: Path) -> None:
+    msg = {"transforms": [stamped("map", "odom", [1, 2, 0], [0, 0, S, S], 12, 500_000_000),
+                          stamped("/odom", "/base_link", [0.5, 0, 0], [0, 0, 0, 1], 12, 600_000_000)]}
+    samples = ft.read_tf_json(write(tmp_path, msg))
+    assert [(s.stamp_ns, s.parent, s.child) for s in samples] == [
+        (12_500_000_000, "map", "odom"), (12_600_000_000, "odom", "base_link")]
+    tree = ft.load_tf_json(write(tmp_path, msg))
+    assert list(tree) == ["map", "odom", "base_link"] and tree.roots() == ["map"]
+    np.testing.assert_allclose(tree.transform("odom").rotation, [S, 0, 0, S])  # wxyz: 90 deg about z
+    # base_link: (0.5, 0, 0) turned 90 deg about z is (0, 0.5, 0); plus (1, 2, 0)
+    np.testing.assert_allclose(tree.pose("base_link", relative_to="map").translation, [1, 2.5, 0], atol=1e-15)
+
+
+def test_single_transform_stamped_ros1_stamps_and_lists(tmp_path: Path) -> None:
+    one = stamped("world", "cam", [0, 0, 1], [1, 0, 0, 0], 3, 7, ros=1)
+    assert ft.read_tf_json(write(tmp_path, one))[0].stamp_ns == 3_000_000_007
+    both = [{"transforms": [one]}, stamped("cam", "lens", [0, 0, 0.1], [0, 0, 0, 1])]
+    tree = ft.load_tf_json(write(tmp_path, both))
+    np.testing.assert_allclose(tree.transform("cam").rotation, [0, 1, 0, 0])  # 180 deg about x
+    np.testing.assert_allclose(tree.pose("lens", relative_to="world").translation, [0, 0, 0.9], atol=1e-15)
+    no_stamp = stamped("a", "b", [0, 0, 0], [0, 0, 0, 1])
+    del no_stamp["header"]["stamp"]
+    assert ft.read_tf_json(write(tmp_path, no_stamp))[0].stamp_ns == 0
+
+
+def test_last_value_of_each_edge_wins_even_a_new_parent(tmp_path: Path) -> None:
+    msgs = [stamped("map", "odom", [1, 0, 0], [0, 0, 0, 1], 1), stamped("odom", "base", [1, 0, 0], [0, 0, 0, 1], 1),
+            stamped("odom", "base", [2, 0, 0], [0, 0, 0, 1], 2), stamped("map", "base", [5, 0, 0], [0, 0, 0, 1], 3)]
+    tree = ft.load_tf_json(write(tmp_path, msgs))
+    assert tree.parent("base") == "map"
+    np.testing.assert_allclose(tree.transform("base").translation, [5, 0, 0])
+
+
+def test_round_trip_writes_ros_field_layout(tmp_path: Path) -> None:
+    tree = ft.FrameTree()
+    tree.add_frame("map")
+    tree.add_frame("odom", "map", ft.Transform.from_axis_angle([0, 0, 1], 90, degrees=True, translation=[1, 2, 3]))
+    tree.add_frame("base", "odom", ft.Transform.from_translation([0.5, 0, 0]))
+    doc = json.loads(ft.dumps_tf_json(tree, stamp_ns=12_500_000_000))
+    first = doc["transforms"][0]
+    assert first["header"] == {"stamp": {"sec": 12, "nanosec": 500_000_000}, "frame_id": "map"}
+    assert first["child_frame_id"] == "odom"
+    np.testing.assert_allclose([first["transform"]["rotation"][k] for k in "xyzw"], [0, 0, S, S])
+    np.testing.assert_allclose([first["transform"]["translation"][k] for k in "xyz"], [1, 2, 3])
+    ros1 = json.loads(ft.dumps_tf_json(tree, stamp_ns=5, ros=1))["transforms"][1]["header"]
+    assert ros1 == {"seq": 0, "stamp": {"secs": 0, "nsecs": 5}, "frame_id": "odom"}
+    for ros in (1, 2):
+        ft.save_tf_json(tree, tmp_path / f"ros{ros}.json", ros=ros, stamp_ns=9)
+        back = ft.load_tf_json(tmp_path / f"ros{ros}.json")
+        assert list(back) == list(tree)
+        for name in tree:
+            assert back.pose(name, relative_to="map").approx_equal(tree.pose(name, relative_to="map"), atol=1e-12)
+    with pytest.raises(ft.FrameTreeError, match="ros: expected 1 or 2, got 3"):
+        ft.dumps_tf_json(tree, ros=3)
+    with pytest.raises(ft.FrameTreeError, match="stamp_ns: expected a whole number"):
+        ft.dumps_tf_json(tree, stamp_ns=-1)
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    (lambda m: m["transform"]["rotation"].update(w=0.0), "message.transform.rotation: expected a unit quaternion (x, y, z, w), got [0.0, 0.0, 0.0, 0.0]"),
+    (lambda m: m["transform"]["rotation"].update(w=1.2), "expected a unit quaternion"),
+    (lambda m: m["transform"]["translation"].pop("z"), "message.transform.translation: expected an object with x, y, z"),
+    (lambda m: m["transform"]["translation"].update(x="1"), "message.transform.translation: expected 3 numbers"),
+    (lambda m: m.update(child_frame_id="/"), "message.child_frame_id: expected a non-empty frame id"),
+    (lambda m: m.pop("child_frame_id"), "message.child_frame_id: expected a frame id string, got null"),
+    (lambda m: m.update(child_frame_id="map"), "expected a child frame other than its parent, got 'map' for both"),
+    (lambda m: m["header"]["stamp"].update(secs=1), "message.header.stamp: expected {sec, nanosec} (ROS 2) or {secs, nsecs} (ROS 1)"),
+    (lambda m: m["header"]["stamp"].update(nanosec=1_000_000_000), "expected whole sec and nanosec from 0 to 999999999"),
+    (lambda m: m["header"]["stamp"].update(sec=1.5), "expected whole sec and nanosec"),
+    (lambda m: m.pop("transform"), "message: expected a TransformStamped object"),
+    (lambda m: m.update(header=[]), "message.header: expected an object with frame_id and stamp, got an array"),
+])
+def test_bad_messages_are_refused_naming_the_place(tmp_path: Path, change: Any, message: str) -> None:
+    msg = stamped("map", "odom", [1, 2, 3], [0, 0, 0, 1], 1, 2)
+    change(msg)
+    with pytest.raises(ft.FormatError) as err:
+        ft.load_tf_json(write(tmp_path, msg))
+    assert message in str(err.value)
+
+
+def test_every_bad_transform_is_named_and_a_cycle_refused(tmp_path: Path) -> None:
+    bad = stamped("map", "odom", [1, 2, 3], [0, 0, 0, 0])
+    with pytest.raises(ft.FormatError) as err:
+        ft.load_tf_json(write(tmp_path, {"transforms": [bad, stamped("a", "b", [0, 0, 0], [0, 0, 0, 1]), bad]}))
+    assert [p.message.split(":")[0] for p in err.value.problems] == [
+        "transforms[0].transform.rotation", "transforms[2].transform.rotation"]
+    loop = [stamped("a", "b", [0, 0, 0], [0, 0, 0, 1]), stamped("b", "a", [0, 0, 0], [0, 0, 0, 1])]
+    with pytest.raises(ft.FormatError, match="makes a cycle"):
+        ft.load_tf_json(write(tmp_path, loop))
+    with pytest.raises(ft.FormatError, match="not valid JSON"):
+        ft.load_tf_json(write(tmp_path, "{"))
+    with pytest.raises(ft.FormatError, match="transforms: expected an array of TransformStamped"):
+        ft.load_tf_json(write(tmp_path, {"transforms": 3}))
+
+
+# --------------------------------------------------------------------------- tf2 listing
+LISTING = """\
+odom: 
+  parent: 'map'
+  broadcaster: 'default_authority'
+  rate: 10000.000
+  most_recent_transform: 0.000
+  oldest_transform: 0.000
+  buffer_length: 0.000
+base_link: 
+  parent: 'odom'
+  broadcaster: '/robot_state_publisher'
+  rate: 20.202
+  most_recent_transform: 1700000000.250
+  oldest_transform: 1699999995.300
+  transform_delay: 0.013
+  buffer_length: 4.950
+"""
+
+
+def test_all_frames_as_yaml_gives_the_hierarchy_without_poses(tmp_path: Path) -> None:
+    tree = ft.load_tf_frames(write(tmp_path, LISTING, "frames.yaml"))
+    assert list(tree) == ["map", "odom", "base_link"] and tree.parent("base_link") == "odom"
+    assert tree.transform("base_link") == ft.Transform.identity()
+    assert tree.metadata("base_link") == {"tf2": {
+        "broadcaster": "/robot_state_publisher", "rate": 20.202, "most_recent_transform": 1700000000.25,
+        "oldest_transform": 1699999995.3, "transform_delay": 0.013, "buffer_length": 4.95, "pose": "unknown"}}
+    assert len(ft.load_tf_frames(write(tmp_path, "[]", "none.yaml"))) == 0
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("odom: \n  rate: 1.0\n", "frames.yaml:1: frame 'odom': expected a parent line"),
+    ("odom: \n  parent: map\n", "frames.yaml:2: expected one of parent"),
+    ("odom: \n  parent: 'map'\n  rate: fast\n", "frames.yaml:3: rate: expected a number, got 'fast'"),
+    ("  parent: 'map'\n", "frames.yaml:1: expected 'FRAME:' or an indented '  key: value'"),
+    ("odom: \n  parent: 'map'\nodom: \n  parent: 'map'\n", "frames.yaml:3: frame 'odom' listed twice"),
+    ("odom: \n  parent: 'odom'\n", "makes a cycle"),
+])
+def test_bad_listings_are_refused_with_a_line(tmp_path: Path, text: str, message: str) -> None:
+    with pytest.raises(ft.FormatError) as err:
+        ft.load_tf_frames(write(tmp_path, text, "frames.yaml"))
+    assert message in str(err.value)
+
+
+# --------------------------------------------------------------------------- bags
+rosbags = pytest.importorskip("rosbags", reason="rosbags (the formats extra) is not installed")
+from rosbags.rosbag1 import Writer as Writer1  # noqa: E402
+from rosbags.rosbag2 import StoragePlugin, Writer as Writer2  # noqa: E402
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore  # noqa: E402
+
+TF = "tf2_msgs/msg/TFMessage"
+# (topic, log time, stamp sec, nanosec, parent, child, translation, rotation xyzw)
+RECORDS = [
+    ("/tf_static", 1, 0, 0, "/map", "odom", [1.0, 2.0, 0.0], [0.0, 0.0, S, S]),
+    ("/tf", 2, 10, 5, "odom", "base_link", [0.5, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]),
+    ("/tf", 3, 10, 100_000_005, "odom", "base_link", [0.75, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]),
+    ("/scan", 4, 10, 0, "", "", [0, 0, 0], [0, 0, 0, 1]),  # not a transform topic: never read
+]
+
+
+def tf_message(store: Any, parent: str, child: str, sec: int, nanosec: int, t: list[float], q: list[float]) -> Any:
+    T = store.types
+    header = {"stamp": T["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec), "frame_id": parent}
+    if "seq" in T["std_msgs/msg/Header"].__dataclass_fields__:
+        header["seq"] = 0
+    transform = T["geometry_msgs/msg/Transform"](translation=T["geometry_msgs/msg/Vector3"](*t),
+                                                 rotation=T["geometry_msgs/msg/Quaternion"](*q))
+    return T[TF](transforms=[T["geometry_msgs/msg/TransformStamped"](
+        header=T["std_msgs/msg/Header"](**header), child_frame_id=child, transform=transform)])
+
+
+def write_ros2(path: Path, storage: Any) -> None:
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    with Writer2(path, version=9, storage_plugin=storage) as writer:
+        conns = {}
+        for topic, time, sec, ns, parent, child, t, q in RECORDS:
+            if topic == "/scan":
+                if topic not in conns:
+                    conns[topic] = writer.add_connection(topic, "std_msgs/msg/String", typestore=store)
+                writer.write(conns[topic], time, store.serialize_cdr(store.types["std_msgs/msg/String"](data="x"),
+                                                                     "std_msgs/msg/String"))
+                continue
+            if topic not in conns:
+                conns[topic] = writer.add_connection(topic, TF, typestore=store)
+            writer.write(conns[topic], time, store.serialize_cdr(tf_message(store, parent, child, sec, ns, t, q), TF))
+
+
+def write_ros1(path: Path) -> None:
+    store = get_typestore(Stores.ROS1_NOETIC)
+    store.register(get_types_from_msg("geometry_msgs/TransformStamped[] transforms", TF))
+    with Writer1(path) as writer:
+        conns = {}
+        for topic, time, sec, ns, parent, child, t, q in RECORDS[:3]:
+            if topic not in conns:
+                conns[topic] = writer.add_connection(topic, TF, typestore=store)
+            writer.write(conns[topic], time, store.serialize_ros1(tf_message(store, parent, child, sec, ns, t, q), TF))
+
+
+@pytest.fixture(params=["ros1", "ros2-sqlite3", "ros2-mcap", "ros2-db3-file", "ros2-mcap-file"])
+def bag(request: pytest.FixtureRequest, tmp_path: Path) -> Path:
+    if request.param == "ros1":
+        write_ros1(tmp_path / "tf.bag")
+        return tmp_path / "tf.bag"
+    storage = StoragePlugin.MCAP if "mcap" in request.param else StoragePlugin.SQLITE3
+    write_ros2(tmp_path / "bag", storage)
+    if request.param.endswith("-file"):
+        return next(p for p in (tmp_path / "bag").iterdir() if p.suffix in (".db3", ".mcap"))
+    return tmp_path / "bag"
+
+
+def test_bag_samples_carry_stamps_topics_and_frames(bag: Path) -> None:
+    samples = list(ft.read_rosbag(bag))
+    assert [(s.stamp_ns, s.parent, s.child, s.static) for s in samples] == [
+        (0, "map", "odom", True), (10_000_000_005, "odom", "base_link", False),
+        (10_100_000_005, "odom", "base_link", False)]
+    np.testing.assert_allclose(samples[0].transform.rotation, [S, 0, 0, S])
+
+
+def test_bag_tree_holds_the_last_value_of_each_edge(bag: Path) -> None:
+    tree = ft.load_rosbag(bag)
+    assert list(tree) == ["map", "odom", "base_link"]
+    # base_link: (0.75, 0, 0) in odom, turned 180 deg about z; odom turned 90 deg about z at (1, 2, 0)
+    tf = tree.pose("base_link", relative_to="map")
+    np.testing.assert_allclose(tf.translation, [1, 2.75, 0], atol=1e-15)
+    np.testing.assert_allclose(tf.as_rotation_matrix(), rz(1.5 * math.pi), atol=1e-15)  # 90 + 180 deg about z
+    assert len(ft.load_rosbag(bag, topics=["/tf_static"])) == 2
+
+
+def test_bag_without_transforms_or_with_a_wrong_type_is_refused(tmp_path: Path) -> None:
+    write_ros2(tmp_path / "bag", StoragePlugin.SQLITE3)
+    with pytest.raises(ft.FormatError, match="expected a topic /odom_tf, got /scan, /tf, /tf_static"):
+        ft.load_rosbag(tmp_path / "bag", topics=["/odom_tf"])
+    with pytest.raises(ft.FormatError, match="topic /scan: expected tf2_msgs/msg/TFMessage, got std_msgs/msg/String"):
+        ft.load_rosbag(tmp_path / "bag", topics=["/scan"])
+    for name, data in [("bad.bag", b"#ROSBAG V2.0\nxx"), ("bad.mcap", b"junk"), ("bad.db3", b"junk" * 100)]:
+        (tmp_path / name).write_bytes(data)
+        with pytest.raises(ft.FormatError, match="expected a readable ROS bag"):
+            ft.load_rosbag(tmp_path / name)
+    with pytest.raises(ft.FormatError, match="no such file or folder"):
+        ft.load_rosbag(tmp_path / "missing.bag")
+
+
+def test_cli_imports_a_bag(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    write_ros1(tmp_path / "tf.bag")
+    assert main(["import", str(tmp_path / "tf.bag"), "-o", str(tmp_path / "robot.yaml")]) == 0
+    assert ft.load_scene(tmp_path / "robot.yaml").parent("base_link") == "odom"
+
+
+def test_a_missing_extra_is_one_line_naming_the_pip_install(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                          capsys: pytest.CaptureFixture[str]) -> None:
+    real_import = builtins.__import__
+
+    def no_rosbags(name: str, *args: Any, **kwargs: Any) -> Any:
+        if name.startswith("rosbags"):
+            raise ImportError(f"No module named {name!r}")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_rosbags)
+    with pytest.raises(ft.MissingExtraError) as err:
+        ft.load_rosbag(tmp_path / "tf.bag")
+    assert isinstance(err.value, ImportError)
+    assert str(err.value) == "reading ROS bags needs the 'rosbags' package: pip install 'frametree[formats]'"
+    (tmp_path / "tf.bag").write_bytes(b"")
+    assert main(["import", str(tmp_path / "tf.bag")]) == 3
+    assert capsys.readouterr().err == f"frametree: {err.value}\n"
