@@ -290,6 +290,7 @@ def random_tree(rng: np.random.Generator, n: int) -> ft.FrameTree:
 @pytest.mark.parametrize("suffix", [".gltf", ".glb"])
 def test_export_then_import_gives_the_same_poses(tmp_path: Path, suffix: str) -> None:
     tree = random_tree(np.random.default_rng(12), 40)
+    tree.set_metadata("world", {"site": "lab 3"})
     path = tmp_path / f"out{suffix}"
     ft.save_gltf(tree, path)
     back = ft.load_gltf(path)

@@ -202,11 +202,11 @@ def tf_message(store: Any, parent: str, child: str, sec: int, nanosec: int, t: l
         header=T["std_msgs/msg/Header"](**header), child_frame_id=child, transform=transform)])
 
 
-def write_ros2(path: Path, storage: Any) -> None:
+def write_ros2(path: Path, storage: Any, records: list[Any] = RECORDS) -> None:
     store = get_typestore(Stores.ROS2_HUMBLE)
     with Writer2(path, version=9, storage_plugin=storage) as writer:
         conns = {}
-        for topic, time, sec, ns, parent, child, t, q in RECORDS:
+        for topic, time, sec, ns, parent, child, t, q in records:
             if topic == "/scan":
                 if topic not in conns:
                     conns[topic] = writer.add_connection(topic, "std_msgs/msg/String", typestore=store)
@@ -271,6 +271,14 @@ def test_bag_without_transforms_or_with_a_wrong_type_is_refused(tmp_path: Path) 
             ft.load_rosbag(tmp_path / name)
     with pytest.raises(ft.FormatError, match="no such file or folder"):
         ft.load_rosbag(tmp_path / "missing.bag")
+
+
+def test_a_bad_transform_in_a_bag_is_named_by_topic_and_time(tmp_path: Path) -> None:
+    zero = ("/tf", 9, 11, 0, "odom", "base_link", [0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0])
+    write_ros2(tmp_path / "bag", StoragePlugin.SQLITE3, [*RECORDS, zero])
+    with pytest.raises(ft.FormatError) as err:
+        ft.load_rosbag(tmp_path / "bag")
+    assert "/tf at 9 ns: transforms[0].transform.rotation: expected a unit quaternion" in str(err.value)
 
 
 def test_cli_imports_a_bag(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

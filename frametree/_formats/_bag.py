@@ -67,19 +67,21 @@ def read_rosbag(path: str | os.PathLike[str], *, topics: Sequence[str] = _TF_TOP
                                           + (", ".join(found) if found else "no topics"), file=file))
             for conn in connections:
                 if conn.msgtype != _TF_TYPE:
-                    raise FormatError(Problem(f"topic {conn.topic}: expected {_TF_TYPE}, got {conn.msgtype}", file=file))
-            for conn, _, raw in reader.messages(connections=connections):
-                yield from _samples(reader.deserialize(raw, conn.msgtype), conn.topic, file)
+                    raise FormatError(Problem(f"topic {conn.topic}: expected {_TF_TYPE}, got {conn.msgtype}",
+                                              file=file))
+            for conn, log_ns, raw in reader.messages(connections=connections):
+                yield from _samples(reader.deserialize(raw, conn.msgtype), f"{conn.topic} at {log_ns} ns", file)
     except errors as exc:
         raise FormatError(Problem(f"expected a readable ROS bag, got {type(exc).__name__}: {exc}", file=file)) from None
 
 
-def _samples(msg: Any, topic: str, file: str) -> Iterator[TfSample]:
+def _samples(msg: Any, where: str, file: str) -> Iterator[TfSample]:
     c = Checker(file)
-    static = topic.endswith("tf_static")
+    static = where.split()[0].endswith("tf_static")
     for k, ts in enumerate(msg.transforms):
         t, r = ts.transform.translation, ts.transform.rotation
-        sample = make_sample(c, f"{topic} transforms[{k}]", ts.header.stamp.sec * 1_000_000_000 + ts.header.stamp.nanosec,
+        stamp_ns = ts.header.stamp.sec * 1_000_000_000 + ts.header.stamp.nanosec
+        sample = make_sample(c, f"{where}: transforms[{k}]", stamp_ns,
                              ts.header.frame_id, ts.child_frame_id, [t.x, t.y, t.z], [r.x, r.y, r.z, r.w], static)
         if sample is not None:
             yield sample

@@ -19,7 +19,8 @@ Mapping (see also the README's Formats section):
   scene, else ``"scene"``, unless the caller names it (``root=``).
 * A frame's metadata is the node's ``extras`` (when it is an object) plus a ``gltf`` key
   holding ``node`` (its index) and whichever of ``mesh``, ``camera``, ``skin``,
-  ``scale``, ``extensions``, ``name`` the node has. The root's ``gltf`` key lists the ``scenes``.
+  ``scale``, ``extensions``, ``name`` the node has. The root's ``gltf`` key lists the
+  ``scenes``; when there is one scene, its ``extras`` (an object) are the root's metadata.
 * A frame tree holds rigid transforms. A ``scale`` (or a matrix's) on a node without
   children only scales its mesh: the frame's pose is exact and the scale is kept as
   ``gltf.scale`` in its metadata. On a node with children it would move them, so it is
@@ -133,7 +134,8 @@ def _tree_of(doc: Any, file: str, root: str | None) -> FrameTree:
             if j == i:
                 c.add(f"{place}.children[{k}]", "a node cannot be its own child")
             elif parents[j] is not None:
-                again = "lists it twice" if parents[j] == i else f"and {_place(parents[j], nodes[parents[j]])} both list it"
+                other = parents[j]
+                again = "lists it twice" if other == i else f"and {_place(other, nodes[other])} both list it"
                 c.add(_place(j, nodes[j]), f"expected one parent, but {place} {again} as a child")
             else:
                 parents[j] = i
@@ -285,7 +287,8 @@ def _build(doc: dict[str, Any], nodes: list[dict[str, Any]], parents: list[int |
             if "extras" in node:
                 refs["extras"] = extras
             metadata.append({"gltf": refs})
-    root_meta: dict[str, Any] = {}
+    extras = doc["scenes"][0].get("extras") if len(scenes) == 1 else None  # an export's root metadata
+    root_meta: dict[str, Any] = dict(extras) if isinstance(extras, dict) and "gltf" not in extras else {}
     if scenes:
         listed = [{**s, "nodes": [names[j] for j in s["nodes"]]} for s in scenes]
         root_meta["gltf"] = {"scenes": listed, **({"scene": doc["scene"]} if "scene" in doc else {})}
@@ -329,6 +332,9 @@ def _document(tree: FrameTree) -> dict[str, Any]:
         scene: dict[str, Any] = {"name": root}
         if tree.children(root):
             scene["nodes"] = [index[child] for child in tree.children(root)]
+        extras = {key: value for key, value in tree.metadata(root).items() if key != "gltf"}
+        if extras:
+            scene["extras"] = _json_value(extras, root)
         scenes.append(scene)
     asset: dict[str, Any] = {"version": "2.0", "generator": "frametree"}
     if tree.length_unit != "m":
@@ -354,8 +360,9 @@ def dumps_gltf(tree: FrameTree) -> str:
 
     Each node has its frame's name, ``translation`` and ``rotation`` (``x, y, z, w``) and
     ``children``; its frame's metadata, less the ``gltf`` key an import added, goes to
-    ``extras``. A tree whose length unit is not metres records its label in
-    ``asset.extras.frametree.length_unit`` (``load_gltf`` reads it back).
+    ``extras`` (a root's to its scene's ``extras``). A tree whose length unit is not
+    metres records its label in ``asset.extras.frametree.length_unit`` (``load_gltf``
+    reads it back).
     """
     return json.dumps(_document(tree), indent=2) + "\n"
 

@@ -206,7 +206,8 @@ def dumps_tf_json(tree: FrameTree, *, stamp_ns: int = 0, ros: int = 2) -> str:
     """Every edge of ``tree`` as one ``tf2_msgs/TFMessage`` in JSON, stamped ``stamp_ns``.
 
     ``ros=2`` writes ``sec``/``nanosec`` stamps, ``ros=1`` ROS 1's ``seq`` and
-    ``secs``/``nsecs``. Frame metadata has no place in the message and is not written.
+    ``secs``/``nsecs``. Translations are written in the tree's length unit (ROS's is the
+    metre, REP 103). Frame metadata has no place in the message and is not written.
     """
     if ros not in _STAMP_KEYS:
         raise FrameTreeError(f"ros: expected 1 or 2, got {ros!r}")
