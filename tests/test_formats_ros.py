@@ -249,6 +249,23 @@ def test_bag_samples_carry_stamps_topics_and_frames(bag: Path) -> None:
     np.testing.assert_allclose(samples[0].transform.rotation, [S, 0, 0, S])
 
 
+def test_an_independent_reader_sees_the_same_mcap_transforms(tmp_path: Path) -> None:
+    reader = pytest.importorskip("mcap_ros2.reader", reason="mcap-ros2-support (a test dependency) is not installed")
+    write_ros2(tmp_path / "bag", StoragePlugin.MCAP)
+    path = next((tmp_path / "bag").glob("*.mcap"))
+    theirs = []
+    for m in reader.read_ros2_messages(str(path), topics=["/tf", "/tf_static"]):
+        for ts in m.ros_msg.transforms:
+            t, r = ts.transform.translation, ts.transform.rotation
+            theirs.append((ts.header.stamp.sec * 10**9 + ts.header.stamp.nanosec, ts.header.frame_id.lstrip("/"),
+                           ts.child_frame_id, [t.x, t.y, t.z], [r.w, r.x, r.y, r.z]))
+    ours = list(ft.read_rosbag(path))
+    assert [(s.stamp_ns, s.parent, s.child) for s in ours] == [x[:3] for x in theirs]
+    for sample, (*_, t, q_wxyz) in zip(ours, theirs):
+        np.testing.assert_allclose(sample.transform.translation, t, atol=1e-15)
+        np.testing.assert_allclose(sample.transform.rotation, q_wxyz, atol=1e-15)
+
+
 def test_bag_tree_holds_the_last_value_of_each_edge(bag: Path) -> None:
     tree = ft.load_rosbag(bag)
     assert list(tree) == ["map", "odom", "base_link"]
