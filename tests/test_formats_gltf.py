@@ -221,6 +221,10 @@ def test_scale_on_a_leaf_is_kept_in_metadata_and_refused_above_children(tmp_path
     ([{"translation": [1, True, 3]}], "expected 3 numbers"),
     ([{"matrix": [1, 0, 0, 0] * 4}], "expected a last row of [0, 0, 0, 1]"),
     ([{"matrix": [-1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]}], "got a reflection"),
+    ([{"matrix": [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 1, 2, 3, 1]},
+      {"name": "sheared", "matrix": [1, 0, 0, 0, 0.5, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]}],
+     "nodes[1] 'sheared'.matrix: 4x4 matrix's rotation block: expected a rotation (orthonormal, determinant +1), "
+     "got columns that are not orthogonal"),
     ([{"matrix": [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1], "translation": [1, 2, 3]}],
      "expected either matrix or translation/rotation/scale, got matrix and translation"),
     ([{"mesh": 0}], "nodes[0].mesh: expected an index into meshes, got 0, but the file has none"),
@@ -231,6 +235,10 @@ def test_scale_on_a_leaf_is_kept_in_metadata_and_refused_above_children(tmp_path
 def test_malformed_nodes_are_refused_naming_the_place(tmp_path: Path, nodes: list[Any], message: str) -> None:
     doc = {"asset": {"version": "2.0"}, "nodes": nodes}
     assert message in errors(write(tmp_path, doc))
+
+
+def test_a_file_without_nodes_is_just_its_root(tmp_path: Path) -> None:
+    assert list(ft.load_gltf(write(tmp_path, {"asset": {"version": "2.0"}}))) == ["scene"]
 
 
 def test_every_problem_is_reported_at_once(tmp_path: Path) -> None:

@@ -19,12 +19,13 @@ from typing import Any
 from .._errors import FormatError, MissingExtraError, Problem
 from .._tree import FrameTree
 from ._json import Checker
-from ._ros import TfSample, make_sample, tree_from_tf
+from ._ros import Checked, TfSample, check_sample, samples_of, tree_from_tf
 
 __all__ = ["load_rosbag", "read_rosbag"]
 
 _TF_TYPE = "tf2_msgs/msg/TFMessage"
 _TF_TOPICS = ("/tf", "/tf_static")
+_BATCH = 4096  # samples whose transforms are made in one call
 
 
 def _rosbags() -> tuple[Any, Any, tuple[type[BaseException], ...]]:
@@ -69,23 +70,30 @@ def read_rosbag(path: str | os.PathLike[str], *, topics: Sequence[str] = _TF_TOP
                 if conn.msgtype != _TF_TYPE:
                     raise FormatError(Problem(f"topic {conn.topic}: expected {_TF_TYPE}, got {conn.msgtype}",
                                               file=file))
+            batch: list[Checked] = []
             for conn, log_ns, raw in reader.messages(connections=connections):
-                yield from _samples(reader.deserialize(raw, conn.msgtype), f"{conn.topic} at {log_ns} ns", file)
+                batch += _checked(reader.deserialize(raw, conn.msgtype), f"{conn.topic} at {log_ns} ns", file)
+                if len(batch) >= _BATCH:
+                    yield from samples_of(batch)
+                    batch = []
+            yield from samples_of(batch)
     except errors as exc:
         raise FormatError(Problem(f"expected a readable ROS bag, got {type(exc).__name__}: {exc}", file=file)) from None
 
 
-def _samples(msg: Any, where: str, file: str) -> Iterator[TfSample]:
+def _checked(msg: Any, where: str, file: str) -> list[Checked]:
     c = Checker(file)
+    out = []
     static = where.split()[0].endswith("tf_static")
     for k, ts in enumerate(msg.transforms):
         t, r = ts.transform.translation, ts.transform.rotation
         stamp_ns = ts.header.stamp.sec * 1_000_000_000 + ts.header.stamp.nanosec
-        sample = make_sample(c, f"{where}: transforms[{k}]", stamp_ns,
+        sample = check_sample(c, f"{where}: transforms[{k}]", stamp_ns,
                              ts.header.frame_id, ts.child_frame_id, [t.x, t.y, t.z], [r.x, r.y, r.z, r.w], static)
         if sample is not None:
-            yield sample
+            out.append(sample)
     c.raise_if_any()
+    return out
 
 
 def load_rosbag(path: str | os.PathLike[str], *, topics: Sequence[str] = _TF_TOPICS) -> FrameTree:

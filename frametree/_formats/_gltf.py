@@ -41,6 +41,7 @@ from .._errors import FormatError, FrameTreeError, Problem, TransformError
 from .._scene._atomic import atomic_write
 from .._transform import Transform
 from .._tree import FrameTree
+from ._edges import edges_of
 from ._json import Checker, parse_json, read_bytes, type_name
 
 __all__ = ["dumps_gltf", "load_gltf", "save_gltf"]
@@ -116,13 +117,13 @@ def _tree_of(doc: Any, file: str, root: str | None) -> FrameTree:
     nodes = c.array(doc.get("nodes", []), "nodes", "node objects")
     counts = {plural: len(doc[plural]) if isinstance(doc.get(plural), list) else 0 for _, plural in _REFERENCES}
     parents: list[int | None] = [None] * len(nodes)
-    transforms: list[Transform | None] = []
+    poses: list[_Pose | None] = []
     scales: list[list[float] | None] = []
     for i, node in enumerate(nodes):
         place = _place(i, node)
         if not isinstance(node, dict):
             c.add(place, f"expected a node object, got {type_name(node)}")
-            transforms.append(None)
+            poses.append(None)
             scales.append(None)
             continue
         if "name" in node and not isinstance(node["name"], str):
@@ -142,18 +143,24 @@ def _tree_of(doc: Any, file: str, root: str | None) -> FrameTree:
         for key, plural in _REFERENCES:
             if key in node:
                 c.index(node[key], counts[plural], f"{place}.{key}", plural)
-        tf, scale = _node_transform(node, place, c)
-        transforms.append(tf)
+        pose, scale = _node_pose(node, place, c)
+        poses.append(pose)
         scales.append(scale)
     _check_cycles(nodes, parents, c)
     scenes = _scenes(doc, nodes, parents, c)
     c.raise_if_any()
-    return _build(doc, nodes, parents, transforms, scales, scenes, root)
+    edges = _edges(poses, nodes, c)  # type: ignore[arg-type]  # no None is left once no problem is
+    c.raise_if_any()
+    return _build(doc, nodes, parents, edges, scales, scenes, root)
 
 
-def _node_transform(node: dict[str, Any], place: str, c: Checker) -> tuple[Transform | None, list[float] | None]:
-    """The node's ``tf_parent_node`` (``None`` after recording why it has none) and its
-    scale when it is not 1 (allowed on a node without children: it only scales a mesh)."""
+# A node's edge before it is a Transform: a rigid 4x4 matrix, or (translation, rotation xyzw).
+_Pose = np.ndarray | tuple[list[float], list[float]]
+
+
+def _node_pose(node: dict[str, Any], place: str, c: Checker) -> tuple[_Pose | None, list[float] | None]:
+    """The node's ``tf_parent_node`` as numbers (``None`` after recording why it has none)
+    and its scale when it is not 1 (allowed on a node without children: it only scales a mesh)."""
     leaf = not node.get("children")
     if "matrix" in node:
         both = [key for key in ("translation", "rotation", "scale") if key in node]
@@ -172,11 +179,7 @@ def _node_transform(node: dict[str, Any], place: str, c: Checker) -> tuple[Trans
         scale = _scale(np.linalg.norm(m[:3, :3], axis=0), f"{place}.matrix", c, leaf)
         if scale is not None:
             m[:3, :3] /= scale
-        try:
-            return Transform.from_matrix(m), scale
-        except TransformError as exc:
-            c.add(f"{place}.matrix", str(exc))
-            return None, None
+        return m, scale
     t = c.numbers(node.get("translation", [0, 0, 0]), 3, f"{place}.translation", "(x, y, z)")
     r = c.numbers(node.get("rotation", [0, 0, 0, 1]), 4, f"{place}.rotation", "(x, y, z, w, glTF's order)")
     scale = None
@@ -190,7 +193,28 @@ def _node_transform(node: dict[str, Any], place: str, c: Checker) -> tuple[Trans
     if abs(norm - 1.0) > _UNIT_TOL:
         c.add(f"{place}.rotation", f"expected a unit quaternion (x, y, z, w), got {r} (norm {norm:.6g})")
         return None, None
-    return Transform.from_quaternion(r, order="xyzw", translation=t), scale
+    return (t, r), scale
+
+
+def _edges(poses: list[_Pose], nodes: list[Any], c: Checker) -> Transform | None:
+    """Every node's edge as one stack, built in two calls (TRS nodes, matrix nodes), not one per node."""
+    dq = np.empty((len(poses), 8))
+    trs = [i for i, p in enumerate(poses) if isinstance(p, tuple)]
+    matrices = [i for i, p in enumerate(poses) if not isinstance(p, tuple)]
+    if trs:
+        dq[trs] = Transform.from_quaternion([poses[i][1] for i in trs], order="xyzw",
+                                            translation=[poses[i][0] for i in trs]).dual_quaternion
+    if matrices:
+        try:
+            dq[matrices] = Transform.from_matrix(np.array([poses[i] for i in matrices])).dual_quaternion
+        except TransformError:  # shear: say which nodes, one by one
+            for i in matrices:
+                try:
+                    Transform.from_matrix(poses[i])
+                except TransformError as exc:
+                    c.add(f"{_place(i, nodes[i])}.matrix", str(exc))
+            return None
+    return Transform(dq)
 
 
 def _scale(scale: np.ndarray, place: str, c: Checker, leaf: bool) -> list[float] | None:
@@ -256,7 +280,7 @@ def _usable(name: Any) -> bool:
 
 
 def _build(doc: dict[str, Any], nodes: list[dict[str, Any]], parents: list[int | None],
-           transforms: list[Transform | None], scales: list[list[float] | None],
+           edges: Transform | None, scales: list[list[float] | None],
            scenes: list[dict[str, Any]], root: str | None) -> FrameTree:
     if root is None:
         only = scenes[0].get("name") if len(scenes) == 1 else None
@@ -295,7 +319,8 @@ def _build(doc: dict[str, Any], nodes: list[dict[str, Any]], parents: list[int |
     unit = _length_unit(doc)
     return FrameTree.from_frames(
         [root, *names], [None, *(root if p is None else names[p] for p in parents)],
-        [None, *transforms], metadata=[root_meta, *metadata], length_unit=unit)
+        Transform.concatenate([Transform.identity(), edges]) if nodes else None,
+        metadata=[root_meta, *metadata], length_unit=unit)
 
 
 def _length_unit(doc: dict[str, Any]) -> str:
@@ -308,24 +333,21 @@ def _length_unit(doc: dict[str, Any]) -> str:
 
 # --------------------------------------------------------------------------- writing
 def _document(tree: FrameTree) -> dict[str, Any]:
-    frames = [name for name in tree if tree.parent(name) is not None]
-    index = {name: i for i, name in enumerate(frames)}
+    edges = edges_of(tree)
+    index = {edge.child: i for i, edge in enumerate(edges)}
     nodes = []
-    for name in frames:
-        tf = tree.transform(name)
-        node: dict[str, Any] = {"name": name}
-        translation = tf.translation.tolist()
-        if any(translation):
-            node["translation"] = translation
-        rotation = tf.as_quaternion(order="xyzw").tolist()
-        if rotation != [0.0, 0.0, 0.0, 1.0]:
-            node["rotation"] = rotation
-        children = [index[child] for child in tree.children(name)]
+    for edge in edges:
+        node: dict[str, Any] = {"name": edge.child}
+        if any(edge.translation):
+            node["translation"] = edge.translation
+        if edge.rotation_xyzw != [0.0, 0.0, 0.0, 1.0]:
+            node["rotation"] = edge.rotation_xyzw
+        children = [index[child] for child in tree.children(edge.child)]
         if children:
             node["children"] = children
-        extras = {key: value for key, value in tree.metadata(name).items() if key != "gltf"}
+        extras = {key: value for key, value in tree.metadata(edge.child).items() if key != "gltf"}
         if extras:
-            node["extras"] = _json_value(extras, name)
+            node["extras"] = _json_value(extras, edge.child)
         nodes.append(node)
     scenes = []
     for root in tree.roots():

@@ -29,6 +29,7 @@ from .._errors import CycleError, FormatError, FrameTreeError, Problem
 from .._scene._atomic import atomic_write
 from .._transform import Transform
 from .._tree import FrameTree
+from ._edges import Edge, edges_of, transforms_of
 from ._json import Checker, parse_json, read_bytes, type_name
 
 __all__ = ["TfSample", "dumps_tf_json", "load_tf_frames", "load_tf_json", "read_tf_json",
@@ -37,6 +38,7 @@ __all__ = ["TfSample", "dumps_tf_json", "load_tf_frames", "load_tf_json", "read_
 _NS = 1_000_000_000
 _QUATERNION_TOL = 0.01  # tf2: |‖q‖² − 1| above this is an invalid quaternion
 _STAMP_KEYS = {2: ("sec", "nanosec"), 1: ("secs", "nsecs")}
+_IDENTITY = Transform.identity()
 
 
 class TfSample(NamedTuple):
@@ -64,9 +66,20 @@ def frame_id(value: Any, place: str, c: Checker) -> str | None:
     return name
 
 
-def make_sample(c: Checker, place: str, stamp_ns: int, parent: Any, child: Any, translation: Any,
-                rotation_xyzw: Any, static: bool = False) -> TfSample | None:
-    """A checked ``TfSample``, or ``None`` after recording what is wrong at ``place``."""
+class Checked(NamedTuple):
+    """A sample whose numbers passed the checks, before its ``Transform`` is made (in bulk)."""
+
+    stamp_ns: int
+    parent: str
+    child: str
+    translation: list[float]
+    rotation_xyzw: list[float]
+    static: bool
+
+
+def check_sample(c: Checker, place: str, stamp_ns: int, parent: Any, child: Any, translation: Any,
+                 rotation_xyzw: Any, static: bool = False) -> Checked | None:
+    """The sample's checked numbers, or ``None`` after recording what is wrong at ``place``."""
     p = frame_id(parent, f"{place}.header.frame_id", c)
     k = frame_id(child, f"{place}.child_frame_id", c)
     t = c.numbers(translation, 3, f"{place}.transform.translation", "(x, y, z)")
@@ -79,7 +92,13 @@ def make_sample(c: Checker, place: str, stamp_ns: int, parent: Any, child: Any, 
         return None
     if p is None or k is None or t is None or r is None:
         return None
-    return TfSample(stamp_ns, p, k, Transform.from_quaternion(r, order="xyzw", translation=t), static)
+    return Checked(stamp_ns, p, k, t, r, static)
+
+
+def samples_of(checked: list[Checked]) -> list[TfSample]:
+    """``TfSample`` s of checked numbers, their transforms made in one call."""
+    tfs = transforms_of([s.translation for s in checked], [s.rotation_xyzw for s in checked])
+    return [TfSample(s.stamp_ns, s.parent, s.child, tf, s.static) for s, tf in zip(checked, tfs)]
 
 
 # --------------------------------------------------------------------------- JSON
@@ -107,7 +126,7 @@ def _stamp(header: dict[str, Any], place: str, c: Checker) -> int | None:
     return sec * _NS + ns
 
 
-def _transform_stamped(msg: Any, place: str, c: Checker) -> TfSample | None:
+def _transform_stamped(msg: Any, place: str, c: Checker) -> Checked | None:
     if not isinstance(msg, dict) or "header" not in msg or "transform" not in msg:
         c.add(place, "expected a TransformStamped object (header, child_frame_id, transform), got "
               + (json.dumps(sorted(msg)) + " keys" if isinstance(msg, dict) else type_name(msg)))
@@ -123,7 +142,7 @@ def _transform_stamped(msg: Any, place: str, c: Checker) -> TfSample | None:
     r = _fields(parts[1], "xyzw", f"{place}.transform.rotation", c) if parts[1] is not None else None
     if stamp is None or t is None or r is None:
         return None
-    return make_sample(c, place, stamp, header["frame_id"], msg.get("child_frame_id"), t, r)
+    return check_sample(c, place, stamp, header["frame_id"], msg.get("child_frame_id"), t, r)
 
 
 def read_tf_json(path: str | os.PathLike[str]) -> list[TfSample]:
@@ -141,7 +160,7 @@ def read_tf_json(path: str | os.PathLike[str]) -> list[TfSample]:
     file = os.fspath(path)
     doc = parse_json(read_bytes(file), file)
     c = Checker(file)
-    samples: list[TfSample] = []
+    samples: list[Checked] = []
     messages = doc if isinstance(doc, list) else [doc]
     for m, msg in enumerate(messages):
         where = f"[{m}]" if isinstance(doc, list) else ""
@@ -156,7 +175,7 @@ def read_tf_json(path: str | os.PathLike[str]) -> list[TfSample]:
             if sample is not None:
                 samples.append(sample)
     c.raise_if_any()
-    return samples
+    return samples_of(samples)
 
 
 def load_tf_json(path: str | os.PathLike[str]) -> FrameTree:
@@ -189,15 +208,15 @@ def tree_from_tf(samples: Iterable[TfSample], *, source: str | None = None) -> F
         raise FormatError(Problem(f"the last transform of each edge makes a cycle: {exc}", file=source)) from None
 
 
-def _message(parent: str, child: str, tf: Transform, stamp_ns: int, ros: int) -> dict[str, Any]:
+def _message(edge: Edge, stamp_ns: int, ros: int) -> dict[str, Any]:
     sec_key, ns_key = _STAMP_KEYS[ros]
     sec, ns = divmod(stamp_ns, _NS)
-    header: dict[str, Any] = {"stamp": {sec_key: sec, ns_key: ns}, "frame_id": parent}
+    header: dict[str, Any] = {"stamp": {sec_key: sec, ns_key: ns}, "frame_id": edge.parent}
     if ros == 1:
         header = {"seq": 0, **header}
-    x, y, z = tf.translation.tolist()
-    qx, qy, qz, qw = tf.as_quaternion(order="xyzw").tolist()
-    return {"header": header, "child_frame_id": child,
+    x, y, z = edge.translation
+    qx, qy, qz, qw = edge.rotation_xyzw
+    return {"header": header, "child_frame_id": edge.child,
             "transform": {"translation": {"x": x, "y": y, "z": z},
                           "rotation": {"x": qx, "y": qy, "z": qz, "w": qw}}}
 
@@ -213,8 +232,7 @@ def dumps_tf_json(tree: FrameTree, *, stamp_ns: int = 0, ros: int = 2) -> str:
         raise FrameTreeError(f"ros: expected 1 or 2, got {ros!r}")
     if not isinstance(stamp_ns, int) or isinstance(stamp_ns, bool) or stamp_ns < 0:
         raise FrameTreeError(f"stamp_ns: expected a whole number of nanoseconds >= 0, got {stamp_ns!r}")
-    transforms = [_message(parent, name, tree.transform(name), stamp_ns, ros)
-                  for name in tree if (parent := tree.parent(name)) is not None]
+    transforms = [_message(edge, stamp_ns, ros) for edge in edges_of(tree)]
     return json.dumps({"transforms": transforms}, indent=2) + "\n"
 
 
@@ -289,7 +307,7 @@ def load_tf_frames(path: str | os.PathLike[str]) -> FrameTree:
         line = fields.pop("line")
         parent = frame_id(fields.pop("parent"), f"line {line}: parent", c)
         if parent is not None:
-            samples.append(TfSample(0, parent, name, Transform.identity()))
+            samples.append(TfSample(0, parent, name, _IDENTITY))
         fields.update(pose="unknown")
         frames[name] = {"tf2": fields}
     c.raise_if_any()
