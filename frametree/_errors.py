@@ -14,8 +14,12 @@ The hierarchy::
     └── SceneError                      a scene file (or a frame body) that does not
         │                               validate; carries every ``Problem`` found
         └── FormatError                 a foreign file (glTF, ROS transforms, a bag) that
-            │                           cannot be read faithfully: malformed, a cycle, a scale
-            └── MissingExtraError       (also ImportError) the format needs an install extra
+                                        cannot be read faithfully: malformed, a cycle, a scale
+
+    ModuleNotFoundError (ImportError)
+    └── MissingExtraError               a part that needs an install extra not installed
+                                        (``pip install 'frametree[formats]'``); the CLI
+                                        gives it one line and exit code 6
 
 Messages say what was expected and what was given, and name the frames involved.
 The CLI maps these to exit codes and the service to HTTP statuses, each in one
@@ -158,9 +162,12 @@ class FormatError(SceneError):
     """
 
 
-class MissingExtraError(FormatError, ImportError):
-    """A format whose parser is an install extra that is not installed."""
+class MissingExtraError(ModuleNotFoundError):
+    """A part whose package is an install extra that is not installed.
 
-    def __init__(self, package: str, what: str) -> None:
-        self.package = package
-        super().__init__(f"{what} needs the {package!r} package: pip install 'frametree[formats]'")
+    Not a ``FrameTreeError``: nothing is wrong with the data, only with the installation,
+    so code that handles bad input does not swallow it.
+    """
+
+    def __init__(self, package: str, what: str, extra: str = "formats") -> None:
+        super().__init__(f"{what} needs the {package!r} package: pip install 'frametree[{extra}]'", name=package)

@@ -316,8 +316,8 @@ def test_a_missing_extra_is_one_line_naming_the_pip_install(tmp_path: Path, monk
     monkeypatch.setattr(builtins, "__import__", no_rosbags)
     with pytest.raises(ft.MissingExtraError) as err:
         ft.load_rosbag(tmp_path / "tf.bag")
-    assert isinstance(err.value, ImportError)
+    assert isinstance(err.value, ModuleNotFoundError) and err.value.name == "rosbags"
     assert str(err.value) == "reading ROS bags needs the 'rosbags' package: pip install 'frametree[formats]'"
     (tmp_path / "tf.bag").write_bytes(b"")
-    assert main(["import", str(tmp_path / "tf.bag")]) == 3
+    assert main(["import", str(tmp_path / "tf.bag")]) == 6
     assert capsys.readouterr().err == f"frametree: {err.value}\n"

@@ -59,6 +59,11 @@ def read_rosbag(path: str | os.PathLike[str], *, topics: Sequence[str] = _TF_TOP
     file = os.fspath(path)
     if not os.path.exists(file):
         raise FormatError(f"{file}: no such file or folder")
+    return _read(reader_class, typestore, errors, file, topics)
+
+
+def _read(reader_class: Any, typestore: Any, errors: tuple[type[BaseException], ...], file: str,
+          topics: Sequence[str]) -> Iterator[TfSample]:
     try:
         with reader_class([Path(file)], default_typestore=typestore) as reader:
             connections = [conn for conn in reader.connections if conn.topic in topics]
