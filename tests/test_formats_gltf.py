@@ -228,6 +228,8 @@ def test_scale_on_a_leaf_is_kept_in_metadata_and_refused_above_children(tmp_path
     ([{"matrix": [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1], "translation": [1, 2, 3]}],
      "expected either matrix or translation/rotation/scale, got matrix and translation"),
     ([{"mesh": 0}], "nodes[0].mesh: expected an index into meshes, got 0, but the file has none"),
+    ([{}, {"name": "far", "translation": [1e200, 0, 0]}], "nodes[1] 'far': translation: expected components within ±1e+150"),
+    ([{"translation": [10**400, 0, 0]}], "nodes[0].translation: expected 3 finite numbers (x, y, z)"),
     ([{"camera": -1}], "nodes[0].camera: expected an index into cameras"),
     ([{"name": 7}], "nodes[0]: name: expected a string, got a number"),
     (["node"], "nodes[0]: expected a node object, got a string"),

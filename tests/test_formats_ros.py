@@ -106,6 +106,7 @@ def test_round_trip_writes_ros_field_layout(tmp_path: Path) -> None:
     (lambda m: m["header"]["stamp"].update(nanosec=1_000_000_000), "expected whole sec and nanosec from 0 to 999999999"),
     (lambda m: m["header"]["stamp"].update(sec=1.5), "expected whole sec and nanosec"),
     (lambda m: m.pop("transform"), "message: expected a TransformStamped object"),
+    (lambda m: m["transform"]["translation"].update(x=1e200), "message.transform: translation: expected components within"),
     (lambda m: m.update(header=[]), "message.header: expected an object with frame_id and stamp, got an array"),
 ])
 def test_bad_messages_are_refused_naming_the_place(tmp_path: Path, change: Any, message: str) -> None:

@@ -79,9 +79,9 @@ def _read(reader_class: Any, typestore: Any, errors: tuple[type[BaseException], 
             for conn, log_ns, raw in reader.messages(connections=connections):
                 batch += _checked(reader.deserialize(raw, conn.msgtype), f"{conn.topic} at {log_ns} ns", file)
                 if len(batch) >= _BATCH:
-                    yield from samples_of(batch)
+                    yield from samples_of(batch, file)
                     batch = []
-            yield from samples_of(batch)
+            yield from samples_of(batch, file)
     except errors as exc:
         raise FormatError(Problem(f"expected a readable ROS bag, got {type(exc).__name__}: {exc}", file=file)) from None
 

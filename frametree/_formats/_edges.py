@@ -6,13 +6,16 @@ Building or reading a ``Transform`` costs microseconds of checks each time; a fi
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import NamedTuple
+from collections.abc import Callable, Sequence
+from typing import Any, NamedTuple
 
+import numpy as np
+
+from .._errors import FormatError, Problem, TransformError
 from .._transform import Transform
 from .._tree import FrameTree
 
-__all__ = ["Edge", "edges_of", "transforms_of"]
+__all__ = ["Edge", "edges_of", "from_xyzw", "in_bulk"]
 
 
 class Edge(NamedTuple):
@@ -34,8 +37,24 @@ def edges_of(tree: FrameTree) -> list[Edge]:
             for name, t, r in zip(frames, stack.translation.tolist(), stack.as_quaternion(order="xyzw").tolist())]
 
 
-def transforms_of(translations: Sequence[Sequence[float]], rotations_xyzw: Sequence[Sequence[float]]) -> list[Transform]:
-    """One ``Transform`` per (translation, rotation ``x, y, z, w``) pair, made in one call."""
-    if not translations:
-        return []
-    return list(Transform.from_quaternion(rotations_xyzw, order="xyzw", translation=translations))
+def in_bulk(make: Callable[..., Transform], columns: Sequence[Any], places: Sequence[str],
+            file: str | None) -> Transform:
+    """``make(*columns)``: one stack from stacked arguments, in one call. If it refuses, a
+    ``FormatError`` names each row it refuses (a translation beyond ±1e150, a sheared
+    matrix) by its place."""
+    arrays = [np.asarray(column, dtype=float) for column in columns]
+    try:
+        return make(*arrays)
+    except TransformError as exc:
+        problems = []
+        for i, place in enumerate(places):
+            try:
+                make(*(array[i] for array in arrays))
+            except TransformError as one:
+                problems.append(Problem(f"{place}: {one}", file=file))
+        raise FormatError(problems or [Problem(str(exc), file=file)], file=file) from None
+
+
+def from_xyzw(translations: np.ndarray, rotations_xyzw: np.ndarray) -> Transform:
+    """Transforms from translations and rotations ``(x, y, z, w)``."""
+    return Transform.from_quaternion(rotations_xyzw, order="xyzw", translation=translations)

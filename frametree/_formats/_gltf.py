@@ -37,11 +37,11 @@ from typing import Any
 
 import numpy as np
 
-from .._errors import FormatError, FrameTreeError, Problem, TransformError
+from .._errors import FormatError, FrameTreeError, Problem
 from .._scene._atomic import atomic_write
 from .._transform import Transform
 from .._tree import FrameTree
-from ._edges import edges_of
+from ._edges import edges_of, from_xyzw, in_bulk
 from ._json import Checker, parse_json, read_bytes, type_name
 
 __all__ = ["dumps_gltf", "load_gltf", "save_gltf"]
@@ -149,8 +149,7 @@ def _tree_of(doc: Any, file: str, root: str | None) -> FrameTree:
     _check_cycles(nodes, parents, c)
     scenes = _scenes(doc, nodes, parents, c)
     c.raise_if_any()
-    edges = _edges(poses, nodes, c)  # type: ignore[arg-type]  # no None is left once no problem is
-    c.raise_if_any()
+    edges = _edges(poses, nodes, file)  # type: ignore[arg-type]  # no None is left once no problem is
     return _build(doc, nodes, parents, edges, scales, scenes, root)
 
 
@@ -196,24 +195,20 @@ def _node_pose(node: dict[str, Any], place: str, c: Checker) -> tuple[_Pose | No
     return (t, r), scale
 
 
-def _edges(poses: list[_Pose], nodes: list[Any], c: Checker) -> Transform | None:
+def _edges(poses: list[_Pose], nodes: list[Any], file: str) -> Transform | None:
     """Every node's edge as one stack, built in two calls (TRS nodes, matrix nodes), not one per node."""
+    if not poses:
+        return None
     dq = np.empty((len(poses), 8))
-    trs = [i for i, p in enumerate(poses) if isinstance(p, tuple)]
-    matrices = [i for i, p in enumerate(poses) if not isinstance(p, tuple)]
+    trs = [i for i, pose in enumerate(poses) if isinstance(pose, tuple)]
+    matrices = [i for i, pose in enumerate(poses) if not isinstance(pose, tuple)]
     if trs:
-        dq[trs] = Transform.from_quaternion([poses[i][1] for i in trs], order="xyzw",
-                                            translation=[poses[i][0] for i in trs]).dual_quaternion
+        columns = [[poses[i][0] for i in trs], [poses[i][1] for i in trs]]
+        places = [_place(i, nodes[i]) for i in trs]
+        dq[trs] = in_bulk(from_xyzw, columns, places, file).dual_quaternion
     if matrices:
-        try:
-            dq[matrices] = Transform.from_matrix(np.array([poses[i] for i in matrices])).dual_quaternion
-        except TransformError:  # shear: say which nodes, one by one
-            for i in matrices:
-                try:
-                    Transform.from_matrix(poses[i])
-                except TransformError as exc:
-                    c.add(f"{_place(i, nodes[i])}.matrix", str(exc))
-            return None
+        places = [f"{_place(i, nodes[i])}.matrix" for i in matrices]
+        dq[matrices] = in_bulk(Transform.from_matrix, [[poses[i] for i in matrices]], places, file).dual_quaternion
     return Transform(dq)
 
 

@@ -97,7 +97,10 @@ class Checker:
             shown = json.dumps(value) if isinstance(value, list) and len(value) <= 20 else type_name(value)
             self.add(place, f"expected {count} numbers {what}, got {shown}")
             return None
-        out = [float(v) for v in value]
+        try:
+            out = [float(v) for v in value]
+        except OverflowError:  # an integer with hundreds of digits
+            out = [math.inf]
         if not all(math.isfinite(v) for v in out):
             self.add(place, f"expected {count} finite numbers {what}, got {json.dumps(value)}")
             return None

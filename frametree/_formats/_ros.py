@@ -29,7 +29,7 @@ from .._errors import CycleError, FormatError, FrameTreeError, Problem
 from .._scene._atomic import atomic_write
 from .._transform import Transform
 from .._tree import FrameTree
-from ._edges import Edge, edges_of, transforms_of
+from ._edges import Edge, edges_of, from_xyzw, in_bulk
 from ._json import Checker, parse_json, read_bytes, type_name
 
 __all__ = ["TfSample", "dumps_tf_json", "load_tf_frames", "load_tf_json", "read_tf_json",
@@ -75,6 +75,7 @@ class Checked(NamedTuple):
     translation: list[float]
     rotation_xyzw: list[float]
     static: bool
+    place: str
 
 
 def check_sample(c: Checker, place: str, stamp_ns: int, parent: Any, child: Any, translation: Any,
@@ -92,12 +93,15 @@ def check_sample(c: Checker, place: str, stamp_ns: int, parent: Any, child: Any,
         return None
     if p is None or k is None or t is None or r is None:
         return None
-    return Checked(stamp_ns, p, k, t, r, static)
+    return Checked(stamp_ns, p, k, t, r, static, f"{place}.transform")
 
 
-def samples_of(checked: list[Checked]) -> list[TfSample]:
+def samples_of(checked: list[Checked], file: str) -> list[TfSample]:
     """``TfSample`` s of checked numbers, their transforms made in one call."""
-    tfs = transforms_of([s.translation for s in checked], [s.rotation_xyzw for s in checked])
+    if not checked:
+        return []
+    columns = [[s.translation for s in checked], [s.rotation_xyzw for s in checked]]
+    tfs = in_bulk(from_xyzw, columns, [s.place for s in checked], file)
     return [TfSample(s.stamp_ns, s.parent, s.child, tf, s.static) for s, tf in zip(checked, tfs)]
 
 
@@ -175,7 +179,7 @@ def read_tf_json(path: str | os.PathLike[str]) -> list[TfSample]:
             if sample is not None:
                 samples.append(sample)
     c.raise_if_any()
-    return samples_of(samples)
+    return samples_of(samples, file)
 
 
 def load_tf_json(path: str | os.PathLike[str]) -> FrameTree:
