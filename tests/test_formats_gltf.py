@@ -130,6 +130,12 @@ def test_sweep_every_sample_loads_or_is_refused_naming_the_place() -> None:
         else:
             nodes += check_against_oracle(path)
             outcome["loaded"] += 1
+            tree = ft.load_gltf(path)  # and the scene file written from it loads back the same
+            back = ft.loads_scene(ft.dumps_scene(tree))
+            assert list(back) == list(tree)
+            for name in tree:
+                assert back.parent(name) == tree.parent(name) and back.metadata(name) == tree.metadata(name)
+                assert back.transform(name).approx_equal(tree.transform(name), atol=1e-12)
     print(f"glTF2 samples: {len(files)} files, {outcome['loaded']} loaded ({nodes} nodes, each against the "
           f"matrix product), {outcome['refused']} refused")
     assert outcome["refused"] == len(REFUSED) and outcome["loaded"] == len(files) - len(REFUSED) >= 40
