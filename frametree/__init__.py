@@ -9,7 +9,9 @@ from ._errors import (
     CycleError,
     DuplicateFrameError,
     FrameHasChildrenError,
+    FormatError,
     FrameTreeError,
+    MissingExtraError,
     NoPathError,
     Problem,
     SceneChangedError,
@@ -33,9 +35,14 @@ from ._tree import FrameTree
 
 __version__ = "0.1.0"
 
-# The service and the client pull in FastAPI, uvicorn and httpx, and plotting matplotlib;
-# import them on first use so that ``import frametree`` and every CLI command stay quick.
-_LAZY = {"serve": "._service", "create_app": "._service", "Client": "._client", "plot_frames": "._plot"}
+# The service and the client pull in FastAPI, uvicorn and httpx, plotting matplotlib, the
+# formats their parsers (rosbags, an install extra); import them on first use so that
+# ``import frametree`` and every CLI command stay quick, and a missing extra errors only
+# when it is used.
+_FORMATS = ("load_gltf", "save_gltf", "dumps_gltf", "TfSample", "read_tf_json", "load_tf_json",
+            "dumps_tf_json", "save_tf_json", "load_tf_frames", "tree_from_tf", "read_rosbag", "load_rosbag")
+_LAZY = {"serve": "._service", "create_app": "._service", "Client": "._client", "plot_frames": "._plot",
+         **dict.fromkeys(_FORMATS, "._formats")}
 
 
 def __getattr__(name: str) -> object:
@@ -60,6 +67,8 @@ __all__ = [
     "FrameHasChildrenError",
     "SceneChangedError",
     "SceneError",
+    "FormatError",
+    "MissingExtraError",
     "Problem",
     "load_scene",
     "loads_scene",
@@ -75,5 +84,6 @@ __all__ = [
     "create_app",
     "Client",
     "plot_frames",
+    *_FORMATS,
     "__version__",
 ]

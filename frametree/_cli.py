@@ -9,7 +9,7 @@ Exit codes (mapped in ``main``, and only there):
 3   a scene file is missing, unreadable or invalid
 4   a frame problem: unknown frame, no path between frames, cycle, children
 5   ``serve`` could not start listening (address in use, unknown host)
-6   an optional part is not installed (``plot`` needs ``pip install 'frametree[plot]'``)
+6   an optional part is not installed (``plot`` needs ``pip install 'frametree[plot]'``, bags ``[formats]``)
 ==  ========================================================================
 """
 
@@ -24,6 +24,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import frametree as ft
+from frametree._cli_formats import add_commands as _add_format_commands
 
 EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, EXIT_SCENE, EXIT_FRAME, EXIT_SERVE = 0, 1, 2, 3, 4, 5
 EXIT_MISSING = 6
@@ -366,6 +367,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="also answer requests whose Host is NAME (repeatable; '*' for any); "
                         "by default only loopback names and --host")
     p.set_defaults(run=_cmd_serve)
+
+    _add_format_commands(sub)  # import, export
     return parser
 
 

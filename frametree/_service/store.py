@@ -242,8 +242,10 @@ class LiveScene:
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> None:
         """Start the writer task (on the running loop), after removing what killed writers left."""
-        for leftover in self._scene.remove_stale_temps():
-            log.warning("removed %s, left by a writer that was killed mid-save", leftover)
+        leftovers = self._scene.remove_stale_temps()
+        if leftovers:
+            log.warning("removed %d temporary file(s) left by a writer that was killed mid-save: %s",
+                        len(leftovers), ", ".join(leftovers))
         self._writer = asyncio.get_running_loop().create_task(self._write_loop(), name="frametree-writer")
 
     async def stop(self) -> None:

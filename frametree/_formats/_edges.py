@@ -1,0 +1,60 @@
+"""Samples and edges in bulk: one Transform call for many, not one per frame.
+
+Building or reading a ``Transform`` costs microseconds of checks each time; a file with
+100 000 frames makes them all at once instead.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from .._errors import FormatError, Problem, TransformError
+from .._transform import Transform
+from .._tree import FrameTree
+
+__all__ = ["Edge", "edges_of", "from_xyzw", "in_bulk"]
+
+
+class Edge(NamedTuple):
+    """A frame's edge as plain numbers: ``tf_parent_child``, its rotation ``(x, y, z, w)``."""
+
+    parent: str
+    child: str
+    translation: list[float]
+    rotation_xyzw: list[float]
+
+
+def edges_of(tree: FrameTree) -> list[Edge]:
+    """Every non-root frame's edge, in the tree's order."""
+    frames = [name for name in tree if tree.parent(name) is not None]
+    if not frames:
+        return []
+    stack = Transform.concatenate([tree.transform(name) for name in frames])
+    return [Edge(tree.parent(name), name, t, r)  # type: ignore[arg-type]  # not a root
+            for name, t, r in zip(frames, stack.translation.tolist(), stack.as_quaternion(order="xyzw").tolist())]
+
+
+def in_bulk(make: Callable[..., Transform], columns: Sequence[Any], places: Sequence[str],
+            file: str | None) -> Transform:
+    """``make(*columns)``: one stack from stacked arguments, in one call. If it refuses, a
+    ``FormatError`` names each row it refuses (a translation beyond ±1e150, a sheared
+    matrix) by its place."""
+    arrays = [np.asarray(column, dtype=float) for column in columns]
+    try:
+        return make(*arrays)
+    except TransformError as exc:
+        problems = []
+        for i, place in enumerate(places):
+            try:
+                make(*(array[i] for array in arrays))
+            except TransformError as one:
+                problems.append(Problem(f"{place}: {one}", file=file))
+        raise FormatError(problems or [Problem(str(exc), file=file)], file=file) from None
+
+
+def from_xyzw(translations: np.ndarray, rotations_xyzw: np.ndarray) -> Transform:
+    """Transforms from translations and rotations ``(x, y, z, w)``."""
+    return Transform.from_quaternion(rotations_xyzw, order="xyzw", translation=translations)
