@@ -16,7 +16,14 @@ The hierarchy::
     ├── SceneChangedError               saving over a scene file whose content changed
     │                                   since it was read (someone else saved it)
     └── SceneError                      a scene file (or a frame body) that does not
-                                        validate; carries every ``Problem`` found
+        │                               validate; carries every ``Problem`` found
+        └── FormatError                 a foreign file (glTF, ROS transforms, a bag) that
+                                        cannot be read faithfully: malformed, a cycle, a scale
+
+    ModuleNotFoundError (ImportError)
+    └── MissingExtraError               a part that needs an install extra not installed
+                                        (``pip install 'frametree[formats]'``); the CLI
+                                        gives it one line and exit code 6
 
 Messages say what was expected and what was given, and name the frames involved.
 The CLI maps these to exit codes and the service to HTTP statuses, each in one
@@ -38,6 +45,8 @@ __all__ = [
     "ExtrapolationError",
     "SceneChangedError",
     "SceneError",
+    "FormatError",
+    "MissingExtraError",
     "Problem",
 ]
 
@@ -195,3 +204,22 @@ class SceneError(FrameTreeError):
         self.problems: list[Problem] = list(problems)
         self.file = file if file is not None else (self.problems[0].file if self.problems else None)
         super().__init__("\n".join(str(p) for p in self.problems))
+
+
+class FormatError(SceneError):
+    """A foreign file (glTF, ROS transforms, a bag) that cannot be read faithfully.
+
+    Like ``SceneError`` it carries every ``Problem`` found; each names the place in the
+    file (``nodes[3] 'wheel': rotation: ...``).
+    """
+
+
+class MissingExtraError(ModuleNotFoundError):
+    """A part whose package is an install extra that is not installed.
+
+    Not a ``FrameTreeError``: nothing is wrong with the data, only with the installation,
+    so code that handles bad input does not swallow it.
+    """
+
+    def __init__(self, package: str, what: str, extra: str = "formats") -> None:
+        super().__init__(f"{what} needs the {package!r} package: pip install 'frametree[{extra}]'", name=package)

@@ -218,7 +218,9 @@ def test_start_removes_what_killed_writers_left_and_nothing_else(scene):
     with ServiceProcess(scene) as srv:
         assert [p.name for p in leftovers if p.exists()] == []
         assert all(p.exists() for p in others)
-        assert srv.log().count("left by a writer that was killed") == 2
+        log = srv.log()
+        assert log.count("left by a writer that was killed") == 1  # one line, however many
+        assert all(str(path) in log for path in leftovers) and not any(str(path) in log for path in others)
 
 
 def test_an_edit_keeping_size_and_mtime_is_not_written_over(scene):

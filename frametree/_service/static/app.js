@@ -410,7 +410,7 @@ function apply(event) {
     state.frames.set(frame, { parent: event.parent, translation: t.translation,
       rotation: [t.rotation.w, t.rotation.x, t.rotation.y, t.rotation.z] });
   }
-  return kind === "reloaded";
+  return kind === "reloaded" || kind === "bulk" || kind === "resync";  // read the snapshot again
 }
 
 async function fetchSnapshot(signal) {
