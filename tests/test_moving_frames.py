@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation, Slerp
 
-from frametree import ExtrapolationError, FrameTree, FrameTreeError, Transform
+from frametree import ExtrapolationError, FrameTree, FrameTreeError, NoPathError, Transform, UnknownFrameError
 from oracles import homogeneous, rz
 
 
@@ -340,3 +340,22 @@ def test_copy_reparent_and_remove_keep_histories_apart():
     np.testing.assert_allclose(tree.pose("n", relative_to="w").translation, [4, 0, 0])
     with pytest.raises(FrameTreeError, match="static"):
         tree.samples("n")
+
+
+def test_bad_times_and_missing_paths_through_moving_frames_are_clear_errors():
+    tree = FrameTree()
+    tree.add_frame("w")
+    tree.add_frame("m", "w", Transform.identity(), stamp=0.0)
+    tree.add_frame("other")
+    tree.add_frame("n", "other", Transform.identity(), stamp=0.0)
+    with pytest.raises(NoPathError):
+        tree.pose("m", relative_to="n")
+    with pytest.raises(NoPathError):
+        tree.poses(["m", "n"], relative_to="w", at=0.0)
+    for bad in ("noon", float("nan"), [[0.0]], [0.0, float("inf")]):
+        with pytest.raises(FrameTreeError, match="at: expected a finite time in seconds"):
+            tree.pose("m", relative_to="w", at=bad)
+    with pytest.raises(FrameTreeError, match="source_at: expected a finite time"):
+        tree.pose("m", relative_to="w", at=0.0, source_at="then", fixed="w")
+    with pytest.raises(UnknownFrameError):
+        tree.pose("m", relative_to="w", at=0.0, fixed="nowhere")
