@@ -71,10 +71,11 @@ def _json_lines(report: dict[str, Any]) -> str:
     return "{\n" + ",\n".join(lines) + "\n}"
 
 
-def _short_pose(tf: ft.Transform) -> str:
-    axis, angle = tf.as_axis_angle(degrees=True)
-    turn = "" if float(angle) < 5e-10 else f"  {_num(float(angle))} deg about {_vec(axis)}"
-    return f"t={_vec(tf.translation)}{turn}"
+def _short_poses(tfs: ft.Transform) -> list[str]:
+    """``t=(x, y, z)`` and, when it turns, ``A deg about (ax, ay, az)`` for each of a stack."""
+    axes, angles = tfs.as_axis_angle(degrees=True)
+    return [f"t={_vec(t)}" + ("" if angle < 5e-10 else f"  {_num(angle)} deg about {_vec(axis)}")
+            for t, axis, angle in zip(tfs.translation.tolist(), axes.tolist(), angles.tolist())]
 
 
 # --------------------------------------------------------------------------- commands
@@ -105,53 +106,90 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return EXIT_PROBLEMS if failed else EXIT_OK
 
 
+_MAX_INDENT = 24  # deeper frames keep this indentation and show their depth as a number
+
+
+def _tree_line(name: str, depth: int) -> str:
+    """``name`` indented by its depth; past ``_MAX_INDENT`` levels, ``[depth] name``."""
+    if depth <= _MAX_INDENT:
+        return "  " * depth + name
+    return "  " * _MAX_INDENT + f"[{depth}] {name}"
+
+
 def _cmd_tree(args: argparse.Namespace) -> int:
     tree = ft.load_scene(args.file)
     if args.ref is not None:
         tree.pose(args.ref, relative_to=args.ref)  # unknown frame: fail before printing
-
-    def show(name: str, depth: int) -> None:
-        line = "  " * depth + name
-        if tree.parent(name) is not None:
-            line += "  " + _short_pose(tree.transform(name))
+    # depth first, parents before children, children in order; a list as the stack, so a
+    # chain of any depth costs time and memory linear in the number of frames
+    order: list[tuple[str, int, str]] = []  # (frame, depth, its root)
+    stack = [(root, 0, root) for root in reversed(tree.roots())]
+    while stack:
+        name, depth, root = stack.pop()
+        order.append((name, depth, root))
+        stack.extend((child, depth + 1, root) for child in reversed(tree.children(name)))
+    if not order:
+        return EXIT_OK
+    names = [name for name, _, _ in order]
+    edges = _short_poses(ft.Transform.concatenate([tree.transform(name) for name in names]))
+    in_ref: dict[str, str] = {}
+    if args.ref is not None:
+        ref_root = next(root for name, _, root in order if name == args.ref)
+        same = [name for name, _, root in order if root == ref_root]
+        in_ref = dict(zip(same, _short_poses(tree.poses(same, relative_to=args.ref))))
+    write = sys.stdout.write
+    for (name, depth, root), edge in zip(order, edges):
+        line = _tree_line(name, depth) + ("" if name == root else "  " + edge)
         if args.ref is not None and name != args.ref:
-            try:
-                line += f"  | in {args.ref}: " + _short_pose(tree.pose(name, relative_to=args.ref))
-            except ft.NoPathError:
-                line += f"  | no path to {args.ref}"
-        print(line)
-        for child in tree.children(name):
-            show(child, depth + 1)
-
-    sys.setrecursionlimit(max(sys.getrecursionlimit(), 4 * len(tree) + 100))
-    for root in tree.roots():
-        show(root, 0)
+            line += f"  | in {args.ref}: " + in_ref[name] if name in in_ref else f"  | no path to {args.ref}"
+        write(line + "\n")
     return EXIT_OK
+
+
+def _dot_string(text: str) -> str:
+    """``text`` as a DOT quoted string, kept as UTF-8 (Graphviz draws ``\\u00f6`` literally).
+
+    Inside DOT's quotes only ``\\"`` is an escape; a backslash is doubled so that a name
+    ending in one cannot swallow the closing quote, and so that it shows as one backslash in
+    the label (Graphviz reads labels as escape strings).
+    """
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+_MERMAID_ENTITIES = {"#": "#35;", '"': "#quot;", "<": "#lt;", ">": "#gt;", "&": "#amp;", "`": "#96;"}
+
+
+def _mermaid_label(text: str) -> str:
+    """``text`` inside a Mermaid ``["..."]`` label: entity codes for what Mermaid would read."""
+    return "".join(_MERMAID_ENTITIES.get(c, c) for c in text)
+
+
+def _write_utf8(text: str) -> None:
+    """Write ``text`` to stdout as UTF-8, whatever the locale says."""
+    sys.stdout.flush()
+    out = getattr(sys.stdout, "buffer", None)
+    if out is None:
+        sys.stdout.write(text)
+    else:
+        out.write(text.encode("utf-8", "surrogateescape"))
+        out.flush()
 
 
 def _cmd_graph(args: argparse.Namespace) -> int:
     tree = ft.load_scene(args.file)
     names = list(tree)
+    edges = [(tree.parent(name), name) for name in names if tree.parent(name) is not None]
     if args.format == "dot":
-        print("digraph frames {")
-        print("  rankdir=TB;")
-        for name in names:
-            print(f"  {json.dumps(name)};")
-        for name in names:
-            parent = tree.parent(name)
-            if parent is not None:
-                print(f"  {json.dumps(parent)} -> {json.dumps(name)};")
-        print("}")
+        lines = ["digraph frames {", "  rankdir=TB;"]
+        lines += [f"  {_dot_string(name)};" for name in names]
+        lines += [f"  {_dot_string(parent)} -> {_dot_string(name)};" for parent, name in edges]
+        lines.append("}")
     else:
         ids = {name: f"f{i}" for i, name in enumerate(names)}
-        print("graph TD")
-        for name in names:
-            label = name.replace('"', "#quot;")
-            print(f'  {ids[name]}["{label}"]')
-        for name in names:
-            parent = tree.parent(name)
-            if parent is not None:
-                print(f"  {ids[parent]} --> {ids[name]}")
+        lines = ["graph TD"]
+        lines += [f'  {ids[name]}["{_mermaid_label(name)}"]' for name in names]
+        lines += [f"  {ids[parent]} --> {ids[name]}" for parent, name in edges]
+    _write_utf8("\n".join(lines) + "\n")
     return EXIT_OK
 
 

@@ -267,3 +267,82 @@ def test_rm_with_children_delete_says_how_many_went(seed_copy: Path) -> None:
     proc = run("rm", str(seed_copy), "container", "--children", "delete")
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip().endswith("removed 'container' and 1 frame(s) below it")
+
+
+def _limited_memory(megabytes: int):
+    """A ``preexec_fn`` capping the child's address space, so a blow-up fails instead of swapping."""
+    import resource
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (megabytes << 20, megabytes << 20))
+    return limit
+
+
+def test_tree_of_a_200000_deep_chain_is_linear_in_output(tmp_path: Path) -> None:
+    import frametree as ft
+
+    depth = 200_000
+    names = [f"f{i}" for i in range(depth)]
+    steps = np.tile([0.0, 0.0, 1.0], (depth, 1))
+    steps[0] = 0.0  # the root has no pose
+    chain = ft.FrameTree.from_frames(names, [None, *names[:-1]], ft.Transform.from_translation(steps))
+    path = tmp_path / "chain.yaml"
+    ft.save_scene(chain, path)
+    proc = subprocess.run([sys.executable, "-m", "frametree", "tree", str(path)], capture_output=True,
+                          text=True, timeout=600, preexec_fn=_limited_memory(3072))
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    lines = proc.stdout.splitlines()
+    assert len(lines) == depth
+    assert lines[0] == "f0"
+    assert lines[1] == "  f1  t=(0, 0, 1)"
+    # the indentation stops growing: the deepest frame shows its depth as a number
+    assert lines[-1].lstrip() == f"[{depth - 1}] f{depth - 1}  t=(0, 0, 1)"
+    assert max(map(len, lines)) < 100
+    assert len(proc.stdout) < 100 * depth
+
+
+def test_tree_prints_siblings_in_order_below_their_parent(tmp_path: Path) -> None:
+    path = tmp_path / "s.yaml"
+    path.write_text("frametree: 1\nframes:\n  r: {parent: null}\n  a: {parent: r}\n  b: {parent: r}\n"
+                    "  a1: {parent: a}\n  s: {parent: null}\n")
+    proc = run("tree", str(path))
+    assert proc.returncode == 0, proc.stderr
+    assert [line.split("  t=")[0] for line in proc.stdout.splitlines()] == ["r", "  a", "    a1", "  b", "s"]
+
+
+GRAPH_NAMES = ["wörld", "a\\", 'q"x#1<b>&`c`']
+
+
+@pytest.fixture
+def odd_names(tmp_path: Path) -> Path:
+    path = tmp_path / "odd.yaml"
+    frames = "".join(f"  {json.dumps(name)}: {{parent: {json.dumps(GRAPH_NAMES[0])}}}\n" for name in GRAPH_NAMES[1:])
+    path.write_text(f"frametree: 1\nframes:\n  {json.dumps(GRAPH_NAMES[0])}: {{parent: null}}\n{frames}",
+                    encoding="utf-8")
+    return path
+
+
+def test_graph_dot_writes_utf8_with_dot_quoting(odd_names: Path) -> None:
+    proc = subprocess.run([sys.executable, "-m", "frametree", "graph", str(odd_names)], capture_output=True,
+                          timeout=120, env={**__import__("os").environ, "LC_ALL": "C", "PYTHONIOENCODING": "ascii"})
+    assert proc.returncode == 0, proc.stderr
+    text = proc.stdout.decode("utf-8")
+    assert "\\u00f6" not in text
+    assert '"wörld" -> "a\\\\";' in text  # a backslash doubled, so it cannot end the string
+    assert '"wörld" -> "q\\"x#1<b>&`c`";' in text
+    dot = shutil.which("dot")
+    if dot is None:
+        return
+    # Graphviz itself, where installed, draws each name as it is
+    svg = subprocess.run([dot, "-Tsvg"], input=proc.stdout, capture_output=True, timeout=60, check=True).stdout
+    from xml.etree import ElementTree
+
+    labels = [el.text for el in ElementTree.fromstring(svg).iter("{http://www.w3.org/2000/svg}text")]
+    assert sorted(labels) == sorted(GRAPH_NAMES)
+
+
+def test_graph_mermaid_labels_use_entity_codes(odd_names: Path) -> None:
+    proc = run("graph", str(odd_names), "--format", "mermaid")
+    assert proc.returncode == 0, proc.stderr
+    assert 'f0["wörld"]' in proc.stdout
+    assert 'f2["q#quot;x#35;1#lt;b#gt;#amp;#96;c#96;"]' in proc.stdout
