@@ -12,8 +12,9 @@ boundary. Conventions (see the package README):
 
 The Hamilton product is written down once, as a table of ``(out, left, right, sign)``
 terms; the dual-quaternion product is derived from it, and both are evaluated either as
-one small matrix product (single values, where numpy's per-call overhead dominates) or
-component-wise over contiguous rows (stacks, where arithmetic dominates).
+straight-line Python generated from the table (single values, where numpy's per-call
+overhead dominates) or component-wise over contiguous rows (stacks, where arithmetic
+dominates), adding the terms in the same order, so both give the same bits.
 """
 
 from __future__ import annotations
@@ -35,24 +36,45 @@ _DUAL = (
 )
 
 
-def _left_matrix_map(terms: tuple[tuple[int, int, int, int], ...], n: int) -> np.ndarray:
-    """``M`` with ``(a @ M).reshape(n, n) @ b == a * b``: a's left-multiplication matrix."""
-    m = np.zeros((n, n * n))
-    for i, j, k, s in terms:
-        m[j, i * n + k] += s
-    return m
+def _scalar_product(name: str, terms: tuple[tuple[int, int, int, int], ...], n: int):
+    """The product of ``terms`` as straight-line Python on float sequences, generated from the table.
+
+    For one value, numpy's per-call overhead costs more than the 64 multiplications, so
+    single transforms use this. The terms are summed in table order, which is the order
+    the stacked path of ``_product`` adds them in: both give the same bits.
+    """
+    def side(letter: str, index: int) -> str:
+        return f"{letter}{index}"
+    lines = []
+    for out in range(n):
+        expr = ""
+        for i, j, k, s in terms:
+            if i == out:
+                term = f"{side('a', j)} * {side('b', k)}"
+                expr = (("-" if s < 0 else "") + term) if not expr else f"{expr} {'+' if s > 0 else '-'} {term}"
+        lines.append(expr)
+    src = (f"def {name}(a, b):\n"
+           f"    {', '.join(side('a', i) for i in range(n))}, = a\n"
+           f"    {', '.join(side('b', i) for i in range(n))}, = b\n"
+           f"    return ({', '.join(lines)},)\n")
+    scope: dict[str, object] = {}
+    exec(compile(src, f"<frametree generated {name}>", "exec"), scope)  # noqa: S102 - source built above
+    fn = scope[name]
+    fn.__doc__ = f"The table's product of two {n}-sequences of floats, as a tuple (single values)."
+    return fn
 
 
-_Q_LEFT = _left_matrix_map(_HAMILTON, 4)
-_DQ_LEFT = _left_matrix_map(_DUAL, 8)
+qmul_scalar = _scalar_product("qmul_scalar", _HAMILTON, 4)
+dqmul_scalar = _scalar_product("dqmul_scalar", _DUAL, 8)
+
+
 _Q_CONJ = np.array([1.0, -1.0, -1.0, -1.0])
 _DQ_CONJ = np.array([1.0, -1.0, -1.0, -1.0, 1.0, -1.0, -1.0, -1.0])
-_DQ_CONJ_LEFT = _DQ_CONJ[:, None] * _DQ_LEFT  # (a* @ M) == (a @ this): conjugate folded in
 
 
-def _product(terms, left: np.ndarray, a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
+def _product(terms, scalar, a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
     if a.ndim == 1 and b.ndim == 1:
-        return (a @ left).reshape(n, n) @ b
+        return np.array(scalar(a.tolist(), b.tolist()))
     a, b = np.broadcast_arrays(a, b)
     rows_a = np.ascontiguousarray(np.moveaxis(a, -1, 0))
     rows_b = np.ascontiguousarray(np.moveaxis(b, -1, 0))
@@ -69,7 +91,7 @@ def _product(terms, left: np.ndarray, a: np.ndarray, b: np.ndarray, n: int) -> n
 
 def qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product ``a * b`` of quaternions (..., 4)."""
-    return _product(_HAMILTON, _Q_LEFT, a, b, 4)
+    return _product(_HAMILTON, qmul_scalar, a, b, 4)
 
 
 def qconj(q: np.ndarray) -> np.ndarray:
@@ -79,13 +101,11 @@ def qconj(q: np.ndarray) -> np.ndarray:
 
 def dqmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Dual-quaternion product ``a * b`` of (..., 8) arrays."""
-    return _product(_DUAL, _DQ_LEFT, a, b, 8)
+    return _product(_DUAL, dqmul_scalar, a, b, 8)
 
 
 def dqmul_conj_first(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a* b``: ``inv(a) * b`` for unit dual quaternions, in one step for single values."""
-    if a.ndim == 1 and b.ndim == 1:
-        return (a @ _DQ_CONJ_LEFT).reshape(8, 8) @ b
+    """``a* b``: ``inv(a) * b`` for unit dual quaternions."""
     return dqmul(dqconj(a), b)
 
 
@@ -118,20 +138,42 @@ def dq_normalize(dq: np.ndarray) -> np.ndarray:
     return np.concatenate([r, d], axis=-1)
 
 
-def quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    """Rotation matrices (..., 3, 3) of unit quaternions (..., 4)."""
-    w, x, y, z = np.moveaxis(q, -1, 0)
+def _matrix_entries(w, x, y, z):
+    """The nine entries of the rotation matrix of ``(w, x, y, z)``, row by row.
+
+    Written once for floats and arrays alike: single values and stacks share it.
+    """
     xx, yy, zz = x * x, y * y, z * z
     xy, xz, yz, wx, wy, wz = x * y, x * z, y * z, w * x, w * y, w * z
-    m = np.stack(
-        [
-            1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy),
-            2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx),
-            2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy),
-        ],
-        axis=-1,
+    return (
+        1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy),
+        2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx),
+        2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy),
     )
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) of unit quaternions (..., 4)."""
+    m = np.stack(_matrix_entries(*np.moveaxis(q, -1, 0)), axis=-1)
     return m.reshape(q.shape[:-1] + (3, 3))
+
+
+def quat_to_matrix_scalar(q) -> tuple[float, ...]:
+    """The nine entries, row by row, of one unit quaternion's rotation matrix (floats)."""
+    return _matrix_entries(*q)
+
+
+def dq_translation_scalar(dq) -> tuple[float, float, float]:
+    """``t = 2 d r*`` of one unit dual quaternion given as 8 floats."""
+    w, x, y, z = dq[:4]
+    _, tx, ty, tz = qmul_scalar(dq[4:], (w, -x, -y, -z))
+    return 2.0 * tx, 2.0 * ty, 2.0 * tz
+
+
+def dq_from_rt_scalar(r, t) -> tuple[float, ...]:
+    """``σ = r + ε ½ (0, t) r`` for one unit quaternion and translation given as floats."""
+    dw, dx, dy, dz = qmul_scalar((0.0, *t), r)
+    return (*r, 0.5 * dw, 0.5 * dx, 0.5 * dy, 0.5 * dz)
 
 
 def quat_from_matrix(m: np.ndarray) -> np.ndarray:
@@ -227,7 +269,10 @@ def quat_from_euler(seq: str, angles: np.ndarray) -> np.ndarray:
 
 
 def quat_to_euler(seq: str, q: np.ndarray) -> np.ndarray:
-    """Euler angles (..., 3) in radians of unit quaternions, scipy's letter convention.
+    """Euler angles (..., len(seq)) in radians of unit quaternions, scipy's letter convention.
+
+    One or two letters give the turns about those axes; they describe ``q`` only when it
+    is such a turn (the caller checks by rebuilding it).
 
     Bernardes & Viollet (2022), "Quaternion to Euler angles conversion: a direct,
     general and computationally efficient method", which is written for extrinsic
@@ -238,6 +283,9 @@ def quat_to_euler(seq: str, q: np.ndarray) -> np.ndarray:
     axes = [_AXES[c.lower()] for c in seq]
     if not extrinsic:
         axes = axes[::-1]
+    if len(axes) < 3:
+        angles = _short_euler(axes, q)
+        return angles if extrinsic else angles[..., ::-1]
     i, j, k = axes
     symmetric = i == k
     if symmetric:
@@ -265,7 +313,36 @@ def quat_to_euler(seq: str, q: np.ndarray) -> np.ndarray:
     angles = np.stack([first, second, third], axis=-1)
     if not extrinsic:
         angles = angles[..., ::-1]
-    return (angles + np.pi) % (2 * np.pi) - np.pi
+    return _wrap_angle(angles)
+
+
+def _wrap_angle(angle: np.ndarray) -> np.ndarray:
+    return (angle + np.pi) % (2 * np.pi) - np.pi
+
+
+def _short_euler(axes: list[int], q: np.ndarray) -> np.ndarray:
+    """Angles (..., 1 or 2) of the extrinsic turns about ``axes`` that best give ``q``.
+
+    Exact when ``q`` is such a turn (the caller checks). One axis ``a``: ``q = (cos, sin e_a)``
+    of half the angle. Two, ``q = q_b(β) q_a(α)``: its components along ``1, e_a, e_b`` and
+    ``e_b × e_a`` are ``cb·(ca, sa)`` and ``sb·(ca, sa)``, so ``α/2`` is the direction of the
+    longer of the pairs ``(w, q_a)`` and ``(q_b, q_c)``, and then
+    ``(cb, sb) = ca·(w, q_b) + sa·(q_a, q_c)``. A sign flip of any pair changes an angle by
+    2π, which the wrap to [−π, π) removes.
+    """
+    w = q[..., 0]
+    qa = q[..., 1 + axes[0]]
+    if len(axes) == 1:
+        return _wrap_angle(2.0 * np.arctan2(qa, w))[..., None]
+    a, b = axes
+    c = 3 - a - b
+    sign = 1.0 if (b - a) % 3 == 2 else -1.0  # e_b × e_a = sign · e_c
+    qb, qc = q[..., 1 + b], sign * q[..., 1 + c]
+    first = np.hypot(w, qa) >= np.hypot(qb, qc)
+    half_a = np.where(first, np.arctan2(qa, w), np.arctan2(qc, qb))
+    ca, sa = np.cos(half_a), np.sin(half_a)
+    half_b = np.arctan2(ca * qb + sa * qc, ca * w + sa * qa)
+    return _wrap_angle(2.0 * np.stack([half_a, half_b], axis=-1))
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -280,17 +357,24 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def se3_exp(twist: np.ndarray) -> np.ndarray:
-    """Unit dual quaternions (..., 8) of twists ``(ω, v)`` (..., 6), the matrix exponential's."""
+    """Unit dual quaternions (..., 8) of twists ``(ω, v)`` (..., 6), the matrix exponential's.
+
+    ``t = v + b (ω × v) + c ω × (ω × v)`` with ``b = (1 − cos θ)/θ²`` and
+    ``c = (θ − sin θ)/θ³``; for θ ≥ 1e-3 it is evaluated along the unit axis ``ω/θ``
+    (coefficients ``bθ`` and ``cθ²``), so no power of a large θ overflows.
+    """
     omega, v = twist[..., :3], twist[..., 3:]
     theta2 = np.sum(omega * omega, axis=-1)
     theta = np.sqrt(theta2)
     small = theta < 1e-3
     safe = np.where(small, 1.0, theta)
-    # (1 − cos θ)/θ² = 2 sin²(θ/2)/θ² and (θ − sin θ)/θ³, by their series when θ is small
-    b = np.where(small, 0.5 - theta2 / 24.0 + theta2**2 / 720.0, 2.0 * np.sin(0.5 * safe) ** 2 / safe**2)
-    c = np.where(small, 1.0 / 6.0 - theta2 / 120.0 + theta2**2 / 5040.0, (safe - np.sin(safe)) / safe**3)
-    wv = _cross(omega, v)
-    t = v + b[..., None] * wv + c[..., None] * _cross(omega, wv)
+    t2 = np.where(small, theta2, 0.0)
+    # by their series when θ is small; (1 − cos θ)/θ = 2 sin²(θ/2)/θ and (θ − sin θ)/θ else
+    b = np.where(small, 0.5 - t2 / 24.0 + t2**2 / 720.0, 2.0 * np.sin(0.5 * safe) ** 2 / safe)
+    c = np.where(small, 1.0 / 6.0 - t2 / 120.0 + t2**2 / 5040.0, (safe - np.sin(safe)) / safe)
+    axis = omega / safe[..., None]
+    wv = _cross(axis, v)
+    t = v + b[..., None] * wv + c[..., None] * _cross(axis, wv)
     return dq_from_rt(quat_from_rotvec(omega), t)
 
 

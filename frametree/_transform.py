@@ -14,6 +14,8 @@ Conventions (the README repeats them for users):
 
 from __future__ import annotations
 
+import math
+import operator
 from collections.abc import Iterator, Sequence
 from typing import Any
 
@@ -22,12 +24,15 @@ import numpy as np
 from . import _quaternion as q
 from ._errors import TransformError
 
-__all__ = ["Transform"]
+__all__ = ["Transform", "unit_quaternion"]
 
 _ORTHONORMAL_TOL = 5e-4  # admits matrices rounded to 4 decimals; refuses real scale
 _ZERO_NORM = 1e-12
 _UNIT_TOL = 4 * np.finfo(float).eps  # a norm this close to 1 is 1 (rounding only)
 _MAX_LENGTH = 1e150  # far beyond any scene; keeps every product of translations finite
+_IDENTITY_Q = [1.0, 0.0, 0.0, 0.0]
+_ZERO_T = [0.0, 0.0, 0.0]
+_EULER_TOL = 1e-9  # how far a rotation may be from what a 1- or 2-letter sequence can describe
 
 
 def _numbers(value: Any, what: str) -> np.ndarray:
@@ -42,20 +47,29 @@ def _numbers(value: Any, what: str) -> np.ndarray:
 
 
 def _unit_rows(arr: np.ndarray, what: str, value: Any) -> np.ndarray:
-    """``arr`` (..., 4) divided by its norm.
+    """``arr`` (..., 4) divided by its norm; a row of norm below ``_ZERO_NORM`` is refused.
 
     Rows already unit to rounding are kept bit for bit, so a quaternion written out at
     full precision reads back as the same numbers; huge rows are scaled by their largest
-    entry first, so no norm overflows.
+    entry first, so no norm overflows. A tiny row (``[1e-300, 0, 0, 0]``) is refused
+    like a zero one: its direction is rounding noise, not a rotation anyone wrote.
     """
-    with np.errstate(over="ignore"):
-        norm = np.linalg.norm(arr, axis=-1, keepdims=True)
+    with np.errstate(over="ignore", under="ignore"):
+        norm = np.sqrt(np.sum(arr * arr, axis=-1, keepdims=True))
     if not np.all(np.isfinite(norm)):
         arr = arr / np.max(np.abs(arr), axis=-1, keepdims=True)
-        norm = np.linalg.norm(arr, axis=-1, keepdims=True)
+        norm = np.sqrt(np.sum(arr * arr, axis=-1, keepdims=True))
     if np.any(norm < _ZERO_NORM):
-        raise TransformError(f"{what}: expected a non-zero quaternion, got {np.asarray(value).tolist()}")
+        raise TransformError(f"{what}: expected a non-zero quaternion (norm at least {_ZERO_NORM:g}), "
+                             f"got {np.asarray(value).tolist()}")
     return np.where(np.abs(norm - 1.0) <= _UNIT_TOL, arr, arr / norm)
+
+
+def _norms(arr: np.ndarray) -> np.ndarray:
+    """Euclidean norms over the last axis, without overflow or underflow."""
+    scale = np.max(np.abs(arr), axis=-1)
+    safe = np.where(scale > 0, scale, 1.0)[..., None]
+    return scale * np.sqrt(np.sum((arr / safe) ** 2, axis=-1))
 
 
 def _array(value: Any, what: str, tail: tuple[int, ...]) -> np.ndarray:
@@ -77,13 +91,42 @@ def _scalars(value: Any, what: str) -> np.ndarray:
     return arr
 
 
-def _unit_quaternion(value: Any, what: str = "rotation", *, order: str = "wxyz") -> np.ndarray:
+def unit_quaternion(value: Any, what: str = "rotation", *, order: str = "wxyz") -> np.ndarray:
+    """``value`` (4 numbers or ``(N, 4)``) as unit quaternions ``(w, x, y, z)``: the one rule.
+
+    Every quaternion frametree reads, from code or from a scene file, passes here: it must
+    hold finite numbers, and its norm must be at least ``1e-12`` (so zero and tiny ones
+    such as ``[1e-300, 0, 0, 0]`` are refused, whatever their direction); it is then
+    divided by its norm, unless that is already 1 to rounding (then its numbers are kept).
+
+    Parameters
+    ----------
+    value : array_like
+        ``(4,)`` or ``(N, 4)`` numbers in ``order``.
+    what : str
+        What the value is, for the error message (``"rotation"``, ``"frame 'a': rotation"``).
+    order : {"wxyz", "xyzw"}
+        Where the scalar part is.
+
+    Raises
+    ------
+    TransformError
+        Not numbers, the wrong shape, not finite, or of norm below ``1e-12``.
+    """
     if order not in ("wxyz", "xyzw"):
         raise TransformError(f"quaternion order: expected 'wxyz' or 'xyzw', got {order!r}")
     arr = _array(value, f"{what} quaternion ({order})", (4,))
     if order == "xyzw":
         arr = arr[..., [3, 0, 1, 2]]
     return _unit_rows(arr, what, value)
+
+
+def _bounded(value: Any, what: str, tail: tuple[int, ...]) -> np.ndarray:
+    """Like ``_array``, with every component within ``±_MAX_LENGTH``."""
+    arr = _array(value, what, tail)
+    if np.any(np.abs(arr) > _MAX_LENGTH):
+        raise TransformError(f"{what}: expected components within ±{_MAX_LENGTH:g}, got {arr.tolist()}")
+    return arr
 
 
 def _rotation_matrix(value: Any, what: str = "rotation matrix") -> np.ndarray:
@@ -104,6 +147,65 @@ def _rotation_matrix(value: Any, what: str = "rotation matrix") -> np.ndarray:
         where = f" (item {bad})" if bad is not None else ""
         raise TransformError(f"{what}{where}: expected a rotation (orthonormal, determinant +1), got {why}")
     return m
+
+
+def _show(arr: np.ndarray) -> str:
+    """``arr`` for a message: its numbers when few, else its shape."""
+    return str(arr.tolist()) if arr.size <= 16 else f"<array of shape {arr.shape}>"
+
+
+def _plain(value: Any, n: int) -> list[float] | None:
+    """``value`` as ``n`` Python floats when it plainly is: a list or tuple of ``float``/``int``,
+    or a 1-D float array; ``None`` otherwise, and the checked numpy path decides.
+
+    The fast path of single values: it accepts only what the checked path accepts, and
+    everything it turns away (bools, numpy scalars, strings, nesting, huge ints) goes
+    to the checked path, which words the error. Finiteness is the caller's to check.
+    """
+    kind = type(value)
+    if kind is np.ndarray:
+        return value.tolist() if value.shape == (n,) and value.dtype.kind == "f" else None
+    if (kind is not list and kind is not tuple) or len(value) != n:
+        return None
+    floats = True
+    for v in value:
+        if type(v) is not float:
+            if type(v) is not int or not -_MAX_LENGTH <= v <= _MAX_LENGTH:
+                return None
+            floats = False
+    if floats:
+        return value if kind is list else list(value)
+    return [float(v) for v in value]
+
+
+def _plain_translation(value: Any) -> list[float] | None:
+    """A translation for the fast path: 3 plain floats within ``±_MAX_LENGTH`` (NaN fails)."""
+    t = _plain(value, 3)
+    if t is None:
+        return None
+    x, y, z = t
+    if -_MAX_LENGTH <= x <= _MAX_LENGTH and -_MAX_LENGTH <= y <= _MAX_LENGTH and -_MAX_LENGTH <= z <= _MAX_LENGTH:
+        return t
+    return None
+
+
+def _plain_rotation(value: Any, order: str) -> list[float] | None:
+    """``unit_quaternion`` of one plain value, or ``None`` for the checked path (same rule)."""
+    r = _plain(value, 4)
+    if r is None:
+        return None
+    if order == "xyzw":
+        r = [r[3], r[0], r[1], r[2]]
+    elif order != "wxyz":
+        return None
+    w, x, y, z = r
+    n2 = w * w + x * x + y * y + z * z  # NaN, inf, overflow and tiny all fail the next test
+    if not _ZERO_NORM * _ZERO_NORM <= n2 <= 1e300:
+        return None
+    norm = math.sqrt(n2)
+    if abs(norm - 1.0) <= _UNIT_TOL:
+        return r
+    return [w / norm, x / norm, y / norm, z / norm]
 
 
 def _check_sequence(seq: Any, lengths: tuple[int, ...]) -> None:
@@ -159,7 +261,15 @@ class Transform:
     # ------------------------------------------------------------------ constructors
     @classmethod
     def identity(cls, n: int | None = None) -> Transform:
-        """The identity, or a stack of ``n`` identities."""
+        """The identity, or a stack of ``n`` identities (``n`` ≥ 0)."""
+        if n is not None:
+            try:
+                count = operator.index(n)
+            except TypeError:
+                count = -1
+            if isinstance(n, bool) or count < 0:
+                raise TransformError(f"identity: expected a count n >= 0 (or None for one), got {n!r}")
+            n = count
         dq = np.zeros(8 if n is None else (n, 8))
         dq[..., 0] = 1.0
         return cls._wrap(dq)
@@ -173,23 +283,23 @@ class Transform:
         """
         arr = _array(dq, "dual quaternion (real w,x,y,z, dual w,x,y,z)", (8,))
         scale = np.max(np.abs(arr[..., :4]), axis=-1, keepdims=True)
-        if np.any(scale < _ZERO_NORM):
-            raise TransformError(
-                f"dual quaternion: expected a non-zero real part, got {np.asarray(dq).tolist()}"
-            )
+        if np.any(_norms(arr[..., :4]) < _ZERO_NORM):
+            raise TransformError(f"dual quaternion: expected a non-zero real part (norm at least "
+                                 f"{_ZERO_NORM:g}), got {np.asarray(dq).tolist()}")
         r, d = arr[..., :4], arr[..., 4:]
         with np.errstate(over="ignore", invalid="ignore"):
             unit = (np.abs(np.linalg.norm(r, axis=-1) - 1.0) <= _UNIT_TOL) & (
                 np.abs(np.sum(r * d, axis=-1)) <= _UNIT_TOL * (1.0 + np.max(np.abs(d), axis=-1)))
         if np.all(unit):  # already a unit dual quaternion: keep its numbers exactly
-            return cls._checked(arr.copy(), dq)
-        return cls._checked(q.dq_normalize(arr / scale), dq)
+            return cls._checked(arr.copy(), f"dual quaternion {_show(arr)}")
+        return cls._checked(q.dq_normalize(arr / scale), f"dual quaternion {_show(arr)}")
 
     @classmethod
     def _checked(cls, dq: np.ndarray, given: Any) -> Transform:
+        """Wrap ``dq`` if finite; ``given`` is what the caller was handed, for the message."""
         if not np.all(np.isfinite(dq)):
-            raise TransformError(f"expected a transform whose numbers fit in a double, got {given!r} "
-                                 "(the translation overflows)")
+            raise TransformError(f"expected a transform whose numbers fit in a double, got {given} "
+                                 "(it overflows)")
         return cls._wrap(dq)
 
     @classmethod
@@ -199,24 +309,32 @@ class Transform:
         Either may be omitted (zero translation, identity rotation); shapes ``(3,)`` and
         ``(4,)`` give one transform, ``(N, 3)`` and ``(N, 4)`` a stack.
         """
-        r = np.array([1.0, 0.0, 0.0, 0.0]) if rotation is None else _unit_quaternion(rotation)
-        return cls._from_rt(r, translation)
+        return cls._from_quaternion(rotation, "wxyz", translation)
 
     @classmethod
-    def _from_rt(cls, r: np.ndarray, translation: Any) -> Transform:
-        t = np.zeros(3) if translation is None else _array(translation, "translation", (3,))
-        if np.any(np.abs(t) > _MAX_LENGTH):
-            raise TransformError(f"translation: expected components within ±{_MAX_LENGTH:g}, got {t.tolist()}")
+    def _from_quaternion(cls, rotation: Any, order: str, translation: Any) -> Transform:
+        r = _IDENTITY_Q if rotation is None else _plain_rotation(rotation, order)
+        t = _ZERO_T if translation is None else _plain_translation(translation)
+        if r is not None and t is not None:  # one plain value: floats, no numpy per step
+            # unit r and |t| <= _MAX_LENGTH: every number of the result is finite
+            return cls._wrap(np.array(q.dq_from_rt_scalar(r, t)))
+        r_arr = np.array(_IDENTITY_Q) if rotation is None else unit_quaternion(rotation, order=order)
+        return cls._from_rt(r_arr, translation, "rotation")
+
+    @classmethod
+    def _from_rt(cls, r: np.ndarray, translation: Any, what: str) -> Transform:
+        """``r`` (unit, checked) then ``translation``; ``what`` names the rotation's source."""
+        t = np.zeros(3) if translation is None else _bounded(translation, "translation", (3,))
         if r.ndim == 2 and t.ndim == 2 and len(r) != len(t):
             raise TransformError(
                 f"expected as many translations as rotations, got {len(t)} and {len(r)}"
             )
-        return cls._checked(q.dq_from_rt(r, t), translation)
+        return cls._checked(q.dq_from_rt(r, t), f"{what} {_show(r)} and translation {_show(t)}")
 
     @classmethod
     def from_translation(cls, translation: Any) -> Transform:
         """A pure translation (or a stack of them)."""
-        return cls.from_components(translation=translation)
+        return cls._from_quaternion(None, "wxyz", translation)
 
     @classmethod
     def from_quaternion(cls, quaternion: Any, *, order: str = "wxyz", translation: Any = None) -> Transform:
@@ -224,7 +342,7 @@ class Transform:
 
         ``"xyzw"`` is the order of ROS messages, glTF, Eigen's storage and scipy's default.
         """
-        return cls._from_rt(_unit_quaternion(quaternion, order=order), translation)
+        return cls._from_quaternion(quaternion, order, translation)
 
     @classmethod
     def from_axis_angle(cls, axis: Any, angle: Any, *, degrees: bool = False,
@@ -232,8 +350,9 @@ class Transform:
         """A turn of ``angle`` about ``axis`` (any non-zero length), then ``translation``."""
         ax = _array(axis, "axis", (3,))
         scale = np.max(np.abs(ax), axis=-1, keepdims=True)
-        if np.any(scale < _ZERO_NORM):
-            raise TransformError(f"axis: expected a non-zero vector, got {ax.tolist()}")
+        if np.any(_norms(ax) < _ZERO_NORM):
+            raise TransformError(f"axis: expected a non-zero vector (norm at least {_ZERO_NORM:g}), "
+                                 f"got {ax.tolist()}")
         ax = ax / scale
         ax = ax / np.linalg.norm(ax, axis=-1, keepdims=True)
         ang = _scalars(angle, "angle")
@@ -245,15 +364,15 @@ class Transform:
             ax = np.broadcast_to(ax, (len(ang), 3))
         elif ang.ndim == 0 and ax.ndim == 2:
             ang = np.full(len(ax), float(ang))
-        return cls._from_rt(q.canonical_sign(q.quat_from_axis_angle(ax, ang)), translation)
+        return cls._from_rt(q.canonical_sign(q.quat_from_axis_angle(ax, ang)), translation, "axis-angle rotation")
 
     @classmethod
     def from_rotvec(cls, rotvec: Any, *, degrees: bool = False, translation: Any = None) -> Transform:
         """From a rotation vector (axis times angle)."""
-        rv = _array(rotvec, "rotation vector", (3,))
+        rv = _bounded(rotvec, "rotation vector", (3,))
         if degrees:
             rv = np.deg2rad(rv)
-        return cls._from_rt(q.canonical_sign(q.quat_from_rotvec(rv)), translation)
+        return cls._from_rt(q.canonical_sign(q.quat_from_rotvec(rv)), translation, "rotation vector")
 
     @classmethod
     def from_euler(cls, seq: str, angles: Any, *, degrees: bool = False, translation: Any = None) -> Transform:
@@ -266,7 +385,7 @@ class Transform:
         ang = _array([angles] if np.ndim(angles) == 0 else angles, "euler angles", (len(seq),))
         if degrees:
             ang = np.deg2rad(ang)
-        return cls._from_rt(q.canonical_sign(q.quat_from_euler(seq, ang)), translation)
+        return cls._from_rt(q.canonical_sign(q.quat_from_euler(seq, ang)), translation, "euler rotation")
 
     @classmethod
     def from_rpy(cls, rpy: Any, *, degrees: bool = False, translation: Any = None) -> Transform:
@@ -276,7 +395,7 @@ class Transform:
     @classmethod
     def from_rotation_matrix(cls, matrix: Any, *, translation: Any = None) -> Transform:
         """From a 3×3 rotation matrix; refuses reflections, scale and shear."""
-        return cls._from_rt(q.quat_from_matrix(_rotation_matrix(matrix)), translation)
+        return cls._from_rt(q.quat_from_matrix(_rotation_matrix(matrix)), translation, "rotation matrix")
 
     @classmethod
     def from_matrix(cls, matrix: Any) -> Transform:
@@ -288,12 +407,16 @@ class Transform:
                 f"4x4 matrix: expected a bottom row of [0, 0, 0, 1], got {np.round(bottom, 9).tolist()}"
             )
         r = q.quat_from_matrix(_rotation_matrix(m[..., :3, :3], "4x4 matrix's rotation block"))
-        return cls._from_rt(r, m[..., :3, 3])
+        return cls._from_rt(r, m[..., :3, 3], "4x4 matrix's rotation")
 
     @classmethod
     def exp(cls, twist: Any) -> Transform:
-        """The transform of a twist ``(ω, v)`` (6 numbers): the inverse of ``log``."""
-        return cls._wrap(q.se3_exp(_array(twist, "twist (wx, wy, wz, vx, vy, vz)", (6,))))
+        """The transform of a twist ``(ω, v)`` (6 numbers): the inverse of ``log``.
+
+        Like translations and rotation vectors, each component must lie within ±1e150.
+        """
+        arr = _bounded(twist, "twist (wx, wy, wz, vx, vy, vz)", (6,))
+        return cls._checked(q.se3_exp(arr), f"twist {_show(arr)}")
 
     @classmethod
     def concatenate(cls, transforms: Sequence[Transform]) -> Transform:
@@ -346,6 +469,8 @@ class Transform:
     @property
     def translation(self) -> np.ndarray:
         """The translation ``t = 2 d r*``: where the origin goes."""
+        if self._dq.ndim == 1:
+            return np.array(q.dq_translation_scalar(self._dq.tolist()))
         return q.dq_translation(self._dq)
 
     def as_quaternion(self, *, order: str = "wxyz", canonical: bool = False) -> np.ndarray:
@@ -365,6 +490,11 @@ class Transform:
 
     def as_matrix(self) -> np.ndarray:
         """The 4×4 homogeneous matrix ``[[R, t], [0, 0, 0, 1]]`` (or ``(N, 4, 4)``)."""
+        if self._dq.ndim == 1:
+            dq = self._dq.tolist()
+            r00, r01, r02, r10, r11, r12, r20, r21, r22 = q.quat_to_matrix_scalar(dq[:4])
+            tx, ty, tz = q.dq_translation_scalar(dq)
+            return np.array([[r00, r01, r02, tx], [r10, r11, r12, ty], [r20, r21, r22, tz], [0.0, 0.0, 0.0, 1.0]])
         m = np.zeros(self._dq.shape[:-1] + (4, 4))
         m[..., :3, :3] = self.as_rotation_matrix()
         m[..., :3, 3] = self.translation
@@ -385,9 +515,24 @@ class Transform:
         return axis, (np.rad2deg(angle) if degrees else angle)
 
     def as_euler(self, seq: str, *, degrees: bool = False) -> np.ndarray:
-        """Euler angles in scipy's letter convention (see ``from_euler``)."""
-        _check_sequence(seq, (3,))
-        angles = q.quat_to_euler(seq, self._dq[..., :4])
+        """Euler angles in scipy's letter convention (see ``from_euler``), 1 to 3 letters.
+
+        Three letters describe any rotation. One or two describe only turns about those
+        axes: for any other rotation this raises ``TransformError`` (with ``from_euler``'s
+        letters, ``from_euler(seq, t.as_euler(seq))`` is ``t``'s rotation).
+        """
+        _check_sequence(seq, (1, 2, 3))
+        r = self._dq[..., :4]
+        angles = q.quat_to_euler(seq, r)
+        if len(seq) < 3:
+            rebuilt = q.quat_from_euler(seq, angles)
+            off = np.minimum(np.max(np.abs(rebuilt - r), axis=-1), np.max(np.abs(rebuilt + r), axis=-1))
+            if np.any(off > _EULER_TOL):
+                bad = int(np.argmax(off)) if off.ndim else None
+                where = f" (item {bad})" if bad is not None else ""
+                got = r[bad] if bad is not None else r
+                raise TransformError(f"as_euler({seq!r}){where}: expected a rotation about "
+                                     f"{' then '.join(seq)} only, got quaternion {np.round(got, 9).tolist()}")
         return np.rad2deg(angles) if degrees else angles
 
     def as_rpy(self, *, degrees: bool = False) -> np.ndarray:
@@ -418,6 +563,15 @@ class Transform:
         A single transform maps every point; a stack of ``N`` maps one point through
         each, or ``N`` points pairwise.
         """
+        if self._dq.ndim == 1:
+            plain = _plain(points, 3)
+            x, y, z = plain if plain is not None else (math.nan,) * 3
+            if x - x + y - y + z - z == 0.0:  # one finite point (inf - inf is NaN): floats, no numpy per step
+                dq = self._dq.tolist()
+                r00, r01, r02, r10, r11, r12, r20, r21, r22 = q.quat_to_matrix_scalar(dq[:4])
+                tx, ty, tz = q.dq_translation_scalar(dq)
+                return np.array([r00 * x + r01 * y + r02 * z + tx, r10 * x + r11 * y + r12 * z + ty,
+                                 r20 * x + r21 * y + r22 * z + tz])
         p = _array(points, "points", (3,))
         rot = self.as_rotation_matrix()
         if self._dq.ndim == 1:

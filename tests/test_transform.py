@@ -20,6 +20,7 @@ from oracles import rz as Rz
 
 import frametree
 from frametree import Transform, TransformError
+from frametree._transform import unit_quaternion  # the one rule, which the scene loader shares
 
 RNG = np.random.default_rng(20240501)
 
@@ -878,3 +879,119 @@ def test_stacked_axes_with_one_angle_and_mismatched_lengths():
     np.testing.assert_allclose(tf.as_rotation_matrix()[1], Ry(np.pi / 2), atol=1e-12)
     with pytest.raises(TransformError, match="as many angles as axes"):
         Transform.from_axis_angle([[0, 0, 1], [0, 1, 0]], [0.1, 0.2, 0.3])
+
+
+# --- edge cases: huge twists, counts, short Euler sequences, tiny quaternions ----------
+
+
+def test_exp_of_a_huge_twist_is_refused_not_nan():
+    with pytest.raises(TransformError) as exc:
+        Transform.exp([1e300, 0, 0, 0, 0, 0])
+    assert_error_says(exc, "twist", "1e+300")
+
+
+@pytest.mark.parametrize("theta", [1e3, 1e6, 1e150])
+def test_exp_of_a_large_turn_is_finite_and_a_screw(theta):
+    # t = ((I − R)(ω × v) + ω ωᵀ v) / θ², the closed form, with R from scipy
+    omega, v = np.array([theta, 0.0, 0.0]), np.array([1.0, 2.0, 3.0])
+    tf = Transform.exp(np.concatenate([omega, v]))
+    assert_invariant(tf)
+    R = Rotation.from_rotvec([math.remainder(theta, 2 * math.pi), 0, 0]).as_matrix()
+    expected = ((np.eye(3) - R) @ np.cross(omega, v) + omega * (omega @ v)) / theta**2
+    np.testing.assert_allclose(tf.translation, expected, atol=1e-9)
+    if theta < 1e10:  # beyond that the angle itself is rounding: only finiteness is promised
+        np.testing.assert_allclose(tf.as_rotation_matrix(), R, atol=1e-9)
+
+
+def test_from_rotvec_huge_names_the_rotation_vector_not_none():
+    with pytest.raises(TransformError) as exc:
+        Transform.from_rotvec([1e300, 0, 0])
+    assert_error_says(exc, "rotation vector", "1e+300")
+    assert "None" not in str(exc.value)
+
+
+@pytest.mark.parametrize("n", [-1, 2.5, True, "3"])
+def test_identity_refuses_a_bad_count_with_transform_error(n):
+    with pytest.raises(TransformError) as exc:
+        Transform.identity(n)
+    assert_error_says(exc, "identity", repr(n))
+
+
+def test_identity_of_zero_and_of_a_numpy_count():
+    assert Transform.identity(0).dual_quaternion.shape == (0, 8)
+    assert len(Transform.identity(np.int64(2))) == 2
+
+
+SHORT_SEQUENCES = ["x", "y", "z", "X", "Y", "Z", "xy", "yx", "xz", "zx", "yz", "zy",
+                   "XY", "YX", "XZ", "ZX", "YZ", "ZY"]
+
+
+@pytest.mark.parametrize("seq", SHORT_SEQUENCES)
+def test_as_euler_takes_what_from_euler_takes(seq):
+    # scipy's reading of the letters is the oracle; the angles may differ by the
+    # representation, the rotation may not
+    angles = RNG.uniform(-180, 180, size=(50, len(seq)))
+    angles[:5, -1] = 90.0  # the 2-letter analogue of gimbal lock
+    angles[5:10, 0] = 180.0
+    tf = Transform.from_rotation_matrix(Rotation.from_euler(seq, angles, degrees=True).as_matrix())
+    back = tf.as_euler(seq, degrees=True)
+    assert back.shape == (50, len(seq))
+    assert np.all(np.abs(back) <= 180)
+    rebuilt = Rotation.from_euler(seq, back, degrees=True)
+    assert np.max((rebuilt.inv() * Rotation.from_euler(seq, angles, degrees=True)).magnitude()) < 1e-9
+    single = Transform.from_euler(seq, angles[11], degrees=True).as_euler(seq, degrees=True)
+    assert single.shape == (len(seq),)
+
+
+@pytest.mark.parametrize("seq", ["z", "xy", "ZX"])
+def test_as_euler_short_sequence_refuses_a_rotation_it_cannot_describe(seq):
+    tf = Transform.from_euler("xyz", [10, 20, 30], degrees=True)
+    with pytest.raises(TransformError) as exc:
+        tf.as_euler(seq)
+    assert_error_says(exc, repr(seq))
+
+
+def test_euler_letters_are_refused_alike_by_both_directions():
+    for bad in ("", "xyzx", "xx", "xY", "w"):
+        with pytest.raises(TransformError):
+            Transform.from_euler(bad, [0] * max(len(bad), 1))
+        with pytest.raises(TransformError):
+            Transform.identity().as_euler(bad)
+
+
+TINY = [1e-300, 0, 0, 0]
+
+
+@pytest.mark.parametrize("build", [
+    lambda: Transform.from_quaternion(TINY),
+    lambda: Transform.from_quaternion(TINY[::-1], order="xyzw"),
+    lambda: Transform.from_components([1, 2, 3], TINY),
+    lambda: Transform.from_components(rotation=np.array([TINY, [1, 0, 0, 0]])),
+    lambda: unit_quaternion(TINY),
+    lambda: Transform.from_dual_quaternion(TINY + [0, 0, 0, 0]),
+    lambda: Transform.from_axis_angle(TINY[:3], 1.0),
+])
+def test_tiny_quaternions_are_refused_like_zero_ones(build):
+    with pytest.raises(TransformError) as exc:
+        build()
+    assert_error_says(exc, "1e-12", "1e-300")
+
+
+@pytest.mark.parametrize("text", [
+    "rotation: {wxyz: [1e-300, 0, 0, 0]}",
+    "rotation: {xyzw: [0, 0, 0, 1e-300]}",
+    "rotation: {w: 1.0e-300, x: 0, y: 0, z: 0}",
+    "dual_quaternion: {real: [1e-300, 0, 0, 0], dual: [0, 0, 0, 0]}",
+])
+def test_tiny_quaternions_in_a_file_get_the_same_rule(text):
+    with pytest.raises(frametree.SceneError) as exc:
+        frametree.parse_frame(f"parent: a\n{text}")
+    assert "1e-12" in str(exc.value) and "1e-300" in str(exc.value)
+
+
+def test_a_small_but_clear_quaternion_is_a_rotation_everywhere():
+    q = [2e-12, 0, 2e-12, 0]  # norm above the limit: a turn of 180° about (1, 0, 1)/√2
+    tf = Transform.from_quaternion(q)
+    assert_same_rotation_quat(tf.rotation, np.array([1, 0, 1, 0]) / math.sqrt(2))
+    _, tf_file, _ = frametree.parse_frame("parent: a\nrotation: {wxyz: [2.0e-12, 0, 2.0e-12, 0]}")
+    assert tf_file.approx_equal(tf, atol=1e-15)

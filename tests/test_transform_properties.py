@@ -469,3 +469,69 @@ def test_concatenate_of_stacks_and_singles():
     c = Transform.concatenate([a, b, a])
     assert len(c) == 5
     np.testing.assert_allclose(c.translation[2], [1, 0, 0])
+
+
+# --- single values (the float fast path) agree with stacks and with 4×4 matrices -------
+
+big = st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False)
+
+
+@SETTINGS
+@given(st.lists(big, min_size=3, max_size=3), st.lists(unit, min_size=4, max_size=4),
+       st.lists(big, min_size=3, max_size=3), st.lists(unit, min_size=4, max_size=4),
+       st.lists(big, min_size=3, max_size=3))
+def test_single_values_match_the_stacked_path_and_the_matrix_oracle(t1, q1, t2, q2, p):
+    assume(np.linalg.norm(q1) > 0.1 and np.linalg.norm(q2) > 0.1)
+    a, b = Transform.from_components(t1, q1), Transform.from_components(t2, q2)
+    sa = Transform.from_components([t1], [q1])  # a stack of one: the numpy path
+    sb = Transform.from_components([t2], [q2])
+    # the float path evaluates the same table in the same order as the stacked one
+    np.testing.assert_allclose(a.dual_quaternion, sa.dual_quaternion[0], rtol=0, atol=1e-15 * (1 + max(map(abs, t1))))
+    np.testing.assert_array_equal((a * b).dual_quaternion, (sa * sb).dual_quaternion[0])
+    np.testing.assert_array_equal(a.translation, sa.translation[0])
+    np.testing.assert_array_equal(a.inv().dual_quaternion, sa.inv().dual_quaternion[0])
+    # and against 4×4 products of scipy's matrices
+    ma, mb = oracle((np.array(t1), np.array(q1))), oracle((np.array(t2), np.array(q2)))
+    scale = 1 + np.abs(ma).max() + np.abs(mb).max()
+    np.testing.assert_allclose(a.as_matrix(), ma, atol=1e-12 * scale)
+    np.testing.assert_allclose((a * b).as_matrix(), ma @ mb, atol=1e-12 * scale**2)
+    np.testing.assert_allclose(a.inv().as_matrix(), np.linalg.inv(ma), atol=1e-9 * scale)
+    np.testing.assert_allclose(a.apply(p), (ma @ [*p, 1.0])[:3], atol=1e-12 * scale * (1 + max(map(abs, p))))
+    np.testing.assert_allclose(a.apply(p), sa.apply(np.array(p)[None])[0], atol=1e-12 * scale * (1 + max(map(abs, p))))
+    assert Transform.from_quaternion(q1[1:] + q1[:1], order="xyzw", translation=t1) == a
+    assert Transform.from_translation(t1) == Transform.from_components(np.array(t1), np.array([1.0, 0, 0, 0]))
+
+
+BAD_SINGLES = [
+    ([1, 2, float("nan")], [1, 0, 0, 0]), ([1, 2, float("inf")], [1, 0, 0, 0]), ([1e151, 0, 0], [1, 0, 0, 0]),
+    ([1, "2", 0], [1, 0, 0, 0]), (["1", 0, 0], [1, 0, 0, 0]), ([0, 0, 0], [1, 0, None, 0]), ([1, 2], [1, 0, 0, 0]), ([[1, 2, 3]], [1, 0, 0, 0, 0]),
+    ([0, 0, 0], [0, 0, 0, 0]), ([0, 0, 0], [1e-13, 0, 0, 0]), ([0, 0, 0], [float("nan"), 0, 0, 0]),
+    ([0, 0, 0], [1, 0, 0]), ([0, 0, 0], [1, 0, 0, "x"]), ([0, 0, 0], [10**400, 0, 0, 0]),
+    ([10**400, 0, 0], [1, 0, 0, 0]),
+]
+
+
+@pytest.mark.parametrize("t, r", BAD_SINGLES)
+def test_single_values_are_checked_like_arrays(t, r):
+    """Whatever the fast path turns away meets the checked path's message, as before."""
+    with pytest.raises(TransformError) as from_list:
+        Transform.from_components(t, r)
+    try:
+        arrays = (np.array(t), np.array(r))
+    except (ValueError, OverflowError):
+        return
+    with pytest.raises(TransformError) as from_arrays:
+        Transform.from_components(*arrays)
+    assert str(from_list.value).split(", got")[0] == str(from_arrays.value).split(", got")[0]
+
+
+@pytest.mark.parametrize("p", [[1, 2, float("nan")], [float("inf"), 0, 0], [1, 2], ["a", 0, 0]])
+def test_apply_checks_a_single_point(p):
+    with pytest.raises(TransformError):
+        Transform.from_translation([1, 2, 3]).apply(p)
+
+
+def test_huge_but_finite_quaternions_still_normalise():
+    tf = Transform.from_quaternion([1e200, 0, 1e200, 0])
+    np.testing.assert_allclose(tf.rotation, [2**-0.5, 0, 2**-0.5, 0], atol=1e-15)
+    assert Transform.from_components([1, 2, 3], [1, 0, 0, 0]).rotation.tolist() == [1, 0, 0, 0]
