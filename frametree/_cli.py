@@ -198,8 +198,44 @@ def _cmd_schema(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+class _UsageError(Exception):
+    """A command line that cannot mean anything: exit code 2, like argparse's own errors."""
+
+
+_POSE_FLAGS = ("rotation", "matrix", "dual_quaternion")
+_YAML_FLAGS = (*_POSE_FLAGS, "metadata")
+_LINE_BREAKS = frozenset("\n\r\x85\u2028\u2029")  # every character YAML parsers end a line at
+
+
+def _flow_value(flag: str, text: str) -> str:
+    """``text`` if it is one YAML flow collection on one line, as the flag's help shows.
+
+    The flags' values are pasted into a frame body, one ``key: value`` line each; a value
+    on one line that opens with ``{`` or ``[`` can only ever be that key's value (another
+    key needs a new line), so nothing a user types reaches another key.
+    """
+    name = "--" + flag.replace("_", "-")
+    stripped = text.strip()
+    if any(c in _LINE_BREAKS for c in text) or not stripped[:1] in ("{", "["):
+        raise _UsageError(f"{name}: expected one line of YAML flow, a mapping '{{...}}' or a list '[...]', "
+                          f"got {text!r}")
+    return stripped
+
+
+def _short_poses_of(tf: ft.Transform) -> str:
+    """``_short_poses`` of one transform."""
+    return _short_poses(ft.Transform.concatenate([tf]))[0]
+
+
 def _cmd_set(args: argparse.Namespace) -> int:
-    scene = ft.SceneFile.open(args.file)
+    changes = [key for key in ("parent", "translation", *_YAML_FLAGS) if getattr(args, key) is not None]
+    if not changes:
+        raise _UsageError(f"set {args.frame!r}: nothing to change; give --parent, --translation, --rotation, "
+                          "--matrix, --dual-quaternion or --metadata")
+    body: dict[str, str] = {key: _flow_value(key, getattr(args, key))
+                            for key in _YAML_FLAGS if getattr(args, key) is not None}
+    created = not os.path.lexists(args.file)
+    scene = ft.SceneFile.new(args.file, angle_unit=args.units or "deg") if created else ft.SceneFile.open(args.file)
     tree = scene.tree
     exists = args.frame in tree
     if not exists and args.parent is None:
@@ -207,17 +243,13 @@ def _cmd_set(args: argparse.Namespace) -> int:
                                 "(or --parent '' for a root, which has no pose)")
     # The body is a scene-file frame entry in YAML, so --rotation and friends take
     # exactly what a scene file takes and the scene layer validates it.
-    body: dict[str, str] = {}
     if args.parent is not None:
         body["parent"] = json.dumps(args.parent) if args.parent else "null"
     elif exists:
         body["parent"] = json.dumps(tree.parent(args.frame))
     if args.translation is not None:
         body["translation"] = json.dumps(args.translation)
-    for key in ("rotation", "matrix", "dual_quaternion", "metadata"):
-        if getattr(args, key) is not None:
-            body[key] = getattr(args, key)
-    pose_keys = {"translation", "rotation", "matrix", "dual_quaternion"} & body.keys()
+    pose_keys = {"translation", *_POSE_FLAGS} & body.keys()
     if exists:
         edge = tree.transform(args.frame)
         if pose_keys == {"rotation"}:  # keep where it is, change how it is turned
@@ -228,28 +260,55 @@ def _cmd_set(args: argparse.Namespace) -> int:
             body["metadata"] = json.dumps(tree.metadata(args.frame))
     parent, tf_parent_frame, metadata = ft.parse_frame(
         "\n".join(f"{key}: {value}" for key, value in body.items()), angle_unit=args.units or scene.angle_unit)
+    note = ""
     if not exists:
         tree.add_frame(args.frame, parent, tf_parent_frame, metadata=metadata)
     else:
-        if parent != tree.parent(args.frame):
+        old_parent, old_edge, old_metadata = tree.parent(args.frame), tree.transform(args.frame), tree.metadata(args.frame)
+        if parent is None and old_parent is not None and not old_edge.approx_equal(ft.Transform.identity(), atol=0):
+            note = (f"; it is now a root, so its pose in {old_parent!r} ({_short_poses_of(old_edge)}) "
+                    "was dropped: a root has no pose")
+        if parent != old_parent:
             keep = "transform" if pose_keys or args.keep_transform else "pose"
             tree.reparent(args.frame, parent, keep=keep)
         if pose_keys:
             tree.set_transform(args.frame, tf_parent_frame)
-        if metadata != tree.metadata(args.frame):
+        if metadata != old_metadata:
             tree.set_metadata(args.frame, metadata)
+        if (parent == old_parent and tree.transform(args.frame) == old_edge
+                and tree.metadata(args.frame) == old_metadata):
+            print(f"{args.file}: {args.frame!r} unchanged (it already has these values); nothing written")
+            return EXIT_OK
     scene.save()
-    print(f"{args.file}: {'updated' if exists else 'added'} {args.frame!r}")
+    if created:
+        print(f"created {args.file}: added {args.frame!r}")
+    else:
+        print(f"{args.file}: {'updated' if exists else 'added'} {args.frame!r}{note}")
     return EXIT_OK
+
+
+def _names_list(names: Sequence[str], most: int = 5) -> str:
+    shown = ", ".join(map(repr, names[:most]))
+    return shown + (f" and {len(names) - most} more" if len(names) > most else "")
 
 
 def _cmd_rm(args: argparse.Namespace) -> int:
     scene = ft.SceneFile.open(args.file)
-    before = len(scene.tree)
-    scene.tree.remove_frame(args.frame, children=args.children)
+    tree = scene.tree
+    before = len(tree)
+    dropped: list[str] = []
+    if args.children == "reparent" and args.frame in tree and tree.parent(args.frame) is None:
+        # its children become roots, and a root has no pose: their edges go
+        identity = ft.Transform.identity()
+        dropped = [c for c in tree.children(args.frame) if not tree.transform(c).approx_equal(identity, atol=0)]
+    tree.remove_frame(args.frame, children=args.children)
     scene.save()
-    others = before - len(scene.tree) - 1
-    print(f"{args.file}: removed {args.frame!r}" + (f" and {others} frame(s) below it" if others else ""))
+    others = before - len(tree) - 1
+    note = ""
+    if dropped:
+        note = (f"; {_names_list(dropped)} became root(s), so their poses in {args.frame!r} were dropped: "
+                "a root has no pose")
+    print(f"{args.file}: removed {args.frame!r}" + (f" and {others} frame(s) below it" if others else "") + note)
     return EXIT_OK
 
 
@@ -346,6 +405,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         return args.run(args)
+    except _UsageError as exc:
+        print(f"frametree: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     except ft.SceneError as exc:
         for problem in exc.problems:
             print(f"frametree: {problem}", file=sys.stderr)

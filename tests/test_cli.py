@@ -346,3 +346,82 @@ def test_graph_mermaid_labels_use_entity_codes(odd_names: Path) -> None:
     assert proc.returncode == 0, proc.stderr
     assert 'f0["wörld"]' in proc.stdout
     assert 'f2["q#quot;x#35;1#lt;b#gt;#amp;#96;c#96;"]' in proc.stdout
+
+
+# --- set and rm say what they did, and only what they did -------------------------------
+
+
+@pytest.mark.parametrize("flag, value", [
+    ("--rotation", "{axis: [0, 1, 0], angle: 30}\ntranslation: [9, 9, 9]"),
+    ("--rotation", "{wxyz: [1, 0, 0, 0]}\r\nparent: null"),
+    ("--metadata", "{a: 1}\u2028parent: null"),
+    ("--matrix", "x"),
+])
+def test_set_flag_values_cannot_inject_keys(seed_copy: Path, flag: str, value: str) -> None:
+    before = seed_copy.read_bytes()
+    proc = run("set", str(seed_copy), "prop", flag, value)
+    assert_clean_failure(proc, 2, flag, "one line of YAML flow")
+    assert seed_copy.read_bytes() == before
+
+
+def test_set_flag_value_with_a_second_key_on_its_line_is_a_yaml_error(seed_copy: Path) -> None:
+    before = seed_copy.read_bytes()
+    proc = run("set", str(seed_copy), "prop", "--rotation", "{wxyz: [1, 0, 0, 0]}, translation: [9, 9, 9]")
+    assert_clean_failure(proc, 3)
+    assert seed_copy.read_bytes() == before
+
+
+def test_set_with_nothing_to_change_is_a_usage_error(seed_copy: Path) -> None:
+    before = seed_copy.read_bytes()
+    proc = run("set", str(seed_copy), "prop")
+    assert_clean_failure(proc, 2, "nothing to change", "--translation")
+    assert "updated" not in proc.stdout
+    assert seed_copy.read_bytes() == before
+
+
+def test_set_to_the_values_it_has_says_unchanged_and_writes_nothing(seed_copy: Path) -> None:
+    before = seed_copy.read_bytes()
+    proc = run("set", str(seed_copy), "prop", "--parent", "container", "--translation", "0", "0", "100")
+    assert proc.returncode == 0, proc.stderr
+    assert "unchanged" in proc.stdout and "updated" not in proc.stdout
+    assert seed_copy.read_bytes() == before
+
+
+def test_set_parent_empty_says_the_pose_was_dropped(seed_copy: Path) -> None:
+    proc = run("set", str(seed_copy), "prop", "--parent", "")
+    assert proc.returncode == 0, proc.stderr
+    assert "now a root" in proc.stdout and "t=(0, 0, 100)" in proc.stdout and "dropped" in proc.stdout
+    tree = run("tree", str(seed_copy)).stdout.splitlines()
+    assert "prop" in tree  # a root of its own, with no pose
+
+
+def test_rm_root_reparent_says_which_children_lost_their_pose(seed_copy: Path) -> None:
+    proc = run("rm", str(seed_copy), "scene", "--children", "reparent")
+    assert proc.returncode == 0, proc.stderr
+    assert "'container'" in proc.stdout and "dropped" in proc.stdout
+    # a child whose edge was the identity loses nothing, and nothing is said
+    proc = run("rm", str(seed_copy), "container", "--children", "reparent")
+    assert proc.returncode == 0, proc.stderr
+    assert "dropped" in proc.stdout  # prop hung 100 up in container
+    assert "became" in proc.stdout
+
+
+def test_set_on_a_missing_file_creates_a_scene_file(tmp_path: Path) -> None:
+    path = tmp_path / "new.yaml"
+    proc = run("set", str(path), "world", "--parent", "")
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == f"created {path}: added 'world'"
+    proc = run("set", str(path), "arm", "--parent", "world", "--translation", "1", "2", "3")
+    assert proc.returncode == 0, proc.stderr
+    text = path.read_text()
+    assert text.startswith("frametree: 1\n") and "units:" in text and "length: m" in text and "angle: deg" in text
+    assert run("check", str(path)).returncode == 0
+    report = json.loads(run("where", "arm", "--in", "world", "--scene", str(path), "--format", "json").stdout)
+    np.testing.assert_allclose(report["translation"], [1, 2, 3])
+
+
+def test_set_on_a_missing_file_with_a_bad_frame_creates_nothing(tmp_path: Path) -> None:
+    path = tmp_path / "new.yaml"
+    proc = run("set", str(path), "arm", "--parent", "world")
+    assert_clean_failure(proc, 4, "'world'")
+    assert not path.exists()
