@@ -5,7 +5,9 @@ In one run, on one machine, it times frametree against pytransform3d's
 prints a Markdown table of absolute times and ratios against the goals of the
 speed-and-scale issue. Modules, one per thing measured:
 
-``build``   building trees (vs pytransform3d; ``add_frame`` vs ``from_frames``)
+``build``   building trees (vs pytransform3d, with prepared transforms and constructing
+          them from translations and quaternions; ``add_frame`` vs ``from_frames``)
+``single``  one transform at a time (construct, compose, invert, apply, as_matrix) vs one matmul
 ``query``   single ``pose`` queries on random pairs, also right after edits
 ``batch``   ``poses`` of every frame vs N batched matmuls
 ``scene``   ``load_scene`` vs the YAML parse alone

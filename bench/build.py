@@ -8,6 +8,8 @@ is timed, with the garbage collector on as in real use.
 
 from __future__ import annotations
 
+import frametree
+
 from .report import Row, compare, skipped
 from .sizes import Sizes
 from .timing import measure
@@ -17,6 +19,7 @@ from .trees import (build_pytransform3d, build_with_add_frame, build_with_from_f
 __all__ = ["rows"]
 
 BUILD_GOAL = 100.0  # times faster than pytransform3d, for the 500-frame tree
+BUILD_FROM_COMPONENTS_GOAL = 200.0  # the same, constructing every transform inside the timing
 
 
 def _vs_pytransform3d(sizes: Sizes) -> Row:
@@ -32,6 +35,41 @@ def _vs_pytransform3d(sizes: Sizes) -> Row:
                    kind="faster", goal=BUILD_GOAL, profile=lambda: build_with_add_frame(tree))
 
 
+def _from_components_vs_pytransform3d(sizes: Sizes) -> Row:
+    """Both sides get translations and quaternions ``(w, x, y, z)`` as floats and build from them."""
+    n = sizes.small
+    what = f"build a random {n:,}-frame tree from translations and quaternions (`from_components` in the timing)"
+    if not pytransform3d_available():
+        return skipped(what, "pytransform3d not installed", f"≥ {BUILD_FROM_COMPONENTS_GOAL:g}× faster")
+    from pytransform3d.transformations import transform_from_pq
+    from pytransform3d.transform_manager import TransformManager
+
+    tree = random_tree(n, seed=12)
+    edges = list(zip(tree.names, tree.parent_names, tree.edges.translation.tolist(), tree.edges.rotation.tolist()))
+    from_components = frametree.Transform.from_components
+
+    def ours() -> frametree.FrameTree:
+        ft = frametree.FrameTree()
+        add = ft.add_frame
+        for name, parent, t, q in edges:
+            add(name, parent, None if parent is None else from_components(t, q))
+        return ft
+
+    def theirs() -> TransformManager:
+        tm = TransformManager(check=False)
+        for name, parent, t, q in edges[1:]:
+            tm.add_transform(name, parent, transform_from_pq((*t, *q)))
+        return tm
+
+    if not ours().pose(tree.names[-1], relative_to=tree.names[0]).approx_equal(
+            frametree.Transform.from_matrix(theirs().get_transform(tree.names[-1], tree.names[0])), atol=1e-9):
+        raise AssertionError("frametree and pytransform3d built different trees")
+    ours_t = measure(ours, repeat=sizes.repeat, min_time=sizes.min_time, collect=True)
+    base = measure(theirs, repeat=sizes.slow_repeat, number=1, collect=True)
+    return compare(what, ours_t, f"pytransform3d `transform_from_pq` + `add_transform` × {n - 1:,}", base,
+                   kind="faster", goal=BUILD_FROM_COMPONENTS_GOAL, profile=ours)
+
+
 def _bulk(sizes: Sizes) -> Row:
     n = sizes.large
     tree = random_tree(n, seed=11)
@@ -45,4 +83,4 @@ def _bulk(sizes: Sizes) -> Row:
 
 def rows(sizes: Sizes) -> list[Row]:
     """The build rows."""
-    return [_vs_pytransform3d(sizes), _bulk(sizes)]
+    return [_vs_pytransform3d(sizes), _from_components_vs_pytransform3d(sizes), _bulk(sizes)]

@@ -18,7 +18,7 @@ import frametree
 
 from .report import Row, compare, skipped
 from .sizes import Sizes
-from .timing import measure
+from .timing import matmul_floor, measure
 from .trees import (RandomTree, build_pytransform3d, build_with_from_frames, pytransform3d_available,
                     random_pairs, random_tree)
 
@@ -44,17 +44,6 @@ def _check_agreement(ft: frametree.FrameTree, tm, pairs: list[tuple[str, str]]) 
         theirs = tm.get_transform(a, b)
         if not np.allclose(ours, theirs, atol=1e-9):
             raise AssertionError(f"frametree and pytransform3d disagree on pose({a!r}, relative_to={b!r})")
-
-
-def _floor(count: int, sizes: Sizes):
-    """One 4×4 matmul per item, over ``count`` pairs of random matrices."""
-    rng = np.random.default_rng(5)
-    mats = [(m[0], m[1]) for m in rng.normal(size=(count, 2, 4, 4))]
-
-    def matmuls() -> None:
-        for a, b in mats:
-            a @ b
-    return measure(matmuls, repeat=sizes.repeat, min_time=sizes.min_time, per=count)
 
 
 def _queries(ft: frametree.FrameTree, pairs: list[tuple[str, str]]):
@@ -124,7 +113,7 @@ def _large(sizes: Sizes) -> list[Row]:
     tree = random_tree(n, seed=30)
     ft = build_with_from_frames(tree)
     pairs = random_pairs(tree, sizes.pairs, seed=31)
-    floor = _floor(len(pairs), sizes)
+    floor = matmul_floor(len(pairs), repeat=sizes.repeat, min_time=sizes.min_time)
     ours = _queries(ft, pairs)
 
     query = compare(f"one query in a random {n:,}-frame tree (cached poses)",

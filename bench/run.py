@@ -12,7 +12,7 @@ import traceback
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from . import batch, build, memory, query, scene
+from . import batch, build, memory, query, scene, single
 from .machine import header_lines
 from .profiling import profile_text
 from .report import Row, render, skipped
@@ -24,6 +24,7 @@ Table = tuple[str, list[str], list[list[str]]]
 
 _SECTIONS: tuple[tuple[str, Callable[[Sizes], object]], ...] = (
     ("build", build.rows),
+    ("one transform", single.rows),
     ("query", query.rows),
     ("poses", batch.rows),
     ("scene load", scene.rows),

@@ -14,7 +14,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-__all__ = ["Timing", "measure", "format_seconds"]
+__all__ = ["Timing", "measure", "matmul_floor", "format_seconds"]
 
 
 @dataclass(frozen=True)
@@ -84,6 +84,23 @@ def measure(fn: Callable[[], object], *, repeat: int, number: int | None = None,
         if was_enabled:
             gc.enable()
     return Timing(best=min(times), median=statistics.median(times), repeat=repeat, number=number, per=per)
+
+
+def matmul_floor(count: int, *, repeat: int, min_time: float) -> Timing:
+    """One 4×4 float64 numpy matmul ``a @ b`` per item, looped over ``count`` random pairs.
+
+    The floor of rows that do one small thing at a time: the loop costs the same on
+    both sides, and a matmul is what any 4×4-matrix library pays per step.
+    """
+    import numpy as np
+
+    rng = np.random.default_rng(5)
+    mats = [(m[0], m[1]) for m in rng.normal(size=(count, 2, 4, 4))]
+
+    def matmuls() -> None:
+        for a, b in mats:
+            a @ b
+    return measure(matmuls, repeat=repeat, min_time=min_time, per=count)
 
 
 def format_seconds(seconds: float) -> str:
