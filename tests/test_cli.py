@@ -11,6 +11,7 @@ import math
 import shutil
 import subprocess
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -36,6 +37,15 @@ def assert_clean_failure(proc: subprocess.CompletedProcess[str], code: int, *nee
     assert proc.stdout == ""
     for needle in needles:
         assert needle in proc.stderr, proc.stderr
+
+
+def assert_refused(path: Path, args: Sequence[str], code: int, *needles: str) -> subprocess.CompletedProcess[str]:
+    """``frametree *args`` fails cleanly with ``code`` and leaves ``path`` byte for byte as it was."""
+    before = path.read_bytes()
+    proc = run(*args)
+    assert_clean_failure(proc, code, *needles)
+    assert path.read_bytes() == before
+    return proc
 
 
 def test_where_text_prints_the_seed_answer() -> None:
@@ -209,10 +219,7 @@ def test_set_rotation_in_file_units_and_add_frame(seed_copy: Path) -> None:
 
 
 def test_set_bad_rotation_changes_nothing(seed_copy: Path) -> None:
-    before = seed_copy.read_bytes()
-    proc = run("set", str(seed_copy), "prop", "--rotation", "{wxyz: [0, 0, 0, 0]}")
-    assert_clean_failure(proc, 3)
-    assert seed_copy.read_bytes() == before
+    assert_refused(seed_copy, ["set", str(seed_copy), "prop", "--rotation", "{wxyz: [0, 0, 0, 0]}"], 3)
 
 
 def test_rm_refuses_with_children_then_deletes(seed_copy: Path) -> None:
@@ -257,10 +264,7 @@ def test_serve_refuses_an_impossible_port() -> None:
 
 
 def test_set_a_new_frame_needs_a_parent(seed_copy: Path) -> None:
-    before = seed_copy.read_bytes()
-    proc = run("set", str(seed_copy), "lamp", "--translation", "1", "2", "3")
-    assert_clean_failure(proc, 4, "'lamp'", "--parent")
-    assert seed_copy.read_bytes() == before
+    assert_refused(seed_copy, ["set", str(seed_copy), "lamp", "--translation", "1", "2", "3"], 4, "'lamp'", "--parent")
 
 
 def test_rm_with_children_delete_says_how_many_went(seed_copy: Path) -> None:
@@ -358,25 +362,17 @@ def test_graph_mermaid_labels_use_entity_codes(odd_names: Path) -> None:
     ("--matrix", "x"),
 ])
 def test_set_flag_values_cannot_inject_keys(seed_copy: Path, flag: str, value: str) -> None:
-    before = seed_copy.read_bytes()
-    proc = run("set", str(seed_copy), "prop", flag, value)
-    assert_clean_failure(proc, 2, flag, "one line of YAML flow")
-    assert seed_copy.read_bytes() == before
+    assert_refused(seed_copy, ["set", str(seed_copy), "prop", flag, value], 2, flag, "one line of YAML flow")
 
 
 def test_set_flag_value_with_a_second_key_on_its_line_is_a_yaml_error(seed_copy: Path) -> None:
-    before = seed_copy.read_bytes()
-    proc = run("set", str(seed_copy), "prop", "--rotation", "{wxyz: [1, 0, 0, 0]}, translation: [9, 9, 9]")
-    assert_clean_failure(proc, 3)
-    assert seed_copy.read_bytes() == before
+    assert_refused(seed_copy, ["set", str(seed_copy), "prop", "--rotation",
+                               "{wxyz: [1, 0, 0, 0]}, translation: [9, 9, 9]"], 3)
 
 
 def test_set_with_nothing_to_change_is_a_usage_error(seed_copy: Path) -> None:
-    before = seed_copy.read_bytes()
-    proc = run("set", str(seed_copy), "prop")
-    assert_clean_failure(proc, 2, "nothing to change", "--translation")
+    proc = assert_refused(seed_copy, ["set", str(seed_copy), "prop"], 2, "nothing to change", "--translation")
     assert "updated" not in proc.stdout
-    assert seed_copy.read_bytes() == before
 
 
 def test_set_to_the_values_it_has_says_unchanged_and_writes_nothing(seed_copy: Path) -> None:
