@@ -264,7 +264,8 @@ def _cmd_set(args: argparse.Namespace) -> int:
     if not exists:
         tree.add_frame(args.frame, parent, tf_parent_frame, metadata=metadata)
     else:
-        old_parent, old_edge, old_metadata = tree.parent(args.frame), tree.transform(args.frame), tree.metadata(args.frame)
+        old_parent, old_edge = tree.parent(args.frame), tree.transform(args.frame)
+        old_metadata = tree.metadata(args.frame)
         if parent is None and old_parent is not None and not old_edge.approx_equal(ft.Transform.identity(), atol=0):
             note = (f"; it is now a root, so its pose in {old_parent!r} ({_short_poses_of(old_edge)}) "
                     "was dropped: a root has no pose")

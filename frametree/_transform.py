@@ -21,202 +21,16 @@ from typing import Any
 
 import numpy as np
 
+from . import _inputs as checks
 from . import _quaternion as q
 from ._errors import TransformError
+from ._inputs import unit_quaternion
 
 __all__ = ["Transform", "unit_quaternion"]
 
-_ORTHONORMAL_TOL = 5e-4  # admits matrices rounded to 4 decimals; refuses real scale
-_ZERO_NORM = 1e-12
-_UNIT_TOL = 4 * np.finfo(float).eps  # a norm this close to 1 is 1 (rounding only)
-_MAX_LENGTH = 1e150  # far beyond any scene; keeps every product of translations finite
 _IDENTITY_Q = [1.0, 0.0, 0.0, 0.0]
 _ZERO_T = [0.0, 0.0, 0.0]
 _EULER_TOL = 1e-9  # how far a rotation may be from what a 1- or 2-letter sequence can describe
-
-
-def _numbers(value: Any, what: str) -> np.ndarray:
-    """``value`` as a float array, refusing strings, booleans and other non-numbers."""
-    try:
-        raw = np.asarray(value)
-    except (TypeError, ValueError):  # ragged nesting
-        raise TransformError(f"{what}: expected numbers, got {value!r}") from None
-    if raw.dtype.kind not in "iuf":
-        raise TransformError(f"{what}: expected numbers, got {value!r}")
-    return raw.astype(float, copy=False)
-
-
-def _unit_rows(arr: np.ndarray, what: str, value: Any) -> np.ndarray:
-    """``arr`` (..., 4) divided by its norm; a row of norm below ``_ZERO_NORM`` is refused.
-
-    Rows already unit to rounding are kept bit for bit, so a quaternion written out at
-    full precision reads back as the same numbers; huge rows are scaled by their largest
-    entry first, so no norm overflows. A tiny row (``[1e-300, 0, 0, 0]``) is refused
-    like a zero one: its direction is rounding noise, not a rotation anyone wrote.
-    """
-    with np.errstate(over="ignore", under="ignore"):
-        norm = np.sqrt(np.sum(arr * arr, axis=-1, keepdims=True))
-    if not np.all(np.isfinite(norm)):
-        arr = arr / np.max(np.abs(arr), axis=-1, keepdims=True)
-        norm = np.sqrt(np.sum(arr * arr, axis=-1, keepdims=True))
-    if np.any(norm < _ZERO_NORM):
-        raise TransformError(f"{what}: expected a non-zero quaternion (norm at least {_ZERO_NORM:g}), "
-                             f"got {np.asarray(value).tolist()}")
-    return np.where(np.abs(norm - 1.0) <= _UNIT_TOL, arr, arr / norm)
-
-
-def _norms(arr: np.ndarray) -> np.ndarray:
-    """Euclidean norms over the last axis, without overflow or underflow."""
-    scale = np.max(np.abs(arr), axis=-1)
-    safe = np.where(scale > 0, scale, 1.0)[..., None]
-    return scale * np.sqrt(np.sum((arr / safe) ** 2, axis=-1))
-
-
-def _array(value: Any, what: str, tail: tuple[int, ...]) -> np.ndarray:
-    """``value`` as a finite float array of shape ``tail`` or ``(N, *tail)``."""
-    arr = _numbers(value, what)
-    if arr.shape[-len(tail):] != tail or arr.ndim not in (len(tail), len(tail) + 1):
-        want = "x".join(map(str, tail))
-        raise TransformError(f"{what}: expected shape ({want}) or (N, {want}), got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise TransformError(f"{what}: expected finite numbers, got {arr.tolist()}")
-    return arr
-
-
-def _scalars(value: Any, what: str) -> np.ndarray:
-    """``value`` as a finite float scalar or 1-D array."""
-    arr = _numbers(value, what)
-    if arr.ndim > 1 or not np.all(np.isfinite(arr)):
-        raise TransformError(f"{what}: expected a finite number (or 1-D array), got {value!r}")
-    return arr
-
-
-def unit_quaternion(value: Any, what: str = "rotation", *, order: str = "wxyz") -> np.ndarray:
-    """``value`` (4 numbers or ``(N, 4)``) as unit quaternions ``(w, x, y, z)``: the one rule.
-
-    Every quaternion frametree reads, from code or from a scene file, passes here: it must
-    hold finite numbers, and its norm must be at least ``1e-12`` (so zero and tiny ones
-    such as ``[1e-300, 0, 0, 0]`` are refused, whatever their direction); it is then
-    divided by its norm, unless that is already 1 to rounding (then its numbers are kept).
-
-    Parameters
-    ----------
-    value : array_like
-        ``(4,)`` or ``(N, 4)`` numbers in ``order``.
-    what : str
-        What the value is, for the error message (``"rotation"``, ``"frame 'a': rotation"``).
-    order : {"wxyz", "xyzw"}
-        Where the scalar part is.
-
-    Raises
-    ------
-    TransformError
-        Not numbers, the wrong shape, not finite, or of norm below ``1e-12``.
-    """
-    if order not in ("wxyz", "xyzw"):
-        raise TransformError(f"quaternion order: expected 'wxyz' or 'xyzw', got {order!r}")
-    arr = _array(value, f"{what} quaternion ({order})", (4,))
-    if order == "xyzw":
-        arr = arr[..., [3, 0, 1, 2]]
-    return _unit_rows(arr, what, value)
-
-
-def _bounded(value: Any, what: str, tail: tuple[int, ...]) -> np.ndarray:
-    """Like ``_array``, with every component within ``±_MAX_LENGTH``."""
-    arr = _array(value, what, tail)
-    if np.any(np.abs(arr) > _MAX_LENGTH):
-        raise TransformError(f"{what}: expected components within ±{_MAX_LENGTH:g}, got {arr.tolist()}")
-    return arr
-
-
-def _rotation_matrix(value: Any, what: str = "rotation matrix") -> np.ndarray:
-    m = _array(value, what, (3, 3))
-    gram = np.swapaxes(m, -1, -2) @ m
-    err = np.max(np.abs(gram - np.eye(3)), axis=(-2, -1))
-    det = np.linalg.det(m)
-    if np.any(err > _ORTHONORMAL_TOL) or np.any(det <= 0):
-        bad = int(np.argmax((err > _ORTHONORMAL_TOL) | (det <= 0))) if m.ndim == 3 else None
-        mb, db = (m[bad], det[bad]) if bad is not None else (m, det)
-        norms = np.linalg.norm(mb, axis=0)
-        if db < 0:
-            why = f"a reflection (determinant {float(db):.6g})"
-        elif np.any(np.abs(norms - 1) > _ORTHONORMAL_TOL / 4):
-            why = f"columns of length {np.round(norms, 6).tolist()} (scale)"
-        else:
-            why = f"columns that are not orthogonal (determinant {float(db):.6g})"
-        where = f" (item {bad})" if bad is not None else ""
-        raise TransformError(f"{what}{where}: expected a rotation (orthonormal, determinant +1), got {why}")
-    return m
-
-
-def _show(arr: np.ndarray) -> str:
-    """``arr`` for a message: its numbers when few, else its shape."""
-    return str(arr.tolist()) if arr.size <= 16 else f"<array of shape {arr.shape}>"
-
-
-def _plain(value: Any, n: int) -> list[float] | None:
-    """``value`` as ``n`` Python floats when it plainly is: a list or tuple of ``float``/``int``,
-    or a 1-D float array; ``None`` otherwise, and the checked numpy path decides.
-
-    The fast path of single values: it accepts only what the checked path accepts, and
-    everything it turns away (bools, numpy scalars, strings, nesting, huge ints) goes
-    to the checked path, which words the error. Finiteness is the caller's to check.
-    """
-    kind = type(value)
-    if kind is np.ndarray:
-        return value.tolist() if value.shape == (n,) and value.dtype.kind == "f" else None
-    if (kind is not list and kind is not tuple) or len(value) != n:
-        return None
-    floats = True
-    for v in value:
-        if type(v) is not float:
-            if type(v) is not int or not -_MAX_LENGTH <= v <= _MAX_LENGTH:
-                return None
-            floats = False
-    if floats:
-        return value if kind is list else list(value)
-    return [float(v) for v in value]
-
-
-def _plain_translation(value: Any) -> list[float] | None:
-    """A translation for the fast path: 3 plain floats within ``±_MAX_LENGTH`` (NaN fails)."""
-    t = _plain(value, 3)
-    if t is None:
-        return None
-    x, y, z = t
-    if -_MAX_LENGTH <= x <= _MAX_LENGTH and -_MAX_LENGTH <= y <= _MAX_LENGTH and -_MAX_LENGTH <= z <= _MAX_LENGTH:
-        return t
-    return None
-
-
-def _plain_rotation(value: Any, order: str) -> list[float] | None:
-    """``unit_quaternion`` of one plain value, or ``None`` for the checked path (same rule)."""
-    r = _plain(value, 4)
-    if r is None:
-        return None
-    if order == "xyzw":
-        r = [r[3], r[0], r[1], r[2]]
-    elif order != "wxyz":
-        return None
-    w, x, y, z = r
-    n2 = w * w + x * x + y * y + z * z  # NaN, inf, overflow and tiny all fail the next test
-    if not _ZERO_NORM * _ZERO_NORM <= n2 <= 1e300:
-        return None
-    norm = math.sqrt(n2)
-    if abs(norm - 1.0) <= _UNIT_TOL:
-        return r
-    return [w / norm, x / norm, y / norm, z / norm]
-
-
-def _check_sequence(seq: Any, lengths: tuple[int, ...]) -> None:
-    if (not isinstance(seq, str) or len(seq) not in lengths or not (seq.islower() or seq.isupper())
-            or any(c not in "xyz" for c in seq.lower())
-            or any(a == b for a, b in zip(seq, seq[1:]))):
-        count = " or ".join(map(str, lengths))
-        raise TransformError(
-            f"euler sequence: expected {count} axis letters from x, y, z, all lowercase "
-            f"(extrinsic) or all uppercase (intrinsic), no letter twice in a row, got {seq!r}"
-        )
 
 
 def _expect_transforms(values: Sequence[Any], what: str) -> None:
@@ -281,18 +95,18 @@ class Transform:
         The value is normalised with ``r = a/‖a‖``, ``d = b/‖a‖ − r (r·b)/‖a‖``, which
         keeps the translation and restores ``r · d = 0``. Its sign is kept.
         """
-        arr = _array(dq, "dual quaternion (real w,x,y,z, dual w,x,y,z)", (8,))
+        arr = checks.array(dq, "dual quaternion (real w,x,y,z, dual w,x,y,z)", (8,))
         scale = np.max(np.abs(arr[..., :4]), axis=-1, keepdims=True)
-        if np.any(_norms(arr[..., :4]) < _ZERO_NORM):
+        if np.any(checks.norms(arr[..., :4]) < checks.ZERO_NORM):
             raise TransformError(f"dual quaternion: expected a non-zero real part (norm at least "
-                                 f"{_ZERO_NORM:g}), got {np.asarray(dq).tolist()}")
+                                 f"{checks.ZERO_NORM:g}), got {np.asarray(dq).tolist()}")
         r, d = arr[..., :4], arr[..., 4:]
         with np.errstate(over="ignore", invalid="ignore"):
-            unit = (np.abs(np.linalg.norm(r, axis=-1) - 1.0) <= _UNIT_TOL) & (
-                np.abs(np.sum(r * d, axis=-1)) <= _UNIT_TOL * (1.0 + np.max(np.abs(d), axis=-1)))
+            unit = (np.abs(np.linalg.norm(r, axis=-1) - 1.0) <= checks.UNIT_TOL) & (
+                np.abs(np.sum(r * d, axis=-1)) <= checks.UNIT_TOL * (1.0 + np.max(np.abs(d), axis=-1)))
         if np.all(unit):  # already a unit dual quaternion: keep its numbers exactly
-            return cls._checked(arr.copy(), f"dual quaternion {_show(arr)}")
-        return cls._checked(q.dq_normalize(arr / scale), f"dual quaternion {_show(arr)}")
+            return cls._checked(arr.copy(), f"dual quaternion {checks.show(arr)}")
+        return cls._checked(q.dq_normalize(arr / scale), f"dual quaternion {checks.show(arr)}")
 
     @classmethod
     def _checked(cls, dq: np.ndarray, given: Any) -> Transform:
@@ -313,10 +127,10 @@ class Transform:
 
     @classmethod
     def _from_quaternion(cls, rotation: Any, order: str, translation: Any) -> Transform:
-        r = _IDENTITY_Q if rotation is None else _plain_rotation(rotation, order)
-        t = _ZERO_T if translation is None else _plain_translation(translation)
+        r = _IDENTITY_Q if rotation is None else checks.plain_rotation(rotation, order)
+        t = _ZERO_T if translation is None else checks.plain_translation(translation)
         if r is not None and t is not None:  # one plain value: floats, no numpy per step
-            # unit r and |t| <= _MAX_LENGTH: every number of the result is finite
+            # unit r and |t| <= checks.MAX_LENGTH: every number of the result is finite
             return cls._wrap(np.array(q.dq_from_rt_scalar(r, t)))
         r_arr = np.array(_IDENTITY_Q) if rotation is None else unit_quaternion(rotation, order=order)
         return cls._from_rt(r_arr, translation, "rotation")
@@ -324,12 +138,12 @@ class Transform:
     @classmethod
     def _from_rt(cls, r: np.ndarray, translation: Any, what: str) -> Transform:
         """``r`` (unit, checked) then ``translation``; ``what`` names the rotation's source."""
-        t = np.zeros(3) if translation is None else _bounded(translation, "translation", (3,))
+        t = np.zeros(3) if translation is None else checks.bounded(translation, "translation", (3,))
         if r.ndim == 2 and t.ndim == 2 and len(r) != len(t):
             raise TransformError(
                 f"expected as many translations as rotations, got {len(t)} and {len(r)}"
             )
-        return cls._checked(q.dq_from_rt(r, t), f"{what} {_show(r)} and translation {_show(t)}")
+        return cls._checked(q.dq_from_rt(r, t), f"{what} {checks.show(r)} and translation {checks.show(t)}")
 
     @classmethod
     def from_translation(cls, translation: Any) -> Transform:
@@ -348,14 +162,14 @@ class Transform:
     def from_axis_angle(cls, axis: Any, angle: Any, *, degrees: bool = False,
                         translation: Any = None) -> Transform:
         """A turn of ``angle`` about ``axis`` (any non-zero length), then ``translation``."""
-        ax = _array(axis, "axis", (3,))
+        ax = checks.array(axis, "axis", (3,))
         scale = np.max(np.abs(ax), axis=-1, keepdims=True)
-        if np.any(_norms(ax) < _ZERO_NORM):
-            raise TransformError(f"axis: expected a non-zero vector (norm at least {_ZERO_NORM:g}), "
+        if np.any(checks.norms(ax) < checks.ZERO_NORM):
+            raise TransformError(f"axis: expected a non-zero vector (norm at least {checks.ZERO_NORM:g}), "
                                  f"got {ax.tolist()}")
         ax = ax / scale
         ax = ax / np.linalg.norm(ax, axis=-1, keepdims=True)
-        ang = _scalars(angle, "angle")
+        ang = checks.scalars(angle, "angle")
         if degrees:
             ang = np.deg2rad(ang)
         if ax.ndim == 2 and ang.ndim == 1 and len(ax) != len(ang):
@@ -369,7 +183,7 @@ class Transform:
     @classmethod
     def from_rotvec(cls, rotvec: Any, *, degrees: bool = False, translation: Any = None) -> Transform:
         """From a rotation vector (axis times angle)."""
-        rv = _bounded(rotvec, "rotation vector", (3,))
+        rv = checks.bounded(rotvec, "rotation vector", (3,))
         if degrees:
             rv = np.deg2rad(rv)
         return cls._from_rt(q.canonical_sign(q.quat_from_rotvec(rv)), translation, "rotation vector")
@@ -381,8 +195,8 @@ class Transform:
         Lowercase ``seq`` (``"xyz"``) turns about fixed (extrinsic) axes in the order
         written; uppercase (``"XYZ"``) about the moving (intrinsic) axes.
         """
-        _check_sequence(seq, (1, 2, 3))
-        ang = _array([angles] if np.ndim(angles) == 0 else angles, "euler angles", (len(seq),))
+        checks.check_sequence(seq, (1, 2, 3))
+        ang = checks.array([angles] if np.ndim(angles) == 0 else angles, "euler angles", (len(seq),))
         if degrees:
             ang = np.deg2rad(ang)
         return cls._from_rt(q.canonical_sign(q.quat_from_euler(seq, ang)), translation, "euler rotation")
@@ -395,18 +209,18 @@ class Transform:
     @classmethod
     def from_rotation_matrix(cls, matrix: Any, *, translation: Any = None) -> Transform:
         """From a 3×3 rotation matrix; refuses reflections, scale and shear."""
-        return cls._from_rt(q.quat_from_matrix(_rotation_matrix(matrix)), translation, "rotation matrix")
+        return cls._from_rt(q.quat_from_matrix(checks.rotation_matrix(matrix)), translation, "rotation matrix")
 
     @classmethod
     def from_matrix(cls, matrix: Any) -> Transform:
         """From a 4×4 homogeneous matrix ``[[R, t], [0, 0, 0, 1]]`` (or ``(N, 4, 4)``)."""
-        m = _array(matrix, "4x4 matrix", (4, 4))
+        m = checks.array(matrix, "4x4 matrix", (4, 4))
         bottom = m[..., 3, :]
-        if not np.allclose(bottom, [0.0, 0.0, 0.0, 1.0], atol=_ORTHONORMAL_TOL):
+        if not np.allclose(bottom, [0.0, 0.0, 0.0, 1.0], atol=checks.ORTHONORMAL_TOL):
             raise TransformError(
                 f"4x4 matrix: expected a bottom row of [0, 0, 0, 1], got {np.round(bottom, 9).tolist()}"
             )
-        r = q.quat_from_matrix(_rotation_matrix(m[..., :3, :3], "4x4 matrix's rotation block"))
+        r = q.quat_from_matrix(checks.rotation_matrix(m[..., :3, :3], "4x4 matrix's rotation block"))
         return cls._from_rt(r, m[..., :3, 3], "4x4 matrix's rotation")
 
     @classmethod
@@ -415,8 +229,8 @@ class Transform:
 
         Like translations and rotation vectors, each component must lie within ±1e150.
         """
-        arr = _bounded(twist, "twist (wx, wy, wz, vx, vy, vz)", (6,))
-        return cls._checked(q.se3_exp(arr), f"twist {_show(arr)}")
+        arr = checks.bounded(twist, "twist (wx, wy, wz, vx, vy, vz)", (6,))
+        return cls._checked(q.se3_exp(arr), f"twist {checks.show(arr)}")
 
     @classmethod
     def concatenate(cls, transforms: Sequence[Transform]) -> Transform:
@@ -436,12 +250,12 @@ class Transform:
         if transforms.single or len(transforms) == 0:
             raise TransformError("blend: expected a non-empty stack of transforms")
         dq = transforms._dq
-        w = np.full(len(dq), 1.0 / len(dq)) if weights is None else _scalars(weights, "weights")
+        w = np.full(len(dq), 1.0 / len(dq)) if weights is None else checks.scalars(weights, "weights")
         if w.shape != (len(dq),):
             raise TransformError(f"weights: expected {len(dq)} weights, got shape {w.shape}")
         signs = np.where(dq[:, :4] @ dq[0, :4] < 0, -1.0, 1.0)
         total = (w * signs) @ dq
-        if np.linalg.norm(total[:4]) < _ZERO_NORM:
+        if np.linalg.norm(total[:4]) < checks.ZERO_NORM:
             raise TransformError("blend: the weighted sum has a zero real part (weights cancel)")
         return cls._wrap(q.dq_normalize(total))
 
@@ -521,7 +335,7 @@ class Transform:
         axes: for any other rotation this raises ``TransformError`` (with ``from_euler``'s
         letters, ``from_euler(seq, t.as_euler(seq))`` is ``t``'s rotation).
         """
-        _check_sequence(seq, (1, 2, 3))
+        checks.check_sequence(seq, (1, 2, 3))
         r = self._dq[..., :4]
         angles = q.quat_to_euler(seq, r)
         if len(seq) < 3:
@@ -564,7 +378,7 @@ class Transform:
         each, or ``N`` points pairwise.
         """
         if self._dq.ndim == 1:
-            plain = _plain(points, 3)
+            plain = checks.plain(points, 3)
             x, y, z = plain if plain is not None else (math.nan,) * 3
             if x - x + y - y + z - z == 0.0:  # one finite point (inf - inf is NaN): floats, no numpy per step
                 dq = self._dq.tolist()
@@ -572,7 +386,7 @@ class Transform:
                 tx, ty, tz = q.dq_translation_scalar(dq)
                 return np.array([r00 * x + r01 * y + r02 * z + tx, r10 * x + r11 * y + r12 * z + ty,
                                  r20 * x + r21 * y + r22 * z + tz])
-        p = _array(points, "points", (3,))
+        p = checks.array(points, "points", (3,))
         rot = self.as_rotation_matrix()
         if self._dq.ndim == 1:
             return p @ rot.T + self.translation
@@ -588,7 +402,7 @@ class Transform:
         """
         tf_0_1 = self.inv() * other
         twist = tf_0_1.log()
-        s_arr = _scalars(s, "interpolation parameter s")
+        s_arr = checks.scalars(s, "interpolation parameter s")
         if twist.ndim == 2 and s_arr.ndim == 1 and len(s_arr) != len(twist):
             raise TransformError(f"expected one s per transform (or one s), got {len(s_arr)} and {len(twist)}")
         return self * Transform._wrap(q.se3_exp(s_arr[..., None] * twist))
