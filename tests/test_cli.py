@@ -312,6 +312,9 @@ def test_tree_prints_siblings_in_order_below_their_parent(tmp_path: Path) -> Non
     proc = run("tree", str(path))
     assert proc.returncode == 0, proc.stderr
     assert [line.split("  t=")[0] for line in proc.stdout.splitlines()] == ["r", "  a", "    a1", "  b", "s"]
+    lines = run("tree", str(path), "--in", "a1").stdout.splitlines()
+    assert lines[0] == "r  | in a1: t=(0, 0, 0)" and lines[2] == "    a1  t=(0, 0, 0)"
+    assert lines[4] == "s  | no path to a1"
 
 
 GRAPH_NAMES = ["wörld", "a\\", 'q"x#1<b>&`c`']
