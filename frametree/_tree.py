@@ -34,6 +34,8 @@ from ._errors import (
     TransformError,
     UnknownFrameError,
 )
+from ._metadata import MetadataError, clean_metadata
+from ._names import name_problem
 from ._transform import Transform
 
 __all__ = ["FrameTree"]
@@ -54,9 +56,20 @@ def _single(transform: Transform | None, frame: str) -> np.ndarray:
 
 
 def _check_name(name: Any) -> str:
-    if not isinstance(name, str) or not name or not name.isprintable():
-        raise FrameTreeError(f"frame name: expected a non-empty string of printable characters, got {name!r}")
+    problem = name_problem(name)
+    if problem:
+        raise FrameTreeError(problem)
     return name
+
+
+def _clean_metadata(metadata: Mapping[str, Any] | None, frame: str) -> dict[str, Any] | None:
+    """A checked plain copy of ``metadata`` (see ``_metadata``); ``None`` stays ``None``."""
+    if metadata is None:
+        return None
+    try:
+        return clean_metadata(metadata)
+    except MetadataError as exc:
+        raise FrameTreeError(f"frame {frame!r}: metadata{'.' if exc.path else ': '}{exc}") from None
 
 
 def _is_identity(dq: np.ndarray) -> bool:
@@ -165,8 +178,7 @@ class FrameTree:
         _check_name(name)
         if name in self._index:
             raise DuplicateFrameError(name)
-        if metadata is not None and not isinstance(metadata, Mapping):
-            raise FrameTreeError(f"frame {name!r}: metadata expected a mapping, got {type(metadata).__name__}")
+        metadata = _clean_metadata(metadata, name)
         pid = _ROOT if parent is None else self._id(parent)
         dq = _single(transform, name)
         if pid == _ROOT and not _is_identity(dq):
@@ -183,7 +195,7 @@ class FrameTree:
         self._local[i] = dq
         self._removed.pop(name, None)
         if metadata:
-            self._graph.add_node(name, metadata=dict(metadata))
+            self._graph.add_node(name, metadata=metadata)
         else:
             self._graph.add_node(name)
         if parent is not None:
@@ -267,7 +279,7 @@ class FrameTree:
         tree._graph.add_nodes_from(names)
         for name, m in zip(names, meta):
             if m:
-                tree._graph.nodes[name]["metadata"] = dict(m)
+                tree._graph.nodes[name]["metadata"] = _clean_metadata(m, name)
         tree._graph.add_edges_from((p, c) for c, p in zip(names, parents) if p is not None)
         return tree
 
@@ -283,11 +295,10 @@ class FrameTree:
     def set_metadata(self, name: str, metadata: Mapping[str, Any] | None) -> None:
         """Replace ``name``'s free-form metadata."""
         i = self._id(name)
-        if metadata is not None and not isinstance(metadata, Mapping):
-            raise FrameTreeError(f"frame {name!r}: metadata expected a mapping, got {type(metadata).__name__}")
+        metadata = _clean_metadata(metadata, name)
         data = self._graph.nodes[name]
         if metadata:
-            data["metadata"] = dict(metadata)
+            data["metadata"] = metadata
         else:
             data.pop("metadata", None)
         self._stamp[i] = self._bump()

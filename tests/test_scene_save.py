@@ -498,12 +498,12 @@ def check_edit_sequence(tmp_path, text, ops, FramesLayout, compose_fast):
                 assert blocks[frame] == block, frame
 
 
-def test_metadata_that_is_not_plain_data_is_refused_before_writing(tmp_path):
+def test_metadata_that_is_not_plain_data_is_refused_where_it_is_set(tmp_path):
     path = write(tmp_path, ROOM)
     sf = SceneFile.open(path)
-    sf.tree.set_metadata("cup", {"thing": object()})
-    with pytest.raises(frametree.SceneError, match="frame 'cup': metadata: expected plain data"):
-        sf.save()
+    with pytest.raises(frametree.FrameTreeError, match="frame 'cup': metadata.thing: expected a mapping, list"):
+        sf.tree.set_metadata("cup", {"thing": object()})
+    sf.save()
     assert path.read_text() == ROOM
 
 

@@ -13,7 +13,6 @@ Two paths share the models (``_models``) and the bulk conversion (``_convert``):
 
 from __future__ import annotations
 
-import copy
 import difflib
 import gc
 import os
@@ -116,14 +115,13 @@ def load_text(text: str, source: str, *, max_alias_nodes: int = DEFAULT_MAX_ALIA
             gc.enable()
 
 
-def _build(scene: SceneModel, names: list[str], models: list[FrameModel], copy_metadata: bool) -> Loaded:
+def _build(scene: SceneModel, names: list[str], models: list[FrameModel]) -> Loaded:
+    """The tree (which keeps its own plain copy of each frame's metadata, aliases unshared)."""
     transforms, problems = convert_frames(models, scene.units.angle)
     if problems or transforms is None:
         raise _Slow("conversion")
     parents = [m.parent for m in models]
     metadata = [m.metadata for m in models]
-    if copy_metadata:
-        metadata = [copy.deepcopy(m) for m in metadata]
     tree = FrameTree.from_frames(names, parents, transforms, metadata=metadata,
                                  length_unit=scene.units.length)
     return Loaded(tree, scene.units.angle, names, parents, transforms, metadata)
@@ -132,14 +130,15 @@ def _build(scene: SceneModel, names: list[str], models: list[FrameModel], copy_m
 def _fast(text: str, max_alias_nodes: int, keep_node: bool) -> Loaded:
     yaml, node = compose_fast(text)
     data = construct(yaml, node)
-    shared = "&" in text and alias_excess(data, max_alias_nodes) > 0
+    if "&" in text:
+        alias_excess(data, max_alias_nodes)
     if not isinstance(data, dict) or type(data.get("frametree")) is not int:
         raise _Slow("not a scene")
     scene = SceneModel.model_validate(data)
     frames = scene.frames or {}
     names = list(frames)
     models = [m if m is not None else _EMPTY_FRAME for m in frames.values()]
-    loaded = _build(scene, names, models, shared)
+    loaded = _build(scene, names, models)
     if keep_node:
         loaded.node = node
     return loaded
@@ -256,7 +255,7 @@ def _slow(text: str, source: str, max_alias_nodes: int, fast_error: Exception) -
     # Nothing wrong found: build from what the slow path read.
     scene = SceneModel.model_validate(header)
     try:
-        return _build(scene, [n for n, _ in good], [m for _, m in good], located.has_aliases)
+        return _build(scene, [n for n, _ in good], [m for _, m in good])
     except FrameTreeError as exc:
         raise SceneError(Problem(str(exc), file=source), file=source) from exc
     except (_Slow, AliasLimitError) as exc:

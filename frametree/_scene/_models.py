@@ -35,6 +35,8 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 from pydantic_core import PydanticCustomError
 
+from .._metadata import MetadataError, clean_metadata
+
 __all__ = [
     "EULER_SEQUENCES",
     "MULTI_ERROR",
@@ -193,9 +195,6 @@ def _frame_forms_schema(schema: dict[str, Any]) -> None:
     schema["allOf"] = [{"not": {"required": list(p)}} for p in pairs]
 
 
-MAX_METADATA_DEPTH = 100
-
-
 class FrameModel(_Strict):
     """One frame: its parent and its pose in the parent (``tf_parent_frame``)."""
 
@@ -212,17 +211,14 @@ class FrameModel(_Strict):
 
     @field_validator("metadata", mode="before")
     @classmethod
-    def _shallow_enough(cls, value: Any) -> Any:
-        """Refuse metadata nested deeper than ``MAX_METADATA_DEPTH`` (it would overflow the stack on save)."""
-        stack = [(value, 1)]
-        while stack:
-            item, depth = stack.pop()
-            if depth > MAX_METADATA_DEPTH:
-                raise PydanticCustomError("too_deep", f"expected at most {MAX_METADATA_DEPTH} levels of nesting")
-            if isinstance(item, dict):
-                stack.extend((v, depth + 1) for v in item.values())
-            elif isinstance(item, list):
-                stack.extend((v, depth + 1) for v in item)
+    def _plain_metadata(cls, value: Any) -> Any:
+        """Metadata by the rule every entry point shares (``frametree._metadata``)."""
+        if value is None or not isinstance(value, dict):
+            return value  # null is no metadata; other non-mappings get pydantic's own error
+        try:
+            clean_metadata(value)
+        except MetadataError as exc:
+            raise PydanticCustomError("metadata", "{problem}", {"problem": exc.message, "path": exc.path}) from None
         return value
 
     @model_validator(mode="wrap")

@@ -168,6 +168,8 @@ def _describe(err: dict[str, Any], rel: Loc, frame_relative: bool) -> tuple[str,
         return here, f"expected {ctx.get('expected', '?')}, got {show(got)}"
     if kind in ("rotation_form", "rotation_forms", "pose_forms", "root_pose"):
         return here, err["msg"]
+    if kind == "metadata":
+        return here, ctx["problem"]
     return here, f"{err.get('msg', kind)}, got {show(got)}"
 
 
@@ -191,6 +193,9 @@ def problems_from_validation(
     out = []
     for err in flatten_errors(errors):
         loc = tuple(err["loc"])
+        if err["type"] == "metadata":  # the rule says where inside the metadata
+            loc += tuple(err["ctx"]["path"])
+            err = {**err, "loc": loc}
         name: Any = None
         rel, in_frame = loc, frame_relative
         if not frame_relative and len(loc) >= 2 and loc[0] == "frames":

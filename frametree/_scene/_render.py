@@ -33,9 +33,7 @@ from typing import Any
 
 import numpy as np
 from ruamel.yaml import YAML
-from ruamel.yaml.representer import RepresenterError
 
-from .._errors import Problem, SceneError
 from .._transform import Transform
 from .._tree import FrameTree
 from ._models import SCENE_VERSION
@@ -85,11 +83,7 @@ def _metadata_lines(metadata: Mapping[Any, Any], indent: str) -> list[str]:
     yaml.indent(mapping=2, sequence=4, offset=2)
     yaml.representer.ignore_aliases = lambda data: True  # spell shared values out: no anchors to clash
     buf = io.StringIO()
-    try:
-        yaml.dump(dict(metadata), buf)
-    except (RepresenterError, ValueError) as exc:  # ValueError: an int too long to write
-        raise SceneError(Problem("metadata: expected plain data (mappings, lists, strings, numbers, "
-                                 f"booleans, null), got {exc}", location=("metadata",))) from None
+    yaml.dump(dict(metadata), buf)  # plain data: the tree holds only what ``_metadata`` allows
     return [indent + line if line else line for line in buf.getvalue().splitlines()]
 
 
@@ -107,10 +101,7 @@ def render_frame(name: str, parent: str | None, transform: Transform, metadata: 
         lines.append(f"{inner}rotation: {{wxyz: [{', '.join(format_float(v) for v in dq[:4])}]}}")
     if metadata:
         lines.append(f"{inner}metadata:")
-        try:
-            lines.extend(_metadata_lines(metadata, inner + " " * step))
-        except SceneError as exc:
-            raise SceneError([Problem(p.message, frame=name, location=p.location) for p in exc.problems]) from None
+        lines.extend(_metadata_lines(metadata, inner + " " * step))
     if not lines:
         return f"{pad}{key} {{}}{newline}"
     return newline.join([pad + key, *lines]) + newline

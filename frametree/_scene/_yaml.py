@@ -187,7 +187,6 @@ class Located:
     values: dict[tuple[Any, ...], tuple[int, int]] = field(default_factory=dict)
     keys: dict[tuple[Any, ...], tuple[int, int]] = field(default_factory=dict)
     problems: list[Problem] = field(default_factory=list)
-    has_aliases: bool = False
 
     def locate(self, loc: tuple[Any, ...], kind: str = "value") -> tuple[int, int] | None:
         """Line and column (1-based) of the key or value at ``loc``, or its nearest parent."""
@@ -227,7 +226,6 @@ class _Converter:
         key = id(node)
         if key in self.done:  # an alias: reuse, count what it expands to
             value, size = self.done[key]
-            self.out.has_aliases = True
             if not isinstance(node, ScalarNode):
                 self.excess += size
                 if self.excess > self.limit:
