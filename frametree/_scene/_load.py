@@ -22,6 +22,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from .._errors import FrameTreeError, Problem, SceneError
+from .._names import name_problem
 from .._transform import Transform
 from .._tree import FrameTree
 from ._convert import convert_frames
@@ -37,6 +38,7 @@ from ._yaml import (
     construct,
     load_located,
     read_text,
+    version_problem,
 )
 
 __all__ = ["Loaded", "load_scene", "load_text", "loads_scene", "parse_frame"]
@@ -128,6 +130,8 @@ def _build(scene: SceneModel, names: list[str], models: list[FrameModel]) -> Loa
 
 
 def _fast(text: str, max_alias_nodes: int, keep_node: bool) -> Loaded:
+    if version_problem(text, "") is not None:
+        raise _Slow("a %YAML directive")
     yaml, node = compose_fast(text)
     data = construct(yaml, node)
     if "&" in text:
@@ -234,7 +238,7 @@ def _slow(text: str, source: str, max_alias_nodes: int, fast_error: Exception) -
     bad = {p.location[1] for p in header_problems if len(p.location) >= 2 and p.location[0] == "frames"}
     good: list[tuple[str, FrameModel]] = []
     for name, body in frames.items():
-        if not isinstance(name, str) or not name or name in bad:
+        if not isinstance(name, str) or name in bad or name_problem(name):  # (reported where read)
             continue
         try:
             good.append((name, FrameModel.model_validate(body if body is not None else {})))

@@ -75,9 +75,17 @@ def loc_text(loc: Iterable[Any]) -> str:
     return out
 
 
-def bad_name(got: Any) -> str:
-    """The message for a frame name that is not a non-empty string."""
-    hint = f" (quote it: '{show(got)}')" if isinstance(got, (int, float, bool)) else ""
+def bad_name(got: Any, written: str | None = None) -> str:
+    """The message for a frame name that is not a non-empty string.
+
+    ``written`` is the key as it stands in the file (``0x1F``, ``~``), when known: the
+    hint then quotes exactly that text, which is the name the author meant.
+    """
+    hint = ""
+    if written:
+        hint = " (quote it: " + ("'" + written.replace("'", "''") + "'") + ")"
+    elif isinstance(got, (int, float, bool)):
+        hint = f" (quote it: '{show(got)}')"
     return f"frame names must be non-empty strings, got {show(got)}{hint}"
 
 

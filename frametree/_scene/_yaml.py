@@ -5,7 +5,8 @@ strings, ``1e3`` is a float.
 
 * ``read_text`` reads a file (refusing it past ``max_bytes``) and decodes UTF-8.
 * ``compose_fast`` / ``construct`` are the happy path: ruamel's C parser
-  (``YAML(typ="safe", pure=False)``) composes nodes, its safe constructor builds data.
+  (``YAML(typ="safe", pure=False)``) composes nodes, its safe constructor builds data;
+  text nested too deeply for it is refused first (``_nesting``).
 * ``load_located`` is the error path: it composes the same nodes and converts them
   itself, recording the line and column of every key and value, reporting every
   duplicate key (not just the first) and refusing alias expansion past a limit
@@ -16,6 +17,7 @@ strings, ``1e3`` is a float.
 from __future__ import annotations
 
 import os
+import re
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -25,6 +27,8 @@ from ruamel.yaml.nodes import MappingNode, ScalarNode, SequenceNode
 from ruamel.yaml.resolver import VersionedResolver
 
 from .._errors import Problem, SceneError
+from .._names import name_problem
+from ._nesting import NestingError, check_nesting
 from ._problems import bad_name, show
 
 __all__ = [
@@ -38,6 +42,7 @@ __all__ = [
     "load_located",
     "new_yaml",
     "read_text",
+    "version_problem",
     "yaml_error_problem",
 ]
 
@@ -121,7 +126,11 @@ def new_yaml() -> YAML:
 
 
 def compose_fast(text: str) -> tuple[YAML, Any]:
-    """Compose ``text`` into nodes with the C parser (raises ruamel's errors as they come)."""
+    """Compose ``text`` into nodes with the C parser (raises ruamel's errors as they come).
+
+    Text nested too deeply for the C parser's stack raises ``NestingError`` first.
+    """
+    check_nesting(text)
     yaml = new_yaml()
     return yaml, yaml.compose(text)
 
@@ -167,14 +176,18 @@ def alias_excess(data: Any, limit: int) -> int:
     return excess
 
 
-def yaml_error_problem(exc: Exception, source: str) -> Problem:
-    """A ``Problem`` for a ruamel parse error, placed at its mark."""
+def yaml_error_problem(exc: Exception, source: str, text: str | None = None) -> Problem:
+    """A ``Problem`` for a ruamel parse error, placed at its mark (``text`` names a tab there)."""
     if isinstance(exc, MarkedYAMLError):
         mark = exc.problem_mark or exc.context_mark
         what = " ".join(x for x in (exc.context, exc.problem) if x)
         what = " ".join(what.split())
         line = mark.line + 1 if mark is not None else None
         column = mark.column + 1 if mark is not None else None
+        if text is not None and line is not None and column is not None:
+            lines = text.split("\n", line)
+            if line <= len(lines) and lines[line - 1][column - 1:column] == "\t":
+                what += " (a tab: YAML indents with spaces only; expected spaces, got a tab)"
         return Problem(f"YAML syntax: {what}", file=source, line=line, column=column)
     return Problem(f"YAML syntax: {' '.join(str(exc).split())}", file=source)
 
@@ -285,8 +298,11 @@ class _Converter:
                 self.problem(key_node, f"expected a hashable key, got {show(key)}", path)
                 continue
             if path == ("frames",) and not (isinstance(key, str) and key):
-                self.problem(key_node, bad_name(key), path)  # here, at its own line
+                written = key_node.value if not key_node.style and key_node.value else None  # plain
+                self.problem(key_node, bad_name(key, written), path)  # here, at its own line
                 continue
+            if path == ("frames",) and name_problem(key):  # kept: other frames may name it as parent
+                self.problem(key_node, str(name_problem(key)), path)
             if key in first:
                 line = first[key].start_mark.line + 1
                 if path == ("frames",):
@@ -307,17 +323,40 @@ class _Converter:
         return out, size
 
 
+_DIRECTIVE = re.compile(r"^%YAML[ \t]+([^\s#]*)", re.MULTILINE)
+
+
+def version_problem(text: str, source: str) -> Problem | None:
+    """A ``%YAML`` directive for another version than 1.2, which frametree does not read."""
+    if "%YAML" not in text:
+        return None
+    for match in _DIRECTIVE.finditer(text):
+        if match.group(1) != "1.2":
+            line = text.count("\n", 0, match.start()) + 1
+            return Problem(f"%YAML {match.group(1)}: frametree reads YAML 1.2 (where on, yes and no are "
+                           "strings); expected no %YAML directive or %YAML 1.2, got "
+                           f"%YAML {match.group(1)}", file=source, line=line, column=1)
+    return None
+
+
 def load_located(text: str, source: str, max_alias_nodes: int = DEFAULT_MAX_ALIAS_NODES) -> Located:
     """Parse ``text`` keeping positions; problems found on the way are in ``.problems``.
 
-    ``.data`` is ``None`` when the text could not be read as YAML at all (syntax,
-    alias limit); it is then accompanied by a problem.
+    ``.data`` is ``None`` when the text could not be read as YAML at all (syntax, a
+    ``%YAML`` version other than 1.2, alias limit); it is then accompanied by a problem.
     """
     out = Located()
+    version = version_problem(text, source)
+    if version is not None:
+        out.problems.append(version)
+        return out
     try:
         yaml, node = compose_fast(text)
     except YAMLError as exc:
-        out.problems.append(yaml_error_problem(exc, source))
+        out.problems.append(yaml_error_problem(exc, source, text))
+        return out
+    except NestingError as exc:
+        out.problems.append(Problem(str(exc), file=source, line=exc.line, column=exc.column))
         return out
     except Exception as exc:  # noqa: BLE001 - anything the parser throws is a syntax problem here
         out.problems.append(Problem(f"YAML syntax: {exc}", file=source))
@@ -335,5 +374,5 @@ def load_located(text: str, source: str, max_alias_nodes: int = DEFAULT_MAX_ALIA
         out.problems.append(Problem("nested too deeply: expected a scene of a few levels", file=source))
     except YAMLError as exc:
         out.data = None
-        out.problems.append(yaml_error_problem(exc, source))
+        out.problems.append(yaml_error_problem(exc, source, text))
     return out
