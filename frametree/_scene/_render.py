@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 from ruamel.yaml import YAML
+from ruamel.yaml.representer import SafeRepresenter
 
 from .._transform import Transform
 from .._tree import FrameTree
@@ -42,6 +43,7 @@ __all__ = ["format_float", "format_name", "render_frame", "render_scene", "trans
 
 _PLAIN = re.compile(r"[A-Za-z_][A-Za-z0-9_./\-]*")
 _RESERVED = {"true", "false", "null", "yes", "no", "on", "off", "y", "n", "nan", "inf", "infinity"}
+_BREAKS = ("\x85", "\u2028", "\u2029")  # line breaks to YAML 1.1 (libyaml), not to 1.2
 _IDENTITY = np.array([1.0, 0, 0, 0, 0, 0, 0, 0])
 
 
@@ -58,7 +60,7 @@ def format_name(name: str) -> str:
     # Double-quoted, keeping printable non-ASCII as written; characters some YAML readers
     # take for line breaks are escaped.
     quoted = json.dumps(name, ensure_ascii=False)
-    for char in ("\x85", "\u2028", "\u2029"):
+    for char in _BREAKS:
         quoted = quoted.replace(char, f"\\u{ord(char):04x}")
     return quoted
 
@@ -74,8 +76,22 @@ def translation_text(t: np.ndarray) -> str:
     return "[" + ", ".join(format_float(v) for v in t) + "]"
 
 
+class _Representer(SafeRepresenter):
+    """ruamel's safe representer, but strings holding a character YAML 1.1 readers (libyaml)
+    take for a line break are double-quoted, where they are escaped, not written raw."""
+
+    def represent_str(self, data: str) -> Any:
+        if any(c in data for c in _BREAKS):
+            return self.represent_scalar("tag:yaml.org,2002:str", data, style='"')
+        return super().represent_str(data)
+
+
+_Representer.add_representer(str, _Representer.represent_str)
+
+
 def _metadata_lines(metadata: Mapping[Any, Any], indent: str) -> list[str]:
     yaml = YAML(typ="safe", pure=True)
+    yaml.Representer = _Representer
     yaml.default_flow_style = False
     yaml.width = 1 << 16
     yaml.allow_unicode = True
@@ -84,7 +100,7 @@ def _metadata_lines(metadata: Mapping[Any, Any], indent: str) -> list[str]:
     yaml.representer.ignore_aliases = lambda data: True  # spell shared values out: no anchors to clash
     buf = io.StringIO()
     yaml.dump(dict(metadata), buf)  # plain data: the tree holds only what ``_metadata`` allows
-    return [indent + line if line else line for line in buf.getvalue().splitlines()]
+    return [indent + line if line else line for line in buf.getvalue().rstrip("\n").split("\n")]
 
 
 def render_frame(name: str, parent: str | None, transform: Transform, metadata: Mapping[Any, Any] | None,
