@@ -366,3 +366,127 @@ def test_names_that_are_not_strings_are_reported_at_their_own_lines(tmp_path):
     assert [p.line for p in found] == [4, 6, 7, 8]
     assert all("frame names must be non-empty strings" in p.message for p in found)
     assert "quote it: 'true'" in found[3].message and "duplicate" not in str(info.value)
+
+
+# --------------------------------------------------------------------------- issue 9, item 3: nesting
+def _check_in_subprocess(path) -> "subprocess.CompletedProcess[str]":
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "frametree", "check", str(path)], capture_output=True, text=True,
+                          timeout=120)
+
+
+@pytest.mark.parametrize("body", ["[" * 40_000, "- " * 40_000 + "x", "{a: " * 40_000])
+def test_deep_nesting_is_a_located_problem_not_a_crash(tmp_path, body):
+    deep = tmp_path / "deep.yaml"
+    deep.write_text("frametree: 1\nframes:\n  a: {}\nextra: " + ("\n" if body.startswith("-") else "") + body + "\n")
+    typo = tmp_path / "typo.yaml"
+    typo.write_text("frametree: 1\nframes:\n  a: {parnt: b}\n")
+    run = _check_in_subprocess(deep)
+    assert run.returncode == _check_in_subprocess(typo).returncode != 0  # the scene-file code, not -11 / 139
+    (line,) = run.stderr.splitlines()
+    assert line.startswith(f"{deep}:") and "nested too deeply: expected at most 200 levels" in line
+    file_line, column = line[len(str(deep)) + 1:].split(":")[:2]
+    assert int(file_line) in (4, 5) and int(column) > 1
+
+
+def test_nesting_at_the_limit_loads_and_one_more_level_is_refused():
+    from frametree._scene._nesting import MAX_NESTING
+
+    # levels: the document, frames, the frame, metadata, then lists
+    def scene(lists: int) -> str:
+        return ("frametree: 1\nframes:\n  a:\n    metadata:\n      x: " + "[" * lists + "]" * lists + "\n")
+
+    with pytest.raises(frametree.SceneError, match=r"metadata.x\[0\].*: nested too deeply: expected at most 100"):
+        loads_scene(scene(MAX_NESTING - 4))  # past the metadata limit, within the YAML one: the metadata rule
+    found = problems(scene(MAX_NESTING - 3))
+    assert [(p.line, p.column) for p in found] == [(5, 10 + MAX_NESTING - 4)]
+    assert "nested too deeply: expected at most 200 levels of mappings and lists" in found[0].message
+    assert "x" in loads_scene(scene(99)).metadata("a")  # metadata 100 levels deep (its mapping is one)
+
+
+# Texts that hide brackets from a naive count: inside quotes, comments, tags, block scalars.
+_PIECES = ["[", "]", "{", "}", "a, ", '"]]", ', '"[[", ', "']]', ", "'it''s ]', ", "# ]]\n", "\n", " ",
+           "!t ", "- ", "x: ", '"\\"]]", ']
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.sampled_from(_PIECES), max_size=60), st.integers(150, 260))
+def test_the_nesting_bound_never_lets_a_deeper_text_through(pieces, depth):
+    from ruamel.yaml import YAML
+
+    from frametree._scene._nesting import MAX_NESTING, NestingError, check_nesting
+
+    text = "a: " + "[" * (depth // 2) + "".join(pieces) + "[" * (depth - depth // 2) + "".join(pieces)
+    exact = 0  # the oracle: ruamel's pure-Python parser, which nests no C stack frames
+    try:
+        level = 0
+        for event in YAML(typ="safe", pure=True).parse(text):
+            name = type(event).__name__
+            level += name in ("MappingStartEvent", "SequenceStartEvent")
+            level -= name in ("MappingEndEvent", "SequenceEndEvent")
+            exact = max(exact, level)
+    except Exception:  # noqa: BLE001 - a syntax error ends what the parser sees, as it does for the C one
+        pass
+    try:
+        check_nesting(text)
+    except NestingError:
+        assert exact > MAX_NESTING
+    else:
+        assert exact <= MAX_NESTING
+
+
+def test_the_nesting_check_costs_little_next_to_a_load():
+    """Not a timing assertion: the scan of a 2 000-frame file must not take the slow event count."""
+    from frametree._scene import _nesting
+
+    tree = frametree.FrameTree()
+    tree.add_frame("r")
+    for i in range(2000):
+        tree.add_frame(f"f{i}", "r", frametree.Transform.from_rpy([i, -i, 0.5], degrees=True,
+                                                                    translation=[-i, 1, 2]),
+                       metadata={"mesh": f"m{i}.obj", "tags": ["a", "b"]})
+    text = frametree.dumps_scene(tree)
+    called = []
+    original = _nesting._exact
+    _nesting._exact = lambda t: called.append(t)  # type: ignore[assignment]
+    try:
+        _nesting.check_nesting(text)
+        _nesting.check_nesting(text.replace("mesh: m1.obj", "mesh: 'm1.obj'"))
+    finally:
+        _nesting._exact = original
+    assert called == []
+
+
+# --------------------------------------------------------------------------- issue 9, item 8: details
+def test_a_yaml_1_1_directive_is_refused_at_its_line():
+    found = problems("%YAML 1.1\n---\nframetree: 1\nframes:\n  a: {metadata: {x: yes}}\n")
+    assert [(p.line, p.column) for p in found] == [(1, 1)]
+    assert "frametree reads YAML 1.2" in found[0].message and "got %YAML 1.1" in found[0].message
+    tree = loads_scene("%YAML 1.2\n---\nframetree: 1\nframes:\n  a: {metadata: {x: yes}}\n")
+    assert tree.metadata("a") == {"x": "yes"}
+
+
+def test_names_with_a_tab_or_newline_are_each_reported_at_their_key():
+    found = problems('frametree: 1\nframes:\n  ok: {}\n  "a\\tb": {parent: ok}\n  "c\\nd": {parent: "a\\tb"}\n'
+                     '  "e\\u0007": {}\n')
+    assert [(p.line, p.column) for p in found] == [(4, 3), (5, 3), (6, 3)]
+    assert "a tab" in found[0].message and "a newline" in found[1].message and "U+0007" in found[2].message
+    assert all("expected printable characters" in p.message for p in found)
+    assert not any("unknown" in p.message for p in found)  # 'c\nd' names a parent that is there
+
+
+@pytest.mark.parametrize("key, hint", [("0x1F", "'0x1F'"), ("1e3", "'1e3'"), ("~", "'~'"),
+                                       ("2001-01-01", "'2001-01-01'"), ("null", "'null'"), ("0o17", "'0o17'"),
+                                       ("True", "'True'"), (".inf", "'.inf'"), ("-12", "'-12'")])
+def test_quoting_hints_quote_the_key_as_written(key, hint):
+    (found,) = problems(f"frametree: 1\nframes:\n  {key}: {{}}\n")
+    assert found.message.endswith(f"(quote it: {hint})") and (found.line, found.column) == (3, 3)
+
+
+def test_a_tab_in_indentation_says_tab():
+    (found,) = problems("frametree: 1\nframes:\n\ta: {}\n")
+    assert (found.line, found.column) == (3, 1) and "a tab" in found.message and "spaces" in found.message
+    (found,) = problems("frametree: 1\nframes:\n  a:\n  \tparent: b\n")
+    assert "tab" in found.message

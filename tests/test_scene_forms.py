@@ -7,6 +7,7 @@ here), never frametree's own conversions.
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -253,3 +254,125 @@ def test_metadata_nested_too_deep_is_refused_with_its_location():
         parse_frame({"parent": "a", "metadata": {"a": deep}})
     assert info.value.problems[0].location[0] == "metadata"
     assert "at most 100 levels" in str(info.value)
+
+
+# --------------------------------------------------------------------------- issue 9, items 5 and 13: metadata
+def _nested(levels: int) -> dict:
+    """Metadata ``levels`` mappings deep, the metadata mapping included."""
+    value: dict = {"leaf": 1}
+    for _ in range(levels - 1):
+        value = {"k": value}
+    return value
+
+
+def test_metadata_at_the_limit_saves_and_loads_and_one_level_more_is_refused_everywhere(tmp_path):
+    from frametree._metadata import MAX_METADATA_DEPTH
+
+    tree = frametree.FrameTree()
+    tree.add_frame("a", metadata=_nested(MAX_METADATA_DEPTH))
+    path = tmp_path / "deep.yaml"
+    frametree.save_scene(tree, path)
+    assert frametree.load_scene(path).metadata("a") == _nested(MAX_METADATA_DEPTH)
+    too_deep = _nested(MAX_METADATA_DEPTH + 1)
+    message = f"nested too deeply: expected at most {MAX_METADATA_DEPTH} levels of mappings and lists"
+    with pytest.raises(frametree.FrameTreeError, match=message):
+        tree.add_frame("b", metadata=too_deep)
+    with pytest.raises(frametree.FrameTreeError, match=message):
+        tree.set_metadata("a", too_deep)
+    with pytest.raises(frametree.FrameTreeError, match=message):
+        frametree.FrameTree.from_frames(["b"], [None], metadata=[too_deep])
+    with pytest.raises(frametree.SceneError, match=message):
+        parse_frame({"metadata": too_deep})
+    text = path.read_text().replace("leaf: 1", "k: {leaf: 1}")
+    with pytest.raises(frametree.SceneError, match=message) as info:
+        loads_scene(text, source="deep.yaml")
+    assert info.value.problems[0].line is not None
+    assert tree.metadata("a") == _nested(MAX_METADATA_DEPTH)  # a refused change changes nothing
+
+
+@pytest.mark.parametrize("levels", [500, 5000])
+def test_very_deep_metadata_is_a_clear_error_not_a_recursion_error(levels):
+    deep: list = []
+    for _ in range(levels):
+        deep = [deep]
+    tree = frametree.FrameTree()
+    with pytest.raises(frametree.FrameTreeError, match="frame 'a': metadata.x.*nested too deeply"):
+        tree.add_frame("a", metadata={"x": deep})
+    with pytest.raises(frametree.SceneError, match="nested too deeply"):
+        parse_frame({"metadata": {"x": deep}})
+
+
+def test_self_referencing_metadata_is_refused_where_it_is_set():
+    loop: dict = {"name": "loop"}
+    loop["self"] = loop
+    listed: list = [1]
+    listed.append(listed)
+    tree = frametree.FrameTree()
+    for bad in (loop, {"l": listed}):
+        with pytest.raises(frametree.FrameTreeError, match="refers to itself"):
+            tree.add_frame("a", metadata=bad)
+        with pytest.raises(frametree.SceneError, match="refers to itself"):
+            parse_frame({"metadata": bad})
+    shared = [1, 2]
+    tree.add_frame("a", metadata={"x": shared, "y": shared})  # shared, not cyclic: fine
+    shared.append(shared)  # the tree keeps its own copy
+    assert tree.metadata("a") == {"x": [1, 2], "y": [1, 2]}
+
+
+@pytest.mark.parametrize("value, message", [
+    ("\ud800", "lone surrogate U+D800"), (float("inf"), "expected a finite number, got inf"),
+    (1e400, "expected a finite number, got inf"), (float("nan"), "expected a finite number, got nan"),
+    ({1.5: float("-inf")}, "expected a finite number"), ((1, 2), "got tuple"), (object(), "got object"),
+])
+def test_metadata_values_no_file_can_hold_are_refused_before_anything_is_saved(tmp_path, value, message):
+    path = tmp_path / "s.yaml"
+    path.write_text("frametree: 1\nframes:\n  a: {}\n")
+    before = path.read_text()
+    with pytest.raises(frametree.SceneError, match=re.escape(message)) as info:  # a service PUT body, parsed
+        parse_frame({"parent": "a", "metadata": {"x": [value]}})
+    assert info.value.problems[0].location[:3] == ("metadata", "x", 0)
+    sf = frametree.SceneFile.open(path)
+    with pytest.raises(frametree.FrameTreeError, match=re.escape(message)):
+        sf.tree.add_frame("b", "a", metadata={"x": [value]})
+    sf.save()
+    assert path.read_text() == before
+
+
+def test_non_finite_metadata_in_a_file_is_located():
+    with pytest.raises(frametree.SceneError) as info:
+        loads_scene("frametree: 1\nframes:\n  a: {}\n  b:\n    parent: a\n    metadata:\n      ok: 1\n"
+                    "      x: [1, 1e400]\n", source="f.yaml")
+    (problem,) = info.value.problems
+    assert (problem.line, problem.column, problem.frame) == (8, 14, "b")
+    assert problem.message == "metadata.x[1]: expected a finite number, got inf"
+
+
+# --------------------------------------------------------------------------- issue 9, item 7: the file side
+@pytest.mark.parametrize("q", [[1e-300, 0, 0, 0], [0, 1e-13, 0, 0], [1e-12, 0, 0, 0], [1e-11, 0, 0, 0],
+                               [1e300, 1e300, 0, 0], [1e308, -1e308, 1e308, 1e308], [0, 0, 0, 0]])
+@pytest.mark.parametrize("form", ["wxyz", "xyzw", "components"])
+def test_a_quaternion_in_a_file_follows_the_rule_of_from_quaternion(q, form):
+    try:
+        expected = frametree.Transform.from_quaternion(q)
+    except frametree.TransformError as exc:
+        expected = exc
+    w, x, y, z = (repr(float(v)) for v in q)
+    body = {"wxyz": f"{{wxyz: [{w}, {x}, {y}, {z}]}}", "xyzw": f"{{xyzw: [{x}, {y}, {z}, {w}]}}",
+            "components": f"{{w: {w}, x: {x}, y: {y}, z: {z}}}"}[form]
+    text = f"frametree: 1\nframes:\n  a: {{}}\n  b: {{parent: a, rotation: {body}}}\n"
+    if isinstance(expected, Exception):
+        with pytest.raises(frametree.SceneError, match="expected a non-zero quaternion"):
+            loads_scene(text)
+    else:
+        assert loads_scene(text).transform("b").approx_equal(expected, atol=0)
+
+
+@pytest.mark.xfail(strict=True, reason="Transform.from_quaternion on a stack rescales every row when one row's "
+                   "norm overflows, so a row it refuses alone passes in a stack (the algebra's _unit_rows)")
+def test_a_tiny_quaternion_beside_a_huge_one_in_a_file_is_refused_as_it_is_alone():
+    text = ("frametree: 1\nframes:\n  a: {}\n  b: {parent: a, rotation: {wxyz: [1e-300, 0, 0, 0]}}\n"
+            "  c: {parent: a, rotation: {wxyz: [1e300, 1e300, 0, 0]}}\n")
+    with pytest.raises(frametree.TransformError):
+        frametree.Transform.from_quaternion([1e-300, 0, 0, 0])
+    with pytest.raises(frametree.SceneError, match="frame 'b': rotation.wxyz: expected a non-zero quaternion"):
+        loads_scene(text)

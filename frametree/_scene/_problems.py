@@ -65,14 +65,14 @@ def show(value: Any, limit: int = 60) -> str:
 
 
 def loc_text(loc: Iterable[Any]) -> str:
-    """``("rotation", "wxyz", 2)`` -> ``"rotation.wxyz[2]"``."""
+    """``("rotation", "wxyz", 2)`` -> ``"rotation.wxyz[2]"`` (shortened in the middle past 100 characters)."""
     out = ""
     for part in loc:
         if isinstance(part, int):
             out += f"[{part}]"
         else:
             out += ("." if out else "") + str(part)
-    return out
+    return out if len(out) <= 100 else f"{out[:50]}...{out[-40:]}"
 
 
 def bad_name(got: Any, written: str | None = None) -> str:
