@@ -1,8 +1,9 @@
 """The rule for frame metadata, the same where it is set (code, files, CLI, service) and saved.
 
 Metadata is plain data that a scene file can hold and read back as the same value: a
-mapping whose values are mappings, lists, strings, integers, finite floats, booleans or
-``None``, and whose keys are strings, integers, finite floats, booleans or ``None``. It
+mapping whose values are mappings, lists, strings, integers, finite floats, booleans,
+``None``, dates and times (YAML's timestamps) or bytes (YAML's ``!!binary``), and whose
+keys are any of those scalars. It
 nests at most ``MAX_METADATA_DEPTH`` mappings and lists deep (the metadata mapping is
 the first), may not contain itself, and its strings are valid Unicode text (no lone
 surrogate such as ``"\\ud800"``, which no UTF-8 file can hold).
@@ -16,6 +17,7 @@ shared in several places is checked once.
 from __future__ import annotations
 
 import copy
+import datetime
 import math
 import sys
 from collections.abc import Mapping
@@ -26,7 +28,7 @@ __all__ = ["MAX_METADATA_DEPTH", "MetadataError", "clean_metadata"]
 #: How many mappings and lists metadata may nest, counting the metadata mapping itself.
 MAX_METADATA_DEPTH = 100
 
-_SCALARS = (str, int, float, bool, type(None))
+_SCALARS = (str, int, float, bool, type(None), datetime.date, datetime.datetime, bytes)
 
 
 class MetadataError(ValueError):
@@ -82,8 +84,8 @@ def _check_scalar(value: Any, path: tuple[Any, ...], what: str) -> Any:
     return value
 
 
-_PLAIN = "a mapping, list, string, number, boolean or null"
-_KEY = "a string, number, boolean or null as a key"
+_PLAIN = "a mapping, list, string, number, boolean, null, date or bytes"
+_KEY = "a string, number, boolean, null, date or bytes as a key"
 #: How many values a value used in several places may add when spelled out in each.
 MAX_SHARED_VALUES = 10_000
 

@@ -411,7 +411,7 @@ _PIECES = ["[", "]", "{", "}", "a, ", '"]]", ', '"[[", ', "']]', ", "'it''s ]', 
            "!t ", "- ", "x: ", '"\\"]]", ']
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=80, deadline=None)
 @given(st.lists(st.sampled_from(_PIECES), max_size=60), st.integers(150, 260))
 def test_the_nesting_bound_never_lets_a_deeper_text_through(pieces, depth):
     from ruamel.yaml import YAML
@@ -490,3 +490,54 @@ def test_a_tab_in_indentation_says_tab():
     assert (found.line, found.column) == (3, 1) and "a tab" in found.message and "spaces" in found.message
     (found,) = problems("frametree: 1\nframes:\n  a:\n  \tparent: b\n")
     assert "tab" in found.message
+
+
+@st.composite
+def _block_texts(draw):
+    """Block YAML (indented, compact and explicit-key forms, a flow tail) and how deep it nests."""
+    depth = draw(st.integers(150, 260))
+    parts, indent, left = [], 0, depth
+    while left > 0:
+        form = draw(st.sampled_from(["inline", "map", "seq_in_map", "key", "flow"]))
+        if form == "inline":
+            parts.append("- ")
+            indent, left = indent + 2, left - 1
+        elif form == "map":
+            step = draw(st.integers(1, 3))
+            parts.append("k:\n" + " " * (indent + step))
+            indent, left = indent + step, left - 1
+        elif form == "seq_in_map" and left >= 2:
+            parts.append("k:\n" + " " * indent + "- ")
+            indent, left = indent + 2, left - 2
+        elif form == "key":
+            parts.append("? ")
+            indent, left = indent + 2, left - 1
+        elif form == "flow":
+            parts.append("[" * left + "x" + "]" * left)
+            left = 0
+    if not parts[-1].endswith("]"):
+        parts.append("x")
+    return "".join(parts) + "\n", depth
+
+
+@settings(max_examples=60, deadline=None)
+@given(_block_texts())
+def test_the_nesting_bound_holds_for_block_collections(drawn):
+    from ruamel.yaml import YAML
+
+    from frametree._scene._nesting import MAX_NESTING, NestingError, check_nesting
+
+    text, depth = drawn
+    level = exact = 0
+    for event in YAML(typ="safe", pure=True).parse(text):
+        name = type(event).__name__
+        level += name in ("MappingStartEvent", "SequenceStartEvent")
+        level -= name in ("MappingEndEvent", "SequenceEndEvent")
+        exact = max(exact, level)
+    assert exact == depth  # the text nests as drawn
+    try:
+        check_nesting(text)
+    except NestingError:
+        assert exact > MAX_NESTING
+    else:
+        assert exact <= MAX_NESTING

@@ -38,7 +38,7 @@ scalars = st.one_of(
     st.none(), st.booleans(), st.integers(-(10**30), 10**30),
     st.floats(allow_nan=False, allow_infinity=False),
     st.text(st.characters(blacklist_categories=("Cs",)), max_size=20),
-    st.sampled_from(SPECIAL),
+    st.sampled_from(SPECIAL), st.dates(), st.datetimes(), st.binary(max_size=8),
 )
 keys = st.one_of(st.text(st.characters(blacklist_categories=("Cs",)), max_size=10), st.integers(-5, 5),
                  st.sampled_from(SPECIAL))
