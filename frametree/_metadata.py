@@ -10,13 +10,13 @@ surrogate such as ``"\\ud800"``, which no UTF-8 file can hold).
 
 ``clean_metadata`` checks a value and returns a fresh copy of it built from plain
 ``dict`` and ``list``, so later changes to the caller's objects cannot reach the tree.
-The walk is iterative (no ``RecursionError``, however deep the value), and a value
-shared in several places is checked once.
+The walk stops at the depth limit (so no ``RecursionError``, however deep the value),
+and a value used in several places may add at most ``MAX_SHARED_VALUES`` values when
+spelled out in each.
 """
 
 from __future__ import annotations
 
-import copy
 import datetime
 import math
 import sys
@@ -90,16 +90,53 @@ _KEY = "a string, number, boolean, null, date or bytes as a key"
 MAX_SHARED_VALUES = 10_000
 
 
-class _Level:
-    """One mapping or list being copied: the original, its copy, where it is, what is left."""
+class _Walk:
+    """One check: the containers on the current path, those met already, and the values
+    spelled out again because they were met before (shared)."""
 
-    __slots__ = ("original", "copy", "path", "depth", "items", "size", "height")
+    def __init__(self) -> None:
+        self.active: set[int] = set()
+        self.seen: set[int] = set()
+        self.repeated = 0
 
-    def __init__(self, original: Any, copy: Any, path: tuple[Any, ...], depth: int) -> None:
-        self.original, self.copy, self.path, self.depth = original, copy, path, depth
-        self.items = iter(original.items()) if isinstance(copy, dict) else enumerate(original)
-        self.size = 1  # values in the subtree, itself included
-        self.height = 1  # levels of mappings and lists, itself included
+    def value(self, value: Any, depth: int, shared: bool) -> Any:
+        """A checked plain copy of ``value``, which sits ``depth`` levels down."""
+        kind = type(value)
+        if shared:
+            self.repeated += 1
+            if self.repeated > MAX_SHARED_VALUES:
+                raise MetadataError((), f"a value used in several places adds more than {MAX_SHARED_VALUES} "
+                                    "values when written out: expected fewer")
+        if kind is str and value.isascii() or kind is int or kind is bool or value is None \
+                or kind is float and math.isfinite(value):
+            return value  # the common scalars, at once
+        if not isinstance(value, (Mapping, list)):
+            return _check_scalar(value, (), _PLAIN)
+        ident = id(value)
+        if ident in self.active:
+            raise MetadataError((), "refers to itself (a mapping or list inside itself): expected a tree of values")
+        if depth > MAX_METADATA_DEPTH:
+            raise MetadataError((), _too_deep())
+        shared = shared or ident in self.seen
+        self.seen.add(ident)
+        self.active.add(ident)
+        key: Any = None
+        try:
+            if isinstance(value, Mapping):
+                out: Any = {}
+                for key, item in value.items():
+                    if not (type(key) is str and key.isascii()):
+                        key = _check_scalar(key, (), _KEY)
+                    out[key] = self.value(item, depth + 1, shared)
+            else:
+                out = []
+                for key, item in enumerate(value):
+                    out.append(self.value(item, depth + 1, shared))
+        except MetadataError as exc:
+            exc.path = (key, *exc.path)
+            raise
+        self.active.discard(ident)
+        return out
 
 
 def clean_metadata(metadata: Any) -> dict[Any, Any]:
@@ -112,56 +149,10 @@ def clean_metadata(metadata: Any) -> dict[Any, Any]:
     """
     if not isinstance(metadata, Mapping):
         raise MetadataError((), f"expected a mapping, got {type(metadata).__name__} {_short(metadata)}")
-    done: dict[int, _Level] = {}  # containers checked already (met again: shared, not cyclic)
-    active: set[int] = {id(metadata)}  # containers on the current path (met again: a cycle)
-    shared = 0
-    top = _Level(metadata, {}, (), 1)
-    stack = [top]
-    while stack:
-        level = stack[-1]
-        item = next(level.items, None)
-        if item is None:
-            stack.pop()
-            active.discard(id(level.original))
-            done[id(level.original)] = level
-            if stack:
-                stack[-1].size += level.size
-                stack[-1].height = max(stack[-1].height, level.height + 1)
-            continue
-        key, value = item
-        if isinstance(level.copy, dict):
-            key = _check_scalar(key, level.path + (key,), _KEY)
-        at = level.path + (key,)
-        if isinstance(value, (Mapping, list)):
-            ident = id(value)
-            if ident in active:
-                raise MetadataError(at, "refers to itself (a mapping or list inside itself): expected a tree "
-                                    "of values")
-            seen = done.get(ident)
-            if seen is not None:  # shared: spell it out again, within bounds
-                if level.depth + seen.height > MAX_METADATA_DEPTH:
-                    raise MetadataError(at, _too_deep())
-                shared += seen.size
-                if shared > MAX_SHARED_VALUES:
-                    raise MetadataError(at, f"a value used in several places adds more than "
-                                        f"{MAX_SHARED_VALUES} values when written out: expected fewer")
-                child = copy.deepcopy(seen.copy)
-                level.size += seen.size
-                level.height = max(level.height, seen.height + 1)
-            elif level.depth + 1 > MAX_METADATA_DEPTH:
-                raise MetadataError(at, _too_deep())
-            else:
-                child = {} if isinstance(value, Mapping) else []
-                active.add(ident)
-                stack.append(_Level(value, child, at, level.depth + 1))
-        else:
-            child = _check_scalar(value, at, _PLAIN)
-            level.size += 1
-        if isinstance(level.copy, dict):
-            level.copy[key] = child
-        else:
-            level.copy.append(child)
-    return top.copy
+    try:
+        return _Walk().value(metadata, 1, False)
+    except MetadataError as exc:
+        raise MetadataError(exc.path, exc.message) from None
 
 
 def _too_deep() -> str:

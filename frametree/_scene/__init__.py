@@ -2,6 +2,7 @@
 line, and saving that keeps what people wrote.
 
 Modules: ``_models`` (pydantic schema, JSON Schema), ``_yaml`` (reading and parsing),
+``_nesting`` (refusing text nested too deeply for the C parser),
 ``_problems`` (error messages), ``_convert`` (bulk pose conversion), ``_load``
 (``load_scene``, ``loads_scene``, ``parse_frame``), ``_render`` (the canonical form),
 ``_layout`` (where each frame sits in the text), ``_atomic`` (atomic writes) and

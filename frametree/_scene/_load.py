@@ -26,7 +26,7 @@ from .._names import name_problem
 from .._transform import Transform
 from .._tree import FrameTree
 from ._convert import convert_frames
-from ._models import SCENE_VERSION, FrameModel, SceneModel
+from ._models import METADATA_CHECKED_LATER, SCENE_VERSION, FrameModel, SceneModel
 from ._problems import loc_text, problems_from_validation, show
 from ._yaml import (
     DEFAULT_MAX_ALIAS_NODES,
@@ -138,7 +138,7 @@ def _fast(text: str, max_alias_nodes: int, keep_node: bool) -> Loaded:
         alias_excess(data, max_alias_nodes)
     if not isinstance(data, dict) or type(data.get("frametree")) is not int:
         raise _Slow("not a scene")
-    scene = SceneModel.model_validate(data)
+    scene = SceneModel.model_validate(data, context=METADATA_CHECKED_LATER)  # from_frames checks it
     frames = scene.frames or {}
     names = list(frames)
     models = [m if m is not None else _EMPTY_FRAME for m in frames.values()]

@@ -17,7 +17,9 @@ A file::
         translation: [0, 0, 100]
         metadata: {mesh: prop.obj}    # free-form
 
-Unknown keys are refused everywhere except inside ``metadata``. A frame holds at most
+Unknown keys are refused everywhere except inside ``metadata``, which follows the rule
+that every entry point shares (``frametree._metadata``: plain data, finite numbers, at
+most 100 levels deep). A frame holds at most
 one pose form: ``rotation`` (with or without ``translation``), ``dual_quaternion`` or
 ``matrix``; the last two carry their own translation. A ``rotation`` holds exactly one
 of the forms in ``ROTATION_FORMS``.
@@ -32,13 +34,14 @@ from __future__ import annotations
 from itertools import product
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator, model_validator
 from pydantic_core import PydanticCustomError
 
 from .._metadata import MetadataError, clean_metadata
 
 __all__ = [
     "EULER_SEQUENCES",
+    "METADATA_CHECKED_LATER",
     "MULTI_ERROR",
     "POSE_KEYS",
     "ROTATION_FORMS",
@@ -53,6 +56,8 @@ __all__ = [
 
 SCENE_VERSION = 1
 MULTI_ERROR = "frametree_problems"
+#: Validation context: metadata is checked by ``FrameTree`` right after (see ``FrameModel``).
+METADATA_CHECKED_LATER: dict[str, Any] = {"metadata": "checked later"}
 
 #: Rotation forms: name -> the keys it uses (all of them required).
 ROTATION_FORMS: dict[str, tuple[str, ...]] = {
@@ -211,9 +216,13 @@ class FrameModel(_Strict):
 
     @field_validator("metadata", mode="before")
     @classmethod
-    def _plain_metadata(cls, value: Any) -> Any:
-        """Metadata by the rule every entry point shares (``frametree._metadata``)."""
-        if value is None or not isinstance(value, dict):
+    def _plain_metadata(cls, value: Any, info: ValidationInfo) -> Any:
+        """Metadata by the rule every entry point shares (``frametree._metadata``).
+
+        A caller that hands the frames to ``FrameTree`` next, which applies the same rule,
+        passes ``context=METADATA_CHECKED_LATER`` to walk each value once, not twice.
+        """
+        if value is None or not isinstance(value, dict) or info.context is METADATA_CHECKED_LATER:
             return value  # null is no metadata; other non-mappings get pydantic's own error
         try:
             clean_metadata(value)
