@@ -408,7 +408,8 @@ def test_nesting_at_the_limit_loads_and_one_more_level_is_refused():
 
 # Texts that hide brackets from a naive count: inside quotes, comments, tags, block scalars.
 _PIECES = ["[", "]", "{", "}", "a, ", '"]]", ', '"[[", ', "']]', ", "'it''s ]', ", "# ]]\n", "\n", " ",
-           "!t ", "- ", "x: ", '"\\"]]", ']
+           "!t ", "- ", "x: ", '"\\"]]", ', 'a", ', '"x", ', "it's, ", "'a''', ", 'a\\", ', '"', "'",
+           '""', "''", '"\\\\", ', ": ", ",", "b#", " #"]
 
 
 @settings(max_examples=80, deadline=None)
@@ -438,7 +439,7 @@ def test_the_nesting_bound_never_lets_a_deeper_text_through(pieces, depth):
 
 
 def test_the_nesting_check_costs_little_next_to_a_load():
-    """Not a timing assertion: the scan of a 2 000-frame file must not take the slow event count."""
+    """Not a timing assertion: ordinary 2 000-frame files must not take the slow event count."""
     from frametree._scene import _nesting
 
     tree = frametree.FrameTree()
@@ -454,6 +455,10 @@ def test_the_nesting_check_costs_little_next_to_a_load():
     try:
         _nesting.check_nesting(text)
         _nesting.check_nesting(text.replace("mesh: m1.obj", "mesh: 'm1.obj'"))
+        by_hand = "frametree: 1\nframes:\n  r: {}\n" + "".join(
+            f"  f{i}: {{parent: r, metadata: {{mesh: \"m-{i}.obj\", tag: 'it''s', at: [1, -2]}}}}  # see [1]\n"
+            for i in range(2000))
+        _nesting.check_nesting(by_hand)  # quoted strings inside flow mappings, brackets in comments
     finally:
         _nesting._exact = original
     assert called == []

@@ -8,10 +8,12 @@ located ``NestingError``, and costs a few hundredths of a second on a 100 000-fr
 It first bounds the depth from above, in bulk:
 
 * flow depth: the running count of ``[``/``{`` minus ``]``/``}`` (never below zero),
-  over the text reduced to brackets and quote, comment and tag characters by one
-  ``bytes.translate``. Brackets inside quoted scalars, comments or tags could make
-  that count too low, but only when such a scalar starts inside a flow collection,
-  and then a quote, ``#`` or ``!`` is met where the count is above zero;
+  over the text reduced by one ``bytes.translate`` to brackets, quote, comment and tag
+  characters, backslashes and the characters that end a plain scalar. Brackets inside
+  quoted scalars, comments or tags could make that count too low, but only when such a
+  thing starts inside a flow collection: a ``#`` or ``!``, or a quote that is not one of
+  a pair with nothing kept between (a string without brackets), met where the count is
+  above zero sends the text to the exact count;
 * block depth: a block collection starts either at a line's indentation (two levels
   at most per column: a mapping and the sequence that is its value) or after an
   indicator ``-``, ``?`` or ``:`` on its line; so it is at most ``2 * (indent + 1)``
@@ -46,7 +48,7 @@ class NestingError(Exception):
         self.column = column
 
 
-_KEEP = b"[]{}\"'#!\n-?:"
+_KEEP = b"[]{}\"'#!\n-?:,\\"
 _DROP = bytes(c for c in range(256) if c not in _KEEP)
 _STEP = np.zeros(256, dtype=np.int32)
 _STEP[list(b"[{")] = 1
@@ -60,13 +62,34 @@ _BREAKS = ("\r", "\x85", "\u2028", "\u2029")
 _CParser = YAML(typ="safe", pure=False).Parser
 
 
+def _unpaired(kept: np.ndarray, quote: int) -> np.ndarray:
+    """Where ``quote`` is in ``kept`` and not one of a pair with nothing kept between them.
+
+    Such a pair (``"x.obj"``, ``'it''s'``) can hide no bracket. Pairs are taken from the
+    left of each run of quotes, as the scanner closes a string: a quote that ends a
+    plain scalar (``a"``) is followed by a kept character (``,`` ``]`` ``:`` ...) before
+    a string can start, and the backslash of an escaped ``\\"`` is kept.
+    """
+    mine = kept == quote
+    before = np.concatenate(([False], mine[:-1]))
+    after = np.concatenate((mine[1:], [False]))
+    index = np.arange(len(kept))
+    run_start = np.maximum.accumulate(np.where(mine & ~before, index, 0))
+    return mine & ((index - run_start) % 2 == 0) & ~after
+
+
 def _flow_bound(kept: np.ndarray) -> int | None:
     """An upper bound on the flow nesting, or ``None`` when quotes make it unsure."""
     total = np.cumsum(_STEP[kept])
     if total.min() < 0:  # a stray closing bracket (in a plain scalar, say): count from zero again
         total -= np.minimum.accumulate(np.minimum(total, 0))
-    if np.any(_QUOTE[kept] & (total > 0)):
-        return None
+    inside = total > 0
+    if np.any(_QUOTE[kept] & inside):  # quotes in a flow collection: could they hide a bracket?
+        plain = (kept != ord("-")) & (kept != ord("?"))  # these end no plain scalar: "m-1.obj" pairs
+        kept, inside = kept[plain], inside[plain]
+        others = (kept == ord("#")) | (kept == ord("!"))
+        if np.any((others | _unpaired(kept, ord('"')) | _unpaired(kept, ord("'"))) & inside):
+            return None
     return int(total.max())
 
 
