@@ -412,30 +412,39 @@ _PIECES = ["[", "]", "{", "}", "a, ", '"]]", ', '"[[", ', "']]', ", "'it''s ]', 
            '""', "''", '"\\\\", ', ": ", ",", "b#", " #"]
 
 
-@settings(max_examples=80, deadline=None)
-@given(st.lists(st.sampled_from(_PIECES), max_size=60), st.integers(150, 260))
-def test_the_nesting_bound_never_lets_a_deeper_text_through(pieces, depth):
+def _exact_depth(text: str) -> int:
+    """The oracle: how deep ``text`` nests, from ruamel's pure-Python parser (no C stack
+    frames), up to where a syntax error stops it, as it stops the C one."""
     from ruamel.yaml import YAML
 
-    from frametree._scene._nesting import MAX_NESTING, NestingError, check_nesting
-
-    text = "a: " + "[" * (depth // 2) + "".join(pieces) + "[" * (depth - depth // 2) + "".join(pieces)
-    exact = 0  # the oracle: ruamel's pure-Python parser, which nests no C stack frames
+    level = deepest = 0
     try:
-        level = 0
         for event in YAML(typ="safe", pure=True).parse(text):
             name = type(event).__name__
             level += name in ("MappingStartEvent", "SequenceStartEvent")
             level -= name in ("MappingEndEvent", "SequenceEndEvent")
-            exact = max(exact, level)
-    except Exception:  # noqa: BLE001 - a syntax error ends what the parser sees, as it does for the C one
+            deepest = max(deepest, level)
+    except Exception:  # noqa: BLE001 - a syntax error: what came before is what the parser saw
         pass
+    return deepest
+
+
+def _refused_iff_too_deep(text: str, exact: int) -> None:
+    from frametree._scene._nesting import MAX_NESTING, NestingError, check_nesting
+
     try:
         check_nesting(text)
     except NestingError:
         assert exact > MAX_NESTING
     else:
         assert exact <= MAX_NESTING
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.lists(st.sampled_from(_PIECES), max_size=60), st.integers(150, 260))
+def test_the_nesting_bound_never_lets_a_deeper_text_through(pieces, depth):
+    text = "a: " + "[" * (depth // 2) + "".join(pieces) + "[" * (depth - depth // 2) + "".join(pieces)
+    _refused_iff_too_deep(text, _exact_depth(text))
 
 
 def test_the_nesting_check_costs_little_next_to_a_load():
@@ -528,21 +537,7 @@ def _block_texts(draw):
 @settings(max_examples=60, deadline=None)
 @given(_block_texts())
 def test_the_nesting_bound_holds_for_block_collections(drawn):
-    from ruamel.yaml import YAML
-
-    from frametree._scene._nesting import MAX_NESTING, NestingError, check_nesting
-
     text, depth = drawn
-    level = exact = 0
-    for event in YAML(typ="safe", pure=True).parse(text):
-        name = type(event).__name__
-        level += name in ("MappingStartEvent", "SequenceStartEvent")
-        level -= name in ("MappingEndEvent", "SequenceEndEvent")
-        exact = max(exact, level)
+    exact = _exact_depth(text)
     assert exact == depth  # the text nests as drawn
-    try:
-        check_nesting(text)
-    except NestingError:
-        assert exact > MAX_NESTING
-    else:
-        assert exact <= MAX_NESTING
+    _refused_iff_too_deep(text, exact)
