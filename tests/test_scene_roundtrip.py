@@ -175,3 +175,12 @@ def test_the_cli_refuses_a_long_name_and_leaves_the_file_loadable(tmp_path):
 def test_control_and_format_characters_are_refused_in_names(name):
     with pytest.raises(frametree.FrameTreeError, match="frame name: expected printable characters"):
         FrameTree().add_frame(name)
+
+
+def test_metadata_strings_with_characters_libyaml_breaks_lines_at_load_back():
+    tree = FrameTree()
+    odd = {"\x85": ["a\u2028b", "x\u2029", "nel\x85 "], "k": {"\u2028": "\x85"}}
+    tree.add_frame("a", metadata=odd)
+    text = dumps_scene(tree)
+    assert not any(c in text for c in "\x85\u2028\u2029")  # escaped, not written raw
+    assert loads_scene(text).metadata("a") == odd
