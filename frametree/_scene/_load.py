@@ -13,7 +13,6 @@ Two paths share the models (``_models``) and the bulk conversion (``_convert``):
 
 from __future__ import annotations
 
-import copy
 import difflib
 import gc
 import os
@@ -23,10 +22,11 @@ from typing import Any
 from pydantic import ValidationError
 
 from .._errors import FrameTreeError, Problem, SceneError
+from .._names import name_problem
 from .._transform import Transform
 from .._tree import FrameTree
 from ._convert import convert_frames
-from ._models import SCENE_VERSION, FrameModel, SceneModel
+from ._models import METADATA_CHECKED_LATER, SCENE_VERSION, FrameModel, SceneModel
 from ._problems import loc_text, problems_from_validation, show
 from ._yaml import (
     DEFAULT_MAX_ALIAS_NODES,
@@ -38,6 +38,7 @@ from ._yaml import (
     construct,
     load_located,
     read_text,
+    version_problem,
 )
 
 __all__ = ["Loaded", "load_scene", "load_text", "loads_scene", "parse_frame"]
@@ -116,30 +117,32 @@ def load_text(text: str, source: str, *, max_alias_nodes: int = DEFAULT_MAX_ALIA
             gc.enable()
 
 
-def _build(scene: SceneModel, names: list[str], models: list[FrameModel], copy_metadata: bool) -> Loaded:
+def _build(scene: SceneModel, names: list[str], models: list[FrameModel]) -> Loaded:
+    """The tree (which keeps its own plain copy of each frame's metadata, aliases unshared)."""
     transforms, problems = convert_frames(models, scene.units.angle)
     if problems or transforms is None:
         raise _Slow("conversion")
     parents = [m.parent for m in models]
     metadata = [m.metadata for m in models]
-    if copy_metadata:
-        metadata = [copy.deepcopy(m) for m in metadata]
     tree = FrameTree.from_frames(names, parents, transforms, metadata=metadata,
                                  length_unit=scene.units.length)
     return Loaded(tree, scene.units.angle, names, parents, transforms, metadata)
 
 
 def _fast(text: str, max_alias_nodes: int, keep_node: bool) -> Loaded:
+    if version_problem(text, "") is not None:
+        raise _Slow("a %YAML directive")
     yaml, node = compose_fast(text)
     data = construct(yaml, node)
-    shared = "&" in text and alias_excess(data, max_alias_nodes) > 0
+    if "&" in text:
+        alias_excess(data, max_alias_nodes)
     if not isinstance(data, dict) or type(data.get("frametree")) is not int:
         raise _Slow("not a scene")
-    scene = SceneModel.model_validate(data)
+    scene = SceneModel.model_validate(data, context=METADATA_CHECKED_LATER)  # from_frames checks it
     frames = scene.frames or {}
     names = list(frames)
     models = [m if m is not None else _EMPTY_FRAME for m in frames.values()]
-    loaded = _build(scene, names, models, shared)
+    loaded = _build(scene, names, models)
     if keep_node:
         loaded.node = node
     return loaded
@@ -235,7 +238,7 @@ def _slow(text: str, source: str, max_alias_nodes: int, fast_error: Exception) -
     bad = {p.location[1] for p in header_problems if len(p.location) >= 2 and p.location[0] == "frames"}
     good: list[tuple[str, FrameModel]] = []
     for name, body in frames.items():
-        if not isinstance(name, str) or not name or name in bad:
+        if not isinstance(name, str) or name in bad or name_problem(name):  # (reported where read)
             continue
         try:
             good.append((name, FrameModel.model_validate(body if body is not None else {})))
@@ -256,7 +259,7 @@ def _slow(text: str, source: str, max_alias_nodes: int, fast_error: Exception) -
     # Nothing wrong found: build from what the slow path read.
     scene = SceneModel.model_validate(header)
     try:
-        return _build(scene, [n for n, _ in good], [m for _, m in good], located.has_aliases)
+        return _build(scene, [n for n, _ in good], [m for _, m in good])
     except FrameTreeError as exc:
         raise SceneError(Problem(str(exc), file=source), file=source) from exc
     except (_Slow, AliasLimitError) as exc:

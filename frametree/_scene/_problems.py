@@ -65,19 +65,27 @@ def show(value: Any, limit: int = 60) -> str:
 
 
 def loc_text(loc: Iterable[Any]) -> str:
-    """``("rotation", "wxyz", 2)`` -> ``"rotation.wxyz[2]"``."""
+    """``("rotation", "wxyz", 2)`` -> ``"rotation.wxyz[2]"`` (shortened in the middle past 100 characters)."""
     out = ""
     for part in loc:
         if isinstance(part, int):
             out += f"[{part}]"
         else:
             out += ("." if out else "") + str(part)
-    return out
+    return out if len(out) <= 100 else f"{out[:50]}...{out[-40:]}"
 
 
-def bad_name(got: Any) -> str:
-    """The message for a frame name that is not a non-empty string."""
-    hint = f" (quote it: '{show(got)}')" if isinstance(got, (int, float, bool)) else ""
+def bad_name(got: Any, written: str | None = None) -> str:
+    """The message for a frame name that is not a non-empty string.
+
+    ``written`` is the key as it stands in the file (``0x1F``, ``~``), when known: the
+    hint then quotes exactly that text, which is the name the author meant.
+    """
+    hint = ""
+    if written:
+        hint = " (quote it: " + ("'" + written.replace("'", "''") + "'") + ")"
+    elif isinstance(got, (int, float, bool)):
+        hint = f" (quote it: '{show(got)}')"
     return f"frame names must be non-empty strings, got {show(got)}{hint}"
 
 
@@ -168,6 +176,8 @@ def _describe(err: dict[str, Any], rel: Loc, frame_relative: bool) -> tuple[str,
         return here, f"expected {ctx.get('expected', '?')}, got {show(got)}"
     if kind in ("rotation_form", "rotation_forms", "pose_forms", "root_pose"):
         return here, err["msg"]
+    if kind == "metadata":
+        return here, ctx["problem"]
     return here, f"{err.get('msg', kind)}, got {show(got)}"
 
 
@@ -191,6 +201,9 @@ def problems_from_validation(
     out = []
     for err in flatten_errors(errors):
         loc = tuple(err["loc"])
+        if err["type"] == "metadata":  # the rule says where inside the metadata
+            loc += tuple(err["ctx"]["path"])
+            err = {**err, "loc": loc}
         name: Any = None
         rel, in_frame = loc, frame_relative
         if not frame_relative and len(loc) >= 2 and loc[0] == "frames":
