@@ -45,8 +45,10 @@ def unit_rows(arr: np.ndarray, what: str, value: Any) -> np.ndarray:
     """
     with np.errstate(over="ignore", under="ignore"):
         norm = np.sqrt(np.sum(arr * arr, axis=-1, keepdims=True))
-    if not np.all(np.isfinite(norm)):
-        arr = arr / np.max(np.abs(arr), axis=-1, keepdims=True)
+    huge = ~np.isfinite(norm)
+    if np.any(huge):  # rescale only the rows that overflow, so a tiny row stays tiny and is refused
+        with np.errstate(divide="ignore", invalid="ignore"):
+            arr = np.where(huge, arr / np.max(np.abs(arr), axis=-1, keepdims=True), arr)
         norm = np.sqrt(np.sum(arr * arr, axis=-1, keepdims=True))
     if np.any(norm < ZERO_NORM):
         raise TransformError(f"{what}: expected a non-zero quaternion (norm at least {ZERO_NORM:g}), "

@@ -340,7 +340,7 @@ def test_export_writes_plain_trs_and_the_length_unit(tmp_path: Path) -> None:
 def test_export_refuses_metadata_json_cannot_hold(tmp_path: Path) -> None:
     tree = ft.FrameTree()
     tree.add_frame("a")
-    tree.add_frame("b", "a", metadata={"when": object()})
+    tree.add_frame("b", "a", metadata={"when": b"raw"})
     with pytest.raises(ft.FrameTreeError, match="frame 'b': metadata: expected values JSON can hold"):
         ft.save_gltf(tree, tmp_path / "x.gltf")
     assert not (tmp_path / "x.gltf").exists()

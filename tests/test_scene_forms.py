@@ -367,8 +367,6 @@ def test_a_quaternion_in_a_file_follows_the_rule_of_from_quaternion(q, form):
         assert loads_scene(text).transform("b").approx_equal(expected, atol=0)
 
 
-@pytest.mark.xfail(strict=True, reason="Transform.from_quaternion on a stack rescales every row when one row's "
-                   "norm overflows, so a row it refuses alone passes in a stack (the algebra's _unit_rows)")
 def test_a_tiny_quaternion_beside_a_huge_one_in_a_file_is_refused_as_it_is_alone():
     text = ("frametree: 1\nframes:\n  a: {}\n  b: {parent: a, rotation: {wxyz: [1e-300, 0, 0, 0]}}\n"
             "  c: {parent: a, rotation: {wxyz: [1e300, 1e300, 0, 0]}}\n")
