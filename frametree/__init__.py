@@ -29,6 +29,7 @@ from ._scene import (
     save_scene,
     scene_json_schema,
 )
+from ._names import MAX_NAME_LENGTH, name_problem as frame_name_problem
 from ._report import pose_report, transform_report
 from ._transform import Transform
 from ._tree import FrameTree
@@ -78,6 +79,8 @@ __all__ = [
     "parse_frame",
     "scene_json_schema",
     "SCENE_VERSION",
+    "MAX_NAME_LENGTH",
+    "frame_name_problem",
     "pose_report",
     "transform_report",
     "serve",

@@ -34,7 +34,7 @@ __all__ = ["Context", "make_router", "MAX_NAME_LENGTH", "MAX_BODY_BYTES", "MAX_P
            "MAX_METADATA_VALUES", "BODY_SECONDS"]
 
 #: Longest frame name a PUT accepts.
-MAX_NAME_LENGTH = 256
+MAX_NAME_LENGTH = ft.MAX_NAME_LENGTH
 #: Largest request body accepted (413 beyond).
 MAX_BODY_BYTES = 4 * 1024 * 1024
 #: Most points one ``POST /transform`` takes (413 beyond).
@@ -81,12 +81,12 @@ def check_name(name: str, *, creating: bool = False) -> str:
     if not name:
         raise HTTPProblem(422, "invalid_name", "frame name: expected a non-empty name, got ''")
     if creating:
-        if len(name) > MAX_NAME_LENGTH:
-            raise HTTPProblem(422, "invalid_name", f"frame name: expected at most {MAX_NAME_LENGTH} "
-                              f"characters, got {len(name)} ({name[:40]!r}...)")
-        if not name.isprintable() or name != name.strip():
-            raise HTTPProblem(422, "invalid_name", "frame name: expected printable characters without "
-                              f"leading or trailing spaces, got {name[:80]!r}")
+        problem = ft.frame_name_problem(name)  # the library's one rule for names
+        if problem:
+            raise HTTPProblem(422, "invalid_name", problem)
+        if name != name.strip():
+            raise HTTPProblem(422, "invalid_name", "frame name: expected no leading or trailing spaces "
+                              f"in a new frame's name, got {name[:80]!r}")
     return name
 
 
