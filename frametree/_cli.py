@@ -78,10 +78,11 @@ def _json_lines(report: dict[str, Any]) -> str:
     return "{\n" + ",\n".join(lines) + "\n}"
 
 
-def _short_pose(tf: ft.Transform) -> str:
-    axis, angle = tf.as_axis_angle(degrees=True)
-    turn = "" if float(angle) < 5e-10 else f"  {_num(float(angle))} deg about {_vec(axis)}"
-    return f"t={_vec(tf.translation)}{turn}"
+def _short_poses(tfs: ft.Transform) -> list[str]:
+    """``t=(x, y, z)`` and, when it turns, ``A deg about (ax, ay, az)`` for each of a stack."""
+    axes, angles = tfs.as_axis_angle(degrees=True)
+    return [f"t={_vec(t)}" + ("" if angle < 5e-10 else f"  {_num(angle)} deg about {_vec(axis)}")
+            for t, axis, angle in zip(tfs.translation.tolist(), axes.tolist(), angles.tolist())]
 
 
 # --------------------------------------------------------------------------- commands
@@ -114,35 +115,58 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return EXIT_PROBLEMS if failed else EXIT_OK
 
 
+_MAX_INDENT = 24  # deeper frames keep this indentation and show their depth as a number
+
+
+def _tree_line(name: str, depth: int) -> str:
+    """``name`` indented by its depth; past ``_MAX_INDENT`` levels, ``[depth] name``."""
+    if depth <= _MAX_INDENT:
+        return "  " * depth + name
+    return "  " * _MAX_INDENT + f"[{depth}] {name}"
+
+
 def _cmd_tree(args: argparse.Namespace) -> int:
     tree = ft.load_scene(args.file)
     if args.ref is not None:
         tree.pose(args.ref, relative_to=args.ref)  # unknown frame: fail before printing
-
-    def show(name: str, depth: int) -> None:
-        line = "  " * depth + name
-        span = tree.time_range(name)
-        if tree.is_dynamic(name):
-            count = len(tree.samples(name)[0])
-            line += f"  [moving, {tree.interpolation(name)}, {count} keyframe{'s' if count != 1 else ''}"
-            line += "]" if span is None else f", t {_num(span[0], 15)} to {_num(span[1], 15)}]"
-        if tree.parent(name) is not None and not (tree.is_dynamic(name) and span is None):
-            line += "  " + _short_pose(tree.transform(name)) + ("" if span is None else " (last)")
+    # depth first, parents before children, children in order; a list as the stack, so a
+    # chain of any depth costs time and memory linear in the number of frames
+    order: list[tuple[str, int, str]] = []  # (frame, depth, its root)
+    stack = [(root, 0, root) for root in reversed(tree.roots())]
+    while stack:
+        name, depth, root = stack.pop()
+        order.append((name, depth, root))
+        stack.extend((child, depth + 1, root) for child in reversed(tree.children(name)))
+    if not order:
+        return EXIT_OK
+    names = [name for name, _, _ in order]
+    edges = _short_poses(ft.Transform.concatenate([tree.transform(name) for name in names]))
+    in_ref: dict[str, str] = {}
+    if args.ref is not None:
+        ref_root = next(root for name, _, root in order if name == args.ref)
+        same = [name for name, _, root in order if root == ref_root]
+        try:
+            in_ref = dict(zip(same, _short_poses(tree.poses(same, relative_to=args.ref))))
+        except ft.ExtrapolationError:  # a moving frame without samples: no time they all share
+            in_ref = dict.fromkeys(same, "no common time")
+    write = sys.stdout.write
+    for (name, depth, root), edge in zip(order, edges):
+        moving = _motion_mark(tree, name)
+        shown = name != root and not (moving and tree.time_range(name) is None)  # no samples: no pose
+        line = _tree_line(name, depth) + moving + ("  " + edge + (" (last)" if moving else "") if shown else "")
         if args.ref is not None and name != args.ref:
-            try:
-                line += f"  | in {args.ref}: " + _short_pose(tree.pose(name, relative_to=args.ref))
-            except ft.NoPathError:
-                line += f"  | no path to {args.ref}"
-            except ft.ExtrapolationError:
-                line += f"  | in {args.ref}: no common time"
-        print(line)
-        for child in tree.children(name):
-            show(child, depth + 1)
-
-    sys.setrecursionlimit(max(sys.getrecursionlimit(), 4 * len(tree) + 100))
-    for root in tree.roots():
-        show(root, 0)
+            line += f"  | in {args.ref}: " + in_ref[name] if name in in_ref else f"  | no path to {args.ref}"
+        write(line + "\n")
     return EXIT_OK
+
+
+def _motion_mark(tree: ft.FrameTree, name: str) -> str:
+    """``  [moving, linear, 2 keyframes, t 0 to 2]`` for a moving frame, ``""`` for a static one."""
+    if not tree.is_dynamic(name):
+        return ""
+    count, span = len(tree.samples(name)[0]), tree.time_range(name)
+    mark = f"  [moving, {tree.interpolation(name)}, {count} keyframe{'s' if count != 1 else ''}"
+    return mark + ("]" if span is None else f", t {_num(span[0], 15)} to {_num(span[1], 15)}]")
 
 
 def _cmd_sample(args: argparse.Namespace) -> int:
@@ -170,40 +194,90 @@ def _cmd_sample(args: argparse.Namespace) -> int:
         print(f"{args.frame} in {args.ref}, t from {_num(args.start, 15)} to {_num(times[-1], 15)} s "
               f"every {_num(args.step, 15)} s ({tree.length_unit})")
         width = max(len(_num(t, 15)) for t in times)
-        for t, tf in zip(times, poses):
-            print(f"t={_num(t, 15):<{width}}  {_short_pose(tf)}")
+        for t, text in zip(times, _short_poses(poses)):
+            print(f"t={_num(t, 15):<{width}}  {text}")
     return EXIT_OK
+
+
+def _dot_string(text: str) -> str:
+    """``text`` as a DOT quoted string, kept as UTF-8 (Graphviz draws ``\\u00f6`` literally).
+
+    Inside DOT's quotes only ``\\"`` is an escape; a backslash is doubled so that a name
+    ending in one cannot swallow the closing quote, and so that it shows as one backslash in
+    the label (Graphviz reads labels as escape strings).
+    """
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+_MERMAID_ENTITIES = {"#": "#35;", '"': "#quot;", "<": "#lt;", ">": "#gt;", "&": "#amp;", "`": "#96;"}
+
+
+def _mermaid_label(text: str) -> str:
+    """``text`` inside a Mermaid ``["..."]`` label: entity codes for what Mermaid would read."""
+    return "".join(_MERMAID_ENTITIES.get(c, c) for c in text)
+
+
+def _write_utf8(text: str) -> None:
+    """Write ``text`` to stdout as UTF-8, whatever the locale says."""
+    sys.stdout.flush()
+    out = getattr(sys.stdout, "buffer", None)
+    if out is None:
+        sys.stdout.write(text)
+    else:
+        out.write(text.encode("utf-8", "surrogateescape"))
+        out.flush()
 
 
 def _cmd_graph(args: argparse.Namespace) -> int:
     tree = ft.load_scene(args.file)
     names = list(tree)
+    edges = [(tree.parent(name), name) for name in names if tree.parent(name) is not None]
     if args.format == "dot":
-        print("digraph frames {")
-        print("  rankdir=TB;")
-        for name in names:
-            print(f"  {json.dumps(name)};")
-        for name in names:
-            parent = tree.parent(name)
-            if parent is not None:
-                print(f"  {json.dumps(parent)} -> {json.dumps(name)};")
-        print("}")
+        lines = ["digraph frames {", "  rankdir=TB;"]
+        lines += [f"  {_dot_string(name)};" for name in names]
+        lines += [f"  {_dot_string(parent)} -> {_dot_string(name)};" for parent, name in edges]
+        lines.append("}")
     else:
         ids = {name: f"f{i}" for i, name in enumerate(names)}
-        print("graph TD")
-        for name in names:
-            label = name.replace('"', "#quot;")
-            print(f'  {ids[name]}["{label}"]')
-        for name in names:
-            parent = tree.parent(name)
-            if parent is not None:
-                print(f"  {ids[parent]} --> {ids[name]}")
+        lines = ["graph TD"]
+        lines += [f'  {ids[name]}["{_mermaid_label(name)}"]' for name in names]
+        lines += [f"  {ids[parent]} --> {ids[name]}" for parent, name in edges]
+    _write_utf8("\n".join(lines) + "\n")
     return EXIT_OK
 
 
 def _cmd_schema(args: argparse.Namespace) -> int:
     print(json.dumps(ft.scene_json_schema(), indent=2))
     return EXIT_OK
+
+
+class _UsageError(Exception):
+    """A command line that cannot mean anything: exit code 2, like argparse's own errors."""
+
+
+_POSE_FLAGS = ("rotation", "matrix", "dual_quaternion")
+_YAML_FLAGS = (*_POSE_FLAGS, "metadata")
+_LINE_BREAKS = frozenset("\n\r\x85\u2028\u2029")  # every character YAML parsers end a line at
+
+
+def _flow_value(flag: str, text: str) -> str:
+    """``text`` if it is one YAML flow collection on one line, as the flag's help shows.
+
+    The flags' values are pasted into a frame body, one ``key: value`` line each; a value
+    on one line that opens with ``{`` or ``[`` can only ever be that key's value (another
+    key needs a new line), so nothing a user types reaches another key.
+    """
+    name = "--" + flag.replace("_", "-")
+    stripped = text.strip()
+    if any(c in _LINE_BREAKS for c in text) or not stripped[:1] in ("{", "["):
+        raise _UsageError(f"{name}: expected one line of YAML flow, a mapping '{{...}}' or a list '[...]', "
+                          f"got {text!r}")
+    return stripped
+
+
+def _short_poses_of(tf: ft.Transform) -> str:
+    """``_short_poses`` of one transform."""
+    return _short_poses(ft.Transform.concatenate([tf]))[0]
 
 
 #: How often ``set`` and ``rm`` read, edit and save again when the file changed meanwhile.
@@ -228,7 +302,14 @@ def _retried(command: Callable[[argparse.Namespace], int]) -> Callable[[argparse
 
 @_retried
 def _cmd_set(args: argparse.Namespace) -> int:
-    scene = ft.SceneFile.open(args.file)
+    changes = [key for key in ("parent", "translation", *_YAML_FLAGS) if getattr(args, key) is not None]
+    if not changes:
+        raise _UsageError(f"set {args.frame!r}: nothing to change; give --parent, --translation, --rotation, "
+                          "--matrix, --dual-quaternion or --metadata")
+    body: dict[str, str] = {key: _flow_value(key, getattr(args, key))
+                            for key in _YAML_FLAGS if getattr(args, key) is not None}
+    created = not os.path.lexists(args.file)
+    scene = ft.SceneFile.new(args.file, angle_unit=args.units or "deg") if created else ft.SceneFile.open(args.file)
     tree = scene.tree
     exists = args.frame in tree
     if not exists and args.parent is None:
@@ -236,17 +317,13 @@ def _cmd_set(args: argparse.Namespace) -> int:
                                 "(or --parent '' for a root, which has no pose)")
     # The body is a scene-file frame entry in YAML, so --rotation and friends take
     # exactly what a scene file takes and the scene layer validates it.
-    body: dict[str, str] = {}
     if args.parent is not None:
         body["parent"] = json.dumps(args.parent) if args.parent else "null"
     elif exists:
         body["parent"] = json.dumps(tree.parent(args.frame))
     if args.translation is not None:
         body["translation"] = json.dumps(args.translation)
-    for key in ("rotation", "matrix", "dual_quaternion", "metadata"):
-        if getattr(args, key) is not None:
-            body[key] = getattr(args, key)
-    pose_keys = {"translation", "rotation", "matrix", "dual_quaternion"} & body.keys()
+    pose_keys = {"translation", *_POSE_FLAGS} & body.keys()
     if exists:
         edge = tree.transform(args.frame)
         if pose_keys == {"rotation"}:  # keep where it is, change how it is turned
@@ -257,29 +334,57 @@ def _cmd_set(args: argparse.Namespace) -> int:
             body["metadata"] = json.dumps(tree.metadata(args.frame))
     parent, tf_parent_frame, metadata = ft.parse_frame(
         "\n".join(f"{key}: {value}" for key, value in body.items()), angle_unit=args.units or scene.angle_unit)
+    note = ""
     if not exists:
         tree.add_frame(args.frame, parent, tf_parent_frame, metadata=metadata)
     else:
-        if parent != tree.parent(args.frame):
+        old_parent, old_edge = tree.parent(args.frame), tree.transform(args.frame)
+        old_metadata = tree.metadata(args.frame)
+        if parent is None and old_parent is not None and not old_edge.approx_equal(ft.Transform.identity(), atol=0):
+            note = (f"; it is now a root, so its pose in {old_parent!r} ({_short_poses_of(old_edge)}) "
+                    "was dropped: a root has no pose")
+        if parent != old_parent:
             keep = "transform" if pose_keys or args.keep_transform else "pose"
             tree.reparent(args.frame, parent, keep=keep)
         if pose_keys:
             tree.set_transform(args.frame, tf_parent_frame)
-        if metadata != tree.metadata(args.frame):
+        if metadata != old_metadata:
             tree.set_metadata(args.frame, metadata)
+        if (parent == old_parent and tree.transform(args.frame) == old_edge
+                and tree.metadata(args.frame) == old_metadata):
+            print(f"{args.file}: {args.frame!r} unchanged (it already has these values); nothing written")
+            return EXIT_OK
     scene.save()
-    print(f"{args.file}: {'updated' if exists else 'added'} {args.frame!r}")
+    if created:
+        print(f"created {args.file}: added {args.frame!r}")
+    else:
+        print(f"{args.file}: {'updated' if exists else 'added'} {args.frame!r}{note}")
     return EXIT_OK
+
+
+def _names_list(names: Sequence[str], most: int = 5) -> str:
+    shown = ", ".join(map(repr, names[:most]))
+    return shown + (f" and {len(names) - most} more" if len(names) > most else "")
 
 
 @_retried
 def _cmd_rm(args: argparse.Namespace) -> int:
     scene = ft.SceneFile.open(args.file)
-    before = len(scene.tree)
-    scene.tree.remove_frame(args.frame, children=args.children)
+    tree = scene.tree
+    before = len(tree)
+    dropped: list[str] = []
+    if args.children == "reparent" and args.frame in tree and tree.parent(args.frame) is None:
+        # its children become roots, and a root has no pose: their edges go
+        identity = ft.Transform.identity()
+        dropped = [c for c in tree.children(args.frame) if not tree.transform(c).approx_equal(identity, atol=0)]
+    tree.remove_frame(args.frame, children=args.children)
     scene.save()
-    others = before - len(scene.tree) - 1
-    print(f"{args.file}: removed {args.frame!r}" + (f" and {others} frame(s) below it" if others else ""))
+    others = before - len(tree) - 1
+    note = ""
+    if dropped:
+        note = (f"; {_names_list(dropped)} became root(s), so their poses in {args.frame!r} were dropped: "
+                "a root has no pose")
+    print(f"{args.file}: removed {args.frame!r}" + (f" and {others} frame(s) below it" if others else "") + note)
     return EXIT_OK
 
 
@@ -431,6 +536,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         return args.run(args)
+    except _UsageError as exc:
+        print(f"frametree: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     except ft.SceneError as exc:
         for problem in exc.problems:
             print(f"frametree: {problem}", file=sys.stderr)

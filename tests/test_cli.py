@@ -11,6 +11,7 @@ import math
 import shutil
 import subprocess
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -36,6 +37,15 @@ def assert_clean_failure(proc: subprocess.CompletedProcess[str], code: int, *nee
     assert proc.stdout == ""
     for needle in needles:
         assert needle in proc.stderr, proc.stderr
+
+
+def assert_refused(path: Path, args: Sequence[str], code: int, *needles: str) -> subprocess.CompletedProcess[str]:
+    """``frametree *args`` fails cleanly with ``code`` and leaves ``path`` byte for byte as it was."""
+    before = path.read_bytes()
+    proc = run(*args)
+    assert_clean_failure(proc, code, *needles)
+    assert path.read_bytes() == before
+    return proc
 
 
 def test_where_text_prints_the_seed_answer() -> None:
@@ -209,10 +219,7 @@ def test_set_rotation_in_file_units_and_add_frame(seed_copy: Path) -> None:
 
 
 def test_set_bad_rotation_changes_nothing(seed_copy: Path) -> None:
-    before = seed_copy.read_bytes()
-    proc = run("set", str(seed_copy), "prop", "--rotation", "{wxyz: [0, 0, 0, 0]}")
-    assert_clean_failure(proc, 3)
-    assert seed_copy.read_bytes() == before
+    assert_refused(seed_copy, ["set", str(seed_copy), "prop", "--rotation", "{wxyz: [0, 0, 0, 0]}"], 3)
 
 
 def test_rm_refuses_with_children_then_deletes(seed_copy: Path) -> None:
@@ -257,13 +264,163 @@ def test_serve_refuses_an_impossible_port() -> None:
 
 
 def test_set_a_new_frame_needs_a_parent(seed_copy: Path) -> None:
-    before = seed_copy.read_bytes()
-    proc = run("set", str(seed_copy), "lamp", "--translation", "1", "2", "3")
-    assert_clean_failure(proc, 4, "'lamp'", "--parent")
-    assert seed_copy.read_bytes() == before
+    assert_refused(seed_copy, ["set", str(seed_copy), "lamp", "--translation", "1", "2", "3"], 4, "'lamp'", "--parent")
 
 
 def test_rm_with_children_delete_says_how_many_went(seed_copy: Path) -> None:
     proc = run("rm", str(seed_copy), "container", "--children", "delete")
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip().endswith("removed 'container' and 1 frame(s) below it")
+
+
+def _limited_memory(megabytes: int):
+    """A ``preexec_fn`` capping the child's address space, so a blow-up fails instead of swapping."""
+    import resource
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (megabytes << 20, megabytes << 20))
+    return limit
+
+
+def test_tree_of_a_200000_deep_chain_is_linear_in_output(tmp_path: Path) -> None:
+    import frametree as ft
+
+    depth = 200_000
+    names = [f"f{i}" for i in range(depth)]
+    steps = np.tile([0.0, 0.0, 1.0], (depth, 1))
+    steps[0] = 0.0  # the root has no pose
+    chain = ft.FrameTree.from_frames(names, [None, *names[:-1]], ft.Transform.from_translation(steps))
+    path = tmp_path / "chain.yaml"
+    ft.save_scene(chain, path)
+    proc = subprocess.run([sys.executable, "-m", "frametree", "tree", str(path)], capture_output=True,
+                          text=True, timeout=600, preexec_fn=_limited_memory(3072))
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    lines = proc.stdout.splitlines()
+    assert len(lines) == depth
+    assert lines[0] == "f0"
+    assert lines[1] == "  f1  t=(0, 0, 1)"
+    # the indentation stops growing: the deepest frame shows its depth as a number
+    assert lines[-1].lstrip() == f"[{depth - 1}] f{depth - 1}  t=(0, 0, 1)"
+    assert max(map(len, lines)) < 100
+    assert len(proc.stdout) < 100 * depth
+
+
+def test_tree_prints_siblings_in_order_below_their_parent(tmp_path: Path) -> None:
+    path = tmp_path / "s.yaml"
+    path.write_text("frametree: 1\nframes:\n  r: {parent: null}\n  a: {parent: r}\n  b: {parent: r}\n"
+                    "  a1: {parent: a}\n  s: {parent: null}\n")
+    proc = run("tree", str(path))
+    assert proc.returncode == 0, proc.stderr
+    assert [line.split("  t=")[0] for line in proc.stdout.splitlines()] == ["r", "  a", "    a1", "  b", "s"]
+    lines = run("tree", str(path), "--in", "a1").stdout.splitlines()
+    assert lines[0] == "r  | in a1: t=(0, 0, 0)" and lines[2] == "    a1  t=(0, 0, 0)"
+    assert lines[4] == "s  | no path to a1"
+
+
+GRAPH_NAMES = ["wörld", "a\\", 'q"x#1<b>&`c`']
+
+
+@pytest.fixture
+def odd_names(tmp_path: Path) -> Path:
+    path = tmp_path / "odd.yaml"
+    frames = "".join(f"  {json.dumps(name)}: {{parent: {json.dumps(GRAPH_NAMES[0])}}}\n" for name in GRAPH_NAMES[1:])
+    path.write_text(f"frametree: 1\nframes:\n  {json.dumps(GRAPH_NAMES[0])}: {{parent: null}}\n{frames}",
+                    encoding="utf-8")
+    return path
+
+
+def test_graph_dot_writes_utf8_with_dot_quoting(odd_names: Path) -> None:
+    proc = subprocess.run([sys.executable, "-m", "frametree", "graph", str(odd_names)], capture_output=True,
+                          timeout=120, env={**__import__("os").environ, "LC_ALL": "C", "PYTHONIOENCODING": "ascii"})
+    assert proc.returncode == 0, proc.stderr
+    text = proc.stdout.decode("utf-8")
+    assert "\\u00f6" not in text
+    assert '"wörld" -> "a\\\\";' in text  # a backslash doubled, so it cannot end the string
+    assert '"wörld" -> "q\\"x#1<b>&`c`";' in text
+    dot = shutil.which("dot")
+    if dot is None:
+        return
+    # Graphviz itself, where installed, draws each name as it is
+    svg = subprocess.run([dot, "-Tsvg"], input=proc.stdout, capture_output=True, timeout=60, check=True).stdout
+    from xml.etree import ElementTree
+
+    labels = [el.text for el in ElementTree.fromstring(svg).iter("{http://www.w3.org/2000/svg}text")]
+    assert sorted(labels) == sorted(GRAPH_NAMES)
+
+
+def test_graph_mermaid_labels_use_entity_codes(odd_names: Path) -> None:
+    proc = run("graph", str(odd_names), "--format", "mermaid")
+    assert proc.returncode == 0, proc.stderr
+    assert 'f0["wörld"]' in proc.stdout
+    assert 'f2["q#quot;x#35;1#lt;b#gt;#amp;#96;c#96;"]' in proc.stdout
+
+
+# --- set and rm say what they did, and only what they did -------------------------------
+
+
+@pytest.mark.parametrize("flag, value", [
+    ("--rotation", "{axis: [0, 1, 0], angle: 30}\ntranslation: [9, 9, 9]"),
+    ("--rotation", "{wxyz: [1, 0, 0, 0]}\r\nparent: null"),
+    ("--metadata", "{a: 1}\u2028parent: null"),
+    ("--matrix", "x"),
+])
+def test_set_flag_values_cannot_inject_keys(seed_copy: Path, flag: str, value: str) -> None:
+    assert_refused(seed_copy, ["set", str(seed_copy), "prop", flag, value], 2, flag, "one line of YAML flow")
+
+
+def test_set_flag_value_with_a_second_key_on_its_line_is_a_yaml_error(seed_copy: Path) -> None:
+    assert_refused(seed_copy, ["set", str(seed_copy), "prop", "--rotation",
+                               "{wxyz: [1, 0, 0, 0]}, translation: [9, 9, 9]"], 3)
+
+
+def test_set_with_nothing_to_change_is_a_usage_error(seed_copy: Path) -> None:
+    proc = assert_refused(seed_copy, ["set", str(seed_copy), "prop"], 2, "nothing to change", "--translation")
+    assert "updated" not in proc.stdout
+
+
+def test_set_to_the_values_it_has_says_unchanged_and_writes_nothing(seed_copy: Path) -> None:
+    before = seed_copy.read_bytes()
+    proc = run("set", str(seed_copy), "prop", "--parent", "container", "--translation", "0", "0", "100")
+    assert proc.returncode == 0, proc.stderr
+    assert "unchanged" in proc.stdout and "updated" not in proc.stdout
+    assert seed_copy.read_bytes() == before
+
+
+def test_set_parent_empty_says_the_pose_was_dropped(seed_copy: Path) -> None:
+    proc = run("set", str(seed_copy), "prop", "--parent", "")
+    assert proc.returncode == 0, proc.stderr
+    assert "now a root" in proc.stdout and "t=(0, 0, 100)" in proc.stdout and "dropped" in proc.stdout
+    tree = run("tree", str(seed_copy)).stdout.splitlines()
+    assert "prop" in tree  # a root of its own, with no pose
+
+
+def test_rm_root_reparent_says_which_children_lost_their_pose(seed_copy: Path) -> None:
+    proc = run("rm", str(seed_copy), "scene", "--children", "reparent")
+    assert proc.returncode == 0, proc.stderr
+    assert "'container'" in proc.stdout and "dropped" in proc.stdout
+    # a child whose edge was the identity loses nothing, and nothing is said
+    proc = run("rm", str(seed_copy), "container", "--children", "reparent")
+    assert proc.returncode == 0, proc.stderr
+    assert "dropped" in proc.stdout  # prop hung 100 up in container
+    assert "became" in proc.stdout
+
+
+def test_set_on_a_missing_file_creates_a_scene_file(tmp_path: Path) -> None:
+    path = tmp_path / "new.yaml"
+    proc = run("set", str(path), "world", "--parent", "")
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == f"created {path}: added 'world'"
+    proc = run("set", str(path), "arm", "--parent", "world", "--translation", "1", "2", "3")
+    assert proc.returncode == 0, proc.stderr
+    text = path.read_text()
+    assert text.startswith("frametree: 1\n") and "units:" in text and "length: m" in text and "angle: deg" in text
+    assert run("check", str(path)).returncode == 0
+    report = json.loads(run("where", "arm", "--in", "world", "--scene", str(path), "--format", "json").stdout)
+    np.testing.assert_allclose(report["translation"], [1, 2, 3])
+
+
+def test_set_on_a_missing_file_with_a_bad_frame_creates_nothing(tmp_path: Path) -> None:
+    path = tmp_path / "new.yaml"
+    proc = run("set", str(path), "arm", "--parent", "world")
+    assert_clean_failure(proc, 4, "'world'")
+    assert not path.exists()

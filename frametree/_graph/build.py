@@ -10,7 +10,7 @@ import numpy as np
 
 from .._errors import CycleError, DuplicateFrameError, FrameTreeError, TransformError, UnknownFrameError
 from .._transform import Transform
-from .common import _ALWAYS, _IDENTITY, _ROOT, _is_identity, _single
+from .common import _ALWAYS, _IDENTITY, _ROOT, _clean_metadata, _is_identity, _single
 
 if TYPE_CHECKING:
     from .tree import FrameTree
@@ -90,6 +90,6 @@ def from_frames(cls: type[FrameTree], names: Sequence[str], parents: Sequence[st
     tree._graph.add_nodes_from(names)
     for name, m in zip(names, meta):
         if m:
-            tree._graph.nodes[name]["metadata"] = dict(m)
+            tree._graph.nodes[name]["metadata"] = _clean_metadata(m, name)
     tree._graph.add_edges_from((p, c) for c, p in zip(names, parents) if p is not None)
     return tree

@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
 from .._errors import FrameTreeError, TransformError
+from .._metadata import MetadataError, clean_metadata
 from .._transform import Transform
 
-__all__ = ["_ALWAYS", "_DEAD", "_IDENTITY", "_ROOT", "_is_identity", "_seconds", "_single"]
+__all__ = ["_ALWAYS", "_DEAD", "_IDENTITY", "_ROOT", "_clean_metadata", "_is_identity", "_seconds", "_single"]
 
 _ROOT = -1  # parent pointer of a root
 _DEAD = -2  # parent pointer of a freed slot
@@ -36,3 +38,13 @@ def _seconds(value: Any, what: str) -> float:
 def _is_identity(dq: np.ndarray) -> bool:
     """σ is the identity, up to sign (σ and −σ are the same transform)."""
     return bool(np.array_equal(dq, _IDENTITY) or np.array_equal(dq, -_IDENTITY))
+
+
+def _clean_metadata(metadata: Mapping[str, Any] | None, frame: str) -> dict[str, Any] | None:
+    """A checked plain copy of ``metadata`` (see ``_metadata``); ``None`` stays ``None``."""
+    if metadata is None:
+        return None
+    try:
+        return clean_metadata(metadata)
+    except MetadataError as exc:
+        raise FrameTreeError(f"frame {frame!r}: metadata{'.' if exc.path else ': '}{exc}") from None

@@ -105,11 +105,6 @@ def _evaluate(tree: FrameTree, edges: list[int], times: np.ndarray) -> dict[int,
     return out
 
 
-def _left(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a * b`` for a single ``a`` (8,) and a stack ``b`` (N, 8): one small matrix product."""
-    return b @ (a @ q._DQ_LEFT).reshape(8, 8).T
-
-
 def _along(tree: FrameTree, chain: list[int], x: int, values: dict[int, np.ndarray]) -> tuple[int, Any]:
     """``(p, tf_p_x)``: ``p`` the parent of the chain's top dynamic frame, ``x`` and ``None`` for no chain.
 
@@ -122,8 +117,7 @@ def _along(tree: FrameTree, chain: list[int], x: int, values: dict[int, np.ndarr
     for k, d in enumerate(chain):
         acc = q.dqmul(values[d], acc)  # in d's parent
         if k + 1 < len(chain):  # on to the next anchor up
-            w = world_of(parent[d])
-            acc = q.dqmul(w, acc) if acc.ndim == 1 else _left(w, acc)
+            acc = q.dqmul(world_of(parent[d]), acc)
     return parent[chain[-1]], acc
 
 
@@ -136,7 +130,7 @@ def _between(tree: FrameTree, i: int, r: int, chain_i: list[int], chain_r: list[
     if p_i != p_r:  # the tops share an anchor: a cached static pose joins them
         world_of = tree._world_of
         static = q.dqmul_conj_first(world_of(p_r), world_of(p_i))
-        out = static if out is None else (q.dqmul(static, out) if out.ndim == 1 else _left(static, out))
+        out = static if out is None else q.dqmul(static, out)
     if tf_pr_r is not None:
         out = q.dqconj(tf_pr_r) if out is None else q.dqmul_conj_first(tf_pr_r, out)
     return _IDENTITY.copy() if out is None else out

@@ -40,17 +40,20 @@ from .._errors import (
     NoPathError,
     UnknownFrameError,
 )
+from .._names import name_problem
 from .._transform import Transform
 from . import build, timed
-from .common import _DEAD, _IDENTITY, _ROOT, _is_identity, _seconds, _single
+from .common import _DEAD, _IDENTITY, _ROOT, _clean_metadata, _is_identity, _seconds, _single
 from .history import EdgeHistory
 from .moving import MovingFrames
 
 __all__ = ["FrameTree"]
 
+
 def _check_name(name: Any) -> str:
-    if not isinstance(name, str) or not name or not name.isprintable():
-        raise FrameTreeError(f"frame name: expected a non-empty string of printable characters, got {name!r}")
+    problem = name_problem(name)
+    if problem:
+        raise FrameTreeError(problem)
     return name
 
 
@@ -173,8 +176,7 @@ class FrameTree(MovingFrames):
         _check_name(name)
         if name in self._index:
             raise DuplicateFrameError(name)
-        if metadata is not None and not isinstance(metadata, Mapping):
-            raise FrameTreeError(f"frame {name!r}: metadata expected a mapping, got {type(metadata).__name__}")
+        metadata = _clean_metadata(metadata, name)
         pid = _ROOT if parent is None else self._id(parent)
         dynamic = stamp is not None or interpolation is not None
         if dynamic:
@@ -204,7 +206,7 @@ class FrameTree(MovingFrames):
         self._set_anchor(i)
         self._removed.pop(name, None)
         if metadata:
-            self._graph.add_node(name, metadata=dict(metadata))
+            self._graph.add_node(name, metadata=metadata)
         else:
             self._graph.add_node(name)
         if parent is not None:
@@ -255,11 +257,10 @@ class FrameTree(MovingFrames):
     def set_metadata(self, name: str, metadata: Mapping[str, Any] | None) -> None:
         """Replace ``name``'s free-form metadata."""
         i = self._id(name)
-        if metadata is not None and not isinstance(metadata, Mapping):
-            raise FrameTreeError(f"frame {name!r}: metadata expected a mapping, got {type(metadata).__name__}")
+        metadata = _clean_metadata(metadata, name)
         data = self._graph.nodes[name]
         if metadata:
-            data["metadata"] = dict(metadata)
+            data["metadata"] = metadata
         else:
             data.pop("metadata", None)
         self._stamp[i] = self._bump()

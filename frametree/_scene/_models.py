@@ -28,7 +28,9 @@ go between them with ``interpolation`` (``linear``, the default; ``sclerp``; ``s
           - {t: 0, rotation: {axis: [0, 0, 1], angle: 0}}
           - {t: 2, rotation: {axis: [0, 0, 1], angle: 90}, translation: [0, 0, 1]}
 
-Unknown keys are refused everywhere except inside ``metadata``. A frame holds at most
+Unknown keys are refused everywhere except inside ``metadata``, which follows the rule
+that every entry point shares (``frametree._metadata``: plain data, finite numbers, at
+most 100 levels deep). A frame holds at most
 one pose form: ``rotation`` (with or without ``translation``), ``dual_quaternion`` or
 ``matrix``; the last two carry their own translation. A ``rotation`` holds exactly one
 of the forms in ``ROTATION_FORMS``.
@@ -43,11 +45,14 @@ from __future__ import annotations
 from itertools import product
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator, model_validator
 from pydantic_core import PydanticCustomError
+
+from .._metadata import MetadataError, clean_metadata
 
 __all__ = [
     "EULER_SEQUENCES",
+    "METADATA_CHECKED_LATER",
     "MULTI_ERROR",
     "POSE_KEYS",
     "ROTATION_FORMS",
@@ -64,6 +69,8 @@ __all__ = [
 
 SCENE_VERSION = 1
 MULTI_ERROR = "frametree_problems"
+#: Validation context: metadata is checked by ``FrameTree`` right after (see ``FrameModel``).
+METADATA_CHECKED_LATER: dict[str, Any] = {"metadata": "checked later"}
 
 #: Rotation forms: name -> the keys it uses (all of them required).
 ROTATION_FORMS: dict[str, tuple[str, ...]] = {
@@ -209,9 +216,6 @@ def _frame_forms_schema(schema: dict[str, Any]) -> None:
     schema["allOf"] = [{"not": {"required": list(p)}} for p in pairs]
 
 
-MAX_METADATA_DEPTH = 100
-
-
 def _pose_problems(data: dict[str, Any]) -> list[dict[str, Any]]:
     """A frame's or a keyframe's pose forms: at most one, translation only beside rotation."""
     problems: list[dict[str, Any]] = []
@@ -303,17 +307,18 @@ class FrameModel(_Pose):
 
     @field_validator("metadata", mode="before")
     @classmethod
-    def _shallow_enough(cls, value: Any) -> Any:
-        """Refuse metadata nested deeper than ``MAX_METADATA_DEPTH`` (it would overflow the stack on save)."""
-        stack = [(value, 1)]
-        while stack:
-            item, depth = stack.pop()
-            if depth > MAX_METADATA_DEPTH:
-                raise PydanticCustomError("too_deep", f"expected at most {MAX_METADATA_DEPTH} levels of nesting")
-            if isinstance(item, dict):
-                stack.extend((v, depth + 1) for v in item.values())
-            elif isinstance(item, list):
-                stack.extend((v, depth + 1) for v in item)
+    def _plain_metadata(cls, value: Any, info: ValidationInfo) -> Any:
+        """Metadata by the rule every entry point shares (``frametree._metadata``).
+
+        A caller that hands the frames to ``FrameTree`` next, which applies the same rule,
+        passes ``context=METADATA_CHECKED_LATER`` to walk each value once, not twice.
+        """
+        if value is None or not isinstance(value, dict) or info.context is METADATA_CHECKED_LATER:
+            return value  # null is no metadata; other non-mappings get pydantic's own error
+        try:
+            clean_metadata(value)
+        except MetadataError as exc:
+            raise PydanticCustomError("metadata", "{problem}", {"problem": exc.message, "path": exc.path}) from None
         return value
 
     @model_validator(mode="wrap")

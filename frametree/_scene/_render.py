@@ -42,9 +42,8 @@ from typing import Any
 
 import numpy as np
 from ruamel.yaml import YAML
-from ruamel.yaml.representer import RepresenterError
+from ruamel.yaml.representer import SafeRepresenter
 
-from .._errors import Problem, SceneError
 from .._transform import Transform
 from .._graph import FrameTree
 from ._models import SCENE_VERSION
@@ -57,6 +56,7 @@ Keyframes = tuple[str, np.ndarray, Transform]
 
 _PLAIN = re.compile(r"[A-Za-z_][A-Za-z0-9_./\-]*")
 _RESERVED = {"true", "false", "null", "yes", "no", "on", "off", "y", "n", "nan", "inf", "infinity"}
+_BREAKS = ("\x85", "\u2028", "\u2029")  # line breaks to YAML 1.1 (libyaml), not to 1.2
 _IDENTITY = np.array([1.0, 0, 0, 0, 0, 0, 0, 0])
 
 
@@ -73,7 +73,7 @@ def format_name(name: str) -> str:
     # Double-quoted, keeping printable non-ASCII as written; characters some YAML readers
     # take for line breaks are escaped.
     quoted = json.dumps(name, ensure_ascii=False)
-    for char in ("\x85", "\u2028", "\u2029"):
+    for char in _BREAKS:
         quoted = quoted.replace(char, f"\\u{ord(char):04x}")
     return quoted
 
@@ -89,8 +89,22 @@ def translation_text(t: np.ndarray) -> str:
     return "[" + ", ".join(format_float(v) for v in t) + "]"
 
 
+class _Representer(SafeRepresenter):
+    """ruamel's safe representer, but strings holding a character YAML 1.1 readers (libyaml)
+    take for a line break are double-quoted, where they are escaped, not written raw."""
+
+    def represent_str(self, data: str) -> Any:
+        if any(c in data for c in _BREAKS):
+            return self.represent_scalar("tag:yaml.org,2002:str", data, style='"')
+        return super().represent_str(data)
+
+
+_Representer.add_representer(str, _Representer.represent_str)
+
+
 def _metadata_lines(metadata: Mapping[Any, Any], indent: str) -> list[str]:
     yaml = YAML(typ="safe", pure=True)
+    yaml.Representer = _Representer
     yaml.default_flow_style = False
     yaml.width = 1 << 16
     yaml.allow_unicode = True
@@ -98,12 +112,8 @@ def _metadata_lines(metadata: Mapping[Any, Any], indent: str) -> list[str]:
     yaml.indent(mapping=2, sequence=4, offset=2)
     yaml.representer.ignore_aliases = lambda data: True  # spell shared values out: no anchors to clash
     buf = io.StringIO()
-    try:
-        yaml.dump(dict(metadata), buf)
-    except (RepresenterError, ValueError) as exc:  # ValueError: an int too long to write
-        raise SceneError(Problem("metadata: expected plain data (mappings, lists, strings, numbers, "
-                                 f"booleans, null), got {exc}", location=("metadata",))) from None
-    return [indent + line if line else line for line in buf.getvalue().splitlines()]
+    yaml.dump(dict(metadata), buf)  # plain data: the tree holds only what ``_metadata`` allows
+    return [indent + line if line else line for line in buf.getvalue().rstrip("\n").split("\n")]
 
 
 def _pose_text(transform: Transform) -> tuple[str, str]:
@@ -137,10 +147,7 @@ def render_frame(name: str, parent: str | None, transform: Transform, metadata: 
         lines.append(f"{inner}rotation: {rotation}")
     if metadata:
         lines.append(f"{inner}metadata:")
-        try:
-            lines.extend(_metadata_lines(metadata, inner + " " * step))
-        except SceneError as exc:
-            raise SceneError([Problem(p.message, frame=name, location=p.location) for p in exc.problems]) from None
+        lines.extend(_metadata_lines(metadata, inner + " " * step))
     if not lines:
         return f"{pad}{key} {{}}{newline}"
     return newline.join([pad + key, *lines]) + newline
