@@ -27,6 +27,7 @@ from ._scene import (
     load_scene,
     loads_scene,
     parse_frame,
+    parse_samples,
     save_scene,
     scene_json_schema,
 )
@@ -43,7 +44,8 @@ __version__ = "0.1.0"
 # when it is used.
 _FORMATS = ("load_gltf", "save_gltf", "dumps_gltf", "TfSample", "read_tf_json", "load_tf_json",
             "dumps_tf_json", "save_tf_json", "load_tf_frames", "tree_from_tf", "read_rosbag", "load_rosbag")
-_LAZY = {"serve": "._service", "create_app": "._service", "Client": "._client", "plot_frames": "._plot",
+_LAZY = {"serve": "._service", "create_app": "._service", "Client": "._client", "Mirror": "._mirror",
+         "plot_frames": "._plot",
          **dict.fromkeys(_FORMATS, "._formats")}
 
 
@@ -79,6 +81,7 @@ __all__ = [
     "dumps_scene",
     "SceneFile",
     "parse_frame",
+    "parse_samples",
     "scene_json_schema",
     "SCENE_VERSION",
     "MAX_NAME_LENGTH",
@@ -88,6 +91,7 @@ __all__ = [
     "serve",
     "create_app",
     "Client",
+    "Mirror",
     "plot_frames",
     *_FORMATS,
     "__version__",

@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import functools
 import json
+import math
 import os
 import sys
 from collections.abc import Callable, Sequence
@@ -392,7 +393,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     token = args.token if args.token is not None else os.environ.get("FRAMETREE_TOKEN") or None
     try:
         ft.serve(args.scene, host=args.host, port=args.port, token=token, token_reads=args.token_reads,
-                 allow_hosts=args.allow_host)
+                 allow_hosts=args.allow_host, history=args.history)
     except SystemExit as exc:  # uvicorn exits when it cannot bind; it has said why on stderr
         return EXIT_OK if exc.code in (None, 0) else EXIT_SERVE
     return EXIT_OK
@@ -430,6 +431,16 @@ def _port(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected a port number from 0 to 65535, got {text!r}")
     return port
 
+
+
+def _history(text: str) -> float:
+    try:
+        seconds = float(text)
+    except ValueError:
+        seconds = -1.0
+    if not (math.isfinite(seconds) and seconds > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
+    return seconds
 
 
 def _token(text: str) -> str:
@@ -525,6 +536,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--allow-host", action="append", default=[], metavar="NAME",
                    help="also answer requests whose Host is NAME (repeatable; '*' for any); "
                         "by default only loopback names and --host")
+    p.add_argument("--history", type=_history, default=10.0, metavar="SECONDS",
+                   help="seconds of samples each live frame keeps, in memory only (default: 10, like tf2)")
     p.set_defaults(run=_cmd_serve)
 
     _add_format_commands(sub)  # import, export

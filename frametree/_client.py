@@ -62,6 +62,9 @@ class FrameInfo:
 class Event:
     """One committed change, as streamed by ``GET /events``.
 
+    ``id`` is its server-sent event id (``<instance>-<seq>``), for ``events(last_event_id=)``;
+    a ``samples`` event (``data["frames"]``, ``data["stamp"]``) is one batch of samples.
+
     ``kind`` is ``created``, ``replaced``, ``deleted`` or ``reloaded`` (the file was
     edited outside the service); ``transform`` is the frame's new pose in its parent
     (``None`` for ``deleted`` and ``reloaded``); ``source`` is ``api`` or ``file``.
@@ -79,6 +82,7 @@ class Event:
     transform: ft.Transform | None
     source: str
     data: dict[str, Any] = field(repr=False)
+    id: str | None = None
 
     @property
     def needs_resync(self) -> bool:
@@ -86,10 +90,10 @@ class Event:
         return self.kind in ("bulk", "resync")
 
     @classmethod
-    def _from_json(cls, data: dict[str, Any]) -> Event:
+    def _from_json(cls, data: dict[str, Any], event_id: str | None = None) -> Event:
         tf = _transform(data["transform"]) if data.get("transform") else None
         return cls(int(data.get("seq", 0)), data["kind"], data.get("frame"), data.get("parent"), tf,
-                   data.get("source", "api"), data)
+                   data.get("source", "api"), data, event_id)
 
 
 # --------------------------------------------------------------------------- errors
@@ -126,6 +130,10 @@ def _error_for(status: int, body: Mapping[str, Any]) -> ft.FrameTreeError:
         exc = _rebuild(ft.NoPathError, detail, frame=frame, relative_to=body.get("relative_to"))
     elif code == "duplicate_frame":
         exc = _rebuild(ft.DuplicateFrameError, detail, frame=frame)
+    elif code == "extrapolation":
+        span = body.get("data_range")
+        exc = _rebuild(ft.ExtrapolationError, detail, kind=body.get("kind"), frame=frame, parent=body.get("parent"),
+                       time=body.get("time"), data_range=tuple(span) if span else None)
     elif code == "invalid_transform":
         exc = ft.TransformError(detail)
     elif code in ("invalid_frame", "invalid_name", "malformed_json", "invalid_request", "invalid"):
@@ -225,13 +233,34 @@ class Client:
             return False
         return True
 
-    def pose_report(self, frame: str, relative_to: str) -> dict[str, Any]:
-        """``GET /pose``: the JSON of ``frametree where --format json``."""
-        return self._json("GET", "/pose", params={"frame": frame, "relative_to": relative_to})
+    def pose_report(self, frame: str, relative_to: str, at: float | None = None) -> dict[str, Any]:
+        """``GET /pose``: the JSON of ``frametree where --format json`` (at time ``at``)."""
+        params: dict[str, Any] = {"frame": frame, "relative_to": relative_to}
+        if at is not None:
+            params["at"] = repr(float(at))
+        return self._json("GET", "/pose", params=params)
 
-    def pose(self, frame: str, relative_to: str) -> ft.Transform:
-        """``tf_ref_frame``: the pose of ``frame`` in ``relative_to``, as a ``Transform``."""
-        return _transform(self.pose_report(frame, relative_to))
+    def pose(self, frame: str, relative_to: str, at: Any = None) -> ft.Transform:
+        """``tf_ref_frame``: the pose of ``frame`` in ``relative_to``, as a ``Transform``.
+
+        ``at`` is a time or an array of times (one round trip, a stacked answer).
+        """
+        if at is not None and np.ndim(at) > 0:
+            return self.poses([frame], relative_to, at=at)[frame]
+        return _transform(self.pose_report(frame, relative_to, at))
+
+    def poses(self, frames: list[str], relative_to: str, at: Any = None) -> dict[str, ft.Transform]:
+        """``POST /poses``: each of ``frames`` in ``relative_to``, in one round trip.
+
+        Each frame's ``Transform`` is a stack of ``len(at)`` for an array of times.
+        """
+        times = None if at is None else (np.asarray(at, dtype=float).tolist() if np.ndim(at) else float(at))
+        reply = self._json("POST", "/poses", json={"frames": list(frames), "relative_to": relative_to, "at": times})
+        return {p["frame"]: ft.Transform.from_dual_quaternion(p["dual_quaternion"]) for p in reply["poses"]}
+
+    def snapshot(self) -> dict[str, Any]:
+        """``GET /snapshot``: every frame with its edge or samples, and the ``seq`` it reflects."""
+        return self._json("GET", "/snapshot")
 
     def transform_points(self, points: Any, from_frame: str, to_frame: str) -> np.ndarray:
         """Points written in ``from_frame`` ((3,) or (N, 3)), expressed in ``to_frame``."""
@@ -273,13 +302,38 @@ class Client:
             body["metadata"] = dict(metadata)
         return FrameInfo._from_json(self._json("PUT", _frame_path(name), json=body))
 
+    def add_samples(self, samples: Any = (), *, declare: Any = ()) -> dict[str, Any]:
+        """``POST /samples``: declare live frames and add samples to them, all or nothing.
+
+        ``samples`` are dicts ``{"frame", "stamp", <pose form>}`` (see ``sample_list``);
+        ``declare`` dicts ``{"frame", "parent", "interpolation"}``. Samples live in the
+        service's memory only, within its history window. Returns ``{"accepted", "seq"}``.
+        """
+        return self._json("POST", "/samples", json={"declare": list(declare), "samples": list(samples)})
+
+    @staticmethod
+    def sample_list(frame: str, transforms: ft.Transform, stamps: Any) -> list[dict[str, Any]]:
+        """Samples of ``frame`` for ``add_samples``: a stack of transforms at as many stamps."""
+        dq = np.asarray(transforms.dual_quaternion, dtype=float).reshape(-1, 8).tolist()
+        times = np.atleast_1d(np.asarray(stamps, dtype=float)).tolist()
+        if len(dq) != len(times):
+            raise ft.TransformError(f"expected one stamp per transform, got {len(times)} stamps and {len(dq)} transforms")
+        return [{"frame": frame, "stamp": t, "dual_quaternion": {"real": q[:4], "dual": q[4:]}}
+                for t, q in zip(times, dq)]
+
+    def mirror(self, *, timeout: float = 10.0) -> Any:
+        """A local replica of the served tree kept up to date from the event stream (a
+        ``frametree.Mirror``: tf2's TransformListener); ready when this returns."""
+        from ._mirror import Mirror
+        return Mirror(self.url, self._headers, timeout=timeout)
+
     def remove_frame(self, name: str, *, children: str = "refuse") -> None:
         """Remove ``name``; ``children`` is ``refuse``, ``delete`` or ``reparent``."""
         params = {} if children == "refuse" else {"children": children}
         self._request("DELETE", _frame_path(name), params=params)
 
     # ------------------------------------------------------------------ events
-    def events(self, *, timeout: float | None = None) -> EventStream:
+    def events(self, *, timeout: float | None = None, last_event_id: str | None = None) -> EventStream:
         """Follow the tree live: an iterator of ``Event``, one per committed change.
 
         The subscription is live when this returns (changes made after it are all
@@ -289,8 +343,11 @@ class Client:
         ``bulk`` event, and a client that fell too far behind (10 000 events) gets one
         ``resync`` event in place of those it missed; after either
         (``event.needs_resync``), read the tree again with ``frames()``.
+        With ``last_event_id`` (an ``Event.id``), the stream resumes after that event:
+        none lost, none repeated, or one ``resync`` first if the service no longer
+        keeps them all (or restarted).
         """
-        return EventStream(self.url, self._headers, timeout)
+        return EventStream(self.url, self._headers, timeout, last_event_id)
 
 
 def _frame_path(name: str) -> str:
@@ -303,10 +360,11 @@ def _frame_path(name: str) -> str:
 class EventStream:
     """The events of one ``GET /events`` subscription; iterate, then ``close()``."""
 
-    def __init__(self, url: str, headers: Mapping[str, str], timeout: float | None) -> None:
+    def __init__(self, url: str, headers: Mapping[str, str], timeout: float | None,
+                 last_event_id: str | None = None) -> None:
         self._closed = False
-        self._http = httpx.Client(base_url=url, headers=dict(headers),
-                                  timeout=httpx.Timeout(10.0, read=timeout))
+        sent = dict(headers) if last_event_id is None else {**headers, "Last-Event-ID": last_event_id}
+        self._http = httpx.Client(base_url=url, headers=sent, timeout=httpx.Timeout(10.0, read=timeout))
         try:
             self._response = self._http.send(self._http.build_request("GET", "/events"), stream=True)
         except httpx.HTTPError as exc:
@@ -323,7 +381,8 @@ class EventStream:
         return self
 
     def __next__(self) -> Event:
-        data: list[str] = []  # an event's data lines; other SSE fields (id, event) are not needed
+        data: list[str] = []  # an event's data lines and its id; the event field repeats data's kind
+        event_id = None
         while True:
             try:
                 line = next(self._lines)
@@ -338,13 +397,15 @@ class EventStream:
                 raise ft.FrameTreeError(f"event stream broke: {type(exc).__name__}: {exc}") from exc
             if line == "":
                 if data:
-                    return Event._from_json(json.loads("\n".join(data)))
+                    return Event._from_json(json.loads("\n".join(data)), event_id)
                 continue
             if line.startswith(":"):
                 continue
             key, _, value = line.partition(":")
             if key == "data":
                 data.append(value[1:] if value.startswith(" ") else value)
+            elif key == "id":
+                event_id = value.strip()
 
     def close(self) -> None:
         """End the subscription."""

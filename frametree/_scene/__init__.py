@@ -11,6 +11,7 @@ Modules: ``_models`` (pydantic schema, JSON Schema), ``_yaml`` (reading and pars
 
 from ._load import load_scene, loads_scene, parse_frame
 from ._models import SCENE_VERSION, scene_json_schema
+from ._samples import parse_samples
 from ._save import SceneFile, dumps_scene, save_scene
 
 __all__ = [
@@ -20,6 +21,7 @@ __all__ = [
     "load_scene",
     "loads_scene",
     "parse_frame",
+    "parse_samples",
     "save_scene",
     "scene_json_schema",
 ]

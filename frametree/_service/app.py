@@ -26,14 +26,16 @@ from .errors import install_error_handlers
 from .events import Broker
 from .gate import LOOPBACK_HOSTS, Gate
 from .routes import MAX_BODY_BYTES, Context, make_router
+from .samples import HISTORY_SECONDS, LiveFrames, make_samples_router
 from .store import LiveScene
 from .viewer import make_viewer_router
 
 __all__ = ["create_app"]
 
 _DESCRIPTION = """\
-A live frametree scene file over HTTP. Every 2xx reply to a write means the change is in
-the file on disk (atomic write, fsynced; comments and untouched frames kept). Errors are
+A live frametree scene file over HTTP. Every 2xx reply to a write of a frame means the change
+is in the file on disk (atomic write, fsynced; comments and untouched frames kept). Samples of
+live frames (`POST /samples`) are held in memory only, within the history window. Errors are
 JSON `{"error", "detail"}`. With a token, writes need `Authorization: Bearer TOKEN`.
 """
 
@@ -71,7 +73,7 @@ def _frame_body_schema() -> dict[str, Any] | None:
 
 def create_app(scene: Any, *, token: str | None = None, token_reads: bool = False,
                allow_hosts: Iterable[str] = (), max_body_bytes: int = MAX_BODY_BYTES,
-               poll_seconds: float = watcher.POLL_SECONDS) -> FastAPI:
+               poll_seconds: float = watcher.POLL_SECONDS, history: float = HISTORY_SECONDS) -> FastAPI:
     """The ASGI application serving ``scene``.
 
     Parameters
@@ -91,6 +93,8 @@ def create_app(scene: Any, *, token: str | None = None, token_reads: bool = Fals
         Largest request body accepted (413 beyond).
     poll_seconds : float
         How often the file is checked for outside edits.
+    history : float
+        Seconds of samples each live frame keeps (``POST /samples``; in memory only).
 
     Returns
     -------
@@ -100,8 +104,9 @@ def create_app(scene: Any, *, token: str | None = None, token_reads: bool = Fals
     Raises
     ------
     FrameTreeError
-        An empty token, or ``token_reads`` without a token.
+        An empty token, ``token_reads`` without a token, or a history that is not positive.
     """
+    live = LiveFrames(history)
     guard = Guard(token, token_reads=token_reads)
     if isinstance(scene, (str, os.PathLike)):
         scene = ft.SceneFile.open(scene)
@@ -110,7 +115,7 @@ def create_app(scene: Any, *, token: str | None = None, token_reads: bool = Fals
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        store = LiveScene(scene, broker.publish)
+        store = LiveScene(scene, broker.publish, live)
         store.start()
         ctx.store = store
         watch = watcher.start(store, poll_seconds)
@@ -127,6 +132,7 @@ def create_app(scene: Any, *, token: str | None = None, token_reads: bool = Fals
     install_error_handlers(app)
     app.include_router(make_router(ctx, _frame_body_schema()))
     app.include_router(make_viewer_router(ctx))
+    app.include_router(make_samples_router(ctx, live))
 
     @app.get("/openapi.json", include_in_schema=False,
              dependencies=[Depends(guard.read)] if guard.token_reads else [])

@@ -21,6 +21,8 @@ status  error                  raised for
 409     has_children           deleting a frame that has children
 409     no_path                two frames under different roots
 409     duplicate_frame        a name that exists already
+409     extrapolation          a time a moving frame has no data for
+                               (``kind``: past, future, no data)
 413     too_large              a body, metadata or point list over its limit
 415     unsupported_media_type a PUT or POST body that is not JSON
 422     invalid_frame          a frame body that does not validate (SceneError),
@@ -72,6 +74,7 @@ _LIBRARY_ERRORS: list[tuple[type[ft.FrameTreeError], int, str]] = [
     (ft.FrameHasChildrenError, 409, "has_children"),
     (ft.NoPathError, 409, "no_path"),
     (ft.DuplicateFrameError, 409, "duplicate_frame"),
+    (ft.ExtrapolationError, 409, "extrapolation"),
     (ft.SceneError, 422, "invalid_frame"),
     (ft.TransformError, 422, "invalid_transform"),
     (ft.FrameTreeError, 422, "invalid"),
@@ -95,7 +98,7 @@ def problem_body(exc: ft.FrameTreeError) -> tuple[int, dict[str, Any]]:
     """The status and JSON body for a library error."""
     status, code = next((s, c) for cls, s, c in _LIBRARY_ERRORS if isinstance(exc, cls))
     body: dict[str, Any] = {"error": code, "detail": str(exc)}
-    for attr in ("frame", "parent", "relative_to", "children"):
+    for attr in ("frame", "parent", "relative_to", "children", "kind", "time", "data_range"):
         if hasattr(exc, attr):
             body[attr] = getattr(exc, attr)
     if isinstance(exc, ft.SceneError):

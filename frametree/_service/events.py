@@ -23,20 +23,36 @@ say "read the tree again" instead of describing each frame:
   last event it stands for. The stream then goes on from there: nothing is missed
   silently, and the writer never waits for a slow client.
 
-After either, a client re-reads the tree (``GET /frames``); events after it describe
-changes from that state on (a few may repeat what the re-read already showed). On the
-wire they are server-sent events (``text/event-stream``): ``id: <seq>``,
-``event: <kind>``, ``data: <json>``.
+After either, a client re-reads the tree (``GET /frames``, or ``GET /snapshot``, whose
+``seq`` says which event it reflects); events after it describe changes from that state
+on (a few may repeat what the re-read already showed).
+
+A ``samples`` event (see ``samples``) carries a batch of samples of live frames, with
+``stamp`` (the newest stamp in it) and ``count``; its weight against the limits below is
+its number of samples.
+
+**Resuming.** On the wire events are server-sent events (``text/event-stream``):
+``id: <instance>-<seq>``, ``event: <kind>``, ``data: <json>``, where ``instance`` names
+this run of the service. The broker keeps the last events (``BACKLOG_EVENTS`` of them,
+``BACKLOG_SAMPLES`` samples at most) so a client that reconnects with
+``Last-Event-ID`` gets exactly the events after that one, none lost, none repeated. An
+id the backlog no longer holds, or one from another run of the service (a restart), gets
+one ``resync`` event first instead. A stream whose queue holds more than
+``queue_limit`` events or ``QUEUE_SAMPLES`` samples unread is told to resync as above:
+a reader that stops reading holds a bounded amount of memory and never slows a writer.
 """
 
 from __future__ import annotations
 
 import asyncio
 import json
+import secrets
+from collections import deque
 from collections.abc import AsyncIterator
 from typing import Any
 
-__all__ = ["Broker", "sse_stream", "PING_SECONDS", "QUEUE_LIMIT", "BULK_EVENTS"]
+__all__ = ["Broker", "sse_stream", "PING_SECONDS", "QUEUE_LIMIT", "QUEUE_SAMPLES", "BULK_EVENTS",
+           "BACKLOG_EVENTS", "BACKLOG_SAMPLES"]
 
 #: Seconds between keep-alive comments on an idle stream.
 PING_SECONDS = 15.0
@@ -44,6 +60,12 @@ PING_SECONDS = 15.0
 QUEUE_LIMIT = 10_000
 #: Most frame events one commit sends one by one; a bigger commit is one ``bulk`` event.
 BULK_EVENTS = 1000
+#: Samples a stream may hold unread before it is told to resync.
+QUEUE_SAMPLES = 500_000
+#: Most events kept for ``Last-Event-ID`` resumes.
+BACKLOG_EVENTS = 10_000
+#: Most samples (in ``samples`` events) kept for ``Last-Event-ID`` resumes.
+BACKLOG_SAMPLES = 500_000
 
 _CLOSED = object()
 
@@ -57,28 +79,72 @@ class Broker:
         Events a stream may fall behind by before it gets ``resync``.
     bulk_events : int
         Most events one ``publish`` sends one by one (more become one ``bulk``).
+    queue_samples : int
+        Samples a stream may fall behind by before it gets ``resync``.
+    backlog_events, backlog_samples : int
+        How much is kept for resuming with ``Last-Event-ID``.
     """
 
-    def __init__(self, queue_limit: int = QUEUE_LIMIT, bulk_events: int = BULK_EVENTS) -> None:
-        self._subscribers: set[asyncio.Queue[Any]] = set()
+    def __init__(self, queue_limit: int = QUEUE_LIMIT, bulk_events: int = BULK_EVENTS, *,
+                 queue_samples: int = QUEUE_SAMPLES, backlog_events: int = BACKLOG_EVENTS,
+                 backlog_samples: int = BACKLOG_SAMPLES) -> None:
+        self._subscribers: dict[asyncio.Queue[Any], int] = {}  # queue -> samples it holds unread
         self._seq = 0
+        self.instance = secrets.token_hex(6)
         self.queue_limit = queue_limit
         self.bulk_events = bulk_events
+        self.queue_samples = queue_samples
+        self._backlog: deque[dict[str, Any]] = deque()
+        self._backlog_samples = 0
+        self.backlog_events = backlog_events
+        self.backlog_samples = backlog_samples
 
     @property
     def seq(self) -> int:
         """The ``seq`` of the last event published (0 before any)."""
         return self._seq
 
-    def subscribe(self) -> asyncio.Queue[Any]:
-        """A new queue that receives every event published from now on."""
+    def event_id(self, seq: int) -> str:
+        """The SSE id of event ``seq`` of this run: ``<instance>-<seq>``."""
+        return f"{self.instance}-{seq}"
+
+    def subscribe(self, last_event_id: str | None = None) -> asyncio.Queue[Any]:
+        """A new queue that receives every event published from now on.
+
+        With ``last_event_id`` (a ``Last-Event-ID`` header), it first holds the events
+        after that one, or one ``resync`` if they are no longer all kept.
+        """
         queue: asyncio.Queue[Any] = asyncio.Queue(self.queue_limit)
-        self._subscribers.add(queue)
+        self._subscribers[queue] = 0
+        if last_event_id is not None:
+            missed = self._since(last_event_id)
+            if missed is None or len(missed) > self.queue_limit:
+                self._resync(queue, "the events after the one you last saw are no longer kept "
+                             "(or the service restarted); read the tree again")
+            else:
+                for event in missed:
+                    self._put(queue, event)
         return queue
+
+    def _since(self, last_event_id: str) -> list[dict[str, Any]] | None:
+        """The kept events after ``last_event_id``; ``None`` if some of them are not kept."""
+        instance, _, seq_text = last_event_id.strip().rpartition("-")
+        if instance != self.instance or not seq_text.isdigit() or int(seq_text) > self._seq:
+            return None
+        seq = int(seq_text)
+        first = self._backlog[0]["seq"] if self._backlog else self._seq + 1
+        if seq + 1 < first:
+            return None
+        return [e for e in self._backlog if e["seq"] > seq]
 
     def unsubscribe(self, queue: asyncio.Queue[Any]) -> None:
         """Stop feeding ``queue``."""
-        self._subscribers.discard(queue)
+        self._subscribers.pop(queue, None)
+
+    def taken(self, queue: asyncio.Queue[Any], event: dict[str, Any]) -> None:
+        """``event`` was read from ``queue`` (its samples no longer count against it)."""
+        if queue in self._subscribers:
+            self._subscribers[queue] -= _weight(event)
 
     def publish(self, events: list[dict[str, Any]]) -> None:
         """Number ``events`` and hand them to every subscriber (call on the event loop).
@@ -93,21 +159,45 @@ class Broker:
         for event in events:
             self._seq += 1
             event["seq"] = self._seq
+            self._keep(event)
         for queue in list(self._subscribers):
             try:
                 for event in events:
-                    queue.put_nowait(event)
+                    self._put(queue, event)
             except asyncio.QueueFull:  # too slow: what it has not read is replaced by one resync
-                _drain(queue)
-                queue.put_nowait({"kind": "resync", "frame": None, "parent": None, "source": "service",
-                                  "seq": self._seq, "reason": f"this stream fell {self.queue_limit} events "
-                                  "behind; read the tree again"})
+                self._resync(queue, f"this stream fell {self.queue_limit} events or {self.queue_samples} "
+                             "samples behind; read the tree again")
+
+    def _put(self, queue: asyncio.Queue[Any], event: dict[str, Any]) -> None:
+        weight = _weight(event)
+        if self._subscribers[queue] + weight > self.queue_samples:
+            raise asyncio.QueueFull
+        queue.put_nowait(event)
+        self._subscribers[queue] += weight
+
+    def _resync(self, queue: asyncio.Queue[Any], reason: str) -> None:
+        _drain(queue)
+        self._subscribers[queue] = 0
+        queue.put_nowait({"kind": "resync", "frame": None, "parent": None, "source": "service",
+                          "seq": self._seq, "reason": reason})
+
+    def _keep(self, event: dict[str, Any]) -> None:
+        self._backlog.append(event)
+        self._backlog_samples += _weight(event)
+        while self._backlog and (len(self._backlog) > self.backlog_events
+                                 or self._backlog_samples > self.backlog_samples):
+            self._backlog_samples -= _weight(self._backlog.popleft())
 
     def close(self) -> None:
         """End every stream (server shutdown)."""
         for queue in list(self._subscribers):
             _force_close(queue)
         self._subscribers.clear()
+
+
+def _weight(event: dict[str, Any]) -> int:
+    """What an event counts against the sample limits: its samples."""
+    return int(event.get("count", 0)) if event.get("kind") == "samples" else 0
 
 
 def _bulk(events: list[dict[str, Any]]) -> dict[str, Any]:
@@ -135,10 +225,10 @@ def _force_close(queue: asyncio.Queue[Any]) -> None:
             queue.get_nowait()
 
 
-def encode(event: dict[str, Any]) -> bytes:
-    """One event in the server-sent events wire format."""
+def encode(event: dict[str, Any], instance: str) -> bytes:
+    """One event in the server-sent events wire format (``instance``: the broker's)."""
     data = json.dumps(event, separators=(",", ":"))
-    return f"id: {event['seq']}\nevent: {event['kind']}\ndata: {data}\n\n".encode()
+    return f"id: {instance}-{event['seq']}\nevent: {event['kind']}\ndata: {data}\n\n".encode()
 
 
 async def sse_stream(broker: Broker, queue: asyncio.Queue[Any],
@@ -149,7 +239,7 @@ async def sse_stream(broker: Broker, queue: asyncio.Queue[Any],
     event per change and a comment every ``ping_seconds`` while idle.
     """
     try:
-        yield f": frametree events; last seq {broker.seq}\n\n".encode()
+        yield f": frametree events; last seq {broker.seq}; instance {broker.instance}\n\n".encode()
         while True:
             try:
                 event = await asyncio.wait_for(queue.get(), ping_seconds)
@@ -158,6 +248,7 @@ async def sse_stream(broker: Broker, queue: asyncio.Queue[Any],
                 continue
             if event is _CLOSED:
                 return
-            yield encode(event)
+            broker.taken(queue, event)
+            yield encode(event, broker.instance)
     finally:
         broker.unsubscribe(queue)

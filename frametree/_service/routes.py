@@ -347,10 +347,14 @@ def make_router(ctx: Context, frame_schema: dict[str, Any] | None = None) -> API
     @router.get("/pose", dependencies=reads, responses=_errors(401, 404, 409, 422),
                 summary="the pose of frame in relative_to, as `frametree where --format json`")
     async def pose(frame: str = Query(..., description="the frame whose pose is asked"),
-                   relative_to: str = Query(..., description="the frame it is expressed in")) -> JSON:
+                   relative_to: str = Query(..., description="the frame it is expressed in"),
+                   at: float | None = Query(None, description="the time, in seconds (default: the "
+                                            "latest time every moving frame on the path has data for)")) -> JSON:
         check_name(frame)
         check_name(relative_to)
-        return JSON(ft.pose_report(ctx.live().tree, frame, relative_to=relative_to))
+        if at is not None and not math.isfinite(at):
+            raise HTTPProblem(422, "invalid_request", f"at: expected a finite time in seconds, got {at!r}")
+        return JSON(ft.pose_report(ctx.live().tree, frame, relative_to=relative_to, at=at))
 
     @router.post("/transform", dependencies=reads, responses=_errors(400, 401, 404, 409, 413, 422),
                  openapi_extra={"requestBody": {"required": True, "content": {"application/json": {"schema": {
@@ -373,10 +377,11 @@ def make_router(ctx: Context, frame_schema: dict[str, Any] | None = None) -> API
 
     @router.get("/events", dependencies=reads, responses={
         200: {"content": {"text/event-stream": {}}, "description": "one server-sent event per change"},
-        **_errors(401)}, summary="server-sent events: one per committed change (frame, kind, new pose)")
-    async def events() -> StreamingResponse:
+        **_errors(401)}, summary="server-sent events: one per committed change (frame, kind, new pose) "
+        "or batch of samples; Last-Event-ID resumes")
+    async def events(request: Request) -> StreamingResponse:
         ctx.live()
-        queue = ctx.broker.subscribe()
+        queue = ctx.broker.subscribe(request.headers.get("last-event-id"))
         return StreamingResponse(sse_stream(ctx.broker, queue), media_type="text/event-stream",
                                  headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"})
 

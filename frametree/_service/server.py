@@ -61,7 +61,7 @@ def _served_hosts(host: str, allow_hosts: Iterable[str]) -> list[str]:
 
 def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: int = 8000,
           token: str | None = None, token_reads: bool = False, allow_hosts: Iterable[str] = (),
-          log_level: str = "info") -> None:
+          log_level: str = "info", history: float = 10.0) -> None:
     """Serve ``scene_path`` over HTTP until interrupted (blocking).
 
     The scene is loaded first, so a broken file fails here with ``SceneError`` before
@@ -84,6 +84,9 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
         ``"*"`` serves any. Others get 400, which closes DNS rebinding.
     log_level : str
         uvicorn's log level.
+    history : float
+        Seconds of samples each live frame keeps in memory (``POST /samples``); 10 by
+        default, like tf2's buffer. Samples are never written to the file.
 
     Raises
     ------
@@ -102,7 +105,8 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
     if warning:
         print(warning, file=sys.stderr, flush=True)
     _log_to_stderr()
-    app = create_app(scene, token=token, token_reads=token_reads, allow_hosts=_served_hosts(host, allow_hosts))
+    app = create_app(scene, token=token, token_reads=token_reads, allow_hosts=_served_hosts(host, allow_hosts),
+                     history=history)
     cap = limits.connection_cap(limits.raise_open_files())
     config = uvicorn.Config(app, host=host, port=port, log_level=log_level, access_log=False,
                             lifespan="on", timeout_graceful_shutdown=5, http=limits.bounded_protocol(cap),

@@ -223,13 +223,17 @@ class LiveScene:
         The open scene file; from now on only this object's writer task touches it.
     publish : callable
         Called on the event loop with each committed batch's events.
+    live : LiveFrames, optional
+        The in-memory live frames (``samples``): kept in the committed tree, never in
+        the working tree, carried over a reload.
     """
 
-    def __init__(self, scene: Any, publish: Callable[[Events], None]) -> None:
+    def __init__(self, scene: Any, publish: Callable[[Events], None], live: Any = None) -> None:
         self.path: str = os.fspath(scene.path)
         self._scene = scene
         self._publish = publish
         self.tree: ft.FrameTree = scene.tree.copy()
+        self._live = live
         self.text: str = scene.text
         self.angle_unit: str = scene.angle_unit
         self.commits = 0
@@ -260,6 +264,9 @@ class LiveScene:
     async def put_frame(self, name: str, parent: str | None, transform: ft.Transform,
                         metadata: dict[str, Any] | None) -> dict[str, Any]:
         """Create or replace ``name``; returns its view plus ``created``, once on disk."""
+        if self._live is not None and name in self._live.frames:
+            raise HTTPProblem(409, "duplicate_frame", f"{name!r} is a live frame (in memory, fed by POST "
+                              "/samples); expected a name that is not", frame=name)
         return await self._submit(_Put(name, parent, transform, dict(metadata or {})))
 
     async def delete_frame(self, name: str, children: str = "refuse") -> dict[str, Any]:
@@ -408,7 +415,14 @@ class LiveScene:
 
     def _discard(self) -> None:
         """The working tree back to the committed one (the next save compares every frame)."""
-        self._scene.tree = self.tree.copy()
+        self._scene.tree = self._file_copy()
+
+    def _file_copy(self) -> ft.FrameTree:
+        """A copy of the committed tree without the live frames (which the file never holds)."""
+        tree = self.tree.copy()
+        if self._live is not None:
+            self._live.strip(tree)
+        return tree
 
     def _save(self) -> None:
         self._scene.save()
@@ -439,6 +453,8 @@ class LiveScene:
         """On disk: make it visible, in one go on the event loop."""
         events: Events = []
         replies = []
+        if self._live is not None:  # a file write of a live frame's name, or below it, replaces it
+            events += self._live.prune(self.tree, [j.change.name for j in applied])
         for job in applied:
             job.events = job.change.apply(self.tree)
             events += job.events
@@ -474,6 +490,8 @@ class LiveScene:
         if scene.text == old_text:
             return
         self.tree = scene.tree.copy()
+        if self._live is not None:
+            self._live.carry(old, self.tree)
         self.text = scene.text
         self.angle_unit = scene.angle_unit
         self.commits += 1
@@ -503,7 +521,7 @@ class LiveScene:
             scene = await asyncio.to_thread(type(self._scene).open, self.path)
         except Exception as exc:
             log.error("cannot reopen %s after a failed save (%s); serving the last committed tree", self.path, exc)
-            self._scene.tree = self.tree.copy()  # the next save compares every frame
+            self._scene.tree = self._file_copy()  # the next save compares every frame
             return
         self._adopt(scene)
 

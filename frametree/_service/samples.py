@@ -1,0 +1,303 @@
+"""Live frames: moving frames whose samples stream in, held in memory, never in the file.
+
+``POST /samples`` declares live frames and adds samples to them, a batch at a time::
+
+    {"declare": [{"frame": "arm", "parent": "base", "interpolation": "linear"}],
+     "samples": [{"frame": "arm", "stamp": 12.5, "translation": [0, 0, 1],
+                  "rotation": {"wxyz": [1, 0, 0, 0]}}, ...],
+     "units": {"angle": "deg"}}
+
+Each sample takes any pose form of a scene file's frame (``frametree.parse_samples``).
+A sample's frame must be live: declared before, or in ``declare`` of the same request
+(declaring a live frame again with the same parent and interpolation is allowed and
+does nothing). The batch is all or nothing: one bad sample, an unknown frame, a sample
+older than the history window, and nothing changes; the error names it.
+
+A live frame is a dynamic frame of the served tree, below any frame (static or live),
+but only in memory: it is not in the scene file, it is gone when the service stops,
+and its samples older than the history window (``serve --history``, counted from each
+frame's newest sample) are dropped. A file frame cannot hang below a live frame (the
+file would not load without it); deleting a file frame deletes the live frames below
+it. Each accepted batch is one ``samples`` event. ``GET /snapshot`` gives every frame
+with its samples and the ``seq`` of the last event it reflects, for a replica to start
+from (``client.mirror()``).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable
+from typing import Any
+
+import numpy as np
+from fastapi import APIRouter, Depends, Request
+from starlette.concurrency import run_in_threadpool
+
+import frametree as ft
+
+from .errors import ERROR_SCHEMA, HTTPProblem
+from .routes import JSON, Context, _angle_unit, _object, _string, check_name, parse_json, read_body
+
+__all__ = ["LiveFrames", "make_samples_router", "HISTORY_SECONDS", "MAX_SAMPLES", "SAMPLE_BODY_BYTES",
+           "MAX_POSES"]
+
+#: Default history window of live frames, in seconds (tf2's cache time).
+HISTORY_SECONDS = 10.0
+#: Most samples one ``POST /samples`` takes (413 beyond).
+MAX_SAMPLES = 200_000
+#: Largest ``POST /samples`` body, in bytes (413 beyond).
+SAMPLE_BODY_BYTES = 32 * 1024 * 1024
+#: Most poses (frames times times) one ``POST /poses`` answers (413 beyond).
+MAX_POSES = 100_000
+
+Events = list[dict[str, Any]]
+Saved = dict[str, tuple[np.ndarray, np.ndarray]]
+
+
+def _problem(message: str, location: tuple[str | int, ...]) -> Exception:
+    return ft.SceneError(ft.Problem(message, location=location))
+
+
+class LiveFrames:
+    """The live frames of one service: which they are, and how to keep them in its trees.
+
+    The samples themselves live in the served (committed) tree; this object knows the
+    live frames' names, parents and interpolations, in declaration order (a parent is
+    always declared before its live children), so the store can take them out of a
+    tree meant for the file and put them back into a tree it reloaded.
+    """
+
+    def __init__(self, history: float = HISTORY_SECONDS) -> None:
+        if not (isinstance(history, (int, float)) and np.isfinite(history) and history > 0):
+            raise ft.FrameTreeError(f"history: expected a positive number of seconds, got {history!r}")
+        self.history = float(history)
+        self.frames: dict[str, tuple[str, str]] = {}  # name -> (parent, interpolation)
+
+    # ------------------------------------------------------------------ the store's hooks
+    def strip(self, tree: ft.FrameTree) -> None:
+        """Remove every live frame from ``tree`` (a copy about to become the file's)."""
+        for name in reversed(list(self.frames)):
+            if name in tree:
+                tree.remove_frame(name)
+
+    def carry(self, old: ft.FrameTree, new: ft.FrameTree) -> None:
+        """Put the live frames of ``old`` (with their samples) into ``new`` (a reloaded tree).
+
+        One whose parent is gone, or whose name is now a file frame, is dropped.
+        """
+        new.history = self.history
+        for name, (parent, interpolation) in list(self.frames.items()):
+            if parent not in new or name in new or name not in old:
+                del self.frames[name]
+                continue
+            self._add(new, name, parent, interpolation, *old.samples(name))
+
+    def prune(self, tree: ft.FrameTree, written: Iterable[str]) -> Events:
+        """Delete from ``tree`` the live frames named in ``written`` (file frames about to be
+        written or deleted) or below one of them; their ``deleted`` events."""
+        doomed = set(written)
+        gone = []
+        for name, (parent, _) in self.frames.items():
+            if name in doomed or parent in doomed:
+                doomed.add(name)
+                gone.append(name)
+        for name in reversed(gone):
+            tree.remove_frame(name)
+            del self.frames[name]
+        return [{"kind": "deleted", "frame": f, "parent": None, "source": "api"} for f in gone]
+
+    @staticmethod
+    def _add(tree: ft.FrameTree, name: str, parent: str, interpolation: str,
+             stamps: np.ndarray | None = None, samples: ft.Transform | None = None) -> None:
+        tree.add_frame(name, parent)
+        tree.make_dynamic(name, interpolation=interpolation)
+        if stamps is not None and samples is not None and len(stamps):
+            tree.set_transform(name, samples, stamp=stamps)
+
+    # ------------------------------------------------------------------ ingest
+    def ingest(self, tree: ft.FrameTree, declare: list[tuple[str, str, str]], names: list[str],
+               stamps: np.ndarray, transforms: ft.Transform) -> dict[str, Any] | None:
+        """Apply one checked batch to ``tree``, all or nothing; its ``samples`` event.
+
+        Everything is checked before anything changes: declarations, that every
+        sample's frame is live, that no sample is older than the window allows.
+        Runs on the event loop, without awaiting, so readers see all of it or none.
+        """
+        new: dict[str, tuple[str, str]] = {}
+        for k, (name, parent, interpolation) in enumerate(declare):
+            known = self.frames.get(name) or new.get(name)
+            if known is not None:
+                if known != (parent, interpolation):
+                    raise HTTPProblem(409, "duplicate_frame", f"declare[{k}]: live frame {name!r} is declared "
+                                      f"already with parent {known[0]!r} and {known[1]} interpolation, "
+                                      f"got {parent!r} and {interpolation}", frame=name)
+                continue
+            if name in tree:
+                raise HTTPProblem(409, "duplicate_frame", f"declare[{k}]: {name!r} is a frame of the scene "
+                                  "file, not a live frame (expected a new name)", frame=name)
+            if parent not in tree and parent not in new:
+                raise ft.UnknownFrameError(parent, f"declare[{k}]: live frame {name!r}: unknown parent {parent!r}")
+            new[name] = (parent, interpolation)
+        groups = _groups(names)
+        for name, rows in groups.items():
+            if name not in self.frames and name not in new:
+                if name in tree:
+                    raise ft.FrameTreeError(f"samples[{rows[0]}]: frame {name!r} is not a live frame (it is in "
+                                            "the scene file); declare a live frame to stream samples to")
+                raise ft.UnknownFrameError(name, f"samples[{rows[0]}]: unknown frame {name!r} (declare it "
+                                           "in the same request: {\"declare\": [{\"frame\", \"parent\"}]})")
+            if name in self.frames:
+                span = tree.time_range(name)
+                oldest = float(np.min(stamps[rows]))
+                if span is not None and oldest < span[1] - self.history:
+                    k = int(rows[int(np.argmin(stamps[rows]))])
+                    raise ft.FrameTreeError(
+                        f"samples[{k}]: frame {name!r}: a sample at t={oldest!r} is older than the history "
+                        f"window allows ({self.history:g} s before its newest sample, at t={span[1]!r})")
+        tree.history = self.history
+        for name, (parent, interpolation) in new.items():
+            self._add(tree, name, parent, interpolation)
+            self.frames[name] = (parent, interpolation)
+        frames = {}
+        for name, rows in groups.items():
+            tree.set_transform(name, transforms[rows], stamp=stamps[rows])
+            frames[name] = {"stamps": stamps[rows].tolist(),
+                            "dual_quaternions": transforms[rows].dual_quaternion.tolist()}
+        if not new and not frames:
+            return None
+        return {"kind": "samples", "frame": None, "parent": None, "source": "api",
+                "stamp": float(stamps.max()) if len(stamps) else None, "count": len(stamps),
+                "declared": [{"frame": n, "parent": p, "interpolation": i} for n, (p, i) in new.items()],
+                "frames": frames}
+
+
+def _groups(names: list[str]) -> dict[str, np.ndarray]:
+    """The rows of each frame name, in first-seen order."""
+    groups: dict[str, list[int]] = {}
+    for i, name in enumerate(names):
+        groups.setdefault(name, []).append(i)
+    return {name: np.asarray(rows) for name, rows in groups.items()}
+
+
+def _declaration(item: Any, k: int) -> tuple[str, str, str]:
+    where = f"declare[{k}]"
+    if not isinstance(item, dict) or set(item) - {"frame", "parent", "interpolation"}:
+        raise HTTPProblem(422, "invalid_request", f"{where}: expected {{frame, parent, interpolation}}, "
+                          f"got {json.dumps(item)[:80]}")
+    name = check_name(_string(item, "frame"), creating=True)
+    parent = _string(item, "parent")
+    interpolation = item.get("interpolation", "linear")
+    if interpolation not in ("linear", "sclerp", "step"):
+        raise HTTPProblem(422, "invalid_request", f"{where}.interpolation: expected linear, sclerp or step, "
+                          f"got {json.dumps(interpolation)[:40]}")
+    return name, parent, interpolation
+
+
+def _samples_request(raw: bytes, angle_unit: str, length_unit: str | None
+                     ) -> tuple[list[tuple[str, str, str]], list[str], np.ndarray, ft.Transform]:
+    """A POST /samples body checked in full (a worker thread)."""
+    body = dict(_object(parse_json(raw, _problem), "samples body"))
+    extra = set(body) - {"declare", "samples", "units"}
+    if extra:
+        raise HTTPProblem(422, "invalid_request", f"unknown key(s) {sorted(extra)} (expected declare, samples, units)")
+    angle_unit = _angle_unit(body.get("units"), angle_unit, length_unit)
+    declare = body.get("declare", [])
+    items = body.get("samples", [])
+    if not isinstance(declare, list) or not isinstance(items, list):
+        raise HTTPProblem(422, "invalid_request", "declare and samples: expected lists")
+    if len(items) > MAX_SAMPLES:
+        raise HTTPProblem(413, "too_large", f"samples: expected at most {MAX_SAMPLES} a request, got {len(items)}")
+    decls = [_declaration(item, k) for k, item in enumerate(declare)]
+    try:
+        names, stamps, transforms = ft.parse_samples(items, angle_unit=angle_unit)
+    except ft.SceneError as exc:  # each problem's place, from the body's top
+        raise ft.SceneError([ft.Problem(p.message, location=("samples", *p.location)) for p in exc.problems]) from None
+    return decls, names, stamps, transforms
+
+
+def _times(value: Any) -> Any:
+    if value is None:
+        return None
+    arr = np.asarray(value) if isinstance(value, list) else value
+    if isinstance(arr, np.ndarray):
+        if arr.dtype.kind not in "if" or arr.ndim != 1 or not np.all(np.isfinite(arr)):
+            raise HTTPProblem(422, "invalid_request", f"at: expected a time or a list of times, got "
+                              f"{json.dumps(value)[:80]}")
+        return arr.astype(float)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+        raise HTTPProblem(422, "invalid_request", f"at: expected a finite time in seconds, got {json.dumps(value)[:80]}")
+    return float(value)
+
+
+def _poses_request(raw: bytes) -> tuple[list[str], str, Any]:
+    body = _object(parse_json(raw, lambda m, loc: HTTPProblem(422, "invalid_request", m)), "poses body")
+    extra = set(body) - {"frames", "relative_to", "at"}
+    if extra:
+        raise HTTPProblem(422, "invalid_request", f"unknown key(s) {sorted(extra)} (expected frames, relative_to, at)")
+    frames = body.get("frames")
+    if not isinstance(frames, list) or not all(isinstance(f, str) and f for f in frames):
+        raise HTTPProblem(422, "invalid_request", f"frames: expected a list of frame names, got "
+                          f"{json.dumps(frames)[:80]}")
+    at = _times(body.get("at"))
+    count = len(frames) * (len(at) if isinstance(at, np.ndarray) else 1)
+    if count > MAX_POSES:
+        raise HTTPProblem(413, "too_large", f"poses: expected at most {MAX_POSES} frames times times, got {count}")
+    return frames, _string(body, "relative_to"), at
+
+
+def snapshot(tree: ft.FrameTree, live: LiveFrames, seq: int, instance: str) -> dict[str, Any]:
+    """Every frame with its edge (a dual quaternion, or interpolation, stamps and samples)."""
+    frames = []
+    for name in tree:
+        item: dict[str, Any] = {"name": name, "parent": tree.parent(name)}
+        if tree.is_dynamic(name):
+            stamps, samples = tree.samples(name)
+            item.update(interpolation=tree.interpolation(name), stamps=stamps.tolist(),
+                        dual_quaternions=samples.dual_quaternion.reshape(-1, 8).tolist())
+        else:
+            item["dual_quaternion"] = tree.transform(name).dual_quaternion.tolist()
+        frames.append(item)
+    return {"instance": instance, "seq": seq, "history": live.history, "length_unit": tree.length_unit,
+            "live": list(live.frames), "frames": frames}
+
+
+def make_samples_router(ctx: Context, live: LiveFrames) -> APIRouter:
+    """``POST /samples``, ``POST /poses`` and ``GET /snapshot``, bound to ``ctx``."""
+    router = APIRouter()
+    reads = [Depends(ctx.guard.read)] if ctx.guard.token_reads else []
+    errors = {s: {"description": "error", "content": {"application/json": {"schema": ERROR_SCHEMA}}}
+              for s in (400, 401, 404, 409, 413, 422)}
+
+    @router.post("/samples", dependencies=[Depends(ctx.guard.write)], responses=errors,
+                 summary="declare live frames and add a batch of samples, all or nothing (in memory only)")
+    async def post_samples(request: Request) -> JSON:
+        store = ctx.live()
+        raw = await read_body(request, SAMPLE_BODY_BYTES)
+        decls, names, stamps, transforms = await run_in_threadpool(
+            _samples_request, raw, store.angle_unit, store.tree.length_unit)
+        event = live.ingest(store.tree, decls, names, stamps, transforms)
+        if event is not None:
+            ctx.broker.publish([event])
+        return JSON({"accepted": len(names), "seq": ctx.broker.seq})
+
+    @router.post("/poses", dependencies=reads, responses=errors,
+                 summary="many frames' poses in relative_to, each at one time or a list of times")
+    async def poses(request: Request) -> JSON:
+        raw = await read_body(request, ctx.max_body_bytes)
+        frames, relative_to, at = await run_in_threadpool(_poses_request, raw)
+        tree = ctx.live().tree
+        out = []
+        for name in frames:
+            tf = tree.pose(name, relative_to=relative_to, at=at)
+            out.append({"frame": name, "dual_quaternion": tf.dual_quaternion})
+        stamp = at.tolist() if isinstance(at, np.ndarray) else at
+        return await run_in_threadpool(lambda: JSON({"relative_to": relative_to, "at": stamp, "poses": [
+            {"frame": p["frame"], "dual_quaternion": p["dual_quaternion"].tolist()} for p in out]}))
+
+    @router.get("/snapshot", dependencies=reads, responses=errors,
+                summary="every frame with its edge or samples, and the seq of the last event it reflects")
+    async def get_snapshot() -> JSON:
+        body = snapshot(ctx.live().tree, live, ctx.broker.seq, ctx.broker.instance)
+        return await run_in_threadpool(JSON, body)
+
+    return router

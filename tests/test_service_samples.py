@@ -1,0 +1,263 @@
+"""Live frames over the network: batches of samples into a real service on loopback,
+queries at times, resumable events, and mirrors that follow them."""
+
+from __future__ import annotations
+
+import threading
+
+import httpx
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation, Slerp
+from service_helpers import SEED_SCENE, ServiceProcess, wait_until
+
+import frametree as ft
+
+HISTORY = 5.0
+
+
+@pytest.fixture
+def served(tmp_path):
+    path = tmp_path / "scene.yaml"
+    path.write_text(SEED_SCENE)
+    with ServiceProcess(path, extra=["--history", str(HISTORY)]) as srv, ft.Client(srv.url) as client:
+        yield srv, client
+
+
+def _declare(name: str, parent: str = "scene", interpolation: str = "linear") -> dict:
+    return {"frame": name, "parent": parent, "interpolation": interpolation}
+
+
+def _turning(n: int, t0: float = 0.0, dt: float = 0.01, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``n`` stamps, translations and wxyz quaternions of a frame that wanders and turns."""
+    rng = np.random.default_rng(seed)
+    stamps = t0 + dt * np.arange(n)
+    xyz = np.cumsum(rng.normal(0, 0.01, (n, 3)), axis=0)
+    angles = np.cumsum(rng.normal(0, 0.02, (n, 3)), axis=0)
+    xyzw = Rotation.from_rotvec(angles).as_quat()
+    return stamps, xyz, np.column_stack([xyzw[:, 3], xyzw[:, :3]])
+
+
+def _samples(frame: str, stamps, xyz, wxyz) -> list[dict]:
+    return [{"frame": frame, "stamp": float(t), "translation": p.tolist(), "rotation": {"wxyz": q.tolist()}}
+            for t, p, q in zip(stamps, xyz, wxyz)]
+
+
+def _oracle(stamps, xyz, wxyz, at):
+    """Linear interpolation by hand: lerp of the translation, scipy's Slerp of the rotation."""
+    rot = Rotation.from_quat(np.column_stack([wxyz[:, 1:], wxyz[:, 0]]))
+    pos = np.column_stack([np.interp(at, stamps, xyz[:, k]) for k in range(3)])
+    return pos, Slerp(stamps, rot)(at).as_matrix()
+
+
+# --------------------------------------------------------------------------- ingest
+def test_a_batch_declares_and_adds_then_queries_interpolate_like_an_oracle(served):
+    srv, client = served
+    stamps, xyz, wxyz = _turning(200)
+    reply = client.add_samples(_samples("arm", stamps, xyz, wxyz), declare=[_declare("arm", "prop")])
+    assert reply["accepted"] == 200
+    at = np.random.default_rng(1).uniform(stamps[0], stamps[-1], 20)
+    pos, rot = _oracle(stamps, xyz, wxyz, at)
+    got = client.pose("arm", "prop", at=at)
+    assert np.allclose(got.translation, pos, atol=1e-9)
+    assert np.allclose(got.as_matrix()[:, :3, :3], rot, atol=1e-9)
+    one = client.pose("arm", "prop", at=float(at[3]))  # GET /pose?at=
+    assert np.allclose(one.translation, pos[3], atol=1e-9)
+    # the prop is 1 m up in the container: arm in container = prop's pose * arm's
+    both = client.poses(["arm", "prop"], "container", at=at[:2])
+    assert np.allclose(both["arm"].translation, pos[:2] + [0, 0, 100], atol=1e-9)
+    assert len(both["prop"]) == 2
+    with pytest.raises(ft.ExtrapolationError) as err:
+        client.pose("arm", "prop", at=stamps[-1] + 1)
+    assert err.value.kind == "future" and err.value.status == 409
+
+
+@pytest.mark.parametrize("bad, expect", [
+    ([{"frame": "arm", "stamp": 1, "rotation": {"wxyz": [0, 0, 0, 0]}}], "samples[1].rotation.wxyz"),
+    ([{"frame": "arm", "stamp": "soon"}], "samples[1].stamp"),
+    ([{"frame": "nobody", "stamp": 1}], "unknown frame 'nobody'"),
+    ([{"frame": "prop", "stamp": 1}], "not a live frame"),
+    ([{"frame": "arm", "stamp": 1, "translation": [0, 0, 0], "matrix": np.eye(4).tolist()}], "samples[1]"),
+])
+def test_a_bad_batch_changes_nothing(served, bad, expect):
+    srv, client = served
+    client.add_samples([{"frame": "arm", "stamp": 0.0}], declare=[_declare("arm")])
+    before_file, before = srv.scene.read_text(), client.snapshot()
+    good = {"frame": "arm", "stamp": 0.5, "translation": [1, 2, 3]}
+    with pytest.raises(ft.FrameTreeError) as err:
+        client.add_samples([good, *bad], declare=[_declare("other")])
+    assert expect in str(err.value)
+    after = client.snapshot()
+    assert after["frames"] == before["frames"] and after["seq"] == before["seq"]
+    assert srv.scene.read_text() == before_file
+
+
+def test_bad_bodies_get_the_error_table(served):
+    srv, client = served
+    cases = [
+        (b"not json", 400, "malformed_json"),
+        (b'{"samples": [], "extra": 1}', 422, "invalid_request"),
+        (b'{"declare": [{"frame": "a", "parent": "nowhere"}]}', 404, "unknown_frame"),
+        (b'{"declare": [{"frame": "prop", "parent": "scene"}]}', 409, "duplicate_frame"),
+        (b'{"declare": [{"frame": "a", "parent": "scene", "interpolation": "cubic"}]}', 422, "invalid_request"),
+        (b'{"samples": [{"frame": "a", "stamp": 1e400}]}', 422, "invalid_frame"),
+    ]
+    for body, status, code in cases:
+        r = httpx.post(srv.url + "/samples", content=body, headers={"Content-Type": "application/json"})
+        assert (r.status_code, r.json()["error"]) == (status, code), body
+        assert r.json()["detail"]
+
+
+def test_samples_stay_in_memory_and_the_file_keeps_its_frames(served):
+    srv, client = served
+    text = srv.scene.read_text()
+    client.add_samples([{"frame": "arm", "stamp": 0.0}], declare=[_declare("arm")])
+    assert srv.scene.read_text() == text  # not written to the file
+    client.set_frame("tool", parent="prop", translation=[0, 0, 1])  # a durable write beside them
+    assert "tool" in srv.scene.read_text() and "arm" not in srv.scene.read_text()
+    assert "arm" in client.snapshot()["live"]
+    with pytest.raises(ft.DuplicateFrameError):
+        client.set_frame("arm", parent="scene")
+    with pytest.raises(ft.UnknownFrameError):  # a file frame cannot hang below a live one
+        client.set_frame("tip", parent="arm")
+    client.add_samples(declare=[_declare("hand", "tool")])
+    client.remove_frame("tool")  # its live frames go with it
+    assert "hand" not in client.frames() and "arm" in client.frames()
+
+
+def test_the_history_window_is_kept_under_load(served):
+    srv, client = served
+    client.add_samples(declare=[_declare("arm")])
+    for k in range(40):  # 40 batches of 100 samples, 0.01 s apart: 40 s of data
+        stamps = 1.0 * k + 0.01 * np.arange(100)
+        client.add_samples(client.sample_list("arm", ft.Transform.from_translation(np.ones((100, 3))), stamps))
+    first, last = client.snapshot()["frames"][-1]["stamps"][0], 39.99
+    assert client.pose_report("arm", "scene")["stamp"] == last
+    assert last - HISTORY <= first <= last - HISTORY + 0.011
+    with pytest.raises(ft.ExtrapolationError):
+        client.pose("arm", "scene", at=last - HISTORY - 0.5)
+    with pytest.raises(ft.FrameTreeError, match="older than the history window"):
+        client.add_samples([{"frame": "arm", "stamp": 1.0}])
+
+
+def test_queries_during_ingest_see_whole_batches(served):
+    srv, client = served
+    client.add_samples([{"frame": "arm", "stamp": 0.0, "translation": [0, 0, 0]}], declare=[_declare("arm")])
+    done = threading.Event()
+    problems = []
+
+    def write():
+        with ft.Client(srv.url) as writer:
+            for k in range(1, 41):  # batch k: x = k over (k - 1, k] / 10 (all within the window)
+                stamps = (k - 1 + 0.01 * np.arange(1, 101)) / 10
+                writer.add_samples(writer.sample_list(
+                    "arm", ft.Transform.from_translation(np.column_stack([np.full(100, k), np.zeros((100, 2))])), stamps))
+        done.set()
+
+    thread = threading.Thread(target=write)
+    thread.start()
+    try:
+        while not done.is_set():
+            report = client.pose_report("arm", "scene")
+            stamp, x = report["stamp"], report["translation"][0]
+            if not abs(stamp * 10 - x) < 1e-9:  # a batch is seen whole (its last stamp) or not at all
+                problems.append((stamp, x))
+            assert np.isclose(client.pose("arm", "scene", at=0.0).translation[0], 0.0)
+    finally:
+        thread.join()
+    assert problems == []
+
+
+# --------------------------------------------------------------------------- events
+def _stream_ids(stream, n):
+    return [(e.seq, e.id) for e in stream.take(n)]
+
+
+def test_events_resume_by_last_event_id_without_loss_or_repeat(served):
+    srv, client = served
+    client.add_samples(declare=[_declare("arm")])
+    with client.events(timeout=10) as stream:
+        for k in range(3):
+            client.add_samples([{"frame": "arm", "stamp": float(k)}])
+        seen = stream.take(3)
+    assert all(e.kind == "samples" and e.data["stamp"] == k for k, e in enumerate(seen))
+    # dropped after the second: resume from its id
+    client.add_samples([{"frame": "arm", "stamp": 3.0}])
+    client.set_frame("tool", parent="prop")
+    with client.events(timeout=10, last_event_id=seen[1].id) as stream:
+        again = stream.take(3)
+    assert [e.seq for e in again] == [seen[2].seq, seen[2].seq + 1, seen[2].seq + 2]
+    assert [e.kind for e in again] == ["samples", "samples", "created"]
+    # an id from before the backlog or from another run of the service: told to resync
+    for stale in ("0-1", "nothing", f"{seen[0].id.split('-')[0]}-999999"):
+        with client.events(timeout=10, last_event_id=stale) as stream:
+            assert next(stream).kind == "resync"
+
+
+def test_a_reader_that_never_reads_does_not_stall_writers(served):
+    srv, client = served
+    client.add_samples(declare=[_declare("arm")])
+    # a raw socket that subscribes and then never reads a byte
+    import socket
+    host, port = srv.url.split("//")[1].split(":")
+    lazy = socket.create_connection((host, int(port)))
+    lazy.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+    lazy.sendall(f"GET /events HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n\r\n".encode())
+    try:
+        block = ft.Transform.from_translation(np.ones((2000, 3)))
+        for k in range(150):  # 300 000 samples, far more than the lazy reader's queue holds
+            client.add_samples(client.sample_list("arm", block, 2.0 * k + 0.001 * np.arange(2000)))
+        assert client.health()["status"] == "ok"
+        assert client.pose_report("arm", "scene")["stamp"] == pytest.approx(2.0 * 149 + 1.999)
+    finally:
+        lazy.close()
+
+
+# --------------------------------------------------------------------------- mirrors
+def test_a_mirror_follows_1e5_samples_and_answers_as_the_service(served):
+    srv, client = served
+    frames = ["wheel_l", "wheel_r", "base", "camera"]
+    declare = [_declare("base"), _declare("wheel_l", "base"), _declare("wheel_r", "base"),
+               _declare("camera", "base", "sclerp")]
+    with client.mirror() as mirror:
+        n, per = 100_000, 25_000
+        tracks = {f: _turning(per, dt=HISTORY / per, seed=i) for i, f in enumerate(frames)}
+        reply = None
+        for k in range(0, per, 5000):  # 20 batches of 5000 samples
+            batch = [s for f in frames for s in _samples(f, *(a[k:k + 5000] for a in tracks[f]))]
+            reply = client.add_samples(batch, declare=declare if k == 0 else ())
+        assert len(frames) * per == n
+        assert mirror.wait(reply["seq"], timeout=30)
+        rng = np.random.default_rng(7)
+        at = rng.uniform(0.001, HISTORY * 0.999, 100)
+        for frame, ref in [("camera", "scene"), ("wheel_l", "wheel_r"), ("prop", "camera")]:
+            there = client.pose(frame, ref, at=at)
+            here = mirror.pose(frame, relative_to=ref, at=at)
+            assert np.allclose(there.dual_quaternion * np.sign(there.dual_quaternion[:, :1]),
+                               here.dual_quaternion * np.sign(here.dual_quaternion[:, :1]), atol=1e-12)
+        # and against an oracle for a frame straight below the root
+        pos, rot = _oracle(*tracks["base"], at)
+        assert np.allclose(mirror.pose("base", relative_to="scene", at=at).translation, pos, atol=1e-9)
+        assert mirror.snapshots == 1  # no gap: one snapshot, then only events
+
+
+def test_a_mirror_resumes_across_a_service_restart(served):
+    srv, client = served
+    client.add_samples([{"frame": "arm", "stamp": 0.0, "translation": [1, 0, 0]}], declare=[_declare("arm")])
+    with client.mirror() as mirror:
+        assert "arm" in mirror
+        srv.stop()
+        srv.start()
+        # samples are not durable: the restarted service has none; a file frame is there
+        client.set_frame("tool", parent="prop", translation=[0, 0, 2])
+        reply = client.add_samples([{"frame": "arm2", "stamp": 5.0, "translation": [0, 3, 0]}],
+                                   declare=[_declare("arm2")])
+        wait_until(lambda: "arm2" in mirror and "tool" in mirror, timeout=15)
+        assert mirror.wait(reply["seq"], timeout=10)
+        assert "arm" not in mirror and mirror.snapshots >= 2
+        assert np.allclose(mirror.pose("arm2", relative_to="scene", at=5.0).translation, [0, 3, 0])
+        assert np.allclose(mirror.pose("tool", relative_to="prop").translation, [0, 0, 2])
+        # and it keeps following
+        reply = client.add_samples([{"frame": "arm2", "stamp": 6.0, "translation": [0, 4, 0]}])
+        assert mirror.wait(reply["seq"])
+        assert np.allclose(mirror.pose("arm2", relative_to="scene", at=5.5).translation, [0, 3.5, 0])
