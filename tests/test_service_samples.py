@@ -205,12 +205,39 @@ def test_a_reader_that_never_reads_does_not_stall_writers(served):
     lazy.sendall(f"GET /events HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n\r\n".encode())
     try:
         block = ft.Transform.from_translation(np.ones((2000, 3)))
-        for k in range(150):  # 300 000 samples, far more than the lazy reader's queue holds
+        for k in range(60):  # 120 000 samples, more than the lazy reader's socket holds
             client.add_samples(client.sample_list("arm", block, 2.0 * k + 0.001 * np.arange(2000)))
         assert client.health()["status"] == "ok"
-        assert client.pose_report("arm", "scene")["stamp"] == pytest.approx(2.0 * 149 + 1.999)
+        assert client.pose_report("arm", "scene")["stamp"] == pytest.approx(2.0 * 59 + 1.999)
     finally:
         lazy.close()
+
+
+def test_the_broker_bounds_a_lazy_stream_by_samples_and_resumes_from_its_backlog():
+    import asyncio
+
+    from frametree._service.events import Broker
+
+    def batch(count: int) -> dict:
+        return {"kind": "samples", "frame": None, "parent": None, "source": "api", "count": count}
+
+    async def run() -> tuple[list[dict], list[dict], list[dict], list[dict]]:
+        broker = Broker(queue_samples=1000, backlog_events=4, backlog_samples=10_000)
+        lazy = broker.subscribe()
+        for _ in range(6):  # 6 x 300 samples: the lazy stream overflows at the fourth
+            broker.publish([batch(300)])
+        held = [lazy.get_nowait() for _ in range(lazy.qsize())]
+        resumed = broker.subscribe(broker.event_id(3))  # events 4..6 are kept: exactly those
+        again = [resumed.get_nowait() for _ in range(resumed.qsize())]
+        too_old = broker.subscribe(broker.event_id(1))  # event 2 is no longer kept
+        stale = [too_old.get_nowait() for _ in range(too_old.qsize())]
+        other_run = broker.subscribe("abcdef-5")
+        return held, again, stale, [other_run.get_nowait() for _ in range(other_run.qsize())]
+
+    held, again, stale, other = asyncio.run(run())
+    assert [e["kind"] for e in held] == ["resync", "samples", "samples"] and held[0]["seq"] == 4
+    assert [e["seq"] for e in again] == [4, 5, 6]
+    assert [e["kind"] for e in stale] == ["resync"] and [e["kind"] for e in other] == ["resync"]
 
 
 # --------------------------------------------------------------------------- mirrors

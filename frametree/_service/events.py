@@ -51,7 +51,7 @@ from collections import deque
 from collections.abc import AsyncIterator
 from typing import Any
 
-__all__ = ["Broker", "sse_stream", "PING_SECONDS", "QUEUE_LIMIT", "QUEUE_SAMPLES", "BULK_EVENTS",
+__all__ = ["Broker", "sse_stream", "RAW_FRAMES", "PING_SECONDS", "QUEUE_LIMIT", "QUEUE_SAMPLES", "BULK_EVENTS",
            "BACKLOG_EVENTS", "BACKLOG_SAMPLES"]
 
 #: Seconds between keep-alive comments on an idle stream.
@@ -66,6 +66,10 @@ QUEUE_SAMPLES = 500_000
 BACKLOG_EVENTS = 10_000
 #: Most samples (in ``samples`` events) kept for ``Last-Event-ID`` resumes.
 BACKLOG_SAMPLES = 500_000
+
+#: Key of a ``samples`` event holding its ``frames`` already written as JSON text (encoded
+#: once, in a worker thread, not once per stream on the event loop).
+RAW_FRAMES = "_frames_json"
 
 _CLOSED = object()
 
@@ -227,7 +231,12 @@ def _force_close(queue: asyncio.Queue[Any]) -> None:
 
 def encode(event: dict[str, Any], instance: str) -> bytes:
     """One event in the server-sent events wire format (``instance``: the broker's)."""
-    data = json.dumps(event, separators=(",", ":"))
+    raw = event.get(RAW_FRAMES)
+    if raw is None:
+        data = json.dumps(event, separators=(",", ":"))
+    else:
+        data = json.dumps({k: v for k, v in event.items() if k != RAW_FRAMES}, separators=(",", ":"))
+        data = f'{data[:-1]},"frames":{raw}}}'
     return f"id: {instance}-{event['seq']}\nevent: {event['kind']}\ndata: {data}\n\n".encode()
 
 

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Iterable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -36,6 +37,7 @@ from starlette.concurrency import run_in_threadpool
 import frametree as ft
 
 from .errors import ERROR_SCHEMA, HTTPProblem
+from .events import RAW_FRAMES
 from .routes import JSON, Context, _angle_unit, _object, _string, check_name, parse_json, read_body
 
 __all__ = ["LiveFrames", "make_samples_router", "HISTORY_SECONDS", "MAX_SAMPLES", "SAMPLE_BODY_BYTES",
@@ -115,16 +117,16 @@ class LiveFrames:
             tree.set_transform(name, samples, stamp=stamps)
 
     # ------------------------------------------------------------------ ingest
-    def ingest(self, tree: ft.FrameTree, declare: list[tuple[str, str, str]], names: list[str],
-               stamps: np.ndarray, transforms: ft.Transform) -> dict[str, Any] | None:
+    def ingest(self, tree: ft.FrameTree, batch: Batch) -> dict[str, Any] | None:
         """Apply one checked batch to ``tree``, all or nothing; its ``samples`` event.
 
         Everything is checked before anything changes: declarations, that every
         sample's frame is live, that no sample is older than the window allows.
         Runs on the event loop, without awaiting, so readers see all of it or none.
         """
+        stamps, transforms = batch.stamps, batch.transforms
         new: dict[str, tuple[str, str]] = {}
-        for k, (name, parent, interpolation) in enumerate(declare):
+        for k, (name, parent, interpolation) in enumerate(batch.declare):
             known = self.frames.get(name) or new.get(name)
             if known is not None:
                 if known != (parent, interpolation):
@@ -138,8 +140,7 @@ class LiveFrames:
             if parent not in tree and parent not in new:
                 raise ft.UnknownFrameError(parent, f"declare[{k}]: live frame {name!r}: unknown parent {parent!r}")
             new[name] = (parent, interpolation)
-        groups = _groups(names)
-        for name, rows in groups.items():
+        for name, rows in batch.groups.items():
             if name not in self.frames and name not in new:
                 if name in tree:
                     raise ft.FrameTreeError(f"samples[{rows[0]}]: frame {name!r} is not a live frame (it is in "
@@ -158,17 +159,26 @@ class LiveFrames:
         for name, (parent, interpolation) in new.items():
             self._add(tree, name, parent, interpolation)
             self.frames[name] = (parent, interpolation)
-        frames = {}
-        for name, rows in groups.items():
+        for name, rows in batch.groups.items():
             tree.set_transform(name, transforms[rows], stamp=stamps[rows])
-            frames[name] = {"stamps": stamps[rows].tolist(),
-                            "dual_quaternions": transforms[rows].dual_quaternion.tolist()}
-        if not new and not frames:
+        if not new and not batch.groups:
             return None
         return {"kind": "samples", "frame": None, "parent": None, "source": "api",
                 "stamp": float(stamps.max()) if len(stamps) else None, "count": len(stamps),
                 "declared": [{"frame": n, "parent": p, "interpolation": i} for n, (p, i) in new.items()],
-                "frames": frames}
+                RAW_FRAMES: batch.frames_json}
+
+
+@dataclass
+class Batch:
+    """One ``POST /samples`` body, checked: declarations, each frame's rows, the samples,
+    and the event's ``frames`` already written as JSON (in the worker thread)."""
+
+    declare: list[tuple[str, str, str]]
+    groups: dict[str, np.ndarray]
+    stamps: np.ndarray
+    transforms: ft.Transform
+    frames_json: str
 
 
 def _groups(names: list[str]) -> dict[str, np.ndarray]:
@@ -193,8 +203,7 @@ def _declaration(item: Any, k: int) -> tuple[str, str, str]:
     return name, parent, interpolation
 
 
-def _samples_request(raw: bytes, angle_unit: str, length_unit: str | None
-                     ) -> tuple[list[tuple[str, str, str]], list[str], np.ndarray, ft.Transform]:
+def _samples_request(raw: bytes, angle_unit: str, length_unit: str | None) -> Batch:
     """A POST /samples body checked in full (a worker thread)."""
     body = dict(_object(parse_json(raw, _problem), "samples body"))
     extra = set(body) - {"declare", "samples", "units"}
@@ -212,7 +221,11 @@ def _samples_request(raw: bytes, angle_unit: str, length_unit: str | None
         names, stamps, transforms = ft.parse_samples(items, angle_unit=angle_unit)
     except ft.SceneError as exc:  # each problem's place, from the body's top
         raise ft.SceneError([ft.Problem(p.message, location=("samples", *p.location)) for p in exc.problems]) from None
-    return decls, names, stamps, transforms
+    groups = _groups(names)
+    dq = transforms.dual_quaternion.reshape(-1, 8)
+    frames_json = json.dumps({name: {"stamps": stamps[rows].tolist(), "dual_quaternions": dq[rows].tolist()}
+                              for name, rows in groups.items()}, separators=(",", ":"))
+    return Batch(decls, groups, stamps, transforms, frames_json)
 
 
 def _times(value: Any) -> Any:
@@ -273,12 +286,11 @@ def make_samples_router(ctx: Context, live: LiveFrames) -> APIRouter:
     async def post_samples(request: Request) -> JSON:
         store = ctx.live()
         raw = await read_body(request, SAMPLE_BODY_BYTES)
-        decls, names, stamps, transforms = await run_in_threadpool(
-            _samples_request, raw, store.angle_unit, store.tree.length_unit)
-        event = live.ingest(store.tree, decls, names, stamps, transforms)
+        batch = await run_in_threadpool(_samples_request, raw, store.angle_unit, store.tree.length_unit)
+        event = live.ingest(store.tree, batch)
         if event is not None:
             ctx.broker.publish([event])
-        return JSON({"accepted": len(names), "seq": ctx.broker.seq})
+        return JSON({"accepted": len(batch.stamps), "seq": ctx.broker.seq})
 
     @router.post("/poses", dependencies=reads, responses=errors,
                  summary="many frames' poses in relative_to, each at one time or a list of times")
