@@ -4,9 +4,12 @@ Starts a real service (a subprocess, as ``frametree serve`` runs) on a free loop
 port with a 10-frame scene and 10 live frames below it, then measures:
 
 * **ingest**: samples per second into the service from one client, posting batches
-  (``POST /samples``, 5000 samples a request, translation + rotation quaternion
-  form) one after the other; bodies are encoded before the clock starts, the client's
-  encoding cost is shown apart. Goal: at least 50 000 samples/s.
+  (``POST /samples``, 1000 samples a request over 10 frames, so that no
+  one request holds the GIL long: ``json.loads`` of a body is one C call) one after the other, in
+  the stacked form (``{"frame", "stamps", "dual_quaternions"}``, what
+  ``Client.sample_list`` sends) and in the per-sample form (``translation`` + ``rotation:
+  {wxyz}`` each); bodies are encoded before the clock starts, the client's encoding
+  cost is shown apart. Goal: at least 50 000 samples/s.
 * **pose query p99 during ingest**: a second client asks ``GET /pose?at=`` of a live
   frame as fast as it can while the ingest runs. Goal: under 5 ms.
 * **mirror latency**: a ``client.mirror()`` in this process; a publisher posts one
@@ -37,14 +40,14 @@ from .machine import header_lines
 from .service_load import free_port, start_server, write_scene
 
 FRAMES = 10
-BATCH = 5000
+BATCH = 1000
 
 
 def _percentile(values: list[float], q: float) -> float:
     return float(np.percentile(np.asarray(values), q)) if values else float("nan")
 
 
-def _bodies(batches: int, t0: float = 0.0) -> tuple[list[bytes], float]:
+def _bodies(batches: int, stacked: bool, t0: float = 0.0) -> tuple[list[bytes], float]:
     """``batches`` request bodies of ``BATCH`` samples over ``FRAMES`` live frames (and the
     encoding time per sample)."""
     rng = np.random.default_rng(3)
@@ -58,8 +61,12 @@ def _bodies(batches: int, t0: float = 0.0) -> tuple[list[bytes], float]:
             xyz = rng.normal(size=(per, 3)).round(6).tolist()
             q = rng.normal(size=(per, 4))
             q = (q / np.linalg.norm(q, axis=1, keepdims=True)).tolist()
-            samples += [{"frame": f"live{f}", "stamp": float(t), "translation": p, "rotation": {"wxyz": r}}
-                        for t, p, r in zip(stamps, xyz, q)]
+            if stacked:
+                tf = ft.Transform.from_quaternion(q, translation=xyz)
+                samples += ft.Client.sample_list(f"live{f}", tf, stamps)
+            else:
+                samples += [{"frame": f"live{f}", "stamp": float(t), "translation": p, "rotation": {"wxyz": r}}
+                            for t, p, r in zip(stamps, xyz, q)]
         body = {"samples": samples}
         if b == 0:
             body["declare"] = [{"frame": f"live{f}", "parent": "world"} for f in range(FRAMES)]
@@ -67,9 +74,9 @@ def _bodies(batches: int, t0: float = 0.0) -> tuple[list[bytes], float]:
     return bodies, (time.perf_counter() - start) / (batches * BATCH)
 
 
-def ingest(url: str, batches: int, seconds: float) -> dict[str, float]:
+def ingest(url: str, batches: int, seconds: float, stacked: bool, t0: float) -> dict[str, float]:
     """Samples/s from one client, with a second client's pose latencies meanwhile."""
-    bodies, encode = _bodies(batches)
+    bodies, encode = _bodies(batches, stacked, t0)
     headers = {"Content-Type": "application/json"}
     with httpx.Client(base_url=url, timeout=60) as writer:
         writer.post("/samples", content=bodies[0], headers=headers).raise_for_status()
@@ -80,7 +87,7 @@ def ingest(url: str, batches: int, seconds: float) -> dict[str, float]:
             with httpx.Client(base_url=url, timeout=10) as reader:
                 while not done.is_set() and len(latencies) < 200_000:
                     t = time.perf_counter()
-                    r = reader.get("/pose", params={"frame": "live3", "relative_to": "world", "at": "0.01"})
+                    r = reader.get("/pose", params={"frame": "live3", "relative_to": "world"})
                     latencies.append(time.perf_counter() - t)
                     r.raise_for_status()
 
@@ -116,7 +123,7 @@ def mirror_latency(url: str, count: int) -> dict[str, float]:
             latencies.append(time.perf_counter() - t)
             time.sleep(0.002)
         local = mirror.tree()
-        at = np.random.default_rng(1).uniform(0.0, 0.4, 1)[0]
+        at = local.latest_time("live3", relative_to="live7") - 0.1
         n = 20_000
         t = time.perf_counter()
         for _ in range(n):
@@ -142,7 +149,8 @@ def main(argv: list[str] | None = None) -> int:
         proc = start_server(scene, port)
         url = f"http://127.0.0.1:{port}"
         try:
-            got = ingest(url, batches, seconds)
+            got = ingest(url, batches, seconds, True, 0.0)
+            single = ingest(url, batches // 4, seconds / 2, False, 100.0)
             lag = mirror_latency(url, probes)
         finally:
             proc.terminate()
@@ -151,10 +159,11 @@ def main(argv: list[str] | None = None) -> int:
     print("  \n".join(header_lines()) + "\n")
     print("| measure | value | goal |")
     print("|---|---:|---:|")
-    print(f"| ingest, one client, {BATCH}-sample batches | {got['samples_per_s']:,.0f} samples/s | >= 50 000 |")
-    print(f"| client's JSON encoding (not in the above) | {got['encode_us']:.1f} us/sample | |")
-    print(f"| pose query during ingest, p50 / p99 ({got['queries']} queries) | "
-          f"{got['pose_p50_ms']:.2f} / {got['pose_p99_ms']:.2f} ms | p99 < 5 |")
+    for form, row in (("stacked", got), ("per-sample", single)):
+        print(f"| ingest, one client, {BATCH}-sample batches, {form} form | {row['samples_per_s']:,.0f} samples/s "
+              f"(client encoding {row['encode_us']:.1f} us/sample, not counted) | >= 50 000 |")
+        print(f"| pose query during that ingest, p50 / p99 ({row['queries']} queries) | "
+              f"{row['pose_p50_ms']:.2f} / {row['pose_p99_ms']:.2f} ms | p99 < 5 |")
     print(f"| mirror latency (send to visible in the mirror), p50 / p99 | {lag['p50_ms']:.2f} / {lag['p99_ms']:.2f} ms "
           "| p99 < 10 |")
     print(f"| mirror pose(at=) vs library pose(at=) | {lag['mirror_us']:.1f} vs {lag['library_us']:.1f} us "

@@ -313,13 +313,13 @@ class Client:
 
     @staticmethod
     def sample_list(frame: str, transforms: ft.Transform, stamps: Any) -> list[dict[str, Any]]:
-        """Samples of ``frame`` for ``add_samples``: a stack of transforms at as many stamps."""
-        dq = np.asarray(transforms.dual_quaternion, dtype=float).reshape(-1, 8).tolist()
-        times = np.atleast_1d(np.asarray(stamps, dtype=float)).tolist()
+        """Samples of ``frame`` for ``add_samples``: a stack of transforms at as many stamps
+        (sent as one stack ``{"frame", "stamps", "dual_quaternions"}``, the fast form)."""
+        dq = np.asarray(transforms.dual_quaternion, dtype=float).reshape(-1, 8)
+        times = np.atleast_1d(np.asarray(stamps, dtype=float))
         if len(dq) != len(times):
             raise ft.TransformError(f"expected one stamp per transform, got {len(times)} stamps and {len(dq)} transforms")
-        return [{"frame": frame, "stamp": t, "dual_quaternion": {"real": q[:4], "dual": q[4:]}}
-                for t, q in zip(times, dq)]
+        return [{"frame": frame, "stamps": times.tolist(), "dual_quaternions": dq.tolist()}]
 
     def mirror(self, *, timeout: float = 10.0) -> Any:
         """A local replica of the served tree kept up to date from the event stream (a

@@ -78,6 +78,10 @@ def test_a_batch_declares_and_adds_then_queries_interpolate_like_an_oracle(serve
     ([{"frame": "nobody", "stamp": 1}], "unknown frame 'nobody'"),
     ([{"frame": "prop", "stamp": 1}], "not a live frame"),
     ([{"frame": "arm", "stamp": 1, "translation": [0, 0, 0], "matrix": np.eye(4).tolist()}], "samples[1]"),
+    ([{"frame": "arm", "stamps": [1, 2], "dual_quaternions": [[1, 0, 0, 0, 0, 0, 0, 0]]}],
+     "samples[1].dual_quaternions: expected one dual quaternion per stamp"),
+    ([{"frame": "arm", "stamp": 2.0}, {"frame": "arm", "stamps": [1], "dual_quaternions": [[0] * 8]}],
+     "samples[2].dual_quaternions"),
 ])
 def test_a_bad_batch_changes_nothing(served, bad, expect):
     srv, client = served
@@ -90,6 +94,17 @@ def test_a_bad_batch_changes_nothing(served, bad, expect):
     after = client.snapshot()
     assert after["frames"] == before["frames"] and after["seq"] == before["seq"]
     assert srv.scene.read_text() == before_file
+
+
+def test_the_stacked_form_is_the_per_sample_form(served):
+    srv, client = served
+    stamps, xyz, wxyz = _turning(50)
+    tf = ft.Transform.from_quaternion(wxyz, translation=xyz)
+    mixed = [*_samples("a", stamps[:10], xyz[:10], wxyz[:10]), *client.sample_list("b", tf, stamps)]
+    client.add_samples(mixed, declare=[_declare("a"), _declare("b")])
+    client.add_samples(_samples("a", stamps[10:], xyz[10:], wxyz[10:]))
+    at = np.linspace(stamps[0], stamps[-1], 30)
+    assert np.all(client.pose("a", "b", at=at).approx_equal(ft.Transform.identity(30)))
 
 
 def test_bad_bodies_get_the_error_table(served):
