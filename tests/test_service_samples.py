@@ -303,3 +303,15 @@ def test_a_mirror_resumes_across_a_service_restart(served):
         reply = client.add_samples([{"frame": "arm2", "stamp": 6.0, "translation": [0, 4, 0]}])
         assert mirror.wait(reply["seq"])
         assert np.allclose(mirror.pose("arm2", relative_to="scene", at=5.5).translation, [0, 3.5, 0])
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "nan", "soon"])
+def test_serve_refuses_a_history_that_is_not_a_positive_time(tmp_path, value):
+    import subprocess
+    import sys
+
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(SEED_SCENE)
+    done = subprocess.run([sys.executable, "-m", "frametree", "serve", "--scene", str(scene), "--history", value],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2 and "--history: expected a positive number of seconds" in done.stderr

@@ -7,7 +7,8 @@ Modules, each holding one thing:
 * ``store``    the live scene: committed tree for readers, one writer, group commit
 * ``auth``     the bearer-token guard and the non-loopback warning
 * ``errors``   every error reply, mapped to a status in one table
-* ``events``   the event broker and the server-sent events stream
+* ``events``   the event broker, its resume backlog and the server-sent events stream
+* ``samples``  live frames: in-memory samples (``POST /samples``), ``/poses``, ``/snapshot``
 * ``watcher``  polling the file for outside edits
 * ``server``   ``serve``: uvicorn, blocking
 
