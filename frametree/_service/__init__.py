@@ -9,6 +9,9 @@ Modules, each holding one thing:
 * ``errors``   every error reply, mapped to a status in one table
 * ``events``   the event broker and the server-sent events stream
 * ``watcher``  polling the file for outside edits
+* ``viewer``   the 3-D viewer page at ``/`` and its vendored static files
+* ``gate``     the Host check, HEAD, and paths that are not UTF-8, in front of every route
+* ``limits``   header timeouts, connection caps and log-flood damping for uvicorn
 * ``server``   ``serve``: uvicorn, blocking
 
 Edges import only public ``frametree`` names.
