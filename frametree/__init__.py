@@ -33,7 +33,7 @@ from ._scene import (
 from ._names import MAX_NAME_LENGTH, name_problem as frame_name_problem
 from ._report import pose_report, transform_report
 from ._transform import Transform
-from ._graph import FrameTree
+from ._graph import JOINT_TYPES, FrameTree, Joint, Mimic
 
 __version__ = "0.1.0"
 
@@ -42,7 +42,8 @@ __version__ = "0.1.0"
 # ``import frametree`` and every CLI command stay quick, and a missing extra errors only
 # when it is used.
 _FORMATS = ("load_gltf", "save_gltf", "dumps_gltf", "TfSample", "read_tf_json", "load_tf_json",
-            "dumps_tf_json", "save_tf_json", "load_tf_frames", "tree_from_tf", "read_rosbag", "load_rosbag")
+            "dumps_tf_json", "save_tf_json", "load_tf_frames", "tree_from_tf", "read_rosbag", "load_rosbag",
+            "load_urdf", "dumps_urdf", "save_urdf")
 _LAZY = {"serve": "._service", "create_app": "._service", "Client": "._client", "plot_frames": "._plot",
          **dict.fromkeys(_FORMATS, "._formats")}
 
@@ -60,6 +61,9 @@ def __getattr__(name: str) -> object:
 __all__ = [
     "Transform",
     "FrameTree",
+    "Joint",
+    "Mimic",
+    "JOINT_TYPES",
     "FrameTreeError",
     "TransformError",
     "UnknownFrameError",

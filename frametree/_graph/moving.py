@@ -74,6 +74,9 @@ class MovingFrames:
         i = self._id(name)
         if i in self._dynamic:
             raise FrameTreeError(f"frame {name!r} is dynamic already")
+        if i in self._joints:
+            raise FrameTreeError(f"frame {name!r} has a joint: move it with tree.set_joint_positions, or "
+                                 f"remove the joint first with tree.set_joint({name!r}, None)")
         history = self._new_history(name, self._parent[i], interpolation)
         if stamp is not None:
             history.insert(seconds(stamp, f"frame {name!r}: stamp"), self._local[i].copy(), self.history, name)

@@ -45,6 +45,7 @@ from .._transform import Transform
 from . import build, timed
 from .common import _DEAD, _IDENTITY, _ROOT, _clean_metadata, _is_identity, _seconds, _single
 from .history import EdgeHistory
+from .joints import Joint, JointFrames, JointTable
 from .moving import MovingFrames
 
 __all__ = ["FrameTree"]
@@ -57,7 +58,7 @@ def _check_name(name: Any) -> str:
     return name
 
 
-class FrameTree(MovingFrames):
+class FrameTree(MovingFrames, JointFrames):
     """Named frames joined by rigid transforms.
 
     Each frame but a root has one parent; its edge stores ``tf_parent_child``, the
@@ -101,6 +102,7 @@ class FrameTree(MovingFrames):
         self._root = array("q")
         self._anchor = array("q")  # the nearest root or dynamic frame at or above each frame
         self._dynamic: dict[int, EdgeHistory] = {}  # slot -> history, for dynamic frames
+        self._joints = JointTable()  # joints, their origins and names, for joint frames
         self._stamp = array("q")  # version at which the frame's own record last changed
         self._wstamp = array("q")  # version at which its cached root pose was known good
         self._local = np.zeros((0, 8))
@@ -158,8 +160,11 @@ class FrameTree(MovingFrames):
     # ------------------------------------------------------------------ building
     def add_frame(self, name: str, parent: str | None = None, transform: Transform | None = None,
                   *, metadata: Mapping[str, Any] | None = None, stamp: Any = None,
-                  interpolation: str | None = None) -> None:
+                  interpolation: str | None = None, joint: Joint | None = None) -> None:
         """Add ``name`` under ``parent`` (a root when ``None``) with edge ``tf_parent_name``.
+
+        With ``joint`` the edge is ``transform * motion(position)``: ``transform`` is the
+        joint's fixed origin (see ``Joint`` and ``set_joint_positions``).
 
         With ``stamp`` (seconds) or ``interpolation`` the frame is dynamic: its edge is a
         history of stamped samples, ``transform`` at ``stamp`` the first (a stack of
@@ -179,6 +184,8 @@ class FrameTree(MovingFrames):
         metadata = _clean_metadata(metadata, name)
         pid = _ROOT if parent is None else self._id(parent)
         dynamic = stamp is not None or interpolation is not None
+        if joint is not None:
+            joint = self._checked_joint(name, joint, None, pid, dynamic)
         if dynamic:
             history = self._new_history(name, pid, interpolation)
             if stamp is not None:
@@ -203,6 +210,8 @@ class FrameTree(MovingFrames):
         self._local[i] = dq
         if dynamic:
             self._dynamic[i] = history
+        if joint is not None:
+            self._store_joint(i, joint, dq)
         self._set_anchor(i)
         self._removed.pop(name, None)
         if metadata:
@@ -231,7 +240,8 @@ class FrameTree(MovingFrames):
     def set_transform(self, name: str, transform: Transform, *, stamp: Any = None) -> None:
         """Replace the edge ``tf_parent_name``: where ``name`` sits in its parent.
 
-        A dynamic frame takes samples instead: ``transform`` at ``stamp`` seconds (or a
+        A joint frame's ``transform`` is its joint's origin (the edge is then
+        ``transform * motion(position)``). A dynamic frame takes samples instead: ``transform`` at ``stamp`` seconds (or a
         stack at an array of stamps), in any order; a sample at a stamp already held
         replaces it. A stamp on a static frame, or none on a dynamic one, is refused.
         """
@@ -251,7 +261,10 @@ class FrameTree(MovingFrames):
         dq = _single(transform, name)
         if self._parent[i] == _ROOT and not _is_identity(dq):
             raise FrameTreeError(f"frame {name!r}: a root (no parent) has no pose; give it a parent")
-        self._local[i] = dq
+        if i in self._joints:
+            self._set_joint_origin(i, dq)
+        else:
+            self._local[i] = dq
         self._stamp[i] = self._bump()
 
     def set_metadata(self, name: str, metadata: Mapping[str, Any] | None) -> None:
@@ -292,6 +305,9 @@ class FrameTree(MovingFrames):
         if new_parent is None:
             if old == _ROOT:
                 return
+            if i in self._joints:
+                raise FrameTreeError(f"frame {name!r} has a joint: a root cannot; remove it first with "
+                                     f"tree.set_joint({name!r}, None)")
             new_dq = _IDENTITY
         else:
             p = self._id(new_parent)
@@ -313,6 +329,8 @@ class FrameTree(MovingFrames):
         pid = _ROOT if new_parent is None else self._index[new_parent]
         self._parent[i] = pid
         self._local[i] = new_dq
+        if i in self._joints:  # the whole edge is kept: the joint's origin makes up the difference
+            self._joints.reorigin(i, new_dq)
         self._stamp[i] = self._bump()
         depth = 0 if pid == _ROOT else self._depth[pid] + 1
         root = i if pid == _ROOT else self._root[pid]
@@ -357,6 +375,7 @@ class FrameTree(MovingFrames):
             self._depth[k] = -1
             self._free.append(k)
             self._dynamic.pop(k, None)
+            self._joints.drop(k)
             self._removed.pop(frame, None)  # keep the record in version order
             self._removed[frame] = version
         self._graph.remove_nodes_from(doomed)
@@ -375,6 +394,7 @@ class FrameTree(MovingFrames):
         for name in ("_parent", "_depth", "_root", "_anchor", "_stamp", "_wstamp"):
             setattr(other, name, array("q", getattr(self, name)))
         other._dynamic = {k: history.copy() for k, history in self._dynamic.items()}
+        other._joints = self._joints.copy()
         other._local = self._local.copy()
         other._world = self._world.copy()
         other._free = list(self._free)
@@ -410,7 +430,8 @@ class FrameTree(MovingFrames):
         return [n for n, i in self._index.items() if self._parent[i] == _ROOT]
 
     def transform(self, name: str) -> Transform:
-        """The edge ``tf_parent_name`` as stored (identity for a root; a dynamic frame's newest sample)."""
+        """The edge ``tf_parent_name`` (identity for a root; a dynamic frame's newest sample; a joint
+        frame's origin times its motion, see ``joint_origin``)."""
         return Transform._wrap(self._local[self._id(name)].copy())
 
     def metadata(self, name: str) -> dict[str, Any]:

@@ -1,0 +1,141 @@
+"""Joints in the tree: the edge ``tf_origin * motion(axis, position)`` against 4x4 matrix products
+written here, limits, clamping, atomic batches, mimics and the cache."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import frametree as ft
+from frametree import FrameTree, Joint, Mimic, Transform
+
+
+def rot(axis, angle):
+    """Rodrigues' formula: the 4x4 turn of ``angle`` about unit ``axis``."""
+    k = np.asarray(axis, float) / np.linalg.norm(axis)
+    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    m = np.eye(4)
+    m[:3, :3] = np.eye(3) + math.sin(angle) * kx + (1 - math.cos(angle)) * kx @ kx
+    return m
+
+
+def trans(t):
+    m = np.eye(4)
+    m[:3, 3] = t
+    return m
+
+
+def arm() -> FrameTree:
+    tree = FrameTree()
+    tree.add_frame("base")
+    tree.add_frame("shoulder", "base", Transform.from_translation([0, 0, 0.3]),
+                   joint=Joint("revolute", axis=[0, 0, 1], limits=(-2.9, 2.9), name="j1"))
+    tree.add_frame("upper", "shoulder", Transform.from_rpy([0.1, 0.2, 0.3], translation=[0.1, 0, 0.2]),
+                   joint=Joint("continuous", axis=[0, 1, 1]))
+    tree.add_frame("slide", "upper", Transform.from_translation([0.5, 0, 0]),
+                   joint=Joint("prismatic", axis=[1, 2, 0], limits=(0.0, 0.4), name="j3"))
+    tree.add_frame("tool", "slide", Transform.from_translation([0, 0, 0.1]))
+    return tree
+
+
+def origin_upper():
+    return Transform.from_rpy([0.1, 0.2, 0.3], translation=[0.1, 0, 0.2]).as_matrix()
+
+
+@pytest.mark.parametrize("q1, q2, q3", [(0.0, 0.0, 0.0), (0.7, -2.0, 0.25), (-2.9, 5.0, 0.4)])
+def test_chain_against_matrix_products(q1, q2, q3):
+    tree = arm()
+    tree.set_joint_positions({"j1": q1, "upper": q2, "j3": q3})
+    u = np.array([1, 2, 0]) / math.sqrt(5)
+    expected = (trans([0, 0, 0.3]) @ rot([0, 0, 1], q1) @ origin_upper() @ rot([0, 1, 1], q2)
+                @ trans([0.5, 0, 0]) @ trans(q3 * u) @ trans([0, 0, 0.1]))
+    np.testing.assert_allclose(tree.pose("tool", relative_to="base").as_matrix(), expected, atol=1e-12)
+    np.testing.assert_allclose(tree.joint_origin("upper").as_matrix(), origin_upper(), atol=1e-12)
+    assert tree.joint_positions() == {"j1": q1, "upper": q2, "j3": q3}
+
+
+def test_cached_poses_follow_every_change():
+    tree = arm()
+    before = tree.pose("tool", relative_to="base")  # fills the caches
+    version = tree.version
+    tree.set_joint_positions({"j1": 1.0, "j3": 0.1})
+    assert tree.version == version + 1  # one step for the batch
+    changed, _ = tree.changed_since(version)
+    assert changed == {"shoulder", "slide"}
+    expected = (trans([0, 0, 0.3]) @ rot([0, 0, 1], 1.0) @ origin_upper() @ trans([0.5, 0, 0])
+                @ trans(0.1 * np.array([1, 2, 0]) / math.sqrt(5)) @ trans([0, 0, 0.1]))
+    np.testing.assert_allclose(tree.pose("tool", relative_to="base").as_matrix(), expected, atol=1e-12)
+    np.testing.assert_allclose(tree.poses(relative_to="base")[-1].as_matrix(), expected, atol=1e-12)
+    assert not tree.pose("tool", relative_to="base").approx_equal(before)
+    # a new origin keeps the position
+    tree.set_transform("shoulder", Transform.from_translation([0, 0, 1.0]))
+    expected = trans([0, 0, 1.0]) @ np.linalg.inv(trans([0, 0, 0.3])) @ expected
+    np.testing.assert_allclose(tree.pose("tool", relative_to="base").as_matrix(), expected, atol=1e-12)
+    assert tree.joint("shoulder").position == 1.0
+
+
+def test_out_of_limits_is_refused_whole_batch_unless_clamped():
+    tree = arm()
+    version, before = tree.version, tree.joint_positions()
+    with pytest.raises(ft.FrameTreeError, match=r"joint 'j3': position: .*\[0\.0, 0\.4\].*got 0\.5"):
+        tree.set_joint_positions({"j1": 1.0, "j3": 0.5})
+    assert tree.version == version and tree.joint_positions() == before  # all or nothing
+    with pytest.raises(ft.UnknownFrameError, match="unknown joint 'j4'"):
+        tree.set_joint_positions({"j1": 1.0, "j4": 0.5})
+    with pytest.raises(ft.FrameTreeError, match="finite"):
+        tree.set_joint_positions({"j1": float("nan")})
+    assert tree.joint_positions() == before
+    tree.set_joint_positions({"j1": 9.0, "j3": -1.0}, clamp=True)
+    assert tree.joint_positions()["j1"] == 2.9 and tree.joint_positions()["j3"] == 0.0
+
+
+def test_joint_checks():
+    with pytest.raises(ft.FrameTreeError, match="axis: expected a non-zero vector"):
+        Joint("revolute", axis=[0, 0, 0])
+    with pytest.raises(ft.FrameTreeError, match="continuous joint has none"):
+        Joint("continuous", limits=(-1, 1))
+    with pytest.raises(ft.FrameTreeError, match="type: expected one of"):
+        Joint("ball")
+    with pytest.raises(ft.FrameTreeError, match="position: expected a position within"):
+        Joint("revolute", limits=(0.1, 1.0))
+    tree = arm()
+    with pytest.raises(ft.FrameTreeError, match="root"):
+        tree.add_frame("r", joint=Joint("revolute"))
+    with pytest.raises(ft.FrameTreeError, match="taken"):
+        tree.add_frame("x", "tool", joint=Joint("revolute", name="j1"))
+    assert "x" not in tree
+    with pytest.raises(ft.FrameTreeError, match="has a joint"):
+        tree.make_dynamic("shoulder")
+
+
+def test_mimic_follows_and_is_not_set_alone():
+    tree = FrameTree()
+    tree.add_frame("hand")
+    tree.add_frame("left", "hand", joint=Joint("prismatic", axis=[0, 1, 0], limits=(0, 0.04)))
+    tree.add_frame("right", "hand", joint=Joint("prismatic", axis=[0, -1, 0], mimic=Mimic("left", 2.0, 0.01)))
+    tree.set_joint_positions({"left": 0.03})
+    assert tree.joint_positions()["right"] == pytest.approx(0.07)
+    np.testing.assert_allclose(tree.pose("right", relative_to="hand").translation, [0, -0.07, 0], atol=1e-15)
+    with pytest.raises(ft.FrameTreeError, match="mimics 'left'"):
+        tree.set_joint_positions({"right": 0.0})
+    with pytest.raises(ft.FrameTreeError, match="unknown joint 'nope'"):
+        tree.add_frame("z", "hand", joint=Joint("revolute", mimic=Mimic("nope")))
+
+
+def test_reparent_remove_copy_and_set_joint():
+    tree = arm()
+    tree.set_joint_positions({"j1": 0.5, "upper": 1.0})
+    other = tree.copy()
+    tool = tree.pose("tool", relative_to="base")
+    tree.reparent("upper", "base")  # keeps the pose; the origin absorbs the difference
+    assert tree.pose("tool", relative_to="base").approx_equal(tool, atol=1e-12)
+    assert tree.joint("upper").position == 1.0
+    tree.remove_frame("upper", children="delete")
+    assert tree.joints() == {"j1": "shoulder"}
+    assert other.joints() == {"j1": "shoulder", "upper": "upper", "j3": "slide"}
+    tree.set_joint("shoulder", None)  # the edge stays where the joint put it
+    assert tree.joint("shoulder") is None and tree.joint_positions() == {}
+    np.testing.assert_allclose(tree.transform("shoulder").as_matrix(),
+                               trans([0, 0, 0.3]) @ rot([0, 0, 1], 0.5), atol=1e-12)
