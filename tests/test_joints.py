@@ -139,3 +139,94 @@ def test_reparent_remove_copy_and_set_joint():
     assert tree.joint("shoulder") is None and tree.joint_positions() == {}
     np.testing.assert_allclose(tree.transform("shoulder").as_matrix(),
                                trans([0, 0, 0.3]) @ rot([0, 0, 1], 0.5), atol=1e-12)
+
+
+# ---------------------------------------------------------------- scene files
+SCENE = """frametree: 1
+units: {angle: deg}
+frames:
+  base: {}
+  # the shoulder turns
+  shoulder:
+    parent: base
+    translation: [0, 0, 0.3]
+    joint: {type: revolute, axis: [0, 0, 1], position: 90, limits: [-170, 170], name: j1}
+  slide: {parent: shoulder, joint: {type: prismatic, axis: [1, 0, 0], position: 0.2, limits: [0, 0.5]}}
+  tool: {parent: slide, translation: [1, 0, 0]}   # keep me
+"""
+
+
+def test_scene_joint_in_file_units():
+    tree = ft.loads_scene(SCENE)
+    assert tree.joint_positions() == {"j1": math.pi / 2, "slide": 0.2}
+    assert tree.joint("shoulder").limits == (math.radians(-170), math.radians(170))
+    expected = trans([0, 0, 0.3]) @ rot([0, 0, 1], math.pi / 2) @ trans([0.2, 0, 0]) @ trans([1, 0, 0])
+    np.testing.assert_allclose(tree.pose("tool", relative_to="base").as_matrix(), expected, atol=1e-12)
+
+
+def test_scene_save_keeps_text_and_rewrites_the_moved_joint(tmp_path):
+    path = tmp_path / "arm.yaml"
+    path.write_text(SCENE)
+    scene = ft.SceneFile.open(path)
+    scene.save()
+    assert path.read_text() == SCENE  # nothing changed, nothing written differently
+    scene.tree.set_joint_positions({"slide": 0.4})
+    scene.save()
+    text = path.read_text()
+    assert "# the shoulder turns\n  shoulder:\n    parent: base\n    translation: [0, 0, 0.3]\n" in text
+    assert "tool: {parent: slide, translation: [1, 0, 0]}   # keep me" in text
+    assert ("  slide:\n    parent: shoulder\n    translation: [0.0, 0.0, 0.0]\n    rotation: {wxyz: [1.0, 0.0, 0.0, 0.0]}\n"
+            "    joint: {type: prismatic, axis: [1.0, 0.0, 0.0], position: 0.4, limits: [0.0, 0.5], name: slide}\n"
+            ) in text
+    again = ft.load_scene(path)
+    assert again.joint_positions() == {"j1": math.pi / 2, "slide": 0.4}
+    assert again.pose("tool", relative_to="base").approx_equal(scene.tree.pose("tool", relative_to="base"),
+                                                               atol=1e-12)
+
+
+@pytest.mark.parametrize("unit", ["deg", "rad"])
+def test_scene_dump_and_load_round_trip(unit):
+    tree = arm()
+    tree.set_joint_positions({"j1": 0.7, "upper": -2.0, "j3": 0.25})
+    again = ft.loads_scene(ft.dumps_scene(tree, angle_unit=unit))
+    assert again.joints() == tree.joints()
+    for name, value in tree.joint_positions().items():
+        assert again.joint_positions()[name] == pytest.approx(value, abs=1e-14)
+    assert again.poses(relative_to="base").approx_equal(tree.poses(relative_to="base"), atol=1e-12).all()
+
+
+BAD = {
+    "zero axis": ("b: {parent: a, joint: {type: revolute, axis: [0, 0, 0]}}",
+                  ":5:42: frame 'b': joint.axis: expected a non-zero vector, got [0, 0, 0]"),
+    "outside limits": ("b: {parent: a, joint: {type: revolute, axis: [0, 0, 1], position: 100, limits: [-90, 90]}}",
+                       ":5:59: frame 'b': joint.position: expected a position within the limits [-90, 90], got 100"),
+    "limits on continuous": ("b: {parent: a, joint: {type: continuous, axis: [0, 0, 1], limits: [1, 2]}}",
+                             "frame 'b': joint.limits: a continuous joint has no limits"),
+    "no axis": ("b: {parent: a, joint: {type: prismatic}}",
+                "frame 'b': joint: missing key 'axis' (a prismatic joint needs its axis)"),
+    "bad type": ("b: {parent: a, joint: {type: ball, axis: [0, 0, 1]}}", "frame 'b': joint.type:"),
+    "with keyframes": ("b: {parent: a, keyframes: [], joint: {type: fixed}}", "cannot go with 'keyframes'"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_scene_joint_errors_are_located(case):
+    body, message = BAD[case]
+    text = f"frametree: 1\nunits: {{angle: deg}}\nframes:\n  a: {{}}\n  {body}\n"
+    with pytest.raises(ft.SceneError) as info:
+        ft.loads_scene(text, source="arm.yaml")
+    assert message in str(info.value)
+    assert str(info.value).startswith("arm.yaml:5:")
+
+
+def test_json_schema_takes_joints():
+    jsonschema = pytest.importorskip("jsonschema")
+    schema = ft.scene_json_schema()
+    good = {"frametree": 1, "frames": {"a": {}, "b": {"parent": "a", "joint": {
+        "type": "revolute", "axis": [0, 0, 1], "position": 0.0, "limits": [-2.9, 2.9]}}}}
+    jsonschema.validate(good, schema)
+    for joint in ({"type": "revolute"}, {"type": "continuous", "axis": [0, 0, 1], "limits": [0, 1]},
+                  {"type": "revolute", "axis": [0, 0, 1], "speed": 3}):
+        bad = {"frametree": 1, "frames": {"a": {}, "b": {"parent": "a", "joint": joint}}}
+        with pytest.raises(jsonschema.ValidationError):
+            jsonschema.validate(bad, schema)

@@ -310,10 +310,6 @@ def _build(reader: _Reader, robot: _Node, links: dict[str, _Node], joints: dict[
             reader.problem(joints[joint.name][0], str(exc))
     if reader.problems:
         raise FormatError(reader.problems, file=reader.file)
-    leaders = {joint.mimic.joint for _child, joint in followers}
-    if leaders:  # the followers start where their leaders put them
-        positions = tree.joint_positions()
-        tree.set_joint_positions({name: positions[name] for name in leaders})
     return tree
 
 

@@ -205,9 +205,11 @@ class JointFrames:
         if owner is not None and owner != slot:
             raise FrameTreeError(f"frame {frame!r}: joint name {name!r} is taken by frame {self._names[owner]!r}")
         joint = dataclasses.replace(joint, name=name)
-        if joint.mimic is not None:
+        if joint.mimic is not None:  # it starts where its leader puts it
             others = {j.name: j for s, j in self._joints.joint.items() if s != slot}
             self._mimic_order({**others, name: joint})
+            mimic = joint.mimic
+            joint = dataclasses.replace(joint, position=mimic.multiplier * others[mimic.joint].position + mimic.offset)
         return joint
 
     def _store_joint(self, i: int, joint: Joint, origin: np.ndarray) -> None:

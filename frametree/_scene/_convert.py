@@ -12,16 +12,18 @@ one to say which frames are wrong: that path runs only for bad files.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 
 from .._errors import TransformError
+from .._graph import FrameTree, Joint, Mimic
 from .._transform import Transform
-from ._models import FrameModel, KeyframeModel
+from ._models import FrameModel, JointModel, KeyframeModel
 
-__all__ = ["ConversionProblem", "Motion", "convert_frames", "convert_keyframes"]
+__all__ = ["ConversionProblem", "Motion", "apply_joints", "convert_frames", "convert_keyframes", "joint_of"]
 
 #: (index of the frame in the input, loc inside the frame, message)
 ConversionProblem = tuple[int, tuple[Any, ...], str]
@@ -134,3 +136,23 @@ def convert_keyframes(models: Sequence[FrameModel], angle_unit: str = "deg"
                             stack[start:end]))
             start = end
     return motions, []
+
+
+def joint_of(model: JointModel, angle_unit: str = "deg") -> Joint:
+    """The ``Joint`` a file's ``joint:`` describes, its angles turned to radians."""
+    scale = math.pi / 180 if angle_unit == "deg" and model.type in ("revolute", "continuous") else 1.0
+    mimic = model.mimic
+    return Joint(model.type, axis=tuple(model.axis or (1.0, 0.0, 0.0)), position=model.position * scale,
+                 limits=None if model.limits is None else (model.limits[0] * scale, model.limits[1] * scale),
+                 name=model.name, mimic=None if mimic is None else Mimic(mimic.joint, mimic.multiplier,
+                                                                        mimic.offset * scale))
+
+
+def apply_joints(tree: FrameTree, names: Sequence[str], models: Sequence[FrameModel], angle_unit: str) -> None:
+    """Give the frames of ``models`` that have a ``joint:`` their joints (their edges become the origins).
+
+    Joints that mimic others come last, once every joint they may follow is in.
+    """
+    joints = [(names[i], joint_of(m.joint, angle_unit)) for i, m in enumerate(models) if m.joint is not None]
+    for name, joint in sorted(joints, key=lambda nj: nj[1].mimic is not None):
+        tree.set_joint(name, joint)

@@ -25,7 +25,7 @@ from .._errors import FrameTreeError, Problem, SceneError
 from .._names import name_problem
 from .._transform import Transform
 from .._graph import FrameTree
-from ._convert import Motion, convert_frames, convert_keyframes
+from ._convert import Motion, apply_joints, convert_frames, convert_keyframes
 from ._models import METADATA_CHECKED_LATER, SCENE_VERSION, FrameModel, SceneModel
 from ._problems import loc_text, problems_from_validation, show
 from ._yaml import (
@@ -131,6 +131,7 @@ def _build(scene: SceneModel, names: list[str], models: list[FrameModel]) -> Loa
     for i, interpolation, stamps, samples in motions:
         tree.make_dynamic(names[i], interpolation=interpolation)
         tree.set_transform(names[i], samples, stamp=stamps)
+    apply_joints(tree, names, models, scene.units.angle)
     return Loaded(tree, scene.units.angle, names, parents, transforms, metadata, motions=motions)
 
 

@@ -48,6 +48,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator, model_validator
 from pydantic_core import PydanticCustomError
 
+from .._graph.joints import JOINT_TYPES
 from .._metadata import MetadataError, clean_metadata
 
 __all__ = [
@@ -60,6 +61,7 @@ __all__ = [
     "DualQuaternionModel",
     "FrameModel",
     "INTERPOLATIONS",
+    "JointModel",
     "KeyframeModel",
     "RotationModel",
     "SceneModel",
@@ -287,8 +289,70 @@ def _keyframe_problems(keyframes: Any) -> list[dict[str, Any]]:
 
 def _moving_frame_schema(schema: dict[str, Any]) -> None:
     _frame_forms_schema(schema)
-    schema["allOf"] += [{"not": {"required": ["keyframes", k]}} for k in ("translation", *POSE_KEYS)]
+    schema["allOf"] += [{"not": {"required": ["keyframes", k]}} for k in ("translation", *POSE_KEYS, "joint")]
     schema["dependentRequired"] = {"interpolation": ["keyframes"]}
+
+
+class MimicModel(_Strict):
+    """``mimic:``: the joint's position is ``multiplier * position(joint) + offset``."""
+
+    joint: Name = Field(description="The name of the joint this one follows.")
+    multiplier: Number = Field(1.0, description="Scale of the leader's position.")
+    offset: Number = Field(0.0, description="Added, in the file's angle unit (length unit for prismatic).")
+
+
+def _joint_schema(schema: dict[str, Any]) -> None:
+    def of_type(*kinds: str) -> dict[str, Any]:
+        return {"properties": {"type": {"enum": list(kinds)}}, "required": ["type"]}
+
+    schema["allOf"] = [{"if": of_type("revolute", "continuous", "prismatic"), "then": {"required": ["axis"]}},
+                       {"if": of_type("fixed", "continuous"), "then": {"not": {"required": ["limits"]}}}]
+
+
+class JointModel(_Strict):
+    """``joint:``: the frame's edge is its pose (the joint's origin) times the joint's motion."""
+
+    model_config = ConfigDict(json_schema_extra=_joint_schema)
+
+    type: Literal[JOINT_TYPES] = Field(  # type: ignore[valid-type]
+        description="fixed, revolute (a turn, within limits), continuous (a turn without limits) or "
+        "prismatic (a slide, within limits).")
+    axis: Vec3 = Field(None, description="Axis of the turn or slide in the origin frame (any non-zero "  # type: ignore[assignment]
+                       "length); required but for fixed joints.")
+    position: Number = Field(0.0, description="In the file's angle unit (length unit for prismatic).")
+    limits: Annotated[list[Number], Field(min_length=2, max_length=2)] = Field(  # type: ignore[assignment]
+        None, description="[lower, upper], in the position's unit; revolute and prismatic only.")
+    name: Name = Field(None, description="The joint's name (default: the frame's), as in URDF.")  # type: ignore[assignment]
+    mimic: MimicModel = Field(None, description="Follow another joint instead of being set.")  # type: ignore[assignment]
+
+    @model_validator(mode="wrap")
+    @classmethod
+    def _consistent(cls, data: Any, handler: Any) -> Any:
+        problems: list[dict[str, Any]] = []
+        if isinstance(data, dict) and data.get("type") in JOINT_TYPES:
+            kind = data["type"]
+            axis, limits, position = data.get("axis"), data.get("limits"), data.get("position", 0.0)
+            numbers = (lambda v, n: isinstance(v, list) and len(v) == n
+                       and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v))
+            if kind != "fixed" and axis is None:
+                problems.append(_problem((), "joint", f"missing key 'axis' (a {kind} joint needs its axis)"))
+            elif numbers(axis, 3) and kind != "fixed" and sum(x * x for x in axis) < 1e-24:
+                problems.append(_problem(("axis",), "joint", f"expected a non-zero vector, got {axis}"))
+            if limits is not None and kind not in ("revolute", "prismatic"):
+                problems.append(_problem(("limits",), "joint", f"a {kind} joint has no limits "
+                                         "(expected limits only on revolute and prismatic joints)"))
+            elif numbers(limits, 2):
+                if limits[0] > limits[1]:
+                    problems.append(_problem(("limits",), "joint", f"expected [lower, upper] with lower <= "
+                                             f"upper, got {limits}"))
+                elif isinstance(position, (int, float)) and not limits[0] <= position <= limits[1]:
+                    problems.append(_problem(("position",), "joint", f"expected a position within the "
+                                             f"limits {limits}, got {position!r}"))
+            if kind == "fixed" and position not in (0, 0.0):
+                problems.append(_problem(("position",), "joint", f"a fixed joint does not move, got {position!r}"))
+            if kind == "fixed" and "mimic" in data:
+                problems.append(_problem(("mimic",), "joint", "a fixed joint does not move, so it mimics nothing"))
+        return _collect(data, handler, problems)
 
 
 class FrameModel(_Pose):
@@ -303,6 +367,8 @@ class FrameModel(_Pose):
     keyframes: list[KeyframeModel] = Field(  # type: ignore[assignment]
         None, description="A moving frame's poses in its parent over time, in increasing t "
         "(instead of translation, rotation, dual_quaternion or matrix); [] for none yet.")
+    joint: JointModel = Field(  # type: ignore[assignment]
+        None, description="A joint: the pose keys are then its origin, and the edge is origin * motion.")
     metadata: dict[Any, Any] | None = Field(None, description="Free-form data, kept as written.")
 
     @field_validator("metadata", mode="before")
@@ -327,9 +393,13 @@ class FrameModel(_Pose):
         problems: list[dict[str, Any]] = []
         if isinstance(data, dict):
             problems = _pose_problems(data)
-            if data.get("parent") is None and any(k in data for k in ("translation", *POSE_KEYS, "keyframes")):
+            if data.get("parent") is None and any(k in data for k in ("translation", *POSE_KEYS, "keyframes",
+                                                                           "joint")):
                 problems.append(_problem((), "root_pose", "a root (no parent) has no pose; give it a "
-                                         "parent or drop its translation/rotation/keyframes"))
+                                         "parent or drop its translation/rotation/keyframes/joint"))
+            if "keyframes" in data and "joint" in data:
+                problems.append(_problem(("joint",), "pose_forms", "cannot go with 'keyframes' (expected a "
+                                         "joint or keyframes, not both)"))
             if "keyframes" in data:
                 beside = [k for k in ("translation", *POSE_KEYS) if k in data]
                 if beside:

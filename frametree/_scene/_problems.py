@@ -44,7 +44,7 @@ _SHAPES = {
 
 
 #: Errors about a whole mapping (or a key) are placed at its key, not at its first value.
-_AT_KEY = {"extra_forbidden", "missing", "rotation_form", "rotation_forms", "pose_forms", "root_pose"}
+_AT_KEY = {"extra_forbidden", "missing", "rotation_form", "rotation_forms", "pose_forms", "root_pose", "joint"}
 
 
 def show(value: Any, limit: int = 60) -> str:
@@ -181,7 +181,7 @@ def _describe(err: dict[str, Any], rel: Loc, frame_relative: bool) -> tuple[str,
                           f"uppercase (intrinsic), no letter twice in a row, such as xyz or ZYX, got {show(got)}")
         return here, f"expected {ctx.get('expected', '?')}, got {show(got)}"
     if kind in ("rotation_form", "rotation_forms", "pose_forms", "root_pose", "keyframe_order",
-                "interpolation_alone"):
+                "interpolation_alone", "joint"):
         return here, err["msg"]
     if kind == "metadata":
         return here, ctx["problem"]

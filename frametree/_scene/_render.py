@@ -9,7 +9,16 @@ A frame that was edited (or added, or a whole tree built in code) is written as:
       metadata:                              # only when there is some, block style
         mesh: prop.obj
 
-and a root without metadata as ``name: {}``. A moving frame is written with its
+and a root without metadata as ``name: {}``. A joint frame's pose is its joint's origin, and its
+joint follows on one line, angles in the file's unit::
+
+      elbow:
+        parent: upper_arm
+        translation: [0.0, 0.0, 0.4]
+        rotation: {wxyz: [1.0, 0.0, 0.0, 0.0]}
+        joint: {type: revolute, axis: [0.0, 1.0, 0.0], position: 30.0, limits: [-90.0, 90.0], name: j2}
+
+ A moving frame is written with its
 keyframes, one a line, in place of ``translation`` and ``rotation``::
 
     turntable:
@@ -45,7 +54,7 @@ from ruamel.yaml import YAML
 from ruamel.yaml.representer import SafeRepresenter
 
 from .._transform import Transform
-from .._graph import FrameTree
+from .._graph import FrameTree, Joint
 from ._models import SCENE_VERSION
 
 __all__ = ["format_float", "format_name", "keyframes_of", "render_frame", "render_scene", "render_tree_frame",
@@ -121,11 +130,30 @@ def _pose_text(transform: Transform) -> tuple[str, str]:
     return translation_text(transform.translation), f"{{wxyz: [{', '.join(format_float(v) for v in dq[:4])}]}}"
 
 
+def _joint_text(joint: Joint, angle_unit: str) -> str:
+    """``{type: ..., axis: [...], position: ...}``, angles in ``angle_unit``."""
+    scale = 180 / math.pi if angle_unit == "deg" and joint.type in ("revolute", "continuous") else 1.0
+    parts = [f"type: {joint.type}", f"axis: [{', '.join(format_float(v) for v in joint.axis)}]"]
+    if joint.type != "fixed" and joint.mimic is None:
+        parts.append(f"position: {format_float(joint.position * scale)}")
+    if joint.limits is not None:
+        parts.append(f"limits: [{format_float(joint.limits[0] * scale)}, {format_float(joint.limits[1] * scale)}]")
+    if joint.name is not None:
+        parts.append(f"name: {format_name(joint.name)}")
+    if joint.mimic is not None:
+        m = joint.mimic
+        parts.append(f"mimic: {{joint: {format_name(m.joint)}, multiplier: {format_float(m.multiplier)}, "
+                     f"offset: {format_float(m.offset * scale)}}}")
+    return "{" + ", ".join(parts) + "}"
+
+
 def render_frame(name: str, parent: str | None, transform: Transform, metadata: Mapping[Any, Any] | None,
-                 *, indent: int = 2, step: int = 2, newline: str = "\n", keyframes: Keyframes | None = None) -> str:
+                 *, indent: int = 2, step: int = 2, newline: str = "\n", keyframes: Keyframes | None = None,
+                 joint: Joint | None = None, angle_unit: str = "deg") -> str:
     """One frame in the canonical form, every line ending in ``newline``.
 
     With ``keyframes`` the frame is a moving one, written with them instead of ``transform``.
+    With ``joint``, ``transform`` is the joint's origin and the joint is written after it.
     """
     pad = " " * indent
     inner = " " * (indent + step)
@@ -145,6 +173,8 @@ def render_frame(name: str, parent: str | None, transform: Transform, metadata: 
         translation, rotation = _pose_text(transform)
         lines.append(f"{inner}translation: {translation}")
         lines.append(f"{inner}rotation: {rotation}")
+    if joint is not None:
+        lines.append(f"{inner}joint: {_joint_text(joint, angle_unit)}")
     if metadata:
         lines.append(f"{inner}metadata:")
         lines.extend(_metadata_lines(metadata, inner + " " * step))
@@ -162,8 +192,8 @@ def keyframes_of(tree: FrameTree, name: str) -> Keyframes | None:
 
 def render_tree_frame(tree: FrameTree, name: str, **layout: Any) -> str:
     """Frame ``name`` of ``tree`` in the canonical form (``layout``: ``render_frame``'s keywords)."""
-    return render_frame(name, tree.parent(name), tree.transform(name), tree.metadata(name),
-                        keyframes=keyframes_of(tree, name), **layout)
+    return render_frame(name, tree.parent(name), tree.joint_origin(name), tree.metadata(name),
+                        keyframes=keyframes_of(tree, name), joint=tree.joint(name), **layout)
 
 
 def render_scene(tree: FrameTree, *, angle_unit: str = "deg", newline: str = "\n") -> str:
@@ -173,5 +203,5 @@ def render_scene(tree: FrameTree, *, angle_unit: str = "deg", newline: str = "\n
     names = list(tree)
     if not names:
         return newline.join([*head, "frames: {}"]) + newline
-    body = "".join(render_tree_frame(tree, n, newline=newline) for n in names)
+    body = "".join(render_tree_frame(tree, n, newline=newline, angle_unit=angle_unit) for n in names)
     return newline.join([*head, "frames:"]) + newline + body

@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from .._errors import Problem, SceneChangedError, SceneError
-from .._graph import FrameTree
+from .._graph import FrameTree, Joint
 from ._atomic import atomic_write, remove_stale_temps
 from ._layout import FramesLayout, NoLayout
 from ._lock import file_digest, file_lock, last_saved, note_saved, text_digest
@@ -122,13 +122,15 @@ def _same_keyframes(a: Keyframes | None, b: Keyframes | None) -> bool:
 
 @dataclass
 class _State:
-    """What the file says about each frame: parent, dual quaternion (8,), metadata, keyframes."""
+    """What the file says about each frame: parent, dual quaternion (8,) (a joint's origin), metadata,
+    keyframes, joint."""
 
     row: dict[str, int]
     parents: list[str | None]
     dq: np.ndarray
     meta: list[Any]
     moving: list[Keyframes | None] = field(default_factory=list)
+    joints: list[Joint | None] = field(default_factory=list)
 
     @classmethod
     def of_loaded(cls, loaded: Loaded) -> _State:
@@ -137,14 +139,15 @@ class _State:
             moving[i] = (interpolation, stamps, samples)
         return cls({n: i for i, n in enumerate(loaded.names)}, list(loaded.parents),
                    np.atleast_2d(loaded.transforms.dual_quaternion).reshape(-1, 8), list(loaded.metadata),
-                   moving)
+                   moving, [loaded.tree.joint(n) for n in loaded.names])
 
     @classmethod
     def of_tree(cls, tree: FrameTree) -> _State:
         names = list(tree)
-        dq = np.array([tree.transform(n).dual_quaternion for n in names]).reshape(-1, 8)
+        dq = np.array([tree.joint_origin(n).dual_quaternion for n in names]).reshape(-1, 8)
         return cls({n: i for i, n in enumerate(names)}, [tree.parent(n) for n in names], dq,
-                   [tree.metadata(n) or None for n in names], [keyframes_of(tree, n) for n in names])
+                   [tree.metadata(n) or None for n in names], [keyframes_of(tree, n) for n in names],
+                   [tree.joint(n) for n in names])
 
     def same(self, tree: FrameTree, name: str) -> bool:
         i = self.row.get(name)
@@ -153,7 +156,8 @@ class _State:
         keyframes = keyframes_of(tree, name)
         return (tree.parent(name) == self.parents[i]
                 and _same_keyframes(keyframes, self.moving[i])
-                and (keyframes is not None or np.array_equal(tree.transform(name).dual_quaternion, self.dq[i]))
+                and (keyframes is not None or np.array_equal(tree.joint_origin(name).dual_quaternion, self.dq[i]))
+                and tree.joint(name) == self.joints[i]
                 and tree.metadata(name) == (self.meta[i] or {}))
 
     def update(self, tree: FrameTree, names: list[str], removed: set[str]) -> None:
@@ -165,13 +169,15 @@ class _State:
             self.parents.extend([None] * len(fresh))
             self.meta.extend([None] * len(fresh))
             self.moving.extend([None] * len(fresh))
+            self.joints.extend([None] * len(fresh))
             self.dq = np.concatenate([self.dq, np.zeros((len(fresh), 8))])
             for k, name in enumerate(fresh):
                 self.row[name] = start + k
         for name in names:
             i = self.row[name]
             self.parents[i] = tree.parent(name)
-            self.dq[i] = tree.transform(name).dual_quaternion
+            self.dq[i] = tree.joint_origin(name).dual_quaternion
+            self.joints[i] = tree.joint(name)
             self.meta[i] = tree.metadata(name) or None
             self.moving[i] = keyframes_of(tree, name)
 
@@ -338,7 +344,7 @@ class SceneFile:
             return self.text, layout, [], set(), False
         if layout is None:
             return self._whole(newline), None, [], set(), True
-        render = {"indent": layout.indent, "step": layout.step, "newline": newline}
+        render = {"indent": layout.indent, "step": layout.step, "newline": newline, "angle_unit": self.angle_unit}
 
         def canonical(name: str) -> str:
             return render_tree_frame(tree, name, **render)
