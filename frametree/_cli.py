@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import functools
 import json
+import math
 import os
 import sys
 from collections.abc import Callable, Sequence
@@ -151,9 +152,10 @@ def _cmd_tree(args: argparse.Namespace) -> int:
             in_ref = dict.fromkeys(same, "no common time")
     write = sys.stdout.write
     for (name, depth, root), edge in zip(order, edges):
-        moving = _motion_mark(tree, name)
-        shown = name != root and not (moving and tree.time_range(name) is None)  # no samples: no pose
-        line = _tree_line(name, depth) + moving + ("  " + edge + (" (last)" if moving else "") if shown else "")
+        moving = _motion_mark(tree, name) or _joint_mark(tree, name)
+        shown = name != root and not (tree.is_dynamic(name) and tree.time_range(name) is None)  # no samples
+        line = _tree_line(name, depth) + moving + ("  " + edge + (" (last)" if tree.is_dynamic(name) else "")
+                                                   if shown else "")
         if args.ref is not None and name != args.ref:
             line += f"  | in {args.ref}: " + in_ref[name] if name in in_ref else f"  | no path to {args.ref}"
         write(line + "\n")
@@ -167,6 +169,21 @@ def _motion_mark(tree: ft.FrameTree, name: str) -> str:
     count, span = len(tree.samples(name)[0]), tree.time_range(name)
     mark = f"  [moving, {tree.interpolation(name)}, {count} keyframe{'s' if count != 1 else ''}"
     return mark + ("]" if span is None else f", t {_num(span[0], 15)} to {_num(span[1], 15)}]")
+
+
+def _joint_mark(tree: ft.FrameTree, name: str) -> str:
+    """``  [revolute 'j1' at 0.3 rad, -2.9 to 2.9]`` for a joint frame, ``""`` for others."""
+    joint = tree.joint(name)
+    if joint is None:
+        return ""
+    label = "" if joint.name == name else f" {joint.name!r}"
+    if joint.type == "fixed":
+        return f"  [fixed joint{label}]"
+    unit = "rad" if joint.type != "prismatic" else tree.length_unit
+    mark = f"  [{joint.type}{label} at {_num(joint.position, 15)} {unit}"
+    if joint.limits is not None:
+        mark += f", {_num(joint.limits[0], 15)} to {_num(joint.limits[1], 15)}"
+    return mark + (f", mimics {joint.mimic.joint!r}]" if joint.mimic is not None else "]")
 
 
 def _cmd_sample(args: argparse.Namespace) -> int:
@@ -303,9 +320,14 @@ def _retried(command: Callable[[argparse.Namespace], int]) -> Callable[[argparse
 @_retried
 def _cmd_set(args: argparse.Namespace) -> int:
     changes = [key for key in ("parent", "translation", *_YAML_FLAGS) if getattr(args, key) is not None]
+    if args.joint_position is not None:
+        if changes:
+            raise _UsageError(f"set {args.frame!r}: --joint-position moves a joint and goes alone; set the "
+                              "pose (the joint's origin) in another call")
+        return _set_joint_position(args)
     if not changes:
         raise _UsageError(f"set {args.frame!r}: nothing to change; give --parent, --translation, --rotation, "
-                          "--matrix, --dual-quaternion or --metadata")
+                          "--matrix, --dual-quaternion, --metadata or --joint-position")
     body: dict[str, str] = {key: _flow_value(key, getattr(args, key))
                             for key in _YAML_FLAGS if getattr(args, key) is not None}
     created = not os.path.lexists(args.file)
@@ -325,7 +347,7 @@ def _cmd_set(args: argparse.Namespace) -> int:
         body["translation"] = json.dumps(args.translation)
     pose_keys = {"translation", *_POSE_FLAGS} & body.keys()
     if exists:
-        edge = tree.transform(args.frame)
+        edge = tree.joint_origin(args.frame)  # a joint frame's pose keys are its joint's origin
         if pose_keys == {"rotation"}:  # keep where it is, change how it is turned
             body["translation"] = json.dumps(edge.translation.tolist())
         elif pose_keys == {"translation"} and not args.replace:  # keep how it is turned
@@ -359,6 +381,30 @@ def _cmd_set(args: argparse.Namespace) -> int:
         print(f"created {args.file}: added {args.frame!r}")
     else:
         print(f"{args.file}: {'updated' if exists else 'added'} {args.frame!r}{note}")
+    return EXIT_OK
+
+
+def _set_joint_position(args: argparse.Namespace) -> int:
+    """``set FILE FRAME --joint-position VALUE``: in the file's angle unit (or --units), length for prismatic."""
+    scene = ft.SceneFile.open(args.file)
+    tree = scene.tree
+    joint = tree.joint(args.frame) if args.frame in tree else None
+    if joint is None:
+        tree.pose(args.frame, relative_to=args.frame)  # unknown frame: its own error
+        raise ft.FrameTreeError(f"frame {args.frame!r} has no joint: expected a frame with a joint: in the file")
+    unit = args.units or scene.angle_unit
+    turns = joint.type in ("revolute", "continuous")
+    value = math.radians(args.joint_position) if turns and unit == "deg" else args.joint_position
+    if value == joint.position:
+        print(f"{args.file}: joint {joint.name!r} unchanged (it is at {args.joint_position:g} already); nothing written")
+        return EXIT_OK
+    tree.set_joint_positions({joint.name: value}, clamp=args.clamp)
+    if args.clamp and tree.joint(args.frame).position != value:
+        value = tree.joint(args.frame).position
+        args.joint_position = math.degrees(value) if turns and unit == "deg" else value
+    scene.save()
+    shown = f"{args.joint_position:g} {unit if turns else tree.length_unit}"
+    print(f"{args.file}: joint {joint.name!r} of {args.frame!r} set to {shown}")
     return EXIT_OK
 
 
@@ -493,7 +539,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--dual-quaternion", dest="dual_quaternion", metavar="YAML",
                    help="'{real: [w, x, y, z], dual: [w, x, y, z]}'")
     p.add_argument("--metadata", metavar="YAML", help="free-form metadata, e.g. '{mesh: arm.obj}'")
-    p.add_argument("--units", choices=("deg", "rad"), help="angle unit of --rotation (default: the file's)")
+    p.add_argument("--joint-position", dest="joint_position", type=float, metavar="VALUE",
+                   help="move FRAME's joint: an angle (--units, default the file's) or a length for prismatic")
+    p.add_argument("--units", choices=("deg", "rad"),
+                   help="angle unit of --rotation and --joint-position (default: the file's)")
+    p.add_argument("--clamp", action="store_true", help="with --joint-position, stop at the joint's limits")
     p.add_argument("--replace", action="store_true",
                    help="with --translation alone, reset the rotation instead of keeping it")
     p.add_argument("--keep-transform", action="store_true",

@@ -1,4 +1,4 @@
-"""``frametree import`` and ``frametree export``: scene files from and to foreign formats.
+"""``frametree import`` and ``frametree export``: scene files from and to foreign formats (URDF among them).
 
 ``_cli.py`` registers these with one call and maps their errors to exit codes, as for
 every command: a foreign file that does not read is a ``FormatError`` (a ``SceneError``,
@@ -20,8 +20,10 @@ _IMPORTERS = {
     "tf-json": lambda args: ft.load_tf_json(args.file),
     "tf-frames": lambda args: ft.load_tf_frames(args.file),
     "bag": lambda args: ft.load_rosbag(args.file),
+    "urdf": lambda args: ft.load_urdf(args.file, visuals=args.visuals),
 }
-_SUFFIXES = {".gltf": "gltf", ".glb": "gltf", ".json": "tf-json", ".bag": "bag", ".db3": "bag", ".mcap": "bag"}
+_EXPORTERS = ("gltf", "tf-json", "urdf")
+_SUFFIXES = {".urdf": "urdf", ".gltf": "gltf", ".glb": "gltf", ".json": "tf-json", ".bag": "bag", ".db3": "bag", ".mcap": "bag"}
 
 
 def _guess(path: str, given: str | None, allowed: set[str]) -> str:
@@ -44,54 +46,64 @@ def _cmd_import(args: argparse.Namespace) -> int:
     kind = _guess(args.file, args.format, set(_IMPORTERS))
     if args.root is not None and kind != "gltf":
         raise ft.FrameTreeError(f"--root names the root frame of a glTF import, got a {kind} file")
+    if args.visuals and kind != "urdf":
+        raise ft.FrameTreeError(f"--visuals adds a URDF's visual and collision origins, got a {kind} file")
     if args.output is not None:
         _refuse_overwrite(args.output, args.force)
     tree = _IMPORTERS[kind](args)
+    unit = "rad" if kind == "urdf" else "deg"  # a URDF's limits and positions, as it writes them
     if args.output is None:
-        sys.stdout.write(ft.dumps_scene(tree))
+        sys.stdout.write(ft.dumps_scene(tree, angle_unit=unit))
         return 0
     # save_scene keeps the text of frames that did not change in a file --force replaces
-    ft.save_scene(tree, args.output)
+    ft.save_scene(tree, args.output, angle_unit=unit)
     print(f"{args.output}: {len(tree)} frames from {args.file}")
     return 0
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
-    kind = _guess(args.output, args.format, {"gltf", "tf-json"}) if args.output or args.format else None
+    kind = _guess(args.output, args.format, set(_EXPORTERS)) if args.output or args.format else None
     if kind is None:
-        raise ft.FrameTreeError("say the format with --format gltf|tf-json (or give -o FILE.gltf, .glb, .json)")
+        raise ft.FrameTreeError("say the format with --format gltf|tf-json|urdf (or give -o FILE.gltf, .glb, "
+                                ".json, .urdf)")
     if args.output is not None and kind == "tf-json" and args.output.lower().endswith((".gltf", ".glb")):
         raise ft.FrameTreeError(f"--format tf-json writes JSON messages, got an output named {args.output}")
     tree = ft.load_scene(args.scene)
     if args.output is None:
-        text = ft.dumps_gltf(tree) if kind == "gltf" else ft.dumps_tf_json(tree, stamp_ns=args.stamp, ros=args.ros)
+        text = {"gltf": lambda: ft.dumps_gltf(tree), "urdf": lambda: ft.dumps_urdf(tree),
+                "tf-json": lambda: ft.dumps_tf_json(tree, stamp_ns=args.stamp, ros=args.ros)}[kind]()
         sys.stdout.write(text)
         return 0
     _refuse_overwrite(args.output, args.force)
     if kind == "gltf":
         ft.save_gltf(tree, args.output)
+    elif kind == "urdf":
+        ft.save_urdf(tree, args.output)
     else:
         ft.save_tf_json(tree, args.output, stamp_ns=args.stamp, ros=args.ros)
-    print(f"{args.output}: {len(tree) - len(tree.roots())} {'nodes' if kind == 'gltf' else 'transforms'} "
-          f"from {args.scene}")
+    what = {"gltf": "nodes", "urdf": "joints", "tf-json": "transforms"}[kind]
+    print(f"{args.output}: {len(tree) - len(tree.roots())} {what} from {args.scene}")
     return 0
 
 
 def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Add ``import`` and ``export`` to the CLI's subcommands."""
-    p = sub.add_parser("import", help="a scene file from glTF, ROS transforms (JSON, tf2 listing) or a ROS bag")
-    p.add_argument("file", metavar="FILE", help=".gltf, .glb, .json (TF messages), .bag, .db3, .mcap or a bag folder")
+    p = sub.add_parser("import", help="a scene file from URDF, glTF, ROS transforms (JSON, tf2 listing) or a ROS bag")
+    p.add_argument("file", metavar="FILE",
+                   help=".urdf, .gltf, .glb, .json (TF messages), .bag, .db3, .mcap or a bag folder")
     p.add_argument("-o", "--output", metavar="SCENE", help="scene file to write (default: print it)")
     p.add_argument("--format", choices=sorted(_IMPORTERS),
                    help="the input's format (default: from its name; tf-frames is tf2's allFramesAsYAML)")
     p.add_argument("--root", metavar="NAME", help="glTF: the root frame's name (default: the scene's, else 'scene')")
+    p.add_argument("--visuals", action="store_true",
+                   help="URDF: add each link's visual and collision origins as child frames")
     p.add_argument("--force", action="store_true", help="replace SCENE if it exists")
     p.set_defaults(run=_cmd_import)
 
-    p = sub.add_parser("export", help="a scene file as glTF nodes or ROS TF messages (JSON)")
+    p = sub.add_parser("export", help="a scene file as URDF, glTF nodes or ROS TF messages (JSON)")
     p.add_argument("scene", metavar="SCENE")
-    p.add_argument("-o", "--output", metavar="FILE", help="file to write, .gltf/.glb/.json (default: print it)")
-    p.add_argument("--format", choices=("gltf", "tf-json"), help="default: from the output's name")
+    p.add_argument("-o", "--output", metavar="FILE", help="file to write, .gltf/.glb/.json/.urdf (default: print it)")
+    p.add_argument("--format", choices=_EXPORTERS, help="default: from the output's name")
     p.add_argument("--ros", type=int, choices=(1, 2), default=2,
                    help="tf-json: ROS 2 stamps (sec, nanosec; default) or ROS 1 (seq, secs, nsecs)")
     p.add_argument("--stamp", type=int, default=0, metavar="NS", help="tf-json: the stamp, in nanoseconds")

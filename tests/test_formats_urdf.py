@@ -202,3 +202,36 @@ def test_broken_urdf_located(case, tmp_path):
     with pytest.raises(ft.FormatError, match=message) as info:
         ft.load_urdf(path)
     assert str(info.value).startswith(path + ":")
+
+
+def test_cli_import_tree_set_and_export(tmp_path, capsys):
+    from frametree._cli import main
+
+    scene = tmp_path / "iiwa.yaml"
+    assert main(["import", os.path.join(DATA, "kuka_iiwa/model.urdf"), "-o", str(scene)]) == 0
+    assert "units: {angle: rad, length: m}" in scene.read_text()  # limits as the URDF writes them
+    assert "limits: [-2.09439510239, 2.09439510239], name: lbr_iiwa_joint_2}" in scene.read_text()
+    capsys.readouterr()
+    assert main(["tree", str(scene)]) == 0
+    assert "lbr_iiwa_link_4  [revolute 'lbr_iiwa_joint_4' at 0 rad, -2.09439510239 to 2.09439510239]" \
+        in capsys.readouterr().out
+    assert main(["set", str(scene), "lbr_iiwa_link_4", "--joint-position", "1.5"]) == 0
+    assert ft.load_scene(scene).joint_positions()["lbr_iiwa_joint_4"] == 1.5
+    assert main(["set", str(scene), "lbr_iiwa_link_4", "--joint-position", "3"]) == 4  # outside the limits
+    assert ft.load_scene(scene).joint_positions()["lbr_iiwa_joint_4"] == 1.5  # nothing lost
+    assert main(["set", str(scene), "lbr_iiwa_link_4", "--joint-position", "3", "--clamp"]) == 0
+    assert ft.load_scene(scene).joint_positions()["lbr_iiwa_joint_4"] == 2.09439510239
+    assert main(["set", str(scene), "lbr_iiwa_link_0", "--joint-position", "1"]) == 4  # no joint
+    out = tmp_path / "back.urdf"
+    assert main(["export", str(scene), "-o", str(out)]) == 0
+    again, tree = ft.load_urdf(out), ft.load_scene(scene)
+    assert again.joint_positions() == {k: (v if k != "lbr_iiwa_joint_4" else 0.0)
+                                       for k, v in tree.joint_positions().items()}  # a URDF holds no positions
+    again.set_joint_positions(tree.joint_positions())
+    assert again.poses(relative_to="lbr_iiwa_link_0").approx_equal(
+        tree.poses(relative_to="lbr_iiwa_link_0"), atol=1e-12).all()
+    broken = tmp_path / "broken.urdf"
+    broken.write_text('<robot name="r">\n<link name="a"/>\n<link name="b"/>\n</robot>\n')
+    capsys.readouterr()
+    assert main(["import", str(broken)]) == 3
+    assert f"{broken}:3: expected one root link" in capsys.readouterr().err
