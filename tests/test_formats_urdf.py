@@ -31,11 +31,16 @@ def random_positions(tree: ft.FrameTree, rng: np.random.Generator) -> dict[str, 
     return positions
 
 
+def oracle_and_robot(oracle: str, robot: str):
+    """The oracle's module (skipping when it is not installed), the robot's path and its tree."""
+    module = pytest.importorskip(oracle)
+    path = os.path.join(DATA, robot)
+    return module, path, ft.load_urdf(path)
+
+
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_every_link_against_pytransform3d(robot):
-    urdf = pytest.importorskip("pytransform3d.urdf")
-    path = os.path.join(DATA, robot)
-    tree = ft.load_urdf(path)
+    urdf, path, tree = oracle_and_robot("pytransform3d.urdf", robot)
     tm = urdf.UrdfTransformManager()
     with open(path) as f:
         tm.load_urdf(f.read())
@@ -66,9 +71,7 @@ def _matrix(position, xyzw):
 
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_every_link_against_pybullet(robot):
-    pb = pytest.importorskip("pybullet")
-    path = os.path.join(DATA, robot)
-    tree = ft.load_urdf(path)
+    pb, path, tree = oracle_and_robot("pybullet", robot)
     cid = pb.connect(pb.DIRECT)
     try:
         body = pb.loadURDF(path, physicsClientId=cid)

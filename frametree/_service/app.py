@@ -26,6 +26,7 @@ from .errors import install_error_handlers
 from .events import Broker
 from .gate import LOOPBACK_HOSTS, Gate
 from .routes import MAX_BODY_BYTES, Context, make_router
+from .joints import make_joints_router
 from .store import LiveScene
 from .viewer import make_viewer_router
 
@@ -126,6 +127,7 @@ def create_app(scene: Any, *, token: str | None = None, token_reads: bool = Fals
     app.state.frametree = ctx
     install_error_handlers(app)
     app.include_router(make_router(ctx, _frame_body_schema()))
+    app.include_router(make_joints_router(ctx))
     app.include_router(make_viewer_router(ctx))
 
     @app.get("/openapi.json", include_in_schema=False,

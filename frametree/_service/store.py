@@ -66,14 +66,23 @@ Events = list[dict[str, Any]]
 
 
 def frame_view(tree: ft.FrameTree, name: str) -> dict[str, Any]:
-    """``GET /frames/{name}``: the frame, its parent, its pose in its parent, its children."""
-    return {
+    """``GET /frames/{name}``: the frame, its parent, its pose in its parent, its children.
+
+    A joint frame's ``transform`` is its whole edge; its ``joint`` holds the joint's name,
+    type, position (radians or length units) and ``origin``, the pose a ``PUT`` sets.
+    """
+    view = {
         "name": name,
         "parent": tree.parent(name),
         "transform": ft.transform_report(tree.transform(name)),
         "children": tree.children(name),
         "metadata": tree.metadata(name),
     }
+    joint = tree.joint(name)
+    if joint is not None:
+        view["joint"] = {"name": joint.name, "type": joint.type, "position": joint.position,
+                         "origin": ft.transform_report(tree.joint_origin(name))}
+    return view
 
 
 def _frame_event(tree: ft.FrameTree, name: str, kind: str, source: str = "api") -> dict[str, Any]:
@@ -125,7 +134,7 @@ class _Put:
             return [_frame_event(tree, name, "created")]
         if tree.parent(name) != self.parent:
             tree.reparent(name, self.parent, keep="transform")
-        if tree.transform(name) != self.transform:  # equal values leave the file alone
+        if tree.joint_origin(name) != self.transform:  # equal values leave the file alone (a joint's: its origin)
             tree.set_transform(name, self.transform)
         if tree.metadata(name) != self.metadata:
             tree.set_metadata(name, self.metadata)
@@ -265,6 +274,11 @@ class LiveScene:
     async def delete_frame(self, name: str, children: str = "refuse") -> dict[str, Any]:
         """Remove ``name``; returns ``{"removed": [...]}``, once on disk."""
         return await self._submit(_Delete(name, children))
+
+    async def submit(self, change: Any) -> Any:
+        """Apply ``change`` (with ``validate``, ``check``, ``apply`` and ``reply``, as ``PUT /joints``'s)
+        in the writer's queue; its reply, once on disk."""
+        return await self._submit(change)
 
     async def reload(self) -> None:
         """Take the file from disk once it stopped changing, if someone else changed it.
