@@ -273,6 +273,15 @@ class Client:
             body["metadata"] = dict(metadata)
         return FrameInfo._from_json(self._json("PUT", _frame_path(name), json=body))
 
+    def joints(self) -> dict[str, Any]:
+        """``GET /joints``: ``{"units": ..., "joints": {name: {frame, type, axis, position, limits, mimic}}}``."""
+        return self._json("GET", "/joints")
+
+    def set_joints(self, positions: Mapping[str, float], *, clamp: bool = False) -> dict[str, Any]:
+        """``PUT /joints``: move several joints at once, all or none, values in the file's angle unit
+        (length unit for prismatic joints); returns the joints as stored and the frames that ``moved``."""
+        return self._json("PUT", "/joints", json={"positions": dict(positions), "clamp": clamp})
+
     def remove_frame(self, name: str, *, children: str = "refuse") -> None:
         """Remove ``name``; ``children`` is ``refuse``, ``delete`` or ``reparent``."""
         params = {} if children == "refuse" else {"children": children}

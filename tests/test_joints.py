@@ -230,3 +230,27 @@ def test_json_schema_takes_joints():
         bad = {"frametree": 1, "frames": {"a": {}, "b": {"parent": "a", "joint": joint}}}
         with pytest.raises(jsonschema.ValidationError):
             jsonschema.validate(bad, schema)
+
+
+# ---------------------------------------------------------------- laws
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+finite = st.floats(-10, 10, allow_nan=False)
+axes = st.tuples(finite, finite, finite).filter(lambda a: np.linalg.norm(a) > 1e-3)
+
+
+@settings(max_examples=60, deadline=None)
+@given(kind=st.sampled_from(["revolute", "continuous", "prismatic"]), axis=axes, position=finite,
+       rpy=st.tuples(finite, finite, finite), xyz=st.tuples(finite, finite, finite))
+def test_edge_is_origin_times_motion(kind, axis, position, rpy, xyz):
+    """The edge against a 4x4 product: origin @ (Rodrigues turn | translation along the unit axis)."""
+    tree = FrameTree()
+    tree.add_frame("p")
+    origin = Transform.from_rpy(rpy, translation=xyz)
+    tree.add_frame("c", "p", origin, joint=Joint(kind, axis=axis))
+    tree.set_joint_positions({"c": position})
+    u = np.asarray(axis) / np.linalg.norm(axis)
+    motion = trans(position * u) if kind == "prismatic" else rot(u, position)
+    np.testing.assert_allclose(tree.pose("c", relative_to="p").as_matrix(), origin.as_matrix() @ motion,
+                               atol=1e-9)

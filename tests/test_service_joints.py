@@ -63,3 +63,14 @@ def test_frame_view_shows_the_joint_and_its_origin(served):
     assert reply.status_code == 200, reply.text
     assert reply.json()["joint"]["position"] == position
     assert http.put("/frames/slide", json={"parent": "shoulder", "joint": {"type": "fixed"}}).status_code == 422
+
+
+def test_client_moves_joints(served):
+    path, http = served
+    with ft.Client(str(http.base_url)) as client:
+        reply = client.set_joints({"slide": 0.25})
+        assert reply["moved"] == ["slide"]
+        assert client.joints()["joints"]["slide"]["position"] == 0.25
+        with pytest.raises(ft.FrameTreeError, match="joint 'slide'"):
+            client.set_joints({"slide": 2.0})
+    assert ft.load_scene(path).joint_positions()["slide"] == 0.25
