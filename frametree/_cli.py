@@ -180,9 +180,9 @@ def _joint_mark(tree: ft.FrameTree, name: str) -> str:
     if joint.type == "fixed":
         return f"  [fixed joint{label}]"
     unit = "rad" if joint.type != "prismatic" else tree.length_unit
-    mark = f"  [{joint.type}{label} at {_num(joint.position, 15)} {unit}"
+    mark = f"  [{joint.type}{label} at {_num(joint.position, 6)} {unit}"
     if joint.limits is not None:
-        mark += f", {_num(joint.limits[0], 15)} to {_num(joint.limits[1], 15)}"
+        mark += f", {_num(joint.limits[0], 6)} to {_num(joint.limits[1], 6)}"
     return mark + (f", mimics {joint.mimic.joint!r}]" if joint.mimic is not None else "]")
 
 

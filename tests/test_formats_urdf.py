@@ -216,7 +216,7 @@ def test_cli_import_tree_set_and_export(tmp_path, capsys):
     assert "limits: [-2.09439510239, 2.09439510239], name: lbr_iiwa_joint_2}" in scene.read_text()
     capsys.readouterr()
     assert main(["tree", str(scene)]) == 0
-    assert "lbr_iiwa_link_4  [revolute 'lbr_iiwa_joint_4' at 0 rad, -2.09439510239 to 2.09439510239]" \
+    assert "lbr_iiwa_link_4  [revolute 'lbr_iiwa_joint_4' at 0 rad, -2.0944 to 2.0944]" \
         in capsys.readouterr().out
     assert main(["set", str(scene), "lbr_iiwa_link_4", "--joint-position", "1.5"]) == 0
     assert ft.load_scene(scene).joint_positions()["lbr_iiwa_joint_4"] == 1.5

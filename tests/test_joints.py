@@ -254,3 +254,30 @@ def test_edge_is_origin_times_motion(kind, axis, position, rpy, xyz):
     motion = trans(position * u) if kind == "prismatic" else rot(u, position)
     np.testing.assert_allclose(tree.pose("c", relative_to="p").as_matrix(), origin.as_matrix() @ motion,
                                atol=1e-9)
+
+
+def test_scene_joint_names_clash_or_mimic_nothing():
+    head = "frametree: 1\nframes:\n  a: {}\n  b: {parent: a, joint: {type: revolute, axis: [0, 0, 1]}}\n"
+    with pytest.raises(ft.SceneError, match="arm.yaml: frame 'c': joint name 'b' is taken by frame 'b'"):
+        ft.loads_scene(head + "  c: {parent: a, joint: {type: revolute, axis: [0, 0, 1], name: b}}\n",
+                       source="arm.yaml")
+    with pytest.raises(ft.SceneError, match="arm.yaml: joint 'c': mimic: unknown joint 'zz'"):
+        ft.loads_scene(head + "  c: {parent: a, joint: {type: revolute, axis: [0, 0, 1], mimic: {joint: zz}}}\n",
+                       source="arm.yaml")
+
+
+def test_cli_set_pose_of_a_joint_frame_sets_its_origin(tmp_path, capsys):
+    from frametree._cli import main
+
+    path = tmp_path / "arm.yaml"
+    path.write_text(SCENE)
+    assert main(["set", str(path), "shoulder", "--translation", "0", "0", "0.5"]) == 0
+    tree = ft.load_scene(path)
+    assert tree.joint("shoulder").position == math.pi / 2  # the joint stays where it was
+    np.testing.assert_allclose(tree.joint_origin("shoulder").translation, [0, 0, 0.5])
+    assert main(["set", str(path), "shoulder", "--joint-position", "45"]) == 0  # the file's degrees
+    assert ft.load_scene(path).joint_positions()["j1"] == pytest.approx(math.pi / 4)
+    assert main(["set", str(path), "shoulder", "--joint-position", "1", "--translation", "0", "0", "1"]) == 2
+    capsys.readouterr()
+    assert main(["tree", str(path)]) == 0
+    assert "shoulder  [revolute 'j1' at 0.785398 rad, -2.96706 to 2.96706]" in capsys.readouterr().out
