@@ -25,7 +25,7 @@ from .._errors import FrameTreeError, Problem, SceneError
 from .._names import name_problem
 from .._transform import Transform
 from .._graph import FrameTree
-from ._convert import Motion, convert_frames, convert_keyframes
+from ._convert import Motion, apply_joints, convert_frames, convert_keyframes
 from ._models import METADATA_CHECKED_LATER, SCENE_VERSION, FrameModel, SceneModel
 from ._problems import loc_text, problems_from_validation, show
 from ._yaml import (
@@ -131,6 +131,7 @@ def _build(scene: SceneModel, names: list[str], models: list[FrameModel]) -> Loa
     for i, interpolation, stamps, samples in motions:
         tree.make_dynamic(names[i], interpolation=interpolation)
         tree.set_transform(names[i], samples, stamp=stamps)
+    apply_joints(tree, names, models, scene.units.angle)
     return Loaded(tree, scene.units.angle, names, parents, transforms, metadata, motions=motions)
 
 
@@ -296,6 +297,9 @@ def parse_frame(body: Any, *, angle_unit: str = "deg") -> tuple[str | None, Tran
     if model.keyframes is not None:
         raise SceneError(Problem("expected one pose here, got keyframes (a moving frame's keyframes are "
                                  "read from scene files)", location=("keyframes",)))
+    if model.joint is not None:
+        raise SceneError(Problem("expected one pose here, got a joint (a frame's joint is read from scene "
+                                 "files and moved with set_joint_positions)", location=("joint",)))
     transforms, problems = convert_frames([model], angle_unit)
     if problems or transforms is None:
         raise SceneError([Problem(message, location=rel) for _, rel, message in problems])
