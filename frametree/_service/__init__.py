@@ -10,6 +10,9 @@ Modules, each holding one thing:
 * ``events``   the event broker, its resume backlog and the server-sent events stream
 * ``samples``  live frames: in-memory samples (``POST /samples``), ``/poses``, ``/snapshot``
 * ``watcher``  polling the file for outside edits
+* ``viewer``   the 3-D viewer page at ``/`` and its vendored static files
+* ``gate``     the Host check, HEAD, and paths that are not UTF-8, in front of every route
+* ``limits``   header timeouts, connection caps and log-flood damping for uvicorn
 * ``server``   ``serve``: uvicorn, blocking
 
 Edges import only public ``frametree`` names.

@@ -25,6 +25,7 @@ from .auth import Guard
 from .errors import install_error_handlers
 from .events import Broker
 from .gate import LOOPBACK_HOSTS, Gate
+from .joints import make_joints_router
 from .routes import MAX_BODY_BYTES, Context, make_router
 from .samples import HISTORY_SECONDS, LiveFrames, make_samples_router
 from .store import LiveScene
@@ -131,6 +132,7 @@ def create_app(scene: Any, *, token: str | None = None, token_reads: bool = Fals
     app.state.frametree = ctx
     install_error_handlers(app)
     app.include_router(make_router(ctx, _frame_body_schema()))
+    app.include_router(make_joints_router(ctx))
     app.include_router(make_viewer_router(ctx))
     app.include_router(make_samples_router(ctx, live))
 
