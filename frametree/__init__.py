@@ -20,16 +20,7 @@ from ._errors import (
     TransformError,
     UnknownFrameError,
 )
-from ._scene import (
-    SCENE_VERSION,
-    SceneFile,
-    dumps_scene,
-    load_scene,
-    loads_scene,
-    parse_frame,
-    save_scene,
-    scene_json_schema,
-)
+from ._scene import SCENE_VERSION, load_scene, loads_scene
 from ._names import MAX_NAME_LENGTH, name_problem as frame_name_problem
 from ._report import pose_report, transform_report
 from ._transform import Transform
@@ -40,11 +31,13 @@ __version__ = "0.1.0"
 # The service and the client pull in FastAPI, uvicorn and httpx, plotting matplotlib, the
 # formats their parsers (rosbags, an install extra); import them on first use so that
 # ``import frametree`` and every CLI command stay quick, and a missing extra errors only
-# when it is used.
+# when it is used. Saving, ``parse_frame`` and the schema need pydantic and ruamel, which
+# a query on a plain scene file does not (``_scene._fast``).
+_SCENE = ("SceneFile", "dumps_scene", "save_scene", "parse_frame", "scene_json_schema")
 _FORMATS = ("load_gltf", "save_gltf", "dumps_gltf", "TfSample", "read_tf_json", "load_tf_json",
             "dumps_tf_json", "save_tf_json", "load_tf_frames", "tree_from_tf", "read_rosbag", "load_rosbag")
 _LAZY = {"serve": "._service", "create_app": "._service", "Client": "._client", "plot_frames": "._plot",
-         **dict.fromkeys(_FORMATS, "._formats")}
+         **dict.fromkeys(_FORMATS, "._formats"), **dict.fromkeys(_SCENE, "._scene")}
 
 
 def __getattr__(name: str) -> object:

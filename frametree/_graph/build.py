@@ -10,6 +10,7 @@ import numpy as np
 
 from .._errors import CycleError, DuplicateFrameError, FrameTreeError, TransformError, UnknownFrameError
 from .._transform import Transform
+from .structure import Structure
 from .common import _ALWAYS, _IDENTITY, _ROOT, _clean_metadata, _is_identity, _single
 
 if TYPE_CHECKING:
@@ -87,9 +88,6 @@ def from_frames(cls: type[FrameTree], names: Sequence[str], parents: Sequence[st
     meta = metadata if metadata is not None else [None] * n
     if len(meta) != n:
         raise FrameTreeError(f"from_frames: expected {n} metadata entries, got {len(meta)}")
-    tree._graph.add_nodes_from(names)
-    for name, m in zip(names, meta):
-        if m:
-            tree._graph.nodes[name]["metadata"] = _clean_metadata(m, name)
-    tree._graph.add_edges_from((p, c) for c, p in zip(names, parents) if p is not None)
+    tree._graph = Structure.build(names, parents, [_clean_metadata(m, name) if m else None
+                                                   for name, m in zip(names, meta)])
     return tree

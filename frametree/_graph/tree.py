@@ -1,7 +1,8 @@
 """The frame graph: ``FrameTree``.
 
-Frames are named nodes of a networkx ``DiGraph`` with an edge from each parent to each
-child; networkx is the graph of record for structure. Each edge's transform,
+Frames are named nodes of a ``Structure`` (each frame's children and metadata, plain
+dicts), the graph of record for structure; ``graph`` gives it as a networkx ``DiGraph``
+view, built on demand (networkx is imported then, not before). Each edge's transform,
 ``tf_parent_child``, lives in one row of a numpy array beside an integer index of
 parent pointers and depths, which is what queries walk.
 
@@ -26,9 +27,8 @@ import copy
 import difflib
 from array import array
 from collections.abc import Iterable, Iterator, Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import networkx as nx
 import numpy as np
 
 from .. import _quaternion as q
@@ -46,6 +46,10 @@ from . import build, timed
 from .common import _DEAD, _IDENTITY, _ROOT, _clean_metadata, _is_identity, _seconds, _single
 from .history import EdgeHistory
 from .moving import MovingFrames
+from .structure import Structure
+
+if TYPE_CHECKING:
+    import networkx as nx
 
 __all__ = ["FrameTree"]
 
@@ -93,7 +97,7 @@ class FrameTree(MovingFrames):
         self.length_unit = length_unit
         self.history = None if history is None else _seconds(history, "history")
         self.extrapolation = _seconds(extrapolation, "extrapolation")
-        self._graph = nx.DiGraph()
+        self._graph = Structure()
         self._index: dict[str, int] = {}
         self._names: list[str | None] = []
         self._parent = array("q")
@@ -205,10 +209,7 @@ class FrameTree(MovingFrames):
             self._dynamic[i] = history
         self._set_anchor(i)
         self._removed.pop(name, None)
-        if metadata:
-            self._graph.add_node(name, metadata=metadata)
-        else:
-            self._graph.add_node(name)
+        self._graph.add_node(name, metadata)
         if parent is not None:
             self._graph.add_edge(parent, name)
         self._levels = None
@@ -258,11 +259,7 @@ class FrameTree(MovingFrames):
         """Replace ``name``'s free-form metadata."""
         i = self._id(name)
         metadata = _clean_metadata(metadata, name)
-        data = self._graph.nodes[name]
-        if metadata:
-            data["metadata"] = metadata
-        else:
-            data.pop("metadata", None)
+        self._graph.set_metadata(name, metadata)
         self._stamp[i] = self._bump()
 
     def reparent(self, name: str, new_parent: str | None, *, keep: str = "pose") -> None:
@@ -342,13 +339,13 @@ class FrameTree(MovingFrames):
         kids = list(self._graph.successors(name))
         if kids and children == "refuse":
             raise FrameHasChildrenError(name, kids)
+        parent_name = self._names[self._parent[i]] if self._parent[i] != _ROOT else None
         if children == "reparent":
-            parent = self._names[self._parent[i]] if self._parent[i] != _ROOT else None
             for kid in kids:
-                self.reparent(kid, parent)
+                self.reparent(kid, parent_name)
             doomed = [name]
         else:
-            doomed = [name, *nx.descendants(self._graph, name)]
+            doomed = [name, *self._graph.descendants(name)]
         version = self._bump()
         for frame in doomed:
             k = self._index.pop(frame)
@@ -359,7 +356,7 @@ class FrameTree(MovingFrames):
             self._dynamic.pop(k, None)
             self._removed.pop(frame, None)  # keep the record in version order
             self._removed[frame] = version
-        self._graph.remove_nodes_from(doomed)
+        self._graph.remove_subtree(name, parent_name, doomed[1:])
         self._levels = None
 
     def copy(self) -> FrameTree:
@@ -367,9 +364,6 @@ class FrameTree(MovingFrames):
         other = object.__new__(FrameTree)
         other.__dict__.update(self.__dict__)
         other._graph = self._graph.copy()
-        for node, data in other._graph.nodes(data=True):
-            if "metadata" in data:
-                data["metadata"] = copy.deepcopy(data["metadata"])
         other._index = dict(self._index)
         other._names = list(self._names)
         for name in ("_parent", "_depth", "_root", "_anchor", "_stamp", "_wstamp"):
@@ -416,12 +410,12 @@ class FrameTree(MovingFrames):
     def metadata(self, name: str) -> dict[str, Any]:
         """A copy of ``name``'s free-form metadata."""
         self._id(name)
-        return copy.deepcopy(self._graph.nodes[name].get("metadata", {}))
+        return copy.deepcopy(self._graph.metadata(name) or {})
 
     @property
     def graph(self) -> nx.DiGraph:
-        """A read-only networkx view of the structure (edges parent → child)."""
-        return self._graph.copy(as_view=True)
+        """A read-only networkx view of the structure (edges parent → child), built on demand."""
+        return self._graph.to_networkx(self._index)
 
     @property
     def version(self) -> int:

@@ -1,17 +1,35 @@
 """Scene files: the YAML schema (version 1), loading with errors that point at the
 line, and saving that keeps what people wrote.
 
-Modules: ``_models`` (pydantic schema, JSON Schema), ``_yaml`` (reading and parsing),
+Modules: ``_text`` (reading the file, the limits), ``_fast`` (the fast path: valid files
+of the common shapes, no YAML library), ``_entry`` (``load_scene``, ``loads_scene``),
+``_models`` (pydantic schema, JSON Schema), ``_yaml`` (reading and parsing),
 ``_nesting`` (refusing text nested too deeply for the C parser),
 ``_problems`` (error messages), ``_convert`` (bulk pose conversion), ``_load``
-(``load_scene``, ``loads_scene``, ``parse_frame``), ``_render`` (the canonical form),
+(the careful path and ``parse_frame``), ``_render`` (the canonical form),
 ``_layout`` (where each frame sits in the text), ``_atomic`` (atomic writes) and
 ``_save`` (``save_scene``, ``dumps_scene``, ``SceneFile``).
+
+Only the fast path is imported with the package; pydantic and ruamel come with the rest,
+on first use (``__getattr__``), so a query on a plain file never loads them.
 """
 
-from ._load import load_scene, loads_scene, parse_frame
-from ._models import SCENE_VERSION, scene_json_schema
-from ._save import SceneFile, dumps_scene, save_scene
+from ._entry import load_scene, loads_scene
+from ._text import SCENE_VERSION
+
+_LAZY = {"parse_frame": "._load", "scene_json_schema": "._models", "SceneFile": "._save",
+         "dumps_scene": "._save", "save_scene": "._save"}
+
+
+def __getattr__(name: str) -> object:
+    if name in _LAZY:
+        from importlib import import_module
+
+        value = getattr(import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "SCENE_VERSION",

@@ -1,6 +1,8 @@
-"""Loading scene files: ``load_scene``, ``loads_scene`` and ``parse_frame``.
+"""Loading scene files carefully: ``load_text`` (behind ``load_scene``, ``loads_scene`` and
+``SceneFile``) and ``parse_frame``.
 
-Two paths share the models (``_models``) and the bulk conversion (``_convert``):
+``load_text`` first tries ``_fast`` (valid files of the common shapes, no YAML library);
+for anything else, two paths share the models (``_models``) and the bulk conversion (``_convert``):
 
 * the fast path parses with ruamel's C loader, validates the whole document with one
   pydantic call, converts rotations in bulk and builds the tree with
@@ -15,7 +17,6 @@ from __future__ import annotations
 
 import difflib
 import gc
-import os
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -25,23 +26,22 @@ from .._errors import FrameTreeError, Problem, SceneError
 from .._names import name_problem
 from .._transform import Transform
 from .._graph import FrameTree
+from ._fast import fast_frames
 from ._convert import Motion, convert_frames, convert_keyframes
 from ._models import METADATA_CHECKED_LATER, SCENE_VERSION, FrameModel, SceneModel
 from ._problems import loc_text, problems_from_validation, show
 from ._yaml import (
     DEFAULT_MAX_ALIAS_NODES,
-    DEFAULT_MAX_BYTES,
     AliasLimitError,
     Located,
     alias_excess,
     compose_fast,
     construct,
     load_located,
-    read_text,
     version_problem,
 )
 
-__all__ = ["Loaded", "load_scene", "load_text", "loads_scene", "parse_frame"]
+__all__ = ["Loaded", "load_text", "parse_frame"]
 
 _EMPTY_FRAME = FrameModel()
 
@@ -64,37 +64,8 @@ class _Slow(Exception):
     """The fast path met something it does not handle: take the slow path."""
 
 
-def load_scene(path: str | os.PathLike[str], *, max_bytes: int = DEFAULT_MAX_BYTES,
-               max_alias_nodes: int = DEFAULT_MAX_ALIAS_NODES) -> FrameTree:
-    """Load the scene file at ``path`` into a ``FrameTree``.
-
-    Parameters
-    ----------
-    path : str or PathLike
-        A scene file (YAML, schema version 1; see ``scene_json_schema``).
-    max_bytes : int
-        Refuse files larger than this (256 MiB by default: room for a million frames).
-    max_alias_nodes : int
-        How many values YAML aliases may add when expanded (10 000 by default).
-
-    Raises
-    ------
-    SceneError
-        With every problem in the file, each ``FILE:LINE:COLUMN: frame 'b': ...``.
-    """
-    source = os.fspath(path)
-    text = read_text(source, max_bytes)
-    return load_text(text, source, max_alias_nodes=max_alias_nodes).tree
-
-
-def loads_scene(text: str, *, source: str = "<string>",
-                max_alias_nodes: int = DEFAULT_MAX_ALIAS_NODES) -> FrameTree:
-    """Load a scene from a string; ``source`` names it in error messages."""
-    return load_text(text, source, max_alias_nodes=max_alias_nodes).tree
-
-
 def load_text(text: str, source: str, *, max_alias_nodes: int = DEFAULT_MAX_ALIAS_NODES,
-              keep_node: bool = False) -> Loaded:
+              keep_node: bool = False, try_fast: bool = True) -> Loaded:
     """Load ``text``: fast path first, the slow path for any problem (raises ``SceneError``).
 
     The cyclic garbage collector is paused while the fast path builds its millions of
@@ -102,6 +73,9 @@ def load_text(text: str, source: str, *, max_alias_nodes: int = DEFAULT_MAX_ALIA
     third faster.
     """
     text = text.removeprefix("\ufeff")  # a UTF-8 byte order mark is not part of the YAML
+    fast = fast_frames(text) if try_fast else None
+    if fast is not None:  # the common shapes, read without ruamel or pydantic (``_fast``)
+        return Loaded(*fast)
     was_enabled = gc.isenabled()
     gc.disable()
     try:

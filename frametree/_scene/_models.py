@@ -49,6 +49,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationIn
 from pydantic_core import PydanticCustomError
 
 from .._metadata import MetadataError, clean_metadata
+from ._text import SCENE_VERSION
 
 __all__ = [
     "EULER_SEQUENCES",
@@ -67,7 +68,6 @@ __all__ = [
     "scene_json_schema",
 ]
 
-SCENE_VERSION = 1
 MULTI_ERROR = "frametree_problems"
 #: Validation context: metadata is checked by ``FrameTree`` right after (see ``FrameModel``).
 METADATA_CHECKED_LATER: dict[str, Any] = {"metadata": "checked later"}

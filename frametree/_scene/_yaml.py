@@ -16,7 +16,6 @@ strings, ``1e3`` is a float.
 
 from __future__ import annotations
 
-import os
 import re
 from dataclasses import dataclass, field
 from typing import Any
@@ -26,10 +25,15 @@ from ruamel.yaml.error import MarkedYAMLError, YAMLError
 from ruamel.yaml.nodes import MappingNode, ScalarNode, SequenceNode
 from ruamel.yaml.resolver import VersionedResolver
 
-from .._errors import Problem, SceneError
+from .._errors import Problem
 from .._names import name_problem
 from ._nesting import NestingError, check_nesting
 from ._problems import bad_name, show
+from ._text import DEFAULT_MAX_ALIAS_NODES, DEFAULT_MAX_BYTES, read_text
+
+_MAP_TAG = "tag:yaml.org,2002:map"
+_SEQ_TAG = "tag:yaml.org,2002:seq"
+_MERGE_TAG = "tag:yaml.org,2002:merge"
 
 __all__ = [
     "DEFAULT_MAX_ALIAS_NODES",
@@ -46,17 +50,6 @@ __all__ = [
     "yaml_error_problem",
 ]
 
-#: Files larger than this are refused unless ``max_bytes`` says otherwise (256 MiB; a
-#: 100 000-frame scene is about 11 MB).
-DEFAULT_MAX_BYTES = 256 * 1024 * 1024
-#: How many values alias references (``*name``) may add to a document when expanded.
-DEFAULT_MAX_ALIAS_NODES = 10_000
-
-_MAP_TAG = "tag:yaml.org,2002:map"
-_SEQ_TAG = "tag:yaml.org,2002:seq"
-_MERGE_TAG = "tag:yaml.org,2002:merge"
-
-
 class AliasLimitError(Exception):
     """Alias expansion went past the limit (raised internally, reported as a Problem)."""
 
@@ -64,39 +57,6 @@ class AliasLimitError(Exception):
         super().__init__(message)
         self.line = line
         self.column = column
-
-
-def read_text(path: str | os.PathLike[str], max_bytes: int = DEFAULT_MAX_BYTES) -> str:
-    """The text of the scene file at ``path``; ``SceneError`` if it is missing, unreadable,
-    too large or not UTF-8."""
-    source = os.fspath(path)
-
-    def fail(message: str, line: int | None = None, column: int | None = None) -> SceneError:
-        return SceneError(Problem(message, file=source, line=line, column=column))
-
-    try:
-        with open(source, "rb") as f:
-            size = os.fstat(f.fileno()).st_size
-            if size > max_bytes:
-                raise fail(f"file too large: expected at most {max_bytes} bytes, got {size} "
-                           "(pass max_bytes= to allow more)")
-            raw = f.read(max_bytes + 1)
-    except FileNotFoundError:
-        raise fail("no such file") from None
-    except IsADirectoryError:
-        raise fail("is a directory, not a scene file") from None
-    except PermissionError:
-        raise fail("cannot read the file: permission denied") from None
-    except OSError as exc:
-        raise fail(f"cannot read the file: {exc.strerror or exc}") from None
-    if len(raw) > max_bytes:
-        raise fail(f"file too large: expected at most {max_bytes} bytes, got more")
-    try:
-        return raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = raw.count(b"\n", 0, exc.start) + 1
-        column = exc.start - (raw.rfind(b"\n", 0, exc.start) + 1) + 1
-        raise fail(f"not UTF-8 text: expected UTF-8, got byte 0x{raw[exc.start]:02x}", line, column) from None
 
 
 class _Resolver(VersionedResolver):

@@ -1,0 +1,107 @@
+"""The tree's structure of record: each frame's children, in the order they were attached,
+and its metadata.
+
+Plain dicts and lists, so that building or loading a tree never imports networkx (about
+half a second) nor pays a networkx node per frame. ``FrameTree.graph`` builds a
+networkx ``DiGraph`` view from this on demand (``to_networkx``).
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Iterable, Iterator
+from typing import Any
+
+__all__ = ["Structure"]
+
+
+class Structure:
+    """Children and metadata by frame name; the frames themselves are the tree's index."""
+
+    __slots__ = ("_kids", "_meta")
+
+    def __init__(self) -> None:
+        self._kids: dict[str, list[str]] = {}  # only frames that have children
+        self._meta: dict[str, dict[str, Any]] = {}  # only frames that have metadata
+
+    @classmethod
+    def build(cls, names: Iterable[str], parents: Iterable[str | None],
+              metadata: Iterable[dict[str, Any] | None]) -> Structure:
+        """From parallel lists (checked already): children in the order of ``names``."""
+        out = cls()
+        kids = out._kids
+        for name, parent in zip(names, parents):
+            if parent is not None:
+                group = kids.get(parent)
+                if group is None:
+                    kids[parent] = [name]
+                else:
+                    group.append(name)
+        out._meta = {name: m for name, m in zip(names, metadata) if m}
+        return out
+
+    def add_node(self, name: str, metadata: dict[str, Any] | None = None) -> None:
+        if metadata:
+            self._meta[name] = metadata
+
+    def add_edge(self, parent: str, child: str) -> None:
+        self._kids.setdefault(parent, []).append(child)
+
+    def remove_edge(self, parent: str, child: str) -> None:
+        group = self._kids[parent]
+        group.remove(child)
+        if not group:
+            del self._kids[parent]
+
+    def successors(self, name: str) -> Iterator[str]:
+        """``name``'s children, in the order they were attached."""
+        return iter(self._kids.get(name, ()))
+
+    def descendants(self, name: str) -> list[str]:
+        """Every frame below ``name`` (not ``name`` itself)."""
+        out: list[str] = []
+        stack = list(self._kids.get(name, ()))
+        while stack:
+            n = stack.pop()
+            out.append(n)
+            stack.extend(self._kids.get(n, ()))
+        return out
+
+    def remove_subtree(self, top: str, parent: str | None, below: Iterable[str]) -> None:
+        """Drop ``top`` (a child of ``parent``, or a root) and the frames ``below`` it."""
+        if parent is not None:
+            self.remove_edge(parent, top)
+        for name in (top, *below):
+            self._kids.pop(name, None)
+            self._meta.pop(name, None)
+
+    def metadata(self, name: str) -> dict[str, Any] | None:
+        """``name``'s metadata as held (not a copy), or ``None``."""
+        return self._meta.get(name)
+
+    def set_metadata(self, name: str, metadata: dict[str, Any] | None) -> None:
+        if metadata:
+            self._meta[name] = metadata
+        else:
+            self._meta.pop(name, None)
+
+    def copy(self) -> Structure:
+        """An independent copy (metadata copied deeply)."""
+        out = Structure()
+        out._kids = {p: list(group) for p, group in self._kids.items()}
+        out._meta = copy.deepcopy(self._meta)
+        return out
+
+    def to_networkx(self, names: Iterable[str]) -> Any:
+        """A frozen networkx ``DiGraph``: ``names`` as nodes (with ``metadata`` where there is
+        some), an edge from each parent to each child."""
+        import networkx as nx
+
+        graph = nx.DiGraph()
+        for name in names:
+            if name in self._meta:
+                graph.add_node(name, metadata=self._meta[name])
+            else:
+                graph.add_node(name)
+        graph.add_edges_from((p, c) for p, group in self._kids.items() for c in group)
+        return nx.freeze(graph)

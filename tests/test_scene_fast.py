@@ -1,0 +1,170 @@
+"""The fast path (``_scene._fast``) against the careful path: the same data, or a refusal.
+
+The oracle is ruamel.yaml's safe loader (YAML 1.2), which the careful path uses, and the
+careful path itself (``load_text(..., try_fast=False)``) for whole scenes.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from ruamel.yaml import YAML
+
+import frametree
+from frametree._scene._fast import fast_frames, parse_subset
+from frametree._scene._load import load_text
+
+from bench.scene import scene_text
+
+
+def _ruamel(text: str) -> tuple[bool, object]:
+    try:
+        return True, YAML(typ="safe", pure=False).load(text)
+    except Exception:  # noqa: BLE001 - any refusal of ruamel's
+        return False, None
+
+
+def _same(a: object, b: object) -> bool:
+    """Equal values of equal types, all the way down (1 and 1.0 and True differ)."""
+    if type(a) is not type(b):
+        return False
+    if isinstance(a, dict):
+        return list(a) == list(b) and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, list):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    if isinstance(a, float) and math.isnan(a):
+        return math.isnan(b)
+    return a == b
+
+
+def _check(text: str) -> bool:
+    """The fast parse agrees with ruamel or refuses; True when it accepted."""
+    got = parse_subset(text)
+    if got is None:
+        return False
+    ok, want = _ruamel(text)
+    assert ok, f"fast path accepted text ruamel refuses:\n{text}"
+    assert _same(got, want), f"fast path read\n{text}\nas {got!r}, ruamel as {want!r}"
+    return True
+
+
+TRICKY = [
+    "a: on\nb: yes\nc: no\nd: off\ne: y\nf: n\n",
+    "a: 010\n", "a: 0o10\n", "a: 0x1F\n", "a: 1e3\n", "a: 1E3\n", "a: 1.5e-3\n", "a: -0\n", "a: +1\n",
+    "a: .5\n", "a: 1.\n", "a: 1_000\n", "a: .inf\n", "a: -.inf\n", "a: .nan\n", "a: nan\n", "a: inf\n",
+    "a: Infinity\n", "a: -Infinity\n", "a: [-Infinity]\n", "a: [NaN]\n", "a: 1e999\n", "a: [1e400]\n",
+    "a: null\n", "a: Null\n", "a: NULL\n", "a: ~\n", "a:\n", "a: true\n", "a: True\n", "a: false\n",
+    "null: 1\n", "Null: 1\n", "true: 1\n", "1: a\n", "a: 2001-12-14\n", "a: 12:30\n", "a: 1:2\n",
+    "a: b: c\n", "a: {b: 1, b: 2}\n", "a: 1\na: 2\n", "a: [1, 2,]\n", "a: [1,2]\n", "a: {b:1}\n",
+    "a: [1\nb: 2]\n", "a: [1\nb: 2], 3\n", "a: [1], [2]\n", "a: {b: 1}, c: 2\n", "a: x, y\n",
+    "a: a b\n", "a: 'q'\n", 'a: "q"\n', "a: &x 1\nb: *x\n", "a: !!str 1\n", "a: |\n  x\n",
+    "a:\n  - 1\n  - 2\n", "---\na: 1\n", "a: 1\n...\n", "%YAML 1.1\n---\na: yes\n", "a:\tb\n",
+    "a: 1\r\nb: 2\r\n", "a: 1 # c\nb: 2#c\n", "# only\n", "", "a: [a#b]\n", "a: b #c\n",
+    "a:\n  b: 1\n c: 2\n", "a:\n    b: 1\n  c: 2\n", "  a: 1\n  b: 2\n", "  a: 1\nb: 2\n",
+    "a:\n  b:\n    c: [1, {d: [2, 3]}]\n  e: -1.25\n", "a: [[[[1]]]]\n", "a: {}\nb: []\n",
+    "a: /abs/path.obj\nb: meshes/x-1.obj\n", "a: -a\n", "a: [-a]\n", "a: a-\n", "a: _x\n", "a: e5\n",
+    "a: 1a\n", "a: [1a]\n", "a: 00\n", "a: -\n", "a: [a, null, 1]\n", "a: <<\n", "<<: {b: 1}\n",
+    "a: " + "[" * 40 + "]" * 40 + "\n", "x" * 300 + ": 1\n", "a: {b: [1, 2], c: {d: e}}\n",
+]
+
+
+@pytest.mark.parametrize("text", TRICKY)
+def test_tricky_documents_match_ruamel_or_are_refused(text: str) -> None:
+    _check(text)
+
+
+def test_the_subset_is_read_at_all() -> None:
+    accepted = sum(_check(t) for t in TRICKY)
+    assert accepted >= 20  # the checks above are not vacuous
+    assert parse_subset("a: 1e3\nb: on\nc: 010\n") is None or parse_subset("a: 1e3\nb: on\n") == {"a": 1000.0,
+                                                                                                  "b": "on"}
+    assert parse_subset("a: 1e3\nb: on\n") == {"a": 1000.0, "b": "on"}
+
+
+_ATOMS = st.sampled_from(["0", "1", "-1", "010", "1e3", "1.5", ".5", "+1", "0x1F", "1_0", "-0", "1.",
+                          "on", "yes", "no", "y", "null", "Null", "~", "true", "True", "nan", ".inf",
+                          "a", "b", "a-b", "a.b", "/x", "_", "a b", "'a'", '"a"', "", "-", "1:2", "a:b",
+                          "#", " #c", "&x", "*x", "!t", "[]", "{}", "Infinity"])
+_KEYS = st.sampled_from(["a", "b", "c", "a", "1", "null", "on", "x-y", "k.l", "<<", "a b", "true"])
+_SEP = st.sampled_from([", ", ",", " ,", ": ", ":", " "])
+
+
+def _flow(draw: st.DrawFn, depth: int) -> str:
+    kind = draw(st.integers(0, 2 if depth < 3 else 0))
+    if kind == 0:
+        return draw(_ATOMS)
+    items = [(_flow(draw, depth + 1) if kind == 1 else draw(_KEYS) + draw(_SEP) + _flow(draw, depth + 1))
+             for _ in range(draw(st.integers(0, 3)))]
+    sep = draw(_SEP)
+    return ("[" if kind == 1 else "{") + sep.join(items) + ("]" if kind == 1 else "}")
+
+
+@st.composite
+def _documents(draw: st.DrawFn) -> str:
+    lines = []
+    for _ in range(draw(st.integers(1, 8))):
+        indent = " " * draw(st.sampled_from([0, 0, 2, 2, 4, 1, 3]))
+        value = draw(st.one_of(st.just(""), st.builds(lambda: None).map(lambda _: ""), st.just(None)))
+        value = _flow(draw, 0) if value is None else value
+        lines.append(f"{indent}{draw(_KEYS)}:{' ' if value else ''}{value}{draw(st.sampled_from(['', ' # c', '  ']))}")
+    return "\n".join(lines) + draw(st.sampled_from(["\n", "", "\n\n"]))
+
+
+@settings(max_examples=3000, deadline=None)
+@given(_documents())
+def test_random_documents_match_ruamel_or_are_refused(text: str) -> None:
+    _check(text)
+
+
+def _same_load(text: str) -> None:
+    fast = fast_frames(text)
+    assert fast is not None, "expected the fast path to read this scene"
+    tree, angle_unit, names, parents, transforms, metadata = fast
+    careful = load_text(text, "<t>", try_fast=False)
+    assert names == careful.names and parents == careful.parents and angle_unit == careful.angle_unit
+    np.testing.assert_array_equal(transforms._dq, careful.transforms._dq)
+    assert metadata == careful.metadata
+    assert tree.length_unit == careful.tree.length_unit
+    for name in names:
+        assert tree.metadata(name) == careful.tree.metadata(name)
+    np.testing.assert_array_equal(tree.pose(names[-1], relative_to=names[0])._dq,
+                                  careful.tree.pose(names[-1], relative_to=names[0])._dq)
+
+
+@pytest.mark.parametrize("n", [1, 2, 7, 300])
+def test_bench_scenes_load_exactly_as_the_careful_path(n: int) -> None:
+    _same_load(scene_text(n))
+
+
+def test_seed_file_and_forms_load_exactly_as_the_careful_path() -> None:
+    with open("scenes/prop_in_container.yaml") as f:
+        _same_load(f.read())
+    _same_load("frametree: 1\nunits:\n  angle: rad\nframes:\n  w:\n  a: {parent: w, rotation: {xyzw: [0, 0, 1, 1]}}\n"
+               "  b:\n    parent: a\n    rotation:\n      axis: [1, 1, 0]\n      angle: 2\n"
+               "    translation: [1, 2e3, -3]\n  c: {parent: b, metadata: {k: [1, {x: y}], n: null}}\n"
+               "  d: {parent: c, rotation: {rpy: [1, 2, 3]}}\n  e: {parent: w, metadata: null}\n")
+
+
+@pytest.mark.parametrize("text", [
+    "frametree: 1\nframes:\n  w: {}\n  a: {parent: w, rotation: {wxyz: [0, 0, 0, 0]}}\n",
+    "frametree: 1\nframes:\n  w: {}\n  a: {parent: x}\n",
+    "frametree: 1\nframes:\n  a: {parent: b}\n  b: {parent: a}\n",
+    "frametree: 1\nframes:\n  w: {translation: [1, 2, 3]}\n",
+    "frametree: 1\nframes:\n  w: {}\n  a: {parent: w, translation: [1, 2]}\n",
+    "frametree: 1\nframes:\n  w: {}\n  a: {parent: w, translation: [1, 2, nan]}\n",
+    "frametree: 1\nframes:\n  w: {}\n  a: {parent: w, translation: [1, 2, a]}\n",
+    "frametree: 1\nframes:\n  w: {}\n  a: {parent: w, rotation: {wxyz: [1, 0, 0, 0], rpy: [0, 0, 0]}}\n",
+    "frametree: 1\nframes:\n  w: {}\n  a: {parent: w, rotaton: {wxyz: [1, 0, 0, 0]}}\n",
+    "frametree: 2\nframes:\n  w: {}\n",
+    "frametree: 1\nunits: {angle: grad}\nframes:\n  w: {}\n",
+    "frametree: 1\nframes:\n  w: {}\n  a: {parent: w, metadata: [1]}\n",
+])
+def test_bad_scenes_take_the_careful_path_and_are_located(text: str) -> None:
+    assert fast_frames(text) is None
+    with pytest.raises(frametree.SceneError) as info:
+        frametree.loads_scene(text, source="s.yaml")
+    assert all(p.line is not None for p in info.value.problems), info.value.problems
