@@ -41,11 +41,14 @@ from ._text import SCENE_VERSION
 
 __all__ = ["fast_frames", "parse_subset"]
 
-# Everything the subset may hold once comments are gone (ASCII words, numbers, flow punctuation).
-_OUTSIDE = re.compile(r"[^A-Za-z0-9_./\- :,\[\]{}\n]|:[^ \n]")
+# Everything a value may hold (ASCII words, numbers, flow punctuation; ':' only before a space).
+_OUTSIDE = re.compile(r"[^A-Za-z0-9_./\- :,\[\]{}]|:(?! )")
 _CONSTANTS = ("true", "True", "TRUE", "false", "False", "FALSE", "Null", "NULL")
+_CONSTANT_KEYS = frozenset(_CONSTANTS + ("null",))
 _CONSTANT = re.compile(r"(?<![\w./-])(?:true|True|TRUE|false|False|FALSE|Null|NULL)(?![\w./-])", re.ASCII)
-_LINES = re.compile(r"^( *)([A-Za-z_/][\w./-]*):(?: +(.*))?$", re.MULTILINE | re.ASCII)
+# A 'key: value' line (value and comment optional), or a blank or comment-only line.
+_LINES = re.compile(r"^(?:( *)([A-Za-z_/][\w./-]*):(?:[ ]+([^#\n]*))?(?:[ ]+#[^\n]*)?| *(?:#[^\n]*)?)$",
+                    re.MULTILINE | re.ASCII)
 _SCALAR = re.compile(r"[\w./-]+", re.ASCII)
 _WORD = re.compile(r"(?<![\w./-])((?!null(?![\w./-]))[A-Za-z_/][\w./-]*)", re.ASCII)
 _MAX_DEPTH = 32  # levels of block mappings, and openings per flow value: far below _nesting's limit
@@ -75,43 +78,22 @@ def parse_subset(text: str) -> Any:
         return None
 
 
-def _uncommented(text: str) -> str:
-    """``text`` without its comments (a ``#`` at a line's start or after a space, to the
-    line's end, with the spaces before it); any other ``#`` is kept (and refused later)."""
-    parts = []
-    pos = 0
-    find = text.find
-    while (i := find("#", pos)) >= 0:
-        if i == 0 or text[i - 1] in " \n":
-            j = i
-            while j > pos and text[j - 1] == " ":
-                j -= 1
-            end = find("\n", i)
-            parts.append(text[pos:j])
-            pos = len(text) if end < 0 else end
-        else:
-            parts.append(text[pos:i + 1])
-            pos = i + 1
-    parts.append(text[pos:])
-    return "".join(parts)
-
-
 def _parse(text: str) -> Any:
-    if "#" in text:
-        text = _uncommented(text)
-    if _OUTSIDE.search(text) or (any(c in text for c in _CONSTANTS) and _CONSTANT.search(text)):
-        raise _Refuse("outside the subset")
-    rows = _LINES.findall(text)
-    if _LINES.sub("", text).strip(" \n"):  # every line but blank ones is 'key: value'
-        raise _Refuse("not 'key: value' lines")
+    lines = text.count("\n") + 1  # each must match _LINES, or the text is refused
     root: dict[str, Any] = {}
     stack: list[tuple[int, dict[str, Any]]] = [(-1, root)]  # (indent of its keys, mapping)
-    slots: list[tuple[dict[str, Any], str]] = []
+    slot_maps: list[dict[str, Any]] = []  # where each one-line value goes: mapping, key
+    slot_keys: list[str] = []
     flows: list[str] = []
+    count = 0
     opened: tuple[dict[str, Any], str] | None = None  # a key whose value is a block below, or null
     scalar = _SCALAR.fullmatch
     indent_now, mapping = stack[-1]
-    for spaces, key, rest in rows:
+    for row in _LINES.finditer(text):
+        spaces, key, rest = row.groups()
+        count += 1
+        if key is None:
+            continue  # blank, or a comment
         indent = len(spaces)
         if opened is not None:
             if indent > indent_now:
@@ -131,8 +113,8 @@ def _parse(text: str) -> Any:
                     indent_now = indent
                 else:
                     raise _Refuse("indentation")
-        if key in mapping or key == "null":
-            raise _Refuse("duplicate key")
+        if key in mapping or key in _CONSTANT_KEYS:
+            raise _Refuse("duplicate key, or a key that is not a string")
         mapping[key] = None
         if rest and rest[-1] == " ":
             rest = rest.rstrip(" ")
@@ -147,16 +129,22 @@ def _parse(text: str) -> Any:
                     raise _Refuse("not one flow collection on one line")
             elif scalar(rest) is None:
                 raise _Refuse("not one plain scalar")
-            slots.append((mapping, key))
+            slot_maps.append(mapping)
+            slot_keys.append(key)
             flows.append(rest)
-    if not root:
-        raise _Refuse("empty")
+    if not root or count != lines:
+        raise _Refuse("empty, or not 'key: value' lines")
     if flows:
-        joined = '"'.join(_WORD.split(",".join(flows)))  # words quoted: a, "w", b, "w2", c
+        joined = ",".join(flows)
+        del flows
+        if _OUTSIDE.search(joined) or (any(c in joined for c in _CONSTANTS) and _CONSTANT.search(joined)):
+            raise _Refuse("outside the subset")
+        joined = '"'.join(_WORD.split(joined))  # words quoted: a, "w", b, "w2", c
         values = json.loads("[" + joined + "]", object_pairs_hook=_pairs, parse_constant=_refuse_constant)
-        if len(values) != len(slots):  # a value held a comma outside brackets: not one value
+        del joined
+        if len(values) != len(slot_keys):  # a value held a comma outside brackets: not one value
             raise _Refuse("not one value per line")
-        for (mapping, key), value in zip(slots, values):
+        for mapping, key, value in zip(slot_maps, slot_keys, values):
             mapping[key] = value
     return root
 
