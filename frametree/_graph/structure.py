@@ -12,33 +12,46 @@ import copy
 from collections.abc import Iterable, Iterator
 from typing import Any
 
+import numpy as np
+
 __all__ = ["Structure"]
 
 
 class Structure:
     """Children and metadata by frame name; the frames themselves are the tree's index."""
 
-    __slots__ = ("_kids", "_meta")
+    __slots__ = ("_built", "_children", "_meta")
 
     def __init__(self) -> None:
-        self._kids: dict[str, list[str]] = {}  # only frames that have children
+        self._children: dict[str, list[str]] = {}  # only frames that have children
         self._meta: dict[str, dict[str, Any]] = {}  # only frames that have metadata
+        self._built: tuple[list[str], np.ndarray] | None = None  # children still to list
 
     @classmethod
-    def build(cls, names: Iterable[str], parents: Iterable[str | None],
-              metadata: Iterable[dict[str, Any] | None]) -> Structure:
-        """From parallel lists (checked already): children in the order of ``names``."""
+    def build(cls, names: list[str], parent: np.ndarray, metadata: Iterable[dict[str, Any] | None]) -> Structure:
+        """From a whole tree (checked already): ``names`` and each one's parent index (-1:
+        none). Children are listed on first use, in the order of ``names``; until then the
+        tree's ``names`` stay as they are (every change goes through this object first)."""
         out = cls()
-        kids = out._kids
-        for name, parent in zip(names, parents):
-            if parent is not None:
-                group = kids.get(parent)
-                if group is None:
-                    kids[parent] = [name]
-                else:
-                    group.append(name)
+        out._built = (names, parent.copy())
         out._meta = {name: m for name, m in zip(names, metadata) if m}
         return out
+
+    @property
+    def _kids(self) -> dict[str, list[str]]:
+        if self._built is not None:
+            names, parent = self._built
+            order = np.argsort(parent, kind="stable")
+            order = order[parent[order] >= 0]
+            owners = parent[order]
+            cuts = np.flatnonzero(np.diff(owners)) + 1
+            children = [names[c] for c in order.tolist()]
+            starts = [0, *cuts.tolist()]
+            ends = [*cuts.tolist(), len(order)]
+            self._children = {names[p]: children[a:b] for p, a, b in zip(owners[starts].tolist(), starts, ends)} \
+                if len(order) else {}
+            self._built = None
+        return self._children
 
     def add_node(self, name: str, metadata: dict[str, Any] | None = None) -> None:
         if metadata:
@@ -88,7 +101,7 @@ class Structure:
     def copy(self) -> Structure:
         """An independent copy (metadata copied deeply)."""
         out = Structure()
-        out._kids = {p: list(group) for p, group in self._kids.items()}
+        out._children = {p: list(group) for p, group in self._kids.items()}
         out._meta = copy.deepcopy(self._meta)
         return out
 
