@@ -81,6 +81,25 @@ def _bulk(sizes: Sizes) -> Row:
                    profile=lambda: build_with_from_frames(tree))
 
 
+def _bulk_absolute(sizes: Sizes) -> Row:
+    """``from_frames`` of ``sizes.memory`` frames (10⁶ in the full run): under 2 s; the same
+    run's NumPy copy of its (N, 8) edge array beside it, as the machine's yardstick."""
+    n = sizes.memory
+    tree = random_tree(n, seed=13)
+    tree.edge_list, tree.parent_names
+    ours = measure(lambda: build_with_from_frames(tree), repeat=sizes.slow_repeat, number=1, collect=True)
+    dq = tree.edges._dq
+    copy = measure(dq.copy, repeat=sizes.repeat, min_time=sizes.min_time)
+    goal = 2.0 * n / 1_000_000
+    row = compare(f"build {n:,} frames with `FrameTree.from_frames` (time)", ours,
+                  f"NumPy copy of the ({n:,}, 8) edge array", copy, kind="info",
+                  profile=lambda: build_with_from_frames(tree))
+    row.goal = f"< {goal:g} s"
+    row.met = ours.best < goal
+    return row
+
+
 def rows(sizes: Sizes) -> list[Row]:
     """The build rows."""
-    return [_vs_pytransform3d(sizes), _from_components_vs_pytransform3d(sizes), _bulk(sizes)]
+    return [_vs_pytransform3d(sizes), _from_components_vs_pytransform3d(sizes), _bulk(sizes),
+            _bulk_absolute(sizes)]

@@ -12,7 +12,7 @@ import traceback
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from . import batch, build, memory, query, scene, single, temporal
+from . import batch, build, memory, query, scene, single, startup, temporal
 from .machine import header_lines
 from .profiling import profile_text
 from .report import Row, render, skipped
@@ -23,6 +23,7 @@ __all__ = ["Results", "run"]
 Table = tuple[str, list[str], list[list[str]]]
 
 _SECTIONS: tuple[tuple[str, Callable[[Sizes], object]], ...] = (
+    ("startup", startup.rows),
     ("build", build.rows),
     ("one transform", single.rows),
     ("query", query.rows),

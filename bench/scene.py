@@ -11,6 +11,7 @@ loader, ``YAML(typ="safe", pure=False).load``: what any loader must pay at least
 from __future__ import annotations
 
 import tempfile
+import tracemalloc
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +25,9 @@ from .trees import random_tree
 
 __all__ = ["rows", "scene_text", "LOAD_GOAL"]
 
-LOAD_GOAL = 3.0  # times the YAML parse alone
+LOAD_GOAL = 0.1  # times ruamel's C-based safe load of the same text
+PEAK_GOAL = 2048  # bytes per frame of peak memory while loading
+SMALLER = 20_000  # the other size the goal is set at (besides sizes.scene)
 
 
 def _numbers(values: np.ndarray, digits: int) -> str:
@@ -59,8 +62,15 @@ def scene_text(n: int, seed: int = 50) -> str:
 
 
 def rows(sizes: Sizes) -> list[Row]:
-    """The scene-load row (skipped while ``frametree.load_scene`` does not exist)."""
-    n = sizes.scene
+    """The scene-load rows: at ``sizes.scene`` frames (and 20 000 when that is more), the
+    load against ruamel's safe load and compose, and the peak memory while loading."""
+    out: list[Row] = []
+    for n in sorted({min(SMALLER, sizes.scene), sizes.scene}):
+        out += _rows_at(n, sizes)
+    return out
+
+
+def _rows_at(n: int, sizes: Sizes) -> list[Row]:
     what = f"load a {n:,}-frame scene file (`load_scene`)"
     load_scene = getattr(frametree, "load_scene", None)
     if load_scene is None:
@@ -84,11 +94,18 @@ def rows(sizes: Sizes) -> list[Row]:
     parse = measure(lambda: yaml.load(text), repeat=sizes.slow_repeat, number=1)
     compose = measure(lambda: yaml.compose(text), repeat=sizes.slow_repeat, number=1)
     what = f"{what}, {len(text.encode()) / 1e6:.1f} MB"
+    tracemalloc.start()
+    load()
+    peak = tracemalloc.get_traced_memory()[1] / n
+    tracemalloc.stop()
     return [compare(what, ours, 'ruamel.yaml `YAML(typ="safe", pure=False).load`', parse,
                     kind="floor", goal=LOAD_GOAL, profile=load),
             compare("same file, against composing YAML nodes only", ours,
                     'ruamel.yaml `YAML(typ="safe", pure=False).compose` (C parser, no construction)',
-                    compose, kind="info")]
+                    compose, kind="info"),
+            Row(f"peak memory while loading the {n:,}-frame file", f"{peak:,.0f} B/frame",
+                "the file's text", f"{len(text.encode()) / n:,.0f} B/frame", f"{peak / len(text.encode()) * n:.1f}× the text",
+                f"< {PEAK_GOAL:,} B/frame", peak < PEAK_GOAL, "tracemalloc peak over one load_scene")]
 
 
 def _check_format(n: int) -> None:

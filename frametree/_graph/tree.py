@@ -40,7 +40,7 @@ from .._errors import (
     NoPathError,
     UnknownFrameError,
 )
-from .._names import name_problem
+from .._names import MAX_NAME_LENGTH, name_problem
 from .._transform import Transform
 from . import build, timed
 from .common import _DEAD, _IDENTITY, _ROOT, _clean_metadata, _is_identity, _seconds, _single
@@ -52,6 +52,16 @@ if TYPE_CHECKING:
     import networkx as nx
 
 __all__ = ["FrameTree"]
+
+
+def _plain_names(names: Sequence[Any]) -> bool:
+    """Whether every one of ``names`` passes ``name_problem``, checked in bulk (C loops)."""
+    try:
+        joined = "".join(names)
+    except TypeError:
+        return False
+    lengths = list(map(len, names))
+    return not lengths or (joined.isprintable() and min(lengths) >= 1 and max(lengths) <= MAX_NAME_LENGTH)
 
 
 def _check_name(name: Any) -> str:
@@ -225,8 +235,9 @@ class FrameTree(MovingFrames):
         transforms (``None`` for identity), or ``None`` for all identities. Roots have
         parent ``None``. Costs O(N) and checks duplicates, unknown parents and cycles.
         """
-        for name in names:
-            _check_name(name)
+        if not _plain_names(names):  # some name is wrong: say which
+            for name in names:
+                _check_name(name)
         return build.from_frames(cls, names, parents, transforms, metadata, length_unit)
 
     def set_transform(self, name: str, transform: Transform, *, stamp: Any = None) -> None:
