@@ -35,7 +35,9 @@ def read_text(path: str | os.PathLike[str], max_bytes: int = DEFAULT_MAX_BYTES) 
             if size > max_bytes:
                 raise fail(f"file too large: expected at most {max_bytes} bytes, got {size} "
                            "(pass max_bytes= to allow more)")
-            raw = f.read(max_bytes + 1)
+            raw = f.read(size + 1)  # (not max_bytes + 1: read allocates what it is asked for)
+            if len(raw) > size:  # the file grew while being read: read on, up to the limit
+                raw += f.read(max_bytes + 1 - len(raw))
     except FileNotFoundError:
         raise fail("no such file") from None
     except IsADirectoryError:
