@@ -5,6 +5,7 @@ conventions: Hamilton quaternions scalar first (w, x, y, z), active rotations, a
 parent-first composition ``tf_c_a = tf_c_b * tf_b_a``.
 """
 
+from ._lazy import lazy_getattr
 from ._errors import (
     CycleError,
     DuplicateFrameError,
@@ -40,14 +41,7 @@ _LAZY = {"serve": "._service", "create_app": "._service", "Client": "._client", 
          **dict.fromkeys(_FORMATS, "._formats"), **dict.fromkeys(_SCENE, "._scene")}
 
 
-def __getattr__(name: str) -> object:
-    if name in _LAZY:
-        from importlib import import_module
-
-        value = getattr(import_module(_LAZY[name], __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'frametree' has no attribute {name!r}")
+__getattr__ = lazy_getattr(__name__, _LAZY)
 
 
 __all__ = [

@@ -14,6 +14,7 @@ Only the fast path is imported with the package; pydantic and ruamel come with t
 on first use (``__getattr__``), so a query on a plain file never loads them.
 """
 
+from .._lazy import lazy_getattr
 from ._entry import load_scene, loads_scene
 from ._text import SCENE_VERSION
 
@@ -21,14 +22,7 @@ _LAZY = {"parse_frame": "._load", "scene_json_schema": "._models", "SceneFile": 
          "dumps_scene": "._save", "save_scene": "._save"}
 
 
-def __getattr__(name: str) -> object:
-    if name in _LAZY:
-        from importlib import import_module
-
-        value = getattr(import_module(_LAZY[name], __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_getattr(__name__, _LAZY)
 
 
 __all__ = [
