@@ -9,7 +9,8 @@ measures:
 * RSS delta of the process across the same build (a cross-check; it also counts
   freed-but-kept pages);
 * a breakdown: the deep size (``sys.getsizeof`` over everything reachable, each object
-  counted once) of the networkx graph (through the public ``tree.graph`` view), then of
+  counted once) of the tree's structure (children and metadata, ``_graph``; networkx is
+  built only when ``tree.graph`` is asked for, and is not held), then of
   each remaining attribute of the tree (the name index, the numpy arrays, ...). The
   frame names' strings are counted on their own: the caller made them and shares them.
 """
@@ -91,10 +92,10 @@ def measure_memory(n: int) -> dict:
     seen: set[int] = set()
     parts = [{"part": "frame names (str, shared with the caller)", "category": "names",
               "bytes": sum(_deep_size(name, seen) for name in ft)}]
-    graph = ft.graph
-    graph_bytes = _deep_size(graph, seen)
-    parts.append({"part": "networkx DiGraph (nodes, adjacency, attribute dicts)",
-                  "category": "networkx graph", "bytes": graph_bytes})
+    structure = ft._graph
+    graph_bytes = _deep_size(structure, seen)
+    parts.append({"part": "structure (children lists, metadata; `_graph`)",
+                  "category": "structure", "bytes": graph_bytes})
     for attr, value in sorted(vars(ft).items()):
         if attr == "_graph":
             continue
@@ -102,7 +103,7 @@ def measure_memory(n: int) -> dict:
         if size:
             parts.append({"part": f"`{attr}` ({type(value).__name__})", "category": _category(value),
                           "bytes": size})
-    del ft, graph, seen
+    del ft, structure, seen
     gc.collect()
 
     tracemalloc.start()
