@@ -5,6 +5,7 @@ conventions: Hamilton quaternions scalar first (w, x, y, z), active rotations, a
 parent-first composition ``tf_c_a = tf_c_b * tf_b_a``.
 """
 
+from ._lazy import lazy_getattr
 from ._errors import (
     CycleError,
     DuplicateFrameError,
@@ -20,17 +21,7 @@ from ._errors import (
     TransformError,
     UnknownFrameError,
 )
-from ._scene import (
-    SCENE_VERSION,
-    SceneFile,
-    dumps_scene,
-    load_scene,
-    loads_scene,
-    parse_frame,
-    parse_samples,
-    save_scene,
-    scene_json_schema,
-)
+from ._scene import SCENE_VERSION, load_scene, loads_scene
 from ._names import MAX_NAME_LENGTH, name_problem as frame_name_problem
 from ._report import pose_report, transform_report
 from ._transform import Transform
@@ -41,23 +32,18 @@ __version__ = "0.1.0"
 # The service and the client pull in FastAPI, uvicorn and httpx, plotting matplotlib, the
 # formats their parsers (rosbags, an install extra); import them on first use so that
 # ``import frametree`` and every CLI command stay quick, and a missing extra errors only
-# when it is used.
+# when it is used. Saving, ``parse_frame`` and the schema need pydantic and ruamel, which
+# a query on a plain scene file does not (``_scene._fast``).
+_SCENE = ("SceneFile", "dumps_scene", "save_scene", "parse_frame", "parse_samples", "scene_json_schema")
 _FORMATS = ("load_gltf", "save_gltf", "dumps_gltf", "TfSample", "read_tf_json", "load_tf_json",
             "dumps_tf_json", "save_tf_json", "load_tf_frames", "tree_from_tf", "read_rosbag", "load_rosbag",
             "load_urdf", "dumps_urdf", "save_urdf")
 _LAZY = {"serve": "._service", "create_app": "._service", "Client": "._client", "Mirror": "._mirror",
          "plot_frames": "._plot",
-         **dict.fromkeys(_FORMATS, "._formats")}
+         **dict.fromkeys(_FORMATS, "._formats"), **dict.fromkeys(_SCENE, "._scene")}
 
 
-def __getattr__(name: str) -> object:
-    if name in _LAZY:
-        from importlib import import_module
-
-        value = getattr(import_module(_LAZY[name], __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'frametree' has no attribute {name!r}")
+__getattr__ = lazy_getattr(__name__, _LAZY)
 
 
 __all__ = [
