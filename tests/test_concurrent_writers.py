@@ -195,3 +195,35 @@ def test_a_person_saving_behind_the_service_is_never_overwritten(tmp_path, how):
         assert [n for n in mine if n not in final] == []
         assert [n for n in acked if n not in final] == []
         wait_until(lambda: set(mine + acked) <= _served(http), timeout=10)
+
+
+def test_a_pause_mid_line_in_an_in_place_save_is_not_taken_for_the_end(tmp_path):
+    # An editor writing in place stops for longer than the settle time right after
+    # "  lamp:", a prefix that is valid on its own (a root frame named lamp). If the service
+    # took it for the whole file, the next PUT would rename a new file over it and the rest
+    # of the person's text, written to the old file, would be lost.
+    path = tmp_path / "scene.yaml"
+    path.write_text("frametree: 1\nframes:\n  scene: {}\n")
+    whole = "frametree: 1\nframes:\n  scene: {}\n  lamp:\n    parent: scene\n    translation: [0, 0, 2]\n"
+    cut = whole.index("  lamp:") + len("  lamp:")
+    with ServiceProcess(path) as srv, httpx.Client(base_url=srv.url, timeout=30) as http:
+        with open(path, "r+b") as fh:
+            fh.truncate(0)
+            fh.write(whole[:cut].encode())
+            fh.flush()
+            replies: list[int] = []
+            client = threading.Thread(target=lambda: replies.append(
+                http.put("/frames/api", json={"parent": "scene", "translation": [1, 0, 0]}).status_code))
+            client.start()  # a write arrives while the person's editor is paused
+            time.sleep(0.5)  # longer than SETTLE_SECONDS, shorter than four of them
+            fh.write(whole[cut:].encode())
+            fh.flush()
+        client.join(30)
+        assert replies and replies[0] in (201, 503)
+        if replies[0] != 201:  # refused while the file was unsettled: send it again now
+            wait_until(lambda: http.put("/frames/api", json={"parent": "scene", "translation": [1, 0, 0]})
+                       .status_code == 201, timeout=10)
+        final = ft.load_scene(path)
+        assert final.parent("lamp") == "scene", "the rest of the person's in-place save was lost"
+        assert "api" in final
+        wait_until(lambda: {"lamp", "api"} <= _served(http), timeout=10)

@@ -24,8 +24,9 @@ Someone else's edits (an editor, ``frametree set``, a script) are never written 
   so an acknowledged write is never lost and neither is the person's edit;
 * the file is reloaded only once it has stopped changing: the same bytes twice,
   ``SETTLE_SECONDS`` apart (an editor writing in place, in pieces, is not read
-  half-way), or at once if it holds what a frametree writer (the CLI, another
-  ``SceneFile``) last saved there, which is always whole. The watcher's reload reads and parses in a thread, outside the writer
+  half-way; a text that stops mid-line, as a half-written one usually does, must hold
+  still four times as long), or at once if it holds what a frametree writer (the CLI,
+  another ``SceneFile``) last saved there, which is always whole. The watcher's reload reads and parses in a thread, outside the writer
   task and outside the lock; the writer then only checks that the file still holds
   what was parsed and swaps the trees.
 
@@ -210,6 +211,16 @@ def _stat(path: str) -> tuple[int, int, int] | None:
     return (st.st_mtime_ns, st.st_size, st.st_ino)
 
 
+def _ends_a_line(path: str) -> bool:
+    """Whether the file's last byte ends a line (a text cut off mid-write rarely does)."""
+    try:
+        with open(path, "rb") as f:
+            f.seek(-1, os.SEEK_END)
+            return f.read(1) == b"\n"
+    except OSError:  # empty or gone: nothing to wait longer for
+        return True
+
+
 def _diff_events(old: ft.FrameTree, new: ft.FrameTree) -> Events:
     """Events that turn ``old`` into ``new`` (for a reload), in ``new``'s frame order."""
     events = []
@@ -317,7 +328,8 @@ class LiveScene:
         stat, digest = _stat(self.path), ft.SceneFile.file_digest(self.path)
         while True:
             if digest is None or digest != ft.SceneFile.last_saved_digest(self.path):
-                time.sleep(SETTLE_SECONDS)  # not a whole frametree save: wait until it stops changing
+                # not a whole frametree save: wait until it stops changing, longer if it stops mid-line
+                time.sleep(SETTLE_SECONDS if _ends_a_line(self.path) else 4 * SETTLE_SECONDS)
             stat_now, now = _stat(self.path), ft.SceneFile.file_digest(self.path)
             if now == digest and stat_now == stat:
                 if digest == self._scene.digest:
