@@ -20,7 +20,6 @@ from __future__ import annotations
 import numpy as np
 
 from . import _quaternion as q
-from ._transform import Transform
 
 __all__ = ["METHODS", "bracket", "interpolate", "sample"]
 
@@ -57,11 +56,20 @@ def interpolate(dq0: np.ndarray, dq1: np.ndarray, s: np.ndarray, method: str) ->
     if method == "linear":
         out = _lerp_slerp(dq0, dq1, s)
     elif method == "sclerp":
-        out = Transform._wrap(dq0).interpolate(Transform._wrap(dq1), s)._dq
+        rows = q.dq_sclerp_rows(np.ascontiguousarray(dq0.T), np.ascontiguousarray(dq1.T), s)
+        return _ends(rows, dq0, dq1, s).T
     else:
         raise ValueError(f"interpolation: expected one of {', '.join(METHODS)}, got {method!r}")
     out = np.where((s <= 0.0)[..., None], dq0, out)
     return np.where((s >= 1.0)[..., None], dq1, out)
+
+
+def _ends(rows: np.ndarray, dq0: np.ndarray, dq1: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """``rows`` (8, N) with the end samples' own numbers where ``s`` is 0 or 1."""
+    for end, dq in ((s <= 0.0, dq0), (s >= 1.0, dq1)):
+        if end.any():
+            rows[:, end] = dq[end].T
+    return rows
 
 
 def bracket(stamps: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -75,11 +83,21 @@ def bracket(stamps: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarr
     if n == 1:
         zero = np.zeros(len(times), dtype=np.int64)
         return zero, zero, np.zeros(len(times))
-    hi = np.searchsorted(stamps, times, side="right")
-    np.minimum(np.maximum(hi, 1, out=hi), n - 1, out=hi)  # (np.clip costs µs more per call)
-    lo = hi - 1
-    t0 = stamps[lo]
-    s = (times - t0) / (stamps[hi] - t0)
+    # guess each bracket as if the stamps were evenly spaced, and search only where that
+    # missed: at a steady sample rate no time needs the binary search's cache misses
+    first, last = stamps[0], stamps[-1]
+    guess = (times - first) * ((n - 1) / (last - first))
+    np.minimum(np.maximum(guess, 0.0, out=guess), n - 2.0, out=guess)  # (np.clip costs µs more per call)
+    lo = guess.astype(np.int64)
+    hi = lo + 1
+    t0, t1 = stamps.take(lo), stamps.take(hi)
+    missed = np.flatnonzero((t0 > times) | (times >= t1))
+    if len(missed):
+        found = np.searchsorted(stamps, times[missed], side="right")
+        np.minimum(np.maximum(found, 1, out=found), n - 1, out=found)
+        hi[missed], lo[missed] = found, found - 1
+        t0[missed], t1[missed] = stamps[found - 1], stamps[found]
+    s = (times - t0) / (t1 - t0)
     np.minimum(np.maximum(s, 0.0, out=s), 1.0, out=s)
     return lo, hi, s
 

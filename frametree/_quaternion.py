@@ -35,6 +35,9 @@ _DUAL = (
     + tuple((i + 4, j + 4, k, s) for i, j, k, s in _HAMILTON)
 )
 
+# a* b with a conjugated in the product: the terms of a's vector parts change sign.
+_DUAL_CONJ_FIRST = tuple((i, j, k, s if j in (0, 4) else -s) for i, j, k, s in _DUAL)
+
 
 def _scalar_product(name: str, terms: tuple[tuple[int, int, int, int], ...], n: int):
     """The product of ``terms`` as straight-line Python on float sequences, generated from the table.
@@ -72,21 +75,33 @@ _Q_CONJ = np.array([1.0, -1.0, -1.0, -1.0])
 _DQ_CONJ = np.array([1.0, -1.0, -1.0, -1.0, 1.0, -1.0, -1.0, -1.0])
 
 
-def _product(terms, scalar, a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
-    if a.ndim == 1 and b.ndim == 1:
-        return np.array(scalar(a.tolist(), b.tolist()))
-    a, b = np.broadcast_arrays(a, b)
-    rows_a = np.ascontiguousarray(np.moveaxis(a, -1, 0))
-    rows_b = np.ascontiguousarray(np.moveaxis(b, -1, 0))
-    out = np.zeros((n,) + a.shape[:-1])
-    scratch = np.empty(a.shape[:-1])
+def _rows_product(terms, rows_a: np.ndarray, rows_b: np.ndarray, n: int) -> np.ndarray:
+    """The product of ``terms`` on component-first rows ``(n, ...)``, broadcasting the rest."""
+    out = np.empty((n,) + np.broadcast_shapes(rows_a.shape[1:], rows_b.shape[1:]))
+    scratch = np.empty(out.shape[1:])
+    started = [False] * n
     for i, j, k, s in terms:
+        if not started[i]:  # the first term is written, not added to zeros: no -0.0 lost
+            started[i] = True
+            np.multiply(rows_a[j], rows_b[k], out=out[i])
+            if s < 0:
+                np.negative(out[i], out=out[i])
+            continue
         np.multiply(rows_a[j], rows_b[k], out=scratch)
         if s > 0:
             out[i] += scratch
         else:
             out[i] -= scratch
-    return np.moveaxis(out, 0, -1)
+    return out
+
+
+def _product(terms, scalar, a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
+    if a.ndim == 1 and b.ndim == 1:
+        return np.array(scalar(a.tolist(), b.tolist()))
+    # component-first rows; free for a stack that is a view of rows (as products return)
+    rows_a = np.ascontiguousarray(np.moveaxis(a, -1, 0))
+    rows_b = np.ascontiguousarray(np.moveaxis(b, -1, 0))
+    return np.moveaxis(_rows_product(terms, rows_a, rows_b, n), 0, -1)
 
 
 def qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -102,6 +117,11 @@ def qconj(q: np.ndarray) -> np.ndarray:
 def dqmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Dual-quaternion product ``a * b`` of (..., 8) arrays."""
     return _product(_DUAL, dqmul_scalar, a, b, 8)
+
+
+def dqmul_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Dual-quaternion product ``a * b`` of component-first rows ``(8, ...)``."""
+    return _rows_product(_DUAL, a, b, 8)
 
 
 def dqmul_conj_first(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -396,3 +416,37 @@ def se3_log(dq: np.ndarray) -> np.ndarray:
     wt = _cross(omega, t)
     v = t - 0.5 * wt + coef[..., None] * _cross(omega, wt)
     return np.concatenate([omega, v], axis=-1)
+
+
+def dq_sclerp_rows(a: np.ndarray, b: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """ScLERP ``a (a* b)^s`` the shorter way round, on component-first rows ``(8, N)``.
+
+    In closed form from the relative ``δ = a* b``, ``±δ`` with ``w ≥ 0``: with
+    ``δ = (cos h, sin h l) + ε (−p sin h, p cos h l + sin h m)`` (``h`` half the screw
+    angle, ``p`` half its pitch), ``δ^s`` turns by ``s h`` and slides by ``s p``
+    about the same axis; written with ``k = sin(s h) / sin h`` so that no axis is
+    divided out::
+
+        δ^s = (cos sh, k v) + ε (s k w_d, k v_d + w_d (k w − s cos sh) / sin² h · v)
+
+    where ``(w, v) + ε (w_d, v_d) = δ``. Below ``sin h = 1e-6`` the series limits
+    ``k = s (1 + (1 − s²) h² / 6)`` and ``s (s² − 1) / 3`` stand in.
+    """
+    rel = _rows_product(_DUAL_CONJ_FIRST, a, b, 8)
+    rel *= np.where(rel[0] < 0, -1.0, 1.0)
+    w, v, wd, vd = rel[0], rel[1:4], rel[4], rel[5:8]
+    sn = np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    h = np.arctan2(sn, w)
+    sh = s * h
+    cos_sh = np.cos(sh)
+    small = sn < 1e-6
+    safe = np.where(small, 1.0, sn)
+    k = np.where(small, s * (1.0 + (1.0 - s * s) * (h * h) / 6.0), np.sin(sh) / safe)
+    c = np.where(small, s * (s * s - 1.0) / 3.0, (k * w - s * cos_sh) / (safe * safe)) * wd
+    power = rel  # δ^s over δ, each part written once all that read it are done
+    vd *= k
+    vd += c * v
+    np.multiply(s * k, wd, out=power[4])
+    v *= k
+    power[0] = cos_sh
+    return dqmul_rows(a, power)

@@ -167,7 +167,7 @@ class EdgeHistory:
             self._extrapolation(times, early, late, frame, parent)
         lo, hi, s = bracket(stamps, times)
         samples = self.samples
-        return samples[lo], samples[hi], s
+        return samples.take(lo, axis=0), samples.take(hi, axis=0), s
 
     def _extrapolation(self, times: np.ndarray, early: np.ndarray, late: np.ndarray,
                        frame: str, parent: str | None) -> None:

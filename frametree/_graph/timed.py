@@ -113,12 +113,19 @@ def _along(tree: FrameTree, chain: list[int], x: int, values: dict[int, np.ndarr
     if not chain:
         return x, None
     world_of, parent = tree._world_of, tree._parent
-    acc = world_of(x)  # in x's anchor: chain[0]
-    for k, d in enumerate(chain):
-        acc = q.dqmul(values[d], acc)  # in d's parent
-        if k + 1 < len(chain):  # on to the next anchor up
-            acc = q.dqmul(world_of(parent[d]), acc)
+    acc = _mul(values[chain[0]], world_of(x))  # in chain[0]'s parent
+    for below, d in zip(chain, chain[1:]):  # on to the next anchor up
+        acc = _mul(values[d], _mul(world_of(parent[below]), acc))
     return parent[chain[-1]], acc
+
+
+def _mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a * b``; a stack times a single exact identity (a static stretch of none) is the stack itself."""
+    if a.ndim != b.ndim:
+        single = a if a.ndim == 1 else b
+        if single[0] == 1.0 and not single[1:].any():
+            return b if a is single else a
+    return q.dqmul(a, b)
 
 
 def _between(tree: FrameTree, i: int, r: int, chain_i: list[int], chain_r: list[int],
