@@ -79,19 +79,19 @@ def _rows_product(terms, rows_a: np.ndarray, rows_b: np.ndarray, n: int) -> np.n
     """The product of ``terms`` on component-first rows ``(n, ...)``, broadcasting the rest."""
     out = np.empty((n,) + np.broadcast_shapes(rows_a.shape[1:], rows_b.shape[1:]))
     scratch = np.empty(out.shape[1:])
+    xs, ys, outs = list(rows_a), list(rows_b), list(out)  # each row's view made once
     started = [False] * n
+    multiply, add, subtract = np.multiply, np.add, np.subtract
     for i, j, k, s in terms:
+        o = outs[i]
         if not started[i]:  # the first term is written, not added to zeros: no -0.0 lost
             started[i] = True
-            np.multiply(rows_a[j], rows_b[k], out=out[i])
+            multiply(xs[j], ys[k], out=o)
             if s < 0:
-                np.negative(out[i], out=out[i])
+                np.negative(o, out=o)
             continue
-        np.multiply(rows_a[j], rows_b[k], out=scratch)
-        if s > 0:
-            out[i] += scratch
-        else:
-            out[i] -= scratch
+        multiply(xs[j], ys[k], out=scratch)
+        (add if s > 0 else subtract)(o, scratch, out=o)
     return out
 
 

@@ -86,12 +86,14 @@ def _evaluate(tree: FrameTree, edges: list[int], times: np.ndarray) -> dict[int,
     """Each dynamic edge at ``times``, ``(N, 8)``.
 
     Few times: one vectorised call per interpolation method for all edges together (numpy's
-    per-call cost dominates); many: one call per edge, whose arrays stay in cache.
+    per-call cost dominates); many: one call per edge, right after its look-up, whose
+    arrays stay in cache (holding every edge's brackets at once costs a quarter more).
     """
     tolerance = tree.extrapolation
-    brackets = {d: tree._dynamic[d].bracket(times, tolerance, *_label(tree, d)) for d in edges}
     if len(times) * len(edges) > _TOGETHER:
-        return {d: interpolate(*brackets[d], tree._dynamic[d].interpolation) for d in edges}
+        return {d: interpolate(*tree._dynamic[d].bracket(times, tolerance, *_label(tree, d)),
+                               tree._dynamic[d].interpolation) for d in edges}
+    brackets = {d: tree._dynamic[d].bracket(times, tolerance, *_label(tree, d)) for d in edges}
     groups: dict[str, list[int]] = {}
     for d in edges:
         groups.setdefault(tree._dynamic[d].interpolation, []).append(d)
