@@ -86,12 +86,14 @@ def _evaluate(tree: FrameTree, edges: list[int], times: np.ndarray) -> dict[int,
     """Each dynamic edge at ``times``, ``(N, 8)``.
 
     Few times: one vectorised call per interpolation method for all edges together (numpy's
-    per-call cost dominates); many: one call per edge, whose arrays stay in cache.
+    per-call cost dominates); many: one call per edge, right after its look-up, whose
+    arrays stay in cache (holding every edge's brackets at once costs a quarter more).
     """
     tolerance = tree.extrapolation
-    brackets = {d: tree._dynamic[d].bracket(times, tolerance, *_label(tree, d)) for d in edges}
     if len(times) * len(edges) > _TOGETHER:
-        return {d: interpolate(*brackets[d], tree._dynamic[d].interpolation) for d in edges}
+        return {d: interpolate(*tree._dynamic[d].bracket(times, tolerance, *_label(tree, d)),
+                               tree._dynamic[d].interpolation) for d in edges}
+    brackets = {d: tree._dynamic[d].bracket(times, tolerance, *_label(tree, d)) for d in edges}
     groups: dict[str, list[int]] = {}
     for d in edges:
         groups.setdefault(tree._dynamic[d].interpolation, []).append(d)
@@ -113,12 +115,19 @@ def _along(tree: FrameTree, chain: list[int], x: int, values: dict[int, np.ndarr
     if not chain:
         return x, None
     world_of, parent = tree._world_of, tree._parent
-    acc = world_of(x)  # in x's anchor: chain[0]
-    for k, d in enumerate(chain):
-        acc = q.dqmul(values[d], acc)  # in d's parent
-        if k + 1 < len(chain):  # on to the next anchor up
-            acc = q.dqmul(world_of(parent[d]), acc)
+    acc = _mul(values[chain[0]], world_of(x))  # in chain[0]'s parent
+    for below, d in zip(chain, chain[1:]):  # on to the next anchor up
+        acc = _mul(values[d], _mul(world_of(parent[below]), acc))
     return parent[chain[-1]], acc
+
+
+def _mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a * b``; a stack times a single exact identity (a static stretch of none) is the stack itself."""
+    if a.ndim != b.ndim:
+        single = a if a.ndim == 1 else b
+        if single[0] == 1.0 and not single[1:].any():
+            return b if a is single else a
+    return q.dqmul(a, b)
 
 
 def _between(tree: FrameTree, i: int, r: int, chain_i: list[int], chain_r: list[int],
