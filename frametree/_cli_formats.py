@@ -17,9 +17,9 @@ __all__ = ["add_commands"]
 
 _IMPORTERS = {
     "gltf": lambda args: ft.load_gltf(args.file, root=args.root),
-    "tf-json": lambda args: ft.load_tf_json(args.file),
+    "tf-json": lambda args: ft.load_tf_json(args.file, latest_only=args.latest),
     "tf-frames": lambda args: ft.load_tf_frames(args.file),
-    "bag": lambda args: ft.load_rosbag(args.file),
+    "bag": lambda args: ft.load_rosbag(args.file, latest_only=args.latest),
     "urdf": lambda args: ft.load_urdf(args.file, visuals=args.visuals),
 }
 _EXPORTERS = ("gltf", "tf-json", "urdf")
@@ -48,6 +48,8 @@ def _cmd_import(args: argparse.Namespace) -> int:
         raise ft.FrameTreeError(f"--root names the root frame of a glTF import, got a {kind} file")
     if args.visuals and kind != "urdf":
         raise ft.FrameTreeError(f"--visuals adds a URDF's visual and collision origins, got a {kind} file")
+    if args.latest and kind not in ("tf-json", "bag"):
+        raise ft.FrameTreeError(f"--latest keeps the last of a ROS file's stamped transforms, got a {kind} file")
     if args.output is not None:
         _refuse_overwrite(args.output, args.force)
     tree = _IMPORTERS[kind](args)
@@ -97,6 +99,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p.add_argument("--root", metavar="NAME", help="glTF: the root frame's name (default: the scene's, else 'scene')")
     p.add_argument("--visuals", action="store_true",
                    help="URDF: add each link's visual and collision origins as child frames")
+    p.add_argument("--latest", action="store_true",
+                   help="bag, tf-json: only the last transform of each edge (default: a frame sent at several "
+                        "stamps on /tf moves, its scene frame holding every sample as keyframes)")
     p.add_argument("--force", action="store_true", help="replace SCENE if it exists")
     p.set_defaults(run=_cmd_import)
 

@@ -9,11 +9,13 @@ from __future__ import annotations
 import builtins
 import json
 import math
+from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation, Slerp
 
 import frametree as ft
 from frametree._cli import main
@@ -61,12 +63,26 @@ def test_single_transform_stamped_ros1_stamps_and_lists(tmp_path: Path) -> None:
     assert ft.read_tf_json(write(tmp_path, no_stamp))[0].stamp_ns == 0
 
 
-def test_last_value_of_each_edge_wins_even_a_new_parent(tmp_path: Path) -> None:
+def test_latest_only_keeps_the_last_value_even_a_new_parent_which_a_moving_frame_refuses(tmp_path: Path) -> None:
     msgs = [stamped("map", "odom", [1, 0, 0], [0, 0, 0, 1], 1), stamped("odom", "base", [1, 0, 0], [0, 0, 0, 1], 1),
             stamped("odom", "base", [2, 0, 0], [0, 0, 0, 1], 2), stamped("map", "base", [5, 0, 0], [0, 0, 0, 1], 3)]
-    tree = ft.load_tf_json(write(tmp_path, msgs))
-    assert tree.parent("base") == "map"
+    tree = ft.load_tf_json(write(tmp_path, msgs), latest_only=True)
+    assert tree.parent("base") == "map" and not tree.is_dynamic("base")
     np.testing.assert_allclose(tree.transform("base").translation, [5, 0, 0])
+    with pytest.raises(ft.FormatError) as err:
+        ft.load_tf_json(write(tmp_path, msgs))
+    assert "frame 'base': expected one parent over its samples, got 'odom' and then 'map' at stamp 3000000000 ns" \
+        in str(err.value) and "--latest" in str(err.value)
+
+
+def test_json_messages_at_several_stamps_make_a_moving_frame(tmp_path: Path) -> None:
+    msgs = [stamped("map", "odom", [1, 0, 0], [0, 0, 0, 1], 1),  # one stamp: static
+            stamped("odom", "base", [0, 0, 0], [0, 0, 0, 1], 2), stamped("odom", "base", [2, 0, 0], [0, 0, 1, 0], 4)]
+    tree = ft.load_tf_json(write(tmp_path, msgs))
+    assert not tree.is_dynamic("odom") and tree.is_dynamic("base") and tree.time_range("base") == (2.0, 4.0)
+    tf = tree.pose("base", relative_to="map", at=3.0)  # halfway: (1, 0, 0) along, 90 of the 180 deg about z
+    np.testing.assert_allclose(tf.translation, [2, 0, 0], atol=1e-15)
+    np.testing.assert_allclose(tf.as_rotation_matrix(), rz(math.pi / 2), atol=1e-15)
 
 
 def test_round_trip_writes_ros_field_layout(tmp_path: Path) -> None:
@@ -219,12 +235,12 @@ def write_ros2(path: Path, storage: Any, records: list[Any] = RECORDS) -> None:
             writer.write(conns[topic], time, store.serialize_cdr(tf_message(store, parent, child, sec, ns, t, q), TF))
 
 
-def write_ros1(path: Path) -> None:
+def write_ros1(path: Path, records: list[Any] = RECORDS[:3]) -> None:
     store = get_typestore(Stores.ROS1_NOETIC)
     store.register(get_types_from_msg("geometry_msgs/TransformStamped[] transforms", TF))
     with Writer1(path) as writer:
         conns = {}
-        for topic, time, sec, ns, parent, child, t, q in RECORDS[:3]:
+        for topic, time, sec, ns, parent, child, t, q in records:
             if topic not in conns:
                 conns[topic] = writer.add_connection(topic, TF, typestore=store)
             writer.write(conns[topic], time, store.serialize_ros1(tf_message(store, parent, child, sec, ns, t, q), TF))
@@ -275,6 +291,94 @@ def test_bag_tree_holds_the_last_value_of_each_edge(bag: Path) -> None:
     np.testing.assert_allclose(tf.translation, [1, 2.75, 0], atol=1e-15)
     np.testing.assert_allclose(tf.as_rotation_matrix(), rz(1.5 * math.pi), atol=1e-15)  # 90 + 180 deg about z
     assert len(ft.load_rosbag(bag, topics=["/tf_static"])) == 2
+
+
+# A moving frame at four stamps (Unix-epoch seconds, as a robot stamps them) under a static one
+EPOCH = 1_700_000_000
+TURNS = [0.0, 0.6, 1.9, 2.5]  # radians about (1, 2, 2)/3, the last step more than half a turn back
+MOVING = [("/tf_static", 1, 0, 0, "map", "odom", [1.0, 2.0, 0.0], [0.0, 0.0, S, S]),
+          *[("/tf", 2 + k, EPOCH, ns, "odom", "arm", [0.1 * k, 0.5 - 0.2 * k * k, 1.0],
+             [*(math.sin(a / 2) * np.array([1, 2, 2]) / 3).tolist(), math.cos(a / 2)])
+            for k, (ns, a) in enumerate(zip([0, 250_000_000, 500_000_000, 900_000_000], TURNS))]]
+
+
+def matrix(t: list[float], q_xyzw: list[float]) -> np.ndarray:
+    m = np.eye(4)
+    m[:3, :3], m[:3, 3] = Rotation.from_quat(q_xyzw).as_matrix(), t
+    return m
+
+
+@pytest.fixture(params=["ros1", "ros2-sqlite3", "ros2-mcap"])
+def moving_bag(request: pytest.FixtureRequest, tmp_path: Path) -> Path:
+    if request.param == "ros1":
+        write_ros1(tmp_path / "tf.bag", MOVING)
+        return tmp_path / "tf.bag"
+    write_ros2(tmp_path / "bag", StoragePlugin.MCAP if "mcap" in request.param else StoragePlugin.SQLITE3, MOVING)
+    return tmp_path / "bag"
+
+
+def test_a_tf_frame_moves_through_every_sample_and_a_static_one_stays(moving_bag: Path) -> None:
+    tree = ft.load_rosbag(moving_bag)
+    stamps = [float(Fraction(EPOCH * 10**9 + r[3], 10**9)) for r in MOVING[1:]]  # the nearest float seconds
+    assert not tree.is_dynamic("odom") and tree.is_dynamic("arm") and tree.interpolation("arm") == "linear"
+    assert tree.time_range("arm") == (stamps[0], stamps[-1])
+    map_odom = matrix(*MOVING[0][6:])
+    for stamp, (*_, t, q) in zip(stamps, MOVING[1:]):  # at a stamp: that sample, by the 4x4 product
+        np.testing.assert_allclose(tree.pose("arm", relative_to="odom", at=stamp).as_matrix(), matrix(t, q), atol=1e-12)
+        np.testing.assert_allclose(tree.pose("arm", relative_to="map", at=stamp).as_matrix(), map_odom @ matrix(t, q),
+                                   atol=1e-12)
+    # between stamps: tf2's lerp of the translation and SLERP of the rotation, by scipy
+    between = np.array([stamps[0] + 0.1, stamps[1] + 0.05, stamps[2] + 0.3, stamps[3] - 1e-3])
+    slerp = Slerp(stamps, Rotation.from_quat([r[7] for r in MOVING[1:]]))
+    oracle = np.tile(np.eye(4), (len(between), 1, 1))
+    oracle[:, :3, :3] = slerp(between).as_matrix()
+    for axis in range(3):
+        oracle[:, axis, 3] = np.interp(between, stamps, [r[6][axis] for r in MOVING[1:]])
+    np.testing.assert_allclose(tree.pose("arm", relative_to="odom", at=between).as_matrix(), oracle, atol=1e-9)
+    np.testing.assert_allclose(tree.pose("arm", relative_to="map", at=between).as_matrix(), map_odom @ oracle,
+                               atol=1e-9)
+    with pytest.raises(ft.ExtrapolationError):
+        tree.pose("arm", relative_to="map", at=stamps[-1] + 0.1)
+
+
+def test_latest_only_gives_the_last_value_tree(moving_bag: Path, tmp_path: Path) -> None:
+    tree = ft.load_rosbag(moving_bag, latest_only=True)
+    assert not tree.is_dynamic("arm")
+    np.testing.assert_allclose(tree.transform("arm").as_matrix(), matrix(*MOVING[-1][6:]), atol=1e-12)
+    assert main(["import", str(moving_bag), "--latest", "-o", str(tmp_path / "last.yaml")]) == 0
+    loaded = ft.load_scene(tmp_path / "last.yaml")
+    assert not loaded.is_dynamic("arm")
+    np.testing.assert_allclose(loaded.transform("arm").as_matrix(), matrix(*MOVING[-1][6:]), atol=1e-12)
+
+
+def test_an_imported_moving_bag_saves_keyframes_that_load_back(moving_bag: Path, tmp_path: Path) -> None:
+    tree = ft.load_rosbag(moving_bag)
+    scene = tmp_path / "scene.yaml"
+    assert main(["import", str(moving_bag), "-o", str(scene)]) == 0
+    assert "keyframes:" in scene.read_text()
+    loaded = ft.load_scene(scene)
+    assert loaded.is_dynamic("arm") and loaded.interpolation("arm") == "linear" and not loaded.is_dynamic("odom")
+    (stamps, samples), (ours, held) = loaded.samples("arm"), tree.samples("arm")
+    np.testing.assert_array_equal(stamps, ours)  # the float seconds come back exactly
+    np.testing.assert_allclose(samples.as_matrix(), held.as_matrix(), atol=1e-12)
+
+
+def test_a_frame_on_both_tf_and_tf_static_or_reparented_on_tf_is_refused(tmp_path: Path,
+                                                                        capsys: pytest.CaptureFixture[str]) -> None:
+    both = [*MOVING, ("/tf_static", 9, EPOCH, 0, "odom", "arm", [0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0])]
+    write_ros2(tmp_path / "both", StoragePlugin.SQLITE3, both)
+    with pytest.raises(ft.FormatError, match="frame 'arm': expected it on one of /tf and /tf_static, got it on both"):
+        ft.load_rosbag(tmp_path / "both")
+    assert not ft.load_rosbag(tmp_path / "both", latest_only=True).is_dynamic("arm")
+    moved = [*MOVING, ("/tf", 9, EPOCH + 1, 0, "map", "arm", [0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0])]
+    write_ros1(tmp_path / "moved.bag", moved)
+    with pytest.raises(ft.FormatError, match="frame 'arm': expected one parent over its samples, got 'odom' and "
+                                             "then 'map' at stamp 1700000001000000000 ns"):
+        ft.load_rosbag(tmp_path / "moved.bag")
+    assert main(["import", str(tmp_path / "moved.bag"), "--latest"]) == 0
+    capsys.readouterr()
+    assert main(["import", str(tmp_path / "robot.urdf"), "--latest"]) != 0
+    assert "--latest keeps the last of a ROS file's stamped transforms, got a urdf file" in capsys.readouterr().err
 
 
 def test_bag_without_transforms_or_with_a_wrong_type_is_refused(tmp_path: Path) -> None:

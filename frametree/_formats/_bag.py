@@ -101,6 +101,11 @@ def _checked(msg: Any, where: str, file: str) -> list[Checked]:
     return out
 
 
-def load_rosbag(path: str | os.PathLike[str], *, topics: Sequence[str] = _TF_TOPICS) -> FrameTree:
-    """A tree of the last transform of each edge on ``topics`` in a bag (see ``read_rosbag``)."""
-    return tree_from_tf(read_rosbag(path, topics=topics), source=os.fspath(path))
+def load_rosbag(path: str | os.PathLike[str], *, topics: Sequence[str] = _TF_TOPICS,
+                latest_only: bool = False) -> FrameTree:
+    """A tree of the transforms on ``topics`` in a bag (see ``read_rosbag`` and ``tree_from_tf``).
+
+    A frame on ``/tf`` at several stamps moves, holding every sample; ``/tf_static``
+    frames are static. ``latest_only=True`` keeps only the last transform of each edge.
+    """
+    return tree_from_tf(read_rosbag(path, topics=topics), source=os.fspath(path), latest_only=latest_only)

@@ -13,8 +13,8 @@ Stamps are ROS 2's ``sec``/``nanosec`` or ROS 1's ``secs``/``nsecs`` (a missing 
 0). One leading ``/`` in a frame id is dropped, as tf2 does (``/base_link`` is
 ``base_link``). A rotation whose squared norm is more than 0.01 from 1 is refused (tf2's
 rule); others are normalised. Every reader yields ``TfSample`` s in the order read;
-``tree_from_tf`` keeps the last value of each child's edge (its parent may change on the
-way, as tf2 allows).
+``tree_from_tf`` makes a moving frame of each child sent from ``/tf`` at several stamps
+and keeps the last value of the others (``latest_only=True`` of every edge).
 """
 
 from __future__ import annotations
@@ -24,6 +24,8 @@ import os
 import re
 from collections.abc import Iterable
 from typing import Any, NamedTuple
+
+import numpy as np
 
 from .._errors import CycleError, FormatError, FrameTreeError, Problem
 from .._scene._atomic import atomic_write
@@ -182,13 +184,23 @@ def read_tf_json(path: str | os.PathLike[str]) -> list[TfSample]:
     return samples_of(samples, file)
 
 
-def load_tf_json(path: str | os.PathLike[str]) -> FrameTree:
-    """A tree of the last transform of each edge in a JSON file of ROS messages (see ``read_tf_json``)."""
-    return tree_from_tf(read_tf_json(path), source=os.fspath(path))
+def load_tf_json(path: str | os.PathLike[str], *, latest_only: bool = False) -> FrameTree:
+    """A tree of the transforms in a JSON file of ROS messages (see ``read_tf_json`` and ``tree_from_tf``)."""
+    return tree_from_tf(read_tf_json(path), source=os.fspath(path), latest_only=latest_only)
 
 
-def tree_from_tf(samples: Iterable[TfSample], *, source: str | None = None) -> FrameTree:
-    """A tree holding the last value of each child's edge in ``samples``.
+def tree_from_tf(samples: Iterable[TfSample], *, source: str | None = None,
+                 latest_only: bool = False) -> FrameTree:
+    """A tree of the transforms in ``samples``, moving frames holding every stamp.
+
+    A child sent from ``/tf`` (``static`` false, as for every JSON sample) at two or more
+    stamps becomes a dynamic frame holding each sample at ``stamp_ns / 1e9`` seconds (a
+    float: about 0.24 µs apart at today's Unix times, so stamps closer than that merge),
+    interpolated as tf2 does (``"linear"``: lerp and SLERP); a later sample at a stamp
+    already held replaces it. A child sent at one stamp only, or from ``/tf_static``,
+    is static with its last value (and, for ``/tf_static``, its last parent, as tf2's
+    static transforms replace each other). With ``latest_only`` every edge is static,
+    its last value and parent.
 
     Frames come in the order they are first named; a frame that is only ever a parent is
     a root. ``source`` names the file in errors.
@@ -196,20 +208,46 @@ def tree_from_tf(samples: Iterable[TfSample], *, source: str | None = None) -> F
     Raises
     ------
     FormatError
-        The last edges make a cycle.
+        The edges make a cycle; or (unless ``latest_only``) a child sent on both ``/tf``
+        and ``/tf_static``, or a ``/tf`` child whose parent changes: tf2 allows that,
+        a frametree frame has one parent over its whole history, so it is refused
+        naming the child and both parents rather than dropping the samples of either.
     """
     order: dict[str, None] = {}
     last: dict[str, TfSample] = {}
+    moving: dict[str, list[TfSample]] = {}
     for sample in samples:
         order.setdefault(sample.parent)
         order.setdefault(sample.child)
+        before = last.get(sample.child)
         last[sample.child] = sample
+        if latest_only or before is None and sample.static:
+            continue
+        if before is not None and before.static != sample.static:
+            raise FormatError(Problem(f"frame {sample.child!r}: expected it on one of /tf and /tf_static, got it "
+                                      "on both (latest_only=True, frametree import --latest, keeps its last "
+                                      "transform)", file=source))
+        if sample.static:
+            continue
+        if before is not None and before.parent != sample.parent:
+            raise FormatError(Problem(
+                f"frame {sample.child!r}: expected one parent over its samples, got {before.parent!r} and then "
+                f"{sample.parent!r} at stamp {sample.stamp_ns} ns (a moving frame keeps one parent; "
+                "latest_only=True, frametree import --latest, keeps its last transform)", file=source))
+        moving.setdefault(sample.child, []).append(sample)
     names = list(order)
     try:
-        return FrameTree.from_frames(names, [last[n].parent if n in last else None for n in names],
+        tree = FrameTree.from_frames(names, [last[n].parent if n in last else None for n in names],
                                      [last[n].transform if n in last else None for n in names])
     except CycleError as exc:
-        raise FormatError(Problem(f"the last transform of each edge makes a cycle: {exc}", file=source)) from None
+        raise FormatError(Problem(f"the last parent of each frame makes a cycle: {exc}", file=source)) from None
+    for name, held in moving.items():
+        ns = np.array([s.stamp_ns for s in held], dtype=np.int64)
+        stamps = (ns // _NS).astype(float) + (ns % _NS) / _NS  # sec + nanosec / 1e9: one rounding, not two
+        if np.any(stamps != stamps[0]):
+            tree.make_dynamic(name, interpolation="linear")
+            tree.set_transform(name, Transform.concatenate([s.transform for s in held]), stamp=stamps)
+    return tree
 
 
 def _message(edge: Edge, stamp_ns: int, ros: int) -> dict[str, Any]:
