@@ -446,8 +446,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
 
 def _cmd_plot(args: argparse.Namespace) -> int:
     tree = ft.load_scene(args.file)
-    # --at T (moving frames) belongs here: sample the tree at T, then plot that snapshot.
-    fig = ft.plot_frames(tree, relative_to=args.ref, frames=args.frames)
+    fig = ft.plot_frames(tree, relative_to=args.ref, frames=args.frames, at=args.at)
     out = args.output or os.path.splitext(os.path.basename(args.file))[0] + ".png"
     kind = os.path.splitext(out)[1].lower().lstrip(".")
     # No date, version or random ids in the file, so the same scene gives the same bytes.
@@ -467,6 +466,9 @@ def _picture(text: str) -> str:
 
 
 # --------------------------------------------------------------------------- parser
+_AT_HELP = "the time in seconds, for moving frames (default: the latest time all have data for)"
+
+
 def _port(text: str) -> int:
     try:
         port = int(text)
@@ -507,8 +509,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--in", dest="ref", required=True, metavar="REF", help="the frame to express it in")
     p.add_argument("--scene", required=True, metavar="FILE", help="scene file (YAML)")
     p.add_argument("--format", choices=("text", "json"), default="text")
-    p.add_argument("--at", type=float, metavar="T",
-                   help="the time in seconds, for moving frames (default: the latest time all have data for)")
+    p.add_argument("--at", type=float, metavar="T", help=_AT_HELP)
     p.set_defaults(run=_cmd_where)
 
     p = sub.add_parser("check", help="validate scene files; print every problem")
@@ -574,6 +575,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="where to write it, .png, .svg or .pdf (default: FILE's name with .png, here)")
     p.add_argument("--frames", nargs="+", metavar="FRAME", help="draw only these frames")
     p.add_argument("--dpi", type=float, default=130, help="resolution of a PNG (default: 130)")
+    p.add_argument("--at", type=float, metavar="T", help=_AT_HELP)
     p.set_defaults(run=_cmd_plot)
 
     p = sub.add_parser("serve", help="serve a scene file over HTTP")

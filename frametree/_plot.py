@@ -73,13 +73,13 @@ def _label_groups(names: list[str], origins: np.ndarray, side: float, max_labels
 
 def plot_frames(tree: FrameTree, *, relative_to: str | None = None, frames: Iterable[str] | None = None,
                 axis_length: float | None = None, max_labels: int = MAX_LABELS, ax: Any = None,
-                title: str | None = None) -> Figure:
+                title: str | None = None, at: float | None = None) -> Figure:
     """Draw the frames of ``tree`` as axis triads in 3-D.
 
     Parameters
     ----------
     tree : FrameTree
-        The frames to draw (a static snapshot: poses as they are now).
+        The frames to draw, moving frames at time ``at``.
     relative_to : str, optional
         The frame whose axes are the plot's axes; by default the root of the first of
         ``frames``, or the first root.
@@ -95,7 +95,12 @@ def plot_frames(tree: FrameTree, *, relative_to: str | None = None, frames: Iter
     ax : mpl_toolkits.mplot3d.axes3d.Axes3D, optional
         Axes to draw into; by default a new figure with one 3-D axes.
     title : str, optional
-        The axes' title; by default "N frames in REF".
+        The axes' title; by default "N frames in REF", with "at t=T s" when a drawn
+        frame moves.
+    at : float, optional
+        The time, in seconds, at which moving frames are drawn; by default the latest
+        time every moving frame on the drawn paths has data for (tf2's latest common
+        time, as ``FrameTree.poses``), which the default title then names.
 
     Returns
     -------
@@ -110,6 +115,8 @@ def plot_frames(tree: FrameTree, *, relative_to: str | None = None, frames: Iter
         ``relative_to`` or a name in ``frames`` is not in the tree.
     NoPathError
         A frame in ``frames`` hangs from another root than ``relative_to``.
+    ExtrapolationError
+        A moving frame on a drawn path has no data at ``at``.
     """
     roots = tree.roots()
     names = None if frames is None else list(dict.fromkeys(frames))
@@ -119,7 +126,15 @@ def plot_frames(tree: FrameTree, *, relative_to: str | None = None, frames: Iter
         relative_to = _root(tree, names[0]) if names else roots[0]
     if names is None:
         names = list(tree) if len(roots) == 1 else _same_tree(tree, relative_to)
-    poses = tree.poses(names, relative_to=relative_to)
+    when = ""
+    if at is not None:
+        when = f" at t={float(at):g} s"
+    elif any(tree.is_dynamic(n) for n in tree):
+        times = [t for n in names if (t := tree.latest_time(n, relative_to=relative_to)) is not None]
+        if times:
+            at = min(times)
+            when = f" at t={at:g} s (latest common time)"
+    poses = tree.poses(names, relative_to=relative_to, at=at)
     origins = np.asarray(poses.translation, dtype=float).reshape(-1, 3)
     axes = np.asarray(poses.as_rotation_matrix(), dtype=float).reshape(-1, 3, 3)
     center, side = _extent(origins) if len(names) else (np.zeros(3), 1.0)
@@ -151,7 +166,7 @@ def plot_frames(tree: FrameTree, *, relative_to: str | None = None, frames: Iter
     ax.set_xlabel(f"x ({unit})")
     ax.set_ylabel(f"y ({unit})")
     ax.set_zlabel(f"z ({unit})")
-    ax.set_title(title if title is not None else f"{len(names)} frames in {relative_to}")
+    ax.set_title(title if title is not None else f"{len(names)} frames in {relative_to}{when}")
     handles = [Line2D([], [], color=c, lw=1.8, label=f"{a} axis") for a, c in zip("xyz", AXIS_COLORS)]
     handles.append(Line2D([], [], color=_LINK_COLOR, lw=0.8, ls="--", label="parent - child"))
     ax.legend(handles=handles, loc="upper left", fontsize=8,

@@ -191,3 +191,47 @@ def test_import_frametree_stays_light() -> None:
     code = "import sys, frametree; print('matplotlib' in sys.modules, frametree.plot_frames.__module__)"
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert done.stdout.split() == ["False", "frametree._plot"]
+
+
+# --------------------------------------------------------------------------- moving frames
+# The oracle is the keyframes of scenes/turntable.yaml, worked by hand: the stand is 0.8 up;
+# marker_linear goes from (0.3, 0, 0) at t = 0 to (0, 0.3, 0) at t = 2 in the stand, on the
+# straight line, so at t = 0.5 it is a quarter of the way: (0.225, 0.075, 0); the platter
+# turns 0 -> 90 degrees about z, so at t = 1 it has turned 45 and the cup, 0.3 out on its
+# x axis, is at (0.3 cos 45, 0.3 sin 45, 0.8).
+TURNTABLE = ROOT / "scenes" / "turntable.yaml"
+TT_FRAMES = ["room", "stand", "platter", "cup", "marker_linear", "marker_sclerp"]
+R45 = 0.3 * np.sqrt(0.5)
+
+
+def test_moving_frames_are_drawn_at_the_time_asked() -> None:
+    tree = ft.load_scene(TURNTABLE)
+    assert list(tree) == TT_FRAMES
+    marker, cup, platter = TT_FRAMES.index("marker_linear"), TT_FRAMES.index("cup"), TT_FRAMES.index("platter")
+    early = ft.plot_frames(tree, at=0.5)
+    assert triads(early)["x"][marker, 0] == pytest.approx([0.225, 0.075, 0.8], abs=1e-9)
+    assert early.axes[0].get_title() == "6 frames in room at t=0.5 s"
+    late = triads(ft.plot_frames(tree, at=1.0))
+    assert late["x"][marker, 0] == pytest.approx([0.15, 0.15, 0.8], abs=1e-9)  # on the chord, half-way
+    assert late["x"][cup, 0] == pytest.approx([R45, R45, 0.8], abs=1e-9)
+    x_axis = late["x"][platter, 1] - late["x"][platter, 0]
+    assert x_axis / np.linalg.norm(x_axis) == pytest.approx([np.sqrt(0.5), np.sqrt(0.5), 0], abs=1e-9)
+
+
+def test_without_at_moving_frames_are_drawn_at_the_latest_common_time() -> None:
+    fig = ft.plot_frames(ft.load_scene(TURNTABLE))
+    assert fig.axes[0].get_title() == "6 frames in room at t=2 s (latest common time)"
+    segs = triads(fig)
+    assert segs["x"][TT_FRAMES.index("marker_linear"), 0] == pytest.approx([0, 0.3, 0.8], abs=1e-9)
+    assert segs["x"][TT_FRAMES.index("cup"), 0] == pytest.approx([0, 0.3, 0.8], abs=1e-9)
+    assert ft.plot_frames(ft.load_scene(ARM)).axes[0].get_title() == f"{len(ARM_FRAMES)} frames in world"
+
+
+def test_cli_at(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    png = tmp_path / "t.png"
+    assert main(["plot", str(TURNTABLE), "--at", "1", "-o", str(png)]) == 0
+    assert capsys.readouterr().out == f"{png}: 6 frames in room at t=1 s\n"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["plot", str(TURNTABLE), "--at", "3", "-o", str(png)]) != 0  # after the last keyframe
+    err = capsys.readouterr().err
+    assert "t=3" in err and "Traceback" not in err
