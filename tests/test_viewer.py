@@ -18,11 +18,13 @@ import time
 from pathlib import Path
 
 import httpx
+import numpy as np
 import pytest
 from service_helpers import SEED_SCENE, ServiceProcess, wait_until
 
 ROOT = Path(__file__).resolve().parents[1]
 ARM = ROOT / "scenes" / "robot_arm.yaml"
+TURNTABLE = ROOT / "scenes" / "turntable.yaml"
 
 CHROMIUM = next((p for p in map(shutil.which, ("chromium", "chromium-browser", "google-chrome")) if p), None)
 CHROMEDRIVER = shutil.which("chromedriver")
@@ -143,6 +145,26 @@ def test_token_guards_the_snapshot_not_the_page(token_server: ServiceProcess) ->
         assert "prop" not in http.get("/viewer/snapshot").text
         ok = http.get("/viewer/snapshot", headers={"Authorization": "Bearer s3cret"})
         assert ok.status_code == 200 and [f["name"] for f in ok.json()["frames"]] == ["scene", "container", "prop"]
+
+
+@pytest.fixture(scope="module")
+def turntable_server(tmp_path_factory: pytest.TempPathFactory):
+    path = tmp_path_factory.mktemp("viewer-turntable") / "turntable.yaml"
+    path.write_text(TURNTABLE.read_text())
+    with ServiceProcess(path) as proc:
+        yield proc
+
+
+def test_snapshot_gives_moving_frames_their_time_range(turntable_server: ServiceProcess) -> None:
+    # the keyframes of scenes/turntable.yaml: t = 0 and t = 2 for each moving frame
+    snap = httpx.get(turntable_server.url + "/viewer/snapshot").json()
+    spans = {f["name"]: f.get("time_range", "static") for f in snap["frames"]}
+    assert spans == {"room": "static", "stand": "static", "platter": [0.0, 2.0], "cup": "static",
+                     "marker_linear": [0.0, 2.0], "marker_sclerp": [0.0, 2.0]}
+    # a moving frame's edge there is its newest sample: a quarter turn about z
+    platter = next(f for f in snap["frames"] if f["name"] == "platter")
+    assert platter["translation"] == pytest.approx([0, 0, 0], abs=1e-12)
+    assert platter["rotation"] == pytest.approx([np.sqrt(0.5), 0, 0, np.sqrt(0.5)], abs=1e-12)
 
 
 # --------------------------------------------------------------------------- in the browser
@@ -311,6 +333,80 @@ def test_reads_that_need_a_token_show_nothing_without_it(browser, token_server: 
     wait_until(lambda: browser.execute_script("return window.frametreeViewer.state.status") == "needs-token",
                timeout=5)
     assert browser.execute_script("return window.frametreeViewer.state.names") == []
+
+
+@needs_browser
+def test_the_time_slider_moves_the_turntable(browser, turntable_server: ServiceProcess) -> None:
+    """Hand-worked from scenes/turntable.yaml's keyframes: the stand is 0.8 up; the platter turns
+    0 -> 90 degrees about z from t = 0 to t = 2, the cup 0.3 out on its x axis; marker_linear
+    goes from (0.3, 0, 0) to (0, 0.3, 0) in the stand on the straight line."""
+    r45 = 0.3 * np.sqrt(0.5)
+
+    def origins() -> dict:
+        return {n: f["origin"] for n, f in viewer_frames(browser).items()}
+
+    browser.get_log("browser")  # (start from an empty log)
+    open_viewer(browser, turntable_server.url + "/")
+    time = browser.execute_script("return window.frametreeViewer.time()")
+    assert time["range"] == [0, 2] and time["live"] is True
+    assert browser.execute_script("return document.getElementById('time').hidden") is False
+    assert origins()["cup"] == pytest.approx([0, 0.3, 0.8], abs=1e-6)  # live: the newest keyframe, t = 2
+
+    # the slider dragged to its first notch: the first keyframe, t = 0
+    browser.execute_script("const s = document.getElementById('time-slider'); s.value = 0;"
+                           "s.dispatchEvent(new Event('input'));")
+    wait_until(lambda: origins()["cup"] == pytest.approx([0.3, 0, 0.8], abs=1e-6), timeout=5, interval=0.02)
+    assert browser.execute_script("return window.frametreeViewer.time().at") == 0
+    assert origins()["marker_linear"] == pytest.approx([0.3, 0, 0.8], abs=1e-6)
+
+    # half-way, t = 1: the cup on the arc at 45 degrees; the linear marker on the chord
+    browser.execute_script("return window.frametreeViewer.setTime(1)")
+    wait_until(lambda: origins()["cup"] == pytest.approx([r45, r45, 0.8], abs=1e-6), timeout=5, interval=0.02)
+    assert origins()["marker_linear"] == pytest.approx([0.15, 0.15, 0.8], abs=1e-6)
+    assert origins()["marker_sclerp"] == pytest.approx([r45, r45, 0.8], abs=1e-6)
+
+    # the pose panel shows the pose at that time
+    browser.execute_script("window.frametreeViewer.select('cup')")
+    wait_until(lambda: (browser.execute_script("return window.frametreeViewer.state.pose") or {})
+               .get("frame") == "cup", timeout=5)
+    pose = browser.execute_script("return window.frametreeViewer.state.pose")
+    assert pose["translation"] == pytest.approx([r45, r45, 0.8], abs=1e-6)
+    assert "t=1 s" in browser.execute_script("return document.getElementById('pose-frame').textContent")
+
+    # back to live, the last notch
+    browser.execute_script("const s = document.getElementById('time-slider'); s.value = s.max;"
+                           "s.dispatchEvent(new Event('input'));")
+    wait_until(lambda: origins()["cup"] == pytest.approx([0, 0.3, 0.8], abs=1e-6), timeout=5, interval=0.02)
+    assert browser.execute_script("return window.frametreeViewer.time().live") is True
+    assert errors_in_log(browser) == []
+
+
+@needs_browser
+def test_streamed_samples_reach_the_slider_and_the_live_scene(browser, turntable_server: ServiceProcess) -> None:
+    open_viewer(browser, turntable_server.url + "/")
+    r = httpx.post(turntable_server.url + "/samples", json={
+        "declare": [{"frame": "probe", "parent": "stand"}],
+        "samples": [{"frame": "probe", "stamp": 0.5, "translation": [1, 0, 0]},
+                    {"frame": "probe", "stamp": 1.5, "translation": [2, 0, 0]}]})
+    assert r.status_code == 200, r.text
+    # a new live frame: the common range shrinks to the probe's samples
+    wait_until(lambda: browser.execute_script("return window.frametreeViewer.time().range") == [0.5, 1.5],
+               timeout=5, interval=0.02)
+    assert viewer_frames(browser)["probe"]["origin"] == pytest.approx([2, 0, 0.8])  # its newest sample
+    r = httpx.post(turntable_server.url + "/samples", json={
+        "samples": [{"frame": "probe", "stamp": 3.0, "translation": [3, 0, 0]}]})
+    assert r.status_code == 200, r.text
+    wait_until(lambda: browser.execute_script("return window.frametreeViewer.time().range") == [0.5, 2],
+               timeout=5, interval=0.02)
+    wait_until(lambda: viewer_frames(browser)["probe"]["origin"] == pytest.approx([3, 0, 0.8]), timeout=5,
+               interval=0.02)
+
+
+@needs_browser
+def test_no_slider_without_moving_frames(browser, arm_server: ServiceProcess) -> None:
+    open_viewer(browser, arm_server.url + "/")
+    assert browser.execute_script("return window.frametreeViewer.time().range") is None
+    assert browser.execute_script("return document.getElementById('time').hidden") is True
 
 
 @needs_browser

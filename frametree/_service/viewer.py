@@ -2,12 +2,14 @@
 
 The page and its files hold no scene data, so they are served without a token; the
 scene reaches the page only through guarded reads: ``GET /viewer/snapshot`` (every
-frame with its pose in its parent, and the ``seq`` of the last event, so the page can
-join the ``GET /events`` stream without missing or repeating a change) and ``GET /pose``
-for the numbers of a clicked frame. With ``--token-reads`` the page sends the token the
-user gives it (a field, or ``#token=...`` in the address, which never leaves the
-browser) as ``Authorization: Bearer``; it reads ``/events`` with ``fetch``, because
-``EventSource`` cannot send that header.
+frame with its pose in its parent, a moving frame's newest sample with the ``time_range``
+of its samples, and the ``seq`` of the last event, so the page can join the ``GET /events``
+stream without missing or repeating a change), ``GET /pose`` for the numbers of a clicked
+frame, and ``POST /poses`` for the moving frames' edges at the time its slider is set to.
+With ``--token-reads`` the page sends the token the user gives it (a field, or
+``#token=...`` in the address, which never leaves the browser) as ``Authorization:
+Bearer``; it reads ``/events`` with ``fetch``, because ``EventSource`` cannot send that
+header.
 """
 
 from __future__ import annotations
@@ -63,9 +65,12 @@ def make_viewer_router(ctx: Context) -> APIRouter:
         frames = []
         for name in tree:
             edge = tree.transform(name)
-            frames.append({"name": name, "parent": tree.parent(name),
-                           "translation": [float(v) for v in edge.translation],
-                           "rotation": [float(v) for v in edge.rotation]})
+            item = {"name": name, "parent": tree.parent(name), "translation": [float(v) for v in edge.translation],
+                    "rotation": [float(v) for v in edge.rotation]}
+            if tree.is_dynamic(name):  # the edge is its newest sample; the page's slider spans these
+                span = tree.time_range(name)
+                item["time_range"] = None if span is None else [float(span[0]), float(span[1])]
+            frames.append(item)
         return JSON({"seq": ctx.broker.seq, "length_unit": tree.length_unit, "frames": frames})
 
     @router.get("/viewer/{path:path}", include_in_schema=False)

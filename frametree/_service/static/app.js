@@ -10,8 +10,10 @@
 //
 // Conventions: quaternions arrive as [w, x, y, z] (frametree's order); three.js wants
 // (x, y, z, w). A frame's pose in its root is its parent's pose times its own edge.
-// Moving frames (edge histories): a time slider would set `state.at` and refetch; not
-// served yet.
+// Moving frames (edge histories): the snapshot gives each one's newest sample and the
+// time range of its samples. When there are any, a slider spans their common range, its
+// last notch "live" (the newest samples). Setting a time fetches the moving frames' edges
+// at it (POST /poses, one request per parent) and GET /pose of the clicked frame with `at`.
 
 import * as THREE from "three";
 import { OrbitControls } from "three/addons/controls/OrbitControls.js";
@@ -33,7 +35,12 @@ const state = {
   axisLength: 1,
   loads: 0,            // snapshots loaded
   drawn: -1,           // seq of the scene last drawn (-1 before the first drawing)
+  moving: new Map(),   // moving frame -> [first, last] stamp of its samples (null: none)
+  range: null,         // [start, end] every moving frame has data for; null: none
+  at: null,            // the slider's time in seconds; null: live (each frame's newest sample)
+  timed: 0,            // edges at `at` received (a counter, for tests)
 };
+const STEPS = 1000;    // slider notches over the range; notch STEPS + 1 is "live"
 const tokenInAddress = () => new URLSearchParams(location.hash.slice(1)).get("token") || "";
 let token = tokenInAddress();
 
@@ -353,11 +360,12 @@ async function showPose() {
   if (!frame || !state.frames.has(frame) || !ref) { $("pose").hidden = true; return; }
   const mine = ++poseRequest;
   const query = new URLSearchParams({ frame, relative_to: ref });
+  if (state.at !== null) query.set("at", String(state.at));
   const resp = await fetch(`pose?${query}`, { headers: authHeaders(), cache: "no-store" });
   const body = await resp.json();
   if (mine !== poseRequest) return;
   $("pose").hidden = false;
-  $("pose-frame").textContent = frame;
+  $("pose-frame").textContent = state.at === null ? frame : `${frame} at t=${fmt(state.at)} s`;
   const rows = [];
   if (!resp.ok) {
     state.pose = null;
@@ -389,6 +397,8 @@ async function showPose() {
 function load(snapshot) {
   state.names = snapshot.frames.map((f) => f.name);
   state.frames = new Map(snapshot.frames.map((f) => [f.name, { parent: f.parent, translation: f.translation, rotation: f.rotation }]));
+  state.moving = new Map(snapshot.frames.filter((f) => "time_range" in f).map((f) => [f.name, f.time_range]));
+  updateRange();
   state.world = new Map();
   state.seq = snapshot.seq;
   state.unit = snapshot.length_unit;
@@ -409,9 +419,92 @@ function apply(event) {
     const t = event.transform;
     state.frames.set(frame, { parent: event.parent, translation: t.translation,
       rotation: [t.rotation.w, t.rotation.x, t.rotation.y, t.rotation.z] });
+  } else if (kind === "samples") {
+    if (event.declared?.length) return true;  // new live frames: read the snapshot again
+    for (const [name, { stamps, dual_quaternions: dqs }] of Object.entries(event.frames || {})) {
+      const f = state.frames.get(name);
+      if (!f || !stamps.length) continue;
+      let first = 0, last = 0;
+      stamps.forEach((t, i) => { if (t < stamps[first]) first = i; if (t > stamps[last]) last = i; });
+      const span = state.moving.get(name) || [stamps[first], stamps[last]];
+      state.moving.set(name, [Math.min(span[0], stamps[first]), Math.max(span[1], stamps[last])]);
+      if (stamps[last] >= span[1] && state.at === null) state.frames.set(name, { ...f, ...edgeOf(dqs[last]) });
+    }
+    updateRange();
   }
   return kind === "reloaded" || kind === "bulk" || kind === "resync";  // read the snapshot again
 }
+
+// ------------------------------------------------------------------ time (moving frames)
+function updateRange() {
+  const spans = [...state.moving.values()];
+  const start = Math.max(...spans.map((s) => (s ? s[0] : Infinity)));
+  const end = Math.min(...spans.map((s) => (s ? s[1] : -Infinity)));
+  state.range = spans.length && start <= end ? [start, end] : null;
+  $("time").hidden = state.range === null;
+  if (state.range === null) state.at = null;
+  showTime();
+}
+
+function showTime() {
+  const slider = $("time-slider");
+  if (state.range === null) return;
+  const [start, end] = state.range;
+  slider.value = state.at === null ? STEPS + 1 : Math.round((state.at - start) / ((end - start) || 1) * STEPS);
+  $("time-value").textContent = state.at === null ? `live (newest samples)` : `t = ${fmt(state.at)} s`;
+  $("time-range").textContent = `${fmt(start)} … ${fmt(end)} s`;
+}
+
+function edgeOf(dq) {
+  // a unit dual quaternion [w, x, y, z, dw, dx, dy, dz] -> translation t = 2 d r* and rotation r
+  const [a, b, c, d, e, f, g, h] = dq;
+  const t = [2 * (-e * b + f * a - g * d + h * c), 2 * (-e * c + f * d + g * a - h * b), 2 * (-e * d - f * c + g * b + h * a)];
+  return { translation: t, rotation: [a, b, c, d] };
+}
+
+let timeRequest = 0;
+async function fetchEdgesAt(at) {
+  // the moving frames' edges at `at` (null: their newest samples), one POST /poses per parent
+  const mine = ++timeRequest;
+  const byParent = new Map();
+  for (const name of state.moving.keys()) {
+    const parent = state.frames.get(name)?.parent;
+    if (parent == null) continue;
+    if (!byParent.has(parent)) byParent.set(parent, []);
+    byParent.get(parent).push(name);
+  }
+  const replies = await Promise.all([...byParent].map(async ([parent, frames]) => {
+    const body = at === null ? { frames, relative_to: parent } : { frames, relative_to: parent, at };
+    const resp = await fetch("poses", { method: "POST", headers: { ...authHeaders(), "Content-Type": "application/json" },
+      body: JSON.stringify(body), cache: "no-store" });
+    return resp.ok ? (await resp.json()).poses : [];
+  }));
+  if (mine !== timeRequest) return;
+  for (const { frame, dual_quaternion } of replies.flat()) {
+    const f = state.frames.get(frame);
+    if (f) state.frames.set(frame, { ...f, ...edgeOf(dual_quaternion) });
+  }
+  state.world = new Map();
+  state.timed++;
+  scheduleRebuild();
+}
+
+/** Show the scene at time `at` in seconds (null: live); resolves once the edges are in. */
+async function setTime(at) {
+  state.at = at === null || state.range === null ? null : Math.min(Math.max(at, state.range[0]), state.range[1]);
+  showTime();
+  const edges = fetchEdgesAt(state.at);
+  if (state.selected) showPose();
+  await edges;
+}
+
+$("time-slider").addEventListener("input", (e) => {
+  const v = Number(e.target.value);
+  if (state.range === null) return;
+  const [start, end] = state.range;
+  setTime(v > STEPS ? null : start + (end - start) * v / STEPS);
+});
+$("time-live").addEventListener("click", () => setTime(null));
 
 async function fetchSnapshot(signal) {
   const resp = await fetch("viewer/snapshot", { headers: authHeaders(), cache: "no-store", signal });
@@ -448,6 +541,7 @@ async function connect() {
     synced = false;
     const snap = await fetchSnapshot(signal);
     load(snap);
+    if (state.at !== null) await fetchEdgesAt(state.at);  // the snapshot's edges are the newest samples
     const later = pending;
     pending = [];
     synced = true;
@@ -525,6 +619,11 @@ window.frametreeViewer = {
   screenOf,
   select,
   pick,
+  /** the slider: {range: [start, end] | null, at: seconds | null (live), moving: {frame: [first, last]}} */
+  time() {
+    return { range: state.range, at: state.at, live: state.at === null, moving: Object.fromEntries(state.moving) };
+  },
+  setTime,
 };
 
 connect();
