@@ -49,12 +49,17 @@ CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic
 
 
 # --------------------------------------------------------------------------- without a browser
-@pytest.fixture(scope="module")
-def arm_server(tmp_path_factory: pytest.TempPathFactory):
-    path = tmp_path_factory.mktemp("viewer") / "robot_arm.yaml"
-    path.write_text(ARM.read_text())
+def serve_copy(tmp_path_factory: pytest.TempPathFactory, scene: Path):
+    """A service over a copy of ``scene`` (the tests write to it)."""
+    path = tmp_path_factory.mktemp("viewer") / scene.name
+    path.write_text(scene.read_text())
     with ServiceProcess(path) as proc:
         yield proc
+
+
+@pytest.fixture(scope="module")
+def arm_server(tmp_path_factory: pytest.TempPathFactory):
+    yield from serve_copy(tmp_path_factory, ARM)
 
 
 @pytest.fixture(scope="module")
@@ -149,10 +154,7 @@ def test_token_guards_the_snapshot_not_the_page(token_server: ServiceProcess) ->
 
 @pytest.fixture(scope="module")
 def turntable_server(tmp_path_factory: pytest.TempPathFactory):
-    path = tmp_path_factory.mktemp("viewer-turntable") / "turntable.yaml"
-    path.write_text(TURNTABLE.read_text())
-    with ServiceProcess(path) as proc:
-        yield proc
+    yield from serve_copy(tmp_path_factory, TURNTABLE)
 
 
 def test_snapshot_gives_moving_frames_their_time_range(turntable_server: ServiceProcess) -> None:
