@@ -55,6 +55,21 @@ function setStatus(kind, text) {
   el.textContent = text;
 }
 
+/** `fn` wrapped so that any number of calls before the next animation frame run it once;
+ * `.pending` says whether a run is waiting for that frame. */
+function oncePerFrame(fn) {
+  const run = () => {
+    if (!run.pending) {
+      run.pending = true;
+      requestAnimationFrame(() => { run.pending = false; fn(); });
+    }
+  };
+  run.pending = false;
+  return run;
+}
+const scheduleRebuild = oncePerFrame(() => rebuild());
+const requestRender = oncePerFrame(() => render());
+
 // ------------------------------------------------------------------ three.js scene
 const canvas = $("scene");
 const labelCanvas = $("labels");
@@ -105,13 +120,6 @@ function originOf(name) {
 }
 
 let fitted = false;
-let rebuildQueued = false;
-function scheduleRebuild() {
-  if (!rebuildQueued) {
-    rebuildQueued = true;
-    requestAnimationFrame(() => { rebuildQueued = false; rebuild(); });
-  }
-}
 
 function rebuild() {
   state.world = new Map();
@@ -199,13 +207,6 @@ function updateMarker() {
 }
 
 // ------------------------------------------------------------------ drawing
-let renderQueued = false;
-function requestRender() {
-  if (!renderQueued) {
-    renderQueued = true;
-    requestAnimationFrame(() => { renderQueued = false; render(); });
-  }
-}
 
 function resize() {
   const { clientWidth: w, clientHeight: h } = canvas;
@@ -226,7 +227,7 @@ function render() {
   resize();
   renderer.render(scene, camera);
   drawLabels();
-  if (!rebuildQueued && state.loads) state.drawn = state.seq;
+  if (!scheduleRebuild.pending && state.loads) state.drawn = state.seq;
 }
 
 function drawLabels() {
