@@ -1,0 +1,470 @@
+"""``Bus``: frames over Eclipse Zenoh, for more than one machine (the ``zenoh`` extra).
+
+Any process publishes the samples of its own frames on the bus; every follower
+(``Bus.mirror()``, a ``frametree serve --zenoh``) sees them all. Zenoh is peer to peer:
+nothing else to run. zenoh is imported when a ``Bus`` is opened, so ``import frametree``
+stays light and a missing extra errors only then (``MissingExtraError``).
+
+**Key expressions** (``<scene>`` is the bus scene name, ``default`` unless given; a
+frame name is percent-encoded as ``urllib.parse.quote(name, safe="")``, so ``arm_1``
+stays ``arm_1`` and ``a/b`` becomes ``a%2Fb``):
+
+* ``frametree/<scene>/samples/<frame>``: samples of the live frame ``<frame>``;
+* ``frametree/<scene>/static/<frame>``: the static frame ``<frame>`` (a put sets it, a
+  zenoh delete removes it). Publishers of static frames answer a zenoh ``get`` on
+  ``frametree/<scene>/static/**`` with them, so a follower that starts late has them.
+
+**Payloads** are JSON objects (UTF-8), poses in the forms of a scene file's frame:
+
+* samples: ``{"parent": "base", "interpolation": "linear", "units": {"angle": "deg"},
+  "samples": [...]}``, where ``samples`` holds samples as ``POST /samples`` takes them,
+  without ``frame`` (the key names it): ``{"stamp": 1.5, "translation": [0, 0, 1],
+  "rotation": {"axis": [0, 0, 1], "angle": 90}}``, or a stack ``{"stamps": [...],
+  "dual_quaternions": [[8 numbers], ...]}`` (what ``Bus.publish`` sends).
+  ``interpolation`` (``linear``, ``sclerp``, ``step``) and ``units`` may be left out;
+* static: a scene file's frame, ``{"parent": "base", "translation": [...],
+  "rotation": {...}}`` (any pose form; ``units`` as above).
+
+A follower ignores a message it cannot use (not JSON, a bad pose, a frame already
+known with another parent, a cycle): it logs why on the ``frametree.bus`` logger and
+counts it in ``rejected``; it never stops following.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import threading
+import time
+from collections.abc import Iterable, Mapping
+from typing import Any
+from urllib.parse import quote, unquote
+
+import numpy as np
+
+import frametree as ft
+
+from ._client import Event
+from ._mirror import Mirror, _Gap
+
+__all__ = ["Bus", "BusMirror", "decode_samples", "decode_static", "samples_payload", "static_payload",
+           "require_zenoh"]
+
+log = logging.getLogger("frametree.bus")
+
+PREFIX = "frametree"
+INTERPOLATIONS = ("linear", "sclerp", "step")
+
+
+def require_zenoh() -> Any:
+    """The ``zenoh`` module, or ``MissingExtraError`` naming the install."""
+    try:
+        import zenoh
+    except ImportError:
+        raise ft.MissingExtraError("eclipse-zenoh", "the zenoh bus", "zenoh") from None
+    return zenoh
+
+
+# --------------------------------------------------------------------------- keys and payloads
+def key(scene: str, kind: str, frame: str) -> str:
+    """The key expression of ``frame``'s ``kind`` (``samples`` or ``static``) in ``scene``."""
+    return f"{PREFIX}/{quote(scene, safe='')}/{kind}/{quote(frame, safe='')}"
+
+
+def frame_of(key_expr: str) -> tuple[str, str]:
+    """``(kind, frame)`` of a key expression ``frametree/<scene>/<kind>/<frame>``."""
+    parts = str(key_expr).split("/")
+    if len(parts) != 4 or parts[0] != PREFIX or parts[2] not in ("samples", "static"):
+        raise ft.FrameTreeError(f"expected a key {PREFIX}/<scene>/samples|static/<frame>, got {str(key_expr)!r}")
+    name = unquote(parts[3])
+    problem = ft.frame_name_problem(name)
+    if problem:
+        raise ft.FrameTreeError(f"{key_expr}: {problem}")
+    return parts[2], name
+
+
+def _body(payload: bytes | str, where: str) -> dict[str, Any]:
+    try:
+        body = json.loads(payload)
+    except (ValueError, RecursionError) as exc:
+        raise ft.FrameTreeError(f"{where}: expected a JSON object, got text that is not JSON ({exc})") from None
+    if not isinstance(body, dict):
+        raise ft.FrameTreeError(f"{where}: expected a JSON object, got {type(body).__name__}")
+    return body
+
+
+def _angle_unit(body: Mapping[str, Any], where: str) -> str:
+    units = body.get("units") or {}
+    angle = units.get("angle", "deg") if isinstance(units, dict) else None
+    if angle not in ("deg", "rad"):
+        raise ft.FrameTreeError(f"{where}: units: expected {{\"angle\": \"deg\" or \"rad\"}}, got {json.dumps(units)}")
+    return angle
+
+
+def _parent(body: Mapping[str, Any], where: str, *, required: bool) -> str | None:
+    parent = body.get("parent")
+    if parent is None and not required:
+        return None
+    problem = ft.frame_name_problem(parent)
+    if problem:
+        raise ft.FrameTreeError(f"{where}: parent: {problem}")
+    return parent
+
+
+def _located(exc: ft.SceneError, where: str) -> ft.FrameTreeError:
+    return ft.FrameTreeError(f"{where}: " + "; ".join(str(p) for p in exc.problems))
+
+
+def decode_samples(frame: str, payload: bytes | str) -> tuple[str, str, np.ndarray, ft.Transform]:
+    """A samples payload of ``frame``: ``(parent, interpolation, stamps (N,), transforms)``;
+    ``FrameTreeError`` saying what is wrong."""
+    where = f"samples of {frame!r}"
+    body = _body(payload, where)
+    extra = set(body) - {"parent", "interpolation", "units", "samples"}
+    if extra:
+        raise ft.FrameTreeError(f"{where}: unknown key(s) {sorted(extra)} (expected parent, interpolation, "
+                                "units, samples)")
+    parent = _parent(body, where, required=True)
+    interpolation = body.get("interpolation", "linear")
+    if interpolation not in INTERPOLATIONS:
+        raise ft.FrameTreeError(f"{where}: interpolation: expected linear, sclerp or step, "
+                                f"got {json.dumps(interpolation)[:40]}")
+    items = body.get("samples")
+    if not isinstance(items, list) or not all(isinstance(item, dict) and "frame" not in item for item in items):
+        raise ft.FrameTreeError(f"{where}: samples: expected a list of samples without 'frame' (the key names "
+                                f"it), got {json.dumps(items)[:80]}")
+    try:
+        _, stamps, transforms = ft.parse_samples([{**item, "frame": frame} for item in items],
+                                                 angle_unit=_angle_unit(body, where))
+    except ft.SceneError as exc:
+        raise _located(exc, f"{where}: samples") from None
+    return parent, interpolation, stamps, transforms
+
+
+def decode_static(frame: str, payload: bytes | str) -> tuple[str | None, ft.Transform]:
+    """A static payload of ``frame``: ``(parent, tf_parent_frame)``."""
+    where = f"static frame {frame!r}"
+    body = _body(payload, where)
+    _parent(body, where, required=False)
+    try:
+        parent, transform, _ = ft.parse_frame({k: v for k, v in body.items() if k != "units"},
+                                              angle_unit=_angle_unit(body, where))
+    except ft.SceneError as exc:
+        raise _located(exc, where) from None
+    return parent, transform
+
+
+def samples_payload(parent: str, interpolation: str, stamps: np.ndarray, transforms: ft.Transform) -> bytes:
+    """The stacked samples payload ``Bus.publish`` sends."""
+    dq = transforms.dual_quaternion.reshape(-1, 8)
+    return json.dumps({"parent": parent, "interpolation": interpolation,
+                       "samples": [{"stamps": stamps.tolist(), "dual_quaternions": dq.tolist()}]},
+                      separators=(",", ":")).encode()
+
+
+def static_payload(parent: str | None, transform: ft.Transform) -> bytes:
+    """The static payload ``Bus.publish_static`` sends (the ``dual_quaternion`` form; a root, whose
+    pose is the identity, is ``{"parent": null}``)."""
+    if parent is None:
+        return b'{"parent":null}'
+    dq = transform.dual_quaternion.tolist()
+    return json.dumps({"parent": parent, "dual_quaternion": {"real": dq[:4], "dual": dq[4:]}},
+                      separators=(",", ":")).encode()
+
+
+def _stamps(stamp: Any, count: int) -> np.ndarray:
+    stamps = np.atleast_1d(np.asarray(stamp, dtype=float))
+    if stamps.ndim != 1 or len(stamps) != count or not np.all(np.isfinite(stamps)):
+        raise ft.FrameTreeError(f"stamp: expected {count} finite time(s) in seconds, one per transform, "
+                                f"got {np.asarray(stamp).tolist()!r}"[:200])
+    return stamps
+
+
+# --------------------------------------------------------------------------- the bus
+def _config(zenoh: Any, config: str | os.PathLike[str] | None, listen: Iterable[str], connect: Iterable[str],
+            multicast: bool | None) -> Any:
+    cfg = zenoh.Config.from_file(config) if config is not None else zenoh.Config()
+    listen, connect = list(listen), list(connect)
+    if config is None:
+        cfg.insert_json5("mode", '"peer"')
+    if listen:
+        cfg.insert_json5("listen/endpoints", json.dumps(listen))
+    if connect:
+        cfg.insert_json5("connect/endpoints", json.dumps(connect))
+    if multicast is None:
+        multicast = not (listen or connect or config is not None)
+    if config is None or not multicast:
+        cfg.insert_json5("scouting/multicast/enabled", json.dumps(bool(multicast)))
+    return cfg
+
+
+class Bus:
+    """One zenoh session carrying frames of one bus scene; use ``with`` or ``close()``.
+
+    Parameters
+    ----------
+    scene : str
+        The bus scene name, in every key expression (``frametree/<scene>/...``).
+    listen, connect : iterable of str
+        Zenoh endpoints, e.g. ``tcp/127.0.0.1:7447``. Peers find each other through
+        them; with any given, multicast scouting is off unless ``multicast=True``.
+    config : path, optional
+        A zenoh configuration file (JSON5), for anything else (routers, TLS, ...).
+    multicast : bool, optional
+        Multicast scouting on the local network (on by default only when no endpoint
+        and no configuration is given: the zenoh default).
+
+    Raises
+    ------
+    MissingExtraError
+        The ``eclipse-zenoh`` package is not installed.
+    FrameTreeError
+        Zenoh could not open the session (a bad endpoint, a port in use).
+    """
+
+    def __init__(self, scene: str = "default", *, listen: Iterable[str] = (), connect: Iterable[str] = (),
+                 config: str | os.PathLike[str] | None = None, multicast: bool | None = None) -> None:
+        zenoh = require_zenoh()
+        if not isinstance(scene, str) or not scene:
+            raise ft.FrameTreeError(f"scene: expected a non-empty name, got {scene!r}")
+        self.scene = scene
+        self.zenoh = zenoh
+        try:
+            self.session = zenoh.open(_config(zenoh, config, listen, connect, multicast))
+        except zenoh.ZError as exc:
+            raise ft.FrameTreeError(f"zenoh: could not open a session: {exc}") from None
+        self._lock = threading.Lock()
+        self._frames: dict[str, tuple[str, str]] = {}  # live frames published: name -> (parent, interpolation)
+        self._static: dict[str, bytes] = {}  # static frames published: name -> payload
+        self._publishers: dict[str, Any] = {}
+        self._static_queryable: Any = None
+
+    def key(self, kind: str, frame: str) -> str:
+        """The key expression of ``frame``'s ``kind`` (``samples`` or ``static``) on this bus."""
+        return key(self.scene, kind, frame)
+
+    def keys(self, kind: str) -> str:
+        """The key expression of every frame's ``kind`` on this bus: ``frametree/<scene>/<kind>/*``."""
+        return f"{PREFIX}/{quote(self.scene, safe='')}/{kind}/*"
+
+    # ------------------------------------------------------------------ publishing
+    def publish(self, frame: str, transform: ft.Transform, stamp: Any, *, parent: str | None = None,
+                interpolation: str | None = None) -> None:
+        """Publish samples of the live frame ``frame``: one transform (``tf_parent_frame``) and one
+        stamp, or a stack of N and N stamps.
+
+        ``parent`` (and ``interpolation``, ``linear`` by default) is needed the first time;
+        later it is remembered (and giving another is an error: a frame has one parent).
+        """
+        problem = ft.frame_name_problem(frame)
+        if problem:
+            raise ft.FrameTreeError(problem)
+        if not isinstance(transform, ft.Transform):
+            raise ft.FrameTreeError(f"transform: expected a frametree.Transform, got {type(transform).__name__}")
+        known = self._frames.get(frame)
+        if known is None:
+            if parent is None:
+                raise ft.FrameTreeError(f"frame {frame!r}: expected a parent the first time it is published, "
+                                        "got none")
+            problem = ft.frame_name_problem(parent)
+            if problem:
+                raise ft.FrameTreeError(f"parent: {problem}")
+            interpolation = interpolation or "linear"
+            if interpolation not in INTERPOLATIONS:
+                raise ft.FrameTreeError(f"interpolation: expected linear, sclerp or step, got {interpolation!r}")
+            known = (parent, interpolation)
+        elif (parent or known[0], interpolation or known[1]) != known:
+            raise ft.FrameTreeError(f"frame {frame!r} is published with parent {known[0]!r} and {known[1]} "
+                                    f"interpolation, got {parent!r} and {interpolation}")
+        transforms = ft.Transform.from_dual_quaternion(transform.dual_quaternion.reshape(-1, 8))
+        payload = samples_payload(*known, _stamps(stamp, len(transforms)), transforms)
+        with self._lock:
+            self._frames[frame] = known
+            publisher = self._publishers.get(frame)
+            if publisher is None:
+                publisher = self._publishers[frame] = self.session.declare_publisher(
+                    self.key("samples", frame), encoding=self.zenoh.Encoding.APPLICATION_JSON)
+        publisher.put(payload)
+
+    def publish_static(self, frame: str, transform: ft.Transform, *, parent: str | None) -> None:
+        """Publish the static frame ``frame`` (``tf_parent_frame``; ``parent=None`` for a root).
+        This bus answers late followers' queries with it until ``remove_static``."""
+        problem = ft.frame_name_problem(frame) or (parent is not None and ft.frame_name_problem(parent))
+        if problem:
+            raise ft.FrameTreeError(problem)
+        payload = static_payload(parent, transform)
+        with self._lock:
+            self._static[frame] = payload
+            if self._static_queryable is None:
+                self._static_queryable = self.session.declare_queryable(self.keys("static"), self._answer)
+        self.session.put(self.key("static", frame), payload, encoding=self.zenoh.Encoding.APPLICATION_JSON)
+
+    def remove_static(self, frame: str) -> None:
+        """Remove the static frame ``frame`` (a zenoh delete; followers remove it, reparenting its
+        children to its parent)."""
+        with self._lock:
+            self._static.pop(frame, None)
+        self.session.delete(self.key("static", frame))
+
+    def _answer(self, query: Any) -> None:
+        with self._lock:
+            static = list(self._static.items())
+        for name, payload in static:
+            name_key = self.key("static", name)
+            if query.key_expr.intersects(name_key):
+                query.reply(name_key, payload)
+
+    # ------------------------------------------------------------------ following
+    def mirror(self, *, history: float = 10.0, timeout: float = 2.0) -> BusMirror:
+        """A local ``FrameTree`` following every frame of this bus scene (``BusMirror``)."""
+        return BusMirror(self, history=history, timeout=timeout)
+
+    def subscribe(self, callback: Any, *, remote_only: bool = False) -> Any:
+        """Declare a subscriber on every frame of this bus scene: ``callback(kind, frame, payload)``
+        with ``kind`` ``samples``, ``static`` or ``removed`` (a static frame's delete)."""
+        zenoh = self.zenoh
+
+        def on_sample(sample: Any) -> None:
+            try:
+                kind, frame = frame_of(sample.key_expr)
+                if sample.kind == zenoh.SampleKind.DELETE:
+                    kind = "removed"
+                callback(kind, frame, sample.payload.to_bytes())
+            except Exception as exc:  # a follower never stops for one message
+                log.warning("ignored a bus message on %s: %s", sample.key_expr, exc)
+
+        origin = zenoh.Locality.REMOTE if remote_only else zenoh.Locality.ANY
+        return self.session.declare_subscriber(f"{PREFIX}/{quote(self.scene, safe='')}/*/*", on_sample,
+                                               allowed_origin=origin)
+
+    def query_static(self, timeout: float) -> list[tuple[str, bytes]]:
+        """The static frames that publishers on the bus answer with: ``[(frame, payload)]``."""
+        found = []
+        for reply in self.session.get(self.keys("static"), timeout=timeout):
+            if reply.ok is not None:
+                try:
+                    found.append((frame_of(reply.ok.key_expr)[1], reply.ok.payload.to_bytes()))
+                except ft.FrameTreeError as exc:
+                    log.warning("ignored a bus reply: %s", exc)
+        return found
+
+    def close(self) -> None:
+        """Close the zenoh session (its publishers and subscribers with it)."""
+        if not self.session.is_closed():
+            self.session.close()
+
+    def __enter__(self) -> Bus:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        return f"Bus(scene={self.scene!r})"
+
+
+class BusMirror(Mirror):
+    """A ``Mirror`` that follows a bus instead of a service: a local ``FrameTree`` holding every
+    frame published on the bus scene, with the same queries (``pose(..., at=)``, ``poses``,
+    ``transform_points``, ``latest_time``, ``tree()``).
+
+    Changes are applied as the service mirror applies events. A live frame whose parent
+    is not known yet hangs below a root of that name until the parent's static frame
+    arrives. ``seq`` counts the messages applied, ``rejected`` those ignored (logged).
+    """
+
+    def __init__(self, bus: Bus, *, history: float = 10.0, timeout: float = 2.0) -> None:
+        self.url = bus.key("*", "*")
+        self._bus = bus
+        self._lock = threading.Lock()
+        self._changed = threading.Condition(self._lock)
+        self._serial = threading.Lock()  # one message at a time (zenoh calls back from its threads)
+        self._tree = ft.FrameTree(history=history)
+        self.instance, self.seq, self.snapshots, self.rejected = "bus", 0, 0, 0
+        self._subscriber = bus.subscribe(self._receive)
+        for frame, payload in bus.query_static(timeout):
+            self._receive("static", frame, payload)
+
+    def _receive(self, kind: str, frame: str, payload: bytes) -> None:
+        with self._serial:
+            self._take(kind, frame, payload)
+
+    def _take(self, kind: str, frame: str, payload: bytes) -> None:
+        try:
+            if kind == "samples":
+                parent, interpolation, stamps, transforms = decode_samples(frame, payload)
+                self._samples(frame, parent, interpolation, stamps, transforms)
+            elif kind == "static":
+                self._static(frame, *decode_static(frame, payload))
+            elif frame in self:
+                self._event("deleted", frame, None, None, {})
+        except ft.FrameTreeError as exc:
+            with self._lock:
+                self.rejected += 1
+            log.warning("ignored a bus message: %s", exc)
+
+    def _event(self, kind: str, frame: str | None, parent: str | None, transform: ft.Transform | None,
+               data: dict[str, Any]) -> None:
+        try:
+            self._apply(Event(self.seq + 1, kind, frame, parent, transform, "bus", data))
+        except _Gap:
+            raise ft.FrameTreeError(f"frame {frame!r}: {kind} does not fit the mirrored tree") from None
+
+    def _root(self, name: str) -> None:
+        if name not in self:
+            self._event("created", name, None, ft.Transform.identity(), {})
+
+    def _samples(self, frame: str, parent: str, interpolation: str, stamps: np.ndarray,
+                 transforms: ft.Transform) -> None:
+        declared: list[dict[str, str]] = []
+        if frame in self:
+            with self._lock:
+                known = (self._tree.parent(frame), self._tree.is_dynamic(frame)
+                         and self._tree.interpolation(frame))
+            if known != (parent, interpolation):
+                raise ft.FrameTreeError(f"samples of {frame!r}: expected parent {known[0]!r} and "
+                                        f"{known[1] or 'no'} interpolation as before, got {parent!r} and "
+                                        f"{interpolation}")
+        else:
+            self._root(parent)
+            declared = [{"frame": frame, "parent": parent, "interpolation": interpolation}]
+        dq = transforms.dual_quaternion.reshape(-1, 8)
+        self._event("samples", None, None, None, {"declared": declared, "frames": {
+            frame: {"stamps": stamps, "dual_quaternions": dq}}})
+
+    def _static(self, frame: str, parent: str | None, transform: ft.Transform) -> None:
+        if parent is not None:
+            self._root(parent)
+        self._event("replaced" if frame in self else "created", frame, parent, transform, {})
+
+    def wait_for(self, frame: str, stamp: float | None = None, timeout: float = 10.0) -> bool:
+        """Wait until the mirror holds ``frame`` (with a sample at ``stamp`` or later, if given);
+        whether it does."""
+        deadline = time.monotonic() + timeout
+
+        def there() -> bool:
+            if frame not in self._tree:
+                return False
+            if stamp is None:
+                return True
+            span = self._tree.time_range(frame) if self._tree.is_dynamic(frame) else None
+            return span is not None and span[1] >= stamp
+
+        with self._changed:
+            while not there():
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return False
+                self._changed.wait(left)
+        return True
+
+    def close(self) -> None:
+        """Stop following (the mirrored tree stays readable; the bus stays open)."""
+        try:
+            self._subscriber.undeclare()
+        except self._bus.zenoh.ZError:  # the session is closed already
+            pass
+
+    def __repr__(self) -> str:
+        return f"BusMirror(scene={self._bus.scene!r}, frames={len(self._tree)})"
