@@ -281,6 +281,11 @@ class Bus:
         payload = samples_payload(*known, _stamps(stamp, len(transforms)), transforms)
         with self._lock:
             self._frames[frame] = known
+        self.put_samples(frame, payload)
+
+    def put_samples(self, frame: str, payload: bytes) -> None:
+        """Put a samples payload (unchecked: see ``samples_payload``) on ``frame``'s key."""
+        with self._lock:
             publisher = self._publishers.get(frame)
             if publisher is None:
                 publisher = self._publishers[frame] = self.session.declare_publisher(
@@ -338,10 +343,11 @@ class Bus:
         return self.session.declare_subscriber(f"{PREFIX}/{quote(self.scene, safe='')}/*/*", on_sample,
                                                allowed_origin=origin)
 
-    def query_static(self, timeout: float) -> list[tuple[str, bytes]]:
-        """The static frames that publishers on the bus answer with: ``[(frame, payload)]``."""
+    def query(self, kind: str, timeout: float) -> list[tuple[str, bytes]]:
+        """What the bus answers for every frame's ``kind`` (``static``: its publishers' static
+        frames; ``samples``: a bridged service's live frames): ``[(frame, payload)]``."""
         found = []
-        for reply in self.session.get(self.keys("static"), timeout=timeout):
+        for reply in self.session.get(self.keys(kind), timeout=timeout):
             if reply.ok is not None:
                 try:
                     found.append((frame_of(reply.ok.key_expr)[1], reply.ok.payload.to_bytes()))
@@ -383,8 +389,9 @@ class BusMirror(Mirror):
         self._tree = ft.FrameTree(history=history)
         self.instance, self.seq, self.snapshots, self.rejected = "bus", 0, 0, 0
         self._subscriber = bus.subscribe(self._receive)
-        for frame, payload in bus.query_static(timeout):
-            self._receive("static", frame, payload)
+        for kind in ("static", "samples"):  # what was published before this mirror started
+            for frame, payload in bus.query(kind, timeout):
+                self._receive(kind, frame, payload)
 
     def _receive(self, kind: str, frame: str, payload: bytes) -> None:
         with self._serial:

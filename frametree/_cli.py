@@ -438,10 +438,19 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     token = args.token if args.token is not None else os.environ.get("FRAMETREE_TOKEN") or None
     try:
         ft.serve(args.scene, host=args.host, port=args.port, token=token, token_reads=args.token_reads,
-                 allow_hosts=args.allow_host, history=args.history)
+                 allow_hosts=args.allow_host, history=args.history, zenoh=_zenoh_options(args))
     except SystemExit as exc:  # uvicorn exits when it cannot bind; it has said why on stderr
         return EXIT_OK if exc.code in (None, 0) else EXIT_SERVE
     return EXIT_OK
+
+
+def _zenoh_options(args: argparse.Namespace) -> dict[str, Any] | None:
+    """``serve``'s zenoh arguments as ``frametree.Bus`` arguments (``None``: no bus)."""
+    given = args.zenoh_listen or args.zenoh_connect or args.zenoh_config or args.zenoh_scene
+    if not (args.zenoh or given):
+        return None
+    return {"scene": args.zenoh_scene or "default", "listen": args.zenoh_listen, "connect": args.zenoh_connect,
+            "config": args.zenoh_config}
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
@@ -589,6 +598,14 @@ def _parser() -> argparse.ArgumentParser:
                         "by default only loopback names and --host")
     p.add_argument("--history", type=_history, default=10.0, metavar="SECONDS",
                    help="seconds of samples each live frame keeps, in memory only (default: 10, like tf2)")
+    p.add_argument("--zenoh", action="store_true",
+                   help="bridge to a zenoh bus (pip install 'frametree[zenoh]'); implied by the options below")
+    p.add_argument("--zenoh-listen", action="append", default=[], metavar="ENDPOINT",
+                   help="zenoh endpoint to listen on, e.g. tcp/127.0.0.1:7447 (repeatable)")
+    p.add_argument("--zenoh-connect", action="append", default=[], metavar="ENDPOINT",
+                   help="zenoh endpoint of a peer to connect to (repeatable); with any endpoint, no multicast")
+    p.add_argument("--zenoh-config", metavar="FILE", help="a zenoh configuration file (JSON5)")
+    p.add_argument("--zenoh-scene", metavar="NAME", help="the bus scene name in key expressions (default: default)")
     p.set_defaults(run=_cmd_serve)
 
     _add_format_commands(sub)  # import, export

@@ -74,7 +74,8 @@ def _frame_body_schema() -> dict[str, Any] | None:
 
 def create_app(scene: Any, *, token: str | None = None, token_reads: bool = False,
                allow_hosts: Iterable[str] = (), max_body_bytes: int = MAX_BODY_BYTES,
-               poll_seconds: float = watcher.POLL_SECONDS, history: float = HISTORY_SECONDS) -> FastAPI:
+               poll_seconds: float = watcher.POLL_SECONDS, history: float = HISTORY_SECONDS,
+               bus: Any = None) -> FastAPI:
     """The ASGI application serving ``scene``.
 
     Parameters
@@ -96,6 +97,9 @@ def create_app(scene: Any, *, token: str | None = None, token_reads: bool = Fals
         How often the file is checked for outside edits.
     history : float
         Seconds of samples each live frame keeps (``POST /samples``; in memory only).
+    bus : frametree.Bus, optional
+        A zenoh bus to bridge the service to (``serve --zenoh``; see ``bus``). The caller
+        opens and closes it.
 
     Returns
     -------
@@ -120,9 +124,16 @@ def create_app(scene: Any, *, token: str | None = None, token_reads: bool = Fals
         store.start()
         ctx.store = store
         watch = watcher.start(store, poll_seconds)
+        bridge = None
+        if bus is not None:
+            from .bus import Bridge  # (zenoh: only when asked for)
+            bridge = Bridge(bus, ctx, live)
+            await bridge.start()
         try:
             yield
         finally:
+            if bridge is not None:
+                await bridge.stop()
             await watcher.stop(watch)
             broker.close()
             await store.stop()

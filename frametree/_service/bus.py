@@ -1,0 +1,159 @@
+"""The service on a zenoh bus (``frametree serve --zenoh``): a bridge both ways.
+
+* **Service to bus.** It follows the broker like any ``/events`` stream: the samples
+  of each accepted ``POST /samples`` batch go out on the bus (one message per frame,
+  ``frametree/<scene>/samples/<frame>``, the stacked payload), and the scene file's
+  static frames as ``frametree/<scene>/static/<frame>`` (at start, then whenever one
+  is created, replaced or deleted; all again after a ``bulk`` or ``resync``).
+* **Bus to service.** Samples other processes publish enter the service as a batch of
+  live frames, as ``POST /samples`` would take them (the frame declared on first
+  sight, below its ``parent``, which must be a frame of the service); their event's
+  ``source`` is ``"bus"``. Static frames from the bus do not enter the service: the
+  file holds its static frames.
+* **Late followers.** A zenoh ``get`` on ``frametree/<scene>/samples/*`` is answered
+  with the live frames' samples the service holds (``Bus.mirror()`` asks at start).
+
+No echo: what came from the bus is not sent back to it (its event's ``source`` says
+so), and the bridge's subscriber takes only other sessions' messages. A message the
+service cannot take (bad payload, unknown parent, a frame of the file) is logged on
+``frametree.bus`` and dropped.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+from typing import Any
+
+import numpy as np
+
+import frametree as ft
+
+from .._bus import decode_samples, samples_payload
+from .errors import HTTPProblem
+from .events import RAW_FRAMES
+from .routes import Context
+from .samples import Batch, LiveFrames
+
+__all__ = ["Bridge"]
+
+log = logging.getLogger("frametree.bus")
+
+#: Seconds a late follower's query waits for the event loop to read the live frames.
+ANSWER_SECONDS = 5.0
+
+
+class Bridge:
+    """Bridge the service behind ``ctx`` and ``live`` to ``bus`` (``start`` and ``stop`` on the
+    event loop)."""
+
+    def __init__(self, bus: ft.Bus, ctx: Context, live: LiveFrames) -> None:
+        self.bus, self.ctx, self.live = bus, ctx, live
+        self._static: set[str] = set()  # static frames published
+
+    async def start(self) -> None:
+        self._loop = asyncio.get_running_loop()
+        self._queue = self.ctx.broker.subscribe()
+        self._publish_static()
+        self._task = asyncio.create_task(self._forward(), name="frametree-bus")
+        self._subscriber = self.bus.subscribe(self._received, remote_only=True)
+        self._queryable = self.bus.session.declare_queryable(self.bus.keys("samples"), self._answer)
+
+    async def stop(self) -> None:
+        for entity in (self._subscriber, self._queryable):
+            try:
+                entity.undeclare()
+            except self.bus.zenoh.ZError:  # the session is closed already
+                pass
+        self.ctx.broker.unsubscribe(self._queue)
+        self._task.cancel()
+        try:
+            await self._task
+        except asyncio.CancelledError:
+            pass
+
+    # ------------------------------------------------------------------ service to bus
+    async def _forward(self) -> None:
+        while True:
+            event = await self._queue.get()
+            if not isinstance(event, dict):  # the broker closed the stream
+                return
+            self.ctx.broker.taken(self._queue, event)
+            try:
+                self._send(event)
+            except Exception as exc:  # keep bridging whatever one event does
+                log.warning("could not publish event %s on the bus: %s", event.get("seq"), exc)
+
+    def _send(self, event: dict[str, Any]) -> None:
+        kind = event["kind"]
+        if kind == "samples" and event.get("source") != "bus":
+            for name, batch in json.loads(event[RAW_FRAMES]).items():
+                if name in self.live.frames:
+                    parent, interpolation = self.live.frames[name]
+                    payload = {"parent": parent, "interpolation": interpolation, "samples": [batch]}
+                    self.bus.put_samples(name, json.dumps(payload, separators=(",", ":")).encode())
+        elif kind in ("created", "replaced", "deleted"):
+            self._publish_static([event["frame"]])
+        elif kind in ("bulk", "resync", "reloaded"):
+            self._publish_static()
+
+    def _publish_static(self, names: list[str] | None = None) -> None:
+        """Publish the static file frames ``names`` (all by default); remove those gone."""
+        tree = self.ctx.live().tree
+        for name in names if names is not None else [*tree, *self._static]:
+            if name in tree and name not in self.live.frames and not tree.is_dynamic(name):
+                parent = tree.parent(name)
+                pose = ft.Transform.identity() if parent is None else tree.pose(name, relative_to=parent)
+                self.bus.publish_static(name, pose, parent=parent)
+                self._static.add(name)
+            elif name in self._static and name not in tree:
+                self.bus.remove_static(name)
+                self._static.discard(name)
+
+    def _answer(self, query: Any) -> None:
+        """A late follower's query for samples (a zenoh thread): the live frames', read on the loop."""
+        try:
+            answers = asyncio.run_coroutine_threadsafe(self._held(), self._loop).result(ANSWER_SECONDS)
+        except Exception as exc:  # the service is stopping, or too busy to answer in time
+            log.warning("did not answer a bus query for samples: %s", exc)
+            return
+        for name, payload in answers:
+            name_key = self.bus.key("samples", name)
+            if query.key_expr.intersects(name_key):
+                query.reply(name_key, payload)
+
+    async def _held(self) -> list[tuple[str, bytes]]:
+        tree = self.ctx.live().tree
+        held = [(name, parent, interpolation, *tree.samples(name))
+                for name, (parent, interpolation) in self.live.frames.items() if name in tree]
+        return [(name, samples_payload(parent, interpolation, stamps, samples))
+                for name, parent, interpolation, stamps, samples in held if len(stamps)]
+
+    # ------------------------------------------------------------------ bus to service
+    def _received(self, kind: str, frame: str, payload: bytes) -> None:
+        """A message from another session (a zenoh thread): samples go to the event loop."""
+        if kind != "samples":
+            return
+        try:
+            parent, interpolation, stamps, transforms = decode_samples(frame, payload)
+        except ft.FrameTreeError as exc:
+            log.warning("ignored a bus message: %s", exc)
+            return
+        self._loop.call_soon_threadsafe(self._ingest, frame, parent, interpolation, stamps, transforms)
+
+    def _ingest(self, frame: str, parent: str, interpolation: str, stamps: np.ndarray,
+                transforms: ft.Transform) -> None:
+        dq = transforms.dual_quaternion.reshape(-1, 8)
+        frames_json = json.dumps({frame: {"stamps": stamps.tolist(), "dual_quaternions": dq.tolist()}},
+                                 separators=(",", ":"))
+        batch = Batch([(frame, parent, interpolation)], {frame: np.arange(len(stamps))}, stamps,
+                      transforms, frames_json)
+        try:
+            event = self.live.ingest(self.ctx.live().tree, batch)
+        except (ft.FrameTreeError, HTTPProblem) as exc:
+            log.warning("ignored bus samples of %r: %s", frame, exc)
+            return
+        if event is not None:
+            event["source"] = "bus"
+            self.ctx.broker.publish([event])
