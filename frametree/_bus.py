@@ -11,7 +11,7 @@ stays ``arm_1`` and ``a/b`` becomes ``a%2Fb``):
 
 * ``frametree/<scene>/samples/<frame>``: samples of the live frame ``<frame>``;
 * ``frametree/<scene>/static/<frame>``: the static frame ``<frame>`` (a put sets it, a
-  zenoh delete removes it). Publishers of static frames answer a zenoh ``get`` on
+  zenoh delete removes it, or makes it a root if frames still hang below it). Publishers of static frames answer a zenoh ``get`` on
   ``frametree/<scene>/static/**`` with them, so a follower that starts late has them.
 
 **Payloads** are JSON objects (UTF-8), poses in the forms of a scene file's frame:
@@ -35,6 +35,7 @@ from __future__ import annotations
 import json
 import logging
 import os
+import re
 import threading
 import time
 from collections.abc import Iterable, Mapping
@@ -233,7 +234,8 @@ class Bus:
         try:
             self.session = zenoh.open(_config(zenoh, config, listen, connect, multicast))
         except zenoh.ZError as exc:
-            raise ft.FrameTreeError(f"zenoh: could not open a session: {exc}") from None
+            where = re.search(r" at \S+\.rs:\d+\.?$", str(exc))  # (the Rust source line: not the user's)
+            raise ft.FrameTreeError(f"zenoh: could not open a session: {str(exc)[:where.start()] if where else exc}") from None
         self._lock = threading.Lock()
         self._frames: dict[str, tuple[str, str]] = {}  # live frames published: name -> (parent, interpolation)
         self._static: dict[str, bytes] = {}  # static frames published: name -> payload
@@ -306,8 +308,8 @@ class Bus:
         self.session.put(self.key("static", frame), payload, encoding=self.zenoh.Encoding.APPLICATION_JSON)
 
     def remove_static(self, frame: str) -> None:
-        """Remove the static frame ``frame`` (a zenoh delete; followers remove it, reparenting its
-        children to its parent)."""
+        """Remove the static frame ``frame`` (a zenoh delete): followers remove it, or keep it as a
+        root if frames still hang below it."""
         with self._lock:
             self._static.pop(frame, None)
         self.session.delete(self.key("static", frame))
@@ -377,7 +379,8 @@ class BusMirror(Mirror):
 
     Changes are applied as the service mirror applies events. A live frame whose parent
     is not known yet hangs below a root of that name until the parent's static frame
-    arrives. ``seq`` counts the messages applied, ``rejected`` those ignored (logged).
+    arrives (or its samples, if it is a live frame). ``seq`` counts the messages applied,
+    ``rejected`` those ignored (logged).
     """
 
     def __init__(self, bus: Bus, *, history: float = 10.0, timeout: float = 2.0) -> None:
@@ -387,6 +390,7 @@ class BusMirror(Mirror):
         self._changed = threading.Condition(self._lock)
         self._serial = threading.Lock()  # one message at a time (zenoh calls back from its threads)
         self._tree = ft.FrameTree(history=history)
+        self._standing_in: set[str] = set()  # roots made for parents not heard of yet
         self.instance, self.seq, self.snapshots, self.rejected = "bus", 0, 0, 0
         self._subscriber = bus.subscribe(self._receive)
         for kind in ("static", "samples"):  # what was published before this mirror started
@@ -405,7 +409,7 @@ class BusMirror(Mirror):
             elif kind == "static":
                 self._static(frame, *decode_static(frame, payload))
             elif frame in self:
-                self._event("deleted", frame, None, None, {})
+                self._removed(frame)
         except ft.FrameTreeError as exc:
             with self._lock:
                 self.rejected += 1
@@ -419,13 +423,21 @@ class BusMirror(Mirror):
             raise ft.FrameTreeError(f"frame {frame!r}: {kind} does not fit the mirrored tree") from None
 
     def _root(self, name: str) -> None:
+        """A root standing in for ``name`` until its own message says where it hangs."""
         if name not in self:
             self._event("created", name, None, ft.Transform.identity(), {})
+            self._standing_in.add(name)
 
     def _samples(self, frame: str, parent: str, interpolation: str, stamps: np.ndarray,
                  transforms: ft.Transform) -> None:
         declared: list[dict[str, str]] = []
-        if frame in self:
+        if frame in self._standing_in:  # a stand-in root becomes the live frame it stood for
+            self._root(parent)
+            with self._changed:
+                self._tree.reparent(frame, parent, keep="transform")
+                self._tree.make_dynamic(frame, interpolation=interpolation)
+            self._standing_in.discard(frame)
+        elif frame in self:
             with self._lock:
                 known = (self._tree.parent(frame), self._tree.is_dynamic(frame)
                          and self._tree.interpolation(frame))
@@ -444,6 +456,21 @@ class BusMirror(Mirror):
         if parent is not None:
             self._root(parent)
         self._event("replaced" if frame in self else "created", frame, parent, transform, {})
+        self._standing_in.discard(frame)
+
+    def _removed(self, frame: str) -> None:
+        """A static frame's delete: it goes, unless frames still hang below it: then it stays as
+        a root standing in for it (their publishers still name it)."""
+        with self._changed:
+            if self._tree.is_dynamic(frame):
+                raise ft.FrameTreeError(f"frame {frame!r} moves: a delete of a static frame does not apply")
+            if self._tree.children(frame):
+                self._tree.reparent(frame, None)
+                self._standing_in.add(frame)
+                self.seq += 1
+                self._changed.notify_all()
+                return
+        self._event("deleted", frame, None, None, {})
 
     def wait_for(self, frame: str, stamp: float | None = None, timeout: float = 10.0) -> bool:
         """Wait until the mirror holds ``frame`` (with a sample at ``stamp`` or later, if given);

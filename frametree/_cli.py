@@ -9,7 +9,7 @@ Exit codes (mapped in ``main``, and only there):
 3   a scene file is missing, unreadable or invalid
 4   a frame problem: unknown frame, no path between frames, cycle, children,
     no data at the time asked for (a moving frame)
-5   ``serve`` could not start listening (address in use, unknown host)
+5   ``serve`` could not start listening (address in use, unknown host, a zenoh endpoint)
 6   an optional part is not installed (``plot`` needs ``pip install 'frametree[plot]'``, bags ``[formats]``)
 ==  ========================================================================
 """
@@ -436,11 +436,20 @@ def _cmd_rm(args: argparse.Namespace) -> int:
 
 def _cmd_serve(args: argparse.Namespace) -> int:
     token = args.token if args.token is not None else os.environ.get("FRAMETREE_TOKEN") or None
+    options = _zenoh_options(args)
+    try:
+        bus = ft.Bus(**options) if options is not None else None
+    except ft.FrameTreeError as exc:  # a bad endpoint, a port in use: the bus cannot listen
+        print(f"frametree: {exc}", file=sys.stderr)
+        return EXIT_SERVE
     try:
         ft.serve(args.scene, host=args.host, port=args.port, token=token, token_reads=args.token_reads,
-                 allow_hosts=args.allow_host, history=args.history, zenoh=_zenoh_options(args))
+                 allow_hosts=args.allow_host, history=args.history, bus=bus)
     except SystemExit as exc:  # uvicorn exits when it cannot bind; it has said why on stderr
         return EXIT_OK if exc.code in (None, 0) else EXIT_SERVE
+    finally:
+        if bus is not None:
+            bus.close()
     return EXIT_OK
 
 

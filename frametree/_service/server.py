@@ -10,7 +10,7 @@ from __future__ import annotations
 import logging
 import os
 import sys
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable
 from typing import Any
 
 import uvicorn
@@ -61,7 +61,7 @@ def _served_hosts(host: str, allow_hosts: Iterable[str]) -> list[str]:
 
 def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: int = 8000,
           token: str | None = None, token_reads: bool = False, allow_hosts: Iterable[str] = (),
-          log_level: str = "info", history: float = 10.0, zenoh: Mapping[str, Any] | None = None) -> None:
+          log_level: str = "info", history: float = 10.0, bus: Any = None) -> None:
     """Serve ``scene_path`` over HTTP until interrupted (blocking).
 
     The scene is loaded first, so a broken file fails here with ``SceneError`` before
@@ -87,18 +87,15 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
     history : float
         Seconds of samples each live frame keeps in memory (``POST /samples``); 10 by
         default, like tf2's buffer. Samples are never written to the file.
-    zenoh : mapping, optional
-        Bridge the service to a zenoh bus: ``frametree.Bus`` arguments (``scene``,
-        ``listen``, ``connect``, ``config``); ``{}`` for zenoh's defaults.
+    bus : frametree.Bus, optional
+        Bridge the service to this zenoh bus (``serve --zenoh``); the caller closes it.
 
     Raises
     ------
     SceneError
         The scene file does not load.
     FrameTreeError
-        An empty token, or ``token_reads`` without a token; a zenoh session that does not open.
-    MissingExtraError
-        ``zenoh`` without the ``eclipse-zenoh`` package.
+        An empty token, or ``token_reads`` without a token.
     """
     if token is not None and not token.strip():
         raise ft.FrameTreeError(f"--token: expected a non-empty token, got {token!r}")
@@ -110,7 +107,6 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
     if warning:
         print(warning, file=sys.stderr, flush=True)
     _log_to_stderr()
-    bus = ft.Bus(**zenoh) if zenoh is not None else None
     app = create_app(scene, token=token, token_reads=token_reads, allow_hosts=_served_hosts(host, allow_hosts),
                      history=history, bus=bus)
     cap = limits.connection_cap(limits.raise_open_files())
@@ -119,8 +115,4 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
                             h11_max_incomplete_event_size=limits.MAX_HEADER_BYTES,
                             timeout_keep_alive=limits.KEEP_ALIVE_SECONDS, backlog=limits.BACKLOG)
     _quiet_floods()
-    try:
-        _Server(config).run()
-    finally:
-        if bus is not None:
-            bus.close()
+    _Server(config).run()

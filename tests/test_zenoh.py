@@ -1,0 +1,333 @@
+"""Frames over Eclipse Zenoh: ``frametree.Bus``, its mirrors and ``frametree serve --zenoh``.
+
+Real zenoh sessions in peer mode on loopback: multicast scouting off, every session
+listening on its own ``tcp/127.0.0.1`` port picked at run time and connecting to a hub.
+Every wait is bounded.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import subprocess
+import sys
+from collections.abc import Callable, Iterator
+
+import numpy as np
+import pytest
+from oracles import homogeneous, rx, rz
+from service_helpers import SEED_SCENE, ServiceProcess, free_port, wait_until
+
+import frametree as ft
+
+pytest.importorskip("zenoh", reason="the zenoh extra is not installed: pip install 'frametree[zenoh]'")
+
+WAIT = 10.0  # seconds: the bound on every wait for the bus
+
+
+def endpoint() -> str:
+    return f"tcp/127.0.0.1:{free_port()}"
+
+
+@pytest.fixture
+def buses() -> Iterator[Callable[..., ft.Bus]]:
+    """Open buses on loopback: the first listens (the hub), each later one connects to it."""
+    opened: list[ft.Bus] = []
+    hub: list[str] = []
+
+    def open_bus(**kwargs) -> ft.Bus:
+        here = endpoint()
+        bus = ft.Bus(listen=[here], connect=hub[:1], **kwargs)
+        opened.append(bus)
+        if hub:
+            wait_until(lambda: list(bus.session.info.peers_zid()), WAIT)
+        hub.append(here)
+        return bus
+
+    yield open_bus
+    for bus in reversed(opened):
+        bus.close()
+
+
+def until(send: Callable[[], None], seen: Callable[[], bool]) -> None:
+    """Send (an idempotent publication) until it is seen: subscriptions take a moment to reach
+    a publisher that has just connected."""
+    wait_until(lambda: (send(), seen())[1], WAIT, interval=0.1)
+
+
+def matrix(tf: ft.Transform) -> np.ndarray:
+    return tf.as_matrix()
+
+
+# --------------------------------------------------------------------------- the library API
+def test_import_frametree_loads_no_zenoh() -> None:
+    code = "import sys, frametree, frametree._bus; print('zenoh' in sys.modules)"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.stdout.strip() == "False", done.stderr
+
+
+MISSING = "import sys; sys.modules['zenoh'] = None\n"
+
+
+def test_a_missing_extra_names_the_install() -> None:
+    code = MISSING + "import frametree\ntry:\n    frametree.Bus()\nexcept frametree.MissingExtraError as e:\n    print(e)"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.stdout.strip() == "the zenoh bus needs the 'eclipse-zenoh' package: pip install 'frametree[zenoh]'"
+
+
+def test_serve_zenoh_without_the_extra_exits_6(tmp_path) -> None:
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(SEED_SCENE)
+    code = MISSING + ("from frametree._cli import main\n"
+                      f"sys.exit(main(['serve', '--scene', {str(scene)!r}, '--port', '{free_port()}', '--zenoh']))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 6
+    assert done.stderr.strip().splitlines() == [
+        "frametree: the zenoh bus needs the 'eclipse-zenoh' package: pip install 'frametree[zenoh]'"]
+
+
+def test_serve_with_a_bad_endpoint_says_so_in_one_line(tmp_path) -> None:
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(SEED_SCENE)
+    done = subprocess.run([sys.executable, "-m", "frametree", "serve", "--scene", str(scene), "--port",
+                           str(free_port()), "--zenoh-listen", "tcp/nowhere"], capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 5
+    assert done.stderr.strip().splitlines() == ["frametree: zenoh: could not open a session: invalid socket address"]
+
+
+def test_key_expressions_and_payloads_are_the_documented_ones() -> None:
+    from frametree._bus import decode_samples, decode_static, frame_of, key, samples_payload
+
+    assert key("lab", "samples", "arm_1") == "frametree/lab/samples/arm_1"
+    assert key("lab", "static", "a/b *?") == "frametree/lab/static/a%2Fb%20%2A%3F"
+    assert frame_of("frametree/lab/static/a%2Fb%20%2A%3F") == ("static", "a/b *?")
+    # what another program would write by hand: a scene file's pose forms
+    parent, interpolation, stamps, tfs = decode_samples("arm", json.dumps({
+        "parent": "base", "interpolation": "step", "units": {"angle": "rad"},
+        "samples": [{"stamp": 2.0, "translation": [1, 2, 3], "rotation": {"axis": [0, 0, 1], "angle": math.pi / 2}},
+                    {"stamp": 3.0, "matrix": homogeneous(rx(0.5), [0, 0, 1]).tolist()}]}))
+    assert (parent, interpolation, stamps.tolist()) == ("base", "step", [2.0, 3.0])
+    np.testing.assert_allclose(tfs[0].as_matrix(), homogeneous(rz(math.pi / 2), [1, 2, 3]), atol=1e-12)
+    np.testing.assert_allclose(tfs[1].as_matrix(), homogeneous(rx(0.5), [0, 0, 1]), atol=1e-12)
+    # the stacked form Bus.publish sends reads back to the same numbers
+    again = decode_samples("arm", samples_payload("base", "linear", stamps, tfs))
+    assert again[:2] == ("base", "linear") and np.array_equal(again[3].dual_quaternion, tfs.dual_quaternion)
+    parent, tf = decode_static("table", '{"parent": "base", "translation": [1, 0, 0], '
+                                        '"rotation": {"axis": [0, 0, 1], "angle": 90}}')
+    assert parent == "base"
+    np.testing.assert_allclose(tf.as_matrix(), homogeneous(rz(math.pi / 2), [1, 0, 0]), atol=1e-12)
+
+
+def test_publish_refuses_what_a_follower_could_not_use(buses) -> None:
+    bus = buses()
+    one = ft.Transform.identity()
+    with pytest.raises(ft.FrameTreeError, match="expected a parent the first time"):
+        bus.publish("arm", one, 1.0)
+    bus.publish("arm", one, 1.0, parent="base")
+    bus.publish("arm", one, 2.0)  # the parent is remembered
+    with pytest.raises(ft.FrameTreeError, match="published with parent 'base'"):
+        bus.publish("arm", one, 3.0, parent="table")
+    with pytest.raises(ft.FrameTreeError, match="expected 2 finite time"):
+        bus.publish("arm", ft.Transform.identity(2), [1.0])
+    with pytest.raises(ft.FrameTreeError, match="interpolation"):
+        bus.publish("hand", one, 1.0, parent="arm", interpolation="cubic")
+    with pytest.raises(ft.FrameTreeError, match="frame name"):
+        bus.publish("", one, 1.0, parent="arm")
+
+
+# --------------------------------------------------------------------------- publishers and mirrors
+STAMPS = np.arange(20) / 10  # 10 Hz for 2 s
+
+
+def arm_samples() -> tuple[ft.Transform, list[np.ndarray]]:
+    """tf_table_arm: turning 5 degrees and sliding 0.1 along x per sample."""
+    matrices = [homogeneous(rz(math.radians(5 * k)), [0.1 * k, 0, 0.5]) for k in range(len(STAMPS))]
+    return ft.Transform.from_matrix(np.array(matrices)), matrices
+
+
+def cam_samples() -> tuple[ft.Transform, list[np.ndarray]]:
+    """tf_arm_cam: tilting 3 degrees about x per sample, 0.2 above the arm."""
+    matrices = [homogeneous(rx(math.radians(3 * k)), [0, 0, 0.2]) for k in range(len(STAMPS))]
+    return ft.Transform.from_matrix(np.array(matrices)), matrices
+
+
+M_BASE_TABLE = homogeneous(rz(math.radians(30)), [1, 2, 0])
+
+
+def test_two_publishers_and_two_mirrors_agree(buses) -> None:
+    robot, camera = buses(), buses()
+    m1, m2 = buses().mirror(), buses().mirror()
+    for bus in (robot, camera):  # both publishers reach both mirrors before the real data
+        probe = f"probe-{bus.session.zid()}"
+        until(lambda: bus.publish(probe, ft.Transform.identity(), 0.0, parent="probes"),
+              lambda: all(m.wait_for(probe, 0.0, 0.05) for m in (m1, m2)))
+    robot.publish_static("base", ft.Transform.identity(), parent=None)
+    robot.publish_static("table", ft.Transform.from_matrix(M_BASE_TABLE), parent="base")
+    arm, arm_m = arm_samples()
+    cam, cam_m = cam_samples()
+    for k in range(0, len(STAMPS), 5):  # several messages each, interleaved
+        robot.publish("arm", arm[k:k + 5], STAMPS[k:k + 5], parent="table")
+        camera.publish("cam", cam[k:k + 5], STAMPS[k:k + 5], parent="arm", interpolation="sclerp")
+    for m in (m1, m2):
+        assert m.wait_for("cam", STAMPS[-1], WAIT) and m.wait_for("arm", STAMPS[-1], WAIT)
+        wait_until(lambda: "table" in m and m.tree().parent("table") == "base", WAIT)
+    # at the sample times: the 4x4 matrix product, written out
+    for k in (0, 3, 7, 12, 19):
+        expected = M_BASE_TABLE @ arm_m[k] @ cam_m[k]
+        for m in (m1, m2):
+            np.testing.assert_allclose(m.pose("cam", relative_to="base", at=STAMPS[k]).as_matrix(), expected,
+                                       atol=1e-9)
+    # between them: both mirrors give the same numbers as a library tree holding the same samples
+    library = ft.FrameTree()
+    library.add_frame("base")
+    library.add_frame("table", "base", ft.Transform.from_matrix(M_BASE_TABLE))
+    library.add_frame("arm", "table", arm, stamp=STAMPS)
+    library.add_frame("cam", "arm", cam, stamp=STAMPS, interpolation="sclerp")
+    times = np.array([0.05, 0.33, 1.01, 1.87])
+    for m in (m1, m2):
+        assert m.tree().interpolation("cam") == "sclerp"
+        assert np.array_equal(m.pose("cam", relative_to="base", at=times).dual_quaternion,
+                              library.pose("cam", relative_to="base", at=times).dual_quaternion)
+    assert (m1.rejected, m2.rejected) == (0, 0)
+
+
+def test_a_frame_whose_parent_comes_later_is_hung_in_place(buses) -> None:
+    publisher = buses()
+    mirror = buses().mirror()
+    arm, arm_m = arm_samples()
+    until(lambda: publisher.publish("arm", arm, STAMPS, parent="table"),
+          lambda: mirror.wait_for("arm", STAMPS[-1], 0.05))
+    assert mirror.tree().parent("table") is None  # a root standing in for it
+    publisher.publish_static("base", ft.Transform.identity(), parent=None)
+    publisher.publish_static("table", ft.Transform.from_matrix(M_BASE_TABLE), parent="base")
+    wait_until(lambda: mirror.tree().parent("table") == "base", WAIT)
+    np.testing.assert_allclose(mirror.pose("arm", relative_to="base", at=STAMPS[4]).as_matrix(),
+                               M_BASE_TABLE @ arm_m[4], atol=1e-9)
+    late = buses().mirror()  # a follower that starts now gets the static frames by asking
+    assert late.tree().parent("table") == "base"
+    np.testing.assert_allclose(late.pose("table", relative_to="base").as_matrix(), M_BASE_TABLE, atol=1e-12)
+    publisher.remove_static("table")  # arm still hangs below it: a root again
+    wait_until(lambda: mirror.tree().parent("table") is None, WAIT)
+    assert mirror.tree().parent("arm") == "table"
+    publisher.remove_static("base")  # nothing below it: gone
+    wait_until(lambda: "base" not in mirror, WAIT)
+
+
+BAD = [  # (frame, kind, payload, what the log says)
+    ("x", "samples", b"not json", "not JSON"),
+    ("x", "samples", b"[1, 2]", "expected a JSON object, got list"),
+    ("x", "samples", b'{"samples": []}', "parent: frame name: expected a non-empty string"),
+    ("x", "samples", b'{"parent": "base", "samples": [{"stamp": 1, "rotation": {"wxyz": [0, 0, 0, 0]}}]}',
+     "samples of 'x': samples: "),
+    ("x", "samples", b'{"parent": "base", "interpolation": "cubic", "samples": []}',
+     "interpolation: expected linear, sclerp or step"),
+    ("x", "samples", b'{"parent": "base", "samples": [{"frame": "y", "stamp": 1, "translation": [0, 0, 0]}]}',
+     "without 'frame'"),
+    ("x", "samples", b'{"parent": "base", "samples": [], "colour": "red"}', "unknown key(s) ['colour']"),
+    ("arm", "samples", b'{"parent": "base", "samples": [{"stamp": 5, "translation": [0, 0, 0]}]}',
+     "expected parent 'table'"),
+    ("table", "samples", b'{"parent": "base", "samples": [{"stamp": 5, "translation": [0, 0, 0]}]}',
+     "expected parent 'base' and no interpolation"),
+    ("base", "static", b'{"parent": "arm"}', "does not fit"),  # a cycle
+    ("base", "static", b'{"parent": null, "translation": [1, 0, 0]}', "a root (no parent) has no pose"),
+    ("arm", "static", b'{"parent": "table"}', "replaced does not fit"),  # arm moves: not a static frame
+]
+
+
+def test_bad_payloads_are_logged_and_ignored(buses, caplog) -> None:
+    publisher = buses()
+    mirror = buses().mirror()
+    arm, _ = arm_samples()
+    publisher.publish_static("base", ft.Transform.identity(), parent=None)
+    publisher.publish_static("table", ft.Transform.from_matrix(M_BASE_TABLE), parent="base")
+    until(lambda: publisher.publish("arm", arm[:10], STAMPS[:10], parent="table"),
+          lambda: mirror.wait_for("arm", STAMPS[9], 0.05) and "table" in mirror)
+    before = mirror.tree()
+    caplog.set_level(logging.WARNING, logger="frametree.bus")
+    for frame, kind, payload, _ in BAD:
+        publisher.session.put(publisher.key(kind, frame), payload)
+    publisher.session.put("frametree/default/samples/%0A", b"{}")  # not a frame name
+    publisher.session.put("frametree/default/colours/x", b"{}")  # not a kind of message
+    wait_until(lambda: mirror.rejected == len(BAD), WAIT)
+    publisher.publish("arm", arm[10:], STAMPS[10:])  # and it goes on following
+    assert mirror.wait_for("arm", STAMPS[-1], WAIT)
+    after = mirror.tree()
+    assert sorted(after) == sorted(before) and after.parent("arm") == "table" and after.parent("base") is None
+    assert np.array_equal(after.pose("arm", relative_to="base", at=STAMPS[:10]).dual_quaternion,
+                          before.pose("arm", relative_to="base", at=STAMPS[:10]).dual_quaternion)
+    logged = "\n".join(r.getMessage() for r in caplog.records if r.name == "frametree.bus")
+    for frame, kind, _, reason in BAD:
+        assert reason in logged, (frame, reason, logged)
+    assert "frame name: expected printable characters" in logged
+    assert "expected a key frametree/<scene>/samples|static/<frame>, got 'frametree/default/colours/x'" in logged
+
+
+# --------------------------------------------------------------------------- serve --zenoh
+@pytest.fixture
+def served(tmp_path) -> Iterator[tuple[ServiceProcess, str]]:
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(SEED_SCENE)
+    here = endpoint()
+    with ServiceProcess(scene, extra=["--zenoh-listen", here]) as service:
+        yield service, here
+
+
+def test_serve_zenoh_bridges_both_ways(served, buses) -> None:
+    service, here = served
+    text = service.scene.read_text()
+    bus = ft.Bus(listen=[endpoint()], connect=[here])
+    try:
+        wait_until(lambda: list(bus.session.info.peers_zid()), WAIT)
+        mirror = bus.mirror()
+        seen: list[str] = []  # every message on cam's key, ours included
+        bus.session.declare_subscriber(bus.key("samples", "cam"), lambda s: seen.append(str(s.key_expr)))
+        with ft.Client(service.url) as client:
+            # the file's frames are on the bus, as the service has them
+            assert sorted(mirror.tree()) == ["container", "prop", "scene"]
+            assert mirror.pose("prop", relative_to="scene").approx_equal(client.pose("prop", "scene"), atol=1e-12)
+            # HTTP -> bus
+            arm, arm_m = arm_samples()
+            client.add_samples(declare=[{"frame": "arm", "parent": "container"}])
+            until(lambda: client.add_samples(client.sample_list("arm", arm, STAMPS)),
+                  lambda: mirror.wait_for("arm", STAMPS[-1], 0.05))
+            for t in (0.0, 0.45, 1.3, 1.9):
+                assert mirror.pose("arm", relative_to="scene", at=t).approx_equal(
+                    client.pose("arm", "scene", at=t), atol=1e-12)
+            np.testing.assert_allclose(mirror.pose("arm", relative_to="container", at=STAMPS[6]).as_matrix(),
+                                       arm_m[6], atol=1e-9)
+            # bus -> HTTP
+            cam, cam_m = cam_samples()
+            bus.publish("cam", cam, STAMPS, parent="arm")
+            wait_until(lambda: "cam" in client, WAIT)
+            for k in (2, 11, 19):
+                np.testing.assert_allclose(client.pose("cam", "container", at=STAMPS[k]).as_matrix(),
+                                           arm_m[k] @ cam_m[k], atol=1e-9)
+            # no echo: a later batch over HTTP reaches the bus after any echo of cam would have
+            client.add_samples(client.sample_list("arm", arm[:1], [2.0]))
+            assert mirror.wait_for("arm", 2.0, WAIT)
+            assert seen == [bus.key("samples", "cam")]
+            # a follower that starts late asks, and the service answers with its live frames
+            late = bus.mirror()
+            assert {"arm", "cam"} <= set(late.tree())
+            assert np.array_equal(late.pose("cam", relative_to="scene", at=STAMPS).dual_quaternion,
+                                  mirror.pose("cam", relative_to="scene", at=STAMPS).dual_quaternion)
+            # file frames changed over HTTP reach the bus
+            client.set_frame("prop", "container", ft.Transform.from_translation([0, 0, 50]))
+            wait_until(lambda: mirror.pose("prop", relative_to="container").approx_equal(
+                ft.Transform.from_translation([0, 0, 50]), atol=1e-12), WAIT)
+            # what the service cannot take from the bus is logged and dropped
+            bus.publish("prop", ft.Transform.identity(), 1.0, parent="container")  # a file frame
+            bus.publish("ghost", ft.Transform.identity(), 1.0, parent="nowhere")
+            wait_until(lambda: "ignored bus samples of 'ghost'" in service.log(), WAIT)
+            assert "ignored bus samples of 'prop'" in service.log()
+            assert "ghost" not in client and client.health()
+            client.remove_frame("prop")
+            wait_until(lambda: "prop" not in mirror, WAIT)
+        assert service.scene.read_text() != text  # the set_frame, fsynced as ever ...
+        assert "arm" not in service.scene.read_text() and "cam" not in service.scene.read_text()  # ... no samples
+    finally:
+        bus.close()
+    service.stop()
+    assert "Application shutdown complete" in service.log()  # the bridge stopped cleanly
