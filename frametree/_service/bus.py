@@ -27,6 +27,7 @@ import logging
 from typing import Any
 
 import numpy as np
+from starlette.concurrency import run_in_threadpool
 
 import frametree as ft
 
@@ -80,23 +81,26 @@ class Bridge:
             if not isinstance(event, dict):  # the broker closed the stream
                 return
             self.ctx.broker.taken(self._queue, event)
+            kind = event["kind"]
             try:
-                self._send(event)
+                if kind == "samples" and event.get("source") != "bus":  # JSON work off the loop
+                    await run_in_threadpool(self._send_samples, event[RAW_FRAMES], dict(self.live.frames))
+                elif kind in ("created", "replaced", "deleted"):
+                    self._publish_static([event["frame"]])
+                elif kind in ("bulk", "resync", "reloaded"):
+                    if kind == "resync":
+                        log.warning("the bus bridge fell behind the service: some samples were not published")
+                    self._publish_static()
             except Exception as exc:  # keep bridging whatever one event does
                 log.warning("could not publish event %s on the bus: %s", event.get("seq"), exc)
 
-    def _send(self, event: dict[str, Any]) -> None:
-        kind = event["kind"]
-        if kind == "samples" and event.get("source") != "bus":
-            for name, batch in json.loads(event[RAW_FRAMES]).items():
-                if name in self.live.frames:
-                    parent, interpolation = self.live.frames[name]
-                    payload = {"parent": parent, "interpolation": interpolation, "samples": [batch]}
-                    self.bus.put_samples(name, json.dumps(payload, separators=(",", ":")).encode())
-        elif kind in ("created", "replaced", "deleted"):
-            self._publish_static([event["frame"]])
-        elif kind in ("bulk", "resync", "reloaded"):
-            self._publish_static()
+    def _send_samples(self, frames_json: str, live: dict[str, tuple[str, str]]) -> None:
+        """One ``samples`` event's frames, one message each (a worker thread)."""
+        for name, batch in json.loads(frames_json).items():
+            if name in live:
+                parent, interpolation = live[name]
+                payload = {"parent": parent, "interpolation": interpolation, "samples": [batch]}
+                self.bus.put_samples(name, json.dumps(payload, separators=(",", ":")).encode())
 
     def _publish_static(self, names: list[str] | None = None) -> None:
         """Publish the static file frames ``names`` (all by default); remove those gone."""
@@ -140,15 +144,15 @@ class Bridge:
         except ft.FrameTreeError as exc:
             log.warning("ignored a bus message: %s", exc)
             return
-        self._loop.call_soon_threadsafe(self._ingest, frame, parent, interpolation, stamps, transforms)
-
-    def _ingest(self, frame: str, parent: str, interpolation: str, stamps: np.ndarray,
-                transforms: ft.Transform) -> None:
         dq = transforms.dual_quaternion.reshape(-1, 8)
         frames_json = json.dumps({frame: {"stamps": stamps.tolist(), "dual_quaternions": dq.tolist()}},
                                  separators=(",", ":"))
         batch = Batch([(frame, parent, interpolation)], {frame: np.arange(len(stamps))}, stamps,
                       transforms, frames_json)
+        self._loop.call_soon_threadsafe(self._ingest, frame, batch)
+
+    def _ingest(self, frame: str, batch: Batch) -> None:
+        """Bus samples into the service, as ``POST /samples`` adds them (on the loop)."""
         try:
             event = self.live.ingest(self.ctx.live().tree, batch)
         except (ft.FrameTreeError, HTTPProblem) as exc:
