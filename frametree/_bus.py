@@ -37,7 +37,6 @@ import logging
 import os
 import re
 import threading
-import time
 from collections.abc import Iterable, Mapping
 from typing import Any
 from urllib.parse import quote, unquote
@@ -241,6 +240,10 @@ class Bus:
         self._static: dict[str, bytes] = {}  # static frames published: name -> payload
         self._publishers: dict[str, Any] = {}
         self._static_queryable: Any = None
+
+    #: The payloads, for programs bridging the bus (``frametree serve --zenoh``).
+    decode_samples = staticmethod(decode_samples)
+    samples_payload = staticmethod(samples_payload)
 
     def key(self, kind: str, frame: str) -> str:
         """The key expression of ``frame``'s ``kind`` (``samples`` or ``static``) on this bus."""
@@ -475,8 +478,6 @@ class BusMirror(Mirror):
     def wait_for(self, frame: str, stamp: float | None = None, timeout: float = 10.0) -> bool:
         """Wait until the mirror holds ``frame`` (with a sample at ``stamp`` or later, if given);
         whether it does."""
-        deadline = time.monotonic() + timeout
-
         def there() -> bool:
             if frame not in self._tree:
                 return False
@@ -486,12 +487,7 @@ class BusMirror(Mirror):
             return span is not None and span[1] >= stamp
 
         with self._changed:
-            while not there():
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    return False
-                self._changed.wait(left)
-        return True
+            return self._changed.wait_for(there, timeout)
 
     def close(self) -> None:
         """Stop following (the mirrored tree stays readable; the bus stays open)."""

@@ -9,6 +9,7 @@ Modules, each holding one thing:
 * ``errors``   every error reply, mapped to a status in one table
 * ``events``   the event broker, its resume backlog and the server-sent events stream
 * ``samples``  live frames: in-memory samples (``POST /samples``), ``/poses``, ``/snapshot``
+* ``bus``      ``serve --zenoh``: the bridge to a zenoh bus (``frametree.Bus``)
 * ``watcher``  polling the file for outside edits
 * ``viewer``   the 3-D viewer page at ``/`` and its vendored static files
 * ``gate``     the Host check, HEAD, and paths that are not UTF-8, in front of every route

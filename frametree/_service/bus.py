@@ -31,7 +31,6 @@ from starlette.concurrency import run_in_threadpool
 
 import frametree as ft
 
-from .._bus import decode_samples, samples_payload
 from .errors import HTTPProblem
 from .events import RAW_FRAMES
 from .routes import Context
@@ -131,7 +130,7 @@ class Bridge:
         tree = self.ctx.live().tree
         held = [(name, parent, interpolation, *tree.samples(name))
                 for name, (parent, interpolation) in self.live.frames.items() if name in tree]
-        return [(name, samples_payload(parent, interpolation, stamps, samples))
+        return [(name, self.bus.samples_payload(parent, interpolation, stamps, samples))
                 for name, parent, interpolation, stamps, samples in held if len(stamps)]
 
     # ------------------------------------------------------------------ bus to service
@@ -140,7 +139,7 @@ class Bridge:
         if kind != "samples":
             return
         try:
-            parent, interpolation, stamps, transforms = decode_samples(frame, payload)
+            parent, interpolation, stamps, transforms = self.bus.decode_samples(frame, payload)
         except ft.FrameTreeError as exc:
             log.warning("ignored a bus message: %s", exc)
             return
