@@ -484,10 +484,10 @@ class BusMirror(Mirror):
             if stamp is None:
                 return True
             span = self._tree.time_range(frame) if self._tree.is_dynamic(frame) else None
-            return span is not None and span[1] >= stamp
+            return span is not None and bool(span[1] >= stamp)
 
         with self._changed:
-            return self._changed.wait_for(there, timeout)
+            return bool(self._changed.wait_for(there, timeout))
 
     def close(self) -> None:
         """Stop following (the mirrored tree stays readable; the bus stays open)."""
