@@ -110,6 +110,39 @@ def test_round_trip_writes_ros_field_layout(tmp_path: Path) -> None:
         ft.dumps_tf_json(tree, stamp_ns=-1)
 
 
+def test_a_moving_frame_is_written_once_per_sample_at_its_stamp_and_loads_back_moving(tmp_path: Path) -> None:
+    tree = ft.FrameTree()
+    tree.add_frame("map")
+    tree.add_frame("odom", "map", ft.Transform.from_translation([1, 0, 0]))
+    stamps = [12.25, 13.5, 14.0]  # exact in binary, so exact in nanoseconds
+    for k, stamp in enumerate(stamps):  # k * 60 deg about z, k metres along x
+        tf = ft.Transform.from_axis_angle([0, 0, 1], 60 * k, degrees=True, translation=[k, 0, 0])
+        if k == 0:
+            tree.add_frame("base", "odom", tf, stamp=stamp)
+        else:
+            tree.set_transform("base", tf, stamp=stamp)
+    doc = json.loads(ft.dumps_tf_json(tree, stamp_ns=7))
+    heads = [(m["child_frame_id"], m["header"]["stamp"]["sec"], m["header"]["stamp"]["nanosec"]) for m in doc["transforms"]]
+    assert heads == [("odom", 0, 7), ("base", 12, 250_000_000), ("base", 13, 500_000_000), ("base", 14, 0)]
+    for k, message in enumerate(doc["transforms"][1:]):
+        half = math.radians(60 * k) / 2
+        np.testing.assert_allclose([message["transform"]["rotation"][c] for c in "xyzw"],
+                                   [0, 0, math.sin(half), math.cos(half)], atol=1e-15)
+        np.testing.assert_allclose([message["transform"]["translation"][c] for c in "xyz"], [k, 0, 0], atol=1e-15)
+    ft.save_tf_json(tree, tmp_path / "moving.json")
+    back = ft.load_tf_json(tmp_path / "moving.json")
+    assert back.is_dynamic("base") and not back.is_dynamic("odom") and back.time_range("base") == (12.25, 14.0)
+    tf = back.pose("base", relative_to="map", at=12.875)  # halfway between the first two: 30 deg, 0.5 m
+    expected = Slerp([0, 1], Rotation.from_euler("z", [[0], [60]], degrees=True))([0.5]).as_matrix()[0]
+    np.testing.assert_allclose(tf.as_rotation_matrix(), expected, atol=1e-12)
+    np.testing.assert_allclose(tf.translation, [1.5, 0, 0], atol=1e-12)
+    early = ft.FrameTree()
+    early.add_frame("map")
+    early.add_frame("base", "map", ft.Transform.identity(), stamp=-1.0)
+    with pytest.raises(ft.FrameTreeError, match=r"frame 'base': a ROS stamp is a time >= 0, got a sample at t=-1.0 s"):
+        ft.dumps_tf_json(early)
+
+
 @pytest.mark.parametrize(("change", "message"), [
     (lambda m: m["transform"]["rotation"].update(w=0.0), "message.transform.rotation: expected a unit quaternion (x, y, z, w), got [0.0, 0.0, 0.0, 0.0]"),
     (lambda m: m["transform"]["rotation"].update(w=1.2), "expected a unit quaternion"),

@@ -15,7 +15,7 @@ from .._errors import FormatError, Problem, TransformError
 from .._transform import Transform
 from .._graph import FrameTree
 
-__all__ = ["Edge", "edges_of", "from_xyzw", "in_bulk"]
+__all__ = ["Edge", "edges_of", "edges_of_samples", "from_xyzw", "in_bulk"]
 
 
 class Edge(NamedTuple):
@@ -28,13 +28,19 @@ class Edge(NamedTuple):
 
 
 def edges_of(tree: FrameTree) -> list[Edge]:
-    """Every non-root frame's edge, in the tree's order."""
+    """Every non-root frame's edge, in the tree's order (a moving frame's newest sample)."""
     frames = [name for name in tree if tree.parent(name) is not None]
     if not frames:
         return []
     stack = Transform.concatenate([tree.transform(name) for name in frames])
     return [Edge(tree.parent(name), name, t, r)  # type: ignore[arg-type]  # not a root
             for name, t, r in zip(frames, stack.translation.tolist(), stack.as_quaternion(order="xyzw").tolist())]
+
+
+def edges_of_samples(parent: str, child: str, samples: Transform) -> list[Edge]:
+    """One edge ``parent -> child`` for each transform of the stack ``samples``."""
+    return [Edge(parent, child, t, r)
+            for t, r in zip(samples.translation.tolist(), samples.as_quaternion(order="xyzw").tolist())]
 
 
 def in_bulk(make: Callable[..., Transform], columns: Sequence[Any], places: Sequence[str],

@@ -31,7 +31,7 @@ from .._errors import CycleError, FormatError, FrameTreeError, Problem
 from .._scene._atomic import atomic_write
 from .._transform import Transform
 from .._graph import FrameTree
-from ._edges import Edge, edges_of, from_xyzw, in_bulk
+from ._edges import Edge, edges_of, edges_of_samples, from_xyzw, in_bulk
 from ._json import Checker, parse_json, read_bytes, type_name
 
 __all__ = ["TfSample", "dumps_tf_json", "load_tf_frames", "load_tf_json", "read_tf_json",
@@ -264,17 +264,37 @@ def _message(edge: Edge, stamp_ns: int, ros: int) -> dict[str, Any]:
 
 
 def dumps_tf_json(tree: FrameTree, *, stamp_ns: int = 0, ros: int = 2) -> str:
-    """Every edge of ``tree`` as one ``tf2_msgs/TFMessage`` in JSON, stamped ``stamp_ns``.
+    """Every edge of ``tree`` as one ``tf2_msgs/TFMessage`` in JSON.
 
-    ``ros=2`` writes ``sec``/``nanosec`` stamps, ``ros=1`` ROS 1's ``seq`` and
-    ``secs``/``nsecs``. Translations are written in the tree's length unit (ROS's is the
-    metre, REP 103). Frame metadata has no place in the message and is not written.
+    A static edge is written once, stamped ``stamp_ns``; a moving frame's edge once per
+    sample, at the sample's own stamp (seconds, rounded to the nanosecond), so
+    ``load_tf_json`` gives the moving frame back (one with a single sample comes back
+    static, as any frame sent at one stamp does). ``ros=2`` writes ``sec``/``nanosec``
+    stamps, ``ros=1`` ROS 1's ``seq`` and ``secs``/``nsecs``. Translations are written in
+    the tree's length unit (ROS's is the metre, REP 103). Frame metadata has no place in
+    the message and is not written.
+
+    Raises
+    ------
+    FrameTreeError
+        A bad ``ros`` or ``stamp_ns``, or a moving frame with a sample before time 0,
+        which a ROS stamp cannot hold.
     """
     if ros not in _STAMP_KEYS:
         raise FrameTreeError(f"ros: expected 1 or 2, got {ros!r}")
     if not isinstance(stamp_ns, int) or isinstance(stamp_ns, bool) or stamp_ns < 0:
         raise FrameTreeError(f"stamp_ns: expected a whole number of nanoseconds >= 0, got {stamp_ns!r}")
-    transforms = [_message(edge, stamp_ns, ros) for edge in edges_of(tree)]
+    transforms = []
+    for edge in edges_of(tree):
+        if not tree.is_dynamic(edge.child):
+            transforms.append(_message(edge, stamp_ns, ros))
+            continue
+        stamps, samples = tree.samples(edge.child)
+        if stamps.size and stamps[0] < 0:
+            raise FrameTreeError(f"frame {edge.child!r}: a ROS stamp is a time >= 0, got a sample at "
+                                 f"t={float(stamps[0])!r} s")
+        for edge_at, stamp in zip(edges_of_samples(edge.parent, edge.child, samples), stamps.tolist()):
+            transforms.append(_message(edge_at, round(stamp * _NS), ros))
     return json.dumps({"transforms": transforms}, indent=2) + "\n"
 
 
