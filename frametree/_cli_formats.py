@@ -16,7 +16,7 @@ import frametree as ft
 __all__ = ["add_commands"]
 
 _IMPORTERS = {
-    "gltf": lambda args: ft.load_gltf(args.file, root=args.root),
+    "gltf": lambda args: ft.load_gltf(args.file, root=args.root, animation=_animation(args.animation)),
     "tf-json": lambda args: ft.load_tf_json(args.file, latest_only=args.latest),
     "tf-frames": lambda args: ft.load_tf_frames(args.file),
     "bag": lambda args: ft.load_rosbag(args.file, latest_only=args.latest),
@@ -24,6 +24,15 @@ _IMPORTERS = {
 }
 _EXPORTERS = ("gltf", "tf-json", "urdf")
 _SUFFIXES = {".urdf": "urdf", ".gltf": "gltf", ".glb": "gltf", ".json": "tf-json", ".bag": "bag", ".db3": "bag", ".mcap": "bag"}
+
+
+def _animation(value: str | None) -> int | str | None:
+    """``--animation``: an index, ``none``, or a name (default: the first animation)."""
+    if value is None:
+        return 0
+    if value == "none":
+        return None
+    return int(value) if value.isdigit() else value
 
 
 def _guess(path: str, given: str | None, allowed: set[str]) -> str:
@@ -46,6 +55,8 @@ def _cmd_import(args: argparse.Namespace) -> int:
     kind = _guess(args.file, args.format, set(_IMPORTERS))
     if args.root is not None and kind != "gltf":
         raise ft.FrameTreeError(f"--root names the root frame of a glTF import, got a {kind} file")
+    if args.animation is not None and kind != "gltf":
+        raise ft.FrameTreeError(f"--animation chooses a glTF file's animation, got a {kind} file")
     if args.visuals and kind != "urdf":
         raise ft.FrameTreeError(f"--visuals adds a URDF's visual and collision origins, got a {kind} file")
     if args.latest and kind not in ("tf-json", "bag"):
@@ -97,6 +108,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p.add_argument("--format", choices=sorted(_IMPORTERS),
                    help="the input's format (default: from its name; tf-frames is tf2's allFramesAsYAML)")
     p.add_argument("--root", metavar="NAME", help="glTF: the root frame's name (default: the scene's, else 'scene')")
+    p.add_argument("--animation", metavar="NAME|INDEX|none",
+                   help="glTF: the animation whose keyframes make moving frames (default: the first; none: "
+                        "every node at its rest pose)")
     p.add_argument("--visuals", action="store_true",
                    help="URDF: add each link's visual and collision origins as child frames")
     p.add_argument("--latest", action="store_true",

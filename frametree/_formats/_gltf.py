@@ -1,10 +1,11 @@
 """glTF 2.0 node hierarchies: read (``.gltf`` and ``.glb``) and write (``.gltf`` and ``.glb``).
 
-Only the node graph is read: names, ``children``, ``translation`` / ``rotation`` /
+The node graph is read: names, ``children``, ``translation`` / ``rotation`` /
 ``matrix``, and the references to meshes, cameras and skins (kept in each frame's
-metadata; meshes are not a frame tree's business). The container is parsed here, with
-no dependency: a ``.glb`` is a 12-byte header and a JSON chunk (its binary chunk is not
-read), a ``.gltf`` is the JSON itself.
+metadata; meshes are not a frame tree's business), and one animation's keyframes as
+moving frames (``_gltf_animation``). The container is parsed here, with no dependency:
+a ``.glb`` is a 12-byte header, a JSON chunk and an optional binary chunk (read only
+for an animation's keyframes), a ``.gltf`` is the JSON itself.
 
 Mapping (see also the README's Formats section):
 
@@ -30,6 +31,7 @@ Mapping (see also the README's Formats section):
 
 from __future__ import annotations
 
+import base64
 import json
 import os
 import struct
@@ -41,6 +43,7 @@ from .._errors import FormatError, FrameTreeError, Problem
 from .._scene._atomic import atomic_write
 from .._transform import Transform
 from .._graph import FrameTree
+from . import _gltf_animation as animations
 from ._edges import edges_of, from_xyzw, in_bulk
 from ._json import Checker, parse_json, read_bytes, type_name
 
@@ -48,13 +51,15 @@ __all__ = ["dumps_gltf", "load_gltf", "save_gltf"]
 
 _GLB_MAGIC = b"glTF"
 _JSON_CHUNK = 0x4E4F534A
+_BIN_CHUNK = 0x004E4942
 _SCALE_TOL = 1e-6  # float32 rounding of 1.0 and of a unit column stays far inside this
 _UNIT_TOL = 1e-3  # |‖q‖ − 1| beyond this is not a float32-rounded unit quaternion
 _REFERENCES = (("mesh", "meshes"), ("camera", "cameras"), ("skin", "skins"))
 _DEFAULT_ROOT = "scene"
 
 
-def load_gltf(path: str | os.PathLike[str], *, root: str | None = None) -> FrameTree:
+def load_gltf(path: str | os.PathLike[str], *, root: str | None = None,
+              animation: int | str | None = 0) -> FrameTree:
     """Read a glTF 2.0 file's node hierarchy into a new ``FrameTree``.
 
     Parameters
@@ -65,21 +70,27 @@ def load_gltf(path: str | os.PathLike[str], *, root: str | None = None) -> Frame
     root : str, optional
         The name of the root frame every parentless node hangs from (default: the name
         of the file's only scene, else ``"scene"``).
+    animation : int or str or None, optional
+        The animation (its index or name) whose animated nodes become moving frames
+        holding its keyframes (default: the first, when the file has any); ``None``
+        reads every node at its rest pose. The root's metadata lists the file's
+        animations (``gltf.animations``) and which one was read (``gltf.animation``).
 
     Raises
     ------
     FormatError
         The file is not glTF 2.0, or its nodes or scenes are malformed, form a cycle, or
-        scale; one ``Problem`` per place, each naming it (``nodes[3] 'wheel': ...``).
+        scale, or the animation read is malformed or cannot be held (a cubic spline);
+        one ``Problem`` per place, each naming it (``nodes[3] 'wheel': ...``).
     """
     file = os.fspath(path)
     data = read_bytes(file)
-    text = _glb_json(data, file) if data[:4] == _GLB_MAGIC else data
-    return _tree_of(parse_json(text, file), file, root)
+    text, binary = _glb_chunks(data, file) if data[:4] == _GLB_MAGIC else (data, None)
+    return _tree_of(parse_json(text, file), file, root, animation, binary)
 
 
-def _glb_json(data: bytes, file: str) -> bytes:
-    """The JSON chunk of a GLB container."""
+def _glb_chunks(data: bytes, file: str) -> tuple[bytes, bytes | None]:
+    """The JSON chunk of a GLB container, and its binary chunk if it has one."""
     def bad(message: str) -> FormatError:
         return FormatError(Problem(f"GLB container: {message}", file=file))
 
@@ -95,7 +106,14 @@ def _glb_json(data: bytes, file: str) -> bytes:
         raise bad(f"expected the JSON chunk first (type {_JSON_CHUNK:#010x}), got type {kind:#010x}")
     if 20 + size > len(data):
         raise bad(f"the JSON chunk claims {size} bytes, only {len(data) - 20} follow")
-    return data[20:20 + size]
+    start = 20 + size + (-size % 4)
+    if start + 8 > len(data):
+        return data[20:20 + size], None
+    binary, kind = struct.unpack_from("<II", data, start)
+    if kind != _BIN_CHUNK or start + 8 + binary > len(data):
+        raise bad(f"expected a binary chunk (type {_BIN_CHUNK:#010x}) of at most {len(data) - start - 8} bytes "
+                  f"after the JSON, got type {kind:#010x} of {binary} bytes")
+    return data[20:20 + size], data[start + 8:start + 8 + binary]
 
 
 def _place(i: int, node: Any) -> str:
@@ -103,7 +121,7 @@ def _place(i: int, node: Any) -> str:
     return f"nodes[{i}]" + (f" {name!r}" if isinstance(name, str) and name else "")
 
 
-def _tree_of(doc: Any, file: str, root: str | None) -> FrameTree:
+def _tree_of(doc: Any, file: str, root: str | None, animation: int | str | None, binary: bytes | None) -> FrameTree:
     if not isinstance(doc, dict):
         raise FormatError(Problem(f"expected a glTF object at the top, got {type_name(doc)}", file=file))
     asset = doc.get("asset")
@@ -148,9 +166,15 @@ def _tree_of(doc: Any, file: str, root: str | None) -> FrameTree:
         scales.append(scale)
     _check_cycles(nodes, parents, c)
     scenes = _scenes(doc, nodes, parents, c)
+    clip = animations.choose(doc, animation, file)
+    moving = [] if clip is None else animations.motions(
+        doc, clip, animations.Buffers(doc, binary, file, c), poses,
+        [not (isinstance(node, dict) and node.get("children")) for node in nodes])
     c.raise_if_any()
     edges = _edges(poses, nodes, file)  # type: ignore[arg-type]  # no None is left once no problem is
-    return _build(doc, nodes, parents, edges, scales, scenes, root)
+    tree, names = _build(doc, nodes, parents, edges, scales, scenes, root, clip)
+    animations.apply(tree, names, moving)
+    return tree
 
 
 # A node's edge before it is a Transform: a rigid 4x4 matrix, or (translation, rotation xyzw).
@@ -276,7 +300,7 @@ def _usable(name: Any) -> bool:
 
 def _build(doc: dict[str, Any], nodes: list[dict[str, Any]], parents: list[int | None],
            edges: Transform | None, scales: list[list[float] | None],
-           scenes: list[dict[str, Any]], root: str | None) -> FrameTree:
+           scenes: list[dict[str, Any]], root: str | None, clip: int | None) -> tuple[FrameTree, list[str]]:
     if root is None:
         only = scenes[0].get("name") if len(scenes) == 1 else None
         root = only if _usable(only) else _DEFAULT_ROOT
@@ -311,11 +335,16 @@ def _build(doc: dict[str, Any], nodes: list[dict[str, Any]], parents: list[int |
     if scenes:
         listed = [{**s, "nodes": [names[j] for j in s["nodes"]]} for s in scenes]
         root_meta["gltf"] = {"scenes": listed, **({"scene": doc["scene"]} if "scene" in doc else {})}
+    clips = doc.get("animations")
+    if isinstance(clips, list) and clips:
+        listed_clips = [clip_.get("name") if isinstance(clip_, dict) else None for clip_ in clips]
+        root_meta.setdefault("gltf", {}).update(animations=listed_clips, animation=clip)
     unit = _length_unit(doc)
-    return FrameTree.from_frames(
+    tree = FrameTree.from_frames(
         [root, *names], [None, *(root if p is None else names[p] for p in parents)],
         Transform.concatenate([Transform.identity(), edges]) if nodes else None,
         metadata=[root_meta, *metadata], length_unit=unit)
+    return tree, names
 
 
 def _length_unit(doc: dict[str, Any]) -> str:
@@ -327,7 +356,8 @@ def _length_unit(doc: dict[str, Any]) -> str:
 
 
 # --------------------------------------------------------------------------- writing
-def _document(tree: FrameTree) -> dict[str, Any]:
+def _document(tree: FrameTree) -> tuple[dict[str, Any], bytes | None]:
+    """The glTF JSON of ``tree``, and the bytes of its one buffer (a moving frame's keyframes) if it needs one."""
     edges = edges_of(tree)
     index = {edge.child: i for i, edge in enumerate(edges)}
     nodes = []
@@ -361,7 +391,12 @@ def _document(tree: FrameTree) -> dict[str, Any]:
         doc.update(scene=0, scenes=scenes)
     if nodes:
         doc["nodes"] = nodes
-    return doc
+    clip = animations.encode(tree, index)
+    if clip is None:
+        return doc, None
+    keys, blob = clip
+    doc.update(keys)
+    return doc, blob
 
 
 def _json_value(value: dict[str, Any], frame: str) -> dict[str, Any]:
@@ -379,16 +414,29 @@ def dumps_gltf(tree: FrameTree) -> str:
     ``children``; its frame's metadata, less the ``gltf`` key an import added, goes to
     ``extras`` (a root's to its scene's ``extras``). A tree whose length unit is not
     metres records its label in ``asset.extras.frametree.length_unit`` (``load_gltf``
-    reads it back).
+    reads it back). Moving frames' samples become one animation, ``frametree``, its
+    keyframes in a base64 ``data:`` buffer (see ``_gltf_animation`` for the mapping).
     """
-    return json.dumps(_document(tree), indent=2) + "\n"
+    doc, blob = _document(tree)
+    if blob is not None:
+        doc["buffers"] = [{"byteLength": len(blob),
+                           "uri": "data:application/octet-stream;base64," + base64.b64encode(blob).decode("ascii")}]
+    return json.dumps(doc, indent=2) + "\n"
 
 
 def save_gltf(tree: FrameTree, path: str | os.PathLike[str]) -> None:
     """Write ``tree`` (see ``dumps_gltf``) to ``path`` atomically: a ``.glb`` container
-    when the name ends in ``.glb``, glTF JSON otherwise."""
-    text = dumps_gltf(tree).encode("utf-8")
-    if os.fspath(path).lower().endswith(".glb"):
-        text += b" " * (-len(text) % 4)  # chunks are 4-byte aligned, JSON padded with spaces
-        text = struct.pack("<4sII", _GLB_MAGIC, 2, 20 + len(text)) + struct.pack("<II", len(text), _JSON_CHUNK) + text
-    atomic_write(path, text)
+    when the name ends in ``.glb`` (keyframes in its binary chunk), glTF JSON otherwise."""
+    if not os.fspath(path).lower().endswith(".glb"):
+        atomic_write(path, dumps_gltf(tree).encode("utf-8"))
+        return
+    doc, blob = _document(tree)
+    if blob is not None:
+        doc["buffers"] = [{"byteLength": len(blob)}]
+    text = (json.dumps(doc, indent=2) + "\n").encode("utf-8")
+    text += b" " * (-len(text) % 4)  # chunks are 4-byte aligned, JSON padded with spaces
+    data = struct.pack("<II", len(text), _JSON_CHUNK) + text
+    if blob is not None:
+        blob += b"\0" * (-len(blob) % 4)
+        data += struct.pack("<II", len(blob), _BIN_CHUNK) + blob
+    atomic_write(path, struct.pack("<4sII", _GLB_MAGIC, 2, 12 + len(data)) + data)
