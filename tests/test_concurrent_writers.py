@@ -164,10 +164,16 @@ def test_a_person_saving_behind_the_service_is_never_overwritten(tmp_path, how):
                     puts.append((f"api{n}", sent, time.monotonic(), r.status_code))
                     n += 1
 
+        def acked() -> list[str]:  # PUTs acknowledged while the person was not between read and write
+            return [name for name, sent, done, status in list(puts) if status == 201
+                    and not any(sent <= end and done >= start for start, end in windows)]
+
         writer = threading.Thread(target=stream)
         writer.start()
         try:
-            for k in range(10):
+            for k in range(40):  # 10 saves, more while too few PUTs fell outside them (a PUT waits for
+                if k >= 10 and len(acked()) >= 5:  # the person's file to settle, so under load it may not)
+                    break
                 time.sleep(rng.uniform(0.2, 0.4))
                 began = time.monotonic()
                 text = path.read_text()
@@ -188,13 +194,12 @@ def test_a_person_saving_behind_the_service_is_never_overwritten(tmp_path, how):
             stop.set()
             writer.join(60)
         assert all(status in (201, 503) for *_, status in puts), {s for *_, s in puts}
-        acked = [name for name, sent, done, status in puts if status == 201
-                 and not any(sent <= end and done >= start for start, end in windows)]
-        assert len(acked) >= 5, puts
+        theirs = acked()
+        assert len(theirs) >= 5, puts
         final = ft.load_scene(path)
         assert [n for n in mine if n not in final] == []
-        assert [n for n in acked if n not in final] == []
-        wait_until(lambda: set(mine + acked) <= _served(http), timeout=10)
+        assert [n for n in theirs if n not in final] == []
+        wait_until(lambda: set(mine + theirs) <= _served(http), timeout=10)
 
 
 def test_a_pause_mid_line_in_an_in_place_save_is_not_taken_for_the_end(tmp_path):
