@@ -29,6 +29,8 @@ import numpy as np
 
 import frametree as ft
 
+from . import _packed
+
 __all__ = ["Client", "FrameInfo", "Event", "EventStream"]
 
 
@@ -83,6 +85,18 @@ class Event:
     source: str
     data: dict[str, Any] = field(repr=False)
     id: str | None = None
+
+    def samples(self) -> dict[str, tuple[np.ndarray, ft.Transform]]:
+        """A ``samples`` event's samples: each frame's stamps ``(N,)`` and transforms (a stack
+        of N), from either wire form (``frames`` or ``packed``); ``{}`` for other kinds."""
+        if self.kind != "samples":
+            return {}
+        if "packed" in self.data:
+            frames = _packed.decode_frames(self.data["packed"])
+        else:
+            frames = {name: (np.asarray(b["stamps"], dtype=float), np.asarray(b["dual_quaternions"], dtype=float))
+                      for name, b in self.data["frames"].items()}
+        return {name: (t, ft.Transform.from_dual_quaternion(dq.reshape(-1, 8))) for name, (t, dq) in frames.items()}
 
     @property
     def needs_resync(self) -> bool:
@@ -305,11 +319,20 @@ class Client:
     def add_samples(self, samples: Any = (), *, declare: Any = ()) -> dict[str, Any]:
         """``POST /samples``: declare live frames and add samples to them, all or nothing.
 
-        ``samples`` are dicts ``{"frame", "stamp", <pose form>}`` (see ``sample_list``);
+        ``samples`` are dicts ``{"frame", "stamp", <pose form>}`` or stacks ``{"frame",
+        "stamps", "dual_quaternions"}`` (see ``sample_list``; lists or arrays);
         ``declare`` dicts ``{"frame", "parent", "interpolation"}``. Samples live in the
         service's memory only, within its history window. Returns ``{"accepted", "seq"}``.
+
+        When every item is a stack, the batch is sent packed (raw float64,
+        ``application/x-frametree-samples``): the same samples, checked the same way,
+        several times cheaper for the service to take than JSON numbers.
         """
-        return self._json("POST", "/samples", json={"declare": list(declare), "samples": list(samples)})
+        items, declare = list(samples), list(declare)
+        if items and all(isinstance(s, Mapping) and set(s) == {"frame", "stamps", "dual_quaternions"} for s in items):
+            body = _packed.pack(((s["frame"], s["stamps"], s["dual_quaternions"]) for s in items), declare)
+            return self._json("POST", "/samples", content=body, headers={"Content-Type": _packed.MEDIA_TYPE})
+        return self._json("POST", "/samples", json={"declare": declare, "samples": items})
 
     @staticmethod
     def sample_list(frame: str, transforms: ft.Transform, stamps: Any) -> list[dict[str, Any]]:
@@ -342,7 +365,8 @@ class Client:
         self._request("DELETE", _frame_path(name), params=params)
 
     # ------------------------------------------------------------------ events
-    def events(self, *, timeout: float | None = None, last_event_id: str | None = None) -> EventStream:
+    def events(self, *, timeout: float | None = None, last_event_id: str | None = None,
+               packed: bool = False) -> EventStream:
         """Follow the tree live: an iterator of ``Event``, one per committed change.
 
         The subscription is live when this returns (changes made after it are all
@@ -354,9 +378,10 @@ class Client:
         (``event.needs_resync``), read the tree again with ``frames()``.
         With ``last_event_id`` (an ``Event.id``), the stream resumes after that event:
         none lost, none repeated, or one ``resync`` first if the service no longer
-        keeps them all (or restarted).
+        keeps them all (or restarted). With ``packed``, ``samples`` events carry their
+        samples packed (``GET /events?samples=packed``); ``event.samples()`` reads either.
         """
-        return EventStream(self.url, self._headers, timeout, last_event_id)
+        return EventStream(self.url, self._headers, timeout, last_event_id, packed)
 
 
 def _frame_path(name: str) -> str:
@@ -370,12 +395,13 @@ class EventStream:
     """The events of one ``GET /events`` subscription; iterate, then ``close()``."""
 
     def __init__(self, url: str, headers: Mapping[str, str], timeout: float | None,
-                 last_event_id: str | None = None) -> None:
+                 last_event_id: str | None = None, packed: bool = False) -> None:
         self._closed = False
         sent = dict(headers) if last_event_id is None else {**headers, "Last-Event-ID": last_event_id}
         self._http = httpx.Client(base_url=url, headers=sent, timeout=httpx.Timeout(10.0, read=timeout))
         try:
-            self._response = self._http.send(self._http.build_request("GET", "/events"), stream=True)
+            params = {"samples": "packed"} if packed else {}
+            self._response = self._http.send(self._http.build_request("GET", "/events", params=params), stream=True)
         except httpx.HTTPError as exc:
             self._closed = True
             self._http.close()

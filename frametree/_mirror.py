@@ -2,7 +2,8 @@
 TransformListener).
 
 A mirror reads ``GET /snapshot`` (every frame, live frames with their samples, and the
-``seq`` of the last event it reflects), then follows ``GET /events`` from that event on,
+``seq`` of the last event it reflects), then follows ``GET /events`` from that event on
+(both with ``samples=packed``: raw float64, nothing to parse),
 in a background thread, applying each change to its own tree. Queries (``pose``,
 ``poses``, ``transform_points``, ``latest_time``) are the library's, on that tree, at
 library speed: no network on the way.
@@ -26,6 +27,7 @@ import numpy as np
 
 import frametree as ft
 
+from . import _packed
 from ._client import Event, EventStream, _raise_for
 
 __all__ = ["Mirror"]
@@ -40,12 +42,12 @@ def _tree_of(snapshot: Mapping[str, Any]) -> ft.FrameTree:
     tree = ft.FrameTree(length_unit=snapshot["length_unit"], history=snapshot["history"])
     for item in snapshot["frames"]:
         name, parent = item["name"], item["parent"]
-        if "stamps" in item:
+        if "interpolation" in item:
             tree.add_frame(name, parent)
             tree.make_dynamic(name, interpolation=item["interpolation"])
-            if item["stamps"]:
-                tree.set_transform(name, ft.Transform.from_dual_quaternion(item["dual_quaternions"]),
-                                   stamp=np.asarray(item["stamps"], dtype=float))
+            stamps, dqs = _packed.decode_frames(item["packed"])[name]
+            if len(stamps):
+                tree.set_transform(name, ft.Transform.from_dual_quaternion(dqs), stamp=stamps)
         else:
             tree.add_frame(name, parent, ft.Transform.from_dual_quaternion(item["dual_quaternion"]))
     return tree
@@ -136,7 +138,7 @@ class Mirror:
     # ------------------------------------------------------------------ following
     def _load(self) -> None:
         """Take the service's snapshot as the mirrored tree."""
-        response = self._http.get("/snapshot")
+        response = self._http.get("/snapshot", params={"samples": "packed"})
         _raise_for(response)
         snapshot = response.json()
         tree = _tree_of(snapshot)
@@ -168,7 +170,7 @@ class Mirror:
 
     def _follow(self) -> None:
         last = f"{self.instance}-{self.seq}"
-        with EventStream(self.url, self._headers, READ_TIMEOUT, last) as stream:
+        with EventStream(self.url, self._headers, READ_TIMEOUT, last, packed=True) as stream:
             self._stream = stream
             if self._stop.is_set():
                 return
@@ -184,9 +186,13 @@ class Mirror:
             return  # reflected in the snapshot already
         if event.seq != self.seq + 1:
             raise _Gap
+        try:
+            samples = event.samples()  # decoded and checked outside the lock
+        except (ft.FrameTreeError, ValueError, KeyError):
+            raise _Gap from None
         with self._changed:
             try:
-                _change(self._tree, event)
+                _change(self._tree, event, samples)
             except ft.FrameTreeError:
                 raise _Gap from None
             self.seq = event.seq
@@ -211,16 +217,14 @@ class Mirror:
         self.close()
 
 
-def _change(tree: ft.FrameTree, event: Event) -> None:
-    """Apply one event to ``tree`` (``FrameTreeError`` if it does not fit)."""
-    data = event.data
+def _change(tree: ft.FrameTree, event: Event, samples: dict[str, tuple[np.ndarray, ft.Transform]]) -> None:
+    """Apply one event (with its ``samples``) to ``tree`` (``FrameTreeError`` if it does not fit)."""
     if event.kind == "samples":
-        for item in data.get("declared", ()):
+        for item in event.data.get("declared", ()):
             tree.add_frame(item["frame"], item["parent"])
             tree.make_dynamic(item["frame"], interpolation=item["interpolation"])
-        for name, batch in data["frames"].items():
-            tree.set_transform(name, ft.Transform.from_dual_quaternion(batch["dual_quaternions"]),
-                               stamp=np.asarray(batch["stamps"], dtype=float))
+        for name, (stamps, transforms) in samples.items():
+            tree.set_transform(name, transforms, stamp=stamps)
     elif event.kind == "created":
         tree.add_frame(event.frame, event.parent, event.transform)
     elif event.kind == "replaced":

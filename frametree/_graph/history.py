@@ -142,6 +142,12 @@ class EdgeHistory:
         self._hi += 1
 
     def _merge(self, stamps: np.ndarray, dqs: np.ndarray) -> None:
+        if (self._hi == self._lo or stamps[0] > self._t[self._hi - 1]) and np.all(stamps[1:] > stamps[:-1]):
+            self._room(len(stamps))  # in order, after the newest: append (O(new), not O(held))
+            self._t[self._hi:self._hi + len(stamps)] = stamps
+            self._dq[self._hi:self._hi + len(stamps)] = dqs
+            self._hi += len(stamps)
+            return
         t = np.concatenate([self.stamps, stamps])
         dq = np.concatenate([self.samples, dqs])
         order = np.argsort(t, kind="stable")  # equal stamps keep arrival order: old, then new

@@ -29,7 +29,12 @@ on (a few may repeat what the re-read already showed).
 
 A ``samples`` event (see ``samples``) carries a batch of samples of live frames, with
 ``stamp`` (the newest stamp in it) and ``count``; its weight against the limits below is
-its number of samples.
+its number of samples. Its samples are ``frames`` (``{name: {"stamps": [...],
+"dual_quaternions": [[8 numbers], ...]}}``), or, on a stream opened with
+``GET /events?samples=packed``, ``packed`` (``{"frames": [[name, N], ...], "float64":
+BASE64}``, see ``frametree._packed``): the same numbers, exact, without a float's text
+to write or parse (what mirrors ask for). Each form is written once per event, when a
+stream first needs it (the JSON one in a worker thread).
 
 **Resuming.** On the wire events are server-sent events (``text/event-stream``):
 ``id: <instance>-<seq>``, ``event: <kind>``, ``data: <json>``, where ``instance`` names
@@ -51,7 +56,11 @@ from collections import deque
 from collections.abc import AsyncIterator
 from typing import Any
 
-__all__ = ["Broker", "sse_stream", "RAW_FRAMES", "PING_SECONDS", "QUEUE_LIMIT", "QUEUE_SAMPLES", "BULK_EVENTS",
+import numpy as np
+
+from .._packed import encode_frames
+
+__all__ = ["Broker", "SampleFrames", "sse_stream", "RAW_FRAMES", "PING_SECONDS", "QUEUE_LIMIT", "QUEUE_SAMPLES", "BULK_EVENTS",
            "BACKLOG_EVENTS", "BACKLOG_SAMPLES"]
 
 #: Seconds between keep-alive comments on an idle stream.
@@ -67,9 +76,9 @@ BACKLOG_EVENTS = 10_000
 #: Most samples (in ``samples`` events) kept for ``Last-Event-ID`` resumes.
 BACKLOG_SAMPLES = 500_000
 
-#: Key of a ``samples`` event holding its ``frames`` already written as JSON text (encoded
-#: once, in a worker thread, not once per stream on the event loop).
-RAW_FRAMES = "_frames_json"
+#: Key of a ``samples`` event holding its samples (a ``SampleFrames``), written out once
+#: per wire form, not once per stream.
+RAW_FRAMES = "_frames"
 
 _CLOSED = object()
 
@@ -229,23 +238,46 @@ def _force_close(queue: asyncio.Queue[Any]) -> None:
             queue.get_nowait()
 
 
-def encode(event: dict[str, Any], instance: str) -> bytes:
-    """One event in the server-sent events wire format (``instance``: the broker's)."""
+class SampleFrames:
+    """The samples of one ``samples`` event, per frame (stamps ``(N,)``, dual quaternions
+    ``(N, 8)``), and their two wire forms, each written when first asked for."""
+
+    def __init__(self, frames: dict[str, tuple[np.ndarray, np.ndarray]]) -> None:
+        self.frames = frames
+        self._text: dict[bool, str] = {}
+
+    def text(self, packed: bool) -> str:
+        """The event's ``packed`` (``packed=True``) or ``frames`` value, as JSON text."""
+        if packed not in self._text:
+            value = encode_frames(self.frames) if packed else {
+                name: {"stamps": t.tolist(), "dual_quaternions": dq.tolist()} for name, (t, dq) in self.frames.items()}
+            self._text[packed] = json.dumps(value, separators=(",", ":"))
+        return self._text[packed]
+
+    def written(self, packed: bool) -> bool:
+        """Whether ``text(packed)`` is written already (costs nothing)."""
+        return packed in self._text
+
+
+def encode(event: dict[str, Any], instance: str, packed: bool = False) -> bytes:
+    """One event in the server-sent events wire format (``instance``: the broker's;
+    ``packed``: a ``samples`` event's samples in the packed form)."""
     raw = event.get(RAW_FRAMES)
     if raw is None:
         data = json.dumps(event, separators=(",", ":"))
     else:
         data = json.dumps({k: v for k, v in event.items() if k != RAW_FRAMES}, separators=(",", ":"))
-        data = f'{data[:-1]},"frames":{raw}}}'
+        data = f'{data[:-1]},"{"packed" if packed else "frames"}":{raw.text(packed)}}}'
     return f"id: {instance}-{event['seq']}\nevent: {event['kind']}\ndata: {data}\n\n".encode()
 
 
-async def sse_stream(broker: Broker, queue: asyncio.Queue[Any],
-                     ping_seconds: float = PING_SECONDS) -> AsyncIterator[bytes]:
+async def sse_stream(broker: Broker, queue: asyncio.Queue[Any], ping_seconds: float = PING_SECONDS,
+                     packed: bool = False) -> AsyncIterator[bytes]:
     """The body of a ``GET /events`` response for an already subscribed ``queue``.
 
     Starts with a comment line so a client knows the subscription is live, then one
-    event per change and a comment every ``ping_seconds`` while idle.
+    event per change and a comment every ``ping_seconds`` while idle. With ``packed``,
+    samples come in the packed form.
     """
     try:
         yield f": frametree events; last seq {broker.seq}; instance {broker.instance}\n\n".encode()
@@ -258,6 +290,9 @@ async def sse_stream(broker: Broker, queue: asyncio.Queue[Any],
             if event is _CLOSED:
                 return
             broker.taken(queue, event)
-            yield encode(event, broker.instance)
+            raw = event.get(RAW_FRAMES)
+            if raw is not None and not packed and not raw.written(False):  # thousands of floats to write
+                await asyncio.to_thread(raw.text, False)
+            yield encode(event, broker.instance, packed)
     finally:
         broker.unsubscribe(queue)

@@ -137,13 +137,20 @@ def _is_utf8(text: str) -> bool:
     return True
 
 
-async def read_body(request: Request, limit: int) -> bytes:
-    """The raw body of a JSON request: 415 unless JSON, 413 over ``limit`` bytes, 408 if slow."""
+def media_type(request: Request) -> str:
+    """The request's ``Content-Type`` without its parameters, in lower case."""
+    return request.headers.get("content-type", "").partition(";")[0].strip().lower()
+
+
+async def read_body(request: Request, limit: int, also: str | None = None) -> bytes:
+    """The raw body of a JSON request (or of media type ``also``): 415 unless JSON (or
+    ``also``), 413 over ``limit`` bytes, 408 if slow."""
     ctype = request.headers.get("content-type", "")
-    media = ctype.partition(";")[0].strip().lower()
-    if media != "application/json" and not (media.startswith("application/") and media.endswith("+json")):
-        raise HTTPProblem(415, "unsupported_media_type",
-                          f"Content-Type: expected application/json, got {repr(ctype[:80]) if ctype else 'none'}")
+    media = media_type(request)
+    if media != "application/json" and not (media.startswith("application/") and media.endswith("+json")) \
+            and media != also:
+        raise HTTPProblem(415, "unsupported_media_type", f"Content-Type: expected application/json"
+                          f"{f' or {also}' if also else ''}, got {repr(ctype[:80]) if ctype else 'none'}")
     declared = request.headers.get("content-length")
     if declared is not None and declared.isdigit() and int(declared) > limit:
         raise HTTPProblem(413, "too_large", f"request body: expected at most {limit} bytes, got {declared}")
@@ -379,10 +386,12 @@ def make_router(ctx: Context, frame_schema: dict[str, Any] | None = None) -> API
         200: {"content": {"text/event-stream": {}}, "description": "one server-sent event per change"},
         **_errors(401)}, summary="server-sent events: one per committed change (frame, kind, new pose) "
         "or batch of samples; Last-Event-ID resumes")
-    async def events(request: Request) -> StreamingResponse:
+    async def events(request: Request, samples: Literal["json", "packed"] = Query(
+            "json", description="how samples events carry their samples: JSON lists, or packed float64")
+    ) -> StreamingResponse:
         ctx.live()
         queue = ctx.broker.subscribe(request.headers.get("last-event-id"))
-        return StreamingResponse(sse_stream(ctx.broker, queue), media_type="text/event-stream",
+        return StreamingResponse(sse_stream(ctx.broker, queue, packed=samples == "packed"), media_type="text/event-stream",
                                  headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"})
 
     return router

@@ -8,6 +8,11 @@
      "units": {"angle": "deg"}}
 
 Each sample takes any pose form of a scene file's frame (``frametree.parse_samples``).
+The same batch may come packed (``Content-Type: application/x-frametree-samples``, see
+``frametree._packed``): a small JSON header ``{"declare", "samples": [{"frame",
+"count"}, ...]}`` and the stacks' stamps and dual quaternions as raw float64, parsed with
+``numpy.frombuffer`` and checked as the JSON stacks are (what ``Client.add_samples``
+sends for stacks: no float to parse, so the GIL, and with it the event loop, is free).
 A sample's frame must be live: declared before, or in ``declare`` of the same request
 (declaring a live frame again with the same parent and interpolation is allowed and
 does nothing). The batch is all or nothing: one bad sample, an unknown frame, a sample
@@ -28,17 +33,18 @@ from __future__ import annotations
 import json
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
-from fastapi import APIRouter, Depends, Request
+from fastapi import APIRouter, Depends, Query, Request
 from starlette.concurrency import run_in_threadpool
 
 import frametree as ft
 
 from .errors import ERROR_SCHEMA, HTTPProblem
-from .events import RAW_FRAMES
-from .routes import JSON, Context, _angle_unit, _object, _string, check_name, parse_json, read_body
+from .. import _packed
+from .events import RAW_FRAMES, SampleFrames
+from .routes import JSON, Context, _angle_unit, _object, _string, check_name, media_type, parse_json, read_body
 
 __all__ = ["LiveFrames", "make_samples_router", "HISTORY_SECONDS", "MAX_SAMPLES", "SAMPLE_BODY_BYTES",
            "MAX_POSES"]
@@ -166,19 +172,27 @@ class LiveFrames:
         return {"kind": "samples", "frame": None, "parent": None, "source": "api",
                 "stamp": float(stamps.max()) if len(stamps) else None, "count": len(stamps),
                 "declared": [{"frame": n, "parent": p, "interpolation": i} for n, (p, i) in new.items()],
-                RAW_FRAMES: batch.frames_json}
+                RAW_FRAMES: SampleFrames(batch.frames)}
 
 
 @dataclass
 class Batch:
     """One ``POST /samples`` body, checked: declarations, each frame's rows, the samples,
-    and the event's ``frames`` already written as JSON (in the worker thread)."""
+    and each frame's stamps and dual quaternions (for its event)."""
 
     declare: list[tuple[str, str, str]]
     groups: dict[str, np.ndarray]
     stamps: np.ndarray
     transforms: ft.Transform
-    frames_json: str
+    frames: dict[str, tuple[np.ndarray, np.ndarray]]
+
+    @classmethod
+    def of(cls, declare: list[tuple[str, str, str]], names: list[str], stamps: np.ndarray,
+           transforms: ft.Transform) -> Batch:
+        """The batch of checked ``declare`` and samples (in the worker thread)."""
+        groups = _groups(names)
+        dq = transforms.dual_quaternion.reshape(-1, 8)
+        return cls(declare, groups, stamps, transforms, {n: (stamps[rows], dq[rows]) for n, rows in groups.items()})
 
 
 def _groups(names: list[str]) -> dict[str, np.ndarray]:
@@ -221,11 +235,37 @@ def _samples_request(raw: bytes, angle_unit: str, length_unit: str | None) -> Ba
         names, stamps, transforms = ft.parse_samples(items, angle_unit=angle_unit)
     except ft.SceneError as exc:  # each problem's place, from the body's top
         raise ft.SceneError([ft.Problem(p.message, location=("samples", *p.location)) for p in exc.problems]) from None
-    groups = _groups(names)
-    dq = transforms.dual_quaternion.reshape(-1, 8)
-    frames_json = json.dumps({name: {"stamps": stamps[rows].tolist(), "dual_quaternions": dq[rows].tolist()}
-                              for name, rows in groups.items()}, separators=(",", ":"))
-    return Batch(decls, groups, stamps, transforms, frames_json)
+    return Batch.of(decls, names, stamps, transforms)
+
+
+def _packed_request(raw: bytes) -> Batch:
+    """A packed POST /samples body checked in full (a worker thread): the same checks and
+    errors as the JSON form's stacks."""
+    try:
+        header, payload = _packed.split(raw)
+    except _packed.PackedError as exc:
+        raise HTTPProblem(400, "malformed_json", f"request body: {exc}") from None
+    header = dict(_object(header, "packed samples header"))
+    extra = set(header) - {"declare", "samples"}
+    if extra:
+        raise HTTPProblem(422, "invalid_request", f"header: unknown key(s) {sorted(extra)} (expected declare, "
+                          "samples)")
+    declare, items = header.get("declare", []), header.get("samples", [])
+    if not isinstance(declare, list) or not isinstance(items, list):
+        raise HTTPProblem(422, "invalid_request", "header: declare and samples: expected lists")
+    entries = []
+    for i, item in enumerate(items):
+        if (not isinstance(item, dict) or set(item) != {"frame", "count"} or not isinstance(item["frame"], str)
+                or isinstance(item["count"], bool) or not isinstance(item["count"], int) or item["count"] < 0):
+            raise ft.SceneError(ft.Problem(f"expected {{frame: NAME, count: N >= 0}}, got {json.dumps(item)[:80]}",
+                                           location=("samples", i)))
+        entries.append((item["frame"], item["count"]))
+    if sum(n for _, n in entries) > MAX_SAMPLES:
+        raise HTTPProblem(413, "too_large", f"samples: expected at most {MAX_SAMPLES} a request, got "
+                          f"{sum(n for _, n in entries)}")
+    decls = [_declaration(item, k) for k, item in enumerate(declare)]
+    names, stamps, transforms = _packed.checked(entries, payload)
+    return Batch.of(decls, names, stamps, transforms)
 
 
 def _times(value: Any) -> Any:
@@ -258,15 +298,20 @@ def _poses_request(raw: bytes) -> tuple[list[str], str, Any]:
     return frames, _string(body, "relative_to"), at
 
 
-def snapshot(tree: ft.FrameTree, live: LiveFrames, seq: int, instance: str) -> dict[str, Any]:
-    """Every frame with its edge (a dual quaternion, or interpolation, stamps and samples)."""
+def snapshot(tree: ft.FrameTree, live: LiveFrames, seq: int, instance: str, packed: bool = False) -> dict[str, Any]:
+    """Every frame with its edge (a dual quaternion, or interpolation, stamps and samples;
+    with ``packed``, a dynamic frame's samples as ``packed``, as in a packed event)."""
     frames = []
     for name in tree:
         item: dict[str, Any] = {"name": name, "parent": tree.parent(name)}
         if tree.is_dynamic(name):
             stamps, samples = tree.samples(name)
-            item.update(interpolation=tree.interpolation(name), stamps=stamps.tolist(),
-                        dual_quaternions=samples.dual_quaternion.reshape(-1, 8).tolist())
+            dq = samples.dual_quaternion.reshape(-1, 8)
+            item["interpolation"] = tree.interpolation(name)
+            if packed:
+                item["packed"] = _packed.encode_frames({name: (stamps, dq)})
+            else:
+                item.update(stamps=stamps.tolist(), dual_quaternions=dq.tolist())
         else:
             item["dual_quaternion"] = tree.transform(name).dual_quaternion.tolist()
         frames.append(item)
@@ -285,8 +330,11 @@ def make_samples_router(ctx: Context, live: LiveFrames) -> APIRouter:
                  summary="declare live frames and add a batch of samples, all or nothing (in memory only)")
     async def post_samples(request: Request) -> JSON:
         store = ctx.live()
-        raw = await read_body(request, SAMPLE_BODY_BYTES)
-        batch = await run_in_threadpool(_samples_request, raw, store.angle_unit, store.tree.length_unit)
+        raw = await read_body(request, SAMPLE_BODY_BYTES, also=_packed.MEDIA_TYPE)
+        if media_type(request) == _packed.MEDIA_TYPE:
+            batch = await run_in_threadpool(_packed_request, raw)
+        else:
+            batch = await run_in_threadpool(_samples_request, raw, store.angle_unit, store.tree.length_unit)
         event = live.ingest(store.tree, batch)
         if event is not None:
             ctx.broker.publish([event])
@@ -308,8 +356,9 @@ def make_samples_router(ctx: Context, live: LiveFrames) -> APIRouter:
 
     @router.get("/snapshot", dependencies=reads, responses=errors,
                 summary="every frame with its edge or samples, and the seq of the last event it reflects")
-    async def get_snapshot() -> JSON:
-        body = snapshot(ctx.live().tree, live, ctx.broker.seq, ctx.broker.instance)
+    async def get_snapshot(samples: Literal["json", "packed"] = Query(
+            "json", description="how live frames carry their samples: JSON lists, or packed float64")) -> JSON:
+        body = snapshot(ctx.live().tree, live, ctx.broker.seq, ctx.broker.instance, packed=samples == "packed")
         return await run_in_threadpool(JSON, body)
 
     return router
