@@ -4,50 +4,80 @@ Starts a real service (a subprocess, as ``frametree serve`` runs) on a free loop
 port with a 10-frame scene and 10 live frames below it, then measures:
 
 * **ingest**: samples per second into the service from one client, posting batches
-  (``POST /samples``, 1000 samples a request over 10 frames, so that no
-  one request holds the GIL long: ``json.loads`` of a body is one C call) one after the other, in
-  the stacked form (``{"frame", "stamps", "dual_quaternions"}``, what
-  ``Client.sample_list`` sends) and in the per-sample form (``translation`` + ``rotation:
-  {wxyz}`` each); bodies are encoded before the clock starts, the client's encoding
-  cost is shown apart. Goal: at least 50 000 samples/s.
-* **pose query p99 during ingest**: a second client asks ``GET /pose?at=`` of a live
-  frame as fast as it can while the ingest runs. Goal: under 5 ms.
+  (``POST /samples``, 1000 samples a request over 10 frames) one after the other, in
+  the packed form (``application/x-frametree-samples``: a JSON header and raw float64
+  stacks, what ``Client.add_samples`` sends for stacks), and, in the same run, in the
+  JSON stacked form (``{"frame", "stamps", "dual_quaternions"}``) and the per-sample
+  form (``translation`` + ``rotation: {wxyz}`` each); bodies are encoded before the
+  clock starts, the client's encoding cost is shown apart. Goal: at least 50 000
+  samples/s.
+* **pose query p99 during ingest**: another process asks ``GET /pose`` of a live frame
+  as fast as it can while the ingest runs (a process of its own, so that its
+  latencies are the service's, not a wait for this process's GIL), and, first, with
+  nothing else running (the same query's floor in the same run). Goal: under 5 ms.
 * **mirror latency**: a ``client.mirror()`` in this process; a publisher posts one
   small batch at a time; the time from sending it to the mirror holding it (the
-  reply's ``seq`` reached). Goal: p99 under 10 ms.
+  reply's ``seq`` reached), against a ``GET /pose`` round trip. Goal: p99 under 10 ms.
 * **mirror query**: ``mirror.pose(..., at=)`` against the same call on a local
-  ``FrameTree`` holding the same samples (the library's speed), as a ratio.
+  ``FrameTree`` holding the same samples (the library's speed), timed in alternating
+  blocks so that both see the same machine (the 2 cores are shared), best block kept.
 
 Client and server share this machine's cores. Every phase is bounded in count and time.
+``rows(sizes)`` gives the same measures as rows of ``python -m bench``.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import sys
 import tempfile
-import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 
 import httpx
 import numpy as np
 
 import frametree as ft
+from frametree import _packed
 
 from .machine import header_lines
+from .report import Row
 from .service_load import free_port, start_server, write_scene
+from .sizes import Sizes
 
 FRAMES = 10
 BATCH = 1000
+#: Goals of the issue.
+INGEST_GOAL = 50_000
+POSE_P99_GOAL_MS = 5.0
+MIRROR_P99_GOAL_MS = 10.0
+FORMS = ("packed", "stacked", "per-sample")
+
+
+@dataclass(frozen=True)
+class Plan:
+    """How long each phase runs: seconds of packed ingest, of each JSON form, mirror probes."""
+
+    packed_seconds: float
+    json_seconds: float
+    probes: int
+    query_blocks: int
+
+    @classmethod
+    def of(cls, sizes: Sizes) -> Plan:
+        return {"full": cls(6.0, 3.0, 1000, 20), "quick": cls(2.0, 1.0, 200, 8)}.get(sizes.name, cls(0.5, 0.3, 30, 2))
 
 
 def _percentile(values: list[float], q: float) -> float:
     return float(np.percentile(np.asarray(values), q)) if values else float("nan")
 
 
-def _bodies(batches: int, stacked: bool, t0: float = 0.0) -> tuple[list[bytes], float]:
+def _bodies(batches: int, form: str, t0: float = 0.0) -> tuple[list[bytes], float]:
     """``batches`` request bodies of ``BATCH`` samples over ``FRAMES`` live frames (and the
     encoding time per sample)."""
     rng = np.random.default_rng(3)
@@ -55,93 +85,127 @@ def _bodies(batches: int, stacked: bool, t0: float = 0.0) -> tuple[list[bytes], 
     bodies = []
     start = time.perf_counter()
     for b in range(batches):
-        samples = []
+        declare = [{"frame": f"live{f}", "parent": "world"} for f in range(FRAMES)] if b == 0 else []
+        stacks, samples = [], []
         for f in range(FRAMES):
             stamps = t0 + (b * per + np.arange(per)) * 1e-3
-            xyz = rng.normal(size=(per, 3)).round(6).tolist()
+            xyz = rng.normal(size=(per, 3)).round(6)
             q = rng.normal(size=(per, 4))
-            q = (q / np.linalg.norm(q, axis=1, keepdims=True)).tolist()
-            if stacked:
-                tf = ft.Transform.from_quaternion(q, translation=xyz)
-                samples += ft.Client.sample_list(f"live{f}", tf, stamps)
-            else:
+            q /= np.linalg.norm(q, axis=1, keepdims=True)
+            if form == "per-sample":
                 samples += [{"frame": f"live{f}", "stamp": float(t), "translation": p, "rotation": {"wxyz": r}}
-                            for t, p, r in zip(stamps, xyz, q)]
-        body = {"samples": samples}
-        if b == 0:
-            body["declare"] = [{"frame": f"live{f}", "parent": "world"} for f in range(FRAMES)]
-        bodies.append(json.dumps(body).encode())
+                            for t, p, r in zip(stamps, xyz.tolist(), q.tolist())]
+            else:
+                tf = ft.Transform.from_quaternion(q, translation=xyz)
+                stacks.append((f"live{f}", stamps, tf.dual_quaternion))
+        if form == "packed":
+            bodies.append(_packed.pack(stacks, declare))
+        else:
+            if form == "stacked":
+                samples = [{"frame": name, "stamps": t.tolist(), "dual_quaternions": dq.tolist()}
+                           for name, t, dq in stacks]
+            bodies.append(json.dumps({"declare": declare, "samples": samples}).encode())
     return bodies, (time.perf_counter() - start) / (batches * BATCH)
 
 
-def ingest(url: str, batches: int, seconds: float, stacked: bool, t0: float) -> dict[str, float]:
-    """Samples/s from one client, with a second client's pose latencies meanwhile."""
-    bodies, encode = _bodies(batches, stacked, t0)
-    headers = {"Content-Type": "application/json"}
+def _query_loop(url: str, seconds: float, out: multiprocessing.Queue) -> None:
+    """(In its own process) ``GET /pose`` of a live frame for ``seconds``; put the latencies."""
+    latencies: list[float] = []
+    with httpx.Client(base_url=url, timeout=10) as reader:
+        end = time.perf_counter() + seconds
+        while time.perf_counter() < end and len(latencies) < 200_000:
+            t = time.perf_counter()
+            r = reader.get("/pose", params={"frame": "live3", "relative_to": "world"})
+            latencies.append(time.perf_counter() - t)
+            r.raise_for_status()
+    out.put(latencies)
+
+
+@contextmanager
+def _querier(url: str, seconds: float) -> Iterator[list[float]]:
+    """A process querying ``url`` for ``seconds`` while the body runs; its latencies after."""
+    ctx = multiprocessing.get_context("spawn")
+    queue = ctx.Queue()
+    proc = ctx.Process(target=_query_loop, args=(url, seconds, queue), daemon=True)
+    proc.start()
+    latencies: list[float] = []
+    try:
+        with httpx.Client(base_url=url, timeout=10) as probe:  # wait until it is asking
+            time.sleep(0.5)
+            probe.get("/health").raise_for_status()
+        yield latencies
+    finally:
+        latencies += queue.get(timeout=seconds + 60)
+        proc.join(10)
+
+
+def pose_floor(url: str, seconds: float) -> dict[str, float]:
+    """``GET /pose`` latencies with nothing else running (the floor for the ingest's)."""
+    with _querier(url, seconds) as latencies:
+        time.sleep(seconds)
+    return {"queries": len(latencies), "pose_p50_ms": _percentile(latencies, 50) * 1e3,
+            "pose_p99_ms": _percentile(latencies, 99) * 1e3}
+
+
+def ingest(url: str, seconds: float, form: str, t0: float, rate: float | None = None) -> dict[str, float]:
+    """Samples/s from one client (at most ``rate`` a second if given), with another process's
+    pose latencies meanwhile."""
+    ceiling = 200_000 if form == "packed" else 60_000  # samples/s: more than this machine reaches
+    batches = 2 + int(seconds * ceiling / BATCH)
+    bodies, encode = _bodies(batches, form, t0)
+    headers = {"Content-Type": _packed.MEDIA_TYPE if form == "packed" else "application/json"}
     with httpx.Client(base_url=url, timeout=60) as writer:
         writer.post("/samples", content=bodies[0], headers=headers).raise_for_status()
-        done = threading.Event()
-        latencies: list[float] = []
-
-        def query() -> None:
-            with httpx.Client(base_url=url, timeout=10) as reader:
-                while not done.is_set() and len(latencies) < 200_000:
-                    t = time.perf_counter()
-                    r = reader.get("/pose", params={"frame": "live3", "relative_to": "world"})
-                    latencies.append(time.perf_counter() - t)
-                    r.raise_for_status()
-
-        thread = threading.Thread(target=query)
-        thread.start()
-        sent = 0
-        start = time.perf_counter()
-        try:
+        with _querier(url, seconds) as latencies:
+            sent = 0
+            start = time.perf_counter()
             for body in bodies[1:]:
                 writer.post("/samples", content=body, headers=headers).raise_for_status()
                 sent += BATCH
-                if time.perf_counter() - start > seconds:
+                now = time.perf_counter()
+                if now - start > seconds:
                     break
+                if rate is not None and sent / rate > now - start:
+                    time.sleep(sent / rate - (now - start))
             elapsed = time.perf_counter() - start
-        finally:
-            done.set()
-            thread.join()
     return {"samples_per_s": sent / elapsed, "encode_us": encode * 1e6, "queries": len(latencies),
             "pose_p50_ms": _percentile(latencies, 50) * 1e3, "pose_p99_ms": _percentile(latencies, 99) * 1e3}
 
 
-def mirror_latency(url: str, count: int) -> dict[str, float]:
-    """Time from sending a small batch to a mirror in this process holding it."""
+def mirror_latency(url: str, count: int, blocks: int) -> dict[str, float]:
+    """Time from sending a small batch to a mirror in this process holding it; a round trip's;
+    a mirror query against the library's."""
     with ft.Client(url) as client, client.mirror() as mirror:
         client.add_samples(declare=[{"frame": "probe", "parent": "world"}])
-        latencies = []
+        latencies, trips = [], []
         for k in range(count):
-            sample = [{"frame": "probe", "stamp": 1000.0 + 0.005 * k, "translation": [k, 0, 0]}]
+            stack = client.sample_list("probe", ft.Transform.from_translation([k, 0, 0]), 10_000.0 + 0.005 * k)
             t = time.perf_counter()
-            seq = client.add_samples(sample)["seq"]
+            seq = client.add_samples(stack)["seq"]
             if not mirror.wait(seq, timeout=5):
                 raise SystemExit("the mirror fell behind by more than 5 s")
             latencies.append(time.perf_counter() - t)
+            t = time.perf_counter()
+            client.pose_report("probe", "world")
+            trips.append(time.perf_counter() - t)
             time.sleep(0.002)
         local = mirror.tree()
         at = local.latest_time("live3", relative_to="live7") - 0.1
-        n = 20_000
-        t = time.perf_counter()
-        for _ in range(n):
-            mirror.pose("live3", relative_to="live7", at=at)
-        mirror_us = (time.perf_counter() - t) / n * 1e6
-        t = time.perf_counter()
-        for _ in range(n):
-            local.pose("live3", relative_to="live7", at=at)
-        library_us = (time.perf_counter() - t) / n * 1e6
+        best = {"mirror": np.inf, "library": np.inf}
+        n = 500
+        for _ in range(blocks):  # alternate, so that both see the same load
+            for name, query in (("mirror", mirror.pose), ("library", local.pose)):
+                t = time.perf_counter()
+                for _ in range(n):
+                    query("live3", relative_to="live7", at=at)
+                best[name] = min(best[name], (time.perf_counter() - t) / n)
     return {"p50_ms": _percentile(latencies, 50) * 1e3, "p99_ms": _percentile(latencies, 99) * 1e3,
-            "mirror_us": mirror_us, "library_us": library_us}
+            "trip_p99_ms": _percentile(trips, 99) * 1e3,
+            "mirror_us": best["mirror"] * 1e6, "library_us": best["library"] * 1e6}
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m bench.stream", description=__doc__.split("\n")[0])
-    parser.add_argument("--quick", action="store_true", help="short phases (a smoke run)")
-    args = parser.parse_args(argv)
-    batches, seconds, probes = (12, 2.0, 100) if args.quick else (120, 8.0, 1000)
+def measure(plan: Plan) -> dict[str, dict[str, float]]:
+    """Every phase against one fresh service."""
     with tempfile.TemporaryDirectory() as folder:
         scene = Path(folder) / "scene.yaml"
         write_scene(scene, FRAMES)
@@ -149,23 +213,68 @@ def main(argv: list[str] | None = None) -> int:
         proc = start_server(scene, port)
         url = f"http://127.0.0.1:{port}"
         try:
-            got = ingest(url, batches, seconds, True, 0.0)
-            single = ingest(url, batches // 4, seconds / 2, False, 100.0)
-            lag = mirror_latency(url, probes)
+            out = {"packed": ingest(url, plan.packed_seconds, "packed", 0.0)}
+            out["paced"] = ingest(url, plan.json_seconds, "packed", 1000.0, rate=INGEST_GOAL)
+            out["floor"] = pose_floor(url, plan.json_seconds)
+            out["stacked"] = ingest(url, plan.json_seconds, "stacked", 2000.0)
+            out["per-sample"] = ingest(url, plan.json_seconds, "per-sample", 3000.0)
+            out["mirror"] = mirror_latency(url, plan.probes, plan.query_blocks)
         finally:
             proc.terminate()
             proc.wait(10)
+    return out
+
+
+def rows(sizes: Sizes) -> list[Row]:
+    """The stream measures as rows of ``python -m bench`` (a fresh service, a few seconds a row)."""
+    got = measure(Plan.of(sizes))
+    packed, stacked, floor, lag = got["packed"], got["stacked"], got["floor"], got["mirror"]
+    how = "one client, 1000-sample batches over 10 live frames, loopback, client and service on this machine"
+    return [
+        Row("ingest into the service, packed samples (`Client.add_samples` of stacks)",
+            f"{packed['samples_per_s']:,.0f} samples/s", "the JSON stacked form",
+            f"{stacked['samples_per_s']:,.0f} samples/s", f"{packed['samples_per_s'] / stacked['samples_per_s']:.1f}×",
+            f"≥ {INGEST_GOAL:,} samples/s", packed["samples_per_s"] >= INGEST_GOAL, how),
+        Row("`GET /pose` p99 during that ingest", f"{packed['pose_p99_ms']:.2f} ms ({packed['queries']} queries)",
+            "the same query, no ingest", f"{floor['pose_p99_ms']:.2f} ms",
+            f"{packed['pose_p99_ms'] / floor['pose_p99_ms']:.1f}×", f"< {POSE_P99_GOAL_MS:g} ms",
+            packed["pose_p99_ms"] < POSE_P99_GOAL_MS, "queries from a process of their own, as fast as answered"),
+        Row("a change visible in a `client.mirror()`, p99", f"{lag['p99_ms']:.2f} ms (p50 {lag['p50_ms']:.2f})",
+            "a `GET /pose` round trip, p99", f"{lag['trip_p99_ms']:.2f} ms",
+            f"{lag['p99_ms'] / lag['trip_p99_ms']:.1f}×", f"< {MIRROR_P99_GOAL_MS:g} ms",
+            lag["p99_ms"] < MIRROR_P99_GOAL_MS, "send one sample, wait for the mirror to hold its seq"),
+        Row("`mirror.pose(at=)` vs the library's `pose(at=)`", f"{lag['mirror_us']:.1f} µs",
+            "`FrameTree.pose(at=)` on a copy", f"{lag['library_us']:.1f} µs",
+            f"{lag['mirror_us'] / lag['library_us']:.2f}× the baseline", "≤ 1.1×",
+            lag["mirror_us"] <= 1.1 * lag["library_us"], "alternating blocks of 500 calls, best block"),
+    ]
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m bench.stream", description=__doc__.split("\n")[0])
+    parser.add_argument("--quick", action="store_true", help="short phases (a smoke run)")
+    args = parser.parse_args(argv)
+    from .sizes import FULL, QUICK
+    got = measure(Plan.of(QUICK if args.quick else FULL))
     print("## frametree live frames over the network (loopback)\n")
     print("  \n".join(header_lines()) + "\n")
     print("| measure | value | goal |")
     print("|---|---:|---:|")
-    for form, row in (("stacked", got), ("per-sample", single)):
+    floor, lag = got["floor"], got["mirror"]
+    print(f"| `GET /pose` with no ingest, p50 / p99 ({floor['queries']} queries) | "
+          f"{floor['pose_p50_ms']:.2f} / {floor['pose_p99_ms']:.2f} ms | |")
+    paced = got["paced"]
+    print(f"| `GET /pose` during a packed ingest paced at {INGEST_GOAL:,} samples/s ({paced['samples_per_s']:,.0f} "
+          f"reached), p50 / p99 ({paced['queries']} queries) | {paced['pose_p50_ms']:.2f} / "
+          f"{paced['pose_p99_ms']:.2f} ms | p99 < 5 |")
+    for form in FORMS:
+        row = got[form]
         print(f"| ingest, one client, {BATCH}-sample batches, {form} form | {row['samples_per_s']:,.0f} samples/s "
-              f"(client encoding {row['encode_us']:.1f} us/sample, not counted) | >= 50 000 |")
-        print(f"| pose query during that ingest, p50 / p99 ({row['queries']} queries) | "
+              f"(client encoding {row['encode_us']:.2f} us/sample, not counted) | >= 50 000 |")
+        print(f"| `GET /pose` during that ingest, p50 / p99 ({row['queries']} queries) | "
               f"{row['pose_p50_ms']:.2f} / {row['pose_p99_ms']:.2f} ms | p99 < 5 |")
     print(f"| mirror latency (send to visible in the mirror), p50 / p99 | {lag['p50_ms']:.2f} / {lag['p99_ms']:.2f} ms "
-          "| p99 < 10 |")
+          f"(a round trip: p99 {lag['trip_p99_ms']:.2f} ms) | p99 < 10 |")
     print(f"| mirror pose(at=) vs library pose(at=) | {lag['mirror_us']:.1f} vs {lag['library_us']:.1f} us "
           f"({lag['mirror_us'] / lag['library_us']:.2f}x) | ~1x |")
     return 0

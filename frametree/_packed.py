@@ -31,7 +31,6 @@ from typing import Any
 import numpy as np
 
 from ._errors import Problem, SceneError, TransformError
-from ._inputs import ZERO_NORM, norms
 from ._transform import Transform
 
 __all__ = ["MEDIA_TYPE", "MAGIC", "pack", "split", "checked", "encode_frames", "decode_frames"]
@@ -95,49 +94,59 @@ def checked(entries: list[tuple[str, int]], payload: memoryview) -> tuple[list[s
                                  f"sample: a stamp and 8 numbers, for {total} samples), got {len(payload)}",
                                  location=("samples",)))
     numbers = np.frombuffer(payload, dtype=_F8)
-    problems, names, stamps, dqs = [], [], [], []
+    names: list[str] = []
+    stamps, dqs, spans = [], [], []
     at = 0
-    for i, (frame, n) in enumerate(entries):
-        t, dq = numbers[at:at + n], numbers[at + n:at + 9 * n].reshape(n, 8)
+    for frame, n in entries:
+        stamps.append(numbers[at:at + n])
+        dqs.append(numbers[at + n:at + 9 * n].reshape(n, 8))
+        spans.append((len(names), n))
+        names += [frame] * n
         at += 9 * n
-        bad = np.flatnonzero(~np.isfinite(t))
-        if len(bad):
-            problems.append(Problem(f"expected finite times in seconds, got {float(t[bad[0]])!r}",
-                                    location=("samples", i, "stamps", int(bad[0]))))
-            continue
-        try:
-            transforms = Transform.from_dual_quaternion(dq)
-        except TransformError:
-            j = _first_bad(dq)
+    t = np.concatenate(stamps) if stamps else np.empty(0)
+    dq = np.concatenate(dqs) if dqs else np.empty((0, 8))
+    if not np.all(np.isfinite(t)):
+        raise SceneError([Problem(f"expected finite times in seconds, got {float(t[start + j])!r}",
+                                  location=("samples", i, "stamps", j))
+                          for i, (start, n) in enumerate(spans) for j in _first(~np.isfinite(t[start:start + n]))])
+    try:
+        return names, t, Transform.from_dual_quaternion(dq)
+    except TransformError:
+        pass
+    problems = []
+    for i, (start, n) in enumerate(spans):
+        j = _first_refused(dq[start:start + n])
+        if j is not None:
             try:  # the library's own message, for the one row
-                Transform.from_dual_quaternion(dq[j])
+                Transform.from_dual_quaternion(dq[start + j])
                 message = "expected unit dual quaternions"
             except TransformError as exc:
                 message = str(exc)
             problems.append(Problem(message, location=("samples", i, "dual_quaternions", j)))
-            continue
-        names += [frame] * n
-        stamps.append(t)
-        dqs.append(transforms.dual_quaternion.reshape(-1, 8))
-    if problems:
-        raise SceneError(problems)
-    if not stamps:
-        return [], np.empty(0), Transform.from_dual_quaternion(np.empty((0, 8)))
-    return names, np.concatenate(stamps), Transform._wrap(np.concatenate(dqs))
+    raise SceneError(problems or [Problem("expected unit dual quaternions", location=("samples",))])
 
 
-def _first_bad(dq: np.ndarray) -> int:
-    """The first row of ``dq`` ``Transform.from_dual_quaternion`` refuses (0 if none on its own)."""
-    with np.errstate(invalid="ignore", over="ignore"):
-        bad = ~np.all(np.isfinite(dq), axis=1) | ~(norms(dq[:, :4]) >= ZERO_NORM)
-    if bad.any():
-        return int(np.argmax(bad))
-    for j in range(len(dq)):
+def _first(bad: np.ndarray) -> list[int]:
+    """``[index of the first true]`` of ``bad``, or ``[]``."""
+    return [int(np.argmax(bad))] if bad.any() else []
+
+
+def _first_refused(dq: np.ndarray) -> int | None:
+    """The first row ``Transform.from_dual_quaternion`` refuses (by bisection: a few calls), or ``None``."""
+    def fine(rows: np.ndarray) -> bool:
         try:
-            Transform.from_dual_quaternion(dq[j])
+            Transform.from_dual_quaternion(rows)
         except TransformError:
-            return j
-    return 0
+            return False
+        return True
+
+    if fine(dq):
+        return None
+    lo, hi = 0, len(dq)  # dq[:lo] is fine, dq[:hi] is not
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        lo, hi = (mid, hi) if fine(dq[:mid]) else (lo, mid)
+    return lo
 
 
 def encode_frames(frames: Mapping[str, Stack]) -> dict[str, Any]:

@@ -55,6 +55,9 @@ HISTORY_SECONDS = 10.0
 MAX_SAMPLES = 200_000
 #: Largest ``POST /samples`` body, in bytes (413 beyond).
 SAMPLE_BODY_BYTES = 32 * 1024 * 1024
+#: Largest packed body checked on the event loop itself (about 2000 samples: a
+#: millisecond or so); a bigger one is checked in a worker thread.
+INLINE_BYTES = 2000 * 72 + 4096
 #: Most poses (frames times times) one ``POST /poses`` answers (413 beyond).
 MAX_POSES = 100_000
 
@@ -197,10 +200,11 @@ class Batch:
 
 def _groups(names: list[str]) -> dict[str, np.ndarray]:
     """The rows of each frame name, in first-seen order."""
-    groups: dict[str, list[int]] = {}
-    for i, name in enumerate(names):
-        groups.setdefault(name, []).append(i)
-    return {name: np.asarray(rows) for name, rows in groups.items()}
+    if not names:
+        return {}
+    unique, first, inverse = np.unique(np.asarray(names, dtype=object), return_index=True, return_inverse=True)
+    rows = np.split(np.argsort(inverse, kind="stable"), np.cumsum(np.bincount(inverse))[:-1])
+    return {str(unique[k]): rows[k] for k in np.argsort(first)}
 
 
 def _declaration(item: Any, k: int) -> tuple[str, str, str]:
@@ -331,7 +335,9 @@ def make_samples_router(ctx: Context, live: LiveFrames) -> APIRouter:
     async def post_samples(request: Request) -> JSON:
         store = ctx.live()
         raw = await read_body(request, SAMPLE_BODY_BYTES, also=_packed.MEDIA_TYPE)
-        if media_type(request) == _packed.MEDIA_TYPE:
+        if media_type(request) == _packed.MEDIA_TYPE and len(raw) <= INLINE_BYTES:
+            batch = _packed_request(raw)  # a few hundred µs of numpy: cheaper than handing the GIL around
+        elif media_type(request) == _packed.MEDIA_TYPE:
             batch = await run_in_threadpool(_packed_request, raw)
         else:
             batch = await run_in_threadpool(_samples_request, raw, store.angle_unit, store.tree.length_unit)
