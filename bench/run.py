@@ -12,7 +12,7 @@ import traceback
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from . import batch, build, memory, query, scene, single, startup, temporal
+from . import batch, build, memory, query, scene, single, startup, stream, temporal
 from .machine import header_lines
 from .profiling import profile_text
 from .report import Row, render, skipped
@@ -31,6 +31,7 @@ _SECTIONS: tuple[tuple[str, Callable[[Sizes], object]], ...] = (
     ("scene load", scene.rows),
     ("moving frames", temporal.rows),
     ("memory", memory.rows),
+    ("live frames over the network", stream.rows),
 )
 
 

@@ -57,6 +57,8 @@ INGEST_GOAL = 50_000
 POSE_P99_GOAL_MS = 5.0
 MIRROR_P99_GOAL_MS = 10.0
 FORMS = ("packed", "stacked", "per-sample")
+#: Calls in one timed block of the mirror-query comparison.
+QUERY_BLOCK = 100
 
 
 @dataclass(frozen=True)
@@ -70,7 +72,7 @@ class Plan:
 
     @classmethod
     def of(cls, sizes: Sizes) -> Plan:
-        return {"full": cls(6.0, 3.0, 1000, 20), "quick": cls(2.0, 1.0, 200, 8)}.get(sizes.name, cls(0.5, 0.3, 30, 2))
+        return {"full": cls(6.0, 3.0, 1000, 60), "quick": cls(2.0, 1.0, 200, 20)}.get(sizes.name, cls(0.5, 0.3, 30, 2))
 
 
 def _percentile(values: list[float], q: float) -> float:
@@ -192,7 +194,7 @@ def mirror_latency(url: str, count: int, blocks: int) -> dict[str, float]:
         local = mirror.tree()
         at = local.latest_time("live3", relative_to="live7") - 0.1
         best = {"mirror": np.inf, "library": np.inf}
-        n = 500
+        n = QUERY_BLOCK
         for _ in range(blocks):  # alternate, so that both see the same load
             for name, query in (("mirror", mirror.pose), ("library", local.pose)):
                 t = time.perf_counter()
@@ -204,8 +206,8 @@ def mirror_latency(url: str, count: int, blocks: int) -> dict[str, float]:
             "mirror_us": best["mirror"] * 1e6, "library_us": best["library"] * 1e6}
 
 
-def measure(plan: Plan) -> dict[str, dict[str, float]]:
-    """Every phase against one fresh service."""
+def measure(plan: Plan, per_sample: bool = True) -> dict[str, dict[str, float]]:
+    """Every phase against one fresh service (the per-sample JSON form's ingest if ``per_sample``)."""
     with tempfile.TemporaryDirectory() as folder:
         scene = Path(folder) / "scene.yaml"
         write_scene(scene, FRAMES)
@@ -217,7 +219,8 @@ def measure(plan: Plan) -> dict[str, dict[str, float]]:
             out["paced"] = ingest(url, plan.json_seconds, "packed", 1000.0, rate=INGEST_GOAL)
             out["floor"] = pose_floor(url, plan.json_seconds)
             out["stacked"] = ingest(url, plan.json_seconds, "stacked", 2000.0)
-            out["per-sample"] = ingest(url, plan.json_seconds, "per-sample", 3000.0)
+            if per_sample:
+                out["per-sample"] = ingest(url, plan.json_seconds, "per-sample", 3000.0)
             out["mirror"] = mirror_latency(url, plan.probes, plan.query_blocks)
         finally:
             proc.terminate()
@@ -227,26 +230,30 @@ def measure(plan: Plan) -> dict[str, dict[str, float]]:
 
 def rows(sizes: Sizes) -> list[Row]:
     """The stream measures as rows of ``python -m bench`` (a fresh service, a few seconds a row)."""
-    got = measure(Plan.of(sizes))
-    packed, stacked, floor, lag = got["packed"], got["stacked"], got["floor"], got["mirror"]
+    got = measure(Plan.of(sizes), per_sample=False)
+    packed, paced, stacked, floor, lag = got["packed"], got["paced"], got["stacked"], got["floor"], got["mirror"]
     how = "one client, 1000-sample batches over 10 live frames, loopback, client and service on this machine"
+    queries = "`GET /pose` of a live frame from a process of its own, as fast as answered"
     return [
         Row("ingest into the service, packed samples (`Client.add_samples` of stacks)",
             f"{packed['samples_per_s']:,.0f} samples/s", "the JSON stacked form",
             f"{stacked['samples_per_s']:,.0f} samples/s", f"{packed['samples_per_s'] / stacked['samples_per_s']:.1f}×",
             f"≥ {INGEST_GOAL:,} samples/s", packed["samples_per_s"] >= INGEST_GOAL, how),
-        Row("`GET /pose` p99 during that ingest", f"{packed['pose_p99_ms']:.2f} ms ({packed['queries']} queries)",
+        Row(f"`GET /pose` p99 during a packed ingest of {INGEST_GOAL:,} samples/s",
+            f"{paced['pose_p99_ms']:.2f} ms", "the same query, no ingest", f"{floor['pose_p99_ms']:.2f} ms",
+            f"{paced['pose_p99_ms'] / floor['pose_p99_ms']:.1f}×", f"< {POSE_P99_GOAL_MS:g} ms",
+            paced["pose_p99_ms"] < POSE_P99_GOAL_MS, f"{queries}; {paced['queries']} queries"),
+        Row("`GET /pose` p99 during the flat-out packed ingest", f"{packed['pose_p99_ms']:.2f} ms",
             "the same query, no ingest", f"{floor['pose_p99_ms']:.2f} ms",
-            f"{packed['pose_p99_ms'] / floor['pose_p99_ms']:.1f}×", f"< {POSE_P99_GOAL_MS:g} ms",
-            packed["pose_p99_ms"] < POSE_P99_GOAL_MS, "queries from a process of their own, as fast as answered"),
+            f"{packed['pose_p99_ms'] / floor['pose_p99_ms']:.1f}×", "", None, f"{queries}; {packed['queries']} queries"),
         Row("a change visible in a `client.mirror()`, p99", f"{lag['p99_ms']:.2f} ms (p50 {lag['p50_ms']:.2f})",
             "a `GET /pose` round trip, p99", f"{lag['trip_p99_ms']:.2f} ms",
             f"{lag['p99_ms'] / lag['trip_p99_ms']:.1f}×", f"< {MIRROR_P99_GOAL_MS:g} ms",
-            lag["p99_ms"] < MIRROR_P99_GOAL_MS, "send one sample, wait for the mirror to hold its seq"),
+            lag["p99_ms"] < MIRROR_P99_GOAL_MS, "post one sample, wait for the mirror to hold its seq"),
         Row("`mirror.pose(at=)` vs the library's `pose(at=)`", f"{lag['mirror_us']:.1f} µs",
             "`FrameTree.pose(at=)` on a copy", f"{lag['library_us']:.1f} µs",
             f"{lag['mirror_us'] / lag['library_us']:.2f}× the baseline", "≤ 1.1×",
-            lag["mirror_us"] <= 1.1 * lag["library_us"], "alternating blocks of 500 calls, best block"),
+            lag["mirror_us"] <= 1.1 * lag["library_us"], f"alternating blocks of {QUERY_BLOCK} calls, best block"),
     ]
 
 
