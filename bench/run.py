@@ -12,7 +12,7 @@ import traceback
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from . import batch, build, memory, query, scene, single, startup, stream, temporal
+from . import batch, build, memory, query, scene, single, startup, temporal
 from .machine import header_lines
 from .profiling import profile_text
 from .report import Row, render, skipped
@@ -21,6 +21,13 @@ from .sizes import Sizes
 __all__ = ["Results", "run"]
 
 Table = tuple[str, list[str], list[list[str]]]
+
+
+def _stream_rows(sizes: Sizes) -> list[Row]:
+    """``bench.stream.rows``, imported when run (``python -m bench.stream`` must find it not yet imported)."""
+    from . import stream
+    return stream.rows(sizes)
+
 
 _SECTIONS: tuple[tuple[str, Callable[[Sizes], object]], ...] = (
     ("startup", startup.rows),
@@ -31,7 +38,7 @@ _SECTIONS: tuple[tuple[str, Callable[[Sizes], object]], ...] = (
     ("scene load", scene.rows),
     ("moving frames", temporal.rows),
     ("memory", memory.rows),
-    ("live frames over the network", stream.rows),
+    ("live frames over the network", _stream_rows),
 )
 
 
