@@ -15,21 +15,12 @@ import struct
 import httpx
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation, Slerp
-from service_helpers import SEED_SCENE, ServiceProcess
+from scipy.spatial.transform import Rotation
+from test_service_samples import HISTORY, _oracle, served  # noqa: F401 (served: the fixture)
 
 import frametree as ft
 
-HISTORY = 5.0
 MEDIA = "application/x-frametree-samples"
-
-
-@pytest.fixture
-def served(tmp_path):
-    path = tmp_path / "scene.yaml"
-    path.write_text(SEED_SCENE)
-    with ServiceProcess(path, extra=["--history", str(HISTORY)]) as srv, ft.Client(srv.url) as client:
-        yield srv, client
 
 
 def _body(header: dict, *blocks: np.ndarray, magic: bytes = b"FTS1") -> bytes:
@@ -52,12 +43,6 @@ def _turning(n: int, t0: float = 0.0, dt: float = 0.01, seed: int = 0):
     xyz = np.cumsum(rng.normal(0, 0.5, (n, 3)), axis=0)
     xyzw = Rotation.from_rotvec(np.cumsum(rng.normal(0, 0.02, (n, 3)), axis=0)).as_quat()
     return stamps, xyz, np.column_stack([xyzw[:, 3], xyzw[:, :3]])
-
-
-def _oracle(stamps, xyz, wxyz, at):
-    """Linear interpolation by hand: lerp of the translation, scipy's Slerp of the rotation."""
-    rot = Rotation.from_quat(np.column_stack([wxyz[:, 1:], wxyz[:, 0]]))
-    return np.column_stack([np.interp(at, stamps, xyz[:, k]) for k in range(3)]), Slerp(stamps, rot)(at).as_matrix()
 
 
 def _post(srv, body: bytes, media: str = MEDIA) -> httpx.Response:

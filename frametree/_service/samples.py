@@ -41,8 +41,8 @@ from starlette.concurrency import run_in_threadpool
 
 import frametree as ft
 
-from .errors import ERROR_SCHEMA, HTTPProblem
 from .. import _packed
+from .errors import ERROR_SCHEMA, HTTPProblem
 from .events import RAW_FRAMES, SampleFrames
 from .routes import JSON, Context, _angle_unit, _object, _string, check_name, media_type, parse_json, read_body
 
@@ -192,7 +192,7 @@ class Batch:
     @classmethod
     def of(cls, declare: list[tuple[str, str, str]], names: list[str], stamps: np.ndarray,
            transforms: ft.Transform) -> Batch:
-        """The batch of checked ``declare`` and samples (in the worker thread)."""
+        """The batch of checked ``declare`` and samples (off the event loop, or briefly on it)."""
         groups = _groups(names)
         dq = transforms.dual_quaternion.reshape(-1, 8)
         return cls(declare, groups, stamps, transforms, {n: (stamps[rows], dq[rows]) for n, rows in groups.items()})
@@ -243,8 +243,8 @@ def _samples_request(raw: bytes, angle_unit: str, length_unit: str | None) -> Ba
 
 
 def _packed_request(raw: bytes) -> Batch:
-    """A packed POST /samples body checked in full (a worker thread): the same checks and
-    errors as the JSON form's stacks."""
+    """A packed POST /samples body checked in full (on the event loop if small, else in a
+    worker thread): the same checks and errors as the JSON form's stacks."""
     try:
         header, payload = _packed.split(raw)
     except _packed.PackedError as exc:
