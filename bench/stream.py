@@ -30,7 +30,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import multiprocessing
+import os
+import subprocess
 import sys
 import tempfile
 import time
@@ -110,8 +111,8 @@ def _bodies(batches: int, form: str, t0: float = 0.0) -> tuple[list[bytes], floa
     return bodies, (time.perf_counter() - start) / (batches * BATCH)
 
 
-def _query_loop(url: str, seconds: float, out: multiprocessing.Queue) -> None:
-    """(In its own process) ``GET /pose`` of a live frame for ``seconds``; put the latencies."""
+def _query_loop(url: str, seconds: float) -> list[float]:
+    """(In its own process) ``GET /pose`` of a live frame for ``seconds``: the latencies."""
     latencies: list[float] = []
     with httpx.Client(base_url=url, timeout=10) as reader:
         end = time.perf_counter() + seconds
@@ -120,25 +121,30 @@ def _query_loop(url: str, seconds: float, out: multiprocessing.Queue) -> None:
             r = reader.get("/pose", params={"frame": "live3", "relative_to": "world"})
             latencies.append(time.perf_counter() - t)
             r.raise_for_status()
-    out.put(latencies)
+    return latencies
+
+
+_QUERIER = """import json, sys
+from bench.stream import _query_loop
+print("ready", flush=True)
+json.dump(_query_loop(sys.argv[1], float(sys.argv[2])), sys.stdout)
+"""
 
 
 @contextmanager
 def _querier(url: str, seconds: float) -> Iterator[list[float]]:
     """A process querying ``url`` for ``seconds`` while the body runs; its latencies after."""
-    ctx = multiprocessing.get_context("spawn")
-    queue = ctx.Queue()
-    proc = ctx.Process(target=_query_loop, args=(url, seconds, queue), daemon=True)
-    proc.start()
+    root = str(Path(__file__).resolve().parents[1])
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([root, *filter(None, [os.environ.get("PYTHONPATH")])])}
+    proc = subprocess.Popen([sys.executable, "-c", _QUERIER, url, repr(seconds)], stdout=subprocess.PIPE, env=env)
     latencies: list[float] = []
     try:
-        with httpx.Client(base_url=url, timeout=10) as probe:  # wait until it is asking
-            time.sleep(0.5)
-            probe.get("/health").raise_for_status()
+        assert proc.stdout is not None
+        proc.stdout.readline()  # imported: it asks from now on
         yield latencies
     finally:
-        latencies += queue.get(timeout=seconds + 60)
-        proc.join(10)
+        out, _ = proc.communicate(timeout=seconds + 60)
+        latencies += json.loads(out or b"[]")
 
 
 def pose_floor(url: str, seconds: float) -> dict[str, float]:
