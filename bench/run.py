@@ -22,6 +22,13 @@ __all__ = ["Results", "run"]
 
 Table = tuple[str, list[str], list[list[str]]]
 
+
+def _stream_rows(sizes: Sizes) -> list[Row]:
+    """``bench.stream.rows``, imported when run (``python -m bench.stream`` must find it not yet imported)."""
+    from . import stream
+    return stream.rows(sizes)
+
+
 _SECTIONS: tuple[tuple[str, Callable[[Sizes], object]], ...] = (
     ("startup", startup.rows),
     ("build", build.rows),
@@ -31,6 +38,7 @@ _SECTIONS: tuple[tuple[str, Callable[[Sizes], object]], ...] = (
     ("scene load", scene.rows),
     ("moving frames", temporal.rows),
     ("memory", memory.rows),
+    ("live frames over the network", _stream_rows),
 )
 
 
