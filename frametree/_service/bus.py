@@ -22,7 +22,6 @@ service cannot take (bad payload, unknown parent, a frame of the file) is logged
 from __future__ import annotations
 
 import asyncio
-import json
 import logging
 from typing import Any
 
@@ -83,7 +82,7 @@ class Bridge:
             kind = event["kind"]
             try:
                 if kind == "samples" and event.get("source") != "bus":  # JSON work off the loop
-                    await run_in_threadpool(self._send_samples, event[RAW_FRAMES], dict(self.live.frames))
+                    await run_in_threadpool(self._send_samples, event[RAW_FRAMES].frames, dict(self.live.frames))
                 elif kind in ("created", "replaced", "deleted"):
                     self._publish_static([event["frame"]])
                 elif kind in ("bulk", "resync", "reloaded"):
@@ -93,13 +92,13 @@ class Bridge:
             except Exception as exc:  # keep bridging whatever one event does
                 log.warning("could not publish event %s on the bus: %s", event.get("seq"), exc)
 
-    def _send_samples(self, frames_json: str, live: dict[str, tuple[str, str]]) -> None:
-        """One ``samples`` event's frames, one message each (a worker thread)."""
-        for name, batch in json.loads(frames_json).items():
+    def _send_samples(self, frames: dict[str, tuple[np.ndarray, np.ndarray]],
+                      live: dict[str, tuple[str, str]]) -> None:
+        """One ``samples`` event's frames (stamps, dual quaternions), one message each (a worker thread)."""
+        for name, (stamps, dq) in frames.items():
             if name in live:
-                parent, interpolation = live[name]
-                payload = {"parent": parent, "interpolation": interpolation, "samples": [batch]}
-                self.bus.put_samples(name, json.dumps(payload, separators=(",", ":")).encode())
+                payload = self.bus.samples_payload(*live[name], stamps, ft.Transform.from_dual_quaternion(dq))
+                self.bus.put_samples(name, payload)
 
     def _publish_static(self, names: list[str] | None = None) -> None:
         """Publish the static file frames ``names`` (all by default); remove those gone."""
@@ -143,11 +142,7 @@ class Bridge:
         except ft.FrameTreeError as exc:
             log.warning("ignored a bus message: %s", exc)
             return
-        dq = transforms.dual_quaternion.reshape(-1, 8)
-        frames_json = json.dumps({frame: {"stamps": stamps.tolist(), "dual_quaternions": dq.tolist()}},
-                                 separators=(",", ":"))
-        batch = Batch([(frame, parent, interpolation)], {frame: np.arange(len(stamps))}, stamps,
-                      transforms, frames_json)
+        batch = Batch.of([(frame, parent, interpolation)], [frame] * len(stamps), stamps, transforms)
         self._loop.call_soon_threadsafe(self._ingest, frame, batch)
 
     def _ingest(self, frame: str, batch: Batch) -> None:
