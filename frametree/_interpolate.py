@@ -17,11 +17,13 @@ At ``s = 0`` and ``s = 1`` every method gives the end sample's own numbers exact
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from . import _quaternion as q
 
-__all__ = ["METHODS", "bracket", "interpolate", "sample"]
+__all__ = ["METHODS", "bracket", "hold_ends", "interpolate", "interpolate_rows", "sample"]
 
 METHODS = ("linear", "sclerp", "step")
 
@@ -51,25 +53,34 @@ def interpolate(dq0: np.ndarray, dq1: np.ndarray, s: np.ndarray, method: str) ->
     -------
     ndarray, shape (N, 8)
     """
+    return interpolate_rows(np.ascontiguousarray(dq0.T), np.ascontiguousarray(dq1.T), s, method).T
+
+
+def interpolate_rows(a: np.ndarray, b: np.ndarray, s: np.ndarray, method: str) -> np.ndarray:
+    """``interpolate`` on component-first rows: ``a``, ``b`` and the result ``(8, N)``."""
     if method == "step":
-        return np.where((s >= 1.0)[..., None], dq1, dq0)
+        return np.where(s >= 1.0, b, a)
     if method == "linear":
-        out = _lerp_slerp(dq0, dq1, s)
+        out = np.ascontiguousarray(_lerp_slerp(a.T, b.T, s).T)
     elif method == "sclerp":
-        rows = q.dq_sclerp_rows(np.ascontiguousarray(dq0.T), np.ascontiguousarray(dq1.T), s)
-        return _ends(rows, dq0, dq1, s).T
+        out = q.dq_sclerp_rows(a, b, s)
     else:
         raise ValueError(f"interpolation: expected one of {', '.join(METHODS)}, got {method!r}")
-    out = np.where((s <= 0.0)[..., None], dq0, out)
-    return np.where((s >= 1.0)[..., None], dq1, out)
+    return hold_ends(out, a, s, lambda end: b[:, end])
 
 
-def _ends(rows: np.ndarray, dq0: np.ndarray, dq1: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """``rows`` (8, N) with the end samples' own numbers where ``s`` is 0 or 1."""
-    for end, dq in ((s <= 0.0, dq0), (s >= 1.0, dq1)):
-        if end.any():
-            rows[:, end] = dq[end].T
-    return rows
+def hold_ends(out: np.ndarray, a: np.ndarray, s: np.ndarray,
+              later: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+    """``out`` (rows ``(8, N)``) with the end samples' own numbers where ``s`` is 0 or 1.
+
+    ``a`` holds the earlier samples' rows; ``later(mask)`` gives the later ones' where ``mask``.
+    """
+    start, end = s <= 0.0, s >= 1.0
+    if start.any():
+        out[:, start] = a[:, start]
+    if end.any():
+        out[:, end] = later(end)
+    return out
 
 
 def bracket(stamps: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -418,31 +418,46 @@ def se3_log(dq: np.ndarray) -> np.ndarray:
     return np.concatenate([omega, v], axis=-1)
 
 
-def dq_sclerp_rows(a: np.ndarray, b: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """ScLERP ``a (a* b)^s`` the shorter way round, on component-first rows ``(8, N)``.
+def dq_relative_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``δ = ±a* b`` with ``w ≥ 0`` (the shorter way round), on component-first rows ``(8, N)``."""
+    rel = _rows_product(_DUAL_CONJ_FIRST, a, b, 8)
+    flip = rel[0] < 0
+    if flip.any():
+        rel[:, flip] *= -1.0
+    return rel
 
-    In closed form from the relative ``δ = a* b``, ``±δ`` with ``w ≥ 0``: with
-    ``δ = (cos h, sin h l) + ε (−p sin h, p cos h l + sin h m)`` (``h`` half the screw
-    angle, ``p`` half its pitch), ``δ^s`` turns by ``s h`` and slides by ``s p``
-    about the same axis; written with ``k = sin(s h) / sin h`` so that no axis is
-    divided out::
+
+def dq_sclerp_rows(a: np.ndarray, b: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """ScLERP ``a (a* b)^s`` the shorter way round, on component-first rows ``(8, N)``."""
+    return dq_screw_rows(a, dq_relative_rows(a, b), s)
+
+
+def dq_screw_rows(a: np.ndarray, rel: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """``a δ^s`` for ``δ = rel`` from ``dq_relative_rows(a, b)`` (rows ``(8, N)``; ``rel`` is overwritten).
+
+    In closed form from ``δ = (cos h, sin h l) + ε (−p sin h, p cos h l + sin h m)``
+    (``h`` half the screw angle, ``p`` half its pitch): ``δ^s`` turns by ``s h`` and
+    slides by ``s p`` about the same axis; written with ``k = sin(s h) / sin h`` so
+    that no axis is divided out::
 
         δ^s = (cos sh, k v) + ε (s k w_d, k v_d + w_d (k w − s cos sh) / sin² h · v)
 
     where ``(w, v) + ε (w_d, v_d) = δ``. Below ``sin h = 1e-6`` the series limits
     ``k = s (1 + (1 − s²) h² / 6)`` and ``s (s² − 1) / 3`` stand in.
     """
-    rel = _rows_product(_DUAL_CONJ_FIRST, a, b, 8)
-    rel *= np.where(rel[0] < 0, -1.0, 1.0)
     w, v, wd, vd = rel[0], rel[1:4], rel[4], rel[5:8]
     sn = np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
     h = np.arctan2(sn, w)
     sh = s * h
     cos_sh = np.cos(sh)
     small = sn < 1e-6
-    safe = np.where(small, 1.0, sn)
-    k = np.where(small, s * (1.0 + (1.0 - s * s) * (h * h) / 6.0), np.sin(sh) / safe)
-    c = np.where(small, s * (s * s - 1.0) / 3.0, (k * w - s * cos_sh) / (safe * safe)) * wd
+    if small.any():  # the series only where needed: both branches cost as much as the rest
+        safe = np.where(small, 1.0, sn)
+        k = np.where(small, s * (1.0 + (1.0 - s * s) * (h * h) / 6.0), np.sin(sh) / safe)
+        c = np.where(small, s * (s * s - 1.0) / 3.0, (k * w - s * cos_sh) / (safe * safe)) * wd
+    else:
+        k = np.sin(sh) / sn
+        c = (k * w - s * cos_sh) / (sn * sn) * wd
     power = rel  # δ^s over δ, each part written once all that read it are done
     vd *= k
     vd += c * v

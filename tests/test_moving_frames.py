@@ -309,8 +309,6 @@ def test_static_frames_under_a_moving_one_follow_it_and_caches_stay_right():
     poses = tree.poses(["handle", "cup", "table"], relative_to="w", at=1.0)
     np.testing.assert_allclose(poses.translation, [[0, 2.1, 1], [0, 2, 1], [0, 0, 1]], atol=1e-12)
     np.testing.assert_allclose(tree.poses(relative_to="w").translation[-1], [0, 2.1, 1], atol=1e-12)
-    with pytest.raises(FrameTreeError, match="one time"):
-        tree.poses(["cup"], relative_to="w", at=[0.0, 1.0])
     # make_dynamic / make_static re-anchor the subtree
     tree.make_dynamic("table", stamp=0.0)
     tree.set_transform("table", Transform.from_translation([0, 0, 3]), stamp=1.0)

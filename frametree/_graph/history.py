@@ -2,7 +2,10 @@
 
 An ``EdgeHistory`` holds sorted, distinct stamps (float seconds) and one unit dual
 quaternion per stamp, in a buffer that grows by doubling, so samples arriving in order
-cost O(1) each. A sample may arrive out of order (it is put in its place) or at a
+cost O(1) each. The buffer starts on a cache line, so one sample is one line. For
+ScLERP it also keeps, built when first asked for and kept up to date from where the
+samples last changed, each sample's relative ``δ = a* b`` to the next, which a query
+would otherwise recompute at every time. A sample may arrive out of order (it is put in its place) or at a
 stamp already held (it replaces that sample). With a history window, samples older
 than ``window`` seconds before the newest are dropped, and a new sample that old is
 refused.
@@ -14,8 +17,9 @@ from typing import Any
 
 import numpy as np
 
+from .. import _quaternion as q
 from .._errors import ExtrapolationError, FrameTreeError
-from .._interpolate import METHODS, bracket
+from .._interpolate import METHODS, bracket, hold_ends, interpolate_rows
 
 __all__ = ["EdgeHistory", "check_method", "seconds"]
 
@@ -40,6 +44,13 @@ def seconds(value: Any, what: str) -> np.ndarray:
     return arr.astype(float, copy=False)
 
 
+def _aligned(rows: int) -> np.ndarray:
+    """An empty ``(rows, 8)`` float buffer that starts on a 64-byte boundary."""
+    raw = np.empty(8 * rows + 8)
+    skip = (-raw.ctypes.data % 64) // 8
+    return raw[skip:skip + 8 * rows].reshape(rows, 8)
+
+
 class EdgeHistory:
     """Stamped samples of one edge, and how to interpolate between them.
 
@@ -48,21 +59,24 @@ class EdgeHistory:
     interpolation : {"linear", "sclerp", "step"}
     """
 
-    __slots__ = ("interpolation", "_t", "_dq", "_lo", "_hi")
+    __slots__ = ("interpolation", "_t", "_dq", "_lo", "_hi", "_rel", "_ok")
 
     def __init__(self, interpolation: str) -> None:
         self.interpolation = interpolation
         self._t = np.empty(4)
-        self._dq = np.empty((4, 8))
+        self._dq = _aligned(4)
         self._lo = 0  # samples live in [_lo, _hi) of the buffers
         self._hi = 0
+        self._rel: np.ndarray | None = None  # _rel[k] = δ from sample k to k + 1, beside _dq
+        self._ok = 0  # ... for k in [_lo, _ok)
 
     def __len__(self) -> int:
         return self._hi - self._lo
 
     def copy(self) -> EdgeHistory:
         other = EdgeHistory(self.interpolation)
-        other._t, other._dq = self.stamps.copy(), self.samples.copy()
+        other._t, other._dq = self.stamps.copy(), _aligned(len(self))
+        other._dq[:] = self.samples
         other._hi = len(other._t)
         return other
 
@@ -93,8 +107,12 @@ class EdgeHistory:
         if self._hi + extra <= len(self._t):
             return
         cap = max(4, 2 * (n + extra)) if n + extra > len(self._t) // 2 else len(self._t)
-        t, dq = np.empty(cap), np.empty((cap, 8))
+        t, dq = np.empty(cap), _aligned(cap)
         t[:n], dq[:n] = self.stamps, self.samples
+        if self._rel is not None:
+            rel, valid = _aligned(cap), max(0, self._ok - self._lo)
+            rel[:valid] = self._rel[self._lo:self._ok]
+            self._rel, self._ok = rel, valid
         self._t, self._dq, self._lo, self._hi = t, dq, 0, n
 
     def insert(self, stamps: np.ndarray, dqs: np.ndarray, window: float | None, frame: str) -> None:
@@ -122,6 +140,7 @@ class EdgeHistory:
         if window is not None:
             cut = np.searchsorted(self.stamps, self._t[self._hi - 1] - window, side="left")
             self._lo += int(cut)
+            self._ok = max(self._ok, self._lo)
 
     def _insert_one(self, t: float, dq: np.ndarray) -> None:
         hi = self._hi
@@ -133,9 +152,11 @@ class EdgeHistory:
         k = self._lo + int(np.searchsorted(self.stamps, t))
         if self._t[k] == t:
             self._dq[k] = dq
+            self._ok = min(self._ok, max(k - 1, self._lo))
             return
         self._room(1)  # may move the samples to the start of new buffers
         k = self._lo + int(np.searchsorted(self.stamps, t))
+        self._ok = min(self._ok, max(k - 1, self._lo))
         self._t[k + 1:self._hi + 1] = self._t[k:self._hi].copy()
         self._dq[k + 1:self._hi + 1] = self._dq[k:self._hi].copy()
         self._t[k], self._dq[k] = t, dq
@@ -147,27 +168,55 @@ class EdgeHistory:
         order = np.argsort(t, kind="stable")  # equal stamps keep arrival order: old, then new
         t, dq = t[order], dq[order]
         keep = np.append(t[1:] != t[:-1], True)  # the last of each run of equal stamps
-        t, dq = t[keep], dq[keep]
-        self._t, self._dq, self._lo, self._hi = t, dq, 0, len(t)
+        self._t, self._dq = t[keep], _aligned(int(np.count_nonzero(keep)))
+        self._dq[:] = dq[keep]
+        self._lo, self._hi, self._rel, self._ok = 0, len(self._t), None, 0
 
     # ------------------------------------------------------------------ reading
-    def bracket(self, times: np.ndarray, tolerance: float, frame: str,
-                parent: str | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The samples ``(dq0, dq1, s)`` around each of ``times`` ``(N,)``.
+    def check(self, times: np.ndarray, tolerance: float, frame: str, parent: str | None) -> None:
+        """Raise ``ExtrapolationError`` (naming the edge) unless every one of ``times`` has data.
 
-        Times up to ``tolerance`` beyond either end hold the end sample; further out,
-        an ``ExtrapolationError`` naming the edge.
+        Times up to ``tolerance`` beyond either end count as covered: the end sample holds.
         """
         if self._hi == self._lo:
             raise ExtrapolationError(ExtrapolationError.NO_DATA, frame, parent,
                                      float(times[0]) if len(times) else None, None)
-        stamps = self.stamps
-        early, late = times < stamps[0] - tolerance, times > stamps[-1] + tolerance
+        early = times < self._t[self._lo] - tolerance
+        late = times > self._t[self._hi - 1] + tolerance
         if early.any() or late.any():
             self._extrapolation(times, early, late, frame, parent)
-        lo, hi, s = bracket(stamps, times)
+
+    def rows(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The samples around each of ``times`` ``(N,)``, as rows ``(8, N)``, and the fractions.
+
+        Returns ``(dq0, dq1, s)``. Call ``check`` first; beyond the ends the end sample holds.
+        """
+        lo, hi, s = bracket(self.stamps, times)
         samples = self.samples
-        return samples.take(lo, axis=0), samples.take(hi, axis=0), s
+        return _rows(samples, lo), _rows(samples, hi), s
+
+    def values(self, times: np.ndarray) -> np.ndarray:
+        """The edge at each of ``times`` ``(N,)`` (call ``check`` first), as rows ``(8, N)``."""
+        if self.interpolation != "sclerp" or len(self) < 2:
+            return interpolate_rows(*self.rows(times), self.interpolation)
+        lo, hi, s = bracket(self.stamps, times)
+        samples = self.samples
+        a = _rows(samples, lo)
+        out = q.dq_screw_rows(a, _rows(self._relative(), lo), s)
+        return hold_ends(out, a, s, lambda end: _rows(samples, hi[end]))
+
+    def _relative(self) -> np.ndarray:
+        """``δ = ±a* b`` (``w ≥ 0``) from each sample to the next, ``(len - 1, 8)`` (a view)."""
+        end = self._hi - 1
+        if self._rel is None:
+            self._rel, self._ok = _aligned(len(self._dq)), self._lo
+        ok = self._ok
+        if ok < end:
+            dq = self._dq
+            self._rel[ok:end] = q.dq_relative_rows(np.ascontiguousarray(dq[ok:end].T),
+                                                   np.ascontiguousarray(dq[ok + 1:end + 1].T)).T
+            self._ok = end
+        return self._rel[self._lo:end]
 
     def _extrapolation(self, times: np.ndarray, early: np.ndarray, late: np.ndarray,
                        frame: str, parent: str | None) -> None:
@@ -176,3 +225,8 @@ class EdgeHistory:
         kind = ExtrapolationError.PAST if early[k] else ExtrapolationError.FUTURE
         raise ExtrapolationError(kind, frame, parent, float(times[k]), self.time_range(),
                                  count=int(np.count_nonzero(bad)))
+
+
+def _rows(stack: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """``stack[index]`` as component-first rows ``(8, N)``."""
+    return np.ascontiguousarray(stack.take(index, axis=0).T)

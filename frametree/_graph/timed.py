@@ -23,7 +23,7 @@ import numpy as np
 
 from .. import _quaternion as q
 from .._errors import ExtrapolationError, FrameTreeError, NoPathError
-from .._interpolate import interpolate
+from .._interpolate import interpolate_rows
 from .._transform import Transform
 from .common import _IDENTITY
 from .history import seconds
@@ -34,6 +34,7 @@ if TYPE_CHECKING:
 __all__ = ["latest_time", "pose", "poses", "times_of"]
 
 _TOGETHER = 4096  # edges x times up to which all edges are interpolated in one call
+_CHUNK = 16384  # times taken through every edge at once (their arrays stay in cache)
 
 
 def times_of(at: Any, what: str = "at") -> tuple[np.ndarray, bool]:
@@ -83,34 +84,33 @@ def _latest(tree: FrameTree, edges: list[int]) -> float | None:
 
 
 def _evaluate(tree: FrameTree, edges: list[int], times: np.ndarray) -> dict[int, np.ndarray]:
-    """Each dynamic edge at ``times``, ``(N, 8)``.
+    """Each dynamic edge at ``times`` (sorted, checked), as rows ``(8, N)``.
 
-    Few times: one vectorised call per interpolation method for all edges together (numpy's
-    per-call cost dominates); many: one call per edge, right after its look-up, whose
-    arrays stay in cache (holding every edge's brackets at once costs a quarter more).
+    Few times: one vectorised call per interpolation method for all edges together
+    (numpy's per-call cost dominates); else one call per edge, right after its look-up.
     """
-    tolerance = tree.extrapolation
+    dynamic = tree._dynamic
     if len(times) * len(edges) > _TOGETHER:
-        return {d: interpolate(*tree._dynamic[d].bracket(times, tolerance, *_label(tree, d)),
-                               tree._dynamic[d].interpolation) for d in edges}
-    brackets = {d: tree._dynamic[d].bracket(times, tolerance, *_label(tree, d)) for d in edges}
+        return {d: dynamic[d].values(times) for d in edges}
     groups: dict[str, list[int]] = {}
     for d in edges:
-        groups.setdefault(tree._dynamic[d].interpolation, []).append(d)
+        groups.setdefault(dynamic[d].interpolation, []).append(d)
     out = {}
     n = len(times)
     for method, group in groups.items():
-        dq0, dq1, s = (np.concatenate(parts) for parts in zip(*(brackets[d] for d in group)))
-        values = interpolate(dq0, dq1, s, method)
+        looked = [dynamic[d].rows(times) for d in group]
+        values = interpolate_rows(np.concatenate([a for a, _, _ in looked], axis=1),
+                                  np.concatenate([b for _, b, _ in looked], axis=1),
+                                  np.concatenate([s for _, _, s in looked]), method)
         for k, d in enumerate(group):
-            out[d] = values[k * n:(k + 1) * n]
+            out[d] = values[:, k * n:(k + 1) * n]
     return out
 
 
 def _along(tree: FrameTree, chain: list[int], x: int, values: dict[int, np.ndarray]) -> tuple[int, Any]:
     """``(p, tf_p_x)``: ``p`` the parent of the chain's top dynamic frame, ``x`` and ``None`` for no chain.
 
-    ``tf_p_x`` is (8,) when ``values`` are single, else (N, 8).
+    ``tf_p_x`` is (8,) when ``values`` are single, else rows (8, N).
     """
     if not chain:
         return x, None
@@ -122,66 +122,96 @@ def _along(tree: FrameTree, chain: list[int], x: int, values: dict[int, np.ndarr
 
 
 def _mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a * b``; a stack times a single exact identity (a static stretch of none) is the stack itself."""
+    """``a * b`` of single (8,) values or rows (8, N); a single exact identity times rows is the rows."""
     if a.ndim != b.ndim:
         single = a if a.ndim == 1 else b
         if single[0] == 1.0 and not single[1:].any():
             return b if a is single else a
-    return q.dqmul(a, b)
+        return q.dqmul_rows(a[:, None] if a is single else a, b[:, None] if b is single else b)
+    return q.dqmul(a, b) if a.ndim == 1 else q.dqmul_rows(a, b)
+
+
+def _conj(a: np.ndarray) -> np.ndarray:
+    """The inverse of a single (8,) value or of rows (8, N)."""
+    return q.dqconj(a) if a.ndim == 1 else a * _DQ_CONJ_ROWS
+
+
+_DQ_CONJ_ROWS = q.dqconj(np.ones(8))[:, None]
 
 
 def _between(tree: FrameTree, i: int, r: int, chain_i: list[int], chain_r: list[int],
              values: dict[int, np.ndarray]) -> np.ndarray:
-    """``tf_r_i``: both sides up their chains, joined by the static stretch between their tops."""
+    """``tf_r_i``: both sides up their chains, joined by the static stretch between their tops.
+
+    (8,) for single values or a static path, else rows (8, N).
+    """
     p_i, tf_pi_i = _along(tree, chain_i, i, values)
     p_r, tf_pr_r = _along(tree, chain_r, r, values)
     out = tf_pi_i
     if p_i != p_r:  # the tops share an anchor: a cached static pose joins them
         world_of = tree._world_of
         static = q.dqmul_conj_first(world_of(p_r), world_of(p_i))
-        out = static if out is None else q.dqmul(static, out)
+        out = static if out is None else _mul(static, out)
     if tf_pr_r is not None:
-        out = q.dqconj(tf_pr_r) if out is None else q.dqmul_conj_first(tf_pr_r, out)
+        out = _conj(tf_pr_r) if out is None else _mul(_conj(tf_pr_r), out)
     return _IDENTITY.copy() if out is None else out
 
 
-def _at(tree: FrameTree, edges: list[int], at: Any,
-        what: str = "at") -> tuple[dict[int, np.ndarray], np.ndarray | None, np.ndarray | None, bool]:
-    """The edges' values at ``at`` (``None``: the latest common time).
-
-    Returns the values, the times, the order that sorts them (``None`` if sorted: the
-    values are at the sorted times, which keeps the samples' look-ups in cache) and
-    whether ``at`` was one time.
-    """
+def _times(tree: FrameTree, edges: list[int], at: Any, what: str) -> tuple[np.ndarray | None, bool]:
+    """The times ``at`` asks for (``None``: the latest common time; ``None`` again on a static
+    path) and whether that is one time; checked against every edge's data."""
     if at is None:
         latest = _latest(tree, edges)
-        times, single = (None, True) if latest is None else (np.array([latest]), True)
-    else:
-        times, single = times_of(at, what)
-    order = None
+        return (None, True) if latest is None else (np.array([latest]), True)
+    times, single = times_of(at, what)
+    tolerance, dynamic = tree.extrapolation, tree._dynamic
+    for d in edges:
+        dynamic[d].check(times, tolerance, *_label(tree, d))
+    return times, single
+
+
+def _once(tree: FrameTree, edges: list[int], times: np.ndarray | None) -> dict[int, np.ndarray]:
+    """Each edge's single (8,) value at the one time of ``times`` (none on a static path)."""
     if not edges:
-        return {}, times, order, single
-    if len(times) > 1 and np.any(times[1:] < times[:-1]):
+        return {}
+    return {d: v[:, 0] for d, v in _evaluate(tree, edges, times).items()}
+
+
+def _stacked(tree: FrameTree, ids: list[int], r: int, chains: list[list[int]], edges: list[int],
+             times: np.ndarray) -> list[np.ndarray]:
+    """``tf_r_i`` rows ``(8, N)`` for each of ``ids`` at the N ``times``.
+
+    The times are taken in sorted order (the samples' look-ups then walk memory forwards),
+    ``_CHUNK`` at a time, so that one chunk's arrays stay in cache through every edge.
+    """
+    n = len(times)
+    order = None
+    if n > 1 and np.any(times[1:] < times[:-1]):
         order = np.argsort(times, kind="stable")
-    values = _evaluate(tree, edges, times if order is None else times[order])
-    if single:
-        values = {d: v[0] for d, v in values.items()}
-    return values, times, order, single
+        times = times[order]
+    outs = [np.empty((8, n)) for _ in ids]
+    step = max(1, _CHUNK if n * len(edges) > _TOGETHER else n)
+    for start in range(0, n, step):
+        part = slice(start, start + step)
+        values = _evaluate(tree, edges, times[part])
+        for out, i, chain in zip(outs, ids, chains):
+            got = _between(tree, i, r, chain, chains[-1], values)
+            out[:, part] = got if got.ndim == 2 else got[:, None]
+    if order is not None:
+        for k, out in enumerate(outs):
+            outs[k] = np.empty_like(out)
+            outs[k][:, order] = out
+    return outs
 
 
 def _leg(tree: FrameTree, i: int, r: int, at: Any, what: str = "at") -> np.ndarray:
     """``tf_r_i`` at ``at``: (8,) for one time, (N, 8) for N."""
     names = tree._names
     chains, edges = _edges(tree, [i], r, [names[i]], names[r])
-    values, times, order, single = _at(tree, edges, at, what)
-    out = _between(tree, i, r, chains[0], chains[1], values)
-    if not single and out.ndim == 1:  # a static path queried at many times
-        out = np.broadcast_to(out, (len(times), 8)).copy()
-    if order is not None:
-        unsorted = np.empty_like(out)
-        unsorted[order] = out
-        out = unsorted
-    return out
+    times, single = _times(tree, edges, at, what)
+    if single:
+        return _between(tree, i, r, chains[0], chains[1], _once(tree, edges, times))
+    return _stacked(tree, [i], r, chains, edges, times)[0].T
 
 
 def pose(tree: FrameTree, i: int, r: int, at: Any, source_at: Any, fixed: str | None) -> Transform:
@@ -199,13 +229,15 @@ def pose(tree: FrameTree, i: int, r: int, at: Any, source_at: Any, fixed: str | 
     return Transform._wrap(q.dqmul(tf_r_f, tf_f_i))
 
 
-def poses(tree: FrameTree, ids: list[int], names: list[str], r: int, ref: str, at: Any) -> Transform:
-    """``tf_r_x`` for every frame of ``ids`` at one time ``at`` (``None``: their latest common time)."""
+def poses(tree: FrameTree, ids: list[int], names: list[str], r: int, ref: str,
+          at: Any) -> Transform | list[Transform]:
+    """``tf_r_x`` for every frame of ``ids``: a stack, at one time ``at`` (``None``: their
+    latest common time); a list of stacks, one per frame, at an array of times."""
     chains, edges = _edges(tree, ids, r, names, ref)
-    values, _, _, single = _at(tree, edges, at)
+    times, single = _times(tree, edges, at, "at")
     if not single:
-        raise FrameTreeError("poses: expected one time for many frames, got an array; "
-                             "query pose(frame, relative_to=..., at=times) frame by frame")
+        return [Transform._wrap(rows.T) for rows in _stacked(tree, ids, r, chains, edges, times)]
+    values = _once(tree, edges, times)
     return Transform._wrap(np.array([_between(tree, i, r, chain, chains[-1], values)
                                      for i, chain in zip(ids, chains)]).reshape(-1, 8))
 
