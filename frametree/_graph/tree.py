@@ -591,12 +591,16 @@ class FrameTree(MovingFrames, JointFrames):
             world[ids[anchor[ids] == ids]] = _IDENTITY  # dynamic frames anchor their subtrees
         self._view(self._wstamp)[:] = self._version
 
-    def poses(self, frames: Iterable[str] | None = None, *, relative_to: str, at: Any = None) -> Transform:
+    def poses(self, frames: Iterable[str] | None = None, *, relative_to: str,
+              at: Any = None) -> Transform | list[Transform]:
         """``tf_ref_frame`` for many frames at once, as one stacked ``Transform``.
 
-        ``frames=None`` means every frame, in the order of ``iter(tree)``. ``at`` is one
+        ``frames=None`` means every frame, in the order of ``iter(tree)``. ``at`` is a
         time, as in ``pose``; ``None`` on paths with dynamic edges means the latest
-        time all of them have data for.
+        time all of them have data for. At an array of N times the answer is a list
+        with one stack of N poses per frame (``out[k][j]`` is frame ``k`` at time
+        ``j``, as ``pose(frames[k], relative_to=..., at=times)[j]``), computed
+        together: each moving edge is interpolated once for all the frames.
         """
         if frames is None:
             names = list(self._index)
@@ -606,7 +610,8 @@ class FrameTree(MovingFrames, JointFrames):
             ids = self._ids(names)
         r = self._id(relative_to)
         if len(ids) == 0:
-            return Transform._wrap(np.zeros((0, 8)))
+            many = at is not None and not timed.times_of(at)[1]
+            return [] if many else Transform._wrap(np.zeros((0, 8)))
         roots = self._view(self._root)[ids]
         if np.any(roots != self._root[r]):
             bad = int(np.flatnonzero(roots != self._root[r])[0])
