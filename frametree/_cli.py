@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 import frametree as ft
+from frametree import _cli_keyframes as _keyframes
 from frametree._cli_formats import add_commands as _add_format_commands
 
 EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, EXIT_SCENE, EXIT_FRAME, EXIT_SERVE = 0, 1, 2, 3, 4, 5
@@ -321,11 +322,15 @@ def _retried(command: Callable[[argparse.Namespace], int]) -> Callable[[argparse
 def _cmd_set(args: argparse.Namespace) -> int:
     changes = [key for key in ("parent", "translation", *_YAML_FLAGS) if getattr(args, key) is not None]
     if args.joint_position is not None:
-        if changes:
+        if changes or args.at is not None or args.static or args.moving:
             raise _UsageError(f"set {args.frame!r}: --joint-position moves a joint and goes alone; set the "
                               "pose (the joint's origin) in another call")
         return _set_joint_position(args)
-    if not changes:
+    if args.static and args.at is not None:
+        raise _UsageError(f"set {args.frame!r}: --static gives a frame one pose, at every time: drop --at")
+    if args.moving and args.at is None:
+        raise _UsageError(f"set {args.frame!r}: --moving needs the keyframe's time: give --at T")
+    if not changes and not args.static:
         raise _UsageError(f"set {args.frame!r}: nothing to change; give --parent, --translation, --rotation, "
                           "--matrix, --dual-quaternion, --metadata or --joint-position")
     body: dict[str, str] = {key: _flow_value(key, getattr(args, key))
@@ -347,15 +352,21 @@ def _cmd_set(args: argparse.Namespace) -> int:
         body["translation"] = json.dumps(args.translation)
     pose_keys = {"translation", *_POSE_FLAGS} & body.keys()
     if exists:
-        edge = tree.joint_origin(args.frame)  # a joint frame's pose keys are its joint's origin
-        if pose_keys == {"rotation"}:  # keep where it is, change how it is turned
+        # a joint frame's pose keys are its joint's origin; a keyframe's, the frame's edge at --at
+        edge = _keyframes.base_pose(tree, args.frame, args.at)
+        if pose_keys == {"rotation"} or (not pose_keys and args.static):  # keep where it is
             body["translation"] = json.dumps(edge.translation.tolist())
-        elif pose_keys == {"translation"} and not args.replace:  # keep how it is turned
-            body["rotation"] = json.dumps({"wxyz": edge.rotation.tolist()})
+        if pose_keys == {"translation"} and not args.replace or (not pose_keys and args.static):
+            body["rotation"] = json.dumps({"wxyz": edge.rotation.tolist()})  # keep how it is turned
         if "metadata" not in body:
             body["metadata"] = json.dumps(tree.metadata(args.frame))
     parent, tf_parent_frame, metadata = ft.parse_frame(
         "\n".join(f"{key}: {value}" for key, value in body.items()), angle_unit=args.units or scene.angle_unit)
+    if pose_keys or args.at is not None or args.static:
+        line = _keyframes.set_pose(scene, args, parent, tf_parent_frame, metadata)
+        if line is not None:
+            print(f"{'created ' if created else ''}{args.file}: {line}")
+            return EXIT_OK
     note = ""
     if not exists:
         tree.add_frame(args.frame, parent, tf_parent_frame, metadata=metadata)
@@ -417,6 +428,12 @@ def _names_list(names: Sequence[str], most: int = 5) -> str:
 def _cmd_rm(args: argparse.Namespace) -> int:
     scene = ft.SceneFile.open(args.file)
     tree = scene.tree
+    if args.at is not None:
+        if args.children != "refuse":
+            raise _UsageError(f"rm {args.frame!r}: --at drops one keyframe and keeps the frame: drop --children")
+        tree.pose(args.frame, relative_to=args.frame)  # an unknown frame: its own error
+        print(f"{args.file}: {_keyframes.remove_keyframe(scene, args.frame, args.at)}")
+        return EXIT_OK
     before = len(tree)
     dropped: list[str] = []
     if args.children == "reparent" and args.frame in tree and tree.parent(args.frame) is None:
@@ -559,6 +576,12 @@ def _parser() -> argparse.ArgumentParser:
                    help="with --translation alone, reset the rotation instead of keeping it")
     p.add_argument("--keep-transform", action="store_true",
                    help="with --parent alone, keep the edge's numbers instead of the frame's pose")
+    p.add_argument("--at", type=float, metavar="T",
+                   help="set the keyframe at T seconds of a moving frame (added, or replaced if one is at T)")
+    p.add_argument("--moving", action="store_true",
+                   help="with --at on a static frame, make it move: this keyframe becomes its first")
+    p.add_argument("--static", action="store_true",
+                   help="make a moving frame static: the pose given (or its last keyframe) replaces its keyframes")
     p.set_defaults(run=_cmd_set)
 
     p = sub.add_parser("rm", help="remove a frame from a scene file")
@@ -566,6 +589,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("frame", metavar="FRAME")
     p.add_argument("--children", choices=("refuse", "delete", "reparent"), default="refuse",
                    help="what to do with its children (default: refuse)")
+    p.add_argument("--at", type=float, metavar="T", help="drop only the moving frame's keyframe at T seconds")
     p.set_defaults(run=_cmd_rm)
 
     p = sub.add_parser("plot", help="draw the frames as axis triads in 3-D (PNG, SVG or PDF)")

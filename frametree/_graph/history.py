@@ -162,6 +162,17 @@ class EdgeHistory:
         self._t[k], self._dq[k] = t, dq
         self._hi += 1
 
+    def remove(self, t: float) -> bool:
+        """Drop the sample at stamp ``t`` exactly; whether there was one."""
+        k = self._lo + int(np.searchsorted(self.stamps, t))
+        if k == self._hi or self._t[k] != t:
+            return False
+        self._t[k:self._hi - 1] = self._t[k + 1:self._hi].copy()
+        self._dq[k:self._hi - 1] = self._dq[k + 1:self._hi].copy()
+        self._hi -= 1
+        self._ok = min(self._ok, max(k - 1, self._lo))
+        return True
+
     def _merge(self, stamps: np.ndarray, dqs: np.ndarray) -> None:
         t = np.concatenate([self.stamps, stamps])
         dq = np.concatenate([self.samples, dqs])

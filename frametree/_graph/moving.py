@@ -100,6 +100,27 @@ class MovingFrames:
         self._stamp[i] = self._bump()
         self._reanchor(i)
 
+    def remove_sample(self, name: str, stamp: float) -> None:
+        """Drop dynamic frame ``name``'s sample at ``stamp`` (exactly that time, in seconds).
+
+        Its last sample stays: to drop that too, turn the frame static (``make_static``)
+        or remove the frame.
+        """
+        i = self._id(name)
+        history = self._dynamic.get(i)
+        if history is None:
+            raise FrameTreeError(f"frame {name!r} is static: it holds one transform, not samples")
+        t = float(seconds(stamp, f"frame {name!r}: stamp"))
+        if t not in history.stamps:
+            raise FrameTreeError(f"frame {name!r} has no sample at t={t:g}; its samples are at "
+                                 f"{_stamps_text(history.stamps)}")
+        if len(history) == 1:
+            raise FrameTreeError(f"frame {name!r}: t={t:g} is its only sample; keep a pose with "
+                                 f"make_static({name!r}) or remove the frame")
+        history.remove(t)
+        self._local[i] = history.latest()
+        self._stamp[i] = self._bump()
+
     def is_dynamic(self, name: str) -> bool:
         """Whether ``name``'s edge is a history of stamped samples."""
         return self._history_of(name) is not None
@@ -125,3 +146,9 @@ class MovingFrames:
         """The time ``pose(frame, relative_to=...)`` uses by default: the latest for which
         every dynamic edge on the path has data; ``None`` on a static path."""
         return timed.latest_time(self, self._id(frame), self._id(relative_to))
+
+
+def _stamps_text(stamps: np.ndarray, most: int = 6) -> str:
+    """``t=0, 0.5, 1`` (at most ``most`` of them, with how many more)."""
+    shown = ", ".join(f"{float(t):g}" for t in stamps[:most])
+    return "t=" + shown + (f" and {len(stamps) - most} more" if len(stamps) > most else "")
