@@ -34,7 +34,8 @@ if TYPE_CHECKING:
 __all__ = ["latest_time", "pose", "poses", "times_of"]
 
 _TOGETHER = 4096  # edges x times up to which all edges are interpolated in one call
-_CHUNK = 16384  # times taken through every edge at once (their arrays stay in cache)
+_CHUNK = 16384  # times taken through every edge at once: bounds the temporaries of a huge batch (smaller
+# chunks were measured slower at 10^4 times: numpy's per-call cost outweighs the cache they save)
 
 
 def times_of(at: Any, what: str = "at") -> tuple[np.ndarray, bool]:
@@ -182,7 +183,7 @@ def _stacked(tree: FrameTree, ids: list[int], r: int, chains: list[list[int]], e
     """``tf_r_i`` rows ``(8, N)`` for each of ``ids`` at the N ``times``.
 
     The times are taken in sorted order (the samples' look-ups then walk memory forwards),
-    ``_CHUNK`` at a time, so that one chunk's arrays stay in cache through every edge.
+    ``_CHUNK`` at a time (the temporaries of one chunk stay bounded).
     """
     n = len(times)
     order = None
