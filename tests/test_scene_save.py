@@ -263,7 +263,10 @@ def test_canonical_translation_has_no_rounding_noise():
 
 
 # ------------------------------------------------------------------ atomic writes
-def test_a_failure_before_the_rename_leaves_the_old_file(tmp_path, monkeypatch):
+@pytest.mark.parametrize("how", ["rename", "exchange"])
+def test_a_failure_before_the_rename_leaves_the_old_file(tmp_path, monkeypatch, how):
+    from frametree._scene import _atomic
+
     path = write(tmp_path, ROOM)
     sf = SceneFile.open(path)
     sf.tree.set_transform("cup", Transform.from_translation([9, 9, 9]))
@@ -271,7 +274,11 @@ def test_a_failure_before_the_rename_leaves_the_old_file(tmp_path, monkeypatch):
     def boom(src, dst):
         raise OSError("disk on fire")
 
-    monkeypatch.setattr(os, "replace", boom)
+    if how == "rename":  # the plain rename, where there is no atomic exchange
+        monkeypatch.setattr(_atomic, "_exchanger", lambda: None)
+        monkeypatch.setattr(os, "replace", boom)
+    else:
+        monkeypatch.setattr(_atomic, "_exchanger", lambda: boom)
     with pytest.raises(OSError, match="disk on fire"):
         sf.save()
     assert path.read_text() == ROOM
@@ -760,3 +767,52 @@ def test_threads_editing_one_file_take_turns(tmp_path):
     for t in threads:
         t.join(60)
     assert set(load_scene(path)) == {"root", *(f"t{k}_{i}" for k in range(3) for i in range(25))}
+
+
+def test_an_editors_rename_landing_between_the_check_and_the_swap_is_kept(tmp_path, monkeypatch):
+    # The service checks the file's digest, then renames its new text over the file. An
+    # editor's own rename landing in between used to be unlinked by that rename, unseen.
+    # Now the two files trade places atomically and the one taken out is checked again.
+    from frametree._scene import _atomic
+
+    if _atomic._exchanger() is None:
+        pytest.skip("no atomic exchange of two files on this platform: the plain rename has the gap")
+    path = write(tmp_path, ROOM)
+    sf = SceneFile.open(path)
+    theirs = ROOM + "  shelf_x: {parent: room, translation: [0, 0, 2]}\n"
+    real = _atomic._exchanger()
+    landed = []
+
+    def editor_first(a: str, b: str) -> bool:
+        if not landed:  # the editor saves (write aside, rename over) right after the first check
+            (tmp_path / "edit.tmp").write_text(theirs)
+            os.replace(tmp_path / "edit.tmp", path)
+            landed.append(True)
+        return real(a, b)
+
+    monkeypatch.setattr(_atomic, "_exchanger", lambda: editor_first)
+    sf.tree.add_frame("stool", "room")
+    with pytest.raises(frametree.SceneChangedError, match="changed on disk"):
+        sf.save()
+    assert landed and path.read_text() == theirs  # their save is in place, whole
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.endswith(".tmp")) == []
+    monkeypatch.undo()
+    assert sf.reload() and "shelf_x" in sf.tree
+    sf.tree.add_frame("stool", "room")
+    sf.save()  # on the new text, both are kept
+    assert {"shelf_x", "stool"} <= set(load_scene(path))
+
+
+def test_without_an_exchange_the_first_check_still_refuses_a_changed_file(tmp_path, monkeypatch):
+    from frametree._scene import _atomic
+
+    monkeypatch.setattr(_atomic, "_exchanger", lambda: None)
+    path = write(tmp_path, ROOM)
+    sf = SceneFile.open(path)
+    path.write_text(ROOM + "  shelf_x: {parent: room}\n")
+    sf.tree.add_frame("stool", "room")
+    with pytest.raises(frametree.SceneChangedError):
+        sf.save()
+    assert "shelf_x" in load_scene(path) and "stool" not in load_scene(path)
+    sf.save(overwrite=True)
+    assert "stool" in load_scene(path)

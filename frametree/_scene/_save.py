@@ -397,14 +397,14 @@ class SceneFile:
         data = _encoded(text, self.path, self.max_bytes)
         expected = self.digest
 
-        def unchanged() -> None:
-            on_disk = file_digest(self.path)
+        def unchanged(old: str) -> None:
+            on_disk = file_digest(old)
             if not overwrite and on_disk is not None and on_disk != expected:
                 raise SceneChangedError(self.path)
 
         with file_lock(self.path):
             if text != self.text or file_digest(self.path) != expected:
-                atomic_write(self.path, data, before_rename=unchanged)
+                atomic_write(self.path, data, check=unchanged)
                 note_saved(self.path, text_digest(data))
         self.digest = text_digest(data)
         self.text = text
