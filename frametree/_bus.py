@@ -11,8 +11,17 @@ stays ``arm_1`` and ``a/b`` becomes ``a%2Fb``):
 
 * ``frametree/<scene>/samples/<frame>``: samples of the live frame ``<frame>``;
 * ``frametree/<scene>/static/<frame>``: the static frame ``<frame>`` (a put sets it, a
-  zenoh delete removes it, or makes it a root if frames still hang below it). Publishers of static frames answer a zenoh ``get`` on
-  ``frametree/<scene>/static/**`` with them, so a follower that starts late has them.
+  zenoh delete removes it, or makes it a root if frames still hang below it);
+* ``frametree/<scene>/keyframes/<frame>``: the keyframed frame ``<frame>`` (a scene file's
+  ``keyframes``): a put holds *all* its keyframes and replaces the ones held before
+  (keyframes are not trimmed to a follower's history window); a zenoh delete removes it
+  as a static frame's does.
+
+Publishers of static and keyframed frames answer a zenoh ``get`` on
+``frametree/<scene>/static/*`` and ``frametree/<scene>/keyframes/*`` with them, so a
+follower that starts late has them. A delete applies to a frame only while it is of
+that kind (a frame that turned from static to keyframed ignores the delete of its old
+static key).
 
 **Payloads** are JSON objects (UTF-8), poses in the forms of a scene file's frame:
 
@@ -22,6 +31,7 @@ stays ``arm_1`` and ``a/b`` becomes ``a%2Fb``):
   "rotation": {"axis": [0, 0, 1], "angle": 90}}``, or a stack ``{"stamps": [...],
   "dual_quaternions": [[8 numbers], ...]}`` (what ``Bus.publish`` sends).
   ``interpolation`` (``linear``, ``sclerp``, ``step``) and ``units`` may be left out;
+* keyframes: as samples (the ``stamp`` of a sample is the keyframe's ``t``);
 * static: a scene file's frame, ``{"parent": "base", "translation": [...],
   "rotation": {...}}`` (any pose form; ``units`` as above).
 
@@ -55,6 +65,10 @@ log = logging.getLogger("frametree.bus")
 
 PREFIX = "frametree"
 INTERPOLATIONS = ("linear", "sclerp", "step")
+#: The kinds of message, the third part of a key expression.
+KINDS = ("samples", "static", "keyframes")
+#: The kinds a publisher holds and answers late followers' queries with.
+HELD = ("static", "keyframes")
 
 
 def require_zenoh() -> Any:
@@ -68,15 +82,15 @@ def require_zenoh() -> Any:
 
 # --------------------------------------------------------------------------- keys and payloads
 def key(scene: str, kind: str, frame: str) -> str:
-    """The key expression of ``frame``'s ``kind`` (``samples`` or ``static``) in ``scene``."""
+    """The key expression of ``frame``'s ``kind`` (``samples``, ``static`` or ``keyframes``) in ``scene``."""
     return f"{PREFIX}/{quote(scene, safe='')}/{kind}/{quote(frame, safe='')}"
 
 
 def frame_of(key_expr: str) -> tuple[str, str]:
     """``(kind, frame)`` of a key expression ``frametree/<scene>/<kind>/<frame>``."""
     parts = str(key_expr).split("/")
-    if len(parts) != 4 or parts[0] != PREFIX or parts[2] not in ("samples", "static"):
-        raise ft.FrameTreeError(f"expected a key {PREFIX}/<scene>/samples|static/<frame>, got {str(key_expr)!r}")
+    if len(parts) != 4 or parts[0] != PREFIX or parts[2] not in KINDS:
+        raise ft.FrameTreeError(f"expected a key {PREFIX}/<scene>/{'|'.join(KINDS)}/<frame>, got {str(key_expr)!r}")
     name = unquote(parts[3])
     problem = ft.frame_name_problem(name)
     if problem:
@@ -116,10 +130,11 @@ def _located(exc: ft.SceneError, where: str) -> ft.FrameTreeError:
     return ft.FrameTreeError(f"{where}: " + "; ".join(str(p) for p in exc.problems))
 
 
-def decode_samples(frame: str, payload: bytes | str) -> tuple[str, str, np.ndarray, ft.Transform]:
-    """A samples payload of ``frame``: ``(parent, interpolation, stamps (N,), transforms)``;
-    ``FrameTreeError`` saying what is wrong."""
-    where = f"samples of {frame!r}"
+def decode_samples(frame: str, payload: bytes | str, kind: str = "samples"
+                   ) -> tuple[str, str, np.ndarray, ft.Transform]:
+    """A samples (or ``kind="keyframes"``) payload of ``frame``: ``(parent, interpolation,
+    stamps (N,), transforms)``; ``FrameTreeError`` saying what is wrong."""
+    where = f"{kind} of {frame!r}"
     body = _body(payload, where)
     extra = set(body) - {"parent", "interpolation", "units", "samples"}
     if extra:
@@ -237,16 +252,16 @@ class Bus:
             raise ft.FrameTreeError(f"zenoh: could not open a session: {str(exc)[:where.start()] if where else exc}") from None
         self._lock = threading.Lock()
         self._frames: dict[str, tuple[str, str]] = {}  # live frames published: name -> (parent, interpolation)
-        self._static: dict[str, bytes] = {}  # static frames published: name -> payload
+        self._held: dict[str, dict[str, bytes]] = {kind: {} for kind in HELD}  # kind -> name -> payload
         self._publishers: dict[str, Any] = {}
-        self._static_queryable: Any = None
+        self._queryables: dict[str, Any] = {}
 
     #: The payloads, for programs bridging the bus (``frametree serve --zenoh``).
     decode_samples = staticmethod(decode_samples)
     samples_payload = staticmethod(samples_payload)
 
     def key(self, kind: str, frame: str) -> str:
-        """The key expression of ``frame``'s ``kind`` (``samples`` or ``static``) on this bus."""
+        """The key expression of ``frame``'s ``kind`` (``samples``, ``static`` or ``keyframes``) on this bus."""
         return key(self.scene, kind, frame)
 
     def keys(self, kind: str) -> str:
@@ -303,25 +318,52 @@ class Bus:
         problem = ft.frame_name_problem(frame) or (parent is not None and ft.frame_name_problem(parent))
         if problem:
             raise ft.FrameTreeError(problem)
-        payload = static_payload(parent, transform)
-        with self._lock:
-            self._static[frame] = payload
-            if self._static_queryable is None:
-                self._static_queryable = self.session.declare_queryable(self.keys("static"), self._answer)
-        self.session.put(self.key("static", frame), payload, encoding=self.zenoh.Encoding.APPLICATION_JSON)
+        self._hold("static", frame, static_payload(parent, transform))
+
+    def publish_keyframes(self, frame: str, transforms: ft.Transform, stamps: Any, *, parent: str,
+                          interpolation: str = "linear") -> None:
+        """Publish every keyframe of the keyframed frame ``frame``: a stack of N ``tf_parent_frame``
+        at N increasing ``stamps``, replacing those published before. This bus answers late
+        followers' queries with them until ``remove_keyframes``."""
+        problem = ft.frame_name_problem(frame) or ft.frame_name_problem(parent)
+        if problem:
+            raise ft.FrameTreeError(problem)
+        if interpolation not in INTERPOLATIONS:
+            raise ft.FrameTreeError(f"interpolation: expected linear, sclerp or step, got {interpolation!r}")
+        if not isinstance(transforms, ft.Transform):
+            raise ft.FrameTreeError(f"transforms: expected a frametree.Transform, got {type(transforms).__name__}")
+        transforms = ft.Transform.from_dual_quaternion(transforms.dual_quaternion.reshape(-1, 8))
+        self._hold("keyframes", frame,
+                   samples_payload(parent, interpolation, _stamps(stamps, len(transforms)), transforms))
 
     def remove_static(self, frame: str) -> None:
         """Remove the static frame ``frame`` (a zenoh delete): followers remove it, or keep it as a
         root if frames still hang below it."""
-        with self._lock:
-            self._static.pop(frame, None)
-        self.session.delete(self.key("static", frame))
+        self._drop("static", frame)
 
-    def _answer(self, query: Any) -> None:
+    def remove_keyframes(self, frame: str) -> None:
+        """Remove the keyframed frame ``frame`` (a zenoh delete), as ``remove_static`` does."""
+        self._drop("keyframes", frame)
+
+    def _hold(self, kind: str, frame: str, payload: bytes) -> None:
+        """Put ``payload`` on ``frame``'s ``kind`` key, and answer late followers' queries with it."""
         with self._lock:
-            static = list(self._static.items())
-        for name, payload in static:
-            name_key = self.key("static", name)
+            self._held[kind][frame] = payload
+            if kind not in self._queryables:
+                self._queryables[kind] = self.session.declare_queryable(
+                    self.keys(kind), lambda query: self._answer(kind, query))
+        self.session.put(self.key(kind, frame), payload, encoding=self.zenoh.Encoding.APPLICATION_JSON)
+
+    def _drop(self, kind: str, frame: str) -> None:
+        with self._lock:
+            self._held[kind].pop(frame, None)
+        self.session.delete(self.key(kind, frame))
+
+    def _answer(self, kind: str, query: Any) -> None:
+        with self._lock:
+            held = list(self._held[kind].items())
+        for name, payload in held:
+            name_key = self.key(kind, name)
             if query.key_expr.intersects(name_key):
                 query.reply(name_key, payload)
 
@@ -332,15 +374,14 @@ class Bus:
 
     def subscribe(self, callback: Any, *, remote_only: bool = False) -> Any:
         """Declare a subscriber on every frame of this bus scene: ``callback(kind, frame, payload)``
-        with ``kind`` ``samples``, ``static`` or ``removed`` (a static frame's delete)."""
+        with ``kind`` ``samples``, ``static`` or ``keyframes``, and ``payload`` ``None`` for a delete."""
         zenoh = self.zenoh
 
         def on_sample(sample: Any) -> None:
             try:
                 kind, frame = frame_of(sample.key_expr)
-                if sample.kind == zenoh.SampleKind.DELETE:
-                    kind = "removed"
-                callback(kind, frame, sample.payload.to_bytes())
+                deleted = sample.kind == zenoh.SampleKind.DELETE
+                callback(kind, frame, None if deleted else sample.payload.to_bytes())
             except Exception as exc:  # a follower never stops for one message
                 log.warning("ignored a bus message on %s: %s", sample.key_expr, exc)
 
@@ -349,8 +390,8 @@ class Bus:
                                                allowed_origin=origin)
 
     def query(self, kind: str, timeout: float) -> list[tuple[str, bytes]]:
-        """What the bus answers for every frame's ``kind`` (``static``: its publishers' static
-        frames; ``samples``: a bridged service's live frames): ``[(frame, payload)]``."""
+        """What the bus answers for every frame's ``kind`` (``static``, ``keyframes``: their
+        publishers' frames; ``samples``: a bridged service's live frames): ``[(frame, payload)]``."""
         found = []
         for reply in self.session.get(self.keys(kind), timeout=timeout):
             if reply.ok is not None:
@@ -382,8 +423,10 @@ class BusMirror(Mirror):
 
     Changes are applied as the service mirror applies events. A live frame whose parent
     is not known yet hangs below a root of that name until the parent's static frame
-    arrives (or its samples, if it is a live frame). ``seq`` counts the messages applied,
-    ``rejected`` those ignored (logged).
+    arrives (or its samples, if it is a live frame). A keyframed frame (``keyframes``
+    messages) is a moving frame holding exactly its last message's keyframes, however far
+    apart in time (the ``history`` window trims live frames' samples only). ``seq`` counts
+    the messages applied, ``rejected`` those ignored (logged).
     """
 
     def __init__(self, bus: Bus, *, history: float = 10.0, timeout: float = 2.0) -> None:
@@ -394,25 +437,27 @@ class BusMirror(Mirror):
         self._serial = threading.Lock()  # one message at a time (zenoh calls back from its threads)
         self._tree = ft.FrameTree(history=history)
         self._standing_in: set[str] = set()  # roots made for parents not heard of yet
+        self._keyframed: set[str] = set()  # frames heard of as keyframes
         self.instance, self.seq, self.snapshots, self.rejected = "bus", 0, 0, 0
         self._subscriber = bus.subscribe(self._receive)
-        for kind in ("static", "samples"):  # what was published before this mirror started
+        for kind in (*HELD, "samples"):  # what was published before this mirror started
             for frame, payload in bus.query(kind, timeout):
                 self._receive(kind, frame, payload)
 
-    def _receive(self, kind: str, frame: str, payload: bytes) -> None:
+    def _receive(self, kind: str, frame: str, payload: bytes | None) -> None:
         with self._serial:
             self._take(kind, frame, payload)
 
-    def _take(self, kind: str, frame: str, payload: bytes) -> None:
+    def _take(self, kind: str, frame: str, payload: bytes | None) -> None:
         try:
-            if kind == "samples":
-                parent, interpolation, stamps, transforms = decode_samples(frame, payload)
-                self._samples(frame, parent, interpolation, stamps, transforms)
-            elif kind == "static":
+            if payload is None:
+                self._removed(kind, frame)
+            elif kind == "samples":
+                self._samples(frame, *decode_samples(frame, payload))
+            elif kind == "keyframes":
+                self._keyframes(frame, *decode_samples(frame, payload, kind))
+            else:
                 self._static(frame, *decode_static(frame, payload))
-            elif frame in self:
-                self._removed(frame)
         except ft.FrameTreeError as exc:
             with self._lock:
                 self.rejected += 1
@@ -434,6 +479,9 @@ class BusMirror(Mirror):
     def _samples(self, frame: str, parent: str, interpolation: str, stamps: np.ndarray,
                  transforms: ft.Transform) -> None:
         declared: list[dict[str, str]] = []
+        if frame in self._keyframed:
+            raise ft.FrameTreeError(f"samples of {frame!r}: it is a keyframed frame (its keyframes come whole, "
+                                    "on its keyframes key)")
         if frame in self._standing_in:  # a stand-in root becomes the live frame it stood for
             self._root(parent)
             with self._changed:
@@ -458,20 +506,75 @@ class BusMirror(Mirror):
     def _static(self, frame: str, parent: str | None, transform: ft.Transform) -> None:
         if parent is not None:
             self._root(parent)
+        if frame in self._keyframed:  # it holds still from now on
+            self._check_hang(frame, parent)
+            with self._changed:
+                self._tree.make_static(frame, transform)
+                if self._tree.parent(frame) != parent:
+                    self._tree.reparent(frame, parent, keep="transform")
+                self._keyframed.discard(frame)
+                self._changed_one()
+            return
         self._event("replaced" if frame in self else "created", frame, parent, transform, {})
         self._standing_in.discard(frame)
 
-    def _removed(self, frame: str) -> None:
-        """A static frame's delete: it goes, unless frames still hang below it: then it stays as
-        a root standing in for it (their publishers still name it)."""
+    def _keyframes(self, frame: str, parent: str, interpolation: str, stamps: np.ndarray,
+                   transforms: ft.Transform) -> None:
+        """Every keyframe of ``frame``: it hangs below ``parent`` and holds these, and only these
+        (kept whole: the history window does not trim them)."""
+        if frame in self and frame not in self._keyframed | self._standing_in and self._tree.is_dynamic(frame):
+            raise ft.FrameTreeError(f"keyframes of {frame!r}: it is a live frame (its samples come on its "
+                                    "samples key)")
+        self._root(parent)
+        self._check_hang(frame, parent)
         with self._changed:
-            if self._tree.is_dynamic(frame):
-                raise ft.FrameTreeError(f"frame {frame!r} moves: a delete of a static frame does not apply")
+            tree = self._tree
+            if frame not in tree:
+                tree.add_frame(frame, parent)
+            elif tree.is_dynamic(frame):
+                tree.make_static(frame, ft.Transform.identity())  # (its old keyframes go)
+            if tree.parent(frame) != parent:
+                tree.reparent(frame, parent, keep="transform")
+            tree.make_dynamic(frame, interpolation=interpolation)
+            window, tree.history = tree.history, None
+            try:
+                tree.set_transform(frame, transforms, stamp=stamps)
+            finally:
+                tree.history = window
+            self._keyframed.add(frame)
+            self._standing_in.discard(frame)
+            self._changed_one()
+
+    def _check_hang(self, frame: str, parent: str | None) -> None:
+        """``FrameTreeError`` if ``frame`` cannot hang below ``parent`` (a cycle), before any change."""
+        with self._lock:
+            above = parent
+            while above is not None:
+                if above == frame:
+                    raise ft.FrameTreeError(f"frame {frame!r} cannot hang below {parent!r}: a cycle")
+                above = self._tree.parent(above)
+
+    def _changed_one(self) -> None:
+        """Count one message applied and wake the waiters (``_changed`` held)."""
+        self.seq += 1
+        self._changed.notify_all()
+
+    def _removed(self, kind: str, frame: str) -> None:
+        """A static or keyframed frame's delete: it goes, unless frames still hang below it: then
+        it stays as a root standing in for it (their publishers still name it). A delete of a
+        kind the frame is not (any more) is ignored."""
+        with self._changed:
+            if frame not in self._tree or (frame in self._keyframed) != (kind == "keyframes"):
+                return  # not (or no longer) a frame of that kind
+            if kind != "keyframes" and self._tree.is_dynamic(frame):
+                raise ft.FrameTreeError(f"frame {frame!r} moves: a delete of a {kind} frame does not apply")
+            self._keyframed.discard(frame)
             if self._tree.children(frame):
+                if kind == "keyframes":
+                    self._tree.make_static(frame, ft.Transform.identity())
                 self._tree.reparent(frame, None)
                 self._standing_in.add(frame)
-                self.seq += 1
-                self._changed.notify_all()
+                self._changed_one()
                 return
         self._event("deleted", frame, None, None, {})
 

@@ -261,7 +261,7 @@ def test_bad_payloads_are_logged_and_ignored(buses, caplog) -> None:
     for frame, kind, _, reason in BAD:
         assert reason in logged, (frame, reason, logged)
     assert "frame name: expected printable characters" in logged
-    assert "expected a key frametree/<scene>/samples|static/<frame>, got 'frametree/default/colours/x'" in logged
+    assert "expected a key frametree/<scene>/samples|static|keyframes/<frame>, got 'frametree/default/colours/x'" in logged
 
 
 # --------------------------------------------------------------------------- serve --zenoh
@@ -331,3 +331,117 @@ def test_serve_zenoh_bridges_both_ways(served, buses) -> None:
         bus.close()
     service.stop()
     assert "Application shutdown complete" in service.log()  # the bridge stopped cleanly
+
+
+# --------------------------------------------------------------------------- keyframed frames
+def test_keyframes_are_held_whole_and_replaced(buses) -> None:
+    publisher = buses()
+    mirror = buses().mirror(history=10.0)
+    publisher.publish_static("base", ft.Transform.identity(), parent=None)
+    stamps = np.array([0.0, 12.0, 25.0])  # further apart than the mirror's history window
+    turns = ft.Transform.from_matrix(np.array([homogeneous(rz(math.radians(a)), [a / 10, 0, 0]) for a in (0, 60, 90)]))
+    until(lambda: publisher.publish_keyframes("platter", turns, stamps, parent="base", interpolation="sclerp"),
+          lambda: mirror.wait_for("platter", 25.0, 0.05))
+    got_stamps, _ = mirror.tree().samples("platter")
+    assert got_stamps.tolist() == [0.0, 12.0, 25.0] and mirror.tree().interpolation("platter") == "sclerp"
+    np.testing.assert_allclose(mirror.pose("platter", relative_to="base", at=12.0).as_matrix(),
+                               homogeneous(rz(math.radians(60)), [6, 0, 0]), atol=1e-9)
+    publisher.publish_keyframes("platter", turns[1:], [1.0, 2.0], parent="base")  # replaces, not adds
+    wait_until(lambda: mirror.tree().samples("platter")[0].tolist() == [1.0, 2.0], WAIT)
+    assert mirror.tree().interpolation("platter") == "linear"
+    publisher.publish("arm", turns[:1], [5.0], parent="platter")  # a live frame below it
+    assert mirror.wait_for("arm", 5.0, WAIT)
+    late = buses().mirror()  # asks, and gets the keyframes as last published
+    assert late.tree().samples("platter")[0].tolist() == [1.0, 2.0]
+    # samples on a keyframed frame's key are refused; so are keyframes of a live frame
+    publisher.session.put(publisher.key("samples", "platter"), samples_of("base", 3.0))
+    publisher.session.put(publisher.key("keyframes", "arm"), samples_of("platter", 3.0))
+    wait_until(lambda: mirror.rejected == 2, WAIT)
+    assert mirror.tree().samples("platter")[0].tolist() == [1.0, 2.0]
+    publisher.remove_static("platter")  # a delete of another kind than the frame's: ignored
+    publisher.remove_keyframes("platter")  # arm hangs below it: a root standing in for it
+    wait_until(lambda: mirror.tree().parent("platter") is None, WAIT)
+    assert not mirror.tree().is_dynamic("platter") and mirror.tree().parent("arm") == "platter"
+    assert mirror.rejected == 2
+
+
+def samples_of(parent: str, stamp: float) -> bytes:
+    return json.dumps({"parent": parent, "samples": [{"stamp": stamp, "translation": [0, 0, 0]}]}).encode()
+
+
+KEYFRAMED_SCENE = """\
+frametree: 1
+units: {angle: deg, length: m}
+frames:
+  room: {}
+  stand:
+    parent: room
+    translation: [1, 0, 0.5]
+  platter:
+    parent: stand
+    interpolation: sclerp
+    keyframes:
+      - {t: 0, translation: [0.3, 0, 0], rotation: {axis: [0, 0, 1], angle: 0}}
+      - {t: 12, translation: [0.3, 0, 0], rotation: {axis: [0, 0, 1], angle: 90}}
+      - {t: 30, translation: [0, 0.3, 0], rotation: {axis: [0, 0, 1], angle: 180}}
+  cup:
+    parent: platter
+    translation: [0, 0.2, 0.05]
+"""
+
+EDITED = """\
+  platter:
+    parent: stand
+    keyframes:
+      - {t: 5, rotation: {axis: [1, 0, 0], angle: 10}}
+      - {t: 6, rotation: {axis: [1, 0, 0], angle: 40}}
+"""
+
+
+def agree(mirror: ft.BusMirror, scene: str, times: list[float]) -> bool:
+    """Whether ``mirror`` has ``scene``'s frames with the poses ``load_scene`` gives, at ``times``."""
+    want = ft.loads_scene(scene)
+    try:
+        return sorted(mirror.tree()) == sorted(want) and all(
+            np.all(mirror.pose(f, relative_to="room", at=times).approx_equal(
+                want.pose(f, relative_to="room", at=times), atol=1e-12)) for f in ("platter", "cup"))
+    except ft.FrameTreeError:  # not all there yet
+        return False
+
+
+def test_serve_zenoh_publishes_the_file_keyframes(tmp_path) -> None:
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(KEYFRAMED_SCENE)
+    here = endpoint()
+    with ServiceProcess(scene, extra=["--zenoh-listen", here]) as service:
+        bus = ft.Bus(listen=[endpoint()], connect=[here])
+        try:
+            wait_until(lambda: list(bus.session.info.peers_zid()), WAIT)
+            mirror = bus.mirror()  # started after the service: it asks for the keyframes
+            times = [0.0, 3.7, 12.0, 20.5, 30.0]
+            assert agree(mirror, KEYFRAMED_SCENE, times)
+            assert mirror.tree().interpolation("platter") == "sclerp"
+            np.testing.assert_allclose(mirror.pose("cup", relative_to="room", at=12.0).as_matrix(),  # by hand
+                                       homogeneous(np.eye(3), [1, 0, 0.5]) @ homogeneous(rz(math.pi / 2), [0.3, 0, 0])
+                                       @ homogeneous(np.eye(3), [0, 0.2, 0.05]), atol=1e-12)
+            # an edit of the keyframes in the file (fewer of them, other poses, linear) reaches it
+            edited = KEYFRAMED_SCENE.replace(KEYFRAMED_SCENE[KEYFRAMED_SCENE.index("  platter:"):
+                                                             KEYFRAMED_SCENE.index("  cup:")], EDITED)
+            scene.write_text(edited)
+            wait_until(lambda: agree(mirror, edited, [5.0, 5.25, 5.5, 6.0]), WAIT)
+            assert mirror.tree().samples("platter")[0].tolist() == [5.0, 6.0]
+            assert agree(bus.mirror(), edited, [5.0, 5.5, 6.0])  # a late follower too
+            # a keyframed frame turned static, then removed from the file
+            still = edited.replace(EDITED, "  platter: {parent: stand, translation: [0, 0, 1]}\n")
+            scene.write_text(still)
+            wait_until(lambda: agree(mirror, still, [0.0]), WAIT)
+            assert not mirror.tree().is_dynamic("platter")
+            gone = still.replace("  platter: {parent: stand, translation: [0, 0, 1]}\n", "").replace(
+                "parent: platter", "parent: stand")
+            scene.write_text(gone)
+            wait_until(lambda: "platter" not in mirror and mirror.tree().parent("cup") == "stand", WAIT)
+            scene.write_text(KEYFRAMED_SCENE)  # and back
+            wait_until(lambda: agree(mirror, KEYFRAMED_SCENE, times), WAIT)
+            assert mirror.rejected == 0
+        finally:
+            bus.close()

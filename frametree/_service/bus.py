@@ -3,13 +3,14 @@
 * **Service to bus.** It follows the broker like any ``/events`` stream: the samples
   of each accepted ``POST /samples`` batch go out on the bus (one message per frame,
   ``frametree/<scene>/samples/<frame>``, the stacked payload), and the scene file's
-  static frames as ``frametree/<scene>/static/<frame>`` (at start, then whenever one
-  is created, replaced or deleted; all again after a ``bulk`` or ``resync``).
+  frames as ``frametree/<scene>/static/<frame>``, or ``.../keyframes/<frame>`` with all
+  their keyframes for keyframed ones (at start, then whenever one is created, replaced
+  or deleted; all again after a ``bulk``, a ``resync`` or a reload of the file).
 * **Bus to service.** Samples other processes publish enter the service as a batch of
   live frames, as ``POST /samples`` would take them (the frame declared on first
   sight, below its ``parent``, which must be a frame of the service); their event's
-  ``source`` is ``"bus"``. Static frames from the bus do not enter the service: the
-  file holds its static frames.
+  ``source`` is ``"bus"``. Static and keyframed frames from the bus do not enter the
+  service: the file holds those.
 * **Late followers.** A zenoh ``get`` on ``frametree/<scene>/samples/*`` is answered
   with the live frames' samples the service holds (``Bus.mirror()`` asks at start).
 
@@ -49,12 +50,12 @@ class Bridge:
 
     def __init__(self, bus: ft.Bus, ctx: Context, live: LiveFrames) -> None:
         self.bus, self.ctx, self.live = bus, ctx, live
-        self._static: set[str] = set()  # static frames published
+        self._published: dict[str, str] = {}  # file frames published: name -> "static" or "keyframes"
 
     async def start(self) -> None:
         self._loop = asyncio.get_running_loop()
         self._queue = self.ctx.broker.subscribe()
-        self._publish_static()
+        self._publish_file()
         self._task = asyncio.create_task(self._forward(), name="frametree-bus")
         self._subscriber = self.bus.subscribe(self._received, remote_only=True)
         self._queryable = self.bus.session.declare_queryable(self.bus.keys("samples"), self._answer)
@@ -84,11 +85,11 @@ class Bridge:
                 if kind == "samples" and event.get("source") != "bus":  # JSON work off the loop
                     await run_in_threadpool(self._send_samples, event[RAW_FRAMES].frames, dict(self.live.frames))
                 elif kind in ("created", "replaced", "deleted"):
-                    self._publish_static([event["frame"]])
+                    self._publish_file([event["frame"]])
                 elif kind in ("bulk", "resync", "reloaded"):
                     if kind == "resync":
                         log.warning("the bus bridge fell behind the service: some samples were not published")
-                    self._publish_static()
+                    self._publish_file()
             except Exception as exc:  # keep bridging whatever one event does
                 log.warning("could not publish event %s on the bus: %s", event.get("seq"), exc)
 
@@ -100,18 +101,25 @@ class Bridge:
                 payload = self.bus.samples_payload(*live[name], stamps, ft.Transform.from_dual_quaternion(dq))
                 self.bus.put_samples(name, payload)
 
-    def _publish_static(self, names: list[str] | None = None) -> None:
-        """Publish the static file frames ``names`` (all by default); remove those gone."""
+    def _publish_file(self, names: list[str] | None = None) -> None:
+        """Publish the file frames ``names`` (all by default), static or keyframed; remove those gone.
+        A frame that changed kind is published as its new kind before its old key is deleted."""
         tree = self.ctx.live().tree
-        for name in names if names is not None else [*tree, *self._static]:
-            if name in tree and name not in self.live.frames and not tree.is_dynamic(name):
+        for name in names if names is not None else list(dict.fromkeys([*tree, *self._published])):
+            was = self._published.pop(name, None)
+            if name in tree and name not in self.live.frames:
                 parent = tree.parent(name)
-                pose = ft.Transform.identity() if parent is None else tree.pose(name, relative_to=parent)
-                self.bus.publish_static(name, pose, parent=parent)
-                self._static.add(name)
-            elif name in self._static and name not in tree:
-                self.bus.remove_static(name)
-                self._static.discard(name)
+                if tree.is_dynamic(name):
+                    stamps, keyframes = tree.samples(name)
+                    self.bus.publish_keyframes(name, keyframes, stamps, parent=parent,
+                                               interpolation=tree.interpolation(name))
+                    self._published[name] = "keyframes"
+                else:
+                    pose = ft.Transform.identity() if parent is None else tree.pose(name, relative_to=parent)
+                    self.bus.publish_static(name, pose, parent=parent)
+                    self._published[name] = "static"
+            if was is not None and was != self._published.get(name):
+                (self.bus.remove_keyframes if was == "keyframes" else self.bus.remove_static)(name)
 
     def _answer(self, query: Any) -> None:
         """A late follower's query for samples (a zenoh thread): the live frames', read on the loop."""
@@ -133,9 +141,9 @@ class Bridge:
                 for name, parent, interpolation, stamps, samples in held if len(stamps)]
 
     # ------------------------------------------------------------------ bus to service
-    def _received(self, kind: str, frame: str, payload: bytes) -> None:
+    def _received(self, kind: str, frame: str, payload: bytes | None) -> None:
         """A message from another session (a zenoh thread): samples go to the event loop."""
-        if kind != "samples":
+        if kind != "samples" or payload is None:
             return
         try:
             parent, interpolation, stamps, transforms = self.bus.decode_samples(frame, payload)
