@@ -6,6 +6,7 @@ breakdown table). A section that fails becomes a row saying so, unless ``strict`
 
 from __future__ import annotations
 
+import importlib
 import sys
 import time
 import traceback
@@ -23,10 +24,11 @@ __all__ = ["Results", "run"]
 Table = tuple[str, list[str], list[list[str]]]
 
 
-def _stream_rows(sizes: Sizes) -> list[Row]:
-    """``bench.stream.rows``, imported when run (``python -m bench.stream`` must find it not yet imported)."""
-    from . import stream
-    return stream.rows(sizes)
+def _when_run(module: str) -> Callable[[Sizes], list[Row]]:
+    """``bench.<module>.rows``, imported when run (``python -m bench.<module>`` must find it not yet imported)."""
+    def rows(sizes: Sizes) -> list[Row]:
+        return importlib.import_module(f".{module}", __package__).rows(sizes)
+    return rows
 
 
 _SECTIONS: tuple[tuple[str, Callable[[Sizes], object]], ...] = (
@@ -38,7 +40,8 @@ _SECTIONS: tuple[tuple[str, Callable[[Sizes], object]], ...] = (
     ("scene load", scene.rows),
     ("moving frames", temporal.rows),
     ("memory", memory.rows),
-    ("live frames over the network", _stream_rows),
+    ("live frames over the network", _when_run("stream")),
+    ("zenoh bus", _when_run("bus")),
 )
 
 

@@ -79,9 +79,10 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def start_server(scene: Path, port: int) -> subprocess.Popen[bytes]:
-    """``frametree serve`` on ``port``, once it answers ``/health``."""
-    proc = subprocess.Popen([sys.executable, "-m", "frametree", "serve", "--scene", str(scene), "--port", str(port)],
+def start_server(scene: Path, port: int, extra: tuple[str, ...] = ()) -> subprocess.Popen[bytes]:
+    """``frametree serve`` on ``port`` (with ``extra`` arguments), once it answers ``/health``."""
+    proc = subprocess.Popen([sys.executable, "-m", "frametree", "serve", "--scene", str(scene), "--port", str(port),
+                             *extra],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:

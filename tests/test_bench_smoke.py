@@ -20,7 +20,8 @@ def test_tiny_run_produces_every_row(tmp_path):
     for expected in ("build a random", "from translations and quaternions", "one `Transform.from_components",
                      "one composition", "one point", "one query in the", "`poses` of all", "scene file", "memory of a",
                      "ingest into the service", "during a packed ingest", "visible in a `client.mirror()`",
-                     "`mirror.pose(at=)`"):
+                     "`mirror.pose(at=)`", "visible in a `BusMirror` in another process",
+                     "to `serve --zenoh` visible in a bus mirror"):
         assert any(expected in w for w in whats), expected
     for row in results.rows:
         assert row.ours, row.what  # a time, a size or a "skipped: ..." reason
@@ -34,3 +35,12 @@ def test_main_writes_markdown(tmp_path, monkeypatch):
     out = tmp_path / "bench.md"
     assert main(["--quick", "--markdown", str(out)]) == 0
     assert out.read_text().startswith("**")
+
+
+def test_the_bus_section_says_why_it_is_skipped_without_zenoh(monkeypatch):
+    from bench import bus
+
+    monkeypatch.setitem(sys.modules, "zenoh", None)  # import zenoh raises ImportError
+    rows = bus.rows(bench.TINY)
+    assert [row.ours for row in rows] == ["skipped: the zenoh extra is not installed (pip install 'frametree[zenoh]')"] * 2
+    assert all(row.goal == "< 10 ms" and row.met is None for row in rows)
