@@ -42,5 +42,6 @@ def test_the_bus_section_says_why_it_is_skipped_without_zenoh(monkeypatch):
 
     monkeypatch.setitem(sys.modules, "zenoh", None)  # import zenoh raises ImportError
     rows = bus.rows(bench.TINY)
-    assert [row.ours for row in rows] == ["skipped: the zenoh extra is not installed (pip install 'frametree[zenoh]')"] * 2
+    why = "skipped: the zenoh extra is not installed (pip install 'frametree[zenoh]')"
+    assert [row.ours for row in rows] == [why, why]
     assert all(row.goal == "< 10 ms" and row.met is None for row in rows)
