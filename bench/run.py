@@ -12,7 +12,7 @@ import traceback
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from . import batch, build, memory, query, scene, single, startup, temporal
+from . import batch, build, memory, query, reload, scene, single, startup, temporal
 from .machine import header_lines
 from .profiling import profile_text
 from .report import Row, render, skipped
@@ -29,6 +29,7 @@ _SECTIONS: tuple[tuple[str, Callable[[Sizes], object]], ...] = (
     ("query", query.rows),
     ("poses", batch.rows),
     ("scene load", scene.rows),
+    ("reload", reload.rows),
     ("moving frames", temporal.rows),
     ("memory", memory.rows),
 )

@@ -18,7 +18,8 @@ def test_tiny_run_produces_every_row(tmp_path):
     whats = [row.what for row in results.rows]
     assert len(whats) >= 10
     for expected in ("build a random", "from translations and quaternions", "one `Transform.from_components",
-                     "one composition", "one point", "one query in the", "`poses` of all", "scene file", "memory of a"):
+                     "one composition", "one point", "one query in the", "`poses` of all", "scene file", "memory of a",
+                     "service reload of a"):
         assert any(expected in w for w in whats), expected
     for row in results.rows:
         assert row.ours, row.what  # a time, a size or a "skipped: ..." reason

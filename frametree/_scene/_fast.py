@@ -30,6 +30,7 @@ from __future__ import annotations
 import gc
 import json
 import re
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -39,18 +40,15 @@ from .._graph import FrameTree
 from .._transform import Transform
 from ._text import SCENE_VERSION
 
-__all__ = ["fast_frames", "parse_subset"]
+__all__ = ["KeyRow", "fast_frames", "key_rows", "parse_subset"]
 
-# Everything a value may hold (ASCII words, numbers, flow punctuation; ':' only before a space).
-_OUTSIDE = re.compile(r"[^A-Za-z0-9_./\- :,\[\]{}]|:(?! )")
 _CONSTANTS = ("true", "True", "TRUE", "false", "False", "FALSE", "Null", "NULL")
 _CONSTANT_KEYS = frozenset(_CONSTANTS + ("null",))
 _CONSTANT = re.compile(r"(?<![\w./-])(?:true|True|TRUE|false|False|FALSE|Null|NULL)(?![\w./-])", re.ASCII)
 # A 'key: value' line (value and comment optional), or a blank or comment-only line.
-_LINES = re.compile(r"^(?:( *)([A-Za-z_/][\w./-]*):(?:[ ]+([^#\n]*))?(?:[ ]+#[^\n]*)?| *(?:#[^\n]*)?)$",
+# Groups: indentation, key, the spaces after the colon, the value (with any spaces after it).
+_LINES = re.compile(r"^(?:( *)([A-Za-z_/][\w./-]*):(?:([ ]+)([^#\n]*))?(?:[ ]+#[^\n]*)?| *(?:#[^\n]*)?)$",
                     re.MULTILINE | re.ASCII)
-_SCALAR = re.compile(r"[\w./-]+", re.ASCII)
-_WORD = re.compile(r"(?<![\w./-])((?!null(?![\w./-]))[A-Za-z_/][\w./-]*)", re.ASCII)
 _MAX_DEPTH = 32  # levels of block mappings, and openings per flow value: far below _nesting's limit
 
 
@@ -79,74 +77,157 @@ def parse_subset(text: str) -> Any:
 
 
 def _parse(text: str) -> Any:
-    lines = text.count("\n") + 1  # each must match _LINES, or the text is refused
-    root: dict[str, Any] = {}
-    stack: list[tuple[int, dict[str, Any]]] = [(-1, root)]  # (indent of its keys, mapping)
-    slot_maps: list[dict[str, Any]] = []  # where each one-line value goes: mapping, key
-    slot_keys: list[str] = []
-    flows: list[str] = []
-    count = 0
-    opened: tuple[dict[str, Any], str] | None = None  # a key whose value is a block below, or null
-    scalar = _SCALAR.fullmatch
-    indent_now, mapping = stack[-1]
-    for row in _LINES.finditer(text):
-        spaces, key, rest = row.groups()
-        count += 1
-        if key is None:
-            continue  # blank, or a comment
-        indent = len(spaces)
-        if opened is not None:
-            if indent > indent_now:
-                mapping = opened[0][opened[1]] = {}
-                indent_now = indent
-                stack.append((indent, mapping))
+    """Turn the block structure into one flow document and read that with one ``json.loads``.
+
+    Every line must match ``_LINES`` (one ``findall``); the indentation only changes where
+    a block mapping opens or closes, and only those lines go through Python one by one.
+    The one-line values are checked and their words quoted in bulk (``_quoted``), so no
+    line can reach into another.
+    """
+    rows = _LINES.findall(text)
+    if len(rows) != text.count("\n") + 1:
+        raise _Refuse("not 'key: value' lines")
+    keyed = [row for row in rows if row[1]]
+    if not keyed:
+        raise _Refuse("empty")
+    del rows
+    spaces, keys, _, raw = zip(*keyed)
+    del keyed
+    if not _CONSTANT_KEYS.isdisjoint(keys):
+        raise _Refuse("a key that is not a string")
+    # a value keeps spaces after it only before a comment after two spaces, or at a line's end
+    values = [v.rstrip(" ") for v in raw] if "  #" in text or " \n" in text or text[-1:] == " " else raw
+    del raw
+    values = _quoted(values)
+    indents = np.fromiter(map(len, spaces), dtype=np.int64, count=len(spaces))
+    tails = _tails(indents, np.fromiter(map(bool, values), dtype=bool, count=len(values)))
+    doc = '{"' + "".join([k + '": ' + v + tail for k, v, tail in zip(keys, values, tails)])
+    return json.loads(doc, object_pairs_hook=_pairs, parse_constant=_refuse_constant)
+
+
+# What follows a key's value in the flow document: the braces that close, then the next key's quote.
+_CLOSING = ["}" * k + ', "' for k in range(_MAX_DEPTH + 1)]
+_NULL_CLOSING = ["null" + c for c in _CLOSING]
+
+
+def _tails(indents: np.ndarray, valued: np.ndarray) -> list[str]:
+    """For each key line (``indents``; ``valued``: it has a value), what follows the key's
+    value in the flow document: ``{"`` if the next line is deeper (a block mapping opens),
+    else ``null`` for a key without a value, then the braces of the blocks that close."""
+    n = len(indents)
+    levels, index = np.unique(indents, return_inverse=True)
+    rank = index.reshape(-1)
+    step = np.diff(rank)
+    deeper = np.flatnonzero(step > 0)
+    if rank[0] == 0 and (step[deeper] == 1).all() and rank.max() < _MAX_DEPTH:
+        # every block at one depth is indented alike (the usual file): the depth is the rank
+        if valued[deeper].any():
+            raise _Refuse("a deeper line under a key with a value")
+        closing = np.append(np.maximum(-step, 0), 0)
+        tails = [(_CLOSING if v else _NULL_CLOSING)[c] for v, c in zip(valued.tolist(), closing.tolist())]
+        depth_at_end = int(rank[-1]) + 1
+    else:  # follow the open blocks' indentation line by line where it changes
+        tails = [_CLOSING[0] if v else _NULL_CLOSING[0] for v in valued.tolist()]
+        stack = [int(indents[0])]  # indentation of each open block mapping, the top level first
+        deeper = []
+        for i in (np.flatnonzero(indents[1:] != indents[:-1]) + 1).tolist():
+            indent = int(indents[i])
+            if indent > stack[-1]:  # line i opens the block mapping of the key above it
+                if valued[i - 1]:
+                    raise _Refuse("a deeper line under a key with a value")
+                deeper.append(i - 1)
+                stack.append(indent)
                 if len(stack) > _MAX_DEPTH:
                     raise _Refuse("nested deeply")
-            opened = None
-        if indent != indent_now:
-            while indent < stack[-1][0]:
-                stack.pop()
-            indent_now, mapping = stack[-1]
-            if indent != indent_now:
-                if mapping is root and not root:  # the first key sets the top level's indent
-                    stack[-1] = (indent, root)
-                    indent_now = indent
-                else:
+            else:
+                closed = 0
+                while indent < stack[-1]:
+                    stack.pop()
+                    closed += 1
+                    if not stack:
+                        raise _Refuse("indentation")
+                if indent != stack[-1]:
                     raise _Refuse("indentation")
-        if key in mapping or key in _CONSTANT_KEYS:
-            raise _Refuse("duplicate key, or a key that is not a string")
-        mapping[key] = None
-        if rest and rest[-1] == " ":
-            rest = rest.rstrip(" ")
-        if not rest:
-            opened = (mapping, key)
-        else:
-            if rest[0] in "[{":  # one flow collection, closed on this line (json checks the rest)
-                opens = rest.count("[")
-                braces = rest.count("{")
-                if (rest[-1] not in "]}" or opens != rest.count("]") or braces != rest.count("}")
-                        or opens + braces > _MAX_DEPTH):
-                    raise _Refuse("not one flow collection on one line")
-            elif scalar(rest) is None:
-                raise _Refuse("not one plain scalar")
-            slot_maps.append(mapping)
-            slot_keys.append(key)
-            flows.append(rest)
-    if not root or count != lines:
-        raise _Refuse("empty, or not 'key: value' lines")
-    if flows:
-        joined = ",".join(flows)
-        del flows
-        if _OUTSIDE.search(joined) or (any(c in joined for c in _CONSTANTS) and _CONSTANT.search(joined)):
-            raise _Refuse("outside the subset")
-        joined = '"'.join(_WORD.split(joined))  # words quoted: a, "w", b, "w2", c
-        values = json.loads("[" + joined + "]", object_pairs_hook=_pairs, parse_constant=_refuse_constant)
-        del joined
-        if len(values) != len(slot_keys):  # a value held a comma outside brackets: not one value
-            raise _Refuse("not one value per line")
-        for mapping, key, value in zip(slot_maps, slot_keys, values):
-            mapping[key] = value
-    return root
+                tails[i - 1] = (_CLOSING if valued[i - 1] else _NULL_CLOSING)[closed]
+        depth_at_end = len(stack)
+    for i in np.asarray(deeper).tolist():
+        tails[i] = '{"'
+    tails[n - 1] = tails[n - 1][:-3] + "}" * depth_at_end
+    return tails
+
+
+def _table(chars: str) -> np.ndarray:
+    out = np.zeros(256, dtype=bool)
+    out[[ord(c) for c in chars]] = True
+    return out
+
+
+_LETTERS = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz"
+_ALLOWED = _table(_LETTERS + "0123456789_./- :,[]{}\n")  # what values may hold ("\n" between them)
+_WORD_START = _table(_LETTERS + "_/")
+_IN_WORD = _table(_LETTERS + "0123456789_./-")
+_OPEN, _CLOSE = _table("[{"), _table("]}")
+_NOT_IN_WORD = _table("[]{} ,:")
+_NULL = np.frombuffer(b"null", dtype=np.uint8)
+
+
+def _quoted(values: Sequence[str]) -> list[str]:
+    """``values`` with their words quoted (JSON), refusing unless each is empty, one plain word
+    or one flow collection in the subset.
+
+    All over their joined text at once: only the characters of ``_ALLOWED``, a colon only
+    before a space, no ``true``/``false``/``Null`` (YAML's spellings JSON does not share);
+    the bracket depth never goes below zero nor past ``_MAX_DEPTH``, is zero at the end of
+    every value, and comes back to zero once per collection (at its end); a word holds no
+    bracket, space, comma or colon. A word is a run of word characters that starts with a
+    letter, ``_`` or ``/`` (so numbers stay numbers), except ``null``.
+    """
+    joined = "\n".join(values)
+    if not joined.isascii() or (any(c in joined for c in _CONSTANTS) and _CONSTANT.search(joined)):
+        raise _Refuse("outside the subset")
+    b = np.frombuffer(joined.encode("ascii"), dtype=np.uint8)
+    colons = np.flatnonzero(b == ord(":"))
+    if not _ALLOWED[b].all() or (len(colons) and (colons[-1] + 1 == len(b) or (b[colons + 1] != ord(" ")).any())):
+        raise _Refuse("outside the subset")
+    opens, closes = _OPEN[b], _CLOSE[b]
+    # steps of one: a depth past the limit passes _MAX_DEPTH + 1 first, so int8 cannot wrap unseen
+    depth = np.cumsum(opens.view(np.int8) - closes.view(np.int8), dtype=np.int8)
+    lengths = np.fromiter(map(len, values), dtype=np.int64, count=len(values))
+    ends = np.cumsum(lengths + 1) - 1  # just past each value
+    starts = ends - lengths
+    filled = lengths > 0
+    starts, ends = starts[filled], ends[filled]
+    collection = _OPEN[b[starts]]
+    if len(starts) and (depth.min() < 0 or depth.max() > _MAX_DEPTH or depth[ends - 1].any()
+                   or (_CLOSE[b[ends - 1]] != collection).any()
+                   or int(np.count_nonzero(closes & (depth == 0))) != int(collection.sum())
+                   or np.add.reduceat(_NOT_IN_WORD[b], starts, dtype=np.int64)[~collection].any()):
+        raise _Refuse("not one value per line")
+    inside = _IN_WORD[b]
+    edge = np.flatnonzero(np.diff(np.concatenate([[False], inside, [False]]).view(np.int8)))
+    first, after = edge[0::2], edge[1::2]  # each run of word characters: [first, after)
+    word = _WORD_START[b[first]]
+    maybe_null = np.flatnonzero(word & (after - first == 4))
+    if len(maybe_null):
+        k = first[maybe_null]
+        word[maybe_null[(b[k[:, None] + np.arange(4)] == _NULL).all(axis=1)]] = False
+    quotes = np.empty(2 * int(word.sum()), dtype=np.int64)
+    quotes[0::2], quotes[1::2] = first[word], after[word]
+    return np.insert(b, quotes, ord('"')).tobytes().decode("ascii").split("\n")
+
+
+#: A key line: (line number, indent, key, column where its value starts, the value's text or "").
+KeyRow = tuple[int, int, str, int, str]
+
+
+def key_rows(text: str) -> list[KeyRow]:
+    """Every key line of ``text``, a text ``parse_subset`` reads (so every line matches ``_LINES``).
+
+    What ``_layout`` needs to place the frames without a YAML parser.
+    """
+    return [(number, len(spaces), key, len(spaces) + len(key) + 1 + len(gap) if value.strip(" ") else -1,
+             value.rstrip(" "))
+            for number, (spaces, key, gap, value) in enumerate(_LINES.findall(text)) if key]
 
 
 # ---------------------------------------------------------------- bulk conversion

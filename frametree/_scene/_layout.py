@@ -33,13 +33,50 @@ from typing import Any
 import numpy as np
 from ruamel.yaml.nodes import MappingNode, ScalarNode, SequenceNode
 
-__all__ = ["Edit", "FramesLayout", "NoLayout"]
+from ._fast import KeyRow, key_rows
+
+__all__ = ["Edit", "FramesLayout", "NoLayout", "Unhandled"]
 
 Edit = tuple[int, int, str]
+# (length_span, units_insert_at, length_insert): see FramesLayout
+_Units = tuple["tuple[int, int] | None", "int | None", "tuple[int, str, str] | None"]
+_FLOW_LENGTH = re.compile(r"(?:^|,) *length *: +([\w./-]+) *(?:,|$)", re.ASCII)
 
 
 class NoLayout(Exception):
     """The text's layout cannot be spliced; write it whole."""
+
+
+class Unhandled(NoLayout):
+    """``FramesLayout.from_subset`` leaves this text to ``FramesLayout.build`` (ruamel's nodes)."""
+
+
+class _Lines:
+    """A text cut into lines: where each starts, and the line break it uses."""
+
+    def __init__(self, text: str) -> None:
+        if "\r" in text.replace("\r\n", "") or any(c in text for c in "\x85\u2028\u2029"):
+            raise NoLayout("line breaks other than \\n and \\r\\n")
+        self.text = text
+        self.newline = "\r\n" if "\r\n" in text else "\n"
+        self.starts = [0] + [m.end() for m in re.finditer("\n", text)]
+        self.count = len(self.starts)
+
+    def line(self, i: int) -> str:
+        """Line ``i`` without its line break."""
+        end = self.starts[i + 1] if i + 1 < self.count else len(self.text)
+        return self.text[self.starts[i]:end].rstrip("\r\n")
+
+    def end(self, i: int) -> int:
+        """The offset just past line ``i``'s line break."""
+        return self.starts[i + 1] if i + 1 < self.count else len(self.text)
+
+
+def _length_line(lines: _Lines, line: int, column: int) -> _Units:
+    """A ``length`` key inserted at the start of ``line`` (``column`` deep) of a block ``units``."""
+    if line >= lines.count:
+        return None, None, None
+    return None, None, (lines.starts[line], " " * column + "length: ", lines.newline)
 
 
 def _is_comment(line: str, max_indent: int) -> bool:
@@ -79,58 +116,37 @@ class FramesLayout:
     blank_between: bool  # frames separated by blank lines: new ones get one too
     empty_fix: Edit | None = None  # turns "frames: {}" into "frames:" before the first insert
     length_span: tuple[int, int] | None = None  # the units.length scalar
-    units_insert_at: int | None = None  # where a units line goes when the file has none
+    units_insert_at: int | None = None  # where a units line goes when the file has none (the frames key)
     length_insert: tuple[int, str, str] | None = None  # where a length key goes in a units without one
 
     # ------------------------------------------------------------------ building
     @classmethod
     def build(cls, text: str, root: Any) -> FramesLayout:
         """The layout of ``text``, whose composed root node is ``root``; ``NoLayout`` if none."""
-        if "\r" in text.replace("\r\n", "") or any(c in text for c in "\x85\u2028\u2029"):
-            raise NoLayout("line breaks other than \\n and \\r\\n")
+        lines = _Lines(text)
         if not isinstance(root, MappingNode) or root.flow_style:
             raise NoLayout("the top level is not a block mapping")
-        newline = "\r\n" if "\r\n" in text else "\n"
-        line_starts = [0] + [m.end() for m in re.finditer("\n", text)]
-        n_lines = len(line_starts)
-
-        def line(i: int) -> str:
-            end = line_starts[i + 1] if i + 1 < n_lines else len(text)
-            return text[line_starts[i]:end].rstrip("\r\n")
-
-        def line_end(i: int) -> int:  # offset just past line i's line break
-            return line_starts[i + 1] if i + 1 < n_lines else len(text)
-
         pairs = root.value
         keys = [k.value if isinstance(k, ScalarNode) else None for k, _ in pairs]
         if keys.count("frames") != 1:
             raise NoLayout("no single frames key")
         fi = keys.index("frames")
         frames_key, frames = pairs[fi]
+        frames_line = frames_key.start_mark.line
         if fi + 1 < len(pairs):  # frames ends where the next top-level key starts ...
             limit_line = pairs[fi + 1][0].start_mark.line
         else:  # ... or where the document does (before a "..." line, say)
             limit_line = root.end_mark.line + (1 if root.end_mark.column else 0)
-            limit_line = min(limit_line, n_lines)
-        length_span, units_insert_at, length_insert = cls._units(pairs, keys, line_starts, newline)
-        common = {"newline": newline, "length_span": length_span, "units_insert_at": units_insert_at,
-                  "length_insert": length_insert}
-
-        empty = np.zeros(0, dtype=np.int64)
+            limit_line = min(limit_line, lines.count)
+        units = cls._units(pairs, keys, lines)
         if isinstance(frames, ScalarNode) and frames.tag == "tag:yaml.org,2002:null":
-            at = line_end(frames_key.start_mark.line)
-            return cls([], {}, empty, empty.copy(), empty.copy(), at, 2, 2, blank_between=False, **common)
+            return cls._empty(lines, frames_line, units)
         if not isinstance(frames, MappingNode):
             raise NoLayout("frames is not a mapping")
         if not frames.value:
-            if frames.start_mark.line != frames_key.start_mark.line:
+            if frames.start_mark.line != frames_line:
                 raise NoLayout("an empty frames mapping on a line of its own")
-            start, end = frames.start_mark.index, frames.end_mark.index
-            while start > 0 and text[start - 1] == " ":
-                start -= 1
-            at = line_end(frames.end_mark.line)
-            return cls([], {}, empty, empty.copy(), empty.copy(), at, 2, 2, blank_between=False,
-                       empty_fix=(start, end, ""), **common)
+            return cls._empty(lines, frames_line, units, (frames.start_mark.index, frames.end_mark.index))
         if frames.flow_style:
             raise NoLayout("frames is a flow mapping")
 
@@ -146,10 +162,10 @@ class FramesLayout:
                 raise NoLayout("a frame key that is not a scalar at the frames indentation")
             if key_lines and mark.line <= key_lines[-1]:
                 raise NoLayout("two frames on one line")
-            if line(mark.line)[:indent].strip():
+            if lines.line(mark.line)[:indent].strip():
                 raise NoLayout("a frame key that does not start its line")
-            first = text[line_starts[mark.line] + indent]
-            if first not in "\"'" and not text.startswith(name, line_starts[mark.line] + indent):
+            first = text[lines.starts[mark.line] + indent]
+            if first not in "\"'" and not text.startswith(name, lines.starts[mark.line] + indent):
                 raise NoLayout("frame key positions do not match the text")
             if step is None and isinstance(value_node, MappingNode) and not value_node.flow_style \
                     and value_node.value:
@@ -157,10 +173,74 @@ class FramesLayout:
             names.append(name)
             key_lines.append(mark.line)
             value_ends.append(_last_value_line(value_node, mark.line))
+        return cls._entries(lines, units, frames_line, limit_line, names, key_lines, value_ends, indent, step)
+
+    @classmethod
+    def from_subset(cls, text: str) -> FramesLayout:
+        """The layout of ``text``, which ``_fast.parse_subset`` reads, from its lines alone.
+
+        In that subset every key starts its own line and every value sits on its key's
+        line, so the key lines (``_fast.key_rows``) say where each frame is: no YAML
+        parser runs. The result is the one ``build`` gives from ruamel's nodes (the tests
+        compare them on the same texts). ``NoLayout`` if there is none; ``Unhandled``
+        for the few shapes left to ``build``.
+        """
+        lines = _Lines(text)
+        rows = key_rows(text)
+        top = rows[0][1]
+        tops = [i for i, r in enumerate(rows) if r[1] == top]
+        keys = [rows[i][2] for i in tops]
+        if keys.count("frames") != 1:
+            raise NoLayout("no single frames key")
+        fi = keys.index("frames")
+        frames_at = tops[fi]
+        stop = tops[fi + 1] if fi + 1 < len(tops) else len(rows)
+        frames_line, _, _, column, rest = rows[frames_at]
+        limit_line = rows[stop][0] if stop < len(rows) else lines.count - (not text or text[-1] == "\n")
+        units = cls._subset_units(lines, rows, tops, keys)
+        body = rows[frames_at + 1:stop]
+        if not body:
+            if rest in ("", "null"):
+                return cls._empty(lines, frames_line, units)
+            if rest[0] == "{" and not rest[1:-1].strip():
+                start = lines.starts[frames_line] + column
+                return cls._empty(lines, frames_line, units, (start, start + len(rest)))
+            raise NoLayout("frames is a flow mapping" if rest[0] == "{" else "frames is not a mapping")
+        indent = body[0][1]
+        step = None
+        names: list[str] = []
+        key_lines: list[int] = []
+        for j, (number, at, name, _, value) in enumerate(body):
+            if at == indent:
+                names.append(name)
+                key_lines.append(number)
+                if step is None and not value and j + 1 < len(body) and body[j + 1][1] > indent:
+                    step = body[j + 1][1] - indent
+        # every value is on its key's line: what follows a frame's last key line is blank or comments
+        return cls._entries(lines, units, frames_line, limit_line, names, key_lines, key_lines, indent, step)
+
+    @classmethod
+    def _empty(cls, lines: _Lines, frames_line: int, units: _Units, braces: tuple[int, int] | None = None
+               ) -> FramesLayout:
+        """No frames: ``frames:`` (null), or ``frames: {}`` whose ``braces`` span the ``{}``."""
+        empty = np.zeros(0, dtype=np.int64)
+        fix = None
+        if braces is not None:
+            start, end = braces
+            while start > 0 and lines.text[start - 1] == " ":
+                start -= 1
+            fix = (start, end, "")
+        return cls([], {}, empty, empty.copy(), empty.copy(), lines.end(frames_line), 2, 2, lines.newline,
+                   blank_between=False, empty_fix=fix, length_span=units[0], units_insert_at=units[1],
+                   length_insert=units[2])
+
+    @classmethod
+    def _entries(cls, lines: _Lines, units: _Units, frames_line: int, limit_line: int, names: list[str],
+                 key_lines: list[int], value_ends: list[int], indent: int, step: int | None) -> FramesLayout:
+        """The layout of frames keyed on ``key_lines`` (values up to ``value_ends``), before ``limit_line``."""
         if len(set(names)) != len(names):
             raise NoLayout("duplicate frame names")
-
-        frames_line = frames_key.start_mark.line
+        line, starts, text = lines.line, lines.starts, lines.text
         heads, ends = [], []
         for i, kl in enumerate(key_lines):
             h = kl
@@ -172,21 +252,22 @@ class FramesLayout:
             last = (heads[i + 1] if i + 1 < len(heads) else limit_line) - 1
             while last > max(kl, value_ends[i]) and (_blank(line(last)) or _is_comment(line(last), indent)):
                 last -= 1
-            ends.append(line_end(last))
-        gaps = [text[ends[i]:line_starts[heads[i + 1]]] for i in range(len(names) - 1)]
+            ends.append(lines.end(last))
+        gaps = [text[ends[i]:starts[heads[i + 1]]] for i in range(len(names) - 1)]
         blank_between = bool(gaps) and sum(1 for g in gaps if g.strip() == "" and g) * 2 >= len(gaps)
-        head = np.array([line_starts[h] for h in heads], dtype=np.int64)
-        key = np.array([line_starts[k] for k in key_lines], dtype=np.int64)
+        head = np.array([starts[h] for h in heads], dtype=np.int64)
+        key = np.array([starts[k] for k in key_lines], dtype=np.int64)
         end = np.array(ends, dtype=np.int64)
         return cls(names, {n: i for i, n in enumerate(names)}, head, key, end, int(end[-1]), indent,
-                   step if step and step > 0 else 2, blank_between=blank_between, **common)
+                   step if step and step > 0 else 2, lines.newline, blank_between=blank_between,
+                   length_span=units[0], units_insert_at=units[1], length_insert=units[2])
 
     @staticmethod
-    def _units(pairs: list[Any], keys: list[Any], line_starts: list[int], newline: str) -> tuple[Any, Any, Any]:
+    def _units(pairs: list[Any], keys: list[Any], lines: _Lines) -> _Units:
         """Where ``units.length`` is, or where it (or a whole ``units`` line) can go."""
         if "units" not in keys:
             fi = keys.index("frames")
-            return None, line_starts[pairs[fi][0].start_mark.line], None
+            return None, pairs[fi][0].start_mark.index, None
         units = pairs[keys.index("units")][1]
         if not isinstance(units, MappingNode) or not units.value:
             return None, None, None
@@ -199,9 +280,45 @@ class FramesLayout:
         if not isinstance(last_value, ScalarNode):
             return None, None, None
         line = last_value.end_mark.line + (0 if last_value.end_mark.column == 0 else 1)
-        if line >= len(line_starts):
+        return _length_line(lines, line, last_key.start_mark.column)
+
+    @staticmethod
+    def _subset_units(lines: _Lines, rows: list[KeyRow], tops: list[int], keys: list[str]) -> _Units:
+        """``_units`` from the key lines of a text in ``_fast``'s subset."""
+        if "units" not in keys:
+            number, indent = rows[tops[keys.index("frames")]][:2]
+            return None, lines.starts[number] + indent, None
+        k = keys.index("units")
+        at = tops[k]
+        number, _, _, column, rest = rows[at]
+        if rest.startswith("{"):
+            inner = rest[1:-1]
+            if not inner.strip():
+                return None, None, None
+            found = _FLOW_LENGTH.search(inner)
+            if found is not None:
+                start = lines.starts[number] + column + 1 + found.start(1)
+                return (start, start + len(found.group(1))), None, None
+            if "length" in inner:
+                raise Unhandled("units.length that is not a word")
+            return None, None, (lines.starts[number] + column + len(rest) - 1, ", length: ", "")
+        if rest:
+            return None, None, None  # not a mapping
+        children = rows[at + 1:tops[k + 1] if k + 1 < len(tops) else len(rows)]
+        if not children or any(r[1] != children[0][1] for r in children):
+            raise Unhandled("units that is null, or nested")
+        for number, _, key, column, value in children:
+            if key == "length":
+                if not value or value[0] in "[{":
+                    raise Unhandled("units.length that is not a word")
+                start = lines.starts[number] + column
+                return (start, start + len(value)), None, None
+        number, indent, _, _, value = children[-1]
+        if not value:
+            raise Unhandled("a units value that is null")
+        if value[0] in "[{":
             return None, None, None
-        return None, None, (line_starts[line], " " * last_key.start_mark.column + "length: ", newline)
+        return _length_line(lines, number + 1, indent)
 
     # ------------------------------------------------------------------ edits
     def replace_range(self, name: str) -> tuple[int, int]:
@@ -290,7 +407,9 @@ class FramesLayout:
                 edits.append((at, at, before + length + after))
                 length_at = (at, len(before))
             elif self.units_insert_at is not None:
+                at = self.units_insert_at  # the frames key, which may be indented: so is the units line
                 line = f"units: {{angle: {angle_unit}, length: {length}}}{self.newline}"
+                line += text[text.rfind("\n", 0, at) + 1:at]
                 edits.append((self.units_insert_at, self.units_insert_at, line))
                 length_at = (self.units_insert_at, line.index("length: ") + len("length: "))
             else:
@@ -301,6 +420,7 @@ class FramesLayout:
                 insert_at = s
         insert_text = ""
         placed: list[tuple[str, int, int]] = []  # (name, offset in insert_text, length)
+        completes = False
         if appended:
             if self.empty_fix is not None:
                 edits.append(self.empty_fix)
@@ -309,7 +429,8 @@ class FramesLayout:
             for s, e in reversed(removal_spans):
                 if e == before:
                     before = s
-            if before > 0 and text[before - 1] != "\n":
+            completes = before > 0 and text[before - 1] != "\n"
+            if completes:
                 insert_text = self.newline
             blank_before = text.endswith(self.newline * 2, 0, before)
             for name, rendered in appended:
@@ -358,6 +479,8 @@ class FramesLayout:
             head, key, end = head[keep], key[keep], end[keep]
         if placed:
             base = int(shift(insert_at))
+            if completes:  # the line break the text lacked before them now ends the frame there
+                end[end == base] += len(self.newline)
             extra = np.array([base + off for _, off, _ in placed], dtype=np.int64)
             head = np.concatenate([head, extra])
             key = np.concatenate([key, extra])

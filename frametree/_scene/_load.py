@@ -58,6 +58,7 @@ class Loaded:
     metadata: list[dict[str, Any] | None]
     node: Any = None  # the composed root node (kept when asked, for the text layout)
     motions: list[Motion] = field(default_factory=list)  # the moving frames' keyframes
+    in_subset: bool = False  # read by ``_fast``: the text is in its subset (for the text layout)
 
 
 class _Slow(Exception):
@@ -75,7 +76,7 @@ def load_text(text: str, source: str, *, max_alias_nodes: int = DEFAULT_MAX_ALIA
     text = text.removeprefix("\ufeff")  # a UTF-8 byte order mark is not part of the YAML
     fast = fast_frames(text) if try_fast else None
     if fast is not None:  # the common shapes, read without ruamel or pydantic (``_fast``)
-        return Loaded(*fast)
+        return Loaded(*fast, in_subset=True)
     was_enabled = gc.isenabled()
     gc.disable()
     try:

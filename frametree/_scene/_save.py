@@ -34,7 +34,8 @@ import numpy as np
 from .._errors import Problem, SceneChangedError, SceneError
 from .._graph import FrameTree, Joint
 from ._atomic import atomic_write, remove_stale_temps
-from ._layout import FramesLayout, NoLayout
+from ._fast import parse_subset
+from ._layout import FramesLayout, NoLayout, Unhandled
 from ._lock import file_digest, file_lock, last_saved, note_saved, text_digest
 from ._load import Loaded, load_text
 from ._render import Keyframes, format_name, keyframes_of, render_scene, render_tree_frame
@@ -182,9 +183,22 @@ class _State:
             self.moving[i] = keyframes_of(tree, name)
 
 
-def _layout_of(text: str, node: Any = None) -> FramesLayout | None:
+def _layout_of(text: str, node: Any = None, *, in_subset: bool | None = None) -> FramesLayout | None:
+    """The layout of ``text`` (``None`` if it cannot be spliced).
+
+    From ``node`` (ruamel's composed root) if given; else from the key lines when the
+    text is in the fast reader's subset (``in_subset``; ``None``: find out), which costs
+    a tenth of composing it; else from the nodes of a compose.
+    """
     try:
         if node is None:
+            if in_subset is None:
+                in_subset = parse_subset(text) is not None
+            if in_subset:
+                try:
+                    return FramesLayout.from_subset(text)
+                except Unhandled:
+                    pass
             _, node = compose_fast(text)
         return FramesLayout.build(text, node)
     except NoLayout:
@@ -237,7 +251,8 @@ class SceneFile:
             self.digest: str | None = None
         else:
             self.text = text
-            self._layout = _layout_of(text.removeprefix(_BOM), node)
+            self._layout = _layout_of(text.removeprefix(_BOM), node,
+                                      in_subset=True if loaded is not None and loaded.in_subset else None)
             self._state = _State.of_loaded(loaded) if loaded is not None else _State.of_tree(tree)
             # read_text decodes the bytes it read once, strictly, so this is their hash
             self.digest = text_digest(text.encode("utf-8", "surrogatepass"))
@@ -418,6 +433,27 @@ class SceneFile:
         self._tree.forget_removed(self._version)  # the file has them: no need to remember them
         self._length = self._tree.length_unit
         self._full = False
+
+    def same_frames(self, other: SceneFile) -> set[str]:
+        """The frames written exactly alike in this file's ``text`` and in ``other``'s.
+
+        They hold the same parent, pose and metadata in both, so whoever compares two
+        versions of a file (a reload) need only look at the rest. Found by comparing
+        each frame's text; empty when the texts cannot say (a layout that cannot be
+        spliced, YAML aliases or directives, another angle unit).
+        """
+        a, b = self._layout, other._layout
+        if a is None or b is None or self.angle_unit != other.angle_unit or \
+                any("*" in t or t.startswith("%") or "\n%" in t for t in (self.text, other.text)):
+            return set()
+        ta, tb = self.text.removeprefix(_BOM), other.text.removeprefix(_BOM)
+        a_key, a_end, b_key, b_end = a.key.tolist(), a.end.tolist(), b.key.tolist(), b.end.tolist()
+        same = set()
+        for name, i in a.row.items():
+            j = b.row.get(name)
+            if j is not None and ta[a_key[i]:a_end[i]] == tb[b_key[j]:b_end[j]]:
+                same.add(name)
+        return same
 
     # ------------------------------------------------------------------ reloading
     def reload(self) -> bool:

@@ -221,14 +221,16 @@ def _ends_a_line(path: str) -> bool:
         return True
 
 
-def _diff_events(old: ft.FrameTree, new: ft.FrameTree) -> Events:
-    """Events that turn ``old`` into ``new`` (for a reload), in ``new``'s frame order."""
+def _diff_events(old: ft.FrameTree, new: ft.FrameTree, same: set[str]) -> Events:
+    """Events that turn ``old`` into ``new`` (for a reload), in ``new``'s frame order; the
+    frames in ``same`` are known to be alike in both."""
     events = []
     for name in new:
         if name not in old:
             events.append(_frame_event(new, name, "created", "file"))
-        elif (old.parent(name) != new.parent(name) or old.transform(name) != new.transform(name)
-              or old.metadata(name) != new.metadata(name)):
+        elif name not in same and (old.parent(name) != new.parent(name)
+                                   or old.transform(name) != new.transform(name)
+                                   or old.metadata(name) != new.metadata(name)):
             events.append(_frame_event(new, name, "replaced", "file"))
     events += [{"kind": "deleted", "frame": n, "parent": None, "source": "file"} for n in old if n not in new]
     return events
@@ -323,29 +325,40 @@ class LiveScene:
 
     # ------------------------------------------------------------------ reading the file (in threads)
     def _settled(self) -> _Found:
-        """The file once it holds the same bytes ``SETTLE_SECONDS`` apart, opened (or its problem)."""
+        """The file once it holds the same bytes ``SETTLE_SECONDS`` apart, opened (or its problem).
+
+        The bytes seen first are parsed at once, while the settle wait runs (a 10 000-frame
+        file takes about that long): the result is taken only if the file still holds
+        exactly those bytes when the wait is over, else the new bytes are read the same way.
+        """
         deadline = time.monotonic() + SETTLE_TIMEOUT
-        stat, digest = _stat(self.path), ft.SceneFile.file_digest(self.path)
         while True:
+            began = time.monotonic()
+            stat, digest = _stat(self.path), ft.SceneFile.file_digest(self.path)
+            found = self._open(digest, stat)
             if digest is None or digest != ft.SceneFile.last_saved_digest(self.path):
                 # not a whole frametree save: wait until it stops changing, longer if it stops mid-line
-                time.sleep(SETTLE_SECONDS if _ends_a_line(self.path) else 4 * SETTLE_SECONDS)
-            stat_now, now = _stat(self.path), ft.SceneFile.file_digest(self.path)
-            if now == digest and stat_now == stat:
-                if digest == self._scene.digest:
-                    return _Found(digest, stat, self._scene)  # what we hold already
-                try:
-                    scene = type(self._scene).open(self.path)
-                except ft.FrameTreeError as exc:
-                    return _Found(digest, stat, problem=str(exc).replace("\n", "; "))
-                except OSError as exc:
-                    return _Found(digest, stat, problem=f"cannot read {self.path}: {exc}")
-                if scene.digest == digest:  # the bytes parsed are the settled ones
-                    return _Found(digest, stat, scene)
-                stat_now, now = None, scene.digest
+                wait = SETTLE_SECONDS if _ends_a_line(self.path) else 4 * SETTLE_SECONDS
+                time.sleep(max(0.0, began + wait - time.monotonic()))
+            if found.digest == digest and ft.SceneFile.file_digest(self.path) == digest \
+                    and _stat(self.path) == stat:
+                return found
             if time.monotonic() > deadline:
                 raise _Unsettled
-            stat, digest = stat_now, now
+
+    def _open(self, digest: str | None, stat: tuple[int, int, int] | None) -> _Found:
+        """The file opened, if it held the bytes ``digest`` while it was read (else digest ``""``)."""
+        if digest is not None and digest == self._scene.digest:
+            return _Found(digest, stat, self._scene)  # what we hold already
+        try:
+            scene = type(self._scene).open(self.path)
+        except (ft.FrameTreeError, OSError) as exc:
+            if ft.SceneFile.file_digest(self.path) != digest or _stat(self.path) != stat:
+                return _Found("", stat, problem="changed while read")  # not the bytes in question
+            if isinstance(exc, OSError):
+                return _Found(digest, stat, problem=f"cannot read {self.path}: {exc}")
+            return _Found(digest, stat, problem=str(exc).replace("\n", "; "))
+        return _Found(scene.digest, stat, scene)  # the bytes parsed
 
     def _note_saved(self) -> None:
         """Remember the file's stat if it holds what we saved (else the watcher looks again)."""
@@ -511,7 +524,7 @@ class LiveScene:
 
     def _adopt(self, scene: Any) -> None:
         """Serve ``scene`` (just opened from disk) from now on, with events for what changed."""
-        old, old_text = self.tree, self.text
+        old, old_text, old_scene = self.tree, self.text, self._scene
         self._scene = scene
         self._known_stat = None  # the caller knows better, or the watcher looks again
         if scene.text == old_text:
@@ -522,7 +535,8 @@ class LiveScene:
         self.text = scene.text
         self.angle_unit = scene.angle_unit
         self.commits += 1
-        events = _diff_events(old, self.tree)
+        same = scene.same_frames(old_scene) if old_scene.text == old_text else set()  # (cheap: no parse)
+        events = _diff_events(old, self.tree, same)
         events.append({"kind": "reloaded", "frame": None, "parent": None, "source": "file",
                        "frames": len(self.tree)})
         self._publish(events)

@@ -4,8 +4,9 @@ The watcher polls the file's mtime, size and inode every ``POLL_SECONDS`` (no ex
 dependency, works on every filesystem). When they differ from what the store last saw,
 it asks the store to reload (``LiveScene.reload``), which waits until the file has
 stopped changing (the same bytes ``SETTLE_SECONDS`` apart: an editor saving in place,
-in pieces, is not read half-way), reads and parses it in a thread, and has the writer
-task swap the trees only if the file still holds those bytes. A file that holds what the
+in pieces, is not read half-way), reads and parses it in a thread (the bytes first
+seen are parsed during that wait, and kept if they are still the file's after it),
+and has the writer task swap the trees only if the file still holds those bytes. A file that holds what the
 service itself last wrote (compared by content hash) is not reloaded. Valid files
 replace the tree and emit events; invalid ones are logged and the last good tree stays.
 A stamp change the watcher misses (an edit that keeps mtime and size) is still caught
@@ -24,8 +25,9 @@ __all__ = ["POLL_SECONDS", "start", "stop", "watch"]
 
 log = logging.getLogger("frametree.service")
 
-#: Seconds between two looks at the file.
-POLL_SECONDS = 0.25
+#: Seconds between two looks at the file (a ``stat``: cheap; part of the delay before an outside
+#: edit is served).
+POLL_SECONDS = 0.1
 
 
 async def watch(store: LiveScene, poll_seconds: float = POLL_SECONDS) -> None:
