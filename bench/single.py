@@ -1,21 +1,28 @@
 """One transform at a time: construct, compose, invert, apply to a point, to a matrix.
 
 Each row loops over ``sizes.pairs`` prepared random values (never one fixed value) and
-divides frametree's time per operation by the floor measured in the same run: one 4×4
-float64 numpy matmul ``a @ b`` per item, looped the same way. Inputs are what a caller
+divides frametree's time per operation by the floor: one 4×4 float64 numpy matmul
+``a @ b`` per item, looped the same way. Each row's floor is measured beside it, its
+repeats taking turns with the row's (floor, row, floor, row, ...), and the ratio is the
+median of the ratios of those pairs: on a machine whose load changes during the run
+(other jobs on the same cores), each pair ran under the same load, where the best
+times of the two sides may come from different moments. Inputs are what a caller
 holds: translations as 3 Python floats, quaternions ``(w, x, y, z)`` as 4 (not unit:
 the constructors normalise and check them as always), points as 3 floats.
 """
 
 from __future__ import annotations
 
+import statistics
+from collections.abc import Callable
+
 import numpy as np
 
 import frametree
 
-from .report import Row, compare
+from .report import Row
 from .sizes import Sizes
-from .timing import matmul_floor, measure
+from .timing import Timing, format_seconds, matmul_floor, measure
 
 __all__ = ["rows", "SINGLE_GOAL"]
 
@@ -67,7 +74,6 @@ def rows(sizes: Sizes) -> list[Row]:
         for a in tfs:
             a.as_matrix()
 
-    floor = matmul_floor(n, repeat=sizes.repeat, min_time=sizes.min_time)
     cases = [
         ("one `Transform.from_components(t, q)`", from_components),
         ("one `Transform.from_translation(t)`", from_translation),
@@ -77,6 +83,28 @@ def rows(sizes: Sizes) -> list[Row]:
         ("one point `a.apply(p)`", apply),
         ("one `a.as_matrix()`", as_matrix),
     ]
-    return [compare(what, measure(fn, repeat=sizes.repeat, min_time=sizes.min_time, per=n),
-                    "one 4×4 numpy matmul `a @ b`", floor, kind="floor", goal=SINGLE_GOAL, profile=fn)
-            for what, fn in cases]
+    out = []
+    for what, fn in cases:
+        ours, floor, ratio = _in_turns(fn, n, sizes)
+        out.append(Row(what, format_seconds(ours.best), "one 4×4 numpy matmul `a @ b`", format_seconds(floor.best),
+                       f"{ratio:,.2f}× the baseline", f"≤ {SINGLE_GOAL:g}×", ratio <= SINGLE_GOAL,
+                       f"ratio: median of {ours.repeat} back-to-back pairs of repeats; frametree {ours.describe()}; "
+                       f"baseline {floor.describe()}", fn))
+    return out
+
+
+def _in_turns(fn: Callable[[], object], n: int, sizes: Sizes) -> tuple[Timing, Timing, float]:
+    """``fn`` (``n`` operations a call) and the matmul floor, their repeats taking turns; and the
+    median ratio of the pairs."""
+    ours, floor = [], []
+    for _ in range(sizes.repeat):
+        floor.append(matmul_floor(n, repeat=1, min_time=sizes.min_time))
+        ours.append(measure(fn, repeat=1, min_time=sizes.min_time, per=n))
+    ratio = statistics.median(a.best / b.best for a, b in zip(ours, floor))
+    return _pooled(ours), _pooled(floor), ratio
+
+
+def _pooled(timings: list[Timing]) -> Timing:
+    """One timing of several single-repeat ones: the best, and the median of them."""
+    return Timing(best=min(t.best for t in timings), median=statistics.median(t.best for t in timings),
+                  repeat=len(timings), number=timings[0].number, per=timings[0].per)

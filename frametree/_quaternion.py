@@ -179,21 +179,28 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
 
 
 def quat_to_matrix_scalar(q) -> tuple[float, ...]:
-    """The nine entries, row by row, of one unit quaternion's rotation matrix (floats)."""
-    return _matrix_entries(*q)
+    """The nine entries, row by row, of the rotation matrix of one unit quaternion, the first
+    four floats of ``q`` (a quaternion or a whole dual quaternion)."""
+    return _matrix_entries(q[0], q[1], q[2], q[3])
 
 
+# The two products below are ``qmul_scalar`` written out for their fixed inputs (a zero, a
+# conjugate): the same terms in the table's order, so the same bits as the stacked path,
+# without building the operand tuples nor the part that is thrown away.
 def dq_translation_scalar(dq) -> tuple[float, float, float]:
     """``t = 2 d r*`` of one unit dual quaternion given as 8 floats."""
-    w, x, y, z = dq[:4]
-    _, tx, ty, tz = qmul_scalar(dq[4:], (w, -x, -y, -z))
-    return 2.0 * tx, 2.0 * ty, 2.0 * tz
+    w, x, y, z, dw, dx, dy, dz = dq
+    return (2.0 * (dw * -x + dx * w + dy * -z - dz * -y),
+            2.0 * (dw * -y - dx * -z + dy * w + dz * -x),
+            2.0 * (dw * -z + dx * -y - dy * -x + dz * w))
 
 
 def dq_from_rt_scalar(r, t) -> tuple[float, ...]:
     """``σ = r + ε ½ (0, t) r`` for one unit quaternion and translation given as floats."""
-    dw, dx, dy, dz = qmul_scalar((0.0, *t), r)
-    return (*r, 0.5 * dw, 0.5 * dx, 0.5 * dy, 0.5 * dz)
+    w, x, y, z = r
+    tx, ty, tz = t
+    return (w, x, y, z, 0.5 * (0.0 * w - tx * x - ty * y - tz * z), 0.5 * (0.0 * x + tx * w + ty * z - tz * y),
+            0.5 * (0.0 * y - tx * z + ty * w + tz * x), 0.5 * (0.0 * z + tx * y - ty * x + tz * w))
 
 
 def quat_from_matrix(m: np.ndarray) -> np.ndarray:

@@ -306,9 +306,9 @@ class Transform:
         """The 4×4 homogeneous matrix ``[[R, t], [0, 0, 0, 1]]`` (or ``(N, 4, 4)``)."""
         if self._dq.ndim == 1:
             dq = self._dq.tolist()
-            r00, r01, r02, r10, r11, r12, r20, r21, r22 = q.quat_to_matrix_scalar(dq[:4])
+            r00, r01, r02, r10, r11, r12, r20, r21, r22 = q.quat_to_matrix_scalar(dq)
             tx, ty, tz = q.dq_translation_scalar(dq)
-            return np.array([[r00, r01, r02, tx], [r10, r11, r12, ty], [r20, r21, r22, tz], [0.0, 0.0, 0.0, 1.0]])
+            return np.array((r00, r01, r02, tx, r10, r11, r12, ty, r20, r21, r22, tz, 0.0, 0.0, 0.0, 1.0)).reshape(4, 4)
         m = np.zeros(self._dq.shape[:-1] + (4, 4))
         m[..., :3, :3] = self.as_rotation_matrix()
         m[..., :3, 3] = self.translation
@@ -382,7 +382,7 @@ class Transform:
             x, y, z = plain if plain is not None else (math.nan,) * 3
             if x - x + y - y + z - z == 0.0:  # one finite point (inf - inf is NaN): floats, no numpy per step
                 dq = self._dq.tolist()
-                r00, r01, r02, r10, r11, r12, r20, r21, r22 = q.quat_to_matrix_scalar(dq[:4])
+                r00, r01, r02, r10, r11, r12, r20, r21, r22 = q.quat_to_matrix_scalar(dq)
                 tx, ty, tz = q.dq_translation_scalar(dq)
                 return np.array([r00 * x + r01 * y + r02 * z + tx, r10 * x + r11 * y + r12 * z + ty,
                                  r20 * x + r21 * y + r22 * z + tz])

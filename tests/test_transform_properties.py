@@ -7,6 +7,8 @@ Stacks are checked item by item against singles.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
@@ -535,3 +537,18 @@ def test_huge_but_finite_quaternions_still_normalise():
     tf = Transform.from_quaternion([1e200, 0, 1e200, 0])
     np.testing.assert_allclose(tf.rotation, [2**-0.5, 0, 2**-0.5, 0], atol=1e-15)
     assert Transform.from_components([1, 2, 3], [1, 0, 0, 0]).rotation.tolist() == [1, 0, 0, 0]
+
+
+@given(st.lists(big, min_size=3, max_size=3), st.lists(unit, min_size=4, max_size=4))
+def test_written_out_single_value_products_give_the_stacked_paths_bits(t, r):
+    """The single-value construction and translation, written out term by term, against numpy's
+    table product of a stack of one (zeros and signs included)."""
+    from frametree import _quaternion as q
+
+    assume(np.linalg.norm(r) > 0.1)
+    r = (np.array(r) / np.linalg.norm(r)).tolist()
+    dq = q.dq_from_rt_scalar(r, t)
+    np.testing.assert_array_equal(np.array(dq), q.dq_from_rt(np.array([r]), np.array([t]))[0])
+    assert [math.copysign(1.0, v) for v in dq] == [math.copysign(1.0, v) for v in
+                                                   q.dq_from_rt(np.array([r]), np.array([t]))[0]]
+    np.testing.assert_array_equal(np.array(q.dq_translation_scalar(dq)), q.dq_translation(np.array([dq]))[0])
