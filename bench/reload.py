@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import re
 import statistics
-import subprocess
 import tempfile
 import time
 from pathlib import Path
@@ -28,7 +27,7 @@ from frametree._service.store import SETTLE_SECONDS
 
 from .report import Row
 from .scene import scene_text
-from .service_load import free_port, start_server
+from .service_load import free_port, start_server, stop_server
 from .sizes import Sizes
 from .timing import format_seconds
 
@@ -87,11 +86,7 @@ def rows(sizes: Sizes) -> list[Row]:
                         time.sleep(0.002)
                     delays.append(now - settled - SETTLE_SECONDS)
         finally:
-            proc.terminate()
-            try:
-                proc.wait(10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
+            stop_server(proc)
     median = statistics.median(delays)
     idle_best = min(idle)
     return [

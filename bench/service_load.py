@@ -97,6 +97,15 @@ def start_server(scene: Path, port: int) -> subprocess.Popen[bytes]:
     raise SystemExit("service did not start")
 
 
+def stop_server(proc: subprocess.Popen[bytes]) -> None:
+    """Stop a service ``start_server`` started (killed if it does not stop within 10 s)."""
+    proc.terminate()
+    try:
+        proc.wait(10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+
+
 class Connection:
     """One keep-alive HTTP/1.1 connection with just enough of the protocol for this load.
 
@@ -210,11 +219,7 @@ def bench_size(n: int, clients_list: tuple[int, ...], seconds: float, max_ops: i
                 print(f"  {n} frames, {clients} clients: {reads.count} poses in {reads.seconds:.1f} s, "
                       f"{writes.count} writes in {writes.seconds:.1f} s", file=sys.stderr)
         finally:
-            proc.terminate()
-            try:
-                proc.wait(10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
+            stop_server(proc)
     return rows
 
 

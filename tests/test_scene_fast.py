@@ -85,6 +85,16 @@ def test_the_subset_is_read_at_all() -> None:
     assert parse_subset("a: 1e3\nb: on\n") == {"a": 1000.0, "b": "on"}
 
 
+@pytest.mark.parametrize("text", [
+    "a:\n  b: 1\nc:\n  d:\n    e: [1, {f: g}]\n  h: 2\ni: 3\n",  # one indentation per depth
+    "a:\n    b: 1\nc:\n  d: 2\n",  # depth 1 at two indentations: followed line by line
+    "  a:\n      b: 1\n  c:\n    d:\n       e: x\n    f: 2  # c\n",
+    "a:\n  b:\nc: {d: [1, 2], e: {}}\nf:\n",  # keys with nothing below them are null
+])
+def test_the_block_structure_is_read_as_ruamel_reads_it(text: str) -> None:
+    assert _check(text), "expected the fast path to read this text"
+
+
 _ATOMS = st.sampled_from(["0", "1", "-1", "010", "1e3", "1.5", ".5", "+1", "0x1F", "1_0", "-0", "1.",
                           "on", "yes", "no", "y", "null", "Null", "~", "true", "True", "nan", ".inf",
                           "a", "b", "a-b", "a.b", "/x", "_", "a b", "'a'", '"a"', "", "-", "1:2", "a:b",

@@ -174,3 +174,18 @@ def test_saves_with_either_layout_write_the_same_text(tmp_path, text, ops) -> No
             assert fresh.names == fast._layout.names
             for offsets in ("head", "key", "end"):
                 np.testing.assert_array_equal(getattr(fresh, offsets), getattr(fast._layout, offsets))
+
+
+def test_same_frames_are_those_written_alike_in_both_texts(tmp_path) -> None:
+    text = "frametree: 1\nframes:\n  a: {}\n  b:\n    parent: a\n    translation: [1, 2, 3]\n  c: {parent: b}\n"
+    edited = text.replace("[1, 2, 3]", "[1, 2, 4]").replace("  c: {parent: b}\n", "  c: {parent: a}\n  d: {}\n")
+    first, second = tmp_path / "first.yaml", tmp_path / "second.yaml"
+    first.write_text(text)
+    second.write_text(edited)
+    old, new = SceneFile.open(first), SceneFile.open(second)
+    assert new.same_frames(old) == {"a"}
+    assert old.same_frames(old) == {"a", "b", "c"}
+    second.write_text(edited.replace("  d: {}", "  d: {metadata: {k: &k 1, j: *k}}"))  # aliases: cannot say
+    assert SceneFile.open(second).same_frames(old) == set()
+    second.write_text(edited.replace("frametree: 1", "frametree: 1\nunits: {angle: rad}"))  # other angles
+    assert SceneFile.open(second).same_frames(old) == set()

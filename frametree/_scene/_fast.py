@@ -10,8 +10,11 @@ YAML 1.2 and JSON agree once the words are quoted, so this module
    ``---``, tabs, ``\\r``, ``true``/``false``, a ``:`` not followed by a space, a value
    that spans lines, a word with spaces, or numbers JSON would read differently
    (``010``, ``+1``, ``.5``, ``0x1F``, ``.inf``: their JSON reading fails);
-2. reads the block structure line by line and every one-line value with one
-   ``json.loads`` call (words quoted by one regular expression; duplicate keys refused);
+2. turns the whole text into one JSON document and reads it with one ``json.loads``
+   call: the lines are cut by one regular expression, the block structure is taken
+   from the indentation in bulk (numpy; line by line only where the indentation is
+   not the same at every depth), and the one-line values are checked and their words
+   quoted in bulk (duplicate keys refused);
 3. converts the frames in bulk, without pydantic, for the common pose forms (translation,
    ``wxyz``, ``xyzw``, ``axis``/``angle``, ``rpy``), refusing every other shape.
 
@@ -79,10 +82,9 @@ def parse_subset(text: str) -> Any:
 def _parse(text: str) -> Any:
     """Turn the block structure into one flow document and read that with one ``json.loads``.
 
-    Every line must match ``_LINES`` (one ``findall``); the indentation only changes where
-    a block mapping opens or closes, and only those lines go through Python one by one.
-    The one-line values are checked and their words quoted in bulk (``_quoted``), so no
-    line can reach into another.
+    Every line must match ``_LINES`` (one ``findall``); the indentation says where block
+    mappings open and close (``_tails``). The one-line values are checked and their words
+    quoted in bulk (``_quoted``), so no line can reach into another.
     """
     rows = _LINES.findall(text)
     if len(rows) != text.count("\n") + 1:

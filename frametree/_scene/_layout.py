@@ -1,6 +1,8 @@
 """Where each frame sits in a scene file's text, so saves can splice instead of rewrite.
 
-``FramesLayout`` is built once from the composed nodes of a file (no extra parse) and
+``FramesLayout`` is built once per file, from its key lines when the fast reader
+(``_fast``) reads it (``from_subset``: no YAML parser at all), else from ruamel's
+composed nodes (``build``; the tests check that both give the same layout), and
 holds, for every frame of the block-style ``frames:`` mapping, three offsets into the
 text:
 
