@@ -33,7 +33,6 @@ from __future__ import annotations
 import gc
 import json
 import re
-from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -93,17 +92,23 @@ def _parse(text: str) -> Any:
     if not keyed:
         raise _Refuse("empty")
     del rows
-    spaces, keys, _, raw = zip(*keyed)
-    del keyed
+    spaces, keys, gaps, raw = zip(*keyed)
+    del keyed, gaps  # (every name let go as soon as it is used: big files hold millions of strings)
     if not _CONSTANT_KEYS.isdisjoint(keys):
         raise _Refuse("a key that is not a string")
+    indents = np.fromiter(map(len, spaces), dtype=np.int64, count=len(spaces))
+    del spaces
     # a value keeps spaces after it only before a comment after two spaces, or at a line's end
     values = [v.rstrip(" ") for v in raw] if "  #" in text or " \n" in text or text[-1:] == " " else raw
     del raw
-    values = _quoted(values)
-    indents = np.fromiter(map(len, spaces), dtype=np.int64, count=len(spaces))
-    tails = _tails(indents, np.fromiter(map(bool, values), dtype=bool, count=len(values)))
+    lengths = np.fromiter(map(len, values), dtype=np.int64, count=len(values))
+    joined = "\n".join(values)
+    del values
+    values = _quoted(joined, lengths)
+    del joined
+    tails = _tails(indents, lengths > 0)
     doc = '{"' + "".join([k + '": ' + v + tail for k, v, tail in zip(keys, values, tails)])
+    del keys, values, tails
     return json.loads(doc, object_pairs_hook=_pairs, parse_constant=_refuse_constant)
 
 
@@ -173,9 +178,9 @@ _NOT_IN_WORD = _table("[]{} ,:")
 _NULL = np.frombuffer(b"null", dtype=np.uint8)
 
 
-def _quoted(values: Sequence[str]) -> list[str]:
-    """``values`` with their words quoted (JSON), refusing unless each is empty, one plain word
-    or one flow collection in the subset.
+def _quoted(joined: str, lengths: np.ndarray) -> list[str]:
+    """The values joined by ``"\\n"`` in ``joined`` (of ``lengths``), their words quoted (JSON),
+    refusing unless each is empty, one plain word or one flow collection in the subset.
 
     All over their joined text at once: only the characters of ``_ALLOWED``, a colon only
     before a space, no ``true``/``false``/``Null`` (YAML's spellings JSON does not share);
@@ -184,17 +189,16 @@ def _quoted(values: Sequence[str]) -> list[str]:
     bracket, space, comma or colon. A word is a run of word characters that starts with a
     letter, ``_`` or ``/`` (so numbers stay numbers), except ``null``.
     """
-    joined = "\n".join(values)
     if not joined.isascii() or (any(c in joined for c in _CONSTANTS) and _CONSTANT.search(joined)):
         raise _Refuse("outside the subset")
     b = np.frombuffer(joined.encode("ascii"), dtype=np.uint8)
     colons = np.flatnonzero(b == ord(":"))
     if not _ALLOWED[b].all() or (len(colons) and (colons[-1] + 1 == len(b) or (b[colons + 1] != ord(" ")).any())):
         raise _Refuse("outside the subset")
+    del colons
     opens, closes = _OPEN[b], _CLOSE[b]
     # steps of one: a depth past the limit passes _MAX_DEPTH + 1 first, so int8 cannot wrap unseen
     depth = np.cumsum(opens.view(np.int8) - closes.view(np.int8), dtype=np.int8)
-    lengths = np.fromiter(map(len, values), dtype=np.int64, count=len(values))
     ends = np.cumsum(lengths + 1) - 1  # just past each value
     starts = ends - lengths
     filled = lengths > 0
@@ -205,6 +209,7 @@ def _quoted(values: Sequence[str]) -> list[str]:
                    or int(np.count_nonzero(closes & (depth == 0))) != int(collection.sum())
                    or np.add.reduceat(_NOT_IN_WORD[b], starts, dtype=np.int64)[~collection].any()):
         raise _Refuse("not one value per line")
+    del opens, closes, depth, collection
     inside = _IN_WORD[b]
     edge = np.flatnonzero(np.diff(np.concatenate([[False], inside, [False]]).view(np.int8)))
     first, after = edge[0::2], edge[1::2]  # each run of word characters: [first, after)
@@ -215,7 +220,8 @@ def _quoted(values: Sequence[str]) -> list[str]:
         word[maybe_null[(b[k[:, None] + np.arange(4)] == _NULL).all(axis=1)]] = False
     quotes = np.empty(2 * int(word.sum()), dtype=np.int64)
     quotes[0::2], quotes[1::2] = first[word], after[word]
-    return np.insert(b, quotes, ord('"')).tobytes().decode("ascii").split("\n")
+    del first, after, word, edge, inside
+    return str(memoryview(np.insert(b, quotes, ord('"'))), "ascii").split("\n")
 
 
 #: A key line: (line number, indent, key, column where its value starts, the value's text or "").

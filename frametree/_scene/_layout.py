@@ -61,7 +61,11 @@ class _Lines:
             raise NoLayout("line breaks other than \\n and \\r\\n")
         self.text = text
         self.newline = "\r\n" if "\r\n" in text else "\n"
-        self.starts = [0] + [m.end() for m in re.finditer("\n", text)]
+        if text.isascii():  # offsets of bytes are offsets of characters
+            breaks = np.flatnonzero(np.frombuffer(text.encode("ascii"), dtype=np.uint8) == 10) + 1
+            self.starts = [0] + breaks.tolist()
+        else:
+            self.starts = [0] + [m.end() for m in re.finditer("\n", text)]
         self.count = len(self.starts)
 
     def line(self, i: int) -> str:
@@ -219,7 +223,11 @@ class FramesLayout:
                 if step is None and not value and j + 1 < len(body) and body[j + 1][1] > indent:
                     step = body[j + 1][1] - indent
         # every value is on its key's line: what follows a frame's last key line is blank or comments
-        return cls._entries(lines, units, frames_line, limit_line, names, key_lines, key_lines, indent, step)
+        holds_key = [False] * lines.count
+        for row in rows:
+            holds_key[row[0]] = True
+        return cls._entries(lines, units, frames_line, limit_line, names, key_lines, key_lines, indent, step,
+                            holds_key)
 
     @classmethod
     def _empty(cls, lines: _Lines, frames_line: int, units: _Units, braces: tuple[int, int] | None = None
@@ -238,8 +246,11 @@ class FramesLayout:
 
     @classmethod
     def _entries(cls, lines: _Lines, units: _Units, frames_line: int, limit_line: int, names: list[str],
-                 key_lines: list[int], value_ends: list[int], indent: int, step: int | None) -> FramesLayout:
-        """The layout of frames keyed on ``key_lines`` (values up to ``value_ends``), before ``limit_line``."""
+                 key_lines: list[int], value_ends: list[int], indent: int, step: int | None,
+                 holds_key: list[bool] | None = None) -> FramesLayout:
+        """The layout of frames keyed on ``key_lines`` (values up to ``value_ends``), before ``limit_line``;
+        ``holds_key`` marks lines known to hold a key (so neither blank nor a comment)."""
+        known = holds_key if holds_key is not None else [False] * lines.count
         if len(set(names)) != len(names):
             raise NoLayout("duplicate frame names")
         line, starts, text = lines.line, lines.starts, lines.text
@@ -247,12 +258,13 @@ class FramesLayout:
         for i, kl in enumerate(key_lines):
             h = kl
             floor = key_lines[i - 1] if i else frames_line
-            while h - 1 > floor and _is_comment(line(h - 1), indent):
+            while h - 1 > floor and not known[h - 1] and _is_comment(line(h - 1), indent):
                 h -= 1
             heads.append(h)
         for i, kl in enumerate(key_lines):
             last = (heads[i + 1] if i + 1 < len(heads) else limit_line) - 1
-            while last > max(kl, value_ends[i]) and (_blank(line(last)) or _is_comment(line(last), indent)):
+            while last > max(kl, value_ends[i]) and not known[last] and (_blank(line(last))
+                                                                        or _is_comment(line(last), indent)):
                 last -= 1
             ends.append(lines.end(last))
         gaps = [text[ends[i]:starts[heads[i + 1]]] for i in range(len(names) - 1)]

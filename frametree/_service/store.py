@@ -190,6 +190,7 @@ class _Found:
     stat: tuple[int, int, int] | None
     scene: Any = None  # frametree.SceneFile
     problem: str | None = None
+    tree: Any = None  # a copy of scene's tree for the readers, made in the reading thread
 
 
 class _Unsettled(Exception):
@@ -358,7 +359,7 @@ class LiveScene:
             if isinstance(exc, OSError):
                 return _Found(digest, stat, problem=f"cannot read {self.path}: {exc}")
             return _Found(digest, stat, problem=str(exc).replace("\n", "; "))
-        return _Found(scene.digest, stat, scene)  # the bytes parsed
+        return _Found(scene.digest, stat, scene, tree=scene.tree.copy())  # the bytes parsed
 
     def _note_saved(self) -> None:
         """Remember the file's stat if it holds what we saved (else the watcher looks again)."""
@@ -518,18 +519,19 @@ class LiveScene:
         if found.scene is self._scene:
             self._known_stat = found.stat
             return
-        self._adopt(found.scene)
+        self._adopt(found.scene, found.tree)
         self._known_stat = found.stat
         log.warning("reloaded %s after an outside edit (%d frames)", self.path, len(self.tree))
 
-    def _adopt(self, scene: Any) -> None:
-        """Serve ``scene`` (just opened from disk) from now on, with events for what changed."""
+    def _adopt(self, scene: Any, tree: ft.FrameTree | None = None) -> None:
+        """Serve ``scene`` (just opened from disk) from now on, with events for what changed;
+        ``tree`` is a copy of its tree, if one is made already."""
         old, old_text, old_scene = self.tree, self.text, self._scene
         self._scene = scene
         self._known_stat = None  # the caller knows better, or the watcher looks again
         if scene.text == old_text:
             return
-        self.tree = scene.tree.copy()
+        self.tree = tree if tree is not None else scene.tree.copy()
         if self._live is not None:
             self._live.carry(old, self.tree)
         self.text = scene.text

@@ -27,7 +27,7 @@ log = logging.getLogger("frametree.service")
 
 #: Seconds between two looks at the file (a ``stat``: cheap; part of the delay before an outside
 #: edit is served).
-POLL_SECONDS = 0.1
+POLL_SECONDS = 0.05
 
 
 async def watch(store: LiveScene, poll_seconds: float = POLL_SECONDS) -> None:
