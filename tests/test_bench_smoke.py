@@ -21,7 +21,8 @@ def test_tiny_run_produces_every_row(tmp_path):
                      "one composition", "one point", "one query in the", "`poses` of all", "scene file", "memory of a",
                      "ingest into the service", "during a packed ingest", "visible in a `client.mirror()`",
                      "`mirror.pose(at=)`", "visible in a `BusMirror` in another process",
-                     "to `serve --zenoh` visible in a bus mirror"):
+                     "to `serve --zenoh` visible in a bus mirror",
+                     "service reload of a"):
         assert any(expected in w for w in whats), expected
     for row in results.rows:
         assert row.ours, row.what  # a time, a size or a "skipped: ..." reason
