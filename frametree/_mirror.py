@@ -39,7 +39,9 @@ READ_TIMEOUT = 40.0
 
 
 def _tree_of(snapshot: Mapping[str, Any]) -> ft.FrameTree:
-    tree = ft.FrameTree(length_unit=snapshot["length_unit"], history=snapshot["history"])
+    """The snapshot's tree; its history window is set once every frame holds what the
+    service holds, so a scene file's keyframes (never trimmed there) are kept whole."""
+    tree = ft.FrameTree(length_unit=snapshot["length_unit"])
     for item in snapshot["frames"]:
         name, parent = item["name"], item["parent"]
         if "interpolation" in item:
@@ -50,6 +52,7 @@ def _tree_of(snapshot: Mapping[str, Any]) -> ft.FrameTree:
                 tree.set_transform(name, ft.Transform.from_dual_quaternion(dqs), stamp=stamps)
         else:
             tree.add_frame(name, parent, ft.Transform.from_dual_quaternion(item["dual_quaternion"]))
+    tree.history = snapshot["history"]
     return tree
 
 

@@ -305,6 +305,21 @@ def test_a_mirror_resumes_across_a_service_restart(served):
         assert np.allclose(mirror.pose("arm2", relative_to="scene", at=5.5).translation, [0, 3.5, 0])
 
 
+def test_a_mirror_keeps_a_scene_files_keyframes_wider_apart_than_the_window(tmp_path):
+    # The window trims live frames' samples; the file's keyframes are the scene's, kept
+    # whole by the service, and so by its mirrors (they were trimmed to the last one).
+    path = tmp_path / "scene.yaml"
+    path.write_text(SEED_SCENE + "  slider:\n    parent: scene\n    keyframes:\n"
+                    "      - {t: 0, translation: [0, 0, 0]}\n      - {t: 12, translation: [12, 0, 0]}\n"
+                    "      - {t: 30, translation: [30, 0, 0]}\n")
+    with ServiceProcess(path, extra=["--history", str(HISTORY)]) as srv, ft.Client(srv.url) as client, \
+            client.mirror() as mirror:
+        for t in (0.0, 6.0, 12.0, 21.0, 30.0):  # the translation is t along x: linear between keyframes
+            assert np.allclose(mirror.pose("slider", relative_to="scene", at=t).translation, [t, 0, 0])
+            assert np.allclose(client.pose("slider", "scene", at=t).translation, [t, 0, 0])
+        assert mirror.tree().samples("slider")[0].tolist() == [0.0, 12.0, 30.0]
+
+
 @pytest.mark.parametrize("value", ["0", "-1", "nan", "soon"])
 def test_serve_refuses_a_history_that_is_not_a_positive_time(tmp_path, value):
     import subprocess
