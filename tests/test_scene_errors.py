@@ -6,7 +6,7 @@ import os
 import time
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import frametree
@@ -429,6 +429,25 @@ def _exact_depth(text: str) -> int:
     return deepest
 
 
+def _c_depth(text: str) -> int:
+    """How deep libyaml's own (iterative) event stream goes before it stops at a syntax error."""
+    from ruamel.yaml import YAML
+
+    parser = YAML(typ="safe", pure=False).Parser(text)
+    level = deepest = 0
+    try:
+        while parser.check_event():
+            name = type(parser.get_event()).__name__
+            level += name in ("MappingStartEvent", "SequenceStartEvent")
+            level -= name in ("MappingEndEvent", "SequenceEndEvent")
+            deepest = max(deepest, level)
+    except Exception:  # noqa: BLE001 - its syntax error: the text does not load, and went no deeper
+        pass
+    finally:
+        parser.dispose()
+    return deepest
+
+
 def _refused_iff_too_deep(text: str, exact: int) -> None:
     from frametree._scene._nesting import MAX_NESTING, NestingError, check_nesting
 
@@ -436,12 +455,14 @@ def _refused_iff_too_deep(text: str, exact: int) -> None:
         check_nesting(text)
     except NestingError:
         assert exact > MAX_NESTING
-    else:
-        assert exact <= MAX_NESTING
+    else:  # or libyaml, whose composer is what must not recurse too deep, stops sooner at a
+        # syntax error the pure parser reads past ("[{: [" ...): the text is refused as such
+        assert exact <= MAX_NESTING or _c_depth(text) <= MAX_NESTING
 
 
 @settings(max_examples=80, deadline=None)
 @given(st.lists(st.sampled_from(_PIECES), max_size=60), st.integers(150, 260))
+@example(pieces=["{", ": "], depth=198)  # the pure parser goes to 201, libyaml stops at a syntax error
 def test_the_nesting_bound_never_lets_a_deeper_text_through(pieces, depth):
     text = "a: " + "[" * (depth // 2) + "".join(pieces) + "[" * (depth - depth // 2) + "".join(pieces)
     _refused_iff_too_deep(text, _exact_depth(text))
