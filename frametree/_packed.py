@@ -64,8 +64,9 @@ def pack(stacks: Iterable[tuple[str, Any, Any]], declare: Iterable[Mapping[str, 
     return b"".join([_HEAD.pack(MAGIC, len(header)), header, *blocks])
 
 
-def split(raw: bytes) -> tuple[Any, memoryview]:
-    """The header (parsed JSON) and the payload of a packed body; ``PackedError`` if it is not one."""
+def split(raw: bytes) -> tuple[bytes, memoryview]:
+    """The header (its bytes, JSON to parse as any request body is) and the payload of a packed
+    body; ``PackedError`` if it is not one."""
     if len(raw) < _HEAD.size or raw[:4] != MAGIC:
         raise PackedError(f"expected a packed samples body starting with {MAGIC!r} and a header length, "
                           f"got {bytes(raw[:8])!r}")
@@ -73,11 +74,7 @@ def split(raw: bytes) -> tuple[Any, memoryview]:
     if _HEAD.size + size > len(raw):
         raise PackedError(f"expected a header of {size} bytes after the first {_HEAD.size}, got a body of "
                           f"{len(raw)} bytes")
-    try:
-        header = json.loads(bytes(raw[_HEAD.size:_HEAD.size + size]).decode("utf-8"))
-    except ValueError as exc:
-        raise PackedError(f"header: expected UTF-8 JSON, got a header that is not ({exc})") from None
-    return header, memoryview(raw)[_HEAD.size + size:]
+    return bytes(raw[_HEAD.size:_HEAD.size + size]), memoryview(raw)[_HEAD.size + size:]
 
 
 def checked(entries: list[tuple[str, int]], payload: memoryview) -> tuple[list[str], np.ndarray, Transform]:

@@ -169,15 +169,16 @@ async def read_body(request: Request, limit: int, also: str | None = None) -> by
     return b"".join(chunks)
 
 
-def parse_json(raw: bytes, refuse: Callable[[str, tuple[str | int, ...]], Exception]) -> Any:
-    """``raw`` as JSON (CPU-bound: call in a worker thread).
+def parse_json(raw: bytes, refuse: Callable[[str, tuple[str | int, ...]], Exception],
+               what: str = "request body") -> Any:
+    """``raw`` (``what``, for messages) as JSON (CPU-bound: call in a worker thread).
 
     Bad JSON is 400. Values JSON can spell but a scene file cannot hold are refused
     with ``refuse(message, location)``: numbers beyond the float range (JSON reads
     ``1e400`` as infinity) and strings with a lone surrogate (``"\\ud800"``).
     """
     if not raw.strip():
-        raise HTTPProblem(400, "malformed_json", "request body: expected a JSON object, got an empty body")
+        raise HTTPProblem(400, "malformed_json", f"{what}: expected a JSON object, got an empty body")
     try:
         text = raw.decode("utf-8")  # strictly: JSON is UTF-8, and encoded surrogates are not
         body = json.loads(text, parse_constant=_reject_constant, parse_float=_finite_float,
@@ -185,7 +186,8 @@ def parse_json(raw: bytes, refuse: Callable[[str, tuple[str | int, ...]], Except
     except _NotFinite as exc:
         raise refuse(str(exc), ()) from None
     except (ValueError, RecursionError) as exc:  # JSONDecodeError and UnicodeDecodeError are ValueErrors
-        raise HTTPProblem(400, "malformed_json", f"request body: expected JSON, got a body that is not ({exc})") from None
+        raise HTTPProblem(400, "malformed_json", f"{what}: expected UTF-8 JSON, got bytes that are not "
+                          f"({exc})") from None
     if "\\u" not in text:  # a lone surrogate can only come from a \uXXXX escape
         return body
     for path, node in _nodes(body):

@@ -249,7 +249,7 @@ def _packed_request(raw: bytes) -> Batch:
         header, payload = _packed.split(raw)
     except _packed.PackedError as exc:
         raise HTTPProblem(400, "malformed_json", f"request body: {exc}") from None
-    header = dict(_object(header, "packed samples header"))
+    header = dict(_object(parse_json(header, _problem, "packed samples header"), "packed samples header"))
     extra = set(header) - {"declare", "samples"}
     if extra:
         raise HTTPProblem(422, "invalid_request", f"header: unknown key(s) {sorted(extra)} (expected declare, "
