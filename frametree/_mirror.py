@@ -225,6 +225,8 @@ def _change(tree: ft.FrameTree, event: Event, samples: dict[str, tuple[np.ndarra
             tree.make_dynamic(item["frame"], interpolation=item["interpolation"])
         for name, (stamps, transforms) in samples.items():
             tree.set_transform(name, transforms, stamp=stamps)
+    elif event.kind in ("created", "replaced") and "interpolation" in event.data:
+        raise ft.FrameTreeError(f"frame {event.frame!r} moves: read the snapshot")
     elif event.kind == "created":
         tree.add_frame(event.frame, event.parent, event.transform)
     elif event.kind == "replaced":

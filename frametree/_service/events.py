@@ -8,7 +8,9 @@ Every committed change becomes one event, a JSON object::
      "source": "api"}
 
 ``kind`` is ``created``, ``replaced`` or ``deleted`` for a frame (``transform`` is the
-frame's new pose in its parent, absent for ``deleted``), or ``reloaded`` once after the
+frame's new pose in its parent, absent for ``deleted``; a moving frame's event also has
+its ``interpolation``, and its ``transform`` is only its newest sample: its samples are in
+``GET /snapshot``), or ``reloaded`` once after the
 file was reloaded because someone else edited it (``source`` is then ``"file"`` for the
 frame events of that reload too). ``seq`` grows by one per event.
 

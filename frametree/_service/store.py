@@ -87,8 +87,21 @@ def frame_view(tree: ft.FrameTree, name: str) -> dict[str, Any]:
 
 
 def _frame_event(tree: ft.FrameTree, name: str, kind: str, source: str = "api") -> dict[str, Any]:
-    return {"kind": kind, "frame": name, "parent": tree.parent(name),
-            "transform": ft.transform_report(tree.transform(name)), "source": source}
+    """A frame's event; a moving frame's carries its ``interpolation`` (its ``transform`` is
+    then only its newest sample: read ``GET /snapshot`` for the samples)."""
+    event = {"kind": kind, "frame": name, "parent": tree.parent(name),
+             "transform": ft.transform_report(tree.transform(name)), "source": source}
+    if tree.is_dynamic(name):
+        event["interpolation"] = tree.interpolation(name)
+    return event
+
+
+def _motion(tree: ft.FrameTree, name: str) -> tuple[Any, ...] | None:
+    """What a moving frame's edge holds beyond its newest sample (``None`` if static)."""
+    if not tree.is_dynamic(name):
+        return None
+    stamps, samples = tree.samples(name)
+    return tree.interpolation(name), stamps.tobytes(), samples.dual_quaternion.tobytes()
 
 
 # --------------------------------------------------------------------------- changes
@@ -228,7 +241,7 @@ def _diff_events(old: ft.FrameTree, new: ft.FrameTree) -> Events:
         if name not in old:
             events.append(_frame_event(new, name, "created", "file"))
         elif (old.parent(name) != new.parent(name) or old.transform(name) != new.transform(name)
-              or old.metadata(name) != new.metadata(name)):
+              or old.metadata(name) != new.metadata(name) or _motion(old, name) != _motion(new, name)):
             events.append(_frame_event(new, name, "replaced", "file"))
     events += [{"kind": "deleted", "frame": n, "parent": None, "source": "file"} for n in old if n not in new]
     return events
