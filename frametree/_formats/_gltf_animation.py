@@ -33,6 +33,7 @@ from __future__ import annotations
 import base64
 import binascii
 import os
+import sys
 import urllib.parse
 from dataclasses import dataclass
 from typing import Any
@@ -143,7 +144,7 @@ class Buffers:
             c.add(f"{where}.type", f"expected {kind!r} for {place}, got {acc.get('type')!r}")
             return None
         component = acc.get("componentType")
-        if component not in _COMPONENTS or (floats_only and component != _FLOAT) or (
+        if not isinstance(component, int) or component not in _COMPONENTS or (floats_only and component != _FLOAT) or (
                 component != _FLOAT and not acc.get("normalized")):
             want = "5126 (float)" if floats_only else "5126 (float) or a normalized 5120-5123"
             c.add(f"{where}.componentType", f"expected {want} for {place}, got {component!r}")
@@ -265,7 +266,7 @@ def _sampler(sampler: Any, place: str, path: str, buffers: Buffers) -> tuple[np.
         c.add(place, f"expected a sampler object, got {type_name(sampler)}")
         return None
     mode = sampler.get("interpolation", "LINEAR")
-    if mode not in _METHODS:
+    if not isinstance(mode, str) or mode not in _METHODS:
         c.add(f"{place}.interpolation", f"expected LINEAR or STEP (frametree interpolates linear, sclerp or "
               f"step; a cubic spline's tangents have no place in a frame tree), got {mode!r}")
         return None
@@ -299,7 +300,8 @@ def _t0(anim: dict[str, Any]) -> float:
     extras = anim.get("extras")
     mine = extras.get("frametree") if isinstance(extras, dict) else None
     t0 = mine.get("t0") if isinstance(mine, dict) else None
-    return float(t0) if isinstance(t0, (int, float)) and not isinstance(t0, bool) and np.isfinite(t0) else 0.0
+    finite = isinstance(t0, (int, float)) and not isinstance(t0, bool) and abs(t0) <= sys.float_info.max
+    return float(t0) if finite else 0.0  # (compared before converting: a huge int has no float)
 
 
 def _combine(channels: dict[str, tuple[np.ndarray, np.ndarray, str]], rest: tuple[list[float], list[float]]

@@ -44,6 +44,8 @@ def read_bytes(path: str | os.PathLike[str]) -> bytes:
         raise FormatError(f"{name}: expected a file, got a folder") from None
     except FileNotFoundError:
         raise FormatError(f"{name}: no such file") from None
+    except (OSError, ValueError) as exc:  # unreadable, a name too long, a NUL in the name
+        raise FormatError(f"{name}: cannot read it ({exc})") from None
 
 
 def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
