@@ -106,8 +106,8 @@ def test_joint_checks():
     with pytest.raises(ft.FrameTreeError, match="taken"):
         tree.add_frame("x", "tool", joint=Joint("revolute", name="j1"))
     assert "x" not in tree
-    with pytest.raises(ft.FrameTreeError, match="has a joint"):
-        tree.make_dynamic("shoulder")
+    with pytest.raises(ft.FrameTreeError, match="a joint interpolates its position"):
+        tree.make_dynamic("shoulder", interpolation="sclerp")  # a moving joint: see test_joint_motion.py
 
 
 def test_mimic_follows_and_is_not_set_alone():

@@ -61,6 +61,8 @@ class EdgeHistory:
 
     __slots__ = ("interpolation", "_t", "_dq", "_lo", "_hi", "_rel", "_ok")
 
+    batched = True  # the time queries may interpolate many edge histories in one call, through ``rows``
+
     def __init__(self, interpolation: str) -> None:
         self.interpolation = interpolation
         self._t = np.empty(4)
@@ -127,12 +129,7 @@ class EdgeHistory:
                                  f"got {len(stamps)} stamps and {len(dqs)} transforms")
         if len(stamps) == 0:
             return
-        newest = self._t[self._hi - 1] if len(self) else -np.inf
-        if window is not None and np.min(stamps) < newest - window:
-            raise FrameTreeError(
-                f"frame {frame!r}: a sample at t={float(np.min(stamps))!r} is older than the history "
-                f"window allows ({window:g} s before the newest sample, at t={float(newest)!r}); "
-                "it would be dropped at once")
+        self.check_window(stamps, window, frame)
         if len(stamps) == 1:
             self._insert_one(float(stamps[0]), dqs[0])
         else:
@@ -141,6 +138,15 @@ class EdgeHistory:
             cut = np.searchsorted(self.stamps, self._t[self._hi - 1] - window, side="left")
             self._lo += int(cut)
             self._ok = max(self._ok, self._lo)
+
+    def check_window(self, stamps: np.ndarray, window: float | None, frame: str) -> None:
+        """Refuse (``FrameTreeError``) samples at ``stamps`` older than ``window`` allows."""
+        newest = self._t[self._hi - 1] if len(self) else -np.inf
+        if window is not None and len(stamps) and np.min(stamps) < newest - window:
+            raise FrameTreeError(
+                f"frame {frame!r}: a sample at t={float(np.min(stamps))!r} is older than the history "
+                f"window allows ({window:g} s before the newest sample, at t={float(newest)!r}); "
+                "it would be dropped at once")
 
     def _insert_one(self, t: float, dq: np.ndarray) -> None:
         hi = self._hi

@@ -23,6 +23,9 @@ from .. import _quaternion as q
 from .._errors import FrameTreeError, UnknownFrameError
 from .._transform import Transform
 from .common import _ROOT
+from .history import seconds
+from .jointhistory import JointHistory, check_joint_method, joint_motion_rows
+from .timed import times_of
 
 __all__ = ["JOINT_TYPES", "Joint", "JointFrames", "JointTable", "Mimic", "joint_motion"]
 
@@ -131,18 +134,7 @@ class Joint:
 
 def joint_motion(kind: str, axis: tuple[float, float, float], position: float) -> np.ndarray:
     """The dual quaternion of a joint's motion: a turn of ``position`` about, or a slide along, ``axis``."""
-    u = np.asarray(axis, dtype=float)
-    dq = np.zeros(8)
-    if kind in ("revolute", "continuous"):
-        u = u / np.linalg.norm(u)
-        dq[0] = math.cos(position / 2)
-        dq[1:4] = math.sin(position / 2) * u
-    elif kind == "prismatic":
-        dq[0] = 1.0
-        dq[5:8] = 0.5 * position * u / np.linalg.norm(u)
-    else:
-        dq[0] = 1.0
-    return dq
+    return joint_motion_rows(kind, axis, np.array([float(position)]))[:, 0]
 
 
 class JointTable:
@@ -190,6 +182,7 @@ class JointFrames:
     """Joints: the mixin half of ``FrameTree`` that holds a ``JointTable`` in ``_joints``."""
 
     _joints: JointTable
+    _dynamic: dict[int, Any]
 
     def _checked_joint(self, frame: str, joint: Any, slot: int | None, parent: int, dynamic: bool) -> Joint:
         """``joint`` named, after every check for ``frame`` (at ``slot``, ``None`` if new), so a refusal changes nothing."""
@@ -240,6 +233,9 @@ class JointFrames:
         """
         i = self._id(frame)
         if joint is None:
+            if i in self._dynamic and i in self._joints:
+                raise FrameTreeError(f"frame {frame!r} has a moving joint: make it static first with "
+                                     f"tree.make_static({frame!r})")
             self._joints.drop(i)
         else:
             joint = self._checked_joint(frame, joint, i, self._parent[i], i in self._dynamic)
@@ -260,10 +256,80 @@ class JointFrames:
         """Joint names to their child frames, in the order the joints were made."""
         return {name: self._names[i] for name, i in self._joints.by_name.items()}
 
-    def joint_positions(self) -> dict[str, float]:
-        """Every moving joint's position (radians or length units), by joint name."""
-        return {name: self._joints.joint[i].position for name, i in self._joints.by_name.items()
-                if self._joints.joint[i].type != "fixed"}
+    def joint_positions(self, *, at: Any = None) -> dict[str, Any]:
+        """Every non-fixed joint's position (radians or length units), by joint name.
+
+        ``at`` (seconds, a number or an array of N): moving joints' positions interpolated
+        there (an array of N each; static joints hold theirs at every time), checked as
+        ``pose(..., at=)`` checks (``ExtrapolationError`` outside their samples). ``None``:
+        the present positions (a moving joint's newest sample).
+        """
+        table = self._joints
+        moving = {name: i for name, i in table.by_name.items() if table.joint[i].type != "fixed"}
+        if at is None:
+            return {name: table.joint[i].position for name, i in moving.items()}
+        times, single = times_of(at)
+        out: dict[str, Any] = {}
+        for name, i in moving.items():
+            history = self._dynamic.get(i)
+            if history is None:
+                value = np.full(len(times), table.joint[i].position)
+            else:
+                history.check(times, self.extrapolation, self._names[i], self._names[self._parent[i]])
+                value = history.position_at(times)
+            out[name] = float(value[0]) if single else value
+        return out
+
+    def _with_followers(self, i: int) -> list[int]:
+        """Joint slot ``i`` and the slots of every joint that follows it, to any depth."""
+        table = self._joints
+        out, names = [i], {table.joint[i].name}
+        changed = True
+        while changed:
+            changed = False
+            for k, joint in table.joint.items():
+                if k not in out and joint.mimic is not None and joint.mimic.joint in names:
+                    out.append(k)
+                    names.add(joint.name)
+                    changed = True
+        return out
+
+    def _joint_dynamic(self, name: str, i: int, interpolation: str, stamp: Any) -> None:
+        """``make_dynamic`` for joint frame ``name`` (slot ``i``): it and its followers take position histories."""
+        joint = self._joints.joint[i]
+        if joint.type == "fixed":
+            raise FrameTreeError(f"frame {name!r} has a fixed joint: it does not move; remove the joint first "
+                                 f"with tree.set_joint({name!r}, None) to give the frame samples of poses")
+        if joint.mimic is not None:
+            raise FrameTreeError(f"joint {joint.name!r} mimics {joint.mimic.joint!r}: it moves when that one "
+                                 "does; make that one dynamic instead")
+        method = check_joint_method(interpolation, name)
+        stamps = None if stamp is None else seconds(stamp, f"frame {name!r}: stamp")
+        version = self._bump()
+        for k in self._with_followers(i):
+            follower = self._joints.joint[k]
+            history = JointHistory(follower.type, follower.axis, self._joints.origin[k], method)
+            if stamps is not None:
+                history.insert(stamps, np.array([follower.position]), self.history, self._names[k])
+            self._dynamic[k] = history
+            self._stamp[k] = version
+            self._reanchor(k)
+
+    def _joint_static(self, name: str, i: int, transform: Any) -> None:
+        """``make_static`` for joint frame ``name`` (slot ``i``): it and its followers keep their newest positions."""
+        joint = self._joints.joint[i]
+        if transform is not None:
+            raise FrameTreeError(f"frame {name!r} has a joint: it keeps its newest position; set its origin "
+                                 f"with tree.set_transform({name!r}, ...) after")
+        if joint.mimic is not None and self._joints.by_name[joint.mimic.joint] in self._dynamic:
+            raise FrameTreeError(f"joint {joint.name!r} mimics {joint.mimic.joint!r}: it moves when that one "
+                                 "does; make that one static instead")
+        version = self._bump()
+        for k in self._with_followers(i):
+            del self._dynamic[k]
+            self._local[k] = self._joints.edge(k)
+            self._stamp[k] = version
+            self._reanchor(k)
 
     def _joint_slot(self, name: Any) -> int:
         try:
@@ -273,36 +339,29 @@ class JointFrames:
             hint = f" (did you mean {close[0]!r}?)" if close else ""
             raise UnknownFrameError(name, f"unknown joint {name!r}{hint}") from None
 
-    def set_joint_positions(self, positions: Mapping[str, float], *, clamp: bool = False) -> None:
+    def set_joint_positions(self, positions: Mapping[str, Any], *, clamp: bool = False, stamp: Any = None) -> None:
         """Move joints: ``{joint name: position}`` in radians or length units.
 
         All or nothing, in one version step: a position outside its joint's limits is
         refused (naming the joint and its limits) unless ``clamp=True`` brings it to the
         nearest limit; an unknown joint, a fixed one or one that mimics another is refused.
         Mimicking joints follow their leaders.
+
+        A moving joint (made so with ``make_dynamic``) takes stamped samples instead:
+        ``stamp`` seconds and a number per joint, or an array of N stamps and N positions
+        per joint, each sample checked against the limits. Its edge at a time is then
+        ``origin * motion(position(t))``, the position interpolated between samples (see
+        ``make_dynamic``). A stamp for a static joint, or none for a moving one, is refused.
         """
         if not isinstance(positions, Mapping):
             raise FrameTreeError(f"joint positions: expected a mapping of joint names to numbers, "
                                  f"got {type(positions).__name__}")
+        stamps = None if stamp is None else seconds(stamp, "joint positions: stamp")
         table = self._joints
-        new: dict[int, Joint] = {}
+        new: dict[int, np.ndarray] = {}
         for name, value in positions.items():
             i = self._joint_slot(name)
-            joint = table.joint[i]
-            if joint.type == "fixed":
-                raise FrameTreeError(f"joint {name!r} is fixed: it has no position to set")
-            if joint.mimic is not None:
-                raise FrameTreeError(f"joint {name!r} mimics {joint.mimic.joint!r}: set that one instead")
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
-                    or not math.isfinite(value):
-                raise FrameTreeError(f"joint {name!r}: position: expected a finite number, got {value!r}")
-            value = float(value)
-            if clamp and joint.limits is not None:
-                value = min(max(value, joint.limits[0]), joint.limits[1])
-            problem = joint.limit_problem(value)
-            if problem:
-                raise FrameTreeError(f"joint {name!r}: position: {problem} (pass clamp=True to clamp)")
-            new[i] = dataclasses.replace(joint, position=value)
+            new[i] = self._checked_positions(name, i, value, clamp, stamps)
         changed = True
         while changed:  # followers, to any depth (loops were refused when they were made)
             changed = False
@@ -311,18 +370,57 @@ class JointFrames:
                     continue
                 lead = new.get(table.by_name[joint.mimic.joint])
                 if lead is not None:
-                    new[i] = dataclasses.replace(joint, position=joint.mimic.multiplier * lead.position
-                                                 + joint.mimic.offset)
+                    new[i] = joint.mimic.multiplier * lead + joint.mimic.offset
                     changed = True
         if not new:
             return
+        if stamps is not None:  # refused before any history changes, not half way
+            for i in new:
+                self._dynamic[i].check_window(stamps, self.history, self._names[i])
         version = self._bump()
-        for i, joint in new.items():
-            table.joint[i] = joint
+        for i, value in new.items():
+            if stamps is None:
+                table.joint[i] = dataclasses.replace(table.joint[i], position=float(value))
+            else:
+                history = self._dynamic[i]
+                history.insert(stamps, value, self.history, self._names[i])
+                table.joint[i] = dataclasses.replace(table.joint[i], position=history.latest_position())
             self._local[i] = table.edge(i)
             self._stamp[i] = version
 
+    def _checked_positions(self, name: str, i: int, value: Any, clamp: bool, stamps: np.ndarray | None) -> np.ndarray:
+        """Joint ``name``'s (at slot ``i``) new position(s) ``value``, checked (and clamped)."""
+        joint = self._joints.joint[i]
+        if joint.type == "fixed":
+            raise FrameTreeError(f"joint {name!r} is fixed: it has no position to set")
+        if joint.mimic is not None:
+            raise FrameTreeError(f"joint {name!r} mimics {joint.mimic.joint!r}: set that one instead")
+        frame = self._names[i]
+        if (stamps is None) == (i in self._dynamic):
+            raise FrameTreeError(
+                f"joint {name!r} is moving: give the positions' time with set_joint_positions(..., stamp=t), "
+                f"or make it static on purpose with tree.make_static({frame!r})" if stamps is None else
+                f"joint {name!r} is static: a stamped position needs a moving joint; make it one on purpose "
+                f"with tree.make_dynamic({frame!r})")
+        shape = () if stamps is None else stamps.shape
+        arr = np.asarray(value) if isinstance(value, (int, float, np.number, list, tuple, np.ndarray)) \
+            and not isinstance(value, bool) else np.asarray(None)
+        if arr.dtype.kind not in "iuf" or arr.shape != shape or not np.all(np.isfinite(arr)):
+            what = "a finite number" if not shape else f"{shape[0]} finite numbers (one per stamp)"
+            raise FrameTreeError(f"joint {name!r}: position: expected {what}, got {value!r}")
+        arr = arr.astype(float)
+        if clamp and joint.limits is not None:
+            arr = np.clip(arr, *joint.limits)
+        for p in np.atleast_1d(arr):
+            problem = joint.limit_problem(float(p))
+            if problem:
+                raise FrameTreeError(f"joint {name!r}: position: {problem} (pass clamp=True to clamp)")
+        return arr
+
     def _set_joint_origin(self, i: int, dq: np.ndarray) -> None:
         self._joints.origin[i] = dq.copy()
+        history = self._dynamic.get(i)
+        if history is not None:
+            history.origin = dq.copy()
         self._local[i] = self._joints.edge(i)
 

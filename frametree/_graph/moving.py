@@ -70,13 +70,19 @@ class MovingFrames:
         With ``stamp``, the edge it holds now becomes the first sample, at ``stamp``;
         without, the history starts empty (queries raise ``ExtrapolationError`` until a
         sample arrives).
+
+        A joint frame becomes a moving joint: its history is one of joint positions,
+        given by ``set_joint_positions(..., stamp=t)``, and a query at a time interpolates
+        the position (``"linear"`` in joint space, the long way round if the joint went
+        so, or ``"step"``), then makes the edge ``origin * motion(position)``. Joints
+        that mimic it move with it; with ``stamp``, its present position is the first sample.
         """
         i = self._id(name)
         if i in self._dynamic:
             raise FrameTreeError(f"frame {name!r} is dynamic already")
         if i in self._joints:
-            raise FrameTreeError(f"frame {name!r} has a joint: move it with tree.set_joint_positions, or "
-                                 f"remove the joint first with tree.set_joint({name!r}, None)")
+            self._joint_dynamic(name, i, interpolation, stamp)
+            return
         history = self._new_history(name, self._parent[i], interpolation)
         if stamp is not None:
             history.insert(seconds(stamp, f"frame {name!r}: stamp"), self._local[i].copy(), self.history, name)
@@ -87,12 +93,16 @@ class MovingFrames:
     def make_static(self, name: str, transform: Transform | None = None) -> None:
         """Turn dynamic frame ``name`` static, dropping its samples.
 
-        Its edge becomes ``transform``, or by default its newest sample.
+        Its edge becomes ``transform``, or by default its newest sample. A moving joint
+        (and the joints that mimic it) keeps its newest position.
         """
         i = self._id(name)
         history = self._dynamic.get(i)
         if history is None:
             raise FrameTreeError(f"frame {name!r} is static already")
+        if i in self._joints:
+            self._joint_static(name, i, transform)
+            return
         if transform is None and history.latest() is None:
             raise FrameTreeError(f"frame {name!r} holds no samples: give the transform it should keep")
         self._local[i] = history.latest() if transform is None else _single(transform, name)
@@ -110,6 +120,9 @@ class MovingFrames:
         history = self._dynamic.get(i)
         if history is None:
             raise FrameTreeError(f"frame {name!r} is static: it holds one transform, not samples")
+        if i in self._joints:
+            raise FrameTreeError(f"frame {name!r} is a moving joint: its samples are positions, which "
+                                 "remove_sample does not drop; set a new position at that stamp instead")
         t = float(seconds(stamp, f"frame {name!r}: stamp"))
         if t not in history.stamps:
             raise FrameTreeError(f"frame {name!r} has no sample at t={t:g}; its samples are at "

@@ -94,9 +94,12 @@ def _evaluate(tree: FrameTree, edges: list[int], times: np.ndarray) -> dict[int,
     if len(times) * len(edges) > _TOGETHER:
         return {d: dynamic[d].values(times) for d in edges}
     groups: dict[str, list[int]] = {}
-    for d in edges:
-        groups.setdefault(dynamic[d].interpolation, []).append(d)
     out = {}
+    for d in edges:
+        if dynamic[d].batched:
+            groups.setdefault(dynamic[d].interpolation, []).append(d)
+        else:  # a joint: its positions are interpolated, then made edges
+            out[d] = dynamic[d].values(times)
     n = len(times)
     for method, group in groups.items():
         looked = [dynamic[d].rows(times) for d in group]

@@ -259,6 +259,12 @@ class FrameTree(MovingFrames, JointFrames):
         """
         i = self._id(name)
         history = self._dynamic.get(i)
+        if i in self._joints and history is not None:  # a moving joint: its origin does not move
+            if stamp is not None:
+                raise FrameTreeError(f"frame {name!r} is a moving joint: its transform is the joint's origin, "
+                                     "which holds at every time; stamp its positions with "
+                                     "tree.set_joint_positions({...}, stamp=t)")
+            history = None
         if (stamp is None) != (history is None):
             raise FrameTreeError(
                 f"frame {name!r} is static: a stamped sample needs a dynamic frame; make it one on purpose "
@@ -339,6 +345,7 @@ class FrameTree(MovingFrames, JointFrames):
         self._local[i] = new_dq
         if i in self._joints:  # the whole edge is kept: the joint's origin makes up the difference
             self._joints.reorigin(i, new_dq)
+            self._set_joint_origin(i, self._joints.origin[i])
         self._stamp[i] = self._bump()
         depth = 0 if pid == _ROOT else self._depth[pid] + 1
         root = i if pid == _ROOT else self._root[pid]
