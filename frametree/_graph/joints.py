@@ -211,6 +211,13 @@ class JointFrames:
         self._joints.joint[i] = joint
         self._joints.origin[i] = origin.copy()
         self._joints.by_name[joint.name] = i
+        lead = None if joint.mimic is None else self._dynamic.get(self._joints.by_name[joint.mimic.joint])
+        if lead is not None:  # it follows a moving joint: it moves with it, at every time
+            history = JointHistory(joint.type, joint.axis, origin, lead.interpolation)
+            if len(lead):
+                history.insert(lead.stamps, joint.mimic.multiplier * lead.positions + joint.mimic.offset,
+                               None, self._names[i] or "")
+            self._dynamic[i] = history
         self._local[i] = self._joints.edge(i)
 
     def _mimic_order(self, names: Mapping[str, Joint]) -> None:
@@ -241,6 +248,8 @@ class JointFrames:
             joint = self._checked_joint(frame, joint, i, self._parent[i], i in self._dynamic)
             origin = self._joints.origin[i] if i in self._joints else self._local[i]
             self._store_joint(i, joint, origin)
+            if i in self._dynamic:  # it follows a moving joint
+                self._reanchor(i)
         self._stamp[i] = self._bump()
 
     def joint(self, frame: str) -> Joint | None:
