@@ -289,6 +289,14 @@ class JointFrames:
             out[name] = float(value[0]) if single else value
         return out
 
+    def joint_samples(self, frame: str) -> tuple[np.ndarray, np.ndarray]:
+        """A moving joint frame's stamps ``(N,)`` and joint positions ``(N,)``, in time order (copies)."""
+        i = self._id(frame)
+        history = self._dynamic.get(i)
+        if history is None or i not in self._joints:
+            raise FrameTreeError(f"frame {frame!r} is not a moving joint: it holds no joint positions over time")
+        return history.stamps.copy(), history.positions.copy()
+
     def _with_followers(self, i: int) -> list[int]:
         """Joint slot ``i`` and the slots of every joint that follows it, to any depth."""
         table = self._joints

@@ -119,18 +119,20 @@ Motion = tuple[int, str, np.ndarray, Transform]
 
 def convert_keyframes(models: Sequence[FrameModel], angle_unit: str = "deg"
                       ) -> tuple[list[Motion], list[ConversionProblem]]:
-    """The keyframes of every frame of ``models`` that has them, converted in one bulk call.
+    """The keyframes of every frame of ``models`` that has them, converted in one bulk call
+    (but a joint frame's, which are positions, for ``apply_joints``).
 
     Problems carry the frame's index and a loc inside it (``("keyframes", 2, "rotation")``).
     """
-    owners = [(i, k) for i, m in enumerate(models) if m.keyframes for k in range(len(m.keyframes))]
+    owners = [(i, k) for i, m in enumerate(models) if m.keyframes and m.joint is None
+              for k in range(len(m.keyframes))]
     stack, problems = convert_frames([models[i].keyframes[k] for i, k in owners], angle_unit)
     if stack is None:
         return [], [(owners[j][0], ("keyframes", owners[j][1], *loc), msg) for j, loc, msg in problems]
     motions: list[Motion] = []
     start = 0
     for i, m in enumerate(models):
-        if m.keyframes is not None:
+        if m.keyframes is not None and m.joint is None:  # a joint's keyframes are positions: apply_joints
             end = start + len(m.keyframes)
             motions.append((i, m.interpolation or "linear", np.array([f.t for f in m.keyframes]),
                             stack[start:end]))
@@ -138,9 +140,14 @@ def convert_keyframes(models: Sequence[FrameModel], angle_unit: str = "deg"
     return motions, []
 
 
+def _radians_per_unit(kind: str, angle_unit: str) -> float:
+    """What a position of a ``kind`` joint in the file is worth in the tree's units (radians, lengths)."""
+    return math.pi / 180 if angle_unit == "deg" and kind in ("revolute", "continuous") else 1.0
+
+
 def joint_of(model: JointModel, angle_unit: str = "deg") -> Joint:
     """The ``Joint`` a file's ``joint:`` describes, its angles turned to radians."""
-    scale = math.pi / 180 if angle_unit == "deg" and model.type in ("revolute", "continuous") else 1.0
+    scale = _radians_per_unit(model.type, angle_unit)
     mimic = model.mimic
     return Joint(model.type, axis=tuple(model.axis or (1.0, 0.0, 0.0)), position=model.position * scale,
                  limits=None if model.limits is None else (model.limits[0] * scale, model.limits[1] * scale),
@@ -151,8 +158,17 @@ def joint_of(model: JointModel, angle_unit: str = "deg") -> Joint:
 def apply_joints(tree: FrameTree, names: Sequence[str], models: Sequence[FrameModel], angle_unit: str) -> None:
     """Give the frames of ``models`` that have a ``joint:`` their joints (their edges become the origins).
 
-    Joints that mimic others come last, once every joint they may follow is in.
+    Joints that mimic others come last, once every joint they may follow is in. A joint
+    frame with ``keyframes`` becomes a moving joint, its keyframes its stamped positions
+    (and the joints that mimic it move with it).
     """
     joints = [(names[i], joint_of(m.joint, angle_unit)) for i, m in enumerate(models) if m.joint is not None]
     for name, joint in sorted(joints, key=lambda nj: nj[1].mimic is not None):
         tree.set_joint(name, joint)
+    for i, m in enumerate(models):
+        if m.joint is not None and m.keyframes is not None:
+            tree.make_dynamic(names[i], interpolation=m.interpolation or "linear")
+            if m.keyframes:
+                scale = _radians_per_unit(m.joint.type, angle_unit)
+                tree.set_joint_positions({tree.joint(names[i]).name: np.array([f.position for f in m.keyframes])
+                                          * scale}, stamp=np.array([f.t for f in m.keyframes], dtype=float))

@@ -258,9 +258,13 @@ class _Pose(_Strict):
 
 
 class KeyframeModel(_Pose):
-    """One keyframe of a moving frame: a time and the frame's pose in its parent then."""
+    """One keyframe of a moving frame: a time and the frame's pose in its parent then (a joint
+    frame's: the joint's position then)."""
 
     t: Number = Field(description="The keyframe's time, in seconds (any epoch).")
+    position: Number = Field(  # type: ignore[assignment]
+        None, description="A joint frame's keyframe: the joint's position, in the file's angle unit "
+        "(length unit for prismatic), instead of a pose.")
 
     @model_validator(mode="wrap")
     @classmethod
@@ -287,9 +291,57 @@ def _keyframe_problems(keyframes: Any) -> list[dict[str, Any]]:
     return problems
 
 
+def _joint_keyframe_problems(data: dict[str, Any]) -> list[dict[str, Any]]:
+    """A joint frame's keyframes: positions only, within the limits; the joint moves on its own."""
+    joint, keyframes = data.get("joint"), data["keyframes"]
+    if not isinstance(joint, dict):
+        return []
+    problems = []
+    if joint.get("type") == "fixed":
+        problems.append(_problem(("keyframes",), "joint_keyframes", "a fixed joint does not move "
+                                 "(expected keyframes only beside a moving joint)"))
+    if "mimic" in joint:
+        problems.append(_problem(("keyframes",), "joint_keyframes", "the joint mimics another and moves "
+                                 "with it (expected no keyframes beside mimic)"))
+    if "position" in joint:
+        problems.append(_problem(("joint", "position"), "joint_keyframes", "a moving joint takes its "
+                                 "position from its keyframes (expected keyframes or a position, not both)"))
+    if data.get("interpolation") == "sclerp":
+        problems.append(_problem(("interpolation",), "joint_keyframes", "a joint interpolates its position: "
+                                 "expected 'linear' or 'step', got 'sclerp'"))
+    limits = joint.get("limits")
+    bounded = isinstance(limits, list) and len(limits) == 2 and all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) for v in limits)
+    for k, frame in enumerate(keyframes if isinstance(keyframes, list) else []):
+        if not isinstance(frame, dict):
+            continue
+        pose = [key for key in ("translation", *POSE_KEYS) if key in frame]
+        if pose:
+            problems.append(_problem(("keyframes", k, pose[0]), "joint_keyframes", "a joint frame's keyframes "
+                                     "hold the joint's position, not a pose (expected {t: ..., position: ...}; "
+                                     "the frame's own pose is the joint's origin)"))
+        position = frame.get("position")
+        if "position" not in frame:
+            problems.append(_problem(("keyframes", k), "joint_keyframes", "missing key 'position' (a joint "
+                                     "frame's keyframe holds the joint's position)"))
+        elif bounded and isinstance(position, (int, float)) and not limits[0] <= position <= limits[1]:
+            problems.append(_problem(("keyframes", k, "position"), "joint_keyframes", f"expected a position "
+                                     f"within the limits {limits}, got {position!r}"))
+    return problems
+
+
 def _moving_frame_schema(schema: dict[str, Any]) -> None:
     _frame_forms_schema(schema)
-    schema["allOf"] += [{"not": {"required": ["keyframes", k]}} for k in ("translation", *POSE_KEYS, "joint")]
+    pose = ("translation", *POSE_KEYS)
+    schema["allOf"] += [{
+        "if": {"required": ["joint"]},
+        "then": {"properties": {  # keyframes of the joint's position; the pose keys are its origin
+            "interpolation": {"enum": ["linear", "step"]},
+            "keyframes": {"items": {"required": ["position"],
+                                    "not": {"anyOf": [{"required": [k]} for k in pose]}}}}},
+        "else": {"allOf": [{"not": {"required": ["keyframes", k]}} for k in pose],
+                 "properties": {"keyframes": {"items": {"not": {"required": ["position"]}}}}},
+    }]
     schema["dependentRequired"] = {"interpolation": ["keyframes"]}
 
 
@@ -397,12 +449,16 @@ class FrameModel(_Pose):
                                                                            "joint")):
                 problems.append(_problem((), "root_pose", "a root (no parent) has no pose; give it a "
                                          "parent or drop its translation/rotation/keyframes/joint"))
-            if "keyframes" in data and "joint" in data:
-                problems.append(_problem(("joint",), "pose_forms", "cannot go with 'keyframes' (expected a "
-                                         "joint or keyframes, not both)"))
+            if "keyframes" in data and "joint" in data:  # the pose keys are the joint's origin
+                problems += _joint_keyframe_problems(data)
+            elif "keyframes" in data:
+                problems += [_problem(("keyframes", k, "position"), "joint_keyframes", "a position needs a "
+                                      "joint (expected a pose here, or a joint: beside the keyframes)")
+                             for k, f in enumerate(data["keyframes"] if isinstance(data["keyframes"], list) else [])
+                             if isinstance(f, dict) and "position" in f]
             if "keyframes" in data:
                 beside = [k for k in ("translation", *POSE_KEYS) if k in data]
-                if beside:
+                if beside and "joint" not in data:
                     problems.append(_problem(("keyframes",), "pose_forms",
                                              f"cannot go with {beside[0]!r}: a moving frame takes its poses "
                                              "from its keyframes (expected keyframes or a pose, not both)"))

@@ -60,8 +60,9 @@ from ._models import SCENE_VERSION
 __all__ = ["format_float", "format_name", "keyframes_of", "render_frame", "render_scene", "render_tree_frame",
            "translation_text"]
 
-#: A moving frame's keyframes: (interpolation, stamps (N,), samples (a stack of N))
-Keyframes = tuple[str, np.ndarray, Transform]
+#: A moving frame's keyframes: (interpolation, stamps (N,), samples (a stack of N)); a moving
+#: joint's: (interpolation, stamps (N,), positions (N,) in radians or length units)
+Keyframes = tuple[str, np.ndarray, Any]
 
 _PLAIN = re.compile(r"[A-Za-z_][A-Za-z0-9_./\-]*")
 _RESERVED = {"true", "false", "null", "yes", "no", "on", "off", "y", "n", "nan", "inf", "infinity"}
@@ -130,11 +131,16 @@ def _pose_text(transform: Transform) -> tuple[str, str]:
     return translation_text(transform.translation), f"{{wxyz: [{', '.join(format_float(v) for v in dq[:4])}]}}"
 
 
-def _joint_text(joint: Joint, angle_unit: str) -> str:
-    """``{type: ..., axis: [...], position: ...}``, angles in ``angle_unit``."""
-    scale = 180 / math.pi if angle_unit == "deg" and joint.type in ("revolute", "continuous") else 1.0
+def _unit_per_radian(joint: Joint, angle_unit: str) -> float:
+    """What one of ``joint``'s positions (radians or lengths) is worth in the file's units."""
+    return 180 / math.pi if angle_unit == "deg" and joint.type in ("revolute", "continuous") else 1.0
+
+
+def _joint_text(joint: Joint, angle_unit: str, moving: bool = False) -> str:
+    """``{type: ..., axis: [...], position: ...}``, angles in ``angle_unit`` (no position when ``moving``)."""
+    scale = _unit_per_radian(joint, angle_unit)
     parts = [f"type: {joint.type}", f"axis: [{', '.join(format_float(v) for v in joint.axis)}]"]
-    if joint.type != "fixed" and joint.mimic is None:
+    if joint.type != "fixed" and joint.mimic is None and not moving:
         parts.append(f"position: {format_float(joint.position * scale)}")
     if joint.limits is not None:
         parts.append(f"limits: [{format_float(joint.limits[0] * scale)}, {format_float(joint.limits[1] * scale)}]")
@@ -153,7 +159,8 @@ def render_frame(name: str, parent: str | None, transform: Transform, metadata: 
     """One frame in the canonical form, every line ending in ``newline``.
 
     With ``keyframes`` the frame is a moving one, written with them instead of ``transform``.
-    With ``joint``, ``transform`` is the joint's origin and the joint is written after it.
+    With ``joint``, ``transform`` is the joint's origin and the joint is written after it;
+    with both, the keyframes are the joint's positions (``{t: 0.0, position: 90.0}``).
     """
     pad = " " * indent
     inner = " " * (indent + step)
@@ -161,20 +168,24 @@ def render_frame(name: str, parent: str | None, transform: Transform, metadata: 
     lines: list[str] = []
     if parent is not None:
         lines.append(f"{inner}parent: {format_name(parent)}")
+    if parent is not None and (keyframes is None or joint is not None):
+        translation, rotation = _pose_text(transform)
+        lines.append(f"{inner}translation: {translation}")
+        lines.append(f"{inner}rotation: {rotation}")
     if keyframes is not None:
         interpolation, stamps, samples = keyframes
         lines.append(f"{inner}interpolation: {interpolation}")
         lines.append(f"{inner}keyframes:" + ("" if len(stamps) else " []"))
         for t, sample in zip(stamps, samples):
+            if joint is not None:
+                lines.append(f"{inner}{' ' * step}- {{t: {format_float(t)}, "
+                             f"position: {format_float(sample * _unit_per_radian(joint, angle_unit))}}}")
+                continue
             translation, rotation = _pose_text(sample)
             lines.append(f"{inner}{' ' * step}- {{t: {format_float(t)}, translation: {translation}, "
                          f"rotation: {rotation}}}")
-    elif parent is not None:
-        translation, rotation = _pose_text(transform)
-        lines.append(f"{inner}translation: {translation}")
-        lines.append(f"{inner}rotation: {rotation}")
     if joint is not None:
-        lines.append(f"{inner}joint: {_joint_text(joint, angle_unit)}")
+        lines.append(f"{inner}joint: {_joint_text(joint, angle_unit, keyframes is not None)}")
     if metadata:
         lines.append(f"{inner}metadata:")
         lines.extend(_metadata_lines(metadata, inner + " " * step))
@@ -184,9 +195,13 @@ def render_frame(name: str, parent: str | None, transform: Transform, metadata: 
 
 
 def keyframes_of(tree: FrameTree, name: str) -> Keyframes | None:
-    """``name``'s keyframes as the tree holds them, ``None`` for a static frame."""
+    """``name``'s keyframes as the tree holds them, ``None`` for a static frame (and for a joint
+    that mimics another: it moves with its leader, so the file holds no keyframes of its own)."""
     if not tree.is_dynamic(name):
         return None
+    joint = tree.joint(name)
+    if joint is not None:
+        return None if joint.mimic is not None else (tree.interpolation(name), *tree.joint_samples(name))
     return (tree.interpolation(name), *tree.samples(name))
 
 

@@ -33,6 +33,7 @@ import numpy as np
 
 from .._errors import Problem, SceneChangedError, SceneError
 from .._graph import FrameTree, Joint
+from .._transform import Transform
 from ._atomic import atomic_write, remove_stale_temps
 from ._layout import FramesLayout, NoLayout
 from ._lock import file_digest, file_lock, last_saved, note_saved, text_digest
@@ -116,8 +117,8 @@ def _loads(text: str) -> bool:
 def _same_keyframes(a: Keyframes | None, b: Keyframes | None) -> bool:
     if a is None or b is None:
         return a is b
-    return (a[0] == b[0] and np.array_equal(a[1], b[1])
-            and np.array_equal(a[2].dual_quaternion, b[2].dual_quaternion))
+    numbers = (lambda k: k[2].dual_quaternion if isinstance(k[2], Transform) else k[2])  # poses or positions
+    return a[0] == b[0] and np.array_equal(a[1], b[1]) and np.array_equal(numbers(a), numbers(b))
 
 
 @dataclass
@@ -137,7 +138,11 @@ class _State:
         moving: list[Keyframes | None] = [None] * len(loaded.names)
         for i, interpolation, stamps, samples in loaded.motions:
             moving[i] = (interpolation, stamps, samples)
-        return cls({n: i for i, n in enumerate(loaded.names)}, list(loaded.parents),
+        row = {n: i for i, n in enumerate(loaded.names)}
+        for frame in loaded.tree.joints().values():  # a moving joint's keyframes (positions) went into the tree
+            if loaded.tree.is_dynamic(frame):
+                moving[row[frame]] = keyframes_of(loaded.tree, frame)
+        return cls(row, list(loaded.parents),
                    np.atleast_2d(loaded.transforms.dual_quaternion).reshape(-1, 8), list(loaded.metadata),
                    moving, [loaded.tree.joint(n) for n in loaded.names])
 
