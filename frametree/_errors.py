@@ -138,7 +138,8 @@ class ExtrapolationError(FrameTreeError):
         when = "at the latest time" if time is None else f"at t={time!r}"
         many = f" (and {count - 1} more requested time(s))" if count > 1 else ""
         if kind == self.NO_DATA:
-            why = "it holds no samples yet (add one with set_transform(name, tf, stamp=t))"
+            why = ("it holds no samples yet (add one with set_transform(name, tf, stamp=t); a moving "
+                   "joint's with set_joint_positions({joint: position}, stamp=t))")
         else:
             first, last = data_range
             span = f"its data runs from t={first!r} to t={last!r}"

@@ -223,3 +223,141 @@ def test_urdf_robot_with_stamped_joint_states() -> None:
         np.testing.assert_allclose(m, want, atol=1e-12)
     with pytest.raises(ft.FrameTreeError, match="within"):
         tree.set_joint_positions({"shoulder": [3.0], "elbow": [0.0]}, stamp=[0.3])
+
+
+# ---------------------------------------------------------------- scene files
+SWING = """\
+frametree: 1
+units: {angle: deg, length: m}
+frames:
+  base: {}
+  # the arm swings the long way, as the joint did
+  arm:
+    parent: base
+    translation: [0, 0, 1]
+    keyframes:
+      - {t: 0, position: 0}
+      - {t: 2, position: 270}    # three quarters round
+    joint: {type: revolute, axis: [0, 0, 1], limits: [-10, 300], name: shoulder}
+  finger:
+    parent: arm
+    translation: [0.1, 0, 0]
+    joint: {type: continuous, axis: [0, 1, 0], mimic: {joint: shoulder, multiplier: 0.5}}
+  hand: {parent: arm, translation: [1, 0, 0]}
+"""
+
+
+def test_scene_keyframes_of_positions_load_and_interpolate() -> None:
+    tree = ft.loads_scene(SWING)
+    assert tree.is_dynamic("arm") and tree.is_dynamic("finger") and tree.interpolation("arm") == "linear"
+    for t in (0.0, 0.5, 1.0, 1.7, 2.0):
+        theta = np.radians(np.interp(t, [0, 2], [0, 270]))
+        np.testing.assert_allclose(tree.pose("hand", relative_to="base", at=t).as_matrix(),
+                                   shift([0, 0, 1]) @ rot([0, 0, 1], theta) @ shift([1, 0, 0]), atol=1e-12)
+        np.testing.assert_allclose(tree.pose("finger", relative_to="base", at=t).as_matrix(),
+                                   shift([0, 0, 1]) @ rot([0, 0, 1], theta) @ shift([0.1, 0, 0])
+                                   @ rot([0, 1, 0], theta / 2), atol=1e-12)
+    radians = ft.loads_scene(SWING.replace("angle: deg", "angle: rad").replace("position: 270", "position: 4.5")
+                             .replace("limits: [-10, 300]", "limits: [-1, 5]"))
+    assert radians.joint_positions(at=1.0)["shoulder"] == pytest.approx(2.25)
+
+
+def test_scene_joint_keyframes_round_trip() -> None:
+    tree = ft.loads_scene(SWING)
+    text = ft.dumps_scene(tree)
+    assert "- {t: 2.0, position: 270.0}" in text and "mimic" in text
+    back = ft.loads_scene(text)
+    stamps, positions = back.joint_samples("arm")
+    np.testing.assert_array_equal(stamps, [0.0, 2.0])
+    np.testing.assert_allclose(positions, [0.0, np.radians(270)], atol=1e-15)
+    times = np.linspace(0, 2, 9)
+    got = back.poses(["hand", "finger"], relative_to="base", at=times)
+    want = tree.poses(["hand", "finger"], relative_to="base", at=times)
+    for g, w in zip(got, want):
+        np.testing.assert_allclose(g.as_matrix(), w.as_matrix(), atol=1e-12)
+    built = FrameTree()  # built in code, step, no samples on one joint yet
+    built.add_frame("base")
+    built.add_frame("slide", "base", ORIGIN_TF, joint=Joint("prismatic", axis=[1, 0, 0], limits=(0, 2)))
+    built.add_frame("idle", "base", joint=Joint("continuous", axis=[0, 0, 1]))
+    built.make_dynamic("slide", interpolation="step")
+    built.make_dynamic("idle")
+    built.set_joint_positions({"slide": [0.5, 1.5]}, stamp=[1.0, 3.0])
+    again = ft.loads_scene(ft.dumps_scene(built))
+    assert again.interpolation("slide") == "step" and again.time_range("idle") is None
+    with pytest.raises(ft.ExtrapolationError, match="set_joint_positions"):
+        again.joint_positions(at=1.0)  # 'idle' has no samples yet
+    again.set_joint_positions({"idle": 0.0}, stamp=0.0)
+    again.extrapolation = 5.0
+    assert again.joint_positions(at=[1.0, 2.9, 3.0])["slide"].tolist() == [0.5, 0.5, 1.5]
+    np.testing.assert_allclose(again.joint_origin("slide").as_matrix(), ORIGIN, atol=1e-12)
+
+
+def test_scene_joint_keyframes_save_keeps_the_text(tmp_path: Path) -> None:
+    path = tmp_path / "swing.yaml"
+    path.write_text(SWING)
+    sf = ft.SceneFile.open(path)
+    sf.save()
+    assert path.read_text() == SWING  # no change: byte for byte
+    sf.tree.set_transform("hand", Transform.from_translation([2, 0, 0]))
+    sf.save()
+    assert "# three quarters round" in path.read_text()  # the moving joint was not rewritten
+    sf.tree.set_joint_positions({"shoulder": np.radians(90)}, stamp=3.0)
+    sf.save()
+    text = path.read_text()
+    assert "# the arm swings the long way" in text and "- {t: 3.0, position: 90.0}" in text
+    again = ft.load_scene(path)
+    assert again.joint_positions(at=2.5)["shoulder"] == pytest.approx(np.radians(180))
+    assert again.pose("hand", relative_to="base", at=1.0).approx_equal(
+        sf.tree.pose("hand", relative_to="base", at=1.0), atol=1e-12)
+
+
+SCENE_BAD = {
+    "a pose in a joint's keyframe": (
+        "b: {parent: a, keyframes: [{t: 0, rotation: {wxyz: [1, 0, 0, 0]}}], joint: {type: continuous, "
+        "axis: [0, 0, 1]}}", "frame 'b': keyframes[0].rotation: a joint frame's keyframes hold the joint's position"),
+    "a position on a frame without a joint": (
+        "b: {parent: a, keyframes: [{t: 0, position: 3}]}", "frame 'b': keyframes[0].position: a position needs a joint"),
+    "unsorted t": (
+        "b: {parent: a, keyframes: [{t: 1, position: 0}, {t: 0, position: 1}], joint: {type: continuous, "
+        "axis: [0, 0, 1]}}", "frame 'b': keyframes[1].t: 0 comes before the keyframe before it"),
+    "no position": (
+        "b: {parent: a, keyframes: [{t: 1}], joint: {type: continuous, axis: [0, 0, 1]}}",
+        "frame 'b': keyframes[0]: missing key 'position'"),
+    "outside the limits": (
+        "b: {parent: a, keyframes: [{t: 1, position: 100}], joint: {type: revolute, axis: [0, 0, 1], "
+        "limits: [-90, 90]}}", "frame 'b': keyframes[0].position: expected a position within the limits [-90, 90]"),
+    "a position beside them": (
+        "b: {parent: a, keyframes: [{t: 1, position: 1}], joint: {type: continuous, axis: [0, 0, 1], "
+        "position: 3}}", "frame 'b': joint.position: a moving joint takes its position from its keyframes"),
+    "sclerp": (
+        "b: {parent: a, interpolation: sclerp, keyframes: [], joint: {type: continuous, axis: [0, 0, 1]}}",
+        "frame 'b': interpolation: a joint interpolates its position"),
+    "a mimic": (
+        "b: {parent: a, keyframes: [], joint: {type: continuous, axis: [0, 0, 1], mimic: {joint: c}}}",
+        "frame 'b': keyframes: the joint mimics another"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(SCENE_BAD))
+def test_scene_joint_keyframe_errors_are_located(case: str) -> None:
+    body, message = SCENE_BAD[case]
+    text = f"frametree: 1\nunits: {{angle: deg}}\nframes:\n  a: {{}}\n  {body}\n"
+    with pytest.raises(ft.SceneError) as info:
+        ft.loads_scene(text, source="arm.yaml")
+    assert message in str(info.value)
+    assert str(info.value).startswith("arm.yaml:5:")
+
+
+def test_json_schema_takes_joint_keyframes() -> None:
+    jsonschema = pytest.importorskip("jsonschema")
+    from ruamel.yaml import YAML
+
+    schema = ft.scene_json_schema()
+    yaml = YAML(typ="safe")
+    jsonschema.validate(yaml.load(SWING), schema)
+    for bad in (SWING.replace("{t: 0, position: 0}", "{t: 0, translation: [0, 0, 0]}"),  # a pose on a joint
+                SWING.replace("  hand: {parent: arm, translation: [1, 0, 0]}",
+                              "  hand: {parent: arm, keyframes: [{t: 0, position: 1}]}"),  # no joint
+                SWING.replace("    keyframes:\n", "    interpolation: sclerp\n    keyframes:\n")):
+        with pytest.raises(jsonschema.ValidationError):
+            jsonschema.validate(yaml.load(bad), schema)

@@ -205,7 +205,9 @@ BAD = {
     "no axis": ("b: {parent: a, joint: {type: prismatic}}",
                 "frame 'b': joint: missing key 'axis' (a prismatic joint needs its axis)"),
     "bad type": ("b: {parent: a, joint: {type: ball, axis: [0, 0, 1]}}", "frame 'b': joint.type:"),
-    "with keyframes": ("b: {parent: a, keyframes: [], joint: {type: fixed}}", "cannot go with 'keyframes'"),
+    "with keyframes": ("b: {parent: a, keyframes: [], joint: {type: fixed}}",
+                       "frame 'b': keyframes: a fixed joint does not move (expected keyframes only beside a "
+                       "moving joint)"),
 }
 
 

@@ -298,16 +298,16 @@ def _joint_keyframe_problems(data: dict[str, Any]) -> list[dict[str, Any]]:
         return []
     problems = []
     if joint.get("type") == "fixed":
-        problems.append(_problem(("keyframes",), "joint_keyframes", "a fixed joint does not move "
+        problems.append(_problem(("keyframes",), "joint", "a fixed joint does not move "
                                  "(expected keyframes only beside a moving joint)"))
     if "mimic" in joint:
-        problems.append(_problem(("keyframes",), "joint_keyframes", "the joint mimics another and moves "
+        problems.append(_problem(("keyframes",), "joint", "the joint mimics another and moves "
                                  "with it (expected no keyframes beside mimic)"))
     if "position" in joint:
-        problems.append(_problem(("joint", "position"), "joint_keyframes", "a moving joint takes its "
+        problems.append(_problem(("joint", "position"), "joint", "a moving joint takes its "
                                  "position from its keyframes (expected keyframes or a position, not both)"))
     if data.get("interpolation") == "sclerp":
-        problems.append(_problem(("interpolation",), "joint_keyframes", "a joint interpolates its position: "
+        problems.append(_problem(("interpolation",), "joint", "a joint interpolates its position: "
                                  "expected 'linear' or 'step', got 'sclerp'"))
     limits = joint.get("limits")
     bounded = isinstance(limits, list) and len(limits) == 2 and all(
@@ -317,15 +317,15 @@ def _joint_keyframe_problems(data: dict[str, Any]) -> list[dict[str, Any]]:
             continue
         pose = [key for key in ("translation", *POSE_KEYS) if key in frame]
         if pose:
-            problems.append(_problem(("keyframes", k, pose[0]), "joint_keyframes", "a joint frame's keyframes "
+            problems.append(_problem(("keyframes", k, pose[0]), "joint", "a joint frame's keyframes "
                                      "hold the joint's position, not a pose (expected {t: ..., position: ...}; "
                                      "the frame's own pose is the joint's origin)"))
         position = frame.get("position")
         if "position" not in frame:
-            problems.append(_problem(("keyframes", k), "joint_keyframes", "missing key 'position' (a joint "
+            problems.append(_problem(("keyframes", k), "joint", "missing key 'position' (a joint "
                                      "frame's keyframe holds the joint's position)"))
         elif bounded and isinstance(position, (int, float)) and not limits[0] <= position <= limits[1]:
-            problems.append(_problem(("keyframes", k, "position"), "joint_keyframes", f"expected a position "
+            problems.append(_problem(("keyframes", k, "position"), "joint", f"expected a position "
                                      f"within the limits {limits}, got {position!r}"))
     return problems
 
@@ -452,7 +452,7 @@ class FrameModel(_Pose):
             if "keyframes" in data and "joint" in data:  # the pose keys are the joint's origin
                 problems += _joint_keyframe_problems(data)
             elif "keyframes" in data:
-                problems += [_problem(("keyframes", k, "position"), "joint_keyframes", "a position needs a "
+                problems += [_problem(("keyframes", k, "position"), "joint", "a position needs a "
                                       "joint (expected a pose here, or a joint: beside the keyframes)")
                              for k, f in enumerate(data["keyframes"] if isinstance(data["keyframes"], list) else [])
                              if isinstance(f, dict) and "position" in f]
