@@ -334,7 +334,7 @@ def dumps_urdf(tree: FrameTree, *, robot: str | None = None) -> str:
         parent = tree.parent(frame)
         if parent is None:
             continue
-        if tree.is_dynamic(frame):
+        if tree.is_dynamic(frame) and tree.joint(frame) is None:  # a moving joint is still a joint
             raise FrameTreeError(f"frame {frame!r} is dynamic: a URDF holds fixed origins and joints, "
                                  "not histories")
         joint = tree.joint(frame) or Joint("fixed", name=_free_name(frame, taken))
