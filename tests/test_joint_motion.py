@@ -311,43 +311,6 @@ def test_scene_joint_keyframes_save_keeps_the_text(tmp_path: Path) -> None:
         sf.tree.pose("hand", relative_to="base", at=1.0), atol=1e-12)
 
 
-SCENE_BAD = {
-    "a pose in a joint's keyframe": (
-        "b: {parent: a, keyframes: [{t: 0, rotation: {wxyz: [1, 0, 0, 0]}}], joint: {type: continuous, "
-        "axis: [0, 0, 1]}}", "frame 'b': keyframes[0].rotation: a joint frame's keyframes hold the joint's position"),
-    "a position on a frame without a joint": (
-        "b: {parent: a, keyframes: [{t: 0, position: 3}]}", "frame 'b': keyframes[0].position: a position needs a joint"),
-    "unsorted t": (
-        "b: {parent: a, keyframes: [{t: 1, position: 0}, {t: 0, position: 1}], joint: {type: continuous, "
-        "axis: [0, 0, 1]}}", "frame 'b': keyframes[1].t: 0 comes before the keyframe before it"),
-    "no position": (
-        "b: {parent: a, keyframes: [{t: 1}], joint: {type: continuous, axis: [0, 0, 1]}}",
-        "frame 'b': keyframes[0]: missing key 'position'"),
-    "outside the limits": (
-        "b: {parent: a, keyframes: [{t: 1, position: 100}], joint: {type: revolute, axis: [0, 0, 1], "
-        "limits: [-90, 90]}}", "frame 'b': keyframes[0].position: expected a position within the limits [-90, 90]"),
-    "a position beside them": (
-        "b: {parent: a, keyframes: [{t: 1, position: 1}], joint: {type: continuous, axis: [0, 0, 1], "
-        "position: 3}}", "frame 'b': joint.position: a moving joint takes its position from its keyframes"),
-    "sclerp": (
-        "b: {parent: a, interpolation: sclerp, keyframes: [], joint: {type: continuous, axis: [0, 0, 1]}}",
-        "frame 'b': interpolation: a joint interpolates its position"),
-    "a mimic": (
-        "b: {parent: a, keyframes: [], joint: {type: continuous, axis: [0, 0, 1], mimic: {joint: c}}}",
-        "frame 'b': keyframes: the joint mimics another"),
-}
-
-
-@pytest.mark.parametrize("case", sorted(SCENE_BAD))
-def test_scene_joint_keyframe_errors_are_located(case: str) -> None:
-    body, message = SCENE_BAD[case]
-    text = f"frametree: 1\nunits: {{angle: deg}}\nframes:\n  a: {{}}\n  {body}\n"
-    with pytest.raises(ft.SceneError) as info:
-        ft.loads_scene(text, source="arm.yaml")
-    assert message in str(info.value)
-    assert str(info.value).startswith("arm.yaml:5:")
-
-
 def test_json_schema_takes_joint_keyframes() -> None:
     jsonschema = pytest.importorskip("jsonschema")
     from ruamel.yaml import YAML

@@ -208,6 +208,31 @@ BAD = {
     "with keyframes": ("b: {parent: a, keyframes: [], joint: {type: fixed}}",
                        "frame 'b': keyframes: a fixed joint does not move (expected keyframes only beside a "
                        "moving joint)"),
+    # a moving joint's keyframes (see test_joint_motion.py)
+    "keyframes: a pose in a joint's keyframe": (
+        "b: {parent: a, keyframes: [{t: 0, rotation: {wxyz: [1, 0, 0, 0]}}], joint: {type: continuous, "
+        "axis: [0, 0, 1]}}", "frame 'b': keyframes[0].rotation: a joint frame's keyframes hold the joint's position"),
+    "keyframes: a position on a frame without a joint": (
+        "b: {parent: a, keyframes: [{t: 0, position: 3}]}",
+        "frame 'b': keyframes[0].position: a position needs a joint"),
+    "keyframes: unsorted t": (
+        "b: {parent: a, keyframes: [{t: 1, position: 0}, {t: 0, position: 1}], joint: {type: continuous, "
+        "axis: [0, 0, 1]}}", "frame 'b': keyframes[1].t: 0 comes before the keyframe before it"),
+    "keyframes: no position": (
+        "b: {parent: a, keyframes: [{t: 1}], joint: {type: continuous, axis: [0, 0, 1]}}",
+        "frame 'b': keyframes[0]: missing key 'position'"),
+    "keyframes: outside the limits": (
+        "b: {parent: a, keyframes: [{t: 1, position: 100}], joint: {type: revolute, axis: [0, 0, 1], "
+        "limits: [-90, 90]}}", "frame 'b': keyframes[0].position: expected a position within the limits [-90, 90]"),
+    "keyframes: a position beside them": (
+        "b: {parent: a, keyframes: [{t: 1, position: 1}], joint: {type: continuous, axis: [0, 0, 1], "
+        "position: 3}}", "frame 'b': joint.position: a moving joint takes its position from its keyframes"),
+    "keyframes: sclerp": (
+        "b: {parent: a, interpolation: sclerp, keyframes: [], joint: {type: continuous, axis: [0, 0, 1]}}",
+        "frame 'b': interpolation: a joint interpolates its position"),
+    "keyframes: a mimic": (
+        "b: {parent: a, keyframes: [], joint: {type: continuous, axis: [0, 0, 1], mimic: {joint: c}}}",
+        "frame 'b': keyframes: the joint mimics another"),
 }
 
 

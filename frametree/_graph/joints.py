@@ -133,8 +133,20 @@ class Joint:
 
 
 def joint_motion(kind: str, axis: tuple[float, float, float], position: float) -> np.ndarray:
-    """The dual quaternion of a joint's motion: a turn of ``position`` about, or a slide along, ``axis``."""
-    return joint_motion_rows(kind, axis, np.array([float(position)]))[:, 0]
+    """The dual quaternion of a joint's motion: a turn of ``position`` about, or a slide along, ``axis``.
+
+    (One position in scalar math: a static joint's edge is recomputed at every set, and
+    numpy's per-call costs would double that; ``joint_motion_rows`` does many positions.)
+    """
+    dq = np.zeros(8)
+    dq[0] = 1.0
+    if kind in ("revolute", "continuous"):
+        half = 0.5 * position
+        dq[0] = math.cos(half)
+        dq[1:4] = np.multiply(axis, math.sin(half) / math.hypot(*axis))
+    elif kind == "prismatic":
+        dq[5:8] = np.multiply(axis, 0.5 * position / math.hypot(*axis))
+    return dq
 
 
 class JointTable:
@@ -405,7 +417,7 @@ class JointFrames:
             self._local[i] = table.edge(i)
             self._stamp[i] = version
 
-    def _checked_positions(self, name: str, i: int, value: Any, clamp: bool, stamps: np.ndarray | None) -> np.ndarray:
+    def _checked_positions(self, name: str, i: int, value: Any, clamp: bool, stamps: np.ndarray | None) -> Any:
         """Joint ``name``'s (at slot ``i``) new position(s) ``value``, checked (and clamped)."""
         joint = self._joints.joint[i]
         if joint.type == "fixed":
@@ -419,19 +431,31 @@ class JointFrames:
                 f"or make it static on purpose with tree.make_static({frame!r})" if stamps is None else
                 f"joint {name!r} is static: a stamped position needs a moving joint; make it one on purpose "
                 f"with tree.make_dynamic({frame!r})")
-        shape = () if stamps is None else stamps.shape
-        arr = np.asarray(value) if isinstance(value, (int, float, np.number, list, tuple, np.ndarray)) \
-            and not isinstance(value, bool) else np.asarray(None)
-        if arr.dtype.kind not in "iuf" or arr.shape != shape or not np.all(np.isfinite(arr)):
-            what = "a finite number" if not shape else f"{shape[0]} finite numbers (one per stamp)"
-            raise FrameTreeError(f"joint {name!r}: position: expected {what}, got {value!r}")
-        arr = arr.astype(float)
-        if clamp and joint.limits is not None:
-            arr = np.clip(arr, *joint.limits)
-        for p in np.atleast_1d(arr):
-            problem = joint.limit_problem(float(p))
+        if stamps is None:  # one position: plain floats (a static set stays as fast as it was)
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
+                    or not math.isfinite(value):
+                raise FrameTreeError(f"joint {name!r}: position: expected a finite number, got {value!r}")
+            position = float(value)
+            if clamp and joint.limits is not None:
+                position = min(max(position, joint.limits[0]), joint.limits[1])
+            problem = joint.limit_problem(position)
             if problem:
                 raise FrameTreeError(f"joint {name!r}: position: {problem} (pass clamp=True to clamp)")
+            return position
+        arr = np.asarray(value) if isinstance(value, (int, float, np.number, list, tuple, np.ndarray)) \
+            and not isinstance(value, bool) else np.asarray(None)
+        if arr.dtype.kind not in "iuf" or arr.shape != stamps.shape or not np.all(np.isfinite(arr)):
+            what = "a finite number" if not stamps.shape else f"{stamps.shape[0]} finite numbers (one per stamp)"
+            raise FrameTreeError(f"joint {name!r}: position: expected {what}, got {value!r}")
+        arr = arr.astype(float)
+        if joint.limits is not None:
+            if clamp:
+                arr = np.clip(arr, *joint.limits)
+            outside = np.flatnonzero((arr < joint.limits[0]) | (arr > joint.limits[1]))
+            if len(outside):
+                k = int(outside[0])
+                raise FrameTreeError(f"joint {name!r}: position: {joint.limit_problem(float(arr.flat[k]))} "
+                                     f"(at t={float(stamps.flat[k])!r}; pass clamp=True to clamp)")
         return arr
 
     def _set_joint_origin(self, i: int, dq: np.ndarray) -> None:
