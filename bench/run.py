@@ -6,13 +6,14 @@ breakdown table). A section that fails becomes a row saying so, unless ``strict`
 
 from __future__ import annotations
 
+import importlib
 import sys
 import time
 import traceback
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from . import batch, build, memory, query, scene, single, startup, temporal
+from . import batch, build, memory, query, reload, scene, single, startup, temporal
 from .machine import header_lines
 from .profiling import profile_text
 from .report import Row, render, skipped
@@ -23,10 +24,11 @@ __all__ = ["Results", "run"]
 Table = tuple[str, list[str], list[list[str]]]
 
 
-def _stream_rows(sizes: Sizes) -> list[Row]:
-    """``bench.stream.rows``, imported when run (``python -m bench.stream`` must find it not yet imported)."""
-    from . import stream
-    return stream.rows(sizes)
+def _when_run(module: str) -> Callable[[Sizes], list[Row]]:
+    """``bench.<module>.rows``, imported when run (``python -m bench.<module>`` must find it not yet imported)."""
+    def rows(sizes: Sizes) -> list[Row]:
+        return importlib.import_module(f".{module}", __package__).rows(sizes)
+    return rows
 
 
 _SECTIONS: tuple[tuple[str, Callable[[Sizes], object]], ...] = (
@@ -36,9 +38,11 @@ _SECTIONS: tuple[tuple[str, Callable[[Sizes], object]], ...] = (
     ("query", query.rows),
     ("poses", batch.rows),
     ("scene load", scene.rows),
+    ("reload", reload.rows),
     ("moving frames", temporal.rows),
     ("memory", memory.rows),
-    ("live frames over the network", _stream_rows),
+    ("live frames over the network", _when_run("stream")),
+    ("zenoh bus", _when_run("bus")),
 )
 
 

@@ -79,9 +79,10 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def start_server(scene: Path, port: int) -> subprocess.Popen[bytes]:
-    """``frametree serve`` on ``port``, once it answers ``/health``."""
-    proc = subprocess.Popen([sys.executable, "-m", "frametree", "serve", "--scene", str(scene), "--port", str(port)],
+def start_server(scene: Path, port: int, extra: tuple[str, ...] = ()) -> subprocess.Popen[bytes]:
+    """``frametree serve`` on ``port`` (with ``extra`` arguments), once it answers ``/health``."""
+    proc = subprocess.Popen([sys.executable, "-m", "frametree", "serve", "--scene", str(scene), "--port", str(port),
+                             *extra],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
@@ -95,6 +96,15 @@ def start_server(scene: Path, port: int) -> subprocess.Popen[bytes]:
         time.sleep(0.05)
     proc.kill()
     raise SystemExit("service did not start")
+
+
+def stop_server(proc: subprocess.Popen[bytes]) -> None:
+    """Stop a service ``start_server`` started (killed if it does not stop within 10 s)."""
+    proc.terminate()
+    try:
+        proc.wait(10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
 
 
 class Connection:
@@ -210,11 +220,7 @@ def bench_size(n: int, clients_list: tuple[int, ...], seconds: float, max_ops: i
                 print(f"  {n} frames, {clients} clients: {reads.count} poses in {reads.seconds:.1f} s, "
                       f"{writes.count} writes in {writes.seconds:.1f} s", file=sys.stderr)
         finally:
-            proc.terminate()
-            try:
-                proc.wait(10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
+            stop_server(proc)
     return rows
 
 
