@@ -106,8 +106,8 @@ def test_joint_checks():
     with pytest.raises(ft.FrameTreeError, match="taken"):
         tree.add_frame("x", "tool", joint=Joint("revolute", name="j1"))
     assert "x" not in tree
-    with pytest.raises(ft.FrameTreeError, match="has a joint"):
-        tree.make_dynamic("shoulder")
+    with pytest.raises(ft.FrameTreeError, match="a joint interpolates its position"):
+        tree.make_dynamic("shoulder", interpolation="sclerp")  # a moving joint: see test_joint_motion.py
 
 
 def test_mimic_follows_and_is_not_set_alone():
@@ -205,7 +205,34 @@ BAD = {
     "no axis": ("b: {parent: a, joint: {type: prismatic}}",
                 "frame 'b': joint: missing key 'axis' (a prismatic joint needs its axis)"),
     "bad type": ("b: {parent: a, joint: {type: ball, axis: [0, 0, 1]}}", "frame 'b': joint.type:"),
-    "with keyframes": ("b: {parent: a, keyframes: [], joint: {type: fixed}}", "cannot go with 'keyframes'"),
+    "with keyframes": ("b: {parent: a, keyframes: [], joint: {type: fixed}}",
+                       "frame 'b': keyframes: a fixed joint does not move (expected keyframes only beside a "
+                       "moving joint)"),
+    # a moving joint's keyframes (see test_joint_motion.py)
+    "keyframes: a pose in a joint's keyframe": (
+        "b: {parent: a, keyframes: [{t: 0, rotation: {wxyz: [1, 0, 0, 0]}}], joint: {type: continuous, "
+        "axis: [0, 0, 1]}}", "frame 'b': keyframes[0].rotation: a joint frame's keyframes hold the joint's position"),
+    "keyframes: a position on a frame without a joint": (
+        "b: {parent: a, keyframes: [{t: 0, position: 3}]}",
+        "frame 'b': keyframes[0].position: a position needs a joint"),
+    "keyframes: unsorted t": (
+        "b: {parent: a, keyframes: [{t: 1, position: 0}, {t: 0, position: 1}], joint: {type: continuous, "
+        "axis: [0, 0, 1]}}", "frame 'b': keyframes[1].t: 0 comes before the keyframe before it"),
+    "keyframes: no position": (
+        "b: {parent: a, keyframes: [{t: 1}], joint: {type: continuous, axis: [0, 0, 1]}}",
+        "frame 'b': keyframes[0]: missing key 'position'"),
+    "keyframes: outside the limits": (
+        "b: {parent: a, keyframes: [{t: 1, position: 100}], joint: {type: revolute, axis: [0, 0, 1], "
+        "limits: [-90, 90]}}", "frame 'b': keyframes[0].position: expected a position within the limits [-90, 90]"),
+    "keyframes: a position beside them": (
+        "b: {parent: a, keyframes: [{t: 1, position: 1}], joint: {type: continuous, axis: [0, 0, 1], "
+        "position: 3}}", "frame 'b': joint.position: a moving joint takes its position from its keyframes"),
+    "keyframes: sclerp": (
+        "b: {parent: a, interpolation: sclerp, keyframes: [], joint: {type: continuous, axis: [0, 0, 1]}}",
+        "frame 'b': interpolation: a joint interpolates its position"),
+    "keyframes: a mimic": (
+        "b: {parent: a, keyframes: [], joint: {type: continuous, axis: [0, 0, 1], mimic: {joint: c}}}",
+        "frame 'b': keyframes: the joint mimics another"),
 }
 
 
