@@ -168,6 +168,10 @@ def test_times_values_and_interpolations_that_cannot_be_held_are_refused(tmp_pat
         with pytest.raises(ft.FormatError) as info:
             ft.load_gltf(path)
         assert message in str(info.value), (message, str(info.value))
+    doc = animated([("translation", "LINEAR", [0.0, 1.0], [[0, 0, 0], [1, 0, 0]])], extras={"frametree": {"t0": 1e300}})
+    with pytest.raises(ft.FormatError, match=r"animations\[0\]\.extras\.frametree\.t0: expected a start time "
+                                             r"that keeps nodes\[1\]'s 2 key times apart, got 1e\+300"):
+        ft.load_gltf(write(tmp_path, doc))  # 1e300 + 0 == 1e300 + 1: the keys would collapse into one
     nodes = [{"name": "base", "children": [1]}, {"name": "arm", "children": [2]}, {"name": "tip"}]
     doc = animated([("scale", "LINEAR", [0.0, 1.0], [[1, 1, 1], [2, 2, 2]])], nodes=nodes)
     with pytest.raises(ft.FormatError, match=r"expected no scale on nodes\[1\], which has children"):

@@ -256,6 +256,10 @@ def motions(doc: dict[str, Any], clip: int, buffers: Buffers, rest: list[Any], l
                   f"got {' and '.join(sorted(methods))}")
             continue
         stamps, dq = _combine(channels, rest[node])
+        if np.any(np.diff(stamps + offset) <= 0):  # a t0 so large that float64 merges keys
+            c.add(f"{where}.extras.frametree.t0", f"expected a start time that keeps nodes[{node}]'s "
+                  f"{len(stamps)} key times apart, got {offset!r}")
+            continue
         out.append(Motion(node, stamps + offset, dq, methods.pop()))
     return out
 
