@@ -30,6 +30,8 @@ import numpy as np
 import frametree as ft
 from frametree import _cli_keyframes as _keyframes
 from frametree._cli_formats import add_commands as _add_format_commands
+from frametree._cli_serve import ServeError
+from frametree._cli_serve import add_command as _add_serve_command
 
 EXIT_OK, EXIT_PROBLEMS, EXIT_USAGE, EXIT_SCENE, EXIT_FRAME, EXIT_SERVE = 0, 1, 2, 3, 4, 5
 EXIT_MISSING = 6
@@ -451,34 +453,6 @@ def _cmd_rm(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _cmd_serve(args: argparse.Namespace) -> int:
-    token = args.token if args.token is not None else os.environ.get("FRAMETREE_TOKEN") or None
-    options = _zenoh_options(args)
-    try:
-        bus = ft.Bus(**options) if options is not None else None
-    except ft.FrameTreeError as exc:  # a bad endpoint, a port in use: the bus cannot listen
-        print(f"frametree: {exc}", file=sys.stderr)
-        return EXIT_SERVE
-    try:
-        ft.serve(args.scene, host=args.host, port=args.port, token=token, token_reads=args.token_reads,
-                 allow_hosts=args.allow_host, history=args.history, bus=bus)
-    except SystemExit as exc:  # uvicorn exits when it cannot bind; it has said why on stderr
-        return EXIT_OK if exc.code in (None, 0) else EXIT_SERVE
-    finally:
-        if bus is not None:
-            bus.close()
-    return EXIT_OK
-
-
-def _zenoh_options(args: argparse.Namespace) -> dict[str, Any] | None:
-    """``serve``'s zenoh arguments as ``frametree.Bus`` arguments (``None``: no bus)."""
-    given = args.zenoh_listen or args.zenoh_connect or args.zenoh_config or args.zenoh_scene
-    if not (args.zenoh or given):
-        return None
-    return {"scene": args.zenoh_scene or "default", "listen": args.zenoh_listen, "connect": args.zenoh_connect,
-            "config": args.zenoh_config}
-
-
 def _cmd_plot(args: argparse.Namespace) -> int:
     tree = ft.load_scene(args.file)
     fig = ft.plot_frames(tree, relative_to=args.ref, frames=args.frames, at=args.at)
@@ -502,33 +476,6 @@ def _picture(text: str) -> str:
 
 # --------------------------------------------------------------------------- parser
 _AT_HELP = "the time in seconds, for moving frames (default: the latest time all have data for)"
-
-
-def _port(text: str) -> int:
-    try:
-        port = int(text)
-    except ValueError:
-        port = -1
-    if not 0 <= port <= 65535:
-        raise argparse.ArgumentTypeError(f"expected a port number from 0 to 65535, got {text!r}")
-    return port
-
-
-
-def _history(text: str) -> float:
-    try:
-        seconds = float(text)
-    except ValueError:
-        seconds = -1.0
-    if not (math.isfinite(seconds) and seconds > 0):
-        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
-    return seconds
-
-
-def _token(text: str) -> str:
-    if not text.strip():
-        raise argparse.ArgumentTypeError(f"expected a non-empty token, got {text!r}")
-    return text
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -620,27 +567,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--at", type=float, metavar="T", help=_AT_HELP)
     p.set_defaults(run=_cmd_plot)
 
-    p = sub.add_parser("serve", help="serve a scene file over HTTP")
-    p.add_argument("--scene", required=True, metavar="FILE")
-    p.add_argument("--host", default="127.0.0.1")
-    p.add_argument("--port", type=_port, default=8000)
-    p.add_argument("--token", type=_token, help="bearer token required for writes (default: $FRAMETREE_TOKEN)")
-    p.add_argument("--token-reads", action="store_true", help="require the token for reads too")
-    p.add_argument("--allow-host", action="append", default=[], metavar="NAME",
-                   help="also answer requests whose Host is NAME (repeatable; '*' for any); "
-                        "by default only loopback names and --host")
-    p.add_argument("--history", type=_history, default=10.0, metavar="SECONDS",
-                   help="seconds of samples each live frame keeps, in memory only (default: 10, like tf2)")
-    p.add_argument("--zenoh", action="store_true",
-                   help="bridge to a zenoh bus (pip install 'frametree[zenoh]'); implied by the options below")
-    p.add_argument("--zenoh-listen", action="append", default=[], metavar="ENDPOINT",
-                   help="zenoh endpoint to listen on, e.g. tcp/127.0.0.1:7447 (repeatable)")
-    p.add_argument("--zenoh-connect", action="append", default=[], metavar="ENDPOINT",
-                   help="zenoh endpoint of a peer to connect to (repeatable); with any endpoint, no multicast")
-    p.add_argument("--zenoh-config", metavar="FILE", help="a zenoh configuration file (JSON5)")
-    p.add_argument("--zenoh-scene", metavar="NAME", help="the bus scene name in key expressions (default: default)")
-    p.set_defaults(run=_cmd_serve)
-
+    _add_serve_command(sub)
     _add_format_commands(sub)  # import, export
     return parser
 
@@ -653,6 +580,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except _UsageError as exc:
         print(f"frametree: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except ServeError as exc:
+        if str(exc):  # (uvicorn has said why itself)
+            print(f"frametree: {exc}", file=sys.stderr)
+        return EXIT_SERVE
     except ft.SceneError as exc:
         for problem in exc.problems:
             print(f"frametree: {problem}", file=sys.stderr)
