@@ -34,13 +34,17 @@ def edges_of(tree: FrameTree) -> list[Edge]:
         return []
     stack = Transform.concatenate([tree.transform(name) for name in frames])
     return [Edge(tree.parent(name), name, t, r)  # type: ignore[arg-type]  # not a root
-            for name, t, r in zip(frames, stack.translation.tolist(), stack.as_quaternion(order="xyzw").tolist())]
+            for name, (t, r) in zip(frames, _numbers(stack))]
 
 
 def edges_of_samples(parent: str, child: str, samples: Transform) -> list[Edge]:
     """One edge ``parent -> child`` for each transform of the stack ``samples``."""
-    return [Edge(parent, child, t, r)
-            for t, r in zip(samples.translation.tolist(), samples.as_quaternion(order="xyzw").tolist())]
+    return [Edge(parent, child, t, r) for t, r in _numbers(samples)]
+
+
+def _numbers(stack: Transform) -> zip[tuple[list[float], list[float]]]:
+    """Each transform of ``stack`` as (translation, rotation ``(x, y, z, w)``) lists."""
+    return zip(stack.translation.tolist(), stack.as_quaternion(order="xyzw").tolist())
 
 
 def in_bulk(make: Callable[..., Transform], columns: Sequence[Any], places: Sequence[str],

@@ -52,8 +52,6 @@ __all__ = ["dumps_gltf", "load_gltf", "save_gltf"]
 _GLB_MAGIC = b"glTF"
 _JSON_CHUNK = 0x4E4F534A
 _BIN_CHUNK = 0x004E4942
-_SCALE_TOL = 1e-6  # float32 rounding of 1.0 and of a unit column stays far inside this
-_UNIT_TOL = 1e-3  # |‖q‖ − 1| beyond this is not a float32-rounded unit quaternion
 _REFERENCES = (("mesh", "meshes"), ("camera", "cameras"), ("skin", "skins"))
 _DEFAULT_ROOT = "scene"
 
@@ -213,7 +211,7 @@ def _node_pose(node: dict[str, Any], place: str, c: Checker) -> tuple[_Pose | No
     if t is None or r is None:
         return None, None
     norm = float(np.linalg.norm(r))
-    if abs(norm - 1.0) > _UNIT_TOL:
+    if abs(norm - 1.0) > animations.UNIT_TOL:
         c.add(f"{place}.rotation", f"expected a unit quaternion (x, y, z, w), got {r} (norm {norm:.6g})")
         return None, None
     return (t, r), scale
@@ -238,7 +236,7 @@ def _edges(poses: list[_Pose], nodes: list[Any], file: str) -> Transform | None:
 
 def _scale(scale: np.ndarray, place: str, c: Checker, leaf: bool) -> list[float] | None:
     """``None`` for a scale of 1; the scale of a leaf; a recorded problem for anything else."""
-    if np.all(np.abs(scale - 1.0) <= _SCALE_TOL):
+    if np.all(np.abs(scale - 1.0) <= animations.SCALE_TOL):
         return None
     shown = [float(f"{v:.9g}") for v in scale]
     if leaf and np.all(scale > 0):

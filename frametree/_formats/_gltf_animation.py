@@ -47,15 +47,17 @@ from .._transform import Transform
 from .._graph import FrameTree
 from ._json import Checker, read_bytes, type_name
 
-__all__ = ["Motion", "Buffers", "encode", "motions", "apply", "choose"]
+__all__ = ["SCALE_TOL", "UNIT_TOL", "Motion", "Buffers", "encode", "motions", "apply", "choose"]
 
 _FLOAT = 5126
 _COMPONENTS = {5120: ("<i1", 127.0), 5121: ("<u1", 255.0), 5122: ("<i2", 32767.0), 5123: ("<u2", 65535.0),
                _FLOAT: ("<f4", None)}
 _WIDTH = {"SCALAR": 1, "VEC3": 3, "VEC4": 4}
 _METHODS = {"LINEAR": "linear", "STEP": "step"}
-_SCALE_TOL = 1e-6
-_UNIT_TOL = 1e-3
+#: glTF stores float32: its rounding of 1.0 and of a unit column stays far inside this.
+SCALE_TOL = 1e-6
+#: |‖q‖ − 1| beyond this is not a float32-rounded unit quaternion.
+UNIT_TOL = 1e-3
 
 
 @dataclass
@@ -239,7 +241,7 @@ def motions(doc: dict[str, Any], clip: int, buffers: Buffers, rest: list[Any], l
         if read is None:
             continue
         if path == "scale":
-            if not leaves[node] and np.any(np.abs(read[1] - 1.0) > _SCALE_TOL):
+            if not leaves[node] and np.any(np.abs(read[1] - 1.0) > SCALE_TOL):
                 c.add(place, f"expected no scale on nodes[{node}], which has children (the scale would move "
                       "them), got a scale channel that scales")
             continue
@@ -292,7 +294,7 @@ def _sampler(sampler: Any, place: str, path: str, buffers: Buffers) -> tuple[np.
         return None
     if path == "rotation":
         norms = np.linalg.norm(values, axis=1)
-        bad = np.flatnonzero(np.abs(norms - 1.0) > _UNIT_TOL)
+        bad = np.flatnonzero(np.abs(norms - 1.0) > UNIT_TOL)
         if bad.size:
             c.add(f"{place}.output", f"expected unit quaternions (x, y, z, w), got {values[bad[0]].tolist()} "
                   f"(norm {norms[bad[0]]:.6g}) at key {bad[0]}")
