@@ -332,6 +332,9 @@ def _cmd_set(args: argparse.Namespace) -> int:
         raise _UsageError(f"set {args.frame!r}: --static gives a frame one pose, at every time: drop --at")
     if args.moving and args.at is None:
         raise _UsageError(f"set {args.frame!r}: --moving needs the keyframe's time: give --at T")
+    if args.interpolation is not None and args.at is None:
+        raise _UsageError(f"set {args.frame!r}: --interpolation says how a frame that starts moving at --at T "
+                          "moves: give --at T")
     if not changes and not args.static:
         raise _UsageError(f"set {args.frame!r}: nothing to change; give --parent, --translation, --rotation, "
                           "--matrix, --dual-quaternion, --metadata or --joint-position")
@@ -545,6 +548,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="set the keyframe at T seconds of a moving frame (added, or replaced if one is at T)")
     p.add_argument("--moving", action="store_true",
                    help="with --at on a static frame, make it move: this keyframe becomes its first")
+    p.add_argument("--interpolation", choices=("linear", "sclerp", "step"),
+                   help="with --at, how a frame that starts moving here is interpolated (default linear; "
+                        "a moving frame keeps its own)")
     p.add_argument("--static", action="store_true",
                    help="make a moving frame static: the pose given (or its last keyframe) replaces its keyframes")
     p.set_defaults(run=_cmd_set)

@@ -5,6 +5,7 @@ scene's tree and save it, so the file's lock, the check for a save by another pr
 meanwhile and the text-preserving save are ``set``'s and ``rm``'s own. A frame's kind
 never changes by accident: ``--at`` on a static frame, or a pose without ``--at`` on a
 moving one, is refused with the flag that does it on purpose (``--moving``, ``--static``).
+``--interpolation`` chooses how a frame that starts moving moves; a moving frame keeps its own.
 """
 
 from __future__ import annotations
@@ -56,18 +57,22 @@ def set_pose(scene: ft.SceneFile, args: argparse.Namespace, parent: str | None, 
         tree.make_static(name, tf)
         line = f"{name!r} is static now; its keyframes ({span}) were dropped"
     elif not exists:
-        tree.add_frame(name, parent, tf, stamp=t, metadata=metadata)
+        tree.add_frame(name, parent, tf, stamp=t, metadata=metadata, interpolation=args.interpolation)
         scene.save()
-        return f"added {name!r}, moving, with its keyframe at t={t:g}"
+        return f"added {name!r}, moving ({tree.interpolation(name)}), with its keyframe at t={t:g}"
     elif not moving:
         if not args.moving:
             raise ft.FrameTreeError(f"frame {name!r} is static (one pose, no keyframes): --at T sets a "
                                     "keyframe of a moving frame; to make it move on purpose, add --moving "
                                     "(this keyframe becomes its first, and its one pose is dropped)")
-        tree.make_dynamic(name)
+        tree.make_dynamic(name, interpolation=args.interpolation or "linear")
         tree.set_transform(name, tf, stamp=t)
-        line = f"{name!r} moves now, with its keyframe at t={t:g}"
+        line = f"{name!r} moves now ({tree.interpolation(name)}), with its keyframe at t={t:g}"
     else:
+        if args.interpolation not in (None, tree.interpolation(name)):
+            raise ft.FrameTreeError(f"frame {name!r} moves with {tree.interpolation(name)} interpolation "
+                                    f"already: --interpolation {args.interpolation} chooses it only for a frame "
+                                    "that starts moving; change its 'interpolation:' line in the file")
         stamps, samples = tree.samples(name)
         held = [k for k, s in enumerate(stamps) if s == t]
         if held and samples[held[0]] == tf and metadata == tree.metadata(name):

@@ -270,3 +270,52 @@ def test_cli_imports_an_animation_or_the_rest_pose(tmp_path: Path, capsys: pytes
     assert "animation: expected the index or name of one of the file's animations (0 'frametree'), got 3" \
         in capsys.readouterr().err
     assert main(["import", str(tmp_path / "m.gltf"), "--format", "gltf", "--animation", "frametree"]) == 0
+
+
+def _swing() -> ft.FrameTree:
+    """A shoulder that swings 0 -> 270 degrees about z in two seconds, the long way."""
+    tree = ft.FrameTree()
+    tree.add_frame("base")
+    tree.add_frame("arm", "base", ft.Transform.from_translation([0.0, 0.0, 1.0]),
+                   joint=ft.Joint("continuous", axis=[0, 0, 1], name="shoulder"))
+    tree.add_frame("hand", "arm", ft.Transform.from_translation([1.0, 0.0, 0.0]))
+    tree.make_dynamic("arm")
+    tree.set_joint_positions({"shoulder": [0.0, math.radians(270)]}, stamp=[0.0, 2.0])
+    return tree
+
+
+def test_a_joint_swinging_past_half_a_turn_exports_the_way_it_went(tmp_path: Path) -> None:
+    """glTF and tf2 interpolate poses, which turn the short way: the writer adds keys so
+    that each step turns at most 90 degrees, and another program's slerp (scipy's) of the
+    keys it reads follows the joint: 135 degrees at t = 1, not -45."""
+    tree = _swing()
+    doc = json.loads(ft.dumps_gltf(tree))
+    blob = base64.b64decode(doc["buffers"][0]["uri"].split(",", 1)[1])
+
+    def read(i: int) -> np.ndarray:
+        acc = doc["accessors"][i]
+        view = doc["bufferViews"][acc["bufferView"]]
+        width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4}[acc["type"]]
+        return np.frombuffer(blob, "<f4", acc["count"] * width, view["byteOffset"]).reshape(acc["count"], width)
+
+    clip, = doc["animations"]
+    sampler = next(clip["samplers"][c["sampler"]] for c in clip["channels"] if c["target"]["path"] == "rotation")
+    times, keys = read(sampler["input"])[:, 0].astype(float), Rotation.from_quat(read(sampler["output"]))
+    steps = (keys[:-1].inv() * keys[1:]).magnitude()
+    assert len(times) == 4 and np.all(np.degrees(steps) <= 90 + 1e-4)
+    for t in (0.5, 1.0, 1.5, 1.9):
+        turned = Slerp(times, keys)(t).as_rotvec()
+        want = math.radians(135 * t)
+        np.testing.assert_allclose(turned, [0, 0, want] if want <= math.pi else [0, 0, want - 2 * math.pi],
+                                   atol=1e-6)
+    for back in (ft.load_gltf(_saved(tmp_path, tree, "swing.glb")), ft.load_tf_json(_saved(tmp_path, tree, "swing.json"))):
+        for t in (0.25, 1.0, 1.7):
+            theta = math.radians(135 * t)
+            want = np.array([math.cos(theta), math.sin(theta), 1.0])  # the hand, 1 m out on the arm
+            np.testing.assert_allclose(back.pose("hand", relative_to="base", at=t).translation, want, atol=1e-6)
+
+
+def _saved(tmp_path: Path, tree: ft.FrameTree, name: str) -> Path:
+    path = tmp_path / name
+    (ft.save_gltf if name.endswith(".glb") else ft.save_tf_json)(tree, path)
+    return path

@@ -324,3 +324,49 @@ def test_json_schema_takes_joint_keyframes() -> None:
                 SWING.replace("    keyframes:\n", "    interpolation: sclerp\n    keyframes:\n")):
         with pytest.raises(jsonschema.ValidationError):
             jsonschema.validate(yaml.load(bad), schema)
+
+
+def test_remove_sample_drops_a_joint_position_and_its_followers() -> None:
+    tree = swing_tree()
+    tree.add_frame("finger", "link", Transform.from_translation([0.1, 0, 0]),
+                   joint=Joint("continuous", axis=[0, 1, 0], mimic=Mimic("j", -0.5, 0.25)))
+    stamps, thetas = np.array([0.0, 1.0, 2.0, 3.0]), np.array([0.0, 2.5, 3.0, 1.0])
+    tree.set_joint_positions({"j": thetas}, stamp=stamps)
+    with pytest.raises(ft.FrameTreeError, match="mimics 'j'.*drop the sample there"):
+        tree.remove_sample("finger", 1.0)
+    tree.remove_sample("link", 1.0)
+    tree.remove_sample("link", 3.0)  # the newest: the present position is the one before
+    kept_stamps, kept = np.array([0.0, 2.0]), np.array([0.0, 3.0])
+    for frame in ("link", "finger"):
+        np.testing.assert_array_equal(tree.joint_samples(frame)[0], kept_stamps)
+    assert tree.joint_positions() == pytest.approx({"j": 3.0, "finger": -1.25})
+    for t in (0.5, 1.0, 1.5):  # between 0 and 3 rad in joint space, the long way as the joint went
+        theta = np.interp(t, kept_stamps, kept)
+        want = ORIGIN @ rot([0, 0, 1], theta) @ shift([0.1, 0, 0]) @ rot([0, 1, 0], -0.5 * theta + 0.25)
+        np.testing.assert_allclose(tree.pose("finger", relative_to="base", at=t).as_matrix(), want, atol=1e-12)
+    np.testing.assert_allclose(tree.pose("tool", relative_to="base").as_matrix(),
+                               ORIGIN @ rot([0, 0, 1], 3.0) @ shift([0.3, 0, 0]), atol=1e-12)
+    with pytest.raises(ft.FrameTreeError, match="no sample at t=1"):
+        tree.remove_sample("link", 1.0)
+    tree.remove_sample("link", 0.0)
+    with pytest.raises(ft.FrameTreeError, match="only sample"):
+        tree.remove_sample("link", 2.0)
+
+
+def test_rm_at_drops_a_joint_keyframe_from_the_file(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    path = tmp_path / "swing.yaml"
+    path.write_text(SWING.replace("      - {t: 2, position: 270}", "      - {t: 1, position: 90}\n"
+                                  "      - {t: 2, position: 270}"))
+    proc = subprocess.run([sys.executable, "-m", "frametree", "rm", str(path), "arm", "--at", "1"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout == f"{path}: removed the keyframe at t=1 of 'arm' (2 keyframes, t 0 to 2)\n"
+    text = path.read_text()
+    assert text.endswith(SWING[SWING.index("  finger:"):])  # the frames not edited, byte for byte
+    assert "- {t: 2.0, position: 270.0}" in text and "t: 1" not in text
+    stamps, positions = ft.load_scene(path).joint_samples("arm")
+    np.testing.assert_array_equal(stamps, [0.0, 2.0])
+    np.testing.assert_allclose(positions, np.radians([0, 270]), atol=1e-15)

@@ -112,6 +112,7 @@ def test_a_keyframe_edit_on_the_wrong_kind_of_frame_is_refused_leaving_the_file(
     ("set", "{f}", "platter", "--at", "1", "--static"),
     ("set", "{f}", "cup", "--moving", "--translation", "0", "0", "0"),
     ("rm", "{f}", "platter", "--at", "1", "--children", "delete"),
+    ("set", "{f}", "cup", "--interpolation", "step", "--translation", "0", "0", "0"),
 ])
 def test_flags_that_cannot_go_together_are_usage_errors(scene, args):
     before = scene.read_bytes()
@@ -123,7 +124,7 @@ def test_flags_that_cannot_go_together_are_usage_errors(scene, args):
 def test_moving_and_static_turn_a_frame_on_purpose_and_a_new_frame_can_start_moving(scene):
     proc = run("set", str(scene), "cup", "--at", "1", "--translation", "0.2", "0", "0", "--moving")
     assert proc.returncode == 0, proc.stderr
-    assert proc.stdout == f"{scene}: 'cup' moves now, with its keyframe at t=1\n"
+    assert proc.stdout == f"{scene}: 'cup' moves now (linear), with its keyframe at t=1\n"
     assert run("set", str(scene), "cup", "--at", "3", "--translation", "0.4", "0", "0").returncode == 0
     tree = ft.load_scene(scene)
     np.testing.assert_allclose(tree.pose("cup", relative_to="platter", at=2.0).translation, [0.3, 0, 0])
@@ -144,3 +145,31 @@ def test_moving_and_static_turn_a_frame_on_purpose_and_a_new_frame_can_start_mov
     tree = ft.load_scene(scene)
     assert tree.interpolation("lamp") == "linear" and tree.time_range("lamp") == (0.0, 4.0)
     np.testing.assert_allclose(tree.pose("lamp", relative_to="room", at=1.0).translation, [1, 0, 2.25])
+
+
+def test_interpolation_is_chosen_when_a_frame_starts_moving_and_kept_after(scene):
+    """step holds each keyframe until the next (tf2 has no such mode; glTF's STEP): at t=1
+    between (1, 0, 2) at 0 and (1, 0, 3) at 2 it is (1, 0, 2), where linear gives (1, 0, 2.5)."""
+    proc = run("set", str(scene), "lamp", "--parent", "room", "--at", "0", "--translation", "1", "0", "2",
+               "--interpolation", "step")
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout == f"{scene}: added 'lamp', moving (step), with its keyframe at t=0\n"
+    assert run("set", str(scene), "lamp", "--at", "2", "--translation", "1", "0", "3",
+               "--interpolation", "step").returncode == 0  # its own: allowed, changes nothing
+    assert "interpolation: step" in block(scene.read_text(), "lamp")
+    tree = ft.load_scene(scene)
+    assert tree.interpolation("lamp") == "step"
+    np.testing.assert_allclose(tree.pose("lamp", relative_to="room", at=1.0).translation, [1, 0, 2])
+
+    proc = run("set", str(scene), "cup", "--at", "0", "--translation", "0.3", "0", "0", "--moving",
+               "--interpolation", "sclerp")
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout == f"{scene}: 'cup' moves now (sclerp), with its keyframe at t=0\n"
+    assert ft.load_scene(scene).interpolation("cup") == "sclerp"
+
+    before = scene.read_bytes()
+    proc = run("set", str(scene), "platter", "--at", "1", "--rotation", "{axis: [0, 0, 1], angle: 30}",
+               "--interpolation", "sclerp")
+    assert proc.returncode == 4 and "Traceback" not in proc.stderr and len(proc.stderr.splitlines()) == 1
+    assert "'platter' moves with linear interpolation already" in proc.stderr and "interpolation:" in proc.stderr
+    assert scene.read_bytes() == before

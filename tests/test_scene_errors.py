@@ -562,3 +562,15 @@ def test_the_nesting_bound_holds_for_block_collections(drawn):
     exact = _exact_depth(text)
     assert exact == depth  # the text nests as drawn
     _refused_iff_too_deep(text, exact)
+
+
+@pytest.mark.parametrize("text, where", [
+    ("frametree: 1\nframes:\n  w: {k: v\x00}\n", "s.yaml:3:11:"),
+    ("frametree: 1\nframes:\n  w: {}\n\x0c  a: {parent: w}\n", "s.yaml:4:1:"),
+])
+def test_a_control_character_is_located(text: str, where: str) -> None:
+    """The reader's errors carry an offset, not a mark: it is turned into the line and column."""
+    with pytest.raises(frametree.SceneError) as info:
+        frametree.loads_scene(text, source="s.yaml")
+    assert str(info.value).startswith(where + " YAML syntax: unacceptable character #x00")
+    assert all(p.line is not None for p in info.value.problems)

@@ -15,7 +15,8 @@ from hypothesis import strategies as st
 from ruamel.yaml import YAML
 
 import frametree
-from frametree._scene._fast import fast_frames, parse_subset
+from frametree._scene._bulk import Frames, _from_columns, _from_data, fast_frames
+from frametree._scene._fast import Refuse, key_lines, parse_subset
 from frametree._scene._load import load_text
 
 from bench.scene import scene_text
@@ -172,9 +173,151 @@ def test_seed_file_and_forms_load_exactly_as_the_careful_path() -> None:
     "frametree: 2\nframes:\n  w: {}\n",
     "frametree: 1\nunits: {angle: grad}\nframes:\n  w: {}\n",
     "frametree: 1\nframes:\n  w: {}\n  a: {parent: w, metadata: [1]}\n",
+    # an integer too big for a float (once an OverflowError out of load_scene), flow and block style
+    "frametree: 1\nframes:\n  w: {}\n  a: {parent: w, translation: [1, 2, 1" + "0" * 400 + "]}\n",
+    "frametree: 1\nframes:\n  w:\n  a:\n    parent: w\n    translation: [1, 2, 1" + "0" * 400 + "]\n",
+    "frametree: 1\nframes:\n  w:\n  a:\n    parent: w\n    rotation: {axis: [0, 0, 1], angle: 1" + "0" * 400 + "}\n",
+    # the same mistakes in the block shape the column reader takes
+    "frametree: 1\nframes:\n  w:\n  a:\n    parent: w\n    rotation: {wxyz: [0, 0, 0, 0]}\n",
+    "frametree: 1\nframes:\n  w:\n  a:\n    parent: x\n",
+    "frametree: 1\nframes:\n  w:\n    translation: [1, 2, 3]\n",
+    "frametree: 1\nframes:\n  w:\n  a:\n    parent: w\n    parent: w\n",
+    "frametree: 1\nframes:\n  w:\n  a:\n    parent: w\n  a:\n    parent: w\n",
+    "frametree: 1\nframes:\n  w:\n  a:\n    parent: w\n    translation: [1, 2]\n",
+    "frametree: 1\nframes:\n  w:\n  a:\n    parent: w\n    rotation: {axis: [0, 0, 0], angle: 3}\n",
+    "frametree: 1\nframes:\n  w:\n  a:\n    parent: w\n    metadata: [1]\n",
 ])
 def test_bad_scenes_take_the_careful_path_and_are_located(text: str) -> None:
     assert fast_frames(text) is None
     with pytest.raises(frametree.SceneError) as info:
         frametree.loads_scene(text, source="s.yaml")
     assert all(p.line is not None for p in info.value.problems), info.value.problems
+
+
+# ---------------------------------------------------------------- the column reader (``_bulk._from_columns``)
+def _by_columns(text: str) -> Frames | None:
+    try:
+        return _from_columns(key_lines(text))
+    except (Refuse, ValueError, TypeError, IndexError, OverflowError,  # not its shape
+            frametree.FrameTreeError, frametree.TransformError):  # or not a valid scene
+        return None
+
+
+def _assert_same_frames(a: Frames, b: Frames) -> None:
+    assert a[1:4] == b[1:4] and a[5] == b[5] and a[0].length_unit == b[0].length_unit
+    np.testing.assert_array_equal(a[4]._dq, b[4]._dq)
+
+
+_CANONICAL = ("frametree: 1\nunits: {angle: deg, length: m}\nframes:\n  w: {}\n  r:\n  a:\n    parent: w\n"
+              "    translation: [0.0, 0.0, 100.0]\n    rotation: {wxyz: [1.0, 0.0, 0.0, 0.0]}\n    metadata:\n"
+              "      mesh: prop.obj\n      sub:\n        k: {x: [1, 2]}\n  b:\n    parent: a\n"
+              "    translation: [1, -2.5, 3e-3]\n    rotation: {xyzw: [0, 0, 1, 1]}\n"
+              "    metadata: {n: null, words: [a, b]}\n  c:\n    rotation: {rpy: [1, 2, 3]}\n    parent: b\n"
+              "  d:\n    metadata:\n    parent: w\n    rotation: {axis: [1, 1, 0], angle: 30}\n  e:\n    parent: d\n")
+
+
+@pytest.mark.parametrize("text", [_CANONICAL, scene_text(40), scene_text(2),
+                                  _CANONICAL.replace("\n    ", "\n      ").replace("\n  ", "\n    "),
+                                  _CANONICAL.replace("[0.0, 0.0, 100.0]", "[ 0.0 , 0.0,100.0 ]"),
+                                  _CANONICAL.replace("\n  r:\n", "\n  # a comment\n\n  r:  # and another\n")])
+def test_the_column_reader_takes_the_block_shape_and_reads_it_as_the_careful_path(text: str) -> None:
+    by_columns = _by_columns(text)
+    assert by_columns is not None, "expected the column reader to take this text"
+    _same_load(text)
+    _assert_same_frames(by_columns, _from_data(parse_subset(text)))
+
+
+@pytest.mark.parametrize("variant", [
+    ("{wxyz: [1.0, 0.0, 0.0, 0.0]}", "{angle: 30, axis: [1, 0, 0]}"),  # angle first
+    ("{wxyz: [1.0, 0.0, 0.0, 0.0]}", "{ wxyz: [1, 0, 0, 0] }"),
+    ("  a:\n", "  a: {parent: w, translation: [1, 2, 3]}\n  z:\n"),  # a frame in flow style
+    ("    parent: b\n", "    parent: b\n    junk: 1\n"),
+])
+def test_other_shapes_are_left_to_the_whole_document_reader(variant: tuple[str, str]) -> None:
+    old, new = variant
+    text = _CANONICAL.replace(old, new, 1)
+    assert text != _CANONICAL
+    assert _by_columns(text) is None
+    if parse_subset(text) is not None and "junk" not in text:
+        _same_load(text)
+
+
+_GOOD = {
+    "parent": st.just("w"),
+    "translation": st.sampled_from(["[1, 2, 3]", "[1.5, -2, 3e3]", "[-0, -0.0, 0]", "[1e-2, 0, 0]", "[ 1 ,2,3 ]",
+                                    "[1, 2, 3]  # c"]),
+    "rotation": st.sampled_from(["{wxyz: [1, 0, 0, 0]}", "{xyzw: [0, 0, 1, 1]}", "{rpy: [10, 20, 30]}",
+                                 "{axis: [0, 0, 1], angle: 45}", "{rpy: [1, 2, 3e-1]}", "{axis: [1, 2, 3], angle: -0}",
+                                 "{wxyz: [1, 0, 0, 0]} # c"]),
+    "metadata": st.sampled_from(["{m: x.obj}", "", "null", "{a: {b: [1, {c: d}]}}", "\n{sub}mesh: a.obj\n{sub}n: 2",
+                                 "\n{sub}a:\n{sub}  b: 1"]),
+}
+_BAD = {
+    "parent": st.sampled_from(["a", "null", "Null", "~", "true", "1", "x y", "'w'", "/w", "w#c", ""]),
+    "translation": st.sampled_from(["[1, 2]", "[1, 2, 3, 4]", "[1e400, 0, 0]", "[010, 0, 0]", "[.5, 0, 0]",
+                                    "[1., 0, 0]", "[+1, 0, 0]", "[1E+2, 0, 0]", "[1, [2], 3]", "[1, 2, 3], [4]",
+                                    "[nan, 0, 0]", "[1 2, 3]", "[1,, 2, 3]", "[1, 2, 3,]", "", "{x: 1}",
+                                    "[1, 2, 1" + "0" * 400 + "]"]),
+    "rotation": st.sampled_from(["{axis: [0, 0, 1], angle: 45, angle: 3}", "{wxyz: [0, 0, 0, 0]}", "{wxyz: [1, 0, 0]}",
+                                 "{axis: [0, 0, 1]}", "{wxyz: [1, 0, 0, 0]}}", "{wxyz: [1, 0, 0, 0], rpy: [0, 0, 0]}",
+                                 "{quat: [1, 0, 0, 0]}", "{axis: [1, 2, 3], angle: [1]}", "{angle: 3, axis: [1, 0, 0]}",
+                                 "{axis: [0, 0, 0], angle: 1}", ""]),
+    "metadata": st.sampled_from(["{m: 1, m: 2}", "[1]", "{k: true}", "\n{sub}a: 1\n {sub}b: 2",
+                                 "\n  {sub}a: 1\n{sub}b: 2", "{m: 1}\n{sub}n: 2"]),
+    "joint": st.just("{type: fixed}"),
+}
+
+
+@st.composite
+def _block_scenes(draw: st.DrawFn) -> str:
+    """Scenes in the block shape, most of them valid, with one mistake or other shape now and then."""
+    bad = draw(st.sampled_from([False, False, True]))  # whether mistakes may be drawn at all
+    names = ["w"] + draw(st.lists(st.sampled_from(["a", "b", "c", "d", "e/f", "g.h", "w"][:7 if bad else 6]),
+                                  max_size=6, unique=not bad))
+    indent = draw(st.sampled_from([2, 2, 4]))
+    field_indent = indent + draw(st.sampled_from([2, 2, 2, 4]))
+    lines = ["frametree: 1"] + draw(st.sampled_from([[], ["units: {angle: rad}"], ["units:", "  angle: deg"]]))
+    lines.append("frames:")
+    for k, name in enumerate(names):
+        fields = ["parent"] if k else []  # the first frame is the root: metadata only
+        fields += draw(st.lists(st.sampled_from(["translation", "rotation", "metadata"] if k else ["metadata"]),
+                                max_size=3, unique=True))
+        fields = draw(st.permutations(fields))
+        if bad and draw(st.integers(0, 3)) == 0:
+            fields.append(draw(st.sampled_from(sorted(_BAD))))
+        if not fields:
+            lines.append(" " * indent + name + draw(st.sampled_from([":", ": {}"] + [": {parent: w}"] * bad)))
+            continue
+        lines.append(" " * indent + name + ":")
+        for field in fields:
+            wrong = bad and (field not in _GOOD or draw(st.integers(0, 5)) == 0)
+            value = draw((_BAD if wrong else _GOOD)[field])
+            pad = " " * (field_indent + (draw(st.sampled_from([0, 0, 0, 2, -1])) if bad else 0))
+            value = value.replace("{sub}", " " * (field_indent + 2))
+            lines.append(f"{pad}{field}:" + (" " + value if value and not value.startswith("\n") else value))
+    if draw(st.booleans()):
+        lines.append(draw(st.sampled_from(["# the end", "  # indented comment"] + ["other: 1", "frametree: 1"] * bad)))
+    return "\n".join(lines) + draw(st.sampled_from(["\n", "", "  \n"]))
+
+
+@settings(max_examples=2500, deadline=None)
+@given(_block_scenes())
+def test_what_the_column_reader_takes_the_others_read_alike(text: str) -> None:
+    """The column reader takes only texts in the subset, and reads them as the whole-document
+    reader and the careful path do."""
+    by_columns = _by_columns(text)
+    if by_columns is None:
+        return
+    data = parse_subset(text)
+    assert data is not None, f"the column reader took a text outside the subset:\n{text}"
+    _assert_same_frames(by_columns, _from_data(data))
+    careful = load_text(text, "<t>", try_fast=False)
+    assert by_columns[2:4] == (careful.names, careful.parents) and by_columns[5] == careful.metadata
+    np.testing.assert_array_equal(by_columns[4]._dq, careful.transforms._dq)
+
+
+def test_the_random_block_scenes_reach_the_column_reader() -> None:
+    """The property above is not vacuous: the generator's plain cases are taken."""
+    text = "frametree: 1\nframes:\n  w:\n  a:\n    parent: w\n    translation: [1, 2, 3]\n"
+    assert _by_columns(text) is not None
+    assert _by_columns(text.replace("[1, 2, 3]", "[1, 2, 3]  # c")) is not None

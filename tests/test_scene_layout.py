@@ -16,7 +16,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from frametree import SceneFile, Transform, load_scene
-from frametree._scene._fast import fast_frames, parse_subset
+from frametree._scene._bulk import fast_frames
+from frametree._scene._fast import parse_subset
 from frametree._scene._layout import FramesLayout, NoLayout
 from frametree._scene._yaml import compose_fast
 

@@ -6,6 +6,7 @@ Building or reading a ``Transform`` costs microseconds of checks each time; a fi
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple
 
@@ -15,7 +16,11 @@ from .._errors import FormatError, Problem, TransformError
 from .._transform import Transform
 from .._graph import FrameTree
 
-__all__ = ["Edge", "edges_of", "edges_of_samples", "from_xyzw", "in_bulk"]
+__all__ = ["MAX_JOINT_STEP", "Edge", "edges_of", "edges_of_samples", "from_xyzw", "in_bulk", "pose_samples"]
+
+#: The largest turn of a moving joint between two samples written for formats that
+#: interpolate poses (glTF's LINEAR, tf2's lookup), which turn the short way.
+MAX_JOINT_STEP = math.pi / 2
 
 
 class Edge(NamedTuple):
@@ -40,6 +45,29 @@ def edges_of(tree: FrameTree) -> list[Edge]:
 def edges_of_samples(parent: str, child: str, samples: Transform) -> list[Edge]:
     """One edge ``parent -> child`` for each transform of the stack ``samples``."""
     return [Edge(parent, child, t, r) for t, r in _numbers(samples)]
+
+
+def pose_samples(tree: FrameTree, name: str) -> tuple[np.ndarray, Transform]:
+    """Moving frame ``name``'s stamps and edges, for a format that interpolates poses.
+
+    Its samples, and, for a moving revolute or continuous joint interpolated linearly
+    in joint space, samples in between wherever it turns more than ``MAX_JOINT_STEP``
+    from one to the next: interpolating the poses then follows the joint, the long way
+    round where it went that way (a turn about one axis, slerped, is the joint's angle
+    interpolated), where the samples alone would turn the short way.
+    """
+    stamps, samples = tree.samples(name)
+    joint = tree.joint(name)
+    if (joint is None or joint.type not in ("revolute", "continuous") or tree.interpolation(name) != "linear"
+            or len(stamps) < 2):
+        return stamps, samples
+    steps = np.ceil(np.abs(np.diff(tree.joint_samples(name)[1])) / MAX_JOINT_STEP).astype(np.int64)
+    if (steps <= 1).all():
+        return stamps, samples
+    times = np.concatenate([np.linspace(a, b, max(k, 1), endpoint=False)
+                            for a, b, k in zip(stamps[:-1].tolist(), stamps[1:].tolist(), steps.tolist())]
+                           + [stamps[-1:]])
+    return times, tree.pose(name, relative_to=tree.parent(name), at=times)  # type: ignore[arg-type]
 
 
 def _numbers(stack: Transform) -> zip[tuple[list[float], list[float]]]:

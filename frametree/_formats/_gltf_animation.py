@@ -45,6 +45,7 @@ from .._interpolate import sample
 from .._quaternion import dq_from_rt, dq_translation
 from .._transform import Transform
 from .._graph import FrameTree
+from ._edges import pose_samples
 from ._json import Checker, read_bytes, type_name
 
 __all__ = ["SCALE_TOL", "UNIT_TOL", "Motion", "Buffers", "encode", "motions", "apply", "choose"]
@@ -344,7 +345,7 @@ def encode(tree: FrameTree, index: dict[str, int]) -> tuple[dict[str, Any], byte
     moving = [name for name in index if tree.is_dynamic(name) and tree.time_range(name) is not None]
     if not moving:
         return None
-    held = {name: tree.samples(name) for name in moving}
+    held = {name: pose_samples(tree, name) for name in moving}
     t0 = min(float(stamps[0]) for stamps, _ in held.values())
     blob = bytearray()
     accessors: list[dict[str, Any]] = []

@@ -31,7 +31,7 @@ from .._errors import CycleError, FormatError, FrameTreeError, Problem
 from .._scene._atomic import atomic_write
 from .._transform import Transform
 from .._graph import FrameTree
-from ._edges import Edge, edges_of, edges_of_samples, from_xyzw, in_bulk
+from ._edges import Edge, edges_of, edges_of_samples, from_xyzw, in_bulk, pose_samples
 from ._json import Checker, parse_json, read_bytes, type_name
 
 __all__ = ["TfSample", "dumps_tf_json", "load_tf_frames", "load_tf_json", "read_tf_json",
@@ -289,7 +289,7 @@ def dumps_tf_json(tree: FrameTree, *, stamp_ns: int = 0, ros: int = 2) -> str:
         if not tree.is_dynamic(edge.child):
             transforms.append(_message(edge, stamp_ns, ros))
             continue
-        stamps, samples = tree.samples(edge.child)
+        stamps, samples = pose_samples(tree, edge.child)
         if stamps.size and stamps[0] < 0:
             raise FrameTreeError(f"frame {edge.child!r}: a ROS stamp is a time >= 0, got a sample at "
                                  f"t={float(stamps[0])!r} s")

@@ -344,6 +344,20 @@ class JointFrames:
             self._stamp[k] = version
             self._reanchor(k)
 
+    def _joint_remove_sample(self, i: int, t: float) -> None:
+        """``remove_sample`` for moving joint slot ``i``: its position at ``t``, and its followers'."""
+        joint = self._joints.joint[i]
+        if joint.mimic is not None:
+            raise FrameTreeError(f"joint {joint.name!r} mimics {joint.mimic.joint!r}: its positions are that "
+                                 "one's; drop the sample there")
+        version = self._bump()
+        for k in self._with_followers(i):
+            history = self._dynamic[k]
+            history.remove(t)
+            self._joints.joint[k] = dataclasses.replace(self._joints.joint[k], position=history.latest_position())
+            self._local[k] = self._joints.edge(k)
+            self._stamp[k] = version
+
     def _joint_static(self, name: str, i: int, transform: Any) -> None:
         """``make_static`` for joint frame ``name`` (slot ``i``): it and its followers keep their newest positions."""
         joint = self._joints.joint[i]

@@ -114,15 +114,13 @@ class MovingFrames:
         """Drop dynamic frame ``name``'s sample at ``stamp`` (exactly that time, in seconds).
 
         Its last sample stays: to drop that too, turn the frame static (``make_static``)
-        or remove the frame.
+        or remove the frame. On a moving joint the sample is a joint position, dropped with
+        the positions at ``stamp`` of the joints that mimic it.
         """
         i = self._id(name)
         history = self._dynamic.get(i)
         if history is None:
             raise FrameTreeError(f"frame {name!r} is static: it holds one transform, not samples")
-        if i in self._joints:
-            raise FrameTreeError(f"frame {name!r} is a moving joint: its samples are positions, which "
-                                 "remove_sample does not drop; set a new position at that stamp instead")
         t = float(seconds(stamp, f"frame {name!r}: stamp"))
         if t not in history.stamps:
             raise FrameTreeError(f"frame {name!r} has no sample at t={t:g}; its samples are at "
@@ -130,6 +128,9 @@ class MovingFrames:
         if len(history) == 1:
             raise FrameTreeError(f"frame {name!r}: t={t:g} is its only sample; keep a pose with "
                                  f"make_static({name!r}) or remove the frame")
+        if i in self._joints:
+            self._joint_remove_sample(i, t)
+            return
         history.remove(t)
         self._local[i] = history.latest()
         self._stamp[i] = self._bump()

@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 
 from .._graph import FrameTree
-from ._fast import fast_frames
+from ._bulk import fast_frames
 from ._text import DEFAULT_MAX_ALIAS_NODES, DEFAULT_MAX_BYTES, read_text
 
 __all__ = ["load_scene", "loads_scene"]

@@ -15,8 +15,8 @@ YAML 1.2 and JSON agree once the words are quoted, so this module
    from the indentation in bulk (numpy; line by line only where the indentation is
    not the same at every depth), and the one-line values are checked and their words
    quoted in bulk (duplicate keys refused);
-3. converts the frames in bulk, without pydantic, for the common pose forms (translation,
-   ``wxyz``, ``xyzw``, ``axis``/``angle``, ``rpy``), refusing every other shape.
+3. gives the key lines (``key_lines``) and the reading of any run of them (``document``)
+   to ``_bulk``, which reads the frames of the common shapes column by column.
 
 Whatever it refuses, or anything that goes wrong after (a zero quaternion, a cycle, an
 unknown parent, bad metadata), goes to the careful path (``_load``), which re-reads the
@@ -30,19 +30,15 @@ loads them.
 
 from __future__ import annotations
 
-import gc
 import json
 import re
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
-from .._errors import FrameTreeError, TransformError
-from .._graph import FrameTree
-from .._transform import Transform
-from ._text import SCENE_VERSION
-
-__all__ = ["KeyRow", "fast_frames", "key_rows", "parse_subset"]
+__all__ = ["MAX_DEPTH", "KeyLines", "KeyRow", "Refuse", "document", "key_lines", "key_rows", "parse_subset",
+           "plain_words"]
 
 _CONSTANTS = ("true", "True", "TRUE", "false", "False", "FALSE", "Null", "NULL")
 _CONSTANT_KEYS = frozenset(_CONSTANTS + ("null",))
@@ -51,21 +47,21 @@ _CONSTANT = re.compile(r"(?<![\w./-])(?:true|True|TRUE|false|False|FALSE|Null|NU
 # Groups: indentation, key, the spaces after the colon, the value (with any spaces after it).
 _LINES = re.compile(r"^(?:( *)([A-Za-z_/][\w./-]*):(?:([ ]+)([^#\n]*))?(?:[ ]+#[^\n]*)?| *(?:#[^\n]*)?)$",
                     re.MULTILINE | re.ASCII)
-_MAX_DEPTH = 32  # levels of block mappings, and openings per flow value: far below _nesting's limit
+MAX_DEPTH = 32  # levels of block mappings, and openings per flow value: far below _nesting's limit
 
 
-class _Refuse(Exception):
-    """Not the subset: the careful path reads this text."""
+class Refuse(Exception):
+    """Not the subset (or not a shape the bulk conversion takes): another path reads this text."""
 
 
 def _refuse_constant(name: str) -> Any:
-    raise _Refuse(name)  # JSON's NaN, Infinity, -Infinity are words in YAML
+    raise Refuse(name)  # JSON's NaN, Infinity, -Infinity are words in YAML
 
 
 def _pairs(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     out = dict(pairs)
     if len(out) != len(pairs):
-        raise _Refuse("duplicate key in a flow mapping")
+        raise Refuse("duplicate key in a flow mapping")
     return out
 
 
@@ -73,47 +69,54 @@ def parse_subset(text: str) -> Any:
     """The data of ``text`` if it is in the subset (the same data ruamel's safe load gives),
     else ``None``."""
     try:
-        return _parse(text)
-    except (_Refuse, ValueError, IndexError, RecursionError):
+        return document(*key_lines(text))
+    except (Refuse, ValueError, IndexError, RecursionError):
         return None
 
 
-def _parse(text: str) -> Any:
-    """Turn the block structure into one flow document and read that with one ``json.loads``.
+#: The key lines of a text: each one's indentation, key, and value (``""``: none), comments cut.
+KeyLines = tuple[np.ndarray, tuple[str, ...], list[str]]
 
-    Every line must match ``_LINES`` (one ``findall``); the indentation says where block
-    mappings open and close (``_tails``). The one-line values are checked and their words
-    quoted in bulk (``_quoted``), so no line can reach into another.
-    """
+
+def key_lines(text: str) -> KeyLines:
+    """The key lines of ``text``, refusing (``Refuse``) unless every line matches ``_LINES``
+    (one ``findall``) and no key is a word YAML reads as other than a string."""
     rows = _LINES.findall(text)
     if len(rows) != text.count("\n") + 1:
-        raise _Refuse("not 'key: value' lines")
+        raise Refuse("not 'key: value' lines")
     keyed = [row for row in rows if row[1]]
     if not keyed:
-        raise _Refuse("empty")
+        raise Refuse("empty")
     del rows
     spaces, keys, gaps, raw = zip(*keyed)
     del keyed, gaps  # (every name let go as soon as it is used: big files hold millions of strings)
     if not _CONSTANT_KEYS.isdisjoint(keys):
-        raise _Refuse("a key that is not a string")
+        raise Refuse("a key that is not a string")
     indents = np.fromiter(map(len, spaces), dtype=np.int64, count=len(spaces))
     del spaces
     # a value keeps spaces after it only before a comment after two spaces, or at a line's end
-    values = [v.rstrip(" ") for v in raw] if "  #" in text or " \n" in text or text[-1:] == " " else raw
-    del raw
+    values = [v.rstrip(" ") for v in raw] if "  #" in text or " \n" in text or text[-1:] == " " else list(raw)
+    return indents, keys, values
+
+
+def document(indents: np.ndarray, keys: Sequence[str], values: list[str]) -> Any:
+    """The data of key lines (``key_lines``, or a run of them whose first line is the least
+    indented), read as one flow document with one ``json.loads``.
+
+    The indentation says where block mappings open and close (``_tails``). The one-line
+    values are checked and their words quoted in bulk (``_quoted``), so no line can reach
+    into another. Refuses (``Refuse`` or ``ValueError``) what is not in the subset.
+    """
     lengths = np.fromiter(map(len, values), dtype=np.int64, count=len(values))
-    joined = "\n".join(values)
-    del values
-    values = _quoted(joined, lengths)
-    del joined
+    values = _quoted("\n".join(values), lengths)
     tails = _tails(indents, lengths > 0)
     doc = '{"' + "".join([k + '": ' + v + tail for k, v, tail in zip(keys, values, tails)])
-    del keys, values, tails
+    del values, tails
     return json.loads(doc, object_pairs_hook=_pairs, parse_constant=_refuse_constant)
 
 
 # What follows a key's value in the flow document: the braces that close, then the next key's quote.
-_CLOSING = ["}" * k + ', "' for k in range(_MAX_DEPTH + 1)]
+_CLOSING = ["}" * k + ', "' for k in range(MAX_DEPTH + 1)]
 _NULL_CLOSING = ["null" + c for c in _CLOSING]
 
 
@@ -126,10 +129,10 @@ def _tails(indents: np.ndarray, valued: np.ndarray) -> list[str]:
     rank = index.reshape(-1)
     step = np.diff(rank)
     deeper = np.flatnonzero(step > 0)
-    if rank[0] == 0 and (step[deeper] == 1).all() and rank.max() < _MAX_DEPTH:
+    if rank[0] == 0 and (step[deeper] == 1).all() and rank.max() < MAX_DEPTH:
         # every block at one depth is indented alike (the usual file): the depth is the rank
         if valued[deeper].any():
-            raise _Refuse("a deeper line under a key with a value")
+            raise Refuse("a deeper line under a key with a value")
         closing = np.append(np.maximum(-step, 0), 0)
         tails = [(_CLOSING if v else _NULL_CLOSING)[c] for v, c in zip(valued.tolist(), closing.tolist())]
         depth_at_end = int(rank[-1]) + 1
@@ -141,20 +144,20 @@ def _tails(indents: np.ndarray, valued: np.ndarray) -> list[str]:
             indent = int(indents[i])
             if indent > stack[-1]:  # line i opens the block mapping of the key above it
                 if valued[i - 1]:
-                    raise _Refuse("a deeper line under a key with a value")
+                    raise Refuse("a deeper line under a key with a value")
                 deeper.append(i - 1)
                 stack.append(indent)
-                if len(stack) > _MAX_DEPTH:
-                    raise _Refuse("nested deeply")
+                if len(stack) > MAX_DEPTH:
+                    raise Refuse("nested deeply")
             else:
                 closed = 0
                 while indent < stack[-1]:
                     stack.pop()
                     closed += 1
                     if not stack:
-                        raise _Refuse("indentation")
+                        raise Refuse("indentation")
                 if indent != stack[-1]:
-                    raise _Refuse("indentation")
+                    raise Refuse("indentation")
                 tails[i - 1] = (_CLOSING if valued[i - 1] else _NULL_CLOSING)[closed]
         depth_at_end = len(stack)
     for i in np.asarray(deeper).tolist():
@@ -184,31 +187,31 @@ def _quoted(joined: str, lengths: np.ndarray) -> list[str]:
 
     All over their joined text at once: only the characters of ``_ALLOWED``, a colon only
     before a space, no ``true``/``false``/``Null`` (YAML's spellings JSON does not share);
-    the bracket depth never goes below zero nor past ``_MAX_DEPTH``, is zero at the end of
+    the bracket depth never goes below zero nor past ``MAX_DEPTH``, is zero at the end of
     every value, and comes back to zero once per collection (at its end); a word holds no
     bracket, space, comma or colon. A word is a run of word characters that starts with a
     letter, ``_`` or ``/`` (so numbers stay numbers), except ``null``.
     """
     if not joined.isascii() or (any(c in joined for c in _CONSTANTS) and _CONSTANT.search(joined)):
-        raise _Refuse("outside the subset")
+        raise Refuse("outside the subset")
     b = np.frombuffer(joined.encode("ascii"), dtype=np.uint8)
     colons = np.flatnonzero(b == ord(":"))
     if not _ALLOWED[b].all() or (len(colons) and (colons[-1] + 1 == len(b) or (b[colons + 1] != ord(" ")).any())):
-        raise _Refuse("outside the subset")
+        raise Refuse("outside the subset")
     del colons
     opens, closes = _OPEN[b], _CLOSE[b]
-    # steps of one: a depth past the limit passes _MAX_DEPTH + 1 first, so int8 cannot wrap unseen
+    # steps of one: a depth past the limit passes MAX_DEPTH + 1 first, so int8 cannot wrap unseen
     depth = np.cumsum(opens.view(np.int8) - closes.view(np.int8), dtype=np.int8)
     ends = np.cumsum(lengths + 1) - 1  # just past each value
     starts = ends - lengths
     filled = lengths > 0
     starts, ends = starts[filled], ends[filled]
     collection = _OPEN[b[starts]]
-    if len(starts) and (depth.min() < 0 or depth.max() > _MAX_DEPTH or depth[ends - 1].any()
+    if len(starts) and (depth.min() < 0 or depth.max() > MAX_DEPTH or depth[ends - 1].any()
                    or (_CLOSE[b[ends - 1]] != collection).any()
                    or int(np.count_nonzero(closes & (depth == 0))) != int(collection.sum())
                    or np.add.reduceat(_NOT_IN_WORD[b], starts, dtype=np.int64)[~collection].any()):
-        raise _Refuse("not one value per line")
+        raise Refuse("not one value per line")
     del opens, closes, depth, collection
     inside = _IN_WORD[b]
     edge = np.flatnonzero(np.diff(np.concatenate([[False], inside, [False]]).view(np.int8)))
@@ -224,6 +227,21 @@ def _quoted(joined: str, lengths: np.ndarray) -> list[str]:
     return str(memoryview(np.insert(b, quotes, ord('"'))), "ascii").split("\n")
 
 
+def plain_words(values: list[str]) -> bool:
+    """Whether each of ``values`` is one plain word that YAML reads as a string and
+    ``_quoted`` would quote: word characters, the first a letter, ``_`` or ``/``, and not
+    a word such as ``null`` or ``true``."""
+    joined = "\n".join(values)
+    if not values or not joined.isascii() or not _CONSTANT_KEYS.isdisjoint(values):
+        return False
+    lengths = np.fromiter(map(len, values), dtype=np.int64, count=len(values))
+    if not lengths.all():
+        return False
+    b = np.frombuffer(joined.encode("ascii"), dtype=np.uint8)
+    starts = np.concatenate([[0], np.cumsum(lengths + 1)[:-1]])
+    return int(np.count_nonzero(_IN_WORD[b])) == len(b) - len(values) + 1 and bool(_WORD_START[b[starts]].all())
+
+
 #: A key line: (line number, indent, key, column where its value starts, the value's text or "").
 KeyRow = tuple[int, int, str, int, str]
 
@@ -236,122 +254,3 @@ def key_rows(text: str) -> list[KeyRow]:
     return [(number, len(spaces), key, len(spaces) + len(key) + 1 + len(gap) if value.strip(" ") else -1,
              value.rstrip(" "))
             for number, (spaces, key, gap, value) in enumerate(_LINES.findall(text)) if key]
-
-
-# ---------------------------------------------------------------- bulk conversion
-_FRAME_KEYS = frozenset(("parent", "translation", "rotation", "metadata"))
-_ROTATIONS = {"wxyz": 4, "xyzw": 4, "rpy": 3}
-
-
-def _floats(rows: list[Any], width: int) -> np.ndarray:
-    """Rows of ``width`` numbers (never bools, never strings) as a float array, or refuse."""
-    # The parse gives int, float, str, None, list or dict (true and false are refused there):
-    # None, containers and most words fail here; the words float() reads (nan, inf,
-    # infinity) are not finite, so they are refused below.
-    out = np.array(rows, dtype=float)
-    if out.shape != (len(rows), width) or not np.isfinite(out).all():
-        raise _Refuse("not finite")
-    return out
-
-
-def fast_frames(text: str) -> tuple[FrameTree, str, list[str], list[str | None], Transform,
-                                    list[dict[str, Any] | None]] | None:
-    """The tree of ``text`` and what saving needs, or ``None`` to take the careful path.
-
-    Returns ``(tree, angle_unit, names, parents, transforms, metadata)``.
-    """
-    was_enabled = gc.isenabled()
-    gc.disable()  # millions of small objects, none of them cyclic: collecting is wasted time
-    try:
-        data = parse_subset(text)
-        return None if data is None else _frames(data)
-    except (_Refuse, FrameTreeError, TransformError, ValueError, TypeError):
-        return None
-    finally:
-        if was_enabled:
-            gc.enable()
-
-
-def _frames(data: dict[str, Any]) -> tuple[FrameTree, str, list[str], list[str | None], Transform,
-                                           list[dict[str, Any] | None]]:
-    if not data.keys() <= {"frametree", "units", "frames"} or "frames" not in data:
-        raise _Refuse("top-level keys")
-    if type(data.get("frametree")) is not int or data["frametree"] != SCENE_VERSION:
-        raise _Refuse("version")
-    units = data.get("units", {})
-    if type(units) is not dict or not units.keys() <= {"angle", "length"}:
-        raise _Refuse("units")
-    angle_unit = units.get("angle", "deg")
-    length_unit = units.get("length", "m")
-    if angle_unit not in ("deg", "rad") or type(length_unit) is not str or not length_unit:
-        raise _Refuse("units")
-    frames = data["frames"] or {}
-    if type(frames) is not dict:
-        raise _Refuse("frames")
-    n = len(frames)
-    names = list(frames)
-    parents: list[str | None] = [None] * n
-    metadata: list[dict[str, Any] | None] = [None] * n
-    has_t: list[int] = []
-    t_rows: list[Any] = []
-    forms: dict[str, tuple[list[int], list[Any], list[Any]]] = {}
-    for i, body in enumerate(frames.values()):
-        if body is None:
-            continue
-        if type(body) is not dict or not body.keys() <= _FRAME_KEYS:
-            raise _Refuse("frame keys")
-        parent = body.get("parent")
-        if parent is None:
-            if len(body) > ("metadata" in body) + ("parent" in body):
-                raise _Refuse("a root with a pose")
-        elif type(parent) is not str:  # (empty names cannot be written in the subset)
-            raise _Refuse("parent")
-        parents[i] = parent
-        if "metadata" in body:
-            meta = body["metadata"]
-            if meta is not None and type(meta) is not dict:
-                raise _Refuse("metadata")
-            metadata[i] = meta
-        if "translation" in body:
-            has_t.append(i)
-            t_rows.append(body["translation"])
-        if "rotation" in body:
-            rotation = body["rotation"]
-            if type(rotation) is not dict:
-                raise _Refuse("rotation")
-            if len(rotation) == 1:
-                ((form, value),) = rotation.items()
-                if form not in _ROTATIONS:
-                    raise _Refuse("rotation form")
-                extra = None
-            elif len(rotation) == 2 and "axis" in rotation and "angle" in rotation:
-                form, value, extra = "axis", rotation["axis"], rotation["angle"]
-            else:
-                raise _Refuse("rotation form")
-            group = forms.setdefault(form, ([], [], []))
-            group[0].append(i)
-            group[1].append(value)
-            group[2].append(extra)
-    translations = np.zeros((n, 3))
-    if has_t:
-        translations[has_t] = _floats(t_rows, 3)
-    dq = np.tile(np.array([1.0, 0, 0, 0, 0, 0, 0, 0]), (n, 1))
-    moved = np.zeros(n, dtype=bool)
-    moved[has_t] = True
-    degrees = angle_unit == "deg"
-    for form, (idx, values, extras) in forms.items():
-        t = translations[idx]
-        if form == "axis":
-            angles = _floats([[a] for a in extras], 1)[:, 0]
-            tf = Transform.from_axis_angle(_floats(values, 3), angles, degrees=degrees, translation=t)
-        elif form == "rpy":
-            tf = Transform.from_rpy(_floats(values, 3), degrees=degrees, translation=t)
-        else:
-            tf = Transform.from_quaternion(_floats(values, 4), order=form, translation=t)
-        dq[idx] = tf._dq
-        moved[idx] = False
-    if moved.any():
-        dq[moved] = Transform.from_translation(translations[moved])._dq
-    transforms = Transform._wrap(dq)  # unit rows, each from a checking constructor
-    tree = FrameTree.from_frames(names, parents, transforms, metadata=metadata, length_unit=length_unit)
-    return tree, angle_unit, names, parents, transforms, metadata

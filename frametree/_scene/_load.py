@@ -26,7 +26,7 @@ from .._errors import FrameTreeError, Problem, SceneError
 from .._names import name_problem
 from .._transform import Transform
 from .._graph import FrameTree
-from ._fast import fast_frames
+from ._bulk import fast_frames
 from ._convert import Motion, apply_joints, convert_frames, convert_keyframes
 from ._models import METADATA_CHECKED_LATER, SCENE_VERSION, FrameModel, SceneModel
 from ._problems import loc_text, problems_from_validation, show

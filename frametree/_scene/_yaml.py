@@ -149,6 +149,13 @@ def yaml_error_problem(exc: Exception, source: str, text: str | None = None) -> 
             if line <= len(lines) and lines[line - 1][column - 1:column] == "\t":
                 what += " (a tab: YAML indents with spaces only; expected spaces, got a tab)"
         return Problem(f"YAML syntax: {what}", file=source, line=line, column=column)
+    position, code = getattr(exc, "position", None), getattr(exc, "character", None)
+    if text is not None and isinstance(position, int) and isinstance(code, int) and 0 <= position < len(text):
+        # the reader's error (a control character, say) gives an offset, not a line
+        line = text.count("\n", 0, position) + 1
+        column = position - text.rfind("\n", 0, position)
+        return Problem(f"YAML syntax: unacceptable character #x{code:04x}: {getattr(exc, 'reason', 'not allowed')}",
+                       file=source, line=line, column=column)
     return Problem(f"YAML syntax: {' '.join(str(exc).split())}", file=source)
 
 
