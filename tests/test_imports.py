@@ -1,0 +1,48 @@
+"""What a query imports: ``frametree where`` on a plain scene file, and ``load_scene``.
+
+The issue's goal is a query in under 2x the time of ``python -c "import numpy"`` (timed
+in ``bench/``, not here); what this file checks is the cause that must not come back:
+the service, the YAML round-trip machinery (ruamel, pydantic) and networkx's algorithms
+are not imported to answer a query on a plain file. (Keyframes are block sequences,
+which the fast path leaves to the careful one: a query on a moving frame's file loads
+ruamel and pydantic.) The oracle is the interpreter's own
+``-X importtime`` list of every module imported.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+HEAVY = ("pydantic", "ruamel", "networkx", "fastapi", "starlette", "uvicorn", "httpx", "zenoh", "matplotlib",
+         "scipy")
+
+
+def _imported(*args: str) -> set[str]:
+    proc = subprocess.run([sys.executable, "-X", "importtime", *args], capture_output=True, text=True,
+                          cwd=ROOT, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return {line.rsplit("|", 1)[1].strip() for line in proc.stderr.splitlines() if line.startswith("import time:")}
+
+
+@pytest.mark.parametrize("args", [
+    ("-m", "frametree", "where", "prop", "--in", "scene", "--scene", "scenes/prop_in_container.yaml"),
+    ("-c", "import frametree; frametree.load_scene('scenes/prop_in_container.yaml')"),
+])
+def test_a_query_on_a_plain_file_imports_nothing_heavy(args: tuple[str, ...]) -> None:
+    modules = _imported(*args)
+    assert "numpy" in modules and "frametree._scene._bulk" in modules  # the list is read at all
+    heavy = sorted(m for m in modules if m.split(".")[0] in HEAVY)
+    assert not heavy, f"a query imported {heavy[:10]}"
+
+
+def test_the_careful_path_still_loads_what_it_needs() -> None:
+    """A file the fast path leaves alone (anchors) is read by ruamel and pydantic, imported then."""
+    script = ("import frametree, sys\n"
+              "t = frametree.loads_scene('frametree: 1\\nframes:\\n  w: &r {}\\n  a: {parent: w}\\n')\n"
+              "assert 'ruamel' in sys.modules and 'pydantic' in sys.modules\n")
+    assert "ruamel.yaml" in _imported("-c", script)
