@@ -322,7 +322,12 @@ class Client:
         ``samples`` are dicts ``{"frame", "stamp", <pose form>}`` or stacks ``{"frame",
         "stamps", "dual_quaternions"}`` (see ``sample_list``; lists or arrays);
         ``declare`` dicts ``{"frame", "parent", "interpolation"}``. Samples live in the
-        service's memory only, within its history window. Returns ``{"accepted", "seq"}``.
+        service's memory only, within its history window. Returns ``{"accepted", "seq"}``:
+        ``accepted`` counts the samples taken, every one sent (0 for empty stacks of live
+        frames, which change nothing); a sample the window would drop at once (older
+        than the window before its frame's newest sample, held or sent with it) is
+        refused with the whole batch, as is a stack, empty or not, of a frame that is
+        not live. ``seq`` is the batch's event (the latest event if nothing changed).
 
         When every item is a stack, the batch is sent packed (raw float64,
         ``application/x-frametree-samples``): the same samples, checked the same way,

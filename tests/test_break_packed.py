@@ -116,12 +116,13 @@ def test_a_bad_packed_body_is_a_located_4xx_and_changes_nothing(server, name):
     assert _snapshot(server) == before
 
 
-def test_empty_stacks_of_an_unknown_frame_are_nothing_as_in_json(server):
-    """10^6 entries of zero samples: no hang, no error (the JSON form's empty stacks are
-    the same no-op), nothing changes."""
+def test_empty_stacks_of_an_unknown_frame_are_refused_as_in_json(server):
+    """10^6 entries of zero samples of an unknown frame: no hang, refused as one sample of
+    it would be (an empty stack names its frame, as the JSON form's does), nothing changes."""
     before = _snapshot(server)
     r = _post(server, _body({"samples": [{"frame": "nope", "count": 0}] * 10**6}))
-    assert r.status_code == 200 and r.json()["accepted"] == 0
+    assert (r.status_code, r.json()["error"], r.json()["frame"]) == (404, "unknown_frame", "nope")
+    assert r.json()["detail"].startswith("samples[0]: unknown frame 'nope'")
     assert _snapshot(server) == before
 
 

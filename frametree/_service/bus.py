@@ -17,7 +17,10 @@
 No echo: what came from the bus is not sent back to it (its event's ``source`` says
 so), and the bridge's subscriber takes only other sessions' messages. A message the
 service cannot take (bad payload, unknown parent, a frame of the file) is logged on
-``frametree.bus`` and dropped.
+``frametree.bus`` and dropped, as ``POST /samples`` refuses it: an empty message for a
+frame that is not live yet too (it declares nothing), and one with a sample the history
+window would drop at once (older than the window before the frame's newest sample,
+held or in the message).
 """
 
 from __future__ import annotations
@@ -154,7 +157,12 @@ class Bridge:
         self._loop.call_soon_threadsafe(self._ingest, frame, batch)
 
     def _ingest(self, frame: str, batch: Batch) -> None:
-        """Bus samples into the service, as ``POST /samples`` adds them (on the loop)."""
+        """Bus samples into the service, as ``POST /samples`` adds them (on the loop); a message
+        with no samples declares nothing (it changes nothing for a live frame)."""
+        if not len(batch.stamps) and frame not in self.live.frames:
+            log.warning("ignored bus samples of %r: none, and it is not a live frame (an empty message "
+                        "declares nothing)", frame)
+            return
         try:
             event = self.live.ingest(self.ctx.live().tree, batch)
         except (ft.FrameTreeError, HTTPProblem) as exc:

@@ -15,8 +15,13 @@ The same batch may come packed (``Content-Type: application/x-frametree-samples`
 sends for stacks: no float to parse, so the GIL, and with it the event loop, is free).
 A sample's frame must be live: declared before, or in ``declare`` of the same request
 (declaring a live frame again with the same parent and interpolation is allowed and
-does nothing). The batch is all or nothing: one bad sample, an unknown frame, a sample
-older than the history window, and nothing changes; the error names it.
+does nothing). An empty stack names its frame all the same (it is refused for a frame
+that is not live, and changes nothing for one that is). The batch is all or nothing:
+one bad sample, an unknown frame, a sample older than the history window, and nothing
+changes; the error names it. The window is counted from the frame's newest sample once
+the batch is in (held before or in the batch itself), so a batch whose own samples
+span more than the window, a new frame's first one too, is refused: no sample of an
+accepted batch is dropped at once, and the reply's ``accepted`` counts samples held.
 
 A live frame is a dynamic frame of the served tree, below any frame (static or live),
 but only in memory: it is not in the scene file, it is gone when the service stops,
@@ -129,9 +134,10 @@ class LiveFrames:
     def ingest(self, tree: ft.FrameTree, batch: Batch) -> dict[str, Any] | None:
         """Apply one checked batch to ``tree``, all or nothing; its ``samples`` event.
 
-        Everything is checked before anything changes: declarations, that every
-        sample's frame is live, that no sample is older than the window allows.
-        Runs on the event loop, without awaiting, so readers see all of it or none.
+        Everything is checked before anything changes: declarations, that every frame
+        the samples name is live (an empty stack's too), that no sample is older than
+        the window allows once the batch is in. Runs on the event loop, without
+        awaiting, so readers see all of it or none.
         """
         stamps, transforms = batch.stamps, batch.transforms
         new: dict[str, tuple[str, str]] = {}
@@ -149,21 +155,15 @@ class LiveFrames:
             if parent not in tree and parent not in new:
                 raise ft.UnknownFrameError(parent, f"declare[{k}]: live frame {name!r}: unknown parent {parent!r}")
             new[name] = (parent, interpolation)
-        for name, rows in batch.groups.items():
+        for name, i in batch.named.items():
             if name not in self.frames and name not in new:
                 if name in tree:
-                    raise ft.FrameTreeError(f"samples[{rows[0]}]: frame {name!r} is not a live frame (it is in "
+                    raise ft.FrameTreeError(f"samples[{i}]: frame {name!r} is not a live frame (it is in "
                                             "the scene file); declare a live frame to stream samples to")
-                raise ft.UnknownFrameError(name, f"samples[{rows[0]}]: unknown frame {name!r} (declare it "
+                raise ft.UnknownFrameError(name, f"samples[{i}]: unknown frame {name!r} (declare it "
                                            "in the same request: {\"declare\": [{\"frame\", \"parent\"}]})")
-            if name in self.frames:
-                span = tree.time_range(name)
-                oldest = float(np.min(stamps[rows]))
-                if span is not None and oldest < span[1] - self.history:
-                    k = int(rows[int(np.argmin(stamps[rows]))])
-                    raise ft.FrameTreeError(
-                        f"samples[{k}]: frame {name!r}: a sample at t={oldest!r} is older than the history "
-                        f"window allows ({self.history:g} s before its newest sample, at t={span[1]!r})")
+        for name, rows in batch.groups.items():
+            self._check_window(tree, name, batch, rows)
         tree.history = self.history
         for name, (parent, interpolation) in new.items():
             self._add(tree, name, parent, interpolation)
@@ -177,25 +177,59 @@ class LiveFrames:
                 "declared": [{"frame": n, "parent": p, "interpolation": i} for n, (p, i) in new.items()],
                 RAW_FRAMES: SampleFrames(batch.frames)}
 
+    def _check_window(self, tree: ft.FrameTree, name: str, batch: Batch, rows: np.ndarray) -> None:
+        """Refuse the batch if the window, counted from ``name``'s newest sample once ``rows`` are
+        in, would drop one of them at once (the tree keeps stamps from newest - history on)."""
+        sent = batch.stamps[rows]
+        span = tree.time_range(name) if name in self.frames else None
+        newest = float(sent.max()) if span is None else max(float(sent.max()), float(span[1]))
+        oldest = int(np.argmin(sent))
+        if sent[oldest] < newest - self.history:
+            whose = "held" if span is not None and newest == float(span[1]) else "in this batch"
+            raise ft.FrameTreeError(
+                f"{batch.place(int(rows[oldest]))}: frame {name!r}: a sample at t={float(sent[oldest])!r} is older "
+                f"than the history window allows ({self.history:g} s before its newest sample, at t={newest!r}, "
+                f"{whose}); it would be dropped at once, so nothing was taken (send at most "
+                f"{self.history:g} s of a frame's samples at a time)")
+
 
 @dataclass
 class Batch:
     """One ``POST /samples`` body, checked: declarations, each frame's rows, the samples,
-    and each frame's stamps and dual quaternions (for its event)."""
+    each frame's stamps and dual quaternions (for its event), the body's items ``(frame,
+    number of samples, whether a stack)`` in order, and each frame they name (an empty
+    stack's too) with the index of its first item."""
 
     declare: list[tuple[str, str, str]]
     groups: dict[str, np.ndarray]
     stamps: np.ndarray
     transforms: ft.Transform
     frames: dict[str, tuple[np.ndarray, np.ndarray]]
+    items: list[tuple[str, int, bool]]
+    named: dict[str, int]
 
     @classmethod
     def of(cls, declare: list[tuple[str, str, str]], names: list[str], stamps: np.ndarray,
-           transforms: ft.Transform) -> Batch:
-        """The batch of checked ``declare`` and samples (off the event loop, or briefly on it)."""
+           transforms: ft.Transform, items: list[tuple[str, int, bool]] | None = None) -> Batch:
+        """The batch of checked ``declare`` and samples (off the event loop, or briefly on it);
+        ``items`` by default: one single sample an item."""
         groups = _groups(names)
         dq = transforms.dual_quaternion.reshape(-1, 8)
-        return cls(declare, groups, stamps, transforms, {n: (stamps[rows], dq[rows]) for n, rows in groups.items()})
+        items = [(n, 1, False) for n in names] if items is None else items
+        named: dict[str, int] = {}
+        for i, (name, _, _) in enumerate(items):
+            named.setdefault(name, i)
+        return cls(declare, groups, stamps, transforms, {n: (stamps[rows], dq[rows]) for n, rows in groups.items()},
+                   items, named)
+
+    def place(self, row: int) -> str:
+        """Where sample ``row`` (of all, in order) is in the body: ``samples[i].stamps[j]`` or ``samples[i].stamp``."""
+        start = 0
+        for i, (_, n, stacked) in enumerate(self.items):
+            if row < start + n:
+                return f"samples[{i}].stamps[{row - start}]" if stacked else f"samples[{i}].stamp"
+            start += n
+        raise IndexError(row)
 
 
 def _groups(names: list[str]) -> dict[str, np.ndarray]:
@@ -239,7 +273,9 @@ def _samples_request(raw: bytes, angle_unit: str, length_unit: str | None) -> Ba
         names, stamps, transforms = ft.parse_samples(items, angle_unit=angle_unit)
     except ft.SceneError as exc:  # each problem's place, from the body's top
         raise ft.SceneError([ft.Problem(p.message, location=("samples", *p.location)) for p in exc.problems]) from None
-    return Batch.of(decls, names, stamps, transforms)
+    stacked = [(item["frame"], len(item["stamps"]), True) if "stamps" in item else (item["frame"], 1, False)
+               for item in items]  # parse_samples's rule: an item with stamps is a stack
+    return Batch.of(decls, names, stamps, transforms, stacked)
 
 
 def _packed_request(raw: bytes) -> Batch:
@@ -269,7 +305,7 @@ def _packed_request(raw: bytes) -> Batch:
                           f"{sum(n for _, n in entries)}")
     decls = [_declaration(item, k) for k, item in enumerate(declare)]
     names, stamps, transforms = _packed.checked(entries, payload)
-    return Batch.of(decls, names, stamps, transforms)
+    return Batch.of(decls, names, stamps, transforms, [(frame, n, True) for frame, n in entries])
 
 
 def _times(value: Any) -> Any:
