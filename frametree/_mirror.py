@@ -17,6 +17,7 @@ are held in memory only, so those sent before the restart are gone there too).
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 import time
 from collections.abc import Mapping
@@ -39,21 +40,71 @@ READ_TIMEOUT = 40.0
 
 
 def _tree_of(snapshot: Mapping[str, Any]) -> ft.FrameTree:
-    """The snapshot's tree; its history window is set once every frame holds what the
-    service holds, so a scene file's keyframes (never trimmed there) are kept whole."""
+    """The snapshot's tree (either form: JSON or packed samples); its history window is set once every frame holds what the
+    service holds, so a scene file's keyframes (never trimmed there) are kept whole.
+
+    A joint frame is built as a joint (its origin, ``Joint``); a moving joint is made
+    dynamic and given its stamped positions, so it swings as the service's does (the long
+    way round if it went so), not the short way between edges. A joint that mimics
+    another is given its joint once its leader is made (it then follows it, moving or not).
+    """
     tree = ft.FrameTree(length_unit=snapshot["length_unit"])
+    followers: list[tuple[str, ft.Joint]] = []
     for item in snapshot["frames"]:
-        name, parent = item["name"], item["parent"]
-        if "interpolation" in item:
+        name, parent, data = item["name"], item["parent"], item.get("joint")
+        if data is not None:
+            joint = _joint_of(data)
+            if joint.mimic is not None:
+                tree.add_frame(name, parent, _dq(data["origin"]))
+                followers.append((name, joint))
+                continue
+            tree.add_frame(name, parent, _dq(data["origin"]), joint=joint)
+            if "interpolation" in item:
+                tree.make_dynamic(name, interpolation=item["interpolation"])
+                stamps, positions = _positions_of(item)
+                if len(stamps):
+                    tree.set_joint_positions({joint.name: positions}, stamp=stamps)
+        elif "interpolation" in item:
             tree.add_frame(name, parent)
             tree.make_dynamic(name, interpolation=item["interpolation"])
-            stamps, dqs = _packed.decode_frames(item["packed"])[name]
+            stamps, dqs = (_packed.decode_frames(item["packed"])[name] if "packed" in item else
+                           (np.asarray(item["stamps"], dtype=float), np.asarray(item["dual_quaternions"], dtype=float)))
             if len(stamps):
                 tree.set_transform(name, ft.Transform.from_dual_quaternion(dqs), stamp=stamps)
         else:
-            tree.add_frame(name, parent, ft.Transform.from_dual_quaternion(item["dual_quaternion"]))
+            tree.add_frame(name, parent, _dq(item["dual_quaternion"]))
+    made = set(tree.joints())
+    while followers:  # leaders first, to any depth
+        ready = [(name, joint) for name, joint in followers if joint.mimic.joint in made]  # type: ignore[union-attr]
+        if not ready:
+            raise ft.FrameTreeError(f"joint {followers[0][1].name!r}: mimic: unknown joint "
+                                    f"{followers[0][1].mimic.joint!r}")  # type: ignore[union-attr]
+        for name, joint in ready:
+            tree.set_joint(name, joint)
+            made.add(str(joint.name))
+        followers = [f for f in followers if f[1].name not in made]
     tree.history = snapshot["history"]
     return tree
+
+
+def _dq(numbers: Any) -> ft.Transform:
+    return ft.Transform.from_dual_quaternion(numbers)
+
+
+def _joint_of(data: Mapping[str, Any]) -> ft.Joint:
+    """The ``Joint`` of a snapshot's or an event's ``joint``."""
+    mimic = data["mimic"]
+    return ft.Joint(data["type"], axis=tuple(data["axis"]),
+                    limits=None if data["limits"] is None else tuple(data["limits"]),
+                    position=data["position"], name=data["name"],
+                    mimic=None if mimic is None else ft.Mimic(mimic["joint"], mimic["multiplier"], mimic["offset"]))
+
+
+def _positions_of(item: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+    """A moving joint's stamps and positions, from either snapshot form."""
+    if "packed_positions" in item:
+        return _packed.decode_positions(item["packed_positions"])
+    return np.asarray(item["stamps"], dtype=float), np.asarray(item["positions"], dtype=float)
 
 
 class _Gap(Exception):
@@ -221,7 +272,13 @@ class Mirror:
 
 
 def _change(tree: ft.FrameTree, event: Event, samples: dict[str, tuple[np.ndarray, ft.Transform]]) -> None:
-    """Apply one event (with its ``samples``) to ``tree`` (``FrameTreeError`` if it does not fit)."""
+    """Apply one event (with its ``samples``) to ``tree`` (``FrameTreeError`` if it does not fit).
+
+    A frame event of a moving frame (a moving joint too) does not hold its samples: it is
+    not applied (the snapshot is read again). A static joint's is applied as a joint
+    change, then the edge it makes must be the event's (else the snapshot is read again:
+    a follower whose leader's event comes later, say).
+    """
     if event.kind == "samples":
         for item in event.data.get("declared", ()):
             tree.add_frame(item["frame"], item["parent"])
@@ -230,13 +287,39 @@ def _change(tree: ft.FrameTree, event: Event, samples: dict[str, tuple[np.ndarra
             tree.set_transform(name, transforms, stamp=stamps)
     elif event.kind in ("created", "replaced") and "interpolation" in event.data:
         raise ft.FrameTreeError(f"frame {event.frame!r} moves: read the snapshot")
-    elif event.kind == "created":
-        tree.add_frame(event.frame, event.parent, event.transform)
-    elif event.kind == "replaced":
-        if tree.is_dynamic(event.frame):
-            raise ft.FrameTreeError(f"frame {event.frame!r} moves: read the snapshot")
-        if tree.parent(event.frame) != event.parent:
-            tree.reparent(event.frame, event.parent, keep="transform")
-        tree.set_transform(event.frame, event.transform)
+    elif event.kind in ("created", "replaced"):
+        name, data = str(event.frame), event.data.get("joint")
+        if event.kind == "created":
+            joint = None if data is None else _joint_of(data)
+            tree.add_frame(name, event.parent, event.transform if data is None else _dq(data["origin"]), joint=joint)
+        else:
+            if tree.is_dynamic(name):
+                raise ft.FrameTreeError(f"frame {name!r} moves: read the snapshot")
+            if tree.parent(name) != event.parent:
+                tree.reparent(name, event.parent, keep="transform")
+            _set_edge(tree, name, data, event.transform)
+        if event.transform is None or not tree.transform(name).approx_equal(event.transform):
+            raise ft.FrameTreeError(f"frame {name!r}: the replica's edge is not the service's: read the snapshot")
     elif event.kind == "deleted":
         tree.remove_frame(event.frame, children="reparent")
+
+
+def _set_edge(tree: ft.FrameTree, name: str, data: Mapping[str, Any] | None, transform: ft.Transform | None) -> None:
+    """Make static ``name``'s edge ``transform``, or the joint of an event's ``data``: a new
+    position of the same joint moves it (and the joints that mimic it); any other change
+    gives the frame that joint; then its origin."""
+    have = tree.joint(name)
+    if data is None:
+        if have is not None:
+            tree.set_joint(name, None)
+        tree.set_transform(name, transform)  # type: ignore[arg-type]
+        return
+    want = _joint_of(data)
+    if have != want:
+        if want.mimic is None and have is not None and dataclasses.replace(have, position=want.position) == want:
+            tree.set_joint_positions({str(want.name): want.position})
+        else:
+            tree.set_joint(name, want)
+    origin = _dq(data["origin"])
+    if tree.joint_origin(name) != origin:
+        tree.set_transform(name, origin)

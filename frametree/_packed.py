@@ -17,7 +17,9 @@ after. It is checked exactly as the JSON stack ``{"frame", "stamps",
 
 Events and snapshots asked for with ``?samples=packed`` carry samples the same way:
 ``{"frames": [[NAME, N], ...], "float64": BASE64}``, the payload above per frame
-(``encode_frames``/``decode_frames``).
+(``encode_frames``/``decode_frames``); a moving joint's stamped positions in a packed
+snapshot are ``{"count": N, "float64": BASE64}``, its N stamps then its N positions
+(``encode_positions``/``decode_positions``).
 """
 
 from __future__ import annotations
@@ -33,7 +35,8 @@ import numpy as np
 from ._errors import Problem, SceneError, TransformError
 from ._transform import Transform
 
-__all__ = ["MEDIA_TYPE", "MAGIC", "pack", "split", "checked", "encode_frames", "decode_frames"]
+__all__ = ["MEDIA_TYPE", "MAGIC", "pack", "split", "checked", "encode_frames", "decode_frames",
+           "encode_positions", "decode_positions"]
 
 #: ``Content-Type`` of a packed ``POST /samples`` body.
 MEDIA_TYPE = "application/x-frametree-samples"
@@ -163,3 +166,18 @@ def decode_frames(packed: Mapping[str, Any]) -> dict[str, Stack]:
     if at != len(numbers):
         raise ValueError(f"packed samples: expected {at} numbers, got {len(numbers)}")
     return out
+
+
+def encode_positions(stamps: Any, positions: Any) -> dict[str, Any]:
+    """``{"count": N, "float64": BASE64}``: a moving joint's N stamps, then its N positions."""
+    t, p = np.asarray(stamps, _F8).reshape(-1), np.asarray(positions, _F8).reshape(-1)
+    return {"count": len(t), "float64": base64.b64encode(t.tobytes() + p.tobytes()).decode("ascii")}
+
+
+def decode_positions(packed: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+    """The inverse of ``encode_positions``: stamps ``(N,)`` and positions ``(N,)``."""
+    numbers = np.frombuffer(base64.b64decode(packed["float64"]), dtype=_F8)
+    n = packed["count"]
+    if len(numbers) != 2 * n:
+        raise ValueError(f"packed joint positions: expected {2 * n} numbers, got {len(numbers)}")
+    return numbers[:n], numbers[n:]

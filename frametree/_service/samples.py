@@ -45,6 +45,7 @@ from .. import _packed
 from .errors import ERROR_SCHEMA, HTTPProblem
 from .events import RAW_FRAMES, SampleFrames
 from .routes import JSON, Context, _angle_unit, _object, _string, check_name, media_type, parse_json, read_body
+from .store import joint_data
 
 __all__ = ["LiveFrames", "make_samples_router", "HISTORY_SECONDS", "MAX_SAMPLES", "SAMPLE_BODY_BYTES",
            "MAX_POSES"]
@@ -304,11 +305,24 @@ def _poses_request(raw: bytes) -> tuple[list[str], str, Any]:
 
 def snapshot(tree: ft.FrameTree, live: LiveFrames, seq: int, instance: str, packed: bool = False) -> dict[str, Any]:
     """Every frame with its edge (a dual quaternion, or interpolation, stamps and samples;
-    with ``packed``, a dynamic frame's samples as ``packed``, as in a packed event)."""
+    with ``packed``, a dynamic frame's samples as ``packed``, as in a packed event).
+
+    A joint frame also has its ``joint`` (``store.joint_data``: type, axis, limits,
+    position, name, mimic, origin). A moving joint has its ``interpolation`` and, instead
+    of edge samples, its ``stamps`` and joint ``positions`` (with ``packed``,
+    ``packed_positions``), none for one that mimics another (it follows its leader).
+    """
     frames = []
     for name in tree:
         item: dict[str, Any] = {"name": name, "parent": tree.parent(name)}
-        if tree.is_dynamic(name):
+        joint = joint_data(tree, name)
+        if joint is not None:
+            item["joint"] = joint
+        if joint is not None and tree.is_dynamic(name):
+            item["interpolation"] = tree.interpolation(name)
+            if joint["mimic"] is None:
+                item.update(_joint_positions(*tree.joint_samples(name), packed))
+        elif tree.is_dynamic(name):
             stamps, samples = tree.samples(name)
             dq = samples.dual_quaternion.reshape(-1, 8)
             item["interpolation"] = tree.interpolation(name)
@@ -321,6 +335,13 @@ def snapshot(tree: ft.FrameTree, live: LiveFrames, seq: int, instance: str, pack
         frames.append(item)
     return {"instance": instance, "seq": seq, "history": live.history, "length_unit": tree.length_unit,
             "live": list(live.frames), "frames": frames}
+
+
+def _joint_positions(stamps: np.ndarray, positions: np.ndarray, packed: bool) -> dict[str, Any]:
+    """A moving joint's stamped positions as a snapshot holds them."""
+    if packed:
+        return {"packed_positions": _packed.encode_positions(stamps, positions)}
+    return {"stamps": stamps.tolist(), "positions": positions.tolist()}
 
 
 def make_samples_router(ctx: Context, live: LiveFrames) -> APIRouter:

@@ -50,7 +50,7 @@ import frametree as ft
 
 from .errors import HTTPProblem
 
-__all__ = ["LiveScene", "frame_view", "MAX_BATCH", "SAVE_TRIES", "SETTLE_SECONDS", "SETTLE_TIMEOUT"]
+__all__ = ["LiveScene", "frame_view", "joint_data", "MAX_BATCH", "SAVE_TRIES", "SETTLE_SECONDS", "SETTLE_TIMEOUT"]
 
 log = logging.getLogger("frametree.service")
 
@@ -86,22 +86,51 @@ def frame_view(tree: ft.FrameTree, name: str) -> dict[str, Any]:
     return view
 
 
+def joint_data(tree: ft.FrameTree, name: str) -> dict[str, Any] | None:
+    """A joint frame's joint as events and ``GET /snapshot`` carry it (``None`` for others):
+    ``type``, ``axis``, ``limits``, ``position`` (radians or length units; a moving joint's
+    newest), ``name``, ``mimic`` (``{joint, multiplier, offset}`` or ``None``) and ``origin``
+    (the fixed part of the edge, a dual quaternion), enough to build it with ``Joint``."""
+    joint = tree.joint(name)
+    if joint is None:
+        return None
+    mimic = joint.mimic
+    return {"type": joint.type, "axis": list(joint.axis),
+            "limits": None if joint.limits is None else list(joint.limits),
+            "position": joint.position, "name": joint.name,
+            "mimic": None if mimic is None else {"joint": mimic.joint, "multiplier": mimic.multiplier,
+                                                 "offset": mimic.offset},
+            "origin": tree.joint_origin(name).dual_quaternion.tolist()}
+
+
 def _frame_event(tree: ft.FrameTree, name: str, kind: str, source: str = "api") -> dict[str, Any]:
-    """A frame's event; a moving frame's carries its ``interpolation`` (its ``transform`` is
-    then only its newest sample: read ``GET /snapshot`` for the samples)."""
+    """A frame's event; a joint frame's carries its ``joint`` (``joint_data``), a moving
+    frame's its ``interpolation`` (its ``transform`` is then only its newest sample: read
+    ``GET /snapshot`` for the samples, or a moving joint's positions)."""
     event = {"kind": kind, "frame": name, "parent": tree.parent(name),
              "transform": ft.transform_report(tree.transform(name)), "source": source}
+    joint = joint_data(tree, name)
+    if joint is not None:
+        event["joint"] = joint
     if tree.is_dynamic(name):
         event["interpolation"] = tree.interpolation(name)
     return event
 
 
 def _motion(tree: ft.FrameTree, name: str) -> tuple[Any, ...] | None:
-    """What a moving frame's edge holds beyond its newest sample (``None`` if static)."""
-    if not tree.is_dynamic(name):
+    """What a frame's edge holds beyond its newest edge: its joint and origin, a moving
+    frame's samples (a moving joint's positions: 270 and -90 degrees make the same edges,
+    not the same swing); ``None`` for a plain static frame."""
+    joint = tree.joint(name)
+    dynamic = tree.is_dynamic(name)
+    if joint is None and not dynamic:
         return None
+    held: tuple[Any, ...] = () if joint is None else (joint, tree.joint_origin(name).dual_quaternion.tobytes())
+    if not dynamic:
+        return held
     stamps, samples = tree.samples(name)
-    return tree.interpolation(name), stamps.tobytes(), samples.dual_quaternion.tobytes()
+    positions = b"" if joint is None else tree.joint_samples(name)[1].tobytes()
+    return (*held, tree.interpolation(name), stamps.tobytes(), samples.dual_quaternion.tobytes(), positions)
 
 
 # --------------------------------------------------------------------------- changes
@@ -237,8 +266,11 @@ def _ends_a_line(path: str) -> bool:
 
 def _diff_events(old: ft.FrameTree, new: ft.FrameTree, same: set[str]) -> Events:
     """Events that turn ``old`` into ``new`` (for a reload), in ``new``'s frame order; the
-    frames in ``same`` are known to be alike in both."""
+    frames in ``same`` are known to be alike in both (by their text: not a joint that mimics
+    another, which moves when its leader's text changes)."""
     events = []
+    followers = {frame for frame in new.joints().values() if new.joint(frame).mimic is not None}  # type: ignore[union-attr]
+    same = same - followers
     for name in new:
         if name not in old:
             events.append(_frame_event(new, name, "created", "file"))
