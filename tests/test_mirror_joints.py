@@ -17,28 +17,12 @@ import httpx
 import numpy as np
 import pytest
 from service_helpers import ServiceProcess, wait_until
+from test_joint_motion import SWING, rot, shift  # SWING: base, arm (shoulder, 0 -> 270 deg), finger, hand
 
 import frametree as ft
 from frametree._mirror import _tree_of
 
-SCENE = """\
-frametree: 1
-units: {angle: deg, length: m}
-frames:
-  base: {}
-  # the arm swings the long way, as the joint did
-  arm:
-    parent: base
-    translation: [0, 0, 1]
-    keyframes:
-      - {t: 0, position: 0}
-      - {t: 2, position: 270}    # three quarters round
-    joint: {type: revolute, axis: [0, 0, 1], limits: [-10, 300], name: shoulder}
-  finger:
-    parent: arm
-    translation: [0.1, 0, 0]
-    joint: {type: continuous, axis: [0, 1, 0], mimic: {joint: shoulder, multiplier: 0.5}}
-  hand: {parent: arm, translation: [1, 0, 0]}
+SCENE = SWING + """\
   wrist:
     parent: hand
     translation: [0.2, 0, 0]
@@ -51,31 +35,20 @@ frames:
 TIMES = (0.25, 1.0, 1.7)
 
 
-def rot(axis, degrees: float) -> np.ndarray:
-    """A 4x4 turn of ``degrees`` about a coordinate ``axis`` (Rodrigues)."""
-    u = np.asarray(axis, float)
-    k = np.array([[0, -u[2], u[1]], [u[2], 0, -u[0]], [-u[1], u[0], 0]])
-    a = np.radians(degrees)
-    m = np.eye(4)
-    m[:3, :3] = np.eye(3) + np.sin(a) * k + (1 - np.cos(a)) * k @ k
-    return m
-
-
-def shift(v) -> np.ndarray:
-    m = np.eye(4)
-    m[:3, 3] = v
-    return m
+def turn(axis, degrees: float) -> np.ndarray:
+    """A 4x4 turn of ``degrees`` about ``axis``."""
+    return rot(axis, np.radians(degrees))
 
 
 def oracle(t: float, keys: list[tuple[float, float]], twist: float = 10.0) -> dict[str, np.ndarray]:
     """Each frame's pose in ``base`` at ``t``: the shoulder at ``np.interp`` of the ``(t, degrees)``
     keyframes, the finger at half of it, the thumb at twice the twist plus 5 degrees."""
     theta = np.interp(t, [k[0] for k in keys], [k[1] for k in keys])
-    arm = shift([0, 0, 1]) @ rot([0, 0, 1], theta)
+    arm = shift([0, 0, 1]) @ turn([0, 0, 1], theta)
     hand = arm @ shift([1, 0, 0])
-    wrist = hand @ shift([0.2, 0, 0]) @ rot([1, 0, 0], twist)
-    return {"arm": arm, "hand": hand, "finger": arm @ shift([0.1, 0, 0]) @ rot([0, 1, 0], theta / 2),
-            "wrist": wrist, "thumb": wrist @ shift([0, 0.05, 0]) @ rot([0, 0, 1], 2 * twist + 5)}
+    wrist = hand @ shift([0.2, 0, 0]) @ turn([1, 0, 0], twist)
+    return {"arm": arm, "hand": hand, "finger": arm @ shift([0.1, 0, 0]) @ turn([0, 1, 0], theta / 2),
+            "wrist": wrist, "thumb": wrist @ shift([0, 0.05, 0]) @ turn([0, 0, 1], 2 * twist + 5)}
 
 
 @pytest.fixture
@@ -144,7 +117,7 @@ def test_a_mirror_swings_the_long_way_as_the_service_does(served):
         _check(srv, mirror, keys)
         # not the short way: at t = 1 the hand is at 135 degrees, not -45
         hand = mirror.pose("hand", relative_to="base", at=1.0).as_matrix()
-        assert not np.allclose(hand, shift([0, 0, 1]) @ rot([0, 0, 1], -45) @ shift([1, 0, 0]), atol=1e-3)
+        assert not np.allclose(hand, shift([0, 0, 1]) @ turn([0, 0, 1], -45) @ shift([1, 0, 0]), atol=1e-3)
         tree = mirror.tree()
         stamps, positions = tree.joint_samples("arm")
         want_stamps, want_positions = _file_positions(srv)
@@ -193,8 +166,8 @@ def test_static_joints_moved_or_edited_reach_the_mirror_as_joints(served):
         client.set_frame("wrist", parent="hand", translation=[0.2, 0, 0.5])
         assert mirror.wait(client.snapshot()["seq"], timeout=15)
         np.testing.assert_allclose(mirror.pose("thumb", relative_to="base", at=1.0).as_matrix(),
-                                   oracle(1.0, keys)["hand"] @ shift([0.2, 0, 0.5]) @ rot([1, 0, 0], 30)
-                                   @ shift([0, 0.05, 0]) @ rot([0, 0, 1], 65), atol=1e-12)
+                                   oracle(1.0, keys)["hand"] @ shift([0.2, 0, 0.5]) @ turn([1, 0, 0], 30)
+                                   @ shift([0, 0.05, 0]) @ turn([0, 0, 1], 65), atol=1e-12)
         assert mirror.snapshots == 1
         # a file edit of the joint alone (its name and limits: the same edges) reaches it too
         text, n = re.subn(r"limits: \[-90(\.0)?, 90(\.0)?\], name: twist", "limits: [-45, 45], name: roll",

@@ -10,7 +10,9 @@ Every committed change becomes one event, a JSON object::
 ``kind`` is ``created``, ``replaced`` or ``deleted`` for a frame (``transform`` is the
 frame's new pose in its parent, absent for ``deleted``; a moving frame's event also has
 its ``interpolation``, and its ``transform`` is only its newest sample: its samples are in
-``GET /snapshot``), or ``reloaded`` once after the
+``GET /snapshot``; a joint frame's event also has its ``joint``: type, axis, limits,
+position, name, mimic and origin, a moving joint's positions being in ``GET /snapshot``),
+or ``reloaded`` once after the
 file was reloaded because someone else edited it (``source`` is then ``"file"`` for the
 frame events of that reload too). ``seq`` grows by one per event.
 
