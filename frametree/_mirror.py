@@ -8,6 +8,8 @@ in a background thread, applying each change to its own tree. Queries (``pose``,
 ``poses``, ``transform_points``, ``latest_time``) are the library's, on that tree, at
 library speed: no network on the way.
 
+Joints are replicated as joints (a moving joint from its stamped positions, so it swings
+the way the service's does), and a static joint's event is applied as a joint change.
 It reads the snapshot again whenever the stream cannot say what changed: a ``bulk`` or
 ``resync`` event, a gap in ``seq``, a change it cannot apply. A dropped connection is
 resumed with ``Last-Event-ID`` (nothing lost or repeated); after a service restart the
@@ -40,8 +42,9 @@ READ_TIMEOUT = 40.0
 
 
 def _tree_of(snapshot: Mapping[str, Any]) -> ft.FrameTree:
-    """The snapshot's tree (either form: JSON or packed samples); its history window is set once every frame holds what the
-    service holds, so a scene file's keyframes (never trimmed there) are kept whole.
+    """The snapshot's tree (of either form: JSON or packed samples); its history window is
+    set once every frame holds what the service holds, so a scene file's keyframes (never
+    trimmed there) are kept whole.
 
     A joint frame is built as a joint (its origin, ``Joint``); a moving joint is made
     dynamic and given its stamped positions, so it swings as the service's does (the long
@@ -49,21 +52,21 @@ def _tree_of(snapshot: Mapping[str, Any]) -> ft.FrameTree:
     another is given its joint once its leader is made (it then follows it, moving or not).
     """
     tree = ft.FrameTree(length_unit=snapshot["length_unit"])
-    followers: list[tuple[str, ft.Joint]] = []
+    followers: list[tuple[str, ft.Joint, str]] = []  # (frame, joint, the joint it mimics)
     for item in snapshot["frames"]:
         name, parent, data = item["name"], item["parent"], item.get("joint")
         if data is not None:
             joint = _joint_of(data)
             if joint.mimic is not None:
                 tree.add_frame(name, parent, _dq(data["origin"]))
-                followers.append((name, joint))
+                followers.append((name, joint, data["mimic"]["joint"]))
                 continue
             tree.add_frame(name, parent, _dq(data["origin"]), joint=joint)
             if "interpolation" in item:
                 tree.make_dynamic(name, interpolation=item["interpolation"])
                 stamps, positions = _positions_of(item)
                 if len(stamps):
-                    tree.set_joint_positions({joint.name: positions}, stamp=stamps)
+                    tree.set_joint_positions({data["name"]: positions}, stamp=stamps)
         elif "interpolation" in item:
             tree.add_frame(name, parent)
             tree.make_dynamic(name, interpolation=item["interpolation"])
@@ -75,14 +78,13 @@ def _tree_of(snapshot: Mapping[str, Any]) -> ft.FrameTree:
             tree.add_frame(name, parent, _dq(item["dual_quaternion"]))
     made = set(tree.joints())
     while followers:  # leaders first, to any depth
-        ready = [(name, joint) for name, joint in followers if joint.mimic.joint in made]  # type: ignore[union-attr]
+        ready = [f for f in followers if f[2] in made]
         if not ready:
-            raise ft.FrameTreeError(f"joint {followers[0][1].name!r}: mimic: unknown joint "
-                                    f"{followers[0][1].mimic.joint!r}")  # type: ignore[union-attr]
-        for name, joint in ready:
+            raise ft.FrameTreeError(f"joint {followers[0][1].name!r}: mimic: unknown joint {followers[0][2]!r}")
+        for name, joint, _ in ready:
             tree.set_joint(name, joint)
             made.add(str(joint.name))
-        followers = [f for f in followers if f[1].name not in made]
+        followers = [f for f in followers if f not in ready]
     tree.history = snapshot["history"]
     return tree
 

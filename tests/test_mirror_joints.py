@@ -189,9 +189,13 @@ def test_a_moving_joints_event_has_the_mirror_read_the_snapshot(served):
     """A frame event does not carry a moving frame's samples, so the mirror reads the
     snapshot again on one (the reload of an edited keyframe here)."""
     srv, client = served
-    with client.mirror() as mirror, client.events(timeout=15) as events:
+    with client.mirror() as mirror:
+        before = client.snapshot()
         srv.scene.write_text(SCENE.replace("position: 270}", "position: 200}"))
-        seen = [next(events) for _ in range(3)]  # bounded: arm, finger (its follower), then reloaded
+        seq = _seq_when(client, lambda snap: _item(snap, "arm")["positions"][-1] < 4)
+        assert seq - before["seq"] == 3  # arm, finger (its follower, its text unchanged), reloaded
+        with client.events(timeout=15, last_event_id=f"{before['instance']}-{before['seq']}") as events:
+            seen = [next(events) for _ in range(3)]  # kept by the service: no wait
         assert [(e.kind, e.frame) for e in seen] == [("replaced", "arm"), ("replaced", "finger"), ("reloaded", None)]
         assert seen[0].data["joint"]["name"] == "shoulder" and seen[0].data["interpolation"] == "linear"
         assert seen[1].data["joint"]["mimic"]["joint"] == "shoulder"

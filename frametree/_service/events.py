@@ -64,7 +64,7 @@ import numpy as np
 
 from .._packed import encode_frames
 
-__all__ = ["Broker", "SampleFrames", "sse_stream", "RAW_FRAMES", "PING_SECONDS", "QUEUE_LIMIT", "QUEUE_SAMPLES", "BULK_EVENTS",
+__all__ = ["Broker", "SampleFrames", "sse_stream", "joint_data", "RAW_FRAMES", "PING_SECONDS", "QUEUE_LIMIT", "QUEUE_SAMPLES", "BULK_EVENTS",
            "BACKLOG_EVENTS", "BACKLOG_SAMPLES"]
 
 #: Seconds between keep-alive comments on an idle stream.
@@ -261,6 +261,23 @@ class SampleFrames:
     def written(self, packed: bool) -> bool:
         """Whether ``text(packed)`` is written already (costs nothing)."""
         return packed in self._text
+
+
+def joint_data(tree: Any, name: str) -> dict[str, Any] | None:
+    """A joint frame's joint (of a ``frametree.FrameTree``) as events and ``GET /snapshot`` carry it (``None`` for others):
+    ``type``, ``axis``, ``limits``, ``position`` (radians or length units; a moving joint's
+    newest), ``name``, ``mimic`` (``{joint, multiplier, offset}`` or ``None``) and ``origin``
+    (the fixed part of the edge, a dual quaternion), enough to build it with ``Joint``."""
+    joint = tree.joint(name)
+    if joint is None:
+        return None
+    mimic = joint.mimic
+    return {"type": joint.type, "axis": list(joint.axis),
+            "limits": None if joint.limits is None else list(joint.limits),
+            "position": joint.position, "name": joint.name,
+            "mimic": None if mimic is None else {"joint": mimic.joint, "multiplier": mimic.multiplier,
+                                                 "offset": mimic.offset},
+            "origin": tree.joint_origin(name).dual_quaternion.tolist()}
 
 
 def encode(event: dict[str, Any], instance: str, packed: bool = False) -> bytes:

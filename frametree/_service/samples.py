@@ -43,9 +43,8 @@ import frametree as ft
 
 from .. import _packed
 from .errors import ERROR_SCHEMA, HTTPProblem
-from .events import RAW_FRAMES, SampleFrames
+from .events import RAW_FRAMES, SampleFrames, joint_data
 from .routes import JSON, Context, _angle_unit, _object, _string, check_name, media_type, parse_json, read_body
-from .store import joint_data
 
 __all__ = ["LiveFrames", "make_samples_router", "HISTORY_SECONDS", "MAX_SAMPLES", "SAMPLE_BODY_BYTES",
            "MAX_POSES"]
@@ -307,7 +306,7 @@ def snapshot(tree: ft.FrameTree, live: LiveFrames, seq: int, instance: str, pack
     """Every frame with its edge (a dual quaternion, or interpolation, stamps and samples;
     with ``packed``, a dynamic frame's samples as ``packed``, as in a packed event).
 
-    A joint frame also has its ``joint`` (``store.joint_data``: type, axis, limits,
+    A joint frame also has its ``joint`` (``events.joint_data``: type, axis, limits,
     position, name, mimic, origin). A moving joint has its ``interpolation`` and, instead
     of edge samples, its ``stamps`` and joint ``positions`` (with ``packed``,
     ``packed_positions``), none for one that mimics another (it follows its leader).

@@ -49,8 +49,9 @@ from typing import Any
 import frametree as ft
 
 from .errors import HTTPProblem
+from .events import joint_data
 
-__all__ = ["LiveScene", "frame_view", "joint_data", "MAX_BATCH", "SAVE_TRIES", "SETTLE_SECONDS", "SETTLE_TIMEOUT"]
+__all__ = ["LiveScene", "frame_view", "MAX_BATCH", "SAVE_TRIES", "SETTLE_SECONDS", "SETTLE_TIMEOUT"]
 
 log = logging.getLogger("frametree.service")
 
@@ -84,23 +85,6 @@ def frame_view(tree: ft.FrameTree, name: str) -> dict[str, Any]:
         view["joint"] = {"name": joint.name, "type": joint.type, "position": joint.position,
                          "origin": ft.transform_report(tree.joint_origin(name))}
     return view
-
-
-def joint_data(tree: ft.FrameTree, name: str) -> dict[str, Any] | None:
-    """A joint frame's joint as events and ``GET /snapshot`` carry it (``None`` for others):
-    ``type``, ``axis``, ``limits``, ``position`` (radians or length units; a moving joint's
-    newest), ``name``, ``mimic`` (``{joint, multiplier, offset}`` or ``None``) and ``origin``
-    (the fixed part of the edge, a dual quaternion), enough to build it with ``Joint``."""
-    joint = tree.joint(name)
-    if joint is None:
-        return None
-    mimic = joint.mimic
-    return {"type": joint.type, "axis": list(joint.axis),
-            "limits": None if joint.limits is None else list(joint.limits),
-            "position": joint.position, "name": joint.name,
-            "mimic": None if mimic is None else {"joint": mimic.joint, "multiplier": mimic.multiplier,
-                                                 "offset": mimic.offset},
-            "origin": tree.joint_origin(name).dual_quaternion.tolist()}
 
 
 def _frame_event(tree: ft.FrameTree, name: str, kind: str, source: str = "api") -> dict[str, Any]:
