@@ -1,7 +1,10 @@
 """Starting the CLI: ``frametree where`` on the seed file against ``python -c "import numpy"``.
 
 Both run as fresh processes of the same interpreter, interleaved, best of several, with
-``OPENBLAS_CORETYPE`` and ``OPENBLAS_L2_SIZE`` unset for both (they slow numpy's import).
+``OPENBLAS_CORETYPE`` and ``OPENBLAS_L2_SIZE`` unset for both (they slow numpy's import),
+and ``PYTHONDONTWRITEBYTECODE`` too: numpy's bytecode was written when it was installed,
+and frametree's is written by the warm-up run, as on any machine that has run it once
+(with it set, every run would compile frametree's sources again, about 40 ms).
 """
 
 from __future__ import annotations
@@ -23,7 +26,8 @@ _SEED = Path(__file__).resolve().parent.parent / "scenes" / "prop_in_container.y
 
 
 def _best(commands: list[list[str]], repeat: int) -> list[Timing]:
-    env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE")}
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE", "PYTHONDONTWRITEBYTECODE")}
     times: list[list[float]] = [[] for _ in commands]
     for _ in range(repeat):
         for i, command in enumerate(commands):

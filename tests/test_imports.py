@@ -36,8 +36,8 @@ def _imported(*args: str) -> set[str]:
 def test_a_query_on_a_plain_file_imports_nothing_heavy(args: tuple[str, ...]) -> None:
     modules = _imported(*args)
     assert "numpy" in modules and "frametree._scene._bulk" in modules  # the list is read at all
-    heavy = sorted(m for m in modules if m.split(".")[0] in HEAVY)
-    assert not heavy, f"a query imported {heavy[:10]}"
+    heavy = sorted(m for m in modules if m.split(".")[0] in HEAVY or m == "numpy.ma" or m.startswith("numpy.ma."))
+    assert not heavy, f"a query imported {heavy[:10]}"  # (numpy.ma: np.unique imports it, 10-15 ms)
 
 
 def test_the_careful_path_still_loads_what_it_needs() -> None:

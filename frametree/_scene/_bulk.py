@@ -31,7 +31,7 @@ import numpy as np
 from .._errors import FrameTreeError, TransformError
 from .._graph import FrameTree
 from .._transform import Transform
-from ._fast import MAX_DEPTH, KeyLines, Refuse, document, key_lines, plain_words
+from ._fast import MAX_DEPTH, KeyLines, Refuse, document, indent_levels, key_lines, plain_words
 from ._text import SCENE_VERSION
 
 __all__ = ["fast_frames"]
@@ -209,7 +209,7 @@ def _numbers(texts: list[str], width: int) -> np.ndarray:
 def _from_columns(lines: KeyLines) -> Frames:
     """The frames of the common block shape (this module's docstring), a field at a time."""
     indents, keys, values = lines
-    if indents[0] != 0 or len(np.unique(indents)) > MAX_DEPTH:
+    if indents[0] != 0 or len(indent_levels(indents)) > MAX_DEPTH:
         raise Refuse("the top level is indented, or nested deeply")
     top = np.flatnonzero(indents == 0).tolist()
     top_keys = [keys[i] for i in top]

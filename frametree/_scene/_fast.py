@@ -37,8 +37,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["MAX_DEPTH", "KeyLines", "KeyRow", "Refuse", "document", "key_lines", "key_rows", "parse_subset",
-           "plain_words"]
+__all__ = ["MAX_DEPTH", "KeyLines", "KeyRow", "Refuse", "document", "indent_levels", "key_lines", "key_rows",
+           "parse_subset", "plain_words"]
 
 _CONSTANTS = ("true", "True", "TRUE", "false", "False", "FALSE", "Null", "NULL")
 _CONSTANT_KEYS = frozenset(_CONSTANTS + ("null",))
@@ -115,6 +115,13 @@ def document(indents: np.ndarray, keys: Sequence[str], values: list[str]) -> Any
     return json.loads(doc, object_pairs_hook=_pairs, parse_constant=_refuse_constant)
 
 
+def indent_levels(indents: np.ndarray) -> np.ndarray:
+    """The distinct indentations, sorted (``np.unique`` without it: that imports ``numpy.ma``,
+    a sixth of a query's start-up)."""
+    ordered = np.sort(indents)
+    return ordered[np.concatenate([[True], ordered[1:] != ordered[:-1]])]
+
+
 # What follows a key's value in the flow document: the braces that close, then the next key's quote.
 _CLOSING = ["}" * k + ', "' for k in range(MAX_DEPTH + 1)]
 _NULL_CLOSING = ["null" + c for c in _CLOSING]
@@ -125,8 +132,7 @@ def _tails(indents: np.ndarray, valued: np.ndarray) -> list[str]:
     value in the flow document: ``{"`` if the next line is deeper (a block mapping opens),
     else ``null`` for a key without a value, then the braces of the blocks that close."""
     n = len(indents)
-    levels, index = np.unique(indents, return_inverse=True)
-    rank = index.reshape(-1)
+    rank = np.searchsorted(indent_levels(indents), indents)
     step = np.diff(rank)
     deeper = np.flatnonzero(step > 0)
     if rank[0] == 0 and (step[deeper] == 1).all() and rank.max() < MAX_DEPTH:
