@@ -70,6 +70,7 @@ TRICKY = [
     "a: /abs/path.obj\nb: meshes/x-1.obj\n", "a: -a\n", "a: [-a]\n", "a: a-\n", "a: _x\n", "a: e5\n",
     "a: 1a\n", "a: [1a]\n", "a: 00\n", "a: -\n", "a: [a, null, 1]\n", "a: <<\n", "<<: {b: 1}\n",
     "a: " + "[" * 40 + "]" * 40 + "\n", "x" * 300 + ": 1\n", "a: {b: [1, 2], c: {d: e}}\n",
+    "a: 1e+3\n", "a: [1E+2, -2e+0, 0e+0]\n", "a: c++\n", "a: 1+2\n", "a: [+1]\n", "a: {b: +1}\n", "a: e+3\n",
 ]
 
 
@@ -321,3 +322,14 @@ def test_the_random_block_scenes_reach_the_column_reader() -> None:
     text = "frametree: 1\nframes:\n  w:\n  a:\n    parent: w\n    translation: [1, 2, 3]\n"
     assert _by_columns(text) is not None
     assert _by_columns(text.replace("[1, 2, 3]", "[1, 2, 3]  # c")) is not None
+
+
+def test_a_saved_tree_with_big_numbers_takes_the_column_reader() -> None:
+    """``repr`` writes 1e+20 with a plus: still the subset, read as the careful path reads it."""
+    tree = frametree.FrameTree()
+    tree.add_frame("w")
+    tree.add_frame("far", "w", frametree.Transform.from_translation([1e20, -2.5e16, 3.0]))
+    text = frametree.dumps_scene(tree)
+    assert "e+20" in text
+    assert _by_columns(text) is not None
+    _same_load(text)

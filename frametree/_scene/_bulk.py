@@ -187,7 +187,7 @@ _OTHER = len(_FIELDS)
 _ROTATION_STARTS = {"{wxyz: ": "wxyz", "{xyzw: ": "xyzw", "{rpy: [": "rpy", "{axis: ": "axis"}
 _AXIS_ANGLE = "], angle: "
 _NUMERIC = np.zeros(256, dtype=bool)
-_NUMERIC[np.frombuffer(b"0123456789-.eE, []", dtype=np.uint8)] = True  # (no "+": as in _fast's subset)
+_NUMERIC[np.frombuffer(b"0123456789-+.eE, []", dtype=np.uint8)] = True  # (JSON takes + only in an exponent)
 
 
 def _numbers(texts: list[str], width: int) -> np.ndarray:

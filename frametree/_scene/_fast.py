@@ -179,7 +179,7 @@ def _table(chars: str) -> np.ndarray:
 
 
 _LETTERS = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz"
-_ALLOWED = _table(_LETTERS + "0123456789_./- :,[]{}\n")  # what values may hold ("\n" between them)
+_ALLOWED = _table(_LETTERS + "0123456789_./-+ :,[]{}\n")  # what values may hold ("\n" between them)
 _WORD_START = _table(_LETTERS + "_/")
 _IN_WORD = _table(_LETTERS + "0123456789_./-")
 _OPEN, _CLOSE = _table("[{"), _table("]}")
