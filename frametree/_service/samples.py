@@ -216,9 +216,8 @@ class Batch:
         groups = _groups(names)
         dq = transforms.dual_quaternion.reshape(-1, 8)
         items = [(n, 1, False) for n in names] if items is None else items
-        named: dict[str, int] = {}
-        for i, (name, _, _) in enumerate(items):
-            named.setdefault(name, i)
+        frames = [name for name, _, _ in items]
+        named = dict(zip(reversed(frames), range(len(frames) - 1, -1, -1)))  # each frame's first item (in C)
         return cls(declare, groups, stamps, transforms, {n: (stamps[rows], dq[rows]) for n, rows in groups.items()},
                    items, named)
 
