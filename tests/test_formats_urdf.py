@@ -228,9 +228,7 @@ def test_cli_import_tree_set_and_export(tmp_path, capsys):
     out = tmp_path / "back.urdf"
     assert main(["export", str(scene), "-o", str(out)]) == 0
     again, tree = ft.load_urdf(out), ft.load_scene(scene)
-    assert again.joint_positions() == {k: (v if k != "lbr_iiwa_joint_4" else 0.0)
-                                       for k, v in tree.joint_positions().items()}  # a URDF holds no positions
-    again.set_joint_positions(tree.joint_positions())
+    assert again.joint_positions() == tree.joint_positions()  # kept in <frametree:position>
     assert again.poses(relative_to="lbr_iiwa_link_0").approx_equal(
         tree.poses(relative_to="lbr_iiwa_link_0"), atol=1e-12).all()
     broken = tmp_path / "broken.urdf"

@@ -2,7 +2,8 @@
 
 Both glTF and the ROS message files are JSON. ``parse_json`` reads one document and
 refuses what Python's ``json`` lets through silently (a key given twice, ``NaN``,
-``Infinity``); ``Checker`` collects every problem found while a reader walks the document,
+``Infinity``) and arrays and objects nested deeper than ``MAX_NESTING`` (where Python's
+would raise ``RecursionError``, or hand on a value that later code cannot walk); ``Checker`` collects every problem found while a reader walks the document,
 each naming its place (``nodes[3] 'wheel': rotation: ...``), and raises them together.
 """
 
@@ -14,9 +15,20 @@ import os
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
+
 from .._errors import FormatError, Problem
 
-__all__ = ["Checker", "parse_json", "read_bytes", "type_name"]
+__all__ = ["MAX_NESTING", "Checker", "parse_json", "read_bytes", "type_name"]
+
+#: How deep arrays and objects may nest in a foreign JSON file (the top level is 1): a glTF
+#: node's ``extras`` sit three levels down, and a scene file's metadata may nest 100 deep.
+MAX_NESTING = 100
+
+_DROP = bytes(c for c in range(256) if c not in b'[]{}"')
+_STEP = np.zeros(256, dtype=np.int64)
+_STEP[list(b"[{")] = 1
+_STEP[list(b"]}")] = -1
 
 
 def type_name(value: Any) -> str:
@@ -61,16 +73,44 @@ def _no_constant(name: str) -> float:
     raise ValueError(f"expected a finite number, got {name}")
 
 
+def _check_nesting(raw: bytes, file: str) -> None:
+    """Refuse ``raw`` (UTF-8 JSON) nested deeper than ``MAX_NESTING``, at the first place past it.
+
+    Brackets inside strings do not count: escaped backslashes and quotes are blanked (the
+    same length, so offsets hold), then a bracket is outside strings where the quotes
+    before it are even in number. Every byte of a UTF-8 character beyond ASCII is >= 0x80,
+    so none is taken for a bracket or a quote.
+    """
+    if raw.count(b"[") + raw.count(b"{") <= MAX_NESTING:  # every level opens one
+        return
+    if b"\\" in raw:
+        raw = raw.replace(b"\\\\", b"__").replace(b'\\"', b"__")
+    kept = np.frombuffer(raw.translate(None, _DROP), dtype=np.uint8)
+    outside = np.cumsum(kept == ord('"')) % 2 == 0
+    depth = np.cumsum(np.where(outside, _STEP[kept], 0))
+    if depth.size == 0 or depth.max() <= MAX_NESTING:
+        return
+    offset = int(np.flatnonzero(np.isin(np.frombuffer(raw, dtype=np.uint8), list(b'[]{}"')))[
+        int(np.argmax(depth > MAX_NESTING))])
+    line = raw.count(b"\n", 0, offset) + 1
+    column = len(raw[raw.rfind(b"\n", 0, offset) + 1:offset].decode("utf-8", "replace")) + 1
+    raise FormatError(Problem(f"nested too deeply: expected at most {MAX_NESTING} levels of arrays and objects, "
+                              "got more", file=file, line=line, column=column))
+
+
 def parse_json(data: bytes | str, file: str) -> Any:
     """One JSON document from ``data``; any problem is a ``FormatError`` with line and column."""
     if isinstance(data, bytes):
         try:
-            data = data.decode("utf-8-sig")
+            text = data.decode("utf-8-sig")
         except UnicodeDecodeError as exc:
             raise FormatError(Problem(f"expected UTF-8 JSON text, got a byte {data[exc.start]:#04x} "
                                       f"at offset {exc.start} that is not UTF-8", file=file)) from None
+    else:
+        text, data = data, data.encode("utf-8", "surrogatepass")
+    _check_nesting(data.removeprefix(b"\xef\xbb\xbf"), file)
     try:
-        return json.loads(data, object_pairs_hook=_no_duplicates, parse_constant=_no_constant)
+        return json.loads(text, object_pairs_hook=_no_duplicates, parse_constant=_no_constant)
     except json.JSONDecodeError as exc:
         raise FormatError(Problem(f"not valid JSON: {exc.msg}", file=file, line=exc.lineno,
                                   column=exc.colno)) from None

@@ -40,6 +40,9 @@ __all__ = ["TfSample", "dumps_tf_json", "load_tf_frames", "load_tf_json", "read_
 _NS = 1_000_000_000
 _QUATERNION_TOL = 0.01  # tf2: |‖q‖² − 1| above this is an invalid quaternion
 _STAMP_KEYS = {2: ("sec", "nanosec"), 1: ("secs", "nsecs")}
+# The seconds a stamp's message type holds: builtin_interfaces/Time's int32 sec (ROS 2),
+# ROS 1's uint32 secs.
+_SECONDS = {2: (-2**31, 2**31 - 1), 1: (0, 2**32 - 1)}
 _IDENTITY = Transform.identity()
 
 
@@ -123,11 +126,14 @@ def _stamp(header: dict[str, Any], place: str, c: Checker) -> int | None:
         c.add(f"{place}.header.stamp", "expected {sec, nanosec} (ROS 2) or {secs, nsecs} (ROS 1), got "
               + (json.dumps(stamp) if isinstance(stamp, dict) else type_name(stamp)))
         return None
-    sec_key, ns_key = forms[0] if forms else ("sec", "nanosec")
+    ros = next((r for r, keys in _STAMP_KEYS.items() if keys == forms[0]), 2) if forms else 2
+    sec_key, ns_key = _STAMP_KEYS[ros]
     sec, ns = stamp.get(sec_key, 0), stamp.get(ns_key, 0)
-    if not all(isinstance(v, int) and not isinstance(v, bool) for v in (sec, ns)) or not 0 <= ns < _NS:
-        c.add(f"{place}.header.stamp", f"expected whole {sec_key} and {ns_key} from 0 to 999999999, "
-              f"got {json.dumps(stamp)}")
+    low, high = _SECONDS[ros]
+    if (not all(isinstance(v, int) and not isinstance(v, bool) for v in (sec, ns)) or not 0 <= ns < _NS
+            or not low <= sec <= high):
+        c.add(f"{place}.header.stamp", f"expected whole {sec_key} from {low} to {high} (ROS {ros}'s "
+              f"{'int32' if ros == 2 else 'uint32'}) and {ns_key} from 0 to 999999999, got {json.dumps(stamp)}")
         return None
     return sec * _NS + ns
 
@@ -194,8 +200,9 @@ def tree_from_tf(samples: Iterable[TfSample], *, source: str | None = None,
     """A tree of the transforms in ``samples``, moving frames holding every stamp.
 
     A child sent from ``/tf`` (``static`` false, as for every JSON sample) at two or more
-    stamps becomes a dynamic frame holding each sample at ``stamp_ns / 1e9`` seconds (a
-    float: about 0.24 µs apart at today's Unix times, so stamps closer than that merge),
+    stamps becomes a dynamic frame holding each sample at ``stamp_ns / 1e9`` seconds,
+    correctly rounded (a float: about 0.24 µs apart at today's Unix times, so stamps
+    closer than that merge),
     interpolated as tf2 does (``"linear"``: lerp and SLERP); a later sample at a stamp
     already held replaces it. A child sent at one stamp only, or from ``/tf_static``,
     is static with its last value (and, for ``/tf_static``, its last parent, as tf2's
@@ -242,12 +249,28 @@ def tree_from_tf(samples: Iterable[TfSample], *, source: str | None = None,
     except CycleError as exc:
         raise FormatError(Problem(f"the last parent of each frame makes a cycle: {exc}", file=source)) from None
     for name, held in moving.items():
-        ns = np.array([s.stamp_ns for s in held], dtype=np.int64)
-        stamps = (ns // _NS).astype(float) + (ns % _NS) / _NS  # sec + nanosec / 1e9: one rounding, not two
+        stamps = np.array([seconds(s.stamp_ns) for s in held])
         if np.any(stamps != stamps[0]):
             tree.make_dynamic(name, interpolation="linear")
             tree.set_transform(name, Transform.concatenate([s.transform for s in held]), stamp=stamps)
     return tree
+
+
+def seconds(stamp_ns: int) -> float:
+    """The float nearest ``stamp_ns`` nanoseconds in seconds (one correct rounding)."""
+    return stamp_ns / _NS  # Python's int / int is correctly rounded, whatever the size
+
+
+def nanoseconds(stamp: float) -> int:
+    """The whole number of nanoseconds nearest ``stamp`` seconds, from the float's exact value.
+
+    ``seconds(nanoseconds(t)) == t`` for every stamp ``t`` that is the float nearest a whole
+    number of nanoseconds (any stamp read from ROS, any decimal with 9 places or fewer) and
+    for every stamp from 2**23 s (97 days) on, where floats are more than 1 ns apart.
+    """
+    p, q = stamp.as_integer_ratio()  # exact: q is a power of two
+    n, r = divmod(p * _NS, q)
+    return n + (2 * r > q or (2 * r == q and n % 2 == 1))  # ties to even
 
 
 def _message(edge: Edge, stamp_ns: int, ros: int) -> dict[str, Any]:
@@ -267,8 +290,9 @@ def dumps_tf_json(tree: FrameTree, *, stamp_ns: int = 0, ros: int = 2) -> str:
     """Every edge of ``tree`` as one ``tf2_msgs/TFMessage`` in JSON.
 
     A static edge is written once, stamped ``stamp_ns``; a moving frame's edge once per
-    sample, at the sample's own stamp (seconds, rounded to the nanosecond), so
-    ``load_tf_json`` gives the moving frame back (one with a single sample comes back
+    sample, at the sample's own stamp (seconds, split exactly into the nearest whole
+    nanoseconds: ``nanoseconds``), so ``load_tf_json`` gives the moving frame back, every
+    stamp the same float (see ``nanoseconds`` for which stamps that covers) (one with a single sample comes back
     static, as any frame sent at one stamp does). ``ros=2`` writes ``sec``/``nanosec``
     stamps, ``ros=1`` ROS 1's ``seq`` and ``secs``/``nsecs``. Translations are written in
     the tree's length unit (ROS's is the metre, REP 103). Frame metadata has no place in
@@ -277,13 +301,16 @@ def dumps_tf_json(tree: FrameTree, *, stamp_ns: int = 0, ros: int = 2) -> str:
     Raises
     ------
     FrameTreeError
-        A bad ``ros`` or ``stamp_ns``, or a moving frame with a sample before time 0,
-        which a ROS stamp cannot hold.
+        A bad ``ros`` or ``stamp_ns``, or a moving frame with a sample before time 0 or
+        after the last second the stamp holds (``2**31 - 1`` for ROS 2, ``2**32 - 1``
+        for ROS 1), which a ROS stamp cannot hold.
     """
     if ros not in _STAMP_KEYS:
         raise FrameTreeError(f"ros: expected 1 or 2, got {ros!r}")
-    if not isinstance(stamp_ns, int) or isinstance(stamp_ns, bool) or stamp_ns < 0:
-        raise FrameTreeError(f"stamp_ns: expected a whole number of nanoseconds >= 0, got {stamp_ns!r}")
+    latest = (_SECONDS[ros][1] + 1) * _NS - 1  # the last stamp the message's seconds hold
+    if not isinstance(stamp_ns, int) or isinstance(stamp_ns, bool) or not 0 <= stamp_ns <= latest:
+        raise FrameTreeError(f"stamp_ns: expected a whole number of nanoseconds from 0 to {latest} (ROS {ros}'s "
+                             f"stamps), got {stamp_ns!r}")
     transforms = []
     for edge in edges_of(tree):
         if not tree.is_dynamic(edge.child):
@@ -293,8 +320,12 @@ def dumps_tf_json(tree: FrameTree, *, stamp_ns: int = 0, ros: int = 2) -> str:
         if stamps.size and stamps[0] < 0:
             raise FrameTreeError(f"frame {edge.child!r}: a ROS stamp is a time >= 0, got a sample at "
                                  f"t={float(stamps[0])!r} s")
-        for edge_at, stamp in zip(edges_of_samples(edge.parent, edge.child, samples), stamps.tolist()):
-            transforms.append(_message(edge_at, round(stamp * _NS), ros))
+        stamps_ns = [nanoseconds(stamp) for stamp in stamps.tolist()]
+        if stamps_ns and stamps_ns[-1] > latest:
+            raise FrameTreeError(f"frame {edge.child!r}: a ROS {ros} stamp is a time up to {seconds(latest)!r} s, "
+                                 f"got a sample at t={float(stamps[-1])!r} s")
+        for edge_at, stamp in zip(edges_of_samples(edge.parent, edge.child, samples), stamps_ns):
+            transforms.append(_message(edge_at, stamp, ros))
     return json.dumps({"transforms": transforms}, indent=2) + "\n"
 
 

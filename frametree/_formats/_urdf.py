@@ -14,16 +14,23 @@ Mapping (see also the README's Formats section):
   become the joint's limits (a missing ``<limit>`` means none); ``effort`` and
   ``velocity`` are kept in the child frame's metadata (``urdf.effort``,
   ``urdf.velocity``) and written back. ``<mimic>`` is honoured: the joint follows its
-  leader. Each joint starts at 0, or at the limit nearest 0 when 0 is outside them.
+  leader. Each joint starts at its ``<frametree:position value>`` when it has one (what
+  ``dumps_urdf`` writes: URDF has no place for positions), else at 0, or at the limit
+  nearest 0 when 0 is outside them.
 * ``floating`` and ``planar`` joints are refused, as are leftover xacro (``$(...)``,
-  ``${...}``, ``xacro:`` tags), two roots, a link with two parents, a joint whose parent
-  or child link is missing, and any number that does not read.
+  ``${...}``, ``xacro:`` tags), a ``<robot>`` without a name, two roots, a loop of
+  joints (with every link below it), a link with two parents, a joint whose parent or
+  child link is missing, a second ``<origin>`` (``<axis>``, ``<limit>``, ...) in one
+  element that says otherwise than the first, elements nested more than ``MAX_NESTING``
+  deep, and any number that does not read as urdfdom reads numbers (decimal digits, an
+  optional point and exponent: not ``1_0``, ``inf`` or ``0x10``).
 * ``visuals=True`` adds each link's ``<visual>`` and ``<collision>`` origins as child
   frames ``<link>/visual_<k>`` and ``<link>/collision_<k>`` (k counts from 0), with the
   geometry's element and attributes in their metadata (``urdf.geometry``).
 
 Writing makes every frame a link and every edge a joint: a frame's own joint, else a
-fixed joint named after its child frame; re-reading gives the same kinematics.
+fixed joint named after its child frame, and keeps each joint's position not 0 in a
+``<frametree:position>``; re-reading gives the same kinematics at the same positions.
 """
 
 from __future__ import annotations
@@ -48,6 +55,15 @@ from ._json import read_bytes
 __all__ = ["dumps_urdf", "load_urdf", "save_urdf"]
 
 _XACRO = re.compile(r"\$[({]")
+# A number as urdfdom reads one (C++ streams in the classic locale): decimal digits, an
+# optional point and exponent; no "1_0", "inf", "nan", "0x1p3" or digits of other scripts.
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+_SPACES = re.compile(r"[ \t\n\r]+")  # XML's white space
+#: How deep elements may nest in a URDF file (``robot/link/visual/geometry/mesh`` is 5).
+MAX_NESTING = 100
+#: frametree's own element in a ``<joint>``: the joint's position, which URDF has no place for.
+POSITION_TAG = "frametree:position"
+_NAMESPACE = "urn:frametree"
 
 
 @dataclass
@@ -65,9 +81,12 @@ class _Node:
         return found[0] if found else None
 
     def walk(self) -> Iterator[_Node]:
-        yield self
-        for child in self.children:
-            yield from child.walk()
+        """This element and every one inside it, depth first, in the file's order."""
+        stack = [self]
+        while stack:
+            node = stack.pop()
+            yield node
+            stack.extend(reversed(node.children))
 
 
 def _parse_xml(data: bytes, file: str) -> _Node:
@@ -82,6 +101,10 @@ def _parse_xml(data: bytes, file: str) -> _Node:
                                   line=parser.CurrentLineNumber))
 
     def start(tag: str, attrs: dict[str, str]) -> None:
+        if len(stack) == MAX_NESTING:
+            raise FormatError(Problem(f"<{tag}>: nested too deeply: expected at most {MAX_NESTING} levels of "
+                                      "elements, got more", file=file, line=parser.CurrentLineNumber,
+                                      column=parser.CurrentColumnNumber + 1))
         node = _Node(tag, attrs, parser.CurrentLineNumber)
         (stack[-1].children if stack else top).append(node)
         stack.append(node)
@@ -114,10 +137,8 @@ class _Reader:
         if node is None or attr not in node.attrs:
             return default
         text = node.attrs[attr]
-        try:
-            values = tuple(float(v) for v in text.split())
-        except ValueError:
-            values = ()
+        words = [w for w in _SPACES.split(text) if w]
+        values = tuple(float(w) for w in words) if all(_NUMBER.fullmatch(w) for w in words) else ()
         if len(values) != n or not all(math.isfinite(v) for v in values):
             self.problem(node, f"{what}: {attr}: expected {n} finite number{'s' if n > 1 else ''}, got {text!r}")
             return default
@@ -131,8 +152,17 @@ class _Reader:
             return None
         return name
 
+    def one(self, node: _Node, tag: str, what: str) -> _Node | None:
+        """``node``'s ``<tag>`` element, or ``None``; a second one that says otherwise is a problem."""
+        found = node.all(tag)
+        for other in found[1:]:
+            if other.attrs != found[0].attrs or other.children:
+                self.problem(other, f"{what}: a second <{tag}> (the first is on line {found[0].line}): expected "
+                                    "one")
+        return found[0] if found else None
+
     def origin(self, node: _Node, what: str) -> Transform:
-        origin = node.one("origin")
+        origin = self.one(node, "origin", what)
         xyz = self.floats(origin, "xyz", 3, (0.0, 0.0, 0.0), what + " origin")
         rpy = self.floats(origin, "rpy", 3, (0.0, 0.0, 0.0), what + " origin")
         return Transform.from_rpy(rpy, translation=xyz)
@@ -168,6 +198,9 @@ def _tree_of(robot: _Node, file: str, visuals: bool) -> FrameTree:
                                      "(run xacro on it first)")
     if robot.tag != "robot":
         reader.problem(robot, f"expected a <robot> element at the top, got <{robot.tag}>")
+    elif not robot.attrs.get("name"):
+        reader.problem(robot, "robot: expected a name=... (a URDF's robot is named), got "
+                              + ("an empty one" if "name" in robot.attrs else "none"))
     if reader.problems:
         raise FormatError(reader.problems, file=file)
     links: dict[str, _Node] = {}
@@ -191,7 +224,7 @@ def _tree_of(robot: _Node, file: str, visuals: bool) -> FrameTree:
             continue
         ends = []
         for end in ("parent", "child"):
-            element = node.one(end)
+            element = reader.one(node, end, what)
             link = None if element is None else element.attrs.get("link")
             if link is None:
                 reader.problem(node, f"{what}: expected a <{end} link=...>, got none")
@@ -215,18 +248,57 @@ def _tree_of(robot: _Node, file: str, visuals: bool) -> FrameTree:
         if mimic is not None and mimic.joint not in joints:
             reader.problem(node, f"joint {name!r}: mimic: no joint named {mimic.joint!r}")
     roots = [name for name in links if name not in parent_of]
-    if len(roots) != 1 and links and not reader.problems:
-        if roots:
-            listed = ", ".join(f"{r!r} (line {links[r].line})" for r in roots)
-            reader.problem(links[roots[1]], f"expected one root link (a link no joint has as its child), got "
-                                            f"{len(roots)}: {listed}")
-        else:
-            reader.problem(robot, "expected one root link, got none: the joints form a loop")
+    if len(roots) > 1 and not reader.problems:
+        listed = ", ".join(f"{r!r} (line {links[r].line})" for r in roots)
+        reader.problem(links[roots[1]], f"expected one root link (a link no joint has as its child), got "
+                                        f"{len(roots)}: {listed}")
+    if len(roots) <= 1 and links and not reader.problems:
+        _refuse_loops(reader, links, joints, parent_of)
     if not links and not reader.problems:
         reader.problem(robot, "expected at least one <link>, got none")
     if reader.problems:
         raise FormatError(reader.problems, file=file)
     return _build(reader, robot, links, joints, roots[0], visuals)
+
+
+def _refuse_loops(reader: _Reader, links: dict[str, _Node], joints: dict[str, Any], parent_of: dict[str, str]
+                  ) -> None:
+    """A problem for each loop of joints, naming its links and every link that hangs from it.
+
+    Each link has one parent by now, so a link whose parents never end at a root is in a
+    loop or below one: not part of the tree, and never dropped silently.
+    """
+    joint_of = {child: name for name, (_node, _parent, child, *_rest) in joints.items()}
+    done: dict[str, bool] = {}  # link -> whether it hangs from the root
+    below: dict[str, list[str]] = {}  # first link of a loop -> the links hanging from it
+    for start in links:
+        walk: list[str] = []
+        link: str | None = start
+        while link is not None and link not in done and link not in walk:
+            walk.append(link)
+            link = parent_of.get(link)
+        if link is None or link in done:
+            rooted = link is None or done[link]
+            loop = None if rooted or link is None else next(k for k, v in below.items() if link in v)
+        else:  # came back to this walk: a new loop
+            rooted, cycle = False, walk[walk.index(link):]
+            loop = min(cycle)
+            below[loop] = []
+        for k in walk:
+            done[k] = rooted
+            if loop is not None:
+                below[loop].append(k)
+    order = {link: i for i, link in enumerate(links)}.__getitem__
+    for first, hanging in below.items():
+        cycle = [first]
+        while parent_of[cycle[-1]] != first:
+            cycle.append(parent_of[cycle[-1]])
+        shown = " -> ".join(repr(k) for k in [first, *reversed(cycle[1:]), first])
+        names = ", ".join(repr(joint_of[k]) for k in reversed(cycle))
+        rest = sorted(set(hanging) - set(cycle), key=order)
+        extra = f"; so do {', '.join(map(repr, rest))}, below the loop" if rest else ""
+        reader.problem(links[first], f"links {', '.join(repr(k) for k in sorted(cycle, key=order))} hang from no "
+                                     f"root: joints {names} make a loop {shown} (a URDF is a tree){extra}")
 
 
 def _joint(reader: _Reader, node: _Node, name: str, what: str) -> tuple[Joint | None, dict[str, float]]:
@@ -238,8 +310,8 @@ def _joint(reader: _Reader, node: _Node, name: str, what: str) -> tuple[Joint | 
     if kind not in ("fixed", "revolute", "continuous", "prismatic"):
         reader.problem(node, f"{what}: type: expected fixed, revolute, continuous or prismatic, got {kind!r}")
         return None, {}
-    axis = reader.floats(node.one("axis"), "xyz", 3, (1.0, 0.0, 0.0), what + " axis")
-    limit = node.one("limit")
+    axis = reader.floats(reader.one(node, "axis", what), "xyz", 3, (1.0, 0.0, 0.0), what + " axis")
+    limit = reader.one(node, "limit", what)
     extra = {}
     for key in ("effort", "velocity"):
         value = reader.floats(limit, key, 1, (), what + " limit")
@@ -254,7 +326,7 @@ def _joint(reader: _Reader, node: _Node, name: str, what: str) -> tuple[Joint | 
             return None, {}
         limits = (lower, upper)
     mimic = None
-    element = node.one("mimic")
+    element = reader.one(node, "mimic", what)
     if element is not None and kind != "fixed":
         leader = element.attrs.get("joint")
         if not leader:
@@ -264,6 +336,16 @@ def _joint(reader: _Reader, node: _Node, name: str, what: str) -> tuple[Joint | 
         offset = reader.floats(element, "offset", 1, (0.0,), what + " mimic")[0]
         mimic = Mimic(leader, multiplier, offset)
     position = 0.0 if limits is None else min(max(0.0, limits[0]), limits[1])
+    given = reader.one(node, POSITION_TAG, what)
+    if given is not None:
+        if kind == "fixed" or mimic is not None:
+            reader.problem(given, f"{what}: <{POSITION_TAG}>: expected none on a "
+                                  + ("fixed joint" if kind == "fixed" else "mimic joint (it follows its leader)"))
+            return None, {}
+        if "value" not in given.attrs:
+            reader.problem(given, f"{what}: <{POSITION_TAG}>: expected a value=..., got none")
+            return None, {}
+        position = reader.floats(given, "value", 1, (position,), f"{what} {POSITION_TAG}")[0]
     try:
         joint = Joint(kind, axis=axis, limits=limits, position=position, name=name, mimic=mimic)
     except FrameTreeError as exc:
@@ -295,7 +377,7 @@ def _build(reader: _Reader, robot: _Node, links: dict[str, _Node], joints: dict[
                     frame = f"{link}/{kind}_{k}"
                     while frame in tree:
                         frame += "_"
-                    geometry = node.one("geometry")
+                    geometry = reader.one(node, "geometry", f"link {link!r} {kind}")
                     shape = geometry.children[0] if geometry is not None and geometry.children else None
                     meta = {"urdf": {kind: k, **({"geometry": {shape.tag: dict(shape.attrs)}} if shape else {})}}
                     tree.add_frame(frame, link, reader.origin(node, f"link {link!r} {kind}"), metadata=meta)
@@ -321,14 +403,22 @@ def dumps_urdf(tree: FrameTree, *, robot: str | None = None) -> str:
     """The URDF text of ``tree``: every frame a link, every edge a joint (fixed for frames without one).
 
     ``robot`` names the robot (default: the root's ``urdf.robot`` metadata, else the root's
-    name). A tree with several roots is refused (a URDF has one), as are dynamic frames.
+    name). A tree with several roots is refused (a URDF has one), as are dynamic frames
+    that are not joints (a moving joint is written at its present position).
+
+    URDF has no place for a joint's position: each joint whose position is not 0 (and
+    that follows no mimic leader) gets a ``<frametree:position value="..."/>`` element
+    (namespace ``urn:frametree``, declared on ``<robot>``), which ``load_urdf`` reads back
+    and other URDF readers ignore: they start every joint at 0.
     """
     roots = tree.roots()
     if len(roots) != 1:
         raise FrameTreeError(f"a URDF holds one tree: expected one root, got {len(roots)} ({', '.join(roots)})")
     taken = set(tree.joints())
     name = robot or tree.metadata(roots[0]).get("urdf", {}).get("robot") or roots[0]
-    lines = ['<?xml version="1.0"?>', f"<robot name={quoteattr(str(name))}>"]
+    moved = any(_written_position(tree.joint(frame)) for frame in tree.joints().values())
+    space = f" xmlns:frametree={quoteattr(_NAMESPACE)}" if moved else ""
+    lines = ['<?xml version="1.0"?>', f"<robot name={quoteattr(str(name))}{space}>"]
     lines += [f"  <link name={quoteattr(frame)}/>" for frame in tree]
     for frame in tree:
         parent = tree.parent(frame)
@@ -353,9 +443,16 @@ def dumps_urdf(tree: FrameTree, *, robot: str | None = None) -> str:
         if joint.mimic is not None:
             lines.append(f"    <mimic joint={quoteattr(joint.mimic.joint)} "
                          f'multiplier="{joint.mimic.multiplier!r}" offset="{joint.mimic.offset!r}"/>')
+        if _written_position(joint):
+            lines.append(f'    <{POSITION_TAG} value="{float(joint.position)!r}"/>')
         lines.append("  </joint>")
     lines.append("</robot>")
     return "\n".join(lines) + "\n"
+
+
+def _written_position(joint: Joint | None) -> bool:
+    """Whether ``joint``'s position goes in the file: one of its own, not 0 (a mimic's follows its leader)."""
+    return joint is not None and joint.type != "fixed" and joint.mimic is None and joint.position != 0.0
 
 
 def _free_name(frame: str, taken: set[str]) -> str:
