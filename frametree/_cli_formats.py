@@ -88,14 +88,16 @@ def _cmd_export(args: argparse.Namespace) -> int:
         sys.stdout.write(text)
         return 0
     _refuse_overwrite(args.output, args.force)
+    edges = len(tree) - len(tree.roots())
     if kind == "gltf":
         ft.save_gltf(tree, args.output)
+        written = f"{edges} nodes"
     elif kind == "urdf":
         ft.save_urdf(tree, args.output)
-    else:
-        ft.save_tf_json(tree, args.output, stamp_ns=args.stamp, ros=args.ros)
-    what = {"gltf": "nodes", "urdf": "joints", "tf-json": "transforms"}[kind]
-    print(f"{args.output}: {len(tree) - len(tree.roots())} {what} from {args.scene}")
+        written = f"{edges} joints"
+    else:  # a moving frame's edge is one message per sample
+        written = f"{ft.save_tf_json(tree, args.output, stamp_ns=args.stamp, ros=args.ros)} transforms for {edges} edges"
+    print(f"{args.output}: {written} from {args.scene}")
     return 0
 
 

@@ -31,6 +31,7 @@ from .._errors import CycleError, FormatError, FrameTreeError, Problem
 from .._scene._atomic import atomic_write
 from .._transform import Transform
 from .._graph import FrameTree
+from .._names import MAX_NAME_LENGTH, name_problem
 from ._edges import Edge, edges_of, edges_of_samples, from_xyzw, in_bulk, pose_samples
 from ._json import Checker, parse_json, read_bytes, type_name
 
@@ -65,8 +66,9 @@ def frame_id(value: Any, place: str, c: Checker) -> str | None:
         c.add(place, f"expected a frame id string, got {type_name(value)}")
         return None
     name = value[1:] if value.startswith("/") else value
-    if not name or not name.isprintable():
-        c.add(place, f"expected a non-empty frame id of printable characters, got {value!r}")
+    if name_problem(name):
+        c.add(place, f"expected a non-empty frame id of at most {MAX_NAME_LENGTH} printable characters, got "
+              + (repr(value) if len(value) <= 80 else f"{value[:40]!r}... ({len(value)} characters)"))
         return None
     return name
 
@@ -305,6 +307,11 @@ def dumps_tf_json(tree: FrameTree, *, stamp_ns: int = 0, ros: int = 2) -> str:
         after the last second the stamp holds (``2**31 - 1`` for ROS 2, ``2**32 - 1``
         for ROS 1), which a ROS stamp cannot hold.
     """
+    return _text(_messages(tree, stamp_ns, ros))
+
+
+def _messages(tree: FrameTree, stamp_ns: int, ros: int) -> list[dict[str, Any]]:
+    """The ``TransformStamped`` messages of ``dumps_tf_json``, in order."""
     if ros not in _STAMP_KEYS:
         raise FrameTreeError(f"ros: expected 1 or 2, got {ros!r}")
     latest = (_SECONDS[ros][1] + 1) * _NS - 1  # the last stamp the message's seconds hold
@@ -322,16 +329,23 @@ def dumps_tf_json(tree: FrameTree, *, stamp_ns: int = 0, ros: int = 2) -> str:
                                  f"t={float(stamps[0])!r} s")
         stamps_ns = [nanoseconds(stamp) for stamp in stamps.tolist()]
         if stamps_ns and stamps_ns[-1] > latest:
-            raise FrameTreeError(f"frame {edge.child!r}: a ROS {ros} stamp is a time up to {seconds(latest)!r} s, "
-                                 f"got a sample at t={float(stamps[-1])!r} s")
+            raise FrameTreeError(f"frame {edge.child!r}: a ROS {ros} stamp is a time up to {_SECONDS[ros][1]}"
+                                 f".999999999 s, got a sample at t={float(stamps[-1])!r} s")
         for edge_at, stamp in zip(edges_of_samples(edge.parent, edge.child, samples), stamps_ns):
             transforms.append(_message(edge_at, stamp, ros))
+    return transforms
+
+
+def _text(transforms: list[dict[str, Any]]) -> str:
     return json.dumps({"transforms": transforms}, indent=2) + "\n"
 
 
-def save_tf_json(tree: FrameTree, path: str | os.PathLike[str], *, stamp_ns: int = 0, ros: int = 2) -> None:
-    """Write ``dumps_tf_json(tree, ...)`` to ``path`` atomically."""
-    atomic_write(path, dumps_tf_json(tree, stamp_ns=stamp_ns, ros=ros).encode("utf-8"))
+def save_tf_json(tree: FrameTree, path: str | os.PathLike[str], *, stamp_ns: int = 0, ros: int = 2) -> int:
+    """Write ``dumps_tf_json(tree, ...)`` to ``path`` atomically; return how many messages it holds
+    (a moving frame's edge is one per sample)."""
+    transforms = _messages(tree, stamp_ns, ros)
+    atomic_write(path, _text(transforms).encode("utf-8"))
+    return len(transforms)
 
 
 # --------------------------------------------------------------------------- tf2 listing
