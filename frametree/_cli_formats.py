@@ -16,7 +16,8 @@ import frametree as ft
 __all__ = ["add_commands"]
 
 _IMPORTERS = {
-    "gltf": lambda args: ft.load_gltf(args.file, root=args.root, animation=_animation(args.animation)),
+    "gltf": lambda args: ft.load_gltf(args.file, root=args.root, animation=_animation(args.animation),
+                                      length_unit=args.length_unit, allow_outside=args.allow_outside),
     "tf-json": lambda args: ft.load_tf_json(args.file, latest_only=args.latest),
     "tf-frames": lambda args: ft.load_tf_frames(args.file),
     "bag": lambda args: ft.load_rosbag(args.file, latest_only=args.latest),
@@ -57,6 +58,10 @@ def _cmd_import(args: argparse.Namespace) -> int:
         raise ft.FrameTreeError(f"--root names the root frame of a glTF import, got a {kind} file")
     if args.animation is not None and kind != "gltf":
         raise ft.FrameTreeError(f"--animation chooses a glTF file's animation, got a {kind} file")
+    if args.length_unit is not None and kind != "gltf":
+        raise ft.FrameTreeError(f"--length-unit converts a glTF file's metres, got a {kind} file")
+    if args.allow_outside and kind != "gltf":
+        raise ft.FrameTreeError(f"--allow-outside lets a glTF file's buffers leave its folder, got a {kind} file")
     if args.visuals and kind != "urdf":
         raise ft.FrameTreeError(f"--visuals adds a URDF's visual and collision origins, got a {kind} file")
     if args.latest and kind not in ("tf-json", "bag"):
@@ -113,6 +118,11 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p.add_argument("--animation", metavar="NAME|INDEX|none",
                    help="glTF: the animation whose keyframes make moving frames (default: the first; none: "
                         "every node at its rest pose)")
+    p.add_argument("--length-unit", metavar="UNIT",
+                   help="glTF: the scene's length unit, its metres converted (m, cm, mm, ...; default: the unit "
+                        "frametree recorded when it wrote the file, else m)")
+    p.add_argument("--allow-outside", action="store_true",
+                   help="glTF: read buffer files outside the file's folder (a uri with ../ or an absolute path)")
     p.add_argument("--visuals", action="store_true",
                    help="URDF: add each link's visual and collision origins as child frames")
     p.add_argument("--latest", action="store_true",

@@ -329,12 +329,15 @@ def test_export_writes_plain_trs_and_the_length_unit(tmp_path: Path) -> None:
     doc = json.loads(ft.dumps_gltf(tree))
     assert doc["scenes"] == [{"name": "lab", "nodes": [0]}]
     cam, tip = doc["nodes"]
-    assert cam["name"] == "cam" and cam["children"] == [1] and cam["translation"] == [0.0, 0.0, 100.0]
+    assert cam["name"] == "cam" and cam["children"] == [1]
+    np.testing.assert_allclose(cam["translation"], [0, 0, 0.1], rtol=1e-15)  # glTF's lengths are metres
     np.testing.assert_allclose(cam["rotation"], [0, 0, math.sqrt(0.5), math.sqrt(0.5)])  # xyzw
     assert tip == {"name": "tip"}
-    assert doc["asset"]["extras"] == {"frametree": {"length_unit": "mm"}}
+    assert doc["asset"]["extras"] == {"frametree": {"length_unit": "mm", "lengths": "m"}}
     ft.save_gltf(tree, tmp_path / "lab.gltf")
-    assert ft.load_gltf(tmp_path / "lab.gltf").length_unit == "mm"
+    back = ft.load_gltf(tmp_path / "lab.gltf")
+    assert back.length_unit == "mm"
+    np.testing.assert_allclose(back.transform("cam").translation, [0, 0, 100], rtol=1e-15)
 
 
 def test_export_refuses_metadata_json_cannot_hold(tmp_path: Path) -> None:

@@ -16,7 +16,7 @@ from .._errors import FormatError, Problem, TransformError
 from .._transform import Transform
 from .._graph import FrameTree
 
-__all__ = ["MAX_JOINT_STEP", "Edge", "edges_of", "edges_of_samples", "from_xyzw", "in_bulk", "pose_samples"]
+__all__ = ["MAX_JOINT_STEP", "Edge", "edges_of", "edges_of_samples", "from_xyzw", "in_bulk", "pose_samples", "scaled"]
 
 #: The largest turn of a moving joint between two samples written for formats that
 #: interpolate poses (glTF's LINEAR, tf2's lookup), which turn the short way.
@@ -91,6 +91,15 @@ def in_bulk(make: Callable[..., Transform], columns: Sequence[Any], places: Sequ
             except TransformError as one:
                 problems.append(Problem(f"{place}: {one}", file=file))
         raise FormatError(problems or [Problem(str(exc), file=file)], file=file) from None
+
+
+def scaled(dq: np.ndarray, factor: float) -> np.ndarray:
+    """Dual quaternions ``(..., 8)`` with their translations times ``factor`` (a copy; d = ½ t r
+    is linear in t, so only the dual part scales)."""
+    out = np.array(dq, dtype=float)
+    if factor != 1.0:
+        out[..., 4:] *= factor
+    return out
 
 
 def from_xyzw(translations: np.ndarray, rotations_xyzw: np.ndarray) -> Transform:

@@ -44,20 +44,24 @@ from .._scene._atomic import atomic_write
 from .._transform import Transform
 from .._graph import FrameTree
 from . import _gltf_animation as animations
-from ._edges import edges_of, from_xyzw, in_bulk
+from ._edges import edges_of, from_xyzw, in_bulk, scaled
 from ._json import Checker, parse_json, read_bytes, type_name
 
-__all__ = ["dumps_gltf", "load_gltf", "save_gltf"]
+__all__ = ["LENGTH_UNITS", "dumps_gltf", "load_gltf", "save_gltf"]
 
 _GLB_MAGIC = b"glTF"
 _JSON_CHUNK = 0x4E4F534A
 _BIN_CHUNK = 0x004E4942
 _REFERENCES = (("mesh", "meshes"), ("camera", "cameras"), ("skin", "skins"))
 _DEFAULT_ROOT = "scene"
+#: Metres per unit, for the length units frametree converts glTF's metres to and from.
+LENGTH_UNITS = {"m": 1.0, "km": 1000.0, "dm": 0.1, "cm": 0.01, "mm": 0.001, "um": 1e-6, "µm": 1e-6, "nm": 1e-9,
+                "in": 0.0254, "ft": 0.3048, "yd": 0.9144}
 
 
 def load_gltf(path: str | os.PathLike[str], *, root: str | None = None,
-              animation: int | str | None = 0) -> FrameTree:
+              animation: int | str | None = 0, length_unit: str | None = None,
+              allow_outside: bool = False) -> FrameTree:
     """Read a glTF 2.0 file's node hierarchy into a new ``FrameTree``.
 
     Parameters
@@ -73,18 +77,26 @@ def load_gltf(path: str | os.PathLike[str], *, root: str | None = None,
         holding its keyframes (default: the first, when the file has any); ``None``
         reads every node at its rest pose. The root's metadata lists the file's
         animations (``gltf.animations``) and which one was read (``gltf.animation``).
+    length_unit : str, optional
+        The tree's length unit, one of ``LENGTH_UNITS``: glTF's metres are converted
+        into it. Default: the scene's unit when frametree wrote the file (its
+        ``asset.extras.frametree``), else metres.
+    allow_outside : bool
+        Also read buffer files outside the glTF file's folder (a ``uri`` with ``../``, an
+        absolute path, a link that leads out); refused by default, naming the ``uri``.
 
     Raises
     ------
     FormatError
         The file is not glTF 2.0, or its nodes or scenes are malformed, form a cycle, or
-        scale, or the animation read is malformed or cannot be held (a cubic spline);
-        one ``Problem`` per place, each naming it (``nodes[3] 'wheel': ...``).
+        scale, or the animation read is malformed or cannot be held (a cubic spline), or
+        a ``length_unit`` it cannot convert to; one ``Problem`` per place, each naming it
+        (``nodes[3] 'wheel': ...``).
     """
     file = os.fspath(path)
     data = read_bytes(file)
     text, binary = _glb_chunks(data, file) if data[:4] == _GLB_MAGIC else (data, None)
-    return _tree_of(parse_json(text, file), file, root, animation, binary)
+    return _tree_of(parse_json(text, file), file, root, animation, binary, length_unit, allow_outside)
 
 
 def _glb_chunks(data: bytes, file: str) -> tuple[bytes, bytes | None]:
@@ -119,7 +131,8 @@ def _place(i: int, node: Any) -> str:
     return f"nodes[{i}]" + (f" {name!r}" if isinstance(name, str) and name else "")
 
 
-def _tree_of(doc: Any, file: str, root: str | None, animation: int | str | None, binary: bytes | None) -> FrameTree:
+def _tree_of(doc: Any, file: str, root: str | None, animation: int | str | None, binary: bytes | None,
+             length_unit: str | None, allow_outside: bool) -> FrameTree:
     if not isinstance(doc, dict):
         raise FormatError(Problem(f"expected a glTF object at the top, got {type_name(doc)}", file=file))
     asset = doc.get("asset")
@@ -130,6 +143,7 @@ def _tree_of(doc: Any, file: str, root: str | None, animation: int | str | None,
     if not version.startswith("2."):
         raise FormatError(Problem(f"asset.version: expected glTF 2.x, got {version!r}", file=file))
     c = Checker(file)
+    unit, factor = _units(doc, length_unit, c)
     nodes = c.array(doc.get("nodes", []), "nodes", "node objects")
     counts = {plural: len(doc[plural]) if isinstance(doc.get(plural), list) else 0 for _, plural in _REFERENCES}
     parents: list[int | None] = [None] * len(nodes)
@@ -166,12 +180,14 @@ def _tree_of(doc: Any, file: str, root: str | None, animation: int | str | None,
     scenes = _scenes(doc, nodes, parents, c)
     clip = animations.choose(doc, animation, file)
     moving = [] if clip is None else animations.motions(
-        doc, clip, animations.Buffers(doc, binary, file, c), poses,
+        doc, clip, animations.Buffers(doc, binary, file, c, allow_outside), poses,
         [not (isinstance(node, dict) and node.get("children")) for node in nodes])
     c.raise_if_any()
     edges = _edges(poses, nodes, file)  # type: ignore[arg-type]  # no None is left once no problem is
-    tree, names = _build(doc, nodes, parents, edges, scales, scenes, root, clip)
-    animations.apply(tree, names, moving)
+    if edges is not None and factor != 1.0:
+        edges = Transform(scaled(edges.dual_quaternion, factor))
+    tree, names = _build(doc, nodes, parents, edges, scales, scenes, root, clip, unit)
+    animations.apply(tree, names, moving, factor)
     return tree
 
 
@@ -241,6 +257,11 @@ def _scale(scale: np.ndarray, place: str, c: Checker, leaf: bool) -> list[float]
     shown = [float(f"{v:.9g}") for v in scale]
     if leaf and np.all(scale > 0):
         return scale.tolist()
+    if leaf:
+        c.add(place, f"expected a scale of positive numbers on a node without children (kept in its metadata, "
+              f"for its mesh), got {shown}: a negative one mirrors the node and a zero one collapses it, which "
+              "a frame's rigid pose cannot hold")
+        return None
     c.add(place, f"expected no scale on a node with children (a frame tree holds rigid transforms, and the "
           f"scale would move them), got a scale of {shown}; bake it into the children's translations and meshes")
     return None
@@ -298,7 +319,8 @@ def _usable(name: Any) -> bool:
 
 def _build(doc: dict[str, Any], nodes: list[dict[str, Any]], parents: list[int | None],
            edges: Transform | None, scales: list[list[float] | None],
-           scenes: list[dict[str, Any]], root: str | None, clip: int | None) -> tuple[FrameTree, list[str]]:
+           scenes: list[dict[str, Any]], root: str | None, clip: int | None, unit: str
+           ) -> tuple[FrameTree, list[str]]:
     if root is None:
         only = scenes[0].get("name") if len(scenes) == 1 else None
         root = only if _usable(only) else _DEFAULT_ROOT
@@ -337,7 +359,6 @@ def _build(doc: dict[str, Any], nodes: list[dict[str, Any]], parents: list[int |
     if isinstance(clips, list) and clips:
         listed_clips = [clip_.get("name") if isinstance(clip_, dict) else None for clip_ in clips]
         root_meta.setdefault("gltf", {}).update(animations=listed_clips, animation=clip)
-    unit = _length_unit(doc)
     tree = FrameTree.from_frames(
         [root, *names], [None, *(root if p is None else names[p] for p in parents)],
         Transform.concatenate([Transform.identity(), edges]) if nodes else None,
@@ -345,24 +366,51 @@ def _build(doc: dict[str, Any], nodes: list[dict[str, Any]], parents: list[int |
     return tree, names
 
 
-def _length_unit(doc: dict[str, Any]) -> str:
-    """Metres, as glTF says, unless a frametree export recorded another label."""
+def _units(doc: dict[str, Any], asked: str | None, c: Checker) -> tuple[str, float]:
+    """The tree's length unit and the factor from the file's lengths to it.
+
+    glTF lengths are metres. A frametree export records the scene's unit as
+    ``asset.extras.frametree.length_unit``, with ``lengths: "m"``; an export from before
+    frametree converted (no ``lengths``) holds its lengths in that unit, so it is read
+    as written.
+    """
     extras = doc["asset"].get("extras")
     mine = extras.get("frametree") if isinstance(extras, dict) else None
-    unit = mine.get("length_unit") if isinstance(mine, dict) else None
-    return unit if _usable(unit) else "m"
+    recorded = mine.get("length_unit") if isinstance(mine, dict) else None
+    recorded = recorded if _usable(recorded) else None
+    held = "m" if recorded is None or mine.get("lengths") == "m" else recorded  # the unit of the file's numbers
+    unit = asked if asked is not None else recorded or "m"
+    if unit == held:
+        return unit, 1.0
+    missing = [u for u in (unit, held) if u not in LENGTH_UNITS]
+    if missing:
+        c.add("" if asked is None else "length_unit",
+              f"expected a length unit frametree converts ({', '.join(LENGTH_UNITS)}) to read lengths in "
+              f"{held!r} as {unit!r}, got {missing[0]!r}")
+        c.raise_if_any()
+    return unit, LENGTH_UNITS[held] / LENGTH_UNITS[unit]
+
+
+def _metres(tree: FrameTree) -> float:
+    """Metres per length unit of ``tree``; refused (naming the unit) when frametree cannot convert it."""
+    factor = LENGTH_UNITS.get(tree.length_unit)
+    if factor is None:
+        raise FrameTreeError(f"length unit: glTF lengths are metres, expected a tree in a unit frametree converts "
+                             f"({', '.join(LENGTH_UNITS)}), got {tree.length_unit!r}")
+    return factor
 
 
 # --------------------------------------------------------------------------- writing
 def _document(tree: FrameTree) -> tuple[dict[str, Any], bytes | None]:
     """The glTF JSON of ``tree``, and the bytes of its one buffer (a moving frame's keyframes) if it needs one."""
+    metres = _metres(tree)
     edges = edges_of(tree)
     index = {edge.child: i for i, edge in enumerate(edges)}
     nodes = []
     for edge in edges:
         node: dict[str, Any] = {"name": edge.child}
         if any(edge.translation):
-            node["translation"] = edge.translation
+            node["translation"] = [v * metres for v in edge.translation] if metres != 1.0 else edge.translation
         if edge.rotation_xyzw != [0.0, 0.0, 0.0, 1.0]:
             node["rotation"] = edge.rotation_xyzw
         children = [index[child] for child in tree.children(edge.child)]
@@ -382,14 +430,14 @@ def _document(tree: FrameTree) -> tuple[dict[str, Any], bytes | None]:
             scene["extras"] = _json_value(extras, root)
         scenes.append(scene)
     asset: dict[str, Any] = {"version": "2.0", "generator": "frametree"}
-    if tree.length_unit != "m":
-        asset["extras"] = {"frametree": {"length_unit": tree.length_unit}}
+    if tree.length_unit != "m":  # the lengths are metres; the scene's unit, for load_gltf to convert back to
+        asset["extras"] = {"frametree": {"length_unit": tree.length_unit, "lengths": "m"}}
     doc: dict[str, Any] = {"asset": asset}
     if scenes:
         doc.update(scene=0, scenes=scenes)
     if nodes:
         doc["nodes"] = nodes
-    clip = animations.encode(tree, index)
+    clip = animations.encode(tree, index, metres)
     if clip is None:
         return doc, None
     keys, blob = clip
@@ -410,9 +458,11 @@ def dumps_gltf(tree: FrameTree) -> str:
 
     Each node has its frame's name, ``translation`` and ``rotation`` (``x, y, z, w``) and
     ``children``; its frame's metadata, less the ``gltf`` key an import added, goes to
-    ``extras`` (a root's to its scene's ``extras``). A tree whose length unit is not
-    metres records its label in ``asset.extras.frametree.length_unit`` (``load_gltf``
-    reads it back). Moving frames' samples become one animation, ``frametree``, its
+    ``extras`` (a root's to its scene's ``extras``). Lengths are written in metres, as
+    glTF says: a tree in another of ``LENGTH_UNITS`` is converted, and records its unit
+    in ``asset.extras.frametree`` (``length_unit``, with ``lengths: "m"``), which
+    ``load_gltf`` converts back to; a tree in a unit frametree cannot convert is refused
+    (``FrameTreeError``, naming the unit). Moving frames' samples become one animation, ``frametree``, its
     keyframes in a base64 ``data:`` buffer (see ``_gltf_animation`` for the mapping).
     """
     doc, blob = _document(tree)

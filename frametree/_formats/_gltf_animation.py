@@ -16,8 +16,9 @@ other channel interpolated there as glTF does, so the motion is the same. Mappin
 * ``weights`` channels (morph targets) are not a pose and are skipped; so is a
   ``scale`` channel on a node without children (it scales a mesh); on a node with
   children a scale other than 1 would move them and is refused, as a static one is.
-* Accessors are read from ``data:`` URIs, files beside the glTF file, or a GLB's
-  binary chunk, and checked on the way: bounds, strides, component types, counts,
+* Accessors are read from ``data:`` URIs, files in the glTF file's folder (or, with
+  ``allow_outside``, anywhere a relative or absolute path leads), or a GLB's binary
+  chunk, and checked on the way: bounds, strides, component types, counts,
   strictly increasing times, finite numbers, unit quaternions (to float32 rounding).
 
 Writing: every moving frame's samples go into one clip named ``frametree``, times
@@ -45,7 +46,7 @@ from .._interpolate import sample
 from .._quaternion import dq_from_rt, dq_translation
 from .._transform import Transform
 from .._graph import FrameTree
-from ._edges import pose_samples
+from ._edges import pose_samples, scaled
 from ._json import Checker, read_bytes, type_name
 
 __all__ = ["SCALE_TOL", "UNIT_TOL", "Motion", "Buffers", "encode", "motions", "apply", "choose"]
@@ -74,8 +75,10 @@ class Motion:
 class Buffers:
     """A glTF document's buffers and accessors, each read once, on first use."""
 
-    def __init__(self, doc: dict[str, Any], binary: bytes | None, file: str, c: Checker) -> None:
+    def __init__(self, doc: dict[str, Any], binary: bytes | None, file: str, c: Checker,
+                 allow_outside: bool = False) -> None:
         self.doc, self.binary, self.file, self.c = doc, binary, file, c
+        self.allow_outside = allow_outside
         self._buffers: dict[int, bytes | None] = {}
 
     def _list(self, key: str) -> list[Any]:
@@ -113,12 +116,11 @@ class Buffers:
                 self.c.add(f"{where}.uri", "expected base64 data after the comma, got characters that are not")
                 return None
         else:
-            path = urllib.parse.unquote(uri)
-            if "://" in uri or os.path.isabs(path):
-                self.c.add(f"{where}.uri", f"expected a data URI or a path relative to the glTF file, got {uri!r}")
+            path = self._path(uri, where)
+            if path is None:
                 return None
             try:
-                data = read_bytes(os.path.join(os.path.dirname(self.file), path))
+                data = read_bytes(path)
             except FormatError as exc:
                 self.c.add(f"{where}.uri", str(exc))
                 return None
@@ -128,6 +130,28 @@ class Buffers:
                        f"buffer holds, got {length!r}")
             return None
         return data[:length]
+
+    def _path(self, uri: str, where: str) -> str | None:
+        """The file a buffer's relative ``uri`` names; ``None`` after recording why not.
+
+        Unless ``allow_outside``, the file must be inside the glTF file's folder once links
+        are followed: a ``../`` or an absolute path would let a file downloaded from
+        anywhere read any file its reader can.
+        """
+        if "://" in uri:
+            self.c.add(f"{where}.uri", f"expected a data URI or a path relative to the glTF file, got {uri!r}")
+            return None
+        folder = os.path.dirname(os.path.abspath(self.file))
+        path = os.path.join(folder, urllib.parse.unquote(uri))
+        if "\0" in path:
+            self.c.add(f"{where}.uri", f"expected a path, got {uri!r}, which holds a NUL character")
+            return None
+        inside = os.path.realpath(folder)
+        if not self.allow_outside and os.path.commonpath([inside, os.path.realpath(path)]) != inside:
+            self.c.add(f"{where}.uri", f"expected a path inside the glTF file's folder ({folder}), got {uri!r}, "
+                       "which leaves it (allow_outside=True, frametree import --allow-outside, reads it)")
+            return None
+        return path
 
     def accessor(self, value: Any, place: str, kind: str, floats_only: bool) -> np.ndarray | None:
         """Accessor ``value`` as float64 ``(count, width)``; ``None`` after recording why not."""
@@ -331,17 +355,18 @@ def _combine(channels: dict[str, tuple[np.ndarray, np.ndarray, str]], rest: tupl
     return stamps, dq_from_rt(np.ascontiguousarray(r), np.ascontiguousarray(t))
 
 
-def apply(tree: FrameTree, names: list[str], found: list[Motion]) -> None:
-    """Make each moving node's frame dynamic, holding its keyframes."""
+def apply(tree: FrameTree, names: list[str], found: list[Motion], scale: float = 1.0) -> None:
+    """Make each moving node's frame dynamic, holding its keyframes, translations times ``scale``."""
     for motion in found:
         name = names[motion.node]
         tree.make_dynamic(name, interpolation=motion.method)
-        tree.set_transform(name, Transform(motion.dq), stamp=motion.stamps)
+        tree.set_transform(name, Transform(scaled(motion.dq, scale)), stamp=motion.stamps)
 
 
-def encode(tree: FrameTree, index: dict[str, int]) -> tuple[dict[str, Any], bytes] | None:
-    """The clip of ``tree``'s moving frames (nodes numbered by ``index``): the glTF keys
-    ``animations``, ``accessors``, ``bufferViews`` and the buffer's bytes; ``None`` if none."""
+def encode(tree: FrameTree, index: dict[str, int], metres: float = 1.0) -> tuple[dict[str, Any], bytes] | None:
+    """The clip of ``tree``'s moving frames (nodes numbered by ``index``), translations times
+    ``metres`` (per tree length unit): the glTF keys ``animations``, ``accessors``,
+    ``bufferViews`` and the buffer's bytes; ``None`` if none."""
     moving = [name for name in index if tree.is_dynamic(name) and tree.time_range(name) is not None]
     if not moving:
         return None
@@ -369,7 +394,7 @@ def encode(tree: FrameTree, index: dict[str, int]) -> tuple[dict[str, Any], byte
         method = tree.interpolation(name)
         times = add(stamps - t0, "SCALAR", bounds=True)
         extras = {"extras": {"frametree": {"interpolation": "sclerp"}}} if method == "sclerp" else {}
-        for path, values in (("translation", samples.translation),
+        for path, values in (("translation", samples.translation * metres),
                              ("rotation", samples.as_quaternion(order="xyzw"))):
             output = add(values, "VEC3" if path == "translation" else "VEC4")
             samplers.append({"input": times, "output": output,
