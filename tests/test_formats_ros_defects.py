@@ -38,7 +38,8 @@ def exact_ns(stamp: float) -> int:
 # a float that is the nearest to a whole number of nanoseconds (what a ROS reader makes, what a
 # decimal stamp with 9 places or fewer is), or any float from 2**23 s on (floats > 1 ns apart)
 ros_stamps = st.builds(lambda sec, ns: float(Fraction(sec * 10**9 + ns, 10**9)),
-                       st.integers(0, 2**31 - 1), st.integers(0, 10**9 - 1))
+                       st.integers(0, 2**31 - 2), st.integers(0, 10**9 - 1))  # (2**31 - 1 s + 999999999 ns
+# is the float 2**31, a second past what a ROS 2 stamp holds)
 late_stamps = st.floats(2.0**23, 2.0**31 - 1, allow_nan=False)
 
 

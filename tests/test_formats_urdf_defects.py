@@ -137,3 +137,13 @@ def test_a_robot_without_a_name_is_refused(tmp_path):
         ft.load_urdf(path)
     with pytest.raises(ft.FormatError, match=r"robot.urdf:1: robot: expected a name=\.\.\. .* got an empty one"):
         ft.load_urdf(write(tmp_path, two_links(robot=' name=""')))
+
+
+def test_a_moving_joint_is_written_at_its_present_position(tmp_path):
+    tree = ft.FrameTree()
+    tree.add_frame("a")
+    tree.add_frame("b", "a", ft.Transform.from_translation([1, 0, 0]), joint=ft.Joint("continuous", axis=[0, 0, 1]))
+    tree.make_dynamic("b")
+    tree.set_joint_positions({"b": [0.3, 0.7]}, stamp=[1.0, 2.0])
+    ft.save_urdf(tree, tmp_path / "out.urdf")
+    assert ft.load_urdf(tmp_path / "out.urdf").joint_positions() == {"b": 0.7}  # the newest sample's

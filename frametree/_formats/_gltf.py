@@ -78,8 +78,8 @@ def load_gltf(path: str | os.PathLike[str], *, root: str | None = None,
         reads every node at its rest pose. The root's metadata lists the file's
         animations (``gltf.animations``) and which one was read (``gltf.animation``).
     length_unit : str, optional
-        The tree's length unit, one of ``LENGTH_UNITS``: glTF's metres are converted
-        into it. Default: the scene's unit when frametree wrote the file (its
+        The tree's length unit, one of ``LENGTH_UNITS`` (m, km, dm, cm, mm, um, µm,
+        nm, in, ft, yd): glTF's metres are converted into it. Default: the scene's unit when frametree wrote the file (its
         ``asset.extras.frametree``), else metres.
     allow_outside : bool
         Also read buffer files outside the glTF file's folder (a ``uri`` with ``../``, an
@@ -376,8 +376,8 @@ def _units(doc: dict[str, Any], asked: str | None, c: Checker) -> tuple[str, flo
     """
     extras = doc["asset"].get("extras")
     mine = extras.get("frametree") if isinstance(extras, dict) else None
-    recorded = mine.get("length_unit") if isinstance(mine, dict) else None
-    recorded = recorded if _usable(recorded) else None
+    mine = mine if isinstance(mine, dict) else {}
+    recorded = mine.get("length_unit") if _usable(mine.get("length_unit")) else None
     held = "m" if recorded is None or mine.get("lengths") == "m" else recorded  # the unit of the file's numbers
     unit = asked if asked is not None else recorded or "m"
     if unit == held:
