@@ -101,7 +101,8 @@ def _cmd_export(args: argparse.Namespace) -> int:
         ft.save_urdf(tree, args.output)
         written = f"{edges} joints"
     else:  # a moving frame's edge is one message per sample
-        written = f"{ft.save_tf_json(tree, args.output, stamp_ns=args.stamp, ros=args.ros)} transforms for {edges} edges"
+        messages = ft.save_tf_json(tree, args.output, stamp_ns=args.stamp, ros=args.ros)
+        written = f"{messages} transforms for {edges} edges"
     print(f"{args.output}: {written} from {args.scene}")
     return 0
 

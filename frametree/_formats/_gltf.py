@@ -79,8 +79,8 @@ def load_gltf(path: str | os.PathLike[str], *, root: str | None = None,
         animations (``gltf.animations``) and which one was read (``gltf.animation``).
     length_unit : str, optional
         The tree's length unit, one of ``LENGTH_UNITS`` (m, km, dm, cm, mm, um, µm,
-        nm, in, ft, yd): glTF's metres are converted into it. Default: the scene's unit when frametree wrote the file (its
-        ``asset.extras.frametree``), else metres.
+        nm, in, ft, yd): glTF's metres are converted into it. Default: the scene's
+        unit when frametree wrote the file (its ``asset.extras.frametree``), else metres.
     allow_outside : bool
         Also read buffer files outside the glTF file's folder (a ``uri`` with ``../``, an
         absolute path, a link that leads out); refused by default, naming the ``uri``.

@@ -3,8 +3,9 @@
 Both glTF and the ROS message files are JSON. ``parse_json`` reads one document and
 refuses what Python's ``json`` lets through silently (a key given twice, ``NaN``,
 ``Infinity``) and arrays and objects nested deeper than ``MAX_NESTING`` (where Python's
-would raise ``RecursionError``, or hand on a value that later code cannot walk); ``Checker`` collects every problem found while a reader walks the document,
-each naming its place (``nodes[3] 'wheel': rotation: ...``), and raises them together.
+would raise ``RecursionError``, or hand on a value later code cannot walk); ``Checker``
+collects every problem found while a reader walks the document, each naming its place
+(``nodes[3] 'wheel': rotation: ...``), and raises them together.
 """
 
 from __future__ import annotations

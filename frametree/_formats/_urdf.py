@@ -76,10 +76,6 @@ class _Node:
     def all(self, tag: str) -> list[_Node]:
         return [c for c in self.children if c.tag == tag]
 
-    def one(self, tag: str) -> _Node | None:
-        found = self.all(tag)
-        return found[0] if found else None
-
     def walk(self) -> Iterator[_Node]:
         """This element and every one inside it, depth first, in the file's order."""
         stack = [self]
