@@ -22,11 +22,16 @@ Mapping (see also the README's Formats section):
   holding ``node`` (its index) and whichever of ``mesh``, ``camera``, ``skin``,
   ``scale``, ``extensions``, ``name`` the node has. The root's ``gltf`` key lists the
   ``scenes``; when there is one scene, its ``extras`` (an object) are the root's metadata.
-* A frame tree holds rigid transforms. A ``scale`` (or a matrix's) on a node without
-  children only scales its mesh: the frame's pose is exact and the scale is kept as
-  ``gltf.scale`` in its metadata. On a node with children it would move them, so it is
-  refused, every such node named, never dropped silently. So are cycles, a node listed as
-  the child of two parents, indices out of range and anything malformed on the way.
+* A frame tree holds rigid transforms. A positive ``scale`` (or a matrix's) on a node
+  without children only scales its mesh: the frame's pose is exact and the scale is kept
+  as ``gltf.scale`` in its metadata. A negative or zero one (a mirror, a collapse), or
+  any scale on a node with children (it would move them), is refused, every such node
+  named, never dropped silently. So are cycles, a node listed as the child of two
+  parents, indices out of range and anything malformed on the way.
+* Lengths in glTF are metres. ``load_gltf`` converts them into ``length_unit`` (default:
+  the scene's unit a frametree export recorded, else metres); ``dumps_gltf`` converts a
+  tree's lengths into metres and records its unit. ``LENGTH_UNITS`` are the units it
+  converts; a tree in another is refused on export, naming its unit.
 """
 
 from __future__ import annotations
