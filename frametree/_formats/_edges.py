@@ -12,15 +12,35 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from .._errors import FormatError, Problem, TransformError
+from .._errors import FormatError, FrameTreeError, Problem, TransformError
 from .._transform import Transform
 from .._graph import FrameTree
 
-__all__ = ["MAX_JOINT_STEP", "Edge", "edges_of", "edges_of_samples", "from_xyzw", "in_bulk", "pose_samples", "scaled"]
+__all__ = ["LENGTH_UNITS", "MAX_JOINT_STEP", "Edge", "edges_of", "edges_of_samples", "from_xyzw", "in_bulk", "metres_per_unit", "pose_samples", "scale_lengths", "scaled"]
 
 #: The largest turn of a moving joint between two samples written for formats that
 #: interpolate poses (glTF's LINEAR, tf2's lookup), which turn the short way.
 MAX_JOINT_STEP = math.pi / 2
+
+#: Metres per unit, for the length units frametree converts to and from the formats whose
+#: lengths are metres (glTF, URDF, ROS messages: REP 103).
+LENGTH_UNITS = {"m": 1.0, "km": 1000.0, "dm": 0.1, "cm": 0.01, "mm": 0.001, "um": 1e-6, "µm": 1e-6, "nm": 1e-9,
+                "in": 0.0254, "ft": 0.3048, "yd": 0.9144}
+
+
+def metres_per_unit(tree: FrameTree, fmt: str) -> float:
+    """Metres per length unit of ``tree``, for writing ``fmt`` (whose lengths are metres).
+
+    Raises
+    ------
+    FrameTreeError
+        ``tree``'s unit is not one of ``LENGTH_UNITS``: it is named, with the units that convert.
+    """
+    factor = LENGTH_UNITS.get(tree.length_unit)
+    if factor is None:
+        raise FrameTreeError(f"length unit: {fmt} lengths are metres, expected a tree in a unit frametree converts "
+                             f"({', '.join(LENGTH_UNITS)}), got {tree.length_unit!r}")
+    return factor
 
 
 class Edge(NamedTuple):
@@ -93,12 +113,26 @@ def in_bulk(make: Callable[..., Transform], columns: Sequence[Any], places: Sequ
         raise FormatError(problems or [Problem(str(exc), file=file)], file=file) from None
 
 
+def scale_lengths(values: Any, factor: float) -> Any:
+    """Lengths ``values`` (a number or an array) times ``factor``, as exactly as floats allow.
+
+    A factor that is one over a whole number (0.01 for centimetres to metres) divides by
+    that number instead, so 100 cm is 1.0 m, not 0.9999999999999999.
+    """
+    if factor == 1.0:
+        return values
+    inverse = 1.0 / factor
+    whole = round(inverse)
+    if factor < 1.0 and abs(inverse - whole) <= 1e-9 * whole:
+        return values / whole
+    return values * factor
+
+
 def scaled(dq: np.ndarray, factor: float) -> np.ndarray:
     """Dual quaternions ``(..., 8)`` with their translations times ``factor`` (a copy; d = ½ t r
     is linear in t, so only the dual part scales)."""
     out = np.array(dq, dtype=float)
-    if factor != 1.0:
-        out[..., 4:] *= factor
+    out[..., 4:] = scale_lengths(out[..., 4:], factor)
     return out
 
 

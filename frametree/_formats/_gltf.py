@@ -49,7 +49,7 @@ from .._scene._atomic import atomic_write
 from .._transform import Transform
 from .._graph import FrameTree
 from . import _gltf_animation as animations
-from ._edges import edges_of, from_xyzw, in_bulk, scaled
+from ._edges import LENGTH_UNITS, edges_of, from_xyzw, in_bulk, metres_per_unit, scale_lengths, scaled
 from ._json import Checker, parse_json, read_bytes, type_name
 
 __all__ = ["LENGTH_UNITS", "dumps_gltf", "load_gltf", "save_gltf"]
@@ -59,9 +59,6 @@ _JSON_CHUNK = 0x4E4F534A
 _BIN_CHUNK = 0x004E4942
 _REFERENCES = (("mesh", "meshes"), ("camera", "cameras"), ("skin", "skins"))
 _DEFAULT_ROOT = "scene"
-#: Metres per unit, for the length units frametree converts glTF's metres to and from.
-LENGTH_UNITS = {"m": 1.0, "km": 1000.0, "dm": 0.1, "cm": 0.01, "mm": 0.001, "um": 1e-6, "µm": 1e-6, "nm": 1e-9,
-                "in": 0.0254, "ft": 0.3048, "yd": 0.9144}
 
 
 def load_gltf(path: str | os.PathLike[str], *, root: str | None = None,
@@ -396,26 +393,17 @@ def _units(doc: dict[str, Any], asked: str | None, c: Checker) -> tuple[str, flo
     return unit, LENGTH_UNITS[held] / LENGTH_UNITS[unit]
 
 
-def _metres(tree: FrameTree) -> float:
-    """Metres per length unit of ``tree``; refused (naming the unit) when frametree cannot convert it."""
-    factor = LENGTH_UNITS.get(tree.length_unit)
-    if factor is None:
-        raise FrameTreeError(f"length unit: glTF lengths are metres, expected a tree in a unit frametree converts "
-                             f"({', '.join(LENGTH_UNITS)}), got {tree.length_unit!r}")
-    return factor
-
-
 # --------------------------------------------------------------------------- writing
 def _document(tree: FrameTree) -> tuple[dict[str, Any], bytes | None]:
     """The glTF JSON of ``tree``, and the bytes of its one buffer (a moving frame's keyframes) if it needs one."""
-    metres = _metres(tree)
+    metres = metres_per_unit(tree, "glTF")
     edges = edges_of(tree)
     index = {edge.child: i for i, edge in enumerate(edges)}
     nodes = []
     for edge in edges:
         node: dict[str, Any] = {"name": edge.child}
         if any(edge.translation):
-            node["translation"] = [v * metres for v in edge.translation] if metres != 1.0 else edge.translation
+            node["translation"] = scale_lengths(np.array(edge.translation), metres).tolist()
         if edge.rotation_xyzw != [0.0, 0.0, 0.0, 1.0]:
             node["rotation"] = edge.rotation_xyzw
         children = [index[child] for child in tree.children(edge.child)]

@@ -46,7 +46,7 @@ from .._interpolate import sample
 from .._quaternion import dq_from_rt, dq_translation
 from .._transform import Transform
 from .._graph import FrameTree
-from ._edges import pose_samples, scaled
+from ._edges import pose_samples, scale_lengths, scaled
 from ._json import Checker, read_bytes, type_name
 
 __all__ = ["SCALE_TOL", "UNIT_TOL", "Motion", "Buffers", "encode", "motions", "apply", "choose"]
@@ -394,7 +394,7 @@ def encode(tree: FrameTree, index: dict[str, int], metres: float = 1.0) -> tuple
         method = tree.interpolation(name)
         times = add(stamps - t0, "SCALAR", bounds=True)
         extras = {"extras": {"frametree": {"interpolation": "sclerp"}}} if method == "sclerp" else {}
-        for path, values in (("translation", samples.translation * metres),
+        for path, values in (("translation", scale_lengths(samples.translation, metres)),
                              ("rotation", samples.as_quaternion(order="xyzw"))):
             output = add(values, "VEC3" if path == "translation" else "VEC4")
             samplers.append({"input": times, "output": output,

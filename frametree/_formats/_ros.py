@@ -32,7 +32,7 @@ from .._scene._atomic import atomic_write
 from .._transform import Transform
 from .._graph import FrameTree
 from .._names import MAX_NAME_LENGTH, name_problem
-from ._edges import Edge, edges_of, edges_of_samples, from_xyzw, in_bulk, pose_samples
+from ._edges import Edge, edges_of, edges_of_samples, from_xyzw, in_bulk, metres_per_unit, pose_samples, scale_lengths
 from ._json import Checker, parse_json, read_bytes, type_name
 
 __all__ = ["TfSample", "dumps_tf_json", "load_tf_frames", "load_tf_json", "read_tf_json",
@@ -275,13 +275,13 @@ def nanoseconds(stamp: float) -> int:
     return n + (2 * r > q or (2 * r == q and n % 2 == 1))  # ties to even
 
 
-def _message(edge: Edge, stamp_ns: int, ros: int) -> dict[str, Any]:
+def _message(edge: Edge, stamp_ns: int, ros: int, metres: float) -> dict[str, Any]:
     sec_key, ns_key = _STAMP_KEYS[ros]
     sec, ns = divmod(stamp_ns, _NS)
     header: dict[str, Any] = {"stamp": {sec_key: sec, ns_key: ns}, "frame_id": edge.parent}
     if ros == 1:
         header = {"seq": 0, **header}
-    x, y, z = edge.translation
+    x, y, z = scale_lengths(np.array(edge.translation), metres).tolist()
     qx, qy, qz, qw = edge.rotation_xyzw
     return {"header": header, "child_frame_id": edge.child,
             "transform": {"translation": {"x": x, "y": y, "z": z},
@@ -297,13 +297,14 @@ def dumps_tf_json(tree: FrameTree, *, stamp_ns: int = 0, ros: int = 2) -> str:
     stamp the same float (see ``nanoseconds`` for which stamps that covers) (one with a single sample comes back
     static, as any frame sent at one stamp does). ``ros=2`` writes ``sec``/``nanosec``
     stamps, ``ros=1`` ROS 1's ``seq`` and ``secs``/``nsecs``. Translations are written in
-    the tree's length unit (ROS's is the metre, REP 103). Frame metadata has no place in
-    the message and is not written.
+    metres (ROS's unit, REP 103), converted from the tree's length unit (one of
+    ``LENGTH_UNITS``; another is refused, naming it). Frame metadata has no place in the
+    message and is not written.
 
     Raises
     ------
     FrameTreeError
-        A bad ``ros`` or ``stamp_ns``, or a moving frame with a sample before time 0 or
+        A length unit that does not convert to metres, a bad ``ros`` or ``stamp_ns``, or a moving frame with a sample before time 0 or
         after the last second the stamp holds (``2**31 - 1`` for ROS 2, ``2**32 - 1``
         for ROS 1), which a ROS stamp cannot hold.
     """
@@ -318,10 +319,11 @@ def _messages(tree: FrameTree, stamp_ns: int, ros: int) -> list[dict[str, Any]]:
     if not isinstance(stamp_ns, int) or isinstance(stamp_ns, bool) or not 0 <= stamp_ns <= latest:
         raise FrameTreeError(f"stamp_ns: expected a whole number of nanoseconds from 0 to {latest} (ROS {ros}'s "
                              f"stamps), got {stamp_ns!r}")
+    metres = metres_per_unit(tree, "ROS")
     transforms = []
     for edge in edges_of(tree):
         if not tree.is_dynamic(edge.child):
-            transforms.append(_message(edge, stamp_ns, ros))
+            transforms.append(_message(edge, stamp_ns, ros, metres))
             continue
         stamps, samples = pose_samples(tree, edge.child)
         if stamps.size and stamps[0] < 0:
@@ -332,7 +334,7 @@ def _messages(tree: FrameTree, stamp_ns: int, ros: int) -> list[dict[str, Any]]:
             raise FrameTreeError(f"frame {edge.child!r}: a ROS {ros} stamp is a time up to {_SECONDS[ros][1]}"
                                  f".999999999 s, got a sample at t={float(stamps[-1])!r} s")
         for edge_at, stamp in zip(edges_of_samples(edge.parent, edge.child, samples), stamps_ns):
-            transforms.append(_message(edge_at, stamp, ros))
+            transforms.append(_message(edge_at, stamp, ros, metres))
     return transforms
 
 

@@ -50,6 +50,7 @@ from .._graph import FrameTree, Joint, Mimic
 from .._names import name_problem
 from .._scene._atomic import atomic_write
 from .._transform import Transform
+from ._edges import metres_per_unit, scale_lengths
 from ._json import read_bytes
 
 __all__ = ["dumps_urdf", "load_urdf", "save_urdf"]
@@ -402,6 +403,10 @@ def dumps_urdf(tree: FrameTree, *, robot: str | None = None) -> str:
     name). A tree with several roots is refused (a URDF has one), as are dynamic frames
     that are not joints (a moving joint is written at its present position).
 
+    Lengths are written in metres (URDF's unit), converted from the tree's length unit
+    (one of ``LENGTH_UNITS``; another is refused, naming it): joint origins, and a
+    prismatic joint's limits, velocity limit, position and mimic terms.
+
     URDF has no place for a joint's position: each joint whose position is not 0 (and
     that follows no mimic leader) gets a ``<frametree:position value="..."/>`` element
     (namespace ``urn:frametree``, declared on ``<robot>``), which ``load_urdf`` reads back
@@ -410,6 +415,7 @@ def dumps_urdf(tree: FrameTree, *, robot: str | None = None) -> str:
     roots = tree.roots()
     if len(roots) != 1:
         raise FrameTreeError(f"a URDF holds one tree: expected one root, got {len(roots)} ({', '.join(roots)})")
+    metres = metres_per_unit(tree, "URDF")
     taken = set(tree.joints())
     name = robot or tree.metadata(roots[0]).get("urdf", {}).get("robot") or roots[0]
     moved = any(_written_position(tree.joint(frame)) for frame in tree.joints().values())
@@ -426,24 +432,34 @@ def dumps_urdf(tree: FrameTree, *, robot: str | None = None) -> str:
         joint = tree.joint(frame) or Joint("fixed", name=_free_name(frame, taken))
         origin = tree.joint_origin(frame)
         lines.append(f"  <joint name={quoteattr(joint.name)} type={quoteattr(joint.type)}>")
-        lines.append(f'    <origin xyz="{_numbers(origin.translation)}" rpy="{_numbers(origin.as_rpy())}"/>')
+        lines.append(f'    <origin xyz="{_numbers(scale_lengths(origin.translation, metres))}" rpy="{_numbers(origin.as_rpy())}"/>')
         lines.append(f"    <parent link={quoteattr(parent)}/>")
         lines.append(f"    <child link={quoteattr(frame)}/>")
         lines.append(f'    <axis xyz="{_numbers(joint.axis)}"/>')
+        length = _length(joint, metres)  # a prismatic joint's positions are lengths
         extra = tree.metadata(frame).get("urdf", {})
         limit = {k: extra[k] for k in ("effort", "velocity") if isinstance(extra.get(k), (int, float))}
+        if "velocity" in limit:
+            limit["velocity"] = scale_lengths(limit["velocity"], length)
         if joint.limits is not None:
-            limit = {"lower": joint.limits[0], "upper": joint.limits[1], **limit}
+            limit = {"lower": scale_lengths(joint.limits[0], length), "upper": scale_lengths(joint.limits[1], length), **limit}
         if limit and joint.type != "fixed":
             lines.append("    <limit " + " ".join(f'{k}="{float(v)!r}"' for k, v in limit.items()) + "/>")
         if joint.mimic is not None:
+            leader = _length(tree.joint(tree.joints()[joint.mimic.joint]), metres)
             lines.append(f"    <mimic joint={quoteattr(joint.mimic.joint)} "
-                         f'multiplier="{joint.mimic.multiplier!r}" offset="{joint.mimic.offset!r}"/>')
+                         f'multiplier="{joint.mimic.multiplier * length / leader!r}" '
+                         f'offset="{scale_lengths(joint.mimic.offset, length)!r}"/>')
         if _written_position(joint):
-            lines.append(f'    <{POSITION_TAG} value="{float(joint.position)!r}"/>')
+            lines.append(f'    <{POSITION_TAG} value="{scale_lengths(float(joint.position), length)!r}"/>')
         lines.append("  </joint>")
     lines.append("</robot>")
     return "\n".join(lines) + "\n"
+
+
+def _length(joint: Joint | None, metres: float) -> float:
+    """What ``joint``'s positions are multiplied by in the file: ``metres`` for a prismatic joint, else 1."""
+    return metres if joint is not None and joint.type == "prismatic" else 1.0
 
 
 def _written_position(joint: Joint | None) -> bool:
