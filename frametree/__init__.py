@@ -5,7 +5,7 @@ conventions: Hamilton quaternions scalar first (w, x, y, z), active rotations, a
 parent-first composition ``tf_c_a = tf_c_b * tf_b_a``.
 """
 
-from ._lazy import lazy_getattr
+from ._lazy import lazy_getattr, public_dir
 from ._errors import (
     CycleError,
     DuplicateFrameError,
@@ -89,3 +89,5 @@ __all__ = [
     *_FORMATS,
     "__version__",
 ]
+
+__dir__ = public_dir(__all__)

@@ -19,7 +19,7 @@ carries ``status`` and ``error`` (the service's code) and says what the service 
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 from urllib.parse import quote
@@ -260,17 +260,27 @@ class Client:
         ``at`` is a time or an array of times (one round trip, a stacked answer).
         """
         if at is not None and np.ndim(at) > 0:
-            return self.poses([frame], relative_to, at=at)[frame]
+            return ft.Transform.from_dual_quaternion(self._pose_rows([frame], relative_to, at)[0])
         return _transform(self.pose_report(frame, relative_to, at))
 
-    def poses(self, frames: list[str], relative_to: str, at: Any = None) -> dict[str, ft.Transform]:
+    def poses(self, frames: Sequence[str], relative_to: str, at: Any = None) -> ft.Transform | list[ft.Transform]:
         """``POST /poses``: each of ``frames`` in ``relative_to``, in one round trip.
 
-        Each frame's ``Transform`` is a stack of ``len(at)`` for an array of times.
+        The answer has the shape of ``FrameTree.poses``: at one time (or ``at=None``)
+        one stacked ``Transform``, ``out[k]`` being ``frames[k]``; at an array of N times
+        a list with one stack of N poses per frame, ``out[k][j]`` being ``frames[k]`` at
+        time ``j``.
         """
+        rows = self._pose_rows(frames, relative_to, at)
+        if at is not None and np.ndim(at) > 0:
+            return [ft.Transform.from_dual_quaternion(row) for row in rows]
+        return ft.Transform.from_dual_quaternion(np.reshape(rows, (-1, 8)))
+
+    def _pose_rows(self, frames: Sequence[str], relative_to: str, at: Any) -> list[np.ndarray]:
+        """``POST /poses``'s dual quaternions, one ``(8,)`` or ``(N, 8)`` array per frame."""
         times = None if at is None else (np.asarray(at, dtype=float).tolist() if np.ndim(at) else float(at))
         reply = self._json("POST", "/poses", json={"frames": list(frames), "relative_to": relative_to, "at": times})
-        return {p["frame"]: ft.Transform.from_dual_quaternion(p["dual_quaternion"]) for p in reply["poses"]}
+        return [np.asarray(p["dual_quaternion"], dtype=float) for p in reply["poses"]]
 
     def snapshot(self) -> dict[str, Any]:
         """``GET /snapshot``: every frame with its edge or samples, and the ``seq`` it reflects."""

@@ -3,11 +3,11 @@ dependencies off their import."""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from importlib import import_module
 from typing import Any
 
-__all__ = ["lazy_getattr"]
+__all__ = ["lazy_getattr", "public_dir"]
 
 
 def lazy_getattr(package: str, table: Mapping[str, str]) -> Callable[[str], Any]:
@@ -22,3 +22,15 @@ def lazy_getattr(package: str, table: Mapping[str, str]) -> Callable[[str], Any]
         raise AttributeError(f"module {package!r} has no attribute {name!r}")
 
     return __getattr__
+
+
+def public_dir(public: Iterable[str]) -> Callable[[], list[str]]:
+    """A module ``__dir__`` listing its public names (``__all__``, loaded or not), so
+    ``dir()`` and tab completion show the names imported on first use and hide the
+    private modules and helpers behind them."""
+    names = sorted(set(public))
+
+    def __dir__() -> list[str]:
+        return list(names)
+
+    return __dir__

@@ -22,7 +22,7 @@ from __future__ import annotations
 import dataclasses
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from typing import Any
 
 import httpx
@@ -150,7 +150,8 @@ class Mirror:
         with self._lock:
             return self._tree.pose(frame, relative_to=relative_to, at=at, source_at=source_at, fixed=fixed)
 
-    def poses(self, frames: Any = None, *, relative_to: str, at: Any = None) -> ft.Transform:
+    def poses(self, frames: Iterable[str] | None = None, *, relative_to: str,
+              at: Any = None) -> ft.Transform | list[ft.Transform]:
         """``FrameTree.poses`` on the mirrored tree."""
         with self._lock:
             return self._tree.poses(frames, relative_to=relative_to, at=at)

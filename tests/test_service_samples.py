@@ -64,9 +64,9 @@ def test_a_batch_declares_and_adds_then_queries_interpolate_like_an_oracle(serve
     one = client.pose("arm", "prop", at=float(at[3]))  # GET /pose?at=
     assert np.allclose(one.translation, pos[3], atol=1e-9)
     # the prop is 1 m up in the container: arm in container = prop's pose * arm's
-    both = client.poses(["arm", "prop"], "container", at=at[:2])
-    assert np.allclose(both["arm"].translation, pos[:2] + [0, 0, 100], atol=1e-9)
-    assert len(both["prop"]) == 2
+    arm, prop = client.poses(["arm", "prop"], "container", at=at[:2])
+    assert np.allclose(arm.translation, pos[:2] + [0, 0, 100], atol=1e-9)
+    assert len(prop) == 2
     with pytest.raises(ft.ExtrapolationError) as err:
         client.pose("arm", "prop", at=stamps[-1] + 1)
     assert err.value.kind == "future" and err.value.status == 409

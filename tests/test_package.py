@@ -1,0 +1,41 @@
+"""The package looks finished: ``dir(frametree)`` lists the public names (those imported on
+first use too) and no private helper, a type marker ships, and the licence file matches
+the metadata. The oracle is the package's own ``__all__`` and the files on disk."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _fresh(code: str) -> str:
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    return done.stdout.strip()
+
+
+def test_dir_lists_every_public_name_before_any_is_loaded_and_nothing_private() -> None:
+    shown = _fresh("import frametree; print(' '.join(dir(frametree)))").split()
+    public = _fresh("import frametree; print(' '.join(frametree.__all__))").split()
+    assert sorted(shown) == sorted(public)
+    for lazy in ("load_urdf", "Client", "save_scene", "SceneFile", "Bus", "plot_frames", "serve"):
+        assert lazy in shown
+    assert not [name for name in shown if name.startswith("_") and name != "__version__"]
+
+
+def test_every_name_dir_shows_resolves() -> None:
+    missing = _fresh("import frametree\n"
+                     "print(' '.join(n for n in dir(frametree) if not hasattr(frametree, n)))")
+    assert missing == ""
+
+
+def test_a_type_marker_and_the_licence_ship() -> None:
+    assert (ROOT / "frametree" / "py.typed").exists()
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    assert "py.typed" in project["tool"]["setuptools"]["package-data"]["frametree"]
+    assert project["project"]["license"] == "MIT" and "LICENSE" in project["project"]["license-files"]
+    assert (ROOT / "LICENSE").read_text().startswith("MIT License")
