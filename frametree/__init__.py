@@ -1,9 +1,11 @@
 """frametree: named frames joined by rigid transforms stored as unit dual quaternions.
 
-The public API lives here; the modules behind it are private. See the README for the
-conventions: Hamilton quaternions scalar first (w, x, y, z), active rotations, and
+The public API lives here; the modules behind it are private. See the documentation's
+conventions page: Hamilton quaternions scalar first (w, x, y, z), active rotations, and
 parent-first composition ``tf_c_a = tf_c_b * tf_b_a``.
 """
+
+from typing import TYPE_CHECKING
 
 from ._lazy import lazy_getattr, public_dir
 from ._errors import (
@@ -45,6 +47,20 @@ _LAZY = {"serve": "._service", "create_app": "._service", "Client": "._client", 
 
 
 __getattr__ = lazy_getattr(__name__, _LAZY)
+
+if TYPE_CHECKING:  # the names above, for type checkers and the API reference (never run)
+    from ._bus import Bus, BusMirror
+    from ._client import Client
+    from ._formats import (TfSample, dumps_gltf, dumps_tf_json, dumps_urdf, load_gltf, load_rosbag,
+                           load_tf_frames, load_tf_json, load_urdf, read_rosbag, read_tf_json, save_gltf,
+                           save_tf_json, save_urdf, tree_from_tf)
+    from ._mirror import Mirror
+    from ._plot import plot_frames
+    from ._scene._load import parse_frame
+    from ._scene._models import scene_json_schema
+    from ._scene._samples import parse_samples
+    from ._scene._save import SceneFile, dumps_scene, save_scene
+    from ._service import create_app, serve
 
 
 __all__ = [
