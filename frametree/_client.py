@@ -21,7 +21,7 @@ from __future__ import annotations
 import json
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any, Self
 from urllib.parse import quote
 
 import httpx
@@ -30,6 +30,9 @@ import numpy as np
 import frametree as ft
 
 from . import _packed
+
+if TYPE_CHECKING:
+    from ._mirror import Mirror
 
 __all__ = ["Client", "FrameInfo", "Event", "EventStream"]
 
@@ -202,7 +205,7 @@ class Client:
         """Close the connection pool."""
         self._http.close()
 
-    def __enter__(self) -> Client:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -359,7 +362,7 @@ class Client:
             raise ft.TransformError(f"expected one stamp per transform, got {len(times)} stamps and {len(dq)} transforms")
         return [{"frame": frame, "stamps": times.tolist(), "dual_quaternions": dq.tolist()}]
 
-    def mirror(self, *, timeout: float = 10.0) -> Any:
+    def mirror(self, *, timeout: float = 10.0) -> Mirror:
         """A local replica of the served tree kept up to date from the event stream (a
         ``frametree.Mirror``: tf2's TransformListener); ready when this returns."""
         from ._mirror import Mirror

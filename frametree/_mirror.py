@@ -23,7 +23,7 @@ import dataclasses
 import threading
 import time
 from collections.abc import Iterable, Mapping
-from typing import Any
+from typing import Any, Self
 
 import httpx
 import numpy as np
@@ -267,7 +267,7 @@ class Mirror:
         self._thread.join(5.0)
         self._http.close()
 
-    def __enter__(self) -> Mirror:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc: object) -> None:

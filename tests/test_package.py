@@ -39,3 +39,19 @@ def test_a_type_marker_and_the_licence_ship() -> None:
     assert "py.typed" in project["tool"]["setuptools"]["package-data"]["frametree"]
     assert project["project"]["license"] == "MIT" and "LICENSE" in project["project"]["license-files"]
     assert (ROOT / "LICENSE").read_text().startswith("MIT License")
+
+
+def test_type_checkers_see_every_name_imported_on_first_use() -> None:
+    """The ``if TYPE_CHECKING:`` imports in ``frametree/__init__.py`` (what mypy and the API
+    reference read) name exactly the names the lazy table imports on first use."""
+    import ast
+
+    import frametree
+
+    tree = ast.parse((ROOT / "frametree" / "__init__.py").read_text())
+    guarded = {alias.asname or alias.name
+               for node in tree.body if isinstance(node, ast.If) and ast.unparse(node.test) == "TYPE_CHECKING"
+               for stmt in node.body if isinstance(stmt, ast.ImportFrom) for alias in stmt.names}
+    lazy = set(frametree._LAZY)
+    assert guarded == lazy
+    assert lazy <= set(frametree.__all__)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -79,8 +79,8 @@ class Joint:
     """
 
     type: str
-    axis: tuple[float, float, float] = (1.0, 0.0, 0.0)
-    limits: tuple[float, float] | None = None
+    axis: Sequence[float] = (1.0, 0.0, 0.0)  # any 3 numbers; kept as a tuple of floats
+    limits: Sequence[float] | None = None  # (lower, upper); kept as a tuple of floats
     position: float = 0.0
     name: str | None = None
     mimic: Mimic | None = None

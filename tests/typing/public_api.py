@@ -1,0 +1,130 @@
+"""Typed use of frametree's public API, checked by ``mypy --strict`` (tests/test_typing.py).
+
+Never run: it is read by the type checker only. Each function uses one part of the API
+the way a user's strictly typed code would, with the types the documentation promises
+spelled out, so an annotation that goes missing or says ``Any`` where a type is promised
+fails the check.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+import frametree
+from frametree import (
+    Bus,
+    BusMirror,
+    Client,
+    ExtrapolationError,
+    FrameTree,
+    FrameTreeError,
+    Joint,
+    Mimic,
+    Mirror,
+    Problem,
+    SceneError,
+    SceneFile,
+    TfSample,
+    Transform,
+)
+
+Array = NDArray[np.float64]
+
+
+def transforms() -> tuple[Transform, Array, Array, bool]:
+    tf_scene_container: Transform = Transform.from_axis_angle([0, 1, 0], 30, degrees=True)
+    tf_container_prop: Transform = Transform.from_translation([0, 0, 100])
+    tf_scene_prop: Transform = tf_scene_container * tf_container_prop
+    stack: Transform = Transform.concatenate([tf_scene_prop, Transform.identity()])
+    halfway: Transform = Transform.identity().interpolate(tf_scene_prop, 0.5)
+    axis, angle = tf_scene_prop.as_axis_angle(degrees=True)
+    rpy: Array = tf_scene_prop.as_rpy(degrees=True)
+    matrix: Array = Transform.from_matrix(tf_scene_prop.as_matrix()).inv().as_matrix()
+    quaternion: Array = Transform.from_quaternion([1, 0, 0, 0], order="wxyz").as_quaternion(order="xyzw")
+    points: Array = stack.apply([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
+    size: int = len(stack) + len(axis) + len(angle) + len(rpy) + len(quaternion) + len(points)
+    return halfway, tf_scene_prop.translation, matrix, bool(halfway.approx_equal(halfway)) and size > 0
+
+
+def trees() -> tuple[list[str], Transform | list[Transform], dict[str, float]]:
+    tree = FrameTree(length_unit="m")
+    tree.add_frame("base")
+    tree.add_frame("arm", "base", Transform.from_translation([0, 0, 0.1]),
+                   joint=Joint("revolute", axis=[0, 0, 1], limits=(-2.9, 2.9), name="shoulder"))
+    tree.add_frame("hand", "arm", Transform.identity(),
+                   joint=Joint("revolute", axis=[0, 0, 1], mimic=Mimic("shoulder", 1.0, 0.0)))
+    tree.set_joint_positions({"shoulder": 0.5})
+    pose: Transform = tree.pose("hand", relative_to="base")
+    path: list[str] = tree.path("hand", relative_to="base")
+    parent: str | None = tree.parent("hand")
+    points: Array = tree.transform_points([1.0, 0.0, 0.0], "hand", "base")
+    latest: float | None = tree.latest_time("hand", relative_to="base")
+    assert pose.single and parent and points.size and latest is None
+    return path, tree.poses(["arm", "hand"], relative_to="base"), tree.joint_positions()
+
+
+def moving() -> Transform | list[Transform]:
+    tree = FrameTree(history=10.0)
+    tree.add_frame("room")
+    tree.add_frame("platter", "room", Transform.identity(), stamp=0.0)
+    tree.set_transform("platter", Transform.from_axis_angle([0, 0, 1], 90, degrees=True), stamp=2.0)
+    try:
+        tree.pose("platter", relative_to="room", at=5.0)
+    except ExtrapolationError as exc:
+        kind: str = exc.kind
+        print(kind)
+    return tree.poses(["platter"], relative_to="room", at=np.array([0.0, 1.0]))
+
+
+def scenes(path: Path) -> tuple[FrameTree, str, list[Problem]]:
+    tree: FrameTree = frametree.load_scene(path)
+    again: FrameTree = frametree.loads_scene(frametree.dumps_scene(tree))
+    frametree.save_scene(again, path)
+    scene: SceneFile = SceneFile.open(path)
+    scene.tree.set_metadata(next(iter(scene.tree)), {"mesh": "prop.obj"})
+    scene.save()
+    text: str = scene.dumps()
+    problems: list[Problem] = []
+    try:
+        frametree.loads_scene("frametree: 2\n")
+    except SceneError as exc:
+        problems = exc.problems
+    return tree, text, problems
+
+
+def formats(folder: Path) -> tuple[FrameTree, FrameTree, list[TfSample], str]:
+    robot: FrameTree = frametree.load_urdf(folder / "robot.urdf", visuals=True)
+    frametree.save_gltf(robot, folder / "robot.glb")
+    nodes: FrameTree = frametree.load_gltf(folder / "robot.glb")
+    samples: list[TfSample] = frametree.read_tf_json(folder / "tf.json")
+    return robot, nodes, samples, frametree.dumps_urdf(robot)
+
+
+def service(url: str) -> tuple[Transform, Transform | list[Transform], dict[str, str | None]]:
+    with Client(url) as client:
+        pose: Transform = client.pose("prop", "scene")
+        many = client.poses(["prop", "container"], "scene", at=[0.0, 1.0])
+        frames: dict[str, str | None] = client.frames()
+        with client.mirror() as mirror:
+            local: Mirror = mirror
+            assert local.wait(client.add_samples(client.sample_list("arm", pose, [1.0]))["seq"])
+            return local.pose("prop", relative_to="scene"), many, frames
+
+
+def bus() -> bool:
+    with Bus(listen=["tcp/127.0.0.1:0"]) as peer:
+        peer.publish_static("base", Transform.identity(), parent=None)
+        with peer.mirror() as mirror:
+            follower: BusMirror = mirror
+            return follower.wait_for("base", timeout=5)
+
+
+def errors(tree: FrameTree) -> str:
+    try:
+        tree.pose("nowhere", relative_to="base")
+    except FrameTreeError as exc:
+        return str(exc)
+    return ""
