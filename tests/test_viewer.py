@@ -413,8 +413,9 @@ def test_no_slider_without_moving_frames(browser, arm_server: ServiceProcess) ->
 
 @needs_browser
 @pytest.mark.skipif(not os.environ.get("FRAMETREE_SCREENSHOT"), reason="set FRAMETREE_SCREENSHOT=path.png to write one")
-def test_write_the_readme_screenshot(browser, tmp_path: Path) -> None:
-    """``FRAMETREE_SCREENSHOT=viewer.png pytest tests/test_viewer.py -k screenshot`` remakes viewer.png."""
+def test_write_the_docs_screenshot(browser, tmp_path: Path) -> None:
+    """``FRAMETREE_SCREENSHOT=docs/images/viewer.png pytest tests/test_viewer.py -k screenshot`` remakes
+    the documentation's picture of the viewer."""
     scene = tmp_path / "robot_arm.yaml"
     scene.write_text(ARM.read_text())
     with ServiceProcess(scene) as proc:
