@@ -1,5 +1,5 @@
 """The public API type-checks in strict mode: ``mypy --strict`` on ``frametree/__init__.py``
-and on ``tests/typing/public_api.py``, a typed use of every part of the API (never run).
+and on ``tests/typecheck/public_api.py``, a typed use of every part of the API (never run).
 
 Only those two files are checked (``--follow-imports=silent``): the private modules
 behind the namespace are read for their signatures, not held to strict mode here. The
@@ -23,6 +23,6 @@ def test_the_public_api_passes_mypy_strict(tmp_path: Path) -> None:
     env = dict(os.environ, MYPYPATH=str(ROOT))
     done = subprocess.run([sys.executable, "-m", "mypy", "--strict", "--follow-imports=silent",
                            "--cache-dir", str(tmp_path / "mypy"), "--no-error-summary",
-                           str(ROOT / "frametree" / "__init__.py"), str(ROOT / "tests" / "typing" / "public_api.py")],
+                           str(ROOT / "frametree" / "__init__.py"), str(ROOT / "tests" / "typecheck" / "public_api.py")],
                           cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stdout + done.stderr
