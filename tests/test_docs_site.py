@@ -77,3 +77,12 @@ def test_the_api_reference_documents_every_public_name(site: tuple[Path, str]) -
     page = (out / "api" / "index.html").read_text()
     missing = [name for name in frametree.__all__ if name != "__version__" and f'id="frametree.{name}"' not in page]
     assert not missing
+
+
+def test_every_file_the_readme_links_to_is_there() -> None:
+    """The README is read on a forge, not built: its relative links and pictures are
+    checked here, as the strict build checks the site's."""
+    text = (ROOT / "README.md").read_text()
+    targets = [t.split("#")[0] for t in re.findall(r"\]\(([^)\s]+)\)", text) if "://" not in t and not t.startswith("#")]
+    assert "docs/images/viewer.png" in targets and "docs/cli.md" in targets
+    assert not [t for t in targets if not (ROOT / t).exists()]
