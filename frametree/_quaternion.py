@@ -3,7 +3,7 @@
 Everything here works on plain arrays whose last axis holds the components, so one
 function serves one value (shape ``(4,)`` or ``(8,)``) and stacks (``(..., 4)``,
 ``(..., 8)``) alike. Nothing here validates: ``Transform`` does that once, at the
-boundary. Conventions (see the package README):
+boundary. Conventions (see docs/conventions.md):
 
 * quaternions are Hamilton, scalar first: ``(w, x, y, z)``; i² = j² = k² = ijk = −1;
 * rotations are active: ``v' = r v r*``;

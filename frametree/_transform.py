@@ -1,6 +1,6 @@
 """Rigid transforms as unit dual quaternions: ``Transform``.
 
-Conventions (the README repeats them for users):
+Conventions (docs/conventions.md repeats them for users):
 
 * quaternions are Hamilton, stored scalar first ``(w, x, y, z)``; rotations are active
   (``v' = r v r*``) about right-handed axes;

@@ -7,7 +7,7 @@ moving frames (``_gltf_animation``). The container is parsed here, with no depen
 a ``.glb`` is a 12-byte header, a JSON chunk and an optional binary chunk (read only
 for an animation's keyframes), a ``.gltf`` is the JSON itself.
 
-Mapping (see also the README's Formats section):
+Mapping (see also docs/guides/formats.md):
 
 * glTF stores rotations as ``(x, y, z, w)``; they become frametree's ``(w, x, y, z)``.
   ``matrix`` is 16 numbers column by column.

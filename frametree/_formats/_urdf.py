@@ -4,7 +4,7 @@ The XML is parsed here with the standard library's expat, strictly: a document t
 declaration or an entity is refused (no entity expansion, no external fetches), and every
 problem names its ``FILE:LINE``.
 
-Mapping (see also the README's Formats section):
+Mapping (see also docs/guides/formats.md):
 
 * Every ``<link>`` is a frame of the same name; the one link that is no joint's child is
   the root (its metadata holds ``urdf.robot``, the robot's name).
