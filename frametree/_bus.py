@@ -35,6 +35,18 @@ static key).
 * static: a scene file's frame, ``{"parent": "base", "translation": [...],
   "rotation": {...}}`` (any pose form; ``units`` as above).
 
+A **joint frame** (``Bus.publish_joint``, a served scene's joints) carries its ``joint``
+as ``GET /snapshot`` does (``type``, ``axis``, ``limits``, ``position``, ``name``,
+``mimic``, ``origin``; radians or length units), so a follower builds the joint itself:
+
+* a static joint on its static key: ``{"parent": "base", "dual_quaternion": {...},
+  "joint": {...}}``, the ``dual_quaternion`` being the whole edge (origin times motion);
+* a moving joint on its keyframes key: ``{"parent": "base", "interpolation": "linear",
+  "joint": {...}, "stamps": [...], "positions": [...]}``, its stamped positions (a
+  follower interpolates the position, so a joint keyframed 0 to 270 degrees swings the
+  long way, as it went); one that mimics another has no ``stamps`` and ``positions``: it
+  moves with its leader (a follower holds it until its leader is known).
+
 A follower ignores a message it cannot use (not JSON, a bad pose, a frame already
 known with another parent, a cycle): it logs why on the ``frametree.bus`` logger and
 counts it in ``rejected``; it never stops following.
@@ -42,6 +54,7 @@ counts it in ``rejected``; it never stops following.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import os
@@ -56,10 +69,10 @@ import numpy as np
 import frametree as ft
 
 from ._client import Event
-from ._mirror import Mirror, _Gap
+from ._mirror import Mirror, _dq, _Gap, _joint_of, _positions_of
 
-__all__ = ["Bus", "BusMirror", "decode_samples", "decode_static", "samples_payload", "static_payload",
-           "require_zenoh"]
+__all__ = ["Bus", "BusMirror", "decode_joint", "decode_samples", "decode_static", "joint_payload",
+           "samples_payload", "static_payload", "require_zenoh"]
 
 log = logging.getLogger("frametree.bus")
 
@@ -158,16 +171,73 @@ def decode_samples(frame: str, payload: bytes | str, kind: str = "samples"
 
 
 def decode_static(frame: str, payload: bytes | str) -> tuple[str | None, ft.Transform]:
-    """A static payload of ``frame``: ``(parent, tf_parent_frame)``."""
+    """A static payload of ``frame``: ``(parent, tf_parent_frame)`` (a joint frame's ``joint``:
+    see ``decode_joint``)."""
     where = f"static frame {frame!r}"
     body = _body(payload, where)
     _parent(body, where, required=False)
     try:
-        parent, transform, _ = ft.parse_frame({k: v for k, v in body.items() if k != "units"},
+        parent, transform, _ = ft.parse_frame({k: v for k, v in body.items() if k not in ("units", "joint")},
                                               angle_unit=_angle_unit(body, where))
     except ft.SceneError as exc:
         raise _located(exc, where) from None
     return parent, transform
+
+
+#: A joint frame's message: parent, interpolation (``None``: static), joint, origin, stamps and
+#: positions (empty for a static joint, or one that mimics another), and the ``joint`` as sent.
+JointMessage = tuple[str, "str | None", ft.Joint, ft.Transform, np.ndarray, np.ndarray, dict[str, Any]]
+
+
+def decode_joint(frame: str, payload: bytes | str, kind: str) -> JointMessage | None:
+    """The joint of a ``static`` or ``keyframes`` payload of ``frame`` (``None`` if it has none),
+    checked: the ``Joint``, its origin, and a moving joint's stamped positions."""
+    where = f"{kind} of {frame!r}"
+    body = _body(payload, where)
+    data = body.get("joint")
+    if data is None:
+        return None
+    parent = _parent(body, where, required=True)
+    moving = kind == "keyframes"
+    allowed = {"parent", "joint", *(("interpolation", "stamps", "positions") if moving else ("dual_quaternion",))}
+    extra = set(body) - allowed
+    if extra:
+        raise ft.FrameTreeError(f"{where}: unknown key(s) {sorted(extra)} (expected {', '.join(sorted(allowed))})")
+    try:
+        joint, origin = _joint_of(data), _dq(data["origin"])
+    except ft.FrameTreeError as exc:
+        raise ft.FrameTreeError(f"{where}: joint: {exc}") from None
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise ft.FrameTreeError(f"{where}: joint: expected type, axis, limits, position, name, mimic and origin "
+                                f"as GET /snapshot carries them, got {json.dumps(data)[:120]} ({exc!r})") from None
+    interpolation = body.get("interpolation", "linear") if moving else None
+    if moving and interpolation not in ("linear", "step"):
+        raise ft.FrameTreeError(f"{where}: interpolation: expected linear or step for a joint, "
+                                f"got {json.dumps(interpolation)[:40]}")
+    stamps, positions = np.zeros(0), np.zeros(0)
+    if moving and joint.mimic is None:
+        stamps, positions = _positions_of(body)
+        if stamps.shape != positions.shape or stamps.ndim != 1:
+            raise ft.FrameTreeError(f"{where}: expected as many positions as stamps, got {positions.shape} "
+                                    f"and {stamps.shape}")
+    return parent, interpolation, joint, origin, stamps, positions, data  # type: ignore[return-value]
+
+
+def joint_payload(parent: str, joint: Mapping[str, Any], interpolation: str | None = None,
+                  stamps: Any = None, positions: Any = None) -> bytes:
+    """The payload ``Bus.publish_joint`` sends (``joint`` as ``GET /snapshot``'s; a static joint's
+    edge, origin times motion, as its ``dual_quaternion``)."""
+    if interpolation is None:
+        built, origin = _joint_of(joint), _dq(joint["origin"])
+        dq = (origin * built.motion()).dual_quaternion.tolist()
+        body: dict[str, Any] = {"parent": parent, "dual_quaternion": {"real": dq[:4], "dual": dq[4:]},
+                                "joint": dict(joint)}
+    else:
+        body = {"parent": parent, "interpolation": interpolation, "joint": dict(joint)}
+        if stamps is not None:
+            body.update(stamps=np.asarray(stamps, dtype=float).tolist(),
+                        positions=np.asarray(positions, dtype=float).tolist())
+    return json.dumps(body, separators=(",", ":")).encode()
 
 
 def samples_payload(parent: str, interpolation: str, stamps: np.ndarray, transforms: ft.Transform) -> bytes:
@@ -336,6 +406,22 @@ class Bus:
         self._hold("keyframes", frame,
                    samples_payload(parent, interpolation, _stamps(stamps, len(transforms)), transforms))
 
+    def publish_joint(self, frame: str, joint: Mapping[str, Any], *, parent: str, interpolation: str | None = None,
+                      stamps: Any = None, positions: Any = None) -> None:
+        """Publish the joint frame ``frame``: ``joint`` as ``GET /snapshot`` carries it (``type``,
+        ``axis``, ``limits``, ``position``, ``name``, ``mimic``, ``origin``). Static (no
+        ``interpolation``) on its static key; moving (``interpolation``, and N ``stamps`` and N
+        ``positions`` unless it mimics another) on its keyframes key, replacing those published
+        before. Followers build the joint, so it swings as it went; this bus answers late
+        followers' queries with it until ``remove_static`` or ``remove_keyframes``."""
+        problem = ft.frame_name_problem(frame) or ft.frame_name_problem(parent)
+        if problem:
+            raise ft.FrameTreeError(problem)
+        kind = "static" if interpolation is None else "keyframes"
+        payload = joint_payload(parent, joint, interpolation, stamps, positions)
+        decode_joint(frame, payload, kind)  # what a follower could not use is refused here
+        self._hold(kind, frame, payload)
+
     def remove_static(self, frame: str) -> None:
         """Remove the static frame ``frame`` (a zenoh delete): followers remove it, or keep it as a
         root if frames still hang below it."""
@@ -438,6 +524,7 @@ class BusMirror(Mirror):
         self._tree = ft.FrameTree(history=history)
         self._standing_in: set[str] = set()  # roots made for parents not heard of yet
         self._keyframed: set[str] = set()  # frames heard of as keyframes
+        self._waiting: dict[str, tuple[str, bytes]] = {}  # joints waiting for the joint they mimic: (kind, payload)
         self.instance, self.seq, self.snapshots, self.rejected = "bus", 0, 0, 0
         self._subscriber = bus.subscribe(self._receive)
         for kind in (*HELD, "samples"):  # what was published before this mirror started
@@ -449,9 +536,17 @@ class BusMirror(Mirror):
             self._take(kind, frame, payload)
 
     def _take(self, kind: str, frame: str, payload: bytes | None) -> None:
+        self._waiting.pop(frame, None)
         try:
+            joint = None if payload is None or kind == "samples" else decode_joint(frame, payload, kind)
             if payload is None:
                 self._removed(kind, frame)
+            elif joint is not None:
+                mimic = joint[2].mimic
+                if mimic is not None and mimic.joint not in self._tree.joints():
+                    self._waiting[frame] = (kind, payload)  # taken once its leader is here
+                    return
+                self._joint(frame, *joint)
             elif kind == "samples":
                 self._samples(frame, *decode_samples(frame, payload))
             elif kind == "keyframes":
@@ -462,6 +557,12 @@ class BusMirror(Mirror):
             with self._lock:
                 self.rejected += 1
             log.warning("ignored a bus message: %s", exc)
+            return
+        known = self._tree.joints()
+        for name, (held_kind, held) in list(self._waiting.items()):
+            message = decode_joint(name, held, held_kind)
+            if message is not None and message[2].mimic is not None and message[2].mimic.joint in known:
+                self._take(held_kind, name, held)
 
     def _event(self, kind: str, frame: str | None, parent: str | None, transform: ft.Transform | None,
                data: dict[str, Any]) -> None:
@@ -503,20 +604,64 @@ class BusMirror(Mirror):
         self._event("samples", None, None, None, {"declared": declared, "frames": {
             frame: {"stamps": stamps, "dual_quaternions": dq}}})
 
-    def _static(self, frame: str, parent: str | None, transform: ft.Transform) -> None:
+    def _static(self, frame: str, parent: str | None, transform: ft.Transform,
+                joint: dict[str, Any] | None = None) -> None:
+        """A static frame (with ``joint``, as ``GET /snapshot`` carries it, a static joint), applied
+        as the service mirror applies a frame event."""
         if parent is not None:
             self._root(parent)
         if frame in self._keyframed:  # it holds still from now on
             self._check_hang(frame, parent)
             with self._changed:
-                self._tree.make_static(frame, transform)
-                if self._tree.parent(frame) != parent:
-                    self._tree.reparent(frame, parent, keep="transform")
+                self._still(frame)
                 self._keyframed.discard(frame)
-                self._changed_one()
-            return
-        self._event("replaced" if frame in self else "created", frame, parent, transform, {})
+        self._event("replaced" if frame in self else "created", frame, parent, transform,
+                    {} if joint is None else {"joint": joint})
         self._standing_in.discard(frame)
+
+    def _still(self, frame: str) -> None:
+        """Make ``frame`` static (``_changed`` held): a moving joint keeps its newest position."""
+        tree = self._tree
+        if tree.is_dynamic(frame):
+            tree.make_static(frame, None if tree.joint(frame) is not None else ft.Transform.identity())
+
+    def _joint(self, frame: str, parent: str, interpolation: str | None, joint: ft.Joint, origin: ft.Transform,
+               stamps: np.ndarray, positions: np.ndarray, data: dict[str, Any]) -> None:
+        """A joint frame: it hangs below ``parent`` with ``joint`` at ``origin``; a moving one
+        (``interpolation``) holds exactly these stamped positions, a follower moves with its leader."""
+        if interpolation is None:
+            self._static(frame, parent, origin * joint.motion(), data)
+            return
+        if frame in self and frame not in self._keyframed | self._standing_in and self._tree.is_dynamic(frame):
+            raise ft.FrameTreeError(f"keyframes of {frame!r}: it is a live frame (its samples come on its "
+                                    "samples key)")
+        self._root(parent)
+        self._check_hang(frame, parent)
+        with self._changed:
+            tree = self._tree
+            have = tree.joint(frame) if frame in tree else None
+            following = (have is not None and joint.mimic is not None and tree.is_dynamic(frame)
+                         and dataclasses.replace(have, position=joint.position) == joint)
+            if frame not in tree:
+                tree.add_frame(frame, parent, origin, joint=joint)
+            elif not following:  # (a follower that moves with its leader already stays as it is)
+                self._still(frame)
+                if tree.parent(frame) != parent:
+                    tree.reparent(frame, parent, keep="transform")
+                tree.set_joint(frame, joint)
+            if tree.joint_origin(frame) != origin:
+                tree.set_transform(frame, origin)
+            if joint.mimic is None:
+                tree.make_dynamic(frame, interpolation=interpolation)
+                window, tree.history = tree.history, None
+                try:
+                    if len(stamps):
+                        tree.set_joint_positions({str(tree.joint(frame).name): positions}, stamp=stamps)
+                finally:
+                    tree.history = window
+            self._keyframed.add(frame)
+            self._standing_in.discard(frame)
+            self._changed_one()
 
     def _keyframes(self, frame: str, parent: str, interpolation: str, stamps: np.ndarray,
                    transforms: ft.Transform) -> None:
@@ -531,8 +676,10 @@ class BusMirror(Mirror):
             tree = self._tree
             if frame not in tree:
                 tree.add_frame(frame, parent)
-            elif tree.is_dynamic(frame):
-                tree.make_static(frame, ft.Transform.identity())  # (its old keyframes go)
+            else:
+                self._still(frame)  # (its old keyframes go)
+            if tree.joint(frame) is not None:
+                tree.set_joint(frame, None)
             if tree.parent(frame) != parent:
                 tree.reparent(frame, parent, keep="transform")
             tree.make_dynamic(frame, interpolation=interpolation)
@@ -570,8 +717,9 @@ class BusMirror(Mirror):
                 raise ft.FrameTreeError(f"frame {frame!r} moves: a delete of a {kind} frame does not apply")
             self._keyframed.discard(frame)
             if self._tree.children(frame):
-                if kind == "keyframes":
-                    self._tree.make_static(frame, ft.Transform.identity())
+                self._still(frame)
+                if self._tree.joint(frame) is not None:
+                    self._tree.set_joint(frame, None)
                 self._tree.reparent(frame, None)
                 self._standing_in.add(frame)
                 self._changed_one()

@@ -446,3 +446,130 @@ def test_serve_zenoh_publishes_the_file_keyframes(tmp_path) -> None:
             assert mirror.rejected == 0
         finally:
             bus.close()
+
+
+# --------------------------------------------------------------------------- joints on the bus
+JOINTS_SCENE = """\
+frametree: 1
+units: {angle: deg, length: m}
+frames:
+  base: {}
+  arm:
+    parent: base
+    translation: [0, 0, 1]
+    keyframes:
+      - {t: 0, position: 0}
+      - {t: 2, position: 270}
+    joint: {type: continuous, axis: [0, 0, 1], name: shoulder}
+  full:
+    parent: base
+    keyframes:
+      - {t: 0, position: 0}
+      - {t: 2, position: 360}
+    joint: {type: continuous, axis: [0, 0, 1]}
+  finger:
+    parent: arm
+    translation: [0.1, 0, 0]
+    joint: {type: revolute, axis: [0, 0, 1], limits: [-200, 200], mimic: {joint: shoulder, multiplier: 0.5}}
+  hand: {parent: arm, translation: [1, 0, 0]}
+  wrist:
+    parent: hand
+    joint: {type: revolute, axis: [1, 0, 0], position: 10, limits: [-90, 90], name: twist}
+"""
+
+
+def joint_oracle(t: float, twist: float = 10.0) -> dict[str, np.ndarray]:
+    """Each frame's pose in ``base`` at ``t``: arm and full turned about z by the keyframed angle
+    (``np.interp``, the way the joint went), the finger by half the arm's, the wrist by ``twist`` about x."""
+    arm_deg, full_deg = np.interp(t, [0, 2], [0, 270]), np.interp(t, [0, 2], [0, 360])
+    arm = homogeneous(rz(math.radians(arm_deg)), [0, 0, 1])
+    hand = arm @ homogeneous(np.eye(3), [1, 0, 0])
+    return {"arm": arm, "full": homogeneous(rz(math.radians(full_deg)), [0, 0, 0]), "hand": hand,
+            "finger": arm @ homogeneous(rz(math.radians(arm_deg / 2)), [0.1, 0, 0]),
+            "wrist": hand @ homogeneous(rx(math.radians(twist)), [0, 0, 0])}
+
+
+def joints_agree(mirror: ft.BusMirror, twist: float = 10.0) -> bool:
+    try:
+        return all(np.allclose(mirror.pose(frame, relative_to="base", at=t).as_matrix(), want, atol=1e-12)
+                   for t in (0.25, 1.0, 1.5, 2.0) for frame, want in joint_oracle(t, twist).items())
+    except ft.FrameTreeError:  # not all there yet
+        return False
+
+
+def test_a_bus_mirror_carries_joints_as_joints(tmp_path) -> None:
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(JOINTS_SCENE)
+    here = endpoint()
+    with ServiceProcess(scene, extra=["--zenoh-listen", here]) as service:
+        bus = ft.Bus(listen=[endpoint()], connect=[here])
+        try:
+            wait_until(lambda: list(bus.session.info.peers_zid()), WAIT)
+            mirror = bus.mirror()  # started after the service: it asks
+            wait_until(lambda: joints_agree(mirror), WAIT)
+            # the long way round: 135 degrees about +z at t = 1, not 45 about -z; 0 -> 360 turns
+            np.testing.assert_allclose(mirror.pose("hand", relative_to="base", at=1.0).as_matrix(),
+                                       homogeneous(rz(math.radians(135)), [0, 0, 1]) @ homogeneous(np.eye(3), [1, 0, 0]),
+                                       atol=1e-12)
+            np.testing.assert_allclose(mirror.pose("full", relative_to="base", at=1.0).as_matrix(),
+                                       homogeneous(rz(math.pi), [0, 0, 0]), atol=1e-12)
+            tree = mirror.tree()  # the joints themselves, as the service has them
+            assert tree.joints() == {"shoulder": "arm", "full": "full", "finger": "finger", "twist": "wrist"}
+            assert tree.joint("finger").mimic == ft.Mimic("shoulder", 0.5, 0.0)
+            assert tree.joint("wrist").limits == pytest.approx((-math.pi / 2, math.pi / 2))
+            assert tree.joint("arm").type == "continuous" and tree.interpolation("arm") == "linear"
+            stamps, positions = tree.joint_samples("arm")
+            assert stamps.tolist() == [0.0, 2.0]
+            np.testing.assert_allclose(positions, [0, math.radians(270)], atol=1e-15)
+            with ft.Client(service.url) as client:  # the service agrees
+                for t in (0.25, 1.0, 1.5):
+                    for frame, want in joint_oracle(t).items():
+                        np.testing.assert_allclose(client.pose(frame, "base", at=t).as_matrix(), want, atol=1e-9)
+                # a static joint moved over HTTP reaches the bus as a joint change
+                client.set_joints({"twist": 40})
+                wait_until(lambda: joints_agree(mirror, twist=40.0), WAIT)
+                assert mirror.tree().joint("wrist").position == pytest.approx(math.radians(40))
+            # an edit of the keyframes in the file: the moving joint and its follower swing the new way
+            scene.write_text(JOINTS_SCENE.replace("position: 270}", "position: -270}"))
+            wait_until(lambda: np.allclose(mirror.pose("finger", relative_to="base", at=1.0).as_matrix(),
+                                           homogeneous(rz(math.radians(-135)), [0, 0, 1])
+                                           @ homogeneous(rz(math.radians(-67.5)), [0.1, 0, 0]), atol=1e-12), WAIT)
+            late = bus.mirror()  # a late follower too
+            assert late.tree().joint_samples("arm")[1].tolist() == pytest.approx([0, -math.radians(270)])
+            assert mirror.rejected == 0 and late.rejected == 0
+        finally:
+            bus.close()
+
+
+
+def test_published_joints_reach_a_follower_in_any_order(buses) -> None:
+    publisher = buses()
+    mirror = buses().mirror()
+    tree = ft.loads_scene(JOINTS_SCENE)
+    from frametree._service.events import joint_data
+
+    publisher.publish_static("base", ft.Transform.identity(), parent=None)
+    finger, arm = joint_data(tree, "finger"), joint_data(tree, "arm")
+    # the follower first: it waits for the joint it mimics
+    until(lambda: publisher.publish_joint("finger", finger, parent="arm", interpolation="linear"),
+          lambda: "finger" in mirror._waiting)
+    assert "finger" not in mirror
+    publisher.publish_joint("arm", arm, parent="base", interpolation="linear", stamps=[0.0, 2.0],
+                            positions=[0.0, math.radians(270)])
+    wait_until(lambda: "finger" in mirror, WAIT)
+    for t in (0.5, 1.0, 1.5):
+        want = joint_oracle(t)
+        for frame in ("arm", "finger"):
+            np.testing.assert_allclose(mirror.pose(frame, relative_to="base", at=t).as_matrix(), want[frame],
+                                       atol=1e-12)
+    # what a follower could not use is refused at the publisher
+    with pytest.raises(ft.FrameTreeError, match="joint"):
+        publisher.publish_joint("bad", {**arm, "type": "hinge"}, parent="base")
+    with pytest.raises(ft.FrameTreeError, match="as many positions as stamps"):
+        publisher.publish_joint("bad", arm, parent="base", interpolation="linear", stamps=[0.0], positions=[0, 1])
+    # the moving joint turned static, then an edge that is no joint: followers follow
+    publisher.publish_joint("arm", {**arm, "position": 0.5}, parent="base")
+    wait_until(lambda: not mirror.tree().is_dynamic("arm"), WAIT)
+    np.testing.assert_allclose(mirror.pose("finger", relative_to="base").as_matrix(),
+                               homogeneous(rz(0.5), [0, 0, 1]) @ homogeneous(rz(0.25), [0.1, 0, 0]), atol=1e-12)
+    assert mirror.rejected == 0

@@ -5,7 +5,9 @@
   ``frametree/<scene>/samples/<frame>``, the stacked payload), and the scene file's
   frames as ``frametree/<scene>/static/<frame>``, or ``.../keyframes/<frame>`` with all
   their keyframes for keyframed ones (at start, then whenever one is created, replaced
-  or deleted; all again after a ``bulk``, a ``resync`` or a reload of the file).
+  or deleted; all again after a ``bulk``, a ``resync`` or a reload of the file). A joint
+  frame goes out as a joint (``Bus.publish_joint``: its joint as ``GET /snapshot`` has it,
+  a moving joint with its stamped positions), so followers swing it the way it went.
 * **Bus to service.** Samples other processes publish enter the service as a batch of
   live frames, as ``POST /samples`` would take them (the frame declared on first
   sight, below its ``parent``, which must be a frame of the service); their event's
@@ -35,9 +37,9 @@ from starlette.concurrency import run_in_threadpool
 import frametree as ft
 
 from .errors import HTTPProblem
-from .events import RAW_FRAMES
+from .events import RAW_FRAMES, joint_data
 from .routes import Context
-from .samples import Batch, LiveFrames
+from .samples import Batch, LiveFrames, _joint_positions
 
 __all__ = ["Bridge"]
 
@@ -112,7 +114,15 @@ class Bridge:
             was = self._published.pop(name, None)
             if name in tree and name not in self.live.frames:
                 parent = tree.parent(name)
-                if tree.is_dynamic(name):
+                joint = joint_data(tree, name)
+                if joint is not None:
+                    moving = tree.is_dynamic(name)
+                    positions = _joint_positions(*tree.joint_samples(name), False) \
+                        if moving and joint["mimic"] is None else {}
+                    self.bus.publish_joint(name, joint, parent=parent,  # type: ignore[arg-type]
+                                           interpolation=tree.interpolation(name), **positions)
+                    self._published[name] = "keyframes" if moving else "static"
+                elif tree.is_dynamic(name):
                     stamps, keyframes = tree.samples(name)
                     self.bus.publish_keyframes(name, keyframes, stamps, parent=parent,
                                                interpolation=tree.interpolation(name))
