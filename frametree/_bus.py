@@ -9,7 +9,10 @@ stays light and a missing extra errors only then (``MissingExtraError``).
 frame name is percent-encoded as ``urllib.parse.quote(name, safe="")``, so ``arm_1``
 stays ``arm_1`` and ``a/b`` becomes ``a%2Fb``):
 
-* ``frametree/<scene>/samples/<frame>``: samples of the live frame ``<frame>``;
+* ``frametree/<scene>/samples/<frame>``: samples of the live frame ``<frame>`` (a zenoh
+  delete removes it, or makes it a root if frames still hang below it);
+* ``frametree/<scene>/clear/<frame>``: the live frame ``<frame>`` drops every sample it
+  holds and stays (tf2's answer to a clock that jumped back; the payload is ``{}``);
 * ``frametree/<scene>/static/<frame>``: the static frame ``<frame>`` (a put sets it, a
   zenoh delete removes it, or makes it a root if frames still hang below it);
 * ``frametree/<scene>/keyframes/<frame>``: the keyframed frame ``<frame>`` (a scene file's
@@ -79,7 +82,7 @@ log = logging.getLogger("frametree.bus")
 PREFIX = "frametree"
 INTERPOLATIONS = ("linear", "sclerp", "step")
 #: The kinds of message, the third part of a key expression.
-KINDS = ("samples", "static", "keyframes")
+KINDS = ("samples", "static", "keyframes", "clear")
 #: The kinds a publisher holds and answers late followers' queries with.
 HELD = ("static", "keyframes")
 
@@ -382,6 +385,28 @@ class Bus:
                     self.key("samples", frame), encoding=self.zenoh.Encoding.APPLICATION_JSON)
         publisher.put(payload)
 
+    def clear_samples(self, frame: str) -> None:
+        """Tell followers to drop every sample of the live frame ``frame`` (it stays): before
+        publishing again after this publisher's clock jumped back (a restart, a looping bag,
+        a simulator reset)."""
+        problem = ft.frame_name_problem(frame)
+        if problem:
+            raise ft.FrameTreeError(problem)
+        self.session.put(self.key("clear", frame), b"{}", encoding=self.zenoh.Encoding.APPLICATION_JSON)
+
+    def remove_live(self, frame: str) -> None:
+        """Remove the live frame ``frame`` (a zenoh delete on its samples key): followers remove
+        it, or keep it as a root if frames still hang below it; it may be published anew."""
+        problem = ft.frame_name_problem(frame)
+        if problem:
+            raise ft.FrameTreeError(problem)
+        with self._lock:
+            self._frames.pop(frame, None)
+            publisher = self._publishers.pop(frame, None)
+        if publisher is not None:
+            publisher.undeclare()
+        self.session.delete(self.key("samples", frame))
+
     def publish_static(self, frame: str, transform: ft.Transform, *, parent: str | None) -> None:
         """Publish the static frame ``frame`` (``tf_parent_frame``; ``parent=None`` for a root).
         This bus answers late followers' queries with it until ``remove_static``."""
@@ -454,13 +479,14 @@ class Bus:
                 query.reply(name_key, payload)
 
     # ------------------------------------------------------------------ following
-    def mirror(self, *, history: float = 10.0, timeout: float = 2.0) -> BusMirror:
+    def mirror(self, *, history: float = 10.0, timeout: float = 2.0, jump_back: float | None = None) -> BusMirror:
         """A local ``FrameTree`` following every frame of this bus scene (``BusMirror``)."""
-        return BusMirror(self, history=history, timeout=timeout)
+        return BusMirror(self, history=history, timeout=timeout, jump_back=jump_back)
 
     def subscribe(self, callback: Any, *, remote_only: bool = False) -> Any:
         """Declare a subscriber on every frame of this bus scene: ``callback(kind, frame, payload)``
-        with ``kind`` ``samples``, ``static`` or ``keyframes``, and ``payload`` ``None`` for a delete."""
+        with ``kind`` ``samples``, ``static``, ``keyframes`` or ``clear``, and ``payload`` ``None``
+        for a delete."""
         zenoh = self.zenoh
 
         def on_sample(sample: Any) -> None:
@@ -512,16 +538,19 @@ class BusMirror(Mirror):
     arrives (or its samples, if it is a live frame). A keyframed frame (``keyframes``
     messages) is a moving frame holding exactly its last message's keyframes, however far
     apart in time (the ``history`` window trims live frames' samples only). ``seq`` counts
-    the messages applied, ``rejected`` those ignored (logged).
+    the messages applied, ``rejected`` those ignored (logged). A ``clear`` message empties a
+    live frame; with ``jump_back`` (seconds, ``FrameTree``'s), samples that go back further
+    than that before a live frame's newest clear it first (a publisher whose clock restarted).
     """
 
-    def __init__(self, bus: Bus, *, history: float = 10.0, timeout: float = 2.0) -> None:
+    def __init__(self, bus: Bus, *, history: float = 10.0, timeout: float = 2.0,
+                 jump_back: float | None = None) -> None:
         self.url = bus.key("*", "*")
         self._bus = bus
         self._lock = threading.Lock()
         self._changed = threading.Condition(self._lock)
         self._serial = threading.Lock()  # one message at a time (zenoh calls back from its threads)
-        self._tree = ft.FrameTree(history=history)
+        self._tree = ft.FrameTree(history=history, jump_back=jump_back)
         self._standing_in: set[str] = set()  # roots made for parents not heard of yet
         self._keyframed: set[str] = set()  # frames heard of as keyframes
         self._waiting: dict[str, tuple[str, bytes]] = {}  # joints waiting for the joint they mimic: (kind, payload)
@@ -538,9 +567,11 @@ class BusMirror(Mirror):
     def _take(self, kind: str, frame: str, payload: bytes | None) -> None:
         self._waiting.pop(frame, None)
         try:
-            joint = None if payload is None or kind == "samples" else decode_joint(frame, payload, kind)
+            joint = None if payload is None or kind in ("samples", "clear") else decode_joint(frame, payload, kind)
             if payload is None:
                 self._removed(kind, frame)
+            elif kind == "clear":
+                self._cleared(frame)
             elif joint is not None:
                 mimic = joint[2].mimic
                 if mimic is not None and mimic.joint not in self._tree.joints():
@@ -706,15 +737,22 @@ class BusMirror(Mirror):
         self.seq += 1
         self._changed.notify_all()
 
+    def _kind(self, frame: str) -> str:
+        """What ``frame`` is on the bus: ``keyframes``, ``samples`` (a live frame) or ``static``."""
+        return "keyframes" if frame in self._keyframed else "samples" if self._tree.is_dynamic(frame) else "static"
+
+    def _cleared(self, frame: str) -> None:
+        """A live frame's ``clear``: it drops its samples (ignored for any other frame)."""
+        if frame in self._tree and self._kind(frame) == "samples":
+            self._event("cleared", None, None, None, {"frames": [frame], "reason": "request"})
+
     def _removed(self, kind: str, frame: str) -> None:
-        """A static or keyframed frame's delete: it goes, unless frames still hang below it: then
-        it stays as a root standing in for it (their publishers still name it). A delete of a
-        kind the frame is not (any more) is ignored."""
+        """A frame's delete: it goes, unless frames still hang below it: then it stays as a root
+        standing in for it (their publishers still name it). A delete of a kind the frame is
+        not (any more) is ignored."""
         with self._changed:
-            if frame not in self._tree or (frame in self._keyframed) != (kind == "keyframes"):
+            if frame not in self._tree or self._kind(frame) != kind:
                 return  # not (or no longer) a frame of that kind
-            if kind != "keyframes" and self._tree.is_dynamic(frame):
-                raise ft.FrameTreeError(f"frame {frame!r} moves: a delete of a {kind} frame does not apply")
             self._keyframed.discard(frame)
             if self._tree.children(frame):
                 self._still(frame)

@@ -29,7 +29,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         raise ServeError(str(exc)) from None
     try:
         ft.serve(args.scene, host=args.host, port=args.port, token=token, token_reads=args.token_reads,
-                 allow_hosts=args.allow_host, history=args.history, bus=bus)
+                 allow_hosts=args.allow_host, history=args.history, jump_back=args.jump_back, bus=bus)
     except SystemExit as exc:  # uvicorn exits when it cannot bind; it has said why on stderr
         if exc.code not in (None, 0):
             raise ServeError("") from None
@@ -87,6 +87,9 @@ def add_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-a
                         "by default only loopback names and --host")
     p.add_argument("--history", type=_history, default=10.0, metavar="SECONDS",
                    help="seconds of samples each live frame keeps, in memory only (default: 10, like tf2)")
+    p.add_argument("--jump-back", type=_history, metavar="SECONDS",
+                   help="a live frame whose new samples go back more than SECONDS before its newest drops its "
+                        "samples first (a clock that restarted), with a 'cleared' event; default: refused")
     p.add_argument("--zenoh", action="store_true",
                    help="bridge to a zenoh bus (pip install 'frametree[zenoh]'); implied by the options below")
     p.add_argument("--zenoh-listen", action="append", default=[], metavar="ENDPOINT",

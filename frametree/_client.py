@@ -19,7 +19,7 @@ carries ``status`` and ``error`` (the service's code) and says what the service 
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 from urllib.parse import quote
@@ -69,7 +69,10 @@ class Event:
 
     ``kind`` is ``created``, ``replaced``, ``deleted`` or ``reloaded`` (the file was
     edited outside the service); ``transform`` is the frame's new pose in its parent
-    (``None`` for ``deleted`` and ``reloaded``); ``source`` is ``api`` or ``file``.
+    (``None`` for ``deleted`` and ``reloaded``); ``source`` is ``api``, ``file`` or ``bus``.
+    A live frame's ``deleted`` has ``data["live"]``; ``cleared`` says live frames
+    (``data["frames"]``) dropped their samples (``data["reason"]``: ``request``, or
+    ``jump_back`` just before a batch whose stamps went back).
 
     Two kinds stand for changes not described one by one, and ask you to read the
     tree again (``needs_resync`` is true): ``bulk``, one commit that changed many
@@ -339,6 +342,14 @@ class Client:
             return self._json("POST", "/samples", content=body, headers={"Content-Type": _packed.MEDIA_TYPE})
         return self._json("POST", "/samples", json={"declare": declare, "samples": items})
 
+    def clear_samples(self, frame: str | Iterable[str] | None = None) -> dict[str, Any]:
+        """``DELETE /samples``: drop every sample of live ``frame`` (a name or several; ``None``:
+        every live frame), which stays declared (tf2's answer to a clock that jumped back).
+        Returns ``{"cleared": [names], "seq"}``, ``seq`` being the ``cleared`` event mirrors
+        apply."""
+        frames = None if frame is None else [frame] if isinstance(frame, str) else list(frame)
+        return self._json("DELETE", "/samples", params={} if frames is None else {"frame": frames})
+
     @staticmethod
     def sample_list(frame: str, transforms: ft.Transform, stamps: Any) -> list[dict[str, Any]]:
         """Samples of ``frame`` for ``add_samples``: a stack of transforms at as many stamps
@@ -365,7 +376,8 @@ class Client:
         return self._json("PUT", "/joints", json={"positions": dict(positions), "clamp": clamp})
 
     def remove_frame(self, name: str, *, children: str = "refuse") -> None:
-        """Remove ``name``; ``children`` is ``refuse``, ``delete`` or ``reparent``."""
+        """Remove ``name``; ``children`` is ``refuse``, ``delete`` or ``reparent`` (a live frame:
+        ``delete`` removes the live frames below it, ``reparent`` is refused)."""
         params = {} if children == "refuse" else {"children": children}
         self._request("DELETE", _frame_path(name), params=params)
 

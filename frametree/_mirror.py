@@ -304,6 +304,9 @@ def _change(tree: ft.FrameTree, event: Event, samples: dict[str, tuple[np.ndarra
             raise ft.FrameTreeError(f"frame {name!r}: the replica's edge is not the service's: read the snapshot")
     elif event.kind == "deleted":
         tree.remove_frame(event.frame, children="reparent")
+    elif event.kind == "cleared":
+        for name in event.data["frames"]:
+            tree.clear_samples(name)
 
 
 def _set_edge(tree: ft.FrameTree, name: str, data: Mapping[str, Any] | None, transform: ft.Transform | None) -> None:

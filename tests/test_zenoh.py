@@ -261,7 +261,7 @@ def test_bad_payloads_are_logged_and_ignored(buses, caplog) -> None:
     for frame, kind, _, reason in BAD:
         assert reason in logged, (frame, reason, logged)
     assert "frame name: expected printable characters" in logged
-    assert ("expected a key frametree/<scene>/samples|static|keyframes/<frame>, "
+    assert ("expected a key frametree/<scene>/samples|static|keyframes|clear/<frame>, "
             "got 'frametree/default/colours/x'") in logged
 
 

@@ -168,6 +168,16 @@ class EdgeHistory:
         self._t[k], self._dq[k] = t, dq
         self._hi += 1
 
+    def clear(self) -> None:
+        """Drop every sample."""
+        self._lo = self._hi = self._ok = 0
+        self._rel = None
+
+    def jumps_back(self, stamps: np.ndarray, threshold: float) -> bool:
+        """Whether one of ``stamps`` is more than ``threshold`` seconds before the newest sample
+        (a clock that jumped back)."""
+        return bool(len(self) and len(stamps) and np.min(stamps) < self._t[self._hi - 1] - threshold)
+
     def remove(self, t: float) -> bool:
         """Drop the sample at stamp ``t`` exactly; whether there was one."""
         k = self._lo + int(np.searchsorted(self.stamps, t))

@@ -110,6 +110,12 @@ class JointHistory:
     def remove(self, t: float) -> bool:
         return self._held.remove(t)
 
+    def clear(self) -> None:
+        self._held.clear()
+
+    def jumps_back(self, stamps: np.ndarray, threshold: float) -> bool:
+        return self._held.jumps_back(np.atleast_1d(stamps), threshold)
+
     def check(self, times: np.ndarray, tolerance: float, frame: str, parent: str | None) -> None:
         """Raise ``ExtrapolationError`` (naming the edge) unless every one of ``times`` has data."""
         self._held.check(times, tolerance, frame, parent)

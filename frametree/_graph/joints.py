@@ -195,6 +195,7 @@ class JointFrames:
 
     _joints: JointTable
     _dynamic: dict[int, Any]
+    jump_back: float | None
 
     def _checked_joint(self, frame: str, joint: Any, slot: int | None, parent: int, dynamic: bool) -> Joint:
         """``joint`` named, after every check for ``frame`` (at ``slot``, ``None`` if new), so a refusal changes nothing."""
@@ -417,10 +418,18 @@ class JointFrames:
                     changed = True
         if not new:
             return
+        jumped: set[int] = set()  # moving joints whose stamps jump back (``jump_back``): cleared first
         if stamps is not None:  # refused before any history changes, not half way
+            if self.jump_back is not None:
+                for i in new:
+                    if table.joint[i].mimic is None and self._dynamic[i].jumps_back(stamps, self.jump_back):
+                        jumped.update(self._with_followers(i))
             for i in new:
-                self._dynamic[i].check_window(stamps, self.history, self._names[i])
+                if i not in jumped:
+                    self._dynamic[i].check_window(stamps, self.history, self._names[i])
         version = self._bump()
+        for i in jumped:
+            self._dynamic[i].clear()
         for i, value in new.items():
             if stamps is None:
                 table.joint[i] = dataclasses.replace(table.joint[i], position=float(value))

@@ -25,6 +25,7 @@ class MovingFrames:
     """Dynamic frames: the mixin half of ``FrameTree`` that holds edge histories."""
 
     _dynamic: dict[int, EdgeHistory]
+    jump_back: float | None
 
     def _set_anchor(self, i: int) -> None:
         """Set ``i``'s anchor from its parent's; an anchor's cached pose is the identity."""
@@ -134,6 +135,45 @@ class MovingFrames:
         history.remove(t)
         self._local[i] = history.latest()
         self._stamp[i] = self._bump()
+
+    def clear_samples(self, name: str | None = None) -> list[str]:
+        """Drop every sample of dynamic frame ``name`` (of every dynamic frame by default): tf2's
+        answer to a clock that jumped back. The frame stays dynamic, its samples start again
+        with the next ``set_transform(..., stamp=)``; until then a query at a time raises
+        ``ExtrapolationError`` (as after ``make_dynamic`` without a stamp). A moving joint
+        drops its positions, and those of the joints that mimic it. The frames cleared.
+        """
+        if name is not None:
+            i = self._id(name)
+            if i not in self._dynamic:
+                raise FrameTreeError(f"frame {name!r} is static: it holds one transform, not samples")
+            joint = self._joints.joint.get(i)
+            if joint is not None and joint.mimic is not None:
+                raise FrameTreeError(f"joint {joint.name!r} mimics {joint.mimic.joint!r}: its positions are that "
+                                     "one's; clear the samples there")
+            slots = self._with_followers(i) if joint is not None else [i]
+        else:
+            slots = list(self._dynamic)
+        version = self._bump()
+        for k in slots:
+            self._dynamic[k].clear()
+            self._stamp[k] = version
+        return [self._names[k] for k in slots]  # type: ignore[misc]
+
+    def jumps_back(self, name: str, stamp: Any) -> bool:
+        """Whether samples of dynamic frame ``name`` at ``stamp`` (seconds, one or an array) go
+        back more than ``jump_back`` before its newest sample, so that ``set_transform`` (or
+        ``set_joint_positions``) clears its samples first; ``False`` without ``jump_back``."""
+        history = self._history_of(name)
+        if history is None:
+            raise FrameTreeError(f"frame {name!r} is static: it holds one transform, not samples")
+        return self.jump_back is not None and history.jumps_back(
+            np.atleast_1d(seconds(stamp, f"frame {name!r}: stamp")), self.jump_back)
+
+    def _clear_if_jumped(self, i: int, stamps: np.ndarray) -> None:
+        """Clear slot ``i``'s samples (and its followers', for a moving joint) if ``stamps`` jump back."""
+        if self.jump_back is not None and self._dynamic[i].jumps_back(np.atleast_1d(stamps), self.jump_back):
+            self.clear_samples(self._names[i])
 
     def is_dynamic(self, name: str) -> bool:
         """Whether ``name``'s edge is a history of stamped samples."""

@@ -91,6 +91,12 @@ class FrameTree(MovingFrames, JointFrames):
     extrapolation : float
         Seconds beyond either end of a dynamic frame's data for which its end sample
         holds; further out a query raises ``ExtrapolationError``. 0 by default.
+    jump_back : float, optional
+        Seconds: a sample stamped more than this before its frame's newest sample (a
+        publisher whose clock restarted, a looping bag, a simulator reset, or one stray
+        future stamp before) clears that frame's samples first (``clear_samples``), as
+        tf2 clears its buffer when time jumps back, instead of being refused as older
+        than the history window. ``None`` (default): never.
 
     Examples
     --------
@@ -104,9 +110,10 @@ class FrameTree(MovingFrames, JointFrames):
     """
 
     def __init__(self, *, length_unit: str = "m", history: float | None = None,
-                 extrapolation: float = 0.0) -> None:
+                 extrapolation: float = 0.0, jump_back: float | None = None) -> None:
         self.length_unit = length_unit
         self.history = None if history is None else _seconds(history, "history")
+        self.jump_back = None if jump_back is None else _seconds(jump_back, "jump_back")
         self.extrapolation = _seconds(extrapolation, "extrapolation")
         self._graph = Structure()
         self._index: dict[str, int] = {}
@@ -272,7 +279,9 @@ class FrameTree(MovingFrames, JointFrames):
                 f"frame {name!r} is dynamic: give the sample's time with stamp=t, or make it static on "
                 f"purpose with tree.make_static({name!r})")
         if history is not None:
-            history.insert(*self._samples(name, transform, stamp), self.history, name)
+            stamps, dqs = self._samples(name, transform, stamp)
+            self._clear_if_jumped(i, stamps)
+            history.insert(stamps, dqs, self.history, name)
             self._local[i] = history.latest()
             self._stamp[i] = self._bump()
             return

@@ -75,7 +75,7 @@ def _frame_body_schema() -> dict[str, Any] | None:
 def create_app(scene: Any, *, token: str | None = None, token_reads: bool = False,
                allow_hosts: Iterable[str] = (), max_body_bytes: int = MAX_BODY_BYTES,
                poll_seconds: float = watcher.POLL_SECONDS, history: float = HISTORY_SECONDS,
-               bus: Any = None) -> FastAPI:
+               jump_back: float | None = None, bus: Any = None) -> FastAPI:
     """The ASGI application serving ``scene``.
 
     Parameters
@@ -97,6 +97,9 @@ def create_app(scene: Any, *, token: str | None = None, token_reads: bool = Fals
         How often the file is checked for outside edits.
     history : float
         Seconds of samples each live frame keeps (``POST /samples``; in memory only).
+    jump_back : float, optional
+        Seconds: samples of a live frame that go back more than this before its newest
+        clear its samples first (``serve --jump-back``; see ``samples``).
     bus : frametree.Bus, optional
         A zenoh bus to bridge the service to (``serve --zenoh``; see ``bus``). The caller
         opens and closes it.
@@ -111,7 +114,7 @@ def create_app(scene: Any, *, token: str | None = None, token_reads: bool = Fals
     FrameTreeError
         An empty token, ``token_reads`` without a token, or a history that is not positive.
     """
-    live = LiveFrames(history)
+    live = LiveFrames(history, jump_back)
     guard = Guard(token, token_reads=token_reads)
     if isinstance(scene, (str, os.PathLike)):
         scene = ft.SceneFile.open(scene)

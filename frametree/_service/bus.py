@@ -13,6 +13,12 @@
   sight, below its ``parent``, which must be a frame of the service); their event's
   ``source`` is ``"bus"``. Static and keyframed frames from the bus do not enter the
   service: the file holds those.
+* **Live frames deleted and cleared.** A live frame's ``deleted`` event goes out as a
+  zenoh delete on its samples key, a ``cleared`` event as a ``clear`` message per frame
+  (before the samples that follow a jump back); both ways: another session's delete or
+  ``clear`` of a live frame of the service deletes it (with the live frames below it)
+  or drops its samples there, with the same events as ``DELETE /frames`` and
+  ``DELETE /samples``.
 * **Late followers.** A zenoh ``get`` on ``frametree/<scene>/samples/*`` is answered
   with the live frames' samples the service holds (``Bus.mirror()`` asks at start).
 
@@ -87,8 +93,16 @@ class Bridge:
             self.ctx.broker.taken(self._queue, event)
             kind = event["kind"]
             try:
-                if kind == "samples" and event.get("source") != "bus":  # JSON work off the loop
-                    await run_in_threadpool(self._send_samples, event[RAW_FRAMES].frames, dict(self.live.frames))
+                echo = event.get("source") == "bus"  # (what came from the bus is not sent back)
+                if kind == "samples":
+                    if not echo:  # JSON work off the loop
+                        await run_in_threadpool(self._send_samples, event[RAW_FRAMES].frames, dict(self.live.frames))
+                elif kind == "cleared":
+                    for name in [] if echo else event["frames"]:
+                        self.bus.clear_samples(name)
+                elif kind == "deleted" and event.get("live"):
+                    if not echo:
+                        self.bus.remove_live(event["frame"])
                 elif kind in ("created", "replaced", "deleted"):
                     self._publish_file([event["frame"]])
                 elif kind in ("bulk", "resync", "reloaded"):
@@ -155,8 +169,12 @@ class Bridge:
 
     # ------------------------------------------------------------------ bus to service
     def _received(self, kind: str, frame: str, payload: bytes | None) -> None:
-        """A message from another session (a zenoh thread): samples go to the event loop."""
-        if kind != "samples" or payload is None:
+        """A message from another session (a zenoh thread): samples, a live frame's delete or
+        ``clear`` go to the event loop."""
+        if kind == "clear" or kind == "samples" and payload is None:
+            self._loop.call_soon_threadsafe(self._live_change, kind, frame)
+            return
+        if kind != "samples":
             return
         try:
             parent, interpolation, stamps, transforms = self.bus.decode_samples(frame, payload)
@@ -174,10 +192,20 @@ class Bridge:
                         "declares nothing)", frame)
             return
         try:
-            event = self.live.ingest(self.ctx.live().tree, batch)
+            events = self.live.ingest(self.ctx.live().tree, batch)
         except (ft.FrameTreeError, HTTPProblem) as exc:
             log.warning("ignored bus samples of %r: %s", frame, exc)
             return
-        if event is not None:
+        for event in events:
             event["source"] = "bus"
-            self.ctx.broker.publish([event])
+        self.ctx.broker.publish(events)
+
+    def _live_change(self, kind: str, frame: str) -> None:
+        """A live frame's delete (with the live frames below it) or ``clear`` from the bus (on
+        the loop); ignored for a frame that is not live here."""
+        if frame not in self.live.frames:
+            return
+        tree = self.ctx.live().tree
+        events = (self.live.clear(tree, [frame], source="bus") if kind == "clear"
+                  else self.live.remove(tree, frame, "delete", source="bus"))
+        self.ctx.broker.publish(events)

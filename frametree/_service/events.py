@@ -31,6 +31,11 @@ After either, a client re-reads the tree (``GET /frames``, or ``GET /snapshot``,
 ``seq`` says which event it reflects); events after it describe changes from that state
 on (a few may repeat what the re-read already showed).
 
+A live frame's ``deleted`` event has ``"live": true``. A ``cleared`` event says live
+frames dropped every sample and stay declared: ``{"kind": "cleared", "frames": [...],
+"reason": "request"}`` (``DELETE /samples``), or ``"reason": "jump_back"`` just before
+the ``samples`` event of a batch whose stamps went back (``serve --jump-back``).
+
 A ``samples`` event (see ``samples``) carries a batch of samples of live frames, with
 ``stamp`` (the newest stamp in it) and ``count``; its weight against the limits below is
 its number of samples. Its samples are ``frames`` (``{name: {"stamps": [...],

@@ -31,6 +31,17 @@ file would not load without it); deleting a file frame deletes the live frames b
 it. Each accepted batch is one ``samples`` event. ``GET /snapshot`` gives every frame
 with its samples and the ``seq`` of the last event it reflects, for a replica to start
 from (``client.mirror()``).
+
+``DELETE /frames/{live frame}`` removes a live frame (``?children=delete`` with the live
+frames below it), one ``deleted`` event each (with ``"live": true``), deepest first.
+``DELETE /samples`` (``?frame=NAME``, repeatable; none: every live frame) drops a live
+frame's samples and keeps it declared, tf2's answer to a clock that jumped back: one
+``cleared`` event, ``{"kind": "cleared", "frames": [...], "reason": "request"}``. With
+``serve --jump-back SECONDS`` a batch whose samples of a frame go back more than that
+before its newest sample (a publisher whose clock restarted, a looping bag, a simulator
+reset, one stray future stamp before) clears that frame first instead of being refused
+as older than the window: a ``cleared`` event with ``"reason": "jump_back"`` comes just
+before the batch's ``samples`` event. Mirrors apply both.
 """
 
 from __future__ import annotations
@@ -83,10 +94,12 @@ class LiveFrames:
     tree meant for the file and put them back into a tree it reloaded.
     """
 
-    def __init__(self, history: float = HISTORY_SECONDS) -> None:
-        if not (isinstance(history, (int, float)) and np.isfinite(history) and history > 0):
-            raise ft.FrameTreeError(f"history: expected a positive number of seconds, got {history!r}")
+    def __init__(self, history: float = HISTORY_SECONDS, jump_back: float | None = None) -> None:
+        for what, value in (("history", history), ("jump_back", 1.0 if jump_back is None else jump_back)):
+            if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
+                raise ft.FrameTreeError(f"{what}: expected a positive number of seconds, got {value!r}")
         self.history = float(history)
+        self.jump_back = None if jump_back is None else float(jump_back)
         self.frames: dict[str, tuple[str, str]] = {}  # name -> (parent, interpolation)
 
     # ------------------------------------------------------------------ the store's hooks
@@ -120,8 +133,39 @@ class LiveFrames:
         for name in reversed(gone):
             tree.remove_frame(name)
             del self.frames[name]
-        return [{"kind": "deleted", "frame": f, "parent": None, "source": "api"} for f in gone]
+        return [_deleted(f, "api") for f in reversed(gone)]
 
+    def remove(self, tree: ft.FrameTree, name: str, children: str, source: str = "api") -> Events:
+        """Delete live frame ``name`` from ``tree`` (``children="delete"``: and the live frames
+        below it; ``"refuse"``: 409 if there are any); their ``deleted`` events, deepest first."""
+        kids = tree.children(name)
+        if kids and children != "delete":
+            raise ft.FrameHasChildrenError(name, kids) if children == "refuse" else HTTPProblem(
+                409, "has_children", f"live frame {name!r} has live frames below it ({', '.join(kids)}), whose "
+                "samples are relative to it: delete them too with ?children=delete", frame=name)
+        gone = [name]
+        for frame, (parent, _) in self.frames.items():
+            if parent in gone:
+                gone.append(frame)
+        tree.remove_frame(name, children="delete")
+        for frame in gone:
+            del self.frames[frame]
+        return [_deleted(f, source) for f in reversed(gone)]
+
+    def clear(self, tree: ft.FrameTree, names: list[str] | None, reason: str = "request",
+              source: str = "api") -> Events:
+        """Drop the samples of live frames ``names`` (``None``: all) in ``tree``, keeping them
+        declared; their ``cleared`` event (none if there is no live frame)."""
+        for name in names or ():
+            if name not in self.frames:
+                if name in tree:
+                    raise HTTPProblem(409, "not_live", f"frame {name!r} is not a live frame (it is in the scene "
+                                      "file): only live frames' samples are cleared", frame=name)
+                raise ft.UnknownFrameError(name, f"unknown live frame {name!r}")
+        chosen = list(self.frames) if names is None else list(dict.fromkeys(names))
+        for name in chosen:
+            tree.clear_samples(name)
+        return [_cleared(chosen, reason, source)] if chosen else []
     @staticmethod
     def _add(tree: ft.FrameTree, name: str, parent: str, interpolation: str,
              stamps: np.ndarray | None = None, samples: ft.Transform | None = None) -> None:
@@ -131,8 +175,9 @@ class LiveFrames:
             tree.set_transform(name, samples, stamp=stamps)
 
     # ------------------------------------------------------------------ ingest
-    def ingest(self, tree: ft.FrameTree, batch: Batch) -> dict[str, Any] | None:
-        """Apply one checked batch to ``tree``, all or nothing; its ``samples`` event.
+    def ingest(self, tree: ft.FrameTree, batch: Batch) -> Events:
+        """Apply one checked batch to ``tree``, all or nothing; its ``samples`` event (after a
+        ``cleared`` one for the frames whose stamps jumped back, with ``jump_back``).
 
         Everything is checked before anything changes: declarations, that every frame
         the samples name is live (an empty stack's too), that no sample is older than
@@ -162,26 +207,30 @@ class LiveFrames:
                                             "the scene file); declare a live frame to stream samples to")
                 raise ft.UnknownFrameError(name, f"samples[{i}]: unknown frame {name!r} (declare it "
                                            "in the same request: {\"declare\": [{\"frame\", \"parent\"}]})")
+        tree.history, tree.jump_back = self.history, self.jump_back
+        jumped = [name for name, rows in batch.groups.items() if name in self.frames
+                  and tree.jumps_back(name, stamps[rows])]  # (set_transform clears them first)
         for name, rows in batch.groups.items():
-            self._check_window(tree, name, batch, rows)
-        tree.history = self.history
+            self._check_window(tree, name, batch, rows, name in jumped)
         for name, (parent, interpolation) in new.items():
             self._add(tree, name, parent, interpolation)
             self.frames[name] = (parent, interpolation)
         for name, rows in batch.groups.items():
             tree.set_transform(name, transforms[rows], stamp=stamps[rows])
         if not new and not batch.groups:
-            return None
-        return {"kind": "samples", "frame": None, "parent": None, "source": "api",
-                "stamp": float(stamps.max()) if len(stamps) else None, "count": len(stamps),
-                "declared": [{"frame": n, "parent": p, "interpolation": i} for n, (p, i) in new.items()],
-                RAW_FRAMES: SampleFrames(batch.frames)}
+            return []
+        events = [_cleared(jumped, "jump_back", "api")] if jumped else []
+        return events + [{"kind": "samples", "frame": None, "parent": None, "source": "api",
+                          "stamp": float(stamps.max()) if len(stamps) else None, "count": len(stamps),
+                          "declared": [{"frame": n, "parent": p, "interpolation": i} for n, (p, i) in new.items()],
+                          RAW_FRAMES: SampleFrames(batch.frames)}]
 
-    def _check_window(self, tree: ft.FrameTree, name: str, batch: Batch, rows: np.ndarray) -> None:
+    def _check_window(self, tree: ft.FrameTree, name: str, batch: Batch, rows: np.ndarray, fresh: bool) -> None:
         """Refuse the batch if the window, counted from ``name``'s newest sample once ``rows`` are
-        in, would drop one of them at once (the tree keeps stamps from newest - history on)."""
+        in (``fresh``: its held samples are cleared first), would drop one of them at once (the
+        tree keeps stamps from newest - history on)."""
         sent = batch.stamps[rows]
-        span = tree.time_range(name) if name in self.frames else None
+        span = tree.time_range(name) if name in self.frames and not fresh else None
         newest = float(sent.max()) if span is None else max(float(sent.max()), float(span[1]))
         oldest = int(np.argmin(sent))
         if sent[oldest] < newest - self.history:
@@ -191,6 +240,15 @@ class LiveFrames:
                 f"than the history window allows ({self.history:g} s before its newest sample, at t={newest!r}, "
                 f"{whose}); it would be dropped at once, so nothing was taken (send at most "
                 f"{self.history:g} s of a frame's samples at a time)")
+
+
+def _deleted(frame: str, source: str) -> dict[str, Any]:
+    return {"kind": "deleted", "frame": frame, "parent": None, "source": source, "live": True}
+
+
+def _cleared(frames: list[str], reason: str, source: str) -> dict[str, Any]:
+    """A ``cleared`` event: live ``frames`` dropped their samples (``reason``: ``request`` or ``jump_back``)."""
+    return {"kind": "cleared", "frame": None, "parent": None, "source": source, "frames": frames, "reason": reason}
 
 
 @dataclass
@@ -396,10 +454,16 @@ def make_samples_router(ctx: Context, live: LiveFrames) -> APIRouter:
             batch = await run_in_threadpool(_packed_request, raw)
         else:
             batch = await run_in_threadpool(_samples_request, raw, store.angle_unit, store.tree.length_unit)
-        event = live.ingest(store.tree, batch)
-        if event is not None:
-            ctx.broker.publish([event])
+        ctx.broker.publish(live.ingest(store.tree, batch))
         return JSON({"accepted": len(batch.stamps), "seq": ctx.broker.seq})
+
+    @router.delete("/samples", dependencies=[Depends(ctx.guard.write)], responses=errors,
+                   summary="drop live frames' samples, keeping them declared (a clock that jumped back)")
+    async def clear_samples(frame: list[str] | None = Query(
+            None, description="a live frame (repeatable); none: every live frame")) -> JSON:
+        events = live.clear(ctx.live().tree, frame)
+        ctx.broker.publish(events)
+        return JSON({"cleared": events[0]["frames"] if events else [], "seq": ctx.broker.seq})
 
     @router.post("/poses", dependencies=reads, responses=errors,
                  summary="many frames' poses in relative_to, each at one time or a list of times")

@@ -61,7 +61,7 @@ def _served_hosts(host: str, allow_hosts: Iterable[str]) -> list[str]:
 
 def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: int = 8000,
           token: str | None = None, token_reads: bool = False, allow_hosts: Iterable[str] = (),
-          log_level: str = "info", history: float = 10.0, bus: Any = None) -> None:
+          log_level: str = "info", history: float = 10.0, jump_back: float | None = None, bus: Any = None) -> None:
     """Serve ``scene_path`` over HTTP until interrupted (blocking).
 
     The scene is loaded first, so a broken file fails here with ``SceneError`` before
@@ -87,6 +87,10 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
     history : float
         Seconds of samples each live frame keeps in memory (``POST /samples``); 10 by
         default, like tf2's buffer. Samples are never written to the file.
+    jump_back : float, optional
+        Seconds: a live frame's samples that go back more than this before its newest
+        clear its samples first (a ``cleared`` event) instead of being refused; ``None``
+        (default): refused as older than the history window.
     bus : frametree.Bus, optional
         Bridge the service to this zenoh bus (``serve --zenoh``); the caller closes it.
 
@@ -108,7 +112,7 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
         print(warning, file=sys.stderr, flush=True)
     _log_to_stderr()
     app = create_app(scene, token=token, token_reads=token_reads, allow_hosts=_served_hosts(host, allow_hosts),
-                     history=history, bus=bus)
+                     history=history, jump_back=jump_back, bus=bus)
     cap = limits.connection_cap(limits.raise_open_files())
     config = uvicorn.Config(app, host=host, port=port, log_level=log_level, access_log=False,
                             lifespan="on", timeout_graceful_shutdown=5, http=limits.bounded_protocol(cap),

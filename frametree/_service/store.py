@@ -323,7 +323,12 @@ class LiveScene:
         return await self._submit(_Put(name, parent, transform, dict(metadata or {})))
 
     async def delete_frame(self, name: str, children: str = "refuse") -> dict[str, Any]:
-        """Remove ``name``; returns ``{"removed": [...]}``, once on disk."""
+        """Remove ``name``; returns ``{"removed": [...]}``, once on disk (a live frame: at once,
+        nothing on disk changes)."""
+        if self._live is not None and name in self._live.frames:
+            events = self._live.remove(self.tree, name, children)
+            self._publish(events)
+            return {"removed": [e["frame"] for e in events]}
         return await self._submit(_Delete(name, children))
 
     async def submit(self, change: Any) -> Any:
