@@ -21,6 +21,7 @@ status  error                  raised for
 409     has_children           deleting a frame that has children
 409     no_path                two frames under different roots
 409     duplicate_frame        a name that exists already
+409     not_live               clearing the samples of a file frame
 409     extrapolation          a time a moving frame has no data for
                                (``kind``: past, future, no data)
 413     too_large              a body, metadata or point list over its limit
