@@ -39,7 +39,7 @@ _FORMATS = ("load_gltf", "save_gltf", "dumps_gltf", "TfSample", "read_tf_json", 
             "dumps_tf_json", "save_tf_json", "load_tf_frames", "tree_from_tf", "read_rosbag", "load_rosbag",
             "load_urdf", "dumps_urdf", "save_urdf")
 _LAZY = {"serve": "._service", "create_app": "._service", "Client": "._client", "Mirror": "._mirror",
-         "Bus": "._bus", "BusMirror": "._bus",
+         "Bus": "._bus", "BusMirror": "._busmirror",
          "plot_frames": "._plot",
          **dict.fromkeys(_FORMATS, "._formats"), **dict.fromkeys(_SCENE, "._scene")}
 

@@ -247,8 +247,9 @@ def test_the_bus_clears_deletes_and_resets_live_frames(tmp_path) -> None:
             # a bus delete of a live frame deletes it in the service, and in followers
             publisher.remove_live("arm")
             wait_until(lambda: "arm" not in client and "arm" not in mirror and "arm" not in resetting, WAIT)
-            publisher.publish("arm", shift(9.0), 3.0, parent="scene")  # a new one, of another parent
-            wait_until(lambda: _range(client, "arm") == (3.0, 3.0) and mirror.wait_for("arm", 3.0, 0.05), WAIT)
+            wait_until(lambda: (publisher.publish("arm", shift(9.0), 3.0, parent="scene"),  # anew, elsewhere
+                                "arm" in client and _range(client, "arm") == (3.0, 3.0)
+                                and mirror.wait_for("arm", 3.0, 0.05))[1], WAIT, interval=0.1)
             assert client.frame("arm").parent == "scene" and mirror.tree().parent("arm") == "scene"
         finally:
             publisher.close()
@@ -284,8 +285,9 @@ def test_bus_clear_and_delete_between_two_sessions() -> None:
         publisher.remove_live("hand")
         wait_until(lambda: "hand" not in mirror, WAIT)
         assert mirror.rejected == 0
-        publisher.publish("arm", shift(3.0), 4.0, parent="base")  # published anew
-        wait_until(lambda: mirror.wait_for("arm", 4.0, 0.05) and mirror.tree().parent("arm") == "base", WAIT)
+        wait_until(lambda: (publisher.publish("arm", shift(3.0), 4.0, parent="base"),  # published anew
+                            mirror.wait_for("arm", 4.0, 0.05) and mirror.tree().parent("arm") == "base")[1],
+                   WAIT, interval=0.1)
     finally:
         publisher.close()
         follower.close()

@@ -158,7 +158,7 @@ class MovingFrames:
         for k in slots:
             self._dynamic[k].clear()
             self._stamp[k] = version
-        return [self._names[k] for k in slots]  # type: ignore[misc]
+        return [str(self._names[k]) for k in slots]
 
     def jumps_back(self, name: str, stamp: Any) -> bool:
         """Whether samples of dynamic frame ``name`` at ``stamp`` (seconds, one or an array) go

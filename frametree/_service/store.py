@@ -319,7 +319,8 @@ class LiveScene:
         """Create or replace ``name``; returns its view plus ``created``, once on disk."""
         if self._live is not None and name in self._live.frames:
             raise HTTPProblem(409, "duplicate_frame", f"{name!r} is a live frame (in memory, fed by POST "
-                              "/samples); expected a name that is not", frame=name)
+                              "/samples); expected a name that is not (DELETE /frames/{name} removes a live "
+                              "frame)", frame=name)
         return await self._submit(_Put(name, parent, transform, dict(metadata or {})))
 
     async def delete_frame(self, name: str, children: str = "refuse") -> dict[str, Any]:
