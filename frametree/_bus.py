@@ -196,7 +196,7 @@ JointMessage = tuple[str, "str | None", ft.Joint, ft.Transform, np.ndarray, np.n
 def decode_joint(frame: str, payload: bytes | str, kind: str) -> JointMessage | None:
     """The joint of a ``static`` or ``keyframes`` payload of ``frame`` (``None`` if it has none),
     checked: the ``Joint``, its origin, and a moving joint's stamped positions."""
-    where = f"{kind} of {frame!r}"
+    where = f"static frame {frame!r}" if kind == "static" else f"{kind} of {frame!r}"
     body = _body(payload, where)
     data = body.get("joint")
     if data is None:
