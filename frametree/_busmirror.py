@@ -63,7 +63,8 @@ class BusMirror(Mirror):
     def _take(self, kind: str, frame: str, payload: bytes | None) -> None:
         self._waiting.pop(frame, None)
         try:
-            joint = None if payload is None or kind in ("samples", "clear") else decode_joint(frame, payload, kind)
+            joint = None if payload is None or kind in ("samples", "clear") or b'"joint"' not in payload \
+                else decode_joint(frame, payload, kind)  # (no second parse of a frame that is no joint)
             if payload is None:
                 self._removed(kind, frame)
             elif kind == "clear":
