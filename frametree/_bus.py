@@ -63,11 +63,7 @@ import os
 import re
 import threading
 from collections.abc import Iterable, Mapping
-<<<<<<< HEAD
-from typing import Any, Self
-=======
-from typing import TYPE_CHECKING, Any
->>>>>>> helper-live
+from typing import TYPE_CHECKING, Any, Self
 from urllib.parse import quote, unquote
 
 import numpy as np
