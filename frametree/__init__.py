@@ -49,7 +49,8 @@ _LAZY = {"serve": "._service", "create_app": "._service", "Client": "._client", 
 __getattr__ = lazy_getattr(__name__, _LAZY)
 
 if TYPE_CHECKING:  # the names above, for type checkers and the API reference (never run)
-    from ._bus import Bus, BusMirror
+    from ._bus import Bus
+    from ._busmirror import BusMirror
     from ._client import Client
     from ._formats import (TfSample, dumps_gltf, dumps_tf_json, dumps_urdf, load_gltf, load_rosbag,
                            load_tf_frames, load_tf_json, load_urdf, read_rosbag, read_tf_json, save_gltf,
