@@ -145,9 +145,10 @@ def _error_for(status: int, body: Mapping[str, Any]) -> ft.FrameTreeError:
     elif code == "duplicate_frame":
         exc = _rebuild(ft.DuplicateFrameError, detail, frame=frame)
     elif code == "extrapolation":
-        span = body.get("data_range")
+        span, ranges = body.get("data_range"), body.get("ranges")
         exc = _rebuild(ft.ExtrapolationError, detail, kind=body.get("kind"), frame=frame, parent=body.get("parent"),
-                       time=body.get("time"), data_range=tuple(span) if span else None)
+                       time=body.get("time"), data_range=tuple(span) if span else None,
+                       ranges=[(f, p, tuple(r)) for f, p, r in ranges] if ranges else None)
     elif code == "invalid_transform":
         exc = ft.TransformError(detail)
     elif code in ("invalid_frame", "invalid_name", "malformed_json", "invalid_request", "invalid"):

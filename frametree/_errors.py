@@ -117,29 +117,39 @@ class ExtrapolationError(FrameTreeError):
     """A query at a time for which a dynamic frame's edge has no sample to interpolate.
 
     ``kind`` tells the cases apart: ``"past"`` (before the first sample), ``"future"``
-    (after the last) or ``"no data"`` (the frame holds no samples). ``frame`` and
+    (after the last), ``"no data"`` (the frame holds no samples) or ``"no overlap"``
+    (asked for the latest common time, but the moving edges on the path share no time:
+    one's data ends before another's begins, as tf2 refuses too). ``frame`` and
     ``parent`` name the edge, ``time`` is the requested time (the first offending one
     of an array; ``None`` when asking for the latest time), ``data_range`` the
-    ``(first, last)`` stamps held, ``None`` with no data.
+    ``(first, last)`` stamps held, ``None`` with no data. For ``"no overlap"``,
+    ``frame`` is the edge whose data begins last and ``ranges`` lists every moving edge
+    on the path as ``(frame, parent, (first, last))``; it is ``None`` otherwise.
     """
 
     PAST = "past"
     FUTURE = "future"
     NO_DATA = "no data"
+    NO_OVERLAP = "no overlap"
 
     def __init__(self, kind: str, frame: str, parent: str | None, time: float | None,
-                 data_range: tuple[float, float] | None, *, count: int = 1) -> None:
+                 data_range: tuple[float, float] | None, *, count: int = 1,
+                 ranges: list[tuple[str, str | None, tuple[float, float]]] | None = None) -> None:
         self.kind = kind
         self.frame = frame
         self.parent = parent
         self.time = time
         self.data_range = data_range
+        self.ranges = ranges
         edge = f"frame {frame!r} (its pose in {parent!r})"
         when = "at the latest time" if time is None else f"at t={time!r}"
         many = f" (and {count - 1} more requested time(s))" if count > 1 else ""
         if kind == self.NO_DATA:
             why = ("it holds no samples yet (add one with set_transform(name, tf, stamp=t); a moving "
                    "joint's with set_joint_positions({joint: position}, stamp=t))")
+        elif kind == self.NO_OVERLAP:
+            super().__init__(_no_overlap(ranges or [(frame, parent, data_range)]))
+            return
         else:
             first, last = data_range
             span = f"its data runs from t={first!r} to t={last!r}"
@@ -148,6 +158,20 @@ class ExtrapolationError(FrameTreeError):
             else:
                 why = f"that is {time - last:.6g} s after its last sample: {span}; extrapolation into the future"
         super().__init__(f"cannot look up {edge} {when}{many}: {why}")
+
+
+def _no_overlap(ranges: list[tuple[str, str | None, tuple[float, float]]], most: int = 8) -> str:
+    """The message of an ``ExtrapolationError`` of kind ``"no overlap"``: every edge's range."""
+    ends = min(ranges, key=lambda r: r[2][1])
+    starts = max(ranges, key=lambda r: r[2][0])
+    shown = "; ".join(f"frame {f!r} in {p!r}: t={a!r} to t={b!r}" for f, p, (a, b) in ranges[:most])
+    more = f"; and {len(ranges) - most} more" if len(ranges) > most else ""
+    return (f"cannot look up the latest common time: the moving edges on the path share no time "
+            f"(the data of frame {ends[0]!r} ends at t={ends[2][1]!r}, before that of frame {starts[0]!r} "
+            f"begins at t={starts[2][0]!r}); their data: {shown}{more}; expected samples at a time they all share, "
+            f"or an extrapolation of at least {starts[2][0] - ends[2][1]:.6g} s (the end samples then hold)")
+
+
 class SceneChangedError(FrameTreeError):
     """A save refused because the file's content is no longer the one that was read.
 

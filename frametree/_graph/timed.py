@@ -74,13 +74,26 @@ def _label(tree: FrameTree, d: int) -> tuple[str, str]:
 
 
 def _latest(tree: FrameTree, edges: list[int]) -> float | None:
-    """tf2's latest common time: the newest time every edge has data for (``None``: no edges)."""
-    latest = None
+    """tf2's latest common time: the newest time every edge has data for (``None``: no edges).
+
+    The newest time all edges have reached is the earliest of their last stamps; when an
+    edge's data begins after it (beyond the extrapolation allowed), they share no time
+    and, as in tf2, there is no answer: ``ExtrapolationError`` of kind "no overlap".
+    """
+    spans = []
     for d in edges:
         span = tree._dynamic[d].time_range()
         if span is None:
             raise ExtrapolationError(ExtrapolationError.NO_DATA, *_label(tree, d), None, None)
-        latest = span[1] if latest is None else min(latest, span[1])
+        spans.append(span)
+    if not spans:
+        return None
+    latest = min(last for _, last in spans)
+    start = max(range(len(spans)), key=lambda k: spans[k][0])
+    if spans[start][0] - tree.extrapolation > latest:
+        ranges = [(*_label(tree, d), span) for d, span in zip(edges, spans)]
+        raise ExtrapolationError(ExtrapolationError.NO_OVERLAP, *ranges[start][:2], None, spans[start],
+                                 ranges=ranges)
     return latest
 
 

@@ -22,7 +22,8 @@ status  error                  raised for
 409     no_path                two frames under different roots
 409     duplicate_frame        a name that exists already
 409     extrapolation          a time a moving frame has no data for
-                               (``kind``: past, future, no data)
+                               (``kind``: past, future, no data, no overlap;
+                               ``ranges`` lists each edge's data for no overlap)
 413     too_large              a body, metadata or point list over its limit
 415     unsupported_media_type a PUT or POST body that is not JSON
 422     invalid_frame          a frame body that does not validate (SceneError),
@@ -98,7 +99,7 @@ def problem_body(exc: ft.FrameTreeError) -> tuple[int, dict[str, Any]]:
     """The status and JSON body for a library error."""
     status, code = next((s, c) for cls, s, c in _LIBRARY_ERRORS if isinstance(exc, cls))
     body: dict[str, Any] = {"error": code, "detail": str(exc)}
-    for attr in ("frame", "parent", "relative_to", "children", "kind", "time", "data_range"):
+    for attr in ("frame", "parent", "relative_to", "children", "kind", "time", "data_range", "ranges"):
         if hasattr(exc, attr):
             body[attr] = getattr(exc, attr)
     if isinstance(exc, ft.SceneError):
