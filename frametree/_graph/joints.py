@@ -214,7 +214,13 @@ class JointFrames:
             others = {j.name: j for s, j in self._joints.joint.items() if s != slot}
             self._mimic_order({**others, name: joint})
             mimic = joint.mimic
-            joint = dataclasses.replace(joint, position=mimic.multiplier * others[mimic.joint].position + mimic.offset)
+            lead = self._dynamic.get(self._joints.by_name[mimic.joint])
+            if lead is not None and len(lead):  # it will follow every sample of a moving leader
+                self._check_follower(joint, lead.positions, mimic.multiplier * lead.positions + mimic.offset,
+                                     lead.stamps)
+            lead_position = others[mimic.joint].position
+            self._check_follower(joint, lead_position, mimic.multiplier * lead_position + mimic.offset, None)
+            joint = dataclasses.replace(joint, position=mimic.multiplier * lead_position + mimic.offset)
         return joint
 
     def _store_joint(self, i: int, joint: Joint, origin: np.ndarray) -> None:
@@ -388,7 +394,9 @@ class JointFrames:
         All or nothing, in one version step: a position outside its joint's limits is
         refused (naming the joint and its limits) unless ``clamp=True`` brings it to the
         nearest limit; an unknown joint, a fixed one or one that mimics another is refused.
-        Mimicking joints follow their leaders.
+        Mimicking joints follow their leaders; one that would leave its own limits refuses
+        the whole call (clamped or not), naming it, its limits and the leader's range that
+        keeps it within them. Everything is checked before anything changes.
 
         A moving joint (made so with ``make_dynamic``) takes stamped samples instead:
         ``stamp`` seconds and a number per joint, or an array of N stamps and N positions
@@ -414,6 +422,7 @@ class JointFrames:
                 lead = new.get(table.by_name[joint.mimic.joint])
                 if lead is not None:
                     new[i] = joint.mimic.multiplier * lead + joint.mimic.offset
+                    self._check_follower(joint, lead, new[i], stamps)
                     changed = True
         if not new:
             return
@@ -430,6 +439,31 @@ class JointFrames:
                 table.joint[i] = dataclasses.replace(table.joint[i], position=history.latest_position())
             self._local[i] = table.edge(i)
             self._stamp[i] = version
+
+    @staticmethod
+    def _check_follower(joint: Joint, lead: Any, value: Any, stamps: np.ndarray | None) -> None:
+        """Refuse (naming ``joint`` and its limits) a follower's ``value`` outside its limits,
+        ``lead`` its leader's position(s) that put it there; before anything changes."""
+        if joint.limits is None:
+            return
+        lower, upper = joint.limits
+        values = np.atleast_1d(value)
+        outside = np.flatnonzero((values < lower) | (values > upper))
+        if not len(outside):
+            return
+        k = int(outside[0])
+        mimic = joint.mimic
+        at = "" if stamps is None else f" at t={float(np.atleast_1d(stamps)[k])!r}"
+        lead_k = float(np.atleast_1d(lead)[k])
+        if mimic.multiplier == 0.0:
+            keep = "nothing the leader does moves it: fix its offset"
+        else:
+            ends = sorted(((lower - mimic.offset) / mimic.multiplier, (upper - mimic.offset) / mimic.multiplier))
+            keep = f"keep {mimic.joint!r} within [{ends[0]!r}, {ends[1]!r}] for it"
+        raise FrameTreeError(
+            f"joint {joint.name!r} (it mimics {mimic.joint!r}: {mimic.multiplier!r} * position + "
+            f"{mimic.offset!r}): position: {joint.limit_problem(float(values[k]))}{at}, when {mimic.joint!r} is at "
+            f"{lead_k!r}; {keep} (nothing changed)")
 
     def _checked_positions(self, name: str, i: int, value: Any, clamp: bool, stamps: np.ndarray | None) -> Any:
         """Joint ``name``'s (at slot ``i``) new position(s) ``value``, checked (and clamped)."""

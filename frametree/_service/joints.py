@@ -3,7 +3,8 @@
 ``PUT /joints`` takes ``{"positions": {"joint name": value, ...}, "clamp": false}``, the
 values in the scene file's angle unit (its length unit for prismatic joints), as
 ``PUT /frames`` takes angles. It is one write: all the joints move, in one version step
-and one save, or none does (an unknown joint is 404, a position outside its limits 422).
+and one save, or none does (an unknown joint is 404, a position outside its limits 422,
+also when it is a mimicking joint's: the reply names that joint and its limits).
 """
 
 from __future__ import annotations
