@@ -22,6 +22,7 @@ from .._errors import TransformError
 from .._graph import FrameTree, Joint, Mimic
 from .._transform import Transform
 from ._models import FrameModel, JointModel, KeyframeModel
+from ._turns import long_turns
 
 __all__ = ["ConversionProblem", "Motion", "apply_joints", "convert_frames", "convert_keyframes", "joint_of"]
 
@@ -120,7 +121,9 @@ Motion = tuple[int, str, np.ndarray, Transform]
 def convert_keyframes(models: Sequence[FrameModel], angle_unit: str = "deg"
                       ) -> tuple[list[Motion], list[ConversionProblem]]:
     """The keyframes of every frame of ``models`` that has them, converted in one bulk call
-    (but a joint frame's, which are positions, for ``apply_joints``).
+    (but a joint frame's, which are positions, for ``apply_joints``); keyframes a half turn or
+    more apart about one axis get intermediate samples, and those that cannot are refused
+    (``_turns``).
 
     Problems carry the frame's index and a loc inside it (``("keyframes", 2, "rotation")``).
     """
@@ -130,14 +133,19 @@ def convert_keyframes(models: Sequence[FrameModel], angle_unit: str = "deg"
     if stack is None:
         return [], [(owners[j][0], ("keyframes", owners[j][1], *loc), msg) for j, loc, msg in problems]
     motions: list[Motion] = []
+    turns: list[ConversionProblem] = []
     start = 0
     for i, m in enumerate(models):
         if m.keyframes is not None and m.joint is None:  # a joint's keyframes are positions: apply_joints
             end = start + len(m.keyframes)
-            motions.append((i, m.interpolation or "linear", np.array([f.t for f in m.keyframes]),
-                            stack[start:end]))
+            method = m.interpolation or "linear"
+            stamps, samples, refused = long_turns(m.keyframes, np.array([f.t for f in m.keyframes]),
+                                                  stack[start:end], method, angle_unit == "deg")
+            motions.append((i, method, stamps, samples))
+            turns += [(i, ("keyframes", k, *(("rotation",) if m.keyframes[k].rotation is not None else ())), msg)
+                      for k, msg in refused]
             start = end
-    return motions, []
+    return ([], turns) if turns else (motions, [])
 
 
 def _radians_per_unit(kind: str, angle_unit: str) -> float:

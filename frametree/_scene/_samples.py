@@ -10,6 +10,10 @@ Many samples of one frame may also come as one stack, the library's own
 z, w, x, y, z], ...]}`` (real part, then dual part, as ``Transform.dual_quaternion``).
 It skips the per-sample pose-form checks, so it costs about a microsecond a sample
 where the per-sample form costs ten or more: use it to stream.
+
+Samples are orientations, interpolated the shorter way, and a stream holds what it is
+sent: two samples of one frame in one list that, written with angles, turn a half turn or
+more from one to the next are refused (the samples between them are the sender's to send).
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ from .._transform import Transform
 from ._convert import convert_frames
 from ._models import Number, _collect, _Pose, _pose_problems, _Strict
 from ._problems import problems_from_validation
+from ._turns import written_turn_problems
 
 __all__ = ["parse_samples"]
 
@@ -106,7 +111,12 @@ def _singles(items: list[Any], rows: list[int], angle_unit: str) -> tuple[list[s
     if problems or transforms is None:
         raise SceneError([Problem(message, location=(rows[i], *rel)) for i, rel, message in problems])
     stamps = np.fromiter((m.stamp for m in models), float, len(models))
-    return [m.frame for m in models], stamps, transforms
+    frames = [m.frame for m in models]
+    turns = written_turn_problems(models, frames, stamps, transforms, angle_unit == "deg")
+    if turns:
+        raise SceneError([Problem(message, location=(rows[i], *(("rotation",) if models[i].rotation else ())))
+                          for i, message in sorted(turns)])
+    return frames, stamps, transforms
 
 
 def _stacks(items: list[Any], rows: list[int]) -> dict[int, tuple[list[str], np.ndarray, Transform]]:
