@@ -86,6 +86,26 @@ def test_linear_moves_on_the_line_and_sclerp_on_the_screw():
     np.testing.assert_allclose(translations, np.c_[1 + 0 * s, 0 * s, 2 * s], atol=1e-12)
 
 
+def test_sclerp_about_a_tilted_offset_axis_is_the_screw_worked_out_by_hand():
+    u = np.array([1.0, 2.0, 2.0]) / 3.0  # the axis, through c, with a slide of h per keyframe span
+    c, h, t0, a0, a1 = np.array([0.5, -1.0, 2.0]), 0.7, np.array([2.0, 1.0, -1.0]), 40.0, 340.0
+
+    def at(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        turn = Rotation.from_rotvec(np.radians((a1 - a0) * s)[:, None] * u)
+        return (Rotation.from_rotvec(np.radians(a0 + (a1 - a0) * s)[:, None] * u).as_matrix(),
+                c + turn.apply(t0 - c) + h * s[:, None] * u)
+
+    _, (t1,) = at(np.array([1.0]))
+    axis = ", ".join(map(repr, u.tolist()))
+    tree = loads_scene(scene(f"{{t: 0, translation: {t0.tolist()}, rotation: {{axis: [{axis}], angle: {a0}}}}}",
+                             f"{{t: 4, translation: {t1.tolist()}, rotation: {{axis: [{axis}], angle: {a1}}}}}",
+                             interpolation="sclerp"))
+    rotations, translations = poses(tree)
+    want_r, want_t = at(TIMES / 4)
+    np.testing.assert_allclose(rotations, want_r, atol=1e-12)
+    np.testing.assert_allclose(translations, want_t, atol=1e-12)
+
+
 def test_one_euler_angle_changing_is_a_turn_about_one_axis():
     rpy = loads_scene(scene("{t: 0, rotation: {rpy: [10, 20, 0]}}", "{t: 4, rotation: {rpy: [10, 20, 300]}}"))
     want = Rotation.from_euler("xyz", np.c_[10 + 0 * TIMES, 20 + 0 * TIMES, 75 * TIMES], degrees=True)
@@ -207,3 +227,22 @@ def test_served_the_turn_is_the_files_and_a_mirror_agrees(tmp_path):
             {"frame": "live", "stamp": 1, "rotation": {"axis": [0, 0, 1], "angle": 270}}]})
         assert reply.status_code == 422 and "half turn" in reply.text
         assert reply.json()["problems"][0]["location"] == ["samples", 1, "rotation"]
+
+
+def test_several_frames_each_get_their_own_steps():
+    text = ("frametree: 1\nframes:\n  w: {}\n"
+            "  a:\n    parent: w\n    keyframes:\n"
+            "      - {t: 0, rotation: {axis: [1, 0, 0], angle: 0}}\n"
+            "      - {t: 1, rotation: {axis: [1, 0, 0], angle: 100}}\n"
+            "      - {t: 3, rotation: {axis: [1, 0, 0], angle: 500}}\n"
+            "  b:\n    parent: a\n    interpolation: sclerp\n    keyframes:\n"
+            "      - {t: 0, rotation: {axis: [0, 1, 0], angle: 0}}\n"
+            "      - {t: 3, rotation: {axis: [0, 1, 0], angle: -200}}\n")
+    tree = loads_scene(text)
+    times = np.linspace(0, 3, 25)
+    angle_a = np.where(times <= 1, 100 * times, 100 + 200 * (times - 1))
+    want_a = Rotation.from_rotvec(np.radians(angle_a)[:, None] * [1, 0, 0])
+    want_b = want_a * Rotation.from_rotvec(np.radians(-200 * times / 3)[:, None] * [0, 1, 0])
+    np.testing.assert_allclose(tree.pose("b", relative_to="w", at=times).as_rotation_matrix(), want_b.as_matrix(),
+                               atol=1e-12)
+    assert [len(tree.samples(f)[0]) for f in ("a", "b")] == [3 + 4, 2 + 2]

@@ -132,20 +132,19 @@ def convert_keyframes(models: Sequence[FrameModel], angle_unit: str = "deg"
     stack, problems = convert_frames([models[i].keyframes[k] for i, k in owners], angle_unit)
     if stack is None:
         return [], [(owners[j][0], ("keyframes", owners[j][1], *loc), msg) for j, loc, msg in problems]
-    motions: list[Motion] = []
-    turns: list[ConversionProblem] = []
+    moving: list[tuple[int, str, np.ndarray, Transform]] = []
     start = 0
     for i, m in enumerate(models):
         if m.keyframes is not None and m.joint is None:  # a joint's keyframes are positions: apply_joints
             end = start + len(m.keyframes)
-            method = m.interpolation or "linear"
-            stamps, samples, refused = long_turns(m.keyframes, np.array([f.t for f in m.keyframes]),
-                                                  stack[start:end], method, angle_unit == "deg")
-            motions.append((i, method, stamps, samples))
-            turns += [(i, ("keyframes", k, *(("rotation",) if m.keyframes[k].rotation is not None else ())), msg)
-                      for k, msg in refused]
+            moving.append((i, m.interpolation or "linear", np.array([f.t for f in m.keyframes]), stack[start:end]))
             start = end
-    return ([], turns) if turns else (motions, [])
+    turned, refused = long_turns([(models[i].keyframes, stamps, samples, method)
+                                  for i, method, stamps, samples in moving], angle_unit == "deg")
+    if refused:
+        return [], [(moving[f][0], ("keyframes", k, *(("rotation",) if models[moving[f][0]].keyframes[k].rotation
+                                                      is not None else ())), msg) for f, k, msg in refused]
+    return [(i, method, *got) for (i, method, _, _), got in zip(moving, turned)], []
 
 
 def _radians_per_unit(kind: str, angle_unit: str) -> float:

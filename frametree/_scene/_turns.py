@@ -38,44 +38,56 @@ from ._models import KeyframeModel, _Pose
 __all__ = ["long_turns", "written_turn_problems"]
 
 #: (unit axis, angle in radians) factors whose product, left to right, is the written rotation.
-Factors = list[tuple[np.ndarray, float]]
+Factors = list[tuple[tuple[float, float, float], float]]
+#: How a pose is written: ``(kind, factors)``, kind ``"axis"``, ``"rpy"``, ``"euler:<seq>"`` or
+#: ``"none"`` (no rotation); ``None`` for an orientation form (quaternion, matrix, dual quaternion).
+Written = tuple[str, Factors] | None
 
-_BASIS = np.eye(3)
+_BASIS = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 _AXES = {"x": 0, "y": 1, "z": 2}
 _QUARTER = math.pi / 2
 _HALF = math.pi - 1e-9  # a half turn, give or take rounding: the shorter way is not defined there
+_ONE = (1.0, 0.0, 0.0, 0.0)
+
+# Scalar Python, not numpy: this runs for every pair of keyframes, and numpy's per-call cost
+# on 3- and 4-vectors is many times the arithmetic's.
 
 
-def _written(model: _Pose, degrees: bool) -> tuple[str, Factors] | None:
-    """The angles a pose is written with: ``(kind, factors)``; ``("none", [])`` for no rotation;
-    ``None`` for an orientation form (quaternion, matrix, dual quaternion)."""
-    form = model.pose_form
-    if form in ("identity", "translation"):
-        return "none", []
-    scale = math.pi / 180 if degrees else 1.0
+def _written(model: _Pose, degrees: bool) -> Written:
+    """The angles ``model``'s pose is written with (see ``Written``)."""
     rot = model.rotation
-    if form == "rotation:axis_angle":
-        axis = np.asarray(rot.axis, dtype=float)
-        norm = float(np.linalg.norm(axis))
-        return ("axis", [(axis / norm, rot.angle * scale)]) if norm > 0 else None
-    if form == "rotation:rpy":
+    if rot is None:
+        return ("none", []) if model.dual_quaternion is None and model.matrix is None else None
+    scale = math.pi / 180 if degrees else 1.0
+    if rot.angle is not None:
+        x, y, z = rot.axis
+        norm = math.sqrt(x * x + y * y + z * z)
+        return ("axis", [((x / norm, y / norm, z / norm), rot.angle * scale)]) if norm > 0 else None
+    if rot.rpy is not None:
         r, p, y = (v * scale for v in rot.rpy)
         return "rpy", [(_BASIS[2], y), (_BASIS[1], p), (_BASIS[0], r)]
-    if form == "rotation:euler":
+    if rot.euler is not None:
         turns = [(_BASIS[_AXES[c.lower()]], a * scale) for c, a in zip(rot.sequence, rot.euler)]
         return "euler:" + rot.sequence, turns[::-1] if rot.sequence.islower() else turns
     return None
 
 
-def _quaternion(factors: Factors) -> np.ndarray:
+def _turn(axis: tuple[float, float, float], angle: float) -> tuple[float, float, float, float]:
+    half = 0.5 * angle
+    s = math.sin(half)
+    return math.cos(half), s * axis[0], s * axis[1], s * axis[2]
+
+
+def _quaternion(factors: Factors) -> tuple[float, ...]:
     """The written rotation's quaternion, its sign as the angles give it (never canonicalised)."""
-    out = np.array([1.0, 0.0, 0.0, 0.0])
+    out: tuple[float, ...] = _ONE
     for axis, angle in factors:
-        out = q.qmul(out, q.quat_from_axis_angle(axis, angle))
+        out = q.qmul_scalar(out, _turn(axis, angle))
     return out
 
 
-def _about_one_axis(a: tuple[str, Factors], b: tuple[str, Factors]) -> tuple[float, np.ndarray] | None:
+def _about_one_axis(a: tuple[str, Factors], b: tuple[str, Factors]
+                    ) -> tuple[float, tuple[float, float, float]] | None:
     """``(angle, axis)``: the written turn from ``a`` to ``b`` when it is one about a fixed axis,
     the axis in the frame's own coordinates at ``a``; ``None`` when it is not."""
     (kind_a, fa), (kind_b, fb) = a, b
@@ -88,100 +100,134 @@ def _about_one_axis(a: tuple[str, Factors], b: tuple[str, Factors]) -> tuple[flo
     if kind_a != kind_b:
         return None
     if kind_a == "axis":
-        (ua, angle_a), (ub, angle_b) = fa[0], fb[0]
-        if np.linalg.norm(np.cross(ua, ub)) > 1e-12:
+        ((ax, ay, az), angle_a), ((bx, by, bz), angle_b) = fa[0], fb[0]
+        if math.hypot(ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx) > 1e-12:
             return None
-        return (angle_b if float(ua @ ub) > 0 else -angle_b) - angle_a, ua
+        return (angle_b if ax * bx + ay * by + az * bz > 0 else -angle_b) - angle_a, fa[0][0]
     changed = [k for k, ((_, x), (_, y)) in enumerate(zip(fa, fb)) if x != y]
     if len(changed) != 1:
         return None
     k = changed[0]
-    after = q.qconj(_quaternion(fa[k + 1:]))  # the turn is B* R(e, Δ) B: about B* e
-    axis = q.qmul(q.qmul(after, np.concatenate([[0.0], fa[k][0]])), q.qconj(after))[1:]
+    w, x, y, z = _quaternion(fa[k + 1:])  # the turn is B* R(e, Δ) B: about B* e B
+    after = (w, -x, -y, -z)
+    axis = q.qmul_scalar(q.qmul_scalar(after, (0.0, *fa[k][0])), (w, x, y, z))[1:]
     return fb[k][1] - fa[k][1], axis
 
 
-def _steps(sample0: np.ndarray, sample1: np.ndarray, angle: float, axis: np.ndarray, method: str,
-           n: int) -> np.ndarray | None:
-    """The ``n - 1`` samples ``(n - 1, 8)`` between two, at fractions ``j / n`` of a turn of
-    ``angle`` about ``axis`` (the frame's own at ``sample0``); ``None`` when ``sclerp`` has no
-    screw for it (whole turns while the translation moves across the axis)."""
-    r0, t0, t1 = sample0[:4], q.dq_translation(sample0), q.dq_translation(sample1)
-    s = np.arange(1, n) / n
-    turns = q.quat_from_axis_angle(axis, s * angle)  # (n - 1, 4)
-    r = q.qmul(r0, turns)
-    if method == "linear":
-        t = t0 + s[:, None] * (t1 - t0)
-    else:  # the screw: a turn about the line through p along axis, and a slide along it
-        d = q.quat_to_matrix(r0).T @ (t1 - t0)  # the next keyframe's origin, in the frame at this one
-        along = float(d @ axis) * axis
-        across = d - along
-        if abs(math.sin(angle / 2)) < 1e-9:  # whole turns: only a turn in place (and a slide) ends there
-            if np.linalg.norm(across) > 1e-9 * max(1.0, float(np.linalg.norm(d))):
-                return None
-            p = np.zeros(3)
-        else:  # (I - R) p = across, p across the axis: I - R is invertible there
-            whole = np.eye(3) - q.quat_to_matrix(q.quat_from_axis_angle(axis, angle))
-            p = np.linalg.lstsq(whole, across, rcond=None)[0]
-        moved = np.einsum("nij,j->ni", np.eye(3) - q.quat_to_matrix(turns), p) + s[:, None] * along
-        t = t0 + moved @ q.quat_to_matrix(r0).T
-    return q.dq_from_rt(q.canonical_sign(r), t)
-
-
-def _apart(a: tuple[str, Factors] | None, b: tuple[str, Factors] | None, ra: np.ndarray,
-           rb: np.ndarray) -> float | None:
+def _apart(a: Written, b: Written, ra: np.ndarray, rb: np.ndarray) -> float | None:
     """The angle, as written, from one pose to the next when at least one is written with angles
     (``None`` if neither is); ``ra``, ``rb`` their quaternions as read (an orientation form's own,
     its sign as written). More than a half turn when the written quaternions point apart."""
     if (a is None or a[0] == "none") and (b is None or b[0] == "none"):
         return None
-    qa = ra if a is None else _quaternion(a[1])
-    qb = rb if b is None else _quaternion(b[1])
-    return 2.0 * math.acos(max(-1.0, min(1.0, float(qa @ qb))))
+    qa = tuple(ra.tolist()) if a is None else _quaternion(a[1])
+    qb = tuple(rb.tolist()) if b is None else _quaternion(b[1])
+    dot = sum(u * v for u, v in zip(qa, qb))
+    return 2.0 * math.acos(max(-1.0, min(1.0, dot)))
+
+
+def _steps(first: np.ndarray, second: np.ndarray, angle: np.ndarray, axis: np.ndarray, n: np.ndarray,
+           screw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The samples between pairs of samples ``first``, ``second`` ``(P, 8)``: pair ``i`` gets
+    ``n[i] - 1`` of them, at fractions ``j / n[i]`` of a turn of ``angle[i]`` about unit
+    ``axis[i]`` (the frame's own at ``first[i]``), in pair order, ``(sum(n) - P, 8)``; with them,
+    which pairs have no screw (``screw[i]``: sclerp) for their turn: whole turns while the
+    translation moves across the axis.
+
+    ``linear``: the angle at a constant rate, the translation on the line. ``sclerp``: the
+    screw that turns by ``angle`` about a line along ``axis`` through ``p`` and slides along
+    it, ending at ``second``; ``p`` solves ``(I - R) p = across``, which across the axis is
+    ``p = (across + cot(angle / 2) axis x across) / 2``.
+    """
+    pair = np.repeat(np.arange(len(n)), n - 1)
+    s = np.concatenate([np.arange(1, k) / k for k in n.tolist()])
+    theta = s * angle[pair]
+    w = axis[pair]
+    r0, t0, t1 = first[:, :4], q.dq_translation(first), q.dq_translation(second)
+    r = q.qmul(r0[pair], q.quat_from_axis_angle(w, theta))
+    t = t0[pair] + s[:, None] * (t1 - t0)[pair]
+    rotate = q.quat_to_matrix(r0)  # (P, 3, 3)
+    d = np.einsum("pji,pj->pi", rotate, t1 - t0)  # the next origin, in the frame at the first
+    along = np.sum(d * axis, axis=1, keepdims=True) * axis
+    across = d - along
+    half = 0.5 * angle
+    whole = np.abs(np.sin(half)) < 1e-9  # whole turns: only a turn in place (and a slide) ends there
+    stuck = screw & whole & (np.linalg.norm(across, axis=1) > 1e-9 * np.maximum(1.0, np.linalg.norm(d, axis=1)))
+    cot = np.divide(np.cos(half), np.sin(half), out=np.zeros_like(half), where=~whole)
+    p = 0.5 * (across + cot[:, None] * np.cross(axis, across))
+    p_k = p[pair]
+    moved = p_k - (np.cos(theta)[:, None] * p_k + np.sin(theta)[:, None] * np.cross(w, p_k)) + s[:, None] * along[pair]
+    on_screw = screw[pair]
+    t[on_screw] = t0[pair][on_screw] + np.einsum("nij,nj->ni", rotate[pair][on_screw], moved[on_screw])
+    return q.dq_from_rt(q.canonical_sign(r), t), stuck
 
 
 def _degrees(angle: float, degrees: bool) -> str:
     return f"{math.degrees(angle):.6g} deg" if degrees else f"{angle:.6g} rad"
 
 
-def long_turns(keyframes: Sequence[KeyframeModel], stamps: np.ndarray, samples: Transform, method: str,
-               degrees: bool) -> tuple[np.ndarray, Transform, list[tuple[int, str]]]:
-    """A moving frame's stamps and samples with intermediate samples where its keyframes turn
-    a half turn or more about one axis, and the keyframes refused (``(index, message)``)."""
-    if method == "step" or len(keyframes) < 2:
-        return stamps, samples, []
-    written = [_written(k, degrees) for k in keyframes]
-    dq = samples._dq
-    pieces_t: list[np.ndarray] = [stamps[:1]]
-    pieces_dq: list[np.ndarray] = [dq[:1]]
-    problems: list[tuple[int, str]] = []
-    for k in range(len(keyframes) - 1):
-        a, b = written[k], written[k + 1]
-        turn = _about_one_axis(a, b) if a is not None and b is not None else None
-        if turn is not None and abs(turn[0]) >= _HALF:
-            angle, axis = turn
-            n = max(2, math.ceil(abs(angle) / _QUARTER - 1e-9))
-            between = _steps(dq[k], dq[k + 1], angle, axis, method, n)
-            if between is None:
-                problems.append((k + 1, f"a sclerp turn of {_degrees(angle, degrees)} (whole turns) from the "
-                                 f"keyframe before, while the translation moves across the axis: no screw does "
-                                 f"both; write interpolation: linear, or intermediate keyframes"))
-                continue
-            pieces_t.append(stamps[k] + np.arange(1, n) / n * (stamps[k + 1] - stamps[k]))
-            pieces_dq.append(between)
-        elif turn is None:
-            apart = _apart(a, b, dq[k, :4], dq[k + 1, :4])
-            if apart is not None and apart >= _HALF:
-                short = 2.0 * math.acos(min(1.0, abs(float(dq[k, :4] @ dq[k + 1, :4]))))
-                problems.append((k + 1, f"turns {_degrees(apart, degrees)} from the keyframe before as written, "
-                                 f"but not about one axis, so the {method} interpolation would take the shorter "
-                                 f"way ({_degrees(short, degrees)}); write the turn as axis/angle keyframes "
-                                 f"about one axis, or add intermediate keyframes less than a half turn apart"))
-        pieces_t.append(stamps[k + 1:k + 2])
-        pieces_dq.append(dq[k + 1:k + 2])
-    if problems or len(pieces_t) == len(keyframes):
-        return stamps, samples, problems
-    return np.concatenate(pieces_t), Transform._wrap(np.concatenate(pieces_dq)), []
+#: One moving frame for ``long_turns``: (its keyframes, stamps, samples, interpolation).
+Moving = tuple[Sequence[KeyframeModel], np.ndarray, Transform, str]
+
+
+def long_turns(frames: Sequence[Moving], degrees: bool
+               ) -> tuple[list[tuple[np.ndarray, Transform]], list[tuple[int, int, str]]]:
+    """Each moving frame's stamps and samples, with intermediate samples where its keyframes
+    turn a half turn or more about one axis (computed for all frames together); and the
+    keyframes refused, ``(frame's place in frames, keyframe, message)``."""
+    tasks: list[tuple[int, int, float, tuple[float, float, float], int]] = []  # (frame, k, angle, axis, n)
+    problems: list[tuple[int, int, str]] = []
+    for f, (keyframes, _, samples, method) in enumerate(frames):
+        if method == "step" or len(keyframes) < 2:
+            continue
+        written = [_written(k, degrees) for k in keyframes]
+        if all(w is None for w in written):  # orientations only (frametree's own saves): the shorter way
+            continue
+        dq = samples._dq
+        for k, (a, b) in enumerate(zip(written, written[1:])):
+            turn = _about_one_axis(a, b) if a is not None and b is not None else None
+            if turn is not None and abs(turn[0]) >= _HALF:
+                tasks.append((f, k, turn[0], turn[1], max(2, math.ceil(abs(turn[0]) / _QUARTER - 1e-9))))
+            elif turn is None:
+                apart = _apart(a, b, dq[k, :4], dq[k + 1, :4])
+                if apart is not None and apart >= _HALF:
+                    short = 2.0 * math.acos(min(1.0, abs(float(dq[k, :4] @ dq[k + 1, :4]))))
+                    problems.append((f, k + 1, f"turns {_degrees(apart, degrees)} from the keyframe before as "
+                                     f"written, but not about one axis, so the {method} interpolation would take "
+                                     f"the shorter way ({_degrees(short, degrees)}); write the turn as axis/angle "
+                                     "keyframes about one axis, or add intermediate keyframes less than a half "
+                                     "turn apart"))
+    out = [(stamps, samples) for _, stamps, samples, _ in frames]
+    if not tasks:
+        return out, problems
+    first = np.array([frames[f][2]._dq[k] for f, k, _, _, _ in tasks])
+    second = np.array([frames[f][2]._dq[k + 1] for f, k, _, _, _ in tasks])
+    n = np.array([task[4] for task in tasks])
+    screw = np.array([frames[f][3] == "sclerp" for f, _, _, _, _ in tasks])
+    between, stuck = _steps(first, second, np.array([task[2] for task in tasks]),
+                            np.array([task[3] for task in tasks]), n, screw)
+    for i in np.flatnonzero(stuck).tolist():
+        f, k, angle = tasks[i][:3]
+        problems.append((f, k + 1, f"a sclerp turn of {_degrees(angle, degrees)} (whole turns) from the keyframe "
+                         "before, while the translation moves across the axis: no screw does both; write "
+                         "interpolation: linear, or intermediate keyframes"))
+    ends = np.cumsum(n - 1).tolist()
+    by_frame: dict[int, list[tuple[int, np.ndarray]]] = {}
+    for i, (f, k, _, _, _) in enumerate(tasks):
+        by_frame.setdefault(f, []).append((k, np.arange(ends[i] - (n[i] - 1), ends[i])))
+    for f, added in by_frame.items():
+        stamps, samples = out[f]
+        cuts = [0, *(k + 1 for k, _ in added), len(stamps)]
+        pieces_t, pieces_dq = [], []
+        for j, (lo, hi) in enumerate(zip(cuts, cuts[1:])):
+            pieces_t.append(stamps[lo:hi])
+            pieces_dq.append(samples._dq[lo:hi])
+            if j < len(added):
+                k, rows = added[j]
+                pieces_t.append(stamps[k] + (rows - rows[0] + 1) / (len(rows) + 1) * (stamps[k + 1] - stamps[k]))
+                pieces_dq.append(between[rows])
+        out[f] = (np.concatenate(pieces_t), Transform._wrap(np.concatenate(pieces_dq)))
+    return out, problems
 
 
 def written_turn_problems(items: Sequence[_Pose], frames: Sequence[str], stamps: np.ndarray,
