@@ -32,6 +32,7 @@ place.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 __all__ = [
@@ -134,7 +135,7 @@ class ExtrapolationError(FrameTreeError):
 
     def __init__(self, kind: str, frame: str, parent: str | None, time: float | None,
                  data_range: tuple[float, float] | None, *, count: int = 1,
-                 ranges: list[tuple[str, str | None, tuple[float, float]]] | None = None) -> None:
+                 ranges: Sequence[tuple[str, str | None, tuple[float, float]]] | None = None) -> None:
         self.kind = kind
         self.frame = frame
         self.parent = parent
@@ -148,7 +149,9 @@ class ExtrapolationError(FrameTreeError):
             why = ("it holds no samples yet (add one with set_transform(name, tf, stamp=t); a moving "
                    "joint's with set_joint_positions({joint: position}, stamp=t))")
         elif kind == self.NO_OVERLAP:
-            super().__init__(_no_overlap(ranges or [(frame, parent, data_range)]))
+            super().__init__(_no_overlap(ranges) if ranges else
+                             f"cannot look up {edge} at the latest common time: the moving edges on the path "
+                             "share no time")
             return
         else:
             first, last = data_range
@@ -160,7 +163,7 @@ class ExtrapolationError(FrameTreeError):
         super().__init__(f"cannot look up {edge} {when}{many}: {why}")
 
 
-def _no_overlap(ranges: list[tuple[str, str | None, tuple[float, float]]], most: int = 8) -> str:
+def _no_overlap(ranges: Sequence[tuple[str, str | None, tuple[float, float]]], most: int = 8) -> str:
     """The message of an ``ExtrapolationError`` of kind ``"no overlap"``: every edge's range."""
     ends = min(ranges, key=lambda r: r[2][1])
     starts = max(ranges, key=lambda r: r[2][0])
