@@ -206,6 +206,16 @@ def test_samples_a_half_turn_apart_as_written_are_refused():
     (problem,) = err.value.problems
     assert problem.location == (2, "rotation") and "send samples less than a half turn apart" in problem.message
     assert parse_samples(items[:2])[0] == ["m", "n"]  # one each: nothing to turn between
+    for first, second in ((({"rpy": [0, 0, 10]}), {"rpy": [0, 0, -175]}),
+                          ({"euler": [10, 20, 0], "sequence": "XYZ"}, {"euler": [10, 20, 200], "sequence": "XYZ"}),
+                          ({"wxyz": [1, 0, 0, 0]}, {"axis": [0, 0, 1], "angle": 360}),
+                          ({"axis": [1, 0, 0], "angle": 0}, {"axis": [0, 1, 0], "angle": 190})):
+        pair = [{"frame": "m", "stamp": 2, "rotation": second}, {"frame": "m", "stamp": 1, "rotation": first}]
+        with pytest.raises(SceneError) as err:
+            parse_samples(pair)
+        assert [p.location for p in err.value.problems] == [(0, "rotation")], (first, second)
+    assert len(parse_samples([{"frame": "m", "stamp": 1, "rotation": {"rpy": [0, 0, 10]}},
+                              {"frame": "m", "stamp": 2, "rotation": {"rpy": [0, 0, -160]}}])[0]) == 2
 
 
 def test_served_the_turn_is_the_files_and_a_mirror_agrees(tmp_path):

@@ -230,6 +230,41 @@ def long_turns(frames: Sequence[Moving], degrees: bool
     return out, problems
 
 
+def _written_rotations(items: Sequence[_Pose], transforms: Transform, degrees: bool
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """Each pose's rotation as written ``(N, 4)``, its sign as the angles give it (an orientation
+    form's own, as read), and which are written with angles ``(N,)``: a form at a time in numpy."""
+    quats = transforms._dq[:, :4].copy()
+    angled = np.zeros(len(items), dtype=bool)
+    groups: dict[str, tuple[list[int], list[list[float]], list[float]]] = {}
+    for i, m in enumerate(items):
+        rot = m.rotation
+        if rot is None:
+            continue
+        if rot.angle is not None:
+            key, numbers, angle = "axis", rot.axis, rot.angle
+        elif rot.rpy is not None:
+            key, numbers, angle = "xyz", rot.rpy, 0.0  # R = Rz(y) Ry(p) Rx(r): extrinsic x, y, z
+        elif rot.euler is not None:
+            key, numbers, angle = rot.sequence, rot.euler, 0.0
+        else:
+            continue
+        group = groups.setdefault(key, ([], [], []))
+        group[0].append(i)
+        group[1].append(numbers)
+        group[2].append(angle)
+    scale = math.pi / 180 if degrees else 1.0
+    for key, (idx, numbers, angles) in groups.items():
+        rows = np.array(numbers, dtype=float)
+        if key == "axis":
+            quats[idx] = q.quat_from_axis_angle(rows / np.linalg.norm(rows, axis=1, keepdims=True),
+                                                np.array(angles) * scale)
+        else:
+            quats[idx] = q.quat_from_euler(key, rows * scale)
+        angled[idx] = True
+    return quats, angled
+
+
 def written_turn_problems(items: Sequence[_Pose], frames: Sequence[str], stamps: np.ndarray,
                           transforms: Transform, degrees: bool) -> list[tuple[int, str]]:
     """Samples (one list, any frames, any order) of one frame that, as written with angles,
@@ -238,16 +273,21 @@ def written_turn_problems(items: Sequence[_Pose], frames: Sequence[str], stamps:
     Samples are orientations, interpolated the shorter way, and nothing is added between
     them (a stream holds what it is sent), so these are refused.
     """
-    order = sorted(range(len(items)), key=lambda i: (frames[i], stamps[i]))
-    rotations = transforms._dq[:, :4]
+    quats, angled = _written_rotations(items, transforms, degrees)
+    if not angled.any():
+        return []
+    codes: dict[str, int] = {}
+    frame_codes = np.fromiter((codes.setdefault(f, len(codes)) for f in frames), np.int64, len(frames))
+    order = np.lexsort((stamps, frame_codes))
+    before, after = order[:-1], order[1:]
+    dots = np.einsum("ij,ij->i", quats[before], quats[after])
+    bad = np.flatnonzero((frame_codes[before] == frame_codes[after]) & (angled[before] | angled[after])
+                         & (dots <= math.cos(_HALF / 2)))
     problems = []
-    for before, i in zip(order, order[1:]):
-        if frames[before] != frames[i]:
-            continue
-        a, b = _written(items[before], degrees), _written(items[i], degrees)
-        apart = _apart(a, b, rotations[before], rotations[i])
-        if apart is not None and apart >= _HALF:
-            problems.append((i, f"turns {_degrees(apart, degrees)} as written from the sample of frame "
-                             f"{frames[i]!r} before it (t={float(stamps[before])!r}); samples are orientations, "
-                             "interpolated the shorter way: send samples less than a half turn apart"))
+    for k in bad.tolist():
+        i, j = int(after[k]), int(before[k])
+        apart = 2.0 * math.acos(max(-1.0, float(dots[k])))
+        problems.append((i, f"turns {_degrees(apart, degrees)} as written from the sample of frame "
+                         f"{frames[i]!r} before it (t={float(stamps[j])!r}); samples are orientations, "
+                         "interpolated the shorter way: send samples less than a half turn apart"))
     return problems
