@@ -20,6 +20,10 @@ turn, not a quarter back. So, between consecutive keyframes (not for ``step``):
 * quaternions, matrices and dual quaternions are orientations only (``q`` and ``-q`` are
   one rotation): between two of them the shorter way is what they say.
 
+Samples sent to a service (``written_turn_problems``) get no intermediate samples: a stream
+holds what it is sent. Two samples of one frame in one list written with angles a half turn
+or more apart are refused instead.
+
 ``sclerp`` across whole turns (a multiple of 360 degrees) while the translation moves
 across the axis has no screw that does both: refused too.
 """
@@ -49,8 +53,8 @@ _QUARTER = math.pi / 2
 _HALF = math.pi - 1e-9  # a half turn, give or take rounding: the shorter way is not defined there
 _ONE = (1.0, 0.0, 0.0, 0.0)
 
-# Scalar Python, not numpy: this runs for every pair of keyframes, and numpy's per-call cost
-# on 3- and 4-vectors is many times the arithmetic's.
+# The written forms in scalar Python, not numpy: this runs for every keyframe of a frame written
+# with angles, and numpy's per-call cost on 3- and 4-vectors is many times the arithmetic's.
 
 
 def _written(model: _Pose, degrees: bool) -> Written:
@@ -114,18 +118,6 @@ def _about_one_axis(a: tuple[str, Factors], b: tuple[str, Factors]
     return fb[k][1] - fa[k][1], axis
 
 
-def _apart(a: Written, b: Written, ra: np.ndarray, rb: np.ndarray) -> float | None:
-    """The angle, as written, from one pose to the next when at least one is written with angles
-    (``None`` if neither is); ``ra``, ``rb`` their quaternions as read (an orientation form's own,
-    its sign as written). More than a half turn when the written quaternions point apart."""
-    if (a is None or a[0] == "none") and (b is None or b[0] == "none"):
-        return None
-    qa = tuple(ra.tolist()) if a is None else _quaternion(a[1])
-    qb = tuple(rb.tolist()) if b is None else _quaternion(b[1])
-    dot = sum(u * v for u, v in zip(qa, qb))
-    return 2.0 * math.acos(max(-1.0, min(1.0, dot)))
-
-
 def _steps(first: np.ndarray, second: np.ndarray, angle: np.ndarray, axis: np.ndarray, n: np.ndarray,
            screw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The samples between pairs of samples ``first``, ``second`` ``(P, 8)``: pair ``i`` gets
@@ -162,6 +154,12 @@ def _steps(first: np.ndarray, second: np.ndarray, angle: np.ndarray, axis: np.nd
     return q.dq_from_rt(q.canonical_sign(r), t), stuck
 
 
+def _angle_between(qa: np.ndarray, qb: np.ndarray) -> float:
+    """The turn from ``qa`` to ``qb`` as their signs give it, in ``[0, 2π]``: more than a half
+    turn when they point apart."""
+    return 2.0 * math.acos(max(-1.0, min(1.0, float(qa @ qb))))
+
+
 def _degrees(angle: float, degrees: bool) -> str:
     return f"{math.degrees(angle):.6g} deg" if degrees else f"{angle:.6g} rad"
 
@@ -177,20 +175,22 @@ def long_turns(frames: Sequence[Moving], degrees: bool
     keyframes refused, ``(frame's place in frames, keyframe, message)``."""
     tasks: list[tuple[int, int, float, tuple[float, float, float], int]] = []  # (frame, k, angle, axis, n)
     problems: list[tuple[int, int, str]] = []
+    starts = np.cumsum([0, *(len(keyframes) for keyframes, _, _, _ in frames)]).tolist()
+    quats, angled = _written_rotations([k for keyframes, _, _, _ in frames for k in keyframes],
+                                       [samples for _, _, samples, _ in frames], degrees)
     for f, (keyframes, _, samples, method) in enumerate(frames):
-        if method == "step" or len(keyframes) < 2:
-            continue
+        first = starts[f]
+        if method == "step" or len(keyframes) < 2 or not angled[first:starts[f + 1]].any():
+            continue  # orientations only (frametree's own saves, among others): the shorter way
         written = [_written(k, degrees) for k in keyframes]
-        if all(w is None for w in written):  # orientations only (frametree's own saves): the shorter way
-            continue
-        dq = samples._dq
         for k, (a, b) in enumerate(zip(written, written[1:])):
             turn = _about_one_axis(a, b) if a is not None and b is not None else None
             if turn is not None and abs(turn[0]) >= _HALF:
                 tasks.append((f, k, turn[0], turn[1], max(2, math.ceil(abs(turn[0]) / _QUARTER - 1e-9))))
-            elif turn is None:
-                apart = _apart(a, b, dq[k, :4], dq[k + 1, :4])
-                if apart is not None and apart >= _HALF:
+            elif turn is None and (angled[first + k] or angled[first + k + 1]):
+                apart = _angle_between(quats[first + k], quats[first + k + 1])
+                if apart >= _HALF:
+                    dq = samples._dq
                     short = 2.0 * math.acos(min(1.0, abs(float(dq[k, :4] @ dq[k + 1, :4]))))
                     problems.append((f, k + 1, f"turns {_degrees(apart, degrees)} from the keyframe before as "
                                      f"written, but not about one axis, so the {method} interpolation would take "
@@ -230,11 +230,12 @@ def long_turns(frames: Sequence[Moving], degrees: bool
     return out, problems
 
 
-def _written_rotations(items: Sequence[_Pose], transforms: Transform, degrees: bool
+def _written_rotations(items: Sequence[_Pose], transforms: Sequence[Transform], degrees: bool
                        ) -> tuple[np.ndarray, np.ndarray]:
     """Each pose's rotation as written ``(N, 4)``, its sign as the angles give it (an orientation
-    form's own, as read), and which are written with angles ``(N,)``: a form at a time in numpy."""
-    quats = transforms._dq[:, :4].copy()
+    form's own, as read from ``transforms``, stacks of them in order), and which are written with
+    angles ``(N,)``: a form at a time in numpy. (No rotation reads as the identity.)"""
+    quats = np.concatenate([tf._dq[:, :4] for tf in transforms]) if transforms else np.zeros((0, 4))
     angled = np.zeros(len(items), dtype=bool)
     groups: dict[str, tuple[list[int], list[list[float]], list[float]]] = {}
     for i, m in enumerate(items):
@@ -273,7 +274,7 @@ def written_turn_problems(items: Sequence[_Pose], frames: Sequence[str], stamps:
     Samples are orientations, interpolated the shorter way, and nothing is added between
     them (a stream holds what it is sent), so these are refused.
     """
-    quats, angled = _written_rotations(items, transforms, degrees)
+    quats, angled = _written_rotations(items, [transforms], degrees)
     if not angled.any():
         return []
     codes: dict[str, int] = {}
@@ -286,7 +287,7 @@ def written_turn_problems(items: Sequence[_Pose], frames: Sequence[str], stamps:
     problems = []
     for k in bad.tolist():
         i, j = int(after[k]), int(before[k])
-        apart = 2.0 * math.acos(max(-1.0, float(dots[k])))
+        apart = _angle_between(quats[j], quats[i])
         problems.append((i, f"turns {_degrees(apart, degrees)} as written from the sample of frame "
                          f"{frames[i]!r} before it (t={float(stamps[j])!r}); samples are orientations, "
                          "interpolated the shorter way: send samples less than a half turn apart"))
