@@ -22,6 +22,7 @@ from .._errors import TransformError
 from .._graph import FrameTree, Joint, Mimic
 from .._transform import Transform
 from ._models import FrameModel, JointModel, KeyframeModel
+from ._turns import long_turns
 
 __all__ = ["ConversionProblem", "Motion", "apply_joints", "convert_frames", "convert_keyframes", "joint_of"]
 
@@ -120,7 +121,9 @@ Motion = tuple[int, str, np.ndarray, Transform]
 def convert_keyframes(models: Sequence[FrameModel], angle_unit: str = "deg"
                       ) -> tuple[list[Motion], list[ConversionProblem]]:
     """The keyframes of every frame of ``models`` that has them, converted in one bulk call
-    (but a joint frame's, which are positions, for ``apply_joints``).
+    (but a joint frame's, which are positions, for ``apply_joints``); keyframes a half turn or
+    more apart about one axis get intermediate samples, and those that cannot are refused
+    (``_turns``).
 
     Problems carry the frame's index and a loc inside it (``("keyframes", 2, "rotation")``).
     """
@@ -129,15 +132,19 @@ def convert_keyframes(models: Sequence[FrameModel], angle_unit: str = "deg"
     stack, problems = convert_frames([models[i].keyframes[k] for i, k in owners], angle_unit)
     if stack is None:
         return [], [(owners[j][0], ("keyframes", owners[j][1], *loc), msg) for j, loc, msg in problems]
-    motions: list[Motion] = []
+    moving: list[tuple[int, str, np.ndarray, Transform]] = []
     start = 0
     for i, m in enumerate(models):
         if m.keyframes is not None and m.joint is None:  # a joint's keyframes are positions: apply_joints
             end = start + len(m.keyframes)
-            motions.append((i, m.interpolation or "linear", np.array([f.t for f in m.keyframes]),
-                            stack[start:end]))
+            moving.append((i, m.interpolation or "linear", np.array([f.t for f in m.keyframes]), stack[start:end]))
             start = end
-    return motions, []
+    turned, refused = long_turns([(models[i].keyframes, stamps, samples, method)
+                                  for i, method, stamps, samples in moving], angle_unit == "deg")
+    if refused:
+        return [], [(moving[f][0], ("keyframes", k, *(("rotation",) if models[moving[f][0]].keyframes[k].rotation
+                                                      is not None else ())), msg) for f, k, msg in refused]
+    return [(i, method, *got) for (i, method, _, _), got in zip(moving, turned)], []
 
 
 def _radians_per_unit(kind: str, angle_unit: str) -> float:
