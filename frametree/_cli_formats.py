@@ -2,7 +2,8 @@
 
 ``_cli.py`` registers these with one call and maps their errors to exit codes, as for
 every command: a foreign file that does not read is a ``FormatError`` (a ``SceneError``,
-exit 3).
+exit 3); a flag that does not fit the file, or an output that exists without
+``--force``, a usage error (exit 2).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import os
 import sys
 
 import frametree as ft
+from frametree._cli_args import UsageError, add_scene
 
 __all__ = ["add_commands"]
 
@@ -41,26 +43,26 @@ def _guess(path: str, given: str | None, allowed: set[str]) -> str:
     kind = "bag" if os.path.isdir(path) else _SUFFIXES.get(os.path.splitext(path)[1].lower())
     if kind not in allowed:
         names = sorted(s for s, k in _SUFFIXES.items() if k in allowed)
-        raise ft.FormatError(f"{path}: cannot tell the format from the name: expected {', '.join(names)}"
-                             + (" or a bag folder" if "bag" in allowed else "") + "; say which with --format")
+        raise UsageError(f"{path}: cannot tell the format from the name: expected {', '.join(names)}"
+                         + (" or a bag folder" if "bag" in allowed else "") + "; say which with --format")
     return kind
 
 
 def _refuse_overwrite(path: str, force: bool) -> None:
     if os.path.lexists(path) and not force:
-        raise ft.FrameTreeError(f"{path} exists: pass --force to replace it")
+        raise UsageError(f"{path} exists: pass --force to replace it")
 
 
 def _cmd_import(args: argparse.Namespace) -> int:
     kind = _guess(args.file, args.format, set(_IMPORTERS))
     if args.root is not None and kind != "gltf":
-        raise ft.FrameTreeError(f"--root names the root frame of a glTF import, got a {kind} file")
+        raise UsageError(f"--root names the root frame of a glTF import, got a {kind} file")
     if args.animation is not None and kind != "gltf":
-        raise ft.FrameTreeError(f"--animation chooses a glTF file's animation, got a {kind} file")
+        raise UsageError(f"--animation chooses a glTF file's animation, got a {kind} file")
     if args.visuals and kind != "urdf":
-        raise ft.FrameTreeError(f"--visuals adds a URDF's visual and collision origins, got a {kind} file")
+        raise UsageError(f"--visuals adds a URDF's visual and collision origins, got a {kind} file")
     if args.latest and kind not in ("tf-json", "bag"):
-        raise ft.FrameTreeError(f"--latest keeps the last of a ROS file's stamped transforms, got a {kind} file")
+        raise UsageError(f"--latest keeps the last of a ROS file's stamped transforms, got a {kind} file")
     if args.output is not None:
         _refuse_overwrite(args.output, args.force)
     tree = _IMPORTERS[kind](args)
@@ -77,10 +79,10 @@ def _cmd_import(args: argparse.Namespace) -> int:
 def _cmd_export(args: argparse.Namespace) -> int:
     kind = _guess(args.output, args.format, set(_EXPORTERS)) if args.output or args.format else None
     if kind is None:
-        raise ft.FrameTreeError("say the format with --format gltf|tf-json|urdf (or give -o FILE.gltf, .glb, "
-                                ".json, .urdf)")
+        raise UsageError("say the format with --format gltf|tf-json|urdf (or give -o FILE.gltf, .glb, "
+                         ".json, .urdf)")
     if args.output is not None and kind == "tf-json" and args.output.lower().endswith((".gltf", ".glb")):
-        raise ft.FrameTreeError(f"--format tf-json writes JSON messages, got an output named {args.output}")
+        raise UsageError(f"--format tf-json writes JSON messages, got an output named {args.output}")
     tree = ft.load_scene(args.scene)
     if args.output is None:
         text = {"gltf": lambda: ft.dumps_gltf(tree), "urdf": lambda: ft.dumps_urdf(tree),
@@ -104,7 +106,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p = sub.add_parser("import", help="a scene file from URDF, glTF, ROS transforms (JSON, tf2 listing) or a ROS bag")
     p.add_argument("file", metavar="FILE",
                    help=".urdf, .gltf, .glb, .json (TF messages), .bag, .db3, .mcap or a bag folder")
-    p.add_argument("-o", "--output", metavar="SCENE", help="scene file to write (default: print it)")
+    p.add_argument("-o", "--output", "--scene", metavar="SCENE", help="scene file to write (default: print it)")
     p.add_argument("--format", choices=sorted(_IMPORTERS),
                    help="the input's format (default: from its name; tf-frames is tf2's allFramesAsYAML)")
     p.add_argument("--root", metavar="NAME", help="glTF: the root frame's name (default: the scene's, else 'scene')")
@@ -120,7 +122,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p.set_defaults(run=_cmd_import)
 
     p = sub.add_parser("export", help="a scene file as URDF, glTF nodes or ROS TF messages (JSON)")
-    p.add_argument("scene", metavar="SCENE")
+    add_scene(p, legacy="export SCENE")
     p.add_argument("-o", "--output", metavar="FILE", help="file to write, .gltf/.glb/.json/.urdf (default: print it)")
     p.add_argument("--format", choices=_EXPORTERS, help="default: from the output's name")
     p.add_argument("--ros", type=int, choices=(1, 2), default=2,

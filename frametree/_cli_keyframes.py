@@ -1,4 +1,4 @@
-"""``frametree set FILE FRAME --at T`` and ``rm FILE FRAME --at T``: keyframes of moving frames.
+"""``frametree set FRAME --at T`` and ``rm FRAME --at T``: keyframes of moving frames.
 
 ``set`` parses the pose flags (``_cli._cmd_set``) and hands the pose here; these edit the
 scene's tree and save it, so the file's lock, the check for a save by another program
@@ -96,7 +96,7 @@ def remove_keyframe(scene: ft.SceneFile, name: str, t: float) -> str:
         raise ft.FrameTreeError(f"frame {name!r} has no keyframe at t={t:g} ({_span(tree, name)})")
     if len(stamps) == 1:
         raise ft.FrameTreeError(f"frame {name!r}: t={t:g} is its only keyframe; keep a pose with "
-                                f"set FILE {name} --static and pose flags, or rm the frame without --at")
+                                f"set {name} --static and pose flags, or rm the frame without --at")
     tree.remove_sample(name, t)
     scene.save()
     return f"removed the keyframe at t={t:g} of {name!r} ({_span(tree, name)})"

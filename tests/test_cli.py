@@ -122,9 +122,9 @@ def test_no_path_between_roots_exit_4(tmp_path: Path) -> None:
 
 
 def test_usage_error_exit_2() -> None:
-    proc = run("where", "prop", "--scene", str(SEED))
+    proc = run("where", "prop", "--scene", str(SEED), "--inn", "scene")
     assert proc.returncode == 2
-    assert "--in" in proc.stderr
+    assert "--inn" in proc.stderr
 
 
 def test_check_reports_every_problem(tmp_path: Path) -> None:
@@ -142,7 +142,8 @@ def test_check_reports_every_problem(tmp_path: Path) -> None:
     proc = run("check", str(SEED), str(bad))
     assert proc.returncode == 1
     assert "prop_in_container.yaml: ok, 3 frames" in proc.stdout
-    lines = proc.stderr.strip().splitlines()
+    lines = proc.stdout.strip().splitlines()  # findings on stdout, as linters print them
+    assert proc.stderr == ""
     assert any(line.startswith(f"{bad}:5:") and "nowhere" in line for line in lines), lines
     assert any(line.startswith(f"{bad}:8:") and "'b'" in line for line in lines), lines
     assert "Traceback" not in proc.stderr
@@ -155,7 +156,7 @@ def test_check_ok_exit_0() -> None:
 
 
 def test_tree_prints_the_hierarchy() -> None:
-    proc = run("tree", str(SEED), "--in", "scene")
+    proc = run("tree", "--scene", str(SEED), "--in", "scene")
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.splitlines()
     assert lines[0] == "scene"
@@ -165,10 +166,10 @@ def test_tree_prints_the_hierarchy() -> None:
 
 
 def test_graph_dot_and_mermaid() -> None:
-    dot = run("graph", str(SEED), "--format", "dot")
+    dot = run("graph", "--scene", str(SEED), "--format", "dot")
     assert dot.returncode == 0
     assert '"scene" -> "container";' in dot.stdout and '"container" -> "prop";' in dot.stdout
-    mermaid = run("graph", str(SEED), "--format", "mermaid")
+    mermaid = run("graph", "--scene", str(SEED), "--format", "mermaid")
     assert mermaid.returncode == 0
     assert mermaid.stdout.startswith("graph TD")
     assert 'f0["scene"]' in mermaid.stdout and "f0 --> f1" in mermaid.stdout
@@ -191,7 +192,7 @@ def seed_copy(tmp_path: Path) -> Path:
 
 def test_set_translation_keeps_rotation_and_the_rest_of_the_file(seed_copy: Path) -> None:
     before = seed_copy.read_text()
-    proc = run("set", str(seed_copy), "container", "--translation", "1", "2", "3")
+    proc = run("set", "container", "--scene", str(seed_copy), "--translation", "1", "2", "3")
     assert proc.returncode == 0, proc.stderr
     after = seed_copy.read_text()
     # the prop's entry and every comment are untouched
@@ -208,7 +209,7 @@ def test_set_translation_keeps_rotation_and_the_rest_of_the_file(seed_copy: Path
 
 
 def test_set_rotation_in_file_units_and_add_frame(seed_copy: Path) -> None:
-    proc = run("set", str(seed_copy), "lid", "--parent", "container", "--translation", "0", "0", "10",
+    proc = run("set", "lid", "--scene", str(seed_copy), "--parent", "container", "--translation", "0", "0", "10",
                "--rotation", "{axis: [1, 0, 0], angle: 90}", "--metadata", "{mesh: lid.obj}")
     assert proc.returncode == 0, proc.stderr
     report = json.loads(run("where", "lid", "--in", "container", "--scene", str(seed_copy),
@@ -219,15 +220,16 @@ def test_set_rotation_in_file_units_and_add_frame(seed_copy: Path) -> None:
 
 
 def test_set_bad_rotation_changes_nothing(seed_copy: Path) -> None:
-    assert_refused(seed_copy, ["set", str(seed_copy), "prop", "--rotation", "{wxyz: [0, 0, 0, 0]}"], 3)
+    assert_refused(seed_copy, ["set", "prop", "--scene", str(seed_copy), "--rotation", "{wxyz: [0, 0, 0, 0]}"], 2, "--rotation",
+                   "non-zero quaternion")
 
 
 def test_rm_refuses_with_children_then_deletes(seed_copy: Path) -> None:
     before = seed_copy.read_bytes()
-    proc = run("rm", str(seed_copy), "container")
+    proc = run("rm", "container", "--scene", str(seed_copy))
     assert_clean_failure(proc, 4, "'container'", "children")
     assert seed_copy.read_bytes() == before
-    proc = run("rm", str(seed_copy), "container", "--children", "reparent")
+    proc = run("rm", "container", "--scene", str(seed_copy), "--children", "reparent")
     assert proc.returncode == 0, proc.stderr
     report = json.loads(run("where", "prop", "--in", "scene", "--scene", str(seed_copy),
                             "--format", "json").stdout)
@@ -264,11 +266,11 @@ def test_serve_refuses_an_impossible_port() -> None:
 
 
 def test_set_a_new_frame_needs_a_parent(seed_copy: Path) -> None:
-    assert_refused(seed_copy, ["set", str(seed_copy), "lamp", "--translation", "1", "2", "3"], 4, "'lamp'", "--parent")
+    assert_refused(seed_copy, ["set", "lamp", "--scene", str(seed_copy), "--translation", "1", "2", "3"], 4, "'lamp'", "--parent")
 
 
 def test_rm_with_children_delete_says_how_many_went(seed_copy: Path) -> None:
-    proc = run("rm", str(seed_copy), "container", "--children", "delete")
+    proc = run("rm", "container", "--scene", str(seed_copy), "--children", "delete")
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip().endswith("removed 'container' and 1 frame(s) below it")
 
@@ -309,10 +311,10 @@ def test_tree_prints_siblings_in_order_below_their_parent(tmp_path: Path) -> Non
     path = tmp_path / "s.yaml"
     path.write_text("frametree: 1\nframes:\n  r: {parent: null}\n  a: {parent: r}\n  b: {parent: r}\n"
                     "  a1: {parent: a}\n  s: {parent: null}\n")
-    proc = run("tree", str(path))
+    proc = run("tree", "--scene", str(path))
     assert proc.returncode == 0, proc.stderr
     assert [line.split("  t=")[0] for line in proc.stdout.splitlines()] == ["r", "  a", "    a1", "  b", "s"]
-    lines = run("tree", str(path), "--in", "a1").stdout.splitlines()
+    lines = run("tree", "--scene", str(path), "--in", "a1").stdout.splitlines()
     assert lines[0] == "r  | in a1: t=(0, 0, 0)" and lines[2] == "    a1  t=(0, 0, 0)"
     assert lines[4] == "s  | no path to a1"
 
@@ -349,7 +351,7 @@ def test_graph_dot_writes_utf8_with_dot_quoting(odd_names: Path) -> None:
 
 
 def test_graph_mermaid_labels_use_entity_codes(odd_names: Path) -> None:
-    proc = run("graph", str(odd_names), "--format", "mermaid")
+    proc = run("graph", "--scene", str(odd_names), "--format", "mermaid")
     assert proc.returncode == 0, proc.stderr
     assert 'f0["wörld"]' in proc.stdout
     assert 'f2["q#quot;x#35;1#lt;b#gt;#amp;#96;c#96;"]' in proc.stdout
@@ -365,41 +367,41 @@ def test_graph_mermaid_labels_use_entity_codes(odd_names: Path) -> None:
     ("--matrix", "x"),
 ])
 def test_set_flag_values_cannot_inject_keys(seed_copy: Path, flag: str, value: str) -> None:
-    assert_refused(seed_copy, ["set", str(seed_copy), "prop", flag, value], 2, flag, "one line of YAML flow")
+    assert_refused(seed_copy, ["set", "prop", "--scene", str(seed_copy), flag, value], 2, flag, "one line of YAML flow")
 
 
 def test_set_flag_value_with_a_second_key_on_its_line_is_a_yaml_error(seed_copy: Path) -> None:
-    assert_refused(seed_copy, ["set", str(seed_copy), "prop", "--rotation",
-                               "{wxyz: [1, 0, 0, 0]}, translation: [9, 9, 9]"], 3)
+    assert_refused(seed_copy, ["set", "prop", "--scene", str(seed_copy), "--rotation",
+                               "{wxyz: [1, 0, 0, 0]}, translation: [9, 9, 9]"], 2, "--rotation")
 
 
 def test_set_with_nothing_to_change_is_a_usage_error(seed_copy: Path) -> None:
-    proc = assert_refused(seed_copy, ["set", str(seed_copy), "prop"], 2, "nothing to change", "--translation")
+    proc = assert_refused(seed_copy, ["set", "prop", "--scene", str(seed_copy)], 2, "nothing to change", "--translation")
     assert "updated" not in proc.stdout
 
 
 def test_set_to_the_values_it_has_says_unchanged_and_writes_nothing(seed_copy: Path) -> None:
     before = seed_copy.read_bytes()
-    proc = run("set", str(seed_copy), "prop", "--parent", "container", "--translation", "0", "0", "100")
+    proc = run("set", "prop", "--scene", str(seed_copy), "--parent", "container", "--translation", "0", "0", "100")
     assert proc.returncode == 0, proc.stderr
     assert "unchanged" in proc.stdout and "updated" not in proc.stdout
     assert seed_copy.read_bytes() == before
 
 
 def test_set_parent_empty_says_the_pose_was_dropped(seed_copy: Path) -> None:
-    proc = run("set", str(seed_copy), "prop", "--parent", "")
+    proc = run("set", "prop", "--scene", str(seed_copy), "--parent", "")
     assert proc.returncode == 0, proc.stderr
     assert "now a root" in proc.stdout and "t=(0, 0, 100)" in proc.stdout and "dropped" in proc.stdout
-    tree = run("tree", str(seed_copy)).stdout.splitlines()
+    tree = run("tree", "--scene", str(seed_copy)).stdout.splitlines()
     assert "prop" in tree  # a root of its own, with no pose
 
 
 def test_rm_root_reparent_says_which_children_lost_their_pose(seed_copy: Path) -> None:
-    proc = run("rm", str(seed_copy), "scene", "--children", "reparent")
+    proc = run("rm", "scene", "--scene", str(seed_copy), "--children", "reparent")
     assert proc.returncode == 0, proc.stderr
     assert "'container'" in proc.stdout and "dropped" in proc.stdout
     # a child whose edge was the identity loses nothing, and nothing is said
-    proc = run("rm", str(seed_copy), "container", "--children", "reparent")
+    proc = run("rm", "container", "--scene", str(seed_copy), "--children", "reparent")
     assert proc.returncode == 0, proc.stderr
     assert "dropped" in proc.stdout  # prop hung 100 up in container
     assert "became" in proc.stdout
@@ -407,10 +409,10 @@ def test_rm_root_reparent_says_which_children_lost_their_pose(seed_copy: Path) -
 
 def test_set_on_a_missing_file_creates_a_scene_file(tmp_path: Path) -> None:
     path = tmp_path / "new.yaml"
-    proc = run("set", str(path), "world", "--parent", "")
+    proc = run("set", "world", "--scene", str(path), "--parent", "")
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == f"created {path}: added 'world'"
-    proc = run("set", str(path), "arm", "--parent", "world", "--translation", "1", "2", "3")
+    proc = run("set", "arm", "--scene", str(path), "--parent", "world", "--translation", "1", "2", "3")
     assert proc.returncode == 0, proc.stderr
     text = path.read_text()
     assert text.startswith("frametree: 1\n") and "units:" in text and "length: m" in text and "angle: deg" in text
@@ -421,6 +423,6 @@ def test_set_on_a_missing_file_creates_a_scene_file(tmp_path: Path) -> None:
 
 def test_set_on_a_missing_file_with_a_bad_frame_creates_nothing(tmp_path: Path) -> None:
     path = tmp_path / "new.yaml"
-    proc = run("set", str(path), "arm", "--parent", "world")
+    proc = run("set", "arm", "--scene", str(path), "--parent", "world")
     assert_clean_failure(proc, 4, "'world'")
     assert not path.exists()

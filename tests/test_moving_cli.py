@@ -41,7 +41,7 @@ def test_where_outside_the_data_fails_cleanly():
 
 
 def test_sample_as_csv_json_and_text():
-    args = ("sample", str(TURNTABLE), "marker_sclerp", "--in", "stand", "--from", "0", "--to", "2", "--step", "0.5")
+    args = ("sample", "marker_sclerp", "--scene", str(TURNTABLE), "--in", "stand", "--from", "0", "--to", "2", "--step", "0.5")
     csv = run(*args, "--format", "csv").stdout.splitlines()
     assert csv[0] == "t,x,y,z,qw,qx,qy,qz" and len(csv) == 6
     rows = np.array([[float(v) for v in line.split(",")] for line in csv[1:]])
@@ -55,12 +55,12 @@ def test_sample_as_csv_json_and_text():
     text = run(*args).stdout.splitlines()
     assert text[0].startswith("marker_sclerp in stand, t from 0 to 2 s every 0.5 s")
     assert text[3] == "t=1    t=(0.212132, 0.212132, 0)  45 deg about (0, 0, 1)"
-    bad = run("sample", str(TURNTABLE), "cup", "--in", "room", "--from", "1", "--to", "0", "--step", "0.5")
-    assert bad.returncode == 2 and "--step > 0" in bad.stderr
+    bad = run("sample", "cup", "--scene", str(TURNTABLE), "--in", "room", "--from", "1", "--to", "0", "--step", "0.5")
+    assert bad.returncode == 2 and "expected --to >= --from" in bad.stderr
 
 
 def test_tree_marks_moving_frames_and_their_time_range():
-    out = run("tree", str(TURNTABLE)).stdout
+    out = run("tree", "--scene", str(TURNTABLE)).stdout
     assert "    platter  [moving, linear, 2 keyframes, t 0 to 2]" in out
     assert "marker_sclerp  [moving, sclerp, 2 keyframes, t 0 to 2]" in out
     assert "  stand  t=(0, 0, 0.8)\n" in out

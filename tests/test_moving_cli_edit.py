@@ -1,4 +1,4 @@
-"""``frametree set FILE FRAME --at T`` and ``rm FILE FRAME --at T`` on copies of the turntable.
+"""``frametree set FRAME --at T`` and ``rm FRAME --at T`` on copies of the turntable.
 
 Poses after an edit are read back with ``load_scene`` and compared with angles worked by
 hand (a keyframe of 30 degrees at t = 1 between 0 at t = 0 and 90 at t = 2: linear gives
@@ -52,7 +52,7 @@ def block(text: str, name: str) -> str:
 
 def test_set_at_adds_then_replaces_a_keyframe_keeping_the_other_frames_text(scene):
     before = scene.read_text()
-    proc = run("set", str(scene), "platter", "--at", "1", "--rotation", "{axis: [0, 0, 1], angle: 30}")
+    proc = run("set", "platter", "--scene", str(scene), "--at", "1", "--rotation", "{axis: [0, 0, 1], angle: 30}")
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout == f"{scene}: added the keyframe at t=1 of 'platter' (3 keyframes, t 0 to 2)\n"
     tree = ft.load_scene(scene)
@@ -66,7 +66,7 @@ def test_set_at_adds_then_replaces_a_keyframe_keeping_the_other_frames_text(scen
     assert after.startswith(before[:before.index("frames:")])  # the header comments too
 
     # --translation alone keeps the rotation the frame has at that time
-    proc = run("set", str(scene), "platter", "--at", "2", "--translation", "0", "0", "0.1")
+    proc = run("set", "platter", "--scene", str(scene), "--at", "2", "--translation", "0", "0", "0.1")
     assert proc.returncode == 0, proc.stderr
     assert "replaced the keyframe at t=2 of 'platter' (3 keyframes, t 0 to 2)" in proc.stdout
     tree = ft.load_scene(scene)
@@ -74,13 +74,13 @@ def test_set_at_adds_then_replaces_a_keyframe_keeping_the_other_frames_text(scen
     np.testing.assert_allclose(tree.pose("platter", relative_to="stand", at=2.0).translation, [0, 0, 0.1])
     np.testing.assert_allclose(tree.pose("platter", relative_to="stand", at=1.5).translation, [0, 0, 0.05])
 
-    same = run("set", str(scene), "platter", "--at", "1", "--rotation", "{axis: [0, 0, 1], angle: 30}")
+    same = run("set", "platter", "--scene", str(scene), "--at", "1", "--rotation", "{axis: [0, 0, 1], angle: 30}")
     assert same.returncode == 0 and "unchanged" in same.stdout and "nothing written" in same.stdout
 
 
 def test_rm_at_drops_one_keyframe(scene):
-    assert run("set", str(scene), "platter", "--at", "1", "--rotation", "{axis: [0, 0, 1], angle: 30}").returncode == 0
-    proc = run("rm", str(scene), "platter", "--at", "1")
+    assert run("set", "platter", "--scene", str(scene), "--at", "1", "--rotation", "{axis: [0, 0, 1], angle: 30}").returncode == 0
+    proc = run("rm", "platter", "--scene", str(scene), "--at", "1")
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout == f"{scene}: removed the keyframe at t=1 of 'platter' (2 keyframes, t 0 to 2)\n"
     tree = ft.load_scene(scene)
@@ -89,13 +89,13 @@ def test_rm_at_drops_one_keyframe(scene):
 
 
 @pytest.mark.parametrize(("args", "needles"), [
-    (("set", "{f}", "cup", "--at", "1", "--translation", "0.2", "0", "0"),
+    (("set", "cup", "--scene", "{f}", "--at", "1", "--translation", "0.2", "0", "0"),
      ("frame 'cup' is static", "--moving")),
-    (("set", "{f}", "platter", "--rotation", "{{axis: [0, 0, 1], angle: 30}}"),
+    (("set", "platter", "--scene", "{f}", "--rotation", "{{axis: [0, 0, 1], angle: 30}}"),
      ("frame 'platter' moves (2 keyframes, t 0 to 2)", "--at T", "--static")),
-    (("rm", "{f}", "platter", "--at", "1.5"), ("frame 'platter' has no keyframe at t=1.5",)),
-    (("rm", "{f}", "stand", "--at", "0"), ("frame 'stand' is static", "without --at")),
-    (("set", "{f}", "platter", "--at", "1", "--parent", "room", "--translation", "0", "0", "0"),
+    (("rm", "platter", "--scene", "{f}", "--at", "1.5"), ("frame 'platter' has no keyframe at t=1.5",)),
+    (("rm", "stand", "--scene", "{f}", "--at", "0"), ("frame 'stand' is static", "without --at")),
+    (("set", "platter", "--scene", "{f}", "--at", "1", "--parent", "room", "--translation", "0", "0", "0"),
      ("frame 'platter'", "parent", "another call")),
 ])
 def test_a_keyframe_edit_on_the_wrong_kind_of_frame_is_refused_leaving_the_file(scene, args, needles):
@@ -109,10 +109,10 @@ def test_a_keyframe_edit_on_the_wrong_kind_of_frame_is_refused_leaving_the_file(
 
 
 @pytest.mark.parametrize("args", [
-    ("set", "{f}", "platter", "--at", "1", "--static"),
-    ("set", "{f}", "cup", "--moving", "--translation", "0", "0", "0"),
-    ("rm", "{f}", "platter", "--at", "1", "--children", "delete"),
-    ("set", "{f}", "cup", "--interpolation", "step", "--translation", "0", "0", "0"),
+    ("set", "platter", "--scene", "{f}", "--at", "1", "--static"),
+    ("set", "cup", "--scene", "{f}", "--moving", "--translation", "0", "0", "0"),
+    ("rm", "platter", "--scene", "{f}", "--at", "1", "--children", "delete"),
+    ("set", "cup", "--scene", "{f}", "--interpolation", "step", "--translation", "0", "0", "0"),
 ])
 def test_flags_that_cannot_go_together_are_usage_errors(scene, args):
     before = scene.read_bytes()
@@ -122,26 +122,26 @@ def test_flags_that_cannot_go_together_are_usage_errors(scene, args):
 
 
 def test_moving_and_static_turn_a_frame_on_purpose_and_a_new_frame_can_start_moving(scene):
-    proc = run("set", str(scene), "cup", "--at", "1", "--translation", "0.2", "0", "0", "--moving")
+    proc = run("set", "cup", "--scene", str(scene), "--at", "1", "--translation", "0.2", "0", "0", "--moving")
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout == f"{scene}: 'cup' moves now (linear), with its keyframe at t=1\n"
-    assert run("set", str(scene), "cup", "--at", "3", "--translation", "0.4", "0", "0").returncode == 0
+    assert run("set", "cup", "--scene", str(scene), "--at", "3", "--translation", "0.4", "0", "0").returncode == 0
     tree = ft.load_scene(scene)
     np.testing.assert_allclose(tree.pose("cup", relative_to="platter", at=2.0).translation, [0.3, 0, 0])
-    only = run("rm", str(scene), "cup", "--at", "3")
+    only = run("rm", "cup", "--scene", str(scene), "--at", "3")
     assert only.returncode == 0, only.stderr
-    last = run("rm", str(scene), "cup", "--at", "1")
+    last = run("rm", "cup", "--scene", str(scene), "--at", "1")
     assert last.returncode == 4 and "only keyframe" in last.stderr and "--static" in last.stderr
-    proc = run("set", str(scene), "cup", "--static")
+    proc = run("set", "cup", "--scene", str(scene), "--static")
     assert proc.returncode == 0, proc.stderr
     assert "'cup' is static now; its keyframes (1 keyframe, at t=1) were dropped" in proc.stdout
     tree = ft.load_scene(scene)
     assert not tree.is_dynamic("cup")
     np.testing.assert_allclose(tree.pose("cup", relative_to="platter").translation, [0.2, 0, 0])
 
-    proc = run("set", str(scene), "lamp", "--parent", "room", "--at", "0", "--translation", "1", "0", "2")
+    proc = run("set", "lamp", "--scene", str(scene), "--parent", "room", "--at", "0", "--translation", "1", "0", "2")
     assert proc.returncode == 0, proc.stderr
-    assert run("set", str(scene), "lamp", "--at", "4", "--translation", "1", "0", "3").returncode == 0
+    assert run("set", "lamp", "--scene", str(scene), "--at", "4", "--translation", "1", "0", "3").returncode == 0
     tree = ft.load_scene(scene)
     assert tree.interpolation("lamp") == "linear" and tree.time_range("lamp") == (0.0, 4.0)
     np.testing.assert_allclose(tree.pose("lamp", relative_to="room", at=1.0).translation, [1, 0, 2.25])
@@ -150,25 +150,25 @@ def test_moving_and_static_turn_a_frame_on_purpose_and_a_new_frame_can_start_mov
 def test_interpolation_is_chosen_when_a_frame_starts_moving_and_kept_after(scene):
     """step holds each keyframe until the next (tf2 has no such mode; glTF's STEP): at t=1
     between (1, 0, 2) at 0 and (1, 0, 3) at 2 it is (1, 0, 2), where linear gives (1, 0, 2.5)."""
-    proc = run("set", str(scene), "lamp", "--parent", "room", "--at", "0", "--translation", "1", "0", "2",
+    proc = run("set", "lamp", "--scene", str(scene), "--parent", "room", "--at", "0", "--translation", "1", "0", "2",
                "--interpolation", "step")
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout == f"{scene}: added 'lamp', moving (step), with its keyframe at t=0\n"
-    assert run("set", str(scene), "lamp", "--at", "2", "--translation", "1", "0", "3",
+    assert run("set", "lamp", "--scene", str(scene), "--at", "2", "--translation", "1", "0", "3",
                "--interpolation", "step").returncode == 0  # its own: allowed, changes nothing
     assert "interpolation: step" in block(scene.read_text(), "lamp")
     tree = ft.load_scene(scene)
     assert tree.interpolation("lamp") == "step"
     np.testing.assert_allclose(tree.pose("lamp", relative_to="room", at=1.0).translation, [1, 0, 2])
 
-    proc = run("set", str(scene), "cup", "--at", "0", "--translation", "0.3", "0", "0", "--moving",
+    proc = run("set", "cup", "--scene", str(scene), "--at", "0", "--translation", "0.3", "0", "0", "--moving",
                "--interpolation", "sclerp")
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout == f"{scene}: 'cup' moves now (sclerp), with its keyframe at t=0\n"
     assert ft.load_scene(scene).interpolation("cup") == "sclerp"
 
     before = scene.read_bytes()
-    proc = run("set", str(scene), "platter", "--at", "1", "--rotation", "{axis: [0, 0, 1], angle: 30}",
+    proc = run("set", "platter", "--scene", str(scene), "--at", "1", "--rotation", "{axis: [0, 0, 1], angle: 30}",
                "--interpolation", "sclerp")
     assert proc.returncode == 4 and "Traceback" not in proc.stderr and len(proc.stderr.splitlines()) == 1
     assert "'platter' moves with linear interpolation already" in proc.stderr and "interpolation:" in proc.stderr
