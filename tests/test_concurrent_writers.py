@@ -78,7 +78,7 @@ def test_cli_gives_up_in_cli_terms_when_the_file_keeps_changing(tmp_path, monkey
         return scene
 
     monkeypatch.setattr(ft.SceneFile, "open", open_then_someone_saves)
-    assert main(["set", str(path), "mine", "--parent", "warehouse"]) == 3
+    assert main(["set", "mine", "--scene", str(path), "--parent", "warehouse"]) == 3
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "kept changing" in err and "reload" not in err, err
     tree = ft.load_scene(path)
@@ -100,7 +100,7 @@ def test_cli_retries_on_the_new_text(tmp_path, monkeypatch, capsys):
         return scene
 
     monkeypatch.setattr(ft.SceneFile, "open", open_then_someone_saves_once)
-    assert main(["set", str(path), "mine", "--parent", "warehouse"]) == 0
+    assert main(["set", "mine", "--scene", str(path), "--parent", "warehouse"]) == 0
     assert "added 'mine'" in capsys.readouterr().out
     tree = ft.load_scene(path)
     assert {"by_hand", "mine"} <= set(tree) and len(calls) == 2

@@ -282,7 +282,7 @@ def test_a_failure_before_the_rename_leaves_the_old_file(tmp_path, monkeypatch, 
     with pytest.raises(OSError, match="disk on fire"):
         sf.save()
     assert path.read_text() == ROOM
-    assert sorted(p.name for p in tmp_path.iterdir()) == [".scene.yaml.lock", "scene.yaml"]  # no temp file left
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.yaml"]  # no temp file left
     monkeypatch.undo()
     sf.save()  # the change was not lost and is written now
     assert "translation: [9.0, 9.0, 9.0]" in path.read_text()
@@ -304,7 +304,7 @@ def test_a_failure_while_writing_leaves_the_old_file(tmp_path, monkeypatch):
         save_scene(tree, path)
     monkeypatch.setattr(os, "fsync", real_fsync)
     assert calls and path.read_text() == ROOM
-    assert sorted(p.name for p in tmp_path.iterdir()) == [".scene.yaml.lock", "scene.yaml"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.yaml"]
 
 
 def test_writes_keep_permissions_and_follow_symlinks(tmp_path):
@@ -667,12 +667,19 @@ def test_edit_holds_the_lock_from_read_to_rename(tmp_path):
     path = write(tmp_path, ROOM)
     with SceneFile.edit(path) as sf:
         sf.tree.add_frame("stool", "room")
-        with open(tmp_path / ".scene.yaml.lock", "rb") as other:  # another writer's try
+        other = os.open(tmp_path, os.O_RDONLY)  # another writer's try: the lock is the folder's
+        try:
             with pytest.raises(BlockingIOError):
                 fcntl.flock(other, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        finally:
+            os.close(other)
     assert "stool" in load_scene(path)
-    with open(tmp_path / ".scene.yaml.lock", "rb") as other:
+    other = os.open(tmp_path, os.O_RDONLY)
+    try:
         fcntl.flock(other, fcntl.LOCK_EX | fcntl.LOCK_NB)  # released after the save
+    finally:
+        os.close(other)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.yaml"]  # no lock file beside it
     assert SceneFile.last_saved_digest(path) == SceneFile.file_digest(path)
 
 
