@@ -17,7 +17,7 @@ import sys
 from collections.abc import Sequence
 
 import frametree as ft
-from frametree._cli_args import SCENE_ENV, SCENE_HERE, UsageError, add_at, add_in, add_scene, settle
+from frametree._cli_args import SCENE_ENV, SCENE_HERE, Parser, UsageError, add_at, add_in, add_scene, settle
 from frametree._cli_edit import add_commands as _add_edit_commands
 from frametree._cli_formats import add_commands as _add_format_commands
 from frametree._cli_query import add_commands as _add_query_commands
@@ -133,7 +133,7 @@ def _picture(text: str) -> str:
 
 def _parser() -> argparse.ArgumentParser:
     """The whole ``frametree`` parser, every command and flag (the docs' CLI reference reads it)."""
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="frametree", formatter_class=argparse.RawDescriptionHelpFormatter, epilog=HELP,
         description="Where is a frame relative to another? Query, check and edit frametree scene files, "
                     "serve them over HTTP.")

@@ -21,11 +21,11 @@ import difflib
 import math
 import os
 import sys
-from typing import Any
+from typing import NoReturn
 
 import frametree as ft
 
-__all__ = ["SCENE_ENV", "SCENE_HERE", "UsageError", "add_at", "add_in", "add_joints", "add_scene", "add_units",
+__all__ = ["SCENE_ENV", "SCENE_HERE", "Parser", "UsageError", "add_at", "add_in", "add_joints", "add_scene", "add_units",
            "default_scene", "joint_positions", "settle", "shown_position", "usage_note"]
 
 #: The environment variable naming the scene file when ``--scene`` is left out.
@@ -36,6 +36,13 @@ SCENE_HERE = "frametree.yaml"
 
 class UsageError(Exception):
     """A command line that cannot be run as typed: exit code 2, like argparse's own errors."""
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse's parser, its errors one line that names the flag and says where the help is."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: {message} (see '{self.prog} --help')\n")
 
 
 def add_scene(p: argparse.ArgumentParser, *, frame: bool = False, legacy: str | None = None,
@@ -106,7 +113,7 @@ def settle(args: argparse.Namespace) -> None:
         args.scene = legacy
         new = spelling.split()[0] + (" FRAME" if args.legacy_frame else "") + " --scene FILE"
         usage_note(f"'{spelling}' is the old spelling; write '{new}'")
-    if "scene" in args and args.scene is None and not getattr(args, "files", None):
+    if "scene" in args and args.scene is None and not (getattr(args, "files", None) or getattr(args, "file", None)):
         args.scene = default_scene(create=getattr(args, "creates", False))
 
 

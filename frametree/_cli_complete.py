@@ -69,8 +69,8 @@ def _subparsers(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentP
     return {}
 
 
-def _frames(words: list[str]) -> list[str]:
-    """The frame names of the scene the line names (none when it names none that loads)."""
+def _names(words: list[str], *, joints: bool = False) -> list[str]:
+    """The frame names (or the joint names) of the scene the line names (none when none loads)."""
     from frametree._cli_args import SCENE_ENV, SCENE_HERE
 
     path = None
@@ -90,11 +90,11 @@ def _frames(words: list[str]) -> list[str]:
         tree = ft.load_scene(os.path.expanduser(path))
     except Exception:  # a half-typed name, a broken file: nothing to offer, never an error at TAB
         return []
-    return [*tree, *tree.joints()]
+    return list(tree.joints()) if joints else list(tree)
 
 
-def _candidates(parser: argparse.ArgumentParser, words: list[str]) -> list[str]:
-    """What may come at the last of ``words`` (the word being typed, maybe empty)."""
+def _candidates(parser: argparse.ArgumentParser, words: list[str], line: list[str]) -> list[str]:
+    """What may come at the last of ``words`` (the word being typed, maybe empty); ``line``: every word."""
     commands = _subparsers(parser)
     current = words[-1] if words else ""
     if len(words) <= 1:
@@ -111,15 +111,18 @@ def _candidates(parser: argparse.ArgumentParser, words: list[str]) -> list[str]:
         if previous in _FILE_FLAGS:
             return ["__files__"]
         if previous in _FRAME_FLAGS:
-            return [f for f in _frames(words) if f.startswith(current)]
+            return [f for f in _names(line) if f.startswith(current)]
         if previous == "--joint":
-            return [f"{j}=" for j in _frames(words) if f"{j}=".startswith(current)]
+            return [f"{j}=" for j in _names(line, joints=True) if f"{j}=".startswith(current)]
         return []
     if current.startswith("-"):
         return [flag for flag in flags if flag.startswith("--") and flag.startswith(current)]
     positionals = [a for a in command._actions if not a.option_strings and a.help is not argparse.SUPPRESS]
+    choices = [str(c) for a in positionals if a.choices for c in a.choices]
+    if choices:
+        return [c for c in choices if c.startswith(current)]
     if any(a.dest in ("frame", "frames") for a in positionals):
-        return [f for f in _frames(words) if f.startswith(current)]
+        return [f for f in _names(line) if f.startswith(current)]
     return ["__files__"] if positionals else []
 
 
@@ -129,9 +132,9 @@ def complete(parser: argparse.ArgumentParser, argv: list[str]) -> int:
         index = int(argv[0])
     except (IndexError, ValueError):
         return 2
-    words = argv[1:index + 1]
-    words += [""] * (index - len(words))  # the cursor past the last word: a new, empty one
-    for candidate in _candidates(parser, words):
+    line = argv[1:]
+    line += [""] * (index - len(line))  # the cursor past the last word: a new, empty one
+    for candidate in _candidates(parser, line[:index], line):
         print(candidate)
     sys.stdout.flush()
     return 0

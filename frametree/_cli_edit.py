@@ -47,19 +47,31 @@ def _flow_value(key: str, text: str) -> str:
     return stripped
 
 
-def _parsed(body: dict[str, str], unit: str) -> tuple[str | None, ft.Transform, object]:
-    """``parse_frame`` of the flags' body; a problem names the flag whose value it is in."""
-    keys = list(body)
+def _parsed(body: dict[str, str], unit: str, typed: list[str]) -> tuple[str | None, ft.Transform, object]:
+    """``parse_frame`` of the flags' body; a problem names the flag whose value it is in.
+
+    ``typed`` are the keys whose values the user typed as YAML: a problem in the whole body
+    is looked for in each of them alone first (a syntax error's line may be the next one).
+    """
+    def flagged(key: str | None, problems: list[ft.Problem]) -> str:
+        given = f" {body[key]!r}" if key in body else ""
+        return "; ".join(dict.fromkeys(f"{_flag(key)}{given}: {p.message}" if key else p.message for p in problems))
+
     try:
         return ft.parse_frame("\n".join(f"{key}: {value}" for key, value in body.items()), angle_unit=unit)
     except ft.SceneError as exc:
-        lines = []
+        for key in typed:
+            try:
+                ft.parse_frame(f"{key}: {body[key]}", angle_unit=unit)
+            except ft.SceneError as alone:
+                raise UsageError(flagged(key, alone.problems)) from None
+        keys = list(body)
+        located = {}
         for problem in exc.problems:
-            key = (problem.location[0] if problem.location else
+            key = (str(problem.location[0]) if problem.location else
                    keys[problem.line - 1] if problem.line is not None and 0 < problem.line <= len(keys) else None)
-            given = f" {body[key]!r}" if key in body else ""
-            lines.append(f"{_flag(str(key))}{given}: {problem.message}" if key is not None else problem.message)
-        raise UsageError("; ".join(dict.fromkeys(lines))) from None
+            located.setdefault(key, []).append(problem)
+        raise UsageError("; ".join(flagged(key, problems) for key, problems in located.items())) from None
 
 
 def _retried(command: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
@@ -88,7 +100,9 @@ def _cmd_init(args: argparse.Namespace) -> int:
     if args.root:
         tree.add_frame(args.root)
     with ft.SceneFile.lock(path):
-        ft.SceneFile.new(path, tree, angle_unit=args.units or "deg").save(overwrite=args.force)
+        if args.force and os.path.lexists(path):
+            os.unlink(path)  # started again on purpose: whatever it held (even a broken file) goes
+        ft.save_scene(tree, path, angle_unit=args.units or "deg")
     root = f", root {args.root!r}" if args.root else ""
     print(f"created {path}: a scene in {args.length} and {args.units or 'deg'}{root}; add frames with "
           f"frametree set FRAME --parent {args.root or 'P'} --translation X Y Z --scene {path}")
@@ -149,7 +163,8 @@ def _cmd_set(args: argparse.Namespace) -> int:
             body["rotation"] = json.dumps({"wxyz": edge.rotation.tolist()})  # keep how it is turned
         if "metadata" not in body:
             body["metadata"] = json.dumps(tree.metadata(args.frame))
-    parent, tf_parent_frame, metadata = _parsed(body, args.units or scene.angle_unit)
+    typed = [key for key in _YAML_FLAGS if getattr(args, key) is not None]
+    parent, tf_parent_frame, metadata = _parsed(body, args.units or scene.angle_unit, typed)
     if pose_keys or args.at is not None or args.static:
         line = _keyframes.set_pose(scene, args, parent, tf_parent_frame, metadata)
         if line is not None:

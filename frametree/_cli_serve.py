@@ -1,38 +1,80 @@
 """``frametree serve``: the HTTP service over a scene file, optionally bridged to a zenoh bus.
 
-``_cli.py`` registers it with one call and maps its errors to exit codes, as for every
-command: ``ServeError`` (the service or the bus could not start listening) is exit 5.
+A scene file that does not exist yet is started empty. The address is tried before
+anything else, so a port in use or an unknown host is one line, and the service's URLs
+(the viewer, the API) are printed once it is free. ``_cli.py`` registers the command
+with one call and maps its errors to exit codes, as for every command: ``ServeError``
+(the service or the bus could not start listening) is exit 5.
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
 import math
 import os
+import socket
+import sys
 from typing import Any
 
 import frametree as ft
+from frametree._cli_args import add_scene
 
 __all__ = ["ServeError", "add_command"]
 
 
 class ServeError(Exception):
-    """``serve`` could not start listening; the message says why (empty when uvicorn said it)."""
+    """``serve`` could not start listening; the message says why."""
+
+
+def _check_address(host: str, port: int) -> None:
+    """Bind ``host:port`` once, as uvicorn will (``SO_REUSEADDR``), so a busy port is one clear line."""
+    try:
+        infos = socket.getaddrinfo(host or None, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
+    except socket.gaierror as exc:
+        raise ServeError(f"--host {host}: cannot resolve it ({exc.strerror}); expected an address or a "
+                         "known host name, e.g. --host 127.0.0.1") from None
+    family, kind, proto, _, address = infos[0]
+    with socket.socket(family, kind, proto) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind(address)
+        except OSError as exc:
+            if exc.errno == errno.EADDRINUSE:
+                raise ServeError(f"--port {port}: address already in use on {host} (another server?); pick a "
+                                 f"free one, e.g. --port {port + 1 if port < 65535 else 8000}") from None
+            raise ServeError(f"--host {host} --port {port}: cannot listen there: {exc.strerror}") from None
+
+
+def _urls(host: str, port: int) -> str:
+    """The service's addresses, for the line printed on start."""
+    shown = "127.0.0.1" if host in ("", "0.0.0.0") else "[::1]" if host == "::" else \
+        f"[{host}]" if ":" in host else host
+    base = f"http://{shown}:{port}"
+    return f"viewer {base}/  API {base}/frames, {base}/pose?frame=F&relative_to=R  health {base}/health"
 
 
 def _cmd_serve(args: argparse.Namespace) -> int:
     token = args.token if args.token is not None else os.environ.get("FRAMETREE_TOKEN") or None
+    if args.port:
+        _check_address(args.host, args.port)
+    if not os.path.lexists(args.scene):
+        ft.save_scene(ft.FrameTree(), args.scene)  # (under the lock, and only if no file appeared meanwhile)
+        print(f"created {args.scene}: an empty scene (add frames with PUT /frames/NAME or frametree set)")
     options = _zenoh_options(args)
     try:
         bus = ft.Bus(**options) if options is not None else None
     except ft.FrameTreeError as exc:  # a bad endpoint, a port in use: the bus cannot listen
         raise ServeError(str(exc)) from None
+    where = _urls(args.host, args.port) if args.port else "on a port the system chooses (uvicorn says which)"
+    print(f"serving {args.scene}: {where}", flush=True)
+    sys.stdout.flush()
     try:
         ft.serve(args.scene, host=args.host, port=args.port, token=token, token_reads=args.token_reads,
                  allow_hosts=args.allow_host, history=args.history, bus=bus)
     except SystemExit as exc:  # uvicorn exits when it cannot bind; it has said why on stderr
         if exc.code not in (None, 0):
-            raise ServeError("") from None
+            raise ServeError(f"could not listen on {args.host}:{args.port} (the reason is above)") from None
     finally:
         if bus is not None:
             bus.close()
@@ -76,8 +118,10 @@ def _token(text: str) -> str:
 
 def add_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Add ``serve`` to the CLI's subcommands."""
-    p = sub.add_parser("serve", help="serve a scene file over HTTP")
-    p.add_argument("--scene", required=True, metavar="FILE")
+    p = sub.add_parser("serve", help="serve a scene file over HTTP (a new file starts empty)", description=(
+        "Serve the scene file over HTTP: the viewer at /, the API (/frames, /pose, /events, ...) beside it. "
+        "Writes are saved into the file. A file that does not exist yet is started empty."))
+    add_scene(p, verb="serves")
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=_port, default=8000)
     p.add_argument("--token", type=_token, help="bearer token required for writes (default: $FRAMETREE_TOKEN)")
