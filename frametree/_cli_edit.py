@@ -62,7 +62,7 @@ def _parsed(body: dict[str, str], unit: str, typed: list[str]) -> tuple[str | No
     except ft.SceneError as exc:
         for key in typed:
             try:
-                ft.parse_frame(f"{key}: {body[key]}", angle_unit=unit)
+                ft.parse_frame(f"parent: p\n{key}: {body[key]}", angle_unit=unit)  # (a parent: a pose is allowed)
             except ft.SceneError as alone:
                 raise UsageError(flagged(key, alone.problems)) from None
         keys = list(body)

@@ -138,9 +138,9 @@ def test_ten_thousand_frames_thin_their_labels() -> None:
 
 def test_cli_writes_png_and_svg(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     png, svg = tmp_path / "arm.png", tmp_path / "arm.svg"
-    assert main(["plot", str(ARM), "-o", str(png)]) == 0
+    assert main(["plot", "--scene", str(ARM), "-o", str(png)]) == 0
     assert capsys.readouterr().out == f"{png}: 12 frames in world\n"
-    assert main(["plot", str(ARM), "--in", "tool0", "-o", str(svg)]) == 0
+    assert main(["plot", "--scene", str(ARM), "--in", "tool0", "-o", str(svg)]) == 0
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "<svg" in svg.read_text()[:1000]
     from matplotlib.image import imread
@@ -154,22 +154,22 @@ def test_cli_writes_png_and_svg(tmp_path: Path, capsys: pytest.CaptureFixture[st
 @pytest.mark.parametrize("suffix", [".png", ".svg"])
 def test_cli_gives_the_same_bytes_for_the_same_scene(tmp_path: Path, suffix: str) -> None:
     one, two = tmp_path / f"one{suffix}", tmp_path / f"two{suffix}"
-    assert main(["plot", str(ARM), "-o", str(one)]) == 0
-    assert main(["plot", str(ARM), "-o", str(two)]) == 0
+    assert main(["plot", "--scene", str(ARM), "-o", str(one)]) == 0
+    assert main(["plot", "--scene", str(ARM), "-o", str(two)]) == 0
     assert one.read_bytes() == two.read_bytes()
 
 
 def test_cli_default_output_is_the_scene_name(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.chdir(tmp_path)
-    assert main(["plot", str(ARM)]) == 0
+    assert main(["plot", "--scene", str(ARM)]) == 0
     assert (tmp_path / "robot_arm.png").exists()
 
 
 def test_cli_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["plot", str(ARM), "--frames", "nope", "-o", str(tmp_path / "x.png")]) == 4
+    assert main(["plot", "--scene", str(ARM), "--frames", "nope", "-o", str(tmp_path / "x.png")]) == 4
     assert "unknown frame 'nope'" in capsys.readouterr().err
     with pytest.raises(SystemExit) as exc:
-        main(["plot", str(ARM), "-o", str(tmp_path / "x.jpg")])
+        main(["plot", "--scene", str(ARM), "-o", str(tmp_path / "x.jpg")])
     assert exc.value.code == 2
     assert "expected a file name ending in .png, .svg or .pdf" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())
@@ -178,7 +178,7 @@ def test_cli_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
 def test_missing_matplotlib_is_one_line_and_exit_6(tmp_path: Path) -> None:
     code = ("import sys; sys.modules['matplotlib'] = None\n"
             "from frametree._cli import main\n"
-            f"sys.exit(main(['plot', {str(ARM)!r}, '-o', {str(tmp_path / 'x.png')!r}]))")
+            f"sys.exit(main(['plot', '--scene', {str(ARM)!r}, '-o', {str(tmp_path / 'x.png')!r}]))")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert done.returncode == 6
     assert done.stdout == ""
@@ -229,9 +229,9 @@ def test_without_at_moving_frames_are_drawn_at_the_latest_common_time() -> None:
 
 def test_cli_at(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     png = tmp_path / "t.png"
-    assert main(["plot", str(TURNTABLE), "--at", "1", "-o", str(png)]) == 0
+    assert main(["plot", "--scene", str(TURNTABLE), "--at", "1", "-o", str(png)]) == 0
     assert capsys.readouterr().out == f"{png}: 6 frames in room at t=1 s\n"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert main(["plot", str(TURNTABLE), "--at", "3", "-o", str(png)]) != 0  # after the last keyframe
+    assert main(["plot", "--scene", str(TURNTABLE), "--at", "3", "-o", str(png)]) != 0  # after the last keyframe
     err = capsys.readouterr().err
     assert "t=3" in err and "Traceback" not in err
