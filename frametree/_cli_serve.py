@@ -13,7 +13,6 @@ import argparse
 import errno
 import math
 import os
-import socket
 import sys
 from typing import Any
 
@@ -29,6 +28,8 @@ class ServeError(Exception):
 
 def _check_address(host: str, port: int) -> None:
     """Bind ``host:port`` once, as uvicorn will (``SO_REUSEADDR``), so a busy port is one clear line."""
+    import socket  # (here: 8 ms that no other command should pay)
+
     try:
         infos = socket.getaddrinfo(host or None, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
     except socket.gaierror as exc:

@@ -164,7 +164,7 @@ def test_the_cli_refuses_a_long_name_and_leaves_the_file_loadable(tmp_path):
 
     path = tmp_path / "s.yaml"
     path.write_text("frametree: 1\nframes:\n  scene: {}\n")
-    run = subprocess.run([sys.executable, "-m", "frametree", "set", str(path), "a" * 2000, "--parent", "scene"],
+    run = subprocess.run([sys.executable, "-m", "frametree", "set", "a" * 2000, "--scene", str(path), "--parent", "scene"],
                          capture_output=True, text=True, timeout=60)
     assert run.returncode != 0 and f"expected at most {MAX} characters" in run.stderr
     assert len(run.stderr.splitlines()) == 1

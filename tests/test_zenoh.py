@@ -94,7 +94,7 @@ def test_serve_with_a_bad_endpoint_says_so_in_one_line(tmp_path) -> None:
                            str(free_port()), "--zenoh-listen", "tcp/nowhere"], capture_output=True, text=True,
                           timeout=60)
     assert done.returncode == 5
-    assert done.stderr.strip().splitlines() == ["frametree: zenoh: could not open a session: invalid socket address"]
+    assert done.stderr.strip().splitlines() == ["frametree serve: zenoh: could not open a session: invalid socket address"]
 
 
 def test_key_expressions_and_payloads_are_the_documented_ones() -> None:
