@@ -83,7 +83,7 @@ def _mermaid_label(text: str) -> str:
 def _cmd_graph(args: argparse.Namespace) -> int:
     tree = ft.load_scene(args.scene)
     names = list(tree)
-    edges = [(tree.parent(name), name) for name in names if tree.parent(name) is not None]
+    edges = [(parent, name) for name in names if (parent := tree.parent(name)) is not None]
     if args.format == "dot":
         lines = ["digraph frames {", "  rankdir=TB;"]
         lines += [f"  {_dot_string(name)};" for name in names]

@@ -85,10 +85,12 @@ def _joint_pair(text: str) -> tuple[str, float]:
 
 def add_joints(p: argparse.ArgumentParser, what: str) -> None:
     """``--joint NAME=VALUE`` (repeatable) and ``--clamp``."""
-    p.add_argument("--joint", dest="joints", type=_joint_pair, action="append", default=[], metavar="NAME=VALUE",
+    p.add_argument("--joint", dest="joints", type=_joint_pair, action="append", default=[],
+                   metavar="NAME=VALUE",
                    help=f"{what}: a joint (by its name, or the name of the frame it moves) at VALUE, an angle "
                         "in --units or a length for a prismatic joint (repeatable)")
-    p.add_argument("--clamp", action="store_true", help="stop a --joint value at the joint's limits instead of refusing it")
+    p.add_argument("--clamp", action="store_true",
+                   help="stop a --joint value at the joint's limits instead of refusing it")
 
 
 def usage_note(text: str) -> None:
@@ -111,7 +113,7 @@ def settle(args: argparse.Namespace) -> None:
         if args.scene is not None:
             raise UsageError(f"{args.command}: the scene file is given twice; name it once, with --scene FILE")
         args.scene = legacy
-        new = spelling.split()[0] + (" FRAME" if args.legacy_frame else "") + " --scene FILE"
+        new = str(spelling).split()[0] + (" FRAME" if args.legacy_frame else "") + " --scene FILE"
         usage_note(f"'{spelling}' is the old spelling; write '{new}'")
     if "scene" in args and args.scene is None and not (getattr(args, "files", None) or getattr(args, "file", None)):
         args.scene = default_scene(create=getattr(args, "creates", False))
@@ -128,12 +130,13 @@ def default_scene(*, create: bool = False) -> str:
                      f"{SCENE_HERE} is; 'frametree init' starts one)")
 
 
-def _find_joint(tree: ft.FrameTree, name: str) -> ft.Joint:
+def _find_joint(tree: ft.FrameTree, name: str) -> tuple[str, ft.Joint]:
+    """The frame and the joint ``--joint NAME=...`` names (by the joint's name or by its frame's)."""
     by_name = tree.joints()
-    if name in by_name:
-        return tree.joint(by_name[name])
-    if name in tree and tree.joint(name) is not None:
-        return tree.joint(name)
+    frame = by_name.get(name, name)
+    joint = tree.joint(frame) if frame in tree else None
+    if joint is not None:
+        return frame, joint
     known = [*by_name, *by_name.values()]
     close = difflib.get_close_matches(name, known, n=1)
     hint = f" (did you mean {close[0]!r}?)" if close else ""
@@ -151,20 +154,20 @@ def joint_positions(tree: ft.FrameTree, pairs: list[tuple[str, float]], *, unit:
     """
     out: dict[str, float] = {}
     for name, value in pairs:
-        joint = _find_joint(tree, name)
+        frame, joint = _find_joint(tree, name)
         flag = f"--joint {name}={value:g}"
-        frame = tree.joints()[joint.name]
+        key = joint.name or frame
         if joint.type == "fixed":
-            raise ft.FrameTreeError(f"{flag}: joint {joint.name!r} is fixed: it has no position to set")
+            raise ft.FrameTreeError(f"{flag}: joint {key!r} is fixed: it has no position to set")
         if joint.mimic is not None:
-            raise ft.FrameTreeError(f"{flag}: joint {joint.name!r} follows {joint.mimic.joint!r} (mimic): "
+            raise ft.FrameTreeError(f"{flag}: joint {key!r} follows {joint.mimic.joint!r} (mimic): "
                                     f"give --joint {joint.mimic.joint}=VALUE instead")
         if tree.is_dynamic(frame) != moving:
-            raise ft.FrameTreeError(f"{flag}: joint {joint.name!r} moves (it has keyframes): give the time with "
+            raise ft.FrameTreeError(f"{flag}: joint {key!r} moves (it has keyframes): give the time with "
                                     "--at T" if not moving else
-                                    f"{flag}: joint {joint.name!r} is static: drop --at (a keyframe needs a moving joint)")
-        if joint.name in out:
-            raise UsageError(f"{flag}: joint {joint.name!r} is given twice")
+                                    f"{flag}: joint {key!r} is static: drop --at (a keyframe needs a moving joint)")
+        if key in out:
+            raise UsageError(f"{flag}: joint {key!r} is given twice")
         turns = joint.type in ("revolute", "continuous")
         position = math.radians(value) if turns and unit == "deg" else value
         if joint.limits is not None:
@@ -176,7 +179,7 @@ def joint_positions(tree: ft.FrameTree, pairs: list[tuple[str, float]], *, unit:
                 scale = math.degrees if turns and unit == "deg" else float
                 raise ft.FrameTreeError(f"{flag}: expected a position within the joint's limits, {scale(low):g} to "
                                         f"{scale(high):g} {shown}; pass --clamp to stop at the nearest limit")
-        out[joint.name] = position
+        out[key] = position
     return out
 
 

@@ -53,22 +53,22 @@ def _parsed(body: dict[str, str], unit: str, typed: list[str]) -> tuple[str | No
     ``typed`` are the keys whose values the user typed as YAML: a problem in the whole body
     is looked for in each of them alone first (a syntax error's line may be the next one).
     """
-    def flagged(key: str | None, problems: list[ft.Problem]) -> str:
+    def flagged(key: str | None, problems: list[ft.Problem]) -> str:  # (key None: not one flag's)
         given = f" {body[key]!r}" if key in body else ""
         return "; ".join(dict.fromkeys(f"{_flag(key)}{given}: {p.message}" if key else p.message for p in problems))
 
     try:
         return ft.parse_frame("\n".join(f"{key}: {value}" for key, value in body.items()), angle_unit=unit)
     except ft.SceneError as exc:
-        for key in typed:
+        for flag in typed:
             try:
-                ft.parse_frame(f"parent: p\n{key}: {body[key]}", angle_unit=unit)  # (a parent: a pose is allowed)
+                ft.parse_frame(f"parent: p\n{flag}: {body[flag]}", angle_unit=unit)  # (a parent: a pose is allowed)
             except ft.SceneError as alone:
-                raise UsageError(flagged(key, alone.problems)) from None
+                raise UsageError(flagged(flag, alone.problems)) from None
         keys = list(body)
-        located = {}
+        located: dict[str | None, list[ft.Problem]] = {}
         for problem in exc.problems:
-            key = (str(problem.location[0]) if problem.location else
+            key: str | None = (str(problem.location[0]) if problem.location else
                    keys[problem.line - 1] if problem.line is not None and 0 < problem.line <= len(keys) else None)
             located.setdefault(key, []).append(problem)
         raise UsageError("; ".join(flagged(key, problems) for key, problems in located.items())) from None

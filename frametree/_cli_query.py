@@ -170,10 +170,12 @@ def _path_data(tree: ft.FrameTree, frame: str, ref: str) -> tuple[tuple[float, f
     moving = [name for name in path if tree.parent(name) in on_path and tree.is_dynamic(name)]
     if not moving:
         return None, np.empty(0)
-    spans = [(name, tree.time_range(name)) for name in moving]
-    for name, span in spans:
+    spans: list[tuple[str, tuple[float, float]]] = []
+    for name in moving:
+        span = tree.time_range(name)
         if span is None:
             raise ft.ExtrapolationError(ft.ExtrapolationError.NO_DATA, name, tree.parent(name), None, None)
+        spans.append((name, span))
     first = max(span[0] for _, span in spans)
     last = min(span[1] for _, span in spans)
     if first > last:
@@ -192,8 +194,8 @@ def _sample_times(tree: ft.FrameTree, args: argparse.Namespace, ref: str) -> np.
     if span is None and (args.start is None or args.end is None or args.step is None):
         raise UsageError(f"{args.frame!r} in {ref!r} is static (no moving frame between them): give --from T0 "
                          "--to T1 --step DT for a table of times, or ask 'where'")
-    start = args.start if args.start is not None else span[0]
-    end = args.end if args.end is not None else span[1]
+    start: float = args.start if args.start is not None else span[0]  # type: ignore[index]
+    end: float = args.end if args.end is not None else span[1]  # type: ignore[index]
     if end < start:
         raise UsageError(f"expected --to >= --from, got --from {start:g} --to {end:g}")
     if span is not None and (start < span[0] or end > span[1]):
