@@ -271,12 +271,25 @@ def test_completion_offers_commands_flags_choices_and_the_scenes_frames() -> Non
         assert "__complete" in run("completion", shell).stdout
 
 
-@pytest.mark.skipif(shutil.which("bash") is None, reason="no bash here")
-def test_the_bash_script_completes_frame_names_through_the_cli(tmp_path: Path) -> None:
-    script = run("completion", "bash").stdout
-    shim = f'frametree() {{ {sys.executable} -m frametree "$@"; }}\n'
-    line = (f"{shim}{script}COMP_WORDS=(frametree where p --scene {SEED}); COMP_CWORD=2; _frametree\n"
-            'printf "%s\\n" "${COMPREPLY[@]}"\n')
-    proc = subprocess.run(["bash", "-c", line], capture_output=True, text=True, timeout=120,
-                          env={**os.environ})
-    assert proc.stdout.split() == ["prop"], proc.stderr
+_SHELL_RUNS = {  # each shell completing "frametree where prop --scene SEED --in <TAB>"
+    "bash": 'source {script}; COMP_WORDS=(frametree where prop --scene {seed} --in ""); COMP_CWORD=6; _frametree; '
+            'printf "%s\\n" "${{COMPREPLY[@]}}"',
+    "zsh": 'compdef() {{ : }}; compadd() {{ shift; print -l -- "$@" }}; source {script}; '
+           'words=(frametree where prop --scene {seed} --in ""); CURRENT=7; _frametree',
+    "fish": "source {script}; complete -C'frametree where prop --scene {seed} --in '",
+}
+
+
+@pytest.mark.parametrize("shell", sorted(_SHELL_RUNS))
+def test_each_shell_script_completes_frame_names_through_the_cli(tmp_path: Path, shell: str) -> None:
+    if shutil.which(shell) is None:
+        pytest.skip(f"no {shell} here")
+    shim = tmp_path / "frametree"  # the console script, for this Python and this checkout
+    shim.write_text(f'#!/bin/sh\nexec {sys.executable} -m frametree "$@"\n')
+    shim.chmod(0o755)
+    script = tmp_path / f"frametree.{shell}"
+    script.write_text(run("completion", shell).stdout)
+    env = {**os.environ, "PATH": f"{tmp_path}{os.pathsep}{os.environ['PATH']}"}
+    proc = subprocess.run([shell, "-c", _SHELL_RUNS[shell].format(script=script, seed=SEED)], capture_output=True,
+                          text=True, timeout=120, env=env)
+    assert sorted(proc.stdout.split()) == ["container", "prop", "scene"], (proc.stdout, proc.stderr)
