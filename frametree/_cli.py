@@ -35,7 +35,8 @@ One grammar for every command:
                  work, with a note on stderr
   --in REF       the frame poses are expressed in (default: the frame's root)
   --at T         the time in seconds, for moving frames and joints
-  --units U      deg or rad: the unit of angles typed on the line (default: the file's)
+  --units U      deg or rad: the unit of angles typed on the line (default:
+                 the file's)
   --joint N=V    a joint's position, by joint name or by the frame it moves
                  (repeatable); --clamp stops a value at the joint's limits
   --format F     the format of what the command prints or writes (import: of the
