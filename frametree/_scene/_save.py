@@ -13,8 +13,8 @@ What changed is read from ``tree.changed_since(version)``. Each frame it names i
 compared with what the file holds (parent, dual quaternion, metadata), so a value set
 back to what it was is not rewritten. Writes are atomic (``_atomic``).
 
-Writers take the file's lock (``_lock``: ``.NAME.lock`` beside it) and, holding it,
-compare the hash of the file's bytes with the hash of the bytes last read or written
+Writers take the file's lock (``_lock``: ``flock`` on its folder, no file beside it)
+and, holding it, compare the hash of the file's bytes with the hash of the bytes last read or written
 just before the rename: a file someone else changed is never written over
 (``SceneChangedError``). ``SceneFile.edit`` and ``save_scene`` hold the lock from the
 read to the rename. A save that would make the file larger than the load limit
@@ -277,7 +277,7 @@ class SceneFile:
     def lock(path: str | os.PathLike[str]) -> AbstractContextManager[None]:
         """``with SceneFile.lock(path):`` holds the writers' lock of ``path``.
 
-        The lock is ``fcntl.flock`` on ``.NAME.lock`` beside the file; every frametree
+        The lock is ``fcntl.flock`` on the file's folder (no lock file); every frametree
         writer takes it for its check and rename, and a thread holding it may take it
         again (so ``open``, edit and ``save`` inside run with no other frametree writer
         in between). ``TimeoutError`` after 30 s of waiting.
@@ -291,7 +291,7 @@ class SceneFile:
 
     @staticmethod
     def last_saved_digest(path: str | os.PathLike[str]) -> str | None:
-        """The ``digest`` of what a frametree writer last saved to ``path`` (noted in its lock file).
+        """The ``digest`` of what a frametree writer last saved to ``path`` (``user.frametree.saved``).
 
         A file whose bytes have this hash is a whole save, not one some other program
         is still writing.
