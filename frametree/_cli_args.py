@@ -113,8 +113,9 @@ def settle(args: argparse.Namespace) -> None:
         if args.scene is not None:
             raise UsageError(f"{args.command}: the scene file is given twice; name it once, with --scene FILE")
         args.scene = legacy
-        new = str(spelling).split()[0] + (" FRAME" if args.legacy_frame else "") + " --scene FILE"
-        usage_note(f"'{spelling}' is the old spelling; write '{new}'")
+        command, frame = str(spelling).split()[0], " FRAME" if args.legacy_frame and args.frame else ""
+        old = f"{command} FILE{frame}"
+        usage_note(f"'{old}' is the old spelling; write '{command}{frame} --scene FILE'")
     if "scene" in args and args.scene is None and not (getattr(args, "files", None) or getattr(args, "file", None)):
         args.scene = default_scene(create=getattr(args, "creates", False))
 
