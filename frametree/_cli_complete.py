@@ -62,7 +62,9 @@ def script(shell: str) -> str:
     return {"bash": _BASH, "zsh": _ZSH, "fish": _FISH}[shell]
 
 
-def _subparsers(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
+def subcommands(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
+    """The parser's subcommands by name, in the order they were added (the completion's
+    and the documentation's one reading of argparse's subparsers, which it keeps nowhere public)."""
     for action in parser._actions:
         if isinstance(action, argparse._SubParsersAction):
             return dict(action.choices)
@@ -95,7 +97,7 @@ def _names(words: list[str], *, joints: bool = False) -> list[str]:
 
 def _candidates(parser: argparse.ArgumentParser, words: list[str], line: list[str]) -> list[str]:
     """What may come at the last of ``words`` (the word being typed, maybe empty); ``line``: every word."""
-    commands = _subparsers(parser)
+    commands = subcommands(parser)
     current = words[-1] if words else ""
     if len(words) <= 1:
         return [c for c in commands if c.startswith(current)] if not current.startswith("-") else ["--help", "--version"]

@@ -20,6 +20,7 @@ import pytest
 
 import frametree
 from frametree._cli import _parser
+from frametree._cli_complete import subcommands
 
 ROOT = Path(__file__).resolve().parents[1]
 CLOSED = "http://127.0.0.1:9"  # the discard port: nothing listens there
@@ -57,9 +58,7 @@ def test_no_page_loads_anything_from_another_site(site: tuple[Path, str]) -> Non
 
 
 def _subcommands() -> dict[str, argparse.ArgumentParser]:
-    parser = _parser()
-    return next(dict(action.choices) for action in parser._actions
-                if isinstance(action, argparse._SubParsersAction))
+    return subcommands(_parser())
 
 
 def test_the_cli_reference_holds_every_command_and_flag(site: tuple[Path, str]) -> None:

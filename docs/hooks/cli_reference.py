@@ -16,14 +16,6 @@ MARKER = "<!-- frametree-cli-reference -->"
 WIDTH = "100"
 
 
-def _commands(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
-    """The parser's subcommands by name, in the order they were added."""
-    for action in parser._actions:  # argparse keeps its subparsers action here and nowhere public
-        if isinstance(action, argparse._SubParsersAction):
-            return dict(action.choices)
-    return {}
-
-
 def _helps(parser: argparse.ArgumentParser) -> dict[str, str]:
     """Each subcommand's one-line ``help=``, as the top-level ``--help`` lists it."""
     for action in parser._actions:
@@ -35,6 +27,7 @@ def _helps(parser: argparse.ArgumentParser) -> dict[str, str]:
 def reference() -> str:
     """The markdown of every command's help, top level first."""
     from frametree._cli import _parser
+    from frametree._cli_complete import subcommands
 
     saved = os.environ.get("COLUMNS")
     os.environ["COLUMNS"] = WIDTH  # argparse wraps at the terminal's width; fix it for the page
@@ -42,7 +35,7 @@ def reference() -> str:
         parser = _parser()
         helps = _helps(parser)
         parts = ["## frametree", "", "```text", parser.format_help().rstrip(), "```", ""]
-        for name, sub in _commands(parser).items():
+        for name, sub in subcommands(parser).items():
             summary = helps.get(name, "").rstrip(".")
             parts += [f"## frametree {name}", "", summary[:1].upper() + summary[1:] + ".", "",
                       "```text", sub.format_help().rstrip(), "```", ""]
