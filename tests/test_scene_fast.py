@@ -333,3 +333,84 @@ def test_a_saved_tree_with_big_numbers_takes_the_column_reader() -> None:
     assert "e+20" in text
     assert _by_columns(text) is not None
     _same_load(text)
+
+
+# ---------------------------------------------------------------- characters the fast path must hand over
+def _outcome(text: str, try_fast: bool) -> tuple[object, ...]:
+    """What loading ``text`` gives: the frames, or the located problems."""
+    try:
+        loaded = load_text(text, "s.yaml", try_fast=try_fast)
+    except frametree.SceneError as exc:
+        return ("refused", [(p.line, p.column, p.message) for p in exc.problems])
+    return ("loaded", loaded.names, loaded.parents, loaded.transforms._dq.tolist(), loaded.metadata)
+
+
+# Line breaks some reader keeps (YAML 1.2 breaks lines at "\r"; libyaml at the other three too),
+# and characters YAML forbids anywhere, comments included.
+_BREAKS = ["\r", "\x85", "\u2028", "\u2029"]
+_FORBIDDEN = ["\x00", "\x07", "\x0b", "\x0c", "\x1b", "\x7f", "\x80", "\ufffe", "\ud800"]
+
+
+def test_a_lone_carriage_return_ends_a_comment_on_every_path() -> None:
+    """``\\r`` ends the comment, so the rotation after it is read: 90 degrees about z."""
+    text = ("frametree: 1\nframes:\n  w:\n  a:\n    parent: w\n"
+            "    translation: [1, 2, 3]  # note\r    rotation: {rpy: [0, 0, 90]}\n")
+    assert fast_frames(text) is None
+    tree = frametree.loads_scene(text, source="s.yaml")
+    want = np.eye(4)
+    want[:3, :3] = [[0, -1, 0], [1, 0, 0], [0, 0, 1]]  # a quarter turn about z, as a matrix
+    want[:3, 3] = [1, 2, 3]
+    np.testing.assert_allclose(tree.pose("a", relative_to="w").as_matrix(), want, atol=1e-12)
+
+
+@pytest.mark.parametrize("char", _BREAKS + _FORBIDDEN + ["\ufeff"])
+def test_a_comment_with_a_character_the_subset_does_not_hold_is_handed_over(char: str) -> None:
+    text = (f"frametree: 1\nframes:\n  w:\n  a:\n    parent: w\n"
+            f"    translation: [1, 2, 3]  # note{char}    rotation: {{rpy: [0, 0, 90]}}\n  # end{char}\n")
+    assert fast_frames(text) is None
+    assert parse_subset(text) is None
+    assert _outcome(text, True) == _outcome(text, False)
+
+
+@pytest.mark.parametrize("char", _FORBIDDEN)
+def test_a_control_character_in_a_comment_is_refused_where_it_is(char: str) -> None:
+    text = "frametree: 1\nframes:\n  w:\n  a:\n    parent: w\n    translation: [1, 2, 3]  # n" + char + "te\n"
+    with pytest.raises(frametree.SceneError) as info:
+        frametree.loads_scene(text, source="s.yaml")
+    (problem,) = info.value.problems
+    assert (problem.file, problem.line, problem.column) == ("s.yaml", 6, 32), problem
+
+
+_ODD = st.sampled_from(_BREAKS + _FORBIDDEN + ["\ufeff", "\t", "\xa0", "\u00b0", "\U0001f600", " ", "#", ":"])
+_SKELETON = ("frametree: 1{c0}\nframes:{c1}\n  w:{c2}\n  a:\n    parent: w{c3}\n    translation: [1, 2, {v0}3]{c4}\n"
+             "    rotation: {{rpy: [0, 0, 90{v1}]}}{c5}\n    metadata: {{mesh: a{v2}.obj}}{c6}\n{c7}")
+
+
+@st.composite
+def _odd_scenes(draw: st.DrawFn) -> str:
+    """A valid scene with odd characters in some of its comments and values."""
+    slots = {}
+    for slot in ("c0", "c1", "c2", "c3", "c4", "c5", "c6", "c7"):
+        comment = draw(st.sampled_from(["", "", "  # c", " #"]))
+        if comment or slot == "c7":
+            comment += "".join(draw(st.lists(st.one_of(_ODD, st.sampled_from("ab ")), max_size=4)))
+        if slot == "c7" and comment:
+            comment = "# " + comment
+        slots[slot] = comment
+    for slot in ("v0", "v1", "v2"):
+        slots[slot] = draw(st.sampled_from(["", "", "", "x"])) if slot == "v2" else ""
+        if draw(st.integers(0, 4)) == 0:
+            slots[slot] += draw(_ODD)
+    return _SKELETON.format(**slots)
+
+
+@settings(max_examples=600, deadline=None)
+@given(_odd_scenes())
+def test_fast_and_careful_paths_agree_on_odd_characters(text: str) -> None:
+    """Whatever the fast path reads, it reads as the careful path does; the rest it hands over."""
+    fast = fast_frames(text)
+    careful = _outcome(text, False)
+    if fast is not None:
+        assert careful[0] == "loaded", f"the fast path read a text the careful path refuses: {text!r}"
+        _same_load(text)
+    assert _outcome(text, True) == careful, repr(text)

@@ -7,9 +7,13 @@ YAML 1.2 and JSON agree once the words are quoted, so this module
 
 1. refuses (returns ``None``) any text that uses anything else: quotes, anchors and
    aliases (``&``, ``*``), tags, block scalars, block sequences, ``%`` directives,
-   ``---``, tabs, ``\\r``, ``true``/``false``, a ``:`` not followed by a space, a value
+   ``---``, tabs, ``true``/``false``, a ``:`` not followed by a space, a value
    that spans lines, a word with spaces, or numbers JSON would read differently
-   (``010``, ``+1``, ``.5``, ``0x1F``, ``.inf``: their JSON reading fails);
+   (``010``, ``+1``, ``.5``, ``0x1F``, ``.inf``: their JSON reading fails); and, anywhere
+   in the text, comments included, a character that is not printable YAML (controls
+   such as ``\\x00``, ``\\x1b``, ``\\x7f``, ``\\x80``, surrogates, ``\\ufffe``) or that
+   some reader takes for a line break where this path does not (``\\r``, ``\\x85``,
+   ``\\u2028``, ``\\u2029``), or a byte order mark;
 2. turns the whole text into one JSON document and reads it with one ``json.loads``
    call: the lines are cut by one regular expression, the block structure is taken
    from the indentation in bulk (numpy; line by line only where the indentation is
@@ -48,6 +52,11 @@ _CONSTANT = re.compile(r"(?<![\w./-])(?:true|True|TRUE|false|False|FALSE|Null|NU
 _LINES = re.compile(r"^(?:( *)([A-Za-z_/][\w./-]*):(?:([ ]+)([^#\n]*))?(?:[ ]+#[^\n]*)?| *(?:#[^\n]*)?)$",
                     re.MULTILINE | re.ASCII)
 MAX_DEPTH = 32  # levels of block mappings, and openings per flow value: far below _nesting's limit
+# The characters a text in the subset may hold: tab, line feed, printable ASCII and the printable
+# non-ASCII characters that no reader takes for a line break (not U+0085, U+2028, U+2029), less
+# the byte order mark. Values are ASCII (``_quoted``), so the others can only be in comments.
+_PRINTABLE_ASCII = bytes(range(0x20, 0x7F)) + b"\t\n"
+_NOT_PRINTABLE = re.compile("[^\t\n -~\xa0-\u2027\u202a-\ud7ff\ue000-\ufefe\uff00-\ufffd\U00010000-\U0010ffff]")
 
 
 class Refuse(Exception):
@@ -80,7 +89,13 @@ KeyLines = tuple[np.ndarray, tuple[str, ...], list[str]]
 
 def key_lines(text: str) -> KeyLines:
     """The key lines of ``text``, refusing (``Refuse``) unless every line matches ``_LINES``
-    (one ``findall``) and no key is a word YAML reads as other than a string."""
+    (one ``findall``), no key is a word YAML reads as other than a string, and every
+    character is one the subset may hold (``_PRINTABLE_ASCII``, ``_NOT_PRINTABLE``)."""
+    if text.isascii():
+        if text.encode("ascii").translate(None, _PRINTABLE_ASCII):
+            raise Refuse("a control character, or a line break other than a line feed")
+    elif _NOT_PRINTABLE.search(text):
+        raise Refuse("a character that is not printable, a line break other than a line feed, or a BOM")
     rows = _LINES.findall(text)
     if len(rows) != text.count("\n") + 1:
         raise Refuse("not 'key: value' lines")

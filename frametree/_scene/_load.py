@@ -4,9 +4,9 @@
 ``load_text`` first tries ``_fast`` (valid files of the common shapes, no YAML library);
 for anything else, two paths share the models (``_models``) and the bulk conversion (``_convert``):
 
-* the fast path parses with ruamel's C loader, validates the whole document with one
-  pydantic call, converts rotations in bulk and builds the tree with
-  ``FrameTree.from_frames``. Anything at all that goes wrong sends the text down
+* the fast path parses with ruamel's C loader (checked against YAML 1.2: ``_strict``),
+  validates the whole document with one pydantic call, converts rotations in bulk and
+  builds the tree with ``FrameTree.from_frames``. Anything at all that goes wrong sends the text down
 * the slow path, which re-parses keeping the position of every key and value
   (``_yaml.load_located``) and collects *every* problem: YAML syntax, duplicate keys,
   the version, each schema error, each bad rotation or matrix, unknown parents and
@@ -35,6 +35,7 @@ from ._yaml import (
     AliasLimitError,
     Located,
     alias_excess,
+    check_grammar,
     compose_fast,
     construct,
     load_located,
@@ -117,6 +118,7 @@ def _fast(text: str, max_alias_nodes: int, keep_node: bool) -> Loaded:
     data = construct(yaml, node)
     if "&" in text:
         alias_excess(data, max_alias_nodes)
+    check_grammar(text)  # YAML 1.2's word on what the C parser took (the aliases are bounded now)
     if not isinstance(data, dict) or type(data.get("frametree")) is not int:
         raise _Slow("not a scene")
     scene = SceneModel.model_validate(data, context=METADATA_CHECKED_LATER)  # from_frames checks it

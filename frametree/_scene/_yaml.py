@@ -6,7 +6,11 @@ strings, ``1e3`` is a float.
 * ``read_text`` reads a file (refusing it past ``max_bytes``) and decodes UTF-8.
 * ``compose_fast`` / ``construct`` are the happy path: ruamel's C parser
   (``YAML(typ="safe", pure=False)``) composes nodes, its safe constructor builds data;
-  text nested too deeply for it is refused first (``_nesting``).
+  text nested too deeply for it is refused first (``_nesting``), and so are the
+  characters YAML 1.2 reads otherwise (``_strict``). A text the C parser refuses is
+  composed by ruamel's pure-Python parser if it is YAML 1.2 (``_strict``: the C parser
+  is older). ``check_grammar`` then refuses, at its place, what YAML 1.2 refuses and
+  the C parser takes.
 * ``load_located`` is the error path: it composes the same nodes and converts them
   itself, recording the line and column of every key and value, reporting every
   duplicate key (not just the first) and refusing alias expansion past a limit
@@ -21,6 +25,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ruamel.yaml import YAML
+from ruamel.yaml.constructor import ConstructorError
 from ruamel.yaml.error import MarkedYAMLError, YAMLError
 from ruamel.yaml.nodes import MappingNode, ScalarNode, SequenceNode
 from ruamel.yaml.resolver import VersionedResolver
@@ -29,6 +34,7 @@ from .._errors import Problem
 from .._names import name_problem
 from ._nesting import NestingError, check_nesting
 from ._problems import bad_name, show
+from ._strict import YAML12Error, check_characters, check_grammar, pure_yaml
 from ._text import DEFAULT_MAX_ALIAS_NODES, DEFAULT_MAX_BYTES, read_text
 
 _MAP_TAG = "tag:yaml.org,2002:map"
@@ -40,7 +46,9 @@ __all__ = [
     "DEFAULT_MAX_BYTES",
     "AliasLimitError",
     "Located",
+    "YAML12Error",
     "alias_excess",
+    "check_grammar",
     "compose_fast",
     "construct",
     "load_located",
@@ -86,13 +94,28 @@ def new_yaml() -> YAML:
 
 
 def compose_fast(text: str) -> tuple[YAML, Any]:
-    """Compose ``text`` into nodes with the C parser (raises ruamel's errors as they come).
+    """Compose ``text`` into nodes with the C parser, or with the pure-Python one where
+    the C parser refuses YAML 1.2 (raises ruamel's errors, or ``YAML12Error``).
 
-    Text nested too deeply for the C parser's stack raises ``NestingError`` first.
+    Text nested too deeply for the C parser's stack raises ``NestingError`` first, and
+    characters YAML 1.2 reads otherwise (``_strict.check_characters``) ``YAML12Error``.
+    Where both parsers refuse, the C parser's error is raised, or the one YAML 1.2 gives
+    (``check_grammar``) when the text has no aliases to spell out.
     """
     check_nesting(text)
+    check_characters(text)
     yaml = new_yaml()
-    return yaml, yaml.compose(text)
+    try:
+        return yaml, yaml.compose(text)
+    except YAMLError as exc:
+        refused = exc
+    if "*" not in text:
+        check_grammar(text)
+    yaml = pure_yaml(_Resolver)
+    try:
+        return yaml, yaml.compose(text)
+    except YAMLError:
+        raise refused from None
 
 
 def construct(yaml: YAML, node: Any) -> Any:
@@ -137,13 +160,16 @@ def alias_excess(data: Any, limit: int) -> int:
 
 
 def yaml_error_problem(exc: Exception, source: str, text: str | None = None) -> Problem:
-    """A ``Problem`` for a ruamel parse error, placed at its mark (``text`` names a tab there)."""
-    if isinstance(exc, MarkedYAMLError):
-        mark = exc.problem_mark or exc.context_mark
-        what = " ".join(x for x in (exc.context, exc.problem) if x)
-        what = " ".join(what.split())
-        line = mark.line + 1 if mark is not None else None
-        column = mark.column + 1 if mark is not None else None
+    """A ``Problem`` for a parse error (ruamel's, or ``YAML12Error``), placed at its mark
+    (``text`` names a tab there)."""
+    if isinstance(exc, (MarkedYAMLError, YAML12Error)):
+        if isinstance(exc, YAML12Error):
+            what, line, column = str(exc), exc.line, exc.column
+        else:
+            mark = exc.problem_mark or exc.context_mark
+            what = " ".join(" ".join(x for x in (exc.context, exc.problem) if x).split())
+            line = mark.line + 1 if mark is not None else None
+            column = mark.column + 1 if mark is not None else None
         if text is not None and line is not None and column is not None:
             lines = text.split("\n", line)
             if line <= len(lines) and lines[line - 1][column - 1:column] == "\t":
@@ -182,6 +208,20 @@ class Located:
 
 def _pos(node: Any) -> tuple[int, int]:
     return node.start_mark.line + 1, node.start_mark.column + 1
+
+
+_YAML_TAG = "tag:yaml.org,2002:"
+_STANDARD_TAGS = [_YAML_TAG + t for t in ("str", "int", "float", "bool", "null", "timestamp", "binary", "map",
+                                          "seq", "set", "omap", "pairs")]
+
+
+def _tag_text(tag: str | None) -> str:
+    """A tag as written: ``!!str`` for YAML's own, ``!<...>`` for other full ones."""
+    if tag is None:
+        return "(none)"
+    if tag.startswith(_YAML_TAG):
+        return "!!" + tag[len(_YAML_TAG):]
+    return tag if tag.startswith("!") else f"!<{tag}>"
 
 
 class _Converter:
@@ -226,11 +266,18 @@ class _Converter:
             elif isinstance(node, SequenceNode) and node.tag == _SEQ_TAG:
                 items = [self.convert(child, path + (i,)) for i, child in enumerate(node.value)]
                 result = [v for v, _ in items], 1 + sum(s for _, s in items)
+            elif node.tag not in self.constructor.yaml_constructors or node.tag is None:
+                self.problem(node, f"unknown tag {_tag_text(node.tag)}: expected no tag, or one of YAML's "
+                             f"{', '.join(map(_tag_text, _STANDARD_TAGS))}", path)
+                result = None, 1
             else:
                 try:
                     result = self.constructor.construct_object(node, deep=True), 1
                 except ValueError as exc:  # e.g. an integer past Python's 4300-digit limit
                     self.problem(node, f"cannot read this value ({str(exc).split(':')[0]})", path)
+                    result = None, 1
+                except ConstructorError as exc:  # e.g. !!binary that is not base64, !!set that is no mapping
+                    self.problem(node, f"cannot read this value: {' '.join(str(exc.problem).split())}", path)
                     result = None, 1
         finally:
             self.active.discard(key)
@@ -319,7 +366,7 @@ def load_located(text: str, source: str, max_alias_nodes: int = DEFAULT_MAX_ALIA
         return out
     try:
         yaml, node = compose_fast(text)
-    except YAMLError as exc:
+    except (YAMLError, YAML12Error) as exc:
         out.problems.append(yaml_error_problem(exc, source, text))
         return out
     except NestingError as exc:
@@ -333,6 +380,10 @@ def load_located(text: str, source: str, max_alias_nodes: int = DEFAULT_MAX_ALIA
         return out
     try:
         out.data, _ = _Converter(yaml, source, max_alias_nodes, out).convert(node, ())
+        check_grammar(text)  # (once the aliases are known to stay within the limit)
+    except YAML12Error as exc:
+        out.data = None
+        out.problems.append(yaml_error_problem(exc, source, text))
     except AliasLimitError as exc:
         out.data = None
         out.problems.append(Problem(str(exc), file=source, line=exc.line, column=exc.column))
