@@ -18,6 +18,7 @@ import frametree
 from frametree._scene._bulk import Frames, _from_columns, _from_data, fast_frames
 from frametree._scene._fast import Refuse, key_lines, parse_subset
 from frametree._scene._load import load_text
+from frametree._scene._strict import check_grammar
 
 from bench.scene import scene_text
 
@@ -49,6 +50,7 @@ def _check(text: str) -> bool:
         return False
     ok, want = _ruamel(text)
     assert ok, f"fast path accepted text ruamel refuses:\n{text}"
+    check_grammar(text)  # and YAML 1.2 reads it
     assert _same(got, want), f"fast path read\n{text}\nas {got!r}, ruamel as {want!r}"
     return True
 
@@ -355,12 +357,12 @@ def test_a_lone_carriage_return_ends_a_comment_on_every_path() -> None:
     """``\\r`` ends the comment, so the rotation after it is read: 90 degrees about z."""
     text = ("frametree: 1\nframes:\n  w:\n  a:\n    parent: w\n"
             "    translation: [1, 2, 3]  # note\r    rotation: {rpy: [0, 0, 90]}\n")
-    assert fast_frames(text) is None
     tree = frametree.loads_scene(text, source="s.yaml")
     want = np.eye(4)
     want[:3, :3] = [[0, -1, 0], [1, 0, 0], [0, 0, 1]]  # a quarter turn about z, as a matrix
     want[:3, 3] = [1, 2, 3]
     np.testing.assert_allclose(tree.pose("a", relative_to="w").as_matrix(), want, atol=1e-12)
+    assert fast_frames(text) is None
 
 
 @pytest.mark.parametrize("char", _BREAKS + _FORBIDDEN + ["\ufeff"])

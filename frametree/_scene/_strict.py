@@ -9,7 +9,9 @@ twice, a reserved directive such as ``%FOO``). So the careful path (``_yaml``)
 * composes with the C loader and, where it refuses, with ruamel's pure-Python loader
   (``pure_yaml``), which reads those texts of YAML 1.2 (eight times slower, but only for
   the texts the C loader refuses; an anchor defined again replaces the first, as 1.2
-  says);
+  says). The one reading of its that 1.2 does not share, a ``:`` taken into a plain
+  scalar before ``,``, ``]`` or ``}`` (``{key:, b: 1}``, ``[a:]``), is refused at its
+  place (``check_colons``);
 * checks the text against the grammar of YAML 1.2 (``check_grammar``) with py-yaml12,
   on the Rust parser saphyr, which passes the whole yaml-test-suite: a text that either
   ruamel loader accepts and 1.2 refuses is refused at its line and column. py-yaml12
@@ -29,10 +31,11 @@ import yaml12
 from ruamel.yaml import YAML
 from ruamel.yaml.composer import Composer
 from ruamel.yaml.events import AliasEvent
+from ruamel.yaml.nodes import MappingNode, ScalarNode, SequenceNode
 from ruamel.yaml.scanner import _THE_END_SPACE_TAB, Scanner
 from ruamel.yaml.tokens import ValueToken
 
-__all__ = ["YAML12Error", "check_characters", "check_grammar", "pure_yaml"]
+__all__ = ["YAML12Error", "check_characters", "check_colons", "check_grammar", "pure_yaml"]
 
 
 class YAML12Error(Exception):
@@ -128,3 +131,24 @@ def pure_yaml(resolver: Any) -> YAML:
     yaml.Scanner = _Scanner
     yaml.Composer = _Composer
     return yaml
+
+
+def check_colons(text: str, root: Any) -> None:
+    """Raise ``YAML12Error`` at a plain scalar of ``root`` (composed by ``pure_yaml``) that
+    ends in a ``:`` followed by ``,``, ``]`` or ``}``: YAML 1.2 ends the scalar before that
+    ``:`` (a key), ruamel's pure-Python scanner keeps it."""
+    todo, seen = [root], set()
+    while todo:
+        node = todo.pop()
+        if id(node) in seen:
+            continue
+        seen.add(id(node))
+        if isinstance(node, MappingNode):
+            todo.extend(x for pair in node.value for x in pair)
+        elif isinstance(node, SequenceNode):
+            todo.extend(node.value)
+        elif (isinstance(node, ScalarNode) and not node.style and node.value.endswith(":")
+              and text[node.end_mark.index:node.end_mark.index + 1] in (",", "]", "}")):
+            end = node.end_mark
+            raise YAML12Error(f"a ':' right before '{text[end.index]}' in a flow collection: expected a space "
+                              f"after the ':' (or the text in quotes), got {node.value!r}", end.line + 1, end.column)

@@ -27,6 +27,7 @@ from typing import Any
 from ruamel.yaml import YAML
 from ruamel.yaml.constructor import ConstructorError
 from ruamel.yaml.error import MarkedYAMLError, YAMLError
+from ruamel.yaml.reader import ReaderError
 from ruamel.yaml.nodes import MappingNode, ScalarNode, SequenceNode
 from ruamel.yaml.resolver import VersionedResolver
 
@@ -34,7 +35,7 @@ from .._errors import Problem
 from .._names import name_problem
 from ._nesting import NestingError, check_nesting
 from ._problems import bad_name, show
-from ._strict import YAML12Error, check_characters, check_grammar, pure_yaml
+from ._strict import YAML12Error, check_characters, check_colons, check_grammar, pure_yaml
 from ._text import DEFAULT_MAX_ALIAS_NODES, DEFAULT_MAX_BYTES, read_text
 
 _MAP_TAG = "tag:yaml.org,2002:map"
@@ -99,23 +100,30 @@ def compose_fast(text: str) -> tuple[YAML, Any]:
 
     Text nested too deeply for the C parser's stack raises ``NestingError`` first, and
     characters YAML 1.2 reads otherwise (``_strict.check_characters``) ``YAML12Error``.
-    Where both parsers refuse, the C parser's error is raised, or the one YAML 1.2 gives
-    (``check_grammar``) when the text has no aliases to spell out.
+    Where the C parser and YAML 1.2 (``check_grammar``, asked only of a text with no
+    aliases to spell out) both refuse, or both ruamel parsers, the C parser's error is raised.
     """
     check_nesting(text)
     check_characters(text)
     yaml = new_yaml()
     try:
         return yaml, yaml.compose(text)
+    except ReaderError:  # a character YAML forbids, in any version
+        raise
     except YAMLError as exc:
         refused = exc
     if "*" not in text:
-        check_grammar(text)
+        try:
+            check_grammar(text)
+        except YAML12Error:
+            raise refused from None  # YAML 1.2 refuses it too: the C parser's word (it names tabs)
     yaml = pure_yaml(_Resolver)
     try:
-        return yaml, yaml.compose(text)
+        node = yaml.compose(text)
     except YAMLError:
         raise refused from None
+    check_colons(text, node)
+    return yaml, node
 
 
 def construct(yaml: YAML, node: Any) -> Any:
