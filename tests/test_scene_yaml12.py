@@ -159,3 +159,10 @@ def test_a_line_break_yaml_1_2_reads_as_text_is_refused_where_it_is(char: str) -
 def test_a_lone_surrogate_is_refused_where_it_is() -> None:
     problem = _refused(_HEAD + '    metadata: {k: "x\ud800"}\n')
     assert (problem.line, problem.column) == (6, 21) and "surrogate U+D800" in problem.message
+
+
+@pytest.mark.parametrize("value", ["!!bool maybe", "!!bool fa#lse", "!!int 4x2", "!!float x"])
+def test_a_value_its_tag_does_not_take_is_refused_where_it_is(value: str) -> None:
+    """(``!!bool maybe`` once escaped as a KeyError.)"""
+    problem = _refused(_HEAD + f"    metadata: {{k: {value}}}\n")
+    assert (problem.line, problem.column) == (6, 19) and problem.message.startswith("cannot read this value")

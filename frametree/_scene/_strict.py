@@ -83,7 +83,9 @@ def check_grammar(text: str) -> None:
     """Raise ``YAML12Error`` (placed) if ``text`` is not YAML 1.2.
 
     Only for a text without aliases, or whose aliases stay within the limit: py-yaml12
-    spells every alias out.
+    spells every alias out. Its errors without a place are about values, not grammar
+    (``!!int 4x2``: every error case of the yaml-test-suite has a place); ruamel's
+    constructor judges those, so they are left to it.
     """
     try:
         yaml12.parse_yaml(text, multi=True)
@@ -91,7 +93,8 @@ def check_grammar(text: str) -> None:
         found = _MESSAGE.fullmatch(" ".join(str(exc).split()))
         assert found is not None  # the pattern matches any text
         what, line, column = found.groups()
-        raise YAML12Error(what, int(line) if line else None, int(column) if column else None) from None
+        if line is not None:
+            raise YAML12Error(what, int(line), int(column)) from None
 
 
 class _Composer(Composer):  # type: ignore[misc]

@@ -284,6 +284,10 @@ class _Converter:
                 except ValueError as exc:  # e.g. an integer past Python's 4300-digit limit
                     self.problem(node, f"cannot read this value ({str(exc).split(':')[0]})", path)
                     result = None, 1
+                except (KeyError, TypeError, IndexError):  # e.g. '!!bool maybe', '!!int' with no digits
+                    self.problem(node, f"cannot read this value: expected one that {_tag_text(node.tag)} takes, "
+                                 f"got {show(node.value)}", path)
+                    result = None, 1
                 except ConstructorError as exc:  # e.g. !!binary that is not base64, !!set that is no mapping
                     self.problem(node, f"cannot read this value: {' '.join(str(exc.problem).split())}", path)
                     result = None, 1
