@@ -166,3 +166,26 @@ def test_a_value_its_tag_does_not_take_is_refused_where_it_is(value: str) -> Non
     """(``!!bool maybe`` once escaped as a KeyError.)"""
     problem = _refused(_HEAD + f"    metadata: {{k: {value}}}\n")
     assert (problem.line, problem.column) == (6, 19) and problem.message.startswith("cannot read this value")
+
+
+# (suite id, block metadata, its data as the suite's in.json gives it): valid YAML 1.2 that
+# ruamel read otherwise, without a word
+READ_OTHERWISE = [
+    ("Y2GN", "key: &an:chor value\nagain: *an:chor", {"key": "value", "again": "value"}),  # a ':' in an anchor
+    ("S4JQ", 'quoted: "12"\nplain: 12\nnon-specific: ! 12', {"quoted": "12", "plain": 12, "non-specific": "12"}),
+]
+
+
+@pytest.mark.parametrize("case, lines, data", READ_OTHERWISE, ids=[c[0] for c in READ_OTHERWISE])
+def test_what_older_readers_read_otherwise_is_read_as_yaml_1_2_says(case: str, lines: str,
+                                                                     data: dict[str, object]) -> None:
+    text = _metadata(lines)
+    for try_fast in (True, False):
+        assert load_text(text, "s.yaml", try_fast=try_fast).tree.metadata("a") == data
+
+
+@pytest.mark.parametrize("case, flow, column", [("HM87/01", "{k: [?x]}", 20), ("652Z", "{ ?foo: bar, bar: 42 }", 17)])
+def test_a_question_mark_stuck_to_a_flow_key_is_refused_not_misread(case: str, flow: str, column: int) -> None:
+    """YAML 1.2 reads ``[?x]`` as the text '?x'; ruamel's loaders, C and pure, as the key 'x'."""
+    problem = _refused(_HEAD + f"    metadata: {flow}\n")
+    assert (problem.line, problem.column) == (6, column) and "in a flow collection" in problem.message, problem

@@ -30,6 +30,7 @@ from ._bulk import fast_frames
 from ._convert import Motion, apply_joints, convert_frames, convert_keyframes
 from ._models import METADATA_CHECKED_LATER, SCENE_VERSION, FrameModel, SceneModel
 from ._problems import loc_text, problems_from_validation, show
+from ._strict import NON_SPECIFIC
 from ._yaml import (
     DEFAULT_MAX_ALIAS_NODES,
     AliasLimitError,
@@ -114,6 +115,8 @@ def _build(scene: SceneModel, names: list[str], models: list[FrameModel]) -> Loa
 def _fast(text: str, max_alias_nodes: int, keep_node: bool) -> Loaded:
     if version_problem(text, "") is not None:
         raise _Slow("a %YAML directive")
+    if "!" in text and NON_SPECIFIC.search(text):
+        raise _Slow("a non-specific tag '!', which ruamel's constructor does not read as YAML 1.2 does")
     yaml, node = compose_fast(text)
     data = construct(yaml, node)
     if "&" in text:

@@ -9,9 +9,13 @@ twice, a reserved directive such as ``%FOO``). So the careful path (``_yaml``)
 * composes with the C loader and, where it refuses, with ruamel's pure-Python loader
   (``pure_yaml``), which reads those texts of YAML 1.2 (eight times slower, but only for
   the texts the C loader refuses; an anchor defined again replaces the first, as 1.2
-  says). The one reading of its that 1.2 does not share, a ``:`` taken into a plain
-  scalar before ``,``, ``]`` or ``}`` (``{key:, b: 1}``, ``[a:]``), is refused at its
-  place (``check_colons``);
+  says), and for a text whose anchors the C loader would cut short (``&an:chor``).
+  Two readings the two share and 1.2 does not are refused at their place
+  (``check_readings``): a ``:`` the pure-Python loader takes into a plain scalar before
+  ``,``, ``]`` or ``}`` (``{key:, b: 1}``, ``[a:]``), and ``?x`` in a flow collection,
+  which both take for the key ``x`` (1.2: the text ``?x``). The converter (``_yaml``)
+  reads a scalar with the non-specific tag ``!`` as text, as 1.2 says (``! 12`` is
+  ``'12'``; ruamel reads 12), and ``NON_SPECIFIC`` finds such a tag;
 * checks the text against the grammar of YAML 1.2 (``check_grammar``) with py-yaml12,
   on the Rust parser saphyr, which passes the whole yaml-test-suite: a text that either
   ruamel loader accepts and 1.2 refuses is refused at its line and column. py-yaml12
@@ -35,7 +39,8 @@ from ruamel.yaml.nodes import MappingNode, ScalarNode, SequenceNode
 from ruamel.yaml.scanner import _THE_END_SPACE_TAB, Scanner
 from ruamel.yaml.tokens import ValueToken
 
-__all__ = ["YAML12Error", "check_characters", "check_colons", "check_grammar", "pure_yaml"]
+__all__ = ["NON_SPECIFIC", "YAML12Error", "c_reads_anchors", "check_characters", "check_grammar",
+           "check_readings", "pure_yaml"]
 
 
 class YAML12Error(Exception):
@@ -136,10 +141,29 @@ def pure_yaml(resolver: Any) -> YAML:
     return yaml
 
 
-def check_colons(text: str, root: Any) -> None:
-    """Raise ``YAML12Error`` at a plain scalar of ``root`` (composed by ``pure_yaml``) that
-    ends in a ``:`` followed by ``,``, ``]`` or ``}``: YAML 1.2 ends the scalar before that
-    ``:`` (a key), ruamel's pure-Python scanner keeps it."""
+# An anchor with a character libyaml ends anchors at, which YAML 1.2 allows in them ('&an:chor').
+_CUT_ANCHOR = re.compile(r"(?:^|(?<=[\s\[{,]))&[0-9A-Za-z_-]*[^0-9A-Za-z_\s\[\]{},-]", re.MULTILINE)
+#: A non-specific tag ``!`` (not ``!!str``, ``!foo``), or text that looks like one (in quotes, say).
+NON_SPECIFIC = re.compile(r"(?:^|(?<=[\s\[{,]))!(?=[\s\]},]|$)", re.MULTILINE)
+
+
+def c_reads_anchors(text: str) -> bool:
+    """Whether the C loader reads every anchor of ``text`` whole (``False`` may be wrong
+    the safe way: an ``&`` in a quoted string, say)."""
+    return "&" not in text or _CUT_ANCHOR.search(text) is None
+
+
+def check_readings(text: str, root: Any, composed_by_pure: bool) -> None:
+    """Raise ``YAML12Error`` at the first node of ``root`` that ruamel reads otherwise than YAML 1.2.
+
+    That is a plain key written ``?x`` in a flow collection (``[?x]``, ``{?x: 1}``), where
+    1.2 reads the text ``?x``; and, from the pure-Python loader, a plain scalar that ends
+    in a ``:`` followed by ``,``, ``]`` or ``}``, where 1.2 ends the scalar before that
+    ``:`` (a key). Costs a walk over the nodes, so only done when the text has a ``?`` or
+    came through the pure-Python loader.
+    """
+    if not composed_by_pure and "?" not in text:
+        return
     todo, seen = [root], set()
     while todo:
         node = todo.pop()
@@ -147,10 +171,18 @@ def check_colons(text: str, root: Any) -> None:
             continue
         seen.add(id(node))
         if isinstance(node, MappingNode):
-            todo.extend(x for pair in node.value for x in pair)
+            for key, value in node.value:
+                start = key.start_mark.index
+                if (node.flow_style and isinstance(key, ScalarNode) and not key.style and start
+                        and text[start - 1] == "?" and (start < 2 or text[start - 2] in " \t\n[{,")):
+                    raise YAML12Error(f"'?{key.value}' in a flow collection: YAML 1.2 reads the text "
+                                      f"'?{key.value}', older readers the key '{key.value}'; expected "
+                                      f"'? {key.value}' for the key, or the text in quotes",
+                                      key.start_mark.line + 1, key.start_mark.column)
+                todo += (key, value)
         elif isinstance(node, SequenceNode):
             todo.extend(node.value)
-        elif (isinstance(node, ScalarNode) and not node.style and node.value.endswith(":")
+        elif (composed_by_pure and isinstance(node, ScalarNode) and not node.style and node.value.endswith(":")
               and text[node.end_mark.index:node.end_mark.index + 1] in (",", "]", "}")):
             end = node.end_mark
             raise YAML12Error(f"a ':' right before '{text[end.index]}' in a flow collection: expected a space "

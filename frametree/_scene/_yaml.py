@@ -35,7 +35,8 @@ from .._errors import Problem
 from .._names import name_problem
 from ._nesting import NestingError, check_nesting
 from ._problems import bad_name, show
-from ._strict import YAML12Error, check_characters, check_colons, check_grammar, pure_yaml
+from ._strict import (NON_SPECIFIC, YAML12Error, c_reads_anchors, check_characters, check_grammar, check_readings,
+                      pure_yaml)
 from ._text import DEFAULT_MAX_ALIAS_NODES, DEFAULT_MAX_BYTES, read_text
 
 _MAP_TAG = "tag:yaml.org,2002:map"
@@ -105,24 +106,31 @@ def compose_fast(text: str) -> tuple[YAML, Any]:
     """
     check_nesting(text)
     check_characters(text)
-    yaml = new_yaml()
-    try:
-        return yaml, yaml.compose(text)
-    except ReaderError:  # a character YAML forbids, in any version
-        raise
-    except YAMLError as exc:
-        refused = exc
-    if "*" not in text:
+    refused: YAMLError | None = None
+    if c_reads_anchors(text):
+        yaml = new_yaml()
         try:
-            check_grammar(text)
-        except YAML12Error:
-            raise refused from None  # YAML 1.2 refuses it too: the C parser's word (it names tabs)
+            node = yaml.compose(text)
+        except ReaderError:  # a character YAML forbids, in any version
+            raise
+        except YAMLError as exc:
+            refused = exc
+        else:
+            check_readings(text, node, composed_by_pure=False)
+            return yaml, node
+        if "*" not in text:
+            try:
+                check_grammar(text)
+            except YAML12Error:
+                raise refused from None  # YAML 1.2 refuses it too: the C parser's word (it names tabs)
     yaml = pure_yaml(_Resolver)
     try:
         node = yaml.compose(text)
     except YAMLError:
+        if refused is None:
+            raise
         raise refused from None
-    check_colons(text, node)
+    check_readings(text, node, composed_by_pure=True)
     return yaml, node
 
 
@@ -235,8 +243,9 @@ def _tag_text(tag: str | None) -> str:
 class _Converter:
     """Nodes to data, recording positions, duplicates and alias expansion."""
 
-    def __init__(self, yaml: YAML, source: str, limit: int, out: Located) -> None:
+    def __init__(self, yaml: YAML, source: str, limit: int, out: Located, text: str) -> None:
         self.constructor = yaml.constructor
+        self.text = text
         self.source = source
         self.limit = limit
         self.out = out
@@ -274,6 +283,8 @@ class _Converter:
             elif isinstance(node, SequenceNode) and node.tag == _SEQ_TAG:
                 items = [self.convert(child, path + (i,)) for i, child in enumerate(node.value)]
                 result = [v for v, _ in items], 1 + sum(s for _, s in items)
+            elif isinstance(node, ScalarNode) and self._non_specific(node):
+                result = node.value, 1  # '! 12' is the text '12' (YAML 1.2, 6.9.2): ruamel reads 12
             elif node.tag not in self.constructor.yaml_constructors or node.tag is None:
                 self.problem(node, f"unknown tag {_tag_text(node.tag)}: expected no tag, or one of YAML's "
                              f"{', '.join(map(_tag_text, _STANDARD_TAGS))}", path)
@@ -295,6 +306,11 @@ class _Converter:
             self.active.discard(key)
         self.done[key] = result
         return result
+
+    def _non_specific(self, node: Any) -> bool:
+        """Whether scalar ``node`` is written with the non-specific tag ``!`` first."""
+        start = node.start_mark.index
+        return self.text[start:start + 1] == "!" and NON_SPECIFIC.match(self.text[start:start + 2]) is not None
 
     def mapping(self, node: Any, path: tuple[Any, ...]) -> tuple[dict[Any, Any], int]:
         out: dict[Any, Any] = {}
@@ -391,7 +407,7 @@ def load_located(text: str, source: str, max_alias_nodes: int = DEFAULT_MAX_ALIA
         out.data = None
         return out
     try:
-        out.data, _ = _Converter(yaml, source, max_alias_nodes, out).convert(node, ())
+        out.data, _ = _Converter(yaml, source, max_alias_nodes, out, text).convert(node, ())
         check_grammar(text)  # (once the aliases are known to stay within the limit)
     except YAML12Error as exc:
         out.data = None
