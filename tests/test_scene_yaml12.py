@@ -110,8 +110,10 @@ def test_an_anchor_defined_again_replaces_the_first() -> None:
                                                "Override anchor": "Bar", "Reuse anchor": "Bar"}
 
 
-@pytest.mark.parametrize("case, directive", [("6LVF", "%FOO  bar baz # Should be ignored\n"),
-                                              ("2LFX", "%FOO  bar baz # Should be ignored\n              # with a warning.\n")])
+@pytest.mark.parametrize("case, directive", [
+    ("6LVF", "%FOO  bar baz # Should be ignored\n"),
+    ("2LFX", "%FOO  bar baz # Should be ignored\n              # with a warning.\n"),
+])
 def test_a_reserved_directive_is_ignored(case: str, directive: str) -> None:
     tree = loads_scene(directive + "---\n" + _HEAD)
     assert tree.parent("a") == "w"
