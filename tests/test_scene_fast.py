@@ -395,7 +395,8 @@ def _odd_scenes(draw: st.DrawFn) -> str:
     for slot in ("c0", "c1", "c2", "c3", "c4", "c5", "c6", "c7"):
         comment = draw(st.sampled_from(["", "", "  # c", " #"]))
         if comment or slot == "c7":
-            comment += "".join(draw(st.lists(st.one_of(_ODD, st.sampled_from("ab ")), max_size=4)))
+            plain = st.sampled_from("ab c")
+            comment += "".join(draw(st.lists(st.one_of(_ODD, plain, plain, plain, plain), max_size=4)))
         if slot == "c7" and comment:
             comment = "# " + comment
         slots[slot] = comment
