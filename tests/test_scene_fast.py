@@ -1,7 +1,8 @@
 """The fast path (``_scene._fast``) against the careful path: the same data, or a refusal.
 
-The oracle is ruamel.yaml's safe loader (YAML 1.2), which the careful path uses, and the
-careful path itself (``load_text(..., try_fast=False)``) for whole scenes.
+The oracle is ruamel.yaml's safe loader (YAML 1.2), which the careful path uses, with
+py-yaml12 (YAML 1.2's grammar), and the careful path itself (``load_text(...,
+try_fast=False)``) for whole scenes.
 """
 
 from __future__ import annotations
@@ -13,12 +14,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from ruamel.yaml import YAML
+import yaml12
 
 import frametree
 from frametree._scene._bulk import Frames, _from_columns, _from_data, fast_frames
 from frametree._scene._fast import Refuse, key_lines, parse_subset
 from frametree._scene._load import load_text
-from frametree._scene._strict import check_grammar
 
 from bench.scene import scene_text
 
@@ -50,7 +51,7 @@ def _check(text: str) -> bool:
         return False
     ok, want = _ruamel(text)
     assert ok, f"fast path accepted text ruamel refuses:\n{text}"
-    check_grammar(text)  # and YAML 1.2 reads it
+    yaml12.parse_yaml(text)  # and YAML 1.2 reads it (py-yaml12 raises ValueError if not)
     assert _same(got, want), f"fast path read\n{text}\nas {got!r}, ruamel as {want!r}"
     return True
 
