@@ -41,7 +41,7 @@ _FORMATS = ("load_gltf", "save_gltf", "dumps_gltf", "TfSample", "read_tf_json", 
             "dumps_tf_json", "save_tf_json", "load_tf_frames", "tree_from_tf", "read_rosbag", "load_rosbag",
             "load_urdf", "dumps_urdf", "save_urdf")
 _LAZY = {"serve": "._service", "create_app": "._service", "Client": "._client", "Mirror": "._mirror",
-         "Bus": "._bus", "BusMirror": "._bus",
+         "Bus": "._bus", "BusMirror": "._bus", "Ros2Mirror": "._ros2", "Ros2Publisher": "._ros2",
          "plot_frames": "._plot",
          **dict.fromkeys(_FORMATS, "._formats"), **dict.fromkeys(_SCENE, "._scene")}
 
@@ -56,6 +56,7 @@ if TYPE_CHECKING:  # the names above, for type checkers and the API reference (n
                            save_tf_json, save_urdf, tree_from_tf)
     from ._mirror import Mirror
     from ._plot import plot_frames
+    from ._ros2 import Ros2Mirror, Ros2Publisher
     from ._scene._load import parse_frame
     from ._scene._models import scene_json_schema
     from ._scene._samples import parse_samples
@@ -101,6 +102,8 @@ __all__ = [
     "Mirror",
     "Bus",
     "BusMirror",
+    "Ros2Mirror",
+    "Ros2Publisher",
     "plot_frames",
     "load_gltf",
     "save_gltf",

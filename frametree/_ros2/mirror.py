@@ -1,0 +1,227 @@
+"""``Ros2Mirror``: a local ``FrameTree`` following a ROS 2 domain's ``/tf`` and ``/tf_static``
+over rmw_zenoh, as a tf2 buffer does (the ``ros2`` extra; no ROS installed).
+
+tf2's rules, as ``tf2::BufferCore`` applies them:
+
+* A frame is static or moving from its first message on: a frame first heard on ``/tf_static``
+  is static (a later ``/tf`` message replaces its one transform), one first heard on ``/tf``
+  moves (a later ``/tf_static`` message adds a sample at its stamp).
+* A moving frame keeps ``history`` seconds of samples before its newest (10 s, tf2's cache
+  time), interpolated linearly; samples may arrive out of order; one older than the window is
+  dropped (counted in ``rejected``, as tf2 warns ``TF_OLD_DATA``).
+* ``pose(..., at=None)`` is at the latest time every moving edge on the path has data (tf2's
+  ``Time(0)``: the latest common time).
+* A clock that jumps back (a looping bag, a simulator reset): with ``clock_jump=s``, a sample
+  more than ``s`` seconds older than its frame's newest clears every moving frame's samples
+  first (tf2_ros clears its buffer when ROS time jumps back); without, it is taken as tf2
+  takes it (out of order, or too old).
+* A frame whose parent is not known yet hangs below a root of that name until the parent's
+  own transform arrives. A frame id's leading ``/`` is dropped (tf2's rule); a transform
+  that is not one (a rotation whose squared norm is more than 0.01 from 1, a frame that is
+  its own parent, one that would close a cycle) is left out, logged on ``frametree.ros2``
+  and counted in ``rejected``. A frame whose parent changes is moved below its new parent
+  and its samples start again (tf2 keeps the old parent for older times; a frametree frame
+  has one parent).
+
+``/tf_static`` is read with zenoh-ext's advanced subscriber (history of every publisher,
+late-publisher detection, heartbeat recovery), as rmw_zenoh reads a transient-local topic,
+so statics published before the mirror started arrive; ``/tf`` with a plain subscriber.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import threading
+from collections.abc import Iterable
+from typing import Any
+
+from .._bus import BusMirror
+from .._errors import FrameTreeError
+from .._formats._ros import TfSample, seconds
+from .._graph import FrameTree
+from .._mirror import Mirror
+from .._transform import Transform
+from . import keys
+from .codec import decode_tf, unpack_attachment
+from .session import DEFAULT_ROUTER, Graph, open_session, require
+
+__all__ = ["Ros2Mirror"]
+
+log = logging.getLogger("frametree.ros2")
+_IDENTITY = Transform.identity()
+
+
+class Ros2Mirror(Mirror):
+    """A local ``FrameTree`` following ``/tf`` and ``/tf_static`` of a ROS 2 domain (rmw_zenoh,
+    Jazzy and later), with tf2's semantics (see the module's rules); use ``with`` or ``close()``.
+
+    Queries are a ``Mirror``'s: ``pose(..., at=)``, ``poses``, ``transform_points``,
+    ``latest_time``, ``time_range``, ``tree()``, ``wait_for(frame, stamp)``. Lengths are
+    metres, as ROS's. ``seq`` counts the messages applied, ``rejected`` the transforms left out.
+
+    Parameters
+    ----------
+    connect : str or iterable of str
+        The zenoh endpoint(s) of the robot's ``rmw_zenohd`` router (``tcp/<robot>:7447``).
+    domain : int
+        The ``ROS_DOMAIN_ID``.
+    namespace : str
+        Follow ``/<namespace>/tf`` and ``/<namespace>/tf_static`` (``""``: ``/tf``).
+    mode : {"client", "peer"}
+        A zenoh client of the router (from another machine), or a peer as ROS nodes are.
+    config : path, optional
+        A zenoh configuration file instead (``connect`` and ``mode`` override it where given).
+    history : float
+        Seconds of samples kept before each moving frame's newest (tf2's cache time).
+    clock_jump : float, optional
+        Clear the moving frames' samples when one arrives this many seconds before its
+        frame's newest (off by default).
+    node : str or None
+        The ROS node name frametree appears as in the ROS graph (``None``: no liveliness tokens).
+    timeout : float
+        Seconds ``wait_for`` waits by default.
+
+    Raises
+    ------
+    MissingExtraError
+        ``eclipse-zenoh`` (1.5 or later) or ``rosbags`` is not installed.
+    FrameTreeError
+        A bad domain, namespace or mode, or zenoh could not open the session.
+    """
+
+    def __init__(self, connect: str | Iterable[str] | None = DEFAULT_ROUTER, *, domain: int = 0,
+                 namespace: str = "", mode: str = "client", config: str | os.PathLike[str] | None = None,
+                 history: float = 10.0, clock_jump: float | None = None, node: str | None = "frametree_mirror",
+                 timeout: float = 10.0) -> None:
+        zenoh, ext = require()
+        from .codec import typestore
+        typestore()  # rosbags, or MissingExtraError now rather than at the first message
+        topics = {name: keys.topic_name(name, namespace) for name in keys.TOPICS}
+        if clock_jump is not None and not (isinstance(clock_jump, (int, float)) and clock_jump > 0):
+            raise FrameTreeError(f"clock_jump: expected seconds > 0 or None, got {clock_jump!r}")
+        self.url = keys.data_key(domain, topics["tf"])
+        self.domain, self.namespace, self.clock_jump, self.timeout = domain, namespace, clock_jump, timeout
+        self._lock = threading.Lock()
+        self._changed = threading.Condition(self._lock)
+        self._serial = threading.Lock()  # one message at a time (zenoh calls back from its threads)
+        self._tree = FrameTree(history=history)
+        self._static: set[str] = set()  # frames first heard on /tf_static
+        self._standing_in: set[str] = set()  # roots made for parents not heard of yet
+        self.instance, self.seq, self.snapshots, self.rejected = "ros2", 0, 0, 0
+        self._session = open_session(zenoh, connect, mode, config)
+        self._graph = Graph(self._session, domain, namespace, node)
+        self._subscribers = [
+            self._session.declare_subscriber(keys.data_key(domain, topics["tf"]),
+                                             lambda sample: self._receive(sample, False)),
+            ext.declare_advanced_subscriber(
+                self._session, keys.data_key(domain, topics["tf_static"]), lambda sample: self._receive(sample, True),
+                history=ext.HistoryConfig(detect_late_publishers=True, max_samples=100),
+                recovery=ext.RecoveryConfig(heartbeat=True), subscriber_detection=True)]
+        self._graph.entity("MS", topics["tf"], keys.qos_text(depth=100, transient_local=False))
+        self._graph.entity("MS", topics["tf_static"], keys.qos_text(depth=100, transient_local=True))
+
+    wait_for = BusMirror.wait_for
+
+    # ------------------------------------------------------------------ receiving
+    def _receive(self, sample: Any, static: bool) -> None:
+        where = f"{'/tf_static' if static else '/tf'} message on {sample.key_expr}"
+        try:
+            if sample.attachment is None:
+                raise FrameTreeError(f"{where}: no attachment (every rmw_zenoh publisher sends one)")
+            unpack_attachment(sample.attachment.to_bytes())
+            samples, problems = decode_tf(sample.payload.to_bytes(), where, static=static)
+        except FrameTreeError as exc:
+            self._reject(str(exc))
+            return
+        except Exception as exc:  # a follower never stops for one message
+            self._reject(f"{where}: {type(exc).__name__}: {exc}")
+            return
+        for problem in problems:
+            self._reject(problem)
+        with self._serial:
+            for one in samples:
+                try:
+                    with self._changed:
+                        self._take(one)
+                except FrameTreeError as exc:
+                    self._reject(f"{where}: frame {one.child!r}: {exc}")
+            with self._changed:
+                self.seq += 1
+                self._changed.notify_all()
+
+    def _reject(self, why: str) -> None:
+        with self._lock:
+            self.rejected += 1
+        log.warning("left out: %s", why)
+
+    def _take(self, sample: TfSample) -> None:
+        """Apply one transform (``_changed`` held); ``FrameTreeError`` if it does not fit."""
+        tree, child, parent = self._tree, sample.child, sample.parent
+        self._check_hang(child, parent)
+        if parent not in tree:
+            tree.add_frame(parent)
+            self._standing_in.add(parent)
+        if child not in tree:
+            if sample.static:
+                tree.add_frame(child, parent, sample.transform)
+                self._static.add(child)
+            else:
+                tree.add_frame(child, parent, sample.transform, stamp=seconds(sample.stamp_ns))
+            return
+        if child in self._standing_in:  # the frame it stood for: where it hangs, and what kind it is
+            self._standing_in.discard(child)
+            tree.reparent(child, parent, keep="transform")
+            if sample.static:
+                tree.set_transform(child, sample.transform)
+                self._static.add(child)
+            else:
+                tree.make_dynamic(child)
+                tree.set_transform(child, sample.transform, stamp=seconds(sample.stamp_ns))
+            return
+        moving = tree.is_dynamic(child)
+        if tree.parent(child) != parent:  # a new parent: its samples start again there
+            log.info("frame %r moves from below %r to below %r", child, tree.parent(child), parent)
+            if moving:
+                tree.make_static(child, _IDENTITY)
+            tree.reparent(child, parent, keep="transform")
+            if moving:
+                tree.make_dynamic(child)
+        if not moving:
+            tree.set_transform(child, sample.transform)
+            return
+        stamp = seconds(sample.stamp_ns)
+        span = tree.time_range(child)
+        if self.clock_jump is not None and span is not None and stamp < span[1] - self.clock_jump:
+            log.info("frame %r: a sample at %.9f s is %.3f s before its newest: clearing the moving frames' "
+                     "samples (the clock jumped back)", child, stamp, span[1] - stamp)
+            self._clear_samples()
+        tree.set_transform(child, sample.transform, stamp=stamp)
+
+    def _check_hang(self, child: str, parent: str) -> None:
+        """``FrameTreeError`` if ``child`` below ``parent`` would close a cycle."""
+        above: str | None = parent
+        while above is not None and above in self._tree:
+            if above == child:
+                raise FrameTreeError(f"cannot hang below {parent!r}: {parent!r} hangs below it (a cycle)")
+            above = self._tree.parent(above)
+
+    def _clear_samples(self) -> None:
+        """Drop every moving frame's samples (statics stay), as tf2_ros's ``Buffer::clear``."""
+        tree = self._tree
+        for name in list(tree):
+            if tree.is_dynamic(name):
+                tree.make_static(name, _IDENTITY)
+                tree.make_dynamic(name)
+
+    def close(self) -> None:
+        """Stop following and close the session (the mirrored tree stays readable)."""
+        if not self._session.is_closed():
+            self._graph.close()
+            for subscriber in self._subscribers:
+                subscriber.undeclare()
+            self._session.close()
+
+    def __repr__(self) -> str:
+        return (f"Ros2Mirror(domain={self.domain}, namespace={self.namespace!r}, frames={len(self._tree)}, "
+                f"rejected={self.rejected})")
