@@ -1,0 +1,230 @@
+"""ROS 2 over rmw_zenoh end to end on loopback: a zenoh router started from rmw_zenoh's default router
+configuration (tests/data/rmw_zenoh), a "ROS node" played by a second process that speaks the
+contract with zenoh and rosbags only (tests/ros2_node.py), and frametree's ``Ros2Mirror`` and
+``Ros2Publisher`` as clients of the router. No ROS 2 runs here. Every wait is bounded.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import queue
+import struct
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+from oracles import homogeneous, rx, rz
+from service_helpers import free_port
+
+import frametree as ft
+
+zenoh = pytest.importorskip("zenoh")
+pytest.importorskip("zenoh.ext")
+pytest.importorskip("rosbags")
+
+HERE = Path(__file__).parent
+ROUTER_CONFIG = HERE / "data" / "rmw_zenoh" / "DEFAULT_RMW_ZENOH_ROUTER_CONFIG.json5"
+NODE = HERE / "ros2_node.py"
+WAIT = 20.0
+TF_HASH = "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087"
+
+
+@pytest.fixture
+def router() -> Iterator[str]:
+    """A zenoh router configured as rmw_zenohd is, listening on a free loopback port."""
+    cfg = zenoh.Config.from_file(str(ROUTER_CONFIG))
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    cfg.insert_json5("listen/endpoints", json.dumps([endpoint]))
+    session = zenoh.open(cfg)
+    yield endpoint
+    session.close()
+
+
+class Node:
+    """The node process, its output lines read by a thread (every read bounded)."""
+
+    def __init__(self, *args: str) -> None:
+        self.process = subprocess.Popen([sys.executable, str(NODE), *args], stdin=subprocess.PIPE,
+                                        stdout=subprocess.PIPE, text=True)
+        self.lines: queue.Queue[str] = queue.Queue()
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self) -> None:
+        for line in self.process.stdout:  # type: ignore[union-attr]
+            self.lines.put(line.strip())
+
+    def expect(self, text: str) -> None:
+        assert self.next() == text
+
+    def next(self) -> str:
+        try:
+            return self.lines.get(timeout=WAIT)
+        except queue.Empty:
+            raise AssertionError(f"the node said nothing within {WAIT} s") from None
+
+    def json_lines(self, count: int) -> list[dict]:
+        return [json.loads(self.next()) for _ in range(count)]
+
+    def send(self, line: str) -> None:
+        self.process.stdin.write(line + "\n")  # type: ignore[union-attr]
+        self.process.stdin.flush()  # type: ignore[union-attr]
+
+    def stop(self) -> None:
+        try:
+            self.process.stdin.close()  # type: ignore[union-attr]
+            self.process.wait(10)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            self.process.wait(5)
+
+
+def quaternion_z(angle: float) -> list[float]:
+    return [0.0, 0.0, math.sin(angle / 2), math.cos(angle / 2)]
+
+
+def quaternion_x(angle: float) -> list[float]:
+    return [math.sin(angle / 2), 0.0, 0.0, math.cos(angle / 2)]
+
+
+# --------------------------------------------------------------------------- the robot's frames
+MAP_ODOM = (1.0, -2.0, 0.0, 0.25)  # x, y, z, yaw
+BASE_LASER = ((0.2, 0.0, 0.1), math.pi / 2)  # about x
+BASE_CAMERA = ((0.1, 0.05, 0.3), -0.4)
+STAMPS = [(100, k * 100_000_000) for k in range(20)]
+
+
+def base_at(k: float) -> np.ndarray:
+    """odom -> base_link at sample k (fractions interpolate: x and yaw are linear in k)."""
+    return homogeneous(rz(math.radians(5 * k)), np.array([0.1 * k, 0.5, 0.0]))
+
+
+def robot_messages() -> list[dict]:
+    statics = [[0, 0, "map", "odom", list(MAP_ODOM[:3]), quaternion_z(MAP_ODOM[3])],
+               [0, 0, "base_link", "laser", list(BASE_LASER[0]), quaternion_x(BASE_LASER[1])],
+               [0, 0, "/base_link", "camera", list(BASE_CAMERA[0]), quaternion_x(BASE_CAMERA[1])]]
+    order = list(range(20))
+    order[10], order[11] = 11, 10  # one pair out of order, as a network may deliver them
+    moving = [{"topic": "tf", "transforms": [[*STAMPS[k], "odom", "base_link", [0.1 * k, 0.5, 0.0],
+                                              quaternion_z(math.radians(5 * k))]]} for k in order]
+    return [{"topic": "tf_static", "transforms": statics}, *moving]
+
+
+def oracle(frame: str, k: float) -> np.ndarray:
+    """tf_map_frame at sample k, by 4x4 products."""
+    map_odom = homogeneous(rz(MAP_ODOM[3]), np.array(MAP_ODOM[:3]))
+    below = {"laser": homogeneous(rx(BASE_LASER[1]), np.array(BASE_LASER[0])),
+             "camera": homogeneous(rx(BASE_CAMERA[1]), np.array(BASE_CAMERA[0])), "base_link": np.eye(4)}[frame]
+    return map_odom @ base_at(k) @ below
+
+
+def test_a_ros_nodes_tf_and_late_joined_tf_static_reach_a_mirror(router):
+    node = Node("talk", router, "0", json.dumps(robot_messages()))
+    try:
+        node.expect("static")  # published before any mirror exists: the mirror joins late
+        with ft.Ros2Mirror(router) as mirror:
+            assert mirror.wait_for("camera", timeout=WAIT) and mirror.wait_for("odom", timeout=WAIT)
+            tree = mirror.tree()
+            assert tree.parent("laser") == "base_link" and tree.parent("camera") == "base_link"  # '/' dropped
+            assert not tree.is_dynamic("laser") and not tree.is_dynamic("odom")
+            node.send("go")
+            node.expect("done")
+            assert mirror.wait_for("base_link", stamp=101.9, timeout=WAIT)
+            for k in (0, 5, 10, 11, 19):
+                got = mirror.pose("laser", relative_to="map", at=100 + k / 10).as_matrix()
+                assert np.allclose(got, oracle("laser", k), atol=1e-12)
+            # between samples 5 and 6 (linear translation, slerp about z: yaw linear)
+            assert np.allclose(mirror.pose("camera", relative_to="map", at=100.55).as_matrix(),
+                               oracle("camera", 5.5), atol=1e-9)
+            # tf2's Time(0): the latest common time of the path
+            assert mirror.latest_time("laser", relative_to="map") == 101.9
+            assert np.allclose(mirror.pose("laser", relative_to="map").as_matrix(), oracle("laser", 19), atol=1e-12)
+            assert mirror.pose("laser", relative_to="camera").approx_equal(
+                ft.Transform.from_matrix(np.linalg.inv(oracle("camera", 0)) @ oracle("laser", 0)))
+            assert mirror.rejected == 0 and mirror.seq == 21
+            with pytest.raises(ft.ExtrapolationError):
+                mirror.pose("laser", relative_to="map", at=99.0)
+    finally:
+        node.stop()
+
+
+def _expected_payload(transforms: list[tuple]) -> bytes:
+    """A TFMessage of ``(sec, nanosec, parent, child, xyz, xyzw)`` by rosbags directly (the node's side)."""
+    from rosbags.typesys import Stores, get_typestore
+    store = get_typestore(Stores.ROS2_JAZZY)
+    t = store.types
+    msg = t["tf2_msgs/msg/TFMessage"](transforms=[
+        t["geometry_msgs/msg/TransformStamped"](
+            header=t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](sec=s, nanosec=n), frame_id=p),
+            child_frame_id=c, transform=t["geometry_msgs/msg/Transform"](
+                translation=t["geometry_msgs/msg/Vector3"](x=v[0], y=v[1], z=v[2]),
+                rotation=t["geometry_msgs/msg/Quaternion"](x=q[0], y=q[1], z=q[2], w=q[3])))
+        for s, n, p, c, v, q in transforms])
+    return bytes(store.serialize_cdr(msg, "tf2_msgs/msg/TFMessage"))
+
+
+def _attachment(line: dict) -> tuple[int, int, int, bytes]:
+    raw = bytes.fromhex(line["attachment"])
+    assert len(raw) == 33
+    return struct.unpack("<qqB16s", raw)
+
+
+def test_frametrees_publications_reach_a_ros_node_byte_exact(router):
+    # values a dual quaternion holds exactly, so the bytes can be compared whole (a cm tree: 25 cm is 0.25 m)
+    tree = ft.FrameTree(length_unit="cm")
+    tree.add_frame("map")
+    tree.add_frame("odom", "map", ft.Transform.from_translation([25.0, -150.0, 200.0]))
+    tree.add_frame("base_link", "odom", interpolation="linear")
+    tree.add_frame("laser", "base_link", ft.Transform.from_quaternion([0.5, 0.5, 0.5, 0.5], order="xyzw",
+                                                                      translation=[50.0, 0.0, 12.5]))
+    with ft.Ros2Publisher(router) as publisher:
+        assert publisher.publish_static(tree, stamp=5.25) == 2  # before the node exists: it joins late
+        node = Node("listen", router, "0")
+        try:
+            node.expect("ready")
+            [static] = node.json_lines(1)
+            assert static["topic"] == "tf_static"
+            assert static["key"] == f"0/tf_static/tf2_msgs::msg::dds_::TFMessage_/{TF_HASH}"
+            assert bytes.fromhex(static["payload"]) == _expected_payload([
+                (5, 250_000_000, "map", "odom", (0.25, -1.5, 2.0), (0, 0, 0, 1)),
+                (5, 250_000_000, "base_link", "laser", (0.5, 0.0, 0.125), (0.5, 0.5, 0.5, 0.5))])
+            seq, source_ns, size, static_gid = _attachment(static)
+            assert (seq, size) == (1, 16) and abs(source_ns - time.time_ns()) < 60e9
+
+            moves = ft.Transform.from_translation([[0.0, 0.0, 0.0], [0.25, 0.0, 0.0], [0.5, 0.0, 0.0]])
+            deadline = time.monotonic() + WAIT
+            lines: list[dict] = []
+            while not lines and time.monotonic() < deadline:  # the node's /tf subscription reaches us in a moment
+                publisher.publish("base_link", moves, parent="odom", stamp=[1.0, 1.5, 2.0])
+                try:
+                    lines.append(json.loads(node.lines.get(timeout=0.5)))
+                except queue.Empty:
+                    pass
+            [tf] = lines
+            assert tf["topic"] == "tf" and tf["key"] == f"0/tf/tf2_msgs::msg::dds_::TFMessage_/{TF_HASH}"
+            assert bytes.fromhex(tf["payload"]) == _expected_payload(
+                [(1, 0, "odom", "base_link", (0.0, 0, 0), (0, 0, 0, 1)),
+                 (1, 500_000_000, "odom", "base_link", (0.25, 0, 0), (0, 0, 0, 1)),
+                 (2, 0, "odom", "base_link", (0.5, 0, 0), (0, 0, 0, 1))])
+            seq, _, size, tf_gid = _attachment(tf)
+            assert seq >= 1 and size == 16 and tf_gid != static_gid
+
+            node.send("tokens")
+            tokens = json.loads(node.next())["tokens"]
+            ours = [t for t in tokens if "/frametree" in t]
+            assert len(ours) == 3, tokens
+            for token in ours:  # rmw_zenoh's Entity::make: its parts, none empty
+                parts = token.split("/")
+                assert parts[0] == "@ros2_lv" and parts[1] == "0" and all(parts)
+                assert parts[6:9] == ["%", "%", "frametree"]
+            kinds = sorted((t.split("/")[5], *t.split("/")[9:]) for t in ours)
+            assert kinds == [("MP", "%tf", "tf2_msgs::msg::dds_::TFMessage_", TF_HASH, "::,100:,:,:,,"),
+                             ("MP", "%tf_static", "tf2_msgs::msg::dds_::TFMessage_", TF_HASH, ":1:,1:,:,:,,"),
+                             ("NN",)]
+        finally:
+            node.stop()
