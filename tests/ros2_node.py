@@ -8,7 +8,7 @@ as rmw_zenoh's session configuration has it.
         a line "go" on stdin, publishes the "tf" ones, prints "done", and exits at end of input.
     python tests/ros2_node.py listen ENDPOINT DOMAIN
         Reads /tf (subscriber) and /tf_static (advanced subscriber: history with late-publisher
-        detection, heartbeat recovery), prints "ready", then one JSON line per sample (topic, key,
+        detection, heartbeat recovery) after printing "ready", then prints one JSON line per sample (topic, key,
         payload and attachment in hex); a line "tokens" on stdin prints the domain's liveliness
         tokens as one JSON line; exits at end of input.
 
@@ -106,12 +106,12 @@ def listen(endpoint, domain):
                 print(line, flush=True)
         return on
 
+    print("ready", flush=True)  # (before any sample line: the history may come at once)
     subs = [s.declare_subscriber(key(domain, "tf"), printer("tf")),
             ext.declare_advanced_subscriber(
                 s, key(domain, "tf_static"), printer("tf_static"),
                 history=ext.HistoryConfig(detect_late_publishers=True, max_samples=100),
                 recovery=ext.RecoveryConfig(heartbeat=True), subscriber_detection=True)]
-    print("ready", flush=True)
     for line in sys.stdin:
         if line.strip() == "tokens":
             found = [str(r.ok.key_expr) for r in s.liveliness().get(f"@ros2_lv/{domain}/**", timeout=2.0)
