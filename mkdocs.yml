@@ -78,6 +78,7 @@ nav:
       - Pictures and the viewer: guides/pictures.md
       - The service: guides/service.md
       - Streams and the bus: guides/streams.md
+      - ROS 2 over Zenoh: guides/ros2.md
   - Reference:
       - Scene files: scene-files.md
       - Command line: cli.md
