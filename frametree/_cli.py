@@ -10,7 +10,8 @@ Exit codes (mapped in ``main``, and only there):
 4   a frame problem: unknown frame, no path between frames, cycle, children,
     no data at the time asked for (a moving frame)
 5   ``serve`` could not start listening (address in use, unknown host, a zenoh endpoint)
-6   an optional part is not installed (``plot`` needs ``pip install 'frametree[plot]'``, bags ``[formats]``)
+6   an optional part is not installed (``plot`` needs ``pip install 'frametree[plot]'``, bags ``[formats]``,
+    ``ros2`` ``[ros2]``)
 ==  ========================================================================
 """
 
@@ -30,6 +31,7 @@ import numpy as np
 import frametree as ft
 from frametree import _cli_keyframes as _keyframes
 from frametree._cli_formats import add_commands as _add_format_commands
+from frametree._cli_ros2 import add_command as _add_ros2_command
 from frametree._cli_serve import ServeError
 from frametree._cli_serve import add_command as _add_serve_command
 
@@ -575,6 +577,7 @@ def _parser() -> argparse.ArgumentParser:
 
     _add_serve_command(sub)
     _add_format_commands(sub)  # import, export
+    _add_ros2_command(sub)  # ros2-frames, ros2-echo
     return parser
 
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import math
 import struct
+import subprocess
 import sys
 import time
 from collections.abc import Iterator
@@ -239,3 +240,26 @@ def test_a_missing_extra_names_the_install(monkeypatch):
     finally:
         monkeypatch.undo()
         codec.typestore.cache_clear()
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "frametree", *args], capture_output=True, text=True, timeout=120)
+
+
+def test_the_command_line_reads_a_domain(router):
+    with ft.Ros2Publisher(router) as publisher:
+        publisher.send_static("laser", ft.Transform.from_translation([0.25, 0, 0.5]), parent="base_link")
+        publisher.send_static("base_link", ft.Transform.from_axis_angle([0, 0, 1], 90, degrees=True), parent="odom")
+        done = _cli("ros2-echo", "laser", "--in", "odom", "--connect", router, "--timeout", "20")
+        assert done.returncode == 0, done.stderr
+        report = json.loads(done.stdout)
+        expected = homogeneous(rz(math.pi / 2), np.zeros(3)) @ homogeneous(np.eye(3), np.array([0.25, 0, 0.5]))
+        assert np.allclose(report["matrix"], expected, atol=1e-12) and report["path"] == ["odom", "base_link", "laser"]
+        done = _cli("ros2-frames", "--connect", router, "--listen", "2")
+        assert done.returncode == 0, done.stderr
+        lines = [json.loads(line) for line in done.stdout.splitlines()]
+        assert {"frame": "laser", "parent": "base_link"} in lines and {"frame": "odom", "parent": None} in lines
+    done = _cli("ros2-echo", "laser", "--in", "odom", "--connect", router, "--timeout", "0.5")
+    assert done.returncode == 4 and "no pose of 'laser' in 'odom' on ROS 2 domain 0 within 0.5 s" in done.stderr
+    done = _cli("ros2-echo", "laser", "--in", "odom", "--namespace", "bad name", "--connect", router)
+    assert done.returncode == 4 and "namespace: expected a ROS name" in done.stderr

@@ -1,0 +1,107 @@
+"""``frametree ros2-frames`` and ``ros2-echo``: read a ROS 2 domain's ``/tf`` and ``/tf_static``
+over rmw_zenoh (the ``ros2`` extra), as ``tf2_monitor`` and ``tf2_echo`` do, with no ROS installed.
+
+* ``frametree ros2-frames``: follow for ``--listen`` seconds, then print one JSON line per frame:
+  its parent, and whether it is static or moving (with its samples' time range).
+* ``frametree ros2-echo FRAME --in REF``: wait (``--timeout``) until the pose of FRAME in REF
+  is known, then print it as one JSON line (``frametree.pose_report``), ``--count`` times,
+  ``--every`` seconds apart.
+
+``_cli.py`` registers them with one call and maps its errors to exit codes, as for every command.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from typing import Any
+
+import frametree as ft
+
+__all__ = ["add_command"]
+
+
+def _mirror(args: argparse.Namespace) -> ft.Ros2Mirror:
+    return ft.Ros2Mirror(args.connect, domain=args.domain, namespace=args.namespace, mode=args.mode)
+
+
+def _cmd_frames(args: argparse.Namespace) -> int:
+    with _mirror(args) as mirror:
+        time.sleep(args.listen)
+        tree = mirror.tree()
+    for name in tree:
+        item: dict[str, Any] = {"frame": name, "parent": tree.parent(name)}
+        if tree.is_dynamic(name):
+            item["moving"] = list(tree.time_range(name) or ())
+        print(json.dumps(item))
+    return 0
+
+
+def _cmd_echo(args: argparse.Namespace) -> int:
+    with _mirror(args) as mirror:
+        for k in range(args.count):
+            if k:
+                time.sleep(args.every)
+            print(json.dumps(_report(mirror, args)), flush=True)
+    return 0
+
+
+def _report(mirror: ft.Ros2Mirror, args: argparse.Namespace) -> dict[str, Any]:
+    """The pose of ``args.frame`` in ``args.ref``, once the mirror can say it (``FrameTreeError``,
+    the last reason it could not, after ``--timeout`` seconds)."""
+    deadline = time.monotonic() + args.timeout
+    while True:
+        try:
+            return ft.pose_report(mirror.tree(), args.frame, relative_to=args.ref)
+        except ft.FrameTreeError as exc:
+            if time.monotonic() > deadline:
+                raise ft.FrameTreeError(f"no pose of {args.frame!r} in {args.ref!r} on ROS 2 domain {args.domain} "
+                                        f"within {args.timeout:g} s: {exc}") from None
+        time.sleep(0.05)
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not 0 <= value < float("inf"):
+        raise argparse.ArgumentTypeError(f"expected seconds >= 0, got {text!r}")
+    return value
+
+
+def _count(text: str) -> int:
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return int(text)
+
+
+def add_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Add ``ros2-frames`` and ``ros2-echo`` to the CLI's subcommands."""
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--connect", default="tcp/localhost:7447", metavar="ENDPOINT",
+                        help="the robot's rmw_zenohd router (default: tcp/localhost:7447)")
+    common.add_argument("--domain", type=int, default=0, help="ROS_DOMAIN_ID (default: 0)")
+    common.add_argument("--namespace", default="", metavar="NS", help="read /NS/tf and /NS/tf_static")
+    common.add_argument("--mode", choices=("client", "peer"), default="client",
+                        help="a zenoh client of the router (default), or a peer as ROS nodes are")
+
+    p = sub.add_parser("ros2-frames", parents=[common],
+                       help="every frame a ROS 2 domain sends on /tf and /tf_static, with its parent "
+                            "(tf2_monitor; pip install 'frametree[ros2]')")
+    p.add_argument("--listen", type=_seconds, default=3.0, metavar="SECONDS",
+                   help="how long to follow before printing (default: 3)")
+    p.set_defaults(run=_cmd_frames)
+
+    p = sub.add_parser("ros2-echo", parents=[common],
+                       help="the pose of FRAME in REF on a ROS 2 domain, as JSON lines (tf2_echo; "
+                            "pip install 'frametree[ros2]')")
+    p.add_argument("frame", metavar="FRAME")
+    p.add_argument("--in", dest="ref", required=True, metavar="REF", help="the frame to express it in")
+    p.add_argument("--timeout", type=_seconds, default=10.0, metavar="SECONDS",
+                   help="how long to wait for the pose (default: 10)")
+    p.add_argument("--count", type=_count, default=1, metavar="N", help="how many poses to print (default: 1)")
+    p.add_argument("--every", type=_seconds, default=1.0, metavar="SECONDS",
+                   help="seconds between them (default: 1)")
+    p.set_defaults(run=_cmd_echo)
