@@ -34,7 +34,7 @@ import logging
 import os
 import threading
 from collections.abc import Iterable
-from typing import Any
+from typing import Any, cast
 
 from .._bus import BusMirror
 from .._errors import FrameTreeError
@@ -58,7 +58,8 @@ class Ros2Mirror(Mirror):
 
     Queries are a ``Mirror``'s: ``pose(..., at=)``, ``poses``, ``transform_points``,
     ``latest_time``, ``time_range``, ``tree()``, ``wait_for(frame, stamp)``. Lengths are
-    metres, as ROS's. ``seq`` counts the messages applied, ``rejected`` the transforms left out.
+    metres, as ROS's. ``seq`` counts the messages applied, ``rejected`` the messages and
+    transforms left out.
 
     Parameters
     ----------
@@ -110,6 +111,14 @@ class Ros2Mirror(Mirror):
         self._standing_in: set[str] = set()  # roots made for parents not heard of yet
         self.instance, self.seq, self.snapshots, self.rejected = "ros2", 0, 0, 0
         self._session = open_session(zenoh, connect, mode, config)
+        try:
+            self._follow(ext, domain, namespace, node, topics)
+        except BaseException:
+            self._session.close()
+            raise
+
+    def _follow(self, ext: Any, domain: int, namespace: str, node: str | None, topics: dict[str, str]) -> None:
+        """Declare the subscribers and the graph's tokens."""
         self._graph = Graph(self._session, domain, namespace, node)
         self._subscribers = [
             self._session.declare_subscriber(keys.data_key(domain, topics["tf"]),
@@ -121,7 +130,10 @@ class Ros2Mirror(Mirror):
         self._graph.entity("MS", topics["tf"], keys.qos_text(depth=100, transient_local=False))
         self._graph.entity("MS", topics["tf_static"], keys.qos_text(depth=100, transient_local=True))
 
-    wait_for = BusMirror.wait_for
+    def wait_for(self, frame: str, stamp: float | None = None, timeout: float | None = None) -> bool:
+        """Wait until the mirror holds ``frame`` (with a sample at ``stamp`` or later, if given),
+        at most ``timeout`` seconds (the mirror's ``timeout`` by default); whether it does."""
+        return BusMirror.wait_for(cast(BusMirror, self), frame, stamp, self.timeout if timeout is None else timeout)
 
     # ------------------------------------------------------------------ receiving
     def _receive(self, sample: Any, static: bool) -> None:

@@ -64,6 +64,18 @@ class Ros2Publisher:
         topics = {name: keys.topic_name(name, namespace) for name in keys.TOPICS}
         self.domain, self.namespace = domain, namespace
         self._session = open_session(zenoh, connect, mode, config)
+        self._sequence = {"tf": 0, "tf_static": 0}
+        self._statics: dict[str, TfSample] = {}
+        self._lock = threading.Lock()
+        try:
+            self._declare(zenoh, ext, domain, namespace, node, topics)
+        except BaseException:
+            self._session.close()
+            raise
+
+    def _declare(self, zenoh: Any, ext: Any, domain: int, namespace: str, node: str | None,
+                 topics: dict[str, str]) -> None:
+        """Declare the publishers and the graph's tokens."""
         self._graph = Graph(self._session, domain, namespace, node)
         options = {"reliability": zenoh.Reliability.RELIABLE, "congestion_control": zenoh.CongestionControl.DROP}
         self._publishers = {
@@ -76,9 +88,6 @@ class Ros2Publisher:
             "tf": keys.gid(self._graph.entity("MP", topics["tf"], keys.qos_text(depth=100, transient_local=False))),
             "tf_static": keys.gid(self._graph.entity("MP", topics["tf_static"],
                                                      keys.qos_text(depth=1, transient_local=True)))}
-        self._sequence = {"tf": 0, "tf_static": 0}
-        self._statics: dict[str, TfSample] = {}
-        self._lock = threading.Lock()
 
     # ------------------------------------------------------------------ sending
     def send_static(self, frame: str, transform: Transform, *, parent: str, stamp: float | None = None) -> None:

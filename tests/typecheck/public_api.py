@@ -17,6 +17,8 @@ import frametree
 from frametree import (
     Bus,
     BusMirror,
+    Ros2Mirror,
+    Ros2Publisher,
     Client,
     ExtrapolationError,
     FrameTree,
@@ -120,6 +122,15 @@ def bus() -> bool:
         with peer.mirror() as mirror:
             follower: BusMirror = mirror
             return follower.wait_for("base", timeout=5)
+
+
+def ros2(tree: FrameTree) -> tuple[int, Transform, bool]:
+    with Ros2Publisher("tcp/127.0.0.1:7447", domain=0, namespace="/robot1") as publisher:
+        count: int = publisher.publish_static(tree, stamp=1.0)
+        publisher.publish("base", Transform.identity(), parent="odom", stamp=2.0)
+        with Ros2Mirror("tcp/127.0.0.1:7447", namespace="/robot1", history=10.0, clock_jump=1.0) as mirror:
+            seen: bool = mirror.wait_for("base", timeout=5)
+            return count, mirror.pose("base", relative_to="odom"), seen
 
 
 def errors(tree: FrameTree) -> str:
