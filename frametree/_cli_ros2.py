@@ -19,7 +19,7 @@ from typing import Any
 
 import frametree as ft
 
-__all__ = ["add_command"]
+__all__ = ["add_command", "add_serve_options", "serve_bridge"]
 
 
 def _mirror(args: argparse.Namespace) -> ft.Ros2Mirror:
@@ -59,6 +59,35 @@ def _report(mirror: ft.Ros2Mirror, args: argparse.Namespace) -> dict[str, Any]:
                 raise ft.FrameTreeError(f"no pose of {args.frame!r} in {args.ref!r} on ROS 2 domain {args.domain} "
                                         f"within {args.timeout:g} s: {exc}") from None
         time.sleep(0.05)
+
+
+def add_serve_options(p: argparse.ArgumentParser) -> None:
+    """``serve``'s ``--ros2`` options."""
+    p.add_argument("--ros2", action="store_true",
+                   help="bridge to a ROS 2 domain over rmw_zenoh (pip install 'frametree[ros2]'): the robot's "
+                        "/tf and /tf_static become live frames, the scene's frames go out on them; "
+                        "implied by the options below")
+    p.add_argument("--ros2-connect", metavar="ENDPOINT", help="the robot's rmw_zenohd router "
+                   "(default: tcp/localhost:7447)")
+    p.add_argument("--ros2-domain", type=int, metavar="N", help="ROS_DOMAIN_ID (default: 0)")
+    p.add_argument("--ros2-namespace", metavar="NS", help="bridge /NS/tf and /NS/tf_static")
+
+
+def serve_bridge(args: argparse.Namespace, token: str | None) -> Any:
+    """The bridge ``serve --ros2`` asks for, started as soon as the service answers (``None``
+    without it); ``FrameTreeError`` for a bad domain or namespace, before anything listens."""
+    if not (args.ros2 or args.ros2_connect or args.ros2_domain is not None or args.ros2_namespace):
+        return None
+    from ._ros2 import keys
+    from ._ros2.bridge import bridge_when_ready
+    from ._ros2.session import require
+
+    require()
+    domain, namespace = args.ros2_domain or 0, args.ros2_namespace or ""
+    keys.data_key(domain, keys.topic_name("tf", namespace))  # (checks both now)
+    host = "127.0.0.1" if args.host in ("0.0.0.0", "::", "") else args.host
+    return bridge_when_ready(f"http://{host}:{args.port}", token, connect=args.ros2_connect or "tcp/localhost:7447",
+                             domain=domain, namespace=namespace)
 
 
 def _seconds(text: str) -> float:

@@ -1,4 +1,5 @@
-"""``frametree serve``: the HTTP service over a scene file, optionally bridged to a zenoh bus.
+"""``frametree serve``: the HTTP service over a scene file, optionally bridged to a zenoh bus
+and to a ROS 2 domain (``--ros2``, in ``_cli_ros2``).
 
 ``_cli.py`` registers it with one call and maps its errors to exit codes, as for every
 command: ``ServeError`` (the service or the bus could not start listening) is exit 5.
@@ -12,6 +13,7 @@ import os
 from typing import Any
 
 import frametree as ft
+from frametree._cli_ros2 import add_serve_options, serve_bridge
 
 __all__ = ["ServeError", "add_command"]
 
@@ -28,12 +30,20 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     except ft.FrameTreeError as exc:  # a bad endpoint, a port in use: the bus cannot listen
         raise ServeError(str(exc)) from None
     try:
+        ros2 = serve_bridge(args, token)  # (--ros2: once the service answers)
+    except BaseException:
+        if bus is not None:
+            bus.close()
+        raise
+    try:
         ft.serve(args.scene, host=args.host, port=args.port, token=token, token_reads=args.token_reads,
                  allow_hosts=args.allow_host, history=args.history, bus=bus)
     except SystemExit as exc:  # uvicorn exits when it cannot bind; it has said why on stderr
         if exc.code not in (None, 0):
             raise ServeError("") from None
     finally:
+        if ros2 is not None:
+            ros2.close()
         if bus is not None:
             bus.close()
     return 0
@@ -95,4 +105,5 @@ def add_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-a
                    help="zenoh endpoint of a peer to connect to (repeatable); with any endpoint, no multicast")
     p.add_argument("--zenoh-config", metavar="FILE", help="a zenoh configuration file (JSON5)")
     p.add_argument("--zenoh-scene", metavar="NAME", help="the bus scene name in key expressions (default: default)")
+    add_serve_options(p)
     p.set_defaults(run=_cmd_serve)

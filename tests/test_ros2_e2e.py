@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from oracles import homogeneous, rx, rz
-from service_helpers import free_port
+from service_helpers import ServiceProcess, free_port, wait_until
 
 import frametree as ft
 
@@ -228,3 +228,47 @@ def test_frametrees_publications_reach_a_ros_node_byte_exact(router):
                              ("NN",)]
         finally:
             node.stop()
+
+
+SCENE = """frametree: 1
+units: {angle: deg, length: cm}
+frames:
+  map: {}
+  odom: {parent: map, translation: [100, -200, 0], rotation: {axis: [0, 0, 1], angle: 90}}
+"""
+
+
+def test_serve_bridges_a_service_and_a_ros_node_both_ways(router, tmp_path):
+    scene = tmp_path / "robot.yaml"
+    scene.write_text(SCENE)
+    laser = [0, 0, "base_link", "laser", list(BASE_LASER[0]), quaternion_x(BASE_LASER[1])]
+    messages = [{"topic": "tf_static", "transforms": [laser]}, *robot_messages()[1:]]
+    service = ServiceProcess(scene, extra=["--ros2-connect", router]).start()
+    node = Node("talk", router, "0", json.dumps(messages))
+    try:
+        with ft.Client(service.url) as client, ft.Ros2Mirror(router) as ros:
+            # the scene's static frames reach ROS, in metres
+            assert ros.wait_for("odom", timeout=WAIT)
+            map_odom = homogeneous(rz(math.pi / 2), np.array([1.0, -2.0, 0.0]))
+            assert np.allclose(ros.pose("odom", relative_to="map").as_matrix(), map_odom, atol=1e-12)
+            node.expect("static")
+            node.send("go")
+            node.expect("done")
+
+            # the robot's /tf frames become live frames of the service (below the file's odom), in centimetres
+            def posed() -> bool:
+                try:
+                    return client.pose("base_link", "map", at=101.9) is not None
+                except ft.FrameTreeError:
+                    return False
+            wait_until(posed, WAIT, interval=0.1)
+            centimetres = np.diag([100.0, 100.0, 100.0, 1.0])
+            for k in (0, 5, 10, 11, 19):
+                want = centimetres @ map_odom @ base_at(k) @ np.linalg.inv(centimetres)
+                assert np.allclose(client.pose("base_link", "map", at=100 + k / 10).as_matrix(), want, atol=1e-9)
+            # its statics stay out (the file holds static frames), and nothing echoes back to ROS
+            assert "laser" not in client.frames() and ros.tree().parent("laser") == "base_link"
+            assert ros.tree().time_range("base_link") == (100.0, 101.9) and ros.rejected == 0
+    finally:
+        node.stop()
+        service.stop()

@@ -110,6 +110,7 @@ class Ros2Mirror(Mirror):
         self._static: set[str] = set()  # frames first heard on /tf_static
         self._standing_in: set[str] = set()  # roots made for parents not heard of yet
         self.instance, self.seq, self.snapshots, self.rejected = "ros2", 0, 0, 0
+        self._ignored: set[bytes] = set()  # publisher GIDs whose messages are not taken
         self._session = open_session(zenoh, connect, mode, config)
         try:
             self._follow(ext, domain, namespace, node, topics)
@@ -141,7 +142,8 @@ class Ros2Mirror(Mirror):
         try:
             if sample.attachment is None:
                 raise FrameTreeError(f"{where}: no attachment (every rmw_zenoh publisher sends one)")
-            unpack_attachment(sample.attachment.to_bytes())
+            if unpack_attachment(sample.attachment.to_bytes()).gid in self._ignored:
+                return  # (a publisher of this process that asked not to be heard: a bridge's own)
             samples, problems = decode_tf(sample.payload.to_bytes(), where, static=static)
         except FrameTreeError as exc:
             self._reject(str(exc))

@@ -21,7 +21,7 @@ from __future__ import annotations
 import os
 import threading
 import time
-from collections.abc import Iterable
+from collections.abc import Collection, Iterable
 from typing import Any, Self
 
 import numpy as np
@@ -93,16 +93,12 @@ class Ros2Publisher:
     def send_static(self, frame: str, transform: Transform, *, parent: str, stamp: float | None = None) -> None:
         """Send ``tf_parent_frame`` (metres) on ``/tf_static``, with every static sent before;
         ``stamp`` in seconds (now by default)."""
-        self._send_statics([self._sample(frame, parent, transform, stamp, static=True)])
+        self.send_statics([self._sample(frame, parent, transform, stamp, static=True)])
 
     def publish_static(self, tree: FrameTree, *, stamp: float | None = None) -> int:
         """Send every static edge of ``tree`` (each non-root frame that does not move) on
         ``/tf_static``, with every static sent before; how many the message holds."""
-        metres = metres_per_unit(tree, "ROS")
-        samples = [self._sample(name, str(tree.parent(name)), _in_metres(tree.transform(name), metres), stamp,
-                                static=True)
-                   for name in tree if tree.parent(name) is not None and not tree.is_dynamic(name)]
-        return self._send_statics(samples)
+        return self.send_statics(self.static_samples(tree, stamp))
 
     def publish(self, frame: str, transforms: Transform, *, parent: str, stamp: Any) -> None:
         """Send samples of moving ``frame`` on ``/tf``: ``tf_parent_frame`` (metres; one, or a
@@ -112,23 +108,35 @@ class Ros2Publisher:
         if stamps.ndim != 1 or len(stamps) != len(stack) or not np.all(np.isfinite(stamps)):
             raise FrameTreeError(f"stamp: expected {len(stack)} finite time(s) in seconds, one per transform, "
                                  f"got {np.asarray(stamp).tolist()!r}"[:200])
-        self._put("tf", [self._sample(frame, parent, Transform.from_dual_quaternion(dq), float(t), static=False)
-                         for dq, t in zip(stack, stamps.tolist())])
+        self.put("tf", [self._sample(frame, parent, Transform.from_dual_quaternion(dq), float(t), static=False)
+                        for dq, t in zip(stack, stamps.tolist())])
 
     def publish_tree(self, tree: FrameTree, *, stamp: float | None = None) -> int:
         """Send ``tree``: its static edges on ``/tf_static`` (``publish_static``), and every moving
         frame's samples on ``/tf`` (one message); how many transforms went out."""
         count = self.publish_static(tree, stamp=stamp)
-        metres = metres_per_unit(tree, "ROS")
-        moving = []
-        for name in tree:
-            if tree.is_dynamic(name) and tree.parent(name) is not None:
-                stamps, samples = pose_samples(tree, name)
-                moving += [self._sample(name, str(tree.parent(name)), _in_metres(samples[k], metres), float(t),
-                                        static=False) for k, t in enumerate(stamps.tolist())]
+        moving = [one for name in tree for one in self.moving_samples(tree, name)]
         if moving:
-            self._put("tf", moving)
+            self.put("tf", moving)
         return count + len(moving)
+
+    # ------------------------------------------------------------------ for the bridge
+    def static_samples(self, tree: FrameTree, stamp: float | None = None,
+                       skip: Collection[str] = ()) -> list[TfSample]:
+        """The static edges of ``tree`` (but ``skip``'s), in metres, stamped ``stamp`` (now by default)."""
+        metres = metres_per_unit(tree, "ROS")
+        return [self._sample(name, str(tree.parent(name)), _in_metres(tree.transform(name), metres), stamp,
+                             static=True)
+                for name in tree if tree.parent(name) is not None and not tree.is_dynamic(name) and name not in skip]
+
+    def moving_samples(self, tree: FrameTree, name: str, after: float = -np.inf) -> list[TfSample]:
+        """Moving frame ``name``'s samples stamped after ``after``, in metres (none for a static frame or a root)."""
+        if not tree.is_dynamic(name) or tree.parent(name) is None:
+            return []
+        metres = metres_per_unit(tree, "ROS")
+        stamps, samples = pose_samples(tree, name)
+        return [self._sample(name, str(tree.parent(name)), _in_metres(samples[k], metres), t, static=False)
+                for k, t in enumerate(stamps.tolist()) if t > after]
 
     def _sample(self, frame: str, parent: str, transform: Transform, stamp: float | None, *,
                 static: bool) -> TfSample:
@@ -144,14 +152,17 @@ class Ros2Publisher:
         stamp_ns = time.time_ns() if stamp is None else nanoseconds(float(stamp))
         return TfSample(stamp_ns, parent, frame, transform, static)
 
-    def _send_statics(self, samples: list[TfSample]) -> int:
+    def send_statics(self, samples: list[TfSample]) -> int:
+        """Send ``samples`` on ``/tf_static`` with every static sent before (a frame's new one
+        replacing its old); how many the message holds."""
         with self._lock:
             held = {**self._statics, **{s.child: s for s in samples}}
             self._put_locked("tf_static", list(held.values()))  # (refuses before anything is sent)
             self._statics = held
         return len(held)
 
-    def _put(self, topic: str, samples: list[TfSample]) -> None:
+    def put(self, topic: str, samples: list[TfSample]) -> None:
+        """Send one message of ``samples`` on ``topic`` (``tf`` or ``tf_static``) as it is."""
         with self._lock:
             self._put_locked(topic, samples)
 

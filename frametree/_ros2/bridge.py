@@ -1,0 +1,176 @@
+"""``Ros2Bridge``: a frametree service and a ROS 2 domain, both ways (``frametree serve --ros2``),
+through the service's public HTTP API (``Client``, its ``Mirror``) and the ROS 2 mirror and publisher.
+
+* **ROS to service.** Every transform the robot sends on ``/tf`` becomes a sample of a live
+  frame of the service (declared on first sight below its parent, which must be a frame of the
+  service already: a scene file's frame or a frame the robot sent before), its translation
+  converted from metres to the scene's length unit. A frame of the scene file is left alone
+  (the file holds it); one whose parent the service does not know yet waits (its newest
+  sample), and goes in once the parent is there. ``/tf_static`` stays out, as the zenoh bus's
+  static frames do: a live frame holds samples within a window, not one pose at every time,
+  and static frames belong to the scene file.
+* **Service to ROS.** The scene's static frames go out on ``/tf_static`` (again whenever the
+  service's tree changes), and the samples of its moving frames (live frames posted to it,
+  keyframes of the file) on ``/tf``, each sample once.
+* **No echo.** What the bridge's own publisher sends is not taken back (its GIDs are ignored),
+  and frames that came from the robot are not sent back to it.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from typing import Any
+
+import numpy as np
+
+from .._client import Client
+from .._errors import FrameTreeError
+from .._formats._edges import LENGTH_UNITS
+from .._formats._ros import TfSample, seconds
+from .._graph import FrameTree
+from .._transform import Transform
+from .mirror import Ros2Mirror
+from .publisher import Ros2Publisher
+
+__all__ = ["Ros2Bridge", "bridge_when_ready"]
+
+log = logging.getLogger("frametree.ros2")
+
+
+class _Forwarding(Ros2Mirror):
+    """A ``Ros2Mirror`` that also hands each ``/tf`` transform it takes to ``sink``."""
+
+    sink: Any = None
+
+    def _take(self, sample: TfSample) -> None:
+        super()._take(sample)
+        if self.sink is not None and not sample.static:
+            self.sink(sample)
+
+
+class Ros2Bridge:
+    """Bridge the frametree service at ``url`` and a ROS 2 domain both ways, every ``period``
+    seconds, in a thread; ``close()`` stops it. ``ros2`` holds ``Ros2Mirror``'s and
+    ``Ros2Publisher``'s connection arguments (``connect``, ``domain``, ``namespace``, ``mode``,
+    ``config``)."""
+
+    def __init__(self, url: str, *, token: str | None = None, period: float = 0.1, **ros2: Any) -> None:
+        self._client = Client(url, token)
+        self._service = self._client.mirror()
+        self._publisher = Ros2Publisher(**ros2, node="frametree_bridge")
+        self._ros = _Forwarding(**ros2, node=None)
+        self._ros._ignored = set(self._publisher._gids.values())
+        self._pending: list[TfSample] = []
+        self._lock = threading.Lock()
+        self._from_ros: set[str] = set()  # live frames the bridge declared for the robot's frames
+        self._sent: dict[str, float] = {}  # moving frame -> newest stamp sent on /tf
+        self._statics_held: list[tuple[str, str, bytes]] = []
+        self._parked: dict[str, TfSample] = {}  # frames whose parent is not in the service yet: their newest
+        self._stop = threading.Event()
+        self._period = period
+        self._ros.sink = self._queue
+        self._thread = threading.Thread(target=self._run, name="frametree-ros2-bridge", daemon=True)
+        self._thread.start()
+
+    def _queue(self, sample: TfSample) -> None:
+        with self._lock:
+            self._pending.append(sample)
+
+    def _run(self) -> None:
+        while not self._stop.wait(self._period):
+            try:
+                tree = self._service.tree()
+                self._to_service(tree)
+                self._to_ros(tree)
+            except FrameTreeError as exc:  # a refused batch, a service away: the next round tries again
+                log.warning("ros2 bridge: %s", exc)
+
+    def _to_service(self, tree: FrameTree) -> None:
+        with self._lock:
+            pending, self._pending = [*self._parked.values(), *self._pending], []
+        self._parked = {}
+        factor = 1.0 / LENGTH_UNITS.get(tree.length_unit, 1.0)
+        declare, frames = [], {}
+        for sample in pending:
+            child = sample.child
+            if child in tree and child not in self._from_ros:
+                continue  # a frame of the scene file: the file holds it
+            if child not in self._from_ros and child not in (d["frame"] for d in declare):
+                if sample.parent not in tree and sample.parent not in frames:
+                    if child not in self._parked:
+                        log.debug("ros2 bridge: %r waits for its parent %r in the service", child, sample.parent)
+                    self._parked[child] = sample  # (its newest, offered again next round)
+                    continue
+                declare.append({"frame": child, "parent": sample.parent, "interpolation": "linear"})
+            dq = sample.transform.dual_quaternion.copy()
+            dq[4:] *= factor  # (metres to the scene's unit: the dual part is linear in the translation)
+            frames.setdefault(child, {})[seconds(sample.stamp_ns)] = dq
+        if not frames:
+            return
+        samples = []
+        for child, by_stamp in frames.items():
+            stamps = sorted(by_stamp)
+            samples += Client.sample_list(child, Transform.from_dual_quaternion(np.array([by_stamp[t] for t in stamps])),
+                                          stamps)
+        self._client.add_samples(samples, declare=declare)
+        self._from_ros.update(d["frame"] for d in declare)
+
+    def _to_ros(self, tree: FrameTree) -> None:
+        statics = self._publisher.static_samples(tree, skip=self._from_ros)
+        held = sorted((s.child, s.parent, s.transform.dual_quaternion.tobytes()) for s in statics)
+        if statics and held != self._statics_held:  # (again only when they changed)
+            self._publisher.send_statics(statics)
+            self._statics_held = held
+        for name in tree:
+            if name not in self._from_ros:
+                moving = self._publisher.moving_samples(tree, name, after=self._sent.get(name, -np.inf))
+                if moving:
+                    self._publisher.put("tf", moving)
+                    self._sent[name] = (tree.time_range(name) or (0.0, 0.0))[1]
+
+    def close(self) -> None:
+        """Stop bridging; close the sessions and the service's mirror."""
+        self._stop.set()
+        self._thread.join(5.0)
+        self._ros.close()
+        self._publisher.close()
+        self._service.close()
+        self._client.close()
+
+
+class _Deferred:
+    """A ``Ros2Bridge`` made once the service answers (``frametree serve --ros2`` starts it before
+    the service listens); ``close()`` stops waiting, or closes the bridge."""
+
+    def __init__(self, url: str, token: str | None, ros2: dict[str, Any]) -> None:
+        self._stop = threading.Event()
+        self.bridge: Ros2Bridge | None = None
+        self._thread = threading.Thread(target=self._start, args=(url, token, ros2), name="frametree-ros2-start",
+                                        daemon=True)
+        self._thread.start()
+
+    def _start(self, url: str, token: str | None, ros2: dict[str, Any]) -> None:
+        with Client(url, token, timeout=2.0) as client:
+            while not self._stop.is_set():
+                try:
+                    client.health()
+                    break
+                except FrameTreeError:
+                    self._stop.wait(0.1)
+        if not self._stop.is_set():
+            try:
+                self.bridge = Ros2Bridge(url, token=token, **ros2)
+            except FrameTreeError as exc:
+                log.error("ros2 bridge: could not start: %s", exc)
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(30.0)
+        if self.bridge is not None:
+            self.bridge.close()
+
+
+def bridge_when_ready(url: str, token: str | None = None, **ros2: Any) -> _Deferred:
+    """Bridge the service at ``url`` to ROS 2 as soon as it answers; ``close()`` the result."""
+    return _Deferred(url, token, ros2)
