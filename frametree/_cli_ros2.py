@@ -23,7 +23,8 @@ __all__ = ["add_command", "add_serve_options", "serve_bridge"]
 
 
 def _mirror(args: argparse.Namespace) -> ft.Ros2Mirror:
-    return ft.Ros2Mirror(args.connect, domain=args.domain, namespace=args.namespace, mode=args.mode)
+    return ft.Ros2Mirror(args.connect, domain=args.domain, namespace=args.namespace, mode=args.mode,
+                         distro=args.distro)
 
 
 def _cmd_frames(args: argparse.Namespace) -> int:
@@ -71,12 +72,15 @@ def add_serve_options(p: argparse.ArgumentParser) -> None:
                    "(default: tcp/localhost:7447)")
     p.add_argument("--ros2-domain", type=int, metavar="N", help="ROS_DOMAIN_ID (default: 0)")
     p.add_argument("--ros2-namespace", metavar="NS", help="bridge /NS/tf and /NS/tf_static")
+    p.add_argument("--ros2-distro", choices=("jazzy", "kilted", "rolling", "humble"),
+                   help="the robot's ROS 2 distribution (default: jazzy)")
 
 
 def serve_bridge(args: argparse.Namespace, token: str | None) -> Any:
     """The bridge ``serve --ros2`` asks for, started as soon as the service answers (``None``
     without it); ``FrameTreeError`` for a bad domain or namespace, before anything listens."""
-    if not (args.ros2 or args.ros2_connect or args.ros2_domain is not None or args.ros2_namespace):
+    if not (args.ros2 or args.ros2_connect or args.ros2_domain is not None or args.ros2_namespace
+            or args.ros2_distro):
         return None
     from ._ros2 import keys
     from ._ros2.bridge import bridge_when_ready
@@ -87,7 +91,7 @@ def serve_bridge(args: argparse.Namespace, token: str | None) -> Any:
     keys.data_key(domain, keys.topic_name("tf", namespace))  # (checks both now)
     host = "127.0.0.1" if args.host in ("0.0.0.0", "::", "") else args.host
     return bridge_when_ready(f"http://{host}:{args.port}", token, connect=args.ros2_connect or "tcp/localhost:7447",
-                             domain=domain, namespace=namespace)
+                             domain=domain, namespace=namespace, distro=args.ros2_distro or "jazzy")
 
 
 def _seconds(text: str) -> float:
@@ -115,6 +119,8 @@ def add_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-a
     common.add_argument("--namespace", default="", metavar="NS", help="read /NS/tf and /NS/tf_static")
     common.add_argument("--mode", choices=("client", "peer"), default="client",
                         help="a zenoh client of the router (default), or a peer as ROS nodes are")
+    common.add_argument("--distro", choices=("jazzy", "kilted", "rolling", "humble"), default="jazzy",
+                        help="the robot's ROS 2 distribution (default: jazzy; humble has no type hashes)")
 
     p = sub.add_parser("ros2-frames", parents=[common],
                        help="every frame a ROS 2 domain sends on /tf and /tf_static, with its parent "

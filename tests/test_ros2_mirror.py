@@ -263,3 +263,21 @@ def test_the_command_line_reads_a_domain(router):
     assert done.returncode == 4 and "no pose of 'laser' in 'odom' on ROS 2 domain 0 within 0.5 s" in done.stderr
     done = _cli("ros2-echo", "laser", "--in", "odom", "--namespace", "bad name", "--connect", router)
     assert done.returncode == 4 and "namespace: expected a ROS name" in done.stderr
+
+
+def test_humble_keys_carry_no_type_hash(router):
+    from frametree._ros2 import keys
+    assert keys.data_key(0, "/tf", type_hash=keys.type_hash("humble")) == \
+        "0/tf/tf2_msgs::msg::dds_::TFMessage_/TypeHashNotSupported"
+    with pytest.raises(ft.FrameTreeError, match="distro: expected one of jazzy, kilted, rolling, humble"):
+        keys.type_hash("iron")
+    talker = Talker(router)
+    with ft.Ros2Mirror(router, distro="humble") as humble, ft.Ros2Mirror(router) as jazzy:
+        def sent() -> bool:
+            talker.session.put("0/tf/tf2_msgs::msg::dds_::TFMessage_/TypeHashNotSupported",
+                               cdr([(1.0, "odom", "base", (1, 0, 0), I)]),
+                               attachment=struct.pack("<qqB16s", 1, time.time_ns(), 16, bytes(16)))
+            return "base" in humble
+        wait_until(sent, WAIT, interval=0.1)
+        assert "base" not in jazzy  # Humble and Jazzy keys do not meet, as their nodes do not
+    talker.close()

@@ -111,8 +111,8 @@ class Ros2Bridge:
         samples = []
         for child, by_stamp in frames.items():
             stamps = sorted(by_stamp)
-            samples += Client.sample_list(child, Transform.from_dual_quaternion(np.array([by_stamp[t] for t in stamps])),
-                                          stamps)
+            stack = Transform.from_dual_quaternion(np.array([by_stamp[t] for t in stamps]))
+            samples += Client.sample_list(child, stack, stamps)
         self._client.add_samples(samples, declare=declare)
         self._from_ros.update(d["frame"] for d in declare)
 

@@ -22,8 +22,8 @@ import re
 
 from .._errors import FrameTreeError
 
-__all__ = ["TF_DDS_TYPE", "TF_HASH", "TF_TYPE", "TOPICS", "data_key", "gid", "mangle", "qos_text", "token",
-           "topic_name", "topic_of"]
+__all__ = ["DISTROS", "HUMBLE_HASH", "TF_DDS_TYPE", "TF_HASH", "TF_TYPE", "TOPICS", "data_key", "gid", "mangle",
+           "qos_text", "token", "topic_name", "topic_of", "type_hash"]
 
 #: The message type of ``/tf`` and ``/tf_static``, as rosbags and ROS tools name it.
 TF_TYPE = "tf2_msgs/msg/TFMessage"
@@ -31,6 +31,10 @@ TF_TYPE = "tf2_msgs/msg/TFMessage"
 TF_DDS_TYPE = "tf2_msgs::msg::dds_::TFMessage_"
 #: Its REP 2016 type hash (Jazzy, Kilted, Rolling: the message has not changed since Humble).
 TF_HASH = "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087"
+#: What Humble's rmw_zenoh writes where the hash goes (Humble has no type hashes).
+HUMBLE_HASH = "TypeHashNotSupported"
+#: The ROS 2 distributions frametree talks to, and the type hash each puts in its keys.
+DISTROS = {"jazzy": TF_HASH, "kilted": TF_HASH, "rolling": TF_HASH, "humble": HUMBLE_HASH}
 #: The topics a tf2 buffer reads, below any namespace.
 TOPICS = ("tf", "tf_static")
 
@@ -60,6 +64,13 @@ def _domain(domain: object) -> int:
     if not isinstance(domain, int) or isinstance(domain, bool) or not 0 <= domain <= 232:
         raise FrameTreeError(f"domain: expected a ROS_DOMAIN_ID, a whole number from 0 to 232, got {domain!r}")
     return domain
+
+
+def type_hash(distro: str) -> str:
+    """The ``TFMessage`` type hash in the keys of ``distro``'s rmw_zenoh (``DISTROS``)."""
+    if distro not in DISTROS:
+        raise FrameTreeError(f"distro: expected one of {', '.join(DISTROS)}, got {distro!r}")
+    return DISTROS[distro]
 
 
 def topic_name(topic: str, namespace: str = "") -> str:

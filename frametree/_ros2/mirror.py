@@ -73,6 +73,10 @@ class Ros2Mirror(Mirror):
         A zenoh client of the router (from another machine), or a peer as ROS nodes are.
     config : path, optional
         A zenoh configuration file instead (``connect`` and ``mode`` override it where given).
+    distro : {"jazzy", "kilted", "rolling", "humble"}
+        The robot's ROS 2 distribution: Jazzy and later put the type hash in their keys;
+        Humble's rmw_zenoh writes ``TypeHashNotSupported`` there (0.1.2 and later, whose
+        attachment is the 33-byte one; not tested against a Humble node).
     history : float
         Seconds of samples kept before each moving frame's newest (tf2's cache time).
     clock_jump : float, optional
@@ -93,15 +97,17 @@ class Ros2Mirror(Mirror):
 
     def __init__(self, connect: str | Iterable[str] | None = DEFAULT_ROUTER, *, domain: int = 0,
                  namespace: str = "", mode: str = "client", config: str | os.PathLike[str] | None = None,
+                 distro: str = "jazzy",
                  history: float = 10.0, clock_jump: float | None = None, node: str | None = "frametree_mirror",
                  timeout: float = 10.0) -> None:
         zenoh, ext = require()
         from .codec import typestore
         typestore()  # rosbags, or MissingExtraError now rather than at the first message
         topics = {name: keys.topic_name(name, namespace) for name in keys.TOPICS}
+        self._hash = keys.type_hash(distro)
         if clock_jump is not None and not (isinstance(clock_jump, (int, float)) and clock_jump > 0):
             raise FrameTreeError(f"clock_jump: expected seconds > 0 or None, got {clock_jump!r}")
-        self.url = keys.data_key(domain, topics["tf"])
+        self.url = keys.data_key(domain, topics["tf"], type_hash=self._hash)
         self.domain, self.namespace, self.clock_jump, self.timeout = domain, namespace, clock_jump, timeout
         self._lock = threading.Lock()
         self._changed = threading.Condition(self._lock)
@@ -120,12 +126,12 @@ class Ros2Mirror(Mirror):
 
     def _follow(self, ext: Any, domain: int, namespace: str, node: str | None, topics: dict[str, str]) -> None:
         """Declare the subscribers and the graph's tokens."""
-        self._graph = Graph(self._session, domain, namespace, node)
+        self._graph = Graph(self._session, domain, namespace, node, self._hash)
+        tf, tf_static = (keys.data_key(domain, topics[name], type_hash=self._hash) for name in keys.TOPICS)
         self._subscribers = [
-            self._session.declare_subscriber(keys.data_key(domain, topics["tf"]),
-                                             lambda sample: self._receive(sample, False)),
+            self._session.declare_subscriber(tf, lambda sample: self._receive(sample, False)),
             ext.declare_advanced_subscriber(
-                self._session, keys.data_key(domain, topics["tf_static"]), lambda sample: self._receive(sample, True),
+                self._session, tf_static, lambda sample: self._receive(sample, True),
                 history=ext.HistoryConfig(detect_late_publishers=True, max_samples=100),
                 recovery=ext.RecoveryConfig(heartbeat=True), subscriber_detection=True)]
         self._graph.entity("MS", topics["tf"], keys.qos_text(depth=100, transient_local=False))

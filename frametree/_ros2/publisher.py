@@ -46,7 +46,7 @@ class Ros2Publisher:
     """Publishes frames on ``/tf_static`` and ``/tf`` of a ROS 2 domain; use ``with`` or ``close()``.
 
     Parameters are ``Ros2Mirror``'s (``connect``, ``domain``, ``namespace``, ``mode``, ``config``,
-    ``node``).
+    ``distro``, ``node``).
 
     Raises
     ------
@@ -58,10 +58,12 @@ class Ros2Publisher:
 
     def __init__(self, connect: str | Iterable[str] | None = DEFAULT_ROUTER, *, domain: int = 0,
                  namespace: str = "", mode: str = "client", config: str | os.PathLike[str] | None = None,
+                 distro: str = "jazzy",
                  node: str | None = "frametree") -> None:
         zenoh, ext = require()
         typestore()
         topics = {name: keys.topic_name(name, namespace) for name in keys.TOPICS}
+        self._hash = keys.type_hash(distro)
         self.domain, self.namespace = domain, namespace
         self._session = open_session(zenoh, connect, mode, config)
         self._sequence = {"tf": 0, "tf_static": 0}
@@ -76,12 +78,13 @@ class Ros2Publisher:
     def _declare(self, zenoh: Any, ext: Any, domain: int, namespace: str, node: str | None,
                  topics: dict[str, str]) -> None:
         """Declare the publishers and the graph's tokens."""
-        self._graph = Graph(self._session, domain, namespace, node)
+        self._graph = Graph(self._session, domain, namespace, node, self._hash)
         options = {"reliability": zenoh.Reliability.RELIABLE, "congestion_control": zenoh.CongestionControl.DROP}
+        tf, tf_static = (keys.data_key(domain, topics[name], type_hash=self._hash) for name in keys.TOPICS)
         self._publishers = {
-            "tf": self._session.declare_publisher(keys.data_key(domain, topics["tf"]), **options),
+            "tf": self._session.declare_publisher(tf, **options),
             "tf_static": ext.declare_advanced_publisher(
-                self._session, keys.data_key(domain, topics["tf_static"]), cache=ext.CacheConfig(max_samples=1),
+                self._session, tf_static, cache=ext.CacheConfig(max_samples=1),
                 sample_miss_detection=ext.MissDetectionConfig(sporadic_heartbeat=HEARTBEAT),
                 publisher_detection=True, **options)}
         self._gids = {

@@ -69,8 +69,10 @@ class Graph:
     (``NN``) and one per publisher (``MP``) or subscription (``MS``), as rmw_zenoh declares them.
     ``node=None`` declares none (data flows without them; ROS tools then do not list us)."""
 
-    def __init__(self, session: Any, domain: int, namespace: str, node: str | None) -> None:
+    def __init__(self, session: Any, domain: int, namespace: str, node: str | None,
+                 type_hash: str = keys.TF_HASH) -> None:
         self._session, self.domain, self.namespace, self.node = session, domain, namespace, node
+        self.type_hash = type_hash
         self._zid = str(session.info.zid())
         self._tokens: list[Any] = []
         self._next = 1
@@ -80,7 +82,7 @@ class Graph:
     def entity(self, kind: str, topic: str, qos: str) -> str:
         """Declare the token of a publisher or subscription on ``topic``; the token's key."""
         key = keys.token(self.domain, self._zid, 0, self._next, kind, self.namespace, self.node or "frametree",
-                         topic=topic, qos=qos)
+                         topic=topic, qos=qos, type_hash=self.type_hash)
         self._next += 1
         if self.node is not None:
             self._declare(key)
