@@ -26,7 +26,7 @@ import numpy as np
 
 from .._client import Client
 from .._errors import FrameTreeError
-from .._formats._edges import LENGTH_UNITS
+from .._formats._edges import metres_per_unit, scaled
 from .._formats._ros import TfSample, seconds
 from .._graph import FrameTree
 from .._transform import Transform
@@ -83,38 +83,39 @@ class Ros2Bridge:
                 tree = self._service.tree()
                 self._to_service(tree)
                 self._to_ros(tree)
-            except FrameTreeError as exc:  # a refused batch, a service away: the next round tries again
-                log.warning("ros2 bridge: %s", exc)
+            except Exception as exc:  # a service away, a session closed under us: the next round tries again
+                log.warning("ros2 bridge: %s: %s", type(exc).__name__, exc)
 
     def _to_service(self, tree: FrameTree) -> None:
         with self._lock:
             pending, self._pending = [*self._parked.values(), *self._pending], []
         self._parked = {}
-        factor = 1.0 / LENGTH_UNITS.get(tree.length_unit, 1.0)
-        declare, frames = [], {}
+        factor = 1.0 / metres_per_unit(tree, "ROS")
+        declare: dict[str, dict[str, str]] = {}
+        frames: dict[str, dict[float, np.ndarray]] = {}
         for sample in pending:
             child = sample.child
             if child in tree and child not in self._from_ros:
                 continue  # a frame of the scene file: the file holds it
-            if child not in self._from_ros and child not in (d["frame"] for d in declare):
+            if child not in self._from_ros and child not in declare:
                 if sample.parent not in tree and sample.parent not in frames:
                     if child not in self._parked:
                         log.debug("ros2 bridge: %r waits for its parent %r in the service", child, sample.parent)
                     self._parked[child] = sample  # (its newest, offered again next round)
                     continue
-                declare.append({"frame": child, "parent": sample.parent, "interpolation": "linear"})
-            dq = sample.transform.dual_quaternion.copy()
-            dq[4:] *= factor  # (metres to the scene's unit: the dual part is linear in the translation)
-            frames.setdefault(child, {})[seconds(sample.stamp_ns)] = dq
-        if not frames:
-            return
-        samples = []
-        for child, by_stamp in frames.items():
+                declare[child] = {"frame": child, "parent": sample.parent, "interpolation": "linear"}
+            frames.setdefault(child, {})[seconds(sample.stamp_ns)] = scaled(sample.transform.dual_quaternion, factor)
+        for child, by_stamp in frames.items():  # one batch a frame: a refused one holds up no other
             stamps = sorted(by_stamp)
             stack = Transform.from_dual_quaternion(np.array([by_stamp[t] for t in stamps]))
-            samples += Client.sample_list(child, stack, stamps)
-        self._client.add_samples(samples, declare=declare)
-        self._from_ros.update(d["frame"] for d in declare)
+            try:
+                self._client.add_samples(Client.sample_list(child, stack, stamps),
+                                         declare=[declare[child]] if child in declare else [])
+            except FrameTreeError as exc:  # (a sample older than the service's window, say)
+                log.warning("ros2 bridge: frame %r: %s", child, exc)
+                continue
+            if child in declare:
+                self._from_ros.add(child)
 
     def _to_ros(self, tree: FrameTree) -> None:
         statics = self._publisher.static_samples(tree, skip=self._from_ros)

@@ -119,12 +119,12 @@ class Ros2Mirror(Mirror):
         self._ignored: set[bytes] = set()  # publisher GIDs whose messages are not taken
         self._session = open_session(zenoh, connect, mode, config)
         try:
-            self._follow(ext, domain, namespace, node, topics)
+            self._subscribe(ext, domain, namespace, node, topics)
         except BaseException:
             self._session.close()
             raise
 
-    def _follow(self, ext: Any, domain: int, namespace: str, node: str | None, topics: dict[str, str]) -> None:
+    def _subscribe(self, ext: Any, domain: int, namespace: str, node: str | None, topics: dict[str, str]) -> None:
         """Declare the subscribers and the graph's tokens."""
         self._graph = Graph(self._session, domain, namespace, node, self._hash)
         tf, tf_static = (keys.data_key(domain, topics[name], type_hash=self._hash) for name in keys.TOPICS)
