@@ -272,3 +272,16 @@ def test_serve_bridges_a_service_and_a_ros_node_both_ways(router, tmp_path):
     finally:
         node.stop()
         service.stop()
+
+
+def test_a_node_that_starts_after_the_mirror_gets_its_statics_through(router):
+    with ft.Ros2Mirror(router) as mirror:
+        node = Node("talk", router, "0", json.dumps(robot_messages()[:1]))  # a late publisher
+        try:
+            node.expect("static")
+            assert mirror.wait_for("laser", timeout=WAIT) and mirror.wait_for("camera", timeout=WAIT)
+            assert mirror.tree().parent("base_link") is None  # a stand-in root until /tf says where it hangs
+            assert np.allclose(mirror.pose("laser", relative_to="base_link").as_matrix(),
+                               homogeneous(rx(BASE_LASER[1]), np.array(BASE_LASER[0])), atol=1e-12)
+        finally:
+            node.stop()

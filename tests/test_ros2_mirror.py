@@ -281,3 +281,14 @@ def test_humble_keys_carry_no_type_hash(router):
         wait_until(sent, WAIT, interval=0.1)
         assert "base" not in jazzy  # Humble and Jazzy keys do not meet, as their nodes do not
     talker.close()
+
+
+def test_a_payload_that_is_not_a_tfmessage_is_left_out_and_following_goes_on(follow):
+    mirror, talker = follow()
+    key = f"0/tf/{TYPE}/{HASH}"
+    good = struct.pack("<qqB16s", 1, time.time_ns(), 16, bytes(16))
+    talker.session.put(key, b"\x00\x01\x00\x00" + b"\xff" * 7, attachment=good)
+    talker.session.put(key, b"\x00\x00\x00\x00" + bytes(40), attachment=good)  # big-endian CDR: refused
+    talker.put("tf", [(1.0, "odom", "base", (1, 0, 0), I)])
+    settle(mirror, talker)
+    assert "base" in mirror and mirror.rejected == 2
