@@ -220,3 +220,25 @@ def test_bad_payloads_are_refused_and_bad_transforms_left_out():
     samples, problems = codec.decode_tf(raw, "msg")
     assert [s.child for s in samples] == ["base_link"]
     assert len(problems) == 2 and "unit quaternion" in problems[0] and "other than its parent" in problems[1]
+
+
+# --------------------------------------------------------------------------- bytes from real nodes
+# Captured from ROS 2 Jazzy's demo nodes and tf2_ros' static_transform_publisher on rmw_zenoh_cpp
+# 0.2.13, domain 87, as another project (xblick, tests/test_ros.py) published them.
+STATIC_NODE = "static_transform_publisher_QjRTOJWJVsBx8onc"
+REAL_STATIC_TF = (f"@ros2_lv/87/35014fbe89d585c32f08f47d73e62323/0/11/MP/%/%/{STATIC_NODE}/"
+                  "%tf_static/tf2_msgs::msg::dds_::TFMessage_/" + TF_HASH + "/:1:,1:,:,:,,")
+REAL_TALKER_NODE = "@ros2_lv/87/78cf7f7f723020cd89f943acf3eb2710/0/0/NN/%/%/talker"
+REAL_CHATTER_ATTACHMENT = bytes.fromhex("0300000000000000dca5f02d39ace8181031b1bb10e2fda68e3b7018e216540748")
+
+
+def test_a_real_static_transform_publishers_token_rebuilt():
+    assert keys.token(87, "35014fbe89d585c32f08f47d73e62323", 0, 11, "MP", "", STATIC_NODE, topic="/tf_static",
+                      qos=keys.qos_text(depth=1, transient_local=True)) == REAL_STATIC_TF
+    assert keys.token(87, "78cf7f7f723020cd89f943acf3eb2710", 0, 0, "NN", "", "talker") == REAL_TALKER_NODE
+
+
+def test_a_real_talkers_attachment_read_and_written_back():
+    seq, stamp, gid = codec.unpack_attachment(REAL_CHATTER_ATTACHMENT)
+    assert seq == 3 and 1_700_000_000 * 10**9 < stamp < 2_000_000_000 * 10**9 and len(gid) == 16
+    assert codec.pack_attachment(seq, stamp, gid) == REAL_CHATTER_ATTACHMENT
