@@ -242,3 +242,12 @@ def test_a_real_talkers_attachment_read_and_written_back():
     seq, stamp, gid = codec.unpack_attachment(REAL_CHATTER_ATTACHMENT)
     assert seq == 3 and 1_700_000_000 * 10**9 < stamp < 2_000_000_000 * 10**9 and len(gid) == 16
     assert codec.pack_attachment(seq, stamp, gid) == REAL_CHATTER_ATTACHMENT
+
+
+def test_a_translation_no_transform_holds_is_left_out_alone():
+    from rosbags.typesys import Stores, get_typestore
+    store = get_typestore(Stores.ROS2_JAZZY)
+    items = [ITEMS[0], ((0, 0), "a", "b", (1e300, 0, 0), (0, 0, 0, 1))]
+    samples, problems = codec.decode_tf(bytes(store.serialize_cdr(_rosbags_message(store, items),
+                                                                  "tf2_msgs/msg/TFMessage")), "msg")
+    assert [s.child for s in samples] == ["base_link"] and len(problems) == 1 and "transforms[1]" in problems[0]

@@ -16,9 +16,10 @@ from collections.abc import Sequence
 from functools import cache
 from typing import Any, NamedTuple
 
-from .._errors import FrameTreeError, MissingExtraError
+from .._errors import FrameTreeError, MissingExtraError, TransformError
 from .._formats._json import Checker
-from .._formats._ros import TfSample, check_sample, samples_of
+from .._formats._ros import TfSample, check_sample
+from .._transform import Transform
 from .keys import TF_TYPE
 
 __all__ = ["Attachment", "CDR_HEADER", "decode_tf", "encode_tf", "pack_attachment", "typestore",
@@ -117,12 +118,18 @@ def decode_tf(payload: bytes, where: str, *, static: bool = False) -> tuple[list
         raise FrameTreeError(f"{where}: expected a {TF_TYPE} in CDR, got {len(data)} bytes that are not one "
                              f"({type(exc).__name__}: {exc})") from None
     c = Checker(where)
-    checked = []
+    samples = []
     for k, ts in enumerate(msg.transforms):
         t, r, stamp = ts.transform.translation, ts.transform.rotation, ts.header.stamp
-        sample = check_sample(c, f"transforms[{k}]", stamp.sec * _NS + stamp.nanosec, ts.header.frame_id,
-                              ts.child_frame_id, [t.x, t.y, t.z], [r.x, r.y, r.z, r.w], static)
-        if sample is not None:
-            checked.append(sample)
-    return samples_of(checked, where), [str(p) for p in c.problems]
+        one = check_sample(c, f"transforms[{k}]", stamp.sec * _NS + stamp.nanosec, ts.header.frame_id,
+                           ts.child_frame_id, [t.x, t.y, t.z], [r.x, r.y, r.z, r.w], static)
+        if one is None:
+            continue
+        try:  # one at a time: a message holds a few, and a single transform is made at once
+            transform = Transform.from_quaternion(one.rotation_xyzw, order="xyzw", translation=one.translation)
+        except TransformError as exc:  # (a translation beyond what a transform holds)
+            c.add(one.place, str(exc))
+            continue
+        samples.append(TfSample(one.stamp_ns, one.parent, one.child, transform, static))
+    return samples, [str(p) for p in c.problems]
 
