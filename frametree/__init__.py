@@ -41,7 +41,7 @@ _FORMATS = ("load_gltf", "save_gltf", "dumps_gltf", "TfSample", "read_tf_json", 
             "dumps_tf_json", "save_tf_json", "load_tf_frames", "tree_from_tf", "read_rosbag", "load_rosbag",
             "load_urdf", "dumps_urdf", "save_urdf")
 _LAZY = {"serve": "._service", "create_app": "._service", "Client": "._client", "Mirror": "._mirror",
-         "Bus": "._bus", "BusMirror": "._bus", "Ros2Mirror": "._ros2", "Ros2Publisher": "._ros2",
+         "Bus": "._bus", "BusMirror": "._busmirror", "Ros2Mirror": "._ros2", "Ros2Publisher": "._ros2",
          "plot_frames": "._plot",
          **dict.fromkeys(_FORMATS, "._formats"), **dict.fromkeys(_SCENE, "._scene")}
 
@@ -49,7 +49,8 @@ _LAZY = {"serve": "._service", "create_app": "._service", "Client": "._client", 
 __getattr__ = lazy_getattr(__name__, _LAZY)
 
 if TYPE_CHECKING:  # the names above, for type checkers and the API reference (never run)
-    from ._bus import Bus, BusMirror
+    from ._bus import Bus
+    from ._busmirror import BusMirror
     from ._client import Client
     from ._formats import (TfSample, dumps_gltf, dumps_tf_json, dumps_urdf, load_gltf, load_rosbag,
                            load_tf_frames, load_tf_json, load_urdf, read_rosbag, read_tf_json, save_gltf,

@@ -9,7 +9,10 @@ stays light and a missing extra errors only then (``MissingExtraError``).
 frame name is percent-encoded as ``urllib.parse.quote(name, safe="")``, so ``arm_1``
 stays ``arm_1`` and ``a/b`` becomes ``a%2Fb``):
 
-* ``frametree/<scene>/samples/<frame>``: samples of the live frame ``<frame>``;
+* ``frametree/<scene>/samples/<frame>``: samples of the live frame ``<frame>`` (a zenoh
+  delete removes it, or makes it a root if frames still hang below it);
+* ``frametree/<scene>/clear/<frame>``: the live frame ``<frame>`` drops every sample it
+  holds and stays (tf2's answer to a clock that jumped back; the payload is ``{}``);
 * ``frametree/<scene>/static/<frame>``: the static frame ``<frame>`` (a put sets it, a
   zenoh delete removes it, or makes it a root if frames still hang below it);
 * ``frametree/<scene>/keyframes/<frame>``: the keyframed frame ``<frame>`` (a scene file's
@@ -35,6 +38,18 @@ static key).
 * static: a scene file's frame, ``{"parent": "base", "translation": [...],
   "rotation": {...}}`` (any pose form; ``units`` as above).
 
+A **joint frame** (``Bus.publish_joint``, a served scene's joints) carries its ``joint``
+as ``GET /snapshot`` does (``type``, ``axis``, ``limits``, ``position``, ``name``,
+``mimic``, ``origin``; radians or length units), so a follower builds the joint itself:
+
+* a static joint on its static key: ``{"parent": "base", "dual_quaternion": {...},
+  "joint": {...}}``, the ``dual_quaternion`` being the whole edge (origin times motion);
+* a moving joint on its keyframes key: ``{"parent": "base", "interpolation": "linear",
+  "joint": {...}, "stamps": [...], "positions": [...]}``, its stamped positions (a
+  follower interpolates the position, so a joint keyframed 0 to 270 degrees swings the
+  long way, as it went); one that mimics another has no ``stamps`` and ``positions``: it
+  moves with its leader (a follower holds it until its leader is known).
+
 A follower ignores a message it cannot use (not JSON, a bad pose, a frame already
 known with another parent, a cycle): it logs why on the ``frametree.bus`` logger and
 counts it in ``rejected``; it never stops following.
@@ -48,25 +63,27 @@ import os
 import re
 import threading
 from collections.abc import Iterable, Mapping
-from typing import Any, Self
+from typing import TYPE_CHECKING, Any, Self
 from urllib.parse import quote, unquote
 
 import numpy as np
 
 import frametree as ft
 
-from ._client import Event
-from ._mirror import Mirror, _Gap
+from ._mirror import _dq, _joint_of, _positions_of
 
-__all__ = ["Bus", "BusMirror", "decode_samples", "decode_static", "samples_payload", "static_payload",
-           "require_zenoh"]
+if TYPE_CHECKING:
+    from ._busmirror import BusMirror
+
+__all__ = ["Bus", "decode_joint", "decode_samples", "decode_static", "joint_payload",
+           "samples_payload", "static_payload", "require_zenoh"]
 
 log = logging.getLogger("frametree.bus")
 
 PREFIX = "frametree"
 INTERPOLATIONS = ("linear", "sclerp", "step")
 #: The kinds of message, the third part of a key expression.
-KINDS = ("samples", "static", "keyframes")
+KINDS = ("samples", "static", "keyframes", "clear")
 #: The kinds a publisher holds and answers late followers' queries with.
 HELD = ("static", "keyframes")
 
@@ -158,16 +175,73 @@ def decode_samples(frame: str, payload: bytes | str, kind: str = "samples"
 
 
 def decode_static(frame: str, payload: bytes | str) -> tuple[str | None, ft.Transform]:
-    """A static payload of ``frame``: ``(parent, tf_parent_frame)``."""
+    """A static payload of ``frame``: ``(parent, tf_parent_frame)`` (a joint frame's ``joint``:
+    see ``decode_joint``)."""
     where = f"static frame {frame!r}"
     body = _body(payload, where)
     _parent(body, where, required=False)
     try:
-        parent, transform, _ = ft.parse_frame({k: v for k, v in body.items() if k != "units"},
+        parent, transform, _ = ft.parse_frame({k: v for k, v in body.items() if k not in ("units", "joint")},
                                               angle_unit=_angle_unit(body, where))
     except ft.SceneError as exc:
         raise _located(exc, where) from None
     return parent, transform
+
+
+#: A joint frame's message: parent, interpolation (``None``: static), joint, origin, stamps and
+#: positions (empty for a static joint, or one that mimics another), and the ``joint`` as sent.
+JointMessage = tuple[str, "str | None", ft.Joint, ft.Transform, np.ndarray, np.ndarray, dict[str, Any]]
+
+
+def decode_joint(frame: str, payload: bytes | str, kind: str) -> JointMessage | None:
+    """The joint of a ``static`` or ``keyframes`` payload of ``frame`` (``None`` if it has none),
+    checked: the ``Joint``, its origin, and a moving joint's stamped positions."""
+    where = f"static frame {frame!r}" if kind == "static" else f"{kind} of {frame!r}"
+    body = _body(payload, where)
+    data = body.get("joint")
+    if data is None:
+        return None
+    parent = _parent(body, where, required=True)
+    moving = kind == "keyframes"
+    allowed = {"parent", "joint", *(("interpolation", "stamps", "positions") if moving else ("dual_quaternion",))}
+    extra = set(body) - allowed
+    if extra:
+        raise ft.FrameTreeError(f"{where}: unknown key(s) {sorted(extra)} (expected {', '.join(sorted(allowed))})")
+    try:
+        joint, origin = _joint_of(data), _dq(data["origin"])
+    except ft.FrameTreeError as exc:
+        raise ft.FrameTreeError(f"{where}: joint: {exc}") from None
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise ft.FrameTreeError(f"{where}: joint: expected type, axis, limits, position, name, mimic and origin "
+                                f"as GET /snapshot carries them, got {json.dumps(data)[:120]} ({exc!r})") from None
+    interpolation = body.get("interpolation", "linear") if moving else None
+    if moving and interpolation not in ("linear", "step"):
+        raise ft.FrameTreeError(f"{where}: interpolation: expected linear or step for a joint, "
+                                f"got {json.dumps(interpolation)[:40]}")
+    stamps, positions = np.zeros(0), np.zeros(0)
+    if moving and joint.mimic is None:
+        stamps, positions = _positions_of(body)
+        if stamps.shape != positions.shape or stamps.ndim != 1:
+            raise ft.FrameTreeError(f"{where}: expected as many positions as stamps, got {positions.shape} "
+                                    f"and {stamps.shape}")
+    return parent, interpolation, joint, origin, stamps, positions, data  # type: ignore[return-value]
+
+
+def joint_payload(parent: str, joint: Mapping[str, Any], interpolation: str | None = None,
+                  stamps: Any = None, positions: Any = None) -> bytes:
+    """The payload ``Bus.publish_joint`` sends (``joint`` as ``GET /snapshot``'s; a static joint's
+    edge, origin times motion, as its ``dual_quaternion``)."""
+    if interpolation is None:
+        built, origin = _joint_of(joint), _dq(joint["origin"])
+        dq = (origin * built.motion()).dual_quaternion.tolist()
+        body: dict[str, Any] = {"parent": parent, "dual_quaternion": {"real": dq[:4], "dual": dq[4:]},
+                                "joint": dict(joint)}
+    else:
+        body = {"parent": parent, "interpolation": interpolation, "joint": dict(joint)}
+        if stamps is not None:
+            body.update(stamps=np.asarray(stamps, dtype=float).tolist(),
+                        positions=np.asarray(positions, dtype=float).tolist())
+    return json.dumps(body, separators=(",", ":")).encode()
 
 
 def samples_payload(parent: str, interpolation: str, stamps: np.ndarray, transforms: ft.Transform) -> bytes:
@@ -312,6 +386,28 @@ class Bus:
                     self.key("samples", frame), encoding=self.zenoh.Encoding.APPLICATION_JSON)
         publisher.put(payload)
 
+    def clear_samples(self, frame: str) -> None:
+        """Tell followers to drop every sample of the live frame ``frame`` (it stays): before
+        publishing again after this publisher's clock jumped back (a restart, a looping bag,
+        a simulator reset)."""
+        problem = ft.frame_name_problem(frame)
+        if problem:
+            raise ft.FrameTreeError(problem)
+        self.session.put(self.key("clear", frame), b"{}", encoding=self.zenoh.Encoding.APPLICATION_JSON)
+
+    def remove_live(self, frame: str) -> None:
+        """Remove the live frame ``frame`` (a zenoh delete on its samples key): followers remove
+        it, or keep it as a root if frames still hang below it; it may be published anew."""
+        problem = ft.frame_name_problem(frame)
+        if problem:
+            raise ft.FrameTreeError(problem)
+        with self._lock:
+            self._frames.pop(frame, None)
+            publisher = self._publishers.pop(frame, None)
+        if publisher is not None:
+            publisher.undeclare()
+        self.session.delete(self.key("samples", frame))
+
     def publish_static(self, frame: str, transform: ft.Transform, *, parent: str | None) -> None:
         """Publish the static frame ``frame`` (``tf_parent_frame``; ``parent=None`` for a root).
         This bus answers late followers' queries with it until ``remove_static``."""
@@ -335,6 +431,22 @@ class Bus:
         transforms = ft.Transform.from_dual_quaternion(transforms.dual_quaternion.reshape(-1, 8))
         self._hold("keyframes", frame,
                    samples_payload(parent, interpolation, _stamps(stamps, len(transforms)), transforms))
+
+    def publish_joint(self, frame: str, joint: Mapping[str, Any], *, parent: str, interpolation: str | None = None,
+                      stamps: Any = None, positions: Any = None) -> None:
+        """Publish the joint frame ``frame``: ``joint`` as ``GET /snapshot`` carries it (``type``,
+        ``axis``, ``limits``, ``position``, ``name``, ``mimic``, ``origin``). Static (no
+        ``interpolation``) on its static key; moving (``interpolation``, and N ``stamps`` and N
+        ``positions`` unless it mimics another) on its keyframes key, replacing those published
+        before. Followers build the joint, so it swings as it went; this bus answers late
+        followers' queries with it until ``remove_static`` or ``remove_keyframes``."""
+        problem = ft.frame_name_problem(frame) or ft.frame_name_problem(parent)
+        if problem:
+            raise ft.FrameTreeError(problem)
+        kind = "static" if interpolation is None else "keyframes"
+        payload = joint_payload(parent, joint, interpolation, stamps, positions)
+        decode_joint(frame, payload, kind)  # what a follower could not use is refused here
+        self._hold(kind, frame, payload)
 
     def remove_static(self, frame: str) -> None:
         """Remove the static frame ``frame`` (a zenoh delete): followers remove it, or keep it as a
@@ -368,13 +480,16 @@ class Bus:
                 query.reply(name_key, payload)
 
     # ------------------------------------------------------------------ following
-    def mirror(self, *, history: float = 10.0, timeout: float = 2.0) -> BusMirror:
+    def mirror(self, *, history: float = 10.0, timeout: float = 2.0, jump_back: float | None = None) -> BusMirror:
         """A local ``FrameTree`` following every frame of this bus scene (``BusMirror``)."""
-        return BusMirror(self, history=history, timeout=timeout)
+        from ._busmirror import BusMirror
+
+        return BusMirror(self, history=history, timeout=timeout, jump_back=jump_back)
 
     def subscribe(self, callback: Any, *, remote_only: bool = False) -> Any:
         """Declare a subscriber on every frame of this bus scene: ``callback(kind, frame, payload)``
-        with ``kind`` ``samples``, ``static`` or ``keyframes``, and ``payload`` ``None`` for a delete."""
+        with ``kind`` ``samples``, ``static``, ``keyframes`` or ``clear``, and ``payload`` ``None``
+        for a delete."""
         zenoh = self.zenoh
 
         def on_sample(sample: Any) -> None:
@@ -414,190 +529,3 @@ class Bus:
 
     def __repr__(self) -> str:
         return f"Bus(scene={self.scene!r})"
-
-
-class BusMirror(Mirror):
-    """A ``Mirror`` that follows a bus instead of a service: a local ``FrameTree`` holding every
-    frame published on the bus scene, with the same queries (``pose(..., at=)``, ``poses``,
-    ``transform_points``, ``latest_time``, ``tree()``).
-
-    Changes are applied as the service mirror applies events. A live frame whose parent
-    is not known yet hangs below a root of that name until the parent's static frame
-    arrives (or its samples, if it is a live frame). A keyframed frame (``keyframes``
-    messages) is a moving frame holding exactly its last message's keyframes, however far
-    apart in time (the ``history`` window trims live frames' samples only). ``seq`` counts
-    the messages applied, ``rejected`` those ignored (logged).
-    """
-
-    def __init__(self, bus: Bus, *, history: float = 10.0, timeout: float = 2.0) -> None:
-        self.url = bus.key("*", "*")
-        self._bus = bus
-        self._lock = threading.Lock()
-        self._changed = threading.Condition(self._lock)
-        self._serial = threading.Lock()  # one message at a time (zenoh calls back from its threads)
-        self._tree = ft.FrameTree(history=history)
-        self._standing_in: set[str] = set()  # roots made for parents not heard of yet
-        self._keyframed: set[str] = set()  # frames heard of as keyframes
-        self.instance, self.seq, self.snapshots, self.rejected = "bus", 0, 0, 0
-        self._subscriber = bus.subscribe(self._receive)
-        for kind in (*HELD, "samples"):  # what was published before this mirror started
-            for frame, payload in bus.query(kind, timeout):
-                self._receive(kind, frame, payload)
-
-    def _receive(self, kind: str, frame: str, payload: bytes | None) -> None:
-        with self._serial:
-            self._take(kind, frame, payload)
-
-    def _take(self, kind: str, frame: str, payload: bytes | None) -> None:
-        try:
-            if payload is None:
-                self._removed(kind, frame)
-            elif kind == "samples":
-                self._samples(frame, *decode_samples(frame, payload))
-            elif kind == "keyframes":
-                self._keyframes(frame, *decode_samples(frame, payload, kind))
-            else:
-                self._static(frame, *decode_static(frame, payload))
-        except ft.FrameTreeError as exc:
-            with self._lock:
-                self.rejected += 1
-            log.warning("ignored a bus message: %s", exc)
-
-    def _event(self, kind: str, frame: str | None, parent: str | None, transform: ft.Transform | None,
-               data: dict[str, Any]) -> None:
-        try:
-            self._apply(Event(self.seq + 1, kind, frame, parent, transform, "bus", data))
-        except _Gap:
-            raise ft.FrameTreeError(f"frame {frame!r}: {kind} does not fit the mirrored tree") from None
-
-    def _root(self, name: str) -> None:
-        """A root standing in for ``name`` until its own message says where it hangs."""
-        if name not in self:
-            self._event("created", name, None, ft.Transform.identity(), {})
-            self._standing_in.add(name)
-
-    def _samples(self, frame: str, parent: str, interpolation: str, stamps: np.ndarray,
-                 transforms: ft.Transform) -> None:
-        declared: list[dict[str, str]] = []
-        if frame in self._keyframed:
-            raise ft.FrameTreeError(f"samples of {frame!r}: it is a keyframed frame (its keyframes come whole, "
-                                    "on its keyframes key)")
-        if frame in self._standing_in:  # a stand-in root becomes the live frame it stood for
-            self._root(parent)
-            with self._changed:
-                self._tree.reparent(frame, parent, keep="transform")
-                self._tree.make_dynamic(frame, interpolation=interpolation)
-            self._standing_in.discard(frame)
-        elif frame in self:
-            with self._lock:
-                known = (self._tree.parent(frame), self._tree.is_dynamic(frame)
-                         and self._tree.interpolation(frame))
-            if known != (parent, interpolation):
-                raise ft.FrameTreeError(f"samples of {frame!r}: expected parent {known[0]!r} and "
-                                        f"{known[1] or 'no'} interpolation as before, got {parent!r} and "
-                                        f"{interpolation}")
-        else:
-            self._root(parent)
-            declared = [{"frame": frame, "parent": parent, "interpolation": interpolation}]
-        dq = transforms.dual_quaternion.reshape(-1, 8)
-        self._event("samples", None, None, None, {"declared": declared, "frames": {
-            frame: {"stamps": stamps, "dual_quaternions": dq}}})
-
-    def _static(self, frame: str, parent: str | None, transform: ft.Transform) -> None:
-        if parent is not None:
-            self._root(parent)
-        if frame in self._keyframed:  # it holds still from now on
-            self._check_hang(frame, parent)
-            with self._changed:
-                self._tree.make_static(frame, transform)
-                if self._tree.parent(frame) != parent:
-                    self._tree.reparent(frame, parent, keep="transform")
-                self._keyframed.discard(frame)
-                self._changed_one()
-            return
-        self._event("replaced" if frame in self else "created", frame, parent, transform, {})
-        self._standing_in.discard(frame)
-
-    def _keyframes(self, frame: str, parent: str, interpolation: str, stamps: np.ndarray,
-                   transforms: ft.Transform) -> None:
-        """Every keyframe of ``frame``: it hangs below ``parent`` and holds these, and only these
-        (kept whole: the history window does not trim them)."""
-        if frame in self and frame not in self._keyframed | self._standing_in and self._tree.is_dynamic(frame):
-            raise ft.FrameTreeError(f"keyframes of {frame!r}: it is a live frame (its samples come on its "
-                                    "samples key)")
-        self._root(parent)
-        self._check_hang(frame, parent)
-        with self._changed:
-            tree = self._tree
-            if frame not in tree:
-                tree.add_frame(frame, parent)
-            elif tree.is_dynamic(frame):
-                tree.make_static(frame, ft.Transform.identity())  # (its old keyframes go)
-            if tree.parent(frame) != parent:
-                tree.reparent(frame, parent, keep="transform")
-            tree.make_dynamic(frame, interpolation=interpolation)
-            window, tree.history = tree.history, None
-            try:
-                tree.set_transform(frame, transforms, stamp=stamps)
-            finally:
-                tree.history = window
-            self._keyframed.add(frame)
-            self._standing_in.discard(frame)
-            self._changed_one()
-
-    def _check_hang(self, frame: str, parent: str | None) -> None:
-        """``FrameTreeError`` if ``frame`` cannot hang below ``parent`` (a cycle), before any change."""
-        with self._lock:
-            above = parent
-            while above is not None:
-                if above == frame:
-                    raise ft.FrameTreeError(f"frame {frame!r} cannot hang below {parent!r}: a cycle")
-                above = self._tree.parent(above)
-
-    def _changed_one(self) -> None:
-        """Count one message applied and wake the waiters (``_changed`` held)."""
-        self.seq += 1
-        self._changed.notify_all()
-
-    def _removed(self, kind: str, frame: str) -> None:
-        """A static or keyframed frame's delete: it goes, unless frames still hang below it: then
-        it stays as a root standing in for it (their publishers still name it). A delete of a
-        kind the frame is not (any more) is ignored."""
-        with self._changed:
-            if frame not in self._tree or (frame in self._keyframed) != (kind == "keyframes"):
-                return  # not (or no longer) a frame of that kind
-            if kind != "keyframes" and self._tree.is_dynamic(frame):
-                raise ft.FrameTreeError(f"frame {frame!r} moves: a delete of a {kind} frame does not apply")
-            self._keyframed.discard(frame)
-            if self._tree.children(frame):
-                if kind == "keyframes":
-                    self._tree.make_static(frame, ft.Transform.identity())
-                self._tree.reparent(frame, None)
-                self._standing_in.add(frame)
-                self._changed_one()
-                return
-        self._event("deleted", frame, None, None, {})
-
-    def wait_for(self, frame: str, stamp: float | None = None, timeout: float = 10.0) -> bool:
-        """Wait until the mirror holds ``frame`` (with a sample at ``stamp`` or later, if given);
-        whether it does."""
-        def there() -> bool:
-            if frame not in self._tree:
-                return False
-            if stamp is None:
-                return True
-            span = self._tree.time_range(frame) if self._tree.is_dynamic(frame) else None
-            return span is not None and bool(span[1] >= stamp)
-
-        with self._changed:
-            return bool(self._changed.wait_for(there, timeout))
-
-    def close(self) -> None:
-        """Stop following (the mirrored tree stays readable; the bus stays open)."""
-        try:
-            self._subscriber.undeclare()
-        except self._bus.zenoh.ZError:  # the session is closed already
-            pass
-
-    def __repr__(self) -> str:
-        return f"BusMirror(scene={self._bus.scene!r}, frames={len(self._tree)})"

@@ -19,7 +19,7 @@ carries ``status`` and ``error`` (the service's code) and says what the service 
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Self
 from urllib.parse import quote
@@ -72,7 +72,10 @@ class Event:
 
     ``kind`` is ``created``, ``replaced``, ``deleted`` or ``reloaded`` (the file was
     edited outside the service); ``transform`` is the frame's new pose in its parent
-    (``None`` for ``deleted`` and ``reloaded``); ``source`` is ``api`` or ``file``.
+    (``None`` for ``deleted`` and ``reloaded``); ``source`` is ``api``, ``file`` or ``bus``.
+    A live frame's ``deleted`` has ``data["live"]``; ``cleared`` says live frames
+    (``data["frames"]``) dropped their samples (``data["reason"]``: ``request``, or
+    ``jump_back`` just before a batch whose stamps went back).
 
     Two kinds stand for changes not described one by one, and ask you to read the
     tree again (``needs_resync`` is true): ``bulk``, one commit that changed many
@@ -148,9 +151,10 @@ def _error_for(status: int, body: Mapping[str, Any]) -> ft.FrameTreeError:
     elif code == "duplicate_frame":
         exc = _rebuild(ft.DuplicateFrameError, detail, frame=frame)
     elif code == "extrapolation":
-        span = body.get("data_range")
+        span, ranges = body.get("data_range"), body.get("ranges")
         exc = _rebuild(ft.ExtrapolationError, detail, kind=body.get("kind"), frame=frame, parent=body.get("parent"),
-                       time=body.get("time"), data_range=tuple(span) if span else None)
+                       time=body.get("time"), data_range=tuple(span) if span else None,
+                       ranges=[(f, p, tuple(r)) for f, p, r in ranges] if ranges else None)
     elif code == "invalid_transform":
         exc = ft.TransformError(detail)
     elif code in ("invalid_frame", "invalid_name", "malformed_json", "invalid_request", "invalid"):
@@ -352,6 +356,14 @@ class Client:
             return self._json("POST", "/samples", content=body, headers={"Content-Type": _packed.MEDIA_TYPE})
         return self._json("POST", "/samples", json={"declare": declare, "samples": items})
 
+    def clear_samples(self, frame: str | Iterable[str] | None = None) -> dict[str, Any]:
+        """``DELETE /samples``: drop every sample of live ``frame`` (a name or several; ``None``:
+        every live frame), which stays declared (tf2's answer to a clock that jumped back).
+        Returns ``{"cleared": [names], "seq"}``, ``seq`` being the ``cleared`` event mirrors
+        apply."""
+        frames = None if frame is None else [frame] if isinstance(frame, str) else list(frame)
+        return self._json("DELETE", "/samples", params={} if frames is None else {"frame": frames})
+
     @staticmethod
     def sample_list(frame: str, transforms: ft.Transform, stamps: Any) -> list[dict[str, Any]]:
         """Samples of ``frame`` for ``add_samples``: a stack of transforms at as many stamps
@@ -378,7 +390,8 @@ class Client:
         return self._json("PUT", "/joints", json={"positions": dict(positions), "clamp": clamp})
 
     def remove_frame(self, name: str, *, children: str = "refuse") -> None:
-        """Remove ``name``; ``children`` is ``refuse``, ``delete`` or ``reparent``."""
+        """Remove ``name``; ``children`` is ``refuse``, ``delete`` or ``reparent`` (a live frame:
+        ``delete`` removes the live frames below it, ``reparent`` is refused)."""
         params = {} if children == "refuse" else {"children": children}
         self._request("DELETE", _frame_path(name), params=params)
 

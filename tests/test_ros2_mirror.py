@@ -129,8 +129,8 @@ def test_out_of_order_samples_and_the_history_window(follow):
     assert np.allclose(mirror.pose("base", relative_to="odom", at=10.375).translation, [10.375, 0, 0])
 
 
-def test_a_clock_that_jumps_back_clears_the_moving_frames_when_asked(follow):
-    mirror, talker = follow(clock_jump=0.5)
+def test_a_clock_that_jumps_back_clears_a_frames_samples_when_asked(follow):
+    mirror, talker = follow(jump_back=0.5)
     talker.put("tf_static", [(0.0, "map", "odom", (1, 0, 0), I)])
     for stamp in (100.0, 100.1):
         talker.put("tf", [(stamp, "odom", "base", (stamp, 0, 0), I)])
@@ -140,11 +140,15 @@ def test_a_clock_that_jumps_back_clears_the_moving_frames_when_asked(follow):
     settle(mirror, talker)
     tree = mirror.tree()
     assert tree.time_range("base") == (2.0, 2.0)
-    assert tree.time_range("wheel") is None  # cleared, waits for its own next sample
+    assert tree.time_range("wheel") == (100.0, 100.1)  # until its own stamps jump back
+    talker.put("tf", [(2.0, "base", "wheel", (0, 2, 0), I)])
+    settle(mirror, talker)
+    assert mirror.tree().time_range("wheel") == (2.0, 2.0)
+    assert np.allclose(mirror.pose("wheel", relative_to="map", at=2.0).translation, [3, 2, 0])
     assert not tree.is_dynamic("odom") and mirror.rejected == 0
 
 
-def test_without_clock_jump_a_jump_back_is_too_old(follow):
+def test_without_jump_back_a_jump_back_is_too_old(follow):
     mirror, talker = follow()
     talker.put("tf", [(100.0, "odom", "base", (1, 0, 0), I)])
     talker.put("tf", [(2.0, "odom", "base", (2, 0, 0), I)])
@@ -222,8 +226,8 @@ def test_publisher_and_mirror_refuse_what_they_cannot_send_or_reach(router):
         ft.Ros2Mirror(router, mode="router")
     with pytest.raises(ft.FrameTreeError, match="namespace: expected a ROS name"):
         ft.Ros2Mirror(router, namespace="robot 1")
-    with pytest.raises(ft.FrameTreeError, match="clock_jump: expected seconds"):
-        ft.Ros2Mirror(router, clock_jump=-1)
+    with pytest.raises(ft.FrameTreeError, match="jump_back: expected a non-negative number of seconds"):
+        ft.Ros2Mirror(router, jump_back=-1)
 
 
 def test_a_missing_extra_names_the_install(monkeypatch):

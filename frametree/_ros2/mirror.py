@@ -11,10 +11,10 @@ tf2's rules, as ``tf2::BufferCore`` applies them:
   dropped (counted in ``rejected``, as tf2 warns ``TF_OLD_DATA``).
 * ``pose(..., at=None)`` is at the latest time every moving edge on the path has data (tf2's
   ``Time(0)``: the latest common time).
-* A clock that jumps back (a looping bag, a simulator reset): with ``clock_jump=s``, a sample
-  more than ``s`` seconds older than its frame's newest clears every moving frame's samples
-  first (tf2_ros clears its buffer when ROS time jumps back); without, it is taken as tf2
-  takes it (out of order, or too old).
+* A clock that jumps back (a looping bag, a simulator reset): with ``jump_back=s``, a sample
+  more than ``s`` seconds older than its frame's newest clears that frame's samples first
+  (``FrameTree``'s ``jump_back``, as ``BusMirror``'s; tf2_ros clears its buffer when ROS time
+  jumps back); without, it is taken as tf2 takes it (out of order, or too old).
 * A frame whose parent is not known yet hangs below a root of that name until the parent's
   own transform arrives. A frame id's leading ``/`` is dropped (tf2's rule); a transform
   that is not one (a rotation whose squared norm is more than 0.01 from 1, a frame that is
@@ -36,7 +36,7 @@ import threading
 from collections.abc import Iterable
 from typing import Any, cast
 
-from .._bus import BusMirror
+from .._busmirror import BusMirror
 from .._errors import FrameTreeError
 from .._formats._ros import TfSample, seconds
 from .._graph import FrameTree
@@ -79,9 +79,9 @@ class Ros2Mirror(Mirror):
         attachment is the 33-byte one; not tested against a Humble node).
     history : float
         Seconds of samples kept before each moving frame's newest (tf2's cache time).
-    clock_jump : float, optional
-        Clear the moving frames' samples when one arrives this many seconds before its
-        frame's newest (off by default).
+    jump_back : float, optional
+        Clear a moving frame's samples when one arrives this many seconds before its
+        newest (off by default; ``FrameTree``'s ``jump_back``).
     node : str or None
         The ROS node name frametree appears as in the ROS graph (``None``: no liveliness tokens).
     timeout : float
@@ -98,21 +98,19 @@ class Ros2Mirror(Mirror):
     def __init__(self, connect: str | Iterable[str] | None = DEFAULT_ROUTER, *, domain: int = 0,
                  namespace: str = "", mode: str = "client", config: str | os.PathLike[str] | None = None,
                  distro: str = "jazzy",
-                 history: float = 10.0, clock_jump: float | None = None, node: str | None = "frametree_mirror",
+                 history: float = 10.0, jump_back: float | None = None, node: str | None = "frametree_mirror",
                  timeout: float = 10.0) -> None:
         zenoh, ext = require()
         from .codec import typestore
         typestore()  # rosbags, or MissingExtraError now rather than at the first message
         topics = {name: keys.topic_name(name, namespace) for name in keys.TOPICS}
         self._hash = keys.type_hash(distro)
-        if clock_jump is not None and not (isinstance(clock_jump, (int, float)) and clock_jump > 0):
-            raise FrameTreeError(f"clock_jump: expected seconds > 0 or None, got {clock_jump!r}")
         self.url = keys.data_key(domain, topics["tf"], type_hash=self._hash)
-        self.domain, self.namespace, self.clock_jump, self.timeout = domain, namespace, clock_jump, timeout
+        self.domain, self.namespace, self.timeout = domain, namespace, timeout
         self._lock = threading.Lock()
         self._changed = threading.Condition(self._lock)
         self._serial = threading.Lock()  # one message at a time (zenoh calls back from its threads)
-        self._tree = FrameTree(history=history)
+        self._tree = FrameTree(history=history, jump_back=jump_back)
         self._static: set[str] = set()  # frames first heard on /tf_static
         self._standing_in: set[str] = set()  # roots made for parents not heard of yet
         self.instance, self.seq, self.snapshots, self.rejected = "ros2", 0, 0, 0
@@ -210,13 +208,7 @@ class Ros2Mirror(Mirror):
         if not moving:
             tree.set_transform(child, sample.transform)
             return
-        stamp = seconds(sample.stamp_ns)
-        span = tree.time_range(child)
-        if self.clock_jump is not None and span is not None and stamp < span[1] - self.clock_jump:
-            log.info("frame %r: a sample at %.9f s is %.3f s before its newest: clearing the moving frames' "
-                     "samples (the clock jumped back)", child, stamp, span[1] - stamp)
-            self._clear_samples()
-        tree.set_transform(child, sample.transform, stamp=stamp)
+        tree.set_transform(child, sample.transform, stamp=seconds(sample.stamp_ns))
 
     def _check_hang(self, child: str, parent: str) -> None:
         """``FrameTreeError`` if ``child`` below ``parent`` would close a cycle."""
@@ -225,14 +217,6 @@ class Ros2Mirror(Mirror):
             if above == child:
                 raise FrameTreeError(f"cannot hang below {parent!r}: {parent!r} hangs below it (a cycle)")
             above = self._tree.parent(above)
-
-    def _clear_samples(self) -> None:
-        """Drop every moving frame's samples (statics stay), as tf2_ros's ``Buffer::clear``."""
-        tree = self._tree
-        for name in list(tree):
-            if tree.is_dynamic(name):
-                tree.make_static(name, _IDENTITY)
-                tree.make_dynamic(name)
 
     def close(self) -> None:
         """Stop following and close the session (the mirrored tree stays readable)."""
