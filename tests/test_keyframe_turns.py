@@ -159,8 +159,8 @@ def test_what_cannot_be_honoured_is_refused_located_and_check_says_so(case, tmp_
     path.write_text(text)
     proc = subprocess.run([sys.executable, "-m", "frametree", "check", str(path)], capture_output=True, text=True,
                           timeout=120)
-    assert proc.returncode == 1 and f"s.yaml:{line}:{column}: frame 'm': keyframes[1]" in proc.stderr
-    assert why in proc.stderr and "Traceback" not in proc.stderr
+    assert proc.returncode == 1 and f"s.yaml:{line}:{column}: frame 'm': keyframes[1]" in proc.stdout
+    assert why in proc.stdout and "Traceback" not in proc.stdout + proc.stderr
 
 
 LONG = scene("{t: 0, translation: [1, 0, 0], rotation: {axis: [0, 0, 1], angle: 0}}",

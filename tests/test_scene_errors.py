@@ -385,7 +385,7 @@ def test_deep_nesting_is_a_located_problem_not_a_crash(tmp_path, body):
     typo.write_text("frametree: 1\nframes:\n  a: {parnt: b}\n")
     run = _check_in_subprocess(deep)
     assert run.returncode == _check_in_subprocess(typo).returncode != 0  # the scene-file code, not -11 / 139
-    (line,) = run.stderr.splitlines()
+    (line,) = run.stdout.splitlines()  # check: findings on stdout
     assert line.startswith(f"{deep}:") and "nested too deeply: expected at most 200 levels" in line
     file_line, column = line[len(str(deep)) + 1:].split(":")[:2]
     assert int(file_line) in (4, 5) and int(column) > 1
