@@ -1,4 +1,11 @@
-"""Fixtures shared by the service tests: a seed scene, one server per module, its client."""
+"""Fixtures shared by the service tests (a seed scene, one server per module, its client), and
+the quick run's ``slow`` marker.
+
+The quick run, for the edit-test loop: ``python -m pytest -m "not slow" --hypothesis-profile=quick``
+(the profile: tests/quick.py). The tests marked ``slow`` are those ``SLOW`` names below, kept
+here rather than as marks in their files so that the list is one place to read and keep (a
+name left here by a rename is an error), and a new test is in the quick run until measured slow.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +13,101 @@ from pathlib import Path
 
 import httpx
 import pytest
+import quick  # noqa: F401 (registers the hypothesis profile "quick")
 from service_helpers import SEED_SCENE, ServiceProcess
+
+#: The tests left out of ``pytest -m "not slow"``, by file: test functions (every parameter of
+#: one), or "*" for a whole file. Chosen from ``pytest --durations=0`` on the 2-core machine:
+#: each takes seconds (a server, a subprocess or a browser of its own, a large random run),
+#: and every module of frametree is still run by the tests left in.
+SLOW: dict[str, tuple[str, ...]] = {
+    "test_bench_smoke.py": ("*",),  # the benchmark end to end, twice
+    "test_break_mirror.py": ("*",),  # a server each
+    "test_cli.py": (
+        "test_tree_of_a_200000_deep_chain_is_linear_in_output",
+        "test_set_flag_values_cannot_inject_keys",
+        "test_set_on_a_missing_file_creates_a_scene_file",
+        "test_rm_root_reparent_says_which_children_lost_their_pose",
+        "test_serve_on_a_busy_port_exits_5_without_a_traceback",
+        "test_set_a_new_frame_needs_a_parent",
+        "test_rm_with_children_delete_says_how_many_went",
+        "test_rm_refuses_with_children_then_deletes",
+    ),
+    "test_concurrent_writers.py": ("*",),  # writers racing for seconds
+    "test_mirror_joints.py": (
+        "test_a_mirror_swings_the_long_way_as_the_service_does",
+        "test_a_mirror_follows_keyframes_edited_in_the_file",
+        "test_static_joints_moved_or_edited_reach_the_mirror_as_joints",
+        "test_a_moving_joints_event_has_the_mirror_read_the_snapshot",
+    ),
+    "test_moving_cli_edit.py": (
+        "test_a_keyframe_edit_on_the_wrong_kind_of_frame_is_refused_leaving_the_file",
+        "test_flags_that_cannot_go_together_are_usage_errors",
+        "test_moving_and_static_turn_a_frame_on_purpose_and_a_new_frame_can_start_moving",
+        "test_interpolation_is_chosen_when_a_frame_starts_moving_and_kept_after",
+    ),
+    "test_moving_cli.py": (
+        "test_where_at_a_time_and_its_json_stamp",
+        "test_sample_as_csv_json_and_text",
+    ),
+    "test_readme.py": ("*",),  # every README example in a fresh interpreter or shell
+    "test_service_durability.py": ("*",),  # a server each, some killed and restarted
+    "test_service_guard.py": (
+        "test_token_guards_writes_and_leaves_reads_open",
+        "test_token_reads_guards_reads_too_and_the_token_may_come_from_the_environment",
+        "test_warns_when_binding_beyond_loopback_without_a_token",
+        "test_allow_host_adds_names_and_star_allows_any",
+        "test_token_reads_hides_health_details_and_guards_the_spec",
+        "test_connections_holding_partial_headers_do_not_stall_the_service",
+        "test_a_flood_of_the_same_bad_request_is_logged_once",
+    ),
+    "test_service_ingest_honest.py": (
+        "test_accepted_is_what_the_snapshot_holds_on_random_batches",
+        "test_a_batch_that_would_push_its_own_samples_out_is_refused",
+        "test_a_first_batch_longer_than_the_window_is_refused_whole",
+        "test_an_empty_stack_of_a_live_frame_is_0_accepted_no_change_no_event",
+        "test_the_client_sends_an_empty_stack_and_says_0",
+    ),
+    "test_service_live.py": (
+        "test_outside_edit_is_reloaded_when_valid",
+        "test_invalid_outside_edit_keeps_the_last_good_tree",
+        "test_a_big_change_is_one_bulk_event_and_the_stream_goes_on",
+    ),
+    "test_service_packed.py": (
+        "test_a_mirror_following_1e5_packed_samples_answers_as_the_service",
+        "test_a_large_packed_batch_is_taken_whole",
+        "test_client_add_samples_packs_stacks_and_agrees_with_the_per_sample_form",
+        "test_a_non_unit_dual_quaternion_is_taken_as_the_json_stack_takes_it",
+        "test_the_zero_quaternion_gets_the_json_stacks_message",
+        "test_events_carry_the_samples_in_either_form",
+        "test_the_packed_snapshot_is_the_json_snapshot",
+    ),
+    "test_service_samples.py": (
+        "test_a_mirror_follows_1e5_samples_and_answers_as_the_service",
+        "test_a_mirror_resumes_across_a_service_restart",
+        "test_a_batch_declares_and_adds_then_queries_interpolate_like_an_oracle",
+        "test_the_stacked_form_is_the_per_sample_form",
+        "test_samples_stay_in_memory_and_the_file_keeps_its_frames",
+        "test_the_history_window_is_kept_under_load",
+        "test_queries_during_ingest_see_whole_batches",
+        "test_events_resume_by_last_event_id_without_loss_or_repeat",
+        "test_a_reader_that_never_reads_does_not_stall_writers",
+        "test_serve_refuses_a_history_that_is_not_a_positive_time",
+    ),
+    "test_tree_random.py": (
+        "test_every_pair_of_a_random_tree_matches_the_matrix_oracle",
+        "test_edits_deep_in_a_cached_subtree",
+        "test_random_edits_keep_the_tree_and_the_oracle_in_agreement",
+    ),
+    "test_viewer.py": (
+        "test_token_guards_the_snapshot_not_the_page",
+        "test_snapshot_gives_moving_frames_their_time_range",
+    ),
+    "test_zenoh.py": (
+        "test_serve_zenoh_bridges_both_ways",
+        "test_serve_zenoh_publishes_the_file_keyframes",
+    ),
+}
 
 
 @pytest.fixture
@@ -31,3 +132,20 @@ def http(server: ServiceProcess):
     """An httpx client of the module's service."""
     with httpx.Client(base_url=server.url, timeout=30) as client:
         yield client
+
+
+@pytest.hookimpl(tryfirst=True)  # before -m deselects
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Mark ``slow`` what ``SLOW`` names; refuse a name there that its file no longer has."""
+    modules = {}
+    for item in items:
+        file = item.path.name
+        names = SLOW.get(file, ())
+        if "*" in names or getattr(item, "originalname", item.name) in names:
+            item.add_marker(pytest.mark.slow)
+        if names and isinstance(item, pytest.Function):
+            modules[file] = item.module
+    stale = [f"{file}::{name}" for file, module in modules.items() for name in SLOW[file]
+             if name != "*" and not hasattr(module, name)]
+    if stale:
+        raise pytest.UsageError(f"tests/conftest.py SLOW names tests that are not there: {', '.join(stale)}")

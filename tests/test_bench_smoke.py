@@ -9,12 +9,20 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # bench/ is a folder of the repository, not an installed package
     sys.path.insert(0, str(ROOT))
 
+import pytest  # noqa: E402
+
 import bench  # noqa: E402
 from bench.__main__ import main  # noqa: E402
 
 
-def test_tiny_run_produces_every_row(tmp_path):
-    results = bench.run(bench.TINY, strict=True, profile=True)
+@pytest.fixture(scope="module")
+def tiny() -> bench.Results:
+    """One run of every section at tiny sizes (half a minute), for both tests."""
+    return bench.run(bench.TINY, strict=True, profile=True)
+
+
+def test_tiny_run_produces_every_row(tiny):
+    results = tiny
     whats = [row.what for row in results.rows]
     assert len(whats) >= 10
     for expected in ("build a random", "from translations and quaternions", "one `Transform.from_components",
@@ -31,10 +39,15 @@ def test_tiny_run_produces_every_row(tmp_path):
     assert "Memory breakdown" in text
 
 
-def test_main_writes_markdown(tmp_path, monkeypatch):
-    monkeypatch.setattr(bench.__main__, "QUICK", bench.TINY)
+def test_main_writes_markdown(tmp_path, monkeypatch, capsys, tiny):
+    """``--quick --markdown FILE`` runs the quick sizes and prints and writes the report (the
+    run itself is the one above: ``run`` is given back its results here)."""
+    calls = []
+    monkeypatch.setattr(bench.__main__, "run", lambda *args, **kwargs: calls.append((args, kwargs)) or tiny)
     out = tmp_path / "bench.md"
     assert main(["--quick", "--markdown", str(out)]) == 0
+    assert calls == [((bench.QUICK,), {"strict": False, "profile": False, "progress": True})]
+    assert out.read_text() == capsys.readouterr().out == tiny.markdown()
     assert out.read_text().startswith("**")
 
 

@@ -262,12 +262,13 @@ def test_json_schema_takes_joints():
 # ---------------------------------------------------------------- laws
 from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
+from quick import examples  # noqa: E402
 
 finite = st.floats(-10, 10, allow_nan=False)
 axes = st.tuples(finite, finite, finite).filter(lambda a: np.linalg.norm(a) > 1e-3)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(kind=st.sampled_from(["revolute", "continuous", "prismatic"]), axis=axes, position=finite,
        rpy=st.tuples(finite, finite, finite), xyz=st.tuples(finite, finite, finite))
 def test_edge_is_origin_times_motion(kind, axis, position, rpy, xyz):

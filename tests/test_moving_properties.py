@@ -11,13 +11,14 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
+from quick import examples
 from scipy.linalg import expm, logm
 from scipy.spatial.transform import Rotation, Slerp
 
 from frametree import FrameTree, Transform
 from frametree._interpolate import METHODS, interpolate
 
-SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(max_examples=examples(40), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 seeds = st.integers(0, 2**32 - 1)
 methods = st.sampled_from(METHODS)

@@ -8,6 +8,7 @@ import time
 import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
+from quick import examples
 
 import frametree
 from frametree import load_scene, loads_scene
@@ -310,7 +311,7 @@ def _document(draw_names, bodies):
     return "\n".join(lines) + "\n"
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(st.data())
 def test_fast_path_accepts_exactly_what_the_slow_path_accepts(data):
     n = data.draw(st.integers(1, 5))
@@ -460,7 +461,7 @@ def _refused_iff_too_deep(text: str, exact: int) -> None:
         assert exact <= MAX_NESTING or _c_depth(text) <= MAX_NESTING
 
 
-@settings(max_examples=80, deadline=None)
+@settings(max_examples=examples(80), deadline=None)
 @given(st.lists(st.sampled_from(_PIECES), max_size=60), st.integers(150, 260))
 @example(pieces=["{", ": "], depth=198)  # the pure parser goes to 201, libyaml stops at a syntax error
 def test_the_nesting_bound_never_lets_a_deeper_text_through(pieces, depth):
@@ -555,7 +556,7 @@ def _block_texts(draw):
     return "".join(parts) + "\n", depth
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(_block_texts())
 def test_the_nesting_bound_holds_for_block_collections(drawn):
     text, depth = drawn

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from quick import examples
 from ruamel.yaml import YAML
 
 import frametree
@@ -126,7 +127,7 @@ def _documents(draw: st.DrawFn) -> str:
     return "\n".join(lines) + draw(st.sampled_from(["\n", "", "\n\n"]))
 
 
-@settings(max_examples=3000, deadline=None)
+@settings(max_examples=examples(3000), deadline=None)
 @given(_documents())
 def test_random_documents_match_ruamel_or_are_refused(text: str) -> None:
     _check(text)
@@ -301,7 +302,7 @@ def _block_scenes(draw: st.DrawFn) -> str:
     return "\n".join(lines) + draw(st.sampled_from(["\n", "", "  \n"]))
 
 
-@settings(max_examples=2500, deadline=None)
+@settings(max_examples=examples(2500), deadline=None)
 @given(_block_scenes())
 def test_what_the_column_reader_takes_the_others_read_alike(text: str) -> None:
     """The column reader takes only texts in the subset, and reads them as the whole-document

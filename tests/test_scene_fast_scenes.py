@@ -24,6 +24,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from quick import examples
 
 import frametree
 from frametree._scene._bulk import _from_columns, fast_frames
@@ -721,7 +722,7 @@ def _scenes(draw: st.DrawFn) -> str:
     return text
 
 
-@settings(max_examples=1500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(1500), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(_scenes())
 def test_random_scenes_obey_the_rule(text: str) -> None:
     for read in (fast_frames, column_frames):

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from quick import examples
 from scipy.spatial.transform import Rotation
 
 import frametree
@@ -46,7 +47,7 @@ def check(tree: frametree.FrameTree, expected: Rotation, translation=(0.0, 0.0, 
     np.testing.assert_allclose(tf.translation, translation, atol=1e-9 * (1 + np.max(np.abs(translation))))
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=examples(40), deadline=None)
 @given(q=unit_ish, t=vec3)
 def test_wxyz_xyzw_and_components(q, t):
     w, x, y, z = q
@@ -56,7 +57,7 @@ def test_wxyz_xyzw_and_components(q, t):
     check(one_frame(f"{{w: {w!r}, x: {x!r}, y: {y!r}, z: {z!r}}}", translation=t), expected, t)
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=examples(40), deadline=None)
 @given(axis=axis3, angle=angle_deg)
 def test_axis_angle_degrees_and_radians(axis, angle):
     a = np.asarray(axis) / np.linalg.norm(axis)
@@ -65,7 +66,7 @@ def test_axis_angle_degrees_and_radians(axis, angle):
     check(one_frame(f"{{axis: {yaml_list(axis)}, angle: {math.radians(angle)!r}}}", unit="rad"), expected)
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=examples(40), deadline=None)
 @given(rpy=st.tuples(angle_deg, angle_deg, angle_deg))
 def test_rpy_is_fixed_axes_xyz(rpy):
     r, p, y = np.radians(rpy)
@@ -79,14 +80,14 @@ def test_rpy_is_fixed_axes_xyz(rpy):
     check(one_frame(f"{{rpy: {yaml_list(rpy)}}}"), Rotation.from_euler("xyz", rpy, degrees=True))
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=examples(40), deadline=None)
 @given(angles=st.tuples(angle_deg, angle_deg, angle_deg), seq=st.sampled_from(SEQUENCES))
 def test_euler_uses_scipy_letters(angles, seq):
     expected = Rotation.from_euler(seq, angles, degrees=True)
     check(one_frame(f"{{euler: {yaml_list(angles)}, sequence: {seq}}}"), expected)
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=examples(30), deadline=None)
 @given(q=unit_ish, t=vec3)
 def test_rotation_matrix_4x4_and_dual_quaternion(q, t):
     w, x, y, z = q

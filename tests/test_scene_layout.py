@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from quick import examples
 
 from frametree import SceneFile, Transform, load_scene
 from frametree._scene._bulk import fast_frames
@@ -112,7 +113,7 @@ def assert_same_layout(a: FramesLayout | None, b: FramesLayout | None) -> None:
             assert x == y, (name, x, y)
 
 
-@settings(max_examples=500, deadline=None)
+@settings(max_examples=examples(500), deadline=None)
 @given(scene_texts())
 def test_the_layout_from_key_lines_is_the_layout_from_ruamel_nodes(text: str) -> None:
     assert parse_subset(text) is not None, text  # the generator writes the subset ...
@@ -133,7 +134,7 @@ def test_a_flow_style_frames_mapping_has_no_layout_either_way() -> None:
     assert ruamel_layout(text) is None and subset_layout(text) is None
 
 
-@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=examples(100), deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(text=scene_texts(), ops=st.lists(st.tuples(st.sampled_from(["move", "add", "remove", "meta", "units"]),
                                                   st.integers(0, 100)), min_size=1, max_size=5))
 def test_saves_with_either_layout_write_the_same_text(tmp_path, text, ops) -> None:

@@ -15,6 +15,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from oracles import homogeneous
+from quick import examples
 
 import frametree
 from frametree import FrameTree, SceneFile, Transform, dumps_scene, load_scene, loads_scene
@@ -85,7 +86,8 @@ def same_tree(loaded: FrameTree, tree: FrameTree, oracle: dict[str, np.ndarray])
         np.testing.assert_allclose(loaded.transform(name).as_matrix(), oracle[name], rtol=0, atol=1e-12 * scale)
 
 
-@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@settings(max_examples=examples(100), deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(drawn=trees())
 def test_dumps_scene_loads_back(drawn):
     tree, oracle = drawn
@@ -107,8 +109,8 @@ frames:
 """
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
-                                                                 HealthCheck.function_scoped_fixture])
+@settings(max_examples=examples(40), deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.function_scoped_fixture])
 @given(drawn=trees(), data=st.data())
 def test_scene_file_edits_of_a_commented_file_load_back(tmp_path, drawn, data):
     extra, oracle = drawn

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
+from quick import examples
 
 import frametree
 from frametree import FrameTree, SceneError, Transform
@@ -345,7 +346,7 @@ names = st.text(alphabet="abcxyz_-/0 :.é", min_size=1, max_size=6)
 numbers = st.floats(min_value=-100, max_value=100, allow_nan=False)
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow],
+@settings(max_examples=examples(25), deadline=None, suppress_health_check=[HealthCheck.too_slow],
           phases=[Phase.explicit, Phase.reuse, Phase.generate])
 @given(data=st.data())
 def test_load_save_load_keeps_poses(tmp_path_factory, data):
@@ -434,7 +435,7 @@ def frame_blocks(text: str, layout) -> dict[str, str]:
     return {n: text[int(layout.key[i]):int(layout.end[i])] for i, n in enumerate(layout.names)}
 
 
-@settings(max_examples=30, deadline=None,
+@settings(max_examples=examples(30), deadline=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
           phases=[Phase.explicit, Phase.reuse, Phase.generate])
 @given(ops=st.lists(st.tuples(st.sampled_from(["move", "add", "remove", "meta", "reparent", "units", "none"]),

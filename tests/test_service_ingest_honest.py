@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 from service_helpers import SEED_SCENE, ServiceProcess, free_port, wait_until
 from test_service_packed import MEDIA, _body, _dq, _turning
-from test_service_samples import HISTORY, served  # noqa: F401 (served: the fixture)
+from test_service_samples import HISTORY, served, served_arm  # noqa: F401 (the fixtures)
 
 import frametree as ft
 
@@ -67,11 +67,9 @@ NONE = (np.empty(0), np.empty((0, 8)))
     ("nobody", 404, "unknown_frame", "samples[1]: unknown frame 'nobody'"),
     ("prop", 422, "invalid", "samples[1]: frame 'prop' is not a live frame"),  # a frame of the file
 ])
-def test_an_empty_stack_of_a_frame_that_is_not_live_is_refused_as_a_full_one(served, form, frame, status, error,
-                                                                            says):
-    srv, client = served
-    client.add_samples(client.sample_list("arm", ft.Transform.identity(), [0.0]),
-                       declare=[{"frame": "arm", "parent": "scene"}])
+def test_an_empty_stack_of_a_frame_that_is_not_live_is_refused_as_a_full_one(served_arm, form, frame, status,
+                                                                            error, says):
+    srv, client = served_arm  # (its live frame arm holds one sample, at t=0)
     before = _state(srv, client)
     other = [{"frame": "other", "parent": "scene"}]  # declared in the same body: not taken either
     arm = ("arm", *_some(3, t0=1.0))
@@ -85,8 +83,8 @@ def test_an_empty_stack_of_a_frame_that_is_not_live_is_refused_as_a_full_one(ser
 
 
 @pytest.mark.parametrize("form", FORMS)
-def test_empty_stacks_alone_of_an_unknown_frame_create_nothing(served, form):
-    srv, client = served
+def test_empty_stacks_alone_of_an_unknown_frame_create_nothing(served_arm, form):
+    srv, client = served_arm
     before = _state(srv, client)
     r = _post(srv, form, [("ghost", *NONE), ("ghost", *NONE)])
     assert (r.status_code, r.json()["error"], r.json()["frame"]) == (404, "unknown_frame", "ghost")

@@ -16,7 +16,7 @@ import httpx
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
-from test_service_samples import HISTORY, _oracle, served  # noqa: F401 (served: the fixture)
+from test_service_samples import HISTORY, _oracle, served, served_arm  # noqa: F401 (the fixtures)
 
 import frametree as ft
 
@@ -178,9 +178,9 @@ BAD = [
 
 
 @pytest.mark.parametrize("what, body, media, status, code, says", BAD, ids=[b[0] for b in BAD])
-def test_a_bad_packed_body_gets_the_error_table_and_changes_nothing(served, what, body, media, status, code, says):
-    srv, client = served
-    client.add_samples([{"frame": "arm", "stamp": 0.0}], declare=[{"frame": "arm", "parent": "scene"}])
+def test_a_bad_packed_body_gets_the_error_table_and_changes_nothing(served_arm, what, body, media, status, code,
+                                                                   says):
+    srv, client = served_arm
     before_file, before = srv.scene.read_text(), client.snapshot()
     r = _post(srv, body, media)
     assert (r.status_code, r.json()["error"]) == (status, code), r.text

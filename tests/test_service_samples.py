@@ -24,6 +24,17 @@ def served(tmp_path):
         yield srv, client
 
 
+@pytest.fixture(scope="module")
+def served_arm(tmp_path_factory):
+    """One server for the module's refused requests, with a live frame ``arm`` holding one sample
+    at t=0: a request that is refused changes nothing, so they can share it."""
+    path = tmp_path_factory.mktemp("refused") / "scene.yaml"
+    path.write_text(SEED_SCENE)
+    with ServiceProcess(path, extra=["--history", str(HISTORY)]) as srv, ft.Client(srv.url) as client:
+        client.add_samples([{"frame": "arm", "stamp": 0.0}], declare=[_declare("arm")])
+        yield srv, client
+
+
 def _declare(name: str, parent: str = "scene", interpolation: str = "linear") -> dict:
     return {"frame": name, "parent": parent, "interpolation": interpolation}
 
@@ -83,9 +94,8 @@ def test_a_batch_declares_and_adds_then_queries_interpolate_like_an_oracle(serve
     ([{"frame": "arm", "stamp": 2.0}, {"frame": "arm", "stamps": [1], "dual_quaternions": [[0] * 8]}],
      "samples[2].dual_quaternions"),
 ])
-def test_a_bad_batch_changes_nothing(served, bad, expect):
-    srv, client = served
-    client.add_samples([{"frame": "arm", "stamp": 0.0}], declare=[_declare("arm")])
+def test_a_bad_batch_changes_nothing(served_arm, bad, expect):
+    srv, client = served_arm
     before_file, before = srv.scene.read_text(), client.snapshot()
     good = {"frame": "arm", "stamp": 0.5, "translation": [1, 2, 3]}
     with pytest.raises(ft.FrameTreeError) as err:
@@ -107,8 +117,8 @@ def test_the_stacked_form_is_the_per_sample_form(served):
     assert np.all(client.pose("a", "b", at=at).approx_equal(ft.Transform.identity(30)))
 
 
-def test_bad_bodies_get_the_error_table(served):
-    srv, client = served
+def test_bad_bodies_get_the_error_table(served_arm):
+    srv, client = served_arm
     cases = [
         (b"not json", 400, "malformed_json"),
         (b'{"samples": [], "extra": 1}', 422, "invalid_request"),

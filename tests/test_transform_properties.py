@@ -13,12 +13,13 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
+from quick import examples
 from scipy.spatial.transform import Rotation, Slerp
 
 from frametree import Transform, TransformError
 
 SETTINGS = settings(
-    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow]
+    max_examples=examples(60), deadline=None, suppress_health_check=[HealthCheck.too_slow]
 )
 
 coord = st.floats(-100, 100, allow_nan=False, allow_infinity=False)
