@@ -23,6 +23,9 @@ from service_helpers import SEED_SCENE, ServiceProcess
 SLOW: dict[str, tuple[str, ...]] = {
     "test_bench_smoke.py": ("*",),  # the benchmark end to end, twice
     "test_break_mirror.py": ("*",),  # a server each
+    "test_break_packed.py": (
+        "test_empty_stacks_of_an_unknown_frame_are_refused_as_in_json",
+    ),
     "test_cli.py": (
         "test_tree_of_a_200000_deep_chain_is_linear_in_output",
         "test_set_flag_values_cannot_inject_keys",
@@ -40,17 +43,38 @@ SLOW: dict[str, tuple[str, ...]] = {
         "test_static_joints_moved_or_edited_reach_the_mirror_as_joints",
         "test_a_moving_joints_event_has_the_mirror_read_the_snapshot",
     ),
+    "test_moving_batch.py": (
+        "test_poses_at_many_times_are_one_stack_per_frame_matching_matrices",
+    ),
+    "test_moving_cli.py": (
+        "test_where_at_a_time_and_its_json_stamp",
+        "test_sample_as_csv_json_and_text",
+    ),
     "test_moving_cli_edit.py": (
         "test_a_keyframe_edit_on_the_wrong_kind_of_frame_is_refused_leaving_the_file",
         "test_flags_that_cannot_go_together_are_usage_errors",
         "test_moving_and_static_turn_a_frame_on_purpose_and_a_new_frame_can_start_moving",
         "test_interpolation_is_chosen_when_a_frame_starts_moving_and_kept_after",
     ),
-    "test_moving_cli.py": (
-        "test_where_at_a_time_and_its_json_stamp",
-        "test_sample_as_csv_json_and_text",
+    "test_moving_sclerp.py": (
+        "test_sclerp_matches_the_matrix_power_slerp_and_interpolate",
+    ),
+    "test_plot.py": (
+        "test_cli_gives_the_same_bytes_for_the_same_scene",
+        "test_ten_thousand_frames_thin_their_labels",
     ),
     "test_readme.py": ("*",),  # every README example in a fresh interpreter or shell
+    "test_scene_errors.py": (
+        "test_deep_nesting_is_a_located_problem_not_a_crash",
+        "test_the_nesting_check_costs_little_next_to_a_load",
+    ),
+    "test_scene_fast_scenes.py": (
+        "test_numbers_in_every_spelling_and_place",
+        "test_rotation_forms",
+    ),
+    "test_scene_save.py": (
+        "test_random_edit_sequences_keep_untouched_text_and_offsets",
+    ),
     "test_service_durability.py": ("*",),  # a server each, some killed and restarted
     "test_service_guard.py": (
         "test_token_guards_writes_and_leaves_reads_open",
@@ -60,6 +84,9 @@ SLOW: dict[str, tuple[str, ...]] = {
         "test_token_reads_hides_health_details_and_guards_the_spec",
         "test_connections_holding_partial_headers_do_not_stall_the_service",
         "test_a_flood_of_the_same_bad_request_is_logged_once",
+        "test_a_broken_scene_fails_fast_with_its_line",
+        "test_an_empty_token_is_a_usage_error",
+        "test_token_reads_without_a_token_is_refused",
     ),
     "test_service_ingest_honest.py": (
         "test_accepted_is_what_the_snapshot_holds_on_random_batches",
@@ -81,6 +108,7 @@ SLOW: dict[str, tuple[str, ...]] = {
         "test_the_zero_quaternion_gets_the_json_stacks_message",
         "test_events_carry_the_samples_in_either_form",
         "test_the_packed_snapshot_is_the_json_snapshot",
+        "test_a_packed_batch_holds_what_was_sent_and_interpolates_like_an_oracle",
     ),
     "test_service_samples.py": (
         "test_a_mirror_follows_1e5_samples_and_answers_as_the_service",
@@ -109,6 +137,9 @@ SLOW: dict[str, tuple[str, ...]] = {
     ),
 }
 
+#: Fixtures that make a test slow, whatever its name: a Chromium driven by selenium.
+SLOW_FIXTURES = ("browser",)
+
 
 @pytest.fixture
 def scene(tmp_path: Path) -> Path:
@@ -136,12 +167,14 @@ def http(server: ServiceProcess):
 
 @pytest.hookimpl(tryfirst=True)  # before -m deselects
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """Mark ``slow`` what ``SLOW`` names; refuse a name there that its file no longer has."""
+    """Mark ``slow`` what ``SLOW`` names or uses ``SLOW_FIXTURES``; refuse a name in ``SLOW``
+    that its file no longer has."""
     modules = {}
     for item in items:
         file = item.path.name
         names = SLOW.get(file, ())
-        if "*" in names or getattr(item, "originalname", item.name) in names:
+        if "*" in names or getattr(item, "originalname", item.name) in names \
+                or any(f in SLOW_FIXTURES for f in getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.slow)
         if names and isinstance(item, pytest.Function):
             modules[file] = item.module
