@@ -139,6 +139,43 @@ def test_only_loopback_host_names_are_served_by_default(server, http):
     assert server.scene.read_bytes() == before
 
 
+HOSTILE_HOSTS = ("[::1]evil.com", "localhost:1@evil.com", "localhost@evil.com", "127.0.0.1:80@evil.com",
+                 "[::1]:80evil.com", "[::1]:80:80", "localhost:80:80", "localhost:8o", "localhost evil.com",
+                 "localhost\tx", "evil.com#localhost", "evil.com/localhost", "evil.com?localhost", "localhost%2e",
+                 "localhost..", ".localhost", "[::1", "::1", "[localhost]", "[v1.evil]", "", "localhost,evil.com")
+
+
+def _status_for_host(port: int, host: bytes) -> bytes:
+    """The status line of ``GET /health`` sent with exactly ``Host: host`` (no client rewriting it)."""
+    with socket.create_connection(("127.0.0.1", port), timeout=30) as s:
+        s.sendall(b"GET /health HTTP/1.1\r\nHost: " + host + b"\r\nConnection: close\r\n\r\n")
+        reply = b""
+        while chunk := s.recv(4096):
+            reply += chunk
+    return reply
+
+
+def test_a_host_header_must_parse_whole_as_host_and_port(server):
+    """RFC 3986 authority: a name or a bracketed IPv6 literal, then only ``:digits``."""
+    for host in HOSTILE_HOSTS:
+        reply = _status_for_host(server.port, host.encode())
+        assert reply.startswith(b"HTTP/1.1 400"), (host, reply[:200])
+        assert b"invalid_host" in reply or host == "localhost\tx", (host, reply[:200])  # h11 refuses a tab itself
+    for host in (b"localhost.", b"[0:0::1]", b"[::1]:", b"127.0.0.1:65535", b"LocalHost"):
+        assert _status_for_host(server.port, host).startswith(b"HTTP/1.1 200"), host
+
+
+def test_allow_host_refuses_a_name_that_is_not_a_host(scene):
+    from frametree._service import create_app
+
+    for name in ("cell-7.lan@evil.com", "[::1]evil.com", "a b", ""):
+        with pytest.raises(ft.FrameTreeError, match="--allow-host: expected a host name"):
+            create_app(scene, allow_hosts=[name])
+    proc = ServiceProcess(scene, extra=["--allow-host", "lan:1@evil.com"])
+    out = subprocess.run(proc.args, capture_output=True, text=True, timeout=60, env=proc.env)
+    assert out.returncode != 0 and "--allow-host" in out.stderr and "Traceback" not in out.stderr
+
+
 def test_allow_host_adds_names_and_star_allows_any(scene):
     with ServiceProcess(scene, extra=["--allow-host", "cell-7.lan", "--allow-host", "Twin.Example."]) as srv, \
             httpx.Client(base_url=srv.url, timeout=30) as http:

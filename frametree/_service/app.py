@@ -24,7 +24,7 @@ from . import watcher
 from .auth import Guard
 from .errors import install_error_handlers
 from .events import Broker
-from .gate import LOOPBACK_HOSTS, Gate
+from .gate import LOOPBACK_HOSTS, Gate, allowed_names
 from .joints import make_joints_router
 from .routes import MAX_BODY_BYTES, Context, make_router
 from .samples import HISTORY_SECONDS, LiveFrames, make_samples_router
@@ -109,8 +109,10 @@ def create_app(scene: Any, *, token: str | None = None, token_reads: bool = Fals
     Raises
     ------
     FrameTreeError
-        An empty token, ``token_reads`` without a token, or a history that is not positive.
+        An empty token, ``token_reads`` without a token, a history that is not positive, or
+        an ``allow_hosts`` name that is not a host name, an IP address or ``*``.
     """
+    hosts = allowed_names((*LOOPBACK_HOSTS, *allow_hosts))  # a bad name fails here, not per request
     live = LiveFrames(history)
     guard = Guard(token, token_reads=token_reads)
     if isinstance(scene, (str, os.PathLike)):
@@ -152,5 +154,5 @@ def create_app(scene: Any, *, token: str | None = None, token_reads: bool = Fals
     async def openapi() -> JSONResponse:
         return JSONResponse(app.openapi())
 
-    app.add_middleware(Gate, allowed_hosts=(*LOOPBACK_HOSTS, *allow_hosts))
+    app.add_middleware(Gate, allowed_hosts=hosts)
     return app

@@ -1,7 +1,9 @@
 """The gate every request passes before it is routed: ``Host``, ``HEAD``, path encoding.
 
 * **Host.** Only the host names in the allowed set (by default the loopback names
-  ``127.0.0.1``, ``localhost`` and ``[::1]``, with any port) are served. A web page
+  ``127.0.0.1``, ``localhost`` and ``[::1]``, with any port) are served, and the whole
+  header must parse as host then optional ``:port`` (RFC 3986): ``[::1]evil.com`` or
+  ``localhost:1@evil.com`` is refused, not read as a loopback name. A web page
   that rebinds its own domain name to 127.0.0.1 sends ``Host: its-domain``, so checking
   the name closes DNS rebinding against a loopback service with no token.
 * **HEAD.** Answered like ``GET`` without a body (FastAPI routes take only the methods
@@ -15,32 +17,70 @@ later. Its refusals go through ``errors.problem_response`` like every other erro
 
 from __future__ import annotations
 
+import ipaddress
+import re
 from collections.abc import Iterable
 from typing import Any
 from urllib.parse import unquote_to_bytes
 
+import frametree as ft
+
 from .errors import HTTPProblem, problem_response
 
-__all__ = ["Gate", "LOOPBACK_HOSTS", "normalise_host"]
+__all__ = ["Gate", "LOOPBACK_HOSTS", "allowed_names", "normalise_host"]
 
 #: Host names served by default (any port).
 LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "[::1]")
 
 
-def normalise_host(name: str) -> str:
-    """``name`` as compared: lower case, no trailing dot, IPv6 in brackets, no port.
+#: ``Host`` as RFC 3986 allows it here: a bracketed IP literal or a DNS-style name (letters,
+#: digits, ``-``, ``.``, ``_``), then optionally ``:`` and digits. Nothing else: no ``@``,
+#: nothing after ``]`` but a port, no percent-escapes or sub-delimiters.
+_AUTHORITY = re.compile(r"(\[[0-9a-f:.]+\]|[a-z0-9._-]+)(?::[0-9]*)?")
 
-    >>> normalise_host("LocalHost.:8000"), normalise_host("::1"), normalise_host("[::1]:80")
-    ('localhost', '[::1]', '[::1]')
+
+def normalise_host(name: str) -> str | None:
+    """``name`` (a ``Host`` header) as compared, or ``None`` when it is not a host[:port].
+
+    Lower case, one trailing dot dropped, IPv6 in brackets in its compressed form, no port.
+    The whole value must parse: ``[::1]evil.com`` and ``localhost:1@evil.com`` give ``None``.
+
+    >>> normalise_host("LocalHost.:8000"), normalise_host("[0:0::1]:80"), normalise_host("[::1]x")
+    ('localhost', '[::1]', None)
     """
-    name = name.strip().lower()
-    if name.startswith("["):
-        name = name[: name.find("]") + 1] if "]" in name else name
-    elif name.count(":") == 1:
-        name = name.partition(":")[0]
-    elif name.count(":") > 1:  # a bare IPv6 address (only from configuration)
-        name = f"[{name}]"
-    return name.rstrip(".")
+    match = _AUTHORITY.fullmatch(name.lower())
+    if match is None:
+        return None
+    host = match.group(1)
+    if host.startswith("["):
+        try:
+            return f"[{ipaddress.IPv6Address(host[1:-1]).compressed}]"
+        except ValueError:
+            return None
+    if host.startswith(".") or ".." in host:  # an empty label
+        return None
+    return host[:-1] if host.endswith(".") else host
+
+
+def allowed_names(names: Iterable[str]) -> frozenset[str]:
+    """Configured host names (``--allow-host``) as ``normalise_host`` gives them; ``"*"`` kept.
+
+    A bare IPv6 address (``::1``) is taken as ``[::1]``.
+
+    Raises
+    ------
+    FrameTreeError
+        A name that is not a host name, an IP address or ``*``.
+    """
+    allowed = set()
+    for name in names:
+        text = name.strip()
+        bare_ipv6 = text.count(":") > 1 and not text.startswith("[")
+        host = "*" if text == "*" else normalise_host(f"[{text}]" if bare_ipv6 else text)
+        if host is None:
+            raise ft.FrameTreeError(f"--allow-host: expected a host name, an IP address or *, got {name!r}")
+        allowed.add(host)
+    return frozenset(allowed)
 
 
 def _utf8(raw: bytes) -> bool:
@@ -59,11 +99,16 @@ class Gate:
     app : ASGI application
     allowed_hosts : iterable of str
         Host names served (any port); ``"*"`` serves every name.
+
+    Raises
+    ------
+    FrameTreeError
+        A name that ``allowed_names`` refuses.
     """
 
     def __init__(self, app: Any, allowed_hosts: Iterable[str] = LOOPBACK_HOSTS) -> None:
         self.app = app
-        hosts = {normalise_host(h) for h in allowed_hosts}
+        hosts = allowed_names(allowed_hosts)
         self.any_host = "*" in hosts
         self.allowed = frozenset(hosts - {"*"})
 
@@ -85,7 +130,7 @@ class Gate:
             host = next((v for k, v in scope["headers"] if k == b"host"), None)
             name = normalise_host(host.decode("latin-1")) if host is not None else None
             if name not in self.allowed:
-                got = "no Host header" if name is None else repr(host.decode("latin-1"))[:80]
+                got = "no Host header" if host is None else repr(host.decode("latin-1"))[:80]
                 return HTTPProblem(400, "invalid_host", f"Host: expected one of {', '.join(sorted(self.allowed))} "
                                    f"(frametree serve --allow-host NAME adds one), got {got}")
         raw_path = scope.get("raw_path") or scope["path"].encode("utf-8", "surrogateescape")
