@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from ._errors import Problem, SceneError, TransformError
-from ._transform import Transform
+from ._transform import Transform, first_refused
 
 __all__ = ["MEDIA_TYPE", "MAGIC", "pack", "split", "checked", "encode_frames", "decode_frames",
            "encode_positions", "decode_positions"]
@@ -113,40 +113,14 @@ def checked(entries: list[tuple[str, int]], payload: memoryview) -> tuple[list[s
         return names, t, Transform.from_dual_quaternion(dq)
     except TransformError:
         pass
-    problems = []
-    for i, (start, n) in enumerate(spans):
-        j = _first_refused(dq[start:start + n])
-        if j is not None:
-            try:  # the library's own message, for the one row
-                Transform.from_dual_quaternion(dq[start + j])
-                message = "expected unit dual quaternions"
-            except TransformError as exc:
-                message = str(exc)
-            problems.append(Problem(message, location=("samples", i, "dual_quaternions", j)))
+    problems = [Problem(refused[1], location=("samples", i, "dual_quaternions", refused[0]))
+                for i, (start, n) in enumerate(spans) if (refused := first_refused(dq[start:start + n]))]
     raise SceneError(problems or [Problem("expected unit dual quaternions", location=("samples",))])
 
 
 def _first(bad: np.ndarray) -> list[int]:
     """``[index of the first true]`` of ``bad``, or ``[]``."""
     return [int(np.argmax(bad))] if bad.any() else []
-
-
-def _first_refused(dq: np.ndarray) -> int | None:
-    """The first row ``Transform.from_dual_quaternion`` refuses (by bisection: a few calls), or ``None``."""
-    def fine(rows: np.ndarray) -> bool:
-        try:
-            Transform.from_dual_quaternion(rows)
-        except TransformError:
-            return False
-        return True
-
-    if fine(dq):
-        return None
-    lo, hi = 0, len(dq)  # dq[:lo] is fine, dq[:hi] is not
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        lo, hi = (mid, hi) if fine(dq[:mid]) else (lo, mid)
-    return lo
 
 
 def encode_frames(frames: Mapping[str, Stack]) -> dict[str, Any]:

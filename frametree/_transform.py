@@ -33,6 +33,29 @@ _ZERO_T = [0.0, 0.0, 0.0]
 _EULER_TOL = 1e-9  # how far a rotation may be from what a 1- or 2-letter sequence can describe
 
 
+def first_refused(dq: np.ndarray) -> tuple[int, str] | None:
+    """The first row of ``dq`` (N, 8) that ``Transform.from_dual_quaternion`` refuses, with the
+    library's message for that row alone; ``None`` if it takes them all (by bisection: a few calls)."""
+    def fine(rows: np.ndarray) -> bool:
+        try:
+            Transform.from_dual_quaternion(rows)
+        except TransformError:
+            return False
+        return True
+
+    if fine(dq):
+        return None
+    lo, hi = 0, len(dq)  # dq[:lo] is fine, dq[:hi] is not
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        lo, hi = (mid, hi) if fine(dq[:mid]) else (lo, mid)
+    try:
+        Transform.from_dual_quaternion(dq[lo])
+    except TransformError as exc:
+        return lo, str(exc)
+    return lo, "expected unit dual quaternions"  # (rows are checked one by one: not expected)
+
+
 def _expect_transforms(values: Sequence[Any], what: str) -> None:
     for value in values:
         if not isinstance(value, Transform):
@@ -110,10 +133,29 @@ class Transform:
 
     @classmethod
     def _checked(cls, dq: np.ndarray, given: Any) -> Transform:
-        """Wrap ``dq`` if finite; ``given`` is what the caller was handed, for the message."""
+        """Wrap ``dq`` (unit) if finite and its translation ``2 d r*`` within ±``MAX_LENGTH``, the
+        bound every other constructor puts on translations (so products of a few stay finite);
+        ``given`` is what the caller was handed, for the message.
+
+        A dual part of ``1e308`` is finite, but the translation it means is not: refused here,
+        with the item of a stack named.
+        """
         if not np.all(np.isfinite(dq)):
             raise TransformError(f"expected a transform whose numbers fit in a double, got {given} "
                                  "(it overflows)")
+        # |t_i| <= |t| = 2 |d| <= 4 max|d_i|: only rows with a big dual part need t itself
+        big = np.max(np.abs(dq[..., 4:]), axis=-1) > checks.MAX_LENGTH / 4
+        if np.any(big):
+            rows = np.atleast_2d(dq)[np.atleast_1d(big)]
+            with np.errstate(over="ignore", invalid="ignore"):
+                far = ~np.all(np.abs(q.dq_translation(rows)) <= checks.MAX_LENGTH, axis=-1)
+            if np.any(far):
+                item = int(np.flatnonzero(np.atleast_1d(big))[np.argmax(far)])
+                with np.errstate(over="ignore", invalid="ignore"):
+                    t = q.dq_translation(np.atleast_2d(dq)[item]).tolist()
+                where = f" (item {item})" if dq.ndim == 2 else ""
+                raise TransformError(f"expected a transform whose translation (2 d r*) is within "
+                                     f"±{checks.MAX_LENGTH:g}, got {given}{where}: translation {t}")
         return cls._wrap(dq)
 
     @classmethod

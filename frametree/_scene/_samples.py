@@ -20,7 +20,7 @@ import numpy as np
 from pydantic import Field, TypeAdapter, ValidationError, model_validator
 
 from .._errors import Problem, SceneError, TransformError
-from .._transform import Transform
+from .._transform import Transform, first_refused
 from ._convert import convert_frames
 from ._models import Number, _collect, _Pose, _pose_problems, _Strict
 from ._problems import problems_from_validation
@@ -121,10 +121,12 @@ def _stacks(items: list[Any], rows: list[int]) -> dict[int, tuple[list[str], np.
             problems.append(Problem(f"expected one dual quaternion per stamp, got {len(m.stamps)} stamps and "
                                     f"{len(m.dual_quaternions)} dual quaternions", location=(i, "dual_quaternions")))
             continue
+        dq = np.asarray(m.dual_quaternions, dtype=float).reshape(-1, 8)
         try:
-            transforms = Transform.from_dual_quaternion(np.asarray(m.dual_quaternions, dtype=float).reshape(-1, 8))
-        except TransformError as exc:
-            problems.append(Problem(str(exc), location=(i, "dual_quaternions")))
+            transforms = Transform.from_dual_quaternion(dq)
+        except TransformError as exc:  # name the row, as the packed form does
+            row, message = first_refused(dq) or (None, str(exc))
+            problems.append(Problem(message, location=(i, "dual_quaternions", *([] if row is None else [row]))))
             continue
         out[i] = ([m.frame] * len(m.stamps), np.asarray(m.stamps, dtype=float), transforms)
     if problems:
