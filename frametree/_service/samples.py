@@ -110,7 +110,8 @@ class LiveFrames:
 
     def prune(self, tree: ft.FrameTree, written: Iterable[str]) -> Events:
         """Delete from ``tree`` the live frames named in ``written`` (file frames about to be
-        written or deleted) or below one of them; their ``deleted`` events."""
+        deleted, or written over a live frame's name) or below one of them; their ``deleted``
+        events."""
         doomed = set(written)
         gone = []
         for name, (parent, _) in self.frames.items():

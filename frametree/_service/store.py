@@ -523,9 +523,12 @@ class LiveScene:
         """On disk: make it visible, in one go on the event loop."""
         events: Events = []
         replies = []
-        if self._live is not None:  # a file write of a live frame's name, or below it, replaces it
-            written = [j.change.name for j in applied if isinstance(j.change, (_Put, _Delete))]
-            events += self._live.prune(self.tree, written)
+        if self._live is not None:  # a file frame deleted takes the live frames below it; a file
+            # frame written over a live frame's name (declared while the write queued) replaces it.
+            # A write to a frame is not a delete of its children: live frames below it stay.
+            doomed = [j.change.name for j in applied if isinstance(j.change, _Delete)
+                      or (isinstance(j.change, _Put) and j.change.name in self._live.frames)]
+            events += self._live.prune(self.tree, doomed)
         for job in applied:
             job.events = job.change.apply(self.tree)
             events += job.events
