@@ -340,6 +340,43 @@ def test_copy_reparent_and_remove_keep_histories_apart():
         tree.samples("n")
 
 
+def test_a_copy_shares_samples_until_either_side_writes():
+    """``copy`` is O(1) a history (the service copies its tree for each big read): every write,
+    on either side, leaves the other's samples exactly as they were (append, replace at a held
+    stamp, insert out of order, remove, a window cut, ScLERP's cached deltas)."""
+    def held(t: FrameTree) -> tuple[list, list]:
+        stamps, samples = t.samples("m")
+        return stamps.tolist(), samples.dual_quaternion.tolist()
+
+    turns = Transform.from_axis_angle([0, 0, 1], np.linspace(0, 3, 12), translation=np.eye(3)[np.arange(12) % 3])
+
+    def built() -> FrameTree:
+        tree = FrameTree(history=100.0)
+        tree.add_frame("w")
+        tree.add_frame("m", "w")
+        tree.make_dynamic("m", interpolation="sclerp")
+        tree.set_transform("m", turns, stamp=np.arange(12.0))
+        tree.pose("m", relative_to="w", at=5.5)  # builds the cached deltas, then shared by the copy
+        return tree
+
+    writes = [lambda t: t.set_transform("m", turns[0], stamp=20.0),  # append
+              lambda t: t.set_transform("m", turns[5], stamp=3.0),  # replace
+              lambda t: t.set_transform("m", turns[7], stamp=4.5),  # out of order
+              lambda t: t.remove_sample("m", 2.0),
+              lambda t: t.set_transform("m", turns[:3], stamp=np.arange(200.0, 203.0))]  # cuts the window
+    for write in writes:
+        for writer in ("original", "copy"):
+            tree = built()
+            other = tree.copy()
+            target, kept = (tree, other) if writer == "original" else (other, tree)
+            before = held(kept), kept.pose("m", relative_to="w", at=kept.time_range("m")[0] + 0.5).dual_quaternion
+            write(target)
+            assert held(target) != before[0]
+            assert held(kept) == before[0], (write, writer)
+            at = kept.time_range("m")[0] + 0.5
+            assert np.array_equal(kept.pose("m", relative_to="w", at=at).dual_quaternion, before[1])
+
+
 def test_bad_times_and_missing_paths_through_moving_frames_are_clear_errors():
     tree = FrameTree()
     tree.add_frame("w")

@@ -59,7 +59,7 @@ class EdgeHistory:
     interpolation : {"linear", "sclerp", "step"}
     """
 
-    __slots__ = ("interpolation", "_t", "_dq", "_lo", "_hi", "_rel", "_ok")
+    __slots__ = ("interpolation", "_t", "_dq", "_lo", "_hi", "_rel", "_ok", "_borrowed")
 
     batched = True  # the time queries may interpolate many edge histories in one call, through ``rows``
 
@@ -71,16 +71,28 @@ class EdgeHistory:
         self._hi = 0
         self._rel: np.ndarray | None = None  # _rel[k] = δ from sample k to k + 1, beside _dq
         self._ok = 0  # ... for k in [_lo, _ok)
+        self._borrowed = False  # _t and _dq may be shared with a copy: copy them before writing
 
     def __len__(self) -> int:
         return self._hi - self._lo
 
     def copy(self) -> EdgeHistory:
-        other = EdgeHistory(self.interpolation)
-        other._t, other._dq = self.stamps.copy(), _aligned(len(self))
-        other._dq[:] = self.samples
-        other._hi = len(other._t)
+        """An independent copy, in O(1): both share the buffers until one of them writes
+        (``insert``, ``remove``), which first takes its own (copy on write). A tree copied
+        for a reader in another thread is so made without copying its samples."""
+        other = object.__new__(EdgeHistory)
+        other.interpolation = self.interpolation
+        other._t, other._dq, other._lo, other._hi = self._t, self._dq, self._lo, self._hi
+        other._rel, other._ok = None, self._lo
+        other._borrowed = self._borrowed = True
         return other
+
+    def _own(self) -> None:
+        """Take private buffers before writing, if they may be shared with a copy."""
+        if self._borrowed:
+            dq = _aligned(len(self._dq))
+            dq[:] = self._dq
+            self._t, self._dq, self._borrowed = self._t.copy(), dq, False
 
     @property
     def stamps(self) -> np.ndarray:
@@ -130,6 +142,7 @@ class EdgeHistory:
         if len(stamps) == 0:
             return
         self.check_window(stamps, window, frame)
+        self._own()
         if len(stamps) == 1:
             self._insert_one(float(stamps[0]), dqs[0])
         else:
@@ -173,6 +186,7 @@ class EdgeHistory:
         k = self._lo + int(np.searchsorted(self.stamps, t))
         if k == self._hi or self._t[k] != t:
             return False
+        self._own()
         self._t[k:self._hi - 1] = self._t[k + 1:self._hi].copy()
         self._dq[k:self._hi - 1] = self._dq[k + 1:self._hi].copy()
         self._hi -= 1

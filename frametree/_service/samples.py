@@ -36,10 +36,11 @@ from (``client.mirror()``).
 from __future__ import annotations
 
 import json
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any, Literal
 
+import anyio
 import numpy as np
 from fastapi import APIRouter, Depends, Query, Request
 from starlette.concurrency import run_in_threadpool
@@ -51,8 +52,8 @@ from .errors import ERROR_SCHEMA, HTTPProblem
 from .events import RAW_FRAMES, SampleFrames, joint_data
 from .routes import JSON, Context, _angle_unit, _object, _string, check_name, media_type, parse_json, read_body
 
-__all__ = ["LiveFrames", "make_samples_router", "HISTORY_SECONDS", "MAX_SAMPLES", "SAMPLE_BODY_BYTES",
-           "MAX_POSES"]
+__all__ = ["LiveFrames", "make_samples_router", "off_the_loop", "HISTORY_SECONDS", "MAX_SAMPLES",
+           "SAMPLE_BODY_BYTES", "MAX_POSES", "INLINE_POSES", "BIG_READS"]
 
 #: Default history window of live frames, in seconds (tf2's cache time).
 HISTORY_SECONDS = 10.0
@@ -65,6 +66,12 @@ SAMPLE_BODY_BYTES = 32 * 1024 * 1024
 INLINE_BYTES = 2000 * 72 + 4096
 #: Most poses (frames times times) one ``POST /poses`` answers (413 beyond).
 MAX_POSES = 100_000
+#: Poses (frames times times) a ``POST /poses`` computes on the event loop itself (a
+#: millisecond or so); more are computed in a worker thread, over a copy of the tree.
+INLINE_POSES = 256
+#: Big reads (more poses than that, and every ``GET /snapshot``) computed at once, each in a
+#: worker thread; more wait their turn, holding nothing.
+BIG_READS = 2
 
 Events = list[dict[str, Any]]
 Saved = dict[str, tuple[np.ndarray, np.ndarray]]
@@ -88,6 +95,12 @@ class LiveFrames:
             raise ft.FrameTreeError(f"history: expected a positive number of seconds, got {history!r}")
         self.history = float(history)
         self.frames: dict[str, tuple[str, str]] = {}  # name -> (parent, interpolation)
+
+    def copy(self) -> LiveFrames:
+        """The same live frames (names, parents, interpolations) and window, apart from these."""
+        other = LiveFrames(self.history)
+        other.frames = dict(self.frames)
+        return other
 
     # ------------------------------------------------------------------ the store's hooks
     def strip(self, tree: ft.FrameTree) -> None:
@@ -338,6 +351,21 @@ def _poses_request(raw: bytes) -> tuple[list[str], str, Any]:
     return frames, _string(body, "relative_to"), at
 
 
+async def off_the_loop(limiter: anyio.CapacityLimiter, read: Callable[[], tuple[ft.FrameTree, Any]],
+                       work: Callable[[ft.FrameTree, Any], Any]) -> Any:
+    """``work(tree, state)`` in a worker thread (at most ``limiter``'s many at once), over a copy
+    of the served ``tree`` and the ``state`` read with it by ``read()`` on the event loop.
+
+    The copy is taken on the loop, where every change to the served tree is made, so the
+    work sees whole batches, as it would on the loop; it costs O(frames), not O(samples)
+    (a history's samples are shared until the served tree writes to it). A big read so
+    holds the loop no longer than that copy.
+    """
+    async with limiter:  # (waiting here holds no copy)
+        tree, state = read()
+        return await run_in_threadpool(work, tree.copy(), state)
+
+
 def snapshot(tree: ft.FrameTree, live: LiveFrames, seq: int, instance: str, packed: bool = False) -> dict[str, Any]:
     """Every frame with its edge (a dual quaternion, or interpolation, stamps and samples;
     with ``packed``, a dynamic frame's samples as ``packed``, as in a packed event).
@@ -402,25 +430,36 @@ def make_samples_router(ctx: Context, live: LiveFrames) -> APIRouter:
             ctx.broker.publish([event])
         return JSON({"accepted": len(batch.stamps), "seq": ctx.broker.seq})
 
+    big_reads = anyio.CapacityLimiter(BIG_READS)
+
     @router.post("/poses", dependencies=reads, responses=errors,
                  summary="many frames' poses in relative_to, each at one time or a list of times")
     async def poses(request: Request) -> JSON:
         raw = await read_body(request, ctx.max_body_bytes)
         frames, relative_to, at = await run_in_threadpool(_poses_request, raw)
-        tree = ctx.live().tree
-        out = []
-        for name in frames:
-            tf = tree.pose(name, relative_to=relative_to, at=at)
-            out.append({"frame": name, "dual_quaternion": tf.dual_quaternion})
+        count = len(frames) * (len(at) if isinstance(at, np.ndarray) else 1)
+
+        def answer(tree: ft.FrameTree, _: Any = None) -> list[tuple[str, np.ndarray]]:
+            return [(name, tree.pose(name, relative_to=relative_to, at=at).dual_quaternion) for name in frames]
+
+        if count <= INLINE_POSES:
+            out = answer(ctx.live().tree)
+        else:
+            out = await off_the_loop(big_reads, lambda: (ctx.live().tree, None), answer)
         stamp = at.tolist() if isinstance(at, np.ndarray) else at
         return await run_in_threadpool(lambda: JSON({"relative_to": relative_to, "at": stamp, "poses": [
-            {"frame": p["frame"], "dual_quaternion": p["dual_quaternion"].tolist()} for p in out]}))
+            {"frame": name, "dual_quaternion": dq.tolist()} for name, dq in out]}))
 
     @router.get("/snapshot", dependencies=reads, responses=errors,
                 summary="every frame with its edge or samples, and the seq of the last event it reflects")
     async def get_snapshot(samples: Literal["json", "packed"] = Query(
             "json", description="how live frames carry their samples: JSON lists, or packed float64")) -> JSON:
-        body = snapshot(ctx.live().tree, live, ctx.broker.seq, ctx.broker.instance, packed=samples == "packed")
-        return await run_in_threadpool(JSON, body)
+        def read() -> tuple[ft.FrameTree, tuple[LiveFrames, int]]:  # the seq and live frames of that tree
+            return ctx.live().tree, (live.copy(), ctx.broker.seq)
+
+        def answer(tree: ft.FrameTree, state: tuple[LiveFrames, int]) -> JSON:
+            return JSON(snapshot(tree, *state, ctx.broker.instance, packed=samples == "packed"))
+
+        return await off_the_loop(big_reads, read, answer)
 
     return router
