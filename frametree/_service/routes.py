@@ -19,6 +19,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any, Literal
 
+import numpy as np
 from fastapi import APIRouter, Depends, Query, Request
 from fastapi.responses import JSONResponse, Response, StreamingResponse
 from starlette.concurrency import run_in_threadpool
@@ -60,15 +61,63 @@ class Context:
         return self.store
 
 
+#: Numbers one piece of a ``BigJSON`` reply renders at a time (a millisecond or two).
+PIECE_NUMBERS = 8192
+
+
+def _dumps(value: Any) -> str:
+    try:
+        return json.dumps(value, ensure_ascii=False, allow_nan=False, separators=(",", ":"), default=str)
+    except ValueError:  # (rendered in the endpoint, so this becomes a 422)
+        raise ft.TransformError("the result is not finite: a value overflowed (expected finite numbers)") from None
+
+
 class JSON(JSONResponse):
     """JSON replies; values JSON cannot hold (dates in metadata) are written as strings."""
 
     def render(self, content: Any) -> bytes:
-        try:
-            text = json.dumps(content, ensure_ascii=False, allow_nan=False, separators=(",", ":"), default=str)
-        except ValueError:  # (rendered in the endpoint, so this becomes a 422)
-            raise ft.TransformError("the result is not finite: a value overflowed (expected finite numbers)") from None
-        return text.encode("utf-8")
+        return _dumps(content).encode("utf-8")
+
+
+class BigJSON(JSON):
+    """``JSON`` for a reply that grows with the request (rendered in a worker thread), written a
+    piece at a time: no single call holds the GIL, and with it the event loop, for long (one
+    ``json.dumps`` of a million samples holds it for a second). Numpy arrays in ``content``
+    are written as lists, ``PIECE_NUMBERS`` numbers at a time. The same text as ``JSON``."""
+
+    def render(self, content: Any) -> bytes:
+        out: list[str] = []
+        _pieces(content, out)
+        return "".join(out).encode("utf-8")
+
+
+def _pieces(value: Any, out: list[str]) -> None:
+    """Append ``value``'s JSON text to ``out``, in pieces of at most ``PIECE_NUMBERS`` numbers."""
+    if isinstance(value, dict) and value:
+        sep = "{"
+        for key, item in value.items():
+            out.append(f"{sep}{_dumps(key)}:")
+            _pieces(item, out)
+            sep = ","
+        out.append("}")
+    elif isinstance(value, np.ndarray):
+        if value.size <= PIECE_NUMBERS:
+            out.append(_dumps(value.tolist()))
+            return
+        step = max(1, PIECE_NUMBERS // value[0].size)
+        out.append("[" + ",".join(_dumps(value[i:i + step].tolist())[1:-1] for i in range(0, len(value), step)) + "]")
+    elif isinstance(value, list) and value and isinstance(value[0], (dict, list, np.ndarray)):
+        sep = "["
+        for item in value:
+            out.append(sep)
+            _pieces(item, out)
+            sep = ","
+        out.append("]")
+    elif isinstance(value, list) and len(value) > PIECE_NUMBERS:
+        out.append("[" + ",".join(_dumps(value[i:i + PIECE_NUMBERS])[1:-1]
+                                  for i in range(0, len(value), PIECE_NUMBERS)) + "]")
+    else:
+        out.append(_dumps(value))
 
 
 def _errors(*statuses: int) -> dict[int | str, dict[str, Any]]:

@@ -50,7 +50,7 @@ import frametree as ft
 from .. import _packed
 from .errors import ERROR_SCHEMA, HTTPProblem
 from .events import RAW_FRAMES, SampleFrames, joint_data
-from .routes import JSON, Context, _angle_unit, _object, _string, check_name, media_type, parse_json, read_body
+from .routes import JSON, BigJSON, Context, _angle_unit, _object, _string, check_name, media_type, parse_json, read_body
 
 __all__ = ["LiveFrames", "make_samples_router", "off_the_loop", "HISTORY_SECONDS", "MAX_SAMPLES",
            "SAMPLE_BODY_BYTES", "MAX_POSES", "INLINE_POSES", "BIG_READS"]
@@ -374,6 +374,7 @@ def snapshot(tree: ft.FrameTree, live: LiveFrames, seq: int, instance: str, pack
     position, name, mimic, origin). A moving joint has its ``interpolation`` and, instead
     of edge samples, its ``stamps`` and joint ``positions`` (with ``packed``,
     ``packed_positions``), none for one that mimics another (it follows its leader).
+    Stamps, samples and positions are numpy arrays: ``BigJSON`` writes them.
     """
     frames = []
     for name in tree:
@@ -392,7 +393,7 @@ def snapshot(tree: ft.FrameTree, live: LiveFrames, seq: int, instance: str, pack
             if packed:
                 item["packed"] = _packed.encode_frames({name: (stamps, dq)})
             else:
-                item.update(stamps=stamps.tolist(), dual_quaternions=dq.tolist())
+                item.update(stamps=stamps, dual_quaternions=dq)  # (arrays: BigJSON writes them a piece at a time)
         else:
             item["dual_quaternion"] = tree.transform(name).dual_quaternion.tolist()
         frames.append(item)
@@ -404,7 +405,7 @@ def _joint_positions(stamps: np.ndarray, positions: np.ndarray, packed: bool) ->
     """A moving joint's stamped positions as a snapshot holds them."""
     if packed:
         return {"packed_positions": _packed.encode_positions(stamps, positions)}
-    return {"stamps": stamps.tolist(), "positions": positions.tolist()}
+    return {"stamps": stamps, "positions": positions}
 
 
 def make_samples_router(ctx: Context, live: LiveFrames) -> APIRouter:
@@ -446,9 +447,8 @@ def make_samples_router(ctx: Context, live: LiveFrames) -> APIRouter:
             out = answer(ctx.live().tree)
         else:
             out = await off_the_loop(big_reads, lambda: (ctx.live().tree, None), answer)
-        stamp = at.tolist() if isinstance(at, np.ndarray) else at
-        return await run_in_threadpool(lambda: JSON({"relative_to": relative_to, "at": stamp, "poses": [
-            {"frame": name, "dual_quaternion": dq.tolist()} for name, dq in out]}))
+        return await run_in_threadpool(lambda: BigJSON({"relative_to": relative_to, "at": at, "poses": [
+            {"frame": name, "dual_quaternion": dq} for name, dq in out]}))
 
     @router.get("/snapshot", dependencies=reads, responses=errors,
                 summary="every frame with its edge or samples, and the seq of the last event it reflects")
@@ -458,7 +458,7 @@ def make_samples_router(ctx: Context, live: LiveFrames) -> APIRouter:
             return ctx.live().tree, (live.copy(), ctx.broker.seq)
 
         def answer(tree: ft.FrameTree, state: tuple[LiveFrames, int]) -> JSON:
-            return JSON(snapshot(tree, *state, ctx.broker.instance, packed=samples == "packed"))
+            return BigJSON(snapshot(tree, *state, ctx.broker.instance, packed=samples == "packed"))
 
         return await off_the_loop(big_reads, read, answer)
 
