@@ -304,12 +304,17 @@ class Bus:
         self.put_samples(frame, payload)
 
     def put_samples(self, frame: str, payload: bytes) -> None:
-        """Put a samples payload (unchecked: see ``samples_payload``) on ``frame``'s key."""
+        """Put a samples payload (unchecked: see ``samples_payload``) on ``frame``'s key.
+
+        It blocks while zenoh's send queue is full (congestion control ``BLOCK``): with zenoh's
+        default (``DROP``), a message bigger than the queue holds (a few MB: 60 000 samples)
+        was dropped whole, silently, before it left this process."""
         with self._lock:
             publisher = self._publishers.get(frame)
             if publisher is None:
                 publisher = self._publishers[frame] = self.session.declare_publisher(
-                    self.key("samples", frame), encoding=self.zenoh.Encoding.APPLICATION_JSON)
+                    self.key("samples", frame), encoding=self.zenoh.Encoding.APPLICATION_JSON,
+                    congestion_control=self.zenoh.CongestionControl.BLOCK)
         publisher.put(payload)
 
     def publish_static(self, frame: str, transform: ft.Transform, *, parent: str | None) -> None:

@@ -193,6 +193,25 @@ def test_two_publishers_and_two_mirrors_agree(buses) -> None:
     assert (m1.rejected, m2.rejected) == (0, 0)
 
 
+def test_a_big_message_of_samples_reaches_the_followers(buses) -> None:
+    """100 000 samples in one ``publish`` (9 MB of JSON): zenoh's default congestion control
+    dropped a message that big whole, before it left the publisher, and nobody logged it."""
+    publisher = buses()
+    mirror = buses().mirror(history=1e6)
+    until(lambda: publisher.publish("probe", ft.Transform.identity(), 0.0, parent="w"),
+          lambda: mirror.wait_for("probe", 0.0, 0.05))
+    n = 100_000
+    stamps = 0.01 * np.arange(n)
+    xyz = np.column_stack([np.arange(n), np.zeros(n), -np.arange(n)]) * 1e-3
+    publisher.publish("arm", ft.Transform.from_translation(xyz), stamps, parent="w")
+    assert mirror.wait_for("arm", stamps[-1], 60)
+    held, samples = mirror.tree().samples("arm")
+    assert np.array_equal(held, stamps) and np.allclose(samples.translation, xyz, atol=1e-12)
+    np.testing.assert_allclose(mirror.pose("arm", relative_to="w", at=123.455).translation,
+                               [12.3455, 0, -12.3455], atol=1e-9)  # linear between samples 12345 and 12346
+    assert mirror.rejected == 0
+
+
 def test_a_frame_whose_parent_comes_later_is_hung_in_place(buses) -> None:
     publisher = buses()
     mirror = buses().mirror()
@@ -273,6 +292,39 @@ def served(tmp_path) -> Iterator[tuple[ServiceProcess, str]]:
     here = endpoint()
     with ServiceProcess(scene, extra=["--zenoh-listen", here]) as service:
         yield service, here
+
+
+def test_serve_zenoh_takes_a_big_message_and_logs_one_beyond_post_samples_limits(served) -> None:
+    """50 000 samples in one message (4.6 MB: dropped by zenoh's default congestion control)
+    are taken; one of more bytes, or more samples, than ``POST /samples`` takes is refused
+    with a log line, not lost without a word."""
+    from frametree._service.samples import MAX_SAMPLES, SAMPLE_BODY_BYTES
+
+    service, here = served
+    bus = ft.Bus(listen=[endpoint()], connect=[here])
+    try:
+        wait_until(lambda: list(bus.session.info.peers_zid()), WAIT)
+        with ft.Client(service.url) as client:
+            until(lambda: bus.publish("probe", ft.Transform.identity(), 0.0, parent="scene"), lambda: "probe" in client)
+            n = 50_000
+            stamps = 1e-4 * np.arange(n)
+            xyz = np.column_stack([np.arange(n), np.ones(n), np.zeros(n)])
+            bus.publish("arm", ft.Transform.from_translation(xyz), stamps, parent="scene")
+            wait_until(lambda: "arm" in client, 60)
+            item = next(f for f in client.snapshot()["frames"] if f["name"] == "arm")
+            assert np.array_equal(item["stamps"], stamps)
+            assert np.array_equal(ft.Transform.from_dual_quaternion(item["dual_quaternions"]).translation, xyz)
+            bus.put_samples("huge", b" " * (SAMPLE_BODY_BYTES + 1))  # refused unread: its size says enough
+            wait_until(lambda: "ignored bus samples of 'huge': expected a message of at most" in service.log(), 60)
+            many = MAX_SAMPLES + 1
+            body = ('{"parent":"scene","samples":[{"stamps":[' + ",".join(f"{k * 1e-5!r}" for k in range(many))
+                    + '],"dual_quaternions":[' + ",".join(["[1,0,0,0,0,0,0,0]"] * many) + "]}]}")
+            bus.put_samples("many", body.encode())
+            wait_until(lambda: f"ignored bus samples of 'many': expected at most {MAX_SAMPLES} samples" in service.log(),
+                       120)
+            assert "huge" not in client and "many" not in client
+    finally:
+        bus.close()
 
 
 def test_serve_zenoh_bridges_both_ways(served, buses) -> None:

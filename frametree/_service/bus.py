@@ -16,8 +16,9 @@
 
 No echo: what came from the bus is not sent back to it (its event's ``source`` says
 so), and the bridge's subscriber takes only other sessions' messages. A message the
-service cannot take (bad payload, unknown parent, a frame of the file) is logged on
-``frametree.bus`` and dropped, as ``POST /samples`` refuses it: an empty message for a
+service cannot take (bad payload, unknown parent, a frame of the file, more bytes or
+samples than ``POST /samples`` takes) is logged on ``frametree.bus`` and dropped, as
+``POST /samples`` refuses it: an empty message for a
 frame that is not live yet too (it declares nothing), and one with a sample the history
 window would drop at once (older than the window before the frame's newest sample,
 held or in the message).
@@ -37,7 +38,7 @@ import frametree as ft
 from .errors import HTTPProblem
 from .events import RAW_FRAMES
 from .routes import Context
-from .samples import Batch, LiveFrames
+from .samples import MAX_SAMPLES, SAMPLE_BODY_BYTES, Batch, LiveFrames
 
 __all__ = ["Bridge"]
 
@@ -145,13 +146,23 @@ class Bridge:
 
     # ------------------------------------------------------------------ bus to service
     def _received(self, kind: str, frame: str, payload: bytes | None) -> None:
-        """A message from another session (a zenoh thread): samples go to the event loop."""
+        """A message from another session (a zenoh thread): samples go to the event loop, within
+        ``POST /samples``'s limits (a bigger one is logged and dropped unread: parsing it would
+        hold the GIL, and with it the event loop, for seconds)."""
         if kind != "samples" or payload is None:
+            return
+        if len(payload) > SAMPLE_BODY_BYTES:
+            log.warning("ignored bus samples of %r: expected a message of at most %d bytes (as POST /samples), "
+                        "got %d; publish fewer samples a message", frame, SAMPLE_BODY_BYTES, len(payload))
             return
         try:
             parent, interpolation, stamps, transforms = self.bus.decode_samples(frame, payload)
         except ft.FrameTreeError as exc:
             log.warning("ignored a bus message: %s", exc)
+            return
+        if len(stamps) > MAX_SAMPLES:
+            log.warning("ignored bus samples of %r: expected at most %d samples a message (as POST /samples), "
+                        "got %d", frame, MAX_SAMPLES, len(stamps))
             return
         batch = Batch.of([(frame, parent, interpolation)], [frame] * len(stamps), stamps, transforms)
         self._loop.call_soon_threadsafe(self._ingest, frame, batch)
