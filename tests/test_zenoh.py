@@ -194,13 +194,13 @@ def test_two_publishers_and_two_mirrors_agree(buses) -> None:
 
 
 def test_a_big_message_of_samples_reaches_the_followers(buses) -> None:
-    """100 000 samples in one ``publish`` (9 MB of JSON): zenoh's default congestion control
+    """300 000 samples in one ``publish`` (28 MB of JSON): zenoh's default congestion control
     dropped a message that big whole, before it left the publisher, and nobody logged it."""
     publisher = buses()
     mirror = buses().mirror(history=1e6)
     until(lambda: publisher.publish("probe", ft.Transform.identity(), 0.0, parent="w"),
           lambda: mirror.wait_for("probe", 0.0, 0.05))
-    n = 100_000
+    n = 300_000
     stamps = 0.01 * np.arange(n)
     xyz = np.column_stack([np.arange(n), np.zeros(n), -np.arange(n)]) * 1e-3
     publisher.publish("arm", ft.Transform.from_translation(xyz), stamps, parent="w")
