@@ -61,8 +61,8 @@ class Context:
         return self.store
 
 
-#: Numbers one piece of a ``BigJSON`` reply renders at a time (a millisecond or two).
-PIECE_NUMBERS = 8192
+#: Numbers one piece of a ``BigJSON`` reply renders at a time (about a millisecond).
+PIECE_NUMBERS = 2048
 
 
 def _dumps(value: Any) -> str:
