@@ -76,14 +76,18 @@ def _health_during(http: httpx.Client, big: dict | None, probes: int = 200) -> t
         return lat, 0.0
     done = threading.Event()
     took: list[float] = []
+    failed: list[str] = []
 
     def send() -> None:
         t0 = time.perf_counter()
-        with httpx.stream(timeout=600, **big) as r:
-            for _ in r.iter_bytes():
-                pass
-        took.append(time.perf_counter() - t0)
-        done.set()
+        try:
+            with httpx.stream(timeout=600, **big) as r:
+                body = b"".join(r.iter_bytes())
+            if r.status_code != 200:
+                failed.append(f"{big['method']} {big['url']}: {r.status_code} {body[:200]!r}")
+        finally:
+            took.append(time.perf_counter() - t0)
+            done.set()
 
     thread = threading.Thread(target=send)
     thread.start()
@@ -93,6 +97,8 @@ def _health_during(http: httpx.Client, big: dict | None, probes: int = 200) -> t
         http.get("/health")
         lat.append(1000 * (time.perf_counter() - t0))
     thread.join()
+    if failed:
+        raise SystemExit(failed[0])
     return lat, took[0]
 
 
@@ -109,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
         url = f"http://127.0.0.1:{port}"
         try:
             _fill(url, frames, times, heavy, each)
-            at = (0.05 + 0.1 * np.arange(times)).tolist()
+            at = (0.1 * np.arange(times) - 0.05).clip(0).tolist()  # within every frame's samples
             phases = [("idle", None),
                       (f"during POST /poses ({frames} frames x {times} times)",
                        {"method": "POST", "url": url + "/poses",
