@@ -47,10 +47,11 @@ before the batch's ``samples`` event. Mirrors apply both.
 from __future__ import annotations
 
 import json
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any, Literal
 
+import anyio
 import numpy as np
 from fastapi import APIRouter, Depends, Query, Request
 from starlette.concurrency import run_in_threadpool
@@ -60,10 +61,10 @@ import frametree as ft
 from .. import _packed
 from .errors import ERROR_SCHEMA, HTTPProblem
 from .events import RAW_FRAMES, SampleFrames, joint_data
-from .routes import JSON, Context, _angle_unit, _object, _string, check_name, media_type, parse_json, read_body
+from .routes import JSON, BigJSON, Context, _angle_unit, _object, _string, check_name, media_type, parse_json, read_body
 
-__all__ = ["LiveFrames", "make_samples_router", "HISTORY_SECONDS", "MAX_SAMPLES", "SAMPLE_BODY_BYTES",
-           "MAX_POSES"]
+__all__ = ["LiveFrames", "make_samples_router", "off_the_loop", "HISTORY_SECONDS", "MAX_SAMPLES",
+           "SAMPLE_BODY_BYTES", "MAX_POSES", "INLINE_POSES", "BIG_READS"]
 
 #: Default history window of live frames, in seconds (tf2's cache time).
 HISTORY_SECONDS = 10.0
@@ -76,6 +77,12 @@ SAMPLE_BODY_BYTES = 32 * 1024 * 1024
 INLINE_BYTES = 2000 * 72 + 4096
 #: Most poses (frames times times) one ``POST /poses`` answers (413 beyond).
 MAX_POSES = 100_000
+#: Poses (frames times times) a ``POST /poses`` computes on the event loop itself (a
+#: millisecond or so); more are computed in a worker thread, over a copy of the tree.
+INLINE_POSES = 256
+#: Big reads (more poses than that, and every ``GET /snapshot``) computed at once, each in a
+#: worker thread; more wait their turn, holding nothing.
+BIG_READS = 2
 
 Events = list[dict[str, Any]]
 Saved = dict[str, tuple[np.ndarray, np.ndarray]]
@@ -102,6 +109,12 @@ class LiveFrames:
         self.jump_back = None if jump_back is None else float(jump_back)
         self.frames: dict[str, tuple[str, str]] = {}  # name -> (parent, interpolation)
 
+    def copy(self) -> LiveFrames:
+        """The same live frames (names, parents, interpolations) and window, apart from these."""
+        other = LiveFrames(self.history, self.jump_back)
+        other.frames = dict(self.frames)
+        return other
+
     # ------------------------------------------------------------------ the store's hooks
     def strip(self, tree: ft.FrameTree) -> None:
         """Remove every live frame from ``tree`` (a copy about to become the file's)."""
@@ -123,7 +136,8 @@ class LiveFrames:
 
     def prune(self, tree: ft.FrameTree, written: Iterable[str]) -> Events:
         """Delete from ``tree`` the live frames named in ``written`` (file frames about to be
-        written or deleted) or below one of them; their ``deleted`` events."""
+        deleted, or written over a live frame's name) or below one of them; their ``deleted``
+        events."""
         doomed = set(written)
         gone = []
         for name, (parent, _) in self.frames.items():
@@ -395,6 +409,21 @@ def _poses_request(raw: bytes) -> tuple[list[str], str, Any]:
     return frames, _string(body, "relative_to"), at
 
 
+async def off_the_loop(limiter: anyio.CapacityLimiter, read: Callable[[], tuple[ft.FrameTree, Any]],
+                       work: Callable[[ft.FrameTree, Any], Any]) -> Any:
+    """``work(tree, state)`` in a worker thread (at most ``limiter``'s many at once), over a copy
+    of the served ``tree`` and the ``state`` read with it by ``read()`` on the event loop.
+
+    The copy is taken on the loop, where every change to the served tree is made, so the
+    work sees whole batches, as it would on the loop; it costs O(frames), not O(samples)
+    (a history's samples are shared until the served tree writes to it). A big read so
+    holds the loop no longer than that copy.
+    """
+    async with limiter:  # (waiting here holds no copy)
+        tree, state = read()
+        return await run_in_threadpool(work, tree.copy(), state)
+
+
 def snapshot(tree: ft.FrameTree, live: LiveFrames, seq: int, instance: str, packed: bool = False) -> dict[str, Any]:
     """Every frame with its edge (a dual quaternion, or interpolation, stamps and samples;
     with ``packed``, a dynamic frame's samples as ``packed``, as in a packed event).
@@ -403,6 +432,7 @@ def snapshot(tree: ft.FrameTree, live: LiveFrames, seq: int, instance: str, pack
     position, name, mimic, origin). A moving joint has its ``interpolation`` and, instead
     of edge samples, its ``stamps`` and joint ``positions`` (with ``packed``,
     ``packed_positions``), none for one that mimics another (it follows its leader).
+    Stamps, samples and positions are numpy arrays: ``BigJSON`` writes them.
     """
     frames = []
     for name in tree:
@@ -421,7 +451,7 @@ def snapshot(tree: ft.FrameTree, live: LiveFrames, seq: int, instance: str, pack
             if packed:
                 item["packed"] = _packed.encode_frames({name: (stamps, dq)})
             else:
-                item.update(stamps=stamps.tolist(), dual_quaternions=dq.tolist())
+                item.update(stamps=stamps, dual_quaternions=dq)  # (arrays: BigJSON writes them a piece at a time)
         else:
             item["dual_quaternion"] = tree.transform(name).dual_quaternion.tolist()
         frames.append(item)
@@ -433,7 +463,7 @@ def _joint_positions(stamps: np.ndarray, positions: np.ndarray, packed: bool) ->
     """A moving joint's stamped positions as a snapshot holds them."""
     if packed:
         return {"packed_positions": _packed.encode_positions(stamps, positions)}
-    return {"stamps": stamps.tolist(), "positions": positions.tolist()}
+    return {"stamps": stamps, "positions": positions}
 
 
 def make_samples_router(ctx: Context, live: LiveFrames) -> APIRouter:
@@ -465,25 +495,35 @@ def make_samples_router(ctx: Context, live: LiveFrames) -> APIRouter:
         ctx.broker.publish(events)
         return JSON({"cleared": events[0]["frames"] if events else [], "seq": ctx.broker.seq})
 
+    big_reads = anyio.CapacityLimiter(BIG_READS)
+
     @router.post("/poses", dependencies=reads, responses=errors,
                  summary="many frames' poses in relative_to, each at one time or a list of times")
     async def poses(request: Request) -> JSON:
         raw = await read_body(request, ctx.max_body_bytes)
         frames, relative_to, at = await run_in_threadpool(_poses_request, raw)
-        tree = ctx.live().tree
-        out = []
-        for name in frames:
-            tf = tree.pose(name, relative_to=relative_to, at=at)
-            out.append({"frame": name, "dual_quaternion": tf.dual_quaternion})
-        stamp = at.tolist() if isinstance(at, np.ndarray) else at
-        return await run_in_threadpool(lambda: JSON({"relative_to": relative_to, "at": stamp, "poses": [
-            {"frame": p["frame"], "dual_quaternion": p["dual_quaternion"].tolist()} for p in out]}))
+        count = len(frames) * (len(at) if isinstance(at, np.ndarray) else 1)
+
+        def answer(tree: ft.FrameTree, _: Any = None) -> list[tuple[str, np.ndarray]]:
+            return [(name, tree.pose(name, relative_to=relative_to, at=at).dual_quaternion) for name in frames]
+
+        if count <= INLINE_POSES:
+            out = answer(ctx.live().tree)
+        else:
+            out = await off_the_loop(big_reads, lambda: (ctx.live().tree, None), answer)
+        return await run_in_threadpool(lambda: BigJSON({"relative_to": relative_to, "at": at, "poses": [
+            {"frame": name, "dual_quaternion": dq} for name, dq in out]}))
 
     @router.get("/snapshot", dependencies=reads, responses=errors,
                 summary="every frame with its edge or samples, and the seq of the last event it reflects")
     async def get_snapshot(samples: Literal["json", "packed"] = Query(
             "json", description="how live frames carry their samples: JSON lists, or packed float64")) -> JSON:
-        body = snapshot(ctx.live().tree, live, ctx.broker.seq, ctx.broker.instance, packed=samples == "packed")
-        return await run_in_threadpool(JSON, body)
+        def read() -> tuple[ft.FrameTree, tuple[LiveFrames, int]]:  # the seq and live frames of that tree
+            return ctx.live().tree, (live.copy(), ctx.broker.seq)
+
+        def answer(tree: ft.FrameTree, state: tuple[LiveFrames, int]) -> JSON:
+            return BigJSON(snapshot(tree, *state, ctx.broker.instance, packed=samples == "packed"))
+
+        return await off_the_loop(big_reads, read, answer)
 
     return router
