@@ -19,13 +19,14 @@ from ._errors import (
     SceneChangedError,
     SceneError,
     TransformError,
+    TransformTimeoutError,
     UnknownFrameError,
 )
 from ._scene import SCENE_VERSION, load_scene, loads_scene
 from ._names import MAX_NAME_LENGTH, name_problem as frame_name_problem
 from ._report import pose_report, transform_report
 from ._transform import Transform
-from ._graph import JOINT_TYPES, FrameTree, Joint, Mimic
+from ._graph import JOINT_TYPES, FrameTree, Joint, Mimic, TransformCheck
 
 __version__ = "0.1.0"
 
@@ -52,6 +53,7 @@ __all__ = [
     "FrameTree",
     "Joint",
     "Mimic",
+    "TransformCheck",
     "JOINT_TYPES",
     "FrameTreeError",
     "TransformError",
@@ -61,6 +63,7 @@ __all__ = [
     "CycleError",
     "FrameHasChildrenError",
     "ExtrapolationError",
+    "TransformTimeoutError",
     "SceneChangedError",
     "SceneError",
     "FormatError",

@@ -57,6 +57,7 @@ import frametree as ft
 
 from ._client import Event
 from ._mirror import Mirror, _Gap
+from ._wait import Changes
 
 __all__ = ["Bus", "BusMirror", "decode_samples", "decode_static", "samples_payload", "static_payload",
            "require_zenoh"]
@@ -433,7 +434,7 @@ class BusMirror(Mirror):
         self.url = bus.key("*", "*")
         self._bus = bus
         self._lock = threading.Lock()
-        self._changed = threading.Condition(self._lock)
+        self._changed = Changes(self._lock, lambda: self._tree)  # (wakes the waits too: _wait)
         self._serial = threading.Lock()  # one message at a time (zenoh calls back from its threads)
         self._tree = ft.FrameTree(history=history)
         self._standing_in: set[str] = set()  # roots made for parents not heard of yet

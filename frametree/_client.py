@@ -148,6 +148,9 @@ def _error_for(status: int, body: Mapping[str, Any]) -> ft.FrameTreeError:
         span = body.get("data_range")
         exc = _rebuild(ft.ExtrapolationError, detail, kind=body.get("kind"), frame=frame, parent=body.get("parent"),
                        time=body.get("time"), data_range=tuple(span) if span else None)
+    elif code == "wait_timeout":
+        exc = _rebuild(ft.TransformTimeoutError, detail, frame=frame, relative_to=body.get("relative_to"),
+                       at=None, timeout=body.get("timeout"), reason=body.get("reason"))
     elif code == "invalid_transform":
         exc = ft.TransformError(detail)
     elif code in ("invalid_frame", "invalid_name", "malformed_json", "invalid_request", "invalid"):
@@ -169,6 +172,36 @@ def _raise_for(response: httpx.Response) -> None:
     except ValueError:
         body = {"detail": response.text[:200]}
     raise _error_for(response.status_code, body if isinstance(body, dict) else {"detail": str(body)})
+
+
+# --------------------------------------------------------------------------- requests both clients send
+def _waiting(params: dict[str, Any], wait: float | None, timeout: float) -> dict[str, Any]:
+    """The keyword arguments of a read that may wait ``wait`` seconds: the ``wait`` query
+    parameter, and a reply timeout that outlasts it."""
+    if wait is None:
+        return {"params": params}
+    return {"params": {**params, "wait": repr(float(wait))}, "timeout": timeout + float(wait)}
+
+
+def _pose_request(frame: str, relative_to: str, at: float | None, wait: float | None,
+                  timeout: float) -> dict[str, Any]:
+    """``GET /pose``'s keyword arguments."""
+    params: dict[str, Any] = {"frame": frame, "relative_to": relative_to}
+    if at is not None:
+        params["at"] = repr(float(at))
+    return _waiting(params, wait, timeout)
+
+
+def _poses_request(frames: list[str], relative_to: str, at: Any, wait: float | None,
+                   timeout: float) -> dict[str, Any]:
+    """``POST /poses``'s keyword arguments."""
+    times = None if at is None else (np.asarray(at, dtype=float).tolist() if np.ndim(at) else float(at))
+    return {"json": {"frames": list(frames), "relative_to": relative_to, "at": times},
+            **_waiting({}, wait, timeout)}
+
+
+def _poses_reply(reply: Mapping[str, Any]) -> dict[str, ft.Transform]:
+    return {p["frame"]: ft.Transform.from_dual_quaternion(p["dual_quaternion"]) for p in reply["poses"]}
 
 
 # --------------------------------------------------------------------------- the client
@@ -195,6 +228,7 @@ class Client:
         self.url = url.rstrip("/")
         headers = {"Authorization": f"Bearer {token}"} if token else {}
         self._headers = headers
+        self._timeout = timeout
         self._http = httpx.Client(base_url=self.url, headers=headers, timeout=timeout)
 
     # ------------------------------------------------------------------ plumbing
@@ -247,30 +281,33 @@ class Client:
             return False
         return True
 
-    def pose_report(self, frame: str, relative_to: str, at: float | None = None) -> dict[str, Any]:
-        """``GET /pose``: the JSON of ``frametree where --format json`` (at time ``at``)."""
-        params: dict[str, Any] = {"frame": frame, "relative_to": relative_to}
-        if at is not None:
-            params["at"] = repr(float(at))
-        return self._json("GET", "/pose", params=params)
+    def pose_report(self, frame: str, relative_to: str, at: float | None = None, *,
+                    wait: float | None = None) -> dict[str, Any]:
+        """``GET /pose``: the JSON of ``frametree where --format json`` (at time ``at``).
 
-    def pose(self, frame: str, relative_to: str, at: Any = None) -> ft.Transform:
+        With ``wait`` (seconds), the service answers as soon as the data is there, or
+        raises ``TransformTimeoutError`` (saying what was missing) once ``wait`` passed.
+        """
+        return self._json("GET", "/pose", **_pose_request(frame, relative_to, at, wait, self._timeout))
+
+    def pose(self, frame: str, relative_to: str, at: Any = None, *, wait: float | None = None) -> ft.Transform:
         """``tf_ref_frame``: the pose of ``frame`` in ``relative_to``, as a ``Transform``.
 
-        ``at`` is a time or an array of times (one round trip, a stacked answer).
+        ``at`` is a time or an array of times (one round trip, a stacked answer);
+        ``wait`` as in ``pose_report``.
         """
         if at is not None and np.ndim(at) > 0:
-            return self.poses([frame], relative_to, at=at)[frame]
-        return _transform(self.pose_report(frame, relative_to, at))
+            return self.poses([frame], relative_to, at=at, wait=wait)[frame]
+        return _transform(self.pose_report(frame, relative_to, at, wait=wait))
 
-    def poses(self, frames: list[str], relative_to: str, at: Any = None) -> dict[str, ft.Transform]:
+    def poses(self, frames: list[str], relative_to: str, at: Any = None, *,
+              wait: float | None = None) -> dict[str, ft.Transform]:
         """``POST /poses``: each of ``frames`` in ``relative_to``, in one round trip.
 
-        Each frame's ``Transform`` is a stack of ``len(at)`` for an array of times.
+        Each frame's ``Transform`` is a stack of ``len(at)`` for an array of times;
+        ``wait`` as in ``pose_report`` (for every frame).
         """
-        times = None if at is None else (np.asarray(at, dtype=float).tolist() if np.ndim(at) else float(at))
-        reply = self._json("POST", "/poses", json={"frames": list(frames), "relative_to": relative_to, "at": times})
-        return {p["frame"]: ft.Transform.from_dual_quaternion(p["dual_quaternion"]) for p in reply["poses"]}
+        return _poses_reply(self._json("POST", "/poses", **_poses_request(frames, relative_to, at, wait, self._timeout)))
 
     def snapshot(self) -> dict[str, Any]:
         """``GET /snapshot``: every frame with its edge or samples, and the ``seq`` it reflects."""

@@ -13,6 +13,9 @@ The hierarchy::
     ├── FrameHasChildrenError           removing a frame that still has children
     ├── ExtrapolationError              a query at a time a moving frame holds no data
     │                                   for: ``kind`` is "past", "future" or "no data"
+    ├── TransformTimeoutError           a wait for a pose (``wait_for_transform``,
+    │   (TimeoutError)                  ``wait=`` over HTTP) that gave up: ``reason``
+    │                                   says what was still missing
     ├── SceneChangedError               saving over a scene file whose content changed
     │                                   since it was read (someone else saved it)
     └── SceneError                      a scene file (or a frame body) that does not
@@ -33,6 +36,7 @@ place.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 __all__ = [
     "FrameTreeError",
@@ -43,6 +47,7 @@ __all__ = [
     "CycleError",
     "FrameHasChildrenError",
     "ExtrapolationError",
+    "TransformTimeoutError",
     "SceneChangedError",
     "SceneError",
     "FormatError",
@@ -148,6 +153,37 @@ class ExtrapolationError(FrameTreeError):
             else:
                 why = f"that is {time - last:.6g} s after its last sample: {span}; extrapolation into the future"
         super().__init__(f"cannot look up {edge} {when}{many}: {why}")
+
+
+def _when(at: Any) -> str:
+    """``at the latest time``, ``at t=1.5`` or ``at 3 times from t=1 to t=2``."""
+    if at is None:
+        return "at the latest time"
+    try:
+        times = [float(t) for t in at]
+    except TypeError:
+        return f"at t={at!r}"
+    return f"at {len(times)} times from t={min(times)!r} to t={max(times)!r}" if times else "at no time"
+
+
+class TransformTimeoutError(FrameTreeError, TimeoutError):
+    """A wait for a pose that gave up after ``timeout`` seconds.
+
+    ``frame``, ``relative_to`` and ``at`` are the pose waited for; ``reason`` says what
+    was still missing when the wait gave up (the words of the error a query would have
+    raised then: the frame never appeared, its data stops at t0, ...).
+    """
+
+    def __init__(self, frame: str, relative_to: str, at: Any, timeout: float, reason: str) -> None:
+        self.frame = frame
+        self.relative_to = relative_to
+        self.at = at
+        self.timeout = timeout
+        self.reason = reason
+        super().__init__(f"waited {timeout:g} s for the pose of {frame!r} in {relative_to!r} {_when(at)}, "
+                         f"gave up: {reason}")
+
+
 class SceneChangedError(FrameTreeError):
     """A save refused because the file's content is no longer the one that was read.
 

@@ -32,6 +32,7 @@ import frametree as ft
 
 from . import _packed
 from ._client import Event, EventStream, _raise_for
+from ._wait import Changes, Waiting
 
 __all__ = ["Mirror"]
 
@@ -113,7 +114,7 @@ class _Gap(Exception):
     """The stream cannot say what changed: read the snapshot again."""
 
 
-class Mirror:
+class Mirror(Waiting):
     """A replica of a served tree, following its events; use ``with`` or ``close()``.
 
     Parameters
@@ -131,7 +132,7 @@ class Mirror:
         self._headers = dict(headers)
         self._http = httpx.Client(base_url=url, headers=self._headers, timeout=timeout)
         self._lock = threading.Lock()
-        self._changed = threading.Condition(self._lock)
+        self._changed = Changes(self._lock, lambda: self._tree)  # (wakes the waits too: _wait)
         self._stop = threading.Event()
         self._stream: EventStream | None = None
         self.instance = ""

@@ -1,10 +1,12 @@
 """The frame graph: ``FrameTree`` and what it holds per frame.
 
 ``tree`` is the graph and its cached static queries; ``history`` the stamped samples of
-a dynamic frame's edge; ``joints`` the joints whose positions move an edge; ``timed`` the queries at a time over paths with dynamic edges.
+a dynamic frame's edge; ``joints`` the joints whose positions move an edge; ``timed`` the queries at a time over paths with dynamic edges;
+``check`` whether a pose can be answered (``can_transform``).
 """
 
+from .check import TransformCheck
 from .joints import JOINT_TYPES, Joint, Mimic
 from .tree import FrameTree
 
-__all__ = ["FrameTree", "Joint", "Mimic", "JOINT_TYPES"]
+__all__ = ["FrameTree", "TransformCheck", "Joint", "Mimic", "JOINT_TYPES"]

@@ -42,7 +42,7 @@ from .._errors import (
 )
 from .._names import MAX_NAME_LENGTH, name_problem
 from .._transform import Transform
-from . import build, timed
+from . import build, check, timed
 from .common import _DEAD, _IDENTITY, _ROOT, _clean_metadata, _is_identity, _seconds, _single
 from .history import EdgeHistory
 from .joints import Joint, JointFrames, JointTable
@@ -558,6 +558,17 @@ class FrameTree(MovingFrames, JointFrames):
         tf_root_frame = world[i] if fresh[i] >= version else self._world_of(i)
         tf_root_ref = world[r] if fresh[r] >= version else self._world_of(r)
         return Transform._wrap(q.dqmul_conj_first(tf_root_ref, tf_root_frame))
+
+    def can_transform(self, frame: str, *, relative_to: str, at: Any = None) -> check.TransformCheck:
+        """Whether ``pose(frame, relative_to=..., at=...)`` can be answered now, and why not.
+
+        Cheap (the checks of ``pose``, none of its arithmetic) and never raises for a
+        missing frame, path or time: a ``TransformCheck``, true when ``pose`` would
+        answer, else false with ``reason`` (the words of the error ``pose`` would raise),
+        ``error`` (that error) and ``never`` (no update can help: the time is older than
+        the ``history`` window keeps).
+        """
+        return check.can_transform(self, frame, relative_to, at)
 
     def path(self, frame: str, *, relative_to: str) -> list[str]:
         """The frames from ``relative_to`` to ``frame`` through their lowest common ancestor."""

@@ -23,7 +23,7 @@ import frametree as ft
 from . import watcher
 from .auth import Guard
 from .errors import install_error_handlers
-from .events import Broker
+from .waiting import WaitingBroker
 from .gate import LOOPBACK_HOSTS, Gate
 from .joints import make_joints_router
 from .routes import MAX_BODY_BYTES, Context, make_router
@@ -115,7 +115,7 @@ def create_app(scene: Any, *, token: str | None = None, token_reads: bool = Fals
     guard = Guard(token, token_reads=token_reads)
     if isinstance(scene, (str, os.PathLike)):
         scene = ft.SceneFile.open(scene)
-    broker = Broker()
+    broker = WaitingBroker(lambda: ctx.store.tree if ctx.store is not None else None)  # (answers wait=)
     ctx = Context(guard=guard, broker=broker, max_body_bytes=max_body_bytes)
 
     @asynccontextmanager

@@ -23,6 +23,8 @@ status  error                  raised for
 409     duplicate_frame        a name that exists already
 409     extrapolation          a time a moving frame has no data for
                                (``kind``: past, future, no data)
+409     wait_timeout           a ``wait=`` that ran out before the data came
+                               (TransformTimeoutError: ``reason``, ``timeout``)
 413     too_large              a body, metadata or point list over its limit
 415     unsupported_media_type a PUT or POST body that is not JSON
 422     invalid_frame          a frame body that does not validate (SceneError),
@@ -75,6 +77,7 @@ _LIBRARY_ERRORS: list[tuple[type[ft.FrameTreeError], int, str]] = [
     (ft.NoPathError, 409, "no_path"),
     (ft.DuplicateFrameError, 409, "duplicate_frame"),
     (ft.ExtrapolationError, 409, "extrapolation"),
+    (ft.TransformTimeoutError, 409, "wait_timeout"),
     (ft.SceneError, 422, "invalid_frame"),
     (ft.TransformError, 422, "invalid_transform"),
     (ft.FrameTreeError, 422, "invalid"),
@@ -98,7 +101,7 @@ def problem_body(exc: ft.FrameTreeError) -> tuple[int, dict[str, Any]]:
     """The status and JSON body for a library error."""
     status, code = next((s, c) for cls, s, c in _LIBRARY_ERRORS if isinstance(exc, cls))
     body: dict[str, Any] = {"error": code, "detail": str(exc)}
-    for attr in ("frame", "parent", "relative_to", "children", "kind", "time", "data_range"):
+    for attr in ("frame", "parent", "relative_to", "children", "kind", "time", "data_range", "reason", "timeout"):
         if hasattr(exc, attr):
             body[attr] = getattr(exc, attr)
     if isinstance(exc, ft.SceneError):

@@ -29,6 +29,7 @@ from .auth import Guard
 from .errors import ERROR_SCHEMA, HTTPProblem
 from .events import Broker, sse_stream
 from .store import LiveScene, frame_view
+from .waiting import WAIT_HELP, answerable
 
 __all__ = ["Context", "make_router", "MAX_NAME_LENGTH", "MAX_BODY_BYTES", "MAX_POINTS",
            "MAX_METADATA_VALUES", "BODY_SECONDS"]
@@ -358,12 +359,14 @@ def make_router(ctx: Context, frame_schema: dict[str, Any] | None = None) -> API
     async def pose(frame: str = Query(..., description="the frame whose pose is asked"),
                    relative_to: str = Query(..., description="the frame it is expressed in"),
                    at: float | None = Query(None, description="the time, in seconds (default: the "
-                                            "latest time every moving frame on the path has data for)")) -> JSON:
+                                            "latest time every moving frame on the path has data for)"),
+                   wait: float | None = Query(None, description=WAIT_HELP)) -> JSON:
         check_name(frame)
         check_name(relative_to)
         if at is not None and not math.isfinite(at):
             raise HTTPProblem(422, "invalid_request", f"at: expected a finite time in seconds, got {at!r}")
-        return JSON(ft.pose_report(ctx.live().tree, frame, relative_to=relative_to, at=at))
+        tree = await answerable(ctx.broker, lambda: ctx.live().tree, [frame], relative_to, at, wait)
+        return JSON(ft.pose_report(tree, frame, relative_to=relative_to, at=at))
 
     @router.post("/transform", dependencies=reads, responses=_errors(400, 401, 404, 409, 413, 422),
                  openapi_extra={"requestBody": {"required": True, "content": {"application/json": {"schema": {

@@ -49,6 +49,7 @@ import frametree as ft
 from .. import _packed
 from .errors import ERROR_SCHEMA, HTTPProblem
 from .events import RAW_FRAMES, SampleFrames, joint_data
+from .waiting import WAIT_HELP, answerable
 from .routes import JSON, Context, _angle_unit, _object, _string, check_name, media_type, parse_json, read_body
 
 __all__ = ["LiveFrames", "make_samples_router", "HISTORY_SECONDS", "MAX_SAMPLES", "SAMPLE_BODY_BYTES",
@@ -403,10 +404,10 @@ def make_samples_router(ctx: Context, live: LiveFrames) -> APIRouter:
 
     @router.post("/poses", dependencies=reads, responses=errors,
                  summary="many frames' poses in relative_to, each at one time or a list of times")
-    async def poses(request: Request) -> JSON:
+    async def poses(request: Request, wait: float | None = Query(None, description=WAIT_HELP)) -> JSON:
         raw = await read_body(request, ctx.max_body_bytes)
         frames, relative_to, at = await run_in_threadpool(_poses_request, raw)
-        tree = ctx.live().tree
+        tree = await answerable(ctx.broker, lambda: ctx.live().tree, frames, relative_to, at, wait)
         out = []
         for name in frames:
             tf = tree.pose(name, relative_to=relative_to, at=at)
