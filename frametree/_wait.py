@@ -34,7 +34,7 @@ import numpy as np
 
 import frametree as ft
 
-__all__ = ["Waiters", "Wait", "Changes", "Waiting", "settle"]
+__all__ = ["Waiters", "Wait", "Changes", "Waiting", "ToLoop", "settle"]
 
 Deliver = Callable[[Any], None]  # called with the Transform, or the FrameTreeError that ends the wait
 
@@ -96,41 +96,119 @@ class Waiters:
 
     def notify(self, tree: ft.FrameTree) -> None:
         """``tree`` changed: answer (or fail) every wait it made answerable (or hopeless)."""
+        loops: dict[asyncio.AbstractEventLoop, list[tuple[asyncio.Future[Any], Any]]] = {}
         for name in list(self._groups):
             group = self._groups[name]
-            answered = 0
-            for _, wait in group:
-                if wait.done:
-                    answered += 1
-                    continue
-                if _try(tree, wait):
-                    answered += 1
-                    continue
-                error = wait.payload
-                if not (isinstance(error, ft.ExtrapolationError) and error.kind == ft.ExtrapolationError.PAST):
-                    break  # later data, or a path: every later wait of the group needs it too
-            if answered:
+            ready, failed = self._ready(tree, group, loops)
+            if ready:
+                _answer(tree, name, ready, loops)
+            if ready or failed:
                 group[:] = [item for item in group if not item[1].done]
                 if not group:
                     del self._groups[name]
+        for loop, answers in loops.items():
+            _to_loop(loop, answers)
+
+    @staticmethod
+    def _ready(tree: ft.FrameTree, group: list[tuple[tuple[float, int], Wait]],
+               loops: dict[asyncio.AbstractEventLoop, list[tuple[asyncio.Future[Any], Any]]]) -> tuple[list[Wait], int]:
+        """The waits of one group ``tree`` can answer, in time order, and how many it failed
+        (the hopeless ones, and those found done: cancelled, or ended by their filter).
+
+        The times one path can answer make one interval: from the first answerable wait
+        at a single time, a galloping search finds the last wait inside it, and every
+        single-time wait between is answerable without a check of its own.
+        """
+        ready: list[Wait] = []
+        failed = 0
+        i, n = 0, len(group)
+        while i < n:
+            wait = group[i][1]
+            if wait.done:
+                failed += 1
+                i += 1
+                continue
+            check = tree.can_transform(wait.frame, relative_to=wait.relative_to, at=wait.at)
+            if check.never:
+                failed += 1
+                _deliver(wait, check.error, loops)
+            elif not check:
+                wait.payload = check.error
+                error = check.error
+                if not (isinstance(error, ft.ExtrapolationError) and error.kind == ft.ExtrapolationError.PAST):
+                    break  # later data, or a path: every later wait of the group needs it too
+            else:
+                ready.append(wait)
+                if _single(wait.at):
+                    last = _last_inside(tree, group, i)
+                    for _, other in group[i + 1:last + 1]:
+                        if not other.done and (_single(other.at) or tree.can_transform(
+                                other.frame, relative_to=other.relative_to, at=other.at)):
+                            ready.append(other)
+                    i = last
+            i += 1
+        return ready, failed
+
+
+def _single(at: Any) -> bool:
+    return at is not None and np.ndim(at) == 0
+
+
+def _last_inside(tree: ft.FrameTree, group: list[tuple[tuple[float, int], Wait]], i: int) -> int:
+    """The last index from ``i`` on whose time the path of ``group`` can answer (``i``'s can)."""
+    wait = group[i][1]
+
+    def inside(k: int) -> bool:
+        return bool(tree.can_transform(wait.frame, relative_to=wait.relative_to, at=group[k][0][0]))
+
+    good, step, n = i, 1, len(group)
+    while good + step < n and inside(good + step):
+        good += step
+        step *= 2
+    bad = min(good + step, n)  # the first index known to be outside (or the end)
+    while bad - good > 1:
+        mid = (good + bad) // 2
+        good, bad = (mid, bad) if inside(mid) else (good, mid)
+    return good
+
+
+def _answer(tree: ft.FrameTree, path: tuple[str, str], ready: list[Wait],
+            loops: dict[asyncio.AbstractEventLoop, list[tuple[asyncio.Future[Any], Any]]]) -> None:
+    """Deliver each of ``ready``'s pose: those at a single time from one stacked query."""
+    frame, ref = path
+    single = [w for w in ready if _single(w.at)]
+    if single:
+        stack = tree.pose(frame, relative_to=ref, at=np.array([float(w.at) for w in single]))
+        for k, wait in enumerate(single):
+            _deliver(wait, stack[k], loops)
+    for wait in ready:
+        if not wait.done:
+            _deliver(wait, tree.pose(frame, relative_to=ref, at=wait.at), loops)
+
+
+def _deliver(wait: Wait, value: Any,
+             loops: dict[asyncio.AbstractEventLoop, list[tuple[asyncio.Future[Any], Any]]] | None) -> None:
+    """``wait`` is over: hand it ``value`` (an answer for a loop goes into ``loops``, when given,
+    to be sent with the others)."""
+    wait.done = True
+    deliver = wait.deliver
+    if loops is not None and isinstance(deliver, ToLoop):
+        loops.setdefault(deliver.loop, []).append((deliver.future, value))
+    else:
+        deliver(value)
 
 
 def _try(tree: ft.FrameTree, wait: Wait) -> bool:
     """Deliver ``wait``'s pose (or its hopeless error) if ``tree`` can say; whether it did.
 
-    A wait kept waiting holds the error it would get in ``payload`` (for ``notify``).
+    A wait kept waiting holds the error it would get in ``payload``.
     """
     check = tree.can_transform(wait.frame, relative_to=wait.relative_to, at=wait.at)
-    if check:
-        wait.done = True
-        wait.deliver(tree.pose(wait.frame, relative_to=wait.relative_to, at=wait.at))
-        return True
-    if check.never:
-        wait.done = True
-        wait.deliver(check.error)
-        return True
-    wait.payload = check.error
-    return False
+    if not check and not check.never:
+        wait.payload = check.error
+        return False
+    _deliver(wait, tree.pose(wait.frame, relative_to=wait.relative_to, at=wait.at) if check else check.error, None)
+    return True
 
 
 def settle(future: asyncio.Future[Any], value: Any) -> None:
@@ -143,14 +221,30 @@ def settle(future: asyncio.Future[Any], value: Any) -> None:
         future.set_result(value)
 
 
-def threadsafe(loop: asyncio.AbstractEventLoop, future: asyncio.Future[Any]) -> Deliver:
-    """A ``deliver`` settling ``future`` on ``loop`` from any thread."""
-    def deliver(value: Any) -> None:
-        try:
-            loop.call_soon_threadsafe(settle, future, value)
-        except RuntimeError:  # the loop is closed: nobody waits any more
-            pass
-    return deliver
+class ToLoop:
+    """A ``deliver`` settling ``future`` on ``loop`` from any thread; ``Waiters.notify`` hands
+    one update's answers to each loop in one call (one wake-up of the loop, not one per wait)."""
+
+    __slots__ = ("loop", "future")
+
+    def __init__(self, loop: asyncio.AbstractEventLoop, future: asyncio.Future[Any]) -> None:
+        self.loop = loop
+        self.future = future
+
+    def __call__(self, value: Any) -> None:
+        _to_loop(self.loop, [(self.future, value)])
+
+
+def _to_loop(loop: asyncio.AbstractEventLoop, answers: list[tuple[asyncio.Future[Any], Any]]) -> None:
+    try:
+        loop.call_soon_threadsafe(_settle_all, answers)
+    except RuntimeError:  # the loop is closed: nobody waits any more
+        pass
+
+
+def _settle_all(answers: list[tuple[asyncio.Future[Any], Any]]) -> None:
+    for future, value in answers:
+        settle(future, value)
 
 
 class Changes(threading.Condition):
@@ -230,7 +324,7 @@ class Waiting:
         or timed-out wait leaves nothing behind."""
         loop = asyncio.get_running_loop()
         future: asyncio.Future[Any] = loop.create_future()
-        wait = Wait(frame, relative_to, at, threadsafe(loop, future))
+        wait = Wait(frame, relative_to, at, ToLoop(loop, future))
         with self._lock:  # (held by the mirror only for in-memory changes: microseconds)
             held = self._changed.waiters.add(self._tree, wait)
         try:
@@ -241,7 +335,7 @@ class Waiting:
                 return future.result()
             raise ft.TransformTimeoutError(frame, relative_to, at, timeout, self._reason(wait)) from None
         finally:
-            if held:
+            if held and not wait.done:  # (an answered wait is gone already: no lock to take)
                 with self._lock:
                     self._changed.waiters.discard(wait)
 
