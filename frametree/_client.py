@@ -18,11 +18,10 @@ carries ``status`` and ``error`` (the service's code) and says what the service 
 
 from __future__ import annotations
 
-import json
+import socket
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
-from urllib.parse import quote
 
 import httpx
 import numpy as np
@@ -30,13 +29,12 @@ import numpy as np
 import frametree as ft
 
 from . import _packed
+from . import _requests as _r
 
 __all__ = ["Client", "FrameInfo", "Event", "EventStream"]
 
 
-def _transform(report: Mapping[str, Any]) -> ft.Transform:
-    dq = report["dual_quaternion"]
-    return ft.Transform.from_dual_quaternion([*dq["real"], *dq["dual"]])
+_transform = _r.transform
 
 
 @dataclass(frozen=True)
@@ -174,39 +172,9 @@ def _raise_for(response: httpx.Response) -> None:
     raise _error_for(response.status_code, body if isinstance(body, dict) else {"detail": str(body)})
 
 
-# --------------------------------------------------------------------------- requests both clients send
-def _waiting(params: dict[str, Any], wait: float | None, timeout: float) -> dict[str, Any]:
-    """The keyword arguments of a read that may wait ``wait`` seconds: the ``wait`` query
-    parameter, and a reply timeout that outlasts it."""
-    if wait is None:
-        return {"params": params}
-    return {"params": {**params, "wait": repr(float(wait))}, "timeout": timeout + float(wait)}
-
-
-def _pose_request(frame: str, relative_to: str, at: float | None, wait: float | None,
-                  timeout: float) -> dict[str, Any]:
-    """``GET /pose``'s keyword arguments."""
-    params: dict[str, Any] = {"frame": frame, "relative_to": relative_to}
-    if at is not None:
-        params["at"] = repr(float(at))
-    return _waiting(params, wait, timeout)
-
-
-def _poses_request(frames: list[str], relative_to: str, at: Any, wait: float | None,
-                   timeout: float) -> dict[str, Any]:
-    """``POST /poses``'s keyword arguments."""
-    times = None if at is None else (np.asarray(at, dtype=float).tolist() if np.ndim(at) else float(at))
-    return {"json": {"frames": list(frames), "relative_to": relative_to, "at": times},
-            **_waiting({}, wait, timeout)}
-
-
-def _poses_reply(reply: Mapping[str, Any]) -> dict[str, ft.Transform]:
-    return {p["frame"]: ft.Transform.from_dual_quaternion(p["dual_quaternion"]) for p in reply["poses"]}
-
-
 # --------------------------------------------------------------------------- the client
 class Client:
-    """A frametree service at ``url``.
+    """A frametree service at ``url`` (``AsyncClient`` is the same for asyncio).
 
     Parameters
     ----------
@@ -249,28 +217,25 @@ class Client:
         try:
             response = self._http.request(method, path, **kwargs)
         except httpx.HTTPError as exc:
-            err = ft.FrameTreeError(f"frametree service at {self.url}: {type(exc).__name__}: {exc}")
-            err.status = None  # type: ignore[attr-defined]
-            err.error = "unreachable"  # type: ignore[attr-defined]
-            raise err from exc
+            raise _r.unreachable(self.url, exc) from exc
         _raise_for(response)
         return response
 
-    def _json(self, method: str, path: str, **kwargs: Any) -> Any:
-        return self._request(method, path, **kwargs).json()
+    def _run(self, call: _r.Call) -> Any:
+        return call.read(self._request(call.method, call.path, **call.kwargs))
 
     # ------------------------------------------------------------------ reads
     def health(self) -> dict[str, Any]:
         """``GET /health``: status, frame count, commits."""
-        return self._json("GET", "/health")
+        return self._run(_r.health())
 
     def frames(self) -> dict[str, str | None]:
         """Every frame name mapped to its parent (``None`` for a root), in file order."""
-        return {f["name"]: f["parent"] for f in self._json("GET", "/frames")["frames"]}
+        return self._run(_r.frames())
 
     def frame(self, name: str) -> FrameInfo:
         """One frame: parent, ``tf_parent_frame``, children, metadata."""
-        return FrameInfo._from_json(self._json("GET", _frame_path(name)))
+        return self._run(_r.frame(name, FrameInfo._from_json))
 
     def __contains__(self, name: object) -> bool:
         if not isinstance(name, str):
@@ -288,7 +253,7 @@ class Client:
         With ``wait`` (seconds), the service answers as soon as the data is there, or
         raises ``TransformTimeoutError`` (saying what was missing) once ``wait`` passed.
         """
-        return self._json("GET", "/pose", **_pose_request(frame, relative_to, at, wait, self._timeout))
+        return self._run(_r.pose_report(frame, relative_to, at, wait, self._timeout))
 
     def pose(self, frame: str, relative_to: str, at: Any = None, *, wait: float | None = None) -> ft.Transform:
         """``tf_ref_frame``: the pose of ``frame`` in ``relative_to``, as a ``Transform``.
@@ -296,9 +261,7 @@ class Client:
         ``at`` is a time or an array of times (one round trip, a stacked answer);
         ``wait`` as in ``pose_report``.
         """
-        if at is not None and np.ndim(at) > 0:
-            return self.poses([frame], relative_to, at=at, wait=wait)[frame]
-        return _transform(self.pose_report(frame, relative_to, at, wait=wait))
+        return self._run(_r.pose(frame, relative_to, at, wait, self._timeout))
 
     def poses(self, frames: list[str], relative_to: str, at: Any = None, *,
               wait: float | None = None) -> dict[str, ft.Transform]:
@@ -307,27 +270,23 @@ class Client:
         Each frame's ``Transform`` is a stack of ``len(at)`` for an array of times;
         ``wait`` as in ``pose_report`` (for every frame).
         """
-        return _poses_reply(self._json("POST", "/poses", **_poses_request(frames, relative_to, at, wait, self._timeout)))
+        return self._run(_r.poses(frames, relative_to, at, wait, self._timeout))
 
     def snapshot(self) -> dict[str, Any]:
         """``GET /snapshot``: every frame with its edge or samples, and the ``seq`` it reflects."""
-        return self._json("GET", "/snapshot")
+        return self._run(_r.snapshot())
 
     def transform_points(self, points: Any, from_frame: str, to_frame: str) -> np.ndarray:
         """Points written in ``from_frame`` ((3,) or (N, 3)), expressed in ``to_frame``."""
-        arr = np.asarray(points, dtype=float)
-        if arr.shape != (3,) and (arr.ndim != 2 or arr.shape[1:] != (3,)):
-            raise ft.TransformError(f"points: expected shape (3,) or (N, 3), got shape {arr.shape}")
-        if not np.all(np.isfinite(arr)):
-            raise ft.TransformError("points: expected finite numbers, got NaN or infinity")
-        reply = self._json("POST", "/transform", json={
-            "points": np.atleast_2d(arr).tolist(), "from_frame": from_frame, "to_frame": to_frame})
-        out = np.asarray(reply["points"], dtype=float).reshape(-1, 3)
-        return out[0] if arr.ndim == 1 else out
+        return self._run(_r.transform_points(points, from_frame, to_frame))
 
     def scene_text(self) -> str:
         """``GET /scene``: the scene file as saved (YAML text)."""
-        return self._request("GET", "/scene").text
+        return self._run(_r.scene_text())
+
+    def stats(self) -> dict[str, Any]:
+        """``GET /stats``: per live or moving frame, its rate, delay, samples held and publisher."""
+        return self._run(_r.stats())
 
     # ------------------------------------------------------------------ writes
     def set_frame(self, name: str, parent: str | None = None, transform: ft.Transform | None = None,
@@ -340,20 +299,9 @@ class Client:
         ``dual_quaternion={...}`` or ``matrix=[[...]]``. Returns the frame as stored,
         with ``created`` telling whether it is new.
         """
-        body: dict[str, Any] = dict(pose_form)
-        if transform is not None:
-            if pose_form.keys() & {"translation", "rotation", "dual_quaternion", "matrix"}:
-                raise TypeError("set_frame: give the pose as transform= or as pose keywords, not both")
-            dq = np.asarray(transform.dual_quaternion, dtype=float)
-            if parent is not None or not np.array_equal(dq, [1, 0, 0, 0, 0, 0, 0, 0]):
-                body["dual_quaternion"] = {"real": dq[:4].tolist(), "dual": dq[4:].tolist()}
-        if parent is not None:
-            body["parent"] = parent
-        if metadata is not None:
-            body["metadata"] = dict(metadata)
-        return FrameInfo._from_json(self._json("PUT", _frame_path(name), json=body))
+        return self._run(_r.set_frame(name, parent, transform, metadata, pose_form, FrameInfo._from_json))
 
-    def add_samples(self, samples: Any = (), *, declare: Any = ()) -> dict[str, Any]:
+    def add_samples(self, samples: Any = (), *, declare: Any = (), source: str | None = None) -> dict[str, Any]:
         """``POST /samples``: declare live frames and add samples to them, all or nothing.
 
         ``samples`` are dicts ``{"frame", "stamp", <pose form>}`` or stacks ``{"frame",
@@ -365,16 +313,13 @@ class Client:
         than the window before its frame's newest sample, held or sent with it) is
         refused with the whole batch, as is a stack, empty or not, of a frame that is
         not live. ``seq`` is the batch's event (the latest event if nothing changed).
+        ``source`` names the publisher (``GET /stats``, ``frametree monitor`` show it).
 
         When every item is a stack, the batch is sent packed (raw float64,
         ``application/x-frametree-samples``): the same samples, checked the same way,
         several times cheaper for the service to take than JSON numbers.
         """
-        items, declare = list(samples), list(declare)
-        if items and all(isinstance(s, Mapping) and set(s) == {"frame", "stamps", "dual_quaternions"} for s in items):
-            body = _packed.pack(((s["frame"], s["stamps"], s["dual_quaternions"]) for s in items), declare)
-            return self._json("POST", "/samples", content=body, headers={"Content-Type": _packed.MEDIA_TYPE})
-        return self._json("POST", "/samples", json={"declare": declare, "samples": items})
+        return self._run(_r.add_samples(samples, declare, source))
 
     @staticmethod
     def sample_list(frame: str, transforms: ft.Transform, stamps: Any) -> list[dict[str, Any]]:
@@ -394,17 +339,16 @@ class Client:
 
     def joints(self) -> dict[str, Any]:
         """``GET /joints``: ``{"units": ..., "joints": {name: {frame, type, axis, position, limits, mimic}}}``."""
-        return self._json("GET", "/joints")
+        return self._run(_r.joints())
 
     def set_joints(self, positions: Mapping[str, float], *, clamp: bool = False) -> dict[str, Any]:
         """``PUT /joints``: move several joints at once, all or none, values in the file's angle unit
         (length unit for prismatic joints); returns the joints as stored and the frames that ``moved``."""
-        return self._json("PUT", "/joints", json={"positions": dict(positions), "clamp": clamp})
+        return self._run(_r.set_joints(positions, clamp))
 
     def remove_frame(self, name: str, *, children: str = "refuse") -> None:
         """Remove ``name``; ``children`` is ``refuse``, ``delete`` or ``reparent``."""
-        params = {} if children == "refuse" else {"children": children}
-        self._request("DELETE", _frame_path(name), params=params)
+        self._run(_r.remove_frame(name, children))
 
     # ------------------------------------------------------------------ events
     def events(self, *, timeout: float | None = None, last_event_id: str | None = None,
@@ -426,40 +370,31 @@ class Client:
         return EventStream(self.url, self._headers, timeout, last_event_id, packed)
 
 
-def _frame_path(name: str) -> str:
-    segment = quote(name, safe="")
-    if segment in (".", ".."):  # a URL would drop these as dot segments; %2E is the same name
-        segment = segment.replace(".", "%2E")
-    return "/frames/" + segment
-
-
 class EventStream:
     """The events of one ``GET /events`` subscription; iterate, then ``close()``."""
 
     def __init__(self, url: str, headers: Mapping[str, str], timeout: float | None,
                  last_event_id: str | None = None, packed: bool = False) -> None:
         self._closed = False
-        sent = dict(headers) if last_event_id is None else {**headers, "Last-Event-ID": last_event_id}
+        sent, params = _r.events_request(headers, last_event_id, packed)
         self._http = httpx.Client(base_url=url, headers=sent, timeout=httpx.Timeout(10.0, read=timeout))
         try:
-            params = {"samples": "packed"} if packed else {}
             self._response = self._http.send(self._http.build_request("GET", "/events", params=params), stream=True)
         except httpx.HTTPError as exc:
             self._closed = True
             self._http.close()
-            raise ft.FrameTreeError(f"frametree service at {url}: {type(exc).__name__}: {exc}") from exc
+            raise _r.unreachable(url, exc) from exc
         if not self._response.is_success:
             self._response.read()
             self.close()
             _raise_for(self._response)
         self._lines = self._response.iter_lines()
+        self._sse = _r.SSE(Event._from_json)
 
     def __iter__(self) -> Iterator[Event]:
         return self
 
     def __next__(self) -> Event:
-        data: list[str] = []  # an event's data lines and its id; the event field repeats data's kind
-        event_id = None
         while True:
             try:
                 line = next(self._lines)
@@ -472,22 +407,15 @@ class EventStream:
             except httpx.HTTPError as exc:
                 self.close()
                 raise ft.FrameTreeError(f"event stream broke: {type(exc).__name__}: {exc}") from exc
-            if line == "":
-                if data:
-                    return Event._from_json(json.loads("\n".join(data)), event_id)
-                continue
-            if line.startswith(":"):
-                continue
-            key, _, value = line.partition(":")
-            if key == "data":
-                data.append(value[1:] if value.startswith(" ") else value)
-            elif key == "id":
-                event_id = value.strip()
+            event = self._sse.feed(line)
+            if event is not None:
+                return event
 
     def close(self) -> None:
-        """End the subscription."""
+        """End the subscription (from any thread: a read blocked in another one returns)."""
         if not self._closed:
             self._closed = True
+            _shut(self._response)
             try:
                 self._response.close()
             finally:
@@ -502,3 +430,15 @@ class EventStream:
     def take(self, n: int) -> list[Event]:
         """The next ``n`` events (blocking, bounded by the stream's timeout)."""
         return [next(self) for _ in range(n)]
+
+
+def _shut(response: httpx.Response) -> None:
+    """Shut ``response``'s socket down: a thread blocked reading it wakes at once (closing
+    it alone leaves that read waiting for the next byte, up to the service's 15 s ping)."""
+    stream = response.extensions.get("network_stream")
+    sock = stream.get_extra_info("socket") if stream is not None else None
+    if sock is not None:
+        try:
+            sock.shutdown(socket.SHUT_RDWR)
+        except OSError:  # closed already
+            pass

@@ -375,6 +375,16 @@ class Waiting:
         finally:
             self._changed.unlisten(listener)
 
+    async def aclose(self) -> None:
+        """``close()`` in a worker thread (it joins the mirror's own thread): the loop goes on."""
+        await asyncio.to_thread(self.close)  # type: ignore[attr-defined]
+
+    async def __aenter__(self) -> Waiting:
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.aclose()
+
     def message_filter(self, target: str, **options: Any) -> Any:
         """A ``MessageFilter`` on this mirror: stamped items released with their pose in ``target``."""
         from ._filter import MessageFilter
