@@ -13,7 +13,7 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 from oracles import homogeneous, ry
-from service_helpers import SEED_SCENE, ServiceProcess
+from service_helpers import SEED_SCENE, ServiceProcess, wait_until
 from test_wait import LONG, along, oracle
 
 import frametree as ft
@@ -147,5 +147,8 @@ def test_closing_a_mirror_ends_its_thread(service) -> None:
     with ft.Client(service.url) as c:
         m = c.mirror()
         thread = m._thread
+        wait_until(lambda: m._stream is not None)  # following the stream
+        c.set_frame("tool", parent="prop")  # an event read: the stream is live on both ends
+        assert m.wait(c.health()["events"])
         m.close()
         assert not thread.is_alive()
