@@ -40,7 +40,7 @@ _FORMATS = ("load_gltf", "save_gltf", "dumps_gltf", "TfSample", "read_tf_json", 
             "dumps_tf_json", "save_tf_json", "load_tf_frames", "tree_from_tf", "read_rosbag", "load_rosbag",
             "load_urdf", "dumps_urdf", "save_urdf")
 _LAZY = {"serve": "._service", "create_app": "._service", "Client": "._client", "Mirror": "._mirror",
-         "AsyncClient": "._async_client", "MessageFilter": "._filter",
+         "AsyncClient": "._async_client", "MessageFilter": "._filter", "Stamped": "._filter",
          "Bus": "._bus", "BusMirror": "._bus",
          "plot_frames": "._plot",
          **dict.fromkeys(_FORMATS, "._formats"), **dict.fromkeys(_SCENE, "._scene")}
@@ -88,6 +88,7 @@ __all__ = [
     "Client",
     "AsyncClient",
     "MessageFilter",
+    "Stamped",
     "Mirror",
     "Bus",
     "BusMirror",

@@ -49,7 +49,7 @@ class Wait:
     deliver: Deliver
     key: tuple[float, int] = (0.0, 0)
     done: bool = False
-    payload: Any = field(default=None, repr=False)
+    missing: Any = field(default=None, repr=False)  # the error it would get now, while it waits
 
 
 def _latest_key(at: Any) -> float:
@@ -133,7 +133,7 @@ class Waiters:
                 failed += 1
                 _deliver(wait, check.error, loops)
             elif not check:
-                wait.payload = check.error
+                wait.missing = check.error
                 error = check.error
                 if not (isinstance(error, ft.ExtrapolationError) and error.kind == ft.ExtrapolationError.PAST):
                     break  # later data, or a path: every later wait of the group needs it too
@@ -201,11 +201,11 @@ def _deliver(wait: Wait, value: Any,
 def _try(tree: ft.FrameTree, wait: Wait) -> bool:
     """Deliver ``wait``'s pose (or its hopeless error) if ``tree`` can say; whether it did.
 
-    A wait kept waiting holds the error it would get in ``payload``.
+    A wait kept waiting holds the error it would get in ``missing``.
     """
     check = tree.can_transform(wait.frame, relative_to=wait.relative_to, at=wait.at)
     if not check and not check.never:
-        wait.payload = check.error
+        wait.missing = check.error
         return False
     _deliver(wait, tree.pose(wait.frame, relative_to=wait.relative_to, at=wait.at) if check else check.error, None)
     return True
@@ -346,7 +346,7 @@ class Waiting:
                 return self._changed.waiters.check(self._tree, wait).reason
             finally:
                 self._lock.release()
-        return str(wait.payload)
+        return str(wait.missing)
 
     def pending_waits(self) -> int:
         """How many asynchronous waits (``wait_for_transform_async``, message filters) are pending."""
