@@ -29,6 +29,7 @@ import numpy as np
 
 import frametree as ft
 from frametree import _cli_keyframes as _keyframes
+from frametree import _cli_live as _live
 from frametree._cli_formats import add_commands as _add_format_commands
 from frametree._cli_serve import ServeError
 from frametree._cli_serve import add_command as _add_serve_command
@@ -91,6 +92,11 @@ def _short_poses(tfs: ft.Transform) -> list[str]:
 
 # --------------------------------------------------------------------------- commands
 def _cmd_where(args: argparse.Namespace) -> int:
+    if (args.scene is None) == (args.url is None):
+        raise _UsageError("where: give --scene FILE, or --url URL to ask a running service")
+    if args.url is not None:
+        _live.where(args, _pose_lines, _json_lines, _num)
+        return EXIT_OK
     tree = ft.load_scene(args.scene)
     if args.format == "json":
         print(_json_lines(ft.pose_report(tree, args.frame, relative_to=args.ref, at=args.at)))
@@ -492,7 +498,9 @@ def _parser() -> argparse.ArgumentParser:
     p = sub.add_parser("where", help="pose of FRAME relative to another frame")
     p.add_argument("frame", metavar="FRAME")
     p.add_argument("--in", dest="ref", required=True, metavar="REF", help="the frame to express it in")
-    p.add_argument("--scene", required=True, metavar="FILE", help="scene file (YAML)")
+    p.add_argument("--scene", metavar="FILE", help="scene file (YAML)")
+    p.add_argument("--url", metavar="URL", help="ask a running service instead of reading a file")
+    p.add_argument("--wait", type=float, metavar="S", help="with --url, wait up to S seconds for the data")
     p.add_argument("--format", choices=("text", "json"), default="text")
     p.add_argument("--at", type=float, metavar="T", help=_AT_HELP)
     p.set_defaults(run=_cmd_where)
@@ -575,6 +583,7 @@ def _parser() -> argparse.ArgumentParser:
 
     _add_serve_command(sub)
     _add_format_commands(sub)  # import, export
+    _live.add_commands(sub)  # echo, monitor
     return parser
 
 

@@ -28,6 +28,7 @@ from .gate import LOOPBACK_HOSTS, Gate
 from .joints import make_joints_router
 from .routes import MAX_BODY_BYTES, Context, make_router
 from .samples import HISTORY_SECONDS, LiveFrames, make_samples_router
+from .stats import make_stats_router
 from .store import LiveScene
 from .viewer import make_viewer_router
 
@@ -146,6 +147,7 @@ def create_app(scene: Any, *, token: str | None = None, token_reads: bool = Fals
     app.include_router(make_joints_router(ctx))
     app.include_router(make_viewer_router(ctx))
     app.include_router(make_samples_router(ctx, live))
+    app.include_router(make_stats_router(ctx, live))
 
     @app.get("/openapi.json", include_in_schema=False,
              dependencies=[Depends(guard.read)] if guard.token_reads else [])

@@ -388,7 +388,8 @@ def make_samples_router(ctx: Context, live: LiveFrames) -> APIRouter:
 
     @router.post("/samples", dependencies=[Depends(ctx.guard.write)], responses=errors,
                  summary="declare live frames and add a batch of samples, all or nothing (in memory only)")
-    async def post_samples(request: Request) -> JSON:
+    async def post_samples(request: Request, source: str | None = Query(
+            None, max_length=200, description="who publishes these samples (GET /stats, frametree monitor)")) -> JSON:
         store = ctx.live()
         raw = await read_body(request, SAMPLE_BODY_BYTES, also=_packed.MEDIA_TYPE)
         if media_type(request) == _packed.MEDIA_TYPE and len(raw) <= INLINE_BYTES:
@@ -399,6 +400,8 @@ def make_samples_router(ctx: Context, live: LiveFrames) -> APIRouter:
             batch = await run_in_threadpool(_samples_request, raw, store.angle_unit, store.tree.length_unit)
         event = live.ingest(store.tree, batch)
         if event is not None:
+            if source:
+                event["publisher"] = source
             ctx.broker.publish([event])
         return JSON({"accepted": len(batch.stamps), "seq": ctx.broker.seq})
 

@@ -7,6 +7,8 @@ published through the broker, on the event loop; the ``WaitingBroker`` then noti
 registry with the tree just changed, which settles the futures of the waits it made
 answerable. No loop polls, on either side; a waiting request costs a future, no thread.
 
+The broker also keeps who published each live frame's last samples (``GET /stats``).
+
 A wait that can never succeed (a time older than the history window) is answered at once
 with its ``409 extrapolation``; one that runs out of time is ``409 wait_timeout`` (a
 ``TransformTimeoutError``), whose ``reason`` says what was still missing.
@@ -22,7 +24,7 @@ import frametree as ft
 
 from .._wait import Wait, Waiters, settle
 from .errors import HTTPProblem
-from .events import Broker
+from .events import RAW_FRAMES, Broker
 
 __all__ = ["WaitingBroker", "MAX_WAIT", "WAIT_HELP", "answerable"]
 
@@ -41,9 +43,15 @@ class WaitingBroker(Broker):
     def __init__(self, tree: Callable[[], ft.FrameTree | None], **options: Any) -> None:
         super().__init__(**options)
         self.waiters = Waiters()
+        #: Who sent each live frame's last samples (``GET /stats``): the batch's ``publisher``, else its ``source``.
+        self.publishers: dict[str, str] = {}
         self._tree_of = tree
 
     def publish(self, events: list[dict[str, Any]]) -> None:
+        for event in events:
+            if event.get("kind") == "samples" and RAW_FRAMES in event:
+                who = str(event.get("publisher") or event.get("source", "api"))
+                self.publishers.update(dict.fromkeys(event[RAW_FRAMES].frames, who))
         super().publish(events)
         tree = self._tree_of()
         if tree is not None:
