@@ -16,7 +16,7 @@ iterator. Nothing blocks the event loop: a mirror is made and closed in a worker
 from __future__ import annotations
 
 import asyncio
-from collections.abc import AsyncIterator, Mapping
+from collections.abc import AsyncIterator, Iterable, Mapping, Sequence
 from typing import Any
 
 import httpx
@@ -96,8 +96,8 @@ class AsyncClient:
         """``Client.pose``."""
         return await self._run(_r.pose(frame, relative_to, at, wait, self._timeout))
 
-    async def poses(self, frames: list[str], relative_to: str, at: Any = None, *,
-                    wait: float | None = None) -> dict[str, ft.Transform]:
+    async def poses(self, frames: Sequence[str], relative_to: str, at: Any = None, *,
+                    wait: float | None = None) -> ft.Transform | list[ft.Transform]:
         """``Client.poses``."""
         return await self._run(_r.poses(frames, relative_to, at, wait, self._timeout))
 
@@ -126,6 +126,10 @@ class AsyncClient:
     async def add_samples(self, samples: Any = (), *, declare: Any = (), source: str | None = None) -> dict[str, Any]:
         """``Client.add_samples``."""
         return await self._run(_r.add_samples(samples, declare, source))
+
+    async def clear_samples(self, frame: str | Iterable[str] | None = None) -> dict[str, Any]:
+        """``Client.clear_samples``."""
+        return await self._run(_r.clear_samples(frame))
 
     sample_list = staticmethod(Client.sample_list)
 

@@ -19,9 +19,9 @@ carries ``status`` and ``error`` (the service's code) and says what the service 
 from __future__ import annotations
 
 import socket
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any, Self
 
 import httpx
 import numpy as np
@@ -30,6 +30,9 @@ import frametree as ft
 
 from . import _packed
 from . import _requests as _r
+
+if TYPE_CHECKING:
+    from ._mirror import Mirror
 
 __all__ = ["Client", "FrameInfo", "Event", "EventStream"]
 
@@ -67,7 +70,10 @@ class Event:
 
     ``kind`` is ``created``, ``replaced``, ``deleted`` or ``reloaded`` (the file was
     edited outside the service); ``transform`` is the frame's new pose in its parent
-    (``None`` for ``deleted`` and ``reloaded``); ``source`` is ``api`` or ``file``.
+    (``None`` for ``deleted`` and ``reloaded``); ``source`` is ``api``, ``file`` or ``bus``.
+    A live frame's ``deleted`` has ``data["live"]``; ``cleared`` says live frames
+    (``data["frames"]``) dropped their samples (``data["reason"]``: ``request``, or
+    ``jump_back`` just before a batch whose stamps went back).
 
     Two kinds stand for changes not described one by one, and ask you to read the
     tree again (``needs_resync`` is true): ``bulk``, one commit that changed many
@@ -143,9 +149,10 @@ def _error_for(status: int, body: Mapping[str, Any]) -> ft.FrameTreeError:
     elif code == "duplicate_frame":
         exc = _rebuild(ft.DuplicateFrameError, detail, frame=frame)
     elif code == "extrapolation":
-        span = body.get("data_range")
+        span, ranges = body.get("data_range"), body.get("ranges")
         exc = _rebuild(ft.ExtrapolationError, detail, kind=body.get("kind"), frame=frame, parent=body.get("parent"),
-                       time=body.get("time"), data_range=tuple(span) if span else None)
+                       time=body.get("time"), data_range=tuple(span) if span else None,
+                       ranges=[(f, p, tuple(r)) for f, p, r in ranges] if ranges else None)
     elif code == "wait_timeout":
         exc = _rebuild(ft.TransformTimeoutError, detail, frame=frame, relative_to=body.get("relative_to"),
                        at=None, timeout=body.get("timeout"), reason=body.get("reason"))
@@ -204,7 +211,7 @@ class Client:
         """Close the connection pool."""
         self._http.close()
 
-    def __enter__(self) -> Client:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -263,12 +270,14 @@ class Client:
         """
         return self._run(_r.pose(frame, relative_to, at, wait, self._timeout))
 
-    def poses(self, frames: list[str], relative_to: str, at: Any = None, *,
-              wait: float | None = None) -> dict[str, ft.Transform]:
+    def poses(self, frames: Sequence[str], relative_to: str, at: Any = None, *,
+              wait: float | None = None) -> ft.Transform | list[ft.Transform]:
         """``POST /poses``: each of ``frames`` in ``relative_to``, in one round trip.
 
-        Each frame's ``Transform`` is a stack of ``len(at)`` for an array of times;
-        ``wait`` as in ``pose_report`` (for every frame).
+        The answer has the shape of ``FrameTree.poses``: at one time (or ``at=None``)
+        one stacked ``Transform``, ``out[k]`` being ``frames[k]``; at an array of N times
+        a list with one stack of N poses per frame, ``out[k][j]`` being ``frames[k]`` at
+        time ``j``. ``wait`` as in ``pose_report`` (for every frame).
         """
         return self._run(_r.poses(frames, relative_to, at, wait, self._timeout))
 
@@ -321,6 +330,13 @@ class Client:
         """
         return self._run(_r.add_samples(samples, declare, source))
 
+    def clear_samples(self, frame: str | Iterable[str] | None = None) -> dict[str, Any]:
+        """``DELETE /samples``: drop every sample of live ``frame`` (a name or several; ``None``:
+        every live frame), which stays declared (tf2's answer to a clock that jumped back).
+        Returns ``{"cleared": [names], "seq"}``, ``seq`` being the ``cleared`` event mirrors
+        apply."""
+        return self._run(_r.clear_samples(frame))
+
     @staticmethod
     def sample_list(frame: str, transforms: ft.Transform, stamps: Any) -> list[dict[str, Any]]:
         """Samples of ``frame`` for ``add_samples``: a stack of transforms at as many stamps
@@ -331,7 +347,7 @@ class Client:
             raise ft.TransformError(f"expected one stamp per transform, got {len(times)} stamps and {len(dq)} transforms")
         return [{"frame": frame, "stamps": times.tolist(), "dual_quaternions": dq.tolist()}]
 
-    def mirror(self, *, timeout: float = 10.0) -> Any:
+    def mirror(self, *, timeout: float = 10.0) -> Mirror:
         """A local replica of the served tree kept up to date from the event stream (a
         ``frametree.Mirror``: tf2's TransformListener); ready when this returns."""
         from ._mirror import Mirror
@@ -347,7 +363,8 @@ class Client:
         return self._run(_r.set_joints(positions, clamp))
 
     def remove_frame(self, name: str, *, children: str = "refuse") -> None:
-        """Remove ``name``; ``children`` is ``refuse``, ``delete`` or ``reparent``."""
+        """Remove ``name``; ``children`` is ``refuse``, ``delete`` or ``reparent`` (a live frame:
+        ``delete`` removes the live frames below it, ``reparent`` is refused)."""
         self._run(_r.remove_frame(name, children))
 
     # ------------------------------------------------------------------ events

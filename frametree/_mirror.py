@@ -22,8 +22,8 @@ from __future__ import annotations
 import dataclasses
 import threading
 import time
-from collections.abc import Mapping
-from typing import Any
+from collections.abc import Iterable, Mapping
+from typing import Any, Self
 
 import httpx
 import numpy as np
@@ -151,7 +151,8 @@ class Mirror(Waiting):
         with self._lock:
             return self._tree.pose(frame, relative_to=relative_to, at=at, source_at=source_at, fixed=fixed)
 
-    def poses(self, frames: Any = None, *, relative_to: str, at: Any = None) -> ft.Transform:
+    def poses(self, frames: Iterable[str] | None = None, *, relative_to: str,
+              at: Any = None) -> ft.Transform | list[ft.Transform]:
         """``FrameTree.poses`` on the mirrored tree."""
         with self._lock:
             return self._tree.poses(frames, relative_to=relative_to, at=at)
@@ -267,7 +268,7 @@ class Mirror(Waiting):
         self._thread.join(5.0)
         self._http.close()
 
-    def __enter__(self) -> Mirror:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -305,6 +306,9 @@ def _change(tree: ft.FrameTree, event: Event, samples: dict[str, tuple[np.ndarra
             raise ft.FrameTreeError(f"frame {name!r}: the replica's edge is not the service's: read the snapshot")
     elif event.kind == "deleted":
         tree.remove_frame(event.frame, children="reparent")
+    elif event.kind == "cleared":
+        for name in event.data["frames"]:
+            tree.clear_samples(name)
 
 
 def _set_edge(tree: ft.FrameTree, name: str, data: Mapping[str, Any] | None, transform: ft.Transform | None) -> None:

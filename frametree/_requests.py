@@ -10,7 +10,7 @@ event streams.
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 from urllib.parse import quote
@@ -91,15 +91,24 @@ def pose(frame: str, relative_to: str, at: Any, wait: float | None, timeout: flo
     """``pose``: one ``GET /pose``, or ``POST /poses`` for an array of times (a stacked answer)."""
     if at is not None and np.ndim(at) > 0:
         many = poses([frame], relative_to, at, wait, timeout)
-        return Call(many.method, many.path, many.kwargs, read=lambda r: many.read(r)[frame])
+        return Call(many.method, many.path, many.kwargs, read=lambda r: many.read(r)[0])
     return Call("GET", "/pose", pose_report(frame, relative_to, at, wait, timeout).kwargs, read=_json_then(transform))
 
 
-def poses(frames: list[str], relative_to: str, at: Any, wait: float | None, timeout: float) -> Call:
-    times = None if at is None else (np.asarray(at, dtype=float).tolist() if np.ndim(at) else float(at))
+def poses(frames: Sequence[str], relative_to: str, at: Any, wait: float | None, timeout: float) -> Call:
+    """``POST /poses``, answered in the shape of ``FrameTree.poses``: one stack at one time, a
+    list of stacks (one per frame) at an array of times."""
+    many = at is not None and np.ndim(at) > 0
+    times = None if at is None else (np.asarray(at, dtype=float).tolist() if many else float(at))
+
+    def read(reply: Any) -> ft.Transform | list[ft.Transform]:
+        rows = [np.asarray(p["dual_quaternion"], dtype=float) for p in reply["poses"]]
+        if many:
+            return [ft.Transform.from_dual_quaternion(row) for row in rows]
+        return ft.Transform.from_dual_quaternion(np.reshape(rows, (-1, 8)))
+
     body = {"frames": list(frames), "relative_to": relative_to, "at": times}
-    return Call("POST", "/poses", {"json": body, **_waiting({}, wait, timeout)}, read=_json_then(
-        lambda r: {p["frame"]: ft.Transform.from_dual_quaternion(p["dual_quaternion"]) for p in r["poses"]}))
+    return Call("POST", "/poses", {"json": body, **_waiting({}, wait, timeout)}, read=_json_then(read))
 
 
 def snapshot() -> Call:
@@ -158,6 +167,11 @@ def add_samples(samples: Any, declare: Any, source: str | None) -> Call:
         return Call("POST", "/samples", {"content": body, "headers": {"Content-Type": _packed.MEDIA_TYPE},
                                          "params": params})
     return Call("POST", "/samples", {"json": {"declare": declare, "samples": items}, "params": params})
+
+
+def clear_samples(frame: str | Iterable[str] | None) -> Call:
+    frames = None if frame is None else [frame] if isinstance(frame, str) else list(frame)
+    return Call("DELETE", "/samples", {"params": {} if frames is None else {"frame": frames}})
 
 
 def set_joints(positions: Mapping[str, float], clamp: bool) -> Call:

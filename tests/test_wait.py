@@ -226,9 +226,9 @@ def test_poses_wait_for_every_frame_and_the_client_passes_wait_through(service, 
         c.add_samples(declare=[{"frame": arm + "b", "parent": arm, "interpolation": "linear"}])
         post(service.url, arm, [1.0, 2.0], delay=0.1)
         post(service.url, arm + "b", [1.0, 2.0], delay=0.3)
-        got = c.poses([arm, arm + "b"], "scene", at=[1.0, 2.0], wait=LONG)
-        np.testing.assert_allclose(got[arm].as_matrix(), [oracle(1.0), oracle(2.0)], atol=1e-12)
-        np.testing.assert_allclose(got[arm + "b"].as_matrix(), [oracle(1.0) @ oracle(1.0), oracle(2.0) @ oracle(2.0)],
+        mine, below = c.poses([arm, arm + "b"], "scene", at=[1.0, 2.0], wait=LONG)
+        np.testing.assert_allclose(mine.as_matrix(), [oracle(1.0), oracle(2.0)], atol=1e-12)
+        np.testing.assert_allclose(below.as_matrix(), [oracle(1.0) @ oracle(1.0), oracle(2.0) @ oracle(2.0)],
                                    atol=1e-12)
         with pytest.raises(ft.TransformTimeoutError, match="gave up: cannot look up") as raised:
             c.pose(arm, "scene", at=9.0, wait=0.2)

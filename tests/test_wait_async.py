@@ -44,6 +44,7 @@ def test_the_async_client_has_the_clients_methods_and_answers(service) -> None:
     sync_names = {n for n in dir(ft.Client) if not n.startswith("_")}
     async_names = {n for n in dir(ft.AsyncClient) if not n.startswith("_")}
     assert sync_names - async_names == {"close"} and async_names - sync_names == {"aclose", "contains"}
+    assert ft.Client.__doc__ and all(getattr(ft.AsyncClient, n).__doc__ for n in async_names)
 
     async def main() -> None:
         async with ft.AsyncClient(service.url) as c:
@@ -62,7 +63,7 @@ def test_the_async_client_has_the_clients_methods_and_answers(service) -> None:
             waiting = asyncio.create_task(c.poses(["arm"], "scene", at=[1.0, 1.5], wait=LONG))
             await asyncio.sleep(0.2)
             await c.add_samples(c.sample_list("arm", along([1.0, 2.0]), [1.0, 2.0]))
-            got = (await waiting)["arm"]
+            (got,) = await waiting
             np.testing.assert_allclose(got.as_matrix(), [oracle(1.0), oracle(1.5)], atol=1e-12)
             with pytest.raises(ft.TransformTimeoutError, match="after its last sample"):
                 await c.pose("arm", "scene", at=3.0, wait=0.2)

@@ -5,12 +5,20 @@
   ``frametree/<scene>/samples/<frame>``, the stacked payload), and the scene file's
   frames as ``frametree/<scene>/static/<frame>``, or ``.../keyframes/<frame>`` with all
   their keyframes for keyframed ones (at start, then whenever one is created, replaced
-  or deleted; all again after a ``bulk``, a ``resync`` or a reload of the file).
+  or deleted; all again after a ``bulk``, a ``resync`` or a reload of the file). A joint
+  frame goes out as a joint (``Bus.publish_joint``: its joint as ``GET /snapshot`` has it,
+  a moving joint with its stamped positions), so followers swing it the way it went.
 * **Bus to service.** Samples other processes publish enter the service as a batch of
   live frames, as ``POST /samples`` would take them (the frame declared on first
   sight, below its ``parent``, which must be a frame of the service); their event's
   ``source`` is ``"bus"``. Static and keyframed frames from the bus do not enter the
   service: the file holds those.
+* **Live frames deleted and cleared.** A live frame's ``deleted`` event goes out as a
+  zenoh delete on its samples key, a ``cleared`` event as a ``clear`` message per frame
+  (before the samples that follow a jump back); both ways: another session's delete or
+  ``clear`` of a live frame of the service deletes it (with the live frames below it)
+  or drops its samples there, with the same events as ``DELETE /frames`` and
+  ``DELETE /samples``.
 * **Late followers.** A zenoh ``get`` on ``frametree/<scene>/samples/*`` is answered
   with the live frames' samples the service holds (``Bus.mirror()`` asks at start).
 
@@ -35,9 +43,9 @@ from starlette.concurrency import run_in_threadpool
 import frametree as ft
 
 from .errors import HTTPProblem
-from .events import RAW_FRAMES
+from .events import RAW_FRAMES, joint_data
 from .routes import Context
-from .samples import Batch, LiveFrames
+from .samples import Batch, LiveFrames, _joint_positions
 
 __all__ = ["Bridge"]
 
@@ -85,8 +93,16 @@ class Bridge:
             self.ctx.broker.taken(self._queue, event)
             kind = event["kind"]
             try:
-                if kind == "samples" and event.get("source") != "bus":  # JSON work off the loop
-                    await run_in_threadpool(self._send_samples, event[RAW_FRAMES].frames, dict(self.live.frames))
+                echo = event.get("source") == "bus"  # (what came from the bus is not sent back)
+                if kind == "samples":
+                    if not echo:  # JSON work off the loop
+                        await run_in_threadpool(self._send_samples, event[RAW_FRAMES].frames, dict(self.live.frames))
+                elif kind == "cleared":
+                    for name in [] if echo else event["frames"]:
+                        self.bus.clear_samples(name)
+                elif kind == "deleted" and event.get("live"):
+                    if not echo:
+                        self.bus.remove_live(event["frame"])
                 elif kind in ("created", "replaced", "deleted"):
                     self._publish_file([event["frame"]])
                 elif kind in ("bulk", "resync", "reloaded"):
@@ -112,7 +128,15 @@ class Bridge:
             was = self._published.pop(name, None)
             if name in tree and name not in self.live.frames:
                 parent = tree.parent(name)
-                if tree.is_dynamic(name):
+                joint = joint_data(tree, name)
+                if joint is not None:
+                    moving = tree.is_dynamic(name)
+                    positions = _joint_positions(*tree.joint_samples(name), False) \
+                        if moving and joint["mimic"] is None else {}
+                    self.bus.publish_joint(name, joint, parent=parent,  # type: ignore[arg-type]
+                                           interpolation=tree.interpolation(name), **positions)
+                    self._published[name] = "keyframes" if moving else "static"
+                elif tree.is_dynamic(name):
                     stamps, keyframes = tree.samples(name)
                     self.bus.publish_keyframes(name, keyframes, stamps, parent=parent,
                                                interpolation=tree.interpolation(name))
@@ -145,8 +169,12 @@ class Bridge:
 
     # ------------------------------------------------------------------ bus to service
     def _received(self, kind: str, frame: str, payload: bytes | None) -> None:
-        """A message from another session (a zenoh thread): samples go to the event loop."""
-        if kind != "samples" or payload is None:
+        """A message from another session (a zenoh thread): samples, a live frame's delete or
+        ``clear`` go to the event loop."""
+        if kind == "clear" or kind == "samples" and payload is None:
+            self._loop.call_soon_threadsafe(self._live_change, kind, frame)
+            return
+        if kind != "samples":
             return
         try:
             parent, interpolation, stamps, transforms = self.bus.decode_samples(frame, payload)
@@ -164,10 +192,20 @@ class Bridge:
                         "declares nothing)", frame)
             return
         try:
-            event = self.live.ingest(self.ctx.live().tree, batch)
+            events = self.live.ingest(self.ctx.live().tree, batch)
         except (ft.FrameTreeError, HTTPProblem) as exc:
             log.warning("ignored bus samples of %r: %s", frame, exc)
             return
-        if event is not None:
+        for event in events:
             event["source"] = "bus"
-            self.ctx.broker.publish([event])
+        self.ctx.broker.publish(events)
+
+    def _live_change(self, kind: str, frame: str) -> None:
+        """A live frame's delete (with the live frames below it) or ``clear`` from the bus (on
+        the loop); ignored for a frame that is not live here."""
+        if frame not in self.live.frames:
+            return
+        tree = self.ctx.live().tree
+        events = (self.live.clear(tree, [frame], source="bus") if kind == "clear"
+                  else self.live.remove(tree, frame, "delete", source="bus"))
+        self.ctx.broker.publish(events)

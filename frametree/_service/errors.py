@@ -21,8 +21,10 @@ status  error                  raised for
 409     has_children           deleting a frame that has children
 409     no_path                two frames under different roots
 409     duplicate_frame        a name that exists already
+409     not_live               clearing the samples of a file frame
 409     extrapolation          a time a moving frame has no data for
-                               (``kind``: past, future, no data)
+                               (``kind``: past, future, no data, no overlap;
+                               ``ranges`` lists each edge's data for no overlap)
 409     wait_timeout           a ``wait=`` that ran out before the data came
                                (TransformTimeoutError: ``reason``, ``timeout``)
 413     too_large              a body, metadata or point list over its limit
@@ -101,7 +103,8 @@ def problem_body(exc: ft.FrameTreeError) -> tuple[int, dict[str, Any]]:
     """The status and JSON body for a library error."""
     status, code = next((s, c) for cls, s, c in _LIBRARY_ERRORS if isinstance(exc, cls))
     body: dict[str, Any] = {"error": code, "detail": str(exc)}
-    for attr in ("frame", "parent", "relative_to", "children", "kind", "time", "data_range", "reason", "timeout"):
+    for attr in ("frame", "parent", "relative_to", "children", "kind", "time", "data_range", "ranges", "reason",
+                 "timeout"):
         if hasattr(exc, attr):
             body[attr] = getattr(exc, attr)
     if isinstance(exc, ft.SceneError):
