@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import asyncio
 from collections.abc import AsyncIterator, Iterable, Mapping, Sequence
-from typing import Any
+from typing import Any, TypeVar
 
 import httpx
 import numpy as np
@@ -26,6 +26,8 @@ import frametree as ft
 
 from . import _requests as _r
 from ._client import Client, Event, FrameInfo, _raise_for
+
+T = TypeVar("T")
 
 __all__ = ["AsyncClient", "AsyncEventStream"]
 
@@ -58,7 +60,7 @@ class AsyncClient:
     def __repr__(self) -> str:
         return f"AsyncClient({self.url!r})"
 
-    async def _run(self, call: _r.Call) -> Any:
+    async def _run(self, call: _r.Call[T]) -> T:
         try:
             response = await self._http.request(call.method, call.path, **call.kwargs)
         except httpx.HTTPError as exc:

@@ -68,7 +68,7 @@ def _cmd_echo(args: argparse.Namespace) -> int:
                 seq = mirror.seq
                 check = mirror.can_transform(args.frame, relative_to=args.ref)
                 if check.never:
-                    raise check.error  # type: ignore[misc]
+                    raise check.error
                 if not check and check.reason != told:
                     print(f"frametree: waiting: {check.reason}", file=sys.stderr, flush=True)
                     told = check.reason

@@ -21,7 +21,7 @@ from __future__ import annotations
 import socket
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Self
+from typing import TYPE_CHECKING, Any, Self, TypeVar
 
 import httpx
 import numpy as np
@@ -33,6 +33,8 @@ from . import _requests as _r
 
 if TYPE_CHECKING:
     from ._mirror import Mirror
+
+T = TypeVar("T")
 
 __all__ = ["Client", "FrameInfo", "Event", "EventStream"]
 
@@ -228,7 +230,7 @@ class Client:
         _raise_for(response)
         return response
 
-    def _run(self, call: _r.Call) -> Any:
+    def _run(self, call: _r.Call[T]) -> T:
         return call.read(self._request(call.method, call.path, **call.kwargs))
 
     # ------------------------------------------------------------------ reads

@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Generic, TypeVar
 from urllib.parse import quote
 
 import httpx
@@ -24,15 +24,21 @@ from . import _packed
 
 __all__ = ["Call", "SSE", "unreachable", "frame_path"]
 
+T = TypeVar("T")
+
+
+def _json(response: httpx.Response) -> Any:
+    return response.json()
+
 
 @dataclass(frozen=True)
-class Call:
-    """One request and how to read its (successful) reply."""
+class Call(Generic[T]):
+    """One request and how to read its (successful) reply as a ``T``."""
 
     method: str
     path: str
     kwargs: dict[str, Any] = field(default_factory=dict)
-    read: Callable[[httpx.Response], Any] = staticmethod(lambda r: r.json())  # type: ignore[assignment]
+    read: Callable[[httpx.Response], T] = _json
 
 
 def unreachable(url: str, exc: httpx.HTTPError) -> ft.FrameTreeError:
@@ -50,7 +56,7 @@ def frame_path(name: str) -> str:
     return "/frames/" + segment
 
 
-def _json_then(parse: Callable[[Any], Any]) -> Callable[[httpx.Response], Any]:
+def _json_then(parse: Callable[[Any], T]) -> Callable[[httpx.Response], T]:
     return lambda response: parse(response.json())
 
 
@@ -60,15 +66,15 @@ def transform(report: Mapping[str, Any]) -> ft.Transform:
 
 
 # --------------------------------------------------------------------------- reads
-def health() -> Call:
+def health() -> Call[dict[str, Any]]:
     return Call("GET", "/health")
 
 
-def frames() -> Call:
+def frames() -> Call[dict[str, str | None]]:
     return Call("GET", "/frames", read=_json_then(lambda r: {f["name"]: f["parent"] for f in r["frames"]}))
 
 
-def frame(name: str, info: Callable[[Any], Any]) -> Call:
+def frame(name: str, info: Callable[[Any], T]) -> Call[T]:
     return Call("GET", frame_path(name), read=_json_then(info))
 
 
@@ -80,22 +86,28 @@ def _waiting(params: dict[str, Any], wait: float | None, timeout: float) -> dict
     return {"params": {**params, "wait": repr(float(wait))}, "timeout": timeout + float(wait)}
 
 
-def pose_report(frame: str, relative_to: str, at: float | None, wait: float | None, timeout: float) -> Call:
+def pose_report(frame: str, relative_to: str, at: float | None, wait: float | None,
+                timeout: float) -> Call[dict[str, Any]]:
     params: dict[str, Any] = {"frame": frame, "relative_to": relative_to}
     if at is not None:
         params["at"] = repr(float(at))
     return Call("GET", "/pose", _waiting(params, wait, timeout))
 
 
-def pose(frame: str, relative_to: str, at: Any, wait: float | None, timeout: float) -> Call:
+def pose(frame: str, relative_to: str, at: Any, wait: float | None, timeout: float) -> Call[ft.Transform]:
     """``pose``: one ``GET /pose``, or ``POST /poses`` for an array of times (a stacked answer)."""
     if at is not None and np.ndim(at) > 0:
         many = poses([frame], relative_to, at, wait, timeout)
-        return Call(many.method, many.path, many.kwargs, read=lambda r: many.read(r)[0])
+        return Call(many.method, many.path, many.kwargs, read=lambda r: _first(many.read(r)))
     return Call("GET", "/pose", pose_report(frame, relative_to, at, wait, timeout).kwargs, read=_json_then(transform))
 
 
-def poses(frames: Sequence[str], relative_to: str, at: Any, wait: float | None, timeout: float) -> Call:
+def _first(answer: ft.Transform | list[ft.Transform]) -> ft.Transform:
+    return answer[0] if isinstance(answer, list) else answer
+
+
+def poses(frames: Sequence[str], relative_to: str, at: Any, wait: float | None,
+          timeout: float) -> Call[ft.Transform | list[ft.Transform]]:
     """``POST /poses``, answered in the shape of ``FrameTree.poses``: one stack at one time, a
     list of stacks (one per frame) at an array of times."""
     many = at is not None and np.ndim(at) > 0
@@ -111,11 +123,11 @@ def poses(frames: Sequence[str], relative_to: str, at: Any, wait: float | None, 
     return Call("POST", "/poses", {"json": body, **_waiting({}, wait, timeout)}, read=_json_then(read))
 
 
-def snapshot() -> Call:
+def snapshot() -> Call[dict[str, Any]]:
     return Call("GET", "/snapshot")
 
 
-def transform_points(points: Any, from_frame: str, to_frame: str) -> Call:
+def transform_points(points: Any, from_frame: str, to_frame: str) -> Call[np.ndarray]:
     arr = np.asarray(points, dtype=float)
     if arr.shape != (3,) and (arr.ndim != 2 or arr.shape[1:] != (3,)):
         raise ft.TransformError(f"points: expected shape (3,) or (N, 3), got shape {arr.shape}")
@@ -130,21 +142,21 @@ def transform_points(points: Any, from_frame: str, to_frame: str) -> Call:
     return Call("POST", "/transform", {"json": body}, read=_json_then(read))
 
 
-def scene_text() -> Call:
-    return Call("GET", "/scene", read=lambda r: r.text)
+def scene_text() -> Call[str]:
+    return Call("GET", "/scene", read=lambda r: str(r.text))
 
 
-def joints() -> Call:
+def joints() -> Call[dict[str, Any]]:
     return Call("GET", "/joints")
 
 
-def stats() -> Call:
+def stats() -> Call[dict[str, Any]]:
     return Call("GET", "/stats")
 
 
 # --------------------------------------------------------------------------- writes
 def set_frame(name: str, parent: str | None, transform_: ft.Transform | None, metadata: Mapping[str, Any] | None,
-              pose_form: dict[str, Any], info: Callable[[Any], Any]) -> Call:
+              pose_form: dict[str, Any], info: Callable[[Any], T]) -> Call[T]:
     body: dict[str, Any] = dict(pose_form)
     if transform_ is not None:
         if pose_form.keys() & {"translation", "rotation", "dual_quaternion", "matrix"}:
@@ -159,7 +171,7 @@ def set_frame(name: str, parent: str | None, transform_: ft.Transform | None, me
     return Call("PUT", frame_path(name), {"json": body}, read=_json_then(info))
 
 
-def add_samples(samples: Any, declare: Any, source: str | None) -> Call:
+def add_samples(samples: Any, declare: Any, source: str | None) -> Call[dict[str, Any]]:
     items, declare = list(samples), list(declare)
     params = {} if source is None else {"source": source}
     if items and all(isinstance(s, Mapping) and set(s) == {"frame", "stamps", "dual_quaternions"} for s in items):
@@ -169,16 +181,16 @@ def add_samples(samples: Any, declare: Any, source: str | None) -> Call:
     return Call("POST", "/samples", {"json": {"declare": declare, "samples": items}, "params": params})
 
 
-def clear_samples(frame: str | Iterable[str] | None) -> Call:
+def clear_samples(frame: str | Iterable[str] | None) -> Call[dict[str, Any]]:
     frames = None if frame is None else [frame] if isinstance(frame, str) else list(frame)
     return Call("DELETE", "/samples", {"params": {} if frames is None else {"frame": frames}})
 
 
-def set_joints(positions: Mapping[str, float], clamp: bool) -> Call:
+def set_joints(positions: Mapping[str, float], clamp: bool) -> Call[dict[str, Any]]:
     return Call("PUT", "/joints", {"json": {"positions": dict(positions), "clamp": clamp}})
 
 
-def remove_frame(name: str, children: str) -> Call:
+def remove_frame(name: str, children: str) -> Call[None]:
     params = {} if children == "refuse" else {"children": children}
     return Call("DELETE", frame_path(name), {"params": params}, read=lambda r: None)
 
@@ -191,15 +203,16 @@ def events_request(headers: Mapping[str, str], last_event_id: str | None, packed
     return sent, ({"samples": "packed"} if packed else {})
 
 
-class SSE:
-    """Server-sent events, a line at a time: ``feed`` returns the ``Event`` a blank line ends."""
+class SSE(Generic[T]):
+    """Server-sent events, a line at a time: ``feed`` returns the event (made by ``event``: the
+    client's ``Event``) a blank line ends."""
 
-    def __init__(self, event: Callable[[dict[str, Any], str | None], Any]) -> None:
+    def __init__(self, event: Callable[[dict[str, Any], str | None], T]) -> None:
         self._event = event
         self._data: list[str] = []  # an event's data lines; the event field repeats data's kind
         self._id: str | None = None
 
-    def feed(self, line: str) -> Any:
+    def feed(self, line: str) -> T | None:
         if line == "":
             if not self._data:
                 return None

@@ -28,7 +28,7 @@ import threading
 import time
 from collections.abc import AsyncIterator, Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -329,10 +329,10 @@ class Waiting:
             held = self._changed.waiters.add(self._tree, wait)
         try:
             async with asyncio.timeout(timeout):
-                return await future
+                return cast(ft.Transform, await future)
         except TimeoutError:
             if future.done() and not future.cancelled():  # answered as time ran out
-                return future.result()
+                return cast(ft.Transform, future.result())
             raise ft.TransformTimeoutError(frame, relative_to, at, timeout, self._reason(wait)) from None
         finally:
             if held and not wait.done:  # (an answered wait is gone already: no lock to take)

@@ -63,8 +63,7 @@ def can_transform(tree: FrameTree, frame: str, relative_to: str, at: Any) -> Tra
     """``tree.pose(frame, relative_to=relative_to, at=at)``'s checks, as a ``TransformCheck``."""
     try:
         i, r = tree._id(frame), tree._id(relative_to)
-        names = tree._names
-        edges = timed._edges(tree, [i], r, [names[i]], names[r])[1]
+        edges = timed._edges(tree, [i], r, [frame], relative_to)[1]
         timed._times(tree, edges, at, "at")
     except _MISSING as exc:
         return _refused(tree, exc)

@@ -17,6 +17,7 @@ with its ``409 extrapolation``; one that runs out of time is ``409 wait_timeout`
 from __future__ import annotations
 
 import asyncio
+import functools
 from collections.abc import Callable
 from typing import Any
 
@@ -81,7 +82,7 @@ async def answerable(broker: Any, tree_of: Callable[[], ft.FrameTree], frames: l
         if tree.can_transform(frame, relative_to=relative_to, at=at):
             continue
         future: asyncio.Future[Any] = loop.create_future()
-        wait_ = Wait(frame, relative_to, at, lambda value, f=future: settle(f, value))
+        wait_ = Wait(frame, relative_to, at, functools.partial(settle, future))
         if not broker.waiters.add(tree, wait_):
             await future  # (settled already: raises the error of a wait that can never succeed)
             continue
