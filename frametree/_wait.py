@@ -66,16 +66,29 @@ class Waiters:
     def __init__(self) -> None:
         self._groups: dict[tuple[str, str], list[tuple[tuple[float, int], Wait]]] = {}
         self._serial = itertools.count()
+        # Per group, the time from which no wait can be answered by the tree as it is (a wait
+        # there needs later data, or the path is missing: -inf); cleared by every notify.
+        self._blocked: dict[tuple[str, str], float] = {}
 
     def __len__(self) -> int:
         return sum(len(group) for group in self._groups.values())
 
     def add(self, tree: ft.FrameTree, wait: Wait) -> bool:
-        """Answer ``wait`` now if ``tree`` can (or never can); else hold it. Whether it is held."""
-        if _try(tree, wait):
-            return False
-        wait.key = (_latest_key(wait.at), next(self._serial))
-        bisect.insort(self._groups.setdefault((wait.frame, wait.relative_to), []), (wait.key, wait))
+        """Answer ``wait`` now if ``tree`` can (or never can); else hold it. Whether it is held.
+
+        A wait at or after its group's blocked time is held without a check: the tree has
+        not changed since it was found blocked there (every change is notified).
+        """
+        name = (wait.frame, wait.relative_to)
+        latest = _latest_key(wait.at)
+        blocked = self._blocked.get(name)
+        if blocked is None or latest < blocked:
+            if _try(tree, wait):
+                return False
+            if _blocks(wait.missing):
+                self._blocked[name] = -math.inf if _no_path(wait.missing) else min(latest, blocked or math.inf)
+        wait.key = (latest, next(self._serial))
+        bisect.insort(self._groups.setdefault(name, []), (wait.key, wait))
         return True
 
     def discard(self, wait: Wait) -> None:
@@ -97,9 +110,12 @@ class Waiters:
     def notify(self, tree: ft.FrameTree) -> None:
         """``tree`` changed: answer (or fail) every wait it made answerable (or hopeless)."""
         loops: dict[asyncio.AbstractEventLoop, list[tuple[asyncio.Future[Any], Any]]] = {}
+        self._blocked.clear()
         for name in list(self._groups):
             group = self._groups[name]
-            ready, failed = self._ready(tree, group, loops)
+            ready, failed, blocked = self._ready(tree, group, loops)
+            if blocked is not None:
+                self._blocked[name] = blocked
             if ready:
                 _answer(tree, name, ready, loops)
             if ready or failed:
@@ -111,9 +127,11 @@ class Waiters:
 
     @staticmethod
     def _ready(tree: ft.FrameTree, group: list[tuple[tuple[float, int], Wait]],
-               loops: dict[asyncio.AbstractEventLoop, list[tuple[asyncio.Future[Any], Any]]]) -> tuple[list[Wait], int]:
-        """The waits of one group ``tree`` can answer, in time order, and how many it failed
-        (the hopeless ones, and those found done: cancelled, or ended by their filter).
+               loops: dict[asyncio.AbstractEventLoop, list[tuple[asyncio.Future[Any], Any]]]
+               ) -> tuple[list[Wait], int, float | None]:
+        """The waits of one group ``tree`` can answer, in time order; how many it failed (the
+        hopeless ones, and those found done: cancelled, or ended by their filter); and the
+        time from which the group is blocked (``None``: it is not).
 
         The times one path can answer make one interval: from the first answerable wait
         at a single time, a galloping search finds the last wait inside it, and every
@@ -134,9 +152,8 @@ class Waiters:
                 _deliver(wait, check.error, loops)
             elif not check:
                 wait.missing = check.error
-                error = check.error
-                if not (isinstance(error, ft.ExtrapolationError) and error.kind == ft.ExtrapolationError.PAST):
-                    break  # later data, or a path: every later wait of the group needs it too
+                if _blocks(check.error):  # later data, or a path: every later wait of the group needs it too
+                    return ready, failed, -math.inf if _no_path(check.error) else group[i][0][0]
             else:
                 ready.append(wait)
                 if _single(wait.at):
@@ -147,7 +164,18 @@ class Waiters:
                             ready.append(other)
                     i = last
             i += 1
-        return ready, failed
+        return ready, failed, None
+
+
+def _blocks(error: Any) -> bool:
+    """Whether a wait kept by ``error`` keeps every later wait of its group (all but a time
+    before the data, which a later-stamped wait may not need)."""
+    return not (isinstance(error, ft.ExtrapolationError) and error.kind == ft.ExtrapolationError.PAST)
+
+
+def _no_path(error: Any) -> bool:
+    """Whether ``error`` holds every time back (a missing frame or path, no data at all)."""
+    return not (isinstance(error, ft.ExtrapolationError) and error.kind == ft.ExtrapolationError.FUTURE)
 
 
 def _single(at: Any) -> bool:

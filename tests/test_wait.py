@@ -261,3 +261,46 @@ def test_many_waiting_requests_add_no_service_thread(service, arm) -> None:
         dq = reply.json()["dual_quaternion"]
         got = ft.Transform.from_dual_quaternion([*dq["real"], *dq["dual"]])
         np.testing.assert_allclose(got.as_matrix(), oracle(1.0 + k / 300), atol=1e-9)
+
+
+def test_the_registry_answers_each_wait_once_the_tree_can_and_only_then() -> None:
+    """The registry alone, on a library tree: out-of-order waits, a wait before the data (which
+    a later sample may fill), waits past the data, one whose frame is missing, a hopeless one."""
+    from frametree._wait import Wait, Waiters
+
+    tree = ft.FrameTree(history=100.0)
+    tree.add_frame("base")
+    tree.add_frame("arm", "base")
+    tree.make_dynamic("arm")
+    got: dict[str, object] = {}
+    waits = Waiters()
+
+    def wait(label: str, frame: str, at: object) -> bool:
+        return waits.add(tree, Wait(frame, "base", at, lambda value: got.setdefault(label, value)))
+
+    def update(first: float, last: float) -> None:  # a sample a second (turns under half a turn apart)
+        stamps = np.arange(first, last + 0.5)
+        tree.set_transform("arm", along(stamps), stamp=stamps)
+        waits.notify(tree)
+
+    update(10, 20)
+    assert not wait("now", "arm", 15.0) and "now" in got  # answered at once, never held
+    assert wait("late", "arm", 25.0) and wait("later", "arm", 30.0)  # (the second held unchecked)
+    assert wait("before", "arm", 5.0) and wait("cam", "cam", 10.0) and wait("both", "arm", [12.0, 26.0])
+    assert wait("latest", "arm", None) is False
+    assert len(waits) == 5
+    update(21, 26)
+    assert set(got) == {"now", "latest", "late", "both"}
+    update(4, 9)  # out of order, before the first: fills t=5
+    assert "before" in got and "later" not in got
+    update(27, 31)
+    assert "later" in got and len(waits) == 1  # the camera's still waits
+    tree.add_frame("cam", "arm")
+    waits.notify(tree)
+    assert len(waits) == 0
+    for label, t in [("now", 15.0), ("late", 25.0), ("later", 30.0), ("before", 5.0)]:
+        np.testing.assert_allclose(got[label].as_matrix(), oracle(t), atol=1e-9)
+    np.testing.assert_allclose(got["both"].as_matrix(), [oracle(12.0), oracle(26.0)], atol=1e-9)
+    np.testing.assert_allclose(got["cam"].as_matrix(), oracle(10.0), atol=1e-9)
+    update(200, 200)  # the window now keeps t >= 100
+    assert not wait("hopeless", "arm", 50.0) and isinstance(got["hopeless"], ft.ExtrapolationError)
