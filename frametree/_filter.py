@@ -108,6 +108,7 @@ class MessageFilter:
         self._woken = threading.Condition()
         self._ready: asyncio.Event | None = None
         self._timer: asyncio.TimerHandle | None = None
+        self._arming = False  # a _rearm is scheduled on the loop
         if callback is None:
             try:
                 self._loop = asyncio.get_running_loop()
@@ -232,11 +233,16 @@ class MessageFilter:
             with self._woken:
                 self._woken.notify()
             return
-        if self._timer is None:
+        if self._timer is None and not self._arming:
+            self._arming = True
             self._loop.call_soon_threadsafe(self._rearm)
 
     def _rearm(self) -> None:
-        self._timer = None
+        """(On the loop.) Drop what timed out; one timer for the next deadline, replacing any other."""
+        self._arming = False
+        if self._timer is not None:
+            self._timer.cancel()
+            self._timer = None
         self._expire(time.monotonic())
         left = self._until_deadline()
         if left is not None and not self._closed:

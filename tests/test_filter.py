@@ -139,3 +139,24 @@ def test_a_filter_needs_a_callback_or_a_loop(service) -> None:
             m.message_filter("scene")
         with pytest.raises(ft.FrameTreeError, match="queue_size: expected a whole number"):
             m.message_filter("scene", queue_size=0, callback=print)
+
+
+def test_async_timeouts_drop_with_the_reason_and_leave_no_timer(service, cam) -> None:
+    with ft.Client(service.url) as c, c.mirror() as m:
+        async def main() -> list[ft.Stamped]:
+            f = m.message_filter("scene", timeout=0.2)
+            for k in range(50):  # two waves of items, none of which the data will reach
+                f.add(cam, 1.0 + k, payload=k)
+            await asyncio.sleep(0.1)
+            for k in range(50, 100):
+                f.add(cam, 1.0 + k, payload=k)
+            out = [await f.__anext__() for _ in range(100)]
+            assert f._timer is None and len(f) == 0 and m.pending_waits() == 0
+            f.close()
+            assert [item async for item in f] == []
+            return out
+
+        out = asyncio.run(main())
+    assert [item.payload for item in out] == list(range(100))
+    assert all(isinstance(item.error, ft.TransformTimeoutError) and "holds no samples yet" in item.reason
+               for item in out)
