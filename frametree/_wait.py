@@ -319,11 +319,11 @@ class Waiting:
             return self._tree.can_transform(frame, relative_to=relative_to, at=at)
 
     def wait_for_transform(self, frame: str, *, relative_to: str, at: Any = None,
-                           timeout: float = 10.0) -> ft.Transform:
+                           timeout: float | None = 10.0) -> ft.Transform:
         """The pose of ``frame`` in ``relative_to`` at ``at``, as soon as the mirror can answer it.
 
         Blocks the calling thread (woken by the update that makes it answerable, never
-        polling) for at most ``timeout`` seconds.
+        polling) for at most ``timeout`` seconds (``None``: as long as it takes).
 
         Raises
         ------
@@ -332,7 +332,7 @@ class Waiting:
         ExtrapolationError
             At once, when no update can help: ``at`` is older than the history window.
         """
-        deadline = time.monotonic() + timeout
+        deadline = math.inf if timeout is None else time.monotonic() + timeout
         with self._changed:
             while True:
                 check = self._tree.can_transform(frame, relative_to=relative_to, at=at)
@@ -342,11 +342,11 @@ class Waiting:
                     raise check.error  # type: ignore[misc]
                 left = deadline - time.monotonic()
                 if left <= 0:
-                    raise ft.TransformTimeoutError(frame, relative_to, at, timeout, check.reason)
-                self._changed.wait(left)
+                    raise ft.TransformTimeoutError(frame, relative_to, at, timeout or 0.0, check.reason)
+                self._changed.wait(None if left == math.inf else left)
 
     async def wait_for_transform_async(self, frame: str, *, relative_to: str, at: Any = None,
-                                       timeout: float = 10.0) -> ft.Transform:
+                                       timeout: float | None = 10.0) -> ft.Transform:
         """``wait_for_transform`` for asyncio: the same answer and errors; the loop is never
         blocked (the wait is a future, settled by the mirror's update), and a cancelled
         or timed-out wait leaves nothing behind."""
@@ -361,7 +361,7 @@ class Waiting:
         except TimeoutError:
             if future.done() and not future.cancelled():  # answered as time ran out
                 return cast(ft.Transform, future.result())
-            raise ft.TransformTimeoutError(frame, relative_to, at, timeout, self._reason(wait)) from None
+            raise ft.TransformTimeoutError(frame, relative_to, at, timeout or 0.0, self._reason(wait)) from None
         finally:
             if held and not wait.done:  # (an answered wait is gone already: no lock to take)
                 with self._lock:
