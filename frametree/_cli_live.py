@@ -5,6 +5,8 @@ the command line on a running service.
 codes, as for every command: a service that does not answer, or a frame it does not hold,
 is a ``FrameTreeError`` (exit 4); Ctrl-C ends ``echo`` and ``monitor`` (exit 130).
 
+* ``where FRAME --url URL`` asks the service instead of reading a file (``--wait S``: as
+  soon as the data is there);
 * ``echo FRAME --in REF --url URL`` follows the service (a ``Mirror``: no polling) and
   prints the pose each time it changes; with ``--rate HZ``, at that rate instead.
   While the pose cannot be answered it says why, once, on stderr.
@@ -26,7 +28,10 @@ import numpy as np
 
 import frametree as ft
 
-__all__ = ["add_commands", "where"]
+from ._cli_args import UsageError, add_in
+from ._cli_text import json_lines, num, pose_lines
+
+__all__ = ["add_commands", "add_url", "where"]
 
 #: Clear the terminal and go to its top left corner (``monitor`` on a terminal).
 CLEAR = "\x1b[H\x1b[J"
@@ -36,20 +41,33 @@ def _client(args: argparse.Namespace) -> Any:
     return ft.Client(args.url, token=getattr(args, "token", None))
 
 
-def where(args: argparse.Namespace, pose_lines: Callable[[ft.Transform, str], list[str]],
-          json_lines: Callable[[dict[str, Any]], str], num: Callable[[float, int], str]) -> None:
-    """``where FRAME --in REF --url URL``: the running service's answer, printed as ``where`` prints one."""
+def _ref(client: Any, args: argparse.Namespace) -> str:
+    """``--in REF``, else the root ``FRAME`` hangs from (as ``where`` on a file)."""
+    if args.ref is not None:
+        return str(args.ref)
+    parents = client.frames()
+    if args.frame not in parents:
+        raise ft.UnknownFrameError(args.frame)
+    frame = args.frame
+    while parents[frame] is not None:
+        frame = parents[frame]
+    return str(frame)
+
+
+def where(args: argparse.Namespace) -> None:
+    """``where FRAME --url URL``: the running service's answer, printed as ``where`` prints one
+    (with ``--wait S``, as soon as the data is there)."""
+    if args.scene is not None or args.joints:
+        raise UsageError("--url asks the running service: give no --scene or --joint with it")
     with _client(args) as client:
-        report = client.pose_report(args.frame, args.ref, args.at, wait=args.wait)
+        report = client.pose_report(args.frame, _ref(client, args), args.at, wait=args.wait)
         if args.format == "json":
             print(json_lines(report))
             return
-        unit = client.stats()["length_unit"]
-    _print_pose(report, pose_lines, unit, num)
+        _print_pose(report, client.stats()["length_unit"])
 
 
-def _print_pose(report: dict[str, Any], pose_lines: Callable[[ft.Transform, str], list[str]], unit: str,
-                num: Callable[[float, int], str]) -> None:
+def _print_pose(report: dict[str, Any], unit: str) -> None:
     when = f" at t={num(report['stamp'], 15)} s" if report.get("stamp") is not None else ""
     print(f"{report['frame']} in {report['relative_to']}{when}    (path: {' -> '.join(report['path'])})")
     dq = report["dual_quaternion"]
@@ -58,28 +76,27 @@ def _print_pose(report: dict[str, Any], pose_lines: Callable[[ft.Transform, str]
 
 
 def _cmd_echo(args: argparse.Namespace) -> int:
-    from ._cli import _num, _pose_lines
-
     shown, last, told = 0, None, ""
     with _client(args) as client:
         unit = client.stats()["length_unit"]
+        ref = _ref(client, args)
         with client.mirror() as mirror:
             while True:
                 seq = mirror.seq
-                check = mirror.can_transform(args.frame, relative_to=args.ref)
+                check = mirror.can_transform(args.frame, relative_to=ref)
                 if check.never:
                     raise check.error
                 if not check and check.reason != told:
                     print(f"frametree: waiting: {check.reason}", file=sys.stderr, flush=True)
                     told = check.reason
                 elif check:
-                    report = ft.pose_report(mirror.tree(), args.frame, relative_to=args.ref)
+                    report = ft.pose_report(mirror.tree(), args.frame, relative_to=ref)
                     if args.rate is not None or report["dual_quaternion"] != last:
                         last = report["dual_quaternion"]
                         if args.format == "json":
                             print(json.dumps(report), flush=True)
                         else:
-                            _print_pose(report, _pose_lines, unit, _num)
+                            _print_pose(report, unit)
                             print(flush=True)
                         shown += 1
                         if shown == args.count:
@@ -137,11 +154,17 @@ def _count(text: str) -> int:
     return int(text)
 
 
+def add_url(p: argparse.ArgumentParser) -> None:
+    """``where``'s ``--url URL`` and ``--wait S`` (``_cli_query`` adds them)."""
+    p.add_argument("--url", metavar="URL", help="ask a running service instead of reading a scene file")
+    p.add_argument("--wait", type=float, metavar="S", help="with --url, wait up to S seconds for the data to arrive")
+
+
 def add_commands(sub: Any) -> None:
     """Register ``echo`` and ``monitor`` on the CLI's subparsers."""
     p = sub.add_parser("echo", help="follow a running service and print FRAME's pose each time it changes")
     p.add_argument("frame", metavar="FRAME")
-    p.add_argument("--in", dest="ref", required=True, metavar="REF", help="the frame to express it in")
+    add_in(p)
     p.add_argument("--url", required=True, metavar="URL", help="the service, e.g. http://127.0.0.1:8000")
     p.add_argument("--rate", type=_positive, metavar="HZ", help="print at this rate instead of on each change")
     p.add_argument("--count", type=_count, metavar="N", help="stop after N poses (default: until Ctrl-C)")

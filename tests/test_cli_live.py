@@ -107,5 +107,8 @@ def test_where_asks_a_running_service(service, tmp_path) -> None:
         c.add_samples(c.sample_list("arm", ft.Transform.from_translation([[0, 0, 1], [0, 0, 2]]), [1.0, 2.0]))
     out, _ = waiting.communicate(timeout=60)
     assert json.loads(out)["translation"] == [0.0, 0.0, 1.5]
-    neither = subprocess.run([*CLI, "where", "prop", "--in", "scene"], capture_output=True, text=True, timeout=60)
-    assert neither.returncode == 2 and "give --scene FILE, or --url URL" in neither.stderr
+    both = subprocess.run([*CLI, "where", "prop", "--url", service.url, "--scene", str(service.scene)],
+                          capture_output=True, text=True, timeout=60)
+    assert both.returncode == 2 and "give no --scene or --joint with it" in both.stderr
+    rooted = subprocess.run([*CLI, "where", "prop", "--url", service.url], capture_output=True, text=True, timeout=60)
+    assert rooted.stdout == by_url.stdout  # --in: the frame's root by default, as on a file
