@@ -1,4 +1,5 @@
-"""``frametree serve``: the HTTP service over a scene file, optionally bridged to a zenoh bus.
+"""``frametree serve``: the HTTP service over a scene file, optionally bridged to a zenoh bus
+and to a ROS 2 domain (``--ros2``, in ``_cli_ros2``).
 
 A scene file that does not exist yet is started empty. The address is tried before
 anything else, so a port in use or an unknown host is one line, and the service's URLs
@@ -18,6 +19,7 @@ from typing import Any
 
 import frametree as ft
 from frametree._cli_args import add_scene
+from frametree._cli_ros2 import add_serve_options, serve_bridge
 
 __all__ = ["ServeError", "add_command"]
 
@@ -71,12 +73,20 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     print(f"serving {args.scene}: {where}", flush=True)
     sys.stdout.flush()
     try:
+        ros2 = serve_bridge(args, token)  # (--ros2: once the service answers)
+    except BaseException:
+        if bus is not None:
+            bus.close()
+        raise
+    try:
         ft.serve(args.scene, host=args.host, port=args.port, token=token, token_reads=args.token_reads,
                  allow_hosts=args.allow_host, history=args.history, jump_back=args.jump_back, bus=bus)
     except SystemExit as exc:  # uvicorn exits when it cannot bind; it has said why on stderr
         if exc.code not in (None, 0):
             raise ServeError(f"could not listen on {args.host}:{args.port} (the reason is above)") from None
     finally:
+        if ros2 is not None:
+            ros2.close()
         if bus is not None:
             bus.close()
     return 0
@@ -143,4 +153,5 @@ def add_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-a
                    help="zenoh endpoint of a peer to connect to (repeatable); with any endpoint, no multicast")
     p.add_argument("--zenoh-config", metavar="FILE", help="a zenoh configuration file (JSON5)")
     p.add_argument("--zenoh-scene", metavar="NAME", help="the bus scene name in key expressions (default: default)")
+    add_serve_options(p)
     p.set_defaults(run=_cmd_serve)
