@@ -21,13 +21,14 @@ from ._errors import (
     SceneChangedError,
     SceneError,
     TransformError,
+    TransformTimeoutError,
     UnknownFrameError,
 )
 from ._scene import SCENE_VERSION, load_scene, loads_scene
 from ._names import MAX_NAME_LENGTH, name_problem as frame_name_problem
 from ._report import pose_report, transform_report
 from ._transform import Transform
-from ._graph import JOINT_TYPES, FrameTree, Joint, Mimic
+from ._graph import JOINT_TYPES, FrameTree, Joint, Mimic, TransformCheck
 
 __version__ = "0.1.0"
 
@@ -41,6 +42,7 @@ _FORMATS = ("load_gltf", "save_gltf", "dumps_gltf", "TfSample", "read_tf_json", 
             "dumps_tf_json", "save_tf_json", "load_tf_frames", "tree_from_tf", "read_rosbag", "load_rosbag",
             "load_urdf", "dumps_urdf", "save_urdf")
 _LAZY = {"serve": "._service", "create_app": "._service", "Client": "._client", "Mirror": "._mirror",
+         "AsyncClient": "._async_client", "MessageFilter": "._filter", "Stamped": "._filter",
          "Bus": "._bus", "BusMirror": "._busmirror", "Ros2Mirror": "._ros2", "Ros2Publisher": "._ros2",
          "plot_frames": "._plot",
          **dict.fromkeys(_FORMATS, "._formats"), **dict.fromkeys(_SCENE, "._scene")}
@@ -49,9 +51,11 @@ _LAZY = {"serve": "._service", "create_app": "._service", "Client": "._client", 
 __getattr__ = lazy_getattr(__name__, _LAZY)
 
 if TYPE_CHECKING:  # the names above, for type checkers and the API reference (never run)
+    from ._async_client import AsyncClient
     from ._bus import Bus
     from ._busmirror import BusMirror
     from ._client import Client
+    from ._filter import MessageFilter, Stamped
     from ._formats import (TfSample, dumps_gltf, dumps_tf_json, dumps_urdf, load_gltf, load_rosbag,
                            load_tf_frames, load_tf_json, load_urdf, read_rosbag, read_tf_json, save_gltf,
                            save_tf_json, save_urdf, tree_from_tf)
@@ -70,6 +74,7 @@ __all__ = [
     "FrameTree",
     "Joint",
     "Mimic",
+    "TransformCheck",
     "JOINT_TYPES",
     "FrameTreeError",
     "TransformError",
@@ -79,6 +84,7 @@ __all__ = [
     "CycleError",
     "FrameHasChildrenError",
     "ExtrapolationError",
+    "TransformTimeoutError",
     "SceneChangedError",
     "SceneError",
     "FormatError",
@@ -100,6 +106,9 @@ __all__ = [
     "serve",
     "create_app",
     "Client",
+    "AsyncClient",
+    "MessageFilter",
+    "Stamped",
     "Mirror",
     "Bus",
     "BusMirror",

@@ -20,6 +20,7 @@ import frametree as ft
 from frametree._cli_args import SCENE_ENV, SCENE_HERE, Parser, UsageError, add_at, add_in, add_scene, settle
 from frametree._cli_edit import add_commands as _add_edit_commands
 from frametree._cli_formats import add_commands as _add_format_commands
+from frametree._cli_live import add_commands as _add_live_commands
 from frametree._cli_ros2 import add_command as _add_ros2_command
 from frametree._cli_query import add_commands as _add_query_commands
 from frametree._cli_serve import ServeError
@@ -164,6 +165,7 @@ def _parser() -> argparse.ArgumentParser:
 
     _add_serve_command(sub)
     _add_format_commands(sub)  # import, export
+    _add_live_commands(sub)  # echo, monitor
     p = sub.add_parser("completion", help="print a shell completion script (bash, zsh or fish)", description=(
         "Print the completion script of SHELL: commands, flags, their choices and the frame names of "
         "the scene on the line. bash: eval \"$(frametree completion bash)\" in ~/.bashrc; zsh: the same "

@@ -116,7 +116,8 @@ def settle(args: argparse.Namespace) -> None:
         command, frame = str(spelling).split()[0], " FRAME" if args.legacy_frame and args.frame else ""
         old = f"{command} FILE{frame}"
         usage_note(f"'{old}' is the old spelling; write '{command}{frame} --scene FILE'")
-    if "scene" in args and args.scene is None and not (getattr(args, "files", None) or getattr(args, "file", None)):
+    if "scene" in args and args.scene is None and not (getattr(args, "files", None) or getattr(args, "file", None)
+                                                       or getattr(args, "url", None)):  # (where --url: no file)
         args.scene = default_scene(create=getattr(args, "creates", False))
 
 

@@ -13,6 +13,7 @@ import numpy as np
 
 import frametree as ft
 from frametree._cli_args import UsageError, add_at, add_in, add_joints, add_scene, add_units, joint_positions
+from frametree import _cli_live as _live
 from frametree._cli_text import json_lines, num, pose_lines, short_poses
 
 __all__ = ["add_commands"]
@@ -38,6 +39,9 @@ def _with_joints(args: argparse.Namespace) -> ft.FrameTree:
 
 
 def _cmd_where(args: argparse.Namespace) -> int:
+    if args.url is not None:
+        _live.where(args)
+        return 0
     tree = _with_joints(args)
     ref = args.ref if args.ref is not None else _root_of(tree, args.frame)
     if args.format == "json":
@@ -250,6 +254,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     add_at(p)
     add_joints(p, "for this query only")
     add_units(p, "of --joint angles")
+    _live.add_url(p)
     p.set_defaults(run=_cmd_where)
 
     p = sub.add_parser("check", help="validate scene files; print every problem found (on stdout)",

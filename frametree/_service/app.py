@@ -23,11 +23,12 @@ import frametree as ft
 from . import watcher
 from .auth import Guard
 from .errors import install_error_handlers
-from .events import Broker
 from .gate import LOOPBACK_HOSTS, Gate, allowed_names
+from .waiting import WaitingBroker
 from .joints import make_joints_router
 from .routes import MAX_BODY_BYTES, Context, make_router
 from .samples import HISTORY_SECONDS, LiveFrames, make_samples_router
+from .stats import make_stats_router
 from .store import LiveScene
 from .viewer import make_viewer_router
 
@@ -120,7 +121,7 @@ def create_app(scene: Any, *, token: str | None = None, token_reads: bool = Fals
     guard = Guard(token, token_reads=token_reads)
     if isinstance(scene, (str, os.PathLike)):
         scene = ft.SceneFile.open(scene)
-    broker = Broker()
+    broker = WaitingBroker(lambda: ctx.store.tree if ctx.store is not None else None)  # (answers wait=)
     ctx = Context(guard=guard, broker=broker, max_body_bytes=max_body_bytes)
 
     @asynccontextmanager
@@ -151,6 +152,7 @@ def create_app(scene: Any, *, token: str | None = None, token_reads: bool = Fals
     app.include_router(make_joints_router(ctx))
     app.include_router(make_viewer_router(ctx))
     app.include_router(make_samples_router(ctx, live))
+    app.include_router(make_stats_router(ctx, live))
 
     @app.get("/openapi.json", include_in_schema=False,
              dependencies=[Depends(guard.read)] if guard.token_reads else [])

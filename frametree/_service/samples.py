@@ -62,6 +62,7 @@ from .. import _packed
 from .errors import ERROR_SCHEMA, HTTPProblem
 from .events import RAW_FRAMES, SampleFrames, joint_data
 from .routes import JSON, BigJSON, Context, _angle_unit, _object, _string, check_name, media_type, parse_json, read_body
+from .waiting import WAIT_HELP, answerable
 
 __all__ = ["LiveFrames", "make_samples_router", "off_the_loop", "HISTORY_SECONDS", "MAX_SAMPLES",
            "SAMPLE_BODY_BYTES", "MAX_POSES", "INLINE_POSES", "BIG_READS"]
@@ -475,7 +476,8 @@ def make_samples_router(ctx: Context, live: LiveFrames) -> APIRouter:
 
     @router.post("/samples", dependencies=[Depends(ctx.guard.write)], responses=errors,
                  summary="declare live frames and add a batch of samples, all or nothing (in memory only)")
-    async def post_samples(request: Request) -> JSON:
+    async def post_samples(request: Request, source: str | None = Query(
+            None, max_length=200, description="who publishes these samples (GET /stats, frametree monitor)")) -> JSON:
         store = ctx.live()
         raw = await read_body(request, SAMPLE_BODY_BYTES, also=_packed.MEDIA_TYPE)
         if media_type(request) == _packed.MEDIA_TYPE and len(raw) <= INLINE_BYTES:
@@ -484,7 +486,12 @@ def make_samples_router(ctx: Context, live: LiveFrames) -> APIRouter:
             batch = await run_in_threadpool(_packed_request, raw)
         else:
             batch = await run_in_threadpool(_samples_request, raw, store.angle_unit, store.tree.length_unit)
-        ctx.broker.publish(live.ingest(store.tree, batch))
+        events = live.ingest(store.tree, batch)
+        if source:
+            for event in events:
+                if event.get("kind") == "samples":
+                    event["publisher"] = source
+        ctx.broker.publish(events)
         return JSON({"accepted": len(batch.stamps), "seq": ctx.broker.seq})
 
     @router.delete("/samples", dependencies=[Depends(ctx.guard.write)], responses=errors,
@@ -499,9 +506,10 @@ def make_samples_router(ctx: Context, live: LiveFrames) -> APIRouter:
 
     @router.post("/poses", dependencies=reads, responses=errors,
                  summary="many frames' poses in relative_to, each at one time or a list of times")
-    async def poses(request: Request) -> JSON:
+    async def poses(request: Request, wait: float | None = Query(None, description=WAIT_HELP)) -> JSON:
         raw = await read_body(request, ctx.max_body_bytes)
         frames, relative_to, at = await run_in_threadpool(_poses_request, raw)
+        await answerable(ctx.broker, lambda: ctx.live().tree, frames, relative_to, at, wait)  # (with wait=)
         count = len(frames) * (len(at) if isinstance(at, np.ndarray) else 1)
 
         def answer(tree: ft.FrameTree, _: Any = None) -> list[tuple[str, np.ndarray]]:
