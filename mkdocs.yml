@@ -78,10 +78,12 @@ nav:
       - Pictures and the viewer: guides/pictures.md
       - The service: guides/service.md
       - Streams and the bus: guides/streams.md
+      - Waiting for a pose: guides/waiting.md
       - ROS 2 over Zenoh: guides/ros2.md
   - Reference:
       - Scene files: scene-files.md
       - Command line: cli.md
       - Library API: api.md
   - Benchmarks: benchmarks.md
+  - Developing frametree: development.md
   - Changelog: changelog.md
