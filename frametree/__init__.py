@@ -27,7 +27,7 @@ from ._scene import SCENE_VERSION, load_scene, loads_scene
 from ._names import MAX_NAME_LENGTH, name_problem as frame_name_problem
 from ._report import pose_report, transform_report
 from ._transform import Transform
-from ._graph import JOINT_TYPES, FrameTree, Joint, Mimic
+from ._graph import JOINT_TYPES, FrameTree, Joint, Mimic, Twist
 
 __version__ = "0.1.0"
 
@@ -70,6 +70,7 @@ __all__ = [
     "Joint",
     "Mimic",
     "JOINT_TYPES",
+    "Twist",
     "FrameTreeError",
     "TransformError",
     "UnknownFrameError",

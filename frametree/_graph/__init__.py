@@ -6,5 +6,6 @@ a dynamic frame's edge; ``joints`` the joints whose positions move an edge; ``ti
 
 from .joints import JOINT_TYPES, Joint, Mimic
 from .tree import FrameTree
+from .velocity import Twist
 
-__all__ = ["FrameTree", "Joint", "Mimic", "JOINT_TYPES"]
+__all__ = ["FrameTree", "Joint", "Mimic", "JOINT_TYPES", "Twist"]

@@ -48,6 +48,7 @@ from .history import EdgeHistory
 from .joints import Joint, JointFrames, JointTable
 from .moving import MovingFrames
 from .structure import Structure
+from .velocity import Velocities
 
 if TYPE_CHECKING:
     import networkx as nx
@@ -72,7 +73,7 @@ def _check_name(name: Any) -> str:
     return name
 
 
-class FrameTree(MovingFrames, JointFrames):
+class FrameTree(MovingFrames, JointFrames, Velocities):
     """Named frames joined by rigid transforms.
 
     Each frame but a root has one parent; its edge stores ``tf_parent_child``, the
