@@ -27,7 +27,7 @@ import copy
 import difflib
 from array import array
 from collections.abc import Iterable, Iterator, Mapping, Sequence
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal, overload
 
 import numpy as np
 
@@ -48,7 +48,9 @@ from .history import EdgeHistory
 from .joints import Joint, JointFrames, JointTable
 from .moving import MovingFrames
 from .structure import Structure
+from .covariance import Covariances, UncertainPose
 from .velocity import Velocities
+from .walk import sides
 
 if TYPE_CHECKING:
     import networkx as nx
@@ -73,7 +75,7 @@ def _check_name(name: Any) -> str:
     return name
 
 
-class FrameTree(MovingFrames, JointFrames, Velocities):
+class FrameTree(MovingFrames, JointFrames, Velocities, Covariances):
     """Named frames joined by rigid transforms.
 
     Each frame but a root has one parent; its edge stores ``tf_parent_child``, the
@@ -125,6 +127,7 @@ class FrameTree(MovingFrames, JointFrames, Velocities):
         self._anchor = array("q")  # the nearest root or dynamic frame at or above each frame
         self._dynamic: dict[int, EdgeHistory] = {}  # slot -> history, for dynamic frames
         self._joints = JointTable()  # joints, their origins and names, for joint frames
+        self._covariance: dict[int, np.ndarray] = {}  # slot -> 6x6 covariance of its edge, where given
         self._stamp = array("q")  # version at which the frame's own record last changed
         self._wstamp = array("q")  # version at which its cached root pose was known good
         self._local = np.zeros((0, 8))
@@ -182,7 +185,8 @@ class FrameTree(MovingFrames, JointFrames, Velocities):
     # ------------------------------------------------------------------ building
     def add_frame(self, name: str, parent: str | None = None, transform: Transform | None = None,
                   *, metadata: Mapping[str, Any] | None = None, stamp: Any = None,
-                  interpolation: str | None = None, joint: Joint | None = None) -> None:
+                  interpolation: str | None = None, joint: Joint | None = None,
+                  covariance: Any = None) -> None:
         """Add ``name`` under ``parent`` (a root when ``None``) with edge ``tf_parent_name``.
 
         With ``joint`` the edge is ``transform * motion(position)``: ``transform`` is the
@@ -192,6 +196,10 @@ class FrameTree(MovingFrames, JointFrames, Velocities):
         history of stamped samples, ``transform`` at ``stamp`` the first (a stack of
         transforms with an array of stamps gives many; no ``transform`` and no ``stamp``,
         none yet). ``interpolation`` is ``"linear"`` (default), ``"sclerp"`` or ``"step"``.
+
+        ``covariance`` (6×6, see ``UncertainPose`` for its convention) is the uncertainty of
+        the edge; a joint frame's is its origin's. Not with ``stamp``: covariances are kept
+        per edge, not per sample.
 
         Raises
         ------
@@ -205,6 +213,7 @@ class FrameTree(MovingFrames, JointFrames, Velocities):
             raise DuplicateFrameError(name)
         metadata = _clean_metadata(metadata, name)
         pid = _ROOT if parent is None else self._id(parent)
+        cov = self._keep_covariance(-1, name, covariance, stamp)
         dynamic = stamp is not None or interpolation is not None
         if joint is not None:
             joint = self._checked_joint(name, joint, None, pid, dynamic)
@@ -232,6 +241,8 @@ class FrameTree(MovingFrames, JointFrames, Velocities):
         self._local[i] = dq
         if dynamic:
             self._dynamic[i] = history
+        if cov is not None:
+            self._covariance[i] = cov
         if joint is not None:
             self._store_joint(i, joint, dq)
         self._set_anchor(i)
@@ -257,15 +268,19 @@ class FrameTree(MovingFrames, JointFrames, Velocities):
                 _check_name(name)
         return build.from_frames(cls, names, parents, transforms, metadata, length_unit)
 
-    def set_transform(self, name: str, transform: Transform, *, stamp: Any = None) -> None:
+    def set_transform(self, name: str, transform: Transform, *, stamp: Any = None, covariance: Any = None) -> None:
         """Replace the edge ``tf_parent_name``: where ``name`` sits in its parent.
 
         A joint frame's ``transform`` is its joint's origin (the edge is then
         ``transform * motion(position)``). A dynamic frame takes samples instead: ``transform`` at ``stamp`` seconds (or a
         stack at an array of stamps), in any order; a sample at a stamp already held
         replaces it. A stamp on a static frame, or none on a dynamic one, is refused.
+
+        ``covariance`` (6×6, see ``UncertainPose``) is the new edge's uncertainty; without
+        it an unstamped write leaves the edge exact. Not with ``stamp``.
         """
         i = self._id(name)
+        cov = self._keep_covariance(i, name, covariance, stamp)
         history = self._dynamic.get(i)
         if i in self._joints and history is not None:  # a moving joint: its origin does not move
             if stamp is not None:
@@ -293,6 +308,9 @@ class FrameTree(MovingFrames, JointFrames, Velocities):
             self._set_joint_origin(i, dq)
         else:
             self._local[i] = dq
+        self._covariance.pop(i, None)
+        if cov is not None:
+            self._covariance[i] = cov
         self._stamp[i] = self._bump()
 
     def set_metadata(self, name: str, metadata: Mapping[str, Any] | None) -> None:
@@ -346,6 +364,8 @@ class FrameTree(MovingFrames, JointFrames, Velocities):
                 new_dq = _IDENTITY
             else:
                 new_dq = self._local[i].copy()
+        if keep == "pose" or new_parent is None or old == _ROOT:  # a new edge: the old one's covariance is not its
+            self._covariance.pop(i, None)
         if old != _ROOT:
             self._graph.remove_edge(self._names[old], name)
         if new_parent is not None:
@@ -401,6 +421,7 @@ class FrameTree(MovingFrames, JointFrames, Velocities):
             self._free.append(k)
             self._dynamic.pop(k, None)
             self._joints.drop(k)
+            self._covariance.pop(k, None)
             self._removed.pop(frame, None)  # keep the record in version order
             self._removed[frame] = version
         self._graph.remove_subtree(name, parent_name, doomed[1:])
@@ -417,6 +438,7 @@ class FrameTree(MovingFrames, JointFrames, Velocities):
             setattr(other, name, array("q", getattr(self, name)))
         other._dynamic = {k: history.copy() for k, history in self._dynamic.items()}
         other._joints = self._joints.copy()
+        other._covariance = {k: cov.copy() for k, cov in self._covariance.items()}
         other._local = self._local.copy()
         other._world = self._world.copy()
         other._free = list(self._free)
@@ -527,8 +549,16 @@ class FrameTree(MovingFrames, JointFrames, Velocities):
             wstamp[k] = version
         return world[i]
 
+    @overload
     def pose(self, frame: str, *, relative_to: str, at: Any = None, source_at: Any = None,
-             fixed: str | None = None) -> Transform:
+             fixed: str | None = None, covariance: Literal[False] = False) -> Transform: ...
+
+    @overload
+    def pose(self, frame: str, *, relative_to: str, at: Any = None, source_at: Any = None,
+             fixed: str | None = None, covariance: Literal[True, "first", "fourth"]) -> UncertainPose: ...
+
+    def pose(self, frame: str, *, relative_to: str, at: Any = None, source_at: Any = None,
+             fixed: str | None = None, covariance: bool | str = False) -> Transform | UncertainPose:
         """``tf_ref_frame``: the pose of ``frame`` expressed in ``relative_to``.
 
         Its translation is where ``frame``'s origin is in ``relative_to``'s
@@ -544,6 +574,12 @@ class FrameTree(MovingFrames, JointFrames, Velocities):
         source_at, fixed : optional
             tf2's time travel: where ``frame`` was at ``source_at``, carried through
             frame ``fixed`` (taken as not moving) into ``relative_to`` at ``at``.
+        covariance : {False, True, "first", "fourth"}
+            With ``True`` (or ``"first"``) an ``UncertainPose``: the pose and its 6×6
+            covariance (``(N, 6, 6)`` at N times), the edges' covariances (see
+            ``add_frame``) compounded and inverted along the path, the edges taken as
+            independent, to first order; ``"fourth"`` adds Barfoot & Furgale's fourth-order
+            terms. Not with ``fixed``.
 
         Raises
         ------
@@ -554,6 +590,10 @@ class FrameTree(MovingFrames, JointFrames, Velocities):
         ExtrapolationError
             A dynamic edge on the path has no data at the time asked for.
         """
+        if covariance is not False:
+            if fixed is not None or source_at is not None:
+                raise FrameTreeError("covariance: not with tf2's time travel (fixed=, source_at=)")
+            return self._uncertain_pose(frame, relative_to, at, covariance)
         try:  # the hot path: a few µs, so no helper calls when caches are fresh
             i, r = self._index[frame], self._index[relative_to]
         except (KeyError, TypeError):
@@ -574,16 +614,8 @@ class FrameTree(MovingFrames, JointFrames, Velocities):
         i, r = self._id(frame), self._id(relative_to)
         if self._root[i] != self._root[r]:
             raise NoPathError(frame, relative_to, (self._names[self._root[i]], self._names[self._root[r]]))
-        up, down = [i], [r]
-        depth, parent = self._depth, self._parent
-        while depth[up[-1]] > depth[down[-1]]:
-            up.append(parent[up[-1]])
-        while depth[down[-1]] > depth[up[-1]]:
-            down.append(parent[down[-1]])
-        while up[-1] != down[-1]:
-            up.append(parent[up[-1]])
-            down.append(parent[down[-1]])
-        ids = down + up[-2::-1]
+        c, below_i, below_r = sides(self, i, r)
+        ids = [*below_r[::-1], c, *below_i]
         return [self._names[k] for k in ids]
 
     def _level_order(self) -> list[np.ndarray]:

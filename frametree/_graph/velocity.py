@@ -35,7 +35,8 @@ from .. import _quaternion as q
 from .._interpolate import bracket
 from .history import EdgeHistory
 from .jointhistory import JointHistory
-from .timed import _edges, _times, times_of
+from .timed import times_of
+from .walk import edge_at, times_on
 
 if TYPE_CHECKING:
     from .tree import FrameTree
@@ -109,42 +110,21 @@ def _down(tree: FrameTree, chain: list[int], times: np.ndarray) -> tuple[np.ndar
     ``chain`` lists frames top-down, each the child of the one before.
     """
     n = len(times)
-    rot = np.broadcast_to(np.eye(3), (n, 3, 3))
+    rot: np.ndarray = np.broadcast_to(np.eye(3), (n, 3, 3))
     pos, omega, vel = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
     for x in chain:
         history = tree._dynamic.get(x)
-        if history is None:
-            edge = np.broadcast_to(tree._local[x], (n, 8))
-            w_e = v_e = None
-        else:
-            edge = np.ascontiguousarray(history.values(times).T)
-            if isinstance(history, JointHistory):
-                w_e, v_e = _joint_twist(history, times)
-            else:
-                w_e, v_e = _edge_twist(history, times, edge)
+        edge = edge_at(tree, x, times)
         arm = np.einsum("nij,nj->ni", rot, q.dq_translation(edge))
-        if w_e is not None:
-            vel = vel + np.cross(omega, arm) + np.einsum("nij,nj->ni", rot, v_e)
+        vel = vel + np.cross(omega, arm)
+        if history is not None:  # a moving edge adds its own twist, turned into the top's axes
+            w_e, v_e = (_joint_twist(history, times) if isinstance(history, JointHistory)
+                        else _edge_twist(history, times, edge))
+            vel = vel + np.einsum("nij,nj->ni", rot, v_e)
             omega = omega + np.einsum("nij,nj->ni", rot, w_e)
-        else:
-            vel = vel + np.cross(omega, arm)
         pos = pos + arm
         rot = rot @ q.quat_to_matrix(edge[:, :4])
     return rot, pos, omega, vel
-
-
-def _sides(tree: FrameTree, i: int, r: int) -> tuple[list[int], list[int]]:
-    """The frames below the common ancestor of ``i`` and ``r`` down to each, top-down."""
-    up, down = [i], [r]
-    depth, parent = tree._depth, tree._parent
-    while depth[up[-1]] > depth[down[-1]]:
-        up.append(parent[up[-1]])
-    while depth[down[-1]] > depth[up[-1]]:
-        down.append(parent[down[-1]])
-    while up[-1] != down[-1]:
-        up.append(parent[up[-1]])
-        down.append(parent[down[-1]])
-    return up[-2::-1], down[-2::-1]
 
 
 class Velocities:
@@ -186,13 +166,7 @@ class Velocities:
         tree: Any = self
         i, r = tree._id(frame), tree._id(relative_to)
         e = r if expressed_in is None else tree._id(expressed_in)
-        side_i, side_r = _sides(tree, i, r) if tree._root[i] == tree._root[r] else ([], [])
-        names = tree._names
-        _edges(tree, [i], r, [names[i]], names[r])  # no path: NoPathError, as pose raises it
-        moving = [d for d in (*side_i, *side_r) if d in tree._dynamic]
-        times, single = _times(tree, moving, at, "at")
-        if times is None:  # a static path: it does not move
-            times = np.zeros(1)
+        side_i, side_r, times, single = times_on(tree, i, r, at)
         rot_i, pos_i, w_i, v_i = _down(tree, side_i, times)
         rot_r, pos_r, w_r, v_r = _down(tree, side_r, times)
         back = np.swapaxes(rot_r, 1, 2)

@@ -1,0 +1,114 @@
+"""Covariances of edges, and poses with their covariance propagated along the path.
+
+``Covariances`` is the mixin half of ``FrameTree`` that keeps, per frame, an optional 6×6
+covariance of its edge ``tf_parent_frame`` (``_covariance``, by slot) and answers
+``pose(..., covariance=True)``. The convention and the algebra are ``_uncertainty``'s:
+``T = exp(ξ) T̄`` with ``ξ = (ω, v)`` in the parent's axes (pytransform3d's global
+perturbation). Edges are taken as independent. A joint frame's covariance is its
+origin's, which under a left perturbation is also its edge's at every position.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from .. import _quaternion as q
+from .. import _uncertainty as u
+from .._errors import FrameTreeError
+from .._transform import Transform
+from .common import _IDENTITY
+from .walk import edge_at, times_on
+
+__all__ = ["Covariances", "UncertainPose"]
+
+
+class UncertainPose(NamedTuple):
+    """A pose and its 6×6 covariance, from ``pose(..., covariance=True)``.
+
+    ``covariance`` is of ``ξ = (ω, v)`` (rotation first, then translation, exponential
+    coordinates) in a left perturbation ``T = exp(ξ) T̄`` of ``pose``: the uncertainty in
+    the axes of the frame the pose is relative to, as pytransform3d's ``uncertainty``
+    module writes it. ``(6, 6)`` at one time, ``(N, 6, 6)`` at N.
+    """
+
+    pose: Transform
+    covariance: np.ndarray
+
+
+def checked_covariance(value: Any, frame: str) -> np.ndarray:
+    """``value`` as a symmetric positive semi-definite 6×6 float array, else ``FrameTreeError``."""
+    try:
+        cov = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        cov = np.zeros(0)
+    if cov.shape != (6, 6) or not np.all(np.isfinite(cov)):
+        raise FrameTreeError(f"frame {frame!r}: covariance: expected a 6x6 array of finite numbers, "
+                             f"got {'shape ' + str(cov.shape) if cov.size else repr(value)}")
+    scale = max(1.0, float(np.abs(cov).max()))
+    if not np.allclose(cov, cov.T, rtol=0.0, atol=1e-9 * scale):
+        raise FrameTreeError(f"frame {frame!r}: covariance: expected a symmetric matrix, got one that is not")
+    cov = 0.5 * (cov + cov.T)
+    lowest = float(np.linalg.eigvalsh(cov)[0])
+    if lowest < -1e-9 * scale:
+        raise FrameTreeError(f"frame {frame!r}: covariance: expected a positive semi-definite matrix, "
+                             f"got one with eigenvalue {lowest!r}")
+    return cov
+
+
+class Covariances:
+    """Edge covariances and the poses that carry them."""
+
+    _covariance: dict[int, np.ndarray]
+
+    def _keep_covariance(self, i: int, name: str, covariance: Any, stamp: Any) -> np.ndarray | None:
+        """The checked covariance a write gives frame slot ``i`` (``None``: none), before anything changes."""
+        if covariance is None:
+            return None
+        if stamp is not None:
+            raise FrameTreeError(f"frame {name!r}: covariance: a stamped sample cannot carry one (covariances "
+                                 "are kept per edge, not per sample); give it on a static frame, without stamp=")
+        return checked_covariance(covariance, name)
+
+    def covariance(self, frame: str) -> np.ndarray | None:
+        """The 6×6 covariance of ``frame``'s edge (see ``UncertainPose``), ``None`` when it has none.
+
+        Set with ``add_frame(..., covariance=)`` or ``set_transform(..., covariance=)``; a
+        ``set_transform`` without one leaves the edge without, and ``reparent`` with
+        ``keep="pose"`` (a new edge) drops it.
+        """
+        tree: Any = self
+        cov = self._covariance.get(tree._id(frame))
+        return None if cov is None else cov.copy()
+
+    def _uncertain_pose(self, frame: str, relative_to: str, at: Any, order: Any) -> UncertainPose:
+        """``pose(frame, relative_to=..., at=..., covariance=order)``."""
+        tree: Any = self
+        if order is True:
+            order = "first"
+        if order not in u.ORDERS:
+            raise FrameTreeError(f"covariance: expected True, 'first' or 'fourth', got {order!r}")
+        i, r = tree._id(frame), tree._id(relative_to)
+        side_i, side_r, times, single = times_on(tree, i, r, at)
+        mean_i, cov_i = self._down(side_i, times, order)
+        mean_r, cov_r = self._down(side_r, times, order)
+        _, cov = u.compound(*u.invert(mean_r, cov_r), mean_i, cov_i, order)
+        pose = tree.pose(frame, relative_to=relative_to, at=at)
+        return UncertainPose(pose, cov[0] if single else cov)
+
+    def _down(self, chain: list[int], times: np.ndarray, order: str) -> tuple[np.ndarray, np.ndarray]:
+        """The mean ``(N, 8)`` and covariance ``(N, 6, 6)`` of the chain's last frame in the frame
+        above its first (frames top-down), compounding edge by edge."""
+        tree: Any = self
+        n = len(times)
+        mean = np.tile(_IDENTITY, (n, 1))
+        cov = np.zeros((n, 6, 6))
+        for x in chain:
+            edge = edge_at(tree, x, times)
+            own = self._covariance.get(x)
+            if own is None:  # an exact edge adds nothing, at any order
+                mean = q.dqmul(mean, edge)
+            else:
+                mean, cov = u.compound(mean, cov, edge, np.broadcast_to(own, (n, 6, 6)), order)
+        return mean, cov
