@@ -29,6 +29,8 @@ from frametree import (
     SceneFile,
     TfSample,
     Transform,
+    Twist,
+    UncertainPose,
 )
 
 Array = NDArray[np.float64]
@@ -120,6 +122,18 @@ def bus() -> bool:
         with peer.mirror() as mirror:
             follower: BusMirror = mirror
             return follower.wait_for("base", timeout=5)
+
+
+def velocities_and_covariances(tree: FrameTree) -> tuple[Array, Array, dict[str, float], Transform, Array]:
+    twist: Twist = tree.velocity("hand", relative_to="base", at=1.0, expressed_in="hand")
+    speeds: dict[str, float] = tree.joint_velocities(at=1.0)
+    tree.set_transform("hand", Transform.identity(), covariance=np.eye(6) * 1e-4)
+    uncertain: UncertainPose = tree.pose("hand", relative_to="base", covariance=True)
+    fourth: UncertainPose = tree.pose("hand", relative_to="base", covariance="fourth")
+    plain: Transform = tree.pose("hand", relative_to="base", covariance=False)
+    edge: Array | None = tree.covariance("hand")
+    assert edge is not None and plain.single and fourth.pose.single
+    return twist.linear, twist.angular, speeds, uncertain.pose, uncertain.covariance
 
 
 def errors(tree: FrameTree) -> str:
