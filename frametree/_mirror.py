@@ -161,6 +161,17 @@ class Mirror:
         with self._lock:
             return self._tree.transform_points(points, from_frame, to_frame, at=at)
 
+    def velocity(self, frame: str, *, relative_to: str, at: Any = None,
+                 expressed_in: str | None = None) -> ft.Twist:
+        """``FrameTree.velocity`` on the mirrored tree."""
+        with self._lock:
+            return self._tree.velocity(frame, relative_to=relative_to, at=at, expressed_in=expressed_in)
+
+    def joint_velocities(self, *, at: Any = None) -> dict[str, Any]:
+        """``FrameTree.joint_velocities`` on the mirrored tree."""
+        with self._lock:
+            return self._tree.joint_velocities(at=at)
+
     def latest_time(self, frame: str, *, relative_to: str) -> float | None:
         """``FrameTree.latest_time`` on the mirrored tree."""
         with self._lock:
