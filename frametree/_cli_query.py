@@ -13,7 +13,7 @@ import numpy as np
 
 import frametree as ft
 from frametree._cli_args import UsageError, add_at, add_in, add_joints, add_scene, add_units, joint_positions
-from frametree._cli_text import json_lines, num, pose_lines, short_poses
+from frametree._cli_text import json_lines, num, pose_lines, short_poses, vec
 
 __all__ = ["add_commands"]
 
@@ -37,11 +37,33 @@ def _with_joints(args: argparse.Namespace) -> ft.FrameTree:
     return tree
 
 
+def _axes(args: argparse.Namespace, ref: str) -> str | None:
+    """The frame whose axes ``--velocity`` writes in (``--expressed-in``, else ``ref``); ``None`` without
+    ``--velocity``."""
+    if args.expressed_in is not None and not args.velocity:
+        raise UsageError(f"--expressed-in {args.expressed_in}: expected --velocity with it (it names the axes "
+                         "the velocity is written in), got no --velocity")
+    return (args.expressed_in or ref) if args.velocity else None
+
+
+def _velocity_lines(twist: ft.Twist, frame: str, ref: str, axes: str, unit: str) -> list[str]:
+    """``where --velocity``'s text: what the twist is of, then its two vectors."""
+    return [f"velocity        of {frame}'s origin, measured in {ref}, in {axes}'s axes",
+            f"  linear        {vec(twist.linear)} {unit}/s",
+            f"  angular       {vec(twist.angular)} rad/s"]
+
+
 def _cmd_where(args: argparse.Namespace) -> int:
     tree = _with_joints(args)
     ref = args.ref if args.ref is not None else _root_of(tree, args.frame)
+    axes = _axes(args, ref)
+    twist = None if axes is None else tree.velocity(args.frame, relative_to=ref, at=args.at, expressed_in=axes)
     if args.format == "json":
-        print(json_lines(ft.pose_report(tree, args.frame, relative_to=ref, at=args.at)))
+        report = ft.pose_report(tree, args.frame, relative_to=ref, at=args.at)
+        if twist is not None:
+            report["velocity"] = {"measured_in": ref, "expressed_in": axes, "linear": twist.linear.tolist(),
+                                  "angular": twist.angular.tolist()}
+        print(json_lines(report))
         return 0
     tf = tree.pose(args.frame, relative_to=ref, at=args.at)
     path = tree.path(args.frame, relative_to=ref)
@@ -51,6 +73,9 @@ def _cmd_where(args: argparse.Namespace) -> int:
     print(f"{args.frame} in {ref}{when}    (path: {' -> '.join(path)}{moved})")
     for line in pose_lines(tf, tree.length_unit):
         print(line)
+    if twist is not None and axes is not None:
+        for line in _velocity_lines(twist, args.frame, ref, axes, tree.length_unit):
+            print(line)
     return 0
 
 
@@ -213,27 +238,34 @@ def _sample_times(tree: ft.FrameTree, args: argparse.Namespace, ref: str) -> np.
 def _cmd_sample(args: argparse.Namespace) -> int:
     tree = _with_joints(args)
     ref = args.ref if args.ref is not None else _root_of(tree, args.frame)
+    axes = _axes(args, ref)
     times = _sample_times(tree, args, ref)
     poses = tree.pose(args.frame, relative_to=ref, at=times)
+    twist = None if axes is None else tree.velocity(args.frame, relative_to=ref, at=times, expressed_in=axes)
     if args.format == "json":
         rows = []
-        for t, tf in zip(times, poses):  # one sample a line
+        for k, (t, tf) in enumerate(zip(times, poses)):  # one sample a line
             report = {"stamp": float(t), **ft.transform_report(tf)}
             del report["matrix"]
+            if twist is not None:
+                report["linear"], report["angular"] = twist.linear[k].tolist(), twist.angular[k].tolist()
             rows.append("    " + json.dumps(report))
-        print("{\n" + f'  "frame": {json.dumps(args.frame)},\n  "relative_to": {json.dumps(ref)},\n'
+        axes_line = "" if axes is None else f'  "expressed_in": {json.dumps(axes)},\n'
+        print("{\n" + f'  "frame": {json.dumps(args.frame)},\n  "relative_to": {json.dumps(ref)},\n' + axes_line
               + '  "samples": [\n' + ",\n".join(rows) + "\n  ]\n}")
     elif args.format == "csv":
-        print("t,x,y,z,qw,qx,qy,qz")
-        for t, xyz, wxyz in zip(times, poses.translation, poses.rotation):
-            print(",".join(repr(float(v)) for v in (t, *xyz, *wxyz)))
+        print("t,x,y,z,qw,qx,qy,qz" + ("" if twist is None else ",vx,vy,vz,wx,wy,wz"))
+        rates = np.zeros((len(times), 0)) if twist is None else np.hstack([twist.linear, twist.angular])
+        for t, xyz, wxyz, rate in zip(times, poses.translation, poses.rotation, rates):
+            print(",".join(repr(float(v)) for v in (t, *xyz, *wxyz, *rate)))
     else:
         every = f"every {num(args.step, 15)} s" if args.step is not None else f"at its {len(times)} keyframe time(s)"
         print(f"{args.frame} in {ref}, t from {num(times[0], 15)} to {num(times[-1], 15)} s {every} "
               f"({tree.length_unit})")
         width = max(len(num(t, 15)) for t in times)
-        for t, text in zip(times, short_poses(poses)):
-            print(f"t={num(t, 15):<{width}}  {text}")
+        for k, (t, text) in enumerate(zip(times, short_poses(poses))):
+            moving = "" if twist is None else f"  v={vec(twist.linear[k])} w={vec(twist.angular[k])} rad/s"
+            print(f"t={num(t, 15):<{width}}  {text}{moving}")
     return 0
 
 
@@ -250,6 +282,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     add_at(p)
     add_joints(p, "for this query only")
     add_units(p, "of --joint angles")
+    _add_velocity(p)
     p.set_defaults(run=_cmd_where)
 
     p = sub.add_parser("check", help="validate scene files; print every problem found (on stdout)",
@@ -280,4 +313,14 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p.add_argument("--format", choices=("text", "csv", "json"), default="text", help="what it prints (default: text)")
     add_joints(p, "with these (static) joint positions")
     add_units(p, "of --joint angles")
+    _add_velocity(p)
     p.set_defaults(run=_cmd_sample)
+
+
+def _add_velocity(p: argparse.ArgumentParser) -> None:
+    """``--velocity`` and ``--expressed-in E``."""
+    p.add_argument("--velocity", action="store_true",
+                   help="also FRAME's velocity measured in REF: its origin's linear velocity (length units/s) and "
+                        "its angular velocity (rad/s), from the interpolation itself")
+    p.add_argument("--expressed-in", dest="expressed_in", metavar="FRAME",
+                   help="with --velocity: the frame whose axes the velocity is written in (default: REF)")
