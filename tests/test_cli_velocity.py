@@ -69,4 +69,4 @@ def test_expressed_in_needs_velocity_and_a_known_frame() -> None:
     assert proc.returncode == 2 and proc.stdout == ""
     assert "--expressed-in cup: expected --velocity with it" in proc.stderr and "Traceback" not in proc.stderr
     proc = run("sample", "cup", "--in", "room", "--velocity", "--expressed-in", "cupp")
-    assert proc.returncode != 0 and "unknown frame 'cupp'" in proc.stderr and "Traceback" not in proc.stderr
+    assert proc.returncode == 4 and "unknown frame 'cupp'" in proc.stderr and "Traceback" not in proc.stderr
