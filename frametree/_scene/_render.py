@@ -53,6 +53,7 @@ import numpy as np
 from ruamel.yaml import YAML
 from ruamel.yaml.representer import SafeRepresenter
 
+from .._errors import FrameTreeError
 from .._transform import Transform
 from .._graph import FrameTree, Joint
 from ._models import SCENE_VERSION
@@ -206,7 +207,15 @@ def keyframes_of(tree: FrameTree, name: str) -> Keyframes | None:
 
 
 def render_tree_frame(tree: FrameTree, name: str, **layout: Any) -> str:
-    """Frame ``name`` of ``tree`` in the canonical form (``layout``: ``render_frame``'s keywords)."""
+    """Frame ``name`` of ``tree`` in the canonical form (``layout``: ``render_frame``'s keywords).
+
+    A frame whose edge carries a covariance is refused (``FrameTreeError``): scene files hold
+    none yet, and writing the pose alone would lose it.
+    """
+    if tree.covariance(name) is not None:
+        raise FrameTreeError(f"frame {name!r}: its edge carries a covariance, which a scene file cannot hold yet; "
+                             f"drop it first (tree.set_transform({name!r}, tree.joint_origin({name!r}))) "
+                             "to write the pose alone")
     return render_frame(name, tree.parent(name), tree.joint_origin(name), tree.metadata(name),
                         keyframes=keyframes_of(tree, name), joint=tree.joint(name), **layout)
 
