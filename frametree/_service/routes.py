@@ -365,6 +365,26 @@ def make_router(ctx: Context, frame_schema: dict[str, Any] | None = None) -> API
             raise HTTPProblem(422, "invalid_request", f"at: expected a finite time in seconds, got {at!r}")
         return JSON(ft.pose_report(ctx.live().tree, frame, relative_to=relative_to, at=at))
 
+    @router.get("/velocity", dependencies=reads, responses=_errors(401, 404, 409, 422),
+                summary="the velocity of frame measured in relative_to (its origin's linear velocity, its angular "
+                        "velocity), as `frametree where --velocity --format json`")
+    async def velocity(frame: str = Query(..., description="the frame whose velocity is asked"),
+                       relative_to: str = Query(..., description="the frame it is measured in"),
+                       expressed_in: str | None = Query(None, description="the frame whose axes the vectors are "
+                                                        "written in (default: relative_to)"),
+                       at: float | None = Query(None, description="the time, in seconds (default: the latest "
+                                                "time every moving frame on the path has data for)")) -> JSON:
+        for name in (frame, relative_to, *([expressed_in] if expressed_in is not None else [])):
+            check_name(name)
+        if at is not None and not math.isfinite(at):
+            raise HTTPProblem(422, "invalid_request", f"at: expected a finite time in seconds, got {at!r}")
+        tree = ctx.live().tree
+        twist = tree.velocity(frame, relative_to=relative_to, at=at, expressed_in=expressed_in)
+        stamp = at if at is not None else tree.latest_time(frame, relative_to=relative_to)
+        return JSON({"frame": frame, "relative_to": relative_to, "expressed_in": expressed_in or relative_to,
+                     **({} if stamp is None else {"stamp": stamp}),
+                     "linear": twist.linear.tolist(), "angular": twist.angular.tolist()})
+
     @router.post("/transform", dependencies=reads, responses=_errors(400, 401, 404, 409, 413, 422),
                  openapi_extra={"requestBody": {"required": True, "content": {"application/json": {"schema": {
                      "type": "object", "required": ["points", "from_frame", "to_frame"],
