@@ -27,7 +27,7 @@ from ._scene import SCENE_VERSION, load_scene, loads_scene
 from ._names import MAX_NAME_LENGTH, name_problem as frame_name_problem
 from ._report import pose_report, transform_report
 from ._transform import Transform
-from ._graph import JOINT_TYPES, FrameTree, Joint, Mimic, Twist, UncertainPose
+from ._graph import JOINT_TYPES, FrameTree, Joint, Mimic, Twist, UncertainPose, pose_fusion
 
 __version__ = "0.1.0"
 
@@ -72,6 +72,7 @@ __all__ = [
     "JOINT_TYPES",
     "Twist",
     "UncertainPose",
+    "pose_fusion",
     "FrameTreeError",
     "TransformError",
     "UnknownFrameError",

@@ -16,7 +16,9 @@ With the adjoint ``Ad_T = [[R, 0], [[t]× R, R]]`` (``T exp(ξ) T⁻¹ = exp(Ad_
 * product, independent factors: ``T₁T₂ = exp(ξ₁) exp(Ad_{T̄₁} ξ₂) T̄₁T̄₂``, so to first order
   ``Σ = Σ₁ + Ad_{T̄₁} Σ₂ Ad_{T̄₁}ᵀ``; ``fourth`` adds Barfoot & Furgale's fourth-order terms
   (their eq. 55-57, as ``concat_globally_uncertain_transforms`` does);
-* inverse: ``T⁻¹ = exp(−Ad_{T̄⁻¹} ξ) T̄⁻¹`` exactly, so ``Σ' = Ad_{T̄⁻¹} Σ Ad_{T̄⁻¹}ᵀ``.
+* inverse: ``T⁻¹ = exp(−Ad_{T̄⁻¹} ξ) T̄⁻¹`` exactly, so ``Σ' = Ad_{T̄⁻¹} Σ Ad_{T̄⁻¹}ᵀ``;
+* fusion of K estimates of one pose: Gauss-Newton on ``Σₖ ½ eₖᵀ Σₖ⁻¹ eₖ`` with
+  ``eₖ = log(T T̄ₖ⁻¹)``, through SE(3)'s inverse left Jacobian (Barfoot & Furgale, sec. IV).
 
 Every function takes stacks: dual quaternions ``(..., 8)``, covariances ``(..., 6, 6)``.
 """
@@ -27,7 +29,7 @@ import numpy as np
 
 from . import _quaternion as q
 
-__all__ = ["adjoint", "compound", "invert", "ORDERS"]
+__all__ = ["adjoint", "compound", "fuse", "invert", "ORDERS"]
 
 #: How far a product's covariance is expanded: ``"first"`` (Σ₁ + Ad Σ₂ Adᵀ) or ``"fourth"``.
 ORDERS = ("first", "fourth")
@@ -114,3 +116,56 @@ def _fourth_order(cov1: np.ndarray, cov2: np.ndarray) -> np.ndarray:
     a1, a2 = a_of(c1), a_of(c2)
     terms = (a1 @ c2 + c2 @ t(a1, -1, -2) + a2 @ c1 + c1 @ t(a2, -1, -2)) / 12.0 + big_b / 4.0
     return _swap(terms)
+
+
+def _series(phi2: np.ndarray, small: np.ndarray, direct, terms: tuple[float, ...]) -> np.ndarray:
+    """``direct(φ)`` where φ² ≥ 0.01, else its series ``Σ terms[k] φ²ᵏ`` (no cancellation)."""
+    phi = np.sqrt(np.where(small, 1.0, phi2))
+    series = sum(c * phi2**k for k, c in enumerate(terms))
+    return np.where(small, series, direct(phi))
+
+
+def left_jacobian_inv(xi: np.ndarray) -> np.ndarray:
+    """SE(3)'s inverse left Jacobian (..., 6, 6) at ``ξ = (ω, v)`` (..., 6), in the ``(ω, v)`` order.
+
+    ``[[J⁻¹, 0], [−J⁻¹ Q J⁻¹, J⁻¹]]`` with SO(3)'s ``J⁻¹ = 1 − ½ ω^ + k ω^ω^``,
+    ``k = (1 − (θ/2) cot(θ/2))/θ²``, and Barfoot & Furgale's ``Q(v, ω)`` (their eq. 102).
+    """
+    w, v = xi[..., :3], xi[..., 3:]
+    phi2 = np.sum(w * w, axis=-1)
+    small = phi2 < 0.01
+    k = _series(phi2, small, lambda t: (1.0 - 0.5 * t / np.tan(0.5 * t)) / t**2, (1 / 12, 1 / 720, 1 / 30240))
+    c1 = _series(phi2, small, lambda t: (t - np.sin(t)) / t**3, (1 / 6, -1 / 120, 1 / 5040, -1 / 362880))
+    c2 = _series(phi2, small, lambda t: (t**2 / 2 + np.cos(t) - 1) / t**4,
+                 (1 / 24, -1 / 720, 1 / 40320, -1 / 3628800))
+    c3 = _series(phi2, small, lambda t: (t - np.sin(t) - t**3 / 6) / t**5,
+                 (-1 / 120, 1 / 5040, -1 / 362880, 1 / 39916800))
+    W, V = _skew(w), _skew(v)
+    WV, VW, WW = W @ V, V @ W, W @ W
+    WVW = WV @ W
+    m = (lambda c: c[..., None, None])
+    q_mat = (0.5 * V + m(c1) * (WV + VW + WVW) + m(c2) * (WW @ V + VW @ W - 3 * WVW)
+             + m(0.5 * (c2 + 3 * c3)) * (WVW @ W + W @ WVW))
+    j_inv = np.eye(3) - 0.5 * W + m(k) * WW
+    out = np.zeros(xi.shape[:-1] + (6, 6))
+    out[..., :3, :3] = j_inv
+    out[..., 3:, 3:] = j_inv
+    out[..., 3:, :3] = -j_inv @ q_mat @ j_inv
+    return out
+
+
+def fuse(dqs: np.ndarray, covs: np.ndarray, iterations: int = 50) -> tuple[np.ndarray, np.ndarray]:
+    """``(T̄, Σ)``: the fusion of K independent estimates ``dqs`` (K, 8) with covariances (K, 6, 6)."""
+    info = np.linalg.inv(covs)
+    mean = dqs[0]
+    lhs = np.zeros((6, 6))
+    for _ in range(iterations):
+        err = q.se3_log(q.dqmul(mean[None], q.dqconj(dqs)))
+        j_inv = left_jacobian_inv(err)
+        jt_info = np.swapaxes(j_inv, -1, -2) @ info
+        lhs = np.sum(jt_info @ j_inv, axis=0)
+        step = np.linalg.solve(-lhs, np.sum(jt_info @ err[..., None], axis=0)[:, 0])
+        mean = q.dq_normalize(q.dqmul(q.se3_exp(step), mean))
+        if np.max(np.abs(step)) < 1e-13:
+            break
+    return mean, np.linalg.inv(lhs)

@@ -243,3 +243,29 @@ def test_a_scene_file_does_not_lose_a_covariance_silently(tmp_path) -> None:
     tree.set_transform("arm", tree.joint_origin("arm"))  # as the message says: the pose alone
     ft.save_scene(tree, path)
     assert ft.load_scene(path).pose("arm", relative_to="world") == tree.pose("arm", relative_to="world")
+
+
+def test_pose_fusion_matches_pytransform3d() -> None:
+    from pytransform3d.uncertainty import pose_fusion as pt_fusion
+
+    from frametree import pose_fusion
+
+    rng = np.random.default_rng(11)
+    base = random_edge(rng)
+    for k in (2, 3, 6):
+        estimates = Transform.concatenate([Transform.exp(rng.normal(size=6) * 0.3) * base for _ in range(k)])
+        covs = np.array([random_cov(rng, 0.1, 0.2) for _ in range(k)])
+        mean, cov, _ = pt_fusion(estimates.as_matrix(), covs)
+        fused = pose_fusion(estimates, covs)
+        assert isinstance(fused, UncertainPose)
+        np.testing.assert_allclose(fused.pose.as_matrix(), mean, atol=1e-10)
+        np.testing.assert_allclose(fused.covariance, cov, atol=1e-12, rtol=1e-8)
+    # two equal estimates: the same pose, half the covariance
+    one = random_cov(rng)
+    twice = pose_fusion(Transform.concatenate([base, base]), [one, one])
+    np.testing.assert_allclose(twice.pose.as_matrix(), base.as_matrix(), atol=1e-12)
+    np.testing.assert_allclose(twice.covariance, one / 2, atol=1e-15)
+    with pytest.raises(FrameTreeError, match=r"covariances\[1\]: expected a positive definite matrix"):
+        pose_fusion(Transform.concatenate([base, base]), [one, np.zeros((6, 6))])
+    with pytest.raises(FrameTreeError, match="expected 2 6x6 matrices, one per pose, got shape"):
+        pose_fusion(Transform.concatenate([base, base]), [one])

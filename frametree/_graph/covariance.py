@@ -21,7 +21,7 @@ from .._transform import Transform
 from .common import _IDENTITY
 from .walk import edge_at, times_on
 
-__all__ = ["Covariances", "UncertainPose"]
+__all__ = ["Covariances", "UncertainPose", "pose_fusion"]
 
 
 class UncertainPose(NamedTuple):
@@ -55,6 +55,40 @@ def checked_covariance(value: Any, frame: str) -> np.ndarray:
         raise FrameTreeError(f"frame {frame!r}: covariance: expected a positive semi-definite matrix, "
                              f"got one with eigenvalue {lowest!r}")
     return cov
+
+
+def pose_fusion(poses: Transform, covariances: Any) -> UncertainPose:
+    """The one pose that K independent estimates of it, each with its covariance, agree on best.
+
+    Barfoot & Furgale's fusion (as pytransform3d's ``pose_fusion``): Gauss-Newton on
+    ``Σₖ ½ eₖᵀ Σₖ⁻¹ eₖ``, ``eₖ = log(T T̄ₖ⁻¹)``, in ``UncertainPose``'s convention.
+
+    Parameters
+    ----------
+    poses : Transform
+        A stack of K estimates of the same pose (relative to the same frame).
+    covariances : array, shape (K, 6, 6)
+        Their covariances, positive definite (fusion weighs each by its inverse).
+
+    Returns
+    -------
+    UncertainPose
+        The fused pose and its covariance.
+    """
+    if not isinstance(poses, Transform) or poses.single:
+        raise FrameTreeError(f"pose_fusion: poses: expected a stack of K transforms, got "
+                             f"{'one transform' if isinstance(poses, Transform) else type(poses).__name__}")
+    covs = np.asarray(covariances, dtype=float) if np.ndim(covariances) == 3 else None
+    if covs is None or len(covs) != len(poses):
+        raise FrameTreeError(f"pose_fusion: covariances: expected {len(poses)} 6x6 matrices, one per pose, got "
+                             f"shape {np.shape(covariances)}")
+    checked = np.array([checked_covariance(c, f"estimate {k}") for k, c in enumerate(covs)])
+    for k, c in enumerate(checked):
+        if np.linalg.eigvalsh(c)[0] <= 1e-300:
+            raise FrameTreeError(f"pose_fusion: covariances[{k}]: expected a positive definite matrix (fusion "
+                                 "weighs each estimate by its inverse), got a singular one")
+    mean, cov = u.fuse(poses._dq, checked)
+    return UncertainPose(Transform._wrap(mean), cov)
 
 
 class Covariances:

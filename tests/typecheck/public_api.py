@@ -132,6 +132,8 @@ def velocities_and_covariances(tree: FrameTree) -> tuple[Array, Array, dict[str,
     fourth: UncertainPose = tree.pose("hand", relative_to="base", covariance="fourth")
     plain: Transform = tree.pose("hand", relative_to="base", covariance=False)
     edge: Array | None = tree.covariance("hand")
+    fused: UncertainPose = frametree.pose_fusion(Transform.identity(2), np.stack([np.eye(6), np.eye(6)]))
+    assert fused.pose.single
     assert edge is not None and plain.single and fourth.pose.single
     return twist.linear, twist.angular, speeds, uncertain.pose, uncertain.covariance
 
