@@ -4,8 +4,8 @@ The grammar every command shares and the exit codes are written once, in ``HELP`
 top-level ``--help``); the codes are mapped in ``main``, and only there. ``_parser()``
 builds the whole parser (the docs' CLI reference is generated from it). The commands
 live in ``_cli_query`` (where, check, tree, sample), ``_cli_edit`` (init, set, rm),
-``_cli_formats`` (import, export), ``_cli_serve`` and ``_cli_complete``; graph, schema
-and plot are here.
+``_cli_formats`` (import, export), ``_cli_serve``, ``_cli_ros2`` (ros2-frames, ros2-echo) and
+``_cli_complete``; graph, schema and plot are here.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ import frametree as ft
 from frametree._cli_args import SCENE_ENV, SCENE_HERE, Parser, UsageError, add_at, add_in, add_scene, settle
 from frametree._cli_edit import add_commands as _add_edit_commands
 from frametree._cli_formats import add_commands as _add_format_commands
+from frametree._cli_ros2 import add_command as _add_ros2_command
 from frametree._cli_query import add_commands as _add_query_commands
 from frametree._cli_serve import ServeError
 from frametree._cli_serve import add_command as _add_serve_command
@@ -170,6 +171,8 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("shell", choices=("bash", "zsh", "fish"))
     p.set_defaults(run=_cmd_completion)
+
+    _add_ros2_command(sub)  # ros2-frames, ros2-echo
     return parser
 
 

@@ -8,6 +8,7 @@ import time
 import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
+from quick import examples
 
 import frametree
 from frametree import load_scene, loads_scene
@@ -310,7 +311,7 @@ def _document(draw_names, bodies):
     return "\n".join(lines) + "\n"
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(st.data())
 def test_fast_path_accepts_exactly_what_the_slow_path_accepts(data):
     n = data.draw(st.integers(1, 5))
@@ -385,7 +386,7 @@ def test_deep_nesting_is_a_located_problem_not_a_crash(tmp_path, body):
     typo.write_text("frametree: 1\nframes:\n  a: {parnt: b}\n")
     run = _check_in_subprocess(deep)
     assert run.returncode == _check_in_subprocess(typo).returncode != 0  # the scene-file code, not -11 / 139
-    (line,) = run.stderr.splitlines()
+    (line,) = run.stdout.splitlines()  # check: findings on stdout
     assert line.startswith(f"{deep}:") and "nested too deeply: expected at most 200 levels" in line
     file_line, column = line[len(str(deep)) + 1:].split(":")[:2]
     assert int(file_line) in (4, 5) and int(column) > 1
@@ -460,7 +461,7 @@ def _refused_iff_too_deep(text: str, exact: int) -> None:
         assert exact <= MAX_NESTING or _c_depth(text) <= MAX_NESTING
 
 
-@settings(max_examples=80, deadline=None)
+@settings(max_examples=examples(80), deadline=None)
 @given(st.lists(st.sampled_from(_PIECES), max_size=60), st.integers(150, 260))
 @example(pieces=["{", ": "], depth=198)  # the pure parser goes to 201, libyaml stops at a syntax error
 def test_the_nesting_bound_never_lets_a_deeper_text_through(pieces, depth):
@@ -555,7 +556,7 @@ def _block_texts(draw):
     return "".join(parts) + "\n", depth
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(_block_texts())
 def test_the_nesting_bound_holds_for_block_collections(drawn):
     text, depth = drawn

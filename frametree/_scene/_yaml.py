@@ -6,7 +6,11 @@ strings, ``1e3`` is a float.
 * ``read_text`` reads a file (refusing it past ``max_bytes``) and decodes UTF-8.
 * ``compose_fast`` / ``construct`` are the happy path: ruamel's C parser
   (``YAML(typ="safe", pure=False)``) composes nodes, its safe constructor builds data;
-  text nested too deeply for it is refused first (``_nesting``).
+  text nested too deeply for it is refused first (``_nesting``), and so are the
+  characters YAML 1.2 reads otherwise (``_strict``). A text the C parser refuses is
+  composed by ruamel's pure-Python parser if it is YAML 1.2 (``_strict``: the C parser
+  is older). ``check_grammar`` then refuses, at its place, what YAML 1.2 refuses and
+  the C parser takes.
 * ``load_located`` is the error path: it composes the same nodes and converts them
   itself, recording the line and column of every key and value, reporting every
   duplicate key (not just the first) and refusing alias expansion past a limit
@@ -21,7 +25,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ruamel.yaml import YAML
+from ruamel.yaml.constructor import ConstructorError
 from ruamel.yaml.error import MarkedYAMLError, YAMLError
+from ruamel.yaml.reader import ReaderError
 from ruamel.yaml.nodes import MappingNode, ScalarNode, SequenceNode
 from ruamel.yaml.resolver import VersionedResolver
 
@@ -29,6 +35,8 @@ from .._errors import Problem
 from .._names import name_problem
 from ._nesting import NestingError, check_nesting
 from ._problems import bad_name, show
+from ._strict import (NON_SPECIFIC, YAML12Error, c_reads_anchors, check_characters, check_grammar, check_readings,
+                      pure_yaml)
 from ._text import DEFAULT_MAX_ALIAS_NODES, DEFAULT_MAX_BYTES, read_text
 
 _MAP_TAG = "tag:yaml.org,2002:map"
@@ -40,7 +48,9 @@ __all__ = [
     "DEFAULT_MAX_BYTES",
     "AliasLimitError",
     "Located",
+    "YAML12Error",
     "alias_excess",
+    "check_grammar",
     "compose_fast",
     "construct",
     "load_located",
@@ -86,13 +96,42 @@ def new_yaml() -> YAML:
 
 
 def compose_fast(text: str) -> tuple[YAML, Any]:
-    """Compose ``text`` into nodes with the C parser (raises ruamel's errors as they come).
+    """Compose ``text`` into nodes with the C parser, or with the pure-Python one where
+    the C parser refuses YAML 1.2 (raises ruamel's errors, or ``YAML12Error``).
 
-    Text nested too deeply for the C parser's stack raises ``NestingError`` first.
+    Text nested too deeply for the C parser's stack raises ``NestingError`` first, and
+    characters YAML 1.2 reads otherwise (``_strict.check_characters``) ``YAML12Error``.
+    Where the C parser and YAML 1.2 (``check_grammar``, asked only of a text with no
+    aliases to spell out) both refuse, or both ruamel parsers, the C parser's error is raised.
     """
     check_nesting(text)
-    yaml = new_yaml()
-    return yaml, yaml.compose(text)
+    check_characters(text)
+    refused: YAMLError | None = None
+    if c_reads_anchors(text):
+        yaml = new_yaml()
+        try:
+            node = yaml.compose(text)
+        except ReaderError:  # a character YAML forbids, in any version
+            raise
+        except YAMLError as exc:
+            refused = exc
+        else:
+            check_readings(text, node, composed_by_pure=False)
+            return yaml, node
+        if "*" not in text:
+            try:
+                check_grammar(text)
+            except YAML12Error:
+                raise refused from None  # YAML 1.2 refuses it too: the C parser's word (it names tabs)
+    yaml = pure_yaml(_Resolver)
+    try:
+        node = yaml.compose(text)
+    except YAMLError:
+        if refused is None:
+            raise
+        raise refused from None
+    check_readings(text, node, composed_by_pure=True)
+    return yaml, node
 
 
 def construct(yaml: YAML, node: Any) -> Any:
@@ -137,13 +176,16 @@ def alias_excess(data: Any, limit: int) -> int:
 
 
 def yaml_error_problem(exc: Exception, source: str, text: str | None = None) -> Problem:
-    """A ``Problem`` for a ruamel parse error, placed at its mark (``text`` names a tab there)."""
-    if isinstance(exc, MarkedYAMLError):
-        mark = exc.problem_mark or exc.context_mark
-        what = " ".join(x for x in (exc.context, exc.problem) if x)
-        what = " ".join(what.split())
-        line = mark.line + 1 if mark is not None else None
-        column = mark.column + 1 if mark is not None else None
+    """A ``Problem`` for a parse error (ruamel's, or ``YAML12Error``), placed at its mark
+    (``text`` names a tab there)."""
+    if isinstance(exc, (MarkedYAMLError, YAML12Error)):
+        if isinstance(exc, YAML12Error):
+            what, line, column = str(exc), exc.line, exc.column
+        else:
+            mark = exc.problem_mark or exc.context_mark
+            what = " ".join(" ".join(x for x in (exc.context, exc.problem) if x).split())
+            line = mark.line + 1 if mark is not None else None
+            column = mark.column + 1 if mark is not None else None
         if text is not None and line is not None and column is not None:
             lines = text.split("\n", line)
             if line <= len(lines) and lines[line - 1][column - 1:column] == "\t":
@@ -184,11 +226,26 @@ def _pos(node: Any) -> tuple[int, int]:
     return node.start_mark.line + 1, node.start_mark.column + 1
 
 
+_YAML_TAG = "tag:yaml.org,2002:"
+_STANDARD_TAGS = [_YAML_TAG + t for t in ("str", "int", "float", "bool", "null", "timestamp", "binary", "map",
+                                          "seq", "set", "omap", "pairs")]
+
+
+def _tag_text(tag: str | None) -> str:
+    """A tag as written: ``!!str`` for YAML's own, ``!<...>`` for other full ones."""
+    if tag is None:
+        return "(none)"
+    if tag.startswith(_YAML_TAG):
+        return "!!" + tag[len(_YAML_TAG):]
+    return tag if tag.startswith("!") else f"!<{tag}>"
+
+
 class _Converter:
     """Nodes to data, recording positions, duplicates and alias expansion."""
 
-    def __init__(self, yaml: YAML, source: str, limit: int, out: Located) -> None:
+    def __init__(self, yaml: YAML, source: str, limit: int, out: Located, text: str) -> None:
         self.constructor = yaml.constructor
+        self.text = text
         self.source = source
         self.limit = limit
         self.out = out
@@ -226,16 +283,34 @@ class _Converter:
             elif isinstance(node, SequenceNode) and node.tag == _SEQ_TAG:
                 items = [self.convert(child, path + (i,)) for i, child in enumerate(node.value)]
                 result = [v for v, _ in items], 1 + sum(s for _, s in items)
+            elif isinstance(node, ScalarNode) and self._non_specific(node):
+                result = node.value, 1  # '! 12' is the text '12' (YAML 1.2, 6.9.2): ruamel reads 12
+            elif node.tag not in self.constructor.yaml_constructors or node.tag is None:
+                self.problem(node, f"unknown tag {_tag_text(node.tag)}: expected no tag, or one of YAML's "
+                             f"{', '.join(map(_tag_text, _STANDARD_TAGS))}", path)
+                result = None, 1
             else:
                 try:
                     result = self.constructor.construct_object(node, deep=True), 1
                 except ValueError as exc:  # e.g. an integer past Python's 4300-digit limit
                     self.problem(node, f"cannot read this value ({str(exc).split(':')[0]})", path)
                     result = None, 1
+                except (KeyError, TypeError, IndexError):  # e.g. '!!bool maybe', '!!int' with no digits
+                    self.problem(node, f"cannot read this value: expected one that {_tag_text(node.tag)} takes, "
+                                 f"got {show(node.value)}", path)
+                    result = None, 1
+                except ConstructorError as exc:  # e.g. !!binary that is not base64, !!set that is no mapping
+                    self.problem(node, f"cannot read this value: {' '.join(str(exc.problem).split())}", path)
+                    result = None, 1
         finally:
             self.active.discard(key)
         self.done[key] = result
         return result
+
+    def _non_specific(self, node: Any) -> bool:
+        """Whether scalar ``node`` is written with the non-specific tag ``!`` first."""
+        start = node.start_mark.index
+        return self.text[start:start + 1] == "!" and NON_SPECIFIC.match(self.text[start:start + 2]) is not None
 
     def mapping(self, node: Any, path: tuple[Any, ...]) -> tuple[dict[Any, Any], int]:
         out: dict[Any, Any] = {}
@@ -319,7 +394,7 @@ def load_located(text: str, source: str, max_alias_nodes: int = DEFAULT_MAX_ALIA
         return out
     try:
         yaml, node = compose_fast(text)
-    except YAMLError as exc:
+    except (YAMLError, YAML12Error) as exc:
         out.problems.append(yaml_error_problem(exc, source, text))
         return out
     except NestingError as exc:
@@ -332,7 +407,11 @@ def load_located(text: str, source: str, max_alias_nodes: int = DEFAULT_MAX_ALIA
         out.data = None
         return out
     try:
-        out.data, _ = _Converter(yaml, source, max_alias_nodes, out).convert(node, ())
+        out.data, _ = _Converter(yaml, source, max_alias_nodes, out, text).convert(node, ())
+        check_grammar(text)  # (once the aliases are known to stay within the limit)
+    except YAML12Error as exc:
+        out.data = None
+        out.problems.append(yaml_error_problem(exc, source, text))
     except AliasLimitError as exc:
         out.data = None
         out.problems.append(Problem(str(exc), file=source, line=exc.line, column=exc.column))
