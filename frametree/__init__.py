@@ -28,7 +28,7 @@ from ._scene import SCENE_VERSION, load_scene, loads_scene
 from ._names import MAX_NAME_LENGTH, name_problem as frame_name_problem
 from ._report import pose_report, transform_report
 from ._transform import Transform
-from ._graph import JOINT_TYPES, FrameTree, Joint, Mimic, TransformCheck
+from ._graph import JOINT_TYPES, FrameTree, Joint, Mimic, TransformCheck, Twist, UncertainPose, pose_fusion
 
 __version__ = "0.1.0"
 
@@ -76,6 +76,9 @@ __all__ = [
     "Mimic",
     "TransformCheck",
     "JOINT_TYPES",
+    "Twist",
+    "UncertainPose",
+    "pose_fusion",
     "FrameTreeError",
     "TransformError",
     "UnknownFrameError",

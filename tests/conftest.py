@@ -36,6 +36,10 @@ SLOW: dict[str, tuple[str, ...]] = {
         "test_rm_with_children_delete_says_how_many_went",
         "test_rm_refuses_with_children_then_deletes",
     ),
+    "test_cli_velocity.py": (
+        "test_where_velocity_text_and_json",
+        "test_sample_velocity_csv_and_json",
+    ),
     "test_concurrent_writers.py": ("*",),  # writers racing for seconds
     "test_mirror_joints.py": (
         "test_a_mirror_swings_the_long_way_as_the_service_does",
@@ -43,6 +47,7 @@ SLOW: dict[str, tuple[str, ...]] = {
         "test_static_joints_moved_or_edited_reach_the_mirror_as_joints",
         "test_a_moving_joints_event_has_the_mirror_read_the_snapshot",
     ),
+    "test_mirror_velocity.py": ("*",),  # a server
     "test_moving_batch.py": (
         "test_poses_at_many_times_are_one_stack_per_frame_matching_matrices",
     ),
@@ -122,10 +127,14 @@ SLOW: dict[str, tuple[str, ...]] = {
         "test_a_reader_that_never_reads_does_not_stall_writers",
         "test_serve_refuses_a_history_that_is_not_a_positive_time",
     ),
+    "test_service_velocity.py": ("*",),  # a server
     "test_tree_random.py": (
         "test_every_pair_of_a_random_tree_matches_the_matrix_oracle",
         "test_edits_deep_in_a_cached_subtree",
         "test_random_edits_keep_the_tree_and_the_oracle_in_agreement",
+    ),
+    "test_uncertainty.py": (
+        "test_pose_covariance_matches_monte_carlo",  # 10^5 poses drawn per chain
     ),
     "test_viewer.py": (
         "test_token_guards_the_snapshot_not_the_page",

@@ -8,5 +8,7 @@ a dynamic frame's edge; ``joints`` the joints whose positions move an edge; ``ti
 from .check import TransformCheck
 from .joints import JOINT_TYPES, Joint, Mimic
 from .tree import FrameTree
+from .covariance import UncertainPose, pose_fusion
+from .velocity import Twist
 
-__all__ = ["FrameTree", "TransformCheck", "Joint", "Mimic", "JOINT_TYPES"]
+__all__ = ["FrameTree", "TransformCheck", "Joint", "Mimic", "JOINT_TYPES", "Twist", "UncertainPose", "pose_fusion"]
