@@ -14,19 +14,20 @@ import sys
 
 import frametree as ft
 from frametree._cli_args import UsageError, add_scene
+from frametree._formats._kinds import SUFFIXES, kind_of
 
 __all__ = ["add_commands"]
 
 _IMPORTERS = {
     "gltf": lambda args: ft.load_gltf(args.file, root=args.root, animation=_animation(args.animation),
-                                      length_unit=args.length_unit, allow_outside=args.allow_outside),
-    "tf-json": lambda args: ft.load_tf_json(args.file, latest_only=args.latest),
-    "tf-frames": lambda args: ft.load_tf_frames(args.file),
-    "bag": lambda args: ft.load_rosbag(args.file, latest_only=args.latest),
-    "urdf": lambda args: ft.load_urdf(args.file, visuals=args.visuals),
+                                      length_unit=args.length_unit, allow_outside=args.allow_outside,
+                                      prefix=args.prefix),
+    "tf-json": lambda args: ft.load_tf_json(args.file, latest_only=args.latest, prefix=args.prefix),
+    "tf-frames": lambda args: ft.load_tf_frames(args.file, prefix=args.prefix),
+    "bag": lambda args: ft.load_rosbag(args.file, latest_only=args.latest, prefix=args.prefix),
+    "urdf": lambda args: ft.load_urdf(args.file, visuals=args.visuals, prefix=args.prefix),
 }
 _EXPORTERS = ("gltf", "tf-json", "urdf")
-_SUFFIXES = {".urdf": "urdf", ".gltf": "gltf", ".glb": "gltf", ".json": "tf-json", ".bag": "bag", ".db3": "bag", ".mcap": "bag"}
 
 
 def _animation(value: str | None) -> int | str | None:
@@ -41,9 +42,9 @@ def _animation(value: str | None) -> int | str | None:
 def _guess(path: str, given: str | None, allowed: set[str]) -> str:
     if given is not None:
         return given
-    kind = "bag" if os.path.isdir(path) else _SUFFIXES.get(os.path.splitext(path)[1].lower())
+    kind = kind_of(path)
     if kind not in allowed:
-        names = sorted(s for s, k in _SUFFIXES.items() if k in allowed)
+        names = sorted(s for s, k in SUFFIXES.items() if k in allowed)
         raise UsageError(f"{path}: cannot tell the format from the name: expected {', '.join(names)}"
                          + (" or a bag folder" if "bag" in allowed else "") + "; say which with --format")
     return kind
@@ -131,6 +132,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p.add_argument("--latest", action="store_true",
                    help="bag, tf-json: only the last transform of each edge (default: a frame sent at several "
                         "stamps on /tf moves, its scene frame holding every sample as keyframes)")
+    p.add_argument("--prefix", metavar="P", default="",
+                   help="put P before every frame and joint name (left/ gives left/base_link), to bring one "
+                        "robot in twice")
     p.add_argument("--force", action="store_true", help="replace SCENE if it exists")
     p.set_defaults(run=_cmd_import)
 

@@ -20,6 +20,7 @@ from .._errors import FormatError, MissingExtraError, Problem
 from .._graph import FrameTree
 from ._json import Checker
 from ._ros import Checked, TfSample, check_sample, samples_of, tree_from_tf
+from ._kinds import with_prefix
 
 __all__ = ["load_rosbag", "read_rosbag"]
 
@@ -102,10 +103,12 @@ def _checked(msg: Any, where: str, file: str) -> list[Checked]:
 
 
 def load_rosbag(path: str | os.PathLike[str], *, topics: Sequence[str] = _TF_TOPICS,
-                latest_only: bool = False) -> FrameTree:
+                latest_only: bool = False, prefix: str = "") -> FrameTree:
     """A tree of the transforms on ``topics`` in a bag (see ``read_rosbag`` and ``tree_from_tf``).
 
     A frame on ``/tf`` at several stamps moves, holding every sample; ``/tf_static``
     frames are static. ``latest_only=True`` keeps only the last transform of each edge.
+    ``prefix`` goes before every frame name.
     """
-    return tree_from_tf(read_rosbag(path, topics=topics), source=os.fspath(path), latest_only=latest_only)
+    return with_prefix(lambda: tree_from_tf(read_rosbag(path, topics=topics), source=os.fspath(path),
+                                            latest_only=latest_only), prefix)

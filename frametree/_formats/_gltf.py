@@ -51,6 +51,7 @@ from .._graph import FrameTree
 from . import _gltf_animation as animations
 from ._edges import LENGTH_UNITS, edges_of, from_xyzw, in_bulk, metres_per_unit, scale_lengths, scaled
 from ._json import Checker, parse_json, read_bytes, type_name
+from ._kinds import with_prefix
 
 __all__ = ["LENGTH_UNITS", "dumps_gltf", "load_gltf", "save_gltf"]
 
@@ -63,7 +64,7 @@ _DEFAULT_ROOT = "scene"
 
 def load_gltf(path: str | os.PathLike[str], *, root: str | None = None,
               animation: int | str | None = 0, length_unit: str | None = None,
-              allow_outside: bool = False) -> FrameTree:
+              allow_outside: bool = False, prefix: str = "") -> FrameTree:
     """Read a glTF 2.0 file's node hierarchy into a new ``FrameTree``.
 
     Parameters
@@ -86,6 +87,8 @@ def load_gltf(path: str | os.PathLike[str], *, root: str | None = None,
     allow_outside : bool
         Also read buffer files outside the glTF file's folder (a ``uri`` with ``../``, an
         absolute path, a link that leads out); refused by default, naming the ``uri``.
+    prefix : str
+        Put before every frame name (the root's too), to load one file twice.
 
     Raises
     ------
@@ -96,9 +99,13 @@ def load_gltf(path: str | os.PathLike[str], *, root: str | None = None,
         (``nodes[3] 'wheel': ...``).
     """
     file = os.fspath(path)
-    data = read_bytes(file)
-    text, binary = _glb_chunks(data, file) if data[:4] == _GLB_MAGIC else (data, None)
-    return _tree_of(parse_json(text, file), file, root, animation, binary, length_unit, allow_outside)
+
+    def tree_of() -> FrameTree:
+        data = read_bytes(file)
+        text, binary = _glb_chunks(data, file) if data[:4] == _GLB_MAGIC else (data, None)
+        return _tree_of(parse_json(text, file), file, root, animation, binary, length_unit, allow_outside)
+
+    return with_prefix(tree_of, prefix)
 
 
 def _glb_chunks(data: bytes, file: str) -> tuple[bytes, bytes | None]:

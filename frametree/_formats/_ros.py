@@ -34,6 +34,7 @@ from .._graph import FrameTree
 from .._names import MAX_NAME_LENGTH, name_problem
 from ._edges import Edge, edges_of, edges_of_samples, from_xyzw, in_bulk, metres_per_unit, pose_samples, scale_lengths
 from ._json import Checker, parse_json, read_bytes, type_name
+from ._kinds import with_prefix
 
 __all__ = ["TfSample", "dumps_tf_json", "load_tf_frames", "load_tf_json", "read_tf_json",
            "save_tf_json", "tree_from_tf"]
@@ -192,9 +193,11 @@ def read_tf_json(path: str | os.PathLike[str]) -> list[TfSample]:
     return samples_of(samples, file)
 
 
-def load_tf_json(path: str | os.PathLike[str], *, latest_only: bool = False) -> FrameTree:
-    """A tree of the transforms in a JSON file of ROS messages (see ``read_tf_json`` and ``tree_from_tf``)."""
-    return tree_from_tf(read_tf_json(path), source=os.fspath(path), latest_only=latest_only)
+def load_tf_json(path: str | os.PathLike[str], *, latest_only: bool = False, prefix: str = "") -> FrameTree:
+    """A tree of the transforms in a JSON file of ROS messages (see ``read_tf_json`` and ``tree_from_tf``);
+    ``prefix`` goes before every frame name."""
+    return with_prefix(lambda: tree_from_tf(read_tf_json(path), source=os.fspath(path), latest_only=latest_only),
+                       prefix)
 
 
 def tree_from_tf(samples: Iterable[TfSample], *, source: str | None = None,
@@ -357,7 +360,7 @@ _TEXT_FIELDS = ("parent", "broadcaster")
 _NUMBER_FIELDS = ("rate", "most_recent_transform", "oldest_transform", "transform_delay", "buffer_length")
 
 
-def load_tf_frames(path: str | os.PathLike[str]) -> FrameTree:
+def load_tf_frames(path: str | os.PathLike[str], *, prefix: str = "") -> FrameTree:
     """The frame hierarchy of tf2's ``allFramesAsYAML`` listing (``Buffer.all_frames_as_yaml()``).
 
     The listing names each frame's parent and, about its transforms, only
@@ -423,4 +426,4 @@ def load_tf_frames(path: str | os.PathLike[str]) -> FrameTree:
     tree = tree_from_tf(samples, source=file)
     for name, metadata in frames.items():
         tree.set_metadata(name, metadata)
-    return tree
+    return with_prefix(lambda: tree, prefix)

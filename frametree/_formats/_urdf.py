@@ -52,6 +52,7 @@ from .._scene._atomic import atomic_write
 from .._transform import Transform
 from ._edges import metres_per_unit, scale_lengths
 from ._json import read_bytes
+from ._kinds import with_prefix
 
 __all__ = ["dumps_urdf", "load_urdf", "save_urdf"]
 
@@ -165,7 +166,7 @@ class _Reader:
         return Transform.from_rpy(rpy, translation=xyz)
 
 
-def load_urdf(path: str | os.PathLike[str], *, visuals: bool = False) -> FrameTree:
+def load_urdf(path: str | os.PathLike[str], *, visuals: bool = False, prefix: str = "") -> FrameTree:
     """Read a URDF file's links and joints into a new ``FrameTree``.
 
     Parameters
@@ -174,6 +175,9 @@ def load_urdf(path: str | os.PathLike[str], *, visuals: bool = False) -> FrameTr
         The ``.urdf`` file (plain URDF: run xacro first).
     visuals : bool
         Also add each link's visual and collision origins as child frames.
+    prefix : str
+        Put before every frame and joint name (``"left/"`` gives ``left/base_link``), to
+        load one robot twice; it follows the frame-name rule.
 
     Raises
     ------
@@ -181,7 +185,7 @@ def load_urdf(path: str | os.PathLike[str], *, visuals: bool = False) -> FrameTr
         The file is not well-formed URDF; one ``Problem`` per place, each ``FILE:LINE``.
     """
     file = os.fspath(path)
-    return _tree_of(_parse_xml(read_bytes(file), file), file, visuals)
+    return with_prefix(lambda: _tree_of(_parse_xml(read_bytes(file), file), file, visuals), prefix)
 
 
 def _tree_of(robot: _Node, file: str, visuals: bool) -> FrameTree:

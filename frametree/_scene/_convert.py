@@ -147,14 +147,14 @@ def convert_keyframes(models: Sequence[FrameModel], angle_unit: str = "deg"
     return [(i, method, *got) for (i, method, _, _), got in zip(moving, turned)], []
 
 
-def _radians_per_unit(kind: str, angle_unit: str) -> float:
+def radians_per_unit(kind: str, angle_unit: str) -> float:
     """What a position of a ``kind`` joint in the file is worth in the tree's units (radians, lengths)."""
     return math.pi / 180 if angle_unit == "deg" and kind in ("revolute", "continuous") else 1.0
 
 
 def joint_of(model: JointModel, angle_unit: str = "deg") -> Joint:
     """The ``Joint`` a file's ``joint:`` describes, its angles turned to radians."""
-    scale = _radians_per_unit(model.type, angle_unit)
+    scale = radians_per_unit(model.type, angle_unit)
     mimic = model.mimic
     return Joint(model.type, axis=tuple(model.axis or (1.0, 0.0, 0.0)), position=model.position * scale,
                  limits=None if model.limits is None else (model.limits[0] * scale, model.limits[1] * scale),
@@ -176,6 +176,6 @@ def apply_joints(tree: FrameTree, names: Sequence[str], models: Sequence[FrameMo
         if m.joint is not None and m.keyframes is not None:
             tree.make_dynamic(names[i], interpolation=m.interpolation or "linear")
             if m.keyframes:
-                scale = _radians_per_unit(m.joint.type, angle_unit)
+                scale = radians_per_unit(m.joint.type, angle_unit)
                 tree.set_joint_positions({tree.joint(names[i]).name: np.array([f.position for f in m.keyframes])
                                           * scale}, stamp=np.array([f.t for f in m.keyframes], dtype=float))

@@ -59,6 +59,8 @@ class Loaded:
     node: Any = None  # the composed root node (kept when asked, for the text layout)
     motions: list[Motion] = field(default_factory=list)  # the moving frames' keyframes
     in_subset: bool = False  # read by ``_fast``: the text is in its subset (for the text layout)
+    includes: list[tuple[str, Any]] = field(default_factory=list)  # (frame, IncludeModel) as written
+    parts: list[Any] = field(default_factory=list)  # what each include brought (``_include.Part``)
 
 
 class _Slow(Exception):
@@ -66,8 +68,20 @@ class _Slow(Exception):
 
 
 def load_text(text: str, source: str, *, max_alias_nodes: int = DEFAULT_MAX_ALIAS_NODES,
-              keep_node: bool = False, try_fast: bool = True) -> Loaded:
-    """Load ``text``: fast path first, the slow path for any problem (raises ``SceneError``).
+              keep_node: bool = False, try_fast: bool = True, chain: tuple[Any, ...] = ()) -> Loaded:
+    """Load ``text``: fast path first, the slow path for any problem (raises ``SceneError``);
+    then the files its frames include (``_include``; ``chain``: the includes that led here).
+    """
+    loaded = _load_own(text, source, max_alias_nodes, keep_node, try_fast)
+    if not loaded.includes:
+        return loaded
+    from ._include import expand
+
+    return expand(loaded, text.removeprefix("\ufeff"), source, chain, max_alias_nodes=max_alias_nodes)
+
+
+def _load_own(text: str, source: str, max_alias_nodes: int, keep_node: bool, try_fast: bool) -> Loaded:
+    """The file's own frames: fast path first, the slow path for any problem.
 
     The cyclic garbage collector is paused while the fast path builds its millions of
     small objects (none of them cyclic); that alone makes big scenes load about a
@@ -107,7 +121,9 @@ def _build(scene: SceneModel, names: list[str], models: list[FrameModel]) -> Loa
         tree.make_dynamic(names[i], interpolation=interpolation)
         tree.set_transform(names[i], samples, stamp=stamps)
     apply_joints(tree, names, models, scene.units.angle)
-    return Loaded(tree, scene.units.angle, names, parents, transforms, metadata, motions=motions)
+    includes = [(names[i], m.include) for i, m in enumerate(models) if m.include is not None]
+    return Loaded(tree, scene.units.angle, names, parents, transforms, metadata, motions=motions,
+                  includes=includes)
 
 
 def _fast(text: str, max_alias_nodes: int, keep_node: bool) -> Loaded:

@@ -17,6 +17,9 @@ A file::
         translation: [0, 0, 100]
         metadata: {mesh: prop.obj}    # free-form
 
+A frame may bring another file's frames below it (``include: {file: arm.urdf, prefix: left/}``,
+read by ``_include``).
+
 A moving frame carries ``keyframes`` instead of a pose (each keyframe a time ``t`` in
 seconds and a pose in any of the forms above, in increasing ``t``) and may say how to
 go between them with ``interpolation`` (``linear``, the default; ``sclerp``; ``step``)::
@@ -62,6 +65,7 @@ __all__ = [
     "DualQuaternionModel",
     "FrameModel",
     "INTERPOLATIONS",
+    "IncludeModel",
     "JointModel",
     "KeyframeModel",
     "RotationModel",
@@ -407,6 +411,18 @@ class JointModel(_Strict):
         return _collect(data, handler, problems)
 
 
+class IncludeModel(_Strict):
+    """``include:``: another file's frames below this one (see ``frametree._scene._include``)."""
+
+    file: Name = Field(description="The file to include, relative to this one: a scene file (.yaml, .yml) or "
+                       "anything frametree import reads (.urdf, .gltf, .glb, .json, a bag).")
+    prefix: str = Field("", description="Put before every frame and joint name the file brings "
+                        "(left/ gives left/base_link); it follows the frame-name rule.")
+    joints: dict[Name, Number] | None = Field(
+        None, description="Joint positions that override the included file's, by the joint's name in that "
+        "file, in this file's angle unit (length unit for prismatic).")
+
+
 class FrameModel(_Pose):
     """One frame: its parent and its pose in the parent (``tf_parent_frame``), or its keyframes."""
 
@@ -422,6 +438,8 @@ class FrameModel(_Pose):
     joint: JointModel = Field(  # type: ignore[assignment]
         None, description="A joint: the pose keys are then its origin, and the edge is origin * motion.")
     metadata: dict[Any, Any] | None = Field(None, description="Free-form data, kept as written.")
+    include: IncludeModel = Field(  # type: ignore[assignment]
+        None, description="Another file whose roots hang below this frame, its names prefixed.")
 
     @field_validator("metadata", mode="before")
     @classmethod

@@ -141,7 +141,7 @@ class _State:
             moving[i] = (interpolation, stamps, samples)
         row = {n: i for i, n in enumerate(loaded.names)}
         for frame in loaded.tree.joints().values():  # a moving joint's keyframes (positions) went into the tree
-            if loaded.tree.is_dynamic(frame):
+            if frame in row and loaded.tree.is_dynamic(frame):  # (not an included frame)
                 moving[row[frame]] = keyframes_of(loaded.tree, frame)
         return cls(row, list(loaded.parents),
                    np.atleast_2d(loaded.transforms.dual_quaternion).reshape(-1, 8), list(loaded.metadata),
