@@ -134,6 +134,10 @@ def _cmd_set(args: argparse.Namespace) -> int:
                          "moves: give --at T")
     created = not os.path.lexists(args.scene)
     scene = ft.SceneFile.new(args.scene, angle_unit=args.units or "deg") if created else ft.SceneFile.open(args.scene)
+    for frame in (args.frame, args.parent):
+        refused = scene.included(frame) if frame else None
+        if refused is not None:  # an included frame, or a new frame below one: its file's to say
+            raise refused
     tree = scene.tree
     exists = args.frame in tree
     if not changes and not args.static and (exists or len(tree)):
@@ -227,6 +231,9 @@ def _names_list(names: Sequence[str], most: int = 5) -> str:
 @_retried
 def _cmd_rm(args: argparse.Namespace) -> int:
     scene = ft.SceneFile.open(args.scene)
+    refused = scene.included(args.frame)
+    if refused is not None:
+        raise refused
     tree = scene.tree
     if args.at is not None:
         if args.children not in (None, "refuse"):

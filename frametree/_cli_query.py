@@ -26,11 +26,11 @@ def _root_of(tree: ft.FrameTree, frame: str) -> str:
     return frame
 
 
-def _with_joints(args: argparse.Namespace) -> ft.FrameTree:
-    """The scene's tree, its joints moved by ``--joint`` (in memory only)."""
-    if not args.joints:
+def _with_joints(args: argparse.Namespace, scene: ft.SceneFile | None = None) -> ft.FrameTree:
+    """The scene's tree (``scene``'s, if open), its joints moved by ``--joint`` (in memory only)."""
+    if not args.joints and scene is None:
         return ft.load_scene(args.scene)
-    scene = ft.SceneFile.open(args.scene)
+    scene = scene or ft.SceneFile.open(args.scene)
     tree = scene.tree
     tree.set_joint_positions(joint_positions(tree, args.joints, unit=args.units or scene.angle_unit,
                                              clamp=args.clamp))
@@ -59,13 +59,16 @@ def _cmd_check(args: argparse.Namespace) -> int:
     failed = 0
     for path in files:
         try:
-            tree = ft.load_scene(path)
+            scene = ft.SceneFile.open(path)
         except ft.SceneError as exc:  # findings: on stdout, one per line, as linters print them
             failed += 1
             for problem in exc.problems:
                 print(problem)
         else:
-            print(f"{path}: ok, {len(tree)} frames, {len(tree.roots())} root(s)")
+            tree = scene.tree
+            brought = sum(len(part.owners) for part in scene.parts)
+            parts = f" ({brought} of them from {len(scene.included_files())} included file(s))" if brought else ""
+            print(f"{path}: ok, {len(tree)} frames{parts}, {len(tree.roots())} root(s)")
     return 1 if failed else 0
 
 
@@ -101,7 +104,10 @@ def _pose_or_gap(tree: ft.FrameTree, name: str, ref: str, at: float | None) -> s
 
 
 def _cmd_tree(args: argparse.Namespace) -> int:
-    tree = _with_joints(args)
+    scene = ft.SceneFile.open(args.scene)  # its includes: where each subtree comes from
+    tree = _with_joints(args, scene)
+    includes = {part.frame: f"  [include {part.written}" + (f" as {part.prefix}" if part.prefix else "")
+                + f": {len(part.owners)} frames]" for part in scene.parts}
     if args.ref is not None:
         tree.pose(args.ref, relative_to=args.ref)  # unknown frame: fail before printing
     # depth first, parents before children, children in order; a list as the stack, so a
@@ -128,7 +134,7 @@ def _cmd_tree(args: argparse.Namespace) -> int:
     for (name, depth, root), edge in zip(order, edges):
         moving = _motion_mark(tree, name) or _joint_mark(tree, name)
         shown = name != root and not (tree.is_dynamic(name) and tree.time_range(name) is None)  # no samples
-        line = _tree_line(name, depth) + moving + ("  " + edge if shown else "")
+        line = _tree_line(name, depth) + moving + ("  " + edge if shown else "") + includes.get(name, "")
         if args.ref is not None and name != args.ref:
             line += f"  | in {args.ref}: " + in_ref[name] if name in in_ref else f"  | no path to {args.ref}"
         write(line + "\n")

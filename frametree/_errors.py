@@ -17,8 +17,10 @@ The hierarchy::
     │                                   since it was read (someone else saved it)
     └── SceneError                      a scene file (or a frame body) that does not
         │                               validate; carries every ``Problem`` found
-        └── FormatError                 a foreign file (glTF, ROS transforms, a bag) that
-                                        cannot be read faithfully: malformed, a cycle, a scale
+        ├── FormatError                 a foreign file (glTF, ROS transforms, a bag) that
+        │                               cannot be read faithfully: malformed, a cycle, a scale
+        └── IncludedFrameError          an edit of a frame another file brings (``include:``):
+                                        that file says where it is
 
     ModuleNotFoundError (ImportError)
     └── MissingExtraError               a part that needs an install extra not installed
@@ -47,6 +49,7 @@ __all__ = [
     "SceneChangedError",
     "SceneError",
     "FormatError",
+    "IncludedFrameError",
     "MissingExtraError",
     "Problem",
 ]
@@ -240,6 +243,26 @@ class FormatError(SceneError):
     Like ``SceneError`` it carries every ``Problem`` found; each names the place in the
     file (``nodes[3] 'wheel': rotation: ...``).
     """
+
+
+class IncludedFrameError(SceneError):
+    """Changing, adding below or removing a frame that an ``include:`` brings into a scene.
+
+    The frame belongs to the included file: edit that file (``owner``), or, for a joint's
+    position, let the including scene override it (``include: {..., joints: {...}}``,
+    which ``set_joint_positions`` and a save write). ``frame`` is the frame, ``owner``
+    the file that defines it; the one problem is located at the ``include:`` that brings it.
+    """
+
+    def __init__(self, frame: str, owner: str, *, file: str, line: int | None = None, column: int | None = None,
+                 including: str | None = None) -> None:
+        self.frame = frame
+        self.owner = owner
+        self.including = including
+        by = f" by the include of frame {including!r}" if including is not None else ""
+        super().__init__(Problem(f"frame {frame!r} belongs to {owner}, brought here{by}: expected an edit of "
+                                 f"that file (this scene may only override its joints' positions, in "
+                                 "include: joints:)", file=file, line=line, column=column), file=file)
 
 
 class MissingExtraError(ModuleNotFoundError):

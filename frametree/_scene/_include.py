@@ -28,11 +28,12 @@ included frames belong to their file (the innermost file that defines them).
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-from .._errors import FrameTreeError, Problem, SceneError
+from .._errors import FrameTreeError, IncludedFrameError, Problem, SceneError
 from .._graph import FrameTree
 from .._graph.graft import graft, prefix_problem
 from ._convert import radians_per_unit
@@ -42,7 +43,7 @@ from ._text import DEFAULT_MAX_ALIAS_NODES, DEFAULT_MAX_BYTES, read_text
 if TYPE_CHECKING:
     from ._load import Loaded
 
-__all__ = ["SCENE_SUFFIXES", "Chain", "Part", "expand"]
+__all__ = ["SCENE_SUFFIXES", "Chain", "Part", "SavePlan", "expand", "refusal", "save_plan", "saved"]
 
 #: The endings of included files read as scene files (anything else goes to the importers).
 SCENE_SUFFIXES = (".yaml", ".yml")
@@ -77,6 +78,11 @@ class Part:
         the override uses.
     overrides : dict
         The joint positions ``include: joints:`` sets, as written (the including file's units).
+    positions : dict
+        The positions of its static joints that may be set (prefixed names, radians or
+        lengths) as loaded or last saved: a joint moved since gets its override written.
+    prints : dict
+        Each frame it brought and its ``fingerprint`` as loaded: what only its file may change.
     """
 
     frame: str
@@ -89,6 +95,8 @@ class Part:
     owners: dict[str, str] = field(default_factory=dict)
     joints: dict[str, str] = field(default_factory=dict)
     overrides: dict[str, float] = field(default_factory=dict)
+    positions: dict[str, float] = field(default_factory=dict)
+    prints: dict[str, tuple[Any, ...]] = field(default_factory=dict)
 
     @property
     def where(self) -> str:
@@ -253,5 +261,108 @@ def _graft(tree: FrameTree, part_tree: FrameTree, inner: list[Part], include: In
         except FrameTreeError as exc:
             problems.append(sites.problem(frame, f"joints: {name}: {value:g} (in this file's units) is refused: "
                                           f"{exc}", "joints", name))
-    parts.append(Part(frame, path, include.file, prefix, sites.source, line, column, owned, joints, overrides))
+    if not problems:
+        present = tree.joint_positions()
+        positions = {j: float(present[j]) for j in joints if j in present and not tree.is_dynamic(tree.joints()[j])}
+        parts.append(Part(frame, path, include.file, prefix, sites.source, line, column, owned, joints, overrides,
+                          positions, {n: fingerprint(tree, n) for n in owned}))
     return problems
+
+
+# ---------------------------------------------------------------- what is whose, for saving
+def owners(parts: list[Part]) -> dict[str, Part]:
+    """Every included frame and the include that brought it."""
+    return {name: part for part in parts for name in part.owners}
+
+
+def fingerprint(tree: FrameTree, name: str) -> tuple[Any, ...]:
+    """What of an included frame only its own file may change: all but a static joint's position."""
+    joint = tree.joint(name)
+    moving = tree.is_dynamic(name)
+    return (tree.parent(name), tuple(tree.joint_origin(name).dual_quaternion.tolist()) if not moving or joint
+            else None, tree.metadata(name), None if joint is None else dataclasses.replace(joint, position=0.0),
+            moving)
+
+
+def overrides_now(part: Part, tree: FrameTree, angle_unit: str) -> dict[str, float]:
+    """The joint overrides the including file should hold for ``tree``'s present positions.
+
+    Those written stay as written while their joint is where they put it; a joint moved
+    since gets its new position (in the file's units), so does one that had none.
+    """
+    out = dict(part.overrides)
+    held = tree.joints()
+    positions = tree.joint_positions()
+    for prefixed, written in part.joints.items():
+        if prefixed not in held or prefixed not in positions or prefixed not in part.positions:
+            continue  # fixed, mimicking, moving (their positions are the file's) or gone
+        now = float(positions[prefixed])
+        if now != part.positions[prefixed]:
+            out[written] = now / radians_per_unit(tree.joint(held[prefixed]).type, angle_unit)
+    return out
+
+
+def include_body(part: Part, overrides: dict[str, float]) -> dict[str, Any]:
+    """The ``include:`` mapping to write for ``part``."""
+    body: dict[str, Any] = {"file": part.written}
+    if part.prefix:
+        body["prefix"] = part.prefix
+    if overrides:
+        body["joints"] = overrides
+    return body
+
+
+def saved(parts: list[Part], tree: FrameTree, angle_unit: str) -> list[Part]:
+    """``parts`` as the file holds them after a save of ``tree``."""
+    out = []
+    for part in parts:
+        if part.frame not in tree:
+            continue
+        positions = tree.joint_positions()
+        out.append(dataclasses.replace(part, overrides=overrides_now(part, tree, angle_unit),
+                                       positions={n: float(positions[n]) for n in part.positions if n in positions}))
+    return out
+
+
+
+def refusal(parts: list[Part], name: str) -> IncludedFrameError | None:
+    """The error for an edit of frame ``name``, if an include brought it (else ``None``)."""
+    for part in parts:
+        if name in part.owners:
+            return IncludedFrameError(name, part.owners[name], file=part.source, line=part.line, column=part.column,
+                                      including=part.frame)
+    return None
+
+
+@dataclass
+class SavePlan:
+    """What a save of a file with includes must know: frames not to write, ``include:`` bodies,
+    the including frames whose overrides changed."""
+
+    owned: set[str]
+    bodies: dict[str, dict[str, Any]]
+    overridden: set[str]
+
+
+def save_plan(parts: list[Part], tree: FrameTree, candidates: set[str], angle_unit: str) -> SavePlan:
+    """The plan for saving ``tree`` (``candidates``: the frames that may have changed).
+
+    Raises ``IncludedFrameError`` when an included frame changed other than by a static
+    joint's position, or a new frame hangs below one: only its own file may say so.
+    """
+    owned = owners(parts)
+    for name in candidates:
+        part = owned.get(name)
+        if part is not None and (name not in tree or fingerprint(tree, name) != part.prints[name]):
+            raise refusal(parts, name)  # type: ignore[misc]
+        if part is None and name in tree and tree.parent(name) in owned:
+            raise refusal(parts, tree.parent(name))  # type: ignore[misc]
+    bodies, overridden = {}, set()
+    for part in parts:
+        if part.frame not in tree:
+            continue
+        overrides = overrides_now(part, tree, angle_unit)
+        bodies[part.frame] = include_body(part, overrides)
+        if overrides != part.overrides:
+            overridden.add(part.frame)
+    return SavePlan(set(owned), bodies, overridden)

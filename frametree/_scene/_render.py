@@ -46,7 +46,7 @@ import io
 import json
 import math
 import re
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from typing import Any
 
 import numpy as np
@@ -155,8 +155,11 @@ def _joint_text(joint: Joint, angle_unit: str, moving: bool = False) -> str:
 
 def render_frame(name: str, parent: str | None, transform: Transform, metadata: Mapping[Any, Any] | None,
                  *, indent: int = 2, step: int = 2, newline: str = "\n", keyframes: Keyframes | None = None,
-                 joint: Joint | None = None, angle_unit: str = "deg") -> str:
+                 joint: Joint | None = None, angle_unit: str = "deg",
+                 include: Mapping[str, Any] | None = None) -> str:
     """One frame in the canonical form, every line ending in ``newline``.
+
+    With ``include`` (``{file, prefix, joints}``) the frame's ``include:`` is written too.
 
     With ``keyframes`` the frame is a moving one, written with them instead of ``transform``.
     With ``joint``, ``transform`` is the joint's origin and the joint is written after it;
@@ -186,12 +189,24 @@ def render_frame(name: str, parent: str | None, transform: Transform, metadata: 
                          f"rotation: {rotation}}}")
     if joint is not None:
         lines.append(f"{inner}joint: {_joint_text(joint, angle_unit, keyframes is not None)}")
+    if include is not None:
+        lines.append(f"{inner}include: {_include_text(include)}")
     if metadata:
         lines.append(f"{inner}metadata:")
         lines.extend(_metadata_lines(metadata, inner + " " * step))
     if not lines:
         return f"{pad}{key} {{}}{newline}"
     return newline.join([pad + key, *lines]) + newline
+
+
+def _include_text(include: Mapping[str, Any]) -> str:
+    parts = [f"file: {format_name(include['file'])}"]
+    if include.get("prefix"):
+        parts.append(f"prefix: {format_name(include['prefix'])}")
+    if include.get("joints"):
+        parts.append("joints: {" + ", ".join(f"{format_name(k)}: {format_float(v)}"
+                                             for k, v in include["joints"].items()) + "}")
+    return "{" + ", ".join(parts) + "}"
 
 
 def keyframes_of(tree: FrameTree, name: str) -> Keyframes | None:
@@ -211,12 +226,19 @@ def render_tree_frame(tree: FrameTree, name: str, **layout: Any) -> str:
                         keyframes=keyframes_of(tree, name), joint=tree.joint(name), **layout)
 
 
-def render_scene(tree: FrameTree, *, angle_unit: str = "deg", newline: str = "\n") -> str:
-    """A whole scene file for ``tree`` in the canonical form."""
+def render_scene(tree: FrameTree, *, angle_unit: str = "deg", newline: str = "\n",
+                 includes: Mapping[str, Mapping[str, Any]] | None = None, skip: Collection[str] = ()) -> str:
+    """A whole scene file for ``tree`` in the canonical form.
+
+    ``includes``: the ``include:`` of each including frame; ``skip``: the frames they bring
+    (which their files hold, not this one).
+    """
     head = [f"frametree: {SCENE_VERSION}",
             f"units: {{angle: {angle_unit}, length: {format_name(tree.length_unit)}}}"]
-    names = list(tree)
+    names = [n for n in tree if n not in skip] if skip else list(tree)
     if not names:
         return newline.join([*head, "frames: {}"]) + newline
-    body = "".join(render_tree_frame(tree, n, newline=newline, angle_unit=angle_unit) for n in names)
+    includes = includes or {}
+    body = "".join(render_tree_frame(tree, n, newline=newline, angle_unit=angle_unit, include=includes.get(n))
+                   for n in names)
     return newline.join([*head, "frames:"]) + newline + body

@@ -31,11 +31,12 @@ from typing import Any
 
 import numpy as np
 
-from .._errors import Problem, SceneChangedError, SceneError
+from .._errors import IncludedFrameError, Problem, SceneChangedError, SceneError
 from .._graph import FrameTree, Joint
 from .._transform import Transform
 from ._atomic import atomic_write, remove_stale_temps
 from ._fast import parse_subset
+from ._include import Part, SavePlan, refusal, save_plan, saved
 from ._layout import FramesLayout, NoLayout, Unhandled
 from ._lock import file_digest, file_lock, last_saved, note_saved, text_digest
 from ._load import Loaded, load_text
@@ -246,6 +247,7 @@ class SceneFile:
         self.max_bytes = max_bytes
         self.max_alias_nodes = max_alias_nodes
         self.reload_error: SceneError | None = None
+        self.parts: list[Part] = list(loaded.parts) if loaded is not None else []  # what its includes brought
         self._full = loaded is None  # compare every frame at the next save
         self._version = tree.version
         self._length = tree.length_unit
@@ -356,18 +358,22 @@ class SceneFile:
         tree, state, layout = self._tree, self._state, self._layout
         newline = layout.newline if layout is not None else ("\r\n" if "\r\n" in self.text else "\n")
         candidates = self._candidates()
-        edited = {n for n in candidates if n in tree and n in state.row and not state.same(tree, n)}
+        parts = save_plan(self.parts, tree, candidates, self.angle_unit) if self.parts else None
+        if parts is not None:  # the included frames are their files'; the overrides are this file's
+            candidates = (candidates - parts.owned) | parts.overridden
+        edited = {n for n in candidates if n in tree and n in state.row
+                  and (not state.same(tree, n) or (parts is not None and n in parts.overridden))}
         removals = {n for n in candidates if n not in tree and n in state.row}
         fresh = [n for n in tree if n in candidates and n not in state.row] if candidates else []
         length = format_name(tree.length_unit) if tree.length_unit != self._length else None
         if not (edited or removals or fresh or length):
             return self.text, layout, [], set(), False
         if layout is None:
-            return self._whole(newline), None, [], set(), True
+            return self._whole(newline, parts), None, [], set(), True
         render = {"indent": layout.indent, "step": layout.step, "newline": newline, "angle_unit": self.angle_unit}
 
         def canonical(name: str) -> str:
-            return render_tree_frame(tree, name, **render)
+            return render_tree_frame(tree, name, include=parts.bodies.get(name) if parts else None, **render)
 
         rewritten = {n: canonical(n) for n in edited}
         appended = [(n, canonical(n)) for n in fresh]
@@ -390,11 +396,12 @@ class SceneFile:
                     raise SceneError(Problem("cannot save without breaking the file's YAML aliases; "
                                              "expected anchors that no edited frame defines", file=self.path))
         except NoLayout:
-            return self._whole(newline), None, [], set(), True
+            return self._whole(newline, parts), None, [], set(), True
         return bom + text, new_layout, [*edited, *fresh], removals, False
 
-    def _whole(self, newline: str) -> str:
-        text = render_scene(self._tree, angle_unit=self.angle_unit, newline=newline)
+    def _whole(self, newline: str, parts: SavePlan | None) -> str:
+        text = render_scene(self._tree, angle_unit=self.angle_unit, newline=newline,
+                            includes=parts.bodies if parts else None, skip=parts.owned if parts else ())
         _readable([(None, text)], self.path)
         return text
 
@@ -428,6 +435,7 @@ class SceneFile:
                 note_saved(self.path, text_digest(data))
         self.digest = text_digest(data)
         self.text = text
+        self.parts = saved(self.parts, self._tree, self.angle_unit)
         if whole:
             self._layout = _layout_of(text)
             self._state = _State.of_tree(self._tree)
@@ -483,6 +491,20 @@ class SceneFile:
                           node=loaded.node, max_bytes=self.max_bytes, max_alias_nodes=self.max_alias_nodes)
         self.__dict__.update(fresh.__dict__)
         return True
+
+    def included(self, name: str) -> IncludedFrameError | None:
+        """Why frame ``name`` may not be edited here (an include brought it: its file says where
+        it is), or ``None`` for the file's own frames.
+
+        Only a static joint's position may change on an included frame: ``save`` writes it
+        into the including frame's ``include: {..., joints: {...}}``; ``save`` raises this
+        error for any other change.
+        """
+        return refusal(self.parts, name)
+
+    def included_files(self) -> list[str]:
+        """Every file this scene includes, at any depth (the files a watcher must watch too)."""
+        return list(dict.fromkeys(f for part in self.parts for f in (part.file, *part.owners.values())))
 
     def __repr__(self) -> str:
         return f"SceneFile({self.path!r}, {len(self._tree)} frames)"
