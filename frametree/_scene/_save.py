@@ -236,6 +236,11 @@ class SceneFile:
         for a new file); a save goes ahead only if the file still holds them.
     reload_error : SceneError or None
         Why the last ``reload()`` refused the file on disk, if it did.
+    parts : list of Part
+        What each ``include:`` brought (its frames, their files, the joint overrides); see
+        ``included`` and ``included_files``.
+    included_digests : dict
+        The hash of each included file as read; a ``reload()`` also follows their changes.
     """
 
     def __init__(self, path: str | os.PathLike[str], tree: FrameTree, *, angle_unit: str = "deg",
@@ -248,6 +253,7 @@ class SceneFile:
         self.max_alias_nodes = max_alias_nodes
         self.reload_error: SceneError | None = None
         self.parts: list[Part] = list(loaded.parts) if loaded is not None else []  # what its includes brought
+        self.included_digests = {f: file_digest(f) for f in self.included_files() if not os.path.isdir(f)}
         self._full = loaded is None  # compare every frame at the next save
         self._version = tree.version
         self._length = tree.length_unit
@@ -479,7 +485,7 @@ class SceneFile:
         """
         try:
             text = read_text(self.path, self.max_bytes)
-            if text == self.text:
+            if text == self.text and not self.includes_changed():
                 self.digest = text_digest(text.encode("utf-8", "surrogatepass"))
                 return False
             loaded = load_text(text, self.path, max_alias_nodes=self.max_alias_nodes, keep_node=True)
@@ -505,6 +511,10 @@ class SceneFile:
     def included_files(self) -> list[str]:
         """Every file this scene includes, at any depth (the files a watcher must watch too)."""
         return list(dict.fromkeys(f for part in self.parts for f in (part.file, *part.owners.values())))
+
+    def includes_changed(self) -> bool:
+        """Whether a file this scene includes changed on disk since it was read (``included_digests``)."""
+        return any(file_digest(f) != digest for f, digest in self.included_digests.items())
 
     def __repr__(self) -> str:
         return f"SceneFile({self.path!r}, {len(self._tree)} frames)"

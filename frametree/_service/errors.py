@@ -22,6 +22,8 @@ status  error                  raised for
 409     no_path                two frames under different roots
 409     duplicate_frame        a name that exists already
 409     not_live               clearing the samples of a file frame
+409     included_frame         a frame an include: brings (``owner``: the file to edit;
+                               its joints' positions may be set, PUT /joints)
 409     extrapolation          a time a moving frame has no data for
                                (``kind``: past, future, no data, no overlap;
                                ``ranges`` lists each edge's data for no overlap)
@@ -77,6 +79,7 @@ _LIBRARY_ERRORS: list[tuple[type[ft.FrameTreeError], int, str]] = [
     (ft.NoPathError, 409, "no_path"),
     (ft.DuplicateFrameError, 409, "duplicate_frame"),
     (ft.ExtrapolationError, 409, "extrapolation"),
+    (ft.IncludedFrameError, 409, "included_frame"),
     (ft.SceneError, 422, "invalid_frame"),
     (ft.TransformError, 422, "invalid_transform"),
     (ft.FrameTreeError, 422, "invalid"),
@@ -100,7 +103,7 @@ def problem_body(exc: ft.FrameTreeError) -> tuple[int, dict[str, Any]]:
     """The status and JSON body for a library error."""
     status, code = next((s, c) for cls, s, c in _LIBRARY_ERRORS if isinstance(exc, cls))
     body: dict[str, Any] = {"error": code, "detail": str(exc)}
-    for attr in ("frame", "parent", "relative_to", "children", "kind", "time", "data_range", "ranges"):
+    for attr in ("frame", "parent", "relative_to", "children", "kind", "time", "data_range", "ranges", "owner"):
         if hasattr(exc, attr):
             body[attr] = getattr(exc, attr)
     if isinstance(exc, ft.SceneError):

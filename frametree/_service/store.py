@@ -213,7 +213,7 @@ class _Found:
     """The file on disk once it stopped changing: opened, or why it does not load."""
 
     digest: str | None
-    stat: tuple[int, int, int] | None
+    stat: Any  # LiveScene._stats(): the file's and its included files' (mtime, size, inode)
     scene: Any = None  # frametree.SceneFile
     problem: str | None = None
     tree: Any = None  # a copy of scene's tree for the readers, made in the reading thread
@@ -321,7 +321,15 @@ class LiveScene:
             raise HTTPProblem(409, "duplicate_frame", f"{name!r} is a live frame (in memory, fed by POST "
                               "/samples); expected a name that is not (DELETE /frames/{name} removes a live "
                               "frame)", frame=name)
+        self._refuse_included(name, parent)
         return await self._submit(_Put(name, parent, transform, dict(metadata or {})))
+
+    def _refuse_included(self, *names: str | None) -> None:
+        """``IncludedFrameError`` (409 included_frame) for a frame an include brings: its file's to edit."""
+        for name in names:
+            refused = self._scene.included(name) if name is not None else None
+            if refused is not None:
+                raise refused
 
     async def delete_frame(self, name: str, children: str = "refuse") -> dict[str, Any]:
         """Remove ``name``; returns ``{"removed": [...]}``, once on disk (a live frame: at once,
@@ -330,6 +338,7 @@ class LiveScene:
             events = self._live.remove(self.tree, name, children)
             self._publish(events)
             return {"removed": [e["frame"] for e in events]}
+        self._refuse_included(name)
         return await self._submit(_Delete(name, children))
 
     async def submit(self, change: Any) -> Any:
@@ -357,8 +366,15 @@ class LiveScene:
         return await asyncio.shield(future)
 
     def file_changed(self) -> bool:
-        """Whether the file on disk differs (by mtime, size or inode) from what we saw last."""
-        return not self._saving and _stat(self.path) != self._known_stat
+        """Whether the file on disk, or one it includes, differs (by mtime, size or inode) from what we
+        saw last."""
+        return not self._saving and self._stats() != self._known_stat
+
+    def _stats(self) -> Any:
+        """The scene file's ``_stat``, with those of the files it includes (watched as it is)."""
+        stat = _stat(self.path)
+        included = self._scene.included_files()
+        return stat if not included else (stat, tuple(_stat(f) for f in included))
 
     # ------------------------------------------------------------------ reading the file (in threads)
     def _settled(self) -> _Found:
@@ -371,26 +387,27 @@ class LiveScene:
         deadline = time.monotonic() + SETTLE_TIMEOUT
         while True:
             began = time.monotonic()
-            stat, digest = _stat(self.path), ft.SceneFile.file_digest(self.path)
+            stat, digest = self._stats(), ft.SceneFile.file_digest(self.path)
             found = self._open(digest, stat)
-            if digest is None or digest != ft.SceneFile.last_saved_digest(self.path):
+            if digest is None or digest != ft.SceneFile.last_saved_digest(self.path) \
+                    or self._scene.includes_changed():  # an included file: no frametree save, so wait
                 # not a whole frametree save: wait until it stops changing, longer if it stops mid-line
                 wait = SETTLE_SECONDS if _ends_a_line(self.path) else 4 * SETTLE_SECONDS
                 time.sleep(max(0.0, began + wait - time.monotonic()))
             if found.digest == digest and ft.SceneFile.file_digest(self.path) == digest \
-                    and _stat(self.path) == stat:
+                    and self._stats() == stat:
                 return found
             if time.monotonic() > deadline:
                 raise _Unsettled
 
-    def _open(self, digest: str | None, stat: tuple[int, int, int] | None) -> _Found:
+    def _open(self, digest: str | None, stat: Any) -> _Found:
         """The file opened, if it held the bytes ``digest`` while it was read (else digest ``""``)."""
-        if digest is not None and digest == self._scene.digest:
+        if digest is not None and digest == self._scene.digest and not self._scene.includes_changed():
             return _Found(digest, stat, self._scene)  # what we hold already
         try:
             scene = type(self._scene).open(self.path)
         except (ft.FrameTreeError, OSError) as exc:
-            if ft.SceneFile.file_digest(self.path) != digest or _stat(self.path) != stat:
+            if ft.SceneFile.file_digest(self.path) != digest or self._stats() != stat:
                 return _Found("", stat, problem="changed while read")  # not the bytes in question
             if isinstance(exc, OSError):
                 return _Found(digest, stat, problem=f"cannot read {self.path}: {exc}")
@@ -399,7 +416,7 @@ class LiveScene:
 
     def _note_saved(self) -> None:
         """Remember the file's stat if it holds what we saved (else the watcher looks again)."""
-        stat = _stat(self.path)
+        stat = self._stats()
         self._known_stat = stat if ft.SceneFile.file_digest(self.path) == self._scene.digest else None
 
     # ------------------------------------------------------------------ the writer
@@ -565,7 +582,7 @@ class LiveScene:
         old, old_text, old_scene = self.tree, self.text, self._scene
         self._scene = scene
         self._known_stat = None  # the caller knows better, or the watcher looks again
-        if scene.text == old_text:
+        if scene.text == old_text and scene.included_digests == old_scene.included_digests:
             return
         self.tree = tree if tree is not None else scene.tree.copy()
         if self._live is not None:
