@@ -91,6 +91,17 @@ def test_joint_overrides_through_the_library(cell):
     assert "joints: {r/lbr_iiwa_joint_2: 30.0, r/lbr_iiwa_joint_4: -14.32394487827058}" in cell.read_text()
 
 
+def test_the_place_of_an_include_follows_the_saves(cell):
+    scene = ft.SceneFile.open(cell)
+    assert str(scene.included("right/mount")).startswith(f"{cell}:15:5: ")
+    scene.tree.set_joint_positions({"left/lbr_iiwa_joint_1": 0.5})  # left_arm gains its rotation line
+    scene.tree.add_frame("lamp", "world")
+    scene.save()
+    line = cell.read_text().splitlines().index("    include: {file: arms/arm.yaml, prefix: right/, "
+                                               "joints: {r/lbr_iiwa_joint_2: 30}}") + 1
+    assert line == 16 and str(scene.included("right/mount")).startswith(f"{cell}:{line}:5: ")
+
+
 def test_edits_of_included_frames_say_whose_they_are(cell):
     scene = ft.SceneFile.open(cell)
     refused = scene.included("right/r/lbr_iiwa_link_3")

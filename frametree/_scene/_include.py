@@ -312,14 +312,18 @@ def include_body(part: Part, overrides: dict[str, float]) -> dict[str, Any]:
     return body
 
 
-def saved(parts: list[Part], tree: FrameTree, angle_unit: str) -> list[Part]:
-    """``parts`` as the file holds them after a save of ``tree``."""
+def saved(parts: list[Part], tree: FrameTree, angle_unit: str, text: str | None = None) -> list[Part]:
+    """``parts`` as the file holds them after a save of ``tree``; ``text``: the file's new text, if
+    it changed (where each ``include:`` now is)."""
+    sites = _Sites(text.removeprefix("\ufeff"), parts[0].source) if text is not None and parts else None
+    positions = tree.joint_positions()
     out = []
     for part in parts:
         if part.frame not in tree:
             continue
-        positions = tree.joint_positions()
-        out.append(dataclasses.replace(part, overrides=overrides_now(part, tree, angle_unit),
+        line, column = sites.at("frames", part.frame, "include") if sites is not None else (part.line, part.column)
+        out.append(dataclasses.replace(part, overrides=overrides_now(part, tree, angle_unit), line=line,
+                                       column=column,
                                        positions={n: float(positions[n]) for n in part.positions if n in positions}))
     return out
 

@@ -440,8 +440,9 @@ class SceneFile:
                 atomic_write(self.path, data, check=unchanged)
                 note_saved(self.path, text_digest(data))
         self.digest = text_digest(data)
+        if self.parts:
+            self.parts = saved(self.parts, self._tree, self.angle_unit, text if text != self.text else None)
         self.text = text
-        self.parts = saved(self.parts, self._tree, self.angle_unit)
         if whole:
             self._layout = _layout_of(text)
             self._state = _State.of_tree(self._tree)
