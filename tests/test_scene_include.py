@@ -211,3 +211,9 @@ def test_the_json_schema_knows_include():
     assert "include" in frame
     include = schema["$defs"]["IncludeModel"]
     assert include["required"] == ["file"] and set(include["properties"]) == {"file", "prefix", "joints"}
+
+
+def test_a_frame_body_takes_no_include():
+    """A PUT body or a CLI flag is one frame: an include there is refused, not ignored."""
+    with pytest.raises(ft.SceneError, match=r"include: expected one pose here, got an include"):
+        ft.parse_frame({"parent": "w", "include": {"file": "arm.urdf"}})

@@ -291,6 +291,9 @@ def parse_frame(body: Any, *, angle_unit: str = "deg") -> tuple[str | None, Tran
     if model.joint is not None:
         raise SceneError(Problem("expected one pose here, got a joint (a frame's joint is read from scene "
                                  "files and moved with set_joint_positions)", location=("joint",)))
+    if model.include is not None:
+        raise SceneError(Problem("expected one pose here, got an include (a frame's include: is read from "
+                                 "scene files)", location=("include",)))
     transforms, problems = convert_frames([model], angle_unit)
     if problems or transforms is None:
         raise SceneError([Problem(message, location=rel) for _, rel, message in problems])
