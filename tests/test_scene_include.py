@@ -217,3 +217,43 @@ def test_a_frame_body_takes_no_include():
     """A PUT body or a CLI flag is one frame: an include there is refused, not ignored."""
     with pytest.raises(ft.SceneError, match=r"include: expected one pose here, got an include"):
         ft.parse_frame({"parent": "w", "include": {"file": "arm.urdf"}})
+
+
+def test_moving_frames_and_joints_come_in_with_their_keyframes(tmp_path):
+    _write(tmp_path, "turntable.yaml", """\
+frametree: 1
+frames:
+  base: {}
+  plate:
+    parent: base
+    interpolation: sclerp
+    keyframes:
+      - {t: 0, rotation: {axis: [0, 0, 1], angle: 0}}
+      - {t: 2, rotation: {axis: [0, 0, 1], angle: 90}, translation: [0, 0, 1]}
+  arm:
+    parent: plate
+    translation: [1, 0, 0]
+    keyframes:
+      - {t: 0, position: 0}
+      - {t: 2, position: 60}
+    joint: {type: revolute, axis: [0, 0, 1], limits: [-90, 90], name: shoulder}
+  finger:
+    parent: arm
+    translation: [0.5, 0, 0]
+    joint: {type: revolute, axis: [0, 1, 0], mimic: {joint: shoulder, multiplier: 0.5}}
+""")
+    path = _write(tmp_path, "hall.yaml", "frametree: 1\nframes:\n  hall: {}\n  spot:\n    parent: hall\n"
+                  "    translation: [3, 0, 0]\n    include: {file: turntable.yaml, prefix: tt/}\n")
+    tree, part = ft.load_scene(path), ft.load_scene(tmp_path / "turntable.yaml")
+    assert tree.interpolation("tt/plate") == "sclerp" and tree.is_dynamic("tt/arm")
+    assert tree.joint(tree.joints()["tt/shoulder"]).name == "tt/shoulder"
+    assert tree.joint("tt/finger").mimic.joint == "tt/shoulder"
+    for t in (0.0, 0.5, 1.3, 2.0):
+        for name in ("plate", "arm", "finger"):
+            np.testing.assert_allclose(tree.pose("tt/" + name, relative_to="hall", at=t).as_matrix(),
+                                       _t(3, 0, 0) @ part.pose(name, relative_to="base", at=t).as_matrix(),
+                                       atol=1e-12)
+    scene = ft.SceneFile.open(path)  # a new sample of an included moving joint is its file's to hold
+    scene.tree.set_joint_positions({"tt/shoulder": 0.1}, stamp=3.0)
+    with pytest.raises(ft.IncludedFrameError, match="frame 'tt/arm' belongs to .*turntable.yaml"):
+        scene.save()

@@ -38,6 +38,7 @@ from .._graph import FrameTree
 from .._graph.graft import graft, prefix_problem
 from ._convert import radians_per_unit
 from ._models import IncludeModel
+from ._render import keyframes_of
 from ._text import DEFAULT_MAX_ALIAS_NODES, DEFAULT_MAX_BYTES, read_text
 
 if TYPE_CHECKING:
@@ -279,9 +280,14 @@ def fingerprint(tree: FrameTree, name: str) -> tuple[Any, ...]:
     """What of an included frame only its own file may change: all but a static joint's position."""
     joint = tree.joint(name)
     moving = tree.is_dynamic(name)
+    keyframes = keyframes_of(tree, name) if moving else None  # a moving frame's samples are its file's too
+    samples = None
+    if keyframes is not None:
+        values = keyframes[2].dual_quaternion if joint is None else keyframes[2]
+        samples = (keyframes[0], keyframes[1].tobytes(), values.tobytes())
     return (tree.parent(name), tuple(tree.joint_origin(name).dual_quaternion.tolist()) if not moving or joint
             else None, tree.metadata(name), None if joint is None else dataclasses.replace(joint, position=0.0),
-            moving)
+            moving, samples)
 
 
 def overrides_now(part: Part, tree: FrameTree, angle_unit: str) -> dict[str, float]:
