@@ -25,6 +25,7 @@ from .. import _quaternion as q
 from .._errors import ExtrapolationError, FrameTreeError, NoPathError
 from .._interpolate import interpolate_rows
 from .._transform import Transform
+from . import cache
 from .common import _IDENTITY
 from .history import seconds
 
@@ -131,10 +132,10 @@ def _along(tree: FrameTree, chain: list[int], x: int, values: dict[int, np.ndarr
     """
     if not chain:
         return x, None
-    world_of, parent = tree._world_of, tree._parent
-    acc = _mul(values[chain[0]], world_of(x))  # in chain[0]'s parent
+    parent = tree._parent
+    acc = _mul(values[chain[0]], cache.world_of(tree, x))  # in chain[0]'s parent
     for below, d in zip(chain, chain[1:]):  # on to the next anchor up
-        acc = _mul(values[d], _mul(world_of(parent[below]), acc))
+        acc = _mul(values[d], _mul(cache.world_of(tree, parent[below]), acc))
     return parent[chain[-1]], acc
 
 
@@ -166,8 +167,7 @@ def _between(tree: FrameTree, i: int, r: int, chain_i: list[int], chain_r: list[
     p_r, tf_pr_r = _along(tree, chain_r, r, values)
     out = tf_pi_i
     if p_i != p_r:  # the tops share an anchor: a cached static pose joins them
-        world_of = tree._world_of
-        static = q.dqmul_conj_first(world_of(p_r), world_of(p_i))
+        static = q.dqmul_conj_first(cache.world_of(tree, p_r), cache.world_of(tree, p_i))
         out = static if out is None else _mul(static, out)
     if tf_pr_r is not None:
         out = _conj(tf_pr_r) if out is None else _mul(_conj(tf_pr_r), out)

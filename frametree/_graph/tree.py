@@ -42,7 +42,7 @@ from .._errors import (
 )
 from .._names import MAX_NAME_LENGTH, name_problem
 from .._transform import Transform
-from . import build, check, timed
+from . import build, cache, check, many, timed
 from .common import _DEAD, _IDENTITY, _ROOT, _clean_metadata, _is_identity, _seconds, _single
 from .history import EdgeHistory
 from .joints import Joint, JointFrames, JointTable
@@ -521,34 +521,6 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances):
             self._forgotten = through
 
     # ------------------------------------------------------------------ queries
-    def _world_of(self, i: int) -> np.ndarray:
-        """tf_anchor_i, refreshing stale caches on i's path to its anchor (O(depth))."""
-        wstamp = self._wstamp
-        if wstamp[i] >= self._version:
-            return self._world[i]
-        parent, stamp, anchor = self._parent, self._stamp, self._anchor
-        chain = []  # i up to, not including, its anchor (whose cached pose is the identity)
-        j = i
-        while anchor[j] != j:
-            chain.append(j)
-            j = parent[j]
-        newest = -1
-        start = len(chain)  # chain[start:] have valid caches (start == len: compose from the anchor)
-        for pos in range(len(chain) - 1, -1, -1):
-            k = chain[pos]
-            if stamp[k] > newest:
-                newest = stamp[k]
-            if wstamp[k] >= newest:
-                start = pos
-        world, local, version = self._world, self._local, self._version
-        for pos in range(start - 1, -1, -1):
-            k = chain[pos]
-            world[k] = q.dqmul(world[parent[k]], local[k])
-            wstamp[k] = version
-        for k in chain[start:]:
-            wstamp[k] = version
-        return world[i]
-
     @overload
     def pose(self, frame: str, *, relative_to: str, at: Any = None, source_at: Any = None,
              fixed: str | None = None, covariance: Literal[False] = False) -> Transform: ...
@@ -605,8 +577,8 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances):
         if self._anchor[i] != self._anchor[r]:  # a dynamic edge on the path, or no path
             return timed.pose(self, i, r, None, None, None)
         fresh, version, world = self._wstamp, self._version, self._world
-        tf_root_frame = world[i] if fresh[i] >= version else self._world_of(i)
-        tf_root_ref = world[r] if fresh[r] >= version else self._world_of(r)
+        tf_root_frame = world[i] if fresh[i] >= version else cache.world_of(self, i)
+        tf_root_ref = world[r] if fresh[r] >= version else cache.world_of(self, r)
         return Transform._wrap(q.dqmul_conj_first(tf_root_ref, tf_root_frame))
 
     def can_transform(self, frame: str, *, relative_to: str, at: Any = None) -> check.TransformCheck:
@@ -629,28 +601,6 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances):
         ids = [*below_r[::-1], c, *below_i]
         return [self._names[k] for k in ids]
 
-    def _level_order(self) -> list[np.ndarray]:
-        if self._levels is None:
-            depth = self._view(self._depth)
-            live = np.flatnonzero(depth >= 0)
-            order = live[np.argsort(depth[live], kind="stable")]
-            counts = np.bincount(depth[live])
-            self._levels = np.split(order, np.cumsum(counts)[:-1])
-        return self._levels
-
-    def _refresh_all(self) -> None:
-        """Recompute every stale cached root pose, level by level (vectorised)."""
-        levels = self._level_order()
-        parent = self._view(self._parent)
-        world, local = self._world, self._local
-        anchor = self._view(self._anchor)
-        if levels:
-            world[levels[0]] = _IDENTITY
-        for ids in levels[1:]:
-            world[ids] = q.dqmul(world[parent[ids]], local[ids])
-            world[ids[anchor[ids] == ids]] = _IDENTITY  # dynamic frames anchor their subtrees
-        self._view(self._wstamp)[:] = self._version
-
     def poses(self, frames: Iterable[str] | None = None, *, relative_to: str,
               at: Any = None) -> Transform | list[Transform]:
         """``tf_ref_frame`` for many frames at once, as one stacked ``Transform``.
@@ -662,31 +612,7 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances):
         ``j``, as ``pose(frames[k], relative_to=..., at=times)[j]``), computed
         together: each moving edge is interpolated once for all the frames.
         """
-        if frames is None:
-            names = list(self._index)
-            ids = np.fromiter(self._index.values(), dtype=np.int64, count=len(names))
-        else:
-            names = list(frames)
-            ids = self._ids(names)
-        r = self._id(relative_to)
-        if len(ids) == 0:
-            many = at is not None and not timed.times_of(at)[1]
-            return [] if many else Transform._wrap(np.zeros((0, 8)))
-        roots = self._view(self._root)[ids]
-        if np.any(roots != self._root[r]):
-            bad = int(np.flatnonzero(roots != self._root[r])[0])
-            raise NoPathError(names[bad], relative_to,
-                              (self._names[roots[bad]], self._names[self._root[r]]))
-        anchors = self._view(self._anchor)[ids]
-        if at is not None or np.any(anchors != self._anchor[r]):
-            return timed.poses(self, ids.tolist(), names, r, relative_to, at)
-        if 16 * len(ids) < len(self._index):  # few frames: walk their paths alone
-            world = np.array([self._world_of(int(i)) for i in ids])
-        else:
-            if np.any(self._view(self._wstamp)[ids] < self._version):
-                self._refresh_all()
-            world = self._world[ids]
-        return Transform._wrap(q.dqmul_conj_first(self._world_of(r), world))
+        return many.poses(self, frames, relative_to, at)
 
     def transform_points(self, points: Any, from_frame: str, to_frame: str, *, at: Any = None) -> np.ndarray:
         """Points written in ``from_frame`` ``(3,)`` or ``(N, 3)``, expressed in ``to_frame``.
