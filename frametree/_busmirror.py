@@ -161,11 +161,7 @@ class BusMirror(Mirror):
         if interpolation is None:
             self._static(frame, parent, origin * joint.motion(), data)
             return
-        if frame in self and frame not in self._keyframed | self._standing_in and self._tree.is_dynamic(frame):
-            raise ft.FrameTreeError(f"keyframes of {frame!r}: it is a live frame (its samples come on its "
-                                    "samples key)")
-        self._root(parent)
-        self._check_hang(frame, parent)
+        self._before_keyframes(frame, parent)
         with self._changed:
             tree = self._tree
             have = tree.joint(frame) if frame in tree else None
@@ -196,11 +192,7 @@ class BusMirror(Mirror):
                    transforms: ft.Transform) -> None:
         """Every keyframe of ``frame``: it hangs below ``parent`` and holds these, and only these
         (kept whole: the history window does not trim them)."""
-        if frame in self and frame not in self._keyframed | self._standing_in and self._tree.is_dynamic(frame):
-            raise ft.FrameTreeError(f"keyframes of {frame!r}: it is a live frame (its samples come on its "
-                                    "samples key)")
-        self._root(parent)
-        self._check_hang(frame, parent)
+        self._before_keyframes(frame, parent)
         with self._changed:
             tree = self._tree
             if frame not in tree:
@@ -220,6 +212,15 @@ class BusMirror(Mirror):
             self._keyframed.add(frame)
             self._standing_in.discard(frame)
             self._changed_one()
+
+    def _before_keyframes(self, frame: str, parent: str) -> None:
+        """Refuse keyframes for a live frame; make ``parent`` (a stand-in root if unknown) and
+        check that ``frame`` may hang below it."""
+        if frame in self and frame not in self._keyframed | self._standing_in and self._tree.is_dynamic(frame):
+            raise ft.FrameTreeError(f"keyframes of {frame!r}: it is a live frame (its samples come on its "
+                                    "samples key)")
+        self._root(parent)
+        self._check_hang(frame, parent)
 
     def _check_hang(self, frame: str, parent: str | None) -> None:
         """``FrameTreeError`` if ``frame`` cannot hang below ``parent`` (a cycle), before any change."""
