@@ -77,7 +77,7 @@ def test_a_buffer_outside_the_folder_is_refused_unless_allowed(tmp_path: Path,
     assert "which leaves it" in capsys.readouterr().err
     assert main(["import", str(path), "--allow-outside"]) == 0
     assert "arm:" in capsys.readouterr().out
-    assert main(["import", str(tmp_path / "made.gltf"), "--format", "tf-json", "--allow-outside"]) == 4
+    assert main(["import", str(tmp_path / "made.gltf"), "--format", "tf-json", "--allow-outside"]) == 2  # usage: a glTF flag on a tf-json import
 
 
 def test_a_leaf_with_a_negative_or_zero_scale_has_its_own_message(tmp_path: Path) -> None:
@@ -148,7 +148,7 @@ def test_units_that_cannot_be_converted(tmp_path: Path, capsys: pytest.CaptureFi
         ft.load_gltf(path, length_unit="px")
     assert main(["import", str(path), "--length-unit", "cm"]) == 0
     assert ft.loads_scene(capsys.readouterr().out).transform("a").translation.tolist() == [100.0, 0.0, 0.0]
-    assert main(["import", str(path), "--format", "tf-json", "--length-unit", "cm"]) == 4
+    assert main(["import", str(path), "--format", "tf-json", "--length-unit", "cm"]) == 2  # usage
 
 
 def test_a_file_an_older_frametree_wrote_is_read_as_written(tmp_path: Path) -> None:

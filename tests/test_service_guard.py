@@ -6,10 +6,11 @@ from __future__ import annotations
 
 import socket
 import subprocess
+import sys
 
 import httpx
 import pytest
-from service_helpers import ServiceProcess, wait_until
+from service_helpers import ServiceProcess, free_port, wait_until
 
 import frametree as ft
 
@@ -91,21 +92,25 @@ def _listening_addresses(port: int) -> set[str]:
     return found
 
 
-def _start_on(scene, host: str, *extra: str) -> subprocess.Popen[str]:
-    proc = ServiceProcess(scene, host=host, extra=extra)
-    return subprocess.Popen(proc.args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=proc.env,
-                            stdin=subprocess.DEVNULL)
+def _serve_on(scene, host: str, token: str | None = None) -> subprocess.CompletedProcess[str]:
+    """``frametree.serve`` (the library's, which the CLI calls) on ``host``, in a subprocess."""
+    code = f"import frametree; frametree.serve({str(scene)!r}, host={host!r}, port={free_port()}, token={token!r})"
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
+                          stdin=subprocess.DEVNULL)
 
 
 def test_warns_when_binding_beyond_loopback_without_a_token(scene):
     # 192.0.2.1 is TEST-NET-1: no machine has it, so the bind fails after the warning and no
-    # socket is ever opened beyond loopback.
-    loud, quiet = _start_on(scene, "192.0.2.1"), _start_on(scene, "192.0.2.1", "--token", TOKEN)
-    _, loud_err = loud.communicate(timeout=60)
-    _, quiet_err = quiet.communicate(timeout=60)
-    assert "warning" in loud_err and "without a token" in loud_err and "192.0.2.1" in loud_err
-    assert loud.returncode != 0 and "Traceback" not in loud_err
-    assert "without a token" not in quiet_err and quiet.returncode != 0
+    # socket is ever opened beyond loopback. (The CLI tries the address before it serves, so
+    # there a bind that fails is one line and no warning; one that succeeds warns, in serve.)
+    loud, quiet = _serve_on(scene, "192.0.2.1"), _serve_on(scene, "192.0.2.1", TOKEN)
+    assert "warning" in loud.stderr and "without a token" in loud.stderr and "192.0.2.1" in loud.stderr
+    assert loud.returncode != 0
+    assert "without a token" not in quiet.stderr and quiet.returncode != 0
+    cli = subprocess.run(ServiceProcess(scene, host="192.0.2.1").args, capture_output=True, text=True, timeout=60,
+                         stdin=subprocess.DEVNULL)
+    assert cli.returncode == 5 and len(cli.stderr.strip().splitlines()) == 1 and "192.0.2.1" in cli.stderr
+    assert "Traceback" not in cli.stderr
 
 
 def test_token_reads_without_a_token_is_refused(scene):
