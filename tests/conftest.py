@@ -143,7 +143,20 @@ SLOW: dict[str, tuple[str, ...]] = {
     "test_zenoh.py": (
         "test_serve_zenoh_bridges_both_ways",
         "test_serve_zenoh_publishes_the_file_keyframes",
+        "test_a_big_message_of_samples_reaches_the_followers",  # 300 000 samples a message
+        "test_serve_zenoh_takes_a_big_message_and_logs_one_beyond_post_samples_limits",
     ),
+    # measured in the quick run at 10:50 on 2026-12-22 (it took 3:28, over its 3 minutes):
+    "test_typing.py": ("*",),  # mypy --strict, 7 s
+    "test_docs_site.py": ("*",),  # the whole site built strict
+    "test_bench_wait.py": ("*",),  # the wait bench end to end
+    "test_service_big_reads.py": ("*",),  # 5000-frame /poses and 100 000-sample snapshots
+    "test_wait.py": ("test_many_waiting_requests_add_no_service_thread",),
+    "test_ros2_mirror.py": ("test_the_command_line_reads_a_domain",),
+    "test_cli_live.py": ("test_monitor_once_shows_rate_delay_samples_and_publisher",),  # a publisher for seconds
+    "test_live_reset.py": ("test_serve_jump_back_resets_a_restarted_clock_with_an_event",),
+    "test_scene_fast.py": ("test_fast_and_careful_paths_agree_on_odd_characters",),
+    "test_formats_ros_defects.py": ("test_tf_json_round_trip_keeps_every_stamp",),
 }
 
 #: Fixtures that make a test slow, whatever its name: a Chromium driven by selenium.
