@@ -157,6 +157,12 @@ SLOW: dict[str, tuple[str, ...]] = {
     "test_live_reset.py": ("test_serve_jump_back_resets_a_restarted_clock_with_an_event",),
     "test_scene_fast.py": ("test_fast_and_careful_paths_agree_on_odd_characters",),
     "test_formats_ros_defects.py": ("test_tf_json_round_trip_keeps_every_stamp",),
+    "test_cli_grammar.py": (  # each runs the command several times (the rest of the file stays quick)
+        "test_where_joint_poses_one_query_and_leaves_the_file",
+        "test_a_new_user_poses_a_panda_from_the_cli",
+        "test_init_then_set_builds_a_scene_from_nothing",
+    ),
+    "test_scene_include_edits.py": ("test_the_cli_refuses_set_and_rm_of_included_frames_and_overrides_joints",),
 }
 
 #: Fixtures that make a test slow, whatever its name: a Chromium driven by selenium.
