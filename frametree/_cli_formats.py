@@ -14,7 +14,7 @@ import sys
 
 import frametree as ft
 from frametree._cli_args import UsageError, add_scene
-from frametree._formats._kinds import SUFFIXES, kind_of
+from frametree._file_kinds import SUFFIXES, kind_of
 
 __all__ = ["add_commands"]
 

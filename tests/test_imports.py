@@ -20,6 +20,9 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 HEAVY = ("pydantic", "ruamel", "networkx", "fastapi", "starlette", "uvicorn", "httpx", "zenoh", "matplotlib",
          "scipy")
+#: frametree's own parts a query on a scene file has no use for (the foreign formats' readers took
+#: 70 ms of every command's start when the CLI's table of file kinds imported them)
+UNUSED = ("frametree._formats", "frametree._service", "frametree._ros2", "frametree._client", "xml.", "urllib.request")
 
 
 def _imported(*args: str) -> set[str]:
@@ -36,7 +39,8 @@ def _imported(*args: str) -> set[str]:
 def test_a_query_on_a_plain_file_imports_nothing_heavy(args: tuple[str, ...]) -> None:
     modules = _imported(*args)
     assert "numpy" in modules and "frametree._scene._bulk" in modules  # the list is read at all
-    heavy = sorted(m for m in modules if m.split(".")[0] in HEAVY or m == "numpy.ma" or m.startswith("numpy.ma."))
+    heavy = sorted(m for m in modules if m.split(".")[0] in HEAVY or m == "numpy.ma" or m.startswith("numpy.ma.")
+                   or m.startswith(UNUSED))
     assert not heavy, f"a query imported {heavy[:10]}"  # (numpy.ma: np.unique imports it, 10-15 ms)
 
 

@@ -1,26 +1,18 @@
-"""Which reader takes a file, told by its name: one table for ``frametree import`` and for a
-scene file's ``include:``; and the ``prefix=`` every loader takes.
+"""The reader of each kind of foreign file (``frametree import`` and a scene file's
+``include:``; the kinds by file name are ``frametree._file_kinds``'s, which loads none of
+them), and the ``prefix=`` every loader takes.
 """
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable
 
 from .._errors import FrameTreeError
+from .._file_kinds import SUFFIXES, kind_of
 from .._graph import FrameTree
 from .._graph.graft import prefix_problem, prefixed
 
 __all__ = ["READERS", "SUFFIXES", "kind_of", "read_foreign", "with_prefix"]
-
-#: File name endings and the kind of file they name (a folder is a bag).
-SUFFIXES = {".urdf": "urdf", ".gltf": "gltf", ".glb": "gltf", ".json": "tf-json", ".bag": "bag", ".db3": "bag",
-            ".mcap": "bag"}
-
-
-def kind_of(path: str) -> str | None:
-    """The kind of foreign file ``path`` is by its name (``"bag"`` for a folder), ``None`` if unknown."""
-    return "bag" if os.path.isdir(path) else SUFFIXES.get(os.path.splitext(path)[1].lower())
 
 
 def _readers() -> dict[str, Callable[..., FrameTree]]:
