@@ -9,12 +9,14 @@ name left here by a rename is an error), and a new test is in the quick run unti
 
 from __future__ import annotations
 
+import json
+from collections.abc import Iterator
 from pathlib import Path
 
 import httpx
 import pytest
 import quick  # noqa: F401 (registers the hypothesis profile "quick")
-from service_helpers import SEED_SCENE, ServiceProcess
+from service_helpers import SEED_SCENE, ServiceProcess, free_port
 
 #: The tests left out of ``pytest -m "not slow"``, by file: test functions (every parameter of
 #: one), or "*" for a whole file. Chosen from ``pytest --durations=0`` on the 2-core machine:
@@ -210,3 +212,17 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
              if name != "*" and not hasattr(module, name)]
     if stale:
         raise pytest.UsageError(f"tests/conftest.py SLOW names tests that are not there: {', '.join(stale)}")
+
+
+@pytest.fixture
+def router() -> Iterator[str]:
+    """A zenoh router configured as rmw_zenohd is (its default configuration), on a free loopback port."""
+    zenoh = pytest.importorskip("zenoh")
+    from ros2_helpers import ROUTER_CONFIG
+
+    cfg = zenoh.Config.from_file(str(ROUTER_CONFIG))
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    cfg.insert_json5("listen/endpoints", json.dumps([endpoint]))
+    session = zenoh.open(cfg)
+    yield endpoint
+    session.close()

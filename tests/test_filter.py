@@ -6,39 +6,30 @@ from __future__ import annotations
 import asyncio
 import threading
 from concurrent.futures import ThreadPoolExecutor
-from collections.abc import Iterator
 
 import numpy as np
 import pytest
-from service_helpers import SEED_SCENE, ServiceProcess, wait_until
+from service_helpers import wait_until
 from test_wait import along, oracle
 
 import frametree as ft
-
-
-@pytest.fixture(scope="module")
-def service(tmp_path_factory) -> Iterator[ServiceProcess]:
-    scene = tmp_path_factory.mktemp("filter") / "scene.yaml"
-    scene.write_text(SEED_SCENE)
-    with ServiceProcess(scene) as svc:
-        yield svc
 
 
 _names = iter(f"cam{k}" for k in range(1000))
 
 
 @pytest.fixture
-def cam(service) -> str:
+def cam(server) -> str:
     name = next(_names)
-    with ft.Client(service.url) as c:
+    with ft.Client(server.url) as c:
         c.add_samples(declare=[{"frame": name, "parent": "scene", "interpolation": "linear"}])
     return name
 
 
-def test_ten_thousand_items_come_back_in_stamp_order_while_samples_stream_in(service, cam) -> None:
+def test_ten_thousand_items_come_back_in_stamp_order_while_samples_stream_in(server, cam) -> None:
     stamps = np.linspace(0.05, 9.95, 10_000)
     chunks = np.array_split(np.arange(len(stamps)), 100)
-    with ft.Client(service.url) as c, c.mirror() as m:
+    with ft.Client(server.url) as c, c.mirror() as m:
         async def main() -> tuple[list[ft.Stamped], int, int]:
             loop = asyncio.get_running_loop()
             pool = ThreadPoolExecutor(1)  # the publisher's one thread, started before counting
@@ -80,10 +71,10 @@ def test_ten_thousand_items_come_back_in_stamp_order_while_samples_stream_in(ser
         np.testing.assert_allclose(item.pose.as_matrix(), oracle(item.stamp), atol=1e-9)
 
 
-def test_a_full_queue_drops_the_oldest_with_the_reason(service, cam) -> None:
+def test_a_full_queue_drops_the_oldest_with_the_reason(server, cam) -> None:
     released: list[ft.Stamped] = []
     dropped: list[ft.Stamped] = []
-    with ft.Client(service.url) as c, c.mirror() as m:
+    with ft.Client(server.url) as c, c.mirror() as m:
         with m.message_filter("scene", queue_size=5, callback=released.append, dropped=dropped.append) as f:
             for k in range(8):
                 f.add(cam, 1.0 + k / 10, payload=k)
@@ -98,10 +89,10 @@ def test_a_full_queue_drops_the_oldest_with_the_reason(service, cam) -> None:
         np.testing.assert_allclose(r.pose.as_matrix(), oracle(r.stamp), atol=1e-9)
 
 
-def test_items_too_old_or_waiting_too_long_are_dropped_with_their_reason(service, cam) -> None:
+def test_items_too_old_or_waiting_too_long_are_dropped_with_their_reason(server, cam) -> None:
     dropped: list[ft.Stamped] = []
     released: list[ft.Stamped] = []
-    with ft.Client(service.url) as c, c.mirror() as m:
+    with ft.Client(server.url) as c, c.mirror() as m:
         m.wait(c.add_samples(c.sample_list(cam, along([20.0, 21.0]), [20.0, 21.0]))["seq"])
         with m.message_filter("scene", timeout=0.2, callback=released.append, dropped=dropped.append) as f:
             f.add(cam, 5.0, "old")  # older than the 10 s window before t=21: at once
@@ -119,10 +110,10 @@ def test_items_too_old_or_waiting_too_long_are_dropped_with_their_reason(service
     assert late.reason.endswith("its data runs from t=20.0 to t=21.0; extrapolation into the future")
 
 
-def test_a_callback_may_query_the_mirror(service, cam) -> None:
+def test_a_callback_may_query_the_mirror(server, cam) -> None:
     """The callbacks run outside the mirror's lock (tf2's waitForTransform-in-a-filter deadlock)."""
     seen: list[np.ndarray] = []
-    with ft.Client(service.url) as c, c.mirror() as m:
+    with ft.Client(server.url) as c, c.mirror() as m:
         def on_item(item: ft.Stamped) -> None:
             seen.append(m.pose(cam, relative_to="scene", at=item.stamp).as_matrix())
 
@@ -133,16 +124,16 @@ def test_a_callback_may_query_the_mirror(service, cam) -> None:
     np.testing.assert_allclose(seen[0], oracle(1.5), atol=1e-9)
 
 
-def test_a_filter_needs_a_callback_or_a_loop(service) -> None:
-    with ft.Client(service.url) as c, c.mirror() as m:
+def test_a_filter_needs_a_callback_or_a_loop(server) -> None:
+    with ft.Client(server.url) as c, c.mirror() as m:
         with pytest.raises(ft.FrameTreeError, match="give a callback, or make the filter in a running event loop"):
             m.message_filter("scene")
         with pytest.raises(ft.FrameTreeError, match="queue_size: expected a whole number"):
             m.message_filter("scene", queue_size=0, callback=print)
 
 
-def test_async_timeouts_drop_with_the_reason_and_leave_no_timer(service, cam) -> None:
-    with ft.Client(service.url) as c, c.mirror() as m:
+def test_async_timeouts_drop_with_the_reason_and_leave_no_timer(server, cam) -> None:
+    with ft.Client(server.url) as c, c.mirror() as m:
         async def main() -> list[ft.Stamped]:
             f = m.message_filter("scene", timeout=0.2)
             for k in range(50):  # two waves of items, none of which the data will reach

@@ -14,13 +14,13 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
 from oracles import homogeneous, rx, rz
-from service_helpers import ServiceProcess, free_port, wait_until
+from ros2_helpers import TF_HASH
+from service_helpers import ServiceProcess, wait_until
 
 import frametree as ft
 
@@ -29,21 +29,8 @@ pytest.importorskip("zenoh.ext")
 pytest.importorskip("rosbags")
 
 HERE = Path(__file__).parent
-ROUTER_CONFIG = HERE / "data" / "rmw_zenoh" / "DEFAULT_RMW_ZENOH_ROUTER_CONFIG.json5"
 NODE = HERE / "ros2_node.py"
 WAIT = 20.0
-TF_HASH = "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087"
-
-
-@pytest.fixture
-def router() -> Iterator[str]:
-    """A zenoh router configured as rmw_zenohd is, listening on a free loopback port."""
-    cfg = zenoh.Config.from_file(str(ROUTER_CONFIG))
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    cfg.insert_json5("listen/endpoints", json.dumps([endpoint]))
-    session = zenoh.open(cfg)
-    yield endpoint
-    session.close()
 
 
 class Node:

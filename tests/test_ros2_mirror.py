@@ -11,12 +11,12 @@ import subprocess
 import sys
 import time
 from collections.abc import Iterator
-from pathlib import Path
 
 import numpy as np
 import pytest
 from oracles import homogeneous, rz
-from service_helpers import free_port, wait_until
+from ros2_helpers import TF_HASH, TF_TYPE
+from service_helpers import wait_until
 
 import frametree as ft
 
@@ -24,20 +24,7 @@ zenoh = pytest.importorskip("zenoh")
 pytest.importorskip("zenoh.ext")
 pytest.importorskip("rosbags")
 
-ROUTER_CONFIG = Path(__file__).parent / "data" / "rmw_zenoh" / "DEFAULT_RMW_ZENOH_ROUTER_CONFIG.json5"
 WAIT = 20.0
-TYPE = "tf2_msgs::msg::dds_::TFMessage_"
-HASH = "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087"
-
-
-@pytest.fixture
-def router() -> Iterator[str]:
-    cfg = zenoh.Config.from_file(str(ROUTER_CONFIG))
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    cfg.insert_json5("listen/endpoints", json.dumps([endpoint]))
-    session = zenoh.open(cfg)
-    yield endpoint
-    session.close()
 
 
 def cdr(transforms: list[tuple]) -> bytes:
@@ -70,7 +57,7 @@ class Talker:
         self.seq += 1
         if attachment == b"":
             attachment = struct.pack("<qqB16s", self.seq, time.time_ns(), 16, bytes(16))
-        self.session.put(f"0/{self.prefix}{topic}/{TYPE}/{HASH}", cdr(transforms), attachment=attachment)
+        self.session.put(f"0/{self.prefix}{topic}/{TF_TYPE}/{TF_HASH}", cdr(transforms), attachment=attachment)
 
     def close(self) -> None:
         self.session.close()
@@ -289,7 +276,7 @@ def test_humble_keys_carry_no_type_hash(router):
 
 def test_a_payload_that_is_not_a_tfmessage_is_left_out_and_following_goes_on(follow):
     mirror, talker = follow()
-    key = f"0/tf/{TYPE}/{HASH}"
+    key = f"0/tf/{TF_TYPE}/{TF_HASH}"
     good = struct.pack("<qqB16s", 1, time.time_ns(), 16, bytes(16))
     talker.session.put(key, b"\x00\x01\x00\x00" + b"\xff" * 7, attachment=good)
     talker.session.put(key, b"\x00\x00\x00\x00" + bytes(40), attachment=good)  # big-endian CDR: refused

@@ -11,35 +11,25 @@ import asyncio
 import json
 import socket
 import threading
-from collections.abc import Iterator
 
 import httpx
 import numpy as np
 import pytest
 from oracles import homogeneous, rz
-from service_helpers import SEED_SCENE, ServiceProcess
 
 import frametree as ft
 
 LONG = 60.0  # seconds: a timeout that must never be reached
 
 
-@pytest.fixture(scope="module")
-def service(tmp_path_factory) -> Iterator[ServiceProcess]:
-    scene = tmp_path_factory.mktemp("wait") / "scene.yaml"
-    scene.write_text(SEED_SCENE)
-    with ServiceProcess(scene) as svc:
-        yield svc
-
-
 _names = iter(f"arm{k}" for k in range(10_000))
 
 
 @pytest.fixture
-def arm(service) -> str:
+def arm(server) -> str:
     """A new live frame below ``scene`` (no samples yet)."""
     name = next(_names)
-    with ft.Client(service.url) as c:
+    with ft.Client(server.url) as c:
         c.add_samples(declare=[{"frame": name, "parent": "scene", "interpolation": "linear"}])
     return name
 
@@ -95,8 +85,8 @@ def test_can_transform_says_why_in_the_words_of_the_error() -> None:
     assert not bad and bad.never and "finite" in bad.reason
 
 
-def test_a_mirror_can_transform(service, arm) -> None:
-    with ft.Client(service.url) as c, c.mirror() as m:
+def test_a_mirror_can_transform(server, arm) -> None:
+    with ft.Client(server.url) as c, c.mirror() as m:
         assert "holds no samples" in m.can_transform(arm, relative_to="scene").reason
         seq = c.add_samples(c.sample_list(arm, along([1.0, 2.0]), [1.0, 2.0]))["seq"]
         assert m.wait(seq)
@@ -105,17 +95,17 @@ def test_a_mirror_can_transform(service, arm) -> None:
 
 
 # --------------------------------------------------------------------------- mirror waits
-def test_a_wait_is_answered_by_a_batch_posted_after_it_began(service, arm) -> None:
-    with ft.Client(service.url) as c, c.mirror() as m:
+def test_a_wait_is_answered_by_a_batch_posted_after_it_began(server, arm) -> None:
+    with ft.Client(server.url) as c, c.mirror() as m:
         assert not m.can_transform(arm, relative_to="scene", at=1.25)
-        worker = post(service.url, arm, [1.0, 1.5], delay=0.2)
+        worker = post(server.url, arm, [1.0, 1.5], delay=0.2)
         got = m.wait_for_transform(arm, relative_to="scene", at=1.25, timeout=LONG)
         worker.join()
     np.testing.assert_allclose(got.as_matrix(), oracle(1.25), atol=1e-12)
 
 
-def test_a_wait_times_out_saying_what_was_missing(service, arm) -> None:
-    with ft.Client(service.url) as c, c.mirror() as m:
+def test_a_wait_times_out_saying_what_was_missing(server, arm) -> None:
+    with ft.Client(server.url) as c, c.mirror() as m:
         with pytest.raises(ft.TransformTimeoutError) as never_came:
             m.wait_for_transform("ghost", relative_to="scene", timeout=0.2)
         assert "gave up: unknown frame 'ghost'" in str(never_came.value)
@@ -127,8 +117,8 @@ def test_a_wait_times_out_saying_what_was_missing(service, arm) -> None:
         assert stops.value.frame == arm and stops.value.at == 3.0
 
 
-def test_a_wait_that_can_never_succeed_fails_at_once(service, arm) -> None:
-    with ft.Client(service.url) as c, c.mirror() as m:
+def test_a_wait_that_can_never_succeed_fails_at_once(server, arm) -> None:
+    with ft.Client(server.url) as c, c.mirror() as m:
         m.wait(c.add_samples(c.sample_list(arm, along([20.0, 21.0]), [20.0, 21.0]))["seq"])
         with pytest.raises(ft.ExtrapolationError, match="can never be answered") as raised:
             m.wait_for_transform(arm, relative_to="scene", at=5.0, timeout=LONG)  # the window keeps 11 s on
@@ -142,9 +132,9 @@ def test_a_wait_that_can_never_succeed_fails_at_once(service, arm) -> None:
         assert m.pending_waits() == 0
 
 
-def test_ten_thousand_async_waits_cost_no_thread_each(service, arm) -> None:
+def test_ten_thousand_async_waits_cost_no_thread_each(server, arm) -> None:
     times = np.linspace(1.0, 2.0, 10_000)
-    with ft.Client(service.url) as c, c.mirror() as m:
+    with ft.Client(server.url) as c, c.mirror() as m:
         async def main() -> tuple[list[ft.Transform], int, int]:
             before = threading.active_count()
             waits = [asyncio.create_task(m.wait_for_transform_async(arm, relative_to="scene", at=t, timeout=LONG))
@@ -163,8 +153,8 @@ def test_ten_thousand_async_waits_cost_no_thread_each(service, arm) -> None:
         np.testing.assert_allclose(tf.as_matrix(), oracle(t), atol=1e-9)
 
 
-def test_cancelled_async_waits_and_listeners_leave_nothing_behind(service, arm) -> None:
-    with ft.Client(service.url) as c, c.mirror() as m:
+def test_cancelled_async_waits_and_listeners_leave_nothing_behind(server, arm) -> None:
+    with ft.Client(server.url) as c, c.mirror() as m:
         async def main() -> list[int]:
             waits = [asyncio.create_task(m.wait_for_transform_async(arm, relative_to="scene", at=100.0 + k,
                                                                     timeout=LONG)) for k in range(100)]
@@ -192,13 +182,13 @@ def test_cancelled_async_waits_and_listeners_leave_nothing_behind(service, arm) 
 
 
 # --------------------------------------------------------------------------- wait= over HTTP
-def test_wait_over_raw_http_from_a_plain_socket(service, arm) -> None:
+def test_wait_over_raw_http_from_a_plain_socket(server, arm) -> None:
     """A client that is not frametree's: one GET on a socket, answered once the batch is in."""
     request = (f"GET /pose?frame={arm}&relative_to=scene&at=1.5&wait=30 HTTP/1.1\r\n"
-               f"Host: 127.0.0.1:{service.port}\r\nConnection: close\r\n\r\n").encode()
-    with socket.create_connection(("127.0.0.1", service.port), timeout=LONG) as sock:
+               f"Host: 127.0.0.1:{server.port}\r\nConnection: close\r\n\r\n").encode()
+    with socket.create_connection(("127.0.0.1", server.port), timeout=LONG) as sock:
         sock.sendall(request)
-        post(service.url, arm, [1.0, 2.0], delay=0.2).join()
+        post(server.url, arm, [1.0, 2.0], delay=0.2).join()
         reply = b""
         while chunk := sock.recv(65536):
             reply += chunk
@@ -210,22 +200,22 @@ def test_wait_over_raw_http_from_a_plain_socket(service, arm) -> None:
     np.testing.assert_allclose(got.as_matrix(), oracle(1.5), atol=1e-12)
 
 
-def test_wait_over_http_times_out_with_the_reason_and_is_capped(service, arm) -> None:
-    reply = httpx.get(service.url + "/pose", params={"frame": arm, "relative_to": "scene", "wait": "0.2"})
+def test_wait_over_http_times_out_with_the_reason_and_is_capped(server, arm) -> None:
+    reply = httpx.get(server.url + "/pose", params={"frame": arm, "relative_to": "scene", "wait": "0.2"})
     assert reply.status_code == 409
     body = reply.json()
     assert body["error"] == "wait_timeout" and body["timeout"] == 0.2
     assert body["reason"].endswith("it holds no samples yet (add one with set_transform(name, tf, stamp=t); "
                                    "a moving joint's with set_joint_positions({joint: position}, stamp=t))")
-    bad = httpx.get(service.url + "/pose", params={"frame": arm, "relative_to": "scene", "wait": "-1"})
+    bad = httpx.get(server.url + "/pose", params={"frame": arm, "relative_to": "scene", "wait": "-1"})
     assert bad.status_code == 422 and "wait" in bad.json()["detail"]
 
 
-def test_poses_wait_for_every_frame_and_the_client_passes_wait_through(service, arm) -> None:
-    with ft.Client(service.url) as c:
+def test_poses_wait_for_every_frame_and_the_client_passes_wait_through(server, arm) -> None:
+    with ft.Client(server.url) as c:
         c.add_samples(declare=[{"frame": arm + "b", "parent": arm, "interpolation": "linear"}])
-        post(service.url, arm, [1.0, 2.0], delay=0.1)
-        post(service.url, arm + "b", [1.0, 2.0], delay=0.3)
+        post(server.url, arm, [1.0, 2.0], delay=0.1)
+        post(server.url, arm + "b", [1.0, 2.0], delay=0.3)
         mine, below = c.poses([arm, arm + "b"], "scene", at=[1.0, 2.0], wait=LONG)
         np.testing.assert_allclose(mine.as_matrix(), [oracle(1.0), oracle(2.0)], atol=1e-12)
         np.testing.assert_allclose(below.as_matrix(), [oracle(1.0) @ oracle(1.0), oracle(2.0) @ oracle(2.0)],
@@ -237,22 +227,22 @@ def test_poses_wait_for_every_frame_and_the_client_passes_wait_through(service, 
             c.pose(arm, "scene", at=-20.0, wait=LONG)
 
 
-def test_many_waiting_requests_add_no_service_thread(service, arm) -> None:
+def test_many_waiting_requests_add_no_service_thread(server, arm) -> None:
     """300 requests wait at once; the service's thread count does not grow with them."""
     def threads() -> int:
-        with open(f"/proc/{service.proc.pid}/status") as status:
+        with open(f"/proc/{server.proc.pid}/status") as status:
             return int(next(line for line in status if line.startswith("Threads:")).split()[1])
 
     async def main() -> tuple[list[httpx.Response], int, int]:
         before = threads()
         limits = httpx.Limits(max_connections=400)
-        async with httpx.AsyncClient(base_url=service.url, limits=limits, timeout=LONG) as http:
+        async with httpx.AsyncClient(base_url=server.url, limits=limits, timeout=LONG) as http:
             asks = [asyncio.create_task(http.get("/pose", params={"frame": arm, "relative_to": "scene",
                                                                   "at": str(1.0 + k / 300), "wait": "30"}))
                     for k in range(300)]
             await asyncio.sleep(1.0)  # (they are all in by now: the count below would see threads for them)
             during = threads()
-            await asyncio.to_thread(post(service.url, arm, [1.0, 2.0]).join)
+            await asyncio.to_thread(post(server.url, arm, [1.0, 2.0]).join)
             return await asyncio.gather(*asks), before, during
 
     replies, before, during = asyncio.run(main())
