@@ -83,6 +83,24 @@ def _joint_pair(text: str) -> tuple[str, float]:
     return name, number
 
 
+def positive_seconds(text: str) -> float:
+    """A flag's value: a finite number of seconds above 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
+    return value
+
+
+def count(text: str) -> int:
+    """A flag's value: a whole number of at least 1."""
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return int(text)
+
+
 def add_joints(p: argparse.ArgumentParser, what: str) -> None:
     """``--joint NAME=VALUE`` (repeatable) and ``--clamp``."""
     p.add_argument("--joint", dest="joints", type=_joint_pair, action="append", default=[],

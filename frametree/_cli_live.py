@@ -21,14 +21,13 @@ import argparse
 import json
 import sys
 import time
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 import frametree as ft
 
-from ._cli_args import UsageError, add_in
+from ._cli_args import UsageError, add_in, count
 from ._cli_text import json_lines, num, pose_lines
 
 __all__ = ["add_commands", "add_url", "where"]
@@ -148,12 +147,6 @@ def _positive(text: str) -> float:
     return value
 
 
-def _count(text: str) -> int:
-    if not text.isdigit() or int(text) < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
-    return int(text)
-
-
 def add_url(p: argparse.ArgumentParser) -> None:
     """``where``'s ``--url URL`` and ``--wait S`` (``_cli_query`` adds them)."""
     p.add_argument("--url", metavar="URL", help="ask a running service instead of reading a scene file")
@@ -167,7 +160,7 @@ def add_commands(sub: Any) -> None:
     add_in(p)
     p.add_argument("--url", required=True, metavar="URL", help="the service, e.g. http://127.0.0.1:8000")
     p.add_argument("--rate", type=_positive, metavar="HZ", help="print at this rate instead of on each change")
-    p.add_argument("--count", type=_count, metavar="N", help="stop after N poses (default: until Ctrl-C)")
+    p.add_argument("--count", type=count, metavar="N", help="stop after N poses (default: until Ctrl-C)")
     p.add_argument("--format", choices=("text", "json"), default="text",
                    help="json: one pose report a line (as where --format json, on one line)")
     p.set_defaults(run=_cmd_echo)

@@ -18,6 +18,7 @@ import time
 from typing import Any
 
 import frametree as ft
+from frametree._cli_args import count
 
 __all__ = ["add_command", "add_serve_options", "serve_bridge"]
 
@@ -104,12 +105,6 @@ def _seconds(text: str) -> float:
     return value
 
 
-def _count(text: str) -> int:
-    if not text.isdigit() or int(text) < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
-    return int(text)
-
-
 def add_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Add ``ros2-frames`` and ``ros2-echo`` to the CLI's subcommands."""
     common = argparse.ArgumentParser(add_help=False)
@@ -136,7 +131,7 @@ def add_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-a
     p.add_argument("--in", dest="ref", required=True, metavar="REF", help="the frame to express it in")
     p.add_argument("--timeout", type=_seconds, default=10.0, metavar="SECONDS",
                    help="how long to wait for the pose (default: 10)")
-    p.add_argument("--count", type=_count, default=1, metavar="N", help="how many poses to print (default: 1)")
+    p.add_argument("--count", type=count, default=1, metavar="N", help="how many poses to print (default: 1)")
     p.add_argument("--every", type=_seconds, default=1.0, metavar="SECONDS",
                    help="seconds between them (default: 1)")
     p.set_defaults(run=_cmd_echo)

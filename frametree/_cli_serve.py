@@ -12,13 +12,12 @@ from __future__ import annotations
 
 import argparse
 import errno
-import math
 import os
 import sys
 from typing import Any
 
 import frametree as ft
-from frametree._cli_args import add_scene
+from frametree._cli_args import add_scene, positive_seconds
 from frametree._cli_ros2 import add_serve_options, serve_bridge
 
 __all__ = ["ServeError", "add_command"]
@@ -111,16 +110,6 @@ def _port(text: str) -> int:
     return port
 
 
-def _history(text: str) -> float:
-    try:
-        seconds = float(text)
-    except ValueError:
-        seconds = -1.0
-    if not (math.isfinite(seconds) and seconds > 0):
-        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
-    return seconds
-
-
 def _token(text: str) -> str:
     if not text.strip():
         raise argparse.ArgumentTypeError(f"expected a non-empty token, got {text!r}")
@@ -140,9 +129,9 @@ def add_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-a
     p.add_argument("--allow-host", action="append", default=[], metavar="NAME",
                    help="also answer requests whose Host is NAME (repeatable; '*' for any); "
                         "by default only loopback names and --host")
-    p.add_argument("--history", type=_history, default=10.0, metavar="SECONDS",
+    p.add_argument("--history", type=positive_seconds, default=10.0, metavar="SECONDS",
                    help="seconds of samples each live frame keeps, in memory only (default: 10, like tf2)")
-    p.add_argument("--jump-back", type=_history, metavar="SECONDS",
+    p.add_argument("--jump-back", type=positive_seconds, metavar="SECONDS",
                    help="a live frame whose new samples go back more than SECONDS before its newest drops its "
                         "samples first (a clock that restarted), with a 'cleared' event; default: refused")
     p.add_argument("--zenoh", action="store_true",

@@ -101,8 +101,6 @@ class Ros2Mirror(Mirror):
                  history: float = 10.0, jump_back: float | None = None, node: str | None = "frametree_mirror",
                  timeout: float = 10.0) -> None:
         zenoh, ext = require()
-        from .codec import typestore
-        typestore()  # rosbags, or MissingExtraError now rather than at the first message
         topics = {name: keys.topic_name(name, namespace) for name in keys.TOPICS}
         self._hash = keys.type_hash(distro)
         self.url = keys.data_key(domain, topics["tf"], type_hash=self._hash)

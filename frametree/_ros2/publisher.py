@@ -33,7 +33,7 @@ from .._formats._json import Checker
 from .._graph import FrameTree
 from .._transform import Transform
 from . import keys
-from .codec import encode_tf, pack_attachment, typestore
+from .codec import encode_tf, pack_attachment
 from .session import DEFAULT_ROUTER, Graph, open_session, require
 
 __all__ = ["Ros2Publisher"]
@@ -61,7 +61,6 @@ class Ros2Publisher:
                  distro: str = "jazzy",
                  node: str | None = "frametree") -> None:
         zenoh, ext = require()
-        typestore()
         topics = {name: keys.topic_name(name, namespace) for name in keys.TOPICS}
         self._hash = keys.type_hash(distro)
         self.domain, self.namespace = domain, namespace

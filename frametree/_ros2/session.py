@@ -27,7 +27,10 @@ _MODES = ("client", "peer")
 
 def require() -> tuple[Any, Any]:
     """``zenoh`` and ``zenoh.ext`` with the advanced publisher and subscriber (eclipse-zenoh 1.5 and
-    later), or ``MissingExtraError`` naming ``pip install 'frametree[ros2]'``."""
+    later), rosbags' CDR loaded, or ``MissingExtraError`` naming ``pip install 'frametree[ros2]'``
+    (now, rather than at the first message)."""
+    from .codec import typestore
+
     try:
         import zenoh
         import zenoh.ext as ext
@@ -36,6 +39,7 @@ def require() -> tuple[Any, Any]:
     if not hasattr(ext, "declare_advanced_subscriber"):
         raise MissingExtraError("eclipse-zenoh>=1.5", "talking to ROS 2 (its advanced publisher and subscriber)",
                                 "ros2")
+    typestore()
     return zenoh, ext
 
 
