@@ -1,8 +1,10 @@
 """A big read does not hold the event loop: while a ``POST /poses`` of 5000 frames or a
 ``GET /snapshot`` of 100 000 samples is being computed, ``GET /health`` is answered (a
-real server on loopback). Asserted as an order of events (small replies, one after
-another, arrive before the big one), not as a duration: how long each takes is in ``bench/big_reads.py``. The
-big replies are checked against a 4x4 oracle, so the work off the loop answers right.
+real server on loopback). Asserted as the longest wait between replies while the big one
+is in flight, as a share of its whole time (``LONGEST_SHARE``), not as a duration (how
+long each takes is in ``bench/big_reads.py``); replies merely arriving before the big one
+prove nothing (on the loop, a dozen come in once it is free again). The big replies are
+checked against a 4x4 oracle, so the work off the loop answers right.
 """
 
 from __future__ import annotations
@@ -39,42 +41,56 @@ def crowded(tmp_path_factory):
         yield srv
 
 
-#: /health replies, each asked once the one before it is in, that must all come before the
-#: big reply. On the event loop, the big read lets through none while it computes (a few
-#: just before it replies, while the reply is written); off it, hundreds.
-SMALL_ONES = 20
+#: Longest wait between two replies (or the big request's sending and the first) while the
+#: big read is in flight, as a share of the whole time it is in flight. On the event loop,
+#: the big read's computation lets no /health through, so one wait spans most of it; off
+#: it, /health is answered all along (each wait a GIL switch or two). A ratio of two times
+#: in the same run, so it holds on a slow or loaded machine as on a fast one.
+LONGEST_SHARE = 0.5
 
 
-def _answered_during(srv: ServiceProcess, big: dict) -> list[str]:
-    """Send ``big`` (httpx.request keyword arguments); once it has had time to start, ask
-    ``/health`` again and again until the big reply is in: the order the replies came in."""
+def _answered_during(srv: ServiceProcess, big: dict) -> tuple[list[str], float]:
+    """Send ``big`` (httpx.request keyword arguments) and ask ``/health`` again and again,
+    each once the one before it is in, until the big reply is in: the order the replies
+    came in, and the longest wait between two of them as a share of the big one's time."""
     order: list[str] = []
-    done = threading.Event()
+    done, started = threading.Event(), threading.Event()
+    span: list[float] = []  # the big one's sending and its reply
 
     def send_big() -> None:
-        r = httpx.request(timeout=600, **big)
+        with httpx.Client(timeout=600) as http:
+            request = http.build_request(**big)
+            span.append(time.perf_counter())
+            started.set()
+            r = http.send(request)
+        span.append(time.perf_counter())
         assert r.status_code == 200, r.text[:300]
         big["reply"] = r
         order.append("big")
         done.set()
 
-    thread = threading.Thread(target=send_big)
-    thread.start()
-    time.sleep(0.2)  # let the big request reach its computation (this is no assertion)
+    small: list[float] = []  # when each /health reply came in
     with httpx.Client(base_url=srv.url, timeout=600) as http:
+        assert http.get("/health").status_code == 200  # the connection is open before the big one goes
+        thread = threading.Thread(target=send_big)
+        thread.start()
+        started.wait()
         while not done.is_set():
             assert http.get("/health").status_code == 200
+            small.append(time.perf_counter())
             if not done.is_set():
                 order.append("health")
     thread.join()
-    return order
+    times = [span[0], *(t for t in small if t < span[1]), span[1]]
+    longest = max(later - sooner for sooner, later in zip(times, times[1:]))
+    return order, longest / (span[1] - span[0])
 
 
 def test_health_is_answered_while_a_big_post_poses_is_computed(crowded):
     big = {"method": "POST", "url": crowded.url + "/poses",  # 5000 poses, a small reply: the work is the poses
            "json": {"frames": [f"f{k}" for k in range(FRAMES)], "relative_to": "prop", "at": 1.05}}
-    order = _answered_during(crowded, big)
-    assert order[:SMALL_ONES] == ["health"] * SMALL_ONES and order[-1] == "big", (order.count("health"), order[:5])
+    order, longest = _answered_during(crowded, big)
+    assert order[-1] == "big" and order.count("health") >= 3 and longest < LONGEST_SHARE, (order.count("health"), longest)
     poses = big["reply"].json()["poses"]
     assert len(poses) == FRAMES
     # oracle: tf_prop_f = (tf_scene_container tf_container_prop)^-1 tf_scene_f, as 4x4 matrices
@@ -93,8 +109,8 @@ def test_health_is_answered_while_a_big_post_poses_is_computed(crowded):
 
 def test_health_is_answered_while_a_big_snapshot_is_read(crowded):
     big = {"method": "GET", "url": crowded.url + "/snapshot"}
-    order = _answered_during(crowded, big)
-    assert order[:SMALL_ONES] == ["health"] * SMALL_ONES and order[-1] == "big", (order.count("health"), order[:5])
+    order, longest = _answered_during(crowded, big)
+    assert order[-1] == "big" and order.count("health") >= 3 and longest < LONGEST_SHARE, (order.count("health"), longest)
     body = big["reply"].json()
     frames = {f["name"]: f for f in body["frames"]}
     assert len(body["live"]) == FRAMES and len(frames) == FRAMES + 3
