@@ -270,13 +270,19 @@ def test_bad_payloads_are_logged_and_ignored(buses, caplog) -> None:
     publisher.session.put("frametree/default/samples/%0A", b"{}")  # not a frame name
     publisher.session.put("frametree/default/colours/x", b"{}")  # not a kind of message
     wait_until(lambda: mirror.rejected == len(BAD), WAIT)
+
+    def logged_now() -> str:
+        return "\n".join(r.getMessage() for r in caplog.records if r.name == "frametree.bus")
+
+    # the two bad keys come after BAD but are not counted as rejected samples: wait for their lines
+    wait_until(lambda: "colours/x" in logged_now() and "frame name: expected printable" in logged_now(), WAIT)
     publisher.publish("arm", arm[10:], STAMPS[10:])  # and it goes on following
     assert mirror.wait_for("arm", STAMPS[-1], WAIT)
     after = mirror.tree()
     assert sorted(after) == sorted(before) and after.parent("arm") == "table" and after.parent("base") is None
     assert np.array_equal(after.pose("arm", relative_to="base", at=STAMPS[:10]).dual_quaternion,
                           before.pose("arm", relative_to="base", at=STAMPS[:10]).dual_quaternion)
-    logged = "\n".join(r.getMessage() for r in caplog.records if r.name == "frametree.bus")
+    logged = logged_now()
     for frame, kind, _, reason in BAD:
         assert reason in logged, (frame, reason, logged)
     assert "frame name: expected printable characters" in logged
