@@ -134,10 +134,9 @@ def _cmd_set(args: argparse.Namespace) -> int:
                          "moves: give --at T")
     created = not os.path.lexists(args.scene)
     scene = ft.SceneFile.new(args.scene, angle_unit=args.units or "deg") if created else ft.SceneFile.open(args.scene)
-    for frame in (args.frame, args.parent):
-        refused = scene.included(frame) if frame else None
-        if refused is not None:  # an included frame, or a new frame below one: its file's to say
-            raise refused
+    refused = scene.included(args.frame)
+    if refused is not None:  # an included frame: its file's to say (a frame of this file may hang below one)
+        raise refused
     tree = scene.tree
     exists = args.frame in tree
     if not changes and not args.static and (exists or len(tree)):

@@ -257,3 +257,121 @@ frames:
     scene.tree.set_joint_positions({"tt/shoulder": 0.1}, stamp=3.0)
     with pytest.raises(ft.IncludedFrameError, match="frame 'tt/arm' belongs to .*turntable.yaml"):
         scene.save()
+
+
+# ------------------------------------------------- the including file's frames below included ones
+GRIPPED = """\
+# a gripper from another vendor on the left arm's flange, a camera moving on the right one
+frametree: 1
+frames:
+  world: {}
+  gripper:   # listed before the include that brings its parent
+    parent: left/lbr_iiwa_link_7
+    translation: [0, 0, 0.05]
+    rotation: {axis: [0, 0, 1], angle: 90}
+  finger:
+    parent: gripper
+    translation: [0.02, 0, 0.1]
+    joint: {type: prismatic, axis: [1, 0, 0], limits: [0, 0.04], position: 0.01}
+  left_arm:
+    parent: world
+    translation: [0, 0.4, 0]
+    include: {file: kuka.urdf, prefix: left/, joints: {lbr_iiwa_joint_2: 30}}
+  right_arm:
+    parent: world
+    translation: [0, -0.4, 0]
+    include: {file: kuka.urdf, prefix: right/}
+  camera:
+    parent: right/lbr_iiwa_link_4
+    keyframes:
+      - {t: 0, translation: [0, 0, 0]}
+      - {t: 2, translation: [0, 0.2, 0]}
+"""
+
+
+def test_frames_of_the_including_file_hang_below_included_ones(tmp_path):
+    shutil.copy(KUKA, tmp_path / "kuka.urdf")
+    path = _write(tmp_path, "cell.yaml", GRIPPED)
+    tree = ft.load_scene(path)
+    left = ft.load_urdf(KUKA)
+    left.set_joint_positions({"lbr_iiwa_joint_2": np.radians(30)})
+    right = ft.load_urdf(KUKA)
+    flange = _t(0, 0.4, 0) @ left.pose("lbr_iiwa_link_7", relative_to="lbr_iiwa_link_0").as_matrix()
+    gripper = flange @ _t(0, 0, 0.05) @ _rz(90)
+    np.testing.assert_allclose(tree.pose("gripper", relative_to="world").as_matrix(), gripper, atol=1e-12)
+    np.testing.assert_allclose(tree.pose("finger", relative_to="world").as_matrix(),
+                               gripper @ _t(0.02, 0, 0.1) @ _t(0.01, 0, 0), atol=1e-12)
+    wrist = _t(0, -0.4, 0) @ right.pose("lbr_iiwa_link_4", relative_to="lbr_iiwa_link_0").as_matrix()
+    np.testing.assert_allclose(tree.pose("camera", relative_to="world", at=0.5).as_matrix(),
+                               wrist @ _t(0, 0.05, 0), atol=1e-12)
+    assert tree.joint_positions()["finger"] == pytest.approx(0.01)
+    scene = ft.SceneFile.open(path)
+    assert scene.included("gripper") is None and scene.included("left/lbr_iiwa_link_7") is not None
+    scene.save()
+    assert path.read_text() == GRIPPED  # nothing changed: the text byte for byte
+    scene.tree.set_transform("gripper", ft.Transform.from_translation([0, 0, 0.06]))
+    scene.tree.add_frame("light", "right/lbr_iiwa_link_2", ft.Transform.from_translation([0, 0, 0.3]))
+    scene.tree.set_joint_positions({"finger": 0.03})
+    scene.save()
+    text = path.read_text()
+    assert text.startswith(GRIPPED[:GRIPPED.index("  gripper:")]) and "  right_arm:\n" in text
+    assert GRIPPED[GRIPPED.index("  left_arm:"):GRIPPED.index("  camera:")] in text  # the includes as written
+    again = ft.load_scene(path)
+    np.testing.assert_allclose(again.pose("light", relative_to="world").as_matrix(),
+                               _t(0, -0.4, 0) @ right.pose("lbr_iiwa_link_2", relative_to="lbr_iiwa_link_0")
+                               .as_matrix() @ _t(0, 0, 0.3), atol=1e-12)
+    np.testing.assert_allclose(again.pose("finger", relative_to="world").as_matrix(),
+                               flange @ _t(0, 0, 0.06) @ _t(0.02, 0, 0.1) @ _t(0.03, 0, 0), atol=1e-12)
+    scene = ft.SceneFile.open(path)
+    scene.tree.remove_frame("light")
+    scene.save()
+    assert "light" not in ft.load_scene(path)
+
+
+def test_a_frame_below_an_included_one_in_a_file_included_in_turn(tmp_path):
+    shutil.copy(KUKA, tmp_path / "kuka.urdf")
+    _write(tmp_path, "arm.yaml", "frametree: 1\nframes:\n  tool:\n    parent: r/lbr_iiwa_link_7\n"
+           "    translation: [0, 0, 0.1]\n  mount: {}\n  robot:\n    parent: mount\n"
+           "    include: {file: kuka.urdf, prefix: r/}\n")
+    path = _write(tmp_path, "cell.yaml", "frametree: 1\nframes:\n  world: {}\n  station:\n    parent: world\n"
+                  "    translation: [2, 0, 0]\n    include: {file: arm.yaml, prefix: a/}\n"
+                  "  probe:\n    parent: a/tool\n    translation: [0, 0, 0.01]\n")
+    tree = ft.load_scene(path)
+    robot = ft.load_urdf(KUKA)
+    expected = _t(2, 0, 0) @ robot.pose("lbr_iiwa_link_7", relative_to="lbr_iiwa_link_0").as_matrix() @ \
+        _t(0, 0, 0.1) @ _t(0, 0, 0.01)
+    np.testing.assert_allclose(tree.pose("probe", relative_to="world").as_matrix(), expected, atol=1e-12)
+    scene = ft.SceneFile.open(path)
+    assert scene.included("a/tool").owner == str(tmp_path / "arm.yaml")  # the arm file's own frame
+
+
+def test_below_an_included_frame_each_located_error(tmp_path):
+    shutil.copy(KUKA, tmp_path / "kuka.urdf")
+    path = _write(tmp_path, "bad.yaml", """\
+frametree: 1
+frames:
+  w: {}
+  typo:
+    parent: left/lbr_iiwa_link_77
+  under_typo:
+    parent: typo
+  left/lbr_iiwa_link_7:
+    parent: left/lbr_iiwa_link_6
+  arm:
+    parent: w
+    include: {file: kuka.urdf, prefix: left/}
+""")
+    text = _problems(path)
+    f = str(path)
+    assert (f"{f}:5:13: frame 'typo': parent: unknown frame 'left/lbr_iiwa_link_77' (did you mean "
+            "'left/lbr_iiwa_link_7'?); expected the name of a frame in this file or in a file it includes") in text
+    assert f"{f}:8:3: frame 'left/lbr_iiwa_link_7': frame 'left/lbr_iiwa_link_7' is also brought from " \
+           f"{tmp_path / 'kuka.urdf'} (the include at {f}:12:5); expected names that are new" in text
+    assert "under_typo" not in text  # below a refused frame: that frame's problem says it
+    loop = _write(tmp_path, "loop.yaml", "frametree: 1\nframes:\n  arm:\n    include: {file: kuka.urdf}\n"
+                  "  loop_a: {parent: loop_b}\n  loop_b: {parent: loop_a}\n")
+    assert f"{loop}:5:20: frame 'loop_a': parent: is in a parent cycle" in _problems(loop)  # (no parent outside)
+    done = subprocess.run([sys.executable, "-m", "frametree", "check", "--scene", f], capture_output=True,
+                          text=True, env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
+    assert done.returncode != 0 and "Traceback" not in done.stderr + done.stdout
+    assert "did you mean 'left/lbr_iiwa_link_7'?" in done.stdout + done.stderr

@@ -117,8 +117,7 @@ def test_edits_of_included_frames_say_whose_they_are(cell):
 
 
 def test_the_cli_refuses_set_and_rm_of_included_frames_and_overrides_joints(cell):
-    for argv in (["set", "left/lbr_iiwa_link_2", "--translation", "0", "0", "1"], ["rm", "left/lbr_iiwa_link_7"],
-                 ["set", "tool", "--parent", "left/lbr_iiwa_link_7"]):
+    for argv in (["set", "left/lbr_iiwa_link_2", "--translation", "0", "0", "1"], ["rm", "left/lbr_iiwa_link_7"]):
         done = _cli(*argv, "--scene", str(cell))
         assert done.returncode == 3, done.stderr
         assert f"{cell}:11:5: frame 'left/lbr_iiwa_link_7' belongs to" in done.stderr or \
@@ -128,6 +127,13 @@ def test_the_cli_refuses_set_and_rm_of_included_frames_and_overrides_joints(cell
     assert done.returncode == 0, done.stderr
     assert "include: {file: arms/kuka.urdf, prefix: left/, joints: {lbr_iiwa_joint_2: -20" in cell.read_text()
     assert ft.load_scene(cell).joint_positions()["left/lbr_iiwa_joint_2"] == pytest.approx(math.radians(-20))
+    done = _cli("set", "tool", "--parent", "left/lbr_iiwa_link_7", "--translation", "0", "0", "0.1",
+                "--scene", str(cell))  # a frame of this file, below an included one
+    assert done.returncode == 0, done.stderr
+    assert cell.read_text().endswith("  tool:\n    parent: left/lbr_iiwa_link_7\n    translation: [0.0, 0.0, 0.1]\n"
+                                     "    rotation: {wxyz: [1.0, 0.0, 0.0, 0.0]}\n")
+    assert ft.load_scene(cell).parent("tool") == "left/lbr_iiwa_link_7"
+    assert _cli("rm", "tool", "--scene", str(cell)).returncode == 0 and "tool" not in ft.load_scene(cell)
     tree = _cli("tree", "--scene", str(cell)).stdout
     assert "left_arm  t=(0, 0.4, 0)  [include arms/kuka.urdf as left/: 8 frames]" in tree
     assert "right_arm  t=(0, -0.4, 0)  [include arms/arm.yaml as right/: 10 frames]" in tree

@@ -87,12 +87,18 @@ def test_included_frames_are_refused_and_joints_are_overridden(served):
     urdf = (folder / "kuka.urdf").read_bytes()
     with httpx.Client(base_url=srv.url, timeout=30) as http:
         for reply in (http.put("/frames/left/lbr_iiwa_link_3", json={"parent": "world"}),
-                      http.put("/frames/tool", json={"parent": "g/finger"}),
                       http.delete("/frames/g/finger")):
             assert reply.status_code == 409, reply.text
             body = reply.json()
             assert body["error"] == "included_frame" and body["owner"].endswith(("kuka.urdf", "gripper.yaml"))
             assert "belongs to" in body["detail"] and str(srv.scene) in body["detail"]
+        assert srv.scene.read_text() == CELL
+        reply = http.put("/frames/tool", json={"parent": "g/finger", "translation": [0, 0, 0.02]})
+        assert reply.status_code == 201, reply.text  # a frame of the scene file, below an included one
+        assert ft.load_scene(srv.scene).parent("tool") == "g/finger"
+        np.testing.assert_allclose(http.get("/pose", params={"frame": "tool", "relative_to": "world"}).json()
+                                   ["translation"], [1, 0, 0.07], atol=1e-12)
+        assert http.delete("/frames/tool").status_code == 204
         assert srv.scene.read_text() == CELL
         reply = http.put("/joints", json={"positions": {"left/lbr_iiwa_joint_2": 30}})
         assert reply.status_code == 200, reply.text

@@ -156,6 +156,20 @@ def cam_samples() -> tuple[ft.Transform, list[np.ndarray]]:
 M_BASE_TABLE = homogeneous(rz(math.radians(30)), [1, 2, 0])
 
 
+def test_prefixed_names_of_an_included_robot_go_over_the_bus(buses) -> None:
+    """Names a scene made of parts brings (``left/wrist_3_link``) are frames like any other on the bus."""
+    publisher = buses()
+    mirror = buses().mirror()
+    publisher.publish_static("left/base_link", ft.Transform.from_translation([0, 0.4, 0]), parent=None)
+    stamps = np.array([0.0, 1.0])
+    wrist = ft.Transform.from_translation(np.array([[0, 0, 0.1], [0, 0, 0.3]]))
+    until(lambda: publisher.publish("left/wrist_3_link", wrist, stamps, parent="left/base_link"),
+          lambda: mirror.wait_for("left/wrist_3_link", 1.0, 0.05))
+    np.testing.assert_allclose(mirror.tree().pose("left/wrist_3_link", relative_to="left/base_link", at=0.5)
+                               .as_matrix()[:3, 3], [0, 0, 0.2], atol=1e-12)
+    assert publisher.key("samples", "left/wrist_3_link") == "frametree/default/samples/left%2Fwrist_3_link"
+
+
 def test_two_publishers_and_two_mirrors_agree(buses) -> None:
     robot, camera = buses(), buses()
     m1, m2 = buses().mirror(), buses().mirror()

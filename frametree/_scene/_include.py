@@ -36,15 +36,16 @@ from typing import TYPE_CHECKING, Any
 from .._errors import FrameTreeError, IncludedFrameError, Problem, SceneError
 from .._graph import FrameTree
 from .._graph.graft import graft, prefix_problem
-from ._convert import radians_per_unit
+from ._convert import apply_joints, radians_per_unit
 from ._models import IncludeModel
+from ._problems import close_match
 from ._render import keyframes_of
 from ._text import DEFAULT_MAX_ALIAS_NODES, DEFAULT_MAX_BYTES, read_text
 
 if TYPE_CHECKING:
     from ._load import Loaded
 
-__all__ = ["SCENE_SUFFIXES", "Chain", "Part", "SavePlan", "expand", "refusal", "save_plan", "saved"]
+__all__ = ["SCENE_SUFFIXES", "Chain", "Part", "SavePlan", "attach_below", "expand", "refusal", "save_plan", "saved"]
 
 #: The endings of included files read as scene files (anything else goes to the importers).
 SCENE_SUFFIXES = (".yaml", ".yml")
@@ -116,12 +117,14 @@ class _Sites:
         self.text, self.source = text, source
         self._located: Any = None
 
-    def at(self, *loc: str) -> tuple[int | None, int | None]:
+    def at(self, *loc: str, value: bool = False) -> tuple[int | None, int | None]:
+        """Where the key at ``loc`` is (its ``value``, if told so)."""
         if self._located is None:
             from ._yaml import load_located
 
             self._located = load_located(self.text, self.source, DEFAULT_MAX_ALIAS_NODES)
-        return self._located.locate(loc, "key") or self._located.locate(loc) or (None, None)
+        found = self._located.locate(loc) if value else self._located.locate(loc, "key")
+        return found or self._located.locate(loc) or (None, None)
 
     def problem(self, frame: str, message: str, *keys: str) -> Problem:
         line, column = self.at("frames", frame, "include", *keys)
@@ -270,6 +273,50 @@ def _graft(tree: FrameTree, part_tree: FrameTree, inner: list[Part], include: In
     return problems
 
 
+def attach_below(loaded: Loaded, text: str, source: str) -> Loaded:
+    """Add the frames of the including file that hang below included frames (``Loaded.below``),
+    now that the includes have brought them, then every joint of the file.
+
+    Raises ``SceneError`` for each such frame whose parent no include brought either, or
+    whose name an include brought too (naming the include).
+    """
+    if not loaded.below:
+        return loaded
+    tree, sites, names, problems = loaded.tree, _Sites(text, source), loaded.names, []
+    motions = {i: (interpolation, stamps, samples) for i, interpolation, stamps, samples in loaded.motions}
+    for i in loaded.below:
+        name, parent = names[i], loaded.parents[i]
+        assert parent is not None  # (a root is never below another file's frame)
+        if name in tree:
+            line, column = sites.at("frames", name)
+            problems.append(Problem(f"frame {name!r} is also brought {_named_where(loaded, loaded.parts, name, sites)}; "
+                                    "expected names that are new", file=source, line=line, column=column,
+                                    frame=name, location=("frames", name)))
+            continue
+        if parent not in tree:
+            if not any(parent == names[k] for k in loaded.below):
+                line, column = sites.at("frames", name, "parent", value=True)
+                close = close_match(parent, tree)
+                problems.append(Problem(f"parent: unknown frame {parent!r}{close}; expected the name of a frame in "
+                                        "this file or in a file it includes", file=source, line=line, column=column,
+                                        frame=name, location=("frames", name, "parent")))
+            continue  # (below a frame refused above: that problem says it)
+        meta = loaded.metadata[i] or None
+        if i in motions:
+            interpolation, stamps, samples = motions[i]
+            tree.add_frame(name, parent, metadata=meta, interpolation=interpolation)
+            tree.set_transform(name, samples, stamp=stamps)
+        else:
+            tree.add_frame(name, parent, loaded.transforms[i], metadata=meta)
+    if problems:
+        raise SceneError(problems, file=source)
+    try:
+        apply_joints(tree, names, loaded.models, loaded.angle_unit)
+    except FrameTreeError as exc:
+        raise SceneError(Problem(str(exc), file=source), file=source) from exc
+    return loaded
+
+
 # ---------------------------------------------------------------- what is whose, for saving
 def owners(parts: list[Part]) -> dict[str, Part]:
     """Every included frame and the include that brought it."""
@@ -358,15 +405,14 @@ def save_plan(parts: list[Part], tree: FrameTree, candidates: set[str], angle_un
     """The plan for saving ``tree`` (``candidates``: the frames that may have changed).
 
     Raises ``IncludedFrameError`` when an included frame changed other than by a static
-    joint's position, or a new frame hangs below one: only its own file may say so.
+    joint's position: only its own file may say so. A frame of the including file may
+    hang below an included one (a gripper on an included arm's flange).
     """
     owned = owners(parts)
     for name in candidates:
         part = owned.get(name)
         if part is not None and (name not in tree or fingerprint(tree, name) != part.prints[name]):
             raise refusal(parts, name)  # type: ignore[misc]
-        if part is None and name in tree and tree.parent(name) in owned:
-            raise refusal(parts, tree.parent(name))  # type: ignore[misc]
     bodies, overridden = {}, set()
     for part in parts:
         if part.frame not in tree:

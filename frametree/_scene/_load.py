@@ -15,11 +15,11 @@ for anything else, two paths share the models (``_models``) and the bulk convers
 
 from __future__ import annotations
 
-import difflib
 import gc
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
 from pydantic import ValidationError
 
 from .._errors import FrameTreeError, Problem, SceneError
@@ -29,7 +29,7 @@ from .._graph import FrameTree
 from ._bulk import fast_frames
 from ._convert import Motion, apply_joints, convert_frames, convert_keyframes
 from ._models import METADATA_CHECKED_LATER, SCENE_VERSION, FrameModel, SceneModel
-from ._problems import loc_text, problems_from_validation, show
+from ._problems import close_match, loc_text, problems_from_validation, show
 from ._strict import NON_SPECIFIC
 from ._yaml import (
     DEFAULT_MAX_ALIAS_NODES,
@@ -43,7 +43,7 @@ from ._yaml import (
     version_problem,
 )
 
-__all__ = ["Loaded", "load_text", "parse_frame"]
+__all__ = ["Loaded", "below_others", "load_text", "parse_frame"]
 
 _EMPTY_FRAME = FrameModel()
 
@@ -63,6 +63,8 @@ class Loaded:
     in_subset: bool = False  # read by ``_fast``: the text is in its subset (for the text layout)
     includes: list[tuple[str, Any]] = field(default_factory=list)  # (frame, IncludeModel) as written
     parts: list[Any] = field(default_factory=list)  # what each include brought (``_include.Part``)
+    below: list[int] = field(default_factory=list)  # frames below another file's (rows, parents first)
+    models: list[FrameModel] = field(default_factory=list)  # every frame's model, when ``below`` has any
 
 
 class _Slow(Exception):
@@ -77,9 +79,10 @@ def load_text(text: str, source: str, *, max_alias_nodes: int = DEFAULT_MAX_ALIA
     loaded = _load_own(text, source, max_alias_nodes, keep_node, try_fast)
     if not loaded.includes:
         return loaded
-    from ._include import expand
+    from ._include import attach_below, expand
 
-    return expand(loaded, text.removeprefix("\ufeff"), source, chain, max_alias_nodes=max_alias_nodes)
+    text = text.removeprefix("\ufeff")
+    return attach_below(expand(loaded, text, source, chain, max_alias_nodes=max_alias_nodes), text, source)
 
 
 def _load_own(text: str, source: str, max_alias_nodes: int, keep_node: bool, try_fast: bool) -> Loaded:
@@ -109,23 +112,54 @@ def _load_own(text: str, source: str, max_alias_nodes: int, keep_node: bool, try
             gc.enable()
 
 
+def below_others(names: list[str], parents: list[str | None]) -> list[int]:
+    """The rows of the frames whose chain of parents leaves the file (a parent it does not
+    define: another file's, one it includes), parents before children."""
+    row = {n: i for i, n in enumerate(names)}
+    children: dict[str, list[int]] = {}
+    for i, parent in enumerate(parents):
+        if parent is not None:
+            children.setdefault(parent, []).append(i)
+    out: list[int] = []
+    todo = [i for i, parent in enumerate(parents) if parent is not None and parent not in row][::-1]
+    while todo:
+        i = todo.pop()
+        out.append(i)
+        todo.extend(children.get(names[i], [])[::-1])
+    return out
+
+
 def _build(scene: SceneModel, names: list[str], models: list[FrameModel]) -> Loaded:
-    """The tree (which keeps its own plain copy of each frame's metadata, aliases unshared)."""
+    """The tree (which keeps its own plain copy of each frame's metadata, aliases unshared).
+
+    In a file with includes, the frames below a frame the file does not define wait, in
+    ``Loaded.below``, for the includes to bring it (``_include.attach_below``).
+    """
     transforms, problems = convert_frames(models, scene.units.angle)
     motions, moving_problems = convert_keyframes(models, scene.units.angle)
     if problems or moving_problems or transforms is None:
         raise _Slow("conversion")
     parents = [m.parent for m in models]
     metadata = [m.metadata for m in models]
-    tree = FrameTree.from_frames(names, parents, transforms, metadata=metadata,
-                                 length_unit=scene.units.length)
-    for i, interpolation, stamps, samples in motions:
-        tree.make_dynamic(names[i], interpolation=interpolation)
-        tree.set_transform(names[i], samples, stamp=stamps)
-    apply_joints(tree, names, models, scene.units.angle)
     includes = [(names[i], m.include) for i, m in enumerate(models) if m.include is not None]
+    below = below_others(names, parents) if includes else []
+    if below:
+        held = np.ones(len(names), dtype=bool)
+        held[below] = False
+        rows = np.flatnonzero(held)
+        tree = FrameTree.from_frames([names[i] for i in rows], [parents[i] for i in rows], transforms[rows],
+                                     metadata=[metadata[i] for i in rows], length_unit=scene.units.length)
+    else:
+        tree = FrameTree.from_frames(names, parents, transforms, metadata=metadata, length_unit=scene.units.length)
+    waiting = set(below)
+    for i, interpolation, stamps, samples in motions:
+        if i not in waiting:
+            tree.make_dynamic(names[i], interpolation=interpolation)
+            tree.set_transform(names[i], samples, stamp=stamps)
+    if not below:  # (else every joint once the frames below the includes are in)
+        apply_joints(tree, names, models, scene.units.angle)
     return Loaded(tree, scene.units.angle, names, parents, transforms, metadata, motions=motions,
-                  includes=includes)
+                  includes=includes, below=below, models=list(models) if below else [])
 
 
 def _fast(text: str, max_alias_nodes: int, keep_node: bool) -> Loaded:
@@ -169,8 +203,9 @@ def _version_problem(data: Any, located: Located, source: str) -> Problem | None
     return None
 
 
-def _graph_problems(frames: dict[Any, Any], located: Located, source: str) -> list[Problem]:
-    """Unknown parents and parent cycles, every one of them."""
+def _graph_problems(frames: dict[Any, Any], located: Located, source: str, includes: bool = False) -> list[Problem]:
+    """Unknown parents and parent cycles, every one of them (a file with ``includes``: only
+    the cycles; a parent it does not define may be an included frame, checked once they are in)."""
     parents: dict[str, str] = {}
     for name, body in frames.items():
         if isinstance(name, str) and isinstance(body, dict) and isinstance(body.get("parent"), str):
@@ -183,14 +218,10 @@ def _graph_problems(frames: dict[Any, Any], located: Located, source: str) -> li
                        location=("frames", name, "parent"))
 
     names = [n for n in frames if isinstance(n, str)]
-    unknown = [(n, p) for n, p in parents.items() if p not in frames]
+    unknown = [] if includes else [(n, p) for n, p in parents.items() if p not in frames]
     for n, p in unknown:
-        msg = f"parent: unknown frame {p!r}"
-        if len(unknown) <= 50 and len(names) <= 20_000:  # suggestions cost O(frames) each
-            close = difflib.get_close_matches(p, names, n=1, cutoff=0.7)
-            if close:
-                msg += f" (did you mean {close[0]!r}?)"
-        problems.append(at(n, msg + "; expected the name of a frame in this file"))
+        close = close_match(p, names) if len(unknown) <= 50 else ""
+        problems.append(at(n, f"parent: unknown frame {p!r}{close}; expected the name of a frame in this file"))
     state: dict[str, int] = {}  # 1 = on the current walk, 2 = done
     for start in parents:
         walk = []
@@ -256,7 +287,7 @@ def _slow(text: str, source: str, max_alias_nodes: int, fast_error: Exception) -
         line, column = located.locate(loc, "key") or (None, None)
         problems.append(Problem(f"{loc_text(rel)}: {message}" if rel else message, file=source, line=line,
                                 column=column, frame=name, location=loc))
-    problems += _graph_problems(frames, located, source)
+    problems += _graph_problems(frames, located, source, includes=any(m.include is not None for _, m in good))
     if problems:
         raise SceneError(_sorted(problems), file=source)
     # Nothing wrong found: build from what the slow path read.

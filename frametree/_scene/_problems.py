@@ -25,7 +25,7 @@ from ._models import (
     UnitsModel,
 )
 
-__all__ = ["bad_name", "flatten_errors", "loc_text", "problems_from_validation", "show"]
+__all__ = ["bad_name", "close_match", "flatten_errors", "loc_text", "problems_from_validation", "show"]
 
 Loc = tuple[Any, ...]
 #: ``locate(loc, kind)`` -> ``(line, column)`` (1-based) or ``None``; kind is "key" or "value".
@@ -63,6 +63,16 @@ def show(value: Any, limit: int = 60) -> str:
     else:
         text = str(value)
     return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def close_match(name: str, names: Iterable[str]) -> str:
+    """`` (did you mean 'x'?)`` for the name in ``names`` closest to ``name``, or ``""``
+    (none close, or too many names to look through: each look costs O(names))."""
+    pool = names if isinstance(names, (list, tuple)) else list(names)
+    if len(pool) > 20_000:
+        return ""
+    close = difflib.get_close_matches(name, pool, n=1, cutoff=0.7)
+    return f" (did you mean {close[0]!r}?)" if close else ""
 
 
 def loc_text(loc: Iterable[Any]) -> str:

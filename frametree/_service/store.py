@@ -321,15 +321,14 @@ class LiveScene:
             raise HTTPProblem(409, "duplicate_frame", f"{name!r} is a live frame (in memory, fed by POST "
                               "/samples); expected a name that is not (DELETE /frames/{name} removes a live "
                               "frame)", frame=name)
-        self._refuse_included(name, parent)
+        self._refuse_included(name)  # (below one is fine: the frame is this file's)
         return await self._submit(_Put(name, parent, transform, dict(metadata or {})))
 
-    def _refuse_included(self, *names: str | None) -> None:
+    def _refuse_included(self, name: str) -> None:
         """``IncludedFrameError`` (409 included_frame) for a frame an include brings: its file's to edit."""
-        for name in names:
-            refused = self._scene.included(name) if name is not None else None
-            if refused is not None:
-                raise refused
+        refused = self._scene.included(name)
+        if refused is not None:
+            raise refused
 
     async def delete_frame(self, name: str, children: str = "refuse") -> dict[str, Any]:
         """Remove ``name``; returns ``{"removed": [...]}``, once on disk (a live frame: at once,
