@@ -84,18 +84,28 @@ def _mermaid_label(text: str) -> str:
 
 
 def _cmd_graph(args: argparse.Namespace) -> int:
-    tree = ft.load_scene(args.scene)
+    scene = ft.SceneFile.open(args.scene)  # its includes: each a box of the frames it brought
+    tree = scene.tree
     names = list(tree)
     edges = [(parent, name) for name in names if (parent := tree.parent(name)) is not None]
+    boxes = [(f"{part.written}" + (f" as {part.prefix}" if part.prefix else ""), [n for n in names if n in part.owners])
+             for part in scene.parts]
+    boxed = {n for _, members in boxes for n in members}
     if args.format == "dot":
         lines = ["digraph frames {", "  rankdir=TB;"]
-        lines += [f"  {_dot_string(name)};" for name in names]
+        lines += [f"  {_dot_string(name)};" for name in names if name not in boxed]
+        for k, (label, members) in enumerate(boxes):
+            lines += [f"  subgraph cluster_{k} {{", f"    label={_dot_string('include ' + label)};", "    style=dashed;"]
+            lines += [f"    {_dot_string(name)};" for name in members] + ["  }"]
         lines += [f"  {_dot_string(parent)} -> {_dot_string(name)};" for parent, name in edges]
         lines.append("}")
     else:
         ids = {name: f"f{i}" for i, name in enumerate(names)}
         lines = ["graph TD"]
-        lines += [f'  {ids[name]}["{_mermaid_label(name)}"]' for name in names]
+        lines += [f'  {ids[name]}["{_mermaid_label(name)}"]' for name in names if name not in boxed]
+        for k, (label, members) in enumerate(boxes):
+            lines += [f'  subgraph include{k}["include {_mermaid_label(label)}"]']
+            lines += [f'    {ids[name]}["{_mermaid_label(name)}"]' for name in members] + ["  end"]
         lines += [f"  {ids[parent]} --> {ids[name]}" for parent, name in edges]
     write_utf8("\n".join(lines) + "\n")
     return 0

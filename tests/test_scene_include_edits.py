@@ -138,3 +138,16 @@ def test_the_cli_refuses_set_and_rm_of_included_frames_and_overrides_joints(cell
     assert "left_arm  t=(0, 0.4, 0)  [include arms/kuka.urdf as left/: 8 frames]" in tree
     assert "right_arm  t=(0, -0.4, 0)  [include arms/arm.yaml as right/: 10 frames]" in tree
     assert "22 frames (18 of them from 2 included file(s))" in _cli("check", str(cell)).stdout
+
+
+def test_graph_draws_each_include_as_a_box_of_the_frames_it_brought(cell):
+    dot = _cli("graph", "--scene", str(cell)).stdout
+    box = dot[dot.index("  subgraph cluster_0 {"):]
+    box = box[:box.index("  }\n")]
+    assert 'label="include arms/kuka.urdf as left/";' in box
+    assert sorted(line.strip()[1:-2] for line in box.splitlines()[3:]) == sorted("left/" + n for n in ft.load_urdf(KUKA))
+    assert '"left_arm" -> "left/lbr_iiwa_link_0";' in dot and '  "bench";\n' in dot  # the file's own: outside
+    assert 'label="include arms/arm.yaml as right/";' in dot  # (its nested include inside its box)
+    assert dot.count("subgraph") == 2 and all(dot.count(f'  "{n}";') == 1 for n in ft.load_scene(cell))
+    mermaid = _cli("graph", "--scene", str(cell), "--format", "mermaid").stdout
+    assert '  subgraph include0["include arms/kuka.urdf as left/"]' in mermaid and mermaid.count("  end\n") == 2
