@@ -43,6 +43,7 @@ _SECTIONS: tuple[tuple[str, Callable[[Sizes], object]], ...] = (
     ("memory", memory.rows),
     ("live frames over the network", _when_run("stream")),
     ("zenoh bus", _when_run("bus")),
+    ("ROS bags", _when_run("bags")),
 )
 
 

@@ -459,3 +459,67 @@ def test_a_missing_extra_is_one_line_naming_the_pip_install(tmp_path: Path, monk
     (tmp_path / "tf.bag").write_bytes(b"")
     assert main(["import", str(tmp_path / "tf.bag")]) == 6
     assert capsys.readouterr().err == f"frametree: {err.value}\n"
+
+
+# ---------------------------------------------- load_rosbag's quick reading agrees with the careful one
+def _random_records(rng: np.random.Generator, count: int) -> list[Any]:
+    """Transforms of a small robot over ``count`` messages: statics, moving frames (some with a
+    leading slash, some at a repeated stamp), in log order."""
+    out = [("/tf_static", 1, 0, 0, "/map", "odom", [1.0, 2.0, 0.0], [0.0, 0.0, S, S]),
+           ("/tf_static", 2, 0, 0, "base_link", "laser", [0.1, 0.0, 0.2], [0.0, 0.0, 0.0, 1.0])]
+    for k in range(count):
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        parent, child = [("odom", "base_link"), ("/base_link", "arm"), ("arm", "/hand")][k % 3]
+        sec, ns = divmod(1_700_000_000_000_000_000 + 10_000_000 * (k // 3) + (k == 7), 1_000_000_000)
+        out.append(("/tf", 3 + k, sec, ns, parent, child, rng.uniform(-2, 2, 3).tolist(), q.tolist()))
+    return out
+
+
+@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+def test_the_quick_reading_of_a_bag_is_the_careful_one_and_the_bag_itself(tmp_path: Path, storage: str) -> None:
+    from frametree._formats._ros import tree_from_tf
+
+    records = _random_records(np.random.default_rng(26), 3000)
+    write_ros2(tmp_path / "bag", StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3, records)
+    quick = ft.load_rosbag(tmp_path / "bag")
+    careful = tree_from_tf(ft.read_rosbag(tmp_path / "bag"))
+    assert list(quick) == list(careful) == ["map", "odom", "base_link", "laser", "arm", "hand"]
+    for name in quick:
+        assert quick.parent(name) == careful.parent(name) and quick.is_dynamic(name) == careful.is_dynamic(name)
+        if quick.is_dynamic(name):
+            (a, ta), (b, tb) = quick.samples(name), careful.samples(name)
+            assert np.array_equal(a, b) and np.array_equal(ta.dual_quaternion, tb.dual_quaternion)
+        else:
+            assert np.array_equal(quick.joint_origin(name).dual_quaternion, careful.joint_origin(name).dual_quaternion)
+    # and against the records themselves, as 4x4 matrices
+    hand = [r for r in records if r[5] == "/hand"]
+    stamps, _ = quick.samples("hand")
+    assert len(stamps) == len(hand) and stamps[0] == (hand[0][2] * 10**9 + hand[0][3]) / 10**9
+    for record, got in zip(hand[::97], quick.samples("hand")[1][::97]):
+        x, y, z, w = record[7]
+        m = np.eye(4)
+        m[:3, :3] = [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
+        m[:3, 3] = record[6]
+        np.testing.assert_allclose(got.as_matrix(), m, atol=1e-12)
+
+
+@pytest.mark.parametrize("bad, message", [
+    (("odom", "base_link", [float("nan"), 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]),
+     "transforms[0].transform.translation: expected 3 finite numbers"),
+    (("odom", "odom", [0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]), "expected a child frame other than its parent"),
+    (("/odom", "odom", [0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]), "expected a child frame other than its parent"),
+    (("", "base_link", [0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]), "header.frame_id: expected a non-empty frame id"),
+    (("odom", "base_link", [0.0, 0.0, 0.0], [0.0, 0.0, 0.5, 0.5]), "expected a unit quaternion"),
+    (("odom", "base_link", [1e200, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]), "/tf at 9 ns: transforms[0].transform"),
+])
+def test_what_the_quick_reading_refuses_the_careful_one_names(tmp_path: Path, bad: Any, message: str) -> None:
+    parent, child, t, q = bad
+    records = [*_random_records(np.random.default_rng(5), 5000), ("/tf", 9, 11, 0, parent, child, t, q)]
+    records.sort(key=lambda r: r[1])
+    write_ros2(tmp_path / "bag", StoragePlugin.SQLITE3, records)
+    with pytest.raises(ft.FormatError) as err:
+        ft.load_rosbag(tmp_path / "bag")
+    assert "/tf at 9 ns: transforms[0]" in str(err.value) and message in str(err.value), str(err.value)

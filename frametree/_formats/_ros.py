@@ -36,11 +36,11 @@ from ._edges import Edge, edges_of, edges_of_samples, from_xyzw, in_bulk, metres
 from ._json import Checker, parse_json, read_bytes, type_name
 from ._kinds import with_prefix
 
-__all__ = ["TfSample", "dumps_tf_json", "load_tf_frames", "load_tf_json", "read_tf_json",
-           "save_tf_json", "tree_from_tf"]
+__all__ = ["TfColumns", "TfSample", "columns_of", "dumps_tf_json", "load_tf_frames", "load_tf_json", "read_tf_json",
+           "save_tf_json", "tree_from_columns", "tree_from_tf"]
 
-_NS = 1_000_000_000
-_QUATERNION_TOL = 0.01  # tf2: |‖q‖² − 1| above this is an invalid quaternion
+NS = 1_000_000_000
+QUATERNION_TOL = 0.01  # tf2: |‖q‖² − 1| above this is an invalid quaternion
 _STAMP_KEYS = {2: ("sec", "nanosec"), 1: ("secs", "nsecs")}
 # The seconds a stamp's message type holds: builtin_interfaces/Time's int32 sec (ROS 2),
 # ROS 1's uint32 secs.
@@ -96,7 +96,7 @@ def check_sample(c: Checker, place: str, stamp_ns: int, parent: Any, child: Any,
     if p is not None and p == k:
         c.add(place, f"expected a child frame other than its parent, got {p!r} for both")
         return None
-    if r is not None and abs(sum(v * v for v in r) - 1.0) > _QUATERNION_TOL:
+    if r is not None and abs(sum(v * v for v in r) - 1.0) > QUATERNION_TOL:
         c.add(f"{place}.transform.rotation", f"expected a unit quaternion (x, y, z, w), got {r}")
         return None
     if p is None or k is None or t is None or r is None:
@@ -133,12 +133,12 @@ def _stamp(header: dict[str, Any], place: str, c: Checker) -> int | None:
     sec_key, ns_key = _STAMP_KEYS[ros]
     sec, ns = stamp.get(sec_key, 0), stamp.get(ns_key, 0)
     low, high = _SECONDS[ros]
-    if (not all(isinstance(v, int) and not isinstance(v, bool) for v in (sec, ns)) or not 0 <= ns < _NS
+    if (not all(isinstance(v, int) and not isinstance(v, bool) for v in (sec, ns)) or not 0 <= ns < NS
             or not low <= sec <= high):
         c.add(f"{place}.header.stamp", f"expected whole {sec_key} from {low} to {high} (ROS {ros}'s "
               f"{'int32' if ros == 2 else 'uint32'}) and {ns_key} from 0 to 999999999, got {json.dumps(stamp)}")
         return None
-    return sec * _NS + ns
+    return sec * NS + ns
 
 
 def _transform_stamped(msg: Any, place: str, c: Checker) -> Checked | None:
@@ -225,45 +225,93 @@ def tree_from_tf(samples: Iterable[TfSample], *, source: str | None = None,
         a frametree frame has one parent over its whole history, so it is refused
         naming the child and both parents rather than dropping the samples of either.
     """
-    order: dict[str, None] = {}
-    last: dict[str, TfSample] = {}
-    moving: dict[str, list[TfSample]] = {}
-    for sample in samples:
-        order.setdefault(sample.parent)
-        order.setdefault(sample.child)
-        before = last.get(sample.child)
-        last[sample.child] = sample
-        if latest_only or before is None and sample.static:
-            continue
-        if before is not None and before.static != sample.static:
-            raise FormatError(Problem(f"frame {sample.child!r}: expected it on one of /tf and /tf_static, got it "
-                                      "on both (latest_only=True, frametree import --latest, keeps its last "
-                                      "transform)", file=source))
-        if sample.static:
-            continue
-        if before is not None and before.parent != sample.parent:
+    return tree_from_columns(columns_of(samples), source=source, latest_only=latest_only)
+
+
+class TfColumns(NamedTuple):
+    """Transforms as ROS sends them, column by column (what ``tree_from_columns`` reads).
+
+    ``names`` are the frames in the order they are first named (parent before child);
+    ``parent`` and ``child`` index them; ``stamp_ns`` (int64), ``transforms`` (a stack)
+    and ``static`` (bool) are each sample's, in the order they came.
+    """
+
+    names: list[str]
+    stamp_ns: np.ndarray
+    parent: np.ndarray
+    child: np.ndarray
+    transforms: Transform
+    static: np.ndarray
+
+
+def columns_of(samples: Iterable[TfSample]) -> TfColumns:
+    """``samples`` as columns."""
+    ids: dict[str, int] = {}
+    stamps, parents, children, dqs, statics = [], [], [], [], []
+    for s in samples:
+        parents.append(ids.setdefault(s.parent, len(ids)))
+        children.append(ids.setdefault(s.child, len(ids)))
+        stamps.append(s.stamp_ns)
+        dqs.append(s.transform.dual_quaternion)
+        statics.append(s.static)
+    dq = np.reshape(dqs, (-1, 8)) if dqs else np.tile(_IDENTITY.dual_quaternion, (0, 1))
+    return TfColumns(list(ids), np.array(stamps, dtype=np.int64), np.array(parents, dtype=np.int64),
+                     np.array(children, dtype=np.int64), Transform.from_dual_quaternion(dq), np.array(statics, dtype=bool))
+
+
+def tree_from_columns(columns: TfColumns, *, source: str | None = None, latest_only: bool = False) -> FrameTree:
+    """The tree ``tree_from_tf`` documents, from ``columns``: grouped by child in bulk, each
+    moving frame's samples set in one call."""
+    names, child, parent, static = columns.names, columns.child, columns.parent, columns.static
+    order = np.argsort(child, kind="stable")  # each child's samples together, in the order they came
+    kids = child[order]
+    first = np.flatnonzero(np.r_[True, kids[1:] != kids[:-1]]) if len(kids) else np.zeros(0, dtype=np.int64)
+    stop = np.r_[first[1:], len(kids)]
+    last = order[stop - 1] if len(kids) else order
+    if not latest_only and len(kids):
+        same = kids[1:] == kids[:-1]
+        rows, before = order[1:][same], order[:-1][same]  # each sample and the one before it of its child
+        mixed = static[rows] != static[before]
+        moved = ~static[rows] & (parent[rows] != parent[before])
+        wrong = np.flatnonzero(mixed | moved)
+        if len(wrong):
+            k = wrong[np.argmin(rows[wrong])]  # the first in the order they came
+            row, prev = rows[k], before[k]
+            name = names[child[row]]
+            if mixed[k]:
+                raise FormatError(Problem(f"frame {name!r}: expected it on one of /tf and /tf_static, got it "
+                                          "on both (latest_only=True, frametree import --latest, keeps its last "
+                                          "transform)", file=source))
             raise FormatError(Problem(
-                f"frame {sample.child!r}: expected one parent over its samples, got {before.parent!r} and then "
-                f"{sample.parent!r} at stamp {sample.stamp_ns} ns (a moving frame keeps one parent; "
-                "latest_only=True, frametree import --latest, keeps its last transform)", file=source))
-        moving.setdefault(sample.child, []).append(sample)
-    names = list(order)
+                f"frame {name!r}: expected one parent over its samples, got {names[parent[prev]]!r} and then "
+                f"{names[parent[row]]!r} at stamp {int(columns.stamp_ns[row])} ns (a moving frame keeps one "
+                "parent; latest_only=True, frametree import --latest, keeps its last transform)", file=source))
+    dq = np.tile(_IDENTITY.dual_quaternion, (len(names), 1))  # roots at identity, each child its last
+    parents: list[str | None] = [None] * len(names)
+    if len(last):
+        dq[child[last]] = columns.transforms.dual_quaternion.reshape(-1, 8)[last]
+        for kid, row in zip(child[last].tolist(), last.tolist()):
+            parents[kid] = names[parent[row]]
     try:
-        tree = FrameTree.from_frames(names, [last[n].parent if n in last else None for n in names],
-                                     [last[n].transform if n in last else None for n in names])
+        tree = FrameTree.from_frames(names, parents, Transform.from_dual_quaternion(dq) if names else None)
     except CycleError as exc:
         raise FormatError(Problem(f"the last parent of each frame makes a cycle: {exc}", file=source)) from None
-    for name, held in moving.items():
-        stamps = np.array([seconds(s.stamp_ns) for s in held])
-        if np.any(stamps != stamps[0]):
-            tree.make_dynamic(name, interpolation="linear")
-            tree.set_transform(name, Transform.concatenate([s.transform for s in held]), stamp=stamps)
+    if latest_only:
+        return tree
+    stamps_ns = columns.stamp_ns
+    for a, b in zip(first.tolist(), stop.tolist()):
+        rows = order[a:b]
+        if static[rows[0]] or b - a < 2 or np.all(stamps_ns[rows] == stamps_ns[rows[0]]):
+            continue  # static, or at one stamp: its last value
+        name = names[child[rows[0]]]
+        tree.make_dynamic(name, interpolation="linear")
+        tree.set_transform(name, columns.transforms[rows], stamp=[seconds(v) for v in stamps_ns[rows].tolist()])
     return tree
 
 
 def seconds(stamp_ns: int) -> float:
     """The float nearest ``stamp_ns`` nanoseconds in seconds (one correct rounding)."""
-    return stamp_ns / _NS  # Python's int / int is correctly rounded, whatever the size
+    return stamp_ns / NS  # Python's int / int is correctly rounded, whatever the size
 
 
 def nanoseconds(stamp: float) -> int:
@@ -274,13 +322,13 @@ def nanoseconds(stamp: float) -> int:
     for every stamp from 2**23 s (97 days) on, where floats are more than 1 ns apart.
     """
     p, q = stamp.as_integer_ratio()  # exact: q is a power of two
-    n, r = divmod(p * _NS, q)
+    n, r = divmod(p * NS, q)
     return n + (2 * r > q or (2 * r == q and n % 2 == 1))  # ties to even
 
 
 def _message(edge: Edge, stamp_ns: int, ros: int, metres: float) -> dict[str, Any]:
     sec_key, ns_key = _STAMP_KEYS[ros]
-    sec, ns = divmod(stamp_ns, _NS)
+    sec, ns = divmod(stamp_ns, NS)
     header: dict[str, Any] = {"stamp": {sec_key: sec, ns_key: ns}, "frame_id": edge.parent}
     if ros == 1:
         header = {"seq": 0, **header}
@@ -318,7 +366,7 @@ def _messages(tree: FrameTree, stamp_ns: int, ros: int) -> list[dict[str, Any]]:
     """The ``TransformStamped`` messages of ``dumps_tf_json``, in order."""
     if ros not in _STAMP_KEYS:
         raise FrameTreeError(f"ros: expected 1 or 2, got {ros!r}")
-    latest = (_SECONDS[ros][1] + 1) * _NS - 1  # the last stamp the message's seconds hold
+    latest = (_SECONDS[ros][1] + 1) * NS - 1  # the last stamp the message's seconds hold
     if not isinstance(stamp_ns, int) or isinstance(stamp_ns, bool) or not 0 <= stamp_ns <= latest:
         raise FrameTreeError(f"stamp_ns: expected a whole number of nanoseconds from 0 to {latest} (ROS {ros}'s "
                              f"stamps), got {stamp_ns!r}")
