@@ -386,17 +386,24 @@ def test_large_translations_round_trip_to_full_precision():
     np.testing.assert_allclose(back.translation, tree.transform("b").translation, rtol=1e-15, atol=1e-11)
 
 
-def test_one_edit_in_a_big_file_is_cheap(tmp_path):
+def test_one_edit_in_a_big_file_is_cheap(tmp_path, monkeypatch):
     body = "".join(f"  f{i}: {{parent: root, translation: [{i}, 0, 0]}}  # frame {i}\n" for i in range(3000))
     path = write(tmp_path, "frametree: 1\nframes:\n  root: {}\n" + body)
     sf = SceneFile.open(path)
-    import time
     sf.tree.set_transform("f1500", Transform.from_translation([1, 2, 3]))
-    start = time.perf_counter()
+
+    def no_reparse(*args, **kwargs):
+        raise AssertionError("the save read the whole text again")
+
+    from frametree._scene._layout import FramesLayout
+
+    for how in ("build", "from_subset"):  # the layout read at open is shifted, not read again
+        monkeypatch.setattr(FramesLayout, how, no_reparse)
     sf.save()
-    assert time.perf_counter() - start < 0.25  # a few milliseconds; no re-parse
+    monkeypatch.undo()
     text = path.read_text()
-    assert "  f1499: {parent: root, translation: [1499, 0, 0]}  # frame 1499\n  f1500:\n    parent: root\n" in text
+    assert "  f1499: {parent: root, translation: [1499, 0, 0]}  # frame 1499\n  f1500:  # frame 1500\n" \
+        "    parent: root\n" in text
     assert text.endswith("  f2999: {parent: root, translation: [2999, 0, 0]}  # frame 2999\n")
 
 
@@ -824,3 +831,25 @@ def test_without_an_exchange_the_first_check_still_refuses_a_changed_file(tmp_pa
     assert "shelf_x" in load_scene(path) and "stool" not in load_scene(path)
     sf.save(overwrite=True)
     assert "stool" in load_scene(path)
+
+
+def test_the_comment_on_an_edited_frames_key_line_stays_with_it(tmp_path):
+    text = ("# cell\nframetree: 1\nframes:\n  world: {}\n"
+            "  gripper:   # vendor X, serial 42\n    parent: world\n    translation: [0, 0, 0.05]  # measured\n"
+            "  finger: {parent: gripper, translation: [0, 0.02, 0.1]}\t# the left one\n"
+            "  'q # r': {parent: world}  # quoted: a # there may be text, so not kept\n")
+    path = write(tmp_path, text)
+    sf = SceneFile.open(path)
+    for name in ("gripper", "finger", "q # r"):
+        sf.tree.set_transform(name, Transform.from_translation([1, 2, 3]))
+    sf.save()
+    written = path.read_text()
+    assert "  gripper:   # vendor X, serial 42\n    parent: world\n    translation: [1.0, 2.0, 3.0]\n" in written
+    assert "# measured" not in written  # (a comment on a value goes with the value it described)
+    assert "  finger:\t# the left one\n    parent: gripper\n" in written
+    assert "quoted" not in written and written.startswith("# cell\n")
+    back = load_scene(path)
+    assert [back.transform(n).translation.tolist() for n in ("gripper", "finger", "q # r")] == [[1, 2, 3]] * 3
+    sf.tree.set_transform("gripper", Transform.from_translation([4, 5, 6]))  # and again, from the new layout
+    sf.save()
+    assert "  gripper:   # vendor X, serial 42\n    parent: world\n    translation: [4.0, 5.0, 6.0]\n" in path.read_text()

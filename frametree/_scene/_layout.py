@@ -43,6 +43,7 @@ Edit = tuple[int, int, str]
 # (length_span, units_insert_at, length_insert): see FramesLayout
 _Units = tuple["tuple[int, int] | None", "int | None", "tuple[int, str, str] | None"]
 _FLOW_LENGTH = re.compile(r"(?:^|,) *length *: +([\w./-]+) *(?:,|$)", re.ASCII)
+_COMMENT = re.compile(r"[ \t]+#")  # a comment: a # after blanks (on a line without quotes)
 
 
 class NoLayout(Exception):
@@ -340,6 +341,24 @@ class FramesLayout:
         i = self.row[name]
         return int(self.key[i]), int(self.end[i])
 
+    def key_comment(self, text: str, name: str) -> str:
+        """The comment on frame ``name``'s key line, with the blanks before it
+        (``"   # the gripper"`` of ``  gripper:   # the gripper``), or ``""``: none, or a
+        line with quotes, where a ``#`` may be text."""
+        start = int(self.key[self.row[name]])
+        stop = text.find("\n", start)
+        line = text[start:stop if stop >= 0 else len(text)].rstrip("\r")
+        found = None if '"' in line or "'" in line else _COMMENT.search(line)
+        return "" if found is None else line[found.start():].rstrip()
+
+    def _commented(self, text: str, name: str, rendered: str) -> str:
+        """``rendered`` with the comment of the key line it replaces: it says what the frame is."""
+        comment = self.key_comment(text, name)
+        if not comment:
+            return rendered
+        first = rendered.find(self.newline)
+        return rendered[:first] + comment + rendered[first:] if first >= 0 else rendered + comment
+
     def removal_range(self, name: str) -> tuple[int, int]:
         """The text removing ``name`` deletes: its comment lines above, and itself."""
         i = self.row[name]
@@ -407,6 +426,7 @@ class FramesLayout:
         """
         edits: list[Edit] = []
         removal_spans = self._removals(text, removals) if removals else []
+        rewrites = {name: self._commented(text, name, rendered) for name, rendered in rewrites.items()}
         for name, rendered in rewrites.items():
             s, e = self.replace_range(name)
             edits.append((s, e, rendered))
