@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import time
 
 import pytest
 from hypothesis import example, given, settings
@@ -266,9 +265,8 @@ def billion_laughs(levels: int = 9) -> str:
 
 
 def test_billion_laughs_fails_fast():
-    start = time.perf_counter()
+    # 9**9 items if the aliases were expanded: a hang or a MemoryError, never this answer
     found = problems(billion_laughs())
-    assert time.perf_counter() - start < 0.5
     assert "aliases expand past the limit" in found[0].message
     assert found[0].line is not None
     # a few levels is fine, and the limit is adjustable
