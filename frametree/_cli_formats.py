@@ -25,9 +25,11 @@ _IMPORTERS = {
     "tf-json": lambda args: ft.load_tf_json(args.file, latest_only=args.latest, prefix=args.prefix),
     "tf-frames": lambda args: ft.load_tf_frames(args.file, prefix=args.prefix),
     "bag": lambda args: ft.load_rosbag(args.file, latest_only=args.latest, prefix=args.prefix),
+    "mcap": lambda args: ft.load_mcap(args.file, latest_only=args.latest, prefix=args.prefix),
     "urdf": lambda args: ft.load_urdf(args.file, visuals=args.visuals, prefix=args.prefix),
 }
-_EXPORTERS = ("gltf", "tf-json", "urdf")
+_EXPORTERS = ("gltf", "tf-json", "urdf", "mcap")
+_BINARY = ("mcap",)  # written to a file only
 
 
 def _animation(value: str | None) -> int | str | None:
@@ -50,6 +52,11 @@ def _guess(path: str, given: str | None, allowed: set[str]) -> str:
     return kind
 
 
+def _stamp(args: argparse.Namespace) -> int:
+    """``--stamp`` for tf-json: 0 when not given."""
+    return 0 if args.stamp is None else int(args.stamp)
+
+
 def _refuse_overwrite(path: str, force: bool) -> None:
     if os.path.lexists(path) and not force:
         raise UsageError(f"{path} exists: pass --force to replace it")
@@ -67,7 +74,7 @@ def _cmd_import(args: argparse.Namespace) -> int:
         raise UsageError(f"--allow-outside lets a glTF file's buffers leave its folder, got a {kind} file")
     if args.visuals and kind != "urdf":
         raise UsageError(f"--visuals adds a URDF's visual and collision origins, got a {kind} file")
-    if args.latest and kind not in ("tf-json", "bag"):
+    if args.latest and kind not in ("tf-json", "bag", "mcap"):
         raise UsageError(f"--latest keeps the last of a ROS file's stamped transforms, got a {kind} file")
     if args.output is not None:
         _refuse_overwrite(args.output, args.force)
@@ -85,14 +92,16 @@ def _cmd_import(args: argparse.Namespace) -> int:
 def _cmd_export(args: argparse.Namespace) -> int:
     kind = _guess(args.output, args.format, set(_EXPORTERS)) if args.output or args.format else None
     if kind is None:
-        raise UsageError("say the format with --format gltf|tf-json|urdf (or give -o FILE.gltf, .glb, "
-                         ".json, .urdf)")
+        raise UsageError("say the format with --format gltf|tf-json|urdf|mcap (or give -o FILE.gltf, .glb, "
+                         ".json, .urdf, .mcap)")
+    if args.output is None and kind in _BINARY:
+        raise UsageError(f"--format {kind} writes a binary file: give it with -o FILE.{kind}")
     if args.output is not None and kind == "tf-json" and args.output.lower().endswith((".gltf", ".glb")):
         raise UsageError(f"--format tf-json writes JSON messages, got an output named {args.output}")
     tree = ft.load_scene(args.scene)
     if args.output is None:
         text = {"gltf": lambda: ft.dumps_gltf(tree), "urdf": lambda: ft.dumps_urdf(tree),
-                "tf-json": lambda: ft.dumps_tf_json(tree, stamp_ns=args.stamp, ros=args.ros)}[kind]()
+                "tf-json": lambda: ft.dumps_tf_json(tree, stamp_ns=_stamp(args), ros=args.ros)}[kind]()
         sys.stdout.write(text)
         return 0
     _refuse_overwrite(args.output, args.force)
@@ -103,8 +112,10 @@ def _cmd_export(args: argparse.Namespace) -> int:
     elif kind == "urdf":
         ft.save_urdf(tree, args.output)
         written = f"{edges} joints"
+    elif kind == "mcap":
+        written = f"{ft.save_mcap(tree, args.output, stamp_ns=args.stamp)} transforms for {edges} edges"
     else:  # a moving frame's edge is one message per sample
-        messages = ft.save_tf_json(tree, args.output, stamp_ns=args.stamp, ros=args.ros)
+        messages = ft.save_tf_json(tree, args.output, stamp_ns=_stamp(args), ros=args.ros)
         written = f"{messages} transforms for {edges} edges"
     print(f"{args.output}: {written} from {args.scene}")
     return 0
@@ -112,9 +123,11 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
 def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Add ``import`` and ``export`` to the CLI's subcommands."""
-    p = sub.add_parser("import", help="a scene file from URDF, glTF, ROS transforms (JSON, tf2 listing) or a ROS bag")
+    p = sub.add_parser("import", help="a scene file from URDF, glTF, ROS transforms (JSON, tf2 listing), a ROS bag "
+                                      "or an MCAP file")
     p.add_argument("file", metavar="FILE",
-                   help=".urdf, .gltf, .glb, .json (TF messages), .bag, .db3, .mcap or a bag folder")
+                   help=".urdf, .gltf, .glb, .json (TF messages), .bag, .db3, .mcap (Foxglove's or ROS 2's transforms) "
+                        "or a bag folder")
     p.add_argument("-o", "--output", "--scene", metavar="SCENE", help="scene file to write (default: print it)")
     p.add_argument("--format", choices=sorted(_IMPORTERS),
                    help="the input's format (default: from its name; tf-frames is tf2's allFramesAsYAML)")
@@ -130,7 +143,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p.add_argument("--visuals", action="store_true",
                    help="URDF: add each link's visual and collision origins as child frames")
     p.add_argument("--latest", action="store_true",
-                   help="bag, tf-json: only the last transform of each edge (default: a frame sent at several "
+                   help="bag, mcap, tf-json: only the last transform of each edge (default: a frame sent at several "
                         "stamps on /tf moves, its scene frame holding every sample as keyframes)")
     p.add_argument("--prefix", metavar="P", default="",
                    help="put P before every frame and joint name (left/ gives left/base_link), to bring one "
@@ -138,12 +151,15 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p.add_argument("--force", action="store_true", help="replace SCENE if it exists")
     p.set_defaults(run=_cmd_import)
 
-    p = sub.add_parser("export", help="a scene file as URDF, glTF nodes or ROS TF messages (JSON)")
+    p = sub.add_parser("export", help="a scene file as URDF, glTF nodes, ROS TF messages (JSON) or Foxglove "
+                                      "transforms (MCAP)")
     add_scene(p, legacy="export SCENE")
-    p.add_argument("-o", "--output", metavar="FILE", help="file to write, .gltf/.glb/.json/.urdf (default: print it)")
+    p.add_argument("-o", "--output", metavar="FILE", help="file to write, .gltf/.glb/.json/.urdf/.mcap (default: print it)")
     p.add_argument("--format", choices=_EXPORTERS, help="default: from the output's name")
     p.add_argument("--ros", type=int, choices=(1, 2), default=2,
                    help="tf-json: ROS 2 stamps (sec, nanosec; default) or ROS 1 (seq, secs, nsecs)")
-    p.add_argument("--stamp", type=int, default=0, metavar="NS", help="tf-json: the stamp, in nanoseconds")
+    p.add_argument("--stamp", type=int, metavar="NS",
+                   help="tf-json: the stamp, in nanoseconds (default 0); mcap: the static transforms' stamp "
+                        "(default: the earliest moving sample's)")
     p.add_argument("--force", action="store_true", help="replace FILE if it exists")
     p.set_defaults(run=_cmd_export)

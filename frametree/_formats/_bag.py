@@ -22,24 +22,31 @@ from ._json import Checker
 from ._ros import Checked, TfSample, check_sample, samples_of, tree_from_tf
 from ._kinds import with_prefix
 
-__all__ = ["load_rosbag", "read_rosbag"]
+__all__ = ["checked_message", "load_rosbag", "read_rosbag", "ros2_typestore"]
 
 _TF_TYPE = "tf2_msgs/msg/TFMessage"
 _TF_TOPICS = ("/tf", "/tf_static")
 _BATCH = 4096  # samples whose transforms are made in one call
 
 
-def _rosbags() -> tuple[Any, Any, tuple[type[BaseException], ...]]:
-    """``AnyReader``, the default typestore and the errors a broken bag raises."""
+def _rosbags(what: str = "reading ROS bags",
+             extra: str = "formats") -> tuple[Any, Any, tuple[type[BaseException], ...]]:
+    """``AnyReader``, the default typestore and the errors a broken bag raises (``what`` needs
+    ``rosbags`` and ``extra`` installs it, for the error when it is missing)."""
     try:
         from rosbags.highlevel import AnyReader, AnyReaderError
         from rosbags.rosbag1 import ReaderError as ReaderError1
         from rosbags.rosbag2 import ReaderError as ReaderError2
         from rosbags.typesys import Stores, get_typestore
     except ImportError:
-        raise MissingExtraError("rosbags", "reading ROS bags") from None
+        raise MissingExtraError("rosbags", what, extra=extra) from None
     errors = (AnyReaderError, ReaderError1, ReaderError2, sqlite3.Error, struct.error, UnicodeDecodeError)
     return AnyReader, get_typestore(Stores.ROS2_HUMBLE), errors
+
+
+def ros2_typestore(what: str, extra: str) -> Any:
+    """ROS 2 Humble's typestore (``deserialize_cdr``), for messages read without a bag reader."""
+    return _rosbags(what, extra)[1]
 
 
 def read_rosbag(path: str | os.PathLike[str], *, topics: Sequence[str] = _TF_TOPICS) -> Iterator[TfSample]:
@@ -78,7 +85,7 @@ def _read(reader_class: Any, typestore: Any, errors: tuple[type[BaseException], 
                                               file=file))
             batch: list[Checked] = []
             for conn, log_ns, raw in reader.messages(connections=connections):
-                batch += _checked(reader.deserialize(raw, conn.msgtype), f"{conn.topic} at {log_ns} ns", file)
+                batch += checked_message(reader.deserialize(raw, conn.msgtype), f"{conn.topic} at {log_ns} ns", file)
                 if len(batch) >= _BATCH:
                     yield from samples_of(batch, file)
                     batch = []
@@ -87,7 +94,9 @@ def _read(reader_class: Any, typestore: Any, errors: tuple[type[BaseException], 
         raise FormatError(Problem(f"expected a readable ROS bag, got {type(exc).__name__}: {exc}", file=file)) from None
 
 
-def _checked(msg: Any, where: str, file: str) -> list[Checked]:
+def checked_message(msg: Any, where: str, file: str) -> list[Checked]:
+    """The checked transforms of a deserialised ``TFMessage`` received as ``where`` (``TOPIC at N ns``:
+    static when the topic ends in ``tf_static``); every problem raised at once."""
     c = Checker(file)
     out = []
     static = where.split()[0].endswith("tf_static")

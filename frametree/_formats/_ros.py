@@ -22,7 +22,7 @@ from __future__ import annotations
 import json
 import os
 import re
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -37,7 +37,7 @@ from ._json import Checker, parse_json, read_bytes, type_name
 from ._kinds import with_prefix
 
 __all__ = ["TfSample", "dumps_tf_json", "load_tf_frames", "load_tf_json", "read_tf_json",
-           "save_tf_json", "tree_from_tf"]
+           "save_tf_json", "tf_messages", "tree_from_tf"]
 
 _NS = 1_000_000_000
 _QUATERNION_TOL = 0.01  # tf2: |‖q‖² − 1| above this is an invalid quaternion
@@ -201,14 +201,15 @@ def load_tf_json(path: str | os.PathLike[str], *, latest_only: bool = False, pre
 
 
 def tree_from_tf(samples: Iterable[TfSample], *, source: str | None = None,
-                 latest_only: bool = False) -> FrameTree:
+                 latest_only: bool = False, interpolation: Mapping[str, str] | None = None) -> FrameTree:
     """A tree of the transforms in ``samples``, moving frames holding every stamp.
 
     A child sent from ``/tf`` (``static`` false, as for every JSON sample) at two or more
     stamps becomes a dynamic frame holding each sample at ``stamp_ns / 1e9`` seconds,
     correctly rounded (a float: about 0.24 µs apart at today's Unix times, so stamps
     closer than that merge),
-    interpolated as tf2 does (``"linear"``: lerp and SLERP); a later sample at a stamp
+    interpolated as tf2 does (``"linear"``: lerp and SLERP, unless ``interpolation`` names
+    another method for it, as a file frametree wrote records); a later sample at a stamp
     already held replaces it. A child sent at one stamp only, or from ``/tf_static``,
     is static with its last value (and, for ``/tf_static``, its last parent, as tf2's
     static transforms replace each other). With ``latest_only`` every edge is static,
@@ -256,7 +257,7 @@ def tree_from_tf(samples: Iterable[TfSample], *, source: str | None = None,
     for name, held in moving.items():
         stamps = np.array([seconds(s.stamp_ns) for s in held])
         if np.any(stamps != stamps[0]):
-            tree.make_dynamic(name, interpolation="linear")
+            tree.make_dynamic(name, interpolation=(interpolation or {}).get(name, "linear"))
             tree.set_transform(name, Transform.concatenate([s.transform for s in held]), stamp=stamps)
     return tree
 
@@ -311,11 +312,11 @@ def dumps_tf_json(tree: FrameTree, *, stamp_ns: int = 0, ros: int = 2) -> str:
         after the last second the stamp holds (``2**31 - 1`` for ROS 2, ``2**32 - 1``
         for ROS 1), which a ROS stamp cannot hold.
     """
-    return _text(_messages(tree, stamp_ns, ros))
+    return _text(tf_messages(tree, stamp_ns, ros))
 
 
-def _messages(tree: FrameTree, stamp_ns: int, ros: int) -> list[dict[str, Any]]:
-    """The ``TransformStamped`` messages of ``dumps_tf_json``, in order."""
+def tf_messages(tree: FrameTree, stamp_ns: int, ros: int) -> list[dict[str, Any]]:
+    """The ``TransformStamped`` messages of ``dumps_tf_json``, in order (checked as it says)."""
     if ros not in _STAMP_KEYS:
         raise FrameTreeError(f"ros: expected 1 or 2, got {ros!r}")
     latest = (_SECONDS[ros][1] + 1) * _NS - 1  # the last stamp the message's seconds hold
@@ -348,7 +349,7 @@ def _text(transforms: list[dict[str, Any]]) -> str:
 def save_tf_json(tree: FrameTree, path: str | os.PathLike[str], *, stamp_ns: int = 0, ros: int = 2) -> int:
     """Write ``dumps_tf_json(tree, ...)`` to ``path`` atomically; return how many messages it holds
     (a moving frame's edge is one per sample)."""
-    transforms = _messages(tree, stamp_ns, ros)
+    transforms = tf_messages(tree, stamp_ns, ros)
     atomic_write(path, _text(transforms).encode("utf-8"))
     return len(transforms)
 
