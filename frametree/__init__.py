@@ -41,7 +41,8 @@ __version__ = "0.1.0"
 _SCENE = ("SceneFile", "dumps_scene", "save_scene", "parse_frame", "parse_samples", "scene_json_schema")
 _FORMATS = ("load_gltf", "save_gltf", "dumps_gltf", "TfSample", "read_tf_json", "load_tf_json",
             "dumps_tf_json", "save_tf_json", "load_tf_frames", "tree_from_tf", "read_rosbag", "load_rosbag",
-            "load_urdf", "dumps_urdf", "save_urdf", "read_mcap", "load_mcap", "save_mcap")
+            "load_urdf", "dumps_urdf", "save_urdf", "read_mcap", "load_mcap", "save_mcap",
+            "read_rrd", "load_rrd", "save_rrd")
 _LAZY = {"serve": "._service", "create_app": "._service", "Client": "._client", "Mirror": "._mirror",
          "AsyncClient": "._async_client", "MessageFilter": "._filter", "Stamped": "._filter",
          "Bus": "._bus", "BusMirror": "._busmirror", "Ros2Mirror": "._ros2", "Ros2Publisher": "._ros2",
@@ -58,8 +59,9 @@ if TYPE_CHECKING:  # the names above, for type checkers and the API reference (n
     from ._client import Client
     from ._filter import MessageFilter, Stamped
     from ._formats import (TfSample, dumps_gltf, dumps_tf_json, dumps_urdf, load_gltf, load_mcap, load_rosbag,
-                           load_tf_frames, load_tf_json, load_urdf, read_mcap, read_rosbag, read_tf_json,
-                           save_gltf, save_mcap, save_tf_json, save_urdf, tree_from_tf)
+                           load_rrd, load_tf_frames, load_tf_json, load_urdf, read_mcap, read_rosbag,
+                           read_rrd, read_tf_json, save_gltf, save_mcap, save_rrd, save_tf_json, save_urdf,
+                           tree_from_tf)
     from ._mirror import Mirror
     from ._plot import plot_frames
     from ._ros2 import Ros2Mirror, Ros2Publisher
@@ -138,6 +140,9 @@ __all__ = [
     "read_mcap",
     "load_mcap",
     "save_mcap",
+    "read_rrd",
+    "load_rrd",
+    "save_rrd",
     "__version__",
 ]
 

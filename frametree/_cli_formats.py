@@ -26,10 +26,11 @@ _IMPORTERS = {
     "tf-frames": lambda args: ft.load_tf_frames(args.file, prefix=args.prefix),
     "bag": lambda args: ft.load_rosbag(args.file, latest_only=args.latest, prefix=args.prefix),
     "mcap": lambda args: ft.load_mcap(args.file, latest_only=args.latest, prefix=args.prefix),
+    "rrd": lambda args: ft.load_rrd(args.file, timeline=args.timeline, latest_only=args.latest, prefix=args.prefix),
     "urdf": lambda args: ft.load_urdf(args.file, visuals=args.visuals, prefix=args.prefix),
 }
-_EXPORTERS = ("gltf", "tf-json", "urdf", "mcap")
-_BINARY = ("mcap",)  # written to a file only
+_EXPORTERS = ("gltf", "tf-json", "urdf", "mcap", "rrd")
+_BINARY = ("mcap", "rrd")  # written to a file only
 
 
 def _animation(value: str | None) -> int | str | None:
@@ -74,7 +75,9 @@ def _cmd_import(args: argparse.Namespace) -> int:
         raise UsageError(f"--allow-outside lets a glTF file's buffers leave its folder, got a {kind} file")
     if args.visuals and kind != "urdf":
         raise UsageError(f"--visuals adds a URDF's visual and collision origins, got a {kind} file")
-    if args.latest and kind not in ("tf-json", "bag", "mcap"):
+    if args.timeline is not None and kind != "rrd":
+        raise UsageError(f"--timeline chooses a rerun recording's timeline, got a {kind} file")
+    if args.latest and kind not in ("tf-json", "bag", "mcap", "rrd"):
         raise UsageError(f"--latest keeps the last of a ROS file's stamped transforms, got a {kind} file")
     if args.output is not None:
         _refuse_overwrite(args.output, args.force)
@@ -92,8 +95,10 @@ def _cmd_import(args: argparse.Namespace) -> int:
 def _cmd_export(args: argparse.Namespace) -> int:
     kind = _guess(args.output, args.format, set(_EXPORTERS)) if args.output or args.format else None
     if kind is None:
-        raise UsageError("say the format with --format gltf|tf-json|urdf|mcap (or give -o FILE.gltf, .glb, "
-                         ".json, .urdf, .mcap)")
+        raise UsageError("say the format with --format gltf|tf-json|urdf|mcap|rrd (or give -o FILE.gltf, .glb, "
+                         ".json, .urdf, .mcap, .rrd)")
+    if args.rate is not None and kind != "rrd":
+        raise UsageError(f"--rate sets a rerun recording's rows a second, got a {kind} output")
     if args.output is None and kind in _BINARY:
         raise UsageError(f"--format {kind} writes a binary file: give it with -o FILE.{kind}")
     if args.output is not None and kind == "tf-json" and args.output.lower().endswith((".gltf", ".glb")):
@@ -114,6 +119,9 @@ def _cmd_export(args: argparse.Namespace) -> int:
         written = f"{edges} joints"
     elif kind == "mcap":
         written = f"{ft.save_mcap(tree, args.output, stamp_ns=args.stamp)} transforms for {edges} edges"
+    elif kind == "rrd":
+        rate = None if args.rate == 0 else 30.0 if args.rate is None else args.rate
+        written = f"{ft.save_rrd(tree, args.output, rate=rate)} transforms for {edges} edges"
     else:  # a moving frame's edge is one message per sample
         messages = ft.save_tf_json(tree, args.output, stamp_ns=_stamp(args), ros=args.ros)
         written = f"{messages} transforms for {edges} edges"
@@ -123,11 +131,11 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
 def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Add ``import`` and ``export`` to the CLI's subcommands."""
-    p = sub.add_parser("import", help="a scene file from URDF, glTF, ROS transforms (JSON, tf2 listing), a ROS bag "
-                                      "or an MCAP file")
+    p = sub.add_parser("import", help="a scene file from URDF, glTF, ROS transforms (JSON, tf2 listing), a ROS bag, "
+                                      "an MCAP file or a rerun recording")
     p.add_argument("file", metavar="FILE",
-                   help=".urdf, .gltf, .glb, .json (TF messages), .bag, .db3, .mcap (Foxglove's or ROS 2's transforms) "
-                        "or a bag folder")
+                   help=".urdf, .gltf, .glb, .json (TF messages), .bag, .db3, .mcap (Foxglove's or ROS 2's transforms), "
+                        ".rrd (a rerun recording) or a bag folder")
     p.add_argument("-o", "--output", "--scene", metavar="SCENE", help="scene file to write (default: print it)")
     p.add_argument("--format", choices=sorted(_IMPORTERS),
                    help="the input's format (default: from its name; tf-frames is tf2's allFramesAsYAML)")
@@ -143,23 +151,28 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p.add_argument("--visuals", action="store_true",
                    help="URDF: add each link's visual and collision origins as child frames")
     p.add_argument("--latest", action="store_true",
-                   help="bag, mcap, tf-json: only the last transform of each edge (default: a frame sent at several "
+                   help="bag, mcap, rrd, tf-json: only the last transform of each edge (default: a frame sent at several "
                         "stamps on /tf moves, its scene frame holding every sample as keyframes)")
+    p.add_argument("--timeline", metavar="NAME",
+                   help="rrd: the timeline whose transforms are read (default: the one they are on, else 'time')")
     p.add_argument("--prefix", metavar="P", default="",
                    help="put P before every frame and joint name (left/ gives left/base_link), to bring one "
                         "robot in twice")
     p.add_argument("--force", action="store_true", help="replace SCENE if it exists")
     p.set_defaults(run=_cmd_import)
 
-    p = sub.add_parser("export", help="a scene file as URDF, glTF nodes, ROS TF messages (JSON) or Foxglove "
-                                      "transforms (MCAP)")
+    p = sub.add_parser("export", help="a scene file as URDF, glTF nodes, ROS TF messages (JSON), Foxglove "
+                                      "transforms (MCAP) or a rerun recording")
     add_scene(p, legacy="export SCENE")
-    p.add_argument("-o", "--output", metavar="FILE", help="file to write, .gltf/.glb/.json/.urdf/.mcap (default: print it)")
+    p.add_argument("-o", "--output", metavar="FILE", help="file to write, .gltf/.glb/.json/.urdf/.mcap/.rrd (default: print it)")
     p.add_argument("--format", choices=_EXPORTERS, help="default: from the output's name")
     p.add_argument("--ros", type=int, choices=(1, 2), default=2,
                    help="tf-json: ROS 2 stamps (sec, nanosec; default) or ROS 1 (seq, secs, nsecs)")
     p.add_argument("--stamp", type=int, metavar="NS",
                    help="tf-json: the stamp, in nanoseconds (default 0); mcap: the static transforms' stamp "
                         "(default: the earliest moving sample's)")
+    p.add_argument("--rate", type=float, metavar="HZ",
+                   help="rrd: rows a second between a moving frame's samples, as rerun shows the latest row "
+                        "(default 30; 0: the samples only)")
     p.add_argument("--force", action="store_true", help="replace FILE if it exists")
     p.set_defaults(run=_cmd_export)

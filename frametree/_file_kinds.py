@@ -12,7 +12,7 @@ __all__ = ["SUFFIXES", "kind_of"]
 #: File name endings and the kind of file they name (a folder is a bag; an ``.mcap`` file, Foxglove's
 #: transforms or ROS 2's, is read by the mcap reader, a bag folder's ``.mcap`` by rosbags).
 SUFFIXES = {".urdf": "urdf", ".gltf": "gltf", ".glb": "gltf", ".json": "tf-json", ".bag": "bag", ".db3": "bag",
-            ".mcap": "mcap"}
+            ".mcap": "mcap", ".rrd": "rrd"}
 
 
 def kind_of(path: str) -> str | None:

@@ -16,14 +16,14 @@ __all__ = ["READERS", "SUFFIXES", "kind_of", "read_foreign", "with_prefix"]
 
 
 def _readers() -> dict[str, Callable[..., FrameTree]]:
-    from . import load_gltf, load_mcap, load_rosbag, load_tf_frames, load_tf_json, load_urdf
+    from . import load_gltf, load_mcap, load_rosbag, load_rrd, load_tf_frames, load_tf_json, load_urdf
 
     return {"gltf": load_gltf, "tf-json": load_tf_json, "tf-frames": load_tf_frames, "bag": load_rosbag,
-            "mcap": load_mcap, "urdf": load_urdf}
+            "mcap": load_mcap, "rrd": load_rrd, "urdf": load_urdf}
 
 
 #: The kinds of foreign file there are readers for.
-READERS = ("gltf", "tf-json", "tf-frames", "bag", "mcap", "urdf")
+READERS = ("gltf", "tf-json", "tf-frames", "bag", "mcap", "rrd", "urdf")
 
 
 def read_foreign(path: str, kind: str, **options: object) -> FrameTree:
