@@ -65,6 +65,7 @@ _ROOT_FRAME = "tf#/"  # rerun's implicit frame of the entity path /
 _EPOCH_FROM = 1e9  # seconds: stamps all after this (2001) go on a timestamp timeline
 _TF, _METHOD, _IS_ROOT = "frametree.tf", "frametree.interpolation", "frametree.root"
 _T3 = "Transform3D:"
+_AUTOMATIC = ("log_time", "log_tick")  # the timelines rerun's logging adds to every row: chosen only if alone
 
 
 def _rerun(what: str) -> Any:
@@ -186,7 +187,8 @@ def read_rrd(path: str | os.PathLike[str], *, timeline: str | None = None) -> It
     """Every transform in the rerun recording at ``path``, entity by entity, static ones first.
 
     Each is a ``TfSample`` at its row's time on ``timeline`` (default: the one timeline
-    the transforms are on, ``time`` if there are several), ``static`` for static rows.
+    the transforms are on besides rerun's own ``log_time`` and ``log_tick``, ``time`` if
+    there are several), ``static`` for static rows.
 
     Raises
     ------
@@ -228,10 +230,11 @@ def _timeline_of(batches: list[Any], file: str, timeline: str | None) -> str | N
         if names and timeline not in names:
             raise FormatError(Problem(f"timeline {timeline!r}: expected one of {', '.join(names)}", file=file))
         return timeline if names else None
-    if len(names) > 1 and _TIMELINE not in names:
-        raise FormatError(Problem(f"expected transforms on one timeline, got them on {', '.join(names)}: say "
+    own = [name for name in names if name not in _AUTOMATIC] or names
+    if len(own) > 1 and _TIMELINE not in own:
+        raise FormatError(Problem(f"expected transforms on one timeline, got them on {', '.join(own)}: say "
                                   "which (--timeline NAME, timeline=NAME)", file=file))
-    return (_TIMELINE if _TIMELINE in names else names[0]) if names else None
+    return (_TIMELINE if _TIMELINE in own else own[0]) if own else None
 
 
 def _stamps(batch: Any, timeline: str, entity: str, file: str) -> list[int]:
@@ -278,7 +281,7 @@ def _rows(batch: Any, entity: str, stamps: list[int | None], static: bool, c: Ch
     implicit = _implicit(entity)
     out = []
     for stamp, (t, q, axis_angle, m, child, parent, scale, relation) in zip(stamps, zip(*parts)):
-        if stamp is None or all(v is None for v in (t, q, axis_angle, m, child, parent)):
+        if stamp is None or all(v is None for v in (t, q, axis_angle, m, child, parent, scale, relation)):
             continue  # another archetype's row, or not on this timeline
         place = f"entity {entity} at {stamp} ns"
         if scale is not None and not np.allclose(scale, 1.0, rtol=0, atol=1e-6):
