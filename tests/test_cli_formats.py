@@ -43,7 +43,7 @@ def test_import_prints_the_scene_or_writes_it_once(gltf: Path, tmp_path: Path, c
 
 def test_import_picks_the_format_by_name_or_flag(gltf: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["import", str(tmp_path / "x.txt")]) == 2  # say which with --format
-    assert "cannot tell the format from the name: expected .bag, .db3, .glb, .gltf, .json, .mcap, .urdf or a bag folder" \
+    assert "cannot tell the format from the name: expected .bag, .db3, .glb, .gltf, .json, .mcap, .rrd, .urdf or a bag folder" \
         in capsys.readouterr().err
     listing = tmp_path / "frames.txt"
     listing.write_text("odom: \n  parent: 'map'\n")
