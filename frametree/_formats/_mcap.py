@@ -40,7 +40,7 @@ from typing import Any
 
 from .._errors import FormatError, MissingExtraError, Problem
 from .._graph import FrameTree
-from .._graph.history import METHODS
+from .._interpolate import METHODS
 from .._scene._atomic import atomic_write
 from ._json import Checker, parse_json, type_name
 from ._kinds import with_prefix
@@ -163,15 +163,15 @@ def _foxglove_sample(value: Any, place: str, static: bool, c: Checker) -> Checke
         c.add(place, f"expected a {_ONE} object ({', '.join(keys)}), got "
               + (json.dumps(sorted(value)) + " keys" if isinstance(value, dict) else type_name(value)))
         return None
-    stamp, t, r = value["timestamp"], value["translation"], value["rotation"]
+    stamp = value["timestamp"]
     sec, ns = (stamp.get("sec", 0), stamp.get("nsec", 0)) if isinstance(stamp, dict) else (None, None)
-    if not all(isinstance(v, int) and not isinstance(v, bool) for v in (sec, ns)) or not 0 <= ns < _NS or sec < 0:
+    if not (isinstance(sec, int) and isinstance(ns, int) and not isinstance(sec, bool) and not isinstance(ns, bool)
+            and 0 <= ns < _NS and sec >= 0):
         c.add(f"{place}.timestamp", f"expected whole sec >= 0 and nsec from 0 to 999999999, got {json.dumps(stamp)}")
         return None
-    parts = [[part.get(k) for k in keys] if isinstance(part, dict) else part
-             for part, keys in ((t, "xyz"), (r, "xyzw"))]
-    return check_sample(c, place, sec * _NS + ns, value["parent_frame_id"], value["child_frame_id"], *parts,
-                        static=static)
+    t, r = ([part.get(k) for k in keys] if isinstance(part, dict) else part
+            for part, keys in ((value["translation"], "xyz"), (value["rotation"], "xyzw")))
+    return check_sample(c, place, sec * _NS + ns, value["parent_frame_id"], value["child_frame_id"], t, r, static)
 
 
 def _decoded_foxglove(schema: str, data: bytes, where: str, static: bool, file: str) -> list[Checked]:

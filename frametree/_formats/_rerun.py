@@ -50,7 +50,7 @@ import numpy as np
 
 from .._errors import FormatError, FrameTreeError, MissingExtraError, Problem
 from .._graph import FrameTree
-from .._graph.history import METHODS
+from .._interpolate import METHODS
 from .._transform import Transform
 from ._edges import metres_per_unit, pose_samples, scale_lengths
 from ._json import Checker
@@ -237,7 +237,7 @@ def _timeline_of(batches: list[Any], file: str, timeline: str | None) -> str | N
     return (_TIMELINE if _TIMELINE in own else own[0]) if own else None
 
 
-def _stamps(batch: Any, timeline: str, entity: str, file: str) -> list[int]:
+def _stamps(batch: Any, timeline: str, entity: str, file: str) -> list[int | None]:
     import pyarrow as pa
 
     column = batch.column(timeline)
@@ -259,18 +259,16 @@ def _value(batch: Any, name: str, whole: bool = False) -> list[Any]:
 def _rotation(quaternion: Any, axis_angle: Any, mat3x3: Any) -> list[float] | None:
     """A row's rotation as (x, y, z, w), from whichever rerun component holds it (identity for none)."""
     if quaternion is not None:
-        return list(quaternion)
-    if axis_angle is not None:
-        axis, angle = np.asarray(axis_angle["axis"], dtype=float), axis_angle["angle"]
-        radians = float(angle["Radians"] if isinstance(angle, dict) and "Radians" in angle else
-                        math.radians(angle["Degrees"]) if isinstance(angle, dict) else angle)
+        return [float(v) for v in quaternion]
+    if axis_angle is not None:  # rerun stores the angle in radians
+        axis, radians = np.asarray(axis_angle["axis"], dtype=float), float(axis_angle["angle"])
         norm = float(np.linalg.norm(axis))
         if norm == 0:
             return None
         return [*(math.sin(radians / 2) * axis / norm).tolist(), math.cos(radians / 2)]
     if mat3x3 is not None:
         matrix = np.asarray(mat3x3, dtype=float).reshape(3, 3).T  # rerun's column-major
-        return Transform.from_rotation_matrix(matrix).as_quaternion(order="xyzw").tolist()
+        return [float(v) for v in Transform.from_rotation_matrix(matrix).as_quaternion(order="xyzw")]
     return [0.0, 0.0, 0.0, 1.0]
 
 
@@ -334,7 +332,9 @@ def _read(batches: list[Any], file: str, timeline: str | None) -> tuple[list[TfS
         indexed = [f.name for f in batch.schema if (f.metadata or {}).get(b"rerun:kind") == b"index"]
         if indexed and chosen not in indexed:
             continue
-        stamps = _stamps(batch, chosen, entity, file) if indexed else [0] * batch.num_rows
+        stamps: list[int | None] = [0] * batch.num_rows
+        if chosen is not None and indexed:
+            stamps = _stamps(batch, chosen, entity, file)
         held.rows += _rows(batch, entity, stamps, not indexed, c)
         held.exact += [(stamp, v, not indexed) for stamp, v in zip(stamps, _value(batch, _TF, whole=True))
                        if v is not None and stamp is not None]
@@ -343,8 +343,8 @@ def _read(batches: list[Any], file: str, timeline: str | None) -> tuple[list[TfS
     if not checked:
         raise FormatError(Problem("expected Transform3D rows, got none", file=file))
     methods = {held.rows[0].child: held.method for held in entities.values()
-               if held.rows and held.method in METHODS}
-    return samples_of(checked, file), methods  # type: ignore[return-value]  # None is not in METHODS
+               if held.rows and held.method is not None and held.method in METHODS}
+    return samples_of(checked, file), methods
 
 
 def load_rrd(path: str | os.PathLike[str], *, timeline: str | None = None, latest_only: bool = False,

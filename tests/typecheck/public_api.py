@@ -107,6 +107,16 @@ def formats(folder: Path) -> tuple[FrameTree, FrameTree, list[TfSample], str]:
     return robot, nodes, samples, frametree.dumps_urdf(robot)
 
 
+def viewers(tree: FrameTree, folder: Path) -> tuple[int, int, FrameTree, FrameTree, list[TfSample]]:
+    transforms: int = frametree.save_mcap(tree, folder / "scene.mcap", stamp_ns=None)
+    rows: int = frametree.save_rrd(tree, folder / "scene.rrd", rate=None, axis_length=0.2)
+    foxglove: FrameTree = frametree.load_mcap(folder / "scene.mcap", latest_only=True, prefix="a/")
+    rerun: FrameTree = frametree.load_rrd(folder / "scene.rrd", timeline="time")
+    samples: list[TfSample] = list(frametree.read_mcap(folder / "scene.mcap")) + list(
+        frametree.read_rrd(folder / "scene.rrd"))
+    return transforms, rows, foxglove, rerun, samples
+
+
 def service(url: str) -> tuple[Transform, Transform | list[Transform], dict[str, str | None]]:
     with Client(url) as client:
         pose: Transform = client.pose("prop", "scene")
