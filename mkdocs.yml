@@ -76,6 +76,7 @@ nav:
       - Joints: guides/joints.md
       - Velocities and uncertainty: guides/velocities.md
       - Formats: guides/formats.md
+      - Foxglove and rerun: guides/foxglove-rerun.md
       - Pictures and the viewer: guides/pictures.md
       - The service: guides/service.md
       - Streams and the bus: guides/streams.md
