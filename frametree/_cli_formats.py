@@ -134,8 +134,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p = sub.add_parser("import", help="a scene file from URDF, glTF, ROS transforms (JSON, tf2 listing), a ROS bag, "
                                       "an MCAP file or a rerun recording")
     p.add_argument("file", metavar="FILE",
-                   help=".urdf, .gltf, .glb, .json (TF messages), .bag, .db3, .mcap (Foxglove's or ROS 2's transforms), "
-                        ".rrd (a rerun recording) or a bag folder")
+                   help=".urdf, .gltf, .glb, .json (TF messages), .bag, .db3, .mcap (Foxglove's or ROS 2's "
+                        "transforms), .rrd (a rerun recording) or a bag folder")
     p.add_argument("-o", "--output", "--scene", metavar="SCENE", help="scene file to write (default: print it)")
     p.add_argument("--format", choices=sorted(_IMPORTERS),
                    help="the input's format (default: from its name; tf-frames is tf2's allFramesAsYAML)")
@@ -151,8 +151,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p.add_argument("--visuals", action="store_true",
                    help="URDF: add each link's visual and collision origins as child frames")
     p.add_argument("--latest", action="store_true",
-                   help="bag, mcap, rrd, tf-json: only the last transform of each edge (default: a frame sent at several "
-                        "stamps on /tf moves, its scene frame holding every sample as keyframes)")
+                   help="bag, mcap, rrd, tf-json: only the last transform of each edge (default: a frame sent at "
+                        "several stamps moves, its scene frame holding every sample as keyframes)")
     p.add_argument("--timeline", metavar="NAME",
                    help="rrd: the timeline whose transforms are read (default: the one they are on, else 'time')")
     p.add_argument("--prefix", metavar="P", default="",
@@ -164,7 +164,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p = sub.add_parser("export", help="a scene file as URDF, glTF nodes, ROS TF messages (JSON), Foxglove "
                                       "transforms (MCAP) or a rerun recording")
     add_scene(p, legacy="export SCENE")
-    p.add_argument("-o", "--output", metavar="FILE", help="file to write, .gltf/.glb/.json/.urdf/.mcap/.rrd (default: print it)")
+    p.add_argument("-o", "--output", metavar="FILE",
+                   help="file to write, .gltf/.glb/.json/.urdf/.mcap/.rrd (default: print it)")
     p.add_argument("--format", choices=_EXPORTERS, help="default: from the output's name")
     p.add_argument("--ros", type=int, choices=(1, 2), default=2,
                    help="tf-json: ROS 2 stamps (sec, nanosec; default) or ROS 1 (seq, secs, nsecs)")

@@ -107,7 +107,8 @@ def test_the_cli_exports_and_imports_mcap(tmp_path: Path, capsys: pytest.Capture
 
 
 def test_lengths_are_metres_and_the_static_stamp_can_be_given(tmp_path: Path) -> None:
-    tree = ft.loads_scene("frametree: 1\nunits: {length: cm}\nframes:\n  a: {}\n  b: {parent: a, translation: [0, 0, 250]}\n")
+    tree = ft.loads_scene("frametree: 1\nunits: {length: cm}\nframes:\n  a: {}\n"
+                          "  b: {parent: a, translation: [0, 0, 250]}\n")
     ft.save_mcap(tree, tmp_path / "cm.mcap", stamp_ns=7)
     [(topic, log, doc)] = read_back(tmp_path / "cm.mcap")
     assert (topic, log, doc["transforms"][0]["translation"]) == ("/tf_static", 7, {"x": 0.0, "y": 0.0, "z": 2.5})
@@ -160,6 +161,34 @@ def test_single_foxglove_frame_transforms_on_any_topic_are_read(tmp_path: Path) 
     assert list(tree) == ["map", "robot"] and tree.samples("robot")[0].tolist() == [1.0, 2.0]
 
 
+def test_foxglove_protobuf_messages_as_its_sdk_writes_them_are_read(tmp_path: Path) -> None:
+    """Written with Foxglove's own compiled schemas and mcap's protobuf writer (descriptors in the file)."""
+    pb = pytest.importorskip("foxglove_schemas_protobuf.FrameTransforms_pb2",
+                             reason="foxglove-schemas-protobuf (a test dependency) is not installed")
+    from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
+    from mcap_protobuf.writer import Writer as ProtobufWriter
+
+    records = [(0, "world", "base", [1.0, 2.0, 0.5], [0.0, 0.0, 0.25881904510252074, 0.9659258262890683]),
+               (1, "base", "arm", [0.0, 0.0, 0.3], [0.0, 0.0, 0.0, 1.0]),
+               (2, "base", "arm", [0.1, 0.0, 0.3], [0.0, 0.6, 0.0, 0.8])]
+    with open(tmp_path / "sdk.mcap", "wb") as stream, ProtobufWriter(stream) as writer:
+        for k, (sec, parent, child, t, q) in enumerate(records):
+            message = pb.FrameTransforms(transforms=[FrameTransform(
+                parent_frame_id=parent, child_frame_id=child, translation=dict(zip("xyz", t)),
+                rotation=dict(zip("xyzw", q)), timestamp={"seconds": T0_SECONDS + sec, "nanos": 5})])
+            writer.write_message("/tf_static" if k == 0 else "/tf", message, log_time=k, publish_time=k)
+    tree = ft.load_mcap(tmp_path / "sdk.mcap")
+    assert list(tree) == ["world", "base", "arm"] and not tree.is_dynamic("base") and tree.is_dynamic("arm")
+    stamps, samples = tree.samples("arm")
+    assert stamps.tolist() == [((T0_SECONDS + s) * NS + 5) / NS for s in (1, 2)]  # nanos kept
+    for (sec, parent, child, t, q), tf in zip(records[1:], samples):
+        np.testing.assert_allclose(tf.as_matrix(), matrix(t, q), atol=1e-15)
+    np.testing.assert_allclose(tree.transform("base").as_matrix(), matrix(*records[0][3:]), atol=1e-15)
+
+
+T0_SECONDS = int(T0)
+
+
 def test_what_is_not_a_transform_file_is_refused_naming_it(tmp_path: Path) -> None:
     (tmp_path / "junk.mcap").write_bytes(b"junk")
     with pytest.raises(ft.FormatError, match="expected a readable MCAP file, got"):
@@ -170,11 +199,15 @@ def test_what_is_not_a_transform_file_is_refused_naming_it(tmp_path: Path) -> No
     with pytest.raises(ft.FormatError, match=r"expected a channel of foxglove.FrameTransforms, .*, got /log "
                                              r"\(foxglove.Log\)"):
         ft.load_mcap(log)
-    proto = hand_written(tmp_path / "proto.mcap", [("/tf", "foxglove.FrameTransforms", "protobuf", "protobuf",
-                                                     [b"\x0a\x00"])])
-    with pytest.raises(ft.FormatError, match="topic /tf: expected foxglove.FrameTransforms encoded as json, got "
-                                             "protobuf"):
-        ft.load_mcap(proto)
+    flat = hand_written(tmp_path / "flat.mcap", [("/tf", "foxglove.FrameTransforms", "flatbuffer", "flatbuffer",
+                                                   [b"\x0a\x00"])])
+    with pytest.raises(ft.FormatError, match=r"topic /tf: expected foxglove.FrameTransforms encoded as json or "
+                                             r"protobuf, got flatbuffer \(schema flatbuffer\)"):
+        ft.load_mcap(flat)
+    broken = hand_written(tmp_path / "broken.mcap", [("/tf", "foxglove.FrameTransform", "jsonschema", "json",
+                                                       [b"{not json"])])
+    with pytest.raises(ft.FormatError, match="/tf at 10 ns"):
+        ft.load_mcap(broken)
     bad = {"transforms": [one("map", "a", [0, 0, 0, 1]), one("map", "b", [0, 0, 0, 0]),
                           {**one("map", "c", [0, 0, 0, 1]), "timestamp": {"sec": -1, "nsec": 0}}]}
     path = hand_written(tmp_path / "bad.mcap", [("/tf", "foxglove.FrameTransforms", "jsonschema", "json",

@@ -82,7 +82,8 @@ def test_rerun_reads_every_frame_at_its_times(tmp_path: Path) -> None:
     assert seen["gate"] == [ns_of(t) for t in tree.samples("gate")[0].tolist()]
     # 4x4 products of rerun's rows along chains, at a time every frame has a row
     k = times.index(ns_of(T0 + 1.0))
-    slider = edge(static, "base", 0)[2] @ edge(columns, "arm", k)[2] @ edge(columns, "slider", k)[2]  # type: ignore[index]
+    slider = (edge(static, "base", 0)[2] @ edge(columns, "arm", k)[2]  # type: ignore[index]
+              @ edge(columns, "slider", k)[2])  # type: ignore[index]
     np.testing.assert_allclose(slider, tree.pose("slider", relative_to="world", at=T0 + 1.0).as_matrix(), atol=F32)
     camera = edge(columns, "drone", k)[2] @ edge(static, "camera", 0)[2]  # type: ignore[index]
     np.testing.assert_allclose(camera, tree.pose("camera", relative_to="world", at=T0 + 1.0).as_matrix(), atol=F32)

@@ -19,13 +19,16 @@ record ``frametree`` (``interpolation``: a JSON object of frame name to method),
 ``load_mcap`` reads back; other readers interpolate linearly between the same samples.
 
 Reading (``read_mcap``): every channel whose schema is ``foxglove.FrameTransforms`` or
-``foxglove.FrameTransform`` (JSON-encoded), or ROS 2's ``tf2_msgs/msg/TFMessage`` (CDR,
-decoded with ``rosbags``, the ROS bag import's reader), in log-time order. A topic whose
+``foxglove.FrameTransform`` (JSON, or protobuf as Foxglove's SDK writes it, decoded from
+the file's own descriptors by ``mcap-protobuf-support``), or ROS 2's
+``tf2_msgs/msg/TFMessage`` (CDR, decoded with ``rosbags``, the ROS bag import's reader),
+in log-time order. A topic whose
 name ends in ``tf_static`` holds static transforms, as in ROS. ``load_mcap`` makes them
 a tree as ``tree_from_tf`` does: a frame sent at several stamps moves (``"linear"``,
 Foxglove's interpolation and tf2's).
 
-``mcap`` is the ``mcap`` install extra (with ``rosbags`` for ROS 2 messages); without it
+``mcap`` is the ``mcap`` install extra (with ``rosbags`` for ROS 2 messages and
+``mcap-protobuf-support`` for protobuf ones); without it
 these functions raise ``MissingExtraError`` naming ``pip install 'frametree[mcap]'``.
 """
 
@@ -35,7 +38,8 @@ import io
 import json
 import os
 import struct
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from functools import partial
 from typing import Any
 
 from .._errors import FormatError, MissingExtraError, Problem
@@ -53,6 +57,10 @@ _TOPIC, _STATIC_TOPIC = "/tf", "/tf_static"
 _ROS_TF = "tf2_msgs/msg/TFMessage"
 _ONE, _MANY = "foxglove.FrameTransform", "foxglove.FrameTransforms"
 _METADATA = "frametree"  # the metadata record of how frames are interpolated
+#: The (message, schema) encodings read of each transform schema.
+_ENCODINGS = {_ONE: (("json", "jsonschema"), ("protobuf", "protobuf")),
+              _MANY: (("json", "jsonschema"), ("protobuf", "protobuf")),
+              _ROS_TF: (("cdr", "ros2msg"), ("cdr", "ros2idl"))}
 
 
 def _vector(title: str, keys: str) -> dict[str, Any]:
@@ -174,9 +182,9 @@ def _foxglove_sample(value: Any, place: str, static: bool, c: Checker) -> Checke
     return check_sample(c, place, sec * _NS + ns, value["parent_frame_id"], value["child_frame_id"], t, r, static)
 
 
-def _decoded_foxglove(schema: str, data: bytes, where: str, static: bool, file: str) -> list[Checked]:
+def _decoded_foxglove(schema: str, doc: Any, where: str, static: bool, file: str) -> list[Checked]:
+    """The checked transforms of a Foxglove message, as JSON has it (parsed, or made from protobuf)."""
     c = Checker(file)
-    doc = parse_json(data, f"{file}: {where}")
     if schema == _MANY:
         items = c.array(doc.get("transforms") if isinstance(doc, dict) else doc, f"{where}: transforms",
                         f"{_ONE} objects")
@@ -187,25 +195,72 @@ def _decoded_foxglove(schema: str, data: bytes, where: str, static: bool, file: 
     return [s for s in found if s is not None]
 
 
-def _decoded_ros(typestore: Any, data: bytes, where: str, file: str) -> list[Checked]:
+def _as_json(message: Any) -> dict[str, Any]:
+    """A protobuf ``foxglove.FrameTransform(s)`` as its JSON form (``timestamp`` seconds and nanos as sec, nsec)."""
+    if hasattr(message, "transforms"):
+        return {"transforms": [_as_json(one) for one in message.transforms]}
+    t, r = message.translation, message.rotation
+    return {"timestamp": {"sec": message.timestamp.seconds, "nsec": message.timestamp.nanos},
+            "parent_frame_id": message.parent_frame_id, "child_frame_id": message.child_frame_id,
+            "translation": {"x": t.x, "y": t.y, "z": t.z}, "rotation": {"x": r.x, "y": r.y, "z": r.z, "w": r.w}}
+
+
+def _from_json(name: str, file: str, data: bytes, where: str, static: bool) -> list[Checked]:
+    return _decoded_foxglove(name, parse_json(data, f"{file}: {where}"), where, static, file)
+
+
+def _from_protobuf(decode: Callable[[bytes], Any], name: str, file: str, data: bytes, where: str,
+                   static: bool) -> list[Checked]:
+    return _decoded_foxglove(name, _as_json(decode(data)), where, static, file)
+
+
+def _from_cdr(store: Any, file: str, data: bytes, where: str, static: bool) -> list[Checked]:
     from ._bag import checked_message
 
-    return checked_message(typestore.deserialize_cdr(data, _ROS_TF), where, file)
+    return checked_message(store.deserialize_cdr(data, _ROS_TF), where, file)  # (static: from the topic in where)
+
+
+_Decoder = Callable[[bytes, str, bool], list[Checked]]
+
+
+def _decoders(channels: dict[int, tuple[str, Any]], file: str) -> dict[int, _Decoder]:
+    """For each transform channel, what makes a message's bytes checked transforms (``where``, ``static``)."""
+    decoders: dict[int, _Decoder] = {}
+    for channel_id, (name, schema) in channels.items():
+        if name == _ROS_TF:
+            from ._bag import ros2_typestore
+
+            decoders[channel_id] = partial(_from_cdr, ros2_typestore("reading ROS 2 messages in MCAP files", "mcap"),
+                                           file)
+        elif schema.encoding == "protobuf":
+            try:
+                from mcap_protobuf.decoder import DecoderFactory
+            except ImportError:
+                raise MissingExtraError("mcap-protobuf-support", "reading protobuf messages in MCAP files",
+                                        extra="mcap") from None
+            decode = DecoderFactory().decoder_for("protobuf", schema)
+            assert decode is not None  # (None only for a schema not protobuf, which _channels refuses)
+            decoders[channel_id] = partial(_from_protobuf, decode, name, file)
+        else:
+            decoders[channel_id] = partial(_from_json, name, file)
+    return decoders
 
 
 def read_mcap(path: str | os.PathLike[str]) -> Iterator[TfSample]:
     """Every transform in the MCAP file at ``path``: on each channel of ``foxglove.FrameTransforms``,
-    ``foxglove.FrameTransform`` (JSON) or ROS 2's ``tf2_msgs/msg/TFMessage`` (CDR), in log-time order.
+    ``foxglove.FrameTransform`` (JSON or protobuf) or ROS 2's ``tf2_msgs/msg/TFMessage`` (CDR), in log-time
+    order.
 
     Each is a ``TfSample`` at its own timestamp, ``static`` when its topic ends in ``tf_static``.
 
     Raises
     ------
     MissingExtraError
-        ``mcap`` (or, for ROS 2 messages, ``rosbags``) is not installed.
+        ``mcap`` (or, for ROS 2 messages, ``rosbags``; for protobuf ones,
+        ``mcap-protobuf-support``) is not installed.
     FormatError
         Not an MCAP file, no transform channel in it, a channel of such a schema in
-        another encoding (protobuf), or a transform that is not one, named by topic and
+        another encoding (flatbuffer), or a transform that is not one, named by topic and
         log time (a zero quaternion, an empty frame id).
     """
     mcap = _mcap("reading MCAP files")
@@ -215,23 +270,23 @@ def read_mcap(path: str | os.PathLike[str]) -> Iterator[TfSample]:
     return _read(mcap, file)
 
 
-def _channels(reader: Any, file: str) -> dict[int, str]:
-    """The id and schema name of each transform channel of ``reader``'s file."""
+def _channels(reader: Any, file: str) -> dict[int, tuple[str, Any]]:
+    """The schema name and schema record of each transform channel of ``reader``'s file, by channel id."""
     summary = reader.get_summary()
     if summary is None:
         raise FormatError(Problem("expected an MCAP file with a summary (channels and schemas), got none", file=file))
-    wanted: dict[int, str] = {}
+    wanted: dict[int, tuple[str, Any]] = {}
     for channel in summary.channels.values():
         schema = summary.schemas.get(channel.schema_id)
         name = schema.name if schema is not None else ""
-        expected = {_ONE: "json", _MANY: "json", _ROS_TF: "cdr"}.get(name)
+        expected = _ENCODINGS.get(name)
         if expected is None:
             continue
-        if channel.message_encoding != expected:
-            raise FormatError(Problem(f"topic {channel.topic}: expected {name} encoded as {expected}, got "
-                                      f"{channel.message_encoding} (convert it with Foxglove's or mcap's tools)",
-                                      file=file))
-        wanted[channel.id] = name
+        if (channel.message_encoding, schema.encoding) not in expected:
+            raise FormatError(Problem(f"topic {channel.topic}: expected {name} encoded as "
+                                      f"{' or '.join(e for e, _ in expected)}, got {channel.message_encoding} "
+                                      f"(schema {schema.encoding or 'none'})", file=file))
+        wanted[channel.id] = (name, schema)
     if not wanted:
         found = sorted(f"{c.topic} ({summary.schemas[c.schema_id].name if c.schema_id in summary.schemas else '-'})"
                        for c in summary.channels.values())
@@ -240,28 +295,27 @@ def _channels(reader: Any, file: str) -> dict[int, str]:
     return wanted
 
 
+def _protobuf_errors() -> tuple[type[BaseException], ...]:
+    """What protobuf raises for bytes that are not the message (none without protobuf)."""
+    try:
+        from google.protobuf.message import DecodeError
+    except ImportError:
+        return ()
+    return (DecodeError,)
+
+
 def _read(mcap: Any, file: str) -> Iterator[TfSample]:
-    errors = (mcap.exceptions.McapError, struct.error, ValueError, EOFError)
-    typestore = None
+    errors = (mcap.exceptions.McapError, struct.error, ValueError, EOFError, *_protobuf_errors())
     with open(file, "rb") as stream:
         try:
             reader = mcap.reader.make_reader(stream)
-            wanted = _channels(reader, file)
-            if _ROS_TF in wanted.values():
-                from ._bag import ros2_typestore
-
-                typestore = ros2_typestore("reading ROS 2 messages in MCAP files", "mcap")
+            decoders = _decoders(_channels(reader, file), file)
             batch: list[Checked] = []
             for _, channel, message in reader.iter_messages(log_time_order=True):
-                schema = wanted.get(channel.id)
-                if schema is None:
-                    continue
-                where = f"{channel.topic} at {message.log_time} ns"
-                if schema == _ROS_TF:
-                    batch += _decoded_ros(typestore, message.data, where, file)
-                else:
-                    batch += _decoded_foxglove(schema, message.data, where, channel.topic.endswith("tf_static"),
-                                               file)
+                decode = decoders.get(channel.id)
+                if decode is not None:
+                    batch += decode(message.data, f"{channel.topic} at {message.log_time} ns",
+                                    channel.topic.endswith("tf_static"))
             yield from samples_of(batch, file)
         except FormatError:
             raise
