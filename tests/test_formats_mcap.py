@@ -92,6 +92,8 @@ def test_frametree_to_mcap_and_back_is_the_same_tree_to_1e9(tmp_path: Path) -> N
     assert_same_poses(tree, back, atol=1e-9)  # sample times and between: interpolation recorded
     assert [back.interpolation(n) for n in ("drone", "gate", "arm")] == ["sclerp", "step", "linear"]
     assert not back.is_dynamic("camera") and back.is_dynamic("slider")
+    ft.save_mcap(ft.FrameTree(), tmp_path / "empty.mcap")  # no transforms: an empty tree back
+    assert len(ft.load_mcap(tmp_path / "empty.mcap")) == 0
 
 
 def test_the_cli_exports_and_imports_mcap(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -115,6 +115,11 @@ def test_frametree_to_rrd_and_back_is_the_same_tree_to_1e9(tmp_path: Path) -> No
         np.testing.assert_array_equal(back.samples(name)[0], tree.samples(name)[0])
     ft.save_rrd(tree, tmp_path / "sparse.rrd", rate=None)  # the samples only: the same tree back
     assert_same_poses(tree, ft.load_rrd(tmp_path / "sparse.rrd"), atol=1e-9)
+    tree.add_frame("alone")  # a root without children: no edge names it, its entity does
+    ft.save_rrd(tree, tmp_path / "alone.rrd")
+    assert set(ft.load_rrd(tmp_path / "alone.rrd")) == {*tree}
+    ft.save_rrd(ft.FrameTree(), tmp_path / "empty.rrd")
+    assert len(ft.load_rrd(tmp_path / "empty.rrd")) == 0
 
 
 def test_a_scene_near_time_zero_is_on_a_duration_timeline(tmp_path: Path) -> None:

@@ -21,7 +21,8 @@ Writing (``save_rrd``), through ``rerun-sdk``'s chunks (no viewer, no recording 
   ``frametree.tf`` (translation and rotation (x, y, z, w) in float64) at the samples
   only (with, for a joint turning more than a quarter turn, samples in between, as for
   glTF), ``frametree.interpolation`` for a moving frame, and ``frametree.root`` on a
-  root's entity.
+  root's entity (and ``frametree.frames``, how many frames, on ``/frames``: an empty
+  tree is an empty recording, not a file with none).
 
 Translations are metres, converted from the tree's length unit (rerun has no unit of
 its own; metres are what its URDF and ROS loaders write).
@@ -44,7 +45,7 @@ import math
 import os
 import tempfile
 from collections.abc import Iterator
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -64,6 +65,7 @@ _TIMELINE = "time"
 _ROOT_FRAME = "tf#/"  # rerun's implicit frame of the entity path /
 _EPOCH_FROM = 1e9  # seconds: stamps all after this (2001) go on a timestamp timeline
 _TF, _METHOD, _IS_ROOT = "frametree.tf", "frametree.interpolation", "frametree.root"
+_FRAMES = "frametree.frames"  # on the entity /frames: how many frames the tree had (an empty tree is a recording)
 _T3 = "Transform3D:"
 _AUTOMATIC = ("log_time", "log_tick")  # the timelines rerun's logging adds to every row: chosen only if alone
 
@@ -138,7 +140,7 @@ def save_rrd(tree: FrameTree, path: str | os.PathLike[str], *, rate: float | Non
         if not tree.samples(name)[0].size:
             raise FrameTreeError(f"frame {name!r}: a moving frame with no samples has no pose to write")
     epoch = all(tree.samples(name)[0][0] >= _EPOCH_FROM for name in moving)
-    chunks, rows = [], 0
+    chunks, rows = [rr.chunk.Chunk.from_columns("/frames", [], rr.AnyValues.columns(**{_FRAMES: [len(tree)]}))], 0
     for name in tree:
         entity = "/frames/" + rr.escape_entity_path_part(name)
         parent = tree.parent(name)
@@ -200,10 +202,10 @@ def read_rrd(path: str | os.PathLike[str], *, timeline: str | None = None) -> It
         transform frametree cannot hold (a scale, an inverted relation, a zero
         quaternion), named by its entity and time.
     """
-    return iter(_recording(path, timeline)[0])
+    return iter(_recording(path, timeline).samples)
 
 
-def _recording(path: str | os.PathLike[str], timeline: str | None) -> tuple[list[TfSample], dict[str, str]]:
+def _recording(path: str | os.PathLike[str], timeline: str | None) -> _Recording:
     """``_read`` of the recording at ``path``, its chunks read by rerun's own reader."""
     rr = _rerun("reading rerun recordings")
     file = os.fspath(path)
@@ -319,13 +321,24 @@ class _Entity:
         return sorted(self.rows, key=lambda s: (not s.static, s.stamp_ns))
 
 
-def _read(batches: list[Any], file: str, timeline: str | None) -> tuple[list[TfSample], dict[str, str]]:
-    """The samples of a recording's chunks, and the interpolation frametree recorded for its moving frames."""
+class _Recording(NamedTuple):
+    """What a recording holds: its transforms, the interpolation frametree recorded for its moving
+    frames, and the roots frametree marked (a root with no children has no transform of its own)."""
+
+    samples: list[TfSample]
+    methods: dict[str, str]
+    roots: list[str]
+
+
+def _read(batches: list[Any], file: str, timeline: str | None) -> _Recording:
+    """The ``_Recording`` of a recording's chunks."""
     chosen = _timeline_of(batches, file, timeline)
     c = Checker(file)
     entities: dict[str, _Entity] = {}
+    ours = False  # frametree wrote it
     for batch in batches:
         entity = _entity(batch)
+        ours |= _FRAMES in batch.schema.names
         held = entities.setdefault(entity, _Entity())
         held.root |= any(bool(v) for v in _value(batch, _IS_ROOT))
         held.method = next((v for v in _value(batch, _METHOD) if v is not None), held.method)
@@ -340,11 +353,12 @@ def _read(batches: list[Any], file: str, timeline: str | None) -> tuple[list[TfS
                        if v is not None and stamp is not None]
     checked = [s for entity, held in entities.items() if not held.root for s in held.samples(entity, c)]
     c.raise_if_any()
-    if not checked:
+    roots = [held.rows[0].child for held in entities.values() if held.root and held.rows]
+    if not checked and not roots and not ours:
         raise FormatError(Problem("expected Transform3D rows, got none", file=file))
     methods = {held.rows[0].child: held.method for held in entities.values()
                if held.rows and held.method is not None and held.method in METHODS}
-    return samples_of(checked, file), methods
+    return _Recording(samples_of(checked, file), methods, roots)
 
 
 def load_rrd(path: str | os.PathLike[str], *, timeline: str | None = None, latest_only: bool = False,
@@ -356,7 +370,12 @@ def load_rrd(path: str | os.PathLike[str], *, timeline: str | None = None, lates
     keeps only the last transform of each edge. ``prefix`` goes before every frame name.
     """
     def tree() -> FrameTree:
-        samples, methods = _recording(path, timeline)
-        return tree_from_tf(samples, source=os.fspath(path), latest_only=latest_only, interpolation=methods)
+        recording = _recording(path, timeline)
+        found = tree_from_tf(recording.samples, source=os.fspath(path), latest_only=latest_only,
+                             interpolation=recording.methods)
+        for root in recording.roots:
+            if root not in found:  # a frame alone: no edge names it
+                found.add_frame(root)
+        return found
 
     return with_prefix(tree, prefix)
