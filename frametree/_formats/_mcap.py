@@ -45,48 +45,22 @@ from typing import Any
 from .._errors import FormatError, MissingExtraError, Problem
 from .._graph import FrameTree
 from .._interpolate import METHODS
+from .._foxglove import FRAME_TRANSFORM, FRAME_TRANSFORMS_SCHEMA, MANY as _MANY, ONE as _ONE, frame_transform
 from .._scene._atomic import atomic_write
 from ._json import Checker, parse_json, type_name
 from ._kinds import with_prefix
 from ._ros import Checked, TfSample, check_sample, nanoseconds, samples_of, tf_messages, tree_from_tf
 
-__all__ = ["FRAME_TRANSFORMS_SCHEMA", "load_mcap", "read_mcap", "save_mcap"]
+__all__ = ["load_mcap", "read_mcap", "save_mcap"]
 
 _NS = 1_000_000_000
 _TOPIC, _STATIC_TOPIC = "/tf", "/tf_static"
 _ROS_TF = "tf2_msgs/msg/TFMessage"
-_ONE, _MANY = "foxglove.FrameTransform", "foxglove.FrameTransforms"
 _METADATA = "frametree"  # the metadata record of how frames are interpolated
 #: The (message, schema) encodings read of each transform schema.
 _ENCODINGS = {_ONE: (("json", "jsonschema"), ("protobuf", "protobuf")),
               _MANY: (("json", "jsonschema"), ("protobuf", "protobuf")),
               _ROS_TF: (("cdr", "ros2msg"), ("cdr", "ros2idl"))}
-
-
-def _vector(title: str, keys: str) -> dict[str, Any]:
-    return {"title": title, "type": "object", "properties": {k: {"type": "number"} for k in keys},
-            "required": list(keys)}
-
-
-_FRAME_TRANSFORM: dict[str, Any] = {
-    "title": _ONE, "type": "object",
-    "properties": {
-        "timestamp": {"type": "object", "title": "time",
-                      "properties": {"sec": {"type": "integer", "minimum": 0},
-                                     "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}}},
-        "parent_frame_id": {"type": "string"},
-        "child_frame_id": {"type": "string"},
-        "translation": _vector("foxglove.Vector3", "xyz"),
-        "rotation": _vector("foxglove.Quaternion", "xyzw"),
-    },
-    "required": ["timestamp", "parent_frame_id", "child_frame_id", "translation", "rotation"],
-}
-#: The JSON schema of ``foxglove.FrameTransforms`` written into each file (Foxglove's, without descriptions).
-FRAME_TRANSFORMS_SCHEMA: dict[str, Any] = {
-    "title": _MANY, "type": "object",
-    "properties": {"transforms": {"type": "array", "items": _FRAME_TRANSFORM}},
-    "required": ["transforms"],
-}
 
 
 def _mcap(what: str) -> Any:
@@ -103,10 +77,10 @@ def _mcap(what: str) -> Any:
 # --------------------------------------------------------------------------- writing
 def _foxglove(message: dict[str, Any]) -> dict[str, Any]:
     """A ROS ``TransformStamped`` (``_ros.tf_messages``'s) as a ``foxglove.FrameTransform``."""
-    stamp = message["header"]["stamp"]
-    return {"timestamp": {"sec": stamp["sec"], "nsec": stamp["nanosec"]},
-            "parent_frame_id": message["header"]["frame_id"], "child_frame_id": message["child_frame_id"],
-            **message["transform"]}
+    stamp, tf = message["header"]["stamp"], message["transform"]
+    return frame_transform(stamp["sec"] * _NS + stamp["nanosec"], message["header"]["frame_id"],
+                           message["child_frame_id"], [tf["translation"][k] for k in "xyz"],
+                           [tf["rotation"][k] for k in "xyzw"])
 
 
 def _start_ns(tree: FrameTree) -> int:
@@ -166,7 +140,7 @@ def save_mcap(tree: FrameTree, path: str | os.PathLike[str], *, stamp_ns: int | 
 # --------------------------------------------------------------------------- reading
 def _foxglove_sample(value: Any, place: str, static: bool, c: Checker) -> Checked | None:
     """A ``foxglove.FrameTransform`` object's checked numbers, or ``None`` after recording what is wrong."""
-    keys = _FRAME_TRANSFORM["required"]
+    keys = FRAME_TRANSFORM["required"]
     if not isinstance(value, dict) or not all(key in value for key in keys):
         c.add(place, f"expected a {_ONE} object ({', '.join(keys)}), got "
               + (json.dumps(sorted(value)) + " keys" if isinstance(value, dict) else type_name(value)))
