@@ -27,8 +27,9 @@ class ServeError(Exception):
     """``serve`` could not start listening; the message says why."""
 
 
-def _check_address(host: str, port: int) -> None:
-    """Bind ``host:port`` once, as uvicorn will (``SO_REUSEADDR``), so a busy port is one clear line."""
+def _check_address(host: str, port: int, flag: str = "--port") -> None:
+    """Bind ``host:port`` once, as uvicorn will (``SO_REUSEADDR``), so a busy port is one clear line
+    naming ``flag``, the option that gave the port."""
     import socket  # (here: 8 ms that no other command should pay)
 
     try:
@@ -43,9 +44,9 @@ def _check_address(host: str, port: int) -> None:
             probe.bind(address)
         except OSError as exc:
             if exc.errno == errno.EADDRINUSE:
-                raise ServeError(f"--port {port}: address already in use on {host} (another server?); pick a "
-                                 f"free one, e.g. --port {port + 1 if port < 65535 else 8000}") from None
-            raise ServeError(f"--host {host} --port {port}: cannot listen there: {exc.strerror}") from None
+                raise ServeError(f"{flag} {port}: address already in use on {host} (another server?); pick a "
+                                 f"free one, e.g. {flag} {port + 1 if port < 65535 else 8000}") from None
+            raise ServeError(f"--host {host} {flag} {port}: cannot listen there: {exc.strerror}") from None
 
 
 def _urls(host: str, port: int) -> str:
@@ -60,6 +61,8 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     token = args.token if args.token is not None else os.environ.get("FRAMETREE_TOKEN") or None
     if args.port:
         _check_address(args.host, args.port)
+    if args.foxglove is not None:
+        _check_address(args.host, args.foxglove, flag="--foxglove")
     if not os.path.lexists(args.scene):
         ft.save_scene(ft.FrameTree(), args.scene)  # (under the lock, and only if no file appeared meanwhile)
         print(f"created {args.scene}: an empty scene (add frames with PUT /frames/NAME or frametree set)")
@@ -79,7 +82,8 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         raise
     try:
         ft.serve(args.scene, host=args.host, port=args.port, token=token, token_reads=args.token_reads,
-                 allow_hosts=args.allow_host, history=args.history, jump_back=args.jump_back, bus=bus)
+                 allow_hosts=args.allow_host, history=args.history, jump_back=args.jump_back, bus=bus,
+                 foxglove_port=args.foxglove)
     except SystemExit as exc:  # uvicorn exits when it cannot bind; it has said why on stderr
         if exc.code not in (None, 0):
             raise ServeError(f"could not listen on {args.host}:{args.port} (the reason is above)") from None
@@ -134,6 +138,9 @@ def add_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-a
     p.add_argument("--jump-back", type=positive_seconds, metavar="SECONDS",
                    help="a live frame whose new samples go back more than SECONDS before its newest drops its "
                         "samples first (a clock that restarted), with a 'cleared' event; default: refused")
+    p.add_argument("--foxglove", type=int, metavar="PORT",
+                   help="also serve the frames to Foxglove: a Foxglove WebSocket server on --host at PORT "
+                        "(ws://HOST:PORT; pip install 'frametree[foxglove]')")
     p.add_argument("--zenoh", action="store_true",
                    help="bridge to a zenoh bus (pip install 'frametree[zenoh]'); implied by the options below")
     p.add_argument("--zenoh-listen", action="append", default=[], metavar="ENDPOINT",

@@ -76,7 +76,8 @@ def _frame_body_schema() -> dict[str, Any] | None:
 def create_app(scene: Any, *, token: str | None = None, token_reads: bool = False,
                allow_hosts: Iterable[str] = (), max_body_bytes: int = MAX_BODY_BYTES,
                poll_seconds: float = watcher.POLL_SECONDS, history: float = HISTORY_SECONDS,
-               jump_back: float | None = None, bus: Any = None) -> FastAPI:
+               jump_back: float | None = None, bus: Any = None,
+               foxglove: tuple[str, int] | None = None) -> FastAPI:
     """The ASGI application serving ``scene``.
 
     Parameters
@@ -104,6 +105,9 @@ def create_app(scene: Any, *, token: str | None = None, token_reads: bool = Fals
     bus : frametree.Bus, optional
         A zenoh bus to bridge the service to (``serve --zenoh``; see ``bus``). The caller
         opens and closes it.
+    foxglove : (host, port), optional
+        Serve the tree to Foxglove too, as a Foxglove WebSocket server there (``serve
+        --foxglove``; see ``foxglove``).
 
     Returns
     -------
@@ -135,9 +139,16 @@ def create_app(scene: Any, *, token: str | None = None, token_reads: bool = Fals
             from .bus import Bridge  # (zenoh: only when asked for)
             bridge = Bridge(bus, ctx, live)
             await bridge.start()
+        viewer = None
+        if foxglove is not None:
+            from .foxglove import FoxgloveServer  # (websockets: only when asked for)
+            viewer = FoxgloveServer(ctx, live, *foxglove)
+            await viewer.start()
         try:
             yield
         finally:
+            if viewer is not None:
+                await viewer.stop()
             if bridge is not None:
                 await bridge.stop()
             await watcher.stop(watch)

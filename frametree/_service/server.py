@@ -61,7 +61,8 @@ def _served_hosts(host: str, allow_hosts: Iterable[str]) -> list[str]:
 
 def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: int = 8000,
           token: str | None = None, token_reads: bool = False, allow_hosts: Iterable[str] = (),
-          log_level: str = "info", history: float = 10.0, jump_back: float | None = None, bus: Any = None) -> None:
+          log_level: str = "info", history: float = 10.0, jump_back: float | None = None, bus: Any = None,
+          foxglove_port: int | None = None) -> None:
     """Serve ``scene_path`` over HTTP until interrupted (blocking).
 
     The scene is loaded first, so a broken file fails here with ``SceneError`` before
@@ -93,18 +94,31 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
         (default): refused as older than the history window.
     bus : frametree.Bus, optional
         Bridge the service to this zenoh bus (``serve --zenoh``); the caller closes it.
+    foxglove_port : int, optional
+        Also serve the tree to Foxglove, as a Foxglove WebSocket server on ``host`` at
+        this port (``serve --foxglove``; needs ``pip install 'frametree[foxglove]'``).
 
     Raises
     ------
     SceneError
         The scene file does not load.
     FrameTreeError
-        An empty token, or ``token_reads`` without a token.
+        An empty token, ``token_reads`` without a token, or with ``foxglove_port`` (Foxglove's
+        protocol carries no token).
+    MissingExtraError
+        ``foxglove_port`` without ``websockets`` installed.
     """
     if token is not None and not token.strip():
         raise ft.FrameTreeError(f"--token: expected a non-empty token, got {token!r}")
     if token_reads and not token:
         raise ft.FrameTreeError("--token-reads: expected a token (--token or FRAMETREE_TOKEN), got none")
+    if foxglove_port is not None:
+        if token_reads:
+            raise ft.FrameTreeError("--foxglove: Foxglove's WebSocket protocol carries no token, so it cannot "
+                                    "serve a scene whose reads need one (--token-reads)")
+        from .foxglove import require
+
+        require()
     scene = ft.SceneFile.open(scene_path)
     allow_hosts = list(allow_hosts)
     warning = bind_warning(host, token, any_host="*" in allow_hosts)
@@ -112,7 +126,8 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
         print(warning, file=sys.stderr, flush=True)
     _log_to_stderr()
     app = create_app(scene, token=token, token_reads=token_reads, allow_hosts=_served_hosts(host, allow_hosts),
-                     history=history, jump_back=jump_back, bus=bus)
+                     history=history, jump_back=jump_back, bus=bus,
+                     foxglove=None if foxglove_port is None else (host, foxglove_port))
     cap = limits.connection_cap(limits.raise_open_files())
     config = uvicorn.Config(app, host=host, port=port, log_level=log_level, access_log=False,
                             lifespan="on", timeout_graceful_shutdown=5, http=limits.bounded_protocol(cap),

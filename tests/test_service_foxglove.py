@@ -1,0 +1,130 @@
+"""``serve --foxglove PORT``: the service as a Foxglove WebSocket server, answered by a client
+speaking the published protocol (``foxglove.websocket.v1``) by hand with websocket-client.
+
+Oracles: the scene's numbers worked by hand (30 degrees about y, 100 cm out), scipy's
+matrices for the samples posted, the protocol's documented binary framing unpacked here.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import struct
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx
+import jsonschema
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from service_helpers import ServiceProcess, free_port
+
+websocket = pytest.importorskip("websocket", reason="websocket-client (a test dependency) is not installed")
+pytest.importorskip("websockets", reason="websockets (the 'foxglove' extra) is not installed")
+
+ROOT = Path(__file__).resolve().parents[1]
+NS = 1_000_000_000
+
+
+@pytest.fixture
+def served(tmp_path: Path) -> Iterator[tuple[ServiceProcess, int]]:
+    shutil.copy(ROOT / "scenes" / "prop_in_container.yaml", tmp_path / "scene.yaml")
+    port = free_port()
+    srv = ServiceProcess(tmp_path / "scene.yaml", extra=["--foxglove", str(port)]).start()
+    try:
+        yield srv, port
+    finally:
+        srv.stop()
+
+
+def connect(port: int, subprotocols: list[str] | None = None) -> Any:
+    return websocket.create_connection(f"ws://127.0.0.1:{port}/", timeout=10,
+                                       subprotocols=["foxglove.websocket.v1"] if subprotocols is None else subprotocols)
+
+
+def message_data(ws: Any) -> tuple[int, int, dict[str, Any]]:
+    """The next binary message: (subscription id, log time, decoded FrameTransforms), as the protocol frames it."""
+    frame = ws.recv()
+    assert isinstance(frame, bytes) and frame[0] == 0x01  # opcode: message data
+    subscription, log_time = struct.unpack_from("<IQ", frame, 1)
+    return subscription, log_time, json.loads(frame[13:])
+
+
+def by_child(doc: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    return {tf["child_frame_id"]: tf for tf in doc["transforms"]}
+
+
+def test_foxglove_sees_the_frames_and_their_changes(served: tuple[ServiceProcess, int]) -> None:
+    srv, port = served
+    ws = connect(port)
+    try:
+        info, advertise = json.loads(ws.recv()), json.loads(ws.recv())
+        assert info["op"] == "serverInfo" and "json" in info["supportedEncodings"]
+        [channel] = advertise["channels"]
+        assert (advertise["op"], channel["topic"], channel["encoding"], channel["schemaName"],
+                channel["schemaEncoding"]) == ("advertise", "/tf", "json", "foxglove.FrameTransforms", "jsonschema")
+        schema = json.loads(channel["schema"])
+        ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 7, "channelId": channel["id"]}]}))
+        subscription, log_time, doc = message_data(ws)
+        jsonschema.validate(doc, schema)
+        edges = by_child(doc)
+        assert subscription == 7 and set(edges) == {"container", "prop"} and log_time > 1_600_000_000 * NS
+        half = math.radians(30) / 2  # container: +30 degrees about y; prop 100 cm = 1 m along its z
+        assert edges["container"]["parent_frame_id"] == "scene"
+        np.testing.assert_allclose([edges["container"]["rotation"][k] for k in "xyzw"],
+                                   [0, math.sin(half), 0, math.cos(half)], atol=1e-15)
+        assert edges["prop"]["translation"] == {"x": 0.0, "y": 0.0, "z": 1.0}
+        # an edit: the frame's new pose arrives
+        assert httpx.put(srv.url + "/frames/prop", json={"parent": "container", "translation": [0, 50, 0]}
+                         ).status_code == 200
+        _, _, doc = message_data(ws)
+        assert by_child(doc)["prop"]["translation"] == {"x": 0.0, "y": 0.5, "z": 0.0}
+        # samples of a live frame arrive at their stamps, one message per stamp
+        q = Rotation.from_rotvec([0, 0, 1.2]).as_quat()  # (x, y, z, w)
+        reply = httpx.post(srv.url + "/samples", json={"declare": [{"frame": "arm", "parent": "container"}],
+                                                       "samples": [
+            {"frame": "arm", "stamp": 1_700_000_000.5, "translation": [10, 0, 0]},
+            {"frame": "arm", "stamp": 1_700_000_001.25, "translation": [20, 0, 0],
+             "rotation": {"xyzw": q.tolist()}}]})
+        assert reply.status_code == 200, reply.text
+        got = [message_data(ws) for _ in range(2)]
+        assert [log for _, log, _ in got] == [1_700_000_000_500_000_000, 1_700_000_001_250_000_000]
+        last = by_child(got[1][2])["arm"]
+        assert last["timestamp"] == {"sec": 1_700_000_001, "nsec": 250_000_000}
+        assert last["parent_frame_id"] == "container" and last["translation"]["x"] == pytest.approx(0.2, abs=1e-15)
+        np.testing.assert_allclose([last["rotation"][k] for k in "xyzw"], q, atol=1e-15)
+        # unsubscribed: nothing more
+        ws.send(json.dumps({"op": "unsubscribe", "subscriptionIds": [7]}))
+        ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 8, "channelId": channel["id"]}]}))
+        subscription, _, doc = message_data(ws)  # the tree again, for the new subscription
+        assert subscription == 8 and set(by_child(doc)) == {"container", "prop", "arm"}
+    finally:
+        ws.close()
+
+
+def test_a_client_without_the_subprotocol_is_closed(served: tuple[ServiceProcess, int]) -> None:
+    _, port = served
+    with pytest.raises(websocket.WebSocketException):
+        ws = connect(port, subprotocols=[])
+        ws.recv()  # closed with 1002: the client sees the close, no serverInfo
+
+
+def test_serve_foxglove_refuses_what_it_cannot_do(tmp_path: Path) -> None:
+    shutil.copy(ROOT / "scenes" / "prop_in_container.yaml", tmp_path / "scene.yaml")
+    srv = ServiceProcess(tmp_path / "scene.yaml", token="t", token_reads=True, extra=["--foxglove", str(free_port())])
+    srv.start(wait=False)
+    assert srv.proc is not None and srv.proc.wait(60) != 0
+    assert "--foxglove: Foxglove's WebSocket protocol carries no token" in srv.log()
+    taken = ServiceProcess(tmp_path / "scene.yaml")
+    taken.start()
+    try:
+        busy = ServiceProcess(tmp_path / "scene.yaml", extra=["--foxglove", str(taken.port)])
+        busy.start(wait=False)
+        assert busy.proc is not None and busy.proc.wait(60) == 5
+        assert f"--foxglove {taken.port}: address already in use" in busy.log()
+    finally:
+        taken.stop()
