@@ -83,6 +83,10 @@ SLOW: dict[str, tuple[str, ...]] = {
         "test_random_edit_sequences_keep_untouched_text_and_offsets",
     ),
     "test_service_durability.py": ("*",),  # a server each, some killed and restarted
+    "test_service_foxglove.py": (
+        "test_foxglove_sees_the_frames_and_their_changes",  # the module's server starts (8 s on 2 cores)
+        "test_serve_foxglove_refuses_what_it_cannot_do",  # two servers start, one refused
+    ),
     "test_service_guard.py": (
         "test_token_guards_writes_and_leaves_reads_open",
         "test_token_reads_guards_reads_too_and_the_token_may_come_from_the_environment",

@@ -7,6 +7,7 @@ matrices for the samples posted, the protocol's documented binary framing unpack
 
 from __future__ import annotations
 
+import builtins
 import json
 import math
 import shutil
@@ -21,6 +22,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+import frametree as ft
+from frametree._cli import main
 from service_helpers import ServiceProcess, free_port
 
 websocket = pytest.importorskip("websocket", reason="websocket-client (a test dependency) is not installed")
@@ -30,11 +33,12 @@ ROOT = Path(__file__).resolve().parents[1]
 NS = 1_000_000_000
 
 
-@pytest.fixture
-def served(tmp_path: Path) -> Iterator[tuple[ServiceProcess, int]]:
-    shutil.copy(ROOT / "scenes" / "prop_in_container.yaml", tmp_path / "scene.yaml")
+@pytest.fixture(scope="module")
+def served(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[ServiceProcess, int]]:
+    folder = tmp_path_factory.mktemp("foxglove")
+    shutil.copy(ROOT / "scenes" / "prop_in_container.yaml", folder / "scene.yaml")
     port = free_port()
-    srv = ServiceProcess(tmp_path / "scene.yaml", extra=["--foxglove", str(port)]).start()
+    srv = ServiceProcess(folder / "scene.yaml", extra=["--foxglove", str(port)]).start()
     try:
         yield srv, port
     finally:
@@ -128,3 +132,23 @@ def test_serve_foxglove_refuses_what_it_cannot_do(tmp_path: Path) -> None:
         assert f"--foxglove {taken.port}: address already in use" in busy.log()
     finally:
         taken.stop()
+
+
+def test_a_missing_extra_is_one_line_naming_the_pip_install(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                          capsys: pytest.CaptureFixture[str]) -> None:
+    real_import = builtins.__import__
+
+    def no_websockets(name: str, *args: Any, **kwargs: Any) -> Any:
+        level = kwargs.get("level", args[3] if len(args) > 3 else 0)
+        if name.startswith("websockets") and level == 0:  # (not starlette's own .websockets)
+            raise ImportError(f"No module named {name!r}")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_websockets)
+    shutil.copy(ROOT / "scenes" / "prop_in_container.yaml", tmp_path / "scene.yaml")
+    with pytest.raises(ft.MissingExtraError) as err:
+        ft.serve(tmp_path / "scene.yaml", port=free_port(), foxglove_port=free_port())  # before anything listens
+    assert str(err.value) == "serve --foxglove needs the 'websockets' package: pip install 'frametree[foxglove]'"
+    assert main(["serve", "--scene", str(tmp_path / "scene.yaml"), "--port", str(free_port()),
+                 "--foxglove", str(free_port())]) == 6
+    assert capsys.readouterr().err.endswith(f"frametree: {err.value}\n")
