@@ -8,7 +8,7 @@ pose in its parent (``tf_parent_child``), ``timestamp`` as ``sec``/``nsec``, rot
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable
 from typing import Any
 
 __all__ = ["FRAME_TRANSFORM", "FRAME_TRANSFORMS_SCHEMA", "MANY", "ONE", "frame_transform"]
@@ -43,8 +43,8 @@ FRAME_TRANSFORMS_SCHEMA: dict[str, Any] = {
 }
 
 
-def frame_transform(stamp_ns: int, parent: str, child: str, translation: Sequence[float],
-                    rotation_xyzw: Sequence[float]) -> dict[str, Any]:
+def frame_transform(stamp_ns: int, parent: str, child: str, translation: Iterable[float],
+                    rotation_xyzw: Iterable[float]) -> dict[str, Any]:
     """One ``foxglove.FrameTransform`` in its JSON form (``stamp_ns`` >= 0, translation in metres)."""
     sec, nsec = divmod(stamp_ns, 1_000_000_000)
     return {"timestamp": {"sec": sec, "nsec": nsec}, "parent_frame_id": parent, "child_frame_id": child,
