@@ -96,6 +96,18 @@ def test_frametree_to_mcap_and_back_is_the_same_tree_to_1e9(tmp_path: Path) -> N
     assert len(ft.load_mcap(tmp_path / "empty.mcap")) == 0
 
 
+def test_a_scene_includes_an_mcap_file_under_a_frame(tmp_path: Path) -> None:
+    ft.save_mcap(scene(), tmp_path / "robot.mcap")
+    (tmp_path / "room.yaml").write_text("frametree: 1\nframes:\n  room: {}\n"
+                                        "  robot: {parent: room, translation: [0, 0, 1],"
+                                        " include: {file: robot.mcap, prefix: r/}}\n")
+    room = ft.load_scene(tmp_path / "room.yaml")
+    assert room.parent("r/world") == "robot" and room.is_dynamic("r/arm")
+    for t in (T0, T0 + 0.3):
+        np.testing.assert_allclose(room.pose("r/camera", relative_to="robot", at=t).as_matrix(),
+                                   scene().pose("camera", relative_to="world", at=t).as_matrix(), atol=1e-12)
+
+
 def test_the_cli_exports_and_imports_mcap(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     (tmp_path / "scene.yaml").write_text(SCENE)
     out = tmp_path / "scene.mcap"
