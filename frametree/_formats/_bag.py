@@ -27,24 +27,31 @@ from ._json import Checker
 from ._kinds import with_prefix
 from ._ros import NS, QUATERNION_TOL, Checked, TfColumns, TfSample, check_sample, samples_of, tree_from_columns, tree_from_tf
 
-__all__ = ["load_rosbag", "read_rosbag"]
+__all__ = ["checked_message", "load_rosbag", "read_rosbag", "ros2_typestore"]
 
 _TF_TYPE = "tf2_msgs/msg/TFMessage"
 _TF_TOPICS = ("/tf", "/tf_static")
 _BATCH = 4096  # samples whose transforms are made in one call
 
 
-def _rosbags() -> tuple[Any, Any, tuple[type[BaseException], ...]]:
-    """``AnyReader``, the default typestore and the errors a broken bag raises."""
+def _rosbags(what: str = "reading ROS bags",
+             extra: str = "formats") -> tuple[Any, Any, tuple[type[BaseException], ...]]:
+    """``AnyReader``, the default typestore and the errors a broken bag raises (``what`` needs
+    ``rosbags`` and ``extra`` installs it, for the error when it is missing)."""
     try:
         from rosbags.highlevel import AnyReader, AnyReaderError
         from rosbags.rosbag1 import ReaderError as ReaderError1
         from rosbags.rosbag2 import ReaderError as ReaderError2
         from rosbags.typesys import Stores, get_typestore
     except ImportError:
-        raise MissingExtraError("rosbags", "reading ROS bags") from None
+        raise MissingExtraError("rosbags", what, extra=extra) from None
     errors = (AnyReaderError, ReaderError1, ReaderError2, sqlite3.Error, struct.error, UnicodeDecodeError)
     return AnyReader, get_typestore(Stores.ROS2_HUMBLE), errors
+
+
+def ros2_typestore(what: str, extra: str) -> Any:
+    """ROS 2 Humble's typestore (``deserialize_cdr``), for messages read without a bag reader."""
+    return _rosbags(what, extra)[1]
 
 
 def read_rosbag(path: str | os.PathLike[str], *, topics: Sequence[str] = _TF_TOPICS) -> Iterator[TfSample]:
@@ -92,7 +99,7 @@ def _read(reader_class: Any, typestore: Any, errors: tuple[type[BaseException], 
         with reader_class([Path(file)], default_typestore=typestore) as reader:
             batch: list[Checked] = []
             for msg, where, _ in _messages(reader, file, topics):
-                batch += _checked(msg, where, file)
+                batch += checked_message(msg, where, file)
                 if len(batch) >= _BATCH:
                     yield from samples_of(batch, file)
                     batch = []
@@ -108,7 +115,7 @@ class _HandOver(Exception):
 def _columns(reader_class: Any, typestore: Any, errors: tuple[type[BaseException], ...], file: str,
              topics: Sequence[str]) -> TfColumns:
     """The bag's transforms as columns, read quickly: each field taken as it comes, the checks
-    of ``_checked`` made on whole batches. Raises ``_HandOver`` for anything they refuse (the
+    of ``checked_message`` made on whole batches. Raises ``_HandOver`` for anything they refuse (the
     careful reading then says what, where)."""
     ids: dict[str, int] = {}  # each frame id as written, in the order first seen
     stamps: list[int] = []
@@ -162,7 +169,9 @@ def _columns(reader_class: Any, typestore: Any, errors: tuple[type[BaseException
     return TfColumns(list(names), stamp, parent, child, Transform.from_dual_quaternion(dq), static_)
 
 
-def _checked(msg: Any, where: str, file: str) -> list[Checked]:
+def checked_message(msg: Any, where: str, file: str) -> list[Checked]:
+    """The checked transforms of a deserialised ``TFMessage`` received as ``where`` (``TOPIC at N ns``:
+    static when the topic ends in ``tf_static``); every problem raised at once."""
     c = Checker(file)
     out = []
     static = where.split()[0].endswith("tf_static")

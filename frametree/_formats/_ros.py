@@ -22,7 +22,7 @@ from __future__ import annotations
 import json
 import os
 import re
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -37,7 +37,7 @@ from ._json import Checker, parse_json, read_bytes, type_name
 from ._kinds import with_prefix
 
 __all__ = ["TfColumns", "TfSample", "columns_of", "dumps_tf_json", "load_tf_frames", "load_tf_json", "read_tf_json",
-           "save_tf_json", "tree_from_columns", "tree_from_tf"]
+           "save_tf_json", "tf_messages", "tree_from_columns", "tree_from_tf"]
 
 NS = 1_000_000_000
 QUATERNION_TOL = 0.01  # tf2: |‖q‖² − 1| above this is an invalid quaternion
@@ -201,14 +201,15 @@ def load_tf_json(path: str | os.PathLike[str], *, latest_only: bool = False, pre
 
 
 def tree_from_tf(samples: Iterable[TfSample], *, source: str | None = None,
-                 latest_only: bool = False) -> FrameTree:
+                 latest_only: bool = False, interpolation: Mapping[str, str] | None = None) -> FrameTree:
     """A tree of the transforms in ``samples``, moving frames holding every stamp.
 
     A child sent from ``/tf`` (``static`` false, as for every JSON sample) at two or more
     stamps becomes a dynamic frame holding each sample at ``stamp_ns / 1e9`` seconds,
     correctly rounded (a float: about 0.24 µs apart at today's Unix times, so stamps
     closer than that merge),
-    interpolated as tf2 does (``"linear"``: lerp and SLERP); a later sample at a stamp
+    interpolated as tf2 does (``"linear"``: lerp and SLERP, unless ``interpolation`` names
+    another method for it, as a file frametree wrote records); a later sample at a stamp
     already held replaces it. A child sent at one stamp only, or from ``/tf_static``,
     is static with its last value (and, for ``/tf_static``, its last parent, as tf2's
     static transforms replace each other). With ``latest_only`` every edge is static,
@@ -225,7 +226,8 @@ def tree_from_tf(samples: Iterable[TfSample], *, source: str | None = None,
         a frametree frame has one parent over its whole history, so it is refused
         naming the child and both parents rather than dropping the samples of either.
     """
-    return tree_from_columns(columns_of(samples), source=source, latest_only=latest_only)
+    return tree_from_columns(columns_of(samples), source=source, latest_only=latest_only,
+                             interpolation=interpolation)
 
 
 class TfColumns(NamedTuple):
@@ -259,7 +261,8 @@ def columns_of(samples: Iterable[TfSample]) -> TfColumns:
                      np.array(children, dtype=np.int64), Transform.from_dual_quaternion(dq), np.array(statics, dtype=bool))
 
 
-def tree_from_columns(columns: TfColumns, *, source: str | None = None, latest_only: bool = False) -> FrameTree:
+def tree_from_columns(columns: TfColumns, *, source: str | None = None, latest_only: bool = False,
+                      interpolation: Mapping[str, str] | None = None) -> FrameTree:
     """The tree ``tree_from_tf`` documents, from ``columns``: grouped by child in bulk, each
     moving frame's samples set in one call."""
     names, child, parent, static = columns.names, columns.child, columns.parent, columns.static
@@ -304,7 +307,7 @@ def tree_from_columns(columns: TfColumns, *, source: str | None = None, latest_o
         if static[rows[0]] or b - a < 2 or np.all(stamps_ns[rows] == stamps_ns[rows[0]]):
             continue  # static, or at one stamp: its last value
         name = names[child[rows[0]]]
-        tree.make_dynamic(name, interpolation="linear")
+        tree.make_dynamic(name, interpolation=(interpolation or {}).get(name, "linear"))
         tree.set_transform(name, columns.transforms[rows], stamp=[seconds(v) for v in stamps_ns[rows].tolist()])
     return tree
 
@@ -359,11 +362,11 @@ def dumps_tf_json(tree: FrameTree, *, stamp_ns: int = 0, ros: int = 2) -> str:
         after the last second the stamp holds (``2**31 - 1`` for ROS 2, ``2**32 - 1``
         for ROS 1), which a ROS stamp cannot hold.
     """
-    return _text(_messages(tree, stamp_ns, ros))
+    return _text(tf_messages(tree, stamp_ns, ros))
 
 
-def _messages(tree: FrameTree, stamp_ns: int, ros: int) -> list[dict[str, Any]]:
-    """The ``TransformStamped`` messages of ``dumps_tf_json``, in order."""
+def tf_messages(tree: FrameTree, stamp_ns: int, ros: int) -> list[dict[str, Any]]:
+    """The ``TransformStamped`` messages of ``dumps_tf_json``, in order (checked as it says)."""
     if ros not in _STAMP_KEYS:
         raise FrameTreeError(f"ros: expected 1 or 2, got {ros!r}")
     latest = (_SECONDS[ros][1] + 1) * NS - 1  # the last stamp the message's seconds hold
@@ -396,7 +399,7 @@ def _text(transforms: list[dict[str, Any]]) -> str:
 def save_tf_json(tree: FrameTree, path: str | os.PathLike[str], *, stamp_ns: int = 0, ros: int = 2) -> int:
     """Write ``dumps_tf_json(tree, ...)`` to ``path`` atomically; return how many messages it holds
     (a moving frame's edge is one per sample)."""
-    transforms = _messages(tree, stamp_ns, ros)
+    transforms = tf_messages(tree, stamp_ns, ros)
     atomic_write(path, _text(transforms).encode("utf-8"))
     return len(transforms)
 
