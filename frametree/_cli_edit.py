@@ -134,10 +134,12 @@ def _cmd_set(args: argparse.Namespace) -> int:
                          "moves: give --at T")
     created = not os.path.lexists(args.scene)
     scene = ft.SceneFile.new(args.scene, angle_unit=args.units or "deg") if created else ft.SceneFile.open(args.scene)
-    refused = scene.included(args.frame)
-    if refused is not None:  # an included frame: its file's to say (a frame of this file may hang below one)
-        raise refused
     tree = scene.tree
+    refused = scene.included(args.frame)  # an included frame is its file's (a frame of this file may hang below
+    pose_only = (args.metadata is None and args.at is None and not args.moving and not args.static  # one), but for
+                 and args.parent in (None, tree.parent(args.frame) if args.frame in tree else None))  # its pose
+    if refused is not None and not (pose_only and scene.overridable(args.frame)):
+        raise refused
     exists = args.frame in tree
     if not changes and not args.static and (exists or len(tree)):
         raise UsageError(f"set {args.frame}: nothing to change; give --parent, --translation, --rotation, "

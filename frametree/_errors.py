@@ -295,8 +295,8 @@ class IncludedFrameError(SceneError):
         self.including = including
         by = f" by the include of frame {including!r}" if including is not None else ""
         super().__init__(Problem(f"frame {frame!r} belongs to {owner}, brought here{by}: expected an edit of "
-                                 f"that file (this scene may only override its joints' positions, in "
-                                 "include: joints:)", file=file, line=line, column=column), file=file)
+                                 f"that file (this scene may only override its joints' positions and its "
+                                 "static frames' poses, in include: joints: and poses:)", file=file, line=line, column=column), file=file)
 
 
 class MissingExtraError(ModuleNotFoundError):

@@ -210,7 +210,7 @@ def test_the_json_schema_knows_include():
     frame = schema["$defs"]["FrameModel"]["properties"]
     assert "include" in frame
     include = schema["$defs"]["IncludeModel"]
-    assert include["required"] == ["file"] and set(include["properties"]) == {"file", "prefix", "joints"}
+    assert include["required"] == ["file"] and set(include["properties"]) == {"file", "prefix", "joints", "poses"}
 
 
 def test_a_frame_body_takes_no_include():

@@ -11,7 +11,9 @@ The included file (a scene file, ``.yaml`` or ``.yml``; else anything ``frametre
 reads, told by its name: ``frametree._formats._kinds``) is read as a tree; its roots hang
 below the including frame at identity (the including frame keeps its own pose), and every
 frame and joint name it brings gets the prefix. ``joints`` overrides the included joints'
-positions, by their names in the included file, in the including file's angle unit. The
+positions, by their names in the included file, in the including file's angle unit;
+``poses`` overrides the poses of its static frames (a joint frame's: its joint's origin),
+by their names there, in any of a frame's pose forms. The
 path is relative to the including file's folder. Included scene files may include others
 in turn.
 
@@ -20,7 +22,9 @@ includes). Every problem is a ``Problem`` at the ``include:`` that causes it,
 ``FILE:LINE:COL``: a file that is not there or does not read (its own problems follow,
 in its own file and lines), a cycle of includes (each file and line of the cycle), a
 prefix that breaks the frame-name rule, a name that collides (with where the other one
-comes from), a joint override the file has no joint for or whose value its joint refuses.
+comes from), a joint override the file has no joint for or whose value its joint refuses,
+a pose override of a frame it lacks, of one of its roots or moving frames, or a pose that
+is not one.
 
 ``Part`` records what each include brought, for whoever must know what is whose: the
 included frames belong to their file (the innermost file that defines them).
@@ -36,10 +40,10 @@ from typing import TYPE_CHECKING, Any
 from .._errors import FrameTreeError, IncludedFrameError, Problem, SceneError
 from .._graph import FrameTree
 from .._graph.graft import graft, prefix_problem
-from ._convert import apply_joints, radians_per_unit
+from ._convert import apply_joints, convert_frames, radians_per_unit
 from ._models import IncludeModel
-from ._problems import close_match
-from ._render import keyframes_of
+from ._problems import close_match, loc_text
+from ._render import flow, keyframes_of, pose_flow
 from ._text import DEFAULT_MAX_ALIAS_NODES, DEFAULT_MAX_BYTES, read_text
 
 if TYPE_CHECKING:
@@ -85,6 +89,15 @@ class Part:
         lengths) as loaded or last saved: a joint moved since gets its override written.
     prints : dict
         Each frame it brought and its ``fingerprint`` as loaded: what only its file may change.
+    poses : dict
+        The pose overrides ``include: poses:`` holds (flow text, by the frame's name in the
+        included file), as written or last saved.
+    origins : dict
+        Each static frame it brought that is not one of the file's roots (prefixed names) and
+        its pose (a joint frame's: its origin) as the file gives it (dual quaternion).
+    held : dict
+        The same frames' poses as loaded or last saved (overrides applied): a frame moved
+        since gets its override written, one moved back to the file's pose loses it.
     """
 
     frame: str
@@ -99,6 +112,9 @@ class Part:
     overrides: dict[str, float] = field(default_factory=dict)
     positions: dict[str, float] = field(default_factory=dict)
     prints: dict[str, tuple[Any, ...]] = field(default_factory=dict)
+    poses: dict[str, str] = field(default_factory=dict)
+    origins: dict[str, tuple[float, ...]] = field(default_factory=dict)
+    held: dict[str, tuple[float, ...]] = field(default_factory=dict)
 
     @property
     def where(self) -> str:
@@ -265,12 +281,48 @@ def _graft(tree: FrameTree, part_tree: FrameTree, inner: list[Part], include: In
         except FrameTreeError as exc:
             problems.append(sites.problem(frame, f"joints: {name}: {value:g} (in this file's units) is refused: "
                                           f"{exc}", "joints", name))
+    origins = {prefix + n: _origin(part_tree, n) for n in part_tree
+               if part_tree.parent(n) is not None and not part_tree.is_dynamic(n)}
+    poses, wrong = _override_poses(tree, part_tree, include, prefix, loaded.angle_unit, path)
+    problems += [sites.problem(frame, message, "poses", *keys) for keys, message in wrong]
     if not problems:
         present = tree.joint_positions()
         positions = {j: float(present[j]) for j in joints if j in present and not tree.is_dynamic(tree.joints()[j])}
         parts.append(Part(frame, path, include.file, prefix, sites.source, line, column, owned, joints, overrides,
-                          positions, {n: fingerprint(tree, n) for n in owned}))
+                          positions, {n: fingerprint(tree, n) for n in owned}, poses, origins,
+                          {n: _origin(tree, n) for n in origins}))
     return problems
+
+
+def _origin(tree: FrameTree, name: str) -> tuple[float, ...]:
+    return tuple(tree.joint_origin(name).dual_quaternion.tolist())
+
+
+def _override_poses(tree: FrameTree, part_tree: FrameTree, include: IncludeModel, prefix: str, angle_unit: str,
+                    path: str) -> tuple[dict[str, str], list[tuple[tuple[str, ...], str]]]:
+    """Set the poses ``include: poses:`` overrides; returns them as flow text, and the problems
+    (keys below ``poses``, message)."""
+    written = dict(include.poses or {})
+    problems: list[tuple[tuple[str, ...], str]] = []
+    for name, model in written.items():
+        if name not in part_tree:
+            close = close_match(name, part_tree)
+            problems.append(((name,), f"poses: {path} has no frame {name!r}{close}; expected one of its frames"))
+        elif part_tree.parent(name) is None:
+            problems.append(((name,), f"poses: {name!r} is a root of {path}: it hangs at the including frame; "
+                             "expected a frame below one (to move it all, move the including frame)"))
+        elif part_tree.is_dynamic(name):
+            problems.append(((name,), f"poses: {name!r} moves in {path}: its poses are its keyframes or its joint's "
+                             "positions there; expected a static frame"))
+    transforms, wrong = convert_frames(list(written.values()), angle_unit)
+    keys = list(written)
+    problems += [((keys[i], *rel), f"poses: {keys[i]}: {loc_text(rel)}: {message}" if rel else message)
+                 for i, rel, message in wrong]
+    if problems or transforms is None:
+        return {}, problems
+    for k, name in enumerate(keys):
+        tree.set_transform(prefix + name, transforms[k])
+    return {name: flow(model.model_dump(exclude_none=True)) for name, model in written.items()}, []
 
 
 def attach_below(loaded: Loaded, text: str, source: str) -> Loaded:
@@ -324,7 +376,8 @@ def owners(parts: list[Part]) -> dict[str, Part]:
 
 
 def fingerprint(tree: FrameTree, name: str) -> tuple[Any, ...]:
-    """What of an included frame only its own file may change: all but a static joint's position."""
+    """What of an included frame only its own file may change: all but a static joint's position
+    and a static frame's pose (its joint's origin), which ``include:`` overrides."""
     joint = tree.joint(name)
     moving = tree.is_dynamic(name)
     keyframes = keyframes_of(tree, name) if moving else None  # a moving frame's samples are its file's too
@@ -332,9 +385,8 @@ def fingerprint(tree: FrameTree, name: str) -> tuple[Any, ...]:
     if keyframes is not None:
         values = keyframes[2].dual_quaternion if joint is None else keyframes[2]
         samples = (keyframes[0], keyframes[1].tobytes(), values.tobytes())
-    return (tree.parent(name), tuple(tree.joint_origin(name).dual_quaternion.tolist()) if not moving or joint
-            else None, tree.metadata(name), None if joint is None else dataclasses.replace(joint, position=0.0),
-            moving, samples)
+    return (tree.parent(name), _origin(tree, name) if moving and joint else None, tree.metadata(name),
+            None if joint is None else dataclasses.replace(joint, position=0.0), moving, samples)
 
 
 def overrides_now(part: Part, tree: FrameTree, angle_unit: str) -> dict[str, float]:
@@ -355,13 +407,34 @@ def overrides_now(part: Part, tree: FrameTree, angle_unit: str) -> dict[str, flo
     return out
 
 
-def include_body(part: Part, overrides: dict[str, float]) -> dict[str, Any]:
+def poses_now(part: Part, tree: FrameTree) -> dict[str, str]:
+    """The pose overrides the including file should hold for ``tree``'s present poses: those
+    written stay as written while their frame is where they put it; a frame moved since gets
+    its new pose (canonical form), one moved back to its file's pose loses its override."""
+    out = dict(part.poses)
+    for prefixed, given in part.origins.items():
+        if prefixed not in tree or tree.is_dynamic(prefixed):
+            continue  # (gone, or made to move: the fingerprint refuses that)
+        now = _origin(tree, prefixed)
+        if now == part.held[prefixed]:
+            continue
+        name = prefixed[len(part.prefix):]
+        if now == given:
+            out.pop(name, None)
+        else:
+            out[name] = pose_flow(tree.joint_origin(prefixed))
+    return out
+
+
+def include_body(part: Part, overrides: dict[str, float], poses: dict[str, str]) -> dict[str, Any]:
     """The ``include:`` mapping to write for ``part``."""
     body: dict[str, Any] = {"file": part.written}
     if part.prefix:
         body["prefix"] = part.prefix
     if overrides:
         body["joints"] = overrides
+    if poses:
+        body["poses"] = poses
     return body
 
 
@@ -376,7 +449,8 @@ def saved(parts: list[Part], tree: FrameTree, angle_unit: str, text: str | None 
             continue
         line, column = sites.at("frames", part.frame, "include") if sites is not None else (part.line, part.column)
         out.append(dataclasses.replace(part, overrides=overrides_now(part, tree, angle_unit), line=line,
-                                       column=column,
+                                       column=column, poses=poses_now(part, tree),
+                                       held={n: _origin(tree, n) for n in part.held if n in tree},
                                        positions={n: float(positions[n]) for n in part.positions if n in positions}))
     return out
 
@@ -417,8 +491,8 @@ def save_plan(parts: list[Part], tree: FrameTree, candidates: set[str], angle_un
     for part in parts:
         if part.frame not in tree:
             continue
-        overrides = overrides_now(part, tree, angle_unit)
-        bodies[part.frame] = include_body(part, overrides)
-        if overrides != part.overrides:
+        overrides, poses = overrides_now(part, tree, angle_unit), poses_now(part, tree)
+        bodies[part.frame] = include_body(part, overrides, poses)
+        if overrides != part.overrides or poses != part.poses:
             overridden.add(part.frame)
     return SavePlan(set(owned), bodies, overridden)

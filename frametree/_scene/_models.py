@@ -68,6 +68,7 @@ __all__ = [
     "IncludeModel",
     "JointModel",
     "KeyframeModel",
+    "PoseModel",
     "RotationModel",
     "SceneModel",
     "UnitsModel",
@@ -411,6 +412,10 @@ class JointModel(_Strict):
         return _collect(data, handler, problems)
 
 
+class PoseModel(_Pose):
+    """A pose alone, in any of a frame's forms (an included frame's pose override)."""
+
+
 class IncludeModel(_Strict):
     """``include:``: another file's frames below this one (see ``frametree._scene._include``)."""
 
@@ -421,6 +426,10 @@ class IncludeModel(_Strict):
     joints: dict[Name, Number] | None = Field(
         None, description="Joint positions that override the included file's, by the joint's name in that "
         "file, in this file's angle unit (length unit for prismatic).")
+    poses: dict[Name, PoseModel] | None = Field(
+        None, description="Poses that override the included file's, by the frame's name in that file: each "
+        "in its parent (a joint frame's: its joint's origin), in this file's units. Not for the file's roots "
+        "(move the including frame) or its moving frames.")
 
 
 class FrameModel(_Pose):

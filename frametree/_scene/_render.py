@@ -58,7 +58,7 @@ from .._transform import Transform
 from .._graph import FrameTree, Joint
 from ._models import SCENE_VERSION
 
-__all__ = ["format_float", "format_name", "keyframes_of", "render_frame", "render_scene", "render_tree_frame",
+__all__ = ["flow", "format_float", "format_name", "keyframes_of", "pose_flow", "render_frame", "render_scene", "render_tree_frame",
            "translation_text"]
 
 #: A moving frame's keyframes: (interpolation, stamps (N,), samples (a stack of N)); a moving
@@ -207,7 +207,28 @@ def _include_text(include: Mapping[str, Any]) -> str:
     if include.get("joints"):
         parts.append("joints: {" + ", ".join(f"{format_name(k)}: {format_float(v)}"
                                              for k, v in include["joints"].items()) + "}")
+    if include.get("poses"):  # each already flow text (``pose_flow`` or ``flow``)
+        parts.append("poses: {" + ", ".join(f"{format_name(k)}: {v}" for k, v in include["poses"].items()) + "}")
     return "{" + ", ".join(parts) + "}"
+
+
+def pose_flow(transform: Transform) -> str:
+    """``{translation: [...], rotation: {wxyz: [...]}}``: a pose in the canonical form, on one line."""
+    translation, rotation = _pose_text(transform)
+    return f"{{translation: {translation}, rotation: {rotation}}}"
+
+
+def flow(value: Any) -> str:
+    """``value`` (mappings, lists, numbers and names, as a validated model dumps them) as flow YAML."""
+    if isinstance(value, Mapping):
+        return "{" + ", ".join(f"{format_name(str(k))}: {flow(v)}" for k, v in value.items()) + "}"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(flow(v) for v in value) + "]"
+    if isinstance(value, bool) or value is None:
+        return {True: "true", False: "false", None: "null"}[value]
+    if isinstance(value, (int, float)):
+        return format_float(float(value)) if isinstance(value, float) else str(value)
+    return format_name(str(value))
 
 
 def keyframes_of(tree: FrameTree, name: str) -> Keyframes | None:

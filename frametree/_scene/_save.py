@@ -503,11 +503,16 @@ class SceneFile:
         """Why frame ``name`` may not be edited here (an include brought it: its file says where
         it is), or ``None`` for the file's own frames.
 
-        Only a static joint's position may change on an included frame: ``save`` writes it
-        into the including frame's ``include: {..., joints: {...}}``; ``save`` raises this
-        error for any other change.
+        Only a static joint's position and a static frame's pose (``overridable``) may change
+        on an included frame: ``save`` writes them into the including frame's ``include:
+        {..., joints: {...}, poses: {...}}``; ``save`` raises this error for any other change.
         """
         return refusal(self.parts, name)
+
+    def overridable(self, name: str) -> bool:
+        """Whether this file may override included frame ``name``'s pose (``include: poses:``):
+        a static frame an include brought that is not one of its file's roots."""
+        return any(name in part.origins for part in self.parts)
 
     def included_files(self) -> list[str]:
         """Every file this scene includes, at any depth (the files a watcher must watch too)."""

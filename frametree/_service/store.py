@@ -321,13 +321,16 @@ class LiveScene:
             raise HTTPProblem(409, "duplicate_frame", f"{name!r} is a live frame (in memory, fed by POST "
                               "/samples); expected a name that is not (DELETE /frames/{name} removes a live "
                               "frame)", frame=name)
-        self._refuse_included(name)  # (below one is fine: the frame is this file's)
+        pose_only = name in self.tree and parent == self.tree.parent(name) and \
+            dict(metadata or {}) == self.tree.metadata(name)
+        self._refuse_included(name, pose_only)  # (below one is fine: the frame is this file's)
         return await self._submit(_Put(name, parent, transform, dict(metadata or {})))
 
-    def _refuse_included(self, name: str) -> None:
-        """``IncludedFrameError`` (409 included_frame) for a frame an include brings: its file's to edit."""
+    def _refuse_included(self, name: str, pose_only: bool = False) -> None:
+        """``IncludedFrameError`` (409 included_frame) for a frame an include brings: its file's to
+        edit, but for a static frame's pose (``pose_only``), which the scene file overrides."""
         refused = self._scene.included(name)
-        if refused is not None:
+        if refused is not None and not (pose_only and self._scene.overridable(name)):
             raise refused
 
     async def delete_frame(self, name: str, children: str = "refuse") -> dict[str, Any]:
