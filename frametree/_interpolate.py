@@ -17,25 +17,61 @@ At ``s = 0`` and ``s = 1`` every method gives the end sample's own numbers exact
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
 
 from . import _quaternion as q
 
-__all__ = ["METHODS", "bracket", "hold_ends", "interpolate", "interpolate_rows", "sample"]
+__all__ = ["METHODS", "bracket", "bracket_one", "hold_ends", "interpolate", "interpolate_one", "interpolate_rows",
+           "sample"]
 
 METHODS = ("linear", "sclerp", "step")
 
 
 def _lerp_slerp(dq0: np.ndarray, dq1: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """Lerp of translations and SLERP of rotations: ``r(s) = r₀ (r₀* r₁)^s``."""
-    r0 = dq0[..., :4]
-    turn = q.quat_to_rotvec(q.qmul(q.qconj(r0), dq1[..., :4]))  # angle in [0, π]: the shorter way
-    r = q.qmul(r0, q.quat_from_rotvec(s[..., None] * turn))
+    """Lerp of translations and SLERP of rotations: ``r(s) = r₀ (r₀* r₁)^s``, the shorter way."""
+    rel = q.qmul(q.qconj(dq0[..., :4]), dq1[..., :4])
+    w, x, y, z = np.moveaxis(np.where(rel[..., :1] < 0, -rel, rel), -1, 0)
+    sn = np.sqrt(x * x + y * y + z * z)
+    small = sn < 1e-6
+    cos_sh, k, _ = q.turn_scales(w, sn, s, small, bool(np.any(small)), q.ARRAYS)
+    r = q.qmul(dq0[..., :4], np.stack([cos_sh, k * x, k * y, k * z], axis=-1))
     t0 = q.dq_translation(dq0)
-    t = t0 + s[..., None] * (q.dq_translation(dq1) - t0)
-    return q.dq_from_rt(r, t)
+    return q.dq_from_rt(r, t0 + s[..., None] * (q.dq_translation(dq1) - t0))
+
+
+def _lerp_slerp_one(a, b, s: float) -> tuple[float, ...]:
+    """``_lerp_slerp`` of one pair of samples given as 8 floats each, and one ``s``."""
+    w, x, y, z = q.qmul_conj_first_scalar(a[:4], b[:4])
+    if w < 0:
+        w, x, y, z = -w, -x, -y, -z
+    sn = math.sqrt(x * x + y * y + z * z)
+    small = sn < 1e-6
+    cos_sh, k, _ = q.turn_scales(w, sn, s, small, small, q.FLOATS)
+    r = q.qmul_scalar(a[:4], (cos_sh, k * x, k * y, k * z))
+    t0, t1 = q.dq_translation_scalar(a), q.dq_translation_scalar(b)
+    return q.dq_from_rt_scalar(r, (t0[0] + s * (t1[0] - t0[0]), t0[1] + s * (t1[1] - t0[1]),
+                                   t0[2] + s * (t1[2] - t0[2])))
+
+
+def interpolate_one(a, b, s: float, method: str) -> tuple[float, ...] | list[float]:
+    """``interpolate`` of one pair of samples ``a``, ``b`` (8 floats each) at one fraction ``s``,
+    in plain floats (for one time numpy's per-call cost outweighs the arithmetic).
+
+    As ``interpolate_rows``, the end samples' own numbers where ``s`` is 0 or 1. ScLERP
+    takes the relative ``δ`` its caller keeps, so it is not here (``dq_screw_scalar``).
+    """
+    if s <= 0.0:
+        return a
+    if s >= 1.0:
+        return b
+    if method == "linear":
+        return _lerp_slerp_one(a, b, s)
+    if method == "step":
+        return a
+    raise ValueError(f"interpolation: expected 'linear' or 'step' for one pair, got {method!r}")
 
 
 def interpolate(dq0: np.ndarray, dq1: np.ndarray, s: np.ndarray, method: str) -> np.ndarray:
@@ -111,6 +147,25 @@ def bracket(stamps: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarr
     s = (times - t0) / (t1 - t0)
     np.minimum(np.maximum(s, 0.0, out=s), 1.0, out=s)
     return lo, hi, s
+
+
+def bracket_one(stamps: np.ndarray, lo: int, hi: int, t: float) -> tuple[int, float]:
+    """``bracket`` for one time ``t`` in plain floats, on the sorted stamps in ``stamps[lo:hi]``
+    (non-empty): the index ``k`` (into ``stamps``) of the earlier sample and the fraction ``s``
+    (the later sample is ``k + 1``, or ``k`` for a single stamp), as ``bracket`` gives them."""
+    n = hi - lo
+    if n == 1:
+        return lo, 0.0
+    first, last = stamps.item(lo), stamps.item(hi - 1)
+    guess = (t - first) * ((n - 1) / (last - first))  # as if evenly spaced; searched only where that misses
+    k = lo if guess <= 0.0 else hi - 2 if guess >= n - 2 else lo + int(guess)
+    t0, t1 = stamps.item(k), stamps.item(k + 1)
+    if t0 > t or t >= t1:
+        found = int(stamps[lo:hi].searchsorted(t, side="right"))
+        k = lo - 1 + (1 if found < 1 else n - 1 if found > n - 1 else found)
+        t0, t1 = stamps.item(k), stamps.item(k + 1)
+    s = (t - t0) / (t1 - t0)
+    return k, 0.0 if s <= 0.0 else 1.0 if s >= 1.0 else s
 
 
 def sample(stamps: np.ndarray, samples: np.ndarray, times: np.ndarray, method: str) -> np.ndarray:

@@ -19,6 +19,9 @@ dominates), adding the terms in the same order, so both give the same bits.
 
 from __future__ import annotations
 
+import math
+from typing import Any, NamedTuple
+
 import numpy as np
 
 # Hamilton product a*b: out[i] += sign * a[j] * b[k].
@@ -37,6 +40,7 @@ _DUAL = (
 
 # a* b with a conjugated in the product: the terms of a's vector parts change sign.
 _DUAL_CONJ_FIRST = tuple((i, j, k, s if j in (0, 4) else -s) for i, j, k, s in _DUAL)
+_HAMILTON_CONJ_FIRST = tuple((i, j, k, s if j == 0 else -s) for i, j, k, s in _HAMILTON)
 
 
 def _scalar_product(name: str, terms: tuple[tuple[int, int, int, int], ...], n: int):
@@ -68,7 +72,33 @@ def _scalar_product(name: str, terms: tuple[tuple[int, int, int, int], ...], n: 
 
 
 qmul_scalar = _scalar_product("qmul_scalar", _HAMILTON, 4)
+qmul_conj_first_scalar = _scalar_product("qmul_conj_first_scalar", _HAMILTON_CONJ_FIRST, 4)
 dqmul_scalar = _scalar_product("dqmul_scalar", _DUAL, 8)
+
+
+def dqconj_scalar(dq) -> tuple[float, ...]:
+    """``σ*`` of one dual quaternion given as 8 floats (``dqconj``'s, as a tuple)."""
+    w, x, y, z, dw, dx, dy, dz = dq
+    return (w, -x, -y, -z, dw, -dx, -dy, -dz)
+
+
+class _Ops(NamedTuple):
+    """The elementary functions a formula written once for floats and arrays alike calls."""
+
+    sqrt: Any
+    atan2: Any
+    sin: Any
+    cos: Any
+    where: Any
+
+
+def _pick(condition: bool, yes: float, no: float) -> float:
+    return yes if condition else no
+
+
+#: The elementary functions for arrays and for floats.
+ARRAYS = _Ops(np.sqrt, np.arctan2, np.sin, np.cos, np.where)
+FLOATS = _Ops(math.sqrt, math.atan2, math.sin, math.cos, _pick)
 
 
 _Q_CONJ = np.array([1.0, -1.0, -1.0, -1.0])
@@ -454,17 +484,10 @@ def dq_screw_rows(a: np.ndarray, rel: np.ndarray, s: np.ndarray) -> np.ndarray:
     """
     w, v, wd, vd = rel[0], rel[1:4], rel[4], rel[5:8]
     sn = np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-    h = np.arctan2(sn, w)
-    sh = s * h
-    cos_sh = np.cos(sh)
     small = sn < 1e-6
-    if small.any():  # the series only where needed: both branches cost as much as the rest
-        safe = np.where(small, 1.0, sn)
-        k = np.where(small, s * (1.0 + (1.0 - s * s) * (h * h) / 6.0), np.sin(sh) / safe)
-        c = np.where(small, s * (s * s - 1.0) / 3.0, (k * w - s * cos_sh) / (safe * safe)) * wd
-    else:
-        k = np.sin(sh) / sn
-        c = (k * w - s * cos_sh) / (sn * sn) * wd
+    any_small = bool(small.any())
+    cos_sh, k, safe = turn_scales(w, sn, s, small, any_small, ARRAYS)
+    c = _screw_slide(w, s, small, any_small, cos_sh, k, safe, ARRAYS) * wd
     power = rel  # δ^s over δ, each part written once all that read it are done
     vd *= k
     vd += c * v
@@ -472,3 +495,36 @@ def dq_screw_rows(a: np.ndarray, rel: np.ndarray, s: np.ndarray) -> np.ndarray:
     v *= k
     power[0] = cos_sh
     return dqmul_rows(a, power)
+
+
+def dq_screw_scalar(a, rel, s: float) -> tuple[float, ...]:
+    """``dq_screw_rows`` for one ``a`` and one ``δ = rel`` (8 floats each), and one ``s``."""
+    w, x, y, z, wd, xd, yd, zd = rel
+    sn = math.sqrt(x * x + y * y + z * z)
+    small = sn < 1e-6
+    cos_sh, k, safe = turn_scales(w, sn, s, small, small, FLOATS)
+    c = _screw_slide(w, s, small, small, cos_sh, k, safe, FLOATS) * wd
+    return dqmul_scalar(a, (cos_sh, k * x, k * y, k * z, s * k * wd, k * xd + c * x, k * yd + c * y, k * zd + c * z))
+
+
+def turn_scales(w, sn, s, small, any_small: bool, ops: _Ops):
+    """``(cos sh, k, safe)`` for the turn ``(w, v)^s = (cos sh, k v)`` of a unit quaternion with
+    ``w ≥ 0``, ``sn = ‖v‖ = sin h``, written once for floats and arrays (``ops``) alike.
+
+    ``k = sin(s h) / sin h``, by its series ``s (1 + (1 − s²) h² / 6)`` where ``small``;
+    the series is only evaluated when ``any_small`` (both branches cost as much as the
+    rest). ``safe`` is ``sn`` with 1 where ``small``.
+    """
+    h = ops.atan2(sn, w)
+    sh = s * h
+    cos_sh = ops.cos(sh)
+    if not any_small:
+        return cos_sh, ops.sin(sh) / sn, sn
+    safe = ops.where(small, 1.0, sn)
+    return cos_sh, ops.where(small, s * (1.0 + (1.0 - s * s) * (h * h) / 6.0), ops.sin(sh) / safe), safe
+
+
+def _screw_slide(w, s, small, any_small: bool, cos_sh, k, safe, ops: _Ops):
+    """``(k w − s cos sh) / sin² h`` of ``dq_screw_rows``, by its series ``s (s² − 1) / 3`` where ``small``."""
+    c = (k * w - s * cos_sh) / (safe * safe)
+    return ops.where(small, s * (s * s - 1.0) / 3.0, c) if any_small else c

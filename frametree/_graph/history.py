@@ -19,7 +19,7 @@ import numpy as np
 
 from .. import _quaternion as q
 from .._errors import ExtrapolationError, FrameTreeError
-from .._interpolate import METHODS, bracket, hold_ends, interpolate_rows
+from .._interpolate import METHODS, bracket, bracket_one, hold_ends, interpolate_one, interpolate_rows
 
 __all__ = ["EdgeHistory", "check_method", "seconds"]
 
@@ -232,6 +232,28 @@ class EdgeHistory:
         late = times > self._t[self._hi - 1] + tolerance
         if early.any() or late.any():
             self._extrapolation(times, early, late, frame, parent)
+
+    def check_one(self, t: float, tolerance: float, frame: str, parent: str | None) -> None:
+        """``check`` for one time ``t`` (a float), in plain floats; the error is ``check``'s."""
+        lo, hi = self._lo, self._hi
+        if hi == lo or t < self._t.item(lo) - tolerance or t > self._t.item(hi - 1) + tolerance:
+            self.check(np.array([t]), tolerance, frame, parent)
+
+    def value_at(self, t: float, tolerance: float, frame: str, parent: str | None) -> tuple[float, ...] | list[float]:
+        """The edge at one time ``t`` (checked here, as ``check`` does), as 8 floats: ``values``
+        for one time, in plain floats (numpy's per-call cost would outweigh the arithmetic)."""
+        self.check_one(t, tolerance, frame, parent)
+        k, s = bracket_one(self._t, self._lo, self._hi, t)
+        if s >= 1.0:
+            return self._dq[k + 1].tolist()
+        a = self._dq[k].tolist()
+        if s <= 0.0:
+            return a
+        if self.interpolation == "sclerp":
+            if self._rel is None or self._ok <= k:
+                self._relative()
+            return q.dq_screw_scalar(a, self._rel[k].tolist(), s)  # type: ignore[index]
+        return interpolate_one(a, self._dq[k + 1].tolist(), s, self.interpolation)
 
     def rows(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The samples around each of ``times`` ``(N,)``, as rows ``(8, N)``, and the fractions.

@@ -120,6 +120,11 @@ class JointHistory:
         """Raise ``ExtrapolationError`` (naming the edge) unless every one of ``times`` has data."""
         self._held.check(times, tolerance, frame, parent)
 
+    def value_at(self, t: float, tolerance: float, frame: str, parent: str | None) -> list[float]:
+        """The edge at one time ``t`` (checked here), as 8 floats."""
+        self._held.check_one(t, tolerance, frame, parent)
+        return self.values(np.array([t]))[:, 0].tolist()
+
     def position_at(self, times: np.ndarray) -> np.ndarray:
         """The position at each of ``times`` ``(N,)`` (call ``check`` first; the ends hold)."""
         p = self.positions

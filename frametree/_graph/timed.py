@@ -13,11 +13,17 @@ pose in its anchor and ``p = p_k`` the parent of the side's top dynamic frame. T
 tops share an anchor, so ``tf_r_x = inv(tf_q_r) * tf_q_p * tf_p_x`` with ``tf_q_p``
 a cached static query (skipped when ``p = q``, so a frame's pose in its own parent at
 a sample's stamp is that sample, to the bit).
+
+The composition is written once (``_along``, ``_between``) over an ``_Algebra``: at one
+time every value is 8 plain floats and every product the generated scalar one (numpy's
+per-call cost would be most of the query); at many times they are rows ``(8, N)``.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+import math
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
@@ -67,6 +73,8 @@ def _edges(tree: FrameTree, ids: list[int], r: int, names: list[str], ref: str) 
     while common < shortest and len({c[-1 - common] for c in chains}) == 1:
         common += 1
     chains = [c[:len(c) - common] for c in chains]
+    if len(chains) == 2:  # two paths up one tree share only their top, cut above: no edge twice
+        return chains, chains[0] + chains[1]
     return chains, list(dict.fromkeys(d for c in chains for d in c))
 
 
@@ -125,17 +133,31 @@ def _evaluate(tree: FrameTree, edges: list[int], times: np.ndarray) -> dict[int,
     return out
 
 
-def _along(tree: FrameTree, chain: list[int], x: int, values: dict[int, np.ndarray]) -> tuple[int, Any]:
+class _Algebra(NamedTuple):
+    """How ``_along`` and ``_between`` multiply, invert and read a cached pose."""
+
+    mul: Callable[[Any, Any], Any]
+    conj: Callable[[Any], Any]
+    world: Callable[[FrameTree, int], Any]
+
+
+def _along(tree: FrameTree, chain: list[int], x: int, values: dict[int, Any], alg: _Algebra) -> tuple[int, Any]:
     """``(p, tf_p_x)``: ``p`` the parent of the chain's top dynamic frame, ``x`` and ``None`` for no chain.
 
-    ``tf_p_x`` is (8,) when ``values`` are single, else rows (8, N).
+    ``tf_p_x`` is as ``values`` are: 8 floats at one time, rows (8, N) at many. A cached
+    pose of an anchor (the identity) is not multiplied in.
     """
     if not chain:
         return x, None
-    parent = tree._parent
-    acc = _mul(values[chain[0]], cache.world_of(tree, x))  # in chain[0]'s parent
+    parent, anchor, mul, world = tree._parent, tree._anchor, alg.mul, alg.world
+    acc = values[chain[0]]  # in chain[0]'s parent
+    if anchor[x] != x:
+        acc = mul(acc, world(tree, x))
     for below, d in zip(chain, chain[1:]):  # on to the next anchor up
-        acc = _mul(values[d], _mul(cache.world_of(tree, parent[below]), acc))
+        p = parent[below]
+        if anchor[p] != p:
+            acc = mul(world(tree, p), acc)
+        acc = mul(values[d], acc)
     return parent[chain[-1]], acc
 
 
@@ -155,43 +177,61 @@ def _conj(a: np.ndarray) -> np.ndarray:
 
 
 _DQ_CONJ_ROWS = q.dqconj(np.ones(8))[:, None]
+_ROWS = _Algebra(_mul, _conj, cache.world_of)
+_FLOATS = _Algebra(q.dqmul_scalar, q.dqconj_scalar, lambda tree, k: cache.world_of(tree, k).tolist())
 
 
 def _between(tree: FrameTree, i: int, r: int, chain_i: list[int], chain_r: list[int],
-             values: dict[int, np.ndarray]) -> np.ndarray:
+             values: dict[int, Any], alg: _Algebra) -> Any:
     """``tf_r_i``: both sides up their chains, joined by the static stretch between their tops.
 
-    (8,) for single values or a static path, else rows (8, N).
+    8 floats with ``_FLOATS``; with ``_ROWS`` (8,) on a static path, else rows (8, N).
     """
-    p_i, tf_pi_i = _along(tree, chain_i, i, values)
-    p_r, tf_pr_r = _along(tree, chain_r, r, values)
+    p_i, tf_pi_i = _along(tree, chain_i, i, values, alg)
+    p_r, tf_pr_r = _along(tree, chain_r, r, values, alg)
     out = tf_pi_i
     if p_i != p_r:  # the tops share an anchor: a cached static pose joins them
-        static = q.dqmul_conj_first(cache.world_of(tree, p_r), cache.world_of(tree, p_i))
-        out = static if out is None else _mul(static, out)
+        static = alg.mul(alg.conj(alg.world(tree, p_r)), alg.world(tree, p_i))
+        out = static if out is None else alg.mul(static, out)
     if tf_pr_r is not None:
-        out = _conj(tf_pr_r) if out is None else _mul(_conj(tf_pr_r), out)
+        out = alg.conj(tf_pr_r) if out is None else alg.mul(alg.conj(tf_pr_r), out)
     return _IDENTITY.copy() if out is None else out
 
 
-def _times(tree: FrameTree, edges: list[int], at: Any, what: str) -> tuple[np.ndarray | None, bool]:
-    """The times ``at`` asks for (``None``: the latest common time; ``None`` again on a static
-    path) and whether that is one time; checked against every edge's data."""
+def _asked(tree: FrameTree, edges: list[int], at: Any, what: str) -> float | np.ndarray | None:
+    """The time ``at`` asks for as one float (not yet checked: ``value_at`` checks it edge by
+    edge), or the array of many times, checked against every edge's data. ``None`` asks for
+    the latest common time; ``None`` again on a static path."""
     if at is None:
-        latest = _latest(tree, edges)
-        return (None, True) if latest is None else (np.array([latest]), True)
+        return _latest(tree, edges)
+    if (type(at) is float or type(at) is int) and math.isfinite(at):  # the hot case: no numpy
+        return float(at)
     times, single = times_of(at, what)
+    if single:
+        return float(times[0])
     tolerance, dynamic = tree.extrapolation, tree._dynamic
     for d in edges:
         dynamic[d].check(times, tolerance, *_label(tree, d))
-    return times, single
+    return times
 
 
-def _once(tree: FrameTree, edges: list[int], times: np.ndarray | None) -> dict[int, np.ndarray]:
-    """Each edge's single (8,) value at the one time of ``times`` (none on a static path)."""
-    if not edges:
-        return {}
-    return {d: v[:, 0] for d, v in _evaluate(tree, edges, times).items()}
+def _times(tree: FrameTree, edges: list[int], at: Any, what: str) -> tuple[np.ndarray | None, bool]:
+    """The times ``at`` asks for as an array (``None`` on a static path asked for the latest
+    time) and whether that is one time; checked against every edge's data."""
+    asked = _asked(tree, edges, at, what)
+    if not isinstance(asked, float):
+        return asked, asked is None
+    times = np.array([asked])
+    tolerance, dynamic = tree.extrapolation, tree._dynamic
+    for d in edges:
+        dynamic[d].check(times, tolerance, *_label(tree, d))
+    return times, True
+
+
+def _once(tree: FrameTree, edges: list[int], t: float | None) -> dict[int, Any]:
+    """Each edge's value at the one time ``t`` (checked), as 8 floats (none on a static path)."""
+    dynamic, names, parent, tolerance = tree._dynamic, tree._names, tree._parent, tree.extrapolation
+    return {d: dynamic[d].value_at(t, tolerance, names[d], names[parent[d]]) for d in edges}
 
 
 def _stacked(tree: FrameTree, ids: list[int], r: int, chains: list[list[int]], edges: list[int],
@@ -212,7 +252,7 @@ def _stacked(tree: FrameTree, ids: list[int], r: int, chains: list[list[int]], e
         part = slice(start, start + step)
         values = _evaluate(tree, edges, times[part])
         for out, i, chain in zip(outs, ids, chains):
-            got = _between(tree, i, r, chain, chains[-1], values)
+            got = _between(tree, i, r, chain, chains[-1], values, _ROWS)
             out[:, part] = got if got.ndim == 2 else got[:, None]
     if order is not None:
         for k, out in enumerate(outs):
@@ -225,10 +265,10 @@ def _leg(tree: FrameTree, i: int, r: int, at: Any, what: str = "at") -> np.ndarr
     """``tf_r_i`` at ``at``: (8,) for one time, (N, 8) for N."""
     names = tree._names
     chains, edges = _edges(tree, [i], r, [names[i]], names[r])
-    times, single = _times(tree, edges, at, what)
-    if single:
-        return _between(tree, i, r, chains[0], chains[1], _once(tree, edges, times))
-    return _stacked(tree, [i], r, chains, edges, times)[0].T
+    asked = _asked(tree, edges, at, what)
+    if isinstance(asked, np.ndarray):
+        return _stacked(tree, [i], r, chains, edges, asked)[0].T
+    return np.array(_between(tree, i, r, chains[0], chains[1], _once(tree, edges, asked), _FLOATS))
 
 
 def pose(tree: FrameTree, i: int, r: int, at: Any, source_at: Any, fixed: str | None) -> Transform:
@@ -251,12 +291,12 @@ def poses(tree: FrameTree, ids: list[int], names: list[str], r: int, ref: str,
     """``tf_r_x`` for every frame of ``ids``: a stack, at one time ``at`` (``None``: their
     latest common time); a list of stacks, one per frame, at an array of times."""
     chains, edges = _edges(tree, ids, r, names, ref)
-    times, single = _times(tree, edges, at, "at")
-    if not single:
-        return [Transform._wrap(rows.T) for rows in _stacked(tree, ids, r, chains, edges, times)]
-    values = _once(tree, edges, times)
-    return Transform._wrap(np.array([_between(tree, i, r, chain, chains[-1], values)
-                                     for i, chain in zip(ids, chains)]).reshape(-1, 8))
+    asked = _asked(tree, edges, at, "at")
+    if isinstance(asked, np.ndarray):
+        return [Transform._wrap(rows.T) for rows in _stacked(tree, ids, r, chains, edges, asked)]
+    values = _once(tree, edges, asked)
+    return Transform._wrap(np.array([_between(tree, i, r, chain, chains[-1], values, _FLOATS)
+                                     for i, chain in zip(ids, chains)], dtype=float).reshape(-1, 8))
 
 
 def latest_time(tree: FrameTree, i: int, r: int) -> float | None:
