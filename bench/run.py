@@ -13,7 +13,7 @@ import traceback
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from . import batch, build, memory, query, reload, scene, single, startup, temporal
+from . import batch, build, memory, query, reload, scene, single, startup
 from .machine import header_lines
 from .profiling import profile_text
 from .report import Row, render, skipped
@@ -39,7 +39,7 @@ _SECTIONS: tuple[tuple[str, Callable[[Sizes], object]], ...] = (
     ("poses", batch.rows),
     ("scene load", scene.rows),
     ("reload", reload.rows),
-    ("moving frames", temporal.rows),
+    ("moving frames", _when_run("temporal")),
     ("memory", memory.rows),
     ("live frames over the network", _when_run("stream")),
     ("zenoh bus", _when_run("bus")),

@@ -1,11 +1,14 @@
 """Moving frames: queries at a time along a chain of dynamic edges, and the static path.
 
-The chain is ``f0 → f1 → … → fE``, every edge dynamic with ``sizes.samples`` samples
-(a smooth random walk of rotations and translations, one sample a millisecond).
-``pose(fE, relative_to=f0, at=t)`` interpolates all E edges at ``t``. The peer is
-pytransform3d's ``TemporalTransformManager`` with one ``NumpyTimeseriesTransform``
-per edge, which interpolates by ScLERP, so frametree's frames use ``"sclerp"`` in the
-compared rows (a ``"linear"`` row, tf2's interpolation, is given beside them).
+The chain is ``f0 → f1 → … → fE``, every edge dynamic (a smooth random walk of
+rotations and translations, one sample a millisecond). ``pose(fE, relative_to=f0, at=t)``
+interpolates all E edges at ``t``. The peer is pytransform3d's
+``TemporalTransformManager`` with one ``NumpyTimeseriesTransform`` per edge, which
+interpolates by ScLERP; frametree is timed with ``"sclerp"`` and with ``"linear"``
+(tf2's) against that same peer. One time at a time is timed at three shapes: one edge
+of 100 samples, ten of 100 (the shape of tfl's benchmark of tf2, otamachan/tfl, where a
+compiled BufferCore takes about 0.3 µs: a third-party figure, not measured here) and
+``_EDGES`` of ``sizes.samples``.
 
 The static-path row queries random pairs of static frames in a random tree in which
 other frames are dynamic, against the same queries in the same tree with every frame
@@ -15,21 +18,27 @@ queries down.
 
 from __future__ import annotations
 
+import argparse
+import sys
+
 import numpy as np
 
 import frametree
 
-from .report import Row, compare, skipped
+from .machine import header_lines
+from .report import Row, compare, render, skipped
 from .sizes import Sizes
 from .timing import measure
 from .trees import build_with_from_frames, pytransform3d_available, random_pairs, random_tree
 
-__all__ = ["rows", "ONE_TIME_GOAL", "MANY_TIMES_GOAL", "STATIC_GOAL"]
+__all__ = ["rows", "ONE_TIME_GOAL", "ONE_TIME_SECONDS", "MANY_TIMES_GOAL", "STATIC_GOAL"]
 
-ONE_TIME_GOAL = 10.0  # times faster than pytransform3d
-MANY_TIMES_GOAL = 10.0  # times faster than pytransform3d
+ONE_TIME_GOAL = 200.0  # times faster than pytransform3d, through the long chain
+ONE_TIME_SECONDS = {1: 10e-6, 10: 30e-6, 20: 50e-6}  # at most, one time through so many moving edges
+MANY_TIMES_GOAL = 20.0  # times faster than pytransform3d
 STATIC_GOAL = 1.1  # times the static query in a tree without dynamic frames
 _EDGES = 20
+_SHORT = 100  # samples an edge in the one- and ten-edge shapes
 _DT = 1e-3  # seconds between samples
 
 
@@ -64,49 +73,69 @@ def _pytransform3d_chain(stamps, quats, translations):
     return tm
 
 
-def _temporal(sizes: Sizes) -> list[Row]:
+def _one_time(sizes: Sizes, edges: int, samples: int, seed: int) -> list[Row]:
+    """One query at one time through ``edges`` moving edges of ``samples`` samples, linear and
+    sclerp, each against pytransform3d (timed once: it interpolates one way) in the same run."""
+    stamps, quats, translations = _motion(edges, samples, seed=seed)
+    tm = _pytransform3d_chain(stamps, quats, translations)
+    end = f"f{edges}"
+    times = np.random.default_rng(seed + 1).uniform(stamps[0], stamps[-1], size=max(1, sizes.pairs // 16)).tolist()
+    get = tm.get_transform_at_time
+
+    def theirs() -> None:
+        for t in times:
+            get(end, "f0", t)
+
+    base = measure(theirs, repeat=sizes.slow_repeat, min_time=sizes.min_time, per=len(times))
+    limit = ONE_TIME_SECONDS[edges]
+    shape = f"{edges} moving edge{'s' if edges > 1 else ''} × {samples:,} samples"
+    if edges == 10:
+        shape += " (tfl's shape; a compiled tf2 BufferCore: about 0.3 µs, third-party)"
+    out = []
+    for method in ("linear", "sclerp"):
+        ft = _frametree_chain(stamps, quats, translations, method)
+        if method == "sclerp":
+            got = np.array([ft.pose(end, relative_to="f0", at=t).as_matrix() for t in times[:20]])
+            if not np.allclose(got, tm.get_transform_at_time(end, "f0", np.array(times[:20])), atol=1e-8):
+                raise AssertionError("frametree and pytransform3d disagree along the chain")
+        pose = ft.pose
+
+        def ours() -> None:
+            for t in times:
+                pose(end, relative_to="f0", at=t)
+
+        timing = measure(ours, repeat=sizes.repeat, min_time=sizes.min_time, per=len(times))
+        row = compare(f"one query at one time through {shape} ({method})", timing,
+                      "pytransform3d `TemporalTransformManager.get_transform_at_time` (sclerp)", base,
+                      kind="faster", profile=ours)
+        row.goal = f"≤ {limit * 1e6:g} µs" + (f" and ≥ {ONE_TIME_GOAL:g}× faster" if edges == _EDGES else "")
+        row.met = timing.best <= limit and (edges != _EDGES or base.best / timing.best >= ONE_TIME_GOAL)
+        out.append(row)
+    return out
+
+
+def _many_times(sizes: Sizes) -> list[Row]:
     edges, samples, count = _EDGES, sizes.samples, sizes.times
-    one = f"one query at a time, chain of {edges} dynamic edges × {samples:,} samples (sclerp)"
-    many = f"one query at {count:,} times at once, same chain (sclerp)"
-    if not pytransform3d_available():
-        why = "pytransform3d not installed"
-        return [skipped(one, why, f"≥ {ONE_TIME_GOAL:g}× faster"), skipped(many, why, f"≥ {MANY_TIMES_GOAL:g}× faster")]
     stamps, quats, translations = _motion(edges, samples, seed=60)
     ft = _frametree_chain(stamps, quats, translations, "sclerp")
     tm = _pytransform3d_chain(stamps, quats, translations)
-    rng = np.random.default_rng(61)
     end = f"f{edges}"
-    singles = rng.uniform(stamps[0], stamps[-1], size=max(1, sizes.pairs // 16)).tolist()
-    batch = rng.uniform(stamps[0], stamps[-1], size=count)
+    batch = np.random.default_rng(61).uniform(stamps[0], stamps[-1], size=count)
     got, want = ft.pose(end, relative_to="f0", at=batch[:50]).as_matrix(), tm.get_transform_at_time(end, "f0", batch[:50])
     if not np.allclose(got, want, atol=1e-8):
         raise AssertionError("frametree and pytransform3d disagree along the chain")
-    pose, get = ft.pose, tm.get_transform_at_time
-
-    def ours_one() -> None:
-        for t in singles:
-            pose(end, relative_to="f0", at=t)
-
-    def theirs_one() -> None:
-        for t in singles:
-            get(end, "f0", t)
 
     def ours_many() -> None:
-        pose(end, relative_to="f0", at=batch)
+        ft.pose(end, relative_to="f0", at=batch)
 
     def theirs_many() -> None:
-        get(end, "f0", batch)
+        tm.get_transform_at_time(end, "f0", batch)
 
     slow = dict(repeat=sizes.slow_repeat, min_time=sizes.min_time)
-    rows = [
-        compare(one, measure(ours_one, repeat=sizes.repeat, min_time=sizes.min_time, per=len(singles)),
-                "pytransform3d `TemporalTransformManager.get_transform_at_time`",
-                measure(theirs_one, **slow, per=len(singles)),
-                kind="faster", goal=ONE_TIME_GOAL, profile=ours_one),
-        compare(many, measure(ours_many, repeat=sizes.repeat, min_time=sizes.min_time),
-                "pytransform3d `get_transform_at_time` with an array of times",
-                measure(theirs_many, **slow), kind="faster", goal=MANY_TIMES_GOAL, profile=ours_many),
-    ]
+    rows = [compare(f"one query at {count:,} times at once, chain of {edges} moving edges × {samples:,} samples "
+                    "(sclerp)", measure(ours_many, repeat=sizes.repeat, min_time=sizes.min_time),
+                    "pytransform3d `get_transform_at_time` with an array of times",
+                    measure(theirs_many, **slow), kind="faster", goal=MANY_TIMES_GOAL, profile=ours_many)]
     linear = _frametree_chain(stamps, quats, translations, "linear")
 
     def linear_many() -> None:
@@ -118,6 +147,15 @@ def _temporal(sizes: Sizes) -> list[Row]:
                                                                      min_time=sizes.min_time),
                         kind="info", profile=linear_many))
     return rows
+
+
+def _temporal(sizes: Sizes) -> list[Row]:
+    if not pytransform3d_available():
+        why = "pytransform3d not installed"
+        return [skipped("one query at one time through moving edges", why, f"≥ {ONE_TIME_GOAL:g}× faster"),
+                skipped("one query at many times at once", why, f"≥ {MANY_TIMES_GOAL:g}× faster")]
+    return [*_one_time(sizes, 1, _SHORT, seed=64), *_one_time(sizes, 10, _SHORT, seed=66),
+            *_one_time(sizes, _EDGES, sizes.samples, seed=60), *_many_times(sizes)]
 
 
 def _static(sizes: Sizes) -> Row:
@@ -153,3 +191,17 @@ def _static(sizes: Sizes) -> Row:
 def rows(sizes: Sizes) -> list[Row]:
     """The moving-frame rows."""
     return [*_temporal(sizes), _static(sizes)]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m bench.temporal [--quick]``: this section alone, as a table."""
+    parser = argparse.ArgumentParser(prog="python -m bench.temporal", description=__doc__.split("\n")[0])
+    parser.add_argument("--quick", action="store_true", help="the quick run's sizes")
+    args = parser.parse_args(argv)
+    from .sizes import FULL, QUICK
+    print(render(header_lines(), rows(QUICK if args.quick else FULL)), end="")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -149,14 +149,14 @@ def bracket(stamps: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return lo, hi, s
 
 
-def bracket_one(stamps: np.ndarray, lo: int, hi: int, t: float) -> tuple[int, float]:
+def bracket_one(stamps: np.ndarray, lo: int, hi: int, first: float, last: float, t: float) -> tuple[int, float]:
     """``bracket`` for one time ``t`` in plain floats, on the sorted stamps in ``stamps[lo:hi]``
-    (non-empty): the index ``k`` (into ``stamps``) of the earlier sample and the fraction ``s``
-    (the later sample is ``k + 1``, or ``k`` for a single stamp), as ``bracket`` gives them."""
+    (non-empty; ``first`` and ``last`` are its ends, which the caller has read): the index ``k``
+    (into ``stamps``) of the earlier sample and the fraction ``s`` (the later sample is
+    ``k + 1``, or ``k`` for a single stamp), as ``bracket`` gives them."""
     n = hi - lo
     if n == 1:
         return lo, 0.0
-    first, last = stamps.item(lo), stamps.item(hi - 1)
     guess = (t - first) * ((n - 1) / (last - first))  # as if evenly spaced; searched only where that misses
     k = lo if guess <= 0.0 else hi - 2 if guess >= n - 2 else lo + int(guess)
     t0, t1 = stamps.item(k), stamps.item(k + 1)

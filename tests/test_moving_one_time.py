@@ -298,8 +298,9 @@ def test_bracket_one_is_bracket(seed, n):
         lo, _, s = bracket(stamps, times)
         pad = np.concatenate([[np.nan] * 3, stamps, [np.nan]])  # the samples inside a bigger buffer
         for k, t in enumerate(times):
-            assert bracket_one(stamps, 0, n, float(t)) == (lo[k], s[k])
-            assert bracket_one(pad, 3, 3 + n, float(t)) == (lo[k] + 3, s[k])
+            ends = float(stamps[0]), float(stamps[-1])
+            assert bracket_one(stamps, 0, n, *ends, float(t)) == (lo[k], s[k])
+            assert bracket_one(pad, 3, 3 + n, *ends, float(t)) == (lo[k] + 3, s[k])
 
 
 def _pairs(rng: np.random.Generator, count: int) -> tuple[np.ndarray, np.ndarray]:

@@ -13,7 +13,7 @@ refused.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
@@ -226,24 +226,26 @@ class EdgeHistory:
         Times up to ``tolerance`` beyond either end count as covered: the end sample holds.
         """
         if self._hi == self._lo:
-            raise ExtrapolationError(ExtrapolationError.NO_DATA, frame, parent,
-                                     float(times[0]) if len(times) else None, None)
+            self._refuse(times, tolerance, frame, parent)
         early = times < self._t[self._lo] - tolerance
         late = times > self._t[self._hi - 1] + tolerance
         if early.any() or late.any():
-            self._extrapolation(times, early, late, frame, parent)
+            self._refuse(times, tolerance, frame, parent)
 
-    def check_one(self, t: float, tolerance: float, frame: str, parent: str | None) -> None:
-        """``check`` for one time ``t`` (a float), in plain floats; the error is ``check``'s."""
-        lo, hi = self._lo, self._hi
-        if hi == lo or t < self._t.item(lo) - tolerance or t > self._t.item(hi - 1) + tolerance:
-            self.check(np.array([t]), tolerance, frame, parent)
+    def bracket_at(self, t: float, tolerance: float, frame: str, parent: str | None) -> tuple[int, float]:
+        """``bracket_one`` at one time ``t`` (a float), checked first as ``check`` checks (and
+        with its error): the buffer index of the earlier sample, and the fraction."""
+        lo, hi, stamps = self._lo, self._hi, self._t
+        if hi > lo:
+            first, last = stamps.item(lo), stamps.item(hi - 1)
+            if first - tolerance <= t <= last + tolerance:
+                return bracket_one(stamps, lo, hi, first, last, t)
+        self._refuse(np.array([t]), tolerance, frame, parent)
 
     def value_at(self, t: float, tolerance: float, frame: str, parent: str | None) -> tuple[float, ...] | list[float]:
-        """The edge at one time ``t`` (checked here, as ``check`` does), as 8 floats: ``values``
-        for one time, in plain floats (numpy's per-call cost would outweigh the arithmetic)."""
-        self.check_one(t, tolerance, frame, parent)
-        k, s = bracket_one(self._t, self._lo, self._hi, t)
+        """The edge at one time ``t`` (checked, as ``check`` does), as 8 floats: ``values`` for
+        one time, in plain floats (numpy's per-call cost would outweigh the arithmetic)."""
+        k, s = self.bracket_at(t, tolerance, frame, parent)
         if s >= 1.0:
             return self._dq[k + 1].tolist()
         a = self._dq[k].tolist()
@@ -287,9 +289,13 @@ class EdgeHistory:
             self._ok = end
         return self._rel[self._lo:end]
 
-    def _extrapolation(self, times: np.ndarray, early: np.ndarray, late: np.ndarray,
-                       frame: str, parent: str | None) -> None:
-        bad = early | late
+    def _refuse(self, times: np.ndarray, tolerance: float, frame: str, parent: str | None) -> NoReturn:
+        """The ``ExtrapolationError`` for the first of ``times`` without data (some has none)."""
+        if self._hi == self._lo:
+            raise ExtrapolationError(ExtrapolationError.NO_DATA, frame, parent,
+                                     float(times[0]) if len(times) else None, None)
+        early = times < self._t[self._lo] - tolerance
+        bad = early | (times > self._t[self._hi - 1] + tolerance)
         k = int(np.argmax(bad))
         kind = ExtrapolationError.PAST if early[k] else ExtrapolationError.FUTURE
         raise ExtrapolationError(kind, frame, parent, float(times[k]), self.time_range(),

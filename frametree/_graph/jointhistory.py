@@ -122,7 +122,7 @@ class JointHistory:
 
     def value_at(self, t: float, tolerance: float, frame: str, parent: str | None) -> list[float]:
         """The edge at one time ``t`` (checked here), as 8 floats."""
-        self._held.check_one(t, tolerance, frame, parent)
+        self._held.bracket_at(t, tolerance, frame, parent)
         return self.values(np.array([t]))[:, 0].tolist()
 
     def position_at(self, times: np.ndarray) -> np.ndarray:
