@@ -281,7 +281,7 @@ def test_a_clock_that_jumped_back_and_cleared_samples_at_one_time():
     one = _outcome(lambda: tree.pose("m", relative_to="world", at=0.5))
     assert one[0] == "error" and "holds no samples" in one[2]
     assert one == _outcome(lambda: tree.pose("m", relative_to="world", at=np.array([0.5])))
-    for bad in (float("nan"), float("inf"), True, "1.0"):
+    for bad in (float("nan"), float("inf"), -float("inf"), True, "1.0", 10**400):
         assert _outcome(lambda: tree.pose("m", relative_to="world", at=bad))[0] == "error"
 
 

@@ -21,7 +21,6 @@ per-call cost would be most of the query); at many times they are rows ``(8, N)`
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -204,8 +203,8 @@ def _asked(tree: FrameTree, edges: list[int], at: Any, what: str) -> float | np.
     the latest common time; ``None`` again on a static path."""
     if at is None:
         return _latest(tree, edges)
-    if (type(at) is float or type(at) is int) and math.isfinite(at):  # the hot case: no numpy
-        return float(at)
+    if type(at) is float and at - at == 0.0:  # the hot case, a finite float (inf - inf is NaN): no numpy
+        return at
     times, single = times_of(at, what)
     if single:
         return float(times[0])
