@@ -13,6 +13,10 @@ sorted, distinct stamps ``(N,)``. Three ways to go from one sample to the next, 
 * ``"step"``: the earlier sample holds until the next one.
 
 At ``s = 0`` and ``s = 1`` every method gives the end sample's own numbers exactly.
+
+``bracket_one`` and ``interpolate_one`` are ``bracket`` and ``interpolate`` for one time
+in plain floats (a query at one time, where numpy's per-call cost would be most of it);
+the closed-form turn both use is ``_quaternion.turn_scales``, written once for both.
 """
 
 from __future__ import annotations

@@ -9,6 +9,9 @@ would otherwise recompute at every time. A sample may arrive out of order (it is
 stamp already held (it replaces that sample). With a history window, samples older
 than ``window`` seconds before the newest are dropped, and a new sample that old is
 refused.
+
+Reading is ``check`` then ``values`` at an array of times (rows ``(8, N)``), or
+``value_at`` at one time: the same window, bracket and interpolation in plain floats.
 """
 
 from __future__ import annotations

@@ -229,6 +229,8 @@ def _times(tree: FrameTree, edges: list[int], at: Any, what: str) -> tuple[np.nd
 
 def _once(tree: FrameTree, edges: list[int], t: float | None) -> dict[int, Any]:
     """Each edge's value at the one time ``t`` (checked), as 8 floats (none on a static path)."""
+    if t is None:  # a static path asked for its latest time: no edges
+        return {}
     dynamic, names, parent, tolerance = tree._dynamic, tree._names, tree._parent, tree.extrapolation
     return {d: dynamic[d].value_at(t, tolerance, names[d], names[parent[d]]) for d in edges}
 
