@@ -9,17 +9,20 @@ would otherwise recompute at every time. A sample may arrive out of order (it is
 stamp already held (it replaces that sample). With a history window, samples older
 than ``window`` seconds before the newest are dropped, and a new sample that old is
 refused.
+
+Reading is ``check`` then ``values`` at an array of times (rows ``(8, N)``), or
+``value_at`` at one time: the same window, bracket and interpolation in plain floats.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
 from .. import _quaternion as q
 from .._errors import ExtrapolationError, FrameTreeError
-from .._interpolate import METHODS, bracket, hold_ends, interpolate_rows
+from .._interpolate import METHODS, bracket, bracket_one, hold_ends, interpolate_one, interpolate_rows
 
 __all__ = ["EdgeHistory", "check_method", "seconds"]
 
@@ -226,12 +229,36 @@ class EdgeHistory:
         Times up to ``tolerance`` beyond either end count as covered: the end sample holds.
         """
         if self._hi == self._lo:
-            raise ExtrapolationError(ExtrapolationError.NO_DATA, frame, parent,
-                                     float(times[0]) if len(times) else None, None)
+            self._refuse(times, tolerance, frame, parent)
         early = times < self._t[self._lo] - tolerance
         late = times > self._t[self._hi - 1] + tolerance
         if early.any() or late.any():
-            self._extrapolation(times, early, late, frame, parent)
+            self._refuse(times, tolerance, frame, parent)
+
+    def bracket_at(self, t: float, tolerance: float, frame: str, parent: str | None) -> tuple[int, float]:
+        """``bracket_one`` at one time ``t`` (a float), checked first as ``check`` checks (and
+        with its error): the buffer index of the earlier sample, and the fraction."""
+        lo, hi, stamps = self._lo, self._hi, self._t
+        if hi > lo:
+            first, last = stamps.item(lo), stamps.item(hi - 1)
+            if first - tolerance <= t <= last + tolerance:
+                return bracket_one(stamps, lo, hi, first, last, t)
+        self._refuse(np.array([t]), tolerance, frame, parent)
+
+    def value_at(self, t: float, tolerance: float, frame: str, parent: str | None) -> tuple[float, ...] | list[float]:
+        """The edge at one time ``t`` (checked, as ``check`` does), as 8 floats: ``values`` for
+        one time, in plain floats (numpy's per-call cost would outweigh the arithmetic)."""
+        k, s = self.bracket_at(t, tolerance, frame, parent)
+        if s >= 1.0:
+            return self._dq[k + 1].tolist()
+        a = self._dq[k].tolist()
+        if s <= 0.0:
+            return a
+        if self.interpolation == "sclerp":
+            if self._rel is None or self._ok <= k:
+                self._relative()
+            return q.dq_screw_scalar(a, self._rel[k].tolist(), s)  # type: ignore[index]
+        return interpolate_one(a, self._dq[k + 1].tolist(), s, self.interpolation)
 
     def rows(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The samples around each of ``times`` ``(N,)``, as rows ``(8, N)``, and the fractions.
@@ -265,9 +292,13 @@ class EdgeHistory:
             self._ok = end
         return self._rel[self._lo:end]
 
-    def _extrapolation(self, times: np.ndarray, early: np.ndarray, late: np.ndarray,
-                       frame: str, parent: str | None) -> None:
-        bad = early | late
+    def _refuse(self, times: np.ndarray, tolerance: float, frame: str, parent: str | None) -> NoReturn:
+        """The ``ExtrapolationError`` for the first of ``times`` without data (some has none)."""
+        if self._hi == self._lo:
+            raise ExtrapolationError(ExtrapolationError.NO_DATA, frame, parent,
+                                     float(times[0]) if len(times) else None, None)
+        early = times < self._t[self._lo] - tolerance
+        bad = early | (times > self._t[self._hi - 1] + tolerance)
         k = int(np.argmax(bad))
         kind = ExtrapolationError.PAST if early[k] else ExtrapolationError.FUTURE
         raise ExtrapolationError(kind, frame, parent, float(times[k]), self.time_range(),
