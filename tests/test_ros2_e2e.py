@@ -225,37 +225,74 @@ frames:
 """
 
 
+MAST = ((0.0, 0.0, 1.5), 0.3)  # odom -> mast, about z: a robot static below a frame of the file
+
+
+def _static(parent: str, child: str, pose: tuple, about=quaternion_x) -> list:
+    return [0, 0, parent, child, list(pose[0]), about(pose[1])]
+
+
 def test_serve_bridges_a_service_and_a_ros_node_both_ways(router, tmp_path):
     scene = tmp_path / "robot.yaml"
     scene.write_text(SCENE)
-    laser = [0, 0, "base_link", "laser", list(BASE_LASER[0]), quaternion_x(BASE_LASER[1])]
-    messages = [{"topic": "tf_static", "transforms": [laser]}, *robot_messages()[1:]]
+    statics = {"topic": "tf_static", "transforms": [_static("base_link", "laser", BASE_LASER),
+                                                    _static("odom", "mast", MAST, quaternion_z)]}
+    node = Node("talk", router, "0", json.dumps([statics, *robot_messages()[1:]]))
+    node.expect("static")  # before the service and its bridge exist: the bridge joins late
     service = ServiceProcess(scene, extra=["--ros2-connect", router]).start()
-    node = Node("talk", router, "0", json.dumps(messages))
+    centimetres = np.diag([100.0, 100.0, 100.0, 1.0])
+    map_odom = homogeneous(rz(math.pi / 2), np.array([1.0, -2.0, 0.0]))
+
+    def in_cm(matrix: np.ndarray) -> np.ndarray:
+        return centimetres @ matrix @ np.linalg.inv(centimetres)
+
+    def posed(frame: str, ref: str, want: np.ndarray, at: float | None = None) -> bool:
+        try:
+            return bool(np.allclose(client.pose(frame, ref, at=at).as_matrix(), want, atol=1e-9))
+        except ft.FrameTreeError:
+            return False
+
     try:
         with ft.Client(service.url) as client, ft.Ros2Mirror(router) as ros:
             # the scene's static frames reach ROS, in metres
             assert ros.wait_for("odom", timeout=WAIT)
-            map_odom = homogeneous(rz(math.pi / 2), np.array([1.0, -2.0, 0.0]))
             assert np.allclose(ros.pose("odom", relative_to="map").as_matrix(), map_odom, atol=1e-12)
-            node.expect("static")
+            # a robot static below a file frame is a static live frame at once, at every time
+            mast = in_cm(map_odom @ homogeneous(rz(MAST[1]), np.array(MAST[0])))
+            wait_until(lambda: posed("mast", "map", mast), WAIT, interval=0.1)
+            assert posed("mast", "map", mast, at=-5.0)
             node.send("go")
             node.expect("done")
 
             # the robot's /tf frames become live frames of the service (below the file's odom), in centimetres
-            def posed() -> bool:
-                try:
-                    return client.pose("base_link", "map", at=101.9) is not None
-                except ft.FrameTreeError:
-                    return False
-            wait_until(posed, WAIT, interval=0.1)
-            centimetres = np.diag([100.0, 100.0, 100.0, 1.0])
+            wait_until(lambda: posed("base_link", "map", in_cm(map_odom @ base_at(19)), at=101.9), WAIT, interval=0.1)
             for k in (0, 5, 10, 11, 19):
-                want = centimetres @ map_odom @ base_at(k) @ np.linalg.inv(centimetres)
+                want = in_cm(map_odom @ base_at(k))
                 assert np.allclose(client.pose("base_link", "map", at=100 + k / 10).as_matrix(), want, atol=1e-9)
-            # its statics stay out (the file holds static frames), and nothing echoes back to ROS
-            assert "laser" not in client.frames() and ros.tree().parent("laser") == "base_link"
-            assert ros.tree().time_range("base_link") == (100.0, 101.9) and ros.rejected == 0
+            # its static below a moving robot frame goes in once that frame is there
+            laser = homogeneous(rx(BASE_LASER[1]), np.array(BASE_LASER[0]))
+            wait_until(lambda: posed("laser", "map", in_cm(map_odom @ base_at(10) @ laser), at=101.0), WAIT,
+                       interval=0.1)
+            frames = client.frames()
+            assert frames["laser"] == "base_link" and frames["mast"] == "odom"
+            snapshot = client.snapshot()
+            assert {"laser", "mast", "base_link"} <= set(snapshot["live"])
+            assert [f for f in snapshot["frames"] if f["name"] == "laser"][0].keys() >= {"dual_quaternion"}
+            assert scene.read_text() == SCENE  # none of it went into the file
+            # nothing echoes back to ROS
+            assert ros.tree().parent("laser") == "base_link" and ros.rejected == 0
+            assert ros.tree().time_range("base_link") == (100.0, 101.9)
+
+            # the robot restarts with a new calibration of its laser: the service's static is replaced
+            node.stop()
+            moved = ((0.25, -0.1, 0.2), -math.pi / 3)
+            node = Node("talk", router, "0", json.dumps([{"topic": "tf_static", "transforms": [
+                _static("base_link", "laser", moved)]}]))
+            node.expect("static")
+            laser = homogeneous(rx(moved[1]), np.array(moved[0]))
+            wait_until(lambda: posed("laser", "base_link", in_cm(laser)), WAIT, interval=0.1)
+            assert posed("laser", "map", in_cm(map_odom @ base_at(10) @ laser), at=101.0)
+            assert posed("mast", "map", mast)  # the other static stays
     finally:
         node.stop()
         service.stop()

@@ -1,14 +1,16 @@
 """``Ros2Bridge``: a frametree service and a ROS 2 domain, both ways (``frametree serve --ros2``),
 through the service's public HTTP API (``Client``, its ``Mirror``) and the ROS 2 mirror and publisher.
 
-* **ROS to service.** Every transform the robot sends on ``/tf`` becomes a sample of a live
-  frame of the service (declared on first sight below its parent, which must be a frame of the
-  service already: a scene file's frame or a frame the robot sent before), its translation
+* **ROS to service.** Every frame the robot sends becomes a live frame of the service, of the
+  kind its first message makes it (tf2's rule, as ``Ros2Mirror``'s): one first heard on
+  ``/tf`` a moving live frame, each transform a sample; one first heard on ``/tf_static`` a
+  static live frame (one pose at every time, no window, the newest message's replacing it:
+  a robot restarted with a new calibration, say), held in memory, never written to the scene
+  file. A frame is declared on first sight below its parent, which must be a frame of the
+  service already (a scene file's frame or a frame the robot sent before); translations are
   converted from metres to the scene's length unit. A frame of the scene file is left alone
   (the file holds it); one whose parent the service does not know yet waits (its newest
-  sample), and goes in once the parent is there. ``/tf_static`` stays out, as the zenoh bus's
-  static frames do: a live frame holds samples within a window, not one pose at every time,
-  and static frames belong to the scene file.
+  transform), and goes in once the parent is there.
 * **Service to ROS.** The scene's static frames go out on ``/tf_static`` (again whenever the
   service's tree changes), and the samples of its moving frames (live frames posted to it,
   keyframes of the file) on ``/tf``, each sample once.
@@ -39,13 +41,13 @@ log = logging.getLogger("frametree.ros2")
 
 
 class _Forwarding(Ros2Mirror):
-    """A ``Ros2Mirror`` that also hands each ``/tf`` transform it takes to ``sink``."""
+    """A ``Ros2Mirror`` that also hands each transform it takes to ``sink``."""
 
     sink: Any = None
 
     def _take(self, sample: TfSample) -> None:
         super()._take(sample)
-        if self.sink is not None and not sample.static:
+        if self.sink is not None:
             self.sink(sample)
 
 
@@ -63,7 +65,7 @@ class Ros2Bridge:
         self._ros._ignored = set(self._publisher._gids.values())
         self._pending: list[TfSample] = []
         self._lock = threading.Lock()
-        self._from_ros: set[str] = set()  # live frames the bridge declared for the robot's frames
+        self._from_ros: dict[str, bool] = {}  # live frames the bridge declared for the robot's: -> static
         self._sent: dict[str, float] = {}  # moving frame -> newest stamp sent on /tf
         self._statics_held: list[tuple[str, str, bytes]] = []
         self._parked: dict[str, TfSample] = {}  # frames whose parent is not in the service yet: their newest
@@ -91,7 +93,7 @@ class Ros2Bridge:
             pending, self._pending = [*self._parked.values(), *self._pending], []
         self._parked = {}
         factor = 1.0 / metres_per_unit(tree, "ROS")
-        declare: dict[str, dict[str, str]] = {}
+        declare: dict[str, dict[str, Any]] = {}
         frames: dict[str, dict[float, np.ndarray]] = {}
         for sample in pending:
             child = sample.child
@@ -103,8 +105,12 @@ class Ros2Bridge:
                         log.debug("ros2 bridge: %r waits for its parent %r in the service", child, sample.parent)
                     self._parked[child] = sample  # (its newest, offered again next round)
                     continue
-                declare[child] = {"frame": child, "parent": sample.parent, "interpolation": "linear"}
-            frames.setdefault(child, {})[seconds(sample.stamp_ns)] = scaled(sample.transform.dual_quaternion, factor)
+                declare[child] = {"frame": child, "parent": sample.parent,
+                                  **({"static": True} if sample.static else {"interpolation": "linear"})}
+            held = frames.setdefault(child, {})
+            if self._from_ros.get(child, "static" in declare.get(child, {})):
+                held.clear()  # a static live frame: the newest message's transform is its pose
+            held[seconds(sample.stamp_ns)] = scaled(sample.transform.dual_quaternion, factor)
         for child, by_stamp in frames.items():  # one batch a frame: a refused one holds up no other
             stamps = sorted(by_stamp)
             stack = Transform.from_dual_quaternion(np.array([by_stamp[t] for t in stamps]))
@@ -115,7 +121,7 @@ class Ros2Bridge:
                 log.warning("ros2 bridge: frame %r: %s", child, exc)
                 continue
             if child in declare:
-                self._from_ros.add(child)
+                self._from_ros[child] = "static" in declare[child]
 
     def _to_ros(self, tree: FrameTree) -> None:
         statics = self._publisher.static_samples(tree, skip=self._from_ros)

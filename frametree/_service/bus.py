@@ -164,7 +164,7 @@ class Bridge:
     async def _held(self) -> list[tuple[str, bytes]]:
         tree = self.ctx.live().tree
         held = [(name, parent, interpolation, *tree.samples(name))
-                for name, (parent, interpolation) in self.live.frames.items() if name in tree]
+                for name, (parent, interpolation) in self.live.moving().items() if name in tree]
         return [(name, self.bus.samples_payload(parent, interpolation, stamps, samples))
                 for name, parent, interpolation, stamps, samples in held if len(stamps)]
 

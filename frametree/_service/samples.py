@@ -23,6 +23,13 @@ the batch is in (held before or in the batch itself), so a batch whose own sampl
 span more than the window, a new frame's first one too, is refused: no sample of an
 accepted batch is dropped at once, and the reply's ``accepted`` counts samples held.
 
+A **static live frame** (``{"frame", "parent", "static": true}`` in ``declare``; what
+``serve --ros2`` makes of a robot's ``/tf_static``) holds one pose and no history: each
+batch's last sample of it replaces its pose (its stamp is not kept, and no window applies),
+as tf2 keeps a static transform. Its changes are ``created`` and ``replaced`` frame events
+(with ``"live": true``), as a file frame's, before the batch's ``samples`` event; it
+may hang below a moving live frame declared in an earlier request only.
+
 A live frame is a dynamic frame of the served tree, below any frame (static or live),
 but only in memory: it is not in the scene file, it is gone when the service stops,
 and its samples older than the history window (``serve --history``, counted from each
@@ -61,12 +68,15 @@ import frametree as ft
 from .. import _packed
 from .errors import ERROR_SCHEMA, HTTPProblem
 from .events import RAW_FRAMES, SampleFrames, joint_data
+from .store import _frame_event
 from .routes import JSON, BigJSON, Context, _angle_unit, _object, _string, check_name, media_type, parse_json, read_body
 from .waiting import WAIT_HELP, answerable
 
-__all__ = ["LiveFrames", "make_samples_router", "off_the_loop", "HISTORY_SECONDS", "MAX_SAMPLES",
+__all__ = ["LiveFrames", "make_samples_router", "off_the_loop", "HISTORY_SECONDS", "MAX_SAMPLES", "STATIC",
            "SAMPLE_BODY_BYTES", "MAX_POSES", "INLINE_POSES", "BIG_READS"]
 
+#: What a static live frame holds in place of an interpolation (``LiveFrames.frames``).
+STATIC = "static"
 #: Default history window of live frames, in seconds (tf2's cache time).
 HISTORY_SECONDS = 10.0
 #: Most samples one ``POST /samples`` takes (413 beyond).
@@ -97,9 +107,10 @@ class LiveFrames:
     """The live frames of one service: which they are, and how to keep them in its trees.
 
     The samples themselves live in the served (committed) tree; this object knows the
-    live frames' names, parents and interpolations, in declaration order (a parent is
-    always declared before its live children), so the store can take them out of a
-    tree meant for the file and put them back into a tree it reloaded.
+    live frames' names, parents and interpolations (``STATIC`` for a static live frame:
+    one pose, no samples), in declaration order (a parent is always declared before its
+    live children), so the store can take them out of a tree meant for the file and put
+    them back into a tree it reloaded.
     """
 
     def __init__(self, history: float = HISTORY_SECONDS, jump_back: float | None = None) -> None:
@@ -108,7 +119,15 @@ class LiveFrames:
                 raise ft.FrameTreeError(f"{what}: expected a positive number of seconds, got {value!r}")
         self.history = float(history)
         self.jump_back = None if jump_back is None else float(jump_back)
-        self.frames: dict[str, tuple[str, str]] = {}  # name -> (parent, interpolation)
+        self.frames: dict[str, tuple[str, str]] = {}  # name -> (parent, interpolation or STATIC)
+
+    def is_static(self, name: str) -> bool:
+        """Whether ``name`` is a static live frame."""
+        return self.frames.get(name, ("", ""))[1] == STATIC
+
+    def moving(self) -> dict[str, tuple[str, str]]:
+        """The live frames that hold samples (all but the static ones): name -> (parent, interpolation)."""
+        return {name: held for name, held in self.frames.items() if held[1] != STATIC}
 
     def copy(self) -> LiveFrames:
         """The same live frames (names, parents, interpolations) and window, apart from these."""
@@ -133,7 +152,10 @@ class LiveFrames:
             if parent not in new or name in new or name not in old:
                 del self.frames[name]
                 continue
-            self._add(new, name, parent, interpolation, *old.samples(name))
+            if interpolation == STATIC:
+                new.add_frame(name, parent, old.transform(name))
+            else:
+                self._add(new, name, parent, interpolation, *old.samples(name))
 
     def prune(self, tree: ft.FrameTree, written: Iterable[str]) -> Events:
         """Delete from ``tree`` the live frames named in ``written`` (file frames about to be
@@ -172,19 +194,25 @@ class LiveFrames:
         """Drop the samples of live frames ``names`` (``None``: all) in ``tree``, keeping them
         declared; their ``cleared`` event (none if there is no live frame)."""
         for name in names or ():
+            if self.is_static(name):
+                raise HTTPProblem(409, "not_live", f"frame {name!r} is a static live frame: it holds one pose, "
+                                  "no samples to clear (DELETE /frames/{name} removes it)", frame=name)
             if name not in self.frames:
                 if name in tree:
                     raise HTTPProblem(409, "not_live", f"frame {name!r} is not a live frame (it is in the scene "
                                       "file): only live frames' samples are cleared", frame=name)
                 raise ft.UnknownFrameError(name, f"unknown live frame {name!r}")
-        chosen = list(self.frames) if names is None else list(dict.fromkeys(names))
+        chosen = list(self.moving()) if names is None else list(dict.fromkeys(names))
         for name in chosen:
             tree.clear_samples(name)
         return [_cleared(chosen, reason, source)] if chosen else []
+
     @staticmethod
     def _add(tree: ft.FrameTree, name: str, parent: str, interpolation: str,
              stamps: np.ndarray | None = None, samples: ft.Transform | None = None) -> None:
         tree.add_frame(name, parent)
+        if interpolation == STATIC:  # (its pose comes with its first sample)
+            return
         tree.make_dynamic(name, interpolation=interpolation)
         if stamps is not None and samples is not None and len(stamps):
             tree.set_transform(name, samples, stamp=stamps)
@@ -197,7 +225,9 @@ class LiveFrames:
         Everything is checked before anything changes: declarations, that every frame
         the samples name is live (an empty stack's too), that no sample is older than
         the window allows once the batch is in. Runs on the event loop, without
-        awaiting, so readers see all of it or none.
+        awaiting, so readers see all of it or none. A static live frame takes its last
+        sample of the batch as its pose; its ``created`` or ``replaced`` event comes
+        before the ``samples`` event (which holds the moving frames only).
         """
         stamps, transforms = batch.stamps, batch.transforms
         new: dict[str, tuple[str, str]] = {}
@@ -206,14 +236,18 @@ class LiveFrames:
             if known is not None:
                 if known != (parent, interpolation):
                     raise HTTPProblem(409, "duplicate_frame", f"declare[{k}]: live frame {name!r} is declared "
-                                      f"already with parent {known[0]!r} and {known[1]} interpolation, "
-                                      f"got {parent!r} and {interpolation}", frame=name)
+                                      f"already with parent {known[0]!r}, {_kind(known[1])}, "
+                                      f"got {parent!r}, {_kind(interpolation)}", frame=name)
                 continue
             if name in tree:
                 raise HTTPProblem(409, "duplicate_frame", f"declare[{k}]: {name!r} is a frame of the scene "
                                   "file, not a live frame (expected a new name)", frame=name)
             if parent not in tree and parent not in new:
                 raise ft.UnknownFrameError(parent, f"declare[{k}]: live frame {name!r}: unknown parent {parent!r}")
+            if interpolation == STATIC and new.get(parent, ("", STATIC))[1] != STATIC:
+                raise HTTPProblem(422, "invalid_request", f"declare[{k}]: static live frame {name!r}: expected a "
+                                  f"parent declared in an earlier request, got {parent!r}, a moving live frame "
+                                  "declared in this one", frame=name)
             new[name] = (parent, interpolation)
         for name, i in batch.named.items():
             if name not in self.frames and name not in new:
@@ -223,22 +257,33 @@ class LiveFrames:
                 raise ft.UnknownFrameError(name, f"samples[{i}]: unknown frame {name!r} (declare it "
                                            "in the same request: {\"declare\": [{\"frame\", \"parent\"}]})")
         tree.history, tree.jump_back = self.history, self.jump_back
-        jumped = [name for name, rows in batch.groups.items() if name in self.frames
+        kinds = {**self.frames, **new}
+        statics = [name for name in kinds if kinds[name][1] == STATIC and (name in new or name in batch.groups)]
+        groups = {name: rows for name, rows in batch.groups.items() if kinds[name][1] != STATIC}
+        jumped = [name for name, rows in groups.items() if name in self.frames
                   and tree.jumps_back(name, stamps[rows])]  # (set_transform clears them first)
-        for name, rows in batch.groups.items():
+        for name, rows in groups.items():
             self._check_window(tree, name, batch, rows, name in jumped)
         for name, (parent, interpolation) in new.items():
             self._add(tree, name, parent, interpolation)
             self.frames[name] = (parent, interpolation)
         for name, rows in batch.groups.items():
-            tree.set_transform(name, transforms[rows], stamp=stamps[rows])
-        if not new and not batch.groups:
-            return []
-        events = [_cleared(jumped, "jump_back", "api")] if jumped else []
+            if name in groups:
+                tree.set_transform(name, transforms[rows], stamp=stamps[rows])
+            else:  # a static live frame: its last sample is its pose
+                tree.set_transform(name, transforms[int(rows[-1])])
+        events = [{**_frame_event(tree, name, "created" if name in new else "replaced"), "live": True}
+                  for name in statics]
+        moving_new = {n: held for n, held in new.items() if held[1] != STATIC}
+        if not moving_new and not groups:
+            return events
+        count = sum(len(rows) for rows in groups.values())
+        newest = max((float(stamps[rows].max()) for rows in groups.values()), default=None)
+        events += [_cleared(jumped, "jump_back", "api")] if jumped else []
         return events + [{"kind": "samples", "frame": None, "parent": None, "source": "api",
-                          "stamp": float(stamps.max()) if len(stamps) else None, "count": len(stamps),
-                          "declared": [{"frame": n, "parent": p, "interpolation": i} for n, (p, i) in new.items()],
-                          RAW_FRAMES: SampleFrames(batch.frames)}]
+                          "stamp": newest, "count": count,
+                          "declared": [{"frame": n, "parent": p, "interpolation": i} for n, (p, i) in moving_new.items()],
+                          RAW_FRAMES: SampleFrames({n: batch.frames[n] for n in groups})}]
 
     def _check_window(self, tree: ft.FrameTree, name: str, batch: Batch, rows: np.ndarray, fresh: bool) -> None:
         """Refuse the batch if the window, counted from ``name``'s newest sample once ``rows`` are
@@ -255,6 +300,11 @@ class LiveFrames:
                 f"than the history window allows ({self.history:g} s before its newest sample, at t={newest!r}, "
                 f"{whose}); it would be dropped at once, so nothing was taken (send at most "
                 f"{self.history:g} s of a frame's samples at a time)")
+
+
+def _kind(interpolation: str) -> str:
+    """A live frame's kind in words: ``static`` or ``linear interpolation``."""
+    return interpolation if interpolation == STATIC else f"{interpolation} interpolation"
 
 
 def _deleted(frame: str, source: str) -> dict[str, Any]:
@@ -315,11 +365,17 @@ def _groups(names: list[str]) -> dict[str, np.ndarray]:
 
 def _declaration(item: Any, k: int) -> tuple[str, str, str]:
     where = f"declare[{k}]"
-    if not isinstance(item, dict) or set(item) - {"frame", "parent", "interpolation"}:
-        raise HTTPProblem(422, "invalid_request", f"{where}: expected {{frame, parent, interpolation}}, "
-                          f"got {json.dumps(item)[:80]}")
+    if not isinstance(item, dict) or set(item) - {"frame", "parent", "interpolation", "static"}:
+        raise HTTPProblem(422, "invalid_request", f"{where}: expected {{frame, parent, interpolation}} or "
+                          f"{{frame, parent, static: true}}, got {json.dumps(item)[:80]}")
     name = check_name(_string(item, "frame"), creating=True)
     parent = _string(item, "parent")
+    static = item.get("static", False)
+    if not isinstance(static, bool) or static and "interpolation" in item:
+        raise HTTPProblem(422, "invalid_request", f"{where}.static: expected true or false (a static live frame "
+                          f"has no interpolation), got {json.dumps(item)[:80]}")
+    if static:
+        return name, parent, STATIC
     interpolation = item.get("interpolation", "linear")
     if interpolation not in ("linear", "sclerp", "step"):
         raise HTTPProblem(422, "invalid_request", f"{where}.interpolation: expected linear, sclerp or step, "

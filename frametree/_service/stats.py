@@ -28,7 +28,7 @@ __all__ = ["make_stats_router", "frame_stats"]
 
 def frame_stats(tree: ft.FrameTree, live: LiveFrames, publishers: dict[str, str], now: float) -> list[dict[str, Any]]:
     """The ``frames`` of ``GET /stats``: one row per frame that moves, live frames first."""
-    names = [n for n in live.frames if n in tree] + [n for n in tree if n not in live.frames and tree.is_dynamic(n)]
+    names = [n for n in live.moving() if n in tree] + [n for n in tree if n not in live.frames and tree.is_dynamic(n)]
     rows = []
     for name in names:
         stamps = _stamps(tree, name)
