@@ -4,7 +4,7 @@ The grammar every command shares and the exit codes are written once, in ``HELP`
 top-level ``--help``); the codes are mapped in ``main``, and only there. ``_parser()``
 builds the whole parser (the docs' CLI reference is generated from it). The commands
 live in ``_cli_query`` (where, check, tree, sample), ``_cli_edit`` (init, set, rm),
-``_cli_formats`` (import, export), ``_cli_serve``, ``_cli_ros2`` (ros2-frames, ros2-echo) and
+``_cli_formats`` (import, export), ``_cli_serve``, ``_cli_ros2`` (ros2-frames, ros2-echo, ros2-where) and
 ``_cli_complete``; graph, schema and plot are here.
 """
 
@@ -174,7 +174,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("shell", choices=("bash", "zsh", "fish"))
     p.set_defaults(run=_cmd_completion)
 
-    _add_ros2_command(sub)  # ros2-frames, ros2-echo
+    _add_ros2_command(sub)  # ros2-frames, ros2-echo, ros2-where
     return parser
 
 

@@ -186,6 +186,41 @@ def test_namespaced_topics(router):
         assert len(plain.tree()) == 0 and "robot1" in ours.url
 
 
+def test_several_namespaces_into_one_tree_each_with_its_prefix(router):
+    # two robots naming their links alike, and the domain's own /tf, into one mirror
+    namespaces = {"": "", "/robot1": "robot1/", "/robot2/": "robot2/"}
+    robots = {name: Talker(router, prefix=f"{name}/") for name in ("robot1", "robot2")}
+    plain = Talker(router)
+    poses = {"robot1": ((1.0, 0.0, 0.0), 0.5, (0.2, 0.0, 0.1)), "robot2": ((0.0, 2.0, 0.0), -1.0, (0.0, 0.3, 0.0))}
+    try:
+        with ft.Ros2Mirror(router, namespace=namespaces) as mirror:
+            assert mirror.namespaces == {"": "", "/robot1": "robot1/", "/robot2": "robot2/"}
+
+            def heard() -> bool:
+                for name, (xyz, yaw, laser) in poses.items():
+                    robots[name].put("tf", [(1.0, "odom", "base_link", xyz, (0, 0, math.sin(yaw / 2), math.cos(yaw / 2)))])
+                    robots[name].put("tf_static", [(0.0, "base_link", "laser", laser, I)])
+                plain.put("tf", [(1.0, "map", "beacon", (5, 5, 0), I)])
+                return all(f in mirror for f in ("robot1/laser", "robot2/laser", "beacon"))
+            wait_until(heard, WAIT, interval=0.1)
+            tree = mirror.tree()
+            assert sorted(tree) == ["beacon", "map", "robot1/base_link", "robot1/laser", "robot1/odom",
+                                    "robot2/base_link", "robot2/laser", "robot2/odom"]
+            assert not tree.is_dynamic("robot1/laser") and tree.is_dynamic("robot2/base_link")
+            for name, (xyz, yaw, laser) in poses.items():
+                want = homogeneous(rz(yaw), np.array(xyz)) @ homogeneous(np.eye(3), np.array(laser))
+                got = mirror.pose(f"{name}/laser", relative_to=f"{name}/odom").as_matrix()
+                assert np.allclose(got, want, atol=1e-12)
+            assert mirror.rejected == 0
+    finally:
+        for talker in (*robots.values(), plain):
+            talker.close()
+    with pytest.raises(ft.FrameTreeError, match="namespace '/robot1': prefix: expected"):
+        ft.Ros2Mirror(router, namespace={"/robot1": "robot\t1/"})
+    with pytest.raises(ft.FrameTreeError, match="expected at least one namespace"):
+        ft.Ros2Mirror(router, namespace=[])
+
+
 def test_a_static_message_holds_every_static_sent(router):
     with ft.Ros2Publisher(router) as publisher:
         publisher.send_static("a", ft.Transform.from_translation([1, 0, 0]), parent="base")
@@ -250,8 +285,22 @@ def test_the_command_line_reads_a_domain(router):
         assert done.returncode == 0, done.stderr
         lines = [json.loads(line) for line in done.stdout.splitlines()]
         assert {"frame": "laser", "parent": "base_link"} in lines and {"frame": "odom", "parent": None} in lines
+        with ft.Ros2Publisher(router, namespace="/robot1") as robot1:  # where, one shot; a namespace with its prefix
+            robot1.send_static("laser", ft.Transform.from_translation([0, 0.5, 0]), parent="base_link")
+            done = _cli("ros2-where", "robot1/laser", "--namespace", "/robot1=robot1/", "--namespace", "",
+                        "--connect", router, "--format", "json", "--timeout", "20")
+            assert done.returncode == 0, done.stderr
+            report = json.loads(done.stdout)
+            assert report["path"] == ["robot1/base_link", "robot1/laser"] and report["relative_to"] == "robot1/base_link"
+            assert np.allclose(report["matrix"], homogeneous(np.eye(3), np.array([0, 0.5, 0])), atol=1e-12)
+        done = _cli("ros2-where", "laser", "--in", "odom", "--connect", router, "--timeout", "20")
+        assert done.returncode == 0, done.stderr
+        assert done.stdout.startswith("laser in odom    (path: odom -> base_link -> laser)")
+        assert "translation" in done.stdout and " m" in done.stdout
     done = _cli("ros2-echo", "laser", "--in", "odom", "--connect", router, "--timeout", "0.5")
     assert done.returncode == 4 and "no pose of 'laser' in 'odom' on ROS 2 domain 0 within 0.5 s" in done.stderr
+    done = _cli("ros2-where", "laser", "--connect", router, "--timeout", "0.5", "--at", "3")
+    assert done.returncode == 4 and "no pose of 'laser' in 'its root' at t=3 s on ROS 2 domain 0" in done.stderr
     done = _cli("ros2-echo", "laser", "--in", "odom", "--namespace", "bad name", "--connect", router)
     assert done.returncode == 4 and "namespace: expected a ROS name" in done.stderr
 

@@ -32,7 +32,7 @@ from .._formats._edges import metres_per_unit, scaled
 from .._formats._ros import TfSample, seconds
 from .._graph import FrameTree
 from .._transform import Transform
-from .mirror import Ros2Mirror
+from .mirror import Ros2Mirror, namespace_prefixes
 from .publisher import Ros2Publisher
 
 __all__ = ["Ros2Bridge", "bridge_when_ready"]
@@ -55,12 +55,14 @@ class Ros2Bridge:
     """Bridge the frametree service at ``url`` and a ROS 2 domain both ways, every ``period``
     seconds, in a thread; ``close()`` stops it. ``ros2`` holds ``Ros2Mirror``'s and
     ``Ros2Publisher``'s connection arguments (``connect``, ``domain``, ``namespace``, ``mode``,
-    ``config``)."""
+    ``config``, ``distro``): the robot's frames come from every namespace ``namespace`` names
+    (with its prefix), the service's go out on the first."""
 
     def __init__(self, url: str, *, token: str | None = None, period: float = 0.1, **ros2: Any) -> None:
         self._client = Client(url, token)
         self._service = self._client.mirror()
-        self._publisher = Ros2Publisher(**ros2, node="frametree_bridge")
+        first = next(iter(namespace_prefixes(ros2.get("namespace", ""))))
+        self._publisher = Ros2Publisher(**{**ros2, "namespace": first}, node="frametree_bridge")
         self._ros = _Forwarding(**ros2, node=None)
         self._ros._ignored = set(self._publisher._gids.values())
         self._pending: list[TfSample] = []

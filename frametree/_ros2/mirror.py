@@ -23,6 +23,11 @@ tf2's rules, as ``tf2::BufferCore`` applies them:
   and its samples start again (tf2 keeps the old parent for older times; a frametree frame
   has one parent).
 
+Several namespaces may be followed at once (``namespace=["", "/robot1"]``), into one tree;
+``namespace={"/robot1": "robot1/", "/robot2": "robot2/"}`` puts each namespace's prefix
+before every frame name its messages bring, parents too (``frametree import --prefix``'s
+rule), so two robots that name their links alike do not collide: ``robot1/base_link``.
+
 ``/tf_static`` is read with zenoh-ext's advanced subscriber (history of every publisher,
 late-publisher detection, heartbeat recovery), as rmw_zenoh reads a transient-local topic,
 so statics published before the mirror started arrive; ``/tf`` with a plain subscriber.
@@ -33,23 +38,56 @@ from __future__ import annotations
 import logging
 import os
 import threading
-from collections.abc import Iterable
-from typing import Any, cast
+from collections.abc import Iterable, Mapping
+from typing import Any, TypeAlias, cast
 
 from .._busmirror import BusMirror
 from .._errors import FrameTreeError
 from .._formats._ros import TfSample, seconds
 from .._graph import FrameTree
+from .._graph.graft import prefix_problem
 from .._mirror import Mirror
 from .._transform import Transform
 from . import keys
 from .codec import decode_tf, unpack_attachment
 from .session import DEFAULT_ROUTER, Graph, open_session, require
 
-__all__ = ["Ros2Mirror"]
+__all__ = ["Ros2Mirror", "Namespaces", "namespace_prefixes"]
 
 log = logging.getLogger("frametree.ros2")
 _IDENTITY = Transform.identity()
+
+#: What ``namespace=`` takes: one namespace, several, or each mapped to the prefix of its frames.
+Namespaces: TypeAlias = str | Iterable[str] | Mapping[str, str]
+
+
+def namespace_prefixes(namespace: Namespaces) -> dict[str, str]:
+    """``namespace`` as ``{namespace: prefix}`` (each namespace written ``""`` or ``/robot1``):
+    a name or names (no prefix), or a mapping of each to the prefix of its frames.
+
+    Raises
+    ------
+    FrameTreeError
+        A namespace that is not a ROS name, a prefix that breaks the frame-name rule, none at all.
+    """
+    if isinstance(namespace, str):
+        items: list[tuple[Any, Any]] = [(namespace, "")]
+    elif isinstance(namespace, Mapping):
+        items = list(namespace.items())
+    elif isinstance(namespace, Iterable):
+        items = [(name, "") for name in namespace]
+    else:
+        raise FrameTreeError(f"namespace: expected a ROS name such as '/robot1', names, or a mapping of each to "
+                             f"a prefix, got {type(namespace).__name__}")
+    if not items:
+        raise FrameTreeError("namespace: expected at least one namespace ('' for /tf), got none")
+    out: dict[str, str] = {}
+    for name, prefix in items:
+        problem = prefix_problem(prefix)
+        if problem is not None:
+            raise FrameTreeError(f"namespace {name!r}: {problem}")
+        out[keys.topic_name("tf", name).removesuffix("/tf")] = prefix
+    return out
 
 
 class Ros2Mirror(Mirror):
@@ -67,8 +105,10 @@ class Ros2Mirror(Mirror):
         The zenoh endpoint(s) of the robot's ``rmw_zenohd`` router (``tcp/<robot>:7447``).
     domain : int
         The ``ROS_DOMAIN_ID``.
-    namespace : str
-        Follow ``/<namespace>/tf`` and ``/<namespace>/tf_static`` (``""``: ``/tf``).
+    namespace : str, iterable of str, or mapping of str to str
+        Follow ``/<namespace>/tf`` and ``/<namespace>/tf_static`` (``""``: ``/tf``); several
+        namespaces at once; or each namespace mapped to a prefix that goes before every frame
+        name its messages bring (``{"/robot1": "robot1/"}``: ``robot1/base_link``).
     mode : {"client", "peer"}
         A zenoh client of the router (from another machine), or a peer as ROS nodes are.
     config : path, optional
@@ -96,15 +136,16 @@ class Ros2Mirror(Mirror):
     """
 
     def __init__(self, connect: str | Iterable[str] | None = DEFAULT_ROUTER, *, domain: int = 0,
-                 namespace: str = "", mode: str = "client", config: str | os.PathLike[str] | None = None,
+                 namespace: Namespaces = "", mode: str = "client", config: str | os.PathLike[str] | None = None,
                  distro: str = "jazzy",
                  history: float = 10.0, jump_back: float | None = None, node: str | None = "frametree_mirror",
                  timeout: float = 10.0) -> None:
         zenoh, ext = require()
-        topics = {name: keys.topic_name(name, namespace) for name in keys.TOPICS}
+        self.namespaces = namespace_prefixes(namespace)
         self._hash = keys.type_hash(distro)
-        self.url = keys.data_key(domain, topics["tf"], type_hash=self._hash)
-        self.domain, self.namespace, self.timeout = domain, namespace, timeout
+        first = next(iter(self.namespaces))
+        self.url = keys.data_key(domain, keys.topic_name("tf", first), type_hash=self._hash)
+        self.domain, self.namespace, self.timeout = domain, first, timeout
         self._lock = threading.Lock()
         self._changed = threading.Condition(self._lock)
         self._serial = threading.Lock()  # one message at a time (zenoh calls back from its threads)
@@ -115,23 +156,27 @@ class Ros2Mirror(Mirror):
         self._ignored: set[bytes] = set()  # publisher GIDs whose messages are not taken
         self._session = open_session(zenoh, connect, mode, config)
         try:
-            self._subscribe(ext, domain, namespace, node, topics)
+            self._subscribe(ext, domain, node)
         except BaseException:
             self._session.close()
             raise
 
-    def _subscribe(self, ext: Any, domain: int, namespace: str, node: str | None, topics: dict[str, str]) -> None:
-        """Declare the subscribers and the graph's tokens."""
-        self._graph = Graph(self._session, domain, namespace, node, self._hash)
-        tf, tf_static = (keys.data_key(domain, topics[name], type_hash=self._hash) for name in keys.TOPICS)
-        self._subscribers = [
-            self._session.declare_subscriber(tf, lambda sample: self._receive(sample, False)),
-            ext.declare_advanced_subscriber(
-                self._session, tf_static, lambda sample: self._receive(sample, True),
-                history=ext.HistoryConfig(detect_late_publishers=True, max_samples=100),
-                recovery=ext.RecoveryConfig(heartbeat=True), subscriber_detection=True)]
-        self._graph.entity("MS", topics["tf"], keys.qos_text(depth=100, transient_local=False))
-        self._graph.entity("MS", topics["tf_static"], keys.qos_text(depth=100, transient_local=True))
+    def _subscribe(self, ext: Any, domain: int, node: str | None) -> None:
+        """Declare the subscribers of each namespace and the graph's tokens (the node in the first namespace)."""
+        self._graph = Graph(self._session, domain, self.namespace, node, self._hash)
+        self._subscribers = []
+        for namespace, prefix in self.namespaces.items():
+            tf, tf_static = (keys.topic_name(name, namespace) for name in keys.TOPICS)
+            self._subscribers += [
+                self._session.declare_subscriber(keys.data_key(domain, tf, type_hash=self._hash),
+                                                 lambda sample, p=prefix: self._receive(sample, False, p)),
+                ext.declare_advanced_subscriber(
+                    self._session, keys.data_key(domain, tf_static, type_hash=self._hash),
+                    lambda sample, p=prefix: self._receive(sample, True, p),
+                    history=ext.HistoryConfig(detect_late_publishers=True, max_samples=100),
+                    recovery=ext.RecoveryConfig(heartbeat=True), subscriber_detection=True)]
+            self._graph.entity("MS", tf, keys.qos_text(depth=100, transient_local=False))
+            self._graph.entity("MS", tf_static, keys.qos_text(depth=100, transient_local=True))
 
     def wait_for(self, frame: str, stamp: float | None = None, timeout: float | None = None) -> bool:
         """Wait until the mirror holds ``frame`` (with a sample at ``stamp`` or later, if given),
@@ -139,7 +184,7 @@ class Ros2Mirror(Mirror):
         return BusMirror.wait_for(cast(BusMirror, self), frame, stamp, self.timeout if timeout is None else timeout)
 
     # ------------------------------------------------------------------ receiving
-    def _receive(self, sample: Any, static: bool) -> None:
+    def _receive(self, sample: Any, static: bool, prefix: str = "") -> None:
         where = f"{'/tf_static' if static else '/tf'} message on {sample.key_expr}"
         try:
             if sample.attachment is None:
@@ -147,6 +192,8 @@ class Ros2Mirror(Mirror):
             if unpack_attachment(sample.attachment.to_bytes()).gid in self._ignored:
                 return  # (a publisher of this process that asked not to be heard: a bridge's own)
             samples, problems = decode_tf(sample.payload.to_bytes(), where, static=static)
+            if prefix:
+                samples = [one._replace(parent=prefix + one.parent, child=prefix + one.child) for one in samples]
         except FrameTreeError as exc:
             self._reject(str(exc))
             return
