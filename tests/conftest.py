@@ -155,6 +155,10 @@ SLOW: dict[str, tuple[str, ...]] = {
     "test_service_big_reads.py": ("*",),  # 5000-frame /poses and 100 000-sample snapshots
     "test_wait.py": ("test_many_waiting_requests_add_no_service_thread",),
     "test_ros2_mirror.py": ("test_the_command_line_reads_a_domain",),
+    "test_ros2_e2e.py": (  # a service, a router and one or two node processes each, 6 to 9 s
+        "test_serve_bridges_a_service_and_a_ros_node_both_ways",
+        "test_serve_bridges_two_namespaced_robots_with_the_same_link_names",
+    ),
     "test_cli_live.py": ("test_monitor_once_shows_rate_delay_samples_and_publisher",),  # a publisher for seconds
     "test_live_reset.py": ("test_serve_jump_back_resets_a_restarted_clock_with_an_event",),
     "test_scene_fast.py": ("test_fast_and_careful_paths_agree_on_odd_characters",),

@@ -2,8 +2,9 @@
 it, with eclipse-zenoh and rosbags only (no frametree code), as a zenoh peer connected to a router,
 as rmw_zenoh's session configuration has it.
 
-    python tests/ros2_node.py talk ENDPOINT DOMAIN MESSAGES_JSON
-        Publishes the messages whose topic is "tf_static" (advanced publisher: cache of 1, publisher
+    python tests/ros2_node.py talk ENDPOINT DOMAIN MESSAGES_JSON [NAMESPACE]
+        In NAMESPACE ("robot1": on /robot1/tf and /robot1/tf_static; none: /tf and /tf_static),
+        publishes the messages whose topic is "tf_static" (advanced publisher: cache of 1, publisher
         detection, sample-miss detection with a 0.5 s sporadic heartbeat), prints "static", waits for
         a line "go" on stdin, publishes the "tf" ones, prints "done", and exits at end of input.
     python tests/ros2_node.py listen ENDPOINT DOMAIN
@@ -57,21 +58,22 @@ def message(transforms):
         for sec, ns, p, c, xyz, q in transforms])
 
 
-def talk(endpoint, domain, messages):
+def talk(endpoint, domain, messages, namespace=""):
     s = session(endpoint)
     zid = str(s.info.zid())
     lv = s.liveliness()
-    tokens = [lv.declare_token(f"@ros2_lv/{domain}/{zid}/0/0/NN/%/%/talker")]
+    ns, within = (f"%{namespace}", f"{namespace}/") if namespace else ("%", "")
+    tokens = [lv.declare_token(f"@ros2_lv/{domain}/{zid}/0/0/NN/%/{ns}/talker")]
     gids = {}
     for n, (topic, qos) in enumerate((("tf", "::,100:,:,:,,"), ("tf_static", ":1:,1:,:,:,,")), start=1):
-        token = (f"@ros2_lv/{domain}/{zid}/0/{n}/MP/%/%/talker/%{topic}/{TYPE}/{HASH}/{qos}")
+        token = f"@ros2_lv/{domain}/{zid}/0/{n}/MP/%/{ns}/talker/%{within.replace('/', '%')}{topic}/{TYPE}/{HASH}/{qos}"
         tokens.append(lv.declare_token(token))
         gids[topic] = bytes(range(16 * (n - 1), 16 * n))
     static = ext.declare_advanced_publisher(
-        s, key(domain, "tf_static"), cache=ext.CacheConfig(max_samples=1),
+        s, key(domain, within + "tf_static"), cache=ext.CacheConfig(max_samples=1),
         sample_miss_detection=ext.MissDetectionConfig(sporadic_heartbeat=0.5), publisher_detection=True,
         reliability=zenoh.Reliability.RELIABLE)
-    dynamic = s.declare_publisher(key(domain, "tf"), reliability=zenoh.Reliability.RELIABLE)
+    dynamic = s.declare_publisher(key(domain, within + "tf"), reliability=zenoh.Reliability.RELIABLE)
     seq = {"tf": 0, "tf_static": 0}
 
     def put(publisher, topic, transforms):
@@ -125,6 +127,6 @@ def listen(endpoint, domain):
 
 if __name__ == "__main__":
     if sys.argv[1] == "talk":
-        talk(sys.argv[2], int(sys.argv[3]), json.loads(sys.argv[4]))
+        talk(sys.argv[2], int(sys.argv[3]), json.loads(sys.argv[4]), *sys.argv[5:6])
     else:
         listen(sys.argv[2], int(sys.argv[3]))

@@ -254,8 +254,8 @@ def test_serve_bridges_a_service_and_a_ros_node_both_ways(router, tmp_path):
 
     try:
         with ft.Client(service.url) as client, ft.Ros2Mirror(router) as ros:
-            # the scene's static frames reach ROS, in metres
-            assert ros.wait_for("odom", timeout=WAIT)
+            # the scene's static frames reach ROS, in metres (the robot's mast makes odom a stand-in root first)
+            wait_until(lambda: "odom" in ros.tree() and ros.tree().parent("odom") == "map", WAIT, interval=0.1)
             assert np.allclose(ros.pose("odom", relative_to="map").as_matrix(), map_odom, atol=1e-12)
             # a robot static below a file frame is a static live frame at once, at every time
             mast = in_cm(map_odom @ homogeneous(rz(MAST[1]), np.array(MAST[0])))
@@ -309,3 +309,54 @@ def test_a_node_that_starts_after_the_mirror_gets_its_statics_through(router):
                                homogeneous(rx(BASE_LASER[1]), np.array(BASE_LASER[0])), atol=1e-12)
         finally:
             node.stop()
+
+
+TWO_ROBOTS = """frametree: 1
+units: {angle: deg, length: m}
+frames:
+  world: {}
+  robot1/map: {parent: world, translation: [10, 0, 0]}
+  robot2/map: {parent: world, translation: [0, 10, 0], rotation: {axis: [0, 0, 1], angle: 180}}
+"""
+
+
+def test_serve_bridges_two_namespaced_robots_with_the_same_link_names(router, tmp_path):
+    scene = tmp_path / "fleet.yaml"
+    scene.write_text(TWO_ROBOTS)
+    robots = {"robot1": (0.5, 0.1), "robot2": (-1.5, -0.7)}  # each: x of base_link, yaw of map -> odom
+
+    def messages(x: float, yaw: float) -> list[dict]:
+        return [{"topic": "tf_static", "transforms": [[0, 0, "map", "odom", [0, 0, 0], quaternion_z(yaw)],
+                                                      _static("base_link", "laser", BASE_LASER)]},
+                {"topic": "tf", "transforms": [[7, 0, "odom", "base_link", [x, 0, 0], [0, 0, 0, 1]]]}]
+
+    service = ServiceProcess(scene, extra=["--ros2-connect", router, "--ros2-namespace", "/robot1=robot1/",
+                                           "--ros2-namespace", "/robot2=robot2/"]).start()
+    nodes = [Node("talk", router, "0", json.dumps(messages(*robots[name])), name) for name in robots]
+    try:
+        for node in nodes:
+            node.expect("static")
+            node.send("go")
+            node.expect("done")
+        with ft.Client(service.url) as client:
+            maps = {"robot1": homogeneous(np.eye(3), np.array([10.0, 0, 0])),
+                    "robot2": homogeneous(rz(math.pi), np.array([0, 10.0, 0]))}
+            laser = homogeneous(rx(BASE_LASER[1]), np.array(BASE_LASER[0]))
+            for name, (x, yaw) in robots.items():
+                want = maps[name] @ homogeneous(rz(yaw), np.zeros(3)) @ homogeneous(np.eye(3), np.array([x, 0, 0])) \
+                    @ laser
+
+                def posed() -> bool:
+                    try:
+                        return bool(np.allclose(client.pose(f"{name}/laser", "world", at=7.0).as_matrix(), want,
+                                                atol=1e-9))
+                    except ft.FrameTreeError:
+                        return False
+                wait_until(posed, WAIT, interval=0.1)
+            frames = client.frames()
+            assert frames["robot1/laser"] == "robot1/base_link" and frames["robot2/odom"] == "robot2/map"
+            assert "laser" not in frames and "odom" not in frames
+    finally:
+        for node in nodes:
+            node.stop()
+        service.stop()

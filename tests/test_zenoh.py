@@ -16,7 +16,7 @@ from collections.abc import Callable, Iterator
 
 import numpy as np
 import pytest
-from oracles import homogeneous, rx, rz
+from oracles import homogeneous, rx, ry, rz
 from service_helpers import SEED_SCENE, ServiceProcess, free_port, wait_until
 
 import frametree as ft
@@ -384,6 +384,27 @@ def test_serve_zenoh_bridges_both_ways(served, buses) -> None:
         bus.close()
     service.stop()
     assert "Application shutdown complete" in service.log()  # the bridge stopped cleanly
+
+
+def test_serve_zenoh_publishes_static_live_frames_as_static_frames(served) -> None:
+    service, here = served
+    bus = ft.Bus(listen=[endpoint()], connect=[here])
+    try:
+        wait_until(lambda: list(bus.session.info.peers_zid()), WAIT)
+        mirror = bus.mirror()
+        with ft.Client(service.url) as client:
+            mast = ft.Transform.from_axis_angle([0, 0, 1], 30, degrees=True, translation=[0, 0, 150])
+            client.add_samples(client.sample_list("mast", mast, [4.0]),
+                               declare=[{"frame": "mast", "parent": "container", "static": True}])
+            wait_until(lambda: "mast" in mirror, WAIT)
+            want = homogeneous(ry(math.radians(30)), np.zeros(3)) @ homogeneous(rz(math.radians(30)),
+                                                                              np.array([0, 0, 150.0]))
+            np.testing.assert_allclose(mirror.pose("mast", relative_to="scene").as_matrix(), want, atol=1e-9)
+            assert not mirror.tree().is_dynamic("mast")
+            client.remove_frame("mast")
+            wait_until(lambda: "mast" not in mirror, WAIT)
+    finally:
+        bus.close()
 
 
 # --------------------------------------------------------------------------- keyframed frames

@@ -5,7 +5,8 @@
   ``frametree/<scene>/samples/<frame>``, the stacked payload), and the scene file's
   frames as ``frametree/<scene>/static/<frame>``, or ``.../keyframes/<frame>`` with all
   their keyframes for keyframed ones (at start, then whenever one is created, replaced
-  or deleted; all again after a ``bulk``, a ``resync`` or a reload of the file). A joint
+  or deleted; all again after a ``bulk``, a ``resync`` or a reload of the file); a
+  static live frame (a robot's ``/tf_static`` through ``serve --ros2``) as a static frame. A joint
   frame goes out as a joint (``Bus.publish_joint``: its joint as ``GET /snapshot`` has it,
   a moving joint with its stamped positions), so followers swing it the way it went.
 * **Bus to service.** Samples other processes publish enter the service as a batch of
@@ -101,7 +102,7 @@ class Bridge:
                 elif kind == "cleared":
                     for name in [] if echo else event["frames"]:
                         self.bus.clear_samples(name)
-                elif kind == "deleted" and event.get("live"):
+                elif kind == "deleted" and event.get("live") and event["frame"] not in self._published:
                     if not echo:
                         self.bus.remove_live(event["frame"])
                 elif kind in ("created", "replaced", "deleted"):
@@ -122,12 +123,13 @@ class Bridge:
                 self.bus.put_samples(name, payload)
 
     def _publish_file(self, names: list[str] | None = None) -> None:
-        """Publish the file frames ``names`` (all by default), static or keyframed; remove those gone.
-        A frame that changed kind is published as its new kind before its old key is deleted."""
+        """Publish the file frames ``names`` (all by default), static or keyframed, and the static
+        live frames (as static frames); remove those gone. A frame that changed kind is published
+        as its new kind before its old key is deleted."""
         tree = self.ctx.live().tree
         for name in names if names is not None else list(dict.fromkeys([*tree, *self._published])):
             was = self._published.pop(name, None)
-            if name in tree and name not in self.live.frames:
+            if name in tree and (name not in self.live.frames or self.live.is_static(name)):
                 parent = tree.parent(name)
                 joint = joint_data(tree, name)
                 if joint is not None:
