@@ -147,6 +147,7 @@ SLOW: dict[str, tuple[str, ...]] = {
         "test_serve_zenoh_publishes_the_file_keyframes",
         "test_a_big_message_of_samples_reaches_the_followers",  # 300 000 samples a message
         "test_serve_zenoh_takes_a_big_message_and_logs_one_beyond_post_samples_limits",
+        "test_serve_zenoh_publishes_static_live_frames_as_static_frames",
     ),
     # measured in the quick run at 10:50 on 2026-12-22 (it took 3:28, over its 3 minutes):
     "test_typing.py": ("*",),  # mypy --strict, 7 s

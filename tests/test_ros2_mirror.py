@@ -198,7 +198,8 @@ def test_several_namespaces_into_one_tree_each_with_its_prefix(router):
 
             def heard() -> bool:
                 for name, (xyz, yaw, laser) in poses.items():
-                    robots[name].put("tf", [(1.0, "odom", "base_link", xyz, (0, 0, math.sin(yaw / 2), math.cos(yaw / 2)))])
+                    turn = (0, 0, math.sin(yaw / 2), math.cos(yaw / 2))
+                    robots[name].put("tf", [(1.0, "odom", "base_link", xyz, turn)])
                     robots[name].put("tf_static", [(0.0, "base_link", "laser", laser, I)])
                 plain.put("tf", [(1.0, "map", "beacon", (5, 5, 0), I)])
                 return all(f in mirror for f in ("robot1/laser", "robot2/laser", "beacon"))
@@ -291,7 +292,8 @@ def test_the_command_line_reads_a_domain(router):
                         "--connect", router, "--format", "json", "--timeout", "20")
             assert done.returncode == 0, done.stderr
             report = json.loads(done.stdout)
-            assert report["path"] == ["robot1/base_link", "robot1/laser"] and report["relative_to"] == "robot1/base_link"
+            assert report["path"] == ["robot1/base_link", "robot1/laser"]
+            assert report["relative_to"] == "robot1/base_link"
             assert np.allclose(report["matrix"], homogeneous(np.eye(3), np.array([0, 0.5, 0])), atol=1e-12)
         done = _cli("ros2-where", "laser", "--in", "odom", "--connect", router, "--timeout", "20")
         assert done.returncode == 0, done.stderr

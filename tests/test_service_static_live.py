@@ -58,7 +58,8 @@ def test_a_static_live_frame_holds_its_last_pose_in_memory_and_mirrors_follow(se
                                                                                        "container", True)
 
         # a new pose replaces it (a moving live frame below it, declared in the same batch, too)
-        client.add_samples([_pose("laser", 1.0, [0, 5, 0], _quat("z", 0.5)), _pose("beam", 1.0, [1, 0, 0], [1, 0, 0, 0])],
+        client.add_samples([_pose("laser", 1.0, [0, 5, 0], _quat("z", 0.5)),
+                            _pose("beam", 1.0, [1, 0, 0], [1, 0, 0, 0])],
                            declare=[{"frame": "beam", "parent": "laser"}])
         kinds = [next(iter(events)).kind for _ in range(2)]
         assert kinds == ["replaced", "samples"]

@@ -21,7 +21,8 @@ status  error                  raised for
 409     has_children           deleting a frame that has children
 409     no_path                two frames under different roots
 409     duplicate_frame        a name that exists already
-409     not_live               clearing the samples of a file frame
+409     not_live               clearing the samples of a file frame or a static
+                               live frame
 409     included_frame         a frame an include: brings (``owner``: the file to edit;
                                its joints' positions may be set, PUT /joints)
 409     extrapolation          a time a moving frame has no data for

@@ -280,9 +280,9 @@ class LiveFrames:
         count = sum(len(rows) for rows in groups.values())
         newest = max((float(stamps[rows].max()) for rows in groups.values()), default=None)
         events += [_cleared(jumped, "jump_back", "api")] if jumped else []
+        declared = [{"frame": n, "parent": p, "interpolation": i} for n, (p, i) in moving_new.items()]
         return events + [{"kind": "samples", "frame": None, "parent": None, "source": "api",
-                          "stamp": newest, "count": count,
-                          "declared": [{"frame": n, "parent": p, "interpolation": i} for n, (p, i) in moving_new.items()],
+                          "stamp": newest, "count": count, "declared": declared,
                           RAW_FRAMES: SampleFrames({n: batch.frames[n] for n in groups})}]
 
     def _check_window(self, tree: ft.FrameTree, name: str, batch: Batch, rows: np.ndarray, fresh: bool) -> None:

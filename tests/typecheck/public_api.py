@@ -146,6 +146,10 @@ def ros2(tree: FrameTree) -> tuple[int, Transform, bool]:
         publisher.publish("base", Transform.identity(), parent="odom", stamp=2.0)
         with Ros2Mirror("tcp/127.0.0.1:7447", namespace="/robot1", history=10.0, jump_back=1.0) as mirror:
             seen: bool = mirror.wait_for("base", timeout=5)
+        with Ros2Mirror("tcp/127.0.0.1:7447", namespace={"/robot1": "robot1/", "": ""}) as fleet:
+            prefixes: dict[str, str] = fleet.namespaces
+            seen = seen and fleet.wait_for("robot1/base", timeout=5) and bool(prefixes)
+        with Ros2Mirror(namespace=["", "/robot2"]):
             return count, mirror.pose("base", relative_to="odom"), seen
 
 
