@@ -293,6 +293,13 @@ def test_serve_bridges_a_service_and_a_ros_node_both_ways(router, tmp_path):
             wait_until(lambda: posed("laser", "base_link", in_cm(laser)), WAIT, interval=0.1)
             assert posed("laser", "map", in_cm(map_odom @ base_at(10) @ laser), at=101.0)
             assert posed("mast", "map", mast)  # the other static stays
+            # a robot frame deleted in the service comes back with the robot's next message of it
+            client.remove_frame("mast")
+            assert "mast" not in client.frames()
+            node.stop()
+            node = Node("talk", router, "0", json.dumps([statics]))
+            node.expect("static")
+            wait_until(lambda: posed("mast", "map", mast), WAIT, interval=0.1)
     finally:
         node.stop()
         service.stop()

@@ -10,7 +10,8 @@ through the service's public HTTP API (``Client``, its ``Mirror``) and the ROS 2
   service already (a scene file's frame or a frame the robot sent before); translations are
   converted from metres to the scene's length unit. A frame of the scene file is left alone
   (the file holds it); one whose parent the service does not know yet waits (its newest
-  transform), and goes in once the parent is there.
+  transform), and goes in once the parent is there. A robot's frame deleted in the service
+  comes back with the robot's next message of it.
 * **Service to ROS.** The scene's static frames go out on ``/tf_static`` (again whenever the
   service's tree changes), and the samples of its moving frames (live frames posted to it,
   keyframes of the file) on ``/tf``, each sample once.
@@ -101,6 +102,8 @@ class Ros2Bridge:
             child = sample.child
             if child in tree and child not in self._from_ros:
                 continue  # a frame of the scene file: the file holds it
+            if child not in tree:  # (deleted in the service, or not in its mirror yet: declared again, harmless)
+                self._from_ros.pop(child, None)
             if child not in self._from_ros and child not in declare:
                 if sample.parent not in tree and sample.parent not in frames:
                     if child not in self._parked:
