@@ -317,8 +317,9 @@ class Client:
 
         ``samples`` are dicts ``{"frame", "stamp", <pose form>}`` or stacks ``{"frame",
         "stamps", "dual_quaternions"}`` (see ``sample_list``; lists or arrays);
-        ``declare`` dicts ``{"frame", "parent", "interpolation"}``. Samples live in the
-        service's memory only, within its history window. Returns ``{"accepted", "seq"}``:
+        ``declare`` dicts ``{"frame", "parent", "interpolation"}`` (or ``{"frame", "parent",
+        "static": True}``: a static live frame, whose pose is its last sample sent, at every
+        time). Samples live in the service's memory only, within its history window. Returns ``{"accepted", "seq"}``:
         ``accepted`` counts the samples taken, every one sent (0 for empty stacks of live
         frames, which change nothing); a sample the window would drop at once (older
         than the window before its frame's newest sample, held or sent with it) is
