@@ -349,20 +349,36 @@ def test_serve_bridges_two_namespaced_robots_with_the_same_link_names(router, tm
             maps = {"robot1": homogeneous(np.eye(3), np.array([10.0, 0, 0])),
                     "robot2": homogeneous(rz(math.pi), np.array([0, 10.0, 0]))}
             laser = homogeneous(rx(BASE_LASER[1]), np.array(BASE_LASER[0]))
+
+            def posed(frame: str, want: np.ndarray, at: float) -> bool:
+                try:
+                    return bool(np.allclose(client.pose(frame, "world", at=at).as_matrix(), want, atol=1e-9))
+                except ft.FrameTreeError:
+                    return False
+
             for name, (x, yaw) in robots.items():
                 want = maps[name] @ homogeneous(rz(yaw), np.zeros(3)) @ homogeneous(np.eye(3), np.array([x, 0, 0])) \
                     @ laser
-
-                def posed() -> bool:
-                    try:
-                        return bool(np.allclose(client.pose(f"{name}/laser", "world", at=7.0).as_matrix(), want,
-                                                atol=1e-9))
-                    except ft.FrameTreeError:
-                        return False
-                wait_until(posed, WAIT, interval=0.1)
+                wait_until(lambda: posed(f"{name}/laser", want, 7.0), WAIT, interval=0.1)
             frames = client.frames()
             assert frames["robot1/laser"] == "robot1/base_link" and frames["robot2/odom"] == "robot2/map"
             assert "laser" not in frames and "odom" not in frames
+
+            # robot1 restarts docked: its base_link now hangs below a new static dock, and its laser
+            # (a static below base_link, not sent again) comes along
+            nodes[0].stop()
+            dock = ((3.0, 1.0, 0.0), 0.8)
+            nodes[0] = Node("talk", router, "0", json.dumps([
+                {"topic": "tf_static", "transforms": [_static("map", "dock", dock, quaternion_z)]},
+                {"topic": "tf", "transforms": [[8, 0, "dock", "base_link", [0.25, 0, 0], [0, 0, 0, 1]]]}]), "robot1")
+            nodes[0].expect("static")
+            nodes[0].send("go")
+            nodes[0].expect("done")
+            want = maps["robot1"] @ homogeneous(rz(dock[1]), np.array(dock[0])) \
+                @ homogeneous(np.eye(3), np.array([0.25, 0, 0])) @ laser
+            wait_until(lambda: posed("robot1/laser", want, 8.0), WAIT, interval=0.1)
+            frames = client.frames()
+            assert frames["robot1/base_link"] == "robot1/dock" and frames["robot1/laser"] == "robot1/base_link"
     finally:
         for node in nodes:
             node.stop()

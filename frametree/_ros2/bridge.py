@@ -11,7 +11,8 @@ through the service's public HTTP API (``Client``, its ``Mirror``) and the ROS 2
   converted from metres to the scene's length unit. A frame of the scene file is left alone
   (the file holds it); one whose parent the service does not know yet waits (its newest
   transform), and goes in once the parent is there. A robot's frame deleted in the service
-  comes back with the robot's next message of it.
+  comes back with the robot's next message of it. One whose parent changes (tf2 allows it)
+  is deleted and declared again below its new parent, the robot's frames below it with it.
 * **Service to ROS.** The scene's static frames go out on ``/tf_static`` (again whenever the
   service's tree changes), and the samples of its moving frames (live frames posted to it,
   keyframes of the file) on ``/tf``, each sample once.
@@ -68,7 +69,7 @@ class Ros2Bridge:
         self._ros._ignored = set(self._publisher._gids.values())
         self._pending: list[TfSample] = []
         self._lock = threading.Lock()
-        self._from_ros: dict[str, bool] = {}  # live frames the bridge declared for the robot's: -> static
+        self._from_ros: dict[str, tuple[str, bool]] = {}  # the robot's frames declared: -> (parent, static)
         self._sent: dict[str, float] = {}  # moving frame -> newest stamp sent on /tf
         self._statics_held: list[tuple[str, str, bytes]] = []
         self._parked: dict[str, TfSample] = {}  # frames whose parent is not in the service yet: their newest
@@ -98,14 +99,17 @@ class Ros2Bridge:
         factor = 1.0 / metres_per_unit(tree, "ROS")
         declare: dict[str, dict[str, Any]] = {}
         frames: dict[str, dict[float, np.ndarray]] = {}
+        gone: set[str] = set()  # the robot's frames deleted in the service this round, to be declared again
         for sample in pending:
             child = sample.child
-            if child in tree and child not in self._from_ros:
+            if child in tree and child not in self._from_ros and child not in gone:
                 continue  # a frame of the scene file: the file holds it
             if child not in tree:  # (deleted in the service, or not in its mirror yet: declared again, harmless)
                 self._from_ros.pop(child, None)
+            elif child in self._from_ros and self._from_ros[child][0] != sample.parent:
+                self._move(tree, child, gone)
             if child not in self._from_ros and child not in declare:
-                if sample.parent not in tree and sample.parent not in frames:
+                if (sample.parent not in tree or sample.parent in gone) and sample.parent not in frames:
                     if child not in self._parked:
                         log.debug("ros2 bridge: %r waits for its parent %r in the service", child, sample.parent)
                     self._parked[child] = sample  # (its newest, offered again next round)
@@ -113,7 +117,7 @@ class Ros2Bridge:
                 declare[child] = {"frame": child, "parent": sample.parent,
                                   **({"static": True} if sample.static else {"interpolation": "linear"})}
             held = frames.setdefault(child, {})
-            if self._from_ros.get(child, "static" in declare.get(child, {})):
+            if self._from_ros[child][1] if child in self._from_ros else "static" in declare[child]:
                 held.clear()  # a static live frame: the newest message's transform is its pose
             held[seconds(sample.stamp_ns)] = scaled(sample.transform.dual_quaternion, factor)
         for child, by_stamp in frames.items():  # one batch a frame: a refused one holds up no other
@@ -126,7 +130,28 @@ class Ros2Bridge:
                 log.warning("ros2 bridge: frame %r: %s", child, exc)
                 continue
             if child in declare:
-                self._from_ros[child] = "static" in declare[child]
+                self._from_ros[child] = (declare[child]["parent"], "static" in declare[child])
+
+    def _move(self, tree: FrameTree, child: str, gone: set[str]) -> None:
+        """The robot's frame ``child`` has a new parent: delete it in the service, with the live
+        frames below it, to be declared again (``child`` below its new parent at once, the robot's
+        moving frames below it with their next message, its static ones from this bridge's tree of
+        the robot's frames now)."""
+        below = [child]
+        for name in below:  # (grows as it goes: every descendant)
+            below += tree.children(name)
+        log.info("ros2 bridge: frame %r moves below %r: declared again there", child, self._ros.tree().parent(child))
+        try:
+            self._client.remove_frame(child, children="delete")
+        except FrameTreeError as exc:  # (gone already)
+            log.debug("ros2 bridge: frame %r: %s", child, exc)
+        ros = self._ros.tree()
+        for name in below:
+            known = self._from_ros.pop(name, None)
+            gone.add(name)
+            parent = ros.parent(name) if name in ros else None
+            if name != child and known is not None and known[1] and parent is not None:
+                self._queue(TfSample(0, parent, name, ros.transform(name), True))
 
     def _to_ros(self, tree: FrameTree) -> None:
         statics = self._publisher.static_samples(tree, skip=self._from_ros)
