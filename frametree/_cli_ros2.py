@@ -127,7 +127,7 @@ def serve_bridge(args: argparse.Namespace, token: str | None) -> Any:
 
     require()
     domain, namespace = args.ros2_domain or 0, namespace_prefixes(_namespaces(args.ros2_namespace))
-    keys.data_key(domain, "/tf")  # (checks both now)
+    keys.data_key(domain, "/tf")  # (checks the domain now, as namespace_prefixes the namespaces)
     host = "127.0.0.1" if args.host in ("0.0.0.0", "::", "") else args.host
     return bridge_when_ready(f"http://{host}:{args.port}", token, connect=args.ros2_connect or "tcp/localhost:7447",
                              domain=domain, namespace=namespace, distro=args.ros2_distro or "jazzy")
