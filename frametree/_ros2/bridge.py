@@ -1,14 +1,18 @@
 """``Ros2Bridge``: a frametree service and a ROS 2 domain, both ways (``frametree serve --ros2``),
 through the service's public HTTP API (``Client``, its ``Mirror``) and the ROS 2 mirror and publisher.
 
-* **ROS to service.** Every transform the robot sends on ``/tf`` becomes a sample of a live
-  frame of the service (declared on first sight below its parent, which must be a frame of the
-  service already: a scene file's frame or a frame the robot sent before), its translation
+* **ROS to service.** Every frame the robot sends becomes a live frame of the service, of the
+  kind its first message makes it (tf2's rule, as ``Ros2Mirror``'s): one first heard on
+  ``/tf`` a moving live frame, each transform a sample; one first heard on ``/tf_static`` a
+  static live frame (one pose at every time, no window, the newest message's replacing it:
+  a robot restarted with a new calibration, say), held in memory, never written to the scene
+  file. A frame is declared on first sight below its parent, which must be a frame of the
+  service already (a scene file's frame or a frame the robot sent before); translations are
   converted from metres to the scene's length unit. A frame of the scene file is left alone
   (the file holds it); one whose parent the service does not know yet waits (its newest
-  sample), and goes in once the parent is there. ``/tf_static`` stays out, as the zenoh bus's
-  static frames do: a live frame holds samples within a window, not one pose at every time,
-  and static frames belong to the scene file.
+  transform), and goes in once the parent is there. A robot's frame deleted in the service
+  comes back with the robot's next message of it. One whose parent changes (tf2 allows it)
+  is deleted and declared again below its new parent, the robot's frames below it with it.
 * **Service to ROS.** The scene's static frames go out on ``/tf_static`` (again whenever the
   service's tree changes), and the samples of its moving frames (live frames posted to it,
   keyframes of the file) on ``/tf``, each sample once.
@@ -30,7 +34,7 @@ from .._formats._edges import metres_per_unit, scaled
 from .._formats._ros import TfSample, seconds
 from .._graph import FrameTree
 from .._transform import Transform
-from .mirror import Ros2Mirror
+from .mirror import Ros2Mirror, namespace_prefixes
 from .publisher import Ros2Publisher
 
 __all__ = ["Ros2Bridge", "bridge_when_ready"]
@@ -39,13 +43,13 @@ log = logging.getLogger("frametree.ros2")
 
 
 class _Forwarding(Ros2Mirror):
-    """A ``Ros2Mirror`` that also hands each ``/tf`` transform it takes to ``sink``."""
+    """A ``Ros2Mirror`` that also hands each transform it takes to ``sink``."""
 
     sink: Any = None
 
     def _take(self, sample: TfSample) -> None:
         super()._take(sample)
-        if self.sink is not None and not sample.static:
+        if self.sink is not None:
             self.sink(sample)
 
 
@@ -53,17 +57,19 @@ class Ros2Bridge:
     """Bridge the frametree service at ``url`` and a ROS 2 domain both ways, every ``period``
     seconds, in a thread; ``close()`` stops it. ``ros2`` holds ``Ros2Mirror``'s and
     ``Ros2Publisher``'s connection arguments (``connect``, ``domain``, ``namespace``, ``mode``,
-    ``config``)."""
+    ``config``, ``distro``): the robot's frames come from every namespace ``namespace`` names
+    (with its prefix), the service's go out on the first."""
 
     def __init__(self, url: str, *, token: str | None = None, period: float = 0.1, **ros2: Any) -> None:
         self._client = Client(url, token)
         self._service = self._client.mirror()
-        self._publisher = Ros2Publisher(**ros2, node="frametree_bridge")
+        first = next(iter(namespace_prefixes(ros2.get("namespace", ""))))
+        self._publisher = Ros2Publisher(**{**ros2, "namespace": first}, node="frametree_bridge")
         self._ros = _Forwarding(**ros2, node=None)
         self._ros._ignored = set(self._publisher._gids.values())
         self._pending: list[TfSample] = []
         self._lock = threading.Lock()
-        self._from_ros: set[str] = set()  # live frames the bridge declared for the robot's frames
+        self._from_ros: dict[str, tuple[str, bool]] = {}  # the robot's frames declared: -> (parent, static)
         self._sent: dict[str, float] = {}  # moving frame -> newest stamp sent on /tf
         self._statics_held: list[tuple[str, str, bytes]] = []
         self._parked: dict[str, TfSample] = {}  # frames whose parent is not in the service yet: their newest
@@ -91,20 +97,29 @@ class Ros2Bridge:
             pending, self._pending = [*self._parked.values(), *self._pending], []
         self._parked = {}
         factor = 1.0 / metres_per_unit(tree, "ROS")
-        declare: dict[str, dict[str, str]] = {}
+        declare: dict[str, dict[str, Any]] = {}
         frames: dict[str, dict[float, np.ndarray]] = {}
+        gone: set[str] = set()  # the robot's frames deleted in the service this round, to be declared again
         for sample in pending:
             child = sample.child
-            if child in tree and child not in self._from_ros:
+            if child in tree and child not in self._from_ros and child not in gone:
                 continue  # a frame of the scene file: the file holds it
+            if child not in tree:  # (deleted in the service, or not in its mirror yet: declared again, harmless)
+                self._from_ros.pop(child, None)
+            elif child in self._from_ros and self._from_ros[child][0] != sample.parent:
+                self._move(tree, child, gone)
             if child not in self._from_ros and child not in declare:
-                if sample.parent not in tree and sample.parent not in frames:
+                if (sample.parent not in tree or sample.parent in gone) and sample.parent not in frames:
                     if child not in self._parked:
                         log.debug("ros2 bridge: %r waits for its parent %r in the service", child, sample.parent)
                     self._parked[child] = sample  # (its newest, offered again next round)
                     continue
-                declare[child] = {"frame": child, "parent": sample.parent, "interpolation": "linear"}
-            frames.setdefault(child, {})[seconds(sample.stamp_ns)] = scaled(sample.transform.dual_quaternion, factor)
+                declare[child] = {"frame": child, "parent": sample.parent,
+                                  **({"static": True} if sample.static else {"interpolation": "linear"})}
+            held = frames.setdefault(child, {})
+            if self._from_ros[child][1] if child in self._from_ros else "static" in declare[child]:
+                held.clear()  # a static live frame: the newest message's transform is its pose
+            held[seconds(sample.stamp_ns)] = scaled(sample.transform.dual_quaternion, factor)
         for child, by_stamp in frames.items():  # one batch a frame: a refused one holds up no other
             stamps = sorted(by_stamp)
             stack = Transform.from_dual_quaternion(np.array([by_stamp[t] for t in stamps]))
@@ -115,7 +130,28 @@ class Ros2Bridge:
                 log.warning("ros2 bridge: frame %r: %s", child, exc)
                 continue
             if child in declare:
-                self._from_ros.add(child)
+                self._from_ros[child] = (declare[child]["parent"], "static" in declare[child])
+
+    def _move(self, tree: FrameTree, child: str, gone: set[str]) -> None:
+        """The robot's frame ``child`` has a new parent: delete it in the service, with the live
+        frames below it, to be declared again (``child`` below its new parent at once, the robot's
+        moving frames below it with their next message, its static ones from this bridge's tree of
+        the robot's frames now)."""
+        below = [child]
+        for name in below:  # (grows as it goes: every descendant)
+            below += tree.children(name)
+        log.info("ros2 bridge: frame %r moves below %r: declared again there", child, self._ros.tree().parent(child))
+        try:
+            self._client.remove_frame(child, children="delete")
+        except FrameTreeError as exc:  # (gone already)
+            log.debug("ros2 bridge: frame %r: %s", child, exc)
+        ros = self._ros.tree()
+        for name in below:
+            known = self._from_ros.pop(name, None)
+            gone.add(name)
+            parent = ros.parent(name) if name in ros else None
+            if name != child and known is not None and known[1] and parent is not None:
+                self._queue(TfSample(0, parent, name, ros.transform(name), True))
 
     def _to_ros(self, tree: FrameTree) -> None:
         statics = self._publisher.static_samples(tree, skip=self._from_ros)
