@@ -16,6 +16,7 @@ iterator. Nothing blocks the event loop: a mirror is made and closed in a worker
 from __future__ import annotations
 
 import asyncio
+import ssl
 from collections.abc import AsyncIterator, Iterable, Mapping, Sequence
 from typing import Any, TypeVar
 
@@ -37,15 +38,18 @@ class AsyncClient:
 
     Parameters
     ----------
-    url, token, timeout
+    url, token, timeout, verify, cert
         As for ``Client``.
     """
 
-    def __init__(self, url: str, token: str | None = None, *, timeout: float = 30.0) -> None:
+    def __init__(self, url: str, token: str | None = None, *, timeout: float = 30.0,
+                 verify: _r.Verify = True, cert: _r.ClientCert | None = None) -> None:
         self.url = url.rstrip("/")
         self._headers = {"Authorization": f"Bearer {token}"} if token else {}
         self._timeout = timeout
-        self._http = httpx.AsyncClient(base_url=self.url, headers=self._headers, timeout=timeout)
+        self._verify = _r.tls_context(self.url, verify, cert)
+        self._http = httpx.AsyncClient(base_url=self.url, headers=self._headers, timeout=timeout,
+                                       verify=self._verify)
 
     async def aclose(self) -> None:
         """Close the connection pool."""
@@ -153,13 +157,13 @@ class AsyncClient:
         reading the snapshot does not block the loop). Its queries are in memory; await its
         ``wait_for_transform_async`` and ``changes``; ``await mirror.aclose()`` when done."""
         from ._mirror import Mirror
-        return await asyncio.to_thread(Mirror, self.url, self._headers, timeout=timeout)
+        return await asyncio.to_thread(Mirror, self.url, self._headers, timeout=timeout, verify=self._verify)
 
     def events(self, *, timeout: float | None = None, last_event_id: str | None = None,
                packed: bool = False) -> AsyncEventStream:
         """``Client.events`` as an async iterator (``async with client.events() as s: async for e in s``);
         subscribed on entering (or on the first ``__anext__``)."""
-        return AsyncEventStream(self.url, self._headers, timeout, last_event_id, packed)
+        return AsyncEventStream(self.url, self._headers, timeout, last_event_id, packed, verify=self._verify)
 
 
 class AsyncEventStream:
@@ -167,10 +171,12 @@ class AsyncEventStream:
     (or use ``async with``). A cancelled reader's stream is closed with it."""
 
     def __init__(self, url: str, headers: Mapping[str, str], timeout: float | None,
-                 last_event_id: str | None = None, packed: bool = False) -> None:
+                 last_event_id: str | None = None, packed: bool = False, *,
+                 verify: ssl.SSLContext | bool = True) -> None:
         self.url = url
         sent, self._params = _r.events_request(headers, last_event_id, packed)
-        self._http = httpx.AsyncClient(base_url=url, headers=sent, timeout=httpx.Timeout(10.0, read=timeout))
+        self._http = httpx.AsyncClient(base_url=url, headers=sent, timeout=httpx.Timeout(10.0, read=timeout),
+                                       verify=verify)
         self._response: httpx.Response | None = None
         self._lines: AsyncIterator[str] | None = None
         self._sse = _r.SSE(Event._from_json)

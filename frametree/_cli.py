@@ -49,7 +49,8 @@ Exit codes:
   0    success
   1    check found problems in a scene file
   2    usage: a flag unknown, missing or malformed, no scene file named, an output
-       file that exists without --force
+       file that exists without --force, a bad token file or certificate, serve
+       with a token beyond loopback without TLS
   3    a scene file (or an imported file) is missing, unreadable or invalid
   4    a frame or joint problem: unknown frame or joint, no path between frames,
        a cycle, children in the way, no data at the time asked for, a position

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from typing import Any
@@ -37,7 +38,8 @@ CLEAR = "\x1b[H\x1b[J"
 
 
 def _client(args: argparse.Namespace) -> Any:
-    return ft.Client(args.url, token=getattr(args, "token", None))
+    token = args.token if args.token is not None else os.environ.get("FRAMETREE_TOKEN") or None
+    return ft.Client(args.url, token=token, verify=args.ca if args.ca is not None else True)
 
 
 def _ref(client: Any, args: argparse.Namespace) -> str:
@@ -147,10 +149,18 @@ def _positive(text: str) -> float:
     return value
 
 
+def _access(p: argparse.ArgumentParser) -> None:
+    """How ``--url`` is reached: ``--token`` and ``--ca``."""
+    p.add_argument("--token", metavar="TOKEN", help="bearer token sent to the service (default: $FRAMETREE_TOKEN)")
+    p.add_argument("--ca", metavar="FILE", help="for an https:// URL: the CA bundle (PEM) that signed the "
+                                               "service's certificate (default: the system's trusted CAs)")
+
+
 def add_url(p: argparse.ArgumentParser) -> None:
     """``where``'s ``--url URL`` and ``--wait S`` (``_cli_query`` adds them)."""
     p.add_argument("--url", metavar="URL", help="ask a running service instead of reading a scene file")
     p.add_argument("--wait", type=float, metavar="S", help="with --url, wait up to S seconds for the data to arrive")
+    _access(p)
 
 
 def add_commands(sub: Any) -> None:
@@ -159,6 +169,7 @@ def add_commands(sub: Any) -> None:
     p.add_argument("frame", metavar="FRAME")
     add_in(p)
     p.add_argument("--url", required=True, metavar="URL", help="the service, e.g. http://127.0.0.1:8000")
+    _access(p)
     p.add_argument("--rate", type=_positive, metavar="HZ", help="print at this rate instead of on each change")
     p.add_argument("--count", type=count, metavar="N", help="stop after N poses (default: until Ctrl-C)")
     p.add_argument("--format", choices=("text", "json"), default="text",
@@ -168,6 +179,7 @@ def add_commands(sub: Any) -> None:
     p = sub.add_parser("monitor", help="per live or moving frame of a running service: rate, delay, "
                                        "samples held, publisher")
     p.add_argument("--url", required=True, metavar="URL", help="the service, e.g. http://127.0.0.1:8000")
+    _access(p)
     p.add_argument("--once", action="store_true", help="print the table once and stop")
     p.add_argument("--interval", type=_positive, default=1.0, metavar="S",
                    help="seconds between refreshes (default: 1)")

@@ -17,7 +17,7 @@ import sys
 from typing import Any
 
 import frametree as ft
-from frametree._cli_args import add_scene, positive_seconds
+from frametree._cli_args import UsageError, add_scene, positive_seconds
 from frametree._cli_ros2 import add_serve_options, serve_bridge
 
 __all__ = ["ServeError", "add_command"]
@@ -48,16 +48,26 @@ def _check_address(host: str, port: int) -> None:
             raise ServeError(f"--host {host} --port {port}: cannot listen there: {exc.strerror}") from None
 
 
-def _urls(host: str, port: int) -> str:
+def _urls(host: str, port: int, scheme: str = "http") -> str:
     """The service's addresses, for the line printed on start."""
     shown = "127.0.0.1" if host in ("", "0.0.0.0") else "[::1]" if host == "::" else \
         f"[{host}]" if ":" in host else host
-    base = f"http://{shown}:{port}"
+    base = f"{scheme}://{shown}:{port}"
     return f"viewer {base}/  API {base}/frames, {base}/pose?frame=F&relative_to=R  health {base}/health"
 
 
 def _cmd_serve(args: argparse.Namespace) -> int:
     token = args.token if args.token is not None else os.environ.get("FRAMETREE_TOKEN") or None
+    from frametree._service.auth import plain_http_problem
+    from frametree._service.server import tls_options
+
+    try:
+        tls = bool(tls_options(args.tls_cert, args.tls_key, args.tls_client_ca))
+    except ft.FrameTreeError as exc:
+        raise UsageError(str(exc)) from None
+    refused = plain_http_problem(args.host, bool(token), tls=tls, insecure_http=args.insecure_http)
+    if refused:
+        raise UsageError(refused)
     if args.port:
         _check_address(args.host, args.port)
     if not os.path.lexists(args.scene):
@@ -68,7 +78,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         bus = ft.Bus(**options) if options is not None else None
     except ft.FrameTreeError as exc:  # a bad endpoint, a port in use: the bus cannot listen
         raise ServeError(str(exc)) from None
-    where = _urls(args.host, args.port) if args.port else "on a port the system chooses (uvicorn says which)"
+    where = _urls(args.host, args.port, "https" if tls else "http") if args.port else "on a port the system chooses (uvicorn says which)"
     print(f"serving {args.scene}: {where}", flush=True)
     sys.stdout.flush()
     try:
@@ -79,7 +89,9 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         raise
     try:
         ft.serve(args.scene, host=args.host, port=args.port, token=token, token_reads=args.token_reads,
-                 allow_hosts=args.allow_host, history=args.history, jump_back=args.jump_back, bus=bus)
+                 allow_hosts=args.allow_host, history=args.history, jump_back=args.jump_back, bus=bus,
+                 tls_cert=args.tls_cert, tls_key=args.tls_key, tls_client_ca=args.tls_client_ca,
+                 insecure_http=args.insecure_http)
     except SystemExit as exc:  # uvicorn exits when it cannot bind; it has said why on stderr
         if exc.code not in (None, 0):
             raise ServeError(f"could not listen on {args.host}:{args.port} (the reason is above)") from None
@@ -126,6 +138,12 @@ def add_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-a
     p.add_argument("--port", type=_port, default=8000)
     p.add_argument("--token", type=_token, help="bearer token required for writes (default: $FRAMETREE_TOKEN)")
     p.add_argument("--token-reads", action="store_true", help="require the token for reads too")
+    p.add_argument("--tls-cert", metavar="FILE", help="serve HTTPS with this certificate (PEM; its chain after it)")
+    p.add_argument("--tls-key", metavar="FILE", help="the private key of --tls-cert (PEM)")
+    p.add_argument("--tls-client-ca", metavar="FILE",
+                   help="with --tls-cert: accept only clients with a certificate this CA signed (mutual TLS)")
+    p.add_argument("--insecure-http", action="store_true",
+                   help="serve a token over plain HTTP beyond loopback all the same (refused otherwise)")
     p.add_argument("--allow-host", action="append", default=[], metavar="NAME",
                    help="also answer requests whose Host is NAME (repeatable; '*' for any); "
                         "by default only loopback names and --host")

@@ -19,6 +19,7 @@ carries ``status`` and ``error`` (the service's code) and says what the service 
 from __future__ import annotations
 
 import socket
+import ssl
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Self, TypeVar
@@ -193,6 +194,13 @@ class Client:
         Bearer token, sent with every request.
     timeout : float
         Seconds to wait for a reply (writes wait for their fsync).
+    verify : bool, path or ssl.SSLContext
+        For ``https://``: how the service's certificate is checked. ``True`` (default): against
+        the system's trusted CAs; a path: against that CA bundle (PEM), e.g. the CA that signed
+        ``serve --tls-cert``; an ``ssl.SSLContext``: as it says; ``False``: not at all (tests only).
+    cert : path or (path, path), optional
+        A client certificate (and its key) for a service that asks for one
+        (``serve --tls-client-ca``: mutual TLS).
 
     Examples
     --------
@@ -201,12 +209,14 @@ class Client:
     array([50.  ,  0.  , 86.60254038])
     """
 
-    def __init__(self, url: str, token: str | None = None, *, timeout: float = 30.0) -> None:
+    def __init__(self, url: str, token: str | None = None, *, timeout: float = 30.0,
+                 verify: _r.Verify = True, cert: _r.ClientCert | None = None) -> None:
         self.url = url.rstrip("/")
         headers = {"Authorization": f"Bearer {token}"} if token else {}
         self._headers = headers
         self._timeout = timeout
-        self._http = httpx.Client(base_url=self.url, headers=headers, timeout=timeout)
+        self._verify = _r.tls_context(self.url, verify, cert)
+        self._http = httpx.Client(base_url=self.url, headers=headers, timeout=timeout, verify=self._verify)
 
     # ------------------------------------------------------------------ plumbing
     def close(self) -> None:
@@ -353,7 +363,7 @@ class Client:
         """A local replica of the served tree kept up to date from the event stream (a
         ``frametree.Mirror``: tf2's TransformListener); ready when this returns."""
         from ._mirror import Mirror
-        return Mirror(self.url, self._headers, timeout=timeout)
+        return Mirror(self.url, self._headers, timeout=timeout, verify=self._verify)
 
     def joints(self) -> dict[str, Any]:
         """``GET /joints``: ``{"units": ..., "joints": {name: {frame, type, axis, position, limits, mimic}}}``."""
@@ -386,17 +396,19 @@ class Client:
         keeps them all (or restarted). With ``packed``, ``samples`` events carry their
         samples packed (``GET /events?samples=packed``); ``event.samples()`` reads either.
         """
-        return EventStream(self.url, self._headers, timeout, last_event_id, packed)
+        return EventStream(self.url, self._headers, timeout, last_event_id, packed, verify=self._verify)
 
 
 class EventStream:
     """The events of one ``GET /events`` subscription; iterate, then ``close()``."""
 
     def __init__(self, url: str, headers: Mapping[str, str], timeout: float | None,
-                 last_event_id: str | None = None, packed: bool = False) -> None:
+                 last_event_id: str | None = None, packed: bool = False, *,
+                 verify: ssl.SSLContext | bool = True) -> None:
         self._closed = False
         sent, params = _r.events_request(headers, last_event_id, packed)
-        self._http = httpx.Client(base_url=url, headers=sent, timeout=httpx.Timeout(10.0, read=timeout))
+        self._http = httpx.Client(base_url=url, headers=sent, timeout=httpx.Timeout(10.0, read=timeout),
+                                  verify=verify)
         try:
             self._response = self._http.send(self._http.build_request("GET", "/events", params=params), stream=True)
         except httpx.HTTPError as exc:

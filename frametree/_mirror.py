@@ -20,6 +20,7 @@ are held in memory only, so those sent before the restart are gone there too).
 from __future__ import annotations
 
 import dataclasses
+import ssl
 import threading
 import time
 from collections.abc import Iterable, Mapping
@@ -125,12 +126,17 @@ class Mirror(Waiting):
         Sent with every request (the bearer token).
     timeout : float
         Seconds to wait for the first snapshot.
+    verify : ssl.SSLContext or bool
+        For ``https://``: how the service's certificate is checked (the client's, as
+        ``Client(verify=)`` made it).
     """
 
-    def __init__(self, url: str, headers: Mapping[str, str], *, timeout: float = 10.0) -> None:
+    def __init__(self, url: str, headers: Mapping[str, str], *, timeout: float = 10.0,
+                 verify: ssl.SSLContext | bool = True) -> None:
         self.url = url
         self._headers = dict(headers)
-        self._http = httpx.Client(base_url=url, headers=self._headers, timeout=timeout)
+        self._verify = verify
+        self._http = httpx.Client(base_url=url, headers=self._headers, timeout=timeout, verify=verify)
         self._lock = threading.Lock()
         self._changed = Changes(self._lock, lambda: self._tree)  # (wakes the waits too: _wait)
         self._stop = threading.Event()
@@ -239,7 +245,7 @@ class Mirror(Waiting):
 
     def _follow(self) -> None:
         last = f"{self.instance}-{self.seq}"
-        with EventStream(self.url, self._headers, READ_TIMEOUT, last, packed=True) as stream:
+        with EventStream(self.url, self._headers, READ_TIMEOUT, last, packed=True, verify=self._verify) as stream:
             self._stream = stream
             if self._stop.is_set():
                 return

@@ -10,6 +10,8 @@ event streams.
 from __future__ import annotations
 
 import json
+import os
+import ssl
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Generic, TypeVar
@@ -22,9 +24,53 @@ import frametree as ft
 
 from . import _packed
 
-__all__ = ["Call", "SSE", "unreachable", "frame_path"]
+__all__ = ["Call", "SSE", "unreachable", "frame_path", "tls_context", "Verify", "ClientCert"]
 
 T = TypeVar("T")
+
+#: How a client checks the service's certificate: ``True`` (the system's trusted CAs), a CA bundle
+#: file (PEM), an ``ssl.SSLContext`` of your own, or ``False`` (no check: for tests only).
+Verify = bool | str | os.PathLike[str] | ssl.SSLContext
+#: A client certificate for a service that asks for one (mutual TLS): a PEM file holding the
+#: certificate and its key, or a pair (certificate file, key file).
+ClientCert = str | os.PathLike[str] | tuple[str | os.PathLike[str], str | os.PathLike[str]]
+
+
+def tls_context(url: str, verify: Verify = True, cert: ClientCert | None = None) -> ssl.SSLContext | bool:
+    """What httpx is given as ``verify`` for ``url``: an ``ssl.SSLContext`` built once per client.
+
+    A CA bundle or client certificate that cannot be read is a ``FrameTreeError`` naming the
+    file, here rather than at the first request. Plain ``http://`` with the defaults stays
+    ``True`` (no context to build).
+
+    Raises
+    ------
+    FrameTreeError
+        A CA bundle, certificate or key that cannot be read, or ``verify=False`` with a ``cert``.
+    """
+    if isinstance(verify, ssl.SSLContext):
+        context = verify
+    elif verify is False:
+        if cert is not None:
+            raise ft.FrameTreeError("cert: expected verify=True or a CA bundle with a client certificate, got "
+                                    "verify=False (a client certificate sent to an unchecked service)")
+        return False
+    elif verify is True and cert is None and not url.lower().startswith("https:"):
+        return True
+    else:
+        try:
+            context = ssl.create_default_context(cafile=None if verify is True else os.fspath(verify))
+        except (OSError, ssl.SSLError) as exc:
+            raise ft.FrameTreeError(f"verify: expected a readable CA bundle (PEM), got {os.fspath(verify)!r}: "  # type: ignore[arg-type]
+                                    f"{getattr(exc, 'strerror', None) or exc}") from None
+    if cert is not None:
+        certfile, keyfile = (cert if isinstance(cert, tuple) else (cert, None))
+        try:
+            context.load_cert_chain(os.fspath(certfile), None if keyfile is None else os.fspath(keyfile))
+        except (OSError, ssl.SSLError) as exc:
+            raise ft.FrameTreeError(f"cert: expected a readable certificate and key (PEM), got {cert!r}: "
+                                    f"{getattr(exc, 'strerror', None) or exc}") from None
+    return context
 
 
 def _json(response: httpx.Response) -> Any:

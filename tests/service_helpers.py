@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import signal
 import socket
+import ssl
 import subprocess
 import sys
 import time
@@ -69,12 +70,20 @@ class ServiceProcess:
         Extra environment variables.
     open_files : int, optional
         The server's limit on open files (soft and hard), to run out of them quickly.
+    verify : path, optional
+        Serve HTTPS (``extra`` names the certificate): the CA bundle that checks it, for
+        ``url`` (``https://``) and the wait for ``/health``.
+    cert : (path, path), optional
+        The client certificate the wait for ``/health`` shows (``--tls-client-ca``).
     """
 
     def __init__(self, scene: Path, *, token: str | None = None, token_reads: bool = False,
                  host: str | None = None, env: dict[str, str] | None = None,
-                 extra: Sequence[str] = (), open_files: int | None = None) -> None:
+                 extra: Sequence[str] = (), open_files: int | None = None,
+                 verify: Any = None, cert: Any = None) -> None:
         self.open_files = open_files
+        self.verify = verify
+        self.cert = cert
         self.scene = Path(scene)
         self.port = free_port()
         self.host = host
@@ -93,7 +102,7 @@ class ServiceProcess:
 
     @property
     def url(self) -> str:
-        return f"http://127.0.0.1:{self.port}"
+        return f"{'https' if self.verify is not None else 'http'}://127.0.0.1:{self.port}"
 
     def start(self, *, wait: bool = True, timeout: float = 30.0) -> ServiceProcess:
         self._log = open(self.log_path, "ab")
@@ -110,11 +119,16 @@ class ServiceProcess:
 
     def wait_ready(self, timeout: float = 30.0) -> None:
         deadline = time.monotonic() + timeout
+        verify: Any = True
+        if self.verify is not None:
+            verify = ssl.create_default_context(cafile=str(self.verify))
+            if self.cert is not None:
+                verify.load_cert_chain(*map(str, self.cert))
         while time.monotonic() < deadline:
             if self.proc is not None and self.proc.poll() is not None:
                 raise AssertionError(f"service exited with {self.proc.returncode}:\n{self.log()}")
             try:
-                if httpx.get(self.url + "/health", timeout=1.0).status_code == 200:
+                if httpx.get(self.url + "/health", timeout=1.0, verify=verify).status_code == 200:
                     return
             except httpx.HTTPError:
                 pass

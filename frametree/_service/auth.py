@@ -20,7 +20,7 @@ import frametree as ft
 
 from .errors import HTTPProblem
 
-__all__ = ["Guard", "is_loopback", "bind_warning"]
+__all__ = ["Guard", "is_loopback", "bind_warning", "plain_http_problem"]
 
 _bearer = HTTPBearer(auto_error=False, description="The token given to `frametree serve --token`.")
 
@@ -105,3 +105,12 @@ def bind_warning(host: str, token: str | None, *, any_host: bool = False) -> str
                 "service by DNS rebinding; pass --token (or set FRAMETREE_TOKEN) or name the hosts")
     return (f"frametree: warning: serving on {host} without a token: anyone who can reach this "
             "address can change the scene; pass --token (or set FRAMETREE_TOKEN)")
+
+
+def plain_http_problem(host: str, tokens: bool, *, tls: bool, insecure_http: bool = False) -> str | None:
+    """Why serving ``host`` is refused (one line), or ``None``: bearer tokens over plain HTTP
+    on an address beyond loopback cross the network in clear text."""
+    if not tokens or tls or insecure_http or is_loopback(host):
+        return None
+    return (f"--host {host}: refusing to serve bearer tokens over plain HTTP beyond loopback (anyone on the path "
+            "reads them); expected --tls-cert FILE --tls-key FILE, or --insecure-http to serve in clear anyway")

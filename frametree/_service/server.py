@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import logging
 import os
+import ssl
 import sys
 from collections.abc import Iterable
 from typing import Any
@@ -19,7 +20,7 @@ import frametree as ft
 
 from . import limits
 from .app import create_app
-from .auth import bind_warning
+from .auth import bind_warning, plain_http_problem
 
 __all__ = ["serve"]
 
@@ -59,14 +60,57 @@ def _served_hosts(host: str, allow_hosts: Iterable[str]) -> list[str]:
     return [*extra, *allow_hosts]
 
 
+def _why(exc: OSError | ssl.SSLError) -> str:
+    return str(exc.strerror if isinstance(exc, OSError) and exc.strerror and not isinstance(exc, ssl.SSLError)
+               else exc.reason if isinstance(exc, ssl.SSLError) and exc.reason else exc)
+
+
+def tls_options(cert: str | os.PathLike[str] | None, key: str | os.PathLike[str] | None,
+                client_ca: str | os.PathLike[str] | None = None) -> dict[str, Any]:
+    """uvicorn's ssl options for a certificate and key (and a CA for client certificates),
+    checked by loading them once, so a bad file is one line before anything listens.
+
+    Raises
+    ------
+    FrameTreeError
+        One of the pair without the other, a CA without them, or a file that does not load.
+    """
+    if cert is None and key is None:
+        if client_ca is not None:
+            raise ft.FrameTreeError("--tls-client-ca: expected --tls-cert and --tls-key with it, got neither")
+        return {}
+    if cert is None or key is None:
+        raise ft.FrameTreeError(f"--tls-{'cert' if cert is None else 'key'}: expected --tls-cert and --tls-key "
+                                f"together, got only --tls-{'cert' if cert is not None else 'key'}")
+    probe = ssl.SSLContext(ssl.PROTOCOL_TLS_SERVER)
+    try:
+        probe.load_cert_chain(os.fspath(cert), os.fspath(key))
+    except (OSError, ssl.SSLError) as exc:
+        raise ft.FrameTreeError(f"--tls-cert/--tls-key: expected a PEM certificate and its private key, got "
+                                f"{os.fspath(cert)} and {os.fspath(key)}, which do not load ({_why(exc)})") from None
+    if client_ca is not None:
+        try:
+            probe.load_verify_locations(os.fspath(client_ca))
+        except (OSError, ssl.SSLError) as exc:
+            raise ft.FrameTreeError(f"--tls-client-ca: expected a PEM bundle of CA certificates, got "
+                                    f"{os.fspath(client_ca)}, which does not load ({_why(exc)})") from None
+    options: dict[str, Any] = {"ssl_certfile": os.fspath(cert), "ssl_keyfile": os.fspath(key)}
+    if client_ca is not None:
+        options.update(ssl_ca_certs=os.fspath(client_ca), ssl_cert_reqs=ssl.CERT_REQUIRED)
+    return options
+
+
 def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: int = 8000,
           token: str | None = None, token_reads: bool = False, allow_hosts: Iterable[str] = (),
-          log_level: str = "info", history: float = 10.0, jump_back: float | None = None, bus: Any = None) -> None:
-    """Serve ``scene_path`` over HTTP until interrupted (blocking).
+          log_level: str = "info", history: float = 10.0, jump_back: float | None = None, bus: Any = None,
+          tls_cert: str | os.PathLike[str] | None = None, tls_key: str | os.PathLike[str] | None = None,
+          tls_client_ca: str | os.PathLike[str] | None = None, insecure_http: bool = False) -> None:
+    """Serve ``scene_path`` over HTTP (or HTTPS) until interrupted (blocking).
 
     The scene is loaded first, so a broken file fails here with ``SceneError`` before
     anything listens. Binding an address other than loopback without a token prints a
-    warning on stderr.
+    warning on stderr; with a token but without TLS it is refused (the token would cross
+    the network in clear text) unless ``insecure_http``.
 
     Parameters
     ----------
@@ -93,18 +137,29 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
         (default): refused as older than the history window.
     bus : frametree.Bus, optional
         Bridge the service to this zenoh bus (``serve --zenoh``); the caller closes it.
+    tls_cert, tls_key : path, optional
+        Serve HTTPS with this certificate (PEM, its chain after it) and private key.
+    tls_client_ca : path, optional
+        With them: accept only clients whose certificate this CA bundle signed (mutual TLS).
+    insecure_http : bool
+        Serve a token over plain HTTP on a non-loopback address all the same.
 
     Raises
     ------
     SceneError
         The scene file does not load.
     FrameTreeError
-        An empty token, or ``token_reads`` without a token.
+        An empty token, ``token_reads`` without a token, a certificate or key that does not
+        load, or a token on a non-loopback address without TLS (and without ``insecure_http``).
     """
     if token is not None and not token.strip():
         raise ft.FrameTreeError(f"--token: expected a non-empty token, got {token!r}")
     if token_reads and not token:
         raise ft.FrameTreeError("--token-reads: expected a token (--token or FRAMETREE_TOKEN), got none")
+    ssl_options = tls_options(tls_cert, tls_key, tls_client_ca)
+    refused = plain_http_problem(host, bool(token), tls=bool(ssl_options), insecure_http=insecure_http)
+    if refused:
+        raise ft.FrameTreeError(refused)
     scene = ft.SceneFile.open(scene_path)
     allow_hosts = list(allow_hosts)
     warning = bind_warning(host, token, any_host="*" in allow_hosts)
@@ -117,6 +172,6 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
     config = uvicorn.Config(app, host=host, port=port, log_level=log_level, access_log=False,
                             lifespan="on", timeout_graceful_shutdown=5, http=limits.bounded_protocol(cap),
                             h11_max_incomplete_event_size=limits.MAX_HEADER_BYTES,
-                            timeout_keep_alive=limits.KEEP_ALIVE_SECONDS, backlog=limits.BACKLOG)
+                            timeout_keep_alive=limits.KEEP_ALIVE_SECONDS, backlog=limits.BACKLOG, **ssl_options)
     _quiet_floods()
     _Server(config).run()
