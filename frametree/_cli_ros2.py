@@ -20,7 +20,7 @@ from typing import Any
 import frametree as ft
 from frametree._cli_args import count
 
-__all__ = ["add_command", "add_serve_options", "serve_bridge"]
+__all__ = ["add_command", "add_serve_options", "serve_bridge", "wants_bridge"]
 
 
 def _mirror(args: argparse.Namespace) -> ft.Ros2Mirror:
@@ -77,11 +77,16 @@ def add_serve_options(p: argparse.ArgumentParser) -> None:
                    help="the robot's ROS 2 distribution (default: jazzy)")
 
 
+def wants_bridge(args: argparse.Namespace) -> bool:
+    """Whether ``serve``'s arguments ask for the ROS 2 bridge."""
+    return bool(args.ros2 or args.ros2_connect or args.ros2_domain is not None or args.ros2_namespace
+                or args.ros2_distro)
+
+
 def serve_bridge(args: argparse.Namespace, token: str | None) -> Any:
     """The bridge ``serve --ros2`` asks for, started as soon as the service answers (``None``
     without it); ``FrameTreeError`` for a bad domain or namespace, before anything listens."""
-    if not (args.ros2 or args.ros2_connect or args.ros2_domain is not None or args.ros2_namespace
-            or args.ros2_distro):
+    if not wants_bridge(args):
         return None
     from ._ros2 import keys
     from ._ros2.bridge import bridge_when_ready

@@ -18,7 +18,7 @@ from typing import Any
 
 import frametree as ft
 from frametree._cli_args import UsageError, add_scene, positive_seconds
-from frametree._cli_ros2 import add_serve_options, serve_bridge
+from frametree._cli_ros2 import add_serve_options, serve_bridge, wants_bridge
 
 __all__ = ["ServeError", "add_command"]
 
@@ -60,12 +60,19 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     token = args.token if args.token is not None else os.environ.get("FRAMETREE_TOKEN") or None
     from frametree._service.auth import plain_http_problem
     from frametree._service.server import tls_options
+    from frametree._service.tokens import Tokens
 
     try:
         tls = bool(tls_options(args.tls_cert, args.tls_key, args.tls_client_ca))
+        Tokens(token, args.token_file)  # (a bad line: one line, exit 2, before anything listens)
     except ft.FrameTreeError as exc:
         raise UsageError(str(exc)) from None
-    refused = plain_http_problem(args.host, bool(token), tls=tls, insecure_http=args.insecure_http)
+    guarded = bool(token) or args.token_file is not None
+    if wants_bridge(args) and (tls or (args.token_file is not None and not token)):
+        raise UsageError("--ros2: expected a service on plain HTTP with --token (the bridge's own), got "
+                         + ("--tls-cert" if tls else "--token-file without --token")
+                         + " (the bridge reaches the service over loopback HTTP)")
+    refused = plain_http_problem(args.host, guarded, tls=tls, insecure_http=args.insecure_http)
     if refused:
         raise UsageError(refused)
     if args.port:
@@ -88,7 +95,8 @@ def _cmd_serve(args: argparse.Namespace) -> int:
             bus.close()
         raise
     try:
-        ft.serve(args.scene, host=args.host, port=args.port, token=token, token_reads=args.token_reads,
+        ft.serve(args.scene, host=args.host, port=args.port, token=token, token_file=args.token_file,
+                 token_reads=args.token_reads,
                  allow_hosts=args.allow_host, history=args.history, jump_back=args.jump_back, bus=bus,
                  tls_cert=args.tls_cert, tls_key=args.tls_key, tls_client_ca=args.tls_client_ca,
                  insecure_http=args.insecure_http)
@@ -136,8 +144,12 @@ def add_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-a
     add_scene(p, verb="serves")
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=_port, default=8000)
-    p.add_argument("--token", type=_token, help="bearer token required for writes (default: $FRAMETREE_TOKEN)")
-    p.add_argument("--token-reads", action="store_true", help="require the token for reads too")
+    p.add_argument("--token", type=_token, help="bearer token required for writes and samples, named 'token' "
+                                                "(default: $FRAMETREE_TOKEN)")
+    p.add_argument("--token-file", metavar="FILE",
+                   help="named tokens with scopes, one a line: NAME read,write,samples TOKEN (or sha256:HASH); "
+                        "# comments; read again when it changes (see the security guide)")
+    p.add_argument("--token-reads", action="store_true", help="require a token (with the read scope) for reads too")
     p.add_argument("--tls-cert", metavar="FILE", help="serve HTTPS with this certificate (PEM; its chain after it)")
     p.add_argument("--tls-key", metavar="FILE", help="the private key of --tls-cert (PEM)")
     p.add_argument("--tls-client-ca", metavar="FILE",

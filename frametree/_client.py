@@ -73,7 +73,8 @@ class Event:
 
     ``kind`` is ``created``, ``replaced``, ``deleted`` or ``reloaded`` (the file was
     edited outside the service); ``transform`` is the frame's new pose in its parent
-    (``None`` for ``deleted`` and ``reloaded``); ``source`` is ``api``, ``file`` or ``bus``.
+    (``None`` for ``deleted`` and ``reloaded``); ``source`` says who made the change: the name of
+the token that made it, ``local`` (a service without tokens), ``file`` or ``bus``.
     A live frame's ``deleted`` has ``data["live"]``; ``cleared`` says live frames
     (``data["frames"]``) dropped their samples (``data["reason"]``: ``request``, or
     ``jump_back`` just before a batch whose stamps went back).
@@ -114,7 +115,7 @@ class Event:
     def _from_json(cls, data: dict[str, Any], event_id: str | None = None) -> Event:
         tf = _transform(data["transform"]) if data.get("transform") else None
         return cls(int(data.get("seq", 0)), data["kind"], data.get("frame"), data.get("parent"), tf,
-                   data.get("source", "api"), data, event_id)
+                   data.get("source", "local"), data, event_id)
 
 
 # --------------------------------------------------------------------------- errors

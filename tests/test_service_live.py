@@ -49,7 +49,7 @@ def test_events_one_per_change_with_the_new_pose(shared):
     assert [e.seq for e in events] == sorted(e.seq for e in events)
     assert events[0].parent == "prop" and np.allclose(events[0].transform.translation, [1, 2, 3])
     assert events[1].transform.approx_equal(ft.Transform.from_axis_angle([0, 0, 1], 90, degrees=True))
-    assert events[3].transform is None and all(e.source == "api" for e in events)
+    assert events[3].transform is None and all(e.source == "local" for e in events)
 
 
 def test_refused_writes_send_no_event_and_many_streams_see_the_same(shared):
@@ -140,7 +140,7 @@ def test_own_writes_are_not_taken_for_outside_edits(shared):
         got = stream.take(5)
         with pytest.raises(TimeoutError):
             next(stream)  # no "reloaded" after our own saves
-    assert all(e.source == "api" for e in got)
+    assert all(e.source == "local" for e in got)
 
 
 # --------------------------------------------------------------------------- big changes, slow readers

@@ -22,6 +22,7 @@ import frametree as ft
 
 from . import watcher
 from .auth import Guard
+from .tokens import Tokens
 from .errors import install_error_handlers
 from .gate import LOOPBACK_HOSTS, Gate, allowed_names
 from .waiting import WaitingBroker
@@ -38,7 +39,8 @@ _DESCRIPTION = """\
 A live frametree scene file over HTTP. Every 2xx reply to a write of a frame means the change
 is in the file on disk (atomic write, fsynced; comments and untouched frames kept). Samples of
 live frames (`POST /samples`) are held in memory only, within the history window. Errors are
-JSON `{"error", "detail"}`. With a token, writes need `Authorization: Bearer TOKEN`.
+JSON `{"error", "detail"}`. With tokens, writes need `Authorization: Bearer TOKEN` with the
+`write` scope, samples the `samples` scope (403 names a scope a token lacks).
 """
 
 
@@ -73,8 +75,8 @@ def _frame_body_schema() -> dict[str, Any] | None:
         return None
 
 
-def create_app(scene: Any, *, token: str | None = None, token_reads: bool = False,
-               allow_hosts: Iterable[str] = (), max_body_bytes: int = MAX_BODY_BYTES,
+def create_app(scene: Any, *, token: str | None = None, token_file: str | os.PathLike[str] | None = None,
+               token_reads: bool = False, allow_hosts: Iterable[str] = (), max_body_bytes: int = MAX_BODY_BYTES,
                poll_seconds: float = watcher.POLL_SECONDS, history: float = HISTORY_SECONDS,
                jump_back: float | None = None, bus: Any = None) -> FastAPI:
     """The ASGI application serving ``scene``.
@@ -84,10 +86,13 @@ def create_app(scene: Any, *, token: str | None = None, token_reads: bool = Fals
     scene : frametree.SceneFile or path
         The scene file to serve (a path is opened with ``SceneFile.open``).
     token : str, optional
-        Bearer token required for every request that changes state.
+        Bearer token required for every request that changes state (named ``token``, every scope).
+    token_file : path, optional
+        A file of named tokens with scopes (``read``, ``write``, ``samples``; see
+        ``frametree._service.tokens``), read again when it changes.
     token_reads : bool
-        Require the token for reads too (and for ``/openapi.json``; ``/health`` then
-        says only whether the service is ready).
+        Require a token with the ``read`` scope for reads too (and for ``/openapi.json``;
+        ``/health`` then says only whether the service is ready).
     allow_hosts : iterable of str
         Host names served besides the loopback ones (``127.0.0.1``, ``localhost``,
         ``[::1]``), any port; ``"*"`` serves any ``Host`` (then DNS rebinding is open:
@@ -113,12 +118,13 @@ def create_app(scene: Any, *, token: str | None = None, token_reads: bool = Fals
     Raises
     ------
     FrameTreeError
-        An empty token, ``token_reads`` without a token, a history that is not positive, or
+        An empty token, a token file that does not load (``FILE:LINE:COL``), ``token_reads``
+        without a token, a history that is not positive, or
         an ``allow_hosts`` name that is not a host name, an IP address or ``*``.
     """
     hosts = allowed_names((*LOOPBACK_HOSTS, *allow_hosts))  # a bad name fails here, not per request
     live = LiveFrames(history, jump_back)
-    guard = Guard(token, token_reads=token_reads)
+    guard = Guard(Tokens(token, token_file), token_reads=token_reads)
     if isinstance(scene, (str, os.PathLike)):
         scene = ft.SceneFile.open(scene)
     broker = WaitingBroker(lambda: ctx.store.tree if ctx.store is not None else None)  # (answers wait=)

@@ -1,17 +1,24 @@
-"""Bearer-token guard: who may change (and, optionally, read) the scene.
+"""Bearer-token guard: who may read, change the scene, and post samples.
 
-With a token configured, every request that changes state needs
-``Authorization: Bearer TOKEN``; the comparison runs in constant time
-(``hmac.compare_digest``). Reads stay open unless ``token_reads`` is set. Without a
-token nothing is guarded, which is why the service listens on 127.0.0.1 by default and
-warns when told to bind anywhere else without one.
+With tokens configured (``--token``, ``--token-file``: see ``tokens``), each route declares
+the scope it needs: ``write`` for the scene file (``PUT``/``DELETE /frames``, ``PUT
+/joints``), ``samples`` for ``POST``/``DELETE /samples``, and ``read`` for every read when
+``token_reads`` is set (reads stay open otherwise). A request without
+``Authorization: Bearer TOKEN``, or with a token the service does not know, is a 401; a
+known token without the scope is a 403 naming the scope it lacks. The token's name (or
+``local`` without tokens) is the request's ``source``: the ``source`` of the events its
+change makes, and a line in the service's log for each write. No token text is ever
+logged, echoed in an error or put in an event. Without tokens nothing is guarded, which is
+why the service listens on 127.0.0.1 by default and warns when told to bind anywhere else
+without one.
 """
 
 from __future__ import annotations
 
-import hmac
 import ipaddress
-from collections.abc import Awaitable, Callable
+import logging
+from collections.abc import AsyncIterator, Callable
+from typing import Any
 
 from fastapi import Depends, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
@@ -19,67 +26,94 @@ from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 import frametree as ft
 
 from .errors import HTTPProblem
+from .tokens import Tokens
 
-__all__ = ["Guard", "is_loopback", "bind_warning", "plain_http_problem"]
+__all__ = ["Guard", "is_loopback", "bind_warning", "plain_http_problem", "source_of", "LOCAL"]
 
-_bearer = HTTPBearer(auto_error=False, description="The token given to `frametree serve --token`.")
+log = logging.getLogger("frametree.service")
+
+#: The ``source`` of a change made without tokens.
+LOCAL = "local"
+
+_bearer = HTTPBearer(auto_error=False, description="A token given to `frametree serve --token` or `--token-file`.")
+
+
+def source_of(request: Request) -> str:
+    """Who made ``request``: its token's name (set by the guard), else ``local``."""
+    return str(getattr(request.state, "source", LOCAL))
 
 
 class Guard:
-    """The token policy of one app, as FastAPI dependencies ``read`` and ``write``.
+    """The token policy of one app, as FastAPI dependencies ``read``, ``write`` and ``samples``.
 
     Parameters
     ----------
-    token : str or None
-        The bearer token; ``None`` guards nothing. An empty token is refused: it would
-        silently guard nothing too.
+    tokens : Tokens or None
+        The accepted tokens; ``None`` (or none configured) guards nothing.
     token_reads : bool
-        Require the token for reads as well as writes.
+        Require a token with the ``read`` scope for reads as well.
 
     Raises
     ------
     FrameTreeError
-        An empty token, or ``token_reads`` without a token.
+        ``token_reads`` without a token.
     """
 
-    def __init__(self, token: str | None, *, token_reads: bool = False) -> None:
-        if token is not None and not token.strip():
-            raise ft.FrameTreeError(f"token: expected a non-empty token, got {token!r}")
-        if token_reads and token is None:
+    def __init__(self, tokens: Tokens | None, *, token_reads: bool = False) -> None:
+        self.tokens = tokens if tokens is not None and tokens.configured else None
+        if token_reads and self.tokens is None:
             raise ft.FrameTreeError("token_reads: expected a token to require, got none")
-        self._token = token.encode() if token else None
-        self.token_reads = bool(token_reads and token)
-        self.read = self._dependency(self.token_reads)
-        self.write = self._dependency(self._token is not None)
+        self.token_reads = bool(token_reads)
+        self.read = self._dependency("read", logged=False)
+        self.write = self._dependency("write", logged=True)
+        self.samples = self._dependency("samples", logged=False)
 
-    def _dependency(self, required: bool) -> Callable[..., Awaitable[None]]:
+    def _dependency(self, scope: str, *, logged: bool) -> Callable[..., Any]:
         # async, so FastAPI runs it on the event loop instead of a worker thread
         async def check(request: Request,
                         credentials: HTTPAuthorizationCredentials | None = Depends(_bearer)) -> None:
-            if required:
-                self.check(request.headers.get("authorization"))
-        return check
+            request.state.source = self.check(request.headers.get("authorization"), scope)
+
+        if not logged:
+            return check
+
+        async def check_and_log(request: Request,
+                                credentials: HTTPAuthorizationCredentials | None = Depends(_bearer),
+                                ) -> AsyncIterator[None]:
+            await check(request, credentials)
+            yield  # (an error in the route is raised here, and nothing is logged)
+            log.info("%s %s by %s", request.method, request.url.path[:200], source_of(request))
+
+        return check_and_log
 
     def grants(self, header: str | None) -> bool:
         """Whether a request with this ``Authorization`` header may read."""
         if not self.token_reads:
             return True
         try:
-            self.check(header)
+            self.check(header, "read")
         except HTTPProblem:
             return False
         return True
 
-    def check(self, header: str | None) -> None:
-        """Raise a 401 unless ``header`` is ``Bearer <the token>``."""
-        assert self._token is not None
+    def check(self, header: str | None, scope: str) -> str:
+        """The name of the token in ``header`` if it has ``scope`` (``local`` without tokens);
+        else a 401 (no token, or an unknown one) or a 403 (a token without ``scope``)."""
+        if self.tokens is None:
+            return LOCAL
         scheme, _, given = (header or "").partition(" ")
         if scheme.lower() != "bearer" or not given.strip():
-            raise HTTPProblem(401, "unauthorized", "this request needs 'Authorization: Bearer <token>'",
-                              headers={"WWW-Authenticate": "Bearer"})
-        if not hmac.compare_digest(given.strip().encode(), self._token):
-            raise HTTPProblem(401, "unauthorized", "wrong bearer token",
+            raise HTTPProblem(401, "unauthorized", f"this request needs 'Authorization: Bearer <token>' (a token "
+                              f"with the {scope!r} scope)", headers={"WWW-Authenticate": "Bearer"})
+        token = self.tokens.lookup(given.strip())
+        if token is None:
+            raise HTTPProblem(401, "unauthorized", "unknown bearer token",
                               headers={"WWW-Authenticate": 'Bearer error="invalid_token"'})
+        if scope not in token.scopes:
+            raise HTTPProblem(403, "forbidden", f"token {token.name!r} lacks the {scope!r} scope this request "
+                              f"needs (it has: {', '.join(sorted(token.scopes))})", scope=scope, token=token.name,
+                              headers={"WWW-Authenticate": f'Bearer error="insufficient_scope", scope="{scope}"'})
+        return token.name
 
 
 def is_loopback(host: str) -> bool:
@@ -92,7 +126,7 @@ def is_loopback(host: str) -> bool:
         return False
 
 
-def bind_warning(host: str, token: str | None, *, any_host: bool = False) -> str | None:
+def bind_warning(host: str, token: str | bool | None, *, any_host: bool = False) -> str | None:
     """The warning to print before serving ``host`` without a token, or ``None``.
 
     ``any_host``: every ``Host`` name is served (``--allow-host '*'``), so a web page

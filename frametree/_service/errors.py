@@ -12,7 +12,9 @@ status  error                  raised for
 400     malformed_json         a body that is not JSON (or not an object)
 400     invalid_host           a Host header that is not an allowed name
 400     invalid_path           a path or query whose escapes are not UTF-8
-401     unauthorized           a missing or wrong bearer token
+401     unauthorized           a missing or unknown bearer token
+403     forbidden              a token without the scope the route needs
+                               (``scope``: the one it lacks; ``token``: its name)
 404     unknown_frame          a frame name the tree does not hold
 404     not_found              a path the service does not serve
 405     method_not_allowed     a method the path does not take
@@ -88,7 +90,7 @@ _LIBRARY_ERRORS: list[tuple[type[ft.FrameTreeError], int, str]] = [
     (ft.FrameTreeError, 422, "invalid"),
 ]
 
-_HTTP_CODES = {400: "bad_request", 401: "unauthorized", 404: "not_found", 405: "method_not_allowed",
+_HTTP_CODES = {400: "bad_request", 401: "unauthorized", 403: "forbidden", 404: "not_found", 405: "method_not_allowed",
                413: "too_large", 415: "unsupported_media_type", 422: "invalid_request"}
 
 #: JSON Schema of an error reply, for the OpenAPI page.

@@ -5,7 +5,7 @@ Every committed change becomes one event, a JSON object::
     {"seq": 17, "kind": "replaced", "frame": "arm", "parent": "base",
      "transform": {"translation": [...], "rotation": {...}, "dual_quaternion": {...},
                    "matrix": [...]},
-     "source": "api"}
+     "source": "local"}
 
 ``kind`` is ``created``, ``replaced`` or ``deleted`` for a frame (``transform`` is the
 frame's new pose in its parent, absent for ``deleted``; a moving frame's event also has
@@ -14,7 +14,10 @@ its ``interpolation``, and its ``transform`` is only its newest sample: its samp
 position, name, mimic and origin, a moving joint's positions being in ``GET /snapshot``),
 or ``reloaded`` once after the
 file was reloaded because someone else edited it (``source`` is then ``"file"`` for the
-frame events of that reload too). ``seq`` grows by one per event.
+frame events of that reload too). ``source`` says who made a change: the name of the
+token its request carried (``serve --token-file``; ``token`` for ``--token``), ``local``
+for a service without tokens, ``bus`` for what came from the zenoh bus, ``file`` for an
+outside edit. ``seq`` grows by one per event.
 
 Events are published only after the change is on disk, in commit order. Two events
 say "read the tree again" instead of describing each frame:
@@ -227,7 +230,7 @@ def _bulk(events: list[dict[str, Any]]) -> dict[str, Any]:
     counts: dict[str, int] = {}
     for event in events:
         counts[event["kind"]] = counts.get(event["kind"], 0) + 1
-    sources = {event.get("source", "api") for event in events}
+    sources = {event.get("source", "local") for event in events}
     return {"kind": "bulk", "frame": None, "parent": None,
             "source": sources.pop() if len(sources) == 1 else "mixed",
             "changes": len(events), "counts": counts}

@@ -18,6 +18,7 @@ from starlette.concurrency import run_in_threadpool
 
 import frametree as ft
 
+from .auth import source_of
 from .errors import HTTPProblem
 from .routes import JSON, Context, _errors, _object, _request_problem, parse_json, read_body
 from .store import _frame_event
@@ -97,7 +98,7 @@ def make_joints_router(ctx: Context) -> APIRouter:
         store = ctx.live()
         return JSON(_joints_view(store.tree, store.angle_unit))
 
-    @router.put("/joints", dependencies=writes, responses=_errors(400, 401, 404, 413, 422, 503),
+    @router.put("/joints", dependencies=writes, responses=_errors(400, 401, 403, 404, 413, 422, 503),
                 openapi_extra={"requestBody": {"required": True, "content": {"application/json": {"schema": {
                     "type": "object", "required": ["positions"], "additionalProperties": False,
                     "properties": {"positions": {"type": "object", "additionalProperties": {"type": "number"}},
@@ -107,6 +108,6 @@ def make_joints_router(ctx: Context) -> APIRouter:
         store = ctx.live()
         raw = await read_body(request, ctx.max_body_bytes)
         positions, clamp = await run_in_threadpool(_joints_request, raw)
-        return JSON(await store.submit(_SetJoints(positions, clamp, store.angle_unit)))
+        return JSON(await store.submit(_SetJoints(positions, clamp, store.angle_unit), source=source_of(request)))
 
     return router

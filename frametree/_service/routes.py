@@ -26,7 +26,7 @@ from starlette.concurrency import run_in_threadpool
 
 import frametree as ft
 
-from .auth import Guard
+from .auth import Guard, source_of
 from .errors import ERROR_SCHEMA, HTTPProblem
 from .events import Broker, sse_stream
 from .store import LiveScene, frame_view
@@ -381,7 +381,7 @@ def make_router(ctx: Context, frame_schema: dict[str, Any] | None = None) -> API
     @router.put("/frames/{name:path}", dependencies=writes, status_code=201,
                 responses={201: {"description": "created: the frame as stored, with created=true"},
                            200: {"description": "replaced: the frame as stored, with created=false"},
-                           **_errors(400, 401, 404, 409, 413, 422, 503)},
+                           **_errors(400, 401, 403, 404, 409, 413, 422, 503)},
                 openapi_extra=put_extra,
                 summary="create (201) or replace (200) a frame; the body is a scene-file frame")
     async def put_frame(name: str, request: Request) -> JSON:
@@ -390,17 +390,17 @@ def make_router(ctx: Context, frame_schema: dict[str, Any] | None = None) -> API
         raw = await read_body(request, ctx.max_body_bytes)
         parent, transform, metadata = await run_in_threadpool(
             _frame_request, raw, store.angle_unit, store.tree.length_unit)
-        reply = await store.put_frame(name, parent, transform, metadata)
+        reply = await store.put_frame(name, parent, transform, metadata, source=source_of(request))
         return JSON(reply, status_code=201 if reply["created"] else 200)
 
     @router.delete("/frames/{name:path}", dependencies=writes, status_code=204,
-                   responses=_errors(401, 404, 409, 503),
+                   responses=_errors(401, 403, 404, 409, 503),
                    summary="remove a frame; 409 while it has children unless ?children=delete|reparent")
-    async def delete_frame(name: str,
+    async def delete_frame(name: str, request: Request,
                            children: Literal["refuse", "delete", "reparent"] = Query(
                                "refuse", description="what to do with its children")) -> Response:
         check_name(name)
-        await ctx.live().delete_frame(name, children)
+        await ctx.live().delete_frame(name, children, source=source_of(request))
         return Response(status_code=204)
 
     @router.get("/pose", dependencies=reads, responses=_errors(401, 404, 409, 422),

@@ -47,6 +47,7 @@ before the batch's ``samples`` event. Mirrors apply both.
 from __future__ import annotations
 
 import json
+import logging
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -59,6 +60,7 @@ from starlette.concurrency import run_in_threadpool
 import frametree as ft
 
 from .. import _packed
+from .auth import LOCAL, source_of
 from .errors import ERROR_SCHEMA, HTTPProblem
 from .events import RAW_FRAMES, SampleFrames, joint_data
 from .routes import JSON, BigJSON, Context, _angle_unit, _object, _string, check_name, media_type, parse_json, read_body
@@ -67,6 +69,10 @@ from .waiting import WAIT_HELP, answerable
 __all__ = ["LiveFrames", "make_samples_router", "off_the_loop", "HISTORY_SECONDS", "MAX_SAMPLES",
            "SAMPLE_BODY_BYTES", "MAX_POSES", "INLINE_POSES", "BIG_READS"]
 
+log = logging.getLogger("frametree.service")
+
+#: Most (source, frame) pairs whose first batch the log names.
+MAX_ANNOUNCED = 10_000
 #: Default history window of live frames, in seconds (tf2's cache time).
 HISTORY_SECONDS = 10.0
 #: Most samples one ``POST /samples`` takes (413 beyond).
@@ -135,7 +141,7 @@ class LiveFrames:
                 continue
             self._add(new, name, parent, interpolation, *old.samples(name))
 
-    def prune(self, tree: ft.FrameTree, written: Iterable[str]) -> Events:
+    def prune(self, tree: ft.FrameTree, written: Iterable[str], source: str = LOCAL) -> Events:
         """Delete from ``tree`` the live frames named in ``written`` (file frames about to be
         deleted, or written over a live frame's name) or below one of them; their ``deleted``
         events."""
@@ -148,9 +154,9 @@ class LiveFrames:
         for name in reversed(gone):
             tree.remove_frame(name)
             del self.frames[name]
-        return [_deleted(f, "api") for f in reversed(gone)]
+        return [_deleted(f, source) for f in reversed(gone)]
 
-    def remove(self, tree: ft.FrameTree, name: str, children: str, source: str = "api") -> Events:
+    def remove(self, tree: ft.FrameTree, name: str, children: str, source: str = LOCAL) -> Events:
         """Delete live frame ``name`` from ``tree`` (``children="delete"``: and the live frames
         below it; ``"refuse"``: 409 if there are any); their ``deleted`` events, deepest first."""
         kids = tree.children(name)
@@ -168,7 +174,7 @@ class LiveFrames:
         return [_deleted(f, source) for f in reversed(gone)]
 
     def clear(self, tree: ft.FrameTree, names: list[str] | None, reason: str = "request",
-              source: str = "api") -> Events:
+              source: str = LOCAL) -> Events:
         """Drop the samples of live frames ``names`` (``None``: all) in ``tree``, keeping them
         declared; their ``cleared`` event (none if there is no live frame)."""
         for name in names or ():
@@ -190,7 +196,7 @@ class LiveFrames:
             tree.set_transform(name, samples, stamp=stamps)
 
     # ------------------------------------------------------------------ ingest
-    def ingest(self, tree: ft.FrameTree, batch: Batch) -> Events:
+    def ingest(self, tree: ft.FrameTree, batch: Batch, source: str = LOCAL) -> Events:
         """Apply one checked batch to ``tree``, all or nothing; its ``samples`` event (after a
         ``cleared`` one for the frames whose stamps jumped back, with ``jump_back``).
 
@@ -234,8 +240,8 @@ class LiveFrames:
             tree.set_transform(name, transforms[rows], stamp=stamps[rows])
         if not new and not batch.groups:
             return []
-        events = [_cleared(jumped, "jump_back", "api")] if jumped else []
-        return events + [{"kind": "samples", "frame": None, "parent": None, "source": "api",
+        events = [_cleared(jumped, "jump_back", source)] if jumped else []
+        return events + [{"kind": "samples", "frame": None, "parent": None, "source": source,
                           "stamp": float(stamps.max()) if len(stamps) else None, "count": len(stamps),
                           "declared": [{"frame": n, "parent": p, "interpolation": i} for n, (p, i) in new.items()],
                           RAW_FRAMES: SampleFrames(batch.frames)}]
@@ -467,14 +473,25 @@ def _joint_positions(stamps: np.ndarray, positions: np.ndarray, packed: bool) ->
     return {"stamps": stamps, "positions": positions}
 
 
+def _announce(announced: set[tuple[str, str]], who: str, frames: Iterable[str]) -> None:
+    """Log the first batch each source sends for each live frame (not every batch: a publisher
+    sends hundreds a second)."""
+    new = [frame for frame in frames if (who, frame) not in announced]
+    if new and len(announced) < MAX_ANNOUNCED:
+        announced.update((who, frame) for frame in new)
+        log.info("samples of %s from %s", ", ".join(new[:10]) + (f" and {len(new) - 10} more" if len(new) > 10
+                                                               else ""), who)
+
+
 def make_samples_router(ctx: Context, live: LiveFrames) -> APIRouter:
     """``POST /samples``, ``POST /poses`` and ``GET /snapshot``, bound to ``ctx``."""
     router = APIRouter()
     reads = [Depends(ctx.guard.read)] if ctx.guard.token_reads else []
     errors = {s: {"description": "error", "content": {"application/json": {"schema": ERROR_SCHEMA}}}
-              for s in (400, 401, 404, 409, 413, 422)}
+              for s in (400, 401, 403, 404, 409, 413, 422)}
+    announced: set[tuple[str, str]] = set()  # (source, frame) pairs the log has named
 
-    @router.post("/samples", dependencies=[Depends(ctx.guard.write)], responses=errors,
+    @router.post("/samples", dependencies=[Depends(ctx.guard.samples)], responses=errors,
                  summary="declare live frames and add a batch of samples, all or nothing (in memory only)")
     async def post_samples(request: Request, source: str | None = Query(
             None, max_length=200, description="who publishes these samples (GET /stats, frametree monitor)")) -> JSON:
@@ -486,19 +503,21 @@ def make_samples_router(ctx: Context, live: LiveFrames) -> APIRouter:
             batch = await run_in_threadpool(_packed_request, raw)
         else:
             batch = await run_in_threadpool(_samples_request, raw, store.angle_unit, store.tree.length_unit)
-        events = live.ingest(store.tree, batch)
-        if source:
-            for event in events:
-                if event.get("kind") == "samples":
+        who = source_of(request)
+        events = live.ingest(store.tree, batch, source=who)
+        for event in events:
+            if event.get("kind") == "samples":
+                if source:
                     event["publisher"] = source
+                _announce(announced, who, event[RAW_FRAMES].frames)
         ctx.broker.publish(events)
         return JSON({"accepted": len(batch.stamps), "seq": ctx.broker.seq})
 
-    @router.delete("/samples", dependencies=[Depends(ctx.guard.write)], responses=errors,
+    @router.delete("/samples", dependencies=[Depends(ctx.guard.samples)], responses=errors,
                    summary="drop live frames' samples, keeping them declared (a clock that jumped back)")
-    async def clear_samples(frame: list[str] | None = Query(
+    async def clear_samples(request: Request, frame: list[str] | None = Query(
             None, description="a live frame (repeatable); none: every live frame")) -> JSON:
-        events = live.clear(ctx.live().tree, frame)
+        events = live.clear(ctx.live().tree, frame, source=source_of(request))
         ctx.broker.publish(events)
         return JSON({"cleared": events[0]["frames"] if events else [], "seq": ctx.broker.seq})
 

@@ -101,8 +101,8 @@ def tls_options(cert: str | os.PathLike[str] | None, key: str | os.PathLike[str]
 
 
 def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: int = 8000,
-          token: str | None = None, token_reads: bool = False, allow_hosts: Iterable[str] = (),
-          log_level: str = "info", history: float = 10.0, jump_back: float | None = None, bus: Any = None,
+          token: str | None = None, token_file: str | os.PathLike[str] | None = None, token_reads: bool = False,
+          allow_hosts: Iterable[str] = (), log_level: str = "info", history: float = 10.0, jump_back: float | None = None, bus: Any = None,
           tls_cert: str | os.PathLike[str] | None = None, tls_key: str | os.PathLike[str] | None = None,
           tls_client_ca: str | os.PathLike[str] | None = None, insecure_http: bool = False) -> None:
     """Serve ``scene_path`` over HTTP (or HTTPS) until interrupted (blocking).
@@ -121,8 +121,10 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
     token : str, optional
         Bearer token required for every request that changes state (the CLI also takes
         it from ``FRAMETREE_TOKEN``).
+    token_file : path, optional
+        A file of named tokens with scopes (``serve --token-file``), read again when it changes.
     token_reads : bool
-        Require the token for reads as well.
+        Require a token (with the ``read`` scope) for reads as well.
     allow_hosts : iterable of str
         ``Host`` names served besides the loopback ones and ``host`` itself (any port);
         ``"*"`` serves any. Others get 400, which closes DNS rebinding.
@@ -154,19 +156,19 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
     """
     if token is not None and not token.strip():
         raise ft.FrameTreeError(f"--token: expected a non-empty token, got {token!r}")
-    if token_reads and not token:
-        raise ft.FrameTreeError("--token-reads: expected a token (--token or FRAMETREE_TOKEN), got none")
+    if token_reads and not token and token_file is None:
+        raise ft.FrameTreeError("--token-reads: expected a token (--token, FRAMETREE_TOKEN or --token-file), got none")
     ssl_options = tls_options(tls_cert, tls_key, tls_client_ca)
-    refused = plain_http_problem(host, bool(token), tls=bool(ssl_options), insecure_http=insecure_http)
+    refused = plain_http_problem(host, bool(token) or token_file is not None, tls=bool(ssl_options), insecure_http=insecure_http)
     if refused:
         raise ft.FrameTreeError(refused)
     scene = ft.SceneFile.open(scene_path)
     allow_hosts = list(allow_hosts)
-    warning = bind_warning(host, token, any_host="*" in allow_hosts)
+    warning = bind_warning(host, bool(token) or token_file is not None, any_host="*" in allow_hosts)
     if warning:
         print(warning, file=sys.stderr, flush=True)
     _log_to_stderr()
-    app = create_app(scene, token=token, token_reads=token_reads, allow_hosts=_served_hosts(host, allow_hosts),
+    app = create_app(scene, token=token, token_file=token_file, token_reads=token_reads, allow_hosts=_served_hosts(host, allow_hosts),
                      history=history, jump_back=jump_back, bus=bus)
     cap = limits.connection_cap(limits.raise_open_files())
     config = uvicorn.Config(app, host=host, port=port, log_level=log_level, access_log=False,

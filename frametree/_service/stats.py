@@ -4,9 +4,11 @@ For each frame whose edge holds samples (a live frame, or a moving frame of the 
 file): ``rate``, its samples per second over the samples held (``(n - 1) / (newest -
 oldest)``, ``None`` with fewer than two), ``delay``, the service's clock (``time.time()``)
 minus its newest stamp (meaningful when stamps are wall-clock seconds, as a robot's
-are), ``samples`` held, and ``publisher``: the ``source`` named by the last batch of
-samples it received (``POST /samples?source=NAME``; ``api`` or ``bus`` when none was
-named), ``file`` for a moving frame of the scene file.
+are), ``samples`` held, and ``publisher``: who sent the last batch of samples it
+received: the name the batch gave (``POST /samples?source=NAME``), with the name of the
+token that sent it after it in brackets (``arm-driver (robot)``); the token's name, ``local``
+(no tokens) or ``bus`` when the batch named none; ``file`` for a moving frame of the scene
+file.
 """
 
 from __future__ import annotations
@@ -38,7 +40,7 @@ def frame_stats(tree: ft.FrameTree, live: LiveFrames, publishers: dict[str, str]
                      "rate": (n - 1) / span if span > 0 else None,
                      "delay": now - float(stamps[-1]) if n else None,
                      "newest": float(stamps[-1]) if n else None, "oldest": float(stamps[0]) if n else None,
-                     "samples": n, "publisher": publishers.get(name, "api" if name in live.frames else "file")})
+                     "samples": n, "publisher": publishers.get(name, "local" if name in live.frames else "file")})
     return rows
 
 

@@ -87,7 +87,7 @@ def frame_view(tree: ft.FrameTree, name: str) -> dict[str, Any]:
     return view
 
 
-def _frame_event(tree: ft.FrameTree, name: str, kind: str, source: str = "api") -> dict[str, Any]:
+def _frame_event(tree: ft.FrameTree, name: str, kind: str, source: str = "local") -> dict[str, Any]:
     """A frame's event; a joint frame's carries its ``joint`` (``joint_data``), a moving
     frame's its ``interpolation`` (its ``transform`` is then only its newest sample: read
     ``GET /snapshot`` for the samples, or a moving joint's positions)."""
@@ -202,7 +202,7 @@ class _Delete:
         events = []
         if self.children == "reparent":
             events = [_frame_event(tree, kid, "replaced") for kid in kids]
-        return events + [{"kind": "deleted", "frame": f, "parent": None, "source": "api"} for f in doomed]
+        return events + [{"kind": "deleted", "frame": f, "parent": None, "source": "local"} for f in doomed]
 
     def reply(self, tree: ft.FrameTree, events: Events) -> dict[str, Any]:
         return {"removed": [e["frame"] for e in events if e["kind"] == "deleted"]}
@@ -228,6 +228,7 @@ class _Job:
     change: Any  # _Put | _Delete | _Found (a reload)
     future: asyncio.Future[Any] = field(repr=False)
     events: Events = field(default_factory=list)
+    source: str = "local"  # who asked: a token's name (the events' source)
 
 
 def _stat(path: str) -> tuple[int, int, int] | None:
@@ -315,14 +316,15 @@ class LiveScene:
 
     # ------------------------------------------------------------------ writes
     async def put_frame(self, name: str, parent: str | None, transform: ft.Transform,
-                        metadata: dict[str, Any] | None) -> dict[str, Any]:
-        """Create or replace ``name``; returns its view plus ``created``, once on disk."""
+                        metadata: dict[str, Any] | None, *, source: str = "local") -> dict[str, Any]:
+        """Create or replace ``name``; returns its view plus ``created``, once on disk (``source``:
+        who asked, the events' ``source``)."""
         if self._live is not None and name in self._live.frames:
             raise HTTPProblem(409, "duplicate_frame", f"{name!r} is a live frame (in memory, fed by POST "
                               "/samples); expected a name that is not (DELETE /frames/{name} removes a live "
                               "frame)", frame=name)
         self._refuse_included(name, parent)
-        return await self._submit(_Put(name, parent, transform, dict(metadata or {})))
+        return await self._submit(_Put(name, parent, transform, dict(metadata or {})), source)
 
     def _refuse_included(self, *names: str | None) -> None:
         """``IncludedFrameError`` (409 included_frame) for a frame an include brings: its file's to edit."""
@@ -331,20 +333,20 @@ class LiveScene:
             if refused is not None:
                 raise refused
 
-    async def delete_frame(self, name: str, children: str = "refuse") -> dict[str, Any]:
+    async def delete_frame(self, name: str, children: str = "refuse", *, source: str = "local") -> dict[str, Any]:
         """Remove ``name``; returns ``{"removed": [...]}``, once on disk (a live frame: at once,
         nothing on disk changes)."""
         if self._live is not None and name in self._live.frames:
-            events = self._live.remove(self.tree, name, children)
+            events = self._live.remove(self.tree, name, children, source)
             self._publish(events)
             return {"removed": [e["frame"] for e in events]}
         self._refuse_included(name)
-        return await self._submit(_Delete(name, children))
+        return await self._submit(_Delete(name, children), source)
 
-    async def submit(self, change: Any) -> Any:
+    async def submit(self, change: Any, *, source: str = "local") -> Any:
         """Apply ``change`` (with ``validate``, ``check``, ``apply`` and ``reply``, as ``PUT /joints``'s)
         in the writer's queue; its reply, once on disk."""
-        return await self._submit(change)
+        return await self._submit(change, source)
 
     async def reload(self) -> None:
         """Take the file from disk once it stopped changing, if someone else changed it.
@@ -358,11 +360,11 @@ class LiveScene:
             return  # still being written: the watcher looks again
         await self._submit(found)
 
-    async def _submit(self, change: Any) -> Any:
+    async def _submit(self, change: Any, source: str = "local") -> Any:
         if self._writer is None or self._writer.done():
             raise HTTPProblem(503, "scene_unavailable", "the service is shutting down")
         future: asyncio.Future[Any] = asyncio.get_running_loop().create_future()
-        await self._queue.put(_Job(change, future))
+        await self._queue.put(_Job(change, future, source=source))
         return await asyncio.shield(future)
 
     def file_changed(self) -> bool:
@@ -549,11 +551,14 @@ class LiveScene:
         if self._live is not None:  # a file frame deleted takes the live frames below it; a file
             # frame written over a live frame's name (declared while the write queued) replaces it.
             # A write to a frame is not a delete of its children: live frames below it stay.
-            doomed = [j.change.name for j in applied if isinstance(j.change, _Delete)
-                      or (isinstance(j.change, _Put) and j.change.name in self._live.frames)]
-            events += self._live.prune(self.tree, doomed)
+            for job in applied:
+                if isinstance(job.change, _Delete) or (isinstance(job.change, _Put)
+                                                       and job.change.name in self._live.frames):
+                    events += self._live.prune(self.tree, [job.change.name], job.source)
         for job in applied:
             job.events = job.change.apply(self.tree)
+            for event in job.events:
+                event["source"] = job.source
             events += job.events
             replies.append(job.change.reply(self.tree, job.events))
         self.text = self._scene.text

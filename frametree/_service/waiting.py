@@ -44,14 +44,14 @@ class WaitingBroker(Broker):
     def __init__(self, tree: Callable[[], ft.FrameTree | None], **options: Any) -> None:
         super().__init__(**options)
         self.waiters = Waiters()
-        #: Who sent each live frame's last samples (``GET /stats``): the batch's ``publisher``, else its ``source``.
+        #: Who sent each live frame's last samples (``GET /stats``): ``_publisher``.
         self.publishers: dict[str, str] = {}
         self._tree_of = tree
 
     def publish(self, events: list[dict[str, Any]]) -> None:
         for event in events:
             if event.get("kind") == "samples" and RAW_FRAMES in event:
-                who = str(event.get("publisher") or event.get("source", "api"))
+                who = _publisher(event)
                 self.publishers.update(dict.fromkeys(event[RAW_FRAMES].frames, who))
         super().publish(events)
         tree = self._tree_of()
@@ -96,3 +96,12 @@ async def answerable(broker: Any, tree_of: Callable[[], ft.FrameTree], frames: l
         finally:
             broker.waiters.discard(wait_)
     return tree_of()
+
+
+def _publisher(event: dict[str, Any]) -> str:
+    """Who sent a ``samples`` event: its ``source`` (a token's name, ``local`` or ``bus``), and the
+    name its batch gave itself (``POST /samples?source=NAME``) before it when there is one."""
+    source, named = str(event.get("source", "local")), event.get("publisher")
+    if not named or named == source:
+        return source
+    return str(named) if source in ("local", "bus") else f"{named} ({source})"
