@@ -30,7 +30,8 @@ from .tokens import Tokens
 
 __all__ = ["Guard", "is_loopback", "bind_warning", "plain_http_problem", "source_of", "LOCAL"]
 
-log = logging.getLogger("frametree.service")
+#: Who changed what: one line a write, never flood-filtered (``frametree.service`` is).
+audit = logging.getLogger("frametree.audit")
 
 #: The ``source`` of a change made without tokens.
 LOCAL = "local"
@@ -82,7 +83,7 @@ class Guard:
                                 ) -> AsyncIterator[None]:
             await check(request, credentials)
             yield  # (an error in the route is raised here, and nothing is logged)
-            log.info("%s %s by %s", request.method, request.url.path[:200], source_of(request))
+            audit.info("%s %s by %s", request.method, request.url.path[:200], source_of(request))
 
         return check_and_log
 

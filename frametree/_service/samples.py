@@ -47,7 +47,6 @@ before the batch's ``samples`` event. Mirrors apply both.
 from __future__ import annotations
 
 import json
-import logging
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -60,7 +59,7 @@ from starlette.concurrency import run_in_threadpool
 import frametree as ft
 
 from .. import _packed
-from .auth import LOCAL, source_of
+from .auth import LOCAL, audit, source_of
 from .errors import ERROR_SCHEMA, HTTPProblem
 from .events import RAW_FRAMES, SampleFrames, joint_data
 from .routes import JSON, BigJSON, Context, _angle_unit, _object, _string, check_name, media_type, parse_json, read_body
@@ -68,8 +67,6 @@ from .waiting import WAIT_HELP, answerable
 
 __all__ = ["LiveFrames", "make_samples_router", "off_the_loop", "HISTORY_SECONDS", "MAX_SAMPLES",
            "SAMPLE_BODY_BYTES", "MAX_POSES", "INLINE_POSES", "BIG_READS"]
-
-log = logging.getLogger("frametree.service")
 
 #: Most (source, frame) pairs whose first batch the log names.
 MAX_ANNOUNCED = 10_000
@@ -479,7 +476,7 @@ def _announce(announced: set[tuple[str, str]], who: str, frames: Iterable[str]) 
     new = [frame for frame in frames if (who, frame) not in announced]
     if new and len(announced) < MAX_ANNOUNCED:
         announced.update((who, frame) for frame in new)
-        log.info("samples of %s from %s", ", ".join(new[:10]) + (f" and {len(new) - 10} more" if len(new) > 10
+        audit.info("samples of %s from %s", ", ".join(new[:10]) + (f" and {len(new) - 10} more" if len(new) > 10
                                                                else ""), who)
 
 
