@@ -319,8 +319,9 @@ class Bus:
             raise ft.FrameTreeError(f"scene: expected a non-empty name, got {scene!r}")
         self.scene = scene
         self.zenoh = zenoh
+        self._config = _config(zenoh, config, listen, connect, multicast)
         try:
-            self.session = zenoh.open(_config(zenoh, config, listen, connect, multicast))
+            self.session = zenoh.open(self._config)
         except zenoh.ZError as exc:
             where = re.search(r" at \S+\.rs:\d+\.?$", str(exc))  # (the Rust source line: not the user's)
             raise ft.FrameTreeError(f"zenoh: could not open a session: {str(exc)[:where.start()] if where else exc}") from None
@@ -520,6 +521,18 @@ class Bus:
                 except ft.FrameTreeError as exc:
                     log.warning("ignored a bus reply: %s", exc)
         return found
+
+    def endpoints(self) -> dict[str, Any]:
+        """The session's transport as configured: ``listen`` and ``connect`` (lists of zenoh
+        endpoints, e.g. ``tls/127.0.0.1:7447``) and ``multicast`` (whether multicast scouting
+        is on)."""
+        def listed(key: str) -> list[str]:
+            value = json.loads(self._config.get_json(key) or "null") or []
+            return [e for v in value.values() for e in v] if isinstance(value, dict) else list(value)
+
+        multicast = json.loads(self._config.get_json("scouting/multicast/enabled") or "null")
+        return {"listen": listed("listen/endpoints"), "connect": listed("connect/endpoints"),
+                "multicast": multicast is not False}
 
     def close(self) -> None:
         """Close the zenoh session (its publishers and subscribers with it)."""

@@ -98,6 +98,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         ft.serve(args.scene, host=args.host, port=args.port, token=token, token_file=args.token_file,
                  token_reads=args.token_reads,
                  allow_hosts=args.allow_host, history=args.history, jump_back=args.jump_back, bus=bus,
+                 bus_accept=args.zenoh_accept,
                  tls_cert=args.tls_cert, tls_key=args.tls_key, tls_client_ca=args.tls_client_ca,
                  insecure_http=args.insecure_http)
     except SystemExit as exc:  # uvicorn exits when it cannot bind; it has said why on stderr
@@ -113,7 +114,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
 
 def _zenoh_options(args: argparse.Namespace) -> dict[str, Any] | None:
     """``serve``'s zenoh arguments as ``frametree.Bus`` arguments (``None``: no bus)."""
-    given = args.zenoh_listen or args.zenoh_connect or args.zenoh_config or args.zenoh_scene
+    given = args.zenoh_listen or args.zenoh_connect or args.zenoh_config or args.zenoh_scene or args.zenoh_accept
     if not (args.zenoh or given):
         return None
     return {"scene": args.zenoh_scene or "default", "listen": args.zenoh_listen, "connect": args.zenoh_connect,
@@ -172,5 +173,8 @@ def add_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-a
                    help="zenoh endpoint of a peer to connect to (repeatable); with any endpoint, no multicast")
     p.add_argument("--zenoh-config", metavar="FILE", help="a zenoh configuration file (JSON5)")
     p.add_argument("--zenoh-scene", metavar="NAME", help="the bus scene name in key expressions (default: default)")
+    p.add_argument("--zenoh-accept", action="append", default=[], metavar="PREFIX",
+                   help="take from the bus only frames whose names start with PREFIX (repeatable; e.g. robot1/); "
+                        "others are dropped and logged once each")
     add_serve_options(p)
     p.set_defaults(run=_cmd_serve)

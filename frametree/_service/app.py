@@ -78,7 +78,7 @@ def _frame_body_schema() -> dict[str, Any] | None:
 def create_app(scene: Any, *, token: str | None = None, token_file: str | os.PathLike[str] | None = None,
                token_reads: bool = False, allow_hosts: Iterable[str] = (), max_body_bytes: int = MAX_BODY_BYTES,
                poll_seconds: float = watcher.POLL_SECONDS, history: float = HISTORY_SECONDS,
-               jump_back: float | None = None, bus: Any = None) -> FastAPI:
+               jump_back: float | None = None, bus: Any = None, bus_accept: Iterable[str] = ()) -> FastAPI:
     """The ASGI application serving ``scene``.
 
     Parameters
@@ -109,6 +109,9 @@ def create_app(scene: Any, *, token: str | None = None, token_file: str | os.Pat
     bus : frametree.Bus, optional
         A zenoh bus to bridge the service to (``serve --zenoh``; see ``bus``). The caller
         opens and closes it.
+    bus_accept : iterable of str
+        Frame-name prefixes: only samples (and deletes, clears) of frames under one of them
+        enter from the bus (``serve --zenoh-accept``); none: every frame.
 
     Returns
     -------
@@ -139,7 +142,7 @@ def create_app(scene: Any, *, token: str | None = None, token_file: str | os.Pat
         bridge = None
         if bus is not None:
             from .bus import Bridge  # (zenoh: only when asked for)
-            bridge = Bridge(bus, ctx, live)
+            bridge = Bridge(bus, ctx, live, tuple(bus_accept))
             await bridge.start()
         try:
             yield

@@ -22,6 +22,15 @@
 * **Late followers.** A zenoh ``get`` on ``frametree/<scene>/samples/*`` is answered
   with the live frames' samples the service holds (``Bus.mirror()`` asks at start).
 
+**Who may publish.** With ``accept`` (``serve --zenoh-accept PREFIX``, repeatable), only
+samples, deletes and ``clear`` messages of frames whose names start with one of the
+prefixes enter the service; the others are dropped, and the log says so once per frame.
+At start the bridge warns, in one line on ``frametree.bus``, when its session reaches
+beyond loopback without TLS (a ``tcp``/``udp``/``ws`` endpoint on another address, or
+multicast scouting): anyone who can reach it may publish frames to the service and read
+them. Zenoh's own TLS (``tls/`` endpoints, with mutual TLS for who may connect) is set
+up through ``--zenoh-config``.
+
 No echo: what came from the bus is not sent back to it (its event's ``source`` says
 so), and the bridge's subscriber takes only other sessions' messages. A message the
 service cannot take (bad payload, unknown parent, a frame of the file, more bytes or
@@ -43,28 +52,53 @@ from starlette.concurrency import run_in_threadpool
 
 import frametree as ft
 
+from .auth import is_loopback
 from .errors import HTTPProblem
 from .events import RAW_FRAMES, joint_data
 from .routes import Context
 from .samples import MAX_SAMPLES, SAMPLE_BODY_BYTES, Batch, LiveFrames, _joint_positions
 
-__all__ = ["Bridge"]
+__all__ = ["Bridge", "plain_endpoints"]
 
 log = logging.getLogger("frametree.bus")
 
 #: Seconds a late follower's query waits for the event loop to read the live frames.
 ANSWER_SECONDS = 5.0
+#: Most frames outside ``accept`` the log names (once each).
+MAX_REFUSED = 10_000
+#: Zenoh transports that encrypt (``quic`` is TLS too), and those that never leave the machine.
+_SECURE = ("tls", "quic")
+_LOCAL = ("unixsock-stream", "unixpipe", "vsock")
+
+
+def plain_endpoints(endpoints: dict[str, Any]) -> list[str]:
+    """The endpoints of ``Bus.endpoints()`` that reach beyond loopback without TLS (and
+    ``multicast scouting`` when it is on)."""
+    plain = []
+    for endpoint in [*endpoints["listen"], *endpoints["connect"]]:
+        proto, _, address = endpoint.partition("/")
+        host = address.split("#")[0].split("?")[0].rpartition(":")[0] or address
+        if proto.lower() not in (*_SECURE, *_LOCAL) and not is_loopback(host.strip("[]")):
+            plain.append(endpoint)
+    return plain + (["multicast scouting"] if endpoints["multicast"] else [])
 
 
 class Bridge:
     """Bridge the service behind ``ctx`` and ``live`` to ``bus`` (``start`` and ``stop`` on the
     event loop)."""
 
-    def __init__(self, bus: ft.Bus, ctx: Context, live: LiveFrames) -> None:
+    def __init__(self, bus: ft.Bus, ctx: Context, live: LiveFrames, accept: tuple[str, ...] = ()) -> None:
         self.bus, self.ctx, self.live = bus, ctx, live
+        self.accept = accept
+        self._refused: set[str] = set()  # frames outside accept the log has named
         self._published: dict[str, str] = {}  # file frames published: name -> "static" or "keyframes"
 
     async def start(self) -> None:
+        plain = plain_endpoints(self.bus.endpoints())
+        if plain:
+            log.warning("the zenoh bridge reaches beyond loopback without TLS (%s): anyone who can reach it may "
+                        "publish frames to this service and read them; use tls/ endpoints (--zenoh-config) and "
+                        "--zenoh-accept PREFIX", ", ".join(plain))
         self._loop = asyncio.get_running_loop()
         self._queue = self.ctx.broker.subscribe()
         self._publish_file()
@@ -173,7 +207,14 @@ class Bridge:
         """A message from another session (a zenoh thread): samples, a live frame's delete or
         ``clear`` go to the event loop, samples within ``POST /samples``'s limits (a bigger
         message is logged and dropped unread: parsing it would hold the GIL, and with it the
-        event loop, for seconds)."""
+        event loop, for seconds); a frame outside ``accept`` is dropped (logged once)."""
+        if kind in ("samples", "clear") and self.accept and not frame.startswith(self.accept):
+            if frame not in self._refused and len(self._refused) < MAX_REFUSED:
+                self._refused.add(frame)
+                log.warning("ignored bus %s of %r: expected a frame under --zenoh-accept %s (said once a frame)",
+                            kind if kind == "clear" else "samples" if payload is not None else "delete", frame,
+                            ", ".join(self.accept))
+            return
         if kind == "clear" or kind == "samples" and payload is None:
             self._loop.call_soon_threadsafe(self._live_change, kind, frame)
             return

@@ -102,7 +102,8 @@ def tls_options(cert: str | os.PathLike[str] | None, key: str | os.PathLike[str]
 
 def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: int = 8000,
           token: str | None = None, token_file: str | os.PathLike[str] | None = None, token_reads: bool = False,
-          allow_hosts: Iterable[str] = (), log_level: str = "info", history: float = 10.0, jump_back: float | None = None, bus: Any = None,
+          allow_hosts: Iterable[str] = (), log_level: str = "info", history: float = 10.0,
+          jump_back: float | None = None, bus: Any = None, bus_accept: Iterable[str] = (),
           tls_cert: str | os.PathLike[str] | None = None, tls_key: str | os.PathLike[str] | None = None,
           tls_client_ca: str | os.PathLike[str] | None = None, insecure_http: bool = False) -> None:
     """Serve ``scene_path`` over HTTP (or HTTPS) until interrupted (blocking).
@@ -139,6 +140,9 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
         (default): refused as older than the history window.
     bus : frametree.Bus, optional
         Bridge the service to this zenoh bus (``serve --zenoh``); the caller closes it.
+    bus_accept : iterable of str
+        Take from the bus only the frames whose names start with one of these prefixes
+        (``serve --zenoh-accept``); the others are dropped and logged once each.
     tls_cert, tls_key : path, optional
         Serve HTTPS with this certificate (PEM, its chain after it) and private key.
     tls_client_ca : path, optional
@@ -159,17 +163,19 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
     if token_reads and not token and token_file is None:
         raise ft.FrameTreeError("--token-reads: expected a token (--token, FRAMETREE_TOKEN or --token-file), got none")
     ssl_options = tls_options(tls_cert, tls_key, tls_client_ca)
-    refused = plain_http_problem(host, bool(token) or token_file is not None, tls=bool(ssl_options), insecure_http=insecure_http)
+    guarded = bool(token) or token_file is not None
+    refused = plain_http_problem(host, guarded, tls=bool(ssl_options), insecure_http=insecure_http)
     if refused:
         raise ft.FrameTreeError(refused)
     scene = ft.SceneFile.open(scene_path)
     allow_hosts = list(allow_hosts)
-    warning = bind_warning(host, bool(token) or token_file is not None, any_host="*" in allow_hosts)
+    warning = bind_warning(host, guarded, any_host="*" in allow_hosts)
     if warning:
         print(warning, file=sys.stderr, flush=True)
     _log_to_stderr()
-    app = create_app(scene, token=token, token_file=token_file, token_reads=token_reads, allow_hosts=_served_hosts(host, allow_hosts),
-                     history=history, jump_back=jump_back, bus=bus)
+    app = create_app(scene, token=token, token_file=token_file, token_reads=token_reads,
+                     allow_hosts=_served_hosts(host, allow_hosts),
+                     history=history, jump_back=jump_back, bus=bus, bus_accept=bus_accept)
     cap = limits.connection_cap(limits.raise_open_files())
     config = uvicorn.Config(app, host=host, port=port, log_level=log_level, access_log=False,
                             lifespan="on", timeout_graceful_shutdown=5, http=limits.bounded_protocol(cap),
