@@ -81,6 +81,7 @@ nav:
       - Streams and the bus: guides/streams.md
       - Waiting for a pose: guides/waiting.md
       - ROS 2 over Zenoh: guides/ros2.md
+      - Security: security.md
   - Reference:
       - Scene files: scene-files.md
       - Command line: cli.md
