@@ -128,6 +128,9 @@ def test_writes_and_samples_carry_the_token_name_and_no_token_text_anywhere(serv
         assert events[1].data["publisher"] == "arm-driver"
         stats = http.get("/stats", headers=_auth(VIEWER)).json()
         assert {f["frame"]: f["publisher"] for f in stats["frames"]}["arm"] == "arm-driver (robot)"
+        monitor = subprocess.run([*SERVE[:-1], "monitor", "--once", "--url", srv.url, "--token", VIEWER],
+                                 capture_output=True, text=True, timeout=60, env=srv.env)
+        assert monitor.returncode == 0 and "arm-driver (robot)" in monitor.stdout, monitor.stderr
         wait_until(lambda: "DELETE /frames/tool by editor" in srv.log(), timeout=10)
         log = srv.log()
         assert "PUT /frames/tool by editor" in log and "samples of arm from robot" in log
