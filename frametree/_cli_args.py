@@ -26,7 +26,7 @@ from typing import NoReturn
 import frametree as ft
 
 __all__ = ["SCENE_ENV", "SCENE_HERE", "Parser", "UsageError", "add_at", "add_in", "add_joints", "add_scene", "add_units",
-           "default_scene", "joint_positions", "settle", "shown_position", "usage_note"]
+           "default_scene", "given_token", "joint_positions", "settle", "shown_position", "usage_note"]
 
 #: The environment variable naming the scene file when ``--scene`` is left out.
 SCENE_ENV = "FRAMETREE_SCENE"
@@ -109,6 +109,11 @@ def add_joints(p: argparse.ArgumentParser, what: str) -> None:
                         "in --units or a length for a prismatic joint (repeatable)")
     p.add_argument("--clamp", action="store_true",
                    help="stop a --joint value at the joint's limits instead of refusing it")
+
+
+def given_token(args: argparse.Namespace) -> str | None:
+    """``--token``, else ``$FRAMETREE_TOKEN`` (``None``: neither, or an empty variable)."""
+    return args.token if args.token is not None else os.environ.get("FRAMETREE_TOKEN") or None
 
 
 def usage_note(text: str) -> None:

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import time
 from typing import Any
@@ -28,7 +27,7 @@ import numpy as np
 
 import frametree as ft
 
-from ._cli_args import UsageError, add_in, count
+from ._cli_args import UsageError, add_in, count, given_token
 from ._cli_text import json_lines, num, pose_lines
 
 __all__ = ["add_commands", "add_url", "where"]
@@ -38,7 +37,7 @@ CLEAR = "\x1b[H\x1b[J"
 
 
 def _client(args: argparse.Namespace) -> Any:
-    token = args.token if args.token is not None else os.environ.get("FRAMETREE_TOKEN") or None
+    token = given_token(args)
     return ft.Client(args.url, token=token, verify=args.ca if args.ca is not None else True)
 
 

@@ -17,7 +17,7 @@ import sys
 from typing import Any
 
 import frametree as ft
-from frametree._cli_args import UsageError, add_scene, positive_seconds
+from frametree._cli_args import UsageError, add_scene, given_token, positive_seconds
 from frametree._cli_ros2 import add_serve_options, serve_bridge, wants_bridge
 
 __all__ = ["ServeError", "add_command"]
@@ -57,7 +57,7 @@ def _urls(host: str, port: int, scheme: str = "http") -> str:
 
 
 def _cmd_serve(args: argparse.Namespace) -> int:
-    token = args.token if args.token is not None else os.environ.get("FRAMETREE_TOKEN") or None
+    token = given_token(args)
     from frametree._service.auth import plain_http_problem
     from frametree._service.server import tls_options
     from frametree._service.tokens import Tokens
@@ -85,7 +85,8 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         bus = ft.Bus(**options) if options is not None else None
     except ft.FrameTreeError as exc:  # a bad endpoint, a port in use: the bus cannot listen
         raise ServeError(str(exc)) from None
-    where = _urls(args.host, args.port, "https" if tls else "http") if args.port else "on a port the system chooses (uvicorn says which)"
+    where = _urls(args.host, args.port, "https" if tls else "http") if args.port else \
+        "on a port the system chooses (uvicorn says which)"
     print(f"serving {args.scene}: {where}", flush=True)
     sys.stdout.flush()
     try:

@@ -58,10 +58,11 @@ def tls_context(url: str, verify: Verify = True, cert: ClientCert | None = None)
     elif verify is True and cert is None and not url.lower().startswith("https:"):
         return True
     else:
+        cafile = None if isinstance(verify, bool) else os.fspath(verify)
         try:
-            context = ssl.create_default_context(cafile=None if verify is True else os.fspath(verify))
+            context = ssl.create_default_context(cafile=cafile)
         except (OSError, ssl.SSLError) as exc:
-            raise ft.FrameTreeError(f"verify: expected a readable CA bundle (PEM), got {os.fspath(verify)!r}: "  # type: ignore[arg-type]
+            raise ft.FrameTreeError(f"verify: expected a readable CA bundle (PEM), got {cafile!r}: "
                                     f"{getattr(exc, 'strerror', None) or exc}") from None
     if cert is not None:
         certfile, keyfile = (cert if isinstance(cert, tuple) else (cert, None))

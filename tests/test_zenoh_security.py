@@ -98,9 +98,9 @@ def test_a_bridge_beyond_loopback_without_tls_says_so_in_one_line(tmp_path):
 
     assert plain_endpoints({"listen": ["tcp/127.0.0.1:7447", "tls/0.0.0.0:7448", "quic/[::]:7449"],
                             "connect": ["tcp/localhost:7447", "unixsock-stream//tmp/z.sock"], "multicast": False}) == []
-    assert plain_endpoints({"listen": ["tcp/0.0.0.0:7447", "udp/[::]:7447"], "connect": ["tcp/10.0.0.2:7447#iface=eth0"],
-                            "multicast": True}) == ["tcp/0.0.0.0:7447", "udp/[::]:7447", "tcp/10.0.0.2:7447#iface=eth0",
-                                                    "multicast scouting"]
+    plain = ["tcp/0.0.0.0:7447", "udp/[::]:7447", "tcp/10.0.0.2:7447#iface=eth0"]
+    assert plain_endpoints({"listen": plain[:2], "connect": plain[2:], "multicast": True}) == [
+        *plain, "multicast scouting"]
     scene = tmp_path / "scene.yaml"
     scene.write_text(SEED_SCENE)
     # 192.0.2.1 is TEST-NET-1: nobody answers, nothing is sent beyond this machine
