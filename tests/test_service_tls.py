@@ -132,6 +132,7 @@ def test_a_token_beyond_loopback_needs_tls_or_insecure_http(scene, pki):
     (["--tls-cert", "CERT", "--tls-key", "CERT"], "--tls-cert/--tls-key: expected a PEM certificate and its"),
     (["--tls-cert", "CERT", "--tls-key", "KEY", "--tls-client-ca", "KEY"], "--tls-client-ca: expected a PEM"),
     (["--tls-client-ca", "CERT"], "--tls-client-ca: expected --tls-cert and --tls-key"),
+    (["--tls-cert", "CERT", "--tls-key", "KEY", "--ros2"], "--ros2: expected a service on plain HTTP"),
 ])
 def test_bad_tls_flags_are_one_line(scene, pki, flags, expected):
     files = {"CERT": str(pki.server_cert), "KEY": str(pki.server_key)}
