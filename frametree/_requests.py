@@ -89,8 +89,13 @@ class Call(Generic[T]):
 
 
 def unreachable(url: str, exc: httpx.HTTPError) -> ft.FrameTreeError:
-    """The error for a service that did not answer."""
-    err = ft.FrameTreeError(f"frametree service at {url}: {type(exc).__name__}: {exc}")
+    """The error for a service that did not answer (with a hint for the two TLS mistakes)."""
+    hint = ""
+    if "CERTIFICATE_VERIFY_FAILED" in str(exc):
+        hint = " (expected a certificate signed by a CA this client trusts: verify=CA_BUNDLE, or --ca FILE)"
+    elif url.lower().startswith("http:") and isinstance(exc, httpx.RemoteProtocolError):
+        hint = " (an HTTPS service? try https://)"
+    err = ft.FrameTreeError(f"frametree service at {url}: {type(exc).__name__}: {exc}{hint}")
     err.status = None  # type: ignore[attr-defined]
     err.error = "unreachable"  # type: ignore[attr-defined]
     return err

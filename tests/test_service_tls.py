@@ -80,11 +80,11 @@ def test_client_async_client_and_mirror_over_https(scene, pki):
 def test_plain_http_and_a_wrong_ca_are_refused(scene, pki):
     with ServiceProcess(scene, extra=_tls_flags(pki), verify=pki.ca) as srv:
         plain = srv.url.replace("https://", "http://")
-        with ft.Client(plain) as client, pytest.raises(ft.FrameTreeError) as err:
+        with ft.Client(plain) as client, pytest.raises(ft.FrameTreeError, match="try https://") as err:
             client.frames()
         assert err.value.error == "unreachable"
         with ft.Client(srv.url, verify=pki.other_ca) as client, pytest.raises(ft.FrameTreeError,
-                                                                               match="CERTIFICATE_VERIFY_FAILED"):
+                                                                               match="CERTIFICATE_VERIFY_FAILED.*--ca"):
             client.frames()
         with ft.Client(srv.url) as client, pytest.raises(ft.FrameTreeError, match="CERTIFICATE_VERIFY_FAILED"):
             client.frames()  # the system's CAs do not know the test CA
