@@ -476,8 +476,8 @@ def _announce(announced: set[tuple[str, str]], who: str, frames: Iterable[str]) 
     new = [frame for frame in frames if (who, frame) not in announced]
     if new and len(announced) < MAX_ANNOUNCED:
         announced.update((who, frame) for frame in new)
-        audit.info("samples of %s from %s", ", ".join(new[:10]) + (f" and {len(new) - 10} more" if len(new) > 10
-                                                               else ""), who)
+        shown = ", ".join(new[:10]) + (f" and {len(new) - 10} more" if len(new) > 10 else "")
+        audit.info("samples of %s from %s", shown, who)
 
 
 def make_samples_router(ctx: Context, live: LiveFrames) -> APIRouter:
