@@ -5,7 +5,9 @@ Modules, each holding one thing:
 * ``app``      ``create_app``: the FastAPI application and its lifespan
 * ``routes``   the endpoints, request bodies, name checks
 * ``store``    the live scene: committed tree for readers, one writer, group commit
-* ``auth``     the bearer-token guard and the non-loopback warning
+* ``auth``     the guard (each route's scope, 401/403, the request's source), the
+               non-loopback warning and the refusal of tokens over plain HTTP
+* ``tokens``   the accepted tokens: ``--token``, the token file (parsed, reloaded)
 * ``errors``   every error reply, mapped to a status in one table
 * ``events``   the event broker, its resume backlog and the server-sent events stream
 * ``samples``  live frames: in-memory samples (``POST /samples``), ``/poses``, ``/snapshot``
@@ -14,7 +16,7 @@ Modules, each holding one thing:
 * ``viewer``   the 3-D viewer page at ``/`` and its vendored static files
 * ``gate``     the Host check, HEAD, and paths that are not UTF-8, in front of every route
 * ``limits``   header timeouts, connection caps and log-flood damping for uvicorn
-* ``server``   ``serve``: uvicorn, blocking
+* ``server``   ``serve``: uvicorn (with TLS when given a certificate), blocking
 
 Edges import only public ``frametree`` names.
 """
