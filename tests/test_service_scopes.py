@@ -131,9 +131,14 @@ def test_writes_and_samples_carry_the_token_name_and_no_token_text_anywhere(serv
         monitor = subprocess.run([*SERVE[:-1], "monitor", "--once", "--url", srv.url, "--token", VIEWER],
                                  capture_output=True, text=True, timeout=60, env=srv.env)
         assert monitor.returncode == 0 and "arm-driver (robot)" in monitor.stdout, monitor.stderr
-        wait_until(lambda: "DELETE /frames/tool by editor" in srv.log(), timeout=10)
+        assert http.delete("/samples", headers=_auth(ROBOT)).status_code == 200
+        cleared = next(stream)
+        assert (cleared.kind, cleared.source) == ("cleared", "robot")
+        raw.append(cleared.data)
+        wait_until(lambda: "DELETE /samples by robot" in srv.log(), timeout=10)
         log = srv.log()
-        assert "PUT /frames/tool by editor" in log and "samples of arm from robot" in log
+        for line in ("PUT /frames/tool by editor", "samples of arm from robot", "DELETE /frames/tool by editor"):
+            assert line in log
     for token in (VIEWER, ROBOT, EDITOR, ADMIN, "wrong-token-text"):
         assert token not in log and token not in repr(raw)
         assert hashlib.sha256(token.encode()).hexdigest() not in log

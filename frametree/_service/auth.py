@@ -45,7 +45,8 @@ def source_of(request: Request) -> str:
 
 
 class Guard:
-    """The token policy of one app, as FastAPI dependencies ``read``, ``write`` and ``samples``.
+    """The token policy of one app, as FastAPI dependencies ``read``, ``write``, ``samples`` and
+    ``clear`` (``samples``, with a line in the log).
 
     Parameters
     ----------
@@ -67,7 +68,8 @@ class Guard:
         self.token_reads = bool(token_reads)
         self.read = self._dependency("read", logged=False)
         self.write = self._dependency("write", logged=True)
-        self.samples = self._dependency("samples", logged=False)
+        self.samples = self._dependency("samples", logged=False)  # (POST /samples logs a frame's first batch)
+        self.clear = self._dependency("samples", logged=True)  # DELETE /samples
 
     def _dependency(self, scope: str, *, logged: bool) -> Callable[..., Any]:
         # async, so FastAPI runs it on the event loop instead of a worker thread

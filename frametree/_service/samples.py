@@ -510,7 +510,7 @@ def make_samples_router(ctx: Context, live: LiveFrames) -> APIRouter:
         ctx.broker.publish(events)
         return JSON({"accepted": len(batch.stamps), "seq": ctx.broker.seq})
 
-    @router.delete("/samples", dependencies=[Depends(ctx.guard.samples)], responses=errors,
+    @router.delete("/samples", dependencies=[Depends(ctx.guard.clear)], responses=errors,
                    summary="drop live frames' samples, keeping them declared (a clock that jumped back)")
     async def clear_samples(request: Request, frame: list[str] | None = Query(
             None, description="a live frame (repeatable); none: every live frame")) -> JSON:
