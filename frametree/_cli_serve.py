@@ -17,8 +17,8 @@ import sys
 from typing import Any
 
 import frametree as ft
-from frametree._cli_args import add_scene, positive_seconds
-from frametree._cli_ros2 import add_serve_options, serve_bridge
+from frametree._cli_args import UsageError, add_scene, given_token, positive_seconds
+from frametree._cli_ros2 import add_serve_options, serve_bridge, wants_bridge
 
 __all__ = ["ServeError", "add_command"]
 
@@ -49,16 +49,33 @@ def _check_address(host: str, port: int, flag: str = "--port") -> None:
             raise ServeError(f"--host {host} {flag} {port}: cannot listen there: {exc.strerror}") from None
 
 
-def _urls(host: str, port: int) -> str:
+def _urls(host: str, port: int, scheme: str = "http") -> str:
     """The service's addresses, for the line printed on start."""
     shown = "127.0.0.1" if host in ("", "0.0.0.0") else "[::1]" if host == "::" else \
         f"[{host}]" if ":" in host else host
-    base = f"http://{shown}:{port}"
+    base = f"{scheme}://{shown}:{port}"
     return f"viewer {base}/  API {base}/frames, {base}/pose?frame=F&relative_to=R  health {base}/health"
 
 
 def _cmd_serve(args: argparse.Namespace) -> int:
-    token = args.token if args.token is not None else os.environ.get("FRAMETREE_TOKEN") or None
+    token = given_token(args)
+    from frametree._service.auth import plain_http_problem
+    from frametree._service.server import tls_options
+    from frametree._service.tokens import Tokens
+
+    try:
+        tls = bool(tls_options(args.tls_cert, args.tls_key, args.tls_client_ca))
+        Tokens(token, args.token_file)  # (a bad line: one line, exit 2, before anything listens)
+    except ft.FrameTreeError as exc:
+        raise UsageError(str(exc)) from None
+    guarded = bool(token) or args.token_file is not None
+    if wants_bridge(args) and (tls or (args.token_file is not None and not token)):
+        raise UsageError("--ros2: expected a service on plain HTTP with --token (the bridge's own), got "
+                         + ("--tls-cert" if tls else "--token-file without --token")
+                         + " (the bridge reaches the service over loopback HTTP)")
+    refused = plain_http_problem(args.host, guarded, tls=tls, insecure_http=args.insecure_http)
+    if refused:
+        raise UsageError(refused)
     if args.port:
         _check_address(args.host, args.port)
     if args.foxglove is not None:
@@ -71,7 +88,8 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         bus = ft.Bus(**options) if options is not None else None
     except ft.FrameTreeError as exc:  # a bad endpoint, a port in use: the bus cannot listen
         raise ServeError(str(exc)) from None
-    where = _urls(args.host, args.port) if args.port else "on a port the system chooses (uvicorn says which)"
+    where = _urls(args.host, args.port, "https" if tls else "http") if args.port else \
+        "on a port the system chooses (uvicorn says which)"
     print(f"serving {args.scene}: {where}", flush=True)
     sys.stdout.flush()
     try:
@@ -81,9 +99,12 @@ def _cmd_serve(args: argparse.Namespace) -> int:
             bus.close()
         raise
     try:
-        ft.serve(args.scene, host=args.host, port=args.port, token=token, token_reads=args.token_reads,
+        ft.serve(args.scene, host=args.host, port=args.port, token=token, token_file=args.token_file,
+                 token_reads=args.token_reads,
                  allow_hosts=args.allow_host, history=args.history, jump_back=args.jump_back, bus=bus,
-                 foxglove_port=args.foxglove)
+                 bus_accept=args.zenoh_accept,
+                 tls_cert=args.tls_cert, tls_key=args.tls_key, tls_client_ca=args.tls_client_ca,
+                 insecure_http=args.insecure_http, foxglove_port=args.foxglove)
     except SystemExit as exc:  # uvicorn exits when it cannot bind; it has said why on stderr
         if exc.code not in (None, 0):
             raise ServeError(f"could not listen on {args.host}:{args.port} (the reason is above)") from None
@@ -97,7 +118,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
 
 def _zenoh_options(args: argparse.Namespace) -> dict[str, Any] | None:
     """``serve``'s zenoh arguments as ``frametree.Bus`` arguments (``None``: no bus)."""
-    given = args.zenoh_listen or args.zenoh_connect or args.zenoh_config or args.zenoh_scene
+    given = args.zenoh_listen or args.zenoh_connect or args.zenoh_config or args.zenoh_scene or args.zenoh_accept
     if not (args.zenoh or given):
         return None
     return {"scene": args.zenoh_scene or "default", "listen": args.zenoh_listen, "connect": args.zenoh_connect,
@@ -128,8 +149,18 @@ def add_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-a
     add_scene(p, verb="serves")
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=_port, default=8000)
-    p.add_argument("--token", type=_token, help="bearer token required for writes (default: $FRAMETREE_TOKEN)")
-    p.add_argument("--token-reads", action="store_true", help="require the token for reads too")
+    p.add_argument("--token", type=_token, help="bearer token required for writes and samples, named 'token' "
+                                                "(default: $FRAMETREE_TOKEN)")
+    p.add_argument("--token-file", metavar="FILE",
+                   help="named tokens with scopes, one a line: NAME read,write,samples TOKEN (or sha256:HASH); "
+                        "# comments; read again when it changes (see the security guide)")
+    p.add_argument("--token-reads", action="store_true", help="require a token (with the read scope) for reads too")
+    p.add_argument("--tls-cert", metavar="FILE", help="serve HTTPS with this certificate (PEM; its chain after it)")
+    p.add_argument("--tls-key", metavar="FILE", help="the private key of --tls-cert (PEM)")
+    p.add_argument("--tls-client-ca", metavar="FILE",
+                   help="with --tls-cert: accept only clients with a certificate this CA signed (mutual TLS)")
+    p.add_argument("--insecure-http", action="store_true",
+                   help="serve a token over plain HTTP beyond loopback all the same (refused otherwise)")
     p.add_argument("--allow-host", action="append", default=[], metavar="NAME",
                    help="also answer requests whose Host is NAME (repeatable; '*' for any); "
                         "by default only loopback names and --host")
@@ -149,5 +180,8 @@ def add_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-a
                    help="zenoh endpoint of a peer to connect to (repeatable); with any endpoint, no multicast")
     p.add_argument("--zenoh-config", metavar="FILE", help="a zenoh configuration file (JSON5)")
     p.add_argument("--zenoh-scene", metavar="NAME", help="the bus scene name in key expressions (default: default)")
+    p.add_argument("--zenoh-accept", action="append", default=[], metavar="PREFIX",
+                   help="take from the bus only frames whose names start with PREFIX (repeatable; e.g. robot1/); "
+                        "others are dropped and logged once each")
     add_serve_options(p)
     p.set_defaults(run=_cmd_serve)
