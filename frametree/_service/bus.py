@@ -55,7 +55,7 @@ import frametree as ft
 
 from .auth import is_loopback
 from .errors import HTTPProblem
-from .events import RAW_FRAMES, joint_data
+from .events import RAW_FRAMES, Follower, joint_data
 from .routes import Context
 from .samples import MAX_SAMPLES, SAMPLE_BODY_BYTES, Batch, LiveFrames, _joint_positions
 
@@ -101,9 +101,10 @@ class Bridge:
                         "publish frames to this service and read them; use tls/ endpoints (--zenoh-config) and "
                         "--zenoh-accept PREFIX", ", ".join(plain))
         self._loop = asyncio.get_running_loop()
-        self._queue = self.ctx.broker.subscribe()
+        self._follower = Follower(self.ctx.broker, self._forward, name="frametree-bus", what="publish on the bus",
+                                  log=log)
+        self._follower.start()
         self._publish_file()
-        self._task = asyncio.create_task(self._forward(), name="frametree-bus")
         self._subscriber = self.bus.subscribe(self._received, remote_only=True)
         self._queryable = self.bus.session.declare_queryable(self.bus.keys("samples"), self._answer)
 
@@ -113,40 +114,28 @@ class Bridge:
                 entity.undeclare()
             except self.bus.zenoh.ZError:  # the session is closed already
                 pass
-        self.ctx.broker.unsubscribe(self._queue)
-        self._task.cancel()
-        try:
-            await self._task
-        except asyncio.CancelledError:
-            pass
+        await self._follower.stop()
 
     # ------------------------------------------------------------------ service to bus
-    async def _forward(self) -> None:
-        while True:
-            event = await self._queue.get()
-            if not isinstance(event, dict):  # the broker closed the stream
-                return
-            self.ctx.broker.taken(self._queue, event)
-            kind = event["kind"]
-            try:
-                echo = event.get("source") == "bus"  # (what came from the bus is not sent back)
-                if kind == "samples":
-                    if not echo:  # JSON work off the loop
-                        await run_in_threadpool(self._send_samples, event[RAW_FRAMES].frames, dict(self.live.frames))
-                elif kind == "cleared":
-                    for name in [] if echo else event["frames"]:
-                        self.bus.clear_samples(name)
-                elif kind == "deleted" and event.get("live") and event["frame"] not in self._published:
-                    if not echo:
-                        self.bus.remove_live(event["frame"])
-                elif kind in ("created", "replaced", "deleted"):
-                    self._publish_file([event["frame"]])
-                elif kind in ("bulk", "resync", "reloaded"):
-                    if kind == "resync":
-                        log.warning("the bus bridge fell behind the service: some samples were not published")
-                    self._publish_file()
-            except Exception as exc:  # keep bridging whatever one event does
-                log.warning("could not publish event %s on the bus: %s", event.get("seq"), exc)
+    async def _forward(self, event: dict[str, Any]) -> None:
+        """One event of the service, to the bus (what came from the bus is not sent back)."""
+        kind = event["kind"]
+        echo = event.get("source") == "bus"
+        if kind == "samples":
+            if not echo:  # JSON work off the loop
+                await run_in_threadpool(self._send_samples, event[RAW_FRAMES].frames, dict(self.live.frames))
+        elif kind == "cleared":
+            for name in [] if echo else event["frames"]:
+                self.bus.clear_samples(name)
+        elif kind == "deleted" and event.get("live") and event["frame"] not in self._published:
+            if not echo:
+                self.bus.remove_live(event["frame"])
+        elif kind in ("created", "replaced", "deleted"):
+            self._publish_file([event["frame"]])
+        elif kind in ("bulk", "resync", "reloaded"):
+            if kind == "resync":
+                log.warning("the bus bridge fell behind the service: some samples were not published")
+            self._publish_file()
 
     def _send_samples(self, frames: dict[str, tuple[np.ndarray, np.ndarray]],
                       live: dict[str, tuple[str, str]]) -> None:

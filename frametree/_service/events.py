@@ -63,16 +63,17 @@ from __future__ import annotations
 
 import asyncio
 import json
+import logging
 import secrets
 from collections import deque
-from collections.abc import AsyncIterator
+from collections.abc import AsyncIterator, Awaitable, Callable
 from typing import Any
 
 import numpy as np
 
 from .._packed import encode_frames
 
-__all__ = ["Broker", "SampleFrames", "sse_stream", "joint_data", "RAW_FRAMES", "PING_SECONDS", "QUEUE_LIMIT", "QUEUE_SAMPLES", "BULK_EVENTS",
+__all__ = ["Broker", "Follower", "SampleFrames", "sse_stream", "joint_data", "RAW_FRAMES", "PING_SECONDS", "QUEUE_LIMIT", "QUEUE_SAMPLES", "BULK_EVENTS",
            "BACKLOG_EVENTS", "BACKLOG_SAMPLES"]
 
 #: Seconds between keep-alive comments on an idle stream.
@@ -298,6 +299,41 @@ def encode(event: dict[str, Any], instance: str, packed: bool = False) -> bytes:
         data = json.dumps({k: v for k, v in event.items() if k != RAW_FRAMES}, separators=(",", ":"))
         data = f'{data[:-1]},"{"packed" if packed else "frames"}":{raw.text(packed)}}}'
     return f"id: {instance}-{event['seq']}\nevent: {event['kind']}\ndata: {data}\n\n".encode()
+
+
+class Follower:
+    """A task that hands each event the service publishes to ``handle``, in order, until the
+    broker closes the stream (``start`` and ``stop`` on the event loop): what the bus bridge and
+    the Foxglove server follow. One event's failure is logged (``what`` says what it was for,
+    ``could not <what> event <seq>``) and the next goes on.
+    """
+
+    def __init__(self, broker: Broker, handle: Callable[[dict[str, Any]], Awaitable[None]], *, name: str,
+                 what: str, log: logging.Logger) -> None:
+        self.broker, self.handle, self.name, self.what, self.log = broker, handle, name, what, log
+
+    def start(self) -> None:
+        self._queue = self.broker.subscribe()
+        self._task = asyncio.create_task(self._run(), name=self.name)
+
+    async def stop(self) -> None:
+        self.broker.unsubscribe(self._queue)
+        self._task.cancel()
+        try:
+            await self._task
+        except asyncio.CancelledError:
+            pass
+
+    async def _run(self) -> None:
+        while True:
+            event = await self._queue.get()
+            if event is _CLOSED:
+                return
+            self.broker.taken(self._queue, event)
+            try:
+                await self.handle(event)
+            except Exception as exc:  # keep following whatever one event does
+                self.log.warning("could not %s event %s: %s", self.what, event.get("seq"), exc)
 
 
 async def sse_stream(broker: Broker, queue: asyncio.Queue[Any], ping_seconds: float = PING_SECONDS,

@@ -41,7 +41,7 @@ from .._foxglove import FRAME_TRANSFORMS_SCHEMA, MANY, frame_transform
 from .._formats._edges import metres_per_unit, scale_lengths
 from .._formats._ros import nanoseconds
 from .._errors import MissingExtraError
-from .events import RAW_FRAMES
+from .events import RAW_FRAMES, Follower
 from .routes import Context
 from .samples import LiveFrames
 
@@ -75,17 +75,13 @@ class FoxgloveServer:
 
     async def start(self) -> None:
         serve = require()
-        self._queue = self.ctx.broker.subscribe()
+        self._follower = Follower(self.ctx.broker, self._forward, name="frametree-foxglove",
+                                  what="send to Foxglove", log=log)
+        self._follower.start()
         self._server = await serve(self._serve_client, self.host, self.port, subprotocols=[SUBPROTOCOL])
-        self._task = asyncio.create_task(self._forward(), name="frametree-foxglove")
 
     async def stop(self) -> None:
-        self.ctx.broker.unsubscribe(self._queue)
-        self._task.cancel()
-        try:
-            await self._task
-        except asyncio.CancelledError:
-            pass
+        await self._follower.stop()
         self._server.close()
         await self._server.wait_closed()
 
@@ -153,28 +149,20 @@ class FoxgloveServer:
                     by_stamp.setdefault(ns, []).append(frame_transform(ns, parent, name, t, q))
         return sorted(by_stamp.items())
 
-    async def _forward(self) -> None:
-        while True:
-            event = await self._queue.get()
-            if not isinstance(event, dict):  # the broker closed the stream
-                return
-            self.ctx.broker.taken(self._queue, event)
-            kind = event["kind"]
-            try:
-                now = time.time_ns()
-                if kind == "samples":
-                    messages = self._samples(event[RAW_FRAMES].frames)
-                elif kind in ("created", "replaced"):
-                    messages = [(now, self._edges([event["frame"]], now))]
-                elif kind in ("bulk", "resync", "reloaded"):
-                    messages = [(now, self._edges(None, now))]
-                else:  # deleted, cleared: Foxglove's transforms have no removal
-                    continue
-                for stamp, transforms in messages:
-                    if transforms:
-                        await self._broadcast(stamp, transforms)
-            except Exception as exc:  # keep serving whatever one event does
-                log.warning("could not send event %s to Foxglove: %s", event.get("seq"), exc)
+    async def _forward(self, event: dict[str, Any]) -> None:
+        """One event of the service, to every subscribed client."""
+        kind, now = event["kind"], time.time_ns()
+        if kind == "samples":
+            messages = self._samples(event[RAW_FRAMES].frames)
+        elif kind in ("created", "replaced"):
+            messages = [(now, self._edges([event["frame"]], now))]
+        elif kind in ("bulk", "resync", "reloaded"):
+            messages = [(now, self._edges(None, now))]
+        else:  # deleted, cleared: Foxglove's transforms have no removal
+            return
+        for stamp, transforms in messages:
+            if transforms:
+                await self._broadcast(stamp, transforms)
 
     async def _broadcast(self, stamp_ns: int, transforms: list[dict[str, Any]]) -> None:
         sends = [(ws, _data(subscription, stamp_ns, transforms))
