@@ -21,7 +21,7 @@ import frametree as ft
 from .auth import source_of
 from .errors import HTTPProblem
 from .routes import JSON, Context, _errors, _object, _request_problem, parse_json, read_body
-from .store import _frame_event
+from .changes import frame_event
 
 __all__ = ["make_joints_router"]
 
@@ -61,7 +61,7 @@ class _SetJoints:
             radians[name] = math.radians(value) if turns and self.angle_unit == "deg" else value
         before = {frame: tree.joint(frame).position for frame in frames.values()}
         tree.set_joint_positions(radians, clamp=self.clamp)
-        return [_frame_event(tree, frame, "replaced") for frame, position in before.items()
+        return [frame_event(tree, frame, "replaced") for frame, position in before.items()
                 if tree.joint(frame).position != position]
 
     def reply(self, tree: ft.FrameTree, events: list[dict[str, Any]]) -> dict[str, Any]:

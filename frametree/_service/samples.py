@@ -69,7 +69,7 @@ from .. import _packed
 from .auth import LOCAL, audit, source_of
 from .errors import ERROR_SCHEMA, HTTPProblem
 from .events import RAW_FRAMES, SampleFrames, joint_data
-from .store import _frame_event
+from .changes import frame_event
 from .routes import JSON, BigJSON, Context, _angle_unit, _object, _string, check_name, media_type, parse_json, read_body
 from .waiting import WAIT_HELP, answerable
 
@@ -275,7 +275,7 @@ class LiveFrames:
                 tree.set_transform(name, transforms[rows], stamp=stamps[rows])
             else:  # a static live frame: its last sample is its pose
                 tree.set_transform(name, transforms[int(rows[-1])])
-        events = [{**_frame_event(tree, name, "created" if name in new else "replaced", source), "live": True}
+        events = [{**frame_event(tree, name, "created" if name in new else "replaced", source), "live": True}
                   for name in statics]
         moving_new = {n: held for n, held in new.items() if held[1] != STATIC}
         if not moving_new and not groups:

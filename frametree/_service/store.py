@@ -38,7 +38,6 @@ refused with 422; the batch then changes nothing.
 from __future__ import annotations
 
 import asyncio
-import json
 import logging
 import os
 import time
@@ -48,8 +47,8 @@ from typing import Any
 
 import frametree as ft
 
+from .changes import Delete, Events, Put, diff_events, frame_view
 from .errors import HTTPProblem
-from .events import joint_data
 
 __all__ = ["LiveScene", "frame_view", "MAX_BATCH", "SAVE_TRIES", "SETTLE_SECONDS", "SETTLE_TIMEOUT"]
 
@@ -63,149 +62,6 @@ SETTLE_SECONDS = 0.2
 SETTLE_TIMEOUT = 5.0
 #: How often one batch is applied again on a file someone else changed at the moment of saving.
 SAVE_TRIES = 3
-
-Events = list[dict[str, Any]]
-
-
-def frame_view(tree: ft.FrameTree, name: str) -> dict[str, Any]:
-    """``GET /frames/{name}``: the frame, its parent, its pose in its parent, its children.
-
-    A joint frame's ``transform`` is its whole edge; its ``joint`` holds the joint's name,
-    type, position (radians or length units) and ``origin``, the pose a ``PUT`` sets.
-    """
-    view = {
-        "name": name,
-        "parent": tree.parent(name),
-        "transform": ft.transform_report(tree.transform(name)),
-        "children": tree.children(name),
-        "metadata": tree.metadata(name),
-    }
-    joint = tree.joint(name)
-    if joint is not None:
-        view["joint"] = {"name": joint.name, "type": joint.type, "position": joint.position,
-                         "origin": ft.transform_report(tree.joint_origin(name))}
-    return view
-
-
-def _frame_event(tree: ft.FrameTree, name: str, kind: str, source: str = "local") -> dict[str, Any]:
-    """A frame's event; a joint frame's carries its ``joint`` (``joint_data``), a moving
-    frame's its ``interpolation`` (its ``transform`` is then only its newest sample: read
-    ``GET /snapshot`` for the samples, or a moving joint's positions)."""
-    event = {"kind": kind, "frame": name, "parent": tree.parent(name),
-             "transform": ft.transform_report(tree.transform(name)), "source": source}
-    joint = joint_data(tree, name)
-    if joint is not None:
-        event["joint"] = joint
-    if tree.is_dynamic(name):
-        event["interpolation"] = tree.interpolation(name)
-    return event
-
-
-def _motion(tree: ft.FrameTree, name: str) -> tuple[Any, ...] | None:
-    """What a frame's edge holds beyond its newest edge: its joint and origin, a moving
-    frame's samples (a moving joint's positions: 270 and -90 degrees make the same edges,
-    not the same swing); ``None`` for a plain static frame."""
-    joint = tree.joint(name)
-    dynamic = tree.is_dynamic(name)
-    if joint is None and not dynamic:
-        return None
-    held: tuple[Any, ...] = () if joint is None else (joint, tree.joint_origin(name).dual_quaternion.tobytes())
-    if not dynamic:
-        return held
-    stamps, samples = tree.samples(name)
-    positions = b"" if joint is None else tree.joint_samples(name)[1].tobytes()
-    return (*held, tree.interpolation(name), stamps.tobytes(), samples.dual_quaternion.tobytes(), positions)
-
-
-# --------------------------------------------------------------------------- changes
-@dataclass
-class _Put:
-    """Create or replace one frame (``PUT /frames/{name}``)."""
-
-    name: str
-    parent: str | None
-    transform: ft.Transform
-    metadata: dict[str, Any]
-
-    def check(self, tree: ft.FrameTree) -> None:
-        name, parent = self.name, self.parent
-        if parent is None:
-            return
-        if parent not in tree:
-            raise ft.UnknownFrameError(parent, f"frame {name!r}: unknown parent {parent!r}")
-        if name in tree:
-            p: str | None = parent
-            while p is not None:  # the new parent must not hang below the frame
-                if p == name:
-                    raise ft.CycleError(name, parent)
-                p = tree.parent(p)
-
-    def validate(self) -> None:
-        """``SceneError`` unless the scene file can hold the frame and ``GET`` can answer it.
-
-        Metadata must be finite (JSON has no inf or nan) and every string valid Unicode
-        (no lone surrogates, which YAML cannot hold). The save checks again that what it
-        writes reads back, but that would refuse the whole batch; this refuses one write.
-        """
-        try:
-            json.dumps([self.name, self.metadata], allow_nan=False, ensure_ascii=False).encode("utf-8")
-        except ValueError as exc:  # UnicodeEncodeError is one
-            what = ("name and metadata: expected valid Unicode text, got a lone surrogate"
-                    if isinstance(exc, UnicodeError) else "metadata: expected finite numbers (JSON has no inf or nan)")
-            raise ft.SceneError(ft.Problem(what, frame=self.name)) from None
-
-    def apply(self, tree: ft.FrameTree) -> Events:
-        name = self.name
-        if name not in tree:
-            tree.add_frame(name, self.parent, self.transform, metadata=self.metadata)
-            return [_frame_event(tree, name, "created")]
-        if tree.parent(name) != self.parent:
-            tree.reparent(name, self.parent, keep="transform")
-        if tree.joint_origin(name) != self.transform:  # equal values leave the file alone (a joint's: its origin)
-            tree.set_transform(name, self.transform)
-        if tree.metadata(name) != self.metadata:
-            tree.set_metadata(name, self.metadata)
-        return [_frame_event(tree, name, "replaced")]
-
-    def reply(self, tree: ft.FrameTree, events: Events) -> dict[str, Any]:
-        return {**frame_view(tree, self.name), "created": events[0]["kind"] == "created"}
-
-
-@dataclass
-class _Delete:
-    """Remove one frame (``DELETE /frames/{name}``)."""
-
-    name: str
-    children: str = "refuse"
-
-    def validate(self) -> None:
-        """Nothing to check outside the tree."""
-
-    def check(self, tree: ft.FrameTree) -> None:
-        if self.name not in tree:
-            raise ft.UnknownFrameError(self.name)
-        kids = tree.children(self.name)
-        if kids and self.children == "refuse":
-            raise ft.FrameHasChildrenError(self.name, kids)
-
-    def apply(self, tree: ft.FrameTree) -> Events:
-        name = self.name
-        kids = tree.children(name)
-        doomed = [name]
-        if self.children == "delete":
-            stack = list(kids)
-            while stack:
-                frame = stack.pop()
-                doomed.append(frame)
-                stack.extend(tree.children(frame))
-        tree.remove_frame(name, children=self.children)
-        events = []
-        if self.children == "reparent":
-            events = [_frame_event(tree, kid, "replaced") for kid in kids]
-        return events + [{"kind": "deleted", "frame": f, "parent": None, "source": "local"} for f in doomed]
-
-    def reply(self, tree: ft.FrameTree, events: Events) -> dict[str, Any]:
-        return {"removed": [e["frame"] for e in events if e["kind"] == "deleted"]}
 
 
 @dataclass
@@ -225,7 +81,7 @@ class _Unsettled(Exception):
 
 @dataclass
 class _Job:
-    change: Any  # _Put | _Delete | _Found (a reload)
+    change: Any  # Put | Delete | _Found (a reload)
     future: asyncio.Future[Any] = field(repr=False)
     events: Events = field(default_factory=list)
     source: str = "local"  # who asked: a token's name (the events' source)
@@ -247,25 +103,6 @@ def _ends_a_line(path: str) -> bool:
             return f.read(1) == b"\n"
     except OSError:  # empty or gone: nothing to wait longer for
         return True
-
-
-def _diff_events(old: ft.FrameTree, new: ft.FrameTree, same: set[str]) -> Events:
-    """Events that turn ``old`` into ``new`` (for a reload), in ``new``'s frame order; the
-    frames in ``same`` are known to be alike in both (by their text: not a joint that mimics
-    another, which moves when its leader's text changes)."""
-    events = []
-    followers = {frame for frame in new.joints().values() if new.joint(frame).mimic is not None}  # type: ignore[union-attr]
-    same = same - followers
-    for name in new:
-        if name not in old:
-            events.append(_frame_event(new, name, "created", "file"))
-        elif name not in same and (old.parent(name) != new.parent(name)
-                                   or old.transform(name) != new.transform(name)
-                                   or old.metadata(name) != new.metadata(name)
-                                   or _motion(old, name) != _motion(new, name)):
-            events.append(_frame_event(new, name, "replaced", "file"))
-    events += [{"kind": "deleted", "frame": n, "parent": None, "source": "file"} for n in old if n not in new]
-    return events
 
 
 class LiveScene:
@@ -326,7 +163,7 @@ class LiveScene:
         pose_only = name in self.tree and parent == self.tree.parent(name) and \
             dict(metadata or {}) == self.tree.metadata(name)
         self._refuse_included(name, pose_only)  # (below one is fine: the frame is this file's)
-        return await self._submit(_Put(name, parent, transform, dict(metadata or {})), source)
+        return await self._submit(Put(name, parent, transform, dict(metadata or {})), source)
 
     def _refuse_included(self, name: str, pose_only: bool = False) -> None:
         """``IncludedFrameError`` (409 included_frame) for a frame an include brings: its file's to
@@ -343,7 +180,7 @@ class LiveScene:
             self._publish(events)
             return {"removed": [e["frame"] for e in events]}
         self._refuse_included(name)
-        return await self._submit(_Delete(name, children), source)
+        return await self._submit(Delete(name, children), source)
 
     async def submit(self, change: Any, *, source: str = "local") -> Any:
         """Apply ``change`` (with ``validate``, ``check``, ``apply`` and ``reply``, as ``PUT /joints``'s)
@@ -554,7 +391,7 @@ class LiveScene:
             # frame written over a live frame's name (declared while the write queued) replaces it.
             # A write to a frame is not a delete of its children: live frames below it stay.
             for job in applied:
-                if isinstance(job.change, _Delete) or (isinstance(job.change, _Put)
+                if isinstance(job.change, Delete) or (isinstance(job.change, Put)
                                                        and job.change.name in self._live.frames):
                     events += self._live.prune(self.tree, [job.change.name], job.source)
         for job in applied:
@@ -601,7 +438,7 @@ class LiveScene:
         self.angle_unit = scene.angle_unit
         self.commits += 1
         same = scene.same_frames(old_scene) if old_scene.text == old_text else set()  # (cheap: no parse)
-        events = _diff_events(old, self.tree, same)
+        events = diff_events(old, self.tree, same)
         events.append({"kind": "reloaded", "frame": None, "parent": None, "source": "file",
                        "frames": len(self.tree)})
         self._publish(events)
