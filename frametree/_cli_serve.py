@@ -79,6 +79,9 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     if args.port:
         _check_address(args.host, args.port)
     if args.foxglove is not None:
+        from frametree._service.foxglove import require
+
+        require()  # (a missing extra: its one line, before "serving")
         _check_address(args.host, args.foxglove, flag="--foxglove")
     if not os.path.lexists(args.scene):
         ft.save_scene(ft.FrameTree(), args.scene)  # (under the lock, and only if no file appeared meanwhile)

@@ -152,3 +152,18 @@ def test_a_missing_extra_is_one_line_naming_the_pip_install(tmp_path: Path, monk
     assert main(["serve", "--scene", str(tmp_path / "scene.yaml"), "--port", str(free_port()),
                  "--foxglove", str(free_port())]) == 6
     assert capsys.readouterr().err.endswith(f"frametree: {err.value}\n")
+
+
+def test_serve_foxglove_without_the_extra_is_one_line_before_anything_else(tmp_path):
+    import subprocess
+    import sys
+
+    scene = tmp_path / "scene.yaml"
+    scene.write_text("frametree: 1\nframes:\n  a: {}\n")
+    code = ("import sys\nfor m in ('websockets', 'websockets.asyncio', 'websockets.asyncio.server'):\n"
+            "    sys.modules[m] = None\nfrom frametree._cli import main\n"
+            f"sys.exit(main(['serve', '--scene', {str(scene)!r}, '--port', '0', '--foxglove', '0']))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 6 and done.stdout == ""
+    assert done.stderr.strip().splitlines() == [
+        "frametree: serve --foxglove needs the 'websockets' package: pip install 'frametree[foxglove]'"]
