@@ -30,6 +30,7 @@ from ._names import MAX_NAME_LENGTH, name_problem as frame_name_problem
 from ._report import pose_report, transform_report
 from ._transform import Transform
 from ._graph import JOINT_TYPES, FrameTree, Joint, Mimic, TransformCheck, Twist, UncertainPose, pose_fusion
+from ._geometry import Geometry, GeometryWarning, Inertial, Material
 
 __version__ = "0.1.0"
 
@@ -80,6 +81,10 @@ __all__ = [
     "Twist",
     "UncertainPose",
     "pose_fusion",
+    "Geometry",
+    "GeometryWarning",
+    "Inertial",
+    "Material",
     "FrameTreeError",
     "TransformError",
     "UnknownFrameError",

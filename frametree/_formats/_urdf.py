@@ -24,13 +24,19 @@ Mapping (see also docs/guides/formats.md):
   element that says otherwise than the first, elements nested more than ``MAX_NESTING``
   deep, and any number that does not read as urdfdom reads numbers (decimal digits, an
   optional point and exponent: not ``1_0``, ``inf`` or ``0x10``).
-* ``visuals=True`` adds each link's ``<visual>`` and ``<collision>`` origins as child
+* Each link's ``<visual>``, ``<collision>`` and ``<inertial>`` are its frame's geometry and
+  inertial (``tree.geometry``, ``tree.inertial``; ``_urdf_geometry`` says how, and what is
+  refused). A mesh file is kept as the absolute path where it was found (relative to the
+  file; ``package://`` in ``package_dirs``, then around the file); one not found is kept as
+  written and is a ``GeometryWarning``, as is a shape other than box, cylinder, sphere and
+  mesh (pybullet's ``<plane>``), which is left out.
+* ``visuals=True`` also adds each link's ``<visual>`` and ``<collision>`` origins as child
   frames ``<link>/visual_<k>`` and ``<link>/collision_<k>`` (k counts from 0), with the
   geometry's element and attributes in their metadata (``urdf.geometry``).
 
 Writing makes every frame a link and every edge a joint: a frame's own joint, else a
 fixed joint named after its child frame, and keeps each joint's position not 0 in a
-``<frametree:position>``; re-reading gives the same kinematics at the same positions.
+``<frametree:position>``; each frame's geometry and inertial go in its link; re-reading gives the same kinematics at the same positions.
 """
 
 from __future__ import annotations
@@ -39,7 +45,7 @@ import dataclasses
 import math
 import os
 import re
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 from xml.parsers import expat
@@ -53,6 +59,7 @@ from .._transform import Transform
 from ._edges import metres_per_unit, scale_lengths
 from ._json import read_bytes
 from ._kinds import with_prefix
+from ._urdf_geometry import geometry_lines, read_link, read_materials, warn_geometry
 
 __all__ = ["dumps_urdf", "load_urdf", "save_urdf"]
 
@@ -123,12 +130,19 @@ def _parse_xml(data: bytes, file: str) -> _Node:
 class _Reader:
     """Reads one URDF document, collecting every problem with its line."""
 
-    def __init__(self, file: str) -> None:
+    def __init__(self, file: str, package_dirs: Sequence[str | os.PathLike[str]] = ()) -> None:
         self.file = file
         self.problems: list[Problem] = []
+        self.notes: list[tuple[int, str]] = []  # (line, what): warned about once the file is read
+        self.package_dirs = package_dirs  # where package:// meshes are looked for
 
     def problem(self, node: _Node, message: str) -> None:
         self.problems.append(Problem(message, file=self.file, line=node.line))
+
+    def quiet(self) -> _Reader:
+        """A reader of the same file whose problems go nowhere (for a look ahead; the same
+        elements are read again, and their problems reported, in their turn)."""
+        return _Reader(self.file, self.package_dirs)
 
     def floats(self, node: _Node | None, attr: str, n: int, default: tuple[float, ...], what: str
                ) -> tuple[float, ...]:
@@ -166,7 +180,8 @@ class _Reader:
         return Transform.from_rpy(rpy, translation=xyz)
 
 
-def load_urdf(path: str | os.PathLike[str], *, visuals: bool = False, prefix: str = "") -> FrameTree:
+def load_urdf(path: str | os.PathLike[str], *, visuals: bool = False, prefix: str = "",
+              package_dirs: Sequence[str | os.PathLike[str]] = ()) -> FrameTree:
     """Read a URDF file's links and joints into a new ``FrameTree``.
 
     Parameters
@@ -178,6 +193,10 @@ def load_urdf(path: str | os.PathLike[str], *, visuals: bool = False, prefix: st
     prefix : str
         Put before every frame and joint name (``"left/"`` gives ``left/base_link``), to
         load one robot twice; it follows the frame-name rule.
+    package_dirs : list of path-like
+        Folders to look for ``package://`` meshes in (ROS's package path): ``package://pkg/x``
+        is ``<dir>/pkg/x``, or ``<dir>/x`` for a ``dir`` named ``pkg``; then the folders around
+        the file are tried. A mesh not found is a ``GeometryWarning`` naming it, kept as written.
 
     Raises
     ------
@@ -185,11 +204,14 @@ def load_urdf(path: str | os.PathLike[str], *, visuals: bool = False, prefix: st
         The file is not well-formed URDF; one ``Problem`` per place, each ``FILE:LINE``.
     """
     file = os.fspath(path)
-    return with_prefix(lambda: _tree_of(_parse_xml(read_bytes(file), file), file, visuals), prefix)
+    reader = _Reader(file, package_dirs)
+    tree = with_prefix(lambda: _tree_of(_parse_xml(read_bytes(file), file), reader, visuals), prefix)
+    warn_geometry(file, reader.notes)
+    return tree
 
 
-def _tree_of(robot: _Node, file: str, visuals: bool) -> FrameTree:
-    reader = _Reader(file)
+def _tree_of(robot: _Node, reader: _Reader, visuals: bool) -> FrameTree:
+    file = reader.file
     for node in robot.walk():
         if ":" in node.tag and node.tag.startswith("xacro"):
             reader.problem(node, f"leftover xacro <{node.tag}>: expected plain URDF (run xacro on it first)")
@@ -204,6 +226,7 @@ def _tree_of(robot: _Node, file: str, visuals: bool) -> FrameTree:
                               + ("an empty one" if "name" in robot.attrs else "none"))
     if reader.problems:
         raise FormatError(reader.problems, file=file)
+    materials = read_materials(reader, robot)
     links: dict[str, _Node] = {}
     for node in robot.all("link"):
         name = reader.name(node, "link")
@@ -259,7 +282,7 @@ def _tree_of(robot: _Node, file: str, visuals: bool) -> FrameTree:
         reader.problem(robot, "expected at least one <link>, got none")
     if reader.problems:
         raise FormatError(reader.problems, file=file)
-    return _build(reader, robot, links, joints, roots[0], visuals)
+    return _build(reader, robot, links, joints, roots[0], visuals, materials)
 
 
 def _refuse_loops(reader: _Reader, links: dict[str, _Node], joints: dict[str, Any], parent_of: dict[str, str]
@@ -356,7 +379,7 @@ def _joint(reader: _Reader, node: _Node, name: str, what: str) -> tuple[Joint | 
 
 
 def _build(reader: _Reader, robot: _Node, links: dict[str, _Node], joints: dict[str, Any], root: str,
-           visuals: bool) -> FrameTree:
+           visuals: bool, materials: dict[str, Any]) -> FrameTree:
     tree = FrameTree()
     robot_name = robot.attrs.get("name")
     tree.add_frame(root, metadata={"urdf": {"robot": robot_name}} if robot_name else None)
@@ -371,6 +394,11 @@ def _build(reader: _Reader, robot: _Node, links: dict[str, _Node], joints: dict[
         tree.add_frame(child, parent, origin, joint=alone, metadata={"urdf": extra} if extra else None)
         order.append(child)
         stack.extend(reversed(below.get(child, [])))
+    for link in order:
+        geometries, inertial = read_link(reader, link, links[link], materials)
+        if geometries or inertial is not None:
+            tree.set_geometry(link, [g for g, _line in geometries])
+            tree.set_inertial(link, inertial)
     if visuals:
         for link in order:
             for kind in ("visual", "collision"):
@@ -425,7 +453,10 @@ def dumps_urdf(tree: FrameTree, *, robot: str | None = None) -> str:
     moved = any(_written_position(tree.joint(frame)) for frame in tree.joints().values())
     space = f" xmlns:frametree={quoteattr(_NAMESPACE)}" if moved else ""
     lines = ['<?xml version="1.0"?>', f"<robot name={quoteattr(str(name))}{space}>"]
-    lines += [f"  <link name={quoteattr(frame)}/>" for frame in tree]
+    for frame in tree:
+        inside = geometry_lines(tree.geometry(frame), tree.inertial(frame), metres)
+        lines += [f"  <link name={quoteattr(frame)}>", *inside, "  </link>"] if inside else \
+            [f"  <link name={quoteattr(frame)}/>"]
     for frame in tree:
         parent = tree.parent(frame)
         if parent is None:

@@ -2,7 +2,7 @@
 
 This is how a scene file's ``include:`` and the loaders' ``prefix=`` bring a part (a robot,
 a building) into a scene: each of the part's frames is added as ``prefix + name``, its
-roots below ``under`` at identity (or as roots), with its edge, metadata, joint (the joint's
+roots below ``under`` at identity (or as roots), with its edge, metadata, geometry, joint (the joint's
 name and the joint it mimics prefixed too) and, for a moving frame, its samples.
 """
 
@@ -91,6 +91,9 @@ def graft(tree: FrameTree, part: FrameTree, *, under: str | None = None, prefix:
                 tree.set_transform(new, samples, stamp=stamps)
         else:
             tree.add_frame(new, prefix + parent, part.joint_origin(name), metadata=meta)
+        shapes = part._graph.shapes(name)
+        if shapes is not None:
+            tree._graph.set_shapes(new, shapes)
         added.append(new)
     pending = dict(joints)
     while pending:  # leaders before the joints that mimic them, to any depth

@@ -1,5 +1,5 @@
 """The tree's structure of record: each frame's children, in the order they were attached,
-and its metadata.
+its metadata, and its geometry (``_geometry``) where it has some.
 
 Plain dicts and lists, so that building or loading a tree never imports networkx (about
 half a second) nor pays a networkx node per frame. ``FrameTree.graph`` builds a
@@ -14,17 +14,23 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Structure"]
+from .._geometry import Geometry, Inertial
+
+__all__ = ["Shapes", "Structure"]
+
+#: A frame's geometries and its inertial.
+Shapes = tuple[tuple[Geometry, ...], Inertial | None]
 
 
 class Structure:
     """Children and metadata by frame name; the frames themselves are the tree's index."""
 
-    __slots__ = ("_built", "_children", "_meta")
+    __slots__ = ("_built", "_children", "_meta", "_shapes")
 
     def __init__(self) -> None:
         self._children: dict[str, list[str]] = {}  # only frames that have children
         self._meta: dict[str, dict[str, Any]] = {}  # only frames that have metadata
+        self._shapes: dict[str, Shapes] = {}  # only frames that have geometry or an inertial
         self._built: tuple[list[str], np.ndarray] | None = None  # children still to list
 
     @classmethod
@@ -87,6 +93,7 @@ class Structure:
         for name in (top, *below):
             self._kids.pop(name, None)
             self._meta.pop(name, None)
+            self._shapes.pop(name, None)
 
     def metadata(self, name: str) -> dict[str, Any] | None:
         """``name``'s metadata as held (not a copy), or ``None``."""
@@ -98,11 +105,22 @@ class Structure:
         else:
             self._meta.pop(name, None)
 
+    def shapes(self, name: str) -> Shapes | None:
+        """``name``'s geometries and inertial, or ``None``."""
+        return self._shapes.get(name)
+
+    def set_shapes(self, name: str, shapes: Shapes) -> None:
+        if shapes[0] or shapes[1] is not None:
+            self._shapes[name] = shapes
+        else:
+            self._shapes.pop(name, None)
+
     def copy(self) -> Structure:
-        """An independent copy (metadata copied deeply)."""
+        """An independent copy (metadata copied deeply; geometry is immutable, so shared)."""
         out = Structure()
         out._children = {p: list(group) for p, group in self._kids.items()}
         out._meta = copy.deepcopy(self._meta)
+        out._shapes = dict(self._shapes)
         return out
 
     def to_networkx(self, names: Iterable[str]) -> Any:

@@ -49,6 +49,7 @@ from .joints import Joint, JointFrames, JointTable
 from .moving import MovingFrames
 from .structure import Structure
 from .covariance import Covariances, UncertainPose
+from .geometry import Geometries
 from .velocity import Velocities
 from .walk import sides
 
@@ -75,7 +76,7 @@ def _check_name(name: Any) -> str:
     return name
 
 
-class FrameTree(MovingFrames, JointFrames, Velocities, Covariances):
+class FrameTree(MovingFrames, JointFrames, Velocities, Covariances, Geometries):
     """Named frames joined by rigid transforms.
 
     Each frame but a root has one parent; its edge stores ``tf_parent_child``, the
