@@ -28,6 +28,7 @@ from .._transform import Transform
 from .._graph import FrameTree
 from ._bulk import fast_frames
 from ._convert import Motion, apply_joints, convert_frames, convert_keyframes
+from ._geometry import apply_geometry, warn_missing_meshes
 from ._models import METADATA_CHECKED_LATER, SCENE_VERSION, FrameModel, SceneModel
 from ._problems import loc_text, problems_from_validation, show
 from ._strict import NON_SPECIFIC
@@ -75,6 +76,8 @@ def load_text(text: str, source: str, *, max_alias_nodes: int = DEFAULT_MAX_ALIA
     then the files its frames include (``_include``; ``chain``: the includes that led here).
     """
     loaded = _load_own(text, source, max_alias_nodes, keep_node, try_fast)
+    if loaded.tree.frames_with_geometry():
+        warn_missing_meshes(loaded.tree, source)
     if not loaded.includes:
         return loaded
     from ._include import expand
@@ -123,6 +126,8 @@ def _build(scene: SceneModel, names: list[str], models: list[FrameModel]) -> Loa
         tree.make_dynamic(names[i], interpolation=interpolation)
         tree.set_transform(names[i], samples, stamp=stamps)
     apply_joints(tree, names, models, scene.units.angle)
+    if apply_geometry(tree, names, models, scene.units.angle):
+        raise _Slow("conversion")
     includes = [(names[i], m.include) for i, m in enumerate(models) if m.include is not None]
     return Loaded(tree, scene.units.angle, names, parents, transforms, metadata, motions=motions,
                   includes=includes)
@@ -250,6 +255,7 @@ def _slow(text: str, source: str, max_alias_nodes: int, fast_error: Exception) -
                 file=source, locate=located.locate)
     _, conversion = convert_frames([m for _, m in good], angle_unit)
     conversion += convert_keyframes([m for _, m in good], angle_unit)[1]
+    conversion += apply_geometry(None, [n for n, _ in good], [m for _, m in good], angle_unit)
     for i, rel, message in conversion:
         name = good[i][0]
         loc = ("frames", name, *rel)
@@ -299,6 +305,10 @@ def parse_frame(body: Any, *, angle_unit: str = "deg") -> tuple[str | None, Tran
     if model.include is not None:
         raise SceneError(Problem("expected one pose here, got an include (a frame's include: is read from "
                                  "scene files)", location=("include",)))
+    for key in ("geometry", "inertial"):
+        if getattr(model, key) is not None:
+            raise SceneError(Problem(f"expected one pose here, got {key} (a frame's {key}: is read from scene "
+                                     f"files and set with tree.set_{key})", location=(key,)))
     transforms, problems = convert_frames([model], angle_unit)
     if problems or transforms is None:
         raise SceneError([Problem(message, location=rel) for _, rel, message in problems])

@@ -423,6 +423,10 @@ class IncludeModel(_Strict):
         "file, in this file's angle unit (length unit for prismatic).")
 
 
+# The geometry models build on _Pose (and FrameModel holds them): imported once _Pose is defined.
+from ._geometry_models import GeometryModel, InertialModel, validated_geometry  # noqa: E402
+
+
 class FrameModel(_Pose):
     """One frame: its parent and its pose in the parent (``tf_parent_frame``), or its keyframes."""
 
@@ -440,6 +444,15 @@ class FrameModel(_Pose):
     metadata: dict[Any, Any] | None = Field(None, description="Free-form data, kept as written.")
     include: IncludeModel = Field(  # type: ignore[assignment]
         None, description="Another file whose roots hang below this frame, its names prefixed.")
+    geometry: GeometryModel | list[GeometryModel] = Field(  # type: ignore[assignment]
+        None, description="What the frame looks like: one shape (box, cylinder, sphere, mesh) or a list.")
+    inertial: InertialModel = Field(  # type: ignore[assignment]
+        None, description="The frame's mass, inertia and centre of mass.")
+
+    @field_validator("geometry", mode="wrap")
+    @classmethod
+    def _geometry(cls, value: Any, handler: Any) -> Any:
+        return validated_geometry(value)
 
     @field_validator("metadata", mode="before")
     @classmethod

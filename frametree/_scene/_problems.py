@@ -40,11 +40,15 @@ _SHAPES = {
     "euler": "3 angles",
     "real": "4 numbers [w, x, y, z]",
     "dual": "4 numbers [w, x, y, z]",
+    "box": "3 lengths [x, y, z]",
+    "color": "3 or 4 numbers [r, g, b] or [r, g, b, a]",
+    "scale": "one number or 3 [sx, sy, sz]",
 }
 
 
 #: Errors about a whole mapping (or a key) are placed at its key, not at its first value.
-_AT_KEY = {"extra_forbidden", "missing", "rotation_form", "rotation_forms", "pose_forms", "root_pose", "joint"}
+_AT_KEY = {"extra_forbidden", "missing", "rotation_form", "rotation_forms", "pose_forms", "root_pose", "joint",
+           "geometry"}
 
 
 def show(value: Any, limit: int = 60) -> str:
@@ -116,6 +120,12 @@ def _allowed_keys(parent: Loc, frame_relative: bool) -> list[str] | None:
         return ["parent", *(k for k in FrameModel.model_fields if k != "parent")]
     if len(parent) >= 2 and parent[0] == "keyframes" and isinstance(parent[1], int):
         parent = ("keyframe", *parent[2:])
+    if parent and parent[0] in ("geometry", "inertial"):  # a geometry (of a list, or alone), an inertial
+        from ._geometry_models import GeometryModel, InertialModel
+
+        inner = parent[2:] if len(parent) >= 2 and isinstance(parent[1], int) else parent[1:]
+        if not inner:
+            return list((GeometryModel if parent[0] == "geometry" else InertialModel).model_fields)
     model = {("keyframe",): KeyframeModel, ("rotation",): RotationModel, ("keyframe", "rotation"): RotationModel,
              ("dual_quaternion",): DualQuaternionModel,
              ("keyframe", "dual_quaternion"): DualQuaternionModel}.get(tuple(parent))
@@ -181,8 +191,11 @@ def _describe(err: dict[str, Any], rel: Loc, frame_relative: bool) -> tuple[str,
                           f"uppercase (intrinsic), no letter twice in a row, such as xyz or ZYX, got {show(got)}")
         return here, f"expected {ctx.get('expected', '?')}, got {show(got)}"
     if kind in ("rotation_form", "rotation_forms", "pose_forms", "root_pose", "keyframe_order",
-                "interpolation_alone", "joint"):
+                "interpolation_alone", "joint", "geometry"):
         return here, err["msg"]
+    if kind in ("greater_than_equal", "less_than_equal"):
+        bound = f">= {ctx.get('ge')}" if kind == "greater_than_equal" else f"<= {ctx.get('le')}"
+        return here, f"expected a number {bound}, got {show(got)}"
     if kind == "metadata":
         return here, ctx["problem"]
     return here, f"{err.get('msg', kind)}, got {show(got)}"

@@ -6,6 +6,7 @@ A frame that was edited (or added, or a whole tree built in code) is written as:
       parent: container                      # omitted for a root
       translation: [0.0, 0.0, 100.0]         # always, for a frame with a parent
       rotation: {wxyz: [1.0, 0.0, 0.0, 0.0]} # always, for a frame with a parent
+      geometry: {box: [0.1, 0.1, 0.1]}       # only when there is some (``_geometry``)
       metadata:                              # only when there is some, block style
         mesh: prop.obj
 
@@ -46,7 +47,7 @@ import io
 import json
 import math
 import re
-from collections.abc import Collection, Mapping
+from collections.abc import Collection, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -55,7 +56,9 @@ from ruamel.yaml.representer import SafeRepresenter
 
 from .._errors import FrameTreeError
 from .._transform import Transform
+from .._geometry import Geometry, Inertial
 from .._graph import FrameTree, Joint
+from ._geometry import geometry_lines
 from ._models import SCENE_VERSION
 
 __all__ = ["format_float", "format_name", "keyframes_of", "render_frame", "render_scene", "render_tree_frame",
@@ -157,10 +160,12 @@ def _joint_text(joint: Joint, angle_unit: str, moving: bool = False) -> str:
 def render_frame(name: str, parent: str | None, transform: Transform, metadata: Mapping[Any, Any] | None,
                  *, indent: int = 2, step: int = 2, newline: str = "\n", keyframes: Keyframes | None = None,
                  joint: Joint | None = None, angle_unit: str = "deg",
-                 include: Mapping[str, Any] | None = None) -> str:
+                 include: Mapping[str, Any] | None = None, geometry: Sequence[Geometry] = (),
+                 inertial: Inertial | None = None) -> str:
     """One frame in the canonical form, every line ending in ``newline``.
 
-    With ``include`` (``{file, prefix, joints}``) the frame's ``include:`` is written too.
+    With ``include`` (``{file, prefix, joints}``) the frame's ``include:`` is written too, and
+    with ``geometry`` and ``inertial`` its ``geometry:`` and ``inertial:`` (``_geometry``).
 
     With ``keyframes`` the frame is a moving one, written with them instead of ``transform``.
     With ``joint``, ``transform`` is the joint's origin and the joint is written after it;
@@ -192,6 +197,8 @@ def render_frame(name: str, parent: str | None, transform: Transform, metadata: 
         lines.append(f"{inner}joint: {_joint_text(joint, angle_unit, keyframes is not None)}")
     if include is not None:
         lines.append(f"{inner}include: {_include_text(include)}")
+    if geometry or inertial is not None:
+        lines += geometry_lines(geometry, inertial, inner, " " * step, format_float, format_name, _pose_text)
     if metadata:
         lines.append(f"{inner}metadata:")
         lines.extend(_metadata_lines(metadata, inner + " " * step))
@@ -232,7 +239,8 @@ def render_tree_frame(tree: FrameTree, name: str, **layout: Any) -> str:
                              f"drop it first (tree.set_transform({name!r}, tree.joint_origin({name!r}))) "
                              "to write the pose alone")
     return render_frame(name, tree.parent(name), tree.joint_origin(name), tree.metadata(name),
-                        keyframes=keyframes_of(tree, name), joint=tree.joint(name), **layout)
+                        keyframes=keyframes_of(tree, name), joint=tree.joint(name), geometry=tree.geometry(name),
+                        inertial=tree.inertial(name), **layout)
 
 
 def render_scene(tree: FrameTree, *, angle_unit: str = "deg", newline: str = "\n",
