@@ -14,7 +14,9 @@ import argparse
 import json
 import os
 import sys
+import warnings
 from collections.abc import Sequence
+from typing import Any
 
 import frametree as ft
 from frametree._cli_args import SCENE_ENV, SCENE_HERE, Parser, UsageError, add_at, add_in, add_scene, settle
@@ -186,6 +188,18 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         return complete(_parser(), argv[1:])
     args = _parser().parse_args(argv)
+    with warnings.catch_warnings():
+        warnings.showwarning = _show_warning
+        return _run(args)
+
+
+def _show_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+                  file: Any = None, line: str | None = None) -> None:
+    """A warning as one line on stderr (frametree's name the place in their message)."""
+    print(f"frametree: warning: {message}", file=sys.stderr)
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         settle(args)
         return args.run(args)

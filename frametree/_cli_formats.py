@@ -25,9 +25,15 @@ _IMPORTERS = {
     "tf-json": lambda args: ft.load_tf_json(args.file, latest_only=args.latest, prefix=args.prefix),
     "tf-frames": lambda args: ft.load_tf_frames(args.file, prefix=args.prefix),
     "bag": lambda args: ft.load_rosbag(args.file, latest_only=args.latest, prefix=args.prefix),
-    "urdf": lambda args: ft.load_urdf(args.file, visuals=args.visuals, prefix=args.prefix),
+    "urdf": lambda args: ft.load_urdf(args.file, visuals=args.visuals, prefix=args.prefix,
+                                      package_dirs=_package_dirs(args.package_path)),
 }
 _EXPORTERS = ("gltf", "tf-json", "urdf")
+
+
+def _package_dirs(values: list[str] | None) -> list[str]:
+    """``--package-path``: each one a folder or several joined by the path separator (as ROS_PACKAGE_PATH)."""
+    return [d for value in values or () for d in value.split(os.pathsep) if d]
 
 
 def _animation(value: str | None) -> int | str | None:
@@ -67,6 +73,8 @@ def _cmd_import(args: argparse.Namespace) -> int:
         raise UsageError(f"--allow-outside lets a glTF file's buffers leave its folder, got a {kind} file")
     if args.visuals and kind != "urdf":
         raise UsageError(f"--visuals adds a URDF's visual and collision origins, got a {kind} file")
+    if args.package_path and kind != "urdf":
+        raise UsageError(f"--package-path is where a URDF's package:// meshes are, got a {kind} file")
     if args.latest and kind not in ("tf-json", "bag"):
         raise UsageError(f"--latest keeps the last of a ROS file's stamped transforms, got a {kind} file")
     if args.output is not None:
@@ -129,6 +137,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
                    help="glTF: read buffer files outside the file's folder (a uri with ../ or an absolute path)")
     p.add_argument("--visuals", action="store_true",
                    help="URDF: add each link's visual and collision origins as child frames")
+    p.add_argument("--package-path", metavar="DIR", action="append",
+                   help="URDF: a folder to find package:// meshes in (DIR/pkg/..., or DIR itself named pkg); "
+                        "give it again, or join folders with the path separator as ROS_PACKAGE_PATH does")
     p.add_argument("--latest", action="store_true",
                    help="bag, tf-json: only the last transform of each edge (default: a frame sent at several "
                         "stamps on /tf moves, its scene frame holding every sample as keyframes)")
