@@ -196,7 +196,8 @@ def resolve_file(file: str, base: str | os.PathLike[str] | None = None,
     (the package itself), ``<dir>/path``, in each of ``package_dirs`` in turn (ROS's package
     path), then in ``base`` and the folders above it (a robot's file inside its package, or
     beside its ``pkg`` folder as pybullet's are). ``file://`` and plain paths are taken as
-    they are, a relative one relative to ``base`` (the folder of the file that names it).
+    they are, a relative one relative to ``base`` (the folder of the file that names it), and
+    less a ``#fragment`` (a part of the file: ``robot.glb#meshes/3``).
     """
     if file.startswith("package://"):
         package, _, rest = file[len("package://"):].partition("/")
@@ -216,7 +217,7 @@ def resolve_file(file: str, base: str | os.PathLike[str] | None = None,
                 if candidate is not None and os.path.isfile(candidate):
                     return os.path.abspath(candidate)
         return None
-    path = file.removeprefix("file://")
+    path = file.removeprefix("file://").partition("#")[0]  # a part of the file (a glTF's meshes/3): the file
     if "://" in path:
         return None
     if base is not None and not os.path.isabs(path):

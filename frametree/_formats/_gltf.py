@@ -28,6 +28,10 @@ Mapping (see also docs/guides/formats.md):
   any scale on a node with children (it would move them), is refused, every such node
   named, never dropped silently. So are cycles, a node listed as the child of two
   parents, indices out of range and anything malformed on the way.
+* A frame's geometry (``tree.geometry``) is written as meshes any viewer draws and as a
+  description in its node's ``extras`` that ``load_gltf`` reads back; a node's mesh is read
+  as a reference to it (``file#meshes/<index>``), its vertices left in the file
+  (``_gltf_geometry``).
 * Lengths in glTF are metres. ``load_gltf`` converts them into ``length_unit`` (default:
   the scene's unit a frametree export recorded, else metres); ``dumps_gltf`` converts a
   tree's lengths into metres and records its unit. ``LENGTH_UNITS`` are the units it
@@ -49,6 +53,7 @@ from .._scene._atomic import atomic_write
 from .._transform import Transform
 from .._graph import FrameTree
 from . import _gltf_animation as animations
+from . import _gltf_geometry as shapes
 from ._edges import LENGTH_UNITS, edges_of, from_xyzw, in_bulk, metres_per_unit, scale_lengths, scaled
 from ._json import Checker, parse_json, read_bytes, type_name
 from ._kinds import with_prefix
@@ -191,13 +196,41 @@ def _tree_of(doc: Any, file: str, root: str | None, animation: int | str | None,
     moving = [] if clip is None else animations.motions(
         doc, clip, animations.Buffers(doc, binary, file, c, allow_outside), poses,
         [not (isinstance(node, dict) and node.get("children")) for node in nodes])
+    looks = _looks(doc, nodes, scales, file, factor, c)
     c.raise_if_any()
     edges = _edges(poses, nodes, file)  # type: ignore[arg-type]  # no None is left once no problem is
     if edges is not None and factor != 1.0:
         edges = Transform(scaled(edges.dual_quaternion, factor))
     tree, names = _build(doc, nodes, parents, edges, scales, scenes, root, clip, unit)
     animations.apply(tree, names, moving, factor)
+    for i, (geometry, inertial) in looks.items():
+        frame = tree.roots()[0] if i is None else names[i]
+        tree.set_geometry(frame, geometry)
+        tree.set_inertial(frame, inertial)
     return tree
+
+
+def _looks(doc: dict[str, Any], nodes: list[Any], scales: list[list[float] | None], file: str, factor: float,
+           c: Checker) -> dict[int | None, tuple[list[Any], Any]]:
+    """The geometry of each node that has some (``None``: the root's, from the one scene), by
+    ``_gltf_geometry``'s rules; a description that does not read is a problem at its place."""
+    out: dict[int | None, tuple[list[Any], Any]] = {}
+    scenes = doc.get("scenes")
+    holders: list[tuple[int | None, Any, str]] = [(i, node, _place(i, node)) for i, node in enumerate(nodes)]
+    if isinstance(scenes, list) and len(scenes) == 1:
+        holders.append((None, scenes[0], "scenes[0]"))
+    for i, holder, place in holders:
+        if not isinstance(holder, dict):
+            continue
+        extras = holder.get("extras")
+        if isinstance(extras, dict) and shapes.KEY in extras:
+            try:
+                out[i] = shapes.decode(extras[shapes.KEY], factor)
+            except FrameTreeError as exc:
+                c.add(f"{place}.extras.{shapes.KEY}", str(exc))
+        elif i is not None and isinstance(holder.get("mesh"), int) and 0 <= holder["mesh"] < len(doc.get("meshes", [])):
+            out[i] = ([shapes.mesh_reference(doc, os.path.abspath(file), holder["mesh"], scales[i], factor)], None)
+    return out
 
 
 # A node's edge before it is a Transform: a rigid 4x4 matrix, or (translation, rotation xyzw).
@@ -352,14 +385,14 @@ def _build(doc: dict[str, Any], nodes: list[dict[str, Any]], parents: list[int |
             refs["extensions"] = node["extensions"]
         if "name" in node and node["name"] != name:
             refs["name"] = node["name"]
-        extras = node.get("extras")
+        extras = _own_extras(node.get("extras"))
         if isinstance(extras, dict) and "gltf" not in extras:
             metadata.append({**extras, "gltf": refs})
         else:
             if "extras" in node:
                 refs["extras"] = extras
             metadata.append({"gltf": refs})
-    extras = doc["scenes"][0].get("extras") if len(scenes) == 1 else None  # an export's root metadata
+    extras = _own_extras(doc["scenes"][0].get("extras")) if len(scenes) == 1 else None  # an export's root metadata
     root_meta: dict[str, Any] = dict(extras) if isinstance(extras, dict) and "gltf" not in extras else {}
     if scenes:
         listed = [{**s, "nodes": [names[j] for j in s["nodes"]]} for s in scenes]
@@ -373,6 +406,13 @@ def _build(doc: dict[str, Any], nodes: list[dict[str, Any]], parents: list[int |
         Transform.concatenate([Transform.identity(), edges]) if nodes else None,
         metadata=[root_meta, *metadata], length_unit=unit)
     return tree, names
+
+
+def _own_extras(extras: Any) -> Any:
+    """``extras`` less the geometry frametree wrote there (the frame's geometry, not its metadata)."""
+    if isinstance(extras, dict) and shapes.KEY in extras:
+        return {k: v for k, v in extras.items() if k != shapes.KEY}
+    return extras
 
 
 def _units(doc: dict[str, Any], asked: str | None, c: Checker) -> tuple[str, float]:
@@ -437,12 +477,14 @@ def _document(tree: FrameTree) -> tuple[dict[str, Any], bytes | None]:
         doc.update(scene=0, scenes=scenes)
     if nodes:
         doc["nodes"] = nodes
+    blob = bytearray()
     clip = animations.encode(tree, index, metres)
-    if clip is None:
-        return doc, None
-    keys, blob = clip
-    doc.update(keys)
-    return doc, blob
+    if clip is not None:
+        keys, data = clip
+        doc.update(keys)
+        blob += data
+    shapes.encode(tree, doc, nodes, scenes, index, metres, blob)
+    return doc, bytes(blob) if blob else None
 
 
 def _json_value(value: dict[str, Any], frame: str) -> dict[str, Any]:
