@@ -134,7 +134,7 @@ class _State:
     meta: list[Any]
     moving: list[Keyframes | None] = field(default_factory=list)
     joints: list[Joint | None] = field(default_factory=list)
-    shapes: list[Any] = field(default_factory=list)  # (geometries, inertial)
+    shapes: dict[str, Any] = field(default_factory=dict)  # (geometries, inertial) of the frames that have some
 
     @classmethod
     def of_loaded(cls, loaded: Loaded) -> _State:
@@ -147,7 +147,7 @@ class _State:
                 moving[row[frame]] = keyframes_of(loaded.tree, frame)
         return cls(row, list(loaded.parents),
                    np.atleast_2d(loaded.transforms.dual_quaternion).reshape(-1, 8), list(loaded.metadata),
-                   moving, [loaded.tree.joint(n) for n in loaded.names], [_shapes(loaded.tree, n) for n in loaded.names])
+                   moving, [loaded.tree.joint(n) for n in loaded.names], _all_shapes(loaded.tree, row))
 
     @classmethod
     def of_tree(cls, tree: FrameTree) -> _State:
@@ -155,7 +155,7 @@ class _State:
         dq = np.array([tree.joint_origin(n).dual_quaternion for n in names]).reshape(-1, 8)
         return cls({n: i for i, n in enumerate(names)}, [tree.parent(n) for n in names], dq,
                    [tree.metadata(n) or None for n in names], [keyframes_of(tree, n) for n in names],
-                   [tree.joint(n) for n in names], [_shapes(tree, n) for n in names])
+                   [tree.joint(n) for n in names], _all_shapes(tree, tree))
 
     def same(self, tree: FrameTree, name: str) -> bool:
         i = self.row.get(name)
@@ -166,12 +166,13 @@ class _State:
                 and _same_keyframes(keyframes, self.moving[i])
                 and (keyframes is not None or np.array_equal(tree.joint_origin(name).dual_quaternion, self.dq[i]))
                 and tree.joint(name) == self.joints[i]
-                and _shapes(tree, name) == self.shapes[i]
+                and _shapes(tree, name) == self.shapes.get(name, _NO_SHAPES)
                 and tree.metadata(name) == (self.meta[i] or {}))
 
     def update(self, tree: FrameTree, names: list[str], removed: set[str]) -> None:
         for name in removed:
             self.row.pop(name, None)
+            self.shapes.pop(name, None)
         fresh = [n for n in names if n not in self.row]
         if fresh:
             start = len(self.parents)
@@ -179,7 +180,6 @@ class _State:
             self.meta.extend([None] * len(fresh))
             self.moving.extend([None] * len(fresh))
             self.joints.extend([None] * len(fresh))
-            self.shapes.extend([None] * len(fresh))
             self.dq = np.concatenate([self.dq, np.zeros((len(fresh), 8))])
             for k, name in enumerate(fresh):
                 self.row[name] = start + k
@@ -188,14 +188,22 @@ class _State:
             self.parents[i] = tree.parent(name)
             self.dq[i] = tree.joint_origin(name).dual_quaternion
             self.joints[i] = tree.joint(name)
-            self.shapes[i] = _shapes(tree, name)
+            self.shapes[name] = _shapes(tree, name)
             self.meta[i] = tree.metadata(name) or None
             self.moving[i] = keyframes_of(tree, name)
+
+
+_NO_SHAPES: Any = ((), None)
 
 
 def _shapes(tree: FrameTree, name: str) -> Any:
     """``name``'s geometries and inertial, as compared to tell whether the frame changed."""
     return tree.geometry(name), tree.inertial(name)
+
+
+def _all_shapes(tree: FrameTree, names: Any) -> dict[str, Any]:
+    """``_shapes`` of each of ``names`` that has some (a walk over those alone: most trees have none)."""
+    return {n: _shapes(tree, n) for n in tree.frames_with_geometry() if n in names}
 
 
 def _layout_of(text: str, node: Any = None, *, in_subset: bool | None = None) -> FramesLayout | None:
