@@ -424,3 +424,135 @@ def test_write_the_docs_screenshot(browser, tmp_path: Path) -> None:
         wait_until(lambda: browser.execute_script("return window.frametreeViewer.state.pose"), timeout=5)
         time.sleep(0.3)  # (the pose panel's text and the marker drawn)
         browser.save_screenshot(os.environ["FRAMETREE_SCREENSHOT"])
+
+
+# --------------------------------------------------------------------------- geometry
+SHAPES_SCENE = """\
+frametree: 1
+units: {angle: deg, length: m}
+frames:
+  world: {}
+  crate:
+    parent: world
+    geometry:
+      - {box: [0.6, 0.6, 0.6], color: [1, 0, 1]}
+      - {box: [0.8, 0.8, 0.8], role: collision}
+  ball:
+    parent: world
+    translation: [1.2, 0, 0]
+    geometry: {sphere: {radius: 0.3}, color: [0, 1, 1, 1]}
+  pole:
+    parent: world
+    translation: [0, 1.2, 0]
+    geometry: {cylinder: {radius: 0.2, length: 0.8}, translation: [0, 0, 0.4], color: [1, 1, 0]}
+"""
+
+
+@pytest.fixture(scope="module")
+def shapes_server(tmp_path_factory: pytest.TempPathFactory):
+    path = tmp_path_factory.mktemp("viewer-shapes") / "shapes.yaml"
+    path.write_text(SHAPES_SCENE)
+    with ServiceProcess(path) as proc:
+        yield proc
+
+
+def test_snapshot_gives_frames_their_geometry(shapes_server: ServiceProcess) -> None:
+    snap = httpx.get(shapes_server.url + "/viewer/snapshot").json()
+    by_name = {f["name"]: f for f in snap["frames"]}
+    assert "geometry" not in by_name["world"]
+    assert by_name["crate"]["geometry"] == [
+        {"shape": "box", "size": [0.6, 0.6, 0.6], "role": "visual", "name": None, "rgba": [1.0, 0.0, 1.0, 1.0],
+         "translation": [0.0, 0.0, 0.0], "rotation": [1.0, 0.0, 0.0, 0.0]},
+        {"shape": "box", "size": [0.8, 0.8, 0.8], "role": "collision", "name": None, "rgba": None,
+         "translation": [0.0, 0.0, 0.0], "rotation": [1.0, 0.0, 0.0, 0.0]}]
+    (pole,) = by_name["pole"]["geometry"]
+    assert (pole["shape"], pole["size"], pole["translation"]) == ("cylinder", [0.2, 0.8], [0.0, 0.0, 0.4])
+
+
+def color_count(image, test) -> int:
+    return sum(n for n, rgb in image.getcolors(maxcolors=1 << 22) if test(*rgb))
+
+
+def magenta(r, g, b):
+    return r > 90 and b > 90 and g < 50 and abs(r - b) < 30
+
+
+def cyan(r, g, b):
+    return g > 90 and b > 90 and r < 50 and abs(g - b) < 30
+
+
+def yellow(r, g, b):
+    return r > 90 and g > 90 and b < 50 and abs(r - g) < 30
+
+
+def orange_wire(r, g, b):
+    return r > 200 and 90 < g < 160 and b < 60
+
+
+def drawn(driver) -> None:
+    wait_until(lambda: driver.execute_script("const s = window.frametreeViewer.state; return s.drawn === s.seq "
+                                             "&& !document.hidden"), timeout=5)
+    time.sleep(0.2)  # (the frame after the last rebuild)
+
+
+@needs_browser
+def test_primitives_are_drawn_in_their_frames_with_their_colours(browser, shapes_server: ServiceProcess) -> None:
+    browser.get_log("browser")
+    open_viewer(browser, shapes_server.url + "/")
+    drawn(browser)
+    shapes = browser.execute_script("return window.frametreeViewer.shapes()")
+    assert [(s["frame"], s["shape"], s["role"], s["visible"]) for s in shapes] == [
+        ("crate", "box", "visual", True), ("crate", "box", "collision", False), ("ball", "sphere", "visual", True),
+        ("pole", "cylinder", "visual", True)]
+    image = canvas_pixels(browser)
+    assert color_count(image, magenta) > 500 and color_count(image, cyan) > 500 and color_count(image, yellow) > 300
+    # each colour where its frame is: around the crate's and the ball's origins on the screen
+    rect = browser.execute_script("return document.getElementById('scene').getBoundingClientRect().toJSON()")
+    for frame, test in (("crate", magenta), ("ball", cyan)):
+        at = browser.execute_script(f"return window.frametreeViewer.screenOf('{frame}')")
+        x, y = int(at["x"] - rect["x"]), int(at["y"] - rect["y"])
+        window = image.crop((x - 12, y - 12, x + 13, y + 13))
+        assert color_count(window, test) > 0.5 * 25 * 25, frame
+    assert color_count(image, orange_wire) < 20  # collisions hidden by default
+
+    # the toggles: visual off, collision on, then axes off
+    browser.execute_script("window.frametreeViewer.show('visual', false); window.frametreeViewer.show('collision', true)")
+    drawn(browser)
+    image = canvas_pixels(browser)
+    assert color_count(image, magenta) < 20 and color_count(image, cyan) < 20
+    assert color_count(image, orange_wire) > 100
+    assert browser.execute_script("return document.getElementById('show-visual').checked") is False
+    browser.execute_script("window.frametreeViewer.show('axes', false); window.frametreeViewer.show('collision', false)")
+    drawn(browser)
+    image = canvas_pixels(browser)
+    assert color_count(image, lambda r, g, b: r > 170 and g < 110 and b < 110) < 20  # no red x axes
+    browser.execute_script("window.frametreeViewer.show('axes', true); window.frametreeViewer.show('visual', true)")
+    assert errors_in_log(browser) == []
+
+
+@needs_browser
+def test_a_real_robot_is_drawn_in_its_colours(browser, tmp_path: Path) -> None:
+    """pybullet's R2D2, imported with its visuals: its body's blue (0, 0, 0.8) around base_link, where
+    no triad colour is (the z axes' blue has green in it)."""
+    import warnings
+
+    import frametree as ft
+
+    pybullet_data = pytest.importorskip("pybullet_data")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ft.GeometryWarning)
+        tree = ft.load_urdf(os.path.join(pybullet_data.getDataPath(), "r2d2.urdf"))
+    scene = tmp_path / "r2d2.yaml"
+    ft.save_scene(tree, scene, angle_unit="rad")
+    with ServiceProcess(scene) as proc:
+        open_viewer(browser, proc.url + "/")
+        drawn(browser)
+        image = canvas_pixels(browser)
+        rect = browser.execute_script("return document.getElementById('scene').getBoundingClientRect().toJSON()")
+        at = browser.execute_script("return window.frametreeViewer.screenOf('base_link')")
+    body = lambda r, g, b: b > 80 and r < 40 and g < 40  # noqa: E731
+    assert color_count(image, body) > 2000
+    x, y = int(at["x"] - rect["x"]), int(at["y"] - rect["y"])
+    assert color_count(image.crop((x - 15, y - 15, x + 16, y + 16)), body) > 0.5 * 31 * 31
+    white = lambda r, g, b: min(r, g, b) > 150 and max(r, g, b) - min(r, g, b) < 12 and (r, g, b) != (255, 255, 255)  # noqa: E731
+    assert color_count(image, white) > 500  # the legs: white, shaded grey

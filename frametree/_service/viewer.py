@@ -3,8 +3,9 @@
 The page and its files hold no scene data, so they are served without a token; the
 scene reaches the page only through guarded reads: ``GET /viewer/snapshot`` (every
 frame with its pose in its parent, a moving frame's newest sample with the ``time_range``
-of its samples, and the ``seq`` of the last event, so the page can join the ``GET /events``
-stream without missing or repeating a change), ``GET /pose`` for the numbers of a clicked
+of its samples, a frame's ``geometry`` when it has some (each shape with its size, role,
+origin and colour: the page draws the boxes, cylinders and spheres), and the ``seq`` of the
+last event, so the page can join the ``GET /events`` stream without missing or repeating a change), ``GET /pose`` for the numbers of a clicked
 frame, and ``POST /poses`` for the moving frames' edges at the time its slider is set to.
 With ``--token-reads`` the page sends the token the user gives it (a field, or
 ``#token=...`` in the address, which never leaves the browser) as ``Authorization:
@@ -18,9 +19,12 @@ import base64
 import hashlib
 import re
 from pathlib import Path
+from typing import Any
 
 from fastapi import APIRouter, Depends
 from fastapi.responses import Response
+
+import frametree as ft
 
 from .errors import HTTPProblem
 from .routes import JSON, Context
@@ -44,6 +48,16 @@ def _csp(page: str) -> str:
             "img-src 'self' data:; base-uri 'none'; form-action 'none'; frame-ancestors 'none'")
 
 
+def _shape(g: ft.Geometry) -> dict[str, Any]:
+    """One geometry as the page draws it: shape, size, role, origin (``[w, x, y, z]``), colour."""
+    rgba = None if g.material is None or g.material.rgba is None else list(g.material.rgba)
+    out = {"shape": g.shape, "size": list(g.size), "role": g.role, "name": g.name, "rgba": rgba,
+           "translation": [float(v) for v in g.origin.translation], "rotation": [float(v) for v in g.origin.rotation]}
+    if g.file is not None:
+        out.update(file=g.file, scale=list(g.scale))
+    return out
+
+
 def make_viewer_router(ctx: Context) -> APIRouter:
     """The viewer's endpoints, bound to ``ctx`` (its token policy and live scene)."""
     router = APIRouter()
@@ -62,6 +76,7 @@ def make_viewer_router(ctx: Context) -> APIRouter:
                 summary="every frame with its pose in its parent, and the seq of the last event (the viewer's start)")
     async def snapshot() -> JSON:
         tree = ctx.live().tree
+        looks = {name: [_shape(g) for g in tree.geometry(name)] for name in tree.frames_with_geometry()}
         frames = []
         for name in tree:
             edge = tree.transform(name)
@@ -70,6 +85,8 @@ def make_viewer_router(ctx: Context) -> APIRouter:
             if tree.is_dynamic(name):  # the edge is its newest sample; the page's slider spans these
                 span = tree.time_range(name)
                 item["time_range"] = None if span is None else [float(span[0]), float(span[1])]
+            if looks.get(name):
+                item["geometry"] = looks[name]
             frames.append(item)
         return JSON({"seq": ctx.broker.seq, "length_unit": tree.length_unit, "frames": frames})
 
