@@ -74,6 +74,7 @@ nav:
       - The command line: guides/command-line.md
       - Moving frames: guides/moving-frames.md
       - Joints: guides/joints.md
+      - Geometry: guides/geometry.md
       - Velocities and uncertainty: guides/velocities.md
       - Formats: guides/formats.md
       - Pictures and the viewer: guides/pictures.md

@@ -23,7 +23,10 @@ from frametree import (
     ExtrapolationError,
     FrameTree,
     FrameTreeError,
+    Geometry,
+    Inertial,
     Joint,
+    Material,
     Mimic,
     Mirror,
     Problem,
@@ -155,3 +158,16 @@ def errors(tree: FrameTree) -> str:
     except FrameTreeError as exc:
         return str(exc)
     return ""
+
+
+def geometry(tree: FrameTree) -> tuple[tuple[Geometry, ...], Inertial | None, float]:
+    box = Geometry("box", (0.4, 0.3, 0.1), origin=Transform.from_translation([0, 0, 0.05]),
+                   material=Material("red", (1.0, 0.0, 0.0, 1.0)))
+    mesh = Geometry("mesh", file="parts/gripper.stl", scale=(0.001, 0.001, 0.001), role="collision")
+    tree.set_geometry("base", [box, mesh])
+    tree.set_inertial("base", Inertial(2.0, ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))))
+    loaded: FrameTree = frametree.load_urdf("robot.urdf", package_dirs=["/opt/ros/share"])
+    held: tuple[Geometry, ...] = loaded.geometry("base_link")
+    inertial: Inertial | None = tree.inertial("base")
+    radius: float = held[0].size[0] if held else 0.0
+    return held, inertial, radius
