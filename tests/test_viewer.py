@@ -556,3 +556,16 @@ def test_a_real_robot_is_drawn_in_its_colours(browser, tmp_path: Path) -> None:
     assert color_count(image.crop((x - 15, y - 15, x + 16, y + 16)), body) > 0.5 * 31 * 31
     white = lambda r, g, b: min(r, g, b) > 150 and max(r, g, b) - min(r, g, b) < 12 and (r, g, b) != (255, 255, 255)  # noqa: E731
     assert color_count(image, white) > 500  # the legs: white, shaded grey
+
+
+def test_a_put_keeps_the_frames_geometry_in_the_file(shapes_server: ServiceProcess) -> None:
+    import frametree as ft
+
+    r = httpx.put(shapes_server.url + "/frames/ball", json={"parent": "world", "translation": [1.2, 0, 0.1]})
+    assert r.status_code == 200, r.text
+    wait_until(lambda: "0.1]" in shapes_server.scene.read_text(), timeout=5)
+    saved = ft.load_scene(shapes_server.scene)
+    assert saved.geometry("ball") == (ft.Geometry("sphere", (0.3,), material=ft.Material(rgba=(0, 1, 1, 1))),)
+    assert saved.geometry("crate") == ft.loads_scene(SHAPES_SCENE).geometry("crate")
+    snap = httpx.get(shapes_server.url + "/viewer/snapshot").json()
+    assert next(f for f in snap["frames"] if f["name"] == "ball")["geometry"][0]["shape"] == "sphere"
