@@ -190,3 +190,17 @@ def test_a_robot_included_brings_its_geometry(tmp_path):
     assert all(tree.geometry("r2/" + f) == direct.geometry(f) and tree.inertial("r2/" + f) == direct.inertial(f)
                for f in direct)
     assert sum(len(tree.geometry(f)) for f in tree) > 10
+
+
+def test_an_included_frames_geometry_is_its_own_files(tmp_path):
+    part = tmp_path / "part.yaml"
+    part.write_text("frametree: 1\nframes:\n  body: {geometry: {box: [1, 1, 1]}}\n")
+    path = tmp_path / "s.yaml"
+    path.write_text("frametree: 1\nframes:\n  world: {}\n  mount:\n    parent: world\n"
+                    "    include: {file: part.yaml, prefix: p/}\n")
+    sf = ft.SceneFile.open(path)
+    assert sf.tree.geometry("p/body") == (ft.Geometry("box", (1, 1, 1)),)
+    sf.tree.set_geometry("p/body", ft.Geometry("sphere", (1,)))
+    with pytest.raises(ft.IncludedFrameError):
+        sf.save()
+    assert part.read_text().endswith("{box: [1, 1, 1]}}\n")

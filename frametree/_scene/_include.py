@@ -277,7 +277,8 @@ def owners(parts: list[Part]) -> dict[str, Part]:
 
 
 def fingerprint(tree: FrameTree, name: str) -> tuple[Any, ...]:
-    """What of an included frame only its own file may change: all but a static joint's position."""
+    """What of an included frame only its own file may change: all but a static joint's position
+    (its geometry too)."""
     joint = tree.joint(name)
     moving = tree.is_dynamic(name)
     keyframes = keyframes_of(tree, name) if moving else None  # a moving frame's samples are its file's too
@@ -287,7 +288,7 @@ def fingerprint(tree: FrameTree, name: str) -> tuple[Any, ...]:
         samples = (keyframes[0], keyframes[1].tobytes(), values.tobytes())
     return (tree.parent(name), tuple(tree.joint_origin(name).dual_quaternion.tolist()) if not moving or joint
             else None, tree.metadata(name), None if joint is None else dataclasses.replace(joint, position=0.0),
-            moving, samples)
+            moving, samples, tree.geometry(name), tree.inertial(name))
 
 
 def overrides_now(part: Part, tree: FrameTree, angle_unit: str) -> dict[str, float]:
