@@ -77,7 +77,7 @@ def test_page_and_vendored_three_are_served(arm_server: ServiceProcess) -> None:
         assert '<script type="importmap">' in page.text
         csp = page.headers["content-security-policy"]
         assert "connect-src 'self'" in csp and "'sha256-" in csp and "unsafe-inline" not in csp
-        for path in ("viewer/app.js", "viewer/vendor/three/three.module.js", "viewer/vendor/three/three.core.js",
+        for path in ("viewer/app.js", "viewer/shapes.js", "viewer/vendor/three/three.module.js", "viewer/vendor/three/three.core.js",
                      "viewer/vendor/three/addons/controls/OrbitControls.js"):
             r = http.get("/" + path)
             assert r.status_code == 200, path
@@ -99,7 +99,7 @@ def test_every_file_the_page_loads_is_in_the_repository() -> None:
     page = (STATIC / "index.html").read_text()
     imports = json.loads(re.search(r'<script type="importmap">(.*?)</script>', page, re.S).group(1))["imports"]
     assert imports == {"three": "./viewer/vendor/three/three.module.js", "three/addons/": "./viewer/vendor/three/addons/"}
-    needed = {"index.html", "app.js", "viewer.css", "vendor/three/LICENSE", "vendor/three/README.md",
+    needed = {"index.html", "app.js", "shapes.js", "viewer.css", "vendor/three/LICENSE", "vendor/three/README.md",
               "vendor/three/three.module.js", "vendor/three/three.core.js",  # (the module imports the core)
               "vendor/three/addons/controls/OrbitControls.js"}
     assert all((STATIC / f).is_file() for f in needed)

@@ -31,7 +31,7 @@ from .routes import JSON, Context
 
 __all__ = ["make_viewer_router", "STATIC"]
 
-#: The page, its script and style, and ``vendor/three`` (see the README there).
+#: The page, its scripts (``app.js``, ``shapes.js``) and style, and ``vendor/three`` (see the README there).
 STATIC = Path(__file__).with_name("static")
 _TYPES = {".html": "text/html; charset=utf-8", ".js": "text/javascript; charset=utf-8",
           ".css": "text/css; charset=utf-8", ".md": "text/plain; charset=utf-8", "": "text/plain; charset=utf-8"}

@@ -14,14 +14,12 @@
 // time range of its samples. When there are any, a slider spans their common range, its
 // last notch "live" (the newest samples). Setting a time fetches the moving frames' edges
 // at it (POST /poses, one request per parent) and GET /pose of the clicked frame with `at`.
-// Geometry: the snapshot gives a frame's shapes (box, cylinder, sphere, mesh; a role, an
-// origin in the frame, a colour); boxes, cylinders and spheres are drawn posed in their
-// frames, visual ones in their colours, collision ones as orange wire frames, each kind
-// (and the axes and names) toggled in the "show" box. A cylinder is about z (URDF's), which
-// three.js makes about y: turned a quarter about x.
+// Geometry: the snapshot gives a frame's shapes, drawn by shapes.js in their frames; each
+// kind (and the axes and names) toggled in the "show" box.
 
 import * as THREE from "three";
 import { OrbitControls } from "three/addons/controls/OrbitControls.js";
+import { addLights, buildShapes, placeShapes, shapeInfo } from "./shapes.js";
 
 const AXIS_COLORS = [0xd62728, 0x2ca02c, 0x1f5fd6];
 const $ = (id) => document.getElementById(id);
@@ -102,55 +100,7 @@ const marker = new THREE.Points(lineSegments(), new THREE.PointsMaterial({ color
 const grid = new THREE.Group();
 const solids = new THREE.Group();  // the frames' shapes, one mesh each (matrices set in rebuild)
 scene.add(grid, links, triads, origins, marker, solids);
-scene.add(new THREE.HemisphereLight(0xffffff, 0x8a8a8a, 1.6));
-const sun = new THREE.DirectionalLight(0xffffff, 1.4);
-sun.position.set(0.4, -0.6, 1);
-scene.add(sun);
-const COLLISION = new THREE.MeshBasicMaterial({ color: 0xff7f00, wireframe: true });
-const NO_COLOR = [0.62, 0.62, 0.62, 1];
-const CYLINDER_TO_Z = new THREE.Matrix4().makeRotationX(Math.PI / 2);
-
-function shapeGeometry(s) {
-  if (s.shape === "box") return new THREE.BoxGeometry(...s.size);
-  if (s.shape === "sphere") return new THREE.SphereGeometry(s.size[0], 24, 16);
-  if (s.shape === "cylinder") return new THREE.CylinderGeometry(s.size[0], s.size[0], s.size[1], 24).applyMatrix4(CYLINDER_TO_Z);
-  return null;  // a mesh file: not drawn yet
-}
-
-function buildShapes() {
-  for (const mesh of solids.children) {
-    mesh.geometry.dispose();
-    if (mesh.material !== COLLISION) mesh.material.dispose();
-  }
-  solids.clear();
-  for (const [frame, list] of state.shapes) {
-    for (const s of list) {
-      const geometry = shapeGeometry(s);
-      if (geometry === null) continue;
-      let material = COLLISION;
-      if (s.role === "visual") {
-        const [r, g, b, a] = s.rgba || NO_COLOR;
-        material = new THREE.MeshLambertMaterial({ color: new THREE.Color(r, g, b), transparent: a < 1, opacity: a });
-      }
-      const mesh = new THREE.Mesh(geometry, material);
-      const [w, x, y, z] = s.rotation;
-      mesh.userData = { frame, role: s.role, shape: s.shape, local: new THREE.Matrix4().compose(
-        new THREE.Vector3(...s.translation), new THREE.Quaternion(x, y, z, w), new THREE.Vector3(1, 1, 1)) };
-      mesh.matrixAutoUpdate = false;
-      solids.add(mesh);
-    }
-  }
-}
-
-function placeShapes() {
-  for (const mesh of solids.children) {
-    const { frame, role, local } = mesh.userData;
-    mesh.visible = state.frames.has(frame) && state.show[role];
-    if (mesh.visible) mesh.matrix.multiplyMatrices(worldOf(frame), local);
-    mesh.matrixWorldNeedsUpdate = true;
-  }
-}
-
+addLights(scene);
 function worldOf(name) {
   // iterative, so a 10 000-deep chain does not overflow the stack
   const chain = [];
@@ -228,7 +178,7 @@ function rebuild() {
   origins.geometry.computeBoundingSphere();
   updateMarker();
   triads.visible = state.show.axes;
-  placeShapes();
+  placeShapes(solids, (frame) => state.frames.has(frame), worldOf, state.show);
 
   if (!fitted && n) {
     if (solids.children.some((m) => m.visible)) box.union(new THREE.Box3().setFromObject(solids));
@@ -463,7 +413,7 @@ function load(snapshot) {
   state.frames = new Map(snapshot.frames.map((f) => [f.name, { parent: f.parent, translation: f.translation, rotation: f.rotation }]));
   state.moving = new Map(snapshot.frames.filter((f) => "time_range" in f).map((f) => [f.name, f.time_range]));
   state.shapes = new Map(snapshot.frames.filter((f) => f.geometry).map((f) => [f.name, f.geometry]));
-  buildShapes();
+  buildShapes(solids, state.shapes);
   updateRange();
   state.world = new Map();
   state.seq = snapshot.seq;
@@ -692,8 +642,7 @@ window.frametreeViewer = {
   setTime,
   /** every shape drawn: {frame, role, shape, visible, color [r, g, b] | null (a wire frame)} */
   shapes() {
-    return solids.children.map((m) => ({ frame: m.userData.frame, role: m.userData.role, shape: m.userData.shape,
-      visible: m.visible, color: m.material === COLLISION ? null : m.material.color.toArray() }));
+    return solids.children.map(shapeInfo);
   },
   /** show or hide "axes", "names", "visual" or "collision", as the checkboxes do */
   show(kind, on) {
