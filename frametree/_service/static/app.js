@@ -98,7 +98,7 @@ const links = new THREE.LineSegments(lineSegments(),
 const origins = new THREE.Points(lineSegments(), new THREE.PointsMaterial({ color: 0x333333, size: 4, sizeAttenuation: false }));
 const marker = new THREE.Points(lineSegments(), new THREE.PointsMaterial({ color: 0xffa000, size: 11, sizeAttenuation: false }));
 const grid = new THREE.Group();
-const solids = new THREE.Group();  // the frames' shapes, one mesh each (matrices set in rebuild)
+const solids = new THREE.Group();  // the frames' shapes, instanced (matrices set in rebuild)
 scene.add(grid, links, triads, origins, marker, solids);
 addLights(scene);
 function worldOf(name) {
@@ -642,7 +642,7 @@ window.frametreeViewer = {
   setTime,
   /** every shape drawn: {frame, role, shape, visible, color [r, g, b] | null (a wire frame)} */
   shapes() {
-    return solids.children.map(shapeInfo);
+    return solids.children.flatMap(shapeInfo);
   },
   /** show or hide "axes", "names", "visual" or "collision", as the checkboxes do */
   show(kind, on) {

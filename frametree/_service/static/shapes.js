@@ -1,10 +1,10 @@
 // The frames' shapes in the viewer. The snapshot gives a frame's geometry: each shape's kind
 // (box, cylinder, sphere, mesh), size, role, origin in the frame (translation, rotation
 // [w, x, y, z]) and colour (rgba, or null). Boxes, cylinders and spheres become one three.js
-// mesh each: visual ones shaded in their colours (grey without one), collision ones orange
-// wire frames; mesh files are not drawn yet. A cylinder is about z (URDF's), which three.js
-// makes about y: it is turned a quarter about x. Each mesh's matrix is its frame's pose in
-// its root times its origin, set by placeShapes whenever the poses change.
+// instance each: visual ones shaded in their colours (grey without one), collision ones
+// orange wire frames; mesh files are not drawn yet. A cylinder is about z (URDF's), which
+// three.js makes about y: it is turned a quarter about x. Each instance's matrix is its
+// frame's pose in its root times its origin, set by placeShapes whenever the poses change.
 
 import * as THREE from "three";
 
@@ -20,54 +20,75 @@ export function addLights(scene) {
   scene.add(sun);
 }
 
-function shapeGeometry(s) {
+/** The triangles of a box, cylinder or sphere; round ones coarser when there are many
+ * (`many`), which a software renderer (headless Chromium's) needs to stay interactive. */
+function shapeGeometry(s, many) {
+  const around = many ? 8 : 24;
   if (s.shape === "box") return new THREE.BoxGeometry(...s.size);
-  if (s.shape === "sphere") return new THREE.SphereGeometry(s.size[0], 24, 16);
-  if (s.shape === "cylinder") {
-    return new THREE.CylinderGeometry(s.size[0], s.size[0], s.size[1], 24).applyMatrix4(CYLINDER_TO_Z);
-  }
-  return null;  // a mesh file
+  if (s.shape === "sphere") return new THREE.SphereGeometry(s.size[0], around, around * 3 / 4);
+  return new THREE.CylinderGeometry(s.size[0], s.size[0], s.size[1], around).applyMatrix4(CYLINDER_TO_Z);
 }
 
-/** Fill `group` with a mesh per drawable shape of `shapes` (frame name -> list of shapes). */
+const MANY = 200;  // round shapes past which they are drawn coarser
+
+/** Fill `group` with the drawable shapes of `shapes` (frame name -> list of shapes): one
+ * instanced mesh per kind, size, role and colour (a draw call for each such set, not for each
+ * shape: a thousand shapes stay quick), each instance a shape of one frame. */
 export function buildShapes(group, shapes) {
   for (const mesh of group.children) {
     mesh.geometry.dispose();
     if (mesh.material !== COLLISION) mesh.material.dispose();
+    mesh.dispose();
   }
   group.clear();
+  const sets = new Map();
   for (const [frame, list] of shapes) {
     for (const s of list) {
-      const geometry = shapeGeometry(s);
-      if (geometry === null) continue;
-      let material = COLLISION;
-      if (s.role === "visual") {
-        const [r, g, b, a] = s.rgba || NO_COLOR;
-        material = new THREE.MeshLambertMaterial({ color: new THREE.Color(r, g, b), transparent: a < 1, opacity: a });
-      }
-      const mesh = new THREE.Mesh(geometry, material);
+      if (s.shape === "mesh") continue;  // a mesh file: not drawn yet
+      const rgba = s.role === "visual" ? (s.rgba || NO_COLOR) : null;
+      const key = JSON.stringify([s.shape, s.size, s.role, rgba]);
+      if (!sets.has(key)) sets.set(key, { shape: s.shape, size: s.size, role: s.role, rgba, items: [] });
       const [w, x, y, z] = s.rotation;
-      mesh.userData = { frame, role: s.role, shape: s.shape, local: new THREE.Matrix4().compose(
-        new THREE.Vector3(...s.translation), new THREE.Quaternion(x, y, z, w), new THREE.Vector3(1, 1, 1)) };
-      mesh.matrixAutoUpdate = false;
-      group.add(mesh);
+      sets.get(key).items.push({ frame, local: new THREE.Matrix4().compose(
+        new THREE.Vector3(...s.translation), new THREE.Quaternion(x, y, z, w), new THREE.Vector3(1, 1, 1)) });
     }
   }
-}
-
-/** Pose every mesh of `group` in its frame (`worldOf(frame)`: a Matrix4), shown when its frame
- * is there (`has(frame)`) and its role is on in `show`. */
-export function placeShapes(group, has, worldOf, show) {
-  for (const mesh of group.children) {
-    const { frame, role, local } = mesh.userData;
-    mesh.visible = has(frame) && show[role];
-    if (mesh.visible) mesh.matrix.multiplyMatrices(worldOf(frame), local);
-    mesh.matrixWorldNeedsUpdate = true;
+  const many = [...sets.values()].reduce((n, set) => n + set.items.length, 0) > MANY;
+  for (const set of sets.values()) {
+    let material = COLLISION;
+    if (set.rgba !== null) {
+      const [r, g, b, a] = set.rgba;
+      material = new THREE.MeshLambertMaterial({ color: new THREE.Color(r, g, b), transparent: a < 1, opacity: a });
+    }
+    const mesh = new THREE.InstancedMesh(shapeGeometry(set, many), material, set.items.length);
+    mesh.userData = { role: set.role, shape: set.shape, items: set.items, shown: set.items.map(() => false) };
+    group.add(mesh);
   }
 }
 
-/** One drawn mesh, for tests: {frame, role, shape, visible, color [r, g, b] | null (a wire frame)}. */
+const HIDDEN = new THREE.Matrix4().makeScale(0, 0, 0);
+
+/** Pose every shape of `group` in its frame (`worldOf(frame)`: a Matrix4), shown when its frame
+ * is there (`has(frame)`) and its role is on in `show`. */
+export function placeShapes(group, has, worldOf, show) {
+  const m = new THREE.Matrix4();
+  for (const mesh of group.children) {
+    const { role, items, shown } = mesh.userData;
+    mesh.visible = show[role];
+    if (!mesh.visible) continue;
+    items.forEach(({ frame, local }, k) => {
+      shown[k] = has(frame);
+      mesh.setMatrixAt(k, shown[k] ? m.multiplyMatrices(worldOf(frame), local) : HIDDEN);
+    });
+    mesh.instanceMatrix.needsUpdate = true;
+    mesh.computeBoundingSphere();
+    mesh.computeBoundingBox();
+  }
+}
+
+/** Every shape drawn, for tests: {frame, role, shape, visible, color [r, g, b] | null (a wire frame)}. */
 export function shapeInfo(mesh) {
-  const { frame, role, shape } = mesh.userData;
-  return { frame, role, shape, visible: mesh.visible, color: mesh.material === COLLISION ? null : mesh.material.color.toArray() };
+  const { role, shape, items, shown } = mesh.userData;
+  const color = mesh.material === COLLISION ? null : mesh.material.color.toArray();
+  return items.map(({ frame }, k) => ({ frame, role, shape, visible: mesh.visible && shown[k], color }));
 }
