@@ -436,8 +436,9 @@ def dumps_urdf(tree: FrameTree, *, robot: str | None = None) -> str:
     that are not joints (a moving joint is written at its present position).
 
     Lengths are written in metres (URDF's unit), converted from the tree's length unit
-    (one of ``LENGTH_UNITS``; another is refused, naming it): joint origins, and a
-    prismatic joint's limits, velocity limit, position and mimic terms.
+    (one of ``LENGTH_UNITS``; another is refused, naming it): joint origins, a prismatic
+    joint's limits, velocity limit, position and mimic terms, and each frame's geometry
+    (sizes, origins, mesh scales) and inertial (origin, inertia) in its link.
 
     URDF has no place for a joint's position: each joint whose position is not 0 (and
     that follows no mimic leader) gets a ``<frametree:position value="..."/>`` element
