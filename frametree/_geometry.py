@@ -137,9 +137,19 @@ class Geometry:
         """The same geometry with every length multiplied by ``factor`` (a change of length unit)."""
         if factor == 1.0:
             return self
+        sx, sy, sz = self.scale
         return replace(self, size=tuple(v * factor for v in self.size),
-                       scale=tuple(v * factor for v in self.scale) if self.shape == "mesh" else self.scale,
+                       scale=(sx * factor, sy * factor, sz * factor) if self.shape == "mesh" else self.scale,
                        origin=_scaled_origin(self.origin, factor))
+
+
+Matrix3 = tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]
+
+
+def _matrix3(rows: Any) -> Matrix3:
+    """A 3x3 of numbers as a tuple of three float triples."""
+    (a, b, c), (d, e, f), (g, h, i) = rows
+    return ((float(a), float(b), float(c)), (float(d), float(e), float(f)), (float(g), float(h), float(i)))
 
 
 @dataclass(frozen=True)
@@ -148,8 +158,7 @@ class Inertial:
     mass, and where that centre sits and how the tensor's axes turn (``origin``, in the frame)."""
 
     mass: float
-    inertia: tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]] = (
-        (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    inertia: Matrix3 = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
     origin: Transform = field(default_factory=Transform.identity)
 
     def __post_init__(self) -> None:
@@ -163,14 +172,14 @@ class Inertial:
         if not np.array_equal(matrix, matrix.T):
             raise FrameTreeError("inertia: expected a symmetric matrix (ixy, ixz, iyz each once), got one "
                                  "that is not")
-        object.__setattr__(self, "inertia", tuple(tuple(float(v) for v in row) for row in matrix))
+        object.__setattr__(self, "inertia", _matrix3(matrix.tolist()))
         _origin(self.origin, "inertial origin")
 
     def scaled(self, factor: float) -> Inertial:
         """The same inertial with lengths multiplied by ``factor`` (the tensor by ``factor**2``)."""
         if factor == 1.0:
             return self
-        return replace(self, inertia=tuple(tuple(v * factor * factor for v in row) for row in self.inertia),
+        return replace(self, inertia=_matrix3([[v * factor * factor for v in row] for row in self.inertia]),
                        origin=_scaled_origin(self.origin, factor))
 
 

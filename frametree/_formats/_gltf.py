@@ -44,6 +44,7 @@ import base64
 import json
 import os
 import struct
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -210,7 +211,7 @@ def _tree_of(doc: Any, file: str, root: str | None, animation: int | str | None,
     return tree
 
 
-def _looks(doc: dict[str, Any], nodes: list[Any], scales: list[list[float] | None], file: str, factor: float,
+def _looks(doc: dict[str, Any], nodes: Sequence[Any], scales: list[list[float] | None], file: str, factor: float,
            c: Checker) -> dict[int | None, tuple[list[Any], Any]]:
     """The geometry of each node that has some (``None``: the root's, from the one scene), by
     ``_gltf_geometry``'s rules; a description that does not read is a problem at its place."""

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from .._errors import FrameTreeError
-from .._geometry import Geometry, Inertial, Material
+from .._geometry import Geometry, Inertial, Material, _matrix3
 from .._graph import FrameTree
 from .._transform import Transform
 
@@ -67,7 +67,9 @@ def _extras(tree: FrameTree, frame: str, metres: float) -> dict[str, Any] | None
 
 
 def _box(size: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    points, normals, faces = [], [], []
+    points: list[np.ndarray] = []
+    normals: list[np.ndarray] = []
+    faces: list[tuple[int, int, int]] = []
     half = np.array(size) / 2
     for axis in range(3):
         for sign in (-1.0, 1.0):
@@ -88,8 +90,8 @@ def _cylinder(radius: float, length: float) -> tuple[np.ndarray, np.ndarray, np.
     ring = np.stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)], axis=1)
     z = np.array([0, 0, length / 2])
     side = np.concatenate([ring * radius - z, ring * radius + z])
-    points = [side, ring * radius + z, ring * radius - z, [z, -z]]
-    normals = [np.concatenate([ring, ring]), np.tile([0, 0, 1.0], (_SEGMENTS, 1)),
+    points: list[Any] = [side, ring * radius + z, ring * radius - z, [z, -z]]
+    normals: list[Any] = [np.concatenate([ring, ring]), np.tile([0, 0, 1.0], (_SEGMENTS, 1)),
                np.tile([0, 0, -1.0], (_SEGMENTS, 1)), [[0, 0, 1.0], [0, 0, -1.0]]]
     k = np.arange(_SEGMENTS)
     nxt = (k + 1) % _SEGMENTS
@@ -144,7 +146,7 @@ def encode(tree: FrameTree, doc: dict[str, Any], nodes: list[dict[str, Any]], sc
             normal = _add(doc, blob, normals, "VEC3")
             indices = _add(doc, blob, faces.ravel(), "SCALAR", kind=_UINT)
             rgba = list(g.material.rgba) if g.material is not None and g.material.rgba is not None else _GREY
-            material = {"pbrMetallicRoughness": {"baseColorFactor": rgba, "metallicFactor": 0.0}}
+            material: dict[str, Any] = {"pbrMetallicRoughness": {"baseColorFactor": rgba, "metallicFactor": 0.0}}
             if g.material is not None and g.material.name is not None:
                 material["name"] = g.material.name
             if rgba[3] < 1:
@@ -190,8 +192,7 @@ def decode(value: Any, factor: float) -> tuple[list[Geometry], Inertial | None]:
                                        origin=_origin(g["origin"], factor), material=material))
         i = value.get("inertial")
         inertial = None if i is None else Inertial(
-            i["mass"], tuple(tuple(v * factor * factor for v in row) for row in i["inertia"]),
-            _origin(i["origin"], factor))
+            i["mass"], _matrix3([[v * factor * factor for v in row] for row in i["inertia"]]), _origin(i["origin"], factor))
     except (AttributeError, KeyError, TypeError, ValueError) as exc:
         raise FrameTreeError(f"expected frametree's geometry description, got one that does not read ({exc!r})"
                              ) from None

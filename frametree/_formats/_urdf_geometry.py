@@ -104,9 +104,9 @@ def read_link(reader: _Reader, link: str, node: _Node, materials: dict[str, Mate
         if geometry is not None:
             out.append((geometry, element.line))
     inertial = None
-    element = reader.one(node, "inertial", f"link {link!r}")
-    if element is not None:
-        inertial = _inertial(reader, element, f"link {link!r} inertial")
+    held = reader.one(node, "inertial", f"link {link!r}")
+    if held is not None:
+        inertial = _inertial(reader, held, f"link {link!r} inertial")
     return out, inertial
 
 
@@ -122,8 +122,8 @@ def _geometry(reader: _Reader, element: _Node, what: str, materials: dict[str, M
                                           "keeps (box, cylinder, sphere, mesh); left out"))
         return None
     if len(shapes) != 1:
-        got = ", ".join(f"<{c.tag}>" for c in shapes) or "none"
-        reader.problem(holder, f"{what}: geometry: expected one of <box>, <cylinder>, <sphere>, <mesh>, got {got}")
+        listed = ", ".join(f"<{c.tag}>" for c in shapes) or "none"
+        reader.problem(holder, f"{what}: geometry: expected one of <box>, <cylinder>, <sphere>, <mesh>, got {listed}")
         return None
     shape = shapes[0]
     kind = shape.tag
@@ -148,12 +148,12 @@ def _geometry(reader: _Reader, element: _Node, what: str, materials: dict[str, M
                                   + ("an empty one" if file == "" else "none"))
             return None
         scale = reader.floats(shape, "scale", 3, scale, f"{what} mesh")
-        found = resolve_file(file, os.path.dirname(reader.file), reader.package_dirs)
-        if found is None:
+        where = resolve_file(file, os.path.dirname(reader.file), reader.package_dirs)
+        if where is None:
             hint = (" (give the folders that hold its package with package_dirs= / --package-path)"
                     if file.startswith("package://") else "")
             reader.notes.append((shape.line, f"{what}: mesh {file!r} not found{hint}; kept as written"))
-        file = found or file
+        file = where or file
     material = None
     found = reader.one(element, "material", what) if element.tag == "visual" else None
     if found is not None:

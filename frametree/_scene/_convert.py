@@ -21,7 +21,7 @@ import numpy as np
 from .._errors import TransformError
 from .._graph import FrameTree, Joint, Mimic
 from .._transform import Transform
-from ._models import FrameModel, JointModel, KeyframeModel
+from ._models import FrameModel, JointModel, _Pose
 from ._turns import long_turns
 
 __all__ = ["ConversionProblem", "Motion", "apply_joints", "convert_frames", "convert_keyframes", "joint_of"]
@@ -75,7 +75,7 @@ def _short(exc: TransformError) -> str:
     return text[cut + 2:] if cut >= 0 else text
 
 
-def convert_frames(models: Sequence[FrameModel | KeyframeModel], angle_unit: str = "deg"
+def convert_frames(models: Sequence[_Pose], angle_unit: str = "deg"
                    ) -> tuple[Transform | None, list[ConversionProblem]]:
     """One stacked ``Transform`` for ``models`` (in order), or ``None`` and the problems.
 

@@ -65,7 +65,8 @@ def _rgba(color: list[float]) -> tuple[float, float, float, float]:
 def _geometry(g: GeometryModel, origin: Transform) -> Geometry:
     shape = g.shape
     size: tuple[float, ...] = ()
-    file, scale = None, (1.0, 1.0, 1.0)
+    file: str | None = None
+    scale: Sequence[float] = (1.0, 1.0, 1.0)
     if shape == "box":
         size = tuple(g.box)
     elif shape == "cylinder":

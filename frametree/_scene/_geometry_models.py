@@ -52,7 +52,7 @@ class MaterialModel(_Strict):
     """``material:``: how a visual looks."""
 
     name: Name = Field(None, description="The material's name (URDF's materials are named).")  # type: ignore[assignment]
-    color: Color = Field(None, description="[r, g, b] or [r, g, b, a], each 0..1.")  # type: ignore[assignment]
+    color: Color = Field(None, description="[r, g, b] or [r, g, b, a], each 0..1.")  # type: ignore[arg-type]
     texture: Name = Field(None, description="An image file, relative to this one.")  # type: ignore[assignment]
 
 
@@ -67,15 +67,15 @@ class GeometryModel(_Pose):
 
     model_config = ConfigDict(json_schema_extra=_one_shape_schema)
 
-    box: Annotated[list[Length], Field(min_length=3, max_length=3)] = Field(  # type: ignore[assignment]
-        None, description="[x, y, z]: the edge lengths, in units.length, centred on the origin.")
+    box: Annotated[list[Length], Field(min_length=3, max_length=3)] = Field(
+        None, description="[x, y, z]: the edge lengths, in units.length, centred on the origin.")  # type: ignore[arg-type]
     cylinder: CylinderModel = Field(None, description="{radius, length}.")  # type: ignore[assignment]
     sphere: SphereModel = Field(None, description="{radius}.")  # type: ignore[assignment]
     mesh: MeshModel = Field(None, description="{file, scale}.")  # type: ignore[assignment]
     role: Literal["visual", "collision"] = Field(
         "visual", description="visual (seen; the default) or collision (collided with).")
     name: Name = Field(None, description="The geometry's name, as URDF's visual name.")  # type: ignore[assignment]
-    color: Color = Field(None, description="[r, g, b] or [r, g, b, a], each 0..1 (or give material).")  # type: ignore[assignment]
+    color: Color = Field(None, description="[r, g, b] or [r, g, b, a], each 0..1 (or give material).")  # type: ignore[arg-type]
     material: MaterialModel = Field(None, description="The whole material: name, color, texture.")  # type: ignore[assignment]
 
     @model_validator(mode="wrap")

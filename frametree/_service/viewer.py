@@ -80,7 +80,7 @@ def make_viewer_router(ctx: Context) -> APIRouter:
         frames = []
         for name in tree:
             edge = tree.transform(name)
-            item = {"name": name, "parent": tree.parent(name), "translation": [float(v) for v in edge.translation],
+            item: dict[str, Any] = {"name": name, "parent": tree.parent(name), "translation": [float(v) for v in edge.translation],
                     "rotation": [float(v) for v in edge.rotation]}
             if tree.is_dynamic(name):  # the edge is its newest sample; the page's slider spans these
                 span = tree.time_range(name)
