@@ -56,8 +56,9 @@ def _finite(values: Any, n: int, what: str, *, signed: bool = False) -> tuple[fl
         raise FrameTreeError(f"{what}: expected {n} finite number{'s' if n != 1 else ''}, got {values!r}")
     low = [v for v in out if v == 0] if signed else [v for v in out if v < 0]
     if low:
-        raise FrameTreeError(f"{what}: expected {'numbers other than 0' if signed else 'numbers >= 0'}, "
-                             f"got {low[0]!r}")
+        kind = ("numbers other than 0" if signed else "numbers >= 0") if n > 1 else \
+            ("a number other than 0" if signed else "a number >= 0")
+        raise FrameTreeError(f"{what}: expected {kind}, got {low[0]!r}")
     return out
 
 
@@ -69,7 +70,8 @@ def _text(value: Any, what: str) -> str | None:
 
 def _origin(value: Any, what: str) -> Transform:
     if not isinstance(value, Transform) or not value.single:
-        raise FrameTreeError(f"{what}: expected one Transform, got {type(value).__name__}")
+        got = f"a stack of {len(value)}" if isinstance(value, Transform) else type(value).__name__
+        raise FrameTreeError(f"{what}: expected one Transform, got {got}")
     return value
 
 
@@ -116,8 +118,11 @@ class Geometry:
         if self.shape not in SHAPES:
             raise FrameTreeError(f"geometry shape: expected one of {', '.join(SHAPES)}, got {self.shape!r}")
         keys = SHAPES[self.shape]
-        what = f"{self.shape} {'(' + ', '.join(keys) + ')' if keys else 'size'}"
-        object.__setattr__(self, "size", _finite(self.size, len(keys), what) if keys or self.size != () else ())
+        if not keys and len(self.size):
+            raise FrameTreeError(f"{self.shape}: a size goes with a box, cylinder or sphere (a mesh has its file "
+                                 f"and scale), got {self.size!r}")
+        object.__setattr__(self, "size", _finite(self.size, len(keys), f"{self.shape} ({', '.join(keys)})")
+                           if keys else ())
         if self.shape == "mesh" and not self.file:
             raise FrameTreeError(f"mesh: expected a file, got {self.file!r}")
         if self.shape != "mesh" and self.file is not None:

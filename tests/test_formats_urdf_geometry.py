@@ -172,7 +172,7 @@ REFUSED = [
      "</material></visual>", 6, "expected numbers in 0..1, got 2.0"),
     ("<visual><geometry><mesh filename='a.stl' scale='1 0 1'/></geometry></visual>", 5,
      "expected numbers other than 0"),
-    ("<inertial><mass value='-1'/></inertial>", 5, "mass: expected numbers >= 0"),
+    ("<inertial><mass value='-1'/></inertial>", 5, "mass: expected a number >= 0"),
 ]
 
 
