@@ -4,7 +4,9 @@ Each frame is an axis triad (x red, y green, z blue) at its origin, labelled wit
 name; a thin grey line joins each frame to its parent. The axes have equal scales, so a
 unit cube looks like a cube, and the triad length follows the scene's extent. Triads and
 links are three line collections and one more, whatever the number of frames, so a
-10 000-frame scene draws in seconds; labels are thinned to one per region of space.
+10 000-frame scene draws in seconds; labels are thinned to one per region of space. Each
+drawn frame's visual boxes, cylinders and spheres (``tree.geometry``) are drawn too, in their
+colours (grey without one), shaded by a light from above: one polygon collection for all.
 
 matplotlib is imported here, so ``import frametree`` stays light; ``frametree.plot_frames``
 loads this module on first use.
@@ -19,11 +21,13 @@ import numpy as np
 
 from ._errors import FrameTreeError
 from ._graph import FrameTree
+from ._tessellate import triangles
+from ._transform import Transform
 
 try:
     from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
-    from mpl_toolkits.mplot3d.art3d import Line3DCollection
+    from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 except ModuleNotFoundError as exc:  # the CLI maps this to one line and exit code 6
     raise ModuleNotFoundError(
         f"plotting needs matplotlib, which is not installed ({exc}): pip install 'frametree[plot]'",
@@ -73,7 +77,7 @@ def _label_groups(names: list[str], origins: np.ndarray, side: float, max_labels
 
 def plot_frames(tree: FrameTree, *, relative_to: str | None = None, frames: Iterable[str] | None = None,
                 axis_length: float | None = None, max_labels: int = MAX_LABELS, ax: Any = None,
-                title: str | None = None, at: float | None = None) -> Figure:
+                title: str | None = None, at: float | None = None, geometry: bool = True) -> Figure:
     """Draw the frames of ``tree`` as axis triads in 3-D.
 
     Parameters
@@ -101,6 +105,9 @@ def plot_frames(tree: FrameTree, *, relative_to: str | None = None, frames: Iter
         The time, in seconds, at which moving frames are drawn; by default the latest
         time every moving frame on the drawn paths has data for (tf2's latest common
         time, as ``FrameTree.poses``), which the default title then names.
+    geometry : bool
+        Draw the drawn frames' visual boxes, cylinders and spheres (default); mesh files
+        and collision shapes are not drawn.
 
     Returns
     -------
@@ -137,7 +144,9 @@ def plot_frames(tree: FrameTree, *, relative_to: str | None = None, frames: Iter
     poses = tree.poses(names, relative_to=relative_to, at=at)
     origins = np.asarray(poses.translation, dtype=float).reshape(-1, 3)
     axes = np.asarray(poses.as_rotation_matrix(), dtype=float).reshape(-1, 3, 3)
-    center, side = _extent(origins) if len(names) else (np.zeros(3), 1.0)
+    solids = _solids(tree, names, poses) if geometry else None
+    center, side = _extent(origins if solids is None else np.concatenate([origins, solids[0].reshape(-1, 3)])) \
+        if len(names) else (np.zeros(3), 1.0)
     where = {name: i for i, name in enumerate(names)}
     pairs = np.array([(where[p], i) for i, n in enumerate(names) if (p := tree.parent(n)) is not None and p in where],
                      dtype=np.int64).reshape(-1, 2)  # (parent, child) rows
@@ -152,6 +161,9 @@ def plot_frames(tree: FrameTree, *, relative_to: str | None = None, frames: Iter
         tips = origins + length * axes[:, :, k]  # column k of R: the frame's axis k in REF
         ax.add_collection3d(Line3DCollection(np.stack([origins, tips], axis=1), colors=color,
                                              linewidths=1.8, label=f"_triad_{'xyz'[k]}", zorder=2))
+    if solids is not None:
+        ax.add_collection3d(Poly3DCollection(solids[0], facecolors=solids[1], edgecolors=solids[1], linewidths=0.3,
+                                             label="_geometry", zorder=0))
     if len(pairs):
         ax.add_collection3d(Line3DCollection(np.stack([origins[pairs[:, 0]], origins[pairs[:, 1]]], axis=1),
                                              colors=_LINK_COLOR, linewidths=0.8, linestyles="--",
@@ -174,6 +186,35 @@ def plot_frames(tree: FrameTree, *, relative_to: str | None = None, frames: Iter
     if max_labels > 0 and names:
         _draw_labels(ax, _label_groups(names, origins, side, max_labels), origins, 0.15 * length)
     return fig
+
+
+_GREY = (0.62, 0.62, 0.62, 1.0)
+_LIGHT = np.array([0.3, -0.45, 0.84])  # from above, a little in front
+
+
+def _solids(tree: FrameTree, names: list[str], poses: Transform) -> tuple[np.ndarray, np.ndarray] | None:
+    """The drawn frames' visual primitives as triangles in the plot's frame (m, 3, 3) and a
+    shaded colour each (m, 4), or ``None`` when there are none."""
+    where = {name: i for i, name in enumerate(names)}
+    faces, colors = [], []
+    for frame in tree.frames_with_geometry():
+        if frame not in where:
+            continue
+        pose = poses if poses.single else poses[where[frame]]
+        for g in tree.geometry(frame):
+            if g.role != "visual" or g.shape == "mesh":
+                continue
+            points, _, triangle = triangles(g)  # posed by its origin, in its frame
+            corners = pose.apply(points)[triangle]
+            normal = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+            lit = np.abs(normal @ _LIGHT) / np.maximum(np.linalg.norm(normal, axis=1), 1e-300)
+            rgba = np.array(g.material.rgba if g.material is not None and g.material.rgba is not None else _GREY)
+            shade = (0.45 + 0.55 * lit)[:, None]
+            colors.append(np.hstack([rgba[:3] * shade, np.full((len(corners), 1), rgba[3])]))
+            faces.append(corners)
+    if not faces:
+        return None
+    return np.concatenate(faces), np.concatenate(colors)
 
 
 def _axis_length(origins: np.ndarray, pairs: np.ndarray, side: float) -> float:

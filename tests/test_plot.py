@@ -235,3 +235,28 @@ def test_cli_at(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["plot", "--scene", str(TURNTABLE), "--at", "3", "-o", str(png)]) != 0  # after the last keyframe
     err = capsys.readouterr().err
     assert "t=3" in err and "Traceback" not in err
+
+
+def test_primitives_are_drawn_in_their_colours(tmp_path: Path) -> None:
+    """pybullet's R2D2: its blue body (0, 0, 0.8) and white legs, shaded, where only triads were."""
+    import warnings
+
+    from matplotlib.image import imread
+
+    pybullet_data = pytest.importorskip("pybullet_data")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ft.GeometryWarning)
+        tree = ft.load_urdf(Path(pybullet_data.getDataPath()) / "r2d2.urdf")
+
+    def body_pixels(**options) -> int:
+        path = tmp_path / "r2d2.png"
+        ft.plot_frames(tree, **options).savefig(path, dpi=80)
+        pixels = imread(path)[..., :3]
+        return int(((pixels[..., 2] > 0.35) & (pixels[..., 0] < 0.1) & (pixels[..., 1] < 0.1)).sum())
+
+    assert body_pixels() > 3000
+    assert body_pixels(geometry=False) < 50  # the triads' blue has red and green in it
+    fig = ft.plot_frames(tree)
+    (solids,) = [c for c in fig.axes[0].collections if c.get_label() == "_geometry"]  # one collection for all
+    shown = [g for f in tree for g in tree.geometry(f) if g.role == "visual" and g.shape != "mesh"]
+    assert len(shown) >= 10 and len(solids.get_facecolor()) >= 12 * len(shown)

@@ -17,13 +17,13 @@ primitive's material.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 
 from .._errors import FrameTreeError
 from .._geometry import Geometry, Inertial, Material, _matrix3
+from .._tessellate import triangles
 from .._graph import FrameTree
 from .._transform import Transform
 
@@ -32,7 +32,6 @@ __all__ = ["KEY", "decode", "encode", "mesh_reference"]
 #: The ``extras`` key that holds a frame's geometry and inertial.
 KEY = "frametree_geometry"
 _FLOAT, _UINT = 5126, 5125
-_SEGMENTS = 24  # around a cylinder or a sphere
 _GREY = [0.7, 0.7, 0.7, 1.0]
 
 
@@ -66,65 +65,6 @@ def _extras(tree: FrameTree, frame: str, metres: float) -> dict[str, Any] | None
     return out
 
 
-def _box(size: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    points: list[np.ndarray] = []
-    normals: list[np.ndarray] = []
-    faces: list[tuple[int, int, int]] = []
-    half = np.array(size) / 2
-    for axis in range(3):
-        for sign in (-1.0, 1.0):
-            n = np.eye(3)[axis] * sign
-            u, v = np.eye(3)[(axis + 1) % 3], np.eye(3)[(axis + 2) % 3]
-            if sign < 0:  # counter-clockwise seen from outside
-                u, v = v, u
-            base = len(points)
-            for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
-                points.append((n + a * u + b * v) * half)
-                normals.append(n)
-            faces += [(base, base + 1, base + 2), (base, base + 2, base + 3)]
-    return np.array(points), np.array(normals), np.array(faces)
-
-
-def _cylinder(radius: float, length: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    angles = np.linspace(0, 2 * math.pi, _SEGMENTS, endpoint=False)
-    ring = np.stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)], axis=1)
-    z = np.array([0, 0, length / 2])
-    side = np.concatenate([ring * radius - z, ring * radius + z])
-    points: list[Any] = [side, ring * radius + z, ring * radius - z, [z, -z]]
-    normals: list[Any] = [np.concatenate([ring, ring]), np.tile([0, 0, 1.0], (_SEGMENTS, 1)),
-               np.tile([0, 0, -1.0], (_SEGMENTS, 1)), [[0, 0, 1.0], [0, 0, -1.0]]]
-    k = np.arange(_SEGMENTS)
-    nxt = (k + 1) % _SEGMENTS
-    n = _SEGMENTS
-    top, bottom, centre = 2 * n, 3 * n, 4 * n
-    faces = np.concatenate([np.stack([k, nxt, n + nxt], 1), np.stack([k, n + nxt, n + k], 1),
-                            np.stack([np.full(n, centre), top + k, top + nxt], 1),
-                            np.stack([np.full(n, centre + 1), bottom + nxt, bottom + k], 1)])
-    return np.concatenate(points), np.concatenate(normals), faces
-
-
-def _sphere(radius: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    rows = _SEGMENTS // 2
-    theta = np.linspace(0, math.pi, rows + 1)
-    phi = np.linspace(0, 2 * math.pi, _SEGMENTS + 1)
-    t, p = np.meshgrid(theta, phi, indexing="ij")
-    normals = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1).reshape(-1, 3)
-    i, j = np.meshgrid(np.arange(rows), np.arange(_SEGMENTS), indexing="ij")
-    a = (i * (_SEGMENTS + 1) + j).ravel()
-    b, c, d = a + _SEGMENTS + 1, a + _SEGMENTS + 2, a + 1
-    faces = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
-    return normals * radius, normals, faces
-
-
-def _triangles(g: Geometry, metres: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    size = [v * metres for v in g.size]
-    points, normals, faces = (_box(tuple(size)) if g.shape == "box" else
-                              _cylinder(size[0], size[1]) if g.shape == "cylinder" else _sphere(size[0]))
-    origin = Transform.from_quaternion(g.origin.real, translation=g.origin.translation * metres)
-    rotation = origin.as_rotation_matrix()
-    return origin.apply(points), normals @ rotation.T, faces
-
-
 def encode(tree: FrameTree, doc: dict[str, Any], nodes: list[dict[str, Any]], scenes: list[dict[str, Any]],
            index: dict[str, int], metres: float, blob: bytearray) -> None:
     """Add every frame's geometry to ``doc`` (its nodes and scenes, ``index`` numbering the
@@ -141,7 +81,7 @@ def encode(tree: FrameTree, doc: dict[str, Any], nodes: list[dict[str, Any]], sc
             continue
         primitives = []
         for g in shown:
-            points, normals, faces = _triangles(g, metres)
+            points, normals, faces = triangles(g, metres)
             position = _add(doc, blob, points, "VEC3", bounds=True)
             normal = _add(doc, blob, normals, "VEC3")
             indices = _add(doc, blob, faces.ravel(), "SCALAR", kind=_UINT)
