@@ -41,6 +41,7 @@ from .._errors import FrameTreeError, IncludedFrameError, Problem, SceneError
 from .._graph import FrameTree
 from .._graph.graft import graft, prefix_problem
 from ._convert import apply_joints, convert_frames, radians_per_unit
+from ._geometry import apply_geometry
 from ._models import IncludeModel
 from ._problems import close_match, loc_text
 from ._render import flow, keyframes_of, pose_flow
@@ -364,8 +365,11 @@ def attach_below(loaded: Loaded, text: str, source: str) -> Loaded:
         raise SceneError(problems, file=source)
     try:
         apply_joints(tree, names, loaded.models, loaded.angle_unit)
+        wrong = apply_geometry(tree, names, loaded.models, loaded.angle_unit)
     except FrameTreeError as exc:
         raise SceneError(Problem(str(exc), file=source), file=source) from exc
+    if wrong:  # (the careful reading located these before: a problem of its own file)
+        raise SceneError(Problem(f"frame {names[wrong[0][0]]!r}: {wrong[0][2]}", file=source), file=source)
     return loaded
 
 
@@ -377,7 +381,8 @@ def owners(parts: list[Part]) -> dict[str, Part]:
 
 def fingerprint(tree: FrameTree, name: str) -> tuple[Any, ...]:
     """What of an included frame only its own file may change: all but a static joint's position
-    and a static frame's pose (its joint's origin), which ``include:`` overrides."""
+    and a static frame's pose (its joint's origin), which ``include:`` overrides
+    (its geometry is its file's too)."""
     joint = tree.joint(name)
     moving = tree.is_dynamic(name)
     keyframes = keyframes_of(tree, name) if moving else None  # a moving frame's samples are its file's too
@@ -386,7 +391,8 @@ def fingerprint(tree: FrameTree, name: str) -> tuple[Any, ...]:
         values = keyframes[2].dual_quaternion if joint is None else keyframes[2]
         samples = (keyframes[0], keyframes[1].tobytes(), values.tobytes())
     return (tree.parent(name), _origin(tree, name) if moving and joint else None, tree.metadata(name),
-            None if joint is None else dataclasses.replace(joint, position=0.0), moving, samples)
+            None if joint is None else dataclasses.replace(joint, position=0.0), moving, samples,
+            tree.geometry(name), tree.inertial(name))
 
 
 def overrides_now(part: Part, tree: FrameTree, angle_unit: str) -> dict[str, float]:

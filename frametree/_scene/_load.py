@@ -28,6 +28,7 @@ from .._transform import Transform
 from .._graph import FrameTree
 from ._bulk import fast_frames
 from ._convert import Motion, apply_joints, convert_frames, convert_keyframes
+from ._geometry import apply_geometry, warn_missing_meshes
 from ._models import METADATA_CHECKED_LATER, SCENE_VERSION, FrameModel, SceneModel
 from ._problems import close_match, loc_text, problems_from_validation, show
 from ._strict import NON_SPECIFIC
@@ -77,6 +78,8 @@ def load_text(text: str, source: str, *, max_alias_nodes: int = DEFAULT_MAX_ALIA
     then the files its frames include (``_include``; ``chain``: the includes that led here).
     """
     loaded = _load_own(text, source, max_alias_nodes, keep_node, try_fast)
+    if loaded.tree.frames_with_geometry():
+        warn_missing_meshes(loaded.tree, source)
     if not loaded.includes:
         return loaded
     from ._include import attach_below, expand
@@ -156,8 +159,10 @@ def _build(scene: SceneModel, names: list[str], models: list[FrameModel]) -> Loa
         if i not in waiting:
             tree.make_dynamic(names[i], interpolation=interpolation)
             tree.set_transform(names[i], samples, stamp=stamps)
-    if not below:  # (else every joint once the frames below the includes are in)
+    if not below:  # (else every joint and shape once the frames below the includes are in)
         apply_joints(tree, names, models, scene.units.angle)
+        if apply_geometry(tree, names, models, scene.units.angle):
+            raise _Slow("conversion")
     return Loaded(tree, scene.units.angle, names, parents, transforms, metadata, motions=motions,
                   includes=includes, below=below, models=list(models) if below else [])
 
@@ -281,6 +286,7 @@ def _slow(text: str, source: str, max_alias_nodes: int, fast_error: Exception) -
                 file=source, locate=located.locate)
     _, conversion = convert_frames([m for _, m in good], angle_unit)
     conversion += convert_keyframes([m for _, m in good], angle_unit)[1]
+    conversion += apply_geometry(None, [n for n, _ in good], [m for _, m in good], angle_unit)
     for i, rel, message in conversion:
         name = good[i][0]
         loc = ("frames", name, *rel)
@@ -330,6 +336,10 @@ def parse_frame(body: Any, *, angle_unit: str = "deg") -> tuple[str | None, Tran
     if model.include is not None:
         raise SceneError(Problem("expected one pose here, got an include (a frame's include: is read from "
                                  "scene files)", location=("include",)))
+    for key in ("geometry", "inertial"):
+        if getattr(model, key) is not None:
+            raise SceneError(Problem(f"expected one pose here, got {key} (a frame's {key}: is read from scene "
+                                     f"files and set with tree.set_{key})", location=(key,)))
     transforms, problems = convert_frames([model], angle_unit)
     if problems or transforms is None:
         raise SceneError([Problem(message, location=rel) for _, rel, message in problems])
