@@ -269,6 +269,7 @@ frames:
     parent: left/lbr_iiwa_link_7
     translation: [0, 0, 0.05]
     rotation: {axis: [0, 0, 1], angle: 90}
+    geometry: {box: [0.1, 0.08, 0.04]}
   finger:
     parent: gripper
     translation: [0.02, 0, 0.1]
@@ -305,6 +306,7 @@ def test_frames_of_the_including_file_hang_below_included_ones(tmp_path):
     np.testing.assert_allclose(tree.pose("camera", relative_to="world", at=0.5).as_matrix(),
                                wrist @ _t(0, 0.05, 0), atol=1e-12)
     assert tree.joint_positions()["finger"] == pytest.approx(0.01)
+    assert [g.size for g in tree.geometry("gripper")] == [(0.1, 0.08, 0.04)]
     scene = ft.SceneFile.open(path)
     assert scene.included("gripper") is None and scene.included("left/lbr_iiwa_link_7") is not None
     scene.save()
