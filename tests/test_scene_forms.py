@@ -202,7 +202,7 @@ def test_json_schema_describes_the_format():
     frame = schema["$defs"]["FrameModel"]
     assert frame["additionalProperties"] is False
     assert set(frame["properties"]) == {"parent", "translation", "rotation", "dual_quaternion", "matrix", "metadata",
-                                        "interpolation", "keyframes", "joint", "include"}
+                                        "interpolation", "keyframes", "joint", "include", "covariance"}
     assert "XYZ" in str(rotation["properties"]["sequence"])
 
 

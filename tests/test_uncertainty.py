@@ -228,23 +228,6 @@ def test_covariance_is_per_edge_not_per_sample() -> None:
         tree.pose("m", relative_to="world", covariance="second")  # type: ignore[call-overload]
 
 
-def test_a_scene_file_does_not_lose_a_covariance_silently(tmp_path) -> None:
-    import frametree as ft
-
-    tree = FrameTree()
-    tree.add_frame("world")
-    tree.add_frame("arm", "world", Transform.from_translation([1, 0, 0]),
-                   joint=Joint("revolute", axis=[0, 0, 1]), covariance=np.eye(6) * 1e-4)
-    path = tmp_path / "scene.yaml"
-    with pytest.raises(FrameTreeError, match="frame 'arm': its edge carries a covariance, which a scene file "
-                                             "cannot hold yet"):
-        ft.save_scene(tree, path)
-    assert not path.exists()
-    tree.set_transform("arm", tree.joint_origin("arm"))  # as the message says: the pose alone
-    ft.save_scene(tree, path)
-    assert ft.load_scene(path).pose("arm", relative_to="world") == tree.pose("arm", relative_to="world")
-
-
 def test_pose_fusion_matches_pytransform3d() -> None:
     from pytransform3d.uncertainty import pose_fusion as pt_fusion
 

@@ -21,7 +21,7 @@ from .._transform import Transform
 from .common import _IDENTITY
 from .walk import edge_at, times_on
 
-__all__ = ["Covariances", "UncertainPose", "pose_fusion"]
+__all__ = ["Covariances", "UncertainPose", "checked_covariance", "covariance_problem", "pose_fusion"]
 
 
 class UncertainPose(NamedTuple):
@@ -37,23 +37,35 @@ class UncertainPose(NamedTuple):
     covariance: np.ndarray
 
 
-def checked_covariance(value: Any, frame: str) -> np.ndarray:
-    """``value`` as a symmetric positive semi-definite 6×6 float array, else ``FrameTreeError``."""
+def covariance_problem(value: Any) -> tuple[np.ndarray | None, str | None]:
+    """``(the symmetric 6×6 float array, None)`` for a valid covariance, else ``(None, what is wrong)``
+    (``"expected ..., got ..."``): a 6×6 array of finite numbers, symmetric and positive
+    semi-definite, each to 1e-9 of its largest entry (the mean of it and its transpose is kept)."""
     try:
         cov = np.array(value, dtype=float)
     except (TypeError, ValueError):
         cov = np.zeros(0)
     if cov.shape != (6, 6) or not np.all(np.isfinite(cov)):
-        raise FrameTreeError(f"frame {frame!r}: covariance: expected a 6x6 array of finite numbers, "
-                             f"got {'shape ' + str(cov.shape) if cov.size else repr(value)}")
+        return None, ("expected a 6x6 array of finite numbers, "
+                      f"got {'shape ' + str(cov.shape) if cov.size else repr(value)}")
     scale = max(1.0, float(np.abs(cov).max()))
     if not np.allclose(cov, cov.T, rtol=0.0, atol=1e-9 * scale):
-        raise FrameTreeError(f"frame {frame!r}: covariance: expected a symmetric matrix, got one that is not")
+        row, col = np.unravel_index(int(np.argmax(np.abs(cov - cov.T))), cov.shape)
+        return None, (f"expected a symmetric matrix, got one that is not ([{row}][{col}] is "
+                      f"{float(cov[row, col])!r}, [{col}][{row}] is {float(cov[col, row])!r})")
     cov = 0.5 * (cov + cov.T)
     lowest = float(np.linalg.eigvalsh(cov)[0])
     if lowest < -1e-9 * scale:
-        raise FrameTreeError(f"frame {frame!r}: covariance: expected a positive semi-definite matrix, "
-                             f"got one with eigenvalue {lowest!r}")
+        return None, f"expected a positive semi-definite matrix, got one with eigenvalue {lowest!r}"
+    return cov, None
+
+
+def checked_covariance(value: Any, frame: str) -> np.ndarray:
+    """``value`` as a symmetric positive semi-definite 6×6 float array (``covariance_problem``),
+    else ``FrameTreeError`` naming ``frame``."""
+    cov, problem = covariance_problem(value)
+    if cov is None:
+        raise FrameTreeError(f"frame {frame!r}: covariance: {problem}")
     return cov
 
 
@@ -96,10 +108,14 @@ class Covariances:
 
     _covariance: dict[int, np.ndarray]
 
-    def _keep_covariance(self, i: int, name: str, covariance: Any, stamp: Any) -> np.ndarray | None:
-        """The checked covariance a write gives frame slot ``i`` (``None``: none), before anything changes."""
+    def _keep_covariance(self, root: bool, name: str, covariance: Any, stamp: Any) -> np.ndarray | None:
+        """The checked covariance a write gives frame ``name`` (``None``: none), before anything changes
+        (``root``: it has no parent)."""
         if covariance is None:
             return None
+        if root:
+            raise FrameTreeError(f"frame {name!r}: covariance: a root (no parent) has no edge to be unsure of; "
+                                 "give it a parent")
         if stamp is not None:
             raise FrameTreeError(f"frame {name!r}: covariance: a stamped sample cannot carry one (covariances "
                                  "are kept per edge, not per sample); give it on a static frame, without stamp=")

@@ -85,12 +85,14 @@ def graft(tree: FrameTree, part: FrameTree, *, under: str | None = None, prefix:
         if parent is None:
             tree.add_frame(new, under, None, metadata=meta)
         elif part.is_dynamic(name) and name not in joints:
-            tree.add_frame(new, prefix + parent, metadata=meta, interpolation=part.interpolation(name))
+            tree.add_frame(new, prefix + parent, metadata=meta, interpolation=part.interpolation(name),
+                           covariance=part.covariance(name))
             stamps, samples = part.samples(name)
             if len(stamps):
                 tree.set_transform(new, samples, stamp=stamps)
         else:
-            tree.add_frame(new, prefix + parent, part.joint_origin(name), metadata=meta)
+            tree.add_frame(new, prefix + parent, part.joint_origin(name), metadata=meta,
+                           covariance=part.covariance(name))
         added.append(new)
     pending = dict(joints)
     while pending:  # leaders before the joints that mimic them, to any depth

@@ -213,7 +213,7 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances):
             raise DuplicateFrameError(name)
         metadata = _clean_metadata(metadata, name)
         pid = _ROOT if parent is None else self._id(parent)
-        cov = self._keep_covariance(-1, name, covariance, stamp)
+        cov = self._keep_covariance(pid == _ROOT, name, covariance, stamp)
         dynamic = stamp is not None or interpolation is not None
         if joint is not None:
             joint = self._checked_joint(name, joint, None, pid, dynamic)
@@ -280,7 +280,7 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances):
         it an unstamped write leaves the edge exact. Not with ``stamp``.
         """
         i = self._id(name)
-        cov = self._keep_covariance(i, name, covariance, stamp)
+        cov = self._keep_covariance(self._parent[i] == _ROOT, name, covariance, stamp)
         history = self._dynamic.get(i)
         if i in self._joints and history is not None:  # a moving joint: its origin does not move
             if stamp is not None:

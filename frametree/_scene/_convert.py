@@ -20,11 +20,13 @@ import numpy as np
 
 from .._errors import TransformError
 from .._graph import FrameTree, Joint, Mimic
+from .._graph.covariance import covariance_problem
 from .._transform import Transform
 from ._models import FrameModel, JointModel, KeyframeModel
 from ._turns import long_turns
 
-__all__ = ["ConversionProblem", "Motion", "apply_joints", "convert_frames", "convert_keyframes", "joint_of"]
+__all__ = ["ConversionProblem", "Motion", "apply_joints", "convert_covariances", "convert_frames", "convert_keyframes",
+           "joint_of"]
 
 #: (index of the frame in the input, loc inside the frame, message)
 ConversionProblem = tuple[int, tuple[Any, ...], str]
@@ -145,6 +147,29 @@ def convert_keyframes(models: Sequence[FrameModel], angle_unit: str = "deg"
         return [], [(moving[f][0], ("keyframes", k, *(("rotation",) if models[moving[f][0]].keyframes[k].rotation
                                                       is not None else ())), msg) for f, k, msg in refused]
     return [(i, method, *got) for (i, method, _, _), got in zip(moving, turned)], []
+
+
+def covariance_matrix(written: Any) -> Any:
+    """A validated ``covariance:`` (``FrameModel``) as the 6x6 it stands for: its rows as written, or
+    the diagonal matrix of ``{diagonal: variances}`` or ``{sigma: standard deviations}`` (squared)."""
+    if isinstance(written, dict):
+        ((key, six),) = written.items()
+        return np.diag(np.square(np.array(six, dtype=float)) if key == "sigma" else np.array(six, dtype=float))
+    return written
+
+
+def convert_covariances(models: Sequence[FrameModel]) -> tuple[list[tuple[int, np.ndarray]], list[ConversionProblem]]:
+    """``(index, 6x6)`` of every frame of ``models`` with a ``covariance:``, or the problems (a matrix that is
+    not symmetric or not positive semi-definite), each at ``("covariance",)``."""
+    found, problems = [], []
+    for i, m in enumerate(models):
+        if m.covariance is not None:
+            cov, problem = covariance_problem(covariance_matrix(m.covariance))
+            if cov is None:
+                problems.append((i, ("covariance",), str(problem)))
+            else:
+                found.append((i, cov))
+    return found, problems
 
 
 def radians_per_unit(kind: str, angle_unit: str) -> float:

@@ -285,9 +285,10 @@ def fingerprint(tree: FrameTree, name: str) -> tuple[Any, ...]:
     if keyframes is not None:
         values = keyframes[2].dual_quaternion if joint is None else keyframes[2]
         samples = (keyframes[0], keyframes[1].tobytes(), values.tobytes())
+    covariance = tree.covariance(name)
     return (tree.parent(name), tuple(tree.joint_origin(name).dual_quaternion.tolist()) if not moving or joint
             else None, tree.metadata(name), None if joint is None else dataclasses.replace(joint, position=0.0),
-            moving, samples)
+            moving, samples, None if covariance is None else covariance.tobytes())
 
 
 def overrides_now(part: Part, tree: FrameTree, angle_unit: str) -> dict[str, float]:

@@ -27,7 +27,7 @@ from .._names import name_problem
 from .._transform import Transform
 from .._graph import FrameTree
 from ._bulk import fast_frames
-from ._convert import Motion, apply_joints, convert_frames, convert_keyframes
+from ._convert import Motion, apply_joints, convert_covariances, convert_frames, convert_keyframes
 from ._models import METADATA_CHECKED_LATER, SCENE_VERSION, FrameModel, SceneModel
 from ._problems import loc_text, problems_from_validation, show
 from ._strict import NON_SPECIFIC
@@ -113,12 +113,15 @@ def _build(scene: SceneModel, names: list[str], models: list[FrameModel]) -> Loa
     """The tree (which keeps its own plain copy of each frame's metadata, aliases unshared)."""
     transforms, problems = convert_frames(models, scene.units.angle)
     motions, moving_problems = convert_keyframes(models, scene.units.angle)
-    if problems or moving_problems or transforms is None:
+    covariances, covariance_problems = convert_covariances(models)
+    if problems or moving_problems or covariance_problems or transforms is None:
         raise _Slow("conversion")
     parents = [m.parent for m in models]
     metadata = [m.metadata for m in models]
     tree = FrameTree.from_frames(names, parents, transforms, metadata=metadata,
                                  length_unit=scene.units.length)
+    for i, cov in covariances:  # (every frame is static yet: its edge is the pose the file gives)
+        tree.set_transform(names[i], transforms[i], covariance=cov)
     for i, interpolation, stamps, samples in motions:
         tree.make_dynamic(names[i], interpolation=interpolation)
         tree.set_transform(names[i], samples, stamp=stamps)
@@ -250,6 +253,7 @@ def _slow(text: str, source: str, max_alias_nodes: int, fast_error: Exception) -
                 file=source, locate=located.locate)
     _, conversion = convert_frames([m for _, m in good], angle_unit)
     conversion += convert_keyframes([m for _, m in good], angle_unit)[1]
+    conversion += convert_covariances([m for _, m in good])[1]
     for i, rel, message in conversion:
         name = good[i][0]
         loc = ("frames", name, *rel)
@@ -299,6 +303,10 @@ def parse_frame(body: Any, *, angle_unit: str = "deg") -> tuple[str | None, Tran
     if model.include is not None:
         raise SceneError(Problem("expected one pose here, got an include (a frame's include: is read from "
                                  "scene files)", location=("include",)))
+    if model.covariance is not None:
+        raise SceneError(Problem("expected one pose here, got a covariance (a frame's covariance is read from "
+                                 "scene files and given with set_transform(..., covariance=))",
+                                 location=("covariance",)))
     transforms, problems = convert_frames([model], angle_unit)
     if problems or transforms is None:
         raise SceneError([Problem(message, location=rel) for _, rel, message in problems])

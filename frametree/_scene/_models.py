@@ -45,6 +45,7 @@ frame with two pose forms *and* a typo gets both reported.
 
 from __future__ import annotations
 
+import math
 from itertools import product
 from typing import Annotated, Any, Literal
 
@@ -56,6 +57,7 @@ from .._metadata import MetadataError, clean_metadata
 from ._text import SCENE_VERSION
 
 __all__ = [
+    "COVARIANCE_FORMS",
     "EULER_SEQUENCES",
     "METADATA_CHECKED_LATER",
     "MULTI_ERROR",
@@ -423,6 +425,55 @@ class IncludeModel(_Strict):
         "file, in this file's angle unit (length unit for prismatic).")
 
 
+#: ``covariance:``'s compact forms: key -> what its six numbers are (the diagonal of a 6x6 matrix).
+COVARIANCE_FORMS = {"diagonal": "variances", "sigma": "standard deviations"}
+_SIX = {"type": "array", "items": {"type": "number"}, "minItems": 6, "maxItems": 6}
+_COVARIANCE_SCHEMA: dict[str, Any] = {"oneOf": [
+    {"type": "array", "items": _SIX, "minItems": 6, "maxItems": 6},
+    *({"type": "object", "properties": {key: {**_SIX, "description": f"The six {what} (w_x, w_y, w_z, v_x, v_y, "
+                                                                    "v_z) of a diagonal covariance."}},
+       "required": [key], "additionalProperties": False} for key, what in COVARIANCE_FORMS.items()),
+]}
+_COVARIANCE_EXPECTED = ("6 rows of 6 numbers (a 6x6 matrix), {diagonal: [6 variances]} or "
+                        "{sigma: [6 standard deviations]}")
+
+
+def _finite(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _covariance_problems(value: Any) -> list[dict[str, Any]]:
+    """``covariance:``'s shape and numbers, each problem at its place (``("covariance", 2, 3)``) and
+    with its ``input`` (``_problems`` adds "got ..."); whether the matrix is symmetric and positive
+    semi-definite is checked when it is converted (``_convert``)."""
+    def bad(loc: tuple[Any, ...], expected: str, got: Any) -> list[dict[str, Any]]:
+        return [{**_problem(("covariance", *loc), "covariance", expected), "input": got}]
+
+    def number(loc: tuple[Any, ...], x: Any, least: str | None) -> list[dict[str, Any]]:
+        if not _finite(x):
+            return bad(loc, "expected a finite number", x)
+        return bad(loc, f"expected {least} (at least 0)", x) if least is not None and x < 0 else []
+
+    if isinstance(value, dict):
+        if len(value) != 1 or next(iter(value)) not in COVARIANCE_FORMS:
+            return [_problem(("covariance",), "covariance", f"expected {_COVARIANCE_EXPECTED}, got keys "
+                             + ", ".join(repr(k) for k in value))]
+        ((key, six),) = value.items()
+        if not isinstance(six, list) or len(six) != 6:
+            return bad((key,), f"expected 6 {COVARIANCE_FORMS[key]}", six)
+        least = "a variance" if key == "diagonal" else "a standard deviation"
+        return [p for k, x in enumerate(six) for p in number((key, k), x, least)]
+    if not isinstance(value, list) or len(value) != 6:
+        return bad((), f"expected {_COVARIANCE_EXPECTED}", value)
+    problems = []
+    for r, row in enumerate(value):
+        if not isinstance(row, list) or len(row) != 6:
+            problems += bad((r,), "expected a row of 6 numbers", row)
+        else:
+            problems += [p for c, x in enumerate(row) for p in number((r, c), x, None)]
+    return problems
+
+
 class FrameModel(_Pose):
     """One frame: its parent and its pose in the parent (``tf_parent_frame``), or its keyframes."""
 
@@ -440,6 +491,11 @@ class FrameModel(_Pose):
     metadata: dict[Any, Any] | None = Field(None, description="Free-form data, kept as written.")
     include: IncludeModel = Field(  # type: ignore[assignment]
         None, description="Another file whose roots hang below this frame, its names prefixed.")
+    covariance: Any = Field(
+        None, json_schema_extra=_COVARIANCE_SCHEMA,
+        description="The 6x6 covariance of the frame's edge (a joint frame's: its origin's): xi = (w, v), "
+        "rotation (rad) then translation (length unit), a left perturbation T = exp(xi) T_mean in the parent's "
+        "axes; 6 rows of 6 numbers, or {diagonal: [6 variances]} or {sigma: [6 standard deviations]}.")
 
     @field_validator("metadata", mode="before")
     @classmethod
@@ -467,6 +523,10 @@ class FrameModel(_Pose):
                                                                            "joint")):
                 problems.append(_problem((), "root_pose", "a root (no parent) has no pose; give it a "
                                          "parent or drop its translation/rotation/keyframes/joint"))
+            if "covariance" in data:
+                problems += (_covariance_problems(data["covariance"]) if data.get("parent") is not None else
+                             [_problem(("covariance",), "root_pose", "a root (no parent) has no edge to be "
+                                       "unsure of; give it a parent or drop its covariance")])
             if "keyframes" in data and "joint" in data:  # the pose keys are the joint's origin
                 problems += _joint_keyframe_problems(data)
             elif "keyframes" in data:

@@ -180,6 +180,8 @@ def _describe(err: dict[str, Any], rel: Loc, frame_relative: bool) -> tuple[str,
             return here, ("expected three axis letters, all lowercase (extrinsic, fixed axes) or all "
                           f"uppercase (intrinsic), no letter twice in a row, such as xyz or ZYX, got {show(got)}")
         return here, f"expected {ctx.get('expected', '?')}, got {show(got)}"
+    if kind == "covariance":
+        return here, err["msg"] + (f", got {show(got)}" if "input" in err else "")
     if kind in ("rotation_form", "rotation_forms", "pose_forms", "root_pose", "keyframe_order",
                 "interpolation_alone", "joint"):
         return here, err["msg"]

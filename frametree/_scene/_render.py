@@ -18,6 +18,9 @@ joint follows on one line, angles in the file's unit::
         rotation: {wxyz: [1.0, 0.0, 0.0, 0.0]}
         joint: {type: revolute, axis: [0.0, 1.0, 0.0], position: 30.0, limits: [-90.0, 90.0], name: j2}
 
+An edge with a covariance has it after the pose and the joint, ``covariance: {diagonal: [...]}``
+when the matrix is diagonal, else its six rows one a line (``- [0.01, 0.0, ...]``).
+
  A moving frame is written with its
 keyframes, one a line, in place of ``translation`` and ``rotation``::
 
@@ -53,7 +56,6 @@ import numpy as np
 from ruamel.yaml import YAML
 from ruamel.yaml.representer import SafeRepresenter
 
-from .._errors import FrameTreeError
 from .._transform import Transform
 from .._graph import FrameTree, Joint
 from ._models import SCENE_VERSION
@@ -157,8 +159,11 @@ def _joint_text(joint: Joint, angle_unit: str, moving: bool = False) -> str:
 def render_frame(name: str, parent: str | None, transform: Transform, metadata: Mapping[Any, Any] | None,
                  *, indent: int = 2, step: int = 2, newline: str = "\n", keyframes: Keyframes | None = None,
                  joint: Joint | None = None, angle_unit: str = "deg",
-                 include: Mapping[str, Any] | None = None) -> str:
+                 include: Mapping[str, Any] | None = None, covariance: np.ndarray | None = None) -> str:
     """One frame in the canonical form, every line ending in ``newline``.
+
+    With ``covariance`` (6x6) the edge's covariance is written after the pose and the joint:
+    ``{diagonal: [...]}`` when it is diagonal, else its six rows, one a line.
 
     With ``include`` (``{file, prefix, joints}``) the frame's ``include:`` is written too.
 
@@ -190,6 +195,8 @@ def render_frame(name: str, parent: str | None, transform: Transform, metadata: 
                          f"rotation: {rotation}}}")
     if joint is not None:
         lines.append(f"{inner}joint: {_joint_text(joint, angle_unit, keyframes is not None)}")
+    if covariance is not None:
+        lines.extend(_covariance_lines(covariance, inner, " " * step))
     if include is not None:
         lines.append(f"{inner}include: {_include_text(include)}")
     if metadata:
@@ -198,6 +205,16 @@ def render_frame(name: str, parent: str | None, transform: Transform, metadata: 
     if not lines:
         return f"{pad}{key} {{}}{newline}"
     return newline.join([pad + key, *lines]) + newline
+
+
+def _covariance_lines(cov: np.ndarray, inner: str, step: str) -> list[str]:
+    """``covariance: {diagonal: [...]}`` for a diagonal matrix, else ``covariance:`` and its rows."""
+    def numbers(values: np.ndarray) -> str:
+        return "[" + ", ".join(format_float(v) for v in values) + "]"
+
+    if not np.any(cov - np.diag(np.diag(cov))):
+        return [f"{inner}covariance: {{diagonal: {numbers(np.diag(cov))}}}"]
+    return [f"{inner}covariance:", *(f"{inner}{step}- {numbers(row)}" for row in cov)]
 
 
 def _include_text(include: Mapping[str, Any]) -> str:
@@ -222,17 +239,10 @@ def keyframes_of(tree: FrameTree, name: str) -> Keyframes | None:
 
 
 def render_tree_frame(tree: FrameTree, name: str, **layout: Any) -> str:
-    """Frame ``name`` of ``tree`` in the canonical form (``layout``: ``render_frame``'s keywords).
-
-    A frame whose edge carries a covariance is refused (``FrameTreeError``): scene files hold
-    none yet, and writing the pose alone would lose it.
-    """
-    if tree.covariance(name) is not None:
-        raise FrameTreeError(f"frame {name!r}: its edge carries a covariance, which a scene file cannot hold yet; "
-                             f"drop it first (tree.set_transform({name!r}, tree.joint_origin({name!r}))) "
-                             "to write the pose alone")
+    """Frame ``name`` of ``tree`` in the canonical form (``layout``: ``render_frame``'s keywords)."""
     return render_frame(name, tree.parent(name), tree.joint_origin(name), tree.metadata(name),
-                        keyframes=keyframes_of(tree, name), joint=tree.joint(name), **layout)
+                        keyframes=keyframes_of(tree, name), joint=tree.joint(name),
+                        covariance=tree.covariance(name), **layout)
 
 
 def render_scene(tree: FrameTree, *, angle_unit: str = "deg", newline: str = "\n",

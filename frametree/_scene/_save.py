@@ -123,10 +123,14 @@ def _same_keyframes(a: Keyframes | None, b: Keyframes | None) -> bool:
     return a[0] == b[0] and np.array_equal(a[1], b[1]) and np.array_equal(numbers(a), numbers(b))
 
 
+def _same_covariance(a: np.ndarray | None, b: np.ndarray | None) -> bool:
+    return a is b if a is None or b is None else np.array_equal(a, b)
+
+
 @dataclass
 class _State:
     """What the file says about each frame: parent, dual quaternion (8,) (a joint's origin), metadata,
-    keyframes, joint."""
+    keyframes, joint, covariance."""
 
     row: dict[str, int]
     parents: list[str | None]
@@ -134,6 +138,7 @@ class _State:
     meta: list[Any]
     moving: list[Keyframes | None] = field(default_factory=list)
     joints: list[Joint | None] = field(default_factory=list)
+    covariances: list[np.ndarray | None] = field(default_factory=list)
 
     @classmethod
     def of_loaded(cls, loaded: Loaded) -> _State:
@@ -146,7 +151,8 @@ class _State:
                 moving[row[frame]] = keyframes_of(loaded.tree, frame)
         return cls(row, list(loaded.parents),
                    np.atleast_2d(loaded.transforms.dual_quaternion).reshape(-1, 8), list(loaded.metadata),
-                   moving, [loaded.tree.joint(n) for n in loaded.names])
+                   moving, [loaded.tree.joint(n) for n in loaded.names],
+                   [loaded.tree.covariance(n) for n in loaded.names])
 
     @classmethod
     def of_tree(cls, tree: FrameTree) -> _State:
@@ -154,7 +160,7 @@ class _State:
         dq = np.array([tree.joint_origin(n).dual_quaternion for n in names]).reshape(-1, 8)
         return cls({n: i for i, n in enumerate(names)}, [tree.parent(n) for n in names], dq,
                    [tree.metadata(n) or None for n in names], [keyframes_of(tree, n) for n in names],
-                   [tree.joint(n) for n in names])
+                   [tree.joint(n) for n in names], [tree.covariance(n) for n in names])
 
     def same(self, tree: FrameTree, name: str) -> bool:
         i = self.row.get(name)
@@ -165,6 +171,7 @@ class _State:
                 and _same_keyframes(keyframes, self.moving[i])
                 and (keyframes is not None or np.array_equal(tree.joint_origin(name).dual_quaternion, self.dq[i]))
                 and tree.joint(name) == self.joints[i]
+                and _same_covariance(tree.covariance(name), self.covariances[i])
                 and tree.metadata(name) == (self.meta[i] or {}))
 
     def update(self, tree: FrameTree, names: list[str], removed: set[str]) -> None:
@@ -177,6 +184,7 @@ class _State:
             self.meta.extend([None] * len(fresh))
             self.moving.extend([None] * len(fresh))
             self.joints.extend([None] * len(fresh))
+            self.covariances.extend([None] * len(fresh))
             self.dq = np.concatenate([self.dq, np.zeros((len(fresh), 8))])
             for k, name in enumerate(fresh):
                 self.row[name] = start + k
@@ -185,6 +193,7 @@ class _State:
             self.parents[i] = tree.parent(name)
             self.dq[i] = tree.joint_origin(name).dual_quaternion
             self.joints[i] = tree.joint(name)
+            self.covariances[i] = tree.covariance(name)
             self.meta[i] = tree.metadata(name) or None
             self.moving[i] = keyframes_of(tree, name)
 
