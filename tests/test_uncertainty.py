@@ -215,15 +215,10 @@ def test_a_bad_covariance_is_refused_naming_the_frame(value: object, words: str)
     assert "a" not in tree  # refused before anything changed
 
 
-def test_covariance_is_per_edge_not_per_sample() -> None:
+def test_a_bad_covariance_order_is_refused() -> None:
     tree = FrameTree()
     tree.add_frame("world")
-    with pytest.raises(FrameTreeError, match="frame 'm': covariance: a stamped sample cannot carry one"):
-        tree.add_frame("m", "world", Transform.identity(), stamp=0.0, covariance=np.eye(6))
     tree.add_frame("m", "world", Transform.identity(), stamp=0.0)
-    with pytest.raises(FrameTreeError, match="a stamped sample cannot carry one"):
-        tree.set_transform("m", Transform.identity(), stamp=1.0, covariance=np.eye(6))
-    assert len(tree.samples("m")[0]) == 1
     with pytest.raises(FrameTreeError, match="covariance: expected True, 'first' or 'fourth', got 'second'"):
         tree.pose("m", relative_to="world", covariance="second")  # type: ignore[call-overload]
 

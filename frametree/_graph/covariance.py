@@ -17,6 +17,7 @@ import numpy as np
 from .. import _quaternion as q
 from .. import _uncertainty as u
 from .._errors import FrameTreeError
+from .._interpolate import bracket
 from .._transform import Transform
 from .common import _IDENTITY
 from .walk import edge_at, times_on
@@ -107,19 +108,87 @@ class Covariances:
     """Edge covariances and the poses that carry them."""
 
     _covariance: dict[int, np.ndarray]
+    _sample_covariance: dict[int, dict[float, np.ndarray]]  # slot -> stamp -> 6x6, of dynamic frames' samples
 
     def _keep_covariance(self, root: bool, name: str, covariance: Any, stamp: Any) -> np.ndarray | None:
         """The checked covariance a write gives frame ``name`` (``None``: none), before anything changes
-        (``root``: it has no parent)."""
+        (``root``: it has no parent): a 6×6 for an edge; with ``stamp``, a 6×6 for every sample or
+        ``(N, 6, 6)``, one per sample (their count is checked by ``_per_sample``)."""
         if covariance is None:
             return None
         if root:
             raise FrameTreeError(f"frame {name!r}: covariance: a root (no parent) has no edge to be unsure of; "
                                  "give it a parent")
-        if stamp is not None:
-            raise FrameTreeError(f"frame {name!r}: covariance: a stamped sample cannot carry one (covariances "
-                                 "are kept per edge, not per sample); give it on a static frame, without stamp=")
-        return checked_covariance(covariance, name)
+        if stamp is None or np.ndim(covariance) != 3:
+            return checked_covariance(covariance, name)
+        out = []
+        for k, value in enumerate(covariance):
+            cov, problem = covariance_problem(value)
+            if cov is None:
+                raise FrameTreeError(f"frame {name!r}: covariance[{k}] (of sample {k}): {problem}")
+            out.append(cov)
+        return np.array(out).reshape(-1, 6, 6)
+
+    def _per_sample(self, name: str, covariance: np.ndarray | None, count: int) -> np.ndarray | None:
+        """``covariance`` (from ``_keep_covariance``) as one 6×6 per sample ``(count, 6, 6)``."""
+        if covariance is None or covariance.ndim == 2:
+            return None if covariance is None else np.broadcast_to(covariance, (count, 6, 6))
+        if len(covariance) != count:
+            raise FrameTreeError(f"frame {name!r}: covariance: expected one 6x6 for every sample or "
+                                 f"{count}, one per sample, got {len(covariance)}")
+        return covariance
+
+    def _put_sample_covariances(self, i: int, stamps: np.ndarray, covariances: np.ndarray | None) -> None:
+        """Keep the covariances of slot ``i``'s samples just written at ``stamps`` (``None``: they carry
+        none, so any they replaced goes); forgets those of samples the history no longer holds."""
+        kept = self._sample_covariance.get(i)
+        if covariances is None:
+            if kept:
+                for t in np.atleast_1d(stamps).tolist():
+                    kept.pop(t, None)
+            return
+        kept = self._sample_covariance.setdefault(i, {})
+        kept.update(zip(np.atleast_1d(stamps).tolist(), covariances))
+        tree: Any = self
+        history = tree._dynamic[i]
+        if len(kept) > 2 * len(history) + 16:  # the window dropped samples: drop their covariances too
+            self._sample_covariance[i] = {t: kept[t] for t in history.stamps.tolist() if t in kept}
+
+    def sample_covariances(self, frame: str) -> dict[float, np.ndarray]:
+        """The covariances of dynamic frame ``frame``'s samples that carry one, by stamp (copies).
+
+        Given with ``set_transform(..., stamp=, covariance=)``; a sample without one has its
+        edge's (``covariance``), if any, else none. See ``pose`` for how they are interpolated.
+        """
+        tree: Any = self
+        i = tree._id(frame)
+        kept = self._sample_covariance.get(i)
+        if not kept:
+            return {}
+        return {t: kept[t].copy() for t in tree._dynamic[i].stamps.tolist() if t in kept}
+
+    def _edge_covariance(self, x: int, times: np.ndarray) -> np.ndarray | None:
+        """Frame slot ``x``'s edge covariance at each of ``times`` ``(N, 6, 6)``, ``None``: exact.
+
+        A moving edge whose samples carry covariances blends those of the two samples around
+        each time as its poses are blended, ``(1 − s) Σ₀ + s Σ₁`` with ``s`` the fraction of the
+        interval (``linear``, ``sclerp``), or holds the earlier one's (``step``); a sample without
+        one counts with its edge's covariance, or as exact.
+        """
+        edge = self._covariance.get(x)
+        kept = self._sample_covariance.get(x)
+        n = len(times)
+        if not kept:
+            return None if edge is None else np.broadcast_to(edge, (n, 6, 6))
+        tree: Any = self
+        history = tree._dynamic[x]
+        lo, hi, s = bracket(history.stamps, times)
+        weight = (s >= 1.0).astype(float) if history.interpolation == "step" else s
+        used = np.unique(np.concatenate([lo, hi]))
+        other = np.zeros((6, 6)) if edge is None else edge
+        table = np.array([kept.get(t, other) for t in history.stamps[used].tolist()])
+        w = weight[:, None, None]
+        return (1.0 - w) * table[np.searchsorted(used, lo)] + w * table[np.searchsorted(used, hi)]
 
     def covariance(self, frame: str) -> np.ndarray | None:
         """The 6×6 covariance of ``frame``'s edge (see ``UncertainPose``), ``None`` when it has none.
@@ -156,9 +225,9 @@ class Covariances:
         cov = np.zeros((n, 6, 6))
         for x in chain:
             edge = edge_at(tree, x, times)
-            own = self._covariance.get(x)
+            own = self._edge_covariance(x, times)
             if own is None:  # an exact edge adds nothing, at any order
                 mean = q.dqmul(mean, edge)
             else:
-                mean, cov = u.compound(mean, cov, edge, np.broadcast_to(own, (n, 6, 6)), order)
+                mean, cov = u.compound(mean, cov, edge, own, order)
         return mean, cov

@@ -11,6 +11,8 @@ from __future__ import annotations
 import dataclasses
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from .._errors import FrameTreeError
 from .._names import name_problem
 from .joints import Joint, Mimic
@@ -90,6 +92,9 @@ def graft(tree: FrameTree, part: FrameTree, *, under: str | None = None, prefix:
             stamps, samples = part.samples(name)
             if len(stamps):
                 tree.set_transform(new, samples, stamp=stamps)
+            kept = part.sample_covariances(name)
+            if kept:
+                tree._put_sample_covariances(tree._id(new), np.array(list(kept)), np.array(list(kept.values())))
         else:
             tree.add_frame(new, prefix + parent, part.joint_origin(name), metadata=meta,
                            covariance=part.covariance(name))

@@ -25,6 +25,7 @@ class MovingFrames:
     """Dynamic frames: the mixin half of ``FrameTree`` that holds edge histories."""
 
     _dynamic: dict[int, EdgeHistory]
+    _sample_covariance: dict[int, dict[float, np.ndarray]]
     jump_back: float | None
 
     def _set_anchor(self, i: int) -> None:
@@ -108,6 +109,7 @@ class MovingFrames:
             raise FrameTreeError(f"frame {name!r} holds no samples: give the transform it should keep")
         self._local[i] = history.latest() if transform is None else _single(transform, name)
         del self._dynamic[i]
+        self._sample_covariance.pop(i, None)
         self._stamp[i] = self._bump()
         self._reanchor(i)
 
@@ -133,6 +135,7 @@ class MovingFrames:
             self._joint_remove_sample(i, t)
             return
         history.remove(t)
+        self._sample_covariance.get(i, {}).pop(t, None)
         self._local[i] = history.latest()
         self._stamp[i] = self._bump()
 
@@ -157,6 +160,7 @@ class MovingFrames:
         version = self._bump()
         for k in slots:
             self._dynamic[k].clear()
+            self._sample_covariance.pop(k, None)
             self._stamp[k] = version
         return [str(self._names[k]) for k in slots]
 

@@ -128,6 +128,7 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances):
         self._dynamic: dict[int, EdgeHistory] = {}  # slot -> history, for dynamic frames
         self._joints = JointTable()  # joints, their origins and names, for joint frames
         self._covariance: dict[int, np.ndarray] = {}  # slot -> 6x6 covariance of its edge, where given
+        self._sample_covariance: dict[int, dict[float, np.ndarray]] = {}  # slot -> stamp -> its sample's 6x6
         self._stamp = array("q")  # version at which the frame's own record last changed
         self._wstamp = array("q")  # version at which its cached root pose was known good
         self._local = np.zeros((0, 8))
@@ -198,8 +199,8 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances):
         none yet). ``interpolation`` is ``"linear"`` (default), ``"sclerp"`` or ``"step"``.
 
         ``covariance`` (6×6, see ``UncertainPose`` for its convention) is the uncertainty of
-        the edge; a joint frame's is its origin's. Not with ``stamp``: covariances are kept
-        per edge, not per sample.
+        the edge; a joint frame's is its origin's. With ``stamp`` it is the samples' (one 6×6
+        for all, or ``(N, 6, 6)``, one per sample; see ``pose`` for how they are interpolated).
 
         Raises
         ------
@@ -221,7 +222,9 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances):
             history = self._new_history(name, pid, interpolation)
             if stamp is not None:
                 first = Transform.identity() if transform is None else transform
-                history.insert(*self._samples(name, first, stamp), self.history, name)
+                stamps, dqs = self._samples(name, first, stamp)
+                per_sample = self._per_sample(name, cov, stamps.size)
+                history.insert(stamps, dqs, self.history, name)
             elif transform is not None:
                 raise FrameTreeError(f"frame {name!r}: a dynamic frame's transform needs its time; "
                                      "give stamp=t")
@@ -241,7 +244,9 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances):
         self._local[i] = dq
         if dynamic:
             self._dynamic[i] = history
-        if cov is not None:
+        if cov is not None and stamp is not None:
+            self._put_sample_covariances(i, stamps, per_sample)
+        elif cov is not None:
             self._covariance[i] = cov
         if joint is not None:
             self._store_joint(i, joint, dq)
@@ -277,7 +282,9 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances):
         replaces it. A stamp on a static frame, or none on a dynamic one, is refused.
 
         ``covariance`` (6×6, see ``UncertainPose``) is the new edge's uncertainty; without
-        it an unstamped write leaves the edge exact. Not with ``stamp``.
+        it an unstamped write leaves the edge exact. With ``stamp`` it is the samples' (one
+        6×6 for all, or ``(N, 6, 6)``, one per sample); a sample written without one has the
+        edge's, if any (``sample_covariances`` reads them back).
         """
         i = self._id(name)
         cov = self._keep_covariance(self._parent[i] == _ROOT, name, covariance, stamp)
@@ -296,8 +303,10 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances):
                 f"purpose with tree.make_static({name!r})")
         if history is not None:
             stamps, dqs = self._samples(name, transform, stamp)
+            per_sample = self._per_sample(name, cov, stamps.size)
             self._clear_if_jumped(i, stamps)
             history.insert(stamps, dqs, self.history, name)
+            self._put_sample_covariances(i, stamps, per_sample)
             self._local[i] = history.latest()
             self._stamp[i] = self._bump()
             return
@@ -422,6 +431,7 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances):
             self._dynamic.pop(k, None)
             self._joints.drop(k)
             self._covariance.pop(k, None)
+            self._sample_covariance.pop(k, None)
             self._removed.pop(frame, None)  # keep the record in version order
             self._removed[frame] = version
         self._graph.remove_subtree(name, parent_name, doomed[1:])
@@ -439,6 +449,7 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances):
         other._dynamic = {k: history.copy() for k, history in self._dynamic.items()}
         other._joints = self._joints.copy()
         other._covariance = {k: cov.copy() for k, cov in self._covariance.items()}
+        other._sample_covariance = {k: dict(kept) for k, kept in self._sample_covariance.items()}
         other._local = self._local.copy()
         other._world = self._world.copy()
         other._free = list(self._free)
@@ -551,7 +562,9 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances):
             covariance (``(N, 6, 6)`` at N times), the edges' covariances (see
             ``add_frame``) compounded and inverted along the path, the edges taken as
             independent, to first order; ``"fourth"`` adds Barfoot & Furgale's fourth-order
-            terms. Not with ``fixed``.
+            terms. Not with ``fixed``. Between two samples that carry covariances a moving
+            edge's is their blend ``(1 − s) Σ₀ + s Σ₁`` (``s`` the fraction of the interval
+            its pose is interpolated at; ``step``: the held sample's).
 
         Raises
         ------

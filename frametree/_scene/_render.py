@@ -56,6 +56,7 @@ import numpy as np
 from ruamel.yaml import YAML
 from ruamel.yaml.representer import SafeRepresenter
 
+from .._errors import FrameTreeError
 from .._transform import Transform
 from .._graph import FrameTree, Joint
 from ._models import SCENE_VERSION
@@ -239,7 +240,14 @@ def keyframes_of(tree: FrameTree, name: str) -> Keyframes | None:
 
 
 def render_tree_frame(tree: FrameTree, name: str, **layout: Any) -> str:
-    """Frame ``name`` of ``tree`` in the canonical form (``layout``: ``render_frame``'s keywords)."""
+    """Frame ``name`` of ``tree`` in the canonical form (``layout``: ``render_frame``'s keywords).
+
+    A moving frame whose samples carry covariances is refused (``FrameTreeError``): keyframes
+    hold none yet, and writing the poses alone would lose them.
+    """
+    if tree.is_dynamic(name) and tree.sample_covariances(name):
+        raise FrameTreeError(f"frame {name!r}: its samples carry covariances, which a scene file's keyframes "
+                             "cannot hold yet; write them again without covariance= to save the poses alone")
     return render_frame(name, tree.parent(name), tree.joint_origin(name), tree.metadata(name),
                         keyframes=keyframes_of(tree, name), joint=tree.joint(name),
                         covariance=tree.covariance(name), **layout)

@@ -167,6 +167,8 @@ class _State:
         if i is None:
             return False
         keyframes = keyframes_of(tree, name)
+        if keyframes is not None and tree.sample_covariances(name):
+            return False  # the file cannot hold them: rendering the frame says so
         return (tree.parent(name) == self.parents[i]
                 and _same_keyframes(keyframes, self.moving[i])
                 and (keyframes is not None or np.array_equal(tree.joint_origin(name).dual_quaternion, self.dq[i]))
