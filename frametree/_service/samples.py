@@ -394,11 +394,24 @@ def _times(value: Any) -> Any:
     return float(value)
 
 
-def _poses_request(raw: bytes) -> tuple[list[str], str, Any]:
+@dataclass
+class PosesRequest:
+    """One ``POST /poses`` body, checked: the frames, the frame they are in, the time(s), and
+    whether each pose comes with its velocity (``GET /velocity``'s twist) in ``expressed_in``'s axes."""
+
+    frames: list[str]
+    relative_to: str
+    at: Any
+    velocity: bool
+    expressed_in: str | None
+
+
+def _poses_request(raw: bytes) -> PosesRequest:
     body = _object(parse_json(raw, lambda m, loc: HTTPProblem(422, "invalid_request", m)), "poses body")
-    extra = set(body) - {"frames", "relative_to", "at"}
+    extra = set(body) - {"frames", "relative_to", "at", "velocity", "expressed_in"}
     if extra:
-        raise HTTPProblem(422, "invalid_request", f"unknown key(s) {sorted(extra)} (expected frames, relative_to, at)")
+        raise HTTPProblem(422, "invalid_request", f"unknown key(s) {sorted(extra)} (expected frames, relative_to, at, "
+                          "velocity, expressed_in)")
     frames = body.get("frames")
     if not isinstance(frames, list) or not all(isinstance(f, str) and f for f in frames):
         raise HTTPProblem(422, "invalid_request", f"frames: expected a list of frame names, got "
@@ -407,7 +420,16 @@ def _poses_request(raw: bytes) -> tuple[list[str], str, Any]:
     count = len(frames) * (len(at) if isinstance(at, np.ndarray) else 1)
     if count > MAX_POSES:
         raise HTTPProblem(413, "too_large", f"poses: expected at most {MAX_POSES} frames times times, got {count}")
-    return frames, _string(body, "relative_to"), at
+    velocity = body.get("velocity", False)
+    if not isinstance(velocity, bool):
+        raise HTTPProblem(422, "invalid_request", f"velocity: expected true or false, got {json.dumps(velocity)[:80]}")
+    expressed_in = body.get("expressed_in")
+    if expressed_in is not None:
+        if not velocity:
+            raise HTTPProblem(422, "invalid_request", "expressed_in: expected it only beside \"velocity\": true "
+                              "(it names the axes the velocities are written in)")
+        expressed_in = check_name(_string(body, "expressed_in"))
+    return PosesRequest(frames, _string(body, "relative_to"), at, velocity, expressed_in)
 
 
 async def off_the_loop(limiter: anyio.CapacityLimiter, read: Callable[[], tuple[ft.FrameTree, Any]],
@@ -505,22 +527,34 @@ def make_samples_router(ctx: Context, live: LiveFrames) -> APIRouter:
     big_reads = anyio.CapacityLimiter(BIG_READS)
 
     @router.post("/poses", dependencies=reads, responses=errors,
-                 summary="many frames' poses in relative_to, each at one time or a list of times")
+                 summary="many frames' poses in relative_to, each at one time or a list of times, and with "
+                         "\"velocity\": true their velocities")
     async def poses(request: Request, wait: float | None = Query(None, description=WAIT_HELP)) -> JSON:
         raw = await read_body(request, ctx.max_body_bytes)
-        frames, relative_to, at = await run_in_threadpool(_poses_request, raw)
+        asked = await run_in_threadpool(_poses_request, raw)
+        frames, relative_to, at = asked.frames, asked.relative_to, asked.at
         await answerable(ctx.broker, lambda: ctx.live().tree, frames, relative_to, at, wait)  # (with wait=)
         count = len(frames) * (len(at) if isinstance(at, np.ndarray) else 1)
 
-        def answer(tree: ft.FrameTree, _: Any = None) -> list[tuple[str, np.ndarray]]:
-            return [(name, tree.pose(name, relative_to=relative_to, at=at).dual_quaternion) for name in frames]
+        def answer(tree: ft.FrameTree, _: Any = None) -> list[dict[str, Any]]:
+            out = []
+            for name in frames:
+                item: dict[str, Any] = {"frame": name,
+                                        "dual_quaternion": tree.pose(name, relative_to=relative_to, at=at).dual_quaternion}
+                if asked.velocity:  # GET /velocity's twist
+                    twist = tree.velocity(name, relative_to=relative_to, at=at, expressed_in=asked.expressed_in)
+                    item.update(linear=twist.linear, angular=twist.angular)
+                out.append(item)
+            return out
 
         if count <= INLINE_POSES:
             out = answer(ctx.live().tree)
         else:
             out = await off_the_loop(big_reads, lambda: (ctx.live().tree, None), answer)
-        return await run_in_threadpool(lambda: BigJSON({"relative_to": relative_to, "at": at, "poses": [
-            {"frame": name, "dual_quaternion": dq} for name, dq in out]}))
+        head = {"relative_to": relative_to, "at": at}
+        if asked.velocity:
+            head["expressed_in"] = asked.expressed_in or relative_to
+        return await run_in_threadpool(lambda: BigJSON({**head, "poses": out}))
 
     @router.get("/snapshot", dependencies=reads, responses=errors,
                 summary="every frame with its edge or samples, and the seq of the last event it reflects")
