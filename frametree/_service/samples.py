@@ -133,7 +133,12 @@ class LiveFrames:
             if parent not in new or name in new or name not in old:
                 del self.frames[name]
                 continue
-            self._add(new, name, parent, interpolation, *old.samples(name))
+            stamps, samples = old.samples(name)
+            kept = old.sample_covariances(name)
+            covariances = None
+            if kept:  # (NaN: a sample without one)
+                covariances = np.array([kept.get(t, np.full((6, 6), np.nan)) for t in stamps.tolist()])
+            self._add(new, name, parent, interpolation, stamps, samples, covariances)
 
     def prune(self, tree: ft.FrameTree, written: Iterable[str]) -> Events:
         """Delete from ``tree`` the live frames named in ``written`` (file frames about to be
@@ -182,12 +187,12 @@ class LiveFrames:
             tree.clear_samples(name)
         return [_cleared(chosen, reason, source)] if chosen else []
     @staticmethod
-    def _add(tree: ft.FrameTree, name: str, parent: str, interpolation: str,
-             stamps: np.ndarray | None = None, samples: ft.Transform | None = None) -> None:
+    def _add(tree: ft.FrameTree, name: str, parent: str, interpolation: str, stamps: np.ndarray | None = None,
+             samples: ft.Transform | None = None, covariances: np.ndarray | None = None) -> None:
         tree.add_frame(name, parent)
         tree.make_dynamic(name, interpolation=interpolation)
         if stamps is not None and samples is not None and len(stamps):
-            tree.set_transform(name, samples, stamp=stamps)
+            _write(tree, name, stamps, samples, covariances)
 
     # ------------------------------------------------------------------ ingest
     def ingest(self, tree: ft.FrameTree, batch: Batch) -> Events:
@@ -231,7 +236,8 @@ class LiveFrames:
             self._add(tree, name, parent, interpolation)
             self.frames[name] = (parent, interpolation)
         for name, rows in batch.groups.items():
-            tree.set_transform(name, transforms[rows], stamp=stamps[rows])
+            _write(tree, name, stamps[rows], transforms[rows],
+                   None if batch.covariances is None else batch.covariances[rows])
         if not new and not batch.groups:
             return []
         events = [_cleared(jumped, "jump_back", "api")] if jumped else []
@@ -257,6 +263,19 @@ class LiveFrames:
                 f"{self.history:g} s of a frame's samples at a time)")
 
 
+def _write(tree: ft.FrameTree, name: str, stamps: np.ndarray, samples: ft.Transform,
+           covariances: np.ndarray | None) -> None:
+    """``set_transform`` of one frame's samples in order, each run of them with covariances (``covariances``:
+    ``(N, 6, 6)``, NaN for a sample without one) or without given together."""
+    if covariances is None or not len(stamps):
+        tree.set_transform(name, samples, stamp=stamps)
+        return
+    has = ~np.isnan(covariances[:, 0, 0])
+    cuts = np.flatnonzero(has[1:] != has[:-1]) + 1
+    for run in np.split(np.arange(len(stamps)), cuts):
+        tree.set_transform(name, samples[run], stamp=stamps[run], covariance=covariances[run] if has[run[0]] else None)
+
+
 def _deleted(frame: str, source: str) -> dict[str, Any]:
     return {"kind": "deleted", "frame": frame, "parent": None, "source": source, "live": True}
 
@@ -280,19 +299,21 @@ class Batch:
     frames: dict[str, tuple[np.ndarray, np.ndarray]]
     items: list[tuple[str, int, bool]]
     named: dict[str, int]
+    covariances: np.ndarray | None = None  # (N, 6, 6), NaN for a sample without one
 
     @classmethod
     def of(cls, declare: list[tuple[str, str, str]], names: list[str], stamps: np.ndarray,
-           transforms: ft.Transform, items: list[tuple[str, int, bool]] | None = None) -> Batch:
+           transforms: ft.Transform, items: list[tuple[str, int, bool]] | None = None,
+           covariances: np.ndarray | None = None) -> Batch:
         """The batch of checked ``declare`` and samples (off the event loop, or briefly on it);
-        ``items`` by default: one single sample an item."""
+        ``items`` by default: one single sample an item; ``covariances`` as ``parse_samples`` gives them."""
         groups = _groups(names)
         dq = transforms.dual_quaternion.reshape(-1, 8)
         items = [(n, 1, False) for n in names] if items is None else items
         frames = [name for name, _, _ in items]
         named = dict(zip(reversed(frames), range(len(frames) - 1, -1, -1)))  # each frame's first item (in C)
         return cls(declare, groups, stamps, transforms, {n: (stamps[rows], dq[rows]) for n, rows in groups.items()},
-                   items, named)
+                   items, named, covariances)
 
     def place(self, row: int) -> str:
         """Where sample ``row`` (of all, in order) is in the body: ``samples[i].stamps[j]`` or ``samples[i].stamp``."""
@@ -342,12 +363,12 @@ def _samples_request(raw: bytes, angle_unit: str, length_unit: str | None) -> Ba
         raise HTTPProblem(413, "too_large", f"samples: expected at most {MAX_SAMPLES} a request, got {len(items)}")
     decls = [_declaration(item, k) for k, item in enumerate(declare)]
     try:
-        names, stamps, transforms = ft.parse_samples(items, angle_unit=angle_unit)
+        names, stamps, transforms, covariances = ft.parse_samples(items, angle_unit=angle_unit, covariances=True)
     except ft.SceneError as exc:  # each problem's place, from the body's top
         raise ft.SceneError([ft.Problem(p.message, location=("samples", *p.location)) for p in exc.problems]) from None
     stacked = [(item["frame"], len(item["stamps"]), True) if "stamps" in item else (item["frame"], 1, False)
                for item in items]  # parse_samples's rule: an item with stamps is a stack
-    return Batch.of(decls, names, stamps, transforms, stacked)
+    return Batch.of(decls, names, stamps, transforms, stacked, covariances)
 
 
 def _packed_request(raw: bytes) -> Batch:
@@ -396,22 +417,24 @@ def _times(value: Any) -> Any:
 
 @dataclass
 class PosesRequest:
-    """One ``POST /poses`` body, checked: the frames, the frame they are in, the time(s), and
-    whether each pose comes with its velocity (``GET /velocity``'s twist) in ``expressed_in``'s axes."""
+    """One ``POST /poses`` body, checked: the frames, the frame they are in, the time(s), whether
+    each pose comes with its velocity (``GET /velocity``'s twist) in ``expressed_in``'s axes, and
+    with its covariance (``pose(..., covariance=)``: ``False``, ``True``, ``"first"`` or ``"fourth"``)."""
 
     frames: list[str]
     relative_to: str
     at: Any
     velocity: bool
     expressed_in: str | None
+    covariance: bool | str = False
 
 
 def _poses_request(raw: bytes) -> PosesRequest:
     body = _object(parse_json(raw, lambda m, loc: HTTPProblem(422, "invalid_request", m)), "poses body")
-    extra = set(body) - {"frames", "relative_to", "at", "velocity", "expressed_in"}
+    extra = set(body) - {"frames", "relative_to", "at", "velocity", "expressed_in", "covariance"}
     if extra:
         raise HTTPProblem(422, "invalid_request", f"unknown key(s) {sorted(extra)} (expected frames, relative_to, at, "
-                          "velocity, expressed_in)")
+                          "velocity, expressed_in, covariance)")
     frames = body.get("frames")
     if not isinstance(frames, list) or not all(isinstance(f, str) and f for f in frames):
         raise HTTPProblem(422, "invalid_request", f"frames: expected a list of frame names, got "
@@ -429,7 +452,11 @@ def _poses_request(raw: bytes) -> PosesRequest:
             raise HTTPProblem(422, "invalid_request", "expressed_in: expected it only beside \"velocity\": true "
                               "(it names the axes the velocities are written in)")
         expressed_in = check_name(_string(body, "expressed_in"))
-    return PosesRequest(frames, _string(body, "relative_to"), at, velocity, expressed_in)
+    covariance = body.get("covariance", False)
+    if not (isinstance(covariance, bool) or covariance in ("first", "fourth")):
+        raise HTTPProblem(422, "invalid_request", f"covariance: expected true, false, \"first\" or \"fourth\", got "
+                          f"{json.dumps(covariance)[:80]}")
+    return PosesRequest(frames, _string(body, "relative_to"), at, velocity, expressed_in, covariance)
 
 
 async def off_the_loop(limiter: anyio.CapacityLimiter, read: Callable[[], tuple[ft.FrameTree, Any]],
@@ -539,8 +566,12 @@ def make_samples_router(ctx: Context, live: LiveFrames) -> APIRouter:
         def answer(tree: ft.FrameTree, _: Any = None) -> list[dict[str, Any]]:
             out = []
             for name in frames:
-                item: dict[str, Any] = {"frame": name,
-                                        "dual_quaternion": tree.pose(name, relative_to=relative_to, at=at).dual_quaternion}
+                item: dict[str, Any] = {"frame": name}
+                if asked.covariance is False:
+                    item["dual_quaternion"] = tree.pose(name, relative_to=relative_to, at=at).dual_quaternion
+                else:  # (the pose and its covariance, from one walk of the path)
+                    found = tree.pose(name, relative_to=relative_to, at=at, covariance=asked.covariance)
+                    item.update(dual_quaternion=found.pose.dual_quaternion, covariance=found.covariance)
                 if asked.velocity:  # GET /velocity's twist
                     twist = tree.velocity(name, relative_to=relative_to, at=at, expressed_in=asked.expressed_in)
                     item.update(linear=twist.linear, angular=twist.angular)
