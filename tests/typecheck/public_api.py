@@ -135,7 +135,12 @@ def velocities_and_covariances(tree: FrameTree) -> tuple[Array, Array, dict[str,
     plain: Transform = tree.pose("hand", relative_to="base", covariance=False)
     edge: Array | None = tree.covariance("hand")
     fused: UncertainPose = frametree.pose_fusion(Transform.identity(2), np.stack([np.eye(6), np.eye(6)]))
-    assert fused.pose.single
+    tree.set_transform("wrist", Transform.identity(2), stamp=np.array([1.0, 2.0]), covariance=np.eye(6))
+    by_stamp: dict[float, Array] = tree.sample_covariances("wrist")
+    names, stamps, transforms, covs = frametree.parse_samples([{"frame": "wrist", "stamp": 3.0}], covariances=True)
+    poses_only: tuple[list[str], Array, Transform] = frametree.parse_samples([{"frame": "wrist", "stamp": 3.0}])
+    assert fused.pose.single and by_stamp and names and len(stamps) == len(transforms) and covs is None
+    assert poses_only
     assert edge is not None and plain.single and fourth.pose.single
     return twist.linear, twist.angular, speeds, uncertain.pose, uncertain.covariance
 
