@@ -131,20 +131,40 @@ def test_bad_sample_covariances_are_refused_and_change_nothing() -> None:
     assert len(tree.samples("m")[0]) == 1 and tree.sample_covariances("m") == {}
 
 
-def test_a_scene_file_does_not_lose_sample_covariances_silently(tmp_path) -> None:
+def test_nan_rows_are_samples_without_one() -> None:
+    """``parse_samples(covariances=True)``'s form: a row of NaN is a sample that carries none."""
     tree = FrameTree()
     tree.add_frame("world")
-    tree.add_frame("m", "world", Transform.identity(), stamp=0.0)
+    tree.add_frame("m", "world", interpolation="linear")
+    covs = np.array([np.eye(6), np.full((6, 6), np.nan), 3 * np.eye(6)])
+    tree.set_transform("m", Transform.identity(3), stamp=[0.0, 1.0, 2.0], covariance=covs)
+    assert sorted(tree.sample_covariances("m")) == [0.0, 2.0]
+    np.testing.assert_allclose(tree.pose("m", relative_to="world", at=0.5, covariance=True).covariance, 0.5 * np.eye(6))
+    half = np.eye(6)
+    half[0, 0] = np.nan  # partly NaN is no covariance at all
+    with pytest.raises(FrameTreeError, match=r"covariance\[0\] \(of sample 0\): expected a 6x6 array of finite"):
+        tree.set_transform("m", Transform.identity(1), stamp=[3.0], covariance=half[None])
+
+
+def test_a_scene_file_keeps_sample_covariances(tmp_path) -> None:
+    rng = np.random.default_rng(40)
+    tree = FrameTree()
+    tree.add_frame("world")
+    covs = np.array([random_cov(rng), np.full((6, 6), np.nan), np.diag([1e-4] * 3 + [1e-2] * 3)])
+    tree.add_frame("m", "world", Transform.from_translation([[0, 0, 0], [1, 0, 0], [2, 0, 0]]),
+                   stamp=[0.0, 1.0, 2.0], covariance=covs)
     path = tmp_path / "scene.yaml"
     ft.save_scene(tree, path)
-    before = path.read_text()
-    tree.set_transform("m", Transform.identity(), stamp=0.0, covariance=np.eye(6))  # the same pose
-    with pytest.raises(FrameTreeError, match="frame 'm': its samples carry covariances, which a scene file's "
-                                             "keyframes cannot hold yet"):
-        ft.save_scene(tree, path)
-    assert path.read_text() == before
-    with pytest.raises(FrameTreeError, match="cannot hold yet"):
-        ft.dumps_scene(tree)
+    text = path.read_text()
+    assert "covariance: {diagonal: [0.0001, 0.0001, 0.0001, 0.01, 0.01, 0.01]}}" in text
+    back = ft.load_scene(path)
+    assert sorted(back.sample_covariances("m")) == [0.0, 2.0]
+    for t, cov in tree.sample_covariances("m").items():
+        np.testing.assert_array_equal(back.sample_covariances("m")[t], cov)
+    sf = ft.SceneFile.open(path)
+    sf.tree.set_transform("m", Transform.from_translation([1, 0, 0]), stamp=1.0, covariance=np.eye(6))  # same pose
+    sf.save()
+    assert ft.load_scene(path).sample_covariances("m").keys() == {0.0, 1.0, 2.0}
 
 
 def test_an_include_of_a_tree_keeps_its_sample_covariances() -> None:

@@ -288,3 +288,66 @@ def test_an_included_frames_covariance_is_its_files(tmp_path) -> None:
     with pytest.raises(ft.IncludedFrameError):
         sf.save()
     assert (tmp_path / "rig.yaml").read_text() == SCENE
+
+
+MOVING = """\
+frametree: 1
+frames:
+  room: {}
+  platter:
+    parent: room
+    keyframes:   # three quarters of a turn: the file's angles say so, samples are added between
+      - {t: 0, rotation: {axis: [0, 0, 1], angle: 0}, covariance: {diagonal: [1e-4, 1e-4, 1e-4, 0, 0, 0]}}
+      - {t: 3, rotation: {axis: [0, 0, 1], angle: 270}, covariance: {sigma: [0.03, 0.03, 0.03, 0, 0, 0]}}
+      - {t: 4, rotation: {axis: [0, 0, 1], angle: 270}}
+"""
+
+
+def test_keyframes_carry_covariances_and_added_samples_blend_them(tmp_path) -> None:
+    tree = ft.loads_scene(MOVING)
+    stamps, _ = tree.samples("platter")
+    assert len(stamps) > 3  # the long turn's added samples
+    first, second = np.diag([1e-4] * 3 + [0] * 3), np.diag(np.square([0.03] * 3 + [0] * 3))
+    for t in (0.0, 0.4, 1.0, 1.5, 2.2, 3.0):
+        s = t / 3
+        got = tree.pose("platter", relative_to="room", at=t, covariance=True).covariance
+        np.testing.assert_allclose(got, (1 - s) * first + s * second, rtol=1e-12, atol=1e-18)
+    np.testing.assert_allclose(tree.pose("platter", relative_to="room", at=3.5, covariance=True).covariance,
+                               0.5 * second, atol=1e-18)  # the last keyframe has none: exact
+    path = tmp_path / "moving.yaml"
+    path.write_text(MOVING)
+    sf = ft.SceneFile.open(path)
+    sf.save()
+    assert path.read_text() == MOVING
+    sf.tree.set_transform("platter", Transform.identity(), stamp=4.0, covariance=np.eye(6) * 1e-6)
+    sf.save()
+    back = ft.load_scene(path)
+    assert back.sample_covariances("platter").keys() == sf.tree.sample_covariances("platter").keys()
+    for t, cov in sf.tree.sample_covariances("platter").items():
+        np.testing.assert_array_equal(back.sample_covariances("platter")[t], cov)
+
+
+def test_bad_keyframe_covariances_are_located() -> None:
+    bad = MOVING.replace("sigma: [0.03, 0.03, 0.03, 0, 0, 0]", "sigma: [0.03, 0.03, 0.03, 0, 0]") + """\
+  spinner:
+    parent: room
+    keyframes:
+      - {t: 0, covariance: [[1, 2, 0, 0, 0, 0], [2, 1, 0, 0, 0, 0], [0, 0, 1, 0, 0, 0], [0, 0, 0, 1, 0, 0], [0, 0, 0, 0, 1, 0], [0, 0, 0, 0, 0, 1]]}
+  arm:
+    parent: room
+    keyframes:
+      - {t: 0, position: 0, covariance: {diagonal: [1, 1, 1, 1, 1, 1]}}
+    joint: {type: continuous, axis: [0, 0, 1]}
+"""
+    with pytest.raises(ft.SceneError) as info:
+        ft.loads_scene(bad, source="bad.yaml")
+    got = [(p.line, p.column, p.frame, p.message) for p in info.value.problems]
+    line = bad.split("\n")
+    at = line[7].index("[0.03") + 1
+    assert got == [
+        (8, at, "platter", "keyframes[1].covariance.sigma: expected 6 standard deviations, got [0.03, 0.03, 0.03, 0, 0]"),
+        (13, line[12].index("covariance") + 1, "spinner", "keyframes[0].covariance: expected a positive "
+         "semi-definite matrix, got one with eigenvalue -1.0"),
+        (17, line[16].index("covariance") + 1, "arm", "keyframes[0].covariance: a joint frame's keyframes hold its "
+         "position, which has no covariance here (expected the covariance beside joint:, the origin's)"),
+    ]

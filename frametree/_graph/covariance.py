@@ -22,7 +22,7 @@ from .._transform import Transform
 from .common import _IDENTITY
 from .walk import edge_at, times_on
 
-__all__ = ["Covariances", "UncertainPose", "checked_covariance", "covariance_problem", "pose_fusion"]
+__all__ = ["Covariances", "UncertainPose", "blended", "checked_covariance", "covariance_problem", "pose_fusion"]
 
 
 class UncertainPose(NamedTuple):
@@ -104,6 +104,24 @@ def pose_fusion(poses: Transform, covariances: Any) -> UncertainPose:
     return UncertainPose(Transform._wrap(mean), cov)
 
 
+def blended(stamps: np.ndarray, kept: dict[float, np.ndarray], other: np.ndarray | None, times: np.ndarray,
+            step: bool) -> np.ndarray:
+    """The covariance ``(N, 6, 6)`` at each of ``times`` of an edge whose samples at ``stamps`` (sorted)
+    carry ``kept`` (by stamp; the others count with ``other``, the edge's, or as exact).
+
+    The two samples around each time are blended as their poses are, ``(1 − s) Σ₀ + s Σ₁`` with
+    ``s`` the fraction of the interval (``linear``, ``sclerp``), or the earlier one holds (``step``);
+    beyond the ends the end sample's holds.
+    """
+    lo, hi, s = bracket(stamps, times)
+    weight = (s >= 1.0).astype(float) if step else s
+    used = np.unique(np.concatenate([lo, hi]))
+    fallback = np.zeros((6, 6)) if other is None else other
+    table = np.array([kept.get(t, fallback) for t in stamps[used].tolist()]).reshape(-1, 6, 6)
+    w = weight[:, None, None]
+    return (1.0 - w) * table[np.searchsorted(used, lo)] + w * table[np.searchsorted(used, hi)]
+
+
 class Covariances:
     """Edge covariances and the poses that carry them."""
 
@@ -113,7 +131,8 @@ class Covariances:
     def _keep_covariance(self, root: bool, name: str, covariance: Any, stamp: Any) -> np.ndarray | None:
         """The checked covariance a write gives frame ``name`` (``None``: none), before anything changes
         (``root``: it has no parent): a 6×6 for an edge; with ``stamp``, a 6×6 for every sample or
-        ``(N, 6, 6)``, one per sample (their count is checked by ``_per_sample``)."""
+        ``(N, 6, 6)``, one per sample, all NaN for a sample without one (their count is checked by
+        ``_per_sample``)."""
         if covariance is None:
             return None
         if root:
@@ -123,6 +142,9 @@ class Covariances:
             return checked_covariance(covariance, name)
         out = []
         for k, value in enumerate(covariance):
+            if np.shape(value) == (6, 6) and np.isnan(np.asarray(value, dtype=float)).all():
+                out.append(np.full((6, 6), np.nan))  # this sample carries none
+                continue
             cov, problem = covariance_problem(value)
             if cov is None:
                 raise FrameTreeError(f"frame {name!r}: covariance[{k}] (of sample {k}): {problem}")
@@ -139,8 +161,9 @@ class Covariances:
         return covariance
 
     def _put_sample_covariances(self, i: int, stamps: np.ndarray, covariances: np.ndarray | None) -> None:
-        """Keep the covariances of slot ``i``'s samples just written at ``stamps`` (``None``: they carry
-        none, so any they replaced goes); forgets those of samples the history no longer holds."""
+        """Keep the covariances of slot ``i``'s samples just written at ``stamps`` (``None``, or a NaN
+        row: they carry none, so any they replaced goes); forgets those of samples the history no
+        longer holds."""
         kept = self._sample_covariance.get(i)
         if covariances is None:
             if kept:
@@ -148,7 +171,11 @@ class Covariances:
                     kept.pop(t, None)
             return
         kept = self._sample_covariance.setdefault(i, {})
-        kept.update(zip(np.atleast_1d(stamps).tolist(), covariances))
+        for t, cov, none in zip(np.atleast_1d(stamps).tolist(), covariances, np.isnan(covariances[:, 0, 0])):
+            if none:
+                kept.pop(t, None)
+            else:
+                kept[t] = cov
         tree: Any = self
         history = tree._dynamic[i]
         if len(kept) > 2 * len(history) + 16:  # the window dropped samples: drop their covariances too
@@ -168,27 +195,14 @@ class Covariances:
         return {t: kept[t].copy() for t in tree._dynamic[i].stamps.tolist() if t in kept}
 
     def _edge_covariance(self, x: int, times: np.ndarray) -> np.ndarray | None:
-        """Frame slot ``x``'s edge covariance at each of ``times`` ``(N, 6, 6)``, ``None``: exact.
-
-        A moving edge whose samples carry covariances blends those of the two samples around
-        each time as its poses are blended, ``(1 − s) Σ₀ + s Σ₁`` with ``s`` the fraction of the
-        interval (``linear``, ``sclerp``), or holds the earlier one's (``step``); a sample without
-        one counts with its edge's covariance, or as exact.
-        """
+        """Frame slot ``x``'s edge covariance at each of ``times`` ``(N, 6, 6)`` (``blended``), ``None``: exact."""
         edge = self._covariance.get(x)
         kept = self._sample_covariance.get(x)
-        n = len(times)
         if not kept:
-            return None if edge is None else np.broadcast_to(edge, (n, 6, 6))
+            return None if edge is None else np.broadcast_to(edge, (len(times), 6, 6))
         tree: Any = self
         history = tree._dynamic[x]
-        lo, hi, s = bracket(history.stamps, times)
-        weight = (s >= 1.0).astype(float) if history.interpolation == "step" else s
-        used = np.unique(np.concatenate([lo, hi]))
-        other = np.zeros((6, 6)) if edge is None else edge
-        table = np.array([kept.get(t, other) for t in history.stamps[used].tolist()])
-        w = weight[:, None, None]
-        return (1.0 - w) * table[np.searchsorted(used, lo)] + w * table[np.searchsorted(used, hi)]
+        return blended(history.stamps, kept, edge, times, history.interpolation == "step")
 
     def covariance(self, frame: str) -> np.ndarray | None:
         """The 6×6 covariance of ``frame``'s edge (see ``UncertainPose``), ``None`` when it has none.

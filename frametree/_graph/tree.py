@@ -283,8 +283,8 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances):
 
         ``covariance`` (6×6, see ``UncertainPose``) is the new edge's uncertainty; without
         it an unstamped write leaves the edge exact. With ``stamp`` it is the samples' (one
-        6×6 for all, or ``(N, 6, 6)``, one per sample); a sample written without one has the
-        edge's, if any (``sample_covariances`` reads them back).
+        6×6 for all, or ``(N, 6, 6)``, one per sample, all NaN for a sample without one); a
+        sample written without one has the edge's, if any (``sample_covariances`` reads them back).
         """
         i = self._id(name)
         cov = self._keep_covariance(self._parent[i] == _ROOT, name, covariance, stamp)

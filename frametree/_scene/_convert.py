@@ -20,13 +20,14 @@ import numpy as np
 
 from .._errors import TransformError
 from .._graph import FrameTree, Joint, Mimic
-from .._graph.covariance import covariance_problem
+from .._graph.covariance import blended, covariance_problem
+from .._interpolate import bracket
 from .._transform import Transform
 from ._models import FrameModel, JointModel, KeyframeModel
 from ._turns import long_turns
 
-__all__ = ["ConversionProblem", "Motion", "apply_joints", "convert_covariances", "convert_frames", "convert_keyframes",
-           "joint_of"]
+__all__ = ["ConversionProblem", "Motion", "apply_joints", "convert_covariances", "convert_frames",
+           "convert_keyframe_covariances", "convert_keyframes", "covariance_matrix", "joint_of"]
 
 #: (index of the frame in the input, loc inside the frame, message)
 ConversionProblem = tuple[int, tuple[Any, ...], str]
@@ -170,6 +171,43 @@ def convert_covariances(models: Sequence[FrameModel]) -> tuple[list[tuple[int, n
             else:
                 found.append((i, cov))
     return found, problems
+
+
+def convert_keyframe_covariances(models: Sequence[FrameModel], motions: Sequence[Motion]
+                                 ) -> tuple[dict[int, np.ndarray], list[ConversionProblem]]:
+    """The covariances of each moving frame's samples whose keyframes carry some, by frame index:
+    ``(N, 6, 6)`` for the motion's ``N`` stamps, all NaN for a sample without its own; or the
+    problems, each at its keyframe (``("keyframes", 2, "covariance")``).
+
+    A sample ``_turns`` added between two keyframes gets the blend of theirs at its time
+    (``blended``, the rule a query between them follows), so the tree answers as the file says.
+    """
+    found: dict[int, np.ndarray] = {}
+    problems: list[ConversionProblem] = []
+    for i, method, stamps, _ in motions:
+        keyframes = models[i].keyframes
+        if not any(f.covariance is not None for f in keyframes):
+            continue
+        kept: dict[float, np.ndarray] = {}
+        for k, f in enumerate(keyframes):
+            if f.covariance is not None:
+                cov, problem = covariance_problem(covariance_matrix(f.covariance))
+                if cov is None:
+                    problems.append((i, ("keyframes", k, "covariance"), str(problem)))
+                else:
+                    kept[float(f.t)] = cov
+        edge = covariance_problem(covariance_matrix(models[i].covariance))[0] if models[i].covariance is not None \
+            else None
+        written = np.array([f.t for f in keyframes], dtype=float)
+        has = np.array([t in kept for t in written.tolist()])
+        lo, hi, _ = bracket(written, stamps)
+        at_keyframe = np.isin(stamps, written)
+        # a keyframe's own, and an added sample's where a keyframe around it has one
+        own = np.where(at_keyframe, has[np.searchsorted(written, stamps).clip(0, len(written) - 1)], has[lo] | has[hi])
+        out = np.full((len(stamps), 6, 6), np.nan)
+        out[own] = blended(written, kept, edge, stamps[own], method == "step")
+        found[i] = out
+    return ({}, problems) if problems else (found, [])
 
 
 def radians_per_unit(kind: str, angle_unit: str) -> float:

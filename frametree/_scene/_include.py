@@ -286,6 +286,8 @@ def fingerprint(tree: FrameTree, name: str) -> tuple[Any, ...]:
         values = keyframes[2].dual_quaternion if joint is None else keyframes[2]
         samples = (keyframes[0], keyframes[1].tobytes(), values.tobytes())
     covariance = tree.covariance(name)
+    samples = None if samples is None else (*samples, tuple((t, c.tobytes()) for t, c in
+                                                              tree.sample_covariances(name).items()))
     return (tree.parent(name), tuple(tree.joint_origin(name).dual_quaternion.tolist()) if not moving or joint
             else None, tree.metadata(name), None if joint is None else dataclasses.replace(joint, position=0.0),
             moving, samples, None if covariance is None else covariance.tobytes())

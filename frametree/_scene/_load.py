@@ -27,7 +27,14 @@ from .._names import name_problem
 from .._transform import Transform
 from .._graph import FrameTree
 from ._bulk import fast_frames
-from ._convert import Motion, apply_joints, convert_covariances, convert_frames, convert_keyframes
+from ._convert import (
+    Motion,
+    apply_joints,
+    convert_covariances,
+    convert_frames,
+    convert_keyframe_covariances,
+    convert_keyframes,
+)
 from ._models import METADATA_CHECKED_LATER, SCENE_VERSION, FrameModel, SceneModel
 from ._problems import loc_text, problems_from_validation, show
 from ._strict import NON_SPECIFIC
@@ -114,7 +121,8 @@ def _build(scene: SceneModel, names: list[str], models: list[FrameModel]) -> Loa
     transforms, problems = convert_frames(models, scene.units.angle)
     motions, moving_problems = convert_keyframes(models, scene.units.angle)
     covariances, covariance_problems = convert_covariances(models)
-    if problems or moving_problems or covariance_problems or transforms is None:
+    sample_covariances, sample_problems = convert_keyframe_covariances(models, motions)
+    if problems or moving_problems or covariance_problems or sample_problems or transforms is None:
         raise _Slow("conversion")
     parents = [m.parent for m in models]
     metadata = [m.metadata for m in models]
@@ -124,7 +132,7 @@ def _build(scene: SceneModel, names: list[str], models: list[FrameModel]) -> Loa
         tree.set_transform(names[i], transforms[i], covariance=cov)
     for i, interpolation, stamps, samples in motions:
         tree.make_dynamic(names[i], interpolation=interpolation)
-        tree.set_transform(names[i], samples, stamp=stamps)
+        tree.set_transform(names[i], samples, stamp=stamps, covariance=sample_covariances.get(i))
     apply_joints(tree, names, models, scene.units.angle)
     includes = [(names[i], m.include) for i, m in enumerate(models) if m.include is not None]
     return Loaded(tree, scene.units.angle, names, parents, transforms, metadata, motions=motions,
@@ -252,8 +260,9 @@ def _slow(text: str, source: str, max_alias_nodes: int, fast_error: Exception) -
                 [{**e, "loc": ("frames", name, *e["loc"])} for e in exc.errors()],
                 file=source, locate=located.locate)
     _, conversion = convert_frames([m for _, m in good], angle_unit)
-    conversion += convert_keyframes([m for _, m in good], angle_unit)[1]
-    conversion += convert_covariances([m for _, m in good])[1]
+    motions, moving_problems = convert_keyframes([m for _, m in good], angle_unit)
+    conversion += moving_problems + convert_covariances([m for _, m in good])[1]
+    conversion += convert_keyframe_covariances([m for _, m in good], motions)[1]
     for i, rel, message in conversion:
         name = good[i][0]
         loc = ("frames", name, *rel)

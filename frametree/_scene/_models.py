@@ -263,6 +263,55 @@ class _Pose(_Strict):
         return "translation" if self.translation is not None else "identity"
 
 
+#: ``covariance:``'s compact forms: key -> what its six numbers are (the diagonal of a 6x6 matrix).
+COVARIANCE_FORMS = {"diagonal": "variances", "sigma": "standard deviations"}
+_SIX = {"type": "array", "items": {"type": "number"}, "minItems": 6, "maxItems": 6}
+_COVARIANCE_SCHEMA: dict[str, Any] = {"oneOf": [
+    {"type": "array", "items": _SIX, "minItems": 6, "maxItems": 6},
+    *({"type": "object", "properties": {key: {**_SIX, "description": f"The six {what} (w_x, w_y, w_z, v_x, v_y, "
+                                                                    "v_z) of a diagonal covariance."}},
+       "required": [key], "additionalProperties": False} for key, what in COVARIANCE_FORMS.items()),
+]}
+_COVARIANCE_EXPECTED = ("6 rows of 6 numbers (a 6x6 matrix), {diagonal: [6 variances]} or "
+                        "{sigma: [6 standard deviations]}")
+
+
+def _finite(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _covariance_problems(value: Any) -> list[dict[str, Any]]:
+    """``covariance:``'s shape and numbers, each problem at its place (``("covariance", 2, 3)``) and
+    with its ``input`` (``_problems`` adds "got ..."); whether the matrix is symmetric and positive
+    semi-definite is checked when it is converted (``_convert``)."""
+    def bad(loc: tuple[Any, ...], expected: str, got: Any) -> list[dict[str, Any]]:
+        return [{**_problem(("covariance", *loc), "covariance", expected), "input": got}]
+
+    def number(loc: tuple[Any, ...], x: Any, least: str | None) -> list[dict[str, Any]]:
+        if not _finite(x):
+            return bad(loc, "expected a finite number", x)
+        return bad(loc, f"expected {least} (at least 0)", x) if least is not None and x < 0 else []
+
+    if isinstance(value, dict):
+        if len(value) != 1 or next(iter(value)) not in COVARIANCE_FORMS:
+            return [_problem(("covariance",), "covariance", f"expected {_COVARIANCE_EXPECTED}, got keys "
+                             + ", ".join(repr(k) for k in value))]
+        ((key, six),) = value.items()
+        if not isinstance(six, list) or len(six) != 6:
+            return bad((key,), f"expected 6 {COVARIANCE_FORMS[key]}", six)
+        least = "a variance" if key == "diagonal" else "a standard deviation"
+        return [p for k, x in enumerate(six) for p in number((key, k), x, least)]
+    if not isinstance(value, list) or len(value) != 6:
+        return bad((), f"expected {_COVARIANCE_EXPECTED}", value)
+    problems = []
+    for r, row in enumerate(value):
+        if not isinstance(row, list) or len(row) != 6:
+            problems += bad((r,), "expected a row of 6 numbers", row)
+        else:
+            problems += [p for c, x in enumerate(row) for p in number((r, c), x, None)]
+    return problems
+
+
 class KeyframeModel(_Pose):
     """One keyframe of a moving frame: a time and the frame's pose in its parent then (a joint
     frame's: the joint's position then)."""
@@ -271,11 +320,18 @@ class KeyframeModel(_Pose):
     position: Number = Field(  # type: ignore[assignment]
         None, description="A joint frame's keyframe: the joint's position, in the file's angle unit "
         "(length unit for prismatic), instead of a pose.")
+    covariance: Any = Field(
+        None, json_schema_extra=_COVARIANCE_SCHEMA,
+        description="The 6x6 covariance of this keyframe's pose, as a frame's covariance (not for a joint's "
+        "positions); between keyframes the two around are blended as their poses are.")
 
     @model_validator(mode="wrap")
     @classmethod
     def _one_pose(cls, data: Any, handler: Any) -> Any:
-        return _collect(data, handler, _pose_problems(data) if isinstance(data, dict) else [])
+        problems = _pose_problems(data) if isinstance(data, dict) else []
+        if isinstance(data, dict) and "covariance" in data:
+            problems += _covariance_problems(data["covariance"])
+        return _collect(data, handler, problems)
 
 
 def _keyframe_problems(keyframes: Any) -> list[dict[str, Any]]:
@@ -322,6 +378,10 @@ def _joint_keyframe_problems(data: dict[str, Any]) -> list[dict[str, Any]]:
         if not isinstance(frame, dict):
             continue
         pose = [key for key in ("translation", *POSE_KEYS) if key in frame]
+        if "covariance" in frame:
+            problems.append(_problem(("keyframes", k, "covariance"), "joint", "a joint frame's keyframes hold "
+                                     "its position, which has no covariance here (expected the covariance "
+                                     "beside joint:, the origin's)"))
         if pose:
             problems.append(_problem(("keyframes", k, pose[0]), "joint", "a joint frame's keyframes "
                                      "hold the joint's position, not a pose (expected {t: ..., position: ...}; "
@@ -423,55 +483,6 @@ class IncludeModel(_Strict):
     joints: dict[Name, Number] | None = Field(
         None, description="Joint positions that override the included file's, by the joint's name in that "
         "file, in this file's angle unit (length unit for prismatic).")
-
-
-#: ``covariance:``'s compact forms: key -> what its six numbers are (the diagonal of a 6x6 matrix).
-COVARIANCE_FORMS = {"diagonal": "variances", "sigma": "standard deviations"}
-_SIX = {"type": "array", "items": {"type": "number"}, "minItems": 6, "maxItems": 6}
-_COVARIANCE_SCHEMA: dict[str, Any] = {"oneOf": [
-    {"type": "array", "items": _SIX, "minItems": 6, "maxItems": 6},
-    *({"type": "object", "properties": {key: {**_SIX, "description": f"The six {what} (w_x, w_y, w_z, v_x, v_y, "
-                                                                    "v_z) of a diagonal covariance."}},
-       "required": [key], "additionalProperties": False} for key, what in COVARIANCE_FORMS.items()),
-]}
-_COVARIANCE_EXPECTED = ("6 rows of 6 numbers (a 6x6 matrix), {diagonal: [6 variances]} or "
-                        "{sigma: [6 standard deviations]}")
-
-
-def _finite(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-
-
-def _covariance_problems(value: Any) -> list[dict[str, Any]]:
-    """``covariance:``'s shape and numbers, each problem at its place (``("covariance", 2, 3)``) and
-    with its ``input`` (``_problems`` adds "got ..."); whether the matrix is symmetric and positive
-    semi-definite is checked when it is converted (``_convert``)."""
-    def bad(loc: tuple[Any, ...], expected: str, got: Any) -> list[dict[str, Any]]:
-        return [{**_problem(("covariance", *loc), "covariance", expected), "input": got}]
-
-    def number(loc: tuple[Any, ...], x: Any, least: str | None) -> list[dict[str, Any]]:
-        if not _finite(x):
-            return bad(loc, "expected a finite number", x)
-        return bad(loc, f"expected {least} (at least 0)", x) if least is not None and x < 0 else []
-
-    if isinstance(value, dict):
-        if len(value) != 1 or next(iter(value)) not in COVARIANCE_FORMS:
-            return [_problem(("covariance",), "covariance", f"expected {_COVARIANCE_EXPECTED}, got keys "
-                             + ", ".join(repr(k) for k in value))]
-        ((key, six),) = value.items()
-        if not isinstance(six, list) or len(six) != 6:
-            return bad((key,), f"expected 6 {COVARIANCE_FORMS[key]}", six)
-        least = "a variance" if key == "diagonal" else "a standard deviation"
-        return [p for k, x in enumerate(six) for p in number((key, k), x, least)]
-    if not isinstance(value, list) or len(value) != 6:
-        return bad((), f"expected {_COVARIANCE_EXPECTED}", value)
-    problems = []
-    for r, row in enumerate(value):
-        if not isinstance(row, list) or len(row) != 6:
-            problems += bad((r,), "expected a row of 6 numbers", row)
-        else:
-            problems += [p for c, x in enumerate(row) for p in number((r, c), x, None)]
-    return problems
 
 
 class FrameModel(_Pose):

@@ -19,7 +19,8 @@ joint follows on one line, angles in the file's unit::
         joint: {type: revolute, axis: [0.0, 1.0, 0.0], position: 30.0, limits: [-90.0, 90.0], name: j2}
 
 An edge with a covariance has it after the pose and the joint, ``covariance: {diagonal: [...]}``
-when the matrix is diagonal, else its six rows one a line (``- [0.01, 0.0, ...]``).
+when the matrix is diagonal, else its six rows one a line (``- [0.01, 0.0, ...]``); a keyframe
+whose sample has one ends with it, on its line (``covariance: [[...], ...]`` when not diagonal).
 
  A moving frame is written with its
 keyframes, one a line, in place of ``translation`` and ``rotation``::
@@ -56,7 +57,6 @@ import numpy as np
 from ruamel.yaml import YAML
 from ruamel.yaml.representer import SafeRepresenter
 
-from .._errors import FrameTreeError
 from .._transform import Transform
 from .._graph import FrameTree, Joint
 from ._models import SCENE_VERSION
@@ -160,11 +160,13 @@ def _joint_text(joint: Joint, angle_unit: str, moving: bool = False) -> str:
 def render_frame(name: str, parent: str | None, transform: Transform, metadata: Mapping[Any, Any] | None,
                  *, indent: int = 2, step: int = 2, newline: str = "\n", keyframes: Keyframes | None = None,
                  joint: Joint | None = None, angle_unit: str = "deg",
-                 include: Mapping[str, Any] | None = None, covariance: np.ndarray | None = None) -> str:
+                 include: Mapping[str, Any] | None = None, covariance: np.ndarray | None = None,
+                 sample_covariances: Mapping[float, np.ndarray] | None = None) -> str:
     """One frame in the canonical form, every line ending in ``newline``.
 
     With ``covariance`` (6x6) the edge's covariance is written after the pose and the joint:
-    ``{diagonal: [...]}`` when it is diagonal, else its six rows, one a line.
+    ``{diagonal: [...]}`` when it is diagonal, else its six rows, one a line. With
+    ``sample_covariances`` (by stamp) a keyframe whose sample has one ends with it, on its line.
 
     With ``include`` (``{file, prefix, joints}``) the frame's ``include:`` is written too.
 
@@ -192,8 +194,10 @@ def render_frame(name: str, parent: str | None, transform: Transform, metadata: 
                              f"position: {format_float(sample * _unit_per_radian(joint, angle_unit))}}}")
                 continue
             translation, rotation = _pose_text(sample)
+            cov = (sample_covariances or {}).get(float(t))
             lines.append(f"{inner}{' ' * step}- {{t: {format_float(t)}, translation: {translation}, "
-                         f"rotation: {rotation}}}")
+                         f"rotation: {rotation}" + ("" if cov is None else f", covariance: {_covariance_flow(cov)}")
+                         + "}")
     if joint is not None:
         lines.append(f"{inner}joint: {_joint_text(joint, angle_unit, keyframes is not None)}")
     if covariance is not None:
@@ -208,14 +212,26 @@ def render_frame(name: str, parent: str | None, transform: Transform, metadata: 
     return newline.join([pad + key, *lines]) + newline
 
 
+def _numbers(values: np.ndarray) -> str:
+    return "[" + ", ".join(format_float(v) for v in values) + "]"
+
+
+def _diagonal(cov: np.ndarray) -> bool:
+    return not np.any(cov - np.diag(np.diag(cov)))
+
+
 def _covariance_lines(cov: np.ndarray, inner: str, step: str) -> list[str]:
     """``covariance: {diagonal: [...]}`` for a diagonal matrix, else ``covariance:`` and its rows."""
-    def numbers(values: np.ndarray) -> str:
-        return "[" + ", ".join(format_float(v) for v in values) + "]"
+    if _diagonal(cov):
+        return [f"{inner}covariance: {_covariance_flow(cov)}"]
+    return [f"{inner}covariance:", *(f"{inner}{step}- {_numbers(row)}" for row in cov)]
 
-    if not np.any(cov - np.diag(np.diag(cov))):
-        return [f"{inner}covariance: {{diagonal: {numbers(np.diag(cov))}}}"]
-    return [f"{inner}covariance:", *(f"{inner}{step}- {numbers(row)}" for row in cov)]
+
+def _covariance_flow(cov: np.ndarray) -> str:
+    """A covariance on one line: ``{diagonal: [...]}`` for a diagonal matrix, else ``[[...], ...]``."""
+    if _diagonal(cov):
+        return f"{{diagonal: {_numbers(np.diag(cov))}}}"
+    return "[" + ", ".join(_numbers(row) for row in cov) + "]"
 
 
 def _include_text(include: Mapping[str, Any]) -> str:
@@ -240,17 +256,10 @@ def keyframes_of(tree: FrameTree, name: str) -> Keyframes | None:
 
 
 def render_tree_frame(tree: FrameTree, name: str, **layout: Any) -> str:
-    """Frame ``name`` of ``tree`` in the canonical form (``layout``: ``render_frame``'s keywords).
-
-    A moving frame whose samples carry covariances is refused (``FrameTreeError``): keyframes
-    hold none yet, and writing the poses alone would lose them.
-    """
-    if tree.is_dynamic(name) and tree.sample_covariances(name):
-        raise FrameTreeError(f"frame {name!r}: its samples carry covariances, which a scene file's keyframes "
-                             "cannot hold yet; write them again without covariance= to save the poses alone")
+    """Frame ``name`` of ``tree`` in the canonical form (``layout``: ``render_frame``'s keywords)."""
     return render_frame(name, tree.parent(name), tree.joint_origin(name), tree.metadata(name),
                         keyframes=keyframes_of(tree, name), joint=tree.joint(name),
-                        covariance=tree.covariance(name), **layout)
+                        covariance=tree.covariance(name), sample_covariances=tree.sample_covariances(name), **layout)
 
 
 def render_scene(tree: FrameTree, *, angle_unit: str = "deg", newline: str = "\n",

@@ -127,10 +127,14 @@ def _same_covariance(a: np.ndarray | None, b: np.ndarray | None) -> bool:
     return a is b if a is None or b is None else np.array_equal(a, b)
 
 
+def _same_sample_covariances(a: dict[float, np.ndarray], b: dict[float, np.ndarray]) -> bool:
+    return a.keys() == b.keys() and all(np.array_equal(a[t], b[t]) for t in a)
+
+
 @dataclass
 class _State:
     """What the file says about each frame: parent, dual quaternion (8,) (a joint's origin), metadata,
-    keyframes, joint, covariance."""
+    keyframes, joint, covariance, its samples' covariances."""
 
     row: dict[str, int]
     parents: list[str | None]
@@ -139,6 +143,7 @@ class _State:
     moving: list[Keyframes | None] = field(default_factory=list)
     joints: list[Joint | None] = field(default_factory=list)
     covariances: list[np.ndarray | None] = field(default_factory=list)
+    sample_covariances: list[dict[float, np.ndarray]] = field(default_factory=list)
 
     @classmethod
     def of_loaded(cls, loaded: Loaded) -> _State:
@@ -152,7 +157,8 @@ class _State:
         return cls(row, list(loaded.parents),
                    np.atleast_2d(loaded.transforms.dual_quaternion).reshape(-1, 8), list(loaded.metadata),
                    moving, [loaded.tree.joint(n) for n in loaded.names],
-                   [loaded.tree.covariance(n) for n in loaded.names])
+                   [loaded.tree.covariance(n) for n in loaded.names],
+                   [loaded.tree.sample_covariances(n) for n in loaded.names])
 
     @classmethod
     def of_tree(cls, tree: FrameTree) -> _State:
@@ -160,20 +166,20 @@ class _State:
         dq = np.array([tree.joint_origin(n).dual_quaternion for n in names]).reshape(-1, 8)
         return cls({n: i for i, n in enumerate(names)}, [tree.parent(n) for n in names], dq,
                    [tree.metadata(n) or None for n in names], [keyframes_of(tree, n) for n in names],
-                   [tree.joint(n) for n in names], [tree.covariance(n) for n in names])
+                   [tree.joint(n) for n in names], [tree.covariance(n) for n in names],
+                   [tree.sample_covariances(n) for n in names])
 
     def same(self, tree: FrameTree, name: str) -> bool:
         i = self.row.get(name)
         if i is None:
             return False
         keyframes = keyframes_of(tree, name)
-        if keyframes is not None and tree.sample_covariances(name):
-            return False  # the file cannot hold them: rendering the frame says so
         return (tree.parent(name) == self.parents[i]
                 and _same_keyframes(keyframes, self.moving[i])
                 and (keyframes is not None or np.array_equal(tree.joint_origin(name).dual_quaternion, self.dq[i]))
                 and tree.joint(name) == self.joints[i]
                 and _same_covariance(tree.covariance(name), self.covariances[i])
+                and _same_sample_covariances(tree.sample_covariances(name), self.sample_covariances[i])
                 and tree.metadata(name) == (self.meta[i] or {}))
 
     def update(self, tree: FrameTree, names: list[str], removed: set[str]) -> None:
@@ -187,6 +193,7 @@ class _State:
             self.moving.extend([None] * len(fresh))
             self.joints.extend([None] * len(fresh))
             self.covariances.extend([None] * len(fresh))
+            self.sample_covariances.extend({} for _ in fresh)
             self.dq = np.concatenate([self.dq, np.zeros((len(fresh), 8))])
             for k, name in enumerate(fresh):
                 self.row[name] = start + k
@@ -196,6 +203,7 @@ class _State:
             self.dq[i] = tree.joint_origin(name).dual_quaternion
             self.joints[i] = tree.joint(name)
             self.covariances[i] = tree.covariance(name)
+            self.sample_covariances[i] = tree.sample_covariances(name)
             self.meta[i] = tree.metadata(name) or None
             self.moving[i] = keyframes_of(tree, name)
 

@@ -192,7 +192,7 @@ class LiveFrames:
         tree.add_frame(name, parent)
         tree.make_dynamic(name, interpolation=interpolation)
         if stamps is not None and samples is not None and len(stamps):
-            _write(tree, name, stamps, samples, covariances)
+            tree.set_transform(name, samples, stamp=stamps, covariance=covariances)
 
     # ------------------------------------------------------------------ ingest
     def ingest(self, tree: ft.FrameTree, batch: Batch) -> Events:
@@ -236,8 +236,8 @@ class LiveFrames:
             self._add(tree, name, parent, interpolation)
             self.frames[name] = (parent, interpolation)
         for name, rows in batch.groups.items():
-            _write(tree, name, stamps[rows], transforms[rows],
-                   None if batch.covariances is None else batch.covariances[rows])
+            tree.set_transform(name, transforms[rows], stamp=stamps[rows],
+                               covariance=None if batch.covariances is None else batch.covariances[rows])
         if not new and not batch.groups:
             return []
         events = [_cleared(jumped, "jump_back", "api")] if jumped else []
@@ -261,19 +261,6 @@ class LiveFrames:
                 f"than the history window allows ({self.history:g} s before its newest sample, at t={newest!r}, "
                 f"{whose}); it would be dropped at once, so nothing was taken (send at most "
                 f"{self.history:g} s of a frame's samples at a time)")
-
-
-def _write(tree: ft.FrameTree, name: str, stamps: np.ndarray, samples: ft.Transform,
-           covariances: np.ndarray | None) -> None:
-    """``set_transform`` of one frame's samples in order, each run of them with covariances (``covariances``:
-    ``(N, 6, 6)``, NaN for a sample without one) or without given together."""
-    if covariances is None or not len(stamps):
-        tree.set_transform(name, samples, stamp=stamps)
-        return
-    has = ~np.isnan(covariances[:, 0, 0])
-    cuts = np.flatnonzero(has[1:] != has[:-1]) + 1
-    for run in np.split(np.arange(len(stamps)), cuts):
-        tree.set_transform(name, samples[run], stamp=stamps[run], covariance=covariances[run] if has[run[0]] else None)
 
 
 def _deleted(frame: str, source: str) -> dict[str, Any]:
