@@ -179,3 +179,24 @@ def test_an_include_of_a_tree_keeps_its_sample_covariances() -> None:
     graft(tree, part, under="site", prefix="p/")
     assert sorted(tree.sample_covariances("p/m")) == [0.0, 1.0]
     np.testing.assert_array_equal(tree.sample_covariances("p/m")[1.0], 2 * np.eye(6))
+
+
+def test_a_copy_shares_sample_covariances_until_either_writes() -> None:
+    """A copy (what a service's big read takes) costs O(frames): the covariances are shared, and
+    copied by whichever tree writes first, so neither sees the other's writes."""
+    tree = FrameTree()
+    tree.add_frame("world")
+    tree.add_frame("m", "world", Transform.identity(3), stamp=[0.0, 1.0, 2.0], covariance=np.eye(6))
+    copy = tree.copy()
+    i = tree._id("m")
+    assert copy._sample_covariance[i] is tree._sample_covariance[i]
+    tree.set_transform("m", Transform.identity(), stamp=3.0, covariance=2 * np.eye(6))
+    tree.remove_sample("m", 0.0)
+    assert sorted(tree.sample_covariances("m")) == [1.0, 2.0, 3.0]
+    assert sorted(copy.sample_covariances("m")) == [0.0, 1.0, 2.0]
+    copy.set_transform("m", Transform.identity(), stamp=1.0)  # written again without one
+    assert sorted(copy.sample_covariances("m")) == [0.0, 2.0]
+    assert sorted(tree.sample_covariances("m")) == [1.0, 2.0, 3.0]
+    third = copy.copy()
+    copy.remove_sample("m", 2.0)
+    assert sorted(third.sample_covariances("m")) == [0.0, 2.0] and sorted(copy.sample_covariances("m")) == [0.0]

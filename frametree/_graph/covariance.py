@@ -127,6 +127,7 @@ class Covariances:
 
     _covariance: dict[int, np.ndarray]
     _sample_covariance: dict[int, dict[float, np.ndarray]]  # slot -> stamp -> 6x6, of dynamic frames' samples
+    _shared_covariances: set[int]  # slots whose dict above a copy of the tree shares (copied before a write)
 
     def _keep_covariance(self, root: bool, name: str, covariance: Any, stamp: Any) -> np.ndarray | None:
         """The checked covariance a write gives frame ``name`` (``None``: none), before anything changes
@@ -164,13 +165,13 @@ class Covariances:
         """Keep the covariances of slot ``i``'s samples just written at ``stamps`` (``None``, or a NaN
         row: they carry none, so any they replaced goes); forgets those of samples the history no
         longer holds."""
-        kept = self._sample_covariance.get(i)
         if covariances is None:
-            if kept:
+            if self._sample_covariance.get(i):
+                kept = self._own_sample_covariances(i)
                 for t in np.atleast_1d(stamps).tolist():
                     kept.pop(t, None)
             return
-        kept = self._sample_covariance.setdefault(i, {})
+        kept = self._own_sample_covariances(i)
         for t, cov, none in zip(np.atleast_1d(stamps).tolist(), covariances, np.isnan(covariances[:, 0, 0])):
             if none:
                 kept.pop(t, None)
@@ -180,6 +181,14 @@ class Covariances:
         history = tree._dynamic[i]
         if len(kept) > 2 * len(history) + 16:  # the window dropped samples: drop their covariances too
             self._sample_covariance[i] = {t: kept[t] for t in history.stamps.tolist() if t in kept}
+
+    def _own_sample_covariances(self, i: int) -> dict[float, np.ndarray]:
+        """Slot ``i``'s covariances by stamp, to write to: its own, not one a copy of the tree shares."""
+        kept = self._sample_covariance.get(i)
+        if kept is None or i in self._shared_covariances:
+            kept = self._sample_covariance[i] = dict(kept or {})
+            self._shared_covariances.discard(i)
+        return kept
 
     def sample_covariances(self, frame: str) -> dict[float, np.ndarray]:
         """The covariances of dynamic frame ``frame``'s samples that carry one, by stamp (copies).

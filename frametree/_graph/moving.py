@@ -8,6 +8,7 @@ root or dynamic; cached poses are kept in the anchor's frame.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -26,6 +27,7 @@ class MovingFrames:
 
     _dynamic: dict[int, EdgeHistory]
     _sample_covariance: dict[int, dict[float, np.ndarray]]
+    _own_sample_covariances: Callable[[int], dict[float, np.ndarray]]  # (Covariances)
     jump_back: float | None
 
     def _set_anchor(self, i: int) -> None:
@@ -135,7 +137,8 @@ class MovingFrames:
             self._joint_remove_sample(i, t)
             return
         history.remove(t)
-        self._sample_covariance.get(i, {}).pop(t, None)
+        if t in self._sample_covariance.get(i, {}):
+            self._own_sample_covariances(i).pop(t)
         self._local[i] = history.latest()
         self._stamp[i] = self._bump()
 

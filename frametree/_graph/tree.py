@@ -129,6 +129,7 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances):
         self._joints = JointTable()  # joints, their origins and names, for joint frames
         self._covariance: dict[int, np.ndarray] = {}  # slot -> 6x6 covariance of its edge, where given
         self._sample_covariance: dict[int, dict[float, np.ndarray]] = {}  # slot -> stamp -> its sample's 6x6
+        self._shared_covariances: set[int] = set()  # slots whose dict above a copy shares
         self._stamp = array("q")  # version at which the frame's own record last changed
         self._wstamp = array("q")  # version at which its cached root pose was known good
         self._local = np.zeros((0, 8))
@@ -449,7 +450,9 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances):
         other._dynamic = {k: history.copy() for k, history in self._dynamic.items()}
         other._joints = self._joints.copy()
         other._covariance = {k: cov.copy() for k, cov in self._covariance.items()}
-        other._sample_covariance = {k: dict(kept) for k, kept in self._sample_covariance.items()}
+        other._sample_covariance = dict(self._sample_covariance)  # each copied before either writes to it
+        self._shared_covariances = set(self._sample_covariance)
+        other._shared_covariances = set(self._sample_covariance)
         other._local = self._local.copy()
         other._world = self._world.copy()
         other._free = list(self._free)
