@@ -262,6 +262,7 @@ def test_the_json_schema_knows_covariance() -> None:
     assert "covariance" in schema["$defs"]["FrameModel"]["properties"]
     validator = jsonschema.Draft202012Validator(schema)
     assert not list(validator.iter_errors(YAML(typ="safe").load(SCENE)))
+    assert not list(validator.iter_errors(YAML(typ="safe").load(MOVING)))  # keyframes carry them too
     for bad in ([[1.0] * 6] * 5, {"diag": [1.0] * 6}, {"sigma": [1.0] * 5}, "big"):
         data = {"frametree": 1, "frames": {"a": {}, "b": {"parent": "a", "covariance": bad}}}
         assert list(validator.iter_errors(data)), bad
