@@ -76,11 +76,13 @@ nav:
       - Joints: guides/joints.md
       - Velocities and uncertainty: guides/velocities.md
       - Formats: guides/formats.md
+      - Foxglove and rerun: guides/foxglove-rerun.md
       - Pictures and the viewer: guides/pictures.md
       - The service: guides/service.md
       - Streams and the bus: guides/streams.md
       - Waiting for a pose: guides/waiting.md
       - ROS 2 over Zenoh: guides/ros2.md
+      - Security: security.md
   - Reference:
       - Scene files: scene-files.md
       - Command line: cli.md

@@ -4,7 +4,7 @@ The grammar every command shares and the exit codes are written once, in ``HELP`
 top-level ``--help``); the codes are mapped in ``main``, and only there. ``_parser()``
 builds the whole parser (the docs' CLI reference is generated from it). The commands
 live in ``_cli_query`` (where, check, tree, sample), ``_cli_edit`` (init, set, rm),
-``_cli_formats`` (import, export), ``_cli_serve``, ``_cli_ros2`` (ros2-frames, ros2-echo) and
+``_cli_formats`` (import, export), ``_cli_serve``, ``_cli_ros2`` (ros2-frames, ros2-echo, ros2-where) and
 ``_cli_complete``; graph, schema and plot are here.
 """
 
@@ -49,7 +49,8 @@ Exit codes:
   0    success
   1    check found problems in a scene file
   2    usage: a flag unknown, missing or malformed, no scene file named, an output
-       file that exists without --force
+       file that exists without --force, a bad token file or certificate, serve
+       with a token beyond loopback without TLS
   3    a scene file (or an imported file) is missing, unreadable or invalid
   4    a frame or joint problem: unknown frame or joint, no path between frames,
        a cycle, children in the way, no data at the time asked for, a position
@@ -84,18 +85,28 @@ def _mermaid_label(text: str) -> str:
 
 
 def _cmd_graph(args: argparse.Namespace) -> int:
-    tree = ft.load_scene(args.scene)
+    scene = ft.SceneFile.open(args.scene)  # its includes: each a box of the frames it brought
+    tree = scene.tree
     names = list(tree)
     edges = [(parent, name) for name in names if (parent := tree.parent(name)) is not None]
+    boxes = [(f"{part.written}" + (f" as {part.prefix}" if part.prefix else ""), [n for n in names if n in part.owners])
+             for part in scene.parts]
+    boxed = {n for _, members in boxes for n in members}
     if args.format == "dot":
         lines = ["digraph frames {", "  rankdir=TB;"]
-        lines += [f"  {_dot_string(name)};" for name in names]
+        lines += [f"  {_dot_string(name)};" for name in names if name not in boxed]
+        for k, (label, members) in enumerate(boxes):
+            lines += [f"  subgraph cluster_{k} {{", f"    label={_dot_string('include ' + label)};", "    style=dashed;"]
+            lines += [f"    {_dot_string(name)};" for name in members] + ["  }"]
         lines += [f"  {_dot_string(parent)} -> {_dot_string(name)};" for parent, name in edges]
         lines.append("}")
     else:
         ids = {name: f"f{i}" for i, name in enumerate(names)}
         lines = ["graph TD"]
-        lines += [f'  {ids[name]}["{_mermaid_label(name)}"]' for name in names]
+        lines += [f'  {ids[name]}["{_mermaid_label(name)}"]' for name in names if name not in boxed]
+        for k, (label, members) in enumerate(boxes):
+            lines += [f'  subgraph include{k}["include {_mermaid_label(label)}"]']
+            lines += [f'    {ids[name]}["{_mermaid_label(name)}"]' for name in members] + ["  end"]
         lines += [f"  {ids[parent]} --> {ids[name]}" for parent, name in edges]
     write_utf8("\n".join(lines) + "\n")
     return 0
@@ -174,7 +185,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("shell", choices=("bash", "zsh", "fish"))
     p.set_defaults(run=_cmd_completion)
 
-    _add_ros2_command(sub)  # ros2-frames, ros2-echo
+    _add_ros2_command(sub)  # ros2-frames, ros2-echo, ros2-where
     return parser
 
 

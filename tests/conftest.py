@@ -83,6 +83,10 @@ SLOW: dict[str, tuple[str, ...]] = {
         "test_random_edit_sequences_keep_untouched_text_and_offsets",
     ),
     "test_service_durability.py": ("*",),  # a server each, some killed and restarted
+    "test_service_foxglove.py": (
+        "test_foxglove_sees_the_frames_and_their_changes",  # the module's server starts (8 s on 2 cores)
+        "test_serve_foxglove_refuses_what_it_cannot_do",  # two servers start, one refused
+    ),
     "test_service_guard.py": (
         "test_token_guards_writes_and_leaves_reads_open",
         "test_token_reads_guards_reads_too_and_the_token_may_come_from_the_environment",
@@ -147,6 +151,7 @@ SLOW: dict[str, tuple[str, ...]] = {
         "test_serve_zenoh_publishes_the_file_keyframes",
         "test_a_big_message_of_samples_reaches_the_followers",  # 300 000 samples a message
         "test_serve_zenoh_takes_a_big_message_and_logs_one_beyond_post_samples_limits",
+        "test_serve_zenoh_publishes_static_live_frames_as_static_frames",
     ),
     # measured in the quick run at 10:50 on 2026-12-22 (it took 3:28, over its 3 minutes):
     "test_typing.py": ("*",),  # mypy --strict, 7 s
@@ -155,6 +160,10 @@ SLOW: dict[str, tuple[str, ...]] = {
     "test_service_big_reads.py": ("*",),  # 5000-frame /poses and 100 000-sample snapshots
     "test_wait.py": ("test_many_waiting_requests_add_no_service_thread",),
     "test_ros2_mirror.py": ("test_the_command_line_reads_a_domain",),
+    "test_ros2_e2e.py": (  # a service, a router and one or two node processes each, 6 to 9 s
+        "test_serve_bridges_a_service_and_a_ros_node_both_ways",
+        "test_serve_bridges_two_namespaced_robots_with_the_same_link_names",
+    ),
     "test_cli_live.py": ("test_monitor_once_shows_rate_delay_samples_and_publisher",),  # a publisher for seconds
     "test_live_reset.py": ("test_serve_jump_back_resets_a_restarted_clock_with_an_event",),
     "test_scene_fast.py": ("test_fast_and_careful_paths_agree_on_odd_characters",),

@@ -16,7 +16,7 @@ from collections.abc import Callable, Iterator
 
 import numpy as np
 import pytest
-from oracles import homogeneous, rx, rz
+from oracles import homogeneous, rx, ry, rz
 from service_helpers import SEED_SCENE, ServiceProcess, free_port, wait_until
 
 import frametree as ft
@@ -156,6 +156,20 @@ def cam_samples() -> tuple[ft.Transform, list[np.ndarray]]:
 M_BASE_TABLE = homogeneous(rz(math.radians(30)), [1, 2, 0])
 
 
+def test_prefixed_names_of_an_included_robot_go_over_the_bus(buses) -> None:
+    """Names a scene made of parts brings (``left/wrist_3_link``) are frames like any other on the bus."""
+    publisher = buses()
+    mirror = buses().mirror()
+    publisher.publish_static("left/base_link", ft.Transform.from_translation([0, 0.4, 0]), parent=None)
+    stamps = np.array([0.0, 1.0])
+    wrist = ft.Transform.from_translation(np.array([[0, 0, 0.1], [0, 0, 0.3]]))
+    until(lambda: publisher.publish("left/wrist_3_link", wrist, stamps, parent="left/base_link"),
+          lambda: mirror.wait_for("left/wrist_3_link", 1.0, 0.05))
+    np.testing.assert_allclose(mirror.tree().pose("left/wrist_3_link", relative_to="left/base_link", at=0.5)
+                               .as_matrix()[:3, 3], [0, 0, 0.2], atol=1e-12)
+    assert publisher.key("samples", "left/wrist_3_link") == "frametree/default/samples/left%2Fwrist_3_link"
+
+
 def test_two_publishers_and_two_mirrors_agree(buses) -> None:
     robot, camera = buses(), buses()
     m1, m2 = buses().mirror(), buses().mirror()
@@ -270,13 +284,19 @@ def test_bad_payloads_are_logged_and_ignored(buses, caplog) -> None:
     publisher.session.put("frametree/default/samples/%0A", b"{}")  # not a frame name
     publisher.session.put("frametree/default/colours/x", b"{}")  # not a kind of message
     wait_until(lambda: mirror.rejected == len(BAD), WAIT)
+
+    def logged_now() -> str:
+        return "\n".join(r.getMessage() for r in caplog.records if r.name == "frametree.bus")
+
+    # the two bad keys come after BAD but are not counted as rejected samples: wait for their lines
+    wait_until(lambda: "colours/x" in logged_now() and "frame name: expected printable" in logged_now(), WAIT)
     publisher.publish("arm", arm[10:], STAMPS[10:])  # and it goes on following
     assert mirror.wait_for("arm", STAMPS[-1], WAIT)
     after = mirror.tree()
     assert sorted(after) == sorted(before) and after.parent("arm") == "table" and after.parent("base") is None
     assert np.array_equal(after.pose("arm", relative_to="base", at=STAMPS[:10]).dual_quaternion,
                           before.pose("arm", relative_to="base", at=STAMPS[:10]).dual_quaternion)
-    logged = "\n".join(r.getMessage() for r in caplog.records if r.name == "frametree.bus")
+    logged = logged_now()
     for frame, kind, _, reason in BAD:
         assert reason in logged, (frame, reason, logged)
     assert "frame name: expected printable characters" in logged
@@ -384,6 +404,27 @@ def test_serve_zenoh_bridges_both_ways(served, buses) -> None:
         bus.close()
     service.stop()
     assert "Application shutdown complete" in service.log()  # the bridge stopped cleanly
+
+
+def test_serve_zenoh_publishes_static_live_frames_as_static_frames(served) -> None:
+    service, here = served
+    bus = ft.Bus(listen=[endpoint()], connect=[here])
+    try:
+        wait_until(lambda: list(bus.session.info.peers_zid()), WAIT)
+        mirror = bus.mirror()
+        with ft.Client(service.url) as client:
+            mast = ft.Transform.from_axis_angle([0, 0, 1], 30, degrees=True, translation=[0, 0, 150])
+            client.add_samples(client.sample_list("mast", mast, [4.0]),
+                               declare=[{"frame": "mast", "parent": "container", "static": True}])
+            wait_until(lambda: "mast" in mirror, WAIT)
+            want = homogeneous(ry(math.radians(30)), np.zeros(3)) @ homogeneous(rz(math.radians(30)),
+                                                                              np.array([0, 0, 150.0]))
+            np.testing.assert_allclose(mirror.pose("mast", relative_to="scene").as_matrix(), want, atol=1e-9)
+            assert not mirror.tree().is_dynamic("mast")
+            client.remove_frame("mast")
+            wait_until(lambda: "mast" not in mirror, WAIT)
+    finally:
+        bus.close()
 
 
 # --------------------------------------------------------------------------- keyframed frames

@@ -107,6 +107,16 @@ def formats(folder: Path) -> tuple[FrameTree, FrameTree, list[TfSample], str]:
     return robot, nodes, samples, frametree.dumps_urdf(robot)
 
 
+def viewers(tree: FrameTree, folder: Path) -> tuple[int, int, FrameTree, FrameTree, list[TfSample]]:
+    transforms: int = frametree.save_mcap(tree, folder / "scene.mcap", stamp_ns=None)
+    rows: int = frametree.save_rrd(tree, folder / "scene.rrd", rate=None, axis_length=0.2)
+    foxglove: FrameTree = frametree.load_mcap(folder / "scene.mcap", latest_only=True, prefix="a/")
+    rerun: FrameTree = frametree.load_rrd(folder / "scene.rrd", timeline="time")
+    samples: list[TfSample] = list(frametree.read_mcap(folder / "scene.mcap")) + list(
+        frametree.read_rrd(folder / "scene.rrd"))
+    return transforms, rows, foxglove, rerun, samples
+
+
 def service(url: str) -> tuple[Transform, Transform | list[Transform], dict[str, str | None]]:
     with Client(url) as client:
         pose: Transform = client.pose("prop", "scene")
@@ -151,6 +161,10 @@ def ros2(tree: FrameTree) -> tuple[int, Transform, bool]:
         publisher.publish("base", Transform.identity(), parent="odom", stamp=2.0)
         with Ros2Mirror("tcp/127.0.0.1:7447", namespace="/robot1", history=10.0, jump_back=1.0) as mirror:
             seen: bool = mirror.wait_for("base", timeout=5)
+        with Ros2Mirror("tcp/127.0.0.1:7447", namespace={"/robot1": "robot1/", "": ""}) as fleet:
+            prefixes: dict[str, str] = fleet.namespaces
+            seen = seen and fleet.wait_for("robot1/base", timeout=5) and bool(prefixes)
+        with Ros2Mirror(namespace=["", "/robot2"]):
             return count, mirror.pose("base", relative_to="odom"), seen
 
 
