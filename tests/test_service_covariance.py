@@ -118,3 +118,16 @@ def _matrix(dq: np.ndarray) -> np.ndarray:
                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
     return transform_from(rot, t)
+
+
+def test_a_static_live_frame_takes_its_last_samples_covariance(tmp_path: Path) -> None:
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(SCENE)
+    cov = np.diag([1e-4] * 3 + [1e-2] * 3)
+    with ServiceProcess(scene) as srv, httpx.Client(base_url=srv.url, timeout=30) as http:
+        sent = http.post("/samples", json={"declare": [{"frame": "tag", "parent": "mast", "static": True}], "samples": [
+            {"frame": "tag", "stamp": 0.0, "translation": [0, 0, 1]},
+            {"frame": "tag", "stamp": 1.0, "translation": [0, 0, 2], "covariance": {"diagonal": np.diag(cov).tolist()}}]})
+        assert sent.status_code == 200, sent.text
+        body = http.post("/poses", json={"frames": ["tag"], "relative_to": "mast", "covariance": True}).json()
+        np.testing.assert_allclose(body["poses"][0]["covariance"], cov, atol=1e-18)
