@@ -142,6 +142,7 @@ class _State:
     meta: list[Any]
     moving: list[Keyframes | None] = field(default_factory=list)
     joints: list[Joint | None] = field(default_factory=list)
+    shapes: dict[str, Any] = field(default_factory=dict)  # (geometries, inertial) of the frames that have some
     covariances: list[np.ndarray | None] = field(default_factory=list)
     sample_covariances: list[dict[float, np.ndarray]] = field(default_factory=list)
 
@@ -156,9 +157,9 @@ class _State:
                 moving[row[frame]] = keyframes_of(loaded.tree, frame)
         return cls(row, list(loaded.parents),
                    np.atleast_2d(loaded.transforms.dual_quaternion).reshape(-1, 8), list(loaded.metadata),
-                   moving, [loaded.tree.joint(n) for n in loaded.names],
-                   [loaded.tree.covariance(n) for n in loaded.names],
-                   [loaded.tree.sample_covariances(n) for n in loaded.names])
+                   moving, [loaded.tree.joint(n) for n in loaded.names], _all_shapes(loaded.tree, row),
+                   covariances=[loaded.tree.covariance(n) for n in loaded.names],
+                   sample_covariances=[loaded.tree.sample_covariances(n) for n in loaded.names])
 
     @classmethod
     def of_tree(cls, tree: FrameTree) -> _State:
@@ -166,8 +167,9 @@ class _State:
         dq = np.array([tree.joint_origin(n).dual_quaternion for n in names]).reshape(-1, 8)
         return cls({n: i for i, n in enumerate(names)}, [tree.parent(n) for n in names], dq,
                    [tree.metadata(n) or None for n in names], [keyframes_of(tree, n) for n in names],
-                   [tree.joint(n) for n in names], [tree.covariance(n) for n in names],
-                   [tree.sample_covariances(n) for n in names])
+                   [tree.joint(n) for n in names], _all_shapes(tree, tree),
+                   covariances=[tree.covariance(n) for n in names],
+                   sample_covariances=[tree.sample_covariances(n) for n in names])
 
     def same(self, tree: FrameTree, name: str) -> bool:
         i = self.row.get(name)
@@ -180,11 +182,13 @@ class _State:
                 and tree.joint(name) == self.joints[i]
                 and _same_covariance(tree.covariance(name), self.covariances[i])
                 and _same_sample_covariances(tree.sample_covariances(name), self.sample_covariances[i])
+                and _shapes(tree, name) == self.shapes.get(name, _NO_SHAPES)
                 and tree.metadata(name) == (self.meta[i] or {}))
 
     def update(self, tree: FrameTree, names: list[str], removed: set[str]) -> None:
         for name in removed:
             self.row.pop(name, None)
+            self.shapes.pop(name, None)
         fresh = [n for n in names if n not in self.row]
         if fresh:
             start = len(self.parents)
@@ -204,8 +208,22 @@ class _State:
             self.joints[i] = tree.joint(name)
             self.covariances[i] = tree.covariance(name)
             self.sample_covariances[i] = tree.sample_covariances(name)
+            self.shapes[name] = _shapes(tree, name)
             self.meta[i] = tree.metadata(name) or None
             self.moving[i] = keyframes_of(tree, name)
+
+
+_NO_SHAPES: Any = ((), None)
+
+
+def _shapes(tree: FrameTree, name: str) -> Any:
+    """``name``'s geometries and inertial, as compared to tell whether the frame changed."""
+    return tree.geometry(name), tree.inertial(name)
+
+
+def _all_shapes(tree: FrameTree, names: Any) -> dict[str, Any]:
+    """``_shapes`` of each of ``names`` that has some (a walk over those alone: most trees have none)."""
+    return {n: _shapes(tree, n) for n in tree.frames_with_geometry() if n in names}
 
 
 def _layout_of(text: str, node: Any = None, *, in_subset: bool | None = None) -> FramesLayout | None:

@@ -14,9 +14,12 @@
 // time range of its samples. When there are any, a slider spans their common range, its
 // last notch "live" (the newest samples). Setting a time fetches the moving frames' edges
 // at it (POST /poses, one request per parent) and GET /pose of the clicked frame with `at`.
+// Geometry: the snapshot gives a frame's shapes, drawn by shapes.js in their frames; each
+// kind (and the axes and names) toggled in the "show" box.
 
 import * as THREE from "three";
 import { OrbitControls } from "three/addons/controls/OrbitControls.js";
+import { addLights, buildShapes, placeShapes, shapeInfo } from "./shapes.js";
 
 const AXIS_COLORS = [0xd62728, 0x2ca02c, 0x1f5fd6];
 const $ = (id) => document.getElementById(id);
@@ -39,6 +42,8 @@ const state = {
   range: null,         // [start, end] every moving frame has data for; null: none
   at: null,            // the slider's time in seconds; null: live (each frame's newest sample)
   timed: 0,            // edges at `at` received (a counter, for tests)
+  shapes: new Map(),   // name -> the frame's geometry from the snapshot (frames that have some)
+  show: { axes: true, names: true, visual: true, collision: false },
 };
 const STEPS = 1000;    // slider notches over the range; notch STEPS + 1 is "live"
 const tokenInAddress = () => new URLSearchParams(location.hash.slice(1)).get("token") || "";
@@ -93,8 +98,9 @@ const links = new THREE.LineSegments(lineSegments(),
 const origins = new THREE.Points(lineSegments(), new THREE.PointsMaterial({ color: 0x333333, size: 4, sizeAttenuation: false }));
 const marker = new THREE.Points(lineSegments(), new THREE.PointsMaterial({ color: 0xffa000, size: 11, sizeAttenuation: false }));
 const grid = new THREE.Group();
-scene.add(grid, links, triads, origins, marker);
-
+const solids = new THREE.Group();  // the frames' shapes, instanced (matrices set in rebuild)
+scene.add(grid, links, triads, origins, marker, solids);
+addLights(scene);
 function worldOf(name) {
   // iterative, so a 10 000-deep chain does not overflow the stack
   const chain = [];
@@ -171,8 +177,11 @@ function rebuild() {
   origins.geometry.setAttribute("position", new THREE.BufferAttribute(points, 3));
   origins.geometry.computeBoundingSphere();
   updateMarker();
+  triads.visible = state.show.axes;
+  placeShapes(solids, (frame) => state.frames.has(frame), worldOf, state.show);
 
   if (!fitted && n) {
+    if (solids.children.some((m) => m.visible)) box.union(new THREE.Box3().setFromObject(solids));
     fitted = true;
     fit(box, side);
   }
@@ -242,6 +251,7 @@ function drawLabels() {
   g.textBaseline = "middle";
   const rect = canvas.getBoundingClientRect();
   const taken = [];
+  if (!state.show.names) return;
   const order = state.selected ? [state.selected, ...state.names] : state.names;
   let drawn = 0;
   for (const name of order) {
@@ -333,6 +343,9 @@ $("tree").addEventListener("click", (e) => {
   controls.update();
 });
 $("search").addEventListener("input", renderTree);
+for (const kind of Object.keys(state.show)) {
+  $(`show-${kind}`).addEventListener("change", (e) => { state.show[kind] = e.target.checked; scheduleRebuild(); });
+}
 $("pose-ref").addEventListener("change", (e) => { state.ref = e.target.value; showPose(); });
 
 function rootOf(name) {
@@ -399,6 +412,8 @@ function load(snapshot) {
   state.names = snapshot.frames.map((f) => f.name);
   state.frames = new Map(snapshot.frames.map((f) => [f.name, { parent: f.parent, translation: f.translation, rotation: f.rotation }]));
   state.moving = new Map(snapshot.frames.filter((f) => "time_range" in f).map((f) => [f.name, f.time_range]));
+  state.shapes = new Map(snapshot.frames.filter((f) => f.geometry).map((f) => [f.name, f.geometry]));
+  buildShapes(solids, state.shapes);
   updateRange();
   state.world = new Map();
   state.seq = snapshot.seq;
@@ -625,6 +640,16 @@ window.frametreeViewer = {
     return { range: state.range, at: state.at, live: state.at === null, moving: Object.fromEntries(state.moving) };
   },
   setTime,
+  /** every shape drawn: {frame, role, shape, visible, color [r, g, b] | null (a wire frame)} */
+  shapes() {
+    return solids.children.flatMap(shapeInfo);
+  },
+  /** show or hide "axes", "names", "visual" or "collision", as the checkboxes do */
+  show(kind, on) {
+    $(`show-${kind}`).checked = on;
+    state.show[kind] = on;
+    scheduleRebuild();
+  },
 };
 
 connect();
