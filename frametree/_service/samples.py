@@ -70,6 +70,7 @@ from .auth import LOCAL, audit, source_of
 from .errors import ERROR_SCHEMA, HTTPProblem
 from .events import RAW_FRAMES, SampleFrames, joint_data
 from .changes import frame_event
+from .poses import MAX_POSES, poses_request
 from .routes import JSON, BigJSON, Context, _angle_unit, _object, _string, check_name, media_type, parse_json, read_body
 from .waiting import WAIT_HELP, answerable
 
@@ -89,8 +90,6 @@ SAMPLE_BODY_BYTES = 32 * 1024 * 1024
 #: Largest packed body checked on the event loop itself (about 2000 samples: a
 #: millisecond or so); a bigger one is checked in a worker thread.
 INLINE_BYTES = 2000 * 72 + 4096
-#: Most poses (frames times times) one ``POST /poses`` answers (413 beyond).
-MAX_POSES = 100_000
 #: Poses (frames times times) a ``POST /poses`` computes on the event loop itself (a
 #: millisecond or so); more are computed in a worker thread, over a copy of the tree.
 INLINE_POSES = 256
@@ -450,64 +449,6 @@ def _packed_request(raw: bytes) -> Batch:
     return Batch.of(decls, names, stamps, transforms, [(frame, n, True) for frame, n in entries])
 
 
-def _times(value: Any) -> Any:
-    if value is None:
-        return None
-    arr = np.asarray(value) if isinstance(value, list) else value
-    if isinstance(arr, np.ndarray):
-        if arr.dtype.kind not in "if" or arr.ndim != 1 or not np.all(np.isfinite(arr)):
-            raise HTTPProblem(422, "invalid_request", f"at: expected a time or a list of times, got "
-                              f"{json.dumps(value)[:80]}")
-        return arr.astype(float)
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
-        raise HTTPProblem(422, "invalid_request", f"at: expected a finite time in seconds, got {json.dumps(value)[:80]}")
-    return float(value)
-
-
-@dataclass
-class PosesRequest:
-    """One ``POST /poses`` body, checked: the frames, the frame they are in, the time(s), whether
-    each pose comes with its velocity (``GET /velocity``'s twist) in ``expressed_in``'s axes, and
-    with its covariance (``pose(..., covariance=)``: ``False``, ``True``, ``"first"`` or ``"fourth"``)."""
-
-    frames: list[str]
-    relative_to: str
-    at: Any
-    velocity: bool
-    expressed_in: str | None
-    covariance: bool | str = False
-
-
-def _poses_request(raw: bytes) -> PosesRequest:
-    body = _object(parse_json(raw, lambda m, loc: HTTPProblem(422, "invalid_request", m)), "poses body")
-    extra = set(body) - {"frames", "relative_to", "at", "velocity", "expressed_in", "covariance"}
-    if extra:
-        raise HTTPProblem(422, "invalid_request", f"unknown key(s) {sorted(extra)} (expected frames, relative_to, at, "
-                          "velocity, expressed_in, covariance)")
-    frames = body.get("frames")
-    if not isinstance(frames, list) or not all(isinstance(f, str) and f for f in frames):
-        raise HTTPProblem(422, "invalid_request", f"frames: expected a list of frame names, got "
-                          f"{json.dumps(frames)[:80]}")
-    at = _times(body.get("at"))
-    count = len(frames) * (len(at) if isinstance(at, np.ndarray) else 1)
-    if count > MAX_POSES:
-        raise HTTPProblem(413, "too_large", f"poses: expected at most {MAX_POSES} frames times times, got {count}")
-    velocity = body.get("velocity", False)
-    if not isinstance(velocity, bool):
-        raise HTTPProblem(422, "invalid_request", f"velocity: expected true or false, got {json.dumps(velocity)[:80]}")
-    expressed_in = body.get("expressed_in")
-    if expressed_in is not None:
-        if not velocity:
-            raise HTTPProblem(422, "invalid_request", "expressed_in: expected it only beside \"velocity\": true "
-                              "(it names the axes the velocities are written in)")
-        expressed_in = check_name(_string(body, "expressed_in"))
-    covariance = body.get("covariance", False)
-    if not (isinstance(covariance, bool) or covariance in ("first", "fourth")):
-        raise HTTPProblem(422, "invalid_request", f"covariance: expected true, false, \"first\" or \"fourth\", got "
-                          f"{json.dumps(covariance)[:80]}")
-    return PosesRequest(frames, _string(body, "relative_to"), at, velocity, expressed_in, covariance)
-
-
 async def off_the_loop(limiter: anyio.CapacityLimiter, read: Callable[[], tuple[ft.FrameTree, Any]],
                        work: Callable[[ft.FrameTree, Any], Any]) -> Any:
     """``work(tree, state)`` in a worker thread (at most ``limiter``'s many at once), over a copy
@@ -620,7 +561,7 @@ def make_samples_router(ctx: Context, live: LiveFrames) -> APIRouter:
                          "\"velocity\": true their velocities")
     async def poses(request: Request, wait: float | None = Query(None, description=WAIT_HELP)) -> JSON:
         raw = await read_body(request, ctx.max_body_bytes)
-        asked = await run_in_threadpool(_poses_request, raw)
+        asked = await run_in_threadpool(poses_request, raw)
         frames, relative_to, at = asked.frames, asked.relative_to, asked.at
         await answerable(ctx.broker, lambda: ctx.live().tree, frames, relative_to, at, wait)  # (with wait=)
         count = len(frames) * (len(at) if isinstance(at, np.ndarray) else 1)
