@@ -11,6 +11,8 @@ from __future__ import annotations
 import dataclasses
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from .._errors import FrameTreeError
 from .._names import name_problem
 from .joints import Joint, Mimic
@@ -85,12 +87,17 @@ def graft(tree: FrameTree, part: FrameTree, *, under: str | None = None, prefix:
         if parent is None:
             tree.add_frame(new, under, None, metadata=meta)
         elif part.is_dynamic(name) and name not in joints:
-            tree.add_frame(new, prefix + parent, metadata=meta, interpolation=part.interpolation(name))
+            tree.add_frame(new, prefix + parent, metadata=meta, interpolation=part.interpolation(name),
+                           covariance=part.covariance(name))
             stamps, samples = part.samples(name)
             if len(stamps):
                 tree.set_transform(new, samples, stamp=stamps)
+            kept = part.sample_covariances(name)
+            if kept:
+                tree._put_sample_covariances(tree._id(new), np.array(list(kept)), np.array(list(kept.values())))
         else:
-            tree.add_frame(new, prefix + parent, part.joint_origin(name), metadata=meta)
+            tree.add_frame(new, prefix + parent, part.joint_origin(name), metadata=meta,
+                           covariance=part.covariance(name))
         shapes = part._graph.shapes(name)
         if shapes is not None:
             tree._graph.set_shapes(new, shapes)

@@ -8,6 +8,7 @@ root or dynamic; cached poses are kept in the anchor's frame.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -25,6 +26,8 @@ class MovingFrames:
     """Dynamic frames: the mixin half of ``FrameTree`` that holds edge histories."""
 
     _dynamic: dict[int, EdgeHistory]
+    _sample_covariance: dict[int, dict[float, np.ndarray]]
+    _own_sample_covariances: Callable[[int], dict[float, np.ndarray]]  # (Covariances)
     jump_back: float | None
 
     def _set_anchor(self, i: int) -> None:
@@ -108,6 +111,7 @@ class MovingFrames:
             raise FrameTreeError(f"frame {name!r} holds no samples: give the transform it should keep")
         self._local[i] = history.latest() if transform is None else _single(transform, name)
         del self._dynamic[i]
+        self._sample_covariance.pop(i, None)
         self._stamp[i] = self._bump()
         self._reanchor(i)
 
@@ -133,6 +137,8 @@ class MovingFrames:
             self._joint_remove_sample(i, t)
             return
         history.remove(t)
+        if t in self._sample_covariance.get(i, {}):
+            self._own_sample_covariances(i).pop(t)
         self._local[i] = history.latest()
         self._stamp[i] = self._bump()
 
@@ -157,6 +163,7 @@ class MovingFrames:
         version = self._bump()
         for k in slots:
             self._dynamic[k].clear()
+            self._sample_covariance.pop(k, None)
             self._stamp[k] = version
         return [str(self._names[k]) for k in slots]
 

@@ -20,11 +20,14 @@ import numpy as np
 
 from .._errors import TransformError
 from .._graph import FrameTree, Joint, Mimic
+from .._graph.covariance import blended, covariance_problem
+from .._interpolate import bracket
 from .._transform import Transform
 from ._models import FrameModel, JointModel, _Pose
 from ._turns import long_turns
 
-__all__ = ["ConversionProblem", "Motion", "apply_joints", "convert_frames", "convert_keyframes", "joint_of"]
+__all__ = ["ConversionProblem", "Motion", "apply_joints", "convert_covariances", "convert_frames",
+           "convert_keyframe_covariances", "convert_keyframes", "covariance_matrix", "joint_of"]
 
 #: (index of the frame in the input, loc inside the frame, message)
 ConversionProblem = tuple[int, tuple[Any, ...], str]
@@ -145,6 +148,66 @@ def convert_keyframes(models: Sequence[FrameModel], angle_unit: str = "deg"
         return [], [(moving[f][0], ("keyframes", k, *(("rotation",) if models[moving[f][0]].keyframes[k].rotation
                                                       is not None else ())), msg) for f, k, msg in refused]
     return [(i, method, *got) for (i, method, _, _), got in zip(moving, turned)], []
+
+
+def covariance_matrix(written: Any) -> Any:
+    """A validated ``covariance:`` (``FrameModel``) as the 6x6 it stands for: its rows as written, or
+    the diagonal matrix of ``{diagonal: variances}`` or ``{sigma: standard deviations}`` (squared)."""
+    if isinstance(written, dict):
+        ((key, six),) = written.items()
+        return np.diag(np.square(np.array(six, dtype=float)) if key == "sigma" else np.array(six, dtype=float))
+    return written
+
+
+def convert_covariances(models: Sequence[FrameModel]) -> tuple[list[tuple[int, np.ndarray]], list[ConversionProblem]]:
+    """``(index, 6x6)`` of every frame of ``models`` with a ``covariance:``, or the problems (a matrix that is
+    not symmetric or not positive semi-definite), each at ``("covariance",)``."""
+    found, problems = [], []
+    for i, m in enumerate(models):
+        if m.covariance is not None:
+            cov, problem = covariance_problem(covariance_matrix(m.covariance))
+            if cov is None:
+                problems.append((i, ("covariance",), str(problem)))
+            else:
+                found.append((i, cov))
+    return found, problems
+
+
+def convert_keyframe_covariances(models: Sequence[FrameModel], motions: Sequence[Motion]
+                                 ) -> tuple[dict[int, np.ndarray], list[ConversionProblem]]:
+    """The covariances of each moving frame's samples whose keyframes carry some, by frame index:
+    ``(N, 6, 6)`` for the motion's ``N`` stamps, all NaN for a sample without its own; or the
+    problems, each at its keyframe (``("keyframes", 2, "covariance")``).
+
+    A sample ``_turns`` added between two keyframes gets the blend of theirs at its time
+    (``blended``, the rule a query between them follows), so the tree answers as the file says.
+    """
+    found: dict[int, np.ndarray] = {}
+    problems: list[ConversionProblem] = []
+    for i, method, stamps, _ in motions:
+        keyframes = models[i].keyframes
+        if not any(f.covariance is not None for f in keyframes):
+            continue
+        kept: dict[float, np.ndarray] = {}
+        for k, f in enumerate(keyframes):
+            if f.covariance is not None:
+                cov, problem = covariance_problem(covariance_matrix(f.covariance))
+                if cov is None:
+                    problems.append((i, ("keyframes", k, "covariance"), str(problem)))
+                else:
+                    kept[float(f.t)] = cov
+        edge = covariance_problem(covariance_matrix(models[i].covariance))[0] if models[i].covariance is not None \
+            else None
+        written = np.array([f.t for f in keyframes], dtype=float)
+        has = np.array([t in kept for t in written.tolist()])
+        lo, hi, _ = bracket(written, stamps)
+        at_keyframe = np.isin(stamps, written)
+        # a keyframe's own, and an added sample's where a keyframe around it has one
+        own = np.where(at_keyframe, has[np.searchsorted(written, stamps).clip(0, len(written) - 1)], has[lo] | has[hi])
+        out = np.full((len(stamps), 6, 6), np.nan)
+        out[own] = blended(written, kept, edge, stamps[own], method == "step")
+        found[i] = out
+    return ({}, problems) if problems else (found, [])
 
 
 def radians_per_unit(kind: str, angle_unit: str) -> float:

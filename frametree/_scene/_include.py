@@ -321,8 +321,8 @@ def _override_poses(tree: FrameTree, part_tree: FrameTree, include: IncludeModel
                  for i, rel, message in wrong]
     if problems or transforms is None:
         return {}, problems
-    for k, name in enumerate(keys):
-        tree.set_transform(prefix + name, transforms[k])
+    for k, name in enumerate(keys):  # (a new pose, the included edge's covariance kept)
+        tree.set_transform(prefix + name, transforms[k], covariance=tree.covariance(prefix + name))
     return {name: flow(model.model_dump(exclude_none=True)) for name, model in written.items()}, []
 
 
@@ -357,10 +357,11 @@ def attach_below(loaded: Loaded, text: str, source: str) -> Loaded:
         meta = loaded.metadata[i] or None
         if i in motions:
             interpolation, stamps, samples = motions[i]
-            tree.add_frame(name, parent, metadata=meta, interpolation=interpolation)
-            tree.set_transform(name, samples, stamp=stamps)
+            tree.add_frame(name, parent, metadata=meta, interpolation=interpolation,
+                           covariance=loaded.covariances.get(i))
+            tree.set_transform(name, samples, stamp=stamps, covariance=loaded.sample_covariances.get(i))
         else:
-            tree.add_frame(name, parent, loaded.transforms[i], metadata=meta)
+            tree.add_frame(name, parent, loaded.transforms[i], metadata=meta, covariance=loaded.covariances.get(i))
     if problems:
         raise SceneError(problems, file=source)
     try:
@@ -390,9 +391,12 @@ def fingerprint(tree: FrameTree, name: str) -> tuple[Any, ...]:
     if keyframes is not None:
         values = keyframes[2].dual_quaternion if joint is None else keyframes[2]
         samples = (keyframes[0], keyframes[1].tobytes(), values.tobytes())
+    covariance = tree.covariance(name)
+    if samples is not None:
+        samples = (*samples, tuple((t, c.tobytes()) for t, c in tree.sample_covariances(name).items()))
     return (tree.parent(name), _origin(tree, name) if moving and joint else None, tree.metadata(name),
             None if joint is None else dataclasses.replace(joint, position=0.0), moving, samples,
-            tree.geometry(name), tree.inertial(name))
+            None if covariance is None else covariance.tobytes(), tree.geometry(name), tree.inertial(name))
 
 
 def overrides_now(part: Part, tree: FrameTree, angle_unit: str) -> dict[str, float]:

@@ -27,7 +27,14 @@ from .._names import name_problem
 from .._transform import Transform
 from .._graph import FrameTree
 from ._bulk import fast_frames
-from ._convert import Motion, apply_joints, convert_frames, convert_keyframes
+from ._convert import (
+    Motion,
+    apply_joints,
+    convert_covariances,
+    convert_frames,
+    convert_keyframe_covariances,
+    convert_keyframes,
+)
 from ._geometry import apply_geometry, warn_missing_meshes
 from ._models import METADATA_CHECKED_LATER, SCENE_VERSION, FrameModel, SceneModel
 from ._problems import close_match, loc_text, problems_from_validation, show
@@ -66,6 +73,8 @@ class Loaded:
     parts: list[Any] = field(default_factory=list)  # what each include brought (``_include.Part``)
     below: list[int] = field(default_factory=list)  # frames below another file's (rows, parents first)
     models: list[FrameModel] = field(default_factory=list)  # every frame's model, when ``below`` has any
+    covariances: dict[int, np.ndarray] = field(default_factory=dict)  # edges' covariances, by row
+    sample_covariances: dict[int, np.ndarray] = field(default_factory=dict)  # moving frames' samples', by row
 
 
 class _Slow(Exception):
@@ -140,7 +149,9 @@ def _build(scene: SceneModel, names: list[str], models: list[FrameModel]) -> Loa
     """
     transforms, problems = convert_frames(models, scene.units.angle)
     motions, moving_problems = convert_keyframes(models, scene.units.angle)
-    if problems or moving_problems or transforms is None:
+    covariances, covariance_problems = convert_covariances(models)
+    sample_covariances, sample_problems = convert_keyframe_covariances(models, motions)
+    if problems or moving_problems or covariance_problems or sample_problems or transforms is None:
         raise _Slow("conversion")
     parents = [m.parent for m in models]
     metadata = [m.metadata for m in models]
@@ -155,16 +166,21 @@ def _build(scene: SceneModel, names: list[str], models: list[FrameModel]) -> Loa
     else:
         tree = FrameTree.from_frames(names, parents, transforms, metadata=metadata, length_unit=scene.units.length)
     waiting = set(below)
+    edges = dict(covariances)
+    for i, cov in edges.items():  # (every frame is static yet: its edge is the pose the file gives)
+        if i not in waiting:
+            tree.set_transform(names[i], transforms[i], covariance=cov)
     for i, interpolation, stamps, samples in motions:
         if i not in waiting:
             tree.make_dynamic(names[i], interpolation=interpolation)
-            tree.set_transform(names[i], samples, stamp=stamps)
+            tree.set_transform(names[i], samples, stamp=stamps, covariance=sample_covariances.get(i))
     if not below:  # (else every joint and shape once the frames below the includes are in)
         apply_joints(tree, names, models, scene.units.angle)
         if apply_geometry(tree, names, models, scene.units.angle):
             raise _Slow("conversion")
     return Loaded(tree, scene.units.angle, names, parents, transforms, metadata, motions=motions,
-                  includes=includes, below=below, models=list(models) if below else [])
+                  includes=includes, below=below, models=list(models) if below else [], covariances=edges,
+                  sample_covariances=sample_covariances)
 
 
 def _fast(text: str, max_alias_nodes: int, keep_node: bool) -> Loaded:
@@ -285,7 +301,9 @@ def _slow(text: str, source: str, max_alias_nodes: int, fast_error: Exception) -
                 [{**e, "loc": ("frames", name, *e["loc"])} for e in exc.errors()],
                 file=source, locate=located.locate)
     _, conversion = convert_frames([m for _, m in good], angle_unit)
-    conversion += convert_keyframes([m for _, m in good], angle_unit)[1]
+    motions, moving_problems = convert_keyframes([m for _, m in good], angle_unit)
+    conversion += moving_problems + convert_covariances([m for _, m in good])[1]
+    conversion += convert_keyframe_covariances([m for _, m in good], motions)[1]
     conversion += apply_geometry(None, [n for n, _ in good], [m for _, m in good], angle_unit)
     for i, rel, message in conversion:
         name = good[i][0]
@@ -340,6 +358,10 @@ def parse_frame(body: Any, *, angle_unit: str = "deg") -> tuple[str | None, Tran
         if getattr(model, key) is not None:
             raise SceneError(Problem(f"expected one pose here, got {key} (a frame's {key}: is read from scene "
                                      f"files and set with tree.set_{key})", location=(key,)))
+    if model.covariance is not None:
+        raise SceneError(Problem("expected one pose here, got a covariance (a frame's covariance is read from "
+                                 "scene files and given with set_transform(..., covariance=))",
+                                 location=("covariance",)))
     transforms, problems = convert_frames([model], angle_unit)
     if problems or transforms is None:
         raise SceneError([Problem(message, location=rel) for _, rel, message in problems])

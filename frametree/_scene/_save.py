@@ -123,10 +123,18 @@ def _same_keyframes(a: Keyframes | None, b: Keyframes | None) -> bool:
     return a[0] == b[0] and np.array_equal(a[1], b[1]) and np.array_equal(numbers(a), numbers(b))
 
 
+def _same_covariance(a: np.ndarray | None, b: np.ndarray | None) -> bool:
+    return a is b if a is None or b is None else np.array_equal(a, b)
+
+
+def _same_sample_covariances(a: dict[float, np.ndarray], b: dict[float, np.ndarray]) -> bool:
+    return a.keys() == b.keys() and all(np.array_equal(a[t], b[t]) for t in a)
+
+
 @dataclass
 class _State:
     """What the file says about each frame: parent, dual quaternion (8,) (a joint's origin), metadata,
-    keyframes, joint."""
+    keyframes, joint, covariance, its samples' covariances."""
 
     row: dict[str, int]
     parents: list[str | None]
@@ -135,6 +143,8 @@ class _State:
     moving: list[Keyframes | None] = field(default_factory=list)
     joints: list[Joint | None] = field(default_factory=list)
     shapes: dict[str, Any] = field(default_factory=dict)  # (geometries, inertial) of the frames that have some
+    covariances: list[np.ndarray | None] = field(default_factory=list)
+    sample_covariances: list[dict[float, np.ndarray]] = field(default_factory=list)
 
     @classmethod
     def of_loaded(cls, loaded: Loaded) -> _State:
@@ -147,7 +157,9 @@ class _State:
                 moving[row[frame]] = keyframes_of(loaded.tree, frame)
         return cls(row, list(loaded.parents),
                    np.atleast_2d(loaded.transforms.dual_quaternion).reshape(-1, 8), list(loaded.metadata),
-                   moving, [loaded.tree.joint(n) for n in loaded.names], _all_shapes(loaded.tree, row))
+                   moving, [loaded.tree.joint(n) for n in loaded.names], _all_shapes(loaded.tree, row),
+                   covariances=[loaded.tree.covariance(n) for n in loaded.names],
+                   sample_covariances=[loaded.tree.sample_covariances(n) for n in loaded.names])
 
     @classmethod
     def of_tree(cls, tree: FrameTree) -> _State:
@@ -155,7 +167,9 @@ class _State:
         dq = np.array([tree.joint_origin(n).dual_quaternion for n in names]).reshape(-1, 8)
         return cls({n: i for i, n in enumerate(names)}, [tree.parent(n) for n in names], dq,
                    [tree.metadata(n) or None for n in names], [keyframes_of(tree, n) for n in names],
-                   [tree.joint(n) for n in names], _all_shapes(tree, tree))
+                   [tree.joint(n) for n in names], _all_shapes(tree, tree),
+                   covariances=[tree.covariance(n) for n in names],
+                   sample_covariances=[tree.sample_covariances(n) for n in names])
 
     def same(self, tree: FrameTree, name: str) -> bool:
         i = self.row.get(name)
@@ -166,6 +180,8 @@ class _State:
                 and _same_keyframes(keyframes, self.moving[i])
                 and (keyframes is not None or np.array_equal(tree.joint_origin(name).dual_quaternion, self.dq[i]))
                 and tree.joint(name) == self.joints[i]
+                and _same_covariance(tree.covariance(name), self.covariances[i])
+                and _same_sample_covariances(tree.sample_covariances(name), self.sample_covariances[i])
                 and _shapes(tree, name) == self.shapes.get(name, _NO_SHAPES)
                 and tree.metadata(name) == (self.meta[i] or {}))
 
@@ -180,6 +196,8 @@ class _State:
             self.meta.extend([None] * len(fresh))
             self.moving.extend([None] * len(fresh))
             self.joints.extend([None] * len(fresh))
+            self.covariances.extend([None] * len(fresh))
+            self.sample_covariances.extend({} for _ in fresh)
             self.dq = np.concatenate([self.dq, np.zeros((len(fresh), 8))])
             for k, name in enumerate(fresh):
                 self.row[name] = start + k
@@ -188,6 +206,8 @@ class _State:
             self.parents[i] = tree.parent(name)
             self.dq[i] = tree.joint_origin(name).dual_quaternion
             self.joints[i] = tree.joint(name)
+            self.covariances[i] = tree.covariance(name)
+            self.sample_covariances[i] = tree.sample_covariances(name)
             self.shapes[name] = _shapes(tree, name)
             self.meta[i] = tree.metadata(name) or None
             self.moving[i] = keyframes_of(tree, name)

@@ -70,6 +70,7 @@ from .auth import LOCAL, audit, source_of
 from .errors import ERROR_SCHEMA, HTTPProblem
 from .events import RAW_FRAMES, SampleFrames, joint_data
 from .changes import frame_event
+from .poses import MAX_POSES, poses_request
 from .routes import JSON, BigJSON, Context, _angle_unit, _object, _string, check_name, media_type, parse_json, read_body
 from .waiting import WAIT_HELP, answerable
 
@@ -89,8 +90,6 @@ SAMPLE_BODY_BYTES = 32 * 1024 * 1024
 #: Largest packed body checked on the event loop itself (about 2000 samples: a
 #: millisecond or so); a bigger one is checked in a worker thread.
 INLINE_BYTES = 2000 * 72 + 4096
-#: Most poses (frames times times) one ``POST /poses`` answers (413 beyond).
-MAX_POSES = 100_000
 #: Poses (frames times times) a ``POST /poses`` computes on the event loop itself (a
 #: millisecond or so); more are computed in a worker thread, over a copy of the tree.
 INLINE_POSES = 256
@@ -156,9 +155,14 @@ class LiveFrames:
                 del self.frames[name]
                 continue
             if interpolation == STATIC:
-                new.add_frame(name, parent, old.transform(name))
-            else:
-                self._add(new, name, parent, interpolation, *old.samples(name))
+                new.add_frame(name, parent, old.transform(name), covariance=old.covariance(name))
+                continue
+            stamps, samples = old.samples(name)
+            kept = old.sample_covariances(name)
+            covariances = None
+            if kept:  # (NaN: a sample without one)
+                covariances = np.array([kept.get(t, np.full((6, 6), np.nan)) for t in stamps.tolist()])
+            self._add(new, name, parent, interpolation, stamps, samples, covariances)
 
     def prune(self, tree: ft.FrameTree, written: Iterable[str], source: str = LOCAL) -> Events:
         """Delete from ``tree`` the live frames named in ``written`` (file frames about to be
@@ -211,14 +215,14 @@ class LiveFrames:
         return [_cleared(chosen, reason, source)] if chosen else []
 
     @staticmethod
-    def _add(tree: ft.FrameTree, name: str, parent: str, interpolation: str,
-             stamps: np.ndarray | None = None, samples: ft.Transform | None = None) -> None:
+    def _add(tree: ft.FrameTree, name: str, parent: str, interpolation: str, stamps: np.ndarray | None = None,
+             samples: ft.Transform | None = None, covariances: np.ndarray | None = None) -> None:
         tree.add_frame(name, parent)
         if interpolation == STATIC:  # (its pose comes with its first sample)
             return
         tree.make_dynamic(name, interpolation=interpolation)
         if stamps is not None and samples is not None and len(stamps):
-            tree.set_transform(name, samples, stamp=stamps)
+            tree.set_transform(name, samples, stamp=stamps, covariance=covariances)
 
     # ------------------------------------------------------------------ ingest
     def ingest(self, tree: ft.FrameTree, batch: Batch, source: str = LOCAL) -> Events:
@@ -272,9 +276,13 @@ class LiveFrames:
             self.frames[name] = (parent, interpolation)
         for name, rows in batch.groups.items():
             if name in groups:
-                tree.set_transform(name, transforms[rows], stamp=stamps[rows])
-            else:  # a static live frame: its last sample is its pose
-                tree.set_transform(name, transforms[int(rows[-1])])
+                tree.set_transform(name, transforms[rows], stamp=stamps[rows],
+                                   covariance=None if batch.covariances is None else batch.covariances[rows])
+            else:  # a static live frame: its last sample is its pose (and its covariance, the edge's)
+                last = int(rows[-1])
+                cov = None if batch.covariances is None or np.isnan(batch.covariances[last, 0, 0]) else \
+                    batch.covariances[last]
+                tree.set_transform(name, transforms[last], covariance=cov)
         events = [{**frame_event(tree, name, "created" if name in new else "replaced", source), "live": True}
                   for name in statics]
         moving_new = {n: held for n, held in new.items() if held[1] != STATIC}
@@ -333,19 +341,21 @@ class Batch:
     frames: dict[str, tuple[np.ndarray, np.ndarray]]
     items: list[tuple[str, int, bool]]
     named: dict[str, int]
+    covariances: np.ndarray | None = None  # (N, 6, 6), NaN for a sample without one
 
     @classmethod
     def of(cls, declare: list[tuple[str, str, str]], names: list[str], stamps: np.ndarray,
-           transforms: ft.Transform, items: list[tuple[str, int, bool]] | None = None) -> Batch:
+           transforms: ft.Transform, items: list[tuple[str, int, bool]] | None = None,
+           covariances: np.ndarray | None = None) -> Batch:
         """The batch of checked ``declare`` and samples (off the event loop, or briefly on it);
-        ``items`` by default: one single sample an item."""
+        ``items`` by default: one single sample an item; ``covariances`` as ``parse_samples`` gives them."""
         groups = _groups(names)
         dq = transforms.dual_quaternion.reshape(-1, 8)
         items = [(n, 1, False) for n in names] if items is None else items
         frames = [name for name, _, _ in items]
         named = dict(zip(reversed(frames), range(len(frames) - 1, -1, -1)))  # each frame's first item (in C)
         return cls(declare, groups, stamps, transforms, {n: (stamps[rows], dq[rows]) for n, rows in groups.items()},
-                   items, named)
+                   items, named, covariances)
 
     def place(self, row: int) -> str:
         """Where sample ``row`` (of all, in order) is in the body: ``samples[i].stamps[j]`` or ``samples[i].stamp``."""
@@ -401,12 +411,12 @@ def _samples_request(raw: bytes, angle_unit: str, length_unit: str | None) -> Ba
         raise HTTPProblem(413, "too_large", f"samples: expected at most {MAX_SAMPLES} a request, got {len(items)}")
     decls = [_declaration(item, k) for k, item in enumerate(declare)]
     try:
-        names, stamps, transforms = ft.parse_samples(items, angle_unit=angle_unit)
+        names, stamps, transforms, covariances = ft.parse_samples(items, angle_unit=angle_unit, covariances=True)
     except ft.SceneError as exc:  # each problem's place, from the body's top
         raise ft.SceneError([ft.Problem(p.message, location=("samples", *p.location)) for p in exc.problems]) from None
     stacked = [(item["frame"], len(item["stamps"]), True) if "stamps" in item else (item["frame"], 1, False)
                for item in items]  # parse_samples's rule: an item with stamps is a stack
-    return Batch.of(decls, names, stamps, transforms, stacked)
+    return Batch.of(decls, names, stamps, transforms, stacked, covariances)
 
 
 def _packed_request(raw: bytes) -> Batch:
@@ -437,36 +447,6 @@ def _packed_request(raw: bytes) -> Batch:
     decls = [_declaration(item, k) for k, item in enumerate(declare)]
     names, stamps, transforms = _packed.checked(entries, payload)
     return Batch.of(decls, names, stamps, transforms, [(frame, n, True) for frame, n in entries])
-
-
-def _times(value: Any) -> Any:
-    if value is None:
-        return None
-    arr = np.asarray(value) if isinstance(value, list) else value
-    if isinstance(arr, np.ndarray):
-        if arr.dtype.kind not in "if" or arr.ndim != 1 or not np.all(np.isfinite(arr)):
-            raise HTTPProblem(422, "invalid_request", f"at: expected a time or a list of times, got "
-                              f"{json.dumps(value)[:80]}")
-        return arr.astype(float)
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
-        raise HTTPProblem(422, "invalid_request", f"at: expected a finite time in seconds, got {json.dumps(value)[:80]}")
-    return float(value)
-
-
-def _poses_request(raw: bytes) -> tuple[list[str], str, Any]:
-    body = _object(parse_json(raw, lambda m, loc: HTTPProblem(422, "invalid_request", m)), "poses body")
-    extra = set(body) - {"frames", "relative_to", "at"}
-    if extra:
-        raise HTTPProblem(422, "invalid_request", f"unknown key(s) {sorted(extra)} (expected frames, relative_to, at)")
-    frames = body.get("frames")
-    if not isinstance(frames, list) or not all(isinstance(f, str) and f for f in frames):
-        raise HTTPProblem(422, "invalid_request", f"frames: expected a list of frame names, got "
-                          f"{json.dumps(frames)[:80]}")
-    at = _times(body.get("at"))
-    count = len(frames) * (len(at) if isinstance(at, np.ndarray) else 1)
-    if count > MAX_POSES:
-        raise HTTPProblem(413, "too_large", f"poses: expected at most {MAX_POSES} frames times times, got {count}")
-    return frames, _string(body, "relative_to"), at
 
 
 async def off_the_loop(limiter: anyio.CapacityLimiter, read: Callable[[], tuple[ft.FrameTree, Any]],
@@ -577,22 +557,38 @@ def make_samples_router(ctx: Context, live: LiveFrames) -> APIRouter:
     big_reads = anyio.CapacityLimiter(BIG_READS)
 
     @router.post("/poses", dependencies=reads, responses=errors,
-                 summary="many frames' poses in relative_to, each at one time or a list of times")
+                 summary="many frames' poses in relative_to, each at one time or a list of times, and with "
+                         "\"velocity\": true their velocities")
     async def poses(request: Request, wait: float | None = Query(None, description=WAIT_HELP)) -> JSON:
         raw = await read_body(request, ctx.max_body_bytes)
-        frames, relative_to, at = await run_in_threadpool(_poses_request, raw)
+        asked = await run_in_threadpool(poses_request, raw)
+        frames, relative_to, at = asked.frames, asked.relative_to, asked.at
         await answerable(ctx.broker, lambda: ctx.live().tree, frames, relative_to, at, wait)  # (with wait=)
         count = len(frames) * (len(at) if isinstance(at, np.ndarray) else 1)
 
-        def answer(tree: ft.FrameTree, _: Any = None) -> list[tuple[str, np.ndarray]]:
-            return [(name, tree.pose(name, relative_to=relative_to, at=at).dual_quaternion) for name in frames]
+        def answer(tree: ft.FrameTree, _: Any = None) -> list[dict[str, Any]]:
+            out = []
+            for name in frames:
+                item: dict[str, Any] = {"frame": name}
+                if asked.covariance is False:
+                    item["dual_quaternion"] = tree.pose(name, relative_to=relative_to, at=at).dual_quaternion
+                else:  # (the pose and its covariance, from one walk of the path)
+                    found = tree.pose(name, relative_to=relative_to, at=at, covariance=asked.covariance)
+                    item.update(dual_quaternion=found.pose.dual_quaternion, covariance=found.covariance)
+                if asked.velocity:  # GET /velocity's twist
+                    twist = tree.velocity(name, relative_to=relative_to, at=at, expressed_in=asked.expressed_in)
+                    item.update(linear=twist.linear, angular=twist.angular)
+                out.append(item)
+            return out
 
         if count <= INLINE_POSES:
             out = answer(ctx.live().tree)
         else:
             out = await off_the_loop(big_reads, lambda: (ctx.live().tree, None), answer)
-        return await run_in_threadpool(lambda: BigJSON({"relative_to": relative_to, "at": at, "poses": [
-            {"frame": name, "dual_quaternion": dq} for name, dq in out]}))
+        head = {"relative_to": relative_to, "at": at}
+        if asked.velocity:
+            head["expressed_in"] = asked.expressed_in or relative_to
+        return await run_in_threadpool(lambda: BigJSON({**head, "poses": out}))
 
     @router.get("/snapshot", dependencies=reads, responses=errors,
                 summary="every frame with its edge or samples, and the seq of the last event it reflects")
