@@ -91,6 +91,17 @@ def _is_comment(line: str, max_indent: int) -> bool:
     return stripped.startswith("#") and len(line) - len(stripped) <= max_indent
 
 
+def _comments_above(text: str, at: int, floor: int, indent: int) -> int:
+    """The start of the run of comment lines (indented at most ``indent``) directly above the line
+    at offset ``at``, not before ``floor``: a frame's head, as ``FramesLayout.build`` finds it."""
+    while at > floor:
+        prev = text.rfind("\n", 0, at - 1) + 1
+        if prev < floor or not _is_comment(text[prev:at].rstrip("\r\n"), indent):
+            break
+        at = prev
+    return at
+
+
 def _blank(line: str) -> bool:
     return not line.strip()
 
@@ -516,7 +527,9 @@ class FramesLayout:
             if completes:  # the line break the text lacked before them now ends the frame there
                 end[end == base] += len(self.newline)
             extra = np.array([base + off for _, off, _ in placed], dtype=np.int64)
-            head = np.concatenate([head, extra])
+            heads = extra.copy()  # comment lines the text left directly above the first are its head
+            heads[0] = _comments_above(new_text, int(extra[0]), int(end[-1]) if len(end) else 0, self.indent)
+            head = np.concatenate([head, heads])
             key = np.concatenate([key, extra])
             end = np.concatenate([end, extra + np.array([n for _, _, n in placed], dtype=np.int64)])
             names += [n for n, _, _ in placed]
