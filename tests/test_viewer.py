@@ -391,14 +391,15 @@ def test_streamed_samples_reach_the_slider_and_the_live_scene(browser, turntable
         "samples": [{"frame": "probe", "stamp": 0.5, "translation": [1, 0, 0]},
                     {"frame": "probe", "stamp": 1.5, "translation": [2, 0, 0]}]})
     assert r.status_code == 200, r.text
-    # a new live frame: the common range shrinks to the probe's samples
-    wait_until(lambda: browser.execute_script("return window.frametreeViewer.time().range") == [0.5, 1.5],
+    # a new live frame: the time line spans every moving frame's data, the keyframes' [0, 2] too
+    wait_until(lambda: browser.execute_script("return window.frametreeViewer.time().moving.probe") == [0.5, 1.5],
                timeout=5, interval=0.02)
+    assert browser.execute_script("return window.frametreeViewer.time().range") == [0, 2]
     assert viewer_frames(browser)["probe"]["origin"] == pytest.approx([2, 0, 0.8])  # its newest sample
     r = httpx.post(turntable_server.url + "/samples", json={
         "samples": [{"frame": "probe", "stamp": 3.0, "translation": [3, 0, 0]}]})
     assert r.status_code == 200, r.text
-    wait_until(lambda: browser.execute_script("return window.frametreeViewer.time().range") == [0.5, 2],
+    wait_until(lambda: browser.execute_script("return window.frametreeViewer.time().range") == [0, 3],
                timeout=5, interval=0.02)
     wait_until(lambda: viewer_frames(browser)["probe"]["origin"] == pytest.approx([3, 0, 0.8]), timeout=5,
                interval=0.02)

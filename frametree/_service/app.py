@@ -150,7 +150,7 @@ def create_app(scene: Any, *, token: str | None = None, token_reads: bool = Fals
     install_error_handlers(app)
     app.include_router(make_router(ctx, _frame_body_schema()))
     app.include_router(make_joints_router(ctx))
-    app.include_router(make_viewer_router(ctx))
+    app.include_router(make_viewer_router(ctx, live))
     app.include_router(make_samples_router(ctx, live))
     app.include_router(make_stats_router(ctx, live))
 

@@ -47,6 +47,7 @@ before the batch's ``samples`` event. Mirrors apply both.
 from __future__ import annotations
 
 import json
+import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -109,12 +110,19 @@ class LiveFrames:
         self.history = float(history)
         self.jump_back = None if jump_back is None else float(jump_back)
         self.frames: dict[str, tuple[str, str]] = {}  # name -> (parent, interpolation)
+        self.heard: dict[str, float] = {}  # name -> time.monotonic() when its last samples came in
 
     def copy(self) -> LiveFrames:
         """The same live frames (names, parents, interpolations) and window, apart from these."""
         other = LiveFrames(self.history, self.jump_back)
         other.frames = dict(self.frames)
+        other.heard = dict(self.heard)
         return other
+
+    def age(self, name: str) -> float | None:
+        """Seconds since live frame ``name`` last received samples (``None``: never, or not live)."""
+        heard = self.heard.get(name) if name in self.frames else None
+        return None if heard is None else time.monotonic() - heard
 
     # ------------------------------------------------------------------ the store's hooks
     def strip(self, tree: ft.FrameTree) -> None:
@@ -230,8 +238,11 @@ class LiveFrames:
         for name, (parent, interpolation) in new.items():
             self._add(tree, name, parent, interpolation)
             self.frames[name] = (parent, interpolation)
+        now = time.monotonic()
         for name, rows in batch.groups.items():
             tree.set_transform(name, transforms[rows], stamp=stamps[rows])
+            if len(rows):
+                self.heard[name] = now
         if not new and not batch.groups:
             return []
         events = [_cleared(jumped, "jump_back", "api")] if jumped else []

@@ -4,8 +4,10 @@ The page and its files hold no scene data, so they are served without a token; t
 scene reaches the page only through guarded reads: ``GET /viewer/snapshot`` (every
 frame with its pose in its parent, a moving frame's newest sample with the ``time_range``
 of its samples, and the ``seq`` of the last event, so the page can join the ``GET /events``
-stream without missing or repeating a change), ``GET /pose`` for the numbers of a clicked
-frame, and ``POST /poses`` for the moving frames' edges at the time its slider is set to.
+stream without missing or repeating a change; a live frame is marked ``live`` with its ``age``,
+the seconds since the service last received samples for it, and ``history`` is the live
+frames' window), ``GET /pose`` for the numbers of a clicked frame, and ``POST /poses`` for the
+moving frames' edges at the time its time line is set to and for a frame's trail.
 With ``--token-reads`` the page sends the token the user gives it (a field, or
 ``#token=...`` in the address, which never leaves the browser) as ``Authorization:
 Bearer``; it reads ``/events`` with ``fetch``, because ``EventSource`` cannot send that
@@ -24,6 +26,7 @@ from fastapi.responses import Response
 
 from .errors import HTTPProblem
 from .routes import JSON, Context
+from .samples import LiveFrames
 
 __all__ = ["make_viewer_router", "STATIC"]
 
@@ -44,8 +47,8 @@ def _csp(page: str) -> str:
             "img-src 'self' data:; base-uri 'none'; form-action 'none'; frame-ancestors 'none'")
 
 
-def make_viewer_router(ctx: Context) -> APIRouter:
-    """The viewer's endpoints, bound to ``ctx`` (its token policy and live scene)."""
+def make_viewer_router(ctx: Context, live: LiveFrames) -> APIRouter:
+    """The viewer's endpoints, bound to ``ctx`` (its token policy and live scene) and its ``live`` frames."""
     router = APIRouter()
     reads = [Depends(ctx.guard.read)] if ctx.guard.token_reads else []
     files = {p.relative_to(STATIC).as_posix(): p for p in STATIC.rglob("*") if p.is_file()}
@@ -67,11 +70,14 @@ def make_viewer_router(ctx: Context) -> APIRouter:
             edge = tree.transform(name)
             item = {"name": name, "parent": tree.parent(name), "translation": [float(v) for v in edge.translation],
                     "rotation": [float(v) for v in edge.rotation]}
-            if tree.is_dynamic(name):  # the edge is its newest sample; the page's slider spans these
+            if tree.is_dynamic(name):  # the edge is its newest sample; the page's time line spans these
                 span = tree.time_range(name)
                 item["time_range"] = None if span is None else [float(span[0]), float(span[1])]
+            if name in live.frames:
+                item.update(live=True, age=live.age(name))
             frames.append(item)
-        return JSON({"seq": ctx.broker.seq, "length_unit": tree.length_unit, "frames": frames})
+        return JSON({"seq": ctx.broker.seq, "length_unit": tree.length_unit, "history": live.history,
+                     "frames": frames})
 
     @router.get("/viewer/{path:path}", include_in_schema=False)
     async def asset(path: str) -> Response:
