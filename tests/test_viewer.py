@@ -1,62 +1,46 @@
-"""The web viewer at ``/``, in a real browser: headless Chromium driven by selenium.
-
-Chromium renders WebGL in software (SwiftShader). Install the browser with
-``.ci/install-browser`` (Debian's ``chromium`` and ``chromium-driver``); without it
-these tests skip and say why. The file-serving tests at the top need no browser.
-
-One browser and one service serve the whole module (a few seconds to start); the page
-exposes its state on ``window.frametreeViewer`` for the checks.
+"""The web viewer at ``/``, in a real browser: headless Chromium driven by selenium
+(tests/browser_helpers.py; without Chromium these tests skip and say why). The
+file-serving tests at the top need no browser. One browser and one service serve the
+whole module (a few seconds to start). The time line, fixed and followed frames, trails,
+fading and speed are tested in tests/test_viewer_time.py.
 """
 
 from __future__ import annotations
 
-import io
 import os
+import re
 import shutil
-import tempfile
 import time
 from pathlib import Path
 
 import httpx
 import numpy as np
 import pytest
+from browser_helpers import (browser, canvas_pixels, errors_in_log, needs_browser,  # noqa: F401 (a fixture)
+                             open_viewer, serve_copy, viewer_frames)
 from service_helpers import SEED_SCENE, ServiceProcess, wait_until
 
 ROOT = Path(__file__).resolve().parents[1]
 ARM = ROOT / "scenes" / "robot_arm.yaml"
 TURNTABLE = ROOT / "scenes" / "turntable.yaml"
 
-CHROMIUM = next((p for p in map(shutil.which, ("chromium", "chromium-browser", "google-chrome")) if p), None)
-CHROMEDRIVER = shutil.which("chromedriver")
-try:
-    import selenium  # noqa: F401
-    SELENIUM = True
-except ImportError:
-    SELENIUM = False
-BROWSER_MISSING = (
-    "selenium is not installed (pip install -e '.[test]')" if not SELENIUM else
-    "chromium is not installed (run .ci/install-browser, or apt-get install chromium chromium-driver)"
-    if CHROMIUM is None else
-    "chromedriver is not installed (run .ci/install-browser, or apt-get install chromium-driver)"
-    if CHROMEDRIVER is None else None)
-needs_browser = pytest.mark.skipif(BROWSER_MISSING is not None, reason=str(BROWSER_MISSING))
 
-CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                  "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                  "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-                  "--disable-dev-shm-usage", "--window-size=1280,800", "--hide-scrollbars",
-                  "--force-device-scale-factor=1"]
+def page_modules() -> set[str]:
+    """The page's own script modules: app.js and every module it imports, transitively."""
+    from frametree._service.viewer import STATIC
+
+    found, todo = set(), ["app.js"]
+    while todo:
+        name = todo.pop()
+        if name in found:
+            continue
+        found.add(name)
+        text = (STATIC / name).read_text()
+        todo += [m for m in re.findall(r'^import [^;]*? from "\./([\w-]+\.js)";', text, re.M)]
+    return found
 
 
 # --------------------------------------------------------------------------- without a browser
-def serve_copy(tmp_path_factory: pytest.TempPathFactory, scene: Path):
-    """A service over a copy of ``scene`` (the tests write to it)."""
-    path = tmp_path_factory.mktemp("viewer") / scene.name
-    path.write_text(scene.read_text())
-    with ServiceProcess(path) as proc:
-        yield proc
-
-
 @pytest.fixture(scope="module")
 def arm_server(tmp_path_factory: pytest.TempPathFactory):
     yield from serve_copy(tmp_path_factory, ARM)
@@ -77,8 +61,8 @@ def test_page_and_vendored_three_are_served(arm_server: ServiceProcess) -> None:
         assert '<script type="importmap">' in page.text
         csp = page.headers["content-security-policy"]
         assert "connect-src 'self'" in csp and "'sha256-" in csp and "unsafe-inline" not in csp
-        for path in ("viewer/app.js", "viewer/vendor/three/three.module.js", "viewer/vendor/three/three.core.js",
-                     "viewer/vendor/three/addons/controls/OrbitControls.js"):
+        for path in (*(f"viewer/{m}" for m in sorted(page_modules())), "viewer/vendor/three/three.module.js",
+                     "viewer/vendor/three/three.core.js", "viewer/vendor/three/addons/controls/OrbitControls.js"):
             r = http.get("/" + path)
             assert r.status_code == 200, path
             assert r.headers["content-type"].startswith("text/javascript"), path
@@ -91,7 +75,6 @@ def test_page_and_vendored_three_are_served(arm_server: ServiceProcess) -> None:
 def test_every_file_the_page_loads_is_in_the_repository() -> None:
     """The page's files are package data; a file git ignores would be missing from a checkout."""
     import json
-    import re
     import subprocess
 
     from frametree._service.viewer import STATIC
@@ -99,7 +82,9 @@ def test_every_file_the_page_loads_is_in_the_repository() -> None:
     page = (STATIC / "index.html").read_text()
     imports = json.loads(re.search(r'<script type="importmap">(.*?)</script>', page, re.S).group(1))["imports"]
     assert imports == {"three": "./viewer/vendor/three/three.module.js", "three/addons/": "./viewer/vendor/three/addons/"}
-    needed = {"index.html", "app.js", "viewer.css", "vendor/three/LICENSE", "vendor/three/README.md",
+    modules = page_modules()
+    assert {"app.js", "model.js", "view.js", "timeline.js", "geometry.js"} <= modules
+    needed = {"index.html", *modules, "viewer.css", "vendor/three/LICENSE", "vendor/three/README.md",
               "vendor/three/three.module.js", "vendor/three/three.core.js",  # (the module imports the core)
               "vendor/three/addons/controls/OrbitControls.js"}
     assert all((STATIC / f).is_file() for f in needed)
@@ -170,52 +155,6 @@ def test_snapshot_gives_moving_frames_their_time_range(turntable_server: Service
 
 
 # --------------------------------------------------------------------------- in the browser
-@pytest.fixture(scope="module")
-def browser():
-    if BROWSER_MISSING is not None:
-        pytest.skip(BROWSER_MISSING)
-    from selenium import webdriver
-    from selenium.webdriver.chrome.service import Service
-
-    profile = tempfile.mkdtemp(prefix="frametree-chromium-")
-    options = webdriver.ChromeOptions()
-    options.binary_location = CHROMIUM
-    for flag in CHROMIUM_FLAGS:
-        options.add_argument(flag)
-    options.add_argument(f"--user-data-dir={profile}")
-    options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
-    driver = webdriver.Chrome(service=Service(executable_path=CHROMEDRIVER), options=options)
-    driver.set_page_load_timeout(30)
-    driver.set_script_timeout(30)
-    try:
-        yield driver
-    finally:
-        driver.quit()
-        shutil.rmtree(profile, ignore_errors=True)
-
-
-def open_viewer(driver, url: str, *, status: str = "live") -> None:
-    driver.get(url)
-    wait_until(lambda: driver.execute_script("return window.frametreeViewer && window.frametreeViewer.state.status")
-               == status, timeout=15)
-
-
-def viewer_frames(driver) -> dict:
-    return driver.execute_script("return window.frametreeViewer.frames()")
-
-
-def errors_in_log(driver) -> list[str]:
-    return [e["message"] for e in driver.get_log("browser") if e["level"] == "SEVERE"]
-
-
-def canvas_pixels(driver):
-    from PIL import Image
-    from selenium.webdriver.common.by import By
-
-    png = driver.find_element(By.ID, "scene").screenshot_as_png
-    return Image.open(io.BytesIO(png)).convert("RGB")
-
-
 @needs_browser
 def test_page_loads_draws_and_lists_every_frame(browser, arm_server: ServiceProcess) -> None:
     browser.get_log("browser")  # (start from an empty log)
@@ -237,6 +176,10 @@ def test_page_loads_draws_and_lists_every_frame(browser, arm_server: ServiceProc
     assert count(lambda r, g, b: g > 120 and r < 110 and b < 110) > 30  # y axes, green
     assert count(lambda r, g, b: b > 170 and r < 110 and g < 150) > 30  # z axes, blue
     assert errors_in_log(browser) == []
+    # everything the page fetched (its modules, three.js, the snapshot, the stream) came from the service
+    fetched = browser.execute_script("return performance.getEntriesByType('resource').map(e => e.name)")
+    assert {f"viewer/{m}" for m in page_modules()} <= {u.removeprefix(arm_server.url + "/") for u in fetched}
+    assert [u for u in fetched if not u.startswith(arm_server.url + "/")] == []
 
 
 @needs_browser
