@@ -154,6 +154,27 @@ def test_snapshot_gives_moving_frames_their_time_range(turntable_server: Service
     assert platter["rotation"] == pytest.approx([np.sqrt(0.5), 0, 0, np.sqrt(0.5)], abs=1e-12)
 
 
+def test_viewer_edges_are_each_moving_frames_edge_at_a_time(turntable_server: ServiceProcess) -> None:
+    """scenes/turntable.yaml by hand: the platter turns 45 degrees a second about z from t = 0 to 2;
+    after t = 2 its last keyframe holds (the frame is marked clamped)."""
+    def edges(**params) -> dict:
+        r = httpx.get(turntable_server.url + "/viewer/edges", params=params)
+        assert r.status_code == 200, r.text
+        return {e["name"]: e for e in r.json()["edges"]}
+
+    half = np.radians(45) / 2
+    at1 = edges(at=1)
+    assert sorted(at1) == ["marker_linear", "marker_sclerp", "platter"]
+    assert at1["platter"]["rotation"] == pytest.approx([np.cos(half), 0, 0, np.sin(half)], abs=1e-12)
+    assert at1["marker_linear"]["translation"] == pytest.approx([0.15, 0.15, 0], abs=1e-12)
+    assert not any(e["clamped"] for e in at1.values())
+    late, newest = edges(at=5), edges()
+    assert late["platter"]["clamped"] is True and newest["platter"]["clamped"] is False
+    assert late["platter"]["rotation"] == pytest.approx([np.sqrt(0.5), 0, 0, np.sqrt(0.5)], abs=1e-12)
+    assert newest["platter"]["rotation"] == pytest.approx(late["platter"]["rotation"], abs=1e-12)
+    assert httpx.get(turntable_server.url + "/viewer/edges", params={"at": "nan"}).status_code == 422
+
+
 # --------------------------------------------------------------------------- in the browser
 @needs_browser
 def test_page_loads_draws_and_lists_every_frame(browser, arm_server: ServiceProcess) -> None:

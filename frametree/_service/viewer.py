@@ -6,8 +6,10 @@ frame with its pose in its parent, a moving frame's newest sample with the ``tim
 of its samples, and the ``seq`` of the last event, so the page can join the ``GET /events``
 stream without missing or repeating a change; a live frame is marked ``live`` with its ``age``,
 the seconds since the service last received samples for it, and ``history`` is the live
-frames' window), ``GET /pose`` for the numbers of a clicked frame, and ``POST /poses`` for the
-moving frames' edges at the time its time line is set to and for a frame's trail.
+frames' window), ``GET /pose`` for the numbers of a clicked frame, and ``GET /viewer/edges?at=T``
+for every moving frame's edge at the time its time line is set to (in one request, each
+at its nearest sample when ``T`` is outside its data: the end samples hold), and ``POST
+/poses`` for a frame's trail.
 With ``--token-reads`` the page sends the token the user gives it (a field, or
 ``#token=...`` in the address, which never leaves the browser) as ``Authorization:
 Bearer``; it reads ``/events`` with ``fetch``, because ``EventSource`` cannot send that
@@ -18,15 +20,20 @@ from __future__ import annotations
 
 import base64
 import hashlib
+import math
 import re
 from pathlib import Path
+from typing import Any
 
-from fastapi import APIRouter, Depends
+import anyio
+from fastapi import APIRouter, Depends, Query
 from fastapi.responses import Response
+
+import frametree as ft
 
 from .errors import HTTPProblem
 from .routes import JSON, Context
-from .samples import LiveFrames
+from .samples import BIG_READS, INLINE_POSES, LiveFrames, off_the_loop
 
 __all__ = ["make_viewer_router", "STATIC"]
 
@@ -79,6 +86,18 @@ def make_viewer_router(ctx: Context, live: LiveFrames) -> APIRouter:
         return JSON({"seq": ctx.broker.seq, "length_unit": tree.length_unit, "history": live.history,
                      "frames": frames})
 
+    big_reads = anyio.CapacityLimiter(BIG_READS)
+
+    @router.get("/viewer/edges", dependencies=reads,
+                summary="every moving frame's pose in its parent at `at` (at its nearest sample outside its data)")
+    async def edges(at: float | None = Query(None, description="seconds; none: each frame's newest sample")) -> JSON:
+        if at is not None and not math.isfinite(at):
+            raise HTTPProblem(422, "invalid_request", f"at: expected a finite time in seconds, got {at}")
+        tree = ctx.live().tree
+        if sum(map(tree.is_dynamic, tree)) <= INLINE_POSES:
+            return JSON(_edges_at(tree, at))
+        return JSON(await off_the_loop(big_reads, lambda: (ctx.live().tree, None), lambda t, _: _edges_at(t, at)))
+
     @router.get("/viewer/{path:path}", include_in_schema=False)
     async def asset(path: str) -> Response:
         file = files.get(path)
@@ -90,3 +109,47 @@ def make_viewer_router(ctx: Context, live: LiveFrames) -> APIRouter:
                         headers={"Cache-Control": "no-cache", "X-Content-Type-Options": "nosniff"})
 
     return router
+
+
+def _edges_at(tree: ft.FrameTree, at: float | None) -> dict[str, Any]:
+    """``GET /viewer/edges``: each moving frame with samples in its parent at ``at`` (``None``: at
+    its newest sample), clamped into its own samples' span (``clamped`` says when it was).
+
+    The frames at one time under one root are posed together (``FrameTree.poses`` interpolates
+    each moving edge once), each edge then the parent's pose inverted times the frame's.
+    """
+    times: dict[str, float] = {}
+    groups: dict[tuple[str, float], list[str]] = {}
+    for name in tree:
+        span = tree.time_range(name) if tree.is_dynamic(name) else None
+        if span is None:
+            continue
+        times[name] = float(span[1]) if at is None else min(max(at, float(span[0])), float(span[1]))
+        groups.setdefault((_root(tree, name), times[name]), []).append(name)
+    edges: dict[str, ft.Transform] = {}
+    for (root, t), names in groups.items():
+        edges.update(_group_edges(tree, names, root, t))
+    return {"at": at, "edges": [{"name": name, "translation": [float(v) for v in edges[name].translation],
+                                 "rotation": [float(v) for v in edges[name].rotation],
+                                 "clamped": at is not None and times[name] != at} for name in times]}
+
+
+def _root(tree: ft.FrameTree, name: str) -> str:
+    parent = tree.parent(name)
+    while parent is not None:
+        name, parent = parent, tree.parent(parent)
+    return name
+
+
+def _group_edges(tree: ft.FrameTree, names: list[str], root: str, at: float) -> dict[str, ft.Transform]:
+    """The edges of ``names`` (below ``root``) at ``at``, from their and their parents' poses in
+    ``root``; one by one if an edge above one of them has no data then."""
+    parents = [tree.parent(n) for n in names]
+    order = list(dict.fromkeys([*names, *parents]))
+    try:
+        poses = tree.poses(order, relative_to=root, at=at)
+    except ft.ExtrapolationError:
+        return {n: tree.pose(n, relative_to=p, at=at) for n, p in zip(names, parents)}
+    index = {n: i for i, n in enumerate(order)}
+    stacked = poses[[index[p] for p in parents]].inv() * poses[[index[n] for n in names]]
+    return {n: stacked[i] for i, n in enumerate(names)}

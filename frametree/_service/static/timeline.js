@@ -4,13 +4,13 @@
 // streamed ones; scrubbing, or playing (0.25x to 4x), leaves it, and "live" (or the slider's
 // last notch, or playing up to the newest time) goes back.
 //
-// The edges at a time are the service's (POST /poses, one request per parent, at most one
-// round of them under way: while playing the newest time asked wins). A frame with no data
-// at that time (before its first sample, after its last) is shown at its nearest sample.
+// The edges at a time are the service's (GET /viewer/edges, one request at a time: while
+// playing the newest time asked wins). A frame with no data at that time (before its first
+// sample, after its last) is shown at its nearest sample.
 
-import { edgeOf, invalidate, state } from "./model.js";
+import { invalidate, state } from "./model.js";
 import { refreshTrail } from "./trails.js";
-import { $, fmt, fmtTime, latestOnly, postPoses } from "./util.js";
+import { $, authHeaders, fmt, fmtTime, latestOnly } from "./util.js";
 import { scheduleRebuild } from "./view.js";
 
 const STEPS = 1000;    // slider notches over the range; notch STEPS + 1 is "live"
@@ -55,23 +55,16 @@ function showTime() {
   $("time-play").setAttribute("aria-pressed", String(state.playing));
 }
 
-/** The moving frames' edges at `at` (null: their newest samples), each at its nearest sample
- * when `at` is outside its data. */
+/** The moving frames' edges at `at` (null: their newest samples; GET /viewer/edges, each
+ * frame at its nearest sample when `at` is outside its data). */
 async function fetchEdges(at) {
-  const groups = new Map();  // parent and time -> the frames asked together
-  for (const [name, span] of state.moving) {
-    const parent = state.frames.get(name)?.parent;
-    if (parent == null || span === null) continue;
-    const t = at === null ? null : Math.min(Math.max(at, span[0]), span[1]);
-    const key = JSON.stringify([parent, t]);
-    if (!groups.has(key)) groups.set(key, { parent, t, frames: [] });
-    groups.get(key).frames.push(name);
-  }
-  const replies = await Promise.all([...groups.values()].map(({ parent, t, frames }) =>
-    postPoses(t === null ? { frames, relative_to: parent } : { frames, relative_to: parent, at: t }).catch(() => null)));
-  for (const { frame, dual_quaternion } of replies.filter(Boolean).flat()) {
-    const f = state.frames.get(frame);
-    if (f) state.frames.set(frame, { ...f, ...edgeOf(dual_quaternion) });
+  const query = at === null ? "" : `?${new URLSearchParams({ at: String(at) })}`;
+  const resp = await fetch(`viewer/edges${query}`, { headers: authHeaders(), cache: "no-store" }).catch(() => null);
+  if (resp?.ok) {
+    for (const { name, translation, rotation, clamped } of (await resp.json()).edges) {
+      const f = state.frames.get(name);
+      if (f) state.frames.set(name, { ...f, translation, rotation, clamped });
+    }
   }
   invalidate();
   state.shownAt = at;

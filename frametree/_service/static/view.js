@@ -18,9 +18,16 @@ export const requestRender = oncePerFrame(() => render());
 
 const canvas = $("scene");
 const labelCanvas = $("labels");
-const renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
-renderer.setPixelRatio(window.devicePixelRatio || 1);
-renderer.setClearColor(0xffffff);
+// Made at the first drawing: antialiased unless the scene is big (in software rendering,
+// Chromium's SwiftShader, antialiasing 1 000 frames' lines costs about 3 times the frame).
+const ANTIALIAS_FRAMES = 300;
+let renderer = null;
+
+function makeRenderer(frames) {
+  renderer = new THREE.WebGLRenderer({ canvas, antialias: frames <= ANTIALIAS_FRAMES });
+  renderer.setPixelRatio(window.devicePixelRatio || 1);
+  renderer.setClearColor(0xffffff);
+}
 const scene = new THREE.Scene();
 export const camera = new THREE.PerspectiveCamera(45, 1, 0.001, 1000);
 camera.up.set(0, 0, 1);  // z up, as in the scene files
@@ -142,6 +149,7 @@ export function refit() {
 
 function rebuild() {
   const names = state.names.filter((n) => drawnPose(n) !== null);
+  if (renderer === null && state.loads) makeRenderer(names.length);
   const box = new THREE.Box3();
   for (const name of names) box.expandByPoint(originOf(name));
   const side = names.length ? Math.max(...box.getSize(new THREE.Vector3()).toArray()) || 1 : 1;
@@ -234,6 +242,7 @@ export function screenOf(name) {
 }
 
 function render() {
+  if (renderer === null) return;
   resize();
   renderer.render(scene, camera);
   drawLabels();
