@@ -314,6 +314,8 @@ def test_a_thousand_frames_draw_and_play(browser, tmp_path: Path, capsys: pytest
         n = 120
         out = browser.execute_async_script(f"window.frametreeViewer.measure({n}).then(arguments[0])")
         assert len(out["intervals"]) == n and all(v > 0 for v in out["intervals"])
+        orbit = browser.execute_async_script(f"window.frametreeViewer.measure({n}, false).then(arguments[0])")
+        assert len(orbit["intervals"]) == n
         # playing: the animation loop advances and new edges keep coming
         js(browser, "window.frametreeViewer.setSpeed(0.25)")
         before = js(browser, "[window.frametreeViewer.state.frameCount, window.frametreeViewer.state.timed]")
@@ -326,6 +328,7 @@ def test_a_thousand_frames_draw_and_play(browser, tmp_path: Path, capsys: pytest
     with capsys.disabled():
         med, p95 = statistics.median(out["intervals"]), sorted(out["intervals"])[int(0.95 * n)]
         print(f"\n1000 frames, every pose redrawn each frame: {med:.1f} ms a frame (median; 95th percentile "
-              f"{p95:.1f} ms; work {statistics.median(out['work']):.1f} ms) over {n} frames; playing 100 "
+              f"{p95:.1f} ms; work {statistics.median(out['work']):.1f} ms) over {n} frames; the camera "
+              f"orbiting: {statistics.median(orbit['intervals']):.1f} ms a frame; playing 100 "
               f"moving of them: {(after[0] - before[0]) / 3:.0f} frames/s drawn, {(after[1] - before[1]) / 3:.0f} "
               "edge updates/s")

@@ -140,6 +140,7 @@ class LiveFrames:
         for name, (parent, interpolation) in list(self.frames.items()):
             if parent not in new or name in new or name not in old:
                 del self.frames[name]
+                self.heard.pop(name, None)
                 continue
             self._add(new, name, parent, interpolation, *old.samples(name))
 
@@ -156,6 +157,7 @@ class LiveFrames:
         for name in reversed(gone):
             tree.remove_frame(name)
             del self.frames[name]
+            self.heard.pop(name, None)
         return [_deleted(f, "api") for f in reversed(gone)]
 
     def remove(self, tree: ft.FrameTree, name: str, children: str, source: str = "api") -> Events:
@@ -173,6 +175,7 @@ class LiveFrames:
         tree.remove_frame(name, children="delete")
         for frame in gone:
             del self.frames[frame]
+            self.heard.pop(frame, None)
         return [_deleted(f, source) for f in reversed(gone)]
 
     def clear(self, tree: ft.FrameTree, names: list[str] | None, reason: str = "request",

@@ -51,9 +51,28 @@ const grid = new THREE.Group();
 scene.add(grid, geometry, links, triads, origins, marker, trail);
 let picked = [];  // the frame of each point of `origins` (frames not drawn are left out)
 
+/** Give `object` new vertex data, `{position: [...], color: [...], lineDistance: [...]}`: written
+ * into its buffers when their sizes match, else into new ones (the old freed on the GPU). */
+function setBuffers(object, buffers) {
+  let geometry = object.geometry;
+  const sizes = { position: 3, color: 3, lineDistance: 1 };
+  const same = Object.entries(buffers).every(([k, v]) => geometry.getAttribute(k)?.array.length === v.length);
+  if (same) {
+    for (const [k, v] of Object.entries(buffers)) {
+      const attribute = geometry.getAttribute(k);
+      attribute.array.set(v);
+      attribute.needsUpdate = true;
+    }
+  } else {
+    geometry.dispose();
+    geometry = object.geometry = new THREE.BufferGeometry();
+    for (const [k, v] of Object.entries(buffers)) geometry.setAttribute(k, new THREE.BufferAttribute(Float32Array.from(v), sizes[k]));
+  }
+  geometry.computeBoundingSphere();
+}
+
 function setPoints(object, values) {
-  object.geometry.setAttribute("position", new THREE.Float32BufferAttribute(values, 3));
-  object.geometry.computeBoundingSphere();
+  setBuffers(object, { position: values });
 }
 
 function colorOf(hex, faded) {
@@ -90,21 +109,20 @@ function drawTriads(names, length) {
       col.set([...c, ...c], 18 * i + 6 * k);
     }
   });
-  triads.geometry.setAttribute("position", new THREE.BufferAttribute(pos, 3));
-  triads.geometry.setAttribute("color", new THREE.BufferAttribute(col, 3));
-  triads.geometry.computeBoundingSphere();
+  setBuffers(triads, { position: pos, color: col });
 }
 
 function drawLinks(names, length) {
-  const values = [];
+  const position = [], lineDistance = [];  // (each segment's dashes start at its parent)
   for (const name of names) {
     const parent = state.frames.get(name).parent;
     if (!state.frames.has(parent) || drawnPose(parent) === null) continue;
-    values.push(...originOf(parent).toArray(), ...originOf(name).toArray());
+    const a = originOf(parent), b = originOf(name);
+    position.push(...a.toArray(), ...b.toArray());
+    lineDistance.push(0, a.distanceTo(b));
   }
-  setPoints(links, values);
+  setBuffers(links, { position, lineDistance });
   links.material.dashSize = links.material.gapSize = length / 4;
-  links.computeLineDistances();
 }
 
 function drawOrigins(names) {
@@ -113,9 +131,7 @@ function drawOrigins(names) {
     originOf(name).toArray(pos, 3 * i);
     colorOf(0x333333, state.stale.has(name)).toArray(col, 3 * i);
   });
-  origins.geometry.setAttribute("position", new THREE.BufferAttribute(pos, 3));
-  origins.geometry.setAttribute("color", new THREE.BufferAttribute(col, 3));
-  origins.geometry.computeBoundingSphere();
+  setBuffers(origins, { position: pos, color: col });
   picked = names;
 }
 
@@ -307,10 +323,11 @@ export function frameAt(clientX, clientY) {
   return picked[hits[0].index];
 }
 
-/** Draw `n` animation frames back to back, every pose recomputed and drawn each time (the
- * worst case: everything moved); resolves to the times between frames and the work of
- * each, in milliseconds (requestAnimationFrame timing). */
-export function measure(n) {
+/** Draw `n` animation frames back to back, with every pose recomputed and drawn each time
+ * (`poses`, the worst case: everything moved) or only the picture again (the camera moved);
+ * resolves to the times between frames and the work of each, in milliseconds
+ * (requestAnimationFrame timing). */
+export function measure(n, poses = true) {
   return new Promise((resolve) => {
     const intervals = [], work = [];
     let last = null;
@@ -319,8 +336,8 @@ export function measure(n) {
       last = now;
       if (intervals.length >= n) { resolve({ intervals, work }); return; }
       const t0 = performance.now();
-      invalidate();
-      rebuild();
+      if (poses) { invalidate(); rebuild(); }
+      else camera.position.applyAxisAngle(camera.up, 0.01);  // (an orbit's step)
       render();
       work.push(performance.now() - t0);
       requestAnimationFrame(step);
