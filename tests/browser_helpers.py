@@ -2,9 +2,9 @@
 
 Chromium renders WebGL in software (SwiftShader). Install the browser with
 ``.ci/install-browser`` (Debian's ``chromium`` and ``chromium-driver``); without it the
-browser tests skip and say why. A test module takes the ``browser`` fixture by importing
-it (``from browser_helpers import browser``); the page exposes its state on
-``window.frametreeViewer`` for the checks.
+browser tests skip and say why. A test module makes its ``browser`` fixture with
+``yield from chromium()``; the page exposes its state on ``window.frametreeViewer`` for
+the checks.
 """
 
 from __future__ import annotations
@@ -17,14 +17,14 @@ from pathlib import Path
 import pytest
 from service_helpers import ServiceProcess, wait_until
 
-__all__ = ["BROWSER_MISSING", "needs_browser", "browser", "serve_copy", "open_viewer", "viewer_frames",
+__all__ = ["BROWSER_MISSING", "needs_browser", "chromium", "serve_copy", "open_viewer", "viewer_frames",
            "errors_in_log", "canvas_pixels"]
 
 CHROMIUM = next((p for p in map(shutil.which, ("chromium", "chromium-browser", "google-chrome")) if p), None)
 CHROMEDRIVER = shutil.which("chromedriver")
 try:
-    import selenium  # noqa: F401
-    SELENIUM = True
+    import selenium
+    SELENIUM = selenium is not None
 except ImportError:
     SELENIUM = False
 BROWSER_MISSING = (
@@ -50,8 +50,8 @@ def serve_copy(tmp_path_factory: pytest.TempPathFactory, scene: Path):
         yield proc
 
 
-@pytest.fixture(scope="module")
-def browser():
+def chromium():
+    """A headless Chromium (a generator for a module's ``browser`` fixture: ``yield from chromium()``)."""
     if BROWSER_MISSING is not None:
         pytest.skip(BROWSER_MISSING)
     from selenium import webdriver

@@ -16,7 +16,7 @@ from pathlib import Path
 import httpx
 import numpy as np
 import pytest
-from browser_helpers import (browser, canvas_pixels, errors_in_log, needs_browser,  # noqa: F401 (a fixture)
+from browser_helpers import (chromium, canvas_pixels, errors_in_log, needs_browser,
                              open_viewer, serve_copy, viewer_frames)
 from service_helpers import SEED_SCENE, ServiceProcess, wait_until
 
@@ -176,6 +176,11 @@ def test_viewer_edges_are_each_moving_frames_edge_at_a_time(turntable_server: Se
 
 
 # --------------------------------------------------------------------------- in the browser
+@pytest.fixture(scope="module")
+def browser():
+    yield from chromium()
+
+
 @needs_browser
 def test_page_loads_draws_and_lists_every_frame(browser, arm_server: ServiceProcess) -> None:
     browser.get_log("browser")  # (start from an empty log)

@@ -16,7 +16,7 @@ from pathlib import Path
 import httpx
 import numpy as np
 import pytest
-from browser_helpers import (browser, errors_in_log, needs_browser, open_viewer,  # noqa: F401 (a fixture)
+from browser_helpers import (chromium, errors_in_log, needs_browser, open_viewer,
                              serve_copy, viewer_frames)
 from service_helpers import ServiceProcess, wait_until
 
@@ -67,6 +67,11 @@ def arm_server(tmp_path_factory: pytest.TempPathFactory):
 
 
 # --------------------------------------------------------------------------- the time line
+@pytest.fixture(scope="module")
+def browser():
+    yield from chromium()
+
+
 def test_scrubbing_by_a_click_moves_the_cup_to_its_pose_then(browser, turntable_server: ServiceProcess) -> None:
     from selenium.webdriver.common.action_chains import ActionChains
     from selenium.webdriver.common.by import By

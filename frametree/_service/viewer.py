@@ -23,7 +23,7 @@ import hashlib
 import math
 import re
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import anyio
 from fastapi import APIRouter, Depends, Query
@@ -75,13 +75,14 @@ def make_viewer_router(ctx: Context, live: LiveFrames) -> APIRouter:
         frames = []
         for name in tree:
             edge = tree.transform(name)
-            item = {"name": name, "parent": tree.parent(name), "translation": [float(v) for v in edge.translation],
-                    "rotation": [float(v) for v in edge.rotation]}
+            item: dict[str, Any] = {"name": name, "parent": tree.parent(name),
+                                    "translation": [float(v) for v in edge.translation],
+                                    "rotation": [float(v) for v in edge.rotation]}
             if tree.is_dynamic(name):  # the edge is its newest sample; the page's time line spans these
                 span = tree.time_range(name)
                 item["time_range"] = None if span is None else [float(span[0]), float(span[1])]
             if name in live.frames:
-                item.update(live=True, age=live.age(name))
+                item["live"], item["age"] = True, live.age(name)
             frames.append(item)
         return JSON({"seq": ctx.broker.seq, "length_unit": tree.length_unit, "history": live.history,
                      "frames": frames})
@@ -119,13 +120,14 @@ def _edges_at(tree: ft.FrameTree, at: float | None) -> dict[str, Any]:
     each moving edge once), each edge then the parent's pose inverted times the frame's.
     """
     times: dict[str, float] = {}
-    groups: dict[tuple[str, float], list[str]] = {}
+    groups: dict[tuple[str, float], list[tuple[str, str]]] = {}
     for name in tree:
         span = tree.time_range(name) if tree.is_dynamic(name) else None
-        if span is None:
+        parent = tree.parent(name)
+        if span is None or parent is None:
             continue
         times[name] = float(span[1]) if at is None else min(max(at, float(span[0])), float(span[1]))
-        groups.setdefault((_root(tree, name), times[name]), []).append(name)
+        groups.setdefault((_root(tree, name), times[name]), []).append((name, parent))
     edges: dict[str, ft.Transform] = {}
     for (root, t), names in groups.items():
         edges.update(_group_edges(tree, names, root, t))
@@ -141,15 +143,15 @@ def _root(tree: ft.FrameTree, name: str) -> str:
     return name
 
 
-def _group_edges(tree: ft.FrameTree, names: list[str], root: str, at: float) -> dict[str, ft.Transform]:
-    """The edges of ``names`` (below ``root``) at ``at``, from their and their parents' poses in
-    ``root``; one by one if an edge above one of them has no data then."""
-    parents = [tree.parent(n) for n in names]
+def _group_edges(tree: ft.FrameTree, frames: list[tuple[str, str]], root: str, at: float) -> dict[str, ft.Transform]:
+    """The edges of ``frames`` (names and parents, below ``root``) at ``at``, from their and their
+    parents' poses in ``root``; one by one if an edge above one of them has no data then."""
+    names, parents = [n for n, _ in frames], [p for _, p in frames]
     order = list(dict.fromkeys([*names, *parents]))
     try:
-        poses = tree.poses(order, relative_to=root, at=at)
+        poses = cast(ft.Transform, tree.poses(order, relative_to=root, at=at))  # (one time: one stack)
     except ft.ExtrapolationError:
-        return {n: tree.pose(n, relative_to=p, at=at) for n, p in zip(names, parents)}
+        return {n: tree.pose(n, relative_to=p, at=at) for n, p in frames}
     index = {n: i for i, n in enumerate(order)}
     stacked = poses[[index[p] for p in parents]].inv() * poses[[index[n] for n in names]]
     return {n: stacked[i] for i, n in enumerate(names)}
