@@ -87,7 +87,7 @@ export function syncLists() {
   if (state.trail.frame && !state.frames.has(state.trail.frame)) state.trail.frame = null;
   renderTree();
   fillSelect("pose-ref", state.ref);
-  fillSelect("fixed-frame", state.fixed, "(the first root)");
+  fillSelect("fixed-frame", state.fixed, state.names.length ? `(first root: ${rootOf(state.names[0])})` : "(first root)");
   fillSelect("follow-frame", state.follow, "(none)");
   fillSelect("trail-frame", state.trail.frame, "(none)");
 }
