@@ -54,6 +54,7 @@ before the batch's ``samples`` event. Mirrors apply both.
 from __future__ import annotations
 
 import json
+import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -123,6 +124,7 @@ class LiveFrames:
         self.history = float(history)
         self.jump_back = None if jump_back is None else float(jump_back)
         self.frames: dict[str, tuple[str, str]] = {}  # name -> (parent, interpolation or STATIC)
+        self.heard: dict[str, float] = {}  # moving live frame -> time.monotonic() when its last samples came in
 
     def is_static(self, name: str) -> bool:
         """Whether ``name`` is a static live frame."""
@@ -136,7 +138,13 @@ class LiveFrames:
         """The same live frames (names, parents, interpolations) and window, apart from these."""
         other = LiveFrames(self.history, self.jump_back)
         other.frames = dict(self.frames)
+        other.heard = dict(self.heard)
         return other
+
+    def age(self, name: str) -> float | None:
+        """Seconds since live frame ``name`` last received samples (``None``: never, or not live)."""
+        heard = self.heard.get(name) if name in self.frames else None
+        return None if heard is None else time.monotonic() - heard
 
     # ------------------------------------------------------------------ the store's hooks
     def strip(self, tree: ft.FrameTree) -> None:
@@ -154,6 +162,7 @@ class LiveFrames:
         for name, (parent, interpolation) in list(self.frames.items()):
             if parent not in new or name in new or name not in old:
                 del self.frames[name]
+                self.heard.pop(name, None)
                 continue
             if interpolation == STATIC:
                 new.add_frame(name, parent, old.transform(name))
@@ -173,6 +182,7 @@ class LiveFrames:
         for name in reversed(gone):
             tree.remove_frame(name)
             del self.frames[name]
+            self.heard.pop(name, None)
         return [_deleted(f, source) for f in reversed(gone)]
 
     def remove(self, tree: ft.FrameTree, name: str, children: str, source: str = LOCAL) -> Events:
@@ -190,6 +200,7 @@ class LiveFrames:
         tree.remove_frame(name, children="delete")
         for frame in gone:
             del self.frames[frame]
+            self.heard.pop(frame, None)
         return [_deleted(f, source) for f in reversed(gone)]
 
     def clear(self, tree: ft.FrameTree, names: list[str] | None, reason: str = "request",
@@ -270,9 +281,12 @@ class LiveFrames:
         for name, (parent, interpolation) in new.items():
             self._add(tree, name, parent, interpolation)
             self.frames[name] = (parent, interpolation)
+        now = time.monotonic()
         for name, rows in batch.groups.items():
             if name in groups:
                 tree.set_transform(name, transforms[rows], stamp=stamps[rows])
+                if len(rows):
+                    self.heard[name] = now
             else:  # a static live frame: its last sample is its pose
                 tree.set_transform(name, transforms[int(rows[-1])])
         events = [{**frame_event(tree, name, "created" if name in new else "replaced", source), "live": True}

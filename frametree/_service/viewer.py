@@ -3,10 +3,14 @@
 The page and its files hold no scene data, so they are served without a token; the
 scene reaches the page only through guarded reads: ``GET /viewer/snapshot`` (every
 frame with its pose in its parent, a moving frame's newest sample with the ``time_range``
-of its samples, a frame's ``geometry`` when it has some (each shape with its size, role,
-origin and colour: the page draws the boxes, cylinders and spheres), and the ``seq`` of the
-last event, so the page can join the ``GET /events`` stream without missing or repeating a change), ``GET /pose`` for the numbers of a clicked
-frame, and ``POST /poses`` for the moving frames' edges at the time its slider is set to.
+of its samples, and the ``seq`` of the last event, so the page can join the ``GET /events``
+stream without missing or repeating a change; a frame's ``geometry`` when it has some (each
+shape with its size, role, origin and colour: the page draws the boxes, cylinders and
+spheres); a moving live frame is marked ``live`` with its ``age``, the seconds since the
+service last received samples for it, and ``history`` is the live frames' window), ``GET
+/pose`` for the numbers of a clicked frame, and ``GET /viewer/edges?at=T`` for every moving
+frame's edge at the time its time line is set to (in one request, each at its nearest sample
+when ``T`` is outside its data: the end samples hold), and ``POST /poses`` for a frame's trail.
 With ``--token-reads`` the page sends the token the user gives it (a field, or
 ``#token=...`` in the address, which never leaves the browser) as ``Authorization:
 Bearer``; it reads ``/events`` with ``fetch``, because ``EventSource`` cannot send that
@@ -17,21 +21,24 @@ from __future__ import annotations
 
 import base64
 import hashlib
+import math
 import re
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
-from fastapi import APIRouter, Depends
+import anyio
+from fastapi import APIRouter, Depends, Query
 from fastapi.responses import Response
 
 import frametree as ft
 
 from .errors import HTTPProblem
 from .routes import JSON, Context
+from .samples import BIG_READS, INLINE_POSES, LiveFrames, off_the_loop
 
 __all__ = ["make_viewer_router", "STATIC"]
 
-#: The page, its scripts (``app.js``, ``shapes.js``) and style, and ``vendor/three`` (see the README there).
+#: The page, its ES modules (``app.js`` and those it imports) and style, and ``vendor/three`` (see the README there).
 STATIC = Path(__file__).with_name("static")
 _TYPES = {".html": "text/html; charset=utf-8", ".js": "text/javascript; charset=utf-8",
           ".css": "text/css; charset=utf-8", ".md": "text/plain; charset=utf-8", "": "text/plain; charset=utf-8"}
@@ -58,8 +65,8 @@ def _shape(g: ft.Geometry) -> dict[str, Any]:
     return out
 
 
-def make_viewer_router(ctx: Context) -> APIRouter:
-    """The viewer's endpoints, bound to ``ctx`` (its token policy and live scene)."""
+def make_viewer_router(ctx: Context, live: LiveFrames) -> APIRouter:
+    """The viewer's endpoints, bound to ``ctx`` (its token policy and live scene) and its ``live`` frames."""
     router = APIRouter()
     reads = [Depends(ctx.guard.read)] if ctx.guard.token_reads else []
     files = {p.relative_to(STATIC).as_posix(): p for p in STATIC.rglob("*") if p.is_file()}
@@ -80,15 +87,31 @@ def make_viewer_router(ctx: Context) -> APIRouter:
         frames = []
         for name in tree:
             edge = tree.transform(name)
-            item: dict[str, Any] = {"name": name, "parent": tree.parent(name), "translation": [float(v) for v in edge.translation],
-                    "rotation": [float(v) for v in edge.rotation]}
-            if tree.is_dynamic(name):  # the edge is its newest sample; the page's slider spans these
+            item: dict[str, Any] = {"name": name, "parent": tree.parent(name),
+                                    "translation": [float(v) for v in edge.translation],
+                                    "rotation": [float(v) for v in edge.rotation]}
+            if tree.is_dynamic(name):  # the edge is its newest sample; the page's time line spans these
                 span = tree.time_range(name)
                 item["time_range"] = None if span is None else [float(span[0]), float(span[1])]
+            if name in live.frames and not live.is_static(name):  # (a static live frame never fades)
+                item["live"], item["age"] = True, live.age(name)
             if looks.get(name):
                 item["geometry"] = looks[name]
             frames.append(item)
-        return JSON({"seq": ctx.broker.seq, "length_unit": tree.length_unit, "frames": frames})
+        return JSON({"seq": ctx.broker.seq, "length_unit": tree.length_unit, "history": live.history,
+                     "frames": frames})
+
+    big_reads = anyio.CapacityLimiter(BIG_READS)
+
+    @router.get("/viewer/edges", dependencies=reads,
+                summary="every moving frame's pose in its parent at `at` (at its nearest sample outside its data)")
+    async def edges(at: float | None = Query(None, description="seconds; none: each frame's newest sample")) -> JSON:
+        if at is not None and not math.isfinite(at):
+            raise HTTPProblem(422, "invalid_request", f"at: expected a finite time in seconds, got {at}")
+        tree = ctx.live().tree
+        if sum(map(tree.is_dynamic, tree)) <= INLINE_POSES:
+            return JSON(_edges_at(tree, at))
+        return JSON(await off_the_loop(big_reads, lambda: (ctx.live().tree, None), lambda t, _: _edges_at(t, at)))
 
     @router.get("/viewer/{path:path}", include_in_schema=False)
     async def asset(path: str) -> Response:
@@ -101,3 +124,48 @@ def make_viewer_router(ctx: Context) -> APIRouter:
                         headers={"Cache-Control": "no-cache", "X-Content-Type-Options": "nosniff"})
 
     return router
+
+
+def _edges_at(tree: ft.FrameTree, at: float | None) -> dict[str, Any]:
+    """``GET /viewer/edges``: each moving frame with samples in its parent at ``at`` (``None``: at
+    its newest sample), clamped into its own samples' span (``clamped`` says when it was).
+
+    The frames at one time under one root are posed together (``FrameTree.poses`` interpolates
+    each moving edge once), each edge then the parent's pose inverted times the frame's.
+    """
+    times: dict[str, float] = {}
+    groups: dict[tuple[str, float], list[tuple[str, str]]] = {}
+    for name in tree:
+        span = tree.time_range(name) if tree.is_dynamic(name) else None
+        parent = tree.parent(name)
+        if span is None or parent is None:
+            continue
+        times[name] = float(span[1]) if at is None else min(max(at, float(span[0])), float(span[1]))
+        groups.setdefault((_root(tree, name), times[name]), []).append((name, parent))
+    edges: dict[str, ft.Transform] = {}
+    for (root, t), names in groups.items():
+        edges.update(_group_edges(tree, names, root, t))
+    return {"at": at, "edges": [{"name": name, "translation": [float(v) for v in edges[name].translation],
+                                 "rotation": [float(v) for v in edges[name].rotation],
+                                 "clamped": at is not None and times[name] != at} for name in times]}
+
+
+def _root(tree: ft.FrameTree, name: str) -> str:
+    parent = tree.parent(name)
+    while parent is not None:
+        name, parent = parent, tree.parent(parent)
+    return name
+
+
+def _group_edges(tree: ft.FrameTree, frames: list[tuple[str, str]], root: str, at: float) -> dict[str, ft.Transform]:
+    """The edges of ``frames`` (names and parents, below ``root``) at ``at``, from their and their
+    parents' poses in ``root``; one by one if an edge above one of them has no data then."""
+    names, parents = [n for n, _ in frames], [p for _, p in frames]
+    order = list(dict.fromkeys([*names, *parents]))
+    try:
+        poses = cast(ft.Transform, tree.poses(order, relative_to=root, at=at))  # (one time: one stack)
+    except ft.ExtrapolationError:
+        return {n: tree.pose(n, relative_to=p, at=at) for n, p in frames}
+    index = {n: i for i, n in enumerate(order)}
+    stacked = poses[[index[p] for p in parents]].inv() * poses[[index[n] for n in names]]
+    return {n: stacked[i] for i, n in enumerate(names)}
