@@ -539,3 +539,68 @@ def test_a_put_keeps_the_frames_geometry_in_the_file(shapes_server: ServiceProce
     assert saved.geometry("crate") == ft.loads_scene(SHAPES_SCENE).geometry("crate")
     snap = httpx.get(shapes_server.url + "/viewer/snapshot").json()
     assert next(f for f in snap["frames"] if f["name"] == "ball")["geometry"][0]["shape"] == "sphere"
+
+
+FIXED_SHAPES_SCENE = """\
+frametree: 1
+units: {angle: deg, length: m}
+frames:
+  world: {}
+  lift:
+    parent: world
+    translation: [0, 0, 1]
+    rotation: {rpy: [90, 0, 0]}
+  crate:
+    parent: world
+    translation: [0.5, 0, 0]
+    rotation: {rpy: [0, 0, 90]}
+    geometry: {box: [0.2, 0.2, 0.2], translation: [0, 0.1, 0], color: [1, 0, 1]}
+  other: {}
+  ball:
+    parent: other
+    translation: [0, 0, 2]
+    geometry: {sphere: {radius: 0.3}, color: [0, 1, 1]}
+"""
+
+
+def shape_pose(driver, frame: str):
+    """The pose the page draws ``frame``'s one shape at, in its fixed frame (4x4), or None if hidden."""
+    (shape,) = [s for s in driver.execute_script("return window.frametreeViewer.shapes()") if s["frame"] == frame]
+    return None if shape["matrix"] is None else np.array(shape["matrix"]).reshape(4, 4).T  # (column-major)
+
+
+@needs_browser
+def test_shapes_are_drawn_in_the_fixed_frame_and_hidden_under_another_root(browser, tmp_path: Path) -> None:
+    """Each shape at (the fixed frame in its root)^-1 (its frame in the root) (its origin in the
+    frame), worked by hand as 4x4 products from the scene's numbers; a frame under another root
+    than the fixed frame's is not drawn, nor are its shapes."""
+    def tr(x: float, y: float, z: float) -> np.ndarray:
+        m = np.eye(4)
+        m[:3, 3] = [x, y, z]
+        return m
+
+    rx90 = np.array([[1, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]], float)
+    rz90 = np.array([[0, -1, 0, 0], [1, 0, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]], float)
+    lift, crate, box = tr(0, 0, 1) @ rx90, tr(0.5, 0, 0) @ rz90, tr(0, 0.1, 0)
+    scene = tmp_path / "fixed-shapes.yaml"
+    scene.write_text(FIXED_SHAPES_SCENE)
+    with ServiceProcess(scene) as proc:
+        browser.get_log("browser")
+        open_viewer(browser, proc.url + "/")
+        drawn(browser)
+        # the first root, world, is fixed: the crate's box at crate @ box, the ball (under other) hidden
+        assert np.allclose(shape_pose(browser, "crate"), crate @ box, atol=1e-6)
+        assert shape_pose(browser, "ball") is None
+        assert browser.execute_script("return document.getElementById('show-geometry').hidden") is False
+        # fixed in lift: the box at lift^-1 @ crate @ box
+        browser.execute_script("window.frametreeViewer.setFixed('lift')")
+        want = np.linalg.inv(lift) @ crate @ box
+        wait_until(lambda: np.allclose(shape_pose(browser, "crate"), want, atol=1e-6), timeout=5)
+        # fixed in other: the ball 2 up, the crate hidden (and its pixels gone)
+        browser.execute_script("window.frametreeViewer.setFixed('other')")
+        wait_until(lambda: shape_pose(browser, "crate") is None, timeout=5)
+        assert np.allclose(shape_pose(browser, "ball"), tr(0, 0, 2), atol=1e-6)
+        drawn(browser)
+        image = canvas_pixels(browser)
+        assert color_count(image, magenta) < 20 and color_count(image, cyan) > 300
+        assert errors_in_log(browser) == []

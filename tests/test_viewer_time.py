@@ -267,6 +267,26 @@ def test_the_snapshot_gives_a_live_frames_age(turntable_server: ServiceProcess) 
     assert httpx.delete(turntable_server.url + "/frames/pinger").status_code == 204
 
 
+def test_a_static_live_frame_never_fades(browser, turntable_server: ServiceProcess) -> None:
+    """A static live frame (one pose, no samples) is not a live frame the page times: the
+    snapshot does not mark it, so a page opened after it came does not fade it."""
+    r = httpx.post(turntable_server.url + "/samples", json={
+        "declare": [{"frame": "marker", "parent": "stand", "static": True}],
+        "samples": [{"frame": "marker", "stamp": 1.0, "translation": [0, 0, 0.2]}]})
+    assert r.status_code == 200, r.text
+    snap = httpx.get(turntable_server.url + "/viewer/snapshot").json()
+    marker = next(f for f in snap["frames"] if f["name"] == "marker")
+    assert "live" not in marker and "age" not in marker
+    open_viewer(browser, turntable_server.url + "/")
+    js(browser, "window.frametreeViewer.setFadeTimeout(0.2)")
+    time.sleep(0.5)
+    js(browser, "window.frametreeViewer.checkAges()")
+    marker = viewer_frames(browser)["marker"]
+    assert marker["drawn"] and not marker["stale"] and marker["label"] == "marker"
+    js(browser, "window.frametreeViewer.setFadeTimeout(15)")
+    assert httpx.delete(turntable_server.url + "/frames/marker").status_code == 204
+
+
 # --------------------------------------------------------------------------- toggles
 def label_pixels(driver) -> int:
     return js(driver, "(() => { const c = document.getElementById('labels');"

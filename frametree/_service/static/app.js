@@ -133,7 +133,8 @@ window.frametreeViewer = {
   setShown: view.setShown,
   /** show or hide "axes", "names", "links", "visual" or "collision", as the checkboxes do */
   show: view.setShown,
-  /** every shape drawn: {frame, role, shape, visible, color [r, g, b] | null (a wire frame)} */
+  /** every shape drawn: {frame, role, shape, visible, color [r, g, b] | null (a wire frame),
+   * matrix (16 numbers, column-major) in the fixed frame (null when hidden)} */
   shapes: view.shapesDrawn,
   /** requestAnimationFrame timing over `n` frames, each redrawing every pose (see view.measure) */
   measure: view.measure,

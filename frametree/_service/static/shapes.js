@@ -87,9 +87,14 @@ export function placeShapes(group, has, poseOf, show) {
   }
 }
 
-/** Every shape drawn, for tests: {frame, role, shape, visible, color [r, g, b] | null (a wire frame)}. */
+/** Every shape drawn, for tests: {frame, role, shape, visible, color [r, g, b] | null (a wire
+ * frame), matrix (16 numbers, column-major: its pose in the fixed frame; null when hidden)}. */
 export function shapeInfo(mesh) {
   const { role, shape, items, shown } = mesh.userData;
   const color = mesh.material === COLLISION ? null : mesh.material.color.toArray();
-  return items.map(({ frame }, k) => ({ frame, role, shape, visible: mesh.visible && shown[k], color }));
+  const m = new THREE.Matrix4();
+  return items.map(({ frame }, k) => {
+    const visible = mesh.visible && shown[k];
+    return { frame, role, shape, visible, color, matrix: visible ? (mesh.getMatrixAt(k, m), m.toArray()) : null };
+  });
 }

@@ -245,7 +245,7 @@ export function setShown(kind, on) {
   else requestRender();
 }
 
-/** Every shape drawn: {frame, role, shape, visible, color [r, g, b] | null (a wire frame)}. */
+/** Every shape drawn: {frame, role, shape, visible, color [r, g, b] | null (a wire frame), matrix}. */
 export function shapesDrawn() {
   return geometry.children.flatMap(shapeInfo);
 }
