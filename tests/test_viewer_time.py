@@ -1,5 +1,6 @@
-"""The viewer's time line, fixed and followed frames, trails, fading live frames, toggles
-and speed, in headless Chromium (tests/browser_helpers.py) against a real service.
+"""The viewer's time line, fixed and followed frames (frames' shapes drawn in the fixed
+frame too), trails, fading live frames, toggles and speed, in headless Chromium
+(tests/browser_helpers.py) against a real service.
 
 Poses the page draws are read back through ``window.frametreeViewer`` (a frame's matrix
 in the fixed frame, column-major) and compared with 4x4 matrix products worked from the
@@ -192,6 +193,61 @@ def test_the_camera_follows_the_followed_frame(browser, turntable_server: Servic
     js(browser, "window.frametreeViewer.setFollow(null)")
     js(browser, "window.frametreeViewer.setTime(null)")
 
+
+FIXED_SHAPES_SCENE = """\
+frametree: 1
+units: {angle: deg, length: m}
+frames:
+  world: {}
+  lift:
+    parent: world
+    translation: [0, 0, 1]
+    rotation: {rpy: [90, 0, 0]}
+  crate:
+    parent: world
+    translation: [0.5, 0, 0]
+    rotation: {rpy: [0, 0, 90]}
+    geometry: {box: [0.2, 0.2, 0.2], translation: [0, 0.1, 0], color: [1, 0, 1]}
+  other: {}
+  ball:
+    parent: other
+    translation: [0, 0, 2]
+    geometry: {sphere: {radius: 0.3}, color: [0, 1, 1]}
+"""
+
+
+def shape_pose(driver, frame: str):
+    """The pose the page draws ``frame``'s one shape at, in its fixed frame (4x4), or None if hidden."""
+    (shape,) = [s for s in js(driver, "window.frametreeViewer.shapes()") if s["frame"] == frame]
+    return None if shape["matrix"] is None else np.array(shape["matrix"]).reshape(4, 4).T  # (column-major)
+
+
+def test_shapes_are_drawn_in_the_fixed_frame_and_hidden_under_another_root(browser, tmp_path: Path) -> None:
+    """Each shape at (the fixed frame in its root)^-1 (its frame in the root) (its origin in the
+    frame), worked by hand as 4x4 products from the scene's numbers; a frame under another root
+    than the fixed frame's is not drawn, nor are its shapes."""
+    rx90 = np.array([[1, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]], float)
+    lift, crate, box = tr(0, 0, 1) @ rx90, tr(0.5, 0, 0) @ rz(90), tr(0, 0.1, 0)
+    scene = tmp_path / "fixed-shapes.yaml"
+    scene.write_text(FIXED_SHAPES_SCENE)
+    with ServiceProcess(scene) as proc:
+        browser.get_log("browser")
+        open_viewer(browser, proc.url + "/")
+        wait_until(lambda: js(browser, "window.frametreeViewer.state.drawn === window.frametreeViewer.state.seq"),
+                   timeout=5)
+        # the first root, world, is fixed: the crate's box at crate @ box, the ball (under other) hidden
+        assert np.allclose(shape_pose(browser, "crate"), crate @ box, atol=1e-6)
+        assert shape_pose(browser, "ball") is None
+        assert js(browser, "document.getElementById('show-geometry').hidden") is False
+        # fixed in lift: the box at lift^-1 @ crate @ box
+        browser.execute_script("window.frametreeViewer.setFixed('lift')")
+        want = np.linalg.inv(lift) @ crate @ box
+        wait_until(lambda: np.allclose(shape_pose(browser, "crate"), want, atol=1e-6), timeout=5)
+        # fixed in other: the ball 2 up, the crate hidden
+        browser.execute_script("window.frametreeViewer.setFixed('other')")
+        wait_until(lambda: shape_pose(browser, "crate") is None, timeout=5)
+        assert np.allclose(shape_pose(browser, "ball"), tr(0, 0, 2), atol=1e-6)
+        assert errors_in_log(browser) == []
 
 # --------------------------------------------------------------------------- trails
 def test_the_trail_is_the_cups_arc_over_the_window(browser, turntable_server: ServiceProcess) -> None:
