@@ -4,7 +4,8 @@
 // instance each: visual ones shaded in their colours (grey without one), collision ones
 // orange wire frames; mesh files are not drawn yet. A cylinder is about z (URDF's), which
 // three.js makes about y: it is turned a quarter about x. Each instance's matrix is its
-// frame's pose in its root times its origin, set by placeShapes whenever the poses change.
+// frame's pose in the fixed frame times its origin, set by placeShapes (from geometry.js)
+// whenever the poses change.
 
 import * as THREE from "three";
 
@@ -68,9 +69,9 @@ export function buildShapes(group, shapes) {
 
 const HIDDEN = new THREE.Matrix4().makeScale(0, 0, 0);
 
-/** Pose every shape of `group` in its frame (`worldOf(frame)`: a Matrix4), shown when its frame
- * is there (`has(frame)`) and its role is on in `show`. */
-export function placeShapes(group, has, worldOf, show) {
+/** Pose every shape of `group` in its frame (`poseOf(frame)`: a Matrix4), shown when its frame
+ * is drawn (`has(frame)`) and its role is on in `show`. */
+export function placeShapes(group, has, poseOf, show) {
   const m = new THREE.Matrix4();
   for (const mesh of group.children) {
     const { role, items, shown } = mesh.userData;
@@ -78,7 +79,7 @@ export function placeShapes(group, has, worldOf, show) {
     if (!mesh.visible) continue;
     items.forEach(({ frame, local }, k) => {
       shown[k] = has(frame);
-      mesh.setMatrixAt(k, shown[k] ? m.multiplyMatrices(worldOf(frame), local) : HIDDEN);
+      mesh.setMatrixAt(k, shown[k] ? m.multiplyMatrices(poseOf(frame), local) : HIDDEN);
     });
     mesh.instanceMatrix.needsUpdate = true;
     mesh.computeBoundingSphere();
@@ -86,9 +87,14 @@ export function placeShapes(group, has, worldOf, show) {
   }
 }
 
-/** Every shape drawn, for tests: {frame, role, shape, visible, color [r, g, b] | null (a wire frame)}. */
+/** Every shape drawn, for tests: {frame, role, shape, visible, color [r, g, b] | null (a wire
+ * frame), matrix (16 numbers, column-major: its pose in the fixed frame; null when hidden)}. */
 export function shapeInfo(mesh) {
   const { role, shape, items, shown } = mesh.userData;
   const color = mesh.material === COLLISION ? null : mesh.material.color.toArray();
-  return items.map(({ frame }, k) => ({ frame, role, shape, visible: mesh.visible && shown[k], color }));
+  const m = new THREE.Matrix4();
+  return items.map(({ frame }, k) => {
+    const visible = mesh.visible && shown[k];
+    return { frame, role, shape, visible, color, matrix: visible ? (mesh.getMatrixAt(k, m), m.toArray()) : null };
+  });
 }
