@@ -12,7 +12,8 @@ Modules, each holding one thing:
 * ``errors``   every error reply, mapped to a status in one table
 * ``events``   the event broker, its resume backlog, the server-sent events stream and the
                ``Follower`` the bus bridge and the Foxglove server follow it with
-* ``samples``  live frames: in-memory samples (``POST /samples``), ``/poses``, ``/snapshot``
+* ``live``     the live frames (in memory, never in the file) and a checked batch of samples
+* ``samples``  their routes: ``POST /samples`` (JSON or packed), ``/poses``, ``/snapshot``
 * ``bus``      ``serve --zenoh``: the bridge to a zenoh bus (``frametree.Bus``)
 * ``foxglove`` ``serve --foxglove``: a Foxglove WebSocket server of the frames
 * ``watcher``  polling the file for outside edits

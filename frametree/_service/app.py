@@ -28,7 +28,8 @@ from .gate import LOOPBACK_HOSTS, Gate, allowed_names
 from .waiting import WaitingBroker
 from .joints import make_joints_router
 from .routes import MAX_BODY_BYTES, Context, make_router
-from .samples import HISTORY_SECONDS, LiveFrames, make_samples_router
+from .live import HISTORY_SECONDS, LiveFrames
+from .samples import make_samples_router
 from .stats import make_stats_router
 from .store import LiveScene
 from .viewer import make_viewer_router

@@ -57,7 +57,8 @@ from .auth import is_loopback
 from .errors import HTTPProblem
 from .events import RAW_FRAMES, Follower, joint_data
 from .routes import Context
-from .samples import MAX_SAMPLES, SAMPLE_BODY_BYTES, Batch, LiveFrames, _joint_positions
+from .live import Batch, LiveFrames
+from .samples import MAX_SAMPLES, SAMPLE_BODY_BYTES, _joint_positions
 
 __all__ = ["Bridge", "plain_endpoints"]
 

@@ -43,7 +43,7 @@ from .._formats._ros import nanoseconds
 from .._errors import MissingExtraError
 from .events import RAW_FRAMES, Follower
 from .routes import Context
-from .samples import LiveFrames
+from .live import LiveFrames
 
 __all__ = ["SUBPROTOCOL", "FoxgloveServer", "require"]
 

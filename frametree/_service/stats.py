@@ -23,7 +23,7 @@ from fastapi import APIRouter, Depends
 import frametree as ft
 
 from .routes import JSON, Context
-from .samples import LiveFrames
+from .live import LiveFrames
 
 __all__ = ["make_stats_router", "frame_stats"]
 

@@ -34,7 +34,8 @@ import frametree as ft
 
 from .errors import HTTPProblem
 from .routes import JSON, Context
-from .samples import BIG_READS, INLINE_POSES, LiveFrames, off_the_loop
+from .live import LiveFrames
+from .samples import BIG_READS, INLINE_POSES, off_the_loop
 
 __all__ = ["make_viewer_router", "STATIC"]
 
