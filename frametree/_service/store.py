@@ -49,6 +49,7 @@ import frametree as ft
 
 from .changes import Delete, Events, Put, diff_events, frame_view
 from .errors import HTTPProblem
+from .watcher import file_stamp
 
 __all__ = ["LiveScene", "frame_view", "MAX_BATCH", "SAVE_TRIES", "SETTLE_SECONDS", "SETTLE_TIMEOUT"]
 
@@ -85,14 +86,6 @@ class _Job:
     future: asyncio.Future[Any] = field(repr=False)
     events: Events = field(default_factory=list)
     source: str = "local"  # who asked: a token's name (the events' source)
-
-
-def _stat(path: str) -> tuple[int, int, int] | None:
-    try:
-        st = os.stat(path)
-    except OSError:
-        return None
-    return (st.st_mtime_ns, st.st_size, st.st_ino)
 
 
 def _ends_a_line(path: str) -> bool:
@@ -212,10 +205,10 @@ class LiveScene:
         return not self._saving and self._stats() != self._known_stat
 
     def _stats(self) -> Any:
-        """The scene file's ``_stat``, with those of the files it includes (watched as it is)."""
-        stat = _stat(self.path)
+        """The scene file's ``file_stamp``, with those of the files it includes (watched as it is)."""
+        stat = file_stamp(self.path)
         included = self._scene.included_files()
-        return stat if not included else (stat, tuple(_stat(f) for f in included))
+        return stat if not included else (stat, tuple(file_stamp(f) for f in included))
 
     # ------------------------------------------------------------------ reading the file (in threads)
     def _settled(self) -> _Found:

@@ -37,6 +37,8 @@ from dataclasses import dataclass
 
 import frametree as ft
 
+from .watcher import file_stamp
+
 __all__ = ["SCOPES", "RESERVED_NAMES", "Token", "Tokens", "parse_tokens", "token_digest"]
 
 log = logging.getLogger("frametree.service")
@@ -127,14 +129,6 @@ def parse_tokens(text: str, path: str, taken: frozenset[str] = frozenset()) -> l
     return tokens
 
 
-def _stat(path: str) -> tuple[int, int, int] | None:
-    try:
-        st = os.stat(path)
-    except OSError:
-        return None
-    return (st.st_mtime_ns, st.st_size, st.st_ino)
-
-
 class Tokens:
     """The tokens one service accepts: ``--token``'s and a token file's, kept up to date.
 
@@ -160,7 +154,7 @@ class Tokens:
         self._seen: tuple[int, int, int] | None = None
         self._problem: str | None = None
         if self.path is not None:
-            self._seen = _stat(self.path)
+            self._seen = file_stamp(self.path)
             self._file = self._read()
 
     @property
@@ -183,7 +177,7 @@ class Tokens:
         does not load (logged once per problem)."""
         if self.path is None:
             return
-        stat = _stat(self.path)
+        stat = file_stamp(self.path)
         if stat == self._seen:
             return
         self._seen = stat

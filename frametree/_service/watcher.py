@@ -18,16 +18,28 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
+import os
+from typing import TYPE_CHECKING
 
-from .store import LiveScene
+if TYPE_CHECKING:
+    from .store import LiveScene
 
-__all__ = ["POLL_SECONDS", "start", "stop", "watch"]
+__all__ = ["POLL_SECONDS", "file_stamp", "start", "stop", "watch"]
 
 log = logging.getLogger("frametree.service")
 
 #: Seconds between two looks at the file (a ``stat``: cheap; part of the delay before an outside
 #: edit is served).
 POLL_SECONDS = 0.05
+
+
+def file_stamp(path: str) -> tuple[int, int, int] | None:
+    """What the watcher compares of a file: its mtime (ns), size and inode; ``None`` if it is gone."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return (st.st_mtime_ns, st.st_size, st.st_ino)
 
 
 async def watch(store: LiveScene, poll_seconds: float = POLL_SECONDS) -> None:
