@@ -26,7 +26,8 @@ import numpy as np
 import frametree as ft
 
 from . import _requests as _r
-from ._client import Client, Event, FrameInfo, _raise_for
+from ._client import Client, FrameInfo
+from ._http import Event, raise_for
 
 T = TypeVar("T")
 
@@ -69,7 +70,7 @@ class AsyncClient:
             response = await self._http.request(call.method, call.path, **call.kwargs)
         except httpx.HTTPError as exc:
             raise _r.unreachable(self.url, exc) from exc
-        _raise_for(response)
+        raise_for(response)
         return call.read(response)
 
     # ------------------------------------------------------------------ reads
@@ -192,7 +193,7 @@ class AsyncEventStream:
         if not self._response.is_success:
             await self._response.aread()
             await self.aclose()
-            _raise_for(self._response)
+            raise_for(self._response)
         self._lines = self._response.aiter_lines()
 
     async def __aenter__(self) -> AsyncEventStream:

@@ -70,7 +70,7 @@ import numpy as np
 
 import frametree as ft
 
-from ._mirror import _dq, _joint_of, _positions_of
+from ._wire import joint_of, positions_of
 
 if TYPE_CHECKING:
     from ._busmirror import BusMirror
@@ -208,7 +208,7 @@ def decode_joint(frame: str, payload: bytes | str, kind: str) -> JointMessage | 
     if extra:
         raise ft.FrameTreeError(f"{where}: unknown key(s) {sorted(extra)} (expected {', '.join(sorted(allowed))})")
     try:
-        joint, origin = _joint_of(data), _dq(data["origin"])
+        joint, origin = joint_of(data), ft.Transform.from_dual_quaternion(data["origin"])
     except ft.FrameTreeError as exc:
         raise ft.FrameTreeError(f"{where}: joint: {exc}") from None
     except (KeyError, TypeError, ValueError, AttributeError) as exc:
@@ -220,7 +220,7 @@ def decode_joint(frame: str, payload: bytes | str, kind: str) -> JointMessage | 
                                 f"got {json.dumps(interpolation)[:40]}")
     stamps, positions = np.zeros(0), np.zeros(0)
     if moving and joint.mimic is None:
-        stamps, positions = _positions_of(body)
+        stamps, positions = positions_of(body)
         if stamps.shape != positions.shape or stamps.ndim != 1:
             raise ft.FrameTreeError(f"{where}: expected as many positions as stamps, got {positions.shape} "
                                     f"and {stamps.shape}")
@@ -232,7 +232,7 @@ def joint_payload(parent: str, joint: Mapping[str, Any], interpolation: str | No
     """The payload ``Bus.publish_joint`` sends (``joint`` as ``GET /snapshot``'s; a static joint's
     edge, origin times motion, as its ``dual_quaternion``)."""
     if interpolation is None:
-        built, origin = _joint_of(joint), _dq(joint["origin"])
+        built, origin = joint_of(joint), ft.Transform.from_dual_quaternion(joint["origin"])
         dq = (origin * built.motion()).dual_quaternion.tolist()
         body: dict[str, Any] = {"parent": parent, "dual_quaternion": {"real": dq[:4], "dual": dq[4:]},
                                 "joint": dict(joint)}

@@ -16,7 +16,7 @@ import numpy as np
 import frametree as ft
 
 from ._bus import HELD, Bus, decode_joint, decode_samples, decode_static
-from ._client import Event
+from ._http import Event
 from ._mirror import Mirror, _Gap
 from ._wait import Changes
 

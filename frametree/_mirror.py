@@ -32,8 +32,9 @@ import numpy as np
 import frametree as ft
 
 from . import _packed
-from ._client import Event, EventStream, _raise_for
+from ._http import Event, EventStream, raise_for
 from ._wait import Changes, Waiting
+from ._wire import joint_of, positions_of
 
 __all__ = ["Mirror"]
 
@@ -58,15 +59,15 @@ def _tree_of(snapshot: Mapping[str, Any]) -> ft.FrameTree:
     for item in snapshot["frames"]:
         name, parent, data = item["name"], item["parent"], item.get("joint")
         if data is not None:
-            joint = _joint_of(data)
+            joint = joint_of(data)
             if joint.mimic is not None:
-                tree.add_frame(name, parent, _dq(data["origin"]))
+                tree.add_frame(name, parent, ft.Transform.from_dual_quaternion(data["origin"]))
                 followers.append((name, joint, data["mimic"]["joint"]))
                 continue
-            tree.add_frame(name, parent, _dq(data["origin"]), joint=joint)
+            tree.add_frame(name, parent, ft.Transform.from_dual_quaternion(data["origin"]), joint=joint)
             if "interpolation" in item:
                 tree.make_dynamic(name, interpolation=item["interpolation"])
-                stamps, positions = _positions_of(item)
+                stamps, positions = positions_of(item)
                 if len(stamps):
                     tree.set_joint_positions({data["name"]: positions}, stamp=stamps)
         elif "interpolation" in item:
@@ -77,7 +78,7 @@ def _tree_of(snapshot: Mapping[str, Any]) -> ft.FrameTree:
             if len(stamps):
                 tree.set_transform(name, ft.Transform.from_dual_quaternion(dqs), stamp=stamps)
         else:
-            tree.add_frame(name, parent, _dq(item["dual_quaternion"]))
+            tree.add_frame(name, parent, ft.Transform.from_dual_quaternion(item["dual_quaternion"]))
     made = set(tree.joints())
     while followers:  # leaders first, to any depth
         ready = [f for f in followers if f[2] in made]
@@ -89,26 +90,6 @@ def _tree_of(snapshot: Mapping[str, Any]) -> ft.FrameTree:
         followers = [f for f in followers if f not in ready]
     tree.history = snapshot["history"]
     return tree
-
-
-def _dq(numbers: Any) -> ft.Transform:
-    return ft.Transform.from_dual_quaternion(numbers)
-
-
-def _joint_of(data: Mapping[str, Any]) -> ft.Joint:
-    """The ``Joint`` of a snapshot's or an event's ``joint``."""
-    mimic = data["mimic"]
-    return ft.Joint(data["type"], axis=tuple(data["axis"]),
-                    limits=None if data["limits"] is None else tuple(data["limits"]),
-                    position=data["position"], name=data["name"],
-                    mimic=None if mimic is None else ft.Mimic(mimic["joint"], mimic["multiplier"], mimic["offset"]))
-
-
-def _positions_of(item: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
-    """A moving joint's stamps and positions, from either snapshot form."""
-    if "packed_positions" in item:
-        return _packed.decode_positions(item["packed_positions"])
-    return np.asarray(item["stamps"], dtype=float), np.asarray(item["positions"], dtype=float)
 
 
 class _Gap(Exception):
@@ -214,7 +195,7 @@ class Mirror(Waiting):
     def _load(self) -> None:
         """Take the service's snapshot as the mirrored tree."""
         response = self._http.get("/snapshot", params={"samples": "packed"})
-        _raise_for(response)
+        raise_for(response)
         snapshot = response.json()
         tree = _tree_of(snapshot)
         with self._changed:
@@ -311,8 +292,8 @@ def _change(tree: ft.FrameTree, event: Event, samples: dict[str, tuple[np.ndarra
     elif event.kind in ("created", "replaced"):
         name, data = str(event.frame), event.data.get("joint")
         if event.kind == "created":
-            joint = None if data is None else _joint_of(data)
-            tree.add_frame(name, event.parent, event.transform if data is None else _dq(data["origin"]), joint=joint)
+            joint = None if data is None else joint_of(data)
+            tree.add_frame(name, event.parent, event.transform if data is None else ft.Transform.from_dual_quaternion(data["origin"]), joint=joint)
         else:
             if tree.is_dynamic(name):
                 raise ft.FrameTreeError(f"frame {name!r} moves: read the snapshot")
@@ -338,12 +319,12 @@ def _set_edge(tree: ft.FrameTree, name: str, data: Mapping[str, Any] | None, tra
             tree.set_joint(name, None)
         tree.set_transform(name, transform)  # type: ignore[arg-type]
         return
-    want = _joint_of(data)
+    want = joint_of(data)
     if have != want:
         if want.mimic is None and have is not None and dataclasses.replace(have, position=want.position) == want:
             tree.set_joint_positions({str(want.name): want.position})
         else:
             tree.set_joint(name, want)
-    origin = _dq(data["origin"])
+    origin = ft.Transform.from_dual_quaternion(data["origin"])
     if tree.joint_origin(name) != origin:
         tree.set_transform(name, origin)
