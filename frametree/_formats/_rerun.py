@@ -44,7 +44,7 @@ from __future__ import annotations
 import math
 import os
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -58,7 +58,8 @@ from ._json import Checker
 from ._kinds import with_prefix
 from ._ros import Checked, TfSample, check_sample, nanoseconds, samples_of, tree_from_tf
 
-__all__ = ["load_rrd", "read_rrd", "save_rrd"]
+__all__ = ["load_rrd", "read_rrd", "save_rrd", "rerun_sdk", "entity_of", "epoch_of", "sample_chunks", "frame_chunks",
+           "tree_epoch", "tree_chunks"]
 
 _NS = 1_000_000_000
 _TIMELINE = "time"
@@ -70,7 +71,8 @@ _T3 = "Transform3D:"
 _AUTOMATIC = ("log_time", "log_tick")  # the timelines rerun's logging adds to every row: chosen only if alone
 
 
-def _rerun(what: str) -> Any:
+def rerun_sdk(what: str) -> Any:
+    """The ``rerun`` module (with ``rerun.chunk``), or ``MissingExtraError`` naming the ``rerun`` extra for ``what``."""
     try:
         import rerun
         import rerun.chunk
@@ -113,6 +115,82 @@ def _static(rr: Any, name: str, parent: str, translation: Any, rotation: Any, ax
     return columns
 
 
+def entity_of(rr: Any, name: str) -> str:
+    """The entity of frame ``name``: ``/frames/NAME``, the name escaped as one path part."""
+    return "/frames/" + rr.escape_entity_path_part(name)
+
+
+def epoch_of(stamps: Iterable[float]) -> bool:
+    """Whether times ``stamps`` go on a timestamp timeline (all after 2001), not a duration one."""
+    return all(t >= _EPOCH_FROM for t in stamps)
+
+
+def _record(rr: Any, entity: str, stamps: np.ndarray, tf: Transform, metres: float, epoch: bool) -> Any:
+    """frametree's float64 record of the poses ``tf`` at ``stamps``."""
+    t, q = _columns(tf, metres)
+    return rr.chunk.Chunk.from_columns(entity, [_index(rr, stamps, epoch)], rr.AnyValues.columns(
+        **{_TF: list(np.concatenate([t, q], axis=1))}))
+
+
+def _transforms(rr: Any, entity: str, name: str, parent: str, stamps: np.ndarray, tf: Transform, metres: float,
+                epoch: bool) -> Any:
+    """The transform rows of frame ``name`` in ``parent``: the poses ``tf`` at ``stamps``."""
+    t, q = _columns(tf, metres)
+    return rr.chunk.Chunk.from_columns(entity, [_index(rr, stamps, epoch)], rr.Transform3D.columns(
+        translation=t, quaternion=q, child_frame=[name] * len(stamps), parent_frame=[parent] * len(stamps)))
+
+
+def sample_chunks(rr: Any, entity: str, name: str, parent: str, stamps: np.ndarray, tf: Transform, metres: float,
+                  epoch: bool) -> list[Any]:
+    """Frame ``name``'s samples ``tf`` at ``stamps`` on the timeline: frametree's record and the transform rows."""
+    return [_record(rr, entity, stamps, tf, metres, epoch), _transforms(rr, entity, name, parent, stamps, tf, metres, epoch)]
+
+
+def frame_chunks(rr: Any, tree: FrameTree, name: str, *, epoch: bool, rate: float | None, axis_length: float,
+                 metres: float) -> tuple[list[Any], int]:
+    """Frame ``name`` of ``tree`` as chunks, and how many transform rows they hold (see the module's docstring).
+
+    A moving frame with no samples yet (a live frame just declared) has only its frame and axes.
+    """
+    entity, parent = entity_of(rr, name), tree.parent(name)
+    if parent is None:
+        return [rr.chunk.Chunk.from_columns(entity, [], _static(
+            rr, name, _ROOT_FRAME, [[0.0, 0.0, 0.0]], [[0.0, 0.0, 0.0, 1.0]], axis_length, **{_IS_ROOT: [True]}))], 0
+    if not tree.is_dynamic(name):
+        t, q = _columns(tree.transform(name), metres)
+        return [rr.chunk.Chunk.from_columns(entity, [], _static(
+            rr, name, parent, t, q, axis_length, **{_TF: [np.concatenate([t[0], q[0]])]}))], 1
+    chunks = [rr.chunk.Chunk.from_columns(entity, [], [
+        *rr.CoordinateFrame.columns(frame=[name]), *rr.TransformAxes3D.columns(axis_length=[axis_length]),
+        *rr.AnyValues.columns(**{_METHOD: [tree.interpolation(name)]})])]
+    if not tree.samples(name)[0].size:
+        return chunks, 0
+    stamps, samples = pose_samples(tree, name)
+    times = _times(tree, name, stamps, rate)
+    poses = samples if times is stamps else tree.pose(name, relative_to=parent, at=times)
+    return chunks + [_record(rr, entity, stamps, samples, metres, epoch),
+                     _transforms(rr, entity, name, parent, times, poses, metres, epoch)], len(times)
+
+
+def tree_epoch(tree: FrameTree) -> bool | None:
+    """Whether ``tree``'s moving frames go on a timestamp timeline (``epoch_of`` their first samples);
+    ``None``: no moving frame holds a sample."""
+    firsts = [tree.samples(name)[0][0] for name in tree if tree.is_dynamic(name) and tree.samples(name)[0].size]
+    return epoch_of(firsts) if firsts else None
+
+
+def tree_chunks(rr: Any, tree: FrameTree, *, epoch: bool, rate: float | None, axis_length: float) -> tuple[list[Any], int]:
+    """Every frame of ``tree`` as chunks (``frame_chunks``), with how many frames it has on ``/frames``,
+    and how many transform rows they hold."""
+    metres = metres_per_unit(tree, "rerun")
+    chunks, rows = [rr.chunk.Chunk.from_columns("/frames", [], rr.AnyValues.columns(**{_FRAMES: [len(tree)]}))], 0
+    for name in tree:
+        more, n = frame_chunks(rr, tree, name, epoch=epoch, rate=rate, axis_length=axis_length, metres=metres)
+        chunks += more
+        rows += n
+    return chunks, rows
+
+
 def save_rrd(tree: FrameTree, path: str | os.PathLike[str], *, rate: float | None = 30.0,
              axis_length: float = 0.1, recording_id: str = "frametree") -> int:
     """Write ``tree`` to ``path`` as a rerun recording; return how many transform rows it holds.
@@ -133,39 +211,12 @@ def save_rrd(tree: FrameTree, path: str | os.PathLike[str], *, rate: float | Non
     """
     if rate is not None and not (isinstance(rate, (int, float)) and math.isfinite(rate) and rate > 0):
         raise FrameTreeError(f"rate: expected rows a second > 0 or None, got {rate!r}")
-    rr = _rerun("writing rerun recordings")
-    metres = metres_per_unit(tree, "rerun")
-    moving = [name for name in tree if tree.is_dynamic(name)]
-    for name in moving:
-        if not tree.samples(name)[0].size:
-            raise FrameTreeError(f"frame {name!r}: a moving frame with no samples has no pose to write")
-    epoch = all(tree.samples(name)[0][0] >= _EPOCH_FROM for name in moving)
-    chunks, rows = [rr.chunk.Chunk.from_columns("/frames", [], rr.AnyValues.columns(**{_FRAMES: [len(tree)]}))], 0
+    rr = rerun_sdk("writing rerun recordings")
+    metres_per_unit(tree, "rerun")
     for name in tree:
-        entity = "/frames/" + rr.escape_entity_path_part(name)
-        parent = tree.parent(name)
-        if parent is None:
-            chunks.append(rr.chunk.Chunk.from_columns(entity, [], _static(
-                rr, name, _ROOT_FRAME, [[0.0, 0.0, 0.0]], [[0.0, 0.0, 0.0, 1.0]], axis_length, **{_IS_ROOT: [True]})))
-            continue
-        if not tree.is_dynamic(name):
-            t, q = _columns(tree.transform(name), metres)
-            chunks.append(rr.chunk.Chunk.from_columns(entity, [], _static(
-                rr, name, parent, t, q, axis_length, **{_TF: [np.concatenate([t[0], q[0]])]})))
-            rows += 1
-            continue
-        chunks.append(rr.chunk.Chunk.from_columns(entity, [], [
-            *rr.CoordinateFrame.columns(frame=[name]), *rr.TransformAxes3D.columns(axis_length=[axis_length]),
-            *rr.AnyValues.columns(**{_METHOD: [tree.interpolation(name)]})]))
-        stamps, samples = pose_samples(tree, name)
-        t, q = _columns(samples, metres)
-        chunks.append(rr.chunk.Chunk.from_columns(entity, [_index(rr, stamps, epoch)], rr.AnyValues.columns(
-            **{_TF: list(np.concatenate([t, q], axis=1))})))
-        times = _times(tree, name, stamps, rate)
-        t, q = _columns(tree.pose(name, relative_to=parent, at=times), metres)
-        chunks.append(rr.chunk.Chunk.from_columns(entity, [_index(rr, times, epoch)], rr.Transform3D.columns(
-            translation=t, quaternion=q, child_frame=[name] * len(times), parent_frame=[parent] * len(times))))
-        rows += len(times)
+        if tree.is_dynamic(name) and not tree.samples(name)[0].size:
+            raise FrameTreeError(f"frame {name!r}: a moving frame with no samples has no pose to write")
+    chunks, rows = tree_chunks(rr, tree, epoch=tree_epoch(tree) is not False, rate=rate, axis_length=axis_length)
     _write(rr, chunks, os.fspath(path), recording_id)
     return rows
 
@@ -207,7 +258,7 @@ def read_rrd(path: str | os.PathLike[str], *, timeline: str | None = None) -> It
 
 def _recording(path: str | os.PathLike[str], timeline: str | None) -> _Recording:
     """``_read`` of the recording at ``path``, its chunks read by rerun's own reader."""
-    rr = _rerun("reading rerun recordings")
+    rr = rerun_sdk("reading rerun recordings")
     file = os.fspath(path)
     if not os.path.isfile(file):
         raise FormatError(f"{file}: no such file")
