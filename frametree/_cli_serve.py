@@ -83,6 +83,14 @@ def _cmd_serve(args: argparse.Namespace) -> int:
 
         require()  # (a missing extra: its one line, before "serving")
         _check_address(args.host, args.foxglove, flag="--foxglove")
+    if args.rerun is not None:
+        from frametree._service import rerun_live
+
+        try:
+            rerun_live.check_url(args.rerun)
+        except ft.FrameTreeError as exc:
+            raise UsageError(str(exc)) from None
+        rerun_live.require()  # (a missing extra: its one line, before "serving")
     if not os.path.lexists(args.scene):
         ft.save_scene(ft.FrameTree(), args.scene)  # (under the lock, and only if no file appeared meanwhile)
         print(f"created {args.scene}: an empty scene (add frames with PUT /frames/NAME or frametree set)")
@@ -107,7 +115,8 @@ def _cmd_serve(args: argparse.Namespace) -> int:
                  allow_hosts=args.allow_host, history=args.history, jump_back=args.jump_back, bus=bus,
                  bus_accept=args.zenoh_accept,
                  tls_cert=args.tls_cert, tls_key=args.tls_key, tls_client_ca=args.tls_client_ca,
-                 insecure_http=args.insecure_http, foxglove_port=args.foxglove)
+                 insecure_http=args.insecure_http, foxglove_port=args.foxglove,
+                 rerun_url=args.rerun)
     except SystemExit as exc:  # uvicorn exits when it cannot bind; it has said why on stderr
         if exc.code not in (None, 0):
             raise ServeError(f"could not listen on {args.host}:{args.port} (the reason is above)") from None
@@ -175,6 +184,9 @@ def add_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-a
     p.add_argument("--foxglove", type=int, metavar="PORT",
                    help="also serve the frames to Foxglove: a Foxglove WebSocket server on --host at PORT "
                         "(ws://HOST:PORT; pip install 'frametree[foxglove]')")
+    p.add_argument("--rerun", metavar="URL",
+                   help="also stream the frames, their changes and samples to the rerun viewer (or relay) at this "
+                        "gRPC URL, e.g. rerun+http://127.0.0.1:9876/proxy (pip install 'frametree[rerun]')")
     p.add_argument("--zenoh", action="store_true",
                    help="bridge to a zenoh bus (pip install 'frametree[zenoh]'); implied by the options below")
     p.add_argument("--zenoh-listen", action="append", default=[], metavar="ENDPOINT",

@@ -80,7 +80,7 @@ def create_app(scene: Any, *, token: str | None = None, token_file: str | os.Pat
                token_reads: bool = False, allow_hosts: Iterable[str] = (), max_body_bytes: int = MAX_BODY_BYTES,
                poll_seconds: float = watcher.POLL_SECONDS, history: float = HISTORY_SECONDS,
                jump_back: float | None = None, bus: Any = None, bus_accept: Iterable[str] = (),
-               foxglove: tuple[str, int] | None = None) -> FastAPI:
+               foxglove: tuple[str, int] | None = None, rerun: str | None = None) -> FastAPI:
     """The ASGI application serving ``scene``.
 
     Parameters
@@ -117,6 +117,9 @@ def create_app(scene: Any, *, token: str | None = None, token_file: str | os.Pat
     foxglove : (host, port), optional
         Serve the tree to Foxglove too, as a Foxglove WebSocket server there (``serve
         --foxglove``; see ``foxglove``).
+    rerun : str, optional
+        Stream the tree and its changes to the rerun viewer at this gRPC URL too (``serve
+        --rerun``; see ``rerun_live``).
 
     Returns
     -------
@@ -154,9 +157,16 @@ def create_app(scene: Any, *, token: str | None = None, token_file: str | os.Pat
             from .foxglove import FoxgloveServer  # (websockets: only when asked for)
             viewer = FoxgloveServer(ctx, live, *foxglove)
             await viewer.start()
+        logger = None
+        if rerun is not None:
+            from .rerun_live import RerunLogger  # (rerun-sdk: only when asked for)
+            logger = RerunLogger(ctx, live, rerun)
+            await logger.start()
         try:
             yield
         finally:
+            if logger is not None:
+                await logger.stop()
             if viewer is not None:
                 await viewer.stop()
             if bridge is not None:

@@ -106,7 +106,7 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
           jump_back: float | None = None, bus: Any = None, bus_accept: Iterable[str] = (),
           tls_cert: str | os.PathLike[str] | None = None, tls_key: str | os.PathLike[str] | None = None,
           tls_client_ca: str | os.PathLike[str] | None = None, insecure_http: bool = False,
-          foxglove_port: int | None = None) -> None:
+          foxglove_port: int | None = None, rerun_url: str | None = None) -> None:
     """Serve ``scene_path`` over HTTP (or HTTPS) until interrupted (blocking).
 
     The scene is loaded first, so a broken file fails here with ``SceneError`` before
@@ -153,6 +153,10 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
     foxglove_port : int, optional
         Also serve the tree to Foxglove, as a Foxglove WebSocket server on ``host`` at
         this port (``serve --foxglove``; needs ``pip install 'frametree[foxglove]'``).
+    rerun_url : str, optional
+        Also stream the tree, its changes and its samples to the rerun viewer (or relay) at
+        this gRPC URL, e.g. ``rerun+http://127.0.0.1:9876/proxy`` (``serve --rerun``; needs
+        ``pip install 'frametree[rerun]'``). A viewer that is not there never stops the service.
 
     Raises
     ------
@@ -160,10 +164,11 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
         The scene file does not load.
     FrameTreeError
         An empty token, ``token_reads`` without a token, or with ``foxglove_port`` (Foxglove's
-        protocol carries no token), a certificate or key that does not load, or a token on a
-        non-loopback address without TLS (and without ``insecure_http``).
+        protocol carries no token), a ``rerun_url`` that is not a rerun gRPC URL, a certificate
+        or key that does not load, or a token on a non-loopback address without TLS (and
+        without ``insecure_http``).
     MissingExtraError
-        ``foxglove_port`` without ``websockets`` installed.
+        ``foxglove_port`` without ``websockets`` installed, ``rerun_url`` without ``rerun-sdk``.
     """
     if token is not None and not token.strip():
         raise ft.FrameTreeError(f"--token: expected a non-empty token, got {token!r}")
@@ -181,6 +186,11 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
         from .foxglove import require
 
         require()
+    if rerun_url is not None:
+        from . import rerun_live
+
+        rerun_live.check_url(rerun_url)
+        rerun_live.require()
     scene = ft.SceneFile.open(scene_path)
     allow_hosts = list(allow_hosts)
     warning = bind_warning(host, guarded, any_host="*" in allow_hosts)
@@ -190,7 +200,7 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
     app = create_app(scene, token=token, token_file=token_file, token_reads=token_reads,
                      allow_hosts=_served_hosts(host, allow_hosts),
                      history=history, jump_back=jump_back, bus=bus, bus_accept=bus_accept,
-                     foxglove=None if foxglove_port is None else (host, foxglove_port))
+                     foxglove=None if foxglove_port is None else (host, foxglove_port), rerun=rerun_url)
     cap = limits.connection_cap(limits.raise_open_files())
     config = uvicorn.Config(app, host=host, port=port, log_level=log_level, access_log=False,
                             lifespan="on", timeout_graceful_shutdown=5, http=limits.bounded_protocol(cap),

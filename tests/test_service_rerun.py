@@ -1,0 +1,164 @@
+"""``serve --rerun URL``: the service streaming to a real rerun receiver on loopback.
+
+The receiver is rerun's own relay (``python -m rerun --serve-relay``, the CLI in the
+``rerun-sdk`` wheel), saving what it receives as it comes (``--save FILE``; ``rerun
+download`` of a relay waits for the logger to hang up). That file is read, while the
+service still runs, with rerun's own reader (``rerun.chunk.RrdReader``): the float32
+``Transform3D`` rows, and frametree's float64 record through ``load_rrd``.
+
+Oracles: 4x4 matrices from scipy of what was posted (the container 30 degrees about y,
+samples in centimetres), never the code under test.
+"""
+
+from __future__ import annotations
+
+import shutil
+import socket
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from service_helpers import ServiceProcess, free_port, wait_until
+
+rr = pytest.importorskip("rerun", reason="rerun-sdk (the 'rerun' extra) is not installed")
+
+import frametree as ft  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+STAMPS = [1_700_000_000.5, 1_700_000_001.25, 1_700_000_002.0]
+STAMPS_NS = [1_700_000_000_500_000_000, 1_700_000_001_250_000_000, 1_700_000_002_000_000_000]
+#: the relay's file is read while it is written: it has no footer yet
+pytestmark = pytest.mark.filterwarnings("ignore:RRD file has no footer")
+ROTVECS = [[0, 0, 0.3], [0.4, 0, 1.2], [0, -0.7, 0.1]]
+SHIFTS = [[10, 0, 0], [20, 5, 0], [0, 0, -30]]  # centimetres
+
+
+def matrix(rotvec: Any, translation: Any) -> np.ndarray:
+    out = np.eye(4)
+    out[:3, :3] = Rotation.from_rotvec(rotvec).as_matrix()
+    out[:3, 3] = translation
+    return out
+
+
+CONTAINER = matrix([0, np.radians(30), 0], [0, 0, 0])
+
+
+@pytest.fixture
+def relay(tmp_path: Path) -> Iterator[str]:
+    """A rerun relay on a free loopback port, saving what it gets to ``tmp_path/relay.rrd`` as it comes:
+    its gRPC URL."""
+    port = free_port()
+    with open(tmp_path / "relay.log", "wb") as out:
+        proc = subprocess.Popen([sys.executable, "-m", "rerun", "--serve-relay", "--port", str(port),
+                                 "--save", str(tmp_path / "relay.rrd")], stdout=out, stderr=subprocess.STDOUT)
+    try:
+        wait_until(lambda: listening(port), timeout=30, interval=0.2)
+        yield f"rerun+http://127.0.0.1:{port}/proxy"
+    finally:
+        proc.terminate()
+        proc.wait(30)
+
+
+def listening(port: int) -> bool:
+    try:
+        socket.create_connection(("127.0.0.1", port), timeout=1).close()
+    except OSError:
+        return False
+    return True
+
+
+def arrived(file: Path) -> bool:
+    """Whether the relay's recording ``file`` holds the PUT prop (0.5 m along y) and the three samples of arm."""
+    try:
+        prop, arm = transform_rows(file, "/frames/prop"), transform_rows(file, "/frames/arm")
+    except (OSError, ValueError, RuntimeError):  # not there yet, or a message half written
+        return False
+    return None in prop and prop[None][0][1] > 0.4 and len(arm) == len(STAMPS)
+
+
+def transform_rows(file: Path, entity: str) -> dict[int | None, tuple[np.ndarray, np.ndarray, str]]:
+    """The float32 ``Transform3D`` rows of ``entity`` in ``file``, by nanosecond stamp (``None``: static):
+    (translation, quaternion (x, y, z, w), parent frame)."""
+    import pyarrow as pa
+
+    out: dict[int | None, tuple[np.ndarray, np.ndarray, str]] = {}
+    for chunk in rr.chunk.RrdReader(str(file)).stream():
+        batch = chunk.to_record_batch()
+        if batch.schema.metadata.get(b"rerun:entity_path", b"").decode() != entity \
+                or "Transform3D:translation" not in batch.schema.names:
+            continue
+        stamps = batch.column("time").cast(pa.int64()).to_pylist() if "time" in batch.schema.names \
+            else [None] * batch.num_rows
+        for stamp, t, q, parent in zip(stamps, *(batch.column("Transform3D:" + n).to_pylist()
+                                                   for n in ("translation", "quaternion", "parent_frame"))):
+            out[stamp] = np.asarray(t[0], dtype=float), np.asarray(q[0], dtype=float), parent[0]
+    return out
+
+
+def test_the_viewer_gets_the_tree_its_changes_and_samples(relay: str, tmp_path: Path) -> None:
+    shutil.copy(ROOT / "scenes" / "prop_in_container.yaml", tmp_path / "scene.yaml")
+    with ServiceProcess(tmp_path / "scene.yaml", extra=["--rerun", relay]) as srv:
+        reply = httpx.post(srv.url + "/samples", json={"declare": [{"frame": "arm", "parent": "container"}],
+                                                       "samples": [
+            {"frame": "arm", "stamp": stamp, "translation": shift, "rotation": {"xyzw": Rotation.from_rotvec(v).as_quat().tolist()}}
+            for stamp, v, shift in zip(STAMPS, ROTVECS, SHIFTS)]})
+        assert reply.status_code == 200, reply.text
+        assert httpx.put(srv.url + "/frames/prop", json={"parent": "container", "translation": [0, 50, 0]}
+                         ).status_code == 200
+        file = tmp_path / "relay.rrd"
+        wait_until(lambda: arrived(file), timeout=60, interval=0.5)  # while the service runs
+    # the float32 rows rerun shows: each frame's edge in its parent, in metres
+    rows = transform_rows(file, "/frames/container")
+    np.testing.assert_allclose(Rotation.from_quat(rows[None][1]).as_matrix(), CONTAINER[:3, :3], atol=1e-6)
+    assert rows[None][2] == "scene" and transform_rows(file, "/frames/scene")[None][2] == "tf#/"
+    np.testing.assert_allclose(transform_rows(file, "/frames/prop")[None][0], [0, 0.5, 0], atol=1e-7)
+    arm = transform_rows(file, "/frames/arm")
+    assert sorted(arm) == STAMPS_NS
+    for stamp, v, shift in zip(STAMPS_NS, ROTVECS, SHIFTS):
+        t, q, parent = arm[stamp]
+        assert parent == "container"
+        np.testing.assert_allclose(t, np.asarray(shift) / 100, atol=1e-7)
+        np.testing.assert_allclose(Rotation.from_quat(q).as_matrix(), matrix(v, [0, 0, 0])[:3, :3], atol=1e-6)
+    # frametree's float64 record: the tree back, its poses exact at the samples
+    tree = ft.load_rrd(file)
+    assert tree.parent("arm") == "container" and tree.parent("container") == "scene"
+    for stamp, v, shift in zip(STAMPS, ROTVECS, SHIFTS):
+        want = CONTAINER @ matrix(v, np.asarray(shift) / 100)
+        np.testing.assert_allclose(tree.pose("arm", relative_to="scene", at=stamp).as_matrix(), want, atol=1e-12)
+    np.testing.assert_allclose(tree.pose("prop", relative_to="scene").as_matrix(),
+                               CONTAINER @ matrix([0, 0, 0], [0, 0.5, 0]), atol=1e-12)
+
+
+def test_no_viewer_never_stops_the_service(tmp_path: Path) -> None:
+    shutil.copy(ROOT / "scenes" / "prop_in_container.yaml", tmp_path / "scene.yaml")
+    with ServiceProcess(tmp_path / "scene.yaml", extra=["--rerun", f"rerun+http://127.0.0.1:{free_port()}/proxy"]) as srv:
+        reply = httpx.post(srv.url + "/samples", json={"declare": [{"frame": "arm", "parent": "container"}],
+                                                       "samples": [{"frame": "arm", "stamp": 1.0, "translation": [1, 2, 3]}]})
+        assert reply.status_code == 200, reply.text
+        assert httpx.put(srv.url + "/frames/prop", json={"parent": "container"}).status_code == 200
+        assert httpx.get(srv.url + "/frames/arm").status_code == 200
+        srv.stop()
+    assert "Application shutdown complete" in srv.log() and srv.log().count("streaming the frames to rerun") == 1
+
+
+def test_serve_rerun_refuses_what_it_cannot_do(tmp_path: Path) -> None:
+    scene = tmp_path / "scene.yaml"
+    scene.write_text("frametree: 1\nframes:\n  a: {}\n")
+    serve = [sys.executable, "-m", "frametree", "serve", "--scene", str(scene), "--port", "0", "--rerun"]
+    done = subprocess.run([*serve, "http://127.0.0.1:9876/proxy"], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2 and done.stdout == ""
+    assert "--rerun: expected a rerun gRPC URL" in done.stderr and "got 'http://127.0.0.1:9876/proxy'" in done.stderr
+    code = ("import sys\nsys.modules['rerun'] = None\nfrom frametree._cli import main\n"
+            f"sys.exit(main(['serve', '--scene', {str(scene)!r}, '--port', '0', '--rerun', "
+            "'rerun+http://127.0.0.1:9876/proxy']))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 6 and done.stdout == ""
+    assert done.stderr.strip().splitlines() == [
+        "frametree: serve --rerun needs the 'rerun-sdk' package: pip install 'frametree[rerun]'"]
