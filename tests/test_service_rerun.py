@@ -162,3 +162,42 @@ def test_serve_rerun_refuses_what_it_cannot_do(tmp_path: Path) -> None:
     assert done.returncode == 6 and done.stdout == ""
     assert done.stderr.strip().splitlines() == [
         "frametree: serve --rerun needs the 'rerun-sdk' package: pip install 'frametree[rerun]'"]
+
+
+def entities_cleared(file: Path) -> set[str]:
+    """The entities ``file`` holds a static ``Clear`` for."""
+    return {chunk.to_record_batch().schema.metadata[b"rerun:entity_path"].decode()
+            for chunk in rr.chunk.RrdReader(str(file)).stream()
+            if any(n.startswith("Clear:") for n in chunk.to_record_batch().schema.names)}
+
+
+def test_deletes_reloads_and_stamps_from_zero(relay: str, tmp_path: Path) -> None:
+    scene = tmp_path / "scene.yaml"
+    shutil.copy(ROOT / "scenes" / "prop_in_container.yaml", scene)
+    file = tmp_path / "relay.rrd"
+    with ServiceProcess(scene, extra=["--rerun", relay]) as srv:
+        reply = httpx.post(srv.url + "/samples", json={"declare": [{"frame": "arm", "parent": "scene"}], "samples": [
+            {"frame": "arm", "stamp": stamp, "translation": [100 * stamp, 0, 0]} for stamp in (0.0, 0.5, 1.5)]})
+        assert reply.status_code == 200, reply.text
+        assert httpx.delete(srv.url + "/frames/prop").status_code in (200, 204)
+        wait_until(lambda: "/frames/prop" in entities_cleared(file) and len(transform_rows(file, "/frames/arm")) == 3,
+                   timeout=60, interval=0.5)
+        # the file edited by someone else: the whole tree again, the frame the edit removed cleared
+        scene.write_text("frametree: 1\nunits: {length: cm}\nframes:\n  scene: {}\n"
+                         "  box:\n    parent: scene\n    translation: [0, 0, 250]\n")
+        wait_until(lambda: None in transform_rows(file, "/frames/box") and "/frames/container" in entities_cleared(file),
+                   timeout=60, interval=0.5)
+    # a duration timeline (seconds from 0): the samples, and after the reload the held ones again with
+    # 30 rows a second of the linear interpolation between them (x = t metres, as posted)
+    arm = transform_rows(file, "/frames/arm")
+    assert {0, 500_000_000, 1_500_000_000} <= set(arm) and len(arm) > 30
+    for stamp, (t, q, parent) in arm.items():
+        assert parent == "scene" and stamp is not None and 0 <= stamp <= 1_500_000_000
+        np.testing.assert_allclose(t, [stamp / 1e9, 0, 0], atol=1e-6)
+        np.testing.assert_allclose(q, [0, 0, 0, 1], atol=1e-7)
+    np.testing.assert_allclose(transform_rows(file, "/frames/box")[None][0], [0, 0, 2.5], atol=1e-7)
+    import pyarrow as pa
+
+    kinds = {chunk.to_record_batch().schema.field("time").type for chunk in rr.chunk.RrdReader(str(file)).stream()
+             if "time" in chunk.to_record_batch().schema.names}
+    assert kinds == {pa.duration("ns")}

@@ -117,7 +117,7 @@ def _static(rr: Any, name: str, parent: str, translation: Any, rotation: Any, ax
 
 def entity_of(rr: Any, name: str) -> str:
     """The entity of frame ``name``: ``/frames/NAME``, the name escaped as one path part."""
-    return "/frames/" + rr.escape_entity_path_part(name)
+    return "/frames/" + str(rr.escape_entity_path_part(name))
 
 
 def epoch_of(stamps: Iterable[float]) -> bool:
