@@ -12,7 +12,9 @@ samples in centimetres), never the code under test.
 
 from __future__ import annotations
 
+import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -50,20 +52,32 @@ def matrix(rotvec: Any, translation: Any) -> np.ndarray:
 CONTAINER = matrix([0, np.radians(30), 0], [0, 0, 0])
 
 
+def start_relay(port: int, save: Path, log: Path) -> subprocess.Popen[bytes]:
+    """A rerun relay on loopback ``port`` (in a session of its own: ``python -m rerun`` runs the binary
+    as its child), saving what it gets to ``save`` as it comes, once it listens."""
+    with open(log, "ab") as out:
+        proc = subprocess.Popen([sys.executable, "-m", "rerun", "--serve-relay", "--port", str(port),
+                                 "--save", str(save)], stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
+    wait_until(lambda: listening(port), timeout=30, interval=0.2)
+    return proc
+
+
+def stop_relay(proc: subprocess.Popen[bytes]) -> None:
+    """The relay and the binary it runs, stopped."""
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGTERM)
+        proc.wait(30)
+
+
 @pytest.fixture
 def relay(tmp_path: Path) -> Iterator[str]:
-    """A rerun relay on a free loopback port, saving what it gets to ``tmp_path/relay.rrd`` as it comes:
-    its gRPC URL."""
+    """A rerun relay on a free loopback port, saving what it gets to ``tmp_path/relay.rrd``: its gRPC URL."""
     port = free_port()
-    with open(tmp_path / "relay.log", "wb") as out:
-        proc = subprocess.Popen([sys.executable, "-m", "rerun", "--serve-relay", "--port", str(port),
-                                 "--save", str(tmp_path / "relay.rrd")], stdout=out, stderr=subprocess.STDOUT)
+    proc = start_relay(port, tmp_path / "relay.rrd", tmp_path / "relay.log")
     try:
-        wait_until(lambda: listening(port), timeout=30, interval=0.2)
         yield f"rerun+http://127.0.0.1:{port}/proxy"
     finally:
-        proc.terminate()
-        proc.wait(30)
+        stop_relay(proc)
 
 
 def listening(port: int) -> bool:
@@ -201,3 +215,40 @@ def test_deletes_reloads_and_stamps_from_zero(relay: str, tmp_path: Path) -> Non
     kinds = {chunk.to_record_batch().schema.field("time").type for chunk in rr.chunk.RrdReader(str(file)).stream()
              if "time" in chunk.to_record_batch().schema.names}
     assert kinds == {pa.duration("ns")}
+
+
+def static_x(file: Path, entity: str) -> float | None:
+    """The x of ``entity``'s newest static transform in ``file`` (``None``: none yet, or the file not there)."""
+    try:
+        row = transform_rows(file, entity).get(None)
+    except (OSError, ValueError, RuntimeError):
+        return None
+    return None if row is None else float(row[0][0])
+
+
+def test_a_viewer_that_goes_away_and_comes_back(tmp_path: Path) -> None:
+    shutil.copy(ROOT / "scenes" / "prop_in_container.yaml", tmp_path / "scene.yaml")
+    port = free_port()
+    first = start_relay(port, tmp_path / "first.rrd", tmp_path / "relay.log")
+    second = None
+    try:
+        with ServiceProcess(tmp_path / "scene.yaml", extra=["--rerun", f"rerun+http://127.0.0.1:{port}/proxy"]) as srv:
+            wait_until(lambda: static_x(tmp_path / "first.rrd", "/frames/prop") == 0, timeout=60, interval=0.5)
+            stop_relay(first)
+            for x in (10, 20):  # nobody listening: the service goes on
+                assert httpx.put(srv.url + "/frames/prop", json={"parent": "container", "translation": [x, 0, 0]}
+                                 ).status_code == 200
+            assert httpx.get(srv.url + "/frames/prop").json()["transform"]["translation"] == [x, 0, 0]
+            second = start_relay(port, tmp_path / "second.rrd", tmp_path / "relay.log")
+            assert httpx.put(srv.url + "/frames/prop", json={"parent": "container", "translation": [30, 0, 0]}
+                             ).status_code == 200
+            # the new viewer gets the whole tree as it is (the prop at 30 cm), then the changes
+            wait_until(lambda: (static_x(tmp_path / "second.rrd", "/frames/prop") or 0) > 0.29, timeout=60,
+                       interval=0.5)
+            assert None in transform_rows(tmp_path / "second.rrd", "/frames/container")
+            wait_until(lambda: "answers again" in srv.log(), timeout=30)
+            assert srv.log().count("is not there") == 1
+    finally:
+        for proc in (first, second):
+            if proc is not None:
+                stop_relay(proc)

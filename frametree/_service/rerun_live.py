@@ -21,10 +21,13 @@ seconds, as robots stamp them), else durations (seconds from 0), and keeps that 
 
 Logging never holds up the service: chunks are built and sent from one worker thread,
 in order (connecting alone takes rerun 5 s when no viewer answers). rerun's gRPC sink
-buffers what a viewer that is not there (yet, or any more) cannot take, and sends it when
-one comes: a missing viewer costs the service that buffer only. The service logs once
-that it streams to ``URL``; at stop it waits ``STOP_SECONDS`` for the buffer to drain
-(logging once if it could not), then exits whatever rerun is doing.
+buffers what it cannot send yet, but gives up on a viewer that does not answer within
+10 s or whose connection breaks; so every ``CHECK_SECONDS`` the worker checks that the
+viewer took what was sent (``flush``), and if not connects again and sends the whole
+tree again: a viewer started later, or restarted, gets the tree as it is then (what
+happened while none listened is not replayed). That is logged once when the viewer goes
+away and once when it answers again. At stop the service waits ``STOP_SECONDS`` for the
+buffer to drain, then exits whatever rerun is doing.
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ import logging
 import queue
 import re
 import threading
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -56,6 +60,10 @@ RATE = 30.0
 AXIS_LENGTH = 0.1
 #: Seconds the service waits at stop for what is buffered to reach the viewer.
 STOP_SECONDS = 2.0
+#: Seconds between two checks that the viewer takes what is sent.
+CHECK_SECONDS = 2.0
+#: Seconds a viewer may take to accept what was sent before it counts as gone.
+FLUSH_SECONDS = 10.0
 _URL = re.compile(r"rerun(\+https?)?://[^/\s]+:\d+/(proxy|relay)/?")
 
 
@@ -82,6 +90,8 @@ class RerunLogger:
         self._logged: set[str] = set()  # the frames the viewer holds
 
     async def start(self) -> None:
+        self._loop = asyncio.get_running_loop()
+        self._away = False  # (the worker's) the viewer did not take what was sent
         rr = self.rr = require()
         self._stream = rr.RecordingStream("frametree", recording_id=f"frametree-{self.ctx.broker.instance}")
         self._jobs: queue.SimpleQueue[Callable[[], None] | None] = queue.SimpleQueue()
@@ -101,16 +111,45 @@ class RerunLogger:
 
     # ------------------------------------------------------------------ the worker thread
     def _work(self) -> None:
-        while (job := self._jobs.get()) is not None:
+        due = time.monotonic() + CHECK_SECONDS
+        while True:
+            try:
+                job = self._jobs.get(timeout=max(due - time.monotonic(), 0.0))
+            except queue.Empty:
+                job = self._check
+            if job is None:
+                break
             try:
                 job()
             except Exception as exc:  # keep logging whatever one job does
                 log.warning("could not log to rerun at %s: %s", self.url, exc)
+            if time.monotonic() >= due:
+                if job is not self._check:
+                    self._check()
+                due = time.monotonic() + CHECK_SECONDS
         try:
             self._stream.flush(timeout_sec=STOP_SECONDS)
         except Exception as exc:  # no viewer: what was buffered is dropped
-            log.warning("rerun at %s did not take what was logged: %s", self.url, exc)
+            if not self._away:
+                log.warning("rerun at %s did not take what was logged: %s", self.url, exc)
         self._stream.disconnect()
+
+    def _check(self) -> None:
+        """Whether the viewer took what was sent; if not (it is not there, or went away: rerun's
+        sink then gives up), connect again and send the whole tree, for when one answers."""
+        try:
+            self._stream.flush(timeout_sec=FLUSH_SECONDS)
+        except Exception as exc:
+            if not self._away:
+                log.warning("rerun at %s is not there (%s): trying again every %g s, the whole tree sent when "
+                            "it answers", self.url, exc, CHECK_SECONDS)
+            self._away = True
+            self._stream.connect_grpc(self.url)
+            self._loop.call_soon_threadsafe(self._whole)
+            return
+        if self._away:
+            log.info("rerun at %s answers again", self.url)
+            self._away = False
 
     def _send(self, build: Callable[[], list[Any]]) -> None:
         """Build chunks (``build``) and send them, both in the worker thread."""
