@@ -121,7 +121,8 @@ def test_the_viewer_gets_the_tree_its_changes_and_samples(relay: str, tmp_path: 
     with ServiceProcess(tmp_path / "scene.yaml", extra=["--rerun", relay]) as srv:
         reply = httpx.post(srv.url + "/samples", json={"declare": [{"frame": "arm", "parent": "container"}],
                                                        "samples": [
-            {"frame": "arm", "stamp": stamp, "translation": shift, "rotation": {"xyzw": Rotation.from_rotvec(v).as_quat().tolist()}}
+            {"frame": "arm", "stamp": stamp, "translation": shift,
+             "rotation": {"xyzw": Rotation.from_rotvec(v).as_quat().tolist()}}
             for stamp, v, shift in zip(STAMPS, ROTVECS, SHIFTS)]})
         assert reply.status_code == 200, reply.text
         assert httpx.put(srv.url + "/frames/prop", json={"parent": "container", "translation": [0, 50, 0]}
@@ -152,9 +153,11 @@ def test_the_viewer_gets_the_tree_its_changes_and_samples(relay: str, tmp_path: 
 
 def test_no_viewer_never_stops_the_service(tmp_path: Path) -> None:
     shutil.copy(ROOT / "scenes" / "prop_in_container.yaml", tmp_path / "scene.yaml")
-    with ServiceProcess(tmp_path / "scene.yaml", extra=["--rerun", f"rerun+http://127.0.0.1:{free_port()}/proxy"]) as srv:
-        reply = httpx.post(srv.url + "/samples", json={"declare": [{"frame": "arm", "parent": "container"}],
-                                                       "samples": [{"frame": "arm", "stamp": 1.0, "translation": [1, 2, 3]}]})
+    nobody = f"rerun+http://127.0.0.1:{free_port()}/proxy"
+    with ServiceProcess(tmp_path / "scene.yaml", extra=["--rerun", nobody]) as srv:
+        reply = httpx.post(srv.url + "/samples", json={
+            "declare": [{"frame": "arm", "parent": "container"}],
+            "samples": [{"frame": "arm", "stamp": 1.0, "translation": [1, 2, 3]}]})
         assert reply.status_code == 200, reply.text
         assert httpx.put(srv.url + "/frames/prop", json={"parent": "container"}).status_code == 200
         assert httpx.get(srv.url + "/frames/arm").status_code == 200
@@ -199,7 +202,8 @@ def test_deletes_reloads_and_stamps_from_zero(relay: str, tmp_path: Path) -> Non
         # the file edited by someone else: the whole tree again, the frame the edit removed cleared
         scene.write_text("frametree: 1\nunits: {length: cm}\nframes:\n  scene: {}\n"
                          "  box:\n    parent: scene\n    translation: [0, 0, 250]\n")
-        wait_until(lambda: None in transform_rows(file, "/frames/box") and "/frames/container" in entities_cleared(file),
+        wait_until(lambda: None in transform_rows(file, "/frames/box")
+                   and "/frames/container" in entities_cleared(file),
                    timeout=60, interval=0.5)
     # a duration timeline (seconds from 0): the samples, and after the reload the held ones again with
     # 30 rows a second of the linear interpolation between them (x = t metres, as posted)

@@ -143,7 +143,8 @@ def _transforms(rr: Any, entity: str, name: str, parent: str, stamps: np.ndarray
 def sample_chunks(rr: Any, entity: str, name: str, parent: str, stamps: np.ndarray, tf: Transform, metres: float,
                   epoch: bool) -> list[Any]:
     """Frame ``name``'s samples ``tf`` at ``stamps`` on the timeline: frametree's record and the transform rows."""
-    return [_record(rr, entity, stamps, tf, metres, epoch), _transforms(rr, entity, name, parent, stamps, tf, metres, epoch)]
+    return [_record(rr, entity, stamps, tf, metres, epoch),
+            _transforms(rr, entity, name, parent, stamps, tf, metres, epoch)]
 
 
 def frame_chunks(rr: Any, tree: FrameTree, name: str, *, epoch: bool, rate: float | None, axis_length: float,
@@ -179,7 +180,8 @@ def tree_epoch(tree: FrameTree) -> bool | None:
     return epoch_of(firsts) if firsts else None
 
 
-def tree_chunks(rr: Any, tree: FrameTree, *, epoch: bool, rate: float | None, axis_length: float) -> tuple[list[Any], int]:
+def tree_chunks(rr: Any, tree: FrameTree, *, epoch: bool, rate: float | None,
+                axis_length: float) -> tuple[list[Any], int]:
     """Every frame of ``tree`` as chunks (``frame_chunks``), with how many frames it has on ``/frames``,
     and how many transform rows they hold."""
     metres = metres_per_unit(tree, "rerun")
