@@ -23,9 +23,9 @@ Logging never holds up the service: chunks are built and sent from one worker th
 in order (connecting alone takes rerun 5 s when no viewer answers). rerun's gRPC sink
 buffers what it cannot send yet, but gives up on a viewer that does not answer within
 10 s or whose connection breaks; so every ``CHECK_SECONDS`` the worker checks that the
-viewer took what was sent (``flush``), and if not connects again and sends the whole
-tree again: a viewer started later, or restarted, gets the tree as it is then (what
-happened while none listened is not replayed). That is logged once when the viewer goes
+viewer took what was sent (``flush``), and if not connects again; when a viewer answers
+after that, it is sent the whole tree again: a viewer started later, or restarted, gets
+the tree as it is then (what happened while none listened is not replayed). That is logged once when the viewer goes
 away and once when it answers again. At stop the service waits ``STOP_SECONDS`` for the
 buffer to drain, then exits whatever rerun is doing.
 """
@@ -64,6 +64,7 @@ STOP_SECONDS = 2.0
 CHECK_SECONDS = 2.0
 #: Seconds a viewer may take to accept what was sent before it counts as gone.
 FLUSH_SECONDS = 10.0
+_IDLE = object()  # (the worker's) no job came before the next check was due
 _URL = re.compile(r"rerun(\+https?)?://[^/\s]+:\d+/(proxy|relay)/?")
 
 
@@ -114,29 +115,31 @@ class RerunLogger:
         due = time.monotonic() + CHECK_SECONDS
         while True:
             try:
-                job = self._jobs.get(timeout=max(due - time.monotonic(), 0.0))
+                job: Any = self._jobs.get(timeout=max(due - time.monotonic(), 0.0))
             except queue.Empty:
-                job = self._check
+                job = _IDLE
             if job is None:
                 break
+            checking = time.monotonic() >= due
             try:
-                job()
+                if job is not _IDLE:
+                    job()
+                if checking:
+                    self._check()
             except Exception as exc:  # keep logging whatever one job does
                 log.warning("could not log to rerun at %s: %s", self.url, exc)
-            if time.monotonic() >= due:
-                if job is not self._check:
-                    self._check()
+            if checking:
                 due = time.monotonic() + CHECK_SECONDS
         try:
             self._stream.flush(timeout_sec=STOP_SECONDS)
+            self._stream.disconnect()
         except Exception as exc:  # no viewer: what was buffered is dropped
             if not self._away:
                 log.warning("rerun at %s did not take what was logged: %s", self.url, exc)
-        self._stream.disconnect()
 
     def _check(self) -> None:
-        """Whether the viewer took what was sent; if not (it is not there, or went away: rerun's
-        sink then gives up), connect again and send the whole tree, for when one answers."""
+        """Whether the viewer took what was sent. If not (it is not there, or went away: rerun's sink
+        then gives up), connect again; when one answers after that, send it the whole tree."""
         try:
             self._stream.flush(timeout_sec=FLUSH_SECONDS)
         except Exception as exc:
@@ -145,11 +148,11 @@ class RerunLogger:
                             "it answers", self.url, exc, CHECK_SECONDS)
             self._away = True
             self._stream.connect_grpc(self.url)
-            self._loop.call_soon_threadsafe(self._whole)
             return
         if self._away:
-            log.info("rerun at %s answers again", self.url)
+            log.info("rerun at %s answers again: sending it the whole tree", self.url)
             self._away = False
+            self._loop.call_soon_threadsafe(self._whole)
 
     def _send(self, build: Callable[[], list[Any]]) -> None:
         """Build chunks (``build``) and send them, both in the worker thread."""
