@@ -172,6 +172,8 @@ def test_serve_rerun_refuses_what_it_cannot_do(tmp_path: Path) -> None:
     done = subprocess.run([*serve, "http://127.0.0.1:9876/proxy"], capture_output=True, text=True, timeout=60)
     assert done.returncode == 2 and done.stdout == ""
     assert "--rerun: expected a rerun gRPC URL" in done.stderr and "got 'http://127.0.0.1:9876/proxy'" in done.stderr
+    with pytest.raises(ft.FrameTreeError, match="--rerun: expected a rerun gRPC URL"):  # before anything listens
+        ft.serve(scene, port=free_port(), rerun_url="rerun+http://127.0.0.1/proxy")  # (no port)
     code = ("import sys\nsys.modules['rerun'] = None\nfrom frametree._cli import main\n"
             f"sys.exit(main(['serve', '--scene', {str(scene)!r}, '--port', '0', '--rerun', "
             "'rerun+http://127.0.0.1:9876/proxy']))")
