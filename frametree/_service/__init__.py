@@ -16,6 +16,7 @@ Modules, each holding one thing:
 * ``samples``  their routes: ``POST /samples`` (JSON or packed), ``/poses``, ``/snapshot``
 * ``bus``      ``serve --zenoh``: the bridge to a zenoh bus (``frametree.Bus``)
 * ``foxglove`` ``serve --foxglove``: a Foxglove WebSocket server of the frames
+* ``rerun_live`` ``serve --rerun``: the frames, their changes and samples streamed to rerun
 * ``watcher``  polling the file for outside edits
 * ``viewer``   the 3-D viewer page at ``/`` and its vendored static files
 * ``gate``     the Host check, HEAD, and paths that are not UTF-8, in front of every route
