@@ -138,6 +138,13 @@ class Geometry:
         if self.material is not None and not isinstance(self.material, Material):
             raise FrameTreeError(f"geometry material: expected a Material, got {type(self.material).__name__}")
 
+    def find_file(self, base: str | os.PathLike[str] | None = None,
+                  package_dirs: Sequence[str | os.PathLike[str]] = ()) -> str | None:
+        """Where this mesh's file is on disk, as an absolute path (without a ``#fragment``), or
+        ``None`` when it is not found or this is not a mesh; ``base`` is the folder of the file
+        that names it (see ``resolve_file``)."""
+        return None if self.file is None else resolve_file(self.file, base, package_dirs)
+
     def scaled(self, factor: float) -> Geometry:
         """The same geometry with every length multiplied by ``factor`` (a change of length unit)."""
         if factor == 1.0:

@@ -10,7 +10,10 @@ spheres); a moving live frame is marked ``live`` with its ``age``, the seconds s
 service last received samples for it, and ``history`` is the live frames' window), ``GET
 /pose`` for the numbers of a clicked frame, and ``GET /viewer/edges?at=T`` for every moving
 frame's edge at the time its time line is set to (in one request, each at its nearest sample
-when ``T`` is outside its data: the end samples hold), and ``POST /poses`` for a frame's trail.
+when ``T`` is outside its data: the end samples hold), ``POST /poses`` for a frame's trail,
+and ``GET /viewer/meshes/{frame}/{k}`` for the bytes of the mesh file of a frame's ``k``th shape
+(found in the tree, relative to the scene file: never a path from the request; a glTF's
+``file.glb#meshes/3`` serves the ``.glb``, the page picks the mesh).
 With ``--token-reads`` the page sends the token the user gives it (a field, or
 ``#token=...`` in the address, which never leaves the browser) as ``Authorization:
 Bearer``; it reads ``/events`` with ``fetch``, because ``EventSource`` cannot send that
@@ -22,6 +25,7 @@ from __future__ import annotations
 import base64
 import hashlib
 import math
+import os
 import re
 from pathlib import Path
 from typing import Any, cast
@@ -37,12 +41,19 @@ from .routes import JSON, Context
 from .live import LiveFrames
 from .samples import BIG_READS, INLINE_POSES, off_the_loop
 
-__all__ = ["make_viewer_router", "STATIC"]
+__all__ = ["make_viewer_router", "STATIC", "MAX_MESH_BYTES", "MESH_TYPES"]
 
 #: The page, its ES modules (``app.js`` and those it imports) and style, and ``vendor/three`` (see the README there).
 STATIC = Path(__file__).with_name("static")
 _TYPES = {".html": "text/html; charset=utf-8", ".js": "text/javascript; charset=utf-8",
           ".css": "text/css; charset=utf-8", ".md": "text/plain; charset=utf-8", "": "text/plain; charset=utf-8"}
+
+
+#: Largest mesh file ``GET /viewer/meshes/{frame}/{k}`` serves (413 beyond).
+MAX_MESH_BYTES = 256 * 1024 * 1024
+#: The media types of the mesh files the page reads (others: ``application/octet-stream``).
+MESH_TYPES = {".stl": "model/stl", ".obj": "model/obj", ".dae": "model/vnd.collada+xml",
+              ".gltf": "model/gltf+json", ".glb": "model/gltf-binary"}
 
 
 def _csp(page: str) -> str:
@@ -114,6 +125,19 @@ def make_viewer_router(ctx: Context, live: LiveFrames) -> APIRouter:
             return JSON(_edges_at(tree, at))
         return JSON(await off_the_loop(big_reads, lambda: (ctx.live().tree, None), lambda t, _: _edges_at(t, at)))
 
+    @router.get("/viewer/meshes/{frame:path}/{k}", dependencies=reads, response_class=Response,
+                summary="the bytes of the mesh file of a frame's `k`th shape (a .glb for a glTF's mesh)")
+    async def mesh(frame: str, k: int) -> Response:
+        live = ctx.live()
+        file = _mesh_file(live.tree, frame, k, os.path.dirname(live.path))
+        size = os.stat(file).st_size
+        if size > MAX_MESH_BYTES:
+            raise HTTPProblem(413, "too_large", f"frame {frame!r}: mesh {k}: expected a file of at most "
+                              f"{MAX_MESH_BYTES} bytes, got {file} of {size}")
+        data = await anyio.to_thread.run_sync(Path(file).read_bytes)
+        return Response(data, media_type=MESH_TYPES.get(Path(file).suffix.lower(), "application/octet-stream"),
+                        headers={"Cache-Control": "no-cache", "X-Content-Type-Options": "nosniff"})
+
     @router.get("/viewer/{path:path}", include_in_schema=False)
     async def asset(path: str) -> Response:
         file = files.get(path)
@@ -125,6 +149,22 @@ def make_viewer_router(ctx: Context, live: LiveFrames) -> APIRouter:
                         headers={"Cache-Control": "no-cache", "X-Content-Type-Options": "nosniff"})
 
     return router
+
+
+def _mesh_file(tree: ft.FrameTree, frame: str, k: int, base: str) -> str:
+    """Where the mesh of ``frame``'s ``k``th shape is on disk (404 naming what is missing)."""
+    if frame not in tree:
+        raise HTTPProblem(404, "unknown_frame", f"frame {frame!r}: no such frame")
+    shapes = tree.geometry(frame)
+    if not 0 <= k < len(shapes) or shapes[k].shape != "mesh":
+        have = [i for i, g in enumerate(shapes) if g.shape == "mesh"]
+        raise HTTPProblem(404, "not_found", f"frame {frame!r}: expected the index of one of its meshes "
+                          f"({', '.join(map(str, have)) or 'it has none'}), got {k}")
+    file = shapes[k].find_file(base)
+    if file is None:
+        raise HTTPProblem(404, "not_found", f"frame {frame!r}: mesh {k}: file {shapes[k].file!r} not found "
+                          f"(relative to {base})")
+    return file
 
 
 def _edges_at(tree: ft.FrameTree, at: float | None) -> dict[str, Any]:

@@ -8,6 +8,7 @@
 // page's state and actions, for tests and for the curious).
 
 import { check, onAges, setTimeoutSeconds, wireLiveness } from "./liveness.js";
+import { meshCounts } from "./meshes.js";
 import { ageOf, drawnPose, fixedFrame, invalidate, originOf, state } from "./model.js";
 import { select, showAges, showPose, syncLists } from "./panels.js";
 import { connect } from "./stream.js";
@@ -136,6 +137,8 @@ window.frametreeViewer = {
   /** every shape drawn: {frame, role, shape, visible, color [r, g, b] | null (a wire frame),
    * matrix (16 numbers, column-major) in the fixed frame (null when hidden)} */
   shapes: view.shapesDrawn,
+  /** the mesh files: how many are {loading, loaded, failed} (a failed one is in the console) */
+  meshes: meshCounts,
   /** requestAnimationFrame timing over `n` frames, each redrawing every pose (see view.measure) */
   measure: view.measure,
   /** the camera's target (where it looks) in the fixed frame */

@@ -2,15 +2,15 @@
 // (box, cylinder, sphere, mesh), size, role, origin in the frame (translation, rotation
 // [w, x, y, z]) and colour (rgba, or null). Boxes, cylinders and spheres become one three.js
 // instance each: visual ones shaded in their colours (grey without one), collision ones
-// orange wire frames; mesh files are not drawn yet. A cylinder is about z (URDF's), which
+// orange wire frames; mesh files are drawn by meshes.js. A cylinder is about z (URDF's), which
 // three.js makes about y: it is turned a quarter about x. Each instance's matrix is its
 // frame's pose in the fixed frame times its origin, set by placeShapes (from geometry.js)
 // whenever the poses change.
 
 import * as THREE from "three";
 
-const COLLISION = new THREE.MeshBasicMaterial({ color: 0xff7f00, wireframe: true });
-const NO_COLOR = [0.62, 0.62, 0.62, 1];
+export const COLLISION = new THREE.MeshBasicMaterial({ color: 0xff7f00, wireframe: true });
+export const NO_COLOR = [0.62, 0.62, 0.62, 1];
 const CYLINDER_TO_Z = new THREE.Matrix4().makeRotationX(Math.PI / 2);
 
 /** The light the shaded shapes need (lines and points ignore it). */
@@ -45,7 +45,7 @@ export function buildShapes(group, shapes) {
   const sets = new Map();
   for (const [frame, list] of shapes) {
     for (const s of list) {
-      if (s.shape === "mesh") continue;  // a mesh file: not drawn yet
+      if (s.shape === "mesh") continue;  // (meshes.js draws it)
       const rgba = s.role === "visual" ? (s.rgba || NO_COLOR) : null;
       const key = JSON.stringify([s.shape, s.size, s.role, rgba]);
       if (!sets.has(key)) sets.set(key, { shape: s.shape, size: s.size, role: s.role, rgba, items: [] });

@@ -6,9 +6,9 @@
 
 import * as THREE from "three";
 import { OrbitControls } from "three/addons/controls/OrbitControls.js";
-import { drawGeometry } from "./geometry.js";
+import { drawGeometry, geometryInfo, hasGeometry, shownBox } from "./geometry.js";
 import { ageOf, drawnPose, fixedFrame, invalidate, originOf, state } from "./model.js";
-import { addLights, shapeInfo } from "./shapes.js";
+import { addLights } from "./shapes.js";
 import { $, fmtAge, oncePerFrame } from "./util.js";
 
 const AXIS_COLORS = [0xd62728, 0x2ca02c, 0x1f5fd6];
@@ -177,11 +177,12 @@ function rebuild() {
   drawLinks(names, length);
   drawOrigins(names);
   drawMarker();
-  drawGeometry(geometry, { state, drawnPose });
-  $("show-geometry").hidden = geometry.children.length === 0;  // (its toggles, once there is some)
+  drawGeometry(geometry, { state, drawnPose, loaded: scheduleRebuild });
+  $("show-geometry").hidden = !hasGeometry(geometry);  // (its toggles, once there is some)
   if (!fitted && names.length) {
     fitted = true;
-    if (geometry.children.some((m) => m.visible)) box.union(new THREE.Box3().setFromObject(geometry));
+    const shown = shownBox(geometry);
+    if (shown !== null) box.union(shown);
     fit(box, side);
     followed = null;
   }
@@ -245,9 +246,10 @@ export function setShown(kind, on) {
   else requestRender();
 }
 
-/** Every shape drawn: {frame, role, shape, visible, color [r, g, b] | null (a wire frame), matrix}. */
+/** Every shape drawn: {frame, role, shape, visible, color [r, g, b] | null (a wire frame), matrix},
+ * meshes with their file, index, status and box (see meshInfo in meshes.js). */
 export function shapesDrawn() {
-  return geometry.children.flatMap(shapeInfo);
+  return geometryInfo(geometry);
 }
 
 function resize() {
