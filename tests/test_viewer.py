@@ -25,6 +25,13 @@ ARM = ROOT / "scenes" / "robot_arm.yaml"
 TURNTABLE = ROOT / "scenes" / "turntable.yaml"
 
 
+#: The vendored three.js add-ons the page imports (from the package's examples/jsm).
+ADDONS = ("addons/controls/OrbitControls.js", "addons/loaders/STLLoader.js", "addons/loaders/OBJLoader.js",
+          "addons/loaders/ColladaLoader.js", "addons/loaders/collada/ColladaParser.js",
+          "addons/loaders/collada/ColladaComposer.js", "addons/loaders/TGALoader.js", "addons/loaders/GLTFLoader.js",
+          "addons/utils/BufferGeometryUtils.js", "addons/utils/SkeletonUtils.js")
+
+
 def page_modules() -> set[str]:
     """The page's own script modules: app.js and every module it imports, transitively."""
     from frametree._service.viewer import STATIC
@@ -62,7 +69,7 @@ def test_page_and_vendored_three_are_served(arm_server: ServiceProcess) -> None:
         csp = page.headers["content-security-policy"]
         assert "connect-src 'self'" in csp and "'sha256-" in csp and "unsafe-inline" not in csp
         for path in (*(f"viewer/{m}" for m in sorted(page_modules())), "viewer/vendor/three/three.module.js",
-                     "viewer/vendor/three/three.core.js", "viewer/vendor/three/addons/controls/OrbitControls.js"):
+                     "viewer/vendor/three/three.core.js", *(f"viewer/vendor/three/{a}" for a in ADDONS)):
             r = http.get("/" + path)
             assert r.status_code == 200, path
             assert r.headers["content-type"].startswith("text/javascript"), path
@@ -83,10 +90,15 @@ def test_every_file_the_page_loads_is_in_the_repository() -> None:
     imports = json.loads(re.search(r'<script type="importmap">(.*?)</script>', page, re.S).group(1))["imports"]
     assert imports == {"three": "./viewer/vendor/three/three.module.js", "three/addons/": "./viewer/vendor/three/addons/"}
     modules = page_modules()
-    assert {"app.js", "model.js", "view.js", "timeline.js", "geometry.js", "shapes.js"} <= modules
+    assert {"app.js", "model.js", "view.js", "timeline.js", "geometry.js", "shapes.js", "meshes.js"} <= modules
     needed = {"index.html", *modules, "viewer.css", "vendor/three/LICENSE", "vendor/three/README.md",
               "vendor/three/three.module.js", "vendor/three/three.core.js",  # (the module imports the core)
-              "vendor/three/addons/controls/OrbitControls.js"}
+              *(f"vendor/three/{a}" for a in ADDONS)}
+    for addon in ADDONS:  # (each imports "three" or files of this list)
+        text = (STATIC / "vendor" / "three" / addon).read_text()
+        for imported in re.findall(r"^import [^;]*? from '([^']+)';", text, re.M | re.S):
+            target = (Path(addon).parent / imported).as_posix() if imported.startswith(".") else imported
+            assert imported == "three" or os.path.normpath(target) in ADDONS, (addon, imported)
     assert all((STATIC / f).is_file() for f in needed)
     if shutil.which("git") is None or not (ROOT / ".git").exists():
         pytest.skip("git is not installed, or this is not a git checkout")

@@ -8,6 +8,7 @@ moved by that matrix.
 
 from __future__ import annotations
 
+import base64
 import json
 import os
 import statistics
@@ -19,7 +20,7 @@ from pathlib import Path
 import httpx
 import numpy as np
 import pytest
-from browser_helpers import chromium, errors_in_log, needs_browser, open_viewer
+from browser_helpers import canvas_pixels, chromium, errors_in_log, needs_browser, open_viewer
 from scipy.spatial.transform import Rotation
 from service_helpers import ServiceProcess, wait_until
 
@@ -65,8 +66,8 @@ def dae(v: np.ndarray, meter: float) -> str:
 """
 
 
-def glb(meshes: list[np.ndarray]) -> bytes:
-    """A binary glTF with one mesh (of one triangle list) for each of ``meshes``."""
+def gltf(meshes: list[np.ndarray]) -> tuple[dict, bytes]:
+    """A glTF document with one mesh (of one triangle list) for each of ``meshes``, and its buffer."""
     blob, views, accessors, gl_meshes = b"", [], [], []
     for v in meshes:
         for data, target, kind, count, extra in (
@@ -81,6 +82,12 @@ def glb(meshes: list[np.ndarray]) -> bytes:
     doc = {"asset": {"version": "2.0"}, "buffers": [{"byteLength": len(blob)}], "bufferViews": views,
            "accessors": accessors, "meshes": gl_meshes, "nodes": [{"mesh": i} for i in range(len(meshes))],
            "scenes": [{"nodes": list(range(len(meshes)))}], "scene": 0}
+    return doc, blob
+
+
+def glb(meshes: list[np.ndarray]) -> bytes:
+    """A binary glTF with one mesh for each of ``meshes``."""
+    doc, blob = gltf(meshes)
     text = json.dumps(doc).encode()
     text += b" " * (-len(text) % 4)
     chunks = struct.pack("<I4s", len(text), b"JSON") + text + struct.pack("<I4s", len(blob), b"BIN\0") + blob
@@ -102,7 +109,7 @@ frames:
     rotation: {rpy: [-40, 15, 70]}
     geometry:
       - {box: [0.1, 0.1, 0.1]}
-      - {mesh: {file: parts/ascii.stl, scale: [0.1, 0.2, 0.3]}, translation: [0.05, 0, 0.1],
+      - {mesh: {file: parts/ascii.stl, scale: [0.3, 0.2, 0.4]}, translation: [0.05, 0, 0.1],
          rotation: {rpy: [0, 90, 0]}, color: [1, 0, 1]}
   binary:
     parent: world
@@ -124,6 +131,10 @@ frames:
     geometry:
       - {mesh: {file: "parts/two.glb#meshes/1", scale: 0.5}, color: [1, 1, 0]}
       - {mesh: {file: parts/binary.stl, scale: 0.1}, role: collision}
+  embedded:
+    parent: world
+    translation: [0, -2, 0]
+    geometry: {mesh: {file: parts/two.gltf, scale: 0.3}}
   missing:
     parent: world
     geometry: {mesh: {file: parts/gone.stl}}
@@ -131,7 +142,8 @@ frames:
 DAE_METER = 0.01
 VERTICES = {"ascii": TETRA, "binary": TETRA * [2, 1, 1] + 1, "wavefront": TETRA[:, ::-1], "collada": TETRA * 30,
             "gltf": TETRA - 0.5}
-GLB_FIRST = TETRA * 9  # (meshes/0: not drawn)
+GLB_FIRST = TETRA * 0.2  # (the files' meshes/0: not drawn by frame gltf, drawn by embedded)
+VERTICES["embedded"] = np.r_[GLB_FIRST, VERTICES["gltf"]]
 
 
 def write_parts(folder: Path) -> Path:
@@ -142,6 +154,9 @@ def write_parts(folder: Path) -> Path:
     (parts / "tetra.obj").write_text(obj(VERTICES["wavefront"]))
     (parts / "tetra.dae").write_text(dae(VERTICES["collada"], DAE_METER))
     (parts / "two.glb").write_bytes(glb([GLB_FIRST, VERTICES["gltf"]]))
+    doc, blob = gltf([GLB_FIRST, VERTICES["gltf"]])  # (its buffer in a data: URI)
+    doc["buffers"][0]["uri"] = "data:application/octet-stream;base64," + base64.b64encode(blob).decode()
+    (parts / "two.gltf").write_text(json.dumps(doc))
     scene = folder / "meshes.yaml"
     scene.write_text(SCENE)
     return scene
@@ -158,11 +173,12 @@ def matrix(translation=(0, 0, 0), rpy=(0, 0, 0), scale=(1, 1, 1)) -> np.ndarray:
 BASE = matrix([0.5, -0.2, 0.1], [10, 20, 30])
 #: frame -> its index in the frame's geometry, and the oracle: pose in world @ origin @ scale
 EXPECTED = {
-    "ascii": (1, BASE @ matrix([0.3, 0.4, 0.5], [-40, 15, 70]) @ matrix([0.05, 0, 0.1], [0, 90, 0], [0.1, 0.2, 0.3])),
+    "ascii": (1, BASE @ matrix([0.3, 0.4, 0.5], [-40, 15, 70]) @ matrix([0.05, 0, 0.1], [0, 90, 0], [0.3, 0.2, 0.4])),
     "binary": (0, matrix([-1, 0, 0]) @ matrix(rpy=[30, 0, -60], scale=0.25)),
     "wavefront": (0, BASE @ matrix([0, 1, 0], [0, 0, 45]) @ matrix(scale=[0.2, -0.1, 0.1])),
     "collada": (0, matrix([0, -1, 0.2]) @ matrix([0.1, 0.2, 0.3], scale=2)),
     "gltf": (0, matrix([1, 1, 0], [0, -30, 0]) @ matrix(scale=0.5)),
+    "embedded": (0, matrix([0, -2, 0]) @ matrix(scale=0.3)),  # (the whole file: both its meshes)
 }
 
 
@@ -190,7 +206,8 @@ def test_the_route_serves_the_files_the_geometry_names(server: ServiceProcess) -
         for path, file, media in (("ascii/1", "ascii.stl", "model/stl"), ("binary/0", "binary.stl", "model/stl"),
                                   ("wavefront/0", "tetra.obj", "model/obj"),
                                   ("collada/0", "tetra.dae", "model/vnd.collada+xml"),
-                                  ("gltf/0", "two.glb", "model/gltf-binary"), ("gltf/1", "binary.stl", "model/stl")):
+                                  ("gltf/0", "two.glb", "model/gltf-binary"), ("gltf/1", "binary.stl", "model/stl"),
+                                  ("embedded/0", "two.gltf", "model/gltf+json")):
             r = http.get(f"/viewer/meshes/{path}")
             assert r.status_code == 200, (path, r.text)
             assert r.content == (parts / file).read_bytes() and r.headers["content-type"] == media, path
@@ -234,6 +251,15 @@ def test_the_route_refuses_a_file_over_the_limit(tmp_path: Path) -> None:
 
 
 # --------------------------------------------------------------------------- the page
+COLOURS = {"magenta": lambda r, g, b: r > 90 and b > 90 and g < 50 and abs(r - b) < 30,
+           "cyan": lambda r, g, b: g > 90 and b > 90 and r < 50 and abs(g - b) < 30,
+           "yellow": lambda r, g, b: r > 90 and g > 90 and b < 50 and abs(r - g) < 30}
+
+
+def count(image, test) -> int:
+    return sum(n for n, rgb in image.getcolors(maxcolors=1 << 22) if test(*rgb))
+
+
 def loaded(driver, n: int) -> dict:
     wait_until(lambda: driver.execute_script("return window.frametreeViewer.meshes().loading === 0 && "
                                              "window.frametreeViewer.shapes().filter(s => s.shape === 'mesh' "
@@ -246,8 +272,8 @@ def loaded(driver, n: int) -> dict:
 def test_meshes_are_drawn_in_their_frames_at_their_scale(browser, server: ServiceProcess) -> None:
     browser.get_log("browser")
     open_viewer(browser, server.url + "/")
-    counts = loaded(browser, 7)
-    assert counts == {"loading": 0, "loaded": 6, "failed": 1}, counts
+    counts = loaded(browser, 8)
+    assert counts == {"loading": 0, "loaded": 7, "failed": 1}, counts
     meshes = [s for s in browser.execute_script("return window.frametreeViewer.shapes()") if s["shape"] == "mesh"]
     by_frame = {(s["frame"], s["role"]): s for s in meshes}
     assert by_frame[("missing", "visual")]["status"] == "failed"
@@ -260,10 +286,15 @@ def test_meshes_are_drawn_in_their_frames_at_their_scale(browser, server: Servic
         unit = DAE_METER if frame == "collada" else 1.0  # (the Collada file's unit)
         np.testing.assert_allclose(np.array(s["box"]), box(oracle, VERTICES[frame] * unit), atol=1e-5, err_msg=frame)
     assert by_frame[("ascii", "visual")]["color"] == [1, 0, 1] and by_frame[("binary", "visual")]["color"] is None
+    # on the screen: the coloured meshes' colours (no triad is magenta, cyan or yellow), gone with them
+    pixels = {name: count(canvas_pixels(browser), test) for name, test in COLOURS.items()}
+    assert all(n > 100 for n in pixels.values()), pixels
     # collision meshes: hidden until their toggle is on; visual ones hidden by theirs
     assert by_frame[("gltf", "collision")]["visible"] is False
     browser.execute_script("window.frametreeViewer.show('collision', true); window.frametreeViewer.show('visual', false)")
     time.sleep(0.3)
+    image = canvas_pixels(browser)
+    assert all(count(image, test) < 20 for test in COLOURS.values())
     shown = {(s["frame"], s["role"]): s for s in browser.execute_script("return window.frametreeViewer.shapes()")
              if s["shape"] == "mesh"}
     collision = shown[("gltf", "collision")]
@@ -272,12 +303,17 @@ def test_meshes_are_drawn_in_their_frames_at_their_scale(browser, server: Servic
     np.testing.assert_allclose(np.array(collision["matrix"]).reshape(4, 4).T, oracle, atol=1e-6)
     np.testing.assert_allclose(np.array(collision["box"]), box(oracle, VERTICES["binary"]), atol=1e-5)
     browser.execute_script("window.frametreeViewer.show('collision', false); window.frametreeViewer.show('visual', true)")
+    # the loaders and the files came from the service, nothing from elsewhere
+    fetched = browser.execute_script("return performance.getEntriesByType('resource').map(e => e.name)")
+    assert [u for u in fetched if not u.startswith(server.url + "/")] == []
+    local = {u.removeprefix(server.url + "/") for u in fetched}
+    assert {"viewer/vendor/three/addons/loaders/GLTFLoader.js", "viewer/meshes/gltf/0", "viewer/meshes/collada/0"} <= local
 
 
 @needs_browser
 def test_a_moved_frame_moves_its_mesh(browser, server: ServiceProcess) -> None:
     open_viewer(browser, server.url + "/")
-    loaded(browser, 7)
+    loaded(browser, 8)
     r = httpx.put(server.url + "/frames/binary", json={"parent": "world", "translation": [-1, 0.5, 0.25]})
     assert r.status_code == 200, r.text
     oracle = matrix([-1, 0.5, 0.25]) @ matrix(rpy=[30, 0, -60], scale=0.25)
@@ -314,9 +350,12 @@ def test_a_robot_with_meshes_is_drawn_and_its_frame_time_measured(browser, tmp_p
         n = 60
         out = browser.execute_async_script(f"window.frametreeViewer.measure({n}).then(arguments[0])")
         orbit = browser.execute_async_script(f"window.frametreeViewer.measure({n}, false).then(arguments[0])")
-        assert len(out["intervals"]) == n and len(orbit["intervals"]) == n
+        browser.execute_script("window.frametreeViewer.show('visual', false)")
+        bare = browser.execute_async_script(f"window.frametreeViewer.measure({n}).then(arguments[0])")
+        assert len(out["intervals"]) == n and len(orbit["intervals"]) == n and len(bare["intervals"]) == n
     with capsys.disabled():
         print(f"\nKUKA iiwa, {n_meshes} meshes ({counts['loaded']} files): read and drawn within {took:.2f} s; "
               f"every pose redrawn each frame: {statistics.median(out['intervals']):.1f} ms a frame (median; work "
               f"{statistics.median(out['work']):.1f} ms); the camera orbiting: "
-              f"{statistics.median(orbit['intervals']):.1f} ms a frame")
+              f"{statistics.median(orbit['intervals']):.1f} ms a frame; without the meshes (visual off): "
+              f"{statistics.median(bare['intervals']):.1f} ms a frame")

@@ -5,8 +5,8 @@ scene reaches the page only through guarded reads: ``GET /viewer/snapshot`` (eve
 frame with its pose in its parent, a moving frame's newest sample with the ``time_range``
 of its samples, and the ``seq`` of the last event, so the page can join the ``GET /events``
 stream without missing or repeating a change; a frame's ``geometry`` when it has some (each
-shape with its size, role, origin and colour: the page draws the boxes, cylinders and
-spheres); a moving live frame is marked ``live`` with its ``age``, the seconds since the
+shape with its size, role, origin and colour, a mesh with its file and scale: the page
+draws the boxes, cylinders and spheres, and reads the meshes from ``GET /viewer/meshes``); a moving live frame is marked ``live`` with its ``age``, the seconds since the
 service last received samples for it, and ``history`` is the live frames' window), ``GET
 /pose`` for the numbers of a clicked frame, and ``GET /viewer/edges?at=T`` for every moving
 frame's edge at the time its time line is set to (in one request, each at its nearest sample
@@ -57,14 +57,15 @@ MESH_TYPES = {".stl": "model/stl", ".obj": "model/obj", ".dae": "model/vnd.colla
 
 
 def _csp(page: str) -> str:
-    """A Content-Security-Policy allowing only this origin, plus the page's inline import map."""
+    """A Content-Security-Policy allowing only this origin, plus the page's inline import map (and
+    ``data:``/``blob:`` URLs, which fetch nothing: a glTF's embedded buffers and images)."""
     match = re.search(r'<script type="importmap">(.*?)</script>', page, re.S)
     hashes = ""
     if match:
         digest = base64.b64encode(hashlib.sha256(match.group(1).encode()).digest()).decode()
         hashes = f" 'sha256-{digest}'"
-    return ("default-src 'none'; script-src 'self'" + hashes + "; style-src 'self'; connect-src 'self'; "
-            "img-src 'self' data:; base-uri 'none'; form-action 'none'; frame-ancestors 'none'")
+    return ("default-src 'none'; script-src 'self'" + hashes + "; style-src 'self'; connect-src 'self' data:; "
+            "img-src 'self' data: blob:; base-uri 'none'; form-action 'none'; frame-ancestors 'none'")
 
 
 def _shape(g: ft.Geometry) -> dict[str, Any]:

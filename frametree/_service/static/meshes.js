@@ -4,7 +4,8 @@
 // (.dae, in its own unit and coordinates as written: z up, as in the tree) and glTF/GLB (a
 // glTF's `file.glb#meshes/3` is that mesh of the file; a whole file its scene). Each is drawn
 // in the colour its shape gives (rgba), else in the file's own materials (an STL's: grey);
-// a collision one as an orange wire frame. Its matrix is its frame's pose in the fixed frame
+// a collision one as an orange wire frame; front faces only, as RViz draws them (a mirroring
+// scale turns them, as three.js does). Its matrix is its frame's pose in the fixed frame
 // times its origin times its scale, set by placeMeshes whenever the poses change. One file is
 // fetched and read once per page (its copies share the geometry; one that failed is tried
 // again with the next snapshot). A mesh that cannot be read
@@ -47,10 +48,16 @@ async function parse(file, bytes) {
 async function fetchAndParse(url, file) {
   const resp = await fetch(url, { headers: authHeaders(), cache: "no-store" });
   if (!resp.ok) throw new Error(`GET ${url}: ${resp.status} ${(await resp.text()).slice(0, 300)}`);
-  return parse(file, await resp.arrayBuffer());
+  const object = await parse(file, await resp.arrayBuffer());
+  object.traverse((o) => {
+    if (o.isMesh && (!o.geometry.getAttribute("normal") || file.split("#")[0].toLowerCase().endsWith(".stl"))) {
+      o.geometry.computeVertexNormals();  // (none in the file, or an STL's, often zero: its faces')
+    }
+  });
+  return object;
 }
 
-const GREY = new THREE.MeshLambertMaterial({ color: new THREE.Color(...NO_COLOR.slice(0, 3)), side: THREE.DoubleSide });
+const GREY = new THREE.MeshLambertMaterial({ color: new THREE.Color(...NO_COLOR.slice(0, 3)) });
 
 /** The material of shape `s`'s mesh: its colour's (to dispose of with it), a collision's wire
  * frame, or null (the file's own). */
@@ -58,8 +65,7 @@ function material(s) {
   if (s.role !== "visual") return COLLISION;
   if (!s.rgba) return null;
   const [r, g, b, a] = s.rgba;
-  return new THREE.MeshLambertMaterial({ color: new THREE.Color(r, g, b), transparent: a < 1, opacity: a,
-    side: THREE.DoubleSide });
+  return new THREE.MeshLambertMaterial({ color: new THREE.Color(r, g, b), transparent: a < 1, opacity: a });
 }
 
 /** Fill `group` with a holder for each mesh of `shapes` (frame name -> list of shapes), each
