@@ -135,6 +135,10 @@ frames:
     parent: world
     translation: [0, -2, 0]
     geometry: {mesh: {file: parts/two.gltf, scale: 0.3}}
+  left/tool:
+    parent: world
+    translation: [0, 2, 0]
+    geometry: {mesh: {file: parts/binary.stl, scale: 0.1}}
   missing:
     parent: world
     geometry: {mesh: {file: parts/gone.stl}}
@@ -144,6 +148,7 @@ VERTICES = {"ascii": TETRA, "binary": TETRA * [2, 1, 1] + 1, "wavefront": TETRA[
             "gltf": TETRA - 0.5}
 GLB_FIRST = TETRA * 0.2  # (the files' meshes/0: not drawn by frame gltf, drawn by embedded)
 VERTICES["embedded"] = np.r_[GLB_FIRST, VERTICES["gltf"]]
+VERTICES["left/tool"] = VERTICES["binary"]
 
 
 def write_parts(folder: Path) -> Path:
@@ -178,7 +183,8 @@ EXPECTED = {
     "wavefront": (0, BASE @ matrix([0, 1, 0], [0, 0, 45]) @ matrix(scale=[0.2, -0.1, 0.1])),
     "collada": (0, matrix([0, -1, 0.2]) @ matrix([0.1, 0.2, 0.3], scale=2)),
     "gltf": (0, matrix([1, 1, 0], [0, -30, 0]) @ matrix(scale=0.5)),
-    "embedded": (0, matrix([0, -2, 0]) @ matrix(scale=0.3)),  # (the whole file: both its meshes)
+    "embedded": (0, matrix([0, -2, 0]) @ matrix(scale=0.3)),
+    "left/tool": (0, matrix([0, 2, 0]) @ matrix(scale=0.1)),  # (a name with a slash, as a prefix gives)  # (the whole file: both its meshes)
 }
 
 
@@ -207,7 +213,7 @@ def test_the_route_serves_the_files_the_geometry_names(server: ServiceProcess) -
                                   ("wavefront/0", "tetra.obj", "model/obj"),
                                   ("collada/0", "tetra.dae", "model/vnd.collada+xml"),
                                   ("gltf/0", "two.glb", "model/gltf-binary"), ("gltf/1", "binary.stl", "model/stl"),
-                                  ("embedded/0", "two.gltf", "model/gltf+json")):
+                                  ("embedded/0", "two.gltf", "model/gltf+json"), ("left/tool/0", "binary.stl", "model/stl")):
             r = http.get(f"/viewer/meshes/{path}")
             assert r.status_code == 200, (path, r.text)
             assert r.content == (parts / file).read_bytes() and r.headers["content-type"] == media, path
@@ -272,8 +278,8 @@ def loaded(driver, n: int) -> dict:
 def test_meshes_are_drawn_in_their_frames_at_their_scale(browser, server: ServiceProcess) -> None:
     browser.get_log("browser")
     open_viewer(browser, server.url + "/")
-    counts = loaded(browser, 8)
-    assert counts == {"loading": 0, "loaded": 7, "failed": 1}, counts
+    counts = loaded(browser, 9)
+    assert counts == {"loading": 0, "loaded": 8, "failed": 1}, counts
     meshes = [s for s in browser.execute_script("return window.frametreeViewer.shapes()") if s["shape"] == "mesh"]
     by_frame = {(s["frame"], s["role"]): s for s in meshes}
     assert by_frame[("missing", "visual")]["status"] == "failed"
@@ -313,7 +319,7 @@ def test_meshes_are_drawn_in_their_frames_at_their_scale(browser, server: Servic
 @needs_browser
 def test_a_moved_frame_moves_its_mesh(browser, server: ServiceProcess) -> None:
     open_viewer(browser, server.url + "/")
-    loaded(browser, 8)
+    loaded(browser, 9)
     r = httpx.put(server.url + "/frames/binary", json={"parent": "world", "translation": [-1, 0.5, 0.25]})
     assert r.status_code == 200, r.text
     oracle = matrix([-1, 0.5, 0.25]) @ matrix(rpy=[30, 0, -60], scale=0.25)
@@ -347,6 +353,8 @@ def test_a_robot_with_meshes_is_drawn_and_its_frame_time_measured(browser, tmp_p
         assert counts["failed"] == 0 and counts["loaded"] >= 1, counts
         shapes = [s for s in browser.execute_script("return window.frametreeViewer.shapes()") if s["shape"] == "mesh"]
         assert all(s["status"] == "loaded" for s in shapes)
+        orange = lambda r, g, b: r > 180 and 90 < g < 170 and b < 70  # noqa: E731  (the URDF's link colour)
+        assert count(canvas_pixels(browser), orange) > 1000
         n = 60
         out = browser.execute_async_script(f"window.frametreeViewer.measure({n}).then(arguments[0])")
         orbit = browser.execute_async_script(f"window.frametreeViewer.measure({n}, false).then(arguments[0])")
