@@ -183,8 +183,8 @@ EXPECTED = {
     "wavefront": (0, BASE @ matrix([0, 1, 0], [0, 0, 45]) @ matrix(scale=[0.2, -0.1, 0.1])),
     "collada": (0, matrix([0, -1, 0.2]) @ matrix([0.1, 0.2, 0.3], scale=2)),
     "gltf": (0, matrix([1, 1, 0], [0, -30, 0]) @ matrix(scale=0.5)),
-    "embedded": (0, matrix([0, -2, 0]) @ matrix(scale=0.3)),
-    "left/tool": (0, matrix([0, 2, 0]) @ matrix(scale=0.1)),  # (a name with a slash, as a prefix gives)  # (the whole file: both its meshes)
+    "embedded": (0, matrix([0, -2, 0]) @ matrix(scale=0.3)),  # (the whole file: both its meshes)
+    "left/tool": (0, matrix([0, 2, 0]) @ matrix(scale=0.1)),  # (a name with a slash, as a prefix gives)
 }
 
 

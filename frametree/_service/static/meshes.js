@@ -8,8 +8,8 @@
 // scale turns them, as three.js does). Its matrix is its frame's pose in the fixed frame
 // times its origin times its scale, set by placeMeshes whenever the poses change. One file is
 // fetched and read once per page (its copies share the geometry; one that failed is tried
-// again with the next snapshot). A mesh that cannot be read
-// is logged to the console and counted (meshCounts), and the rest are drawn.
+// again with the next snapshot). A mesh that cannot be read is logged to the console and
+// counted (meshCounts), and the rest are drawn.
 
 import * as THREE from "three";
 import { ColladaLoader } from "three/addons/loaders/ColladaLoader.js";
@@ -26,11 +26,17 @@ const counts = { loading: 0, loaded: 0, failed: 0 };
 /** How many meshes are being read, have been read, and could not be read. */
 export const meshCounts = () => ({ ...counts });
 
+const GREY = new THREE.MeshLambertMaterial({ color: new THREE.Color(...NO_COLOR.slice(0, 3)) });
+
 /** The object a mesh file's bytes make (`file`: as the snapshot gives it, `#meshes/k` a part). */
 async function parse(file, bytes) {
   const [path, part = ""] = file.split("#");
   const ext = path.slice(path.lastIndexOf(".") + 1).toLowerCase();
-  if (ext === "stl") return new THREE.Mesh(new STLLoader().parse(bytes), GREY);
+  if (ext === "stl") {
+    const geometry = new STLLoader().parse(bytes);
+    geometry.computeVertexNormals();  // (its faces': an STL's own normals are often zero)
+    return new THREE.Mesh(geometry, GREY);
+  }
   if (ext === "obj") return new OBJLoader().parse(new TextDecoder().decode(bytes));
   if (ext === "dae") {
     const { scene } = new ColladaLoader().parse(new TextDecoder().decode(bytes), "");
@@ -50,14 +56,10 @@ async function fetchAndParse(url, file) {
   if (!resp.ok) throw new Error(`GET ${url}: ${resp.status} ${(await resp.text()).slice(0, 300)}`);
   const object = await parse(file, await resp.arrayBuffer());
   object.traverse((o) => {
-    if (o.isMesh && (!o.geometry.getAttribute("normal") || file.split("#")[0].toLowerCase().endsWith(".stl"))) {
-      o.geometry.computeVertexNormals();  // (none in the file, or an STL's, often zero: its faces')
-    }
+    if (o.isMesh && !o.geometry.getAttribute("normal")) o.geometry.computeVertexNormals();  // (none in the file)
   });
   return object;
 }
-
-const GREY = new THREE.MeshLambertMaterial({ color: new THREE.Color(...NO_COLOR.slice(0, 3)) });
 
 /** The material of shape `s`'s mesh: its colour's (to dispose of with it), a collision's wire
  * frame, or null (the file's own). */
@@ -71,7 +73,9 @@ function material(s) {
 /** Fill `group` with a holder for each mesh of `shapes` (frame name -> list of shapes), each
  * filled with its file's object once read; `loaded()` is called then (to draw it). */
 export function buildMeshes(group, shapes, loaded) {
-  for (const { userData } of group.children) if (userData.material && userData.material !== COLLISION) userData.material.dispose();
+  for (const { userData: { material } } of group.children) {
+    if (material && material !== COLLISION) material.dispose();
+  }
   group.clear();
   for (const [frame, list] of shapes) {
     list.forEach((s, k) => {
