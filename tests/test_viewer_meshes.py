@@ -234,6 +234,16 @@ def test_the_route_refuses_what_the_geometry_does_not_name(server: ServiceProces
         assert http.get("/viewer/meshes/ascii/one").status_code == 422
 
 
+def test_the_route_serves_no_other_file_the_scene_names(tmp_path: Path) -> None:
+    """A mesh whose file is not a mesh file (here the scene file itself): a 415, not its bytes."""
+    scene = write_parts(tmp_path)
+    scene.write_text(SCENE + "  sneaky:\n    parent: world\n    geometry: {mesh: {file: meshes.yaml}}\n")
+    with ServiceProcess(scene) as proc:
+        r = httpx.get(proc.url + "/viewer/meshes/sneaky/0")
+        assert r.status_code == 415 and r.json()["error"] == "unsupported_media_type", r.text
+        assert ".stl, .obj, .dae, .gltf, .glb file, got 'meshes.yaml'" in r.json()["detail"]
+
+
 def test_the_route_is_a_guarded_read(tmp_path: Path) -> None:
     scene = write_parts(tmp_path)
     with ServiceProcess(scene, token="s3cret", token_reads=True) as proc:

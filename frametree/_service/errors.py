@@ -16,7 +16,8 @@ status  error                  raised for
 403     forbidden              a token without the scope the route needs
                                (``scope``: the one it lacks; ``token``: its name)
 404     unknown_frame          a frame name the tree does not hold
-404     not_found              a path the service does not serve
+404     not_found              a path the service does not serve (a mesh the frame
+                               does not have, or whose file is not on disk)
 405     method_not_allowed     a method the path does not take
 408     timeout                a request body that did not arrive in time
 409     cycle                  a parent that would make a cycle
@@ -32,8 +33,10 @@ status  error                  raised for
                                ``ranges`` lists each edge's data for no overlap)
 409     wait_timeout           a ``wait=`` that ran out before the data came
                                (TransformTimeoutError: ``reason``, ``timeout``)
-413     too_large              a body, metadata or point list over its limit
-415     unsupported_media_type a PUT or POST body that is not JSON
+413     too_large              a body, metadata or point list over its limit, or a
+                               mesh file (GET /viewer/meshes) over MAX_MESH_BYTES
+415     unsupported_media_type a PUT or POST body that is not JSON, or a mesh whose
+                               file is not one the viewer reads (.stl, .obj, ...)
 422     invalid_frame          a frame body that does not validate (SceneError),
                                a number beyond the float range, a lone surrogate
 422     invalid_transform      points or numbers that are not valid (TransformError)

@@ -51,7 +51,7 @@ _TYPES = {".html": "text/html; charset=utf-8", ".js": "text/javascript; charset=
 
 #: Largest mesh file ``GET /viewer/meshes/{frame}/{k}`` serves (413 beyond).
 MAX_MESH_BYTES = 256 * 1024 * 1024
-#: The media types of the mesh files the page reads (others: ``application/octet-stream``).
+#: The mesh files ``GET /viewer/meshes`` serves (others: 415), with their media types.
 MESH_TYPES = {".stl": "model/stl", ".obj": "model/obj", ".dae": "model/vnd.collada+xml",
               ".gltf": "model/gltf+json", ".glb": "model/gltf-binary"}
 
@@ -136,7 +136,7 @@ def make_viewer_router(ctx: Context, live: LiveFrames) -> APIRouter:
             raise HTTPProblem(413, "too_large", f"frame {frame!r}: mesh {k}: expected a file of at most "
                               f"{MAX_MESH_BYTES} bytes, got {file} of {size}")
         data = await anyio.to_thread.run_sync(Path(file).read_bytes)
-        return Response(data, media_type=MESH_TYPES.get(Path(file).suffix.lower(), "application/octet-stream"),
+        return Response(data, media_type=MESH_TYPES[Path(file).suffix.lower()],
                         headers={"Cache-Control": "no-cache", "X-Content-Type-Options": "nosniff"})
 
     @router.get("/viewer/{path:path}", include_in_schema=False)
@@ -153,7 +153,8 @@ def make_viewer_router(ctx: Context, live: LiveFrames) -> APIRouter:
 
 
 def _mesh_file(tree: ft.FrameTree, frame: str, k: int, base: str) -> str:
-    """Where the mesh of ``frame``'s ``k``th shape is on disk (404 naming what is missing)."""
+    """Where the mesh of ``frame``'s ``k``th shape is on disk (404 naming what is missing; 415 for a
+    file that is not one of ``MESH_TYPES``, so no other file the scene might name is served)."""
     if frame not in tree:
         raise HTTPProblem(404, "unknown_frame", f"frame {frame!r}: no such frame")
     shapes = tree.geometry(frame)
@@ -165,6 +166,9 @@ def _mesh_file(tree: ft.FrameTree, frame: str, k: int, base: str) -> str:
     if file is None:
         raise HTTPProblem(404, "not_found", f"frame {frame!r}: mesh {k}: file {shapes[k].file!r} not found "
                           f"(relative to {base})")
+    if Path(file).suffix.lower() not in MESH_TYPES:  # (a file the scene names, but not one the page reads)
+        raise HTTPProblem(415, "unsupported_media_type", f"frame {frame!r}: mesh {k}: expected a "
+                          f"{', '.join(MESH_TYPES)} file, got {shapes[k].file!r}")
     return file
 
 
