@@ -342,6 +342,31 @@ def test_a_moved_frame_moves_its_mesh(browser, server: ServiceProcess) -> None:
 
 
 @needs_browser
+def test_an_imported_gltfs_meshes_are_drawn_from_the_glb(browser, tmp_path: Path) -> None:
+    """``load_gltf`` keeps each node's mesh as ``<the .glb>#meshes/<i>``: the page draws mesh i of it."""
+    import frametree as ft
+
+    write_parts(tmp_path)
+    doc, blob = gltf([GLB_FIRST, VERTICES["gltf"]])
+    doc["nodes"] = [{"name": "first", "mesh": 0, "translation": [0.5, 0, 0]},
+                    {"name": "second", "mesh": 1, "scale": [2, 2, 2]}]
+    text = json.dumps(doc).encode() + b" " * (-len(json.dumps(doc)) % 4)
+    chunks = struct.pack("<I4s", len(text), b"JSON") + text + struct.pack("<I4s", len(blob), b"BIN\0") + blob
+    (tmp_path / "nodes.glb").write_bytes(struct.pack("<4sII", b"glTF", 2, 12 + len(chunks)) + chunks)
+    tree = ft.load_gltf(tmp_path / "nodes.glb")
+    assert [g.file for f in ("first", "second") for g in tree.geometry(f)] == [
+        f"{tmp_path / 'nodes.glb'}#meshes/0", f"{tmp_path / 'nodes.glb'}#meshes/1"]
+    scene = tmp_path / "nodes.yaml"
+    ft.save_scene(tree, scene)
+    with ServiceProcess(scene) as proc:
+        open_viewer(browser, proc.url + "/")
+        assert loaded(browser, 2) == {"loading": 0, "loaded": 2, "failed": 0}
+        drawn = {s["frame"]: s for s in browser.execute_script("return window.frametreeViewer.shapes()")}
+    for frame, oracle, v in (("first", matrix([0.5, 0, 0]), GLB_FIRST), ("second", matrix(scale=2), VERTICES["gltf"])):
+        np.testing.assert_allclose(np.array(drawn[frame]["box"]), box(oracle, v), atol=1e-5, err_msg=frame)
+
+
+@needs_browser
 def test_a_robot_with_meshes_is_drawn_and_its_frame_time_measured(browser, tmp_path: Path,
                                                                   capsys: pytest.CaptureFixture[str]) -> None:
     """pybullet's KUKA iiwa (its links' .obj meshes), imported with its visuals; frame time reported."""

@@ -46,7 +46,10 @@ async function parse(file, bytes) {
   if (ext === "glb" || ext === "gltf") {
     const gltf = await new GLTFLoader().parseAsync(bytes, "");
     const mesh = /^meshes\/(\d+)$/.exec(part);
-    return mesh ? gltf.parser.getDependency("mesh", Number(mesh[1])) : gltf.scene;
+    if (!mesh) return gltf.scene;
+    const object = (await gltf.parser.getDependency("mesh", Number(mesh[1]))).clone();
+    object.matrix.identity().decompose(object.position, object.quaternion, object.scale);  // (a node's pose, set on it)
+    return object;
   }
   throw new Error(`expected an STL, OBJ, DAE, glTF or GLB file, got ${path}`);
 }
