@@ -5,12 +5,15 @@ scene reaches the page only through guarded reads: ``GET /viewer/snapshot`` (eve
 frame with its pose in its parent, a moving frame's newest sample with the ``time_range``
 of its samples, and the ``seq`` of the last event, so the page can join the ``GET /events``
 stream without missing or repeating a change; a frame's ``geometry`` when it has some (each
-shape with its size, role, origin and colour: the page draws the boxes, cylinders and
-spheres); a moving live frame is marked ``live`` with its ``age``, the seconds since the
+shape with its size, role, origin and colour, a mesh with its file and scale: the page
+draws the boxes, cylinders and spheres, and reads the meshes from ``GET /viewer/meshes``); a moving live frame is marked ``live`` with its ``age``, the seconds since the
 service last received samples for it, and ``history`` is the live frames' window), ``GET
 /pose`` for the numbers of a clicked frame, and ``GET /viewer/edges?at=T`` for every moving
 frame's edge at the time its time line is set to (in one request, each at its nearest sample
-when ``T`` is outside its data: the end samples hold), and ``POST /poses`` for a frame's trail.
+when ``T`` is outside its data: the end samples hold), ``POST /poses`` for a frame's trail,
+and ``GET /viewer/meshes/{frame}/{k}`` for the bytes of the mesh file of a frame's ``k``th shape
+(found in the tree, relative to the scene file: never a path from the request; a glTF's
+``file.glb#meshes/3`` serves the ``.glb``, the page picks the mesh).
 With ``--token-reads`` the page sends the token the user gives it (a field, or
 ``#token=...`` in the address, which never leaves the browser) as ``Authorization:
 Bearer``; it reads ``/events`` with ``fetch``, because ``EventSource`` cannot send that
@@ -22,6 +25,7 @@ from __future__ import annotations
 import base64
 import hashlib
 import math
+import os
 import re
 from pathlib import Path
 from typing import Any, cast
@@ -37,7 +41,7 @@ from .routes import JSON, Context
 from .live import LiveFrames
 from .samples import BIG_READS, INLINE_POSES, off_the_loop
 
-__all__ = ["make_viewer_router", "STATIC"]
+__all__ = ["make_viewer_router", "STATIC", "MAX_MESH_BYTES", "MESH_TYPES"]
 
 #: The page, its ES modules (``app.js`` and those it imports) and style, and ``vendor/three`` (see the README there).
 STATIC = Path(__file__).with_name("static")
@@ -45,15 +49,23 @@ _TYPES = {".html": "text/html; charset=utf-8", ".js": "text/javascript; charset=
           ".css": "text/css; charset=utf-8", ".md": "text/plain; charset=utf-8", "": "text/plain; charset=utf-8"}
 
 
+#: Largest mesh file ``GET /viewer/meshes/{frame}/{k}`` serves (413 beyond).
+MAX_MESH_BYTES = 256 * 1024 * 1024
+#: The mesh files ``GET /viewer/meshes`` serves (others: 415), with their media types.
+MESH_TYPES = {".stl": "model/stl", ".obj": "model/obj", ".dae": "model/vnd.collada+xml",
+              ".gltf": "model/gltf+json", ".glb": "model/gltf-binary"}
+
+
 def _csp(page: str) -> str:
-    """A Content-Security-Policy allowing only this origin, plus the page's inline import map."""
+    """A Content-Security-Policy allowing only this origin, plus the page's inline import map (and
+    ``data:``/``blob:`` URLs, which fetch nothing: a glTF's embedded buffers and images)."""
     match = re.search(r'<script type="importmap">(.*?)</script>', page, re.S)
     hashes = ""
     if match:
         digest = base64.b64encode(hashlib.sha256(match.group(1).encode()).digest()).decode()
         hashes = f" 'sha256-{digest}'"
-    return ("default-src 'none'; script-src 'self'" + hashes + "; style-src 'self'; connect-src 'self'; "
-            "img-src 'self' data:; base-uri 'none'; form-action 'none'; frame-ancestors 'none'")
+    return ("default-src 'none'; script-src 'self'" + hashes + "; style-src 'self'; connect-src 'self' data:; "
+            "img-src 'self' data: blob:; base-uri 'none'; form-action 'none'; frame-ancestors 'none'")
 
 
 def _shape(g: ft.Geometry) -> dict[str, Any]:
@@ -114,6 +126,19 @@ def make_viewer_router(ctx: Context, live: LiveFrames) -> APIRouter:
             return JSON(_edges_at(tree, at))
         return JSON(await off_the_loop(big_reads, lambda: (ctx.live().tree, None), lambda t, _: _edges_at(t, at)))
 
+    @router.get("/viewer/meshes/{frame:path}/{k}", dependencies=reads, response_class=Response,
+                summary="the bytes of the mesh file of a frame's `k`th shape (a .glb for a glTF's mesh)")
+    async def mesh(frame: str, k: int) -> Response:
+        live = ctx.live()
+        file = _mesh_file(live.tree, frame, k, os.path.dirname(live.path))
+        size = os.stat(file).st_size
+        if size > MAX_MESH_BYTES:
+            raise HTTPProblem(413, "too_large", f"frame {frame!r}: mesh {k}: expected a file of at most "
+                              f"{MAX_MESH_BYTES} bytes, got {file} of {size}")
+        data = await anyio.to_thread.run_sync(Path(file).read_bytes)
+        return Response(data, media_type=MESH_TYPES[Path(file).suffix.lower()],
+                        headers={"Cache-Control": "no-cache", "X-Content-Type-Options": "nosniff"})
+
     @router.get("/viewer/{path:path}", include_in_schema=False)
     async def asset(path: str) -> Response:
         file = files.get(path)
@@ -125,6 +150,26 @@ def make_viewer_router(ctx: Context, live: LiveFrames) -> APIRouter:
                         headers={"Cache-Control": "no-cache", "X-Content-Type-Options": "nosniff"})
 
     return router
+
+
+def _mesh_file(tree: ft.FrameTree, frame: str, k: int, base: str) -> str:
+    """Where the mesh of ``frame``'s ``k``th shape is on disk (404 naming what is missing; 415 for a
+    file that is not one of ``MESH_TYPES``, so no other file the scene might name is served)."""
+    if frame not in tree:
+        raise HTTPProblem(404, "unknown_frame", f"frame {frame!r}: no such frame")
+    shapes = tree.geometry(frame)
+    if not 0 <= k < len(shapes) or shapes[k].shape != "mesh":
+        have = [i for i, g in enumerate(shapes) if g.shape == "mesh"]
+        raise HTTPProblem(404, "not_found", f"frame {frame!r}: expected the index of one of its meshes "
+                          f"({', '.join(map(str, have)) or 'it has none'}), got {k}")
+    file = shapes[k].find_file(base)
+    if file is None:
+        raise HTTPProblem(404, "not_found", f"frame {frame!r}: mesh {k}: file {shapes[k].file!r} not found "
+                          f"(relative to {base})")
+    if Path(file).suffix.lower() not in MESH_TYPES:  # (a file the scene names, but not one the page reads)
+        raise HTTPProblem(415, "unsupported_media_type", f"frame {frame!r}: mesh {k}: expected a "
+                          f"{', '.join(MESH_TYPES)} file, got {shapes[k].file!r}")
+    return file
 
 
 def _edges_at(tree: ft.FrameTree, at: float | None) -> dict[str, Any]:
