@@ -109,6 +109,12 @@ def _cmd_init(args: argparse.Namespace) -> int:
     return 0
 
 
+def _pose_only(args: argparse.Namespace, tree: ft.FrameTree) -> bool:
+    """Whether ``set`` changes nothing of an existing frame but its one static pose."""
+    return (args.metadata is None and args.at is None and not args.moving and not args.static
+            and args.parent in (None, tree.parent(args.frame)))
+
+
 @_retried
 def _cmd_set(args: argparse.Namespace) -> int:
     changes = [key for key in ("parent", "translation", *_YAML_FLAGS) if getattr(args, key) is not None]
@@ -135,10 +141,10 @@ def _cmd_set(args: argparse.Namespace) -> int:
     created = not os.path.lexists(args.scene)
     scene = ft.SceneFile.new(args.scene, angle_unit=args.units or "deg") if created else ft.SceneFile.open(args.scene)
     tree = scene.tree
-    refused = scene.included(args.frame)  # an included frame is its file's (a frame of this file may hang below
-    pose_only = (args.metadata is None and args.at is None and not args.moving and not args.static  # one), but for
-                 and args.parent in (None, tree.parent(args.frame) if args.frame in tree else None))  # its pose
-    if refused is not None and not (pose_only and scene.overridable(args.frame)):
+    # An included frame is its file's, but for its pose, which this file may override (and a frame
+    # of this file may hang below one).
+    refused = scene.included(args.frame)
+    if refused is not None and not (scene.overridable(args.frame) and _pose_only(args, tree)):
         raise refused
     exists = args.frame in tree
     if not changes and not args.static and (exists or len(tree)):

@@ -337,6 +337,7 @@ def attach_below(loaded: Loaded, text: str, source: str) -> Loaded:
         return loaded
     tree, sites, names, problems = loaded.tree, _Sites(text, source), loaded.names, []
     motions = {i: (interpolation, stamps, samples) for i, interpolation, stamps, samples in loaded.motions}
+    waiting = {names[k] for k in loaded.below}
     for i in loaded.below:
         name, parent = names[i], loaded.parents[i]
         assert parent is not None  # (a root is never below another file's frame)
@@ -347,7 +348,7 @@ def attach_below(loaded: Loaded, text: str, source: str) -> Loaded:
                                     frame=name, location=("frames", name)))
             continue
         if parent not in tree:
-            if not any(parent == names[k] for k in loaded.below):
+            if parent not in waiting:
                 line, column = sites.at("frames", name, "parent", value=True)
                 close = close_match(parent, tree)
                 problems.append(Problem(f"parent: unknown frame {parent!r}{close}; expected the name of a frame in "
@@ -417,14 +418,16 @@ def overrides_now(part: Part, tree: FrameTree, angle_unit: str) -> dict[str, flo
     return out
 
 
-def poses_now(part: Part, tree: FrameTree) -> dict[str, str]:
-    """The pose overrides the including file should hold for ``tree``'s present poses: those
-    written stay as written while their frame is where they put it; a frame moved since gets
-    its new pose (canonical form), one moved back to its file's pose loses its override."""
+def poses_now(part: Part, tree: FrameTree, candidates: set[str]) -> dict[str, str]:
+    """The pose overrides the including file should hold for ``tree``'s present poses
+    (``candidates``: the frames that may have moved since the last save): those written stay
+    as written while their frame is where they put it; a frame moved since gets its new pose
+    (canonical form), one moved back to its file's pose loses its override."""
     out = dict(part.poses)
-    for prefixed, given in part.origins.items():
-        if prefixed not in tree or tree.is_dynamic(prefixed):
-            continue  # (gone, or made to move: the fingerprint refuses that)
+    for prefixed in candidates:
+        given = part.origins.get(prefixed)
+        if given is None or prefixed not in tree or tree.is_dynamic(prefixed):
+            continue  # (not one that may be overridden, gone, or made to move: the fingerprint refuses that)
         now = _origin(tree, prefixed)
         if now == part.held[prefixed]:
             continue
@@ -448,9 +451,10 @@ def include_body(part: Part, overrides: dict[str, float], poses: dict[str, str])
     return body
 
 
-def saved(parts: list[Part], tree: FrameTree, angle_unit: str, text: str | None = None) -> list[Part]:
-    """``parts`` as the file holds them after a save of ``tree``; ``text``: the file's new text, if
-    it changed (where each ``include:`` now is)."""
+def saved(parts: list[Part], tree: FrameTree, angle_unit: str, plan: SavePlan, text: str | None = None
+          ) -> list[Part]:
+    """``parts`` as the file holds them after a save of ``tree`` by ``plan``; ``text``: the file's new
+    text, if it changed (where each ``include:`` now is)."""
     sites = _Sites(text.removeprefix("\ufeff"), parts[0].source) if text is not None and parts else None
     positions = tree.joint_positions()
     out = []
@@ -459,11 +463,11 @@ def saved(parts: list[Part], tree: FrameTree, angle_unit: str, text: str | None 
             continue
         line, column = sites.at("frames", part.frame, "include") if sites is not None else (part.line, part.column)
         out.append(dataclasses.replace(part, overrides=overrides_now(part, tree, angle_unit), line=line,
-                                       column=column, poses=poses_now(part, tree),
-                                       held={n: _origin(tree, n) for n in part.held if n in tree},
+                                       column=column, poses=plan.poses[part.frame],
+                                       held={n: _origin(tree, n) if n in plan.candidates else held
+                                             for n, held in part.held.items() if n in tree},
                                        positions={n: float(positions[n]) for n in part.positions if n in positions}))
     return out
-
 
 
 def refusal(parts: list[Part], name: str) -> IncludedFrameError | None:
@@ -478,11 +482,14 @@ def refusal(parts: list[Part], name: str) -> IncludedFrameError | None:
 @dataclass
 class SavePlan:
     """What a save of a file with includes must know: frames not to write, ``include:`` bodies,
-    the including frames whose overrides changed."""
+    the including frames whose overrides changed, each include's pose overrides (by including
+    frame), and the frames that may have changed."""
 
     owned: set[str]
     bodies: dict[str, dict[str, Any]]
     overridden: set[str]
+    poses: dict[str, dict[str, str]]
+    candidates: set[str]
 
 
 def save_plan(parts: list[Part], tree: FrameTree, candidates: set[str], angle_unit: str) -> SavePlan:
@@ -497,12 +504,12 @@ def save_plan(parts: list[Part], tree: FrameTree, candidates: set[str], angle_un
         part = owned.get(name)
         if part is not None and (name not in tree or fingerprint(tree, name) != part.prints[name]):
             raise refusal(parts, name)  # type: ignore[misc]
-    bodies, overridden = {}, set()
+    bodies, overridden, overrides_of = {}, set(), {}
     for part in parts:
         if part.frame not in tree:
             continue
-        overrides, poses = overrides_now(part, tree, angle_unit), poses_now(part, tree)
-        bodies[part.frame] = include_body(part, overrides, poses)
+        overrides, poses = overrides_now(part, tree, angle_unit), poses_now(part, tree, candidates)
+        bodies[part.frame], overrides_of[part.frame] = include_body(part, overrides, poses), poses
         if overrides != part.overrides or poses != part.poses:
             overridden.add(part.frame)
-    return SavePlan(set(owned), bodies, overridden)
+    return SavePlan(set(owned), bodies, overridden, overrides_of, candidates)

@@ -396,8 +396,9 @@ class SceneFile:
                 pass
         return set(self._tree) | set(self._state.row)
 
-    def _plan(self) -> tuple[str, FramesLayout | None, list[str], set[str], bool]:
-        """The text to write, its layout, frames to record and to forget, and whether all changed."""
+    def _plan(self) -> tuple[str, FramesLayout | None, list[str], set[str], bool, SavePlan | None]:
+        """The text to write, its layout, frames to record and to forget, whether all changed, and
+        the plan for the includes."""
         tree, state, layout = self._tree, self._state, self._layout
         newline = layout.newline if layout is not None else ("\r\n" if "\r\n" in self.text else "\n")
         candidates = self._candidates()
@@ -410,9 +411,9 @@ class SceneFile:
         fresh = [n for n in tree if n in candidates and n not in state.row] if candidates else []
         length = format_name(tree.length_unit) if tree.length_unit != self._length else None
         if not (edited or removals or fresh or length):
-            return self.text, layout, [], set(), False
+            return self.text, layout, [], set(), False, parts
         if layout is None:
-            return self._whole(newline, parts), None, [], set(), True
+            return self._whole(newline, parts), None, [], set(), True, parts
         render = {"indent": layout.indent, "step": layout.step, "newline": newline, "angle_unit": self.angle_unit}
 
         def canonical(name: str) -> str:
@@ -439,8 +440,8 @@ class SceneFile:
                     raise SceneError(Problem("cannot save without breaking the file's YAML aliases; "
                                              "expected anchors that no edited frame defines", file=self.path))
         except NoLayout:
-            return self._whole(newline, parts), None, [], set(), True
-        return bom + text, new_layout, [*edited, *fresh], removals, False
+            return self._whole(newline, parts), None, [], set(), True, parts
+        return bom + text, new_layout, [*edited, *fresh], removals, False, parts
 
     def _whole(self, newline: str, parts: SavePlan | None) -> str:
         text = render_scene(self._tree, angle_unit=self.angle_unit, newline=newline,
@@ -463,7 +464,7 @@ class SceneFile:
         ``overwrite=True`` writes this state over it on purpose. ``SceneError`` if the
         text would be larger than ``max_bytes`` (it could not be loaded back).
         """
-        text, layout, touched, removed, whole = self._plan()
+        text, layout, touched, removed, whole, plan = self._plan()
         data = _encoded(text, self.path, self.max_bytes)
         expected = self.digest
 
@@ -477,8 +478,8 @@ class SceneFile:
                 atomic_write(self.path, data, check=unchanged)
                 note_saved(self.path, text_digest(data))
         self.digest = text_digest(data)
-        if self.parts:
-            self.parts = saved(self.parts, self._tree, self.angle_unit, text if text != self.text else None)
+        if plan is not None:
+            self.parts = saved(self.parts, self._tree, self.angle_unit, plan, text if text != self.text else None)
         self.text = text
         if whole:
             self._layout = _layout_of(text)
