@@ -6,7 +6,7 @@ a dynamic frame's edge; ``joints`` the joints whose positions move an edge; ``ti
 """
 
 from .check import TransformCheck
-from .joints import JOINT_TYPES, Joint, Mimic
+from .joint import JOINT_TYPES, Joint, Mimic
 from .tree import FrameTree
 from .covariance import UncertainPose, pose_fusion
 from .velocity import Twist

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 from array import array
-from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
@@ -14,14 +14,16 @@ from .structure import Structure
 from .common import _ALWAYS, _IDENTITY, _ROOT, _clean_metadata, _single
 
 if TYPE_CHECKING:
-    from .tree import FrameTree
+    from .store import FrameStore
 
 __all__ = ["from_frames"]
 
+T = TypeVar("T", bound="FrameStore")
 
-def from_frames(cls: type[FrameTree], names: Sequence[str], parents: Sequence[str | None],
+
+def from_frames(cls: Callable[..., T], names: Sequence[str], parents: Sequence[str | None],
                 transforms: Transform | Sequence[Transform | None] | None,
-                metadata: Sequence[Mapping[str, Any] | None] | None, length_unit: str) -> FrameTree:
+                metadata: Sequence[Mapping[str, Any] | None] | None, length_unit: str) -> T:
     """The tree ``cls.from_frames`` documents; ``names`` are checked names already."""
     n = len(names)
     if len(parents) != n:

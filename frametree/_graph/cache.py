@@ -16,12 +16,12 @@ from .. import _quaternion as q
 from .common import _IDENTITY
 
 if TYPE_CHECKING:
-    from .tree import FrameTree
+    from .store import FrameStore
 
 __all__ = ["level_order", "refresh_all", "world_of"]
 
 
-def world_of(tree: FrameTree, i: int) -> np.ndarray:
+def world_of(tree: FrameStore, i: int) -> np.ndarray:
     """tf_anchor_i, refreshing stale caches on i's path to its anchor (O(depth))."""
     wstamp = tree._wstamp
     if wstamp[i] >= tree._version:
@@ -50,7 +50,7 @@ def world_of(tree: FrameTree, i: int) -> np.ndarray:
     return world[i]
 
 
-def level_order(tree: FrameTree) -> list[np.ndarray]:
+def level_order(tree: FrameStore) -> list[np.ndarray]:
     """The live frames' slots by depth (cached until the structure changes)."""
     if tree._levels is None:
         depth = tree._view(tree._depth)
@@ -61,7 +61,7 @@ def level_order(tree: FrameTree) -> list[np.ndarray]:
     return tree._levels
 
 
-def refresh_all(tree: FrameTree) -> None:
+def refresh_all(tree: FrameStore) -> None:
     """Recompute every stale cached root pose, level by level (vectorised)."""
     levels = level_order(tree)
     parent = tree._view(tree._parent)

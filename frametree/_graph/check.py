@@ -20,7 +20,7 @@ from .._errors import ExtrapolationError, FrameTreeError, NoPathError, UnknownFr
 from . import timed
 
 if TYPE_CHECKING:
-    from .tree import FrameTree
+    from .store import FrameStore
 
 __all__ = ["TransformCheck", "can_transform"]
 
@@ -59,7 +59,7 @@ class TransformCheck:
 _YES = TransformCheck()
 
 
-def can_transform(tree: FrameTree, frame: str, relative_to: str, at: Any) -> TransformCheck:
+def can_transform(tree: FrameStore, frame: str, relative_to: str, at: Any) -> TransformCheck:
     """``tree.pose(frame, relative_to=relative_to, at=at)``'s checks, as a ``TransformCheck``."""
     try:
         i, r = tree._id(frame), tree._id(relative_to)
@@ -72,7 +72,7 @@ def can_transform(tree: FrameTree, frame: str, relative_to: str, at: Any) -> Tra
     return _YES
 
 
-def _refused(tree: FrameTree, exc: FrameTreeError) -> TransformCheck:
+def _refused(tree: FrameStore, exc: FrameTreeError) -> TransformCheck:
     """The check for ``exc``; a time older than the window is marked ``never`` and says so."""
     window = tree.history
     if (isinstance(exc, ExtrapolationError) and exc.kind == ExtrapolationError.PAST and window is not None

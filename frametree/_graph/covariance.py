@@ -21,6 +21,7 @@ from .._interpolate import bracket
 from .._transform import Transform
 from .common import _IDENTITY
 from .walk import edge_at, times_on
+from .store import FrameStore
 
 __all__ = ["Covariances", "UncertainPose", "blended", "checked_covariance", "covariance_problem", "pose_fusion"]
 
@@ -122,7 +123,7 @@ def blended(stamps: np.ndarray, kept: dict[float, np.ndarray], other: np.ndarray
     return (1.0 - w) * table[np.searchsorted(used, lo)] + w * table[np.searchsorted(used, hi)]
 
 
-class Covariances:
+class Covariances(FrameStore):
     """Edge covariances and the poses that carry them."""
 
     _covariance: dict[int, np.ndarray]

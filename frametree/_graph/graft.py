@@ -15,7 +15,7 @@ import numpy as np
 
 from .._errors import FrameTreeError
 from .._names import name_problem
-from .joints import Joint, Mimic
+from .joint import Joint, Mimic
 
 if TYPE_CHECKING:
     from .tree import FrameTree

@@ -17,12 +17,12 @@ from .._transform import Transform
 from . import cache, timed
 
 if TYPE_CHECKING:
-    from .tree import FrameTree
+    from .store import FrameStore
 
 __all__ = ["poses"]
 
 
-def poses(tree: FrameTree, frames: Iterable[str] | None, relative_to: str, at: Any) -> Transform | list[Transform]:
+def poses(tree: FrameStore, frames: Iterable[str] | None, relative_to: str, at: Any) -> Transform | list[Transform]:
     """``FrameTree.poses``: ``tf_ref_frame`` for many frames at once."""
     if frames is None:
         names = list(tree._index)

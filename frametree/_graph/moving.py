@@ -18,17 +18,16 @@ from .._transform import Transform
 from . import timed
 from .common import _ALWAYS, _IDENTITY, _ROOT, _single
 from .history import EdgeHistory, check_method, seconds
+from .store import FrameStore
 
 __all__ = ["MovingFrames"]
 
 
-class MovingFrames:
-    """Dynamic frames: the mixin half of ``FrameTree`` that holds edge histories."""
+class MovingFrames(FrameStore):
+    """Dynamic frames: the mixin half of ``FrameTree`` over the edge histories its storage holds."""
 
-    _dynamic: dict[int, EdgeHistory]
     _sample_covariance: dict[int, dict[float, np.ndarray]]
     _own_sample_covariances: Callable[[int], dict[float, np.ndarray]]  # (Covariances)
-    jump_back: float | None
 
     def _set_anchor(self, i: int) -> None:
         """Set ``i``'s anchor from its parent's; an anchor's cached pose is the identity."""

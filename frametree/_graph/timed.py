@@ -35,7 +35,7 @@ from .common import _IDENTITY
 from .history import seconds
 
 if TYPE_CHECKING:
-    from .tree import FrameTree
+    from .store import FrameStore
 
 __all__ = ["latest_time", "pose", "poses", "times_of"]
 
@@ -50,7 +50,7 @@ def times_of(at: Any, what: str = "at") -> tuple[np.ndarray, bool]:
     return np.atleast_1d(arr), arr.ndim == 0
 
 
-def _chain(tree: FrameTree, i: int) -> list[int]:
+def _chain(tree: FrameStore, i: int) -> list[int]:
     """The dynamic frames whose edges lie between ``i`` and its root, nearest first."""
     anchor, parent, dynamic = tree._anchor, tree._parent, tree._dynamic
     chain = []
@@ -61,7 +61,7 @@ def _chain(tree: FrameTree, i: int) -> list[int]:
     return chain
 
 
-def _edges(tree: FrameTree, ids: list[int], r: int, names: list[str], ref: str) -> tuple[list[list[int]], list[int]]:
+def _edges(tree: FrameStore, ids: list[int], r: int, names: list[str], ref: str) -> tuple[list[list[int]], list[int]]:
     """Each frame's chain (``r``'s last) cut at the common top, and the dynamic edges they hold."""
     root = tree._root
     for i, name in zip(ids, names):
@@ -77,11 +77,11 @@ def _edges(tree: FrameTree, ids: list[int], r: int, names: list[str], ref: str) 
     return chains, list(dict.fromkeys(d for c in chains for d in c))
 
 
-def _label(tree: FrameTree, d: int) -> tuple[str, str]:
+def _label(tree: FrameStore, d: int) -> tuple[str, str]:
     return tree._names[d], tree._names[tree._parent[d]]
 
 
-def _latest(tree: FrameTree, edges: list[int]) -> float | None:
+def _latest(tree: FrameStore, edges: list[int]) -> float | None:
     """tf2's latest common time: the newest time every edge has data for (``None``: no edges).
 
     The newest time all edges have reached is the earliest of their last stamps; when an
@@ -105,7 +105,7 @@ def _latest(tree: FrameTree, edges: list[int]) -> float | None:
     return latest
 
 
-def _evaluate(tree: FrameTree, edges: list[int], times: np.ndarray) -> dict[int, np.ndarray]:
+def _evaluate(tree: FrameStore, edges: list[int], times: np.ndarray) -> dict[int, np.ndarray]:
     """Each dynamic edge at ``times`` (sorted, checked), as rows ``(8, N)``.
 
     Few times: one vectorised call per interpolation method for all edges together
@@ -137,10 +137,10 @@ class _Algebra(NamedTuple):
 
     mul: Callable[[Any, Any], Any]
     conj: Callable[[Any], Any]
-    world: Callable[[FrameTree, int], Any]
+    world: Callable[[FrameStore, int], Any]
 
 
-def _along(tree: FrameTree, chain: list[int], x: int, values: dict[int, Any], alg: _Algebra) -> tuple[int, Any]:
+def _along(tree: FrameStore, chain: list[int], x: int, values: dict[int, Any], alg: _Algebra) -> tuple[int, Any]:
     """``(p, tf_p_x)``: ``p`` the parent of the chain's top dynamic frame, ``x`` and ``None`` for no chain.
 
     ``tf_p_x`` is as ``values`` are: 8 floats at one time, rows (8, N) at many. A cached
@@ -180,7 +180,7 @@ _ROWS = _Algebra(_mul, _conj, cache.world_of)
 _FLOATS = _Algebra(q.dqmul_scalar, q.dqconj_scalar, lambda tree, k: cache.world_of(tree, k).tolist())
 
 
-def _between(tree: FrameTree, i: int, r: int, chain_i: list[int], chain_r: list[int],
+def _between(tree: FrameStore, i: int, r: int, chain_i: list[int], chain_r: list[int],
              values: dict[int, Any], alg: _Algebra) -> Any:
     """``tf_r_i``: both sides up their chains, joined by the static stretch between their tops.
 
@@ -197,7 +197,7 @@ def _between(tree: FrameTree, i: int, r: int, chain_i: list[int], chain_r: list[
     return _IDENTITY.copy() if out is None else out
 
 
-def _asked(tree: FrameTree, edges: list[int], at: Any, what: str) -> float | np.ndarray | None:
+def _asked(tree: FrameStore, edges: list[int], at: Any, what: str) -> float | np.ndarray | None:
     """The time ``at`` asks for as one float (not yet checked: ``value_at`` checks it edge by
     edge), or the array of many times, checked against every edge's data. ``None`` asks for
     the latest common time; ``None`` again on a static path."""
@@ -214,7 +214,7 @@ def _asked(tree: FrameTree, edges: list[int], at: Any, what: str) -> float | np.
     return times
 
 
-def _times(tree: FrameTree, edges: list[int], at: Any, what: str) -> tuple[np.ndarray | None, bool]:
+def _times(tree: FrameStore, edges: list[int], at: Any, what: str) -> tuple[np.ndarray | None, bool]:
     """The times ``at`` asks for as an array (``None`` on a static path asked for the latest
     time) and whether that is one time; checked against every edge's data."""
     asked = _asked(tree, edges, at, what)
@@ -227,7 +227,7 @@ def _times(tree: FrameTree, edges: list[int], at: Any, what: str) -> tuple[np.nd
     return times, True
 
 
-def _once(tree: FrameTree, edges: list[int], t: float | None) -> dict[int, Any]:
+def _once(tree: FrameStore, edges: list[int], t: float | None) -> dict[int, Any]:
     """Each edge's value at the one time ``t`` (checked), as 8 floats (none on a static path)."""
     if t is None:  # a static path asked for its latest time: no edges
         return {}
@@ -235,7 +235,7 @@ def _once(tree: FrameTree, edges: list[int], t: float | None) -> dict[int, Any]:
     return {d: dynamic[d].value_at(t, tolerance, names[d], names[parent[d]]) for d in edges}
 
 
-def _stacked(tree: FrameTree, ids: list[int], r: int, chains: list[list[int]], edges: list[int],
+def _stacked(tree: FrameStore, ids: list[int], r: int, chains: list[list[int]], edges: list[int],
              times: np.ndarray) -> list[np.ndarray]:
     """``tf_r_i`` rows ``(8, N)`` for each of ``ids`` at the N ``times``.
 
@@ -262,7 +262,7 @@ def _stacked(tree: FrameTree, ids: list[int], r: int, chains: list[list[int]], e
     return outs
 
 
-def _leg(tree: FrameTree, i: int, r: int, at: Any, what: str = "at") -> np.ndarray:
+def _leg(tree: FrameStore, i: int, r: int, at: Any, what: str = "at") -> np.ndarray:
     """``tf_r_i`` at ``at``: (8,) for one time, (N, 8) for N."""
     names = tree._names
     chains, edges = _edges(tree, [i], r, [names[i]], names[r])
@@ -272,7 +272,7 @@ def _leg(tree: FrameTree, i: int, r: int, at: Any, what: str = "at") -> np.ndarr
     return np.array(_between(tree, i, r, chains[0], chains[1], _once(tree, edges, asked), _FLOATS))
 
 
-def pose(tree: FrameTree, i: int, r: int, at: Any, source_at: Any, fixed: str | None) -> Transform:
+def pose(tree: FrameStore, i: int, r: int, at: Any, source_at: Any, fixed: str | None) -> Transform:
     """``tf_r_i`` at ``at``; with ``fixed``, tf2's time travel (``i`` at ``source_at`` through ``fixed``)."""
     if fixed is None:
         if source_at is not None:
@@ -287,7 +287,7 @@ def pose(tree: FrameTree, i: int, r: int, at: Any, source_at: Any, fixed: str | 
     return Transform._wrap(q.dqmul(tf_r_f, tf_f_i))
 
 
-def poses(tree: FrameTree, ids: list[int], names: list[str], r: int, ref: str,
+def poses(tree: FrameStore, ids: list[int], names: list[str], r: int, ref: str,
           at: Any) -> Transform | list[Transform]:
     """``tf_r_x`` for every frame of ``ids``: a stack, at one time ``at`` (``None``: their
     latest common time); a list of stacks, one per frame, at an array of times."""
@@ -300,7 +300,7 @@ def poses(tree: FrameTree, ids: list[int], names: list[str], r: int, ref: str,
                                      for i, chain in zip(ids, chains)], dtype=float).reshape(-1, 8))
 
 
-def latest_time(tree: FrameTree, i: int, r: int) -> float | None:
+def latest_time(tree: FrameStore, i: int, r: int) -> float | None:
     """tf2's latest common time on the path from ``r`` to ``i``; ``None`` on a static path."""
     names = tree._names
     return _latest(tree, _edges(tree, [i], r, [names[i]], names[r])[1])

@@ -24,7 +24,6 @@ anchors at the requested times.
 from __future__ import annotations
 
 import copy
-import difflib
 from array import array
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from typing import TYPE_CHECKING, Any, Literal, overload
@@ -38,16 +37,15 @@ from .._errors import (
     FrameHasChildrenError,
     FrameTreeError,
     NoPathError,
-    UnknownFrameError,
 )
 from .._names import MAX_NAME_LENGTH, name_problem
 from .._transform import Transform
 from . import build, cache, check, many, timed
-from .common import _DEAD, _IDENTITY, _ROOT, _clean_metadata, _is_identity, _seconds, _single
-from .history import EdgeHistory
-from .joints import Joint, JointFrames, JointTable
+from .common import _DEAD, _IDENTITY, _ROOT, _clean_metadata, _is_identity, _single
+from .joint import Joint
+from .joints import JointFrames
 from .moving import MovingFrames
-from .structure import Structure
+
 from .covariance import Covariances, UncertainPose
 from .geometry import Geometries
 from .velocity import Velocities
@@ -115,75 +113,12 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances, Geometries):
 
     def __init__(self, *, length_unit: str = "m", history: float | None = None,
                  extrapolation: float = 0.0, jump_back: float | None = None) -> None:
-        self.length_unit = length_unit
-        self.history = None if history is None else _seconds(history, "history")
-        self.jump_back = None if jump_back is None else _seconds(jump_back, "jump_back")
-        self.extrapolation = _seconds(extrapolation, "extrapolation")
-        self._graph = Structure()
-        self._index: dict[str, int] = {}
-        self._names: list[str | None] = []
-        self._parent = array("q")
-        self._depth = array("q")
-        self._root = array("q")
-        self._anchor = array("q")  # the nearest root or dynamic frame at or above each frame
-        self._dynamic: dict[int, EdgeHistory] = {}  # slot -> history, for dynamic frames
-        self._joints = JointTable()  # joints, their origins and names, for joint frames
+        super().__init__(length_unit=length_unit, history=history, extrapolation=extrapolation, jump_back=jump_back)
         self._covariance: dict[int, np.ndarray] = {}  # slot -> 6x6 covariance of its edge, where given
         self._sample_covariance: dict[int, dict[float, np.ndarray]] = {}  # slot -> stamp -> its sample's 6x6
         self._shared_covariances: set[int] = set()  # slots whose dict above a copy shares
-        self._stamp = array("q")  # version at which the frame's own record last changed
-        self._wstamp = array("q")  # version at which its cached root pose was known good
-        self._local = np.zeros((0, 8))
-        self._world = np.zeros((0, 8))
-        self._free: list[int] = []
-        self._version = 0
         self._removed: dict[str, int] = {}  # name -> version it was removed at, until re-added; in that order
         self._forgotten = 0  # removals at or before this version are no longer recorded
-        self._levels: list[np.ndarray] | None = None
-
-    # ------------------------------------------------------------------ storage
-    def _bump(self) -> int:
-        self._version += 1
-        return self._version
-
-    def _slot(self) -> int:
-        if self._free:
-            return self._free.pop()
-        i = len(self._names)
-        if i == len(self._local):
-            grow = max(16, i)
-            self._local = np.concatenate([self._local, np.zeros((grow, 8))])
-            self._world = np.concatenate([self._world, np.zeros((grow, 8))])
-        self._names.append(None)
-        for arr in (self._parent, self._depth, self._root, self._anchor, self._stamp, self._wstamp):
-            arr.append(0)
-        return i
-
-    def _id(self, name: str) -> int:
-        try:
-            return self._index[name]
-        except (KeyError, TypeError):
-            raise self._unknown(name) from None
-
-    def _unknown(self, name: Any) -> UnknownFrameError:
-        """The error for a name the tree lacks, with the nearest name when there is one."""
-        hint = ""
-        if isinstance(name, str) and len(self._index) <= 10_000:  # difflib is O(frames)
-            close = difflib.get_close_matches(name, self._index, n=1, cutoff=0.75)
-            if close:
-                hint = f" (did you mean {close[0]!r}?)"
-        return UnknownFrameError(name, f"unknown frame {name!r}{hint}")
-
-    def _ids(self, names: Iterable[str]) -> np.ndarray:
-        index = self._index
-        try:
-            return np.fromiter((index[n] for n in names), dtype=np.int64)
-        except (KeyError, TypeError):
-            missing = next(n for n in names if not isinstance(n, str) or n not in index)
-            raise self._unknown(missing) from None
-
-    def _view(self, arr: array) -> np.ndarray:
-        return np.frombuffer(arr, dtype=np.int64) if len(arr) else np.zeros(0, dtype=np.int64)
 
     # ------------------------------------------------------------------ building
     def add_frame(self, name: str, parent: str | None = None, transform: Transform | None = None,

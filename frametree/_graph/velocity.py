@@ -27,7 +27,7 @@ and the twist of ``a`` measured in ``r`` (Drake's ``CalcRelativeSpatialVelocity`
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -37,9 +37,8 @@ from .history import EdgeHistory
 from .jointhistory import JointHistory
 from .timed import times_of
 from .walk import edge_at, times_on
+from .store import FrameStore
 
-if TYPE_CHECKING:
-    from .tree import FrameTree
 
 __all__ = ["Twist", "Velocities"]
 
@@ -104,7 +103,7 @@ def _joint_twist(history: JointHistory, times: np.ndarray) -> tuple[np.ndarray, 
     return (zero, along) if history.kind == "prismatic" else (along, zero)
 
 
-def _down(tree: FrameTree, chain: list[int], times: np.ndarray) -> tuple[np.ndarray, ...]:
+def _down(tree: FrameStore, chain: list[int], times: np.ndarray) -> tuple[np.ndarray, ...]:
     """``(R, p, ω, v)`` of the chain's last frame in the frame above its first, at ``times``.
 
     ``chain`` lists frames top-down, each the child of the one before.
@@ -127,7 +126,7 @@ def _down(tree: FrameTree, chain: list[int], times: np.ndarray) -> tuple[np.ndar
     return rot, pos, omega, vel
 
 
-class Velocities:
+class Velocities(FrameStore):
     """The mixin half of ``FrameTree`` that answers how fast frames move."""
 
     def velocity(self, frame: str, *, relative_to: str, at: Any = None,

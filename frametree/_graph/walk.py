@@ -13,12 +13,12 @@ import numpy as np
 from .timed import _edges, _times
 
 if TYPE_CHECKING:
-    from .tree import FrameTree
+    from .store import FrameStore
 
 __all__ = ["edge_at", "sides", "times_on"]
 
 
-def sides(tree: FrameTree, i: int, r: int) -> tuple[int, list[int], list[int]]:
+def sides(tree: FrameStore, i: int, r: int) -> tuple[int, list[int], list[int]]:
     """``(c, below_i, below_r)``: the lowest common ancestor of ``i`` and ``r`` (same root) and
     the frames below it down to each, top-down (each the child of the one before)."""
     up, down = [i], [r]
@@ -33,7 +33,7 @@ def sides(tree: FrameTree, i: int, r: int) -> tuple[int, list[int], list[int]]:
     return up[-1], up[-2::-1], down[-2::-1]
 
 
-def times_on(tree: FrameTree, i: int, r: int, at: Any) -> tuple[list[int], list[int], np.ndarray, bool]:
+def times_on(tree: FrameStore, i: int, r: int, at: Any) -> tuple[list[int], list[int], np.ndarray, bool]:
     """The two sides of the path from ``r`` to ``i`` (``sides``), the times ``at`` asks for and
     whether that was one time, checked as ``pose`` checks them (``NoPathError``,
     ``ExtrapolationError``; ``None``: the latest common time; one arbitrary time on a static path)."""
@@ -45,7 +45,7 @@ def times_on(tree: FrameTree, i: int, r: int, at: Any) -> tuple[list[int], list[
     return side_i, side_r, np.zeros(1) if times is None else times, single
 
 
-def edge_at(tree: FrameTree, x: int, times: np.ndarray) -> np.ndarray:
+def edge_at(tree: FrameStore, x: int, times: np.ndarray) -> np.ndarray:
     """Frame ``x``'s edge ``tf_parent_x`` at each of ``times`` (checked), ``(N, 8)``."""
     history = tree._dynamic.get(x)
     if history is None:

@@ -52,7 +52,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator, model_validator
 from pydantic_core import PydanticCustomError
 
-from .._graph.joints import JOINT_TYPES
+from .._graph.joint import JOINT_TYPES
 from .._metadata import MetadataError, clean_metadata
 from ._text import SCENE_VERSION
 
