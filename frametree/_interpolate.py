@@ -14,68 +14,24 @@ sorted, distinct stamps ``(N,)``. Three ways to go from one sample to the next, 
 
 At ``s = 0`` and ``s = 1`` every method gives the end sample's own numbers exactly.
 
-``bracket_one`` and ``interpolate_one`` are ``bracket`` and ``interpolate`` for one time
-in plain floats (a query at one time, where numpy's per-call cost would be most of it);
-the closed-form turn both use is ``_quaternion.turn_scales``, written once for both.
+``bracket_one`` is ``bracket`` for one time in plain floats (a query at one time, where
+numpy's per-call cost would be most of it); an edge history interpolates that one time
+from what it keeps per interval (``_quaternion.dq_lerp_scalar``, ``dq_screw_scalar``),
+by the closed-form turn ``_quaternion.turn_scales`` that the stacked path uses too.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
 import numpy as np
 
 from . import _quaternion as q
 
-__all__ = ["METHODS", "bracket", "bracket_one", "hold_ends", "interpolate", "interpolate_one", "interpolate_rows",
+__all__ = ["METHODS", "bracket", "bracket_one", "hold_ends", "interpolate", "interpolate_rows",
            "sample"]
 
 METHODS = ("linear", "sclerp", "step")
-
-
-def _lerp_slerp(dq0: np.ndarray, dq1: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """Lerp of translations and SLERP of rotations: ``r(s) = r₀ (r₀* r₁)^s``, the shorter way."""
-    rel = q.qmul(q.qconj(dq0[..., :4]), dq1[..., :4])
-    w, x, y, z = np.moveaxis(np.where(rel[..., :1] < 0, -rel, rel), -1, 0)
-    sn = np.sqrt(x * x + y * y + z * z)
-    small = sn < 1e-6
-    cos_sh, k, _ = q.turn_scales(w, sn, s, small, bool(np.any(small)), q.ARRAYS)
-    r = q.qmul(dq0[..., :4], np.stack([cos_sh, k * x, k * y, k * z], axis=-1))
-    t0 = q.dq_translation(dq0)
-    return q.dq_from_rt(r, t0 + s[..., None] * (q.dq_translation(dq1) - t0))
-
-
-def _lerp_slerp_one(a, b, s: float) -> tuple[float, ...]:
-    """``_lerp_slerp`` of one pair of samples given as 8 floats each, and one ``s``."""
-    w, x, y, z = q.qmul_conj_first_scalar(a[:4], b[:4])
-    if w < 0:
-        w, x, y, z = -w, -x, -y, -z
-    sn = math.sqrt(x * x + y * y + z * z)
-    small = sn < 1e-6
-    cos_sh, k, _ = q.turn_scales(w, sn, s, small, small, q.FLOATS)
-    r = q.qmul_scalar(a[:4], (cos_sh, k * x, k * y, k * z))
-    t0, t1 = q.dq_translation_scalar(a), q.dq_translation_scalar(b)
-    return q.dq_from_rt_scalar(r, (t0[0] + s * (t1[0] - t0[0]), t0[1] + s * (t1[1] - t0[1]),
-                                   t0[2] + s * (t1[2] - t0[2])))
-
-
-def interpolate_one(a, b, s: float, method: str) -> tuple[float, ...] | list[float]:
-    """``interpolate`` of one pair of samples ``a``, ``b`` (8 floats each) at one fraction ``s``,
-    in plain floats (for one time numpy's per-call cost outweighs the arithmetic).
-
-    As ``interpolate_rows``, the end samples' own numbers where ``s`` is 0 or 1. ScLERP
-    takes the relative ``δ`` its caller keeps, so it is not here (``dq_screw_scalar``).
-    """
-    if s <= 0.0:
-        return a
-    if s >= 1.0:
-        return b
-    if method == "linear":
-        return _lerp_slerp_one(a, b, s)
-    if method == "step":
-        return a
-    raise ValueError(f"interpolation: expected 'linear' or 'step' for one pair, got {method!r}")
 
 
 def interpolate(dq0: np.ndarray, dq1: np.ndarray, s: np.ndarray, method: str) -> np.ndarray:
@@ -101,7 +57,7 @@ def interpolate_rows(a: np.ndarray, b: np.ndarray, s: np.ndarray, method: str) -
     if method == "step":
         return np.where(s >= 1.0, b, a)
     if method == "linear":
-        out = np.ascontiguousarray(_lerp_slerp(a.T, b.T, s).T)
+        out = q.dq_lerp_rows(a, q.dq_lerp_steps_rows(a, b), s)
     elif method == "sclerp":
         out = q.dq_sclerp_rows(a, b, s)
     else:

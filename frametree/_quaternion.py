@@ -497,6 +497,61 @@ def dq_screw_rows(a: np.ndarray, rel: np.ndarray, s: np.ndarray) -> np.ndarray:
     return dqmul_rows(a, power)
 
 
+def dq_lerp_steps_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """What the linear interpolation keeps of each pair, on component-first rows ``(8, N)``:
+    the turn ``±r₀* r₁`` (``w ≥ 0``, the shorter way round), the change of translation
+    ``t₁ − t₀``, then 0 (for ``dq_lerp_scalar``)."""
+    out = np.zeros_like(a)
+    turn = out[:4]
+    turn[:] = _rows_product(_HAMILTON_CONJ_FIRST, a[:4], b[:4], 4)
+    flip = turn[0] < 0
+    if flip.any():
+        turn[:, flip] *= -1.0
+    out[4:7] = dq_translation(b.T).T - dq_translation(a.T).T
+    return out
+
+
+def dq_lerp_rows(a: np.ndarray, step: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """The linear interpolation (lerp of translations, SLERP of rotations) ``s`` of the way from
+    ``a``, given each pair's ``step`` from ``dq_lerp_steps_rows``, on rows ``(8, N)`` (as
+    ``dq_lerp_scalar``, term for term: the same bits)."""
+    w, x, y, z = step[0], step[1], step[2], step[3]
+    sn = np.sqrt(x * x + y * y + z * z)
+    small = sn < 1e-6
+    cos_sh, k, _ = turn_scales(w, sn, s, small, bool(small.any()), ARRAYS)
+    u = np.stack([np.broadcast_to(cos_sh, k.shape), k * x, k * y, k * z])
+    out = np.empty((8,) + u.shape[1:])
+    out[:4] = _rows_product(_HAMILTON, a[:4], u, 4)
+    d = _rows_product(_HAMILTON, a[4:], u, 4)
+    rw, rx, ry, rz = out[0], out[1], out[2], out[3]
+    hx, hy, hz = 0.5 * s * step[4], 0.5 * s * step[5], 0.5 * s * step[6]
+    out[4] = d[0] - (hx * rx + hy * ry + hz * rz)
+    out[5] = d[1] + hx * rw + hy * rz - hz * ry
+    out[6] = d[2] + hy * rw + hz * rx - hx * rz
+    out[7] = d[3] + hz * rw + hx * ry - hy * rx
+    return out
+
+
+def dq_lerp_scalar(a, step, s: float) -> tuple[float, ...]:
+    """The linear interpolation (lerp of translations, SLERP of rotations) ``s`` of the way
+    from ``a``, given the pair's ``step`` from ``dq_lerp_steps_rows`` (8 floats each).
+
+    With ``u = (±r₀* r₁)^s`` and ``h = ½ s (t₁ − t₀)``, the pose ``(r₀ u, t₀ + s (t₁ − t₀))`` is
+    ``σ = r₀ u + ε (d₀ u + (0, h) r₀ u)``, since ``d₀ = ½ (0, t₀) r₀``: two quaternion products
+    and a cross product, where going through the translations would cost twice that.
+    """
+    w, x, y, z, tx, ty, tz, _ = step
+    sn = math.sqrt(x * x + y * y + z * z)
+    small = sn < 1e-6
+    cos_sh, k, _ = turn_scales(w, sn, s, small, small, FLOATS)
+    u = (cos_sh, k * x, k * y, k * z)
+    rw, rx, ry, rz = qmul_scalar(a[:4], u)
+    dw, dx, dy, dz = qmul_scalar(a[4:], u)
+    hx, hy, hz = 0.5 * s * tx, 0.5 * s * ty, 0.5 * s * tz
+    return (rw, rx, ry, rz, dw - (hx * rx + hy * ry + hz * rz), dx + hx * rw + hy * rz - hz * ry,
+            dy + hy * rw + hz * rx - hx * rz, dz + hz * rw + hx * ry - hy * rx)
+
+
 def dq_screw_scalar(a, rel, s: float) -> tuple[float, ...]:
     """``dq_screw_rows`` for one ``a`` and one ``δ = rel`` (8 floats each), and one ``s``."""
     w, x, y, z, wd, xd, yd, zd = rel

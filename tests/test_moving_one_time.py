@@ -21,7 +21,7 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from frametree import ExtrapolationError, FrameTree, FrameTreeError, Joint, Mimic, Transform
 from frametree import _quaternion as q
-from frametree._interpolate import METHODS, bracket, bracket_one, interpolate_one, interpolate_rows
+from frametree._interpolate import METHODS, bracket, bracket_one, interpolate_rows
 
 SETTINGS = settings(max_examples=examples(60), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 seeds = st.integers(0, 2**32 - 1)
@@ -309,15 +309,28 @@ def _pairs(rng: np.random.Generator, count: int) -> tuple[np.ndarray, np.ndarray
 
 
 @SETTINGS
-@given(seeds, st.sampled_from(("linear", "step")))
-def test_interpolate_one_is_interpolate_rows(seed, method):
+@given(seeds)
+def test_dq_lerp_scalar_is_interpolate_rows(seed):
+    """The one-time linear interpolation, from the pair's kept turn and change of translation, is the
+    stacked one, and its rotation and translation are SLERP and lerp (scipy's Slerp, numpy's lerp)."""
+    from scipy.spatial.transform import Rotation, Slerp
+
     rng = np.random.default_rng(seed)
     a, b = _pairs(rng, 8)
-    s = np.concatenate([[0.0, 1.0], rng.uniform(0, 1, size=6)])
-    rows = interpolate_rows(np.ascontiguousarray(a.T), np.ascontiguousarray(b.T), s, method)
+    a[0], b[0] = a[1], a[1]  # no turn at all: the series at sin h = 0
+    s = rng.uniform(0, 1, size=8)
+    rows_a, rows_b = np.ascontiguousarray(a.T), np.ascontiguousarray(b.T)
+    rows = interpolate_rows(rows_a, rows_b, s, "linear")
+    steps = q.dq_lerp_steps_rows(rows_a, rows_b)
     for k in range(8):
-        one = interpolate_one(a[k].tolist(), b[k].tolist(), float(s[k]), method)
+        one = q.dq_lerp_scalar(a[k].tolist(), steps[:, k].tolist(), float(s[k]))
         np.testing.assert_allclose(one, rows[:, k], rtol=0, atol=1e-12)
+        ta, tb = Transform(a[k]).translation, Transform(b[k]).translation
+        ends = Rotation.from_quat(np.array([a[k, [1, 2, 3, 0]], b[k, [1, 2, 3, 0]]]))
+        want = np.eye(4)
+        want[:3, :3] = Slerp([0.0, 1.0], ends)(float(s[k])).as_matrix()
+        want[:3, 3] = ta + s[k] * (tb - ta)
+        np.testing.assert_allclose(Transform(np.array(one)).as_matrix(), want, rtol=0, atol=1e-9)
 
 
 @SETTINGS
@@ -332,5 +345,36 @@ def test_dq_screw_scalar_is_dq_screw_rows(seed):
     for k in range(8):
         one = q.dq_screw_scalar(a[k].tolist(), rel[:, k].tolist(), float(s[k]))
         np.testing.assert_allclose(one, rows[:, k], rtol=0, atol=1e-12)
-    with pytest.raises(ValueError, match="expected 'linear' or 'step'"):
-        interpolate_one(a[2].tolist(), b[2].tolist(), 0.5, "sclerp")
+
+
+def test_the_paths_a_one_time_query_keeps_follow_every_change_of_the_tree():
+    """One-time queries keep each pair's moving edges until the tree changes: after a reparent, a
+    frame made static or moving, and a frame removed and added again under another parent (its
+    slot reused), each answer is the 4×4 product of the edges the tree has then."""
+    turn = Transform.from_axis_angle([0, 0, 1], 90, degrees=True)
+    samples = Transform.from_translation([[0.0, 0, 0], [2.0, 0, 0]])
+    tree = FrameTree()
+    tree.add_frame("world")
+    tree.add_frame("base", "world", Transform.from_translation([0, 1, 0]))
+    tree.add_frame("cart", "base", samples, stamp=[0.0, 1.0])
+    tree.add_frame("tool", "cart", turn)
+
+    def at_half(frame: str) -> np.ndarray:
+        return tree.pose(frame, relative_to="world", at=0.5).as_matrix()
+
+    def shift(x: float, y: float) -> np.ndarray:
+        return Transform.from_translation([x, y, 0]).as_matrix()
+
+    np.testing.assert_allclose(at_half("tool"), shift(1, 1) @ turn.as_matrix(), atol=1e-12)
+    tree.reparent("tool", "base", keep="transform")  # now base -> tool: no moving edge between
+    np.testing.assert_allclose(at_half("tool"), shift(0, 1) @ turn.as_matrix(), atol=1e-12)
+    tree.reparent("tool", "cart", keep="transform")
+    tree.make_static("cart", Transform.from_translation([5, 0, 0]))
+    np.testing.assert_allclose(at_half("tool"), shift(5, 1) @ turn.as_matrix(), atol=1e-12)
+    tree.make_dynamic("cart")
+    tree.set_transform("cart", Transform.from_translation([[0.0, 0, 0], [0.0, 4, 0]]), stamp=[0.0, 1.0])
+    np.testing.assert_allclose(at_half("tool"), shift(0, 3) @ turn.as_matrix(), atol=1e-12)
+    tree.remove_frame("tool")
+    tree.add_frame("arm", "world", samples, stamp=[0.0, 1.0])
+    tree.add_frame("tool", "arm")  # the freed slot, under a new moving parent
+    np.testing.assert_allclose(at_half("tool"), shift(1, 0), atol=1e-12)

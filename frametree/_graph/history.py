@@ -22,7 +22,7 @@ import numpy as np
 
 from .. import _quaternion as q
 from .._errors import ExtrapolationError, FrameTreeError
-from .._interpolate import METHODS, bracket, bracket_one, hold_ends, interpolate_one, interpolate_rows
+from .._interpolate import METHODS, bracket, bracket_one, hold_ends, interpolate_rows
 
 __all__ = ["EdgeHistory", "check_method", "seconds"]
 
@@ -72,7 +72,7 @@ class EdgeHistory:
         self._dq = _aligned(4)
         self._lo = 0  # samples live in [_lo, _hi) of the buffers
         self._hi = 0
-        self._rel: np.ndarray | None = None  # _rel[k] = δ from sample k to k + 1, beside _dq
+        self._rel: np.ndarray | None = None  # _rel[k]: what interpolation keeps of samples k and k + 1 (_relative)
         self._ok = 0  # ... for k in [_lo, _ok)
         self._borrowed = False  # _t and _dq may be shared with a copy: copy them before writing
 
@@ -252,13 +252,12 @@ class EdgeHistory:
         if s >= 1.0:
             return self._dq[k + 1].tolist()
         a = self._dq[k].tolist()
-        if s <= 0.0:
+        if s <= 0.0 or self.interpolation == "step":
             return a
-        if self.interpolation == "sclerp":
-            if self._rel is None or self._ok <= k:
-                self._relative()
-            return q.dq_screw_scalar(a, self._rel[k].tolist(), s)  # type: ignore[index]
-        return interpolate_one(a, self._dq[k + 1].tolist(), s, self.interpolation)
+        if self._rel is None or self._ok <= k:
+            self._relative()
+        step = self._rel[k].tolist()  # type: ignore[index]
+        return q.dq_screw_scalar(a, step, s) if self.interpolation == "sclerp" else q.dq_lerp_scalar(a, step, s)
 
     def rows(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The samples around each of ``times`` ``(N,)``, as rows ``(8, N)``, and the fractions.
@@ -271,24 +270,26 @@ class EdgeHistory:
 
     def values(self, times: np.ndarray) -> np.ndarray:
         """The edge at each of ``times`` ``(N,)`` (call ``check`` first), as rows ``(8, N)``."""
-        if self.interpolation != "sclerp" or len(self) < 2:
+        if self.interpolation == "step" or len(self) < 2:
             return interpolate_rows(*self.rows(times), self.interpolation)
         lo, hi, s = bracket(self.stamps, times)
         samples = self.samples
-        a = _rows(samples, lo)
-        out = q.dq_screw_rows(a, _rows(self._relative(), lo), s)
+        a, steps = _rows(samples, lo), _rows(self._relative(), lo)
+        out = q.dq_screw_rows(a, steps, s) if self.interpolation == "sclerp" else q.dq_lerp_rows(a, steps, s)
         return hold_ends(out, a, s, lambda end: _rows(samples, hi[end]))
 
     def _relative(self) -> np.ndarray:
-        """``δ = ±a* b`` (``w ≥ 0``) from each sample to the next, ``(len - 1, 8)`` (a view)."""
+        """What the interpolation keeps of each sample and the next, ``(len - 1, 8)`` (a view):
+        for ScLERP ``δ = ±a* b`` (``w ≥ 0``), for linear its turn and change of translation
+        (``dq_lerp_steps_rows``)."""
         end = self._hi - 1
         if self._rel is None:
             self._rel, self._ok = _aligned(len(self._dq)), self._lo
         ok = self._ok
         if ok < end:
             dq = self._dq
-            self._rel[ok:end] = q.dq_relative_rows(np.ascontiguousarray(dq[ok:end].T),
-                                                   np.ascontiguousarray(dq[ok + 1:end + 1].T)).T
+            steps = q.dq_relative_rows if self.interpolation == "sclerp" else q.dq_lerp_steps_rows
+            self._rel[ok:end] = steps(np.ascontiguousarray(dq[ok:end].T), np.ascontiguousarray(dq[ok + 1:end + 1].T)).T
             self._ok = end
         return self._rel[self._lo:end]
 

@@ -15,7 +15,8 @@ Each frame has a *slot*, an integer index into parallel storage:
   frame above changed (``_stamp``, the version of each frame's last own change);
 * ``_dynamic``, the ``EdgeHistory`` of each dynamic frame (a ``JointHistory`` for a moving
   joint), and ``_joints``, the joints;
-* ``_graph``, the ``Structure`` of children and metadata, the graph of record.
+* ``_graph``, the ``Structure`` of children and metadata, the graph of record;
+* ``_paths``, the moving edges between two frames, kept while the version is ``_paths_version``.
 """
 
 from __future__ import annotations
@@ -62,6 +63,8 @@ class FrameStore:
         self._free: list[int] = []
         self._version = 0
         self._levels: list[np.ndarray] | None = None  # slots by depth, for refreshing every cache
+        self._paths: dict[tuple[int, int], tuple[list[list[int]], list[int]]] = {}  # (frame, reference) -> timed.path_of
+        self._paths_version = -1  # ... as they were at this version
 
     def _bump(self) -> int:
         self._version += 1

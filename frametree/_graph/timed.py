@@ -77,6 +77,22 @@ def _edges(tree: FrameStore, ids: list[int], r: int, names: list[str], ref: str)
     return chains, list(dict.fromkeys(d for c in chains for d in c))
 
 
+_PATHS = 4096  # paths kept at most between two changes of the tree
+
+
+def path_of(tree: FrameStore, i: int, r: int) -> tuple[list[list[int]], list[int]]:
+    """``_edges`` of the one frame ``i`` against ``r``, kept until the tree next changes (a
+    program asking for one pose at every message asks for the same few paths)."""
+    if tree._paths_version != tree._version or len(tree._paths) >= _PATHS:
+        tree._paths = {}
+        tree._paths_version = tree._version
+    found = tree._paths.get((i, r))
+    if found is None:
+        names = tree._names
+        found = tree._paths[i, r] = _edges(tree, [i], r, [names[i]], names[r])
+    return found
+
+
 def _label(tree: FrameStore, d: int) -> tuple[str, str]:
     return tree._names[d], tree._names[tree._parent[d]]
 
@@ -264,8 +280,7 @@ def _stacked(tree: FrameStore, ids: list[int], r: int, chains: list[list[int]], 
 
 def _leg(tree: FrameStore, i: int, r: int, at: Any, what: str = "at") -> np.ndarray:
     """``tf_r_i`` at ``at``: (8,) for one time, (N, 8) for N."""
-    names = tree._names
-    chains, edges = _edges(tree, [i], r, [names[i]], names[r])
+    chains, edges = path_of(tree, i, r)
     asked = _asked(tree, edges, at, what)
     if isinstance(asked, np.ndarray):
         return _stacked(tree, [i], r, chains, edges, asked)[0].T

@@ -393,6 +393,7 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances, Geometries):
         other._world = self._world.copy()
         other._free = list(self._free)
         other._removed = dict(self._removed)
+        other._paths = {}
         return other
 
     # ------------------------------------------------------------------ structure
