@@ -98,7 +98,7 @@ def test_sample_covariances_go_with_their_samples() -> None:
     for t in range(1, 40):
         tree.set_transform("m", Transform.from_translation([t, 0, 0]), stamp=float(t), covariance=one * t)
     assert sorted(tree.sample_covariances("m")) == [37.0, 38.0, 39.0]  # the window's
-    assert len(tree._sample_covariance[tree._id("m")]) <= 2 * 3 + 16  # what it dropped is forgotten
+    assert len(tree._covariances._samples[tree._id("m")]) <= 2 * 3 + 16  # what it dropped is forgotten
     copy = tree.copy()
     tree.remove_sample("m", 38.0)
     assert sorted(tree.sample_covariances("m")) == [37.0, 39.0]
@@ -189,7 +189,7 @@ def test_a_copy_shares_sample_covariances_until_either_writes() -> None:
     tree.add_frame("m", "world", Transform.identity(3), stamp=[0.0, 1.0, 2.0], covariance=np.eye(6))
     copy = tree.copy()
     i = tree._id("m")
-    assert copy._sample_covariance[i] is tree._sample_covariance[i]
+    assert copy._covariances._samples[i] is tree._covariances._samples[i]
     tree.set_transform("m", Transform.identity(), stamp=3.0, covariance=2 * np.eye(6))
     tree.remove_sample("m", 0.0)
     assert sorted(tree.sample_covariances("m")) == [1.0, 2.0, 3.0]

@@ -94,7 +94,9 @@ def graft(tree: FrameTree, part: FrameTree, *, under: str | None = None, prefix:
                 tree.set_transform(new, samples, stamp=stamps)
             kept = part.sample_covariances(name)
             if kept:
-                tree._put_sample_covariances(tree._id(new), np.array(list(kept)), np.array(list(kept.values())))
+                slot = tree._id(new)
+                tree._covariances.put_samples(slot, np.array(list(kept)), np.array(list(kept.values())),
+                                              tree._dynamic[slot])
         else:
             tree.add_frame(new, prefix + parent, part.joint_origin(name), metadata=meta,
                            covariance=part.covariance(name))

@@ -8,7 +8,6 @@ root or dynamic; cached poses are kept in the anchor's frame.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -26,8 +25,6 @@ __all__ = ["MovingFrames"]
 class MovingFrames(FrameStore):
     """Dynamic frames: the mixin half of ``FrameTree`` over the edge histories its storage holds."""
 
-    _sample_covariance: dict[int, dict[float, np.ndarray]]
-    _own_sample_covariances: Callable[[int], dict[float, np.ndarray]]  # (Covariances)
 
     def _set_anchor(self, i: int) -> None:
         """Set ``i``'s anchor from its parent's; an anchor's cached pose is the identity."""
@@ -110,7 +107,7 @@ class MovingFrames(FrameStore):
             raise FrameTreeError(f"frame {name!r} holds no samples: give the transform it should keep")
         self._local[i] = history.latest() if transform is None else _single(transform, name)
         del self._dynamic[i]
-        self._sample_covariance.pop(i, None)
+        self._covariances.drop_samples(i)
         self._stamp[i] = self._bump()
         self._reanchor(i)
 
@@ -136,8 +133,7 @@ class MovingFrames(FrameStore):
             self._joint_remove_sample(i, t)
             return
         history.remove(t)
-        if t in self._sample_covariance.get(i, {}):
-            self._own_sample_covariances(i).pop(t)
+        self._covariances.remove_sample(i, t)
         self._local[i] = history.latest()
         self._stamp[i] = self._bump()
 
@@ -162,7 +158,7 @@ class MovingFrames(FrameStore):
         version = self._bump()
         for k in slots:
             self._dynamic[k].clear()
-            self._sample_covariance.pop(k, None)
+            self._covariances.drop_samples(k)
             self._stamp[k] = version
         return [str(self._names[k]) for k in slots]
 

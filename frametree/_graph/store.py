@@ -14,7 +14,7 @@ Each frame has a *slot*, an integer index into parallel storage:
   frame's cached pose in its anchor's frame, valid from version ``_wstamp[i]`` while no
   frame above changed (``_stamp``, the version of each frame's last own change);
 * ``_dynamic``, the ``EdgeHistory`` of each dynamic frame (a ``JointHistory`` for a moving
-  joint), and ``_joints``, the joints;
+  joint), ``_joints``, the joints, and ``_covariances``, the covariances of edges and samples;
 * ``_graph``, the ``Structure`` of children and metadata, the graph of record;
 * ``_paths``, the moving edges between two frames, kept while the version is ``_paths_version``.
 """
@@ -31,6 +31,7 @@ import numpy as np
 from .._errors import UnknownFrameError
 from .common import _seconds
 from .history import EdgeHistory
+from .covtable import CovarianceTable
 from .joint import JointTable
 from .jointhistory import JointHistory
 from .structure import Structure
@@ -56,6 +57,7 @@ class FrameStore:
         self._anchor = array("q")  # the nearest root or dynamic frame at or above each frame
         self._dynamic: dict[int, EdgeHistory | JointHistory] = {}  # slot -> history, for dynamic frames and joints
         self._joints = JointTable()  # joints, their origins and names, for joint frames
+        self._covariances = CovarianceTable()  # edges' and samples' covariances, where given
         self._stamp = array("q")  # version at which the frame's own record last changed
         self._wstamp = array("q")  # version at which its cached root pose was known good
         self._local = np.zeros((0, 8))

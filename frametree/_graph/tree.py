@@ -47,6 +47,7 @@ from .joints import JointFrames
 from .moving import MovingFrames
 
 from .covariance import Covariances, UncertainPose
+from .covtable import per_sample, written_covariance
 from .geometry import Geometries
 from .velocity import Velocities
 from .walk import sides
@@ -114,9 +115,6 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances, Geometries):
     def __init__(self, *, length_unit: str = "m", history: float | None = None,
                  extrapolation: float = 0.0, jump_back: float | None = None) -> None:
         super().__init__(length_unit=length_unit, history=history, extrapolation=extrapolation, jump_back=jump_back)
-        self._covariance: dict[int, np.ndarray] = {}  # slot -> 6x6 covariance of its edge, where given
-        self._sample_covariance: dict[int, dict[float, np.ndarray]] = {}  # slot -> stamp -> its sample's 6x6
-        self._shared_covariances: set[int] = set()  # slots whose dict above a copy shares
         self._removed: dict[str, int] = {}  # name -> version it was removed at, until re-added; in that order
         self._forgotten = 0  # removals at or before this version are no longer recorded
 
@@ -151,7 +149,7 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances, Geometries):
             raise DuplicateFrameError(name)
         metadata = _clean_metadata(metadata, name)
         pid = _ROOT if parent is None else self._id(parent)
-        cov = self._keep_covariance(pid == _ROOT, name, covariance, stamp)
+        cov = written_covariance(pid == _ROOT, name, covariance, stamp)
         dynamic = stamp is not None or interpolation is not None
         if joint is not None:
             joint = self._checked_joint(name, joint, None, pid, dynamic)
@@ -160,7 +158,7 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances, Geometries):
             if stamp is not None:
                 first = Transform.identity() if transform is None else transform
                 stamps, dqs = self._samples(name, first, stamp)
-                per_sample = self._per_sample(name, cov, stamps.size)
+                covs = per_sample(name, cov, stamps.size)
                 history.insert(stamps, dqs, self.history, name)
             elif transform is not None:
                 raise FrameTreeError(f"frame {name!r}: a dynamic frame's transform needs its time; "
@@ -182,9 +180,9 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances, Geometries):
         if dynamic:
             self._dynamic[i] = history
         if cov is not None and stamp is not None:
-            self._put_sample_covariances(i, stamps, per_sample)
+            self._covariances.put_samples(i, stamps, covs, history)
         elif cov is not None:
-            self._covariance[i] = cov
+            self._covariances.edge[i] = cov
         if joint is not None:
             self._store_joint(i, joint, dq)
         self._set_anchor(i)
@@ -224,7 +222,7 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances, Geometries):
         sample written without one has the edge's, if any (``sample_covariances`` reads them back).
         """
         i = self._id(name)
-        cov = self._keep_covariance(self._parent[i] == _ROOT, name, covariance, stamp)
+        cov = written_covariance(self._parent[i] == _ROOT, name, covariance, stamp)
         history = self._dynamic.get(i)
         if i in self._joints and history is not None:  # a moving joint: its origin does not move
             if stamp is not None:
@@ -240,10 +238,10 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances, Geometries):
                 f"purpose with tree.make_static({name!r})")
         if history is not None:
             stamps, dqs = self._samples(name, transform, stamp)
-            per_sample = self._per_sample(name, cov, stamps.size)
+            covs = per_sample(name, cov, stamps.size)
             self._clear_if_jumped(i, stamps)
             history.insert(stamps, dqs, self.history, name)
-            self._put_sample_covariances(i, stamps, per_sample)
+            self._covariances.put_samples(i, stamps, covs, history)
             self._local[i] = history.latest()
             self._stamp[i] = self._bump()
             return
@@ -254,9 +252,9 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances, Geometries):
             self._set_joint_origin(i, dq)
         else:
             self._local[i] = dq
-        self._covariance.pop(i, None)
+        self._covariances.edge.pop(i, None)
         if cov is not None:
-            self._covariance[i] = cov
+            self._covariances.edge[i] = cov
         self._stamp[i] = self._bump()
 
     def set_metadata(self, name: str, metadata: Mapping[str, Any] | None) -> None:
@@ -311,7 +309,7 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances, Geometries):
             else:
                 new_dq = self._local[i].copy()
         if keep == "pose" or new_parent is None or old == _ROOT:  # a new edge: the old one's covariance is not its
-            self._covariance.pop(i, None)
+            self._covariances.edge.pop(i, None)
         if old != _ROOT:
             self._graph.remove_edge(self._names[old], name)
         if new_parent is not None:
@@ -367,8 +365,7 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances, Geometries):
             self._free.append(k)
             self._dynamic.pop(k, None)
             self._joints.drop(k)
-            self._covariance.pop(k, None)
-            self._sample_covariance.pop(k, None)
+            self._covariances.drop(k)
             self._removed.pop(frame, None)  # keep the record in version order
             self._removed[frame] = version
         self._graph.remove_subtree(name, parent_name, doomed[1:])
@@ -385,10 +382,7 @@ class FrameTree(MovingFrames, JointFrames, Velocities, Covariances, Geometries):
             setattr(other, name, array("q", getattr(self, name)))
         other._dynamic = {k: history.copy() for k, history in self._dynamic.items()}
         other._joints = self._joints.copy()
-        other._covariance = {k: cov.copy() for k, cov in self._covariance.items()}
-        other._sample_covariance = dict(self._sample_covariance)  # each copied before either writes to it
-        self._shared_covariances = set(self._sample_covariance)
-        other._shared_covariances = set(self._sample_covariance)
+        other._covariances = self._covariances.copy()
         other._local = self._local.copy()
         other._world = self._world.copy()
         other._free = list(self._free)

@@ -20,7 +20,7 @@ import numpy as np
 
 from .._errors import TransformError
 from .._graph import FrameTree, Joint, Mimic
-from .._graph.covariance import blended, covariance_problem
+from .._graph.covtable import blended, covariance_problem
 from .._interpolate import bracket
 from .._transform import Transform
 from ._models import FrameModel, JointModel, _Pose

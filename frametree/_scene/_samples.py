@@ -28,7 +28,7 @@ import numpy as np
 from pydantic import Field, TypeAdapter, ValidationError, model_validator
 
 from .._errors import Problem, SceneError, TransformError
-from .._graph.covariance import covariance_problem
+from .._graph.covtable import covariance_problem
 from .._transform import Transform, first_refused
 from ._convert import convert_frames, covariance_matrix
 from ._models import _COVARIANCE_SCHEMA, Number, _collect, _covariance_problems, _Pose, _pose_problems, _Strict
