@@ -5,8 +5,11 @@ name; a thin grey line joins each frame to its parent. The axes have equal scale
 unit cube looks like a cube, and the triad length follows the scene's extent. Triads and
 links are three line collections and one more, whatever the number of frames, so a
 10 000-frame scene draws in seconds; labels are thinned to one per region of space. Each
-drawn frame's visual boxes, cylinders and spheres (``tree.geometry``) are drawn too, in their
-colours (grey without one), shaded by a light from above: one polygon collection for all.
+drawn frame's visual boxes, cylinders, spheres and meshes (``tree.geometry``) are drawn too, in
+their colours (grey without one), shaded by a light from above: one polygon collection for all.
+Mesh files are read by trimesh (the ``meshes`` extra; without it they are left out with one
+warning), each once, a large one decimated (``_mesh_files``). A trail is the path of each
+moving frame's origin over a span of time: one line collection for all.
 
 matplotlib is imported here, so ``import frametree`` stays light; ``frametree.plot_frames``
 loads this module on first use.
@@ -14,13 +17,18 @@ loads this module on first use.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+import math
+import os
+import warnings
+from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
 
-from ._errors import FrameTreeError
+from ._errors import FrameTreeError, MissingExtraError
+from ._geometry import Geometry, GeometryWarning
 from ._graph import FrameTree
+from ._mesh_files import MeshFiles
 from ._tessellate import triangles
 from ._transform import Transform
 
@@ -33,13 +41,17 @@ except ModuleNotFoundError as exc:  # the CLI maps this to one line and exit cod
         f"plotting needs matplotlib, which is not installed ({exc}): pip install 'frametree[plot]'",
         name="matplotlib") from exc
 
-__all__ = ["plot_frames", "AXIS_COLORS", "MAX_LABELS"]
+__all__ = ["plot_frames", "AXIS_COLORS", "MAX_LABELS", "TRAIL_COLOR", "TRAIL_POINTS"]
 
 #: Colours of the x, y and z axes of every triad (the de-facto RGB convention).
 AXIS_COLORS = ("#d62728", "#2ca02c", "#1f5fd6")
 #: Labels drawn at most; beyond that, one label per region of space.
 MAX_LABELS = 60
 _LINK_COLOR = "#7f7f7f"
+#: Colour of every trail.
+TRAIL_COLOR = "#9467bd"
+#: Times a trail is drawn at, at most: evenly spread, with the data's own stamps in the span.
+TRAIL_POINTS = 400
 
 
 def _extent(origins: np.ndarray) -> tuple[np.ndarray, float]:
@@ -77,7 +89,9 @@ def _label_groups(names: list[str], origins: np.ndarray, side: float, max_labels
 
 def plot_frames(tree: FrameTree, *, relative_to: str | None = None, frames: Iterable[str] | None = None,
                 axis_length: float | None = None, max_labels: int = MAX_LABELS, ax: Any = None,
-                title: str | None = None, at: float | None = None, geometry: bool = True) -> Figure:
+                title: str | None = None, at: float | None = None, geometry: bool = True,
+                mesh_dir: str | os.PathLike[str] | None = None, package_dirs: Sequence[str | os.PathLike[str]] = (),
+                trail: tuple[float, float] | None = None) -> Figure:
     """Draw the frames of ``tree`` as axis triads in 3-D.
 
     Parameters
@@ -106,8 +120,20 @@ def plot_frames(tree: FrameTree, *, relative_to: str | None = None, frames: Iter
         time every moving frame on the drawn paths has data for (tf2's latest common
         time, as ``FrameTree.poses``), which the default title then names.
     geometry : bool
-        Draw the drawn frames' visual boxes, cylinders and spheres (default); mesh files
-        and collision shapes are not drawn.
+        Draw the drawn frames' visual boxes, cylinders, spheres and meshes (default);
+        collision shapes are not drawn. A mesh needs trimesh (``pip install
+        'frametree[meshes]'``): without it, meshes are left out with one
+        ``GeometryWarning``, as is each mesh whose file is not found or does not read.
+    mesh_dir : path-like, optional
+        The folder that mesh paths written relative are relative to: the scene file's
+        (``load_urdf`` keeps absolute paths); by default the working folder.
+    package_dirs : sequence of path-like
+        Folders to find ``package://`` meshes in, as ``load_urdf``'s.
+    trail : (float, float), optional
+        A span of time ``(start, end)`` in seconds: each drawn frame whose origin moves in
+        ``relative_to`` during it gets a line along its origin's path, through the data's
+        own stamps inside the span and times spread evenly between (``TRAIL_POINTS`` in all
+        at most).
 
     Returns
     -------
@@ -117,13 +143,13 @@ def plot_frames(tree: FrameTree, *, relative_to: str | None = None, frames: Iter
     Raises
     ------
     FrameTreeError
-        The tree is empty.
+        The tree is empty, or ``trail`` is not two finite times, the first the earlier.
     UnknownFrameError
         ``relative_to`` or a name in ``frames`` is not in the tree.
     NoPathError
         A frame in ``frames`` hangs from another root than ``relative_to``.
     ExtrapolationError
-        A moving frame on a drawn path has no data at ``at``.
+        A moving frame on a drawn path has no data at ``at``, or during ``trail``.
     """
     roots = tree.roots()
     names = None if frames is None else list(dict.fromkeys(frames))
@@ -144,9 +170,10 @@ def plot_frames(tree: FrameTree, *, relative_to: str | None = None, frames: Iter
     poses = tree.poses(names, relative_to=relative_to, at=at)
     origins = np.asarray(poses.translation, dtype=float).reshape(-1, 3)
     axes = np.asarray(poses.as_rotation_matrix(), dtype=float).reshape(-1, 3, 3)
-    solids = _solids(tree, names, poses) if geometry else None
-    center, side = _extent(origins if solids is None else np.concatenate([origins, solids[0].reshape(-1, 3)])) \
-        if len(names) else (np.zeros(3), 1.0)
+    solids = _solids(tree, names, poses, MeshFiles(mesh_dir, package_dirs)) if geometry else None
+    trails = _trails(tree, names, relative_to, trail) if trail is not None else []
+    shown = [origins, *([] if solids is None else [solids[0].reshape(-1, 3)]), *trails]
+    center, side = _extent(np.concatenate(shown)) if len(names) else (np.zeros(3), 1.0)
     where = {name: i for i, name in enumerate(names)}
     pairs = np.array([(where[p], i) for i, n in enumerate(names) if (p := tree.parent(n)) is not None and p in where],
                      dtype=np.int64).reshape(-1, 2)  # (parent, child) rows
@@ -168,6 +195,8 @@ def plot_frames(tree: FrameTree, *, relative_to: str | None = None, frames: Iter
         ax.add_collection3d(Line3DCollection(np.stack([origins[pairs[:, 0]], origins[pairs[:, 1]]], axis=1),
                                              colors=_LINK_COLOR, linewidths=0.8, linestyles="--",
                                              label="_links", zorder=1))
+    if trails:
+        ax.add_collection3d(Line3DCollection(trails, colors=TRAIL_COLOR, linewidths=1.5, label="_trails", zorder=1))
     half = 0.55 * side + length
     ax.set_xlim(center[0] - half, center[0] + half)
     ax.set_ylim(center[1] - half, center[1] + half)
@@ -181,6 +210,8 @@ def plot_frames(tree: FrameTree, *, relative_to: str | None = None, frames: Iter
     ax.set_title(title if title is not None else f"{len(names)} frames in {relative_to}{when}")
     handles = [Line2D([], [], color=c, lw=1.8, label=f"{a} axis") for a, c in zip("xyz", AXIS_COLORS)]
     handles.append(Line2D([], [], color=_LINK_COLOR, lw=0.8, ls="--", label="parent - child"))
+    if trails and trail is not None:
+        handles.append(Line2D([], [], color=TRAIL_COLOR, lw=1.5, label=f"trail t={trail[0]:g} to {trail[1]:g} s"))
     ax.legend(handles=handles, loc="upper left", fontsize=8,
               title=f"lengths in {unit}; axes {length:.3g} {unit}", title_fontsize=8)
     if max_labels > 0 and names:
@@ -192,29 +223,84 @@ _GREY = (0.62, 0.62, 0.62, 1.0)
 _LIGHT = np.array([0.3, -0.45, 0.84])  # from above, a little in front
 
 
-def _solids(tree: FrameTree, names: list[str], poses: Transform) -> tuple[np.ndarray, np.ndarray] | None:
-    """The drawn frames' visual primitives as triangles in the plot's frame (m, 3, 3) and a
+def _solids(tree: FrameTree, names: list[str], poses: Transform,
+            files: MeshFiles) -> tuple[np.ndarray, np.ndarray] | None:
+    """The drawn frames' visual shapes as triangles in the plot's frame (m, 3, 3) and a
     shaded colour each (m, 4), or ``None`` when there are none."""
     where = {name: i for i, name in enumerate(names)}
     faces, colors = [], []
+    unread: list[str] = []  # meshes left out for want of trimesh
     for frame in tree.frames_with_geometry():
         if frame not in where:
             continue
         pose = poses if poses.single else poses[where[frame]]
         for g in tree.geometry(frame):
-            if g.role != "visual" or g.shape == "mesh":
+            if g.role != "visual":
                 continue
-            points, _, triangle = triangles(g)  # posed by its origin, in its frame
-            corners = pose.apply(points)[triangle]
+            shape = _shape(g, frame, files, unread)
+            if shape is None:
+                continue
+            corners = pose.apply(shape[0])[shape[1]]
             normal = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
             lit = np.abs(normal @ _LIGHT) / np.maximum(np.linalg.norm(normal, axis=1), 1e-300)
             rgba = np.array(g.material.rgba if g.material is not None and g.material.rgba is not None else _GREY)
             shade = (0.45 + 0.55 * lit)[:, None]
             colors.append(np.hstack([rgba[:3] * shade, np.full((len(corners), 1), rgba[3])]))
             faces.append(corners)
+    if unread:
+        warnings.warn(f"plot: {unread[0]}; {len(unread)} mesh{'es' if len(unread) > 1 else ''} not drawn",
+                      GeometryWarning, stacklevel=3)
     if not faces:
         return None
     return np.concatenate(faces), np.concatenate(colors)
+
+
+def _shape(g: Geometry, frame: str, files: MeshFiles, unread: list[str]) -> tuple[np.ndarray, np.ndarray] | None:
+    """Shape ``g``'s vertices in its frame and its triangles; ``None`` for a mesh not drawn
+    (warned about here, or, for want of trimesh, added to ``unread``)."""
+    if g.shape != "mesh":
+        points, _, triangle = triangles(g)
+        return points, triangle
+    path = files.where(g)
+    if path is None:
+        base = os.path.abspath(files.base if files.base is not None else os.curdir)
+        warnings.warn(f"plot: frame {frame!r}: mesh {g.file!r} not found (relative to {base}); not drawn",
+                      GeometryWarning, stacklevel=4)
+        return None
+    try:
+        return files.triangles(g, path)
+    except MissingExtraError as exc:
+        unread.append(str(exc))
+    except Exception as exc:  # noqa: BLE001 (whatever trimesh raises for a file it cannot read: the rest is drawn)
+        warnings.warn(f"plot: frame {frame!r}: mesh {g.file!r} not drawn: {exc}", GeometryWarning, stacklevel=4)
+    return None
+
+
+def _trails(tree: FrameTree, names: list[str], relative_to: str, span: tuple[float, float]) -> list[np.ndarray]:
+    """The path (k, 3) of each of ``names`` whose origin moves in ``relative_to`` during ``span``."""
+    try:
+        start, end = (float(t) for t in span)
+    except (TypeError, ValueError):
+        start = end = math.nan
+    if not (math.isfinite(start) and math.isfinite(end) and start < end):
+        raise FrameTreeError(f"plot_frames: trail: expected (start, end), two finite times in seconds with start "
+                             f"before end, got {span!r}")
+    moving, edges = [], set()
+    for name in names:
+        dynamic = {f for f in tree.path(name, relative_to=relative_to) if tree.is_dynamic(f)}
+        if dynamic:
+            moving.append(name)
+            edges |= dynamic
+    if not moving:
+        return []
+    stamps = np.concatenate([tree.samples(f)[0] for f in sorted(edges)])
+    stamps = np.unique(stamps[(stamps > start) & (stamps < end)])
+    if len(stamps) > TRAIL_POINTS // 2:  # as many of the data's own as times between
+        stamps = stamps[np.linspace(0, len(stamps) - 1, TRAIL_POINTS // 2).round().astype(np.int64)]
+    times = np.unique(np.concatenate([np.linspace(start, end, TRAIL_POINTS - len(stamps)), stamps]))
+    paths = tree.poses(moving, relative_to=relative_to, at=times)
+    out = [np.asarray(p.translation, dtype=float).reshape(-1, 3) for p in paths]
+    return [p for p in out if np.ptp(p, axis=0).max() > 1e-9 * max(1.0, float(np.abs(p).max()))]
 
 
 def _axis_length(origins: np.ndarray, pairs: np.ndarray, side: float) -> float:
