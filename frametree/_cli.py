@@ -19,9 +19,10 @@ from collections.abc import Sequence
 from typing import Any
 
 import frametree as ft
-from frametree._cli_args import SCENE_ENV, SCENE_HERE, Parser, UsageError, add_at, add_in, add_scene, settle
+from frametree._cli_args import SCENE_ENV, SCENE_HERE, Parser, UsageError, add_at, add_in, add_scene, settle, time_span
 from frametree._cli_edit import add_commands as _add_edit_commands
 from frametree._cli_formats import add_commands as _add_format_commands
+from frametree._cli_formats import _package_dirs, add_package_path
 from frametree._cli_live import add_commands as _add_live_commands
 from frametree._cli_ros2 import add_command as _add_ros2_command
 from frametree._cli_query import add_commands as _add_query_commands
@@ -121,7 +122,9 @@ def _cmd_schema(args: argparse.Namespace) -> int:
 
 def _cmd_plot(args: argparse.Namespace) -> int:
     tree = ft.load_scene(args.scene)
-    fig = ft.plot_frames(tree, relative_to=args.ref, frames=args.frames, at=args.at)
+    fig = ft.plot_frames(tree, relative_to=args.ref, frames=args.frames, at=args.at, trail=args.trail,
+                         mesh_dir=os.path.dirname(os.path.abspath(args.scene)),
+                         package_dirs=_package_dirs(args.package_path))
     out = args.output or os.path.splitext(os.path.basename(args.scene))[0] + ".png"
     kind = os.path.splitext(out)[1].lower().lstrip(".")
     # No date, version or random ids in the file, so the same scene gives the same bytes.
@@ -166,7 +169,8 @@ def _parser() -> argparse.ArgumentParser:
     p = sub.add_parser("schema", help="the JSON Schema of scene files (for yaml-language-server)")
     p.set_defaults(run=_cmd_schema)
 
-    p = sub.add_parser("plot", help="draw the frames as axis triads in 3-D (PNG, SVG or PDF)")
+    p = sub.add_parser("plot", help="draw the frames as axis triads in 3-D, with their shapes and meshes "
+                                    "(PNG, SVG or PDF)")
     add_scene(p, legacy="plot FILE")
     add_in(p, "the frame whose axes are the plot's", default="the root of the first --frames, or the first root")
     p.add_argument("-o", "--output", type=_picture, metavar="PICTURE",
@@ -174,6 +178,10 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--frames", nargs="+", metavar="FRAME", help="draw only these frames")
     p.add_argument("--dpi", type=float, default=130, help="resolution of a PNG (default: 130)")
     add_at(p)
+    p.add_argument("--trail", type=time_span, metavar="START:END",
+                   help="draw the path of each moving frame's origin from START to END, in seconds "
+                        "(e.g. 0:2.5; --frames chooses the frames)")
+    add_package_path(p, "a folder")
     p.set_defaults(run=_cmd_plot)
 
     _add_serve_command(sub)

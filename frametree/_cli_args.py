@@ -5,7 +5,8 @@
   old spellings with the file first (``tree FILE``, ``set FILE FRAME``) still work, with
   a one-line note on stderr (``settle``).
 * ``--in REF``: the frame poses are expressed in (default: the frame's root).
-* ``--at T``: the time, in seconds, for moving frames and joints.
+* ``--at T``: the time, in seconds, for moving frames and joints; a span of time is
+  ``START:END`` in the same seconds (``plot --trail``, ``time_span``).
 * ``--units deg|rad``: the unit of every angle typed on the line (default: the file's).
 * ``--joint NAME=VALUE`` (repeatable): a joint's position, by joint name or by the name
   of the frame it moves, in ``--units`` (a length, in the file's length unit, for a
@@ -92,6 +93,19 @@ def positive_seconds(text: str) -> float:
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
     return value
+
+
+def time_span(text: str) -> tuple[float, float]:
+    """A flag's value: ``START:END``, two finite times in seconds (as ``--at`` takes one), START before END."""
+    start, colon, end = text.partition(":")
+    try:
+        span = (float(start), float(end)) if colon else (math.nan, math.nan)
+    except ValueError:
+        span = (math.nan, math.nan)
+    if not (all(math.isfinite(t) for t in span) and span[0] < span[1]):
+        raise argparse.ArgumentTypeError(f"expected START:END, two times in seconds with START before END "
+                                         f"(e.g. 0:2.5), got {text!r}")
+    return span
 
 
 def count(text: str) -> int:

@@ -16,7 +16,7 @@ import frametree as ft
 from frametree._cli_args import UsageError, add_scene
 from frametree._file_kinds import SUFFIXES, kind_of
 
-__all__ = ["add_commands"]
+__all__ = ["add_commands", "add_package_path"]
 
 _IMPORTERS = {
     "gltf": lambda args: ft.load_gltf(args.file, root=args.root, animation=_animation(args.animation),
@@ -37,6 +37,13 @@ _BINARY = ("mcap", "rrd")  # written to a file only
 def _package_dirs(values: list[str] | None) -> list[str]:
     """``--package-path``: each one a folder or several joined by the path separator (as ROS_PACKAGE_PATH)."""
     return [d for value in values or () for d in value.split(os.pathsep) if d]
+
+
+def add_package_path(p: argparse.ArgumentParser, what: str) -> None:
+    """``--package-path DIR`` (repeatable; ``_package_dirs`` reads it): ``what`` starts its help."""
+    p.add_argument("--package-path", metavar="DIR", action="append",
+                   help=f"{what} to find package:// meshes in (DIR/pkg/..., or DIR itself named pkg); "
+                        "give it again, or join folders with the path separator as ROS_PACKAGE_PATH does")
 
 
 def _animation(value: str | None) -> int | str | None:
@@ -158,9 +165,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
                    help="glTF: read buffer files outside the file's folder (a uri with ../ or an absolute path)")
     p.add_argument("--visuals", action="store_true",
                    help="URDF: add each link's visual and collision origins as child frames")
-    p.add_argument("--package-path", metavar="DIR", action="append",
-                   help="URDF: a folder to find package:// meshes in (DIR/pkg/..., or DIR itself named pkg); "
-                        "give it again, or join folders with the path separator as ROS_PACKAGE_PATH does")
+    add_package_path(p, "URDF: a folder")
     p.add_argument("--latest", action="store_true",
                    help="bag, mcap, rrd, tf-json: only the last transform of each edge (default: a frame sent at "
                         "several stamps moves, its scene frame holding every sample as keyframes)")
