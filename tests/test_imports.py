@@ -19,7 +19,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 HEAVY = ("pydantic", "ruamel", "networkx", "fastapi", "starlette", "uvicorn", "httpx", "zenoh", "matplotlib",
-         "scipy", "mcap", "rosbags", "rerun", "rerun_bindings", "pyarrow", "datafusion")
+         "scipy", "mcap", "rosbags", "rerun", "rerun_bindings", "pyarrow", "datafusion", "trimesh")
 #: frametree's own parts a query on a scene file has no use for (the foreign formats' readers took
 #: 70 ms of every command's start when the CLI's table of file kinds imported them)
 UNUSED = ("frametree._formats", "frametree._service", "frametree._ros2", "frametree._client", "xml.", "urllib.request")
