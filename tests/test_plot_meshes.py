@@ -262,6 +262,38 @@ def test_without_trimesh_meshes_are_left_out_with_one_warning(tmp_path: Path) ->
     assert yellow(px) > 100 and green(px) == 0  # the box is drawn, the meshes are not
 
 
+def racecar_cone() -> Path:
+    pybullet_data = pytest.importorskip("pybullet_data")
+    return Path(pybullet_data.getDataPath()) / "racecar" / "meshes" / "cone.dae"
+
+
+def test_a_collada_mesh_is_drawn_where_pycollada_is_installed() -> None:
+    pytest.importorskip("collada", reason="trimesh reads Collada with pycollada")
+    tree = ft.FrameTree()
+    tree.add_frame("w")
+    tree.set_geometry("w", [ft.Geometry("mesh", file=str(racecar_cone()), material=ft.Material(rgba=(0, 0.8, 0, 1)))])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        fig = ft.plot_frames(tree, max_labels=0)
+    assert green(pixels_of(fig)) > 100
+
+
+def test_without_pycollada_a_collada_mesh_is_a_warning_naming_it() -> None:
+    code = ("import json, sys, warnings; sys.modules['collada'] = None\n"
+            "import frametree as ft\n"
+            "tree = ft.FrameTree(); tree.add_frame('w')\n"
+            f"tree.set_geometry('w', [ft.Geometry('mesh', file={str(racecar_cone())!r})])\n"
+            "with warnings.catch_warnings(record=True) as caught:\n"
+            "    warnings.simplefilter('always')\n"
+            "    ft.plot_frames(tree)\n"
+            "print(json.dumps([str(w.message) for w in caught]))\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    (message,) = json.loads(done.stdout)
+    assert message.startswith("plot: frame 'w': mesh ") and "cone.dae' not drawn" in message
+    assert "pycollada" in message
+
+
 def glb(path: Path, meshes: list[np.ndarray]) -> None:
     """A .glb holding one mesh per entry of ``meshes`` (each (m, 3, 3) triangles), written by hand."""
     blob, doc = b"", {"asset": {"version": "2.0"}, "buffers": [], "bufferViews": [], "accessors": [],
