@@ -293,6 +293,7 @@ def _trails(tree: FrameTree, names: list[str], relative_to: str, span: tuple[flo
             edges |= dynamic
     if not moving:
         return []
+    tree.poses(moving, relative_to=relative_to, at=np.array([start, end]))  # no data at an end: the error names it
     stamps = np.concatenate([tree.samples(f)[0] for f in sorted(edges)])
     stamps = np.unique(stamps[(stamps > start) & (stamps < end)])
     if len(stamps) > TRAIL_POINTS // 2:  # as many of the data's own as times between

@@ -429,4 +429,4 @@ def test_cli_bad_trail_is_one_usage_line(tmp_path: Path, capsys: pytest.CaptureF
 def test_cli_trail_outside_the_data_is_exit_4(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["plot", "--scene", str(TURNTABLE), "--trail", "0:5", "-o", str(tmp_path / "x.png")]) == 4
     (line,) = capsys.readouterr().err.splitlines()
-    assert line.startswith("frametree: ") and "Traceback" not in line
+    assert line.startswith("frametree: cannot look up frame 'platter'") and "at t=5.0: " in line  # the time typed
