@@ -70,6 +70,10 @@ SLOW: dict[str, tuple[str, ...]] = {
         "test_cli_gives_the_same_bytes_for_the_same_scene",
         "test_ten_thousand_frames_thin_their_labels",
     ),
+    "test_plot_meshes.py": (  # an interpreter each, without trimesh or pycollada
+        "test_without_trimesh_meshes_are_left_out_with_one_warning",
+        "test_without_pycollada_a_collada_mesh_is_a_warning_naming_it",
+    ),
     "test_readme.py": ("*",),  # every README example in a fresh interpreter or shell
     "test_scene_errors.py": (
         "test_deep_nesting_is_a_located_problem_not_a_crash",
