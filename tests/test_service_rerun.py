@@ -248,13 +248,48 @@ def test_a_viewer_that_goes_away_and_comes_back(tmp_path: Path) -> None:
             second = start_relay(port, tmp_path / "second.rrd", tmp_path / "relay.log")
             assert httpx.put(srv.url + "/frames/prop", json={"parent": "container", "translation": [30, 0, 0]}
                              ).status_code == 200
-            # the new viewer gets the whole tree as it is (the prop at 30 cm), then the changes
-            wait_until(lambda: (static_x(tmp_path / "second.rrd", "/frames/prop") or 0) > 0.29, timeout=60,
+            # the new viewer gets the whole tree as it is (the prop at 30 cm), then the changes (the PUT
+            # may reach it before the whole tree does, when the new sink connects before the next check)
+            wait_until(lambda: (static_x(tmp_path / "second.rrd", "/frames/prop") or 0) > 0.29
+                       and static_x(tmp_path / "second.rrd", "/frames/container") is not None, timeout=60,
                        interval=0.5)
-            assert None in transform_rows(tmp_path / "second.rrd", "/frames/container")
             wait_until(lambda: "answers again" in srv.log(), timeout=30)
             assert srv.log().count("is not there") == 1
     finally:
         for proc in (first, second):
             if proc is not None:
                 stop_relay(proc)
+
+
+def static_components(file: Path, entity: str) -> dict[str, Any]:
+    """The static components ``entity`` holds in ``file`` (each one's newest row), by column name."""
+    out: dict[str, Any] = {}
+    try:
+        for chunk in rr.chunk.RrdReader(str(file)).stream():
+            batch = chunk.to_record_batch()
+            if batch.schema.metadata.get(b"rerun:entity_path", b"").decode() == entity and "time" not in \
+                    batch.schema.names:
+                out.update({name: batch.column(name).to_pylist()[-1] for name in batch.schema.names
+                            if not name.startswith("rerun.")})
+    except (OSError, ValueError, RuntimeError):  # not there yet, or a message half written
+        return {}
+    return out
+
+
+def test_the_viewer_gets_the_geometry_and_loses_a_deleted_frames(relay: str, tmp_path: Path) -> None:
+    (tmp_path / "meshes").mkdir()
+    (tmp_path / "meshes" / "part.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    (tmp_path / "scene.yaml").write_text(
+        "frametree: 1\nunits: {length: cm}\nframes:\n  scene: {}\n  table:\n    parent: scene\n    geometry:\n"
+        "      - {box: [120, 80, 4], translation: [0, 0, 72], color: [0.6, 0.4, 0.2]}\n"
+        "      - {mesh: {file: meshes/part.obj}, role: collision}\n")
+    file = tmp_path / "relay.rrd"
+    box, obj = "/frames/table/geometry/visual/0", "/frames/table/geometry/collision/0"
+    with ServiceProcess(tmp_path / "scene.yaml", extra=["--rerun", relay]) as srv:
+        wait_until(lambda: "Asset3D:blob" in static_components(file, obj), timeout=60, interval=0.5)
+        assert httpx.delete(srv.url + "/frames/table").status_code in (200, 204)
+        wait_until(lambda: {box, obj} <= entities_cleared(file), timeout=60, interval=0.5)
+    shape = static_components(file, box)
+    np.testing.assert_allclose(shape["Boxes3D:half_sizes"], [[0.6, 0.4, 0.02]], atol=1e-7)
+    assert shape["Boxes3D:colors"] == [0x996633FF] and shape["CoordinateFrame:frame"] == ["table"]
+    assert bytes(static_components(file, obj)["Asset3D:blob"][0]) == b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"

@@ -27,7 +27,7 @@ from .._tessellate import triangles
 from .._graph import FrameTree
 from .._transform import Transform
 
-__all__ = ["KEY", "decode", "encode", "mesh_reference"]
+__all__ = ["KEY", "decode", "description", "encode", "mesh_reference"]
 
 #: The ``extras`` key that holds a frame's geometry and inertial.
 KEY = "frametree_geometry"
@@ -53,7 +53,9 @@ def _geometry_dict(g: Geometry, metres: float) -> dict[str, Any]:
     return out
 
 
-def _extras(tree: FrameTree, frame: str, metres: float) -> dict[str, Any] | None:
+def description(tree: FrameTree, frame: str, metres: float) -> dict[str, Any] | None:
+    """``frame``'s geometries and inertial as JSON (``{"geometry": [...], "inertial": {...}}``, lengths
+    times ``metres``), ``None`` when it has neither."""
     geometry, inertial = tree.geometry(frame), tree.inertial(frame)
     if not geometry and inertial is None:
         return None
@@ -71,7 +73,7 @@ def encode(tree: FrameTree, doc: dict[str, Any], nodes: list[dict[str, Any]], sc
     nodes by frame), the triangles' bytes to ``blob`` (buffer 0), lengths times ``metres``."""
     roots = {scene["name"]: scene for scene in scenes}
     for frame in tree.frames_with_geometry():
-        extras = _extras(tree, frame, metres)
+        extras = description(tree, frame, metres)
         if extras is None:
             continue
         holder = roots[frame] if frame in roots else nodes[index[frame]]

@@ -44,7 +44,7 @@ from __future__ import annotations
 import math
 import os
 import tempfile
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -56,6 +56,7 @@ from .._transform import Transform
 from ._edges import metres_per_unit, pose_samples, scale_lengths
 from ._json import Checker
 from ._kinds import with_prefix
+from ._rerun_geometry import GEOMETRY, described, geometry_chunks
 from ._ros import Checked, TfSample, check_sample, nanoseconds, samples_of, tree_from_tf
 
 __all__ = ["load_rrd", "read_rrd", "save_rrd", "rerun_sdk", "entity_of", "epoch_of", "sample_chunks", "frame_chunks",
@@ -148,11 +149,21 @@ def sample_chunks(rr: Any, entity: str, name: str, parent: str, stamps: np.ndarr
 
 
 def frame_chunks(rr: Any, tree: FrameTree, name: str, *, epoch: bool, rate: float | None, axis_length: float,
-                 metres: float) -> tuple[list[Any], int]:
-    """Frame ``name`` of ``tree`` as chunks, and how many transform rows they hold (see the module's docstring).
+                 metres: float, mesh_base: str | os.PathLike[str] | None = None,
+                 package_dirs: Sequence[str | os.PathLike[str]] = ()) -> tuple[list[Any], int]:
+    """Frame ``name`` of ``tree`` as chunks, its geometry's among them (``_rerun_geometry``, mesh files
+    relative to ``mesh_base``, ``package://`` in ``package_dirs``), and how many transform rows they hold
+    (see the module's docstring).
 
-    A moving frame with no samples yet (a live frame just declared) has only its frame and axes.
+    A moving frame with no samples yet (a live frame just declared) has only its frame, axes and geometry.
     """
+    chunks, rows = _edge_chunks(rr, tree, name, epoch, rate, axis_length, metres)
+    return chunks + geometry_chunks(rr, entity_of(rr, name), tree, name, metres, mesh_base, package_dirs), rows
+
+
+def _edge_chunks(rr: Any, tree: FrameTree, name: str, epoch: bool, rate: float | None, axis_length: float,
+                 metres: float) -> tuple[list[Any], int]:
+    """Frame ``name``'s chunks but its geometry's, and how many transform rows they hold."""
     entity, parent = entity_of(rr, name), tree.parent(name)
     if parent is None:
         return [rr.chunk.Chunk.from_columns(entity, [], _static(
@@ -180,27 +191,35 @@ def tree_epoch(tree: FrameTree) -> bool | None:
     return epoch_of(firsts) if firsts else None
 
 
-def tree_chunks(rr: Any, tree: FrameTree, *, epoch: bool, rate: float | None,
-                axis_length: float) -> tuple[list[Any], int]:
-    """Every frame of ``tree`` as chunks (``frame_chunks``), with how many frames it has on ``/frames``,
-    and how many transform rows they hold."""
+def tree_chunks(rr: Any, tree: FrameTree, *, epoch: bool, rate: float | None, axis_length: float,
+                mesh_base: str | os.PathLike[str] | None = None,
+                package_dirs: Sequence[str | os.PathLike[str]] = ()) -> tuple[list[Any], int]:
+    """Every frame of ``tree`` as chunks (``frame_chunks``, geometry included), with how many frames it
+    has on ``/frames``, and how many transform rows they hold."""
     metres = metres_per_unit(tree, "rerun")
     chunks, rows = [rr.chunk.Chunk.from_columns("/frames", [], rr.AnyValues.columns(**{_FRAMES: [len(tree)]}))], 0
     for name in tree:
-        more, n = frame_chunks(rr, tree, name, epoch=epoch, rate=rate, axis_length=axis_length, metres=metres)
+        more, n = frame_chunks(rr, tree, name, epoch=epoch, rate=rate, axis_length=axis_length, metres=metres,
+                               mesh_base=mesh_base, package_dirs=package_dirs)
         chunks += more
         rows += n
     return chunks, rows
 
 
 def save_rrd(tree: FrameTree, path: str | os.PathLike[str], *, rate: float | None = 30.0,
-             axis_length: float = 0.1, recording_id: str = "frametree") -> int:
+             axis_length: float = 0.1, recording_id: str = "frametree",
+             mesh_base: str | os.PathLike[str] | None = None,
+             package_dirs: Sequence[str | os.PathLike[str]] = ()) -> int:
     """Write ``tree`` to ``path`` as a rerun recording; return how many transform rows it holds.
 
     As the module's docstring says: every frame a named transform frame, static frames
     static, moving frames and joints on the timeline ``time``, at their samples and
     ``rate`` rows a second between (``None``: the samples only), drawn as axes
-    ``axis_length`` metres long. The file is written to a temporary file beside
+    ``axis_length`` metres long; each frame's geometry as rerun's boxes, ellipsoids,
+    cylinders and 3-D assets (``_rerun_geometry``), its mesh files read relative to
+    ``mesh_base`` (the folder of the scene file; default: the working directory),
+    ``package://`` ones in ``package_dirs``. A mesh file not found is a
+    ``GeometryWarning``, left out. The file is written to a temporary file beside
     ``path`` and moved there when whole.
 
     Raises
@@ -218,7 +237,8 @@ def save_rrd(tree: FrameTree, path: str | os.PathLike[str], *, rate: float | Non
     for name in tree:
         if tree.is_dynamic(name) and not tree.samples(name)[0].size:
             raise FrameTreeError(f"frame {name!r}: a moving frame with no samples has no pose to write")
-    chunks, rows = tree_chunks(rr, tree, epoch=tree_epoch(tree) is not False, rate=rate, axis_length=axis_length)
+    chunks, rows = tree_chunks(rr, tree, epoch=tree_epoch(tree) is not False, rate=rate, axis_length=axis_length,
+                               mesh_base=mesh_base, package_dirs=package_dirs)
     _write(rr, chunks, os.fspath(path), recording_id)
     return rows
 
@@ -363,6 +383,7 @@ class _Entity:
         self.exact: list[tuple[int, list[float], bool]] = []
         self.method: str | None = None
         self.root = False
+        self.geometry: str | None = None  # frametree's description of its geometry
 
     def samples(self, entity: str, c: Checker) -> list[Checked]:
         """Its transforms, static ones first: frametree's record with the rows' frames where it is there."""
@@ -376,11 +397,13 @@ class _Entity:
 
 class _Recording(NamedTuple):
     """What a recording holds: its transforms, the interpolation frametree recorded for its moving
-    frames, and the roots frametree marked (a root with no children has no transform of its own)."""
+    frames, the roots frametree marked (a root with no children has no transform of its own), and
+    the frames' geometry frametree recorded (by frame: its entity and description)."""
 
     samples: list[TfSample]
     methods: dict[str, str]
     roots: list[str]
+    geometry: dict[str, tuple[str, str]]
 
 
 def _read(batches: list[Any], file: str, timeline: str | None) -> _Recording:
@@ -395,6 +418,7 @@ def _read(batches: list[Any], file: str, timeline: str | None) -> _Recording:
         held = entities.setdefault(entity, _Entity())
         held.root |= any(bool(v) for v in _value(batch, _IS_ROOT))
         held.method = next((v for v in _value(batch, _METHOD) if v is not None), held.method)
+        held.geometry = next((v for v in _value(batch, GEOMETRY) if v is not None), held.geometry)
         indexed = [f.name for f in batch.schema if (f.metadata or {}).get(b"rerun:kind") == b"index"]
         if indexed and chosen not in indexed:
             continue
@@ -411,7 +435,9 @@ def _read(batches: list[Any], file: str, timeline: str | None) -> _Recording:
         raise FormatError(Problem("expected Transform3D rows, got none", file=file))
     methods = {held.rows[0].child: held.method for held in entities.values()
                if held.rows and held.method is not None and held.method in METHODS}
-    return _Recording(samples_of(checked, file), methods, roots)
+    geometry = {held.rows[0].child: (entity, held.geometry) for entity, held in entities.items()
+                if held.rows and held.geometry is not None}
+    return _Recording(samples_of(checked, file), methods, roots, geometry)
 
 
 def load_rrd(path: str | os.PathLike[str], *, timeline: str | None = None, latest_only: bool = False,
@@ -429,6 +455,11 @@ def load_rrd(path: str | os.PathLike[str], *, timeline: str | None = None, lates
         for root in recording.roots:
             if root not in found:  # a frame alone: no edge names it
                 found.add_frame(root)
+        for frame, (entity, value) in recording.geometry.items():
+            if frame in found:
+                geometry, inertial = described(value, entity, os.fspath(path))
+                found.set_geometry(frame, geometry)
+                found.set_inertial(frame, inertial)
         return found
 
     return with_prefix(tree, prefix)

@@ -9,10 +9,13 @@ one; application ``frametree``, recording ``frametree-INSTANCE`` for this run of
   own chunks): every frame the entity ``/frames/NAME`` in its named frame, its edge a
   ``Transform3D`` with ``parent_frame``/``child_frame``, static frames as static data,
   moving frames' held samples on the timeline ``time`` (and, between them, ``RATE`` rows a
-  second of frametree's interpolation), each with frametree's float64 record;
+  second of frametree's interpolation), each with frametree's float64 record, and every
+  frame's geometry (``_rerun_geometry``'s chunks, static; mesh files relative to the scene
+  file);
 * then, as the service commits changes: a created or replaced frame again (a static frame's
-  static data is its newest pose at every time: rerun's static data has no history); a
-  deleted frame cleared (rerun's ``Clear``, static); after ``bulk``, ``resync`` or a reload of
+  static data is its newest pose at every time: rerun's static data has no history), its
+  geometry with it (shapes it no longer has cleared); a deleted frame and its shapes cleared
+  (rerun's ``Clear``, static); after ``bulk``, ``resync`` or a reload of
   the file, the whole tree again, frames no longer in it cleared; and each ``POST /samples``
   batch at its own stamps (rows at the samples only: they come at the robot's rate).
 
@@ -34,6 +37,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import os
 import queue
 import re
 import threading
@@ -46,6 +50,7 @@ import frametree as ft
 from .._formats._edges import metres_per_unit
 from .._formats._rerun import (entity_of, epoch_of, frame_chunks, rerun_sdk, sample_chunks, tree_chunks,
                                tree_epoch)
+from .._formats._rerun_geometry import geometry_entities
 from .events import RAW_FRAMES, Follower
 from .live import LiveFrames
 from .routes import Context
@@ -88,7 +93,7 @@ class RerunLogger:
     def __init__(self, ctx: Context, live: LiveFrames, url: str) -> None:
         self.ctx, self.live, self.url = ctx, live, check_url(url)
         self._epoch: bool | None = None  # the timeline's kind, once stamps have fixed it
-        self._logged: set[str] = set()  # the frames the viewer holds
+        self._logged: dict[str, set[str]] = {}  # the frames the viewer holds: their shapes' entities
 
     async def start(self) -> None:
         self._loop = asyncio.get_running_loop()
@@ -165,19 +170,39 @@ class RerunLogger:
             self._epoch = epoch_of(stamps)
         return self._epoch
 
+    def _mesh_base(self) -> str:
+        """The folder mesh files are relative to: the scene file's."""
+        return os.path.dirname(os.path.abspath(self.ctx.live().path))
+
+    def _held(self, tree: ft.FrameTree, names: list[str]) -> set[str]:
+        """Note that the viewer holds frames ``names`` of ``tree`` with their shapes; return the entities it
+        held for them that they no longer have (shapes gone)."""
+        gone: set[str] = set()
+        for name in names:
+            shapes = geometry_entities(entity_of(self.rr, name), tree, name)
+            gone |= self._logged.get(name, set()) - shapes
+            self._logged[name] = shapes
+        return gone
+
     def _whole(self) -> None:
-        """The whole tree (a copy, built in the worker), clearing the frames the viewer holds beyond it."""
+        """The whole tree (a copy, built in the worker), clearing the frames (and shapes) the viewer holds
+        beyond it."""
         tree = self.ctx.live().tree.copy()
         if self._epoch is None:
             self._epoch = tree_epoch(tree)
-        gone, self._logged = self._logged - set(tree), set(tree)
-        epoch = self._epoch is not False
+        gone = {entity for name in set(self._logged) - set(tree) for entity in self._forget(name)}
+        gone |= self._held(tree, list(tree))
+        epoch, base = self._epoch is not False, self._mesh_base()
         self._send(lambda: [*self._clears(gone), *tree_chunks(self.rr, tree, epoch=epoch, rate=RATE,
-                                                              axis_length=AXIS_LENGTH)[0]])
+                                                              axis_length=AXIS_LENGTH, mesh_base=base)[0]])
 
-    def _clears(self, names: set[str]) -> list[Any]:
-        return [self.rr.chunk.Chunk.from_columns(entity_of(self.rr, name), [],
-                                                 self.rr.Clear.columns(is_recursive=[False])) for name in names]
+    def _forget(self, name: str) -> set[str]:
+        """The entities of frame ``name`` and of its shapes, which the viewer no longer holds."""
+        return {entity_of(self.rr, name), *self._logged.pop(name, set())}
+
+    def _clears(self, entities: set[str]) -> list[Any]:
+        return [self.rr.chunk.Chunk.from_columns(entity, [], self.rr.Clear.columns(is_recursive=[False]))
+                for entity in sorted(entities)]
 
     def _frame(self, name: str) -> None:
         """Frame ``name`` again: its chunks built here (one frame), sent by the worker."""
@@ -186,9 +211,9 @@ class RerunLogger:
             return
         if tree.is_dynamic(name) and tree.samples(name)[0].size:
             self._epoch_for(tree.samples(name)[0][:1])
-        self._logged.add(name)
-        chunks = frame_chunks(self.rr, tree, name, epoch=self._epoch is not False, rate=RATE,
-                              axis_length=AXIS_LENGTH, metres=metres_per_unit(tree, "rerun"))[0]
+        chunks = [*self._clears(self._held(tree, [name])), *frame_chunks(
+            self.rr, tree, name, epoch=self._epoch is not False, rate=RATE, axis_length=AXIS_LENGTH,
+            metres=metres_per_unit(tree, "rerun"), mesh_base=self._mesh_base())[0]]
         self._send(lambda: chunks)
 
     def _samples(self, frames: dict[str, Any]) -> None:
@@ -213,8 +238,8 @@ class RerunLogger:
         elif kind in ("created", "replaced"):
             self._frame(event["frame"])
         elif kind == "deleted":
-            self._logged.discard(event["frame"])
-            self._send(lambda: self._clears({event["frame"]}))
+            gone = self._forget(event["frame"])
+            self._send(lambda: self._clears(gone))
         elif kind in ("bulk", "resync", "reloaded"):
             self._whole()
         # cleared: the service dropped samples; the viewer's timeline keeps what it was sent
