@@ -9,7 +9,10 @@ Foxglove's 3-D panel shows the tree as it would a ROS one:
 * every moving frame's and moving joint's samples on ``/tf``, one message per stamp
   holding every frame sampled then, each at its own stamp (log and publish time too).
   Joints turning more than a quarter turn between two samples get samples in between
-  (as for glTF and tf-json), so Foxglove's interpolation follows the joint.
+  (as for glTF and tf-json), so Foxglove's interpolation follows the joint;
+* every frame's geometry once, at the start, as ``foxglove.SceneUpdate`` on ``/scene``
+  (visual shapes) and ``/scene/collision`` (``_mcap_scene``), each frame one entity
+  locked to its frame, mesh files embedded.
 
 Translations are metres (Foxglove's unit, as ROS's), converted from the tree's length
 unit; numbers are JSON's shortest round-tripping decimals, so nothing is lost. Stamps
@@ -38,7 +41,7 @@ import io
 import json
 import os
 import struct
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from functools import partial
 from typing import Any
 
@@ -49,6 +52,7 @@ from .._foxglove import FRAME_TRANSFORM, FRAME_TRANSFORMS_SCHEMA, MANY as _MANY,
 from .._scene._atomic import atomic_write
 from ._json import Checker, parse_json, type_name
 from ._kinds import with_prefix
+from ._mcap_scene import SCENE_UPDATE, SCENE_UPDATE_SCHEMA, scene_entities, scene_update
 from ._ros import Checked, TfSample, check_sample, nanoseconds, samples_of, tf_messages, tree_from_tf
 
 __all__ = ["load_mcap", "read_mcap", "save_mcap"]
@@ -89,13 +93,19 @@ def _start_ns(tree: FrameTree) -> int:
     return max(0, min((nanoseconds(t[0]) for t in firsts if t), default=0))
 
 
-def save_mcap(tree: FrameTree, path: str | os.PathLike[str], *, stamp_ns: int | None = None) -> int:
+def save_mcap(tree: FrameTree, path: str | os.PathLike[str], *, stamp_ns: int | None = None,
+              mesh_base: str | os.PathLike[str] | None = None,
+              package_dirs: Sequence[str | os.PathLike[str]] = ()) -> int:
     """Write ``tree`` to ``path`` (atomically) as an MCAP file of ``foxglove.FrameTransforms``;
     return how many transforms it holds (a moving frame's edge is one per sample).
 
     Static edges go once on ``/tf_static``, stamped ``stamp_ns`` (default: the earliest
     sample of any moving frame, else 0); moving frames and joints on ``/tf`` at their
-    samples' stamps, as the module's docstring says.
+    samples' stamps, as the module's docstring says. The frames' geometry goes once, at
+    that stamp too, as ``foxglove.SceneUpdate`` on ``/scene`` (visual shapes) and
+    ``/scene/collision`` (``_mcap_scene``), mesh files embedded, read relative to
+    ``mesh_base`` (the scene file's folder; default: the working directory), ``package://``
+    ones in ``package_dirs``; a mesh file not found is a ``GeometryWarning``, left out.
 
     Raises
     ------
@@ -108,7 +118,8 @@ def save_mcap(tree: FrameTree, path: str | os.PathLike[str], *, stamp_ns: int | 
     mcap = _mcap("writing MCAP files")
     static: list[dict[str, Any]] = []
     moving: dict[int, list[dict[str, Any]]] = {}
-    messages = tf_messages(tree, _start_ns(tree) if stamp_ns is None else stamp_ns, 2)
+    start = _start_ns(tree) if stamp_ns is None else stamp_ns
+    messages = tf_messages(tree, start, 2)
     for message in messages:
         if tree.is_dynamic(message["child_frame_id"]):
             stamp = message["header"]["stamp"]
@@ -128,6 +139,15 @@ def save_mcap(tree: FrameTree, path: str | os.PathLike[str], *, stamp_ns: int | 
         ns = stamp["sec"] * _NS + stamp["nsec"]
         writer.add_message(channel_id=topics[topic], log_time=ns, publish_time=ns, sequence=sequence,
                            data=json.dumps({"transforms": transforms}, allow_nan=False).encode())
+    scenes = {topic: entities for topic, entities in scene_entities(
+        tree, start, mesh_base=mesh_base, package_dirs=package_dirs).items() if entities}
+    if scenes:
+        scene_schema = writer.register_schema(name=SCENE_UPDATE, encoding="jsonschema",
+                                              data=json.dumps(SCENE_UPDATE_SCHEMA).encode())
+    for sequence, (topic, entities) in enumerate(scenes.items(), start=len(records)):
+        channel = writer.register_channel(topic=topic, message_encoding="json", schema_id=scene_schema)
+        writer.add_message(channel_id=channel, log_time=start, publish_time=start, sequence=sequence,
+                           data=json.dumps(scene_update(entities), allow_nan=False).encode())
     methods = {name: tree.interpolation(name) for name in tree if tree.is_dynamic(name)}
     other = {name: method for name, method in methods.items() if method != "linear"}
     if other:

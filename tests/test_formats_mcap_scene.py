@@ -1,0 +1,131 @@
+"""Frames' geometry in MCAP files: ``foxglove.SceneUpdate`` on ``/scene`` and ``/scene/collision``.
+
+Oracles: the ``mcap`` package's own reader; each message checked against its embedded JSON
+schema (jsonschema) and parsed into Foxglove's own compiled protobuf ``SceneUpdate``
+(``foxglove-schemas-protobuf``: every field name is Foxglove's); its numbers against the
+scene's worked by hand (centimetres to metres, diameters, scipy's quaternion) and the mesh
+files' own bytes.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import warnings
+from pathlib import Path
+from typing import Any
+
+import jsonschema
+import numpy as np
+import pytest
+from google.protobuf import json_format
+from mcap.reader import make_reader
+from scipy.spatial.transform import Rotation
+
+import frametree as ft
+from geometry_scene import OBJ, STL, T0_NS, write_scene
+
+scene_pb2 = pytest.importorskip("foxglove_schemas_protobuf.SceneUpdate_pb2",
+                                reason="foxglove-schemas-protobuf (in the test extra) is not installed")
+
+
+def as_protobuf(doc: dict[str, Any]) -> Any:
+    """``doc`` parsed into Foxglove's protobuf ``SceneUpdate`` (its times made protobuf's JSON)."""
+    def times(node: Any) -> Any:
+        if isinstance(node, dict):
+            if set(node) == {"sec", "nsec"}:
+                return f"{node['sec'] + node['nsec'] / 1e9}s"
+            return {k: times(v) for k, v in node.items()}
+        return [times(v) for v in node] if isinstance(node, list) else node
+
+    doc = times(doc)
+    for entity in doc["entities"]:
+        entity["timestamp"] = "2023-11-14T22:13:20Z"  # (protobuf's JSON has RFC 3339 timestamps)
+    return json_format.ParseDict(doc, scene_pb2.SceneUpdate())
+
+
+def scene_messages(path: Path) -> dict[str, tuple[int, dict[str, Any]]]:
+    """Each ``SceneUpdate`` topic's one message: (log time, decoded JSON), checked as the module says."""
+    out = {}
+    with open(path, "rb") as stream:
+        for schema, channel, message in make_reader(stream).iter_messages(log_time_order=True):
+            if schema.name != "foxglove.SceneUpdate":
+                continue
+            assert (schema.encoding, channel.message_encoding) == ("jsonschema", "json") and channel.topic not in out
+            doc = json.loads(message.data)
+            jsonschema.validate(doc, json.loads(schema.data))
+            as_protobuf(doc)
+            out[channel.topic] = (message.log_time, doc)
+    return out
+
+
+def xyz(v: dict[str, float], keys: str = "xyz") -> list[float]:
+    return [v[k] for k in keys]
+
+
+def test_an_independent_reader_sees_each_frames_shapes(tmp_path: Path) -> None:
+    tree = write_scene(tmp_path)
+    with pytest.warns(ft.GeometryWarning, match=r"frame 'table': visual 3: mesh file 'meshes/gone.stl': not found"):
+        ft.save_mcap(tree, tmp_path / "scene.mcap", mesh_base=tmp_path)
+    topics = scene_messages(tmp_path / "scene.mcap")
+    assert set(topics) == {"/scene", "/scene/collision"}
+    (log, visual), (_, collision) = topics["/scene"], topics["/scene/collision"]
+    assert log == T0_NS and visual["deletions"] == []  # at the start: the earliest sample
+    [table] = visual["entities"]  # (arm has a collision box only)
+    assert (table["id"], table["frame_id"], table["frame_locked"], table["lifetime"]) == (
+        "table", "table", True, {"sec": 0, "nsec": 0})
+    [box] = table["cubes"]
+    np.testing.assert_allclose(xyz(box["size"]), [1.2, 0.8, 0.04], atol=1e-15)
+    np.testing.assert_allclose(xyz(box["pose"]["position"]), [0, 0, 0.72], atol=1e-15)
+    assert box["color"] == {"r": 0.6, "g": 0.4, "b": 0.2, "a": 1.0}
+    [sphere] = table["spheres"]
+    np.testing.assert_allclose(xyz(sphere["size"]), [0.1] * 3, atol=1e-15)
+    np.testing.assert_allclose(xyz(sphere["pose"]["orientation"], "xyzw"),
+                               Rotation.from_euler("z", 90, degrees=True).as_quat(), atol=1e-15)
+    assert sphere["color"] == {"r": 0.7, "g": 0.7, "b": 0.7, "a": 1.0}  # no material: grey
+    stl, glb = table["models"]  # (gone.stl left out)
+    assert base64.b64decode(stl["data"]) == STL.encode() and stl["media_type"] == "model/stl" and stl["url"] == ""
+    np.testing.assert_allclose(xyz(stl["scale"]), [0.001] * 3, atol=1e-18)
+    assert stl["override_color"] and stl["color"] == {"r": 0.8, "g": 0.8, "b": 0.8, "a": 0.5}
+    assert base64.b64decode(glb["data"]) == (tmp_path / "meshes" / "robot.glb").read_bytes()
+    assert glb["media_type"] == "model/gltf-binary" and not glb["override_color"]
+    np.testing.assert_allclose(xyz(glb["pose"]["position"]), [0, 0, 0.1], atol=1e-15)
+    assert table["cylinders"] == [] and table["arrows"] == table["lines"] == table["texts"] == []
+    table_c, arm_c = collision["entities"]
+    [cylinder] = table_c["cylinders"]
+    np.testing.assert_allclose(xyz(cylinder["size"]), [0.06, 0.06, 0.7], atol=1e-15)  # diameters, length
+    np.testing.assert_allclose(xyz(cylinder["pose"]["position"]), [0.55, 0.35, 0.35], atol=1e-15)
+    assert (cylinder["bottom_scale"], cylinder["top_scale"]) == (1.0, 1.0)
+    [obj] = table_c["models"]
+    assert base64.b64decode(obj["data"]) == OBJ.encode() and obj["media_type"] == "model/obj"
+    assert arm_c["frame_id"] == "arm" and xyz(arm_c["cubes"][0]["size"]) == pytest.approx([0.1, 0.1, 0.5])
+
+
+def test_load_mcap_reads_the_frames_of_a_file_with_a_scene(tmp_path: Path) -> None:
+    tree = write_scene(tmp_path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ft.GeometryWarning)
+        ft.save_mcap(tree, tmp_path / "scene.mcap", mesh_base=tmp_path)
+    back = ft.load_mcap(tmp_path / "scene.mcap")
+    assert set(back) == set(tree) and back.parent("arm") == "table"
+    for t in (0.0, 0.5, 1.0):
+        np.testing.assert_allclose(back.pose("arm", relative_to="world", at=T0_NS / 1e9 + t).translation,
+                                   [1.0, 0.2 * t, 0.8], atol=1e-12)
+
+
+def test_a_package_file_not_found_is_sent_as_its_url(tmp_path: Path) -> None:
+    tree = ft.FrameTree()
+    tree.add_frame("w")
+    tree.set_geometry("w", ft.Geometry("mesh", file="package://robot/meshes/base.dae", scale=0.5))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no warning: Foxglove finds the package
+        ft.save_mcap(tree, tmp_path / "w.mcap")
+    [model] = scene_messages(tmp_path / "w.mcap")["/scene"][1]["entities"][0]["models"]
+    assert (model["url"], model["data"], model["media_type"]) == ("package://robot/meshes/base.dae", "", "")
+    assert xyz(model["scale"]) == [0.5] * 3
+
+
+def test_a_tree_without_geometry_has_no_scene_topic(tmp_path: Path) -> None:
+    tree = ft.loads_scene("frametree: 1\nframes:\n  w: {}\n  a: {parent: w, translation: [1, 0, 0]}\n")
+    ft.save_mcap(tree, tmp_path / "plain.mcap")
+    assert scene_messages(tmp_path / "plain.mcap") == {}
