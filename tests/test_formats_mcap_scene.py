@@ -10,6 +10,7 @@ files' own bytes.
 from __future__ import annotations
 
 import base64
+import datetime
 import json
 import warnings
 from pathlib import Path
@@ -30,18 +31,19 @@ scene_pb2 = pytest.importorskip("foxglove_schemas_protobuf.SceneUpdate_pb2",
 
 
 def as_protobuf(doc: dict[str, Any]) -> Any:
-    """``doc`` parsed into Foxglove's protobuf ``SceneUpdate`` (its times made protobuf's JSON)."""
-    def times(node: Any) -> Any:
+    """``doc`` parsed into Foxglove's protobuf ``SceneUpdate`` (its times made protobuf's JSON: RFC 3339
+    timestamps, durations in seconds)."""
+    def times(node: Any, key: str = "") -> Any:
+        if isinstance(node, dict) and set(node) == {"sec", "nsec"}:
+            if key == "lifetime":
+                return f"{node['sec']}.{node['nsec']:09d}s"
+            moment = datetime.datetime.fromtimestamp(node["sec"], datetime.timezone.utc)
+            return moment.strftime("%Y-%m-%dT%H:%M:%S") + f".{node['nsec']:09d}Z"
         if isinstance(node, dict):
-            if set(node) == {"sec", "nsec"}:
-                return f"{node['sec'] + node['nsec'] / 1e9}s"
-            return {k: times(v) for k, v in node.items()}
+            return {k: times(v, k) for k, v in node.items()}
         return [times(v) for v in node] if isinstance(node, list) else node
 
-    doc = times(doc)
-    for entity in doc["entities"]:
-        entity["timestamp"] = "2023-11-14T22:13:20Z"  # (protobuf's JSON has RFC 3339 timestamps)
-    return json_format.ParseDict(doc, scene_pb2.SceneUpdate())
+    return json_format.ParseDict(times(doc), scene_pb2.SceneUpdate())
 
 
 def scene_messages(path: Path) -> dict[str, tuple[int, dict[str, Any]]]:

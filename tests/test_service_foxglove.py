@@ -7,6 +7,7 @@ matrices for the samples posted, the protocol's documented binary framing unpack
 
 from __future__ import annotations
 
+import base64
 import builtins
 import json
 import math
@@ -68,7 +69,7 @@ def test_foxglove_sees_the_frames_and_their_changes(served: tuple[ServiceProcess
     try:
         info, advertise = json.loads(ws.recv()), json.loads(ws.recv())
         assert info["op"] == "serverInfo" and "json" in info["supportedEncodings"]
-        [channel] = advertise["channels"]
+        channel = next(c for c in advertise["channels"] if c["topic"] == "/tf")
         assert (advertise["op"], channel["topic"], channel["encoding"], channel["schemaName"],
                 channel["schemaEncoding"]) == ("advertise", "/tf", "json", "foxglove.FrameTransforms", "jsonschema")
         schema = json.loads(channel["schema"])
@@ -167,3 +168,89 @@ def test_serve_foxglove_without_the_extra_is_one_line_before_anything_else(tmp_p
     assert done.returncode == 6 and done.stdout == ""
     assert done.stderr.strip().splitlines() == [
         "frametree: serve --foxglove needs the 'websockets' package: pip install 'frametree[foxglove]'"]
+
+
+GEOMETRY_SCENE = """\
+frametree: 1
+units: {length: cm}
+frames:
+  scene: {}
+  table:
+    parent: scene
+    translation: [100, 0, 0]
+    geometry:
+      - {box: [120, 80, 4], translation: [0, 0, 72], color: [0.6, 0.4, 0.2]}
+      - {mesh: {file: meshes/part.obj, scale: 10}}
+      - {cylinder: {radius: 3, length: 70}, role: collision}
+  lamp:
+    parent: table
+    geometry: {sphere: {radius: 5}}
+"""
+OBJ = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"
+
+
+def test_foxglove_gets_the_scene_and_its_changes(tmp_path: Path) -> None:
+    from test_formats_mcap_scene import as_protobuf  # Foxglove's own protobuf SceneUpdate
+
+    (tmp_path / "meshes").mkdir()
+    (tmp_path / "meshes" / "part.obj").write_text(OBJ)
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(GEOMETRY_SCENE)
+    port = free_port()
+    with ServiceProcess(scene, extra=["--foxglove", str(port)]) as srv:
+        ws = connect(port)
+        try:
+            json.loads(ws.recv())
+            channels = {c["topic"]: c for c in json.loads(ws.recv())["channels"]}
+            assert set(channels) == {"/tf", "/scene", "/scene/collision"}
+            for topic in ("/scene", "/scene/collision"):
+                assert (channels[topic]["encoding"], channels[topic]["schemaName"],
+                        channels[topic]["schemaEncoding"]) == ("json", "foxglove.SceneUpdate", "jsonschema")
+            schema = json.loads(channels["/scene"]["schema"])
+
+            def update() -> tuple[int, dict[str, Any]]:
+                subscription, _, doc = message_data(ws)
+                jsonschema.validate(doc, schema)
+                as_protobuf(doc)
+                return subscription, doc
+
+            ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                {"id": 3, "channelId": channels["/scene"]["id"]},
+                {"id": 4, "channelId": channels["/scene/collision"]["id"]}]}))
+            got = dict(update() for _ in range(2))
+            table, lamp = got[3]["entities"]
+            assert (table["id"], table["frame_id"], table["frame_locked"], lamp["frame_id"]) == (
+                "table", "table", True, "lamp")
+            [box] = table["cubes"]
+            assert [box["size"][k] for k in "xyz"] == pytest.approx([1.2, 0.8, 0.04], abs=1e-15)
+            assert box["color"] == {"r": 0.6, "g": 0.4, "b": 0.2, "a": 1.0}
+            [model] = table["models"]  # relative to the scene file, embedded
+            assert base64.b64decode(model["data"]) == OBJ.encode() and model["media_type"] == "model/obj"
+            assert [model["scale"][k] for k in "xyz"] == pytest.approx([0.1] * 3)
+            assert [lamp["spheres"][0]["size"][k] for k in "xyz"] == pytest.approx([0.1] * 3)
+            [cylinder] = got[4]["entities"][0]["cylinders"]
+            assert [cylinder["size"][k] for k in "xyz"] == pytest.approx([0.06, 0.06, 0.7])
+            # a replaced frame: its entity deleted and sent again, on each topic it has shapes on
+            assert httpx.put(srv.url + "/frames/lamp", json={"parent": "table", "translation": [0, 0, 90]}
+                             ).status_code == 200
+            subscription, doc = update()
+            assert subscription == 3 and [e["id"] for e in doc["entities"]] == ["lamp"]
+            assert doc["deletions"][0]["type"] == 0 and doc["deletions"][0]["id"] == "lamp"
+            subscription, doc = update()
+            assert subscription == 4 and doc["entities"] == [] and doc["deletions"][0]["id"] == "lamp"
+            # a deleted frame: deleted on both topics
+            assert httpx.delete(srv.url + "/frames/lamp").status_code in (200, 204)
+            got = dict(update() for _ in range(2))
+            assert all(d["entities"] == [] and [(x["type"], x["id"]) for x in d["deletions"]] == [(0, "lamp")]
+                       for d in got.values())
+            # the file edited (the table's box changed, the lamp back): the table's entity replaced
+            scene.write_text(GEOMETRY_SCENE.replace("[120, 80, 4]", "[50, 50, 50]"))
+            seen: dict[str, dict[str, Any]] = {}
+            while set(seen) != {"table", "lamp"}:
+                subscription, doc = update()
+                assert all((x["type"], x["id"]) in ((1, ""), (0, "table"), (0, "lamp")) for x in doc["deletions"])
+                if subscription == 3:
+                    seen.update({e["id"]: e for e in doc["entities"]})
+            assert [seen["table"]["cubes"][0]["size"][k] for k in "xyz"] == pytest.approx([0.5] * 3)
+        finally:
+            ws.close()

@@ -145,18 +145,16 @@ def _entity(frame: str, found: list[Shape], stamp_ns: int, metres: float, base: 
 def scene_entities(tree: FrameTree, stamp_ns: int, *, frames: Iterable[str] | None = None,
                    mesh_base: str | os.PathLike[str] | None = None,
                    package_dirs: Sequence[str | os.PathLike[str]] = ()) -> dict[str, list[dict[str, Any]]]:
-    """The ``SceneEntity`` of each frame with shapes, stamped ``stamp_ns``, by topic (``TOPICS``).
-
-    With ``frames``, each of those frames has an entity on each topic, one with no shapes
-    included (it replaces what a viewer holds of that frame).
-    """
+    """The ``SceneEntity`` of each frame with shapes (of those of ``frames`` that have some), stamped
+    ``stamp_ns``, by topic (``TOPICS``); mesh files relative to ``mesh_base``, ``package://`` ones in
+    ``package_dirs``."""
     metres = metres_per_unit(tree, "Foxglove")
     out: dict[str, list[dict[str, Any]]] = {topic: [] for topic in TOPICS.values()}
     for frame in tree.frames_with_geometry() if frames is None else [f for f in frames if f in tree]:
         found = shapes(tree, frame)
         for role, topic in TOPICS.items():
             mine = [s for s in found if s.role == role]
-            if mine or frames is not None:
+            if mine:
                 out[topic].append(_entity(frame, mine, stamp_ns, metres, mesh_base, package_dirs))
     return out
 

@@ -5,14 +5,21 @@ Foxglove connects to ``ws://HOST:PORT`` (its "Foxglove WebSocket" data source) a
 published protocol ``foxglove.websocket.v1`` (JSON text messages, binary message data),
 with ``websockets``, the ``foxglove`` install extra:
 
-* on connecting, a client gets ``serverInfo`` and the ``advertise`` of one channel,
-  ``/tf``: ``foxglove.FrameTransforms`` in JSON, its JSON schema given;
-* on ``subscribe`` to it, every edge of the tree at once (each frame's pose in its
+* on connecting, a client gets ``serverInfo`` and the ``advertise`` of three channels:
+  ``/tf``, ``foxglove.FrameTransforms`` in JSON, and ``/scene`` and ``/scene/collision``,
+  ``foxglove.SceneUpdate`` in JSON (the frames' visual and collision shapes, as the MCAP
+  export writes them: ``_formats._mcap_scene``), each with its JSON schema;
+* on ``subscribe`` to ``/tf``, every edge of the tree at once (each frame's pose in its
   parent, a moving frame's newest sample), stamped with the server's clock; then, as
   the service commits changes, a message per change: the frames an edit created or
   replaced (the whole tree again after a ``bulk``, ``resync`` or a reload of the file),
   and the samples of each ``POST /samples`` batch at their own stamps (live frames
-  move in Foxglove as they do in the service). ``unsubscribe`` stops them.
+  move in Foxglove as they do in the service). ``unsubscribe`` stops them;
+* on ``subscribe`` to a scene topic, every frame's shapes on it at once (one entity per
+  frame, locked to it, so it moves with the frame; mesh files relative to the scene file,
+  embedded); then a created or replaced frame's entity deleted and sent again (Foxglove
+  deletes before it adds), a deleted frame's entity deleted, and after a ``bulk``,
+  ``resync`` or reload every entity deleted and the whole scene sent again.
 
 Message data is Foxglove's binary frame: opcode 1, the subscription id (uint32) and the
 log time in nanoseconds (uint64), little-endian, then the JSON message. Translations are
@@ -31,6 +38,7 @@ from __future__ import annotations
 import asyncio
 import json
 import logging
+import os
 import struct
 import time
 from typing import Any
@@ -39,6 +47,7 @@ import frametree as ft
 
 from .._foxglove import FRAME_TRANSFORMS_SCHEMA, MANY, frame_transform
 from .._formats._edges import metres_per_unit, scale_lengths
+from .._formats._mcap_scene import SCENE_UPDATE, SCENE_UPDATE_SCHEMA, TOPICS, deletion, scene_entities, scene_update
 from .._formats._ros import nanoseconds
 from .._errors import MissingExtraError
 from .events import RAW_FRAMES, Follower
@@ -50,7 +59,10 @@ __all__ = ["SUBPROTOCOL", "FoxgloveServer", "require"]
 log = logging.getLogger("frametree.foxglove")
 
 SUBPROTOCOL = "foxglove.websocket.v1"
-CHANNEL = 1  # the one channel, /tf
+CHANNEL = 1  # /tf
+#: The channel of each scene topic (``/scene``, ``/scene/collision``).
+SCENES = {topic: CHANNEL + 1 + k for k, topic in enumerate(TOPICS.values())}
+_TOPIC_OF = {channel: topic for topic, channel in SCENES.items()}
 #: Seconds a client may take to accept one message before it is closed.
 SEND_SECONDS = 5.0
 _MESSAGE_DATA = 0x01
@@ -71,7 +83,7 @@ class FoxgloveServer:
 
     def __init__(self, ctx: Context, live: LiveFrames, host: str, port: int) -> None:
         self.ctx, self.live, self.host, self.port = ctx, live, host, port
-        self._clients: dict[Any, set[int]] = {}  # connection -> its subscription ids on /tf
+        self._clients: dict[Any, dict[int, int]] = {}  # connection -> its subscription ids -> their channel
 
     async def start(self) -> None:
         serve = require()
@@ -92,32 +104,40 @@ class FoxgloveServer:
             return
         await ws.send(json.dumps({"op": "serverInfo", "name": "frametree", "capabilities": [],
                                   "supportedEncodings": ["json"], "metadata": {}, "sessionId": str(id(self))}))
-        await ws.send(json.dumps({"op": "advertise", "channels": [{
-            "id": CHANNEL, "topic": "/tf", "encoding": "json", "schemaName": MANY,
-            "schema": json.dumps(FRAME_TRANSFORMS_SCHEMA), "schemaEncoding": "jsonschema"}]}))
-        subscriptions = self._clients.setdefault(ws, set())
+        scene = json.dumps(SCENE_UPDATE_SCHEMA)
+        await ws.send(json.dumps({"op": "advertise", "channels": [
+            {"id": CHANNEL, "topic": "/tf", "encoding": "json", "schemaName": MANY,
+             "schema": json.dumps(FRAME_TRANSFORMS_SCHEMA), "schemaEncoding": "jsonschema"},
+            *({"id": channel, "topic": topic, "encoding": "json", "schemaName": SCENE_UPDATE, "schema": scene,
+               "schemaEncoding": "jsonschema"} for topic, channel in SCENES.items())]}))
+        subscriptions = self._clients.setdefault(ws, {})
         try:
             async for text in ws:
                 await self._request(ws, subscriptions, text)
         finally:
             self._clients.pop(ws, None)
 
-    async def _request(self, ws: Any, subscriptions: set[int], text: Any) -> None:
-        """One client message: ``subscribe`` (sending the tree at once) or ``unsubscribe``; others ignored."""
+    async def _request(self, ws: Any, subscriptions: dict[int, int], text: Any) -> None:
+        """One client message: ``subscribe`` (sending the tree, or the scene, at once) or ``unsubscribe``;
+        others ignored."""
         try:
             request = json.loads(text) if isinstance(text, str) else {}
         except ValueError:
             request = {}
         op = request.get("op") if isinstance(request, dict) else None
         if op == "subscribe":
-            new = [s["id"] for s in request.get("subscriptions", [])
-                   if isinstance(s, dict) and s.get("channelId") == CHANNEL and isinstance(s.get("id"), int)]
+            new = {s["id"]: s["channelId"] for s in request.get("subscriptions", [])
+                   if isinstance(s, dict) and (s.get("channelId") == CHANNEL or s.get("channelId") in _TOPIC_OF)
+                   and isinstance(s.get("id"), int)}
             subscriptions.update(new)
             stamp = time.time_ns()
-            for subscription in new:
-                await ws.send(_data(subscription, stamp, self._edges(None, stamp)))
+            for subscription, channel in new.items():
+                message = ({"transforms": self._edges(None, stamp)} if channel == CHANNEL
+                           else scene_update(self._scene(stamp)[_TOPIC_OF[channel]]))
+                await ws.send(_data(subscription, stamp, message))
         elif op == "unsubscribe":
-            subscriptions.difference_update(request.get("subscriptionIds", []))
+            for subscription in request.get("subscriptionIds", []):
+                subscriptions.pop(subscription, None)
 
     # ------------------------------------------------------------------ service to clients
     def _edges(self, names: list[str] | None, stamp_ns: int) -> list[dict[str, Any]]:
@@ -132,6 +152,11 @@ class FoxgloveServer:
                 out.append(frame_transform(stamp_ns, parent, name, scale_lengths(tf.translation, metres),
                                            tf.as_quaternion(order="xyzw")))
         return out
+
+    def _scene(self, stamp_ns: int, frames: list[str] | None = None) -> dict[str, list[dict[str, Any]]]:
+        """The scene entities of every frame with shapes (or of each of ``frames``), by topic."""
+        live = self.ctx.live()
+        return scene_entities(live.tree, stamp_ns, frames=frames, mesh_base=os.path.dirname(os.path.abspath(live.path)))
 
     def _samples(self, frames: dict[str, Any]) -> list[tuple[int, list[dict[str, Any]]]]:
         """A ``samples`` event's frames as (stamp, transforms) messages, in time order."""
@@ -152,21 +177,31 @@ class FoxgloveServer:
     async def _forward(self, event: dict[str, Any]) -> None:
         """One event of the service, to every subscribed client."""
         kind, now = event["kind"], time.time_ns()
+        scenes: dict[str, dict[str, Any]] = {}
         if kind == "samples":
             messages = self._samples(event[RAW_FRAMES].frames)
         elif kind in ("created", "replaced"):
             messages = [(now, self._edges([event["frame"]], now))]
+            scenes = {topic: scene_update(entities, [deletion(now, event["frame"])])
+                      for topic, entities in self._scene(now, [event["frame"]]).items()}
         elif kind in ("bulk", "resync", "reloaded"):
             messages = [(now, self._edges(None, now))]
-        else:  # deleted, cleared: Foxglove's transforms have no removal
+            scenes = {topic: scene_update(entities, [deletion(now)]) for topic, entities in self._scene(now).items()}
+        elif kind == "deleted":  # Foxglove's transforms have no removal; its scene entities do
+            messages = []
+            scenes = {topic: scene_update([], [deletion(now, event["frame"])]) for topic in SCENES}
+        else:  # cleared: the service dropped samples
             return
         for stamp, transforms in messages:
             if transforms:
-                await self._broadcast(stamp, transforms)
+                await self._broadcast(CHANNEL, stamp, {"transforms": transforms})
+        for topic, update in scenes.items():
+            await self._broadcast(SCENES[topic], now, update)
 
-    async def _broadcast(self, stamp_ns: int, transforms: list[dict[str, Any]]) -> None:
-        sends = [(ws, _data(subscription, stamp_ns, transforms))
-                 for ws, subscriptions in list(self._clients.items()) for subscription in subscriptions]
+    async def _broadcast(self, channel: int, stamp_ns: int, message: dict[str, Any]) -> None:
+        """``message`` to every subscriber of ``channel``."""
+        sends = [(ws, _data(subscription, stamp_ns, message)) for ws, subscriptions in list(self._clients.items())
+                 for subscription, subscribed in subscriptions.items() if subscribed == channel]
         results = await asyncio.gather(*(asyncio.wait_for(ws.send(data), SEND_SECONDS) for ws, data in sends),
                                        return_exceptions=True)
         for (ws, _), result in zip(sends, results):
@@ -175,7 +210,7 @@ class FoxgloveServer:
                 asyncio.create_task(ws.close(1008, "too slow"))
 
 
-def _data(subscription: int, stamp_ns: int, transforms: list[dict[str, Any]]) -> bytes:
-    """Foxglove's binary message-data frame of a ``FrameTransforms`` message."""
-    payload = json.dumps({"transforms": transforms}, allow_nan=False).encode()
+def _data(subscription: int, stamp_ns: int, message: dict[str, Any]) -> bytes:
+    """Foxglove's binary message-data frame of a JSON message (``FrameTransforms``, ``SceneUpdate``)."""
+    payload = json.dumps(message, allow_nan=False).encode()
     return struct.pack("<BIQ", _MESSAGE_DATA, subscription, stamp_ns) + payload
