@@ -100,6 +100,11 @@ def _cmd_import(args: argparse.Namespace) -> int:
     return 0
 
 
+def _folder(scene: str) -> str:
+    """The folder of the scene file ``scene``: where its mesh files are found."""
+    return os.path.dirname(os.path.abspath(scene))
+
+
 def _cmd_export(args: argparse.Namespace) -> int:
     kind = _guess(args.output, args.format, set(_EXPORTERS)) if args.output or args.format else None
     if kind is None:
@@ -126,10 +131,12 @@ def _cmd_export(args: argparse.Namespace) -> int:
         ft.save_urdf(tree, args.output)
         written = f"{edges} joints"
     elif kind == "mcap":
-        written = f"{ft.save_mcap(tree, args.output, stamp_ns=args.stamp)} transforms for {edges} edges"
+        written = (f"{ft.save_mcap(tree, args.output, stamp_ns=args.stamp, mesh_base=_folder(args.scene))} "
+                   f"transforms for {edges} edges")
     elif kind == "rrd":
         rate = None if args.rate == 0 else 30.0 if args.rate is None else args.rate
-        written = f"{ft.save_rrd(tree, args.output, rate=rate)} transforms for {edges} edges"
+        written = (f"{ft.save_rrd(tree, args.output, rate=rate, mesh_base=_folder(args.scene))} transforms for "
+                   f"{edges} edges")
     else:  # a moving frame's edge is one message per sample
         messages = ft.save_tf_json(tree, args.output, stamp_ns=_stamp(args), ros=args.ros)
         written = f"{messages} transforms for {edges} edges"

@@ -131,3 +131,18 @@ def test_a_tree_without_geometry_has_no_scene_topic(tmp_path: Path) -> None:
     tree = ft.loads_scene("frametree: 1\nframes:\n  w: {}\n  a: {parent: w, translation: [1, 0, 0]}\n")
     ft.save_mcap(tree, tmp_path / "plain.mcap")
     assert scene_messages(tmp_path / "plain.mcap") == {}
+
+
+def test_the_cli_export_finds_the_meshes_beside_the_scene(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                          capsys: pytest.CaptureFixture[str]) -> None:
+    from frametree._cli import main
+
+    write_scene(tmp_path)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ft.GeometryWarning)  # gone.stl
+        assert main(["export", "--scene", "../scene.yaml", "-o", "scene.mcap"]) == 0
+    models = scene_messages(elsewhere / "scene.mcap")["/scene"][1]["entities"][0]["models"]
+    assert [m["media_type"] for m in models] == ["model/stl", "model/gltf-binary"]

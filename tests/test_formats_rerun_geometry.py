@@ -140,3 +140,17 @@ def test_a_part_of_a_file_and_other_kinds_are_left_out(tmp_path: Path) -> None:
         "files: left out of the rerun scene",
         "frame 'w': visual 1: mesh file 'a.ply': expected a .glb, .gltf, .obj, .stl, .dae file: left out of the "
         "rerun scene"]
+
+
+def test_the_cli_export_finds_the_meshes_beside_the_scene(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from frametree._cli import main
+
+    write_scene(tmp_path)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ft.GeometryWarning)  # gone.stl
+        assert main(["export", "--scene", "../scene.yaml", "-o", "scene.rrd"]) == 0
+    c = static_columns(elsewhere / "scene.rrd")
+    assert bytes(c["/frames/table/geometry/visual/2:Asset3D:blob"][0]) == STL.encode()

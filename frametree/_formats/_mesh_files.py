@@ -30,10 +30,10 @@ GREY = (0.7, 0.7, 0.7, 1.0)
 
 
 class Shape(NamedTuple):
-    """One of a frame's geometries, ``index`` counting within its ``role``."""
+    """One of a frame's geometries, ``number`` counting within its ``role``."""
 
     role: str
-    index: int
+    number: int
     geometry: Geometry
 
 
@@ -47,13 +47,13 @@ def shapes(tree: FrameTree, frame: str) -> list[Shape]:
     return out
 
 
-def mesh_file(shape: Shape, frame: str, base: str | os.PathLike[str] | None, package_dirs: Sequence[str | os.PathLike[str]],
-              suffixes: Sequence[str], viewer: str) -> str | None:
+def mesh_file(shape: Shape, frame: str, base: str | os.PathLike[str] | None,
+              package_dirs: Sequence[str | os.PathLike[str]], suffixes: Sequence[str], viewer: str) -> str | None:
     """Where ``shape``'s mesh file is on disk, if it is one of ``suffixes``; else ``None`` after a
     ``GeometryWarning`` saying why it is left out of what is written for ``viewer``."""
     g = shape.geometry
     assert g.file is not None  # (a mesh)
-    place = f"frame {frame!r}: {shape.role} {shape.index}: mesh file {g.file!r}"
+    place = f"frame {frame!r}: {shape.role} {shape.number}: mesh file {g.file!r}"
     if "#" in g.file:
         problem = f"a part of a file ({'#' + g.file.partition('#')[2]}): {viewer} loads whole files"
     elif os.path.splitext(g.file)[1].lower() not in suffixes:

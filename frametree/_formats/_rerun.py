@@ -8,6 +8,11 @@ Writing (``save_rrd``), through ``rerun-sdk``'s chunks (no viewer, no recording 
   child_frame=NAME)``: rerun's named-frame model (0.26 and later), the tree's hierarchy
   whatever the entity paths. Each root is joined to rerun's own root frame ``tf#/`` by an
   identity transform, so a 3-D view of the whole recording shows every frame.
+* each frame's geometry is static data on child entities of its own,
+  ``/frames/NAME/geometry/visual/K`` and ``.../collision/K``, in its named frame: boxes,
+  ellipsoids, cylinders and 3-D assets (mesh files), posed by their origins
+  (``_rerun_geometry``), and frametree's whole description of it as ``AnyValues``
+  ``frametree.geometry`` on the frame's entity, which ``load_rrd`` reads back;
 * static frames are static data; moving frames and joints are on the timeline ``time``
   (a ``timestamp`` timeline when every stamp is after 2001, Unix-epoch seconds as robots
   stamp them; else a ``duration`` one, seconds from 0).
@@ -33,7 +38,9 @@ and on one timeline (of timestamps or durations): a row's ``child_frame`` and
 frames rerun gives it (``tf#/a/b`` for entity ``/a/b``, its parent ``tf#/a``). Its
 pose is the translation and the ``quaternion``, ``rotation_axis_angle`` or ``mat3x3``
 rotation; a scale other than 1 or a ``ChildFromParent`` relation is refused, naming
-the entity. Where ``frametree.tf`` is there, its float64 samples are read instead.
+the entity. Where ``frametree.tf`` is there, its float64 samples are read instead; where
+``frametree.geometry`` is, the frame gets that geometry and inertial (rerun's own shapes
+are not read).
 
 ``rerun-sdk`` is the ``rerun`` install extra; without it these functions raise
 ``MissingExtraError`` naming ``pip install 'frametree[rerun]'``.
@@ -445,8 +452,10 @@ def load_rrd(path: str | os.PathLike[str], *, timeline: str | None = None, lates
     """A tree of the transforms in a rerun recording (see ``read_rrd`` and ``tree_from_tf``).
 
     A frame with rows at several times moves, holding every one (``"linear"``, or the
-    interpolation frametree recorded); static rows make static frames. ``latest_only=True``
-    keeps only the last transform of each edge. ``prefix`` goes before every frame name.
+    interpolation frametree recorded); static rows make static frames. A frame frametree
+    wrote gets its geometry and inertial back (lengths in metres, mesh files as written).
+    ``latest_only=True`` keeps only the last transform of each edge. ``prefix`` goes before
+    every frame name.
     """
     def tree() -> FrameTree:
         recording = _recording(path, timeline)

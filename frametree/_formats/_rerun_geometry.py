@@ -78,7 +78,7 @@ def _collada(rr: Any, shape: Shape, frame: str, file: str) -> list[Any] | None:
         problem = "rerun does not load COLLADA files; with trimesh and pycollada installed it is drawn"
     else:
         try:
-            mesh = trimesh.load(file, force="mesh")
+            mesh: Any = trimesh.load(file, force="mesh")
         except Exception as exc:  # trimesh raises what its loaders raise (pycollada missing among them)
             problem = f"trimesh could not read it ({type(exc).__name__}: {exc})"
         else:
@@ -86,7 +86,7 @@ def _collada(rr: Any, shape: Shape, frame: str, file: str) -> list[Any] | None:
                                          vertex_normals=np.asarray(mesh.vertex_normals, dtype=float))
             faces = rr.Mesh3D.columns(triangle_indices=np.asarray(mesh.faces, dtype=np.uint32))
             return [*vertices.partition([len(mesh.vertices)]), *faces.partition([len(mesh.faces)])]
-    warnings.warn(f"frame {frame!r}: {shape.role} {shape.index}: mesh file {shape.geometry.file!r}: {problem}: "
+    warnings.warn(f"frame {frame!r}: {shape.role} {shape.number}: mesh file {shape.geometry.file!r}: {problem}: "
                   "left out of the rerun scene", GeometryWarning, stacklevel=5)
     return None
 
@@ -117,7 +117,7 @@ def _mesh(rr: Any, shape: Shape, frame: str, metres: float, base: str | os.PathL
 
 
 def _entity(entity: str, shape: Shape) -> str:
-    return f"{entity}/geometry/{shape.role}/{shape.index}"
+    return f"{entity}/geometry/{shape.role}/{shape.number}"
 
 
 def geometry_entities(entity: str, tree: FrameTree, frame: str) -> set[str]:
