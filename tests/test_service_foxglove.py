@@ -230,7 +230,9 @@ def test_foxglove_gets_the_scene_and_its_changes(tmp_path: Path) -> None:
             assert [lamp["spheres"][0]["size"][k] for k in "xyz"] == pytest.approx([0.1] * 3)
             [cylinder] = got[4]["entities"][0]["cylinders"]
             assert [cylinder["size"][k] for k in "xyz"] == pytest.approx([0.06, 0.06, 0.7])
-            # a replaced frame: its entity deleted and sent again, on each topic it has shapes on
+            # a frame without shapes: nothing on the scene topics (the next message is the lamp's)
+            assert httpx.put(srv.url + "/frames/marker", json={"parent": "table"}).status_code in (200, 201)
+            # a replaced frame: its entity deleted and sent again, on each topic
             assert httpx.put(srv.url + "/frames/lamp", json={"parent": "table", "translation": [0, 0, 90]}
                              ).status_code == 200
             subscription, doc = update()

@@ -18,7 +18,8 @@ with ``websockets``, the ``foxglove`` install extra:
 * on ``subscribe`` to a scene topic, every frame's shapes on it at once (one entity per
   frame, locked to it, so it moves with the frame; mesh files relative to the scene file,
   embedded); then a created or replaced frame's entity deleted and sent again (Foxglove
-  deletes before it adds), a deleted frame's entity deleted, and after a ``bulk``,
+  deletes before it adds; nothing for a frame that had and has no shapes), a deleted
+  frame's entity deleted, and after a ``bulk``,
   ``resync`` or reload every entity deleted and the whole scene sent again.
 
 Message data is Foxglove's binary frame: opcode 1, the subscription id (uint32) and the
@@ -87,6 +88,7 @@ class FoxgloveServer:
 
     async def start(self) -> None:
         serve = require()
+        self._shaped = self._with_shapes()
         self._follower = Follower(self.ctx.broker, self._forward, name="frametree-foxglove",
                                   what="send to Foxglove", log=log)
         self._follower.start()
@@ -158,6 +160,11 @@ class FoxgloveServer:
         live = self.ctx.live()
         return scene_entities(live.tree, stamp_ns, frames=frames, mesh_base=os.path.dirname(os.path.abspath(live.path)))
 
+    def _with_shapes(self) -> set[str]:
+        """The frames that have shapes now."""
+        tree = self.ctx.live().tree
+        return {name for name in tree.frames_with_geometry() if tree.geometry(name)}
+
     def _samples(self, frames: dict[str, Any]) -> list[tuple[int, list[dict[str, Any]]]]:
         """A ``samples`` event's frames as (stamp, transforms) messages, in time order."""
         metres = metres_per_unit(self.ctx.live().tree, "Foxglove")
@@ -178,18 +185,27 @@ class FoxgloveServer:
         """One event of the service, to every subscribed client."""
         kind, now = event["kind"], time.time_ns()
         scenes: dict[str, dict[str, Any]] = {}
+        frame: str = event.get("frame", "")
+        had = frame in self._shaped  # (a frame that never had shapes changes nothing on the scene topics)
         if kind == "samples":
             messages = self._samples(event[RAW_FRAMES].frames)
         elif kind in ("created", "replaced"):
-            messages = [(now, self._edges([event["frame"]], now))]
-            scenes = {topic: scene_update(entities, [deletion(now, event["frame"])])
-                      for topic, entities in self._scene(now, [event["frame"]]).items()}
+            messages = [(now, self._edges([frame], now))]
+            found = self._scene(now, [frame])
+            self._shaped.discard(frame)
+            if any(found.values()):
+                self._shaped.add(frame)
+            if had or frame in self._shaped:
+                scenes = {topic: scene_update(entities, [deletion(now, frame)]) for topic, entities in found.items()}
         elif kind in ("bulk", "resync", "reloaded"):
             messages = [(now, self._edges(None, now))]
             scenes = {topic: scene_update(entities, [deletion(now)]) for topic, entities in self._scene(now).items()}
+            self._shaped = self._with_shapes()
         elif kind == "deleted":  # Foxglove's transforms have no removal; its scene entities do
             messages = []
-            scenes = {topic: scene_update([], [deletion(now, event["frame"])]) for topic in SCENES}
+            self._shaped.discard(frame)
+            if had:
+                scenes = {topic: scene_update([], [deletion(now, frame)]) for topic in SCENES}
         else:  # cleared: the service dropped samples
             return
         for stamp, transforms in messages:
