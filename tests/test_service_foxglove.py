@@ -230,22 +230,17 @@ def test_foxglove_gets_the_scene_and_its_changes(tmp_path: Path) -> None:
             assert [lamp["spheres"][0]["size"][k] for k in "xyz"] == pytest.approx([0.1] * 3)
             [cylinder] = got[4]["entities"][0]["cylinders"]
             assert [cylinder["size"][k] for k in "xyz"] == pytest.approx([0.06, 0.06, 0.7])
-            # a frame without shapes: nothing on the scene topics (the next message is the lamp's)
+            # a frame without shapes, and a new pose alone (entities are locked to their frames): nothing on
+            # the scene topics (the next messages are the deletion's)
             assert httpx.put(srv.url + "/frames/marker", json={"parent": "table"}).status_code in (200, 201)
-            # a replaced frame: its entity deleted and sent again, on each topic
             assert httpx.put(srv.url + "/frames/lamp", json={"parent": "table", "translation": [0, 0, 90]}
                              ).status_code == 200
-            subscription, doc = update()
-            assert subscription == 3 and [e["id"] for e in doc["entities"]] == ["lamp"]
-            assert doc["deletions"][0]["type"] == 0 and doc["deletions"][0]["id"] == "lamp"
-            subscription, doc = update()
-            assert subscription == 4 and doc["entities"] == [] and doc["deletions"][0]["id"] == "lamp"
             # a deleted frame: deleted on both topics
             assert httpx.delete(srv.url + "/frames/lamp").status_code in (200, 204)
             got = dict(update() for _ in range(2))
             assert all(d["entities"] == [] and [(x["type"], x["id"]) for x in d["deletions"]] == [(0, "lamp")]
                        for d in got.values())
-            # the file edited (the table's box changed, the lamp back): the table's entity replaced
+            # the file edited (the table's box changed, the lamp back): their entities sent again
             scene.write_text(GEOMETRY_SCENE.replace("[120, 80, 4]", "[50, 50, 50]"))
             seen: dict[str, dict[str, Any]] = {}
             while set(seen) != {"table", "lamp"}:

@@ -223,13 +223,14 @@ def test_deletes_reloads_and_stamps_from_zero(relay: str, tmp_path: Path) -> Non
     assert kinds == {pa.duration("ns")}
 
 
-def static_x(file: Path, entity: str) -> float | None:
-    """The x of ``entity``'s newest static transform in ``file`` (``None``: none yet, or the file not there)."""
+def static_x(file: Path, entity: str, axis: int = 0) -> float | None:
+    """The x (``axis`` 0; 2: z) of ``entity``'s newest static transform in ``file`` (``None``: none yet, or
+    the file not there)."""
     try:
         row = transform_rows(file, entity).get(None)
     except (OSError, ValueError, RuntimeError):
         return None
-    return None if row is None else float(row[0][0])
+    return None if row is None else float(row[0][axis])
 
 
 def test_a_viewer_that_goes_away_and_comes_back(tmp_path: Path) -> None:
@@ -276,6 +277,13 @@ def static_components(file: Path, entity: str) -> dict[str, Any]:
     return out
 
 
+def shape_chunks(file: Path, entity: str) -> int:
+    """How many chunks of ``entity`` in ``file`` hold a shape (``Boxes3D``)."""
+    return sum(1 for chunk in rr.chunk.RrdReader(str(file)).stream()
+               if chunk.to_record_batch().schema.metadata.get(b"rerun:entity_path", b"").decode() == entity
+               and "Boxes3D:half_sizes" in chunk.to_record_batch().schema.names)
+
+
 def test_the_viewer_gets_the_geometry_and_loses_a_deleted_frames(relay: str, tmp_path: Path) -> None:
     (tmp_path / "meshes").mkdir()
     (tmp_path / "meshes" / "part.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
@@ -287,6 +295,11 @@ def test_the_viewer_gets_the_geometry_and_loses_a_deleted_frames(relay: str, tmp
     box, obj = "/frames/table/geometry/visual/0", "/frames/table/geometry/collision/0"
     with ServiceProcess(tmp_path / "scene.yaml", extra=["--rerun", relay]) as srv:
         wait_until(lambda: "Asset3D:blob" in static_components(file, obj), timeout=60, interval=0.5)
+        # a new pose alone: the frame's transform again, not its shapes (they live in its named frame)
+        assert httpx.put(srv.url + "/frames/table", json={"parent": "scene", "translation": [0, 0, 10]}
+                         ).status_code == 200
+        wait_until(lambda: (static_x(file, "/frames/table", axis=2) or 0) > 0.09, timeout=60, interval=0.5)
+        assert shape_chunks(file, box) == 1
         assert httpx.delete(srv.url + "/frames/table").status_code in (200, 204)
         wait_until(lambda: {box, obj} <= entities_cleared(file), timeout=60, interval=0.5)
     shape = static_components(file, box)

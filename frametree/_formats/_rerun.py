@@ -157,15 +157,17 @@ def sample_chunks(rr: Any, entity: str, name: str, parent: str, stamps: np.ndarr
 
 def frame_chunks(rr: Any, tree: FrameTree, name: str, *, epoch: bool, rate: float | None, axis_length: float,
                  metres: float, mesh_base: str | os.PathLike[str] | None = None,
-                 package_dirs: Sequence[str | os.PathLike[str]] = ()) -> tuple[list[Any], int]:
-    """Frame ``name`` of ``tree`` as chunks, its geometry's among them (``_rerun_geometry``, mesh files
-    relative to ``mesh_base``, ``package://`` in ``package_dirs``), and how many transform rows they hold
-    (see the module's docstring).
+                 package_dirs: Sequence[str | os.PathLike[str]] = (), geometry: bool = True) -> tuple[list[Any], int]:
+    """Frame ``name`` of ``tree`` as chunks, its geometry's among them unless ``geometry`` is false
+    (``_rerun_geometry``, mesh files relative to ``mesh_base``, ``package://`` in ``package_dirs``), and
+    how many transform rows they hold (see the module's docstring).
 
     A moving frame with no samples yet (a live frame just declared) has only its frame, axes and geometry.
     """
     chunks, rows = _edge_chunks(rr, tree, name, epoch, rate, axis_length, metres)
-    return chunks + geometry_chunks(rr, entity_of(rr, name), tree, name, metres, mesh_base, package_dirs), rows
+    if geometry:
+        chunks += geometry_chunks(rr, entity_of(rr, name), tree, name, metres, mesh_base, package_dirs)
+    return chunks, rows
 
 
 def _edge_chunks(rr: Any, tree: FrameTree, name: str, epoch: bool, rate: float | None, axis_length: float,

@@ -17,9 +17,9 @@ with ``websockets``, the ``foxglove`` install extra:
   move in Foxglove as they do in the service). ``unsubscribe`` stops them;
 * on ``subscribe`` to a scene topic, every frame's shapes on it at once (one entity per
   frame, locked to it, so it moves with the frame; mesh files relative to the scene file,
-  embedded); then a created or replaced frame's entity deleted and sent again (Foxglove
-  deletes before it adds; nothing for a frame that had and has no shapes), a deleted
-  frame's entity deleted, and after a ``bulk``,
+  embedded); then, when an edit changes a frame's shapes, its entity deleted and sent
+  again (Foxglove deletes before it adds; a new pose alone sends nothing: entities are
+  locked to their frames), a deleted frame's entity deleted, and after a ``bulk``,
   ``resync`` or reload every entity deleted and the whole scene sent again.
 
 Message data is Foxglove's binary frame: opcode 1, the subscription id (uint32) and the
@@ -51,6 +51,7 @@ from .._formats._edges import metres_per_unit, scale_lengths
 from .._formats._mcap_scene import SCENE_UPDATE, SCENE_UPDATE_SCHEMA, TOPICS, deletion, scene_entities, scene_update
 from .._formats._ros import nanoseconds
 from .._errors import MissingExtraError
+from .._geometry import Geometry
 from .events import RAW_FRAMES, Follower
 from .routes import Context
 from .live import LiveFrames
@@ -88,7 +89,7 @@ class FoxgloveServer:
 
     async def start(self) -> None:
         serve = require()
-        self._shaped = self._with_shapes()
+        self._shown = self._shapes()
         self._follower = Follower(self.ctx.broker, self._forward, name="frametree-foxglove",
                                   what="send to Foxglove", log=log)
         self._follower.start()
@@ -160,10 +161,10 @@ class FoxgloveServer:
         live = self.ctx.live()
         return scene_entities(live.tree, stamp_ns, frames=frames, mesh_base=os.path.dirname(os.path.abspath(live.path)))
 
-    def _with_shapes(self) -> set[str]:
-        """The frames that have shapes now."""
+    def _shapes(self) -> dict[str, tuple[Geometry, ...]]:
+        """The shapes of each frame that has some, now."""
         tree = self.ctx.live().tree
-        return {name for name in tree.frames_with_geometry() if tree.geometry(name)}
+        return {name: tree.geometry(name) for name in tree.frames_with_geometry() if tree.geometry(name)}
 
     def _samples(self, frames: dict[str, Any]) -> list[tuple[int, list[dict[str, Any]]]]:
         """A ``samples`` event's frames as (stamp, transforms) messages, in time order."""
@@ -186,25 +187,24 @@ class FoxgloveServer:
         kind, now = event["kind"], time.time_ns()
         scenes: dict[str, dict[str, Any]] = {}
         frame: str = event.get("frame", "")
-        had = frame in self._shaped  # (a frame that never had shapes changes nothing on the scene topics)
         if kind == "samples":
             messages = self._samples(event[RAW_FRAMES].frames)
         elif kind in ("created", "replaced"):
             messages = [(now, self._edges([frame], now))]
-            found = self._scene(now, [frame])
-            self._shaped.discard(frame)
-            if any(found.values()):
-                self._shaped.add(frame)
-            if had or frame in self._shaped:
-                scenes = {topic: scene_update(entities, [deletion(now, frame)]) for topic, entities in found.items()}
+            tree, had = self.ctx.live().tree, self._shown.pop(frame, ())  # (its shapes as the topics have them)
+            shapes = tree.geometry(frame) if frame in tree else ()
+            if shapes:
+                self._shown[frame] = shapes
+            if shapes != had:  # (entities move with their frames: a new pose alone sends none)
+                scenes = {topic: scene_update(entities, [deletion(now, frame)])
+                          for topic, entities in self._scene(now, [frame]).items()}
         elif kind in ("bulk", "resync", "reloaded"):
             messages = [(now, self._edges(None, now))]
             scenes = {topic: scene_update(entities, [deletion(now)]) for topic, entities in self._scene(now).items()}
-            self._shaped = self._with_shapes()
+            self._shown = self._shapes()
         elif kind == "deleted":  # Foxglove's transforms have no removal; its scene entities do
             messages = []
-            self._shaped.discard(frame)
-            if had:
+            if self._shown.pop(frame, ()):
                 scenes = {topic: scene_update([], [deletion(now, frame)]) for topic in SCENES}
         else:  # cleared: the service dropped samples
             return

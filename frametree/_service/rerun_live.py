@@ -13,8 +13,9 @@ one; application ``frametree``, recording ``frametree-INSTANCE`` for this run of
   frame's geometry (``_rerun_geometry``'s chunks, static; mesh files relative to the scene
   file);
 * then, as the service commits changes: a created or replaced frame again (a static frame's
-  static data is its newest pose at every time: rerun's static data has no history), its
-  geometry with it (shapes it no longer has cleared); a deleted frame and its shapes cleared
+  static data is its newest pose at every time: rerun's static data has no history), and
+  its geometry when that changed (shapes it no longer has cleared; a new pose alone sends
+  no geometry: the shapes live in the frame's named frame and move with it); a deleted frame and its shapes cleared
   (rerun's ``Clear``, static); after ``bulk``, ``resync`` or a reload of
   the file, the whole tree again, frames no longer in it cleared; and each ``POST /samples``
   batch at its own stamps (rows at the samples only: they come at the robot's rate).
@@ -93,7 +94,8 @@ class RerunLogger:
     def __init__(self, ctx: Context, live: LiveFrames, url: str) -> None:
         self.ctx, self.live, self.url = ctx, live, check_url(url)
         self._epoch: bool | None = None  # the timeline's kind, once stamps have fixed it
-        self._logged: dict[str, set[str]] = {}  # the frames the viewer holds: their shapes' entities
+        # the frames the viewer holds: their geometry and inertial as sent, and their shapes' entities
+        self._logged: dict[str, tuple[Any, set[str]]] = {}
 
     async def start(self) -> None:
         self._loop = asyncio.get_running_loop()
@@ -174,15 +176,20 @@ class RerunLogger:
         """The folder mesh files are relative to: the scene file's."""
         return os.path.dirname(os.path.abspath(self.ctx.live().path))
 
-    def _held(self, tree: ft.FrameTree, names: list[str]) -> set[str]:
+    def _held(self, tree: ft.FrameTree, names: list[str]) -> tuple[set[str], bool]:
         """Note that the viewer holds frames ``names`` of ``tree`` with their shapes; return the entities it
-        held for them that they no longer have (shapes gone)."""
+        held for them that they no longer have (shapes gone), and whether any one's geometry or inertial
+        is not what was sent."""
         gone: set[str] = set()
+        changed = False
         for name in names:
-            shapes = geometry_entities(entity_of(self.rr, name), tree, name)
-            gone |= self._logged.get(name, set()) - shapes
-            self._logged[name] = shapes
-        return gone
+            shown, shapes = (tree.geometry(name), tree.inertial(name)), geometry_entities(entity_of(self.rr, name),
+                                                                                          tree, name)
+            before = self._logged.get(name)
+            changed |= before is None or before[0] != shown
+            gone |= before[1] - shapes if before is not None else set()
+            self._logged[name] = shown, shapes
+        return gone, changed
 
     def _whole(self) -> None:
         """The whole tree (a copy, built in the worker), clearing the frames (and shapes) the viewer holds
@@ -191,14 +198,14 @@ class RerunLogger:
         if self._epoch is None:
             self._epoch = tree_epoch(tree)
         gone = {entity for name in set(self._logged) - set(tree) for entity in self._forget(name)}
-        gone |= self._held(tree, list(tree))
+        gone |= self._held(tree, list(tree))[0]
         epoch, base = self._epoch is not False, self._mesh_base()
         self._send(lambda: [*self._clears(gone), *tree_chunks(self.rr, tree, epoch=epoch, rate=RATE,
                                                               axis_length=AXIS_LENGTH, mesh_base=base)[0]])
 
     def _forget(self, name: str) -> set[str]:
         """The entities of frame ``name`` and of its shapes, which the viewer no longer holds."""
-        return {entity_of(self.rr, name), *self._logged.pop(name, set())}
+        return {entity_of(self.rr, name), *self._logged.pop(name, (None, set()))[1]}
 
     def _clears(self, entities: set[str]) -> list[Any]:
         return [self.rr.chunk.Chunk.from_columns(entity, [], self.rr.Clear.columns(is_recursive=[False]))
@@ -211,9 +218,10 @@ class RerunLogger:
             return
         if tree.is_dynamic(name) and tree.samples(name)[0].size:
             self._epoch_for(tree.samples(name)[0][:1])
-        chunks = [*self._clears(self._held(tree, [name])), *frame_chunks(
+        gone, changed = self._held(tree, [name])  # (a new pose alone: its shapes move with its frame)
+        chunks = [*self._clears(gone), *frame_chunks(
             self.rr, tree, name, epoch=self._epoch is not False, rate=RATE, axis_length=AXIS_LENGTH,
-            metres=metres_per_unit(tree, "rerun"), mesh_base=self._mesh_base())[0]]
+            metres=metres_per_unit(tree, "rerun"), mesh_base=self._mesh_base(), geometry=changed)[0]]
         self._send(lambda: chunks)
 
     def _samples(self, frames: dict[str, Any]) -> None:
