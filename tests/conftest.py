@@ -86,12 +86,14 @@ SLOW: dict[str, tuple[str, ...]] = {
     "test_service_foxglove.py": (
         "test_foxglove_sees_the_frames_and_their_changes",  # the module's server starts (8 s on 2 cores)
         "test_serve_foxglove_refuses_what_it_cannot_do",  # two servers start, one refused
+        "test_foxglove_gets_the_scene_and_its_changes",  # a server of its own (5 to 9 s on 2 cores)
     ),
     "test_service_rerun.py": (  # a server and a rerun relay each (5 to 12 s on 2 cores)
         "test_the_viewer_gets_the_tree_its_changes_and_samples",
         "test_no_viewer_never_stops_the_service",
         "test_deletes_reloads_and_stamps_from_zero",
         "test_a_viewer_that_goes_away_and_comes_back",
+        "test_the_viewer_gets_the_geometry_and_loses_a_deleted_frames",
     ),
     "test_service_guard.py": (
         "test_token_guards_writes_and_leaves_reads_open",

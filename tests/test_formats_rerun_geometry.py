@@ -154,3 +154,15 @@ def test_the_cli_export_finds_the_meshes_beside_the_scene(tmp_path: Path, monkey
         assert main(["export", "--scene", "../scene.yaml", "-o", "scene.rrd"]) == 0
     c = static_columns(elsewhere / "scene.rrd")
     assert bytes(c["/frames/table/geometry/visual/2:Asset3D:blob"][0]) == STL.encode()
+
+
+def test_package_files_are_found_in_the_package_dirs(tmp_path: Path) -> None:
+    (tmp_path / "ws" / "robot" / "meshes").mkdir(parents=True)
+    (tmp_path / "ws" / "robot" / "meshes" / "part.stl").write_text(STL)
+    tree = ft.FrameTree()
+    tree.add_frame("w")
+    tree.set_geometry("w", ft.Geometry("mesh", file="package://robot/meshes/part.stl"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # found: no warning
+        ft.save_rrd(tree, tmp_path / "w.rrd", package_dirs=[tmp_path / "ws"])
+    assert bytes(static_columns(tmp_path / "w.rrd")["/frames/w/geometry/visual/0:Asset3D:blob"][0]) == STL.encode()
