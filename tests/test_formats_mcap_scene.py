@@ -76,6 +76,7 @@ def test_an_independent_reader_sees_each_frames_shapes(tmp_path: Path) -> None:
     [table] = visual["entities"]  # (arm has a collision box only)
     assert (table["id"], table["frame_id"], table["frame_locked"], table["lifetime"]) == (
         "table", "table", True, {"sec": 0, "nsec": 0})
+    assert [pair["key"] for pair in table["metadata"]] == ["frametree.geometry"]
     [box] = table["cubes"]
     np.testing.assert_allclose(xyz(box["size"]), [1.2, 0.8, 0.04], atol=1e-15)
     np.testing.assert_allclose(xyz(box["pose"]["position"]), [0, 0, 0.72], atol=1e-15)
@@ -113,6 +114,46 @@ def test_load_mcap_reads_the_frames_of_a_file_with_a_scene(tmp_path: Path) -> No
     for t in (0.0, 0.5, 1.0):
         np.testing.assert_allclose(back.pose("arm", relative_to="world", at=T0_NS / 1e9 + t).translation,
                                    [1.0, 0.2 * t, 0.8], atol=1e-12)
+    for frame in ("table", "arm"):  # frametree's description in the entities' metadata: every shape, in metres
+        ours, theirs = tree.geometry(frame), back.geometry(frame)
+        assert [(g.shape, g.role, g.file, g.material) for g in theirs] == \
+            [(g.shape, g.role, g.file, g.material) for g in ours]
+        for a, b in zip(ours, theirs):
+            assert b.size == pytest.approx([v / 100 for v in a.size], abs=1e-12)
+            np.testing.assert_allclose(b.origin.as_matrix()[:3, 3], a.origin.as_matrix()[:3, 3] / 100, atol=1e-12)
+    assert back.inertial("table").mass == 20.0  # type: ignore[union-attr]
+
+
+def write_scene_update(path: Path, doc: dict[str, Any]) -> None:
+    """An MCAP file of one static transform and one JSON ``SceneUpdate`` ``doc`` on ``/scene``."""
+    from mcap.writer import Writer
+
+    with open(path, "wb") as stream:
+        writer = Writer(stream)
+        writer.start()
+        tf = writer.register_schema(name="foxglove.FrameTransforms", encoding="jsonschema", data=b"{}")
+        scene = writer.register_schema(name="foxglove.SceneUpdate", encoding="jsonschema", data=b"{}")
+        channels = [writer.register_channel(topic=t, message_encoding="json", schema_id=s)
+                    for t, s in (("/tf_static", tf), ("/scene", scene))]
+        writer.add_message(channel_id=channels[0], log_time=5, publish_time=5, data=json.dumps({"transforms": [
+            {"timestamp": {"sec": 0, "nsec": 5}, "parent_frame_id": "w", "child_frame_id": "a",
+             "translation": {"x": 1, "y": 0, "z": 0}, "rotation": {"x": 0, "y": 0, "z": 0, "w": 1}}]}).encode())
+        writer.add_message(channel_id=channels[1], log_time=7, publish_time=7, data=json.dumps(doc).encode())
+        writer.finish()
+
+
+def test_a_scene_not_frametrees_is_left_alone_and_a_broken_description_named(tmp_path: Path) -> None:
+    cube = {"pose": {"position": {"x": 0, "y": 0, "z": 0}, "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}},
+            "size": {"x": 1, "y": 1, "z": 1}, "color": {"r": 1, "g": 0, "b": 0, "a": 1}}
+    write_scene_update(tmp_path / "theirs.mcap", {"deletions": [], "entities": [
+        {"frame_id": "a", "id": "x", "cubes": [cube]}]})
+    tree = ft.load_mcap(tmp_path / "theirs.mcap")
+    assert set(tree) == {"w", "a"} and tree.geometry("a") == ()
+    write_scene_update(tmp_path / "broken.mcap", {"deletions": [], "entities": [
+        {"frame_id": "a", "id": "a", "metadata": [{"key": "frametree.geometry", "value": "{\"geometry\": [{}]}"}]}]})
+    with pytest.raises(ft.FormatError, match=r"broken\.mcap: /scene at 7 ns: entities\[0\]: metadata "
+                                             r"frametree\.geometry: expected frametree's geometry description"):
+        ft.load_mcap(tmp_path / "broken.mcap")
 
 
 def test_a_package_file_not_found_is_sent_as_its_url(tmp_path: Path) -> None:

@@ -28,7 +28,8 @@ the file's own descriptors by ``mcap-protobuf-support``), or ROS 2's
 in log-time order. A topic whose
 name ends in ``tf_static`` holds static transforms, as in ROS. ``load_mcap`` makes them
 a tree as ``tree_from_tf`` does: a frame sent at several stamps moves (``"linear"``,
-Foxglove's interpolation and tf2's).
+Foxglove's interpolation and tf2's); a frame whose entity in a JSON ``foxglove.SceneUpdate``
+holds frametree's description of its geometry (``_mcap_scene``) gets that geometry back.
 
 ``mcap`` is the ``mcap`` install extra (with ``rosbags`` for ROS 2 messages and
 ``mcap-protobuf-support`` for protobuf ones); without it
@@ -46,13 +47,14 @@ from functools import partial
 from typing import Any
 
 from .._errors import FormatError, MissingExtraError, Problem
+from .._geometry import Geometry, Inertial
 from .._graph import FrameTree
 from .._interpolate import METHODS
 from .._foxglove import FRAME_TRANSFORM, FRAME_TRANSFORMS_SCHEMA, MANY as _MANY, ONE as _ONE, frame_transform
 from .._scene._atomic import atomic_write
 from ._json import Checker, parse_json, type_name
 from ._kinds import with_prefix
-from ._mcap_scene import SCENE_UPDATE, SCENE_UPDATE_SCHEMA, scene_entities, scene_update
+from ._mcap_scene import SCENE_UPDATE, SCENE_UPDATE_SCHEMA, described, scene_entities, scene_update
 from ._ros import Checked, TfSample, check_sample, nanoseconds, samples_of, tf_messages, tree_from_tf
 
 __all__ = ["load_mcap", "read_mcap", "save_mcap"]
@@ -322,16 +324,36 @@ def load_mcap(path: str | os.PathLike[str], *, latest_only: bool = False, prefix
     """A tree of the transforms in an MCAP file (see ``read_mcap`` and ``tree_from_tf``).
 
     A frame on ``/tf`` at several stamps moves, holding every sample; frames on a
-    ``tf_static`` topic are static. ``latest_only=True`` keeps only the last transform of
-    each edge. ``prefix`` goes before every frame name.
+    ``tf_static`` topic are static. A frame frametree wrote gets its geometry and inertial
+    back from the scene topics (lengths in metres, mesh files as written); other scene
+    entities are left alone. ``latest_only=True`` keeps only the last transform of each
+    edge. ``prefix`` goes before every frame name.
     """
     file = os.fspath(path)
 
     def tree() -> FrameTree:
         samples = list(read_mcap(file))  # first: a file that does not read is refused there
-        return tree_from_tf(samples, source=file, latest_only=latest_only, interpolation=_interpolation(file))
+        found = tree_from_tf(samples, source=file, latest_only=latest_only, interpolation=_interpolation(file))
+        for frame, (geometry, inertial) in _geometry(file).items():
+            if frame in found:
+                found.set_geometry(frame, geometry)
+                found.set_inertial(frame, inertial)
+        return found
 
     return with_prefix(tree, prefix)
+
+
+def _geometry(file: str) -> dict[str, tuple[list[Geometry], Inertial | None]]:
+    """frametree's geometry of each frame in the JSON ``foxglove.SceneUpdate`` messages of the MCAP file
+    ``file`` (read once already), the last message's for a frame on several."""
+    mcap = _mcap("reading MCAP files")
+    out: dict[str, tuple[list[Geometry], Inertial | None]] = {}
+    with open(file, "rb") as stream:
+        for schema, channel, message in mcap.reader.make_reader(stream).iter_messages(log_time_order=True):
+            if schema is not None and schema.name == SCENE_UPDATE and channel.message_encoding == "json":
+                where = f"{channel.topic} at {message.log_time} ns"
+                out.update(described(parse_json(message.data, f"{file}: {where}"), where, file))
+    return out
 
 
 def _interpolation(file: str) -> dict[str, str]:

@@ -15,7 +15,10 @@ hides a topic at once, so collision shapes can be hidden):
   file not found here is sent as its ``url`` (Foxglove finds ROS packages itself); any other
   file not found is a ``GeometryWarning``, left out (``_mesh_files``);
 * colours are the material's, else grey (a model keeps its own unless it has a material:
-  ``override_color``).
+  ``override_color``);
+* each entity's ``metadata`` holds frametree's whole description of its frame's geometry
+  and inertial, ``frametree.geometry`` (the JSON the glTF export keeps in a node's extras,
+  ``_gltf_geometry``), which ``load_mcap`` reads back (``described``).
 
 Lengths are metres. The JSON schema embedded (``SCENE_UPDATE_SCHEMA``) is Foxglove's
 published one for every field frametree writes (the primitives it does not write,
@@ -25,21 +28,27 @@ arrows, lines, triangle lists and texts, are empty arrays, their items not descr
 from __future__ import annotations
 
 import base64
+import json
 import os
 from collections.abc import Iterable, Sequence
 from typing import Any
 
-from .._geometry import Geometry
+from .._errors import FormatError, FrameTreeError, Problem
+from .._geometry import Geometry, Inertial
 from .._graph import FrameTree
 from .._transform import Transform
 from ._edges import metres_per_unit
+from ._gltf_geometry import decode, description
 from ._mesh_files import GREY, MEDIA_TYPES, Shape, mesh_file, shapes
 
-__all__ = ["SCENE_UPDATE", "SCENE_UPDATE_SCHEMA", "TOPICS", "deletion", "scene_entities", "scene_update"]
+__all__ = ["GEOMETRY", "SCENE_UPDATE", "SCENE_UPDATE_SCHEMA", "TOPICS", "deletion", "described", "scene_entities",
+           "scene_update"]
 
 SCENE_UPDATE = "foxglove.SceneUpdate"
 #: The topic of each role's shapes.
 TOPICS = {"visual": "/scene", "collision": "/scene/collision"}
+#: The metadata key of frametree's description of a frame's geometry and inertial.
+GEOMETRY = "frametree.geometry"
 _URLS = ("package://", "http://", "https://")
 _VIEWER = "Foxglove"
 
@@ -116,11 +125,12 @@ def _model(shape: Shape, frame: str, metres: float, base: str | os.PathLike[str]
     return {**model, "url": "", "media_type": MEDIA_TYPES[os.path.splitext(file)[1].lower()], "data": data}
 
 
-def _entity(frame: str, found: list[Shape], stamp_ns: int, metres: float, base: str | os.PathLike[str] | None,
-            package_dirs: Sequence[str | os.PathLike[str]]) -> dict[str, Any]:
-    """One ``SceneEntity``: frame ``frame``'s shapes ``found``."""
+def _entity(frame: str, found: list[Shape], record: str, stamp_ns: int, metres: float,
+            base: str | os.PathLike[str] | None, package_dirs: Sequence[str | os.PathLike[str]]) -> dict[str, Any]:
+    """One ``SceneEntity``: frame ``frame``'s shapes ``found``, with its description ``record``."""
     entity: dict[str, Any] = {"timestamp": _time(stamp_ns), "frame_id": frame, "id": frame,
-                              "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": True, "metadata": [],
+                              "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": True,
+                              "metadata": [{"key": GEOMETRY, "value": record}],
                               **{key: [] for key in ("arrows", "cubes", "spheres", "cylinders", "lines",
                                                      "triangles", "texts", "models")}}
     for shape in found:
@@ -152,10 +162,11 @@ def scene_entities(tree: FrameTree, stamp_ns: int, *, frames: Iterable[str] | No
     out: dict[str, list[dict[str, Any]]] = {topic: [] for topic in TOPICS.values()}
     for frame in tree.frames_with_geometry() if frames is None else [f for f in frames if f in tree]:
         found = shapes(tree, frame)
+        record = json.dumps(description(tree, frame, metres))
         for role, topic in TOPICS.items():
             mine = [s for s in found if s.role == role]
             if mine:
-                out[topic].append(_entity(frame, mine, stamp_ns, metres, mesh_base, package_dirs))
+                out[topic].append(_entity(frame, mine, record, stamp_ns, metres, mesh_base, package_dirs))
     return out
 
 
@@ -167,3 +178,21 @@ def deletion(stamp_ns: int, frame: str | None = None) -> dict[str, Any]:
 def scene_update(entities: list[dict[str, Any]], deletions: Sequence[dict[str, Any]] = ()) -> dict[str, Any]:
     """A ``foxglove.SceneUpdate`` of ``entities`` (Foxglove deletes ``deletions`` first)."""
     return {"deletions": list(deletions), "entities": entities}
+
+
+def described(doc: Any, where: str, file: str) -> dict[str, tuple[list[Geometry], Inertial | None]]:
+    """The geometries and inertial (lengths in metres) of each frame whose entity in the ``SceneUpdate``
+    ``doc`` (parsed JSON) holds frametree's description; ``FormatError`` naming ``where`` for one that
+    does not read. Entities without it (not frametree's) are left alone."""
+    entities = doc.get("entities") if isinstance(doc, dict) else None
+    out = {}
+    for k, entity in enumerate(entities if isinstance(entities, list) else []):
+        metadata = entity.get("metadata") if isinstance(entity, dict) else None
+        for pair in metadata if isinstance(metadata, list) else []:
+            if isinstance(pair, dict) and pair.get("key") == GEOMETRY and isinstance(entity.get("frame_id"), str):
+                try:
+                    out[entity["frame_id"]] = decode(json.loads(pair.get("value")), 1.0)
+                except (TypeError, ValueError, FrameTreeError) as exc:
+                    raise FormatError(Problem(f"{where}: entities[{k}]: metadata {GEOMETRY}: {exc}",
+                                              file=file)) from None
+    return out
