@@ -191,7 +191,7 @@ def described(doc: Any, where: str, file: str) -> dict[str, tuple[list[Geometry]
         for pair in metadata if isinstance(metadata, list) else []:
             if isinstance(pair, dict) and pair.get("key") == GEOMETRY and isinstance(entity.get("frame_id"), str):
                 try:
-                    out[entity["frame_id"]] = decode(json.loads(pair.get("value")), 1.0)
+                    out[entity["frame_id"]] = decode(json.loads(pair.get("value", "")), 1.0)
                 except (TypeError, ValueError, FrameTreeError) as exc:
                     raise FormatError(Problem(f"{where}: entities[{k}]: metadata {GEOMETRY}: {exc}",
                                               file=file)) from None
