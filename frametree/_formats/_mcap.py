@@ -9,7 +9,10 @@ Foxglove's 3-D panel shows the tree as it would a ROS one:
 * every moving frame's and moving joint's samples on ``/tf``, one message per stamp
   holding every frame sampled then, each at its own stamp (log and publish time too).
   Joints turning more than a quarter turn between two samples get samples in between
-  (as for glTF and tf-json), so Foxglove's interpolation follows the joint.
+  (as for glTF and tf-json), so Foxglove's interpolation follows the joint;
+* every frame's geometry once, at the start, as ``foxglove.SceneUpdate`` on ``/scene``
+  (visual shapes) and ``/scene/collision`` (``_mcap_scene``), each frame one entity
+  locked to its frame, mesh files embedded.
 
 Translations are metres (Foxglove's unit, as ROS's), converted from the tree's length
 unit; numbers are JSON's shortest round-tripping decimals, so nothing is lost. Stamps
@@ -25,7 +28,8 @@ the file's own descriptors by ``mcap-protobuf-support``), or ROS 2's
 in log-time order. A topic whose
 name ends in ``tf_static`` holds static transforms, as in ROS. ``load_mcap`` makes them
 a tree as ``tree_from_tf`` does: a frame sent at several stamps moves (``"linear"``,
-Foxglove's interpolation and tf2's).
+Foxglove's interpolation and tf2's); a frame whose entity in a JSON ``foxglove.SceneUpdate``
+holds frametree's description of its geometry (``_mcap_scene``) gets that geometry back.
 
 ``mcap`` is the ``mcap`` install extra (with ``rosbags`` for ROS 2 messages and
 ``mcap-protobuf-support`` for protobuf ones); without it
@@ -38,17 +42,19 @@ import io
 import json
 import os
 import struct
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from functools import partial
 from typing import Any
 
 from .._errors import FormatError, MissingExtraError, Problem
+from .._geometry import Geometry, Inertial
 from .._graph import FrameTree
 from .._interpolate import METHODS
 from .._foxglove import FRAME_TRANSFORM, FRAME_TRANSFORMS_SCHEMA, MANY as _MANY, ONE as _ONE, frame_transform
 from .._scene._atomic import atomic_write
 from ._json import Checker, parse_json, type_name
 from ._kinds import with_prefix
+from ._mcap_scene import SCENE_UPDATE, SCENE_UPDATE_SCHEMA, described, scene_entities, scene_update
 from ._ros import Checked, TfSample, check_sample, nanoseconds, samples_of, tf_messages, tree_from_tf
 
 __all__ = ["load_mcap", "read_mcap", "save_mcap"]
@@ -89,13 +95,19 @@ def _start_ns(tree: FrameTree) -> int:
     return max(0, min((nanoseconds(t[0]) for t in firsts if t), default=0))
 
 
-def save_mcap(tree: FrameTree, path: str | os.PathLike[str], *, stamp_ns: int | None = None) -> int:
+def save_mcap(tree: FrameTree, path: str | os.PathLike[str], *, stamp_ns: int | None = None,
+              mesh_base: str | os.PathLike[str] | None = None,
+              package_dirs: Sequence[str | os.PathLike[str]] = ()) -> int:
     """Write ``tree`` to ``path`` (atomically) as an MCAP file of ``foxglove.FrameTransforms``;
     return how many transforms it holds (a moving frame's edge is one per sample).
 
     Static edges go once on ``/tf_static``, stamped ``stamp_ns`` (default: the earliest
     sample of any moving frame, else 0); moving frames and joints on ``/tf`` at their
-    samples' stamps, as the module's docstring says.
+    samples' stamps, as the module's docstring says. The frames' geometry goes once, at
+    that stamp too, as ``foxglove.SceneUpdate`` on ``/scene`` (visual shapes) and
+    ``/scene/collision`` (``_mcap_scene``), mesh files embedded, read relative to
+    ``mesh_base`` (the scene file's folder; default: the working directory), ``package://``
+    ones in ``package_dirs``; a mesh file not found is a ``GeometryWarning``, left out.
 
     Raises
     ------
@@ -108,7 +120,8 @@ def save_mcap(tree: FrameTree, path: str | os.PathLike[str], *, stamp_ns: int | 
     mcap = _mcap("writing MCAP files")
     static: list[dict[str, Any]] = []
     moving: dict[int, list[dict[str, Any]]] = {}
-    messages = tf_messages(tree, _start_ns(tree) if stamp_ns is None else stamp_ns, 2)
+    start = _start_ns(tree) if stamp_ns is None else stamp_ns
+    messages = tf_messages(tree, start, 2)
     for message in messages:
         if tree.is_dynamic(message["child_frame_id"]):
             stamp = message["header"]["stamp"]
@@ -128,6 +141,15 @@ def save_mcap(tree: FrameTree, path: str | os.PathLike[str], *, stamp_ns: int | 
         ns = stamp["sec"] * _NS + stamp["nsec"]
         writer.add_message(channel_id=topics[topic], log_time=ns, publish_time=ns, sequence=sequence,
                            data=json.dumps({"transforms": transforms}, allow_nan=False).encode())
+    scenes = {topic: entities for topic, entities in scene_entities(
+        tree, start, mesh_base=mesh_base, package_dirs=package_dirs).items() if entities}
+    if scenes:
+        scene_schema = writer.register_schema(name=SCENE_UPDATE, encoding="jsonschema",
+                                              data=json.dumps(SCENE_UPDATE_SCHEMA).encode())
+    for sequence, (topic, entities) in enumerate(scenes.items(), start=len(records)):
+        channel = writer.register_channel(topic=topic, message_encoding="json", schema_id=scene_schema)
+        writer.add_message(channel_id=channel, log_time=start, publish_time=start, sequence=sequence,
+                           data=json.dumps(scene_update(entities), allow_nan=False).encode())
     methods = {name: tree.interpolation(name) for name in tree if tree.is_dynamic(name)}
     other = {name: method for name, method in methods.items() if method != "linear"}
     if other:
@@ -302,16 +324,36 @@ def load_mcap(path: str | os.PathLike[str], *, latest_only: bool = False, prefix
     """A tree of the transforms in an MCAP file (see ``read_mcap`` and ``tree_from_tf``).
 
     A frame on ``/tf`` at several stamps moves, holding every sample; frames on a
-    ``tf_static`` topic are static. ``latest_only=True`` keeps only the last transform of
-    each edge. ``prefix`` goes before every frame name.
+    ``tf_static`` topic are static. A frame frametree wrote gets its geometry and inertial
+    back from the scene topics (lengths in metres, mesh files as written); other scene
+    entities are left alone. ``latest_only=True`` keeps only the last transform of each
+    edge. ``prefix`` goes before every frame name.
     """
     file = os.fspath(path)
 
     def tree() -> FrameTree:
         samples = list(read_mcap(file))  # first: a file that does not read is refused there
-        return tree_from_tf(samples, source=file, latest_only=latest_only, interpolation=_interpolation(file))
+        found = tree_from_tf(samples, source=file, latest_only=latest_only, interpolation=_interpolation(file))
+        for frame, (geometry, inertial) in _geometry(file).items():
+            if frame in found:
+                found.set_geometry(frame, geometry)
+                found.set_inertial(frame, inertial)
+        return found
 
     return with_prefix(tree, prefix)
+
+
+def _geometry(file: str) -> dict[str, tuple[list[Geometry], Inertial | None]]:
+    """frametree's geometry of each frame in the JSON ``foxglove.SceneUpdate`` messages of the MCAP file
+    ``file`` (read once already), the last message's for a frame on several."""
+    mcap = _mcap("reading MCAP files")
+    out: dict[str, tuple[list[Geometry], Inertial | None]] = {}
+    with open(file, "rb") as stream:
+        for schema, channel, message in mcap.reader.make_reader(stream).iter_messages(log_time_order=True):
+            if schema is not None and schema.name == SCENE_UPDATE and channel.message_encoding == "json":
+                where = f"{channel.topic} at {message.log_time} ns"
+                out.update(described(parse_json(message.data, f"{file}: {where}"), where, file))
+    return out
 
 
 def _interpolation(file: str) -> dict[str, str]:
