@@ -120,7 +120,7 @@ def _read(trimesh: ModuleType, path: str, part: str) -> tuple[np.ndarray, np.nda
     try:
         mesh = trimesh.load(path, force="mesh", process=False)
     except ImportError as exc:  # a reader trimesh lacks (Collada's, pycollada)
-        raise ValueError(str(exc)) from None
+        raise ValueError(f"{exc}: pip install 'frametree[meshes]'") from None
     return _arrays(mesh, path)
 
 

@@ -39,7 +39,7 @@ from .._graph import FrameTree
 from .._transform import Transform
 from ._edges import metres_per_unit
 from ._gltf_geometry import decode, description
-from ._mesh_files import GREY, MEDIA_TYPES, Shape, mesh_file, shapes
+from ._shapes import GREY, MEDIA_TYPES, Shape, mesh_file, shapes
 
 __all__ = ["GEOMETRY", "SCENE_UPDATE", "SCENE_UPDATE_SCHEMA", "TOPICS", "deletion", "described", "scene_entities",
            "scene_update"]

@@ -36,7 +36,7 @@ from .._errors import FormatError, FrameTreeError, Problem
 from .._geometry import Geometry, GeometryWarning, Inertial
 from .._graph import FrameTree
 from ._gltf_geometry import decode, description
-from ._mesh_files import MEDIA_TYPES, Shape, mesh_file, shapes
+from ._shapes import MEDIA_TYPES, Shape, mesh_file, shapes
 
 __all__ = ["GEOMETRY", "geometry_chunks", "geometry_entities", "described"]
 
@@ -75,7 +75,8 @@ def _collada(rr: Any, shape: Shape, frame: str, file: str) -> list[Any] | None:
     try:
         import trimesh
     except ImportError:
-        problem = "rerun does not load COLLADA files; with trimesh and pycollada installed it is drawn"
+        problem = ("rerun does not load COLLADA files; with trimesh and pycollada installed it is drawn: "
+                   "pip install 'frametree[meshes]'")
     else:
         try:
             mesh: Any = trimesh.load(file, force="mesh")
