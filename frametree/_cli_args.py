@@ -12,6 +12,8 @@
   prismatic joint); ``--clamp`` stops a value at the joint's limits instead of refusing it.
 * ``--format``: the format of what the command prints or writes; for ``import``, of the
   foreign file it reads (the scene side is always a scene file).
+* ``--package-path DIR`` (repeatable, or folders joined by the path separator as
+  ``ROS_PACKAGE_PATH`` joins them): where ``package://`` meshes are (``import``, ``serve``).
 """
 
 from __future__ import annotations
@@ -25,8 +27,9 @@ from typing import NoReturn
 
 import frametree as ft
 
-__all__ = ["SCENE_ENV", "SCENE_HERE", "Parser", "UsageError", "add_at", "add_in", "add_joints", "add_scene", "add_units",
-           "default_scene", "given_token", "joint_positions", "settle", "shown_position", "usage_note"]
+__all__ = ["SCENE_ENV", "SCENE_HERE", "Parser", "UsageError", "add_at", "add_in", "add_joints", "add_package_path",
+           "add_scene", "add_units", "default_scene", "given_token", "joint_positions", "package_dirs", "settle",
+           "shown_position", "usage_note"]
 
 #: The environment variable naming the scene file when ``--scene`` is left out.
 SCENE_ENV = "FRAMETREE_SCENE"
@@ -70,6 +73,18 @@ def add_at(p: argparse.ArgumentParser, what: str = "") -> None:
 def add_units(p: argparse.ArgumentParser, what: str = "of angles typed on the line") -> None:
     """``--units deg|rad``."""
     p.add_argument("--units", choices=("deg", "rad"), help=f"the unit {what} (default: the file's)")
+
+
+def add_package_path(p: argparse.ArgumentParser, what: str) -> None:
+    """``--package-path DIR`` (repeatable); ``what`` says what the folders are for."""
+    p.add_argument("--package-path", metavar="DIR", action="append",
+                   help=f"{what}: a folder to find package:// meshes in (DIR/pkg/..., or DIR itself named pkg); "
+                        "give it again, or join folders with the path separator as ROS_PACKAGE_PATH does")
+
+
+def package_dirs(values: list[str] | None) -> list[str]:
+    """``--package-path``: each one a folder or several joined by the path separator (as ROS_PACKAGE_PATH)."""
+    return [d for value in values or () for d in value.split(os.pathsep) if d]
 
 
 def _joint_pair(text: str) -> tuple[str, float]:

@@ -13,7 +13,7 @@ import os
 import sys
 
 import frametree as ft
-from frametree._cli_args import UsageError, add_scene
+from frametree._cli_args import UsageError, add_package_path, add_scene, package_dirs
 from frametree._file_kinds import SUFFIXES, kind_of
 
 __all__ = ["add_commands"]
@@ -28,15 +28,10 @@ _IMPORTERS = {
     "mcap": lambda args: ft.load_mcap(args.file, latest_only=args.latest, prefix=args.prefix),
     "rrd": lambda args: ft.load_rrd(args.file, timeline=args.timeline, latest_only=args.latest, prefix=args.prefix),
     "urdf": lambda args: ft.load_urdf(args.file, visuals=args.visuals, prefix=args.prefix,
-                                      package_dirs=_package_dirs(args.package_path)),
+                                      package_dirs=package_dirs(args.package_path)),
 }
 _EXPORTERS = ("gltf", "tf-json", "urdf", "mcap", "rrd")
 _BINARY = ("mcap", "rrd")  # written to a file only
-
-
-def _package_dirs(values: list[str] | None) -> list[str]:
-    """``--package-path``: each one a folder or several joined by the path separator (as ROS_PACKAGE_PATH)."""
-    return [d for value in values or () for d in value.split(os.pathsep) if d]
 
 
 def _animation(value: str | None) -> int | str | None:
@@ -158,9 +153,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
                    help="glTF: read buffer files outside the file's folder (a uri with ../ or an absolute path)")
     p.add_argument("--visuals", action="store_true",
                    help="URDF: add each link's visual and collision origins as child frames")
-    p.add_argument("--package-path", metavar="DIR", action="append",
-                   help="URDF: a folder to find package:// meshes in (DIR/pkg/..., or DIR itself named pkg); "
-                        "give it again, or join folders with the path separator as ROS_PACKAGE_PATH does")
+    add_package_path(p, "URDF")
     p.add_argument("--latest", action="store_true",
                    help="bag, mcap, rrd, tf-json: only the last transform of each edge (default: a frame sent at "
                         "several stamps moves, its scene frame holding every sample as keyframes)")

@@ -17,7 +17,7 @@ import sys
 from typing import Any
 
 import frametree as ft
-from frametree._cli_args import UsageError, add_scene, given_token, positive_seconds
+from frametree._cli_args import UsageError, add_package_path, add_scene, given_token, package_dirs, positive_seconds
 from frametree._cli_ros2 import add_serve_options, serve_bridge, wants_bridge
 
 __all__ = ["ServeError", "add_command"]
@@ -116,7 +116,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
                  bus_accept=args.zenoh_accept,
                  tls_cert=args.tls_cert, tls_key=args.tls_key, tls_client_ca=args.tls_client_ca,
                  insecure_http=args.insecure_http, foxglove_port=args.foxglove,
-                 rerun_url=args.rerun)
+                 rerun_url=args.rerun, package_dirs=package_dirs(args.package_path))
     except SystemExit as exc:  # uvicorn exits when it cannot bind; it has said why on stderr
         if exc.code not in (None, 0):
             raise ServeError(f"could not listen on {args.host}:{args.port} (the reason is above)") from None
@@ -198,5 +198,6 @@ def add_command(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-a
     p.add_argument("--zenoh-accept", action="append", default=[], metavar="PREFIX",
                    help="take from the bus only frames whose names start with PREFIX (repeatable; e.g. robot1/); "
                         "others are dropped and logged once each")
+    add_package_path(p, "the viewer's meshes")
     add_serve_options(p)
     p.set_defaults(run=_cmd_serve)

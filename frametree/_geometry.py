@@ -15,7 +15,9 @@ Shapes, as URDF has them:
   as ``package://robot/meshes/link.stl``) and ``scale`` ``(sx, sy, sz)`` from the file's units
   to the tree's (not 0; a negative one mirrors); ``size`` is ``()``.
 
-``resolve_file`` finds a mesh file on disk (``package://`` against a list of package folders).
+``resolve_file`` finds a mesh file on disk (``package://`` against a list of package folders);
+``rebased_file`` makes a relative one relative to another folder (an included file's meshes,
+brought into the including file's tree).
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ import numpy as np
 from ._errors import FrameTreeError
 from ._transform import Transform
 
-__all__ = ["ROLES", "SHAPES", "Geometry", "GeometryWarning", "Inertial", "Material", "resolve_file"]
+__all__ = ["ROLES", "SHAPES", "Geometry", "GeometryWarning", "Inertial", "Material", "rebased_file", "resolve_file"]
 
 #: The shapes a ``Geometry`` may have, and what its ``size`` holds for each.
 SHAPES: dict[str, tuple[str, ...]] = {"box": ("x", "y", "z"), "cylinder": ("radius", "length"),
@@ -244,3 +246,16 @@ def resolve_file(file: str, base: str | os.PathLike[str] | None = None,
     if base is not None and not os.path.isabs(path):
         path = os.path.join(os.fspath(base), path)
     return os.path.abspath(path) if os.path.isfile(path) else None
+
+
+def rebased_file(file: str, folder: str) -> str:
+    """Mesh ``file``, written relative to a file in ``folder``, made relative to where ``folder`` is
+    relative to (``folder`` itself when absolute): ``meshes/a.stl`` in ``parts`` is
+    ``parts/meshes/a.stl``. A ``file://`` path keeps its scheme and a ``#fragment`` stays;
+    ``package://`` and other URIs, and absolute paths, are returned as they are.
+    """
+    scheme = "file://" if file.startswith("file://") else ""
+    path, hash_, fragment = file[len(scheme):].partition("#")
+    if not folder or not path or "://" in path or os.path.isabs(path):
+        return file
+    return scheme + os.path.normpath(os.path.join(folder, path)) + hash_ + fragment

@@ -204,3 +204,75 @@ def test_an_included_frames_geometry_is_its_own_files(tmp_path):
     with pytest.raises(ft.IncludedFrameError):
         sf.save()
     assert part.read_text().endswith("{box: [1, 1, 1]}}\n")
+
+
+PART = """\
+frametree: 1
+frames:
+  link:
+    geometry:
+      - {mesh: {file: meshes/a.stl}}
+      - {mesh: {file: "meshes/two.glb#meshes/1"}, role: collision}
+      - {mesh: {file: package://robot/meshes/a.stl}}
+  arm_mount:
+    parent: link
+    include: {file: arm/arm.yaml}
+"""
+ARM = "frametree: 1\nframes:\n  forearm: {geometry: {mesh: {file: ../meshes/a.stl, scale: 2}}}\n  hand: {geometry: {mesh: {file: c.obj}}, parent: forearm}\n"
+
+
+def included_robot(tmp_path):
+    """scene.yaml includes parts/robot.yaml, which includes parts/arm/arm.yaml, each with meshes
+    relative to its own folder; the scene's own frame has one relative to its."""
+    (tmp_path / "parts" / "meshes").mkdir(parents=True)
+    (tmp_path / "parts" / "arm").mkdir()
+    (tmp_path / "robot" / "meshes").mkdir(parents=True)
+    for name in ("parts/meshes/a.stl", "parts/meshes/two.glb", "parts/arm/c.obj", "own.stl", "robot/meshes/a.stl"):
+        (tmp_path / name).write_bytes(name.encode())
+    (tmp_path / "parts" / "robot.yaml").write_text(PART)
+    (tmp_path / "parts" / "arm" / "arm.yaml").write_text(ARM)
+    main = tmp_path / "scene.yaml"
+    main.write_text("frametree: 1\nframes:\n  world: {}\n  mount:\n    parent: world\n"
+                    "    include: {file: parts/robot.yaml, prefix: r/}\n"
+                    "  tool: {parent: r/hand, translation: [0, 0, 0.1], geometry: {mesh: {file: own.stl}}}\n")
+    return main
+
+
+def test_an_included_files_mesh_paths_are_made_relative_to_the_including_file(tmp_path):
+    """On main the included files' paths were kept relative to their own folders, so they did not
+    resolve from the scene file's (the viewer looked in the wrong folder)."""
+    main = included_robot(tmp_path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ft.GeometryWarning)  # (each file's meshes found beside it)
+        tree = ft.load_scene(main)
+    files = {f: [g.file for g in tree.geometry(f)] for f in ("r/link", "r/forearm", "r/hand", "tool")}
+    assert files == {"r/link": [os.path.join("parts", "meshes", "a.stl"),
+                                os.path.join("parts", "meshes", "two.glb") + "#meshes/1",
+                                "package://robot/meshes/a.stl"],  # (a URI: as written)
+                     "r/forearm": [os.path.join("parts", "meshes", "a.stl")],
+                     "r/hand": [os.path.join("parts", "arm", "c.obj")], "tool": ["own.stl"]}
+    found = {f: [g.find_file(tmp_path) for g in tree.geometry(f)] for f in files}
+    assert found == {"r/link": [str(tmp_path / "parts/meshes/a.stl"), str(tmp_path / "parts/meshes/two.glb"),
+                                str(tmp_path / "robot/meshes/a.stl")],
+                     "r/forearm": [str(tmp_path / "parts/meshes/a.stl")], "r/hand": [str(tmp_path / "parts/arm/c.obj")],
+                     "tool": [str(tmp_path / "own.stl")]}
+    assert tree.geometry("r/forearm")[0].scale == (2.0, 2.0, 2.0)
+    # each file loaded on its own keeps its own paths, relative to its own folder
+    assert ft.load_scene(tmp_path / "parts" / "arm" / "arm.yaml").geometry("hand")[0].file == "c.obj"
+    assert ft.load_scene(tmp_path / "parts" / "robot.yaml").geometry("hand")[0].file == os.path.join("arm", "c.obj")
+
+
+def test_a_save_of_the_including_file_leaves_the_included_paths_as_written(tmp_path):
+    main = included_robot(tmp_path)
+    texts = {p: p.read_text() for p in (main, tmp_path / "parts/robot.yaml", tmp_path / "parts/arm/arm.yaml")}
+    sf = ft.SceneFile.open(main)
+    sf.save()
+    assert {p: p.read_text() for p in texts} == texts
+    sf.tree.set_transform("tool", ft.Transform.from_translation([0, 0, 0.2]))
+    sf.save()
+    now = {p: p.read_text() for p in texts}
+    kept = texts[main].split("  tool:")[0]  # (the include as written; the moved frame rewritten)
+    assert now[main].startswith(kept) and "translation: [0.0, 0.0, 0.2]" in now[main] and "r/" not in now[main][len(kept):].replace("parent: r/hand", "")
+    assert {p: t for p, t in now.items() if p != main} == {p: t for p, t in texts.items() if p != main}
+    again = ft.load_scene(main)
+    assert [g.file for g in again.geometry("r/hand")] == [os.path.join("parts", "arm", "c.obj")]

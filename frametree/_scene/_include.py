@@ -15,7 +15,10 @@ positions, by their names in the included file, in the including file's angle un
 ``poses`` overrides the poses of its static frames (a joint frame's: its joint's origin),
 by their names there, in any of a frame's pose forms. The
 path is relative to the including file's folder. Included scene files may include others
-in turn.
+in turn. A relative mesh ``file`` of an included frame (relative to its own file's folder)
+is made relative to the including file's folder as it is brought in (``parts/robot.yaml``'s
+``meshes/a.stl`` is ``parts/meshes/a.stl``), so every relative mesh path of a tree is
+relative to the file it was loaded from; the included file's text is never written.
 
 ``expand`` does this for a loaded file (``_load.load_text`` calls it when the file has
 includes). Every problem is a ``Problem`` at the ``include:`` that causes it,
@@ -38,6 +41,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from .._errors import FrameTreeError, IncludedFrameError, Problem, SceneError
+from .._geometry import rebased_file
 from .._graph import FrameTree
 from .._graph.graft import graft, prefix_problem
 from ._convert import apply_joints, convert_frames, radians_per_unit
@@ -260,6 +264,7 @@ def _graft(tree: FrameTree, part_tree: FrameTree, inner: list[Part], include: In
         name = prefix + clash[0]
         return [sites.problem(frame, f"prefix: joint {name!r} from {path} is already in the scene (it moves "
                               f"frame {held[name]!r}); expected a prefix that makes its names new", "prefix")]
+    _rebase(part_tree, os.path.dirname(include.file))
     try:
         graft(tree, part_tree, under=frame, prefix=prefix)
     except FrameTreeError as exc:  # a prefixed name too long
@@ -293,6 +298,18 @@ def _graft(tree: FrameTree, part_tree: FrameTree, inner: list[Part], include: In
                           positions, {n: fingerprint(tree, n) for n in owned}, poses, origins,
                           {n: _origin(tree, n) for n in origins}))
     return problems
+
+
+def _rebase(part_tree: FrameTree, folder: str) -> None:
+    """Make the relative mesh files of ``part_tree`` (read from a file in ``folder``, as the include
+    writes it) relative to the including file's folder, in place."""
+    if not folder:
+        return
+    for name in part_tree.frames_with_geometry():
+        shapes = part_tree.geometry(name)
+        moved = [g if g.file is None else dataclasses.replace(g, file=rebased_file(g.file, folder)) for g in shapes]
+        if moved != list(shapes):
+            part_tree.set_geometry(name, moved)
 
 
 def _origin(tree: FrameTree, name: str) -> tuple[float, ...]:

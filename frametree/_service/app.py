@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import copy
 import os
-from collections.abc import AsyncIterator, Iterable
+from collections.abc import AsyncIterator, Iterable, Sequence
 from contextlib import asynccontextmanager
 from typing import Any
 
@@ -80,7 +80,8 @@ def create_app(scene: Any, *, token: str | None = None, token_file: str | os.Pat
                token_reads: bool = False, allow_hosts: Iterable[str] = (), max_body_bytes: int = MAX_BODY_BYTES,
                poll_seconds: float = watcher.POLL_SECONDS, history: float = HISTORY_SECONDS,
                jump_back: float | None = None, bus: Any = None, bus_accept: Iterable[str] = (),
-               foxglove: tuple[str, int] | None = None, rerun: str | None = None) -> FastAPI:
+               foxglove: tuple[str, int] | None = None, rerun: str | None = None,
+               package_dirs: Sequence[str | os.PathLike[str]] = ()) -> FastAPI:
     """The ASGI application serving ``scene``.
 
     Parameters
@@ -120,6 +121,9 @@ def create_app(scene: Any, *, token: str | None = None, token_file: str | os.Pat
     rerun : str, optional
         Stream the tree and its changes to the rerun viewer at this gRPC URL too (``serve
         --rerun``; see ``rerun_live``).
+    package_dirs : sequence of path-like
+        Where the viewer's ``package://`` meshes are looked for (``serve --package-path``;
+        see ``Geometry.find_file``), before the folders around the scene file.
 
     Returns
     -------
@@ -181,7 +185,7 @@ def create_app(scene: Any, *, token: str | None = None, token_file: str | os.Pat
     install_error_handlers(app)
     app.include_router(make_router(ctx, _frame_body_schema()))
     app.include_router(make_joints_router(ctx))
-    app.include_router(make_viewer_router(ctx, live))
+    app.include_router(make_viewer_router(ctx, live, package_dirs))
     app.include_router(make_samples_router(ctx, live))
     app.include_router(make_stats_router(ctx, live))
 

@@ -11,7 +11,7 @@ import logging
 import os
 import ssl
 import sys
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from typing import Any
 
 import uvicorn
@@ -106,7 +106,8 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
           jump_back: float | None = None, bus: Any = None, bus_accept: Iterable[str] = (),
           tls_cert: str | os.PathLike[str] | None = None, tls_key: str | os.PathLike[str] | None = None,
           tls_client_ca: str | os.PathLike[str] | None = None, insecure_http: bool = False,
-          foxglove_port: int | None = None, rerun_url: str | None = None) -> None:
+          foxglove_port: int | None = None, rerun_url: str | None = None,
+          package_dirs: Sequence[str | os.PathLike[str]] = ()) -> None:
     """Serve ``scene_path`` over HTTP (or HTTPS) until interrupted (blocking).
 
     The scene is loaded first, so a broken file fails here with ``SceneError`` before
@@ -157,6 +158,10 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
         Also stream the tree, its changes and its samples to the rerun viewer (or relay) at
         this gRPC URL, e.g. ``rerun+http://127.0.0.1:9876/proxy`` (``serve --rerun``; needs
         ``pip install 'frametree[rerun]'``). A viewer that is not there never stops the service.
+    package_dirs : sequence of path-like
+        Folders the viewer's ``package://pkg/path`` meshes are looked for in, as ``DIR/pkg/path``
+        or, for a folder named ``pkg``, ``DIR/path`` (``serve --package-path``; ROS's package
+        path), before the folders around the scene file.
 
     Raises
     ------
@@ -200,7 +205,8 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
     app = create_app(scene, token=token, token_file=token_file, token_reads=token_reads,
                      allow_hosts=_served_hosts(host, allow_hosts),
                      history=history, jump_back=jump_back, bus=bus, bus_accept=bus_accept,
-                     foxglove=None if foxglove_port is None else (host, foxglove_port), rerun=rerun_url)
+                     foxglove=None if foxglove_port is None else (host, foxglove_port), rerun=rerun_url,
+                     package_dirs=package_dirs)
     cap = limits.connection_cap(limits.raise_open_files())
     config = uvicorn.Config(app, host=host, port=port, log_level=log_level, access_log=False,
                             lifespan="on", timeout_graceful_shutdown=5, http=limits.bounded_protocol(cap),

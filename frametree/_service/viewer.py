@@ -12,8 +12,10 @@ service last received samples for it, and ``history`` is the live frames' window
 frame's edge at the time its time line is set to (in one request, each at its nearest sample
 when ``T`` is outside its data: the end samples hold), ``POST /poses`` for a frame's trail,
 and ``GET /viewer/meshes/{frame}/{k}`` for the bytes of the mesh file of a frame's ``k``th shape
-(found in the tree, relative to the scene file: never a path from the request; a glTF's
-``file.glb#meshes/3`` serves the ``.glb``, the page picks the mesh).
+(found in the tree, relative to the scene file, ``package://`` in the service's package folders
+and then around the scene file: never a path from the request; a glTF's ``file.glb#meshes/3``
+serves the ``.glb``, the page picks the mesh; a file not found is a 404 naming it and the
+folders looked in, and the page marks that shape failed).
 With ``--token-reads`` the page sends the token the user gives it (a field, or
 ``#token=...`` in the address, which never leaves the browser) as ``Authorization:
 Bearer``; it reads ``/events`` with ``fetch``, because ``EventSource`` cannot send that
@@ -27,6 +29,7 @@ import hashlib
 import math
 import os
 import re
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, cast
 
@@ -78,9 +81,12 @@ def _shape(g: ft.Geometry) -> dict[str, Any]:
     return out
 
 
-def make_viewer_router(ctx: Context, live: LiveFrames) -> APIRouter:
-    """The viewer's endpoints, bound to ``ctx`` (its token policy and live scene) and its ``live`` frames."""
+def make_viewer_router(ctx: Context, live: LiveFrames,
+                       package_dirs: Sequence[str | os.PathLike[str]] = ()) -> APIRouter:
+    """The viewer's endpoints, bound to ``ctx`` (its token policy and live scene), its ``live`` frames
+    and the folders its ``package://`` meshes are found in (``package_dirs``)."""
     router = APIRouter()
+    package_dirs = [os.path.abspath(os.fspath(d)) for d in package_dirs]
     reads = [Depends(ctx.guard.read)] if ctx.guard.token_reads else []
     files = {p.relative_to(STATIC).as_posix(): p for p in STATIC.rglob("*") if p.is_file()}
     cache: dict[str, bytes] = {}
@@ -130,7 +136,7 @@ def make_viewer_router(ctx: Context, live: LiveFrames) -> APIRouter:
                 summary="the bytes of the mesh file of a frame's `k`th shape (a .glb for a glTF's mesh)")
     async def mesh(frame: str, k: int) -> Response:
         live = ctx.live()
-        file = _mesh_file(live.tree, frame, k, os.path.dirname(live.path))
+        file = _mesh_file(live.tree, frame, k, os.path.dirname(os.path.abspath(live.path)), package_dirs)
         size = os.stat(file).st_size
         if size > MAX_MESH_BYTES:
             raise HTTPProblem(413, "too_large", f"frame {frame!r}: mesh {k}: expected a file of at most "
@@ -152,9 +158,10 @@ def make_viewer_router(ctx: Context, live: LiveFrames) -> APIRouter:
     return router
 
 
-def _mesh_file(tree: ft.FrameTree, frame: str, k: int, base: str) -> str:
-    """Where the mesh of ``frame``'s ``k``th shape is on disk (404 naming what is missing; 415 for a
-    file that is not one of ``MESH_TYPES``, so no other file the scene might name is served)."""
+def _mesh_file(tree: ft.FrameTree, frame: str, k: int, base: str, package_dirs: Sequence[str]) -> str:
+    """Where the mesh of ``frame``'s ``k``th shape is on disk, ``base`` the scene file's folder (404
+    naming what is missing and where it was looked for; 415 for a file that is not one of
+    ``MESH_TYPES``, so no other file the scene might name is served)."""
     if frame not in tree:
         raise HTTPProblem(404, "unknown_frame", f"frame {frame!r}: no such frame")
     shapes = tree.geometry(frame)
@@ -162,10 +169,13 @@ def _mesh_file(tree: ft.FrameTree, frame: str, k: int, base: str) -> str:
         have = [i for i, g in enumerate(shapes) if g.shape == "mesh"]
         raise HTTPProblem(404, "not_found", f"frame {frame!r}: expected the index of one of its meshes "
                           f"({', '.join(map(str, have)) or 'it has none'}), got {k}")
-    file = shapes[k].find_file(base)
+    written = cast(str, shapes[k].file)
+    file = shapes[k].find_file(base, package_dirs)
     if file is None:
-        raise HTTPProblem(404, "not_found", f"frame {frame!r}: mesh {k}: file {shapes[k].file!r} not found "
-                          f"(relative to {base})")
+        where = (f"in the package folders ({', '.join(package_dirs) or 'none given: serve --package-path DIR'}), "
+                 f"then in {base} and the folders above it" if written.startswith("package://")
+                 else "no such file" if os.path.isabs(written) else f"relative to {base}")
+        raise HTTPProblem(404, "not_found", f"frame {frame!r}: mesh {k}: file {written!r} not found ({where})")
     if Path(file).suffix.lower() not in MESH_TYPES:  # (a file the scene names, but not one the page reads)
         raise HTTPProblem(415, "unsupported_media_type", f"frame {frame!r}: mesh {k}: expected a "
                           f"{', '.join(MESH_TYPES)} file, got {shapes[k].file!r}")
