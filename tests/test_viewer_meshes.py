@@ -266,6 +266,70 @@ def test_the_route_refuses_a_file_over_the_limit(tmp_path: Path) -> None:
         assert httpx.get(proc.url + "/viewer/meshes/ascii/1").status_code == 200
 
 
+def package_robot(tmp_path: Path) -> tuple[Path, Path]:
+    """A URDF whose mesh is ``package://robot_pkg/...``, in a package far from it (so only a package
+    path finds it), imported into a scene file; the scene and the package's folder."""
+    import frametree as ft
+
+    meshes = tmp_path / "ws" / "src" / "robot_pkg" / "meshes"
+    meshes.mkdir(parents=True)
+    (meshes / "link.stl").write_bytes(binary_stl(TETRA))
+    (tmp_path / "robots").mkdir()
+    urdf = tmp_path / "robots" / "robot.urdf"
+    urdf.write_text('<robot name="r"><link name="link"><visual><geometry>'
+                    '<mesh filename="package://robot_pkg/meshes/link.stl"/></geometry></visual></link></robot>')
+    with pytest.warns(ft.GeometryWarning, match="package://robot_pkg/meshes/link.stl' not found"):
+        tree = ft.load_urdf(urdf)  # (kept as written: the service finds it)
+    scene = tmp_path / "robot.yaml"
+    ft.save_scene(tree, scene)
+    return scene, tmp_path / "ws" / "src"
+
+
+def test_package_meshes_are_found_in_the_package_path(tmp_path: Path) -> None:
+    """``serve --package-path`` (given twice, or joined as ROS_PACKAGE_PATH is; on main no such flag)."""
+    scene, src = package_robot(tmp_path)
+    for given in (["--package-path", str(tmp_path / "nowhere"), "--package-path", str(src)],
+                  ["--package-path", f"{tmp_path / 'nowhere'}{os.pathsep}{src / 'robot_pkg'}"]):  # (the package itself)
+        with ServiceProcess(scene, extra=given) as proc:
+            r = httpx.get(proc.url + "/viewer/meshes/link/0")
+            assert r.status_code == 200, r.text
+            assert r.content == (src / "robot_pkg" / "meshes" / "link.stl").read_bytes()
+
+
+def test_a_package_mesh_not_found_is_a_404_naming_it_and_the_folders(tmp_path: Path) -> None:
+    scene, _ = package_robot(tmp_path)
+    with ServiceProcess(scene) as proc:
+        r = httpx.get(proc.url + "/viewer/meshes/link/0")
+        assert r.status_code == 404 and r.json()["error"] == "not_found", r.text
+        assert r.json()["detail"] == (
+            f"frame 'link': mesh 0: file 'package://robot_pkg/meshes/link.stl' not found (in the package folders "
+            f"(none given: serve --package-path DIR), then in {tmp_path} and the folders above it)")
+        assert httpx.get(proc.url + "/viewer/snapshot").status_code == 200  # (the scene is served all the same)
+    with ServiceProcess(scene, extra=["--package-path", str(tmp_path / "nowhere")]) as proc:
+        r = httpx.get(proc.url + "/viewer/meshes/link/0")
+        assert r.status_code == 404 and f"in the package folders ({tmp_path / 'nowhere'}), then in" in r.json()["detail"]
+
+
+def test_an_included_files_meshes_are_served_from_its_own_folder(tmp_path: Path) -> None:
+    """A scene including ``parts/robot.yaml`` (``meshes/a.stl``: ``parts/meshes/a.stl``) and
+    ``parts/arm.urdf``; on main the page was served ``meshes/a.stl`` beside the scene, the decoy."""
+    (tmp_path / "parts" / "meshes").mkdir(parents=True)
+    (tmp_path / "meshes").mkdir()
+    (tmp_path / "meshes" / "a.stl").write_text(ascii_stl(TETRA))  # (the decoy)
+    (tmp_path / "parts" / "meshes" / "a.stl").write_bytes(binary_stl(TETRA))
+    (tmp_path / "parts" / "meshes" / "b.obj").write_text(obj(TETRA))
+    (tmp_path / "parts" / "robot.yaml").write_text("frametree: 1\nframes:\n  link: {geometry: {mesh: {file: meshes/a.stl}}}\n")
+    (tmp_path / "parts" / "arm.urdf").write_text('<robot name="a"><link name="arm"><visual><geometry>'
+                                                 '<mesh filename="meshes/b.obj"/></geometry></visual></link></robot>')
+    scene = tmp_path / "scene.yaml"
+    scene.write_text("frametree: 1\nframes:\n  world: {}\n  mount: {parent: world, include: {file: parts/robot.yaml, "
+                     "prefix: r/}}\n  arm_mount: {parent: world, include: {file: parts/arm.urdf, prefix: a/}}\n")
+    with ServiceProcess(scene) as proc:
+        for path, file in (("r/link/0", "parts/meshes/a.stl"), ("a/arm/0", "parts/meshes/b.obj")):
+            r = httpx.get(f"{proc.url}/viewer/meshes/{path}")
+            assert r.status_code == 200 and r.content == (tmp_path / file).read_bytes(), (path, r.text)
+
+
 # --------------------------------------------------------------------------- the page
 COLOURS = {"magenta": lambda r, g, b: r > 90 and b > 90 and g < 50 and abs(r - b) < 30,
            "cyan": lambda r, g, b: g > 90 and b > 90 and r < 50 and abs(g - b) < 30,
@@ -276,10 +340,10 @@ def count(image, test) -> int:
     return sum(n for n, rgb in image.getcolors(maxcolors=1 << 22) if test(*rgb))
 
 
-def loaded(driver, n: int) -> dict:
+def loaded(driver, n: int, timeout: float = 20) -> dict:
     wait_until(lambda: driver.execute_script("return window.frametreeViewer.meshes().loading === 0 && "
                                              "window.frametreeViewer.shapes().filter(s => s.shape === 'mesh' "
-                                             f"&& s.status !== 'loading').length >= {n}"), timeout=20)
+                                             f"&& s.status !== 'loading').length >= {n}"), timeout=timeout)
     time.sleep(0.3)  # (the rebuild after the last one)
     return driver.execute_script("return window.frametreeViewer.meshes()")
 
@@ -401,4 +465,95 @@ def test_a_robot_with_meshes_is_drawn_and_its_frame_time_measured(browser, tmp_p
               f"every pose redrawn each frame: {statistics.median(out['intervals']):.1f} ms a frame (median; work "
               f"{statistics.median(out['work']):.1f} ms); the camera orbiting: "
               f"{statistics.median(orbit['intervals']):.1f} ms a frame; without the meshes (visual off): "
+              f"{statistics.median(bare['intervals']):.1f} ms a frame")
+
+
+def snake_urdf(kuka: str, path: Path, links: int = 50) -> Path:
+    """A ``links``-link robot made of pybullet's KUKA iiwa: its base, then its links 1..7 over and
+    over, each with its own joint's origin, axis and limits (link 7 to the next link 1: 0.126 m
+    up, its flange), every mesh a ``package://kuka_iiwa/meshes/...`` (found with --package-path)."""
+    import xml.etree.ElementTree as ET
+
+    iiwa = ET.parse(os.path.join(kuka, "model.urdf")).getroot()
+    link = {e.get("name"): e for e in iiwa.findall("link")}
+    joint = {e.get("name"): e for e in iiwa.findall("joint")}
+    robot = ET.Element("robot", name="snake")
+    robot.extend(iiwa.findall("material"))
+
+    def add_link(i: int, j: int) -> None:
+        copy = ET.fromstring(ET.tostring(link[f"lbr_iiwa_link_{j}"]))
+        copy.set("name", f"l{i}")
+        for mesh in copy.iter("mesh"):
+            mesh.set("filename", "package://kuka_iiwa/" + mesh.get("filename"))
+        robot.append(copy)
+
+    add_link(0, 0)
+    for i in range(1, links):
+        j = (i - 1) % 7 + 1
+        add_link(i, j)
+        copy = ET.fromstring(ET.tostring(joint[f"lbr_iiwa_joint_{j}"]))
+        copy.set("name", f"j{i}")
+        copy.find("parent").set("link", f"l{i - 1}")
+        copy.find("child").set("link", f"l{i}")
+        if j == 1 and i > 1:
+            copy.find("origin").set("xyz", "0 0 0.126")
+        robot.append(copy)
+    path.write_bytes(ET.tostring(robot))
+    return path
+
+
+@needs_browser
+def test_a_50_link_robot_with_meshes_is_drawn_and_its_frame_time_measured(browser, tmp_path: Path,
+                                                                          capsys: pytest.CaptureFixture[str]) -> None:
+    """50 links of the iiwa's meshes (100 files: visual .obj, collision .stl), found through
+    ``serve --package-path``, curled by its joints; frame time reported (docs/benchmarks.md)."""
+    import frametree as ft
+
+    pybullet_data = pytest.importorskip("pybullet_data")
+    urdf = snake_urdf(os.path.join(pybullet_data.getDataPath(), "kuka_iiwa"), tmp_path / "snake.urdf")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ft.GeometryWarning)  # (package:// not found here: the service finds them)
+        tree = ft.load_urdf(urdf)
+    links = [f for f in tree.frames_with_geometry() if any(g.shape == "mesh" for g in tree.geometry(f))]
+    assert len(links) == 50 and len(tree.joints()) == 49
+    bends = {2: 0.8, 4: 0.5, 6: 0.5}  # (radians: the chain curled into a coil some 3 m across)
+    tree.set_joint_positions({f"j{i}": bends.get((i - 1) % 7 + 1, 0.05) for i in range(1, 50)})
+    scene = tmp_path / "snake.yaml"
+    ft.save_scene(tree, scene, angle_unit="rad")
+    n_meshes = sum(g.shape == "mesh" for f in links for g in tree.geometry(f))
+    assert n_meshes == 100
+    with ServiceProcess(scene, extra=["--package-path", pybullet_data.getDataPath()]) as proc:
+        open_viewer(browser, proc.url + "/")
+        t0 = time.perf_counter()
+        counts = loaded(browser, n_meshes, timeout=120)
+        took = time.perf_counter() - t0
+        assert counts == {"loading": 0, "loaded": n_meshes, "failed": 0}, counts
+        shapes = [s for s in browser.execute_script("return window.frametreeViewer.shapes()") if s["shape"] == "mesh"]
+        assert len(shapes) == n_meshes and all(s["status"] == "loaded" for s in shapes)
+        assert {s["frame"] for s in shapes if s["visible"]} == set(links)  # (the visual ones; collisions hidden)
+        image = canvas_pixels(browser)
+        orange = lambda r, g, b: r > 180 and 90 < g < 170 and b < 70  # noqa: E731  (the URDF's link colours)
+        blue = lambda r, g, b: r > 60 and b >= r + 30 and r + 10 <= g <= b - 10  # noqa: E731  (0.5, 0.7, 1, lit)
+        shown = count(image, orange), count(image, blue)
+        assert shown[0] > 1000 and shown[1] > 5000, shown
+        n = 30
+        browser.set_script_timeout(180)  # (software WebGL on a busy machine: a second a frame or more)
+        try:
+            out = browser.execute_async_script(f"window.frametreeViewer.measure({n}).then(arguments[0])")
+            orbit = browser.execute_async_script(f"window.frametreeViewer.measure({n}, false).then(arguments[0])")
+            browser.execute_script("window.frametreeViewer.show('visual', false)")
+            bare = browser.execute_async_script(f"window.frametreeViewer.measure({n}).then(arguments[0])")
+        finally:
+            browser.set_script_timeout(30)
+        assert len(out["intervals"]) == n and len(orbit["intervals"]) == n and len(bare["intervals"]) == n
+        image = canvas_pixels(browser)  # (those colours were the meshes': gone with them, but for the triads' blends)
+        hidden = count(image, orange), count(image, blue)
+        assert hidden[0] < shown[0] / 10 and hidden[1] < shown[1] / 5, (shown, hidden)
+        assert errors_in_log(browser) == []
+    with capsys.disabled():
+        print(f"\n50-link robot (the iiwa's meshes), {n_meshes} meshes: read and drawn within {took:.2f} s; every "
+              f"pose redrawn each frame: {statistics.median(out['intervals']):.1f} ms a frame (median; 95th "
+              f"percentile {sorted(out['intervals'])[int(0.95 * n)]:.1f} ms; work {statistics.median(out['work']):.1f}"
+              f" ms); the camera orbiting: {statistics.median(orbit['intervals']):.1f} ms a frame (work "
+              f"{statistics.median(orbit['work']):.1f} ms); without the meshes (visual off): "
               f"{statistics.median(bare['intervals']):.1f} ms a frame")
