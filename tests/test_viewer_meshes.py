@@ -522,6 +522,8 @@ def test_a_50_link_robot_with_meshes_is_drawn_and_its_frame_time_measured(browse
     ft.save_scene(tree, scene, angle_unit="rad")
     n_meshes = sum(g.shape == "mesh" for f in links for g in tree.geometry(f))
     assert n_meshes == 100
+    browser.get("about:blank")
+    browser.get_log("browser")  # (an earlier page's, its service gone)
     with ServiceProcess(scene, extra=["--package-path", pybullet_data.getDataPath()]) as proc:
         open_viewer(browser, proc.url + "/")
         t0 = time.perf_counter()

@@ -38,12 +38,13 @@ export function fmtAge(seconds) {
 }
 
 /** `fn` wrapped so that any number of calls before the next animation frame run it once;
- * `.pending` says whether a run is waiting for that frame. */
+ * `.pending` says whether a run is waiting for that frame (set it false to drop that run:
+ * `fn` was called directly meanwhile). */
 export function oncePerFrame(fn) {
   const run = () => {
     if (!run.pending) {
       run.pending = true;
-      requestAnimationFrame(() => { run.pending = false; fn(); });
+      requestAnimationFrame(() => { if (run.pending) { run.pending = false; fn(); } });
     }
   };
   run.pending = false;

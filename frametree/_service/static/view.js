@@ -272,6 +272,7 @@ export function screenOf(name) {
 
 function render() {
   if (renderer === null) return;
+  requestRender.pending = false;  // (a drawing asked for before this one is this one)
   resize();
   renderer.render(scene, camera);
   drawLabels();
