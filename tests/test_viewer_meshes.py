@@ -430,6 +430,9 @@ def test_an_imported_gltfs_meshes_are_drawn_from_the_glb(browser, tmp_path: Path
         np.testing.assert_allclose(np.array(drawn[frame]["box"]), box(oracle, v), atol=1e-5, err_msg=frame)
 
 
+ANTIALIASED = "return document.getElementById('scene').getContext('webgl2').getContextAttributes().antialias"
+
+
 @needs_browser
 def test_a_robot_with_meshes_is_drawn_and_its_frame_time_measured(browser, tmp_path: Path,
                                                                   capsys: pytest.CaptureFixture[str]) -> None:
@@ -454,6 +457,7 @@ def test_a_robot_with_meshes_is_drawn_and_its_frame_time_measured(browser, tmp_p
         assert all(s["status"] == "loaded" for s in shapes)
         orange = lambda r, g, b: r > 180 and 90 < g < 170 and b < 70  # noqa: E731  (the URDF's link colour)
         assert count(canvas_pixels(browser), orange) > 1000
+        assert browser.execute_script(ANTIALIASED) is True  # (8 meshes: drawn antialiased)
         n = 60
         out = browser.execute_async_script(f"window.frametreeViewer.measure({n}).then(arguments[0])")
         orbit = browser.execute_async_script(f"window.frametreeViewer.measure({n}, false).then(arguments[0])")
@@ -538,6 +542,7 @@ def test_a_50_link_robot_with_meshes_is_drawn_and_its_frame_time_measured(browse
         blue = lambda r, g, b: r > 60 and b >= r + 30 and r + 10 <= g <= b - 10  # noqa: E731  (0.5, 0.7, 1, lit)
         shown = count(image, orange), count(image, blue)
         assert shown[0] > 1000 and shown[1] > 5000, shown
+        assert browser.execute_script(ANTIALIASED) is False  # (50 meshes: not, as for 1 000 frames)
         n = 30
         browser.set_script_timeout(180)  # (software WebGL on a busy machine: a second a frame or more)
         try:

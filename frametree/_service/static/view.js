@@ -20,12 +20,16 @@ export const requestRender = oncePerFrame(() => render());
 const canvas = $("scene");
 const labelCanvas = $("labels");
 // Made at the first drawing: antialiased unless the scene is big (in software rendering,
-// Chromium's SwiftShader, antialiasing 1 000 frames' lines costs about 3 times the frame).
+// Chromium's SwiftShader, antialiasing 1 000 frames' lines costs about 3 times the frame, and
+// a 50-link robot's meshes' triangles as much): each visual mesh counts as MESH_FRAMES frames.
 const ANTIALIAS_FRAMES = 300;
+const MESH_FRAMES = 20;
 let renderer = null;
 
 function makeRenderer(frames) {
-  renderer = new THREE.WebGLRenderer({ canvas, antialias: frames <= ANTIALIAS_FRAMES });
+  let meshes = 0;
+  for (const list of state.shapes.values()) meshes += list.filter((s) => s.shape === "mesh" && s.role === "visual").length;
+  renderer = new THREE.WebGLRenderer({ canvas, antialias: frames + MESH_FRAMES * meshes <= ANTIALIAS_FRAMES });
   renderer.setPixelRatio(window.devicePixelRatio || 1);
   renderer.setClearColor(0xffffff);
 }
