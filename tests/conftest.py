@@ -180,6 +180,10 @@ SLOW: dict[str, tuple[str, ...]] = {
         "test_init_then_set_builds_a_scene_from_nothing",
     ),
     "test_scene_include_edits.py": ("test_the_cli_refuses_set_and_rm_of_included_frames_and_overrides_joints",),
+    "test_viewer_meshes.py": (  # two services each, 5 to 7 s (the browser ones: by their fixture)
+        "test_package_meshes_are_found_in_the_package_path",
+        "test_a_package_mesh_not_found_is_a_404_naming_it_and_the_folders",
+    ),
 }
 
 #: Fixtures that make a test slow, whatever its name: a Chromium driven by selenium.
