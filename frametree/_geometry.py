@@ -44,7 +44,18 @@ ROLES = ("visual", "collision")
 
 class GeometryWarning(UserWarning):
     """Geometry read but not all there: a mesh file not on disk (kept as written), a shape
-    frametree does not keep (left out). Each names the file and line."""
+    frametree does not keep (left out). Each names the file and line; for a mesh, ``mesh`` is
+    its file as written and the folder it was looked for from (``None`` otherwise), so that a
+    reader who knows more package folders can tell whether it is there after all."""
+
+    mesh: tuple[str, str] | None = None
+
+    @classmethod
+    def missing(cls, message: str, file: str, base: str) -> GeometryWarning:
+        """The warning for mesh ``file`` not found from folder ``base``."""
+        warning = cls(message)
+        warning.mesh = (file, base)
+        return warning
 
 
 def _finite(values: Any, n: int, what: str, *, signed: bool = False) -> tuple[float, ...]:

@@ -294,6 +294,7 @@ def test_package_meshes_are_found_in_the_package_path(tmp_path: Path) -> None:
             r = httpx.get(proc.url + "/viewer/meshes/link/0")
             assert r.status_code == 200, r.text
             assert r.content == (src / "robot_pkg" / "meshes" / "link.stl").read_bytes()
+            assert "not found" not in proc.log()  # (the scene's warning: the service finds it)
 
 
 def test_a_package_mesh_not_found_is_a_404_naming_it_and_the_folders(tmp_path: Path) -> None:
@@ -305,6 +306,7 @@ def test_a_package_mesh_not_found_is_a_404_naming_it_and_the_folders(tmp_path: P
             f"frame 'link': mesh 0: file 'package://robot_pkg/meshes/link.stl' not found (in the package folders "
             f"(none given: serve --package-path DIR), then in {tmp_path} and the folders above it)")
         assert httpx.get(proc.url + "/viewer/snapshot").status_code == 200  # (the scene is served all the same)
+        assert "frame 'link': mesh 'package://robot_pkg/meshes/link.stl' not found; kept as written" in proc.log()
     with ServiceProcess(scene, extra=["--package-path", str(tmp_path / "nowhere")]) as proc:
         r = httpx.get(proc.url + "/viewer/meshes/link/0")
         assert r.status_code == 404 and f"in the package folders ({tmp_path / 'nowhere'}), then in" in r.json()["detail"]

@@ -133,7 +133,8 @@ class _Reader:
     def __init__(self, file: str, package_dirs: Sequence[str | os.PathLike[str]] = ()) -> None:
         self.file = file
         self.problems: list[Problem] = []
-        self.notes: list[tuple[int, str]] = []  # (line, what): warned about once the file is read
+        # (line, what, the mesh not found and its folder, if it is one): warned about once the file is read
+        self.notes: list[tuple[int, str, tuple[str, str] | None]] = []
         self.package_dirs = package_dirs  # where package:// meshes are looked for
 
     def problem(self, node: _Node, message: str) -> None:

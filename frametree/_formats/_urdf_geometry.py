@@ -119,7 +119,7 @@ def _geometry(reader: _Reader, element: _Node, what: str, materials: dict[str, M
     shapes = [c for c in holder.children if c.tag in SHAPES]
     if not shapes and holder.children:  # another simulator's shape (pybullet's <plane>, <cdf>, ...)
         reader.notes.append((holder.line, f"{what}: <{holder.children[0].tag}> is not a shape frametree "
-                                          "keeps (box, cylinder, sphere, mesh); left out"))
+                                          "keeps (box, cylinder, sphere, mesh); left out", None))
         return None
     if len(shapes) != 1:
         listed = ", ".join(f"<{c.tag}>" for c in shapes) or "none"
@@ -148,11 +148,12 @@ def _geometry(reader: _Reader, element: _Node, what: str, materials: dict[str, M
                                   + ("an empty one" if file == "" else "none"))
             return None
         scale = reader.floats(shape, "scale", 3, scale, f"{what} mesh")
-        where = resolve_file(file, os.path.dirname(reader.file), reader.package_dirs)
+        base = os.path.dirname(reader.file)
+        where = resolve_file(file, base, reader.package_dirs)
         if where is None:
             hint = (" (give the folders that hold its package with package_dirs= / --package-path)"
                     if file.startswith("package://") else "")
-            reader.notes.append((shape.line, f"{what}: mesh {file!r} not found{hint}; kept as written"))
+            reader.notes.append((shape.line, f"{what}: mesh {file!r} not found{hint}; kept as written", (file, base)))
         file = where or file
     material = None
     found = reader.one(element, "material", what) if element.tag == "visual" else None
@@ -183,10 +184,12 @@ def _inertial(reader: _Reader, element: _Node, what: str) -> Inertial | None:
         return None
 
 
-def warn_geometry(where: str, notes: Sequence[tuple[int, str]]) -> None:
-    """A ``GeometryWarning`` for each of ``notes`` (line, what) about file ``where``."""
-    for line, note in notes:
-        warnings.warn(f"{where}:{line}: {note}", GeometryWarning, stacklevel=3)
+def warn_geometry(where: str, notes: Sequence[tuple[int, str, tuple[str, str] | None]]) -> None:
+    """A ``GeometryWarning`` for each of ``notes`` (line, what, the mesh not found and its folder)
+    about file ``where``."""
+    for line, note, mesh in notes:
+        text = f"{where}:{line}: {note}"
+        warnings.warn(GeometryWarning(text) if mesh is None else GeometryWarning.missing(text, *mesh), stacklevel=3)
 
 
 def _origin_line(origin: Transform, metres: float, pad: str) -> list[str]:

@@ -116,8 +116,8 @@ def warn_missing_meshes(tree: FrameTree, source: str) -> None:
     for frame in tree.frames_with_geometry():
         for g in tree.geometry(frame):
             if g.file is not None and resolve_file(g.file, base) is None:
-                warnings.warn(f"{source}: frame {frame!r}: mesh {g.file!r} not found; kept as written",
-                              GeometryWarning, stacklevel=4)
+                warnings.warn(GeometryWarning.missing(f"{source}: frame {frame!r}: mesh {g.file!r} not found; kept "
+                                                      "as written", g.file, base), stacklevel=4)
 
 
 # ---------------------------------------------------------------- the canonical form

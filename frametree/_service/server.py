@@ -11,6 +11,7 @@ import logging
 import os
 import ssl
 import sys
+import warnings
 from collections.abc import Iterable, Sequence
 from typing import Any
 
@@ -98,6 +99,19 @@ def tls_options(cert: str | os.PathLike[str] | None, key: str | os.PathLike[str]
     if client_ca is not None:
         options.update(ssl_ca_certs=os.fspath(client_ca), ssl_cert_reqs=ssl.CERT_REQUIRED)
     return options
+
+
+def _open(scene_path: str | os.PathLike[str], package_dirs: Sequence[str | os.PathLike[str]]) -> ft.SceneFile:
+    """``SceneFile.open``, less its warnings of ``package://`` meshes the viewer finds in ``package_dirs``."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        scene = ft.SceneFile.open(scene_path)
+    for w in caught:
+        mesh = getattr(w.message, "mesh", None)
+        if not (package_dirs and mesh is not None and
+                ft.Geometry("mesh", file=mesh[0]).find_file(mesh[1], package_dirs) is not None):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return scene
 
 
 def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: int = 8000,
@@ -196,7 +210,7 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
 
         rerun_live.check_url(rerun_url)
         rerun_live.require()
-    scene = ft.SceneFile.open(scene_path)
+    scene = _open(scene_path, package_dirs)
     allow_hosts = list(allow_hosts)
     warning = bind_warning(host, guarded, any_host="*" in allow_hosts)
     if warning:
