@@ -95,3 +95,21 @@ def test_set_geometry_takes_geometries_only():
     with pytest.raises(ft.FrameTreeError, match="frame 'link': inertial: expected an Inertial or None"):
         tree.set_inertial("link", 2.0)
     assert tree.geometry("link") == (BOX, MESH)
+
+
+@pytest.mark.parametrize(("file", "folder", "expected"), [
+    ("meshes/a.stl", "parts", "parts/meshes/a.stl"),
+    ("../shared/a.stl", "parts/arm", "parts/shared/a.stl"),
+    ("a.glb#meshes/3", "parts", "parts/a.glb#meshes/3"),  # (the part of the file stays)
+    ("file://meshes/a.stl", "parts", "file://parts/meshes/a.stl"),
+    ("meshes/a.stl", "/robots/r", "/robots/r/meshes/a.stl"),  # (an absolute folder: an absolute path)
+    ("meshes/a.stl", "", "meshes/a.stl"),
+    ("/abs/a.stl", "parts", "/abs/a.stl"),
+    ("file:///abs/a.stl", "parts", "file:///abs/a.stl"),
+    ("package://robot/meshes/a.stl", "parts", "package://robot/meshes/a.stl"),
+    ("https://example.org/a.stl", "parts", "https://example.org/a.stl"),
+])
+def test_a_relative_mesh_file_is_rebased_on_the_folder_it_was_written_in(file, folder, expected):
+    from frametree._geometry import rebased_file
+
+    assert rebased_file(file, folder) == expected  # (POSIX separators)
