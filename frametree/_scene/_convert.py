@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -23,8 +23,10 @@ from .._graph import FrameTree, Joint, Mimic
 from .._graph.covariance import blended, covariance_problem
 from .._interpolate import bracket
 from .._transform import Transform
-from ._models import FrameModel, JointModel, _Pose
-from ._turns import long_turns
+from ._turns import Written, long_turns
+
+if TYPE_CHECKING:  # (the fast path builds keyframes with this module, without pydantic)
+    from ._models import FrameModel, JointModel, _Pose
 
 __all__ = ["ConversionProblem", "Motion", "apply_joints", "convert_covariances", "convert_frames",
            "convert_keyframe_covariances", "convert_keyframes", "covariance_matrix", "joint_of"]
@@ -35,7 +37,7 @@ ConversionProblem = tuple[int, tuple[Any, ...], str]
 _ZERO3 = (0.0, 0.0, 0.0)
 
 # form -> (the constructor arguments one frame gives, how to build from them (stacked or single), loc)
-_Form = tuple[Callable[[FrameModel], tuple[Any, ...]], Callable[..., Transform], tuple[Any, ...]]
+_Form = tuple[Callable[["FrameModel"], tuple[Any, ...]], Callable[..., Transform], tuple[Any, ...]]
 T = Transform
 
 _FORMS: dict[str, _Form] = {
@@ -142,7 +144,7 @@ def convert_keyframes(models: Sequence[FrameModel], angle_unit: str = "deg"
             end = start + len(m.keyframes)
             moving.append((i, m.interpolation or "linear", np.array([f.t for f in m.keyframes]), stack[start:end]))
             start = end
-    turned, refused = long_turns([(models[i].keyframes, stamps, samples, method)
+    turned, refused = long_turns([(Written.of(models[i].keyframes), stamps, samples, method)
                                   for i, method, stamps, samples in moving], angle_unit == "deg")
     if refused:
         return [], [(moving[f][0], ("keyframes", k, *(("rotation",) if models[moving[f][0]].keyframes[k].rotation

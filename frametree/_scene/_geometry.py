@@ -33,7 +33,7 @@ from .._geometry import Geometry, GeometryWarning, Inertial, Material, resolve_f
 from .._graph import FrameTree
 from .._transform import Transform
 from ._convert import ConversionProblem, convert_frames
-from ._geometry_models import GeometryModel, InertialModel
+from ._models import GeometryModel, InertialModel  # (through _models, which _geometry_models builds on)
 
 __all__ = ["apply_geometry", "geometry_lines", "warn_missing_meshes"]
 

@@ -32,90 +32,155 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .. import _quaternion as q
 from .._transform import Transform
-from ._models import KeyframeModel, _Pose
 
-__all__ = ["long_turns", "written_turn_problems"]
+if TYPE_CHECKING:
+    from ._models import _Pose
 
-#: (unit axis, angle in radians) factors whose product, left to right, is the written rotation.
-Factors = list[tuple[tuple[float, float, float], float]]
-#: How a pose is written: ``(kind, factors)``, kind ``"axis"``, ``"rpy"``, ``"euler:<seq>"`` or
-#: ``"none"`` (no rotation); ``None`` for an orientation form (quaternion, matrix, dual quaternion).
-Written = tuple[str, Factors] | None
+__all__ = ["Written", "long_turns", "written_turn_problems"]
 
-_BASIS = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 _AXES = {"x": 0, "y": 1, "z": 2}
 _QUARTER = math.pi / 2
 _HALF = math.pi - 1e-9  # a half turn, give or take rounding: the shorter way is not defined there
-_ONE = (1.0, 0.0, 0.0, 0.0)
-
-# The written forms in scalar Python, not numpy: this runs for every keyframe of a frame written
-# with angles, and numpy's per-call cost on 3- and 4-vectors is many times the arithmetic's.
+_BASIS = np.eye(3)
 
 
-def _written(model: _Pose, degrees: bool) -> Written:
-    """The angles ``model``'s pose is written with (see ``Written``)."""
-    rot = model.rotation
-    if rot is None:
-        return ("none", []) if model.dual_quaternion is None and model.matrix is None else None
-    scale = math.pi / 180 if degrees else 1.0
-    if rot.angle is not None:
-        x, y, z = rot.axis
-        norm = math.sqrt(x * x + y * y + z * z)
-        return ("axis", [((x / norm, y / norm, z / norm), rot.angle * scale)]) if norm > 0 else None
-    if rot.rpy is not None:
-        r, p, y = (v * scale for v in rot.rpy)
-        return "rpy", [(_BASIS[2], y), (_BASIS[1], p), (_BASIS[0], r)]
-    if rot.euler is not None:
-        turns = [(_BASIS[_AXES[c.lower()]], a * scale) for c, a in zip(rot.sequence, rot.euler)]
-        return "euler:" + rot.sequence, turns[::-1] if rot.sequence.islower() else turns
-    return None
+@dataclass(frozen=True)
+class Written:
+    """How poses write their rotations, one row a pose (a keyframe, a sample).
+
+    ``kinds``: ``"axis"``, ``"rpy"``, ``"euler:<sequence>"``, ``"none"`` (no rotation) or
+    ``""`` (an orientation form: a quaternion, a matrix, a dual quaternion); ``numbers``
+    ``(N, 3)``: the axis, or the three angles as written (``rpy``, ``euler``), else 0;
+    ``angles`` ``(N,)``: the axis's angle, else 0. Angles in the file's unit.
+    """
+
+    kinds: list[str]
+    numbers: np.ndarray
+    angles: np.ndarray
+
+    @classmethod
+    def of(cls, items: Sequence[_Pose]) -> Written:
+        """How validated poses (``_models``) write their rotations."""
+        kinds: list[str] = []
+        numbers: list[list[float]] = []
+        angles: list[float] = []
+        for m in items:
+            rot = m.rotation
+            row, angle = [0.0, 0.0, 0.0], 0.0
+            if rot is None:
+                kind = "none" if m.dual_quaternion is None and m.matrix is None else ""
+            elif rot.angle is not None:
+                kind, row, angle = "axis", rot.axis, rot.angle
+            elif rot.rpy is not None:
+                kind, row = "rpy", rot.rpy
+            elif rot.euler is not None:
+                kind, row = "euler:" + rot.sequence, rot.euler
+            else:
+                kind = ""
+            kinds.append(kind)
+            numbers.append(row)
+            angles.append(angle)
+        return cls(kinds, np.array(numbers, dtype=float).reshape(-1, 3), np.array(angles, dtype=float))
+
+    @classmethod
+    def uniform(cls, kind: str, numbers: np.ndarray, angles: np.ndarray | None = None) -> Written:
+        """``len(numbers)`` poses all written in one ``kind`` (``numbers``: ``(N, 3)``, or ``(N, 0)``)."""
+        n = len(numbers)
+        rows = numbers if numbers.shape[1:] == (3,) else np.zeros((n, 3))
+        return cls([kind] * n, rows, np.zeros(n) if angles is None else angles)
+
+    @classmethod
+    def concatenate(cls, parts: Sequence[Written]) -> Written:
+        """The rows of ``parts``, in order."""
+        return cls([k for p in parts for k in p.kinds], np.concatenate([np.zeros((0, 3)), *(p.numbers for p in parts)]),
+                   np.concatenate([np.zeros(0), *(p.angles for p in parts)]))
 
 
-def _turn(axis: tuple[float, float, float], angle: float) -> tuple[float, float, float, float]:
-    half = 0.5 * angle
-    s = math.sin(half)
-    return math.cos(half), s * axis[0], s * axis[1], s * axis[2]
+def _sequence(kind: str) -> str:
+    """The Euler sequence of an ``rpy`` or ``euler:<sequence>`` kind (``rpy``: extrinsic ``xyz``)."""
+    return "xyz" if kind == "rpy" else kind[6:]
 
 
-def _quaternion(factors: Factors) -> tuple[float, ...]:
-    """The written rotation's quaternion, its sign as the angles give it (never canonicalised)."""
-    out: tuple[float, ...] = _ONE
-    for axis, angle in factors:
-        out = q.qmul_scalar(out, _turn(axis, angle))
-    return out
+@dataclass(frozen=True)
+class _Rows:
+    """``Written`` as arrays, angles in radians: ``code`` -1 an orientation form, 0 none, 1 axis,
+    2 and on one per Euler kind; ``unit`` ``(N, 3)`` the axis made unit; ``factors`` ``(N, 3)``
+    the angles of the turns whose product, left to right, is the rotation (an axis: its one
+    angle first); ``basis`` ``(N, 3)`` the axis (0, 1, 2 for x, y, z) of each factor."""
+
+    code: np.ndarray
+    unit: np.ndarray
+    factors: np.ndarray
+    basis: np.ndarray
+
+    @classmethod
+    def of(cls, written: Written, degrees: bool) -> _Rows:
+        scale = math.pi / 180 if degrees else 1.0
+        n = len(written.kinds)
+        codes = {"": -1, "none": 0, "axis": 1}
+        code = np.fromiter((codes.setdefault(k, len(codes) - 1) for k in written.kinds), np.int64, n)
+        unit = np.zeros((n, 3))
+        factors = np.zeros((n, 3))
+        basis = np.zeros((n, 3), dtype=np.int64)
+        axis = np.flatnonzero(code == 1)
+        rows = written.numbers[axis]
+        norm = np.sqrt(np.sum(rows * rows, axis=1))
+        code[axis[norm == 0]] = -1  # (refused when converted: no turn to speak of)
+        unit[axis] = rows / np.where(norm == 0, 1.0, norm)[:, None]
+        factors[axis, 0] = written.angles[axis] * scale
+        for kind, c in codes.items():
+            if c < 2:
+                continue
+            idx = np.flatnonzero(code == c)
+            seq = _sequence(kind)
+            order = [2, 1, 0] if seq.islower() else [0, 1, 2]  # extrinsic: the last written turns first
+            factors[idx] = written.numbers[idx][:, order] * scale
+            basis[idx] = [_AXES[seq[j].lower()] for j in order]
+        return cls(code, unit, factors, basis)
 
 
-def _about_one_axis(a: tuple[str, Factors], b: tuple[str, Factors]
-                    ) -> tuple[float, tuple[float, float, float]] | None:
-    """``(angle, axis)``: the written turn from ``a`` to ``b`` when it is one about a fixed axis,
-    the axis in the frame's own coordinates at ``a``; ``None`` when it is not."""
-    (kind_a, fa), (kind_b, fb) = a, b
-    if kind_a == "none" and kind_b == "none":
-        return None
-    if kind_a == "none":
-        kind_a, fa = kind_b, [(axis, 0.0) for axis, _ in fb]
-    elif kind_b == "none":
-        kind_b, fb = kind_a, [(axis, 0.0) for axis, _ in fa]
-    if kind_a != kind_b:
-        return None
-    if kind_a == "axis":
-        ((ax, ay, az), angle_a), ((bx, by, bz), angle_b) = fa[0], fb[0]
-        if math.hypot(ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx) > 1e-12:
-            return None
-        return (angle_b if ax * bx + ay * by + az * bz > 0 else -angle_b) - angle_a, fa[0][0]
-    changed = [k for k, ((_, x), (_, y)) in enumerate(zip(fa, fb)) if x != y]
-    if len(changed) != 1:
-        return None
-    k = changed[0]
-    w, x, y, z = _quaternion(fa[k + 1:])  # the turn is B* R(e, Δ) B: about B* e B
-    after = (w, -x, -y, -z)
-    axis = q.qmul_scalar(q.qmul_scalar(after, (0.0, *fa[k][0])), (w, x, y, z))[1:]
-    return fb[k][1] - fa[k][1], axis
+def _turns_between(rows: _Rows, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For pairs of rows ``a[i]``, ``b[i]``: whether the written turn from the first to the second
+    is one about a fixed axis, its angle and that axis, in the frame's own coordinates at the
+    first ``(P,)``, ``(P,)``, ``(P, 3)``.
+
+    It is when both are written with angles (or one has no rotation: it turns by zero about
+    the other's axes), in one kind: two axis/angle about one axis (either way along it), or
+    one rpy/Euler sequence with exactly one angle changed, the axis then that factor's axis
+    seen from the frame (``B* e B``, ``B`` the product of the factors after it).
+    """
+    ca, cb = rows.code[a], rows.code[b]
+    kind = np.where(ca == 0, cb, ca)
+    ok = (ca >= 0) & (cb >= 0) & (kind > 0) & (kind == np.where(cb == 0, ca, cb))
+    none_a, none_b = (ca == 0)[:, None], (cb == 0)[:, None]
+    fa = np.where(none_a, 0.0, rows.factors[a])
+    fb = np.where(none_b, 0.0, rows.factors[b])
+    # axis/angle
+    ua = np.where(none_a, rows.unit[b], rows.unit[a])
+    ub = np.where(none_b, rows.unit[a], rows.unit[b])
+    cross = np.cross(ua, ub)
+    parallel = np.sqrt(np.sum(cross * cross, axis=1)) <= 1e-12
+    turn = np.where(np.sum(ua * ub, axis=1) > 0, fb[:, 0], -fb[:, 0]) - fa[:, 0]
+    # one angle of an Euler sequence
+    changed = fa != fb
+    k = np.argmax(changed, axis=1)
+    pick = np.arange(len(a))
+    basis = np.where(none_a, rows.basis[b], rows.basis[a])
+    turns = [q.quat_from_axis_angle(_BASIS[basis[:, j]], fa[:, j]) for j in range(3)]
+    after = np.stack([q.qmul(turns[1], turns[2]), turns[2], np.tile([1.0, 0.0, 0.0, 0.0], (len(a), 1))])[k, pick]
+    e = np.concatenate([np.zeros((len(a), 1)), _BASIS[basis[pick, k]]], axis=1)
+    seen = q.qmul(q.qmul(q.qconj(after), e), after)[:, 1:]
+    axis_kind = kind == 1
+    ok &= np.where(axis_kind, parallel, np.sum(changed, axis=1) == 1)
+    turn = np.where(axis_kind, turn, fb[pick, k] - fa[pick, k])
+    return ok, turn, np.where(axis_kind[:, None], ua, seen)
 
 
 def _steps(first: np.ndarray, second: np.ndarray, angle: np.ndarray, axis: np.ndarray, n: np.ndarray,
@@ -164,8 +229,8 @@ def _degrees(angle: float, degrees: bool) -> str:
     return f"{math.degrees(angle):.6g} deg" if degrees else f"{angle:.6g} rad"
 
 
-#: One moving frame for ``long_turns``: (its keyframes, stamps, samples, interpolation).
-Moving = tuple[Sequence[KeyframeModel], np.ndarray, Transform, str]
+#: One moving frame for ``long_turns``: (how its keyframes are written, stamps, samples, interpolation).
+Moving = tuple[Written, np.ndarray, Transform, str]
 
 
 def long_turns(frames: Sequence[Moving], degrees: bool
@@ -173,30 +238,31 @@ def long_turns(frames: Sequence[Moving], degrees: bool
     """Each moving frame's stamps and samples, with intermediate samples where its keyframes
     turn a half turn or more about one axis (computed for all frames together); and the
     keyframes refused, ``(frame's place in frames, keyframe, message)``."""
-    tasks: list[tuple[int, int, float, tuple[float, float, float], int]] = []  # (frame, k, angle, axis, n)
     problems: list[tuple[int, int, str]] = []
-    starts = np.cumsum([0, *(len(keyframes) for keyframes, _, _, _ in frames)]).tolist()
-    quats, angled = _written_rotations([k for keyframes, _, _, _ in frames for k in keyframes],
-                                       [samples for _, _, samples, _ in frames], degrees)
-    for f, (keyframes, _, samples, method) in enumerate(frames):
-        first = starts[f]
-        if method == "step" or len(keyframes) < 2 or not angled[first:starts[f + 1]].any():
-            continue  # orientations only (frametree's own saves, among others): the shorter way
-        written = [_written(k, degrees) for k in keyframes]
-        for k, (a, b) in enumerate(zip(written, written[1:])):
-            turn = _about_one_axis(a, b) if a is not None and b is not None else None
-            if turn is not None and abs(turn[0]) >= _HALF:
-                tasks.append((f, k, turn[0], turn[1], max(2, math.ceil(abs(turn[0]) / _QUARTER - 1e-9))))
-            elif turn is None and (angled[first + k] or angled[first + k + 1]):
-                apart = _angle_between(quats[first + k], quats[first + k + 1])
-                if apart >= _HALF:
-                    dq = samples._dq
-                    short = 2.0 * math.acos(min(1.0, abs(float(dq[k, :4] @ dq[k + 1, :4]))))
-                    problems.append((f, k + 1, f"turns {_degrees(apart, degrees)} from the keyframe before as "
-                                     f"written, but not about one axis, so the {method} interpolation would take "
-                                     f"the shorter way ({_degrees(short, degrees)}); write the turn as axis/angle "
-                                     "keyframes about one axis, or add intermediate keyframes less than a half "
-                                     "turn apart"))
+    starts = np.cumsum([0, *(len(stamps) for _, stamps, _, _ in frames)]).tolist()
+    written = Written.concatenate([w for w, _, _, _ in frames])
+    quats, angled = _written_rotations(written, [samples for _, _, samples, _ in frames], degrees)
+    pairs = [np.arange(starts[f], starts[f + 1] - 1) for f, (_, _, _, method) in enumerate(frames)
+             if method != "step" and starts[f + 1] - starts[f] >= 2 and angled[starts[f]:starts[f + 1]].any()]
+    # (frames of orientations only, frametree's own saves among them, take the shorter way: no pairs)
+    a = np.concatenate(pairs) if pairs else np.zeros(0, dtype=np.int64)
+    b = a + 1
+    frame_of = np.searchsorted(np.array(starts), a, side="right") - 1
+    ok, angle, axis = _turns_between(_Rows.of(written, degrees), a, b)
+    apart = 2.0 * np.arccos(np.clip(np.einsum("ij,ij->i", quats[a], quats[b]), -1.0, 1.0))
+    for i in np.flatnonzero(~ok & (angled[a] | angled[b]) & (apart >= _HALF)).tolist():
+        f = int(frame_of[i])
+        k = int(a[i]) - starts[f]
+        method, dq = frames[f][3], frames[f][2]._dq
+        short = 2.0 * math.acos(min(1.0, abs(float(dq[k, :4] @ dq[k + 1, :4]))))
+        problems.append((f, k + 1, f"turns {_degrees(float(apart[i]), degrees)} from the keyframe before as "
+                         f"written, but not about one axis, so the {method} interpolation would take "
+                         f"the shorter way ({_degrees(short, degrees)}); write the turn as axis/angle "
+                         "keyframes about one axis, or add intermediate keyframes less than a half "
+                         "turn apart"))
+    long = np.flatnonzero(ok & (np.abs(angle) >= _HALF))
+    tasks = [(int(frame_of[i]), int(a[i]) - starts[int(frame_of[i])], float(angle[i]), axis[i],
+              max(2, math.ceil(abs(float(angle[i])) / _QUARTER - 1e-9))) for i in long.tolist()]
     out = [(stamps, samples) for _, stamps, samples, _ in frames]
     if not tasks:
         return out, problems
@@ -230,39 +296,22 @@ def long_turns(frames: Sequence[Moving], degrees: bool
     return out, problems
 
 
-def _written_rotations(items: Sequence[_Pose], transforms: Sequence[Transform], degrees: bool
+def _written_rotations(written: Written, transforms: Sequence[Transform], degrees: bool
                        ) -> tuple[np.ndarray, np.ndarray]:
     """Each pose's rotation as written ``(N, 4)``, its sign as the angles give it (an orientation
     form's own, as read from ``transforms``, stacks of them in order), and which are written with
-    angles ``(N,)``: a form at a time in numpy. (No rotation reads as the identity.)"""
+    angles ``(N,)``: a kind at a time in numpy. (No rotation reads as the identity.)"""
     quats = np.concatenate([tf._dq[:, :4] for tf in transforms]) if transforms else np.zeros((0, 4))
-    angled = np.zeros(len(items), dtype=bool)
-    groups: dict[str, tuple[list[int], list[list[float]], list[float]]] = {}
-    for i, m in enumerate(items):
-        rot = m.rotation
-        if rot is None:
-            continue
-        if rot.angle is not None:
-            key, numbers, angle = "axis", rot.axis, rot.angle
-        elif rot.rpy is not None:
-            key, numbers, angle = "xyz", rot.rpy, 0.0  # R = Rz(y) Ry(p) Rx(r): extrinsic x, y, z
-        elif rot.euler is not None:
-            key, numbers, angle = rot.sequence, rot.euler, 0.0
-        else:
-            continue
-        group = groups.setdefault(key, ([], [], []))
-        group[0].append(i)
-        group[1].append(numbers)
-        group[2].append(angle)
+    rows = _Rows.of(written, degrees)
     scale = math.pi / 180 if degrees else 1.0
-    for key, (idx, numbers, angles) in groups.items():
-        rows = np.array(numbers, dtype=float)
-        if key == "axis":
-            quats[idx] = q.quat_from_axis_angle(rows / np.linalg.norm(rows, axis=1, keepdims=True),
-                                                np.array(angles) * scale)
-        else:
-            quats[idx] = q.quat_from_euler(key, rows * scale)
-        angled[idx] = True
+    angled = rows.code >= 1
+    axis = np.flatnonzero(rows.code == 1)
+    if len(axis):
+        quats[axis] = q.quat_from_axis_angle(rows.unit[axis], rows.factors[axis, 0])
+    for kind in dict.fromkeys(written.kinds):
+        if kind.startswith("euler:") or kind == "rpy":
+            idx = np.flatnonzero(np.fromiter((k == kind for k in written.kinds), bool, len(written.kinds)))
+            quats[idx] = q.quat_from_euler(_sequence(kind), written.numbers[idx] * scale)
     return quats, angled
 
 
@@ -274,7 +323,7 @@ def written_turn_problems(items: Sequence[_Pose], frames: Sequence[str], stamps:
     Samples are orientations, interpolated the shorter way, and nothing is added between
     them (a stream holds what it is sent), so these are refused.
     """
-    quats, angled = _written_rotations(items, [transforms], degrees)
+    quats, angled = _written_rotations(Written.of(items), [transforms], degrees)
     if not angled.any():
         return []
     codes: dict[str, int] = {}
