@@ -139,7 +139,7 @@ def test_random_documents_match_ruamel_or_are_refused(text: str) -> None:
 def _same_load(text: str) -> None:
     fast = fast_frames(text)
     assert fast is not None, "expected the fast path to read this scene"
-    tree, angle_unit, names, parents, transforms, metadata = fast
+    tree, angle_unit, names, parents, transforms, metadata = fast[:6]
     careful = load_text(text, "<t>", try_fast=False)
     assert names == careful.names and parents == careful.parents and angle_unit == careful.angle_unit
     np.testing.assert_array_equal(transforms._dq, careful.transforms._dq)

@@ -77,7 +77,7 @@ def _assert_trees_agree(tree: frametree.FrameTree, want: frametree.FrameTree, te
 
 
 def _assert_same(got: Any, careful: Any, text: str) -> None:
-    tree, angle_unit, names, parents, transforms, metadata = got
+    tree, angle_unit, names, parents, transforms, metadata = got[:6]
     assert names == careful.names, f"names differ on\n{text}"
     assert all(type(n) is str for n in names)
     assert parents == careful.parents, f"parents differ on\n{text}"

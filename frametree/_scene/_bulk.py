@@ -24,20 +24,35 @@ from __future__ import annotations
 
 import gc
 import json
-from typing import Any
+from collections.abc import Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from .._errors import FrameTreeError, TransformError
 from .._graph import FrameTree
 from .._transform import Transform
+from ._bulk_keyframes import cut_blocks, read_motions
+from ._convert import Motion
 from ._fast import MAX_DEPTH, KeyLines, Refuse, document, indent_levels, key_lines, plain_words
 from ._text import SCENE_VERSION
 
-__all__ = ["fast_frames"]
+__all__ = ["Frames", "fast_frames"]
 
-#: What ``fast_frames`` gives: (tree, angle unit, names, parents, transforms, metadata).
-Frames = tuple[FrameTree, str, list[str], list[str | None], Transform, list[dict[str, Any] | None]]
+
+class Frames(NamedTuple):
+    """What ``fast_frames`` gives: the tree and what saving needs (``_load.Loaded``'s fields)."""
+
+    tree: FrameTree
+    angle_unit: str
+    names: list[str]
+    parents: list[str | None]
+    transforms: Transform
+    metadata: list[dict[str, Any] | None]
+    motions: list[Motion]  # the moving frames' samples, as the careful path makes them
+    in_subset: bool  # the whole text is in ``_fast``'s subset (no keyframe blocks were cut)
+
+
 #: The rotations of one form: (frame indices, their rows of numbers, their angles for ``axis``).
 Forms = dict[str, tuple[np.ndarray, np.ndarray, np.ndarray | None]]
 
@@ -51,10 +66,13 @@ def fast_frames(text: str) -> Frames | None:
     was_enabled = gc.isenabled()
     gc.disable()  # millions of small objects, none of them cyclic: collecting is wasted time
     try:
-        lines = key_lines(text)
+        rest, blocks = cut_blocks(text)
+        lines = key_lines(rest)
         try:
-            return _from_columns(lines)
+            return _from_columns(lines, blocks)
         except (Refuse, ValueError, TypeError, IndexError, OverflowError):
+            if blocks:  # (only the column reader reads keyframes)
+                raise
             return _from_data(document(*lines))
     except (Refuse, FrameTreeError, TransformError, ValueError, TypeError, IndexError, OverflowError,
             RecursionError):
@@ -92,9 +110,11 @@ def _floats(rows: list[Any], width: int) -> np.ndarray:
 
 
 def _build(names: list[str], parents: list[str | None], metadata: list[dict[str, Any] | None],
-           units: tuple[str, str], translated: np.ndarray, translations: np.ndarray, forms: Forms) -> Frames:
+           units: tuple[str, str], translated: np.ndarray, translations: np.ndarray, forms: Forms,
+           motions: list[Motion] | None = None, in_subset: bool = True) -> Frames:
     """The tree: frame ``i`` of ``names`` is moved by ``translations[j]`` where
-    ``translated[j] == i``, and turned by the rotation ``forms`` give it."""
+    ``translated[j] == i``, and turned by the rotation ``forms`` give it; the frames of
+    ``motions`` move, as the careful path makes them (``_load._build``)."""
     n = len(names)
     angle_unit, length_unit = units
     t_all = np.zeros((n, 3))
@@ -117,7 +137,10 @@ def _build(names: list[str], parents: list[str | None], metadata: list[dict[str,
         dq[moved] = Transform.from_translation(t_all[moved])._dq
     transforms = Transform._wrap(dq)  # unit rows, each from a checking constructor
     tree = FrameTree.from_frames(names, parents, transforms, metadata=metadata, length_unit=length_unit)
-    return tree, angle_unit, names, parents, transforms, metadata
+    for i, interpolation, stamps, samples in motions or ():
+        tree.make_dynamic(names[i], interpolation=interpolation)
+        tree.set_transform(names[i], samples, stamp=stamps)
+    return Frames(tree, angle_unit, names, parents, transforms, metadata, motions or [], in_subset)
 
 
 # ---------------------------------------------------------------- the whole document, frame by frame
@@ -180,8 +203,8 @@ def _from_data(data: Any) -> Frames:
 
 
 # ---------------------------------------------------------------- column by column
-_FIELDS = {"parent": 0, "translation": 1, "rotation": 2, "metadata": 3}
-_PARENT, _TRANSLATION, _ROTATION, _METADATA = range(4)
+_FIELDS = {"parent": 0, "translation": 1, "rotation": 2, "metadata": 3, "keyframes": 4, "interpolation": 5}
+_PARENT, _TRANSLATION, _ROTATION, _METADATA, _KEYFRAMES, _INTERPOLATION = range(6)
 _OTHER = len(_FIELDS)
 #: A rotation's text up to where its list starts (and the form it is).
 _ROTATION_STARTS = {"{wxyz: ": "wxyz", "{xyzw: ": "xyzw", "{rpy: [": "rpy", "{axis: ": "axis"}
@@ -206,8 +229,9 @@ def _numbers(texts: list[str], width: int) -> np.ndarray:
     return _floats(json.loads("[" + joined + "]"), width)
 
 
-def _from_columns(lines: KeyLines) -> Frames:
-    """The frames of the common block shape (this module's docstring), a field at a time."""
+def _from_columns(lines: KeyLines, blocks: Sequence[str] = ()) -> Frames:
+    """The frames of the common block shape (this module's docstring), a field at a time;
+    ``blocks``: the keyframe blocks ``cut_blocks`` took out of the text."""
     indents, keys, values = lines
     if indents[0] != 0 or len(indent_levels(indents)) > MAX_DEPTH:
         raise Refuse("the top level is indented, or nested deeply")
@@ -259,15 +283,28 @@ def _from_columns(lines: KeyLines) -> Frames:
     parents_of[field_of[column[_PARENT]]] = parent_values
     posed = np.zeros(n, dtype=bool)
     posed[field_of[column[_TRANSLATION]]] = posed[field_of[column[_ROTATION]]] = True
-    if (posed & (parents_of == None)).any():  # noqa: E711 - elementwise, on objects
+    moving = np.zeros(n, dtype=bool)
+    moving[field_of[column[_KEYFRAMES]]] = True
+    if ((posed | moving) & (parents_of == None)).any():  # noqa: E711 - elementwise, on objects
         raise Refuse("a root with a pose")
+    if (posed & moving).any() or not moving[field_of[column[_INTERPOLATION]]].all():
+        raise Refuse("keyframes beside a pose, or an interpolation without them")
     translations = _numbers([field_values[j] for j in column[_TRANSLATION].tolist()], 3) \
         if len(column[_TRANSLATION]) else np.zeros((0, 3))
     forms = _rotations(field_of[column[_ROTATION]], [field_values[j] for j in column[_ROTATION].tolist()])
     metadata = _metadata(lines, n, field_rows[column[_METADATA]], field_of[column[_METADATA]], sub_rows)
     header = np.concatenate([np.arange(first), np.arange(end, len(keys))]).tolist()
     units = _header(document(indents[header], [keys[i] for i in header], [values[i] for i in header]))
-    return _build(names, parents_of.tolist(), metadata, units, field_of[column[_TRANSLATION]], translations, forms)
+    motions = None
+    if len(column[_KEYFRAMES]) or blocks:
+        methods: list[str | None] = [None] * n
+        for j in column[_INTERPOLATION].tolist():
+            methods[int(field_of[j])] = field_values[j]
+        frames = field_of[column[_KEYFRAMES]].tolist()
+        motions = read_motions(frames, [field_values[j] for j in column[_KEYFRAMES].tolist()],
+                               [methods[i] for i in frames], blocks, units[0] == "deg")
+    return _build(names, parents_of.tolist(), metadata, units, field_of[column[_TRANSLATION]], translations, forms,
+                  motions, in_subset=not blocks)
 
 
 def _rotations(frames: np.ndarray, texts: list[str]) -> Forms:

@@ -107,7 +107,7 @@ def _load_own(text: str, source: str, max_alias_nodes: int, keep_node: bool, try
     text = text.removeprefix("\ufeff")  # a UTF-8 byte order mark is not part of the YAML
     fast = fast_frames(text) if try_fast else None
     if fast is not None:  # the common shapes, read without ruamel or pydantic (``_fast``)
-        return Loaded(*fast, in_subset=True)
+        return Loaded(*fast[:6], motions=fast.motions, in_subset=fast.in_subset)
     was_enabled = gc.isenabled()
     gc.disable()
     try:
