@@ -189,10 +189,11 @@ def test_saves_write_what_loads_back_the_same(tmp_path):
                                atol=1e-12)
 
 
-def test_the_fast_reader_hands_keyframes_to_the_careful_one():
-    assert fast_frames(LONG) is None
+def test_the_fast_reader_adds_the_samples_the_careful_one_adds():
+    assert fast_frames(LONG) is not None  # (keyframes take the fast path: tests/test_scene_fast_keyframes.py)
     (stamps, samples), (careful_stamps, careful_samples) = (
         load_text(LONG, "<t>", try_fast=fast).tree.samples("m") for fast in (True, False))
+    assert len(stamps) > 2
     np.testing.assert_array_equal(stamps, careful_stamps)
     np.testing.assert_array_equal(samples.dual_quaternion, careful_samples.dual_quaternion)
 

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import gc
 import json
-from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -229,9 +228,10 @@ def _numbers(texts: list[str], width: int) -> np.ndarray:
     return _floats(json.loads("[" + joined + "]"), width)
 
 
-def _from_columns(lines: KeyLines, blocks: Sequence[str] = ()) -> Frames:
+def _from_columns(lines: KeyLines, blocks: list[str] | None = None) -> Frames:
     """The frames of the common block shape (this module's docstring), a field at a time;
-    ``blocks``: the keyframe blocks ``cut_blocks`` took out of the text."""
+    ``blocks``: the keyframe blocks ``cut_blocks`` took out of the text (emptied as read)."""
+    blocks = [] if blocks is None else blocks
     indents, keys, values = lines
     if indents[0] != 0 or len(indent_levels(indents)) > MAX_DEPTH:
         raise Refuse("the top level is indented, or nested deeply")

@@ -48,7 +48,7 @@ MARK = "@"  # in ``keyframes: @k``: the k-th block cut (refused anywhere but in 
 _INTERPOLATIONS = ("linear", "sclerp", "step")
 _CHUNK = 8192  # keyframe lines read at a time (bounds the memory a block's reading takes)
 # A 'keyframes:' line (a comment after it allowed) and the block sequence under it, deeper.
-_BLOCK = re.compile(r"( *)keyframes:(?:[ ]+#[^\n]*)?[ ]*\n(( +)- )")
+_BLOCK = re.compile(r"keyframes:(?:[ ]+#[^\n]*)?[ ]*\n( +- )")
 _NUMBER = re.compile(r"-?(?:0|[1-9][0-9]*)(?:\.[0-9]+)?(?:[eE][-+]?[0-9]+)?")
 
 
@@ -87,16 +87,18 @@ def cut_blocks(text: str) -> tuple[str, list[str]]:
     if MARK in text:
         raise Refuse("an '@' in a text with keyframes")
     pieces, blocks = [], []
-    done = 0
-    for found in _BLOCK.finditer(text):
-        start = found.start()
-        if start < done or (start and text[start - 1] != "\n"):
-            continue  # (not at a line's start)
-        item = re.compile("(?:" + re.escape(found.group(2)) + "[^\n]*(?:\n|$))*")
-        end = item.match(text, found.start(2)).end()
-        pieces += [text[done:start], f"{found.group(1)}keyframes: {MARK}{len(blocks)}\n"]
-        blocks.append(text[found.start(2):end])
-        done = end
+    done = at = 0
+    while (at := text.find("keyframes:", at)) >= 0:
+        start = text.rfind("\n", 0, at) + 1
+        found = _BLOCK.match(text, at)
+        at += 10
+        if found is None or text[start:found.start()].strip(" "):
+            continue  # (no block sequence under it, or not a key at a line's start)
+        item = re.compile("(?:" + re.escape(found.group(1)) + "[^\n]*(?:\n|$))*")
+        end = item.match(text, found.start(1)).end()
+        pieces += [text[done:start], text[start:found.start()], f"keyframes: {MARK}{len(blocks)}\n"]
+        blocks.append(text[found.start(1):end])
+        done = at = end
     pieces.append(text[done:])
     return "".join(pieces), blocks
 
@@ -124,14 +126,14 @@ def _refuse_constant(name: str) -> float:
     raise Refuse(name)
 
 
-def _numbers(lines: str, prefix: str, template: str) -> np.ndarray:
+def _numbers(lines: bytes, prefix: str, template: str) -> np.ndarray:
     """The numbers of ``lines`` (each ending in a line feed), each ``prefix`` then a keyframe
     of the shape ``template`` (``_TEMPLATES``), ``(N, numbers in the shape)``; or refuse."""
     line = np.frombuffer((prefix + template.replace("#", "0") + "\n").encode("ascii"), dtype=np.uint8)
     line_mask = _number_chars(line)
     skeleton = line[~line_mask]
     width = int(np.count_nonzero(line_mask[1:] & ~line_mask[:-1]) + line_mask[0])
-    data = np.frombuffer(lines.encode("ascii"), dtype=np.uint8)
+    data = np.frombuffer(lines, dtype=np.uint8)
     ends = np.flatnonzero(data == ord("\n"))
     n = len(ends)
     out = np.empty((n, width))
@@ -160,16 +162,21 @@ def _numbers(lines: str, prefix: str, template: str) -> np.ndarray:
 Group = tuple[Shape, np.ndarray, np.ndarray]
 
 
-def _groups(block: str) -> list[Group]:
-    """A block's keyframes, by shape: all of one shape (read in one go), else line by line."""
+def _groups(blocks: list[str], k: int) -> list[Group]:
+    """The keyframes of ``blocks[k]``, by shape: all of one shape (read in one go), else line
+    by line. The block is let go of (``blocks[k] = ""``): they are most of a big file."""
+    block, blocks[k] = blocks[k], ""
     block = block if block.endswith("\n") else block + "\n"
     first = block[:block.index("\n")]
     prefix = first[:first.index("- ") + 2]
     template = _NUMBER.sub("#", first[len(prefix):])
     if template not in _TEMPLATES:
         raise Refuse("a keyframe of another shape")
+    data = block.encode("ascii")
+    if not first.isascii():
+        raise Refuse("a keyframe of another shape")
     try:
-        numbers = _numbers(block, prefix, template)
+        numbers = _numbers(data, prefix, template)
         return [(_TEMPLATES[template], np.arange(len(numbers)), numbers)]
     except Refuse:  # keyframes of several shapes (or none of them)
         pass
@@ -179,14 +186,15 @@ def _groups(block: str) -> list[Group]:
         by_shape.setdefault(_NUMBER.sub("#", line[len(prefix):]) if line.startswith(prefix) else "", []).append(k)
     if not by_shape.keys() <= _TEMPLATES.keys():
         raise Refuse("a keyframe of another shape")
-    return [(_TEMPLATES[template], np.array(rows), _numbers("".join(lines[k] + "\n" for k in rows), prefix, template))
+    return [(_TEMPLATES[template], np.array(rows),
+             _numbers("".join(lines[k] + "\n" for k in rows).encode("ascii"), prefix, template))
             for template, rows in by_shape.items()]
 
 
-def _motion(block: str, degrees: bool) -> tuple[Written, np.ndarray, Transform]:
-    """A block's keyframes as the careful path makes them: how they are written, their stamps
-    and samples (each shape's by its constructor in ``_convert``, back in the block's order)."""
-    groups = _groups(block)
+def _motion(blocks: list[str], k: int, degrees: bool) -> tuple[Written, np.ndarray, Transform]:
+    """The keyframes of ``blocks[k]`` as the careful path makes them: how they are written, their
+    stamps and samples (each shape's by its constructor in ``_convert``, in the block's order)."""
+    groups = _groups(blocks, k)
     n = sum(len(rows) for _, rows, _ in groups)
     stamps = np.empty(n)
     dq = np.empty((n, 8))
@@ -214,9 +222,10 @@ def _motion(block: str, degrees: bool) -> tuple[Written, np.ndarray, Transform]:
 
 
 def read_motions(frames: Sequence[int], values: Sequence[str], methods: Sequence[str | None],
-                 blocks: Sequence[str], degrees: bool) -> list[Motion]:
+                 blocks: list[str], degrees: bool) -> list[Motion]:
     """The motions of ``frames`` (indices), whose ``keyframes`` fields read ``values``
-    (``@k``: the k-th of ``blocks``; or ``[]``) and whose ``interpolation`` is ``methods``."""
+    (``@k``: the k-th of ``blocks``, emptied as it is read; or ``[]``) and whose
+    ``interpolation`` is ``methods``."""
     used = [v[1:] for v in values if v != "[]"]
     if not all(v == "[]" or v[:1] == MARK for v in values) or sorted(used) != sorted(map(str, range(len(blocks)))):
         raise Refuse("keyframes of another kind")
@@ -228,7 +237,7 @@ def read_motions(frames: Sequence[int], values: Sequence[str], methods: Sequence
             moving.append((Written.uniform("none", np.zeros((0, 3))), np.zeros(0), Transform.identity(0),
                            method or "linear"))
         else:
-            moving.append((*_motion(blocks[int(value[1:])], degrees), method or "linear"))
+            moving.append((*_motion(blocks, int(value[1:]), degrees), method or "linear"))
     turned, refused = long_turns(moving, degrees)
     if refused:
         raise Refuse("a long turn that cannot be honoured")

@@ -119,13 +119,16 @@ class _Rows:
     unit: np.ndarray
     factors: np.ndarray
     basis: np.ndarray
+    codes: dict[str, int]  # each kind's code
 
     @classmethod
     def of(cls, written: Written, degrees: bool) -> _Rows:
         scale = math.pi / 180 if degrees else 1.0
         n = len(written.kinds)
         codes = {"": -1, "none": 0, "axis": 1}
-        code = np.fromiter((codes.setdefault(k, len(codes) - 1) for k in written.kinds), np.int64, n)
+        for kind in dict.fromkeys(written.kinds):
+            codes.setdefault(kind, len(codes) - 1)
+        code = np.fromiter(map(codes.__getitem__, written.kinds), np.int64, n)
         unit = np.zeros((n, 3))
         factors = np.zeros((n, 3))
         basis = np.zeros((n, 3), dtype=np.int64)
@@ -143,7 +146,7 @@ class _Rows:
             order = [2, 1, 0] if seq.islower() else [0, 1, 2]  # extrinsic: the last written turns first
             factors[idx] = written.numbers[idx][:, order] * scale
             basis[idx] = [_AXES[seq[j].lower()] for j in order]
-        return cls(code, unit, factors, basis)
+        return cls(code, unit, factors, basis, codes)
 
 
 def _turns_between(rows: _Rows, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -159,28 +162,41 @@ def _turns_between(rows: _Rows, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarra
     ca, cb = rows.code[a], rows.code[b]
     kind = np.where(ca == 0, cb, ca)
     ok = (ca >= 0) & (cb >= 0) & (kind > 0) & (kind == np.where(cb == 0, ca, cb))
-    none_a, none_b = (ca == 0)[:, None], (cb == 0)[:, None]
-    fa = np.where(none_a, 0.0, rows.factors[a])
-    fb = np.where(none_b, 0.0, rows.factors[b])
-    # axis/angle
-    ua = np.where(none_a, rows.unit[b], rows.unit[a])
-    ub = np.where(none_b, rows.unit[a], rows.unit[b])
+    turn = np.zeros(len(a))
+    axis = np.zeros((len(a), 3))
+    for pick, one in ((np.flatnonzero(ok & (kind == 1)), _axis_turns), (np.flatnonzero(ok & (kind >= 2)), _euler_turns)):
+        if len(pick):
+            ok[pick], turn[pick], axis[pick] = one(rows, a[pick], b[pick], ca[pick] == 0, cb[pick] == 0)
+    return ok, turn, axis
+
+
+def _axis_turns(rows: _Rows, a: np.ndarray, b: np.ndarray, none_a: np.ndarray, none_b: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``_turns_between`` for pairs written as axis/angle (or one side with no rotation)."""
+    ua = np.where(none_a[:, None], rows.unit[b], rows.unit[a])
+    ub = np.where(none_b[:, None], rows.unit[a], rows.unit[b])
+    fa = np.where(none_a, 0.0, rows.factors[a, 0])
+    fb = np.where(none_b, 0.0, rows.factors[b, 0])
     cross = np.cross(ua, ub)
     parallel = np.sqrt(np.sum(cross * cross, axis=1)) <= 1e-12
-    turn = np.where(np.sum(ua * ub, axis=1) > 0, fb[:, 0], -fb[:, 0]) - fa[:, 0]
-    # one angle of an Euler sequence
+    return parallel, np.where(np.sum(ua * ub, axis=1) > 0, fb, -fb) - fa, ua
+
+
+def _euler_turns(rows: _Rows, a: np.ndarray, b: np.ndarray, none_a: np.ndarray, none_b: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``_turns_between`` for pairs written as one rpy or Euler sequence (or one side with no
+    rotation): exactly one angle changed."""
+    fa = np.where(none_a[:, None], 0.0, rows.factors[a])
+    fb = np.where(none_b[:, None], 0.0, rows.factors[b])
     changed = fa != fb
     k = np.argmax(changed, axis=1)
     pick = np.arange(len(a))
-    basis = np.where(none_a, rows.basis[b], rows.basis[a])
+    basis = np.where(none_a[:, None], rows.basis[b], rows.basis[a])
     turns = [q.quat_from_axis_angle(_BASIS[basis[:, j]], fa[:, j]) for j in range(3)]
     after = np.stack([q.qmul(turns[1], turns[2]), turns[2], np.tile([1.0, 0.0, 0.0, 0.0], (len(a), 1))])[k, pick]
     e = np.concatenate([np.zeros((len(a), 1)), _BASIS[basis[pick, k]]], axis=1)
     seen = q.qmul(q.qmul(q.qconj(after), e), after)[:, 1:]
-    axis_kind = kind == 1
-    ok &= np.where(axis_kind, parallel, np.sum(changed, axis=1) == 1)
-    turn = np.where(axis_kind, turn, fb[pick, k] - fa[pick, k])
-    return ok, turn, np.where(axis_kind[:, None], ua, seen)
+    return np.sum(changed, axis=1) == 1, fb[pick, k] - fa[pick, k], seen
 
 
 def _steps(first: np.ndarray, second: np.ndarray, angle: np.ndarray, axis: np.ndarray, n: np.ndarray,
@@ -241,14 +257,15 @@ def long_turns(frames: Sequence[Moving], degrees: bool
     problems: list[tuple[int, int, str]] = []
     starts = np.cumsum([0, *(len(stamps) for _, stamps, _, _ in frames)]).tolist()
     written = Written.concatenate([w for w, _, _, _ in frames])
-    quats, angled = _written_rotations(written, [samples for _, _, samples, _ in frames], degrees)
+    rows = _Rows.of(written, degrees)
+    quats, angled = _written_rotations(written, [samples for _, _, samples, _ in frames], degrees, rows)
     pairs = [np.arange(starts[f], starts[f + 1] - 1) for f, (_, _, _, method) in enumerate(frames)
              if method != "step" and starts[f + 1] - starts[f] >= 2 and angled[starts[f]:starts[f + 1]].any()]
     # (frames of orientations only, frametree's own saves among them, take the shorter way: no pairs)
     a = np.concatenate(pairs) if pairs else np.zeros(0, dtype=np.int64)
     b = a + 1
     frame_of = np.searchsorted(np.array(starts), a, side="right") - 1
-    ok, angle, axis = _turns_between(_Rows.of(written, degrees), a, b)
+    ok, angle, axis = _turns_between(rows, a, b)
     apart = 2.0 * np.arccos(np.clip(np.einsum("ij,ij->i", quats[a], quats[b]), -1.0, 1.0))
     for i in np.flatnonzero(~ok & (angled[a] | angled[b]) & (apart >= _HALF)).tolist():
         f = int(frame_of[i])
@@ -296,21 +313,22 @@ def long_turns(frames: Sequence[Moving], degrees: bool
     return out, problems
 
 
-def _written_rotations(written: Written, transforms: Sequence[Transform], degrees: bool
-                       ) -> tuple[np.ndarray, np.ndarray]:
+def _written_rotations(written: Written, transforms: Sequence[Transform], degrees: bool,
+                       rows: _Rows | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Each pose's rotation as written ``(N, 4)``, its sign as the angles give it (an orientation
     form's own, as read from ``transforms``, stacks of them in order), and which are written with
-    angles ``(N,)``: a kind at a time in numpy. (No rotation reads as the identity.)"""
+    angles ``(N,)``: a kind at a time in numpy. (No rotation reads as the identity.) ``rows``:
+    ``_Rows.of(written, degrees)``, if made already."""
     quats = np.concatenate([tf._dq[:, :4] for tf in transforms]) if transforms else np.zeros((0, 4))
-    rows = _Rows.of(written, degrees)
+    rows = _Rows.of(written, degrees) if rows is None else rows
     scale = math.pi / 180 if degrees else 1.0
     angled = rows.code >= 1
     axis = np.flatnonzero(rows.code == 1)
     if len(axis):
         quats[axis] = q.quat_from_axis_angle(rows.unit[axis], rows.factors[axis, 0])
-    for kind in dict.fromkeys(written.kinds):
-        if kind.startswith("euler:") or kind == "rpy":
-            idx = np.flatnonzero(np.fromiter((k == kind for k in written.kinds), bool, len(written.kinds)))
+    for kind, code in rows.codes.items():
+        if code >= 2:
+            idx = np.flatnonzero(rows.code == code)
             quats[idx] = q.quat_from_euler(_sequence(kind), written.numbers[idx] * scale)
     return quats, angled
 
