@@ -11,6 +11,7 @@ speed-and-scale issue. Modules, one per thing measured:
 ``query``   single ``pose`` queries on random pairs, also right after edits
 ``batch``   ``poses`` of every frame vs N batched matmuls
 ``scene``   ``load_scene`` vs the YAML parse alone
+``trajectory``  ``load_scene`` of moving frames' keyframes vs the YAML parse alone
 ``memory``  bytes per frame of a large tree and what holds them
 
 and the shared parts: ``trees`` (random trees for both libraries), ``timing``,

@@ -38,6 +38,7 @@ _SECTIONS: tuple[tuple[str, Callable[[Sizes], object]], ...] = (
     ("query", query.rows),
     ("poses", batch.rows),
     ("scene load", scene.rows),
+    ("trajectory file load", _when_run("trajectory")),
     ("reload", reload.rows),
     ("moving frames", _when_run("temporal")),
     ("memory", memory.rows),

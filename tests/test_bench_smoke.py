@@ -26,7 +26,7 @@ def test_tiny_run_produces_every_row(tiny):
     whats = [row.what for row in results.rows]
     assert len(whats) >= 10
     for expected in ("build a random", "from translations and quaternions", "one `Transform.from_components",
-                     "one composition", "one point", "one query in the", "`poses` of all", "scene file", "memory of a",
+                     "one composition", "one point", "one query in the", "`poses` of all", "scene file", "trajectory file", "memory of a",
                      "ingest into the service", "during a packed ingest", "visible in a `client.mirror()`",
                      "`mirror.pose(at=)`", "visible in a `BusMirror` in another process",
                      "to `serve --zenoh` visible in a bus mirror",

@@ -285,3 +285,17 @@ def test_a_save_after_a_fast_load_keeps_the_keyframes_text(tmp_path) -> None:
     text = path.read_text()
     assert text.startswith(DOCS.rstrip("\n"))
     assert _rule(text)
+
+
+@pytest.mark.parametrize("text", [
+    DOCS.replace("\n      - {t: 0, rotation: {axis: [0, 0, 1], angle: 0}}", "\n    - {t: 0, rotation: {axis: [0, 0, 1], angle: 0}}"),
+    DOCS.replace("      - {t", "  - {t"),  # items less indented than their key: not YAML
+    DOCS.replace("      - {t", "    - {t"),  # items as indented as their key: YAML's block sequence still
+    DOCS.replace("angle: 90}}\n", "angle: 90}}\n      # a comment among the keyframes\n"),
+    DOCS.replace("angle: 90}}\n", "angle: 90}}\n        more: 1\n"),
+    DOCS.replace("  spinner:\n", "  spinner:\n    metadata:\n      keyframes:\n        - {t: 0}\n"),
+    DOCS.replace("{t: 0, rotation", "{t: 0, t: 1, rotation"),
+    DOCS + "# keyframes:\n#   - {t: 0}\n",
+])
+def test_keyframe_blocks_the_fast_path_does_not_take_whole_are_handed_over(text: str) -> None:
+    _rule(text)

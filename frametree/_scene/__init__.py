@@ -3,7 +3,8 @@ line, and saving that keeps what people wrote.
 
 Modules: ``_text`` (reading the file, the limits), ``_fast`` (the fast path: valid files
 of the common shapes, no YAML library, read as key lines and JSON), ``_bulk`` (their
-frames, column by column, into a tree), ``_entry`` (``load_scene``, ``loads_scene``),
+frames, column by column, into a tree), ``_bulk_keyframes`` (their moving frames'
+keyframes, in bulk), ``_entry`` (``load_scene``, ``loads_scene``),
 ``_models`` (pydantic schema, JSON Schema), ``_yaml`` (reading and parsing),
 ``_nesting`` (refusing text nested too deeply for the C parser),
 ``_problems`` (error messages), ``_convert`` (bulk pose conversion), ``_load``

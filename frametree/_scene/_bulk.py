@@ -1,6 +1,9 @@
 """Scene frames in bulk, with no YAML library and no pydantic: ``fast_frames``.
 
-Two readers take the key lines of a text in ``_fast``'s subset, the first that can:
+The moving frames' keyframe blocks are cut out first (``_bulk_keyframes.cut_blocks``:
+one line per keyframe, ``- {t: ..., translation: [...], rotation: {...}}``), leaving
+``keyframes: @k`` in their place. Two readers take the key lines of what is left, a text
+in ``_fast``'s subset, the first that can:
 
 1. column by column (``_from_columns``), for the shape big files have (frametree's own
    saves among them): a block ``frames:`` mapping, each frame's fields one a line at one
@@ -9,8 +12,11 @@ Two readers take the key lines of a text in ``_fast``'s subset, the first that c
    ``{axis: [...], angle: a}`` on one line, and ``metadata`` anything in the subset.
    Each field is checked and read for all the frames at once (the numbers of a column
    by one ``json.loads``, the metadata as one document), with no dictionary per frame;
+   ``keyframes`` (a cut block, or ``[]``) and ``interpolation`` too, the blocks read by
+   ``_bulk_keyframes.read_motions``;
 2. else the whole document (``_fast.document``), converted frame by frame
-   (``_from_data``): flow-style frames, an ``angle`` before its ``axis``, and the like.
+   (``_from_data``): flow-style frames, an ``angle`` before its ``axis``, and the like
+   (never a text with keyframe blocks).
 
 Both end in ``_build``: the transforms from the checking constructors, a form at a time,
 then ``FrameTree.from_frames``. What neither takes, or anything that goes wrong (a zero

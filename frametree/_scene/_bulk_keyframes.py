@@ -86,16 +86,18 @@ def cut_blocks(text: str) -> tuple[str, list[str]]:
         return text, []
     if MARK in text:
         raise Refuse("an '@' in a text with keyframes")
-    pieces, blocks = [], []
+    pieces: list[str] = []
+    blocks: list[str] = []
     done = at = 0
     while (at := text.find("keyframes:", at)) >= 0:
         start = text.rfind("\n", 0, at) + 1
         found = _BLOCK.match(text, at)
         at += 10
-        if found is None or text[start:found.start()].strip(" "):
-            continue  # (no block sequence under it, or not a key at a line's start)
+        if found is None or text[start:found.start()].strip(" ") or len(found.group(1)) - 2 < found.start() - start:
+            continue  # (no block sequence under it, not a key at a line's start, or items less indented)
         item = re.compile("(?:" + re.escape(found.group(1)) + "[^\n]*(?:\n|$))*")
-        end = item.match(text, found.start(1)).end()
+        run = item.match(text, found.start(1))
+        end = run.end() if run else found.end()
         pieces += [text[done:start], text[start:found.start()], f"keyframes: {MARK}{len(blocks)}\n"]
         blocks.append(text[found.start(1):end])
         done = at = end

@@ -20,7 +20,9 @@ YAML 1.2 and JSON agree once the words are quoted, so this module
    not the same at every depth), and the one-line values are checked and their words
    quoted in bulk (duplicate keys refused);
 3. gives the key lines (``key_lines``) and the reading of any run of them (``document``)
-   to ``_bulk``, which reads the frames of the common shapes column by column.
+   to ``_bulk``, which reads the frames of the common shapes column by column (and
+   which cuts moving frames' keyframe blocks out of a text before it gets here:
+   ``_bulk_keyframes``).
 
 Whatever it refuses, or anything that goes wrong after (a zero quaternion, a cycle, an
 unknown parent, bad metadata), goes to the careful path (``_load``), which re-reads the
@@ -28,8 +30,8 @@ file with ruamel and reports every problem as ``FILE:LINE:COLUMN``. So this path
 reports an error of its own and never decides what a file means differently: the tests
 check that it gives exactly what the careful path gives, or refuses.
 
-Nothing here imports pydantic or ruamel, so ``frametree where`` on a plain file never
-loads them.
+Nothing here imports pydantic or ruamel, so ``frametree where`` on a plain file (or one
+of keyframes in the common shapes) never loads them.
 """
 
 from __future__ import annotations

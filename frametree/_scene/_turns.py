@@ -257,15 +257,15 @@ def long_turns(frames: Sequence[Moving], degrees: bool
     problems: list[tuple[int, int, str]] = []
     starts = np.cumsum([0, *(len(stamps) for _, stamps, _, _ in frames)]).tolist()
     written = Written.concatenate([w for w, _, _, _ in frames])
-    rows = _Rows.of(written, degrees)
-    quats, angled = _written_rotations(written, [samples for _, _, samples, _ in frames], degrees, rows)
+    arrays = _Rows.of(written, degrees)
+    quats, angled = _written_rotations(written, [samples for _, _, samples, _ in frames], degrees, arrays)
     pairs = [np.arange(starts[f], starts[f + 1] - 1) for f, (_, _, _, method) in enumerate(frames)
              if method != "step" and starts[f + 1] - starts[f] >= 2 and angled[starts[f]:starts[f + 1]].any()]
     # (frames of orientations only, frametree's own saves among them, take the shorter way: no pairs)
     a = np.concatenate(pairs) if pairs else np.zeros(0, dtype=np.int64)
     b = a + 1
     frame_of = np.searchsorted(np.array(starts), a, side="right") - 1
-    ok, angle, axis = _turns_between(rows, a, b)
+    ok, turn, axis = _turns_between(arrays, a, b)
     apart = 2.0 * np.arccos(np.clip(np.einsum("ij,ij->i", quats[a], quats[b]), -1.0, 1.0))
     for i in np.flatnonzero(~ok & (angled[a] | angled[b]) & (apart >= _HALF)).tolist():
         f = int(frame_of[i])
@@ -277,9 +277,9 @@ def long_turns(frames: Sequence[Moving], degrees: bool
                          f"the shorter way ({_degrees(short, degrees)}); write the turn as axis/angle "
                          "keyframes about one axis, or add intermediate keyframes less than a half "
                          "turn apart"))
-    long = np.flatnonzero(ok & (np.abs(angle) >= _HALF))
-    tasks = [(int(frame_of[i]), int(a[i]) - starts[int(frame_of[i])], float(angle[i]), axis[i],
-              max(2, math.ceil(abs(float(angle[i])) / _QUARTER - 1e-9))) for i in long.tolist()]
+    long = np.flatnonzero(ok & (np.abs(turn) >= _HALF))
+    tasks = [(int(frame_of[i]), int(a[i]) - starts[int(frame_of[i])], float(turn[i]), axis[i],
+              max(2, math.ceil(abs(float(turn[i])) / _QUARTER - 1e-9))) for i in long.tolist()]
     out = [(stamps, samples) for _, stamps, samples, _ in frames]
     if not tasks:
         return out, problems
