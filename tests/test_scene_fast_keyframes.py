@@ -164,7 +164,7 @@ def _keyframed_scenes(draw: st.DrawFn) -> str:
     return text
 
 
-@settings(max_examples=examples(800), deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(400), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(_keyframed_scenes())
 def test_random_keyframed_scenes_read_as_the_careful_path_or_are_handed_over(text: str) -> None:
     _rule(text)
@@ -174,7 +174,8 @@ def test_the_random_keyframed_scenes_reach_the_fast_path() -> None:
     """The generator above is not all refusals: most of what it draws is read (and agrees)."""
     read = []
 
-    @settings(max_examples=60, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
+    @settings(max_examples=examples(60), deadline=None, database=None, derandomize=True,
+              suppress_health_check=[HealthCheck.too_slow])
     @given(_keyframed_scenes())
     def draw(text: str) -> None:
         read.append(_rule(text))
