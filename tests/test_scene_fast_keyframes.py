@@ -297,6 +297,10 @@ def test_a_save_after_a_fast_load_keeps_the_keyframes_text(tmp_path) -> None:
     DOCS.replace("  spinner:\n", "  spinner:\n    metadata:\n      keyframes:\n        - {t: 0}\n"),
     DOCS.replace("{t: 0, rotation", "{t: 0, t: 1, rotation"),
     DOCS + "# keyframes:\n#   - {t: 0}\n",
+    # a number too many in one keyframe and one too few in the next: the counts and the text
+    # between the numbers agree with the shape's, the places of the numbers do not
+    DOCS.replace("angle: 90}}\n", "angle: 90}}\n      - {t: 3, rotation: {axis: [0,5 0, 1], angle: 90}}\n"
+                 "      - {t: 4, rotation: {axis: [0, , 1], angle: 90}}\n", 1),
 ])
 def test_keyframe_blocks_the_fast_path_does_not_take_whole_are_handed_over(text: str) -> None:
     _rule(text)

@@ -39,7 +39,7 @@ import numpy as np
 
 from .._transform import Transform
 from ._convert import _FORMS, Motion
-from ._fast import Refuse
+from ._fast import Refuse, _refuse_constant
 from ._turns import Written, long_turns
 
 __all__ = ["MARK", "cut_blocks", "read_motions"]
@@ -124,8 +124,10 @@ def _number_chars(b: np.ndarray) -> np.ndarray:
     return out
 
 
-def _refuse_constant(name: str) -> float:
-    raise Refuse(name)
+def _run_places(mask: np.ndarray) -> np.ndarray:
+    """Where each run of ``mask`` starts, counted in the characters not in ``mask`` before it."""
+    starts = np.flatnonzero(np.concatenate([mask[:1], mask[1:] & ~mask[:-1]]))
+    return starts - np.cumsum(mask)[starts] + 1  # (the characters before, less those in runs)
 
 
 def _numbers(lines: bytes, prefix: str, template: str) -> np.ndarray:
@@ -134,7 +136,9 @@ def _numbers(lines: bytes, prefix: str, template: str) -> np.ndarray:
     line = np.frombuffer((prefix + template.replace("#", "0") + "\n").encode("ascii"), dtype=np.uint8)
     line_mask = _number_chars(line)
     skeleton = line[~line_mask]
-    width = int(np.count_nonzero(line_mask[1:] & ~line_mask[:-1]) + line_mask[0])
+    slots = np.zeros(len(skeleton), dtype=bool)  # after which of the skeleton's characters a number stands
+    slots[_run_places(line_mask)] = True
+    width = int(np.count_nonzero(slots))
     data = np.frombuffer(lines, dtype=np.uint8)
     ends = np.flatnonzero(data == ord("\n"))
     n = len(ends)
@@ -144,9 +148,10 @@ def _numbers(lines: bytes, prefix: str, template: str) -> np.ndarray:
         chunk = data[0 if lo == 0 else int(ends[lo - 1]) + 1:int(ends[hi - 1]) + 1]
         mask = _number_chars(chunk)
         rest = chunk[~mask]
-        runs = int(np.count_nonzero(mask[1:] & ~mask[:-1]) + mask[0])
-        if runs != (hi - lo) * width or len(rest) != (hi - lo) * len(skeleton) \
-                or not (rest.reshape(hi - lo, -1) == skeleton).all():
+        places = _run_places(mask)
+        # every line's text but its numbers is the shape's, and its numbers stand where the shape's do
+        if len(places) != (hi - lo) * width or len(rest) != (hi - lo) * len(skeleton) \
+                or not (rest.reshape(hi - lo, -1) == skeleton).all() or not slots[places % len(skeleton)].all():
             raise Refuse("a keyframe of another shape")
         keep = mask.copy()
         keep[:-1] |= mask[1:]  # a number's characters, and the character before each
