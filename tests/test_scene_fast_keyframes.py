@@ -104,7 +104,7 @@ def _keyframe(draw: st.DrawFn, t: str, rotation: str | None, translated: bool, s
 
 
 _NUMBER_MUTATIONS = ["01", ".5", "1.", "+1", "-.5", "1e999", "nan", "true", "1_0", "0x1F", "1e5", "-0", "2E-3"]
-_MUTATIONS = [*_NUMBER_MUTATIONS, "covariance", "comment", "blank", "spacing", "order", "tab", "@"]
+_MUTATIONS = [*_NUMBER_MUTATIONS, "covariance", "comment", "blank", "spacing", "order", "tab", "@", "misplaced"]
 
 
 @st.composite
@@ -159,6 +159,12 @@ def _keyframed_scenes(draw: st.DrawFn) -> str:
             line = line.replace(" ", "\t", 1)
         elif mutation == "@":
             line += " # @"
+        elif mutation == "misplaced":  # a number split in two here, one left out of a later keyframe
+            line = re.sub(r", (-?[0-9])([0-9.])", r",\1 \2", line, count=1)
+            later = [k for k in keyframe_lines if k > i]
+            if later:
+                k = draw(st.sampled_from(later))
+                lines[k] = re.sub(r", -?[0-9][^,\]]*", ", ", lines[k], count=1)
         lines[i] = line
         text = "\n".join(lines) + "\n"
     return text
