@@ -30,17 +30,18 @@ from __future__ import annotations
 
 import gc
 import json
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
 from .._errors import FrameTreeError, TransformError
 from .._graph import FrameTree
 from .._transform import Transform
-from ._bulk_keyframes import cut_blocks, read_motions
-from ._convert import Motion
 from ._fast import MAX_DEPTH, KeyLines, Refuse, document, indent_levels, key_lines, plain_words
 from ._text import SCENE_VERSION
+
+if TYPE_CHECKING:  # (keyframes' readers are imported with the first text that has keyframes)
+    from ._convert import Motion
 
 __all__ = ["Frames", "fast_frames"]
 
@@ -71,7 +72,12 @@ def fast_frames(text: str) -> Frames | None:
     was_enabled = gc.isenabled()
     gc.disable()  # millions of small objects, none of them cyclic: collecting is wasted time
     try:
-        rest, blocks = cut_blocks(text)
+        if "keyframes:" in text:
+            from ._bulk_keyframes import cut_blocks
+
+            rest, blocks = cut_blocks(text)
+        else:
+            rest, blocks = text, []
         lines = key_lines(rest)
         try:
             return _from_columns(lines, blocks)
@@ -307,6 +313,8 @@ def _from_columns(lines: KeyLines, blocks: list[str] | None = None) -> Frames:
         for j in column[_INTERPOLATION].tolist():
             methods[int(field_of[j])] = field_values[j]
         frames = field_of[column[_KEYFRAMES]].tolist()
+        from ._bulk_keyframes import read_motions
+
         motions = read_motions(frames, [field_values[j] for j in column[_KEYFRAMES].tolist()],
                                [methods[i] for i in frames], blocks, units[0] == "deg")
     return _build(names, parents_of.tolist(), metadata, units, field_of[column[_TRANSLATION]], translations, forms,
