@@ -1,6 +1,9 @@
 """Scene frames in bulk, with no YAML library and no pydantic: ``fast_frames``.
 
-Two readers take the key lines of a text in ``_fast``'s subset, the first that can:
+The moving frames' keyframe blocks are cut out first (``_bulk_keyframes.cut_blocks``:
+one line per keyframe, ``- {t: ..., translation: [...], rotation: {...}}``), leaving
+``keyframes: @k`` in their place. Two readers take the key lines of what is left, a text
+in ``_fast``'s subset, the first that can:
 
 1. column by column (``_from_columns``), for the shape big files have (frametree's own
    saves among them): a block ``frames:`` mapping, each frame's fields one a line at one
@@ -9,8 +12,11 @@ Two readers take the key lines of a text in ``_fast``'s subset, the first that c
    ``{axis: [...], angle: a}`` on one line, and ``metadata`` anything in the subset.
    Each field is checked and read for all the frames at once (the numbers of a column
    by one ``json.loads``, the metadata as one document), with no dictionary per frame;
+   ``keyframes`` (a cut block, or ``[]``) and ``interpolation`` too, the blocks read by
+   ``_bulk_keyframes.read_motions``;
 2. else the whole document (``_fast.document``), converted frame by frame
-   (``_from_data``): flow-style frames, an ``angle`` before its ``axis``, and the like.
+   (``_from_data``): flow-style frames, an ``angle`` before its ``axis``, and the like
+   (never a text with keyframe blocks).
 
 Both end in ``_build``: the transforms from the checking constructors, a form at a time,
 then ``FrameTree.from_frames``. What neither takes, or anything that goes wrong (a zero
@@ -24,7 +30,7 @@ from __future__ import annotations
 
 import gc
 import json
-from typing import Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
@@ -34,10 +40,25 @@ from .._transform import Transform
 from ._fast import MAX_DEPTH, KeyLines, Refuse, document, indent_levels, key_lines, plain_words
 from ._text import SCENE_VERSION
 
-__all__ = ["fast_frames"]
+if TYPE_CHECKING:  # (keyframes' readers are imported with the first text that has keyframes)
+    from ._convert import Motion
 
-#: What ``fast_frames`` gives: (tree, angle unit, names, parents, transforms, metadata).
-Frames = tuple[FrameTree, str, list[str], list[str | None], Transform, list[dict[str, Any] | None]]
+__all__ = ["Frames", "fast_frames"]
+
+
+class Frames(NamedTuple):
+    """What ``fast_frames`` gives: the tree and what saving needs (``_load.Loaded``'s fields)."""
+
+    tree: FrameTree
+    angle_unit: str
+    names: list[str]
+    parents: list[str | None]
+    transforms: Transform
+    metadata: list[dict[str, Any] | None]
+    motions: list[Motion]  # the moving frames' samples, as the careful path makes them
+    in_subset: bool  # the whole text is in ``_fast``'s subset (no keyframe blocks were cut)
+
+
 #: The rotations of one form: (frame indices, their rows of numbers, their angles for ``axis``).
 Forms = dict[str, tuple[np.ndarray, np.ndarray, np.ndarray | None]]
 
@@ -51,10 +72,18 @@ def fast_frames(text: str) -> Frames | None:
     was_enabled = gc.isenabled()
     gc.disable()  # millions of small objects, none of them cyclic: collecting is wasted time
     try:
-        lines = key_lines(text)
+        if "keyframes:" in text:
+            from ._bulk_keyframes import cut_blocks
+
+            rest, blocks = cut_blocks(text)
+        else:
+            rest, blocks = text, []
+        lines = key_lines(rest)
         try:
-            return _from_columns(lines)
+            return _from_columns(lines, blocks)
         except (Refuse, ValueError, TypeError, IndexError, OverflowError):
+            if blocks:  # (only the column reader reads keyframes)
+                raise
             return _from_data(document(*lines))
     except (Refuse, FrameTreeError, TransformError, ValueError, TypeError, IndexError, OverflowError,
             RecursionError):
@@ -92,9 +121,11 @@ def _floats(rows: list[Any], width: int) -> np.ndarray:
 
 
 def _build(names: list[str], parents: list[str | None], metadata: list[dict[str, Any] | None],
-           units: tuple[str, str], translated: np.ndarray, translations: np.ndarray, forms: Forms) -> Frames:
+           units: tuple[str, str], translated: np.ndarray, translations: np.ndarray, forms: Forms,
+           motions: list[Motion] | None = None, in_subset: bool = True) -> Frames:
     """The tree: frame ``i`` of ``names`` is moved by ``translations[j]`` where
-    ``translated[j] == i``, and turned by the rotation ``forms`` give it."""
+    ``translated[j] == i``, and turned by the rotation ``forms`` give it; the frames of
+    ``motions`` move, as the careful path makes them (``_load._build``)."""
     n = len(names)
     angle_unit, length_unit = units
     t_all = np.zeros((n, 3))
@@ -117,7 +148,10 @@ def _build(names: list[str], parents: list[str | None], metadata: list[dict[str,
         dq[moved] = Transform.from_translation(t_all[moved])._dq
     transforms = Transform._wrap(dq)  # unit rows, each from a checking constructor
     tree = FrameTree.from_frames(names, parents, transforms, metadata=metadata, length_unit=length_unit)
-    return tree, angle_unit, names, parents, transforms, metadata
+    for i, interpolation, stamps, samples in motions or ():
+        tree.make_dynamic(names[i], interpolation=interpolation)
+        tree.set_transform(names[i], samples, stamp=stamps)
+    return Frames(tree, angle_unit, names, parents, transforms, metadata, motions or [], in_subset)
 
 
 # ---------------------------------------------------------------- the whole document, frame by frame
@@ -180,8 +214,8 @@ def _from_data(data: Any) -> Frames:
 
 
 # ---------------------------------------------------------------- column by column
-_FIELDS = {"parent": 0, "translation": 1, "rotation": 2, "metadata": 3}
-_PARENT, _TRANSLATION, _ROTATION, _METADATA = range(4)
+_FIELDS = {"parent": 0, "translation": 1, "rotation": 2, "metadata": 3, "keyframes": 4, "interpolation": 5}
+_PARENT, _TRANSLATION, _ROTATION, _METADATA, _KEYFRAMES, _INTERPOLATION = range(6)
 _OTHER = len(_FIELDS)
 #: A rotation's text up to where its list starts (and the form it is).
 _ROTATION_STARTS = {"{wxyz: ": "wxyz", "{xyzw: ": "xyzw", "{rpy: [": "rpy", "{axis: ": "axis"}
@@ -206,8 +240,10 @@ def _numbers(texts: list[str], width: int) -> np.ndarray:
     return _floats(json.loads("[" + joined + "]"), width)
 
 
-def _from_columns(lines: KeyLines) -> Frames:
-    """The frames of the common block shape (this module's docstring), a field at a time."""
+def _from_columns(lines: KeyLines, blocks: list[str] | None = None) -> Frames:
+    """The frames of the common block shape (this module's docstring), a field at a time;
+    ``blocks``: the keyframe blocks ``cut_blocks`` took out of the text (emptied as read)."""
+    blocks = [] if blocks is None else blocks
     indents, keys, values = lines
     if indents[0] != 0 or len(indent_levels(indents)) > MAX_DEPTH:
         raise Refuse("the top level is indented, or nested deeply")
@@ -259,15 +295,30 @@ def _from_columns(lines: KeyLines) -> Frames:
     parents_of[field_of[column[_PARENT]]] = parent_values
     posed = np.zeros(n, dtype=bool)
     posed[field_of[column[_TRANSLATION]]] = posed[field_of[column[_ROTATION]]] = True
-    if (posed & (parents_of == None)).any():  # noqa: E711 - elementwise, on objects
+    moving = np.zeros(n, dtype=bool)
+    moving[field_of[column[_KEYFRAMES]]] = True
+    if ((posed | moving) & (parents_of == None)).any():  # noqa: E711 - elementwise, on objects
         raise Refuse("a root with a pose")
+    if (posed & moving).any() or not moving[field_of[column[_INTERPOLATION]]].all():
+        raise Refuse("keyframes beside a pose, or an interpolation without them")
     translations = _numbers([field_values[j] for j in column[_TRANSLATION].tolist()], 3) \
         if len(column[_TRANSLATION]) else np.zeros((0, 3))
     forms = _rotations(field_of[column[_ROTATION]], [field_values[j] for j in column[_ROTATION].tolist()])
     metadata = _metadata(lines, n, field_rows[column[_METADATA]], field_of[column[_METADATA]], sub_rows)
     header = np.concatenate([np.arange(first), np.arange(end, len(keys))]).tolist()
     units = _header(document(indents[header], [keys[i] for i in header], [values[i] for i in header]))
-    return _build(names, parents_of.tolist(), metadata, units, field_of[column[_TRANSLATION]], translations, forms)
+    motions = None
+    if len(column[_KEYFRAMES]) or blocks:
+        methods: list[str | None] = [None] * n
+        for j in column[_INTERPOLATION].tolist():
+            methods[int(field_of[j])] = field_values[j]
+        frames = field_of[column[_KEYFRAMES]].tolist()
+        from ._bulk_keyframes import read_motions
+
+        motions = read_motions(frames, [field_values[j] for j in column[_KEYFRAMES].tolist()],
+                               [methods[i] for i in frames], blocks, units[0] == "deg")
+    return _build(names, parents_of.tolist(), metadata, units, field_of[column[_TRANSLATION]], translations, forms,
+                  motions, in_subset=not blocks)
 
 
 def _rotations(frames: np.ndarray, texts: list[str]) -> Forms:
