@@ -10,6 +10,7 @@ are off, because they load their JavaScript from a CDN.
 from __future__ import annotations
 
 import copy
+import functools
 import os
 from collections.abc import AsyncIterator, Iterable
 from contextlib import asynccontextmanager
@@ -25,6 +26,7 @@ from .auth import Guard
 from .tokens import Tokens
 from .errors import install_error_handlers
 from .gate import LOOPBACK_HOSTS, Gate, allowed_names
+from .hot import HotReads
 from .waiting import WaitingBroker
 from .joints import make_joints_router
 from .routes import MAX_BODY_BYTES, Context, make_router
@@ -175,7 +177,7 @@ def create_app(scene: Any, *, token: str | None = None, token_file: str | os.Pat
             broker.close()
             await store.stop()
 
-    app = FastAPI(title="frametree", version=ft.__version__, description=_DESCRIPTION, lifespan=lifespan,
+    app = _Service(title="frametree", version=ft.__version__, description=_DESCRIPTION, lifespan=lifespan,
                   docs_url=None, redoc_url=None, openapi_url=None)
     app.state.frametree = ctx
     install_error_handlers(app)
@@ -190,5 +192,18 @@ def create_app(scene: Any, *, token: str | None = None, token_file: str | os.Pat
     async def openapi() -> JSONResponse:
         return JSONResponse(app.openapi())
 
-    app.add_middleware(Gate, allowed_hosts=hosts)
+    app.front = Gate(HotReads(functools.partial(FastAPI.__call__, app), ctx), allowed_hosts=hosts)
     return app
+
+
+class _Service(FastAPI):
+    """FastAPI behind the gate and the hot reads (``front``), which every request passes first.
+
+    Outside FastAPI, not a middleware of it, so a hot read answered from the cache costs
+    the gate and a look-up, not FastAPI's per-request machinery.
+    """
+
+    front: Any
+
+    async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
+        await self.front(scope, receive, send)

@@ -11,8 +11,8 @@
 * **Encoding.** A path or query string whose percent-escapes are not UTF-8 is refused
   (400), rather than decoded with U+FFFD in place of the bad bytes.
 
-A pure ASGI middleware, so it also covers the OpenAPI routes and any router mounted
-later. Its refusals go through ``errors.problem_response`` like every other error.
+A pure ASGI middleware in front of the whole app (``app._Service``), so it also covers
+the OpenAPI routes, the hot reads (``hot``) and any router mounted later. Its refusals go through ``errors.problem_response`` like every other error.
 """
 
 from __future__ import annotations
@@ -31,6 +31,8 @@ __all__ = ["Gate", "LOOPBACK_HOSTS", "allowed_names", "normalise_host"]
 
 #: Host names served by default (any port).
 LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "[::1]")
+#: Distinct ``Host`` headers (name and port) remembered as allowed, so as not to parse them again.
+_SERVED_HOSTS = 256
 
 
 #: ``Host`` as RFC 3986 allows it here: a bracketed IP literal or a DNS-style name (letters,
@@ -84,6 +86,8 @@ def allowed_names(names: Iterable[str]) -> frozenset[str]:
 
 
 def _utf8(raw: bytes) -> bool:
+    if raw.isascii() and b"%" not in raw:  # (the common case, without the decoding)
+        return True
     try:
         unquote_to_bytes(raw.replace(b"+", b" ")).decode("utf-8")
     except UnicodeDecodeError:
@@ -111,6 +115,7 @@ class Gate:
         hosts = allowed_names(allowed_hosts)
         self.any_host = "*" in hosts
         self.allowed = frozenset(hosts - {"*"})
+        self._served: set[bytes] = set()  # Host headers found allowed (at most _SERVED_HOSTS)
 
     async def __call__(self, scope: dict[str, Any], receive: Any, send: Any) -> None:
         if scope["type"] != "http":
@@ -128,11 +133,14 @@ class Gate:
     def _problem(self, scope: dict[str, Any]) -> HTTPProblem | None:
         if not self.any_host:
             host = next((v for k, v in scope["headers"] if k == b"host"), None)
-            name = normalise_host(host.decode("latin-1")) if host is not None else None
-            if name not in self.allowed:
-                got = "no Host header" if host is None else repr(host.decode("latin-1"))[:80]
-                return HTTPProblem(400, "invalid_host", f"Host: expected one of {', '.join(sorted(self.allowed))} "
-                                   f"(frametree serve --allow-host NAME adds one), got {got}")
+            if host not in self._served:
+                name = normalise_host(host.decode("latin-1")) if host is not None else None
+                if name not in self.allowed:
+                    got = "no Host header" if host is None else repr(host.decode("latin-1"))[:80]
+                    return HTTPProblem(400, "invalid_host", f"Host: expected one of {', '.join(sorted(self.allowed))} "
+                                       f"(frametree serve --allow-host NAME adds one), got {got}")
+                if host is not None and len(self._served) < _SERVED_HOSTS:
+                    self._served.add(host)
         raw_path = scope.get("raw_path") or scope["path"].encode("utf-8", "surrogateescape")
         if not _utf8(raw_path) or not _utf8(scope.get("query_string", b"")):
             return HTTPProblem(400, "invalid_path", "request path: expected UTF-8 percent-escapes, got "

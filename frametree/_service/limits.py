@@ -1,17 +1,19 @@
 """What one client may hold of the server: time for its headers, a connection slot, log lines.
 
-uvicorn bounds the size of a request's headers (``h11_max_incomplete_event_size``) and
-the idle time between requests (``timeout_keep_alive``), but not the time a client may
-take to send its headers, nor the number of connections: a few hundred sockets that
+uvicorn bounds the idle time between requests (``timeout_keep_alive``) and, with h11, the
+size of a request's headers (``h11_max_incomplete_event_size``), but not the time a client
+may take to send its headers, nor the number of connections: a few hundred sockets that
 send half a request line each used to hold every file descriptor, and the server
 stopped answering anyone. So:
 
-* ``bounded_protocol`` is uvicorn's h11 protocol with a header deadline (a connection
+* ``bounded_protocol`` is uvicorn's HTTP protocol, httptools' where its wheel is installed
+  (``http_protocols``), else h11's, with a header deadline (a connection
   that has not sent complete headers within ``header_seconds`` of its first byte, or
   of connecting, is closed) and a cap on open connections: past it, the connection
   that has waited longest for its headers is closed to make room, and if none is
   waiting the new one is closed at once. Requests already being answered are never
-  cut off for a newcomer.
+  cut off for a newcomer. With httptools, which takes headers of any size, it also
+  answers 400 to headers still incomplete after ``MAX_HEADER_BYTES``, as h11 does.
 * ``raise_open_files`` raises the soft limit on open files to the hard one, and the
   connection cap is set below it, with room for one burst of ``BACKLOG`` accepts.
 * ``FloodFilter`` logs the first record of a kind, then at most one a window with a
@@ -21,6 +23,7 @@ stopped answering anyone. So:
 
 from __future__ import annotations
 
+import asyncio
 import logging
 import time
 from typing import Any
@@ -29,7 +32,7 @@ import h11
 from uvicorn.protocols.http.h11_impl import H11Protocol
 
 __all__ = ["HEADER_SECONDS", "MAX_HEADER_BYTES", "KEEP_ALIVE_SECONDS", "BACKLOG", "FloodFilter", "bounded_protocol",
-           "raise_open_files", "connection_cap"]
+           "http_protocols", "raise_open_files", "connection_cap"]
 
 log = logging.getLogger("frametree.service")
 
@@ -68,62 +71,132 @@ def connection_cap(open_files: int) -> int:
     return max(8, open_files - _SPARE_FILES)
 
 
-def bounded_protocol(max_connections: int, header_seconds: float = HEADER_SECONDS) -> type[H11Protocol]:
-    """uvicorn's h11 protocol with a header deadline and a connection cap (one class per server)."""
-    waiting: dict[_Bounded, None] = {}  # connections waiting for headers, oldest first
+def http_protocols() -> tuple[type[asyncio.Protocol], str]:
+    """uvicorn's HTTP protocol class to build on, and its parser's name: httptools (llhttp, in C)
+    where its wheel is installed, else h11 (pure Python, about a third of the speed)."""
+    try:
+        from uvicorn.protocols.http.httptools_impl import HttpToolsProtocol
+    except ImportError:  # no httptools wheel for this platform
+        return H11Protocol, "h11"
+    return HttpToolsProtocol, "httptools"
 
-    class _Bounded(H11Protocol):
-        _deadline: Any = None
 
-        def connection_made(self, transport: Any) -> None:  # type: ignore[override]
-            super().connection_made(transport)
-            if len(self.connections) > max_connections:
-                oldest = next(iter(waiting), None)
-                if oldest is None:  # every slot is answering a request: turn the newcomer away
-                    log.warning("%d connections open, all busy: closing a new one", len(self.connections) - 1)
-                    transport.close()
-                    return
-                log.warning("%d connections open: closing the one waiting longest for its headers",
-                            len(self.connections) - 1)
-                oldest._drop()
-            self._arm()
+class _Bounded:
+    """The header deadline and the connection cap, for either of uvicorn's HTTP protocols.
+
+    The protocol class says when the peer is between requests or sending headers
+    (``_idle``) and calls ``_disarm`` once a request's headers are complete.
+    """
+
+    waiting: dict[Any, None]  # (set by ``bounded_protocol``: one registry a server)
+    max_connections: int
+    header_seconds: float
+    _deadline: Any = None
+    # (from uvicorn's protocol classes)
+    connections: set[Any]
+    transport: Any
+    loop: asyncio.AbstractEventLoop
+
+    def _idle(self) -> bool:
+        raise NotImplementedError
+
+    def connection_made(self, transport: Any) -> None:
+        super().connection_made(transport)  # type: ignore[misc]
+        if len(self.connections) > self.max_connections:
+            oldest = next(iter(self.waiting), None)
+            if oldest is None:  # every slot is answering a request: turn the newcomer away
+                log.warning("%d connections open, all busy: closing a new one", len(self.connections) - 1)
+                transport.close()
+                return
+            log.warning("%d connections open: closing the one waiting longest for its headers",
+                        len(self.connections) - 1)
+            oldest._drop()
+        self._arm()
+
+    def data_received(self, data: bytes) -> None:
+        if self._deadline is None and self._idle():
+            self._arm()  # the next request on a kept-alive connection
+        super().data_received(data)  # type: ignore[misc]
+
+    def connection_lost(self, exc: Exception | None) -> None:
+        self._disarm()
+        super().connection_lost(exc)  # type: ignore[misc]
+
+    def _arm(self) -> None:
+        self.waiting[self] = None
+        self._deadline = self.loop.call_later(self.header_seconds, self._too_slow)
+
+    def _disarm(self) -> None:
+        self.waiting.pop(self, None)
+        if self._deadline is not None:
+            self._deadline.cancel()
+            self._deadline = None
+
+    def _too_slow(self) -> None:
+        self._deadline = None
+        if self._idle():
+            log.warning("closed a connection that sent no complete request headers in %g s", self.header_seconds)
+            self._drop()
+
+    def _drop(self) -> None:
+        self._disarm()
+        if not self.transport.is_closing():
+            self.transport.close()
+
+
+class _BoundedH11(_Bounded, H11Protocol):
+    """h11's protocol, bounded (h11 bounds the size of headers itself: ``h11_max_incomplete_event_size``)."""
+
+    def _idle(self) -> bool:
+        return self.conn.their_state is h11.IDLE
+
+    def handle_events(self) -> None:
+        super().handle_events()
+        if self._deadline is not None and not self._idle():
+            self._disarm()  # headers complete: the request is being answered
+
+
+def _bounded_httptools(base: type[asyncio.Protocol]) -> type[_Bounded]:
+    class _BoundedHttpTools(_Bounded, base):  # type: ignore[valid-type, misc]
+        """httptools' protocol, bounded, and its headers too: llhttp takes headers of any size, so
+        a request whose headers are still incomplete after ``MAX_HEADER_BYTES`` gets 400."""
+
+        _headers_pending = True  # between requests, or reading one's headers
+        _header_bytes = 0  # received since the headers being read began (or the last ones ended)
+
+        def _idle(self) -> bool:
+            return self._headers_pending and (self.cycle is None or self.cycle.response_complete)
 
         def data_received(self, data: bytes) -> None:
-            if self._deadline is None and self.conn.their_state is h11.IDLE:
-                self._arm()  # the next request on a kept-alive connection
+            if self._headers_pending:
+                self._header_bytes += len(data)
             super().data_received(data)
+            if self._headers_pending and self._header_bytes > MAX_HEADER_BYTES and not self.transport.is_closing():
+                log.warning("refused request headers over %d bytes", MAX_HEADER_BYTES)
+                self._disarm()
+                self.send_400_response("Invalid HTTP request received.")
 
-        def handle_events(self) -> None:
-            super().handle_events()
-            if self._deadline is not None and self.conn.their_state is not h11.IDLE:
-                self._disarm()  # headers complete: the request is being answered
+        def on_headers_complete(self) -> None:
+            self._headers_pending = False
+            self._header_bytes = 0
+            self._disarm()  # headers complete: the request is being answered
+            super().on_headers_complete()
 
-        def connection_lost(self, exc: Exception | None) -> None:
-            self._disarm()
-            super().connection_lost(exc)
+        def on_message_complete(self) -> None:
+            super().on_message_complete()
+            self._headers_pending = True
 
-        def _arm(self) -> None:
-            waiting[self] = None
-            self._deadline = self.loop.call_later(header_seconds, self._too_slow)
+    return _BoundedHttpTools
 
-        def _disarm(self) -> None:
-            waiting.pop(self, None)
-            if self._deadline is not None:
-                self._deadline.cancel()
-                self._deadline = None
 
-        def _too_slow(self) -> None:
-            self._deadline = None
-            if self.conn.their_state is h11.IDLE:
-                log.warning("closed a connection that sent no complete request headers in %g s", header_seconds)
-                self._drop()
-
-        def _drop(self) -> None:
-            self._disarm()
-            if not self.transport.is_closing():
-                self.transport.close()
-
-    return _Bounded
+def bounded_protocol(max_connections: int, header_seconds: float = HEADER_SECONDS,
+                     base: type[asyncio.Protocol] | None = None) -> type[asyncio.Protocol]:
+    """uvicorn's HTTP protocol (``base``, by default ``http_protocols()``'s) with a header deadline
+    and a connection cap (one class per server)."""
+    base = http_protocols()[0] if base is None else base
+    bounded = _BoundedH11 if issubclass(base, H11Protocol) else _bounded_httptools(base)
+    return type("BoundedProtocol", (bounded,), {"waiting": {}, "max_connections": max_connections,
+                                                "header_seconds": header_seconds})
 
 
 class FloodFilter(logging.Filter):

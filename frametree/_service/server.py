@@ -2,7 +2,9 @@
 
 uvicorn runs with the bounds of ``limits``: a deadline and a size for request headers,
 a short keep-alive, a cap on open connections below the open-files limit, and a log
-that says a flood of the same problem once.
+that says a flood of the same problem once; with httptools' parser and uvloop's event
+loop where their wheels are installed (dependencies of frametree on Linux and macOS),
+else with h11 and asyncio (``server_config``).
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from . import limits
 from .app import create_app
 from .auth import bind_warning, plain_http_problem
 
-__all__ = ["serve"]
+__all__ = ["serve", "server_config", "event_loop"]
 
 
 class _Server(uvicorn.Server):
@@ -201,10 +203,28 @@ def serve(scene_path: str | os.PathLike[str], *, host: str = "127.0.0.1", port: 
                      allow_hosts=_served_hosts(host, allow_hosts),
                      history=history, jump_back=jump_back, bus=bus, bus_accept=bus_accept,
                      foxglove=None if foxglove_port is None else (host, foxglove_port), rerun=rerun_url)
-    cap = limits.connection_cap(limits.raise_open_files())
-    config = uvicorn.Config(app, host=host, port=port, log_level=log_level, access_log=False,
-                            lifespan="on", timeout_graceful_shutdown=5, http=limits.bounded_protocol(cap),
-                            h11_max_incomplete_event_size=limits.MAX_HEADER_BYTES,
-                            timeout_keep_alive=limits.KEEP_ALIVE_SECONDS, backlog=limits.BACKLOG, **ssl_options)
+    config = server_config(app, host=host, port=port, log_level=log_level, **ssl_options)
     _quiet_floods()
     _Server(config).run()
+
+
+def event_loop() -> str:
+    """uvicorn's event loop: ``"uvloop"`` where its wheel is installed, else ``"asyncio"``."""
+    try:
+        import uvloop  # noqa: F401
+    except ImportError:  # no uvloop wheel for this platform (Windows, for one)
+        return "asyncio"
+    return "uvloop"
+
+
+def server_config(app: Any, *, host: str, port: int, log_level: str = "info", **options: Any) -> uvicorn.Config:
+    """The uvicorn configuration ``serve`` runs ``app`` with (``options``: TLS), with the bounds of
+    ``limits``, httptools and uvloop where their wheels are installed (h11 and asyncio otherwise)."""
+    cap = limits.connection_cap(limits.raise_open_files())
+    protocol, parser = limits.http_protocols()
+    loop = event_loop()
+    logging.getLogger("frametree.service").info("HTTP: uvicorn %s with %s on %s", uvicorn.__version__, parser, loop)
+    return uvicorn.Config(app, host=host, port=port, log_level=log_level, access_log=False, loop=loop,
+                          lifespan="on", timeout_graceful_shutdown=5, http=limits.bounded_protocol(cap, base=protocol),
+                          h11_max_incomplete_event_size=limits.MAX_HEADER_BYTES,
+                          timeout_keep_alive=limits.KEEP_ALIVE_SECONDS, backlog=limits.BACKLOG, **options)
