@@ -45,6 +45,21 @@ def free_port() -> int:
 
 SERVE = [sys.executable, "-m", "frametree", "serve"]
 
+#: Modules that shadow httptools and uvloop with an ImportError, as on a platform without their wheels.
+WITHOUT_WHEELS = Path(__file__).resolve().parent / "data" / "without_wheels"
+
+
+def protocol_env(protocol: str) -> dict[str, str]:
+    """The environment of a service on ``protocol``: ``"httptools"`` (what is installed) or ``"h11"``
+    (httptools and uvloop not importable: the service falls back to h11 and asyncio)."""
+    if protocol == "httptools":
+        return {}
+    return {"PYTHONPATH": os.pathsep.join([str(WITHOUT_WHEELS), *filter(None, [os.environ.get("PYTHONPATH")])])}
+
+
+#: The HTTP protocols the service runs on, for tests to run against each.
+PROTOCOLS = ("httptools", "h11")
+
 
 def wait_until(predicate: Callable[[], Any], timeout: float = 5.0, interval: float = 0.05) -> Any:
     """Poll ``predicate`` until it returns something truthy; fail after ``timeout`` seconds."""

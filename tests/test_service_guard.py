@@ -4,18 +4,36 @@ client can hold (header time and size, connections, log lines)."""
 
 from __future__ import annotations
 
+import importlib.util
 import socket
 import subprocess
 import sys
+import time
 
 import httpx
 import pytest
-from service_helpers import ServiceProcess, free_port, wait_until
+from service_helpers import PROTOCOLS, SEED_SCENE, ServiceProcess, free_port, protocol_env, wait_until
 
 import frametree as ft
 
 TOKEN = "s3cret-token"
 WRITE = {"parent": "scene", "translation": [1, 2, 3]}
+
+
+def _available(protocol: str) -> str:
+    if protocol == "httptools" and importlib.util.find_spec("httptools") is None:
+        pytest.skip("httptools is not installed here (no wheel for this platform)")
+    return protocol
+
+
+@pytest.fixture(scope="module", params=PROTOCOLS)
+def server(request, tmp_path_factory):
+    """The module's service, once on each HTTP protocol (its ``protocol``), over a copy of the seed scene."""
+    path = tmp_path_factory.mktemp("service") / "scene.yaml"
+    path.write_text(SEED_SCENE)
+    with ServiceProcess(path, env=protocol_env(_available(request.param))) as proc:
+        proc.protocol = request.param
+        yield proc
 
 
 def test_token_guards_writes_and_leaves_reads_open(scene):
@@ -239,10 +257,11 @@ def test_token_reads_hides_health_details_and_guards_the_spec(tmp_path):
 
 
 # --------------------------------------------------------------------------- one client cannot stall everyone
-def test_connections_holding_partial_headers_do_not_stall_the_service(scene):
+@pytest.mark.parametrize("protocol", PROTOCOLS)
+def test_connections_holding_partial_headers_do_not_stall_the_service(scene, protocol):
     # The server gets 384 open files, so 400 half-sent requests would exhaust them: the
     # oldest waiting connection makes room, and each is closed after its header deadline.
-    with ServiceProcess(scene, open_files=384) as srv:
+    with ServiceProcess(scene, open_files=384, env=protocol_env(_available(protocol))) as srv:
         socks = []
         try:
             for _ in range(400):
@@ -268,8 +287,39 @@ def test_oversized_headers_are_refused(server):
     assert httpx.get(server.url + "/health", timeout=30).status_code == 200
 
 
-def test_a_flood_of_the_same_bad_request_is_logged_once(scene):
-    with ServiceProcess(scene) as srv:
+def _reply_to(port: int, pieces: list[bytes]) -> bytes:
+    """What the server answers to ``pieces`` sent one after the other, until it closes or stops."""
+    with socket.create_connection(("127.0.0.1", port), timeout=30) as s:
+        for piece in pieces:
+            try:
+                s.sendall(piece)
+            except OSError:  # (closed by the server: its answer is read below)
+                break
+            time.sleep(0.001)
+        return s.recv(200)
+
+
+def test_headers_still_incomplete_past_16_kib_are_refused_and_smaller_ones_served(server):
+    """``limits.MAX_HEADER_BYTES`` on either parser (httptools takes headers of any size itself)."""
+    start = b"GET /health HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Big: "
+    big = start + b"a" * (17 * 1024)  # no blank line: the headers are still incomplete
+    assert _reply_to(server.port, [big]).startswith(b"HTTP/1.1 400"), server.protocol
+    in_pieces = [big[i:i + 1024] for i in range(0, len(big), 1024)]  # a slow sender, 1 KiB at a time
+    assert _reply_to(server.port, in_pieces).startswith(b"HTTP/1.1 400"), server.protocol
+    fits = start + b"a" * (15 * 1024) + b"\r\nConnection: close\r\n\r\n"
+    assert _reply_to(server.port, [fits[i:i + 1024] for i in range(0, len(fits), 1024)]).startswith(b"HTTP/1.1 200")
+    assert httpx.get(server.url + "/health", timeout=30).status_code == 200
+
+
+def test_the_service_says_which_http_parser_and_loop_it_runs(server):
+    """httptools and uvloop where installed; h11 and asyncio where they are not (no wheel)."""
+    expected = "with httptools on uvloop" if server.protocol == "httptools" else "with h11 on asyncio"
+    assert f"HTTP: uvicorn {__import__('uvicorn').__version__} {expected}" in server.log()
+
+
+@pytest.mark.parametrize("protocol", PROTOCOLS)
+def test_a_flood_of_the_same_bad_request_is_logged_once(scene, protocol):
+    with ServiceProcess(scene, env=protocol_env(_available(protocol))) as srv:
         for _ in range(200):
             with socket.create_connection(("127.0.0.1", srv.port), timeout=30) as s:
                 s.sendall(b"NOT HTTP AT ALL\r\n\r\n")
