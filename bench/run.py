@@ -42,6 +42,7 @@ _SECTIONS: tuple[tuple[str, Callable[[Sizes], object]], ...] = (
     ("moving frames", _when_run("temporal")),
     ("memory", memory.rows),
     ("live frames over the network", _when_run("stream")),
+    ("service requests/s", _when_run("service_rps")),
     ("zenoh bus", _when_run("bus")),
     ("ROS bags", _when_run("bags")),
 )

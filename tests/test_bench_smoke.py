@@ -30,7 +30,7 @@ def test_tiny_run_produces_every_row(tiny):
                      "ingest into the service", "during a packed ingest", "visible in a `client.mirror()`",
                      "`mirror.pose(at=)`", "visible in a `BusMirror` in another process",
                      "to `serve --zenoh` visible in a bus mirror",
-                     "service reload of a"):
+                     "service reload of a", "`GET /pose` requests/s"):
         assert any(expected in w for w in whats), expected
     for row in results.rows:
         assert row.ours, row.what  # a time, a size or a "skipped: ..." reason

@@ -55,3 +55,23 @@ def test_type_checkers_see_every_name_imported_on_first_use() -> None:
     lazy = set(frametree._LAZY)
     assert guarded == lazy
     assert lazy <= set(frametree.__all__)
+
+
+def test_the_plain_install_brings_the_fast_http_server_where_it_has_wheels() -> None:
+    """``pip install .`` (the Quickstart) brings httptools and uvloop on Linux (x86_64, aarch64) and
+    macOS, where both ship wheels, and asks for neither where a build could need a compiler (the
+    service then runs on h11 and asyncio: tests/test_service_guard.py runs it so)."""
+    from packaging.requirements import Requirement
+
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    wanted = {r.name: r for r in map(Requirement, project["project"]["dependencies"]) if r.name in ("httptools", "uvloop")}
+    assert set(wanted) == {"httptools", "uvloop"}
+
+    def where(system: str, machine: str, implementation: str = "CPython") -> set[str]:
+        env = {"sys_platform": system, "platform_machine": machine, "platform_python_implementation": implementation}
+        return {name for name, r in wanted.items() if r.marker is None or r.marker.evaluate(env)}
+
+    for system, machine in (("linux", "x86_64"), ("linux", "aarch64"), ("darwin", "arm64"), ("darwin", "x86_64")):
+        assert where(system, machine) == {"httptools", "uvloop"}, (system, machine)
+    assert where("win32", "AMD64") == {"httptools"}  # uvloop has no Windows build
+    assert where("linux", "armv7l") == where("linux", "x86_64", "PyPy") == set()
