@@ -167,10 +167,12 @@ def test_a_change_to_the_tree_is_answered_at_once(tmp_path):
 def test_a_query_that_waits_always_reaches_fastapi(tmp_path):
     async def go() -> None:
         async with served(tmp_path) as (app, counted):
-            before = counted.count
-            for _ in range(3):
-                assert reply(await call(app, "/pose", b"frame=prop&relative_to=scene&wait=0"))[0] == 200
-            assert counted.count == before + 3
+            for query in (b"frame=prop&relative_to=scene&wait=0", b"frame=prop&relative_to=scene&%77ait=0",
+                          b"frame=ghost&relative_to=scene&wait=0.01"):  # (the last one times out)
+                before = counted.count
+                for _ in range(3):
+                    assert reply(await call(app, "/pose", query))[0] in (200, 409)
+                assert counted.count == before + 3, query
 
     run(go())
 

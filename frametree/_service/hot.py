@@ -10,8 +10,8 @@ request for the same bytes is answered with them, without entering FastAPI. A re
 only ever one FastAPI gave, so the two paths cannot disagree.
 
 What is never answered from the cache: anything but ``GET`` (and ``HEAD``, which the gate
-turns into a ``GET`` without its body) of those paths; a query with ``wait`` in it (its
-answer depends on when it is asked); a request the token policy does not let read (it
+turns into a ``GET`` without its body) of those paths; a query with a ``wait`` parameter
+(its answer depends on when it is asked); a request the token policy does not let read (it
 goes to FastAPI, which answers 401 or 403); the service before it is ready; replies of
 500 and up, streamed ones, and ones over ``MAX_BODY``. The gate (``gate.Gate``) runs
 before this, so ``Host`` and path checks apply to every request alike.
@@ -20,13 +20,15 @@ before this, so ``Host`` and path checks apply to every request alike.
 from __future__ import annotations
 
 from typing import Any
+from urllib.parse import parse_qsl
 
 from .routes import Context
 
-__all__ = ["HotReads", "MAX_ENTRIES", "MAX_KEY", "MAX_BODY"]
+__all__ = ["HotReads", "MAX_BYTES", "MAX_KEY", "MAX_BODY"]
 
-#: Replies kept at most (all dropped when full, or when the tree changes).
-MAX_ENTRIES = 1024
+#: Bytes of replies (bodies and keys) kept at most: all are dropped when a new one would pass it,
+#: as when the tree changes.
+MAX_BYTES = 4 * 1024 * 1024
 #: Longest path plus query string whose reply is kept, in bytes.
 MAX_KEY = 1024
 #: Largest reply body kept, in bytes.
@@ -56,6 +58,7 @@ class HotReads:
         self._tree: Any = None
         self._version = -1
         self._replies: dict[tuple[str, bytes], _Reply] = {}
+        self._bytes = 0  # of the replies kept
 
     async def __call__(self, scope: dict[str, Any], receive: Any, send: Any) -> None:
         store = self.ctx.store
@@ -64,14 +67,14 @@ class HotReads:
             return
         query = scope["query_string"]
         guard = self.ctx.guard
-        if b"wait" in query or len(query) + len(scope["path"]) > MAX_KEY or (
+        if len(query) + len(scope["path"]) > MAX_KEY or (
                 guard.token_reads and not guard.grants(_authorization(scope["headers"]))):
             await self.app(scope, receive, send)
             return
         tree = store.tree
         version = tree.version
         if tree is not self._tree or version != self._version:
-            self._replies = {}
+            self._replies, self._bytes = {}, 0
             self._tree, self._version = tree, version
         key = (scope["path"], query)
         reply = self._replies.get(key)
@@ -89,11 +92,18 @@ class HotReads:
         if (len(sent) == 2 and sent[0]["type"] == "http.response.start" and sent[0]["status"] < 500
                 and not sent[1].get("more_body", False) and len(sent[1].get("body", b"")) <= MAX_BODY
                 and store.tree is tree and tree.version == version and self._tree is tree
-                and self._version == version):
-            if len(self._replies) >= MAX_ENTRIES:
-                self._replies = {}
+                and self._version == version and not _waits(query)):
             start, body = sent
+            size = len(body.get("body", b"")) + len(query) + len(scope["path"])
+            if self._bytes + size > MAX_BYTES:
+                self._replies, self._bytes = {}, 0
             self._replies[key] = ({**start, "headers": list(start["headers"])}, dict(body))
+            self._bytes += size
+
+
+def _waits(query: bytes) -> bool:
+    """Whether ``query`` has a ``wait`` parameter, read as Starlette reads it (escapes decoded)."""
+    return any(name == "wait" for name, _ in parse_qsl(query.decode("latin-1"), keep_blank_values=True))
 
 
 def _authorization(headers: list[tuple[bytes, bytes]]) -> str | None:
