@@ -132,7 +132,11 @@ class Gate:
 
     def _problem(self, scope: dict[str, Any]) -> HTTPProblem | None:
         if not self.any_host:
-            host = next((v for k, v in scope["headers"] if k == b"host"), None)
+            host = None
+            for key, value in scope["headers"]:
+                if key == b"host":
+                    host = value
+                    break
             if host not in self._served:
                 name = normalise_host(host.decode("latin-1")) if host is not None else None
                 if name not in self.allowed:

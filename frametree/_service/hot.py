@@ -37,10 +37,6 @@ MAX_BODY = 64 * 1024
 _Reply = tuple[dict[str, Any], dict[str, Any]]
 
 
-def _hot(path: str) -> bool:
-    return path == "/pose" or path == "/frames" or path.startswith("/frames/")
-
-
 class HotReads:
     """ASGI middleware: replay FastAPI's replies to hot reads while the tree is unchanged.
 
@@ -62,13 +58,14 @@ class HotReads:
 
     async def __call__(self, scope: dict[str, Any], receive: Any, send: Any) -> None:
         store = self.ctx.store
-        if scope["type"] != "http" or scope["method"] != "GET" or store is None or not _hot(scope["path"]):
+        if scope["type"] != "http" or scope["method"] != "GET" or store is None:
             await self.app(scope, receive, send)
             return
-        query = scope["query_string"]
+        path, query = scope["path"], scope["query_string"]
         guard = self.ctx.guard
-        if len(query) + len(scope["path"]) > MAX_KEY or (
-                guard.token_reads and not guard.grants(_authorization(scope["headers"]))):
+        if (path != "/pose" and path != "/frames" and not path.startswith("/frames/")) \
+                or len(query) + len(path) > MAX_KEY \
+                or (guard.token_reads and not guard.grants(_authorization(scope["headers"]))):
             await self.app(scope, receive, send)
             return
         tree = store.tree
@@ -76,7 +73,7 @@ class HotReads:
         if tree is not self._tree or version != self._version:
             self._replies, self._bytes = {}, 0
             self._tree, self._version = tree, version
-        key = (scope["path"], query)
+        key = (path, query)
         reply = self._replies.get(key)
         if reply is not None:
             await send(reply[0])
@@ -94,7 +91,7 @@ class HotReads:
                 and store.tree is tree and tree.version == version and self._tree is tree
                 and self._version == version and not _waits(query)):
             start, body = sent
-            size = len(body.get("body", b"")) + len(query) + len(scope["path"])
+            size = len(body.get("body", b"")) + len(query) + len(path)
             if self._bytes + size > MAX_BYTES:
                 self._replies, self._bytes = {}, 0
             self._replies[key] = ({**start, "headers": list(start["headers"])}, dict(body))
