@@ -14,7 +14,8 @@ event loop and bounds):
 
 They are measured in turn (ours, bare, FastAPI), ``pairs`` times, and the medians are
 reported: the machine's load moves all three alike, so the ratio to the bare app in the
-same run is the measure to read. Where the machine has two cores or more and ``taskset``
+same run is the measure to read. So is each server's CPU time a request (from
+``/proc``, where there is one), which other processes on the cores do not inflate much. Where the machine has two cores or more and ``taskset``
 is installed, ``wrk`` runs on one core and the servers on another, so the load generator
 does not take the core it measures (the output says which). Without ``wrk`` the rows say
 so and nothing runs. ``rows(sizes)`` gives the same measures as rows of ``python -m bench``.
@@ -142,17 +143,30 @@ def _start(command: list[str], port: int, env: dict[str, str]) -> subprocess.Pop
 _UNITS = {"us": 1e-3, "ms": 1.0, "s": 1e3}
 
 
-def _wrk(url: str, seconds: int, prefix: tuple[str, ...]) -> tuple[float, float]:
-    """Requests a second and the p99 latency (ms) of one ``wrk`` run against ``url``."""
+def _cpu_seconds(pid: int) -> float:
+    """CPU time (user and system) process ``pid`` has used; NaN where ``/proc`` cannot say."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()
+    except OSError:
+        return float("nan")
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _wrk(url: str, seconds: int, prefix: tuple[str, ...], pid: int) -> tuple[float, float, float]:
+    """Requests a second, the p99 latency (ms) and the server's CPU time a request (µs) of one
+    ``wrk`` run against ``url`` served by process ``pid``."""
+    before = _cpu_seconds(pid)
     out = subprocess.run([*prefix, "wrk", "-t1", f"-c{CONNECTIONS}", f"-d{seconds}s", "--latency", url],
                          capture_output=True, text=True, timeout=seconds + 60, check=True).stdout
+    cpu = _cpu_seconds(pid) - before
     if "Non-2xx" in out or "Socket errors" in out:
         raise RuntimeError(f"wrk saw errors against {url}:\n{out}")
     rate = re.search(r"Requests/sec:\s*([\d.]+)", out)
+    count = re.search(r"(\d+) requests in", out)
     p99 = re.search(r"^\s*99%\s+([\d.]+)(us|ms|s)\s*$", out, re.MULTILINE)
-    if rate is None or p99 is None:
+    if rate is None or p99 is None or count is None:
         raise RuntimeError(f"unexpected wrk output:\n{out}")
-    return float(rate.group(1)), float(p99.group(1)) * _UNITS[p99.group(2)]
+    return float(rate.group(1)), float(p99.group(1)) * _UNITS[p99.group(2)], cpu / int(count.group(1)) * 1e6
 
 
 def measure(plan: Plan) -> dict[str, dict[str, float]]:
@@ -176,14 +190,15 @@ def measure(plan: Plan) -> dict[str, dict[str, float]]:
                                      str(body_file), reply.headers["content-type"], str(ports[name])],
                                     ports[name], env))
                 assert httpx.get(f"http://127.0.0.1:{ports[name]}{QUERY}", timeout=30).content == reply.content
-            runs: dict[str, list[tuple[float, float]]] = {name: [] for name in SERVERS}
+            runs: dict[str, list[tuple[float, float, float]]] = {name: [] for name in SERVERS}
             for _ in range(plan.pairs):
-                for name in SERVERS:
-                    runs[name].append(_wrk(f"http://127.0.0.1:{ports[name]}{QUERY}", plan.seconds, pin.client))
+                for name, proc in zip(SERVERS, procs):
+                    runs[name].append(_wrk(f"http://127.0.0.1:{ports[name]}{QUERY}", plan.seconds, pin.client,
+                                           proc.pid))
         finally:
             for proc in procs:
                 stop_server(proc)
-    got = {name: {"rps": statistics.median(r for r, _ in got), "p99_ms": statistics.median(p for _, p in got)}
+    got = {name: {key: statistics.median(run[i] for run in got) for i, key in enumerate(("rps", "p99_ms", "cpu_us"))}
            for name, got in runs.items()}
     got["run"] = {"pairs": plan.pairs, "seconds": plan.seconds, "load": os.getloadavg()[0]}
     got["pinning"] = {"note": pin.note}  # type: ignore[dict-item]
@@ -201,7 +216,8 @@ def rows(sizes: Sizes) -> list[Row]:
     ours, bare, fast, run = got["ours"], got["bare"], got["FastAPI trivial"], got["run"]
     how = (f"median of {run['pairs']:.0f} rounds of `wrk -t1 -c{CONNECTIONS} -d{run['seconds']:.0f}s` against each "
            f"server in turn, the same uvicorn configuration; {got['pinning']['note']}; load average "
-           f"{run['load']:.2f} at the end; FastAPI's trivial route: {fast['rps']:,.0f}/s, p99 {fast['p99_ms']:.2f} ms")
+           f"{run['load']:.2f} at the end; server CPU a request {ours['cpu_us']:.1f} µs (bare {bare['cpu_us']:.1f}); "
+           f"FastAPI's trivial route: {fast['rps']:,.0f}/s, p99 {fast['p99_ms']:.2f} ms, {fast['cpu_us']:.1f} µs")
     ratio = ours["rps"] / bare["rps"]
     return [
         Row(what, f"{ours['rps']:,.0f}/s", "a bare ASGI app returning the same bytes", f"{bare['rps']:,.0f}/s",
@@ -233,11 +249,12 @@ def main(argv: list[str] | None = None) -> int:
     print(f"Median of {run['pairs']:.0f} rounds of `wrk -t1 -c{CONNECTIONS} -d{run['seconds']:.0f}s --latency` against "
           f"each server in turn, every server on `frametree serve`'s uvicorn configuration; "
           f"{got['pinning']['note']}; load average {run['load']:.2f} at the end.\n")
-    print("| server | requests/s | p99 | × bare |")
-    print("|---|---:|---:|---:|")
+    print("| server | requests/s | p99 | × bare | server CPU a request | × bare's |")
+    print("|---|---:|---:|---:|---:|---:|")
     for name in SERVERS:
         print(f"| {name} | {got[name]['rps']:,.0f} | {got[name]['p99_ms']:.2f} ms | "
-              f"{got[name]['rps'] / got['bare']['rps']:.2f} |")
+              f"{got[name]['rps'] / got['bare']['rps']:.2f} | {got[name]['cpu_us']:.1f} µs | "
+              f"{got[name]['cpu_us'] / got['bare']['cpu_us']:.2f} |")
     return 0
 
 
