@@ -100,6 +100,7 @@ SLOW: dict[str, tuple[str, ...]] = {
         "test_allow_host_adds_names_and_star_allows_any",
         "test_token_reads_hides_health_details_and_guards_the_spec",
         "test_connections_holding_partial_headers_do_not_stall_the_service",
+        "test_a_kept_alive_connection_that_stalls_in_its_next_headers_is_closed",  # the 10 s header deadline
         "test_a_flood_of_the_same_bad_request_is_logged_once",
         "test_a_broken_scene_fails_fast_with_its_line",
         "test_an_empty_token_is_a_usage_error",

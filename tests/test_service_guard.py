@@ -280,6 +280,21 @@ def test_connections_holding_partial_headers_do_not_stall_the_service(scene, pro
         assert srv.log().count("waiting longest for its headers") <= 3  # said once, not 200 times
 
 
+def test_a_kept_alive_connection_that_stalls_in_its_next_headers_is_closed(server):
+    """The header deadline holds for every request of a connection, not only its first."""
+    with socket.create_connection(("127.0.0.1", server.port), timeout=60) as s:
+        replies = s.makefile("rb")
+        for _ in range(3):
+            s.sendall(b"GET /health HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n")
+            assert replies.readline().startswith(b"HTTP/1.1 200")
+            head = b"".join(iter(replies.readline, b"\r\n")).lower()
+            replies.read(int(head.partition(b"content-length:")[2].split(b"\r\n")[0]))  # the whole reply
+            time.sleep(1)  # (under the keep-alive timeout: the deadline set at the first request is moved)
+        s.sendall(b"GET /health HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: ")
+        assert replies.read() == b""  # closed by the server
+    wait_until(lambda: "sent no complete request headers" in server.log(), timeout=30)
+
+
 def test_oversized_headers_are_refused(server):
     with socket.create_connection(("127.0.0.1", server.port), timeout=30) as s:
         s.sendall(b"GET /health HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Big: " + b"a" * (1 << 20))

@@ -91,7 +91,8 @@ class _Bounded:
     waiting: dict[Any, None]  # (set by ``bounded_protocol``: one registry a server)
     max_connections: int
     header_seconds: float
-    _deadline: Any = None
+    _deadline: Any = None  # the connection's timer, while one is set
+    _since: float | None = None  # when it began waiting for headers; None: it is not waiting
     # (from uvicorn's protocol classes)
     connections: set[Any]
     transport: Any
@@ -114,29 +115,42 @@ class _Bounded:
         self._arm()
 
     def data_received(self, data: bytes) -> None:
-        if self._deadline is None and self._idle():
+        if self._since is None and self._idle():
             self._arm()  # the next request on a kept-alive connection
         super().data_received(data)  # type: ignore[misc]
 
     def connection_lost(self, exc: Exception | None) -> None:
         self._disarm()
-        super().connection_lost(exc)  # type: ignore[misc]
-
-    def _arm(self) -> None:
-        self.waiting[self] = None
-        self._deadline = self.loop.call_later(self.header_seconds, self._too_slow)
-
-    def _disarm(self) -> None:
-        self.waiting.pop(self, None)
         if self._deadline is not None:
             self._deadline.cancel()
             self._deadline = None
+        super().connection_lost(exc)  # type: ignore[misc]
+
+    # One timer a connection, not one a request: arming notes the time, and a timer that
+    # finds the connection re-armed since it was set waits again for the rest.
+    def _arm(self) -> None:
+        self.waiting[self] = None
+        self._since = self.loop.time()
+        if self._deadline is None:
+            self._deadline = self.loop.call_at(self._since + self.header_seconds, self._too_slow)
+
+    def _disarm(self) -> None:
+        self.waiting.pop(self, None)
+        self._since = None
 
     def _too_slow(self) -> None:
         self._deadline = None
-        if self._idle():
+        if self._since is None:  # not waiting for headers: the next _arm sets a timer again
+            return
+        due = self._since + self.header_seconds
+        if self.loop.time() < due:
+            self._deadline = self.loop.call_at(due, self._too_slow)
+        elif self._idle():
             log.warning("closed a connection that sent no complete request headers in %g s", self.header_seconds)
             self._drop()
+        else:  # answering a request, the next one's headers pending: a deadline from now
+            self._disarm()
+            self._arm()
 
     def _drop(self) -> None:
         self._disarm()
@@ -152,7 +166,7 @@ class _BoundedH11(_Bounded, H11Protocol):
 
     def handle_events(self) -> None:
         super().handle_events()
-        if self._deadline is not None and not self._idle():
+        if self._since is not None and not self._idle():
             self._disarm()  # headers complete: the request is being answered
 
 
