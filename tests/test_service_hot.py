@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import tracemalloc
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from typing import Any
@@ -19,7 +20,7 @@ import numpy as np
 import pytest
 from service_helpers import SEED_SCENE
 
-from frametree._service import create_app
+from frametree._service import create_app, hot
 
 TOKEN = "hot-s3cret"
 HOST = (b"host", b"127.0.0.1:8000")
@@ -207,3 +208,28 @@ def test_the_gate_comes_before_a_cached_read(tmp_path):
             assert status == 400 and json.loads(body)["error"] == "invalid_path"
 
     run(go())
+
+
+def test_many_distinct_small_replies_stay_within_the_cache_budget(tmp_path, monkeypatch):
+    """Unique queries, each a small 404 kept: the memory Python holds for them (tracemalloc, not the
+    cache's own count) stays near ``MAX_BYTES``, not ten times it as when only bodies and keys counted."""
+    budget = 256 * 1024
+    monkeypatch.setattr(hot, "MAX_BYTES", budget)
+
+    async def go() -> int:
+        async with served(tmp_path) as (app, counted):
+            for i in range(50):  # (FastAPI's own first-request allocations, before measuring)
+                await call(app, "/pose", b"frame=warm%d&relative_to=scene" % i)
+            tracemalloc.start()
+            try:
+                base, grown = tracemalloc.get_traced_memory()[0], 0
+                for i in range(3000):
+                    status, _, _ = reply(await call(app, "/pose", b"frame=g%d&relative_to=scene" % i))
+                    assert status == 404
+                    grown = max(grown, tracemalloc.get_traced_memory()[0] - base)
+            finally:
+                tracemalloc.stop()
+            return grown
+
+    grown = run(go())
+    assert grown < 2 * budget, f"{grown} bytes held for a {budget}-byte budget"

@@ -24,11 +24,14 @@ from urllib.parse import parse_qsl
 
 from .routes import Context
 
-__all__ = ["HotReads", "MAX_BYTES", "MAX_KEY", "MAX_BODY"]
+__all__ = ["HotReads", "MAX_BYTES", "ENTRY_BYTES", "MAX_KEY", "MAX_BODY"]
 
-#: Bytes of replies (bodies and keys) kept at most: all are dropped when a new one would pass it,
-#: as when the tree changes.
+#: Bytes of replies kept at most (bodies, headers, keys and ``ENTRY_BYTES`` each): all are dropped
+#: when a new one would pass it, as when the tree changes.
 MAX_BYTES = 4 * 1024 * 1024
+#: What Python holds for one kept reply besides its bytes (its dicts, lists, tuples and the
+#: objects' headers: about 1 KiB, measured), counted so that many small replies stay in ``MAX_BYTES``.
+ENTRY_BYTES = 1024
 #: Longest path plus query string whose reply is kept, in bytes.
 MAX_KEY = 1024
 #: Largest reply body kept, in bytes.
@@ -91,7 +94,8 @@ class HotReads:
                 and store.tree is tree and tree.version == version and self._tree is tree
                 and self._version == version and not _waits(query)):
             start, body = sent
-            size = len(body.get("body", b"")) + len(query) + len(path)
+            size = ENTRY_BYTES + len(body.get("body", b"")) + len(query) + len(path) \
+                + sum(len(name) + len(value) for name, value in start["headers"])
             if self._bytes + size > MAX_BYTES:
                 self._replies, self._bytes = {}, 0
             self._replies[key] = ({**start, "headers": list(start["headers"])}, dict(body))
