@@ -341,3 +341,35 @@ def test_a_flood_of_the_same_bad_request_is_logged_once(scene, protocol):
                 assert s.recv(100).startswith(b"HTTP/1.1 400")
         assert httpx.get(srv.url + "/health", timeout=30).status_code == 200
         assert 1 <= srv.log().count("Invalid HTTP request") <= 3
+
+
+def test_oversized_headers_after_a_pipelined_request_in_the_same_read_are_refused(server):
+    """The 16 KiB bound holds for headers that arrive complete, behind another request, in one read:
+    the first request is answered, the second refused (neither parser counts it as incomplete)."""
+    first = b"GET /pose?frame=prop&relative_to=scene HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n"
+    big = b"GET /health HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\nX-Big: " + b"a" * (64 * 1024) + b"\r\n\r\n"
+    with socket.create_connection(("127.0.0.1", server.port), timeout=30) as s:
+        s.sendall(first + big)
+        got = b""
+        try:
+            while chunk := s.recv(65536):
+                got += chunk
+        except ConnectionResetError:
+            pass
+    statuses = [line[line.index(b"HTTP/1.1 "):] for line in got.split(b"\r\n") if b"HTTP/1.1 " in line]
+    assert statuses == [b"HTTP/1.1 200 OK", b"HTTP/1.1 400 Bad Request"], (server.protocol, statuses)
+    assert b'"error":"headers_too_large"' in got
+    assert httpx.get(server.url + "/health", timeout=30).status_code == 200
+
+
+def test_two_host_headers_are_refused_whichever_comes_first(server):
+    """RFC 9112 section 3.2: more than one ``Host`` is a 400 (h11 refuses it itself; httptools did
+    not, and the gate read only the first, so ``Host: 127.0.0.1`` then ``Host: evil.com`` was served)."""
+    for hosts in ((b"127.0.0.1", b"evil.com"), (b"evil.com", b"127.0.0.1"), (b"127.0.0.1", b"127.0.0.1")):
+        with socket.create_connection(("127.0.0.1", server.port), timeout=30) as s:
+            s.sendall(b"GET /pose?frame=prop&relative_to=scene HTTP/1.1\r\n"
+                      + b"".join(b"Host: " + h + b"\r\n" for h in hosts) + b"Connection: close\r\n\r\n")
+            got = b""
+            while chunk := s.recv(4096):
+                got += chunk
+        assert got.startswith(b"HTTP/1.1 400"), (server.protocol, hosts, got[:200])

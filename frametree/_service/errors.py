@@ -10,8 +10,10 @@ on the server and answered ``500 {"error": "internal", ...}``.
 status  error                  raised for
 ======  =====================  =============================================
 400     malformed_json         a body that is not JSON (or not an object)
-400     invalid_host           a Host header that is not an allowed name
+400     invalid_host           a Host header that is not an allowed name, or two
 400     invalid_path           a path or query whose escapes are not UTF-8
+400     headers_too_large      a request line and headers over 16 KiB (as they
+                               were parsed: also ones that came in one read)
 401     unauthorized           a missing or unknown bearer token
 403     forbidden              a token without the scope the route needs
                                (``scope``: the one it lacks; ``token``: its name)

@@ -1,13 +1,16 @@
-"""The gate every request passes before it is routed: ``Host``, ``HEAD``, path encoding.
+"""The gate every request passes before it is routed: ``Host``, ``HEAD``, size, path encoding.
 
 * **Host.** Only the host names in the allowed set (by default the loopback names
-  ``127.0.0.1``, ``localhost`` and ``[::1]``, with any port) are served, and the whole
-  header must parse as host then optional ``:port`` (RFC 3986): ``[::1]evil.com`` or
+  ``127.0.0.1``, ``localhost`` and ``[::1]``, with any port) are served, there must be
+  one ``Host`` header (RFC 9112), and all of it must parse as host then optional ``:port`` (RFC 3986): ``[::1]evil.com`` or
   ``localhost:1@evil.com`` is refused, not read as a loopback name. A web page
   that rebinds its own domain name to 127.0.0.1 sends ``Host: its-domain``, so checking
   the name closes DNS rebinding against a loopback service with no token.
 * **HEAD.** Answered like ``GET`` without a body (FastAPI routes take only the methods
   they name); a streamed reply ends after its headers.
+* **Size.** A request line and headers over ``limits.MAX_HEADER_BYTES`` are refused (400)
+  however they came: the protocols refuse them while incomplete, but not when they arrive
+  complete in one read, as they do behind a pipelined request.
 * **Encoding.** A path or query string whose percent-escapes are not UTF-8 is refused
   (400), rather than decoded with U+FFFD in place of the bad bytes.
 
@@ -26,6 +29,7 @@ from urllib.parse import unquote_to_bytes
 import frametree as ft
 
 from .errors import HTTPProblem, problem_response
+from .limits import MAX_HEADER_BYTES
 
 __all__ = ["Gate", "LOOPBACK_HOSTS", "allowed_names", "normalise_host"]
 
@@ -131,24 +135,29 @@ class Gate:
         await self.app({**scope, "method": "GET"}, receive, _headers_only(send))
 
     def _problem(self, scope: dict[str, Any]) -> HTTPProblem | None:
-        if not self.any_host:
-            host = None
-            for key, value in scope["headers"]:
-                if key == b"host":
-                    host = value
-                    break
-            if host not in self._served:
-                name = normalise_host(host.decode("latin-1")) if host is not None else None
-                if name not in self.allowed:
-                    got = "no Host header" if host is None else repr(host.decode("latin-1"))[:80]
-                    return HTTPProblem(400, "invalid_host", f"Host: expected one of {', '.join(sorted(self.allowed))} "
-                                       f"(frametree serve --allow-host NAME adds one), got {got}")
-                if host is not None and len(self._served) < _SERVED_HOSTS:
-                    self._served.add(host)
         raw_path = scope.get("raw_path") or scope["path"].encode("utf-8", "surrogateescape")
-        if not _utf8(raw_path) or not _utf8(scope.get("query_string", b"")):
+        query = scope.get("query_string", b"")
+        host, hosts, size = None, 0, len(raw_path) + len(query)
+        for key, value in scope["headers"]:
+            size += len(key) + len(value) + 4
+            if key == b"host":
+                host, hosts = value if host is None else host, hosts + 1
+        if size > MAX_HEADER_BYTES:
+            return HTTPProblem(400, "headers_too_large", f"request line and headers: expected at most "
+                               f"{MAX_HEADER_BYTES} bytes, got {size}")
+        if hosts > 1:  # (RFC 9112 3.2: which one a proxy in front read is anyone's guess)
+            return HTTPProblem(400, "invalid_host", f"Host: expected one header, got {hosts}")
+        if not self.any_host and host not in self._served:
+            name = normalise_host(host.decode("latin-1")) if host is not None else None
+            if name not in self.allowed:
+                got = "no Host header" if host is None else repr(host.decode("latin-1"))[:80]
+                return HTTPProblem(400, "invalid_host", f"Host: expected one of {', '.join(sorted(self.allowed))} "
+                                   f"(frametree serve --allow-host NAME adds one), got {got}")
+            if host is not None and len(self._served) < _SERVED_HOSTS:
+                self._served.add(host)
+        if not _utf8(raw_path) or not _utf8(query):
             return HTTPProblem(400, "invalid_path", "request path: expected UTF-8 percent-escapes, got "
-                               f"{(raw_path + b'?' + scope.get('query_string', b'')).decode('latin-1')[:120]!r}")
+                               f"{(raw_path + b'?' + query).decode('latin-1')[:120]!r}")
         return None
 
 
