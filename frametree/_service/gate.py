@@ -2,8 +2,9 @@
 
 * **Host.** Only the host names in the allowed set (by default the loopback names
   ``127.0.0.1``, ``localhost`` and ``[::1]``, with any port) are served, there must be
-  one ``Host`` header (RFC 9112), and all of it must parse as host then optional ``:port`` (RFC 3986): ``[::1]evil.com`` or
-  ``localhost:1@evil.com`` is refused, not read as a loopback name. A web page
+  one ``Host`` header (RFC 9112), and all of it must parse as host then optional
+  ``:port`` (RFC 3986): ``[::1]evil.com`` or ``localhost:1@evil.com`` is refused, not
+  read as a loopback name. A web page
   that rebinds its own domain name to 127.0.0.1 sends ``Host: its-domain``, so checking
   the name closes DNS rebinding against a loopback service with no token.
 * **HEAD.** Answered like ``GET`` without a body (FastAPI routes take only the methods
