@@ -310,3 +310,16 @@ def test_a_save_after_a_fast_load_keeps_the_keyframes_text(tmp_path) -> None:
 ])
 def test_keyframe_blocks_the_fast_path_does_not_take_whole_are_handed_over(text: str) -> None:
     _rule(text)
+
+
+@pytest.mark.parametrize("angle", ["1e308", "-1e308", "1e12", "360001"])
+def test_a_turn_of_too_many_whole_turns_is_refused_and_located(angle: str) -> None:
+    """An axis/angle turn needing more intermediate samples than fit (1e308 degrees: 1e306 of
+    them) is a located problem on both paths, not a TypeError or a MemoryError."""
+    text = DOCS.replace("angle: 90}", f"angle: {angle}}}")
+    assert not _rule(text)
+    with pytest.raises(frametree.SceneError) as info:
+        frametree.loads_scene(text, source="s.yaml")
+    assert [(p.line, p.column) for p in info.value.problems] == [(9, 16)], info.value.problems
+    assert "1000 whole turns" in str(info.value)
+    assert _rule(DOCS.replace("angle: 90}", "angle: 360000}"))  # (1000 whole turns: honoured)

@@ -25,7 +25,8 @@ holds what it is sent. Two samples of one frame in one list written with angles 
 or more apart are refused instead.
 
 ``sclerp`` across whole turns (a multiple of 360 degrees) while the translation moves
-across the axis has no screw that does both: refused too.
+across the axis has no screw that does both: refused too. So is a turn of more than 1000
+whole turns between two keyframes (``_MOST_TURN``): its samples would not fit in memory.
 """
 
 from __future__ import annotations
@@ -48,6 +49,7 @@ __all__ = ["Written", "long_turns", "written_turn_problems"]
 _AXES = {"x": 0, "y": 1, "z": 2}
 _QUARTER = math.pi / 2
 _HALF = math.pi - 1e-9  # a half turn, give or take rounding: the shorter way is not defined there
+_MOST_TURN = 2000 * math.pi + 1e-6  # the longest turn between two keyframes honoured (4000 samples between)
 _BASIS = np.eye(3)
 
 
@@ -277,7 +279,12 @@ def long_turns(frames: Sequence[Moving], degrees: bool
                          f"the shorter way ({_degrees(short, degrees)}); write the turn as axis/angle "
                          "keyframes about one axis, or add intermediate keyframes less than a half "
                          "turn apart"))
-    long = np.flatnonzero(ok & (np.abs(turn) >= _HALF))
+    for i in np.flatnonzero(ok & ~(np.abs(turn) <= _MOST_TURN)).tolist():
+        f = int(frame_of[i])
+        problems.append((f, int(a[i]) - starts[f] + 1, f"turns {_degrees(float(turn[i]), degrees)} from the keyframe "
+                         f"before, expected at most {_degrees(_MOST_TURN, degrees)} either way (1000 whole turns); "
+                         "add intermediate keyframes"))
+    long = np.flatnonzero(ok & (np.abs(turn) >= _HALF) & (np.abs(turn) <= _MOST_TURN))
     tasks = [(int(frame_of[i]), int(a[i]) - starts[int(frame_of[i])], float(turn[i]), axis[i],
               max(2, math.ceil(abs(float(turn[i])) / _QUARTER - 1e-9))) for i in long.tolist()]
     out = [(stamps, samples) for _, stamps, samples, _ in frames]
