@@ -200,3 +200,75 @@ def test_a_copy_shares_sample_covariances_until_either_writes() -> None:
     third = copy.copy()
     copy.remove_sample("m", 2.0)
     assert sorted(third.sample_covariances("m")) == [0.0, 2.0] and sorted(copy.sample_covariances("m")) == [0.0]
+
+
+def _seen(tree: FrameTree) -> tuple[dict[float, bytes], bytes | str]:
+    """What a reader of ``tree`` sees of frame ``m``'s covariances: by sample, and one pose's."""
+    stamps = tree.samples("m")[0]
+    try:
+        pose = tree.pose("m", relative_to="w", at=float(stamps[0]) + 0.1, covariance=True).covariance.tobytes()
+    except (FrameTreeError, IndexError) as exc:  # (no samples, or one)
+        pose = repr(exc)
+    return {t: c.tobytes() for t, c in tree.sample_covariances("m").items()}, pose
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_copies_sharing_sample_covariances_never_see_each_others_writes(seed: int) -> None:
+    """Random writes (samples with and without covariances, alone and in batches with NaN
+    rows, removed, cleared, dropped by a history window, another frame removed and added in
+    a freed slot; and arrays the caller or a reader changes after) on one of three
+    trees copied from one another: each tree's covariances are those of its own model (a
+    plain dict per tree), and the other trees see nothing of the write."""
+    rng = np.random.default_rng(seed)
+    tree = FrameTree(history=[None, 2.0][seed % 2])
+    tree.add_frame("w")
+    tree.add_frame("m", "w", interpolation="linear")
+    trees, models = [tree], [{}]
+    for step in range(60):
+        k = int(rng.integers(len(trees)))
+        if len(trees) < 3 and rng.random() < 0.15:
+            trees.append(trees[k].copy())
+            models.append(dict(models[k]))
+            continue
+        tree, model = trees[k], models[k]
+        others = [_seen(t) for j, t in enumerate(trees) if j != k]
+        op = int(rng.integers(6))
+        if op <= 1:  # samples: one, or two of which one may carry none (a NaN row)
+            stamps = np.round(rng.uniform(0, 10, 1 + op), 2)
+            covs = np.array([random_cov(rng) for _ in stamps])
+            if op and rng.random() < 0.4:
+                covs[1] = np.nan
+            given = covs.copy()
+            try:
+                tree.set_transform("m", Transform.from_translation(rng.normal(size=(len(stamps), 3))),
+                                   stamp=stamps, covariance=covs)
+            except FrameTreeError:
+                continue  # (older than the window allows)
+            covs[:] = 7.0  # the caller reuses its array
+            for t, c in zip(stamps.tolist(), given):
+                if np.isnan(c[0, 0]):
+                    model.pop(t, None)
+                else:
+                    model[t] = c
+        elif op == 2 and len(tree.samples("m")[0]) > 1:
+            t = float(tree.samples("m")[0][0])
+            tree.remove_sample("m", t)
+            model.pop(t, None)
+        elif op == 3 and rng.random() < 0.3:
+            tree.clear_samples("m")
+            model.clear()
+        elif op == 4:  # a frame removed, and one added in its slot
+            if "n" in tree:
+                tree.remove_frame("n")
+            else:
+                tree.add_frame("n", "w", Transform.identity(2), stamp=[0.0, 1.0], covariance=random_cov(rng))
+        elif op == 5:  # a reader changes what it was given
+            for c in tree.sample_covariances("m").values():
+                c[:] = -1.0
+        held = tree.samples("m")[0].tolist()
+        for t in [t for t in model if t not in held]:
+            del model[t]  # (dropped by the window)
+        got = tree.sample_covariances("m")
+        assert sorted(got) == sorted(model), (seed, step)
+        assert all(np.array_equal(got[t], model[t]) for t in model), (seed, step)
+        assert [_seen(t) for j, t in enumerate(trees) if j != k] == others, (seed, step, op)
