@@ -180,14 +180,17 @@ def test_the_random_keyframed_scenes_reach_the_fast_path() -> None:
     """The generator above is not all refusals: most of what it draws is read (and agrees)."""
     read = []
 
-    @settings(max_examples=examples(60), deadline=None, database=None, derandomize=True,
+    @settings(max_examples=examples(120), deadline=None, database=None, derandomize=True,
               suppress_health_check=[HealthCheck.too_slow])
     @given(_keyframed_scenes())
     def draw(text: str) -> None:
         read.append(_rule(text))
 
     draw()
-    assert sum(read) >= len(read) // 6, read  # (many draws are mistakes, refused by both paths)
+    # (many draws are mistakes, refused by both paths: about a quarter are read, 158 of 600
+    # measured; which 120 are drawn depends on what else the session imported, so the bar
+    # is four standard deviations below that)
+    assert sum(read) >= len(read) // 10, read
     assert all(_rule(text) for text in (trajectory_text(2, 7), trajectory_text(3, 2, seed=1)))
 
 
