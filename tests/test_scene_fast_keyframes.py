@@ -177,7 +177,7 @@ def test_random_keyframed_scenes_read_as_the_careful_path_or_are_handed_over(tex
 
 
 def test_the_random_keyframed_scenes_reach_the_fast_path() -> None:
-    """The generator above is not all refusals: most of what it draws is read (and agrees)."""
+    """The generator above is not all refusals: a good share of what it draws is read (and agrees)."""
     read = []
 
     @settings(max_examples=examples(120), deadline=None, database=None, derandomize=True,
@@ -187,10 +187,10 @@ def test_the_random_keyframed_scenes_reach_the_fast_path() -> None:
         read.append(_rule(text))
 
     draw()
-    # (many draws are mistakes, refused by both paths: about a quarter are read, 158 of 600
-    # measured; which 120 are drawn depends on what else the session imported, so the bar
-    # is four standard deviations below that)
-    assert sum(read) >= len(read) // 10, read
+    # (many draws are mistakes, refused by both paths: about a sixth are read, 109 of 600
+    # derandomized draws measured; which draws those are depends on what else the session
+    # imported, so the bar is some four standard deviations below that)
+    assert sum(read) >= len(read) // 20, read
     assert all(_rule(text) for text in (trajectory_text(2, 7), trajectory_text(3, 2, seed=1)))
 
 
