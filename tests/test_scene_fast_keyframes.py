@@ -177,17 +177,20 @@ def test_random_keyframed_scenes_read_as_the_careful_path_or_are_handed_over(tex
 
 
 def test_the_random_keyframed_scenes_reach_the_fast_path() -> None:
-    """The generator above is not all refusals: most of what it draws is read (and agrees)."""
+    """The generator above is not all refusals: a good share of what it draws is read (and agrees)."""
     read = []
 
-    @settings(max_examples=examples(60), deadline=None, database=None, derandomize=True,
+    @settings(max_examples=examples(120), deadline=None, database=None, derandomize=True,
               suppress_health_check=[HealthCheck.too_slow])
     @given(_keyframed_scenes())
     def draw(text: str) -> None:
         read.append(_rule(text))
 
     draw()
-    assert sum(read) >= len(read) // 6, read  # (many draws are mistakes, refused by both paths)
+    # (many draws are mistakes, refused by both paths: about a sixth are read, 109 of 600
+    # derandomized draws measured; which draws those are depends on what else the session
+    # imported, so the bar is some four standard deviations below that)
+    assert sum(read) >= len(read) // 20, read
     assert all(_rule(text) for text in (trajectory_text(2, 7), trajectory_text(3, 2, seed=1)))
 
 
@@ -310,3 +313,16 @@ def test_a_save_after_a_fast_load_keeps_the_keyframes_text(tmp_path) -> None:
 ])
 def test_keyframe_blocks_the_fast_path_does_not_take_whole_are_handed_over(text: str) -> None:
     _rule(text)
+
+
+@pytest.mark.parametrize("angle", ["1e308", "-1e308", "1e12", "360001"])
+def test_a_turn_of_too_many_whole_turns_is_refused_and_located(angle: str) -> None:
+    """An axis/angle turn needing more intermediate samples than fit (1e308 degrees: 1e306 of
+    them) is a located problem on both paths, not a TypeError or a MemoryError."""
+    text = DOCS.replace("angle: 90}", f"angle: {angle}}}")
+    assert not _rule(text)
+    with pytest.raises(frametree.SceneError) as info:
+        frametree.loads_scene(text, source="s.yaml")
+    assert [(p.line, p.column) for p in info.value.problems] == [(9, 16)], info.value.problems
+    assert "1000 whole turns" in str(info.value)
+    assert _rule(DOCS.replace("angle: 90}", "angle: 360000}"))  # (1000 whole turns: honoured)
