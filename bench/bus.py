@@ -20,7 +20,6 @@ count and time. ``rows(sizes)`` gives the rows of ``python -m bench``.
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import subprocess
@@ -35,8 +34,7 @@ import numpy as np
 
 import frametree as ft
 
-from .machine import header_lines
-from .report import Row, render, skipped
+from .report import Row, section_main, skipped
 from .service_load import free_port, start_server, write_scene
 from .sizes import Sizes
 
@@ -209,12 +207,8 @@ def _row(what: str, ours: list[float], peer: str, base: list[float], goal: str, 
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m bench.bus", description=__doc__.split("\n")[0])
-    parser.add_argument("--quick", action="store_true", help="fewer probes (a smoke run)")
-    args = parser.parse_args(argv)
-    from .sizes import FULL, QUICK
-    print(render(header_lines(), rows(QUICK if args.quick else FULL)), end="")
-    return 0
+    """``python -m bench.bus [--quick]``: this section alone, as a table."""
+    return section_main("bus", __doc__, rows, argv, quick="fewer probes (a smoke run)")
 
 
 if __name__ == "__main__":

@@ -8,9 +8,11 @@ most so many times the floor); ``"info"`` rows have no goal.
 
 from __future__ import annotations
 
+import argparse
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
+from .sizes import FULL, QUICK, Sizes
 from .timing import Timing, format_seconds
 
 __all__ = ["Row", "compare", "skipped", "render"]
@@ -76,3 +78,16 @@ def render(header: Sequence[str], rows: Sequence[Row],
     for title, columns, body in extra_tables:
         out += ["", title, "", *_table(columns, body)]
     return "\n".join(out) + "\n"
+
+
+def section_main(module: str, doc: str | None, rows: Callable[[Sizes], Sequence[Row]], argv: list[str] | None, *,
+                 quick: str = "the quick run's sizes") -> int:
+    """``python -m bench.<module> [--quick]``: one section of ``python -m bench`` alone, as a table
+    (``doc``: the module's docstring, whose first line describes it)."""
+    from .machine import header_lines
+
+    parser = argparse.ArgumentParser(prog=f"python -m bench.{module}", description=(doc or "").split("\n")[0])
+    parser.add_argument("--quick", action="store_true", help=quick)
+    args = parser.parse_args(argv)
+    print(render(header_lines(), list(rows(QUICK if args.quick else FULL))), end="")
+    return 0

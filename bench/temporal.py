@@ -18,15 +18,13 @@ queries down.
 
 from __future__ import annotations
 
-import argparse
 import sys
 
 import numpy as np
 
 import frametree
 
-from .machine import header_lines
-from .report import Row, compare, render, skipped
+from .report import Row, compare, section_main, skipped
 from .sizes import Sizes
 from .timing import measure
 from .trees import build_with_from_frames, pytransform3d_available, random_pairs, random_tree
@@ -195,12 +193,7 @@ def rows(sizes: Sizes) -> list[Row]:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m bench.temporal [--quick]``: this section alone, as a table."""
-    parser = argparse.ArgumentParser(prog="python -m bench.temporal", description=__doc__.split("\n")[0])
-    parser.add_argument("--quick", action="store_true", help="the quick run's sizes")
-    args = parser.parse_args(argv)
-    from .sizes import FULL, QUICK
-    print(render(header_lines(), rows(QUICK if args.quick else FULL)), end="")
-    return 0
+    return section_main("temporal", __doc__, rows, argv)
 
 
 if __name__ == "__main__":

@@ -13,7 +13,6 @@ C loader, ``YAML(typ="safe", pure=False).load``, in the same run (see ``scene``)
 
 from __future__ import annotations
 
-import argparse
 import sys
 import tempfile
 import tracemalloc
@@ -23,8 +22,7 @@ import numpy as np
 
 import frametree
 
-from .machine import header_lines
-from .report import Row, compare, render, skipped
+from .report import Row, compare, section_main, skipped
 from .sizes import Sizes
 from .timing import measure
 
@@ -113,12 +111,7 @@ def _rows_at(frames: int, keyframes: int, sizes: Sizes) -> list[Row]:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m bench.trajectory [--quick]``: this section alone, as a table."""
-    parser = argparse.ArgumentParser(prog="python -m bench.trajectory", description=__doc__.split("\n")[0])
-    parser.add_argument("--quick", action="store_true", help="the quick run's sizes")
-    args = parser.parse_args(argv)
-    from .sizes import FULL, QUICK
-    print(render(header_lines(), rows(QUICK if args.quick else FULL)), end="")
-    return 0
+    return section_main("trajectory", __doc__, rows, argv)
 
 
 if __name__ == "__main__":

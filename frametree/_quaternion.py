@@ -519,7 +519,7 @@ def dq_lerp_rows(a: np.ndarray, step: np.ndarray, s: np.ndarray) -> np.ndarray:
     sn = np.sqrt(x * x + y * y + z * z)
     small = sn < 1e-6
     cos_sh, k, _ = turn_scales(w, sn, s, small, bool(small.any()), ARRAYS)
-    u = np.stack([np.broadcast_to(cos_sh, k.shape), k * x, k * y, k * z])
+    u = np.stack([cos_sh, k * x, k * y, k * z])
     out = np.empty((8,) + u.shape[1:])
     out[:4] = _rows_product(_HAMILTON, a[:4], u, 4)
     d = _rows_product(_HAMILTON, a[4:], u, 4)
